@@ -1,0 +1,173 @@
+"""Damped monopedal SLIP (running), seed000 (1)-(2), as casadi SX.
+
+Stance state (polar, foot at the origin of the leg frame)::
+
+    xs = (r, theta, rdot, thetadot)
+
+with theta from the upward vertical, positive when the foot is ahead of the
+mass (slipoc convention, docs/conventions.md): the mass is at
+``(x_foot - r sin(theta), y_foot + r cos(theta))``.
+
+Parameter vector ``p = (m, k, l0, b, g, r_lo, r_min)``: mass [kg], the leg
+stiffness of the current sub-phase [N/m] (k in compression, the decompression
+stiffness k_d after bottom), rest length [m], damping [N s/m], gravity [m/s^2],
+the commanded liftoff length [m] (seed000 (15); l0 by default) and the length
+below which the leg counts as collapsed [m].
+
+Equations of motion, seed000 (1)-(2) with the gravity torque's sign corrected
+(see ../shared/seeds/README.md): from the Lagrangian
+``T = m/2 (rdot^2 + r^2 thetadot^2)``, ``V = m g r cos(theta) + k/2 (l0 - r)^2``
+and the damper force ``-b rdot`` along the leg,
+
+    m rddot = m r thetadot^2 + k (l0 - r) - m g cos(theta) - b rdot
+    d/dt (m r^2 thetadot) = + m g r sin(theta)
+
+Flight is ballistic and solved in closed form here (touchdown and apex), so the
+exact simulator integrates only the stance phase.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+
+PARAMS = ("m", "k", "l0", "b", "g", "r_lo", "r_min")
+STATE = ("r", "theta", "rdot", "thetadot")
+
+#: Event function components of :func:`stance_events`, in order.
+EVENTS = ("bottom", "force_zero", "length", "height", "collapse", "forward_speed")
+EV_BOTTOM, EV_FORCE, EV_LENGTH, EV_HEIGHT, EV_COLLAPSE, EV_DX = range(len(EVENTS))
+
+
+def unpack_params(p):
+    return [p[i] for i in range(len(PARAMS))]
+
+
+def stance_rhs(xs, p):
+    """seed000 (1)-(2), corrected gravity torque; returns d/dt xs."""
+    r, th, rd, thd = xs[0], xs[1], xs[2], xs[3]
+    m, k, l0, b, g = p[0], p[1], p[2], p[3], p[4]
+    rdd = r * thd**2 + (k * (l0 - r) - b * rd) / m - g * ca.cos(th)
+    thdd = (g * ca.sin(th) - 2 * rd * thd) / r
+    return ca.vertcat(rd, thd, rdd, thdd)
+
+
+def leg_force(xs, p):
+    """Axial leg force on the mass [N], positive pushing: k (l0 - r) - b rdot (seed000 (14))."""
+    return p[1] * (p[2] - xs[0]) - p[3] * xs[2]
+
+
+def polar_to_cartesian(xs, foot_x, foot_y):
+    """Mass position and velocity ``(x, y, dx, dy)`` from the stance state."""
+    r, th, rd, thd = xs[0], xs[1], xs[2], xs[3]
+    s, c = ca.sin(th), ca.cos(th)
+    return ca.vertcat(foot_x - r * s, foot_y + r * c,
+                      -rd * s - r * thd * c, rd * c - r * thd * s)
+
+
+def cartesian_to_polar(x, y, dx, dy, foot_x, foot_y):
+    """Inverse of :func:`polar_to_cartesian` (leg in the upper half plane)."""
+    X = foot_x - x  # horizontal distance from the mass to the foot
+    Y = y - foot_y
+    r = ca.sqrt(X**2 + Y**2)
+    th = ca.atan2(X, Y)
+    s, c = X / r, Y / r
+    rd = -dx * s + dy * c
+    thd = (-dx * c - dy * s) / r
+    return ca.vertcat(r, th, rd, thd)
+
+
+def stance_events(xs, p):
+    """Event functions during stance, components named by :data:`EVENTS`.
+
+    bottom: rdot (- to + at maximum compression); force_zero: the leg force
+    (+ to - at liftoff, seed000 (14)); length: r - r_lo (- to + at the
+    commanded liftoff length, seed000 (15)); height: height of the mass above
+    the foot, r cos(theta) (+ to -: the mass hits the ground); collapse:
+    r - r_min (+ to -); forward_speed: dx (+ to -: the mass moves backward).
+    """
+    r, th, rd, thd = xs[0], xs[1], xs[2], xs[3]
+    dx = -rd * ca.sin(th) - r * thd * ca.cos(th)
+    return ca.vertcat(rd, leg_force(xs, p), r - p[5], r * ca.cos(th), r - p[6], dx)
+
+
+def mechanical_energy(x_cart, p, spring_compression):
+    """Kinetic + gravitational (y from the world ground, y = 0) + spring energy [J]."""
+    m, k, g = p[0], p[1], p[4]
+    return (0.5 * m * (x_cart[2] ** 2 + x_cart[3] ** 2) + m * g * x_cart[1]
+            + 0.5 * k * spring_compression**2)
+
+
+def touchdown_from_apex(apex_height, apex_speed, theta_td, ground_height, p):
+    """Ballistic descent from an apex at ``x = 0, t = 0`` to touchdown.
+
+    Touchdown is the leg tip reaching the ground: ``y = h_g + l0 cos(theta)``.
+    Returns ``(gap, t, x, y, dx, dy, foot_x, xs_td)`` with ``gap`` the apex
+    height above the touchdown height (negative: the leg cannot touch down).
+    """
+    l0, g = p[2], p[4]
+    y_td = ground_height + l0 * ca.cos(theta_td)
+    gap = apex_height - y_td
+    t = ca.sqrt(2 * ca.fmax(gap, 0) / g)
+    x = apex_speed * t
+    dy = -g * t
+    foot_x = x + l0 * ca.sin(theta_td)
+    xs_td = cartesian_to_polar(x, y_td, apex_speed, dy, foot_x, ground_height)
+    return gap, t, x, y_td, apex_speed, dy, foot_x, xs_td
+
+
+def ballistic(cart, g, tau):
+    """Flight state ``tau`` seconds after ``cart = (x, y, dx, dy)``."""
+    return ca.vertcat(cart[0] + cart[2] * tau, cart[1] + cart[3] * tau - 0.5 * g * tau**2,
+                      cart[2], cart[3] - g * tau)
+
+
+def apex_from_liftoff(x, y, dx, dy, g):
+    """Ballistic ascent from liftoff to the next apex: ``(t_up, x_a, y_a, dx_a)``."""
+    t_up = dy / g
+    return t_up, x + dx * t_up, y + dy**2 / (2 * g), dx
+
+
+@lru_cache(maxsize=None)
+def functions() -> dict[str, ca.Function]:
+    """The model's casadi Functions, built once per process."""
+    xs = ca.SX.sym("xs", 4)
+    p = ca.SX.sym("p", len(PARAMS))
+    fx, fy = ca.SX.sym("foot_x"), ca.SX.sym("foot_y")
+    ya, va, th, hg = ca.SX.sym("apex_height"), ca.SX.sym("apex_speed"), \
+        ca.SX.sym("theta_td"), ca.SX.sym("ground_height")
+    cart = polar_to_cartesian(xs, fx, fy)
+    comp = p[2] - xs[0]
+    out = {
+        "rhs": ca.Function("slip_stance_rhs", [xs, p], [stance_rhs(xs, p)],
+                           ["xs", "p"], ["xs_dot"]),
+        "events": ca.Function("slip_stance_events", [xs, p], [stance_events(xs, p)],
+                              ["xs", "p"], ["g"]),
+        # Everything an event record needs, in one call.
+        "event_state": ca.Function(
+            "slip_event_state", [xs, p, fx, fy],
+            [cart, mechanical_energy(cart, p, comp), 0.5 * p[1] * comp**2, leg_force(xs, p),
+             leg_force(xs, p) * ca.vertcat(-ca.sin(xs[1]), ca.cos(xs[1]))],
+            ["xs", "p", "foot_x", "foot_y"],
+            ["cart", "energy", "spring_energy", "leg_force", "grf"]),
+        "touchdown": ca.Function(
+            "slip_touchdown", [ya, va, th, hg, p],
+            [ca.vertcat(*touchdown_from_apex(ya, va, th, hg, p)[:7]),
+             touchdown_from_apex(ya, va, th, hg, p)[7]],
+            ["apex_height", "apex_speed", "theta_td", "ground_height", "p"],
+            ["td", "xs_td"]),
+    }
+    c = ca.SX.sym("cart", 4)
+    out["apex"] = ca.Function(
+        "slip_apex", [c, p], [ca.vertcat(*apex_from_liftoff(c[0], c[1], c[2], c[3], p[4]))],
+        ["cart_lo", "p"], ["apex"])
+    tau = ca.SX.sym("tau")
+    out["ballistic"] = ca.Function("slip_ballistic", [c, p, tau], [ballistic(c, p[4], tau)],
+                                   ["cart", "p", "tau"], ["cart_tau"])
+    out["to_polar"] = ca.Function(
+        "slip_to_polar", [c, fx, fy],
+        [cartesian_to_polar(c[0], c[1], c[2], c[3], fx, fy)], ["cart", "foot_x", "foot_y"], ["xs"])
+    out["to_cartesian"] = ca.Function(
+        "slip_to_cartesian", [xs, fx, fy], [cart], ["xs", "foot_x", "foot_y"], ["cart"])
+    return out

@@ -1,0 +1,210 @@
+"""Result types shared by the exact simulator, the analytic maps and the CLI.
+
+Gait failures are results, never exceptions (DESIGN.md): every result carries
+a ``status`` from :data:`STATUSES` and a human-readable ``reason``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+#: Every status a stride or walking step can end with, and its meaning.
+STATUSES: dict[str, str] = {
+    "ok": "the stride (apex to apex) or step (VLO to VLO) completed",
+    "no_touchdown": "the leg cannot touch down: the apex (or VLO) is below the touchdown "
+                    "height, or the mass moves away from the foot at touchdown",
+    "fell": "the mass reached the ground (height above the stance foot <= 0)",
+    "leg_collapsed": "a stance leg became shorter than its collapse length (r_min)",
+    "backward": "the forward speed dx reached zero during stance",
+    "no_liftoff": "stance did not end: the leg recompressed before lifting off, or the "
+                  "stance time limit was reached",
+    "no_flight": "liftoff with vertical velocity <= 0, so there is no apex",
+    "fore_liftoff": "walking: the fore leg unloaded (force zero) before the hind leg",
+    "no_vlo": "walking: the mass passed over the fore foot while still in double stance",
+    "airborne": "walking: a single-stance leg unloaded, the walker falls into flight",
+    "integration_failed": "the integrator's step size underflowed (should not happen; "
+                          "please report)",
+}
+
+
+@dataclass(frozen=True)
+class EventState:
+    """The mass at an event: time [s], position [m], velocity [m/s].
+
+    World frame: x forward, y up from the ground at y = 0; t = 0 and x = 0 at the
+    start of the stride or step. Model-specific quantities (leg length ``r``,
+    angle ``theta`` from the vertical, energy ``E`` [J], leg forces [N], ...)
+    are in ``extra`` and also readable as attributes (``ev.theta``).
+    """
+
+    t: float
+    x: float
+    y: float
+    dx: float
+    dy: float
+    extra: Mapping[str, float] = field(default_factory=dict)
+
+    def __getattr__(self, name):
+        if name == "extra" or name.startswith("__"):
+            raise AttributeError(name)
+        try:
+            return self.extra[name]
+        except KeyError:
+            raise AttributeError(
+                f"{type(self).__name__} has no field or extra {name!r}") from None
+
+    def as_dict(self) -> dict[str, float]:
+        """``{"t", "x", "y", "dx", "dy", **extra}`` as plain floats."""
+        d = {"t": self.t, "x": self.x, "y": self.y, "dx": self.dx, "dy": self.dy}
+        d.update({k: float(v) for k, v in self.extra.items()})
+        return d
+
+    def shifted(self, dt: float, dx: float) -> "EventState":
+        """The same state with time and horizontal position offset (chaining strides)."""
+        return EventState(self.t + dt, self.x + dx, self.y, self.dx, self.dy, self.extra)
+
+
+@dataclass
+class Trajectory:
+    """Dense samples of a stride or step (``t`` increasing).
+
+    Columns: ``t`` [s], ``x, y`` [m], ``dx, dy`` [m/s], ``phase`` (a label per
+    sample: "flight", "stance", "single_stance", "double_stance"), leg length(s)
+    [m], leg force(s) [N] and ground reaction force components ``grf_x, grf_y``
+    [N] (sum over legs in contact).
+    """
+
+    columns: dict[str, np.ndarray]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def __len__(self) -> int:
+        return len(self.columns["t"])
+
+    @staticmethod
+    def concatenate(parts: list["Trajectory"]) -> "Trajectory":
+        keys = list(parts[0].columns)
+        return Trajectory({k: np.concatenate([p.columns[k] for p in parts]) for k in keys})
+
+
+@dataclass
+class StrideResult:
+    """One running stride, apex to apex (seed000).
+
+    Attributes
+    ----------
+    status, reason : str
+        ``"ok"`` or a failure from :data:`STATUSES`, with details.
+    touchdown, bottom, liftoff, apex : EventState or None
+        Event states (None where the stride failed before reaching them).
+        Extras: ``r, theta, rdot, thetadot, E, leg_force``.
+    stance_time : float
+        Liftoff time minus touchdown time [s] (nan when there was no liftoff).
+    foot_x, foot_y : float
+        Stance foot position [m] (foot_y is the ground height at touchdown).
+    energy : dict
+        ``E_apex0`` (start), ``E_td``, ``E_lo`` (with the spring energy still in
+        the leg at a damped or length-commanded liftoff), ``E_spring_lo``,
+        ``E_lo_body`` (without it: what the flight keeps), ``E_apex`` [J].
+    liftoff_reason : str
+        ``"force_zero"`` (seed000 (14)) or ``"length"`` (commanded, seed000 (15)).
+    failure_state : EventState or None
+        The state at which a failure was detected.
+    trajectory : Trajectory or None
+        Dense samples when requested.
+    """
+
+    status: str
+    reason: str = ""
+    method: str = "exact"
+    inputs: dict[str, float] = field(default_factory=dict)
+    start: EventState | None = None
+    touchdown: EventState | None = None
+    bottom: EventState | None = None
+    liftoff: EventState | None = None
+    apex: EventState | None = None
+    stance_time: float = math.nan
+    foot_x: float = math.nan
+    foot_y: float = 0.0
+    liftoff_reason: str = ""
+    energy: dict[str, float] = field(default_factory=dict)
+    failure_state: EventState | None = None
+    trajectory: Trajectory | None = None
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def events(self) -> dict[str, EventState]:
+        """The event states that exist, by name, in time order."""
+        names = ("start", "touchdown", "bottom", "liftoff", "apex")
+        return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
+
+
+@dataclass
+class StepResult:
+    """One walking step, VLO to VLO (seed001 s.4).
+
+    Attributes
+    ----------
+    status, reason : str
+        ``"ok"`` or a failure from :data:`STATUSES`.
+    vlo, touchdown, virtual_bottom, midpoint, liftoff, vlo_next : EventState or None
+        ``midpoint``: the mass crosses the feet's midpoint; ``virtual_bottom``:
+        closest approach to the midpoint during double stance (seed001 s.6.2).
+        Extras: ``E``, per leg ``l_h, ldot_h, theta_h, F_h`` and ``_f``.
+    x_hind, x_fore : float
+        Foot positions [m]; ``q = (x_hind, x_fore, alpha, mode)`` is seed001's
+        discrete state (``discrete_state``).
+    touchdown_angle : float
+        theta [rad] from the vertical; ``alpha = pi/2 - theta`` (seed001).
+    stiffness_after_bottom : float
+        The stiffness used after the virtual bottom [N/m] (equals ``k`` unless
+        updated, seed001 (63)).
+    energy : dict
+        ``E_v``, ``E_td``, ``E_lo`` (with the hind spring), ``E_spring_hind_lo``,
+        ``E_lo_after``, ``E_v_next`` [J], ``E_min`` (seed001 s.5.1).
+    """
+
+    status: str
+    reason: str = ""
+    method: str = "exact"
+    inputs: dict[str, float] = field(default_factory=dict)
+    vlo: EventState | None = None
+    touchdown: EventState | None = None
+    virtual_bottom: EventState | None = None
+    midpoint: EventState | None = None
+    liftoff: EventState | None = None
+    vlo_next: EventState | None = None
+    x_hind: float = 0.0
+    x_fore: float = math.nan
+    touchdown_angle: float = math.nan
+    stiffness_after_bottom: float = math.nan
+    energy: dict[str, float] = field(default_factory=dict)
+    failure_phase: str | None = None
+    failure_state: EventState | None = None
+    trajectory: Trajectory | None = None
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def discrete_state(self) -> tuple[float, float, float, str]:
+        """seed001's ``q = (x_h, x_f, alpha, mode)`` at the end of the step."""
+        return (self.x_hind, self.x_fore, math.pi / 2 - self.touchdown_angle, "SS")
+
+    @property
+    def step_length(self) -> float:
+        return self.x_fore - self.x_hind
+
+    def events(self) -> dict[str, EventState]:
+        names = ("vlo", "touchdown", "virtual_bottom", "midpoint", "liftoff", "vlo_next")
+        return {n: getattr(self, n) for n in names if getattr(self, n) is not None}

@@ -1,0 +1,1 @@
+"""Exact hybrid simulation with precise event location, and batch sweeps."""

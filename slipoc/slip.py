@@ -1,0 +1,217 @@
+"""``slipoc.SLIP``: the damped monopedal SLIP (running), seed000.
+
+The user-facing object ties the model, the exact simulator and (with the maps
+issue) the analytic stance maps together. Angles follow docs/conventions.md:
+from the vertical, positive with the foot ahead of the hip.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Sequence
+
+from ._common import Run, apply_control, scan_roots
+from .errors import InvalidParameterError
+from .results import EventState, StrideResult
+from .sim import running as _exact
+from .validation import check_choice, check_nonnegative, check_positive, check_real
+
+
+class SLIP:
+    """Damped spring-loaded inverted pendulum for running, seed000 (1)-(2).
+
+    Parameters
+    ----------
+    m : float
+        Mass [kg].
+    k : float
+        Leg stiffness [N/m].
+    l0 : float
+        Leg rest length [m].
+    b : float, default 0
+        Leg damping [N s/m]; the damping ratio is ``zeta0 = b / (2 sqrt(m k))``.
+    g : float, default 9.81
+        Gravity [m/s^2].
+    collapse_length : float, optional
+        Leg length [m] below which the stride fails with ``"leg_collapsed"``
+        (default 0.05 l0).
+    rtol, atol : float
+        Integrator tolerances of the exact method (defaults 1e-10, 1e-12).
+
+    Examples
+    --------
+    >>> leg = SLIP(m=1.0, k=1000.0, l0=1.0, b=2.0)
+    >>> s = leg.stride(apex_height=1.3, apex_speed=3.0, touchdown_angle=0.25)
+    >>> s.status, round(s.apex.y, 3)
+    ('ok', 1.201)
+    """
+
+    METHODS = ("exact",)
+
+    def __init__(self, m: float, k: float, l0: float, b: float = 0.0, g: float = 9.81, *,
+                 collapse_length: float | None = None, rtol: float = 1e-10,
+                 atol: float = 1e-12):
+        self.m = check_positive("m", m)
+        self.k = check_positive("k", k)
+        self.l0 = check_positive("l0", l0)
+        self.b = check_nonnegative("b", b)
+        self.g = check_positive("g", g)
+        self.collapse_length = (0.05 * self.l0 if collapse_length is None else
+                                check_real("collapse_length", collapse_length, 0.0, self.l0,
+                                           low_open=True, high_open=True))
+        self.tolerances = _exact.Tolerances(
+            rtol=check_real("rtol", rtol, 1e-14, 1e-2),
+            atol=check_real("atol", atol, 1e-16, 1e-2))
+
+    @property
+    def zeta0(self) -> float:
+        """Damping ratio b / (2 sqrt(m k)) (seed000 s.5.1)."""
+        return self.b / (2.0 * math.sqrt(self.m * self.k))
+
+    def __repr__(self) -> str:
+        return (f"SLIP(m={self.m:g}, k={self.k:g}, l0={self.l0:g}, b={self.b:g}, "
+                f"g={self.g:g})")
+
+    def lossless(self) -> "SLIP":
+        """The same leg without damping (the model the neutral angle is defined on)."""
+        return SLIP(self.m, self.k, self.l0, 0.0, self.g, collapse_length=self.collapse_length,
+                    rtol=self.tolerances.rtol, atol=self.tolerances.atol)
+
+    def energy(self, height: float, speed: float, vertical_speed: float = 0.0) -> float:
+        """Mechanical energy [J] of the mass in flight, y from the ground y = 0."""
+        return 0.5 * self.m * (speed**2 + vertical_speed**2) + self.m * self.g * height
+
+    # -- one stride ------------------------------------------------------
+    def stride(self, apex_height: float, apex_speed: float, touchdown_angle: float,
+               method: str = "exact", *, decompression_stiffness: float | None = None,
+               liftoff_length: float | None = None, ground_height: float = 0.0,
+               dense: bool = False, max_stance_time: float | None = None) -> StrideResult:
+        """One stride from an apex (t = 0, x = 0) to the next apex.
+
+        Parameters
+        ----------
+        apex_height : float
+            Height of the starting apex above the world ground y = 0 [m].
+        apex_speed : float
+            Horizontal speed at the apex [m/s], >= 0.
+        touchdown_angle : float
+            Leg angle at touchdown [rad], from the vertical, positive with the
+            foot ahead of the hip; in (-pi/2, pi/2). Negative angles are
+            legitimate strides.
+        method : str
+            ``"exact"`` (integration) or an analytic map (see ``METHODS``).
+        decompression_stiffness : float, optional
+            k_d [N/m], the stiffness from bottom to liftoff (default k): the
+            energy input of the deadbeat controllers. Switching at bottom adds
+            ``(k_d - k) (l0 - r_b)^2 / 2`` to the stored spring energy.
+        liftoff_length : float, optional
+            Commanded liftoff length r_lo [m] in (0, l0] (seed000 (15)); liftoff
+            happens at the first of leg force zero (seed000 (14)) and r = r_lo.
+        ground_height : float, default 0
+            Ground height at this stride's touchdown [m] (terrain); the foot
+            lands at y = ground_height.
+        dense : bool
+            Also return dense samples (``result.trajectory``).
+
+        Returns
+        -------
+        StrideResult
+            Never raises for a gait failure: see ``result.status``.
+        """
+        check_choice("method", method, self.METHODS)
+        ya = check_real("apex_height", apex_height, 0.0, low_open=True)
+        va = check_real("apex_speed", apex_speed, 0.0)
+        th = check_real("touchdown_angle", touchdown_angle, -math.pi / 2, math.pi / 2,
+                        low_open=True, high_open=True)
+        kd = None if decompression_stiffness is None else check_positive(
+            "decompression_stiffness", decompression_stiffness)
+        rlo = None if liftoff_length is None else check_real(
+            "liftoff_length", liftoff_length, self.collapse_length, self.l0, low_open=True)
+        hg = check_real("ground_height", ground_height)
+        mst = None if max_stance_time is None else check_positive(
+            "max_stance_time", max_stance_time)
+        return _exact.stride(self.m, self.k, self.l0, self.b, self.g, ya, va, th,
+                             decompression_stiffness=kd, liftoff_length=rlo,
+                             ground_height=hg, collapse_length=self.collapse_length,
+                             max_stance_time=mst, tolerances=self.tolerances, dense=dense)
+
+    # -- the neutral angle ---------------------------------------------------
+    def neutral_angle(self, apex_height: float, apex_speed: float, ground_height: float = 0.0,
+                      *, all_roots: bool = False, n_scan: int = 48):
+        """Touchdown angle of a symmetric stance of the *lossless* leg [rad].
+
+        Symmetric: the leg is vertical at maximum compression (theta_b = 0), so
+        by time reversibility liftoff mirrors touchdown and the next apex
+        repeats the start. Found by root-finding on the exact map of
+        ``self.lossless()`` (damping is ignored on purpose: the seeds' relative
+        touchdown angle is ``theta_td = theta_neutral + theta_rel`` with the
+        neutral angle of the lossless model at the same apex, whatever b is).
+
+        Returns the root closest to the vertical (or all roots with
+        ``all_roots=True``); ``nan`` (or ``[]``) if there is none.
+        """
+        leg = self.lossless()
+        ya = check_real("apex_height", apex_height, 0.0, low_open=True)
+        va = check_real("apex_speed", apex_speed, 0.0)
+        hg = check_real("ground_height", ground_height)
+        c = (ya - hg) / self.l0
+        if c <= 0.0:
+            return [] if all_roots else math.nan
+        lo = 1e-6
+        hi = math.pi / 2 - 1e-3 if c >= 1.0 else math.acos(c) - 1e-12
+        # Touchdown must happen below the apex: theta in (acos(c), pi/2).
+        if c < 1.0:
+            lo, hi = math.acos(c) + 1e-9, math.pi / 2 - 1e-3
+
+        def residual(th):
+            s = _exact.stride(leg.m, leg.k, leg.l0, 0.0, leg.g, ya, va, th, ground_height=hg,
+                              collapse_length=leg.collapse_length, tolerances=leg.tolerances)
+            return s.bottom.theta if s.bottom is not None else math.nan
+
+        roots = scan_roots(residual, lo, hi, n_scan)
+        if all_roots:
+            return roots
+        return min(roots, key=abs) if roots else math.nan
+
+    # -- many strides --------------------------------------------------------
+    def simulate(self, n_strides: int, apex_height: float, apex_speed: float,
+                 control: Callable[[int, EventState], object] | float | Sequence,
+                 *, terrain: Sequence[float] | None = None, method: str = "exact",
+                 stop_on_failure: bool = True, dense: bool = False) -> Run:
+        """Chain ``n_strides`` strides, choosing the inputs at each apex.
+
+        ``control(i, apex)`` is called at the i-th apex (an :class:`EventState`
+        in the world frame) and returns the touchdown angle [rad] or a dict
+        with ``touchdown_angle`` and optionally ``decompression_stiffness`` and
+        ``liftoff_length``. A constant or a per-stride sequence works too.
+        ``terrain[i]`` is the ground height at the i-th touchdown (default 0).
+        """
+        if not isinstance(n_strides, int) or n_strides < 1:
+            raise InvalidParameterError("n_strides", n_strides, "an integer >= 1")
+        if terrain is not None and len(terrain) < n_strides:
+            raise InvalidParameterError("terrain", f"<{len(terrain)} values>",
+                                        f"a sequence of at least n_strides = {n_strides} heights")
+        apex = EventState(0.0, 0.0, float(apex_height), float(apex_speed), 0.0)
+        events, results, inputs, offsets = [apex], [], [], []
+        status, reason = "ok", ""
+        for i in range(n_strides):
+            u = apply_control(control, i, apex, {"decompression_stiffness": None,
+                                                 "liftoff_length": None})
+            hg = 0.0 if terrain is None else float(terrain[i])
+            s = self.stride(apex.y, apex.dx, u["touchdown_angle"], method,
+                            decompression_stiffness=u.get("decompression_stiffness"),
+                            liftoff_length=u.get("liftoff_length"), ground_height=hg,
+                            dense=dense)
+            results.append(s)
+            inputs.append({"touchdown_angle": float(u["touchdown_angle"]),
+                           "decompression_stiffness": s.inputs["decompression_stiffness"],
+                           "liftoff_length": s.inputs["liftoff_length"], "ground_height": hg})
+            offsets.append((apex.t, apex.x))
+            if not s.ok:
+                status, reason = s.status, f"stride {i}: {s.reason}"
+                if stop_on_failure:
+                    break
+                continue
+            apex = s.apex.shifted(apex.t, apex.x)
+            events.append(apex)
+        return Run(status, reason, results, events, inputs, offsets)

@@ -1,0 +1,76 @@
+"""Validation of scalar inputs, shared by every public entry point.
+
+One helper so that every message has the same shape: the parameter's name, the
+allowed range and the value received.
+"""
+
+from __future__ import annotations
+
+import math
+from numbers import Real
+
+from .errors import InvalidParameterError
+
+
+def _fmt(v: float) -> str:
+    if v == math.inf:
+        return "inf"
+    if v == -math.inf:
+        return "-inf"
+    return f"{v:g}"
+
+
+def check_real(name: str, value, low: float = -math.inf, high: float = math.inf, *,
+               low_open: bool = False, high_open: bool = False) -> float:
+    """Return ``value`` as a finite float inside the interval, else raise.
+
+    Parameters
+    ----------
+    name : str
+        Name shown in the error (``"k"``, ``"model.k"``).
+    value : real
+        The value to check. NaN and +-inf are always rejected.
+    low, high : float
+        Interval bounds; ``low_open``/``high_open`` make them strict.
+
+    Raises
+    ------
+    InvalidParameterError
+        With the allowed range in the message, e.g. ``k must be a finite real
+        number in (0, inf); got -1.0``.
+    """
+    lb = "(" if low_open or low == -math.inf else "["
+    ub = ")" if high_open or high == math.inf else "]"
+    allowed = f"a finite real number in {lb}{_fmt(low)}, {_fmt(high)}{ub}"
+    if isinstance(value, bool) or not isinstance(value, Real):
+        try:
+            import numpy as np  # numpy scalars are Real already; 0-d arrays are not
+            if isinstance(value, np.ndarray) and value.shape == ():
+                value = value.item()
+            else:
+                raise InvalidParameterError(name, value, allowed)
+        except ImportError:  # pragma: no cover - numpy is a hard dependency
+            raise InvalidParameterError(name, value, allowed) from None
+    v = float(value)
+    if not math.isfinite(v):
+        raise InvalidParameterError(name, value, allowed)
+    if v < low or (low_open and v == low) or v > high or (high_open and v == high):
+        raise InvalidParameterError(name, value, allowed)
+    return v
+
+
+def check_positive(name: str, value) -> float:
+    """A finite real number in (0, inf)."""
+    return check_real(name, value, 0.0, low_open=True)
+
+
+def check_nonnegative(name: str, value) -> float:
+    """A finite real number in [0, inf)."""
+    return check_real(name, value, 0.0)
+
+
+def check_choice(name: str, value, choices) -> str:
+    """One of a fixed set of strings."""
+    if value not in choices:
+        raise InvalidParameterError(name, value, "one of " + ", ".join(repr(c) for c in choices))
+    return value
