@@ -1,0 +1,122 @@
+"""Bipedal SLIP (walking), seed001 (1), as casadi SX.
+
+State ``s = (x, y, dx, dy)`` of the mass (Cartesian, y up from the ground).
+Two massless legs, each a linear spring k with a viscous damper b along the
+leg and rest length l0; a leg in contact has its foot fixed at ``(x_i, 0)``.
+Parameter vector ``p = (m, k, l0, b, g, x_h, x_f, c_h, c_f, y_td, l_min)``:
+mass [kg], stiffness [N/m], rest length [m], damping [N s/m], gravity [m/s^2],
+hind and fore foot positions [m], contact flags (1 in contact, 0 not), the
+touchdown height of the swing leg ``l0 cos(theta_td)`` [m] and the collapse
+length [m]. One right-hand side covers single stance (one flag set) and double
+stance (both set).
+
+For a leg in contact, with ``X = x - x_i``, ``l = |(X, y)|``,
+``ldot = (X dx + y dy) / l``, the leg pushes with ``F = k (l0 - l) - b ldot``
+along the leg, so that ``m xddot = sum F X / l`` and
+``m yddot = sum F y / l - m g``: seed001 (1), whose ``phi_i`` is the leg angle
+from the vertical with ``sin(phi_i) = (x_i - x) / l_i`` (foot ahead positive,
+the slipoc convention).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+
+PARAMS = ("m", "k", "l0", "b", "g", "x_h", "x_f", "c_h", "c_f", "y_td", "l_min")
+STATE = ("x", "y", "dx", "dy")
+I_K, I_XH, I_XF, I_CH, I_CF, I_YTD = 1, 5, 6, 7, 8, 9
+
+#: Event function components of :func:`events`, in order.
+EVENTS = ("touchdown", "force_hind", "force_fore", "over_fore", "midpoint",
+          "virtual_bottom", "height", "collapse_hind", "collapse_fore", "forward_speed")
+(EV_TD, EV_FH, EV_FF, EV_OVER_FORE, EV_MID, EV_VBOTTOM, EV_HEIGHT, EV_COLLAPSE_H,
+ EV_COLLAPSE_F, EV_DX) = range(len(EVENTS))
+
+
+def leg(s, p, foot_x):
+    """Length [m], rate [m/s], angle from the vertical [rad] and force [N] of a leg."""
+    X = s[0] - foot_x
+    y = s[1]
+    length = ca.sqrt(X**2 + y**2)
+    rate = (X * s[2] + y * s[3]) / length
+    force = p[1] * (p[2] - length) - p[3] * rate
+    angle = ca.atan2(-X, y)
+    return length, rate, angle, force, X
+
+
+def rhs(s, p):
+    """seed001 (1) with contact flags; returns ds/dt."""
+    m, g = p[0], p[4]
+    lh, _, _, fh, Xh = leg(s, p, p[I_XH])
+    lf, _, _, ff, Xf = leg(s, p, p[I_XF])
+    wh = p[I_CH] * fh / lh
+    wf = p[I_CF] * ff / lf
+    return ca.vertcat(s[2], s[3], (wh * Xh + wf * Xf) / m, (wh + wf) * s[1] / m - g)
+
+
+def events(s, p):
+    """Event functions, components named by :data:`EVENTS`.
+
+    touchdown: y - y_td (+ to -, seed001 (56): ``l_h cos(phi_h) = y``);
+    force_hind / force_fore: the legs' forces (+ to -: a leg unloads, seed001
+    (57) for the hind leg); over_fore: x - x_f (- to +: VLO in single stance on
+    the fore leg, a failure in double stance); midpoint: x - (x_h + x_f)/2;
+    virtual_bottom: d/dt of half the squared distance to the feet's midpoint,
+    (x - x_mid) dx + y dy (- to +, seed001 s.6.2); height: y; collapse_*:
+    leg length minus l_min; forward_speed: dx.
+    """
+    lh, _, _, fh, _ = leg(s, p, p[I_XH])
+    lf, _, _, ff, _ = leg(s, p, p[I_XF])
+    x_mid = 0.5 * (p[I_XH] + p[I_XF])
+    return ca.vertcat(s[1] - p[I_YTD], fh, ff, s[0] - p[I_XF], s[0] - x_mid,
+                      (s[0] - x_mid) * s[2] + s[1] * s[3], s[1], lh - p[10], lf - p[10], s[2])
+
+
+def energy(s, p):
+    """Kinetic + gravitational (y from the ground) + energy of the springs in contact [J]."""
+    m, k, l0, g = p[0], p[1], p[2], p[4]
+    lh = leg(s, p, p[I_XH])[0]
+    lf = leg(s, p, p[I_XF])[0]
+    springs = 0.5 * k * (p[I_CH] * (l0 - lh) ** 2 + p[I_CF] * (l0 - lf) ** 2)
+    return 0.5 * m * (s[2] ** 2 + s[3] ** 2) + m * g * s[1] + springs
+
+
+def event_record(s, p):
+    """Everything an event record needs: energies, both legs, GRF, AT-SLIP polar state.
+
+    The AT-SLIP coordinates (seed001 s.2.2) are relative to the feet's midpoint:
+    ``r_mid``, ``rdot_mid`` and ``theta_mid`` (from the vertical, slipoc sign).
+    """
+    lh, ldh, thh, fh, Xh = leg(s, p, p[I_XH])
+    lf, ldf, thf, ff, Xf = leg(s, p, p[I_XF])
+    Fh = p[I_CH] * fh
+    Ff = p[I_CF] * ff
+    grf_x = Fh * Xh / lh + Ff * Xf / lf
+    grf_y = (Fh / lh + Ff / lf) * s[1]
+    Xm = s[0] - 0.5 * (p[I_XH] + p[I_XF])
+    rm = ca.sqrt(Xm**2 + s[1] ** 2)
+    rdm = (Xm * s[2] + s[1] * s[3]) / rm
+    thm = ca.atan2(-Xm, s[1])
+    spring_h = 0.5 * p[1] * (p[2] - lh) ** 2
+    return ca.vertcat(energy(s, p), lh, ldh, thh, fh, lf, ldf, thf, ff, grf_x, grf_y,
+                      rm, rdm, thm, spring_h)
+
+
+#: Names of the components of :func:`event_record`.
+RECORD = ("E", "l_h", "ldot_h", "theta_h", "F_h", "l_f", "ldot_f", "theta_f", "F_f",
+          "grf_x", "grf_y", "r_mid", "rdot_mid", "theta_mid", "E_spring_h")
+
+
+@lru_cache(maxsize=None)
+def functions() -> dict[str, ca.Function]:
+    """The model's casadi Functions, built once per process."""
+    s = ca.SX.sym("s", 4)
+    p = ca.SX.sym("p", len(PARAMS))
+    return {
+        "rhs": ca.Function("bslip_rhs", [s, p], [rhs(s, p)], ["s", "p"], ["s_dot"]),
+        "events": ca.Function("bslip_events", [s, p], [events(s, p)], ["s", "p"], ["g"]),
+        "record": ca.Function("bslip_record", [s, p], [event_record(s, p)], ["s", "p"],
+                              ["record"]),
+    }

@@ -1,0 +1,264 @@
+"""Exact VLO-to-VLO walking step of the bipedal SLIP (seed001 s.4, Fig. 3).
+
+VLO -> single stance on the hind leg (SS1) -> touchdown (56) -> double stance
+(DS) -> hind-leg liftoff (57) -> single stance on the fore leg (SS2) -> next
+VLO. Each phase is integrated by :mod:`slipoc.sim.engine` until its first
+event; the midpoint crossing and the virtual bottom (where seed001 (63)
+updates the stiffness) are recorded on the way through DS.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from ..codegen import FastCall
+from ..models import walking as W
+from ..results import EventState, StepResult, Trajectory
+from .engine import Stepper
+from .running import Tolerances
+
+
+@lru_cache(maxsize=None)
+def _kit():
+    f = W.functions()
+    return {"stepper": Stepper(f["rhs"], f["events"], "bslip"), "record": FastCall(f["record"])}
+
+
+_SS1 = [(W.EV_TD, -1), (W.EV_FH, -1), (W.EV_HEIGHT, -1), (W.EV_COLLAPSE_H, -1), (W.EV_DX, -1)]
+_SS1_FAIL = {1: ("airborne", "the stance leg unloaded before touchdown"),
+             2: ("fell", "the mass reached the ground before touchdown"),
+             3: ("leg_collapsed", "the stance leg collapsed before touchdown"),
+             4: ("backward", "the mass moved backward before touchdown")}
+_DS = [(W.EV_FH, -1), (W.EV_FF, -1), (W.EV_OVER_FORE, +1), (W.EV_HEIGHT, -1),
+       (W.EV_COLLAPSE_H, -1), (W.EV_COLLAPSE_F, -1), (W.EV_DX, -1)]
+_DS_FAIL = {1: ("fore_liftoff", "the fore leg unloaded before the hind leg"),
+            2: ("no_vlo", "the mass passed over the fore foot while still in double stance"),
+            3: ("fell", "the mass reached the ground in double stance"),
+            4: ("leg_collapsed", "the hind leg collapsed in double stance"),
+            5: ("leg_collapsed", "the fore leg collapsed in double stance"),
+            6: ("backward", "the mass moved backward in double stance")}
+_DS_MARKS = [(W.EV_MID, +1), (W.EV_VBOTTOM, +1)]
+_SS2 = [(W.EV_OVER_FORE, +1), (W.EV_FF, -1), (W.EV_HEIGHT, -1), (W.EV_COLLAPSE_F, -1),
+        (W.EV_DX, -1)]
+_SS2_FAIL = {1: ("airborne", "the fore leg unloaded before the next VLO"),
+             2: ("fell", "the mass reached the ground before the next VLO"),
+             3: ("leg_collapsed", "the fore leg collapsed before the next VLO"),
+             4: ("backward", "the mass moved backward before the next VLO")}
+
+
+def _event(kit, t, s, p) -> EventState:
+    rec = kit["record"](s, p)[0]
+    extra = {"E": float(rec[0])}
+    names = W.RECORD
+    if p[W.I_CH]:
+        for n in ("l_h", "ldot_h", "theta_h", "F_h"):
+            extra[n] = float(rec[names.index(n)])
+    if p[W.I_CF]:
+        for n in ("l_f", "ldot_f", "theta_f", "F_f"):
+            extra[n] = float(rec[names.index(n)])
+    if p[W.I_CH] and p[W.I_CF]:
+        for n in ("r_mid", "rdot_mid", "theta_mid"):
+            extra[n] = float(rec[names.index(n)])
+    extra["grf_x"], extra["grf_y"] = float(rec[9]), float(rec[10])
+    return EventState(float(t), float(s[0]), float(s[1]), float(s[2]), float(s[3]), extra)
+
+
+@dataclass
+class _Phases:
+    """Integrated phases (outcome, parameter vector, label) for dense output."""
+
+    items: list
+
+    def add(self, outcome, p, label):
+        self.items.append((outcome, p.copy(), label))
+
+
+def _integrate(kit, s, p, t0, t_max, spec, omega, tol, dense):
+    return kit["stepper"].integrate(s, p, t0, t_max, spec, h0=0.02 / omega, h_max=0.5 / omega,
+                                    rtol=tol.rtol, atol=tol.atol, record=dense)
+
+
+def double_stance(kit, res: StepResult, s, t, p, *, stiffness_update, omega, t_max, tol,
+                  dense, phases: _Phases):
+    """Integrate DS from touchdown; fills ``res`` and returns the liftoff state or None.
+
+    ``stiffness_update`` is None, a stiffness [N/m], or a callable receiving the
+    virtual-bottom :class:`EventState` and returning the stiffness to use from
+    there on (seed001 (63)).
+    """
+    marks = list(_DS_MARKS)
+    t_end = t + t_max
+    while True:
+        spec = _DS + marks
+        out = _integrate(kit, s, p, t, t_end, spec, omega, tol, dense)
+        phases.add(out, p, "double_stance")
+        if out.event is None:
+            res.status, res.reason = ("integration_failed", "step size underflow") if out.failed \
+                else ("no_liftoff", "double stance did not end within the phase time limit")
+            res.failure_phase, res.failure_state = "double_stance", _event(kit, out.t, out.x, p)
+            return None
+        comp = spec[out.event][0]
+        if comp in (W.EV_MID, W.EV_VBOTTOM):
+            ev = _event(kit, out.t, out.x, p)
+            marks = [mk for mk in marks if mk[0] != comp]
+            if comp == W.EV_MID:
+                res.midpoint = ev
+            else:
+                res.virtual_bottom = ev
+                if stiffness_update is not None:
+                    k_new = (stiffness_update(ev) if callable(stiffness_update)
+                             else stiffness_update)
+                    if not (math.isfinite(k_new) and k_new > 0):
+                        res.status = "no_liftoff"
+                        res.reason = f"stiffness update returned {k_new!r} (must be > 0)"
+                        res.failure_phase, res.failure_state = "double_stance", ev
+                        return None
+                    p[W.I_K] = float(k_new)
+                    omega = max(omega, math.sqrt(k_new / p[0]))
+            s, t = out.x, out.t
+            continue
+        if out.event == 0:
+            res.liftoff = _event(kit, out.t, out.x, p)
+            return out
+        res.status, res.reason = _DS_FAIL[out.event]
+        res.failure_phase, res.failure_state = "double_stance", _event(kit, out.t, out.x, p)
+        return None
+
+
+def step(m, k, l0, b, g, vlo_height, vlo_speed, touchdown_angle, *, vlo_vertical_speed=0.0,
+         stiffness_update=None, collapse_length=None, max_phase_time=None,
+         tolerances=Tolerances(), dense=False) -> StepResult:
+    """One exact walking step from a VLO at ``t = 0, x = 0`` (inputs validated).
+
+    See :meth:`slipoc.BSLIP.step` for the arguments.
+    """
+    kit = _kit()
+    l_min = 0.05 * l0 if collapse_length is None else collapse_length
+    omega = math.sqrt(2 * k / m)
+    t_max = max_phase_time if max_phase_time is not None else 20.0 * math.pi / omega + 5.0
+    y_td = l0 * math.cos(touchdown_angle)
+    p = np.array([m, k, l0, b, g, 0.0, 0.0, 1.0, 0.0, y_td, l_min])
+    s = np.array([0.0, vlo_height, vlo_speed, vlo_vertical_speed])
+    res = StepResult(status="ok", touchdown_angle=touchdown_angle,
+                     inputs={"vlo_height": vlo_height, "vlo_speed": vlo_speed,
+                             "vlo_vertical_speed": vlo_vertical_speed,
+                             "touchdown_angle": touchdown_angle},
+                     stiffness_after_bottom=k)
+    phases = _Phases([])
+    res.vlo = _event(kit, 0.0, s, p)
+    res.energy["E_v"] = res.vlo.E
+    sa = math.cos(touchdown_angle)
+    res.energy["E_min"] = m * g * l0 * sa + 0.5 * k * l0**2 * (1.0 - sa) ** 2
+
+    def finish():
+        if dense:
+            res.trajectory = _trajectory(kit, phases, tolerances.dense_dt)
+        res.stats["phases"] = len(phases.items)
+        return res
+
+    if res.vlo.F_h < 0.0:
+        res.status, res.reason = "airborne", "the stance leg pulls at the VLO (force < 0)"
+        res.failure_phase, res.failure_state = "vlo", res.vlo
+        return finish()
+    # SS1 on the hind leg until the swing leg's tip reaches the ground (56).
+    if abs(vlo_height - y_td) <= 1e-12 and vlo_vertical_speed <= 0.0:
+        t_td, s_td = 0.0, s.copy()
+    else:
+        out = _integrate(kit, s, p, 0.0, t_max, _SS1, omega, tolerances, dense)
+        phases.add(out, p, "single_stance")
+        if out.event != 0:
+            if out.event is None:
+                res.status, res.reason = ("integration_failed", "step size underflow") \
+                    if out.failed else ("no_touchdown",
+                                        "the swing leg did not reach the ground in time")
+            else:
+                res.status, res.reason = _SS1_FAIL[out.event]
+            res.failure_phase, res.failure_state = "single_stance_1", _event(kit, out.t, out.x, p)
+            return finish()
+        t_td, s_td = out.t, out.x
+    x_f = float(s_td[0]) + l0 * math.sin(touchdown_angle)
+    p[W.I_XF], p[W.I_CF] = x_f, 1.0
+    res.x_fore = x_f
+    res.touchdown = _event(kit, t_td, s_td, p)
+    res.energy["E_td"] = res.touchdown.E
+    lo = double_stance(kit, res, s_td, t_td, p, stiffness_update=stiffness_update, omega=omega,
+                       t_max=t_max, tol=tolerances, dense=dense, phases=phases)
+    res.stiffness_after_bottom = float(p[W.I_K])
+    if lo is None:
+        return finish()
+    spring_h = 0.5 * p[W.I_K] * (l0 - res.liftoff.l_h) ** 2
+    res.energy.update(E_lo=res.liftoff.E, E_spring_hind_lo=spring_h,
+                      E_lo_after=res.liftoff.E - spring_h)
+    # SS2 on the fore leg until the mass is above it (the next VLO).
+    p[W.I_CH] = 0.0
+    out = _integrate(kit, lo.x, p, lo.t, lo.t + t_max, _SS2, omega, tolerances, dense)
+    phases.add(out, p, "single_stance")
+    if out.event != 0:
+        if out.event is None:
+            res.status, res.reason = ("integration_failed", "step size underflow") \
+                if out.failed else ("no_vlo", "the next VLO was not reached in time")
+        else:
+            res.status, res.reason = _SS2_FAIL[out.event]
+        res.failure_phase, res.failure_state = "single_stance_2", _event(kit, out.t, out.x, p)
+        return finish()
+    res.vlo_next = _event(kit, out.t, out.x, p)
+    res.energy["E_v_next"] = res.vlo_next.E
+    return finish()
+
+
+def double_stance_map(m, k, l0, b, g, state, feet, *, stiffness_update=None,
+                      collapse_length=None, max_phase_time=None, tolerances=Tolerances(),
+                      dense=False) -> StepResult:
+    """seed001's touchdown-to-liftoff map, exact: DS from ``state = (x, y, dx, dy)``."""
+    kit = _kit()
+    l_min = 0.05 * l0 if collapse_length is None else collapse_length
+    omega = math.sqrt(2 * k / m)
+    t_max = max_phase_time if max_phase_time is not None else 20.0 * math.pi / omega + 5.0
+    x_h, x_f = feet
+    p = np.array([m, k, l0, b, g, x_h, x_f, 1.0, 1.0, 0.0, l_min])
+    s = np.asarray(state, dtype=float)
+    res = StepResult(status="ok", x_hind=x_h, x_fore=x_f, stiffness_after_bottom=k,
+                     inputs={"x": s[0], "y": s[1], "dx": s[2], "dy": s[3],
+                             "x_hind": x_h, "x_fore": x_f})
+    phases = _Phases([])
+    res.touchdown = _event(kit, 0.0, s, p)
+    res.energy["E_td"] = res.touchdown.E
+    lo = double_stance(kit, res, s, 0.0, p, stiffness_update=stiffness_update, omega=omega,
+                       t_max=t_max, tol=tolerances, dense=dense, phases=phases)
+    res.stiffness_after_bottom = float(p[W.I_K])
+    if lo is not None:
+        spring_h = 0.5 * p[W.I_K] * (l0 - res.liftoff.l_h) ** 2
+        res.energy.update(E_lo=res.liftoff.E, E_spring_hind_lo=spring_h,
+                          E_lo_after=res.liftoff.E - spring_h)
+    if dense:
+        res.trajectory = _trajectory(kit, phases, tolerances.dense_dt)
+    return res
+
+
+def _trajectory(kit, phases: _Phases, dt) -> Trajectory:
+    stepper = kit["stepper"]
+    cols = {k: [] for k in ("t", "x", "y", "dx", "dy", "phase", "l_h", "l_f", "F_h", "F_f",
+                            "grf_x", "grf_y")}
+    for out, p, label in phases.items:
+        if not out.steps:
+            continue
+        t0 = out.steps[0][0]
+        n = max(2, int(math.ceil((out.t - t0) / dt)) + 1)
+        times = np.linspace(t0, out.t, n)
+        for tau, s in zip(times, stepper.sample(out.steps, p, times)):
+            rec = kit["record"](s, p)[0]
+            for key, v in zip(("t", "x", "y", "dx", "dy"), (tau, *s)):
+                cols[key].append(float(v))
+            cols["phase"].append(label)
+            cols["l_h"].append(float(rec[1]) if p[W.I_CH] else math.nan)
+            cols["F_h"].append(float(rec[4]) if p[W.I_CH] else math.nan)
+            cols["l_f"].append(float(rec[5]) if p[W.I_CF] else math.nan)
+            cols["F_f"].append(float(rec[8]) if p[W.I_CF] else math.nan)
+            cols["grf_x"].append(float(rec[9]))
+            cols["grf_y"].append(float(rec[10]))
+    return Trajectory({k: np.asarray(v, dtype=object if k == "phase" else float)
+                       for k, v in cols.items()})
