@@ -1,0 +1,53 @@
+"""The event-locating integrator on problems with closed-form answers."""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from slipoc.sim.engine import Stepper
+
+
+def _oscillator():
+    x = ca.SX.sym("x", 2)
+    p = ca.SX.sym("p", 1)  # omega
+    rhs = ca.Function("rhs", [x, p], [ca.vertcat(x[1], -p[0] ** 2 * x[0])])
+    ev = ca.Function("ev", [x, p], [ca.vertcat(x[0], x[1], x[0] - 0.5)])
+    return Stepper(rhs, ev, "osc")
+
+
+def test_event_times_match_the_closed_form():
+    st = _oscillator()
+    w = 3.0
+    # x = cos(w t): x = 0 at pi/(2w) (+ to -), xdot = 0 at pi/w (- to + of xdot? no: + to -)
+    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, -1)], h0=0.01, h_max=0.2)
+    assert out.event == 0 and out.t == pytest.approx(math.pi / (2 * w), abs=1e-12)
+    # Direction filter: the first - to + crossing of x is at 3 pi / (2 w).
+    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, +1)], h0=0.01, h_max=0.2)
+    assert out.t == pytest.approx(3 * math.pi / (2 * w), abs=1e-12)
+    # Earliest of several: x = 0.5 (+ to -) at acos(0.5)/w comes before x = 0.
+    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, -1), (2, -1)], h0=0.01, h_max=0.2)
+    assert out.event == 1 and out.t == pytest.approx(math.acos(0.5) / w, abs=1e-12)
+    assert out.x[0] == pytest.approx(0.5, abs=1e-13)
+
+
+def test_t_max_and_dense_output():
+    st = _oscillator()
+    out = st.integrate([1.0, 0.0], [2.0], 0.0, 1.234, [], h0=0.01, h_max=0.1, record=True)
+    assert out.event is None and not out.failed and out.t == pytest.approx(1.234)
+    assert out.x[0] == pytest.approx(math.cos(2 * 1.234), abs=1e-10)
+    times = np.linspace(0.0, 1.234, 57)
+    xs = st.sample(out.steps, [2.0], times)
+    assert np.max(np.abs(xs[:, 0] - np.cos(2 * times))) < 1e-10
+    assert np.max(np.abs(xs[:, 1] + 2 * np.sin(2 * times))) < 1e-9
+
+
+def test_tolerance_controls_the_error():
+    st = _oscillator()
+    errs = []
+    for rtol in (1e-6, 1e-9, 1e-12):
+        out = st.integrate([1.0, 0.0], [5.0], 0.0, 3.0, [], h0=0.01, h_max=1.0, rtol=rtol,
+                           atol=rtol * 1e-2)
+        errs.append(abs(out.x[0] - math.cos(15.0)))
+    assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-10
