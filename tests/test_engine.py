@@ -21,13 +21,13 @@ def test_event_times_match_the_closed_form():
     st = _oscillator()
     w = 3.0
     # x = cos(w t): x = 0 at pi/(2w) (+ to -), xdot = 0 at pi/w (- to + of xdot? no: + to -)
-    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, -1)], h0=0.01, h_max=0.2)
+    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, -1)], h0=0.01, h_max=0.2, rtol=1e-13, atol=1e-15)
     assert out.event == 0 and out.t == pytest.approx(math.pi / (2 * w), abs=1e-12)
     # Direction filter: the first - to + crossing of x is at 3 pi / (2 w).
-    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, +1)], h0=0.01, h_max=0.2)
+    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, +1)], h0=0.01, h_max=0.2, rtol=1e-13, atol=1e-15)
     assert out.t == pytest.approx(3 * math.pi / (2 * w), abs=1e-12)
     # Earliest of several: x = 0.5 (+ to -) at acos(0.5)/w comes before x = 0.
-    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, -1), (2, -1)], h0=0.01, h_max=0.2)
+    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, -1), (2, -1)], h0=0.01, h_max=0.2, rtol=1e-13, atol=1e-15)
     assert out.event == 1 and out.t == pytest.approx(math.acos(0.5) / w, abs=1e-12)
     assert out.x[0] == pytest.approx(0.5, abs=1e-13)
 
