@@ -137,7 +137,7 @@ class SLIP:
 
     # -- the neutral angle ---------------------------------------------------
     def neutral_angle(self, apex_height: float, apex_speed: float, ground_height: float = 0.0,
-                      *, all_roots: bool = False, n_scan: int = 48):
+                      *, all_roots: bool = False, n_scan: int = 16):
         """Touchdown angle of a symmetric stance of the *lossless* leg [rad].
 
         Symmetric: the leg is vertical at maximum compression (theta_b = 0), so

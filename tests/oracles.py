@@ -12,15 +12,17 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-TIGHT = dict(method="DOP853", rtol=1e-12, atol=1e-13)
 
 
-def cartesian_stride(m, k, l0, b, g, ya, va, theta, *, k_d=None, r_lo=None, ground=0.0):
+def cartesian_stride(m, k, l0, b, g, ya, va, theta, *, k_d=None, r_lo=None, ground=0.0,
+                     rtol=1e-12, atol=1e-13):
     """Apex -> apex of the damped SLIP with the stance in Cartesian coordinates.
 
     Returns a dict of event states (t, x, y, dx, dy), the foot position and
     the integrated dissipation (quadrature of b ldot^2 carried as a state).
+    Assumes the stride succeeds (a test oracle, not a simulator).
     """
+    tight = dict(method="DOP853", rtol=rtol, atol=atol)
     k_d = k if k_d is None else k_d
     r_lo = l0 if r_lo is None else r_lo
     y_td = ground + l0 * math.cos(theta)
@@ -42,7 +44,7 @@ def cartesian_stride(m, k, l0, b, g, ya, va, theta, *, k_d=None, r_lo=None, grou
         return s[0] * s[2] + s[1] * s[3]
     ldot.terminal, ldot.direction = True, 1
 
-    comp = solve_ivp(field(k), (t_td, t_td + 50), s0, events=ldot, **TIGHT)
+    comp = solve_ivp(field(k), (t_td, t_td + 50), s0, events=ldot, **tight)
     t_b, s_b = comp.t_events[0][0], comp.y_events[0][0]
 
     def force(t, s):
@@ -54,7 +56,7 @@ def cartesian_stride(m, k, l0, b, g, ya, va, theta, *, k_d=None, r_lo=None, grou
         return math.hypot(s[0], s[1]) - r_lo
     length.terminal, length.direction = True, 1
 
-    dec = solve_ivp(field(k_d), (t_b, t_b + 50), s_b, events=[force, length], **TIGHT)
+    dec = solve_ivp(field(k_d), (t_b, t_b + 50), s_b, events=[force, length], **tight)
     hits = [(te[0], ye[0]) for te, ye in zip(dec.t_events, dec.y_events) if len(te)]
     t_lo, s_lo = min(hits, key=lambda h: h[0])
     x_lo, y_lo = s_lo[0] + foot, s_lo[1] + ground

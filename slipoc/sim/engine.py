@@ -10,10 +10,12 @@ Function, and driven from a short Python loop through ``Function.buffer()``.
   ``atol + rtol |x|``.
 * Events are sign changes of chosen components of ``g(x, p)`` between the
   start and end of an accepted step, with a direction (-1: + to -, +1: - to +,
-  0: either). A crossing is located by Brent's method on the length ``delta``
-  of a *partial* step from the start of the accepted step: the partial step is
-  a solution of the same order, so event times are those of the discrete
-  solution to ~1e-14 s (well inside 1e-10 s).
+  0: either). A crossing is located by safeguarded Newton iteration on the
+  length ``delta`` of a *partial* step from the start of the accepted step:
+  the partial step is a solution of the same order, so event times are those
+  of the discrete solution to ~1e-15 s (well inside 1e-10 s).
+* The fused step is compiled to C and cached when a compiler is available
+  (:mod:`slipoc.codegen.compile`), else interpreted.
 * Dense output uses the same partial steps from the recorded step starts.
 
 The DOP853 tableau is taken from scipy (a dependency) rather than retyped.
@@ -29,9 +31,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop853
-from scipy.optimize import brentq
 
-from ..codegen import FastCall
+from ..codegen import FastCall, compile_function
 
 _A = _dop853.A[: _dop853.N_STAGES, : _dop853.N_STAGES]
 _B = _dop853.B
@@ -42,7 +43,7 @@ _ORDER_EXP = -1.0 / 8.0
 
 
 def dop853_step(f, x, p, h):
-    """Symbolic DOP853 step: returns ``(x_new, e5, e3)`` (error vectors / h).
+    """Symbolic DOP853 step: ``(x_new, e5, e3, f(x_new))`` (error vectors / h).
 
     ``f(x, p)`` may be a casadi Function or a Python function on SX/MX.
     """
@@ -58,7 +59,7 @@ def dop853_step(f, x, p, h):
         if _B[j] != 0.0:
             incr = incr + _B[j] * ks[j]
     x_new = x + h * incr
-    ks.append(f(x_new, p))
+    ks.append(f(x_new, p))  # FSAL stage: also the slope at x_new
     e5 = 0
     e3 = 0
     for j in range(_N + 1):
@@ -66,7 +67,7 @@ def dop853_step(f, x, p, h):
             e5 = e5 + _E5[j] * ks[j]
         if _E3[j] != 0.0:
             e3 = e3 + _E3[j] * ks[j]
-    return x_new, e5, e3
+    return x_new, e5, e3, ks[-1]
 
 
 @dataclass
@@ -105,21 +106,24 @@ class Stepper:
         p = ca.SX.sym("p", npar)
         h = ca.SX.sym("h")
         tol = ca.SX.sym("tol", 2)
-        x_new, e5, e3 = dop853_step(rhs, x, p, h)
+        x_new, e5, e3, f_new = dop853_step(rhs, x, p, h)
         scale = tol[1] + tol[0] * ca.fmax(ca.fabs(x), ca.fabs(x_new))
         e5n = ca.sumsqr(e5 / scale)
         e3n = ca.sumsqr(e3 / scale)
         # Hairer's combined 5th/3rd-order estimate, as a ratio to the tolerance.
         err = ca.fabs(h) * e5n / ca.sqrt((e5n + 0.01 * e3n) * nx + 1e-300)
         g_new = events(x_new, p)
+        # Time derivative of the events along the flow, for Newton event location.
+        xe = ca.SX.sym("xe", nx)
+        gdot = ca.substitute(ca.jtimes(events(xe, p), xe, rhs(xe, p)), xe, x_new)
         self.step_function = ca.Function(
-            f"{name}_dop853_step", [x, p, h, tol], [x_new, err, g_new],
-            ["x", "p", "h", "tol"], ["x_next", "err_ratio", "g_next"])
+            f"{name}_dop853_step", [x, p, h, tol], [x_new, err, g_new, gdot],
+            ["x", "p", "h", "tol"], ["x_next", "err_ratio", "g_next", "g_dot_next"])
         self.event_function = events
         self.rhs_function = rhs
         self.nx = nx
         self.ng = events.size1_out(0)
-        self._step = FastCall(self.step_function)
+        self._step = FastCall(compile_function(self.step_function))
         self._g = FastCall(events)
 
     # -- numeric helpers -------------------------------------------------
@@ -145,7 +149,7 @@ class Stepper:
         """
         fc = self._step
         xin, pin, hin, tin = fc.inputs
-        xout, errout, gout = fc.outputs
+        xout, errout, gout, _ = fc.outputs
         pin[:] = p
         tin[0] = rtol
         tin[1] = atol
@@ -198,27 +202,46 @@ class Stepper:
             x[:] = xout
             t += h
             g_prev = g_new
-            if not np.isfinite(x).all():
-                return PhaseOutcome(t, x, None, n_acc, n_rej, failed=True, steps=steps or [])
+            # A non-finite state gives a NaN error ratio, so it is rejected above.
             if last or n_acc >= max_steps:
                 return PhaseOutcome(t, x, None, n_acc, n_rej, failed=not last, steps=steps or [])
             h = min(h_max, h * min(5.0, max(0.2, 0.9 * max(e, 1e-30) ** _ORDER_EXP)))
 
     def _locate(self, x, p, h, comp, g_a, g_b) -> float:
-        """Length of the partial step at which event ``comp`` crosses zero."""
+        """Length of the partial step at which event ``comp`` crosses zero.
+
+        Safeguarded Newton on ``delta``: the slope is ``dg/dt`` along the flow
+        at the partial step's end (it differs from d/d(delta) of the discrete
+        solution only at the method's order), the bracket ``[lo, hi]`` keeps
+        every iterate honest, and a bisection replaces any step leaving it.
+        Typically three or four partial steps reach round-off.
+        """
         if g_b == 0.0:
             return h
         fc = self._step
-        xin, pin, hin, _ = fc.inputs
-        gout = fc.outputs[2]
-
-        def g_at(delta):
+        xin, _, hin, _ = fc.inputs
+        gout, gdout = fc.outputs[2], fc.outputs[3]
+        lo, hi, g_lo = 0.0, h, g_a
+        delta = h * g_a / (g_a - g_b)  # secant guess
+        tol = 4e-16 * max(1.0, h) + 1e-17
+        for _ in range(60):
             xin[:] = x
             hin[0] = delta
             fc.call_inplace()
-            return gout[comp]
-
-        return brentq(g_at, 0.0, h, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+            g, gd = gout[comp], gdout[comp]
+            if g == 0.0:
+                return delta
+            if (g < 0.0) == (g_lo < 0.0):
+                lo, g_lo = delta, g
+            else:
+                hi = delta
+            new = delta - g / gd if gd != 0.0 else 0.5 * (lo + hi)
+            if not lo < new < hi:
+                new = 0.5 * (lo + hi)
+            if abs(new - delta) <= tol or hi - lo <= tol:
+                return new if lo <= new <= hi else delta
+            delta = new
+        return delta
 
     def sample(self, steps, p, times) -> np.ndarray:
         """Dense output: states at ``times`` from recorded ``steps`` (sorted)."""

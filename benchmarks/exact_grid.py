@@ -1,0 +1,125 @@
+"""Benchmark: the exact simulator on seed000's 94,248-stride grid.
+
+Prints a table and writes ``benchmarks/results/exact_grid.json``:
+
+* counts by status over the full grid, and its wall time on all cores
+  (target <= 30 s on the 2-core reference machine);
+* on a sample of the grid, in the same run: scipy ``solve_ivp`` (DOP853 with
+  events, rtol = 1e-10, atol = 1e-12, stance in Cartesian coordinates, flight
+  in closed form like ours) against slipoc at its default setting (rtol =
+  1e-10, atol = 1e-12): per-stride time (one process each) and agreement with
+  the shared reference strides and with a tight solve_ivp (rtol = 1e-13).
+
+Usage: ``python benchmarks/exact_grid.py [--reduced] [--sample N] [--workers W]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import pathlib
+import platform
+import sys
+import time
+
+import numpy as np
+
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))  # the independent Cartesian integration
+
+import slipoc  # noqa: E402
+from oracles import cartesian_stride  # noqa: E402
+from slipoc.grids import seed000_grid  # noqa: E402
+from slipoc.sim.sweep import stride_row, sweep  # noqa: E402
+
+APEX = ("t", "x", "y", "dx")
+
+
+def _err(ours, ref_apex, ref_lo):
+    e = max(abs(getattr(ours.apex, a) - ref_apex[a]) for a in APEX)
+    return max(e, max(abs(getattr(ours.liftoff, a) - ref_lo[a]) for a in ("t", "x", "y", "dx", "dy")))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reduced", action="store_true", help="the CI grid (~0.7%%)")
+    ap.add_argument("--sample", type=int, default=300, help="strides timed against solve_ivp")
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--out", default=str(HERE / "results" / "exact_grid.json"))
+    args = ap.parse_args(argv)
+
+    t0 = time.perf_counter()
+    cases = seed000_grid(reduced=args.reduced, workers=args.workers)
+    t_neutral = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    rows = sweep(stride_row, cases, workers=args.workers, chunk_size=1000, unit="strides")
+    t_grid = time.perf_counter() - t0
+    n = len(rows["status"])
+    counts = collections.Counter(str(s) for s in rows["status"])
+
+    # Sample: the same strides through both integrators, one process each.
+    rng = np.random.default_rng(12345)
+    ok_idx = np.flatnonzero(rows["status"] == "ok")
+    pick = rng.choice(ok_idx, size=min(args.sample, ok_idx.size), replace=False)
+    legs = [(cases["m"][i], cases["k"][i], cases["l0"][i], cases["b"][i], cases["g"][i],
+             cases["apex_height"][i], cases["apex_speed"][i], cases["touchdown_angle"][i])
+            for i in pick]
+    t0 = time.perf_counter()
+    ours = [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs]
+    t_ours = (time.perf_counter() - t0) / len(legs)
+    t0 = time.perf_counter()
+    theirs = [cartesian_stride(*c, rtol=1e-10, atol=1e-12) for c in legs]
+    t_scipy = (time.perf_counter() - t0) / len(legs)
+    tight = [cartesian_stride(*c, rtol=1e-13, atol=1e-15) for c in legs]
+    err_ours = max(_err(o, r["apex"], r["liftoff"]) for o, r in zip(ours, tight))
+    err_scipy = max(max(abs(t["apex"][a] - r["apex"][a]) for a in APEX) for t, r in
+                    zip(theirs, tight))
+
+    ref = json.loads((HERE.parent / "tests" / "data" / "strides.json").read_text())["cases"]
+    ref_err_ours = ref_err_scipy = 0.0
+    for case in ref:
+        i, e = case["inputs"], case["exact"]
+        ra = {a: e["apex"][b] for a, b in zip(APEX, ("t", "x", "y", "xdot"))}
+        rl = {a: e["liftoff"][b] for a, b in zip(("t", "x", "y", "dx", "dy"),
+                                                 ("t", "x", "y", "xdot", "ydot"))}
+        s = slipoc.SLIP(i["m"], i["k"], i["l0"], i["b"], i["g"]).stride(
+            i["y_a"], i["xdot_a"], i["theta_td"])
+        ref_err_ours = max(ref_err_ours, _err(s, ra, rl))
+        c = cartesian_stride(i["m"], i["k"], i["l0"], i["b"], i["g"], i["y_a"], i["xdot_a"],
+                             i["theta_td"], rtol=1e-10, atol=1e-12)
+        ref_err_scipy = max(ref_err_scipy, max(abs(c["apex"][a] - ra[a]) for a in APEX))
+
+    result = {
+        "grid": {"strides": n, "reduced": args.reduced, "wall_time_s": t_grid,
+                 "neutral_angles_s": t_neutral, "strides_per_s": n / t_grid,
+                 "workers": args.workers or __import__("os").cpu_count(),
+                 "counts": dict(counts), "mean_steps": float(np.mean(rows["steps"]))},
+        "sample": {"n": len(legs), "slipoc_ms_per_stride": 1e3 * t_ours,
+                   "solve_ivp_ms_per_stride": 1e3 * t_scipy, "ratio": t_scipy / t_ours,
+                   "max_error_vs_tight_slipoc": err_ours,
+                   "max_error_vs_tight_solve_ivp": err_scipy,
+                   "max_error_vs_reference_slipoc": ref_err_ours,
+                   "max_error_vs_reference_solve_ivp": ref_err_scipy},
+        "machine": {"python": platform.python_version(), "cpu_count": __import__("os").cpu_count(),
+                    "slipoc": slipoc.__version__},
+    }
+    print(f"\nseed000 grid: {n} strides in {t_grid:.1f} s ({n / t_grid:,.0f} strides/s, "
+          f"neutral angles {t_neutral:.1f} s)")
+    print(f"{'status':<16}{'count':>8}")
+    for k, v in sorted(counts.items(), key=lambda kv: -kv[1]):
+        print(f"{k:<16}{v:>8}")
+    print(f"\nsample of {len(legs)} strides, one process:")
+    print(f"{'integrator':<34}{'ms/stride':>10}{'max err vs tight':>18}{'max err vs ref':>16}")
+    print(f"{'slipoc exact (rtol 1e-10)':<34}{1e3 * t_ours:>10.3f}{err_ours:>18.2e}"
+          f"{ref_err_ours:>16.2e}")
+    print(f"{'solve_ivp DOP853 (rtol 1e-10)':<34}{1e3 * t_scipy:>10.3f}{err_scipy:>18.2e}"
+          f"{ref_err_scipy:>16.2e}")
+    print(f"ratio solve_ivp / slipoc: {t_scipy / t_ours:.1f}x")
+    pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    pathlib.Path(args.out).write_text(json.dumps(result, indent=1))
+    return result
+
+
+if __name__ == "__main__":
+    main()

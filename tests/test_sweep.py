@@ -1,0 +1,94 @@
+"""Sweeps: parallel equals serial, streaming to disk, resume, progress."""
+
+import json
+
+import numpy as np
+import pytest
+
+import slipoc
+from slipoc.grids import SEED000_AXES, seed000_grid, seed000_size
+from slipoc.sim import sweep as sw
+
+
+def _cases():
+    return sw.grid(m=[1.0], k=[900.0, 1600.0], l0=[1.0], b=[0.0, 6.0], g=[9.81],
+                   apex_height=[1.3, 1.6], apex_speed=[2.0, 4.0],
+                   touchdown_angle=np.linspace(0.05, 0.4, 5))
+
+
+def test_parallel_equals_serial_and_single_strides():
+    cases = _cases()
+    a = sw.sweep(sw.stride_row, cases, workers=1, chunk_size=7, progress=False)
+    b = sw.sweep(sw.stride_row, cases, workers=2, chunk_size=7, progress=False)
+    assert list(a["status"]) == list(b["status"])
+    np.testing.assert_array_equal(a["apex_y"], b["apex_y"])
+    i = 13
+    s = slipoc.SLIP(1.0, cases["k"][i], 1.0, cases["b"][i]).stride(
+        cases["apex_height"][i], cases["apex_speed"][i], cases["touchdown_angle"][i])
+    assert a["status"][i] == s.status
+    assert a["apex_x"][i] == s.apex.x if s.ok else np.isnan(a["apex_x"][i])
+
+
+def test_interrupted_sweep_resumes_and_loses_nothing(tmp_path):
+    cases = _cases()
+    full = sw.sweep(sw.stride_row, cases, workers=1, chunk_size=10, progress=False)
+    calls = {"n": 0}
+
+    def flaky(case):
+        calls["n"] += 1
+        if calls["n"] > 35:  # dies in the 4th chunk (the first call warms up)
+            raise KeyboardInterrupt
+        return sw.stride_row(case)
+
+    with pytest.raises(KeyboardInterrupt):
+        sw.sweep(flaky, cases, out=tmp_path, workers=1, chunk_size=10, progress=False)
+    written = sorted(p.name for p in tmp_path.glob("chunk_*.npz"))
+    assert written == ["chunk_000000.npz", "chunk_000001.npz", "chunk_000002.npz"]
+    assert not list(tmp_path.glob(".chunk_*"))  # no half-written chunk left behind
+    resumed_calls = {"n": 0}
+
+    def counting(case):
+        resumed_calls["n"] += 1
+        return sw.stride_row(case)
+
+    counting.__qualname__ = flaky.__qualname__  # same sweep identity as the first run
+    counting.__module__ = flaky.__module__
+    out = sw.sweep(counting, cases, out=tmp_path, workers=1, chunk_size=10, progress=False)
+    n = sw.n_cases(cases)
+    assert resumed_calls["n"] == n - 30 + 1  # only the missing chunks (+1 warm-up)
+    np.testing.assert_array_equal(out["apex_y"], full["apex_y"])
+    assert json.loads((tmp_path / "manifest.json").read_text())["n_cases"] == n
+
+
+def test_a_different_sweep_in_the_same_folder_is_refused(tmp_path):
+    cases = _cases()
+    sw.sweep(sw.stride_row, cases, out=tmp_path, workers=1, chunk_size=50, progress=False)
+    cases["k"] = cases["k"] * 1.01
+    with pytest.raises(slipoc.SlipocError, match="different sweep"):
+        sw.sweep(sw.stride_row, cases, out=tmp_path, workers=1, chunk_size=50, progress=False)
+
+
+def test_progress_bar_reports(capsys):
+    sw.sweep(sw.stride_row, _cases(), workers=1, chunk_size=10, progress=True, unit="strides")
+    err = capsys.readouterr().err
+    assert "80/80 strides" in err and "100.0%" in err
+
+
+def test_unequal_columns_rejected():
+    with pytest.raises(slipoc.InvalidParameterError, match="cases"):
+        sw.sweep(sw.stride_row, {"k": [1.0, 2.0], "m": [1.0]}, progress=False)
+
+
+def test_seed000_grid_sizes_and_reduced_subset():
+    assert seed000_size() == 94248
+    assert [len(v) for v in SEED000_AXES.values()] == [9, 7, 8, 17, 11]
+    g = seed000_grid(reduced=True, workers=1)
+    assert len(g["k"]) == seed000_size(reduced=True) == 675
+    assert np.allclose(g["touchdown_angle"], g["theta_neutral"] + g["theta_rel"])
+    assert np.allclose(g["b"], 2 * g["zeta0"] * np.sqrt(g["k"]))
+
+
+def test_walking_row():
+    row = sw.step_row({"m": 80.0, "k": 20000.0, "l0": 1.0, "b": 0.0, "g": 9.81,
+                       "vlo_height": 0.98, "vlo_speed": 1.0, "touchdown_angle": 0.3})
+    assert row["status"] == "ok" and row["vlo_next_x"] == pytest.approx(row["x_fore"])
