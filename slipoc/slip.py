@@ -13,6 +13,7 @@ from typing import Callable, Sequence
 from ._common import Run, apply_control, scan_roots
 from .errors import InvalidParameterError
 from .results import EventState, StrideResult
+from .maps import running as _maps
 from .sim import running as _exact
 from .validation import check_choice, check_nonnegative, check_positive, check_real
 
@@ -46,7 +47,7 @@ class SLIP:
     ('ok', 1.201)
     """
 
-    METHODS = ("exact",)
+    METHODS = ("exact", "geyer", "damped", "improved")
 
     def __init__(self, m: float, k: float, l0: float, b: float = 0.0, g: float = 9.81, *,
                  collapse_length: float | None = None, rtol: float = 1e-10,
@@ -99,7 +100,10 @@ class SLIP:
             foot ahead of the hip; in (-pi/2, pi/2). Negative angles are
             legitimate strides.
         method : str
-            ``"exact"`` (integration) or an analytic map (see ``METHODS``).
+            ``"exact"`` (integration) or an analytic map: ``"geyer"`` (Geyer
+            et al. 2005, damping ignored), ``"damped"`` (seed000), ``"improved"``
+            (ours; :mod:`slipoc.maps.running_stance`). The maps need an
+            underdamped leg (``b < 2 sqrt(m k)`` and the same with k_d).
         decompression_stiffness : float, optional
             k_d [N/m], the stiffness from bottom to liftoff (default k): the
             energy input of the deadbeat controllers. Switching at bottom adds
@@ -130,10 +134,98 @@ class SLIP:
         hg = check_real("ground_height", ground_height)
         mst = None if max_stance_time is None else check_positive(
             "max_stance_time", max_stance_time)
+        if method != "exact":
+            self._check_underdamped(method, kd)
+            return _maps.stride(method, self.m, self.k, self.l0, self.b, self.g, ya, va, th,
+                                decompression_stiffness=kd, liftoff_length=rlo,
+                                ground_height=hg, collapse_length=self.collapse_length)
         return _exact.stride(self.m, self.k, self.l0, self.b, self.g, ya, va, th,
                              decompression_stiffness=kd, liftoff_length=rlo,
                              ground_height=hg, collapse_length=self.collapse_length,
                              max_stance_time=mst, tolerances=self.tolerances, dense=dense)
+
+    def _check_underdamped(self, method, k_d=None):
+        for name, k in (("zeta0", self.k), ("zeta0 with decompression_stiffness", k_d)):
+            if k is not None and self.b >= 2.0 * math.sqrt(self.m * k):
+                raise InvalidParameterError(
+                    name, self.b / (2.0 * math.sqrt(self.m * k)),
+                    f"< 1 for method {method!r} (the analytic maps assume an underdamped leg)")
+
+    def params(self, liftoff_length: float | None = None) -> list[float]:
+        """The parameter vector ``p = (m, k, l0, b, g, r_lo, r_min)`` the Functions take."""
+        return [self.m, self.k, self.l0, self.b, self.g,
+                self.l0 if liftoff_length is None else liftoff_length, self.collapse_length]
+
+    # -- the analytic maps as casadi Functions -----------------------------
+    def stance_map(self, method: str = "damped", *, compiled: bool = False):
+        """The stance map touchdown -> bottom -> liftoff as a ``casadi.Function``.
+
+        Inputs ``xs_td`` = (r, theta, rdot, thetadot) at touchdown, ``p`` (see
+        :meth:`params`), ``k_d``; outputs ``t_b, xs_b, t_lo, xs_lo, by_force,
+        liftoff_found, energy_corrected, E_damping, zeta_c, zeta_d`` (times from
+        touchdown [s]). Symbolic in state and parameters: call ``.jacobian()``
+        or generate C. ``compiled=True`` returns it compiled to C (cached).
+        """
+        from .codegen import compile_function
+        from .maps.running_stance import stance_function
+
+        check_choice("method", method, self.METHODS[1:])
+        f = stance_function(method)
+        return compile_function(f) if compiled else f
+
+    def apex_map(self, method: str = "damped", *, compiled: bool = False):
+        """The full apex-to-apex stride map as a ``casadi.Function``.
+
+        Inputs ``apex_height, apex_speed, touchdown_angle, ground_height, p,
+        k_d``; outputs the event vectors ``touchdown, bottom, liftoff, apex``
+        (each t, x, y, dx, dy), ``foot_x``, ``gap``, the polar states and flags.
+        """
+        from .codegen import compile_function
+
+        check_choice("method", method, self.METHODS[1:])
+        f = _maps.apex_to_apex(method)
+        return compile_function(f) if compiled else f
+
+    def return_map(self, method: str = "damped", *, compiled: bool = False):
+        """The Poincare map ``(y, v) -> (y', v')`` with Jacobians, as a ``casadi.Function``.
+
+        Inputs ``apex`` (height [m], speed [m/s]), ``u`` (touchdown angle [rad],
+        k_d [N/m]), ``ground_height``, ``p``; outputs ``apex_next``, ``A`` (2x2,
+        d next / d apex) and ``B`` (2x2, d next / d u).
+        """
+        from .codegen import compile_function
+
+        check_choice("method", method, self.METHODS[1:])
+        f = _maps.return_map(method)
+        return compile_function(f) if compiled else f
+
+    def periodic_gait(self, apex_height: float, apex_speed: float, method: str = "damped",
+                      *, touchdown_angle: float | None = None,
+                      decompression_stiffness: float | None = None, solve_for=None,
+                      tol: float = 1e-10, max_iter: int = 50):
+        """Inputs that make the apex ``(apex_height, apex_speed)`` a fixed point.
+
+        ``solve_for`` names the unknowns: ``("touchdown_angle",)`` (default for a
+        lossless leg, where energy fixes the speed) or ``("touchdown_angle",
+        "decompression_stiffness")`` (default with damping: the stiffness
+        switch supplies the lost energy). Newton with the map's Jacobian;
+        ``method="exact"`` refines on the exact model with finite-difference
+        Jacobians. Returns a :class:`slipoc.maps.fixed_points.PeriodicGait`
+        (status, inputs, the return map's Jacobian and its eigenvalues).
+        """
+        from .maps.fixed_points import periodic_inputs
+
+        check_choice("method", method, self.METHODS)
+        ya = check_real("apex_height", apex_height, 0.0, low_open=True)
+        va = check_real("apex_speed", apex_speed, 0.0)
+        if solve_for is None:
+            solve_for = ("touchdown_angle",) if self.b == 0 else (
+                "touchdown_angle", "decompression_stiffness")
+        th0 = self.neutral_angle(ya, va) if touchdown_angle is None else touchdown_angle
+        kd0 = self.k if decompression_stiffness is None else decompression_stiffness
+        if method != "exact":
+            self._check_underdamped(method)
+        return periodic_inputs(self, ya, va, method, th0, kd0, tuple(solve_for), tol, max_iter)
 
     # -- the neutral angle ---------------------------------------------------
     def neutral_angle(self, apex_height: float, apex_speed: float, ground_height: float = 0.0,

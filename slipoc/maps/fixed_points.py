@@ -1,0 +1,185 @@
+"""Periodic gaits of the running return maps: fixed points and their stability.
+
+A periodic gait is an apex ``(y*, v*)`` that the return map sends to itself.
+Two questions are asked of it:
+
+* which inputs ``u`` (touchdown angle, decompression stiffness) make a target
+  apex periodic (:func:`periodic_inputs`); and
+* given inputs, which apex is periodic (:func:`fixed_point`).
+
+Both are solved by Newton's method with the return map's Jacobian (automatic
+differentiation of the analytic maps; central finite differences of the exact
+stride, where the exact model is asked for), with a backtracking line search.
+Stability is read from the eigenvalues of ``A = d apex_next / d apex`` at the
+fixed point: inside the unit circle means asymptotically stable. For a
+lossless leg one eigenvalue is 1 (energy is conserved), as it must be.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..codegen import FastCall
+from . import running as R
+
+_INPUTS = ("touchdown_angle", "decompression_stiffness")
+
+
+@dataclass
+class PeriodicGait:
+    """Result of a periodic-gait search (all SI units).
+
+    ``status`` is ``"ok"`` (converged to ``tol``), ``"not_converged"`` or
+    ``"failed"`` (a stride failed along the way), with ``reason``;
+    ``apex`` the periodic apex (height, speed); ``inputs`` the touchdown angle
+    [rad] and decompression stiffness [N/m]; ``A``/``B`` the return map's
+    Jacobians there; ``eigenvalues`` of ``A``; ``residual`` the final
+    ``|apex_next - apex|``.
+    """
+
+    status: str
+    reason: str
+    method: str
+    apex: tuple[float, float]
+    inputs: dict[str, float]
+    residual: float
+    iterations: int
+    A: np.ndarray = field(default_factory=lambda: np.full((2, 2), np.nan))
+    B: np.ndarray = field(default_factory=lambda: np.full((2, 2), np.nan))
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        return np.linalg.eigvals(self.A) if np.all(np.isfinite(self.A)) else np.full(2, np.nan)
+
+    @property
+    def stable(self) -> bool:
+        """All eigenvalues strictly inside the unit circle."""
+        return bool(np.all(np.abs(self.eigenvalues) < 1 - 1e-9))
+
+    def raise_for_status(self) -> "PeriodicGait":
+        from ..errors import SolveError
+
+        if not self.ok:
+            raise SolveError(f"periodic gait search {self.status}: {self.reason}")
+        return self
+
+
+class _Evaluator:
+    """``next(apex, u)`` and its Jacobians for one leg and method."""
+
+    def __init__(self, leg, method):
+        self.leg, self.method = leg, method
+        self.p = np.array(leg.params())
+        if method != "exact":
+            self.fc = FastCall(R.return_map(method))
+
+    def __call__(self, x, u):
+        if self.method != "exact":
+            nxt, A, B = self.fc(x, u, 0.0, self.p)
+            return nxt.copy(), A.reshape(2, 2, order="F").copy(), B.reshape(2, 2, order="F").copy()
+        return self._exact(x, u, jac=True)
+
+    def _next_exact(self, x, u):
+        s = self.leg.stride(x[0], x[1], u[0], decompression_stiffness=u[1])
+        if not s.ok:
+            return np.full(2, np.nan)
+        return np.array([s.apex.y, s.apex.dx])
+
+    def _exact(self, x, u, jac):
+        nxt = self._next_exact(x, u)
+        A = np.empty((2, 2))
+        B = np.empty((2, 2))
+        for j, h in enumerate((1e-6, 1e-6)):
+            e = np.zeros(2)
+            e[j] = h
+            A[:, j] = (self._next_exact(x + e, u) - self._next_exact(x - e, u)) / (2 * h)
+        for j, h in enumerate((1e-7, 1e-3 * max(1.0, abs(u[1])) * 1e-3)):
+            e = np.zeros(2)
+            e[j] = h
+            B[:, j] = (self._next_exact(x, u + e) - self._next_exact(x, u - e)) / (2 * h)
+        return nxt, A, B
+
+
+def periodic_inputs(leg, apex_height, apex_speed, method, touchdown_angle, k_d, solve_for,
+                    tol=1e-10, max_iter=50) -> PeriodicGait:
+    """Inputs in ``solve_for`` that make ``(apex_height, apex_speed)`` periodic."""
+    idx = [_INPUTS.index(n) for n in solve_for]
+    rows = [0] if len(idx) == 1 else [0, 1]  # one input: match the height (energy fixes v)
+    ev = _Evaluator(leg, method)
+    x = np.array([apex_height, apex_speed])
+    u = np.array([touchdown_angle, k_d], dtype=float)
+    nxt, A, B = ev(x, u)
+    res = (nxt - x)[rows]
+    it = 0
+    for it in range(1, max_iter + 1):
+        if not np.all(np.isfinite(res)):
+            return PeriodicGait("failed", "a stride failed during the search", method,
+                                (apex_height, apex_speed), dict(zip(_INPUTS, u)), np.inf, it)
+        if np.max(np.abs(res)) < tol:
+            break
+        J = B[np.ix_(rows, idx)]
+        try:
+            du = np.linalg.solve(J, -res)
+        except np.linalg.LinAlgError:
+            du = np.linalg.lstsq(J, -res, rcond=None)[0]
+        step = 1.0
+        while step > 1e-4:
+            trial = u.copy()
+            trial[idx] += step * du
+            n2, A2, B2 = ev(x, trial)
+            r2 = (n2 - x)[rows]
+            if np.all(np.isfinite(r2)) and np.linalg.norm(r2) < np.linalg.norm(res):
+                u, nxt, A, B, res = trial, n2, A2, B2, r2
+                break
+            step *= 0.5
+        else:
+            return PeriodicGait("not_converged", "line search failed", method, tuple(x),
+                                dict(zip(_INPUTS, u)), float(np.max(np.abs(res))), it, A, B)
+    resid = float(np.max(np.abs(nxt - x)))
+    status = "ok" if resid < max(tol, 1e-8) else "not_converged"
+    reason = "" if status == "ok" else f"residual {resid:.3g} after {it} iterations"
+    return PeriodicGait(status, reason, method, tuple(x), dict(zip(_INPUTS, map(float, u))),
+                        resid, it, A, B)
+
+
+def fixed_point(leg, touchdown_angle, k_d, guess, method="damped", tol=1e-10,
+                max_iter=50) -> PeriodicGait:
+    """The apex ``(y, v)`` that the map sends to itself for fixed inputs.
+
+    Newton on ``next(x) - x = 0`` with ``I - A`` solved in the least-squares
+    sense (for a lossless leg ``I - A`` is singular along the energy level:
+    the result is then the periodic apex nearest the guess's energy path).
+    """
+    ev = _Evaluator(leg, method)
+    u = np.array([touchdown_angle, k_d], dtype=float)
+    x = np.array(guess, dtype=float)
+    nxt, A, B = ev(x, u)
+    it = 0
+    for it in range(1, max_iter + 1):
+        res = nxt - x
+        if not np.all(np.isfinite(res)):
+            return PeriodicGait("failed", "a stride failed", method, tuple(x),
+                                dict(zip(_INPUTS, u)), np.inf, it)
+        if np.max(np.abs(res)) < tol:
+            break
+        dx = np.linalg.lstsq(A - np.eye(2), -res, rcond=1e-10)[0]
+        step = 1.0
+        while step > 1e-4:
+            xt = x + step * dx
+            n2, A2, B2 = ev(xt, u)
+            if np.all(np.isfinite(n2)) and np.linalg.norm(n2 - xt) < np.linalg.norm(res):
+                x, nxt, A, B = xt, n2, A2, B2
+                break
+            step *= 0.5
+        else:
+            break
+    resid = float(np.max(np.abs(nxt - x)))
+    status = "ok" if resid < max(tol, 1e-8) else "not_converged"
+    return PeriodicGait(status, "" if status == "ok" else f"residual {resid:.3g}", method,
+                        tuple(map(float, x)), dict(zip(_INPUTS, map(float, u))), resid, it, A, B)

@@ -1,0 +1,162 @@
+"""Apex-to-apex return maps of the running SLIP for every analytic stance map.
+
+Closed-form flight (models/running.py: ballistic descent to touchdown, ascent
+to apex) composed with a stance map (:mod:`slipoc.maps.running_stance`) into
+one SX graph per method, so the Jacobian (and generated C) come free.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from ..codegen import FastCall
+from ..models import running as M
+from ..results import EventState, StrideResult
+from .running_stance import METHODS, stance
+
+#: Output layout of :func:`apex_to_apex`: event vectors are (t, x, y, dx, dy).
+OUTPUTS = ("touchdown", "bottom", "liftoff", "apex", "foot_x", "gap", "xs_td", "xs_b", "xs_lo",
+           "flags", "E_lo", "E_spring_lo", "zeta")
+INPUTS = ("apex_height", "apex_speed", "touchdown_angle", "ground_height", "p", "k_d")
+
+
+def _expressions(method, ya, va, th, hg, p, kd, newton_steps=4):
+    gap, t_td, x_td, y_td, dx_td, dy_td, foot_x, xs_td = M.touchdown_from_apex(ya, va, th, hg, p)
+    st = stance(xs_td, p, kd, method, newton_steps)
+    cb = M.polar_to_cartesian(st["xs_b"], foot_x, hg)
+    cl = M.polar_to_cartesian(st["xs_lo"], foot_x, hg)
+    t_up, xa, ya2, dxa = M.apex_from_liftoff(cl[0], cl[1], cl[2], cl[3], p[4])
+    t_b, t_lo = t_td + st["t_b"], t_td + st["t_lo"]
+    comp_lo = p[2] - st["xs_lo"][0]
+    p_lo = ca.vertcat(p[0], kd, p[2], p[3], p[4], p[5], p[6])
+    e_spring = 0.5 * kd * comp_lo**2
+    return {
+        "touchdown": ca.vertcat(t_td, x_td, y_td, dx_td, dy_td),
+        "bottom": ca.vertcat(t_b, cb),
+        "liftoff": ca.vertcat(t_lo, cl),
+        "apex": ca.vertcat(t_lo + t_up, xa, ya2, dxa, 0),
+        "foot_x": foot_x, "gap": gap, "xs_td": xs_td, "xs_b": st["xs_b"], "xs_lo": st["xs_lo"],
+        "flags": ca.vertcat(st["by_force"], st["liftoff_found"], st["energy_corrected"]),
+        "E_lo": M.mechanical_energy(cl, p_lo, comp_lo), "E_spring_lo": e_spring,
+        "zeta": ca.vertcat(st["zeta_c"], st["zeta_d"]),
+    }
+
+
+@lru_cache(maxsize=None)
+def apex_to_apex(method: str, newton_steps: int = 4) -> ca.Function:
+    """Full stride map: apex -> touchdown, bottom, liftoff, next apex (named outputs)."""
+    if method not in METHODS:
+        raise ValueError(method)
+    ya, va, th, hg = (ca.SX.sym(n) for n in INPUTS[:4])
+    p = ca.SX.sym("p", len(M.PARAMS))
+    kd = ca.SX.sym("k_d")
+    ex = _expressions(method, ya, va, th, hg, p, kd, newton_steps)
+    return ca.Function(f"slip_apex_to_apex_{method}", [ya, va, th, hg, p, kd],
+                       [ex[n] for n in OUTPUTS], list(INPUTS), list(OUTPUTS))
+
+
+@lru_cache(maxsize=None)
+def return_map(method: str) -> ca.Function:
+    """The Poincare return map ``(y, v) -> (y', v')`` with inputs and its Jacobians.
+
+    Inputs ``apex`` = (height, speed), ``u`` = (touchdown_angle, k_d),
+    ``ground_height``, ``p``; outputs ``apex_next`` (height, speed), ``A`` =
+    d apex_next / d apex, ``B`` = d apex_next / d u.
+    """
+    x = ca.SX.sym("apex", 2)
+    u = ca.SX.sym("u", 2)
+    hg = ca.SX.sym("ground_height")
+    p = ca.SX.sym("p", len(M.PARAMS))
+    ex = _expressions(method, x[0], x[1], u[0], hg, p, u[1])
+    nxt = ca.vertcat(ex["apex"][2], ex["apex"][3])
+    return ca.Function(f"slip_return_map_{method}", [x, u, hg, p],
+                       [nxt, ca.jacobian(nxt, x), ca.jacobian(nxt, u)],
+                       ["apex", "u", "ground_height", "p"], ["apex_next", "A", "B"])
+
+
+@lru_cache(maxsize=None)
+def _fast(method: str) -> FastCall:
+    return FastCall(apex_to_apex(method))
+
+
+def stride(method, m, k, l0, b, g, apex_height, apex_speed, touchdown_angle, *,
+           decompression_stiffness=None, liftoff_length=None, ground_height=0.0,
+           collapse_length=None) -> StrideResult:
+    """A :class:`StrideResult` from an analytic map (inputs validated by the facade).
+
+    Statuses are inferred from the map: ``no_touchdown`` (apex below the
+    touchdown height, or the mass moves away from the foot), ``no_liftoff`` (no
+    liftoff root), ``no_flight`` (dy <= 0 at liftoff), ``backward`` (dx <= 0 at
+    bottom or liftoff), ``leg_collapsed``, ``fell`` (at bottom); a map cannot see
+    failures between its events.
+    """
+    kd = k if decompression_stiffness is None else decompression_stiffness
+    r_lo = l0 if liftoff_length is None else liftoff_length
+    r_min = 0.05 * l0 if collapse_length is None else collapse_length
+    p = np.array([m, k, l0, b, g, r_lo, r_min])
+    out = _fast(method)(apex_height, apex_speed, touchdown_angle, ground_height, p, kd)
+    td, bt, lo, ap, foot_x, gap, xs_td, xs_b, xs_lo, flags, e_lo, e_sp, _ = (
+        np.array(o) for o in out)
+    inputs = {"apex_height": apex_height, "apex_speed": apex_speed,
+              "touchdown_angle": touchdown_angle, "decompression_stiffness": kd,
+              "liftoff_length": r_lo, "ground_height": ground_height}
+    start = EventState(0.0, 0.0, apex_height, apex_speed, 0.0,
+                       {"E": 0.5 * m * apex_speed**2 + m * g * apex_height})
+    res = StrideResult(status="ok", method=method, inputs=inputs, start=start,
+                       foot_y=ground_height)
+    res.energy["E_apex0"] = start.E
+    res.stats["energy_corrected"] = bool(flags[2])
+
+    def ev(vec, xs=None, e=None):
+        extra = {} if xs is None else {"r": float(xs[0]), "theta": float(xs[1]),
+                                       "rdot": float(xs[2]), "thetadot": float(xs[3])}
+        if e is not None:
+            extra["E"] = float(e)
+        return EventState(*(float(v) for v in vec), extra)
+
+    if gap[0] < 0:
+        res.status, res.reason = "no_touchdown", f"the apex is {-gap[0]:.6g} m below the " \
+            "touchdown height"
+        res.failure_state = start
+        return res
+    res.foot_x = float(foot_x[0])
+    res.touchdown = ev(td, xs_td, start.E)
+    res.energy["E_td"] = start.E
+    if xs_td[2] >= 0:
+        res.status, res.reason = "no_touchdown", "the mass moves away from the foot at " \
+            "touchdown (rdot >= 0): the leg cannot load"
+        res.failure_state = res.touchdown
+        return res
+    res.bottom = ev(bt, xs_b)
+    if not flags[1] or not np.all(np.isfinite(lo)):
+        res.status, res.reason = "no_liftoff", "the map finds no liftoff root"
+        res.failure_state = res.bottom
+        return res
+    res.liftoff = ev(lo, xs_lo, e_lo[0])
+    res.liftoff_reason = "force_zero" if flags[0] else "length"
+    res.stance_time = float(lo[0] - td[0])
+    res.energy.update(E_lo=float(e_lo[0]), E_spring_lo=float(e_sp[0]),
+                      E_lo_body=float(e_lo[0] - e_sp[0]))
+    for name, status, bad in (("bottom", "leg_collapsed", xs_b[0] <= r_min),
+                              ("bottom", "fell", bt[2] <= ground_height),
+                              ("bottom", "backward", bt[3] <= 0),
+                              ("liftoff", "backward", lo[3] <= 0)):
+        if bad:
+            res.status, res.reason = status, f"predicted at {name} by the {method} map"
+            res.failure_state = getattr(res, name)
+            return res
+    if lo[4] <= 0:
+        res.status, res.reason = "no_flight", (
+            f"vertical velocity at liftoff is {lo[4]:.6g} m/s <= 0: no apex follows")
+        res.failure_state = res.liftoff
+        return res
+    res.apex = EventState(float(ap[0]), float(ap[1]), float(ap[2]), float(ap[3]), 0.0,
+                          {"E": 0.5 * m * ap[3] ** 2 + m * g * ap[2]})
+    res.energy["E_apex"] = res.apex.E
+    return res
+
+
+__all__ = ["apex_to_apex", "return_map", "stride", "METHODS"]
