@@ -36,13 +36,16 @@ import math
 import re
 import tomllib
 from bisect import bisect_right
-from dataclasses import MISSING, dataclass, field, fields, is_dataclass, replace
+from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 from pathlib import Path
 
 from .errors import ProblemFileError
 
 __all__ = ["Problem", "ModelSpec", "RunningSimulation", "WalkingSimulation", "NeutralOffset",
            "OutputSpec", "load", "loads", "schema_reference"]
+
+
+_HALF_PI = math.pi / 2
 
 
 def _dotted(parts) -> str:
@@ -72,12 +75,29 @@ def _type_name(v) -> str:
 
 
 def _got(v) -> str:
+    if is_dataclass(v):
+        return f"got a {type(v).__name__}"
+    if isinstance(v, dict):
+        return "got a table"
     return f"got {_type_name(v)} {_toml_value(v) if _writable(v) else repr(v)}"
 
 
 # -- TOML output -----------------------------------------------------------------------
 def _writable(v) -> bool:
-    return isinstance(v, (bool, int, float, str, list, tuple)) or isinstance(v, _Schema)
+    return isinstance(v, (bool, int, float, str, list, tuple))
+
+
+def _toml_string(v: str) -> str:
+    """A TOML basic string; non-ASCII stays literal (JSON's surrogate pairs are not TOML)."""
+    out = []
+    for c in v:
+        if c in '"\\':
+            out.append("\\" + c)
+        elif ord(c) < 0x20 or ord(c) == 0x7F:
+            out.append(f"\\u{ord(c):04x}")
+        else:
+            out.append(c)
+    return '"' + "".join(out) + '"'
 
 
 def _toml_value(v) -> str:
@@ -89,17 +109,35 @@ def _toml_value(v) -> str:
     if isinstance(v, int):
         return str(v)
     if isinstance(v, str):
-        return json.dumps(v)  # JSON's escapes are a subset of TOML basic-string escapes
+        return _toml_string(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, _Schema):
-        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.to_dict().items()
+    if isinstance(v, (_Schema, dict)):
+        items = (v.to_dict() if isinstance(v, _Schema) else v).items()
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in items
                                if x is not None) + "}"
     raise TypeError(f"cannot write {type(v).__name__} as TOML")
 
 
 # -- value kinds: what a field accepts (the validation lives here) -----------------------
-class _Number:
+class _Kind:
+    """One kind of value: the type test, the range or choice check and the docs text."""
+
+    expected = "a value"  # for "wrong type: expected ..." messages
+
+    def matches(self, v) -> bool:
+        raise NotImplementedError
+
+    def check(self, v):
+        if not self.matches(v):
+            raise _Bad(f"wrong type: expected {self.expected}, {_got(v)}")
+        return self._value(v)
+
+    def _value(self, v):
+        return v
+
+
+class _Number(_Kind):
     def __init__(self, low=-math.inf, high=math.inf, *, low_open=False, high_open=False,
                  integer=False):
         self.low, self.high, self.low_open, self.high_open = low, high, low_open, high_open
@@ -111,15 +149,13 @@ class _Number:
 
     def interval(self) -> str:
         def fmt(x):
-            return "inf" if x == math.inf else "-inf" if x == -math.inf else \
-                "pi/2" if x == math.pi / 2 else "-pi/2" if x == -math.pi / 2 else f"{x:g}"
+            names = {math.inf: "inf", -math.inf: "-inf", _HALF_PI: "pi/2", -_HALF_PI: "-pi/2"}
+            return names.get(x, f"{x:g}")
         lb = "(" if self.low_open or self.low == -math.inf else "["
         ub = ")" if self.high_open or self.high == math.inf else "]"
         return f"{lb}{fmt(self.low)}, {fmt(self.high)}{ub}"
 
-    def check(self, v):
-        if not self.matches(v):
-            raise _Bad(f"wrong type: expected {self.expected}, {_got(v)}")
+    def _value(self, v):
         if not math.isfinite(v):
             raise _Bad(f"must be a finite number in {self.interval()}; got {v!r}")
         if v < self.low or v > self.high or (self.low_open and v == self.low) \
@@ -131,22 +167,17 @@ class _Number:
         return f"{'integer' if self.integer else 'number'} in {self.interval()}"
 
 
-class _Flag:
+class _Flag(_Kind):
     expected = "a boolean (true or false)"
 
     def matches(self, v) -> bool:
         return isinstance(v, bool)
 
-    def check(self, v):
-        if not self.matches(v):
-            raise _Bad(f"wrong type: expected {self.expected}, {_got(v)}")
-        return v
-
     def describe(self) -> str:
         return "boolean"
 
 
-class _Text:
+class _Text(_Kind):
     def __init__(self, choices=None):
         self.choices = choices
         self.expected = " or ".join(json.dumps(c) for c in choices) if choices else "a string"
@@ -154,9 +185,7 @@ class _Text:
     def matches(self, v) -> bool:
         return isinstance(v, str)
 
-    def check(self, v):
-        if not self.matches(v):
-            raise _Bad(f"wrong type: expected {self.expected}, {_got(v)}")
+    def _value(self, v):
         if self.choices and v not in self.choices:
             raise _Bad(f"must be {self.expected}; got {json.dumps(v)}")
         return v
@@ -165,17 +194,16 @@ class _Text:
         return self.expected if self.choices else "string"
 
 
-class _Array:
+class _Array(_Kind):
+    expected = "an array of numbers"
+
     def __init__(self, item):
         self.item = item
-        self.expected = "an array of numbers"
 
     def matches(self, v) -> bool:
         return isinstance(v, (list, tuple))
 
-    def check(self, v):
-        if not self.matches(v):
-            raise _Bad(f"wrong type: expected {self.expected}, {_got(v)}")
+    def _value(self, v):
         if not v:
             raise _Bad("must not be empty")
         out = []
@@ -190,7 +218,7 @@ class _Array:
         return f"array of {self.item.describe().replace('number', 'numbers', 1)}"
 
 
-class _Table:
+class _Table(_Kind):
     def __init__(self, cls, other=None, hint=""):
         self.cls, self.other, self.hint = cls, other, hint  # other: where a stray key belongs
         self.expected = "a table {" + ", ".join(f"{f.name} = ..." for f in fields(cls)) + "}"
@@ -221,7 +249,7 @@ class _Table:
         return f"table (see {self.cls.__name__})"
 
 
-class _AnyOf:
+class _AnyOf(_Kind):
     def __init__(self, *alternatives):
         self.alternatives = alternatives
         names = [a.expected for a in alternatives]
@@ -297,7 +325,6 @@ class _Schema:
 _POSITIVE = _Number(0.0, low_open=True)
 _NONNEGATIVE = _Number(0.0)
 _DENSE_DT = _Number(0.0, 0.1, low_open=True)
-_HALF_PI = math.pi / 2
 
 
 @_documented

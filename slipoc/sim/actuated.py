@@ -1,49 +1,34 @@
 """Hybrid simulation of the actuated SLIP, seed003 (2), under a control law.
 
-Both phases are integrated by :class:`slipoc.sim.engine.Stepper` on an
-augmented state (the seed003 state plus time ``tau``, ``tau' = 1``). The
-stepper's parameter vector carries the model parameters, the current foot
-position, the phase start and planned take-off times and a *law block*: the
-inputs, held constant over a control interval (ZOH) or the coefficients of the
-current polynomial piece. How the control law is honoured (``mode``):
+Both phases are integrated by :class:`slipoc.sim.engine.Stepper` on the
+seed003 state augmented with time (``tau' = 1``). The parameter vector holds
+the model parameters, the foot position, the phase start and planned take-off
+times, and a *law block*: the inputs held over a control interval (ZOH), or
+the coefficients of the current polynomial piece. ``mode``:
 
-* ``"exact"``: the law is part of the integrated vector field, so it is
-  honoured to integration accuracy at every Runge-Kutta stage. A callable
-  law is traced once per run with casadi SX symbols (write it with casadi
-  operations: ``ca.sin``, ``ca.fmin``, ``ca.if_else``; they work on floats
-  too); a piecewise polynomial in time (:class:`PolynomialLaw`, or a
-  numpy/scipy polynomial passed directly) puts each piece's coefficients in
-  the law block and the integration stops exactly on every breakpoint.
-* ``"zoh"``: any Python law is evaluated at the start of each phase and then
-  every ``control_period`` seconds on the phase's clock (seed003 applies its
-  controls at 1 kHz: ``control_period = 1e-3``); the inputs are constant in
-  between, and each sampling instant is landed on exactly.
+* ``"exact"``: the law is part of the vector field, honoured to integration
+  accuracy at every Runge-Kutta stage. A callable is traced once per run with
+  casadi SX symbols (write it with casadi operations, which work on floats
+  too); a piecewise polynomial (:class:`PolynomialLaw`) puts its current
+  piece's coefficients in the law block, and every breakpoint is landed on.
+* ``"zoh"``: any Python law is evaluated at each phase start and then every
+  ``control_period`` on the phase's clock (seed003: 1 kHz) and held; each
+  sampling instant is landed on, and an input jump that crosses a take-off
+  condition fires it at that instant.
 
-Events (first crossing within each phase, located on the discrete solution):
-flight ends at touchdown, the first + to - crossing of the foot height
-``z - l0 sin(theta_s)`` with ``zdot < 0`` (seed003 S_TD); this may come before
-the time seed003's Xi assumes, when a swinging leg strikes the ground early.
-A crossing with ``zdot >= 0`` is not on S_TD: it is recorded in ``warnings``
-and the flight continues. Apexes (``zdot`` + to -) are recorded. Stance ends
-at take-off by the selected condition (``"vertical_force"``: seed003's S_TO
-formula, zero vertical ground force; ``"axial_force"``: zero leg force;
-``"planned"``: the end of the planned stance time T_S), each with upward
-vertical velocity; a force crossing with ``zdot <= 0`` is not on S_TO and is
-only recorded. Either phase fails when the mass reaches the ground, a stance
-when the leg collapses. At take-off the massless swing leg takes length l0 and
-the stance angle (Gamma_sf), so a foot below the ground right after take-off
-must rise and come back down to touch down. A vertical ground force turning
-negative in stance (the foot would pull on the ground; seed003's model keeps
-it in contact) is recorded in ``warnings``.
+Events are first crossings located on the discrete solution. The event
+semantics (S_TD with ``zdot < 0``, the three take-off conditions with
+``zdot > 0``, crossings off those sets recorded in ``warnings``) are
+documented in :mod:`slipoc.actuated_slip`.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, fields
+from collections import namedtuple
+from dataclasses import dataclass, field
 from functools import lru_cache
-from numbers import Real
 from typing import Any
 
 import casadi as ca
@@ -56,7 +41,7 @@ from ..results import EventState, Trajectory
 from .engine import Stepper
 from .running import Tolerances
 
-__all__ = ["ActuatedEvent", "ActuatedRunResult", "FlightView", "PolynomialLaw", "StanceView",
+__all__ = ["ActuatedEvent", "ActuatedRunResult", "FlightView", "PiecewisePolynomial", "StanceView",
            "Tolerances", "STATUSES", "simulate"]
 
 #: Every status a run can end with.
@@ -86,42 +71,14 @@ AUX = {"stance": ("x", "y", "dx", "dy", "l", "theta", "theta_s", "thetadot", "ld
                   "foot_height", "E_flight")}
 
 
-@dataclass(frozen=True)
-class StanceView:
-    """What a stance law sees: floats (ZOH) or casadi SX (exact). SI units.
+StanceView = namedtuple("StanceView", "t_phase theta theta_s thetadot l ldot x y dx dy foot_x")
+StanceView.__doc__ = """What a stance law sees: floats (ZOH) or casadi SX (exact), SI units.
 
-    ``theta`` from the vertical, foot ahead positive (slipoc); ``theta_s`` is
-    seed003's (from the horizontal, CCW). ``x, y, dx, dy``: the mass in the
-    world frame; ``t_phase``: time since touchdown [s].
-    """
-
-    t_phase: Any
-    theta: Any
-    theta_s: Any
-    thetadot: Any
-    l: Any
-    ldot: Any
-    x: Any
-    y: Any
-    dx: Any
-    dy: Any
-    foot_x: Any
-
-
-@dataclass(frozen=True)
-class FlightView:
-    """What a flight law sees; ``theta`` is the swing-leg angle (slipoc convention)."""
-
-    t_phase: Any
-    x: Any
-    y: Any
-    dx: Any
-    dy: Any
-    theta: Any
-    theta_s: Any
-    foot_height: Any
-
-
+``theta`` from the vertical, foot ahead positive (slipoc); ``theta_s``
+seed003's (from the horizontal, CCW); ``x, y, dx, dy`` the mass (world
+frame); ``t_phase`` the time since touchdown [s]."""
+FlightView = namedtuple("FlightView", "t_phase x y dx dy theta theta_s foot_height")
+FlightView.__doc__ = "What a flight law sees; ``theta`` is the swing-leg angle (slipoc)."
 _VIEWS = {"stance": StanceView, "flight": FlightView}
 
 
@@ -135,59 +92,21 @@ def _view_exprs(kind, x, p):
             M.foot_height(x[:5], pm)]
 
 
-class PolynomialLaw:
-    """A control law piecewise polynomial in time, honoured exactly in ``"exact"`` mode.
+class PiecewisePolynomial:
+    """Inputs piecewise polynomial in time: the form the simulator integrates exactly.
 
-    Parameters
-    ----------
-    parts : sequence or polynomial
-        One entry per input (stance ``(u1, u2)``, flight ``w``): a number, a
-        ``numpy.polynomial`` series, a ``numpy.poly1d`` or a scalar scipy
-        ``PPoly``/``BPoly`` (``CubicSpline`` included); or one vector-valued
-        ``PPoly`` with the inputs on its last axis. A PPoly built with
-        ``extrapolate=False`` is undefined outside its breakpoints (the run
-        then ends with ``"control_failed"``).
-    time : {"absolute", "phase"}
-        The polynomial's variable: simulation time t [s], or time since the
-        current phase began.
+    ``outputs``: per input, ``(breaks, coefs, extrapolate)`` with ``coefs[i]``
+    the ascending coefficients of piece i about ``breaks[i]`` (0 when that is
+    -inf); ``time``: "absolute" (simulation time) or "phase" (time since the
+    phase began). Users build it as :class:`slipoc.actuated_slip.PolynomialLaw`.
     """
 
-    def __init__(self, parts, time: str = "absolute"):
-        from scipy.interpolate import BPoly, PPoly
+    def __init__(self, outputs, time: str = "absolute"):
         if time not in ("absolute", "phase"):
             raise InvalidParameterError("time", time, "'absolute' or 'phase'")
-        self.time = time
-        if isinstance(parts, BPoly):
-            parts = PPoly.from_bernstein_basis(parts)
-        if isinstance(parts, PPoly) and parts.c.ndim == 3:
-            parts = [PPoly(parts.c[..., j], parts.x, parts.extrapolate)
-                     for j in range(parts.c.shape[2])]
-        elif not isinstance(parts, (list, tuple)):
-            parts = [parts]
-        self.outputs = [self._convert(q, BPoly, PPoly) for q in parts]
+        self.outputs, self.time = list(outputs), time
         self.degree = max(len(c) - 1 for o in self.outputs for c in o[1])
-        finite = np.concatenate([o[0][np.isfinite(o[0])] for o in self.outputs])
-        self.breaks = np.unique(finite)
-
-    @staticmethod
-    def _convert(q, BPoly, PPoly):
-        """``(breaks, ascending coefficient arrays per piece, extrapolate)``."""
-        if isinstance(q, BPoly):
-            q = PPoly.from_bernstein_basis(q)
-        if isinstance(q, PPoly):
-            if q.c.ndim != 2:
-                raise InvalidParameterError("control", q, "a scalar-valued PPoly per input")
-            return (np.asarray(q.x, float), [np.asarray(q.c[::-1, i], float)
-                                             for i in range(q.c.shape[1])], bool(q.extrapolate))
-        if isinstance(q, np.poly1d):
-            c = np.asarray(q.coeffs, float)[::-1]
-        elif hasattr(q, "convert") and hasattr(q, "coef"):
-            c = np.asarray(np.polynomial.Polynomial.cast(q).coef, float)
-        elif isinstance(q, Real) and not isinstance(q, bool):
-            c = np.array([float(q)])
-        else:
-            raise InvalidParameterError("control", q, "a number or a numpy/scipy polynomial")
-        return np.array([-math.inf, math.inf]), [c], True
+        self.breaks = np.unique(np.concatenate([o[0][np.isfinite(o[0])] for o in self.outputs]))
 
     @property
     def n_out(self) -> int:
@@ -198,7 +117,7 @@ class PolynomialLaw:
         out = []
         for x, coefs, extrap in self.outputs:
             i = int(np.searchsorted(x, t_local, side="right")) - 1
-            if not extrap and (i < 0 or (i >= len(coefs) and t_local > x[-1])):
+            if not extrap and (i < 0 or i >= len(coefs)):  # outside [x_0, x_n)
                 return None
             i = min(max(i, 0), len(coefs) - 1)
             t_ref = x[i] if math.isfinite(x[i]) else 0.0
@@ -308,7 +227,7 @@ class _Law:
     def __init__(self, kind, spec, mode, period):
         self.kind, self.mode, self.period = kind, mode, period
         self.n = 2 if kind == "stance" else 1
-        self.poly = spec if isinstance(spec, PolynomialLaw) else None
+        self.poly = spec if isinstance(spec, PiecewisePolynomial) else None
         self.fn = None if self.poly is not None else spec
         if self.poly is not None and self.poly.n_out != self.n:
             raise InvalidParameterError(f"control.{kind}", f"<{self.poly.n_out} inputs>",
@@ -399,20 +318,273 @@ class ActuatedRunResult:
         """The events of one kind ("touchdown", "takeoff", "apex", ...)."""
         return [e for e in self.events if e.kind == kind]
 
-    @property
-    def touchdowns(self):
-        return self.of_kind("touchdown")
-
-    @property
-    def takeoffs(self):
-        return self.of_kind("takeoff")
-
-    @property
-    def apexes(self):
-        return self.of_kind("apex")
+    touchdowns = property(lambda self: self.of_kind("touchdown"))
+    takeoffs = property(lambda self: self.of_kind("takeoff"))
+    apexes = property(lambda self: self.of_kind("apex"))
 
     def raise_for_status(self) -> "ActuatedRunResult":
         """Return self if ok, else raise :class:`slipoc.SolveError` with the reason."""
         if not self.ok:
             raise SolveError(f"actuated run ended with status {self.status!r}: {self.reason}")
         return self
+
+
+class _Run:
+    """The hybrid loop of one run; ``run()`` returns the result."""
+
+    def __init__(self, params, stance, flight, t_final, *, takeoff, mode, control_period,
+                 stance_time, collapse_length, w_max, tolerances, dense, stop_at, stop_count,
+                 max_events):
+        self.laws = {"stance": _Law("stance", stance, mode, control_period),
+                     "flight": _Law("flight", flight, mode, control_period)}
+        self.P = np.zeros(NP)
+        self.P[:4] = params
+        self.P[I_WMAX], self.P[I_LMIN] = w_max, collapse_length
+        self.t_final, self.takeoff, self.stance_time = t_final, takeoff, stance_time
+        self.tol, self.dense = tolerances, dense
+        self.stop_at, self.stop_count, self.max_events = stop_at, stop_count, max_events
+        omega = math.sqrt(params[1] / params[0])
+        self.h0, self.h_max = 0.02 / omega, 0.5 / omega
+        f = M.functions()
+        self.gamma = {"to_stance": FastCall(f["to_stance"]), "to_flight": FastCall(f["to_flight"])}
+        self.records = []  # (phase index, kind, t0, t_a, t_b, steps, p)
+        self.res = ActuatedRunResult("ok", settings={
+            "mode": mode, "control_period": control_period if mode == "zoh" else None,
+            "takeoff": takeoff, "t_final": t_final})
+        self.res.stats.update(steps=0, rejected=0, segments=0, control_samples=0)
+        self.end = False
+        watch = [(EV_HEIGHT, -1), (EV_COLLAPSE, -1), (EV_VERTICAL, -1)]
+        if takeoff == "axial_force":
+            watch.append((EV_AXIAL, -1))
+        self.comps = {"stance": watch, "flight": [(EV_TD, -1), (EV_APEX, -1), (EV_FALL, -1)]}
+
+    # -- events ------------------------------------------------------------
+    def _extras(self, kind, x, p):
+        aux = self.laws[kind].kit["aux"](x, p)[0]
+        d = {n: float(v) for n, v in zip(AUX[kind], aux)}
+        if kind == "stance":
+            d["foot_x"] = float(p[I_FOOT])
+        return d
+
+    def _record(self, name, kind, t, x, p, before=None):
+        ex = dict(before or {})
+        ex.update(self._extras(kind, x, p))
+        ex["eta"] = 1.0 if kind == "stance" else 0.0
+        ex["E"] = ex["E_stance" if kind == "stance" else "E_flight"]
+        pos = {k: ex.pop(k) for k in ("x", "y", "dx", "dy")}
+        self.res.events.append(ActuatedEvent(float(t), pos["x"], pos["y"], pos["dx"], pos["dy"],
+                                             ex, kind=name, mode=kind))
+        if len(self.res.events) > self.max_events:
+            self._finish("too_many_events", f"more than {self.max_events} events")
+        elif name == self.stop_at and len(self.res.of_kind(name)) >= self.stop_count:
+            self._finish("ok", f"stopped at {name} {self.stop_count}")
+
+    def _finish(self, status, reason):
+        if not self.end:
+            self.res.status, self.res.reason, self.end = status, reason, True
+
+    def _fail(self, status, reason, kind, t, x, p):
+        self._finish(status, reason)
+        self._record(status if status != "ok" else "t_final", kind, t, x, p)
+
+    def _warn(self, msg):
+        if len(self.res.warnings) < 200:
+            self.res.warnings.append(msg)
+
+    # -- phases ------------------------------------------------------------
+    def run(self, kind, x0, foot):
+        t0 = time.perf_counter()
+        x, t, pending, phase = np.append(x0, 0.0), 0.0, ("start", None), 0
+        while not self.end:
+            out = self._phase(phase, kind, x, t, foot, pending)
+            if out is None:
+                break
+            t, x, p, before = out
+            if kind == "flight":
+                foot = before["foot_y"]
+                xs = self.gamma["to_stance"](x[:5], foot)[0]
+                kind, x, pending = "stance", np.append(xs, t), ("touchdown", before)
+                self.res.foot_positions.append(float(foot))
+            else:
+                xf = self.gamma["to_flight"](x[:4], foot)[0]
+                kind, x, pending = "flight", np.append(xf, t), ("takeoff", before)
+            phase += 1
+        self.res.stats["wall_time"] = time.perf_counter() - t0
+        if self.dense:
+            self.res.trajectory = self._trajectory()
+        return self.res
+
+    def _phase(self, phase, kind, x, t, foot, pending):
+        """Integrate one phase; returns ``(t, x, p, extras)`` at its transition, or None."""
+        law, st = self.laws[kind], self.laws[kind].kit["stepper"]
+        p = np.concatenate([self.P, np.zeros(law.kit["n_block"])])
+        p[I_FOOT], p[I_T0], p[I_TPLAN] = foot, t, math.inf
+        t_phase0 = t
+        block, t_next = law.block(t, t_phase0, x, p)
+        self.res.stats["control_samples"] += 1
+        why = None if block is None else ""
+        if block is not None:
+            p[NP:] = block
+            if kind == "stance" and self.takeoff == "planned":
+                ts = self.stance_time
+                if callable(ts):
+                    ts = ts(t, StanceView(*map(float, law.kit["view"](x, p)[0])))
+                ts = float(ts)
+                if math.isfinite(ts) and ts > 0.0:
+                    p[I_TPLAN] = t + ts
+                else:
+                    why = f"stance_time returned {ts!r}"
+        self._record(pending[0], kind, t, x, p, pending[1])
+        depth = -self.res.events[-1].foot_height if kind == "flight" else 0.0
+        if depth > 1e-12:
+            self._warn(f"t = {t:.9g} s: the swing foot starts {depth:.3g} m below the ground; "
+                       "touchdown needs it to rise and cross down")
+        if why != "":
+            why = why or f"the {kind} law is undefined or non-finite at t = {t:.9g} s"
+            return self._fail("control_failed", why, kind, t, x, p)
+        if self.end:
+            return None
+        comps, excluded, hop_end = self.comps[kind], (), -math.inf
+        while True:
+            t_end = min(self.t_final, p[I_TPLAN], t_next, hop_end if excluded else math.inf)
+            active = [cd for cd in comps if cd[0] not in excluded]
+            out = st.integrate(x, p, t, t_end, active, h0=min(self.h0, max(t_end - t, 1e-12)),
+                               h_max=self.h_max, rtol=self.tol.rtol, atol=self.tol.atol,
+                               record=self.dense)
+            s = self.res.stats
+            s["steps"] += out.n_steps
+            s["rejected"] += out.n_rejected
+            s["segments"] += 1
+            if self.dense:
+                self.records.append((phase, kind, t_phase0, t, out.t if out.event is not None
+                                     else t_end, out.steps, p.copy()))
+            if out.failed:
+                return self._fail("integration_failed", "step size underflow or a non-finite "
+                                  "state", kind, out.t, out.x, p)
+            x = out.x
+            if out.event is not None:
+                t = out.t
+                # Other components crossing at the same instant (ties, e.g. both forces
+                # at once when u = 0) are found over a short backward step.
+                g_before = st.events_at(st.partial_step(x, p, -_HOP * 1e-2), p)
+                verdict = self._handle(kind, _crossed(active, g_before, st.events_at(x, p),
+                                                      active[out.event][0]), t, x, p)
+            else:
+                t = t_end
+                verdict = None
+                if t >= self.t_final:
+                    return self._fail("ok", "t_final reached", kind, t, x, p)
+                if t >= p[I_TPLAN]:
+                    if st.events_at(x, p)[EV_ZDOT] > 0.0:
+                        return t, x, p, self._extras(kind, x, p)
+                    return self._fail("no_liftoff", "the vertical velocity is <= 0 at the "
+                                      "planned take-off time", kind, t, x, p)
+                if excluded and t >= hop_end:
+                    excluded = ()
+                if t >= t_next:
+                    g_old = st.events_at(x, p)
+                    block, t_next = law.block(t, t_phase0, x, p)
+                    s["control_samples"] += 1
+                    if block is None:
+                        return self._fail("control_failed", f"the {kind} law is undefined or "
+                                          f"non-finite at t = {t:.9g} s", kind, t, x, p)
+                    p[NP:] = block
+                    # Inputs that jump across a condition fire it at the sampling instant.
+                    hit = _crossed(active, g_old, st.events_at(x, p), None)
+                    verdict = self._handle(kind, hit, t, x, p) if hit else None
+            if self.end:
+                return None
+            if verdict == "transition":
+                return t, x, p, self._extras(kind, x, p)
+            if verdict:
+                excluded, hop_end = verdict, t + _HOP
+
+    def _handle(self, kind, crossed, t, x, p):
+        """Events at one instant: "transition", "end", or the components to ignore a moment."""
+        zdot = self.laws[kind].kit["stepper"].events_at(x, p)[EV_ZDOT] if kind == "stance" \
+            else x[3]
+        if kind == "flight":
+            if EV_FALL in crossed:
+                self._fail("fell", "the mass reached the ground in flight", kind, t, x, p)
+                return "end"
+            if EV_TD in crossed and zdot < 0.0:  # seed003 S_TD: foot on the ground, moving down
+                return "transition"
+            if EV_TD in crossed:
+                self._warn(f"t = {t:.9g} s: the swing foot crossed the ground while the mass "
+                           "rose (not on seed003 S_TD); flight continues")
+            if EV_APEX in crossed:
+                self._record("apex", kind, t, x, p)
+            return tuple(crossed)
+        for c, status, why in ((EV_HEIGHT, "fell", "the mass reached the ground in stance"),
+                               (EV_COLLAPSE, "leg_collapsed",
+                                "the leg became shorter than the collapse length")):
+            if c in crossed:
+                self._fail(status, why, kind, t, x, p)
+                return "end"
+        selected = {"axial_force": EV_AXIAL, "vertical_force": EV_VERTICAL}.get(self.takeoff)
+        if selected in crossed and zdot > 0.0:
+            return "transition"
+        for c in crossed:
+            what = "axial leg force" if c == EV_AXIAL else "vertical ground force"
+            if c == selected:
+                self._warn(f"t = {t:.9g} s: the {what} reached zero with vertical velocity "
+                           f"{zdot:.3g} m/s <= 0 (not on S_TO); stance continues")
+            elif c == EV_VERTICAL:
+                self._warn(f"t = {t:.9g} s: the {what} became negative in stance (the foot "
+                           "would pull on the ground)")
+        return tuple(crossed)
+
+    # -- dense output ------------------------------------------------------
+    def _trajectory(self) -> Trajectory:
+        names = ("t", "x", "y", "dx", "dy", "theta", "theta_s", "thetadot", "leg_length", "ldot",
+                 "u1", "u2", "w", "leg_force", "grf_x", "grf_y", "foot_x", "foot_height", "E")
+        cols = {n: [] for n in names}
+        phases = []
+        dt = self.tol.dense_dt
+        recs = [r for r in self.records if r[5]]  # zero-length segments have no steps
+        for i, (ph, kind, t0, ta, tb, steps, p) in enumerate(recs):
+            last = i + 1 == len(recs) or recs[i + 1][0] != ph
+            n0, n1 = math.floor((ta - t0) / dt) + 1, math.ceil((tb - t0) / dt)
+            grid = [t0 + j * dt for j in range(n0, n1)]
+            times = [ta] + [g for g in grid if ta + 1e-12 < g < tb - 1e-12] + ([tb] if last else [])
+            kit = self.laws[kind].kit
+            for tau, x in zip(times, kit["stepper"].sample(steps, p, times)):
+                d = self._extras(kind, x, p)
+                d["t"], d["E"] = tau, d.get("E_stance", d.get("E_flight"))
+                d["leg_length"] = d.get("l", math.nan)
+                for n in names:
+                    cols[n].append(d.get(n, math.nan))
+                phases.append(kind)
+        out = {n: np.asarray(v, float) for n, v in cols.items()}
+        out["phase"] = np.asarray(phases, dtype=object)
+        return Trajectory(out)
+
+
+def _crossed(active, g_a, g_b, fired):
+    """The active components that crossed zero (in their direction) from g_a to g_b."""
+    out = [] if fired is None else [fired]
+    for c, d in active:
+        down, up = g_a[c] > 0.0 >= g_b[c], g_a[c] < 0.0 <= g_b[c]
+        if c != fired and ((d <= 0 and down) or (d >= 0 and up)):
+            out.append(c)
+    return out
+
+
+def simulate(params, initial_kind, initial_state, stance_law, flight_law, t_final, *,
+             foot_x=0.0, takeoff="vertical_force", mode="exact", control_period=1e-3,
+             stance_time=None, collapse_length, w_max, tolerances=Tolerances(), dense=False,
+             stop_at=None, stop_count=1, max_events=10_000) -> ActuatedRunResult:
+    """Run the hybrid actuated SLIP from ``t = 0`` (inputs already validated).
+
+    ``params = (m, k, l0, g)``; ``initial_state`` is the seed003 vector of
+    ``initial_kind`` ("stance": x_s with the foot at ``foot_x``; "flight":
+    x_f); the laws are :class:`PiecewisePolynomial` objects or callables
+    ``law(t, view)``. See :meth:`slipoc.ActuatedSLIP.simulate`.
+    """
+    run = _Run(np.asarray(params, float), stance_law, flight_law, t_final, takeoff=takeoff,
+               mode=mode, control_period=control_period, stance_time=stance_time,
+               collapse_length=collapse_length, w_max=w_max, tolerances=tolerances, dense=dense,
+               stop_at=stop_at, stop_count=stop_count, max_events=max_events)
+    if initial_kind == "stance":
+        run.res.foot_positions.append(float(foot_x))
+    return run.run(initial_kind, np.asarray(initial_state, float), float(foot_x))

@@ -1,0 +1,480 @@
+"""``slipoc.ActuatedSLIP``: the actuated, differentially flat SLIP of seed003.
+
+A point mass on a massless leg with a linear actuator in series with the
+spring (displacement u1 [m]) and a hip torque (u2 [N m]) in stance, and a
+kinematic swing leg (angular speed w [rad/s], ``|w| <= w_max``) in flight.
+The public API uses slipoc's conventions (docs/conventions.md): world frame x
+forward, y up, ground at y = 0; leg angles from the vertical, positive with
+the foot ahead of the hip (``theta = theta_s - pi/2`` with seed003's
+``theta_s`` from the horizontal, counter-clockwise). ``w`` is the rate of
+either angle: positive swings the foot forward.
+
+Control protocol (for :meth:`ActuatedSLIP.simulate`)
+----------------------------------------------------
+``control`` has a stance part and a flight part, given as
+
+* an object with attributes ``stance`` and ``flight`` (methods or the law
+  forms below) and optionally ``stance_time`` (a number or a method), or
+* a dict ``{"stance": ..., "flight": ..., "stance_time": ...}``, or
+* a pair ``(stance, flight)``; a missing part means zero inputs.
+
+Each part is a law: a callable ``stance(t, s) -> (u1, u2)`` /
+``flight(t, f) -> w`` receiving the time t [s] and a named view of the state
+(:class:`~slipoc.sim.actuated.StanceView` / ``FlightView``: ``theta,
+thetadot, l, ldot, x, y, dx, dy, t_phase, ...``); or a piecewise polynomial
+in time (:class:`PolynomialLaw`, a scipy ``PPoly``/``BPoly``/``CubicSpline``,
+a numpy polynomial or ``poly1d``, or a number), for stance a pair of them
+``(u1, u2)`` or one vector-valued PPoly. ``mode="exact"`` honours the law to
+integration accuracy (callables are traced with casadi symbols, so write them
+with casadi operations); ``mode="zoh"`` samples it every ``control_period``
+(seed003: 1 kHz) and holds it. Details: :mod:`slipoc.sim.actuated`.
+
+Events (each the first crossing in its phase)
+---------------------------------------------
+* touchdown: the swing foot height ``y - l0 cos(theta)`` crosses zero
+  downward with the mass descending (seed003 S_TD). This can come before the
+  time seed003's Xi assumes (a swinging leg strikes the ground early). A
+  crossing while the mass rises is not on S_TD: it is recorded in
+  ``result.warnings`` and the flight continues. The foot lands where it is,
+  ``x + l0 sin(theta)``; stance starts with l = l0 (Gamma_fs, corrected).
+* take-off, with upward vertical velocity in every case (seed003 S_TO):
+  ``"vertical_force"`` (default), the vertical ground force reaches zero,
+  ``(k/m) sin(theta_s)(l0 - l + u1) + cos(theta_s) u2 / (m l) = 0``, the
+  seed's formula and its QP's terminal constraint ``yddot_2 = -g`` (the seed's
+  text says "horizontal acceleration"; the formula is vertical);
+  ``"axial_force"``, the leg force ``k (l0 - l + u1)`` reaches zero (the
+  same as the first when u2 = 0); ``"planned"``, the end of the planned
+  stance time T_S. A force crossing while the mass descends is not on S_TO:
+  recorded in ``warnings``, stance continues. A ZOH or polynomial input jump
+  across the condition fires it at the jump. After take-off the swing leg has
+  length l0 and the stance angle (Gamma_sf); if that puts the foot below the
+  ground (l < l0 at take-off) a warning says so, and touchdown needs the foot
+  to rise and cross down again.
+* apex (``dy`` crosses zero downward), recorded.
+* failures (results, never exceptions): the mass reaches the ground
+  (``"fell"``), the leg collapses (``"leg_collapsed"``), the planned take-off
+  comes with ``dy <= 0`` (``"no_liftoff"``), a law gives a non-finite input
+  (``"control_failed"``). Seed003's stance keeps the foot on the ground even
+  when the vertical ground force turns negative (it would pull); that is
+  recorded in ``warnings`` too.
+
+Energy: kinetic + gravitational (y from the ground) + in stance the spring
+``k/2 (l0 + u1 - l)^2``; conserved when u = 0, changed by actuator work
+otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import astuple, dataclass
+from numbers import Real
+from typing import NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from .errors import InvalidParameterError
+from .models import actuated as M
+from .sim import actuated as _sim
+from .sim.actuated import ActuatedRunResult, PiecewisePolynomial
+from .validation import check_choice, check_positive, check_real
+
+__all__ = ["ActuatedSLIP", "StanceState", "FlightState", "StanceInput", "FlatOutputs",
+           "FlatInverse", "PolynomialLaw", "ActuatedRunResult"]
+
+
+@dataclass(frozen=True)
+class StanceState:
+    """Stance state: leg angle theta [rad] (slipoc convention), its rate [rad/s],
+    leg length l [m], its rate ldot [m/s], and the foot position foot_x [m]."""
+
+    theta: float
+    thetadot: float
+    l: float
+    ldot: float
+    foot_x: float = 0.0
+
+    @property
+    def theta_s(self) -> float:
+        """seed003's angle (from the horizontal, counter-clockwise) [rad]."""
+        return float(M.theta_from_slipoc(self.theta))
+
+    def seed(self) -> np.ndarray:
+        """seed003's ``x_s = (theta_s, thetadot, l, ldot)``."""
+        return np.array([self.theta_s, self.thetadot, self.l, self.ldot])
+
+
+@dataclass(frozen=True)
+class FlightState:
+    """Flight state: mass position x, y [m] and velocity dx, dy [m/s] (world frame),
+    swing-leg angle theta [rad] (slipoc convention)."""
+
+    x: float
+    y: float
+    dx: float
+    dy: float
+    theta: float = 0.0
+
+    @classmethod
+    def apex(cls, height: float, speed: float, theta: float = 0.0, x: float = 0.0):
+        """An apex (``dy = 0``) at ``height`` [m] with forward ``speed`` [m/s]."""
+        return cls(x, height, speed, 0.0, theta)
+
+    def seed(self) -> np.ndarray:
+        """seed003's ``x_f = (y, ydot, z, zdot, theta_s)``."""
+        return np.array([self.x, self.dx, self.y, self.dy, float(M.theta_from_slipoc(self.theta))])
+
+
+class StanceInput(NamedTuple):
+    """Leg-actuator displacement u1 [m] and hip torque u2 [N m]."""
+
+    u1: float
+    u2: float
+
+
+@dataclass(frozen=True)
+class FlatOutputs:
+    """seed003's flat outputs: the vector from the foot to the mass, y1 forward and
+    y2 up [m], and their first [m/s] and second [m/s^2] time derivatives."""
+
+    y1: float
+    y2: float
+    y1dot: float
+    y2dot: float
+    y1ddot: float
+    y2ddot: float
+
+
+class FlatInverse(NamedTuple):
+    """The stance state and inputs of a flat-output point, seed003 (7)-(8)."""
+
+    state: StanceState
+    input: StanceInput
+
+
+class PolynomialLaw(PiecewisePolynomial):
+    """A control law piecewise polynomial in time, honoured exactly in ``"exact"`` mode.
+
+    Parameters
+    ----------
+    parts : sequence or polynomial
+        One entry per input (stance ``(u1, u2)``, flight ``w``): a number, a
+        ``numpy.polynomial`` series, a ``numpy.poly1d`` or a scalar scipy
+        ``PPoly``/``BPoly`` (``CubicSpline`` included); or one vector-valued
+        ``PPoly`` with the inputs on its last axis. A PPoly built with
+        ``extrapolate=False`` is undefined outside its breakpoints (the run
+        then ends with ``"control_failed"``); otherwise the end pieces extend.
+    time : {"absolute", "phase"}
+        The polynomial's variable: simulation time t [s], or the time since
+        the current phase began.
+
+    Examples
+    --------
+    >>> from scipy.interpolate import PPoly
+    >>> law = PolynomialLaw((PPoly([[0.0, 0.02]], [0.0, 0.1, 1.0]), 0.0))  # u1 steps at 0.1 s
+    >>> law.breaks.tolist(), law(0.05).tolist(), law(0.2).tolist()
+    ([0.0, 0.1, 1.0], [0.0, 0.0], [0.02, 0.0])
+    """
+
+    def __init__(self, parts, time: str = "absolute"):
+        from scipy.interpolate import BPoly, PPoly
+        if isinstance(parts, BPoly):
+            parts = PPoly.from_bernstein_basis(parts)
+        if isinstance(parts, PPoly) and parts.c.ndim == 3:
+            parts = [PPoly(parts.c[..., j], parts.x, parts.extrapolate)
+                     for j in range(parts.c.shape[2])]
+        elif not isinstance(parts, (list, tuple)):
+            parts = [parts]
+        super().__init__([_pieces(q, BPoly, PPoly) for q in parts], time)
+
+
+def _pieces(q, BPoly, PPoly):
+    """``(breaks, ascending coefficients per piece, extrapolate)`` of one input."""
+    if isinstance(q, BPoly):
+        q = PPoly.from_bernstein_basis(q)
+    if isinstance(q, PPoly):
+        if q.c.ndim != 2 or q.extrapolate not in (True, False):
+            raise InvalidParameterError("control", q, "a scalar-valued PPoly per input, with "
+                                        "extrapolate True or False (not 'periodic')")
+        if not np.isfinite(q.c).all():
+            raise InvalidParameterError("control", q, "finite polynomial coefficients")
+        return (np.asarray(q.x, float), [np.asarray(q.c[::-1, i], float)
+                                         for i in range(q.c.shape[1])], bool(q.extrapolate))
+    if isinstance(q, np.poly1d):
+        c = np.asarray(q.coeffs, float)[::-1]
+    elif hasattr(q, "convert") and hasattr(q, "coef"):
+        c = np.asarray(np.polynomial.Polynomial.cast(q).coef, float)
+    elif isinstance(q, Real) and not isinstance(q, bool):
+        c = np.array([float(q)])
+    else:
+        raise InvalidParameterError("control", q, "a number or a numpy/scipy polynomial")
+    if not np.isfinite(c).all():
+        raise InvalidParameterError("control", q, "finite polynomial coefficients")
+    return np.array([-math.inf, math.inf]), [c], True
+
+
+def _poly_like(v) -> bool:
+    from scipy.interpolate import BPoly, PPoly
+    return (isinstance(v, (PiecewisePolynomial, PPoly, BPoly, np.poly1d))
+            or (isinstance(v, Real) and not isinstance(v, bool))
+            or (hasattr(v, "convert") and hasattr(v, "coef")))
+
+
+def _law(kind: str, spec):
+    """Normalise one part of the control into a PolynomialLaw or a callable."""
+    n = 2 if kind == "stance" else 1
+    if spec is None:
+        return PolynomialLaw([0.0] * n)
+    if isinstance(spec, PiecewisePolynomial):
+        return spec
+    if isinstance(spec, (list, tuple)) and all(_poly_like(v) for v in spec):
+        return PolynomialLaw(list(spec))
+    if _poly_like(spec):
+        return PolynomialLaw(spec)
+    if callable(spec):
+        return spec
+    raise InvalidParameterError(f"control.{kind}", spec,
+                                "a callable law(t, state), a piecewise polynomial or a number")
+
+
+class ActuatedSLIP:
+    """Actuated SLIP with leg-length actuator, hip torque and swing leg, seed003 (1)-(2).
+
+    Parameters
+    ----------
+    m, k, l0 : float
+        Mass [kg], leg stiffness [N/m], leg rest length [m].
+    g : float, default 9.81
+        Gravity [m/s^2].
+    w_max : float, default 2 pi
+        Bound on the swing-leg angular speed [rad/s]; the simulator saturates w.
+    takeoff : {"vertical_force", "axial_force", "planned"}
+        Take-off condition (all with upward vertical velocity):
+        seed003's S_TO formula, zero vertical ground force (the condition its
+        QP imposes, yddot_2 = -g; the seed's text says "horizontal
+        acceleration" but the formula is vertical); zero axial leg force; or
+        the end of the planned stance time T_S (``stance_time``).
+    collapse_length : float, optional
+        Leg length [m] below which a run fails with ``"leg_collapsed"``
+        (default 0.05 l0).
+    rtol, atol : float
+        Integrator tolerances (defaults 1e-10, 1e-12).
+
+    Examples
+    --------
+    >>> leg = ActuatedSLIP(m=80.0, k=11000.0, l0=1.0)
+    >>> r = leg.simulate(FlightState.apex(1.02, 4.5, theta=0.52), None, 2.0, stop_at="takeoff")
+    >>> r.status, [e.kind for e in r.events]
+    ('ok', ['start', 'touchdown', 'takeoff'])
+    """
+
+    def __init__(self, m: float, k: float, l0: float, g: float = 9.81,
+                 w_max: float = 2 * math.pi, takeoff: str = "vertical_force", *,
+                 collapse_length: float | None = None, rtol: float = 1e-10, atol: float = 1e-12):
+        self.m = check_positive("m", m)
+        self.k = check_positive("k", k)
+        self.l0 = check_positive("l0", l0)
+        self.g = check_positive("g", g)
+        self.w_max = check_positive("w_max", w_max)
+        self.takeoff = check_choice("takeoff", takeoff, M.TAKEOFF_CONDITIONS)
+        self.collapse_length = (0.05 * self.l0 if collapse_length is None else check_real(
+            "collapse_length", collapse_length, 0.0, self.l0, low_open=True, high_open=True))
+        self.tolerances = _sim.Tolerances(rtol=check_real("rtol", rtol, 1e-14, 1e-2),
+                                          atol=check_real("atol", atol, 1e-16, 1e-2))
+
+    def __repr__(self) -> str:
+        return (f"ActuatedSLIP(m={self.m:g}, k={self.k:g}, l0={self.l0:g}, g={self.g:g}, "
+                f"w_max={self.w_max:g}, takeoff={self.takeoff!r})")
+
+    @property
+    def params(self) -> np.ndarray:
+        """The model parameter vector ``p = (m, k, l0, g)`` of the casadi Functions."""
+        return np.array([self.m, self.k, self.l0, self.g])
+
+    @staticmethod
+    def functions():
+        """The model's casadi Functions (:func:`slipoc.models.actuated.functions`)."""
+        return M.functions()
+
+    # -- maps --------------------------------------------------------------
+    def flat_from_state(self, state: StanceState, u=(0.0, 0.0)) -> FlatOutputs:
+        """seed003 (6): flat outputs of a stance state under inputs ``u = (u1, u2)``."""
+        y, yd, ydd = M.functions()["flat_from_state"](state.seed(), _vec("u", u, 2), self.params)
+        return FlatOutputs(float(y[0]), float(y[1]), float(yd[0]), float(yd[1]),
+                           float(ydd[0]), float(ydd[1]))
+
+    def state_from_flat(self, flat: FlatOutputs, foot_x: float = 0.0) -> FlatInverse:
+        """seed003 (7)-(8): stance state (foot at ``foot_x``) and inputs from flat outputs."""
+        v = _vec("flat", astuple(flat), 6)
+        xs, u = M.functions()["state_from_flat"](v[0:2], v[2:4], v[4:6], self.params)
+        xs = np.asarray(xs).ravel()
+        th = float(M.theta_to_slipoc(float(xs[0])))
+        return FlatInverse(StanceState(th, float(xs[1]), float(xs[2]), float(xs[3]),
+                                       float(foot_x)), StanceInput(float(u[0]), float(u[1])))
+
+    def to_stance(self, state: FlightState, foot_x: float | None = None) -> StanceState:
+        """seed003 Gamma_fs (corrected): the stance state of a flight state.
+
+        ``foot_x`` defaults to where the swing foot is (``x + l0 sin(theta)``).
+        """
+        xf = state.seed()
+        if foot_x is None:
+            foot_x = float(M.functions()["foot"](xf, self.params)[0])
+        xs = np.asarray(M.functions()["to_stance"](xf, float(foot_x))).ravel()
+        return StanceState(float(M.theta_to_slipoc(float(xs[0]))), float(xs[1]), float(xs[2]),
+                           float(xs[3]), float(foot_x))
+
+    def to_flight(self, state: StanceState) -> FlightState:
+        """seed003 Gamma_sf: the flight state (swing angle = stance angle) of a stance state."""
+        xf = np.asarray(M.functions()["to_flight"](state.seed(), state.foot_x)).ravel()
+        return FlightState(float(xf[0]), float(xf[2]), float(xf[1]), float(xf[3]),
+                           float(M.theta_to_slipoc(float(xf[4]))))
+
+    def energy(self, state, u=(0.0, 0.0)) -> float:
+        """Mechanical energy [J]; in stance with the spring term ``k/2 (l0 + u1 - l)^2``."""
+        f = M.functions()
+        if isinstance(state, StanceState):
+            return float(f["stance_energy"](state.seed(), _vec("u", u, 2), self.params))
+        return float(f["flight_energy"](state.seed(), self.params))
+
+    def flat_plan(self, y1, y2, t0: float | None = None):
+        """A stance law tracking polynomial flat outputs, seed003 (12) with (7)-(8).
+
+        ``y1, y2``: ascending power-series coefficients of the foot-to-mass
+        vector [m] in ``tau = t - t0``, or in the time since touchdown when
+        ``t0`` is None. Returns ``law(t, s) -> (u1, u2)``, open loop, usable
+        in both modes (it is built from casadi operations).
+        """
+        c = [np.asarray(_vec(n, a, None), float) for n, a in (("y1", y1), ("y2", y2))]
+        d = [[q, np.polynomial.polynomial.polyder(q, 1), np.polynomial.polynomial.polyder(q, 2)]
+             for q in c]
+        F, p = M.functions()["state_from_flat"], self.params
+
+        def horner(coef, tau):
+            acc = 0.0
+            for a in coef[::-1]:
+                acc = acc * tau + float(a)
+            return acc
+
+        def law(t, s):
+            tau = s.t_phase if t0 is None else t - t0
+            y, yd, ydd = ([horner(d[j][i], tau) for j in range(2)] for i in range(3))
+            u = F(_cat(y), _cat(yd), _cat(ydd), p)[1]
+            return u[0], u[1]
+        return law
+
+    # -- simulation ----------------------------------------------------------
+    def simulate(self, initial_state, control=None, t_final: float = 10.0, *,
+                 mode: str = "exact", control_period: float = 1e-3, stance_time=None,
+                 takeoff: str | None = None, dense: bool = False, stop_at: str | None = None,
+                 stop_count: int = 1, max_events: int = 10_000) -> ActuatedRunResult:
+        """Simulate the hybrid model from ``t = 0`` under ``control``.
+
+        Parameters
+        ----------
+        initial_state : FlightState, StanceState or dict
+            Where the run starts; a dict ``{"apex_height", "apex_speed",
+            "theta"}`` is an apex (x = 0), other dicts are the fields of one
+            of the two states.
+        control : see the module docstring
+            Stance and flight laws (None: zero inputs throughout).
+        t_final : float
+            End time [s].
+        mode : {"exact", "zoh"}
+            Honour the laws to integration accuracy, or sample-and-hold them
+            every ``control_period`` [s] (default 1e-3, seed003's 1 kHz).
+        stance_time : float or callable, optional
+            Planned stance time T_S [s] for ``takeoff="planned"``, or
+            ``stance_time(t_td, s)`` called at each touchdown; the control's
+            own ``stance_time`` takes precedence.
+        takeoff : str, optional
+            Override the model's take-off condition for this run.
+        dense : bool
+            Also return dense samples (``result.trajectory``).
+        stop_at : {"touchdown", "takeoff", "apex"}, optional
+            End the run (status "ok") at the ``stop_count``-th such event.
+        max_events : int
+            Guard against chattering laws (status ``"too_many_events"``).
+
+        Returns
+        -------
+        ActuatedRunResult
+            Never raises for a gait failure: see ``result.status``.
+        """
+        tf = check_positive("t_final", t_final)
+        mode = check_choice("mode", mode, ("exact", "zoh"))
+        period = check_positive("control_period", control_period)
+        takeoff = self.takeoff if takeoff is None else check_choice(
+            "takeoff", takeoff, M.TAKEOFF_CONDITIONS)
+        if stop_at is not None:
+            check_choice("stop_at", stop_at, ("touchdown", "takeoff", "apex"))
+        for name, v in (("stop_count", stop_count), ("max_events", max_events)):
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise InvalidParameterError(name, v, "an integer >= 1")
+        kind, x0, foot = self._initial(initial_state)
+        stance, flight, ts = self._split(control)
+        ts = stance_time if ts is None else ts
+        if takeoff == "planned":
+            if ts is None:
+                raise InvalidParameterError(
+                    "stance_time", None, "a planned stance time T_S (a positive number or a "
+                    "callable) for takeoff='planned'")
+            if not callable(ts):
+                ts = check_positive("stance_time", ts)
+        return _sim.simulate(self.params, kind, x0, _law("stance", stance), _law("flight", flight),
+                             tf, foot_x=foot, takeoff=takeoff, mode=mode, control_period=period,
+                             stance_time=ts, collapse_length=self.collapse_length,
+                             w_max=self.w_max, tolerances=self.tolerances, dense=dense,
+                             stop_at=stop_at, stop_count=stop_count, max_events=max_events)
+
+    def _initial(self, s):
+        if isinstance(s, dict):
+            if "apex_height" in s:
+                s = FlightState.apex(s["apex_height"], s["apex_speed"], s.get("theta", 0.0))
+            elif "l" in s:
+                s = StanceState(**s)
+            else:
+                s = FlightState(**s)
+        if isinstance(s, StanceState):
+            for n in ("theta", "thetadot", "ldot", "foot_x"):
+                check_real(f"initial_state.{n}", getattr(s, n))
+            check_real("initial_state.l", s.l, self.collapse_length, low_open=True)
+            check_real("initial_state.theta", s.theta, -math.pi / 2, math.pi / 2,
+                       low_open=True, high_open=True)
+            return "stance", s.seed(), s.foot_x
+        if isinstance(s, FlightState):
+            for n in ("x", "dx", "dy", "theta"):
+                check_real(f"initial_state.{n}", getattr(s, n))
+            check_positive("initial_state.y", s.y)
+            return "flight", s.seed(), 0.0
+        raise InvalidParameterError("initial_state", s, "a FlightState, a StanceState or a dict")
+
+    @staticmethod
+    def _split(control):
+        if control is None:
+            return None, None, None
+        if isinstance(control, dict):
+            unknown = set(control) - {"stance", "flight", "stance_time"}
+            if unknown:
+                raise InvalidParameterError("control", sorted(unknown)[0],
+                                            "a key among 'stance', 'flight', 'stance_time'")
+            return control.get("stance"), control.get("flight"), control.get("stance_time")
+        if isinstance(control, tuple) and len(control) == 2:
+            return control[0], control[1], None
+        if hasattr(control, "stance") or hasattr(control, "flight"):
+            return (getattr(control, "stance", None), getattr(control, "flight", None),
+                    getattr(control, "stance_time", None))
+        raise InvalidParameterError("control", control, "an object with .stance/.flight, a dict "
+                                    "or a (stance, flight) pair")
+
+
+def _vec(name: str, v, n: int | None) -> np.ndarray:
+    a = np.asarray(v, dtype=float).ravel()
+    if (n is not None and a.size != n) or not np.isfinite(a).all():
+        raise InvalidParameterError(name, v, f"{n or 'some'} finite real numbers")
+    return a
+
+
+def _cat(vals):
+    return ca.vertcat(*vals)
+
