@@ -1,0 +1,324 @@
+"""The ``slipoc`` command.
+
+::
+
+    slipoc --version
+    slipoc simulate FILE [--out DIR] [--no-plot]
+
+``simulate`` validates the problem file completely (and computes any neutral
+touchdown angle) before it creates the output folder, runs the simulation,
+prints a summary table and writes ``results.json``, ``events.csv``,
+``trajectory.csv`` and ``trajectory.png`` (docs/problem-files.md).
+
+Exit codes: 0 the run completed; 1 the gait failed (the results are still
+written); 2 invalid input (problem file or command line), nothing written, or
+the output folder could not be written.
+
+:func:`results_document` builds results.json in the one schema shared by every
+study (``simulate`` now, ``solve`` later).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import math
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+from ._version import __version__
+from .errors import ProblemFileError, SlipocError
+from .problem import Problem, load
+
+__all__ = ["main", "simulate", "Simulation", "results_document", "write_results", "summary"]
+
+#: The value of ``results.json["schema"]``; bumped on an incompatible change.
+RESULTS_SCHEMA = "slipoc-results/1"
+UNITS = {"t": "s", "x": "m", "y": "m", "dx": "m/s", "dy": "m/s", "E": "J", "angle": "rad",
+         "length": "m", "force": "N", "stiffness": "N/m", "damping": "N s/m"}
+
+
+@dataclasses.dataclass
+class Simulation:
+    """What :func:`simulate` did: the model, the run and how the inputs were chosen."""
+
+    problem: Problem
+    model: object
+    run: object
+    touchdown_angles: tuple
+    neutral_angle: float | None
+    wall_time: float
+
+
+def _per(value, i: int):
+    """The i-th stride's value of a per-stride option (a scalar, a tuple or None)."""
+    return value[i] if isinstance(value, tuple) else value
+
+
+def simulate(problem: Problem) -> Simulation:
+    """Run a validated problem's ``[simulation]`` on the exact model.
+
+    Raises :class:`~slipoc.ProblemFileError` if a neutral touchdown angle is
+    asked for and does not exist; gait failures are in ``result.run.status``.
+    """
+    sim = problem.simulation
+    model = problem.model.build()
+    # The facades take the dense sampling step from their integrator settings.
+    model.tolerances = dataclasses.replace(model.tolerances, dense_dt=sim.dense_dt)
+    angles, neutral = problem.touchdown_angles(model)
+    t0 = time.perf_counter()
+    if problem.running:
+        controls = [{"touchdown_angle": a,
+                     "decompression_stiffness": _per(sim.decompression_stiffness, i),
+                     "liftoff_length": _per(sim.liftoff_length, i)}
+                    for i, a in enumerate(angles)]
+        run = model.simulate(sim.n_strides, sim.apex_height, sim.apex_speed, controls,
+                             terrain=sim.terrain, dense=sim.dense)
+    else:
+        controls = [{"touchdown_angle": a, "stiffness_update": _per(sim.stiffness_update, i)}
+                    for i, a in enumerate(angles)]
+        run = model.simulate(sim.n_steps, sim.vlo_height, sim.vlo_speed, controls,
+                             vlo_vertical_speed=sim.vlo_vertical_speed, dense=sim.dense)
+    return Simulation(problem, model, run, angles, neutral, time.perf_counter() - t0)
+
+
+# -- results.json ------------------------------------------------------------------------
+def _clean(v):
+    """JSON-ready: non-finite floats to null, tuples to lists, numpy scalars to Python."""
+    if isinstance(v, dict):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, bool) or v is None or isinstance(v, str):
+        return v
+    if hasattr(v, "item"):  # numpy scalar
+        v = v.item()
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    return v
+
+
+def _state(ev) -> dict:
+    return {"t": ev.t, "x": ev.x, "y": ev.y, "dx": ev.dx, "dy": ev.dy}
+
+
+def _stride_entry(i, res, offset, inputs, running: bool) -> dict:
+    t0, x0 = offset
+    events = {name: ev.shifted(t0, x0).as_dict() for name, ev in res.events().items()}
+    entry = {"index": i, "status": res.status, "reason": res.reason, "inputs": inputs,
+             "t0": t0, "x0": x0, "events": events,
+             "failure_state": (res.failure_state.shifted(t0, x0).as_dict()
+                               if res.failure_state is not None else None)}
+    if running:
+        entry.update(foot_x=x0 + res.foot_x, foot_y=res.foot_y, stance_time=res.stance_time,
+                     liftoff_reason=res.liftoff_reason)
+    else:
+        entry.update(failure_phase=res.failure_phase, x_hind=x0 + res.x_hind,
+                     x_fore=x0 + res.x_fore, step_length=res.step_length,
+                     touchdown_angle=res.touchdown_angle,
+                     stiffness_after_bottom=res.stiffness_after_bottom)
+    entry.update(energy=dict(res.energy), stats=dict(res.stats))
+    return entry
+
+
+def results_document(problem: Problem, run, *, command: str, stats: dict) -> dict:
+    """results.json: one schema for every study (docs/problem-files.md, "results.json").
+
+    ``apex`` (running) or ``vlo`` (walking) is the event-state sequence in the
+    world frame, the initial state first; ``inputs`` the inputs applied per
+    stride or step; ``strides``/``steps`` every event state of each; ``stats``
+    timings and counters (a solve adds its solver statistics there).
+    """
+    running = problem.running
+    m = problem.model
+    model = {"type": m.type, "m": m.m, "k": m.k, "l0": m.l0, "b": m.damping,
+             "zeta0": m.damping_ratio, "g": m.g, "collapse_length": m.collapse_length}
+    doc = {
+        "schema": RESULTS_SCHEMA, "slipoc_version": __version__, "command": command,
+        "problem_file": problem.file, "problem": problem.to_dict(), "model": model,
+        "status": run.status, "reason": run.reason, "units": UNITS,
+        "apex" if running else "vlo": [_state(e) for e in run.events],
+        "inputs": run.inputs,
+        "strides" if running else "steps": [
+            _stride_entry(i, res, off, u, running)
+            for i, (res, off, u) in enumerate(zip(run.results, run.offsets, run.inputs))],
+        "stats": stats,
+    }
+    return _clean(doc)
+
+
+# -- CSV -------------------------------------------------------------------------------------
+def _fmt(v) -> str:
+    if isinstance(v, str):
+        return v
+    v = float(v)
+    return repr(v) if math.isfinite(v) else "nan"
+
+
+def write_events_csv(path: Path, run, running: bool):
+    """One row per event of every stride or step (world frame), with the energy E."""
+    unit = "stride" if running else "step"
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow([unit, "event", "t", "x", "y", "dx", "dy", "E"])
+        for i, (res, (t0, x0)) in enumerate(zip(run.results, run.offsets)):
+            events = dict(res.events())
+            if res.failure_state is not None:
+                events["failure"] = res.failure_state
+            for name, ev in events.items():
+                e = ev.shifted(t0, x0)
+                w.writerow([i, name] + [_fmt(v) for v in (e.t, e.x, e.y, e.dx, e.dy,
+                                                          e.extra.get("E", math.nan))])
+
+
+def write_trajectory_csv(path: Path, run, running: bool) -> bool:
+    """The dense samples (world frame) of every stride or step; False if there are none."""
+    parts = [(i, r.trajectory, off) for i, (r, off) in enumerate(zip(run.results, run.offsets))
+             if r.trajectory is not None and len(r.trajectory)]
+    if not parts:
+        return False
+    keys = list(parts[0][1].columns)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["stride" if running else "step"] + keys)
+        for i, tr, (t0, x0) in parts:
+            cols = [tr[k] + (t0 if k == "t" else x0 if k == "x" else 0.0)
+                    if k != "phase" else tr[k] for k in keys]
+            for row in zip(*cols):
+                w.writerow([i] + [_fmt(v) for v in row])
+    return True
+
+
+def write_results(out: Path, sim: Simulation, *, plot: bool) -> list[str]:
+    """Write the output files of ``slipoc simulate`` into ``out``; returns their names."""
+    problem, run = sim.problem, sim.run
+    stats = {"wall_time_s": sim.wall_time, "n_requested": problem.simulation.count,
+             "n_completed": run.n_completed, "neutral_angle": sim.neutral_angle,
+             "integrator_steps": (sum(r.stats["steps"] for r in run.results)
+                                  if all("steps" in r.stats for r in run.results) else None)}
+    doc = results_document(problem, run, command="simulate", stats=stats)
+    out.mkdir(parents=True, exist_ok=True)
+    written = ["results.json"]
+    (out / "results.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n",
+                                      encoding="utf-8")
+    if problem.output.csv:
+        write_events_csv(out / "events.csv", run, problem.running)
+        written.append("events.csv")
+        if write_trajectory_csv(out / "trajectory.csv", run, problem.running):
+            written.append("trajectory.csv")
+    if plot and problem.output.figures:
+        from .plotting import plot_run  # matplotlib only when a figure is wanted
+        plot_run(run, out / "trajectory.png", title=_title(sim), notes=_notes(sim))
+        written.append("trajectory.png")
+    return written
+
+
+# -- the printed summary ------------------------------------------------------------------------
+def _title(sim: Simulation) -> str:
+    m = sim.problem.model
+    name = Path(sim.problem.file).name if sim.problem.file else "problem"
+    kind = "SLIP (running)" if m.type == "slip" else "bipedal SLIP (walking)"
+    return (f"{name}: {kind}, m = {m.m:g} kg, k = {m.k:g} N/m, l0 = {m.l0:g} m, "
+            f"zeta0 = {m.damping_ratio:.3g}")
+
+
+def _angle_text(sim: Simulation, sep: str = " ") -> str:
+    ta = sim.problem.simulation.touchdown_angle
+    if sim.neutral_angle is None:
+        unit = "stride" if sim.problem.running else "step"
+        return f"one per {unit}, as given" if isinstance(ta, tuple) else f"{ta:.6g} rad"
+    off = getattr(ta, "neutral_offset", 0.0)
+    text = f"neutral {sim.neutral_angle:.6g} rad"
+    if off:
+        text += f"{sep}{'+' if off > 0 else '-'} offset {abs(off):.6g} rad" \
+                f"{sep}= {sim.touchdown_angles[0]:.6g} rad"
+    return text
+
+
+def _notes(sim: Simulation) -> str:
+    run = sim.run
+    unit = "strides" if sim.problem.running else "steps"
+    lines = [f"status: {run.status}", f"{run.n_completed} of {len(run.results)} {unit} done",
+             "", "touchdown angle:", "  " + _angle_text(sim, "\n  ")]
+    if not run.ok:
+        lines += [""] + textwrap.wrap(run.reason, 26)
+    return "\n".join(lines)
+
+
+def summary(sim: Simulation) -> str:
+    """The table ``slipoc simulate`` prints: one row per stride or step."""
+    running, run = sim.problem.running, sim.run
+    unit, ev = ("stride", "apex") if running else ("step", "VLO")
+    head = (f"{unit:>6}  {'touchdown angle [rad]':>21}  {'status':<13}"
+            f"{ev + ' height [m]':>17}  {ev + ' speed [m/s]':>17}")
+    first = run.events[0]
+    rows = [head, f"{'start':>6}  {'':>21}  {'':<13}{first.y:17.4f}  {first.dx:17.4f}"]
+    for i, (res, u) in enumerate(zip(run.results, run.inputs)):
+        end = res.apex if running else res.vlo_next
+        tail = f"{end.y:17.4f}  {end.dx:17.4f}" if end is not None else f"{'-':>17}  {'-':>17}"
+        rows.append(f"{i:>6}  {u['touchdown_angle']:21.6f}  {res.status:<13}{tail}")
+    m = sim.problem.model
+    n = len(sim.touchdown_angles)
+    return "\n".join([
+        f"slipoc {__version__}: simulate {sim.problem.file}",
+        f"model: {sim.model!r}, zeta0 = {m.damping_ratio:.4g}",
+        f"touchdown angle: {_angle_text(sim)}", "", *rows, "",
+        f"status: {run.status}" + (f" ({run.reason})" if run.reason else "")
+        + f"; {run.n_completed} of {n} {unit}s completed in {sim.wall_time:.3g} s"])
+
+
+# -- the command line ------------------------------------------------------------------------------
+def _cmd_simulate(args) -> int:
+    try:
+        problem = load(args.file)
+        sim = simulate(problem)  # may still raise a ProblemFileError (no neutral angle)
+    except (ProblemFileError, SlipocError, ValueError) as e:
+        print(f"slipoc: error: {e}", file=sys.stderr)
+        return 2
+    if args.out is not None:
+        out = Path(args.out)
+    elif problem.output.dir is not None:
+        out = Path(problem.output.dir)
+    else:
+        out = Path("out") / Path(args.file).stem
+    try:
+        written = write_results(out, sim, plot=not args.no_plot)
+    except OSError as e:
+        print(f"slipoc: error: cannot write the results to {out}: {e}", file=sys.stderr)
+        return 2
+    print(summary(sim))
+    print(f"wrote {', '.join(written)} to {out}")
+    return 0 if sim.run.ok else 1
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="slipoc", description="SLIP-family models: simulate problem files.",
+        epilog="Exit codes: 0 completed, 1 the gait failed (results written), "
+               "2 invalid input (nothing written) or the output folder not writable.")
+    p.add_argument("--version", action="version", version=f"slipoc {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    s = sub.add_parser("simulate", help="run the [simulation] of a TOML problem file",
+                       description="Run the [simulation] of a TOML problem file and write "
+                                   "results.json, events.csv, trajectory.csv and "
+                                   "trajectory.png (see docs/problem-files.md).")
+    s.add_argument("file", metavar="FILE", help="the problem file (TOML)")
+    s.add_argument("--out", metavar="DIR",
+                   help="output folder (default: [output] dir, else out/<FILE stem>/)")
+    s.add_argument("--no-plot", action="store_true", help="do not write trajectory.png")
+    s.set_defaults(func=_cmd_simulate)
+    return p
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``slipoc`` command; returns the exit code."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --version, --help and usage errors: still return a code
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    return args.func(args)
