@@ -141,8 +141,9 @@ def figure(cases, ok, errs, path):
         for j, method in enumerate(METHODS):
             mean = [np.nanmean(errs[method][q][ok & (cases["zeta0"] == z)]) for z in zetas]
             std = [np.nanstd(errs[method][q][ok & (cases["zeta0"] == z)]) for z in zetas]
-            ax.errorbar(zetas + 0.006 * (j - 1), mean, yerr=std, marker="o", capsize=3,
-                        label=method)
+            # One-sided bars: on a log axis "mean - sd" is often negative.
+            ax.errorbar(zetas + 0.006 * (j - 1), mean, yerr=[np.zeros(len(std)), std],
+                        marker="o", capsize=3, label=method)
         ax.set_yscale("log")
         ax.set_xlabel("damping ratio zeta0")
         ax.set_ylabel(f"PE of {title} [%]")

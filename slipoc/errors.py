@@ -38,11 +38,9 @@ class ProblemFileError(SlipocError, ValueError):
         self.key_path = key_path
         self.line = line
         self.file = file
-        where = ""
-        if file:
-            where += f"{file}"
+        where = file or ""
         if line is not None:
-            where += f":{line}"
+            where = f"{where}:{line}" if where else f"line {line}"
         prefix = f"{where}: " if where else ""
         key = f"[{key_path}] " if key_path else ""
         super().__init__(f"{prefix}{key}{message}")

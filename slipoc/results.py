@@ -28,6 +28,8 @@ STATUSES: dict[str, str] = {
     "airborne": "walking: a single-stance leg unloaded, the walker falls into flight",
     "integration_failed": "the integrator's step size underflowed (should not happen; "
                           "please report)",
+    "control_failed": "actuated SLIP: the control law raised or returned a non-finite input",
+    "too_many_events": "actuated SLIP: the run hit its event limit (max_events)",
 }
 
 

@@ -158,6 +158,7 @@ def step(m, k, l0, b, g, vlo_height, vlo_speed, touchdown_angle, *, vlo_vertical
         if dense:
             res.trajectory = _trajectory(kit, phases, tolerances.dense_dt)
         res.stats["phases"] = len(phases.items)
+        res.stats["steps"] = sum(out.n_steps for out, _, _ in phases.items)
         return res
 
     if res.vlo.F_h < 0.0:
