@@ -1,0 +1,133 @@
+"""Studies that ``slipoc solve FILE`` runs: the registry and its contract.
+
+A *study* is a controller run, an optimal-control problem or a seed case
+study (a grid of runs and a figure). Each study type registers a
+:class:`StudyType`: its name (the problem file's ``[study] type``), the model
+types it accepts, a documented options dataclass (the ``[study]`` table,
+validated like every problem-file table) and a ``run`` function. The
+front end (problem.py, cli.py) validates the file, builds the model, calls
+``run`` and writes the :class:`StudyOutput` in the one results.json schema
+(docs/problem-files.md): the event-state sequence (``apex`` or ``vlo``), the
+inputs applied, the target, solver statistics and status, plus the study's
+CSV tables and figures.
+
+Study modules register themselves on import; :func:`load_all` imports the
+known ones, so the registry stays free of import cycles and heavy imports
+until a study is asked for.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from ..errors import InvalidParameterError
+
+#: Modules that define study types (imported by :func:`load_all`).
+STUDY_MODULES = ("slipoc.studies.running", "slipoc.studies.walking", "slipoc.studies.flat")
+
+
+@dataclass
+class StudyContext:
+    """What a study's ``run`` receives.
+
+    ``model`` is the facade object built from ``[model]`` (``SLIP``, ``BSLIP`` or
+    ``ActuatedSLIP``); ``options`` the validated ``[study]`` dataclass;
+    ``out_dir`` the output folder (already created) for checkpoints of long
+    runs, so that an interrupted study resumes (None: write nothing);
+    ``progress`` whether to show a progress bar; ``small`` asks for the study's
+    reduced settings (CI, notebooks).
+    """
+
+    model: Any
+    options: Any
+    out_dir: Path | None = None
+    progress: bool = True
+    small: bool = False
+
+
+@dataclass
+class StudyOutput:
+    """What a study returns; the front end writes it.
+
+    Attributes
+    ----------
+    status, reason : str
+        ``"ok"`` or a failure (a gait status, ``"infeasible"``, ``"solver_failed"``...).
+    kind : {"apex", "vlo"}
+        Which event sequence ``events`` holds (running or walking).
+    events : list of EventState
+        The apex (or VLO) sequence in the world frame, the initial one first.
+    inputs : list of dict
+        Per-stride inputs applied (touchdown angle [rad], stiffnesses [N/m], ...).
+    target : list of dict or None
+        The target event sequence (``{"y", "dx"}`` or full states), if any.
+    results : list
+        Per-stride results (StrideResult / StepResult / others) for detail tables.
+    solver : dict
+        Solver statistics: iterations, solve times [s], solver status, ...
+    tables : dict of str to list of dict
+        Extra tables, written as ``<name>.csv``.
+    figures : dict of str to matplotlib Figure
+        Written as ``<name>.png``.
+    extra : dict
+        Study-specific JSON-able results (grids, summary statistics).
+    """
+
+    status: str
+    reason: str = ""
+    kind: str = "apex"
+    events: list = field(default_factory=list)
+    inputs: list = field(default_factory=list)
+    target: list | None = None
+    results: list = field(default_factory=list)
+    solver: dict = field(default_factory=dict)
+    tables: dict = field(default_factory=dict)
+    figures: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+@dataclass(frozen=True)
+class StudyType:
+    """A registered study: ``[study] type = name`` in a problem file."""
+
+    name: str
+    models: tuple[str, ...]
+    options: type
+    run: Callable[[StudyContext], StudyOutput]
+    summary: str
+
+
+_REGISTRY: dict[str, StudyType] = {}
+
+
+def register(study: StudyType) -> StudyType:
+    """Add a study type (called by the study modules at import)."""
+    _REGISTRY[study.name] = study
+    return study
+
+
+def load_all() -> dict[str, StudyType]:
+    """Import every study module and return the registry."""
+    for name in STUDY_MODULES:
+        try:
+            importlib.import_module(name)
+        except ModuleNotFoundError as e:  # a study module not written yet
+            if e.name != name:
+                raise
+    return dict(_REGISTRY)
+
+
+def get(name: str) -> StudyType:
+    """The study type ``name``, or an error listing the known ones."""
+    studies = load_all()
+    if name not in studies:
+        raise InvalidParameterError("study.type", name,
+                                    "one of " + ", ".join(repr(n) for n in sorted(studies)))
+    return studies[name]
