@@ -243,6 +243,19 @@ class Stepper:
             delta = new
         return delta
 
+    def dense(self, outcome: PhaseOutcome, p, dt: float):
+        """Evenly spaced samples of a recorded phase: ``(times, states)``.
+
+        At least two samples (the phase's ends), spacing at most ``dt``; an
+        unrecorded phase gives empty arrays.
+        """
+        if not outcome.steps:
+            return np.empty(0), np.empty((0, self.nx))
+        t0 = outcome.steps[0][0]
+        n = max(2, int(np.ceil((outcome.t - t0) / dt)) + 1)
+        times = np.linspace(t0, outcome.t, n)
+        return times, self.sample(outcome.steps, p, times)
+
     def sample(self, steps, p, times) -> np.ndarray:
         """Dense output: states at ``times`` from recorded ``steps`` (sorted)."""
         times = np.asarray(times, dtype=float)

@@ -183,12 +183,7 @@ def _trajectory(res, kit, stance_phases, foot_x, foot_y, tolerances) -> Trajecto
         add_flight(0.0, np.array([s.x, s.y, s.dx, s.dy]), td.t)
     stepper = kit["stepper"]
     for outcome, p in stance_phases:
-        if not outcome.steps:
-            continue
-        t0 = outcome.steps[0][0]
-        n = max(2, int(math.ceil((outcome.t - t0) / dt)) + 1)
-        times = np.linspace(t0, outcome.t, n)
-        for tau, xs in zip(times, stepper.sample(outcome.steps, p, times)):
+        for tau, xs in zip(*stepper.dense(outcome, p, dt)):
             cart, _, _, force, grf = kit["event_state"](xs, p, foot_x, foot_y)
             for key, v in zip(("t", "x", "y", "dx", "dy"), (tau, *cart)):
                 cols[key].append(float(v))

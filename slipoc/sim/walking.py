@@ -245,12 +245,7 @@ def _trajectory(kit, phases: _Phases, dt) -> Trajectory:
     cols = {k: [] for k in ("t", "x", "y", "dx", "dy", "phase", "l_h", "l_f", "F_h", "F_f",
                             "grf_x", "grf_y")}
     for out, p, label in phases.items:
-        if not out.steps:
-            continue
-        t0 = out.steps[0][0]
-        n = max(2, int(math.ceil((out.t - t0) / dt)) + 1)
-        times = np.linspace(t0, out.t, n)
-        for tau, s in zip(times, stepper.sample(out.steps, p, times)):
+        for tau, s in zip(*stepper.dense(out, p, dt)):
             rec = kit["record"](s, p)[0]
             for key, v in zip(("t", "x", "y", "dx", "dy"), (tau, *s)):
                 cols[key].append(float(v))
