@@ -38,6 +38,12 @@ def test_reference_strides_agree(reference_strides):
         assert s.energy["E_lo_body"] == pytest.approx(ref["E_lo_body"], rel=1e-9)
         assert s.energy["E_spring_lo"] == pytest.approx(ref["E_spring_lo"], abs=1e-9)
     assert worst < 1e-8
+    # Event times to 1e-10 s against the independent implementation (measured 3e-11).
+    for case in reference_strides:
+        inp, ref = case["inputs"], case["exact"]
+        s = _leg(inp).stride(inp["y_a"], inp["xdot_a"], inp["theta_td"])
+        for name in EVENTS:
+            assert abs(getattr(s, name).t - ref[name]["t"]) < 1e-10, (case["id"], name)
 
 
 def test_reference_neutral_angles(reference_strides):

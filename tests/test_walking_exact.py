@@ -31,6 +31,7 @@ def test_reference_steps_agree(reference_steps):
                 continue
             for a, b_ in (("t", "t"), ("x", "x"), ("y", "y"), ("dx", "xdot"), ("dy", "ydot")):
                 assert getattr(ours, a) == pytest.approx(theirs[b_], abs=1e-8), (case["id"], name)
+            assert abs(ours.t - theirs["t"]) < 1e-10  # event times (measured 4e-12)
             assert ours.E == pytest.approx(theirs["E"], rel=1e-9)
             for leg in ("h", "f"):
                 if f"l_{leg}" in theirs and f"l_{leg}" in ours.extra:
