@@ -2,11 +2,13 @@
 
 A plain call of a casadi Function from Python costs 20-60 us, mostly argument
 conversion; the buffer path reuses preallocated numpy arrays and costs well
-under a microsecond plus the evaluation itself. Simulation loops call small
-Functions hundreds of times per stride, so they go through this class.
+under a microsecond plus the evaluation itself (benchmarks/codegen.py).
+Simulation loops and controllers call small Functions hundreds of times per
+stride, so they go through this class.
 
 A ``FastCall`` owns its buffers: it is not thread-safe; give each thread (or
-process) its own, as crocoddyl gives each loop its own ``Data``.
+process) its own (:meth:`FastCall.clone`), as crocoddyl gives each loop its
+own ``Data``.
 """
 
 from __future__ import annotations
@@ -22,16 +24,33 @@ class FastCall:
     casadi stores them); outputs are preallocated arrays returned *by
     reference*: copy them if you keep them across calls.
 
+    Parameters
+    ----------
+    f : casadi.Function
+    compiled : bool, default False
+        Compile ``f`` to C first (:func:`slipoc.codegen.compile_function`,
+        cached; the interpreted ``f`` with a warning when there is no compiler).
+
+    For the fastest loop, write into :meth:`input` views and call
+    :meth:`call_inplace`: no argument conversion at all.
+
     >>> import casadi as ca
     >>> x = ca.SX.sym("x", 2)
-    >>> fc = FastCall(ca.Function("f", [x], [ca.sumsqr(x)]))
+    >>> fc = FastCall(ca.Function("f", [x], [ca.sumsqr(x), 2 * x], ["x"], ["s", "d"]))
     >>> float(fc([3.0, 4.0])[0][0])
     25.0
+    >>> fc.input("x")[:] = (1.0, 2.0)
+    >>> fc.call_inplace()[1].tolist()
+    [2.0, 4.0]
     """
 
-    __slots__ = ("function", "_buf", "_trigger", "inputs", "outputs")
+    __slots__ = ("function", "_buf", "_trigger", "inputs", "outputs", "_in_ix", "_out_ix")
 
-    def __init__(self, f: ca.Function):
+    def __init__(self, f: ca.Function, *, compiled: bool = False):
+        if compiled:
+            from .compile import compile_function
+
+            f = compile_function(f)
         self.function = f
         self._buf, self._trigger = f.buffer()
         self.inputs = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
@@ -40,6 +59,8 @@ class FastCall:
             self._buf.set_arg(i, memoryview(a))
         for i, a in enumerate(self.outputs):
             self._buf.set_res(i, memoryview(a))
+        self._in_ix = {n: i for i, n in enumerate(f.name_in())}
+        self._out_ix = {n: i for i, n in enumerate(f.name_out())}
 
     def __call__(self, *args):
         for dst, src in zip(self.inputs, args):
@@ -51,3 +72,24 @@ class FastCall:
         """Evaluate with whatever is in ``self.inputs`` (filled by the caller)."""
         self._trigger()
         return self.outputs
+
+    def _view(self, arrays, i, rows, cols):
+        a = arrays[i]
+        # Dense arguments reshape to their matrix as a view (casadi is column-major).
+        return a.reshape((rows, cols), order="F") if cols > 1 and a.size == rows * cols else a
+
+    def input(self, name: str) -> np.ndarray:
+        """The preallocated input array ``name`` (a view: write into it)."""
+        i = self._in_ix[name]
+        f = self.function
+        return self._view(self.inputs, i, f.size1_in(i), f.size2_in(i))
+
+    def output(self, name: str) -> np.ndarray:
+        """The output array ``name`` of the last call, matrix-shaped when dense (a view)."""
+        i = self._out_ix[name]
+        f = self.function
+        return self._view(self.outputs, i, f.size1_out(i), f.size2_out(i))
+
+    def clone(self) -> "FastCall":
+        """A FastCall of the same Function with its own buffers (one per thread)."""
+        return FastCall(self.function)

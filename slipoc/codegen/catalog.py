@@ -1,0 +1,327 @@
+"""Registry of the named casadi Functions that slipoc exports as C.
+
+Each :class:`Entry` builds its Function from the model and map modules (one
+symbolic source: nothing is re-derived here), names its model family (for the
+units table, :mod:`slipoc.codegen.units`) and samples random inputs over the
+seeds' domains (for the compiled-vs-interpreted checks, the benchmarks and
+the example program's default inputs).
+
+This module is the one place in ``codegen/`` that reaches *up* into
+``models/`` and ``maps/``; it is imported on demand (never by
+``slipoc.codegen`` itself), so the layering of the rest stays intact.
+Later issues add their data functions with :func:`register`.
+
+>>> from slipoc.codegen import catalog
+>>> f = catalog.get("slip_return_map_damped")
+>>> f.name_out()
+['apex_next', 'A', 'B']
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from .units import UNITS, Arg, table
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One exportable Function.
+
+    Parameters
+    ----------
+    name : str
+        The Function's (and the C symbol's) name.
+    family : str
+        Model family, a key of :data:`slipoc.codegen.units.UNITS`.
+    summary : str
+        One line for ``slipoc codegen --list`` and the header.
+    build : callable
+        ``() -> casadi.Function`` (called once, cached).
+    sample : callable
+        ``(rng, n) -> list of arrays``, one ``(nnz_in(i), n)`` array per input.
+    units : dict of str to Arg, optional
+        This Function's own argument meanings, over the family's table.
+    """
+
+    name: str
+    family: str
+    summary: str
+    build: Callable[[], ca.Function]
+    sample: Callable[[np.random.Generator, int], list]
+    units: dict = field(default_factory=dict)
+
+    def args(self) -> dict[str, Arg]:
+        """Meaning and units of every argument name (family table + overrides)."""
+        return table(self.family, self.units)
+
+
+_ENTRIES: dict[str, Entry] = {}
+
+
+def register(entry: Entry, *, replace: bool = False) -> Entry:
+    """Add ``entry`` to the catalog (``replace=True`` to overwrite a name)."""
+    if entry.family not in UNITS:
+        raise ValueError(f"unknown family {entry.family!r}; add it to codegen/units.py")
+    if entry.name in _ENTRIES and not replace:
+        raise ValueError(f"catalog entry {entry.name!r} exists")
+    _ENTRIES[entry.name] = entry
+    _built.cache_clear()
+    return entry
+
+
+def names() -> list[str]:
+    """All catalog names, in registration order."""
+    return list(_ENTRIES)
+
+
+def entry(name: str) -> Entry:
+    """The :class:`Entry` called ``name`` (``KeyError`` listing the names otherwise)."""
+    try:
+        return _ENTRIES[name]
+    except KeyError:
+        raise KeyError(f"no catalog Function {name!r}; known: {', '.join(_ENTRIES)}") from None
+
+
+def dense_named(f: ca.Function, name: str) -> ca.Function:
+    """``f`` under ``name`` with dense inputs and outputs (same expressions).
+
+    The C interface then has one storage rule, column-major dense, documented
+    once. ``f`` itself is returned when it already complies, so that a catalog
+    Function is *the* Function of the Python API (same serialization, same
+    cache key).
+    """
+    dense = all(f.sparsity_in(i).is_dense() for i in range(f.n_in())) and \
+        all(f.sparsity_out(i).is_dense() for i in range(f.n_out()))
+    if dense and f.name() == name:
+        return f
+    sym = ca.MX.sym if f.is_a("MXFunction") else ca.SX.sym
+    args = [sym(f.name_in(i), f.size1_in(i), f.size2_in(i)) for i in range(f.n_in())]
+    outs = f.call(args)
+    return ca.Function(name, args, [ca.densify(o) for o in outs], f.name_in(), f.name_out())
+
+
+@lru_cache(maxsize=None)
+def _built(name: str) -> ca.Function:
+    e = entry(name)
+    return dense_named(e.build(), e.name)
+
+
+def get(name: str) -> ca.Function:
+    """The interpreted Function ``name`` (built once per process)."""
+    return _built(name)
+
+
+def sample(name: str, n: int, seed: int = 0) -> list[np.ndarray]:
+    """``n`` random inputs of ``name`` over its domain: one ``(nnz_in, n)`` array per input."""
+    rng = np.random.default_rng(seed)
+    f = get(name)
+    cols = entry(name).sample(rng, n)
+    return [np.asarray(c, dtype=float).reshape(f.nnz_in(i), n) for i, c in enumerate(cols)]
+
+
+def nominal(name: str) -> list[np.ndarray]:
+    """One representative input point (the first sample of seed 0), as flat arrays."""
+    return [c[:, 0].copy() for c in sample(name, 1, 0)]
+
+
+# -- domains -----------------------------------------------------------------
+
+
+@lru_cache(maxsize=None)
+def _geyer_bottom_angle() -> ca.Function:
+    from ..maps.running import apex_to_apex
+
+    f = apex_to_apex("geyer")
+    i = f.name_out().index("xs_b")
+    ya, va, th, p = ca.SX.sym("ya"), ca.SX.sym("va"), ca.SX.sym("th"), ca.SX.sym("p", 7)
+    return ca.Function("geyer_theta_b", [ya, va, th, p], [f(ya, va, th, 0, p, p[1])[i][1]])
+
+
+def _neutral_estimate(ya, va, p) -> np.ndarray:
+    """Touchdown angle with a vertical leg at the bottom, by the lossless Geyer map.
+
+    A vectorised bisection: cheap, and within a few hundredths of a radian of
+    the exact neutral angle on seed000's domain, enough to centre samples
+    ("near neutral") without integrating.
+    """
+    n = len(ya)
+    fm = _geyer_bottom_angle().map(n)
+    lo, hi = np.full(n, 0.02), np.full(n, 1.2)
+    f_lo = np.array(fm(ya, va, lo, p)).ravel()
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        f_mid = np.array(fm(ya, va, mid, p)).ravel()
+        left = np.sign(f_mid) == np.sign(f_lo)
+        lo, f_lo = np.where(left, mid, lo), np.where(left, f_mid, f_lo)
+        hi = np.where(left, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def seed000_cases(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
+    """Random strides over seed000's domain (m = l0 = 1): apex 1.15-1.75 m, 1-5 m/s,
+    k 250-2000 N/m, zeta0 0-0.5, touchdown angle neutral -0.1..+0.15 rad."""
+    m, l0, g = 1.0, 1.0, 9.81
+    ya, va = rng.uniform(1.15, 1.75, n), rng.uniform(1.0, 5.0, n)
+    k, zeta = rng.uniform(250.0, 2000.0, n), rng.uniform(0.0, 0.5, n)
+    b = 2.0 * zeta * np.sqrt(m * k)
+    one = np.ones(n)
+    p = np.vstack([m * one, k, l0 * one, b, g * one, l0 * one, 0.05 * l0 * one])
+    p0 = p.copy()
+    p0[3] = 0.0
+    th = _neutral_estimate(ya, va, p0) + rng.uniform(-0.1, 0.15, n)
+    return {"apex_height": ya, "apex_speed": va, "touchdown_angle": th, "p": p,
+            "k_d": k * rng.uniform(1.0, 1.3, n), "ground_height": rng.uniform(-0.05, 0.05, n)}
+
+
+def _touchdown_states(c) -> np.ndarray:
+    from ..models import running as M
+
+    n = len(c["k_d"])
+    td = M.functions()["touchdown"].map(n)
+    return np.array(td(c["apex_height"], c["apex_speed"], c["touchdown_angle"], 0.0,
+                       c["p"])[1])
+
+
+def _slip_stance_sample(rng, n):
+    c = seed000_cases(rng, n)
+    return [_touchdown_states(c), c["p"], c["k_d"]]
+
+
+def _slip_apex_sample(rng, n):
+    c = seed000_cases(rng, n)
+    return [c["apex_height"], c["apex_speed"], c["touchdown_angle"], c["ground_height"], c["p"],
+            c["k_d"]]
+
+
+def _slip_return_sample(rng, n):
+    c = seed000_cases(rng, n)
+    return [np.vstack([c["apex_height"], c["apex_speed"]]),
+            np.vstack([c["touchdown_angle"], c["k_d"]]), c["ground_height"], c["p"]]
+
+
+def _slip_state_sample(rng, n):
+    c = seed000_cases(rng, n)
+    xs = np.vstack([rng.uniform(0.6, 1.0, n), rng.uniform(-0.6, 0.6, n),
+                    rng.uniform(-4.0, 4.0, n), rng.uniform(-6.0, -0.5, n)])
+    return [xs, c["p"]]
+
+
+def _bslip_sample(rng, n):
+    """seed001-like walking: m = 80 kg, k 15-30 kN/m, contact flags at random."""
+    one = np.ones(n)
+    k = rng.uniform(15000.0, 30000.0, n)
+    b = 2.0 * rng.uniform(0.0, 0.1, n) * np.sqrt(80.0 * k)
+    p = np.vstack([80.0 * one, k, one, b, 9.81 * one, 0.0 * one, rng.uniform(0.3, 0.8, n),
+                   rng.integers(0, 2, n), rng.integers(0, 2, n),
+                   np.cos(rng.uniform(0.2, 0.4, n)), 0.5 * one])
+    s = np.vstack([rng.uniform(0.0, 0.6, n), rng.uniform(0.85, 1.0, n),
+                   rng.uniform(0.8, 1.5, n), rng.uniform(-0.3, 0.3, n)])
+    return [s, p]
+
+
+def _actuated_p(rng, n):
+    one = np.ones(n)
+    return np.vstack([rng.uniform(10.0, 40.0, n), rng.uniform(5000.0, 20000.0, n), one,
+                      9.81 * one])
+
+
+def _actuated_stance_sample(rng, n):
+    xs = np.vstack([rng.uniform(1.2, 1.9, n), rng.uniform(-3.0, -0.5, n),
+                    rng.uniform(0.8, 1.0, n), rng.uniform(-1.0, 1.0, n)])
+    u = np.vstack([rng.uniform(-0.05, 0.05, n), rng.uniform(-20.0, 20.0, n)])
+    return [xs, u, _actuated_p(rng, n)]
+
+
+def _actuated_flight_sample(rng, n):
+    xf = np.vstack([rng.uniform(0.0, 1.0, n), rng.uniform(1.0, 4.0, n),
+                    rng.uniform(0.9, 1.3, n), rng.uniform(-2.0, 2.0, n),
+                    rng.uniform(1.2, 1.9, n)])
+    return [xf, rng.uniform(-5.0, 5.0, n), _actuated_p(rng, n)]
+
+
+# -- builders -----------------------------------------------------------------
+
+
+def _stance(method):
+    from ..maps.running_stance import stance_function
+
+    return lambda: stance_function(method)
+
+
+def _apex(method):
+    from ..maps.running import apex_to_apex
+
+    return lambda: apex_to_apex(method)
+
+
+def _return(method):
+    from ..maps.running import return_map
+
+    return lambda: return_map(method)
+
+
+def _model(module: str, key: str):
+    def build():
+        from .. import models
+
+        return getattr(models, module).functions()[key]
+    return build
+
+
+def _slip_rhs_jacobian() -> ca.Function:
+    """``(xs, p) -> (xs_dot, A_x, B_p)``: the stance dynamics linearised (for controllers)."""
+    f = _model("running", "rhs")()
+    xs, p = ca.SX.sym("xs", 4), ca.SX.sym("p", 7)
+    xd = f(xs, p)
+    return ca.Function("slip_stance_rhs_jacobian", [xs, p],
+                       [xd, ca.jacobian(xd, xs), ca.jacobian(xd, p)], ["xs", "p"],
+                       ["xs_dot", "A_x", "B_p"])
+
+
+_RETURN_UNITS = {"apex": Arg("apex state", (("height", "m"), ("speed", "m/s")))}
+
+
+def _register_builtin():
+    from ..maps.running_stance import METHODS
+
+    for method in METHODS:
+        register(Entry(f"slip_stance_{method}", "slip",
+                       f"running stance map touchdown -> bottom -> liftoff ({method})",
+                       _stance(method), _slip_stance_sample))
+    for method in METHODS:
+        register(Entry(f"slip_apex_to_apex_{method}", "slip",
+                       f"running stride map apex -> touchdown, bottom, liftoff, apex ({method})",
+                       _apex(method), _slip_apex_sample))
+    for method in METHODS:
+        register(Entry(f"slip_return_map_{method}", "slip",
+                       f"apex return map (height, speed) -> next, with Jacobians A, B ({method})",
+                       _return(method), _slip_return_sample, _RETURN_UNITS))
+    register(Entry("slip_stance_rhs", "slip", "exact running stance dynamics (seed000 (1)-(2))",
+                   _model("running", "rhs"), _slip_state_sample))
+    register(Entry("slip_stance_rhs_jacobian", "slip",
+                   "exact running stance dynamics with Jacobians d/dxs, d/dp",
+                   _slip_rhs_jacobian, _slip_state_sample))
+    register(Entry("slip_stance_events", "slip", "running stance event functions",
+                   _model("running", "events"), _slip_state_sample))
+    register(Entry("bslip_rhs", "bslip", "exact bipedal SLIP dynamics (seed001 (1))",
+                   _model("walking", "rhs"), _bslip_sample))
+    register(Entry("bslip_events", "bslip", "bipedal SLIP event functions",
+                   _model("walking", "events"), _bslip_sample))
+    register(Entry("actuated_stance_rhs", "actuated",
+                   "actuated SLIP stance dynamics (seed003 (1))",
+                   _model("actuated", "stance_rhs"), _actuated_stance_sample))
+    register(Entry("actuated_flight_rhs", "actuated",
+                   "actuated SLIP flight dynamics with the swing leg",
+                   _model("actuated", "flight_rhs"), _actuated_flight_sample))
+
+
+_register_builtin()
+
+__all__ = ["Entry", "register", "names", "entry", "get", "sample", "nominal", "dense_named",
+           "seed000_cases"]
