@@ -1,6 +1,8 @@
 """Generic TOML machinery behind the problem files (:mod:`slipoc.problem`).
 
-Three parts, none of them specific to the problem-file schema:
+Three parts, none of them specific to the problem-file schema (study modules use
+the public aliases at the end: ``Schema, param, documented, Number, Flag, Text,
+Array, Table, AnyOf``):
 
 * value kinds (:class:`_Kind` and its subclasses) and :class:`_Schema`, the
   dataclass base whose field metadata (``_param``) drives validation and the
@@ -248,6 +250,23 @@ class _AnyOf(_Kind):
         return " or ".join(a.describe() for a in self.alternatives)
 
 
+class _Never(_Kind):
+    """A key that is not allowed in this context (the message says why)."""
+
+    def __init__(self, message: str):
+        self.message = message
+        self.expected = "nothing"
+
+    def matches(self, v) -> bool:
+        return True
+
+    def check(self, v):
+        raise _Bad(self.message)
+
+    def describe(self) -> str:
+        return "not allowed here"
+
+
 def _param(doc: str, kind, default=MISSING, unit: str = ""):
     """A schema field: ``doc`` (first sentence is the summary), ``kind``, ``unit``."""
     md = {"doc": doc, "kind": kind, "unit": unit}
@@ -296,7 +315,7 @@ class _Schema:
     def to_dict(self) -> dict:
         """Plain dict (arrays as lists, nested tables as dicts, None kept)."""
         def plain(v):
-            if isinstance(v, _Schema):
+            if hasattr(v, "to_dict"):  # nested tables and the [study] spec
                 return v.to_dict()
             return list(v) if isinstance(v, tuple) else v
         return {f.name: plain(getattr(self, f.name)) for f in fields(self)}
@@ -468,3 +487,19 @@ class _KeyLines:
                 self._pair(path)
         else:
             self.i = _SCALAR.match(self.s, self.i).end()
+
+
+# -- the public names for study modules ---------------------------------------------------
+# Study types (slipoc.studies) declare their [study] options with these: a frozen
+# kw_only dataclass deriving from Schema, each field a param(doc, kind, default, unit),
+# decorated with @documented. Nested tables are fields of kind Table(OtherSchema).
+Schema = _Schema
+param = _param
+documented = _documented
+Number = _Number
+Flag = _Flag
+Text = _Text
+Array = _Array
+Table = _Table
+AnyOf = _AnyOf
+Bad = _Bad

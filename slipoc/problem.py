@@ -1,9 +1,12 @@
 """Problem files: the TOML schema as documented dataclasses, loading and validation.
 
-A problem file has the tables ``[model]`` (:class:`ModelSpec`),
-``[simulation]`` (:class:`RunningSimulation` for ``model.type = "slip"``,
-:class:`WalkingSimulation` for ``"bslip"``) and ``[output]``
-(:class:`OutputSpec`); docs/problem-files.md is the reference. Each field
+A problem file has the tables ``[model]`` (:class:`ModelSpec`), either
+``[simulation]`` (``slipoc simulate``: :class:`RunningSimulation` for
+``model.type = "slip"``, :class:`WalkingSimulation` for ``"bslip"``) or
+``[study]`` (``slipoc solve``: :class:`StudySpec`, whose ``type`` picks a
+registered :class:`slipoc.studies.StudyType` and whose other keys that type's
+options dataclass validates), and ``[output]`` (:class:`OutputSpec`);
+docs/problem-files.md is the reference. Each field
 carries its documentation, unit and allowed values in its metadata, and that
 metadata is the validation: :func:`load` and the dataclass constructors share
 one code path, so a file and Python code are checked alike.
@@ -31,6 +34,7 @@ True
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import tomllib
@@ -40,14 +44,16 @@ from pathlib import Path
 # The generic machinery (value kinds, the writer, the key-line scanner) lives in
 # _toml; _KeyLines is imported here also because tests reach it as slipoc.problem._KeyLines.
 from ._toml import (_HALF_PI, _AnyOf, _Array, _Bad, _default_text, _documented, _dotted,
-                    _Flag, _KeyLines, _line_for, _Number, _param, _Schema, _Table, _Text,
-                    _write_tables)
+                    _Flag, _got, _Kind, _KeyLines, _line_for, _Never, _Number, _param, _Schema,
+                    _Table, _Text, _toml_value, _write_tables)
 from .errors import ProblemFileError
 
 __all__ = ["Problem", "ModelSpec", "RunningSimulation", "WalkingSimulation", "NeutralOffset",
-           "OutputSpec", "load", "loads", "schema_reference"]
+           "OutputSpec", "StudySpec", "load", "loads", "schema_reference", "study_reference",
+           "MODEL_TYPES"]
 
 
+MODEL_TYPES = ("slip", "bslip", "actuated")
 _POSITIVE = _Number(0.0, low_open=True)
 _NONNEGATIVE = _Number(0.0)
 _DENSE_DT = _Number(0.0, 0.1, low_open=True)
@@ -71,8 +77,9 @@ class ModelSpec(_Schema):
     """``[model]``: which model and its parameters (checked before anything runs)."""
 
     type: str = _param('The model: "slip" is the damped monopedal SLIP for running '
-                       '(seed000), "bslip" the bipedal SLIP for walking (seed001).',
-                       _Text(("slip", "bslip")))
+                       '(seed000), "bslip" the bipedal SLIP for walking (seed001), "actuated" '
+                       'the actuated differentially flat SLIP (seed003; keys m, k, l0, g, '
+                       'w_max, takeoff).', _Text(MODEL_TYPES))
     m: float = _param("Body mass.", _POSITIVE, unit="kg")
     k: float = _param("Leg stiffness (of each leg for bslip).", _POSITIVE, unit="N/m")
     l0: float = _param("Leg rest length.", _POSITIVE, unit="m")
@@ -84,8 +91,20 @@ class ModelSpec(_Schema):
         "alternative to b. Below 1 (underdamped), the regime the seeds' maps are derived in.",
         _Number(0.0, 1.0, high_open=True), None)
     g: float = _param("Gravitational acceleration.", _POSITIVE, 9.81, unit="m/s^2")
+    w_max: float | None = _param(
+        'Actuated model only: bound on the swing-leg angular speed (default 2 pi).',
+        _POSITIVE, None, unit="rad/s")
+    takeoff: str | None = _param(
+        'Actuated model only: the take-off condition, "vertical_force" (default, seed003 '
+        'S_TO), "axial_force" or "planned".',
+        _Text(("vertical_force", "axial_force", "planned")), None)
 
     def _cross(self):
+        for key in ("b", "zeta0") if self.type == "actuated" else ("w_max", "takeoff"):
+            if getattr(self, key) is not None:
+                which = ('the actuated model has no damper' if self.type == "actuated" else
+                         'only model.type = "actuated" has it')
+                yield (key,), f"not a key of model.type = {json.dumps(self.type)}: {which}"
         if self.b is not None and self.zeta0 is not None:
             yield ("zeta0",), "give model.b or model.zeta0, not both"
         if self.b is not None and self.damping_ratio >= 1.0:
@@ -109,11 +128,26 @@ class ModelSpec(_Schema):
         return 0.05 * self.l0
 
     def build(self):
-        """The :class:`~slipoc.SLIP` or :class:`~slipoc.BSLIP` these parameters describe."""
+        """The :class:`~slipoc.SLIP`, :class:`~slipoc.BSLIP` or :class:`~slipoc.ActuatedSLIP`."""
+        if self.type == "actuated":
+            from .actuated_slip import ActuatedSLIP
+            kw = {k: getattr(self, k) for k in ("w_max", "takeoff") if getattr(self, k) is not None}
+            return ActuatedSLIP(m=self.m, k=self.k, l0=self.l0, g=self.g, **kw)
         from .bslip import BSLIP
         from .slip import SLIP
         cls = SLIP if self.type == "slip" else BSLIP
         return cls(m=self.m, k=self.k, l0=self.l0, b=self.damping, g=self.g)
+
+    def describe(self) -> dict:
+        """The parameters used, as results.json's ``model`` table."""
+        out = {"type": self.type, "m": self.m, "k": self.k, "l0": self.l0}
+        if self.type == "actuated":
+            leg = self.build()
+            out.update(g=self.g, w_max=leg.w_max, takeoff=leg.takeoff)
+        else:
+            out.update(b=self.damping, zeta0=self.damping_ratio, g=self.g)
+        out["collapse_length"] = self.collapse_length
+        return out
 
 
 def _touchdown(low):
@@ -218,15 +252,70 @@ class OutputSpec(_Schema):
     csv: bool = _param("Write events.csv and trajectory.csv.", _Flag(), True)
 
 
+@dataclass(frozen=True)
+class StudySpec:
+    """``[study]``: a registered study type and its validated options.
+
+    ``type`` names a :class:`slipoc.studies.StudyType`; ``options`` is an
+    instance of that type's options dataclass, which validated every other key
+    of the table (nested sub-tables included) with the same key-path and line
+    errors as the rest of the file.
+    """
+
+    type: str
+    options: object
+
+    def to_dict(self) -> dict:
+        return {"type": self.type, **self.options.to_dict()}
+
+    def study_type(self):
+        from . import studies
+        return studies.get(self.type)
+
+
+class _StudyKind(_Kind):
+    """The ``[study]`` table: ``type`` picks the options dataclass for the other keys."""
+
+    expected = "a table with type = <a registered study> and its options"
+
+    def matches(self, v) -> bool:
+        return isinstance(v, (dict, StudySpec))
+
+    def check(self, v):
+        if isinstance(v, StudySpec):
+            return v
+        if not isinstance(v, dict):
+            raise _Bad(f"wrong type: expected {self.expected}, {_got(v)}")
+        from . import studies
+        known = studies.load_all()
+        names = ", ".join(json.dumps(n) for n in sorted(known))
+        if "type" not in v:
+            raise _Bad(f"required key is missing (the study type, one of {names})", ("type",))
+        name = v["type"]
+        if not isinstance(name, str):
+            raise _Bad(f"wrong type: expected a string, {_got(name)}", ("type",))
+        if name not in known:
+            raise _Bad(f"unknown study type {json.dumps(name)}; known: {names}", ("type",))
+        rest = {key: x for key, x in v.items() if key != "type"}
+        return StudySpec(name, _Table(known[name].options).check(rest))
+
+    def describe(self) -> str:
+        return "table (type = a registered study, then its options)"
+
+
 @_documented
 @dataclass(frozen=True, kw_only=True)
 class Problem(_Schema):
-    """A whole problem file: ``[model]``, ``[simulation]`` and ``[output]``."""
+    """A whole problem file: ``[model]``, ``[simulation]`` or ``[study]``, and ``[output]``."""
 
     model: ModelSpec = _param("The model and its parameters.", _Table(ModelSpec))
-    simulation: object = _param("The simulation: RunningSimulation or WalkingSimulation "
-                                "by model.type.",
-                                _AnyOf(_Table(RunningSimulation), _Table(WalkingSimulation)))
+    simulation: object = _param("The simulation (slipoc simulate): RunningSimulation or "
+                                "WalkingSimulation by model.type.",
+                                _AnyOf(_Table(RunningSimulation), _Table(WalkingSimulation)),
+                                None)
+    study: object = _param("The study (slipoc solve): a controller run, an OCP or a seed "
+                           "case study; type picks the registered StudyType.", _StudyKind(),
+                           None)
     output: OutputSpec = _param("Output options.", _Table(OutputSpec), OutputSpec())
 
     # Set by loads(), deliberately not annotated: they are not schema fields.
@@ -238,10 +327,30 @@ class Problem(_Schema):
             return f.metadata["kind"]
         pair = (RunningSimulation, WalkingSimulation)
         t = self.model.type
+        if t == "actuated":
+            return _Never('model.type = "actuated" has no [simulation] table: state its '
+                          'studies in a [study] table (slipoc solve)')
         return _Table(*(pair if t == "slip" else pair[::-1]),
                       hint=f' with model.type = "{t}" (it is a key of the other model)')
 
     def _cross(self):
+        if self.simulation is None and self.study is None:
+            yield ("simulation",), ("a [simulation] table (slipoc simulate) or a [study] "
+                                    "table (slipoc solve) is required")
+            return
+        if self.simulation is not None and self.study is not None:
+            yield ("study",), "give a [simulation] or a [study] table, not both"
+            return
+        if self.study is not None:
+            st = self.study.study_type()
+            if self.model.type not in st.models:
+                yield (("study", "type"), f"study {json.dumps(st.name)} needs model.type in "
+                       + ", ".join(json.dumps(t) for t in st.models)
+                       + f"; got {json.dumps(self.model.type)}")
+            check = getattr(self.study.options, "check_model", None)
+            for parts, message in (check(self.model) if check else ()):
+                yield ("study",) + tuple(parts), message
+            return
         sim, lo, l0 = self.simulation, self.model.collapse_length, self.model.l0
         name = "liftoff_length" if self.model.type == "slip" else "vlo_height"
         v = getattr(sim, name)
@@ -295,7 +404,18 @@ class Problem(_Schema):
 
     def to_toml(self) -> str:
         """The problem as TOML text that :func:`loads` reads back to an equal Problem."""
-        return _write_tables(self, ("model", "simulation", "output"), "# slipoc problem file")
+        if self.study is None:
+            return _write_tables(self, ("model", "simulation", "output"),
+                                 "# slipoc problem file")
+        text = _write_tables(self, ("model",), "# slipoc problem file")
+        lines = ["", "[study]", f"type = {_toml_value(self.study.type)}"]
+        opts = self.study.options
+        for f in fields(opts):
+            v = getattr(opts, f.name)
+            if v is not None:
+                unit = f.metadata.get("unit", "") if f.metadata else ""
+                lines.append(f"{f.name} = {_toml_value(v)}" + (f"  # {unit}" if unit else ""))
+        return text + "\n".join(lines) + "\n" + _write_tables(self, ("output",), "")[1:]
 
 
 # -- loading ---------------------------------------------------------------------------
@@ -345,4 +465,42 @@ def schema_reference() -> str:
             out.append(f"| `{f.name}` | {md['kind'].describe()} | {md['unit'] or '-'} | "
                        f"{default} | {md['doc']} |")
         out.append("")
+    return "\n".join(out)
+
+
+def _table_section(title: str, cls) -> list[str]:
+    out = [title, "", "| key | type and range | unit | default | meaning |",
+           "| --- | --- | --- | --- | --- |"]
+    for f in fields(cls):
+        md = f.metadata
+        default = "required" if f.default is MISSING else f"`{_default_text(f.default)}`"
+        out.append(f"| `{f.name}` | {md['kind'].describe()} | {md['unit'] or '-'} | "
+                   f"{default} | {md['doc']} |")
+    return out + [""]
+
+
+def study_reference(name: str) -> str:
+    """Markdown tables of the ``[study]`` table of the registered study type ``name``.
+
+    The options dataclass first, then every nested table (``[study.bounds]``...).
+    """
+    from . import studies
+    st = studies.get(name)
+    out = _table_section(f'### [study] type = "{name}"', st.options)
+    out[1] = f"{st.summary} (model.type: {', '.join(st.models)}; options class " \
+             f"`{st.options.__name__}`).\n"
+    seen = set()
+
+    def nested(cls, path):
+        for f in fields(cls):
+            kinds = [f.metadata["kind"]]
+            kinds += list(getattr(kinds[0], "alternatives", ()))
+            for k in kinds:
+                sub = getattr(k, "cls", None)
+                if sub is not None and sub not in seen:  # each table class once
+                    seen.add(sub)
+                    out.extend(_table_section(f"#### {path}.{f.name} ({sub.__name__})", sub))
+                    nested(sub, f"{path}.{f.name}")
+
+    nested(st.options, "study")
     return "\n".join(out)

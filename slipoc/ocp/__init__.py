@@ -1,0 +1,12 @@
+"""Optimal-control builders (DESIGN.md, ``ocp/``).
+
+:class:`RunningOCP`: the multiple-shooting hybrid OCP of the running SLIP over
+N strides, on an analytic return map or on the exact phases; :class:`WalkingOCP`:
+the bipedal SLIP over N steps on its exact phases (IPOPT through CasADi). The
+flat-output QP of seed003 lives beside them (``flat_qp``).
+"""
+
+from .multiple_shooting import DYNAMICS, OCPBounds, OCPSolution, OCPWeights, RunningOCP
+from .walking import WalkingOCP
+
+__all__ = ["RunningOCP", "WalkingOCP", "OCPSolution", "OCPBounds", "OCPWeights", "DYNAMICS"]

@@ -1,0 +1,484 @@
+"""Running studies for ``slipoc solve``: deadbeat control, the N-stride OCP, seed000 Fig. 3.
+
+Three study types (``[study] type = ...``):
+
+``"deadbeat"``
+    :class:`~slipoc.control.DeadbeatController` on a chosen return map, run in
+    closed loop on the exact model (seed000 s.5.2).
+``"running_ocp"``
+    :class:`~slipoc.ocp.RunningOCP` over N strides, on a map or the exact
+    phases; the inputs are replayed on the exact model.
+``"walking_ocp"``
+    :class:`~slipoc.ocp.walking.WalkingOCP` over N steps of the bipedal SLIP
+    on its exact phases (registered here beside the running OCP).
+``"deadbeat_damping"``
+    seed000 Fig. 3: the mean steady-state apex tracking error of the deadbeat
+    controller on each map against the leg's damping ratio, over the seed's
+    grid of initial and target apexes and stiffnesses, on the exact model.
+    Runs as a resumable parallel sweep (:func:`slipoc.sim.sweep.sweep`) with
+    checkpoints in the output folder.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._toml import AnyOf, Array, Flag, Number, Schema, Table, Text, documented, param
+from . import StudyOutput, StudyType, register
+
+_HALF = math.pi / 2
+_POS = Number(0.0, low_open=True)
+_ANGLE = Number(-_HALF, _HALF, low_open=True, high_open=True)
+_PER_STRIDE = AnyOf(_POS, Array(_POS))
+MAPS = ("geyer", "damped", "improved", "exact")
+
+
+def _pair(kind):
+    return Array(kind)
+
+
+def _check_pair(obj, name):
+    v = getattr(obj, name)
+    if v is not None and (len(v) != 2 or not v[0] < v[1]):
+        yield (name,), f"must be [lower, upper] with lower < upper; got {list(v)}"
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class ApexTarget(Schema):
+    """``target = {apex_height = ..., apex_speed = ...}``: the target apex of every stride."""
+
+    apex_height: object = param("Target apex height above y = 0: one value or one per "
+                                "stride.", _PER_STRIDE, unit="m")
+    apex_speed: object = param("Target apex forward speed: one value or one per stride.",
+                               _PER_STRIDE, unit="m/s")
+
+    def sequence(self, n: int) -> list[tuple[float, float]]:
+        def per(v, i):
+            return v[i] if isinstance(v, tuple) else v
+        return [(per(self.apex_height, i), per(self.apex_speed, i)) for i in range(n)]
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class InputBounds(Schema):
+    """``[study.bounds]``: the box of the per-stride inputs."""
+
+    touchdown_angle: tuple = param("Touchdown angle [lower, upper] from the vertical.",
+                                   _pair(_ANGLE), (0.0, 1.2), unit="rad")
+    stiffness: tuple | None = param("Decompression stiffness [lower, upper]; default "
+                                    "[0.5 k, 5 k].", _pair(_POS), None, unit="N/m")
+    liftoff_length: tuple | None = param("Commanded liftoff length [lower, upper] (OCP with "
+                                         "free_liftoff_length); default [0.8 l0, l0].",
+                                         _pair(_POS), None, unit="m")
+
+    def _cross(self):
+        for n in ("touchdown_angle", "stiffness", "liftoff_length"):
+            yield from _check_pair(self, n)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class Weights(Schema):
+    """``[study.weights]``: OCP cost weights (slipoc.ocp.OCPWeights)."""
+
+    height: float = param("Weight of (apex height - target)^2.", Number(0.0), 1.0)
+    speed: float = param("Weight of (apex speed - target)^2.", Number(0.0), 1.0)
+    stiffness: float = param("Effort weight of ((k_d - k)/k)^2.", Number(0.0), 1e-4)
+    angle_rate: float = param("Effort weight of (theta_i - theta_(i-1))^2.", Number(0.0), 1e-4)
+    liftoff_length: float = param("Effort weight of ((l0 - r_lo)/l0)^2.", Number(0.0), 1e-4)
+
+
+def _common_checks(opts, n, model):
+    if opts.terrain is not None and len(opts.terrain) != n:
+        yield ("terrain",), f"has {len(opts.terrain)} values; needs one per stride ({n})"
+    for key in ("apex_height", "apex_speed"):
+        v = getattr(opts.target, key)
+        if isinstance(v, tuple) and len(v) != n:
+            yield ("target", key), f"has {len(v)} values; needs one per stride ({n})"
+    kb = opts.bounds.stiffness
+    if kb is not None and model.damping >= 2 * math.sqrt(model.m * kb[0]):
+        yield ("bounds", "stiffness"), ("out of range: the lower bound must keep the leg "
+                                        "underdamped, b < 2 sqrt(m k_d)")
+
+
+# -- deadbeat --------------------------------------------------------------------------------
+@documented
+@dataclass(frozen=True, kw_only=True)
+class DeadbeatStudy(Schema):
+    """``[study] type = "deadbeat"``: deadbeat apex control on the exact model (seed000 s.5.2)."""
+
+    map: str = param('The return map the controller inverts: "geyer", "damped" (seed000), '
+                     '"improved" or "exact" (reference).', Text(MAPS), "damped")
+    apex_height: float = param("Initial apex height above y = 0.", _POS, unit="m")
+    apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
+    n_strides: int = param("Strides to run.", Number(1, 10000, integer=True))
+    target: ApexTarget = param("The target apex (constant or one per stride).",
+                               Table(ApexTarget))
+    terrain: tuple | None = param("Ground height at each touchdown (known to the "
+                                  "controller), one per stride; default 0.", Array(Number()),
+                                  None, unit="m")
+    bounds: InputBounds = param("Input bounds.", Table(InputBounds), InputBounds())
+    tol: float = param("Newton tolerance on the predicted apex error.", _POS, 1e-9)
+    max_iter: int = param("Newton iterations per apex.", Number(1, 1000, integer=True), 30)
+    dense: bool = param("Record dense samples of the exact strides (trajectory figure).",
+                        Flag(), True)
+
+    def check_model(self, model):
+        yield from _common_checks(self, self.n_strides, model)
+
+
+def _deadbeat_options(opts, leg):
+    from ..control import DeadbeatOptions
+    return DeadbeatOptions(touchdown_angle_bounds=opts.bounds.touchdown_angle,
+                           stiffness_bounds=opts.bounds.stiffness, tol=opts.tol,
+                           max_iter=opts.max_iter)
+
+
+def _run_deadbeat(ctx) -> StudyOutput:
+    from ..control import DeadbeatController
+    o, leg = ctx.options, ctx.model
+    n = min(o.n_strides, 6) if ctx.small else o.n_strides
+    c = DeadbeatController(leg, o.map, _deadbeat_options(o, leg))
+    targets = o.target.sequence(n)
+    cr = c.run(n, o.apex_height, o.apex_speed, targets, terrain=o.terrain, dense=o.dense)
+    times = np.array([s.solve_time for s in cr.steps])
+    counts = {st: sum(s.status == st for s in cr.steps) for st in {s.status for s in cr.steps}}
+    ctl = [{"stride": i, "status": s.status, "reason": s.reason, "iterations": s.iterations,
+            "predicted_y": s.predicted[0], "predicted_dx": s.predicted[1],
+            "predicted_error": s.residual, "solve_time_s": s.solve_time}
+           for i, s in enumerate(cr.steps)]
+    err = cr.errors()
+    last = min(3, len(err))
+    solver = {"controller": "deadbeat", "map": o.map, "step_statuses": counts,
+              "iterations": [s.iterations for s in cr.steps],
+              "step_time_median_s": float(np.median(times)) if len(times) else None,
+              "step_time_max_s": float(np.max(times)) if len(times) else None}
+    mean = np.mean(np.abs(err[-last:]), axis=0) if last else (None, None)
+    extra = {"tracking_error": [{"y": float(a), "dx": float(b)} for a, b in err],
+             "mean_abs_error_last3": {"y": None if mean[0] is None else float(mean[0]),
+                                      "dx": None if mean[1] is None else float(mean[1])}}
+    figs = _trajectory(ctx, cr.run, f"deadbeat on the {o.map} map")
+    return StudyOutput(cr.status, cr.run.reason, "apex", cr.run.events, cr.run.inputs,
+                       [{"y": a, "dx": b} for a, b in targets], cr.run.results, solver,
+                       {"controller": ctl}, figs, extra)
+
+
+def _trajectory(ctx, run, what):
+    if not run.results or run.results[0].trajectory is None:
+        return {}
+    from ..plotting import plot_run
+    return {"trajectory": plot_run(run, title=f"{what}: exact model, {ctx.model!r}")}
+
+
+# -- the OCP ---------------------------------------------------------------------------------
+@documented
+@dataclass(frozen=True, kw_only=True)
+class OCPStudy(Schema):
+    """``[study] type = "running_ocp"``: N-stride multiple-shooting OCP (slipoc.ocp.RunningOCP)."""
+
+    dynamics: str = param('"geyer", "damped", "improved" (an analytic return map links the '
+                          'apex nodes) or "exact" (the exact phases with free durations and '
+                          'guards).', Text(MAPS), "damped")
+    N: int = param("Number of strides of the horizon.", Number(1, 200, integer=True))
+    apex_height: float = param("Initial apex height above y = 0.", _POS, unit="m")
+    apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
+    target: ApexTarget = param("Target apex of each stride.", Table(ApexTarget))
+    terrain: tuple | None = param("Ground height at each touchdown, one per stride.",
+                                  Array(Number()), None, unit="m")
+    free_liftoff_length: bool = param("Make the liftoff length a per-stride decision.",
+                                      Flag(), False)
+    terminal: str = param('"soft" (tracking cost only) or "hard" (the last apex must equal '
+                          'the last target).', Text(("soft", "hard")), "soft")
+    steps_per_phase: int = param("DOP853 steps per stance phase (exact dynamics).",
+                                 Number(1, 200, integer=True), 16)
+    max_iter: int = param("IPOPT iteration limit.", Number(1, 10000, integer=True), 300)
+    bounds: InputBounds = param("Input bounds.", Table(InputBounds), InputBounds())
+    weights: Weights = param("Cost weights.", Table(Weights), Weights())
+
+    def check_model(self, model):
+        yield from _common_checks(self, self.N, model)
+
+
+def _run_ocp(ctx) -> StudyOutput:
+    from ..ocp import OCPBounds, OCPWeights, RunningOCP
+    o, leg = ctx.options, ctx.model
+    ocp = RunningOCP(leg, o.N, o.dynamics, free_liftoff_length=o.free_liftoff_length,
+                     terminal=o.terminal, steps_per_phase=o.steps_per_phase,
+                     ipopt={"max_iter": o.max_iter})
+    b = o.bounds
+    sol = ocp.solve((o.apex_height, o.apex_speed), o.target.sequence(o.N), terrain=o.terrain,
+                    bounds=OCPBounds(b.touchdown_angle, b.stiffness, b.liftoff_length),
+                    weights=OCPWeights(**o.weights.to_dict()))
+    replay = ocp.replay(sol, dense=True)
+    dev = [{"y": e.y - a.y, "dx": e.dx - a.dx, "t": e.t - a.t, "x": e.x - a.x}
+           for e, a in zip(replay.events, sol.apex)]
+    solver = {"solver": "ipopt", "dynamics": o.dynamics, "N": o.N, "cost": sol.cost,
+              "iterations": sol.iterations, **sol.stats, **sol.timings}
+    extra = {"replay_status": replay.status, "replay_reason": replay.reason,
+             "replay_apex": [{"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy}
+                             for e in replay.events],
+             "replay_deviation": dev,
+             "max_replay_deviation": max((max(abs(d["y"]), abs(d["dx"])) for d in dev),
+                                         default=None),
+             "stance": sol.stance}
+    figs = _trajectory(ctx, replay, f"OCP ({o.dynamics}) inputs replayed")
+    return StudyOutput(sol.status, sol.reason, "apex", sol.apex, sol.inputs,
+                       [{"y": y, "dx": v} for y, v in sol.target], replay.results, solver,
+                       {"replay": extra["replay_apex"]}, figs, extra)
+
+
+# -- the walking OCP (exact B-SLIP phases; the OCP front end lives here) -------------------------
+@documented
+@dataclass(frozen=True, kw_only=True)
+class VLOTarget(Schema):
+    """``target = {vlo_height = ..., vlo_speed = ...}``: the target VLO of every step."""
+
+    vlo_height: object = param("Target VLO height: one value or one per step.", _PER_STRIDE,
+                               unit="m")
+    vlo_speed: object = param("Target VLO forward speed: one value or one per step.",
+                              _PER_STRIDE, unit="m/s")
+
+    def sequence(self, n: int) -> list[tuple[float, float]]:
+        def per(v, i):
+            return v[i] if isinstance(v, tuple) else v
+        return [(per(self.vlo_height, i), per(self.vlo_speed, i)) for i in range(n)]
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class WalkingOCPStudy(Schema):
+    """``[study] type = "walking_ocp"``: N-step OCP on the exact B-SLIP phases (slipoc.ocp.walking)."""
+
+    N: int = param("Number of steps (VLO to VLO).", Number(1, 50, integer=True))
+    vlo_height: float = param("Initial VLO height, at most l0.", _POS, unit="m")
+    vlo_speed: float = param("Initial VLO speed.", _POS, unit="m/s")
+    target: VLOTarget = param("Target VLO of each step.", Table(VLOTarget))
+    stiffness_update: bool = param("Decide the stiffness from each virtual bottom on (seed001 "
+                                   "(63)); else it stays k.", Flag(), True)
+    touchdown_angle: tuple = param("Touchdown angle bounds [lower, upper] from the vertical.",
+                                   _pair(Number(0.0, _HALF, low_open=True, high_open=True)),
+                                   (0.05, 0.7), unit="rad")
+    stiffness: tuple | None = param("Stiffness-update bounds [lower, upper]; default "
+                                    "[0.5 k, 2 k].", _pair(_POS), None, unit="N/m")
+    steps_per_phase: int = param("DOP853 steps per phase (four phases per step).",
+                                 Number(1, 200, integer=True), 10)
+    max_iter: int = param("IPOPT iteration limit.", Number(1, 10000, integer=True), 300)
+    vertical_speed_weight: float = param("Cost weight of the VLO vertical speed squared "
+                                         "(tracking weights are 1).", Number(0.0), 0.01)
+
+    def _cross(self):
+        yield from _check_pair(self, "touchdown_angle")
+        yield from _check_pair(self, "stiffness")
+
+    def check_model(self, model):
+        if self.vlo_height > model.l0:
+            yield ("vlo_height",), f"out of range: must be at most model.l0 = {model.l0:g}"
+        for key in ("vlo_height", "vlo_speed"):
+            v = getattr(self.target, key)
+            if isinstance(v, tuple) and len(v) != self.N:
+                yield ("target", key), f"has {len(v)} values; needs one per step ({self.N})"
+
+
+def _run_walking_ocp(ctx) -> StudyOutput:
+    from ..ocp.walking import WalkingOCP
+    o = ctx.options
+    ocp = WalkingOCP(ctx.model, o.N, stiffness_update=o.stiffness_update,
+                     steps_per_phase=o.steps_per_phase, ipopt={"max_iter": o.max_iter})
+    sol = ocp.solve((o.vlo_height, o.vlo_speed), o.target.sequence(o.N),
+                    touchdown_angle_bounds=o.touchdown_angle, stiffness_bounds=o.stiffness,
+                    weights=(1.0, 1.0, 1e-4, 1e-4, o.vertical_speed_weight))
+    replay = ocp.replay(sol, dense=True)
+    dev = [{"y": e.y - a.y, "dx": e.dx - a.dx, "dy": e.dy - a.dy, "t": e.t - a.t,
+            "x": e.x - a.x} for e, a in zip(replay.events, sol.apex)]
+    extra = {"replay_status": replay.status, "replay_reason": replay.reason,
+             "replay_apex": [{"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy}
+                             for e in replay.events],
+             "replay_deviation": dev,
+             "max_replay_deviation": max((max(abs(d["y"]), abs(d["dx"])) for d in dev),
+                                         default=None)}
+    solver = {"solver": "ipopt", "dynamics": "exact_bslip", "N": o.N, "cost": sol.cost,
+              "iterations": sol.iterations, **sol.stats, **sol.timings}
+    figs = _trajectory(ctx, replay, "walking OCP inputs replayed")
+    return StudyOutput(sol.status, sol.reason, "vlo", sol.apex, sol.inputs,
+                       [{"y": y, "dx": v} for y, v in sol.target], replay.results, solver,
+                       {"replay": extra["replay_apex"]}, figs, extra)
+
+
+# -- seed000 Fig. 3 ----------------------------------------------------------------------------
+@documented
+@dataclass(frozen=True, kw_only=True)
+class Axis(Schema):
+    """A grid axis ``{low = ..., high = ..., n = ...}`` (n evenly spaced values)."""
+
+    low: float = param("First value.", Number())
+    high: float = param("Last value.", Number())
+    n: int = param("Number of values.", Number(1, 1000, integer=True))
+
+    def _cross(self):
+        if self.high < self.low:
+            yield ("high",), f"must be >= low = {self.low!r}; got {self.high!r}"
+
+    def values(self, small_n=None) -> np.ndarray:
+        n = self.n if small_n is None else min(self.n, small_n)
+        return np.linspace(self.low, self.high, n) if n > 1 else np.array([self.low])
+
+
+def _axis(low, high, n, doc, unit=""):
+    return param(doc, Table(Axis), Axis(low=low, high=high, n=n), unit=unit)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class Fig3Grid(Schema):
+    """``[study.grid]``: seed000 s.5.2's ranges (model.m, model.l0, model.g are used)."""
+
+    apex_speed: Axis = _axis(1.0, 4.0, 4, "Initial apex speed xdot_a.", "m/s")
+    target_speed: Axis = _axis(1.0, 4.0, 4, "Target apex speed xdot_a*.", "m/s")
+    apex_height: Axis = _axis(1.5, 1.8, 4, "Initial apex height y_a.", "m")
+    target_height: Axis = _axis(1.5, 1.8, 4, "Target apex height y_a*.", "m")
+    k: Axis = _axis(1000.0, 2000.0, 3, "Leg stiffness (replaces model.k).", "N/m")
+    zeta0: Axis = _axis(0.0, 0.3, 7, "Damping ratio (replaces model.b / zeta0).")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class DampingStudy(Schema):
+    """``[study] type = "deadbeat_damping"``: seed000 Fig. 3 (tracking error against damping)."""
+
+    maps: tuple = param('The maps compared (each controller runs on the exact model).',
+                        Array(Text(MAPS)), ("geyer", "damped"))
+    n_strides: int = param("Strides per run.", Number(2, 1000, integer=True), 12)
+    steady_strides: int = param("The last strides averaged as the steady state.",
+                                Number(1, 1000, integer=True), 4)
+    stiffness_max: float = param("Upper bound of k_d as a multiple of k (lower: 0.5 k).",
+                                 Number(1.0, low_open=True), 5.0)
+    grid: Fig3Grid = param("The grid.", Table(Fig3Grid), Fig3Grid())
+    workers: int | None = param("Worker processes (default: all cores).",
+                                Number(1, 1024, integer=True), None)
+
+    def _cross(self):
+        if self.steady_strides > self.n_strides:
+            yield ("steady_strides",), f"must be <= n_strides = {self.n_strides}"
+
+
+def damping_row(case) -> dict:
+    """One closed-loop run of the Fig. 3 grid (a :func:`~slipoc.sim.sweep.sweep` row)."""
+    from ..control import DeadbeatController, DeadbeatOptions
+    from ..slip import SLIP
+    k = case["k"]
+    leg = SLIP(case["m"], k, case["l0"], 2 * case["zeta0"] * math.sqrt(case["m"] * k),
+               case["g"])
+    c = DeadbeatController(leg, MAPS[int(case["map"])], DeadbeatOptions(
+        stiffness_bounds=(0.5 * k, case["stiffness_max"] * k)))
+    n, last = int(case["n_strides"]), int(case["steady_strides"])
+    cr = c.run(n, case["apex_height"], case["apex_speed"],
+               (case["target_height"], case["target_speed"]))
+    ey, ev = cr.steady_state_error(last)
+    sat = sum(s.status != "ok" for s in cr.steps[-last:])
+    times = [s.solve_time for s in cr.steps]
+    return {"status": cr.status, "err_height": ey, "err_speed": ev,
+            "rel_err_height": 100 * ey / case["target_height"],
+            "rel_err_speed": 100 * ev / case["target_speed"],
+            "saturated_steady": sat, "step_time_median": float(np.median(times))}
+
+
+def damping_cases(o, small: bool) -> dict:
+    from ..sim.sweep import grid
+    g = o.grid
+    sn = 2 if small else None
+    axes = {"k": g.k.values(sn), "zeta0": g.zeta0.values(3 if small else None),
+            "apex_height": g.apex_height.values(sn), "apex_speed": g.apex_speed.values(sn),
+            "target_height": g.target_height.values(sn),
+            "target_speed": g.target_speed.values(sn),
+            "map": [MAPS.index(m) for m in o.maps]}
+    return grid(**axes)
+
+
+def summarise_damping(cols, maps) -> list[dict]:
+    """Mean and standard deviation of the steady-state errors per map and damping ratio."""
+    rows = []
+    for mi in sorted(set(cols["map"].astype(int))):
+        for z in np.unique(cols["zeta0"]):
+            sel = (cols["map"] == mi) & (cols["zeta0"] == z)
+            ok = sel & (cols["status"] == "ok") & np.isfinite(cols["err_speed"])
+            row = {"map": MAPS[mi], "zeta0": float(z), "n_runs": int(sel.sum()),
+                   "n_ok": int(ok.sum())}
+            for key in ("err_speed", "err_height", "rel_err_speed", "rel_err_height"):
+                v = cols[key][ok]
+                row[f"mean_{key}"] = float(np.mean(v)) if v.size else math.nan
+                row[f"std_{key}"] = float(np.std(v)) if v.size else math.nan
+            row["saturated_share"] = float(np.mean(cols["saturated_steady"][ok] > 0)) \
+                if ok.any() else math.nan
+            rows.append(row)
+    return rows
+
+
+def damping_figure(rows, title=""):
+    """seed000 Fig. 3: mean steady-state apex speed and height errors against zeta0."""
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    axes = fig.subplots(1, 2)
+    colours = {"geyer": "#d62728", "damped": "#1f77b4", "improved": "#2ca02c", "exact": "k"}
+    for ax, key, label in ((axes[0], "err_speed", "apex speed error [m/s]"),
+                           (axes[1], "err_height", "apex height error [m]")):
+        for m in dict.fromkeys(r["map"] for r in rows):
+            rs = [r for r in rows if r["map"] == m]
+            z = [r["zeta0"] for r in rs]
+            ax.errorbar(z, [r[f"mean_{key}"] for r in rs], yerr=[r[f"std_{key}"] for r in rs],
+                        marker="o", capsize=3, color=colours.get(m), label=f"{m} map")
+        ax.set_xlabel("damping ratio zeta0")
+        ax.set_ylabel("mean steady-state " + label)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.suptitle(title or "deadbeat apex control on the exact damped SLIP (seed000 Fig. 3)")
+    return fig
+
+
+def _run_damping(ctx) -> StudyOutput:
+    import time
+
+    from ..sim.sweep import sweep
+    o, leg = ctx.options, ctx.model
+    cases = damping_cases(o, ctx.small)
+    n = len(cases["k"])
+    n_str = o.n_strides  # strides are cheap; small shrinks the grid only
+    steady = min(o.steady_strides, n_str)
+    for key, val in (("m", leg.m), ("l0", leg.l0), ("g", leg.g), ("n_strides", n_str),
+                     ("steady_strides", steady), ("stiffness_max", o.stiffness_max)):
+        cases[key] = np.full(n, float(val))
+    t0 = time.perf_counter()
+    out = None if ctx.out_dir is None else ctx.out_dir / "sweep"
+    cols = sweep(damping_row, cases, out=out, workers=o.workers, chunk_size=64,
+                 progress=ctx.progress, unit="runs")
+    wall = time.perf_counter() - t0
+    rows = summarise_damping(cols, o.maps)
+    case_rows = [{key: (cols[key][i].item() if hasattr(cols[key][i], "item") else cols[key][i])
+                  for key in cols} for i in range(n)]
+    for r in case_rows:
+        r["map"] = MAPS[int(r["map"])]
+    n_ok = int(np.sum(cols["status"] == "ok"))
+    solver = {"runs": n, "runs_ok": n_ok, "wall_time_s": wall, "n_strides": n_str,
+              "steady_strides": steady,
+              "controller_step_time_median_s": float(np.median(cols["step_time_median"]))}
+    return StudyOutput("ok", "", "apex", [], [], None, [], solver,
+                       {"fig3": rows, "cases": case_rows},
+                       {"fig3": damping_figure(rows)}, {"summary": rows,
+                                                        "small": ctx.small})
+
+
+register(StudyType("deadbeat", ("slip",), DeadbeatStudy, _run_deadbeat,
+                   "deadbeat apex control on a return map, run on the exact model"))
+register(StudyType("running_ocp", ("slip",), OCPStudy, _run_ocp,
+                   "N-stride multiple-shooting OCP (analytic map or exact phases)"))
+register(StudyType("walking_ocp", ("bslip",), WalkingOCPStudy, _run_walking_ocp,
+                   "N-step walking OCP on the exact B-SLIP phases (seed001 model)"))
+register(StudyType("deadbeat_damping", ("slip",), DampingStudy, _run_damping,
+                   "seed000 Fig. 3: steady-state tracking error against damping"))
+
+__all__ = ["DeadbeatStudy", "OCPStudy", "WalkingOCPStudy", "VLOTarget", "DampingStudy", "ApexTarget", "InputBounds", "Weights",
+           "Axis", "Fig3Grid", "damping_row", "damping_cases", "summarise_damping",
+           "damping_figure"]

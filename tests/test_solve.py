@@ -1,0 +1,233 @@
+"""``slipoc solve``: the [study] schema, errors that write nothing, results.json, any study type."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+
+from slipoc import ProblemFileError, studies
+from slipoc import problem as P
+from slipoc._toml import Number, Schema, Table, documented, param
+from slipoc.cli import main
+from slipoc.results import EventState
+
+ROOT = Path(__file__).resolve().parents[1]
+PROBLEMS = ROOT / "problems"
+DEADBEAT = (PROBLEMS / "running_deadbeat.toml").read_text()
+TOP_KEYS = {"schema", "slipoc_version", "command", "problem_file", "problem", "model", "study",
+            "status", "reason", "units", "inputs", "target", "solver", "stats", "extra"}
+
+
+def line_of(text, needle):
+    return next(i for i, line in enumerate(text.splitlines(), 1) if needle in line)
+
+
+def edit(old, new, text=DEADBEAT):
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+@pytest.fixture(scope="module")
+def deadbeat_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("db") / "out"
+    code = main(["solve", str(PROBLEMS / "running_deadbeat.toml"), "--out", str(out), "--quiet"])
+    return code, out
+
+
+def test_deadbeat_problem_writes_results(deadbeat_out):
+    code, out = deadbeat_out
+    assert code == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"results.json", "apex.csv", "inputs.csv", "events.csv", "controller.csv",
+            "trajectory.png", "apex.png", "inputs.png"} <= names
+    doc = json.loads((out / "results.json").read_text())
+    assert TOP_KEYS | {"apex", "strides"} == set(doc)
+    assert doc["command"] == "solve" and doc["study"] == "deadbeat" and doc["status"] == "ok"
+    assert doc["schema"] == "slipoc-results/1"
+    assert len(doc["apex"]) == 11 and len(doc["inputs"]) == 10 and len(doc["target"]) == 10
+    assert all(set(a) == {"t", "x", "y", "dx", "dy"} for a in doc["apex"])
+    assert set(doc["target"][0]) == {"y", "dx"}
+    assert doc["problem"]["study"]["type"] == "deadbeat"
+    assert doc["problem"]["study"]["bounds"]["stiffness"] == [750.0, 7500.0]
+    # The per-stride details chain: stride i starts where apex i is (world frame).
+    for i, s in enumerate(doc["strides"]):
+        assert s["events"]["start"]["x"] == pytest.approx(doc["apex"][i]["x"], abs=1e-9)
+        assert s["events"]["apex"]["y"] == pytest.approx(doc["apex"][i + 1]["y"], abs=1e-12)
+    # The controller converged on its map; the exact plant settles near the target.
+    assert doc["apex"][-1]["y"] == pytest.approx(1.7, abs=0.01)
+    assert doc["apex"][-1]["dx"] == pytest.approx(3.5, abs=0.02)
+    assert doc["solver"]["step_time_median_s"] > 0
+
+
+STUDY_ERRORS = [
+    ("n_strides = 10", "n_strides = 10\nstiffnes = 3", "study.stiffnes", "stiffnes = 3",
+     "unknown key"),
+    ("n_strides = 10", "n_strides = 0", "study.n_strides", "n_strides = 0", "out of range"),
+    ('map = "damped"', 'map = "spline"', "study.map", 'map = "spline"', '"geyer"'),
+    ('type = "deadbeat"', 'type = "deadbeet"', "study.type", "deadbeet", "unknown study type"),
+    ("stiffness = [750.0, 7500.0]", 'stiffness = [750.0, "x"]', "study.bounds.stiffness[1]",
+     'stiffness = [750.0, "x"]', "wrong type"),
+    ("stiffness = [750.0, 7500.0]", "stiffness = [7500.0, 750.0]", "study.bounds.stiffness",
+     "stiffness = [7500.0", "lower < upper"),
+    ("apex_speed = 3.5 }", "apex_speed = [3.5, 3.6] }", "study.target.apex_speed",
+     "apex_speed = [3.5", "one per stride"),
+    ("[study.bounds]", "[study.bound]", "study.bound", "[study.bound]", "unknown key"),
+    ("zeta0 = 0.1", "zeta0 = 0.1\nw_max = 3.0", "model.w_max", "w_max", "actuated"),
+]
+
+
+@pytest.mark.parametrize("old,new,key,needle,words", STUDY_ERRORS,
+                         ids=[e[2] for e in STUDY_ERRORS])
+def test_study_errors_name_key_path_and_line_and_write_nothing(tmp_path, capsys, old, new, key,
+                                                                 needle, words):
+    text = edit(old, new)
+    with pytest.raises(ProblemFileError) as e:
+        P.loads(text, file="bad.toml")
+    assert e.value.key_path == key
+    assert e.value.line == line_of(text, needle)
+    assert words in str(e.value)
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    assert main(["solve", str(f), "--out", str(out)]) == 2
+    assert not out.exists()
+    assert f"bad.toml:{e.value.line}: [{key}]" in capsys.readouterr().err
+
+
+def test_simulation_file_is_refused_by_solve(tmp_path):
+    out = tmp_path / "o"
+    assert main(["solve", str(PROBLEMS / "running_simulation.toml"), "--out", str(out)]) == 2
+    assert not out.exists()
+
+
+def test_actuated_model_schema():
+    base = ('[model]\ntype = "actuated"\nm = 80.0\nk = 11000.0\nl0 = 1.0\nw_max = 6.0\n'
+            'takeoff = "axial_force"\n')
+    with pytest.raises(ProblemFileError) as e:  # actuated studies live in [study]
+        P.loads(base + "[simulation]\napex_height = 1.0\n")
+    assert e.value.key_path == "simulation" and "[study]" in str(e.value)
+    with pytest.raises(ProblemFileError) as e:
+        P.loads(base.replace("w_max = 6.0", "b = 1.0"))
+    assert e.value.key_path == "model.b"
+    with pytest.raises(ProblemFileError) as e:  # a running study refuses the actuated model
+        P.loads(base + DEADBEAT[DEADBEAT.index("[study]"):])
+    assert e.value.key_path == "study.type" and "slip" in str(e.value)
+    spec = P.ModelSpec(type="actuated", m=80.0, k=11000.0, l0=1.0, w_max=6.0,
+                       takeoff="axial_force")
+    leg = spec.build()
+    assert (leg.w_max, leg.takeoff) == (6.0, "axial_force")
+    assert spec.describe()["takeoff"] == "axial_force"
+
+
+@pytest.mark.parametrize("path", sorted(PROBLEMS.glob("*.toml")), ids=lambda p: p.name)
+def test_every_problem_file_loads_and_round_trips(path):
+    p = P.load(path)
+    again = P.loads(p.to_toml())
+    assert again == p
+    assert again.to_toml() == p.to_toml()
+
+
+# -- a study type this front end does not know ----------------------------------------------
+@documented
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _Inner(Schema):
+    """A nested table."""
+
+    gain: float = param("A gain.", Number(0.0), 2.0)
+
+
+@documented
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _EchoOptions(Schema):
+    """Options of a test study."""
+
+    n: int = param("Events.", Number(1, 10, integer=True))
+    inner: _Inner = param("Nested.", Table(_Inner), _Inner())
+
+
+def _echo(ctx):
+    g = ctx.options.inner.gain
+    ev = [EventState(float(i), g * i, 1.0, 2.0, 0.0) for i in range(ctx.options.n + 1)]
+    return studies.StudyOutput("ok", "", "vlo", ev, [{"u": g * i} for i in range(ctx.options.n)],
+                               None, [], {"iterations": 3}, {"echo": [{"a": 1}]}, {},
+                               {"small": ctx.small})
+
+
+@pytest.fixture
+def echo_study():
+    studies.register(studies.StudyType("test_echo", ("bslip",), _EchoOptions, _echo, "echo"))
+    yield
+    studies._REGISTRY.pop("test_echo", None)
+
+
+def test_a_study_registered_elsewhere_runs_through_solve(echo_study, tmp_path, monkeypatch):
+    f = tmp_path / "echo.toml"
+    text = ('[model]\ntype = "bslip"\nm = 80.0\nk = 16500.0\nl0 = 1.0\n\n[study]\n'
+            'type = "test_echo"\nn = 3\n\n[study.inner]\ngain = 0.5\n')
+    f.write_text(text)
+    monkeypatch.setenv("SLIPOC_SMALL", "1")
+    assert main(["solve", str(f), "--out", str(tmp_path / "o"), "--no-plot"]) == 0
+    doc = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert doc["study"] == "test_echo" and len(doc["vlo"]) == 4 and "steps" in doc
+    assert doc["vlo"][2]["x"] == 1.0 and doc["inputs"][1] == {"u": 0.5}
+    assert doc["extra"] == {"small": True} and doc["solver"] == {"iterations": 3}
+    assert (tmp_path / "o" / "echo.csv").exists() and (tmp_path / "o" / "vlo.csv").exists()
+    with pytest.raises(ProblemFileError) as e:
+        P.loads(text.replace("gain = 0.5", "gain = -1"))
+    assert e.value.key_path == "study.inner.gain" and e.value.line == 12
+    assert P.loads(P.loads(text).to_toml()) == P.loads(text)
+
+
+def test_failed_study_exits_1_and_still_writes(tmp_path):
+    f = tmp_path / "hard.toml"
+    f.write_text((PROBLEMS / "running_ocp_speed_change.toml").read_text()
+                 .replace('terminal = "soft"', 'terminal = "hard"\nmax_iter = 60')
+                 .replace("stiffness = [750.0, 7500.0]", "stiffness = [1400.0, 1600.0]"))
+    assert main(["solve", str(f), "--out", str(tmp_path / "o"), "--no-plot", "--quiet"]) == 1
+    doc = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert doc["status"] != "ok" and "IPOPT" in doc["reason"]
+    assert doc["solver"]["success"] is False
+
+
+def test_docs_embed_the_running_study_references():
+    doc = (ROOT / "docs" / "problem-files.md").read_text(encoding="utf-8")
+    assert P.schema_reference() in doc
+    for name in ("deadbeat", "running_ocp", "walking_ocp", "deadbeat_damping"):
+        assert P.study_reference(name) in doc, (
+            f"docs/problem-files.md is out of date: paste python -c 'import slipoc.problem "
+            f"as p; print(p.study_reference(\"{name}\"))'")
+    for key in ("study", "target", "solver", "extra"):
+        assert f"`{key}`" in doc
+
+
+def test_fig3_study_on_a_tiny_grid_resumes_from_its_checkpoints(tmp_path):
+    text = (PROBLEMS / "seed000_fig3.toml").read_text()
+    for axis, new in (("apex_speed", "{ low = 3.0, high = 3.0, n = 1 }"),
+                      ("target_speed", "{ low = 3.5, high = 3.5, n = 1 }"),
+                      ("apex_height", "{ low = 1.6, high = 1.6, n = 1 }"),
+                      ("target_height", "{ low = 1.7, high = 1.7, n = 1 }"),
+                      ("k", "{ low = 1500.0, high = 1500.0, n = 1 }"),
+                      ("zeta0", "{ low = 0.0, high = 0.3, n = 2 }")):
+        start = text.index(f"\n{axis} = {{") + 1
+        end = text.index("}", start) + 1
+        text = text[:start] + f"{axis} = {new}" + text[end:]
+    f = tmp_path / "tiny.toml"
+    f.write_text(text.replace("[study]", "[study]\nworkers = 1", 1))
+    out = tmp_path / "o"
+    assert main(["solve", str(f), "--out", str(out), "--no-plot", "--quiet"]) == 0
+    doc = json.loads((out / "results.json").read_text())
+    rows = {(r["map"], r["zeta0"]): r for r in doc["extra"]["summary"]}
+    assert set(rows) == {("geyer", 0.0), ("geyer", 0.3), ("damped", 0.0), ("damped", 0.3)}
+    assert all(r["n_ok"] == r["n_runs"] == 1 for r in rows.values())
+    # seed000 Fig. 3: under damping the Geyer-based controller misses by far more.
+    assert rows["geyer", 0.3]["mean_err_height"] > 20 * rows["damped", 0.3]["mean_err_height"]
+    chunks = sorted((out / "sweep").glob("chunk_*.npz"))
+    assert chunks
+    stamp = [c.stat().st_mtime_ns for c in chunks]
+    assert main(["solve", str(f), "--out", str(out), "--no-plot", "--quiet"]) == 0
+    assert [c.stat().st_mtime_ns for c in chunks] == stamp  # resumed: nothing recomputed
+    again = json.loads((out / "results.json").read_text())
+    assert again["extra"]["summary"] == doc["extra"]["summary"]
