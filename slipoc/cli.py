@@ -15,8 +15,8 @@ Exit codes: 0 the run completed; 1 the gait failed (the results are still
 written); 2 invalid input (problem file or command line), nothing written, or
 the output folder could not be written.
 
-:func:`results_document` builds results.json in the one schema shared by every
-study; :func:`solve_document` is its ``solve`` form (a ``[study]`` table: any
+:func:`slipoc.output.results_document` builds results.json in the one schema
+shared by every study; :func:`slipoc.solve.solve_document` is its ``solve`` form (a ``[study]`` table: any
 registered :class:`slipoc.studies.StudyType`, including types registered by
 modules this one does not know).
 
@@ -32,29 +32,22 @@ Exit codes as for ``simulate``: 1 when the study's status is not ``"ok"``.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import json
-import math
 import sys
 import textwrap
 import time
 from pathlib import Path
 
-import numpy as np
 
 from ._version import __version__
 from .errors import ProblemFileError, SlipocError
+from .output import results_document, write_events_csv, write_trajectory_csv
 from .problem import Problem, load
+from .solve import solve, solve_document, solve_summary, write_solve_results
 
 __all__ = ["main", "simulate", "Simulation", "results_document", "write_results", "summary",
            "solve", "solve_document"]
-
-#: The value of ``results.json["schema"]``; bumped on an incompatible change.
-RESULTS_SCHEMA = "slipoc-results/1"
-UNITS = {"t": "s", "x": "m", "y": "m", "dx": "m/s", "dy": "m/s", "E": "J", "angle": "rad",
-         "length": "m", "force": "N", "stiffness": "N/m", "damping": "N s/m"}
-
 
 @dataclasses.dataclass
 class Simulation:
@@ -101,111 +94,6 @@ def simulate(problem: Problem) -> Simulation:
 
 
 # -- results.json ------------------------------------------------------------------------
-def _clean(v):
-    """JSON-ready: non-finite floats to null, tuples to lists, numpy scalars to Python."""
-    if isinstance(v, dict):
-        return {str(k): _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, bool) or v is None or isinstance(v, str):
-        return v
-    if hasattr(v, "item"):  # numpy scalar
-        v = v.item()
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    return v
-
-
-def _state(ev) -> dict:
-    return {"t": ev.t, "x": ev.x, "y": ev.y, "dx": ev.dx, "dy": ev.dy}
-
-
-def _stride_entry(i, res, offset, inputs, running: bool) -> dict:
-    t0, x0 = offset
-    events = {name: ev.shifted(t0, x0).as_dict() for name, ev in res.events().items()}
-    entry = {"index": i, "status": res.status, "reason": res.reason, "inputs": inputs,
-             "t0": t0, "x0": x0, "events": events,
-             "failure_state": (res.failure_state.shifted(t0, x0).as_dict()
-                               if res.failure_state is not None else None)}
-    if running:
-        entry.update(foot_x=x0 + res.foot_x, foot_y=res.foot_y, stance_time=res.stance_time,
-                     liftoff_reason=res.liftoff_reason)
-    else:
-        entry.update(failure_phase=res.failure_phase, x_hind=x0 + res.x_hind,
-                     x_fore=x0 + res.x_fore, step_length=res.step_length,
-                     touchdown_angle=res.touchdown_angle,
-                     stiffness_after_bottom=res.stiffness_after_bottom)
-    entry.update(energy=dict(res.energy), stats=dict(res.stats))
-    return entry
-
-
-def results_document(problem: Problem, run, *, command: str, stats: dict) -> dict:
-    """results.json: one schema for every study (docs/problem-files.md, "results.json").
-
-    ``apex`` (running) or ``vlo`` (walking) is the event-state sequence in the
-    world frame, the initial state first; ``inputs`` the inputs applied per
-    stride or step; ``strides``/``steps`` every event state of each; ``stats``
-    timings and counters (a solve adds its solver statistics there).
-    """
-    running = problem.running
-    m = problem.model
-    model = m.describe()
-    doc = {
-        "schema": RESULTS_SCHEMA, "slipoc_version": __version__, "command": command,
-        "problem_file": problem.file, "problem": problem.to_dict(), "model": model,
-        "status": run.status, "reason": run.reason, "units": UNITS,
-        "apex" if running else "vlo": [_state(e) for e in run.events],
-        "inputs": run.inputs,
-        "strides" if running else "steps": [
-            _stride_entry(i, res, off, u, running)
-            for i, (res, off, u) in enumerate(zip(run.results, run.offsets, run.inputs))],
-        "stats": stats,
-    }
-    return _clean(doc)
-
-
-# -- CSV -------------------------------------------------------------------------------------
-def _fmt(v) -> str:
-    if isinstance(v, str):
-        return v
-    v = float(v)
-    return repr(v) if math.isfinite(v) else "nan"
-
-
-def write_events_csv(path: Path, run, running: bool):
-    """One row per event of every stride or step (world frame), with the energy E."""
-    unit = "stride" if running else "step"
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow([unit, "event", "t", "x", "y", "dx", "dy", "E"])
-        for i, (res, (t0, x0)) in enumerate(zip(run.results, run.offsets)):
-            events = dict(res.events())
-            if res.failure_state is not None:
-                events["failure"] = res.failure_state
-            for name, ev in events.items():
-                e = ev.shifted(t0, x0)
-                w.writerow([i, name] + [_fmt(v) for v in (e.t, e.x, e.y, e.dx, e.dy,
-                                                          e.extra.get("E", math.nan))])
-
-
-def write_trajectory_csv(path: Path, run, running: bool) -> bool:
-    """The dense samples (world frame) of every stride or step; False if there are none."""
-    parts = [(i, r.trajectory, off) for i, (r, off) in enumerate(zip(run.results, run.offsets))
-             if r.trajectory is not None and len(r.trajectory)]
-    if not parts:
-        return False
-    keys = list(parts[0][1].columns)
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["stride" if running else "step"] + keys)
-        for i, tr, (t0, x0) in parts:
-            cols = [tr[k] + (t0 if k == "t" else x0 if k == "x" else 0.0)
-                    if k != "phase" else tr[k] for k in keys]
-            for row in zip(*cols):
-                w.writerow([i] + [_fmt(v) for v in row])
-    return True
-
-
 def write_results(out: Path, sim: Simulation, *, plot: bool) -> list[str]:
     """Write the output files of ``slipoc simulate`` into ``out``; returns their names."""
     problem, run = sim.problem, sim.run
@@ -282,235 +170,6 @@ def summary(sim: Simulation) -> str:
         f"touchdown angle: {_angle_text(sim)}", "", *rows, "",
         f"status: {run.status}" + (f" ({run.reason})" if run.reason else "")
         + f"; {run.n_completed} of {n} {unit}s completed in {sim.wall_time:.3g} s"])
-
-
-# -- slipoc solve ---------------------------------------------------------------------------------
-def _small_from_env() -> bool:
-    import os
-    return os.environ.get("SLIPOC_SMALL", "") in ("1", "true", "yes")
-
-
-def solve(problem: Problem, *, out_dir: Path | None = None, small: bool | None = None,
-          progress: bool = True):
-    """Run a validated problem's ``[study]``; returns ``(StudyOutput, wall_time_s)``.
-
-    ``small`` (default: the environment variable ``SLIPOC_SMALL=1``) asks the
-    study for its reduced settings; ``out_dir`` is where long studies keep
-    their checkpoints.
-    """
-    from .studies import StudyContext
-    if problem.study is None:
-        raise problem.error(("study",), "slipoc solve needs a [study] table (this file has "
-                                        "a [simulation]: use slipoc simulate)")
-    st = problem.study.study_type()
-    ctx = StudyContext(model=problem.model.build(), options=problem.study.options,
-                       out_dir=out_dir, progress=progress,
-                       small=_small_from_env() if small is None else small)
-    t0 = time.perf_counter()
-    output = st.run(ctx)
-    return output, time.perf_counter() - t0
-
-
-def _end_event(res):
-    return getattr(res, "apex", None) if hasattr(res, "apex") else getattr(res, "vlo_next", None)
-
-
-def _offsets(results):
-    """World (t, x) of each stride's start: results are in their own frames."""
-    t = x = 0.0
-    out = []
-    for r in results:
-        out.append((t, x))
-        end = _end_event(r)
-        if end is None:
-            break
-        t, x = t + end.t, x + end.x
-    return out
-
-
-def _result_entries(output):
-    from .results import StepResult, StrideResult
-    entries = []
-    for i, (res, off) in enumerate(zip(output.results, _offsets(output.results))):
-        if isinstance(res, (StrideResult, StepResult)):
-            u = output.inputs[i] if i < len(output.inputs) else {}
-            entries.append(_stride_entry(i, res, off, u, isinstance(res, StrideResult)))
-        else:  # a study's own result type: its status and whatever it can say of itself
-            e = {"index": i, "status": getattr(res, "status", None),
-                 "reason": getattr(res, "reason", "")}
-            if hasattr(res, "as_dict"):
-                e["result"] = res.as_dict()
-            entries.append(e)
-    return entries
-
-
-def solve_document(problem: Problem, output, *, wall_time: float) -> dict:
-    """results.json of ``slipoc solve`` (docs/problem-files.md, "results.json").
-
-    The same schema as :func:`results_document`: ``apex`` (or ``vlo``) the
-    event-state sequence, ``inputs`` the inputs applied, ``strides`` (or
-    ``steps``) per-stride details where the study returns them, plus
-    ``study`` (the type), ``target``, ``solver`` (statistics and status) and
-    ``extra`` (study-specific results).
-    """
-    running = output.kind != "vlo"
-    doc = {
-        "schema": RESULTS_SCHEMA, "slipoc_version": __version__, "command": "solve",
-        "problem_file": problem.file, "problem": problem.to_dict(),
-        "model": problem.model.describe(), "study": problem.study.type,
-        "status": output.status, "reason": output.reason, "units": UNITS,
-        "apex" if running else "vlo": [_state(e) for e in output.events],
-        "inputs": output.inputs, "target": output.target,
-        "strides" if running else "steps": _result_entries(output),
-        "solver": output.solver,
-        "stats": {"wall_time_s": wall_time, "n_events": len(output.events),
-                  "n_inputs": len(output.inputs)},
-        "extra": output.extra,
-    }
-    return _clean(doc)
-
-
-def _write_rows(path: Path, rows) -> None:
-    keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(keys)
-        for r in rows:
-            w.writerow([_fmt(r.get(k, math.nan)) if not isinstance(r.get(k), (dict, list))
-                        else json.dumps(_clean(r.get(k))) for k in keys])
-
-
-def _numeric_inputs(inputs) -> list[str]:
-    keys = list(dict.fromkeys(k for u in inputs for k in u))
-    return [k for k in keys if all(isinstance(u.get(k), (int, float)) and
-                                   not isinstance(u.get(k), bool) for u in inputs)]
-
-
-def event_figure(output, title: str = ""):
-    """apex.png: the event sequence (height, speed) against the target, per stride."""
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(10, 3.8), layout="constrained")
-    axes = fig.subplots(1, 2)
-    ev = output.events
-    name = "apex" if output.kind != "vlo" else "VLO"
-    idx = np.arange(len(ev))
-    replay = output.extra.get("replay_apex") if isinstance(output.extra, dict) else None
-    for ax, key, label in ((axes[0], "y", f"{name} height [m]"),
-                           (axes[1], "dx", f"{name} speed [m/s]")):
-        ax.plot(idx, [getattr(e, key) for e in ev], "o-", label=f"{name} (study)")
-        if replay:
-            ax.plot(np.arange(len(replay)), [r[key] for r in replay], "s--", ms=4,
-                    label="exact model replay")
-        if output.target:
-            ax.plot(np.arange(1, len(output.target) + 1),
-                    [t.get(key, math.nan) for t in output.target], "kx", ms=8, label="target")
-        ax.set_xlabel(f"{name} index")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle(title, fontsize=10)
-    return fig
-
-
-def inputs_figure(output, title: str = ""):
-    """inputs.png: every numeric input per stride or step."""
-    from matplotlib.figure import Figure
-    keys = _numeric_inputs(output.inputs)
-    # Inputs that never change (a default liftoff length, flat ground) go in the title.
-    fixed = [k for k in keys if len({u[k] for u in output.inputs}) == 1]
-    shown = [k for k in keys if k not in fixed] or keys[:1]
-    units = {"touchdown_angle": "rad", "decompression_stiffness": "N/m",
-             "liftoff_length": "m", "ground_height": "m"}
-    fig = Figure(figsize=(10, 2.0 * len(shown) + 0.8), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(len(shown), 1, sharex=True))
-    for ax, key in zip(axes, shown):
-        ax.plot(np.arange(len(output.inputs)), [u[key] for u in output.inputs], "o-")
-        ax.set_ylabel(f"{key} [{units[key]}]" if key in units else key, fontsize=8)
-        ax.grid(alpha=0.3)
-    if fixed:
-        title += ("\n" if title else "") + "constant: " + ", ".join(
-            f"{k} = {output.inputs[0][k]:.6g}" for k in fixed if k not in shown)
-    axes[-1].set_xlabel("stride" if output.kind != "vlo" else "step")
-    fig.suptitle(title, fontsize=10)
-    return fig
-
-
-def write_solve_results(out: Path, problem: Problem, output, wall_time: float, *,
-                        plot: bool) -> list[str]:
-    """Write the output files of ``slipoc solve`` into ``out``; returns their names."""
-    out.mkdir(parents=True, exist_ok=True)
-    doc = solve_document(problem, output, wall_time=wall_time)
-    (out / "results.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n",
-                                      encoding="utf-8")
-    written = ["results.json"]
-    key = "apex" if output.kind != "vlo" else "vlo"
-    if problem.output.csv:
-        rows = []
-        for i, e in enumerate(output.events):
-            r = {"index": i, **_state(e)}
-            if output.target and 0 < i <= len(output.target):
-                r.update({f"target_{k}": v for k, v in output.target[i - 1].items()})
-            rows.append(r)
-        tables = {key: rows, "inputs": [{"stride" if key == "apex" else "step": i, **u}
-                                        for i, u in enumerate(output.inputs)]}
-        tables.update(output.tables)
-        for name, rows in tables.items():
-            if rows:
-                _write_rows(out / f"{name}.csv", rows)
-                written.append(f"{name}.csv")
-        from .results import StepResult, StrideResult
-        if output.results and all(isinstance(r, (StrideResult, StepResult))
-                                  for r in output.results):
-            run = type("R", (), {"results": output.results,
-                                 "offsets": _offsets(output.results)})()
-            write_events_csv(out / "events.csv", run, key == "apex")
-            written.append("events.csv")
-    if plot and problem.output.figures:
-        figures = dict(output.figures)
-        title = f"{Path(problem.file).name if problem.file else 'problem'}: " \
-                f"{problem.study.type}, status {output.status}"
-        if output.events:
-            figures.setdefault("apex" if key == "apex" else "vlo", event_figure(output, title))
-        if output.inputs and _numeric_inputs(output.inputs):
-            figures.setdefault("inputs", inputs_figure(output, title))
-        for name, fig in figures.items():
-            fig.savefig(out / f"{name}.png", dpi=120)
-            written.append(f"{name}.png")
-    return written
-
-
-def solve_summary(problem: Problem, output, wall_time: float) -> str:
-    """The table ``slipoc solve`` prints: one row per stride or step, then the solver."""
-    kind = "apex" if output.kind != "vlo" else "VLO"
-    keys = _numeric_inputs(output.inputs)
-    short = {"touchdown_angle": "theta_td [rad]", "decompression_stiffness": "k_d [N/m]",
-             "liftoff_length": "r_lo [m]", "ground_height": "ground [m]"}
-    heads = ["#"] + [short.get(k, k) for k in keys] + [f"{kind} y [m]", f"{kind} dx [m/s]",
-                                                       "target y", "target dx"]
-    rows = []
-    for i, e in enumerate(output.events):
-        u = output.inputs[i - 1] if 0 < i <= len(output.inputs) else {}
-        t = output.target[i - 1] if output.target and 0 < i <= len(output.target) else {}
-        rows.append([str(i)] + [f"{u[k]:.6g}" if k in u else "" for k in keys]
-                    + [f"{e.y:.5f}", f"{e.dx:.5f}"]
-                    + [f"{t[c]:.5f}" if c in t else "" for c in ("y", "dx")])
-    for name, table in output.tables.items():  # studies without an event sequence
-        if not rows and table and len(table) <= 60:
-            heads = list(table[0])
-            rows = [[f"{r[h]:.4g}" if isinstance(r[h], float) else str(r[h]) for h in heads]
-                    for r in table]
-            break
-    widths = [max([len(h)] + [len(r[j]) for r in rows]) for j, h in enumerate(heads)]
-    lines = ["  ".join(h.rjust(w) for h, w in zip(heads, widths))]
-    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
-    solver = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
-                       for k, v in output.solver.items()
-                       if isinstance(v, (int, float, str, bool)) and v is not None)
-    return "\n".join([
-        f"slipoc {__version__}: solve {problem.file} (study {problem.study.type})",
-        f"model: {problem.model.build()!r}", "", *lines, "", f"solver: {solver}",
-        f"status: {output.status}" + (f" ({output.reason})" if output.reason else "")
-        + f"; {wall_time:.3g} s"])
 
 
 def _cmd_solve(args) -> int:
