@@ -15,6 +15,7 @@ from typing import Callable, Sequence
 from ._common import Run, apply_control, scan_roots
 from .errors import InvalidParameterError
 from .results import EventState, StepResult
+from .maps import walking as _maps
 from .sim import walking as _exact
 from .sim.running import Tolerances
 from .validation import check_choice, check_nonnegative, check_positive, check_real
@@ -49,7 +50,7 @@ class BSLIP:
     ('ok', True)
     """
 
-    METHODS = ("exact",)
+    METHODS = ("exact", "um", "pb")
 
     def __init__(self, m: float, k: float, l0: float, b: float = 0.0, g: float = 9.81, *,
                  collapse_length: float | None = None, rtol: float = 1e-10,
@@ -132,6 +133,8 @@ class BSLIP:
             stiffness_update = check_positive("stiffness_update", stiffness_update)
         mpt = None if max_phase_time is None else check_positive("max_phase_time",
                                                                  max_phase_time)
+        if method != "exact":  # seed001's analytic maps (slipoc.maps.walking)
+            return _maps.map_step(self, method, y, v, th, vy, stiffness_update)
         return _exact.step(self.m, self.k, self.l0, self.b, self.g, y, v, th,
                            vlo_vertical_speed=vy, stiffness_update=stiffness_update,
                            max_phase_time=mpt, dense=dense, **self._kw())
@@ -154,6 +157,8 @@ class BSLIP:
         x_f = check_real("feet[1]", feet[1], x_h, low_open=True)
         if stiffness_update is not None and not callable(stiffness_update):
             stiffness_update = check_positive("stiffness_update", stiffness_update)
+        if method != "exact":
+            return _maps.map_double_stance(self, method, s, (x_h, x_f), stiffness_update)
         return _exact.double_stance_map(self.m, self.k, self.l0, self.b, self.g, s, (x_h, x_f),
                                         stiffness_update=stiffness_update, dense=dense,
                                         **self._kw())
