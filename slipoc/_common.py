@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -9,7 +10,55 @@ from typing import Any, Callable
 import numpy as np
 from scipy.optimize import brentq
 
+from .errors import InvalidParameterError
 from .results import EventState
+from .sim.running import Tolerances
+from .validation import check_nonnegative, check_positive, check_real
+
+_PARAMETER_CHECKS = {"m": check_positive, "k": check_positive, "l0": check_positive,
+                     "b": check_nonnegative, "g": check_positive}
+
+
+class SpringLeg:
+    """Parameters and validation shared by the spring-leg models (SLIP, BSLIP).
+
+    ``m`` [kg], ``k`` [N/m], ``l0`` [m], ``b`` [N s/m], ``g`` [m/s^2];
+    ``collapse_length`` [m] (default 0.05 l0) below which a stance leg counts as
+    collapsed; ``rtol``/``atol`` the exact integrator's tolerances.
+    """
+
+    def __init__(self, m: float, k: float, l0: float, b: float = 0.0, g: float = 9.81, *,
+                 collapse_length: float | None = None, rtol: float = 1e-10,
+                 atol: float = 1e-12):
+        for name, value in (("m", m), ("k", k), ("l0", l0), ("b", b), ("g", g)):
+            setattr(self, name, _PARAMETER_CHECKS[name](name, value))
+        self.collapse_length = (0.05 * self.l0 if collapse_length is None else
+                                check_real("collapse_length", collapse_length, 0.0, self.l0,
+                                           low_open=True, high_open=True))
+        self.tolerances = Tolerances(rtol=check_real("rtol", rtol, 1e-14, 1e-2),
+                                     atol=check_real("atol", atol, 1e-16, 1e-2))
+
+    @property
+    def damping_ratio(self) -> float:
+        """b / (2 sqrt(m k)): seed000's zeta0, seed001's xi0."""
+        return self.b / (2.0 * math.sqrt(self.m * self.k))
+
+    def replace(self, **changes):
+        """A copy with some of ``m, k, l0, b, g`` changed (tolerances kept)."""
+        new = copy.copy(self)
+        for name, value in changes.items():
+            if name not in _PARAMETER_CHECKS:
+                raise InvalidParameterError(name, value, "one of m, k, l0, b, g")
+            setattr(new, name, _PARAMETER_CHECKS[name](name, value))
+        return new
+
+    def lossless(self):
+        """The same model without damping (the one neutral angles are defined on)."""
+        return self.replace(b=0.0)
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(m={self.m:g}, k={self.k:g}, l0={self.l0:g}, "
+                f"b={self.b:g}, g={self.g:g})")
 
 
 @dataclass

@@ -12,16 +12,15 @@ from __future__ import annotations
 import math
 from typing import Callable, Sequence
 
-from ._common import Run, apply_control, scan_roots
+from ._common import Run, SpringLeg, apply_control, scan_roots
 from .errors import InvalidParameterError
 from .results import EventState, StepResult
 from .maps import walking as _maps
 from .sim import walking as _exact
-from .sim.running import Tolerances
-from .validation import check_choice, check_nonnegative, check_positive, check_real
+from .validation import check_choice, check_positive, check_real
 
 
-class BSLIP:
+class BSLIP(SpringLeg):
     """Bipedal spring-loaded inverted pendulum with leg damping, seed001 (1).
 
     Parameters
@@ -52,33 +51,10 @@ class BSLIP:
 
     METHODS = ("exact", "um", "pb")
 
-    def __init__(self, m: float, k: float, l0: float, b: float = 0.0, g: float = 9.81, *,
-                 collapse_length: float | None = None, rtol: float = 1e-10,
-                 atol: float = 1e-12):
-        self.m = check_positive("m", m)
-        self.k = check_positive("k", k)
-        self.l0 = check_positive("l0", l0)
-        self.b = check_nonnegative("b", b)
-        self.g = check_positive("g", g)
-        self.collapse_length = (0.05 * self.l0 if collapse_length is None else
-                                check_real("collapse_length", collapse_length, 0.0, self.l0,
-                                           low_open=True, high_open=True))
-        self.tolerances = Tolerances(rtol=check_real("rtol", rtol, 1e-14, 1e-2),
-                                     atol=check_real("atol", atol, 1e-16, 1e-2))
-
     @property
     def xi0(self) -> float:
         """Damping ratio b / (2 sqrt(m k)) (seed001 s.5.1)."""
-        return self.b / (2.0 * math.sqrt(self.m * self.k))
-
-    def __repr__(self) -> str:
-        return (f"BSLIP(m={self.m:g}, k={self.k:g}, l0={self.l0:g}, b={self.b:g}, "
-                f"g={self.g:g})")
-
-    def lossless(self) -> "BSLIP":
-        """The same walker without damping."""
-        return BSLIP(self.m, self.k, self.l0, 0.0, self.g, collapse_length=self.collapse_length,
-                     rtol=self.tolerances.rtol, atol=self.tolerances.atol)
+        return self.damping_ratio
 
     def vlo_energy(self, vlo_height: float, vlo_speed: float,
                    vlo_vertical_speed: float = 0.0) -> float:
@@ -230,7 +206,5 @@ class BSLIP:
             vlo = s.vlo_next.shifted(vlo.t, vlo.x)
             events.append(vlo)
             if s.stiffness_after_bottom != walker.k:
-                walker = BSLIP(self.m, s.stiffness_after_bottom, self.l0, self.b, self.g,
-                               collapse_length=self.collapse_length,
-                               rtol=self.tolerances.rtol, atol=self.tolerances.atol)
+                walker = walker.replace(k=s.stiffness_after_bottom)
         return Run(status, reason, results, events, inputs, offsets)

@@ -10,15 +10,15 @@ from __future__ import annotations
 import math
 from typing import Callable, Sequence
 
-from ._common import Run, apply_control, scan_roots
+from ._common import Run, SpringLeg, apply_control, scan_roots
 from .errors import InvalidParameterError
 from .results import EventState, StrideResult
 from .maps import running as _maps
 from .sim import running as _exact
-from .validation import check_choice, check_nonnegative, check_positive, check_real
+from .validation import check_choice, check_positive, check_real
 
 
-class SLIP:
+class SLIP(SpringLeg):
     """Damped spring-loaded inverted pendulum for running, seed000 (1)-(2).
 
     Parameters
@@ -49,34 +49,10 @@ class SLIP:
 
     METHODS = ("exact", "geyer", "damped", "improved")
 
-    def __init__(self, m: float, k: float, l0: float, b: float = 0.0, g: float = 9.81, *,
-                 collapse_length: float | None = None, rtol: float = 1e-10,
-                 atol: float = 1e-12):
-        self.m = check_positive("m", m)
-        self.k = check_positive("k", k)
-        self.l0 = check_positive("l0", l0)
-        self.b = check_nonnegative("b", b)
-        self.g = check_positive("g", g)
-        self.collapse_length = (0.05 * self.l0 if collapse_length is None else
-                                check_real("collapse_length", collapse_length, 0.0, self.l0,
-                                           low_open=True, high_open=True))
-        self.tolerances = _exact.Tolerances(
-            rtol=check_real("rtol", rtol, 1e-14, 1e-2),
-            atol=check_real("atol", atol, 1e-16, 1e-2))
-
     @property
     def zeta0(self) -> float:
         """Damping ratio b / (2 sqrt(m k)) (seed000 s.5.1)."""
-        return self.b / (2.0 * math.sqrt(self.m * self.k))
-
-    def __repr__(self) -> str:
-        return (f"SLIP(m={self.m:g}, k={self.k:g}, l0={self.l0:g}, b={self.b:g}, "
-                f"g={self.g:g})")
-
-    def lossless(self) -> "SLIP":
-        """The same leg without damping (the model the neutral angle is defined on)."""
-        return SLIP(self.m, self.k, self.l0, 0.0, self.g, collapse_length=self.collapse_length,
-                    rtol=self.tolerances.rtol, atol=self.tolerances.atol)
+        return self.damping_ratio
 
     def energy(self, height: float, speed: float, vertical_speed: float = 0.0) -> float:
         """Mechanical energy [J] of the mass in flight, y from the ground y = 0."""
