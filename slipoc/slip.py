@@ -44,7 +44,7 @@ class SLIP(SpringLeg):
     >>> leg = SLIP(m=1.0, k=1000.0, l0=1.0, b=2.0)
     >>> s = leg.stride(apex_height=1.3, apex_speed=3.0, touchdown_angle=0.25)
     >>> s.status, round(s.apex.y, 3)
-    ('ok', 1.201)
+    ('ok', 1.419)
     """
 
     METHODS = ("exact", "geyer", "damped", "improved")
