@@ -32,6 +32,11 @@ N_RANDOM = 64
 #: Jacobian libraries above this size take 10-100 s to compile at -O3: checked only with
 #: SLIPOC_FULL_CODEGEN_TESTS=1 (their values, and the return maps' A and B, always are).
 JAC_MAX_INSTRUCTIONS = 20_000
+#: Functions above this size (the walking maps: ~20k instructions, 12 s to compile) are
+#: checked through their single-call library only; the batched library is the same code.
+MAP_MAX_INSTRUCTIONS = 5_000
+#: The walking maps' Jacobians (~200k instructions) take 1.5-3 min each at -O3.
+HUGE_INSTRUCTIONS = 100_000
 
 
 def _close(got, ref):
@@ -80,13 +85,22 @@ def test_samples_are_inside_seed000_domain_and_finite():
 @pytest.mark.parametrize("name", catalog.names())
 def test_compiled_matches_interpreted(name):
     f = catalog.get(name)
-    big = f.jacobian().n_instructions() > JAC_MAX_INSTRUCTIONS
     full = os.environ.get("SLIPOC_FULL_CODEGEN_TESTS") == "1"
-    with_jac = full or not big
+    if f.n_instructions() > HUGE_INSTRUCTIONS and not full:
+        pytest.skip(f"{name}: {f.n_instructions()} instructions take minutes to compile; "
+                    "checked with SLIPOC_FULL_CODEGEN_TESTS=1 (its values are tested "
+                    "interpreted in test_walking_maps.py)")
+    large = f.n_instructions() > MAP_MAX_INSTRUCTIONS
+    with_jac = full or (not large and f.jacobian().n_instructions() <= JAC_MAX_INSTRUCTIONS)
     g = compile_function(f, jacobian=with_jac)
     assert g.is_a("External"), "compilation fell back to the interpreter"
     args = catalog.sample(name, N_RANDOM, seed=11)
-    ref, got = _outputs(f.map(N_RANDOM), args), _outputs(compile_function(f.map(N_RANDOM)), args)
+    ref = _outputs(f.map(N_RANDOM), args)
+    if large and not full:  # the single-call library, column by column
+        cols = [_outputs(g, [a[:, j] for a in args]) for j in range(N_RANDOM)]
+        got = [np.hstack([c[i] for c in cols]) for i in range(f.n_out())]
+    else:
+        got = _outputs(compile_function(f.map(N_RANDOM)), args)
     single = _outputs(g, [a[:, 3] for a in args])  # the single-call library, too
     for i, (r, c) in enumerate(zip(ref, got)):
         assert _close(c, r) <= TOL, (name, f.name_out(i))

@@ -287,6 +287,64 @@ def _slip_rhs_jacobian() -> ca.Function:
 _RETURN_UNITS = {"apex": Arg("apex state", (("height", "m"), ("speed", "m/s")))}
 
 
+def _cart(what):
+    return Arg(f"mass at {what} (x, y, dx, dy)", (("x", "m"), ("y", "m"), ("dx", "m/s"),
+                                                  ("dy", "m/s")))
+
+
+def _scalar(what, unit):
+    return Arg(what, ((what.split()[0], unit),))
+
+
+_WALK_UNITS = {
+    "vlo": Arg("VLO state (height, forward speed, vertical speed)",
+               (("y", "m"), ("dx", "m/s"), ("dy", "m/s"))),
+    "theta_td": _scalar("theta_td touchdown angle from the vertical", "rad"),
+    "k_update": _scalar("k_update stiffness from the virtual bottom on (seed001 (63))", "N/m"),
+    "p": Arg("walking parameters", (("m", "kg"), ("k", "N/m"), ("l0", "m"), ("b", "N*s/m"),
+                                    ("g", "m/s^2"))),
+    "s_td": _cart("touchdown"), "s_vb": _cart("the virtual bottom"), "s_lo": _cart("liftoff"),
+    "s_vlo": _cart("the next VLO"),
+    "t_td": _scalar("t_td touchdown time", "s"), "t_vb": _scalar("t_vb virtual-bottom time", "s"),
+    "t_lo": _scalar("t_lo liftoff time", "s"), "t_vlo": _scalar("t_vlo next-VLO time", "s"),
+    "x_f": _scalar("x_f fore foot position", "m"),
+    **{e: _scalar(f"{e} energy", "J") for e in ("E_v", "E_td", "E_lo", "E_v_next", "E_loss")},
+    "r_min": _scalar("r_min smallest AT-SLIP leg length", "m"),
+    "r_rest": _scalar("r_rest AT-SLIP rest length", "m"),
+    **{f: _scalar(f"{f} flag", "0/1") for f in (
+        "touchdown_found", "liftoff_found", "vlo_found", "vb_in_ds", "energy_ok", "fore_loaded",
+        "hind_loaded")},
+    "residual": _scalar("residual of the last event root", "-"),
+    "vlo_next": Arg("next VLO state", (("y", "m"), ("dx", "m/s"), ("dy", "m/s"))),
+    "J": Arg("Jacobian d vlo_next / d (y, dx, dy, theta_td, k_update), 3x5",
+             tuple((f"d{o}/d{i}", f"{ou} per {iu}" if ou != iu else "-")
+                   for i, iu in (("y", "m"), ("dx", "m/s"), ("dy", "m/s"), ("theta_td", "rad"),
+                                 ("k_update", "N/m"))  # column-major: inputs outer
+                   for o, ou in (("y", "m"), ("dx", "m/s"), ("dy", "m/s")))),
+}
+
+
+def _walking_sample(rng, n, lossless):
+    """seed001's domain near a symmetric gait: m = 80 kg, l0 = 1 m, k 10-40 kN/m."""
+    one = np.ones(n)
+    k = rng.uniform(10000.0, 40000.0, n)
+    xi = np.zeros(n) if lossless else rng.uniform(0.0, 0.3, n)
+    y = rng.uniform(0.95, 0.995, n)
+    vlo = np.vstack([y, rng.uniform(0.6, 1.8, n), np.zeros(n)])
+    theta = np.arccos(y) + rng.uniform(0.03, 0.15, n)
+    p = np.vstack([80.0 * one, k, one, 2 * xi * np.sqrt(80.0 * k), 9.81 * one])
+    return [vlo, theta, k * rng.uniform(0.95, 1.05, n), p]
+
+
+def _walking(method, jacobian):
+    def build():
+        from ..maps import walking
+
+        return (walking.return_map_jacobian(method) if jacobian
+                else walking.return_map_function(method))
+    return build
+
+
 def _register_builtin():
     from ..maps.running_stance import METHODS
 
@@ -313,6 +371,16 @@ def _register_builtin():
                    _model("walking", "rhs"), _bslip_sample))
     register(Entry("bslip_events", "bslip", "bipedal SLIP event functions",
                    _model("walking", "events"), _bslip_sample))
+    for method in ("um", "pb"):
+        lossless = method == "pb"
+        register(Entry(f"{method}_walking_step", "bslip",
+                       f"walking VLO -> VLO map with every event ({method})",
+                       _walking(method, False),
+                       lambda rng, n, ll=lossless: _walking_sample(rng, n, ll), _WALK_UNITS))
+        register(Entry(f"{method}_walking_step_jacobian", "bslip",
+                       f"walking VLO return map and its Jacobian ({method})",
+                       _walking(method, True),
+                       lambda rng, n, ll=lossless: _walking_sample(rng, n, ll), _WALK_UNITS))
     register(Entry("actuated_stance_rhs", "actuated",
                    "actuated SLIP stance dynamics (seed003 (1))",
                    _model("actuated", "stance_rhs"), _actuated_stance_sample))
