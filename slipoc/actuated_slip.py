@@ -27,7 +27,12 @@ a numpy polynomial or ``poly1d``, or a number), for stance a pair of them
 ``(u1, u2)`` or one vector-valued PPoly. ``mode="exact"`` honours the law to
 integration accuracy (callables are traced with casadi symbols, so write them
 with casadi operations); ``mode="zoh"`` samples it every ``control_period``
-(seed003: 1 kHz) and holds it. Details: :mod:`slipoc.sim.actuated`.
+(seed003: 1 kHz) and holds it. A planner subclasses
+:class:`~slipoc.sim.actuated_laws.ScheduledLaw`: a casadi expression of the
+time, the state view and a parameter block that the simulator asks it to
+re-choose at each phase start and at the times it schedules (honoured exactly
+in ``"exact"`` mode, sampled in ``"zoh"``; :mod:`slipoc.control.flat` is the
+example). Details: :mod:`slipoc.sim.actuated`.
 
 Events (each the first crossing in its phase)
 ---------------------------------------------
@@ -257,6 +262,12 @@ class ActuatedSLIP:
     collapse_length : float, optional
         Leg length [m] below which a run fails with ``"leg_collapsed"``
         (default 0.05 l0).
+    swing_clearance : bool, default True
+        The swing foot cannot pass through the ground: touchdown is its first
+        downward crossing with the mass descending. False takes seed003's S_TD
+        literally (its Xi assumes the first contact at T_F): the foot may pass
+        through the ground, and touchdown is any zero of its height, downward
+        or upward, with the mass descending.
     rtol, atol : float
         Integrator tolerances (defaults 1e-10, 1e-12).
 
@@ -270,7 +281,8 @@ class ActuatedSLIP:
 
     def __init__(self, m: float, k: float, l0: float, g: float = 9.81,
                  w_max: float = 2 * math.pi, takeoff: str = "vertical_force", *,
-                 collapse_length: float | None = None, rtol: float = 1e-10, atol: float = 1e-12):
+                 collapse_length: float | None = None, swing_clearance: bool = True,
+                 rtol: float = 1e-10, atol: float = 1e-12):
         self.m = check_positive("m", m)
         self.k = check_positive("k", k)
         self.l0 = check_positive("l0", l0)
@@ -279,6 +291,7 @@ class ActuatedSLIP:
         self.takeoff = check_choice("takeoff", takeoff, M.TAKEOFF_CONDITIONS)
         self.collapse_length = (0.05 * self.l0 if collapse_length is None else check_real(
             "collapse_length", collapse_length, 0.0, self.l0, low_open=True, high_open=True))
+        self.swing_clearance = bool(swing_clearance)
         self.tolerances = _sim.Tolerances(rtol=check_real("rtol", rtol, 1e-14, 1e-2),
                                           atol=check_real("atol", atol, 1e-16, 1e-2))
 
@@ -425,7 +438,8 @@ class ActuatedSLIP:
                              tf, foot_x=foot, takeoff=takeoff, mode=mode, control_period=period,
                              stance_time=ts, collapse_length=self.collapse_length,
                              w_max=self.w_max, tolerances=self.tolerances, dense=dense,
-                             stop_at=stop_at, stop_count=stop_count, max_events=max_events)
+                             stop_at=stop_at, stop_count=stop_count, max_events=max_events,
+                             swing_clearance=self.swing_clearance)
 
     def _initial(self, s):
         if isinstance(s, dict):

@@ -137,7 +137,7 @@ class _Run:
 
     def __init__(self, params, stance, flight, t_final, *, takeoff, mode, control_period,
                  stance_time, collapse_length, w_max, tolerances, dense, stop_at, stop_count,
-                 max_events):
+                 max_events, swing_clearance=True):
         self.laws = {"stance": _Law("stance", stance, mode, control_period),
                      "flight": _Law("flight", flight, mode, control_period)}
         self.P = np.zeros(NP)
@@ -159,7 +159,10 @@ class _Run:
         watch = [(EV_HEIGHT, -1), (EV_COLLAPSE, -1), (EV_VERTICAL, -1)]
         if takeoff == "axial_force":
             watch.append((EV_AXIAL, -1))
-        self.comps = {"stance": watch, "flight": [(EV_TD, -1), (EV_APEX, -1), (EV_FALL, -1)]}
+        # swing_clearance=False: seed003's Xi, the foot may pass through the ground and
+        # touchdown is any zero of its height with the mass descending.
+        self.comps = {"stance": watch, "flight": [(EV_TD, -1 if swing_clearance else 0),
+                                                  (EV_APEX, -1), (EV_FALL, -1)]}
 
     # -- events ------------------------------------------------------------
     def _extras(self, kind, x, p):
@@ -376,7 +379,8 @@ def _crossed(active, g_a, g_b, fired):
 def simulate(params, initial_kind, initial_state, stance_law, flight_law, t_final, *,
              foot_x=0.0, takeoff="vertical_force", mode="exact", control_period=1e-3,
              stance_time=None, collapse_length, w_max, tolerances=Tolerances(), dense=False,
-             stop_at=None, stop_count=1, max_events=10_000) -> ActuatedRunResult:
+             stop_at=None, stop_count=1, max_events=10_000,
+             swing_clearance=True) -> ActuatedRunResult:
     """Run the hybrid actuated SLIP from ``t = 0`` (inputs already validated).
 
     ``params = (m, k, l0, g)``; ``initial_state`` is the seed003 vector of
@@ -387,7 +391,8 @@ def simulate(params, initial_kind, initial_state, stance_law, flight_law, t_fina
     run = _Run(np.asarray(params, float), stance_law, flight_law, t_final, takeoff=takeoff,
                mode=mode, control_period=control_period, stance_time=stance_time,
                collapse_length=collapse_length, w_max=w_max, tolerances=tolerances, dense=dense,
-               stop_at=stop_at, stop_count=stop_count, max_events=max_events)
+               stop_at=stop_at, stop_count=stop_count, max_events=max_events,
+               swing_clearance=swing_clearance)
     if initial_kind == "stance":
         run.res.foot_positions.append(float(foot_x))
     return run.run(initial_kind, np.asarray(initial_state, float), float(foot_x))

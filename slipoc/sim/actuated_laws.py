@@ -23,7 +23,7 @@ from ..errors import InvalidParameterError
 from ..models import actuated as M
 from .engine import Stepper
 
-__all__ = ["FlightView", "PiecewisePolynomial", "StanceView"]
+__all__ = ["FlightView", "PiecewisePolynomial", "ScheduledLaw", "StanceView"]
 
 
 # Simulator parameter vector: model parameters, then run constants, then the law block.
@@ -108,6 +108,59 @@ class PiecewisePolynomial:
             return np.full(self.n_out, np.nan)
         b = b.reshape(self.n_out, self.degree + 2)
         return np.array([np.polynomial.polynomial.polyval(t_local - r[0], r[1:]) for r in b])
+
+
+class ScheduledLaw:
+    """A law with a parameter block re-chosen at each phase start and at scheduled times.
+
+    The hook for planners (seed003's event-based and receding-horizon use):
+    the simulator calls :meth:`update` ``(t, view) -> (c, t_next)`` with the
+    numeric view of the state at each phase start and again at ``t_next``
+    (absolute time, ``inf`` for none); ``c`` (``n_params`` floats, None or
+    non-finite for a failure) is the law's parameter block until the next
+    update. :meth:`expression` ``(t, view, c)`` gives the inputs with casadi
+    operations. In ``mode="exact"`` the expression is traced once (with
+    symbolic ``c``) and honoured to integration accuracy between updates; in
+    ``mode="zoh"`` the law is sampled every ``control_period`` through
+    :meth:`__call__`, which updates when due and evaluates the expression
+    numerically. Subclasses set ``kind`` ("stance" or "flight") and ``n_params``.
+    """
+
+    kind = "stance"
+    n_params = 0
+
+    def expression(self, t, view, c):
+        raise NotImplementedError
+
+    def update(self, t, view):
+        raise NotImplementedError
+
+    def __call__(self, t, view):
+        if view.t_phase == 0.0 or t >= getattr(self, "_t_next", -math.inf) - 1e-12:
+            self._c, self._t_next = self.update(t, view)
+        if self._c is None or not np.all(np.isfinite(self._c)):
+            return [math.nan] * (2 if self.kind == "stance" else 1)
+        f = getattr(self, "_numeric", None)
+        if f is None:
+            t_s, c = ca.SX.sym("t"), ca.SX.sym("c", self.n_params)
+            v = ca.SX.sym("v", len(_VIEWS[self.kind]._fields))
+            out = self.expression(t_s, _VIEWS[self.kind](*[v[i] for i in range(v.numel())]), c)
+            out = ca.vertcat(*_as_column(out, 2 if self.kind == "stance" else 1, self.kind))
+            f = self._numeric = FastCall(ca.Function(f"{self.kind}_scheduled_numeric",
+                                                     [t_s, v, c], [out]))
+        return f(t, np.asarray(view, float), self._c)[0].copy()
+
+    def _kit(self, kind):
+        kits = self.__dict__.setdefault("_kits", {})
+        if kind not in kits:
+            n = self.n_params
+
+            def law(tau, x, p):
+                view = _VIEWS[kind](*_view_exprs(kind, x, p))
+                out = self.expression(tau, view, p[NP:NP + n])
+                return ca.vertcat(*_as_column(out, 2 if kind == "stance" else 1, kind))
+            kits[kind] = _build_kit(kind, law, n, f"actuated_{kind}_scheduled")
+        return kits[kind]
 
 
 def _horner(tau, p, n_out, degree):
@@ -198,11 +251,16 @@ class _Law:
         self.n = 2 if kind == "stance" else 1
         self.poly = spec if isinstance(spec, PiecewisePolynomial) else None
         self.fn = None if self.poly is not None else spec
+        # A ScheduledLaw is honoured exactly with its parameter block; under ZOH it is
+        # sampled like any callable (its __call__ updates when due).
+        self.sched = spec if isinstance(spec, ScheduledLaw) and mode == "exact" else None
         if self.poly is not None and self.poly.n_out != self.n:
             raise InvalidParameterError(f"control.{kind}", f"<{self.poly.n_out} inputs>",
                                         f"a law with {self.n} input(s)")
         if mode == "zoh":
             self.kit = _poly_kit(kind, self.n, 0)
+        elif self.sched is not None:
+            self.kit = spec._kit(kind)
         elif self.poly is not None:
             self.kit = _poly_kit(kind, self.n, self.poly.degree)
         else:
@@ -211,6 +269,12 @@ class _Law:
     def block(self, t, t0, x, p):
         """``(block, t_next)`` for the control interval starting at ``t``; block None: failed."""
         shift = t0 if self.poly is not None and self.poly.time == "phase" else 0.0
+        if self.sched is not None:
+            view = _VIEWS[self.kind](*map(float, self.kit["view"](x, p)[0]))
+            c, t_next = self.sched.update(t, view)
+            if c is None or len(c) != self.sched.n_params or not np.all(np.isfinite(c)):
+                return None, math.inf
+            return np.asarray(c, float), float(t_next)
         if self.mode == "exact":
             if self.poly is None:
                 return np.zeros(0), math.inf
