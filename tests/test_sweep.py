@@ -92,3 +92,14 @@ def test_walking_row():
     row = sw.step_row({"m": 80.0, "k": 20000.0, "l0": 1.0, "b": 0.0, "g": 9.81,
                        "vlo_height": 0.98, "vlo_speed": 1.0, "touchdown_angle": 0.3})
     assert row["status"] == "ok" and row["vlo_next_x"] == pytest.approx(row["x_fore"])
+
+
+def test_a_sweep_written_by_other_code_is_not_resumed(tmp_path):
+    cases = _cases()
+    sw.sweep(sw.stride_row, cases, out=tmp_path, workers=1, chunk_size=50, progress=False)
+    manifest = tmp_path / "manifest.json"
+    m = json.loads(manifest.read_text())
+    m["code"] = "0" * 64  # as if slipoc's source had changed since
+    manifest.write_text(json.dumps(m))
+    with pytest.raises(slipoc.SlipocError, match="another version of slipoc's code"):
+        sw.sweep(sw.stride_row, cases, out=tmp_path, workers=1, chunk_size=50, progress=False)

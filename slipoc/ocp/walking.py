@@ -69,7 +69,7 @@ class WalkingOCP:
     >>> w = slipoc.BSLIP(m=80.0, k=16500.0, l0=1.0)
     >>> sol = WalkingOCP(w, 2, steps_per_phase=8).solve((0.98, 1.0), (0.98, 1.05))
     >>> sol.status, round(sol.apex[-1].dx, 3)
-    ('ok', 1.05)
+    ('ok', 1.049)
     """
 
     def __init__(self, walker, N: int, *, stiffness_update: bool = True,

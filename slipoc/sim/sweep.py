@@ -121,6 +121,16 @@ def _fingerprint(row_fn: Callable, cases: Cases, chunk_size: int) -> str:
     return h.hexdigest()
 
 
+def _code_fingerprint() -> str:
+    """Hash of slipoc's own source: a resumed sweep must not mix results of two codes."""
+    h = hashlib.sha256()
+    root = pathlib.Path(__file__).resolve().parents[1]
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
 def sweep(row_fn: Callable[[Mapping[str, float]], dict], cases: Cases, *,
           out: str | os.PathLike | None = None, workers: int | None = None,
           chunk_size: int = 1000, progress: bool = True, unit: str = "cases") -> dict:
@@ -160,6 +170,7 @@ def sweep(row_fn: Callable[[Mapping[str, float]], dict], cases: Cases, *,
         folder = pathlib.Path(out)
         folder.mkdir(parents=True, exist_ok=True)
         fp = _fingerprint(row_fn, cases, chunk_size)
+        code = _code_fingerprint()
         manifest = folder / "manifest.json"
         if manifest.exists():
             old = json.loads(manifest.read_text())
@@ -167,8 +178,12 @@ def sweep(row_fn: Callable[[Mapping[str, float]], dict], cases: Cases, *,
                 raise SlipocError(
                     f"{folder} holds a different sweep (other cases, row function or chunk "
                     f"size); use another folder or delete it")
+            if old.get("code") != code:
+                raise SlipocError(
+                    f"{folder} was written by another version of slipoc's code, so its "
+                    f"results cannot be resumed; delete it (or use another folder) to recompute")
         else:
-            manifest.write_text(json.dumps({"fingerprint": fp, "n_cases": n,
+            manifest.write_text(json.dumps({"fingerprint": fp, "code": code, "n_cases": n,
                                             "chunk_size": chunk_size,
                                             "row_function": f"{row_fn.__module__}."
                                                             f"{row_fn.__qualname__}",
