@@ -1,0 +1,572 @@
+"""Walking controllers of the bipedal SLIP on seed001's VLO return maps (seed001 s.6).
+
+**Touchdown-angle policy (61).** At every VLO ``s = (y, dx, dy)``:
+``theta* = argmin || W (s* - P(s, theta)) ||`` over ``theta in (theta_lo, theta_hi]``,
+``P`` a VLO return map (PB by default, as the seed), ``s*`` the desired next
+VLO (the seed: the initial state), ``W`` diagonal weights (1: the seed's plain
+norm). seed001's ``65 deg <= alpha < 90 deg`` is ``0 < theta <= 25 deg`` from
+the vertical. Method: a scan of ``n_scan`` angles brackets the best cell (the
+cost is multimodal and the map fails at some angles, which then cost
+:data:`FAILED_COST`), a bounded Brent search (``scipy.optimize.minimize_scalar``)
+refines it on the two cells beside the best point; every map call goes through
+:class:`~slipoc.codegen.FastCall` on the compiled map (~30 us; ~40 per decision).
+
+**Energy-regulating stiffness update (62)-(63).** At the virtual bottom ``s_b``
+both legs' stiffness becomes ``k' = k + 2 (E_v0 - E_v) / ((l0 - l_bh)^2 +
+(l0 - l_bf)^2)``, ``E_v`` the energy of the next VLO ``H(s_b)`` predicted by
+seed001's UM map H (virtual bottom -> liftoff -> VLO), composed here
+(:func:`vb_to_vlo_function`) from :mod:`slipoc.maps.walking_um`'s pieces.
+
+Choices the seed leaves open (docs/walking-control.md): every step starts
+again at the nominal stiffness (``stiffness_reset``; carried over, the
+stiffness ratchets up); a damped walker's policy predicts by default with
+``map="um_regulated"`` (:func:`regulated_map_function`: the UM map with the
+damping and the update (63) will make); ``iterations > 1`` repeats (63) with
+H at the updated stiffness (1 is the seed's formula).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from .._common import Run
+from ..errors import InvalidParameterError, SolveError
+from ..results import EventState, StepResult
+from ..validation import check_choice, check_real
+
+#: seed001 (61): alpha in [65, 90) deg from the horizontal, i.e. theta in (0, 25 deg].
+THETA_MAX = math.radians(25.0)
+#: Cost of a touchdown angle at which the map predicts a failed step [m, m/s as numbers].
+FAILED_COST = 1e3
+#: Angle maps of the policy.
+POLICY_MAPS = ("pb", "um", "um_regulated")
+#: The map's validity flags that must all be set for a usable prediction.
+_FLAGS = ("touchdown_found", "liftoff_found", "vlo_found", "hind_loaded", "fore_loaded")
+
+#: What each :class:`TouchdownDecision` status means.
+DECISION_STATUSES = {
+    "ok": "interior minimiser of (61) on the map",
+    "at_bound": "the minimiser is at a bound of the angle interval (the map wants a "
+                "flatter or steeper leg than allowed)",
+    "failed": "the map predicts a failed step at every scanned angle: the previous "
+              "angle (or the interval's middle) is applied",
+}
+
+
+# -- the Functions ---------------------------------------------------------------------------
+def _over_fore_foot(s, par):
+    """Next-VLO residual ``x_f - x`` (+ to - when the mass passes above the fore foot)."""
+    return par[0] - s[0]
+
+
+def _energy(p, x_f, c_h, c_f, k=None):
+    """The B-SLIP energy ``E(s)`` (legs in contact c_h, c_f; hind foot 0, fore foot x_f;
+    springs at ``k``, default ``p[1]``) and its potential ``V(s)``, from the model."""
+    from ..models import walking as W
+    P = ca.vertcat(p[0], p[1] if k is None else k, p[2], p[3], p[4], 0, x_f, c_h, c_f, 0, 0)
+
+    def E(s):
+        return W.energy(s, P)
+
+    def V(s):
+        return W.energy(s, P) - 0.5 * p[0] * (s[2] ** 2 + s[3] ** 2)
+    return E, V
+
+
+@lru_cache(maxsize=None)
+def vb_to_vlo_function() -> ca.Function:
+    """seed001 (62), ``s_v = H(s_b)``: virtual bottom -> liftoff -> next VLO by the UM map.
+
+    Inputs ``s_b`` (x, y, dx, dy at the virtual bottom, hind foot at x = 0),
+    ``x_f`` (fore foot [m]), ``p`` (m, k, l0, b, g; ``k`` the stiffness from
+    the virtual bottom on), ``k_e`` (the stiffness ``E_v`` is measured with).
+    Outputs ``s_v`` (the next VLO, x, y, dx, dy), ``E_v``, ``t`` (from the
+    virtual bottom), ``E_loss`` (predicted dissipation), ``liftoff_found``,
+    ``vlo_found``.
+
+    Composed from :mod:`slipoc.maps.walking_um`: the liftoff search of its
+    double stance (from the virtual bottom, as its restart after the stiffness
+    update does) and a single-leg UM segment to the VLO (as
+    :func:`slipoc.maps.walking.step_expressions` does); potentials come from
+    :func:`slipoc.models.walking.energy`.
+    """
+    from ..maps import at_slip
+    from ..maps import walking as MW
+    from ..maps import walking_um as UM
+    s_b, x_f, p = ca.SX.sym("s_b", 4), ca.SX.sym("x_f"), ca.SX.sym("p", 5)
+    k_e = ca.SX.sym("k_e")
+    m, k, l0, b, g = (p[i] for i in range(5))
+    _, V_ds = _energy(p, x_f, 1, 1)
+    lo = UM.segment(UM.UMPolar, s_b, 0.5 * x_f, at_slip.equivalent(x_f, k, l0, b), m, g,
+                    ("root", UM.hind_force, ca.vertcat(0, k, l0, b),
+                     lambda sol: UM.DS_HORIZON * 2 * ca.pi / sol.osc.wd), V_ds)
+    single = {"r_rest": l0, "k_a": k, "k_t": 0 * k, "b_a": b, "b_t": 0 * k}
+    _, V_ss = _energy(p, x_f, 0, 1)
+    ss = UM.segment(UM.UMPolar, lo["s"], x_f, single, m, g,
+                    ("root", _over_fore_foot, x_f,
+                     lambda sol: MW.SS_HORIZON * 2 * ca.pi / sol.osc.wd), V_ss)
+    # A liftoff predicted at or past the fore foot (short steps: the exact liftoff comes
+    # just before the VLO) has no + to - VLO crossing left: the VLO is the liftoff itself.
+    past = lo["s"][0] >= x_f
+    s_v = ca.if_else(past, lo["s"], ss["s"])
+    return ca.Function("um_vb_to_vlo", [s_b, x_f, p, k_e],
+                       [s_v, _energy(p, x_f, 0, 1, k_e)[0](s_v),
+                        lo["t"] + ca.if_else(past, 0, ss["t"]),
+                        lo["E_loss"] + ca.if_else(past, 0, ss["E_loss"]), lo["found"],
+                        ca.logic_or(past, ss["found"])],
+                       ["s_b", "x_f", "p", "k_e"],
+                       ["s_v", "E_v", "t", "E_loss", "liftoff_found", "vlo_found"],
+                       {"cse": True})
+
+
+@lru_cache(maxsize=None)
+def regulated_map_function(method: str = "um", iterations: int = 1) -> ca.Function:
+    """The VLO return map with seed001 (63) applied at the map's own virtual bottom.
+
+    ``(vlo, theta_td, E_target, p) -> STEP_OUT + ("k_update",)``. The map,
+    evaluated without update, predicts the virtual bottom ``s_vb``; from it
+    :func:`vb_to_vlo_function` (the H of :class:`EnergyRegulator`, with its
+    handling of a liftoff past the fore foot) gives ``E_v`` and (63) gives
+    ``k'`` (``iterations`` times, H at the current ``k'``, ``E_v`` at the
+    nominal ``k``), exactly the law the regulator applies on the plant. The
+    outputs are the map's with ``k_update = k'`` (``k`` where the map's virtual
+    bottom is not in double stance or H finds no VLO).
+    """
+    from ..maps import walking as MW
+    F, H = MW.return_map_function(method), vb_to_vlo_function()
+    vlo, th = ca.SX.sym("vlo", 3), ca.SX.sym("theta_td")
+    e_t, p = ca.SX.sym("E_target"), ca.SX.sym("p", 5)
+    k, l0 = p[1], p[2]
+    o = F(vlo=vlo, theta_td=th, k_update=k, p=p)
+    s_vb, x_f = o["s_vb"], o["x_f"]
+    den = ((l0 - ca.sqrt(s_vb[0] ** 2 + s_vb[1] ** 2)) ** 2
+           + (l0 - ca.sqrt((s_vb[0] - x_f) ** 2 + s_vb[1] ** 2)) ** 2)
+    k_up, ok = k, o["vb_in_ds"]
+    for _ in range(iterations):
+        h = H(s_b=s_vb, x_f=x_f, p=ca.vertcat(p[0], k_up, p[2], p[3], p[4]), k_e=k)
+        ok = ca.logic_and(ok, ca.logic_and(h["liftoff_found"], h["vlo_found"]))
+        k_up = k_up + 2 * (e_t - h["E_v"]) / den
+    # if_else evaluates both branches: a NaN k_up must not leak through the 0 weight.
+    k_up = ca.if_else(ok, k_up, k, True)
+    out = F(vlo=vlo, theta_td=th, k_update=k_up, p=p)
+    names = list(MW.STEP_OUT)
+    return ca.Function(f"{method}_regulated_step_{iterations}", [vlo, th, e_t, p],
+                       [out[n] for n in names] + [k_up], ["vlo", "theta_td", "E_target", "p"],
+                       names + ["k_update"], {"cse": True})
+
+
+@lru_cache(maxsize=None)
+def _fast(kind: str, compiled: bool, iterations: int = 1):
+    """One FastCall per process for each Function (FastCall buffers are per-process)."""
+    from ..codegen import FastCall
+    from ..maps import walking as MW
+    if kind == "H":
+        f = vb_to_vlo_function()
+    elif kind == "um_regulated":
+        f = regulated_map_function("um", iterations)
+    else:
+        f = MW.return_map_function(kind)
+    return FastCall(f, compiled=compiled)
+
+
+# -- the touchdown-angle policy (61) ---------------------------------------------------------------
+@dataclass(frozen=True)
+class TouchdownPolicyOptions:
+    """Settings of :class:`TouchdownPolicy` (SI units).
+
+    Attributes
+    ----------
+    touchdown_angle_bounds : (float, float)
+        ``(theta_lo, theta_hi)`` [rad] from the vertical; ``theta_lo`` is open
+        (the scan starts ``1e-6`` rad above it). Default seed001's
+        ``(0, 25 deg)``, i.e. alpha in [65, 90) deg.
+    map : {"pb", "um", "um_regulated"} or None
+        The return map ``P``; None: ``"pb"`` for a lossless walker (seed001
+        s.6.1), ``"um_regulated"`` for a damped one (see the module docstring).
+    weights : (float, float, float)
+        Weights of the next-VLO errors in ``y`` [1/m], ``dx``, ``dy`` [s/m].
+    n_scan : int
+        Angles of the bracketing scan (26: 1 deg apart over 25 deg).
+    xtol : float
+        Absolute angle tolerance of the Brent search [rad].
+    regulation_iterations : int
+        ``iterations`` of :func:`regulated_map_function` (``"um_regulated"``).
+    compiled : bool
+        Compile the map to C (cached); False uses casadi's virtual machine.
+    """
+
+    touchdown_angle_bounds: tuple[float, float] = (0.0, THETA_MAX)
+    map: str | None = None
+    weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    n_scan: int = 26
+    xtol: float = 1e-6
+    regulation_iterations: int = 1
+    compiled: bool = True
+
+
+@dataclass
+class TouchdownDecision:
+    """One decision of (61): ``status`` (:data:`DECISION_STATUSES`), ``reason``,
+    ``touchdown_angle`` [rad from the vertical], ``predicted`` (the map's next
+    VLO ``(y, dx, dy)``, NaN if failed), ``cost`` (the weighted error norm),
+    ``evaluations`` (map calls), ``solve_time`` [s], ``k_update`` (the
+    stiffness the prediction assumed after the virtual bottom [N/m])."""
+
+    status: str
+    reason: str
+    touchdown_angle: float
+    predicted: tuple[float, float, float]
+    cost: float
+    evaluations: int
+    solve_time: float
+    k_update: float
+
+    @property
+    def alpha(self) -> float:
+        """seed001's touchdown angle from the horizontal [rad]."""
+        return math.pi / 2 - self.touchdown_angle
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def raise_for_status(self) -> "TouchdownDecision":
+        if self.status == "failed":
+            raise SolveError(f"touchdown policy failed: {self.reason}")
+        return self
+
+
+class TouchdownPolicy:
+    """seed001 (61): the touchdown angle minimising the predicted next-VLO error.
+
+    Parameters
+    ----------
+    walker : slipoc.BSLIP
+        The model the map describes (its nominal m, k, l0, b, g).
+    options : TouchdownPolicyOptions, optional
+
+    Examples
+    --------
+    >>> import slipoc
+    >>> w = slipoc.BSLIP(m=80.0, k=16500.0, l0=1.0)
+    >>> pol = TouchdownPolicy(w)
+    >>> d = pol.decide((0.96, 1.2185, 0.0), target=(0.96, 1.2185, 0.0))
+    >>> d.status, 65 <= math.degrees(d.alpha) < 90, d.cost < 1e-3
+    ('ok', True, True)
+    """
+
+    def __init__(self, walker, options: TouchdownPolicyOptions | None = None):
+        o = TouchdownPolicyOptions() if options is None else options
+        lo, hi = (check_real("touchdown_angle_bounds", v, 0.0, math.pi / 2, high_open=True)
+                  for v in o.touchdown_angle_bounds)
+        if not lo < hi:
+            raise InvalidParameterError("touchdown_angle_bounds", o.touchdown_angle_bounds,
+                                        "[lower, upper] with lower < upper")
+        kind = o.map or ("pb" if walker.b == 0 else "um_regulated")
+        check_choice("map", kind, POLICY_MAPS)
+        # PB is lossless only: for a damped walker it predicts the walker without its damper.
+        kind_note = "lossless PB prediction of a damped walker" if kind == "pb" and walker.b else ""
+        if not (isinstance(o.n_scan, int) and o.n_scan >= 3):
+            raise InvalidParameterError("n_scan", o.n_scan, "an integer >= 3")
+        if len(o.weights) != 3 or not all(math.isfinite(v) and v >= 0 for v in o.weights):
+            raise InvalidParameterError("weights", o.weights, "three finite numbers >= 0")
+        check_real("xtol", o.xtol, 0.0, low_open=True)
+        self.walker, self.options, self.map, self.note = walker, o, kind, kind_note
+        self.lower, self.upper = lo + 1e-6, hi
+        b = 0.0 if kind == "pb" else walker.b
+        self.p = np.array([walker.m, walker.k, walker.l0, b, walker.g])
+        self.w = np.asarray(o.weights, dtype=float)
+        self._fc = _fast(kind, o.compiled, o.regulation_iterations)
+        self._third = None  # k_update for "pb"/"um", E_target for "um_regulated"
+        self._last: float | None = None
+
+    def predict(self, vlo, theta: float, target_energy: float | None = None):
+        """The map's next VLO ``(y, dx, dy)`` (NaN on a failed step) and its ``k_update``."""
+        fc = self._fc
+        third = self.walker.k if self.map != "um_regulated" else (
+            self.walker.vlo_energy(*vlo) if target_energy is None else target_energy)
+        fc(vlo, theta, third, self.p)
+        s = fc.output("s_vlo")
+        ok = np.all(np.isfinite(s)) and s[2] > 0 and all(fc.output(n)[0] > 0.5 for n in _FLAGS)
+        k_up = float(fc.output("k_update")[0]) if self.map == "um_regulated" else self.walker.k
+        return (s[1:].copy() if ok else np.full(3, np.nan)), k_up
+
+    def predict_step(self, vlo, theta: float, target_energy: float | None = None) -> StepResult:
+        """The map's whole predicted step as a :class:`~slipoc.StepResult` (status and events)."""
+        from ..maps import walking as MW
+        _, k_up = self.predict(vlo, theta, target_energy)
+        out = {n: self._fc.output(n) for n in MW.STEP_OUT}
+        return MW.step_result("um" if self.map != "pb" else "pb", out, vlo, theta, self.p, k_up)
+
+    def decide(self, vlo, target, target_energy: float | None = None) -> TouchdownDecision:
+        """The angle of (61) at the VLO ``vlo`` (``(y, dx, dy)`` or an EventState).
+
+        ``target`` is the desired next VLO ``(y*, dx*, dy*)``; ``target_energy``
+        [J] the ``E_v0`` of the regulated prediction (default: ``vlo``'s energy).
+        """
+        t0 = time.perf_counter()
+        if isinstance(vlo, EventState):
+            vlo = (vlo.y, vlo.dx, vlo.dy)
+        x = np.asarray(vlo, dtype=float)
+        xt = np.asarray(target, dtype=float)
+        n = [0]
+
+        def cost(th):
+            n[0] += 1
+            nxt, _ = self.predict(x, th, target_energy)
+            c = float(np.linalg.norm(self.w * (nxt - xt)))
+            return c if math.isfinite(c) else FAILED_COST
+
+        grid = np.linspace(self.lower, self.upper, self.options.n_scan)
+        costs = np.array([cost(t) for t in grid])
+        i = int(np.argmin(costs))
+        if costs[i] >= FAILED_COST:
+            th = self._last if self._last is not None else 0.5 * (self.lower + self.upper)
+            nxt, k_up = self.predict(x, th, target_energy)
+            return TouchdownDecision("failed", "the map predicts a failed step at every "
+                                     "scanned angle", th, tuple(nxt), math.inf, n[0],
+                                     time.perf_counter() - t0, k_up)
+        a, b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+        r = minimize_scalar(cost, bounds=(a, b), method="bounded",
+                            options={"xatol": self.options.xtol})
+        th, c = (float(r.x), float(r.fun)) if r.fun <= costs[i] else (float(grid[i]), costs[i])
+        nxt, k_up = self.predict(x, th, target_energy)
+        edge = self.options.xtol * 2
+        at = th <= self.lower + edge or th >= self.upper - edge
+        self._last = th
+        return TouchdownDecision("at_bound" if at else "ok",
+                                 "minimiser at an angle bound" if at else self.note, th,
+                                 tuple(float(v) for v in nxt), c, n[0],
+                                 time.perf_counter() - t0, k_up)
+
+    def reset(self) -> None:
+        """Forget the previous angle (the fallback of a failed decision)."""
+        self._last = None
+
+
+# -- the energy-regulating stiffness update (63) ---------------------------------------------------
+@dataclass(frozen=True)
+class EnergyRegulatorOptions:
+    """Settings of :class:`EnergyRegulator`.
+
+    Attributes
+    ----------
+    stiffness_bounds : (float, float) or None
+        Allowed ``k'`` [N/m]; None: ``(0.5 k, 10 k)``. A clipped update is
+        reported (``StiffnessDecision.status = "clipped"``).
+    iterations : int
+        Repetitions of (63) with ``H`` at the updated stiffness (1: the seed's).
+    compiled : bool
+        Compile ``H`` to C (cached).
+    """
+
+    stiffness_bounds: tuple[float, float] | None = None
+    iterations: int = 1
+    compiled: bool = True
+
+
+@dataclass
+class StiffnessDecision:
+    """One update (63): ``status`` (``"ok"``, ``"clipped"``, ``"failed"``: H found no
+    liftoff or VLO, the stiffness is left at ``k``), ``stiffness`` [N/m] applied,
+    ``predicted_energy`` ``E_v`` [J] of H at the nominal stiffness, ``target_energy``
+    ``E_v0`` [J], ``virtual_bottom`` (the exact state), ``solve_time`` [s]."""
+
+    status: str
+    stiffness: float
+    predicted_energy: float
+    target_energy: float
+    virtual_bottom: EventState
+    solve_time: float
+
+
+class EnergyRegulator:
+    """seed001 (63) at the exact virtual bottom, with seed001's H predicting ``E_v``.
+
+    Call it with the virtual-bottom :class:`~slipoc.EventState` (it is the
+    ``stiffness_update`` callable of :meth:`slipoc.BSLIP.step`); it returns
+    ``k'`` and appends a :class:`StiffnessDecision` to ``decisions``.
+
+    Examples
+    --------
+    >>> import slipoc
+    >>> w = slipoc.BSLIP(80.0, 16500.0, 1.0, b=2 * 0.1 * (80.0 * 16500.0) ** 0.5)
+    >>> reg = EnergyRegulator(w, target_energy=826.0)
+    >>> s = w.step(0.97, 1.197, 0.38, stiffness_update=reg)
+    >>> s.ok, reg.decisions[0].stiffness > w.k     # energy is added
+    (True, True)
+    """
+
+    def __init__(self, walker, target_energy: float,
+                 options: EnergyRegulatorOptions | None = None):
+        o = EnergyRegulatorOptions() if options is None else options
+        self.walker, self.options = walker, o
+        self.target_energy = check_real("target_energy", target_energy, 0.0, low_open=True)
+        kb = o.stiffness_bounds or (0.5 * walker.k, 10.0 * walker.k)
+        self.k_lo, self.k_hi = (check_real("stiffness_bounds", v, 0.0, low_open=True)
+                                for v in kb)
+        if not self.k_lo < self.k_hi:
+            raise InvalidParameterError("stiffness_bounds", kb, "[lower, upper], lower < upper")
+        if not (isinstance(o.iterations, int) and o.iterations >= 1):
+            raise InvalidParameterError("iterations", o.iterations, "an integer >= 1")
+        self._fc = _fast("H", o.compiled)
+        self.decisions: list[StiffnessDecision] = []
+
+    def predict(self, vb: EventState, stiffness: float | None = None,
+                energy_stiffness: float | None = None):
+        """``(s_v, E_v)`` of H from the virtual bottom ``vb`` (step frame, hind foot at 0).
+
+        H runs with ``stiffness`` (default nominal); ``E_v`` is measured with
+        ``energy_stiffness`` (default nominal: the stiffness the next step
+        starts with under the reset), NaN when H finds no liftoff or VLO.
+        """
+        w = self.walker
+        k = w.k if stiffness is None else stiffness
+        x_f = vb.x + vb.y * math.tan(vb.extra["theta_f"])  # theta_f = atan2(x_f - x, y)
+        ke = w.k if energy_stiffness is None else energy_stiffness
+        out = self._fc([vb.x, vb.y, vb.dx, vb.dy], x_f, [w.m, k, w.l0, w.b, w.g], ke)
+        s_v = out[0].copy()
+        ok = out[4][0] > 0.5 and out[5][0] > 0.5 and np.all(np.isfinite(s_v))
+        return s_v, (float(out[1][0]) if ok else math.nan)
+
+    def __call__(self, vb: EventState, stiffness: float | None = None) -> float:
+        """``k'`` at the virtual bottom ``vb``; ``stiffness`` is the ``k`` of (63)
+        (default the nominal one; the current one when the stiffness carries over)."""
+        t0 = time.perf_counter()
+        w = self.walker
+        base = w.k if stiffness is None else float(stiffness)
+        den = (w.l0 - vb.extra["l_h"]) ** 2 + (w.l0 - vb.extra["l_f"]) ** 2
+        k, e_first, status = base, math.nan, "ok"
+        for j in range(self.options.iterations):
+            _, e_v = self.predict(vb, k, base)
+            if j == 0:
+                e_first = e_v
+            if not math.isfinite(e_v):
+                k, status = base, "failed"
+                break
+            k = k + 2.0 * (self.target_energy - e_v) / den
+        if status == "ok" and not self.k_lo <= k <= self.k_hi:
+            k, status = min(max(k, self.k_lo), self.k_hi), "clipped"
+        self.decisions.append(StiffnessDecision(status, float(k), e_first, self.target_energy,
+                                                vb, time.perf_counter() - t0))
+        return float(k)
+
+
+# -- closed loop --------------------------------------------------------------------------------
+@dataclass
+class WalkingControlRun:
+    """A controlled walk on the exact model.
+
+    ``run`` is the plant's :class:`~slipoc._common.Run` (``events``: the VLO
+    sequence, world frame); ``decisions`` one :class:`TouchdownDecision` per
+    step (None where the angle was given); ``stiffness`` one
+    :class:`StiffnessDecision` per step with an update; ``target`` the desired
+    VLO ``(y, dx, dy)``; ``target_energy`` ``E_v0`` [J]; ``energies`` the
+    VLO energies [J] (nominal stiffness under reset).
+    """
+
+    run: Run
+    decisions: list
+    stiffness: list
+    target: tuple[float, float, float]
+    target_energy: float
+    energies: list[float] = field(default_factory=list)
+
+    @property
+    def status(self) -> str:
+        return self.run.status
+
+    @property
+    def n_steps(self) -> int:
+        """Steps completed in a row from the start."""
+        return len(self.run.events) - 1
+
+    def stable(self, n_required: int = 50) -> bool:
+        """seed001 footnote 8: at least ``n_required`` steps in a row."""
+        return self.n_steps >= n_required
+
+    @property
+    def touchdown_angles(self) -> list[float]:
+        return [u["touchdown_angle"] for u in self.run.inputs]
+
+
+def walk(walker, n_steps: int, vlo_height: float, vlo_speed: float, *,
+         vlo_vertical_speed: float = 0.0, touchdown_angle: float | None = None,
+         policy: TouchdownPolicy | None = None, regulator: EnergyRegulator | None = None,
+         target=None, stiffness_reset: bool = True, dense: bool = False) -> WalkingControlRun:
+    """Walk ``n_steps`` exact steps (``BSLIP.step(method="exact")``) under the controllers.
+
+    Parameters
+    ----------
+    walker : slipoc.BSLIP
+        The plant, nominal stiffness ``walker.k``.
+    touchdown_angle : float, optional
+        A constant angle [rad] (the uncontrolled walker); else ``policy`` decides.
+    policy : TouchdownPolicy, optional
+        Default ``TouchdownPolicy(walker)`` when no constant angle is given.
+    regulator : EnergyRegulator, optional
+        The stiffness update (63) at every virtual bottom.
+    target : (y, dx, dy), optional
+        Desired next VLO; default the initial VLO state (the seed's choice).
+    stiffness_reset : bool
+        Each step starts at the nominal stiffness (default); False carries the
+        updated stiffness over, as :meth:`slipoc.BSLIP.simulate` does.
+
+    The run stops at the first failed step (its status is the run's).
+    """
+    from ..bslip import BSLIP
+    if not isinstance(n_steps, int) or n_steps < 1:
+        raise InvalidParameterError("n_steps", n_steps, "an integer >= 1")
+    if touchdown_angle is None and policy is None:
+        policy = TouchdownPolicy(walker)
+    if policy is not None:
+        policy.reset()
+    tgt = tuple(float(v) for v in (target if target is not None
+                                   else (vlo_height, vlo_speed, vlo_vertical_speed)))
+    e0 = walker.vlo_energy(vlo_height, vlo_speed, vlo_vertical_speed) if regulator is None \
+        else regulator.target_energy
+    vlo = EventState(0.0, 0.0, float(vlo_height), float(vlo_speed), float(vlo_vertical_speed))
+    events, results, inputs, offsets, decisions = [vlo], [], [], [], []
+    energies = [walker.vlo_energy(vlo.y, vlo.dx, vlo.dy)]
+    plant, status, reason = walker, "ok", ""
+    n_reg = 0 if regulator is None else len(regulator.decisions)
+    for i in range(n_steps):
+        d = None if policy is None else policy.decide(vlo, tgt, e0)
+        decisions.append(d)
+        th = touchdown_angle if d is None else d.touchdown_angle
+        if vlo.y > plant.l0:
+            s = StepResult(status="airborne", reason="the VLO is above the leg length")
+        else:
+            upd = None if regulator is None else (
+                lambda vb, k=plant.k: regulator(vb, k))  # (63)'s k: the step's stiffness
+            s = plant.step(vlo.y, vlo.dx, th, vlo.dy, stiffness_update=upd, dense=dense)
+        results.append(s)
+        inputs.append({"touchdown_angle": float(th), "stiffness": plant.k,
+                       "stiffness_after_bottom": s.stiffness_after_bottom})
+        offsets.append((vlo.t, vlo.x))
+        if not s.ok:
+            status, reason = s.status, f"step {i}: {s.reason}"
+            break
+        vlo = s.vlo_next.shifted(vlo.t, vlo.x)
+        events.append(vlo)
+        if not stiffness_reset and s.stiffness_after_bottom != plant.k:
+            plant = BSLIP(walker.m, s.stiffness_after_bottom, walker.l0, walker.b, walker.g,
+                          collapse_length=walker.collapse_length,
+                          rtol=walker.tolerances.rtol, atol=walker.tolerances.atol)
+        energies.append(plant.vlo_energy(vlo.y, vlo.dx, vlo.dy))
+    stiff = [] if regulator is None else regulator.decisions[n_reg:]
+    return WalkingControlRun(Run(status, reason, results, events, inputs, offsets), decisions,
+                             stiff, tgt, e0, energies)
+
+
+__all__ = ["TouchdownPolicy", "TouchdownPolicyOptions", "TouchdownDecision", "EnergyRegulator",
+           "EnergyRegulatorOptions", "StiffnessDecision", "WalkingControlRun", "walk",
+           "vb_to_vlo_function", "regulated_map_function", "DECISION_STATUSES", "THETA_MAX",
+           "POLICY_MAPS", "FAILED_COST"]
