@@ -45,7 +45,6 @@ import math
 import os
 import pathlib
 import platform
-import sys
 import time
 
 import casadi as ca

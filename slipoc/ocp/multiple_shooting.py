@@ -49,7 +49,7 @@ from ..errors import InvalidParameterError, SolveError
 from ..maps import running as R
 from ..models import running as M
 from ..results import EventState
-from ..sim.engine import dop853_step
+from ..sim.engine import fixed_steps
 from ..validation import check_choice
 
 DYNAMICS = ("geyer", "damped", "improved", "exact")
@@ -176,10 +176,7 @@ def _status(stats: dict, w) -> tuple[str, str]:
 
 def _phase(xs, p, T, n):
     """``n`` fixed DOP853 steps of the stance dynamics over the duration ``T``."""
-    h = T / n
-    for _ in range(n):
-        xs = dop853_step(M.stance_rhs, xs, p, h)[0]
-    return xs
+    return fixed_steps(M.stance_rhs, xs, p, T, n)
 
 
 class RunningOCP:

@@ -35,15 +35,13 @@ import numpy as np
 from ..errors import InvalidParameterError
 from ..models import walking as W
 from ..results import EventState
-from ..sim.engine import dop853_step
+from ..sim.engine import fixed_steps
 from .multiple_shooting import OCPSolution, _status
 
 
 def _phase(s, p, T, n):
-    h = T / n
-    for _ in range(n):
-        s = dop853_step(W.rhs, s, p, h)[0]
-    return s
+    """``n`` fixed DOP853 steps of the walking dynamics over the duration ``T``."""
+    return fixed_steps(W.rhs, s, p, T, n)
 
 
 class WalkingOCP:

@@ -70,6 +70,18 @@ def dop853_step(f, x, p, h):
     return x_new, e5, e3, ks[-1]
 
 
+def fixed_steps(f, x, p, duration, n: int):
+    """``n`` equal DOP853 steps of ``xdot = f(x, p)`` over ``duration`` (symbolic or numeric).
+
+    For transcriptions with a free phase duration (multiple-shooting OCPs),
+    where the step count must be fixed; the error is controlled by ``n``.
+    """
+    h = duration / n
+    for _ in range(n):
+        x = dop853_step(f, x, p, h)[0]
+    return x
+
+
 @dataclass
 class PhaseOutcome:
     """Result of integrating one phase until its first event (or ``t_max``).
