@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import csv
 import math
+
+import numpy as np
 from pathlib import Path
 
 
@@ -87,6 +89,8 @@ def results_document(problem: Problem, run, *, command: str, stats: dict) -> dic
 def _fmt(v) -> str:
     if isinstance(v, str):
         return v
+    if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
+        return str(int(v))  # indices stay integers in the CSV
     v = float(v)
     return repr(v) if math.isfinite(v) else "nan"
 

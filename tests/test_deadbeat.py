@@ -88,3 +88,13 @@ def test_invalid_settings_raise():
         DeadbeatController(leg(), options=DeadbeatOptions(touchdown_angle_bounds=(0.5, 0.1)))
     with pytest.raises(ValueError):  # a soft decompression leg would be overdamped
         DeadbeatController(leg(0.5, 1000.0), options=DeadbeatOptions(stiffness_bounds=(100, 200)))
+
+
+def test_overdamped_compression_is_refused_for_the_maps():
+    import math
+    import pytest
+    import slipoc
+    from slipoc.control import DeadbeatController, DeadbeatOptions
+    leg = slipoc.SLIP(1.0, 1000.0, 1.0, 1.05 * 2 * math.sqrt(1000.0))
+    with pytest.raises(slipoc.InvalidParameterError, match="zeta0"):
+        DeadbeatController(leg, "damped", DeadbeatOptions(stiffness_bounds=(2000.0, 5000.0)))

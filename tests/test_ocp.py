@@ -118,3 +118,13 @@ def test_walking_ocp_on_exact_bslip_phases_replays():
         assert 15000.0 - 1e-6 <= u["stiffness_update"] <= 25000.0 + 1e-6
         assert s.stiffness_after_bottom == pytest.approx(u["stiffness_update"])
     assert sol.apex[-1].dx > 1.01  # it speeds up (two steps do not reach 1.02 exactly)
+
+
+def test_free_liftoff_length_with_default_bounds_solves():
+    import math
+    import slipoc
+    from slipoc.ocp import RunningOCP
+    leg = slipoc.SLIP(1.0, 1500.0, 1.0, 0.2 * math.sqrt(1500.0))
+    sol = RunningOCP(leg, N=3, dynamics="damped", free_liftoff_length=True).solve(
+        apex=(1.6, 3.0), target=[(1.7, 3.3), (1.5, 3.5), (1.6, 3.2)])
+    assert sol.status == "ok", sol.reason

@@ -195,3 +195,27 @@ def test_stance_map_function_is_symbolic_and_compiles():
     a = np.array(f([1.0, 0.2, -2.0, -2.0], leg.params(), 1000.0)[3])
     b = np.array(fc([1.0, 0.2, -2.0, -2.0], leg.params(), 1000.0)[3])
     np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-14)
+
+
+def test_commanded_liftoff_length_below_the_bottom_lifts_off_at_bottom_in_every_map():
+    leg = slipoc.SLIP(1.0, 1500.0, 1.0, 0.2 * math.sqrt(1500.0))
+    kw = dict(decompression_stiffness=3181.0, liftoff_length=0.9)
+    exact = leg.stride(1.6, 3.0, 0.0708, **kw)
+    assert exact.bottom.r > 0.9 and exact.liftoff_reason == "length"
+    for method in ("geyer", "damped", "improved"):
+        s = leg.stride(1.6, 3.0, 0.0708, method, **kw)
+        assert s.liftoff_reason == "length" and s.status == exact.status == "no_flight"
+        assert s.liftoff.t == pytest.approx(s.bottom.t, abs=1e-12)
+    _, _, B = leg.return_map("damped")([1.6, 3.0], [0.0708, 3181.0], 0.0, leg.params(0.9))
+    assert np.all(np.isfinite(np.array(B)))  # no NaN from the discarded arccos branch
+
+
+def test_periodic_gait_never_reports_ok_for_inputs_without_a_stride():
+    leg = slipoc.SLIP(1.0, 1500.0, 1.0, 0.2 * math.sqrt(1500.0))
+    for guess in (1.3, 1.5):
+        g = leg.periodic_gait(1.6, 3.0, "damped", touchdown_angle=guess)
+        if g.ok:
+            th, kd = g.inputs["touchdown_angle"], g.inputs["decompression_stiffness"]
+            assert leg.stride(1.6, 3.0, th, "damped", decompression_stiffness=kd).ok
+        else:
+            assert g.reason

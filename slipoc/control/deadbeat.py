@@ -192,6 +192,10 @@ class DeadbeatController:
         if not (lo < hi and klo < khi):
             raise InvalidParameterError("bounds", (o.touchdown_angle_bounds, kb),
                                         "intervals with lower < upper")
+        if method != "exact" and leg.b >= 2 * math.sqrt(leg.m * leg.k):
+            raise InvalidParameterError("zeta0", leg.damping_ratio,
+                                        f"< 1 for method {method!r} (the maps assume an "
+                                        "underdamped leg in compression)")
         if method != "exact" and leg.b >= 2 * math.sqrt(leg.m * klo):
             raise InvalidParameterError("stiffness_bounds", kb,
                                         "a lower bound that keeps the leg underdamped")

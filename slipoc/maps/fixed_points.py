@@ -17,6 +17,7 @@ lossless leg one eigenvalue is 1 (energy is conserved), as it must be.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -106,9 +107,27 @@ class _Evaluator:
         return nxt, A, B
 
 
+def _admissible(leg, method, x, u) -> bool:
+    """Inputs the facade accepts, and a stride that really completes with them.
+
+    The return map is a smooth formula beyond its physical domain (touchdown
+    below the ground, a leg pulling at liftoff): Newton must not stop there.
+    """
+    th, kd = float(u[0]), float(u[1])
+    if not (abs(th) < math.pi / 2 - 1e-3 and kd > 0 and math.isfinite(kd)):
+        return False
+    if method != "exact" and leg.b >= 2 * math.sqrt(leg.m * kd):
+        return False
+    return leg.stride(x[0], x[1], th, method, decompression_stiffness=kd).ok
+
+
 def periodic_inputs(leg, apex_height, apex_speed, method, touchdown_angle, k_d, solve_for,
                     tol=1e-10, max_iter=50) -> PeriodicGait:
-    """Inputs in ``solve_for`` that make ``(apex_height, apex_speed)`` periodic."""
+    """Inputs in ``solve_for`` that make ``(apex_height, apex_speed)`` periodic.
+
+    Every Newton trial must be admissible (:func:`_admissible`); the line
+    search shortens steps that leave the physical domain.
+    """
     idx = [_INPUTS.index(n) for n in solve_for]
     rows = [0] if len(idx) == 1 else [0, 1]  # one input: match the height (energy fixes v)
     ev = _Evaluator(leg, method)
@@ -132,6 +151,9 @@ def periodic_inputs(leg, apex_height, apex_speed, method, touchdown_angle, k_d, 
         while step > 1e-4:
             trial = u.copy()
             trial[idx] += step * du
+            if not _admissible(leg, method, x, trial):
+                step *= 0.5
+                continue
             n2, A2, B2 = ev(x, trial)
             r2 = (n2 - x)[rows]
             if np.all(np.isfinite(r2)) and np.linalg.norm(r2) < np.linalg.norm(res):
@@ -144,6 +166,8 @@ def periodic_inputs(leg, apex_height, apex_speed, method, touchdown_angle, k_d, 
     resid = float(np.max(np.abs(nxt - x)))
     status = "ok" if resid < max(tol, 1e-8) else "not_converged"
     reason = "" if status == "ok" else f"residual {resid:.3g} after {it} iterations"
+    if not _admissible(leg, method, x, u):
+        status, reason = "failed", "the inputs found give no complete stride"
     return PeriodicGait(status, reason, method, tuple(x), dict(zip(_INPUTS, map(float, u))),
                         resid, it, A, B)
 

@@ -129,12 +129,14 @@ def _liftoff_seed(seg: _Segment, k_d, b, r_lo, l0, gamma_tb):
     phi4 = ca.atan2(-sa_, ca_)
     c1 = k_d * (l0 - osc.r_eq) / (Mbar * Mamp * E)
     # force = k_d (l0 - r_eq) - M E Mbar cos(u + phi4): + to - where cos rises through c1
-    tau1 = ca.if_else(ca.fabs(c1) <= 1,
-                      first_phase_root(-ca.acos(ca.fmin(ca.fmax(c1, -1), 1)) - phi4, phi, osc.wd),
-                      _BIG)
+    # if_else evaluates both branches (and their derivatives): give acos a harmless
+    # argument in the discarded one, or the Jacobian turns NaN at the clip.
+    ok1 = ca.fabs(c1) <= 1
+    tau1 = ca.if_else(ok1, first_phase_root(-ca.acos(ca.if_else(ok1, c1, 0)) - phi4, phi,
+                                            osc.wd), _BIG)
     c2 = (r_lo - osc.r_eq) / (Mamp * E)  # seed000 (17) with r_lo (README slip)
-    tau2 = ca.if_else(ca.fabs(c2) <= 1,
-                      first_phase_root(-ca.acos(ca.fmin(ca.fmax(c2, -1), 1)), phi, osc.wd),
+    ok2 = ca.fabs(c2) <= 1
+    tau2 = ca.if_else(ok2, first_phase_root(-ca.acos(ca.if_else(ok2, c2, 0)), phi, osc.wd),
                       _BIG)
     return tau1, tau2
 
@@ -231,6 +233,11 @@ def stance(xs_td, p, k_d, method: str = "damped", newton_steps: int = 4, *,
 
     c2, mom_lo = _segment(r_b, 0, th_b, mom_b, p, k_d, b_eff, seg_end, gravity)
     tau, by_force, _ = liftoff_time(c2)
+    # A commanded liftoff length already exceeded at bottom: liftoff at bottom, as the
+    # exact simulator does (the length condition has no root after the bottom then).
+    at_bottom = r_b >= r_lo
+    tau = ca.if_else(at_bottom, 0, tau)
+    by_force = ca.if_else(at_bottom, 0, by_force)
     found = tau < _BIG
     tau = ca.if_else(found, tau, float("nan"))
     r_lo_hat = c2.osc.r(tau)

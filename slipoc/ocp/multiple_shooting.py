@@ -436,9 +436,11 @@ class RunningOCP:
                 nxt = tg[i].copy()
             X.append(nxt)
             # r_lo = l0 sits on the map's branch edge (the length condition has no root
-            # there, and its arccos has an unbounded slope): start inside the box.
+            # there, and its arccos has an unbounded slope): start just inside the box,
+            # near the r_lo = l0 the deadbeat guess was computed with.
             rb = bounds.liftoff_length or (0.8 * leg.l0, leg.l0)
-            U.append(u + ([0.5 * (rb[0] + rb[1])] if self.free_liftoff_length else []))
+            U.append(u + ([rb[1] - 0.02 * (rb[1] - rb[0])] if self.free_liftoff_length
+                          else []))
         return np.r_[np.ravel(X), np.ravel(U)]
 
     def initial_from_map(self, seed: OCPSolution, terrain) -> np.ndarray:
