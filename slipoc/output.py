@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import csv
 import math
-
-import numpy as np
 from pathlib import Path
 
+import numpy as np
 
 from ._version import __version__
 from .problem import Problem
