@@ -16,6 +16,7 @@ from ._common import Run, SpringLeg, apply_control, scan_roots
 from .errors import InvalidParameterError
 from .results import EventState, StepResult
 from .maps import walking as _maps
+from .models.walking import vlo_energy
 from .sim import walking as _exact
 from .validation import check_choice, check_positive, check_real
 
@@ -59,8 +60,8 @@ class BSLIP(SpringLeg):
     def vlo_energy(self, vlo_height: float, vlo_speed: float,
                    vlo_vertical_speed: float = 0.0) -> float:
         """E_v = m (dx^2 + dy^2)/2 + k (l0 - y)^2/2 + m g y [J] (seed001 s.6.2)."""
-        return (0.5 * self.m * (vlo_speed**2 + vlo_vertical_speed**2)
-                + 0.5 * self.k * (self.l0 - vlo_height) ** 2 + self.m * self.g * vlo_height)
+        return vlo_energy(vlo_height, vlo_speed, vlo_vertical_speed, self.m, self.k, self.l0,
+                          self.g)
 
     def _kw(self):
         return dict(collapse_length=self.collapse_length, tolerances=self.tolerances)

@@ -14,6 +14,7 @@ from ._common import Run, SpringLeg, apply_control, scan_roots
 from .errors import InvalidParameterError
 from .results import EventState, StrideResult
 from .maps import running as _maps
+from .models import running as _models
 from .sim import running as _exact
 from .validation import check_choice, check_positive, check_real
 
@@ -56,7 +57,7 @@ class SLIP(SpringLeg):
 
     def energy(self, height: float, speed: float, vertical_speed: float = 0.0) -> float:
         """Mechanical energy [J] of the mass in flight, y from the ground y = 0."""
-        return 0.5 * self.m * (speed**2 + vertical_speed**2) + self.m * self.g * height
+        return _models.mechanical_energy((0.0, height, speed, vertical_speed), self.params(), 0.0)
 
     # -- one stride ------------------------------------------------------
     def stride(self, apex_height: float, apex_speed: float, touchdown_angle: float,

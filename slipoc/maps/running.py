@@ -104,7 +104,7 @@ def stride(method, m, k, l0, b, g, apex_height, apex_speed, touchdown_angle, *,
               "touchdown_angle": touchdown_angle, "decompression_stiffness": kd,
               "liftoff_length": r_lo, "ground_height": ground_height}
     start = EventState(0.0, 0.0, apex_height, apex_speed, 0.0,
-                       {"E": 0.5 * m * apex_speed**2 + m * g * apex_height})
+                       {"E": M.mechanical_energy((0.0, apex_height, apex_speed, 0.0), p, 0.0)})
     res = StrideResult(status="ok", method=method, inputs=inputs, start=start,
                        foot_y=ground_height)
     res.energy["E_apex0"] = start.E
@@ -154,7 +154,7 @@ def stride(method, m, k, l0, b, g, apex_height, apex_speed, touchdown_angle, *,
         res.failure_state = res.liftoff
         return res
     res.apex = EventState(float(ap[0]), float(ap[1]), float(ap[2]), float(ap[3]), 0.0,
-                          {"E": 0.5 * m * ap[3] ** 2 + m * g * ap[2]})
+                          {"E": M.mechanical_energy((ap[1], ap[2], ap[3], 0.0), p, 0.0)})
     res.energy["E_apex"] = res.apex.E
     return res
 

@@ -24,6 +24,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ..models import walking as MW
 from ..results import EventState, StepResult
 from . import walking_pb, walking_um
 from .oscillator import first_phase_root
@@ -97,9 +98,8 @@ def step_expressions(method, vlo, theta_td, k_update, p, restart=True,
     s_v = ss2["s"]
     t_td = ss1["t"]
     t_lo = t_td + ds["t_lo"]
-    e_v = 0.5 * m * (vlo[1] ** 2 + vlo[2] ** 2) + 0.5 * k * (l0 - vlo[0]) ** 2 + m * g * vlo[0]
-    e_vn = (0.5 * m * (s_v[2] ** 2 + s_v[3] ** 2) + 0.5 * k_lo * (l0 - s_v[1]) ** 2
-            + m * g * s_v[1])
+    e_v = MW.vlo_energy(vlo[0], vlo[1], vlo[2], m, k, l0, g)
+    e_vn = MW.vlo_energy(s_v[1], s_v[2], s_v[3], m, k_lo, l0, g)
     hind_par = ca.vertcat(0, k, l0, b)
     loaded = ca.logic_and(ca.logic_and(hind_force(s0, hind_par) >= 0,
                                        hind_force(s_td, hind_par) > 0),
@@ -210,8 +210,7 @@ def step_result(method: str, out: dict, vlo, theta_td: float, p, k_update: float
                              "touchdown_angle": theta_td},
                      stiffness_after_bottom=k)
     res.vlo = _event(0.0, (0.0, y, dx, dy), E=o["E_v"])
-    ct = math.cos(theta_td)
-    res.energy.update(E_v=float(o["E_v"]), E_min=m * g * l0 * ct + 0.5 * k * l0**2 * (1 - ct)**2)
+    res.energy.update(E_v=float(o["E_v"]), E_min=MW.min_vlo_energy(theta_td, m, k, l0, g))
     res.stats["residual"] = float(o["residual"])
 
     def fail(status, reason, phase, state):

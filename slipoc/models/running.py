@@ -93,7 +93,11 @@ def stance_events(xs, p):
 
 
 def mechanical_energy(x_cart, p, spring_compression):
-    """Kinetic + gravitational (y from the world ground, y = 0) + spring energy [J]."""
+    """Kinetic + gravitational (y from the world ground, y = 0) + spring energy [J].
+
+    ``x_cart = (x, y, dx, dy)``; plain arithmetic, so it evaluates numbers
+    (flight states: ``spring_compression = 0``) as well as SX.
+    """
     m, k, g = p[0], p[1], p[4]
     return (0.5 * m * (x_cart[2] ** 2 + x_cart[3] ** 2) + m * g * x_cart[1]
             + 0.5 * k * spring_compression**2)

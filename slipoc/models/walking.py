@@ -20,6 +20,7 @@ the slipoc convention).
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import casadi as ca
@@ -81,6 +82,21 @@ def energy(s, p):
     lf = leg(s, p, p[I_XF])[0]
     springs = 0.5 * k * (p[I_CH] * (l0 - lh) ** 2 + p[I_CF] * (l0 - lf) ** 2)
     return 0.5 * m * (s[2] ** 2 + s[3] ** 2) + m * g * s[1] + springs
+
+
+def vlo_energy(y, dx, dy, m, k, l0, g):
+    """Energy at a VLO: the stance leg vertical with length ``y`` (seed001 s.6.2) [J].
+
+    Plain arithmetic, so it serves numbers and SX alike (one source).
+    """
+    return 0.5 * m * (dx**2 + dy**2) + 0.5 * k * (l0 - y) ** 2 + m * g * y
+
+
+def min_vlo_energy(theta, m, k, l0, g):
+    """seed001 s.5.1's E_min with ``sin(alpha) = cos(theta)``: the VLO energy of the
+    mass at rest at the touchdown height on a vertical stance leg [J]."""
+    c = ca.cos(theta) if isinstance(theta, (ca.SX, ca.MX)) else math.cos(theta)
+    return m * g * l0 * c + 0.5 * k * l0**2 * (1.0 - c) ** 2
 
 
 def event_record(s, p):

@@ -81,7 +81,7 @@ def stride(m, k, l0, b, g, apex_height, apex_speed, touchdown_angle, *,
               "touchdown_angle": touchdown_angle, "decompression_stiffness": k_d,
               "liftoff_length": r_lo, "ground_height": ground_height}
     start = EventState(0.0, 0.0, apex_height, apex_speed, 0.0,
-                       {"E": 0.5 * m * apex_speed**2 + m * g * apex_height})
+                       {"E": M.mechanical_energy((0.0, apex_height, apex_speed, 0.0), p, 0.0)})
     res = StrideResult(status="ok", inputs=inputs, start=start, foot_y=ground_height)
     res.energy["E_apex0"] = start.E
     stepper: Stepper = kit["stepper"]
@@ -140,7 +140,7 @@ def stride(m, k, l0, b, g, apex_height, apex_speed, touchdown_angle, *,
         t_up, xa, ya, dxa = (float(v) for v in kit["apex"](
             np.array([lo.x, lo.y, lo.dx, lo.dy]), p)[0])
         res.apex = EventState(lo.t + t_up, xa, ya, dxa, 0.0,
-                              {"E": 0.5 * m * dxa**2 + m * g * ya})
+                              {"E": M.mechanical_energy((xa, ya, dxa, 0.0), p, 0.0)})
         res.energy["E_apex"] = res.apex.E
     if dense:
         res.trajectory = _trajectory(res, kit, steps, foot_x, ground_height, tolerances)

@@ -151,8 +151,7 @@ def step(m, k, l0, b, g, vlo_height, vlo_speed, touchdown_angle, *, vlo_vertical
     phases = _Phases([])
     res.vlo = _event(kit, 0.0, s, p)
     res.energy["E_v"] = res.vlo.E
-    sa = math.cos(touchdown_angle)
-    res.energy["E_min"] = m * g * l0 * sa + 0.5 * k * l0**2 * (1.0 - sa) ** 2
+    res.energy["E_min"] = W.min_vlo_energy(touchdown_angle, m, k, l0, g)
 
     def finish():
         if dense:
