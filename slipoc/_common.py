@@ -87,6 +87,34 @@ class Run:
         return sum(r.ok for r in self.results)
 
 
+def chain(n: int, start: EventState, advance, *, label: str, stop_on_failure: bool) -> Run:
+    """Chain ``n`` strides or steps from ``start``: the loop behind every ``simulate``.
+
+    ``advance(i, event)`` runs the i-th stride from ``event`` (world frame) and
+    returns ``(result, inputs, end_event)`` with ``end_event`` in the result's own
+    frame (shifted here); a failed result ends the run unless
+    ``stop_on_failure`` is False, in which case the next one starts from the
+    same event.
+    """
+    if not isinstance(n, int) or n < 1:
+        raise InvalidParameterError(f"n_{label}s", n, "an integer >= 1")
+    event, events, results, inputs, offsets = start, [start], [], [], []
+    status, reason = "ok", ""
+    for i in range(n):
+        res, used, end = advance(i, event)
+        results.append(res)
+        inputs.append(used)
+        offsets.append((event.t, event.x))
+        if not res.ok:
+            status, reason = res.status, f"{label} {i}: {res.reason}"
+            if stop_on_failure:
+                break
+            continue
+        event = end.shifted(event.t, event.x)
+        events.append(event)
+    return Run(status, reason, results, events, inputs, offsets)
+
+
 def scan_roots(residual: Callable[[float], float], lo: float, hi: float, n: int,
                xtol: float = 1e-13) -> list[float]:
     """All sign changes of ``residual`` on an ``n``-point grid of [lo, hi], refined.

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Sequence
 
-from ._common import Run, SpringLeg, apply_control, scan_roots
+from ._common import Run, SpringLeg, apply_control, chain, scan_roots
 from .errors import InvalidParameterError
 from .results import EventState, StepResult
 from .maps import walking as _maps
@@ -181,31 +181,21 @@ class BSLIP(SpringLeg):
         final stiffness carries over to the next step's stance leg unless
         the control sets it again.
         """
-        if not isinstance(n_steps, int) or n_steps < 1:
-            raise InvalidParameterError("n_steps", n_steps, "an integer >= 1")
-        vlo = EventState(0.0, 0.0, float(vlo_height), float(vlo_speed), float(vlo_vertical_speed))
-        walker = self
-        events, results, inputs, offsets = [vlo], [], [], []
-        status, reason = "ok", ""
-        for i in range(n_steps):
+        walkers = [self]  # the walker of the next step: its stiffness carries over
+
+        def advance(i, vlo):
+            walker = walkers[-1]
             u = apply_control(control, i, vlo, {"stiffness_update": None})
             if vlo.y > walker.l0:
                 s = StepResult(status="airborne", reason="the VLO is above the leg length")
             else:
                 s = walker.step(vlo.y, vlo.dx, u["touchdown_angle"], vlo.dy, method,
                                 stiffness_update=u.get("stiffness_update"), dense=dense)
-            results.append(s)
-            inputs.append({"touchdown_angle": float(u["touchdown_angle"]),
-                           "stiffness": walker.k,
-                           "stiffness_after_bottom": s.stiffness_after_bottom})
-            offsets.append((vlo.t, vlo.x))
-            if not s.ok:
-                status, reason = s.status, f"step {i}: {s.reason}"
-                if stop_on_failure:
-                    break
-                continue
-            vlo = s.vlo_next.shifted(vlo.t, vlo.x)
-            events.append(vlo)
-            if s.stiffness_after_bottom != walker.k:
-                walker = walker.replace(k=s.stiffness_after_bottom)
-        return Run(status, reason, results, events, inputs, offsets)
+            if s.ok and s.stiffness_after_bottom != walker.k:
+                walkers.append(walker.replace(k=s.stiffness_after_bottom))
+            used = {"touchdown_angle": float(u["touchdown_angle"]), "stiffness": walker.k,
+                    "stiffness_after_bottom": s.stiffness_after_bottom}
+            return s, used, s.vlo_next
+
+        start = EventState(0.0, 0.0, float(vlo_height), float(vlo_speed), float(vlo_vertical_speed))
+        return chain(n_steps, start, advance, label="step", stop_on_failure=stop_on_failure)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Sequence
 
-from ._common import Run, SpringLeg, apply_control, scan_roots
+from ._common import Run, SpringLeg, apply_control, chain, scan_roots
 from .errors import InvalidParameterError
 from .results import EventState, StrideResult
 from .maps import running as _maps
@@ -255,15 +255,11 @@ class SLIP(SpringLeg):
         ``liftoff_length``. A constant or a per-stride sequence works too.
         ``terrain[i]`` is the ground height at the i-th touchdown (default 0).
         """
-        if not isinstance(n_strides, int) or n_strides < 1:
-            raise InvalidParameterError("n_strides", n_strides, "an integer >= 1")
-        if terrain is not None and len(terrain) < n_strides:
+        if terrain is not None and isinstance(n_strides, int) and len(terrain) < n_strides:
             raise InvalidParameterError("terrain", f"<{len(terrain)} values>",
                                         f"a sequence of at least n_strides = {n_strides} heights")
-        apex = EventState(0.0, 0.0, float(apex_height), float(apex_speed), 0.0)
-        events, results, inputs, offsets = [apex], [], [], []
-        status, reason = "ok", ""
-        for i in range(n_strides):
+
+        def advance(i, apex):
             u = apply_control(control, i, apex, {"decompression_stiffness": None,
                                                  "liftoff_length": None})
             hg = 0.0 if terrain is None else float(terrain[i])
@@ -271,16 +267,10 @@ class SLIP(SpringLeg):
                             decompression_stiffness=u.get("decompression_stiffness"),
                             liftoff_length=u.get("liftoff_length"), ground_height=hg,
                             dense=dense)
-            results.append(s)
-            inputs.append({"touchdown_angle": float(u["touchdown_angle"]),
-                           "decompression_stiffness": s.inputs["decompression_stiffness"],
-                           "liftoff_length": s.inputs["liftoff_length"], "ground_height": hg})
-            offsets.append((apex.t, apex.x))
-            if not s.ok:
-                status, reason = s.status, f"stride {i}: {s.reason}"
-                if stop_on_failure:
-                    break
-                continue
-            apex = s.apex.shifted(apex.t, apex.x)
-            events.append(apex)
-        return Run(status, reason, results, events, inputs, offsets)
+            used = {"touchdown_angle": float(u["touchdown_angle"]),
+                    "decompression_stiffness": s.inputs["decompression_stiffness"],
+                    "liftoff_length": s.inputs["liftoff_length"], "ground_height": hg}
+            return s, used, s.apex
+
+        start = EventState(0.0, 0.0, float(apex_height), float(apex_speed), 0.0)
+        return chain(n_strides, start, advance, label="stride", stop_on_failure=stop_on_failure)
