@@ -107,7 +107,7 @@ class _Evaluator:
         return nxt, A, B
 
 
-def _admissible(leg, method, x, u) -> bool:
+def _admissible(leg, method, x, u, check_stride: bool = True) -> bool:
     """Inputs the facade accepts, and a stride that really completes with them.
 
     The return map is a smooth formula beyond its physical domain (touchdown
@@ -118,7 +118,8 @@ def _admissible(leg, method, x, u) -> bool:
         return False
     if method != "exact" and leg.b >= 2 * math.sqrt(leg.m * kd):
         return False
-    return leg.stride(x[0], x[1], th, method, decompression_stiffness=kd).ok
+    return not check_stride or leg.stride(x[0], x[1], th, method,
+                                          decompression_stiffness=kd).ok
 
 
 def periodic_inputs(leg, apex_height, apex_speed, method, touchdown_angle, k_d, solve_for,
@@ -151,7 +152,8 @@ def periodic_inputs(leg, apex_height, apex_speed, method, touchdown_angle, k_d, 
         while step > 1e-4:
             trial = u.copy()
             trial[idx] += step * du
-            if not _admissible(leg, method, x, trial):
+            # The exact map already returns NaN for a failed stride: no second stride.
+            if not _admissible(leg, method, x, trial, check_stride=method != "exact"):
                 step *= 0.5
                 continue
             n2, A2, B2 = ev(x, trial)

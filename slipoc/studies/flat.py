@@ -352,9 +352,23 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
                "flat_apex": run.apex, "deadbeat_apex": db.apex})
 
 
+def _sweep_rows(row_fn, cases, base, ctx, name, chunk_size, key):
+    """Broadcast the common ``base`` case over ``cases``, sweep, and list the rows."""
+    from ..sim.sweep import sweep
+
+    n = len(cases[key])
+    cases.update({k: np.full(n, float(v)) for k, v in base.items()})
+    out = None if ctx.out_dir is None else ctx.out_dir / name
+    cols = sweep(row_fn, cases, out=out, workers=ctx.options.workers or None,
+                 chunk_size=chunk_size, progress=ctx.progress, unit="runs")
+    rows = [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in cols.items()}
+            for i in range(n)]
+    return cols, rows
+
+
 def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     """seed003 Figs. 4-5 over a grid of initial apexes."""
-    from ..sim.sweep import grid, sweep
+    from ..sim.sweep import grid
 
     o, model = ctx.options, ctx.model
     nh, nv, n = (4, 4, min(o.n_strides, 4)) if ctx.small else (o.n_heights, o.n_speeds,
@@ -364,12 +378,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     cases = grid(controller=[0, 1], after=[0, 1], h=hs, v=vs)
     base = _base_case(model, o)
     base.update(n=n, tol_h=o.tol_height, tol_v=o.tol_speed)
-    cases.update({k: np.full(len(cases["h"]), float(v)) for k, v in base.items()})
-    out = None if ctx.out_dir is None else ctx.out_dir / "sweep_roa"
-    cols = sweep(roa_row, cases, out=out, workers=o.workers or None, chunk_size=16,
-                 progress=ctx.progress, unit="runs")
-    rows = [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in cols.items()}
-            for i in range(len(cols["h"]))]
+    cols, rows = _sweep_rows(roa_row, cases, base, ctx, "sweep_roa", 16, "h")
     summary = {}
     for c, cn in ((0, "flat"), (1, "deadbeat")):
         for a, an in ((0, "before"), (1, "after")):
@@ -394,7 +403,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
 
 def run_flat_noise(ctx: StudyContext) -> StudyOutput:
     """seed003 Fig. 7: apex statistics under measurement noise, TD/TO vs re-planning."""
-    from ..sim.sweep import grid, sweep
+    from ..sim.sweep import grid
 
     o, model = ctx.options, ctx.model
     if ctx.small:
@@ -406,12 +415,7 @@ def run_flat_noise(ctx: StudyContext) -> StudyOutput:
     base = _base_case(model, o)
     base.update(n=n, settle=min(o.settle, n - 1), rate=o.rate,
                 exact_event=float(o.exact_event))
-    cases.update({k: np.full(len(cases["noise"]), float(v)) for k, v in base.items()})
-    out = None if ctx.out_dir is None else ctx.out_dir / "sweep_noise"
-    cols = sweep(noise_row, cases, out=out, workers=o.workers or None, chunk_size=2,
-                 progress=ctx.progress, unit="runs")
-    rows = [{k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in cols.items()}
-            for i in range(len(cols["noise"]))]
+    cols, rows = _sweep_rows(noise_row, cases, base, ctx, "sweep_noise", 2, "noise")
     summary = {}
     for r, rn in ((0, "td_to"), (1, "receding")):
         sel = cols["receding"] == r
