@@ -40,9 +40,10 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 sys.path.insert(0, str(HERE))
 
-import slipoc  # noqa: E402
 from confusion import confusion, print_confusion  # noqa: E402
 from oracles import cartesian_stride  # noqa: E402
+
+import slipoc  # noqa: E402
 from slipoc.codegen import FastCall, compile_function  # noqa: E402
 from slipoc.grids import seed000_grid  # noqa: E402
 from slipoc.maps.running import apex_to_apex  # noqa: E402
@@ -50,36 +51,77 @@ from slipoc.rows import stride_row  # noqa: E402
 from slipoc.sim.sweep import sweep  # noqa: E402
 
 METHODS = ("geyer", "damped", "improved")
-QUANTITIES = ("liftoff pos.", "total energy", "apex height", "apex pos.", "liftoff vel.",
-              "stance time")
+QUANTITIES = (
+    "liftoff pos.",
+    "total energy",
+    "apex height",
+    "apex pos.",
+    "liftoff vel.",
+    "stance time",
+)
 #: seed000 Table 2: (mean, std, max) in percent.
 SEED = {
-    "geyer": [(3.25, 3.00, 21.37), (22.90, 20.49, 102.95), (29.79, 28.05, 170.07),
-              (37.92, 34.23, 170.78), (45.52, 46.74, 291.20), (9.28, 8.35, 41.50)],
-    "damped": [(0.36, 0.44, 4.58), (0.05, 0.08, 1.44), (0.11, 0.36, 16.36),
-               (0.28, 0.84, 29.26), (0.66, 1.98, 61.23), (0.20, 0.28, 3.23)],
+    "geyer": [
+        (3.25, 3.00, 21.37),
+        (22.90, 20.49, 102.95),
+        (29.79, 28.05, 170.07),
+        (37.92, 34.23, 170.78),
+        (45.52, 46.74, 291.20),
+        (9.28, 8.35, 41.50),
+    ],
+    "damped": [
+        (0.36, 0.44, 4.58),
+        (0.05, 0.08, 1.44),
+        (0.11, 0.36, 16.36),
+        (0.28, 0.84, 29.26),
+        (0.66, 1.98, 61.23),
+        (0.20, 0.28, 3.23),
+    ],
 }
 
 
 def map_predictions(method, cases):
     n = len(cases["k"])
-    p = np.vstack([cases["m"], cases["k"], cases["l0"], cases["b"], cases["g"],
-                   cases["l0"], 0.05 * cases["l0"]])
+    p = np.vstack(
+        [
+            cases["m"],
+            cases["k"],
+            cases["l0"],
+            cases["b"],
+            cases["g"],
+            cases["l0"],
+            0.05 * cases["l0"],
+        ]
+    )
     f = compile_function(apex_to_apex(method).map(n, "serial"))
-    out = f(cases["apex_height"], cases["apex_speed"], cases["touchdown_angle"], np.zeros(n), p,
-            cases["k"])
+    out = f(
+        cases["apex_height"],
+        cases["apex_speed"],
+        cases["touchdown_angle"],
+        np.zeros(n),
+        p,
+        cases["k"],
+    )
     names = apex_to_apex(method).name_out()
-    return {k: np.array(v) for k, v in zip(names, out)}
+    return {k: np.array(v) for k, v in zip(names, out, strict=True)}
 
 
 def map_statuses(method, cases):
     """Each case's status from the map's own classifier (``SLIP.stride(method=...)``)."""
-    return np.array([slipoc.SLIP(cases["m"][i], cases["k"][i], cases["l0"][i], cases["b"][i],
-                                 cases["g"][i]).stride(cases["apex_height"][i],
-                                                       cases["apex_speed"][i],
-                                                       cases["touchdown_angle"][i],
-                                                       method=method).status
-                     for i in range(len(cases["k"]))], dtype=object)
+    return np.array(
+        [
+            slipoc.SLIP(cases["m"][i], cases["k"][i], cases["l0"][i], cases["b"][i], cases["g"][i])
+            .stride(
+                cases["apex_height"][i],
+                cases["apex_speed"][i],
+                cases["touchdown_angle"][i],
+                method=method,
+            )
+            .status
+            for i in range(len(cases["k"]))
+        ],
+        dtype=object,
+    )
 
 
 def percentage_errors(rows, pred):
@@ -90,22 +132,34 @@ def percentage_errors(rows, pred):
         approx = np.atleast_2d(approx)
         return 100 * np.linalg.norm(true - approx, axis=0) / np.linalg.norm(true, axis=0)
 
-    return np.vstack([
-        pe(np.vstack([rows["liftoff_x"], rows["liftoff_y"]]), lo[1:3]),
-        pe(rows["E_lo"], pred["E_lo"]),
-        pe(rows["apex_y"], ap[2]),
-        pe(rows["apex_x"], ap[1]),
-        pe(np.vstack([rows["liftoff_dx"], rows["liftoff_dy"]]), lo[3:5]),
-        pe(rows["stance_time"], lo[0] - pred["touchdown"][0]),
-    ])
+    return np.vstack(
+        [
+            pe(np.vstack([rows["liftoff_x"], rows["liftoff_y"]]), lo[1:3]),
+            pe(rows["E_lo"], pred["E_lo"]),
+            pe(rows["apex_y"], ap[2]),
+            pe(rows["apex_x"], ap[1]),
+            pe(np.vstack([rows["liftoff_dx"], rows["liftoff_dy"]]), lo[3:5]),
+            pe(rows["stance_time"], lo[0] - pred["touchdown"][0]),
+        ]
+    )
 
 
 def speed(cases, rows, n_sample=200):
     rng = np.random.default_rng(7)
     idx = rng.choice(np.flatnonzero(rows["status"] == "ok"), n_sample, replace=False)
-    legs = [(cases["m"][i], cases["k"][i], cases["l0"][i], cases["b"][i], cases["g"][i],
-             cases["apex_height"][i], cases["apex_speed"][i], cases["touchdown_angle"][i])
-            for i in idx]
+    legs = [
+        (
+            cases["m"][i],
+            cases["k"][i],
+            cases["l0"][i],
+            cases["b"][i],
+            cases["g"][i],
+            cases["apex_height"][i],
+            cases["apex_speed"][i],
+            cases["touchdown_angle"][i],
+        )
+        for i in idx
+    ]
     out = {}
     t0 = time.perf_counter()
     for c in legs:
@@ -116,10 +170,25 @@ def speed(cases, rows, n_sample=200):
         slipoc.SLIP(*c[:5]).stride(*c[5:])
     out["slipoc exact"] = (time.perf_counter() - t0) / len(legs)
     n = len(cases["k"])
-    p = np.vstack([cases["m"], cases["k"], cases["l0"], cases["b"], cases["g"], cases["l0"],
-                   0.05 * cases["l0"]])
-    args1 = [legs[0][5], legs[0][6], legs[0][7], 0.0,
-             [legs[0][0], legs[0][1], legs[0][2], legs[0][3], legs[0][4], 1.0, 0.05], legs[0][1]]
+    p = np.vstack(
+        [
+            cases["m"],
+            cases["k"],
+            cases["l0"],
+            cases["b"],
+            cases["g"],
+            cases["l0"],
+            0.05 * cases["l0"],
+        ]
+    )
+    args1 = [
+        legs[0][5],
+        legs[0][6],
+        legs[0][7],
+        0.0,
+        [legs[0][0], legs[0][1], legs[0][2], legs[0][3], legs[0][4], 1.0, 0.05],
+        legs[0][1],
+    ]
     for method in METHODS:
         f = apex_to_apex(method)
         reps = 300
@@ -134,10 +203,18 @@ def speed(cases, rows, n_sample=200):
             for _ in range(reps):
                 fc(*args1)
             out[f"{method} buffer {tag}"] = (time.perf_counter() - t0) / reps
-        for tag, g in (("interpreted", f.map(n, "serial")),
-                       ("compiled", compile_function(f.map(n, "serial")))):
-            a = (cases["apex_height"], cases["apex_speed"], cases["touchdown_angle"], np.zeros(n),
-                 p, cases["k"])
+        for tag, g in (
+            ("interpreted", f.map(n, "serial")),
+            ("compiled", compile_function(f.map(n, "serial"))),
+        ):
+            a = (
+                cases["apex_height"],
+                cases["apex_speed"],
+                cases["touchdown_angle"],
+                np.zeros(n),
+                p,
+                cases["k"],
+            )
             g(*a)
             t0 = time.perf_counter()
             g(*a)
@@ -158,8 +235,14 @@ def figure(cases, ok, errs, path):
             mean = [np.nanmean(errs[method][q][ok & (cases["zeta0"] == z)]) for z in zetas]
             std = [np.nanstd(errs[method][q][ok & (cases["zeta0"] == z)]) for z in zetas]
             # One-sided bars: on a log axis "mean - sd" is often negative.
-            ax.errorbar(zetas + 0.006 * (j - 1), mean, yerr=[np.zeros(len(std)), std],
-                        marker="o", capsize=3, label=method)
+            ax.errorbar(
+                zetas + 0.006 * (j - 1),
+                mean,
+                yerr=[np.zeros(len(std)), std],
+                marker="o",
+                capsize=3,
+                label=method,
+            )
         ax.set_yscale("log")
         ax.set_xlabel("damping ratio zeta0")
         ax.set_ylabel(f"PE of {title} [%]")
@@ -178,8 +261,14 @@ def main(argv=None):
     ap.add_argument("--no-speed", action="store_true")
     args = ap.parse_args(argv)
     cases = seed000_grid(reduced=args.reduced, workers=args.workers)
-    rows = sweep(stride_row, cases, workers=args.workers, chunk_size=1000, unit="strides",
-                 progress=not args.reduced)
+    rows = sweep(
+        stride_row,
+        cases,
+        workers=args.workers,
+        chunk_size=1000,
+        unit="strides",
+        progress=not args.reduced,
+    )
     ok_exact = rows["status"] == "ok"
     errs, stats, counted = {}, {}, {}
     for method in METHODS:
@@ -189,34 +278,56 @@ def main(argv=None):
         ok = ok_exact & finite & (pred["flags"][1] > 0)
         errs[method] = e
         counted[method] = int(ok.sum())
-        stats[method] = {q: {"mean": float(np.mean(e[i][ok])), "std": float(np.std(e[i][ok])),
-                             "max": float(np.max(e[i][ok]))} for i, q in enumerate(QUANTITIES)}
+        stats[method] = {
+            q: {
+                "mean": float(np.mean(e[i][ok])),
+                "std": float(np.std(e[i][ok])),
+                "max": float(np.max(e[i][ok])),
+            }
+            for i, q in enumerate(QUANTITIES)
+        }
         if method == "damped":
             stats[method]["energy_correction_failed"] = int(
-                np.sum(ok_exact & (pred["flags"][2] == 0)))
+                np.sum(ok_exact & (pred["flags"][2] == 0))
+            )
     ok_all = ok_exact & np.all([np.all(np.isfinite(errs[m]), axis=0) for m in METHODS], axis=0)
-    print(f"\nseed000 Table 2 on {len(rows['status'])} strides "
-          f"({int(ok_exact.sum())} exact strides complete; counted per method: {counted})")
-    cols = [c for m in METHODS for c in ([(m, "ours"), (m, "seed")] if m in SEED else [(m, "ours")])]
+    print(
+        f"\nseed000 Table 2 on {len(rows['status'])} strides "
+        f"({int(ok_exact.sum())} exact strides complete; counted per method: {counted})"
+    )
+    cols = [
+        c for m in METHODS for c in ([(m, "ours"), (m, "seed")] if m in SEED else [(m, "ours")])
+    ]
     print(f"{'mean +- sd (max), %':<15}" + "".join(f"{m + ' ' + w:>23}" for m, w in cols))
     for i, q in enumerate(QUANTITIES):
         line = f"{q:<15}"
         for m, who in cols:
-            mean, sd, mx = ((stats[m][q]["mean"], stats[m][q]["std"], stats[m][q]["max"])
-                            if who == "ours" else SEED[m][i])
+            mean, sd, mx = (
+                (stats[m][q]["mean"], stats[m][q]["std"], stats[m][q]["max"])
+                if who == "ours"
+                else SEED[m][i]
+            )
             line += f"{mean:>8.2f} +-{sd:>5.2f} ({mx:6.2f})"
         print(line)
-    print(f"damped map: energy correction without real solution in "
-          f"{stats['damped']['energy_correction_failed']} strides (uncorrected there)")
+    print(
+        f"damped map: energy correction without real solution in "
+        f"{stats['damped']['energy_correction_failed']} strides (uncorrected there)"
+    )
     statuses = {m: confusion(rows["status"], map_statuses(m, cases)) for m in METHODS}
     print_confusion(statuses)
     fig_path = pathlib.Path(args.out).with_name("accuracy_running_fig2.png")
     fig_path.parent.mkdir(parents=True, exist_ok=True)
     figure(cases, ok_all, errs, fig_path)
-    result = {"strides": len(rows["status"]), "exact_ok": int(ok_exact.sum()),
-              "counted": counted, "stats": stats, "seed": SEED, "reduced": args.reduced,
-              "status_confusion": statuses,
-              "figure": str(fig_path.name)}
+    result = {
+        "strides": len(rows["status"]),
+        "exact_ok": int(ok_exact.sum()),
+        "counted": counted,
+        "stats": stats,
+        "seed": SEED,
+        "reduced": args.reduced,
+        "status_confusion": statuses,
+        "figure": str(fig_path.name),
+    }
     if not args.no_speed:
         sp = speed(cases, rows)
         result["speed_s_per_stride"] = sp

@@ -42,19 +42,30 @@ import numpy as np
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 
-import slipoc  # noqa: E402
 from oracles import cartesian_stride  # noqa: E402
+
+import slipoc  # noqa: E402
 from slipoc.codegen import FastCall, compile_function, compiled_map, compiler  # noqa: E402
 from slipoc.export import catalog, library  # noqa: E402
 
 #: Timed in C and from Python; the first two carry the targets.
-C_FUNCTIONS = ("slip_stance_damped", "slip_return_map_damped", "slip_apex_to_apex_damped",
-               "slip_stance_geyer", "slip_stance_improved", "slip_return_map_improved",
-               "slip_stance_rhs", "bslip_rhs")
+C_FUNCTIONS = (
+    "slip_stance_damped",
+    "slip_return_map_damped",
+    "slip_apex_to_apex_damped",
+    "slip_stance_geyer",
+    "slip_stance_improved",
+    "slip_return_map_improved",
+    "slip_stance_rhs",
+    "bslip_rhs",
+)
 PY_FUNCTIONS = ("slip_stance_damped", "slip_return_map_damped", "slip_apex_to_apex_damped")
 STRIDE_MAP = "slip_apex_to_apex_damped"  # a whole stride, apex to apex: like-for-like
-TARGETS = {"slip_stance_damped C [us]": 1.0, "slip_return_map_damped C [us]": 3.0,
-           "batched compiled vs solve_ivp [x]": 1e4}
+TARGETS = {
+    "slip_stance_damped C [us]": 1.0,
+    "slip_return_map_damped C [us]": 3.0,
+    "batched compiled vs solve_ivp [x]": 1e4,
+}
 
 
 def per_call(fn, reps: int) -> float:
@@ -79,9 +90,20 @@ def c_latency(workdir: pathlib.Path, calls: int) -> tuple[dict, dict]:
         for n in C_FUNCTIONS:
             out = workdir / f"cg_{n}.out"
             k = 1000
-            subprocess.run(["valgrind", "--tool=callgrind", f"--toggle-collect={n}",
-                            f"--callgrind-out-file={out}", str(lib.out / "example"), str(k),
-                            "inputs.txt"], cwd=lib.out, check=True, capture_output=True)
+            subprocess.run(
+                [
+                    "valgrind",
+                    "--tool=callgrind",
+                    f"--toggle-collect={n}",
+                    f"--callgrind-out-file={out}",
+                    str(lib.out / "example"),
+                    str(k),
+                    "inputs.txt",
+                ],
+                cwd=lib.out,
+                check=True,
+                capture_output=True,
+            )
             m = re.search(r"^summary:\s*(\d+)", out.read_text(), re.M)
             if m:
                 instr[n] = int(m.group(1)) / k
@@ -92,11 +114,13 @@ def python_latency(name: str) -> dict:
     f = catalog.get(name)
     x = catalog.nominal(name)
     g = compile_function(f)
-    out = {"plain interp.": per_call(lambda: f(*x), 2000),
-           "plain compiled": per_call(lambda: g(*x), 2000)}
+    out = {
+        "plain interp.": per_call(lambda: f(*x), 2000),
+        "plain compiled": per_call(lambda: g(*x), 2000),
+    }
     for tag, h in (("interp.", f), ("compiled", g)):
         fc = FastCall(h)
-        out[f"buffer {tag}"] = per_call(lambda: fc(*x), 20000)
+        out[f"buffer {tag}"] = per_call(lambda fc=fc: fc(*x), 20000)
         fc(*x)
         out[f"in place {tag}"] = per_call(fc.call_inplace, 20000)
     return out
@@ -106,13 +130,16 @@ def batch_throughput(n: int, threads: int) -> dict:
     f = catalog.get(STRIDE_MAP)
     cols = catalog.sample(STRIDE_MAP, n, seed=3)
     args = [ca.DM(a) for a in cols]
-    fns = {"map interpreted": f.map(n), "map compiled": compiled_map(f, n),
-           f"map compiled, {threads} threads": compiled_map(f, n, "thread", threads)}
+    fns = {
+        "map interpreted": f.map(n),
+        "map compiled": compiled_map(f, n),
+        f"map compiled, {threads} threads": compiled_map(f, n, "thread", threads),
+    }
     out = {}
     for tag, h in fns.items():
         h.call(args)  # warm: first call allocates casadi's work memory
         reps = 3 if "interpreted" in tag else 20
-        out[tag] = per_call(lambda: h.call(args), reps) / n
+        out[tag] = per_call(lambda h=h: h.call(args), reps) / n
         if "compiled" in tag:
             # Preallocated batch buffers: no DM conversion of the 20,000 columns.
             fc = FastCall(h)
@@ -123,11 +150,23 @@ def batch_throughput(n: int, threads: int) -> dict:
 
 def exact_per_stride(n: int) -> dict:
     c = catalog.seed000_cases(np.random.default_rng(4), n)
-    legs = [(c["p"][0, i], c["p"][1, i], c["p"][2, i], c["p"][3, i], c["p"][4, i],
-             c["apex_height"][i], c["apex_speed"][i], c["touchdown_angle"][i])
-            for i in range(n)]
+    legs = [
+        (
+            c["p"][0, i],
+            c["p"][1, i],
+            c["p"][2, i],
+            c["p"][3, i],
+            c["p"][4, i],
+            c["apex_height"][i],
+            c["apex_speed"][i],
+            c["touchdown_angle"][i],
+        )
+        for i in range(n)
+    ]
     ok = [slipoc.SLIP(*a[:5]).stride(*a[5:]).ok for a in legs]
-    legs = [a for a, good in zip(legs, ok) if good]  # the oracle assumes a complete stride
+    legs = [
+        a for a, good in zip(legs, ok, strict=True) if good
+    ]  # the oracle assumes a complete stride
     t0 = time.perf_counter()
     for a in legs:
         slipoc.SLIP(*a[:5]).stride(*a[5:])
@@ -166,17 +205,22 @@ def main(argv=None):
     for n, d in py.items():
         print(f"{n:<26}" + "".join(f"{1e6 * d[t]:>18.3f}" for t in tags))
     ivp = exact["solve_ivp DOP853 + events"]
-    rows = {**{k: v for k, v in exact.items() if k != "strides"}, **batch,
-            f"{STRIDE_MAP} buffer compiled": py[STRIDE_MAP]["buffer compiled"],
-            f"{STRIDE_MAP} in C": 1e-9 * c_ns[STRIDE_MAP]}
+    rows = {
+        **{k: v for k, v in exact.items() if k != "strides"},
+        **batch,
+        f"{STRIDE_MAP} buffer compiled": py[STRIDE_MAP]["buffer compiled"],
+        f"{STRIDE_MAP} in C": 1e-9 * c_ns[STRIDE_MAP],
+    }
     print(f"\nper stride ({exact['strides']} exact strides, batches of {args.batch})")
     print(f"{'method':<48}{'us/stride':>12}{'vs solve_ivp':>14}")
     for k, v in rows.items():
         print(f"{k:<48}{1e6 * v:>12.3f}{ivp / v:>13.0f}x")
     best_batch = min(v for k, v in batch.items() if "compiled" in k)
-    measured = {"slip_stance_damped C [us]": c_ns["slip_stance_damped"] / 1000,
-                "slip_return_map_damped C [us]": c_ns["slip_return_map_damped"] / 1000,
-                "batched compiled vs solve_ivp [x]": ivp / best_batch}
+    measured = {
+        "slip_stance_damped C [us]": c_ns["slip_stance_damped"] / 1000,
+        "slip_return_map_damped C [us]": c_ns["slip_return_map_damped"] / 1000,
+        "batched compiled vs solve_ivp [x]": ivp / best_batch,
+    }
     print("\ntargets")
     met = {}
     for k, target in TARGETS.items():
@@ -185,17 +229,25 @@ def main(argv=None):
         cmp = ">=" if k.endswith("[x]") else "<="
         print(f"  {k:<38}{v:>12.3f}  (target {cmp} {target:g}: {'met' if met[k] else 'MISSED'})")
     result = {
-        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                    "python": platform.python_version(), "casadi": ca.__version__,
-                    "compiler": compiler(),
-                    # Other work on the machine slows the thread rows most: keep it on record.
-                    "load_average_1min": os.getloadavg()[0]},
+        "machine": {
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "casadi": ca.__version__,
+            "compiler": compiler(),
+            # Other work on the machine slows the thread rows most: keep it on record.
+            "load_average_1min": os.getloadavg()[0],
+        },
         "settings": vars(args),
-        "c_ns_per_call": c_ns, "c_instructions_per_call": c_instr,
-        "python_s_per_call": py, "batch_s_per_stride": batch, "exact_s_per_stride": exact,
+        "c_ns_per_call": c_ns,
+        "c_instructions_per_call": c_instr,
+        "python_s_per_call": py,
+        "batch_s_per_stride": batch,
+        "exact_s_per_stride": exact,
         "per_stride_vs_solve_ivp": {k: ivp / v for k, v in rows.items()},
-        "targets": {k: {"target": TARGETS[k], "measured": measured[k], "met": met[k]}
-                    for k in TARGETS},
+        "targets": {
+            k: {"target": TARGETS[k], "measured": measured[k], "met": met[k]} for k in TARGETS
+        },
     }
     out = pathlib.Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -27,25 +27,35 @@ def confusion(exact_status, map_status) -> dict:
     misses = collections.Counter(exact_status[~ex_ok & mp_ok].tolist())
     both_fail = ~ex_ok & ~mp_ok
     n = int(exact_status.size)
-    return {"n": n, "both_ok": int((ex_ok & mp_ok).sum()),
-            "map_fails_exact_ok": dict(alarms), "map_ok_exact_fails": dict(misses),
-            "both_fail_same": int((both_fail & (exact_status == map_status)).sum()),
-            "both_fail_other": int((both_fail & (exact_status != map_status)).sum()),
-            "false_alarm_pct": 100.0 * sum(alarms.values()) / max(n, 1),
-            "miss_pct": 100.0 * sum(misses.values()) / max(n, 1)}
+    return {
+        "n": n,
+        "both_ok": int((ex_ok & mp_ok).sum()),
+        "map_fails_exact_ok": dict(alarms),
+        "map_ok_exact_fails": dict(misses),
+        "both_fail_same": int((both_fail & (exact_status == map_status)).sum()),
+        "both_fail_other": int((both_fail & (exact_status != map_status)).sum()),
+        "false_alarm_pct": 100.0 * sum(alarms.values()) / max(n, 1),
+        "miss_pct": 100.0 * sum(misses.values()) / max(n, 1),
+    }
 
 
 def print_confusion(tables: dict) -> None:
     """One line per map: both ok, false alarms, misses, both failed (same / other status)."""
-    print(f"\n{'status vs exact':<16}{'both ok':>9}{'map fails, exact ok':>26}"
-          f"{'map ok, exact fails':>26}{'both fail (same/other)':>25}")
+    print(
+        f"\n{'status vs exact':<16}{'both ok':>9}{'map fails, exact ok':>26}"
+        f"{'map ok, exact fails':>26}{'both fail (same/other)':>25}"
+    )
     for name, t in tables.items():
         fa, mi = sum(t["map_fails_exact_ok"].values()), sum(t["map_ok_exact_fails"].values())
-        print(f"{name:<16}{t['both_ok']:>9}{fa:>14} ({t['false_alarm_pct']:5.2f} %)"
-              f"{mi:>16} ({t['miss_pct']:5.2f} %)"
-              f"{t['both_fail_same']:>15} / {t['both_fail_other']}")
-        for label, key in (("false alarms", "map_fails_exact_ok"),
-                           ("misses", "map_ok_exact_fails")):
+        print(
+            f"{name:<16}{t['both_ok']:>9}{fa:>14} ({t['false_alarm_pct']:5.2f} %)"
+            f"{mi:>16} ({t['miss_pct']:5.2f} %)"
+            f"{t['both_fail_same']:>15} / {t['both_fail_other']}"
+        )
+        for label, key in (
+            ("false alarms", "map_fails_exact_ok"),
+            ("misses", "map_ok_exact_fails"),
+        ):
             if t[key]:
                 detail = ", ".join(f"{s} {c}" for s, c in sorted(t[key].items()))
                 print(f"{'':<16}{label}: {detail}")

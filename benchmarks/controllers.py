@@ -41,8 +41,11 @@ OUT = Path(__file__).resolve().parent / "results"
 
 def stats(times) -> dict:
     t = np.asarray(times)
-    return {"median_ms": float(np.median(t) * 1e3), "max_ms": float(np.max(t) * 1e3),
-            "n": int(t.size)}
+    return {
+        "median_ms": float(np.median(t) * 1e3),
+        "max_ms": float(np.max(t) * 1e3),
+        "n": int(t.size),
+    }
 
 
 def deadbeat_steps(n_runs: int, rng) -> dict:
@@ -54,8 +57,12 @@ def deadbeat_steps(n_runs: int, rng) -> dict:
             z = rng.uniform(0.0, 0.3)
             leg = slipoc.SLIP(1.0, k, 1.0, 2 * z * math.sqrt(k))
             c = DeadbeatController(leg, method)
-            r = c.run(8, rng.uniform(1.5, 1.8), rng.uniform(1, 4),
-                      (rng.uniform(1.5, 1.8), rng.uniform(1, 4)))
+            r = c.run(
+                8,
+                rng.uniform(1.5, 1.8),
+                rng.uniform(1, 4),
+                (rng.uniform(1.5, 1.8), rng.uniform(1, 4)),
+            )
             times += [s.solve_time for s in r.steps[1:]]  # the first pays the neutral angle
             iters += [s.iterations for s in r.steps[1:]]
         out[method] = {**stats(times), "iterations_median": float(np.median(iters))}
@@ -65,6 +72,7 @@ def deadbeat_steps(n_runs: int, rng) -> dict:
 def map_call_cost(n: int = 2000) -> dict:
     """One return-map evaluation (value + Jacobians): FastCall vs a plain casadi call."""
     from slipoc.codegen import FastCall, compile_function
+
     leg = slipoc.SLIP(1.0, 1500.0, 1.0, 2 * 0.1 * math.sqrt(1500.0))
     p = np.array(leg.params())
     f = return_map("damped")
@@ -78,8 +86,11 @@ def map_call_cost(n: int = 2000) -> dict:
     for _ in range(n // 4):
         f(x, u, 0.0, p)
     t_plain = (time.perf_counter() - t0) / (n // 4)
-    return {"fastcall_compiled_us": t_fast * 1e6, "plain_call_interpreted_us": t_plain * 1e6,
-            "ratio": t_plain / t_fast}
+    return {
+        "fastcall_compiled_us": t_fast * 1e6,
+        "plain_call_interpreted_us": t_plain * 1e6,
+        "ratio": t_plain / t_fast,
+    }
 
 
 def ocp_times(dynamics: str, reps: int) -> dict:
@@ -103,18 +114,29 @@ def ocp_times(dynamics: str, reps: int) -> dict:
         it_warm.append(s.iterations)
         statuses.append(s.status)
     replay = ocp.replay(first)
-    dev = max(max(abs(e.y - a.y), abs(e.dx - a.dx)) for e, a in zip(replay.events, first.apex))
-    return {"N": N, "build_s": first.timings["build_s"], "first_solve_total_s": first_total,
-            "cold": {**stats(cold), "iterations_median": float(np.median(it_cold))},
-            "warm": {**stats(warm), "iterations_median": float(np.median(it_warm))},
-            "all_ok": all(s == "ok" for s in statuses),
-            "exact_replay_max_deviation": dev,
-            "note": ("cold = the IPOPT call from the deadbeat guess" if dynamics != "exact" else
-                     "cold = the damped-map seed solve plus the exact solve")}
+    dev = max(
+        max(abs(e.y - a.y), abs(e.dx - a.dx))
+        for e, a in zip(replay.events, first.apex, strict=False)
+    )
+    return {
+        "N": N,
+        "build_s": first.timings["build_s"],
+        "first_solve_total_s": first_total,
+        "cold": {**stats(cold), "iterations_median": float(np.median(it_cold))},
+        "warm": {**stats(warm), "iterations_median": float(np.median(it_warm))},
+        "all_ok": all(s == "ok" for s in statuses),
+        "exact_replay_max_deviation": dev,
+        "note": (
+            "cold = the IPOPT call from the deadbeat guess"
+            if dynamics != "exact"
+            else "cold = the damped-map seed solve plus the exact solve"
+        ),
+    }
 
 
 def figure(res, path):
     from matplotlib.figure import Figure
+
     fig = Figure(figsize=(10, 4), layout="constrained")
     a, b = fig.subplots(1, 2)
     names = list(res["deadbeat_step"])
@@ -152,17 +174,24 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(0)
-    res = {"machine": platform.processor() or platform.machine(),
-           "python": platform.python_version(),
-           "casadi": ca.__version__, "slipoc": slipoc.__version__}
+    res = {
+        "machine": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+        "casadi": ca.__version__,
+        "slipoc": slipoc.__version__,
+    }
     res["map_call"] = map_call_cost()
     res["deadbeat_step"] = deadbeat_steps(8 if args.quick else 40, rng)
-    res["ocp"] = {"damped": ocp_times("damped", 5 if args.quick else 20),
-                  "exact": ocp_times("exact", 2 if args.quick else 5)}
-    print(f"return map + Jacobians, one call: FastCall on compiled C "
-          f"{res['map_call']['fastcall_compiled_us']:.1f} us, plain casadi call "
-          f"{res['map_call']['plain_call_interpreted_us']:.1f} us "
-          f"({res['map_call']['ratio']:.1f}x)")
+    res["ocp"] = {
+        "damped": ocp_times("damped", 5 if args.quick else 20),
+        "exact": ocp_times("exact", 2 if args.quick else 5),
+    }
+    print(
+        f"return map + Jacobians, one call: FastCall on compiled C "
+        f"{res['map_call']['fastcall_compiled_us']:.1f} us, plain casadi call "
+        f"{res['map_call']['plain_call_interpreted_us']:.1f} us "
+        f"({res['map_call']['ratio']:.1f}x)"
+    )
     print(f"\n{'deadbeat step':<22}{'median [ms]':>12}{'max [ms]':>10}{'Newton its':>12}")
     for m, r in res["deadbeat_step"].items():
         print(f"{m:<22}{r['median_ms']:12.3f}{r['max_ms']:10.3f}{r['iterations_median']:12.1f}")
@@ -170,10 +199,14 @@ def main(argv=None):
     for dyn, r in res["ocp"].items():
         for mode in ("cold", "warm"):
             q = r[mode]
-            print(f"{dyn + ' ' + mode:<22}{q['median_ms']:12.2f}{q['max_ms']:10.2f}"
-                  f"{q['iterations_median']:12.1f}")
-        print(f"{'':<4}build {r['build_s']:.2f} s, all ok: {r['all_ok']}, exact replay "
-              f"deviation {r['exact_replay_max_deviation']:.2e}")
+            print(
+                f"{dyn + ' ' + mode:<22}{q['median_ms']:12.2f}{q['max_ms']:10.2f}"
+                f"{q['iterations_median']:12.1f}"
+            )
+        print(
+            f"{'':<4}build {r['build_s']:.2f} s, all ok: {r['all_ok']}, exact replay "
+            f"deviation {r['exact_replay_max_deviation']:.2e}"
+        )
     OUT.mkdir(exist_ok=True)
     (OUT / "controllers.json").write_text(json.dumps(res, indent=1) + "\n")
     figure(res, OUT / "controllers.png")

@@ -28,8 +28,9 @@ import numpy as np
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))  # the independent Cartesian integration
 
-import slipoc  # noqa: E402
 from oracles import cartesian_stride  # noqa: E402
+
+import slipoc  # noqa: E402
 from slipoc.grids import seed000_grid  # noqa: E402
 from slipoc.rows import stride_row  # noqa: E402
 from slipoc.sim.sweep import sweep  # noqa: E402
@@ -39,7 +40,9 @@ APEX = ("t", "x", "y", "dx")
 
 def _err(ours, ref_apex, ref_lo):
     e = max(abs(getattr(ours.apex, a) - ref_apex[a]) for a in APEX)
-    return max(e, max(abs(getattr(ours.liftoff, a) - ref_lo[a]) for a in ("t", "x", "y", "dx", "dy")))
+    return max(
+        e, max(abs(getattr(ours.liftoff, a) - ref_lo[a]) for a in ("t", "x", "y", "dx", "dy"))
+    )
 
 
 def main(argv=None):
@@ -63,9 +66,19 @@ def main(argv=None):
     rng = np.random.default_rng(12345)
     ok_idx = np.flatnonzero(rows["status"] == "ok")
     pick = rng.choice(ok_idx, size=min(args.sample, ok_idx.size), replace=False)
-    legs = [(cases["m"][i], cases["k"][i], cases["l0"][i], cases["b"][i], cases["g"][i],
-             cases["apex_height"][i], cases["apex_speed"][i], cases["touchdown_angle"][i])
-            for i in pick]
+    legs = [
+        (
+            cases["m"][i],
+            cases["k"][i],
+            cases["l0"][i],
+            cases["b"][i],
+            cases["g"][i],
+            cases["apex_height"][i],
+            cases["apex_speed"][i],
+            cases["touchdown_angle"][i],
+        )
+        for i in pick
+    ]
     t0 = time.perf_counter()
     ours = [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs]
     t_ours = (time.perf_counter() - t0) / len(legs)
@@ -73,49 +86,85 @@ def main(argv=None):
     theirs = [cartesian_stride(*c, rtol=1e-10, atol=1e-12) for c in legs]
     t_scipy = (time.perf_counter() - t0) / len(legs)
     tight = [cartesian_stride(*c, rtol=1e-13, atol=1e-15) for c in legs]
-    err_ours = max(_err(o, r["apex"], r["liftoff"]) for o, r in zip(ours, tight))
-    err_scipy = max(max(abs(t["apex"][a] - r["apex"][a]) for a in APEX) for t, r in
-                    zip(theirs, tight))
+    err_ours = max(_err(o, r["apex"], r["liftoff"]) for o, r in zip(ours, tight, strict=True))
+    err_scipy = max(
+        max(abs(t["apex"][a] - r["apex"][a]) for a in APEX)
+        for t, r in zip(theirs, tight, strict=True)
+    )
 
     ref = json.loads((HERE.parent / "tests" / "data" / "strides.json").read_text())["cases"]
     ref_err_ours = ref_err_scipy = 0.0
     for case in ref:
         i, e = case["inputs"], case["exact"]
-        ra = {a: e["apex"][b] for a, b in zip(APEX, ("t", "x", "y", "xdot"))}
-        rl = {a: e["liftoff"][b] for a, b in zip(("t", "x", "y", "dx", "dy"),
-                                                 ("t", "x", "y", "xdot", "ydot"))}
+        ra = {a: e["apex"][b] for a, b in zip(APEX, ("t", "x", "y", "xdot"), strict=True)}
+        rl = {
+            a: e["liftoff"][b]
+            for a, b in zip(
+                ("t", "x", "y", "dx", "dy"), ("t", "x", "y", "xdot", "ydot"), strict=True
+            )
+        }
         s = slipoc.SLIP(i["m"], i["k"], i["l0"], i["b"], i["g"]).stride(
-            i["y_a"], i["xdot_a"], i["theta_td"])
+            i["y_a"], i["xdot_a"], i["theta_td"]
+        )
         ref_err_ours = max(ref_err_ours, _err(s, ra, rl))
-        c = cartesian_stride(i["m"], i["k"], i["l0"], i["b"], i["g"], i["y_a"], i["xdot_a"],
-                             i["theta_td"], rtol=1e-10, atol=1e-12)
+        c = cartesian_stride(
+            i["m"],
+            i["k"],
+            i["l0"],
+            i["b"],
+            i["g"],
+            i["y_a"],
+            i["xdot_a"],
+            i["theta_td"],
+            rtol=1e-10,
+            atol=1e-12,
+        )
         ref_err_scipy = max(ref_err_scipy, max(abs(c["apex"][a] - ra[a]) for a in APEX))
 
     result = {
-        "grid": {"strides": n, "reduced": args.reduced, "wall_time_s": t_grid,
-                 "neutral_angles_s": t_neutral, "strides_per_s": n / t_grid,
-                 "workers": args.workers or __import__("os").cpu_count(),
-                 "counts": dict(counts), "mean_steps": float(np.mean(rows["steps"]))},
-        "sample": {"n": len(legs), "slipoc_ms_per_stride": 1e3 * t_ours,
-                   "solve_ivp_ms_per_stride": 1e3 * t_scipy, "ratio": t_scipy / t_ours,
-                   "max_error_vs_tight_slipoc": err_ours,
-                   "max_error_vs_tight_solve_ivp": err_scipy,
-                   "max_error_vs_reference_slipoc": ref_err_ours,
-                   "max_error_vs_reference_solve_ivp": ref_err_scipy},
-        "machine": {"python": platform.python_version(), "cpu_count": __import__("os").cpu_count(),
-                    "slipoc": slipoc.__version__},
+        "grid": {
+            "strides": n,
+            "reduced": args.reduced,
+            "wall_time_s": t_grid,
+            "neutral_angles_s": t_neutral,
+            "strides_per_s": n / t_grid,
+            "workers": args.workers or __import__("os").cpu_count(),
+            "counts": dict(counts),
+            "mean_steps": float(np.mean(rows["steps"])),
+        },
+        "sample": {
+            "n": len(legs),
+            "slipoc_ms_per_stride": 1e3 * t_ours,
+            "solve_ivp_ms_per_stride": 1e3 * t_scipy,
+            "ratio": t_scipy / t_ours,
+            "max_error_vs_tight_slipoc": err_ours,
+            "max_error_vs_tight_solve_ivp": err_scipy,
+            "max_error_vs_reference_slipoc": ref_err_ours,
+            "max_error_vs_reference_solve_ivp": ref_err_scipy,
+        },
+        "machine": {
+            "python": platform.python_version(),
+            "cpu_count": __import__("os").cpu_count(),
+            "slipoc": slipoc.__version__,
+        },
     }
-    print(f"\nseed000 grid: {n} strides in {t_grid:.1f} s ({n / t_grid:,.0f} strides/s, "
-          f"neutral angles {t_neutral:.1f} s)")
+    print(
+        f"\nseed000 grid: {n} strides in {t_grid:.1f} s ({n / t_grid:,.0f} strides/s, "
+        f"neutral angles {t_neutral:.1f} s)"
+    )
     print(f"{'status':<16}{'count':>8}")
     for k, v in sorted(counts.items(), key=lambda kv: -kv[1]):
         print(f"{k:<16}{v:>8}")
     print(f"\nsample of {len(legs)} strides, one process:")
     print(f"{'integrator':<34}{'ms/stride':>10}{'max err vs tight':>18}{'max err vs ref':>16}")
-    print(f"{'slipoc exact (rtol 1e-10)':<34}{1e3 * t_ours:>10.3f}{err_ours:>18.2e}"
-          f"{ref_err_ours:>16.2e}")
-    print(f"{'solve_ivp DOP853 (rtol 1e-10)':<34}{1e3 * t_scipy:>10.3f}{err_scipy:>18.2e}"
-          f"{ref_err_scipy:>16.2e}")
+    print(
+        f"{'slipoc exact (rtol 1e-10)':<34}{1e3 * t_ours:>10.3f}{err_ours:>18.2e}"
+        f"{ref_err_ours:>16.2e}"
+    )
+    print(
+        f"{'solve_ivp DOP853 (rtol 1e-10)':<34}{1e3 * t_scipy:>10.3f}{err_scipy:>18.2e}"
+        f"{ref_err_scipy:>16.2e}"
+    )
     print(f"ratio solve_ivp / slipoc: {t_scipy / t_ours:.1f}x")
     pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     pathlib.Path(args.out).write_text(json.dumps(result, indent=1))

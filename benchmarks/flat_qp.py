@@ -71,7 +71,7 @@ def time_replans(qp, xs_list, reps):
     t, fails = [], 0
     for xs in xs_list:  # warm-up (first build)
         qp.plan(xs)
-    for r in range(reps):
+    for _ in range(reps):
         for xs in xs_list:
             t0 = time.perf_counter()
             p = qp.plan(xs)
@@ -100,8 +100,10 @@ class RiemannMonomialBaseline:
         self.A, self.b = cp.Parameter((nr, 2 * n)), cp.Parameter(nr)
         self.E, self.e = cp.Parameter((7, 2 * n)), cp.Parameter(7)
         self.G, self.h = cp.Parameter((1, 2 * n)), cp.Parameter(1)
-        self.prob = cp.Problem(cp.Minimize(cp.sum_squares(self.A @ self.c - self.b)),
-                               [self.E @ self.c == self.e, self.G @ self.c <= self.h])
+        self.prob = cp.Problem(
+            cp.Minimize(cp.sum_squares(self.A @ self.c - self.b)),
+            [self.E @ self.c == self.e, self.G @ self.c <= self.h],
+        )
         assert self.prob.is_dpp()
         self.flat0 = M.functions()["flat_from_state"]
 
@@ -123,12 +125,12 @@ class RiemannMonomialBaseline:
             B = self.phi(t, i) * math.sqrt(q[i] * dt)
             for j in range(2):
                 blk = np.zeros((self.npts, 2 * n))
-                blk[:, j * n:(j + 1) * n] = B
+                blk[:, j * n : (j + 1) * n] = B
                 rows.append(blk)
                 rhs.append(r[:, j] * math.sqrt(q[i] * dt))
         term = np.zeros((4, 2 * n))
         for k, (j, i) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
-            term[k, j * n:(j + 1) * n] = math.sqrt(Q[k]) * self.phi([T], i)[0]
+            term[k, j * n : (j + 1) * n] = math.sqrt(Q[k]) * self.phi([T], i)[0]
         rows.append(term)
         rhs.append(np.sqrt(Q) * TARGET)
         self.A.value, self.b.value = np.vstack(rows), np.concatenate(rhs)
@@ -136,15 +138,16 @@ class RiemannMonomialBaseline:
         E = np.zeros((7, 2 * n))
         for i in range(3):
             for j in range(2):
-                E[2 * i + j, j * n:(j + 1) * n] = self.phi([0.0], i)[0]
+                E[2 * i + j, j * n : (j + 1) * n] = self.phi([0.0], i)[0]
         E[6, n:] = self.phi([T], 2)[0]
         self.E.value = E
         self.e.value = np.concatenate([y0, yd0, ydd0, [-P[3]]])
         G = np.zeros((1, 2 * n))
         G[0, n:] = -self.phi([T], 1)[0]
         self.G.value, self.h.value = G, np.array([-0.01])
-        self.prob.solve(solver="OSQP", warm_start=True, time_limit=self.time_limit,
-                        eps_abs=1e-5, eps_rel=1e-5)
+        self.prob.solve(
+            solver="OSQP", warm_start=True, time_limit=self.time_limit, eps_abs=1e-5, eps_rel=1e-5
+        )
         c = None if self.c.value is None else np.asarray(self.c.value).reshape(2, n)
         return c, T, str(self.prob.status)
 
@@ -170,24 +173,43 @@ def main(quick: bool = False):
     degrees = (6, 8, 10, 12)
     print(f"{'path':34s} {'N':>3s} {'median us':>10s} {'p99 us':>10s} {'fails':>5s}")
     for N in degrees:
-        configs = [("clarabel direct", dict(solver="clarabel")),
-                   ("clarabel direct, 2 linearisations", dict(solver="clarabel",
-                                                              linearization_iterations=2)),
-                   ("cvxpy CLARABEL", dict(solver="cvxpy", cvxpy_solver="CLARABEL",
-                                           static_regularization=1e-7 if N >= 10 else None)),
-                   ("cvxpy OSQP", dict(solver="cvxpy", cvxpy_solver="OSQP", tol=1e-6))]
+        configs = [
+            ("clarabel direct", dict(solver="clarabel")),
+            (
+                "clarabel direct, 2 linearisations",
+                dict(solver="clarabel", linearization_iterations=2),
+            ),
+            (
+                "cvxpy CLARABEL",
+                dict(
+                    solver="cvxpy",
+                    cvxpy_solver="CLARABEL",
+                    static_regularization=1e-7 if N >= 10 else None,
+                ),
+            ),
+            ("cvxpy OSQP", dict(solver="cvxpy", cvxpy_solver="OSQP", tol=1e-6)),
+        ]
         if N == 8:
-            configs.append(("clarabel direct, integrated ref.",
-                            dict(solver="clarabel", reference="integrate")))
+            configs.append(
+                ("clarabel direct, integrated ref.", dict(solver="clarabel", reference="integrate"))
+            )
         for name, kw in configs:
             qp = StanceQP(P, TARGET, FlatQPOptions(degree=N, **kw))
             r = 2 if "integrate" in name or "cvxpy" in name else 1
             t, fails = time_replans(qp, xs_list, max(1, reps // (4 if r == 2 else 1)))
-            rec = {"path": name, "degree": N, "median_s": pct(t, 50), "p99_s": pct(t, 99),
-                   "fails": fails, "samples": len(t)}
+            rec = {
+                "path": name,
+                "degree": N,
+                "median_s": pct(t, 50),
+                "p99_s": pct(t, 99),
+                "fails": fails,
+                "samples": len(t),
+            }
             rows.append(rec)
-            print(f"{name:34s} {N:3d} {rec['median_s'] * 1e6:10.1f} {rec['p99_s'] * 1e6:10.1f} "
-                  f"{fails:5d}")
+            print(
+                f"{name:34s} {N:3d} {rec['median_s'] * 1e6:10.1f} {rec['p99_s'] * 1e6:10.1f} "
+                f"{fails:5d}"
+            )
     # Agreement of the two solver paths and accuracy of the references.
     agree = []
     for N in degrees:
@@ -209,36 +231,57 @@ def main(quick: bool = False):
                 dn = max(dn, float(np.abs(pc.flat(t) - pb.flat(t)).max()))
                 dj = max(dj, abs(pc.objective - pb.objective) / pb.objective)
                 dj_ls = max(dj_ls, abs(pa.objective - pb.objective) / pb.objective)
-        agree.append({"degree": N, "max_flat_difference_m": d,
-                      "normal_form_max_flat_difference_m": dn,
-                      "normal_form_objective_rel_error": dj,
-                      "least_squares_objective_rel_error": dj_ls})
+        agree.append(
+            {
+                "degree": N,
+                "max_flat_difference_m": d,
+                "normal_form_max_flat_difference_m": dn,
+                "normal_form_objective_rel_error": dj,
+                "least_squares_objective_rel_error": dj_ls,
+            }
+        )
     ref_acc = []
     s = gauss_nodes(13)[0]
     cf, ig = ReferenceBuilder(P, s, "closed_form"), ReferenceBuilder(P, s, "integrate")
     for xs in xs_list:
         a, b = cf(xs), ig(xs)
         if a.ok and b.ok:
-            ref_acc.append({"dT_rel": abs(a.T - b.T) / b.T, "dy_m": float(np.abs(a.y - b.y).max()),
-                            "dydot": float(np.abs(a.ydot - b.ydot).max()),
-                            "t_cf_s": a.wall_time, "t_int_s": b.wall_time})
+            ref_acc.append(
+                {
+                    "dT_rel": abs(a.T - b.T) / b.T,
+                    "dy_m": float(np.abs(a.y - b.y).max()),
+                    "dydot": float(np.abs(a.ydot - b.ydot).max()),
+                    "t_cf_s": a.wall_time,
+                    "t_int_s": b.wall_time,
+                }
+            )
     # Flight optimisation.
     qp = StanceQP(P, TARGET, FlatQPOptions())
     fp = FlightPlanner(qp)
     rng = np.random.default_rng(3)
     tf = []
     for _ in range(10 if quick else 60):
-        xf = np.array([0.0, rng.uniform(3.5, 5.5), rng.uniform(1.0, 1.6), 0.0,
-                       math.pi / 2 + rng.uniform(-0.6, 0.3)])
+        xf = np.array(
+            [
+                0.0,
+                rng.uniform(3.5, 5.5),
+                rng.uniform(1.0, 1.6),
+                0.0,
+                math.pi / 2 + rng.uniform(-0.6, 0.3),
+            ]
+        )
         p = fp.plan(xf)
         tf.append(p.wall_time)
     flight = {"median_s": pct(tf, 50), "p99_s": pct(tf, 99), "samples": len(tf)}
-    print(f"flight optimisation: median {flight['median_s'] * 1e3:.2f} ms, "
-          f"p99 {flight['p99_s'] * 1e3:.2f} ms")
+    print(
+        f"flight optimisation: median {flight['median_s'] * 1e3:.2f} ms, "
+        f"p99 {flight['p99_s'] * 1e3:.2f} ms"
+    )
     # Baseline formulation.
     base = RiemannMonomialBaseline()
-    ours = StanceQP(P, TARGET, FlatQPOptions(degree=6, limits="none", ground_force=False,
-                                             takeoff_jerk=None))
+    ours = StanceQP(
+        P, TARGET, FlatQPOptions(degree=6, limits="none", ground_force=False, takeoff_jerk=None)
+    )
     tb, to, rel, eq_b, eq_o = [], [], [], [], []
     for r in range(max(1, reps // 5)):
         for xs in xs_list:
@@ -248,41 +291,82 @@ def main(quick: bool = False):
             po = ours.plan(xs)
             to.append(po.timings["total"])
             if r == 0 and c is not None and po.ok:
+
                 def fb(t, i, c=c):
                     return base.phi(t, i) @ c.T
+
                 Jb, Jo = true_cost(fb, T, xs), true_cost(po.flat, po.T, xs)
                 rel.append(Jb / Jo - 1.0)
                 y0 = M.functions()["flat_from_state"](xs, [0, 0], P)
-                eq_b.append(max(float(np.abs(fb([0.0], i)[0] - np.asarray(y0[i]).ravel()).max())
-                                for i in range(3)))
-                eq_o.append(max(float(np.abs(po.flat([0.0], i)[0]
-                                             - np.asarray(y0[i]).ravel()).max())
-                                for i in range(3)))
-    baseline = {"baseline_median_s": pct(tb, 50), "baseline_p99_s": pct(tb, 99),
-                "ours_median_s": pct(to, 50), "ours_p99_s": pct(to, 99),
-                "cost_excess_median": float(np.median(rel)), "cost_excess_max": float(np.max(rel)),
-                "initial_condition_residual_max_baseline": float(np.max(eq_b)),
-                "initial_condition_residual_max_ours": float(np.max(eq_o)),
-                "ours": "N = 6 Legendre, exact cost, clarabel direct, no limits"}
-    print(f"baseline (monomials, Riemann, cvxpy+OSQP): median "
-          f"{baseline['baseline_median_s'] * 1e3:.2f} ms vs ours {baseline['ours_median_s']*1e3:.3f} ms; its exact cost is "
-          f"{100 * baseline['cost_excess_median']:.2f}% (median) / "
-          f"{100 * baseline['cost_excess_max']:.2f}% (max) above ours; initial-condition "
-          f"residual {baseline['initial_condition_residual_max_baseline']:.2e} vs "
-          f"{baseline['initial_condition_residual_max_ours']:.2e}")
-    cond = {"monomial_gram_cond_N6_T0.25": float(np.linalg.cond(
-        __import__("slipoc.ocp.basis", fromlist=["MonomialBasis"]).MonomialBasis(6).gram(0.25))),
-        "legendre_gram_cond_N6_T0.25": float(np.linalg.cond(LegendreBasis(6).gram(0.25)))}
-    out = {"machine": platform.platform(), "load_average_end": os.getloadavg(),
-           "load_average_start": load0, "processor": platform.processor(),
-           "python": platform.python_version(), "quick": quick, "states": len(xs_list),
-           "replan": rows, "solver_agreement": agree, "flight": flight, "baseline": baseline,
-           "reference_accuracy": {k: float(np.median([r[k] for r in ref_acc])) for k in
-                                  ref_acc[0]}, "conditioning": cond}
+                eq_b.append(
+                    max(
+                        float(np.abs(fb([0.0], i)[0] - np.asarray(y0[i]).ravel()).max())
+                        for i in range(3)
+                    )
+                )
+                eq_o.append(
+                    max(
+                        float(np.abs(po.flat([0.0], i)[0] - np.asarray(y0[i]).ravel()).max())
+                        for i in range(3)
+                    )
+                )
+    baseline = {
+        "baseline_median_s": pct(tb, 50),
+        "baseline_p99_s": pct(tb, 99),
+        "ours_median_s": pct(to, 50),
+        "ours_p99_s": pct(to, 99),
+        "cost_excess_median": float(np.median(rel)),
+        "cost_excess_max": float(np.max(rel)),
+        "initial_condition_residual_max_baseline": float(np.max(eq_b)),
+        "initial_condition_residual_max_ours": float(np.max(eq_o)),
+        "ours": "N = 6 Legendre, exact cost, clarabel direct, no limits",
+    }
+    print(
+        f"baseline (monomials, Riemann, cvxpy+OSQP): median "
+        f"{baseline['baseline_median_s'] * 1e3:.2f} ms vs ours "
+        f"{baseline['ours_median_s'] * 1e3:.3f} ms; its exact cost is "
+        f"{100 * baseline['cost_excess_median']:.2f}% (median) / "
+        f"{100 * baseline['cost_excess_max']:.2f}% (max) above ours; initial-condition "
+        f"residual {baseline['initial_condition_residual_max_baseline']:.2e} vs "
+        f"{baseline['initial_condition_residual_max_ours']:.2e}"
+    )
+    cond = {
+        "monomial_gram_cond_N6_T0.25": float(
+            np.linalg.cond(
+                __import__("slipoc.ocp.basis", fromlist=["MonomialBasis"])
+                .MonomialBasis(6)
+                .gram(0.25)
+            )
+        ),
+        "legendre_gram_cond_N6_T0.25": float(np.linalg.cond(LegendreBasis(6).gram(0.25))),
+    }
+    out = {
+        "machine": platform.platform(),
+        "load_average_end": os.getloadavg(),
+        "load_average_start": load0,
+        "processor": platform.processor(),
+        "python": platform.python_version(),
+        "quick": quick,
+        "states": len(xs_list),
+        "replan": rows,
+        "solver_agreement": agree,
+        "flight": flight,
+        "baseline": baseline,
+        "reference_accuracy": {k: float(np.median([r[k] for r in ref_acc])) for k in ref_acc[0]},
+        "conditioning": cond,
+    }
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(out, indent=1))
-    print(json.dumps({"solver_agreement": agree, "reference_accuracy": out["reference_accuracy"],
-                      "conditioning": cond}, indent=1))
+    print(
+        json.dumps(
+            {
+                "solver_agreement": agree,
+                "reference_accuracy": out["reference_accuracy"],
+                "conditioning": cond,
+            },
+            indent=1,
+        )
+    )
     return out
 
 

@@ -43,7 +43,9 @@ class _PlainCall:
 
     def __call__(self, *args):
         res = self.f(*[np.asarray(a, dtype=float) for a in args])
-        self._out = {n: np.asarray(r, dtype=float).ravel() for n, r in zip(self._names, res)}
+        self._out = {
+            n: np.asarray(r, dtype=float).ravel() for n, r in zip(self._names, res, strict=True)
+        }
         return [self._out[n] for n in self._names]
 
     def output(self, name):
@@ -52,8 +54,11 @@ class _PlainCall:
 
 def _stats(xs):
     xs = np.asarray(xs) * 1e3
-    return {"median_ms": float(np.median(xs)), "p90_ms": float(np.percentile(xs, 90)),
-            "n": int(xs.size)}
+    return {
+        "median_ms": float(np.median(xs)),
+        "p90_ms": float(np.percentile(xs, 90)),
+        "n": int(xs.size),
+    }
 
 
 def _decisions(walker, y, v, n_steps, opts, plain=False, regulate=False):
@@ -75,7 +80,7 @@ def main(argv=None):
     wd = slipoc.BSLIP(m, k, l0, b=2 * 0.1 * math.sqrt(m * k))
     y9, y10 = 0.98, 0.96
     v9, v10 = level_speed(w, 806.0, y9), level_speed(wd, 806.0, y10)
-    _decisions(w, y9, v9, 2, None)                      # compile / load the libraries
+    _decisions(w, y9, v9, 2, None)  # compile / load the libraries
     _decisions(wd, y10, v10, 2, None, regulate=True)
     rows = {}
     run, t_pb, _ = _decisions(w, y9, v9, n, None)
@@ -90,8 +95,10 @@ def main(argv=None):
     plain = _PlainCall(pol._fc.function)
     reps = 200 if args.quick else 2000
     vlo, th = np.array([y9, v9, 0.0]), 0.24
-    for label, call in (("one PB map evaluation, FastCall", pol._fc),
-                        ("one PB map evaluation, plain call", plain)):
+    for label, call in (
+        ("one PB map evaluation, FastCall", pol._fc),
+        ("one PB map evaluation, plain call", plain),
+    ):
         t0 = time.perf_counter()
         for _ in range(reps):
             call(vlo, th, k, pol.p)
@@ -102,18 +109,24 @@ def main(argv=None):
         w.step(y9, v9, 0.24)
         ts.append(time.perf_counter() - t0)
     rows["one exact plant step (BSLIP.step)"] = _stats(ts)
-    doc = {"machine": platform.machine(), "python": platform.python_version(),
-           "casadi": __import__("casadi").__version__, "steps": n,
-           "map_evaluations_per_decision_mean": float(evals),
-           "closed_loop_status": {"pb": run.status, "regulated": run_d.status},
-           "speedup_fastcall_decision": rows["decision (61), PB map, plain casadi call"]
-           ["median_ms"] / rows["decision (61), PB map, FastCall compiled"]["median_ms"],
-           "rows": rows}
+    doc = {
+        "machine": platform.machine(),
+        "python": platform.python_version(),
+        "casadi": __import__("casadi").__version__,
+        "steps": n,
+        "map_evaluations_per_decision_mean": float(evals),
+        "closed_loop_status": {"pb": run.status, "regulated": run_d.status},
+        "speedup_fastcall_decision": rows["decision (61), PB map, plain casadi call"]["median_ms"]
+        / rows["decision (61), PB map, FastCall compiled"]["median_ms"],
+        "rows": rows,
+    }
     print(f"{'what':<52} {'median [ms]':>12} {'p90 [ms]':>10}")
     for name, r in rows.items():
         print(f"{name:<52} {r['median_ms']:12.4f} {r.get('p90_ms', math.nan):10.4f}")
-    print(f"map evaluations per decision: {evals:.1f}; FastCall speed-up of a decision: "
-          f"{doc['speedup_fastcall_decision']:.1f}x")
+    print(
+        f"map evaluations per decision: {evals:.1f}; FastCall speed-up of a decision: "
+        f"{doc['speedup_fastcall_decision']:.1f}x"
+    )
     OUT.mkdir(exist_ok=True)
     (OUT / "walking_control.json").write_text(json.dumps(doc, indent=1) + "\n")
 
