@@ -220,3 +220,29 @@ def test_periodic_gait_never_reports_ok_for_inputs_without_a_stride():
             assert leg.stride(1.6, 3.0, th, "damped", decompression_stiffness=kd).ok
         else:
             assert g.reason
+
+
+@pytest.mark.parametrize("method", ["damped", "improved"])
+def test_a_commanded_liftoff_length_above_the_bottom_ends_stance_at_that_length(method):
+    """Ankarali 2010 (17) with the commanded length r_lo in its numerator
+    (docs/references.md, correction 5): liftoff by leg length solves r = r_lo (15).
+
+    With r_lo = 0.97 l0 the length condition fires before the leg force reaches zero,
+    so the map's stance must end where the exact model's does (0.6-1.1 % apart on
+    these strides). With the printed numerator (l0 - F/w0hat^2), the r_lo = l0 case,
+    the damped map lifts off by leg force instead, up to 18 % later than the exact
+    model, and this test fails; the improved map, which refines its liftoff on the
+    exact length condition, passes either way.
+    """
+    m, k, l0, zeta0, r_lo = 1.0, 1500.0, 1.0, 0.1, 0.97
+    leg = slipoc.SLIP(m, k, l0, b=2 * zeta0 * math.sqrt(m * k))
+    worst = 0.0
+    for angle in (0.15, 0.2, 0.25):
+        for speed in (2.0, 3.0, 4.0):
+            exact = leg.stride(1.2, speed, angle, liftoff_length=r_lo)
+            mapped = leg.stride(1.2, speed, angle, method, liftoff_length=r_lo)
+            assert exact.ok and mapped.ok, (exact.status, mapped.status)
+            stance_exact = exact.liftoff.t - exact.touchdown.t
+            stance_map = mapped.liftoff.t - mapped.touchdown.t
+            worst = max(worst, abs(stance_map / stance_exact - 1))
+    assert worst < 0.03, f"stance time {100 * worst:.1f} % off the exact model's"
