@@ -92,13 +92,16 @@ def test_compiled_matches_interpreted(name):
         pytest.skip(f"{name}: {f.n_instructions()} instructions take minutes to compile; "
                     "checked with SLIPOC_FULL_CODEGEN_TESTS=1 (its values are tested "
                     "interpreted in test_walking_maps.py)")
-    large = f.n_instructions() > MAP_MAX_INSTRUCTIONS
-    with_jac = full or (not large and f.jacobian().n_instructions() <= JAC_MAX_INSTRUCTIONS)
+    decision = catalog.entry(name).decision  # a controller: one case per call, no Jacobian
+    large = decision or f.n_instructions() > MAP_MAX_INSTRUCTIONS
+    with_jac = not decision and (
+        full or (not large and f.jacobian().n_instructions() <= JAC_MAX_INSTRUCTIONS)
+    )
     g = compile_function(f, jacobian=with_jac)
     assert g.is_a("External"), "compilation fell back to the interpreter"
     args = catalog.sample(name, N_RANDOM, seed=11)
     ref = _outputs(f.map(N_RANDOM), args)
-    if large and not full:  # the single-call library, column by column
+    if large and (decision or not full):  # the single-call library, column by column
         cols = [_outputs(g, [a[:, j] for a in args]) for j in range(N_RANDOM)]
         got = [np.hstack([c[i] for c in cols]) for i in range(f.n_out())]
     else:

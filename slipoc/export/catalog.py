@@ -49,6 +49,10 @@ class Entry:
         ``(rng, n) -> list of arrays``, one ``(nnz_in(i), n)`` array per input.
     units : dict of str to Arg, optional
         This Function's own argument meanings, over the family's table.
+    decision : bool
+        A controller decision (a status code among its outputs, iterations as
+        short-circuit branches): not differentiable, called one case at a time,
+        and its size is that of the maps it calls, not of its own (MX) graph.
     """
 
     name: str
@@ -57,6 +61,7 @@ class Entry:
     build: Callable[[], ca.Function]
     sample: Callable[[np.random.Generator, int], list]
     units: dict = field(default_factory=dict)
+    decision: bool = False
 
     def args(self) -> dict[str, Arg]:
         """Meaning and units of every argument name (family table + overrides)."""
@@ -345,6 +350,49 @@ def _slip_rhs_jacobian() -> ca.Function:
 _RETURN_UNITS = {"apex": Arg("apex state", (("height", "m"), ("speed", "m/s")))}
 
 
+_U = (("touchdown_angle", "rad"), ("k_d", "N/m"))
+_DEADBEAT_UNITS = {
+    **_RETURN_UNITS,
+    "target": Arg("target apex", (("height", "m"), ("speed", "m/s"))),
+    "guess": Arg("warm start: the previous decision", _U),
+    "lower": Arg("input box, lower bounds", _U),
+    "upper": Arg("input box, upper bounds", _U),
+    "tol": Arg("tolerance on max |next apex - target|", (("tol", "m, m/s"),)),
+    "status": Arg(
+        "status code (0 ok, 1 saturated, 2 not_converged, 3 infeasible, 4 bad_input)",
+        (("status", "1"),),
+    ),
+    "residual": Arg("max |predicted - target| at u", (("residual", "m, m/s"),)),
+    "predicted": Arg("the map's next apex at u", (("height", "m"), ("speed", "m/s"))),
+    "iterations": Arg("Newton iterations used", (("iterations", "1"),)),
+}
+
+
+def _deadbeat(method):
+    def build():
+        from ..control.deadbeat_function import deadbeat_function
+
+        return deadbeat_function(method)
+
+    return build
+
+
+def _deadbeat_sample(rng, n):
+    """Decisions over seed000's domain: the default input box (0-1.2 rad, 0.5-5 k)."""
+    c = seed000_cases(rng, n)
+    k = c["p"][1]
+    return [
+        np.vstack([c["apex_height"], c["apex_speed"]]),
+        np.vstack([rng.uniform(1.15, 1.75, n), rng.uniform(1.0, 5.0, n)]),
+        c["ground_height"],
+        c["p"],
+        np.vstack([c["touchdown_angle"], c["k_d"]]),
+        np.vstack([np.zeros(n), 0.5 * k]),
+        np.vstack([np.full(n, 1.2), 5.0 * k]),
+        np.full(n, 1e-9),
+    ]
+
+
 def _cart(what):
     return Arg(
         f"mass at {what} (x, y, dx, dy)", (("x", "m"), ("y", "m"), ("dx", "m/s"), ("dy", "m/s"))
@@ -464,6 +512,19 @@ def _register_builtin():
                 _return(method),
                 _slip_return_sample,
                 _RETURN_UNITS,
+            )
+        )
+    for method in METHODS:
+        register(
+            Entry(
+                f"slip_deadbeat_{method}",
+                "slip",
+                f"deadbeat apex controller: projected Newton on the {method} return map "
+                "(Ankarali 2010 s.5.2), inputs screened, status code",
+                _deadbeat(method),
+                _deadbeat_sample,
+                _DEADBEAT_UNITS,
+                decision=True,
             )
         )
     register(

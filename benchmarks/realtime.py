@@ -1,0 +1,119 @@
+"""Benchmark: controller decisions as generated C against their Python paths, same run.
+
+    python benchmarks/realtime.py            # table on stdout, JSON in benchmarks/results/
+    python benchmarks/realtime.py --quick    # fewer decisions
+
+Machines differ 3-5x in absolute speed, so what counts is the ratio measured in one
+run; absolute times are context. Rows (more follow as controllers become Functions):
+
+* deadbeat on the damped / Geyer map (Ankarali 2010 s.5.2): the graph of
+  slipoc.control.deadbeat_function compiled to C and called through FastCall,
+  against DeadbeatController.step (Python Newton around the compiled map), both
+  warm-started with the previous decision on the same sequence of apexes and
+  targets; the decisions are compared too (max input difference).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import platform
+import time
+
+import numpy as np
+
+import slipoc
+from slipoc.codegen import FastCall, compile_function
+from slipoc.control import DeadbeatController
+from slipoc.control.deadbeat_function import STATUS_CODES, deadbeat_function
+
+HERE = pathlib.Path(__file__).parent
+
+
+def _decisions(n: int, seed: int = 0):
+    """Apexes and targets of a run whose target changes every few strides."""
+    rng = np.random.default_rng(seed)
+    apex = np.column_stack([rng.uniform(1.4, 1.8, n), rng.uniform(2.5, 4.0, n)])
+    target = np.column_stack([rng.uniform(1.5, 1.75, n), rng.uniform(2.8, 3.8, n)])
+    return apex, target
+
+
+def _percentiles(times: list[float]) -> dict[str, float]:
+    t = np.array(times) * 1e6
+    return {"median_us": float(np.median(t)), "p99_us": float(np.percentile(t, 99))}
+
+
+def deadbeat_row(method: str, n: int) -> dict:
+    leg = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0, b=0.1 * 2 * math.sqrt(1500.0))
+    python = DeadbeatController(leg, method)
+    c_path = FastCall(compile_function(deadbeat_function(method)))
+    apex, target = _decisions(n)
+    p = leg.params()
+    first = python.step(apex[0], target[0])
+    guess0 = [first.inputs["touchdown_angle"], first.inputs["decompression_stiffness"]]
+
+    t_py, u_py = [], []
+    python.reset()
+    guess = guess0
+    for x, xt in zip(apex, target, strict=True):
+        t0 = time.perf_counter()
+        s = python.step(x, xt, guess=guess)
+        t_py.append(time.perf_counter() - t0)
+        guess = [s.inputs["touchdown_angle"], s.inputs["decompression_stiffness"]]
+        u_py.append(guess)
+
+    t_c, u_c, codes = [], [], []
+    guess = np.array(guess0)
+    for x, xt in zip(apex, target, strict=True):
+        t0 = time.perf_counter()
+        out = c_path(x, xt, 0.0, p, guess, python.lower, python.upper, 1e-9)
+        t_c.append(time.perf_counter() - t0)
+        guess = np.array(out[0]).ravel().copy()
+        u_c.append(guess)
+        codes.append(int(np.array(out[1]).ravel()[0]))
+    scale = np.array([1.0, python.upper[1]])
+    diff = float(np.max(np.abs(np.array(u_py) - np.array(u_c)) / scale))
+    py, c = _percentiles(t_py), _percentiles(t_c)
+    return {
+        "decision": f"deadbeat, {method} map",
+        "n": n,
+        "python": py,
+        "c": c,
+        "ratio_median": py["median_us"] / c["median_us"],
+        "ratio_p99": py["p99_us"] / c["p99_us"],
+        "max_input_difference_scaled": diff,
+        "ok_fraction_c": codes.count(STATUS_CODES["ok"]) / n,
+        "target": ">= 20x faster than the Python path",
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="200 decisions instead of 2000")
+    ap.add_argument("--out", default=str(HERE / "results" / "realtime.json"))
+    args = ap.parse_args()
+    n = 200 if args.quick else 2000
+    rows = [deadbeat_row(m, n) for m in ("damped", "geyer")]
+    print(
+        f"{'decision':<26}{'Python median':>15}{'C median':>11}{'ratio':>8}"
+        f"{'Python p99':>12}{'C p99':>9}{'ratio':>8}{'max du':>10}"
+    )
+    for r in rows:
+        print(
+            f"{r['decision']:<26}{r['python']['median_us']:>12.1f} us{r['c']['median_us']:>8.2f} us"
+            f"{r['ratio_median']:>7.1f}x{r['python']['p99_us']:>9.1f} us{r['c']['p99_us']:>6.1f} us"
+            f"{r['ratio_p99']:>7.1f}x{r['max_input_difference_scaled']:>10.1e}"
+        )
+    out = pathlib.Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    doc = {"machine": platform.platform(), "rows": rows}
+    tmp = out.with_suffix(".json.partial")
+    tmp.write_text(json.dumps(doc, indent=2))
+    tmp.replace(out)  # atomic: a reader never sees half a file
+    print(f"\nwrote {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,356 @@
+"""The deadbeat apex controller as one casadi Function (generated as allocation-free C).
+
+:class:`~slipoc.control.deadbeat.DeadbeatController` runs its projected Newton
+iteration (Ankarali 2010 s.5.2: find ``u`` in the input box with
+``F(x, u, h_g) = x*`` on an apex return map ``F``) as a Python loop around calls of
+the compiled map. Here the same algorithm is written as an expression graph, so a
+control computer without Python can run it from the generated C:
+
+* a fixed number ``max_iter`` of Newton iterations (a ``fold``); each iteration is
+  a short-circuit ``if_else``, so once the iterate has converged the remaining ones
+  cost a branch, not a map evaluation;
+* inside each iteration, the projected Newton step of the Python controller (inputs
+  at a bound that the step pushes outwards are held, three passes) and its
+  backtracking line search: up to 20 halvings of the step, from 1 down to 2^-19
+  (the Python loop stops below 1e-6), as a second short-circuit ``fold``;
+* a guess whose stride fails retreats halfway to the middle of the box;
+* before any of it, the inputs are screened: a NaN, an infinity or a value out of
+  range returns :data:`STATUS_CODES` ``["bad_input"]`` at once, never NaN.
+
+Status codes (documented integers; the generated header carries them, see
+:func:`status_header`) are computed in the graph from the residual and the
+active bounds with the rules of :data:`~slipoc.control.deadbeat.STEP_STATUSES`.
+
+The Function's inputs: ``apex`` (y [m], v [m/s]), ``target`` (y*, v*),
+``ground_height`` [m], ``p`` the map's parameter vector (m, k, l0, b, g, r_lo,
+r_min), ``guess`` (touchdown angle [rad], k_d [N/m]; the previous decision is the
+warm start), ``lower``/``upper`` the input box, ``tol`` the tolerance on
+``max |F - x*|``. Outputs: ``u``, ``status``, ``residual``, ``predicted`` (the
+map's next apex at ``u``), ``iterations``.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi as ca
+
+from ..errors import InvalidParameterError
+from ..validation import check_choice
+
+#: The status code of every generated controller decision (the integers are the ABI).
+STATUS_CODES = {
+    "ok": 0,
+    "saturated": 1,
+    "not_converged": 2,
+    "infeasible": 3,
+    "bad_input": 4,
+}
+
+#: What each code means for the deadbeat decision.
+STATUS_MEANINGS = {
+    "ok": "the map's next apex equals the target to tol",
+    "saturated": "the target is out of reach within the input box: the bounded input with "
+    "the smallest predicted error found is returned",
+    "not_converged": "Newton stopped (max_iter or no descent) away from the target with the "
+    "inputs inside the box; the best input found is returned",
+    "infeasible": "the map predicts a failed stride at every input tried (the Python "
+    'controller\'s "failed")',
+    "bad_input": "an input is NaN, infinite or out of range; u, predicted and residual are 0 "
+    "and no map is evaluated",
+}
+
+#: Halvings of the line search: steps 1, 1/2, ..., 2^-19, as the Python loop
+#: (``while step > 1e-6``) tries them.
+LINE_SEARCH_STEPS = 20
+
+_BIG = 1.0e300  # "finite" means |value| <= _BIG: NaN fails every comparison
+
+
+def _finite(v: ca.SX) -> ca.SX:
+    """1 where every entry of ``v`` is finite (NaN and +-inf fail ``|v| <= _BIG``)."""
+    out = ca.SX(1)
+    for i in range(v.numel()):
+        out = ca.logic_and(out, ca.fabs(v[i]) <= _BIG)
+    return out
+
+
+def _max_abs(v):
+    return ca.mmax(ca.fabs(v))
+
+
+def _free_step(B: ca.SX, res: ca.SX, free0: ca.SX, free1: ca.SX) -> ca.SX:
+    """Least-squares Newton step ``B[:, free] du_free = -res`` with the held inputs at 0.
+
+    Two free inputs: the 2x2 solve (the Python controller's ``lstsq`` with
+    rcond 1e-12 gives the same for a regular ``B``; a singular one falls back to
+    the minimum-norm gradient direction). One free input: the 1-column least
+    squares ``du_j = -B_j . res / |B_j|^2``.
+    """
+    det = B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]
+    scale = ca.sumsqr(B)
+    regular = ca.fabs(det) > 1e-12 * scale
+    safe_det = ca.if_else(regular, det, 1.0)
+    both = ca.vertcat(
+        (-B[1, 1] * res[0] + B[0, 1] * res[1]) / safe_det,
+        (B[1, 0] * res[0] - B[0, 0] * res[1]) / safe_det,
+    )
+    gradient = -(B.T @ res) / ca.fmax(scale, 1e-300)
+    both = ca.if_else(regular, both, gradient)
+    n0 = ca.fmax(ca.sumsqr(B[:, 0]), 1e-300)
+    n1 = ca.fmax(ca.sumsqr(B[:, 1]), 1e-300)
+    only0 = ca.vertcat(-ca.dot(B[:, 0], res) / n0, 0)
+    only1 = ca.vertcat(0, -ca.dot(B[:, 1], res) / n1)
+    return ca.if_else(
+        ca.logic_and(free0, free1),
+        both,
+        ca.if_else(free0, only0, ca.if_else(free1, only1, ca.DM.zeros(2))),
+    )
+
+
+def _projected_step(u, B, res, lo, hi):
+    """The Python controller's ``_projected_step``: three passes that hold blocked inputs."""
+    free0, free1 = ca.SX(1), ca.SX(1)
+    done = ca.SX(0)
+    du_out = ca.SX.zeros(2)
+    for _ in range(3):
+        du = _free_step(B, res, free0, free1)
+        blocked = [
+            ca.logic_or(
+                ca.logic_and(u[j] <= lo[j], du[j] < 0), ca.logic_and(u[j] >= hi[j], du[j] > 0)
+            )
+            for j in range(2)
+        ]
+        b0, b1 = ca.logic_and(blocked[0], free0), ca.logic_and(blocked[1], free1)
+        clean = ca.logic_not(ca.logic_or(b0, b1))
+        du_out = ca.if_else(done, du_out, du)
+        done_now = ca.logic_or(done, clean)
+        free0 = ca.if_else(done_now, free0, ca.logic_and(free0, ca.logic_not(b0)))
+        free1 = ca.if_else(done_now, free1, ca.logic_and(free1, ca.logic_not(b1)))
+        none_free = ca.logic_not(ca.logic_or(free0, free1))
+        du_out = ca.if_else(ca.logic_and(ca.logic_not(done_now), none_free), 0, du_out)
+        done = ca.logic_or(done_now, none_free)
+    return du_out
+
+
+@cache
+def deadbeat_function(method: str = "damped", max_iter: int = 30) -> ca.Function:
+    """The deadbeat decision ``(apex, target, ground_height, p, guess, lower, upper, tol)
+    -> (u, status, residual, predicted, iterations)`` on the return map ``method``.
+
+    The algorithm of :meth:`DeadbeatController.step` (Ankarali 2010 s.5.2), as a
+    graph with ``max_iter`` Newton iterations (module docstring). ``method`` is one of
+    the analytic maps (``"geyer"``, ``"damped"``, ``"improved"``); ``"exact"`` has no
+    map graph (the exact stride's C driver is a separate piece).
+    """
+    from ..maps.running import return_map
+
+    check_choice("method", method, ("geyer", "damped", "improved"))
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or not 1 <= max_iter <= 1000:
+        raise InvalidParameterError("max_iter", max_iter, "an integer in [1, 1000]")
+    F = return_map(method)
+    n_p = F.size1_in(3)
+
+    # The map is evaluated through one SX Function that every branch *calls*: the
+    # generated C holds one copy of the map (the improved map alone is ~20,000
+    # instructions; inlined copies made gcc need 15 GB).
+    x, u = ca.SX.sym("apex", 2), ca.SX.sym("u", 2)
+    hg, p = ca.SX.sym("ground_height"), ca.SX.sym("p", n_p)
+    nxt_sx, _, B_sx = F(x, u, hg, p)
+    ev_sx = ca.Function(
+        f"deadbeat_map_{method}",
+        [u, x, hg, p],
+        [nxt_sx, B_sx, ca.logic_and(_finite(nxt_sx), _finite(ca.vec(B_sx)))],
+    )
+
+    # -- the line search: state (u 2, accepted, step, nxt 2, B 4) ------------------------------
+    # The accepted trial's map values are carried out, so no map is evaluated twice.
+    ls_args = [
+        ca.MX.sym(n, k)
+        for n, k in (
+            ("ls", 10),
+            ("u", 2),
+            ("du", 2),
+            ("norm0", 1),
+            ("apex", 2),
+            ("target", 2),
+            ("ground_height", 1),
+            ("p", n_p),
+            ("lower", 2),
+            ("upper", 2),
+        )
+    ]
+    ls_state, u_ls, du_ls, norm0, x_ls, xt_ls, hg_ls, p_ls, lo_ls, hi_ls = ls_args
+    trial = ca.fmin(ca.fmax(u_ls + ls_state[3] * du_ls, lo_ls), hi_ls)
+    n2, B2, ok2 = ev_sx(trial, x_ls, hg_ls, p_ls)
+    accept = ca.logic_and(ok2, ca.norm_2(n2 - xt_ls) < norm0)
+    tried = ca.vertcat(
+        ca.if_else(accept, trial, u_ls),
+        accept,
+        ls_state[3] * 0.5,
+        ca.if_else(accept, ca.vertcat(n2, ca.vec(B2)), ls_state[4:10]),
+    )
+    ls_try = ca.Function("deadbeat_line_search_try", ls_args, [tried])
+    ls_skip = ca.Function("deadbeat_line_search_skip", ls_args, [ls_state])
+    ls_switch = ca.Function.if_else("deadbeat_line_search", ls_skip, ls_try)
+    # fold needs (state, args...) -> state with the first input accumulated.
+    ls_mx = ls_try.mx_in()
+    ls_body = ca.Function(
+        "deadbeat_line_search_step",
+        ls_mx,
+        [ls_switch(ls_mx[0][2], *ls_mx)],
+    )
+    line_search = ls_body.fold(LINE_SEARCH_STEPS)
+
+    # -- one Newton iteration: state (u 2, nxt 2, B 4, ok, done, it, stalled) ----------------
+    st = ca.MX.sym("state", 12)
+    xm, xtm = ca.MX.sym("apex", 2), ca.MX.sym("target", 2)
+    hgm, pm = ca.MX.sym("ground_height"), ca.MX.sym("p", n_p)
+    lom, him, tolm = ca.MX.sym("lower", 2), ca.MX.sym("upper", 2), ca.MX.sym("tol")
+    um, nxtm, Bm = st[0:2], st[2:4], ca.reshape(st[4:8], 2, 2)
+    okm, itm = st[8], st[10]
+    res = nxtm - xtm
+
+    # A guess whose stride fails: retreat halfway to the middle of the box.
+    mid = 0.5 * (lom + him)
+    u_retreat = 0.5 * (um + mid)
+    n_r, B_r, ok_r = ev_sx(u_retreat, xm, hgm, pm)
+    retreat_state = ca.vertcat(u_retreat, n_r, ca.vec(B_r), ok_r, 0, itm + 1, 0)
+
+    Bs, rs = ca.SX.sym("B", 2, 2), ca.SX.sym("res", 2)
+    lo, hi = ca.SX.sym("lower", 2), ca.SX.sym("upper", 2)
+    step_sx = ca.Function(
+        "deadbeat_projected_step", [u, Bs, rs, lo, hi], [_projected_step(u, Bs, rs, lo, hi)]
+    )
+    du_m = step_sx(um, Bm, res, lom, him)
+    ls0 = ca.vertcat(um, 0, 1.0, nxtm, ca.vec(Bm))
+    ls_out = line_search(ls0, um, du_m, ca.norm_2(res), xm, xtm, hgm, pm, lom, him)
+    accepted = ls_out[2]
+    stalled = ca.logic_not(accepted)  # no descent: stop (done), flagged as stalled
+    newton_state = ca.vertcat(ls_out[0:2], ls_out[4:10], okm, stalled, itm + 1, stalled)
+    iter_args = [st, xm, xtm, hgm, pm, lom, him, tolm]
+    moving = ca.Function(
+        "deadbeat_iteration_move",
+        iter_args,
+        [ca.if_else(okm, newton_state, retreat_state, True)],
+    )
+    converged = ca.logic_and(okm, _max_abs(res) < tolm)
+    keep = ca.Function("deadbeat_iteration_keep", iter_args, [st])
+    check = ca.Function("deadbeat_iteration_check", iter_args, [ca.logic_or(st[9], converged)])
+    switch = ca.Function.if_else("deadbeat_iteration", keep, moving)
+    it_mx = keep.mx_in()
+    body = ca.Function(
+        "deadbeat_newton_step",
+        it_mx,
+        [switch(check(*it_mx), *it_mx)],
+    )
+    newton = body.fold(max_iter)
+
+    # -- the decision, behind the input screen -------------------------------------------------
+    g0 = ca.MX.sym("guess", 2)
+    u0 = ca.fmin(ca.fmax(g0, lom), him)
+    n0, B0, ok0 = ev_sx(u0, xm, hgm, pm)
+    s_end = newton(ca.vertcat(u0, n0, ca.vec(B0), ok0, 0, 0, 0), xm, xtm, hgm, pm, lom, him, tolm)
+    uf, nf, okf, itf = s_end[0:2], s_end[2:4], s_end[8], s_end[10]
+    resid = _max_abs(nf - xtm)
+    tiny = 1e-12
+    at_bound = ca.logic_or(
+        ca.logic_or(
+            uf[0] <= lom[0] + tiny * ca.fmax(1, ca.fabs(lom[0])),
+            uf[0] >= him[0] - tiny * ca.fmax(1, ca.fabs(him[0])),
+        ),
+        ca.logic_or(
+            uf[1] <= lom[1] + tiny * ca.fmax(1, ca.fabs(lom[1])),
+            uf[1] >= him[1] - tiny * ca.fmax(1, ca.fabs(him[1])),
+        ),
+    )
+    code = ca.if_else(
+        ca.logic_not(okf),
+        STATUS_CODES["infeasible"],
+        ca.if_else(
+            resid < tolm,
+            STATUS_CODES["ok"],
+            ca.if_else(at_bound, STATUS_CODES["saturated"], STATUS_CODES["not_converged"]),
+        ),
+    )
+    good = ca.Function(
+        "deadbeat_solve",
+        [xm, xtm, hgm, pm, g0, lom, him, tolm],
+        [ca.vertcat(uf, code, ca.if_else(okf, resid, 0), ca.if_else(okf, nf, 0), itf)],
+    )
+    bad = ca.Function(
+        "deadbeat_refuse",
+        [xm, xtm, hgm, pm, g0, lom, him, tolm],
+        [ca.vertcat(0, 0, STATUS_CODES["bad_input"], 0, 0, 0, 0)],
+    )
+
+    # the screen: every input finite; apex height > 0, speed >= 0; a non-empty box of
+    # positive stiffnesses with angles in (-pi/2, pi/2); m, k, l0, g > 0, b >= 0; tol > 0.
+    xs, xts, hgs, ps = (
+        ca.SX.sym("apex", 2),
+        ca.SX.sym("target", 2),
+        ca.SX.sym("h"),
+        ca.SX.sym("p", n_p),
+    )
+    gs, los, his, tols = (
+        ca.SX.sym("guess", 2),
+        ca.SX.sym("lower", 2),
+        ca.SX.sym("upper", 2),
+        ca.SX.sym("tol"),
+    )
+    allin = ca.vertcat(xs, xts, hgs, ps, gs, los, his, tols)
+    conds = [
+        _finite(allin),
+        xs[0] > 0,
+        xs[1] >= 0,
+        los[0] <= his[0],
+        los[1] <= his[1],
+        los[0] > -ca.pi / 2,
+        his[0] < ca.pi / 2,
+        los[1] > 0,
+        ps[0] > 0,
+        ps[1] > 0,
+        ps[2] > 0,
+        ps[3] >= 0,
+        ps[4] > 0,
+        tols > 0,
+    ]
+    ok_in = conds[0]
+    for c in conds[1:]:
+        ok_in = ca.logic_and(ok_in, c)
+    screen = ca.Function("deadbeat_screen", [xs, xts, hgs, ps, gs, los, his, tols], [ok_in])
+    decide = ca.Function.if_else("deadbeat_decide", good, bad)
+
+    ins = [
+        ca.MX.sym(n, s)
+        for n, s in (
+            ("apex", 2),
+            ("target", 2),
+            ("ground_height", 1),
+            ("p", n_p),
+            ("guess", 2),
+            ("lower", 2),
+            ("upper", 2),
+            ("tol", 1),
+        )
+    ]
+    out = decide(screen(*ins), *ins)
+    return ca.Function(
+        f"slip_deadbeat_{method}",
+        ins,
+        [out[0:2], out[2], out[3], out[4:6], out[6]],
+        ["apex", "target", "ground_height", "p", "guess", "lower", "upper", "tol"],
+        ["u", "status", "residual", "predicted", "iterations"],
+    )
+
+
+def status_header(prefix: str = "SLIPOC") -> str:
+    """C ``#define`` lines of :data:`STATUS_CODES`, with their meanings as comments."""
+    lines = ["/* status codes of the generated slipoc controllers */"]
+    for name, code in STATUS_CODES.items():
+        lines.append(f"/* {STATUS_MEANINGS[name]} */")
+        lines.append(f"#define {prefix}_STATUS_{name.upper()} {code}")
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["STATUS_CODES", "STATUS_MEANINGS", "deadbeat_function", "status_header"]
