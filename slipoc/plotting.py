@@ -23,7 +23,16 @@ from matplotlib.patches import Patch
 from .results import StepResult
 from .results import numeric_input_keys as _numeric_inputs
 
-__all__ = ["plot_run", "draw_path", "draw_forces", "draw_event_states"]
+__all__ = [
+    "plot_run",
+    "draw_path",
+    "draw_forces",
+    "draw_event_states",
+    "draw_ground",
+    "dense_world_samples",
+    "feet_of",
+    "is_walking",
+]
 
 # One colour per meaning, the same in every panel.
 PATH = {
@@ -44,7 +53,7 @@ GROUND = "#7f7f7f"
 HEIGHT, SPEED = "#1f77b4", "#ff7f0e"
 
 
-def _walking(run) -> bool:
+def is_walking(run) -> bool:
     return bool(run.results) and isinstance(run.results[0], StepResult)
 
 
@@ -54,7 +63,7 @@ def _strides(run):
         yield i, res, t0, x0
 
 
-def _dense(run):
+def dense_world_samples(run):
     """The world-frame dense samples of the whole run, or None."""
     parts = []
     for _, res, t0, x0 in _strides(run):
@@ -80,7 +89,7 @@ def _segments(phase):
 
 def _stance_intervals(run, key: str):
     """(start, end) of each stance (running) or double stance (walking) in ``key``."""
-    walking = _walking(run)
+    walking = is_walking(run)
     out = []
     for _, res, t0, x0 in _strides(run):
         td = res.touchdown
@@ -96,7 +105,7 @@ def _stance_intervals(run, key: str):
     return out
 
 
-def _feet(res, x0, walking):
+def feet_of(res, x0, walking):
     """(foot x, foot y) per leg of a stride or step, in the world frame."""
     if walking:
         return {"hind": (x0 + res.x_hind, 0.0), "fore": (x0 + res.x_fore, 0.0)}
@@ -109,8 +118,8 @@ def draw_path(ax, run) -> list:
     Returns legend handles. ``ax`` gets an equal aspect ratio so the legs are
     drawn at their true angles.
     """
-    walking = _walking(run)
-    dense = _dense(run)
+    walking = is_walking(run)
+    dense = dense_world_samples(run)
     handles = []
     for a, b in _stance_intervals(run, "x"):
         ax.axvspan(a, b, color=SHADE, alpha=SHADE_ALPHA, lw=0)
@@ -147,7 +156,7 @@ def draw_path(ax, run) -> list:
             Line2D([], [], color=PATH["flight"], ls=":", label="events joined (no dense samples)")
         )
     handles += _draw_legs(ax, run, walking)
-    _draw_ground(ax, run, walking)
+    draw_ground(ax, run, walking)
     starts = run.events
     mark = "apex" if not walking else "VLO"
     ax.plot([e.x for e in starts], [e.y for e in starts], "v", color="k", ms=6, zorder=6)
@@ -172,7 +181,7 @@ def _draw_legs(ax, run, walking) -> list:
     # Walking has six leg lines per step: lighter lines keep the path readable.
     lw, alpha = (0.8, 0.6) if walking else (1.1, 0.85)
     for _, res, _, x0 in _strides(run):
-        feet = _feet(res, x0, walking)
+        feet = feet_of(res, x0, walking)
         for fx, fy in feet.values():
             if math.isfinite(fx):
                 ax.plot([fx], [fy], marker="^", color="#333333", ms=5, zorder=6)
@@ -202,7 +211,7 @@ def _draw_legs(ax, run, walking) -> list:
     return out + [Line2D([], [], marker="^", color="#333333", ls="", label="foot")]
 
 
-def _draw_ground(ax, run, walking):
+def draw_ground(ax, run, walking):
     """The ground: flat for walking; for running, the height under each stride."""
     xs, ys = [], []
     strides = list(_strides(run))
@@ -215,7 +224,7 @@ def _draw_ground(ax, run, walking):
             reach = [ev.x + x0 for ev in res.events().values()]
             if res.failure_state is not None:
                 reach.append(res.failure_state.x + x0)
-            reach += [fx for fx, _ in _feet(res, x0, walking).values() if math.isfinite(fx)]
+            reach += [fx for fx, _ in feet_of(res, x0, walking).values() if math.isfinite(fx)]
             x1 = max(reach) + 0.15
         hg = 0.0 if walking else res.foot_y
         xs += [x0, x1]
@@ -250,7 +259,7 @@ def _mark_failure(ax, run, key_x="x", key_y="y"):
 
 def draw_forces(ax, run) -> bool:
     """Ground reaction force over time (dense samples); False if there are none."""
-    dense = _dense(run)
+    dense = dense_world_samples(run)
     if dense is None:
         return False
     for a, b in _stance_intervals(run, "t"):
@@ -261,7 +270,7 @@ def draw_forces(ax, run) -> bool:
     fx = np.nan_to_num(dense["grf_x"].astype(float))
     ax.plot(t, fy, color="#1f77b4", lw=1.4, label="vertical GRF")
     ax.plot(t, fx, color="#ff7f0e", lw=1.4, label="horizontal GRF")
-    if _walking(run):
+    if is_walking(run):
         for key, ls, label in (("F_h", "--", "hind leg force"), ("F_f", ":", "fore leg force")):
             ax.plot(t, dense[key].astype(float), color="#555555", lw=1, ls=ls, label=label)
     ax.set_xlabel("t [s]")
@@ -276,7 +285,7 @@ def draw_forces(ax, run) -> bool:
 
 def draw_event_states(ax_height, ax_speed, run):
     """Apex (or VLO) height and forward speed at the start of each stride or step."""
-    walking = _walking(run)
+    walking = is_walking(run)
     name = "VLO" if walking else "apex"
     idx = np.arange(len(run.events))
     for ax, key, color, label, unit in (
@@ -298,7 +307,7 @@ def draw_event_states(ax_height, ax_speed, run):
 
 
 def _caption(run) -> str:
-    unit = "steps" if _walking(run) else "strides"
+    unit = "steps" if is_walking(run) else "strides"
     text = f"status: {run.status}\n{run.n_completed} of {len(run.results)} {unit} completed"
     if not run.ok:
         text += "\n" + "\n".join(textwrap.wrap(run.reason, 26))
@@ -334,8 +343,8 @@ def plot_run(
     >>> sorted(ax.get_title() for ax in fig.axes if ax.get_title())[:2]
     ['apex height', 'apex speed']
     """
-    walking = _walking(run)
-    dense = _dense(run)
+    walking = is_walking(run)
+    dense = dense_world_samples(run)
     has_dense = dense is not None
     # Size the path row to the path's aspect ratio (the panel has equal axes), so the
     # equal-aspect adjustment does not pad it with empty metres above and below.
