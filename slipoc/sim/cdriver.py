@@ -1,0 +1,369 @@
+"""The phase integrator of :class:`~slipoc.sim.engine.Stepper` as a small C driver.
+
+:meth:`Stepper.integrate` is a Python loop around the fused DOP853 step
+Function: step-size control, the in-step event check (the step Function's
+``first`` output), bracketing with exact partial steps, safeguarded Newton
+location, the recheck of every other monitored event at the located state and
+the ties. Per accepted step the loop costs a few microseconds of Python, far
+more than the compiled step itself. Here the same loop is written once in C
+(:data:`DRIVER_C`, hand-written, ~200 lines) and compiled *into the same
+library* as the generated step Function, so a whole phase is one call.
+
+The C code follows the Python loop statement by statement (same comparisons,
+same constants, same order of floating-point operations), so the two agree to
+round-off (tests/test_cdriver.py: every state and event time of random running
+and walking strides, Python against C). The Python loop stays the reference and
+the fallback: :func:`compiled_phase` returns None without a compiler, and
+recording dense output (``record=True``) stays in Python.
+
+Status codes of ``slipoc_integrate`` (C): 0 the phase ended (event or
+``t_max``), 1 step size underflow, 2 too many rejected steps, 3 step limit.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import pathlib
+import shutil
+import subprocess
+import tempfile
+
+import casadi as ca
+import numpy as np
+
+from ..codegen.compile import DEFAULT_FLAGS, cache_dir, cache_key, compiler, generate_source
+from .engine import _M, PhaseOutcome
+
+#: Failure reasons by status code (the Python loop's wording).
+FAILURES = {
+    1: "step size underflow",
+    2: "more than {max_steps} rejected steps (a non-finite or stiff right-hand side)",
+    3: "step limit ({max_steps} steps) reached: the dynamics are too stiff for the explicit "
+    "integrator",
+}
+
+_LAYOUT = "slipoc-cdriver/1"  # bump when DRIVER_C changes: it is part of the cache key
+
+DRIVER_C = r"""
+/* ---- slipoc phase driver (hand-written; see slipoc/sim/cdriver.py) ---- */
+#include <math.h>
+#include <string.h>
+
+#define SLIPOC_M %(M)d
+#define SLIPOC_ORDER_EXP (-1.0 / 8.0)
+
+typedef struct {
+  int nx, ng;
+  const double *p, *tol, *rise, *fall;
+  const casadi_real *arg[%(N_ARG)d];
+  casadi_real *res[%(N_RES)d];
+  casadi_int *iw;
+  casadi_real *w;
+  double h, *x_new, *err, *g_new, *g_dot, *first, *g_start;
+} slipoc_ctx;
+
+/* One DOP853 step of length h from x: fills x_new, err, g_new, g_dot, first, g_start. */
+static int slipoc_step(slipoc_ctx *c, const double *x, double h) {
+  c->h = h;
+  c->arg[0] = x; c->arg[1] = c->p; c->arg[2] = &c->h; c->arg[3] = c->tol;
+  c->arg[4] = c->rise; c->arg[5] = c->fall;
+  c->res[0] = c->x_new; c->res[1] = c->err; c->res[2] = c->g_new; c->res[3] = c->g_dot;
+  c->res[4] = c->first; c->res[5] = c->g_start;
+  return %(STEP)s(c->arg, c->res, c->iw, c->w, 0);
+}
+
+static int slipoc_crosses(double a, double b, int d) {
+  return (d >= 0 && a < 0.0 && 0.0 <= b) || (d <= 0 && a > 0.0 && 0.0 >= b);
+}
+
+/* Stepper._locate: partial-step length in [lo, hi] where component comp crosses zero. */
+static double slipoc_locate(slipoc_ctx *c, const double *x, double lo, double hi,
+                            double g_a, double g_b, int comp, double *g_out, double *x_out) {
+  double delta, g_lo, tol, g, gd, nw;
+  int it;
+  if (g_b == 0.0 || g_a == 0.0) {
+    delta = g_b == 0.0 ? hi : lo;
+    slipoc_step(c, x, delta);
+  } else {
+    g_lo = g_a;
+    delta = lo + (hi - lo) * g_a / (g_a - g_b);
+    tol = 4e-16 * (hi > 1.0 ? hi : 1.0) + 1e-17;
+    for (it = 0; it < 60; ++it) {
+      slipoc_step(c, x, delta);
+      g = c->g_new[comp]; gd = c->g_dot[comp];
+      if (g == 0.0) break;
+      if ((g < 0.0) == (g_lo < 0.0)) { lo = delta; g_lo = g; } else { hi = delta; }
+      nw = gd != 0.0 ? delta - g / gd : 0.5 * (lo + hi);
+      if (!(lo < nw && nw < hi)) nw = 0.5 * (lo + hi);
+      if (fabs(nw - delta) <= tol || hi - lo <= tol) break;
+      delta = nw;
+    }
+  }
+  memcpy(g_out, c->g_new, c->ng * sizeof(double));
+  memcpy(x_out, c->x_new, c->nx * sizeof(double));
+  return delta;
+}
+
+/* Stepper._first_event. Returns the position k in comps of the event, or -1. */
+static int slipoc_first_event(slipoc_ctx *c, const double *x, double h, const int *comps,
+                              const int *dirs, int n_comp, const double *first,
+                              const double *g0, const double *g_end, double *delta_out,
+                              double *x_ev, int *ties) {
+  int ng = c->ng, nx = c->nx, j = (int)first[ng], k, kk, cc, d, best = -1, earlier, round;
+  double lo_t = j * h / SLIPOC_M, hi_t = (j + 1) * h / SLIPOC_M, a, b, blo, bhi, ba, bb;
+  double g_lo_all[ng], g_hi_all[ng], g_ev[ng], g_try[ng], x_try[nx], best_d = 0.0, e_d = 0.0;
+  double g_e[ng], x_e[nx];
+  if (j == 0) memcpy(g_lo_all, g0, ng * sizeof(double));
+  else { slipoc_step(c, x, lo_t); memcpy(g_lo_all, c->g_new, ng * sizeof(double)); }
+  if (j + 1 == SLIPOC_M) memcpy(g_hi_all, g_end, ng * sizeof(double));
+  else { slipoc_step(c, x, hi_t); memcpy(g_hi_all, c->g_new, ng * sizeof(double)); }
+  for (k = 0; k < n_comp; ++k) {
+    cc = comps[k]; d = dirs[k];
+    if ((int)first[cc] != j) continue;
+    a = g_lo_all[cc]; b = g_hi_all[cc];
+    if (slipoc_crosses(a, b, d)) { blo = lo_t; bhi = hi_t; ba = a; bb = b; }
+    else if (slipoc_crosses(g0[cc], b, d)) { blo = 0.0; bhi = hi_t; ba = g0[cc]; bb = b; }
+    else if (slipoc_crosses(a, g_end[cc], d)) { blo = lo_t; bhi = h; ba = a; bb = g_end[cc]; }
+    else continue;
+    double dl = slipoc_locate(c, x, blo, bhi, ba, bb, cc, g_try, x_try);
+    if (best < 0 || dl < best_d) {
+      best = k; best_d = dl;
+      memcpy(g_ev, g_try, ng * sizeof(double)); memcpy(x_ev, x_try, nx * sizeof(double));
+    }
+  }
+  if (best < 0) return -1;
+  k = best;
+  for (round = 0; round < n_comp; ++round) {
+    earlier = -1;
+    for (kk = 0; kk < n_comp; ++kk) ties[kk] = 0;
+    for (kk = 0; kk < n_comp; ++kk) {
+      cc = comps[kk]; d = dirs[kk];
+      if (kk != k && slipoc_crosses(g0[cc], g_ev[cc], d)) {
+        double dl = slipoc_locate(c, x, 0.0, best_d, g0[cc], g_ev[cc], cc, g_try, x_try);
+        if (!(dl < best_d * (1.0 - 1e-12))) ties[kk] = 1;
+        else if (earlier < 0 || dl < e_d) {
+          earlier = kk; e_d = dl;
+          memcpy(g_e, g_try, ng * sizeof(double)); memcpy(x_e, x_try, nx * sizeof(double));
+        }
+      }
+    }
+    if (earlier < 0) break;
+    best_d = e_d; k = earlier;
+    memcpy(g_ev, g_e, ng * sizeof(double)); memcpy(x_ev, x_e, nx * sizeof(double));
+  }
+  *delta_out = best_d;
+  return k;
+}
+
+/* Stepper.integrate without recording. Returns 0 (ended), 1, 2 or 3 (failures). */
+int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
+                     const int *comps, const int *dirs, int n_comp, const double *rise,
+                     const double *fall, double h0, double h_max, double rtol, double atol,
+                     int max_steps, double *t_out, double *x_out, int *event_out,
+                     int *n_acc_out, int *n_rej_out, int *ties) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  %(STEP)s_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  slipoc_ctx c;
+  int nx = %(NX)d, ng = %(NG)d, n_acc = 0, n_rej = 0, last, k;
+  casadi_int iw[sz_iw > 0 ? sz_iw : 1];
+  casadi_real w[sz_w > 0 ? sz_w : 1];
+  double tol[2] = {rtol, atol}, x[nx], x_new[nx], err[1], g_new[ng], g_dot[ng];
+  double first[ng + 1], g_start[ng], fcopy[ng + 1], g0c[ng], gec[ng], x_ev[nx];
+  double t = t0, h = h0 < h_max ? h0 : h_max, e, delta, f;
+  c.nx = nx; c.ng = ng; c.p = p; c.tol = tol; c.rise = rise; c.fall = fall; c.iw = iw; c.w = w;
+  c.x_new = x_new; c.err = err; c.g_new = g_new; c.g_dot = g_dot; c.first = first;
+  c.g_start = g_start;
+  memcpy(x, x0, nx * sizeof(double));
+  *event_out = -1;
+  for (k = 0; k < n_comp; ++k) ties[k] = 0;
+  for (;;) {
+    last = 0;
+    if (t + h >= t_max) { h = t_max - t; last = 1; }
+    if (h <= 1e-15 * (fabs(t) > 1.0 ? fabs(t) : 1.0)) {
+      *t_out = t; memcpy(x_out, x, nx * sizeof(double));
+      *n_acc_out = n_acc; *n_rej_out = n_rej;
+      return last ? 0 : 1;
+    }
+    slipoc_step(&c, x, h);
+    e = err[0];
+    if (!(e <= 1.0)) {
+      n_rej += 1;
+      if (e != e || e == INFINITY) h *= 0.25;
+      else { f = 0.9 * pow(e, SLIPOC_ORDER_EXP); h *= f > 0.2 ? f : 0.2; }
+      if (n_rej > max_steps) {
+        *t_out = t; memcpy(x_out, x, nx * sizeof(double));
+        *n_acc_out = n_acc; *n_rej_out = n_rej;
+        return 2;
+      }
+      continue;
+    }
+    n_acc += 1;
+    if (first[ng] < (double)SLIPOC_M) {
+      memcpy(fcopy, first, (ng + 1) * sizeof(double));
+      memcpy(g0c, g_start, ng * sizeof(double));
+      memcpy(gec, g_new, ng * sizeof(double));
+      k = slipoc_first_event(&c, x, h, comps, dirs, n_comp, fcopy, g0c, gec, &delta, x_ev,
+                             ties);
+      if (k >= 0) {
+        *t_out = t + delta; memcpy(x_out, x_ev, nx * sizeof(double));
+        *event_out = k; *n_acc_out = n_acc; *n_rej_out = n_rej;
+        return 0;
+      }
+      for (k = 0; k < n_comp; ++k) ties[k] = 0;
+      slipoc_step(&c, x, h);  /* restore the accepted step's outputs */
+    }
+    memcpy(x, x_new, nx * sizeof(double));
+    t += h;
+    if (last || n_acc >= max_steps) {
+      *t_out = t; memcpy(x_out, x, nx * sizeof(double));
+      *n_acc_out = n_acc; *n_rej_out = n_rej;
+      return last ? 0 : 3;
+    }
+    f = 0.9 * pow(e > 1e-30 ? e : 1e-30, SLIPOC_ORDER_EXP);
+    f = f > 0.2 ? f : 0.2;
+    f = f < 5.0 ? f : 5.0;
+    h = h * f;
+    h = h < h_max ? h : h_max;
+  }
+}
+"""
+
+
+class CompiledPhase:
+    """``Stepper.integrate`` (without recording) through the compiled C driver.
+
+    Built by :func:`compiled_phase`; ``integrate`` takes the same arguments and
+    returns the same :class:`~slipoc.sim.engine.PhaseOutcome`.
+    """
+
+    def __init__(self, lib: ctypes.CDLL, nx: int, ng: int):
+        self._fn = lib.slipoc_integrate
+        d, i, v = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
+        # Arrays go as raw addresses of buffers allocated once: ctypes' pointer casts cost
+        # more than the C call itself.
+        self._fn.argtypes = [v, v, d, d, v, v, i, v, v, d, d, d, d, i, v, v, v, v, v, v]
+        self._fn.restype = i
+        self.nx, self.ng = nx, ng
+        self._specs: dict = {}
+        self._x, self._x_out = np.empty(nx), np.empty(nx)
+        self._p: np.ndarray | None = None
+        self._t = np.empty(1)
+        self._ints = np.zeros(3, dtype=np.intc)  # event, accepted, rejected
+        self._ties = np.zeros(max(ng, 1), dtype=np.intc)
+        ad = lambda a: a.ctypes.data  # noqa: E731
+        self._addr = (ad(self._x), ad(self._x_out), ad(self._t), ad(self._ties))
+        self._int_addr = tuple(ad(self._ints) + k * self._ints.itemsize for k in range(3))
+
+    def _spec(self, events):
+        key = tuple(events)
+        spec = self._specs.get(key)
+        if spec is None:
+            comps = [(int(c), int(d)) for c, d in events]
+            if len({c for c, _ in comps}) != len(comps):
+                raise ValueError(f"an event component is listed twice: {comps}")
+            rise, fall = np.zeros(self.ng), np.zeros(self.ng)
+            for c, dd in comps:
+                rise[c] = dd >= 0
+                fall[c] = dd <= 0
+            arrays = (
+                np.array([c for c, _ in comps], dtype=np.intc),
+                np.array([dd for _, dd in comps], dtype=np.intc),
+                rise,
+                fall,
+            )
+            spec = self._specs[key] = (arrays, tuple(a.ctypes.data for a in arrays), len(comps))
+        return spec
+
+    def integrate(
+        self,
+        x0,
+        p,
+        t0: float,
+        t_max: float,
+        events,
+        *,
+        h0: float,
+        h_max: float,
+        rtol: float = 1e-10,
+        atol: float = 1e-12,
+        max_steps: int = 100_000,
+    ) -> PhaseOutcome:
+        _, (a_comps, a_dirs, a_rise, a_fall), n_comp = self._spec(events)
+        self._x[:] = x0
+        if self._p is None or self._p.size != len(p):
+            self._p = np.empty(len(p))
+        self._p[:] = p
+        ax, ax_out, at, aties = self._addr
+        aev, aacc, arej = self._int_addr
+        code = self._fn(
+            ax, self._p.ctypes.data, float(t0), float(t_max), a_comps, a_dirs, n_comp,
+            a_rise, a_fall, float(h0), float(h_max), float(rtol), float(atol), int(max_steps),
+            at, ax_out, aev, aacc, arej, aties,
+        )  # fmt: skip
+        ev, acc, rej = (int(v) for v in self._ints)
+        event = ev if code == 0 and ev >= 0 else None
+        ties = (
+            tuple(int(k) for k in np.nonzero(self._ties[:n_comp])[0]) if event is not None else ()
+        )
+        return PhaseOutcome(
+            float(self._t[0]),
+            self._x_out.copy(),
+            event,
+            acc,
+            rej,
+            failed=code != 0,
+            failure=FAILURES[code].format(max_steps=max_steps) if code else "",
+            ties=ties,
+        )
+
+
+_loaded: dict[str, CompiledPhase] = {}
+
+
+def compiled_phase(step_function: ca.Function, nx: int, ng: int) -> CompiledPhase | None:
+    """The C driver compiled with ``step_function`` (a Stepper's), cached; None without a
+    compiler or when compiling fails (the Python loop is then used)."""
+    if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
+        return None
+    flags = (*DEFAULT_FLAGS, "-std=c99")
+    key = cache_key(step_function, flags) + _LAYOUT
+    if key in _loaded:
+        return _loaded[key]
+    name = step_function.name()
+    target = cache_dir() / f"{name}_driver_{key[:24]}.so"
+    if not target.exists():
+        cc = compiler()
+        if cc is None:
+            return None
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(prefix="slipoc_drv_") as tmp:
+                src = generate_source(step_function, tmp)
+                driver = DRIVER_C % {
+                    "M": _M,
+                    "N_ARG": max(step_function.sz_arg(), 6),
+                    "N_RES": max(step_function.sz_res(), 6),
+                    "STEP": name,
+                    "NX": nx,
+                    "NG": ng,
+                }
+                src.write_text(src.read_text() + driver)
+                lib = pathlib.Path(tmp) / f"{name}_driver.so"
+                subprocess.run(
+                    [cc, *flags, "-o", str(lib), str(src), "-lm"],
+                    check=True,
+                    capture_output=True,
+                    text=True,
+                )
+                part = target.with_suffix(f".{os.getpid()}.part")
+                shutil.copyfile(lib, part)
+                os.replace(part, target)  # atomic: concurrent workers may build it too
+        except (OSError, subprocess.CalledProcessError):
+            return None
+    out = CompiledPhase(ctypes.CDLL(str(target)), nx, ng)
+    _loaded[key] = out
+    return out
+
+
+__all__ = ["CompiledPhase", "compiled_phase", "DRIVER_C", "FAILURES"]
