@@ -71,7 +71,7 @@ otherwise.
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass
 from numbers import Real
 from typing import NamedTuple
 
@@ -99,7 +99,11 @@ __all__ = [
 @dataclass(frozen=True)
 class StanceState:
     """Stance state: leg angle theta [rad] (slipoc convention), its rate [rad/s],
-    leg length l [m], its rate ldot [m/s], and the foot position foot_x [m]."""
+    leg length l [m], its rate ldot [m/s], and the foot position foot_x [m].
+
+    The methods of :class:`ActuatedSLIP` take finite real numbers with the mass
+    above the ground, ``theta`` in (-pi/2, pi/2), and ``l > 0`` (``simulate``:
+    longer than the collapse length)."""
 
     theta: float
     thetadot: float
@@ -120,7 +124,10 @@ class StanceState:
 @dataclass(frozen=True)
 class FlightState:
     """Flight state: mass position x, y [m] and velocity dx, dy [m/s] (world frame),
-    swing-leg angle theta [rad] (slipoc convention)."""
+    swing-leg angle theta [rad] (slipoc convention).
+
+    The methods of :class:`ActuatedSLIP` take finite real numbers with the mass
+    above the ground (``y > 0``)."""
 
     x: float
     y: float
@@ -148,7 +155,10 @@ class StanceInput(NamedTuple):
 @dataclass(frozen=True)
 class FlatOutputs:
     """seed003's flat outputs: the vector from the foot to the mass, y1 forward and
-    y2 up [m], and their first [m/s] and second [m/s^2] time derivatives."""
+    y2 up [m], and their first [m/s] and second [m/s^2] time derivatives.
+
+    :meth:`ActuatedSLIP.state_from_flat` takes finite real numbers with the mass
+    above the foot (``y2 > 0``)."""
 
     y1: float
     y2: float
@@ -348,44 +358,57 @@ class ActuatedSLIP:
         return M.functions()
 
     # -- maps --------------------------------------------------------------
+    # Every map takes its state through _stance/_flight/_flat (one check of the
+    # documented domains) and returns through _finite (no inf or NaN from an overflow).
     def flat_from_state(self, state: StanceState, u=(0.0, 0.0)) -> FlatOutputs:
-        """seed003 (6): flat outputs of a stance state under inputs ``u = (u1, u2)``."""
-        y, yd, ydd = M.functions()["flat_from_state"](state.seed(), _vec("u", u, 2), self.params)
-        return FlatOutputs(
-            float(y[0]), float(y[1]), float(yd[0]), float(yd[1]), float(ydd[0]), float(ydd[1])
-        )
+        """seed003 (6): flat outputs of a stance state under inputs ``u = (u1, u2)``.
+
+        Raises :class:`~slipoc.errors.InvalidParameterError` for a state outside
+        :class:`StanceState`'s domain, ``u`` not two finite numbers, or a result
+        too large for a float (here and in every map below).
+        """
+        s = _stance("state", state)
+        y, yd, ydd = M.functions()["flat_from_state"](s.seed(), _vec("u", u, 2), self.params)
+        out = _finite("flat_from_state", state, ca.vertcat(y, yd, ydd).full())
+        return FlatOutputs(*(float(v) for v in out))
 
     def state_from_flat(self, flat: FlatOutputs, foot_x: float = 0.0) -> FlatInverse:
-        """seed003 (7)-(8): stance state (foot at ``foot_x``) and inputs from flat outputs."""
-        v = _vec("flat", astuple(flat), 6)
+        """seed003 (7)-(8): stance state (foot at ``foot_x`` [m]) and inputs from flat outputs.
+
+        ``flat`` must be a :class:`FlatOutputs` of finite numbers with the mass
+        above the foot (``y2 > 0``).
+        """
+        v = _flat("flat", flat)
+        foot = check_real("foot_x", foot_x)
         xs, u = M.functions()["state_from_flat"](v[0:2], v[2:4], v[4:6], self.params)
-        xs = np.asarray(xs).ravel()
-        th = float(M.theta_to_slipoc(float(xs[0])))
+        out = _finite("state_from_flat", flat, ca.vertcat(xs, u).full(), "flat")
+        th = float(M.theta_to_slipoc(float(out[0])))
         return FlatInverse(
-            StanceState(th, float(xs[1]), float(xs[2]), float(xs[3]), float(foot_x)),
-            StanceInput(float(u[0]), float(u[1])),
+            StanceState(th, float(out[1]), float(out[2]), float(out[3]), foot),
+            StanceInput(float(out[4]), float(out[5])),
         )
 
     def to_stance(self, state: FlightState, foot_x: float | None = None) -> StanceState:
         """seed003 Gamma_fs (corrected): the stance state of a flight state.
 
-        ``foot_x`` defaults to where the swing foot is (``x + l0 sin(theta)``).
+        ``foot_x`` [m] defaults to where the swing foot is (``x + l0 sin(theta)``).
         """
-        xf = state.seed()
+        xf = _flight("state", state).seed()
         if foot_x is None:
-            foot_x = float(M.functions()["foot"](xf, self.params)[0])
-        xs = np.asarray(M.functions()["to_stance"](xf, float(foot_x))).ravel()
+            foot = float(M.functions()["foot"](xf, self.params)[0])
+        else:
+            foot = check_real("foot_x", foot_x)
+        xs = _finite("to_stance", state, np.asarray(M.functions()["to_stance"](xf, foot)).ravel())
         return StanceState(
-            float(M.theta_to_slipoc(float(xs[0]))),
-            float(xs[1]),
-            float(xs[2]),
-            float(xs[3]),
-            float(foot_x),
+            float(M.theta_to_slipoc(float(xs[0]))), float(xs[1]), float(xs[2]), float(xs[3]), foot
         )
 
     def to_flight(self, state: StanceState) -> FlightState:
         """seed003 Gamma_sf: the flight state (swing angle = stance angle) of a stance state."""
-        xf = np.asarray(M.functions()["to_flight"](state.seed(), state.foot_x)).ravel()
+        s = _stance("state", state)
+        xf = _finite(
+            "to_flight", state, np.asarray(M.functions()["to_flight"](s.seed(), s.foot_x)).ravel()
+        )
         return FlightState(
             float(xf[0]),
             float(xf[2]),
@@ -394,22 +417,31 @@ class ActuatedSLIP:
             float(M.theta_to_slipoc(float(xf[4]))),
         )
 
-    def energy(self, state, u=(0.0, 0.0)) -> float:
-        """Mechanical energy [J]; in stance with the spring term ``k/2 (l0 + u1 - l)^2``."""
+    def energy(self, state: StanceState | FlightState, u=(0.0, 0.0)) -> float:
+        """Mechanical energy [J]; in stance with the spring term ``k/2 (l0 + u1 - l)^2``.
+
+        ``u`` (two finite numbers) is read in stance only.
+        """
         f = M.functions()
         if isinstance(state, StanceState):
-            return float(f["stance_energy"](state.seed(), _vec("u", u, 2), self.params))
-        return float(f["flight_energy"](state.seed(), self.params))
+            e = f["stance_energy"](_stance("state", state).seed(), _vec("u", u, 2), self.params)
+        elif isinstance(state, FlightState):
+            e = f["flight_energy"](_flight("state", state).seed(), self.params)
+        else:
+            raise InvalidParameterError("state", state, "a StanceState or a FlightState")
+        return float(_finite("energy", state, np.asarray(e).ravel())[0])
 
     def flat_plan(self, y1, y2, t0: float | None = None):
         """A stance law tracking polynomial flat outputs, seed003 (12) with (7)-(8).
 
-        ``y1, y2``: ascending power-series coefficients of the foot-to-mass
-        vector [m] in ``tau = t - t0``, or in the time since touchdown when
-        ``t0`` is None. Returns ``law(t, s) -> (u1, u2)``, open loop, usable
-        in both modes (it is built from casadi operations).
+        ``y1, y2``: ascending power-series coefficients (at least one finite
+        number each) of the foot-to-mass vector [m] in ``tau = t - t0`` [s], or
+        in the time since touchdown when ``t0`` is None. Returns
+        ``law(t, s) -> (u1, u2)``, open loop, usable in both modes (it is built
+        from casadi operations).
         """
         c = [np.asarray(_vec(n, a, None), float) for n, a in (("y1", y1), ("y2", y2))]
+        t0 = None if t0 is None else check_real("t0", t0)
         d = [
             [q, np.polynomial.polynomial.polyder(q, 1), np.polynomial.polynomial.polyder(q, 2)]
             for q in c
@@ -460,7 +492,9 @@ class ActuatedSLIP:
             End time [s].
         mode : {"exact", "zoh"}
             Honour the laws to integration accuracy, or sample-and-hold them
-            every ``control_period`` [s] (default 1e-3, seed003's 1 kHz).
+            every ``control_period`` [s] (default 1e-3, seed003's 1 kHz); in
+            ``"zoh"`` at most :data:`slipoc.sim.actuated.MAX_CONTROL_SAMPLES`
+            samples: ``t_final / control_period`` may not exceed it.
         stance_time : float or callable, optional
             Planned stance time T_S [s] for ``takeoff="planned"``, or
             ``stance_time(t_td, s)`` called at each touchdown; the control's
@@ -470,18 +504,39 @@ class ActuatedSLIP:
         dense : bool
             Also return dense samples (``result.trajectory``).
         stop_at : {"touchdown", "takeoff", "apex"}, optional
-            End the run (status "ok") at the ``stop_count``-th such event.
+            End the run (status "ok") at the ``stop_count``-th such event
+            (an integer >= 1).
         max_events : int
-            Guard against chattering laws (status ``"too_many_events"``).
+            Guard against chattering laws (status ``"too_many_events"``), >= 1.
 
         Returns
         -------
         ActuatedRunResult
-            Never raises for a gait failure: see ``result.status``.
+            Never raises for a gait failure: see ``result.status``. A law or a
+            stance-time callable that raises, or returns a non-finite number,
+            ends the run with ``"control_failed"`` (the exception in
+            ``result.error``).
+
+        Raises
+        ------
+        InvalidParameterError
+            An argument outside the above (a state outside
+            :class:`StanceState`'s or :class:`FlightState`'s domain, a dict
+            with other keys, a law that returns something other than numbers,
+            in ``"exact"`` mode a law casadi cannot trace).
         """
         tf = check_positive("t_final", t_final)
         mode = check_choice("mode", mode, ("exact", "zoh"))
         period = check_positive("control_period", control_period)
+        if mode == "zoh" and tf / period > _sim.MAX_CONTROL_SAMPLES:
+            # Each sample is one integration segment: bound the work up front.
+            raise InvalidParameterError(
+                "control_period",
+                control_period,
+                f"at least t_final / {_sim.MAX_CONTROL_SAMPLES:,} = "
+                f"{tf / _sim.MAX_CONTROL_SAMPLES:.3g} s in mode='zoh' (at most "
+                f"{_sim.MAX_CONTROL_SAMPLES:,} control samples per run)",
+            )
         takeoff = (
             self.takeoff
             if takeoff is None
@@ -490,7 +545,7 @@ class ActuatedSLIP:
         if stop_at is not None:
             check_choice("stop_at", stop_at, ("touchdown", "takeoff", "apex"))
         for name, v in (("stop_count", stop_count), ("max_events", max_events)):
-            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1:
                 raise InvalidParameterError(name, v, "an integer >= 1")
         kind, x0, foot = self._initial(initial_state)
         stance, flight, ts = self._split(control)
@@ -529,30 +584,12 @@ class ActuatedSLIP:
 
     def _initial(self, s):
         if isinstance(s, dict):
-            if "apex_height" in s:
-                s = FlightState.apex(s["apex_height"], s["apex_speed"], s.get("theta", 0.0))
-            elif "l" in s:
-                s = StanceState(**s)
-            else:
-                s = FlightState(**s)
+            s = _state_from_dict(s)
         if isinstance(s, StanceState):
-            for n in ("theta", "thetadot", "ldot", "foot_x"):
-                check_real(f"initial_state.{n}", getattr(s, n))
-            check_real("initial_state.l", s.l, self.collapse_length, low_open=True)
-            check_real(
-                "initial_state.theta",
-                s.theta,
-                -math.pi / 2,
-                math.pi / 2,
-                low_open=True,
-                high_open=True,
-            )
+            s = _stance("initial_state", s, self.collapse_length)
             return "stance", s.seed(), s.foot_x
         if isinstance(s, FlightState):
-            for n in ("x", "dx", "dy", "theta"):
-                check_real(f"initial_state.{n}", getattr(s, n))
-            check_positive("initial_state.y", s.y)
-            return "flight", s.seed(), 0.0
+            return "flight", _flight("initial_state", s).seed(), 0.0
         raise InvalidParameterError("initial_state", s, "a FlightState, a StanceState or a dict")
 
     @staticmethod
@@ -580,10 +617,104 @@ class ActuatedSLIP:
 
 
 def _vec(name: str, v, n: int | None) -> np.ndarray:
-    a = np.asarray(v, dtype=float).ravel()
-    if (n is not None and a.size != n) or not np.isfinite(a).all():
-        raise InvalidParameterError(name, v, f"{n or 'some'} finite real numbers")
+    """``v`` as a flat float array of ``n`` (None: one or more) finite real numbers."""
+    allowed = f"{n} finite real numbers" if n else "one or more finite real numbers"
+    if isinstance(v, (str, bytes)):
+        raise InvalidParameterError(name, v, allowed)
+    try:
+        # A sequence element by element (a bool among floats would become 1.0); an array
+        # by its dtype (an object array like a sequence).
+        a = np.asarray(v) if isinstance(v, np.ndarray) else np.asarray(v, dtype=object)
+        if a.dtype.kind == "O":
+            a = np.array([check_real(name, x) for x in a.ravel()], dtype=float)
+        elif a.dtype.kind not in "iuf":  # bools, strings, complex numbers
+            raise InvalidParameterError(name, v, allowed)
+        a = a.astype(float).ravel()
+    except (TypeError, ValueError, OverflowError):  # a ragged sequence, an int 10**400
+        raise InvalidParameterError(name, v, allowed) from None
+    if a.size == 0 or (n is not None and a.size != n) or not np.isfinite(a).all():
+        raise InvalidParameterError(name, v, allowed)
     return a
+
+
+def _stance(name: str, s, l_min: float = 0.0) -> StanceState:
+    """``s`` checked against :class:`StanceState`'s domain, as floats.
+
+    The mass above the ground (``theta`` in (-pi/2, pi/2)), a leg longer than
+    ``l_min`` (the maps divide by l), every field a finite real number.
+    """
+    if not isinstance(s, StanceState):
+        raise InvalidParameterError(name, s, "a StanceState")
+    half = math.pi / 2
+    return StanceState(
+        check_real(f"{name}.theta", s.theta, -half, half, low_open=True, high_open=True),
+        check_real(f"{name}.thetadot", s.thetadot),
+        check_real(f"{name}.l", s.l, l_min, low_open=True),
+        check_real(f"{name}.ldot", s.ldot),
+        check_real(f"{name}.foot_x", s.foot_x),
+    )
+
+
+def _flight(name: str, s) -> FlightState:
+    """``s`` checked against :class:`FlightState`'s domain: finite, the mass above the ground."""
+    if not isinstance(s, FlightState):
+        raise InvalidParameterError(name, s, "a FlightState")
+    return FlightState(
+        check_real(f"{name}.x", s.x),
+        check_real(f"{name}.y", s.y, 0.0, low_open=True),
+        check_real(f"{name}.dx", s.dx),
+        check_real(f"{name}.dy", s.dy),
+        check_real(f"{name}.theta", s.theta),
+    )
+
+
+def _flat(name: str, f) -> np.ndarray:
+    """:class:`FlatOutputs` as six floats: finite, the mass above the foot (``y2 > 0``)."""
+    if not isinstance(f, FlatOutputs):
+        raise InvalidParameterError(name, f, "a FlatOutputs")
+    return np.array(
+        [
+            check_real(f"{name}.{n}", getattr(f, n), 0.0, low_open=True)
+            if n == "y2"
+            else check_real(f"{name}.{n}", getattr(f, n))
+            for n in ("y1", "y2", "y1dot", "y2dot", "y1ddot", "y2ddot")
+        ]
+    )
+
+
+def _finite(method: str, arg, out, name: str = "state") -> np.ndarray:
+    """A map's result, refused if a finite argument overflowed it (never inf or NaN)."""
+    out = np.asarray(out, float).ravel()
+    if not np.isfinite(out).all():
+        raise InvalidParameterError(
+            name, arg, f"an argument whose {method} is finite (the result overflows a float)"
+        )
+    return out
+
+
+#: The dict forms of an initial state: (required keys, optional keys, what it is).
+_STATE_FORMS = (
+    ({"apex_height", "apex_speed"}, {"theta"}, "an apex"),
+    ({"theta", "thetadot", "l", "ldot"}, {"foot_x"}, "a StanceState"),
+    ({"x", "y", "dx", "dy"}, {"theta"}, "a FlightState"),
+)
+
+
+def _state_from_dict(d: dict) -> StanceState | FlightState:
+    """The state a dict of :meth:`ActuatedSLIP.simulate`'s ``initial_state`` names."""
+    keys = set(d)
+    form = 0 if "apex_height" in keys else 1 if "l" in keys else 2
+    required, optional, what = _STATE_FORMS[form]
+    if not required <= keys <= required | optional:
+        forms = "; or ".join(
+            f"{', '.join(sorted(r))} (+ {', '.join(sorted(o))}) for {w}" for r, o, w in _STATE_FORMS
+        )
+        raise InvalidParameterError(
+            "initial_state", d, f"a dict with exactly the keys {forms}; this one is not {what}"
+        )
+    if form == 0:
+        return FlightState.apex(d["apex_height"], d["apex_speed"], d.get("theta", 0.0))
+    return (StanceState if form == 1 else FlightState)(**d)
 
 
 def _cat(vals):

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from numbers import Real
 from typing import Any
 
 import numpy as np
@@ -69,6 +70,7 @@ __all__ = [
     "PiecewisePolynomial",
     "StanceView",
     "Tolerances",
+    "MAX_CONTROL_SAMPLES",
     "STATUSES",
     "simulate",
 ]
@@ -86,6 +88,10 @@ STATUSES = {
 }
 
 _HOP = 1e-7  # [s] an event just handled is ignored this long, so it cannot re-fire
+
+#: At most this many ZOH control samples per run (``t_final / control_period``): each
+#: sample is an integration segment (about 40 us), so the bound is about a minute of work.
+MAX_CONTROL_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -125,6 +131,8 @@ class ActuatedRunResult:
         Crossings off S_TD/S_TO, negative vertical ground force in stance.
     settings, stats : dict
         The run's options; step counts, segments, control samples, wall time [s].
+    error : Exception or None
+        What a law or stance-time callable raised, for a ``"control_failed"`` run.
     """
 
     status: str
@@ -135,6 +143,7 @@ class ActuatedRunResult:
     warnings: list[str] = field(default_factory=list)
     settings: dict[str, Any] = field(default_factory=dict)
     stats: dict[str, Any] = field(default_factory=dict)
+    error: Exception | None = None
 
     @property
     def ok(self) -> bool:
@@ -155,7 +164,9 @@ class ActuatedRunResult:
     def raise_for_status(self) -> ActuatedRunResult:
         """Return self if ok, else raise :class:`slipoc.SolveError` with the reason."""
         if not self.ok:
-            raise SolveError(f"actuated run ended with status {self.status!r}: {self.reason}")
+            raise SolveError(
+                f"actuated run ended with status {self.status!r}: {self.reason}"
+            ) from self.error
         return self
 
 
@@ -285,18 +296,13 @@ class _Run:
         t_phase0 = t
         block, t_next = law.block(t, t_phase0, x, p)
         self.res.stats["control_samples"] += 1
-        why = None if block is None else ""
+        failure = law.failure if block is None else None
         if block is not None:
             p[NP:] = block
             if kind == "stance" and self.takeoff == "planned":
-                ts = self.stance_time
-                if callable(ts):
-                    ts = ts(t, StanceView(*map(float, law.kit["view"](x, p)[0])))
-                ts = float(ts)
-                if math.isfinite(ts) and ts > 0.0:
+                ts, failure = self._stance_time(t, law, x, p)
+                if failure is None:
                     p[I_TPLAN] = t + ts
-                else:
-                    why = f"stance_time returned {ts!r}"
         self._record(pending[0], kind, t, x, p, pending[1])
         depth = -self.res.events[-1].foot_height if kind == "flight" else 0.0
         if depth > 1e-12:
@@ -304,9 +310,8 @@ class _Run:
                 f"t = {t:.9g} s: the swing foot starts {depth:.3g} m below the ground; "
                 "touchdown needs it to rise and cross down"
             )
-        if why != "":
-            why = why or f"the {kind} law is undefined or non-finite at t = {t:.9g} s"
-            return self._fail("control_failed", why, kind, t, x, p)
+        if failure is not None:
+            return self._control_failed(failure, kind, t, x, p)
         if self.end:
             return None
         comps, excluded, hop_end = self.comps[kind], (), -math.inf
@@ -379,14 +384,7 @@ class _Run:
                     block, t_next = law.block(t, t_phase0, x, p)
                     s["control_samples"] += 1
                     if block is None:
-                        return self._fail(
-                            "control_failed",
-                            f"the {kind} law is undefined or non-finite at t = {t:.9g} s",
-                            kind,
-                            t,
-                            x,
-                            p,
-                        )
+                        return self._control_failed(law.failure, kind, t, x, p)
                     p[NP:] = block
                     # Inputs that jump across a condition fire it at the sampling instant.
                     hit = _crossed(active, g_old, st.events_at(x, p), None)
@@ -397,6 +395,32 @@ class _Run:
                 return t, x, p, self._extras(kind, x, p)
             if verdict:
                 excluded, hop_end = verdict, t + _HOP
+
+    def _stance_time(self, t, law, x, p):
+        """``(T_S, None)`` for this touchdown, or ``(nan, failure)`` (see _Law.failure).
+
+        A callable is the user's code: whatever it raises or returns other than a
+        positive finite real number ends the run with "control_failed".
+        """
+        ts = self.stance_time
+        if callable(ts):
+            try:
+                ts = ts(t, StanceView(*map(float, law.kit["view"](x, p)[0])))
+            except Exception as exc:  # noqa: BLE001 - the user's code: a status, not a crash
+                return math.nan, (f"stance_time raised {type(exc).__name__}: {exc}", exc)
+        if isinstance(ts, np.ndarray) and ts.shape == ():
+            ts = ts.item()
+        if isinstance(ts, (bool, np.bool_)) or not isinstance(ts, Real):
+            return math.nan, (f"stance_time returned {ts!r}, not a number", None)
+        ts = float(ts)
+        if not (math.isfinite(ts) and ts > 0.0):
+            return math.nan, (f"stance_time returned {ts!r}, not a positive finite time", None)
+        return ts, None
+
+    def _control_failed(self, failure, kind, t, x, p):
+        reason, exc = failure
+        self.res.error = exc
+        return self._fail("control_failed", reason, kind, t, x, p)
 
     def _handle(self, kind, crossed, t, x, p):
         """Events at one instant: "transition", "end", or the components to ignore a moment."""

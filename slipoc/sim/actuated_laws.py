@@ -239,6 +239,14 @@ def _as_column(out, n, kind):
     return out
 
 
+def _numbers(out, n, kind) -> np.ndarray:
+    """A law's value as ``n`` floats (NaN allowed: the caller checks finiteness)."""
+    vals = _as_column(out, n, kind)
+    if any(isinstance(a, (bool, np.bool_, str, bytes)) or a is None for a in vals):
+        raise InvalidParameterError(f"control.{kind}", out, f"a law returning {n} number(s)")
+    return np.array([float(a) for a in vals])
+
+
 def _build_kit(kind, law, n_block, name):
     """Stepper, events, views and auxiliary outputs of one phase under one law."""
     nx = 5 if kind == "stance" else 6
@@ -339,6 +347,7 @@ class _Law:
 
     def __init__(self, kind, spec, mode, period):
         self.kind, self.mode, self.period = kind, mode, period
+        self.failure: tuple[str, Exception | None] = ("", None)  # see block()
         self.n = 2 if kind == "stance" else 1
         self.poly = spec if isinstance(spec, PiecewisePolynomial) else None
         self.fn = None if self.poly is not None else spec
@@ -359,25 +368,38 @@ class _Law:
             self.kit = _traced_kit(kind, self.fn, self.n)
 
     def block(self, t, t0, x, p):
-        """``(block, t_next)`` for the control interval starting at ``t``; block None: failed."""
+        """``(block, t_next)`` for the control interval starting at ``t``; block None: failed.
+
+        A failure's reason (and the exception a user's law raised, if any) is left in
+        :attr:`failure`: a law that raises or returns no usable numbers ends the run
+        with ``"control_failed"``, it does not propagate (as in ``SLIP.simulate``).
+        """
+        self.failure = (f"the {self.kind} law is undefined or non-finite at t = {t:.9g} s", None)
         shift = t0 if self.poly is not None and self.poly.time == "phase" else 0.0
-        if self.sched is not None:
-            view = _VIEWS[self.kind](*map(float, self.kit["view"](x, p)[0]))
-            c, t_next = self.sched.update(t, view)
-            if c is None or len(c) != self.sched.n_params or not np.all(np.isfinite(c)):
-                return None, math.inf
-            return np.asarray(c, float), float(t_next)
-        if self.mode == "exact":
-            if self.poly is None:
-                return np.zeros(0), math.inf
-            return self.poly.block(t - shift, shift), self.poly.next_break(t - shift) + shift
-        k = round((t - t0) / self.period)
-        if self.poly is not None:
-            u = self.poly(t - shift)
-        else:
-            v = self.kit["view"](x, p)[0]
-            u = _as_column(self.fn(t, _VIEWS[self.kind](*map(float, v))), self.n, self.kind)
-            u = np.array([float(a) for a in u])
+        try:
+            if self.sched is not None:
+                view = _VIEWS[self.kind](*map(float, self.kit["view"](x, p)[0]))
+                c, t_next = self.sched.update(t, view)
+                c, t_next = np.asarray(c, float).ravel(), float(t_next)
+                if c.size != self.sched.n_params or not np.all(np.isfinite(c)):
+                    return None, math.inf
+                return c, t_next
+            if self.mode == "exact":
+                if self.poly is None:
+                    return np.zeros(0), math.inf
+                return self.poly.block(t - shift, shift), self.poly.next_break(t - shift) + shift
+            k = round((t - t0) / self.period)
+            if self.poly is not None:
+                u = self.poly(t - shift)
+            else:
+                v = self.kit["view"](x, p)[0]
+                u = _numbers(self.fn(t, _VIEWS[self.kind](*map(float, v))), self.n, self.kind)
+        except Exception as exc:  # noqa: BLE001 - the user's law failed: a status, not a crash
+            self.failure = (
+                f"the {self.kind} law failed at t = {t:.9g} s ({type(exc).__name__}: {exc})",
+                exc,
+            )
+            return None, math.inf
         if not np.isfinite(u).all():
             return None, math.inf
         return np.ravel(np.column_stack([np.zeros(self.n), u])), t0 + (k + 1) * self.period
