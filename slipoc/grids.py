@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .sim.sweep import grid, sweep
+from .sim.sweep import grid, read_case, sweep
 
 #: seed000 s.5.1: m = 1, l0 = 1, 94,248 strides (9 x 7 x 8 x 17 x 11).
 SEED000_AXES = {
@@ -37,6 +37,7 @@ def neutral_row(case: Mapping[str, Any]) -> dict[str, float]:
     """Row function: the lossless neutral angle at one (apex, k) combination."""
     from .slip import SLIP
 
+    case = read_case(case, ("m", "k", "l0", "g", "apex_height", "apex_speed"))
     leg = SLIP(case["m"], case["k"], case["l0"], 0.0, case["g"])
     return {"theta_neutral": leg.neutral_angle(case["apex_height"], case["apex_speed"])}
 

@@ -22,9 +22,12 @@ from collections.abc import Mapping
 from typing import Any
 
 from .bslip import BSLIP
+from .sim.sweep import read_case
 from .slip import SLIP
 
 _EVENT_FIELDS = ("t", "x", "y", "dx", "dy")
+_STRIDE_KEYS = ("m", "k", "l0", "b", "apex_height", "apex_speed", "touchdown_angle")
+_STRIDE_OPTIONS = ("decompression_stiffness", "liftoff_length", "ground_height")
 
 
 def _flatten_event(prefix: str, ev, row: dict, extras=()) -> None:
@@ -37,12 +40,16 @@ def _flatten_event(prefix: str, ev, row: dict, extras=()) -> None:
 def stride_row(case: Mapping[str, float]) -> dict:
     """One exact SLIP stride as a flat row.
 
-    Case keys: ``m, k, l0, b, g, apex_height, apex_speed, touchdown_angle`` and
-    optionally ``decompression_stiffness, liftoff_length, ground_height``.
+    Case keys: ``m, k, l0, b, apex_height, apex_speed, touchdown_angle`` and
+    optionally ``g`` (default 9.81) and ``decompression_stiffness,
+    liftoff_length, ground_height`` (NaN: absent). A missing key is a
+    :class:`~slipoc.sim.sweep.MissingCaseKeyError`; the values are checked by
+    :class:`~slipoc.SLIP` (InvalidParameterError).
     """
+    case = read_case(case, _STRIDE_KEYS, ("g", *_STRIDE_OPTIONS))
     leg = SLIP(case["m"], case["k"], case["l0"], case["b"], case.get("g", 9.81))
     opt: dict[str, Any] = {}
-    for key in ("decompression_stiffness", "liftoff_length", "ground_height"):
+    for key in _STRIDE_OPTIONS:
         if key in case and not (isinstance(case[key], float) and math.isnan(case[key])):
             opt[key] = case[key]
     s = leg.stride(case["apex_height"], case["apex_speed"], case["touchdown_angle"], **opt)
@@ -68,9 +75,15 @@ def stride_row(case: Mapping[str, float]) -> dict:
 def step_row(case: Mapping[str, float]) -> dict:
     """One exact B-SLIP walking step as a flat row.
 
-    Case keys: ``m, k, l0, b, g, vlo_height, vlo_speed, touchdown_angle`` and
-    optionally ``vlo_vertical_speed``.
+    Case keys: ``m, k, l0, b, vlo_height, vlo_speed, touchdown_angle`` and
+    optionally ``g`` (default 9.81) and ``vlo_vertical_speed`` (default 0);
+    checked as in :func:`stride_row`.
     """
+    case = read_case(
+        case,
+        ("m", "k", "l0", "b", "vlo_height", "vlo_speed", "touchdown_angle"),
+        ("g", "vlo_vertical_speed"),
+    )
     w = BSLIP(case["m"], case["k"], case["l0"], case["b"], case.get("g", 9.81))
     s = w.step(
         case["vlo_height"],

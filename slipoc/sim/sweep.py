@@ -25,6 +25,7 @@ import concurrent.futures as cf
 import functools
 import hashlib
 import io
+import math
 import multiprocessing as mp
 import os
 import pathlib
@@ -34,31 +35,74 @@ import threading
 import time
 import warnings
 from collections.abc import Callable, Mapping
+from numbers import Real
 
 import numpy as np
 
 from ..errors import CheckpointWarning, InvalidParameterError, ManifestError, OutputConflictError
 from ..progress import Progress
-from ..transaction import OutputTransaction, Owner, code_fingerprint, read_manifest
+from ..transaction import (
+    OutputTransaction,
+    Owner,
+    check_folder,
+    code_fingerprint,
+    read_manifest,
+)
 
 Cases = Mapping[str, np.ndarray]
 
 
+def column(name: str, values) -> np.ndarray:
+    """``values`` as a 1-D float array: the one check of every axis and case column.
+
+    A number or a 1-D sequence (list, tuple, numpy array) of real numbers; strings,
+    bools, None, complex numbers, mappings, ragged or 2-D data and integers no float
+    can hold are refused with :class:`~slipoc.errors.InvalidParameterError`. The
+    values themselves (NaN included, which :func:`slipoc.rows.stride_row` reads as
+    an absent optional input) are the row function's to check.
+    """
+    allowed = "a number or a 1-D sequence of real numbers"
+    if values is None or isinstance(values, (str, bytes, Mapping)):
+        raise InvalidParameterError(name, values, allowed)
+    try:
+        # A sequence element by element (a bool among floats would become 1.0); an array
+        # by its dtype (an object array like a sequence).
+        a = np.asarray(values, dtype=None if isinstance(values, np.ndarray) else object)
+        if a.dtype.kind == "O":  # ragged data leaves sequences among the elements
+            if not all(isinstance(v, Real) and not isinstance(v, bool) for v in a.ravel()):
+                raise InvalidParameterError(name, values, allowed)
+            a = np.array([float(v) for v in a.ravel()]).reshape(a.shape)
+        elif a.dtype.kind not in "iuf":
+            raise InvalidParameterError(name, values, allowed)
+    except (TypeError, ValueError, OverflowError) as e:  # ragged; an int like 10**400
+        if isinstance(e, InvalidParameterError):
+            raise
+        raise InvalidParameterError(name, values, allowed) from None
+    if a.ndim > 1:
+        raise InvalidParameterError(name, f"<array of shape {a.shape}>", allowed)
+    return np.atleast_1d(a.astype(float))
+
+
 def grid(**axes) -> dict[str, np.ndarray]:
-    """Cartesian product of 1-D axes as equal-length columns (last axis fastest)."""
-    names = list(axes)
-    values = [np.asarray(axes[n], dtype=float).ravel() for n in names]
-    mesh = np.meshgrid(*values, indexing="ij")
-    return {n: m.ravel() for n, m in zip(names, mesh, strict=False)}
+    """Cartesian product of 1-D axes as equal-length columns (last axis fastest).
+
+    Each axis goes through :func:`column`; no axes give ``{}``.
+    """
+    values = {n: column(n, v) for n, v in axes.items()}
+    mesh = np.meshgrid(*values.values(), indexing="ij")
+    return {n: m.ravel() for n, m in zip(values, mesh, strict=True)}
 
 
 def n_cases(cases: Cases) -> int:
-    lengths = {len(np.atleast_1d(v)) for v in cases.values()}
-    if len(lengths) != 1:
+    """The number of cases of equal-length columns (:class:`InvalidParameterError` else)."""
+    if not isinstance(cases, Mapping) or not cases:
         raise InvalidParameterError(
-            "cases", {k: len(v) for k, v in cases.items()}, "columns of equal length"
+            "cases", type(cases).__name__, "a non-empty mapping of column names to arrays"
         )
-    return lengths.pop()
+    lengths = {k: len(column(f"cases[{k!r}]", v)) for k, v in cases.items()}
+    if len(set(lengths.values())) != 1:
+        raise InvalidParameterError("cases", lengths, "columns of equal length")
+    return next(iter(lengths.values()))
 
 
 class MissingCaseKeyError(InvalidParameterError, KeyError):
@@ -301,12 +345,11 @@ def sweep(
         raise InvalidParameterError(
             "cases", type(cases).__name__, "a mapping of column names to arrays"
         )
+    if out is not None:
+        out = check_folder("out", out)
     workers = _check_workers(workers)
     _check_row_fn(row_fn, workers)
-    try:
-        cases = {str(k): np.atleast_1d(np.asarray(v, dtype=float)) for k, v in cases.items()}
-    except (TypeError, ValueError) as e:
-        raise InvalidParameterError("cases", str(e), "columns of numbers") from None
+    cases = {str(k): column(f"cases[{k!r}]", v) for k, v in cases.items()}
     n = n_cases(cases)
     if n == 0:
         raise InvalidParameterError("cases", 0, "at least one case (an empty sweep)")
@@ -387,8 +430,24 @@ def _compute(row_fn, cases, bounds, results, store, workers, progress, unit, n) 
 
 
 def product_size(**axes) -> int:
-    """Number of cases :func:`grid` would make."""
-    return int(np.prod([len(np.atleast_1d(a)) for a in axes.values()]))
+    """Number of cases :func:`grid` would make (its axes checked the same way)."""
+    return math.prod(len(column(n, a)) for n, a in axes.items())
+
+
+def read_case(case, required: tuple[str, ...], optional: tuple[str, ...] = ()) -> dict:
+    """The values a row function reads from one case: the one check of its keys.
+
+    ``case`` must be a mapping holding every ``required`` key
+    (:class:`MissingCaseKeyError`, an InvalidParameterError, names the first
+    missing one); ``optional`` keys are copied when present. Other keys are
+    ignored (a sweep's cases may carry columns for bookkeeping).
+    """
+    if not isinstance(case, Mapping):
+        raise InvalidParameterError("case", case, "a mapping of case keys to values")
+    for key in required:
+        if key not in case:
+            raise MissingCaseKeyError(key, sorted(map(str, case)))
+    return {k: case[k] for k in (*required, *optional) if k in case}
 
 
 _MOVED = {"stride_row": "slipoc.rows", "step_row": "slipoc.rows"}
@@ -404,4 +463,4 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["grid", "sweep", "n_cases", "product_size"]
+__all__ = ["column", "grid", "sweep", "n_cases", "product_size", "read_case", "MissingCaseKeyError"]
