@@ -51,8 +51,16 @@ def read_manifest(folder: str | os.PathLike, name: str = MANIFEST) -> dict | Non
         raise ManifestError(folder, f"{path} is not a readable slipoc manifest ({e})") from None
     if not isinstance(doc, dict):
         raise ManifestError(folder, f"{path} is not a slipoc manifest (not a JSON object)")
-    if not isinstance(doc.get("files", {}), dict):
+    files = doc.get("files", {})
+    if not isinstance(files, dict):
         raise ManifestError(folder, f"{path} is not a slipoc manifest ('files' is not a table)")
+    # Every entry is read as a table (size, sha256, the caller's details): check the shape
+    # here, once, so that no reader meets a number or a list where a table belongs.
+    bad = sorted(str(n) for n, e in files.items() if not isinstance(e, dict))
+    if bad:
+        raise ManifestError(
+            folder, f"{path} is not a slipoc manifest (the entry of {bad[0]} is not a table)"
+        )
     return doc
 
 

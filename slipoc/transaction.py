@@ -64,7 +64,12 @@ from ._manifest import (
     sha256_file,
 )
 from ._version import __version__
-from .errors import ManifestError, OutputConflictError, OutputFolderError
+from .errors import (
+    InvalidParameterError,
+    ManifestError,
+    OutputConflictError,
+    OutputFolderError,
+)
 
 try:  # POSIX: two slipoc processes never write one folder at the same time
     import fcntl
@@ -76,6 +81,25 @@ PARTIAL = ".slipoc-partial"
 #: ``manifest["format"]``.
 MANIFEST_FORMAT = "slipoc-manifest/1"
 _RESERVED = {"format", "slipoc_version", "owner", "complete", "written_at", "files"}
+
+
+def check_folder(name: str, value: Any) -> Path:
+    """``value`` as an output folder path: a non-empty ``str`` or ``os.PathLike``.
+
+    Raises :class:`~slipoc.errors.InvalidParameterError` for another type (a
+    number, None, bytes) and :class:`~slipoc.errors.OutputFolderError` for an
+    empty or blank path, before anything is touched.
+    """
+    if not isinstance(value, (str, os.PathLike)):
+        raise InvalidParameterError(name, value, "a folder path (str or os.PathLike)")
+    text = os.fspath(value)
+    if not isinstance(text, str):  # a PathLike of bytes
+        raise InvalidParameterError(name, value, "a folder path (str or os.PathLike of str)")
+    if not text.strip():
+        raise OutputFolderError(
+            text, "the output folder is an empty path: name a folder (--out DIR)"
+        )
+    return Path(text)
 
 
 @dataclass(frozen=True)
@@ -155,12 +179,8 @@ class OutputTransaction:
         meta: Mapping[str, Any] | None = None,
         force_hint: str = "--force",
     ) -> None:
-        text = os.fspath(folder)
-        if not str(text).strip():
-            raise OutputFolderError(
-                text, "the output folder is an empty path: name a folder (--out DIR)"
-            )
-        self.folder = Path(folder)
+        self.folder = check_folder("folder", folder)
+        text = str(self.folder)
         self.owner = owner
         self.force = bool(force)
         self.manifest_name = manifest
@@ -177,6 +197,7 @@ class OutputTransaction:
         self._old: dict | None = None
         self._old_files: dict[str, dict] = {}  # the listing: manifest + journal
         self._created: list[Path] = []
+        self._stale_journal = False  # see _check_ownership
         self._lock_fd: int | None = None
         self._state = "new"
         self._manifest_written = False
@@ -208,24 +229,27 @@ class OutputTransaction:
         return False
 
     def open(self) -> OutputTransaction:
-        """Refuse a folder this run may not write, check it is writable, set up staging."""
+        """Refuse a folder this run may not write, check it is writable, set up staging.
+
+        Any OSError (a name longer than the file system allows, a permission) is an
+        :class:`~slipoc.errors.OutputFolderError`, and the folders this call created
+        are removed again: a refused folder is left as it was.
+        """
         if self._state != "new":
             raise RuntimeError("the transaction was already opened")
         d = self._dir
-        if d.exists() and not d.is_dir():
-            raise OutputFolderError(self.folder, f"{self.folder} exists and is not a folder")
-        if d.is_dir():
-            self._check_ownership()
         try:
+            if d.exists() and not d.is_dir():
+                raise OutputFolderError(self.folder, f"{self.folder} exists and is not a folder")
+            if d.is_dir():
+                self._check_ownership()
             self._make_dirs(d)
             self._lock()
         except (OSError, OutputFolderError) as e:
             self._remove_created()  # another process's lock: touch none of its files
             if isinstance(e, OutputFolderError):
                 raise
-            raise OutputFolderError(
-                self.folder, f"cannot write to the output folder {self.folder}: {e.strerror or e}"
-            ) from None
+            raise self._os_error("cannot write to the output folder", e) from None
         try:
             shutil.rmtree(self._staged_dir, ignore_errors=True)  # a killed run's leftovers
             self._make_dirs(self._staged_dir)
@@ -238,11 +262,12 @@ class OutputTransaction:
         except OSError as e:
             self._state = "open"
             self.abort()
-            raise OutputFolderError(
-                self.folder, f"cannot write to the output folder {self.folder}: {e.strerror or e}"
-            ) from None
+            raise self._os_error("cannot write to the output folder", e) from None
         self._state = "open"
         return self
+
+    def _os_error(self, what: str, e: OSError) -> OutputFolderError:
+        return OutputFolderError(self.folder, f"{what} {self.folder}: {e.strerror or e}")
 
     def _check_ownership(self) -> None:
         try:
@@ -253,13 +278,13 @@ class OutputTransaction:
             old = None
         files = dict(old.get("files", {})) if old else {}
         owner = Owner.from_dict(old.get("owner")) if old else None
-        if (
-            old is not None
-            and owner is not None
-            and owner.same_as(self.owner)
-            and self._journal.exists()
-        ):
+        adopt = old is not None and owner is not None and owner.same_as(self.owner)
+        if adopt and self._journal.exists():
             files.update(read_journal(self._journal))
+        # A journal beside no manifest of this owner (the manifest deleted, or another
+        # run's) records chunks of an unknown run: never read, and replaced by this run's
+        # at its first commit_file (not now: a refused or failed run changes nothing).
+        self._stale_journal = not adopt
         names = set(os.listdir(self._dir)) - {self.manifest_name, PARTIAL}
         foreign = sorted(n for n in names if n not in files)
         other = old is not None and (owner is None or not owner.same_as(self.owner))
@@ -285,7 +310,6 @@ class OutputTransaction:
             )
         if other:  # forced over another run: its files are stale, nothing of it is trusted
             files = {k: {**v, "pending": True} for k, v in files.items()}
-            self._journal.unlink(missing_ok=True)
         self._old, self._old_files = old, files
 
     def _make_dirs(self, d: Path) -> None:
@@ -294,8 +318,12 @@ class OutputTransaction:
         while not p.exists():
             missing.append(p)
             p = p.parent
-        d.mkdir(parents=True, exist_ok=True)
-        self._created += [m for m in reversed(missing) if m not in self._created]
+        for m in reversed(missing):  # one by one: each recorded as soon as it exists
+            try:
+                m.mkdir()
+            except FileExistsError:  # made by someone else meanwhile: not ours to remove
+                continue
+            self._created.append(m)
 
     def _lock(self) -> None:
         if fcntl is None or self._lock_fd is not None:
@@ -409,14 +437,34 @@ class OutputTransaction:
         _atomic_json(self._dir / self.manifest_name, self._manifest(files, complete), self._partial)
         self._manifest_written = True
 
+    def _check_destinations(self, names: list[str]) -> None:
+        """Refuse, before anything moves, a name the folder holds as a folder of its own.
+
+        ``os.replace`` cannot put a file over a folder; found only while moving, the
+        files moved before it would stay behind, recorded nowhere.
+        """
+        taken = [n for n in names if (self._dir / n).is_dir() and not (self._dir / n).is_symlink()]
+        if taken:
+            raise OutputConflictError(
+                self.folder,
+                f"{self.folder} holds a folder named {taken[0]}, a file this run writes; "
+                f"move or rename it (even {self.force_hint} does not replace a folder)",
+                taken,
+            )
+
     def commit_file(self, name: str, data: bytes, **info: Any) -> None:
         """Write ``name`` and move it into place now, recorded in the journal with ``info``."""
         self._require_open()
+        self._check_name(name)
+        self._check_destinations([name])
         try:
             if not self._manifest_written:
                 # Claim the folder (fresh, or forced from another owner) and mark it
                 # incomplete until the final commit folds the journal in.
                 self._write_manifest(self._old_files, complete=False)
+            if self._stale_journal:
+                self._journal.unlink(missing_ok=True)
+                self._stale_journal = False
             self.write_bytes(name, data)
             entry = {
                 "name": name,
@@ -456,6 +504,7 @@ class OutputTransaction:
                 for p in self._staged_dir.iterdir()
                 if p.is_file() and not p.name.startswith(".slipoc") and p.name != ".probe"
             )
+            self._check_destinations(staged)
             new = {n: self._entry(n) for n in staged}
             keep = {
                 n: self._old_files[n]
@@ -539,6 +588,7 @@ class OutputTransaction:
 
 
 __all__ = [
+    "check_folder",
     "OutputTransaction",
     "Owner",
     "read_manifest",

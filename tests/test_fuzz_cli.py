@@ -477,8 +477,14 @@ class Folder(RuleBasedStateMachine):
 
     @rule(
         kind=st.sampled_from(
-            ["under_a_file", "dangling_link", "nul", "parent_is_a_file"]
-            + (["long_name", "long_leaf_in_new_folder"] if INCLUDE_KNOWN_BUGS else [])
+            [
+                "under_a_file",
+                "dangling_link",
+                "nul",
+                "parent_is_a_file",
+                "long_name",
+                "long_leaf_in_new_folder",
+            ]
         ),
         force=st.booleans(),
     )
@@ -501,9 +507,9 @@ class Folder(RuleBasedStateMachine):
         elif kind == "parent_is_a_file":
             (self.tree / "plain").write_bytes(b"a file")
             out = self.tree / "plain" / "new" / "o"
-        elif kind == "long_name":  # a known bug: OSError traceback, exit 1
+        elif kind == "long_name":  # longer than the file system allows
             out = self.tree / ("x" * 256)
-        else:  # a known bug: the new parent folder is left behind
+        else:  # the new parent folder must not be left behind
             out = self.tree / "fresh" / ("y" * 256)
         before = snapshot(self.tree)
         code, _, _ = self.invoke(
@@ -539,8 +545,6 @@ class Folder(RuleBasedStateMachine):
     def put_user_file(self, name, content, folder):
         if self.read_only is not None:
             return
-        if folder and not INCLUDE_KNOWN_BUGS and any(name in outputs(p, True) for p in OUTPUTS):
-            return  # a known bug: see test_a_users_folder_named_like_a_result_file...
         self.out.mkdir(parents=True, exist_ok=True)
         p = self.out / name
         if p.exists():
@@ -577,8 +581,15 @@ class Folder(RuleBasedStateMachine):
     @precondition(lambda self: self.manifest == "ok")
     @rule(
         how=st.sampled_from(
-            ["truncate", "garbage", "list", "files_not_table", "no_owner", "delete"]
-            + (["entry_not_table"] if INCLUDE_KNOWN_BUGS else [])
+            [
+                "truncate",
+                "garbage",
+                "list",
+                "files_not_table",
+                "entry_not_table",
+                "no_owner",
+                "delete",
+            ]
         ),
         data=st.data(),
     )
@@ -602,7 +613,7 @@ class Folder(RuleBasedStateMachine):
             doc["files"] = list(doc["files"])
             path.write_text(json.dumps(doc))
             self.manifest = "corrupt"
-        elif how == "entry_not_table":  # a known bug (see the xfail test below)
+        elif how == "entry_not_table":
             doc = json.loads(text)
             doc["files"][sorted(doc["files"])[0]] = 5
             path.write_text(json.dumps(doc))
@@ -882,13 +893,6 @@ def test_refusals_through_a_subprocess_are_one_line_and_exit_2(case, tmp_path):
 
 
 # -- bugs the fuzzing found (minimal reproducers) --------------------------------------------------
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: a manifest whose file entry is not a table "
-    '({"files": {"results.json": 5}}) passes read_manifest; with --force '
-    "OutputTransaction._check_ownership does {**v, 'pending': True} and the "
-    "command ends in a TypeError traceback (a ManifestError is expected)",
-)
 def test_a_manifest_entry_that_is_not_a_table_is_a_named_error(tmp_path):
     out = tmp_path / "o"
     f = tmp_path / "running.toml"
@@ -899,13 +903,6 @@ def test_a_manifest_entry_that_is_not_a_table_is_a_named_error(tmp_path):
     assert code in (0, 2) and "Traceback" not in err
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: with --force, a user's folder named like a file the "
-    "run writes (o/results.json/) is found only while committing: exit 2, but "
-    "events.csv was already moved in and is left behind, recorded nowhere (the "
-    "folder is not as it was, and is now refused without --force)",
-)
 def test_a_users_folder_named_like_a_result_file_is_refused_leaving_the_folder_as_it_was(tmp_path):
     out = tmp_path / "o"
     (out / "results.json").mkdir(parents=True)
@@ -917,13 +914,6 @@ def test_a_users_folder_named_like_a_result_file_is_refused_leaving_the_folder_a
     assert snapshot(out) == before, sorted(set(snapshot(out)) - set(before))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: --out with a name longer than the file system allows "
-    "(256 characters) raises OSError (ENAMETOOLONG) from Path.exists() in "
-    "OutputTransaction.open, outside its try: a traceback, and exit code 1 (the "
-    "documented code of a failed gait) from the slipoc command",
-)
 def test_an_out_name_too_long_is_a_named_error(tmp_path):
     f = tmp_path / "running.toml"
     f.write_text(RUNNING)
@@ -932,12 +922,6 @@ def test_an_out_name_too_long_is_a_named_error(tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr[-300:]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: --out NEW/<256 characters> exits 2 but leaves the "
-    "folder NEW/ it created: OutputTransaction._make_dirs records the folders it "
-    "created only after mkdir(parents=True) succeeded",
-)
 def test_a_refused_out_leaves_no_new_parent_folder(tmp_path):
     f = tmp_path / "running.toml"
     f.write_text(RUNNING)

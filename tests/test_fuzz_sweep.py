@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fuzz_files_strategies import INCLUDE_KNOWN_BUGS, budget
+from fuzz_files_strategies import budget
 from hypothesis import event, given, note
 from hypothesis import strategies as st
 
@@ -207,7 +207,8 @@ MANIFEST_DAMAGE = [
     "manifest_list",
     "manifest_files_not_table",
     "manifest_delete",
-] + (["manifest_entry_not_table"] if INCLUDE_KNOWN_BUGS else [])
+    "manifest_entry_not_table",
+]
 
 
 def _edit_manifest(folder: Path, fn) -> bool:
@@ -439,13 +440,6 @@ def _check(cases, chunk, n, ref, folder, interrupt, data):
 
 
 # -- bugs the fuzzing found (minimal reproducers) --------------------------------------------------
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: a sweep manifest.json whose file entry is not a "
-    'table ({"files": {"chunk_000000.npz": 5}, ...}) passes read_manifest; '
-    "the resume fails in OutputTransaction.files (v.get) with AttributeError "
-    "instead of a ManifestError",
-)
 def test_a_sweep_manifest_entry_that_is_not_a_table_is_a_manifest_error(tmp_path):
     cases = {
         "m": [1.0, 1.0],
