@@ -58,10 +58,11 @@ Events (each the first crossing in its phase)
 * apex (``dy`` crosses zero downward), recorded.
 * failures (results, never exceptions): the mass reaches the ground
   (``"fell"``), the leg collapses (``"leg_collapsed"``), the planned take-off
-  comes with ``dy <= 0`` (``"no_liftoff"``), a law gives a non-finite input
-  (``"control_failed"``). Seed003's stance keeps the foot on the ground even
-  when the vertical ground force turns negative (it would pull); that is
-  recorded in ``warnings`` too.
+  comes with ``dy <= 0`` (``"no_liftoff"``), a law gives a non-finite input,
+  or under ``mode="zoh"`` a law or stance-time callable raises or returns no
+  usable number (``"control_failed"``, the exception in ``result.error``).
+  Seed003's stance keeps the foot on the ground even when the vertical ground
+  force turns negative (it would pull); that is recorded in ``warnings`` too.
 
 Energy: kinetic + gravitational (y from the ground) + in stance the spring
 ``k/2 (l0 + u1 - l)^2``; conserved when u = 0, changed by actuator work
@@ -71,9 +72,7 @@ otherwise.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from numbers import Real
-from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -82,6 +81,19 @@ from .errors import InvalidParameterError
 from .models import actuated as M
 from .sim import actuated as _sim
 from .sim.actuated import ActuatedRunResult, PiecewisePolynomial
+from .sim.actuated_states import (
+    FlatInverse,
+    FlatOutputs,
+    FlightState,
+    StanceInput,
+    StanceState,
+    check_finite,
+    check_flat,
+    check_flight,
+    check_stance,
+    check_vector,
+    state_from_dict,
+)
 from .validation import check_choice, check_positive, check_real
 
 __all__ = [
@@ -94,85 +106,6 @@ __all__ = [
     "PolynomialLaw",
     "ActuatedRunResult",
 ]
-
-
-@dataclass(frozen=True)
-class StanceState:
-    """Stance state: leg angle theta [rad] (slipoc convention), its rate [rad/s],
-    leg length l [m], its rate ldot [m/s], and the foot position foot_x [m].
-
-    The methods of :class:`ActuatedSLIP` take finite real numbers with the mass
-    above the ground, ``theta`` in (-pi/2, pi/2), and ``l > 0`` (``simulate``:
-    longer than the collapse length)."""
-
-    theta: float
-    thetadot: float
-    l: float
-    ldot: float
-    foot_x: float = 0.0
-
-    @property
-    def theta_s(self) -> float:
-        """seed003's angle (from the horizontal, counter-clockwise) [rad]."""
-        return float(M.theta_from_slipoc(self.theta))
-
-    def seed(self) -> np.ndarray:
-        """seed003's ``x_s = (theta_s, thetadot, l, ldot)``."""
-        return np.array([self.theta_s, self.thetadot, self.l, self.ldot])
-
-
-@dataclass(frozen=True)
-class FlightState:
-    """Flight state: mass position x, y [m] and velocity dx, dy [m/s] (world frame),
-    swing-leg angle theta [rad] (slipoc convention).
-
-    The methods of :class:`ActuatedSLIP` take finite real numbers with the mass
-    above the ground (``y > 0``)."""
-
-    x: float
-    y: float
-    dx: float
-    dy: float
-    theta: float = 0.0
-
-    @classmethod
-    def apex(cls, height: float, speed: float, theta: float = 0.0, x: float = 0.0):
-        """An apex (``dy = 0``) at ``height`` [m] with forward ``speed`` [m/s]."""
-        return cls(x, height, speed, 0.0, theta)
-
-    def seed(self) -> np.ndarray:
-        """seed003's ``x_f = (y, ydot, z, zdot, theta_s)``."""
-        return np.array([self.x, self.dx, self.y, self.dy, float(M.theta_from_slipoc(self.theta))])
-
-
-class StanceInput(NamedTuple):
-    """Leg-actuator displacement u1 [m] and hip torque u2 [N m]."""
-
-    u1: float
-    u2: float
-
-
-@dataclass(frozen=True)
-class FlatOutputs:
-    """seed003's flat outputs: the vector from the foot to the mass, y1 forward and
-    y2 up [m], and their first [m/s] and second [m/s^2] time derivatives.
-
-    :meth:`ActuatedSLIP.state_from_flat` takes finite real numbers with the mass
-    above the foot (``y2 > 0``)."""
-
-    y1: float
-    y2: float
-    y1dot: float
-    y2dot: float
-    y1ddot: float
-    y2ddot: float
-
-
-class FlatInverse(NamedTuple):
-    """The stance state and inputs of a flat-output point, seed003 (7)-(8)."""
-
-    state: StanceState
-    input: StanceInput
 
 
 class PolynomialLaw(PiecewisePolynomial):
@@ -367,9 +300,11 @@ class ActuatedSLIP:
         :class:`StanceState`'s domain, ``u`` not two finite numbers, or a result
         too large for a float (here and in every map below).
         """
-        s = _stance("state", state)
-        y, yd, ydd = M.functions()["flat_from_state"](s.seed(), _vec("u", u, 2), self.params)
-        out = _finite("flat_from_state", state, ca.vertcat(y, yd, ydd).full())
+        s = check_stance("state", state)
+        y, yd, ydd = M.functions()["flat_from_state"](
+            s.seed(), check_vector("u", u, 2), self.params
+        )
+        out = check_finite("flat_from_state", state, ca.vertcat(y, yd, ydd).full())
         return FlatOutputs(*(float(v) for v in out))
 
     def state_from_flat(self, flat: FlatOutputs, foot_x: float = 0.0) -> FlatInverse:
@@ -378,10 +313,10 @@ class ActuatedSLIP:
         ``flat`` must be a :class:`FlatOutputs` of finite numbers with the mass
         above the foot (``y2 > 0``).
         """
-        v = _flat("flat", flat)
+        v = check_flat("flat", flat)
         foot = check_real("foot_x", foot_x)
         xs, u = M.functions()["state_from_flat"](v[0:2], v[2:4], v[4:6], self.params)
-        out = _finite("state_from_flat", flat, ca.vertcat(xs, u).full(), "flat")
+        out = check_finite("state_from_flat", flat, ca.vertcat(xs, u).full(), "flat")
         th = float(M.theta_to_slipoc(float(out[0])))
         return FlatInverse(
             StanceState(th, float(out[1]), float(out[2]), float(out[3]), foot),
@@ -393,20 +328,22 @@ class ActuatedSLIP:
 
         ``foot_x`` [m] defaults to where the swing foot is (``x + l0 sin(theta)``).
         """
-        xf = _flight("state", state).seed()
+        xf = check_flight("state", state).seed()
         if foot_x is None:
             foot = float(M.functions()["foot"](xf, self.params)[0])
         else:
             foot = check_real("foot_x", foot_x)
-        xs = _finite("to_stance", state, np.asarray(M.functions()["to_stance"](xf, foot)).ravel())
+        xs = check_finite(
+            "to_stance", state, np.asarray(M.functions()["to_stance"](xf, foot)).ravel()
+        )
         return StanceState(
             float(M.theta_to_slipoc(float(xs[0]))), float(xs[1]), float(xs[2]), float(xs[3]), foot
         )
 
     def to_flight(self, state: StanceState) -> FlightState:
         """seed003 Gamma_sf: the flight state (swing angle = stance angle) of a stance state."""
-        s = _stance("state", state)
-        xf = _finite(
+        s = check_stance("state", state)
+        xf = check_finite(
             "to_flight", state, np.asarray(M.functions()["to_flight"](s.seed(), s.foot_x)).ravel()
         )
         return FlightState(
@@ -424,12 +361,14 @@ class ActuatedSLIP:
         """
         f = M.functions()
         if isinstance(state, StanceState):
-            e = f["stance_energy"](_stance("state", state).seed(), _vec("u", u, 2), self.params)
+            e = f["stance_energy"](
+                check_stance("state", state).seed(), check_vector("u", u, 2), self.params
+            )
         elif isinstance(state, FlightState):
-            e = f["flight_energy"](_flight("state", state).seed(), self.params)
+            e = f["flight_energy"](check_flight("state", state).seed(), self.params)
         else:
             raise InvalidParameterError("state", state, "a StanceState or a FlightState")
-        return float(_finite("energy", state, np.asarray(e).ravel())[0])
+        return float(check_finite("energy", state, np.asarray(e).ravel())[0])
 
     def flat_plan(self, y1, y2, t0: float | None = None):
         """A stance law tracking polynomial flat outputs, seed003 (12) with (7)-(8).
@@ -440,7 +379,7 @@ class ActuatedSLIP:
         ``law(t, s) -> (u1, u2)``, open loop, usable in both modes (it is built
         from casadi operations).
         """
-        c = [np.asarray(_vec(n, a, None), float) for n, a in (("y1", y1), ("y2", y2))]
+        c = [np.asarray(check_vector(n, a, None), float) for n, a in (("y1", y1), ("y2", y2))]
         t0 = None if t0 is None else check_real("t0", t0)
         d = [
             [q, np.polynomial.polynomial.polyder(q, 1), np.polynomial.polynomial.polyder(q, 2)]
@@ -584,12 +523,12 @@ class ActuatedSLIP:
 
     def _initial(self, s):
         if isinstance(s, dict):
-            s = _state_from_dict(s)
+            s = state_from_dict(s)
         if isinstance(s, StanceState):
-            s = _stance("initial_state", s, self.collapse_length)
+            s = check_stance("initial_state", s, self.collapse_length)
             return "stance", s.seed(), s.foot_x
         if isinstance(s, FlightState):
-            return "flight", _flight("initial_state", s).seed(), 0.0
+            return "flight", check_flight("initial_state", s).seed(), 0.0
         raise InvalidParameterError("initial_state", s, "a FlightState, a StanceState or a dict")
 
     @staticmethod
@@ -614,107 +553,6 @@ class ActuatedSLIP:
         raise InvalidParameterError(
             "control", control, "an object with .stance/.flight, a dict or a (stance, flight) pair"
         )
-
-
-def _vec(name: str, v, n: int | None) -> np.ndarray:
-    """``v`` as a flat float array of ``n`` (None: one or more) finite real numbers."""
-    allowed = f"{n} finite real numbers" if n else "one or more finite real numbers"
-    if isinstance(v, (str, bytes)):
-        raise InvalidParameterError(name, v, allowed)
-    try:
-        # A sequence element by element (a bool among floats would become 1.0); an array
-        # by its dtype (an object array like a sequence).
-        a = np.asarray(v) if isinstance(v, np.ndarray) else np.asarray(v, dtype=object)
-        if a.dtype.kind == "O":
-            a = np.array([check_real(name, x) for x in a.ravel()], dtype=float)
-        elif a.dtype.kind not in "iuf":  # bools, strings, complex numbers
-            raise InvalidParameterError(name, v, allowed)
-        a = a.astype(float).ravel()
-    except (TypeError, ValueError, OverflowError):  # a ragged sequence, an int 10**400
-        raise InvalidParameterError(name, v, allowed) from None
-    if a.size == 0 or (n is not None and a.size != n) or not np.isfinite(a).all():
-        raise InvalidParameterError(name, v, allowed)
-    return a
-
-
-def _stance(name: str, s, l_min: float = 0.0) -> StanceState:
-    """``s`` checked against :class:`StanceState`'s domain, as floats.
-
-    The mass above the ground (``theta`` in (-pi/2, pi/2)), a leg longer than
-    ``l_min`` (the maps divide by l), every field a finite real number.
-    """
-    if not isinstance(s, StanceState):
-        raise InvalidParameterError(name, s, "a StanceState")
-    half = math.pi / 2
-    return StanceState(
-        check_real(f"{name}.theta", s.theta, -half, half, low_open=True, high_open=True),
-        check_real(f"{name}.thetadot", s.thetadot),
-        check_real(f"{name}.l", s.l, l_min, low_open=True),
-        check_real(f"{name}.ldot", s.ldot),
-        check_real(f"{name}.foot_x", s.foot_x),
-    )
-
-
-def _flight(name: str, s) -> FlightState:
-    """``s`` checked against :class:`FlightState`'s domain: finite, the mass above the ground."""
-    if not isinstance(s, FlightState):
-        raise InvalidParameterError(name, s, "a FlightState")
-    return FlightState(
-        check_real(f"{name}.x", s.x),
-        check_real(f"{name}.y", s.y, 0.0, low_open=True),
-        check_real(f"{name}.dx", s.dx),
-        check_real(f"{name}.dy", s.dy),
-        check_real(f"{name}.theta", s.theta),
-    )
-
-
-def _flat(name: str, f) -> np.ndarray:
-    """:class:`FlatOutputs` as six floats: finite, the mass above the foot (``y2 > 0``)."""
-    if not isinstance(f, FlatOutputs):
-        raise InvalidParameterError(name, f, "a FlatOutputs")
-    return np.array(
-        [
-            check_real(f"{name}.{n}", getattr(f, n), 0.0, low_open=True)
-            if n == "y2"
-            else check_real(f"{name}.{n}", getattr(f, n))
-            for n in ("y1", "y2", "y1dot", "y2dot", "y1ddot", "y2ddot")
-        ]
-    )
-
-
-def _finite(method: str, arg, out, name: str = "state") -> np.ndarray:
-    """A map's result, refused if a finite argument overflowed it (never inf or NaN)."""
-    out = np.asarray(out, float).ravel()
-    if not np.isfinite(out).all():
-        raise InvalidParameterError(
-            name, arg, f"an argument whose {method} is finite (the result overflows a float)"
-        )
-    return out
-
-
-#: The dict forms of an initial state: (required keys, optional keys, what it is).
-_STATE_FORMS = (
-    ({"apex_height", "apex_speed"}, {"theta"}, "an apex"),
-    ({"theta", "thetadot", "l", "ldot"}, {"foot_x"}, "a StanceState"),
-    ({"x", "y", "dx", "dy"}, {"theta"}, "a FlightState"),
-)
-
-
-def _state_from_dict(d: dict) -> StanceState | FlightState:
-    """The state a dict of :meth:`ActuatedSLIP.simulate`'s ``initial_state`` names."""
-    keys = set(d)
-    form = 0 if "apex_height" in keys else 1 if "l" in keys else 2
-    required, optional, what = _STATE_FORMS[form]
-    if not required <= keys <= required | optional:
-        forms = "; or ".join(
-            f"{', '.join(sorted(r))} (+ {', '.join(sorted(o))}) for {w}" for r, o, w in _STATE_FORMS
-        )
-        raise InvalidParameterError(
-            "initial_state", d, f"a dict with exactly the keys {forms}; this one is not {what}"
-        )
-    if form == 0:
-        return FlightState.apex(d["apex_height"], d["apex_speed"], d.get("theta", 0.0))
-    return (StanceState if form == 1 else FlightState)(**d)
 
 
 def _cat(vals):

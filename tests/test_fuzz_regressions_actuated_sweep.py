@@ -376,3 +376,55 @@ def test_a_resumed_sweep_still_reports_a_damaged_chunk(tmp_path):
     msgs = [str(w.message) for w in caught if issubclass(w.category, CheckpointWarning)]
     assert len(msgs) == 1 and "chunk_000001.npz" in msgs[0] and "cases 1 to 1" in msgs[0]
     assert rows["apex_height"].tolist() == [1.2, 1.3]
+
+
+class _Stop(Exception):
+    pass
+
+
+_CALLS = {"n": 0, "stop": None}
+
+
+def _stopping_row(case):
+    _CALLS["n"] += 1
+    if _CALLS["stop"] is not None and _CALLS["n"] >= _CALLS["stop"]:
+        raise _Stop(_CALLS["n"])
+    return stride_row(case)
+
+
+def _run(out, stop=None, **kw):
+    _CALLS.update(n=0, stop=stop)
+    cases = {k: [v] * 4 for k, v in STRIDE.items()} | {"apex_height": [1.2, 1.3, 1.4, 1.5]}
+    try:
+        return sw.sweep(
+            _stopping_row, cases, out=out, workers=1, chunk_size=1, progress=False, **kw
+        )
+    finally:
+        _CALLS["stop"] = None
+
+
+def test_chunks_beside_a_deleted_manifest_are_refused_then_recomputed(tmp_path):
+    """A deleted manifest: the chunks and the journal belong to no recorded run."""
+    out = tmp_path / "s"
+    with pytest.raises(_Stop):
+        _run(out, stop=4)  # the probe call, chunks 0 and 1, stopped in chunk 2
+    assert sorted(p.name for p in out.glob("chunk_*")) == ["chunk_000000.npz", "chunk_000001.npz"]
+    (out / "manifest.json").unlink()
+    before = snapshot(out)
+    with pytest.raises(OutputConflictError, match=str(out)):
+        _run(out)
+    assert snapshot(out) == before
+    # Forced, and interrupted again after recomputing chunk 0: the old journal (which
+    # recorded chunk 1 of the unrecorded run) must not make chunk 1 trusted later.
+    with pytest.raises(_Stop):
+        _run(out, stop=3, force=True)
+    journal = (out / ".slipoc-partial" / "journal.jsonl").read_text()
+    assert "chunk_000001.npz" not in journal and "chunk_000000.npz" in journal
+    with pytest.raises(OutputConflictError, match="chunk_000001.npz"):
+        _run(out)  # the unrecorded chunk 1 is still a file nothing records
+    rows = _run(out, force=True)
+    assert _CALLS["n"] == 3 + 1  # chunks 1 to 3 and the probe; chunk 0 is recorded
+    assert rows["apex_height"].tolist() == [1.2, 1.3, 1.4, 1.5]
+    assert set(json.loads((out / "manifest.json").read_text())["files"]) == {
+        f"chunk_{i:06d}.npz" for i in range(4)
+    }
