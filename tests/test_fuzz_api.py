@@ -38,6 +38,7 @@ import slipoc
 from slipoc.actuated_slip import FlatOutputs, FlightState, PolynomialLaw, StanceState
 from slipoc.results import STATUSES, EventState
 from slipoc.sim import sweep as sw
+from slipoc.sim.actuated import MAX_CONTROL_SAMPLES
 
 try:  # the ready-made rows moved out of the sweep machinery
     from slipoc.rows import stride_row
@@ -70,6 +71,8 @@ from fuzz_strategies import (
 )
 
 PI2 = math.pi / 2
+#: The documented bound on ZOH samples per actuated run (ActuatedSLIP.simulate).
+MAX_SAMPLES = MAX_CONTROL_SAMPLES
 BAD_METHODS = [
     None,
     "",
@@ -1208,14 +1211,20 @@ def test_actuated_simulate_raises_only_slipoc_errors(
         "triple": (laws[0], laws[1], None),
         "number": 0.5,
     }[form]
-    if as_real(period) is not None and as_real(period) < 1e-4 and mode == "zoh":
-        period = 1e-3  # tiny periods: test_a_tiny_control_period_does_not_hang
-    if as_real(t_final) is not None and as_real(t_final) > 2.0 and is_int_ge1(max_events):
+    zoh = isinstance(mode, str) and mode == "zoh"
+    tf, per = as_real(t_final), as_real(period)
+    # ZOH needs t_final / control_period samples: more than MAX_CONTROL_SAMPLES is refused
+    # (test_a_tiny_control_period_does_not_hang); a valid but slow count is cut to 1e4.
+    too_many = zoh and positive(t_final) and positive(period) and tf / per > MAX_SAMPLES
+    if zoh and positive(t_final) and positive(period) and 1e4 < tf / per <= MAX_SAMPLES:
+        period = tf / 1e4
+    if tf is not None and tf > 2.0 and is_int_ge1(max_events):
         max_events = min(int(max_events), 12)  # a periodic hop would run to 10,000 events
     args_bad = not (
         positive(t_final)
         and method_ok(mode, ["exact", "zoh"])
         and positive(period)
+        and not too_many
         and (takeoff is None or method_ok(takeoff, ["vertical_force", "axial_force", "planned"]))
         and (stop_at is None or method_ok(stop_at, ["touchdown", "takeoff", "apex"]))
         and is_int_ge1(stop_count)

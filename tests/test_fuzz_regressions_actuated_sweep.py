@@ -428,3 +428,19 @@ def test_chunks_beside_a_deleted_manifest_are_refused_then_recomputed(tmp_path):
     assert set(json.loads((out / "manifest.json").read_text())["files"]) == {
         f"chunk_{i:06d}.npz" for i in range(4)
     }
+
+
+def test_a_deleted_manifest_with_no_chunk_left_is_a_fresh_sweep(tmp_path):
+    """Nothing to protect (at most a journal, which names no owner): recompute, warn of none."""
+    out = tmp_path / "s"
+    with pytest.raises(_Stop):
+        _run(out, stop=4)
+    (out / "manifest.json").unlink()
+    for p in out.glob("chunk_*"):
+        p.unlink()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CheckpointWarning)
+        rows = _run(out)
+    assert _CALLS["n"] == 4 + 1
+    assert rows["apex_height"].tolist() == [1.2, 1.3, 1.4, 1.5]
+    assert sorted(os.listdir(out)) == [f"chunk_{i:06d}.npz" for i in range(4)] + ["manifest.json"]

@@ -17,7 +17,8 @@ The same sweep run again must
 * refuse a damaged manifest with a ManifestError (or, when the manifest is
   gone and the chunks are files nothing records, an OutputConflictError) that
   names the folder, leave the folder as it was, and recompute everything
-  with ``force=True``;
+  with ``force=True``; a deleted manifest with no chunk file left is a fresh
+  sweep (the journal records no owner: nothing of it is trusted or reported);
 * leave a complete manifest listing every chunk with its size and sha256,
   after which a third run computes nothing and warns of nothing.
 """
@@ -380,7 +381,15 @@ def _check(cases, chunk, n, ref, folder, interrupt, data):
         f"resume: {type(err).__name__ if err else 'ok'}, {len(messages)} warned, "
         f"{len(set(bounds(n, chunk)) - trusted - set(damaged))} unrecorded"
     )
-    if manifest is not None or err is not None or unknown:
+    # A deleted manifest with no chunk file left: the folder holds nothing to protect (at
+    # most a journal, which records no owner and is not trusted): a fresh sweep.
+    emptied = manifest == "manifest_delete" and not chunk_names(folder)
+    if emptied:
+        assert err is None, f"a folder without a manifest or chunks was refused: {err}"
+        assert_same_rows(got, ref)
+        assert messages == [], f"warned of chunks no manifest records: {messages}"
+        assert CALLS["n"] == n + 1, f"{CALLS['n']} calls to recompute all {n} cases"
+    elif manifest is not None or err is not None or unknown:
         # A damaged manifest, or chunk files nothing records, are refused by name, and
         # nothing is touched.
         assert err is not None, (

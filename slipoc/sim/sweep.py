@@ -310,7 +310,8 @@ def sweep(
         ``workers > 1``) of one case ``dict`` returning a flat ``dict`` of
         floats, ints or strings (same keys for every case).
     cases : mapping of str to array
-        Equal-length columns (see :func:`grid`), at least one case.
+        Equal-length columns of real numbers (see :func:`grid`, :func:`column`),
+        at least one case.
     out : path, optional
         Folder for the streamed chunks and the manifest; with it, a re-run
         resumes. Without it nothing is written. A folder that holds another
@@ -335,9 +336,11 @@ def sweep(
     ------
     InvalidParameterError
         A lambda (or, with workers > 1, unpicklable) row function, bad
-        ``workers`` or ``chunk_size``, unequal or empty case columns, a column
-        the row function reads and ``cases`` lacks. An error the row function
-        raises in a worker process reaches the caller as itself.
+        ``workers`` or ``chunk_size``, an ``out`` that is not a path, case
+        columns that are not numbers (:func:`column`), unequal or empty, a
+        column the row function reads and ``cases`` lacks
+        (:class:`MissingCaseKeyError`). An error the row function raises in a
+        worker process reaches the caller as itself.
     OutputFolderError
         ``out`` refused or not writable (before any case is run).
     """
