@@ -373,33 +373,44 @@ class _Law:
         A failure's reason (and the exception a user's law raised, if any) is left in
         :attr:`failure`: a law that raises or returns no usable numbers ends the run
         with ``"control_failed"``, it does not propagate (as in ``SLIP.simulate``).
+        Only the user's code is guarded: slipoc's own errors still propagate.
         """
-        self.failure = (f"the {self.kind} law is undefined or non-finite at t = {t:.9g} s", None)
         shift = t0 if self.poly is not None and self.poly.time == "phase" else 0.0
-        try:
-            if self.sched is not None:
-                view = _VIEWS[self.kind](*map(float, self.kit["view"](x, p)[0]))
+        if self.sched is not None:
+            view = _VIEWS[self.kind](*map(float, self.kit["view"](x, p)[0]))
+            try:
                 c, t_next = self.sched.update(t, view)
                 c, t_next = np.asarray(c, float).ravel(), float(t_next)
-                if c.size != self.sched.n_params or not np.all(np.isfinite(c)):
-                    return None, math.inf
-                return c, t_next
-            if self.mode == "exact":
-                if self.poly is None:
-                    return np.zeros(0), math.inf
-                return self.poly.block(t - shift, shift), self.poly.next_break(t - shift) + shift
-            k = round((t - t0) / self.period)
-            if self.poly is not None:
-                u = self.poly(t - shift)
-            else:
-                v = self.kit["view"](x, p)[0]
-                u = _numbers(self.fn(t, _VIEWS[self.kind](*map(float, v))), self.n, self.kind)
-        except Exception as exc:  # noqa: BLE001 - the user's law failed: a status, not a crash
-            self.failure = (
-                f"the {self.kind} law failed at t = {t:.9g} s ({type(exc).__name__}: {exc})",
-                exc,
-            )
-            return None, math.inf
+            except Exception as exc:  # noqa: BLE001 - the user's planner: a status, not a crash
+                return self._failed(t, exc)
+            if c.size != self.sched.n_params or not np.all(np.isfinite(c)):
+                return self._failed(t)
+            return c, t_next
+        if self.mode == "exact":
+            if self.poly is None:
+                return np.zeros(0), math.inf
+            b = self.poly.block(t - shift, shift)
+            if b is None:  # outside a PPoly built with extrapolate=False
+                return self._failed(t)
+            return b, self.poly.next_break(t - shift) + shift
+        k = round((t - t0) / self.period)
+        if self.poly is not None:
+            u = self.poly(t - shift)
+        else:
+            view = _VIEWS[self.kind](*map(float, self.kit["view"](x, p)[0]))
+            try:
+                u = _numbers(self.fn(t, view), self.n, self.kind)
+            except Exception as exc:  # noqa: BLE001 - the user's law: a status, not a crash
+                return self._failed(t, exc)
         if not np.isfinite(u).all():
-            return None, math.inf
+            return self._failed(t)
         return np.ravel(np.column_stack([np.zeros(self.n), u])), t0 + (k + 1) * self.period
+
+    def _failed(self, t, exc: Exception | None = None):
+        """Record why the law gave no block at ``t``; returns ``(None, inf)``."""
+        if exc is None:
+            why = f"the {self.kind} law is undefined or non-finite at t = {t:.9g} s"
+        else:
+            why = f"the {self.kind} law failed at t = {t:.9g} s ({type(exc).__name__}: {exc})"
+        self.failure = (why, exc)
+        return None, math.inf
