@@ -17,7 +17,8 @@ The same sweep run again must
 * refuse a damaged manifest with a ManifestError (or, when the manifest is
   gone and the chunks are files nothing records, an OutputConflictError) that
   names the folder, leave the folder as it was, and recompute everything
-  with ``force=True``;
+  with ``force=True``; a deleted manifest with no chunk file left is a fresh
+  sweep (the journal records no owner: nothing of it is trusted or reported);
 * leave a complete manifest listing every chunk with its size and sha256,
   after which a third run computes nothing and warns of nothing.
 """
@@ -36,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fuzz_files_strategies import INCLUDE_KNOWN_BUGS, budget
+from fuzz_files_strategies import budget
 from hypothesis import event, given, note
 from hypothesis import strategies as st
 
@@ -207,7 +208,8 @@ MANIFEST_DAMAGE = [
     "manifest_list",
     "manifest_files_not_table",
     "manifest_delete",
-] + (["manifest_entry_not_table"] if INCLUDE_KNOWN_BUGS else [])
+    "manifest_entry_not_table",
+]
 
 
 def _edit_manifest(folder: Path, fn) -> bool:
@@ -379,7 +381,15 @@ def _check(cases, chunk, n, ref, folder, interrupt, data):
         f"resume: {type(err).__name__ if err else 'ok'}, {len(messages)} warned, "
         f"{len(set(bounds(n, chunk)) - trusted - set(damaged))} unrecorded"
     )
-    if manifest is not None or err is not None or unknown:
+    # A deleted manifest with no chunk file left: the folder holds nothing to protect (at
+    # most a journal, which records no owner and is not trusted): a fresh sweep.
+    emptied = manifest == "manifest_delete" and not chunk_names(folder)
+    if emptied:
+        assert err is None, f"a folder without a manifest or chunks was refused: {err}"
+        assert_same_rows(got, ref)
+        assert messages == [], f"warned of chunks no manifest records: {messages}"
+        assert CALLS["n"] == n + 1, f"{CALLS['n']} calls to recompute all {n} cases"
+    elif manifest is not None or err is not None or unknown:
         # A damaged manifest, or chunk files nothing records, are refused by name, and
         # nothing is touched.
         assert err is not None, (
@@ -439,13 +449,6 @@ def _check(cases, chunk, n, ref, folder, interrupt, data):
 
 
 # -- bugs the fuzzing found (minimal reproducers) --------------------------------------------------
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: a sweep manifest.json whose file entry is not a "
-    'table ({"files": {"chunk_000000.npz": 5}, ...}) passes read_manifest; '
-    "the resume fails in OutputTransaction.files (v.get) with AttributeError "
-    "instead of a ManifestError",
-)
 def test_a_sweep_manifest_entry_that_is_not_a_table_is_a_manifest_error(tmp_path):
     cases = {
         "m": [1.0, 1.0],
