@@ -1,0 +1,176 @@
+"""Benchmark: slipoc's running OCP against the same problem written in rockit, same run.
+
+    python benchmarks/ocp.py            # table on stdout, JSON in benchmarks/results/ocp.json
+    python benchmarks/ocp.py --quick    # fewer repetitions
+
+The problem: the N = 10 speed change of problems/running_ocp_speed_change.toml (Ankarali 2010's
+damped SLIP, m = 1 kg, k = 1500 N/m, zeta0 = 0.1; apex 1.6 m at 3 m/s, target speed ramping to
+4 m/s in 10 strides), the apex nodes linked by the damped apex return map (Ankarali 2010
+(3)-(17)), per stride the touchdown angle and the decompression stiffness in their bounds, the
+tracking and effort cost of ``RunningOCP``, its three path constraints (touchdown reachable,
+a flight after liftoff, the bottom above the collapse length).
+
+rockit (the ``rockit-meco`` package, a benchmark-only dependency) states it as a discrete-time
+OCP: ``set_next`` with the same SX map, ``expand=True``, the same IPOPT options and the same
+initial guess (``RunningOCP``'s own cold start, the deadbeat controller on the map). The angle
+rate cost needs the previous stride's angle, which rockit gets as one extra state. Both must
+reach the same optimum (inputs and apexes to 1e-6); the figure is the ratio of the build + solve
+times in the same run (machines differ 3-5x in absolute speed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import platform
+import time
+
+import casadi as ca
+import numpy as np
+
+import slipoc
+from slipoc.maps import running as R
+from slipoc.ocp import RunningOCP
+
+HERE = pathlib.Path(__file__).parent
+N = 10
+APEX = (1.6, 3.0)
+TARGET = np.array([(1.6, 3.0 + 0.1 * i) for i in range(1, N + 1)])
+IPOPT = {
+    "print_time": False,
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "ipopt.tol": 1e-10,
+    "ipopt.constr_viol_tol": 1e-10,
+    "ipopt.max_iter": 300,
+}
+
+
+def leg() -> slipoc.SLIP:
+    return slipoc.SLIP(1.0, 1500.0, 1.0, 2 * 0.1 * math.sqrt(1500.0))
+
+
+def slipoc_solve():
+    """Build + solve with slipoc.ocp.RunningOCP (a fresh object: the build is timed)."""
+    t0 = time.perf_counter()
+    ocp = RunningOCP(leg(), N, "damped")
+    sol = ocp.solve(APEX, TARGET, warm_start=False)
+    total = time.perf_counter() - t0
+    X = np.array([[a.y, a.dx] for a in sol.apex])
+    U = np.array([[u["touchdown_angle"], u["decompression_stiffness"]] for u in sol.inputs])
+    return {"status": sol.status, "total_s": total, "X": X, "U": U, "cost": sol.cost}
+
+
+def rockit_solve(guess: np.ndarray):
+    """The same OCP stated in rockit; ``guess`` is RunningOCP's cold-start vector."""
+    import rockit
+
+    t0 = time.perf_counter()
+    s = leg()
+    opts = RunningOCP(s, N, "damped").options
+    bounds, w = opts.bounds.resolved(s), opts.weights
+    a2a = R.apex_to_apex("damped")
+    p = ca.DM(s.params())
+    clearance = 0.01 * s.l0
+
+    ocp = rockit.Ocp(T=float(N))
+    X = ocp.state(2)  # apex (height, speed)
+    prev = ocp.state()  # the previous stride's touchdown angle (for the rate cost)
+    U = ocp.control(2)  # (touchdown angle, decompression stiffness)
+    tgt = ocp.parameter(2, grid="control", include_last=True)  # target of node i (0: start)
+    rate_on = ocp.parameter(grid="control")  # 0 on stride 0: no angle before it
+    out = a2a(X[0], X[1], U[0], 0.0, p, U[1])
+    td, bt, lo, ap, _, gap = out[:6]
+    ocp.set_next(X, ca.vertcat(ap[2], ap[3]))
+    ocp.set_next(prev, U[0])
+    k = s.k
+    ocp.add_objective(
+        ocp.sum(w.height * (X[0] - tgt[0]) ** 2 + w.speed * (X[1] - tgt[1]) ** 2, include_last=True)
+    )
+    ocp.add_objective(
+        ocp.sum(w.stiffness * ((U[1] - k) / k) ** 2 + w.angle_rate * rate_on * (U[0] - prev) ** 2)
+    )
+    ocp.subject_to(ocp.at_t0(X) == ca.DM(APEX))
+    ocp.subject_to(ocp.at_t0(prev) == 0.0)
+    ocp.subject_to(gap - clearance >= 0)
+    ocp.subject_to(lo[4] >= 0)
+    ocp.subject_to(bt[2] - s.collapse_length >= 0)
+    ocp.subject_to(bounds.touchdown_angle[0] <= (U[0] <= bounds.touchdown_angle[1]))
+    ocp.subject_to(bounds.stiffness[0] <= (U[1] <= bounds.stiffness[1]))
+    ocp.subject_to(X[0] >= 1e-6, include_first=False)
+    ocp.subject_to(X[1] >= 0, include_first=False)
+    ocp.set_value(tgt, np.vstack([APEX, TARGET]).T)
+    ocp.set_value(rate_on, np.r_[0.0, np.ones(N - 1)])
+    Xg = guess[: 2 * (N + 1)].reshape(N + 1, 2)
+    Ug = guess[2 * (N + 1) :].reshape(N, 2)
+    ocp.set_initial(X, Xg.T)
+    ocp.set_initial(U, Ug.T)
+    ocp.set_initial(prev, np.r_[0.0, Ug[:, 0]])
+    ocp.solver("ipopt", {**IPOPT, "expand": True})
+    ocp.method(rockit.MultipleShooting(N=N))
+    sol = ocp.solve()
+    total = time.perf_counter() - t0
+    _, Xs = sol.sample(X, grid="control")
+    _, Us = sol.sample(U, grid="control")
+    return {
+        "status": sol.stats["return_status"],
+        "total_s": total,
+        "X": np.asarray(Xs),
+        "U": np.asarray(Us)[:N],
+        "cost": float(sol.value(ocp.objective)),
+    }
+
+
+def median(xs):
+    return float(np.median(xs))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="3 repetitions instead of 7")
+    ap.add_argument("--out", default=str(HERE / "results" / "ocp.json"))
+    args = ap.parse_args()
+    reps = 3 if args.quick else 7
+    s = leg()
+    ocp = RunningOCP(s, N, "damped")
+    guess = ocp._cold_start(
+        np.asarray(APEX), TARGET, np.zeros(N), ocp.options.bounds.resolved(s), ocp.options.weights
+    )
+    slipoc_solve()  # warm the caches (compiled maps, casadi plugins) for both
+    rockit_solve(guess)
+    ours = [slipoc_solve() for _ in range(reps)]
+    theirs = [rockit_solve(guess) for _ in range(reps)]
+    a, b = ours[-1], theirs[-1]
+    du = float(np.max(np.abs(a["U"] - b["U"]) / np.array([1.0, s.k])))
+    dx = float(np.max(np.abs(a["X"] - b["X"])))
+    row = {
+        "problem": "N = 10 damped-map speed change 3 -> 4 m/s",
+        "slipoc_build_solve_s": median([r["total_s"] for r in ours]),
+        "rockit_build_solve_s": median([r["total_s"] for r in theirs]),
+        "status": [a["status"], b["status"]],
+        "cost": [a["cost"], b["cost"]],
+        "max_input_difference_scaled": du,
+        "max_apex_difference": dx,
+        "same_optimum_1e-6": du < 1e-6 and dx < 1e-6,
+        "repetitions": reps,
+    }
+    row["ratio_rockit_over_slipoc"] = row["rockit_build_solve_s"] / row["slipoc_build_solve_s"]
+    print(f"{'problem':<44}{'slipoc':>10}{'rockit':>10}{'ratio':>8}{'max du':>10}{'max dX':>10}")
+    print(
+        f"{row['problem']:<44}{row['slipoc_build_solve_s'] * 1e3:>7.1f} ms"
+        f"{row['rockit_build_solve_s'] * 1e3:>7.1f} ms{row['ratio_rockit_over_slipoc']:>7.2f}x"
+        f"{du:>10.1e}{dx:>10.1e}"
+    )
+    print(f"statuses {row['status']}, costs {row['cost'][0]:.10g} / {row['cost'][1]:.10g}")
+    out = pathlib.Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".json.partial")
+    tmp.write_text(json.dumps({"machine": platform.platform(), "rows": [row]}, indent=2))
+    tmp.replace(out)
+    print(f"\nwrote {out}")
+
+
+if __name__ == "__main__":
+    main()
