@@ -6,6 +6,7 @@ the bipedal SLIP over N steps on its exact phases (IPOPT through CasADi). The
 flat-output QP of seed003 lives beside them (``flat_qp``).
 """
 
+from .gait import GaitOCP
 from .multiple_shooting import (
     DYNAMICS,
     OCPBounds,
@@ -17,6 +18,7 @@ from .multiple_shooting import (
 from .walking import WalkingOCP
 
 __all__ = [
+    "GaitOCP",
     "RunningOCP",
     "RunningOCPOptions",
     "WalkingOCP",

@@ -1,0 +1,528 @@
+"""``GaitOCP``: a composable hybrid OCP of the running SLIP over a sequence of strides.
+
+The problem is stated the way it is written on paper (casadi.Opti, rockit)::
+
+    ocp = GaitOCP(leg, ["exact"] * 3 + ["damped"] * 7, terrain=Steps(...), stones=[...])
+    ocp.set_start(y=1.6, dx=3.0)
+    y_ref = ocp.parameter(10, name="y_ref", value=1.6)
+    ocp.add_objective(ca.sumsqr(stack(ocp.apex[1:], "y") - y_ref))
+    ocp.subject_to(ocp.leg_force(0) <= 40 * leg.m * leg.g, name="force_limit")
+    sol = ocp.solve()
+
+The SLIP-specific work is done here: apex nodes 0..N (the start a parameter,
+the rest decision variables tied to each stride's end by continuity, i.e.
+multiple shooting over strides), per-stride inputs with bounds, each stride's
+transcription (:mod:`.phases`: exact phases with free durations and guards,
+or an analytic map), the ground under every touchdown from the terrain at the
+foot's x (:mod:`.terrain`) and stepping stones and keep-out boxes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import casadi as ca
+import numpy as np
+
+from ...errors import InvalidParameterError
+from .nlp import NLPParts
+from .phases import PHASES, Leg, StrideNodes, transcription
+from .quantities import Handle, Sequence_, UnavailableQuantityError, UnknownQuantityError
+from .settings import GaitOCPOptions
+from .solution import GaitSolution, solve_nlp
+from .terrain import Box, Flat, Steps, StrideHeights, Terrain, arc_height, as_terrain
+
+_CMP = {ca.OP_LE: (-np.inf, 0.0), ca.OP_LT: (-np.inf, 0.0), ca.OP_EQ: (0.0, 0.0)}
+
+
+class _Bounded:
+    def __init__(self, lower, expr, upper):
+        self.lower, self.expr, self.upper = lower, expr, upper
+
+
+class GaitOCP:
+    """N strides of the running SLIP as one NLP, stated with named handles.
+
+    Parameters
+    ----------
+    leg : slipoc.SLIP
+        The model (mass [kg], stiffness [N/m], rest length [m], damping [N s/m]).
+    strides : int or sequence
+        The stride count (each of ``options.transcription``) or one transcription
+        per stride: ``"exact"``, ``"geyer"``, ``"damped"``, ``"improved"``, an
+        :class:`~.phases.ExactStride` or :class:`~.phases.MapStride` (mixable).
+    terrain : None, float, Terrain or casadi.Function
+        The ground height profile h(x) [m] (default flat at 0).
+    stones : sequence of int, optional
+        With a :class:`~.terrain.Steps` terrain: the stone (segment) index each
+        stride's foot must land on (``stone_margin`` [m] inside its edges).
+    options : GaitOCPOptions, optional; keywords override its fields.
+
+    Handles (SX): ``apex[i]`` (i = 0..N; ``.t .x .y .dx .dy``), ``touchdown[i]``,
+    ``bottom[i]``, ``liftoff[i]`` (also ``.r .theta .rdot .thetadot``),
+    ``foot[i]`` (``.x .y``), ``inputs[i]`` (``.touchdown_angle`` [rad],
+    ``.decompression_stiffness`` [N/m], ``.liftoff_length`` [m]),
+    ``ground[i]`` [m], :meth:`duration`, :meth:`leg_force`, :meth:`stance_times`.
+
+    Examples
+    --------
+    >>> import slipoc
+    >>> from slipoc.ocp.gait import GaitOCP
+    >>> leg = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0, b=0.1 * 2 * 1500.0 ** 0.5)
+    >>> ocp = GaitOCP(leg, 3)
+    >>> ocp.set_start(y=1.6, dx=3.0)
+    >>> ocp.add_objective((ocp.apex[3].dx - 3.5) ** 2)
+    >>> sol = ocp.solve()
+    >>> sol.status, round(float(sol.value(ocp.apex[3].dx)), 4)
+    ('ok', 3.5)
+    """
+
+    def __init__(
+        self,
+        leg,
+        strides,
+        *,
+        terrain=None,
+        stones=None,
+        stone_margin: float = 0.0,
+        options: GaitOCPOptions | None = None,
+        **settings,
+    ) -> None:
+        unknown = sorted(set(settings) - set(GaitOCPOptions.__dataclass_fields__))
+        if unknown:
+            raise InvalidParameterError(unknown[0], settings[unknown[0]], "a GaitOCPOptions field")
+        o = options or GaitOCPOptions()
+        self.options = dataclasses.replace(o, **settings) if settings else o
+        o = self.options
+        if isinstance(strides, (int, np.integer)) and not isinstance(strides, bool):
+            if strides < 1:
+                raise InvalidParameterError("strides", strides, "an integer >= 1 or a sequence")
+            strides = [o.transcription] * int(strides)
+        if isinstance(strides, str) or not hasattr(strides, "__len__") or len(strides) == 0:
+            raise InvalidParameterError("strides", strides, "an integer >= 1 or a sequence")
+        from .phases import ExactStride
+
+        def make(s):
+            if s == "exact":
+                return ExactStride(o.steps_per_phase, o.integrator)
+            return transcription(s)
+
+        self.strides = [make(s) for s in strides]
+        self.N = len(self.strides)
+        self.leg = leg
+        self.terrain: Terrain = as_terrain(terrain)
+        self._bounds = o.bounds.resolved(leg)
+        self._leg = Leg.of(
+            leg,
+            free_liftoff_length=o.free_liftoff_length,
+            clearance=o.clearance * leg.l0,
+            phase_time=tuple(o.phase_time),
+        )
+        self.nlp = NLPParts()
+        self._objective: list[tuple[str, ca.SX, bool]] = []  # (name, expr, least squares)
+        self._last: GaitSolution | None = None
+        self._solvers: dict = {}
+        self._version = 0
+        self._user_init: set[str] = set()
+        self._stones = self._check_stones(stones, stone_margin)
+        self._build()
+
+    # -- structure ------------------------------------------------------------------------
+    def _check_stones(self, stones, margin):
+        if stones is None:
+            return None
+        if not isinstance(self.terrain, Steps):
+            raise InvalidParameterError("stones", stones, "given with a Steps terrain")
+        st = list(stones)
+        if len(st) != self.N:
+            raise InvalidParameterError("stones", st, f"{self.N} stone indices (one per stride)")
+        for j in st:
+            self.terrain.stone(j)  # checks the index
+        if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0):
+            raise InvalidParameterError("stone_margin", margin, "a finite number >= 0")
+        self.stone_margin = float(margin)
+        return st
+
+    def _build(self) -> None:
+        nlp, leg, b = self.nlp, self._leg, self._bounds
+        start = nlp.parameter("start", 3, [0.0, leg.l0 * 1.2, 1.0])
+        for name, sym in self.terrain.symbols.items():
+            nlp.adopt(f"terrain.{name}", sym, self.terrain.values[name])
+        if isinstance(self.terrain, StrideHeights) and self.terrain.values["h"].size != self.N:
+            raise InvalidParameterError(
+                "terrain", self.terrain.values["h"].tolist(), f"{self.N} heights (one per stride)"
+            )
+        self._start = start
+        apex = [
+            Handle(
+                "apex[0]",
+                {"t": ca.SX(0), "x": start[0], "y": start[1], "dx": start[2], "dy": ca.SX(0)},
+            )
+        ]
+        self._nodes: list[StrideNodes] = []
+        inputs, ground = [], []
+        for i, tr in enumerate(self.strides):
+            pre = f"stride[{i}]"
+            u = {
+                "touchdown_angle": nlp.variable(f"{pre}.touchdown_angle", 1, *b.touchdown_angle),
+                "decompression_stiffness": nlp.variable(
+                    f"{pre}.decompression_stiffness", 1, *b.stiffness, init=leg.k
+                ),
+                "liftoff_length": (
+                    nlp.variable(
+                        f"{pre}.liftoff_length",
+                        1,
+                        *b.liftoff_length,
+                        init=b.liftoff_length[1] - 0.02 * np.diff(b.liftoff_length)[0],
+                    )
+                    if leg.free_liftoff_length
+                    else ca.SX(leg.l0)
+                ),
+            }
+            uh = Handle(f"inputs[{i}]", u)
+            h, needs_tie = self._ground(i)
+            nodes = tr.build(nlp, pre, leg, apex[i], uh, h)
+            if needs_tie:  # the ground under the foot is the terrain there (h is a variable)
+                nlp.constraint(f"{pre}.ground", h - self.terrain.height(nodes.foot_x))
+            if self._stones is not None:
+                a, e, _ = self.terrain.stone(self._stones[i])
+                m = self.stone_margin
+                nlp.constraint(
+                    f"{pre}.foothold",
+                    ca.vertcat(nodes.foot_x - a - m, e - m - nodes.foot_x),
+                    0,
+                    np.inf,
+                )
+            y = nlp.variable(f"apex[{i + 1}].y", 1, 1e-6, np.inf, leg.l0 * 1.2)
+            dx = nlp.variable(f"apex[{i + 1}].dx", 1, 0.0, np.inf, 1.0)
+            nlp.constraint(f"{pre}.continuity", ca.vertcat(y - nodes.end.y, dx - nodes.end.dx))
+            apex.append(
+                Handle(
+                    f"apex[{i + 1}]",
+                    {"t": nodes.end.t, "x": nodes.end.x, "y": y, "dx": dx, "dy": ca.SX(0)},
+                )
+            )
+            self._nodes.append(nodes)
+            inputs.append(uh)
+            ground.append(h)
+        self.apex = Sequence_("apex", apex)
+        self.inputs = Sequence_("inputs", inputs)
+        self.ground = Sequence_("ground", ground)
+        self.touchdown = Sequence_("touchdown", [n.touchdown for n in self._nodes])
+        self.bottom = Sequence_("bottom", [n.bottom for n in self._nodes])
+        self.liftoff = Sequence_("liftoff", [n.liftoff for n in self._nodes])
+        self.foot = Sequence_(
+            "foot",
+            [
+                Handle(f"foot[{i}]", {"x": n.foot_x, "y": ground[i]})
+                for i, n in enumerate(self._nodes)
+            ],
+        )
+
+    def _ground(self, i: int):
+        """The ground height under stride i's foot, and whether it must be tied to h(x)."""
+        t = self.terrain
+        if isinstance(t, StrideHeights):
+            return t.at_stride(i), False
+        if isinstance(t, Flat):
+            return t.symbols["height"][0], False
+        if self._stones is not None:  # on its stone the ground is the stone's height
+            return t.stone(self._stones[i])[2], False
+        return self.nlp.variable(f"stride[{i}].ground_height", 1, -np.inf, np.inf, 0.0), True
+
+    def _stride(self, i) -> int:
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not -self.N <= i < self.N:
+            raise UnknownQuantityError(f"stride {i}", i, f"an index in [0, {self.N - 1}]")
+        return int(i) % self.N
+
+    # -- quantities -----------------------------------------------------------------------
+    def duration(self, i: int, phase: str) -> ca.SX:
+        """Duration [s] of ``phase`` of stride ``i``: one of :data:`~.phases.PHASES`."""
+        n = self._nodes[self._stride(i)]
+        if phase not in n.durations:
+            raise UnknownQuantityError(f"duration {phase!r}", phase, f"one of {PHASES}")
+        return n.durations[phase]
+
+    def leg_force(self, i: int) -> ca.SX:
+        """Axial leg force [N], ``k (l0 - r) - b rdot`` (Ankarali 2010 eq. (14)), along stance.
+
+        At the integration grid of compression then decompression (the liftoff
+        state last), an exact stride only: a map stride has no stance
+        trajectory (:class:`UnavailableQuantityError`).
+        """
+        j = self._stride(i)
+        n = self._nodes[j]
+        if n.leg_force is None:
+            raise UnavailableQuantityError("leg_force", j, n.kind, "an exact stride has it")
+        return n.leg_force
+
+    def stance_times(self, i: int) -> ca.SX:
+        """Times [s] of the :meth:`leg_force` samples (exact strides only)."""
+        j = self._stride(i)
+        n = self._nodes[j]
+        if n.stance_times is None:
+            raise UnavailableQuantityError("stance_times", j, n.kind, "an exact stride has it")
+        return n.stance_times
+
+    @property
+    def kinds(self) -> list[str]:
+        """Each stride's transcription (``"exact"``, ``"map:damped"``, ...)."""
+        return [n.kind for n in self._nodes]
+
+    # -- stating the problem --------------------------------------------------------------
+    def parameter(self, shape: int = 1, *, name: str | None = None, value=0.0) -> ca.SX:
+        """A new parameter (``shape`` entries), set with :meth:`set_value`; a solve input."""
+        n = self._size(shape, "shape")
+        self._version += 1
+        return self.nlp.parameter(name or f"parameter[{len(self.nlp.parameters)}]", n, value)
+
+    def variable(
+        self, shape: int = 1, *, name: str | None = None, lower=-np.inf, upper=np.inf, init=0.0
+    ) -> ca.SX:
+        """A new decision variable (a slack, a shared parameter to optimise) with bounds."""
+        n = self._size(shape, "shape")
+        self._version += 1
+        return self.nlp.variable(
+            name or f"variable[{len(self.nlp.variables)}]", n, lower, upper, init
+        )
+
+    @staticmethod
+    def _size(shape, what) -> int:
+        if isinstance(shape, bool) or not isinstance(shape, (int, np.integer)) or shape < 1:
+            raise InvalidParameterError(what, shape, "an integer >= 1")
+        return int(shape)
+
+    def set_value(self, param, value) -> None:
+        """Set a parameter's value (its entries broadcast from a number)."""
+        idx = self.nlp.parameter_indices(param)
+        v = np.asarray(value, dtype=float).ravel()
+        if v.size == 1:
+            v = np.full(idx.size, float(v[0]))
+        if v.size != idx.size or not np.all(np.isfinite(v)):
+            raise InvalidParameterError("set_value", value, f"{idx.size} finite numbers")
+        for blk in self.nlp.parameters:
+            sel = (idx >= blk.start) & (idx < blk.start + blk.size)
+            blk.value = blk.value.copy()
+            blk.value[idx[sel] - blk.start] = v[sel]
+
+    def set_start(self, *, y: float, dx: float, x: float = 0.0) -> None:
+        """The initial apex: height [m] (world frame), speed [m/s] >= 0, position [m]."""
+        for name, v in (("y", y), ("dx", dx), ("x", x)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InvalidParameterError(f"start.{name}", v, "a finite number")
+        if y <= 0 or dx < 0:
+            raise InvalidParameterError("start", (y, dx), "y > 0 and dx >= 0")
+        self.set_value(self._start, [x, y, dx])
+
+    @property
+    def start(self) -> ca.SX:
+        """The initial apex parameter ``(x, y, dx)``."""
+        return self._start
+
+    def set_initial(self, var, value) -> None:
+        """Initial guess of decision variables (``ocp.inputs[2].touchdown_angle``, ...)."""
+        idx = self.nlp.indices(var)
+        v = np.asarray(value, dtype=float).ravel()
+        if v.size == 1:
+            v = np.full(idx.size, float(v[0]))
+        if v.size != idx.size or not np.all(np.isfinite(v)):
+            raise InvalidParameterError("set_initial", value, f"{idx.size} finite numbers")
+        for blk in self.nlp.variables:
+            sel = (idx >= blk.start) & (idx < blk.start + blk.size)
+            if np.any(sel):
+                blk.value = blk.value.copy()
+                blk.value[idx[sel] - blk.start] = v[sel]
+                self._user_init.add(blk.name)
+        self._last = None  # the user's guess wins over the warm start
+
+    def bounded(self, lower, expr, upper) -> _Bounded:
+        """``lower <= expr <= upper`` for :meth:`subject_to` (numbers or parameters)."""
+        return _Bounded(lower, expr, upper)
+
+    def subject_to(self, constraint, name: str | None = None) -> None:
+        """Add ``a <= b``, ``a >= b``, ``a == b`` (elementwise) or :meth:`bounded` constraints.
+
+        ``name`` (default ``constraint[k]``) labels the group in the solution's
+        report; a group that cannot be a constraint of this OCP (a number, a
+        symbol of another problem) is an :class:`~slipoc.InvalidParameterError`.
+        """
+        label = name or f"constraint[{len(self.nlp.constraints)}]"
+        if isinstance(constraint, _Bounded):
+            e = ca.vec(ca.SX(constraint.expr))
+            parts = [(e - constraint.lower, 0.0, np.inf), (constraint.upper - e, 0.0, np.inf)]
+            expr = ca.vertcat(*(p[0] for p in parts))
+            lo = np.r_[np.zeros(e.numel()), np.zeros(e.numel())]
+            hi = np.full(2 * e.numel(), np.inf)
+        else:
+            if not isinstance(constraint, ca.SX):
+                raise InvalidParameterError(label, constraint, "a comparison of SX expressions")
+            c = ca.vec(constraint)
+            rows, lo, hi = [], [], []
+            for j in range(int(c.numel())):
+                el = c[j]
+                op = next((k for k in _CMP if el.is_op(k)), None)
+                if op is None:
+                    raise InvalidParameterError(
+                        label, str(el), "a comparison (<=, >=, ==) of expressions of this OCP"
+                    )
+                rows.append(el.dep(0) - el.dep(1))
+                lo.append(_CMP[op][0])
+                hi.append(_CMP[op][1])
+            expr = ca.vertcat(*rows)
+        self._check_expression(expr, label, need_variable=True)
+        self.nlp.constraint(label, expr, lo, hi)
+        self._version += 1
+
+    def _check_expression(self, expr, label: str, need_variable: bool = False) -> None:
+        try:
+            ca.Function("check", [self.nlp.x, self.nlp.p], [expr])
+        except RuntimeError:
+            raise UnknownQuantityError(
+                label, str(expr)[:80], "an expression of this OCP's handles and parameters"
+            ) from None
+        if need_variable and not ca.depends_on(ca.vec(expr), self.nlp.x):
+            raise InvalidParameterError(label, str(expr)[:80], "dependent on a decision variable")
+
+    def add_objective(self, expr, name: str | None = None) -> None:
+        """Add a scalar cost term (terms add up, as rockit's ``add_objective``)."""
+        e = ca.SX(expr)
+        label = name or f"objective[{len(self._objective)}]"
+        if e.numel() != 1:
+            raise InvalidParameterError(label, e.shape, "a scalar expression")
+        self._check_expression(e, label)
+        self._objective.append((label, e, False))
+        self._version += 1
+
+    def add_least_squares(self, residual, name: str | None = None, weight: float = 1.0) -> None:
+        """Add ``weight * sum(residual^2)``; Gauss-Newton-able (``hessian="gauss-newton"``)."""
+        r = ca.vec(ca.SX(residual))
+        label = name or f"objective[{len(self._objective)}]"
+        if not (isinstance(weight, (int, float)) and math.isfinite(weight) and weight >= 0):
+            raise InvalidParameterError(f"{label}.weight", weight, "a finite number >= 0")
+        self._check_expression(r, label)
+        self._objective.append((label, math.sqrt(weight) * r, True))
+        self._version += 1
+
+    def minimize(self, expr) -> None:
+        """Replace every cost term by ``expr`` (as ``casadi.Opti.minimize``)."""
+        self._objective = []
+        self.add_objective(expr, "objective")
+
+    def avoid(self, box: Box, after: int, name: str | None = None) -> None:
+        """Keep the body over ``box`` in the flight after stride ``after``'s liftoff.
+
+        The box lies between that liftoff and the next touchdown (or the last
+        apex) in x, and the ballistic arc (Ankarali 2010 s.2, closed form,
+        concave in x) is ``box.margin`` above ``box.top`` at both x-edges, so
+        it is above the whole box.
+        """
+        if not isinstance(box, Box):
+            raise InvalidParameterError("box", box, "a slipoc.ocp.gait.Box")
+        i = self._stride(after)
+        lo = self.liftoff[i]
+        land = self.touchdown[i + 1].x if i + 1 < self.N else self.apex[self.N].x
+        label = name or f"obstacle[{i}]"
+        edges = [
+            arc_height(lo.x, lo.y, lo.dx, lo.dy, self.leg.g, x) for x in (box.x_min, box.x_max)
+        ]
+        expr = ca.vertcat(
+            box.x_min - lo.x, land - box.x_max, *(e - box.top - box.margin for e in edges)
+        )
+        self.nlp.constraint(label, expr, 0.0, np.inf)
+        self._version += 1
+
+    # -- solving --------------------------------------------------------------------------
+    def solve(
+        self,
+        *,
+        solver: str | None = None,
+        warm_start: bool = True,
+        solver_options: dict | None = None,
+    ) -> GaitSolution:
+        """Solve; a :class:`~.solution.GaitSolution` with the status (never a silent failure).
+
+        ``solver``: ``"ipopt"`` (default) or ``"sqp"``; ``warm_start`` starts
+        from the last solution (primal and dual) when the problem is unchanged.
+        """
+        return solve_nlp(self, solver or self.options.solver, warm_start, solver_options)
+
+    def guess(self) -> np.ndarray:
+        """The initial guess: the user's values, else a forward pass of each stride.
+
+        Inputs not set by the user start at the spring-mass neutral point
+        (Raibert's heuristic: the foot half a stance sweep ahead,
+        ``sin(theta) = v T_s / (2 l0)``, ``T_s = pi sqrt(m/k)``) and ``k_d = k``;
+        each stride's variables and the next apex come from the exact simulator
+        (exact strides) or the map (map strides) from the guessed apex.
+        """
+        nlp, leg = self.nlp, self._leg
+        blocks = {b.name: b for b in nlp.variables}
+        pvals = {b.name: b.value for b in nlp.parameters}
+        x0, y, v = (float(a) for a in pvals["start"])
+        skip = {b.name for b in nlp.variables if b.name in self._user_init}
+
+        def put(name, val):
+            blk = blocks[name]
+            if name not in skip:
+                blk.value = np.clip(np.ravel(val).astype(float), blk.lower, blk.upper)
+
+        for i, nodes in enumerate(self._nodes):
+            pre = f"stride[{i}]"
+            u = {}
+            for key in ("touchdown_angle", "decompression_stiffness", "liftoff_length"):
+                blk = blocks.get(f"{pre}.{key}")
+                if blk is None:
+                    u[key] = leg.l0
+                    continue
+                if key == "touchdown_angle":  # Raibert's neutral point
+                    s = min(0.99, v * math.pi * math.sqrt(leg.m / leg.k) / (2 * leg.l0))
+                    put(blk.name, math.asin(s))
+                u[key] = float(blk.value[0])
+            hg = self._ground_guess(i, x0, y, v, u, pvals)
+            if f"{pre}.ground_height" in blocks:
+                put(f"{pre}.ground_height", hg)
+            sym_vals, nxt = nodes.guess(y, v, u, hg)
+            for sym, val in sym_vals:
+                idx = nlp.indices(sym, "guess")
+                blk = next(b for b in nlp.variables if b.start <= idx[0] < b.start + b.size)
+                put(blk.name, val)
+            if nxt is not None:
+                x0 += self._stride_dx(y, v, u, hg)
+                y, v = nxt
+            put(f"apex[{i + 1}].y", y)
+            put(f"apex[{i + 1}].dx", v)
+        return nlp.stacked(nlp.variables, "value")
+
+    def _stride_dx(self, y, v, u, hg) -> float:
+        from ...maps import running as R
+
+        leg = self._leg
+        p = [leg.m, leg.k, leg.l0, leg.b, leg.g, u["liftoff_length"], leg.r_min]
+        out = R.apex_to_apex("damped")(
+            y, v, u["touchdown_angle"], hg, p, u["decompression_stiffness"]
+        )
+        dx = float(np.array(out[3]).ravel()[1])
+        return dx if math.isfinite(dx) else v * 0.5
+
+    def _ground_guess(self, i, x0, y, v, u, p) -> float:
+        """The ground under stride i's foot for the guess (a fixed point of h = terrain(x_foot))."""
+        t = self.terrain
+        vals = {k[len("terrain.") :]: v for k, v in p.items() if k.startswith("terrain.")}
+        if isinstance(t, StrideHeights):
+            return float(vals["h"][i])
+        if isinstance(t, Flat):
+            return float(vals["height"][0])
+        if self._stones is not None:
+            return float(vals["h"][self._stones[i]])
+        h, th, l0, g = 0.0, u["touchdown_angle"], self._leg.l0, self._leg.g
+        for _ in range(8):
+            gap = max(y - h - l0 * math.cos(th), 0.0)
+            h = t.numeric(x0 + v * math.sqrt(2 * gap / g) + l0 * math.sin(th), vals)
+        return h
+
+    def to_function(self, name: str, inputs, outputs, *, solver: str | None = None):
+        """A parametric solver Function (see :func:`.solution.parametric_function`)."""
+        from .solution import parametric_function
+
+        return parametric_function(self, name, inputs, outputs, solver or self.options.solver)

@@ -1,0 +1,112 @@
+"""Replay of a gait OCP's plan on the exact model, with the ground found where the foot lands.
+
+Each stride starts from the previous *replayed* apex (open loop: the planned
+inputs, not the planned states). The touchdown is the first time the leg tip
+of the ballistic descent, ``(x + v t + l0 sin(theta), y - g t^2/2 - l0 cos(theta))``,
+reaches the terrain, found by a scan of ``tip_y - h(tip_x)`` and bisection, so
+a foot that misses its stone falls into the gap in the replay. The stride is
+then the facade's exact stride (``leg.stride(..., "exact")``) over that ground.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ...results import EventState, Run
+from .terrain import Flat, StrideHeights
+
+_DT = 2e-3  # scan step of the contact search [s]
+
+
+def _contact(terrain, vals, apex: EventState, th: float, l0: float, g: float):
+    """``(ground height, face contact)`` of the first leg-tip contact after ``apex``."""
+    f = terrain.function()
+    args = [vals[k] for k in terrain.symbols]
+    lowest = terrain.numeric(apex.x, vals) - 10.0 * l0
+    t_end = math.sqrt(2 * max(apex.y - l0 * math.cos(th) - lowest, 1e-9) / g) + _DT
+    ts = np.arange(0.0, t_end + _DT, _DT)
+    tip_x = apex.x + apex.dx * ts + l0 * math.sin(th)
+    tip_y = apex.y - 0.5 * g * ts**2 - l0 * math.cos(th)
+    h = np.array(f.map(ts.size)(tip_x.reshape(1, -1), *args)).ravel()
+    gap = tip_y - h
+    below = np.flatnonzero(gap <= 0)
+    if below.size == 0:
+        return None, False
+    j = int(below[0])
+    if j == 0:
+        return float(tip_y[0]), False
+
+    def resid(t):
+        return (apex.y - 0.5 * g * t**2 - l0 * math.cos(th)) - float(
+            f(apex.x + apex.dx * t + l0 * math.sin(th), *args)
+        )
+
+    t = brentq(resid, ts[j - 1], ts[j], xtol=1e-14)
+    y_tip = apex.y - 0.5 * g * t**2 - l0 * math.cos(th)
+    x_tip = apex.x + apex.dx * t + l0 * math.sin(th)
+    h_here = float(f(x_tip + 1e-9, *args))
+    return y_tip, abs(h_here - y_tip) > 1e-7
+
+
+def replay(sol, *, plant=None, dense: bool = False) -> Run:
+    """The solution's inputs on the exact model (``plant``, default the OCP's leg)."""
+    ocp = sol.ocp
+    leg = ocp.leg if plant is None else plant
+    t = ocp.terrain
+    pv = {b.name: sol.p[b.start : b.start + b.size] for b in ocp.nlp.parameters}
+    vals = {k[len("terrain.") :]: v for k, v in pv.items() if k.startswith("terrain.")}
+    x0, y0, v0 = (float(a) for a in pv["start"])
+    event = EventState(0.0, x0, y0, v0, 0.0)
+    events, results, used, offsets = [event], [], [], []
+    status, reason = "ok", ""
+    for i, u in enumerate(sol.inputs):
+        th = u["touchdown_angle"]
+        face = False
+        if isinstance(t, StrideHeights):
+            hg = float(vals["h"][i])
+        elif isinstance(t, Flat):
+            hg = float(vals["height"][0])
+        else:
+            hg, face = _contact(t, vals, event, th, leg.l0, leg.g)
+            if hg is None:
+                status, reason = (
+                    "no_touchdown",
+                    f"stride {i}: the leg tip never reaches the terrain",
+                )
+                break
+        s = leg.stride(
+            event.y,
+            event.dx,
+            th,
+            "exact",
+            decompression_stiffness=u["decompression_stiffness"],
+            liftoff_length=u["liftoff_length"] if ocp.options.free_liftoff_length else None,
+            ground_height=hg,
+            dense=dense,
+        )
+        results.append(s)
+        used.append({**u, "ground_height": hg, "face_contact": face})
+        offsets.append((event.t, event.x))
+        if not s.ok:
+            status, reason = s.status, f"stride {i}: {s.reason}"
+            break
+        event = s.apex.shifted(event.t, event.x)
+        events.append(event)
+    return Run(status, reason, results, events, used, offsets)
+
+
+def foot_positions(run: Run) -> np.ndarray:
+    """World x [m] of each replayed stride's foot."""
+    return np.array(
+        [
+            r.foot_x + off[1]
+            for r, off in zip(run.results, run.offsets, strict=True)
+            if r.foot_x is not None
+        ]
+    )
+
+
+__all__ = ["replay", "foot_positions"]

@@ -1,0 +1,110 @@
+"""Options of :class:`~slipoc.ocp.gait.GaitOCP` and its solvers (one declaration each).
+
+IPOPT is the default; ``solver = "sqp"`` is casadi's ``sqpmethod`` with the
+``qrqp`` QP solver, for warm re-solves from a nearby primal-dual point, with
+the exact Hessian (convexified, since qrqp needs a positive semidefinite
+one) or the Gauss-Newton Hessian of the least-squares objective terms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from ...models.inputs import InputBounds
+from ...options import Count, Flag, Number, Range, Schema, Table, Text, documented, param
+
+SOLVERS = ("ipopt", "sqp")
+HESSIANS = ("exact", "gauss-newton")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class GaitOCPOptions(Schema):
+    """Settings of a gait OCP: transcription defaults, guards and the solver."""
+
+    transcription: str = param(
+        'Stride transcription when the strides are given as a count: "exact", "geyer", '
+        '"damped" or "improved".',
+        Text(("exact", "geyer", "damped", "improved")),
+        "damped",
+    )
+    steps_per_phase: int = param("Fixed integration steps per exact stance phase.", Count(400), 16)
+    integrator: str = param(
+        "Fixed step inside the graph for exact phases.", Text(("dop853", "rk4")), "dop853"
+    )
+    free_liftoff_length: bool = param(
+        "Make the liftoff length a per-stride decision (liftoff at r = r_lo, force >= 0).",
+        Flag(),
+        False,
+    )
+    clearance: float = param(
+        "Least apex height above the touchdown height, as a fraction of l0 (keeps the "
+        "descent time sqrt(2 gap / g) differentiable).",
+        Number(0.0, 0.5),
+        0.01,
+    )
+    phase_time: tuple = param(
+        "Bounds of a free phase duration.", Range(Number(0.0, low_open=True)), (1e-4, 2.0), unit="s"
+    )
+    bounds: InputBounds = param("Per-stride input bounds.", Table(InputBounds), InputBounds())
+    solver: str = param('"ipopt" or "sqp" (sqpmethod with qrqp).', Text(SOLVERS), "ipopt")
+    hessian: str = param(
+        'SQP Hessian: "exact" (regularised to be positive definite) or "gauss-newton" '
+        "(least-squares objective terms only).",
+        Text(HESSIANS),
+        "exact",
+    )
+    max_iter: int = param("Iteration limit of the solver.", Count(100000), 300)
+    tol: float = param(
+        "Solver tolerance (IPOPT tol; SQP tol_pr and tol_du).", Number(0.0, low_open=True), 1e-10
+    )
+    feasibility_tol: float = param(
+        'Largest constraint violation a solution called "ok" may have.',
+        Number(0.0, low_open=True),
+        1e-6,
+    )
+
+
+def nlpsol_options(
+    o: GaitOCPOptions, solver: str, warm: bool, extra: dict | None
+) -> dict[str, Any]:
+    """casadi ``nlpsol`` options for ``solver`` (a warm IPOPT start trusts the given point)."""
+    if solver == "ipopt":
+        opts: dict[str, Any] = {
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.tol": o.tol,
+            "ipopt.constr_viol_tol": o.tol,
+            "ipopt.max_iter": o.max_iter,
+        }
+        if warm:
+            opts.update(
+                {
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.mu_init": 1e-6,
+                    "ipopt.warm_start_bound_push": 1e-9,
+                    "ipopt.warm_start_mult_bound_push": 1e-9,
+                    "ipopt.warm_start_slack_bound_push": 1e-9,
+                }
+            )
+        for key, val in (extra or {}).items():
+            opts[key if "." in key or key in ("print_time", "expand") else "ipopt." + key] = val
+        return opts
+    opts = {
+        "qpsol": "qrqp",
+        "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+        "print_header": False,
+        "print_iteration": False,
+        "print_status": False,
+        "print_time": False,
+        "max_iter": o.max_iter,
+        "tol_pr": max(o.tol, 1e-12),
+        "tol_du": max(o.tol, 1e-12),
+        "error_on_fail": False,
+    }
+    if o.hessian == "exact":
+        opts["convexify_strategy"] = "regularize"
+    opts.update(extra or {})
+    return opts
