@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cache
 from typing import Protocol
 
 import casadi as ca
@@ -119,6 +120,26 @@ def _rk4(f, x, p, h):
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
+@cache
+def _phase_grid(n: int, integrator: str) -> ca.Function:
+    """``(xs0, p, T) -> [xs_0 .. xs_n]``: ``n`` fixed steps of Ankarali 2010 eqs. (1)-(2).
+
+    One SX Function per (n, integrator), built once per process; calling it on
+    the NLP's SX symbols inlines it, so the NLP stays one SX graph with exact
+    derivatives while each stride costs no Python-level graph construction.
+    """
+    x0, p, T = ca.SX.sym("xs", 4), ca.SX.sym("p", len(M.PARAMS)), ca.SX.sym("T")
+    h, x, out = T / n, x0, [x0]
+    for _ in range(n):
+        x = (
+            dop853_step(M.stance_rhs, x, p, h)[0]
+            if integrator == "dop853"
+            else _rk4(M.stance_rhs, x, p, h)
+        )
+        out.append(x)
+    return ca.Function(f"slip_stance_grid_{integrator}_{n}", [x0, p, T], [ca.horzcat(*out)])
+
+
 class ExactStride:
     """Exact stance phases with free durations (multiple shooting, bottom node).
 
@@ -151,14 +172,8 @@ class ExactStride:
         return f"ExactStride(steps_per_phase={self.n}, integrator={self.integrator!r})"
 
     def _grid(self, x, p, T):
-        h, out = T / self.n, [x]
-        for _ in range(self.n):
-            if self.integrator == "dop853":
-                x = dop853_step(M.stance_rhs, x, p, h)[0]
-            else:
-                x = _rk4(M.stance_rhs, x, p, h)
-            out.append(x)
-        return out
+        out = _phase_grid(self.n, self.integrator)(x, p, T)
+        return [out[:, j] for j in range(self.n + 1)]
 
     def build(self, nlp, prefix, leg, apex, u, ground):
         y, v, th = apex.y, apex.dx, u.touchdown_angle

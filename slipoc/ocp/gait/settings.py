@@ -50,8 +50,8 @@ class GaitOCPOptions(Schema):
     bounds: InputBounds = param("Per-stride input bounds.", Table(InputBounds), InputBounds())
     solver: str = param('"ipopt" or "sqp" (sqpmethod with qrqp).', Text(SOLVERS), "ipopt")
     hessian: str = param(
-        'SQP Hessian: "exact" (regularised to be positive definite) or "gauss-newton" '
-        "(least-squares objective terms only).",
+        'SQP Hessian: "exact" (eigenvalues reflected to be positive definite) or "gauss-newton" '
+        "(least-squares objective terms only; the fast choice for warm re-solves).",
         Text(HESSIANS),
         "exact",
     )
@@ -104,7 +104,7 @@ def nlpsol_options(
         "tol_du": max(o.tol, 1e-12),
         "error_on_fail": False,
     }
-    if o.hessian == "exact":
-        opts["convexify_strategy"] = "regularize"
+    if o.hessian == "exact":  # qrqp needs a convex QP; reflecting negative eigenvalues
+        opts["convexify_strategy"] = "eigen-reflect"  # converged where "regularize" stalled
     opts.update(extra or {})
     return opts

@@ -71,8 +71,10 @@ def _gauss_newton(ocp: GaitOCP, problem: dict) -> ca.Function:
 
 
 def nlpsol(ocp: GaitOCP, solver: str, warm: bool, extra: dict | None):
-    key = (solver, warm, ocp._version, repr(sorted((extra or {}).items())))
-    if key not in ocp._solvers:
+    key = (solver, warm, ocp._version, ocp.options, repr(sorted((extra or {}).items())))
+    if key in ocp._solvers:
+        return ocp._solvers[key][0], 0.0
+    else:
         t0 = time.perf_counter()
         problem = _nlp(ocp)
         opts = nlpsol_options(ocp.options, solver, warm, extra)
