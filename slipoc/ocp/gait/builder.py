@@ -26,9 +26,10 @@ import casadi as ca
 import numpy as np
 
 from ...errors import InvalidParameterError
+from .initial import forward_guess
 from .nlp import NLPParts
 from .phases import PHASES, Leg, StrideNodes, transcription
-from .quantities import Handle, Sequence_, UnavailableQuantityError, UnknownQuantityError
+from .quantities import Handle, Handles, UnavailableQuantityError, UnknownQuantityError
 from .settings import GaitOCPOptions
 from .solution import GaitSolution, solve_nlp
 from .terrain import Box, Flat, Steps, StrideHeights, Terrain, arc_height, as_terrain
@@ -206,13 +207,13 @@ class GaitOCP:
             self._nodes.append(nodes)
             inputs.append(uh)
             ground.append(h)
-        self.apex = Sequence_("apex", apex)
-        self.inputs = Sequence_("inputs", inputs)
-        self.ground = Sequence_("ground", ground)
-        self.touchdown = Sequence_("touchdown", [n.touchdown for n in self._nodes])
-        self.bottom = Sequence_("bottom", [n.bottom for n in self._nodes])
-        self.liftoff = Sequence_("liftoff", [n.liftoff for n in self._nodes])
-        self.foot = Sequence_(
+        self.apex = Handles("apex", apex)
+        self.inputs = Handles("inputs", inputs)
+        self.ground = Handles("ground", ground)
+        self.touchdown = Handles("touchdown", [n.touchdown for n in self._nodes])
+        self.bottom = Handles("bottom", [n.bottom for n in self._nodes])
+        self.liftoff = Handles("liftoff", [n.liftoff for n in self._nodes])
+        self.foot = Handles(
             "foot",
             [
                 Handle(f"foot[{i}]", {"x": n.foot_x, "y": ground[i]})
@@ -448,78 +449,8 @@ class GaitOCP:
         return solve_nlp(self, solver or self.options.solver, warm_start, solver_options)
 
     def guess(self) -> np.ndarray:
-        """The initial guess: the user's values, else a forward pass of each stride.
-
-        Inputs not set by the user start at the spring-mass neutral point
-        (Raibert's heuristic: the foot half a stance sweep ahead,
-        ``sin(theta) = v T_s / (2 l0)``, ``T_s = pi sqrt(m/k)``) and ``k_d = k``;
-        each stride's variables and the next apex come from the exact simulator
-        (exact strides) or the map (map strides) from the guessed apex.
-        """
-        nlp, leg = self.nlp, self._leg
-        blocks = {b.name: b for b in nlp.variables}
-        pvals = {b.name: b.value for b in nlp.parameters}
-        x0, y, v = (float(a) for a in pvals["start"])
-        skip = {b.name for b in nlp.variables if b.name in self._user_init}
-
-        def put(name, val):
-            blk = blocks[name]
-            if name not in skip:
-                blk.value = np.clip(np.ravel(val).astype(float), blk.lower, blk.upper)
-
-        for i, nodes in enumerate(self._nodes):
-            pre = f"stride[{i}]"
-            u = {}
-            for key in ("touchdown_angle", "decompression_stiffness", "liftoff_length"):
-                blk = blocks.get(f"{pre}.{key}")
-                if blk is None:
-                    u[key] = leg.l0
-                    continue
-                if key == "touchdown_angle":  # Raibert's neutral point
-                    s = min(0.99, v * math.pi * math.sqrt(leg.m / leg.k) / (2 * leg.l0))
-                    put(blk.name, math.asin(s))
-                u[key] = float(blk.value[0])
-            hg = self._ground_guess(i, x0, y, v, u, pvals)
-            if f"{pre}.ground_height" in blocks:
-                put(f"{pre}.ground_height", hg)
-            sym_vals, nxt = nodes.guess(y, v, u, hg)
-            for sym, val in sym_vals:
-                idx = nlp.indices(sym, "guess")
-                blk = next(b for b in nlp.variables if b.start <= idx[0] < b.start + b.size)
-                put(blk.name, val)
-            if nxt is not None:
-                x0 += self._stride_dx(y, v, u, hg)
-                y, v = nxt
-            put(f"apex[{i + 1}].y", y)
-            put(f"apex[{i + 1}].dx", v)
-        return nlp.stacked(nlp.variables, "value")
-
-    def _stride_dx(self, y, v, u, hg) -> float:
-        from ...maps import running as R
-
-        leg = self._leg
-        p = [leg.m, leg.k, leg.l0, leg.b, leg.g, u["liftoff_length"], leg.r_min]
-        out = R.apex_to_apex("damped")(
-            y, v, u["touchdown_angle"], hg, p, u["decompression_stiffness"]
-        )
-        dx = float(np.array(out[3]).ravel()[1])
-        return dx if math.isfinite(dx) else v * 0.5
-
-    def _ground_guess(self, i, x0, y, v, u, p) -> float:
-        """The ground under stride i's foot for the guess (a fixed point of h = terrain(x_foot))."""
-        t = self.terrain
-        vals = {k[len("terrain.") :]: v for k, v in p.items() if k.startswith("terrain.")}
-        if isinstance(t, StrideHeights):
-            return float(vals["h"][i])
-        if isinstance(t, Flat):
-            return float(vals["height"][0])
-        if self._stones is not None:
-            return float(vals["h"][self._stones[i]])
-        h, th, l0, g = 0.0, u["touchdown_angle"], self._leg.l0, self._leg.g
-        for _ in range(8):
-            gap = max(y - h - l0 * math.cos(th), 0.0)
-            h = t.numeric(x0 + v * math.sqrt(2 * gap / g) + l0 * math.sin(th), vals)
-        return h
+        """The initial guess of every variable (:func:`.initial.forward_guess`)."""
+        return forward_guess(self)
 
     def to_function(self, name: str, inputs, outputs, *, solver: str | None = None):
         """A parametric solver Function (see :func:`.solution.parametric_function`)."""

@@ -79,7 +79,7 @@ class StrideNodes:
     ``foot_x``: the foot's x [m]; ``durations``: :data:`PHASES` [s];
     ``leg_force``, ``stance_times``: the axial leg force [N] at the stance grid
     points and their times [s] (exact strides only, else None); ``guess``:
-    ``guess(apex_y, apex_dx, inputs, ground) -> ([(symbol, value)], (y, dx) or None)``.
+    ``guess(apex_y, apex_dx, inputs, ground) -> ([(symbol, value)], (y, dx, advance) or None)``.
     """
 
     kind: str
@@ -89,7 +89,7 @@ class StrideNodes:
     end: Handle
     foot_x: ca.SX
     durations: dict[str, ca.SX]
-    guess: Callable[..., tuple[list, tuple[float, float] | None]]
+    guess: Callable[..., tuple[list, tuple[float, float, float] | None]]
     leg_force: ca.SX | None = None
     stance_times: ca.SX | None = None
     extra: dict = field(default_factory=dict)
@@ -265,7 +265,7 @@ def _exact_guess(leg: Leg, y, v, u, hg):
         return None
     b = s.bottom
     xb = np.array([b.r, b.theta, 0.0, b.thetadot])
-    nxt = (s.apex.y, s.apex.dx) if s.apex is not None else None
+    nxt = (s.apex.y, s.apex.dx, s.apex.x) if s.apex is not None else None
     return b.t - s.touchdown.t, s.liftoff.t - b.t, xb, nxt
 
 
@@ -303,7 +303,7 @@ class MapStride:
             res = f(y0, v0, uu["touchdown_angle"], hg, p, uu["decompression_stiffness"])
             a = np.array(res[3]).ravel()
             ok = float(res[5]) > 0 and np.all(np.isfinite(a)) and float(res[2][4]) > 0
-            return [], ((float(a[2]), float(a[3])) if ok else None)
+            return [], ((float(a[2]), float(a[3]), float(a[1])) if ok else None)
 
         return StrideNodes(
             self.kind,

@@ -53,6 +53,8 @@ class Handle:
     values: dict[str, ca.SX] = field(default_factory=dict)
 
     def __getattr__(self, name: str) -> ca.SX:
+        if name.startswith("__"):  # copy, pickle and hasattr probes stay AttributeErrors
+            raise AttributeError(name)
         values = self.__dict__.get("values", {})
         if name in values:
             return values[name]
@@ -78,7 +80,7 @@ class Handle:
         return f"<{self.label}: {', '.join(self.values)}>"
 
 
-class Sequence_(Sequence):  # noqa: N801 - a list with named errors
+class Handles(Sequence):
     """An indexable list of handles whose bad index is an :class:`UnknownQuantityError`."""
 
     def __init__(self, label: str, items: list, missing: dict[int, Exception] | None = None):
@@ -103,8 +105,3 @@ class Sequence_(Sequence):  # noqa: N801 - a list with named errors
 def stack(handles: Sequence[Handle], name: str) -> ca.SX:
     """One field of every handle as a column (``stack(ocp.apex, "y")``)."""
     return ca.vertcat(*(h[name] for h in handles))
-
-
-def is_symbolic(expr: object) -> bool:
-    """Whether ``expr`` is (or converts to) a casadi SX expression."""
-    return isinstance(expr, (ca.SX, ca.MX, ca.DM)) or isinstance(expr, (int, float))
