@@ -160,6 +160,32 @@ def test_stepping_stones_keep_every_replayed_foot_on_its_stone(flat_exact):
     assert [u["ground_height"] for u in run.inputs] == pytest.approx([0.0] * 4, abs=1e-9)
 
 
+def test_stone_assignment_by_heuristic_is_a_parameter(flat_exact):
+    from slipoc.ocp.gait.stones import best_assignments
+
+    feet = flat_exact.sample("foot.x")
+    edges = [(-1.0, feet[1] - 0.15), (feet[1] + 0.15, feet[2] - 0.15), (feet[2] + 0.15, 30.0)]
+    ocp = GaitOCP(LEG, ["exact"] * 4, terrain=Steps([(a, b, 0.0) for a, b in edges]),
+                  stones="auto", stone_margin=0.01, steps_per_phase=12)
+    ocp.set_start(y=1.6, dx=3.0)
+    track(ocp)
+    n_vars = ocp.nlp.x.numel()
+    sol = ocp.solve_footholds(k=3)
+    assert sol.ok, sol.reason
+    assert ocp.nlp.x.numel() == n_vars  # assignments are parameter values: no rebuild
+    assert sol.stones == sorted(sol.stones) and len(sol.stones) == 4
+    run = sol.replay()
+    assert run.ok
+    for xf, j in zip(foot_positions(run), sol.stones, strict=True):
+        assert edges[j][0] + 1e-3 <= xf <= edges[j][1] - 1e-3
+    # the heuristic's enumeration: non-decreasing, cheapest first, exact on a small case
+    best = best_assignments([0.0, 1.0, 2.0], [(-0.5, 0.5), (1.5, 2.5)], k=4)
+    assert [b[1] for b in best[:2]] == [[0, 0, 1], [0, 1, 1]]
+    assert [b[0] for b in best] == sorted(b[0] for b in best)
+    with pytest.raises(slipoc.InvalidParameterError):
+        ocp.assign_stones([0, 1, 2, 3])  # there are three stones
+
+
 def test_ground_under_the_foot_follows_a_sloped_terrain():
     terrain = PiecewiseLinear([(0.0, 0.0), (2.0, 0.0), (6.0, 0.3), (9.0, 0.3)])
     ocp = GaitOCP(LEG, ["exact"] * 3, terrain=terrain, steps_per_phase=12)

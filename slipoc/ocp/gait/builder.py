@@ -32,6 +32,7 @@ from .phases import PHASES, Leg, StrideNodes, transcription
 from .quantities import Handle, Handles, UnavailableQuantityError, UnknownQuantityError
 from .settings import GaitOCPOptions
 from .solution import GaitSolution, solve_nlp
+from .stones import one_hot, solve_footholds, stone_rows
 from .terrain import Box, Flat, Steps, StrideHeights, Terrain, arc_height, as_terrain
 
 _CMP = {ca.OP_LE: (-np.inf, 0.0), ca.OP_LT: (-np.inf, 0.0), ca.OP_EQ: (0.0, 0.0)}
@@ -55,9 +56,11 @@ class GaitOCP:
         :class:`~.phases.ExactStride` or :class:`~.phases.MapStride` (mixable).
     terrain : None, float, Terrain or casadi.Function
         The ground height profile h(x) [m] (default flat at 0).
-    stones : sequence of int, optional
+    stones : sequence of int or "auto", optional
         With a :class:`~.terrain.Steps` terrain: the stone (segment) index each
-        stride's foot must land on (``stone_margin`` [m] inside its edges).
+        stride's foot must land on (``stone_margin`` [m] inside its edges), a
+        parameter (:meth:`assign_stones`); ``"auto"``: chosen by
+        :meth:`solve_footholds` (:mod:`.stones`).
     options : GaitOCPOptions, optional; keywords override its fields.
 
     Handles (SX): ``apex[i]`` (i = 0..N; ``.t .x .y .dx .dy``), ``touchdown[i]``,
@@ -131,19 +134,19 @@ class GaitOCP:
 
     # -- structure ------------------------------------------------------------------------
     def _check_stones(self, stones, margin):
+        self.stone_margin = 0.0
         if stones is None:
             return None
         if not isinstance(self.terrain, Steps):
             raise InvalidParameterError("stones", stones, "given with a Steps terrain")
-        st = list(stones)
-        if len(st) != self.N:
-            raise InvalidParameterError("stones", st, f"{self.N} stone indices (one per stride)")
-        for j in st:
-            self.terrain.stone(j)  # checks the index
         if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0):
             raise InvalidParameterError("stone_margin", margin, "a finite number >= 0")
         self.stone_margin = float(margin)
-        return st
+        if isinstance(stones, str):
+            if stones != "auto":
+                raise InvalidParameterError("stones", stones, '"auto" or stone indices')
+            return [0] * self.N  # chosen by solve_footholds
+        return list(stones)
 
     def _build(self) -> None:
         nlp, leg, b = self.nlp, self._leg, self._bounds
@@ -155,6 +158,12 @@ class GaitOCP:
                 "terrain", self.terrain.values["h"].tolist(), f"{self.N} heights (one per stride)"
             )
         self._start = start
+        self._assignment = None
+        if self._stones is not None:
+            n = self.terrain.n_stones
+            self._assignment = nlp.parameter(
+                "stones.assignment", self.N * n, one_hot(self._stones, self.N, n)
+            )
         apex = [
             Handle(
                 "apex[0]",
@@ -186,14 +195,10 @@ class GaitOCP:
             nodes = tr.build(nlp, pre, leg, apex[i], uh, h)
             if needs_tie:  # the ground under the foot is the terrain there (h is a variable)
                 nlp.constraint(f"{pre}.ground", h - self.terrain.height(nodes.foot_x))
-            if self._stones is not None:
-                a, e, _ = self.terrain.stone(self._stones[i])
-                m = self.stone_margin
+            if self._assignment is not None:
+                _, lo, hi = stone_rows(self.terrain, self._assignment, i, self.stone_margin)
                 nlp.constraint(
-                    f"{pre}.foothold",
-                    ca.vertcat(nodes.foot_x - a - m, e - m - nodes.foot_x),
-                    0,
-                    np.inf,
+                    f"{pre}.foothold", ca.vertcat(nodes.foot_x - lo, hi - nodes.foot_x), 0, np.inf
                 )
             y = nlp.variable(f"apex[{i + 1}].y", 1, 1e-6, np.inf, leg.l0 * 1.2)
             dx = nlp.variable(f"apex[{i + 1}].dx", 1, 0.0, np.inf, 1.0)
@@ -228,8 +233,8 @@ class GaitOCP:
             return t.at_stride(i), False
         if isinstance(t, Flat):
             return t.symbols["height"][0], False
-        if self._stones is not None:  # on its stone the ground is the stone's height
-            return t.stone(self._stones[i])[2], False
+        if self._assignment is not None:  # on its stone the ground is the stone's height
+            return stone_rows(t, self._assignment, i, 0.0)[0], False
         return self.nlp.variable(f"stride[{i}].ground_height", 1, -np.inf, np.inf, 0.0), True
 
     def _stride(self, i) -> int:
@@ -451,6 +456,21 @@ class GaitOCP:
     def guess(self) -> np.ndarray:
         """The initial guess of every variable (:func:`.initial.forward_guess`)."""
         return forward_guess(self)
+
+    def assign_stones(self, stones) -> None:
+        """Put stride i's foot on stone ``stones[i]`` (a parameter: no rebuild)."""
+        if self._assignment is None:
+            raise InvalidParameterError("stones", stones, "an OCP built with stones=")
+        self._stones = list(stones)
+        self.set_value(self._assignment, one_hot(self._stones, self.N, self.terrain.n_stones))
+
+    def _assignment_value(self) -> np.ndarray:
+        blk = next(b for b in self.nlp.parameters if b.name == "stones.assignment")
+        return blk.value.copy()
+
+    def solve_footholds(self, k: int = 3) -> GaitSolution:
+        """Choose the stones: the best of the ``k`` cheapest heuristic assignments (.stones)."""
+        return solve_footholds(self, k)
 
     def to_function(self, name: str, inputs, outputs, *, solver: str | None = None):
         """A parametric solver Function (see :func:`.solution.parametric_function`)."""

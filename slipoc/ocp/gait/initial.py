@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...sim import running as S
+from .phases import simulate_stride
 from .terrain import Flat, StrideHeights
 
 if TYPE_CHECKING:
@@ -77,18 +77,7 @@ def _energy_keeping_kd(leg, y, v, u, hg) -> float:
     """``k_d`` whose stiffness-switch energy ``(k_d - k)(l0 - r_b)^2 / 2`` replaces the stride's
     damping loss (Ankarali 2010's energy input), so the guessed gait neither dies nor runs away.
     """
-    s = S.stride(
-        leg.m,
-        leg.k,
-        leg.l0,
-        leg.b,
-        leg.g,
-        y,
-        v,
-        u["touchdown_angle"],
-        ground_height=hg,
-        collapse_length=leg.r_min,
-    )
+    s = simulate_stride(leg, y, v, u, hg, kd=leg.k)
     if s.bottom is None or s.liftoff is None or "E_lo" not in s.energy:
         return leg.k
     loss = s.energy["E_apex0"] - s.energy["E_lo"]
@@ -103,8 +92,9 @@ def _ground_guess(ocp: GaitOCP, i, x0, y, v, u, p) -> float:
         return float(vals["h"][i])
     if isinstance(t, Flat):
         return float(vals["height"][0])
-    if ocp._stones is not None:
-        return float(vals["h"][ocp._stones[i]])
+    if ocp._assignment is not None:
+        n = t.n_stones
+        return float(np.dot(p["stones.assignment"][i * n : (i + 1) * n], vals["h"]))
     h, th, l0, g = 0.0, u["touchdown_angle"], ocp._leg.l0, ocp._leg.g
     for _ in range(8):
         gap = max(y - h - l0 * math.cos(th), 0.0)

@@ -245,22 +245,19 @@ class ExactStride:
         )
 
 
+def simulate_stride(leg: Leg, y, v, u, hg, *, kd=None):
+    """One stride of the exact simulator (sim/running.py) from an apex with the inputs ``u``."""
+    return S.stride(
+        leg.m, leg.k, leg.l0, leg.b, leg.g, y, v, u["touchdown_angle"],
+        decompression_stiffness=u["decompression_stiffness"] if kd is None else kd,
+        liftoff_length=u["liftoff_length"] if leg.free_liftoff_length else None,
+        ground_height=hg, collapse_length=leg.r_min,
+    )  # fmt: skip
+
+
 def _exact_guess(leg: Leg, y, v, u, hg):
     """Phase times, bottom state and next apex of the exact simulator (None if it fails)."""
-    s = S.stride(
-        leg.m,
-        leg.k,
-        leg.l0,
-        leg.b,
-        leg.g,
-        y,
-        v,
-        u["touchdown_angle"],
-        decompression_stiffness=u["decompression_stiffness"],
-        liftoff_length=u["liftoff_length"] if leg.free_liftoff_length else None,
-        ground_height=hg,
-        collapse_length=leg.r_min,
-    )
+    s = simulate_stride(leg, y, v, u, hg)
     if s.bottom is None or s.liftoff is None:
         return None
     b = s.bottom

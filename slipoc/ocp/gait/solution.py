@@ -128,6 +128,8 @@ def solve_nlp(ocp: GaitOCP, solver: str, warm_start: bool, extra: dict | None) -
         "solve_s": t_solve,
         "total_s": time.perf_counter() - t0,
     }
+    if ocp._assignment is not None:
+        sol.stones = list(ocp._stones)
     ocp._last = sol
     return sol
 
@@ -157,6 +159,7 @@ class GaitSolution:
     version: int = 0
     timings: dict = field(default_factory=dict)
     constraints: dict[str, ConstraintReport] = field(default_factory=dict, repr=False)
+    stones: list[int] | None = None  # the stone of each stride's foot (stepping stones)
 
     @classmethod
     def make(cls, ocp, out, p, stats, warm, lbx, ubx) -> GaitSolution:
