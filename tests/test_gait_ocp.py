@@ -115,8 +115,8 @@ def test_exact_plan_replays_on_the_exact_model(exact_pair):
     assert foot_positions(run) == pytest.approx(sol.sample("foot.x"), abs=1e-6)
     for i, s in enumerate(run.results):  # the free durations are the exact phase times
         assert s.bottom.t - s.touchdown.t == pytest.approx(
-            float(sol.value(ocp.duration(i, "compression"))[0]), abs=1e-6)
-        assert s.liftoff.theta == pytest.approx(float(sol.value(ocp.liftoff[i].theta)[0]), abs=1e-6)
+            float(sol.value(ocp.duration(i, "compression"))), abs=1e-6)
+        assert s.liftoff.theta == pytest.approx(float(sol.value(ocp.liftoff[i].theta)), abs=1e-6)
     # every named constraint group is reported with its multiplier
     rep = sol.constraints["stride[1].liftoff_guard"]
     assert rep.violation < 1e-8 and rep.multiplier.shape == rep.value.shape == (1,)
@@ -258,7 +258,7 @@ def test_sqp_gauss_newton_warm_resolve_and_parametric_function():
     assert sqp.x == pytest.approx(cold.x, rel=1e-7, abs=1e-7)
     F = ocp.to_function("mpc", [ocp.start, v_ref], [ocp.inputs[0].touchdown_angle], solver="sqp")
     out = F([0.0, 1.6, 3.0], new, first.x, first.lam_x, first.lam_g)
-    assert float(out[0]) == pytest.approx(float(cold.value(ocp.inputs[0].touchdown_angle)[0]),
+    assert float(out[0]) == pytest.approx(float(cold.value(ocp.inputs[0].touchdown_angle)),
                                           abs=1e-7)
     assert float(out[-1]) < 1e-8  # the returned point's violation, for a caller without stats
 

@@ -89,6 +89,9 @@ class Handles(Sequence):
     def __len__(self) -> int:
         return len(self._items)
 
+    def __iter__(self) -> Iterator:
+        return (self[i] for i in range(len(self)))
+
     def __getitem__(self, i):  # type: ignore[override]
         if isinstance(i, slice):
             return [self[j] for j in range(len(self))[i]]

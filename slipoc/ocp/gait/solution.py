@@ -224,6 +224,8 @@ class GaitSolution:
                 "value", str(expr)[:80], "an expression of this OCP's handles"
             ) from None
         v = np.array(f(self.x, self.p))
+        if v.size == 1:  # a scalar: a 0-d array (float() and arithmetic work)
+            return v.reshape(())
         return v.ravel() if 1 in v.shape else v
 
     def sample(self, name: str, stride: int | None = None):
@@ -237,8 +239,8 @@ class GaitSolution:
         ocp = self.ocp
         if name in ("leg_force", "stance_times"):
             idx = range(ocp.N) if stride is None else [ocp._stride(stride)]
-            t = [self.value(ocp.stance_times(i)) for i in idx]
-            F = [self.value(ocp.leg_force(i)) for i in idx]
+            t = [np.atleast_1d(self.value(ocp.stance_times(i))) for i in idx]
+            F = [np.atleast_1d(self.value(ocp.leg_force(i))) for i in idx]
             return np.concatenate(t), np.concatenate(F)
         head, _, tail = name.partition(".")
         seqs = {
@@ -250,9 +252,11 @@ class GaitSolution:
             "inputs": ocp.inputs,
         }
         if head == "ground" and not tail:
-            return self.value(ca.vertcat(*ocp.ground[:]))
+            return np.atleast_1d(self.value(ca.vertcat(*ocp.ground[:])))
         if head == "duration":
-            return self.value(ca.vertcat(*(ocp.duration(i, tail) for i in range(ocp.N))))
+            return np.atleast_1d(
+                self.value(ca.vertcat(*(ocp.duration(i, tail) for i in range(ocp.N))))
+            )
         if head not in seqs or not tail:
             raise UnknownQuantityError(
                 name,
@@ -260,7 +264,7 @@ class GaitSolution:
                 "apex.<field>, touchdown/bottom/liftoff.<field>, foot.x, foot.y, "
                 "ground, inputs.<key>, duration.<phase> or leg_force",
             )
-        return self.value(ca.vertcat(*(h[tail] for h in seqs[head][:])))
+        return np.atleast_1d(self.value(ca.vertcat(*(h[tail] for h in seqs[head][:]))))
 
     @property
     def apex(self) -> list[EventState]:
