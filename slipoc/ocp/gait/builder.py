@@ -164,11 +164,12 @@ class GaitOCP:
             self._assignment = nlp.parameter(
                 "stones.assignment", self.N * n, one_hot(self._stones, self.N, n)
             )
+        y0, dx0 = start[1], start[2]
+        if self.options.free_start:  # a periodic-gait search: the start is a decision too
+            y0 = nlp.variable("apex[0].y", 1, 1e-6, np.inf, leg.l0 * 1.2)
+            dx0 = nlp.variable("apex[0].dx", 1, 0.0, np.inf, 1.0)
         apex = [
-            Handle(
-                "apex[0]",
-                {"t": ca.SX(0), "x": start[0], "y": start[1], "dx": start[2], "dy": ca.SX(0)},
-            )
+            Handle("apex[0]", {"t": ca.SX(0), "x": start[0], "y": y0, "dx": dx0, "dy": ca.SX(0)})
         ]
         self._nodes: list[StrideNodes] = []
         inputs, ground = [], []
@@ -320,10 +321,13 @@ class GaitOCP:
         if y <= 0 or dx < 0:
             raise InvalidParameterError("start", (y, dx), "y > 0 and dx >= 0")
         self.set_value(self._start, [x, y, dx])
+        if self.options.free_start:  # then (y, dx) is only the start's initial guess
+            for blk in self.nlp.variables[:2]:
+                blk.value = np.clip([y if blk.name.endswith(".y") else dx], blk.lower, blk.upper)
 
     @property
     def start(self) -> ca.SX:
-        """The initial apex parameter ``(x, y, dx)``."""
+        """The initial apex parameter ``(x, y, dx)`` (with ``free_start``: x, and the guess)."""
         return self._start
 
     def set_initial(self, var, value) -> None:
@@ -408,6 +412,16 @@ class GaitOCP:
             raise InvalidParameterError(f"{label}.weight", weight, "a finite number >= 0")
         self._check_expression(r, label)
         self._objective.append((label, math.sqrt(weight) * r, True))
+        self._version += 1
+
+    def checkpoint(self) -> tuple:
+        """A mark of the problem as stated so far (:meth:`rollback` returns to it)."""
+        return self.nlp.checkpoint(), len(self._objective)
+
+    def rollback(self, mark: tuple) -> None:
+        """Drop every variable, parameter, constraint and cost term added since ``mark``."""
+        self.nlp.rollback(mark[0])
+        del self._objective[mark[1] :]
         self._version += 1
 
     def minimize(self, expr) -> None:

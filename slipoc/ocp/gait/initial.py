@@ -33,6 +33,8 @@ def forward_guess(ocp: GaitOCP) -> np.ndarray:
     blocks = {b.name: b for b in nlp.variables}
     pvals = {b.name: b.value for b in nlp.parameters}
     x0, y, v = (float(a) for a in pvals["start"])
+    if "apex[0].y" in blocks:  # free_start: the start's own guess
+        y, v = float(blocks["apex[0].y"].value[0]), float(blocks["apex[0].dx"].value[0])
     skip = {b.name for b in nlp.variables if b.name in ocp._user_init}
 
     def put(name, val):

@@ -99,6 +99,20 @@ class NLPParts:
         self._ng += n
         return b
 
+    def checkpoint(self) -> tuple[int, int, int, int]:
+        return len(self.variables), len(self.parameters), len(self.constraints), len(self._names)
+
+    def rollback(self, mark: tuple[int, int, int, int]) -> None:
+        """Drop every block added since ``mark`` (a failed batch of additions)."""
+        nv, npar, nc, _ = mark
+        for blocks, n in ((self.variables, nv), (self.parameters, npar), (self.constraints, nc)):
+            for b in blocks[n:]:
+                self._names.discard(b.name)
+            del blocks[n:]
+        self._nx = sum(b.size for b in self.variables)
+        self._np = sum(b.size for b in self.parameters)
+        self._ng = sum(b.size for b in self.constraints)
+
     # -- stacked vectors -----------------------------------------------------------------
     @property
     def x(self) -> ca.SX:

@@ -58,8 +58,7 @@ def replay(sol, *, plant=None, dense: bool = False) -> Run:
     t = ocp.terrain
     pv = {b.name: sol.p[b.start : b.start + b.size] for b in ocp.nlp.parameters}
     vals = {k[len("terrain.") :]: v for k, v in pv.items() if k.startswith("terrain.")}
-    x0, y0, v0 = (float(a) for a in pv["start"])
-    event = EventState(0.0, x0, y0, v0, 0.0)
+    event = sol.apex[0]  # the start as solved (a decision with free_start)
     events, results, used, offsets = [event], [], [], []
     status, reason = "ok", ""
     for i, u in enumerate(sol.inputs):

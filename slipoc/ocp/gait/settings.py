@@ -38,6 +38,12 @@ class GaitOCPOptions(Schema):
         Flag(),
         False,
     )
+    free_start: bool = param(
+        "Make the initial apex height and speed decisions (periodic-gait searches); the "
+        "start's x stays a parameter.",
+        Flag(),
+        False,
+    )
     clearance: float = param(
         "Least apex height above the touchdown height, as a fraction of l0 (keeps the "
         "descent time sqrt(2 gap / g) differentiable).",

@@ -1,0 +1,344 @@
+"""Named costs and constraints of a gait OCP, for problem files and Python alike.
+
+Each entry is one option declaration (:mod:`slipoc.options`): a ``[[study.cost]]``
+or ``[[study.constraint]]`` table whose ``type`` selects the entry
+(:data:`COSTS`, :data:`CONSTRAINTS`), validated field by field, then applied to
+a :class:`~.builder.GaitOCP` with :func:`apply_catalog`. A stride index out of
+range or a quantity the stride does not have (the leg force of a map stride)
+is an :class:`~slipoc.options.OptionError` naming the key path
+(``cost[1].strides[0]``), which the problem-file loader turns into a
+``ProblemFileError`` with the file and line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+
+from ...errors import InvalidParameterError
+from ...options import Array, Number, OptionError, Range, Schema, Tagged, Text, documented, param
+from .quantities import UnavailableQuantityError, UnknownQuantityError
+
+if TYPE_CHECKING:
+    from .builder import GaitOCP
+
+_W = Number(0.0)  # a weight: >= 0
+_INDICES = Array(Number(0, integer=True))
+_STRIDES = param("Stride indices (default: every stride).", _INDICES, None)
+_NODES = param("Apex node indices 1..N (default: every node after the start).", _INDICES, None)
+
+
+def _pick(ocp: GaitOCP, given, default: range, key: str = "strides") -> list[tuple[int, int]]:
+    """``(position in the array, index)``, each index checked against ``default``."""
+    if given is None:
+        return [(-1, i) for i in default]
+    for pos, i in enumerate(given):
+        if i not in default:
+            raise OptionError(
+                f"out of range: must be in [{default.start}, {default.stop - 1}]; got {i}",
+                (key, pos),
+            )
+    return list(enumerate(given))
+
+
+def _quantity(fn, pos: int, key: str = "strides"):
+    try:
+        return fn()
+    except (UnavailableQuantityError, UnknownQuantityError) as e:
+        raise OptionError(str(e), (key, pos) if pos >= 0 else (key,)) from None
+
+
+def _bound_each(ocp: GaitOCP, picks, expr, bounds, label: str) -> None:
+    """``bounds[0] <= expr(i) <= bounds[1]`` for each picked index, named ``label[i]``."""
+    for _, i in picks:
+        ocp.subject_to(ocp.bounded(bounds[0], expr(i), bounds[1]), name=f"{label}[{i}]")
+
+
+# -- costs ------------------------------------------------------------------------------
+@documented
+@dataclass(frozen=True, kw_only=True)
+class ApexTracking(Schema):
+    """``type = "apex_tracking"``: w_y (y_i - height)^2 + w_v (dx_i - speed)^2 over apex nodes."""
+
+    height: float | None = param("Target apex height (world frame).", Number(), None, unit="m")
+    speed: float | None = param("Target apex speed.", Number(0.0), None, unit="m/s")
+    weight_height: float = param("Weight of the height error.", _W, 1.0, unit="1/m^2")
+    weight_speed: float = param("Weight of the speed error.", _W, 1.0, unit="s^2/m^2")
+    nodes: tuple | None = _NODES
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        for _, i in _pick(ocp, self.nodes, range(1, ocp.N + 1), "nodes"):
+            a, r = ocp.apex[i], []
+            if self.height is not None:
+                r.append(self.weight_height**0.5 * (a.y - self.height))
+            if self.speed is not None:
+                r.append(self.weight_speed**0.5 * (a.dx - self.speed))
+            if r:
+                ocp.add_least_squares(ca.vertcat(*r), name=f"{name}.apex[{i}]")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class InputEffort(Schema):
+    """``type = "input_effort"``: w_k ((k_d - k)/k)^2 + w_r ((l0 - r_lo)/l0)^2 per stride."""
+
+    stiffness: float = param("Weight of ((k_d - k)/k)^2.", _W, 1e-4)
+    liftoff_length: float = param("Weight of ((l0 - r_lo)/l0)^2.", _W, 1e-4)
+    strides: tuple | None = _STRIDES
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        k, l0 = ocp.leg.k, ocp.leg.l0
+        for _, i in _pick(ocp, self.strides, range(ocp.N)):
+            u = ocp.inputs[i]
+            r = [self.stiffness**0.5 * (u.decompression_stiffness - k) / k]
+            if ocp.options.free_liftoff_length:
+                r.append(self.liftoff_length**0.5 * (l0 - u.liftoff_length) / l0)
+            ocp.add_least_squares(ca.vertcat(*r), name=f"{name}.stride[{i}]")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class InputRate(Schema):
+    """``type = "input_rate"``: w_th (theta_i - theta_(i-1))^2 + w_k ((k_d,i - k_d,(i-1))/k)^2."""
+
+    angle: float = param("Weight of the touchdown-angle change.", _W, 1e-4, unit="1/rad^2")
+    stiffness: float = param("Weight of the relative k_d change.", _W, 0.0)
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        for i in range(1, ocp.N):
+            u, w = ocp.inputs[i], ocp.inputs[i - 1]
+            r = ca.vertcat(
+                self.angle**0.5 * (u.touchdown_angle - w.touchdown_angle),
+                self.stiffness**0.5
+                * (u.decompression_stiffness - w.decompression_stiffness)
+                / ocp.leg.k,
+            )
+            ocp.add_least_squares(r, name=f"{name}.stride[{i}]")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class TotalTime(Schema):
+    """``type = "total_time"``: weight * (time of the last apex)."""
+
+    weight: float = param("Weight of the horizon's duration.", _W, 1.0, unit="1/s")
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        ocp.add_objective(self.weight * ocp.apex[ocp.N].t, name=name)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class TerminalState(Schema):
+    """``type = "terminal_state"``: w ((y_N - height)^2 + (dx_N - speed)^2) at the last apex."""
+
+    height: float | None = param("Target last apex height.", Number(), None, unit="m")
+    speed: float | None = param("Target last apex speed.", Number(0.0), None, unit="m/s")
+    weight: float = param("Weight of the terminal error.", _W, 10.0)
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        ApexTracking(
+            height=self.height,
+            speed=self.speed,
+            weight_height=self.weight,
+            weight_speed=self.weight,
+            nodes=(ocp.N,),
+        ).apply(ocp, name)
+
+
+COSTS: dict[str, type[Schema]] = {
+    "apex_tracking": ApexTracking,
+    "input_effort": InputEffort,
+    "input_rate": InputRate,
+    "total_time": TotalTime,
+    "terminal_state": TerminalState,
+}
+
+
+# -- constraints ----------------------------------------------------------------------
+@documented
+@dataclass(frozen=True, kw_only=True)
+class Periodic(Schema):
+    """``type = "periodic"``: the last apex equals the first (``free_start``: a gait search)."""
+
+    states: tuple = param(
+        'Apex fields to close: "y" and/or "dx".',
+        Array(Text(("y", "dx")), distinct=True),
+        ("y", "dx"),
+    )
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        first, last = ocp.apex[0], ocp.apex[ocp.N]
+        ocp.subject_to(ca.vertcat(*(last[s] - first[s] for s in self.states)) == 0, name=name)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class Foothold(Schema):
+    """``type = "foothold"``: stride's foot x in [lower, upper] (a stepping stone, a target)."""
+
+    stride: int = param("The stride whose foot it is.", Number(0, integer=True))
+    interval: tuple = param("Allowed foot x [lower, upper].", Range(Number()), unit="m")
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        ((_, i),) = _pick(ocp, (self.stride,), range(ocp.N), "stride")
+        lo, hi = self.interval
+        ocp.subject_to(ocp.bounded(lo, ocp.foot[i].x, hi), name=name)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class ApexClearance(Schema):
+    """``type = "apex_clearance"``: apex i at least ``clearance`` above the ground under foot i."""
+
+    clearance: float = param("Least apex height above that ground.", Number(0.0), unit="m")
+    strides: tuple | None = param(
+        "Stride indices (default: every stride whose apex is a decision).", _INDICES, None
+    )
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        # A given start is no decision: by default the apexes the OCP chooses.
+        first = 0 if ocp.options.free_start or self.strides is not None else 1
+        for _, i in _pick(ocp, self.strides, range(first, ocp.N)):
+            ocp.subject_to(
+                ocp.apex[i].y - ocp.ground[i] >= self.clearance, name=f"{name}.stride[{i}]"
+            )
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class Obstacle(Schema):
+    """``type = "obstacle"``: a keep-out box cleared in the flight after stride ``after``."""
+
+    after: int = param("The stride whose liftoff starts that flight.", Number(0, integer=True))
+    x: tuple = param("The box's [x_min, x_max].", Range(Number()), unit="m")
+    top: float = param("The box's top (world frame).", Number(), unit="m")
+    margin: float = param("Least height of the arc above the top.", Number(0.0), 0.0, unit="m")
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        from .terrain import Box
+
+        ((_, i),) = _pick(ocp, (self.after,), range(ocp.N), "after")
+        ocp.avoid(Box(self.x[0], self.x[1], self.top, self.margin), after=i, name=name)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class MaxLegForce(Schema):
+    """``type = "max_leg_force"``: axial leg force (Ankarali 2010 (14)) along stance <= force."""
+
+    force: float = param("Largest leg force.", Number(0.0, low_open=True), unit="N")
+    strides: tuple | None = _STRIDES
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        for pos, i in _pick(ocp, self.strides, range(ocp.N)):
+            F = _quantity(lambda i=i: ocp.leg_force(i), pos)
+            ocp.subject_to(F <= self.force, name=f"{name}.stride[{i}]")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class StanceTime(Schema):
+    """``type = "stance_time"``: touchdown-to-liftoff time in [lower, upper]."""
+
+    bounds: tuple = param("[lower, upper] stance time.", Range(Number(0.0)), unit="s")
+    strides: tuple | None = _STRIDES
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        picks = _pick(ocp, self.strides, range(ocp.N))
+        _bound_each(ocp, picks, lambda i: ocp.duration(i, "stance"), self.bounds, name + ".stride")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class SpeedBounds(Schema):
+    """``type = "speed"``: apex speed in [lower, upper] at the apex nodes."""
+
+    bounds: tuple = param("[lower, upper] apex speed.", Range(Number(0.0)), unit="m/s")
+    nodes: tuple | None = _NODES
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        picks = _pick(ocp, self.nodes, range(1, ocp.N + 1), "nodes")
+        _bound_each(ocp, picks, lambda i: ocp.apex[i].dx, self.bounds, name + ".apex")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class InputBoundsConstraint(Schema):
+    """``type = "input_bounds"``: per-stride input ranges tighter than the OCP's box."""
+
+    touchdown_angle: tuple | None = param("[lower, upper].", Range(Number()), None, unit="rad")
+    stiffness: tuple | None = param("[lower, upper] of k_d.", Range(Number(0.0)), None, unit="N/m")
+    liftoff_length: tuple | None = param(
+        "[lower, upper] of r_lo.", Range(Number(0.0)), None, unit="m"
+    )
+    strides: tuple | None = _STRIDES
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        keys = {
+            "touchdown_angle": "touchdown_angle",
+            "stiffness": "decompression_stiffness",
+            "liftoff_length": "liftoff_length",
+        }
+        for _, i in _pick(ocp, self.strides, range(ocp.N)):
+            for field, key in keys.items():
+                box = getattr(self, field)
+                if box is None:
+                    continue
+                if key == "liftoff_length" and not ocp.options.free_liftoff_length:
+                    raise OptionError("needs free_liftoff_length = true", (field,))
+                ocp.subject_to(
+                    ocp.bounded(box[0], ocp.inputs[i][key], box[1]),
+                    name=f"{name}.stride[{i}].{field}",
+                )
+
+
+CONSTRAINTS: dict[str, type[Schema]] = {
+    "periodic": Periodic,
+    "foothold": Foothold,
+    "apex_clearance": ApexClearance,
+    "obstacle": Obstacle,
+    "max_leg_force": MaxLegForce,
+    "stance_time": StanceTime,
+    "speed": SpeedBounds,
+    "input_bounds": InputBoundsConstraint,
+}
+
+
+def apply_catalog(ocp: GaitOCP, costs: Any = (), constraints: Any = ()) -> None:
+    """Validate ``[[cost]]`` and ``[[constraint]]`` tables (dicts or entries) and add them.
+
+    Every table is checked before any is added, so a bad one adds nothing; the
+    error's key path starts with ``cost[i]`` or ``constraint[i]``.
+    """
+    checked = []
+    for key, items, choices in (("cost", costs, COSTS), ("constraint", constraints, CONSTRAINTS)):
+        if items is None or (isinstance(items, (list, tuple)) and not items):
+            continue
+        try:
+            entries = Tagged(choices, many=True).check(
+                list(items) if isinstance(items, tuple) else items
+            )
+        except OptionError as e:
+            raise e.within(key) from None
+        checked += [(key, j, e) for j, e in enumerate(entries)]
+    mark = ocp.checkpoint()  # nothing is added unless every entry applies
+    for key, j, entry in checked:
+        try:
+            entry.apply(ocp, f"{key}[{j}].{_tag(entry)}")
+        except OptionError as e:
+            ocp.rollback(mark)
+            raise e.within(key, j) from None
+        except InvalidParameterError as e:  # the builder refused it (a constant constraint)
+            ocp.rollback(mark)
+            raise OptionError(str(e), (key, j)) from None
+
+
+def _tag(entry: Schema) -> str:
+    for table in (COSTS, CONSTRAINTS):
+        for tag, cls in table.items():
+            if type(entry) is cls:
+                return tag
+    return type(entry).__name__

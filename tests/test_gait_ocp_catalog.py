@@ -1,0 +1,93 @@
+"""GaitOCP's catalog of named costs and constraints, and the periodic-gait search."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import slipoc
+from slipoc.ocp.gait import GaitOCP
+from slipoc.ocp.gait.catalog import CONSTRAINTS, COSTS, apply_catalog
+from slipoc.options import OptionError
+
+LEG = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0, b=2 * 0.1 * math.sqrt(1500.0))
+
+
+def test_periodic_gait_search_finds_the_exact_fixed_point():
+    ocp = GaitOCP(LEG, ["exact"], free_start=True)
+    ocp.set_start(y=1.6, dx=3.0)  # only the start's guess: it is a decision here
+    apply_catalog(ocp, costs=[{"type": "input_effort"}], constraints=[{"type": "periodic"}])
+    ocp.subject_to(ocp.apex[0].y == 1.6, name="height")
+    ocp.subject_to(ocp.apex[0].dx == 3.0, name="speed")
+    sol = ocp.solve()
+    assert sol.ok, sol.reason
+    ref = LEG.periodic_gait(1.6, 3.0, "exact")  # Newton on the exact model
+    u = sol.inputs[0]
+    assert u["touchdown_angle"] == pytest.approx(ref.inputs["touchdown_angle"], abs=1e-8)
+    assert u["decompression_stiffness"] == pytest.approx(
+        ref.inputs["decompression_stiffness"], rel=1e-7)
+    run = sol.replay()
+    assert run.ok
+    assert (run.events[-1].y, run.events[-1].dx) == pytest.approx((1.6, 3.0), abs=1e-8)
+
+
+def test_catalog_costs_and_constraints_hold_in_the_solution():
+    ocp = GaitOCP(LEG, ["exact", "exact", "damped"], steps_per_phase=12)
+    ocp.set_start(y=1.6, dx=3.0)
+    apply_catalog(
+        ocp,
+        costs=[
+            {"type": "apex_tracking", "height": 1.6, "speed": 3.6},
+            {"type": "input_rate", "angle": 1e-3},
+            {"type": "input_effort"},
+            {"type": "total_time", "weight": 1e-3},
+        ],
+        constraints=[
+            {"type": "speed", "bounds": [2.5, 3.4], "nodes": [1, 2, 3]},
+            {"type": "stance_time", "bounds": [0.05, 0.25]},
+            {"type": "max_leg_force", "force": 200.0, "strides": [0, 1]},
+            {"type": "apex_clearance", "clearance": 1.5},
+            {"type": "foothold", "stride": 1, "interval": [3.3, 3.5]},
+            {"type": "input_bounds", "touchdown_angle": [0.0, 0.5]},
+        ],
+    )
+    sol = ocp.solve()
+    assert sol.ok, sol.reason
+    assert max(sol.sample("apex.dx")[1:]) <= 3.4 + 1e-8  # the bound beats the 3.6 target
+    assert 3.3 - 1e-8 <= sol.sample("foot.x")[1] <= 3.5 + 1e-8
+    assert max(sol.sample("leg_force", stride=0)[1]) <= 200.0 + 1e-6
+    assert all(0.05 - 1e-9 <= d <= 0.25 + 1e-9 for d in sol.sample("duration.stance"))
+    assert "constraint[2].max_leg_force.stride[1]" in sol.constraints
+
+
+@pytest.mark.parametrize(
+    "costs, constraints, path",
+    [
+        ([{"type": "apex_trackin"}], [], "cost[0].type"),
+        ([], [{"type": "speed", "bounds": [3.0, 2.0]}], "constraint[0].bounds"),
+        ([], [{"type": "speed", "bounds": [2.0, 3.0], "limit": 1}], "constraint[0].limit"),
+        ([], [{"type": "foothold", "stride": 7, "interval": [0, 1]}], "constraint[0].stride[0]"),
+        ([], [{"type": "max_leg_force", "force": -1.0}], "constraint[0].force"),
+        ([], [{"type": "speed", "bounds": [2, 4]}, {"type": "max_leg_force", "force": 99.0}],
+         "constraint[1].strides"),  # stride 0 is a map stride: no leg force there
+        ([{"type": "apex_tracking", "nodes": [0]}], [], "cost[0].nodes[0]"),
+        ([], [{"type": "input_bounds", "liftoff_length": [0.9, 1.0]}],
+         "constraint[0].liftoff_length"),
+    ],
+)
+def test_bad_catalog_entries_name_their_key_path_and_add_nothing(costs, constraints, path):
+    ocp = GaitOCP(LEG, ["damped", "exact"])
+    before = (len(ocp.nlp.constraints), len(ocp._objective))
+    with pytest.raises(OptionError) as err:
+        apply_catalog(ocp, costs=costs, constraints=constraints)
+    assert err.value.key_path == path
+    assert isinstance(err.value, slipoc.ProblemFileError)
+    assert (len(ocp.nlp.constraints), len(ocp._objective)) == before
+
+
+def test_every_catalog_entry_is_documented_with_units():
+    for table in (COSTS, CONSTRAINTS):
+        for tag, cls in table.items():
+            assert f'type = "{tag}"' in cls.__doc__
+            assert "Attributes" in cls.__doc__  # generated from the field declarations
