@@ -26,9 +26,9 @@ import casadi as ca
 import numpy as np
 
 from ...errors import InvalidParameterError
-from .initial import forward_guess
+from .family import family_of
 from .nlp import NLPParts
-from .phases import PHASES, Leg, StrideNodes, transcription
+from .phases import StrideNodes
 from .quantities import Handle, Handles, UnavailableQuantityError, UnknownQuantityError
 from .settings import GaitOCPOptions
 from .solution import GaitSolution, solve_nlp
@@ -105,24 +105,13 @@ class GaitOCP:
             strides = [o.transcription] * int(strides)
         if isinstance(strides, str) or not hasattr(strides, "__len__") or len(strides) == 0:
             raise InvalidParameterError("strides", strides, "an integer >= 1 or a sequence")
-        from .phases import ExactStride
-
-        def make(s):
-            if s == "exact":
-                return ExactStride(o.steps_per_phase, o.integrator)
-            return transcription(s)
-
-        self.strides = [make(s) for s in strides]
+        self.family = family_of(leg)
+        self.strides = [self.family.transcription(s, o) for s in strides]
         self.N = len(self.strides)
         self.leg = leg
         self.terrain: Terrain = as_terrain(terrain)
-        self._bounds = o.bounds.resolved(leg)
-        self._leg = Leg.of(
-            leg,
-            free_liftoff_length=o.free_liftoff_length,
-            clearance=o.clearance * leg.l0,
-            phase_time=tuple(o.phase_time),
-        )
+        self.family.check_terrain(self.terrain)
+        self._leg = self.family.context(leg, o)
         self.nlp = NLPParts()
         self._objective: list[tuple[str, ca.SX, bool]] = []  # (name, expr, least squares)
         self._last: GaitSolution | None = None
@@ -149,8 +138,9 @@ class GaitOCP:
         return list(stones)
 
     def _build(self) -> None:
-        nlp, leg, b = self.nlp, self._leg, self._bounds
-        start = nlp.parameter("start", 3, [0.0, leg.l0 * 1.2, 1.0])
+        nlp, fam = self.nlp, self.family
+        fields = list(fam.node)
+        start = nlp.parameter("start", 1 + len(fields), [0.0] + [fam.node[f][2] for f in fields])
         for name, sym in self.terrain.symbols.items():
             nlp.adopt(f"terrain.{name}", sym, self.terrain.values[name])
         if isinstance(self.terrain, StrideHeights) and self.terrain.values["h"].size != self.N:
@@ -164,36 +154,17 @@ class GaitOCP:
             self._assignment = nlp.parameter(
                 "stones.assignment", self.N * n, one_hot(self._stones, self.N, n)
             )
-        y0, dx0 = start[1], start[2]
+        node0 = {f: start[1 + j] for j, f in enumerate(fields)}
         if self.options.free_start:  # a periodic-gait search: the start is a decision too
-            y0 = nlp.variable("apex[0].y", 1, 1e-6, np.inf, leg.l0 * 1.2)
-            dx0 = nlp.variable("apex[0].dx", 1, 0.0, np.inf, 1.0)
-        apex = [
-            Handle("apex[0]", {"t": ca.SX(0), "x": start[0], "y": y0, "dx": dx0, "dy": ca.SX(0)})
-        ]
+            node0 = {f: nlp.variable(f"apex[0].{f}", 1, *fam.node[f]) for f in fields}
+        apex = [Handle("apex[0]", {"t": ca.SX(0), "x": start[0], "dy": ca.SX(0), **node0})]
         self._nodes: list[StrideNodes] = []
         inputs, ground = [], []
         for i, tr in enumerate(self.strides):
             pre = f"stride[{i}]"
-            u = {
-                "touchdown_angle": nlp.variable(f"{pre}.touchdown_angle", 1, *b.touchdown_angle),
-                "decompression_stiffness": nlp.variable(
-                    f"{pre}.decompression_stiffness", 1, *b.stiffness, init=leg.k
-                ),
-                "liftoff_length": (
-                    nlp.variable(
-                        f"{pre}.liftoff_length",
-                        1,
-                        *b.liftoff_length,
-                        init=b.liftoff_length[1] - 0.02 * np.diff(b.liftoff_length)[0],
-                    )
-                    if leg.free_liftoff_length
-                    else ca.SX(leg.l0)
-                ),
-            }
-            uh = Handle(f"inputs[{i}]", u)
+            uh = fam.inputs(nlp, pre, self._leg, inputs[-1] if inputs else None)
             h, needs_tie = self._ground(i)
-            nodes = tr.build(nlp, pre, leg, apex[i], uh, h)
+            nodes = tr.build(nlp, pre, self._leg, apex[i], uh, h)
             if needs_tie:  # the ground under the foot is the terrain there (h is a variable)
                 nlp.constraint(f"{pre}.ground", h - self.terrain.height(nodes.foot_x))
             if self._assignment is not None:
@@ -201,13 +172,13 @@ class GaitOCP:
                 nlp.constraint(
                     f"{pre}.foothold", ca.vertcat(nodes.foot_x - lo, hi - nodes.foot_x), 0, np.inf
                 )
-            y = nlp.variable(f"apex[{i + 1}].y", 1, 1e-6, np.inf, leg.l0 * 1.2)
-            dx = nlp.variable(f"apex[{i + 1}].dx", 1, 0.0, np.inf, 1.0)
-            nlp.constraint(f"{pre}.continuity", ca.vertcat(y - nodes.end.y, dx - nodes.end.dx))
+            node = {f: nlp.variable(f"apex[{i + 1}].{f}", 1, *fam.node[f]) for f in fields}
+            nlp.constraint(
+                f"{pre}.continuity", ca.vertcat(*(node[f] - nodes.end[f] for f in fields))
+            )
             apex.append(
                 Handle(
-                    f"apex[{i + 1}]",
-                    {"t": nodes.end.t, "x": nodes.end.x, "y": y, "dx": dx, "dy": ca.SX(0)},
+                    f"apex[{i + 1}]", {"t": nodes.end.t, "x": nodes.end.x, "dy": ca.SX(0), **node}
                 )
             )
             self._nodes.append(nodes)
@@ -245,10 +216,10 @@ class GaitOCP:
 
     # -- quantities -----------------------------------------------------------------------
     def duration(self, i: int, phase: str) -> ca.SX:
-        """Duration [s] of ``phase`` of stride ``i``: one of :data:`~.phases.PHASES`."""
+        """Duration [s] of ``phase`` of stride ``i`` (running: :data:`~.phases.PHASES`)."""
         n = self._nodes[self._stride(i)]
         if phase not in n.durations:
-            raise UnknownQuantityError(f"duration {phase!r}", phase, f"one of {PHASES}")
+            raise UnknownQuantityError(f"duration {phase!r}", phase, f"one of {list(n.durations)}")
         return n.durations[phase]
 
     def leg_force(self, i: int) -> ca.SX:
@@ -313,17 +284,25 @@ class GaitOCP:
             blk.value = blk.value.copy()
             blk.value[idx[sel] - blk.start] = v[sel]
 
-    def set_start(self, *, y: float, dx: float, x: float = 0.0) -> None:
-        """The initial apex: height [m] (world frame), speed [m/s] >= 0, position [m]."""
-        for name, v in (("y", y), ("dx", dx), ("x", x)):
+    def set_start(self, *, y: float, dx: float, x: float = 0.0, dy: float = 0.0) -> None:
+        """The initial node: height [m] (world frame), speed [m/s] >= 0, position [m].
+
+        ``dy`` [m/s]: the walker's VLO vertical speed (a running apex has none).
+        """
+        given = {"x": x, "y": y, "dx": dx, "dy": dy}
+        for name, v in given.items():
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise InvalidParameterError(f"start.{name}", v, "a finite number")
         if y <= 0 or dx < 0:
             raise InvalidParameterError("start", (y, dx), "y > 0 and dx >= 0")
-        self.set_value(self._start, [x, y, dx])
-        if self.options.free_start:  # then (y, dx) is only the start's initial guess
-            for blk in self.nlp.variables[:2]:
-                blk.value = np.clip([y if blk.name.endswith(".y") else dx], blk.lower, blk.upper)
+        fields = list(self.family.node)
+        if dy != 0.0 and "dy" not in fields:
+            raise InvalidParameterError("start.dy", dy, "0 (an apex has no vertical speed)")
+        self.set_value(self._start, [x] + [given[f] for f in fields])
+        if self.options.free_start:  # then the node is only the start's initial guess
+            for blk in self.nlp.variables[: len(fields)]:
+                f = blk.name.rpartition(".")[2]
+                blk.value = np.clip([given[f]], blk.lower, blk.upper)
 
     @property
     def start(self) -> ca.SX:
@@ -469,7 +448,7 @@ class GaitOCP:
 
     def guess(self) -> np.ndarray:
         """The initial guess of every variable (:func:`.initial.forward_guess`)."""
-        return forward_guess(self)
+        return self.family.guess(self)
 
     def assign_stones(self, stones) -> None:
         """Put stride i's foot on stone ``stones[i]`` (a parameter: no rebuild)."""

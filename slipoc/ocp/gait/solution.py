@@ -274,8 +274,9 @@ class GaitSolution:
 
     @property
     def inputs(self) -> list[dict[str, float]]:
-        """Per stride: touchdown angle [rad], k_d [N/m], r_lo [m], ground height [m]."""
-        keys = ("touchdown_angle", "decompression_stiffness", "liftoff_length")
+        """Per stride its inputs (running: touchdown angle [rad], k_d [N/m], r_lo [m]) and
+        the ground height under the foot [m]."""
+        keys = self.ocp.inputs[0].fields
         cols = {k: self.sample(f"inputs.{k}") for k in keys}
         hg = self.sample("ground")
         return [
@@ -285,9 +286,7 @@ class GaitSolution:
 
     def replay(self, *, plant=None, dense: bool = False):
         """The planned inputs applied open loop on the exact model: a :class:`~slipoc.Run`."""
-        from .replay import replay
-
-        return replay(self, plant=plant, dense=dense)
+        return self.ocp.family.replay(self, plant, dense)
 
 
 def parametric_function(ocp: GaitOCP, name: str, inputs, outputs, solver: str) -> ca.Function:

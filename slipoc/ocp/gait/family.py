@@ -1,0 +1,117 @@
+"""Model families of the gait OCP: what the builder asks of a model, behind one protocol.
+
+A family names the free fields of a node (the running SLIP's apex ``(y, dx)``,
+the walker's VLO ``(y, dx, dy)``), creates each stride's inputs, resolves
+transcription names, makes the default initial guess and replays a solution
+on the exact model. The builder (:mod:`.builder`) knows only this protocol,
+so a new model (the actuated SLIP) is a new family with its transcriptions.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Protocol
+
+import casadi as ca
+import numpy as np
+
+from ...errors import InvalidParameterError
+from .phases import ExactStride, Leg, transcription
+from .quantities import Handle
+
+if TYPE_CHECKING:
+    from .builder import GaitOCP
+    from .settings import GaitOCPOptions
+
+
+class Family(Protocol):
+    """What the builder needs of a model."""
+
+    name: str
+    #: Free fields of a node, in order, with their bounds and initial guess.
+    node: dict[str, tuple[float, float, float]]
+
+    def context(self, leg: Any, options: GaitOCPOptions) -> Any: ...
+
+    def transcription(self, spec: Any, options: GaitOCPOptions) -> Any: ...
+
+    def inputs(self, nlp, prefix: str, ctx: Any, previous: Handle | None) -> Handle: ...
+
+    def check_terrain(self, terrain) -> None: ...
+
+    def guess(self, ocp: GaitOCP) -> np.ndarray: ...
+
+    def replay(self, sol, plant, dense: bool): ...
+
+
+class RunningFamily:
+    """The damped running SLIP (Ankarali 2010): apex nodes ``(y, dx)``, inputs per stride."""
+
+    name = "running"
+
+    def __init__(self, leg) -> None:
+        self.node = {"y": (1e-6, np.inf, 1.2 * leg.l0), "dx": (0.0, np.inf, 1.0)}
+
+    def context(self, leg, options) -> Leg:
+        self.bounds = options.bounds.resolved(leg)
+        return Leg.of(
+            leg,
+            free_liftoff_length=options.free_liftoff_length,
+            clearance=options.clearance * leg.l0,
+            phase_time=tuple(options.phase_time),
+        )
+
+    def transcription(self, spec, options):
+        if spec == "exact":
+            return ExactStride(options.steps_per_phase, options.integrator)
+        return transcription(spec)
+
+    def inputs(self, nlp, prefix, ctx: Leg, previous) -> Handle:
+        """Touchdown angle [rad], decompression stiffness k_d [N/m], liftoff length r_lo [m]."""
+        b = self.bounds
+        rlo = (
+            nlp.variable(
+                f"{prefix}.liftoff_length",
+                1,
+                *b.liftoff_length,
+                # r_lo = l0 sits on the map's branch edge (no root of the length condition
+                # there): start just inside the box, as RunningOCP does.
+                init=b.liftoff_length[1] - 0.02 * np.diff(b.liftoff_length)[0],
+            )
+            if ctx.free_liftoff_length
+            else ca.SX(ctx.l0)
+        )
+        return Handle(
+            prefix.replace("stride", "inputs"),
+            {
+                "touchdown_angle": nlp.variable(f"{prefix}.touchdown_angle", 1, *b.touchdown_angle),
+                "decompression_stiffness": nlp.variable(
+                    f"{prefix}.decompression_stiffness", 1, *b.stiffness, init=ctx.k
+                ),
+                "liftoff_length": rlo,
+            },
+        )
+
+    def check_terrain(self, terrain) -> None:
+        return None
+
+    def guess(self, ocp):
+        from .initial import forward_guess
+
+        return forward_guess(ocp)
+
+    def replay(self, sol, plant, dense):
+        from .replay import replay
+
+        return replay(sol, plant=plant, dense=dense)
+
+
+def family_of(leg) -> Family:
+    """The family of a model object: ``slipoc.SLIP`` (running) or ``slipoc.BSLIP`` (walking)."""
+    names = {c.__name__ for c in type(leg).__mro__}
+    if "BSLIP" in names:
+        from .walking import WalkingFamily
+
+        return WalkingFamily(leg)
+    if "SLIP" in names:
+        return RunningFamily(leg)
+    raise InvalidParameterError("leg", leg, "a slipoc.SLIP or a slipoc.BSLIP")
