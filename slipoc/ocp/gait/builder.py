@@ -35,6 +35,7 @@ from .solution import GaitSolution, solve_nlp
 from .stones import one_hot, solve_footholds, stone_rows
 from .terrain import Box, Flat, Steps, StrideHeights, Terrain, arc_height, as_terrain
 
+_HAS_FORCE = "an exact running stride has it"
 _CMP = {ca.OP_LE: (-np.inf, 0.0), ca.OP_LT: (-np.inf, 0.0), ca.OP_EQ: (0.0, 0.0)}
 
 
@@ -232,7 +233,7 @@ class GaitOCP:
         j = self._stride(i)
         n = self._nodes[j]
         if n.leg_force is None:
-            raise UnavailableQuantityError("leg_force", j, n.kind, "an exact stride has it")
+            raise UnavailableQuantityError("leg_force", j, n.kind, _HAS_FORCE)
         return n.leg_force
 
     def stance_times(self, i: int) -> ca.SX:
@@ -240,7 +241,7 @@ class GaitOCP:
         j = self._stride(i)
         n = self._nodes[j]
         if n.stance_times is None:
-            raise UnavailableQuantityError("stance_times", j, n.kind, "an exact stride has it")
+            raise UnavailableQuantityError("stance_times", j, n.kind, _HAS_FORCE)
         return n.stance_times
 
     @property

@@ -105,6 +105,13 @@ class Transcription(Protocol):
     ) -> StrideNodes: ...
 
 
+def check_steps(n) -> int:
+    """A fixed step count per phase: an integer in [1, 400]."""
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 400:
+        raise InvalidParameterError("steps_per_phase", n, "an integer in [1, 400]")
+    return n
+
+
 def _event(label: str, t, cart, xs=None) -> Handle:
     vals = dict(zip(EVENT_FIELDS, [t, cart[0], cart[1], cart[2], cart[3]], strict=True))
     if xs is not None:
@@ -156,14 +163,7 @@ class ExactStride:
     kind = "exact"
 
     def __init__(self, steps_per_phase: int = 16, integrator: str = "dop853") -> None:
-        if (
-            isinstance(steps_per_phase, bool)
-            or not isinstance(steps_per_phase, int)
-            or not (1 <= steps_per_phase <= 400)
-        ):
-            raise InvalidParameterError(
-                "steps_per_phase", steps_per_phase, "an integer in [1, 400]"
-            )
+        check_steps(steps_per_phase)
         if integrator not in INTEGRATORS:
             raise InvalidParameterError("integrator", integrator, f"one of {INTEGRATORS}")
         self.n, self.integrator = steps_per_phase, integrator

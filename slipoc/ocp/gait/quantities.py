@@ -51,6 +51,8 @@ class Handle:
 
     label: str
     values: dict[str, ca.SX] = field(default_factory=dict)
+    #: What a transcription needs besides the fields (the walker's carried stiffness).
+    context: dict = field(default_factory=dict, repr=False)
 
     def __getattr__(self, name: str) -> ca.SX:
         if name.startswith("__"):  # copy, pickle and hasattr probes stay AttributeErrors

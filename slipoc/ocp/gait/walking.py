@@ -1,0 +1,204 @@
+"""The bipedal SLIP walker in the gait OCP: VLO nodes and exact SS, DS, SS phases.
+
+A step from one vertical leg orientation (VLO, the mass above the stance
+foot) to the next, of the walker of Geyer 2006 as seed001 (1) states it
+(:mod:`slipoc.models.walking`), transcribed as four phases with free
+durations ``T1..T4``, each a fixed number of DOP853 steps in the graph, and
+shooting nodes at touchdown and liftoff::
+
+    S_td = Phi_SS(V_i, T1),          y(S_td) = l0 cos(theta_i)         (touchdown, seed001 (56))
+                                     dy(S_td) <= -0.01 m/s             (a crossing, not a graze)
+    x_f  = x(S_td) + l0 sin(theta_i)                                   (the fore foot)
+    S_vb = Phi_DS(S_td, T2),         (x - x_f/2) dx + y dy = 0         (virtual bottom)
+    S_lo = Phi_DS,k'(S_vb, T3),      hind leg force = 0                (liftoff, seed001 (57))
+                                     fore leg force >= 0
+    V_(i+1) = Phi_SS,k'(S_lo, T4),   x(V_(i+1)) = x_f                  (next VLO)
+
+with the stiffness ``k'_i`` from the virtual bottom on (seed001 (63)) carried
+into the next step's stance leg until its virtual bottom. This is today's
+``WalkingOCP`` problem; its inputs per step are ``touchdown_angle`` [rad] and
+``stiffness_update`` [N/m] (``options.bounds.stiffness``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from ...errors import InvalidParameterError
+from ...models import walking as W
+from ...sim.engine import fixed_steps
+from .phases import StrideNodes, check_steps
+from .quantities import Handle
+
+WALK_PHASES = (
+    "single_stance_1", "double_stance_1", "double_stance_2", "single_stance_2",
+    "double_stance", "step",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Walker:
+    """The walker's constants (from a ``slipoc.BSLIP``) and the guard settings."""
+
+    m: float
+    k: float
+    l0: float
+    b: float
+    g: float
+    l_min: float
+    phase_time: tuple[float, float]
+    descent: float = 0.01  # least downward speed at touchdown [m/s]
+
+    def p(self, k, hind, fore, x_fore, y_td) -> ca.SX:
+        """seed001 (1)'s parameters ``(m, k, l0, b, g, x_h, x_f, c_h, c_f, y_td, l_min)``."""
+        return ca.vertcat(self.m, k, self.l0, self.b, self.g, 0, x_fore, hind, fore, y_td,
+                          self.l_min)  # fmt: skip
+
+
+@cache
+def _phase(n: int) -> ca.Function:
+    """``(s, p, T) -> s(T)``: ``n`` fixed DOP853 steps of seed001 (1), built once."""
+    s, p, T = ca.SX.sym("s", 4), ca.SX.sym("p", len(W.PARAMS)), ca.SX.sym("T")
+    return ca.Function(f"bslip_phase_{n}", [s, p, T], [fixed_steps(W.rhs, s, p, T, n)])
+
+
+class WalkingStep:
+    """One walking step on its exact phases (seed001), ``steps_per_phase`` DOP853 steps each."""
+
+    kind = "exact_walking"
+
+    def __init__(self, steps_per_phase: int = 12) -> None:
+        self.n = check_steps(steps_per_phase)
+
+    def build(self, nlp, prefix, w: Walker, vlo: Handle, u: Handle, ground) -> StrideNodes:
+        th, kn, k_prev = u.touchdown_angle, u.stiffness_update, u.context["k_before"]
+        phase = _phase(self.n)
+        y_td = w.l0 * ca.cos(th)
+        T = nlp.variable(f"{prefix}.phase_times", 4, *w.phase_time, 0.1)
+        STD = nlp.variable(f"{prefix}.touchdown_state", 4, -np.inf, np.inf, 0.0)
+        SLO = nlp.variable(f"{prefix}.liftoff_state", 4, -np.inf, np.inf, 0.0)
+        s0 = ca.vertcat(0, vlo.y, vlo.dx, vlo.dy)  # the step's frame: hind foot at x = 0
+        std = phase(s0, w.p(k_prev, 1, 0, 0, y_td), T[0])
+        nlp.constraint(f"{prefix}.touchdown_continuity", STD - std)
+        nlp.constraint(f"{prefix}.touchdown_guard", STD[1] - y_td)
+        nlp.constraint(f"{prefix}.touchdown_descent", -STD[3] - w.descent, 0.0, np.inf)
+        xf = STD[0] + w.l0 * ca.sin(th)
+        svb = phase(STD, w.p(k_prev, 1, 1, xf, y_td), T[1])
+        nlp.constraint(f"{prefix}.virtual_bottom_guard", (svb[0] - 0.5 * xf) * svb[2]
+                       + svb[1] * svb[3])  # fmt: skip
+        pl = w.p(kn, 1, 1, xf, y_td)
+        slo = phase(svb, pl, T[2])
+        nlp.constraint(f"{prefix}.liftoff_continuity", SLO - slo)
+        nlp.constraint(f"{prefix}.liftoff_guard", W.leg(SLO, pl, 0)[3])
+        nlp.constraint(f"{prefix}.fore_leg_push", W.leg(SLO, pl, xf)[3], 0.0, np.inf)
+        sv = phase(SLO, w.p(kn, 0, 1, xf, y_td), T[3])
+        nlp.constraint(f"{prefix}.vlo_guard", sv[0] - xf)
+
+        def ev(label, t, s):
+            return Handle(label, {"t": vlo.t + t, "x": vlo.x + s[0], "y": s[1], "dx": s[2],
+                                  "dy": s[3]})  # fmt: skip
+
+        t_td, t_vb, t_lo = T[0], T[0] + T[1], T[0] + T[1] + T[2]
+        end = ev(f"{prefix}.end", t_lo + T[3], sv)
+
+        def guess(*_):
+            return [], None
+
+        nodes = StrideNodes(
+            self.kind,
+            ev(f"{prefix}.touchdown", t_td, STD),
+            ev(f"{prefix}.bottom", t_vb, svb),
+            ev(f"{prefix}.liftoff", t_lo, SLO),
+            end,
+            vlo.x + xf,
+            dict(
+                zip(WALK_PHASES, (T[0], T[1], T[2], T[3], T[1] + T[2], ca.sum1(T)), strict=True)
+            ),  # fmt: skip
+            guess,
+        )
+        nodes.extra.update(phase_times=T, touchdown_state=STD, liftoff_state=SLO)
+        return nodes
+
+
+class WalkingFamily:
+    """The bipedal SLIP walker (Geyer 2006, seed001): VLO nodes ``(y, dx, dy)``."""
+
+    name = "walking"
+
+    def __init__(self, walker) -> None:
+        self.node = {"y": (-np.inf, np.inf, walker.l0), "dx": (-np.inf, np.inf, 1.0),
+                     "dy": (-np.inf, np.inf, 0.0)}  # fmt: skip
+
+    def context(self, walker, options) -> Walker:
+        self.bounds = options.bounds.resolved(walker)
+        self.walker = walker
+        return Walker(walker.m, walker.k, walker.l0, walker.b, walker.g, walker.collapse_length,
+                      tuple(options.phase_time))  # fmt: skip
+
+    def transcription(self, spec, options):
+        if spec == "exact":
+            return WalkingStep(options.steps_per_phase)
+        if isinstance(spec, WalkingStep):
+            return spec
+        raise InvalidParameterError("stride", spec, '"exact" or a WalkingStep for a walker')
+
+    def inputs(self, nlp, prefix, w: Walker, previous) -> Handle:
+        b = self.bounds
+        h = Handle(prefix.replace("stride", "inputs"), {
+            "touchdown_angle": nlp.variable(f"{prefix}.touchdown_angle", 1, *b.touchdown_angle,
+                                            init=0.3),
+            "stiffness_update": nlp.variable(f"{prefix}.stiffness_update", 1, *b.stiffness,
+                                             init=w.k),
+        })  # fmt: skip
+        # seed001 (63): the previous step's update stays in the stance leg until this
+        # step's virtual bottom (the first step starts with k).
+        h.context["k_before"] = previous.stiffness_update if previous is not None else w.k
+        return h
+
+    def check_terrain(self, terrain) -> None:
+        from .terrain import Flat
+
+        if not isinstance(terrain, Flat) or float(terrain.values["height"][0]) != 0.0:
+            raise InvalidParameterError("terrain", terrain, "flat ground at 0 for the walker")
+
+    def guess(self, ocp) -> np.ndarray:
+        """The exact simulation at the neutral touchdown angle (as ``WalkingOCP``)."""
+        nlp, walker = ocp.nlp, self.walker
+        blocks = {bl.name: bl for bl in nlp.variables}
+        _, y, dx, dy = (float(v) for v in next(p for p in nlp.parameters
+                                               if p.name == "start").value)  # fmt: skip
+        th = walker.neutral_angle(y, dx)
+        th = th if math.isfinite(th) else 0.3
+        run = walker.simulate(ocp.N, y, dx, th, vlo_vertical_speed=dy)
+        if not run.ok:
+            raise InvalidParameterError(
+                "start", (y, dx, dy), f"a VLO from which the neutral gait walks N steps "
+                f"({run.reason}); or set an initial guess")  # fmt: skip
+
+        def put(name, val):
+            if name not in ocp._user_init:
+                bl = blocks[name]
+                bl.value = np.clip(np.ravel(val).astype(float), bl.lower, bl.upper)
+
+        for i, s in enumerate(run.results):
+            pre, e = f"stride[{i}]", run.events[i + 1]
+            td, vb, lo, vn = s.touchdown, s.virtual_bottom, s.liftoff, s.vlo_next
+            put(f"{pre}.touchdown_angle", th)
+            put(f"{pre}.stiffness_update", walker.k)
+            put(f"{pre}.phase_times", [td.t, vb.t - td.t, lo.t - vb.t, vn.t - lo.t])
+            put(f"{pre}.touchdown_state", [td.x, td.y, td.dx, td.dy])
+            put(f"{pre}.liftoff_state", [lo.x, lo.y, lo.dx, lo.dy])
+            for f in ("y", "dx", "dy"):
+                put(f"apex[{i + 1}].{f}", getattr(e, f))
+        return nlp.stacked(nlp.variables, "value")
+
+    def replay(self, sol, plant, dense):
+        walker = self.walker if plant is None else plant
+        v = sol.apex[0]
+        ctl = [{k: u[k] for k in ("touchdown_angle", "stiffness_update")} for u in sol.inputs]
+        return walker.simulate(sol.ocp.N, v.y, v.dx, ctl, vlo_vertical_speed=v.dy, dense=dense)
