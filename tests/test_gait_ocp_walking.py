@@ -57,9 +57,36 @@ def test_walking_steps_reproduce_walking_ocp_and_replay():
          for r, off, u in zip(run.results, run.offsets, sol.inputs, strict=True)], abs=1e-6)
 
 
+def test_um_map_steps_are_the_facades_map_with_the_carried_stiffness():
+    ocp = GaitOCP(WALKER, ["exact", "um", "um"], steps_per_phase=8, phase_time=(1e-4, 3.0),
+                  bounds=OCPBounds(touchdown_angle=(0.05, 0.7), stiffness=(15000.0, 25000.0)))
+    assert ocp.kinds == ["exact_walking", "map:um", "map:um"]
+    ocp.set_start(y=0.98, dx=1.0)
+    for i in range(3):
+        a, u = ocp.apex[i + 1], ocp.inputs[i]
+        ocp.add_objective((a.y - 0.98) ** 2 + (a.dx - 1.02) ** 2 + 0.01 * a.dy**2
+                          + 1e-4 * ((u.stiffness_update - WALKER.k) / WALKER.k) ** 2)
+    sol = ocp.solve()
+    assert sol.ok, sol.reason
+    for i in (1, 2):  # an independent evaluation through BSLIP.step (seed001 (63) carry-over)
+        a, u = sol.apex[i], sol.inputs[i]
+        before = WALKER.replace(k=sol.inputs[i - 1]["stiffness_update"])
+        s = before.step(a.y, a.dx, u["touchdown_angle"], a.dy, "um",
+                        stiffness_update=u["stiffness_update"])
+        assert s.ok
+        nxt = sol.apex[i + 1]
+        assert (s.vlo_next.y, s.vlo_next.dx, s.vlo_next.dy) == pytest.approx(
+            (nxt.y, nxt.dx, nxt.dy), abs=1e-9)
+    run = sol.replay()  # exact first step as planned; the map steps approximately
+    assert run.ok and run.events[1].dx == pytest.approx(sol.apex[1].dx, abs=1e-6)
+    assert abs(run.events[3].dx - sol.apex[3].dx) < 0.02
+
+
 def test_walker_refusals():
     with pytest.raises(slipoc.InvalidParameterError):
         GaitOCP(WALKER, ["damped"])  # no running map for a walker
+    with pytest.raises(slipoc.InvalidParameterError):
+        GaitOCP(WALKER.replace(b=50.0), ["pb"])  # the PB map is lossless only
     with pytest.raises(slipoc.InvalidParameterError):
         GaitOCP(WALKER, 1, transcription="exact", terrain=0.1)
     ocp = GaitOCP(WALKER, 1, transcription="exact", steps_per_phase=4)

@@ -179,6 +179,14 @@ class GaitSolution:
         worst = max([r.violation for r in reports.values()] + [xviol])
         finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(gval)))
         status, reason = _status(stats, finite, worst, ocp.options.feasibility_tol)
+        checks = [(n, e) for nodes in ocp._nodes for n, e in nodes.extra.get("checks", {}).items()]
+        if checks and status == "ok":  # a map's own validity flags (events found) at the optimum
+            f = ca.Function("checks", [ocp.nlp.x, ocp.nlp.p], [ca.vertcat(*(e for _, e in checks))])
+            bad = [
+                n for (n, _), v in zip(checks, np.array(f(x, p)).ravel(), strict=True) if v < 0.5
+            ]
+            if bad:
+                status, reason = "solver_failed", "the map's event is not found: " + ", ".join(bad)
         sol = cls(
             status,
             reason,

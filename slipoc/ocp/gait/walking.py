@@ -125,27 +125,86 @@ class WalkingStep:
         return nodes
 
 
+class WalkingMapStep:
+    """One walking step on the analytic VLO-to-VLO map (seed001 s.4): ``"um"`` or ``"pb"``.
+
+    The map is inlined as SX (:func:`slipoc.maps.walking.return_map_function`)
+    with the carried stiffness as its ``k``; the map's own event-found flags
+    are checked at the solution (a step the map cannot complete is not "ok").
+    """
+
+    def __init__(self, method: str = "um") -> None:
+        if method not in ("um", "pb"):
+            raise InvalidParameterError("map", method, '"um" or "pb"')
+        self.method, self.kind = method, f"map:{method}"
+
+    def build(self, nlp, prefix, w: Walker, vlo: Handle, u: Handle, ground) -> StrideNodes:
+        from ...maps import walking as MW
+
+        th, kn, k_prev = u.touchdown_angle, u.stiffness_update, u.context["k_before"]
+        p = ca.vertcat(w.m, k_prev, w.l0, w.b, w.g)
+        out = MW.return_map_function(self.method)(vlo=ca.vertcat(vlo.y, vlo.dx, vlo.dy),
+                                                  theta_td=th, k_update=kn, p=p)  # fmt: skip
+        # The swing leg reaches the ground below the VLO (the map's touchdown root exists);
+        # its closed forms extrapolate past a missing root, so that is a constraint here.
+        nlp.constraint(f"{prefix}.touchdown_height", vlo.y - w.l0 * ca.cos(th) - 1e-3, 0, np.inf)
+        nlp.constraint(f"{prefix}.touchdown_descent", -out["s_td"][3] - w.descent, 0.0, np.inf)
+
+        def ev(label, t, s):
+            return Handle(label, {"t": vlo.t + t, "x": vlo.x + s[0], "y": s[1], "dx": s[2],
+                                  "dy": s[3]})  # fmt: skip
+
+        t_td, t_vb, t_lo, t_v = out["t_td"], out["t_vb"], out["t_lo"], out["t_vlo"]
+        nodes = StrideNodes(
+            self.kind,
+            ev(f"{prefix}.touchdown", t_td, out["s_td"]),
+            ev(f"{prefix}.bottom", t_vb, out["s_vb"]),
+            ev(f"{prefix}.liftoff", t_lo, out["s_lo"]),
+            ev(f"{prefix}.end", t_v, out["s_vlo"]),
+            vlo.x + out["x_f"],
+            dict(
+                zip(
+                    WALK_PHASES,
+                    (t_td, t_vb - t_td, t_lo - t_vb, t_v - t_lo, t_lo - t_td, t_v),
+                    strict=True,
+                )
+            ),  # fmt: skip
+            lambda *_: ([], None),
+        )
+        nodes.extra["checks"] = {
+            f"{prefix}.{flag}": out[flag]
+            for flag in ("touchdown_found", "liftoff_found", "vlo_found")
+        }
+        return nodes
+
+
 class WalkingFamily:
     """The bipedal SLIP walker (Geyer 2006, seed001): VLO nodes ``(y, dx, dy)``."""
 
     name = "walking"
 
     def __init__(self, walker) -> None:
+        self.walker = walker
         self.node = {"y": (-np.inf, np.inf, walker.l0), "dx": (-np.inf, np.inf, 1.0),
                      "dy": (-np.inf, np.inf, 0.0)}  # fmt: skip
 
     def context(self, walker, options) -> Walker:
         self.bounds = options.bounds.resolved(walker)
-        self.walker = walker
         return Walker(walker.m, walker.k, walker.l0, walker.b, walker.g, walker.collapse_length,
                       tuple(options.phase_time))  # fmt: skip
 
     def transcription(self, spec, options):
         if spec == "exact":
             return WalkingStep(options.steps_per_phase)
-        if isinstance(spec, WalkingStep):
+        if spec in ("um", "pb"):
+            if spec == "pb" and self.walker.b != 0:
+                raise InvalidParameterError("stride", spec, "used with a lossless walker (b = 0)")
+            return WalkingMapStep(spec)
+        if isinstance(spec, (WalkingStep, WalkingMapStep)):
             return spec
-        raise InvalidParameterError("stride", spec, '"exact" or a WalkingStep for a walker')
+        raise InvalidParameterError(
+            "stride", spec, '"exact", "um", "pb" or a WalkingStep / WalkingMapStep for a walker'
+        )
 
     def inputs(self, nlp, prefix, w: Walker, previous) -> Handle:
         b = self.bounds
@@ -190,9 +249,10 @@ class WalkingFamily:
             td, vb, lo, vn = s.touchdown, s.virtual_bottom, s.liftoff, s.vlo_next
             put(f"{pre}.touchdown_angle", th)
             put(f"{pre}.stiffness_update", walker.k)
-            put(f"{pre}.phase_times", [td.t, vb.t - td.t, lo.t - vb.t, vn.t - lo.t])
-            put(f"{pre}.touchdown_state", [td.x, td.y, td.dx, td.dy])
-            put(f"{pre}.liftoff_state", [lo.x, lo.y, lo.dx, lo.dy])
+            if f"{pre}.phase_times" in blocks:  # an exact step
+                put(f"{pre}.phase_times", [td.t, vb.t - td.t, lo.t - vb.t, vn.t - lo.t])
+                put(f"{pre}.touchdown_state", [td.x, td.y, td.dx, td.dy])
+                put(f"{pre}.liftoff_state", [lo.x, lo.y, lo.dx, lo.dy])
             for f in ("y", "dx", "dy"):
                 put(f"apex[{i + 1}].{f}", getattr(e, f))
         return nlp.stacked(nlp.variables, "value")
