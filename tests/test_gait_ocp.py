@@ -263,6 +263,30 @@ def test_sqp_gauss_newton_warm_resolve_and_parametric_function():
     assert float(out[-1]) < 1e-8  # the returned point's violation, for a caller without stats
 
 
+def test_sqp_exact_hessian_and_a_stone_assignment_as_function_input(flat_exact):
+    feet = flat_exact.sample("foot.x")
+    stones = [(-1.0, feet[1] - 0.15, 0.0), (feet[1] + 0.15, 30.0, 0.0)]
+    ocp = GaitOCP(LEG, ["damped"] * 4, terrain=Steps(stones), stones=[0, 0, 1, 1],
+                  stone_margin=0.01)
+    ocp.set_start(y=1.6, dx=3.0)
+    track(ocp)
+    ipopt = ocp.solve()
+    assert ipopt.ok, ipopt.reason
+    sqp = ocp.solve(solver="sqp")  # exact Hessian, eigen-reflected for qrqp, warm
+    assert sqp.ok, sqp.reason
+    assert sqp.x == pytest.approx(ipopt.x, rel=1e-6, abs=1e-6)
+    F = ocp.to_function("stones", [ocp._assignment], [ca.vertcat(*(f.x for f in ocp.foot))])
+    from slipoc.ocp.gait.stones import one_hot
+
+    out = F(one_hot([0, 1, 1, 1], 4, 2), ipopt.x, ipopt.lam_x, ipopt.lam_g)
+    x = np.array(out[0]).ravel()
+    assert x[1] >= feet[1] + 0.15 + 0.01 - 1e-6  # the new assignment moved foot 1 across the gap
+    assert float(out[-1]) < 1e-6
+    ocp.assign_stones([0, 1, 1, 1])
+    again = ocp.solve(warm_start=False)
+    assert again.ok and again.sample("foot.x") == pytest.approx(x, abs=1e-6)
+
+
 def test_unknown_and_unavailable_quantities_are_named_errors():
     ocp = GaitOCP(LEG, ["damped", "damped"])
     with pytest.raises(UnknownQuantityError):
@@ -284,6 +308,8 @@ def test_unknown_and_unavailable_quantities_are_named_errors():
         sol.sample("apex.q")
     with pytest.raises(UnknownQuantityError):
         sol.sample("swing")
+    with pytest.raises(UnknownQuantityError):
+        sol.value(ca.SX.sym("elsewhere") + ocp.apex[1].y)
 
 
 def test_bad_shapes_and_values():
