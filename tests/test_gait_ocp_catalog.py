@@ -91,3 +91,64 @@ def test_every_catalog_entry_is_documented_with_units():
         for tag, cls in table.items():
             assert f'type = "{tag}"' in cls.__doc__
             assert "Attributes" in cls.__doc__  # generated from the field declarations
+
+
+STUDY = """
+strides = ["exact", "exact", "exact"]
+steps_per_phase = 12
+start = {y = 1.6, dx = 3.0}
+terrain = {type = "steps", segments = [[-1.0, 3.2, 0.0], [3.6, 30.0, 0.0]]}
+stones = "auto"
+stone_margin = 0.01
+
+[[cost]]
+type = "apex_tracking"
+height = 1.6
+speed = 3.0
+
+[[cost]]
+type = "input_effort"
+
+[[constraint]]
+type = "max_leg_force"
+force = 300.0
+"""
+
+
+def test_a_study_table_states_a_stepping_stone_ocp():
+    import tomllib
+
+    from slipoc.ocp.gait import foot_positions
+    from slipoc.ocp.gait.spec import GaitStudy, solve
+
+    ocp, sol, run = solve(GaitStudy(**tomllib.loads(STUDY)), LEG)
+    assert sol.ok, sol.reason
+    assert run.ok
+    # the default gait would step at x ~ 3.47, in the gap (3.2, 3.6): every foot is on a stone
+    for x in foot_positions(run):
+        assert x <= 3.2 - 1e-3 or x >= 3.6 + 1e-3
+    assert max(sol.sample("leg_force")[1]) <= 300.0 + 1e-6
+
+
+@pytest.mark.parametrize(
+    "change, path",
+    [
+        ({"strides": ["exact", "spline"]}, "strides[1]"),
+        ({"terrain": {"type": "moon"}}, "terrain.type"),
+        ({"terrain": None, "stones": [0, 0, 0]}, "stones"),
+        ({"start": {"y": -1.0, "dx": 3.0}}, "start.y"),
+        ({"cost": [{"type": "total_time", "weight": -1.0}]}, "cost[0].weight"),
+        ({"stones": [0, 0, 5]}, "stones"),
+    ],
+)
+def test_bad_study_tables_name_their_key_path(change, path):
+    import tomllib
+
+    from slipoc.ocp.gait.spec import GaitStudy, build
+
+    table = {**tomllib.loads(STUDY), **change}
+    if table.get("terrain") is None:
+        table.pop("terrain")
+    with pytest.raises(OptionError) as err:
+        build(GaitStudy(**table), LEG)
+    assert err.value.key_path == path
