@@ -352,3 +352,22 @@ def test_infeasible_problem_names_its_most_violated_constraints():
     assert "too_fast" in names or any("continuity" in n for n in names)
     with pytest.raises(slipoc.SolveError, match="gait OCP"):
         sol.raise_for_status()
+
+
+def test_a_user_casadi_function_terrain_decides_where_the_ground_is():
+    x = ca.SX.sym("x")
+    bumps = ca.Function("bumps", [x], [0.05 * ca.sin(2.0 * x) + 0.02 * x])
+    ocp = GaitOCP(LEG, ["exact"] * 3, terrain=bumps, steps_per_phase=12)
+    ocp.set_start(y=1.6, dx=3.0)
+    track(ocp, y=1.65)
+    ocp.subject_to(ocp.bounded(None, ocp.inputs[0].touchdown_angle, 0.6), name="one_sided")
+    sol = ocp.solve()
+    assert sol.ok, sol.reason
+    feet, ground = sol.sample("foot.x"), sol.sample("ground")
+    assert ground == pytest.approx([float(bumps(f)) for f in feet], abs=1e-9)
+    run = sol.replay()
+    assert run.ok
+    assert [u["ground_height"] for u in run.inputs] == pytest.approx(list(ground), abs=1e-6)
+    assert foot_positions(run) == pytest.approx(feet, abs=1e-6)
+    with pytest.raises(slipoc.InvalidParameterError):
+        ocp.subject_to(ocp.bounded(None, ocp.apex[1].y, None))

@@ -327,7 +327,7 @@ class GaitOCP:
         self._last = None  # the user's guess wins over the warm start
 
     def bounded(self, lower, expr, upper) -> _Bounded:
-        """``lower <= expr <= upper`` for :meth:`subject_to` (numbers or parameters)."""
+        """``lower <= expr <= upper`` for :meth:`subject_to` (numbers, parameters or None)."""
         return _Bounded(lower, expr, upper)
 
     def subject_to(self, constraint, name: str | None = None) -> None:
@@ -340,10 +340,13 @@ class GaitOCP:
         label = name or f"constraint[{len(self.nlp.constraints)}]"
         if isinstance(constraint, _Bounded):
             e = ca.vec(ca.SX(constraint.expr))
-            parts = [(e - constraint.lower, 0.0, np.inf), (constraint.upper - e, 0.0, np.inf)]
-            expr = ca.vertcat(*(p[0] for p in parts))
-            lo = np.r_[np.zeros(e.numel()), np.zeros(e.numel())]
-            hi = np.full(2 * e.numel(), np.inf)
+            # Each side may be a number, a parameter expression or None (unbounded there).
+            rows = [e - b for b in (constraint.lower,) if b is not None]
+            rows += [b - e for b in (constraint.upper,) if b is not None]
+            if not rows or not all(isinstance(r, ca.SX) for r in rows):
+                raise InvalidParameterError(label, "bounded(...)", "numbers or SX bounds")
+            expr = ca.vertcat(*rows)
+            lo, hi = np.zeros(expr.numel()), np.full(expr.numel(), np.inf)
         else:
             if not isinstance(constraint, ca.SX):
                 raise InvalidParameterError(label, constraint, "a comparison of SX expressions")

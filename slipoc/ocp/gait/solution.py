@@ -109,7 +109,7 @@ def solve_nlp(ocp: GaitOCP, solver: str, warm_start: bool, extra: dict | None) -
     p = nlp.stacked(nlp.parameters, "value")
     last = ocp._last if warm_start else None
     warm = last is not None and last.ok and last.version == ocp._version
-    if last is not None and last.version == ocp._version:
+    if last is not None and last.version == ocp._version and np.all(np.isfinite(last.x)):
         x0 = last.x.copy()
     else:
         x0 = ocp.guess()
