@@ -105,6 +105,19 @@ def test_exact_phases_reproduce_running_ocp(exact_pair):
     assert comp == pytest.approx([s["compression_time"] for s in ref.stance], abs=1e-6)
 
 
+def test_map_solution_seeds_the_exact_ocp(exact_pair):
+    _, cold, ref = exact_pair
+    tg, hg = [(1.6, 3.2), (1.65, 3.4), (1.6, 3.5)], [0.0, 0.05, 0.0]
+    seed = running_ocp_problem(3, tg, hg).solve()  # the damped map
+    ocp = running_ocp_problem(["exact"] * 3, tg, hg, steps_per_phase=12)
+    ocp.set_initial_from(seed)  # RunningOCP's map-to-exact continuation
+    sol = ocp.solve()
+    assert sol.ok, sol.reason
+    assert_same_optimum(sol, ref)
+    with pytest.raises(slipoc.InvalidParameterError):
+        GaitOCP(LEG, 2).set_initial_from(seed)
+
+
 def test_exact_plan_replays_on_the_exact_model(exact_pair):
     ocp, sol, _ = exact_pair
     run = sol.replay()

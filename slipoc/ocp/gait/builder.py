@@ -326,6 +326,12 @@ class GaitOCP:
                 self._user_init.add(blk.name)
         self._last = None  # the user's guess wins over the warm start
 
+    def set_initial_from(self, solution: GaitSolution) -> None:
+        """Seed the guess from another OCP's solution (:func:`.initial.initial_from`)."""
+        from .initial import initial_from
+
+        initial_from(self, solution)
+
     def bounded(self, lower, expr, upper) -> _Bounded:
         """``lower <= expr <= upper`` for :meth:`subject_to` (numbers, parameters or None)."""
         return _Bounded(lower, expr, upper)

@@ -102,3 +102,35 @@ def _ground_guess(ocp: GaitOCP, i, x0, y, v, u, p) -> float:
         gap = max(y - h - l0 * math.cos(th), 0.0)
         h = t.numeric(x0 + v * math.sqrt(2 * gap / g) + l0 * math.sin(th), vals)
     return h
+
+
+def initial_from(ocp: GaitOCP, sol) -> None:
+    """Seed ``ocp``'s guess from another OCP's solution with the same stride count.
+
+    Variables of the same name (apex nodes, inputs, ground heights) are
+    copied; the rest of each stride (an exact stride's phase durations and
+    bottom state after a map solution) comes from the stride's own guess at
+    the copied apex and inputs: the map-to-exact continuation of today's
+    ``RunningOCP``, by hand.
+    """
+    from ...errors import InvalidParameterError
+
+    src = sol.ocp
+    if src.N != ocp.N or src.family.name != ocp.family.name:
+        raise InvalidParameterError("solution", f"{src.N} {src.family.name} strides",
+                                    f"{ocp.N} {ocp.family.name} strides")  # fmt: skip
+    values = {b.name: sol.x[b.start : b.start + b.size] for b in src.nlp.variables}
+    blocks = {b.name: b for b in ocp.nlp.variables}
+    for name, blk in blocks.items():
+        if name in values and values[name].size == blk.size:
+            blk.value = np.clip(values[name], blk.lower, blk.upper)
+    apex, inputs, ground = sol.apex, sol.inputs, sol.sample("ground")
+    for i, nodes in enumerate(ocp._nodes):
+        u = {k: v for k, v in inputs[i].items() if k != "ground_height"}
+        pairs, _ = nodes.guess(apex[i].y, apex[i].dx, u, float(ground[i]))
+        for sym, val in pairs:
+            idx = ocp.nlp.indices(sym, "initial_from")
+            blk = next(b for b in ocp.nlp.variables if b.start <= idx[0] < b.start + b.size)
+            blk.value = np.clip(np.ravel(val).astype(float), blk.lower, blk.upper)
+        ocp._user_init.update(blocks)
+    ocp._last = None
