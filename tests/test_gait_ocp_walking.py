@@ -68,7 +68,7 @@ def test_um_map_steps_are_the_facades_map_with_the_carried_stiffness():
                           + 1e-4 * ((u.stiffness_update - WALKER.k) / WALKER.k) ** 2)
     sol = ocp.solve()
     assert sol.ok, sol.reason
-    for i in (1, 2):  # an independent evaluation through BSLIP.step (seed001 (63) carry-over)
+    for i in (1, 2):  # an independent evaluation through BSLIP.step (Shahbazi 2017 (63) carry-over)
         a, u = sol.apex[i], sol.inputs[i]
         before = WALKER.replace(k=sol.inputs[i - 1]["stiffness_update"])
         s = before.step(a.y, a.dx, u["touchdown_angle"], a.dy, "um",

@@ -1,20 +1,20 @@
 """The bipedal SLIP walker in the gait OCP: VLO nodes and exact SS, DS, SS phases.
 
 A step from one vertical leg orientation (VLO, the mass above the stance
-foot) to the next, of the walker of Geyer 2006 as seed001 (1) states it
+foot) to the next, of the bipedal SLIP walker as Shahbazi 2017 (1) states it
 (:mod:`slipoc.models.walking`), transcribed as four phases with free
 durations ``T1..T4``, each a fixed number of DOP853 steps in the graph, and
-shooting nodes at touchdown and liftoff::
+shooting nodes at touchdown and liftoff (equation numbers of Shahbazi 2017)::
 
-    S_td = Phi_SS(V_i, T1),          y(S_td) = l0 cos(theta_i)         (touchdown, seed001 (56))
+    S_td = Phi_SS(V_i, T1),          y(S_td) = l0 cos(theta_i)         (touchdown, (56))
                                      dy(S_td) <= -0.01 m/s             (a crossing, not a graze)
     x_f  = x(S_td) + l0 sin(theta_i)                                   (the fore foot)
     S_vb = Phi_DS(S_td, T2),         (x - x_f/2) dx + y dy = 0         (virtual bottom)
-    S_lo = Phi_DS,k'(S_vb, T3),      hind leg force = 0                (liftoff, seed001 (57))
+    S_lo = Phi_DS,k'(S_vb, T3),      hind leg force = 0                (liftoff, (57))
                                      fore leg force >= 0
     V_(i+1) = Phi_SS,k'(S_lo, T4),   x(V_(i+1)) = x_f                  (next VLO)
 
-with the stiffness ``k'_i`` from the virtual bottom on (seed001 (63)) carried
+with the stiffness ``k'_i`` from the virtual bottom on (Shahbazi 2017 (63)) carried
 into the next step's stance leg until its virtual bottom. This is today's
 ``WalkingOCP`` problem; its inputs per step are ``touchdown_angle`` [rad] and
 ``stiffness_update`` [N/m] (``options.bounds.stiffness``).
@@ -55,20 +55,20 @@ class Walker:
     descent: float = 0.01  # least downward speed at touchdown [m/s]
 
     def p(self, k, hind, fore, x_fore, y_td) -> ca.SX:
-        """seed001 (1)'s parameters ``(m, k, l0, b, g, x_h, x_f, c_h, c_f, y_td, l_min)``."""
+        """Shahbazi 2017 (1)'s parameters ``(m, k, l0, b, g, x_h, x_f, c_h, c_f, y_td, l_min)``."""
         return ca.vertcat(self.m, k, self.l0, self.b, self.g, 0, x_fore, hind, fore, y_td,
                           self.l_min)  # fmt: skip
 
 
 @cache
 def _phase(n: int) -> ca.Function:
-    """``(s, p, T) -> s(T)``: ``n`` fixed DOP853 steps of seed001 (1), built once."""
+    """``(s, p, T) -> s(T)``: ``n`` fixed DOP853 steps of Shahbazi 2017 (1), built once."""
     s, p, T = ca.SX.sym("s", 4), ca.SX.sym("p", len(W.PARAMS)), ca.SX.sym("T")
     return ca.Function(f"bslip_phase_{n}", [s, p, T], [fixed_steps(W.rhs, s, p, T, n)])
 
 
 class WalkingStep:
-    """One walking step on its exact phases (seed001), ``steps_per_phase`` DOP853 steps each."""
+    """One walking step on its exact phases (Shahbazi 2017), ``steps_per_phase`` steps each."""
 
     kind = "exact_walking"
 
@@ -126,7 +126,7 @@ class WalkingStep:
 
 
 class WalkingMapStep:
-    """One walking step on the analytic VLO-to-VLO map (seed001 s.4): ``"um"`` or ``"pb"``.
+    """One walking step on the analytic VLO-to-VLO map (Shahbazi 2017 s.4): ``"um"`` or ``"pb"``.
 
     The map is inlined as SX (:func:`slipoc.maps.walking.return_map_function`)
     with the carried stiffness as its ``k``; the map's own event-found flags
@@ -179,7 +179,7 @@ class WalkingMapStep:
 
 
 class WalkingFamily:
-    """The bipedal SLIP walker (Geyer 2006, seed001): VLO nodes ``(y, dx, dy)``."""
+    """The bipedal SLIP walker (Shahbazi 2017): VLO nodes ``(y, dx, dy)``."""
 
     name = "walking"
 
@@ -214,7 +214,7 @@ class WalkingFamily:
             "stiffness_update": nlp.variable(f"{prefix}.stiffness_update", 1, *b.stiffness,
                                              init=w.k),
         })  # fmt: skip
-        # seed001 (63): the previous step's update stays in the stance leg until this
+        # Shahbazi 2017 (63): the previous step's update stays in the stance leg until this
         # step's virtual bottom (the first step starts with k).
         h.context["k_before"] = previous.stiffness_update if previous is not None else w.k
         return h
