@@ -126,6 +126,9 @@ def test_exact_plan_replays_on_the_exact_model(exact_pair):
         for k in ("t", "x", "y", "dx"):
             assert getattr(e, k) == pytest.approx(getattr(a, k), abs=1e-6), k
     assert foot_positions(run) == pytest.approx(sol.sample("foot.x"), abs=1e-6)
+    table = sol.sample(ocp.apex)  # a handle list: one row per apex, its fields as columns
+    assert table.shape == (4, 5) and table[:, ocp.apex[0].fields.index("y")] == pytest.approx(
+        sol.sample("apex.y"))
     for i, s in enumerate(run.results):  # the free durations are the exact phase times
         assert s.bottom.t - s.touchdown.t == pytest.approx(
             float(sol.value(ocp.duration(i, "compression"))), abs=1e-6)

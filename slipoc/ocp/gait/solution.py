@@ -8,6 +8,7 @@ finite numbers); a failed solve's reason names the most violated constraints.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -236,15 +237,20 @@ class GaitSolution:
             return v.reshape(())
         return v.ravel() if 1 in v.shape else v
 
-    def sample(self, name: str, stride: int | None = None):
+    def sample(self, name, stride: int | None = None):
         """A named quantity over the strides as numpy arrays.
 
         ``"apex.<f>"`` (N + 1 values), ``"touchdown.<f>"``, ``"bottom.<f>"``,
         ``"liftoff.<f>"``, ``"foot.x"``, ``"foot.y"``, ``"ground"``,
         ``"inputs.<key>"``, ``"duration.<phase>"`` (N values), and
         ``"leg_force"``: ``(t, F)`` along every exact stance (or ``stride``'s).
+        A handle list (``ocp.apex``, ``ocp.touchdown``) gives one row per handle
+        and one column per field (in ``handle.fields`` order).
         """
         ocp = self.ocp
+        if isinstance(name, Sequence) and not isinstance(name, str):
+            rows = [self.value(h.vector) for h in name]
+            return np.array([np.atleast_1d(r) for r in rows])
         if name in ("leg_force", "stance_times"):
             idx = range(ocp.N) if stride is None else [ocp._stride(stride)]
             t = [np.atleast_1d(self.value(ocp.stance_times(i))) for i in idx]
