@@ -118,6 +118,20 @@ def test_map_solution_seeds_the_exact_ocp(exact_pair):
         GaitOCP(LEG, 2).set_initial_from(seed)
 
 
+def test_shared_phase_calls_reach_the_inlined_optimum(exact_pair):
+    ocp, inline, _ = exact_pair
+    tg, hg = [(1.6, 3.2), (1.65, 3.4), (1.6, 3.5)], [0.0, 0.05, 0.0]
+    shared = running_ocp_problem(["exact"] * 3, tg, hg, steps_per_phase=12, shared_phases=True)
+    assert shared.nlp.calls and not ocp.nlp.calls  # six phase calls kept, none inlined
+    sol = shared.solve()
+    assert sol.ok, sol.reason
+    assert_same_optimum(sol, inline, 1e-8)
+    t, F = sol.sample("leg_force", stride=1)  # handles through the kept calls evaluate too
+    t0, F0 = inline.sample("leg_force", stride=1)
+    assert F == pytest.approx(F0, rel=1e-7) and t == pytest.approx(t0, abs=1e-9)
+    assert sol.replay().ok
+
+
 def test_exact_plan_replays_on_the_exact_model(exact_pair):
     ocp, sol, _ = exact_pair
     run = sol.replay()

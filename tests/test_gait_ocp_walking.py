@@ -94,3 +94,15 @@ def test_walker_refusals():
         ocp.leg_force(0)
     with pytest.raises(slipoc.InvalidParameterError):
         GaitOCP(object(), 1)
+
+
+def test_shared_phase_calls_of_the_walker_reach_the_inlined_optimum():
+    sols = []
+    for shared in (False, True):
+        ocp = GaitOCP(WALKER, 1, transcription="exact", steps_per_phase=4, shared_phases=shared,
+                      phase_time=(1e-4, 3.0), bounds=OCPBounds(touchdown_angle=(0.05, 0.7)))
+        ocp.set_start(y=0.98, dx=1.0)
+        ocp.add_objective((ocp.apex[1].dx - 1.02) ** 2 + 0.01 * ocp.apex[1].dy ** 2)
+        sols.append(ocp.solve())
+    assert all(s.ok for s in sols), [s.reason for s in sols]
+    assert sols[1].x == pytest.approx(sols[0].x, rel=1e-7, abs=1e-8)

@@ -113,7 +113,7 @@ class GaitOCP:
         self.terrain: Terrain = as_terrain(terrain)
         self.family.check_terrain(self.terrain)
         self._leg = self.family.context(leg, o)
-        self.nlp = NLPParts()
+        self.nlp = NLPParts(shared=o.shared_phases)
         self._objective: list[tuple[str, ca.SX, bool]] = []  # (name, expr, least squares)
         self._last: GaitSolution | None = None
         self._solvers: dict = {}
@@ -375,12 +375,12 @@ class GaitOCP:
 
     def _check_expression(self, expr, label: str, need_variable: bool = False) -> None:
         try:
-            ca.Function("check", [self.nlp.x, self.nlp.p], [expr])
+            ca.Function("check", [self.nlp.x, self.nlp.p, self.nlp.y], [expr])
         except RuntimeError:
             raise UnknownQuantityError(
                 label, str(expr)[:80], "an expression of this OCP's handles and parameters"
             ) from None
-        if need_variable and not ca.depends_on(ca.vec(expr), self.nlp.x):
+        if need_variable and not ca.depends_on(ca.vec(expr), ca.vertcat(self.nlp.x, self.nlp.y)):
             raise InvalidParameterError(label, str(expr)[:80], "dependent on a decision variable")
 
     def add_objective(self, expr, name: str | None = None) -> None:

@@ -46,7 +46,11 @@ def _broadcast(name: str, v, n: int) -> np.ndarray:
 class NLPParts:
     """Variables, parameters and constraint groups, each block named and unique."""
 
-    def __init__(self) -> None:
+    def __init__(self, shared: bool = False) -> None:
+        #: Keep each call of a phase Function as a call (``shared``) instead of inlining it:
+        #: casadi then builds one derivative per Function, not one per stride.
+        self.shared = shared
+        self.calls: list[tuple[ca.Function, list[ca.SX], ca.SX]] = []
         self.variables: list[Block] = []
         self.parameters: list[Block] = []
         self.constraints: list[Block] = []
@@ -112,6 +116,36 @@ class NLPParts:
         self._nx = sum(b.size for b in self.variables)
         self._np = sum(b.size for b in self.parameters)
         self._ng = sum(b.size for b in self.constraints)
+
+    def call(self, name: str, fn: ca.Function, *args) -> ca.SX:
+        """``fn(*args)`` (one output): inlined, or with ``shared`` a placeholder for the call."""
+        if not self.shared:
+            return fn(*args)
+        y = ca.SX.sym(self._unique(f"call.{name}"), fn.size1_out(0), fn.size2_out(0))
+        self.calls.append((fn, [ca.SX(a) for a in args], y))
+        return y
+
+    @property
+    def y(self) -> ca.SX:
+        """The placeholders of every kept call, stacked (empty when inlined)."""
+        return ca.vertcat(*(ca.vec(y) for _, _, y in self.calls)) if self.calls else ca.SX(0, 1)
+
+    def function(self, name: str, outputs) -> ca.Function:
+        """``(x, p) -> outputs``: SX when inlined; with kept calls, an MX Function over them."""
+        outs = [ca.SX(o) for o in outputs]
+        if not self.calls:
+            return ca.Function(name, [self.x, self.p], outs)
+        X, P = ca.MX.sym("x", self._nx), ca.MX.sym("p", self._np)
+        ys_sx: list[ca.SX] = []
+        ys_mx: list[ca.MX] = []
+        for fn, args, y in self.calls:  # in order: a call's input may use an earlier call
+            prev = ca.vertcat(*(ca.vec(v) for v in ys_sx)) if ys_sx else ca.SX(0, 1)
+            fin = ca.Function("call_in", [self.x, self.p, prev], args)
+            prev_mx = ca.vertcat(*(ca.vec(v) for v in ys_mx)) if ys_mx else ca.MX(0, 1)
+            ys_mx.append(fn.call(fin.call([X, P, prev_mx]))[0])
+            ys_sx.append(y)
+        f = ca.Function(name + "_sx", [self.x, self.p, self.y], outs)
+        return ca.Function(name, [X, P], f.call([X, P, ca.vertcat(*(ca.vec(v) for v in ys_mx))]))
 
     # -- stacked vectors -----------------------------------------------------------------
     @property

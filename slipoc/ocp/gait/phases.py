@@ -171,8 +171,8 @@ class ExactStride:
     def __repr__(self) -> str:
         return f"ExactStride(steps_per_phase={self.n}, integrator={self.integrator!r})"
 
-    def _grid(self, x, p, T):
-        out = _phase_grid(self.n, self.integrator)(x, p, T)
+    def _grid(self, nlp, name, x, p, T):
+        out = nlp.call(name, _phase_grid(self.n, self.integrator), x, p, T)
         return [out[:, j] for j in range(self.n + 1)]
 
     def build(self, nlp, prefix, leg, apex, u, ground):
@@ -187,8 +187,8 @@ class ExactStride:
         Tc = nlp.variable(f"{prefix}.compression_time", 1, lo_t, hi_t, tc_init)
         Td = nlp.variable(f"{prefix}.decompression_time", 1, lo_t, hi_t, tc_init)
         XB = nlp.variable(f"{prefix}.bottom_state", 4, -np.inf, np.inf, [leg.l0, 0, 0, 0])
-        comp = self._grid(xs_td, p, Tc)
-        dec = self._grid(XB, p_d, Td)
+        comp = self._grid(nlp, f"{prefix}.compression", xs_td, p, Tc)
+        dec = self._grid(nlp, f"{prefix}.decompression", XB, p_d, Td)
         xlo = dec[-1]
         foot_x = apex.x + foot_rel
         cb = M.polar_to_cartesian(XB, foot_x, ground)

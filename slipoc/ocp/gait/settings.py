@@ -38,6 +38,12 @@ class GaitOCPOptions(Schema):
         Flag(),
         False,
     )
+    shared_phases: bool = param(
+        "Keep each exact phase as a call of one casadi Function (MX graph) instead of "
+        "inlining it (SX graph): the solver is built much faster, each iteration is slower.",
+        Flag(),
+        False,
+    )
     free_start: bool = param(
         "Make the initial apex height and speed decisions (periodic-gait searches); the "
         "start's x stays a parameter.",

@@ -48,7 +48,11 @@ def _nlp(ocp: GaitOCP) -> dict[str, Any]:
     f = ca.SX(0)
     for _, e, ls in ocp._objective:
         f = f + (ca.sumsqr(e) if ls else e)
-    return {"x": nlp.x, "p": nlp.p, "f": f, "g": nlp.g}
+    if not nlp.calls:
+        return {"x": nlp.x, "p": nlp.p, "f": f, "g": nlp.g}
+    X, P = ca.MX.sym("x", nlp.x.numel()), ca.MX.sym("p", nlp.p.numel())
+    f_mx, g_mx = nlp.function("nlp", [f, nlp.g]).call([X, P])
+    return {"x": X, "p": P, "f": f_mx, "g": g_mx}
 
 
 def _gauss_newton(ocp: GaitOCP, problem: dict) -> ca.Function:
@@ -59,9 +63,12 @@ def _gauss_newton(ocp: GaitOCP, problem: dict) -> ca.Function:
         )
     x, p = problem["x"], problem["p"]
     r = ca.vertcat(*(e for _, e, _ in ocp._objective)) if ocp._objective else ca.SX(0)
+    if ocp.nlp.calls:  # residuals through kept calls: an MX graph over the same x, p
+        r = ocp.nlp.function("residuals", [r]).call([x, p])[0]
+    sym = type(x).sym
     J = ca.jacobian(r, x)
-    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", problem["g"].numel())
-    H = lam_f * 2 * ca.mtimes(J.T, J) + ca.SX(x.numel(), x.numel())
+    lam_f, lam_g = sym("lam_f"), sym("lam_g", problem["g"].numel())
+    H = lam_f * 2 * ca.mtimes(J.T, J) + type(x)(x.numel(), x.numel())
     return ca.Function(
         "nlp_hess_l",
         [x, p, lam_f, lam_g],
@@ -166,7 +173,7 @@ class GaitSolution:
     def make(cls, ocp, out, p, stats, warm, lbx, ubx) -> GaitSolution:
         x = np.array(out["x"]).ravel()
         lam_g = np.array(out["lam_g"]).ravel()
-        gval = np.array(ca.Function("g", [ocp.nlp.x, ocp.nlp.p], [ocp.nlp.g])(x, p)).ravel()
+        gval = np.array(ocp.nlp.function("g", [ocp.nlp.g])(x, p)).ravel()
         reports = {}
         for b in ocp.nlp.constraints:
             sl = slice(b.start, b.start + b.size)
@@ -182,7 +189,7 @@ class GaitSolution:
         status, reason = _status(stats, finite, worst, ocp.options.feasibility_tol)
         checks = [(n, e) for nodes in ocp._nodes for n, e in nodes.extra.get("checks", {}).items()]
         if checks and status == "ok":  # a map's own validity flags (events found) at the optimum
-            f = ca.Function("checks", [ocp.nlp.x, ocp.nlp.p], [ca.vertcat(*(e for _, e in checks))])
+            f = ocp.nlp.function("checks", [ca.vertcat(*(e for _, e in checks))])
             bad = [
                 n for (n, _), v in zip(checks, np.array(f(x, p)).ravel(), strict=True) if v < 0.5
             ]
@@ -227,7 +234,7 @@ class GaitSolution:
     def value(self, expr) -> np.ndarray:
         """The numeric value of an expression of the OCP's handles (a numpy array)."""
         try:
-            f = ca.Function("value", [self.ocp.nlp.x, self.ocp.nlp.p], [ca.SX(expr)])
+            f = self.ocp.nlp.function("value", [ca.SX(expr)])
         except (RuntimeError, NotImplementedError, TypeError):
             raise UnknownQuantityError(
                 "value", str(expr)[:80], "an expression of this OCP's handles"
@@ -338,7 +345,7 @@ def parametric_function(ocp: GaitOCP, name: str, inputs, outputs, solver: str) -
     )
     outs = [ca.SX(o) for o in outputs]
     try:
-        f_out = ca.Function("outputs", [nlp.x, nlp.p], [*outs, nlp.g])
+        f_out = nlp.function("outputs", [*outs, nlp.g])
     except RuntimeError:
         raise UnknownQuantityError("to_function outputs", "?", "expressions of this OCP") from None
     vals = f_out(res["x"], p_mx)

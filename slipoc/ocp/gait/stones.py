@@ -119,6 +119,6 @@ def nominal_feet(ocp: GaitOCP) -> np.ndarray:
     ocp.set_value(ocp._assignment, one_hot([0] * ocp.N, ocp.N, n_st))
     x = ocp.guess()
     p = ocp.nlp.stacked(ocp.nlp.parameters, "value")
-    f = ca.Function("feet", [ocp.nlp.x, ocp.nlp.p], [ca.vertcat(*(h.x for h in ocp.foot[:]))])
+    f = ocp.nlp.function("feet", [ca.vertcat(*(h.x for h in ocp.foot[:]))])
     ocp.set_value(ocp._assignment, saved)
     return np.array(f(x, p)).ravel()

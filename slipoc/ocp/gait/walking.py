@@ -77,7 +77,12 @@ class WalkingStep:
 
     def build(self, nlp, prefix, w: Walker, vlo: Handle, u: Handle, ground) -> StrideNodes:
         th, kn, k_prev = u.touchdown_angle, u.stiffness_update, u.context["k_before"]
-        phase = _phase(self.n)
+        fn = _phase(self.n)
+
+        def phase(s, p, T, _n=[0]):  # noqa: B006 - a per-build call counter for the names
+            _n[0] += 1
+            return nlp.call(f"{prefix}.phase{_n[0]}", fn, s, p, T)
+
         y_td = w.l0 * ca.cos(th)
         T = nlp.variable(f"{prefix}.phase_times", 4, *w.phase_time, 0.1)
         STD = nlp.variable(f"{prefix}.touchdown_state", 4, -np.inf, np.inf, 0.0)
