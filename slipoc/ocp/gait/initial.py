@@ -132,5 +132,5 @@ def initial_from(ocp: GaitOCP, sol) -> None:
             idx = ocp.nlp.indices(sym, "initial_from")
             blk = next(b for b in ocp.nlp.variables if b.start <= idx[0] < b.start + b.size)
             blk.value = np.clip(np.ravel(val).astype(float), blk.lower, blk.upper)
-        ocp._user_init.update(blocks)
+    ocp._user_init.update(blocks)  # the forward pass must not overwrite the seed
     ocp._last = None

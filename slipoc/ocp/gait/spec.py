@@ -123,6 +123,26 @@ class GaitStudy(GaitOCPOptions):
     constraint: tuple = param("Constraints (the catalog).", Tagged(CONSTRAINTS, many=True), ())
 
 
+#: The study key of what the builder names in its error (``InvalidParameterError.name``).
+_KEYS = {
+    "stones": "stones",
+    "stone": "stones",
+    "stone_margin": "stone_margin",
+    "terrain": "terrain",
+    "segments": "terrain",
+    "points": "terrain",
+    "gap_depth": "terrain",
+    "height": "terrain",
+    "stride": "strides",
+    "strides": "strides",
+    "map": "strides",
+}
+
+
+def _root(name: str) -> str:
+    return str(name).split("[")[0].split(".")[0]
+
+
 def build(study: GaitStudy, leg) -> GaitOCP:
     """The OCP a :class:`GaitStudy` states, for the model ``leg``."""
     names = {f.name for f in fields(GaitOCPOptions)}
@@ -136,8 +156,7 @@ def build(study: GaitStudy, leg) -> GaitOCP:
     except OptionError:
         raise
     except ValueError as e:  # a value the builder refuses (e.g. stones without Steps)
-        key = "stones" if "stone" in str(e) else "terrain" if "terrain" in str(e) else "strides"
-        raise OptionError(str(e), (key,)) from None
+        raise OptionError(str(e), (_KEYS.get(_root(getattr(e, "name", "")), "strides"),)) from None
     s = study.start
     try:
         ocp.set_start(y=s.y, dx=s.dx, x=s.x, dy=s.dy)

@@ -22,6 +22,7 @@ into the next step's stance leg until its virtual bottom. This is today's
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from functools import cache
@@ -77,11 +78,10 @@ class WalkingStep:
 
     def build(self, nlp, prefix, w: Walker, vlo: Handle, u: Handle, ground) -> StrideNodes:
         th, kn, k_prev = u.touchdown_angle, u.stiffness_update, u.context["k_before"]
-        fn = _phase(self.n)
+        fn, count = _phase(self.n), itertools.count(1)
 
-        def phase(s, p, T, _n=[0]):  # noqa: B006 - a per-build call counter for the names
-            _n[0] += 1
-            return nlp.call(f"{prefix}.phase{_n[0]}", fn, s, p, T)
+        def phase(s, p, T):  # one call of the phase Function, named by its place in the step
+            return nlp.call(f"{prefix}.phase{next(count)}", fn, s, p, T)
 
         y_td = w.l0 * ca.cos(th)
         T = nlp.variable(f"{prefix}.phase_times", 4, *w.phase_time, 0.1)
