@@ -269,6 +269,16 @@ def test_leg_force_limit_holds_along_the_replay():
     assert run.ok
     peak = max(np.nanmax(r.trajectory["leg_force"]) for r in run.results)
     assert f_max * 0.999 < peak <= f_max * (1 + 1e-3)  # active; between grid points <0.1%
+    # the ground reaction at the grid samples is the simulator's at the same times
+    grf = ocp.ground_reaction(0)
+    gx, gy = sol.value(grf.x), sol.value(grf.y)
+    t = sol.value(ocp.stance_times(0))
+    tr = run.results[0].trajectory
+    inside = ~np.isnan(tr["grf_y"])
+    keep = np.arange(t.size) != 12  # not the bottom, where k switches to k_d (a force jump)
+    for sim, plan in (("grf_x", gx), ("grf_y", gy)):
+        got = np.interp(t, tr["t"][inside], tr[sim][inside])[keep]
+        assert got == pytest.approx(plan[keep], abs=0.5)  # 1 ms samples of a ~200 N force
 
 
 def test_sqp_gauss_newton_warm_resolve_and_parametric_function():

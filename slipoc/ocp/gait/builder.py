@@ -236,6 +236,18 @@ class GaitOCP:
             raise UnavailableQuantityError("leg_force", j, n.kind, _HAS_FORCE)
         return n.leg_force
 
+    def ground_reaction(self, i: int) -> Handle:
+        """Ground reaction force on the foot's contact [N] along stance: ``.x``, ``.y``.
+
+        The massless leg transmits only its axial force (Ankarali 2010 (14)), so
+        the ground pushes the mass with ``F (-sin(theta), cos(theta))`` (theta
+        from the vertical, foot ahead positive) at the :meth:`leg_force`
+        samples; a friction cone is ``|x| <= mu y``. Exact running strides only.
+        """
+        F = self.leg_force(i)
+        th = self._nodes[self._stride(i)].extra["leg_angle"]
+        return Handle(f"ground_reaction[{i}]", {"x": -F * ca.sin(th), "y": F * ca.cos(th)})
+
     def stance_times(self, i: int) -> ca.SX:
         """Times [s] of the :meth:`leg_force` samples (exact strides only)."""
         j = self._stride(i)

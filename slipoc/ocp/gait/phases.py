@@ -242,6 +242,7 @@ class ExactStride:
             guess,
             force,
             times,
+            {"leg_angle": ca.vertcat(*[st[1] for st in comp[:-1]], *[st[1] for st in dec])},
         )
 
 
