@@ -152,3 +152,52 @@ def test_bad_study_tables_name_their_key_path(change, path):
     with pytest.raises(OptionError) as err:
         build(GaitStudy(**table), LEG)
     assert err.value.key_path == path
+
+
+def _examples() -> dict[str, str]:
+    """The ``# example: <name>`` TOML blocks of docs/gait-ocp.md."""
+    import pathlib
+    import re
+
+    text = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "gait-ocp.md").read_text()
+    blocks = re.findall(r"```toml\n# example: (\w+)[^\n]*\n(.*?)```", text, re.S)
+    return dict(blocks)
+
+
+def test_the_docs_have_the_four_examples():
+    assert set(_examples()) == {"stepping_stones", "obstacle", "periodic", "walking_foothold"}
+
+
+@pytest.mark.parametrize("name", ["stepping_stones", "obstacle", "periodic", "walking_foothold"])
+def test_docs_example_runs_and_does_what_it_says(name):
+    import tomllib
+
+    import numpy as np
+
+    from slipoc.ocp.gait import foot_positions
+    from slipoc.ocp.gait.spec import GaitStudy, solve
+
+    table = tomllib.loads(_examples()[name])
+    model = slipoc.BSLIP(m=80.0, k=16500.0, l0=1.0) if name.startswith("walking") else LEG
+    ocp, sol, run = solve(GaitStudy(**table), model, dense=name == "obstacle")
+    assert sol.ok, sol.reason
+    assert run.ok, run.reason
+    if name == "stepping_stones":  # the default gait's foot at ~3.47 would be in the gap
+        assert all(x <= 3.2 - 1e-3 or x >= 3.6 + 1e-3 for x in foot_positions(run))
+    elif name == "obstacle":
+        lowest = min(
+            float(np.min(r.trajectory["y"][(r.trajectory["x"] + x0 >= 4.5)
+                                          & (r.trajectory["x"] + x0 <= 4.7)], initial=np.inf))
+            for r, (_, x0) in zip(run.results, run.offsets, strict=True)
+        )
+        assert 1.7 <= lowest < np.inf
+    elif name == "periodic":
+        a, b = run.events[0], run.events[-1]
+        assert (b.y, b.dx) == pytest.approx((a.y, a.dx), abs=1e-6)
+        assert 2.9 - 1e-9 <= a.dx <= 3.1 + 1e-9
+    else:  # the replayed second fore foot lands in its interval
+        x_f = sol.sample("foot.x")[1]
+        assert 0.70 - 1e-8 <= x_f <= 0.75 + 1e-8
+        r, (_, x0) = run.results[1], run.offsets[1]
+        assert r.touchdown.x + x0 + model.l0 * np.sin(sol.inputs[1]["touchdown_angle"]) == (
+            pytest.approx(x_f, abs=1e-6))

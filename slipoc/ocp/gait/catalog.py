@@ -82,7 +82,11 @@ class ApexTracking(Schema):
 @documented
 @dataclass(frozen=True, kw_only=True)
 class InputEffort(Schema):
-    """``type = "input_effort"``: w_k ((k_d - k)/k)^2 + w_r ((l0 - r_lo)/l0)^2 per stride."""
+    """``type = "input_effort"``: w_k ((k_d - k)/k)^2 + w_r ((l0 - r_lo)/l0)^2 per stride.
+
+    k_d is the stride's stiffness input: the decompression stiffness (running) or the
+    stiffness update (walking, Shahbazi 2017 (63)).
+    """
 
     stiffness: float = param("Weight of ((k_d - k)/k)^2.", _W, 1e-4)
     liftoff_length: float = param("Weight of ((l0 - r_lo)/l0)^2.", _W, 1e-4)
@@ -92,7 +96,7 @@ class InputEffort(Schema):
         k, l0 = ocp.leg.k, ocp.leg.l0
         for _, i in _pick(ocp, self.strides, range(ocp.N)):
             u = ocp.inputs[i]
-            r = [self.stiffness**0.5 * (u.decompression_stiffness - k) / k]
+            r = [self.stiffness**0.5 * (u[ocp.family.stiffness_input] - k) / k]
             if ocp.options.free_liftoff_length:
                 r.append(self.liftoff_length**0.5 * (l0 - u.liftoff_length) / l0)
             ocp.add_least_squares(ca.vertcat(*r), name=f"{name}.stride[{i}]")
@@ -112,7 +116,7 @@ class InputRate(Schema):
             r = ca.vertcat(
                 self.angle**0.5 * (u.touchdown_angle - w.touchdown_angle),
                 self.stiffness**0.5
-                * (u.decompression_stiffness - w.decompression_stiffness)
+                * (u[ocp.family.stiffness_input] - w[ocp.family.stiffness_input])
                 / ocp.leg.k,
             )
             ocp.add_least_squares(r, name=f"{name}.stride[{i}]")
@@ -279,7 +283,7 @@ class InputBoundsConstraint(Schema):
     def apply(self, ocp: GaitOCP, name: str) -> None:
         keys = {
             "touchdown_angle": "touchdown_angle",
-            "stiffness": "decompression_stiffness",
+            "stiffness": ocp.family.stiffness_input,
             "liftoff_length": "liftoff_length",
         }
         for _, i in _pick(ocp, self.strides, range(ocp.N)):

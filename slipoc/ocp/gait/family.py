@@ -27,6 +27,8 @@ class Family(Protocol):
     """What the builder needs of a model."""
 
     name: str
+    #: The per-stride stiffness input (the energy input the catalog's effort terms weigh).
+    stiffness_input: str
     #: Free fields of a node, in order, with their bounds and initial guess.
     node: dict[str, tuple[float, float, float]]
 
@@ -47,6 +49,7 @@ class RunningFamily:
     """The damped running SLIP (Ankarali 2010): apex nodes ``(y, dx)``, inputs per stride."""
 
     name = "running"
+    stiffness_input = "decompression_stiffness"
 
     def __init__(self, leg) -> None:
         self.node = {"y": (1e-6, np.inf, 1.2 * leg.l0), "dx": (0.0, np.inf, 1.0)}

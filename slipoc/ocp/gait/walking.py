@@ -187,6 +187,7 @@ class WalkingFamily:
     """The bipedal SLIP walker (Shahbazi 2017): VLO nodes ``(y, dx, dy)``."""
 
     name = "walking"
+    stiffness_input = "stiffness_update"
 
     def __init__(self, walker) -> None:
         self.walker = walker
