@@ -1,4 +1,4 @@
-"""``GaitOCP``: a composable hybrid OCP of the running SLIP over a sequence of strides.
+"""``GaitOCP``: a composable hybrid OCP of a SLIP model over a sequence of strides.
 
 The problem is stated the way it is written on paper (casadi.Opti, rockit)::
 
@@ -14,7 +14,10 @@ the rest decision variables tied to each stride's end by continuity, i.e.
 multiple shooting over strides), per-stride inputs with bounds, each stride's
 transcription (:mod:`.phases`: exact phases with free durations and guards,
 or an analytic map), the ground under every touchdown from the terrain at the
-foot's x (:mod:`.terrain`) and stepping stones and keep-out boxes.
+foot's x (:mod:`.terrain`) and stepping stones and keep-out boxes. What is
+model-specific (the node's fields, the inputs, the guess, the replay) comes
+from the model's family (:mod:`.family`: the running SLIP, :mod:`.walking`:
+the bipedal walker).
 """
 
 from __future__ import annotations
@@ -45,16 +48,18 @@ class _Bounded:
 
 
 class GaitOCP:
-    """N strides of the running SLIP as one NLP, stated with named handles.
+    """N strides (or walking steps) of a SLIP model as one NLP, stated with named handles.
 
     Parameters
     ----------
-    leg : slipoc.SLIP
+    leg : slipoc.SLIP or slipoc.BSLIP
         The model (mass [kg], stiffness [N/m], rest length [m], damping [N s/m]).
     strides : int or sequence
         The stride count (each of ``options.transcription``) or one transcription
-        per stride: ``"exact"``, ``"geyer"``, ``"damped"``, ``"improved"``, an
-        :class:`~.phases.ExactStride` or :class:`~.phases.MapStride` (mixable).
+        per stride, mixable: running ``"exact"``, ``"geyer"``, ``"damped"``,
+        ``"improved"`` (:class:`~.phases.ExactStride`, :class:`~.phases.MapStride`);
+        walking ``"exact"``, ``"um"``, ``"pb"`` (:class:`~.walking.WalkingStep`,
+        :class:`~.walking.WalkingMapStep`).
     terrain : None, float, Terrain or casadi.Function
         The ground height profile h(x) [m] (default flat at 0).
     stones : sequence of int or "auto", optional
@@ -68,7 +73,9 @@ class GaitOCP:
     ``bottom[i]``, ``liftoff[i]`` (also ``.r .theta .rdot .thetadot``),
     ``foot[i]`` (``.x .y``), ``inputs[i]`` (``.touchdown_angle`` [rad],
     ``.decompression_stiffness`` [N/m], ``.liftoff_length`` [m]),
-    ``ground[i]`` [m], :meth:`duration`, :meth:`leg_force`, :meth:`stance_times`.
+    ``ground[i]`` [m], :meth:`duration`, :meth:`leg_force`, :meth:`ground_reaction`,
+    :meth:`stance_times`. A walker's nodes are VLOs (``.dy`` a decision) and its
+    inputs ``.touchdown_angle`` [rad] and ``.stiffness_update`` [N/m].
 
     Examples
     --------
