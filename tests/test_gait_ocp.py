@@ -367,6 +367,10 @@ def test_bad_shapes_and_values():
         Steps([(0, 2, 0), (1, 3, 0)])  # overlapping stones
     with pytest.raises(slipoc.InvalidParameterError):
         GaitOCP(LEG, 2, spline=True)
+    with pytest.raises(slipoc.InvalidParameterError, match="underdamped"):
+        GaitOCP(LEG.replace(b=2.5 * math.sqrt(1500.0)), 2)  # the maps need b < 2 sqrt(m k)
+    with pytest.raises(slipoc.InvalidParameterError, match="bounds.stiffness"):
+        GaitOCP(LEG, 2, bounds=OCPBounds(stiffness=(1.0, 2000.0)))  # overdamped at k_d = 1
     ocp = GaitOCP(LEG, 2)
     p = ocp.parameter(3, name="p")
     with pytest.raises(slipoc.InvalidParameterError):

@@ -115,6 +115,8 @@ class GaitOCP:
             raise InvalidParameterError("strides", strides, "an integer >= 1 or a sequence")
         self.family = family_of(leg)
         self.strides = [self.family.transcription(s, o) for s in strides]
+        if hasattr(self.family, "check_strides"):
+            self.family.check_strides(leg, o, self.strides)
         self.N = len(self.strides)
         self.leg = leg
         self.terrain: Terrain = as_terrain(terrain)

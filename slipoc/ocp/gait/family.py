@@ -97,6 +97,19 @@ class RunningFamily:
     def check_terrain(self, terrain) -> None:
         return None
 
+    def check_strides(self, leg, options, strides) -> None:
+        """The analytic maps assume an underdamped leg, with k and with every k_d in bounds."""
+        from ...options import OptionError
+
+        if not any(getattr(s, "kind", "").startswith("map:") for s in strides):
+            return
+        if leg.b >= 2.0 * (leg.m * leg.k) ** 0.5:
+            raise InvalidParameterError(
+                "leg", leg, "underdamped (b < 2 sqrt(m k)) for a map stride"
+            )
+        for parts, message in options.bounds.check_model(leg):
+            raise OptionError(message, ("bounds", *parts))
+
     def guess(self, ocp):
         from .initial import forward_guess
 
