@@ -17,10 +17,105 @@ import numpy as np
 from ._common import SpringLeg, apply_control, chain, check_control, scan_roots
 from .errors import InvalidParameterError
 from .maps import walking as _maps
-from .models.walking import vlo_energy
-from .results import EventState, Run, StepResult, checked
+from .models.walking import damping_ratio, vlo_energy
+from .results import (
+    EventState,
+    Run,
+    StepResult,
+    _finite_event_problems,
+    checked,
+)
 from .sim import walking as _exact
-from .validation import check_choice, check_positive, check_real
+from .validation import check_choice, check_real
+
+#: The numerical domain of the spring-leg models (docs/conventions.md): every
+#: dimensional input at most this large in magnitude (SI units), a positive
+#: parameter (a stiffness update) at least MIN_PARAMETER. Past it float64 cannot
+#: hold what a step computes (the energy m v^2 / 2 overflows at v ~ 1e154).
+#: The same bounds as ``slipoc.validation.MAX_MAGNITUDE`` / ``MIN_PARAMETER``
+#: where that module defines them.
+MAX_MAGNITUDE = 1.0e9
+MIN_PARAMETER = 1.0e-9
+
+
+def check_bounded(
+    name: str,
+    value: object,
+    low: float = -MAX_MAGNITUDE,
+    high: float = MAX_MAGNITUDE,
+    *,
+    low_open: bool = False,
+) -> float:
+    """:func:`check_real` on ``[low, high]`` (``low`` open with ``low_open``)
+    intersected with the numerical domain ``[-MAX_MAGNITUDE, MAX_MAGNITUDE]``."""
+    if low < -MAX_MAGNITUDE:
+        low, low_open = -MAX_MAGNITUDE, False
+    return check_real(name, value, low, min(high, MAX_MAGNITUDE), low_open=low_open)
+
+
+def check_parameter(name: str, value: object) -> float:
+    """A positive parameter in ``[MIN_PARAMETER, MAX_MAGNITUDE]`` (SI units)."""
+    return check_real(name, value, MIN_PARAMETER, MAX_MAGNITUDE)
+
+
+def is_count(n: object) -> bool:
+    """An integer >= 1 (a Python or numpy integer, not a bool)."""
+    return not isinstance(n, bool) and isinstance(n, (int, np.integer)) and n >= 1
+
+
+def _sequence(name: str, value, n: int, allowed: str) -> list:
+    """``value`` as a list of ``n`` entries (a tuple, list or 1-d array), else raise."""
+    if isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.ndim == 1):
+        if len(value) == n:
+            return list(value)
+    raise InvalidParameterError(name, value, allowed)
+
+
+def checked_double_stance(result: StepResult, l0: float) -> StepResult:
+    """:func:`slipoc.results.checked` for the touchdown-to-liftoff map (no VLOs).
+
+    The invariants of an ``ok`` double stance (docs/conventions.md): every event
+    finite, touchdown before liftoff (``t_lo > 0``), ``dx >= 0`` at touchdown (the
+    given state) and ``dx > 0`` at every later event, both legs no longer than
+    ``l0`` at touchdown, the feet in order, finite energies. A broken one makes
+    the status ``invalid_result``.
+    """
+    if not result.ok:
+        return result
+    ev = result.events()
+    if result.liftoff is None or result.touchdown is None:
+        bad = ["missing touchdown or liftoff"]
+    else:
+        # The midpoint and the virtual bottom come in either order, both in [t_td, t_lo].
+        t_td, t_lo = result.touchdown.t, result.liftoff.t
+        bad = _finite_event_problems(ev) + [
+            f"{n} at t = {e.t!r} s, outside the double stance [{t_td!r}, {t_lo!r}] s"
+            for n, e in ev.items()
+            if n != "touchdown" and not t_td <= e.t <= t_lo
+        ]
+        if not t_lo > t_td:
+            bad.append(f"liftoff at t = {t_lo!r} s, not after touchdown")
+    bad += [
+        f"dx = {e.dx:.6g} m/s at {n}"
+        for n, e in ev.items()
+        if not (e.dx >= 0.0 if n == "touchdown" else e.dx > 0.0)
+    ]
+    for foot, name in ((result.x_hind, "l_h"), (result.x_fore, "l_f")):
+        length = math.hypot(result.touchdown.x - foot, result.touchdown.y)
+        if not length <= l0 * (1.0 + _exact.LENGTH_SLACK):
+            bad.append(f"{name} = {length:.9g} m > l0 = {l0:g} m at touchdown")
+    if not result.x_hind < result.x_fore:
+        bad.append(f"feet out of order: x_hind = {result.x_hind!r}, x_fore = {result.x_fore!r}")
+    bad += [f"energy {k} = {v!r}" for k, v in result.energy.items() if not math.isfinite(v)]
+    if bad:
+        result.status, result.reason = "invalid_result", "; ".join(bad)
+        result.failure_state = None
+    return result
+
+
+#: A neutral angle's residual |midpoint dy| must be below this fraction of the
+#: speed scale ``v + sqrt(g l0)`` (roots refine to ~1e-13 of it, jumps are ~0.1).
+_NEUTRAL_RESIDUAL = 1e-9
 
 
 class BSLIP(SpringLeg):
@@ -55,17 +150,56 @@ class BSLIP(SpringLeg):
     METHODS = ("exact", "um", "pb")
 
     @property
+    def damping_ratio(self) -> float:
+        """b / (2 sqrt(m k)), computed without under- or overflow (:func:`damping_ratio`)."""
+        return damping_ratio(self.b, self.m, self.k)
+
+    @property
     def xi0(self) -> float:
         """Damping ratio b / (2 sqrt(m k)) (seed001 s.5.1)."""
         return self.damping_ratio
 
+    def check_exact_damping(self, *stiffnesses: float | None) -> None:
+        """Refuse a damping ratio the exact simulator cannot integrate (SpringLeg's).
+
+        The ratio is :func:`damping_ratio`, finite for every ``m k`` (SpringLeg's
+        ``sqrt(m k)`` divides by zero when ``m k`` underflows).
+        """
+        for k in (self.k, *stiffnesses):
+            if (
+                k is not None
+                and not damping_ratio(self.b, self.m, k) <= self.MAX_EXACT_DAMPING_RATIO
+            ):
+                raise InvalidParameterError(
+                    "damping ratio b / (2 sqrt(m k))",
+                    damping_ratio(self.b, self.m, k),
+                    f"<= {self.MAX_EXACT_DAMPING_RATIO:g} for the exact simulator (the damper "
+                    "would make the leg a rigid strut, too stiff to integrate explicitly)",
+                )
+
     def vlo_energy(
         self, vlo_height: float, vlo_speed: float, vlo_vertical_speed: float = 0.0
     ) -> float:
-        """E_v = m (dx^2 + dy^2)/2 + k (l0 - y)^2/2 + m g y [J] (seed001 s.6.2)."""
-        return vlo_energy(
-            vlo_height, vlo_speed, vlo_vertical_speed, self.m, self.k, self.l0, self.g
-        )
+        """E_v = m (dx^2 + dy^2)/2 + k (l0 - y)^2/2 + m g y [J] (seed001 s.6.2).
+
+        ``vlo_height`` [m], ``vlo_speed`` and ``vlo_vertical_speed`` [m/s]: finite
+        real numbers in [-1e9, 1e9] (the numerical domain, docs/conventions.md;
+        the formula itself is defined for every state). Raises
+        :class:`InvalidParameterError` for anything else (NaN, infinities,
+        non-numbers), and for a state whose energy is beyond the float range
+        (no ``inf`` is returned).
+        """
+        y = check_bounded("vlo_height", vlo_height)
+        dx = check_bounded("vlo_speed", vlo_speed)
+        dy = check_bounded("vlo_vertical_speed", vlo_vertical_speed)
+        e = vlo_energy(y, dx, dy, self.m, self.k, self.l0, self.g)
+        if not math.isfinite(e):
+            raise InvalidParameterError(
+                "VLO state (vlo_height, vlo_speed, vlo_vertical_speed)",
+                (y, dx, dy),
+                "a state whose energy is a finite float (|E| < 1.8e308 J)",
+            )
+        return e
 
     def _kw(self):
         return dict(collapse_length=self.collapse_length, tolerances=self.tolerances)
@@ -73,8 +207,8 @@ class BSLIP(SpringLeg):
     def _check_vlo(self, vlo_height, vlo_speed, vlo_vertical_speed):
         return (
             check_real("vlo_height", vlo_height, self.collapse_length, self.l0, low_open=True),
-            check_real("vlo_speed", vlo_speed, 0.0, low_open=True),
-            check_real("vlo_vertical_speed", vlo_vertical_speed),
+            check_bounded("vlo_speed", vlo_speed, 0.0, low_open=True),
+            check_bounded("vlo_vertical_speed", vlo_vertical_speed),
         )
 
     def step(
@@ -97,18 +231,25 @@ class BSLIP(SpringLeg):
             Height of the mass at the VLO [m], in (collapse_length, l0] (the
             stance leg is vertical with length ``vlo_height``).
         vlo_speed : float
-            Forward speed at the VLO [m/s], > 0.
+            Forward speed at the VLO [m/s], in (0, 1e9] (every dimensional input
+            is in the numerical domain of docs/conventions.md: magnitude at most
+            1e9 in SI units).
         touchdown_angle : float
             Swing-leg angle at touchdown [rad] from the vertical, in (0, pi/2);
             the swing leg touches down, fully stretched, when the mass first
             descends through ``y = l0 cos(theta)`` (seed001 (56)).
         vlo_vertical_speed : float, default 0
-            Vertical speed at the VLO [m/s] (steps chain through it).
+            Vertical speed at the VLO [m/s], in [-1e9, 1e9] (steps chain through it).
         stiffness_update : float or callable, optional
-            The stiffness of both legs from the virtual bottom on [N/m]
-            (seed001 (63)); a callable receives the virtual-bottom state.
+            The stiffness of both legs from the virtual bottom on [N/m], in
+            [1e-9, 1e9] (seed001 (63)); a callable receives the virtual-bottom
+            state, and an answer that is not such a number ends the step
+            ``no_liftoff``.
         dense : bool
             Also return dense samples.
+        max_phase_time : float, optional
+            Time limit of each phase [s], in (0, 1e9] (default ``20 pi / omega + 5``
+            with ``omega = max(sqrt(2 k / m), sqrt(g / l0))``).
 
         Returns
         -------
@@ -121,8 +262,12 @@ class BSLIP(SpringLeg):
             "touchdown_angle", touchdown_angle, 0.0, math.pi / 2, low_open=True, high_open=True
         )
         if stiffness_update is not None and not callable(stiffness_update):
-            stiffness_update = check_positive("stiffness_update", stiffness_update)
-        mpt = None if max_phase_time is None else check_positive("max_phase_time", max_phase_time)
+            stiffness_update = check_parameter("stiffness_update", stiffness_update)
+        mpt = (
+            None
+            if max_phase_time is None
+            else check_bounded("max_phase_time", max_phase_time, 0.0, low_open=True)
+        )
         if method != "exact":  # seed001's analytic maps (slipoc.maps.walking)
             return checked(_maps.map_step(self, method, y, v, th, vy, stiffness_update), self.l0)
         self.check_exact_damping(None if callable(stiffness_update) else stiffness_update)
@@ -157,25 +302,34 @@ class BSLIP(SpringLeg):
         """seed001's touchdown-to-liftoff map.
 
         ``state`` is the mass at touchdown, an :class:`EventState` or
-        ``(x, y, dx, dy)``; ``feet = (x_hind, x_fore)`` [m]. The result carries
-        ``touchdown`` (t = 0), ``virtual_bottom``, ``midpoint`` and ``liftoff``.
+        ``(x, y, dx, dy)`` [m, m/s]; ``feet = (x_hind, x_fore)`` [m] with
+        ``x_hind < x_fore``; every entry a finite real number in [-1e9, 1e9].
+        A valid touchdown has ``y > 0`` and both legs in ``(collapse_length, l0]``
+        (to ``1e-9 l0``: a leg longer than its rest length would start in
+        tension); anything else raises :class:`InvalidParameterError`.
+
+        The result carries ``touchdown`` (t = 0), ``virtual_bottom``,
+        ``midpoint`` and ``liftoff``. A valid touchdown can still fail at once:
+        ``"backward"`` if ``dx < 0`` (or ``dx = 0`` with a backward net leg
+        force, docs/conventions.md), ``"airborne"`` if the hind leg already
+        pulls or unloads (no double stance), ``"fore_liftoff"`` if the fore leg
+        does. An ``ok`` result passes :func:`checked_double_stance`.
         """
         check_choice("method", method, self.METHODS)
         if isinstance(state, EventState):
             state = (state.x, state.y, state.dx, state.dy)
-        if not isinstance(state, (list, tuple, np.ndarray)) or len(state) != 4:
-            raise InvalidParameterError("state", state, "an EventState or (x, y, dx, dy)")
+        state = _sequence("state", state, 4, "an EventState or (x, y, dx, dy)")
         s = [
-            check_real(f"state.{n}", v) for n, v in zip(("x", "y", "dx", "dy"), state, strict=False)
+            check_bounded(f"state.{n}", v)
+            for n, v in zip(("x", "y", "dx", "dy"), state, strict=True)
         ]
-        if not isinstance(feet, (list, tuple, np.ndarray)) or len(feet) != 2:
-            raise InvalidParameterError("feet", feet, "a pair (x_hind, x_fore) [m]")
-        x_h = check_real("feet[0]", feet[0])
-        x_f = check_real("feet[1]", feet[1], x_h, low_open=True)
+        x_h, x_f = _sequence("feet", feet, 2, "a pair (x_hind, x_fore) [m]")
+        x_h = check_bounded("feet[0]", x_h)
+        x_f = check_bounded("feet[1]", x_f, x_h, low_open=True)
         check_real("state.y", s[1], 0.0, low_open=True)
         # At touchdown both legs are at most at rest length (the fore leg lands
         # stretched): a longer leg would start in tension, an invalid state.
-        slack = 1e-9 * self.l0
+        slack = _exact.LENGTH_SLACK * self.l0
         for name, foot in (("hind", x_h), ("fore", x_f)):
             length = math.hypot(s[0] - foot, s[1])
             if not self.collapse_length < length <= self.l0 + slack:
@@ -186,11 +340,12 @@ class BSLIP(SpringLeg):
                     f"(state ({s[0]:g}, {s[1]:g}), feet ({x_h:g}, {x_f:g}))",
                 )
         if stiffness_update is not None and not callable(stiffness_update):
-            stiffness_update = check_positive("stiffness_update", stiffness_update)
+            stiffness_update = check_parameter("stiffness_update", stiffness_update)
         if method != "exact":
-            return _maps.map_double_stance(self, method, s, (x_h, x_f), stiffness_update)
+            res = _maps.map_double_stance(self, method, s, (x_h, x_f), stiffness_update)
+            return checked_double_stance(res, self.l0)
         self.check_exact_damping(None if callable(stiffness_update) else stiffness_update)
-        return _exact.double_stance_map(
+        res = _exact.double_stance_map(
             self.m,
             self.k,
             self.l0,
@@ -202,6 +357,7 @@ class BSLIP(SpringLeg):
             dense=dense,
             **self._kw(),
         )
+        return checked_double_stance(res, self.l0)
 
     def neutral_angle(
         self,
@@ -225,16 +381,45 @@ class BSLIP(SpringLeg):
         ``(acos(vlo_height / l0), theta_max]``, where the swing leg can reach the
         ground below the VLO height. seed001's relative angle
         ``alpha_rel = alpha - alpha_n`` is ``theta_n - theta`` in slipoc's sign.
+
+        Parameters
+        ----------
+        vlo_height, vlo_speed : float
+            The VLO [m], [m/s], as for :meth:`step`.
+        n_scan : int, default 64
+            Scan points (an integer >= 2); each sign change of the midpoint's
+            ``dy`` between two of them is refined by Brent's method.
+        theta_max : float, default 1.2
+            End of the scan [rad], in (0, pi/2).
+
+        A refined sign change counts as a root only if the step there completes
+        (``ok``) with ``|dy| <= 1e-9 (v + sqrt(g l0))`` at the midpoint: where the
+        midpoint leaves double stance the residual jumps, and a jump is no root.
         """
         y, v, _ = self._check_vlo(vlo_height, vlo_speed, 0.0)
+        if isinstance(n_scan, bool) or not isinstance(n_scan, (int, np.integer)) or n_scan < 2:
+            raise InvalidParameterError("n_scan", n_scan, "an integer >= 2 (scan points)")
+        theta_max = check_real(
+            "theta_max", theta_max, 0.0, math.pi / 2, low_open=True, high_open=True
+        )
         leg = self.lossless()
         lo = math.acos(min(1.0, y / self.l0)) + 1e-9
+        # The residual's scale: a root is where |midpoint dy| is round-off of it.
+        tol = _NEUTRAL_RESIDUAL * (v + math.sqrt(self.g * self.l0))
 
         def residual(th):
-            r = _exact.step(leg.m, leg.k, leg.l0, 0.0, leg.g, y, v, th, **leg._kw())
+            r = leg.step(y, v, th)
             return r.midpoint.dy if r.midpoint is not None else math.nan
 
-        roots = sorted(scan_roots(residual, lo, theta_max, n_scan))
+        def symmetric(th):
+            r = leg.step(y, v, th)
+            return r.ok and r.midpoint is not None and abs(r.midpoint.dy) <= tol
+
+        # A sign change of the residual is a root only if the residual vanishes
+        # there and the step completes: where the midpoint leaves double stance
+        # the residual jumps, and the bracket shrinks onto the jump instead.
+        scan = scan_roots(residual, lo, theta_max, int(n_scan)) if theta_max > lo else []
+        roots = sorted(th for th in scan if symmetric(th))
         if all_roots:
             return roots
         return roots[0] if roots else math.nan
@@ -260,9 +445,14 @@ class BSLIP(SpringLeg):
         the control sets it again.
         """
         walkers = [self]  # the walker of the next step: its stiffness carries over
-
-        if isinstance(n_steps, int):
-            check_control(control, n_steps, "step")
+        # Every argument is checked before the first step: a bad start is the
+        # caller's error, not a "control_failed" run.
+        check_choice("method", method, self.METHODS)
+        y, v, vy = self._check_vlo(vlo_height, vlo_speed, vlo_vertical_speed)
+        if isinstance(control, np.ndarray) and control.ndim == 0:
+            control = control.item()  # a number, as check_real reads a 0-d array
+        if is_count(n_steps):
+            check_control(control, int(n_steps), "step")
 
         def advance(i, vlo):
             walker = walkers[-1]
@@ -288,5 +478,5 @@ class BSLIP(SpringLeg):
             }
             return s, used, s.vlo_next
 
-        start = EventState(0.0, 0.0, float(vlo_height), float(vlo_speed), float(vlo_vertical_speed))
+        start = EventState(0.0, 0.0, y, v, vy)
         return chain(n_steps, start, advance, label="step", stop_on_failure=stop_on_failure)

@@ -24,18 +24,14 @@ def reference_steps():
 #: test can pass on a run whose examples miss the bug.
 OPEN_FUZZ_BUGS = (
     "test_damaged_checkpoints_are_named_recomputed_and_never_returned",  # deleted manifest
-    "test_double_stance_refuses_exactly_the_invalid_touchdowns",
     "test_a_sweep_that_raises_leaves_the_folder_as_it_was",
     "test_a_stiffness_update_callable_gives_a_status_not_a_crash",
     "test_a_stride_from_standstill_is_not_an_invalid_result",
     "test_a_tiny_control_period_does_not_hang",
     "test_a_tiny_forward_speed_with_the_foot_ahead_is_backward",
     "test_a_vertical_hop_lifting_off_at_bottom_has_no_flight",
-    "test_a_walking_step_from_a_vlo_at_rest_length_rising_is_airborne",
     "test_actuated_maps_raise_only_slipoc_errors",
     "test_actuated_simulate_raises_only_slipoc_errors",
-    "test_an_ok_double_stance_moves_forward",
-    "test_bslip_simulate_refuses_invalid_arguments_before_running",
     "test_grid_and_case_helpers_raise_only_slipoc_errors",
     "test_neutral_angle_refuses_exactly_the_invalid_arguments",
     "test_ok_strides_keep_their_invariants",
@@ -43,12 +39,8 @@ OPEN_FUZZ_BUGS = (
     "test_replace_gives_a_leg_the_constructor_would_give",
     "test_slip_simulate_refuses_invalid_arguments_before_running",
     "test_spring_leg_constructors_refuse_exactly_the_invalid_parameters",
-    "test_step_refuses_exactly_the_invalid_arguments",
     "test_stride_refuses_exactly_the_invalid_arguments",
     "test_the_energy_helpers_refuse_bad_states_and_match_the_definition",
-    "test_the_walking_neutral_angle_gives_a_symmetric_lossless_step",
-    "test_the_walking_neutral_angle_is_a_root_not_a_jump",
-    "test_walking_neutral_angle_refuses_exactly_the_invalid_arguments",
 )
 
 

@@ -663,6 +663,16 @@ def test_slip_simulate_refuses_invalid_arguments_before_running(
 # =====================================================================================
 
 
+#: The numerical domain of the spring-leg models (docs/conventions.md): every dimensional
+#: input of magnitude at most 1e9 (SI), a positive parameter (a stiffness) at least 1e-9.
+DOMAIN_MAX, DOMAIN_MIN = 1e9, 1e-9
+
+
+def in_domain(v, low=-DOMAIN_MAX, high=DOMAIN_MAX, low_open=False) -> bool:
+    """A finite real number in the interval intersected with [-1e9, 1e9]."""
+    return verdict(v, max(low, -DOMAIN_MAX), min(high, DOMAIN_MAX), low_open)
+
+
 @budget(250)
 @given(
     w=walkers(),
@@ -678,11 +688,11 @@ def test_step_refuses_exactly_the_invalid_arguments(w, y, v, th, vy, method, su,
     bad = not (
         method_ok(method, w.METHODS)
         and verdict(y, w.collapse_length, w.l0, True)
-        and positive(v)
+        and in_domain(v, 0.0, low_open=True)
         and verdict(th, 0.0, PI2, True, True)
-        and verdict(vy)
-        and (su is None or positive(su))
-        and (mpt is None or positive(mpt))
+        and in_domain(vy)
+        and (su is None or in_domain(su, DOMAIN_MIN))
+        and (mpt is None or in_domain(mpt, 0.0, low_open=True))
     )
     if not bad:
         bad = _walking_refuses(w, method, su)
@@ -839,7 +849,7 @@ def test_double_stance_refuses_exactly_the_invalid_touchdowns(w, io, method):
     else:
         vals = None
     fv = list(feet) if isinstance(feet, (tuple, list)) and len(feet) == 2 else None
-    bad = vals is None or fv is None or not all(verdict(v) for v in vals + fv)
+    bad = vals is None or fv is None or not all(in_domain(v) for v in vals + fv)
     if not bad:
         xs, ys = float(vals[0]), float(vals[1])
         xh, xf = map(float, fv)
@@ -900,7 +910,7 @@ def test_walking_neutral_angle_refuses_exactly_the_invalid_arguments(y, v, n_sca
     w = slipoc.BSLIP(m=80, k=20000, l0=1)
     bad = not (
         verdict(y, w.collapse_length, w.l0, True)
-        and positive(v)
+        and in_domain(v, 0.0, low_open=True)
         and is_int_ge1(n_scan)
         and n_scan >= 2
         and verdict(theta_max, 0.0, PI2, True, True)
@@ -974,8 +984,8 @@ def test_bslip_simulate_refuses_invalid_arguments_before_running(n, y, v, vy, co
     args_bad = not (
         is_int_ge1(n)
         and verdict(y, w.collapse_length, w.l0, True)
-        and positive(v)
-        and verdict(vy)
+        and in_domain(v, 0.0, low_open=True)
+        and in_domain(vy)
         and method_ok(method, w.METHODS)
     )
     run, err = call(w.simulate, n, y, v, control, vlo_vertical_speed=vy, method=method)
@@ -1792,7 +1802,8 @@ def test_the_energy_helpers_refuse_bad_states_and_match_the_definition(h, v, vy,
         else slipoc.BSLIP(m=80, k=20000, l0=1)
     )
     f = leg.energy if which == "SLIP.energy" else leg.vlo_energy
-    e = expect(f, not (verdict(h) and verdict(v) and verdict(vy)), h, v, vy)
+    ok = in_domain if which == "BSLIP.vlo_energy" else verdict  # BSLIP: the numerical domain
+    e = expect(f, not (ok(h) and ok(v) and ok(vy)), h, v, vy)
     if e is None:
         return
     h, v, vy = as_real(h), as_real(v), as_real(vy)

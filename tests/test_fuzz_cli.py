@@ -1016,14 +1016,10 @@ def test_a_long_fall_does_not_exhaust_memory(tmp_path):
     assert r.returncode in (0, 1, 2) and "Traceback" not in r.stderr, r.stderr[-300:]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: model.k = 5e-324 (in (0, inf), so accepted) for a "
-    "bslip model: slipoc/sim/walking.py computes omega = sqrt(2 k / m) = 0.0 and "
-    "20 pi / omega raises ZeroDivisionError (BSLIP.step too; the command shows a "
-    "traceback, exit 1)",
-)
 def test_a_walker_with_a_vanishing_stiffness_is_a_documented_exit(tmp_path):
+    """model.k = 5e-324 for a bslip model: omega = sqrt(2 k / m) underflows to 0, and
+    20 pi / omega raised ZeroDivisionError (a traceback, exit 1). The walker's time
+    scale now includes the pendulum's sqrt(g / l0) (slipoc.sim.walking.time_scale)."""
     f = tmp_path / "soft.toml"
     f.write_text(edited(VALID["walking"][1], "k = 16500.0", "k = 5e-324"))
     code, _, err = run_cli(["simulate", str(f), "--out", str(tmp_path / "o"), "--no-plot"])

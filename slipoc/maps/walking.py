@@ -263,6 +263,8 @@ def _bad(*xs) -> bool:
 def _ds_status(o, x_f):
     """Status and reason of a double stance from the map's flags, else ``None``."""
     s_lo = o["s_lo"]
+    if o["vb_in_ds"] and not o["s_vb"][2] > 0:  # the maps see dx only at their events
+        return "backward", "the predicted forward speed is not positive at the virtual bottom"
     if _bad(s_lo, o["t_lo"]) or not o["liftoff_found"]:
         return "no_liftoff", "the analytic double stance found no hind-leg liftoff (57)"
     if s_lo[1] <= 0:
@@ -362,12 +364,16 @@ def step_result(method: str, out: dict, vlo, theta_td: float, p, k_update: float
     return res
 
 
-def double_stance_result(
-    method: str, out: dict, state, feet, k: float, k_update: float
-) -> StepResult:
-    """A :class:`StepResult` of the double-stance map alone (touchdown at t = 0)."""
+def double_stance_result(method: str, out: dict, state, feet, p, k_update: float) -> StepResult:
+    """A :class:`StepResult` of the double-stance map alone (touchdown at t = 0).
+
+    ``p = (m, k, l0, b, g)``. A touchdown at which a leg already pulls or unloads,
+    or the mass moves backward, fails as in the exact simulator
+    (:func:`slipoc.models.walking.start_failure`), before the map's flags.
+    """
     o = {n: np.asarray(v, dtype=float).ravel() for n, v in out.items()}
     o = {n: (v[0] if v.size == 1 else v) for n, v in o.items()}
+    k = float(p[1])
     res = StepResult(
         status="ok",
         method=method,
@@ -386,6 +392,11 @@ def double_stance_result(
     res.touchdown = _event(0.0, state, E=o["E_td"])
     res.energy["E_td"] = float(o["E_td"])
     res.stats["residual"] = float(o["residual"])
+    start = MW.start_failure(state, MW.parameters(*p, feet=feet, contact=(1.0, 1.0)), MW.DS_START)
+    if start:
+        res.status, res.reason = start
+        res.failure_phase, res.failure_state = "double_stance", res.touchdown
+        return res
     if o["vb_in_ds"]:
         res.virtual_bottom = _event(o["t_vb"], o["s_vb"])
         res.stiffness_after_bottom = float(k_update)
@@ -426,7 +437,7 @@ def check_method_parameters(
     for kk in (k, k_up):
         check_underdamped(
             "sqrt(2) * xi0 (bound on the AT-SLIP axial damping ratio)",
-            math.sqrt(2.0) * b / (2.0 * math.sqrt(m * kk)),
+            math.sqrt(2.0) * MW.damping_ratio(b, m, kk),
         )
     return k_up
 
@@ -454,4 +465,4 @@ def map_double_stance(walker, method: str, state, feet, stiffness_update=None) -
     p = [walker.m, walker.k, walker.l0, walker.b, walker.g]
     F = (walking_um if method == "um" else walking_pb).double_stance_function()
     out = F(s_td=list(state), feet=list(feet), p=p, k_update=k_up)
-    return double_stance_result(method, out, list(state), feet, walker.k, k_up)
+    return double_stance_result(method, out, list(state), feet, p, k_up)

@@ -114,19 +114,37 @@ def energy(s, p):
     return 0.5 * m * (s[2] ** 2 + s[3] ** 2) + m * g * s[1] + springs
 
 
+def square(x):
+    # x * x, not x ** 2: a Python float's power raises OverflowError past 1e154,
+    # where the product gives inf (which the callers' finiteness checks then see).
+    return x * x
+
+
+def damping_ratio(b: float, m: float, k: float) -> float:
+    """seed001's ``xi0 = b / (2 sqrt(m k))`` without under- or overflow of ``m k``.
+
+    ``sqrt(m) sqrt(k)`` is never 0 or inf for positive finite floats (``m k`` is,
+    for ``m = k = 1e-200``: the plain formula then divides by zero); the
+    quotient may still be ``inf`` (a huge ratio), which the callers refuse.
+    """
+    return b / (2.0 * math.sqrt(m) * math.sqrt(k))
+
+
 def vlo_energy(y, dx, dy, m, k, l0, g):
     """Energy at a VLO: the stance leg vertical with length ``y`` (seed001 s.6.2) [J].
 
-    Plain arithmetic, so it serves numbers and SX alike (one source).
+    ``E_v = m (dx^2 + dy^2)/2 + k (l0 - y)^2/2 + m g y``. Plain arithmetic, so it
+    serves numbers and SX alike (one source); a float result past the float
+    range is ``inf``, never an OverflowError.
     """
-    return 0.5 * m * (dx**2 + dy**2) + 0.5 * k * (l0 - y) ** 2 + m * g * y
+    return 0.5 * m * (square(dx) + square(dy)) + 0.5 * k * square(l0 - y) + m * g * y
 
 
 def min_vlo_energy(theta, m, k, l0, g):
     """seed001 s.5.1's E_min with ``sin(alpha) = cos(theta)``: the VLO energy of the
     mass at rest at the touchdown height on a vertical stance leg [J]."""
     c = ca.cos(theta) if isinstance(theta, (ca.SX, ca.MX)) else math.cos(theta)
-    return m * g * l0 * c + 0.5 * k * l0**2 * (1.0 - c) ** 2
+    return m * g * l0 * c + 0.5 * k * square(l0) * square(1.0 - c)
 
 
 def event_record(s, p):
@@ -180,4 +198,70 @@ def functions() -> dict[str, ca.Function]:
         "rhs": ca.Function("bslip_rhs", [s, p], [rhs(s, p)], ["s", "p"], ["s_dot"]),
         "events": ca.Function("bslip_events", [s, p], [events(s, p)], ["s", "p"], ["g"]),
         "record": ca.Function("bslip_record", [s, p], [event_record(s, p)], ["s", "p"], ["record"]),
+        "event_rates": ca.Function(
+            "bslip_event_rates",
+            [s, p],
+            [events(s, p), ca.jacobian(events(s, p), s) @ rhs(s, p)],
+            ["s", "p"],
+            ["g", "g_dot"],
+        ),
     }
+
+
+def parameters(m, k, l0, b, g, feet=(0.0, 0.0), contact=(1.0, 0.0), y_td=0.0, l_min=0.0):
+    """The parameter vector :data:`PARAMS` as a list of floats."""
+    return [m, k, l0, b, g, feet[0], feet[1], contact[0], contact[1], y_td, l_min]
+
+
+#: Leg length slack at touchdown, relative to l0 (BSLIP.double_stance accepts
+#: legs up to ``l0 (1 + LENGTH_SLACK)``: round-off of a leg landing stretched).
+LENGTH_SLACK = 1e-9
+
+#: Phase-start checks (:func:`start_failure`): the component of :data:`EVENTS`,
+#: the status and reason when it holds, and whether the force of the length
+#: slack (``k LENGTH_SLACK l0``) is allowed for.
+SS1_START = (("force_hind", "airborne", "the stance leg pulls or unloads at the VLO", False),)
+DS_START = (
+    (
+        "force_hind",
+        "airborne",
+        "the hind leg pulls or unloads at touchdown (no double stance)",
+        True,
+    ),
+    ("force_fore", "fore_liftoff", "the fore leg pulls or unloads at touchdown", True),
+    (
+        "forward_speed",
+        "backward",
+        "the mass moves backward at touchdown (dx <= 0, not rising)",
+        False,
+    ),
+)
+SS2_START = (
+    ("force_fore", "airborne", "the fore leg unloads at the hind leg's liftoff", False),
+    ("forward_speed", "backward", "the mass moves backward at the hind leg's liftoff", False),
+)
+
+
+def start_failure(s, p, checks) -> tuple[str, str] | None:
+    """``(status, reason)`` of the first of ``checks`` that holds at a phase start, else None.
+
+    ``checks`` (:data:`SS1_START`, :data:`DS_START`, :data:`SS2_START`) name event
+    functions watched from + to - (a leg force: the leg unloads, seed001 (57);
+    the forward speed: the mass moves backward, docs/conventions.md). An event
+    search only sees a component that starts above zero and crosses it; one
+    that starts *at or below* zero is missed, and the leg would pull on the
+    ground. So each phase start asks here: the component is below ``-tol``
+    (``tol`` the force of a leg longer than ``l0`` by the length slack, where
+    allowed, else 0), or at most zero and decreasing (``g <= 0`` and
+    ``dg/dt < 0`` along seed001 (1): a leg at rest length whose mass moves away
+    from its foot unloads at once; ``dx = 0`` with a backward net force).
+    ``s = (x, y, dx, dy)``, ``p`` the parameter vector :data:`PARAMS`.
+    """
+    g, g_dot = functions()["event_rates"](s, p)
+    slack_force = LENGTH_SLACK * float(p[1]) * float(p[2])
+    for name, status, reason, slack in checks:
+        comp = EVENTS.index(name)
+        value, rate = float(g[comp]), float(g_dot[comp])
+        if value < -(slack_force if slack else 0.0) or (value <= 0.0 and rate < 0.0):
+            return status, reason
+    return None

@@ -16,8 +16,10 @@ from functools import cache
 import numpy as np
 
 from ..codegen import FastCall
+from ..errors import InvalidParameterError
 from ..models import walking as W
 from ..results import EventState, StepResult, Trajectory
+from ..validation import check_positive
 from .engine import Stepper, Tolerances
 
 
@@ -94,6 +96,54 @@ class _Phases:
         self.items.append((outcome, p.copy(), label))
 
 
+#: Leg length slack at touchdown (re-exported for BSLIP.double_stance).
+LENGTH_SLACK = W.LENGTH_SLACK
+
+
+def _lost_at_start(kit, s, p, checks, phase, res: StepResult, t) -> bool:
+    """Fail ``res`` if a watched + to - condition already holds at a phase start
+    (:func:`slipoc.models.walking.start_failure`); True when it was failed."""
+    failure = W.start_failure(s, p, checks)
+    if failure is None:
+        return False
+    res.status, res.reason = failure
+    res.failure_phase, res.failure_state = phase, _event(kit, t, s, p)
+    return True
+
+
+def time_scale(m, k, l0, g) -> float | None:
+    """The walker's fastest rate omega [1/s] that sets step sizes and time limits.
+
+    ``max(sqrt(2 k / m), sqrt(g / l0))``: the double-stance spring (seed001
+    (8), both legs) and the pendulum of the stance leg. None when a parameter
+    combination puts the derived step sizes (``0.02 / omega``) or phase time
+    limit (``20 pi / omega``) outside the float range, e.g. ``k = 5e-324``
+    with ``g / l0`` underflowing too.
+    """
+    # Python floats: a product or quotient out of range is inf or 0, never an exception.
+    omega = max(math.sqrt(2.0 * k / m), math.sqrt(g / l0))
+    ok = math.isfinite(omega) and omega > 0.0
+    return omega if ok and math.isfinite(20.0 * math.pi / omega) and 0.02 / omega > 0.0 else None
+
+
+def _no_time_scale(res: StepResult, m, k, l0, g) -> StepResult:
+    res.status = "integration_failed"
+    res.reason = (
+        "step size out of the float range: the walker's rates sqrt(2 k / m) = "
+        f"{math.sqrt(2.0 * k / m):g} 1/s and sqrt(g / l0) = {math.sqrt(g / l0):g} 1/s "
+        "give no finite positive step size and time limit"
+    )
+    return res
+
+
+def _liftoff_energies(res: StepResult, p, l0) -> None:
+    """``E_lo`` (hind spring included), the hind spring's energy and ``E_lo_after``."""
+    spring_h = 0.5 * p[W.I_K] * W.square(l0 - res.liftoff.l_h)
+    res.energy.update(
+        E_lo=res.liftoff.E, E_spring_hind_lo=spring_h, E_lo_after=res.liftoff.E - spring_h
+    )
+
+
 def _integrate(kit, s, p, t0, t_max, spec, omega, tol, dense):
     return kit["stepper"].integrate(
         s,
@@ -118,6 +168,8 @@ def double_stance(
     virtual-bottom :class:`EventState` and returning the stiffness to use from
     there on (seed001 (63)).
     """
+    if _lost_at_start(kit, s, p, W.DS_START, "double_stance", res, t):
+        return None
     marks = list(_DS_MARKS)
     t_end = t + t_max
     while True:
@@ -145,12 +197,16 @@ def double_stance(
                 res.virtual_bottom = ev
                 if stiffness_update is not None:
                     k_new = stiffness_update(ev) if callable(stiffness_update) else stiffness_update
-                    if not (math.isfinite(k_new) and k_new > 0):
+                    try:  # a callable's answer is user data: any value, any type
+                        k_new = check_positive("stiffness update", k_new)
+                    except InvalidParameterError:
                         res.status = "no_liftoff"
-                        res.reason = f"stiffness update returned {k_new!r} (must be > 0)"
+                        res.reason = (
+                            f"stiffness update returned {k_new!r} (a finite stiffness > 0 N/m)"
+                        )
                         res.failure_phase, res.failure_state = "double_stance", ev
                         return None
-                    p[W.I_K] = float(k_new)
+                    p[W.I_K] = k_new
                     omega = max(omega, math.sqrt(k_new / p[0]))
         if comp in (W.EV_MID, W.EV_VBOTTOM):
             s, t = out.x, out.t
@@ -186,8 +242,8 @@ def step(
     """
     kit = _kit()
     l_min = 0.05 * l0 if collapse_length is None else collapse_length
-    omega = math.sqrt(2 * k / m)
-    t_max = max_phase_time if max_phase_time is not None else 20.0 * math.pi / omega + 5.0
+    omega = time_scale(m, k, l0, g)
+    t_max = max_phase_time or (20.0 * math.pi / omega + 5.0 if omega else math.inf)
     y_td = l0 * math.cos(touchdown_angle)
     p = np.array([m, k, l0, b, g, 0.0, 0.0, 1.0, 0.0, y_td, l_min])
     s = np.array([0.0, vlo_height, vlo_speed, vlo_vertical_speed])
@@ -214,9 +270,10 @@ def step(
         res.stats["steps"] = sum(out.n_steps for out, _, _ in phases.items)
         return res
 
-    if res.vlo.F_h < 0.0:
-        res.status, res.reason = "airborne", "the stance leg pulls at the VLO (force < 0)"
-        res.failure_phase, res.failure_state = "vlo", res.vlo
+    if omega is None:
+        _no_time_scale(res, m, k, l0, g)
+        return finish()
+    if _lost_at_start(kit, s, p, W.SS1_START, "vlo", res, 0.0):
         return finish()
     # SS1 on the hind leg until the swing leg's tip reaches the ground (56).
     if abs(vlo_height - y_td) <= 1e-12 and vlo_vertical_speed <= 0.0:
@@ -257,12 +314,11 @@ def step(
     res.stiffness_after_bottom = float(p[W.I_K])
     if lo is None:
         return finish()
-    spring_h = 0.5 * p[W.I_K] * (l0 - res.liftoff.l_h) ** 2
-    res.energy.update(
-        E_lo=res.liftoff.E, E_spring_hind_lo=spring_h, E_lo_after=res.liftoff.E - spring_h
-    )
+    _liftoff_energies(res, p, l0)
     # SS2 on the fore leg until the mass is above it (the next VLO).
     p[W.I_CH] = 0.0
+    if _lost_at_start(kit, lo.x, p, W.SS2_START, "single_stance_2", res, lo.t):
+        return finish()
     out = _integrate(kit, lo.x, p, lo.t, lo.t + t_max, _SS2, omega, tolerances, dense)
     phases.add(out, p, "single_stance")
     if out.event != 0:
@@ -299,8 +355,8 @@ def double_stance_map(
     """seed001's touchdown-to-liftoff map, exact: DS from ``state = (x, y, dx, dy)``."""
     kit = _kit()
     l_min = 0.05 * l0 if collapse_length is None else collapse_length
-    omega = math.sqrt(2 * k / m)
-    t_max = max_phase_time if max_phase_time is not None else 20.0 * math.pi / omega + 5.0
+    omega = time_scale(m, k, l0, g)
+    t_max = max_phase_time or (20.0 * math.pi / omega + 5.0 if omega else math.inf)
     x_h, x_f = feet
     p = np.array([m, k, l0, b, g, x_h, x_f, 1.0, 1.0, 0.0, l_min])
     s = np.asarray(state, dtype=float)
@@ -314,6 +370,8 @@ def double_stance_map(
     phases = _Phases([])
     res.touchdown = _event(kit, 0.0, s, p)
     res.energy["E_td"] = res.touchdown.E
+    if omega is None:
+        return _no_time_scale(res, m, k, l0, g)
     lo = double_stance(
         kit,
         res,
@@ -329,10 +387,7 @@ def double_stance_map(
     )
     res.stiffness_after_bottom = float(p[W.I_K])
     if lo is not None:
-        spring_h = 0.5 * p[W.I_K] * (l0 - res.liftoff.l_h) ** 2
-        res.energy.update(
-            E_lo=res.liftoff.E, E_spring_hind_lo=spring_h, E_lo_after=res.liftoff.E - spring_h
-        )
+        _liftoff_energies(res, p, l0)
     if dense:
         res.trajectory = _trajectory(kit, phases, tolerances.dense_dt)
     return res
