@@ -24,6 +24,7 @@ import math
 from functools import cache
 
 import casadi as ca
+import numpy as np
 
 PARAMS = ("m", "k", "l0", "b", "g", "x_h", "x_f", "c_h", "c_f", "y_td", "l_min")
 STATE = ("x", "y", "dx", "dy")
@@ -242,7 +243,7 @@ SS2_START = (
 )
 
 
-def start_failure(s, p, checks) -> tuple[str, str] | None:
+def start_failure(s, p, checks, rates=None) -> tuple[str, str] | None:
     """``(status, reason)`` of the first of ``checks`` that holds at a phase start, else None.
 
     ``checks`` (:data:`SS1_START`, :data:`DS_START`, :data:`SS2_START`) name event
@@ -255,9 +256,12 @@ def start_failure(s, p, checks) -> tuple[str, str] | None:
     allowed, else 0), or at most zero and decreasing (``g <= 0`` and
     ``dg/dt < 0`` along seed001 (1): a leg at rest length whose mass moves away
     from its foot unloads at once; ``dx = 0`` with a backward net force).
-    ``s = (x, y, dx, dy)``, ``p`` the parameter vector :data:`PARAMS`.
+    ``s = (x, y, dx, dy)``, ``p`` the parameter vector :data:`PARAMS`;
+    ``rates`` evaluates ``functions()["event_rates"]`` (a faster wrapper of it),
+    by default that Function itself.
     """
-    g, g_dot = functions()["event_rates"](s, p)
+    g, g_dot = (rates or functions()["event_rates"])(s, p)
+    g, g_dot = np.asarray(g, dtype=float).ravel(), np.asarray(g_dot, dtype=float).ravel()
     slack_force = LENGTH_SLACK * float(p[1]) * float(p[2])
     for name, status, reason, slack in checks:
         comp = EVENTS.index(name)

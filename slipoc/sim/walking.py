@@ -26,7 +26,11 @@ from .engine import Stepper, Tolerances
 @cache
 def _kit():
     f = W.functions()
-    return {"stepper": Stepper(f["rhs"], f["events"], "bslip"), "record": FastCall(f["record"])}
+    return {
+        "stepper": Stepper(f["rhs"], f["events"], "bslip"),
+        "record": FastCall(f["record"]),
+        "rates": FastCall(f["event_rates"]),
+    }
 
 
 _SS1 = [(W.EV_TD, -1), (W.EV_FH, -1), (W.EV_HEIGHT, -1), (W.EV_COLLAPSE_H, -1), (W.EV_DX, -1)]
@@ -103,7 +107,7 @@ LENGTH_SLACK = W.LENGTH_SLACK
 def _lost_at_start(kit, s, p, checks, phase, res: StepResult, t) -> bool:
     """Fail ``res`` if a watched + to - condition already holds at a phase start
     (:func:`slipoc.models.walking.start_failure`); True when it was failed."""
-    failure = W.start_failure(s, p, checks)
+    failure = W.start_failure(s, p, checks, kit["rates"])
     if failure is None:
         return False
     res.status, res.reason = failure
