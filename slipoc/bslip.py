@@ -22,8 +22,6 @@ from .results import (
     EventState,
     Run,
     StepResult,
-    _finite_event_problems,
-    checked,
 )
 from .sim import walking as _exact
 from .validation import check_choice, check_real
@@ -69,48 +67,6 @@ def _sequence(name: str, value, n: int, allowed: str) -> list:
         if len(value) == n:
             return list(value)
     raise InvalidParameterError(name, value, allowed)
-
-
-def checked_double_stance(result: StepResult, l0: float) -> StepResult:
-    """:func:`slipoc.results.checked` for the touchdown-to-liftoff map (no VLOs).
-
-    The invariants of an ``ok`` double stance (docs/conventions.md): every event
-    finite, touchdown before liftoff (``t_lo > 0``), ``dx >= 0`` at touchdown (the
-    given state) and ``dx > 0`` at every later event, both legs no longer than
-    ``l0`` at touchdown, the feet in order, finite energies. A broken one makes
-    the status ``invalid_result``.
-    """
-    if not result.ok:
-        return result
-    ev = result.events()
-    if result.liftoff is None or result.touchdown is None:
-        bad = ["missing touchdown or liftoff"]
-    else:
-        # The midpoint and the virtual bottom come in either order, both in [t_td, t_lo].
-        t_td, t_lo = result.touchdown.t, result.liftoff.t
-        bad = _finite_event_problems(ev) + [
-            f"{n} at t = {e.t!r} s, outside the double stance [{t_td!r}, {t_lo!r}] s"
-            for n, e in ev.items()
-            if n != "touchdown" and not t_td <= e.t <= t_lo
-        ]
-        if not t_lo > t_td:
-            bad.append(f"liftoff at t = {t_lo!r} s, not after touchdown")
-    bad += [
-        f"dx = {e.dx:.6g} m/s at {n}"
-        for n, e in ev.items()
-        if not (e.dx >= 0.0 if n == "touchdown" else e.dx > 0.0)
-    ]
-    for foot, name in ((result.x_hind, "l_h"), (result.x_fore, "l_f")):
-        length = math.hypot(result.touchdown.x - foot, result.touchdown.y)
-        if not length <= l0 * (1.0 + _exact.LENGTH_SLACK):
-            bad.append(f"{name} = {length:.9g} m > l0 = {l0:g} m at touchdown")
-    if not result.x_hind < result.x_fore:
-        bad.append(f"feet out of order: x_hind = {result.x_hind!r}, x_fore = {result.x_fore!r}")
-    bad += [f"energy {k} = {v!r}" for k, v in result.energy.items() if not math.isfinite(v)]
-    if bad:
-        result.status, result.reason = "invalid_result", "; ".join(bad)
-        result.failure_state = None
-    return result
 
 
 #: A neutral angle's residual |midpoint dy| must be below this fraction of the
@@ -269,25 +225,22 @@ class BSLIP(SpringLeg):
             else check_bounded("max_phase_time", max_phase_time, 0.0, low_open=True)
         )
         if method != "exact":  # seed001's analytic maps (slipoc.maps.walking)
-            return checked(_maps.map_step(self, method, y, v, th, vy, stiffness_update), self.l0)
+            return _maps.map_step(self, method, y, v, th, vy, stiffness_update)
         self.check_exact_damping(None if callable(stiffness_update) else stiffness_update)
-        return checked(
-            _exact.step(
-                self.m,
-                self.k,
-                self.l0,
-                self.b,
-                self.g,
-                y,
-                v,
-                th,
-                vlo_vertical_speed=vy,
-                stiffness_update=stiffness_update,
-                max_phase_time=mpt,
-                dense=dense,
-                **self._kw(),
-            ),
+        return _exact.step(
+            self.m,
+            self.k,
             self.l0,
+            self.b,
+            self.g,
+            y,
+            v,
+            th,
+            vlo_vertical_speed=vy,
+            stiffness_update=stiffness_update,
+            max_phase_time=mpt,
+            dense=dense,
+            **self._kw(),
         )
 
     def double_stance(
@@ -313,7 +266,8 @@ class BSLIP(SpringLeg):
         ``"backward"`` if ``dx < 0`` (or ``dx = 0`` with a backward net leg
         force, docs/conventions.md), ``"airborne"`` if the hind leg already
         pulls or unloads (no double stance), ``"fore_liftoff"`` if the fore leg
-        does. An ``ok`` result passes :func:`checked_double_stance`.
+        does. An ``ok`` result passes
+        :func:`slipoc.sim.walking.checked_double_stance`.
         """
         check_choice("method", method, self.METHODS)
         if isinstance(state, EventState):
@@ -342,10 +296,9 @@ class BSLIP(SpringLeg):
         if stiffness_update is not None and not callable(stiffness_update):
             stiffness_update = check_parameter("stiffness_update", stiffness_update)
         if method != "exact":
-            res = _maps.map_double_stance(self, method, s, (x_h, x_f), stiffness_update)
-            return checked_double_stance(res, self.l0)
+            return _maps.map_double_stance(self, method, s, (x_h, x_f), stiffness_update)
         self.check_exact_damping(None if callable(stiffness_update) else stiffness_update)
-        res = _exact.double_stance_map(
+        return _exact.double_stance_map(
             self.m,
             self.k,
             self.l0,
@@ -357,7 +310,6 @@ class BSLIP(SpringLeg):
             dense=dense,
             **self._kw(),
         )
-        return checked_double_stance(res, self.l0)
 
     def neutral_angle(
         self,

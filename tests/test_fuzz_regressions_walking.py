@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 import slipoc
-from slipoc.bslip import checked_double_stance
 from slipoc.models import walking as W
 from slipoc.results import STATUSES, EventState
 from slipoc.sim import walking as exact
+from slipoc.sim.walking import checked_double_stance
 
 METHODS = slipoc.BSLIP.METHODS
 
@@ -286,3 +286,17 @@ def test_energies_overflow_to_inf_not_to_an_exception():
     for method in METHODS:
         s = w.step(0.97e300, 1.0, 0.25, method=method)
         assert s.status in STATUSES and s.status != "invalid_result", s.reason
+
+
+def test_every_map_step_result_is_checked():
+    """maps.walking.step_result (BSLIP.step and the walking controllers' predict_step)
+    turns an ok that holds a NaN into invalid_result itself, not only in BSLIP.step."""
+    from slipoc.maps import walking as MW
+
+    p = [80.0, 20000.0, 1.0, 0.0, 9.81]
+    out = MW.return_map_function("um")(vlo=[0.98, 1.0, 0.0], theta_td=0.2305, k_update=2e4, p=p)
+    out = dict(out)
+    assert MW.step_result("um", out, (0.98, 1.0, 0.0), 0.2305, p, 2e4).ok
+    out["E_v_next"] = math.nan
+    s = MW.step_result("um", out, (0.98, 1.0, 0.0), 0.2305, p, 2e4)
+    assert s.status == "invalid_result" and "E_v_next" in s.reason

@@ -25,7 +25,8 @@ import casadi as ca
 import numpy as np
 
 from ..models import walking as MW
-from ..results import EventState, StepResult
+from ..results import EventState, StepResult, checked
+from ..sim.walking import checked_double_stance
 from . import walking_pb, walking_um
 from .oscillator import first_phase_root
 from .walking_um import hind_force, segment
@@ -283,7 +284,8 @@ def step_result(method: str, out: dict, vlo, theta_td: float, p, k_update: float
 
     ``out`` maps :data:`STEP_OUT` names to numbers or arrays. The status is
     inferred from the flags (a NaN or an event not found is a failure with a
-    reason, never an exception). ``p = (m, k, l0, b, g)``.
+    reason, never an exception), and an ``ok`` passes
+    :func:`slipoc.results.checked`. ``p = (m, k, l0, b, g)``.
     """
     o = {n: np.asarray(v, dtype=float).ravel() for n, v in out.items()}
     o = {n: (v[0] if v.size == 1 else v) for n, v in o.items()}
@@ -361,7 +363,7 @@ def step_result(method: str, out: dict, vlo, theta_td: float, p, k_update: float
     res.vlo_next = _event(o["t_vlo"], s_v, E=o["E_v_next"])
     res.energy["E_v_next"] = float(o["E_v_next"])
     res.energy["E_loss"] = float(o["E_loss"])
-    return res
+    return checked(res, l0)  # every caller's ok (BSLIP.step, the controllers) is checked
 
 
 def double_stance_result(method: str, out: dict, state, feet, p, k_update: float) -> StepResult:
@@ -407,7 +409,7 @@ def double_stance_result(method: str, out: dict, state, feet, p, k_update: float
         return res
     res.liftoff = _event(o["t_lo"], o["s_lo"], E=o["E_lo"])
     res.energy.update(E_lo=float(o["E_lo"]), E_loss=float(o["E_loss"]))
-    return res
+    return checked_double_stance(res, float(p[2]))
 
 
 def check_method_parameters(

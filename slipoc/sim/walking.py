@@ -18,7 +18,7 @@ import numpy as np
 from ..codegen import FastCall
 from ..errors import InvalidParameterError
 from ..models import walking as W
-from ..results import EventState, StepResult, Trajectory
+from ..results import EventState, StepResult, Trajectory, _finite_event_problems, checked
 from ..validation import check_positive
 from .engine import Stepper, Tolerances
 
@@ -113,6 +113,48 @@ def _lost_at_start(kit, s, p, checks, phase, res: StepResult, t) -> bool:
     res.status, res.reason = failure
     res.failure_phase, res.failure_state = phase, _event(kit, t, s, p)
     return True
+
+
+def checked_double_stance(result: StepResult, l0: float) -> StepResult:
+    """:func:`slipoc.results.checked` for the touchdown-to-liftoff map (no VLOs).
+
+    The invariants of an ``ok`` double stance (docs/conventions.md): every event
+    finite, touchdown before liftoff (``t_lo > 0``), ``dx >= 0`` at touchdown (the
+    given state) and ``dx > 0`` at every later event, both legs no longer than
+    ``l0`` at touchdown, the feet in order, finite energies. A broken one makes
+    the status ``invalid_result``.
+    """
+    if not result.ok:
+        return result
+    ev = result.events()
+    if result.liftoff is None or result.touchdown is None:
+        bad = ["missing touchdown or liftoff"]
+    else:
+        # The midpoint and the virtual bottom come in either order, both in [t_td, t_lo].
+        t_td, t_lo = result.touchdown.t, result.liftoff.t
+        bad = _finite_event_problems(ev) + [
+            f"{n} at t = {e.t!r} s, outside the double stance [{t_td!r}, {t_lo!r}] s"
+            for n, e in ev.items()
+            if n != "touchdown" and not t_td <= e.t <= t_lo
+        ]
+        if not t_lo > t_td:
+            bad.append(f"liftoff at t = {t_lo!r} s, not after touchdown")
+    bad += [
+        f"dx = {e.dx:.6g} m/s at {n}"
+        for n, e in ev.items()
+        if not (e.dx >= 0.0 if n == "touchdown" else e.dx > 0.0)
+    ]
+    for foot, name in ((result.x_hind, "l_h"), (result.x_fore, "l_f")):
+        length = math.hypot(result.touchdown.x - foot, result.touchdown.y)
+        if not length <= l0 * (1.0 + LENGTH_SLACK):
+            bad.append(f"{name} = {length:.9g} m > l0 = {l0:g} m at touchdown")
+    if not result.x_hind < result.x_fore:
+        bad.append(f"feet out of order: x_hind = {result.x_hind!r}, x_fore = {result.x_fore!r}")
+    bad += [f"energy {k} = {v!r}" for k, v in result.energy.items() if not math.isfinite(v)]
+    if bad:
+        result.status, result.reason = "invalid_result", "; ".join(bad)
+        result.failure_state = None
+    return result
 
 
 def time_scale(m, k, l0, g) -> float | None:
@@ -242,7 +284,8 @@ def step(
 ) -> StepResult:
     """One exact walking step from a VLO at ``t = 0, x = 0`` (inputs validated).
 
-    See :meth:`slipoc.BSLIP.step` for the arguments.
+    See :meth:`slipoc.BSLIP.step` for the arguments. The result has passed
+    :func:`slipoc.results.checked`.
     """
     kit = _kit()
     l_min = 0.05 * l0 if collapse_length is None else collapse_length
@@ -272,7 +315,7 @@ def step(
             res.trajectory = _trajectory(kit, phases, tolerances.dense_dt)
         res.stats["phases"] = len(phases.items)
         res.stats["steps"] = sum(out.n_steps for out, _, _ in phases.items)
-        return res
+        return checked(res, l0)  # an ok never hides a NaN or a broken invariant
 
     if omega is None:
         _no_time_scale(res, m, k, l0, g)
@@ -356,7 +399,10 @@ def double_stance_map(
     tolerances=Tolerances(),
     dense=False,
 ) -> StepResult:
-    """seed001's touchdown-to-liftoff map, exact: DS from ``state = (x, y, dx, dy)``."""
+    """seed001's touchdown-to-liftoff map, exact: DS from ``state = (x, y, dx, dy)``.
+
+    The result has passed :func:`checked_double_stance`.
+    """
     kit = _kit()
     l_min = 0.05 * l0 if collapse_length is None else collapse_length
     omega = time_scale(m, k, l0, g)
@@ -375,7 +421,7 @@ def double_stance_map(
     res.touchdown = _event(kit, 0.0, s, p)
     res.energy["E_td"] = res.touchdown.E
     if omega is None:
-        return _no_time_scale(res, m, k, l0, g)
+        return _no_time_scale(res, m, k, l0, g)  # not ok: nothing to check
     lo = double_stance(
         kit,
         res,
@@ -394,7 +440,7 @@ def double_stance_map(
         _liftoff_energies(res, p, l0)
     if dense:
         res.trajectory = _trajectory(kit, phases, tolerances.dense_dt)
-    return res
+    return checked_double_stance(res, l0)
 
 
 def _trajectory(kit, phases: _Phases, dt) -> Trajectory:
