@@ -199,8 +199,8 @@ class BSLIP(SpringLeg):
         stiffness_update : float or callable, optional
             The stiffness of both legs from the virtual bottom on [N/m], in
             [1e-9, 1e9] (seed001 (63)); a callable receives the virtual-bottom
-            state, and an answer that is not such a number ends the step
-            ``no_liftoff``.
+            state, and an answer that is not a finite stiffness > 0 ends the
+            step ``no_liftoff`` (exact method; the maps take numbers only).
         dense : bool
             Also return dense samples.
         max_phase_time : float, optional

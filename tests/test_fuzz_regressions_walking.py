@@ -300,3 +300,11 @@ def test_every_map_step_result_is_checked():
     out["E_v_next"] = math.nan
     s = MW.step_result("um", out, (0.98, 1.0, 0.0), 0.2305, p, 2e4)
     assert s.status == "invalid_result" and "E_v_next" in s.reason
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_touchdown_past_the_fore_foot_is_no_vlo(method):
+    """x > x_fore at touchdown: the mass has passed over the fore foot (the - to + watch
+    of x - x_fore starts past zero); the double stance was integrated to an ok liftoff."""
+    s = walker().double_stance((0.35, 0.9, 1.0, -0.1), (0.0, 0.3), method)
+    assert s.status == "no_vlo", (s.status, s.reason)

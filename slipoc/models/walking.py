@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from functools import cache
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -218,28 +219,37 @@ def parameters(m, k, l0, b, g, feet=(0.0, 0.0), contact=(1.0, 0.0), y_td=0.0, l_
 #: legs up to ``l0 (1 + LENGTH_SLACK)``: round-off of a leg landing stretched).
 LENGTH_SLACK = 1e-9
 
-#: Phase-start checks (:func:`start_failure`): the component of :data:`EVENTS`,
-#: the status and reason when it holds, and whether the force of the length
-#: slack (``k LENGTH_SLACK l0``) is allowed for.
-SS1_START = (("force_hind", "airborne", "the stance leg pulls or unloads at the VLO", False),)
+
+class StartCheck(NamedTuple):
+    """A condition of :func:`start_failure`: event ``event`` of :data:`EVENTS`,
+    watched from + to - when ``sign = 1`` (from - to + when ``sign = -1``), ends the
+    phase with ``status`` and ``reason``; ``slack`` allows for the force of the
+    touchdown length slack (``k LENGTH_SLACK l0``)."""
+
+    event: str
+    status: str
+    reason: str
+    slack: bool = False
+    sign: int = 1
+
+
+SS1_START = (StartCheck("force_hind", "airborne", "the stance leg pulls or unloads at the VLO"),)
 DS_START = (
-    (
+    StartCheck(
         "force_hind",
         "airborne",
         "the hind leg pulls or unloads at touchdown (no double stance)",
         True,
     ),
-    ("force_fore", "fore_liftoff", "the fore leg pulls or unloads at touchdown", True),
-    (
-        "forward_speed",
-        "backward",
-        "the mass moves backward at touchdown (dx <= 0, not rising)",
-        False,
+    StartCheck("force_fore", "fore_liftoff", "the fore leg pulls or unloads at touchdown", True),
+    StartCheck("over_fore", "no_vlo", "the mass is past the fore foot at touchdown", sign=-1),
+    StartCheck(
+        "forward_speed", "backward", "the mass moves backward at touchdown (dx <= 0, not rising)"
     ),
 )
 SS2_START = (
-    ("force_fore", "airborne", "the fore leg unloads at the hind leg's liftoff", False),
-    ("forward_speed", "backward", "the mass moves backward at the hind leg's liftoff", False),
+    StartCheck("force_fore", "airborne", "the fore leg unloads at the hind leg's liftoff"),
+    StartCheck("forward_speed", "backward", "the mass moves backward at the hind leg's liftoff"),
 )
 
 
@@ -248,7 +258,8 @@ def start_failure(s, p, checks, rates=None) -> tuple[str, str] | None:
 
     ``checks`` (:data:`SS1_START`, :data:`DS_START`, :data:`SS2_START`) name event
     functions watched from + to - (a leg force: the leg unloads, seed001 (57);
-    the forward speed: the mass moves backward, docs/conventions.md). An event
+    the forward speed: the mass moves backward, docs/conventions.md; with
+    ``sign = -1`` from - to +: the mass passing over the fore foot). An event
     search only sees a component that starts above zero and crosses it; one
     that starts *at or below* zero is missed, and the leg would pull on the
     ground. So each phase start asks here: the component is below ``-tol``
@@ -263,9 +274,9 @@ def start_failure(s, p, checks, rates=None) -> tuple[str, str] | None:
     g, g_dot = (rates or functions()["event_rates"])(s, p)
     g, g_dot = np.asarray(g, dtype=float).ravel(), np.asarray(g_dot, dtype=float).ravel()
     slack_force = LENGTH_SLACK * float(p[1]) * float(p[2])
-    for name, status, reason, slack in checks:
-        comp = EVENTS.index(name)
-        value, rate = float(g[comp]), float(g_dot[comp])
-        if value < -(slack_force if slack else 0.0) or (value <= 0.0 and rate < 0.0):
-            return status, reason
+    for check in checks:
+        comp = EVENTS.index(check.event)
+        value, rate = check.sign * float(g[comp]), check.sign * float(g_dot[comp])
+        if value < -(slack_force if check.slack else 0.0) or (value <= 0.0 and rate < 0.0):
+            return check.status, check.reason
     return None
