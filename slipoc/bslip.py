@@ -395,6 +395,12 @@ class BSLIP(SpringLeg):
         a callable of the virtual-bottom state, seed001 (63)). Each step's
         final stiffness carries over to the next step's stance leg unless
         the control sets it again.
+
+        The start VLO (``vlo_height``, ``vlo_speed``, ``vlo_vertical_speed``, as
+        for :meth:`step`), ``method``, ``n_steps`` (an integer >= 1) and a
+        constant or sequence ``control`` are checked before the first step:
+        :class:`InvalidParameterError`, not a ``"control_failed"`` run. What a
+        callable control returns is checked per step (``"control_failed"``).
         """
         walkers = [self]  # the walker of the next step: its stiffness carries over
         # Every argument is checked before the first step: a bad start is the
