@@ -308,3 +308,12 @@ def test_a_touchdown_past_the_fore_foot_is_no_vlo(method):
     of x - x_fore starts past zero); the double stance was integrated to an ok liftoff."""
     s = walker().double_stance((0.35, 0.9, 1.0, -0.1), (0.0, 0.3), method)
     assert s.status == "no_vlo", (s.status, s.reason)
+
+
+@pytest.mark.parametrize("method", ["um", "pb"])
+def test_a_map_touchdown_that_is_nan_is_not_airborne(method):
+    """k = 1e-9 N/m (in the numerical domain): the maps' single stance gives a NaN
+    touchdown, and the NaN comparisons of the "hind leg loaded" flag read as airborne
+    (the exact model: leg_collapsed). A NaN touchdown is no_touchdown."""
+    s = walker(k=1e-9).step(0.97, 1e-9, 0.25, method=method)
+    assert s.status == "no_touchdown" and "finite" in s.reason, (s.status, s.reason)

@@ -316,6 +316,14 @@ def step_result(method: str, out: dict, vlo, theta_td: float, p, k_update: float
         )
         return res
 
+    if _bad(o["s_td"], o["t_td"]):
+        # Before the flags: a NaN compares false, which would read as "unloaded".
+        return fail(
+            "no_touchdown",
+            "the analytic single stance gives no finite touchdown (56) for these parameters",
+            "single_stance_1",
+            res.vlo,
+        )
     if not o["hind_loaded"]:
         return fail(
             "airborne",
