@@ -109,7 +109,7 @@ class _KeyLines:
         self.starts = [0] + [m.end() for m in re.finditer("\n", text)]
         try:
             self._document()
-        except (IndexError, ValueError, AttributeError, tomllib.TOMLDecodeError):
+        except (IndexError, ValueError, AttributeError, RecursionError, tomllib.TOMLDecodeError):
             pass
 
     def _note(self, path, at: int):

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Callable, Collection, Iterable, Iterator, Mapping
 from dataclasses import MISSING, Field, dataclass, field, fields, is_dataclass, replace
 from typing import TYPE_CHECKING, Any, ClassVar, Self, TypeVar
@@ -46,10 +47,19 @@ KeyParts = tuple[str | int, ...]
 Refusals = Iterable[tuple[KeyParts, str]]
 
 
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
 def _dotted(parts: Iterable[str | int]) -> str:
+    """``model.k``, ``simulation.terrain[2]``; a key that is not a bare TOML key is quoted
+    as TOML writes it (``model."a\\nb"``), so no control character reaches a message."""
     out = ""
     for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+        if isinstance(p, int):
+            out += f"[{p}]"
+            continue
+        key = p if _BARE_KEY.fullmatch(p) else _toml_string(p)
+        out += f".{key}" if out else key
     return out
 
 
@@ -89,12 +99,25 @@ def _type_name(v: object) -> str:
     return "a table" if is_dataclass(v) else f"a {type(v).__name__}"
 
 
+#: The longest value text quoted in a message (a huge or deeply nested value is cut).
+_QUOTE_MAX = 80
+
+
 def _got(v: object) -> str:
     if is_dataclass(v):
         return f"got a {type(v).__name__}"
     if isinstance(v, dict):
         return "got a table"
-    return f"got {_type_name(v)} {_toml_value(v) if _writable(v) else repr(v)}"
+    return f"got {_type_name(v)} {_quoted(v)}"
+
+
+def _quoted(v: object) -> str:
+    """The value as TOML text for a message, at most :data:`_QUOTE_MAX` characters."""
+    try:
+        text = _toml_value(v) if _writable(v) else repr(v)
+    except (RecursionError, ValueError):  # nested too deep; an int too long for str()
+        text = "[...]" if isinstance(v, (list, tuple)) else f"<{type(v).__name__}>"
+    return text if len(text) <= _QUOTE_MAX else text[: _QUOTE_MAX - 3] + "..."
 
 
 # -- TOML output -----------------------------------------------------------------------
@@ -225,7 +248,14 @@ class _Number(_Kind):
         return f"{lb}{fmt(self.low)}, {fmt(self.high)}{ub}"
 
     def _value(self, v: Any) -> Any:
-        if not math.isfinite(v):
+        if isinstance(v, int) and not self.integer:
+            try:  # a TOML integer may have any size; beyond the float range it is no number
+                v = float(v)
+            except OverflowError:
+                raise _Bad(
+                    f"out of range: must be in {self.interval()}; got {_quoted(v)}"
+                ) from None
+        if isinstance(v, float) and not math.isfinite(v):
             raise _Bad(f"must be a finite number in {self.interval()}; got {v!r}")
         if (
             v < self.low
@@ -233,7 +263,7 @@ class _Number(_Kind):
             or (self.low_open and v == self.low)
             or (self.high_open and v == self.high)
         ):
-            raise _Bad(f"out of range: must be in {self.interval()}; got {v!r}")
+            raise _Bad(f"out of range: must be in {self.interval()}; got {_quoted(v)}")
         return int(v) if self.integer else float(v)
 
     def describe(self) -> str:

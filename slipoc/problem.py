@@ -84,6 +84,8 @@ __all__ = [
     "loads",
     "schema_reference",
     "study_reference",
+    "generated_docs",
+    "update_docs",
     "MODEL_TYPES",
     "MAX_FILE_BYTES",
 ]
@@ -92,7 +94,9 @@ __all__ = [
 MODEL_TYPES = ("slip", "bslip", "actuated")
 _POSITIVE = _Number(0.0, low_open=True)
 _NONNEGATIVE = _Number(0.0)
-_DENSE_DT = _Number(0.0, 0.1, low_open=True)
+#: Dense samples at least 1 us apart: a million per simulated second is finer than any
+#: figure needs, and a smaller spacing asks for more samples than memory holds.
+_DENSE_DT = _Number(1e-6, 0.1)
 
 
 @_documented
@@ -162,6 +166,15 @@ class ModelSpec(_Schema):
                 yield (key,), f"not a key of model.type = {json.dumps(self.type)}: {which}"
         if self.b is not None and self.zeta0 is not None:
             yield ("zeta0",), "give model.b or model.zeta0, not both"
+        if self.type != "actuated" and not 0.0 < self.m * self.k < math.inf:
+            # The damping ratio b / (2 sqrt(m k)) and the leg's natural frequency need it.
+            yield (
+                ("k",),
+                f"out of range: the product m k = {self.m * self.k!r} must be a positive "
+                "finite number (m and k this small or large leave the damping ratio "
+                "b / (2 sqrt(m k)) undefined)",
+            )
+            return
         if self.b is not None and self.damping_ratio >= 1.0:
             yield (
                 ("b",),
@@ -224,7 +237,7 @@ def _touchdown(low):
 _PER_STRIDE_POSITIVE = _AnyOf(_POSITIVE, _Array(_POSITIVE))
 _DENSE_DOC = "Record dense samples (trajectory.csv and the force panel of the plot)."
 _DT_DOC = (
-    "Spacing of the dense samples. With stiffness_update, steps after the first "
+    "Spacing of the dense samples, at least 1e-6 s. With stiffness_update, steps after the first "
     "update are sampled at the default 1e-3 s (BSLIP.simulate does not carry it yet)."
 )
 
@@ -278,7 +291,13 @@ class RunningSimulation(_Schema):
         unit="m",
     )
     dense: bool = _param(_DENSE_DOC, _Flag(), True)
-    dense_dt: float = _param("Spacing of the dense samples.", _DENSE_DT, 0.001, unit="s")
+    dense_dt: float = _param(
+        "Spacing of the dense samples, at least 1e-6 s (finer sampling is refused: "
+        "it would not fit in memory).",
+        _DENSE_DT,
+        0.001,
+        unit="s",
+    )
 
     @property
     def count(self) -> int:
@@ -609,7 +628,19 @@ def loads(text: str, file: str | None = None) -> Problem:
         m = re.search(r"at line (\d+)", str(e))
         line = int(m.group(1)) if m else max(1, len(text.splitlines()))
         raise ProblemFileError(f"TOML syntax error: {e}", "", line, file) from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise ProblemFileError(
+            f"values nested deeper than {MAX_DEPTH} arrays or tables", "", None, file
+        ) from None
     lines = _KeyLines(text).map
+    deep = _too_deep(data)
+    if deep is not None:
+        raise ProblemFileError(
+            f"nested deeper than {MAX_DEPTH} arrays or tables (problem files nest a few)",
+            _dotted(deep),
+            _line_for(lines, deep),
+            file,
+        )
     try:
         problem = _Table(Problem).check(data)
     except _Bad as e:
@@ -617,6 +648,25 @@ def loads(text: str, file: str | None = None) -> Problem:
     object.__setattr__(problem, "file", file)
     object.__setattr__(problem, "_lines", lines)
     return problem
+
+
+#: The deepest nesting of arrays and tables a problem file may have. Problem files nest a
+#: few levels; the limit keeps the validators (which recurse) from a RecursionError.
+MAX_DEPTH = 32
+
+
+def _too_deep(data) -> tuple | None:
+    """The key path of the first value nested deeper than :data:`MAX_DEPTH`, else None."""
+    todo = [((), data)]
+    while todo:
+        parts, v = todo.pop()
+        if len(parts) > MAX_DEPTH:
+            return parts[:MAX_DEPTH]
+        if isinstance(v, dict):
+            todo.extend((parts + (k,), x) for k, x in v.items())
+        elif isinstance(v, list):
+            todo.extend((parts + (i,), x) for i, x in enumerate(v))
+    return None
 
 
 # -- the reference text of docs/problem-files.md -------------------------------------------
@@ -679,3 +729,36 @@ def study_reference(name: str) -> str:
 
     nested(st.options, "study")
     return "\n".join(out)
+
+
+def generated_docs() -> dict[str, str]:
+    """The generated regions of docs/problem-files.md: marker name -> its text.
+
+    ``schema_reference()`` holds every table of a problem file but ``[study]``;
+    ``study_reference()`` the ``[study]`` table of every registered study type, in
+    the registry's order. The document keeps each between ``<!-- BEGIN name ...
+    -->`` and ``<!-- END name -->`` lines (:func:`update_docs` rewrites them).
+    """
+    from . import studies
+
+    return {
+        "schema_reference()": schema_reference(),
+        "study_reference()": "\n".join(study_reference(n) for n in studies.load_all()),
+    }
+
+
+def update_docs(text: str) -> str:
+    """``text`` (docs/problem-files.md) with every generated region regenerated.
+
+    A region whose BEGIN or END marker is missing or given twice is an error
+    (ValueError), never a document silently left half generated.
+    """
+    for name, body in generated_docs().items():
+        begin = re.findall(rf"^<!-- BEGIN {re.escape(name)}.*-->$", text, re.M)
+        end = f"<!-- END {name} -->"
+        if len(begin) != 1 or text.count(end) != 1:
+            raise ValueError(f"docs: the region {name} needs one BEGIN and one END marker")
+        head, rest = text.split(begin[0] + "\n", 1)
+        _, tail = rest.split(end, 1)
+        text = head + begin[0] + "\n" + body.rstrip("\n") + "\n" + end + tail
+    return text

@@ -948,12 +948,6 @@ def test_a_refused_out_leaves_no_new_parent_folder(tmp_path):
     assert not (tmp_path / "new").exists()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: a problem file with an integer no float can hold "
-    "(k = 1e309 written as an integer) ends the slipoc command in an OverflowError "
-    "traceback with exit code 1 (the documented code of a failed gait), not exit 2",
-)
 def test_a_huge_integer_in_a_problem_file_is_exit_2_without_a_traceback(tmp_path):
     f = tmp_path / "huge.toml"
     f.write_text(edited(RUNNING, "k = 1000.0", "k = 1" + "0" * 309))
@@ -965,13 +959,6 @@ def _limit_memory(limit: int = 6 << 30):  # the subprocess may not take the mach
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: dense_dt has no lower bound ((0, 0.1] in the "
-    "schema) and the dense sampling no cap: dense_dt = 1e-12 asks numpy for "
-    "1.8 TiB (a MemoryError traceback, exit 1; without a memory limit the "
-    "machine's), 1e-7 runs for minutes",
-)
 def test_a_tiny_dense_dt_is_refused_or_bounded(tmp_path):
     f = tmp_path / "tiny_dt.toml"
     f.write_text(

@@ -300,12 +300,6 @@ def test_degenerate_files(data, work):
 RUNNING_TEXT = TEXTS["running_simulation.toml"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: a TOML integer beyond the float range (tomllib "
-    "reads any size) raises OverflowError in slipoc._toml._Number._value "
-    "(math.isfinite), not ProblemFileError; the CLI then shows a traceback",
-)
 @pytest.mark.parametrize(
     "old,new",
     [
@@ -325,13 +319,6 @@ def test_an_integer_no_float_can_hold_is_a_problem_file_error(old, new, work):
     assert problem is None and "out of range" in str(e)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: an array nested a few hundred deep raises "
-    "RecursionError (depth 400: slipoc._toml._got/_toml_value quoting the value; "
-    "depth 2000: tomllib itself, and loads() catches only TOMLDecodeError), not "
-    "ProblemFileError",
-)
 @pytest.mark.parametrize("depth", [400, 2000])
 def test_a_deeply_nested_array_is_a_problem_file_error(depth, work):
     f = work / "deep.toml"
@@ -343,12 +330,6 @@ def test_a_deeply_nested_array_is_a_problem_file_error(depth, work):
     check_message(e, f)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: the [key.path] of a ProblemFileError shows a quoted "
-    "key's control characters raw (a newline splits the message, an ESC reaches "
-    "the terminal); the rest of the message escapes them (json.dumps)",
-)
 @pytest.mark.parametrize("key", ["a\nb", "\x1b[31mred"], ids=["newline", "escape"])
 def test_a_key_with_control_characters_is_named_without_them(key, work):
     f = work / "control.toml"
@@ -358,12 +339,6 @@ def test_a_key_with_control_characters_is_named_without_them(key, work):
     assert not any(ord(c) < 0x20 or ord(c) == 0x7F for c in str(e)), repr(str(e))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: positive model.m and model.k whose product underflows (m = k = 1e-200, with b "
-    "given) make ModelSpec._cross divide by 2 sqrt(m k) = 0: load raises ZeroDivisionError; "
-    "SLIP(m=1e-200, k=1e-200, l0=1, b=0).stride(...) and the deadbeat controller too",
-)
 def test_a_vanishing_m_times_k_is_a_problem_file_error(work):
     f = work / "tiny.toml"
     text = TEXTS["walking_simulation.toml"]

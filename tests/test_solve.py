@@ -194,15 +194,26 @@ def test_failed_study_exits_1_and_still_writes(tmp_path):
     assert doc["solver"]["success"] is False
 
 
-def test_docs_embed_the_running_study_references():
+def test_docs_hold_the_generated_references_of_every_study():
+    """Each generated region of docs/problem-files.md sits between its own BEGIN and END
+    markers and equals the text generated from the classes (every registered study)."""
     doc = (ROOT / "docs" / "problem-files.md").read_text(encoding="utf-8")
-    assert P.schema_reference() in doc
-    for name in ("deadbeat", "running_ocp", "walking_ocp", "deadbeat_damping"):
-        assert P.study_reference(name) in doc, (
-            f"docs/problem-files.md is out of date: paste python -c 'import slipoc.problem "
-            f"as p; print(p.study_reference(\"{name}\"))'")
+    assert P.update_docs(doc) == doc, (
+        "docs/problem-files.md is out of date: run python -c \"import slipoc.problem as p, "
+        "pathlib; f = pathlib.Path('docs/problem-files.md'); "
+        "f.write_text(p.update_docs(f.read_text()))\"")
+    from slipoc import studies
+    for name in studies.load_all():
+        assert f'### [study] type = "{name}"' in doc, name
     for key in ("study", "target", "solver", "extra"):
         assert f"`{key}`" in doc
+
+
+def test_a_lost_docs_marker_is_an_error():
+    doc = (ROOT / "docs" / "problem-files.md").read_text(encoding="utf-8")
+    for marker in ("<!-- END study_reference() -->", "<!-- END schema_reference() -->"):
+        with pytest.raises(ValueError, match="marker"):
+            P.update_docs(doc.replace(marker, ""))
 
 
 def _tiny_fig3(tmp_path, zeta_n=2):
