@@ -554,6 +554,21 @@ def _param(
     return field(metadata=md) if default is MISSING else field(default=default, metadata=md)
 
 
+def _field_of(cls: type[_Schema], name: str, default: Any = MISSING) -> Any:
+    """The field ``name`` of the Schema ``cls``, for another table to compose by reference.
+
+    Its documentation, kind, unit and order relations are ``cls``'s, and so is its
+    default unless the composing table gives its own (a study that reproduces a
+    paper's figure with that figure's setting). A study that passes a field on to
+    the runtime class it configures declares it this way instead of again.
+    """
+    f = cls.__dataclass_fields__[name]
+    default = f.default if default is MISSING else default
+    if default is MISSING:
+        return field(metadata=f.metadata)
+    return field(default=default, metadata=f.metadata)
+
+
 def _field_text(f: Field[Any]) -> str:
     """The "type and range" text of a field: its kind, then its order relations."""
     out = f.metadata["kind"].describe()
@@ -567,7 +582,15 @@ _S = TypeVar("_S", bound="_Schema")
 
 def _documented(cls: type[_S]) -> type[_S]:
     """Append a numpydoc Attributes section generated from the field metadata."""
-    lines = ["", "    Attributes", "    ----------"]
+    lines = [
+        "",
+        "    Validated on construction: a value its field does not allow raises",
+        "    :class:`~slipoc.options.OptionError` (an :class:`~slipoc.InvalidParameterError`",
+        "    naming the key path).",
+        "",
+        "    Attributes",
+        "    ----------",
+    ]
     for f in fields(cls):
         md = f.metadata
         default = "required" if f.default is MISSING else f"default {_default_text(f.default)}"
@@ -634,6 +657,12 @@ class _Schema:
             elif isinstance(v, _Schema):
                 changes[f.name] = v.resolved(model)
         return replace(self, **changes) if changes else self
+
+    def shared(self, cls: type[_Schema]) -> dict[str, Any]:
+        """This table's values of the fields it shares with ``cls`` (by name): what a study
+        passes on to the runtime class it composes, e.g. ``cls(**study.shared(cls))``."""
+        mine = self.__dataclass_fields__
+        return {f.name: getattr(self, f.name) for f in fields(cls) if f.name in mine}
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (arrays as lists, nested tables as dicts, None kept)."""
@@ -715,6 +744,7 @@ class _AxisOf(_Table):
 # -- the public names -------------------------------------------------------------------------
 Schema = _Schema
 param = _param
+field_of = _field_of
 documented = _documented
 Number = _Number
 Count = _Count
@@ -732,6 +762,7 @@ Never = _Never
 __all__ = [
     "Schema",
     "param",
+    "field_of",
     "documented",
     "Number",
     "Count",

@@ -60,11 +60,7 @@ STEP_STATUSES = {
 @documented
 @dataclass(frozen=True, kw_only=True)
 class DeadbeatOptions(Schema):
-    """Settings of :class:`DeadbeatController` (SI units); the deadbeat study's keys too.
-
-    Validated on construction (:class:`~slipoc.options.OptionError`, an
-    :class:`~slipoc.InvalidParameterError` naming the key path).
-    """
+    """Settings of :class:`DeadbeatController` (SI units); the deadbeat study's keys too."""
 
     bounds: InputBounds = param(
         "The input box (touchdown angle, decompression stiffness).",

@@ -45,9 +45,9 @@ import casadi as ca
 import numpy as np
 
 from ..codegen import FastCall
-from ..errors import InvalidParameterError
 from ..models import actuated as M
 from ..ocp.flat_qp import FlatQPOptions, StanceQP
+from ..options import Array, Count, Flag, Number, Refusals, Schema, Table, Text, documented, param
 from ..sim.actuated_laws import ScheduledLaw
 from .flight import FlightPlanner
 
@@ -76,68 +76,91 @@ def seed003_touchdown(apex_height=1.02, apex_speed=4.5, angle_offset=0.0):
     return np.array([float(M.theta_from_slipoc(th)), td.thetadot, td.r, td.rdot])
 
 
-@dataclass(frozen=True)
-class FlatControlOptions:
-    """Options of :class:`FlatController` (SI units).
+_POS = Number(0.0, low_open=True)
 
-    Attributes
-    ----------
-    qp : FlatQPOptions
-        The stance QP (default: the QP's defaults with two linearisations of
-        the input limits; the flight optimisation's value function V_S uses
-        one, for speed).
-    mode : {"event", "receding"}
-        Plan at touchdown/take-off only, or re-plan at ``rate``.
-    rate : float
-        Re-planning rate [Hz] of ``"receding"`` (seed003: 20 Hz).
-    sim_mode : {"exact", "zoh"}, optional
-        How the simulator applies the inputs; default "exact" for "event",
-        "zoh" for "receding".
-    control_period : float
-        ZOH period [s] (seed003: 1 kHz).
-    target_apex : (float, float)
-        Desired apex (height [m], speed [m/s]) defining the take-off target.
-    w_max, w_weight, n_grid : float, float, int
-        Flight optimisation (:class:`~slipoc.control.flight.FlightPlanner`).
-    saturate, fallback : bool
-    overrun_jerk : float
-        [m/s^3], see the module docstring.
-    tracking : {"flat", "open_loop"}
-        Stance inputs ``u = psi(y_measured, yddot_plan(t))`` (the default:
-        the actual flat accelerations are the planned ones) or seed003's
-        open loop ``u = psi(y_plan(t), yddot_plan(t))``; identical on an
-        undisturbed plan.
-    noise : float
-        Bound of the uniform noise on both measured speeds [m/s].
-    seed : int
-        Seed of the noise generator.
-    """
 
-    qp: FlatQPOptions = FlatQPOptions(linearization_iterations=2)
-    mode: str = "event"
-    rate: float = 20.0
-    sim_mode: str | None = None
-    control_period: float = 1e-3
-    target_apex: tuple = (1.02, 4.5)
-    w_max: float = 2 * math.pi
-    w_weight: float = 0.0
-    n_grid: int = 10
-    saturate: bool = True
-    fallback: bool = True
-    overrun_jerk: float = 1000.0
-    tracking: str = "flat"
-    noise: float = 0.0
-    seed: int = 0
+@documented
+@dataclass(frozen=True, kw_only=True)
+class FlatControlOptions(Schema):
+    """Options of :class:`FlatController` (SI units); the flat studies take theirs from here."""
 
-    def __post_init__(self):
-        if self.mode not in ("event", "receding"):
-            raise InvalidParameterError("mode", self.mode, "'event' or 'receding'")
-        if self.sim_mode not in (None, "exact", "zoh"):
-            raise InvalidParameterError("sim_mode", self.sim_mode, "'exact' or 'zoh'")
-        if self.tracking not in ("flat", "open_loop"):
-            raise InvalidParameterError("tracking", self.tracking, "'flat' or 'open_loop'")
-        if not self.rate > 0:
-            raise InvalidParameterError("rate", self.rate, "> 0 [Hz]")
+    qp: FlatQPOptions = param(
+        "The stance QP (default: the QP's defaults with two linearisations of the input "
+        "limits; the flight optimisation's value function V_S uses one, for speed).",
+        Table(FlatQPOptions),
+        FlatQPOptions(linearization_iterations=2),
+    )
+    mode: str = param(
+        'Flat controller: "event" (plan at touchdown and take-off only) or "receding" '
+        "(re-plan at rate).",
+        Text(("event", "receding")),
+        "event",
+    )
+    rate: float = param(
+        "Re-planning rate of the receding mode (Chen 2020: 20 Hz).", _POS, 20.0, unit="Hz"
+    )
+    sim_mode: str | None = param(
+        'How the simulator applies the inputs: "exact" or "zoh" (none: "exact" for the '
+        'event mode, "zoh" for the receding one).',
+        Text(("exact", "zoh")),
+        None,
+    )
+    control_period: float = param(
+        "Zero-order-hold period (Chen 2020: 1 kHz).",
+        Number(0.0, 0.1, low_open=True),
+        1e-3,
+        unit="s",
+    )
+    target_apex: tuple = param(
+        "Desired apex [height, speed] that defines the take-off target.",
+        Array(_POS),
+        (1.02, 4.5),
+        unit="m, m/s",
+    )
+    w_max: float = param(
+        "Flight optimisation: bound on the swing-leg angular speed (FlightPlanner).",
+        _POS,
+        2 * math.pi,
+        unit="rad/s",
+    )
+    w_weight: float = param(
+        "Flight optimisation: running cost w_weight w^2 (Chen 2020's c(x_f, w)).",
+        Number(0.0),
+        0.0,
+        unit="1/(rad^2 s)",
+    )
+    n_grid: int = param(
+        "Flight optimisation: admissible touchdown angles scanned before the refinement.",
+        Count(1000),
+        10,
+    )
+    saturate: bool = param(
+        "Clip the applied inputs to |u1| <= u1_max, |u2| <= u2_max.", Flag(), True
+    )
+    fallback: bool = param(
+        "Solve the penalty form when the constrained QP is infeasible.", Flag(), True
+    )
+    overrun_jerk: float = param(
+        "Fall rate of the vertical acceleration after the planned T_S (module docstring).",
+        _POS,
+        1000.0,
+        unit="m/s^3",
+    )
+    tracking: str = param(
+        'Stance inputs u = psi(y_measured, yddot_plan(t)) ("flat": the actual flat '
+        'accelerations are the planned ones) or Chen 2020\'s open loop ("open_loop": '
+        "u = psi(y_plan(t), yddot_plan(t))); identical on an undisturbed plan.",
+        Text(("flat", "open_loop")),
+        "flat",
+    )
+    noise: float = param(
+        "Bound of the uniform noise on both measured speeds.", Number(0.0), 0.0, unit="m/s"
+    )
+    seed: int = param("Seed of the noise generator.", Number(0, 2**63, integer=True), 0)
+
+    def _cross(self) -> Refusals:
+        if len(self.target_apex) != 2:
+            yield ("target_apex",), f"must be [height, speed]; got {len(self.target_apex)} values"
 
     @property
     def simulation_mode(self) -> str:

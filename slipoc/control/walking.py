@@ -30,14 +30,28 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .._common import Run
 from ..errors import InvalidParameterError, SolveError
+from ..options import (
+    Array,
+    Count,
+    Flag,
+    Number,
+    Range,
+    Refusals,
+    Scaled,
+    Schema,
+    Text,
+    documented,
+    param,
+)
 from ..results import EventState, StepResult
-from ..validation import check_choice, check_real
+from ..validation import check_real
 from .walking_maps import _fast, regulated_map_function, vb_to_vlo_function  # noqa: F401
 
 #: seed001 (61): alpha in [65, 90) deg from the horizontal, i.e. theta in (0, 25 deg].
@@ -59,38 +73,61 @@ DECISION_STATUSES = {
 }
 
 
-@dataclass(frozen=True)
-class TouchdownPolicyOptions:
-    """Settings of :class:`TouchdownPolicy` (SI units).
+#: A touchdown angle from the vertical, as (61) may choose it [rad]: [0, pi/2).
+ANGLE = Number(0.0, math.pi / 2, high_open=True)
 
-    Attributes
-    ----------
-    touchdown_angle_bounds : (float, float)
-        ``(theta_lo, theta_hi)`` [rad] from the vertical; ``theta_lo`` is open
-        (the scan starts ``1e-6`` rad above it). Default seed001's
-        ``(0, 25 deg)``, i.e. alpha in [65, 90) deg.
-    map : {"pb", "um", "um_regulated"} or None
-        The return map ``P``; None: ``"pb"`` for a lossless walker (seed001
-        s.6.1), ``"um_regulated"`` for a damped one (see the module docstring).
-    weights : (float, float, float)
-        Weights of the next-VLO errors in ``y`` [1/m], ``dx``, ``dy`` [s/m].
-    n_scan : int
-        Angles of the bracketing scan (26: 1 deg apart over 25 deg).
-    xtol : float
-        Absolute angle tolerance of the Brent search [rad].
-    regulation_iterations : int
-        ``iterations`` of :func:`regulated_map_function` (``"um_regulated"``).
-    compiled : bool
-        Compile the map to C (cached); False uses casadi's virtual machine.
-    """
 
-    touchdown_angle_bounds: tuple[float, float] = (0.0, THETA_MAX)
-    map: str | None = None
-    weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    n_scan: int = 26
-    xtol: float = 1e-6
-    regulation_iterations: int = 1
-    compiled: bool = True
+@documented
+@dataclass(frozen=True, kw_only=True)
+class TouchdownPolicyOptions(Schema):
+    """Settings of :class:`TouchdownPolicy` (SI units); the walking studies' keys too."""
+
+    touchdown_angle_bounds: tuple = param(
+        "Angle interval (theta_lo, theta_hi] of (61), from the vertical; theta_lo is open "
+        "(the scan starts 1e-6 rad above it). Default Shahbazi 2017's alpha in "
+        "[65, 90) deg.",
+        Range(ANGLE),
+        (0.0, THETA_MAX),
+        unit="rad",
+    )
+    map: str | None = param(
+        'The return map P of (61): "pb", "um" or "um_regulated" (the UM map with the '
+        'damping and the coming update (63)); none: "pb" for a lossless walker '
+        '(Shahbazi 2017 s.6.1), "um_regulated" for a damped one.',
+        Text(POLICY_MAPS),
+        None,
+    )
+    weights: tuple = param(
+        "Weights of the next-VLO errors in y, dx, dy (three numbers).",
+        Array(Number(0.0)),
+        (1.0, 1.0, 1.0),
+        unit="1/m, s/m, s/m",
+    )
+    n_scan: int = param(
+        "Angles of the bracketing scan (26: 1 deg apart over 25 deg).", Count(10000, low=3), 26
+    )
+    xtol: float = param(
+        "Absolute angle tolerance of the Brent search.",
+        Number(0.0, low_open=True),
+        1e-6,
+        unit="rad",
+    )
+    regulation_iterations: int = param(
+        'Repetitions of (63) inside the "um_regulated" prediction (1: the seed\'s formula).',
+        Count(20),
+        1,
+    )
+    compiled: bool = param(
+        "Compile the map to C (cached); false uses casadi's virtual machine.", Flag(), True
+    )
+
+    def map_for(self, walker: Any) -> str:
+        """The map the policy predicts with on ``walker`` (``map``, or its rule for none)."""
+        return self.map or ("pb" if walker.b == 0 else "um_regulated")
+
+    def _cross(self) -> Refusals:
+        if len(self.weights) != 3:
+            yield ("weights",), f"must be three numbers (y, dx, dy); got {len(self.weights)}"
 
 
 @dataclass
@@ -145,26 +182,13 @@ class TouchdownPolicy:
     """
 
     def __init__(self, walker, options: TouchdownPolicyOptions | None = None):
+        if options is not None and not isinstance(options, TouchdownPolicyOptions):
+            raise InvalidParameterError("options", options, "a TouchdownPolicyOptions")
         o = TouchdownPolicyOptions() if options is None else options
-        lo, hi = (
-            check_real("touchdown_angle_bounds", v, 0.0, math.pi / 2, high_open=True)
-            for v in o.touchdown_angle_bounds
-        )
-        if not lo < hi:
-            raise InvalidParameterError(
-                "touchdown_angle_bounds",
-                o.touchdown_angle_bounds,
-                "[lower, upper] with lower < upper",
-            )
-        kind = o.map or ("pb" if walker.b == 0 else "um_regulated")
-        check_choice("map", kind, POLICY_MAPS)
+        lo, hi = o.touchdown_angle_bounds
+        kind = o.map_for(walker)
         # PB is lossless only: for a damped walker it predicts the walker without its damper.
         kind_note = "lossless PB prediction of a damped walker" if kind == "pb" and walker.b else ""
-        if not (isinstance(o.n_scan, int) and o.n_scan >= 3):
-            raise InvalidParameterError("n_scan", o.n_scan, "an integer >= 3")
-        if len(o.weights) != 3 or not all(math.isfinite(v) and v >= 0 for v in o.weights):
-            raise InvalidParameterError("weights", o.weights, "three finite numbers >= 0")
-        check_real("xtol", o.xtol, 0.0, low_open=True)
         self.walker, self.options, self.map, self.note = walker, o, kind, kind_note
         self.lower, self.upper = lo + 1e-6, hi
         b = 0.0 if kind == "pb" else walker.b
@@ -257,24 +281,24 @@ class TouchdownPolicy:
 
 
 # -- the energy-regulating stiffness update (63) ---------------------------------------------------
-@dataclass(frozen=True)
-class EnergyRegulatorOptions:
-    """Settings of :class:`EnergyRegulator`.
+@documented
+@dataclass(frozen=True, kw_only=True)
+class EnergyRegulatorOptions(Schema):
+    """Settings of :class:`EnergyRegulator` (SI units)."""
 
-    Attributes
-    ----------
-    stiffness_bounds : (float, float) or None
-        Allowed ``k'`` [N/m]; None: ``(0.5 k, 10 k)``. A clipped update is
-        reported (``StiffnessDecision.status = "clipped"``).
-    iterations : int
-        Repetitions of (63) with ``H`` at the updated stiffness (1: the seed's).
-    compiled : bool
-        Compile ``H`` to C (cached).
-    """
-
-    stiffness_bounds: tuple[float, float] | None = None
-    iterations: int = 1
-    compiled: bool = True
+    stiffness_bounds: tuple = param(
+        "Allowed updated stiffness k' [lower, upper]; a clipped update is reported "
+        '(StiffnessDecision.status = "clipped").',
+        Range(Number(0.0, low_open=True)),
+        Scaled("k", 0.5, 10.0),
+        unit="N/m",
+    )
+    iterations: int = param(
+        "Repetitions of (63) with H at the updated stiffness (1: the seed's formula).",
+        Count(20),
+        1,
+    )
+    compiled: bool = param("Compile H to C (cached).", Flag(), True)
 
 
 @dataclass
@@ -310,15 +334,12 @@ class EnergyRegulator:
     """
 
     def __init__(self, walker, target_energy: float, options: EnergyRegulatorOptions | None = None):
-        o = EnergyRegulatorOptions() if options is None else options
+        if options is not None and not isinstance(options, EnergyRegulatorOptions):
+            raise InvalidParameterError("options", options, "an EnergyRegulatorOptions")
+        o = (EnergyRegulatorOptions() if options is None else options).resolved(walker)
         self.walker, self.options = walker, o
         self.target_energy = check_real("target_energy", target_energy, 0.0, low_open=True)
-        kb = o.stiffness_bounds or (0.5 * walker.k, 10.0 * walker.k)
-        self.k_lo, self.k_hi = (check_real("stiffness_bounds", v, 0.0, low_open=True) for v in kb)
-        if not self.k_lo < self.k_hi:
-            raise InvalidParameterError("stiffness_bounds", kb, "[lower, upper], lower < upper")
-        if not (isinstance(o.iterations, int) and o.iterations >= 1):
-            raise InvalidParameterError("iterations", o.iterations, "an integer >= 1")
+        self.k_lo, self.k_hi = o.stiffness_bounds
         self._fc = _fast("H", o.compiled)
         self.decisions: list[StiffnessDecision] = []
 
@@ -515,6 +536,7 @@ __all__ = [
     "vb_to_vlo_function",
     "regulated_map_function",
     "DECISION_STATUSES",
+    "ANGLE",
     "THETA_MAX",
     "POLICY_MAPS",
     "FAILED_COST",

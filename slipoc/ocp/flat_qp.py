@@ -63,98 +63,110 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..codegen import FastCall
-from ..errors import InvalidParameterError, SolveError
+from ..errors import SolveError
 from ..models import actuated as M
+from ..options import Array, Count, Flag, Number, Refusals, Schema, Text, documented, param
 from .basis import LegendreBasis, MonomialBasis, gauss_nodes
 from .passive_reference import PassiveReference, ReferenceBuilder
 
 __all__ = ["FlatQPOptions", "StanceQP", "StancePlan"]
 
 
-@dataclass(frozen=True)
-class FlatQPOptions:
-    """Options of the stance QP (defaults: the issue's workable set).
+_NONNEG = Number(0.0)
+_POS = Number(0.0, low_open=True)
 
-    Attributes
-    ----------
-    degree : int
-        Polynomial degree N of each flat output.
-    basis : {"legendre", "monomial"}
-    weights_running : (float, float, float)
-        q on (y, ydot, yddot) [1/(m^2 s), s/m^2, s^3/m^2].
-    weights_terminal : (float, float, float, float)
-        Q on (y1, y1dot, y2, y2dot) at T.
-    eps : float
-        Lower bound on the take-off vertical velocity y2dot(T) [m/s].
-    n_quadrature : int, optional
-        Gauss nodes of the running cost (default N + 5, at least N + 1).
-    n_collocation : int
-        Interior collocation nodes of the ground-force and limit constraints.
-    reference : {"closed_form", "integrate"}
-        Source of the passive reference (:mod:`slipoc.ocp.passive_reference`).
-    ground_force : bool
-        Impose yddot_2 >= -g at the collocation nodes.
-    limits : {"none", "penalty", "constraints"}
-    u1_max, u2_max : float
-        Actuator limits [m], [N m].
-    limit_weight : float
-        Weight of the soft limit penalty [1/s].
-    solver : {"clarabel", "cvxpy"}
-    cvxpy_solver : str
-        cvxpy's solver name ("CLARABEL", "OSQP", "SCS").
-    form : {"least_squares", "normal"}
-    tol : float
-        Solver tolerance (gap and feasibility).
-    static_regularization : float, optional
-        Clarabel's static regularisation constant (default clarabel's 1e-8).
-    check_tol : float
-        Constraint violation above which a "Solved" plan is "inaccurate".
-    takeoff_jerk : float
-        ``d^3 y2 / dt^3 (T) <= -takeoff_jerk`` [m/s^3]: the vertical force
-        crosses zero *downward* at T, so the simulator's take-off event (a
-        + to - crossing) fires there (None: no such constraint).
-    linearization_iterations : int
-        Solves per plan with input limits: the first linearises (8) about the
-        passive reference, each further one about the previous solution
-        (the bilinear terms of u2 make the first linearisation off by ~100 N m
-        on large corrections).
-    """
 
-    degree: int = 8
-    basis: str = "legendre"
-    weights_running: tuple = (1e3, 10.0, 1e-2)
-    weights_terminal: tuple = (1e2, 1e4, 1e4, 1e4)
-    eps: float = 0.01
-    n_quadrature: int | None = None
-    n_collocation: int = 11
-    reference: str = "closed_form"
-    ground_force: bool = True
-    limits: str = "constraints"
-    u1_max: float = 0.1
-    u2_max: float = 400.0
-    limit_weight: float = 1.0
-    solver: str = "clarabel"
-    cvxpy_solver: str = "CLARABEL"
-    form: str = "least_squares"
-    tol: float = 1e-9
-    static_regularization: float | None = None
-    check_tol: float = 1e-6
-    takeoff_jerk: float | None = 1.0
-    linearization_iterations: int = 1
+@documented
+@dataclass(frozen=True, kw_only=True)
+class FlatQPOptions(Schema):
+    """Options of the stance QP (Chen 2020 (14)); the flat studies take theirs from here."""
 
-    def __post_init__(self):
-        for name, choices in (
-            ("basis", ("legendre", "monomial")),
-            ("reference", ("closed_form", "integrate")),
-            ("limits", ("none", "penalty", "constraints")),
-            ("solver", ("clarabel", "cvxpy")),
-            ("form", ("least_squares", "normal")),
-        ):
-            if getattr(self, name) not in choices:
-                raise InvalidParameterError(name, getattr(self, name), f"one of {choices}")
+    degree: int = param(
+        "Polynomial degree N of each flat output (Legendre basis by default).",
+        Number(4, 16, integer=True),
+        8,
+    )
+    basis: str = param("Polynomial basis.", Text(("legendre", "monomial")), "legendre")
+    weights_running: tuple = param(
+        "Running-cost weights q on (y, ydot, yddot) (three numbers).",
+        Array(_NONNEG),
+        (1e3, 10.0, 1e-2),
+        unit="1/(m^2 s), s/m^2, s^3/m^2",
+    )
+    weights_terminal: tuple = param(
+        "Terminal-cost weights Q on (y1, y1dot, y2, y2dot) at T (four numbers).",
+        Array(_NONNEG),
+        (1e2, 1e4, 1e4, 1e4),
+    )
+    eps: float = param(
+        "Lower bound on the take-off vertical velocity y2dot(T).", _NONNEG, 0.01, unit="m/s"
+    )
+    n_quadrature: int | None = param(
+        "Gauss nodes of the running cost, at least degree + 1 (none: degree + 5).",
+        Count(1000),
+        None,
+    )
+    n_collocation: int = param(
+        "Interior collocation nodes of the ground-force and limit constraints.", Count(1000), 11
+    )
+    reference: str = param(
+        'Passive reference of the stance QP: "closed_form" (the analytic stance map, '
+        'microseconds) or "integrate" (exact, milliseconds); slipoc.ocp.passive_reference.',
+        Text(("closed_form", "integrate")),
+        "closed_form",
+    )
+    ground_force: bool = param(
+        "Impose yddot_2 >= -g (the foot pushes) at the collocation nodes.", Flag(), True
+    )
+    limits: str = param(
+        'Actuator limits |u1| <= u1_max, |u2| <= u2_max: "constraints" (linearised, at '
+        'collocation nodes), "penalty" (soft) or "none".',
+        Text(("none", "penalty", "constraints")),
+        "constraints",
+    )
+    u1_max: float = param("Leg-length actuator limit.", _POS, 0.1, unit="m")
+    u2_max: float = param("Hip torque limit.", _POS, 400.0, unit="N m")
+    limit_weight: float = param("Weight of the soft limit penalty.", _NONNEG, 1.0, unit="1/s")
+    solver: str = param("QP solver.", Text(("clarabel", "cvxpy")), "clarabel")
+    cvxpy_solver: str = param(
+        'cvxpy\'s solver name ("CLARABEL", "OSQP", "SCS") when solver = "cvxpy".',
+        Text(),
+        "CLARABEL",
+    )
+    form: str = param(
+        "How the cost reaches the solver.", Text(("least_squares", "normal")), "least_squares"
+    )
+    tol: float = param("Solver tolerance (gap and feasibility).", _POS, 1e-9)
+    static_regularization: float | None = param(
+        "Clarabel's static regularisation constant (none: clarabel's 1e-8).", _POS, None
+    )
+    check_tol: float = param(
+        'Constraint violation above which a "Solved" plan is "inaccurate".', _POS, 1e-6
+    )
+    takeoff_jerk: float | None = param(
+        "d^3 y2 / dt^3 (T) <= -takeoff_jerk: the vertical force crosses zero downward at T, so "
+        "the simulator's take-off event (a + to - crossing) fires there (none: no such "
+        "constraint).",
+        _NONNEG,
+        1.0,
+        unit="m/s^3",
+    )
+    linearization_iterations: int = param(
+        "Solves per plan with input limits: the first linearises (8) about the passive "
+        "reference, each further one about the previous solution (the bilinear terms of u2 "
+        "make the first linearisation off by ~100 N m on large corrections).",
+        Count(20),
+        1,
+    )
+
+    def _cross(self) -> Refusals:
+        for name, n in (("weights_running", 3), ("weights_terminal", 4)):
+            if len(getattr(self, name)) != n:
+                yield (name,), f"must be {n} numbers; got {len(getattr(self, name))}"
         if self.n_quadrature is not None and self.n_quadrature < self.degree + 1:
-            raise InvalidParameterError(
-                "n_quadrature", self.n_quadrature, f">= degree + 1 = {self.degree + 1}"
+            yield (
+                ("n_quadrature",),
+                f"must be >= degree + 1 = {self.degree + 1}; got {self.n_quadrature}",
             )
 
     @property

@@ -69,21 +69,35 @@ OCPBounds = InputBounds
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class OCPWeights(Schema):
-    """``[study.weights]``: cost weights of :class:`RunningOCP` (errors in m and m/s)."""
+class TrackingWeights(Schema):
+    """Cost weights of the running and the walking OCP (errors in m and m/s): the tracking
+    of the apex (or VLO) sequence and the effort of the inputs, per stride or step."""
 
-    height: float = param("Weight of (apex height - target)^2.", Number(0.0), 1.0)
-    speed: float = param("Weight of (apex speed - target)^2.", Number(0.0), 1.0)
-    stiffness: float = param("Effort weight of ((k_d - k)/k)^2 per stride.", Number(0.0), 1e-4)
-    angle_rate: float = param(
-        "Effort weight of (theta_i - theta_(i-1))^2 between strides.", Number(0.0), 1e-4
+    height: float = param("Weight of (apex or VLO height - target)^2.", Number(0.0), 1.0)
+    speed: float = param("Weight of (apex or VLO speed - target)^2.", Number(0.0), 1.0)
+    stiffness: float = param(
+        "Effort weight of ((k' - k)/k)^2, k' the decompression (running) or updated "
+        "(walking) stiffness.",
+        Number(0.0),
+        1e-4,
     )
-    liftoff_length: float = param(
-        "Effort weight of ((l0 - r_lo)/l0)^2 per stride.", Number(0.0), 1e-4
+    angle_rate: float = param(
+        "Effort weight of (theta_i - theta_(i-1))^2 between strides or steps.", Number(0.0), 1e-4
     )
 
     def vector(self) -> list[float]:
-        return [self.height, self.speed, self.stiffness, self.angle_rate, self.liftoff_length]
+        """The weights in the order of the NLP's weight parameters."""
+        return [getattr(self, f.name) for f in dataclasses.fields(self)]
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class OCPWeights(TrackingWeights):
+    """``[study.weights]``: cost weights of :class:`RunningOCP` (errors in m and m/s)."""
+
+    liftoff_length: float = param(
+        "Effort weight of ((l0 - r_lo)/l0)^2 per stride.", Number(0.0), 1e-4
+    )
 
 
 @documented
@@ -600,4 +614,11 @@ class RunningOCP:
         return plant.simulate(self.N, a.y, a.dx, ctl, terrain=terrain, dense=dense)
 
 
-__all__ = ["RunningOCP", "OCPSolution", "OCPBounds", "OCPWeights", "DYNAMICS"]
+__all__ = [
+    "RunningOCP",
+    "OCPSolution",
+    "OCPBounds",
+    "OCPWeights",
+    "TrackingWeights",
+    "DYNAMICS",
+]

@@ -27,16 +27,67 @@ inputs on :meth:`slipoc.BSLIP.simulate`.
 
 from __future__ import annotations
 
+import math
 import time
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
 
 from ..errors import InvalidParameterError
 from ..models import walking as W
+from ..options import Count, Flag, Number, Range, Scaled, Schema, Table, documented, param
 from ..results import EventState
 from ..sim.engine import fixed_steps
-from .multiple_shooting import OCPSolution, _status
+from .multiple_shooting import OCPSolution, TrackingWeights, _status
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class WalkingOCPOptions(Schema):
+    """Settings of :class:`WalkingOCP` and its :meth:`~WalkingOCP.solve`; the
+    ``walking_ocp`` study's keys too."""
+
+    N: int = param("Number of steps (VLO nodes 0..N).", Count(200))
+    stiffness_update: bool = param(
+        "Make the stiffness from each virtual bottom on a decision (Shahbazi 2017 (63)); "
+        "otherwise it stays k.",
+        Flag(),
+        True,
+    )
+    steps_per_phase: int = param("DOP853 steps per phase (four phases per step).", Count(200), 12)
+    max_iter: int = param("IPOPT iteration limit.", Count(10000), 300)
+    touchdown_angle: tuple = param(
+        "Touchdown angle bounds [lower, upper] from the vertical.",
+        Range(Number(0.0, math.pi / 2, low_open=True, high_open=True)),
+        (0.05, 0.7),
+        unit="rad",
+    )
+    stiffness: tuple = param(
+        "Stiffness-update bounds [lower, upper].",
+        Range(Number(0.0, low_open=True)),
+        Scaled("k", 0.5, 2.0),
+        unit="N/m",
+    )
+    weights: TrackingWeights = param(
+        "Cost weights of the tracking and the effort.", Table(TrackingWeights), TrackingWeights()
+    )
+    vertical_speed_weight: float = param(
+        "Cost weight of the VLO vertical speed squared: a small one keeps the gait from "
+        "bouncing without fighting the tracking.",
+        Number(0.0),
+        0.01,
+    )
+
+    def cost_weights(self) -> tuple[float, ...]:
+        """The five weights of :meth:`WalkingOCP.solve` (height, speed, stiffness effort,
+        angle rate, VLO vertical speed)."""
+        return (*self.weights.vector(), self.vertical_speed_weight)
+
+
+#: The declared defaults (a dataclass field's default is its class attribute).
+_D = WalkingOCPOptions
+_DEFAULT_WEIGHTS = WalkingOCPOptions(N=1).cost_weights()
 
 
 def _phase(s, p, T, n):
@@ -75,16 +126,17 @@ class WalkingOCP:
         walker,
         N: int,
         *,
-        stiffness_update: bool = True,
-        steps_per_phase: int = 12,
+        stiffness_update: bool = _D.stiffness_update,
+        steps_per_phase: int = _D.steps_per_phase,
         ipopt: dict | None = None,
     ):
-        if not isinstance(N, int) or N < 1:
-            raise InvalidParameterError("N", N, "an integer >= 1")
+        self.options = WalkingOCPOptions(
+            N=N, stiffness_update=stiffness_update, steps_per_phase=steps_per_phase
+        )
         self.walker, self.N = walker, N
-        self.stiffness_update = bool(stiffness_update)
-        self.steps_per_phase = int(steps_per_phase)
-        self.ipopt = dict(ipopt or {})
+        self.stiffness_update = self.options.stiffness_update
+        self.steps_per_phase = self.options.steps_per_phase
+        self.ipopt = {"max_iter": self.options.max_iter, **dict(ipopt or {})}
         self.descent = 0.01  # [m/s] the least downward speed at touchdown
         self._solver = None
         self._last = None
@@ -143,7 +195,6 @@ class WalkingOCP:
             "ipopt.sb": "yes",
             "ipopt.tol": 1e-10,
             "ipopt.constr_viol_tol": 1e-10,
-            "ipopt.max_iter": 300,
         }
         opts.update(
             {("ipopt." + key if "." not in key else key): val for key, val in self.ipopt.items()}
@@ -180,18 +231,30 @@ class WalkingOCP:
         vlo,
         target,
         *,
-        touchdown_angle_bounds=(0.05, 0.7),
+        touchdown_angle_bounds=_D.touchdown_angle,
         stiffness_bounds=None,
-        weights=(1.0, 1.0, 1e-4, 1e-4, 0.01),
+        weights=_DEFAULT_WEIGHTS,
         warm_start: bool = True,
     ) -> OCPSolution:
         """Solve from the VLO ``(y, xdot[, ydot])`` for the per-step target ``(y*, xdot*)``.
 
         ``weights`` = (height, speed, stiffness effort, angle rate, VLO vertical
-        speed); a small weight on the VLO's vertical speed keeps the gait from
-        bouncing without fighting the tracking. ``stiffness_bounds`` default
-        ``(0.5 k, 2 k)``.
+        speed), :class:`WalkingOCPOptions`' weight fields; ``stiffness_bounds``
+        default its rule ``[0.5 k, 2 k]``. Bounds and weights are validated there.
         """
+        if len(weights) != len(_DEFAULT_WEIGHTS):
+            raise InvalidParameterError("weights", weights, "five numbers")
+        *tracking, vertical = weights
+        given = {
+            "touchdown_angle": touchdown_angle_bounds,
+            "weights": dict(
+                zip(("height", "speed", "stiffness", "angle_rate"), tracking, strict=True)
+            ),
+            "vertical_speed_weight": vertical,
+        }
+        if stiffness_bounds is not None:
+            given["stiffness"] = stiffness_bounds
+        o = replace(self.options, **given).resolved(self.walker)
         t0 = time.perf_counter()
         N, w = self.N, self.walker
         if self._solver is None:
@@ -206,7 +269,7 @@ class WalkingOCP:
         tg = np.tile(tg, (N, 1)) if tg.ndim == 1 else tg
         if tg.shape != (N, 2):
             raise InvalidParameterError("target", tg.shape, f"one (y, xdot) pair or {N}")
-        kb = stiffness_bounds or (0.5 * w.k, 2.0 * w.k)
+        kb, touchdown_angle_bounds = o.stiffness, o.touchdown_angle
         if not self.stiffness_update:
             kb = (w.k, w.k)
         lbx = np.r_[
@@ -229,7 +292,7 @@ class WalkingOCP:
         else:
             th = w.neutral_angle(vlo[0], vlo[1])
             x0 = self._guess(vlo, th if np.isfinite(th) else 0.3)
-        P = np.r_[tg.ravel(), weights]
+        P = np.r_[tg.ravel(), o.cost_weights()]
         t1 = time.perf_counter()
         sol = self._solver(
             x0=np.clip(x0, lbx, ubx),
@@ -284,4 +347,4 @@ class WalkingOCP:
         return self.walker.simulate(self.N, v.y, v.dx, ctl, vlo_vertical_speed=v.dy, dense=dense)
 
 
-__all__ = ["WalkingOCP"]
+__all__ = ["WalkingOCP", "WalkingOCPOptions"]

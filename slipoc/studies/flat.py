@@ -27,173 +27,145 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .._toml import _Count, _documented, _Flag, _Number, _param, _Schema, _Text
+from ..control.flat import FlatControlOptions
+from ..ocp.flat_qp import FlatQPOptions
+from ..options import Count, Flag, Number, Schema, documented, field_of, param
 from . import StudyContext, StudyOutput, StudyType, register
 
-_POS = _Number(0.0, low_open=True)
-_COMMON_DOC = {
-    "degree": (
-        "Polynomial degree N of the flat outputs (Legendre basis).",
-        _Number(4, 16, integer=True),
-    ),
-    "reference": (
-        'Passive reference of the stance QP: "closed_form" (the analytic stance '
-        'map, microseconds) or "integrate" (exact, milliseconds).',
-        _Text(("closed_form", "integrate")),
-    ),
-    "swing_clearance": (
+_POS = Number(0.0, low_open=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class _FlatStudy(Schema):
+    """The settings every flat study passes on: the stance QP's and the leg's."""
+
+    degree: int = field_of(FlatQPOptions, "degree")
+    reference: str = field_of(FlatQPOptions, "reference")
+    limits: str = field_of(FlatQPOptions, "limits")
+    swing_clearance: bool = param(
         "The swing foot cannot pass through the ground (true, the default: "
         "touchdown is its first downward crossing with the mass descending); "
-        "false follows seed003's Xi (first contact assumed at T_F).",
-        _Flag(),
-    ),
-    "limits": (
-        'Actuator limits |u1| <= 0.1 m, |u2| <= 400 N m: "constraints" (linearised, at '
-        'collocation nodes), "penalty" (soft) or "none".',
-        _Text(("constraints", "penalty", "none")),
-    ),
-}
-
-
-@_documented
-@dataclass(frozen=True, kw_only=True)
-class FlatRunOptions(_Schema):
-    """``[study] type = "flat_run"``: both controllers from one apex (seed003 Fig. 6)."""
-
-    apex_height: float = _param("Initial apex height.", _POS, 1.8, unit="m")
-    apex_speed: float = _param("Initial apex speed.", _POS, 4.0, unit="m/s")
-    target_height: float = _param("Desired apex height.", _POS, 1.02, unit="m")
-    target_speed: float = _param("Desired apex speed.", _POS, 4.5, unit="m/s")
-    n_strides: int = _param("Strides (apex to apex).", _Count(1000), 8)
-    mode: str = _param(
-        'Flat controller: "event" (plan at TD/TO) or "receding".',
-        _Text(("event", "receding")),
-        "event",
+        "false follows Chen 2020's Xi (first contact assumed at T_F).",
+        Flag(),
+        True,
     )
-    rate: float = _param("Re-planning rate of the receding mode.", _POS, 20.0, unit="Hz")
-    degree: int = _param(*_COMMON_DOC["degree"], 8)
-    reference: str = _param(*_COMMON_DOC["reference"], "closed_form")
-    limits: str = _param(*_COMMON_DOC["limits"], "constraints")
-    swing_clearance: bool = _param(*_COMMON_DOC["swing_clearance"], True)
 
 
-@_documented
+@documented
 @dataclass(frozen=True, kw_only=True)
-class FlatRoAOptions(_Schema):
+class FlatRunOptions(_FlatStudy):
+    """``[study] type = "flat_run"``: both controllers from one apex (Chen 2020 Fig. 6)."""
+
+    apex_height: float = param("Initial apex height.", _POS, 1.8, unit="m")
+    apex_speed: float = param("Initial apex speed.", _POS, 4.0, unit="m/s")
+    target_height: float = param("Desired apex height.", _POS, 1.02, unit="m")
+    target_speed: float = param("Desired apex speed.", _POS, 4.5, unit="m/s")
+    n_strides: int = param("Strides (apex to apex).", Count(1000), 8)
+    mode: str = field_of(FlatControlOptions, "mode")
+    rate: float = field_of(FlatControlOptions, "rate")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class FlatRoAOptions(_FlatStudy):
     """``[study] type = "flat_roa"``: regions of attraction and transients (Figs. 4-5)."""
 
-    height_min: float = _param("Lowest initial apex height.", _POS, 1.01, unit="m")
-    height_max: float = _param(
+    height_min: float = param("Lowest initial apex height.", _POS, 1.01, unit="m")
+    height_max: float = param(
         "Highest initial apex height.", _POS, 3.0, unit="m", above="height_min"
     )
-    n_heights: int = _param("Grid points in height, both ends included.", _Count(1000, low=2), 21)
-    speed_min: float = _param("Lowest initial apex speed.", _POS, 1.8, unit="m/s")
-    speed_max: float = _param(
+    n_heights: int = param("Grid points in height, both ends included.", Count(1000, low=2), 21)
+    speed_min: float = param("Lowest initial apex speed.", _POS, 1.8, unit="m/s")
+    speed_max: float = param(
         "Highest initial apex speed.", _POS, 7.3, unit="m/s", above="speed_min"
     )
-    n_speeds: int = _param("Grid points in speed, both ends included.", _Count(1000, low=2), 23)
-    target_height: float = _param("Desired apex height.", _POS, 1.02, unit="m")
-    target_speed: float = _param("Desired apex speed.", _POS, 4.5, unit="m/s")
-    n_strides: int = _param("Strides per run (the accumulated error's periods).", _Count(100), 8)
-    tol_height: float = _param(
+    n_speeds: int = param("Grid points in speed, both ends included.", Count(1000, low=2), 23)
+    target_height: float = param("Desired apex height.", _POS, 1.02, unit="m")
+    target_speed: float = param("Desired apex speed.", _POS, 4.5, unit="m/s")
+    n_strides: int = param("Strides per run (the accumulated error's periods).", Count(100), 8)
+    tol_height: float = param(
         "Convergence tolerance on the last apex height.", _POS, 0.01, unit="m"
     )
-    tol_speed: float = _param(
+    tol_speed: float = param(
         "Convergence tolerance on the last apex speed.", _POS, 0.05, unit="m/s"
     )
-    degree: int = _param(*_COMMON_DOC["degree"], 8)
-    reference: str = _param(*_COMMON_DOC["reference"], "closed_form")
-    limits: str = _param(*_COMMON_DOC["limits"], "constraints")
-    swing_clearance: bool = _param(*_COMMON_DOC["swing_clearance"], True)
-    workers: int = _param("Worker processes (0: all cores).", _Number(0, 256, integer=True), 0)
+    workers: int = param("Worker processes (0: all cores).", Number(0, 256, integer=True), 0)
 
 
-@_documented
+@documented
 @dataclass(frozen=True, kw_only=True)
-class FlatNoiseOptions(_Schema):
+class FlatNoiseOptions(_FlatStudy):
     """``[study] type = "flat_noise"``: measurement noise, TD/TO vs re-planning (Fig. 7)."""
 
-    noise_min: float = _param("Smallest noise bound on both speeds.", _POS, 0.1, unit="m/s")
-    noise_max: float = _param("Largest noise bound.", _POS, 0.8, unit="m/s", above="noise_min")
-    n_levels: int = _param(
-        "Noise levels from noise_min to noise_max, both included.", _Count(100, low=2), 8
+    noise_min: float = param("Smallest noise bound on both speeds.", _POS, 0.1, unit="m/s")
+    noise_max: float = param("Largest noise bound.", _POS, 0.8, unit="m/s", above="noise_min")
+    n_levels: int = param(
+        "Noise levels from noise_min to noise_max, both included.", Count(100, low=2), 8
     )
-    n_seeds: int = _param("Seeded runs per level and scheme.", _Count(1000), 3)
-    seed: int = _param("Base seed of the noise generators.", _Number(0, 2**31, integer=True), 0)
-    n_strides: int = _param("Strides per run.", _Count(1000), 16)
-    settle: int = _param(
+    n_seeds: int = param("Seeded runs per level and scheme.", Count(1000), 3)
+    seed: int = param("Base seed of the noise generators.", Number(0, 2**31, integer=True), 0)
+    n_strides: int = param("Strides per run.", Count(1000), 16)
+    settle: int = param(
         "Leading strides left out of the apex statistics (fewer than "
         "n_strides, so that some are left).",
-        _Number(0, 1000, integer=True),
+        Number(0, 1000, integer=True),
         2,
         below="n_strides",
     )
-    rate: float = _param("Re-planning rate of the receding scheme.", _POS, 20.0, unit="Hz")
-    apex_height: float = _param("Initial (and desired) apex height.", _POS, 1.02, unit="m")
-    apex_speed: float = _param("Initial (and desired) apex speed.", _POS, 4.5, unit="m/s")
-    degree: int = _param(*_COMMON_DOC["degree"], 8)
-    reference: str = _param(*_COMMON_DOC["reference"], "closed_form")
-    limits: str = _param(*_COMMON_DOC["limits"], "constraints")
-    swing_clearance: bool = _param(*_COMMON_DOC["swing_clearance"], True)
-    exact_event: bool = _param(
+    rate: float = field_of(FlatControlOptions, "rate")
+    apex_height: float = param("Initial (and desired) apex height.", _POS, 1.02, unit="m")
+    apex_speed: float = param("Initial (and desired) apex speed.", _POS, 4.5, unit="m/s")
+    exact_event: bool = param(
         "Run the TD/TO scheme on the exact inputs (true) or with the "
         "same 1 kHz ZOH as the receding scheme (false).",
-        _Flag(),
+        Flag(),
         False,
     )
-    workers: int = _param("Worker processes (0: all cores).", _Number(0, 256, integer=True), 0)
+    workers: int = param("Worker processes (0: all cores).", Number(0, 256, integer=True), 0)
 
 
 # -- controllers, cached per process (forked sweep workers inherit them) ------------
 _CACHE: dict = {}
+# The codes of the sweep cases' "ref" and "lim" columns (the tables record them).
 _REF = ("closed_form", "integrate")
 _LIM = ("constraints", "penalty", "none")
 
 
-def _flat(
-    params,
-    target,
-    degree,
-    reference,
-    limits,
-    mode="event",
-    rate=20.0,
-    noise=0.0,
-    seed=0,
-    sim_mode=None,
-    clearance=True,
-    w_max=2 * math.pi,
-):
-    from ..actuated_slip import ActuatedSLIP
-    from ..control.flat import FlatController, FlatControlOptions
-    from ..ocp.flat_qp import FlatQPOptions
+def _flat(params, target, clearance, qp, **control):
+    """The flat controller of the leg ``params = (m, k, l0, g)`` for the target apex.
 
-    key = (
-        "flat",
-        tuple(params),
-        tuple(target),
-        degree,
-        reference,
-        limits,
-        mode,
-        rate,
-        sim_mode,
-        bool(clearance),
-        w_max,
-    )
+    ``qp`` holds the :class:`~slipoc.ocp.flat_qp.FlatQPOptions` fields and ``control``
+    the :class:`~slipoc.control.flat.FlatControlOptions` fields (``w_max`` also the
+    leg's) that differ from the controller's defaults. Cached per process (forked sweep
+    workers inherit it); the noise and its seed change per run without a rebuild.
+    """
+    from ..actuated_slip import ActuatedSLIP
+    from ..control.flat import FlatController
+
+    per_run = {k: control.pop(k) for k in ("noise", "seed") if k in control}
+    key = ("flat", tuple(params), tuple(target), bool(clearance))
+    key += (tuple(sorted(qp.items())), tuple(sorted(control.items())))
     if key not in _CACHE:
         m, k, l0, g = params
+        w_max = control.get("w_max", FlatControlOptions.w_max)
         leg = ActuatedSLIP(m, k, l0, g, w_max=w_max, swing_clearance=bool(clearance))
-        qp = FlatQPOptions(
-            degree=int(degree), reference=reference, limits=limits, linearization_iterations=2
-        )
-        o = FlatControlOptions(
-            qp=qp, mode=mode, rate=rate, target_apex=tuple(target), sim_mode=sim_mode, w_max=w_max
-        )
+        base = FlatControlOptions()  # the controller's own QP defaults, with these changes
+        o = replace(base, qp=replace(base.qp, **qp), target_apex=tuple(target), **control)
         _CACHE[key] = FlatController(leg, o)
     ctl = _CACHE[key]
-    ctl.o = replace(ctl.o, noise=float(noise), seed=int(seed))
+    ctl.o = replace(ctl.o, noise=float(per_run.get("noise", 0.0)), seed=int(per_run.get("seed", 0)))
     return ctl
+
+
+def _qp(source) -> dict:
+    """The QP fields of a study (its options) or of a sweep case (their codes)."""
+    if isinstance(source, _FlatStudy):
+        return {"degree": source.degree, "reference": source.reference, "limits": source.limits}
+    return {
+        "degree": int(source["degree"]),
+        "reference": _REF[int(source["ref"])],
+        "limits": _LIM[int(source["lim"])],
+    }
 
 
 def _deadbeat(params, target):
@@ -224,15 +196,7 @@ def roa_row(case) -> dict:
     target = (case["th"], case["tv"])
     n, after = int(case["n"]), case["after"] > 0.5
     if case["controller"] < 0.5:
-        ctl = _flat(
-            params,
-            target,
-            int(case["degree"]),
-            _REF[int(case["ref"])],
-            _LIM[int(case["lim"])],
-            clearance=case["clearance"] > 0.5,
-            w_max=case["w_max"],
-        )
+        ctl = _flat(params, target, case["clearance"] > 0.5, _qp(case), w_max=case["w_max"])
         plan = FlightState.apex(*target) if after else None
         run = ctl.run(FlightState.apex(case["h"], case["v"]), n, planning_state=plan)
         status, apex = run.status, run.apex
@@ -269,15 +233,13 @@ def noise_row(case) -> dict:
     ctl = _flat(
         params,
         target,
-        int(case["degree"]),
-        _REF[int(case["ref"])],
-        _LIM[int(case["lim"])],
+        case["clearance"] > 0.5,
+        _qp(case),
         mode="receding" if rec else "event",
         rate=case["rate"],
         noise=case["noise"],
         seed=int(case["seed"]),
         sim_mode="zoh" if (rec or case["exact_event"] < 0.5) else "exact",
-        clearance=case["clearance"] > 0.5,
         w_max=case["w_max"],
     )
     n = int(case["n"])
@@ -445,12 +407,10 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
     ctl = _flat(
         model.params,
         target,
-        o.degree,
-        o.reference,
-        o.limits,
-        o.mode,
-        o.rate,
-        clearance=o.swing_clearance,
+        o.swing_clearance,
+        _qp(o),
+        mode=o.mode,
+        rate=o.rate,
         w_max=model.w_max,
     )
     run = ctl.run(FlightState.apex(o.apex_height, o.apex_speed), n, dense=True)
@@ -534,15 +494,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
                 else None,
             }
     target = (o.target_height, o.target_speed)
-    flat_demo = _flat(
-        model.params,
-        target,
-        o.degree,
-        o.reference,
-        o.limits,
-        clearance=o.swing_clearance,
-        w_max=model.w_max,
-    )
+    flat_demo = _flat(model.params, target, o.swing_clearance, _qp(o), w_max=model.w_max)
     from ..actuated_slip import FlightState
 
     demo = flat_demo.run(FlightState.apex(1.8, 4.0), n)

@@ -29,6 +29,7 @@ import numpy as np
 from ..control.deadbeat import DeadbeatOptions
 from ..models.inputs import InputBounds
 from ..ocp.multiple_shooting import RunningOCPOptions
+from ..ocp.walking import WalkingOCP, WalkingOCPOptions
 from ..options import (
     AnyOf,
     Array,
@@ -37,7 +38,6 @@ from ..options import (
     Count,
     Flag,
     Number,
-    Range,
     Scaled,
     Schema,
     Table,
@@ -267,36 +267,14 @@ class VLOTarget(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class WalkingOCPStudy(Schema):
+class WalkingOCPStudy(WalkingOCPOptions):
     """``[study] type = "walking_ocp"``: N-step OCP on the exact B-SLIP phases
-    (slipoc.ocp.walking)."""
+    (slipoc.ocp.walking). The OCP's own settings are
+    :class:`~slipoc.ocp.walking.WalkingOCPOptions`' fields."""
 
-    N: int = param("Number of steps (VLO to VLO).", Count(50))
     vlo_height: float = param("Initial VLO height, at most l0.", _POS, unit="m")
     vlo_speed: float = param("Initial VLO speed.", _POS, unit="m/s")
     target: VLOTarget = param("Target VLO of each step.", Table(VLOTarget))
-    stiffness_update: bool = param(
-        "Decide the stiffness from each virtual bottom on (seed001 (63)); else it stays k.",
-        Flag(),
-        True,
-    )
-    touchdown_angle: tuple = param(
-        "Touchdown angle bounds [lower, upper] from the vertical.",
-        Range(Number(0.0, _HALF, low_open=True, high_open=True)),
-        (0.05, 0.7),
-        unit="rad",
-    )
-    stiffness: tuple | None = param(
-        "Stiffness-update bounds [lower, upper]; default [0.5 k, 2 k].",
-        Range(_POS),
-        None,
-        unit="N/m",
-    )
-    steps_per_phase: int = param("DOP853 steps per phase (four phases per step).", Count(200), 10)
-    max_iter: int = param("IPOPT iteration limit.", Count(10000), 300)
-    vertical_speed_weight: float = param(
-        "Cost weight of the VLO vertical speed squared (tracking weights are 1).", Number(0.0), 0.01
-    )
 
     def check_model(self, model):
         if self.vlo_height > model.l0:
@@ -308,9 +286,7 @@ class WalkingOCPStudy(Schema):
 
 
 def _run_walking_ocp(ctx) -> StudyOutput:
-    from ..ocp.walking import WalkingOCP
-
-    o = ctx.options
+    o = ctx.options.resolved(ctx.model)
     ocp = WalkingOCP(
         ctx.model,
         o.N,
@@ -323,7 +299,7 @@ def _run_walking_ocp(ctx) -> StudyOutput:
         o.target.sequence(o.N),
         touchdown_angle_bounds=o.touchdown_angle,
         stiffness_bounds=o.stiffness,
-        weights=(1.0, 1.0, 1e-4, 1e-4, o.vertical_speed_weight),
+        weights=o.cost_weights(),
     )
     replay = ocp.replay(sol, dense=True)
     dev = [

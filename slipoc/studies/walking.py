@@ -24,28 +24,37 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
-from .._toml import (
+from ..control.walking import (
+    ANGLE,
+    POLICY_MAPS,
+    THETA_MAX,
+    EnergyRegulatorOptions,
+    TouchdownPolicyOptions,
+)
+from ..options import (
     Array,
     Axis,
     AxisOf,
     Count,
     Flag,
     Number,
-    Range,
+    Scaled,
     Schema,
     Table,
-    Text,
     documented,
+    field_of,
     param,
 )
 from . import StudyOutput, StudyType, register
 
 _POS = Number(0.0, low_open=True)
-_THETA = Number(0.0, math.pi / 2, high_open=True)
 _RATIO = Number(0.0, 0.7)
+#: The regulator's stiffness box, a rule of the model: [0.5 k, 10 k] (Fig. 10's setting).
+_RULE = EnergyRegulatorOptions.stiffness_bounds
 _LEVELS = (806.0, 816.0, 826.0, 836.0, 846.0)
 
 
@@ -120,8 +129,10 @@ def _vlo_reach(opts, model):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class TouchdownPolicyStudy(Schema):
-    """``[study] type = "walking_touchdown_policy"``: seed001 Fig. 9 (lossless walker)."""
+class TouchdownPolicyStudy(TouchdownPolicyOptions):
+    """``[study] type = "walking_touchdown_policy"``: Shahbazi 2017 Fig. 9 (lossless
+    walker). The policy's own settings (``touchdown_angle_bounds``, ``map``, ``weights``,
+    ...) are :class:`~slipoc.control.walking.TouchdownPolicyOptions`' fields."""
 
     energies: tuple = _energies(
         "Energy levels E_v of the initial VLOs, increasing; each "
@@ -138,22 +149,17 @@ class TouchdownPolicyStudy(Schema):
         "m",
     )
     constant_angles: Axis = _axis(
-        _THETA,
+        ANGLE,
         math.radians(0.1),
-        math.radians(25.0),
+        THETA_MAX,
         250,
         "Constant touchdown angles of the uncontrolled walker, from "
         "the vertical (default: alpha = 89.9 ... 65.0 deg by 0.1 deg, "
-        "seed001 footnote 8).",
+        "Shahbazi 2017 footnote 8).",
         "rad",
     )
-    n_steps: int = param("Steps in a row that count as stable (seed001: 50).", Count(10000), 50)
-    map: str = param('Return map of (61): "pb" (seed001) or "um".', Text(("pb", "um")), "pb")
-    touchdown_angle_bounds: tuple = param(
-        "Angle interval of (61), from the vertical (seed001: alpha in [65, 90) deg).",
-        Range(_THETA),
-        (0.0, math.radians(25.0)),
-        unit="rad",
+    n_steps: int = param(
+        "Steps in a row that count as stable (Shahbazi 2017: 50).", Count(10000), 50
     )
     example: ExamplePoint = param(
         "The example run (Fig. 9b, results.json vlo).",
@@ -193,20 +199,13 @@ class EnergyRegulationStudy(Schema):
         (0.05, 0.1, 0.2, 0.4),
     )
     n_steps: int = param("Steps in a row that count as stable.", Count(10000), 50)
-    map: str = param(
-        'Return map of the angle policy (61): "um_regulated" (UM with the '
-        'damping and the coming update (63)), "um" (no update) or "pb" '
-        "(lossless).",
-        Text(("um_regulated", "um", "pb")),
-        "um_regulated",
-    )
-    iterations: int = param(
-        "Repetitions of (63) with H at the updated stiffness (1: the seed's formula).", Count(20), 1
-    )
+    map: str = field_of(TouchdownPolicyOptions, "map", "um_regulated")
+    iterations: int = field_of(EnergyRegulatorOptions, "iterations")
     stiffness_max: float = param(
-        "Upper bound of the updated stiffness, a multiple of k (lower bound 0.5 k).",
+        "Upper bound of the updated stiffness, a multiple of k (the lower bound is "
+        "EnergyRegulatorOptions' rule).",
         Number(1.0, low_open=True),
-        10.0,
+        _RULE.factors[1],
     )
     stiffness_reset: bool = param(
         "Start every step at the nominal k (else the updated stiffness carries over).", Flag(), True
@@ -281,15 +280,19 @@ def _rows(cols):
     ]
 
 
-def _policy_options(case):
-    from ..control.walking import TouchdownPolicyOptions
+def _policy(o) -> TouchdownPolicyOptions:
+    """The touchdown-angle policy (61) of a walking study: Fig. 9's own settings; for
+    Fig. 10 the policy's defaults (Shahbazi 2017's angle interval) with the study's map
+    and repetitions of (63)."""
+    if isinstance(o, TouchdownPolicyOptions):
+        return TouchdownPolicyOptions(**o.shared(TouchdownPolicyOptions))
+    return TouchdownPolicyOptions(map=o.map, regulation_iterations=o.iterations)
 
-    maps = ("pb", "um", "um_regulated")
-    return TouchdownPolicyOptions(
-        touchdown_angle_bounds=(case["theta_lo"], case["theta_hi"]),
-        map=maps[int(case["map"])],
-        regulation_iterations=int(case.get("iterations", 1)),
-    )
+
+def _regulator(o) -> EnergyRegulatorOptions:
+    """Fig. 10's stiffness update (63): the rule's lower multiple of k, the study's upper."""
+    bounds = Scaled(_RULE.of, _RULE.factors[0], o.stiffness_max)
+    return EnergyRegulatorOptions(stiffness_bounds=bounds, iterations=o.iterations)
 
 
 # -- Fig. 9 ----------------------------------------------------------------------------------------
@@ -301,8 +304,9 @@ def constant_angle_steps(walker, y, v, thetas, n_steps) -> np.ndarray:
     return out
 
 
-def fig9_row(case) -> dict:
-    """One initial condition of Fig. 9 (a :func:`~slipoc.sim.sweep.sweep` row)."""
+def fig9_row(policy: TouchdownPolicyOptions, case) -> dict:
+    """One initial condition of Fig. 9 under ``policy`` (a :func:`~slipoc.sim.sweep.sweep`
+    row, with the policy bound by :func:`functools.partial`)."""
     from ..control.walking import TouchdownPolicy, walk
 
     w = _walker(case)
@@ -323,7 +327,7 @@ def fig9_row(case) -> dict:
     if not math.isfinite(v):
         return row
     t0 = time.perf_counter()
-    r = walk(w, n, y, v, policy=TouchdownPolicy(w, _policy_options(case)))
+    r = walk(w, n, y, v, policy=TouchdownPolicy(w, policy))
     times = [d.solve_time for d in r.decisions if d is not None]
     row.update(
         controlled_steps=r.n_steps,
@@ -441,13 +445,7 @@ def fig9b_figure(ctrl, best, best_alpha):
 
 def _example(ctx, o, regulate: bool):
     """The example run, controlled; for Fig. 9 also its best constant angle (full scan)."""
-    from ..control.walking import (
-        EnergyRegulator,
-        EnergyRegulatorOptions,
-        TouchdownPolicy,
-        TouchdownPolicyOptions,
-        walk,
-    )
+    from ..control.walking import EnergyRegulator, TouchdownPolicy, walk
 
     model = ctx.model
     xi = o.example_damping if regulate else 0.0
@@ -460,22 +458,8 @@ def _example(ctx, o, regulate: bool):
         raise InvalidParameterError(
             "study.example", o.example.to_dict(), "a VLO height the energy level reaches"
         )
-    # Fig. 10 keeps seed001's angle interval; Fig. 9 makes it an option.
-    bounds = tuple(getattr(o, "touchdown_angle_bounds", (0.0, math.radians(25.0))))
-    popt = TouchdownPolicyOptions(
-        touchdown_angle_bounds=bounds,
-        map=o.map,
-        regulation_iterations=o.iterations if regulate else 1,
-    )
-    reg = None
-    if regulate:
-        reg = EnergyRegulator(
-            w,
-            w.vlo_energy(y, v),
-            EnergyRegulatorOptions(
-                stiffness_bounds=(0.5 * w.k, o.stiffness_max * w.k), iterations=o.iterations
-            ),
-        )
+    reg = EnergyRegulator(w, w.vlo_energy(y, v), _regulator(o)) if regulate else None
+    popt = _policy(o)
     ctrl = walk(
         w,
         o.n_steps,
@@ -509,18 +493,19 @@ def _run_fig9(ctx) -> StudyOutput:
     n = len(cases["y"])
     ax = o.constant_angles
     scan_n = min(ax.n, 26) if ctx.small else ax.n
-    for key, val in (
+    policy = _policy(o)
+    for key, val in (  # the rows' settings, recorded in the table (fig9.csv)
         ("n_steps", o.n_steps),
-        ("map", ("pb", "um").index(o.map)),
-        ("theta_lo", o.touchdown_angle_bounds[0]),
-        ("theta_hi", o.touchdown_angle_bounds[1]),
+        ("map", POLICY_MAPS.index(policy.map_for(model))),
+        ("theta_lo", policy.touchdown_angle_bounds[0]),
+        ("theta_hi", policy.touchdown_angle_bounds[1]),
         ("scan_lo", ax.low),
         ("scan_hi", ax.high),
         ("scan_n", scan_n),
     ):
         cases[key] = np.full(n, float(val))
     t0 = time.perf_counter()
-    rows = _rows(_sweep(fig9_row, cases, ctx, "fig9", o.workers))
+    rows = _rows(_sweep(partial(fig9_row, policy), cases, ctx, "fig9", o.workers))
     wall = time.perf_counter() - t0
     w, y, v, ctrl = _example(ctx, o, regulate=False)
     thetas = np.linspace(ax.low, ax.high, scan_n)
@@ -604,9 +589,10 @@ def _per_level(rows, keys):
 
 
 # -- Fig. 10 ---------------------------------------------------------------------------------------
-def fig10_row(case) -> dict:
-    """One (initial condition, damping ratio) of Fig. 10 (a sweep row)."""
-    from ..control.walking import EnergyRegulator, EnergyRegulatorOptions, TouchdownPolicy, walk
+def fig10_row(policy: TouchdownPolicyOptions, regulator: EnergyRegulatorOptions, case) -> dict:
+    """One (initial condition, damping ratio) of Fig. 10 (a sweep row; the options bound
+    by :func:`functools.partial`)."""
+    from ..control.walking import EnergyRegulator, TouchdownPolicy, walk
 
     w = _walker(case, case["xi0"])
     y, n = case["y"], int(case["n_steps"])
@@ -623,21 +609,13 @@ def fig10_row(case) -> dict:
     if not math.isfinite(v):
         return row
     e0 = w.vlo_energy(y, v)
-    reg = EnergyRegulator(
-        w,
-        e0,
-        EnergyRegulatorOptions(
-            stiffness_bounds=(0.5 * w.k, case["stiffness_max"] * w.k),
-            iterations=int(case["iterations"]),
-        ),
-    )
     r = walk(
         w,
         n,
         y,
         v,
-        policy=TouchdownPolicy(w, _policy_options(case)),
-        regulator=reg,
+        policy=TouchdownPolicy(w, policy),
+        regulator=EnergyRegulator(w, e0, regulator),
         stiffness_reset=bool(case["stiffness_reset"]),
     )
     ks = [d.stiffness for d in r.stiffness]
@@ -681,18 +659,20 @@ def _run_fig10(ctx) -> StudyOutput:
     ratios = tuple(o.damping_ratios)[1::2] if ctx.small else tuple(o.damping_ratios)
     cases = _cases(o, model, ctx.small, {"xi0": ratios})
     n = len(cases["y"])
-    for key, val in (
+    policy, regulator = _policy(o), _regulator(o)
+    for key, val in (  # the rows' settings, recorded in the table (runs.csv)
         ("n_steps", o.n_steps),
-        ("theta_lo", 0.0),
-        ("theta_hi", math.radians(25.0)),
-        ("map", ("pb", "um", "um_regulated").index(o.map)),
+        ("theta_lo", policy.touchdown_angle_bounds[0]),
+        ("theta_hi", policy.touchdown_angle_bounds[1]),
+        ("map", POLICY_MAPS.index(o.map)),
         ("iterations", o.iterations),
         ("stiffness_max", o.stiffness_max),
         ("stiffness_reset", float(o.stiffness_reset)),
     ):
         cases[key] = np.full(n, float(val))
     t0 = time.perf_counter()
-    rows = _rows(_sweep(fig10_row, cases, ctx, "fig10", o.workers))
+    row = partial(fig10_row, policy, regulator)
+    rows = _rows(_sweep(row, cases, ctx, "fig10", o.workers))
     wall = time.perf_counter() - t0
     points = []
     for e, y in sorted({(r["energy"], r["y"]) for r in rows}):
