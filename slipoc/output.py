@@ -24,6 +24,7 @@ from .errors import OutputFolderError
 from .problem import Problem
 from .results import numeric_input_keys as _numeric_inputs
 from .solve import overall_status, problem_owner, replay_deviation, replayed_sequence
+from .studies.simulation import Simulation
 from .transaction import OutputTransaction
 
 #: The value of ``results.json["schema"]``; bumped on an incompatible change.
@@ -141,13 +142,17 @@ def _fmt(v) -> str:
     return repr(v) if math.isfinite(v) else "nan"
 
 
-def write_events_csv(path: Path, run, running: bool):
-    """One row per event of every stride or step (world frame), with the energy E."""
+def write_events_csv(path: Path, results, offsets, running: bool):
+    """One row per event of every stride or step (world frame), with the energy E.
+
+    ``offsets`` holds the world ``(t, x)`` at which each result starts (its frame's
+    origin): :attr:`slipoc.results.Run.offsets`, or :func:`world_offsets`.
+    """
     unit = "stride" if running else "step"
     with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow([unit, "event", "t", "x", "y", "dx", "dy", "E"])
-        for i, (res, (t0, x0)) in enumerate(zip(run.results, run.offsets, strict=False)):
+        for i, (res, (t0, x0)) in enumerate(zip(results, offsets, strict=False)):
             events = dict(res.events())
             if res.failure_state is not None:
                 events["failure"] = res.failure_state
@@ -224,7 +229,8 @@ def _result_entries(output):
     from .results import StepResult, StrideResult
 
     entries = []
-    for i, (res, off) in enumerate(zip(output.results, _offsets(output.results), strict=False)):
+    offsets = world_offsets(output.results)
+    for i, (res, off) in enumerate(zip(output.results, offsets, strict=False)):
         if isinstance(res, (StrideResult, StepResult)):
             u = output.inputs[i] if i < len(output.inputs) else {}
             entries.append(_stride_entry(i, res, off, u, isinstance(res, StrideResult)))
@@ -244,8 +250,9 @@ def _end_event(res):
     return getattr(res, "apex", None) if hasattr(res, "apex") else getattr(res, "vlo_next", None)
 
 
-def _offsets(results):
-    """World (t, x) of each stride's start: results are in their own frames."""
+def world_offsets(results) -> list[tuple[float, float]]:
+    """World ``(t, x)`` of each stride's or step's start: results are in their own frames,
+    each starting where the previous one's end event (apex or VLO) is."""
     t = x = 0.0
     out = []
     for r in results:
@@ -342,8 +349,8 @@ def _write_tables(tx: OutputTransaction, output, key: str) -> list[str]:
     from .results import StepResult, StrideResult
 
     if output.results and all(isinstance(r, (StrideResult, StepResult)) for r in output.results):
-        run = type("R", (), {"results": output.results, "offsets": _offsets(output.results)})()
-        write_events_csv(tx.path("events.csv"), run, key == "apex")
+        offsets = world_offsets(output.results)
+        write_events_csv(tx.path("events.csv"), output.results, offsets, key == "apex")
         written.append("events.csv")
     return written
 
@@ -446,6 +453,26 @@ def solve_summary(problem: Problem, output, wall_time: float) -> str:
     )
 
 
+# -- any run: the writer and the summary of its layout ---------------------------------------
+def write_results(out, problem: Problem, output, wall_time: float, *, plot: bool) -> list[str]:
+    """Write a run's files into ``out`` (a transaction or a folder); returns their names.
+
+    A simulation (:class:`~slipoc.studies.simulation.Simulation`) has the simulation
+    layout (:func:`write_simulation_results`), every other study the study layout
+    (:func:`write_solve_results`); docs/problem-files.md lists both.
+    """
+    if isinstance(output, Simulation):
+        return write_simulation_results(out, output, plot=plot)
+    return write_solve_results(out, problem, output, wall_time, plot=plot)
+
+
+def summary(problem: Problem, output, wall_time: float) -> str:
+    """The terminal table of a run (:func:`simulation_summary` or :func:`solve_summary`)."""
+    if isinstance(output, Simulation):
+        return simulation_summary(output)
+    return solve_summary(problem, output, wall_time)
+
+
 # -- a [simulation]'s files and summary ----------------------------------------------------
 def write_simulation_results(out, sim, *, plot: bool, force: bool = False) -> list[str]:
     """Write the output files of ``slipoc simulate``; returns their names.
@@ -477,7 +504,7 @@ def write_simulation_results(out, sim, *, plot: bool, force: bool = False) -> li
     written = ["results.json"]
     try:
         if problem.output.csv:
-            write_events_csv(tx.path("events.csv"), run, problem.running)
+            write_events_csv(tx.path("events.csv"), run.results, run.offsets, problem.running)
             written.append("events.csv")
             if write_trajectory_csv(tx.path("trajectory.csv"), run, problem.running):
                 written.append("trajectory.csv")

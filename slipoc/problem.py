@@ -44,33 +44,28 @@ import stat
 import tomllib
 from dataclasses import MISSING, dataclass, fields
 
-# The generic machinery (value kinds, the writer, the key-line scanner) lives in
-# _toml; _KeyLines is imported here also because tests reach it as slipoc.problem._KeyLines.
-from ._toml import (
-    _HALF_PI,
-    _AnyOf,
-    _Array,
-    _Bad,
-    _Count,
+from . import studies
+from ._toml import _KeyLines, _line_for, _write_tables  # tests reach slipoc.problem._KeyLines
+from .errors import ProblemFileError
+from .options import (
+    AnyOf,
+    Flag,
+    Never,
+    Number,
+    OptionError,
+    Schema,
+    Table,
+    Text,
     _default_text,
-    _documented,
     _dotted,
     _field_text,
-    _Flag,
     _got,
-    _KeyLines,
     _Kind,
-    _line_for,
-    _Never,
-    _Number,
-    _param,
-    _Schema,
-    _Table,
-    _Text,
     _toml_value,
-    _write_tables,
+    documented,
+    param,
 )
-from .errors import ProblemFileError
+from .studies.simulation import NeutralOffset, RunningSimulation, WalkingSimulation
 
 __all__ = [
     "Problem",
@@ -92,66 +87,49 @@ __all__ = [
 
 
 MODEL_TYPES = ("slip", "bslip", "actuated")
-_POSITIVE = _Number(0.0, low_open=True)
-_NONNEGATIVE = _Number(0.0)
-#: Dense samples at least 1 us apart: a million per simulated second is finer than any
-#: figure needs, and a smaller spacing asks for more samples than memory holds.
-_DENSE_DT = _Number(1e-6, 0.1)
+_POSITIVE = Number(0.0, low_open=True)
+_NONNEGATIVE = Number(0.0)
 
 
-@_documented
+@documented
 @dataclass(frozen=True, kw_only=True)
-class NeutralOffset(_Schema):
-    """``touchdown_angle = {neutral_offset = ...}``: an angle relative to the neutral one."""
-
-    neutral_offset: float = _param(
-        "Touchdown angle minus the neutral angle at the initial state (theta_td = theta_n + "
-        "neutral_offset, seed000's relative angle theta_td_rel). Positive puts the foot "
-        "further ahead, which brakes; seed001's alpha_rel is -neutral_offset.",
-        _Number(-_HALF_PI, _HALF_PI, low_open=True, high_open=True),
-        unit="rad",
-    )
-
-
-@_documented
-@dataclass(frozen=True, kw_only=True)
-class ModelSpec(_Schema):
+class ModelSpec(Schema):
     """``[model]``: which model and its parameters (checked before anything runs)."""
 
-    type: str = _param(
+    type: str = param(
         'The model: "slip" is the damped monopedal SLIP for running '
         '(seed000), "bslip" the bipedal SLIP for walking (seed001), "actuated" '
         "the actuated differentially flat SLIP (seed003; keys m, k, l0, g, "
         "w_max, takeoff).",
-        _Text(MODEL_TYPES),
+        Text(MODEL_TYPES),
     )
-    m: float = _param("Body mass.", _POSITIVE, unit="kg")
-    k: float = _param("Leg stiffness (of each leg for bslip).", _POSITIVE, unit="N/m")
-    l0: float = _param("Leg rest length.", _POSITIVE, unit="m")
-    b: float | None = _param(
+    m: float = param("Body mass.", _POSITIVE, unit="kg")
+    k: float = param("Leg stiffness (of each leg for bslip).", _POSITIVE, unit="N/m")
+    l0: float = param("Leg rest length.", _POSITIVE, unit="m")
+    b: float | None = param(
         "Leg damping coefficient. Give b or zeta0, not both; neither means a lossless leg. "
         "The leg must be underdamped: b < 2 sqrt(m k).",
         _NONNEGATIVE,
         None,
         unit="N s/m",
     )
-    zeta0: float | None = _param(
+    zeta0: float | None = param(
         "Leg damping ratio b / (2 sqrt(m k)) (seed000's zeta0, seed001's xi0); the "
         "alternative to b. Below 1 (underdamped), the regime the seeds' maps are derived in.",
-        _Number(0.0, 1.0, high_open=True),
+        Number(0.0, 1.0, high_open=True),
         None,
     )
-    g: float = _param("Gravitational acceleration.", _POSITIVE, 9.81, unit="m/s^2")
-    w_max: float | None = _param(
+    g: float = param("Gravitational acceleration.", _POSITIVE, 9.81, unit="m/s^2")
+    w_max: float | None = param(
         "Actuated model only: bound on the swing-leg angular speed (default 2 pi).",
         _POSITIVE,
         None,
         unit="rad/s",
     )
-    takeoff: str | None = _param(
+    takeoff: str | None = param(
         'Actuated model only: the take-off condition, "vertical_force" (default, seed003 '
         'S_TO), "axial_force" or "planned".',
-        _Text(("vertical_force", "axial_force", "planned")),
+        Text(("vertical_force", "axial_force", "planned")),
         None,
     )
 
@@ -225,156 +203,27 @@ class ModelSpec(_Schema):
         return out
 
 
-def _touchdown(low):
-    return _AnyOf(
-        _Number(low, _HALF_PI, low_open=True, high_open=True),
-        _Text(("neutral",)),
-        _Table(NeutralOffset),
-        _Array(_Number(low, _HALF_PI, low_open=True, high_open=True)),
-    )
-
-
-_PER_STRIDE_POSITIVE = _AnyOf(_POSITIVE, _Array(_POSITIVE))
-_DENSE_DOC = "Record dense samples (trajectory.csv and the force panel of the plot)."
-_DT_DOC = (
-    "Spacing of the dense samples, at least 1e-6 s. With stiffness_update, steps after the first "
-    "update are sampled at the default 1e-3 s (BSLIP.simulate does not carry it yet)."
-)
-
-
-def _check_lengths(obj, n: int, count_key: str, names):
-    for name in names:
-        v = getattr(obj, name)
-        if isinstance(v, tuple) and len(v) != n:
-            yield (
-                (name,),
-                f"has {len(v)} values; {count_key} = {n} needs exactly one per "
-                f"{'stride' if count_key == 'n_strides' else 'step'}",
-            )
-
-
-@_documented
+@documented
 @dataclass(frozen=True, kw_only=True)
-class RunningSimulation(_Schema):
-    """``[simulation]`` for ``model.type = "slip"``: strides from an apex (seed000)."""
-
-    apex_height: float = _param(
-        "Height of the initial apex above the ground y = 0.", _POSITIVE, unit="m"
-    )
-    apex_speed: float = _param("Forward speed at the initial apex.", _NONNEGATIVE, unit="m/s")
-    n_strides: int = _param("Number of strides (apex to apex) to simulate.", _Count(10000))
-    touchdown_angle: object = _param(
-        "Leg angle at touchdown, from the vertical, positive with the foot ahead: a number, "
-        '"neutral" (the neutral angle of the lossless leg at the initial apex, over '
-        "terrain[0]), a table {neutral_offset = ...} (relative to that neutral angle) or an "
-        "array with one angle per stride.",
-        _touchdown(-_HALF_PI),
-        unit="rad",
-    )
-    decompression_stiffness: object = _param(
-        "Stiffness from bottom to liftoff (default k): one value or one per stride.",
-        _PER_STRIDE_POSITIVE,
-        None,
-        unit="N/m",
-    )
-    liftoff_length: object = _param(
-        "Commanded liftoff leg length (seed000 (15)), in (0.05 l0, l0]: one value or one "
-        "per stride; default l0.",
-        _PER_STRIDE_POSITIVE,
-        None,
-        unit="m",
-    )
-    terrain: tuple | None = _param(
-        "Ground height under each touchdown, one per stride (default all 0).",
-        _Array(_Number()),
-        None,
-        unit="m",
-    )
-    dense: bool = _param(_DENSE_DOC, _Flag(), True)
-    dense_dt: float = _param(
-        "Spacing of the dense samples, at least 1e-6 s (finer sampling is refused: "
-        "it would not fit in memory).",
-        _DENSE_DT,
-        0.001,
-        unit="s",
-    )
-
-    @property
-    def count(self) -> int:
-        return self.n_strides
-
-    def _cross(self):
-        return _check_lengths(
-            self,
-            self.n_strides,
-            "n_strides",
-            ("touchdown_angle", "decompression_stiffness", "liftoff_length", "terrain"),
-        )
-
-
-@_documented
-@dataclass(frozen=True, kw_only=True)
-class WalkingSimulation(_Schema):
-    """``[simulation]`` for ``model.type = "bslip"``: steps from a VLO (seed001 s.4)."""
-
-    vlo_height: float = _param(
-        "Height of the mass at the initial VLO (the stance leg vertical), in (0.05 l0, l0].",
-        _POSITIVE,
-        unit="m",
-    )
-    vlo_speed: float = _param("Forward speed at the initial VLO.", _POSITIVE, unit="m/s")
-    vlo_vertical_speed: float = _param(
-        "Vertical speed at the initial VLO.", _Number(), 0.0, unit="m/s"
-    )
-    n_steps: int = _param("Number of steps (VLO to VLO) to simulate.", _Count(10000))
-    touchdown_angle: object = _param(
-        "Swing-leg angle at touchdown from the vertical (seed001: alpha = pi/2 - angle): a "
-        'number, "neutral" (the symmetric step of the lossless walker at the initial VLO '
-        "height and speed), a table {neutral_offset = ...} or an array with one angle per "
-        "step.",
-        _touchdown(0.0),
-        unit="rad",
-    )
-    stiffness_update: object = _param(
-        "Stiffness of both legs from each step's virtual bottom on (seed001 (63)); it "
-        "carries over to later steps. One value or one per step; default: no update.",
-        _PER_STRIDE_POSITIVE,
-        None,
-        unit="N/m",
-    )
-    dense: bool = _param(_DENSE_DOC, _Flag(), True)
-    dense_dt: float = _param(_DT_DOC, _DENSE_DT, 0.001, unit="s")
-
-    @property
-    def count(self) -> int:
-        return self.n_steps
-
-    def _cross(self):
-        return _check_lengths(
-            self, self.n_steps, "n_steps", ("touchdown_angle", "stiffness_update")
-        )
-
-
-@_documented
-@dataclass(frozen=True, kw_only=True)
-class OutputSpec(_Schema):
+class OutputSpec(Schema):
     """``[output]``: where results go and which files are written."""
 
-    dir: str | None = _param(
+    dir: str | None = param(
         "Output folder, relative to the working directory (default "
         "out/<problem file stem>); the command's --out overrides it.",
-        _Text(),
+        Text(),
         None,
     )
-    figures: bool = _param(
-        "Write trajectory.png (the command's --no-plot overrides it).", _Flag(), True
+    figures: bool = param(
+        "Write trajectory.png (the command's --no-plot overrides it).", Flag(), True
     )
-    csv: bool = _param("Write events.csv and trajectory.csv.", _Flag(), True)
+    csv: bool = param("Write events.csv and trajectory.csv.", Flag(), True)
 
 
 @dataclass(frozen=True)
 class StudySpec:
-    """``[study]``: a registered study type and its validated options.
+    """A registered study type and its validated options: the ``[study]`` table (or, for
+    the simulation types, the ``[simulation]`` table, see :meth:`Problem.spec`).
 
     ``type`` names a :class:`slipoc.studies.StudyType`; ``options`` is an
     instance of that type's options dataclass, which validated every other key
@@ -389,9 +238,12 @@ class StudySpec:
         return {"type": self.type, **self.options.to_dict()}
 
     def study_type(self):
-        from . import studies
-
         return studies.get(self.type)
+
+
+def _stated_in(table: str) -> dict:
+    """The registered study types stated by the problem-file table ``table``."""
+    return {n: st for n, st in studies.load_all().items() if st.table == table}
 
 
 class _StudyKind(_Kind):
@@ -406,43 +258,44 @@ class _StudyKind(_Kind):
         if isinstance(v, StudySpec):
             return v
         if not isinstance(v, dict):
-            raise _Bad(f"wrong type: expected {self.expected}, {_got(v)}")
-        from . import studies
-
-        known = studies.load_all()
+            raise OptionError(f"wrong type: expected {self.expected}, {_got(v)}")
+        known = _stated_in("study")
         names = ", ".join(json.dumps(n) for n in sorted(known))
         if "type" not in v:
-            raise _Bad(f"required key is missing (the study type, one of {names})", ("type",))
+            raise OptionError(
+                f"required key is missing (the study type, one of {names})", ("type",)
+            )
         name = v["type"]
         if not isinstance(name, str):
-            raise _Bad(f"wrong type: expected a string, {_got(name)}", ("type",))
+            raise OptionError(f"wrong type: expected a string, {_got(name)}", ("type",))
         if name not in known:
-            raise _Bad(f"unknown study type {json.dumps(name)}; known: {names}", ("type",))
+            raise OptionError(f"unknown study type {json.dumps(name)}; known: {names}", ("type",))
         rest = {key: x for key, x in v.items() if key != "type"}
-        return StudySpec(name, _Table(known[name].options).check(rest))
+        return StudySpec(name, Table(known[name].options).check(rest))
 
     def describe(self) -> str:
         return "table (type = a registered study, then its options)"
 
 
-@_documented
+@documented
 @dataclass(frozen=True, kw_only=True)
-class Problem(_Schema):
+class Problem(Schema):
     """A whole problem file: ``[model]``, ``[simulation]`` or ``[study]``, and ``[output]``."""
 
-    model: ModelSpec = _param("The model and its parameters.", _Table(ModelSpec))
-    simulation: object = _param(
-        "The simulation (slipoc simulate): RunningSimulation or WalkingSimulation by model.type.",
-        _AnyOf(_Table(RunningSimulation), _Table(WalkingSimulation)),
+    model: ModelSpec = param("The model and its parameters.", Table(ModelSpec))
+    simulation: object = param(
+        "The simulation: the registered simulation type of model.type "
+        "(RunningSimulation or WalkingSimulation).",
+        AnyOf(*(Table(st.options) for st in _stated_in("simulation").values())),
         None,
     )
-    study: object = _param(
+    study: object = param(
         "The study (slipoc solve): a controller run, an OCP or a seed "
         "case study; type picks the registered StudyType.",
         _StudyKind(),
         None,
     )
-    output: OutputSpec = _param("Output options.", _Table(OutputSpec), OutputSpec())
+    output: OutputSpec = param("Output options.", Table(OutputSpec), OutputSpec())
 
     # Set by loads(), deliberately not annotated: they are not schema fields.
     file = None
@@ -451,17 +304,24 @@ class Problem(_Schema):
     def _kind(self, f):
         if f.name != "simulation":
             return f.metadata["kind"]
-        pair = (RunningSimulation, WalkingSimulation)
-        t = self.model.type
-        if t == "actuated":
-            return _Never(
-                'model.type = "actuated" has no [simulation] table: state its '
+        t, sims = self.model.type, list(_stated_in("simulation").values())
+        mine = [st.options for st in sims if t in st.models]
+        if not mine:
+            return Never(
+                f"model.type = {json.dumps(t)} has no [simulation] table: state its "
                 "studies in a [study] table (slipoc solve)"
             )
-        return _Table(
-            *(pair if t == "slip" else pair[::-1]),
-            hint=f' with model.type = "{t}" (it is a key of the other model)',
-        )
+        other = next((st.options for st in sims if t not in st.models), None)
+        return Table(mine[0], other, f' with model.type = "{t}" (it is a key of the other model)')
+
+    def spec(self) -> StudySpec:
+        """The registered study type this file runs and its options, whichever table
+        (``[study]`` or ``[simulation]``) states it."""
+        if self.study is not None:
+            return self.study
+        t = self.model.type
+        name = next(n for n, st in _stated_in("simulation").items() if t in st.models)
+        return StudySpec(name, self.simulation)
 
     def _cross(self):
         if self.simulation is None and self.study is None:
@@ -476,29 +336,18 @@ class Problem(_Schema):
         if self.simulation is not None and self.study is not None:
             yield ("study",), "give a [simulation] or a [study] table, not both"
             return
-        if self.study is not None:
-            st = self.study.study_type()
-            if self.model.type not in st.models:
-                yield (
-                    ("study", "type"),
-                    f"study {json.dumps(st.name)} needs model.type in "
-                    + ", ".join(json.dumps(t) for t in st.models)
-                    + f"; got {json.dumps(self.model.type)}",
-                )
-            check = getattr(self.study.options, "check_model", None)
-            for parts, message in check(self.model) if check else ():
-                yield ("study",) + tuple(parts), message
-            return
-        sim, lo, l0 = self.simulation, self.model.collapse_length, self.model.l0
-        name = "liftoff_length" if self.model.type == "slip" else "vlo_height"
-        v = getattr(sim, name)
-        for i, x in enumerate(v if isinstance(v, tuple) else (v,)):
-            if x is not None and not lo < x <= l0:
-                yield (
-                    ("simulation", name) + ((i,) if isinstance(v, tuple) else ()),
-                    f"out of range: must be in ({lo:g}, {l0:g}] (0.05 model.l0, "
-                    f"model.l0]; got {x!r}",
-                )
+        table, spec = ("study" if self.study is not None else "simulation"), self.spec()
+        st = spec.study_type()
+        if self.model.type not in st.models:
+            yield (
+                (table, "type"),
+                f"study {json.dumps(st.name)} needs model.type in "
+                + ", ".join(json.dumps(t) for t in st.models)
+                + f"; got {json.dumps(self.model.type)}",
+            )
+        check = getattr(spec.options, "check_model", None)
+        for parts, message in check(self.model) if check else ():
+            yield (table, *parts), message
 
     @property
     def running(self) -> bool:
@@ -509,41 +358,17 @@ class Problem(_Schema):
         return ProblemFileError(message, _dotted(parts), _line_for(self._lines, parts), self.file)
 
     def touchdown_angles(self, model=None) -> tuple[tuple[float, ...], float | None]:
-        """Resolve ``simulation.touchdown_angle``: (one angle per stride, neutral angle).
+        """``simulation.touchdown_angle`` resolved: (one angle per stride, neutral angle).
 
-        The neutral angle (None unless asked for) is computed once, on ``model``
-        (default ``self.model.build()``); a missing one is a ProblemFileError.
+        :func:`slipoc.studies.simulation.touchdown_angles` on ``model`` (default
+        ``self.model.build()``); its refusals become ProblemFileErrors with the line.
         """
-        sim, n = self.simulation, self.simulation.count
-        ta = sim.touchdown_angle
-        if isinstance(ta, tuple):
-            return ta, None
-        if isinstance(ta, float):
-            return (ta,) * n, None
-        model = self.model.build() if model is None else model
-        if self.running:
-            hg = sim.terrain[0] if sim.terrain else 0.0
-            neutral = model.neutral_angle(sim.apex_height, sim.apex_speed, hg)
-            where = (
-                f"apex height {sim.apex_height:g} m (ground {hg:g} m), speed {sim.apex_speed:g} m/s"
-            )
-        else:
-            neutral = model.neutral_angle(sim.vlo_height, sim.vlo_speed)
-            where = f"VLO height {sim.vlo_height:g} m, speed {sim.vlo_speed:g} m/s"
-        if not math.isfinite(neutral):
-            raise self.error(
-                ("simulation", "touchdown_angle"),
-                f"no neutral touchdown angle exists at {where}; give the angle as a number",
-            )
-        theta = neutral + (ta.neutral_offset if isinstance(ta, NeutralOffset) else 0.0)
-        low = -_HALF_PI if self.running else 0.0
-        if not low < theta < _HALF_PI:
-            raise self.error(
-                ("simulation", "touchdown_angle", "neutral_offset"),
-                f"out of range: the neutral angle {neutral:.6g} plus the offset "
-                f"is {theta:.6g} rad, outside ({low:g}, pi/2)",
-            )
-        return (theta,) * n, neutral
+        from .studies.simulation import touchdown_angles
+
+        try:
+            return touchdown_angles(self.simulation, model or self.model.build())
+        except OptionError as e:
+            raise self.error(("simulation", *e.parts), e.bare) from None
 
     def to_toml(self) -> str:
         """The problem as TOML text that :func:`loads` reads back to an equal Problem."""
@@ -642,8 +467,8 @@ def loads(text: str, file: str | None = None) -> Problem:
             file,
         )
     try:
-        problem = _Table(Problem).check(data)
-    except _Bad as e:
+        problem = Table(Problem).check(data)
+    except OptionError as e:
         raise ProblemFileError(e.bare, _dotted(e.parts), _line_for(lines, e.parts), file) from None
     object.__setattr__(problem, "file", file)
     object.__setattr__(problem, "_lines", lines)
@@ -672,10 +497,11 @@ def _too_deep(data) -> tuple | None:
 # -- the reference text of docs/problem-files.md -------------------------------------------
 def schema_reference() -> str:
     """Markdown tables of every problem-file table (docs/problem-files.md embeds them)."""
-    sections = [
-        ("[model]", ModelSpec),
-        ('[simulation] with model.type = "slip"', RunningSimulation),
-        ('[simulation] with model.type = "bslip"', WalkingSimulation),
+    sections = [("[model]", ModelSpec)]
+    for st in _stated_in("simulation").values():
+        models = " or ".join(json.dumps(t) for t in st.models)
+        sections.append((f"[simulation] with model.type = {models}", st.options))
+    sections += [
         ("touchdown_angle = {neutral_offset = ...}", NeutralOffset),
         ("[output]", OutputSpec),
     ]
@@ -739,11 +565,10 @@ def generated_docs() -> dict[str, str]:
     the registry's order. The document keeps each between ``<!-- BEGIN name ...
     -->`` and ``<!-- END name -->`` lines (:func:`update_docs` rewrites them).
     """
-    from . import studies
 
     return {
         "schema_reference()": schema_reference(),
-        "study_reference()": "\n".join(study_reference(n) for n in studies.load_all()),
+        "study_reference()": "\n".join(study_reference(n) for n in _stated_in("study")),
     }
 
 

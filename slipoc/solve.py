@@ -1,11 +1,10 @@
 """Running a problem file: ``slipoc solve FILE`` for any file, simulation or study.
 
-:func:`run_problem` is the one front end's runner: a ``[simulation]`` file runs
-:func:`slipoc.studies.simulation.simulate`, a ``[study]`` file its registered
-:class:`slipoc.studies.StudyType` (:func:`solve`, including types registered by
-modules this one does not know); both write through one open
-:class:`~slipoc.transaction.OutputTransaction` with the writers of
-:mod:`slipoc.output`. :func:`overall_status` is the status a study reports (one
+:func:`run_problem` is the one front end's runner: every problem file runs its
+registered :class:`slipoc.studies.StudyType` (:func:`solve`; the ``[simulation]``
+table selects a simulation type by ``model.type``, ``[study]`` names its type),
+and writes through one open :class:`~slipoc.transaction.OutputTransaction` with
+the writers of :mod:`slipoc.output`. :func:`overall_status` is the status a study reports (one
 that succeeded on its own model but whose inputs fail, or give NaN, when
 replayed on the exact model is not ``"ok"``). The command line is in
 :mod:`slipoc.cli`.
@@ -40,28 +39,26 @@ def solve(
     small: bool | None = None,
     progress: bool = True,
 ):
-    """Run a validated problem's ``[study]``; returns ``(StudyOutput, wall_time_s)``.
+    """Run a validated problem's registered study (``[study]`` or ``[simulation]``).
 
-    ``small`` (default: the environment variable ``SLIPOC_SMALL=1``) asks the
-    study for its reduced settings; ``out_dir`` is where long studies keep
-    their checkpoints.
+    Returns ``(StudyOutput, wall_time_s)``; a simulation's output is a
+    :class:`~slipoc.studies.simulation.Simulation`. ``small`` (default: the
+    environment variable ``SLIPOC_SMALL=1``) asks the study for its reduced
+    settings; ``out_dir`` is where long studies keep their checkpoints.
     """
     from .studies import StudyContext
 
-    if problem.study is None:
-        raise problem.error(
-            ("study",), "solve() runs a [study] table; run_problem() runs any problem file"
-        )
-    st = problem.study.study_type()
+    spec = problem.spec()
     ctx = StudyContext(
         model=problem.model.build(),
-        options=problem.study.options,
+        options=spec.options,
         out_dir=out_dir,
         progress=progress,
         small=_small_from_env() if small is None else small,
+        problem=problem,
     )
     t0 = time.perf_counter()
-    output = st.run(ctx)
+    output = spec.study_type().run(ctx)
     return output, time.perf_counter() - t0
 
 
@@ -156,17 +153,10 @@ def run_problem(
     """
     from . import output
 
-    if problem.simulation is not None:
-        from .studies.simulation import simulate
-
-        sim = simulate(problem)  # may still raise a ProblemFileError (no neutral angle)
-        return (
-            output.write_simulation_results(tx, sim, plot=plot),
-            output.simulation_summary(sim),
-            sim.run.ok,
-        )
     small = bool(small) or _small_from_env()
-    key = f"{problem_owner(problem).sha256}:small={small}"
-    result, wall = solve(problem, out_dir=tx.checkpoints(key), small=small, progress=progress)
-    written = output.write_solve_results(tx, problem, result, wall, plot=plot)
-    return (written, output.solve_summary(problem, result, wall), overall_status(result)[0] == "ok")
+    out_dir = None
+    if problem.spec().study_type().resumable:
+        out_dir = tx.checkpoints(f"{problem_owner(problem).sha256}:small={small}")
+    result, wall = solve(problem, out_dir=out_dir, small=small, progress=progress)
+    written = output.write_results(tx, problem, result, wall, plot=plot)
+    return written, output.summary(problem, result, wall), overall_status(result)[0] == "ok"

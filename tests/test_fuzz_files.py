@@ -60,10 +60,20 @@ def work(tmp_path_factory):
     return tmp_path_factory.mktemp("fuzz_files")
 
 
+def _key(k: str) -> str:
+    """A key as a key path shows it: bare, or quoted as a TOML basic string (control
+    characters as \\uXXXX), so a key with dots, quotes or newlines stays one readable key."""
+    if re.fullmatch(r"[A-Za-z0-9_-]+", k):
+        return k
+    body = "".join("\\" + c if c in '"\\' else f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F
+                   else c for c in k)
+    return f'"{body}"'
+
+
 def dotted(parts) -> str:
     out = ""
     for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+        out += f"[{p}]" if isinstance(p, int) else (f".{_key(p)}" if out else _key(p))
     return out
 
 
@@ -149,9 +159,9 @@ def test_document_mutations_load_or_name_the_key_and_its_line(name, style, data,
     check_message(e, f)
     # A valid TOML document: every error concerns a key (or a missing table).
     assert e.key_path, f"an error about a parsed document names no key: {e}"
-    if kind == "quoted":  # a key name with dots, spaces, quotes: the path is not parseable
+    if kind == "quoted":  # a key name with dots, spaces, quotes: quoted in the path
         assert "unknown key" in str(e) and json.dumps(detail[-1]) in str(e), str(e)
-        assert e.key_path == ".".join(map(str, detail))
+        assert e.key_path == dotted(detail)
         assert e.line == expected_line(lines, detail)
         return
     parts = resolve_key_path(e.key_path, doc)

@@ -203,8 +203,11 @@ def test_docs_hold_the_generated_references_of_every_study():
         "pathlib; f = pathlib.Path('docs/problem-files.md'); "
         "f.write_text(p.update_docs(f.read_text()))\"")
     from slipoc import studies
-    for name in studies.load_all():
-        assert f'### [study] type = "{name}"' in doc, name
+    for name, st in studies.load_all().items():
+        if st.table == "study":
+            assert f'### [study] type = "{name}"' in doc, name
+        else:  # the simulation types: their [simulation] table, by model.type
+            assert f"### [simulation] with model.type = \"{st.models[0]}\"" in doc, name
     for key in ("study", "target", "solver", "extra"):
         assert f"`{key}`" in doc
 

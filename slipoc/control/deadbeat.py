@@ -39,8 +39,8 @@ import numpy as np
 
 from .._common import Run
 from ..errors import InvalidParameterError, SolveError
-from ..models.inputs import InputBounds
-from ..options import Count, Number, Schema, Table, documented, param
+from ..models.inputs import ChosenInputs
+from ..options import Count, Number, documented, param
 from ..results import EventState
 from ..validation import check_choice
 
@@ -59,14 +59,9 @@ STEP_STATUSES = {
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class DeadbeatOptions(Schema):
+class DeadbeatOptions(ChosenInputs):
     """Settings of :class:`DeadbeatController` (SI units); the deadbeat study's keys too."""
 
-    bounds: InputBounds = param(
-        "The input box (touchdown angle, decompression stiffness).",
-        Table(InputBounds),
-        InputBounds(),
-    )
     tol: float = param(
         "Newton tolerance on the predicted apex error max |F(x, u) - x*|.",
         Number(0.0, low_open=True),

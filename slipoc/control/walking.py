@@ -48,6 +48,7 @@ from ..options import (
     Schema,
     Text,
     documented,
+    field_of,
     param,
 )
 from ..results import EventState, StepResult
@@ -298,7 +299,7 @@ class EnergyRegulatorOptions(Schema):
         Count(20),
         1,
     )
-    compiled: bool = param("Compile H to C (cached).", Flag(), True)
+    compiled: bool = field_of(TouchdownPolicyOptions, "compiled")
 
 
 @dataclass

@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from ..options import KeyParts, Number, Range, Scaled, Schema, documented, param
+from ..options import Array, KeyParts, Number, Range, Scaled, Schema, Table, documented, param
 
 _HALF_PI = math.pi / 2
 POSITIVE = Number(0.0, low_open=True)
@@ -63,3 +63,26 @@ class InputBounds(Schema):
                 ("stiffness",),
                 ("out of range: the lower bound must keep the leg underdamped, b < 2 sqrt(m k_d)"),
             )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChosenInputs(Schema):
+    """What every table that chooses the running SLIP's inputs at an apex declares: the box
+    they are chosen in (the deadbeat controller, the running OCP and their studies)."""
+
+    bounds: InputBounds = param(
+        "The box the per-stride inputs are chosen in.", Table(InputBounds), InputBounds()
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Terrain(Schema):
+    """``terrain``: the ground under each touchdown of a running simulation or study."""
+
+    terrain: tuple | None = param(
+        "Ground height at each touchdown, one per stride (default all 0; a controller or "
+        "an OCP knows it in advance).",
+        Array(Number()),
+        None,
+        unit="m",
+    )

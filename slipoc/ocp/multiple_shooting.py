@@ -49,7 +49,7 @@ import numpy as np
 from ..errors import InvalidParameterError, SolveError
 from ..maps import running as R
 from ..models import running as M
-from ..models.inputs import InputBounds
+from ..models.inputs import ChosenInputs, InputBounds
 from ..options import Count, Flag, Number, Schema, Table, Text, documented, param
 from ..results import EventState
 from ..sim.engine import fixed_steps
@@ -102,7 +102,7 @@ class OCPWeights(TrackingWeights):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class RunningOCPOptions(Schema):
+class RunningOCPOptions(ChosenInputs):
     """Settings of :class:`RunningOCP`; the ``running_ocp`` study's keys too."""
 
     dynamics: str = param(
@@ -123,7 +123,6 @@ class RunningOCPOptions(Schema):
     )
     steps_per_phase: int = param("DOP853 steps per stance phase (exact dynamics).", Count(200), 16)
     max_iter: int = param("IPOPT iteration limit.", Count(10000), 300)
-    bounds: InputBounds = param("Input bounds.", Table(InputBounds), InputBounds())
     weights: OCPWeights = param("Cost weights.", Table(OCPWeights), OCPWeights())
 
 
@@ -530,7 +529,7 @@ class RunningOCP:
             # r_lo = l0 sits on the map's branch edge (the length condition has no root
             # there, and its arccos has an unbounded slope): start just inside the box,
             # near the r_lo = l0 the deadbeat guess was computed with.
-            rb = bounds.liftoff_length or (0.8 * leg.l0, leg.l0)
+            rb = bounds.resolved(leg).liftoff_length
             U.append(u + ([rb[1] - 0.02 * (rb[1] - rb[0])] if self.free_liftoff_length else []))
         return np.r_[np.ravel(X), np.ravel(U)]
 

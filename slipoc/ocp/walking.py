@@ -36,10 +36,10 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..models import walking as W
-from ..options import Count, Flag, Number, Range, Scaled, Schema, Table, documented, param
+from ..options import Count, Flag, Number, Range, Scaled, Schema, Table, documented, field_of, param
 from ..results import EventState
 from ..sim.engine import fixed_steps
-from .multiple_shooting import OCPSolution, TrackingWeights, _status
+from .multiple_shooting import OCPSolution, RunningOCPOptions, TrackingWeights, _status
 
 
 @documented
@@ -56,7 +56,7 @@ class WalkingOCPOptions(Schema):
         True,
     )
     steps_per_phase: int = param("DOP853 steps per phase (four phases per step).", Count(200), 12)
-    max_iter: int = param("IPOPT iteration limit.", Count(10000), 300)
+    max_iter: int = field_of(RunningOCPOptions, "max_iter")
     touchdown_angle: tuple = param(
         "Touchdown angle bounds [lower, upper] from the vertical.",
         Range(Number(0.0, math.pi / 2, low_open=True, high_open=True)),

@@ -38,7 +38,12 @@ from typing import Any
 from ..errors import InvalidParameterError
 
 #: Modules that define study types (imported by :func:`load_all`).
-STUDY_MODULES = ("slipoc.studies.running", "slipoc.studies.walking", "slipoc.studies.flat")
+STUDY_MODULES = (
+    "slipoc.studies.simulation",
+    "slipoc.studies.running",
+    "slipoc.studies.walking",
+    "slipoc.studies.flat",
+)
 
 
 @dataclass
@@ -50,7 +55,8 @@ class StudyContext:
     ``out_dir`` the output folder (already created) for checkpoints of long
     runs, so that an interrupted study resumes (None: write nothing);
     ``progress`` whether to show a progress bar; ``small`` asks for the study's
-    reduced settings (CI, notebooks).
+    reduced settings (CI, notebooks); ``problem`` the validated problem file it
+    comes from (None when a study is run from Python).
     """
 
     model: Any
@@ -58,6 +64,7 @@ class StudyContext:
     out_dir: Path | None = None
     progress: bool = True
     small: bool = False
+    problem: Any = None
 
 
 @dataclass
@@ -107,13 +114,20 @@ class StudyOutput:
 
 @dataclass(frozen=True)
 class StudyType:
-    """A registered study: ``[study] type = name`` in a problem file."""
+    """A registered study: ``[study] type = name`` in a problem file.
+
+    ``table`` is the problem-file table that states it: ``"study"``, or
+    ``"simulation"`` for the simulation types, which ``[simulation]`` selects by
+    ``model.type``. ``resumable`` studies get a checkpoint folder (``out_dir``).
+    """
 
     name: str
     models: tuple[str, ...]
     options: type
     run: Callable[[StudyContext], StudyOutput]
     summary: str
+    table: str = "study"
+    resumable: bool = True
 
 
 _REGISTRY: dict[str, StudyType] = {}

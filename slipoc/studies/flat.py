@@ -160,7 +160,7 @@ def _flat(params, target, clearance, qp, **control):
 def _qp(source) -> dict:
     """The QP fields of a study (its options) or of a sweep case (their codes)."""
     if isinstance(source, _FlatStudy):
-        return {"degree": source.degree, "reference": source.reference, "limits": source.limits}
+        return source.shared(FlatQPOptions)
     return {
         "degree": int(source["degree"]),
         "reference": _REF[int(source["ref"])],

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.deadbeat import DeadbeatOptions
-from ..models.inputs import InputBounds
+from ..models.inputs import InputBounds, Terrain
 from ..ocp.multiple_shooting import RunningOCPOptions
 from ..ocp.walking import WalkingOCP, WalkingOCPOptions
 from ..options import (
@@ -43,6 +43,7 @@ from ..options import (
     Table,
     Text,
     documented,
+    field_of,
     param,
 )
 from . import StudyOutput, StudyType, register
@@ -102,12 +103,7 @@ class DeadbeatStudy(DeadbeatOptions):
     apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
     n_strides: int = param("Strides to run.", Count(10000))
     target: ApexTarget = param("The target apex (constant or one per stride).", Table(ApexTarget))
-    terrain: tuple | None = param(
-        "Ground height at each touchdown (known to the controller), one per stride; default 0.",
-        Array(Number()),
-        None,
-        unit="m",
-    )
+    terrain: tuple | None = field_of(Terrain, "terrain")
     dense: bool = param(
         "Record dense samples of the exact strides (trajectory figure).", Flag(), True
     )
@@ -191,9 +187,7 @@ class OCPStudy(RunningOCPOptions):
     apex_height: float = param("Initial apex height above y = 0.", _POS, unit="m")
     apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
     target: ApexTarget = param("Target apex of each stride.", Table(ApexTarget))
-    terrain: tuple | None = param(
-        "Ground height at each touchdown, one per stride.", Array(Number()), None, unit="m"
-    )
+    terrain: tuple | None = field_of(Terrain, "terrain")
 
     def check_model(self, model):
         yield from _common_checks(self, self.N, model)
@@ -379,9 +373,9 @@ class DampingStudy(Schema):
         "The last strides averaged as the steady state.", Count(1000), 4, at_most="n_strides"
     )
     stiffness_max: float = param(
-        "Upper bound of k_d as a multiple of k (the lower bound is InputBounds' default).",
+        "Upper bound of k_d as a multiple of k (the lower bound is InputBounds' rule).",
         Number(1.0, low_open=True),
-        5.0,
+        InputBounds.stiffness.factors[1],
     )
     grid: Fig3Grid = param("The grid.", Table(Fig3Grid), Fig3Grid())
     workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
@@ -394,7 +388,7 @@ def damping_row(case) -> dict:
 
     k = case["k"]
     leg = SLIP(case["m"], k, case["l0"], 2 * case["zeta0"] * math.sqrt(case["m"] * k), case["g"])
-    low = InputBounds().stiffness.factors[0]  # the declared default's lower multiple of k
+    low = InputBounds.stiffness.factors[0]  # the declared rule's lower multiple of k
     c = DeadbeatController(
         leg,
         MAPS[int(case["map"])],

@@ -1,43 +1,254 @@
-"""The ``[simulation]`` of a problem file: plain exact runs, beside the studies.
+"""The ``[simulation]`` of a problem file: plain exact runs, registered as studies.
 
-A simulation file runs the exact model for ``n_strides`` (running) or
-``n_steps`` (walking) with the inputs it lists (or the neutral touchdown angle
-plus an offset). ``slipoc solve FILE`` runs it like any study (``slipoc
-simulate`` is the same command); its files are written by
-:func:`slipoc.output.write_simulation_results` and its terminal table is
-:func:`slipoc.output.simulation_summary`.
+A simulation file runs the exact model for ``n_strides`` (running,
+:class:`RunningSimulation`) or ``n_steps`` (walking, :class:`WalkingSimulation`)
+with the inputs it lists, or the neutral touchdown angle plus an offset. Both are
+registered study types (``running_simulation``, ``walking_simulation``) whose
+problem-file table is ``[simulation]`` instead of ``[study]``: ``slipoc solve
+FILE`` validates and runs them through the same registry as every study
+(``slipoc simulate`` is the same command). :func:`simulate` returns a
+:class:`Simulation`, a :class:`~slipoc.studies.StudyOutput` that keeps the run;
+its files are written by :func:`slipoc.output.write_simulation_results` and its
+terminal table is :func:`slipoc.output.simulation_summary`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
+from typing import Any, ClassVar
+
+from ..models.inputs import Terrain
+from ..options import (
+    AnyOf,
+    Array,
+    Count,
+    Flag,
+    Number,
+    OptionError,
+    Refusals,
+    Schema,
+    Table,
+    Text,
+    documented,
+    field_of,
+    param,
+)
+from . import StudyContext, StudyOutput, StudyType, register
+
+_HALF_PI = math.pi / 2
+_POSITIVE = Number(0.0, low_open=True)
+_PER_STRIDE_POSITIVE = AnyOf(_POSITIVE, Array(_POSITIVE))
 
 
-@dataclasses.dataclass
-class Simulation:
-    """What :func:`simulate` did: the model, the run and how the inputs were chosen."""
+@documented
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class NeutralOffset(Schema):
+    """``touchdown_angle = {neutral_offset = ...}``: an angle relative to the neutral one."""
 
-    problem: object  # slipoc.problem.Problem
-    model: object
-    run: object
-    touchdown_angles: tuple
-    neutral_angle: float | None
-    wall_time: float
+    neutral_offset: float = param(
+        "Touchdown angle minus the neutral angle at the initial state (theta_td = theta_n + "
+        "neutral_offset, Ankarali 2010's relative angle theta_td_rel). Positive puts the "
+        "foot further ahead, which brakes; Shahbazi 2017's alpha_rel is -neutral_offset.",
+        Number(-_HALF_PI, _HALF_PI, low_open=True, high_open=True),
+        unit="rad",
+    )
 
 
-def _per(value, i: int):
+def _touchdown(low: float) -> AnyOf:
+    angle = Number(low, _HALF_PI, low_open=True, high_open=True)
+    return AnyOf(angle, Text(("neutral",)), Table(NeutralOffset), Array(angle))
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _Simulation(Schema):
+    """What both simulation tables declare: the dense samples, and one value per stride."""
+
+    #: The count field (``n_strides`` or ``n_steps``) and the per-stride fields.
+    _count: ClassVar[str] = ""
+    _per_stride: ClassVar[tuple[str, ...]] = ()
+
+    dense: bool = param(
+        "Record dense samples (trajectory.csv and the force panel of the plot).", Flag(), True
+    )
+    dense_dt: float = param(
+        "Spacing of the dense samples, at least 1e-6 s: a million per simulated second is "
+        "finer than any figure needs, and a smaller spacing asks for more samples than "
+        "memory holds. Walking with stiffness_update samples the steps after the first "
+        "update at the default 1e-3 s (BSLIP.simulate does not carry it yet).",
+        Number(1e-6, 0.1),
+        0.001,
+        unit="s",
+    )
+
+    @property
+    def count(self) -> int:
+        """The number of strides or steps to simulate."""
+        return int(getattr(self, self._count))
+
+    def _cross(self) -> Refusals:
+        n, unit = self.count, "stride" if self._count == "n_strides" else "step"
+        for name in self._per_stride:
+            v = getattr(self, name)
+            if isinstance(v, tuple) and len(v) != n:
+                yield (
+                    (name,),
+                    f"has {len(v)} values; {self._count} = {n} needs exactly one per {unit}",
+                )
+
+    def _lengths(self, model: Any, name: str) -> Refusals:
+        """Each value of the length field ``name`` lies in (collapse length, l0]."""
+        lo, l0, v = model.collapse_length, model.l0, getattr(self, name)
+        for i, x in enumerate(v if isinstance(v, tuple) else (v,)):
+            if x is not None and not lo < x <= l0:
+                yield (
+                    (name,) + ((i,) if isinstance(v, tuple) else ()),
+                    f"out of range: must be in ({lo:g}, {l0:g}] (0.05 model.l0, "
+                    f"model.l0]; got {x!r}",
+                )
+
+
+@documented
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RunningSimulation(_Simulation):
+    """``[simulation]`` for ``model.type = "slip"``: strides from an apex (Ankarali 2010)."""
+
+    _count = "n_strides"
+    _per_stride = ("touchdown_angle", "decompression_stiffness", "liftoff_length", "terrain")
+
+    apex_height: float = param(
+        "Height of the initial apex above the ground y = 0.", _POSITIVE, unit="m"
+    )
+    apex_speed: float = param("Forward speed at the initial apex.", Number(0.0), unit="m/s")
+    n_strides: int = param("Number of strides (apex to apex) to simulate.", Count(10000))
+    touchdown_angle: object = param(
+        "Leg angle at touchdown, from the vertical, positive with the foot ahead: a number, "
+        '"neutral" (the neutral angle of the lossless leg at the initial apex, over '
+        "terrain[0]), a table {neutral_offset = ...} (relative to that neutral angle) or an "
+        "array with one angle per stride.",
+        _touchdown(-_HALF_PI),
+        unit="rad",
+    )
+    decompression_stiffness: object = param(
+        "Stiffness from bottom to liftoff (default k): one value or one per stride.",
+        _PER_STRIDE_POSITIVE,
+        None,
+        unit="N/m",
+    )
+    liftoff_length: object = param(
+        "Commanded liftoff leg length (Ankarali 2010 (15)), in (0.05 l0, l0]: one value or "
+        "one per stride; default l0.",
+        _PER_STRIDE_POSITIVE,
+        None,
+        unit="m",
+    )
+    terrain: tuple | None = field_of(Terrain, "terrain")
+
+    def check_model(self, model: Any) -> Refusals:
+        return self._lengths(model, "liftoff_length")
+
+
+@documented
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class WalkingSimulation(_Simulation):
+    """``[simulation]`` for ``model.type = "bslip"``: steps from a VLO (Shahbazi 2017 s.4)."""
+
+    _count = "n_steps"
+    _per_stride = ("touchdown_angle", "stiffness_update")
+
+    vlo_height: float = param(
+        "Height of the mass at the initial VLO (the stance leg vertical), in (0.05 l0, l0].",
+        _POSITIVE,
+        unit="m",
+    )
+    vlo_speed: float = param("Forward speed at the initial VLO.", _POSITIVE, unit="m/s")
+    vlo_vertical_speed: float = param(
+        "Vertical speed at the initial VLO.", Number(), 0.0, unit="m/s"
+    )
+    n_steps: int = param("Number of steps (VLO to VLO) to simulate.", Count(10000))
+    touchdown_angle: object = param(
+        "Swing-leg angle at touchdown from the vertical (Shahbazi 2017: alpha = pi/2 - "
+        'angle): a number, "neutral" (the symmetric step of the lossless walker at the '
+        "initial VLO height and speed), a table {neutral_offset = ...} or an array with one "
+        "angle per step.",
+        _touchdown(0.0),
+        unit="rad",
+    )
+    stiffness_update: object = param(
+        "Stiffness of both legs from each step's virtual bottom on (Shahbazi 2017 (63)); it "
+        "carries over to later steps. One value or one per step; default: no update.",
+        _PER_STRIDE_POSITIVE,
+        None,
+        unit="N/m",
+    )
+
+    def check_model(self, model: Any) -> Refusals:
+        return self._lengths(model, "vlo_height")
+
+
+def touchdown_angles(sim: _Simulation, model: Any) -> tuple[tuple[float, ...], float | None]:
+    """Resolve ``touchdown_angle``: (one angle per stride or step, the neutral angle).
+
+    The neutral angle (None unless asked for) is computed once, on ``model`` (a
+    :class:`~slipoc.SLIP` or :class:`~slipoc.BSLIP`); a missing one, or a neutral
+    angle plus offset outside the allowed interval, is an
+    :class:`~slipoc.options.OptionError` at the key (``touchdown_angle``...).
+    """
+    n, ta = sim.count, sim.touchdown_angle
+    if isinstance(ta, tuple):
+        return ta, None
+    if isinstance(ta, float):
+        return (ta,) * n, None
+    running = isinstance(sim, RunningSimulation)
+    if isinstance(sim, RunningSimulation):
+        hg = sim.terrain[0] if sim.terrain else 0.0
+        neutral = model.neutral_angle(sim.apex_height, sim.apex_speed, hg)
+        where = f"apex height {sim.apex_height:g} m (ground {hg:g} m), speed {sim.apex_speed:g} m/s"
+    else:
+        assert isinstance(sim, WalkingSimulation)
+        neutral = model.neutral_angle(sim.vlo_height, sim.vlo_speed)
+        where = f"VLO height {sim.vlo_height:g} m, speed {sim.vlo_speed:g} m/s"
+    if not math.isfinite(neutral):
+        raise OptionError(
+            f"no neutral touchdown angle exists at {where}; give the angle as a number",
+            ("touchdown_angle",),
+        )
+    theta = neutral + (ta.neutral_offset if isinstance(ta, NeutralOffset) else 0.0)
+    low = -_HALF_PI if running else 0.0
+    if not low < theta < _HALF_PI:
+        raise OptionError(
+            f"out of range: the neutral angle {neutral:.6g} plus the offset "
+            f"is {theta:.6g} rad, outside ({low:g}, pi/2)",
+            ("touchdown_angle", "neutral_offset"),
+        )
+    return (theta,) * n, neutral
+
+
+@dataclasses.dataclass(kw_only=True)
+class Simulation(StudyOutput):
+    """What :func:`simulate` did: a :class:`~slipoc.studies.StudyOutput` of the run, plus
+    the problem, the model, the run itself and how the touchdown angles were chosen."""
+
+    problem: Any = None  # slipoc.problem.Problem
+    model: Any = None
+    run: Any = None  # slipoc.results.Run
+    touchdown_angles: tuple = ()
+    neutral_angle: float | None = None
+    wall_time: float = 0.0
+
+
+def _per(value: Any, i: int) -> Any:
     """The i-th stride's value of a per-stride option (a scalar, a tuple or None)."""
     return value[i] if isinstance(value, tuple) else value
 
 
-def simulate(problem) -> Simulation:
+def simulate(problem: Any) -> Simulation:
     """Run a validated problem's ``[simulation]`` on the exact model.
 
-    Raises :class:`~slipoc.ProblemFileError` if the file has no
-    ``[simulation]`` (a ``[study]`` file is for :func:`slipoc.solve.solve`) or a
-    neutral touchdown angle is asked for and does not exist; gait failures are
-    in ``result.run.status``.
+    Raises :class:`~slipoc.ProblemFileError` if the file has no ``[simulation]``
+    or a neutral touchdown angle is asked for and does not exist (with the
+    key's line); gait failures are in the result's ``status`` (and ``run``).
     """
     if problem.simulation is None:
         raise problem.error(
@@ -51,7 +262,7 @@ def simulate(problem) -> Simulation:
     model.tolerances = dataclasses.replace(model.tolerances, dense_dt=sim.dense_dt)
     angles, neutral = problem.touchdown_angles(model)
     t0 = time.perf_counter()
-    if problem.running:
+    if isinstance(sim, RunningSimulation):
         controls = [
             {
                 "touchdown_angle": a,
@@ -81,4 +292,39 @@ def simulate(problem) -> Simulation:
             vlo_vertical_speed=sim.vlo_vertical_speed,
             dense=sim.dense,
         )
-    return Simulation(problem, model, run, angles, neutral, time.perf_counter() - t0)
+    return Simulation(
+        run.status,
+        run.reason,
+        "apex" if isinstance(sim, RunningSimulation) else "vlo",
+        run.events,
+        run.inputs,
+        None,
+        run.results,
+        problem=problem,
+        model=model,
+        run=run,
+        touchdown_angles=angles,
+        neutral_angle=neutral,
+        wall_time=time.perf_counter() - t0,
+    )
+
+
+def _run(ctx: StudyContext) -> StudyOutput:
+    # Through the module attribute, so that the one runner (and a test) can replace it.
+    return simulate(ctx.problem)
+
+
+for _name, _models, _options, _what in (
+    ("running_simulation", ("slip",), RunningSimulation, "strides of the exact damped SLIP"),
+    ("walking_simulation", ("bslip",), WalkingSimulation, "steps of the exact bipedal SLIP"),
+):
+    register(StudyType(_name, _models, _options, _run, _what, table="simulation", resumable=False))
+
+__all__ = [
+    "NeutralOffset",
+    "RunningSimulation",
+    "WalkingSimulation",
+    "Simulation",
+    "simulate",
+    "touchdown_angles",
+]

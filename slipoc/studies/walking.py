@@ -89,7 +89,7 @@ def _vlo_reach(opts, model):
     """
     from ..models.walking import vlo_energy
 
-    lo = 0.05 * model.l0  # the facades' collapse length: a VLO leg must be longer
+    lo = model.collapse_length  # a VLO leg must be longer
     ax = opts.vlo_height
     if ax.low <= lo:
         yield ("vlo_height", "low"), f"out of range: must be above 0.05 model.l0 = {lo:g}"
