@@ -75,12 +75,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
 ]
 
 #: Accepted upward imports: (importer, imported) -> reason. README.md lists the same.
-ALLOWED: dict[tuple[str, str], str] = {
-    (
-        "slipoc.ocp.multiple_shooting",
-        "slipoc.control.deadbeat",
-    ): "to be replaced by an injected initial guess (issue 10 item 4, in progress)",
-}
+ALLOWED: dict[tuple[str, str], str] = {}
 
 
 # -- the checker ----------------------------------------------------------------------

@@ -511,11 +511,11 @@ class RunningOCP:
                 apex, tg, terrain=hg, bounds=bounds, weights=weights, warm_start=False
             )
             return self.initial_from_map(seed, hg)
-        # A dynamically consistent guess: the deadbeat controller on the same map,
-        # stride after stride within the bounds (single shooting through the map).
-        from ..control.deadbeat import DeadbeatController, DeadbeatOptions
+        # A dynamically consistent guess: the map's inverse (the deadbeat decision) on
+        # the same map, stride after stride within the bounds (single shooting).
+        from .apex_inverse import ApexInverse, DeadbeatOptions
 
-        ctl = DeadbeatController(
+        ctl = ApexInverse(
             leg, self.dynamics, DeadbeatOptions(bounds=bounds.resolved(leg), max_iter=15, tol=1e-6)
         )
         X, U = [np.asarray(apex, dtype=float)], []
