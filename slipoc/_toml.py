@@ -1,26 +1,11 @@
-"""Generic TOML machinery behind the problem files (:mod:`slipoc.problem`).
+"""The TOML side of the problem files (:mod:`slipoc.problem`), none of it schema-specific.
 
-Three parts, none of them specific to the problem-file schema (study modules use
-the public aliases at the end: ``Schema, param, documented, Number, Count, Flag,
-Text, Array, Range, Table, Axis, AxisOf, AnyOf``):
+* :func:`_write_tables`: TOML text of schema tables (the values through
+  :func:`slipoc.options._toml_value`, a field's unit as a trailing comment);
+* :class:`_KeyLines`: the line of each dotted key path of a TOML text, so that an
+  error can point into the file (:func:`_line_for`).
 
-* value kinds (:class:`_Kind` and its subclasses) and :class:`_Schema`, the
-  dataclass base whose field metadata (``_param``) drives validation and the
-  generated docs; every failure is a :class:`_Bad` carrying its key path.
-  The shapes a study's options take are kinds too, so that every declaration
-  carries its check and its docs text: a positive count (:class:`_Count`), a
-  non-empty array, optionally strictly increasing or without repeats
-  (:class:`_Array`), a range pair ``[lower, upper]`` with lower < upper
-  (:class:`_Range`), a grid axis ``{low, high, n}`` whose values have a kind
-  (:class:`_AxisOf`), and an order between two fields of one table
-  (``_param(..., above=, below=, at_most=)``, e.g. ``height_max`` above
-  ``height_min``);
-* the TOML writer (:func:`_toml_value`, :func:`_write_tables`);
-* :class:`_KeyLines`, which maps each dotted key path of a TOML text to its
-  line so an error can point into the file (:func:`_line_for`).
-
-:mod:`slipoc.problem` builds the schema from these and re-exports what the
-tests reach for there.
+The declarations themselves (kinds, ``Schema``, ``param``) are :mod:`slipoc.options`.
 """
 
 from __future__ import annotations
@@ -30,34 +15,10 @@ import tomllib
 from bisect import bisect_right
 from dataclasses import fields
 
-from .errors import ProblemFileError  # noqa: F401  (re-exported for slipoc.problem)
-from .options import (  # noqa: F401
-    _HALF_PI,
-    MISSING,
+from .options import (
     Scaled,
-    _AnyOf,
-    _Array,
-    _Axis,
-    _AxisOf,
-    _Bad,
-    _Count,
-    _default_text,
-    _documented,
-    _dotted,
-    _field_text,
-    _Flag,
-    _got,
-    _Kind,
-    _Never,
-    _Number,
-    _param,
-    _Range,
-    _Schema,
-    _Table,
-    _Tagged,
-    _Text,
+    Table,  # noqa: F401  (tests/fuzz_files_strategies.py imports it here)
     _toml_value,
-    _writable,
 )
 
 
@@ -227,27 +188,3 @@ class _KeyLines:
                 self._pair(path)
         else:
             self.i = _SCALAR.match(self.s, self.i).end()
-
-
-# -- the public names for study modules ---------------------------------------------------
-# Study types (slipoc.studies) declare their [study] options with these: a frozen
-# kw_only dataclass deriving from Schema, each field a param(doc, kind, default, unit),
-# decorated with @documented. Nested tables are fields of kind Table(OtherSchema).
-# Every range pair is a Range (or two fields tied by param(above=...)), every count
-# a Count, every grid axis an AxisOf(value kind): the checks travel with the
-# declaration, so a schema built from these cannot forget them.
-Schema = _Schema
-param = _param
-documented = _documented
-Number = _Number
-Count = _Count
-Flag = _Flag
-Text = _Text
-Array = _Array
-Range = _Range
-Table = _Table
-Axis = _Axis
-AxisOf = _AxisOf
-AnyOf = _AnyOf
-Bad = _Bad
-Tagged = _Tagged

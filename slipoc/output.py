@@ -23,7 +23,7 @@ from ._version import __version__
 from .errors import OutputFolderError
 from .problem import Problem
 from .results import numeric_input_keys as _numeric_inputs
-from .solve import overall_status, problem_owner, replay_deviation, replayed_sequence
+from .solve import command_of, overall_status, problem_owner, replay_deviation, replayed_sequence
 from .studies.simulation import Simulation
 from .transaction import OutputTransaction
 
@@ -98,37 +98,51 @@ def _stride_entry(i, res, offset, inputs, running: bool) -> dict:
     return entry
 
 
-def results_document(problem: Problem, run, *, command: str, stats: dict) -> dict:
-    """results.json: one schema for every study (docs/problem-files.md, "results.json").
+def results_document(problem: Problem, output, wall_time: float) -> dict:
+    """results.json: one schema for every run (docs/problem-files.md, "results.json").
 
     ``apex`` (running) or ``vlo`` (walking) is the event-state sequence in the
     world frame, the initial state first; ``inputs`` the inputs applied per
     stride or step; ``strides``/``steps`` every event state of each; ``stats``
-    timings and counters (a solve adds its solver statistics there).
+    timings and counters. A study adds ``study`` (its type), ``target``,
+    ``solver`` (statistics and status) and ``extra`` (its own results); a
+    simulation (:class:`~slipoc.studies.simulation.Simulation`) reports its
+    run's counts in ``stats``.
     """
-    running = problem.running
-    m = problem.model
-    model = m.describe()
+    running, sim = output.kind != "vlo", isinstance(output, Simulation)
+    status, reason = overall_status(output)
     doc = {
         "schema": RESULTS_SCHEMA,
         "slipoc_version": __version__,
-        "command": command,
+        "command": command_of(problem),
         "problem_file": problem.file,
         "problem": problem.to_dict(),
-        "model": model,
-        "status": run.status,
-        "reason": run.reason,
+        "model": problem.model.describe(),
+        "status": status,
+        "reason": reason,
         "units": UNITS,
-        "apex" if running else "vlo": [_state(e) for e in run.events],
-        "inputs": run.inputs,
-        "strides" if running else "steps": [
-            _stride_entry(i, res, off, u, running)
-            for i, (res, off, u) in enumerate(
-                zip(run.results, run.offsets, run.inputs, strict=False)
-            )
-        ],
-        "stats": stats,
+        "apex" if running else "vlo": [_state(e) for e in output.events],
+        "inputs": output.inputs,
+        "strides" if running else "steps": _result_entries(output),
     }
+    if sim:
+        run = output.run
+        steps = [r.stats.get("steps") for r in run.results]
+        doc["stats"] = {
+            "wall_time_s": output.wall_time,
+            "n_requested": problem.simulation.count,
+            "n_completed": run.n_completed,
+            "neutral_angle": output.neutral_angle,
+            "integrator_steps": None if None in steps else sum(steps),
+        }
+    else:
+        doc.update(study=problem.study.type, target=output.target, solver=output.solver)
+        doc["stats"] = {
+            "wall_time_s": wall_time,
+            "n_events": len(output.events),
+            "n_inputs": len(output.inputs),
+        }
+        doc["extra"] = output.extra
     return _clean(doc)
 
 
@@ -187,49 +201,13 @@ def write_trajectory_csv(path: Path, run, running: bool) -> bool:
     return True
 
 
-# -- slipoc solve: a study's files and summary -------------------------------------------
-def solve_document(problem: Problem, output, *, wall_time: float) -> dict:
-    """results.json of ``slipoc solve`` (docs/problem-files.md, "results.json").
-
-    The same schema as :func:`results_document`: ``apex`` (or ``vlo``) the
-    event-state sequence, ``inputs`` the inputs applied, ``strides`` (or
-    ``steps``) per-stride details where the study returns them, plus
-    ``study`` (the type), ``target``, ``solver`` (statistics and status) and
-    ``extra`` (study-specific results).
-    """
-    running = output.kind != "vlo"
-    status, reason = overall_status(output)
-    doc = {
-        "schema": RESULTS_SCHEMA,
-        "slipoc_version": __version__,
-        "command": "solve",
-        "problem_file": problem.file,
-        "problem": problem.to_dict(),
-        "model": problem.model.describe(),
-        "study": problem.study.type,
-        "status": status,
-        "reason": reason,
-        "units": UNITS,
-        "apex" if running else "vlo": [_state(e) for e in output.events],
-        "inputs": output.inputs,
-        "target": output.target,
-        "strides" if running else "steps": _result_entries(output),
-        "solver": output.solver,
-        "stats": {
-            "wall_time_s": wall_time,
-            "n_events": len(output.events),
-            "n_inputs": len(output.inputs),
-        },
-        "extra": output.extra,
-    }
-    return _clean(doc)
-
-
+# -- a study's files and summary ----------------------------------------------------------
 def _result_entries(output):
     from .results import StepResult, StrideResult
 
     entries = []
-    offsets = world_offsets(output.results)
+    run = getattr(output, "run", None)  # a simulation's offsets are its run's
+    offsets = run.offsets if run is not None else world_offsets(output.results)
     for i, (res, off) in enumerate(zip(output.results, offsets, strict=False)):
         if isinstance(res, (StrideResult, StepResult)):
             u = output.inputs[i] if i < len(output.inputs) else {}
@@ -280,50 +258,54 @@ def _write_rows(path: Path, rows) -> None:
             )
 
 
-def write_solve_results(
+def write_results(
     out, problem: Problem, output, wall_time: float, *, plot: bool, force: bool = False
 ) -> list[str]:
-    """Write the output files of ``slipoc solve``; returns their names.
+    """Write a run's files; returns their names (docs/problem-files.md lists them).
 
     ``out`` is an open :class:`~slipoc.transaction.OutputTransaction` (the
     files are staged in it; the caller commits) or a folder, written through
     a transaction of its own and committed: refused if it holds another
-    run's results or files slipoc did not write, unless ``force``.
+    run's results or files slipoc did not write, unless ``force``. A simulation
+    (:class:`~slipoc.studies.simulation.Simulation`) writes events.csv,
+    trajectory.csv and trajectory.png; a study its event sequence, inputs and
+    own tables as CSV and its figures.
     """
     if not isinstance(out, OutputTransaction):
-        with OutputTransaction(out, problem_owner(problem, "solve"), force=force) as tx:
-            written = write_solve_results(tx, problem, output, wall_time, plot=plot)
+        with OutputTransaction(out, problem_owner(problem), force=force) as tx:
+            written = write_results(tx, problem, output, wall_time, plot=plot)
             tx.commit()
         return written
     tx = out
-    doc = solve_document(problem, output, wall_time=wall_time)
+    doc = results_document(problem, output, wall_time)
     tx.write_text("results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
     written = ["results.json"]
-    key = "apex" if output.kind != "vlo" else "vlo"
+    write = _simulation_files if isinstance(output, Simulation) else _study_files
     try:
-        if problem.output.csv:
-            written += _write_tables(tx, output, key)
-        if plot and problem.output.figures:
-            figures = dict(output.figures)
-            title = (
-                f"{Path(problem.file).name if problem.file else 'problem'}: "
-                f"{problem.study.type}, status {doc['status']}"
-            )
-            if output.events:
-                from .plotting import event_figure, inputs_figure  # matplotlib on demand
-
-                figures.setdefault(key, event_figure(output, title))
-            if output.inputs and _numeric_inputs(output.inputs):
-                figures.setdefault("inputs", inputs_figure(output, title))
-            for name, fig in figures.items():
-                fig.savefig(tx.path(f"{name}.png"), dpi=120)
-                written.append(f"{name}.png")
+        written += write(tx, problem, output, doc["status"], plot)
     except OSError as e:  # a full disk: nothing staged is moved into place
-        from .errors import OutputFolderError
-
         raise OutputFolderError(
             tx.folder, f"cannot write the results to {tx.folder}: {e.strerror or e}"
         ) from None
+    return written
+
+
+def _study_files(tx: OutputTransaction, problem: Problem, output, status: str, plot: bool):
+    key = "apex" if output.kind != "vlo" else "vlo"
+    written = _write_tables(tx, output, key) if problem.output.csv else []
+    if plot and problem.output.figures:
+        figures = dict(output.figures)
+        name = Path(problem.file).name if problem.file else "problem"
+        title = f"{name}: {problem.study.type}, status {status}"
+        if output.events:
+            from .plotting import event_figure, inputs_figure  # matplotlib on demand
+
+            figures.setdefault(key, event_figure(output, title))
+        if output.inputs and _numeric_inputs(output.inputs):
+            figures.setdefault("inputs", inputs_figure(output, title))
+        for name, fig in figures.items():
+            fig.savefig(tx.path(f"{name}.png"), dpi=120)
+            written.append(f"{name}.png")
     return written
 
 
@@ -453,19 +435,6 @@ def solve_summary(problem: Problem, output, wall_time: float) -> str:
     )
 
 
-# -- any run: the writer and the summary of its layout ---------------------------------------
-def write_results(out, problem: Problem, output, wall_time: float, *, plot: bool) -> list[str]:
-    """Write a run's files into ``out`` (a transaction or a folder); returns their names.
-
-    A simulation (:class:`~slipoc.studies.simulation.Simulation`) has the simulation
-    layout (:func:`write_simulation_results`), every other study the study layout
-    (:func:`write_solve_results`); docs/problem-files.md lists both.
-    """
-    if isinstance(output, Simulation):
-        return write_simulation_results(out, output, plot=plot)
-    return write_solve_results(out, problem, output, wall_time, plot=plot)
-
-
 def summary(problem: Problem, output, wall_time: float) -> str:
     """The terminal table of a run (:func:`simulation_summary` or :func:`solve_summary`)."""
     if isinstance(output, Simulation):
@@ -475,48 +444,22 @@ def summary(problem: Problem, output, wall_time: float) -> str:
 
 # -- a [simulation]'s files and summary ----------------------------------------------------
 def write_simulation_results(out, sim, *, plot: bool, force: bool = False) -> list[str]:
-    """Write the output files of ``slipoc simulate``; returns their names.
+    """:func:`write_results` of a :class:`~slipoc.studies.simulation.Simulation`."""
+    return write_results(out, sim.problem, sim, sim.wall_time, plot=plot, force=force)
 
-    ``out`` is an open :class:`~slipoc.transaction.OutputTransaction` (the
-    files are staged in it; the caller commits) or a folder, written through
-    a transaction of its own and committed: refused if it holds another
-    run's results or files slipoc did not write, unless ``force``.
-    """
-    if not isinstance(out, OutputTransaction):
-        with OutputTransaction(out, problem_owner(sim.problem, "simulate"), force=force) as tx:
-            written = write_simulation_results(tx, sim, plot=plot)
-            tx.commit()
-        return written
-    tx, problem, run = out, sim.problem, sim.run
-    stats = {
-        "wall_time_s": sim.wall_time,
-        "n_requested": problem.simulation.count,
-        "n_completed": run.n_completed,
-        "neutral_angle": sim.neutral_angle,
-        "integrator_steps": (
-            sum(r.stats["steps"] for r in run.results)
-            if all("steps" in r.stats for r in run.results)
-            else None
-        ),
-    }
-    doc = results_document(problem, run, command="simulate", stats=stats)
-    tx.write_text("results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
-    written = ["results.json"]
-    try:
-        if problem.output.csv:
-            write_events_csv(tx.path("events.csv"), run.results, run.offsets, problem.running)
-            written.append("events.csv")
-            if write_trajectory_csv(tx.path("trajectory.csv"), run, problem.running):
-                written.append("trajectory.csv")
-        if plot and problem.output.figures:
-            from .plotting import plot_run  # matplotlib only when a figure is wanted
 
-            plot_run(run, tx.path("trajectory.png"), title=_title(sim), notes=_notes(sim))
-            written.append("trajectory.png")
-    except OSError as e:  # a full disk: nothing staged is moved into place
-        raise OutputFolderError(
-            tx.folder, f"cannot write the results to {tx.folder}: {e.strerror or e}"
-        ) from None
+def _simulation_files(tx: OutputTransaction, problem: Problem, sim, status: str, plot: bool):
+    run, written = sim.run, []
+    if problem.output.csv:
+        write_events_csv(tx.path("events.csv"), run.results, run.offsets, problem.running)
+        written.append("events.csv")
+        if write_trajectory_csv(tx.path("trajectory.csv"), run, problem.running):
+            written.append("trajectory.csv")
+    if plot and problem.output.figures:
+        from .plotting import plot_run  # matplotlib only when a figure is wanted
+
+        plot_run(run, tx.path("trajectory.png"), title=_title(sim), notes=_notes(sim))
+        written.append("trajectory.png")
     return written
 
 

@@ -121,13 +121,18 @@ def replay_deviation(output) -> dict | None:
     return dev
 
 
+def command_of(problem: Problem) -> str:
+    """The kind of run a problem file is: ``"simulate"`` for a ``[simulation]``, ``"solve"``
+    for a ``[study]`` (whichever command ran it; ``slipoc simulate`` is ``slipoc solve``)."""
+    return "simulate" if problem.simulation is not None else "solve"
+
+
 def problem_owner(problem: Problem, command: str | None = None) -> Owner:
     """Who a problem's output folder belongs to: the kind of run on its file (or its text).
 
-    The kind is ``"simulate"`` for a ``[simulation]`` file and ``"solve"`` for a
-    study, whichever command ran it (``slipoc simulate`` is ``slipoc solve``).
+    The kind is :func:`command_of` the problem unless ``command`` says otherwise.
     """
-    command = command or ("simulate" if problem.simulation is not None else "solve")
+    command = command or command_of(problem)
     if problem.file:
         return Owner.of_problem_file(command, problem.file)
     import hashlib

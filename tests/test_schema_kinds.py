@@ -20,8 +20,9 @@ from slipoc import ProblemFileError
 from slipoc import problem as P
 from slipoc import studies
 from slipoc.options import Scaled
-from slipoc._toml import (Array, Axis, AxisOf, Bad, Count, Number, Range, Schema, Table,
-                          Text, _toml_value, documented, param)
+from slipoc.options import (Array, Axis, AxisOf, Count, Number, Range, Schema, Table, Text,
+                            _toml_value, documented, param)
+from slipoc.options import OptionError as Bad
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))

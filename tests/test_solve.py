@@ -10,7 +10,7 @@ import pytest
 
 from slipoc import ProblemFileError, studies
 from slipoc import problem as P
-from slipoc._toml import Number, Schema, Table, documented, param
+from slipoc.options import Number, Schema, Table, documented, param
 from slipoc.cli import main
 from slipoc.results import EventState
 

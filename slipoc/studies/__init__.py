@@ -19,7 +19,7 @@ What an options dataclass must refuse, before anything runs: every count is a
 ``Count``, every ``[lower, upper]`` pair a ``Range`` (or two keys tied by
 ``param(..., above=...)``), every list a non-empty ``Array`` (``increasing`` for
 a grid's levels, ``distinct`` for a list of choices) and every grid axis an
-``AxisOf(value kind)`` (slipoc._toml; tests/test_schema_kinds.py checks each
+``AxisOf(value kind)`` (slipoc.options; tests/test_schema_kinds.py checks each
 options class for them). A check that needs the model goes in the optional
 ``check_model(model_spec)``, which yields ``(key parts, message)`` pairs that
 the loader turns into ProblemFileErrors with the key path and line; it refuses

@@ -238,8 +238,8 @@ def _walker(case, xi=0.0):
 
 
 def _cases(o, model, small, extra_axes=None):
-    from .._toml import _dotted
     from ..errors import ProblemFileError
+    from ..options import _dotted
     from ..sim.sweep import grid
 
     # Loading a file already ran these checks (check_model); options built in Python
