@@ -601,6 +601,40 @@ def _documented(cls: type[_S]) -> type[_S]:
     return cls
 
 
+def _reference(cls: type[_S], title: str, *, path: str = "", intro: str = "") -> str:
+    """Markdown reference of the table ``cls``: a ``title`` line, ``intro`` (if any), and
+    a row per field (key, type and range, unit, default, meaning). With ``path`` (the
+    table's key path, e.g. ``"study"``), every table nested in it follows, once each,
+    under ``#### path.key (Class)``; docs/problem-files.md is made of these."""
+    head = [
+        "| key | type and range | unit | default | meaning |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    out = [title, intro or ""] + head
+    for f in fields(cls):
+        md = f.metadata
+        default = "required" if f.default is MISSING else f"`{_default_text(f.default)}`"
+        out.append(
+            f"| `{f.name}` | {_field_text(f)} | {md['unit'] or '-'} | {default} | {md['doc']} |"
+        )
+    out.append("")
+    seen: set[type] = set()
+
+    def nested(table: type[_Schema], where: str) -> None:
+        for f in fields(table):
+            kind = f.metadata["kind"]
+            for k in (kind, *getattr(kind, "alternatives", ())):
+                sub = getattr(k, "cls", None)
+                if sub is not None and sub not in seen:
+                    seen.add(sub)
+                    out.append(_reference(sub, f"#### {where}.{f.name} ({sub.__name__})"))
+                    nested(sub, f"{where}.{f.name}")
+
+    if path:
+        nested(cls, path)
+    return "\n".join(out)
+
+
 def _default_text(v: object) -> str:
     if isinstance(v, Scaled):
         return str(v)
@@ -745,6 +779,7 @@ class _AxisOf(_Table):
 Schema = _Schema
 param = _param
 field_of = _field_of
+reference = _reference
 documented = _documented
 Number = _Number
 Count = _Count
@@ -763,6 +798,7 @@ __all__ = [
     "Schema",
     "param",
     "field_of",
+    "reference",
     "documented",
     "Number",
     "Count",

@@ -42,7 +42,7 @@ import os
 import re
 import stat
 import tomllib
-from dataclasses import MISSING, dataclass, fields
+from dataclasses import dataclass, fields
 
 from . import studies
 from ._toml import _KeyLines, _line_for, _write_tables  # tests reach slipoc.problem._KeyLines
@@ -56,14 +56,13 @@ from .options import (
     Schema,
     Table,
     Text,
-    _default_text,
     _dotted,
-    _field_text,
     _got,
     _Kind,
     _toml_value,
     documented,
     param,
+    reference,
 )
 from .studies.simulation import NeutralOffset, RunningSimulation, WalkingSimulation
 
@@ -505,56 +504,16 @@ def schema_reference() -> str:
         ("touchdown_angle = {neutral_offset = ...}", NeutralOffset),
         ("[output]", OutputSpec),
     ]
-    out = []
-    for title, cls in sections:
-        out += _table_section(f"### {title}", cls)
-    return "\n".join(out)
-
-
-def _table_section(title: str, cls) -> list[str]:
-    out = [
-        title,
-        "",
-        "| key | type and range | unit | default | meaning |",
-        "| --- | --- | --- | --- | --- |",
-    ]
-    for f in fields(cls):
-        md = f.metadata
-        default = "required" if f.default is MISSING else f"`{_default_text(f.default)}`"
-        out.append(
-            f"| `{f.name}` | {_field_text(f)} | {md['unit'] or '-'} | {default} | {md['doc']} |"
-        )
-    return out + [""]
+    return "\n".join(reference(cls, f"### {title}") for title, cls in sections)
 
 
 def study_reference(name: str) -> str:
-    """Markdown tables of the ``[study]`` table of the registered study type ``name``.
-
-    The options dataclass first, then every nested table (``[study.bounds]``...).
-    """
-    from . import studies
-
+    """Markdown tables of the ``[study]`` table of the registered study type ``name``:
+    its options class, then every nested table (``[study.bounds]``...)."""
     st = studies.get(name)
-    out = _table_section(f'### [study] type = "{name}"', st.options)
-    out[1] = (
-        f"{st.summary} (model.type: {', '.join(st.models)}; options class "
-        f"`{st.options.__name__}`).\n"
-    )
-    seen = set()
-
-    def nested(cls, path):
-        for f in fields(cls):
-            kinds = [f.metadata["kind"]]
-            kinds += list(getattr(kinds[0], "alternatives", ()))
-            for k in kinds:
-                sub = getattr(k, "cls", None)
-                if sub is not None and sub not in seen:  # each table class once
-                    seen.add(sub)
-                    out.extend(_table_section(f"#### {path}.{f.name} ({sub.__name__})", sub))
-                    nested(sub, f"{path}.{f.name}")
-
-    nested(st.options, "study")
-    return "\n".join(out)
+    intro = f"{st.summary} (model.type: {', '.join(st.models)}; options class "
+    intro += f"`{st.options.__name__}`).\n"
+    return reference(st.options, f'### [study] type = "{name}"', path="study", intro=intro)
 
 
 def generated_docs() -> dict[str, str]:

@@ -22,11 +22,11 @@ Three study types (``[study] type = ...``):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..control.deadbeat import DeadbeatOptions
+from ..control.deadbeat import METHODS, DeadbeatOptions
 from ..models.inputs import InputBounds, Terrain
 from ..ocp.multiple_shooting import RunningOCPOptions
 from ..ocp.walking import WalkingOCP, WalkingOCPOptions
@@ -38,6 +38,7 @@ from ..options import (
     Count,
     Flag,
     Number,
+    Refusals,
     Scaled,
     Schema,
     Table,
@@ -48,16 +49,31 @@ from ..options import (
 )
 from . import StudyOutput, StudyType, register
 
-_HALF = math.pi / 2
 _POS = Number(0.0, low_open=True)
-_ANGLE = Number(-_HALF, _HALF, low_open=True, high_open=True)
 _PER_STRIDE = AnyOf(_POS, Array(_POS))
-MAPS = ("geyer", "damped", "improved", "exact")
+MAPS = METHODS  # the return maps a deadbeat controller inverts
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Target(Schema):
+    """A target event of every stride or step: each field one value or one per stride."""
+
+    def sequence(self, n: int) -> list[tuple[float, ...]]:
+        """The ``n`` targets, one tuple of the fields' values per stride or step."""
+        values = [getattr(self, f.name) for f in fields(self)]
+        return [tuple(v[i] if isinstance(v, tuple) else v for v in values) for i in range(n)]
+
+    def check_count(self, n: int, unit: str = "stride") -> Refusals:
+        """``(key, message)`` of a field whose list does not hold one value per stride."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, tuple) and len(v) != n:
+                yield (f.name,), f"has {len(v)} values; needs one per {unit} ({n})"
 
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class ApexTarget(Schema):
+class ApexTarget(_Target):
     """``target = {apex_height = ..., apex_speed = ...}``: the target apex of every stride."""
 
     apex_height: object = param(
@@ -67,20 +83,12 @@ class ApexTarget(Schema):
         "Target apex forward speed: one value or one per stride.", _PER_STRIDE, unit="m/s"
     )
 
-    def sequence(self, n: int) -> list[tuple[float, float]]:
-        def per(v, i):
-            return v[i] if isinstance(v, tuple) else v
-
-        return [(per(self.apex_height, i), per(self.apex_speed, i)) for i in range(n)]
-
 
 def _common_checks(opts, n, model):
     if opts.terrain is not None and len(opts.terrain) != n:
         yield ("terrain",), f"has {len(opts.terrain)} values; needs one per stride ({n})"
-    for key in ("apex_height", "apex_speed"):
-        v = getattr(opts.target, key)
-        if isinstance(v, tuple) and len(v) != n:
-            yield ("target", key), f"has {len(v)} values; needs one per stride ({n})"
+    for parts, message in opts.target.check_count(n):
+        yield ("target", *parts), message
     for parts, message in opts.bounds.check_model(model):
         yield ("bounds", *parts), message
 
@@ -199,42 +207,41 @@ def _run_ocp(ctx) -> StudyOutput:
     o, leg = ctx.options, ctx.model
     ocp = RunningOCP(leg, options=o)
     sol = ocp.solve((o.apex_height, o.apex_speed), o.target.sequence(o.N), terrain=o.terrain)
-    replay = ocp.replay(sol, dense=True)
+    extra = {"stance": sol.stance}
+    return _ocp_output(ctx, sol, ocp.replay(sol, dense=True), ("t", "x"), extra)
+
+
+def _ocp_output(ctx, sol, replay, also: tuple, extra: dict) -> StudyOutput:
+    """An OCP's solution and its replay on the exact model (``replay_*`` in ``extra``,
+    deviations in y, dx and the keys ``also``), the one output of both OCP studies."""
     dev = [
-        {"y": e.y - a.y, "dx": e.dx - a.dx, "t": e.t - a.t, "x": e.x - a.x}
+        {k: getattr(e, k) - getattr(a, k) for k in ("y", "dx", *also)}
         for e, a in zip(replay.events, sol.apex, strict=False)
     ]
-    solver = {
-        "solver": "ipopt",
-        "dynamics": o.dynamics,
-        "N": o.N,
-        "cost": sol.cost,
-        "iterations": sol.iterations,
-        **sol.stats,
-        **sol.timings,
-    }
+    walking = sol.dynamics == "exact_bslip"  # the walking OCP's exact B-SLIP phases
+    solver = {"solver": "ipopt", "dynamics": sol.dynamics, "N": len(sol.inputs), "cost": sol.cost}
+    solver.update(iterations=sol.iterations, **sol.stats, **sol.timings)
+    replayed = [{"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy} for e in replay.events]
     extra = {
         "replay_status": replay.status,
         "replay_reason": replay.reason,
-        "replay_apex": [
-            {"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy} for e in replay.events
-        ],
+        "replay_apex": replayed,
         "replay_deviation": dev,
         "max_replay_deviation": max((max(abs(d["y"]), abs(d["dx"])) for d in dev), default=None),
-        "stance": sol.stance,
+        **extra,
     }
-    figs = _trajectory(ctx, replay, f"OCP ({o.dynamics}) inputs replayed")
+    what = "walking OCP" if walking else f"OCP ({sol.dynamics})"
     return StudyOutput(
         sol.status,
         sol.reason,
-        "apex",
+        "vlo" if walking else "apex",
         sol.apex,
         sol.inputs,
         [{"y": y, "dx": v} for y, v in sol.target],
         replay.results,
         solver,
-        {"replay": extra["replay_apex"]},
-        figs,
+        {"replay": replayed},
+        _trajectory(ctx, replay, f"{what} inputs replayed"),
         extra,
     )
 
@@ -242,7 +249,7 @@ def _run_ocp(ctx) -> StudyOutput:
 # -- the walking OCP (exact B-SLIP phases; the OCP front end lives here) -------------------------
 @documented
 @dataclass(frozen=True, kw_only=True)
-class VLOTarget(Schema):
+class VLOTarget(_Target):
     """``target = {vlo_height = ..., vlo_speed = ...}``: the target VLO of every step."""
 
     vlo_height: object = param(
@@ -251,12 +258,6 @@ class VLOTarget(Schema):
     vlo_speed: object = param(
         "Target VLO forward speed: one value or one per step.", _PER_STRIDE, unit="m/s"
     )
-
-    def sequence(self, n: int) -> list[tuple[float, float]]:
-        def per(v, i):
-            return v[i] if isinstance(v, tuple) else v
-
-        return [(per(self.vlo_height, i), per(self.vlo_speed, i)) for i in range(n)]
 
 
 @documented
@@ -273,10 +274,8 @@ class WalkingOCPStudy(WalkingOCPOptions):
     def check_model(self, model):
         if self.vlo_height > model.l0:
             yield ("vlo_height",), f"out of range: must be at most model.l0 = {model.l0:g}"
-        for key in ("vlo_height", "vlo_speed"):
-            v = getattr(self.target, key)
-            if isinstance(v, tuple) and len(v) != self.N:
-                yield ("target", key), f"has {len(v)} values; needs one per step ({self.N})"
+        for parts, message in self.target.check_count(self.N, "step"):
+            yield ("target", *parts), message
 
 
 def _run_walking_ocp(ctx) -> StudyOutput:
@@ -295,43 +294,7 @@ def _run_walking_ocp(ctx) -> StudyOutput:
         stiffness_bounds=o.stiffness,
         weights=o.cost_weights(),
     )
-    replay = ocp.replay(sol, dense=True)
-    dev = [
-        {"y": e.y - a.y, "dx": e.dx - a.dx, "dy": e.dy - a.dy, "t": e.t - a.t, "x": e.x - a.x}
-        for e, a in zip(replay.events, sol.apex, strict=False)
-    ]
-    extra = {
-        "replay_status": replay.status,
-        "replay_reason": replay.reason,
-        "replay_apex": [
-            {"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy} for e in replay.events
-        ],
-        "replay_deviation": dev,
-        "max_replay_deviation": max((max(abs(d["y"]), abs(d["dx"])) for d in dev), default=None),
-    }
-    solver = {
-        "solver": "ipopt",
-        "dynamics": "exact_bslip",
-        "N": o.N,
-        "cost": sol.cost,
-        "iterations": sol.iterations,
-        **sol.stats,
-        **sol.timings,
-    }
-    figs = _trajectory(ctx, replay, "walking OCP inputs replayed")
-    return StudyOutput(
-        sol.status,
-        sol.reason,
-        "vlo",
-        sol.apex,
-        sol.inputs,
-        [{"y": y, "dx": v} for y, v in sol.target],
-        replay.results,
-        solver,
-        {"replay": extra["replay_apex"]},
-        figs,
-        extra,
-    )
+    return _ocp_output(ctx, sol, ocp.replay(sol, dense=True), ("dy", "t", "x"), {})
 
 
 # -- seed000 Fig. 3 ----------------------------------------------------------------------------
