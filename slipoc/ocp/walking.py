@@ -240,7 +240,7 @@ class WalkingOCP:
 
         ``weights`` = (height, speed, stiffness effort, angle rate, VLO vertical
         speed), :class:`WalkingOCPOptions`' weight fields; ``stiffness_bounds``
-        default its rule ``[0.5 k, 2 k]``. Bounds and weights are validated there.
+        default its rule. Bounds and weights are validated there.
         """
         if len(weights) != len(_DEFAULT_WEIGHTS):
             raise InvalidParameterError("weights", weights, "five numbers")

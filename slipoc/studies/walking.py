@@ -53,7 +53,7 @@ from . import StudyOutput, StudyType, register
 
 _POS = Number(0.0, low_open=True)
 _RATIO = Number(0.0, 0.7)
-#: The regulator's stiffness box, a rule of the model: [0.5 k, 10 k] (Fig. 10's setting).
+#: The regulator's stiffness box, a rule of the model (EnergyRegulatorOptions').
 _RULE = EnergyRegulatorOptions.stiffness_bounds
 _LEVELS = (806.0, 816.0, 826.0, 836.0, 846.0)
 
