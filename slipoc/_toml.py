@@ -1,6 +1,6 @@
 """The TOML side of the problem files (:mod:`slipoc.problem`), none of it schema-specific.
 
-* :func:`_write_tables`: TOML text of schema tables (the values through
+* :func:`_write_table`: the TOML lines of a schema table (the values through
   :func:`slipoc.options._toml_value`, a field's unit as a trailing comment);
 * :class:`_KeyLines`: the line of each dotted key path of a TOML text, so that an
   error can point into the file (:func:`_line_for`).
@@ -22,22 +22,17 @@ from .options import (
 )
 
 
-def _write_tables(obj, tables, header: str) -> str:
-    """TOML text of the schema tables ``tables`` of ``obj``, after the comment ``header``.
-
-    Each table is a ``[name]`` section; None values are left out (they load back as
-    their default None) and a field's unit becomes a trailing comment.
-    """
-    out = [header]
-    for table in tables:
-        sub = getattr(obj, table)
-        out.append(f"\n[{table}]")
-        for f in fields(sub):
-            v = getattr(sub, f.name)
-            if v is not None and not isinstance(v, Scaled):  # a model rule: the default
-                unit = f.metadata["unit"]
-                out.append(f"{f.name} = {_toml_value(v)}" + (f"  # {unit}" if unit else ""))
-    return "\n".join(out) + "\n"
+def _write_table(name: str, table, lead: tuple = ()) -> list[str]:
+    """The lines of the TOML table ``[name]``: the ``lead`` (key, value) pairs, then every
+    field of the Schema ``table``. None values and model rules are left out (they load
+    back as their defaults); a field's unit becomes a trailing comment."""
+    out = [f"\n[{name}]"] + [f"{k} = {_toml_value(v)}" for k, v in lead]
+    for f in fields(table):
+        v = getattr(table, f.name)
+        if v is not None and not isinstance(v, Scaled):
+            unit = f.metadata["unit"]
+            out.append(f"{f.name} = {_toml_value(v)}" + (f"  # {unit}" if unit else ""))
+    return out
 
 
 # -- key lines: the line of each key path of a TOML text, for error messages ---------------

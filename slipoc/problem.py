@@ -42,10 +42,10 @@ import os
 import re
 import stat
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from . import studies
-from ._toml import _KeyLines, _line_for, _write_tables  # tests reach slipoc.problem._KeyLines
+from ._toml import _KeyLines, _line_for, _write_table  # tests reach slipoc.problem._KeyLines
 from .errors import ProblemFileError
 from .options import (
     AnyOf,
@@ -59,7 +59,6 @@ from .options import (
     _dotted,
     _got,
     _Kind,
-    _toml_value,
     documented,
     param,
     reference,
@@ -371,17 +370,12 @@ class Problem(Schema):
 
     def to_toml(self) -> str:
         """The problem as TOML text that :func:`loads` reads back to an equal Problem."""
+        out = ["# slipoc problem file", *_write_table("model", self.model)]
         if self.study is None:
-            return _write_tables(self, ("model", "simulation", "output"), "# slipoc problem file")
-        text = _write_tables(self, ("model",), "# slipoc problem file")
-        lines = ["", "[study]", f"type = {_toml_value(self.study.type)}"]
-        opts = self.study.options
-        for f in fields(opts):
-            v = getattr(opts, f.name)
-            if v is not None:
-                unit = f.metadata.get("unit", "") if f.metadata else ""
-                lines.append(f"{f.name} = {_toml_value(v)}" + (f"  # {unit}" if unit else ""))
-        return text + "\n".join(lines) + "\n" + _write_tables(self, ("output",), "")[1:]
+            out += _write_table("simulation", self.simulation)
+        else:
+            out += _write_table("study", self.study.options, (("type", self.study.type),))
+        return "\n".join(out + _write_table("output", self.output)) + "\n"
 
 
 # -- loading ---------------------------------------------------------------------------

@@ -423,3 +423,12 @@ def test_binary_files_give_a_problem_file_error(tmp_path, data):
     f.write_bytes(data)
     with pytest.raises(ProblemFileError):
         P.load(f)
+
+
+def test_a_study_with_a_model_rule_default_round_trips():
+    # walking_ocp's stiffness box defaults to the rule [0.5 k, 2 k]: to_toml leaves it out
+    # (it loads back as the rule), where it used to fail to write the rule as TOML.
+    text = (ROOT / "problems" / "walking_ocp_speed_change.toml").read_text(encoding="utf-8")
+    p = P.loads(text.replace("stiffness = [8250.0, 33000.0]", ""))
+    assert p.study.options.resolved(p.model).stiffness == (0.5 * 16500.0, 2.0 * 16500.0)
+    assert P.loads(p.to_toml()) == p
