@@ -130,6 +130,47 @@ class StudyType:
     resumable: bool = True
 
 
+def run_sweep(
+    ctx: StudyContext,
+    row: Callable,
+    cases: dict,
+    constants: dict,
+    *,
+    name: str,
+    chunk_size: int,
+    workers: int | None = None,
+    unit: str = "runs",
+) -> tuple[dict, list[dict]]:
+    """Run a study's grid: every case through ``row`` (:func:`slipoc.sim.sweep.sweep`).
+
+    ``constants`` are broadcast over the ``cases`` as columns of their own (so the table
+    records each run's settings); all cores unless ``workers``; checkpoints in
+    ``ctx.out_dir / name``, so that an interrupted study resumes. Returns the columns
+    and the rows as plain Python dicts (one per case, in case order).
+    """
+    import numpy as np
+
+    from ..sim.sweep import sweep
+
+    n = len(next(iter(cases.values())))
+    cases = {**cases, **{k: np.full(n, float(v)) for k, v in constants.items()}}
+    out = None if ctx.out_dir is None else ctx.out_dir / name
+    cols = sweep(
+        row,
+        cases,
+        out=out,
+        workers=workers,
+        chunk_size=chunk_size,
+        progress=ctx.progress,
+        unit=unit,
+    )
+    rows = [
+        {k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in cols.items()}
+        for i in range(n)
+    ]
+    return cols, rows
+
+
 _REGISTRY: dict[str, StudyType] = {}
 
 

@@ -30,7 +30,7 @@ import numpy as np
 from ..control.flat import FlatControlOptions
 from ..ocp.flat_qp import FlatQPOptions
 from ..options import Count, Flag, Number, Schema, documented, field_of, param
-from . import StudyContext, StudyOutput, StudyType, register
+from . import StudyContext, StudyOutput, StudyType, register, run_sweep
 
 _POS = Number(0.0, low_open=True)
 
@@ -446,29 +446,6 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
     )
 
 
-def _sweep_rows(row_fn, cases, base, ctx, name, chunk_size, key):
-    """Broadcast the common ``base`` case over ``cases``, sweep, and list the rows."""
-    from ..sim.sweep import sweep
-
-    n = len(cases[key])
-    cases.update({k: np.full(n, float(v)) for k, v in base.items()})
-    out = None if ctx.out_dir is None else ctx.out_dir / name
-    cols = sweep(
-        row_fn,
-        cases,
-        out=out,
-        workers=ctx.options.workers or None,
-        chunk_size=chunk_size,
-        progress=ctx.progress,
-        unit="runs",
-    )
-    rows = [
-        {k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in cols.items()}
-        for i in range(n)
-    ]
-    return cols, rows
-
-
 def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     """seed003 Figs. 4-5 over a grid of initial apexes."""
     from ..sim.sweep import grid
@@ -480,7 +457,9 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     cases = grid(controller=[0, 1], after=[0, 1], h=hs, v=vs)
     base = _base_case(model, o)
     base.update(n=n, tol_h=o.tol_height, tol_v=o.tol_speed)
-    cols, rows = _sweep_rows(roa_row, cases, base, ctx, "sweep_roa", 16, "h")
+    cols, rows = run_sweep(
+        ctx, roa_row, cases, base, name="sweep_roa", chunk_size=16, workers=o.workers or None
+    )
     summary = {}
     for c, cn in ((0, "flat"), (1, "deadbeat")):
         for a, an in ((0, "before"), (1, "after")):
@@ -531,7 +510,9 @@ def run_flat_noise(ctx: StudyContext) -> StudyOutput:
     cases = grid(receding=[0, 1], noise=levels, seed=o.seed + np.arange(seeds))
     base = _base_case(model, o)
     base.update(n=n, settle=min(o.settle, n - 1), rate=o.rate, exact_event=float(o.exact_event))
-    cols, rows = _sweep_rows(noise_row, cases, base, ctx, "sweep_noise", 2, "noise")
+    cols, rows = run_sweep(
+        ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2, workers=o.workers or None
+    )
     summary = {}
     for r, rn in ((0, "td_to"), (1, "receding")):
         sel = cols["receding"] == r

@@ -47,7 +47,7 @@ from ..options import (
     field_of,
     param,
 )
-from . import StudyOutput, StudyType, register
+from . import StudyOutput, StudyType, register, run_sweep
 
 _POS = Number(0.0, low_open=True)
 _PER_STRIDE = AnyOf(_POS, Array(_POS))
@@ -450,42 +450,19 @@ def damping_figure(rows, title=""):
 def _run_damping(ctx) -> StudyOutput:
     import time
 
-    from ..sim.sweep import sweep
-
     o, leg = ctx.options, ctx.model
     cases = damping_cases(o, ctx.small)
     n = len(cases["k"])
     n_str = o.n_strides  # strides are cheap; small shrinks the grid only
     steady = min(o.steady_strides, n_str)
-    for key, val in (
-        ("m", leg.m),
-        ("l0", leg.l0),
-        ("g", leg.g),
-        ("n_strides", n_str),
-        ("steady_strides", steady),
-        ("stiffness_max", o.stiffness_max),
-    ):
-        cases[key] = np.full(n, float(val))
+    constants = {"m": leg.m, "l0": leg.l0, "g": leg.g, "n_strides": n_str}
+    constants.update(steady_strides=steady, stiffness_max=o.stiffness_max)
     t0 = time.perf_counter()
-    out = None if ctx.out_dir is None else ctx.out_dir / "sweep"
-    cols = sweep(
-        damping_row,
-        cases,
-        out=out,
-        workers=o.workers,
-        chunk_size=64,
-        progress=ctx.progress,
-        unit="runs",
+    cols, case_rows = run_sweep(
+        ctx, damping_row, cases, constants, name="sweep", chunk_size=64, workers=o.workers
     )
     wall = time.perf_counter() - t0
     rows = summarise_damping(cols, o.maps)
-    case_rows = [
-        {
-            key: (cols[key][i].item() if hasattr(cols[key][i], "item") else cols[key][i])
-            for key in cols
-        }
-        for i in range(n)
-    ]
     for r in case_rows:
         r["map"] = MAPS[int(r["map"])]
     n_ok = int(np.sum(cols["status"] == "ok"))

@@ -49,7 +49,7 @@ from ..options import (
     field_of,
     param,
 )
-from . import StudyOutput, StudyType, register
+from . import StudyOutput, StudyType, register, run_sweep
 
 _POS = Number(0.0, low_open=True)
 _RATIO = Number(0.0, 0.7)
@@ -250,34 +250,11 @@ def _cases(o, model, small, extra_axes=None):
     heights = o.vlo_height.values(3 if small else None)
     axes = {"energy": levels, "y": heights}
     axes.update(extra_axes or {})
-    cases = grid(**axes)
-    n = len(cases["y"])
-    for key, val in (("m", model.m), ("k", model.k), ("l0", model.l0), ("g", model.g)):
-        cases[key] = np.full(n, float(val))
-    return cases
+    return grid(**axes), {"m": model.m, "k": model.k, "l0": model.l0, "g": model.g}
 
 
-def _sweep(row, cases, ctx, name, workers):
-    from ..sim.sweep import sweep
-
-    out = None if ctx.out_dir is None else ctx.out_dir / f"sweep_{name}"
-    return sweep(
-        row,
-        cases,
-        out=out,
-        workers=workers,
-        chunk_size=1,
-        progress=ctx.progress,
-        unit="initial conditions",
-    )
-
-
-def _rows(cols):
-    n = len(cols["y"])
-    return [
-        {k: (cols[k][i].item() if hasattr(cols[k][i], "item") else cols[k][i]) for k in cols}
-        for i in range(n)
-    ]
+#: How the walking grids run: one initial condition per chunk (a walk takes seconds).
+_GRID = {"chunk_size": 1, "unit": "initial conditions"}
 
 
 def _policy(o) -> TouchdownPolicyOptions:
@@ -489,23 +466,16 @@ def _inputs(ctrl):
 
 def _run_fig9(ctx) -> StudyOutput:
     o, model = ctx.options, ctx.model
-    cases = _cases(o, model, ctx.small)
-    n = len(cases["y"])
+    cases, constants = _cases(o, model, ctx.small)
     ax = o.constant_angles
     scan_n = min(ax.n, 26) if ctx.small else ax.n
     policy = _policy(o)
-    for key, val in (  # the rows' settings, recorded in the table (fig9.csv)
-        ("n_steps", o.n_steps),
-        ("map", POLICY_MAPS.index(policy.map_for(model))),
-        ("theta_lo", policy.touchdown_angle_bounds[0]),
-        ("theta_hi", policy.touchdown_angle_bounds[1]),
-        ("scan_lo", ax.low),
-        ("scan_hi", ax.high),
-        ("scan_n", scan_n),
-    ):
-        cases[key] = np.full(n, float(val))
+    lo, hi = policy.touchdown_angle_bounds
+    constants.update(n_steps=o.n_steps, map=POLICY_MAPS.index(policy.map_for(model)))
+    constants.update(theta_lo=lo, theta_hi=hi, scan_lo=ax.low, scan_hi=ax.high, scan_n=scan_n)
     t0 = time.perf_counter()
-    rows = _rows(_sweep(partial(fig9_row, policy), cases, ctx, "fig9", o.workers))
+    row = partial(fig9_row, policy)
+    _, rows = run_sweep(ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig9")
     wall = time.perf_counter() - t0
     w, y, v, ctrl = _example(ctx, o, regulate=False)
     thetas = np.linspace(ax.low, ax.high, scan_n)
@@ -657,22 +627,15 @@ def fig10_figure(points, energies, ratios):
 def _run_fig10(ctx) -> StudyOutput:
     o, model = ctx.options, ctx.model
     ratios = tuple(o.damping_ratios)[1::2] if ctx.small else tuple(o.damping_ratios)
-    cases = _cases(o, model, ctx.small, {"xi0": ratios})
-    n = len(cases["y"])
+    cases, constants = _cases(o, model, ctx.small, {"xi0": ratios})
     policy, regulator = _policy(o), _regulator(o)
-    for key, val in (  # the rows' settings, recorded in the table (runs.csv)
-        ("n_steps", o.n_steps),
-        ("theta_lo", policy.touchdown_angle_bounds[0]),
-        ("theta_hi", policy.touchdown_angle_bounds[1]),
-        ("map", POLICY_MAPS.index(o.map)),
-        ("iterations", o.iterations),
-        ("stiffness_max", o.stiffness_max),
-        ("stiffness_reset", float(o.stiffness_reset)),
-    ):
-        cases[key] = np.full(n, float(val))
+    lo, hi = policy.touchdown_angle_bounds
+    constants.update(n_steps=o.n_steps, theta_lo=lo, theta_hi=hi, map=POLICY_MAPS.index(o.map))
+    constants.update(iterations=o.iterations, stiffness_max=o.stiffness_max)
+    constants.update(stiffness_reset=float(o.stiffness_reset))
     t0 = time.perf_counter()
     row = partial(fig10_row, policy, regulator)
-    rows = _rows(_sweep(row, cases, ctx, "fig10", o.workers))
+    _, rows = run_sweep(ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig10")
     wall = time.perf_counter() - t0
     points = []
     for e, y in sorted({(r["energy"], r["y"]) for r in rows}):
