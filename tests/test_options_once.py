@@ -42,7 +42,6 @@ RUNTIME = [DeadbeatOptions, InputBounds, RunningOCPOptions, OCPWeights, Tracking
 
 #: Field names that tables use for different things (so equal defaults are no duplicate).
 SAME_NAME_OTHER_MEANING = {
-    "workers": "the worker processes of each study's own sweep",
     "n_strides": "the strides of each study's own runs",
     "n_steps": "the steps in a row each walking study counts as stable",
     "dense": "whether a simulation or a study's exact run records dense samples",

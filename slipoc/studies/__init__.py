@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidParameterError
+from ..options import Count, Schema, param
 
 #: Modules that define study types (imported by :func:`load_all`).
 STUDY_MODULES = (
@@ -128,6 +129,13 @@ class StudyType:
     summary: str
     table: str = "study"
     resumable: bool = True
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sweeping(Schema):
+    """What every study that runs its grid through :func:`run_sweep` declares."""
+
+    workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
 
 
 def run_sweep(

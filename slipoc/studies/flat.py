@@ -51,6 +51,13 @@ class _FlatStudy(Schema):
     )
 
 
+@dataclass(frozen=True, kw_only=True)
+class _FlatGrid(_FlatStudy):
+    """A flat study that sweeps a grid of runs."""
+
+    workers: int = param("Worker processes (0: all cores).", Number(0, 256, integer=True), 0)
+
+
 @documented
 @dataclass(frozen=True, kw_only=True)
 class FlatRunOptions(_FlatStudy):
@@ -67,7 +74,7 @@ class FlatRunOptions(_FlatStudy):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class FlatRoAOptions(_FlatStudy):
+class FlatRoAOptions(_FlatGrid):
     """``[study] type = "flat_roa"``: regions of attraction and transients (Figs. 4-5)."""
 
     height_min: float = param("Lowest initial apex height.", _POS, 1.01, unit="m")
@@ -89,12 +96,11 @@ class FlatRoAOptions(_FlatStudy):
     tol_speed: float = param(
         "Convergence tolerance on the last apex speed.", _POS, 0.05, unit="m/s"
     )
-    workers: int = param("Worker processes (0: all cores).", Number(0, 256, integer=True), 0)
 
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class FlatNoiseOptions(_FlatStudy):
+class FlatNoiseOptions(_FlatGrid):
     """``[study] type = "flat_noise"``: measurement noise, TD/TO vs re-planning (Fig. 7)."""
 
     noise_min: float = param("Smallest noise bound on both speeds.", _POS, 0.1, unit="m/s")
@@ -121,7 +127,6 @@ class FlatNoiseOptions(_FlatStudy):
         Flag(),
         False,
     )
-    workers: int = param("Worker processes (0: all cores).", Number(0, 256, integer=True), 0)
 
 
 # -- controllers, cached per process (forked sweep workers inherit them) ------------

@@ -47,7 +47,7 @@ from ..options import (
     field_of,
     param,
 )
-from . import StudyOutput, StudyType, register, run_sweep
+from . import StudyOutput, StudyType, Sweeping, register, run_sweep
 
 _POS = Number(0.0, low_open=True)
 _PER_STRIDE = AnyOf(_POS, Array(_POS))
@@ -323,7 +323,7 @@ class Fig3Grid(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class DampingStudy(Schema):
+class DampingStudy(Sweeping):
     """``[study] type = "deadbeat_damping"``: seed000 Fig. 3 (tracking error against damping)."""
 
     maps: tuple = param(
@@ -341,7 +341,6 @@ class DampingStudy(Schema):
         InputBounds.stiffness.factors[1],
     )
     grid: Fig3Grid = param("The grid.", Table(Fig3Grid), Fig3Grid())
-    workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
 
 
 def damping_row(case) -> dict:

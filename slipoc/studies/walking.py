@@ -49,7 +49,7 @@ from ..options import (
     field_of,
     param,
 )
-from . import StudyOutput, StudyType, register, run_sweep
+from . import StudyOutput, StudyType, Sweeping, register, run_sweep
 
 _POS = Number(0.0, low_open=True)
 _RATIO = Number(0.0, 0.7)
@@ -129,7 +129,7 @@ def _vlo_reach(opts, model):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class TouchdownPolicyStudy(TouchdownPolicyOptions):
+class TouchdownPolicyStudy(TouchdownPolicyOptions, Sweeping):
     """``[study] type = "walking_touchdown_policy"``: Shahbazi 2017 Fig. 9 (lossless
     walker). The policy's own settings (``touchdown_angle_bounds``, ``map``, ``weights``,
     ...) are :class:`~slipoc.control.walking.TouchdownPolicyOptions`' fields."""
@@ -166,7 +166,6 @@ class TouchdownPolicyStudy(TouchdownPolicyOptions):
         Table(ExamplePoint),
         ExamplePoint(energy=806.0, vlo_height=0.92),
     )
-    workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
 
     def check_model(self, model):
         if model.damping != 0:
@@ -182,7 +181,7 @@ class TouchdownPolicyStudy(TouchdownPolicyOptions):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class EnergyRegulationStudy(Schema):
+class EnergyRegulationStudy(Sweeping):
     """``[study] type = "walking_energy_regulation"``: seed001 Fig. 10 (damped walker)."""
 
     energies: tuple = _energies(
@@ -216,7 +215,6 @@ class EnergyRegulationStudy(Schema):
         ExamplePoint(energy=806.0, vlo_height=0.96),
     )
     example_damping: float = param("Damping ratio of the example run.", _RATIO, 0.1)
-    workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
 
     def check_model(self, model):
         yield from _vlo_reach(self, model)
