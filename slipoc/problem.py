@@ -284,7 +284,9 @@ class Problem(Schema):
     simulation: object = param(
         "The simulation: the registered simulation type of model.type "
         "(RunningSimulation or WalkingSimulation).",
-        AnyOf(*(Table(st.options) for st in _stated_in("simulation").values())),
+        # The registry picks one by model.type when a file is checked (_kind); naming the two
+        # here keeps this module from importing every study module when it is imported.
+        AnyOf(Table(RunningSimulation), Table(WalkingSimulation)),
         None,
     )
     study: object = param(
