@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Callable, Collection, Iterable, Iterator, Mapping
 from dataclasses import MISSING, Field, dataclass, field, fields, is_dataclass, replace
 from typing import TYPE_CHECKING, Any, ClassVar, Self, TypeVar
@@ -46,10 +47,19 @@ KeyParts = tuple[str | int, ...]
 Refusals = Iterable[tuple[KeyParts, str]]
 
 
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
 def _dotted(parts: Iterable[str | int]) -> str:
+    """``model.k``, ``simulation.terrain[2]``; a key that is not a bare TOML key is quoted
+    as TOML writes it (``model."a\\nb"``), so no control character reaches a message."""
     out = ""
     for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+        if isinstance(p, int):
+            out += f"[{p}]"
+            continue
+        key = p if _BARE_KEY.fullmatch(p) else _toml_string(p)
+        out += f".{key}" if out else key
     return out
 
 
@@ -89,12 +99,25 @@ def _type_name(v: object) -> str:
     return "a table" if is_dataclass(v) else f"a {type(v).__name__}"
 
 
+#: The longest value text quoted in a message (a huge or deeply nested value is cut).
+_QUOTE_MAX = 80
+
+
 def _got(v: object) -> str:
     if is_dataclass(v):
         return f"got a {type(v).__name__}"
     if isinstance(v, dict):
         return "got a table"
-    return f"got {_type_name(v)} {_toml_value(v) if _writable(v) else repr(v)}"
+    return f"got {_type_name(v)} {_quoted(v)}"
+
+
+def _quoted(v: object) -> str:
+    """The value as TOML text for a message, at most :data:`_QUOTE_MAX` characters."""
+    try:
+        text = _toml_value(v) if _writable(v) else repr(v)
+    except (RecursionError, ValueError):  # nested too deep; an int too long for str()
+        text = "[...]" if isinstance(v, (list, tuple)) else f"<{type(v).__name__}>"
+    return text if len(text) <= _QUOTE_MAX else text[: _QUOTE_MAX - 3] + "..."
 
 
 # -- TOML output -----------------------------------------------------------------------
@@ -225,7 +248,14 @@ class _Number(_Kind):
         return f"{lb}{fmt(self.low)}, {fmt(self.high)}{ub}"
 
     def _value(self, v: Any) -> Any:
-        if not math.isfinite(v):
+        if isinstance(v, int) and not self.integer:
+            try:  # a TOML integer may have any size; beyond the float range it is no number
+                v = float(v)
+            except OverflowError:
+                raise _Bad(
+                    f"out of range: must be in {self.interval()}; got {_quoted(v)}"
+                ) from None
+        if isinstance(v, float) and not math.isfinite(v):
             raise _Bad(f"must be a finite number in {self.interval()}; got {v!r}")
         if (
             v < self.low
@@ -233,7 +263,7 @@ class _Number(_Kind):
             or (self.low_open and v == self.low)
             or (self.high_open and v == self.high)
         ):
-            raise _Bad(f"out of range: must be in {self.interval()}; got {v!r}")
+            raise _Bad(f"out of range: must be in {self.interval()}; got {_quoted(v)}")
         return int(v) if self.integer else float(v)
 
     def describe(self) -> str:
@@ -524,6 +554,21 @@ def _param(
     return field(metadata=md) if default is MISSING else field(default=default, metadata=md)
 
 
+def _field_of(cls: type[_Schema], name: str, default: Any = MISSING) -> Any:
+    """The field ``name`` of the Schema ``cls``, for another table to compose by reference.
+
+    Its documentation, kind, unit and order relations are ``cls``'s, and so is its
+    default unless the composing table gives its own (a study that reproduces a
+    paper's figure with that figure's setting). A study that passes a field on to
+    the runtime class it configures declares it this way instead of again.
+    """
+    f = cls.__dataclass_fields__[name]
+    default = f.default if default is MISSING else default
+    if default is MISSING:
+        return field(metadata=f.metadata)
+    return field(default=default, metadata=f.metadata)
+
+
 def _field_text(f: Field[Any]) -> str:
     """The "type and range" text of a field: its kind, then its order relations."""
     out = f.metadata["kind"].describe()
@@ -537,7 +582,15 @@ _S = TypeVar("_S", bound="_Schema")
 
 def _documented(cls: type[_S]) -> type[_S]:
     """Append a numpydoc Attributes section generated from the field metadata."""
-    lines = ["", "    Attributes", "    ----------"]
+    lines = [
+        "",
+        "    Validated on construction: a value its field does not allow raises",
+        "    :class:`~slipoc.options.OptionError` (an :class:`~slipoc.InvalidParameterError`",
+        "    naming the key path).",
+        "",
+        "    Attributes",
+        "    ----------",
+    ]
     for f in fields(cls):
         md = f.metadata
         default = "required" if f.default is MISSING else f"default {_default_text(f.default)}"
@@ -546,6 +599,40 @@ def _documented(cls: type[_S]) -> type[_S]:
         lines.append(f"        {md['doc']}")
     cls.__doc__ = (cls.__doc__ or "").rstrip() + "\n" + "\n".join(lines) + "\n"
     return cls
+
+
+def _reference(cls: type[_S], title: str, *, path: str = "", intro: str = "") -> str:
+    """Markdown reference of the table ``cls``: a ``title`` line, ``intro`` (if any), and
+    a row per field (key, type and range, unit, default, meaning). With ``path`` (the
+    table's key path, e.g. ``"study"``), every table nested in it follows, once each,
+    under ``#### path.key (Class)``; docs/problem-files.md is made of these."""
+    head = [
+        "| key | type and range | unit | default | meaning |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    out = [title, intro or ""] + head
+    for f in fields(cls):
+        md = f.metadata
+        default = "required" if f.default is MISSING else f"`{_default_text(f.default)}`"
+        out.append(
+            f"| `{f.name}` | {_field_text(f)} | {md['unit'] or '-'} | {default} | {md['doc']} |"
+        )
+    out.append("")
+    seen: set[type] = set()
+
+    def nested(table: type[_Schema], where: str) -> None:
+        for f in fields(table):
+            kind = f.metadata["kind"]
+            for k in (kind, *getattr(kind, "alternatives", ())):
+                sub = getattr(k, "cls", None)
+                if sub is not None and sub not in seen:
+                    seen.add(sub)
+                    out.append(_reference(sub, f"#### {where}.{f.name} ({sub.__name__})"))
+                    nested(sub, f"{where}.{f.name}")
+
+    if path:
+        nested(cls, path)
+    return "\n".join(out)
 
 
 def _default_text(v: object) -> str:
@@ -604,6 +691,12 @@ class _Schema:
             elif isinstance(v, _Schema):
                 changes[f.name] = v.resolved(model)
         return replace(self, **changes) if changes else self
+
+    def shared(self, cls: type[_Schema]) -> dict[str, Any]:
+        """This table's values of the fields it shares with ``cls`` (by name): what a study
+        passes on to the runtime class it composes, e.g. ``cls(**study.shared(cls))``."""
+        mine = self.__dataclass_fields__
+        return {f.name: getattr(self, f.name) for f in fields(cls) if f.name in mine}
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (arrays as lists, nested tables as dicts, None kept)."""
@@ -685,6 +778,8 @@ class _AxisOf(_Table):
 # -- the public names -------------------------------------------------------------------------
 Schema = _Schema
 param = _param
+field_of = _field_of
+reference = _reference
 documented = _documented
 Number = _Number
 Count = _Count
@@ -702,6 +797,8 @@ Never = _Never
 __all__ = [
     "Schema",
     "param",
+    "field_of",
+    "reference",
     "documented",
     "Number",
     "Count",

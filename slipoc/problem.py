@@ -42,35 +42,28 @@ import os
 import re
 import stat
 import tomllib
-from dataclasses import MISSING, dataclass, fields
+from dataclasses import dataclass
 
-# The generic machinery (value kinds, the writer, the key-line scanner) lives in
-# _toml; _KeyLines is imported here also because tests reach it as slipoc.problem._KeyLines.
-from ._toml import (
-    _HALF_PI,
-    _AnyOf,
-    _Array,
-    _Bad,
-    _Count,
-    _default_text,
-    _documented,
-    _dotted,
-    _field_text,
-    _Flag,
-    _got,
-    _KeyLines,
-    _Kind,
-    _line_for,
-    _Never,
-    _Number,
-    _param,
-    _Schema,
-    _Table,
-    _Text,
-    _toml_value,
-    _write_tables,
-)
+from . import studies
+from ._toml import _KeyLines, _line_for, _write_table  # tests reach slipoc.problem._KeyLines
 from .errors import ProblemFileError
+from .options import (
+    AnyOf,
+    Flag,
+    Never,
+    Number,
+    OptionError,
+    Schema,
+    Table,
+    Text,
+    _dotted,
+    _got,
+    _Kind,
+    documented,
+    param,
+    reference,
+)
+from .studies.simulation import NeutralOffset, RunningSimulation, WalkingSimulation
 
 __all__ = [
     "Problem",
@@ -84,70 +77,57 @@ __all__ = [
     "loads",
     "schema_reference",
     "study_reference",
+    "generated_docs",
+    "update_docs",
     "MODEL_TYPES",
     "MAX_FILE_BYTES",
 ]
 
 
 MODEL_TYPES = ("slip", "bslip", "actuated")
-_POSITIVE = _Number(0.0, low_open=True)
-_NONNEGATIVE = _Number(0.0)
-_DENSE_DT = _Number(0.0, 0.1, low_open=True)
+_POSITIVE = Number(0.0, low_open=True)
+_NONNEGATIVE = Number(0.0)
 
 
-@_documented
+@documented
 @dataclass(frozen=True, kw_only=True)
-class NeutralOffset(_Schema):
-    """``touchdown_angle = {neutral_offset = ...}``: an angle relative to the neutral one."""
-
-    neutral_offset: float = _param(
-        "Touchdown angle minus the neutral angle at the initial state (theta_td = theta_n + "
-        "neutral_offset, seed000's relative angle theta_td_rel). Positive puts the foot "
-        "further ahead, which brakes; seed001's alpha_rel is -neutral_offset.",
-        _Number(-_HALF_PI, _HALF_PI, low_open=True, high_open=True),
-        unit="rad",
-    )
-
-
-@_documented
-@dataclass(frozen=True, kw_only=True)
-class ModelSpec(_Schema):
+class ModelSpec(Schema):
     """``[model]``: which model and its parameters (checked before anything runs)."""
 
-    type: str = _param(
+    type: str = param(
         'The model: "slip" is the damped monopedal SLIP for running '
         '(seed000), "bslip" the bipedal SLIP for walking (seed001), "actuated" '
         "the actuated differentially flat SLIP (seed003; keys m, k, l0, g, "
         "w_max, takeoff).",
-        _Text(MODEL_TYPES),
+        Text(MODEL_TYPES),
     )
-    m: float = _param("Body mass.", _POSITIVE, unit="kg")
-    k: float = _param("Leg stiffness (of each leg for bslip).", _POSITIVE, unit="N/m")
-    l0: float = _param("Leg rest length.", _POSITIVE, unit="m")
-    b: float | None = _param(
+    m: float = param("Body mass.", _POSITIVE, unit="kg")
+    k: float = param("Leg stiffness (of each leg for bslip).", _POSITIVE, unit="N/m")
+    l0: float = param("Leg rest length.", _POSITIVE, unit="m")
+    b: float | None = param(
         "Leg damping coefficient. Give b or zeta0, not both; neither means a lossless leg. "
         "The leg must be underdamped: b < 2 sqrt(m k).",
         _NONNEGATIVE,
         None,
         unit="N s/m",
     )
-    zeta0: float | None = _param(
+    zeta0: float | None = param(
         "Leg damping ratio b / (2 sqrt(m k)) (seed000's zeta0, seed001's xi0); the "
         "alternative to b. Below 1 (underdamped), the regime the seeds' maps are derived in.",
-        _Number(0.0, 1.0, high_open=True),
+        Number(0.0, 1.0, high_open=True),
         None,
     )
-    g: float = _param("Gravitational acceleration.", _POSITIVE, 9.81, unit="m/s^2")
-    w_max: float | None = _param(
+    g: float = param("Gravitational acceleration.", _POSITIVE, 9.81, unit="m/s^2")
+    w_max: float | None = param(
         "Actuated model only: bound on the swing-leg angular speed (default 2 pi).",
         _POSITIVE,
         None,
         unit="rad/s",
     )
-    takeoff: str | None = _param(
+    takeoff: str | None = param(
         'Actuated model only: the take-off condition, "vertical_force" (default, seed003 '
         'S_TO), "axial_force" or "planned".',
-        _Text(("vertical_force", "axial_force", "planned")),
+        Text(("vertical_force", "axial_force", "planned")),
         None,
     )
 
@@ -162,6 +142,15 @@ class ModelSpec(_Schema):
                 yield (key,), f"not a key of model.type = {json.dumps(self.type)}: {which}"
         if self.b is not None and self.zeta0 is not None:
             yield ("zeta0",), "give model.b or model.zeta0, not both"
+        if self.type != "actuated" and not 0.0 < self.m * self.k < math.inf:
+            # The damping ratio b / (2 sqrt(m k)) and the leg's natural frequency need it.
+            yield (
+                ("k",),
+                f"out of range: the product m k = {self.m * self.k!r} must be a positive "
+                "finite number (m and k this small or large leave the damping ratio "
+                "b / (2 sqrt(m k)) undefined)",
+            )
+            return
         if self.b is not None and self.damping_ratio >= 1.0:
             yield (
                 ("b",),
@@ -212,150 +201,27 @@ class ModelSpec(_Schema):
         return out
 
 
-def _touchdown(low):
-    return _AnyOf(
-        _Number(low, _HALF_PI, low_open=True, high_open=True),
-        _Text(("neutral",)),
-        _Table(NeutralOffset),
-        _Array(_Number(low, _HALF_PI, low_open=True, high_open=True)),
-    )
-
-
-_PER_STRIDE_POSITIVE = _AnyOf(_POSITIVE, _Array(_POSITIVE))
-_DENSE_DOC = "Record dense samples (trajectory.csv and the force panel of the plot)."
-_DT_DOC = (
-    "Spacing of the dense samples. With stiffness_update, steps after the first "
-    "update are sampled at the default 1e-3 s (BSLIP.simulate does not carry it yet)."
-)
-
-
-def _check_lengths(obj, n: int, count_key: str, names):
-    for name in names:
-        v = getattr(obj, name)
-        if isinstance(v, tuple) and len(v) != n:
-            yield (
-                (name,),
-                f"has {len(v)} values; {count_key} = {n} needs exactly one per "
-                f"{'stride' if count_key == 'n_strides' else 'step'}",
-            )
-
-
-@_documented
+@documented
 @dataclass(frozen=True, kw_only=True)
-class RunningSimulation(_Schema):
-    """``[simulation]`` for ``model.type = "slip"``: strides from an apex (seed000)."""
-
-    apex_height: float = _param(
-        "Height of the initial apex above the ground y = 0.", _POSITIVE, unit="m"
-    )
-    apex_speed: float = _param("Forward speed at the initial apex.", _NONNEGATIVE, unit="m/s")
-    n_strides: int = _param("Number of strides (apex to apex) to simulate.", _Count(10000))
-    touchdown_angle: object = _param(
-        "Leg angle at touchdown, from the vertical, positive with the foot ahead: a number, "
-        '"neutral" (the neutral angle of the lossless leg at the initial apex, over '
-        "terrain[0]), a table {neutral_offset = ...} (relative to that neutral angle) or an "
-        "array with one angle per stride.",
-        _touchdown(-_HALF_PI),
-        unit="rad",
-    )
-    decompression_stiffness: object = _param(
-        "Stiffness from bottom to liftoff (default k): one value or one per stride.",
-        _PER_STRIDE_POSITIVE,
-        None,
-        unit="N/m",
-    )
-    liftoff_length: object = _param(
-        "Commanded liftoff leg length (seed000 (15)), in (0.05 l0, l0]: one value or one "
-        "per stride; default l0.",
-        _PER_STRIDE_POSITIVE,
-        None,
-        unit="m",
-    )
-    terrain: tuple | None = _param(
-        "Ground height under each touchdown, one per stride (default all 0).",
-        _Array(_Number()),
-        None,
-        unit="m",
-    )
-    dense: bool = _param(_DENSE_DOC, _Flag(), True)
-    dense_dt: float = _param("Spacing of the dense samples.", _DENSE_DT, 0.001, unit="s")
-
-    @property
-    def count(self) -> int:
-        return self.n_strides
-
-    def _cross(self):
-        return _check_lengths(
-            self,
-            self.n_strides,
-            "n_strides",
-            ("touchdown_angle", "decompression_stiffness", "liftoff_length", "terrain"),
-        )
-
-
-@_documented
-@dataclass(frozen=True, kw_only=True)
-class WalkingSimulation(_Schema):
-    """``[simulation]`` for ``model.type = "bslip"``: steps from a VLO (seed001 s.4)."""
-
-    vlo_height: float = _param(
-        "Height of the mass at the initial VLO (the stance leg vertical), in (0.05 l0, l0].",
-        _POSITIVE,
-        unit="m",
-    )
-    vlo_speed: float = _param("Forward speed at the initial VLO.", _POSITIVE, unit="m/s")
-    vlo_vertical_speed: float = _param(
-        "Vertical speed at the initial VLO.", _Number(), 0.0, unit="m/s"
-    )
-    n_steps: int = _param("Number of steps (VLO to VLO) to simulate.", _Count(10000))
-    touchdown_angle: object = _param(
-        "Swing-leg angle at touchdown from the vertical (seed001: alpha = pi/2 - angle): a "
-        'number, "neutral" (the symmetric step of the lossless walker at the initial VLO '
-        "height and speed), a table {neutral_offset = ...} or an array with one angle per "
-        "step.",
-        _touchdown(0.0),
-        unit="rad",
-    )
-    stiffness_update: object = _param(
-        "Stiffness of both legs from each step's virtual bottom on (seed001 (63)); it "
-        "carries over to later steps. One value or one per step; default: no update.",
-        _PER_STRIDE_POSITIVE,
-        None,
-        unit="N/m",
-    )
-    dense: bool = _param(_DENSE_DOC, _Flag(), True)
-    dense_dt: float = _param(_DT_DOC, _DENSE_DT, 0.001, unit="s")
-
-    @property
-    def count(self) -> int:
-        return self.n_steps
-
-    def _cross(self):
-        return _check_lengths(
-            self, self.n_steps, "n_steps", ("touchdown_angle", "stiffness_update")
-        )
-
-
-@_documented
-@dataclass(frozen=True, kw_only=True)
-class OutputSpec(_Schema):
+class OutputSpec(Schema):
     """``[output]``: where results go and which files are written."""
 
-    dir: str | None = _param(
+    dir: str | None = param(
         "Output folder, relative to the working directory (default "
         "out/<problem file stem>); the command's --out overrides it.",
-        _Text(),
+        Text(),
         None,
     )
-    figures: bool = _param(
-        "Write trajectory.png (the command's --no-plot overrides it).", _Flag(), True
+    figures: bool = param(
+        "Write trajectory.png (the command's --no-plot overrides it).", Flag(), True
     )
-    csv: bool = _param("Write events.csv and trajectory.csv.", _Flag(), True)
+    csv: bool = param("Write events.csv and trajectory.csv.", Flag(), True)
 
 
 @dataclass(frozen=True)
 class StudySpec:
-    """``[study]``: a registered study type and its validated options.
+    """A registered study type and its validated options: the ``[study]`` table (or, for
+    the simulation types, the ``[simulation]`` table, see :meth:`Problem.spec`).
 
     ``type`` names a :class:`slipoc.studies.StudyType`; ``options`` is an
     instance of that type's options dataclass, which validated every other key
@@ -370,9 +236,12 @@ class StudySpec:
         return {"type": self.type, **self.options.to_dict()}
 
     def study_type(self):
-        from . import studies
-
         return studies.get(self.type)
+
+
+def _stated_in(table: str) -> dict:
+    """The registered study types stated by the problem-file table ``table``."""
+    return {n: st for n, st in studies.load_all().items() if st.table == table}
 
 
 class _StudyKind(_Kind):
@@ -387,43 +256,46 @@ class _StudyKind(_Kind):
         if isinstance(v, StudySpec):
             return v
         if not isinstance(v, dict):
-            raise _Bad(f"wrong type: expected {self.expected}, {_got(v)}")
-        from . import studies
-
-        known = studies.load_all()
+            raise OptionError(f"wrong type: expected {self.expected}, {_got(v)}")
+        known = _stated_in("study")
         names = ", ".join(json.dumps(n) for n in sorted(known))
         if "type" not in v:
-            raise _Bad(f"required key is missing (the study type, one of {names})", ("type",))
+            raise OptionError(
+                f"required key is missing (the study type, one of {names})", ("type",)
+            )
         name = v["type"]
         if not isinstance(name, str):
-            raise _Bad(f"wrong type: expected a string, {_got(name)}", ("type",))
+            raise OptionError(f"wrong type: expected a string, {_got(name)}", ("type",))
         if name not in known:
-            raise _Bad(f"unknown study type {json.dumps(name)}; known: {names}", ("type",))
+            raise OptionError(f"unknown study type {json.dumps(name)}; known: {names}", ("type",))
         rest = {key: x for key, x in v.items() if key != "type"}
-        return StudySpec(name, _Table(known[name].options).check(rest))
+        return StudySpec(name, Table(known[name].options).check(rest))
 
     def describe(self) -> str:
         return "table (type = a registered study, then its options)"
 
 
-@_documented
+@documented
 @dataclass(frozen=True, kw_only=True)
-class Problem(_Schema):
+class Problem(Schema):
     """A whole problem file: ``[model]``, ``[simulation]`` or ``[study]``, and ``[output]``."""
 
-    model: ModelSpec = _param("The model and its parameters.", _Table(ModelSpec))
-    simulation: object = _param(
-        "The simulation (slipoc simulate): RunningSimulation or WalkingSimulation by model.type.",
-        _AnyOf(_Table(RunningSimulation), _Table(WalkingSimulation)),
+    model: ModelSpec = param("The model and its parameters.", Table(ModelSpec))
+    simulation: object = param(
+        "The simulation: the registered simulation type of model.type "
+        "(RunningSimulation or WalkingSimulation).",
+        # The registry picks one by model.type when a file is checked (_kind); naming the two
+        # here keeps this module from importing every study module when it is imported.
+        AnyOf(Table(RunningSimulation), Table(WalkingSimulation)),
         None,
     )
-    study: object = _param(
+    study: object = param(
         "The study (slipoc solve): a controller run, an OCP or a seed "
         "case study; type picks the registered StudyType.",
         _StudyKind(),
         None,
     )
-    output: OutputSpec = _param("Output options.", _Table(OutputSpec), OutputSpec())
+    output: OutputSpec = param("Output options.", Table(OutputSpec), OutputSpec())
 
     # Set by loads(), deliberately not annotated: they are not schema fields.
     file = None
@@ -432,17 +304,24 @@ class Problem(_Schema):
     def _kind(self, f):
         if f.name != "simulation":
             return f.metadata["kind"]
-        pair = (RunningSimulation, WalkingSimulation)
-        t = self.model.type
-        if t == "actuated":
-            return _Never(
-                'model.type = "actuated" has no [simulation] table: state its '
+        t, sims = self.model.type, list(_stated_in("simulation").values())
+        mine = [st.options for st in sims if t in st.models]
+        if not mine:
+            return Never(
+                f"model.type = {json.dumps(t)} has no [simulation] table: state its "
                 "studies in a [study] table (slipoc solve)"
             )
-        return _Table(
-            *(pair if t == "slip" else pair[::-1]),
-            hint=f' with model.type = "{t}" (it is a key of the other model)',
-        )
+        other = next((st.options for st in sims if t not in st.models), None)
+        return Table(mine[0], other, f' with model.type = "{t}" (it is a key of the other model)')
+
+    def spec(self) -> StudySpec:
+        """The registered study type this file runs and its options, whichever table
+        (``[study]`` or ``[simulation]``) states it."""
+        if self.study is not None:
+            return self.study
+        t = self.model.type
+        name = next(n for n, st in _stated_in("simulation").items() if t in st.models)
+        return StudySpec(name, self.simulation)
 
     def _cross(self):
         if self.simulation is None and self.study is None:
@@ -457,29 +336,18 @@ class Problem(_Schema):
         if self.simulation is not None and self.study is not None:
             yield ("study",), "give a [simulation] or a [study] table, not both"
             return
-        if self.study is not None:
-            st = self.study.study_type()
-            if self.model.type not in st.models:
-                yield (
-                    ("study", "type"),
-                    f"study {json.dumps(st.name)} needs model.type in "
-                    + ", ".join(json.dumps(t) for t in st.models)
-                    + f"; got {json.dumps(self.model.type)}",
-                )
-            check = getattr(self.study.options, "check_model", None)
-            for parts, message in check(self.model) if check else ():
-                yield ("study",) + tuple(parts), message
-            return
-        sim, lo, l0 = self.simulation, self.model.collapse_length, self.model.l0
-        name = "liftoff_length" if self.model.type == "slip" else "vlo_height"
-        v = getattr(sim, name)
-        for i, x in enumerate(v if isinstance(v, tuple) else (v,)):
-            if x is not None and not lo < x <= l0:
-                yield (
-                    ("simulation", name) + ((i,) if isinstance(v, tuple) else ()),
-                    f"out of range: must be in ({lo:g}, {l0:g}] (0.05 model.l0, "
-                    f"model.l0]; got {x!r}",
-                )
+        table, spec = ("study" if self.study is not None else "simulation"), self.spec()
+        st = spec.study_type()
+        if self.model.type not in st.models:
+            yield (
+                (table, "type"),
+                f"study {json.dumps(st.name)} needs model.type in "
+                + ", ".join(json.dumps(t) for t in st.models)
+                + f"; got {json.dumps(self.model.type)}",
+            )
+        check = getattr(spec.options, "check_model", None)
+        for parts, message in check(self.model) if check else ():
+            yield (table, *parts), message
 
     @property
     def running(self) -> bool:
@@ -490,55 +358,26 @@ class Problem(_Schema):
         return ProblemFileError(message, _dotted(parts), _line_for(self._lines, parts), self.file)
 
     def touchdown_angles(self, model=None) -> tuple[tuple[float, ...], float | None]:
-        """Resolve ``simulation.touchdown_angle``: (one angle per stride, neutral angle).
+        """``simulation.touchdown_angle`` resolved: (one angle per stride, neutral angle).
 
-        The neutral angle (None unless asked for) is computed once, on ``model``
-        (default ``self.model.build()``); a missing one is a ProblemFileError.
+        :func:`slipoc.studies.simulation.touchdown_angles` on ``model`` (default
+        ``self.model.build()``); its refusals become ProblemFileErrors with the line.
         """
-        sim, n = self.simulation, self.simulation.count
-        ta = sim.touchdown_angle
-        if isinstance(ta, tuple):
-            return ta, None
-        if isinstance(ta, float):
-            return (ta,) * n, None
-        model = self.model.build() if model is None else model
-        if self.running:
-            hg = sim.terrain[0] if sim.terrain else 0.0
-            neutral = model.neutral_angle(sim.apex_height, sim.apex_speed, hg)
-            where = (
-                f"apex height {sim.apex_height:g} m (ground {hg:g} m), speed {sim.apex_speed:g} m/s"
-            )
-        else:
-            neutral = model.neutral_angle(sim.vlo_height, sim.vlo_speed)
-            where = f"VLO height {sim.vlo_height:g} m, speed {sim.vlo_speed:g} m/s"
-        if not math.isfinite(neutral):
-            raise self.error(
-                ("simulation", "touchdown_angle"),
-                f"no neutral touchdown angle exists at {where}; give the angle as a number",
-            )
-        theta = neutral + (ta.neutral_offset if isinstance(ta, NeutralOffset) else 0.0)
-        low = -_HALF_PI if self.running else 0.0
-        if not low < theta < _HALF_PI:
-            raise self.error(
-                ("simulation", "touchdown_angle", "neutral_offset"),
-                f"out of range: the neutral angle {neutral:.6g} plus the offset "
-                f"is {theta:.6g} rad, outside ({low:g}, pi/2)",
-            )
-        return (theta,) * n, neutral
+        from .studies.simulation import touchdown_angles
+
+        try:
+            return touchdown_angles(self.simulation, model or self.model.build())
+        except OptionError as e:
+            raise self.error(("simulation", *e.parts), e.bare) from None
 
     def to_toml(self) -> str:
         """The problem as TOML text that :func:`loads` reads back to an equal Problem."""
+        out = ["# slipoc problem file", *_write_table("model", self.model)]
         if self.study is None:
-            return _write_tables(self, ("model", "simulation", "output"), "# slipoc problem file")
-        text = _write_tables(self, ("model",), "# slipoc problem file")
-        lines = ["", "[study]", f"type = {_toml_value(self.study.type)}"]
-        opts = self.study.options
-        for f in fields(opts):
-            v = getattr(opts, f.name)
-            if v is not None:
-                unit = f.metadata.get("unit", "") if f.metadata else ""
-                lines.append(f"{f.name} = {_toml_value(v)}" + (f"  # {unit}" if unit else ""))
-        return text + "\n".join(lines) + "\n" + _write_tables(self, ("output",), "")[1:]
+            out += _write_table("simulation", self.simulation)
+        else:
+            out += _write_table("study", self.study.options, (("type", self.study.type),))
+        return "\n".join(out + _write_table("output", self.output)) + "\n"
 
 
 # -- loading ---------------------------------------------------------------------------
@@ -609,73 +448,97 @@ def loads(text: str, file: str | None = None) -> Problem:
         m = re.search(r"at line (\d+)", str(e))
         line = int(m.group(1)) if m else max(1, len(text.splitlines()))
         raise ProblemFileError(f"TOML syntax error: {e}", "", line, file) from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise ProblemFileError(
+            f"values nested deeper than {MAX_DEPTH} arrays or tables", "", None, file
+        ) from None
     lines = _KeyLines(text).map
+    deep = _too_deep(data)
+    if deep is not None:
+        raise ProblemFileError(
+            f"nested deeper than {MAX_DEPTH} arrays or tables (problem files nest a few)",
+            _dotted(deep),
+            _line_for(lines, deep),
+            file,
+        )
     try:
-        problem = _Table(Problem).check(data)
-    except _Bad as e:
+        problem = Table(Problem).check(data)
+    except OptionError as e:
         raise ProblemFileError(e.bare, _dotted(e.parts), _line_for(lines, e.parts), file) from None
     object.__setattr__(problem, "file", file)
     object.__setattr__(problem, "_lines", lines)
     return problem
 
 
+#: The deepest nesting of arrays and tables a problem file may have. Problem files nest a
+#: few levels; the limit keeps the validators (which recurse) from a RecursionError.
+MAX_DEPTH = 32
+
+
+def _too_deep(data) -> tuple | None:
+    """The key path of the first value nested deeper than :data:`MAX_DEPTH`, else None."""
+    todo = [((), data)]
+    while todo:
+        parts, v = todo.pop()
+        if len(parts) > MAX_DEPTH:
+            return parts[:MAX_DEPTH]
+        if isinstance(v, dict):
+            todo.extend((parts + (k,), x) for k, x in v.items())
+        elif isinstance(v, list):
+            todo.extend((parts + (i,), x) for i, x in enumerate(v))
+    return None
+
+
 # -- the reference text of docs/problem-files.md -------------------------------------------
 def schema_reference() -> str:
     """Markdown tables of every problem-file table (docs/problem-files.md embeds them)."""
-    sections = [
-        ("[model]", ModelSpec),
-        ('[simulation] with model.type = "slip"', RunningSimulation),
-        ('[simulation] with model.type = "bslip"', WalkingSimulation),
+    sections = [("[model]", ModelSpec)]
+    for st in _stated_in("simulation").values():
+        models = " or ".join(json.dumps(t) for t in st.models)
+        sections.append((f"[simulation] with model.type = {models}", st.options))
+    sections += [
         ("touchdown_angle = {neutral_offset = ...}", NeutralOffset),
         ("[output]", OutputSpec),
     ]
-    out = []
-    for title, cls in sections:
-        out += _table_section(f"### {title}", cls)
-    return "\n".join(out)
-
-
-def _table_section(title: str, cls) -> list[str]:
-    out = [
-        title,
-        "",
-        "| key | type and range | unit | default | meaning |",
-        "| --- | --- | --- | --- | --- |",
-    ]
-    for f in fields(cls):
-        md = f.metadata
-        default = "required" if f.default is MISSING else f"`{_default_text(f.default)}`"
-        out.append(
-            f"| `{f.name}` | {_field_text(f)} | {md['unit'] or '-'} | {default} | {md['doc']} |"
-        )
-    return out + [""]
+    return "\n".join(reference(cls, f"### {title}") for title, cls in sections)
 
 
 def study_reference(name: str) -> str:
-    """Markdown tables of the ``[study]`` table of the registered study type ``name``.
-
-    The options dataclass first, then every nested table (``[study.bounds]``...).
-    """
-    from . import studies
-
+    """Markdown tables of the ``[study]`` table of the registered study type ``name``:
+    its options class, then every nested table (``[study.bounds]``...)."""
     st = studies.get(name)
-    out = _table_section(f'### [study] type = "{name}"', st.options)
-    out[1] = (
-        f"{st.summary} (model.type: {', '.join(st.models)}; options class "
-        f"`{st.options.__name__}`).\n"
-    )
-    seen = set()
+    intro = f"{st.summary} (model.type: {', '.join(st.models)}; options class "
+    intro += f"`{st.options.__name__}`).\n"
+    return reference(st.options, f'### [study] type = "{name}"', path="study", intro=intro)
 
-    def nested(cls, path):
-        for f in fields(cls):
-            kinds = [f.metadata["kind"]]
-            kinds += list(getattr(kinds[0], "alternatives", ()))
-            for k in kinds:
-                sub = getattr(k, "cls", None)
-                if sub is not None and sub not in seen:  # each table class once
-                    seen.add(sub)
-                    out.extend(_table_section(f"#### {path}.{f.name} ({sub.__name__})", sub))
-                    nested(sub, f"{path}.{f.name}")
 
-    nested(st.options, "study")
-    return "\n".join(out)
+def generated_docs() -> dict[str, str]:
+    """The generated regions of docs/problem-files.md: marker name -> its text.
+
+    ``schema_reference()`` holds every table of a problem file but ``[study]``;
+    ``study_reference()`` the ``[study]`` table of every registered study type, in
+    the registry's order. The document keeps each between ``<!-- BEGIN name ...
+    -->`` and ``<!-- END name -->`` lines (:func:`update_docs` rewrites them).
+    """
+
+    return {
+        "schema_reference()": schema_reference(),
+        "study_reference()": "\n".join(study_reference(n) for n in _stated_in("study")),
+    }
+
+
+def update_docs(text: str) -> str:
+    """``text`` (docs/problem-files.md) with every generated region regenerated.
+
+    A region whose BEGIN or END marker is missing or given twice is an error
+    (ValueError), never a document silently left half generated.
+    """
+    for name, body in generated_docs().items():
+        begin = re.findall(rf"^<!-- BEGIN {re.escape(name)}.*-->$", text, re.M)
+        end = f"<!-- END {name} -->"
+        if len(begin) != 1 or text.count(end) != 1:
+            raise ValueError(f"docs: the region {name} needs one BEGIN and one END marker")
+        head, rest = text.split(begin[0] + "\n", 1)
+        _, tail = rest.split(end, 1)
+        text = head + begin[0] + "\n" + body.rstrip("\n") + "\n" + end + tail
+    return text

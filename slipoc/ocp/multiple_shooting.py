@@ -49,7 +49,7 @@ import numpy as np
 from ..errors import InvalidParameterError, SolveError
 from ..maps import running as R
 from ..models import running as M
-from ..models.inputs import InputBounds
+from ..models.inputs import ChosenInputs, InputBounds
 from ..options import Count, Flag, Number, Schema, Table, Text, documented, param
 from ..results import EventState
 from ..sim.engine import fixed_steps
@@ -69,26 +69,40 @@ OCPBounds = InputBounds
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class OCPWeights(Schema):
-    """``[study.weights]``: cost weights of :class:`RunningOCP` (errors in m and m/s)."""
+class TrackingWeights(Schema):
+    """Cost weights of the running and the walking OCP (errors in m and m/s): the tracking
+    of the apex (or VLO) sequence and the effort of the inputs, per stride or step."""
 
-    height: float = param("Weight of (apex height - target)^2.", Number(0.0), 1.0)
-    speed: float = param("Weight of (apex speed - target)^2.", Number(0.0), 1.0)
-    stiffness: float = param("Effort weight of ((k_d - k)/k)^2 per stride.", Number(0.0), 1e-4)
-    angle_rate: float = param(
-        "Effort weight of (theta_i - theta_(i-1))^2 between strides.", Number(0.0), 1e-4
+    height: float = param("Weight of (apex or VLO height - target)^2.", Number(0.0), 1.0)
+    speed: float = param("Weight of (apex or VLO speed - target)^2.", Number(0.0), 1.0)
+    stiffness: float = param(
+        "Effort weight of ((k' - k)/k)^2, k' the decompression (running) or updated "
+        "(walking) stiffness.",
+        Number(0.0),
+        1e-4,
     )
-    liftoff_length: float = param(
-        "Effort weight of ((l0 - r_lo)/l0)^2 per stride.", Number(0.0), 1e-4
+    angle_rate: float = param(
+        "Effort weight of (theta_i - theta_(i-1))^2 between strides or steps.", Number(0.0), 1e-4
     )
 
     def vector(self) -> list[float]:
-        return [self.height, self.speed, self.stiffness, self.angle_rate, self.liftoff_length]
+        """The weights in the order of the NLP's weight parameters."""
+        return [getattr(self, f.name) for f in dataclasses.fields(self)]
 
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class RunningOCPOptions(Schema):
+class OCPWeights(TrackingWeights):
+    """``[study.weights]``: cost weights of :class:`RunningOCP` (errors in m and m/s)."""
+
+    liftoff_length: float = param(
+        "Effort weight of ((l0 - r_lo)/l0)^2 per stride.", Number(0.0), 1e-4
+    )
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class RunningOCPOptions(ChosenInputs):
     """Settings of :class:`RunningOCP`; the ``running_ocp`` study's keys too."""
 
     dynamics: str = param(
@@ -109,7 +123,6 @@ class RunningOCPOptions(Schema):
     )
     steps_per_phase: int = param("DOP853 steps per stance phase (exact dynamics).", Count(200), 16)
     max_iter: int = param("IPOPT iteration limit.", Count(10000), 300)
-    bounds: InputBounds = param("Input bounds.", Table(InputBounds), InputBounds())
     weights: OCPWeights = param("Cost weights.", Table(OCPWeights), OCPWeights())
 
 
@@ -498,11 +511,11 @@ class RunningOCP:
                 apex, tg, terrain=hg, bounds=bounds, weights=weights, warm_start=False
             )
             return self.initial_from_map(seed, hg)
-        # A dynamically consistent guess: the deadbeat controller on the same map,
-        # stride after stride within the bounds (single shooting through the map).
-        from ..control.deadbeat import DeadbeatController, DeadbeatOptions
+        # A dynamically consistent guess: the map's inverse (the deadbeat decision) on
+        # the same map, stride after stride within the bounds (single shooting).
+        from .apex_inverse import ApexInverse, DeadbeatOptions
 
-        ctl = DeadbeatController(
+        ctl = ApexInverse(
             leg, self.dynamics, DeadbeatOptions(bounds=bounds.resolved(leg), max_iter=15, tol=1e-6)
         )
         X, U = [np.asarray(apex, dtype=float)], []
@@ -516,7 +529,7 @@ class RunningOCP:
             # r_lo = l0 sits on the map's branch edge (the length condition has no root
             # there, and its arccos has an unbounded slope): start just inside the box,
             # near the r_lo = l0 the deadbeat guess was computed with.
-            rb = bounds.liftoff_length or (0.8 * leg.l0, leg.l0)
+            rb = bounds.resolved(leg).liftoff_length
             U.append(u + ([rb[1] - 0.02 * (rb[1] - rb[0])] if self.free_liftoff_length else []))
         return np.r_[np.ravel(X), np.ravel(U)]
 
@@ -600,4 +613,11 @@ class RunningOCP:
         return plant.simulate(self.N, a.y, a.dx, ctl, terrain=terrain, dense=dense)
 
 
-__all__ = ["RunningOCP", "OCPSolution", "OCPBounds", "OCPWeights", "DYNAMICS"]
+__all__ = [
+    "RunningOCP",
+    "OCPSolution",
+    "OCPBounds",
+    "OCPWeights",
+    "TrackingWeights",
+    "DYNAMICS",
+]

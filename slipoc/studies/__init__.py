@@ -19,7 +19,7 @@ What an options dataclass must refuse, before anything runs: every count is a
 ``Count``, every ``[lower, upper]`` pair a ``Range`` (or two keys tied by
 ``param(..., above=...)``), every list a non-empty ``Array`` (``increasing`` for
 a grid's levels, ``distinct`` for a list of choices) and every grid axis an
-``AxisOf(value kind)`` (slipoc._toml; tests/test_schema_kinds.py checks each
+``AxisOf(value kind)`` (slipoc.options; tests/test_schema_kinds.py checks each
 options class for them). A check that needs the model goes in the optional
 ``check_model(model_spec)``, which yields ``(key parts, message)`` pairs that
 the loader turns into ProblemFileErrors with the key path and line; it refuses
@@ -36,9 +36,15 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidParameterError
+from ..options import Count, Schema, param
 
 #: Modules that define study types (imported by :func:`load_all`).
-STUDY_MODULES = ("slipoc.studies.running", "slipoc.studies.walking", "slipoc.studies.flat")
+STUDY_MODULES = (
+    "slipoc.studies.simulation",
+    "slipoc.studies.running",
+    "slipoc.studies.walking",
+    "slipoc.studies.flat",
+)
 
 
 @dataclass
@@ -50,7 +56,8 @@ class StudyContext:
     ``out_dir`` the output folder (already created) for checkpoints of long
     runs, so that an interrupted study resumes (None: write nothing);
     ``progress`` whether to show a progress bar; ``small`` asks for the study's
-    reduced settings (CI, notebooks).
+    reduced settings (CI, notebooks); ``problem`` the validated problem file it
+    comes from (None when a study is run from Python).
     """
 
     model: Any
@@ -58,6 +65,7 @@ class StudyContext:
     out_dir: Path | None = None
     progress: bool = True
     small: bool = False
+    problem: Any = None
 
 
 @dataclass
@@ -107,13 +115,68 @@ class StudyOutput:
 
 @dataclass(frozen=True)
 class StudyType:
-    """A registered study: ``[study] type = name`` in a problem file."""
+    """A registered study: ``[study] type = name`` in a problem file.
+
+    ``table`` is the problem-file table that states it: ``"study"``, or
+    ``"simulation"`` for the simulation types, which ``[simulation]`` selects by
+    ``model.type``. ``resumable`` studies get a checkpoint folder (``out_dir``).
+    """
 
     name: str
     models: tuple[str, ...]
     options: type
     run: Callable[[StudyContext], StudyOutput]
     summary: str
+    table: str = "study"
+    resumable: bool = True
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sweeping(Schema):
+    """What every study that runs its grid through :func:`run_sweep` declares."""
+
+    workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
+
+
+def run_sweep(
+    ctx: StudyContext,
+    row: Callable,
+    cases: dict,
+    constants: dict,
+    *,
+    name: str,
+    chunk_size: int,
+    workers: int | None = None,
+    unit: str = "runs",
+) -> tuple[dict, list[dict]]:
+    """Run a study's grid: every case through ``row`` (:func:`slipoc.sim.sweep.sweep`).
+
+    ``constants`` are broadcast over the ``cases`` as columns of their own (so the table
+    records each run's settings); all cores unless ``workers``; checkpoints in
+    ``ctx.out_dir / name``, so that an interrupted study resumes. Returns the columns
+    and the rows as plain Python dicts (one per case, in case order).
+    """
+    import numpy as np
+
+    from ..sim.sweep import sweep
+
+    n = len(next(iter(cases.values())))
+    cases = {**cases, **{k: np.full(n, float(v)) for k, v in constants.items()}}
+    out = None if ctx.out_dir is None else ctx.out_dir / name
+    cols = sweep(
+        row,
+        cases,
+        out=out,
+        workers=workers,
+        chunk_size=chunk_size,
+        progress=ctx.progress,
+        unit=unit,
+    )
+    rows = [
+        {k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in cols.items()}
+        for i in range(n)
+    ]
+    return cols, rows
 
 
 _REGISTRY: dict[str, StudyType] = {}

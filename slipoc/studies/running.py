@@ -22,13 +22,14 @@ Three study types (``[study] type = ...``):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..control.deadbeat import DeadbeatOptions
-from ..models.inputs import InputBounds
+from ..control.deadbeat import METHODS, DeadbeatOptions
+from ..models.inputs import InputBounds, Terrain
 from ..ocp.multiple_shooting import RunningOCPOptions
+from ..ocp.walking import WalkingOCP, WalkingOCPOptions
 from ..options import (
     AnyOf,
     Array,
@@ -37,26 +38,42 @@ from ..options import (
     Count,
     Flag,
     Number,
-    Range,
+    Refusals,
     Scaled,
     Schema,
     Table,
     Text,
     documented,
+    field_of,
     param,
 )
-from . import StudyOutput, StudyType, register
+from . import StudyOutput, StudyType, Sweeping, register, run_sweep
 
-_HALF = math.pi / 2
 _POS = Number(0.0, low_open=True)
-_ANGLE = Number(-_HALF, _HALF, low_open=True, high_open=True)
 _PER_STRIDE = AnyOf(_POS, Array(_POS))
-MAPS = ("geyer", "damped", "improved", "exact")
+MAPS = METHODS  # the return maps a deadbeat controller inverts
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Target(Schema):
+    """A target event of every stride or step: each field one value or one per stride."""
+
+    def sequence(self, n: int) -> list[tuple[float, ...]]:
+        """The ``n`` targets, one tuple of the fields' values per stride or step."""
+        values = [getattr(self, f.name) for f in fields(self)]
+        return [tuple(v[i] if isinstance(v, tuple) else v for v in values) for i in range(n)]
+
+    def check_count(self, n: int, unit: str = "stride") -> Refusals:
+        """``(key, message)`` of a field whose list does not hold one value per stride."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, tuple) and len(v) != n:
+                yield (f.name,), f"has {len(v)} values; needs one per {unit} ({n})"
 
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class ApexTarget(Schema):
+class ApexTarget(_Target):
     """``target = {apex_height = ..., apex_speed = ...}``: the target apex of every stride."""
 
     apex_height: object = param(
@@ -66,20 +83,12 @@ class ApexTarget(Schema):
         "Target apex forward speed: one value or one per stride.", _PER_STRIDE, unit="m/s"
     )
 
-    def sequence(self, n: int) -> list[tuple[float, float]]:
-        def per(v, i):
-            return v[i] if isinstance(v, tuple) else v
-
-        return [(per(self.apex_height, i), per(self.apex_speed, i)) for i in range(n)]
-
 
 def _common_checks(opts, n, model):
     if opts.terrain is not None and len(opts.terrain) != n:
         yield ("terrain",), f"has {len(opts.terrain)} values; needs one per stride ({n})"
-    for key in ("apex_height", "apex_speed"):
-        v = getattr(opts.target, key)
-        if isinstance(v, tuple) and len(v) != n:
-            yield ("target", key), f"has {len(v)} values; needs one per stride ({n})"
+    for parts, message in opts.target.check_count(n):
+        yield ("target", *parts), message
     for parts, message in opts.bounds.check_model(model):
         yield ("bounds", *parts), message
 
@@ -102,12 +111,7 @@ class DeadbeatStudy(DeadbeatOptions):
     apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
     n_strides: int = param("Strides to run.", Count(10000))
     target: ApexTarget = param("The target apex (constant or one per stride).", Table(ApexTarget))
-    terrain: tuple | None = param(
-        "Ground height at each touchdown (known to the controller), one per stride; default 0.",
-        Array(Number()),
-        None,
-        unit="m",
-    )
+    terrain: tuple | None = field_of(Terrain, "terrain")
     dense: bool = param(
         "Record dense samples of the exact strides (trajectory figure).", Flag(), True
     )
@@ -191,9 +195,7 @@ class OCPStudy(RunningOCPOptions):
     apex_height: float = param("Initial apex height above y = 0.", _POS, unit="m")
     apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
     target: ApexTarget = param("Target apex of each stride.", Table(ApexTarget))
-    terrain: tuple | None = param(
-        "Ground height at each touchdown, one per stride.", Array(Number()), None, unit="m"
-    )
+    terrain: tuple | None = field_of(Terrain, "terrain")
 
     def check_model(self, model):
         yield from _common_checks(self, self.N, model)
@@ -205,42 +207,41 @@ def _run_ocp(ctx) -> StudyOutput:
     o, leg = ctx.options, ctx.model
     ocp = RunningOCP(leg, options=o)
     sol = ocp.solve((o.apex_height, o.apex_speed), o.target.sequence(o.N), terrain=o.terrain)
-    replay = ocp.replay(sol, dense=True)
+    extra = {"stance": sol.stance}
+    return _ocp_output(ctx, sol, ocp.replay(sol, dense=True), ("t", "x"), extra)
+
+
+def _ocp_output(ctx, sol, replay, also: tuple, extra: dict) -> StudyOutput:
+    """An OCP's solution and its replay on the exact model (``replay_*`` in ``extra``,
+    deviations in y, dx and the keys ``also``), the one output of both OCP studies."""
     dev = [
-        {"y": e.y - a.y, "dx": e.dx - a.dx, "t": e.t - a.t, "x": e.x - a.x}
+        {k: getattr(e, k) - getattr(a, k) for k in ("y", "dx", *also)}
         for e, a in zip(replay.events, sol.apex, strict=False)
     ]
-    solver = {
-        "solver": "ipopt",
-        "dynamics": o.dynamics,
-        "N": o.N,
-        "cost": sol.cost,
-        "iterations": sol.iterations,
-        **sol.stats,
-        **sol.timings,
-    }
+    walking = sol.dynamics == "exact_bslip"  # the walking OCP's exact B-SLIP phases
+    solver = {"solver": "ipopt", "dynamics": sol.dynamics, "N": len(sol.inputs), "cost": sol.cost}
+    solver.update(iterations=sol.iterations, **sol.stats, **sol.timings)
+    replayed = [{"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy} for e in replay.events]
     extra = {
         "replay_status": replay.status,
         "replay_reason": replay.reason,
-        "replay_apex": [
-            {"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy} for e in replay.events
-        ],
+        "replay_apex": replayed,
         "replay_deviation": dev,
         "max_replay_deviation": max((max(abs(d["y"]), abs(d["dx"])) for d in dev), default=None),
-        "stance": sol.stance,
+        **extra,
     }
-    figs = _trajectory(ctx, replay, f"OCP ({o.dynamics}) inputs replayed")
+    what = "walking OCP" if walking else f"OCP ({sol.dynamics})"
     return StudyOutput(
         sol.status,
         sol.reason,
-        "apex",
+        "vlo" if walking else "apex",
         sol.apex,
         sol.inputs,
         [{"y": y, "dx": v} for y, v in sol.target],
         replay.results,
         solver,
-        {"replay": extra["replay_apex"]},
-        figs,
+        {"replay": replayed},
+        _trajectory(ctx, replay, f"{what} inputs replayed"),
         extra,
     )
 
@@ -248,7 +249,7 @@ def _run_ocp(ctx) -> StudyOutput:
 # -- the walking OCP (exact B-SLIP phases; the OCP front end lives here) -------------------------
 @documented
 @dataclass(frozen=True, kw_only=True)
-class VLOTarget(Schema):
+class VLOTarget(_Target):
     """``target = {vlo_height = ..., vlo_speed = ...}``: the target VLO of every step."""
 
     vlo_height: object = param(
@@ -258,59 +259,27 @@ class VLOTarget(Schema):
         "Target VLO forward speed: one value or one per step.", _PER_STRIDE, unit="m/s"
     )
 
-    def sequence(self, n: int) -> list[tuple[float, float]]:
-        def per(v, i):
-            return v[i] if isinstance(v, tuple) else v
-
-        return [(per(self.vlo_height, i), per(self.vlo_speed, i)) for i in range(n)]
-
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class WalkingOCPStudy(Schema):
+class WalkingOCPStudy(WalkingOCPOptions):
     """``[study] type = "walking_ocp"``: N-step OCP on the exact B-SLIP phases
-    (slipoc.ocp.walking)."""
+    (slipoc.ocp.walking). The OCP's own settings are
+    :class:`~slipoc.ocp.walking.WalkingOCPOptions`' fields."""
 
-    N: int = param("Number of steps (VLO to VLO).", Count(50))
     vlo_height: float = param("Initial VLO height, at most l0.", _POS, unit="m")
     vlo_speed: float = param("Initial VLO speed.", _POS, unit="m/s")
     target: VLOTarget = param("Target VLO of each step.", Table(VLOTarget))
-    stiffness_update: bool = param(
-        "Decide the stiffness from each virtual bottom on (seed001 (63)); else it stays k.",
-        Flag(),
-        True,
-    )
-    touchdown_angle: tuple = param(
-        "Touchdown angle bounds [lower, upper] from the vertical.",
-        Range(Number(0.0, _HALF, low_open=True, high_open=True)),
-        (0.05, 0.7),
-        unit="rad",
-    )
-    stiffness: tuple | None = param(
-        "Stiffness-update bounds [lower, upper]; default [0.5 k, 2 k].",
-        Range(_POS),
-        None,
-        unit="N/m",
-    )
-    steps_per_phase: int = param("DOP853 steps per phase (four phases per step).", Count(200), 10)
-    max_iter: int = param("IPOPT iteration limit.", Count(10000), 300)
-    vertical_speed_weight: float = param(
-        "Cost weight of the VLO vertical speed squared (tracking weights are 1).", Number(0.0), 0.01
-    )
 
     def check_model(self, model):
         if self.vlo_height > model.l0:
             yield ("vlo_height",), f"out of range: must be at most model.l0 = {model.l0:g}"
-        for key in ("vlo_height", "vlo_speed"):
-            v = getattr(self.target, key)
-            if isinstance(v, tuple) and len(v) != self.N:
-                yield ("target", key), f"has {len(v)} values; needs one per step ({self.N})"
+        for parts, message in self.target.check_count(self.N, "step"):
+            yield ("target", *parts), message
 
 
 def _run_walking_ocp(ctx) -> StudyOutput:
-    from ..ocp.walking import WalkingOCP
-
-    o = ctx.options
+    o = ctx.options.resolved(ctx.model)
     ocp = WalkingOCP(
         ctx.model,
         o.N,
@@ -323,45 +292,9 @@ def _run_walking_ocp(ctx) -> StudyOutput:
         o.target.sequence(o.N),
         touchdown_angle_bounds=o.touchdown_angle,
         stiffness_bounds=o.stiffness,
-        weights=(1.0, 1.0, 1e-4, 1e-4, o.vertical_speed_weight),
+        weights=o.cost_weights(),
     )
-    replay = ocp.replay(sol, dense=True)
-    dev = [
-        {"y": e.y - a.y, "dx": e.dx - a.dx, "dy": e.dy - a.dy, "t": e.t - a.t, "x": e.x - a.x}
-        for e, a in zip(replay.events, sol.apex, strict=False)
-    ]
-    extra = {
-        "replay_status": replay.status,
-        "replay_reason": replay.reason,
-        "replay_apex": [
-            {"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy} for e in replay.events
-        ],
-        "replay_deviation": dev,
-        "max_replay_deviation": max((max(abs(d["y"]), abs(d["dx"])) for d in dev), default=None),
-    }
-    solver = {
-        "solver": "ipopt",
-        "dynamics": "exact_bslip",
-        "N": o.N,
-        "cost": sol.cost,
-        "iterations": sol.iterations,
-        **sol.stats,
-        **sol.timings,
-    }
-    figs = _trajectory(ctx, replay, "walking OCP inputs replayed")
-    return StudyOutput(
-        sol.status,
-        sol.reason,
-        "vlo",
-        sol.apex,
-        sol.inputs,
-        [{"y": y, "dx": v} for y, v in sol.target],
-        replay.results,
-        solver,
-        {"replay": extra["replay_apex"]},
-        figs,
-        extra,
-    )
+    return _ocp_output(ctx, sol, ocp.replay(sol, dense=True), ("dy", "t", "x"), {})
 
 
 # -- seed000 Fig. 3 ----------------------------------------------------------------------------
@@ -390,7 +323,7 @@ class Fig3Grid(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class DampingStudy(Schema):
+class DampingStudy(Sweeping):
     """``[study] type = "deadbeat_damping"``: seed000 Fig. 3 (tracking error against damping)."""
 
     maps: tuple = param(
@@ -403,12 +336,11 @@ class DampingStudy(Schema):
         "The last strides averaged as the steady state.", Count(1000), 4, at_most="n_strides"
     )
     stiffness_max: float = param(
-        "Upper bound of k_d as a multiple of k (the lower bound is InputBounds' default).",
+        "Upper bound of k_d as a multiple of k (the lower bound is InputBounds' rule).",
         Number(1.0, low_open=True),
-        5.0,
+        InputBounds.stiffness.factors[1],
     )
     grid: Fig3Grid = param("The grid.", Table(Fig3Grid), Fig3Grid())
-    workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
 
 
 def damping_row(case) -> dict:
@@ -418,7 +350,7 @@ def damping_row(case) -> dict:
 
     k = case["k"]
     leg = SLIP(case["m"], k, case["l0"], 2 * case["zeta0"] * math.sqrt(case["m"] * k), case["g"])
-    low = InputBounds().stiffness.factors[0]  # the declared default's lower multiple of k
+    low = InputBounds.stiffness.factors[0]  # the declared rule's lower multiple of k
     c = DeadbeatController(
         leg,
         MAPS[int(case["map"])],
@@ -517,42 +449,19 @@ def damping_figure(rows, title=""):
 def _run_damping(ctx) -> StudyOutput:
     import time
 
-    from ..sim.sweep import sweep
-
     o, leg = ctx.options, ctx.model
     cases = damping_cases(o, ctx.small)
     n = len(cases["k"])
     n_str = o.n_strides  # strides are cheap; small shrinks the grid only
     steady = min(o.steady_strides, n_str)
-    for key, val in (
-        ("m", leg.m),
-        ("l0", leg.l0),
-        ("g", leg.g),
-        ("n_strides", n_str),
-        ("steady_strides", steady),
-        ("stiffness_max", o.stiffness_max),
-    ):
-        cases[key] = np.full(n, float(val))
+    constants = {"m": leg.m, "l0": leg.l0, "g": leg.g, "n_strides": n_str}
+    constants.update(steady_strides=steady, stiffness_max=o.stiffness_max)
     t0 = time.perf_counter()
-    out = None if ctx.out_dir is None else ctx.out_dir / "sweep"
-    cols = sweep(
-        damping_row,
-        cases,
-        out=out,
-        workers=o.workers,
-        chunk_size=64,
-        progress=ctx.progress,
-        unit="runs",
+    cols, case_rows = run_sweep(
+        ctx, damping_row, cases, constants, name="sweep", chunk_size=64, workers=o.workers
     )
     wall = time.perf_counter() - t0
     rows = summarise_damping(cols, o.maps)
-    case_rows = [
-        {
-            key: (cols[key][i].item() if hasattr(cols[key][i], "item") else cols[key][i])
-            for key in cols
-        }
-        for i in range(n)
-    ]
     for r in case_rows:
         r["map"] = MAPS[int(r["map"])]
     n_ok = int(np.sum(cols["status"] == "ok"))

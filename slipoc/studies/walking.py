@@ -24,28 +24,37 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
-from .._toml import (
+from ..control.walking import (
+    ANGLE,
+    POLICY_MAPS,
+    THETA_MAX,
+    EnergyRegulatorOptions,
+    TouchdownPolicyOptions,
+)
+from ..options import (
     Array,
     Axis,
     AxisOf,
     Count,
     Flag,
     Number,
-    Range,
+    Scaled,
     Schema,
     Table,
-    Text,
     documented,
+    field_of,
     param,
 )
-from . import StudyOutput, StudyType, register
+from . import StudyOutput, StudyType, Sweeping, register, run_sweep
 
 _POS = Number(0.0, low_open=True)
-_THETA = Number(0.0, math.pi / 2, high_open=True)
 _RATIO = Number(0.0, 0.7)
+#: The regulator's stiffness box, a rule of the model (EnergyRegulatorOptions').
+_RULE = EnergyRegulatorOptions.stiffness_bounds
 _LEVELS = (806.0, 816.0, 826.0, 836.0, 846.0)
 
 
@@ -80,7 +89,7 @@ def _vlo_reach(opts, model):
     """
     from ..models.walking import vlo_energy
 
-    lo = 0.05 * model.l0  # the facades' collapse length: a VLO leg must be longer
+    lo = model.collapse_length  # a VLO leg must be longer
     ax = opts.vlo_height
     if ax.low <= lo:
         yield ("vlo_height", "low"), f"out of range: must be above 0.05 model.l0 = {lo:g}"
@@ -120,8 +129,10 @@ def _vlo_reach(opts, model):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class TouchdownPolicyStudy(Schema):
-    """``[study] type = "walking_touchdown_policy"``: seed001 Fig. 9 (lossless walker)."""
+class TouchdownPolicyStudy(TouchdownPolicyOptions, Sweeping):
+    """``[study] type = "walking_touchdown_policy"``: Shahbazi 2017 Fig. 9 (lossless
+    walker). The policy's own settings (``touchdown_angle_bounds``, ``map``, ``weights``,
+    ...) are :class:`~slipoc.control.walking.TouchdownPolicyOptions`' fields."""
 
     energies: tuple = _energies(
         "Energy levels E_v of the initial VLOs, increasing; each "
@@ -138,29 +149,23 @@ class TouchdownPolicyStudy(Schema):
         "m",
     )
     constant_angles: Axis = _axis(
-        _THETA,
+        ANGLE,
         math.radians(0.1),
-        math.radians(25.0),
+        THETA_MAX,
         250,
         "Constant touchdown angles of the uncontrolled walker, from "
         "the vertical (default: alpha = 89.9 ... 65.0 deg by 0.1 deg, "
-        "seed001 footnote 8).",
+        "Shahbazi 2017 footnote 8).",
         "rad",
     )
-    n_steps: int = param("Steps in a row that count as stable (seed001: 50).", Count(10000), 50)
-    map: str = param('Return map of (61): "pb" (seed001) or "um".', Text(("pb", "um")), "pb")
-    touchdown_angle_bounds: tuple = param(
-        "Angle interval of (61), from the vertical (seed001: alpha in [65, 90) deg).",
-        Range(_THETA),
-        (0.0, math.radians(25.0)),
-        unit="rad",
+    n_steps: int = param(
+        "Steps in a row that count as stable (Shahbazi 2017: 50).", Count(10000), 50
     )
     example: ExamplePoint = param(
         "The example run (Fig. 9b, results.json vlo).",
         Table(ExamplePoint),
         ExamplePoint(energy=806.0, vlo_height=0.92),
     )
-    workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
 
     def check_model(self, model):
         if model.damping != 0:
@@ -176,7 +181,7 @@ class TouchdownPolicyStudy(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class EnergyRegulationStudy(Schema):
+class EnergyRegulationStudy(Sweeping):
     """``[study] type = "walking_energy_regulation"``: seed001 Fig. 10 (damped walker)."""
 
     energies: tuple = _energies(
@@ -193,20 +198,13 @@ class EnergyRegulationStudy(Schema):
         (0.05, 0.1, 0.2, 0.4),
     )
     n_steps: int = param("Steps in a row that count as stable.", Count(10000), 50)
-    map: str = param(
-        'Return map of the angle policy (61): "um_regulated" (UM with the '
-        'damping and the coming update (63)), "um" (no update) or "pb" '
-        "(lossless).",
-        Text(("um_regulated", "um", "pb")),
-        "um_regulated",
-    )
-    iterations: int = param(
-        "Repetitions of (63) with H at the updated stiffness (1: the seed's formula).", Count(20), 1
-    )
+    map: str = field_of(TouchdownPolicyOptions, "map", "um_regulated")
+    iterations: int = field_of(EnergyRegulatorOptions, "iterations")
     stiffness_max: float = param(
-        "Upper bound of the updated stiffness, a multiple of k (lower bound 0.5 k).",
+        "Upper bound of the updated stiffness, a multiple of k (the lower bound is "
+        "EnergyRegulatorOptions' rule).",
         Number(1.0, low_open=True),
-        10.0,
+        _RULE.factors[1],
     )
     stiffness_reset: bool = param(
         "Start every step at the nominal k (else the updated stiffness carries over).", Flag(), True
@@ -217,7 +215,6 @@ class EnergyRegulationStudy(Schema):
         ExamplePoint(energy=806.0, vlo_height=0.96),
     )
     example_damping: float = param("Damping ratio of the example run.", _RATIO, 0.1)
-    workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
 
     def check_model(self, model):
         yield from _vlo_reach(self, model)
@@ -239,8 +236,8 @@ def _walker(case, xi=0.0):
 
 
 def _cases(o, model, small, extra_axes=None):
-    from .._toml import _dotted
     from ..errors import ProblemFileError
+    from ..options import _dotted
     from ..sim.sweep import grid
 
     # Loading a file already ran these checks (check_model); options built in Python
@@ -251,45 +248,26 @@ def _cases(o, model, small, extra_axes=None):
     heights = o.vlo_height.values(3 if small else None)
     axes = {"energy": levels, "y": heights}
     axes.update(extra_axes or {})
-    cases = grid(**axes)
-    n = len(cases["y"])
-    for key, val in (("m", model.m), ("k", model.k), ("l0", model.l0), ("g", model.g)):
-        cases[key] = np.full(n, float(val))
-    return cases
+    return grid(**axes), {"m": model.m, "k": model.k, "l0": model.l0, "g": model.g}
 
 
-def _sweep(row, cases, ctx, name, workers):
-    from ..sim.sweep import sweep
-
-    out = None if ctx.out_dir is None else ctx.out_dir / f"sweep_{name}"
-    return sweep(
-        row,
-        cases,
-        out=out,
-        workers=workers,
-        chunk_size=1,
-        progress=ctx.progress,
-        unit="initial conditions",
-    )
+#: How the walking grids run: one initial condition per chunk (a walk takes seconds).
+_GRID = {"chunk_size": 1, "unit": "initial conditions"}
 
 
-def _rows(cols):
-    n = len(cols["y"])
-    return [
-        {k: (cols[k][i].item() if hasattr(cols[k][i], "item") else cols[k][i]) for k in cols}
-        for i in range(n)
-    ]
+def _policy(o) -> TouchdownPolicyOptions:
+    """The touchdown-angle policy (61) of a walking study: Fig. 9's own settings; for
+    Fig. 10 the policy's defaults (Shahbazi 2017's angle interval) with the study's map
+    and repetitions of (63)."""
+    if isinstance(o, TouchdownPolicyOptions):
+        return TouchdownPolicyOptions(**o.shared(TouchdownPolicyOptions))
+    return TouchdownPolicyOptions(map=o.map, regulation_iterations=o.iterations)
 
 
-def _policy_options(case):
-    from ..control.walking import TouchdownPolicyOptions
-
-    maps = ("pb", "um", "um_regulated")
-    return TouchdownPolicyOptions(
-        touchdown_angle_bounds=(case["theta_lo"], case["theta_hi"]),
-        map=maps[int(case["map"])],
-        regulation_iterations=int(case.get("iterations", 1)),
-    )
+def _regulator(o) -> EnergyRegulatorOptions:
+    """Fig. 10's stiffness update (63): the rule's lower multiple of k, the study's upper."""
+    bounds = Scaled(_RULE.of, _RULE.factors[0], o.stiffness_max)
+    return EnergyRegulatorOptions(stiffness_bounds=bounds, iterations=o.iterations)
 
 
 # -- Fig. 9 ----------------------------------------------------------------------------------------
@@ -301,8 +279,9 @@ def constant_angle_steps(walker, y, v, thetas, n_steps) -> np.ndarray:
     return out
 
 
-def fig9_row(case) -> dict:
-    """One initial condition of Fig. 9 (a :func:`~slipoc.sim.sweep.sweep` row)."""
+def fig9_row(policy: TouchdownPolicyOptions, case) -> dict:
+    """One initial condition of Fig. 9 under ``policy`` (a :func:`~slipoc.sim.sweep.sweep`
+    row, with the policy bound by :func:`functools.partial`)."""
     from ..control.walking import TouchdownPolicy, walk
 
     w = _walker(case)
@@ -323,7 +302,7 @@ def fig9_row(case) -> dict:
     if not math.isfinite(v):
         return row
     t0 = time.perf_counter()
-    r = walk(w, n, y, v, policy=TouchdownPolicy(w, _policy_options(case)))
+    r = walk(w, n, y, v, policy=TouchdownPolicy(w, policy))
     times = [d.solve_time for d in r.decisions if d is not None]
     row.update(
         controlled_steps=r.n_steps,
@@ -441,13 +420,7 @@ def fig9b_figure(ctrl, best, best_alpha):
 
 def _example(ctx, o, regulate: bool):
     """The example run, controlled; for Fig. 9 also its best constant angle (full scan)."""
-    from ..control.walking import (
-        EnergyRegulator,
-        EnergyRegulatorOptions,
-        TouchdownPolicy,
-        TouchdownPolicyOptions,
-        walk,
-    )
+    from ..control.walking import EnergyRegulator, TouchdownPolicy, walk
 
     model = ctx.model
     xi = o.example_damping if regulate else 0.0
@@ -460,22 +433,8 @@ def _example(ctx, o, regulate: bool):
         raise InvalidParameterError(
             "study.example", o.example.to_dict(), "a VLO height the energy level reaches"
         )
-    # Fig. 10 keeps seed001's angle interval; Fig. 9 makes it an option.
-    bounds = tuple(getattr(o, "touchdown_angle_bounds", (0.0, math.radians(25.0))))
-    popt = TouchdownPolicyOptions(
-        touchdown_angle_bounds=bounds,
-        map=o.map,
-        regulation_iterations=o.iterations if regulate else 1,
-    )
-    reg = None
-    if regulate:
-        reg = EnergyRegulator(
-            w,
-            w.vlo_energy(y, v),
-            EnergyRegulatorOptions(
-                stiffness_bounds=(0.5 * w.k, o.stiffness_max * w.k), iterations=o.iterations
-            ),
-        )
+    reg = EnergyRegulator(w, w.vlo_energy(y, v), _regulator(o)) if regulate else None
+    popt = _policy(o)
     ctrl = walk(
         w,
         o.n_steps,
@@ -505,22 +464,16 @@ def _inputs(ctrl):
 
 def _run_fig9(ctx) -> StudyOutput:
     o, model = ctx.options, ctx.model
-    cases = _cases(o, model, ctx.small)
-    n = len(cases["y"])
+    cases, constants = _cases(o, model, ctx.small)
     ax = o.constant_angles
     scan_n = min(ax.n, 26) if ctx.small else ax.n
-    for key, val in (
-        ("n_steps", o.n_steps),
-        ("map", ("pb", "um").index(o.map)),
-        ("theta_lo", o.touchdown_angle_bounds[0]),
-        ("theta_hi", o.touchdown_angle_bounds[1]),
-        ("scan_lo", ax.low),
-        ("scan_hi", ax.high),
-        ("scan_n", scan_n),
-    ):
-        cases[key] = np.full(n, float(val))
+    policy = _policy(o)
+    lo, hi = policy.touchdown_angle_bounds
+    constants.update(n_steps=o.n_steps, map=POLICY_MAPS.index(policy.map_for(model)))
+    constants.update(theta_lo=lo, theta_hi=hi, scan_lo=ax.low, scan_hi=ax.high, scan_n=scan_n)
     t0 = time.perf_counter()
-    rows = _rows(_sweep(fig9_row, cases, ctx, "fig9", o.workers))
+    row = partial(fig9_row, policy)
+    _, rows = run_sweep(ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig9")
     wall = time.perf_counter() - t0
     w, y, v, ctrl = _example(ctx, o, regulate=False)
     thetas = np.linspace(ax.low, ax.high, scan_n)
@@ -604,9 +557,10 @@ def _per_level(rows, keys):
 
 
 # -- Fig. 10 ---------------------------------------------------------------------------------------
-def fig10_row(case) -> dict:
-    """One (initial condition, damping ratio) of Fig. 10 (a sweep row)."""
-    from ..control.walking import EnergyRegulator, EnergyRegulatorOptions, TouchdownPolicy, walk
+def fig10_row(policy: TouchdownPolicyOptions, regulator: EnergyRegulatorOptions, case) -> dict:
+    """One (initial condition, damping ratio) of Fig. 10 (a sweep row; the options bound
+    by :func:`functools.partial`)."""
+    from ..control.walking import EnergyRegulator, TouchdownPolicy, walk
 
     w = _walker(case, case["xi0"])
     y, n = case["y"], int(case["n_steps"])
@@ -623,21 +577,13 @@ def fig10_row(case) -> dict:
     if not math.isfinite(v):
         return row
     e0 = w.vlo_energy(y, v)
-    reg = EnergyRegulator(
-        w,
-        e0,
-        EnergyRegulatorOptions(
-            stiffness_bounds=(0.5 * w.k, case["stiffness_max"] * w.k),
-            iterations=int(case["iterations"]),
-        ),
-    )
     r = walk(
         w,
         n,
         y,
         v,
-        policy=TouchdownPolicy(w, _policy_options(case)),
-        regulator=reg,
+        policy=TouchdownPolicy(w, policy),
+        regulator=EnergyRegulator(w, e0, regulator),
         stiffness_reset=bool(case["stiffness_reset"]),
     )
     ks = [d.stiffness for d in r.stiffness]
@@ -679,20 +625,15 @@ def fig10_figure(points, energies, ratios):
 def _run_fig10(ctx) -> StudyOutput:
     o, model = ctx.options, ctx.model
     ratios = tuple(o.damping_ratios)[1::2] if ctx.small else tuple(o.damping_ratios)
-    cases = _cases(o, model, ctx.small, {"xi0": ratios})
-    n = len(cases["y"])
-    for key, val in (
-        ("n_steps", o.n_steps),
-        ("theta_lo", 0.0),
-        ("theta_hi", math.radians(25.0)),
-        ("map", ("pb", "um", "um_regulated").index(o.map)),
-        ("iterations", o.iterations),
-        ("stiffness_max", o.stiffness_max),
-        ("stiffness_reset", float(o.stiffness_reset)),
-    ):
-        cases[key] = np.full(n, float(val))
+    cases, constants = _cases(o, model, ctx.small, {"xi0": ratios})
+    policy, regulator = _policy(o), _regulator(o)
+    lo, hi = policy.touchdown_angle_bounds
+    constants.update(n_steps=o.n_steps, theta_lo=lo, theta_hi=hi, map=POLICY_MAPS.index(o.map))
+    constants.update(iterations=o.iterations, stiffness_max=o.stiffness_max)
+    constants.update(stiffness_reset=float(o.stiffness_reset))
     t0 = time.perf_counter()
-    rows = _rows(_sweep(fig10_row, cases, ctx, "fig10", o.workers))
+    row = partial(fig10_row, policy, regulator)
+    _, rows = run_sweep(ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig10")
     wall = time.perf_counter() - t0
     points = []
     for e, y in sorted({(r["energy"], r["y"]) for r in rows}):
