@@ -1,14 +1,17 @@
-"""Benchmark: slipoc's running OCP against the same problem written in rockit, same run.
+"""Benchmark: slipoc's running OCPs against rockit and the formulation they replace, same run.
 
     python benchmarks/ocp.py            # table on stdout, JSON in benchmarks/results/ocp.json
     python benchmarks/ocp.py --quick    # fewer repetitions
+    python benchmarks/ocp.py --map-only # only the rockit row (seconds, not minutes)
 
-The problem: the N = 10 speed change of problems/running_ocp_speed_change.toml (Ankarali 2010's
-damped SLIP, m = 1 kg, k = 1500 N/m, zeta0 = 0.1; apex 1.6 m at 3 m/s, target speed ramping to
-4 m/s in 10 strides), the apex nodes linked by the damped apex return map (Ankarali 2010
-(3)-(17)), per stride the touchdown angle and the decompression stiffness in their bounds, the
-tracking and effort cost of ``RunningOCP``, its three path constraints (touchdown reachable,
-a flight after liftoff, the bottom above the collapse length).
+Three rows, each measured side by side in one run:
+
+1. **rockit.** The problem: the N = 10 speed change of problems/running_ocp_speed_change.toml
+(Ankarali 2010's damped SLIP, m = 1 kg, k = 1500 N/m, zeta0 = 0.1; apex 1.6 m at 3 m/s, target
+speed ramping to 4 m/s in 10 strides), the apex nodes linked by the damped apex return map
+(Ankarali 2010 (3)-(17)), per stride the touchdown angle and the decompression stiffness in
+their bounds, the tracking and effort cost of ``RunningOCP``, its three path constraints
+(touchdown reachable, a flight after liftoff, the bottom above the collapse length).
 
 rockit (the ``rockit-meco`` package, a benchmark-only dependency) states it as a discrete-time
 OCP: ``set_next`` with the same SX map, ``expand=True``, the same IPOPT options and the same
@@ -16,6 +19,17 @@ initial guess (``RunningOCP``'s own cold start, the deadbeat controller on the m
 rate cost needs the previous stride's angle, which rockit gets as one extra state. Both must
 reach the same optimum (inputs and apexes to 1e-6); the figure is the ratio of the build + solve
 times in the same run (machines differ 3-5x in absolute speed).
+
+2. **Exact phases, N = 10.** The same speed change with every stride as exact phases (free
+   compression and decompression durations, guards), stated on ``slipoc.ocp.gait.GaitOCP``
+   against ``benchmarks/baselines/running_ocp_2026_12.py``, a frozen copy of the hand-packed
+   ``RunningOCP`` it replaces (issue 11 asks for 2x). Both start from the damped map's
+   solution; the optimum must agree to 1e-6. ``GaitOCP(shared_phases=True)`` (each phase one
+   called Function instead of inlined SX) is timed too.
+
+3. **Stepping stones.** 10 exact strides over three 0.3 m gaps centred where the default gait
+   would step, stones chosen by the builder's heuristic (``stones="auto"``); the replay on the
+   exact simulator must put every foot on its stone with a 1 mm margin.
 """
 
 from __future__ import annotations
@@ -123,6 +137,95 @@ def rockit_solve(guess: np.ndarray):
     }
 
 
+def _track(ocp, s, targets):
+    """RunningOCP's cost (OCPWeights' defaults) on the builder's handles."""
+    w = (1.0, 1.0, 1e-4, 1e-4)
+    for i, (y_ref, v_ref) in enumerate(targets):
+        a, u = ocp.apex[i + 1], ocp.inputs[i]
+        ocp.add_objective(w[0] * (a.y - y_ref) ** 2 + w[1] * (a.dx - v_ref) ** 2)
+        ocp.add_objective(w[2] * ((u.decompression_stiffness - s.k) / s.k) ** 2)
+        if i:
+            ocp.add_objective(w[3] * (u.touchdown_angle - ocp.inputs[i - 1].touchdown_angle) ** 2)
+
+
+def exact_row() -> dict:
+    import sys
+
+    from slipoc.ocp.gait import GaitOCP
+
+    sys.path.insert(0, str(HERE))
+    from baselines.running_ocp_2026_12 import RunningOCP as FrozenRunningOCP
+
+    s = leg()
+    out: dict = {"problem": "N = 10 exact phases, speed change 3 -> 4 m/s"}
+    t0 = time.perf_counter()
+    ref = FrozenRunningOCP(s, N, "exact").solve(APEX, TARGET, warm_start=False)
+    out["frozen_running_ocp_s"] = time.perf_counter() - t0
+    sols = {}
+    for shared in (False, True):
+        t0 = time.perf_counter()
+        seed = GaitOCP(s, ["damped"] * N)
+        seed.set_start(y=APEX[0], dx=APEX[1])
+        _track(seed, s, TARGET)
+        ocp = GaitOCP(s, ["exact"] * N, shared_phases=shared)
+        ocp.set_start(y=APEX[0], dx=APEX[1])
+        _track(ocp, s, TARGET)
+        ocp.set_initial_from(seed.solve())
+        sols[shared] = ocp.solve()
+        out["gait_ocp_shared_s" if shared else "gait_ocp_s"] = time.perf_counter() - t0
+    diffs = []
+    for sol in sols.values():
+        for u, r in zip(sol.inputs, ref.inputs, strict=True):
+            diffs.append(abs(u["touchdown_angle"] - r["touchdown_angle"]))
+            diffs.append(abs(u["decompression_stiffness"] - r["decompression_stiffness"]) / s.k)
+        for a, b in zip(sol.apex, ref.apex, strict=True):
+            diffs += [abs(a.y - b.y), abs(a.dx - b.dx)]
+    out["status"] = [ref.status] + [sol.status for sol in sols.values()]
+    out["max_difference"] = float(max(diffs))
+    out["ratio"] = out["frozen_running_ocp_s"] / out["gait_ocp_s"]
+    out["ratio_shared"] = out["frozen_running_ocp_s"] / out["gait_ocp_shared_s"]
+    out["target"] = ">= 2x faster than the frozen RunningOCP"
+    return out
+
+
+def stones_row() -> dict:
+    from slipoc.ocp.gait import GaitOCP, Steps, foot_positions
+
+    s = leg()
+    free = GaitOCP(s, ["exact"] * N)
+    free.set_start(y=1.6, dx=3.0)
+    _track(free, s, [(1.6, 3.0)] * N)
+    feet = free.solve().sample("foot.x")
+    gaps = (2, 5, 8)  # strides whose default foot falls into a gap
+    edges, lo = [], -1.0
+    for j in gaps:
+        edges.append((lo, feet[j] - 0.15))
+        lo = feet[j] + 0.15
+    edges.append((lo, feet[-1] + 30.0))
+    terrain = Steps([(a, b, 0.0) for a, b in edges])
+    t0 = time.perf_counter()
+    ocp = GaitOCP(s, ["exact"] * N, terrain=terrain, stones="auto", stone_margin=0.01)
+    ocp.set_start(y=1.6, dx=3.0)
+    _track(ocp, s, [(1.6, 3.0)] * N)
+    sol = ocp.solve_footholds(k=3)
+    t_solve = time.perf_counter() - t0
+    run = sol.replay()
+    x = foot_positions(run)
+    inside = [
+        edges[j][0] + 1e-3 <= xf <= edges[j][1] - 1e-3 for xf, j in zip(x, sol.stones, strict=True)
+    ]
+    return {
+        "problem": "stepping stones: 10 exact strides, 3 gaps of 0.3 m",
+        "status": sol.status,
+        "stones": list(sol.stones),
+        "replay_status": run.status,
+        "feet_on_stones": int(sum(inside)),
+        "feet": len(x),
+        "solve_s": t_solve,
+        "default_feet_in_gaps": int(sum(terrain.numeric(feet[j]) < -0.5 for j in gaps)),
+    }
+
+
 def median(xs):
     return float(np.median(xs))
 
@@ -131,6 +234,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="3 repetitions instead of 7")
     ap.add_argument("--out", default=str(HERE / "results" / "ocp.json"))
+    ap.add_argument("--map-only", action="store_true", help="only the rockit comparison")
     args = ap.parse_args()
     reps = 3 if args.quick else 7
     s = leg()
@@ -164,10 +268,27 @@ def main() -> None:
         f"{du:>10.1e}{dx:>10.1e}"
     )
     print(f"statuses {row['status']}, costs {row['cost'][0]:.10g} / {row['cost'][1]:.10g}")
+    rows = [row]
+    if not args.map_only:
+        ex = exact_row()
+        print(
+            f"\n{ex['problem']}: frozen RunningOCP {ex['frozen_running_ocp_s']:.1f} s, "
+            f"GaitOCP {ex['gait_ocp_s']:.1f} s ({ex['ratio']:.2f}x), shared phases "
+            f"{ex['gait_ocp_shared_s']:.1f} s ({ex['ratio_shared']:.2f}x); statuses "
+            f"{ex['status']}, max difference {ex['max_difference']:.1e}"
+        )
+        st = stones_row()
+        print(
+            f"{st['problem']}: {st['status']}, replay {st['replay_status']}, "
+            f"{st['feet_on_stones']}/{st['feet']} feet on their stones (1 mm margin), "
+            f"solve {st['solve_s']:.1f} s; the default gait puts {st['default_feet_in_gaps']} "
+            "feet in the gaps"
+        )
+        rows += [ex, st]
     out = pathlib.Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".json.partial")
-    tmp.write_text(json.dumps({"machine": platform.platform(), "rows": [row]}, indent=2))
+    tmp.write_text(json.dumps({"machine": platform.platform(), "rows": rows}, indent=2))
     tmp.replace(out)
     print(f"\nwrote {out}")
 
