@@ -13,23 +13,36 @@ from scipy.optimize import brentq
 from .errors import InvalidParameterError
 from .results import EventState, Run  # Run: also importable from here
 from .sim.engine import Tolerances
-from .validation import check_nonnegative, check_positive, check_real
+from .validation import (
+    as_finite_real,
+    check_bounded,
+    check_count,
+    check_nonnegative,
+    check_parameter,
+    check_real,
+)
 
+#: The checks of the parameters of :class:`SpringLeg`: m, k, l0 and g in the numerical
+#: domain [1e-9, 1e9] (docs/conventions.md); b only non-negative, since the damping
+#: ratio it gives is what the simulators bound (``MAX_EXACT_DAMPING_RATIO``, the maps'
+#: underdamped leg), with messages that say so.
 _PARAMETER_CHECKS = {
-    "m": check_positive,
-    "k": check_positive,
-    "l0": check_positive,
+    "m": check_parameter,
+    "k": check_parameter,
+    "l0": check_parameter,
     "b": check_nonnegative,
-    "g": check_positive,
+    "g": check_parameter,
 }
 
 
 class SpringLeg:
     """Parameters and validation shared by the spring-leg models (SLIP, BSLIP).
 
-    ``m`` [kg], ``k`` [N/m], ``l0`` [m], ``b`` [N s/m], ``g`` [m/s^2];
-    ``collapse_length`` [m] (default 0.05 l0) below which a stance leg counts as
-    collapsed; ``rtol``/``atol`` the exact integrator's tolerances.
+    ``m`` [kg], ``k`` [N/m], ``l0`` [m], ``g`` [m/s^2], each a finite real number
+    in [1e-9, 1e9] (the numerical domain, docs/conventions.md); ``b`` [N s/m]
+    finite and >= 0; ``collapse_length`` [m] in (0, l0) (default 0.05 l0) below
+    which a stance leg counts as collapsed; ``rtol`` in [1e-14, 1e-2] and
+    ``atol`` in [1e-16, 1e-2] the exact integrator's tolerances.
     """
 
     def __init__(
@@ -46,6 +59,8 @@ class SpringLeg:
     ):
         for name, value in (("m", m), ("k", k), ("l0", l0), ("b", b), ("g", g)):
             setattr(self, name, _PARAMETER_CHECKS[name](name, value))
+        # The argument as given: replace() rebuilds the default (0.05 l0) for a new l0.
+        self._collapse_length_arg = collapse_length
         self.collapse_length = (
             0.05 * self.l0
             if collapse_length is None
@@ -83,12 +98,26 @@ class SpringLeg:
                 )
 
     def replace(self, **changes):
-        """A copy with some of ``m, k, l0, b, g`` changed (tolerances kept)."""
-        new = copy.copy(self)
+        """A copy with some of ``m, k, l0, b, g`` changed (tolerances kept).
+
+        The copy is what the constructor gives for the same arguments with the
+        changes: the default collapse length follows a new ``l0`` (0.05 l0), and
+        an explicit one is checked against it.
+        """
         for name, value in changes.items():
             if name not in _PARAMETER_CHECKS:
                 raise InvalidParameterError(name, value, "one of m, k, l0, b, g")
-            setattr(new, name, _PARAMETER_CHECKS[name](name, value))
+        args = {name: getattr(self, name) for name in _PARAMETER_CHECKS}
+        args.update(changes)
+        new = copy.copy(self)
+        SpringLeg.__init__(
+            new,
+            **args,
+            collapse_length=self._collapse_length_arg,
+            rtol=self.tolerances.rtol,
+            atol=self.tolerances.atol,
+        )
+        new.tolerances = self.tolerances  # also keeps dense_dt
         return new
 
     def lossless(self):
@@ -118,11 +147,10 @@ def chain(n: int, start: EventState, advance, *, label: str, stop_on_failure: bo
     ``"control_failed"``; the strides finished before it are kept and the
     exception is in ``run.error``.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise InvalidParameterError(f"n_{label}s", n, "an integer >= 1")
+    n = check_count(f"n_{label}s", n)
     event, events, results, inputs, offsets = start, [start], [], [], []
     status, reason, error = "ok", "", None
-    for i in range(int(n)):
+    for i in range(n):
         try:
             res, used, end = advance(i, event)
         except (ControlFailed, InvalidParameterError) as exc:
@@ -170,10 +198,31 @@ def scan_roots(
     return roots
 
 
+def check_sequence(name: str, values: Any, n: int, label: str) -> list[float]:
+    """The first ``n`` entries of a 1-D sequence of reals in the numerical domain, as floats.
+
+    Refuses (:class:`InvalidParameterError`) anything else: a scalar, a string, a
+    2-D array, fewer than ``n`` entries, an entry that is not a finite number.
+    """
+    allowed = f"a sequence of at least n_{label}s = {n} finite real numbers"
+    # Entries are checked one by one below (np.ndim would choke on a ragged list).
+    if (
+        isinstance(values, np.ndarray)
+        and values.ndim != 1
+        or not isinstance(values, (list, tuple, np.ndarray))
+    ):
+        raise InvalidParameterError(name, values, allowed)
+    if len(values) < n:
+        raise InvalidParameterError(name, f"<{len(values)} values>", allowed)
+    return [check_bounded(f"{name}[{i}]", v) for i, v in enumerate(list(values)[:n])]
+
+
 def check_control(control, n: int, label: str) -> None:
     """Refuse, before a run starts, a control that cannot supply ``n`` inputs."""
     if callable(control) or isinstance(control, dict):
         return
+    if isinstance(control, np.ndarray) and control.ndim == 0:
+        control = control.item()  # a 0-d array is one number (has no len())
     if isinstance(control, (list, tuple, np.ndarray)):
         if len(control) < n:
             raise InvalidParameterError(
@@ -196,6 +245,8 @@ def apply_control(control, i: int, state: EventState, default: dict[str, Any]) -
             out = control(i, state)
         except Exception as exc:  # user code: the run records why it stopped
             raise ControlFailed(f"the control raised {type(exc).__name__}: {exc}") from exc
+    elif isinstance(control, np.ndarray) and control.ndim == 0:
+        out = control.item()  # one number for every stride, as a float would be
     elif isinstance(control, (list, tuple, np.ndarray)):
         out = control[i]
     else:
@@ -213,11 +264,27 @@ def apply_control(control, i: int, state: EventState, default: dict[str, Any]) -
         merged["touchdown_angle"] = out
     angle = merged.get("touchdown_angle")
     # A number, not a string that float() would parse ("0.25" is no angle).
-    ok = isinstance(angle, (int, float, np.floating, np.integer)) and not isinstance(angle, bool)
-    ok = ok and math.isfinite(float(angle))
-    if not ok:
+    value = as_finite_real(angle)
+    if value is None:
         raise ControlFailed(
             f"the control gave touchdown_angle = {angle!r} (a finite angle in rad is needed)"
         )
-    merged["touchdown_angle"] = float(angle)
+    merged["touchdown_angle"] = value
+    for key, entry in merged.items():
+        if key != "touchdown_angle" and callable(entry):
+            merged[key] = _user_code(key, entry)
     return merged
+
+
+def _user_code(name: str, f: Callable) -> Callable:
+    """``f`` (a callable input a control gave, e.g. a stiffness update) with its
+    exceptions turned into :class:`ControlFailed`: in a run they end it as
+    ``control_failed``, keeping the strides finished before, like the control's own."""
+
+    def call(*args, **kwargs):
+        try:
+            return f(*args, **kwargs)
+        except Exception as exc:  # user code: the run records why it stopped
+            raise ControlFailed(f"the control's {name} raised {type(exc).__name__}: {exc}") from exc
+
+    return call

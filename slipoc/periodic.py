@@ -30,6 +30,7 @@ import numpy as np
 from .codegen import FastCall
 from .errors import SolveError
 from .maps import running as R
+from .validation import MAX_MAGNITUDE, MIN_PARAMETER
 
 _INPUTS = ("touchdown_angle", "decompression_stiffness")
 
@@ -91,6 +92,11 @@ class _Evaluator:
         return self._exact(x, u, jac=True)
 
     def _next_exact(self, x, u):
+        # A trial or finite-difference point outside what stride() accepts is no stride.
+        if not (_inputs_ok(self.leg, "exact", u) and 0.0 < x[0] <= MAX_MAGNITUDE):
+            return np.full(2, np.nan)
+        if not 0.0 <= x[1] <= MAX_MAGNITUDE:
+            return np.full(2, np.nan)
         s = self.leg.stride(x[0], x[1], u[0], decompression_stiffness=u[1])
         if not s.ok:
             return np.full(2, np.nan)
@@ -111,17 +117,25 @@ class _Evaluator:
         return nxt, A, B
 
 
+def _inputs_ok(leg, method, u) -> bool:
+    """Inputs ``(touchdown_angle, k_d)`` that :meth:`slipoc.SLIP.stride` accepts."""
+    th, kd = float(u[0]), float(u[1])
+    if not (abs(th) < math.pi / 2 - 1e-3 and MIN_PARAMETER <= kd <= MAX_MAGNITUDE):
+        return False
+    if method == "exact":
+        return leg.b / (2 * math.sqrt(leg.m * kd)) <= leg.MAX_EXACT_DAMPING_RATIO
+    return leg.b < 2 * math.sqrt(leg.m * kd)
+
+
 def _admissible(leg, method, x, u, check_stride: bool = True) -> bool:
     """Inputs the facade accepts, and a stride that really completes with them.
 
     The return map is a smooth formula beyond its physical domain (touchdown
     below the ground, a leg pulling at liftoff): Newton must not stop there.
     """
+    if not _inputs_ok(leg, method, u):
+        return False
     th, kd = float(u[0]), float(u[1])
-    if not (abs(th) < math.pi / 2 - 1e-3 and kd > 0 and math.isfinite(kd)):
-        return False
-    if method != "exact" and leg.b >= 2 * math.sqrt(leg.m * kd):
-        return False
     return not check_stride or leg.stride(x[0], x[1], th, method, decompression_stiffness=kd).ok
 
 

@@ -47,6 +47,9 @@ STATUSES: dict[str, str] = {
     "replay_incomplete": "slipoc solve: the study reported ok, but its replay on the exact "
     "model has fewer events than the study's sequence",
     "too_many_events": "actuated SLIP: the run hit its event limit (max_events)",
+    "too_many_samples": "the dense trajectory asked for would hold more than "
+    "slipoc.sim.engine.MAX_DENSE_SAMPLES samples (a long fall, a tiny dense_dt): the "
+    "events are kept, the trajectory is not",
 }
 
 

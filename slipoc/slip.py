@@ -10,13 +10,41 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-from ._common import SpringLeg, apply_control, chain, check_control, scan_roots
+from ._common import (
+    SpringLeg,
+    apply_control,
+    chain,
+    check_control,
+    check_sequence,
+    scan_roots,
+)
 from .errors import InvalidParameterError
 from .maps import running as _maps
 from .models import running as _models
 from .results import EventState, Run, StrideResult, checked
 from .sim import running as _exact
-from .validation import check_choice, check_positive, check_real
+from .validation import (
+    check_bounded,
+    check_choice,
+    check_count,
+    check_parameter,
+    check_positive,
+    check_real,
+)
+
+_SOLVE_FOR = ("touchdown_angle", "decompression_stiffness")
+
+
+def _touchdown_angle(value: object) -> float:
+    """A touchdown angle [rad] in (-pi/2, pi/2) (docs/conventions.md, Angles)."""
+    return check_real(
+        "touchdown_angle", value, -math.pi / 2, math.pi / 2, low_open=True, high_open=True
+    )
+
+
+def _stiffness(value: object) -> float | None:
+    """A decompression stiffness [N/m] in the numerical domain, or None (the default k)."""
+    return None if value is None else check_parameter("decompression_stiffness", value)
 
 
 class SLIP(SpringLeg):
@@ -25,15 +53,17 @@ class SLIP(SpringLeg):
     Parameters
     ----------
     m : float
-        Mass [kg].
+        Mass [kg], in [1e-9, 1e9] (the numerical domain, docs/conventions.md).
     k : float
-        Leg stiffness [N/m].
+        Leg stiffness [N/m], in [1e-9, 1e9].
     l0 : float
-        Leg rest length [m].
+        Leg rest length [m], in [1e-9, 1e9].
     b : float, default 0
-        Leg damping [N s/m]; the damping ratio is ``zeta0 = b / (2 sqrt(m k))``.
+        Leg damping [N s/m], finite and >= 0; the damping ratio is
+        ``zeta0 = b / (2 sqrt(m k))`` (at most 1e4 for the exact simulator, below 1
+        for the analytic maps).
     g : float, default 9.81
-        Gravity [m/s^2].
+        Gravity [m/s^2], in [1e-9, 1e9].
     collapse_length : float, optional
         Leg length [m] below which the stride fails with ``"leg_collapsed"``
         (default 0.05 l0).
@@ -56,8 +86,26 @@ class SLIP(SpringLeg):
         return self.damping_ratio
 
     def energy(self, height: float, speed: float, vertical_speed: float = 0.0) -> float:
-        """Mechanical energy [J] of the mass in flight, y from the ground y = 0."""
-        return _models.mechanical_energy((0.0, height, speed, vertical_speed), self.params(), 0.0)
+        """Mechanical energy [J] of the mass in flight, y from the ground y = 0.
+
+        ``E = m (speed^2 + vertical_speed^2) / 2 + m g height`` (docs/conventions.md,
+        Energies); ``height`` [m], ``speed`` and ``vertical_speed`` [m/s] finite real
+        numbers in [-1e9, 1e9] (the numerical domain).
+        """
+        state = (
+            0.0,
+            check_bounded("height", height),
+            check_bounded("speed", speed),
+            check_bounded("vertical_speed", vertical_speed),
+        )
+        return float(_models.mechanical_energy(state, self.params(), 0.0))
+
+    def _apex(self, apex_height: object, apex_speed: object) -> tuple[float, float]:
+        """The start apex of every public method, checked: (0, 1e9] m and [0, 1e9] m/s."""
+        return (
+            check_bounded("apex_height", apex_height, 0.0, low_open=True),
+            check_bounded("apex_speed", apex_speed, 0.0),
+        )
 
     # -- one stride ------------------------------------------------------
     def stride(
@@ -78,9 +126,11 @@ class SLIP(SpringLeg):
         Parameters
         ----------
         apex_height : float
-            Height of the starting apex above the world ground y = 0 [m].
+            Height of the starting apex above the world ground y = 0 [m], in
+            (0, 1e9] (every dimensional input is in the numerical domain of
+            docs/conventions.md: magnitude at most 1e9 in SI units).
         apex_speed : float
-            Horizontal speed at the apex [m/s], >= 0.
+            Horizontal speed at the apex [m/s], in [0, 1e9].
         touchdown_angle : float
             Leg angle at touchdown [rad], from the vertical, positive with the
             foot ahead of the hip; in (-pi/2, pi/2). Negative angles are
@@ -91,17 +141,22 @@ class SLIP(SpringLeg):
             (ours; :mod:`slipoc.maps.running_stance`). The maps need an
             underdamped leg (``b < 2 sqrt(m k)`` and the same with k_d).
         decompression_stiffness : float, optional
-            k_d [N/m], the stiffness from bottom to liftoff (default k): the
+            k_d [N/m] in [1e-9, 1e9], the stiffness from bottom to liftoff (default k): the
             energy input of the deadbeat controllers. Switching at bottom adds
             ``(k_d - k) (l0 - r_b)^2 / 2`` to the stored spring energy.
         liftoff_length : float, optional
             Commanded liftoff length r_lo [m] in (0, l0] (seed000 (15)); liftoff
             happens at the first of leg force zero (seed000 (14)) and r = r_lo.
         ground_height : float, default 0
-            Ground height at this stride's touchdown [m] (terrain); the foot
-            lands at y = ground_height.
+            Ground height at this stride's touchdown [m] (terrain), in [-1e9, 1e9];
+            the foot lands at y = ground_height.
         dense : bool
-            Also return dense samples (``result.trajectory``).
+            Also return dense samples (``result.trajectory``), spaced at most
+            ``tolerances.dense_dt`` apart; a stride that would need more than
+            :data:`slipoc.sim.engine.MAX_DENSE_SAMPLES` ends ``too_many_samples``.
+        max_stance_time : float, optional
+            Stance time limit [s] in (0, 1e9] (default ``20 pi / sqrt(k / m) + 10``);
+            reaching it ends the stride ``no_liftoff``.
 
         Returns
         -------
@@ -109,21 +164,9 @@ class SLIP(SpringLeg):
             Never raises for a gait failure: see ``result.status``.
         """
         check_choice("method", method, self.METHODS)
-        ya = check_real("apex_height", apex_height, 0.0, low_open=True)
-        va = check_real("apex_speed", apex_speed, 0.0)
-        th = check_real(
-            "touchdown_angle",
-            touchdown_angle,
-            -math.pi / 2,
-            math.pi / 2,
-            low_open=True,
-            high_open=True,
-        )
-        kd = (
-            None
-            if decompression_stiffness is None
-            else check_positive("decompression_stiffness", decompression_stiffness)
-        )
+        ya, va = self._apex(apex_height, apex_speed)
+        th = _touchdown_angle(touchdown_angle)
+        kd = _stiffness(decompression_stiffness)
         rlo = (
             None
             if liftoff_length is None
@@ -131,9 +174,11 @@ class SLIP(SpringLeg):
                 "liftoff_length", liftoff_length, self.collapse_length, self.l0, low_open=True
             )
         )
-        hg = check_real("ground_height", ground_height)
+        hg = check_bounded("ground_height", ground_height)
         mst = (
-            None if max_stance_time is None else check_positive("max_stance_time", max_stance_time)
+            None
+            if max_stance_time is None
+            else check_bounded("max_stance_time", max_stance_time, 0.0, low_open=True)
         )
         if method != "exact":
             self._check_underdamped(method, kd)
@@ -255,29 +300,44 @@ class SLIP(SpringLeg):
     ):
         """Inputs that make the apex ``(apex_height, apex_speed)`` a fixed point.
 
-        ``solve_for`` names the unknowns: ``("touchdown_angle",)`` (default for a
-        lossless leg, where energy fixes the speed) or ``("touchdown_angle",
-        "decompression_stiffness")`` (default with damping: the stiffness
-        switch supplies the lost energy). Newton with the map's Jacobian;
-        ``method="exact"`` refines on the exact model with finite-difference
-        Jacobians. Returns a :class:`slipoc.periodic.PeriodicGait`
+        ``apex_height`` and ``apex_speed`` as in :meth:`stride`. ``solve_for``
+        names the unknowns, a non-empty tuple or list of distinct names:
+        ``("touchdown_angle",)`` (default for a lossless leg, where energy fixes
+        the speed), ``("decompression_stiffness",)`` or ``("touchdown_angle",
+        "decompression_stiffness")`` (default with damping: the stiffness switch
+        supplies the lost energy). ``touchdown_angle`` [rad] in (-pi/2, pi/2)
+        and ``decompression_stiffness`` [N/m] in [1e-9, 1e9] are the initial
+        guesses (defaults: the neutral angle and k); ``tol`` > 0 the residual
+        [m, m/s] to reach; ``max_iter`` an integer >= 0. Newton with the map's
+        Jacobian; ``method="exact"`` refines on the exact model with
+        finite-difference Jacobians. Returns a :class:`slipoc.periodic.PeriodicGait`
         (status, inputs, the return map's Jacobian and its eigenvalues).
         """
         from .periodic import periodic_inputs
 
         check_choice("method", method, self.METHODS)
-        ya = check_real("apex_height", apex_height, 0.0, low_open=True)
-        va = check_real("apex_speed", apex_speed, 0.0)
+        ya, va = self._apex(apex_height, apex_speed)
+        th0 = None if touchdown_angle is None else _touchdown_angle(touchdown_angle)
+        kd0 = _stiffness(decompression_stiffness) or self.k
         if solve_for is None:
-            solve_for = (
-                ("touchdown_angle",)
-                if self.b == 0
-                else ("touchdown_angle", "decompression_stiffness")
+            solve_for = _SOLVE_FOR[:1] if self.b == 0 else _SOLVE_FOR
+        elif not (
+            isinstance(solve_for, (tuple, list))
+            and 0 < len(solve_for) == len(set(map(repr, solve_for)))
+            and all(isinstance(n, str) and n in _SOLVE_FOR for n in solve_for)
+        ):
+            raise InvalidParameterError(
+                "solve_for",
+                solve_for,
+                "a non-empty tuple or list of distinct names from "
+                + ", ".join(map(repr, _SOLVE_FOR)),
             )
-        th0 = self.neutral_angle(ya, va) if touchdown_angle is None else touchdown_angle
-        kd0 = self.k if decompression_stiffness is None else decompression_stiffness
+        tol = check_positive("tol", tol)
+        max_iter = check_count("max_iter", max_iter, 0)
         if method != "exact":
             self._check_underdamped(method)
+        if th0 is None:
+            th0 = self.neutral_angle(ya, va)
         return periodic_inputs(self, ya, va, method, th0, kd0, tuple(solve_for), tol, max_iter)
 
     # -- the neutral angle ---------------------------------------------------
@@ -299,13 +359,15 @@ class SLIP(SpringLeg):
         touchdown angle is ``theta_td = theta_neutral + theta_rel`` with the
         neutral angle of the lossless model at the same apex, whatever b is).
 
-        Returns the root closest to the vertical (or all roots with
+        ``apex_height``, ``apex_speed`` and ``ground_height`` as in :meth:`stride`;
+        ``n_scan`` (an integer >= 2) is the number of angles scanned for sign
+        changes. Returns the root closest to the vertical (or all roots with
         ``all_roots=True``); ``nan`` (or ``[]``) if there is none.
         """
+        ya, va = self._apex(apex_height, apex_speed)
+        hg = check_bounded("ground_height", ground_height)
+        n_scan = check_count("n_scan", n_scan, 2)
         leg = self.lossless()
-        ya = check_real("apex_height", apex_height, 0.0, low_open=True)
-        va = check_real("apex_speed", apex_speed, 0.0)
-        hg = check_real("ground_height", ground_height)
         c = (ya - hg) / self.l0
         if c <= 0.0:
             return [] if all_roots else math.nan
@@ -356,22 +418,25 @@ class SLIP(SpringLeg):
         with ``touchdown_angle`` and optionally ``decompression_stiffness`` and
         ``liftoff_length``. A constant or a per-stride sequence works too.
         ``terrain[i]`` is the ground height at the i-th touchdown (default 0).
-        """
-        if terrain is not None and isinstance(n_strides, int) and len(terrain) < n_strides:
-            raise InvalidParameterError(
-                "terrain",
-                f"<{len(terrain)} values>",
-                f"a sequence of at least n_strides = {n_strides} heights",
-            )
 
-        if isinstance(n_strides, int):
-            check_control(control, n_strides, "stride")
+        Every argument but the control is checked before the first stride
+        (``InvalidParameterError``): ``n_strides`` an integer >= 1, the start
+        apex as in :meth:`stride`, ``method``, and ``terrain`` a 1-D sequence of
+        at least ``n_strides`` heights in [-1e9, 1e9] m. A control that gives an
+        unusable input ends the run with status ``control_failed``, keeping the
+        strides finished before it.
+        """
+        n = check_count("n_strides", n_strides)
+        check_choice("method", method, self.METHODS)
+        ya, va = self._apex(apex_height, apex_speed)
+        heights = None if terrain is None else check_sequence("terrain", terrain, n, "stride")
+        check_control(control, n, "stride")
 
         def advance(i, apex):
             u = apply_control(
                 control, i, apex, {"decompression_stiffness": None, "liftoff_length": None}
             )
-            hg = 0.0 if terrain is None else float(terrain[i])
+            hg = 0.0 if heights is None else heights[i]
             s = self.stride(
                 apex.y,
                 apex.dx,
@@ -390,5 +455,5 @@ class SLIP(SpringLeg):
             }
             return s, used, s.apex
 
-        start = EventState(0.0, 0.0, float(apex_height), float(apex_speed), 0.0)
-        return chain(n_strides, start, advance, label="stride", stop_on_failure=stop_on_failure)
+        start = EventState(0.0, 0.0, ya, va, 0.0)
+        return chain(n, start, advance, label="stride", stop_on_failure=stop_on_failure)

@@ -13,6 +13,15 @@ from typing import Any
 
 from .errors import InvalidParameterError
 
+#: The numerical domain of the spring-leg models (docs/conventions.md, "Numerical domain"):
+#: every dimensional input is at most this large in magnitude, in SI units. Nine orders of
+#: magnitude beyond legged locomotion either way; past them float64 cannot hold what a
+#: stride computes (kinetic energy m v^2 overflows at v ~ 1e154, the touchdown time of a
+#: fall from 1e19 m swallows the stance time, m k underflows for tiny m and k).
+MAX_MAGNITUDE = 1.0e9
+#: The smallest positive model parameter (m, k, l0, g) in SI units, for the same reason.
+MIN_PARAMETER = 1.0e-9
+
 
 def _fmt(v: float) -> str:
     if v == math.inf:
@@ -89,3 +98,54 @@ def check_choice(name: str, value: object, choices: Collection[str]) -> str:
     if not isinstance(value, str) or value not in choices:
         raise InvalidParameterError(name, value, "one of " + ", ".join(repr(c) for c in choices))
     return value  # a str, one of the choices
+
+
+def check_bounded(
+    name: str,
+    value: Any,
+    low: float = -MAX_MAGNITUDE,
+    high: float = MAX_MAGNITUDE,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> float:
+    """:func:`check_real` on the interval intersected with the numerical domain.
+
+    The domain is ``[-MAX_MAGNITUDE, MAX_MAGNITUDE]`` (docs/conventions.md,
+    "Numerical domain"); a bound beyond it is replaced by the domain's, closed.
+    """
+    if low < -MAX_MAGNITUDE:
+        low, low_open = -MAX_MAGNITUDE, False
+    if high > MAX_MAGNITUDE:
+        high, high_open = MAX_MAGNITUDE, False
+    return check_real(name, value, low, high, low_open=low_open, high_open=high_open)
+
+
+def check_parameter(name: str, value: object) -> float:
+    """A positive model parameter in ``[MIN_PARAMETER, MAX_MAGNITUDE]`` (SI units)."""
+    return check_real(name, value, MIN_PARAMETER, MAX_MAGNITUDE)
+
+
+def check_count(name: str, value: object, minimum: int = 1) -> int:
+    """An integer (Python or numpy, not a bool) ``>= minimum``, returned as an ``int``."""
+    import numpy as np
+
+    if (
+        isinstance(value, (bool, np.bool_))
+        or not isinstance(value, (int, np.integer))
+        or value < minimum
+    ):
+        raise InvalidParameterError(name, value, f"an integer >= {minimum}")
+    return int(value)
+
+
+def as_finite_real(value: object) -> float | None:
+    """``value`` as a float if :func:`check_real` accepts it (a finite real number), else None.
+
+    For values that user code returns (a control, a stiffness update), where a bad
+    one is a status rather than an exception.
+    """
+    try:
+        return check_real("value", value)
+    except InvalidParameterError:
+        return None

@@ -70,6 +70,21 @@ from fuzz_strategies import (
 )
 
 PI2 = math.pi / 2
+#: The numerical domain of the spring-leg models (docs/conventions.md): dimensional inputs
+#: of magnitude at most 1e9 (SI), positive parameters m, k, l0, g at least 1e-9.
+BIG = 1e9
+TINY = 1e-9
+
+
+def parameter(v) -> bool:
+    """A positive model parameter in the numerical domain, [1e-9, 1e9]."""
+    return verdict(v, TINY, BIG)
+
+
+def bounded(v, low=-BIG, high=BIG, low_open=False, high_open=False) -> bool:
+    """A finite real number in the interval and in the numerical domain [-1e9, 1e9]."""
+    return verdict(v, max(low, -BIG), min(high, BIG), low_open, high_open)
+
 BAD_METHODS = [
     None,
     "",
@@ -132,11 +147,11 @@ def test_spring_leg_constructors_refuse_exactly_the_invalid_parameters(
     cls, m, k, l0, b, g, collapse, rtol, atol
 ):
     bad = not (
-        positive(m)
-        and positive(k)
-        and positive(l0)
+        parameter(m)
+        and parameter(k)
+        and parameter(l0)
         and nonnegative(b)
-        and positive(g)
+        and parameter(g)
         and verdict(rtol, 1e-14, 1e-2)
         and verdict(atol, 1e-16, 1e-2)
     )
@@ -151,6 +166,9 @@ def test_spring_leg_constructors_refuse_exactly_the_invalid_parameters(
     z = zeta(leg.b, leg.m, leg.k)
     if cls is slipoc.SLIP:
         res, err = call(leg.stride, 1.3 * leg.l0, 2.0, 0.2)
+        if 1.3 * leg.l0 > BIG:  # the start apex is outside the numerical domain
+            assert isinstance(err, slipoc.InvalidParameterError), err
+            return
         if z is not None and z <= leg.MAX_EXACT_DAMPING_RATIO:
             assert err is None, f"a valid leg's stride refused: {err}"
         if res is not None:
@@ -180,7 +198,7 @@ def test_spring_leg_constructors_refuse_exactly_the_invalid_parameters(
 @example(changes={"l0": 0.04}).via("a shorter leg than the old collapse length")
 def test_replace_gives_a_leg_the_constructor_would_give(cls, changes):
     leg = cls(m=1.0, k=1000.0, l0=1.0, b=1.0)
-    checks = {"m": positive, "k": positive, "l0": positive, "b": nonnegative, "g": positive}
+    checks = {"m": parameter, "k": parameter, "l0": parameter, "b": nonnegative, "g": parameter}
     bad = not all(name in checks and checks[name](v) for name, v in changes.items())
     new = expect(leg.replace, bad, **changes)
     if new is None:
@@ -213,13 +231,13 @@ def test_replace_gives_a_leg_the_constructor_would_give(cls, changes):
 def test_stride_refuses_exactly_the_invalid_arguments(leg, ya, va, th, method, kd, rlo, hg, mst):
     bad = not (
         method_ok(method, leg.METHODS)
-        and positive(ya)
-        and nonnegative(va)
+        and bounded(ya, 0.0, low_open=True)
+        and bounded(va, 0.0)
         and verdict(th, -PI2, PI2, True, True)
-        and (kd is None or positive(kd))
+        and (kd is None or parameter(kd))
         and (rlo is None or verdict(rlo, leg.collapse_length, leg.l0, low_open=True))
-        and verdict(hg)
-        and (mst is None or positive(mst))
+        and bounded(hg)
+        and (mst is None or bounded(mst, 0.0, low_open=True))
     )
     if not bad:  # the damping limits of docs/conventions.md
         ks = [leg.k] + ([as_real(kd)] if kd is not None else [])
@@ -353,7 +371,11 @@ def test_the_neutral_angle_gives_a_symmetric_lossless_stride(leg, ya, va, hg, al
 def test_neutral_angle_refuses_exactly_the_invalid_arguments(ya, va, hg, n_scan):
     leg = slipoc.SLIP(m=1, k=1000, l0=1, b=1)
     bad = not (
-        positive(ya) and nonnegative(va) and verdict(hg) and is_int_ge1(n_scan) and n_scan >= 2
+        bounded(ya, 0.0, low_open=True)
+        and bounded(va, 0.0)
+        and bounded(hg)
+        and is_int_ge1(n_scan)
+        and n_scan >= 2
     )
     if not bad and n_scan > 64:
         return
@@ -416,8 +438,8 @@ def test_periodic_gait_refuses_exactly_the_invalid_arguments(th, kd, solve_for, 
         and all(isinstance(n, str) and n in names for n in solve_for)
     )
     bad = not (
-        (th is None or verdict(th))
-        and (kd is None or positive(kd))
+        (th is None or verdict(th, -PI2, PI2, True, True))
+        and (kd is None or parameter(kd))
         and sf_ok
         and positive(tol)
         and (
@@ -625,13 +647,17 @@ def test_slip_simulate_refuses_invalid_arguments_before_running(
     n_ok = is_int_ge1(n)
     terrain_ok = terrain is None or (
         isinstance(terrain, (list, tuple, np.ndarray))
-        and np.ndim(terrain) == 1
+        and (not isinstance(terrain, np.ndarray) or terrain.ndim == 1)
         and n_ok
         and len(terrain) >= n
-        and all(verdict(h) for h in list(terrain)[:n])
+        and all(bounded(h) for h in list(terrain)[:n])
     )
     args_bad = not (
-        n_ok and positive(ya) and nonnegative(va) and terrain_ok and method_ok(method, leg.METHODS)
+        n_ok
+        and bounded(ya, 0.0, low_open=True)
+        and bounded(va, 0.0)
+        and terrain_ok
+        and method_ok(method, leg.METHODS)
     )
     run, err = call(leg.simulate, n, ya, va, control, terrain=terrain, method=method)
     if args_bad:
@@ -1792,7 +1818,8 @@ def test_the_energy_helpers_refuse_bad_states_and_match_the_definition(h, v, vy,
         else slipoc.BSLIP(m=80, k=20000, l0=1)
     )
     f = leg.energy if which == "SLIP.energy" else leg.vlo_energy
-    e = expect(f, not (verdict(h) and verdict(v) and verdict(vy)), h, v, vy)
+    ok = bounded if which == "SLIP.energy" else verdict  # SLIP: the numerical domain
+    e = expect(f, not (ok(h) and ok(v) and ok(vy)), h, v, vy)
     if e is None:
         return
     h, v, vy = as_real(h), as_real(v), as_real(vy)

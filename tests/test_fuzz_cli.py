@@ -965,14 +965,10 @@ def _limit_memory(limit: int = 6 << 30):  # the subprocess may not take the mach
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: dense_dt has no lower bound ((0, 0.1] in the "
-    "schema) and the dense sampling no cap: dense_dt = 1e-12 asks numpy for "
-    "1.8 TiB (a MemoryError traceback, exit 1; without a memory limit the "
-    "machine's), 1e-7 runs for minutes",
-)
 def test_a_tiny_dense_dt_is_refused_or_bounded(tmp_path):
+    """dense_dt = 1e-12 asked numpy for 1.8 TiB (a MemoryError traceback). The dense
+    samples are capped (slipoc.sim.engine.MAX_DENSE_SAMPLES): the stride ends
+    too_many_samples, a failed run (exit 1), unless the loader refuses the spacing (2)."""
     f = tmp_path / "tiny_dt.toml"
     f.write_text(
         edited(
@@ -984,18 +980,13 @@ def test_a_tiny_dense_dt_is_refused_or_bounded(tmp_path):
     r = slipoc(
         "simulate", f, "--out", tmp_path / "o", "--no-plot", cwd=tmp_path, preexec_fn=_limit_memory
     )
-    assert r.returncode in (0, 2) and "Traceback" not in r.stderr, r.stderr[-300:]
+    assert r.returncode in (1, 2) and "Traceback" not in r.stderr, r.stderr[-300:]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG (the root cause of the tiny dense_dt one): the number "
-    "of dense samples is unbounded; a valid terrain 2e10 m down at the third stride "
-    "(a 67000 s fall) at the default dense_dt = 1e-3 s fills memory with Python "
-    "lists (found by the fuzzer: the kernel's OOM killer at 24 GB; here a 700 MB "
-    "limit)",
-)
 def test_a_long_fall_does_not_exhaust_memory(tmp_path):
+    """A terrain 2e10 m down at the third stride (a 67000 s fall) filled memory with dense
+    samples (the kernel's OOM killer at 24 GB). Now it is outside the numerical domain
+    (|terrain| <= 1e9 m: exit 2), and a fall inside it is capped (MAX_DENSE_SAMPLES)."""
     f = tmp_path / "long_fall.toml"
     f.write_text(
         edited(
@@ -1013,31 +1004,24 @@ def test_a_long_fall_does_not_exhaust_memory(tmp_path):
         cwd=tmp_path,
         preexec_fn=lambda: _limit_memory(700 << 20),
     )
-    assert r.returncode in (0, 1, 2) and "Traceback" not in r.stderr, r.stderr[-300:]
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr[-300:]
+    assert "terrain" in r.stderr
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: model.k = 5e-324 (in (0, inf), so accepted) for a "
-    "bslip model: slipoc/sim/walking.py computes omega = sqrt(2 k / m) = 0.0 and "
-    "20 pi / omega raises ZeroDivisionError (BSLIP.step too; the command shows a "
-    "traceback, exit 1)",
-)
 def test_a_walker_with_a_vanishing_stiffness_is_a_documented_exit(tmp_path):
+    """model.k = 5e-324 for a bslip model raised ZeroDivisionError in slipoc/sim/walking.py
+    (omega = sqrt(2 k / m) = 0). The spring-leg constructors now refuse a stiffness below
+    the numerical domain (k >= 1e-9 N/m, docs/conventions.md): exit 2."""
     f = tmp_path / "soft.toml"
     f.write_text(edited(VALID["walking"][1], "k = 16500.0", "k = 5e-324"))
     code, _, err = run_cli(["simulate", str(f), "--out", str(tmp_path / "o"), "--no-plot"])
-    assert code in (0, 1, 2) and "Traceback" not in err
+    assert code == 2 and "Traceback" not in err, err
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: a finite apex speed whose square overflows (1e200 m/s, accepted as in "
-    "[0, inf)) raises OverflowError in slipoc/models/running.py mechanical_energy (Python "
-    "float ** 2), from SLIP.stride and SLIP.neutral_angle alike; the command shows a traceback",
-)
 def test_a_huge_apex_speed_is_a_documented_exit(tmp_path):
+    """1e200 m/s raised OverflowError (its square) in mechanical_energy; it is outside the
+    numerical domain of the models (docs/conventions.md): InvalidParameterError, exit 2."""
     f = tmp_path / "fast.toml"
     f.write_text(edited(RUNNING, "apex_speed = 3.0", "apex_speed = 1e200"))
     code, _, err = run_cli(["simulate", str(f), "--out", str(tmp_path / "o"), "--no-plot"])
-    assert code in (0, 1, 2) and "Traceback" not in err
+    assert code == 2 and "Traceback" not in err and "apex_speed" in err, err

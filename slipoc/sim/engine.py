@@ -28,7 +28,9 @@ Python loop through ``Function.buffer()``.
   the discrete solution to ~1e-15 s (well inside 1e-10 s).
 * The fused step is compiled to C and cached when a compiler is available
   (:mod:`slipoc.codegen.compile`), else interpreted.
-* Dense output uses the same partial steps from the recorded step starts.
+* Dense output uses the same partial steps from the recorded step starts;
+  the number of samples of one trajectory is bounded (:class:`DenseSampler`,
+  :data:`MAX_DENSE_SAMPLES`).
 
 The DOP853 tableau is taken from scipy (a dependency) rather than retyped.
 Why not casadi's integrators with ``dae["zero"]``: they are experimental and
@@ -38,6 +40,7 @@ overhead is ~20x ours (benchmarks/exact_grid.py).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -45,6 +48,7 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop853
 
 from ..codegen import FastCall, compile_function
+from ..errors import SlipocError
 
 _A_FULL = _dop853.A
 _A = _A_FULL[: _dop853.N_STAGES, : _dop853.N_STAGES]
@@ -73,6 +77,67 @@ class Tolerances:
     rtol: float = 1e-10
     atol: float = 1e-12
     dense_dt: float = 1e-3
+
+
+#: The most samples one dense trajectory (one stride or step, all its phases) may hold.
+#: At the default spacing of 1e-3 s that is 200 s of motion, a hundred times the
+#: longest stride of the seeds' domains; the samples of one trajectory (ten columns)
+#: then stay below ~100 MB. A long fall (a terrain kilometres down) or a tiny
+#: ``dense_dt`` would otherwise fill the memory of the machine.
+MAX_DENSE_SAMPLES = 200_000
+
+
+class DenseSamplingError(SlipocError):
+    """A dense trajectory would need more than its sample budget (:class:`DenseSampler`).
+
+    The running simulator turns it into the status ``"too_many_samples"`` (the
+    stride's events are kept); raised to the caller by a simulator that does not.
+    """
+
+
+class DenseSampler:
+    """Sample counts for the phases of one dense trajectory, within one budget.
+
+    A phase of ``duration`` seconds gets ``max(2, ceil(duration / dt) + 1)``
+    evenly spaced samples, both ends included (spacing at most ``dt`` [s]); the
+    phases of one trajectory share ``max_samples`` (default
+    :data:`MAX_DENSE_SAMPLES`). A phase that would exceed it raises
+    :class:`DenseSamplingError` before anything is allocated. Use one sampler
+    per trajectory::
+
+        sampler = DenseSampler(tolerances.dense_dt)
+        times = sampler.times(t0, t1)              # a flight phase
+        times, states = stepper.dense(outcome, p, sampler)   # an integrated one
+    """
+
+    def __init__(self, dt: float, max_samples: int = MAX_DENSE_SAMPLES):
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise DenseSamplingError(f"the dense sample spacing must be > 0 s; got {dt!r}")
+        self.dt = float(dt)
+        self.max_samples = int(max_samples)
+        self.used = 0
+
+    def count(self, duration: float) -> int:
+        """Samples of a phase of ``duration`` [s], charged to the budget."""
+        left = self.max_samples - self.used
+        steps = duration / self.dt
+        if not steps + 1.0 <= left:  # also a NaN or infinite duration
+            raise DenseSamplingError(
+                f"{duration:.6g} s of motion at dense_dt = {self.dt:g} s needs more than the "
+                f"{self.max_samples} dense samples one trajectory may hold "
+                "(slipoc.sim.engine.MAX_DENSE_SAMPLES): use a larger dense_dt or dense=False"
+            )
+        n = max(2, int(math.ceil(steps)) + 1)
+        if n > left:
+            raise DenseSamplingError(
+                f"the trajectory needs more than its {self.max_samples} dense samples"
+            )
+        self.used += n
+        return n
+
+    def times(self, t0: float, t1: float) -> np.ndarray:
+        """Evenly spaced times from ``t0`` to ``t1`` (both included), charged to the budget."""
+        return np.linspace(t0, t1, self.count(t1 - t0))
 
 
 def _combine(coeffs, ks):
@@ -461,17 +526,18 @@ class Stepper:
             delta = new
         return delta, gout.copy(), xout.copy()
 
-    def dense(self, outcome: PhaseOutcome, p, dt: float):
+    def dense(self, outcome: PhaseOutcome, p, dt: float | DenseSampler):
         """Evenly spaced samples of a recorded phase: ``(times, states)``.
 
-        At least two samples (the phase's ends), spacing at most ``dt``; an
-        unrecorded phase gives empty arrays.
+        At least two samples (the phase's ends), spacing at most ``dt`` [s]; an
+        unrecorded phase gives empty arrays. ``dt`` is a spacing (the phase gets
+        its own :class:`DenseSampler`) or the sampler of the whole trajectory;
+        :class:`DenseSamplingError` when the budget would be exceeded.
         """
         if not outcome.steps:
             return np.empty(0), np.empty((0, self.nx))
-        t0 = outcome.steps[0][0]
-        n = max(2, int(np.ceil((outcome.t - t0) / dt)) + 1)
-        times = np.linspace(t0, outcome.t, n)
+        sampler = dt if isinstance(dt, DenseSampler) else DenseSampler(dt)
+        times = sampler.times(outcome.steps[0][0], outcome.t)
         return times, self.sample(outcome.steps, p, times)
 
     def sample(self, steps, p, times) -> np.ndarray:

@@ -16,7 +16,12 @@ import numpy as np
 from ..codegen import FastCall
 from ..models import running as M
 from ..results import EventState, StrideResult, Trajectory
-from .engine import Stepper, Tolerances  # Tolerances: also importable from here
+from .engine import (  # Tolerances: also importable from here
+    DenseSampler,
+    DenseSamplingError,
+    Stepper,
+    Tolerances,
+)
 
 
 @cache
@@ -53,8 +58,10 @@ _DECOMPRESSION_FAIL = {
 }
 
 
-def _event(kit, t, xs, p, foot_x, foot_y) -> EventState:
-    cart, energy, spring, force, _ = kit["event_state"](xs, p, foot_x, foot_y)
+def _event(kit, t, xs, p, foot_x, foot_y, cart=None) -> EventState:
+    """The event record of stance state ``xs``; ``cart`` overrides its Cartesian state."""
+    cart_xs, energy, spring, force, _ = kit["event_state"](xs, p, foot_x, foot_y)
+    cart = cart_xs if cart is None else cart
     return EventState(
         float(t),
         float(cart[0]),
@@ -129,7 +136,7 @@ def stride(
     tol = dict(rtol=tolerances.rtol, atol=tolerances.atol, record=dense)
 
     td, xs_td = kit["touchdown"](apex_height, apex_speed, touchdown_angle, ground_height, p)
-    gap, t_td, _, _, _, _, foot_x = (float(v) for v in td)
+    gap, t_td, x_td, y_td, dx_td, dy_td, foot_x = (float(v) for v in td)
     xs_td = xs_td.copy()
     if gap < 0.0:
         res.status, res.reason = (
@@ -139,7 +146,9 @@ def stride(
         res.failure_state = start
         return res
     res.foot_x = foot_x
-    res.touchdown = _event(kit, t_td, xs_td, p, foot_x, ground_height)
+    # The touchdown state is the flight's (closed form: dx is the apex speed exactly),
+    # not its round trip through polar coordinates (dx = -1e-16 from standstill).
+    res.touchdown = _event(kit, t_td, xs_td, p, foot_x, ground_height, (x_td, y_td, dx_td, dy_td))
     res.energy["E_td"] = res.touchdown.E
     if xs_td[2] >= 0.0:
         res.status, res.reason = (
@@ -159,6 +168,8 @@ def stride(
     # A vertical hop keeps dx exactly 0: not watched (its round-off is not motion).
     compression = _COMPRESSION if motion == "monitor" else _COMPRESSION[:-1]
     decompression = _DECOMPRESSION if motion == "monitor" else _DECOMPRESSION[:-1]
+    if motion == "monitor":
+        _match_forward_speed(kit["stepper"], xs_td, p, apex_speed)
 
     # Compression: touchdown to bottom (or a failure).
     comp = stepper.integrate(
@@ -175,7 +186,13 @@ def stride(
     # Decompression with k_d: the stiffness switch at bottom is the energy input.
     p[1] = k_d
     if comp.x[0] >= r_lo:  # the commanded length is already reached at bottom
-        dec = type(comp)(comp.t, comp.x.copy(), 1)
+        # Liftoff at the bottom (docs/conventions.md, "Liftoff at the bottom"): rdot = 0
+        # there by definition, not the located round-off (6e-17 m/s), so the vertical
+        # speed is -r thetadot sin(theta): zero for a vertical hop, as in the maps.
+        x_b = comp.x.copy()
+        x_b[2] = 0.0
+        res.bottom = _event(kit, comp.t, x_b, steps[0][1], foot_x, ground_height)
+        dec = type(comp)(comp.t, x_b, 1)
     else:
         dec = stepper.integrate(
             comp.x, p, comp.t, comp.t + t_stance_max, decompression, h0=h0, h_max=h_max, **tol
@@ -206,8 +223,45 @@ def stride(
         )
         res.energy["E_apex"] = res.apex.E
     if dense:
-        res.trajectory = _trajectory(res, kit, steps, foot_x, ground_height, tolerances)
+        _add_trajectory(res, kit, steps, foot_x, ground_height, tolerances)
     return res
+
+
+def _match_forward_speed(stepper: Stepper, xs_td, p, apex_speed: float) -> None:
+    """Make the stance state's forward speed at touchdown have the flight's sign.
+
+    The polar touchdown state carries round-off: from standstill or a tiny apex
+    speed its forward speed can come out -1e-16 m/s, below zero although the
+    flight has ``dx = apex_speed >= 0``. The stance phases watch ``dx`` crossing
+    from + to - (docs/conventions.md, "Moving backward: one definition"), which
+    cannot fire from a negative start: a tiny forward speed with the foot ahead
+    would end ``ok`` with the mass going backward. ``thetadot`` is moved by as
+    many ulps as it takes (a few; ``dx = -rdot sin(theta) - r thetadot cos(theta)``)
+    until the sign agrees: ``dx > 0`` for ``apex_speed > 0``, ``dx >= 0`` from
+    standstill. ``xs_td`` is changed in place; a state already agreeing is kept.
+    """
+
+    def agrees(x):
+        v = stepper.events_at(x, p)[M.EV_DX]
+        return v > 0.0 if apex_speed > 0.0 else v >= 0.0
+
+    # cos(theta) > 0 in (-pi/2, pi/2): dx grows as thetadot decreases.
+    for _ in range(256):
+        if agrees(xs_td):
+            return
+        xs_td[3] = np.nextafter(xs_td[3], -np.inf)
+
+
+def _add_trajectory(res, kit, steps, foot_x, foot_y, tolerances) -> None:
+    """``res.trajectory``, or no trajectory and status ``too_many_samples`` past the cap."""
+    try:
+        res.trajectory = _trajectory(res, kit, steps, foot_x, foot_y, tolerances)
+    except DenseSamplingError as exc:
+        res.trajectory = None
+        if res.ok:
+            res.status, res.reason = "too_many_samples", str(exc)
+        else:  # the gait failure stays the status
+            res.reason = f"{res.reason} (no dense samples: {exc})"
 
 
 def _fail(res, kit, outcome, p, foot_x, foot_y, table, dense, steps, tolerances):
@@ -220,13 +274,17 @@ def _fail(res, kit, outcome, p, foot_x, foot_y, table, dense, steps, tolerances)
         res.status, res.reason = table[outcome.event]
     res.failure_state = _event(kit, outcome.t, outcome.x, p, foot_x, foot_y)
     if dense:
-        res.trajectory = _trajectory(res, kit, steps, foot_x, foot_y, tolerances)
+        _add_trajectory(res, kit, steps, foot_x, foot_y, tolerances)
     return res
 
 
 def _trajectory(res, kit, stance_phases, foot_x, foot_y, tolerances) -> Trajectory:
-    """Dense samples: descent, stance phases (engine dense output), ascent."""
-    dt = tolerances.dense_dt
+    """Dense samples: descent, stance phases (engine dense output), ascent.
+
+    At most :data:`slipoc.sim.engine.MAX_DENSE_SAMPLES` in all (one
+    :class:`DenseSampler`); :class:`DenseSamplingError` past them.
+    """
+    sampler = DenseSampler(tolerances.dense_dt)
     cols = {
         k: []
         for k in ("t", "x", "y", "dx", "dy", "phase", "leg_length", "leg_force", "grf_x", "grf_y")
@@ -234,8 +292,7 @@ def _trajectory(res, kit, stance_phases, foot_x, foot_y, tolerances) -> Trajecto
     p0 = stance_phases[0][1]
 
     def add_flight(t0, cart0, t1):
-        n = max(2, int(math.ceil((t1 - t0) / dt)) + 1)
-        for tau in np.linspace(0.0, t1 - t0, n):
+        for tau in sampler.times(0.0, t1 - t0):
             c = kit["ballistic"](cart0, p0, tau)[0]
             for key, v in zip(("t", "x", "y", "dx", "dy"), (t0 + tau, *c), strict=False):
                 cols[key].append(float(v))
@@ -248,7 +305,7 @@ def _trajectory(res, kit, stance_phases, foot_x, foot_y, tolerances) -> Trajecto
         add_flight(0.0, np.array([s.x, s.y, s.dx, s.dy]), td.t)
     stepper = kit["stepper"]
     for outcome, p in stance_phases:
-        for tau, xs in zip(*stepper.dense(outcome, p, dt), strict=False):
+        for tau, xs in zip(*stepper.dense(outcome, p, sampler), strict=False):
             cart, _, _, force, grf = kit["event_state"](xs, p, foot_x, foot_y)
             for key, v in zip(("t", "x", "y", "dx", "dy"), (tau, *cart), strict=False):
                 cols[key].append(float(v))

@@ -18,6 +18,7 @@ import numpy as np
 from ..codegen import FastCall
 from ..models import walking as W
 from ..results import EventState, StepResult, Trajectory
+from ..validation import as_finite_real
 from .engine import Stepper, Tolerances
 
 
@@ -144,10 +145,12 @@ def double_stance(
             if W.EV_VBOTTOM in hit:
                 res.virtual_bottom = ev
                 if stiffness_update is not None:
-                    k_new = stiffness_update(ev) if callable(stiffness_update) else stiffness_update
-                    if not (math.isfinite(k_new) and k_new > 0):
+                    k_out = stiffness_update(ev) if callable(stiffness_update) else stiffness_update
+                    # User code may return anything: a non-number is no stiffness either.
+                    k_new = as_finite_real(k_out)
+                    if k_new is None or not k_new > 0:
                         res.status = "no_liftoff"
-                        res.reason = f"stiffness update returned {k_new!r} (must be > 0)"
+                        res.reason = f"stiffness update returned {k_out!r} (must be > 0)"
                         res.failure_phase, res.failure_state = "double_stance", ev
                         return None
                     p[W.I_K] = float(k_new)
