@@ -22,20 +22,7 @@ def reference_steps():
 #: (issue 9, section 6; listed in its closing note). Marked xfail, not skipped: they still
 #: run, and an entry is deleted when its bug is fixed. Non-strict, because a hypothesis
 #: test can pass on a run whose examples miss the bug.
-OPEN_FUZZ_BUGS = (
-    "test_a_stiffness_update_callable_gives_a_status_not_a_crash",
-    "test_a_stride_from_standstill_is_not_an_invalid_result",
-    "test_a_tiny_forward_speed_with_the_foot_ahead_is_backward",
-    "test_a_vertical_hop_lifting_off_at_bottom_has_no_flight",
-    "test_neutral_angle_refuses_exactly_the_invalid_arguments",
-    "test_ok_strides_keep_their_invariants",
-    "test_periodic_gait_refuses_exactly_the_invalid_arguments",
-    "test_replace_gives_a_leg_the_constructor_would_give",
-    "test_slip_simulate_refuses_invalid_arguments_before_running",
-    "test_spring_leg_constructors_refuse_exactly_the_invalid_parameters",
-    "test_stride_refuses_exactly_the_invalid_arguments",
-    "test_the_energy_helpers_refuse_bad_states_and_match_the_definition",
-)
+OPEN_FUZZ_BUGS: tuple[str, ...] = ()
 
 
 def pytest_collection_modifyitems(config, items):
