@@ -24,20 +24,24 @@ FIELDS = ("t", "x", "y", "dx", "dy")
 @contextlib.contextmanager
 def through_c(stepper):
     """Route the stepper's unrecorded phases through the C driver."""
-    driver = compiled_phase(stepper.step_function, stepper.nx, stepper.ng)
-    assert driver is not None
-    python = stepper.integrate
-
-    def integrate(x0, p, t0, t_max, events, *, record=False, **kw):
-        if record:
-            return python(x0, p, t0, t_max, events, record=True, **kw)
-        return driver.integrate(x0, p, t0, t_max, events, **kw)
-
-    stepper.integrate = integrate
+    assert compiled_phase(stepper.step_function, stepper.nx, stepper.ng) is not None
+    before = stepper.backend
+    stepper.backend = "c"
     try:
         yield
     finally:
-        del stepper.integrate  # back to the class's method
+        stepper.backend = before
+
+
+@contextlib.contextmanager
+def through_python(stepper):
+    """The reference: Stepper.integrate's own Python loop."""
+    before = stepper.backend
+    stepper.backend = "python"
+    try:
+        yield
+    finally:
+        stepper.backend = before
 
 
 def assert_same(a, b):
@@ -68,7 +72,8 @@ def running_strides(n, seed):
 
 def test_running_strides_agree_with_the_python_loop():
     cases = list(running_strides(200, seed=5))
-    python = [leg.stride(*a, **kw) for leg, a, kw in cases]
+    with through_python(SR._kit()["stepper"]):
+        python = [leg.stride(*a, **kw) for leg, a, kw in cases]
     with through_c(SR._kit()["stepper"]):
         compiled = [leg.stride(*a, **kw) for leg, a, kw in cases]
     for a, b in zip(python, compiled, strict=True):
@@ -86,7 +91,8 @@ def test_walking_steps_agree_with_the_python_loop():
         cases.append(
             (walker, (rng.uniform(0.93, 0.99), rng.uniform(0.8, 1.6), rng.uniform(0.15, 0.4)))
         )
-    python = [w.step(*a) for w, a in cases]
+    with through_python(SW._kit()["stepper"]):
+        python = [w.step(*a) for w, a in cases]
     with through_c(SW._kit()["stepper"]):
         compiled = [w.step(*a) for w, a in cases]
     for a, b in zip(python, compiled, strict=True):
@@ -100,7 +106,8 @@ def test_a_failed_phase_reports_the_same_failure():
     p = np.array(slipoc.SLIP(1.0, 1000.0, 1.0).params())
     kw = {"h0": 1e-3, "h_max": 1e-2, "rtol": 1e-10, "atol": 1e-12, "max_steps": 3}
     events = [(0, +1)]
-    a = stepper.integrate(x0, p, 0.0, 10.0, events, **kw)
+    with through_python(stepper):
+        a = stepper.integrate(x0, p, 0.0, 10.0, events, **kw)
     b = driver.integrate(x0, p, 0.0, 10.0, events, **kw)
     assert a.failed and b.failed and a.failure == b.failure and a.event is b.event is None
     assert a.n_steps == b.n_steps and np.array_equal(a.x, b.x) and a.t == b.t

@@ -41,6 +41,7 @@ overhead is ~20x ours (benchmarks/exact_grid.py).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -288,6 +289,11 @@ class Stepper:
         self._step = FastCall(compile_function(self.step_function))
         self._g = FastCall(events)
         self._specs: dict = {}  # event list -> (components, rise mask, fall mask)
+        #: ``"c"``: unrecorded phases run in the compiled C driver (slipoc.sim.cdriver, the
+        #: same loop, identical results, one call per phase) when a compiler is available;
+        #: ``"python"``: this module's loop. ``SLIPOC_SIM_BACKEND=python`` sets the default.
+        self.backend = "python" if os.environ.get("SLIPOC_SIM_BACKEND") == "python" else "c"
+        self._driver: object = None  # built on first use; False when unavailable
 
     # -- numeric helpers -------------------------------------------------
     def events_at(self, x, p) -> np.ndarray:
@@ -332,6 +338,16 @@ class Stepper:
         component may appear once. See the module docstring for what is
         guaranteed to be found.
         """
+        if not record and self.backend == "c":
+            if self._driver is None:
+                from .cdriver import compiled_phase
+
+                self._driver = compiled_phase(self.step_function, self.nx, self.ng) or False
+            if self._driver:
+                return self._driver.integrate(  # type: ignore[attr-defined]
+                    x0, p, t0, t_max, events, h0=h0, h_max=h_max, rtol=rtol, atol=atol,
+                    max_steps=max_steps,
+                )  # fmt: skip
         fc = self._step
         xin, pin, hin, tin, rin, fin = fc.inputs
         xout, errout, gout, _, firstout, g0out = fc.outputs

@@ -20,7 +20,7 @@ from ..errors import InvalidParameterError
 from ..models import walking as W
 from ..results import EventState, StepResult, Trajectory, _finite_event_problems, checked
 from ..validation import check_positive
-from .engine import Stepper, Tolerances
+from .engine import DenseSampler, DenseSamplingError, Stepper, Tolerances
 
 
 @cache
@@ -312,7 +312,7 @@ def step(
 
     def finish():
         if dense:
-            res.trajectory = _trajectory(kit, phases, tolerances.dense_dt)
+            _add_trajectory(res, kit, phases, tolerances.dense_dt)
         res.stats["phases"] = len(phases.items)
         res.stats["steps"] = sum(out.n_steps for out, _, _ in phases.items)
         return checked(res, l0)  # an ok never hides a NaN or a broken invariant
@@ -439,11 +439,25 @@ def double_stance_map(
     if lo is not None:
         _liftoff_energies(res, p, l0)
     if dense:
-        res.trajectory = _trajectory(kit, phases, tolerances.dense_dt)
+        _add_trajectory(res, kit, phases, tolerances.dense_dt)
     return checked_double_stance(res, l0)
 
 
-def _trajectory(kit, phases: _Phases, dt) -> Trajectory:
+def _add_trajectory(res, kit, phases: _Phases, dt: float) -> None:
+    """``res.trajectory``, or none and status ``too_many_samples`` past the sample budget
+    (one :class:`~slipoc.sim.engine.DenseSampler` for the whole step, as the running
+    simulator does); a gait failure keeps its status."""
+    try:
+        res.trajectory = _trajectory(kit, phases, DenseSampler(dt))
+    except DenseSamplingError as exc:
+        res.trajectory = None
+        if res.ok:
+            res.status, res.reason = "too_many_samples", str(exc)
+        else:
+            res.reason = f"{res.reason} (no dense samples: {exc})"
+
+
+def _trajectory(kit, phases: _Phases, dt: float | DenseSampler) -> Trajectory:
     stepper = kit["stepper"]
     cols = {
         k: []
