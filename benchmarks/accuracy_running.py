@@ -45,7 +45,7 @@ from oracles import cartesian_stride  # noqa: E402
 
 import slipoc  # noqa: E402
 from slipoc.codegen import FastCall, compile_function  # noqa: E402
-from slipoc.grids import seed000_grid  # noqa: E402
+from slipoc.grids import ankarali2010_grid  # noqa: E402
 from slipoc.maps.running import apex_to_apex  # noqa: E402
 from slipoc.rows import stride_row  # noqa: E402
 from slipoc.sim.sweep import sweep  # noqa: E402
@@ -260,7 +260,7 @@ def main(argv=None):
     ap.add_argument("--out", default=str(HERE / "results" / "accuracy_running.json"))
     ap.add_argument("--no-speed", action="store_true")
     args = ap.parse_args(argv)
-    cases = seed000_grid(reduced=args.reduced, workers=args.workers)
+    cases = ankarali2010_grid(reduced=args.reduced, workers=args.workers)
     rows = sweep(
         stride_row,
         cases,

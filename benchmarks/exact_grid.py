@@ -31,7 +31,7 @@ sys.path.insert(0, str(HERE.parent / "tests"))  # the independent Cartesian inte
 from oracles import cartesian_stride  # noqa: E402
 
 import slipoc  # noqa: E402
-from slipoc.grids import seed000_grid  # noqa: E402
+from slipoc.grids import ankarali2010_grid  # noqa: E402
 from slipoc.rows import stride_row  # noqa: E402
 from slipoc.sim.sweep import sweep  # noqa: E402
 
@@ -54,7 +54,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
-    cases = seed000_grid(reduced=args.reduced, workers=args.workers)
+    cases = ankarali2010_grid(reduced=args.reduced, workers=args.workers)
     t_neutral = time.perf_counter() - t0
     t0 = time.perf_counter()
     rows = sweep(stride_row, cases, workers=args.workers, chunk_size=1000, unit="strides")

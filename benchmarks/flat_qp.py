@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from slipoc.control.flat import SEED003, desired_takeoff, seed003_touchdown
+from slipoc.control.flat import SEED003, desired_takeoff, chen2020_touchdown
 from slipoc.control.flight import FlightPlanner
 from slipoc.models import actuated as M
 from slipoc.ocp.basis import LegendreBasis, gauss_nodes
@@ -55,7 +55,7 @@ def states(n: int, seed: int = 1):
     while len(out) < n:
         h, v, d = rng.uniform(1.0, 1.5), rng.uniform(3.5, 5.5), rng.uniform(-0.04, 0.04)
         try:
-            xs = seed003_touchdown(h, v, d)
+            xs = chen2020_touchdown(h, v, d)
         except Exception:
             continue
         if np.all(np.isfinite(xs)):

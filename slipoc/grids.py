@@ -1,4 +1,4 @@
-"""The seeds' evaluation grids, built once for tests, benchmarks and notebooks.
+"""The papers' evaluation grids, built once for tests, benchmarks and notebooks.
 
 STYLE.md: one factory of seed settings, so that a test's reduced grid is the
 full grid's subset and a benchmark cannot drift from the paper's settings.
@@ -12,10 +12,11 @@ from typing import Any
 
 import numpy as np
 
+from ._deprecation import deprecated_alias
 from .sim.sweep import grid, read_case, sweep
 
-#: seed000 s.5.1: m = 1, l0 = 1, 94,248 strides (9 x 7 x 8 x 17 x 11).
-SEED000_AXES = {
+#: Ankarali 2010 s.5.1 (its Table 2): m = 1, l0 = 1, 94,248 strides (9 x 7 x 8 x 17 x 11).
+ANKARALI2010_AXES = {
     "apex_speed": np.linspace(1.0, 5.0, 9),  # xdot at apex [m/s]
     "apex_height": np.linspace(1.15, 1.75, 7),  # y at apex [m]
     "k": np.linspace(250.0, 2000.0, 8),  # [N/m]
@@ -24,7 +25,7 @@ SEED000_AXES = {
 }
 
 #: Indices of the reduced (~0.7%) grid used in CI: every axis keeps its ends.
-SEED000_REDUCED = {
+ANKARALI2010_REDUCED = {
     "apex_speed": [0, 4, 8],
     "apex_height": [0, 3, 6],
     "k": [0, 3, 7],
@@ -42,7 +43,7 @@ def neutral_row(case: Mapping[str, Any]) -> dict[str, float]:
     return {"theta_neutral": leg.neutral_angle(case["apex_height"], case["apex_speed"])}
 
 
-def seed000_grid(
+def ankarali2010_grid(
     reduced: bool = False,
     *,
     m: float = 1.0,
@@ -51,14 +52,14 @@ def seed000_grid(
     workers: int | None = None,
     progress: bool = False,
 ) -> dict[str, np.ndarray]:
-    """The seed000 Table 2 grid as case columns for :func:`slipoc.sim.sweep.stride_row`.
+    """The Ankarali 2010 Table 2 grid as case columns for :func:`slipoc.sim.sweep.stride_row`.
 
     The touchdown angle is ``theta_neutral + theta_rel`` with the neutral angle
-    of the *lossless* leg at the same apex and stiffness (seed000 s.5.1's
+    of the *lossless* leg at the same apex and stiffness (Ankarali 2010 s.5.1's
     "deviation of the touchdown angle from its value that would result in a
     neutral stride"); ``b = 2 zeta0 sqrt(m k)``.
     """
-    axes = {k: (v[SEED000_REDUCED[k]] if reduced else v) for k, v in SEED000_AXES.items()}
+    axes = {k: (v[ANKARALI2010_REDUCED[k]] if reduced else v) for k, v in ANKARALI2010_AXES.items()}
     base = grid(apex_speed=axes["apex_speed"], apex_height=axes["apex_height"], k=axes["k"])
     n = len(base["k"])
     base.update(m=np.full(n, m), l0=np.full(n, l0), g=np.full(n, g))
@@ -78,7 +79,15 @@ def seed000_grid(
     return out
 
 
-def seed000_size(reduced: bool = False) -> int:
+def ankarali2010_size(reduced: bool = False) -> int:
     return math.prod(
-        len(v) if not reduced else len(SEED000_REDUCED[k]) for k, v in SEED000_AXES.items()
+        len(v) if not reduced else len(ANKARALI2010_REDUCED[k])
+        for k, v in ANKARALI2010_AXES.items()
     )
+
+
+# Deprecated aliases (the old names carried an internal label of Ankarali 2010).
+SEED000_AXES = ANKARALI2010_AXES
+SEED000_REDUCED = ANKARALI2010_REDUCED
+seed000_grid = deprecated_alias(ankarali2010_grid, "seed000_grid")
+seed000_size = deprecated_alias(ankarali2010_size, "seed000_size")

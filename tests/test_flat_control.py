@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from slipoc.actuated_slip import ActuatedSLIP, FlightState, StanceState
-from slipoc.control.flat import SEED003, FlatControlOptions, FlatController, seed003_touchdown
+from slipoc.control.flat import SEED003, FlatControlOptions, FlatController, chen2020_touchdown
 from slipoc.control.flight import early_strike, flight_time
 from slipoc.control.linearized_deadbeat import LinearizedDeadbeat
 from slipoc.models import actuated as M
@@ -27,7 +27,7 @@ def deadbeat():
 def test_planned_stance_is_tracked_and_takeoff_is_the_qp_terminal_condition():
     # No saturation: the linearised limits may be exceeded slightly between nodes.
     ctl = FlatController(LEG, FlatControlOptions(saturate=False))
-    xs = seed003_touchdown(1.3, 4.2, 0.03)  # an off-nominal touchdown
+    xs = chen2020_touchdown(1.3, 4.2, 0.03)  # an off-nominal touchdown
     st = StanceState(float(M.theta_to_slipoc(xs[0])), xs[1], xs[2], xs[3], 0.0)
     ctl.run(FlightState.apex(1.02, 4.5), 1)  # resets the laws
     ctl.stance._last = None

@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from slipoc.control.flat import SEED003, desired_takeoff, seed003_touchdown
+from slipoc.control.flat import SEED003, desired_takeoff, chen2020_touchdown
 from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
 from slipoc.ocp.passive_reference import ReferenceBuilder
 
 P = (SEED003["m"], SEED003["k"], SEED003["l0"], SEED003["g"])
 TARGET = desired_takeoff(*P, *SEED003["target_apex"])[0]
-XS_TD = seed003_touchdown()
+XS_TD = chen2020_touchdown()
 # A disturbed touchdown (higher apex, steeper leg): the limits and ground force bind.
-XS_HARD = seed003_touchdown(1.6, 3.5, 0.05)
+XS_HARD = chen2020_touchdown(1.6, 3.5, 0.05)
 
 
 def _qp(**kw):

@@ -44,6 +44,7 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
+from .._deprecation import deprecated_alias
 from ..codegen import FastCall
 from ..models import actuated as M
 from ..ocp.flat_qp import FlatQPOptions, StanceQP
@@ -57,6 +58,7 @@ __all__ = [
     "FlatRun",
     "desired_takeoff",
     "SEED003",
+    "chen2020_touchdown",
     "seed003_touchdown",
 ]
 
@@ -64,8 +66,8 @@ __all__ = [
 SEED003 = {"m": 80.0, "k": 11000.0, "l0": 1.0, "g": 9.81, "target_apex": (1.02, 4.5)}
 
 
-def seed003_touchdown(apex_height=1.02, apex_speed=4.5, angle_offset=0.0):
-    """seed003 stance state ``(theta_s, thetadot, l, ldot)`` at the touchdown of the passive
+def chen2020_touchdown(apex_height=1.02, apex_speed=4.5, angle_offset=0.0):
+    """Chen 2020 stance state ``(theta_s, thetadot, l, ldot)`` at the touchdown of the passive
     SLIP from an apex with the neutral angle plus ``angle_offset`` [rad] (tests, benchmarks)."""
     from ..slip import SLIP
 
@@ -74,6 +76,10 @@ def seed003_touchdown(apex_height=1.02, apex_speed=4.5, angle_offset=0.0):
     th = leg.neutral_angle(apex_height, apex_speed) + angle_offset
     td = leg.stride(apex_height, apex_speed, th).touchdown
     return np.array([float(M.theta_from_slipoc(th)), td.thetadot, td.r, td.rdot])
+
+
+#: Deprecated alias (the old name carried an internal label of Chen 2020).
+seed003_touchdown = deprecated_alias(chen2020_touchdown, "seed003_touchdown")
 
 
 _POS = Number(0.0, low_open=True)
