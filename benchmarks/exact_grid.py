@@ -82,6 +82,19 @@ def main(argv=None):
     t0 = time.perf_counter()
     ours = [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs]
     t_ours = (time.perf_counter() - t0) / len(legs)
+    # The same strides with the phase loop in Python instead of the C driver (same run).
+    from slipoc.sim import running as sim_running
+
+    stepper = sim_running._kit()["stepper"]
+    backend, stepper.backend = stepper.backend, "python"
+    t0 = time.perf_counter()
+    in_python = [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs]
+    t_python_loop = (time.perf_counter() - t0) / len(legs)
+    stepper.backend = backend
+    same = all(
+        a.status == b.status and a.apex.dx == b.apex.dx
+        for a, b in zip(ours, in_python, strict=True)
+    )
     t0 = time.perf_counter()
     theirs = [cartesian_stride(*c, rtol=1e-10, atol=1e-12) for c in legs]
     t_scipy = (time.perf_counter() - t0) / len(legs)
@@ -135,6 +148,10 @@ def main(argv=None):
         "sample": {
             "n": len(legs),
             "slipoc_ms_per_stride": 1e3 * t_ours,
+            "slipoc_backend": backend,
+            "slipoc_python_loop_ms_per_stride": 1e3 * t_python_loop,
+            "c_driver_speedup": t_python_loop / t_ours,
+            "c_driver_identical_to_python_loop": same,
             "solve_ivp_ms_per_stride": 1e3 * t_scipy,
             "ratio": t_scipy / t_ours,
             "max_error_vs_tight_slipoc": err_ours,
@@ -166,6 +183,10 @@ def main(argv=None):
         f"{ref_err_scipy:>16.2e}"
     )
     print(f"ratio solve_ivp / slipoc: {t_scipy / t_ours:.1f}x")
+    print(
+        f"slipoc with the phase loop in Python: {1e3 * t_python_loop:.3f} ms/stride; the C "
+        f"driver ({backend}) is {t_python_loop / t_ours:.2f}x faster, identical results: {same}"
+    )
     pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     pathlib.Path(args.out).write_text(json.dumps(result, indent=1))
     return result

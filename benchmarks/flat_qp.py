@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from slipoc.control.flat import SEED003, desired_takeoff, chen2020_touchdown
+from slipoc.control.flat import SEED003, chen2020_touchdown, desired_takeoff
 from slipoc.control.flight import FlightPlanner
 from slipoc.models import actuated as M
 from slipoc.ocp.basis import LegendreBasis, gauss_nodes

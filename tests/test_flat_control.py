@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from slipoc.actuated_slip import ActuatedSLIP, FlightState, StanceState
-from slipoc.control.flat import SEED003, FlatControlOptions, FlatController, chen2020_touchdown
+from slipoc.control.flat import SEED003, FlatController, FlatControlOptions, chen2020_touchdown
 from slipoc.control.flight import early_strike, flight_time
 from slipoc.control.linearized_deadbeat import LinearizedDeadbeat
 from slipoc.models import actuated as M

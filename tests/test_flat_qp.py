@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from slipoc.control.flat import SEED003, desired_takeoff, chen2020_touchdown
+from slipoc.control.flat import SEED003, chen2020_touchdown, desired_takeoff
 from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
 from slipoc.ocp.passive_reference import ReferenceBuilder
 
