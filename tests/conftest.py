@@ -27,7 +27,9 @@ OPEN_FUZZ_BUGS: tuple[str, ...] = ()
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if item.nodeid.startswith("tests/test_fuzz_") and \
-                item.name.split("[")[0] in OPEN_FUZZ_BUGS:
-            item.add_marker(pytest.mark.xfail(
-                reason="open bug found by the fuzz suite (issue 9 s.6)", strict=False))
+        if item.nodeid.startswith("tests/test_fuzz_") and item.name.split("[")[0] in OPEN_FUZZ_BUGS:
+            item.add_marker(
+                pytest.mark.xfail(
+                    reason="open bug found by the fuzz suite (issue 9 s.6)", strict=False
+                )
+            )

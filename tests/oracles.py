@@ -13,9 +13,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 
-
-def cartesian_stride(m, k, l0, b, g, ya, va, theta, *, k_d=None, r_lo=None, ground=0.0,
-                     rtol=1e-12, atol=1e-13):
+def cartesian_stride(
+    m, k, l0, b, g, ya, va, theta, *, k_d=None, r_lo=None, ground=0.0, rtol=1e-12, atol=1e-13
+):
     """Apex -> apex of the damped SLIP with the stance in Cartesian coordinates.
 
     Returns a dict of event states (t, x, y, dx, dy), the foot position and
@@ -38,10 +38,12 @@ def cartesian_stride(m, k, l0, b, g, ya, va, theta, *, k_d=None, r_lo=None, grou
             ld = (X * dx + Y * dy) / ln
             F = kk * (l0 - ln) - b * ld
             return [dx, dy, F * X / ln / m, F * Y / ln / m - g, b * ld * ld]
+
         return f
 
     def ldot(t, s):
         return s[0] * s[2] + s[1] * s[3]
+
     ldot.terminal, ldot.direction = True, 1
 
     comp = solve_ivp(field(k), (t_td, t_td + 50), s0, events=ldot, **tight)
@@ -50,14 +52,16 @@ def cartesian_stride(m, k, l0, b, g, ya, va, theta, *, k_d=None, r_lo=None, grou
     def force(t, s):
         ln = math.hypot(s[0], s[1])
         return k_d * (l0 - ln) - b * (s[0] * s[2] + s[1] * s[3]) / ln
+
     force.terminal, force.direction = True, -1
 
     def length(t, s):
         return math.hypot(s[0], s[1]) - r_lo
+
     length.terminal, length.direction = True, 1
 
     dec = solve_ivp(field(k_d), (t_b, t_b + 50), s_b, events=[force, length], **tight)
-    hits = [(te[0], ye[0]) for te, ye in zip(dec.t_events, dec.y_events) if len(te)]
+    hits = [(te[0], ye[0]) for te, ye in zip(dec.t_events, dec.y_events, strict=True) if len(te)]
     t_lo, s_lo = min(hits, key=lambda h: h[0])
     x_lo, y_lo = s_lo[0] + foot, s_lo[1] + ground
     t_up = s_lo[3] / g
@@ -66,16 +70,26 @@ def cartesian_stride(m, k, l0, b, g, ya, va, theta, *, k_d=None, r_lo=None, grou
         return {"t": t, "x": s[0] + foot, "y": s[1] + ground, "dx": s[2], "dy": s[3]}
 
     return {
-        "touchdown": ev(t_td, s0), "bottom": ev(t_b, s_b), "liftoff": ev(t_lo, s_lo),
-        "apex": {"t": t_lo + t_up, "x": x_lo + s_lo[2] * t_up,
-                 "y": y_lo + s_lo[3] ** 2 / (2 * g), "dx": s_lo[2], "dy": 0.0},
-        "foot_x": foot, "dissipated": s_lo[4],
-        "r_b": math.hypot(s_b[0], s_b[1]), "r_lo": math.hypot(s_lo[0], s_lo[1]),
+        "touchdown": ev(t_td, s0),
+        "bottom": ev(t_b, s_b),
+        "liftoff": ev(t_lo, s_lo),
+        "apex": {
+            "t": t_lo + t_up,
+            "x": x_lo + s_lo[2] * t_up,
+            "y": y_lo + s_lo[3] ** 2 / (2 * g),
+            "dx": s_lo[2],
+            "dy": 0.0,
+        },
+        "foot_x": foot,
+        "dissipated": s_lo[4],
+        "r_b": math.hypot(s_b[0], s_b[1]),
+        "r_lo": math.hypot(s_lo[0], s_lo[1]),
     }
 
 
-def stance_statuses_batch(m, k, b, g, l0, ya, va, theta, *, r_min_frac=0.05,
-                          steps_per_period=4000, periods=2.0):
+def stance_statuses_batch(
+    m, k, b, g, l0, ya, va, theta, *, r_min_frac=0.05, steps_per_period=4000, periods=2.0
+):
     """Statuses of many running strides from a fixed-step RK4 of the Cartesian stance.
 
     Vectorised over cases (arrays of equal length; ``k_d = k`` and the liftoff
@@ -109,12 +123,20 @@ def stance_statuses_batch(m, k, b, g, l0, ya, va, theta, *, r_min_frac=0.05,
         X, Y, dX, dY = s.T
         r = np.hypot(X, Y)
         rd = (X * dX + Y * dY) / r
-        return {"rdot": rd, "force": k * (l0 - r) - b * rd, "length": r - l0, "height": Y,
-                "collapse": r - r_min, "dx": dX}
+        return {
+            "rdot": rd,
+            "force": k * (l0 - r) - b * rd,
+            "length": r - l0,
+            "height": Y,
+            "collapse": r - r_min,
+            "dx": dX,
+        }
 
     inf = np.full(n, np.inf)
-    first = {name: inf.copy() for name in ("bottom", "liftoff", "recompress", "fell",
-                                           "collapse", "backward")}
+    first = {
+        name: inf.copy()
+        for name in ("bottom", "liftoff", "recompress", "fell", "collapse", "backward")
+    }
     decompressing = np.zeros(n, dtype=bool)
     done = np.zeros(n, dtype=bool)
     min_dx = va.copy()
@@ -132,15 +154,21 @@ def stance_statuses_batch(m, k, b, g, l0, ya, va, theta, *, r_min_frac=0.05,
         live = ~done
         t_new = (i + 1) * h
 
-        def mark(name, cond):
+        def mark(name, cond, live=live, t_new=t_new):  # called in this iteration only
             hit = live & cond & np.isinf(first[name])
             first[name][hit] = t_new[hit]
             return hit
 
         mark("bottom", ~decompressing & (g_old["rdot"] < 0) & (g_new["rdot"] >= 0))
         decompressing |= np.isfinite(first["bottom"])
-        lo = mark("liftoff", decompressing & (((g_old["force"] > 0) & (g_new["force"] <= 0))
-                                              | ((g_old["length"] < 0) & (g_new["length"] >= 0))))
+        lo = mark(
+            "liftoff",
+            decompressing
+            & (
+                ((g_old["force"] > 0) & (g_new["force"] <= 0))
+                | ((g_old["length"] < 0) & (g_new["length"] >= 0))
+            ),
+        )
         rc = mark("recompress", decompressing & ~lo & (g_old["rdot"] > 0) & (g_new["rdot"] <= 0))
         fl = mark("fell", (g_old["height"] > 0) & (g_new["height"] <= 0))
         cl = mark("collapse", (g_old["collapse"] > 0) & (g_new["collapse"] <= 0))
@@ -157,8 +185,13 @@ def stance_statuses_batch(m, k, b, g, l0, ya, va, theta, *, r_min_frac=0.05,
 
     status = np.full(n, "ok", dtype=object)
     order = ("backward", "fell", "collapse", "recompress", "liftoff")
-    names = {"backward": "backward", "fell": "fell", "collapse": "leg_collapsed",
-             "recompress": "no_liftoff", "liftoff": "ok"}
+    names = {
+        "backward": "backward",
+        "fell": "fell",
+        "collapse": "leg_collapsed",
+        "recompress": "no_liftoff",
+        "liftoff": "ok",
+    }
     times = np.stack([first[o] for o in order], axis=1)
     which = np.argmin(times, axis=1)
     for j, o in enumerate(order):
@@ -171,8 +204,9 @@ def stance_statuses_batch(m, k, b, g, l0, ya, va, theta, *, r_min_frac=0.05,
     return {"status": status, "borderline": borderline, "min_dx": min_dx, "t_end": t_end}
 
 
-def walking_statuses_batch(m, k, b, g, l0, y0, v0, theta, *, l_min_frac=0.05,
-                           steps_per_period=3000, periods=6.0):
+def walking_statuses_batch(
+    m, k, b, g, l0, y0, v0, theta, *, l_min_frac=0.05, steps_per_period=3000, periods=6.0
+):
     """Statuses of many walking steps (VLO to VLO) from a fixed-step RK4, vectorised.
 
     Cartesian mass with two massless spring-damper legs (force
@@ -209,8 +243,10 @@ def walking_statuses_batch(m, k, b, g, l0, y0, v0, theta, *, l_min_frac=0.05,
         lf, ff, Xf = legs(s, x_f[sel], sel)
         wh = np.where(ph <= 1, fh / lh, 0.0)
         wf = np.where(ph >= 1, ff / lf, 0.0)
-        return np.stack([s[:, 2], s[:, 3], (wh * Xh + wf * Xf) / m[sel],
-                         (wh + wf) * s[:, 1] / m[sel] - g], axis=1)
+        return np.stack(
+            [s[:, 2], s[:, 3], (wh * Xh + wf * Xf) / m[sel], (wh + wf) * s[:, 1] / m[sel] - g],
+            axis=1,
+        )
 
     def rk4(s, sel, dt):
         dt = dt[:, None]
@@ -223,16 +259,29 @@ def walking_statuses_batch(m, k, b, g, l0, y0, v0, theta, *, l_min_frac=0.05,
     def monitors(s, sel):
         lh, fh, _ = legs(s, 0.0, sel)
         lf, ff, _ = legs(s, x_f[sel], sel)
-        return {"td": s[:, 1] - y_td[sel], "fh": fh, "ff": ff, "over": s[:, 0] - x_f[sel],
-                "height": s[:, 1], "ch": lh - l_min, "cf": lf - l_min, "dx": s[:, 2]}
+        return {
+            "td": s[:, 1] - y_td[sel],
+            "fh": fh,
+            "ff": ff,
+            "over": s[:, 0] - x_f[sel],
+            "height": s[:, 1],
+            "ch": lh - l_min,
+            "cf": lf - l_min,
+            "dx": s[:, 2],
+        }
 
     # failure criteria per phase, all crossing from + to -
-    fails = {0: [("fh", "airborne"), ("height", "fell"), ("ch", "leg_collapsed"),
-                 ("dx", "backward")],
-             1: [("ff", "fore_liftoff"), ("height", "fell"), ("ch", "leg_collapsed"),
-                 ("cf", "leg_collapsed"), ("dx", "backward")],
-             2: [("ff", "airborne"), ("height", "fell"), ("cf", "leg_collapsed"),
-                 ("dx", "backward")]}
+    fails = {
+        0: [("fh", "airborne"), ("height", "fell"), ("ch", "leg_collapsed"), ("dx", "backward")],
+        1: [
+            ("ff", "fore_liftoff"),
+            ("height", "fell"),
+            ("ch", "leg_collapsed"),
+            ("cf", "leg_collapsed"),
+            ("dx", "backward"),
+        ],
+        2: [("ff", "airborne"), ("height", "fell"), ("cf", "leg_collapsed"), ("dx", "backward")],
+    }
     status = np.full(n, "", dtype=object)
     near = np.zeros(n, dtype=bool)
     last_cross = np.full(n, -10)
@@ -247,8 +296,9 @@ def walking_statuses_batch(m, k, b, g, l0, y0, v0, theta, *, l_min_frac=0.05,
         crossings = []
         for ph, crits in fails.items():
             for name, st in crits:
-                crossings.append((live & (phase == ph) & (g_old[name] > 0) & (g_new[name] <= 0),
-                                  st))
+                crossings.append(
+                    (live & (phase == ph) & (g_old[name] > 0) & (g_new[name] <= 0), st)
+                )
         over = (g_old["over"] < 0) & (g_new["over"] >= 0)
         crossings.append((live & (phase == 1) & over, "no_vlo"))
         crossings.append((live & (phase == 2) & over, "ok"))

@@ -14,13 +14,16 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
 import accuracy_running as bench  # noqa: E402
 
-FULL = {"damped": [0.39, 0.14, 0.21, 0.57, 1.42, 0.54],
-        "improved": [0.23, 0.05, 0.22, 0.32, 0.54, 0.27]}
+FULL = {
+    "damped": [0.39, 0.14, 0.21, 0.57, 1.42, 0.54],
+    "improved": [0.23, 0.05, 0.22, 0.32, 0.54, 0.27],
+}
 
 
 def test_reduced_grid_table2(tmp_path):
-    res = bench.main(["--reduced", "--no-speed", "--workers", "2",
-                      "--out", str(tmp_path / "acc.json")])
+    res = bench.main(
+        ["--reduced", "--no-speed", "--workers", "2", "--out", str(tmp_path / "acc.json")]
+    )
     assert res["strides"] == 675 and res["exact_ok"] > 500
     stats = res["stats"]
     for method, full in FULL.items():

@@ -24,8 +24,20 @@ def result(tmp_path_factory):
     finally:
         sys.path.remove(str(BENCH))
     tmp = tmp_path_factory.mktemp("accuracy_walking")
-    return mod.main(["--reduced", "--quiet", "--workers", "2", "--out", str(tmp / "r.json"),
-                     "--fig-dir", str(tmp), "--cache", str(tmp / "cache")])
+    return mod.main(
+        [
+            "--reduced",
+            "--quiet",
+            "--workers",
+            "2",
+            "--out",
+            str(tmp / "r.json"),
+            "--fig-dir",
+            str(tmp),
+            "--cache",
+            str(tmp / "cache"),
+        ]
+    )
 
 
 def test_sample_and_validity_counts(result):
@@ -60,7 +72,7 @@ def test_newton_count_converges(result):
         per = result["newton"][name]
         three = per["3"] if "3" in per else per[3]
         assert three["n"] > 20 and three["later_root"] == 0
-        assert three["max_dt_s"] < 1e-10          # 3 Newton steps: round-off (5 are used)
+        assert three["max_dt_s"] < 1e-10  # 3 Newton steps: round-off (5 are used)
         assert three["max_residual_N"] < 1e-6
 
 

@@ -18,8 +18,7 @@ from scipy.interpolate import PPoly
 from scipy.optimize import brentq
 
 import slipoc
-from slipoc.actuated_slip import (ActuatedSLIP, FlatOutputs, FlightState, PolynomialLaw,
-                                  StanceState)
+from slipoc.actuated_slip import ActuatedSLIP, FlatOutputs, FlightState, PolynomialLaw, StanceState
 from slipoc.errors import InvalidParameterError
 from slipoc.models import actuated as M
 
@@ -35,8 +34,14 @@ def _leg(**kw):
 
 def _random_stance(rng, n):
     """Stance states (theta_s, thetadot, l, ldot) and inputs in a plausible range."""
-    xs = np.column_stack([np.pi / 2 + rng.uniform(-0.9, 0.9, n), rng.uniform(-5, 5, n),
-                          rng.uniform(0.6, 1.1, n), rng.uniform(-3, 3, n)])
+    xs = np.column_stack(
+        [
+            np.pi / 2 + rng.uniform(-0.9, 0.9, n),
+            rng.uniform(-5, 5, n),
+            rng.uniform(0.6, 1.1, n),
+            rng.uniform(-3, 3, n),
+        ]
+    )
     u = np.column_stack([rng.uniform(-0.1, 0.1, n), rng.uniform(-400, 400, n)])
     return xs, u
 
@@ -62,22 +67,32 @@ def test_flat_maps_round_trip_and_match_the_printed_formulas():
     y1, y2, d1, d2 = y[0], y[1], yd[0], yd[1]
     r = np.hypot(y1, y2)
     assert np.allclose(xs[:, 3], (y1 * d1 + y2 * d2) / r, atol=1e-12)
-    assert np.allclose(u1, r + (m * y1 * ydd[0] + m * y2 * ydd[1] + m * g * y2) / (k * r) - l0,
-                       atol=1e-11)
+    assert np.allclose(
+        u1, r + (m * y1 * ydd[0] + m * y2 * ydd[1] + m * g * y2) / (k * r) - l0, atol=1e-11
+    )
     assert np.allclose(u2_, m * g * y1 + m * y1 * ydd[1] - m * y2 * ydd[0], atol=1e-9)
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.floats(-1.2, 1.2), st.floats(-6, 6), st.floats(0.5, 1.2), st.floats(-4, 4),
-       st.floats(-0.1, 0.1), st.floats(-400, 400))
+@given(
+    st.floats(-1.2, 1.2),
+    st.floats(-6, 6),
+    st.floats(0.5, 1.2),
+    st.floats(-4, 4),
+    st.floats(-0.1, 0.1),
+    st.floats(-400, 400),
+)
 def test_flat_round_trip_through_the_facade(theta, thetadot, l, ldot, u1, u2):
     leg = _leg()
     s = StanceState(theta, thetadot, l, ldot, foot_x=0.3)
     flat = leg.flat_from_state(s, (u1, u2))
     assert isinstance(flat, FlatOutputs)
     back = leg.state_from_flat(flat, foot_x=0.3)
-    for a, b in zip((back.state.theta, back.state.thetadot, back.state.l, back.state.ldot),
-                    (theta, thetadot, l, ldot)):
+    for a, b in zip(
+        (back.state.theta, back.state.thetadot, back.state.l, back.state.ldot),
+        (theta, thetadot, l, ldot),
+        strict=True,
+    ):
         assert a == pytest.approx(b, abs=1e-10)
     assert back.input.u1 == pytest.approx(u1, abs=1e-10)
     assert back.input.u2 == pytest.approx(u2, abs=1e-10 * 400)
@@ -105,31 +120,40 @@ def test_gamma_maps_invert_each_other():
     assert st_.foot_x == pytest.approx(1.0 + l0 * math.sin(0.3), abs=1e-14)
     back = leg.to_flight(st_)
     assert (back.x, back.y, back.dx, back.dy, back.theta) == pytest.approx(
-        (fs.x, fs.y, fs.dx, fs.dy, fs.theta), abs=1e-12)
+        (fs.x, fs.y, fs.dx, fs.dy, fs.theta), abs=1e-12
+    )
 
 
 # -- stance dynamics against an independent Cartesian integration -----------
 def _law(t, s):
     """A nonzero law of time and state, written with casadi operations."""
-    return (0.02 + 0.015 * ca.sin(9.0 * t) - 0.1 * (s.l - l0),
-            60.0 * ca.cos(7.0 * t) - 25.0 * s.thetadot + 40.0 * (s.theta - 0.1))
+    return (
+        0.02 + 0.015 * ca.sin(9.0 * t) - 0.1 * (s.l - l0),
+        60.0 * ca.cos(7.0 * t) - 25.0 * s.thetadot + 40.0 * (s.theta - 0.1),
+    )
 
 
 def _cartesian_run(law, s0, t_end, t_eval, breaks=()):
     """Integrate piece by piece (landing on ``breaks``), sampling at ``t_eval``."""
+
     def rhs(t, s):
         X, Z, dX, dZ = s
         r = math.hypot(X, Z)
         er, en = np.array([X, Z]) / r, np.array([-Z, X]) / r
-        view = types.SimpleNamespace(l=r, thetadot=(X * dZ - Z * dX) / r**2,
-                                     theta=math.atan2(-X, Z), ldot=(X * dX + Z * dZ) / r,
-                                     t_phase=t)
+        view = types.SimpleNamespace(
+            l=r,
+            thetadot=(X * dZ - Z * dX) / r**2,
+            theta=math.atan2(-X, Z),
+            ldot=(X * dX + Z * dZ) / r,
+            t_phase=t,
+        )
         u1, u2 = (float(v) for v in law(t, view))
         a = (k * (l0 - r + u1) * er + u2 / r * en) / m - np.array([0.0, g])
         return [dX, dZ, a[0], a[1]]
+
     edges = [0.0, *sorted(b for b in breaks if 0 < b < t_end), t_end]
     times, states, s = [], [], np.asarray(s0, float)
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
         te = [t for t in t_eval if a <= t < b]
         sol = solve_ivp(rhs, (a, b), s, t_eval=te + [b], **TIGHT)
         times += list(sol.t[:-1])
@@ -146,7 +170,7 @@ def _compare_with_oracle(res, law, xs0, foot, t_end, breaks=()):
     sel = np.unique(np.round(np.linspace(0, len(t) - 1, 25)).astype(int))
     tt, ss = _cartesian_run(law, s0, t_end, list(t[sel][:-1]), breaks)
     ours = np.column_stack([tr["x"] - foot, tr["y"], tr["dx"], tr["dy"]])
-    for ti, si in zip(tt, ss):
+    for ti, si in zip(tt, ss, strict=True):
         j = int(np.argmin(np.abs(t - ti)))
         assert abs(t[j] - ti) < 1e-15
         assert np.max(np.abs(ours[j] - si)) < 1e-8, ti
@@ -170,6 +194,7 @@ def test_piecewise_polynomial_breakpoints_are_landed_on():
 
     def oracle_law(t, s):
         return law(t)
+
     leg = _leg(takeoff="planned")
     s0 = StanceState(theta=0.35, thetadot=-3.2, l=0.98, ldot=-1.2)
     res = leg.simulate(s0, {"stance": law}, 0.15, stance_time=1.0, dense=True)
@@ -187,8 +212,9 @@ def test_zero_input_is_the_passive_slip():
     ref = slipoc.SLIP(m, k, l0, 0.0, g).stride(ya, va, th)
     assert ref.ok
     for takeoff in ("axial_force", "vertical_force"):
-        res = _leg(takeoff=takeoff).simulate(FlightState.apex(ya, va, theta=th), None, 2.0,
-                                             stop_at="apex", stop_count=1, dense=True)
+        res = _leg(takeoff=takeoff).simulate(
+            FlightState.apex(ya, va, theta=th), None, 2.0, stop_at="apex", stop_count=1, dense=True
+        )
         assert res.status == "ok", res.reason
         td, to, ap = res.touchdowns[0], res.takeoffs[0], res.apexes[0]
         for ours, theirs in ((td, ref.touchdown), (to, ref.liftoff), (ap, ref.apex)):
@@ -210,24 +236,28 @@ def test_flat_plan_is_tracked_by_the_exact_model():
     u0 = (0.0, 0.0)
     f0 = leg.flat_from_state(s0, u0)
     T = 0.22
+
     # Quartic flat outputs from the touchdown state (y, ydot, yddot match) to a
     # mirrored take-off: y1 -> -y1 at the same speed, y2 back up with -y2dot.
     def quartic(y, yd, ydd, yT, ydT):
         A = np.array([[T**3, T**4], [3 * T**2, 4 * T**3]])
         b = np.array([yT - (y + yd * T + ydd / 2 * T**2), ydT - (yd + ydd * T)])
         return [y, yd, ydd / 2, *np.linalg.solve(A, b)]
+
     c1 = quartic(f0.y1, f0.y1dot, f0.y1ddot, -f0.y1, f0.y1dot)
     c2 = quartic(f0.y2, f0.y2dot, f0.y2ddot, f0.y2, -f0.y2dot)
-    res = leg.simulate(s0, {"stance": leg.flat_plan(c1, c2)}, 1.0, stance_time=T,
-                       stop_at="takeoff", dense=True)
+    res = leg.simulate(
+        s0, {"stance": leg.flat_plan(c1, c2)}, 1.0, stance_time=T, stop_at="takeoff", dense=True
+    )
     assert res.status == "ok", res.reason
     assert res.takeoffs[0].t == pytest.approx(T, abs=1e-14)
     tr = res.trajectory
     sel = tr["phase"] == "stance"
     tau = tr["t"][sel]
     pv = np.polynomial.polynomial.polyval
-    err = max(np.max(np.abs(tr["x"][sel] - pv(tau, c1))),
-              np.max(np.abs(tr["y"][sel] - pv(tau, c2))))
+    err = max(
+        np.max(np.abs(tr["x"][sel] - pv(tau, c1))), np.max(np.abs(tr["y"][sel] - pv(tau, c2)))
+    )
     assert err < 1e-7
     # The applied inputs are seed003 (8) of the plan, typed independently.
     d = np.polynomial.polynomial.polyder
@@ -237,8 +267,15 @@ def test_flat_plan_is_tracked_by_the_exact_model():
     assert np.max(np.abs(tr["u1"][sel] - u1_ref)) < 1e-9
     assert np.max(np.abs(tr["u2"][sel] - (m * g * y1 + m * y1 * a2 - m * y2 * a1))) < 1e-7
     # Sample-and-hold at 1 kHz follows the plan only to the hold's accuracy.
-    zoh = leg.simulate(s0, {"stance": leg.flat_plan(c1, c2)}, 1.0, stance_time=T,
-                       stop_at="takeoff", mode="zoh", control_period=1e-3)
+    zoh = leg.simulate(
+        s0,
+        {"stance": leg.flat_plan(c1, c2)},
+        1.0,
+        stance_time=T,
+        stop_at="takeoff",
+        mode="zoh",
+        control_period=1e-3,
+    )
     to = zoh.takeoffs[0]
     gap = abs(to.x - pv(T, c1)) + abs(to.y - pv(T, c2))
     assert 1e-7 < gap < 1e-2
@@ -253,12 +290,14 @@ def test_early_swing_strike_is_the_first_crossing():
     T_F = (0.0 + math.sqrt(0.0 - 2 * g * (l0 * math.sin(thsf) - z0))) / g
     w = (thsf - ths0) / T_F
     leg = _leg(w_max=20.0)
-    res = leg.simulate(FlightState.apex(z0, 3.0, theta=th0), {"flight": w}, 1.0,
-                       stop_at="touchdown")
+    res = leg.simulate(
+        FlightState.apex(z0, 3.0, theta=th0), {"flight": w}, 1.0, stop_at="touchdown"
+    )
     assert res.status == "ok"
 
     def foot(t):  # independent: the foot height of the ballistic mass and rotating leg
         return z0 - 0.5 * g * t**2 - l0 * math.sin(ths0 + w * t)
+
     assert abs(foot(T_F)) < 1e-12  # Xi's contact is a root ...
     grid = np.linspace(0.0, T_F, 2001)
     vals = [foot(t) for t in grid]
@@ -269,8 +308,7 @@ def test_early_swing_strike_is_the_first_crossing():
     assert td.t == pytest.approx(t_first, abs=1e-10)
     assert td.theta == pytest.approx(th0 + w * t_first, abs=1e-9)
     assert td.dy < 0 and td.l == pytest.approx(l0, abs=1e-12)
-    assert res.foot_positions[0] == pytest.approx(3.0 * t_first + l0 * math.sin(td.theta),
-                                                  abs=1e-9)
+    assert res.foot_positions[0] == pytest.approx(3.0 * t_first + l0 * math.sin(td.theta), abs=1e-9)
 
 
 def test_crossing_while_rising_is_not_a_touchdown():
@@ -279,8 +317,9 @@ def test_crossing_while_rising_is_not_a_touchdown():
     # and the touchdown is the later crossing with the mass descending.
     leg = _leg(w_max=20.0)
     law = PolynomialLaw(PPoly([[8.0, 0.0]], [0.0, 0.15, 10.0]))
-    res = leg.simulate(FlightState(0.0, 0.96, 2.0, 0.3, theta=-0.4), {"flight": law}, 1.0,
-                       stop_at="touchdown")
+    res = leg.simulate(
+        FlightState(0.0, 0.96, 2.0, 0.3, theta=-0.4), {"flight": law}, 1.0, stop_at="touchdown"
+    )
     assert res.status == "ok" and len(res.warnings) == 1 and "S_TD" in res.warnings[0]
     t_skip = float(res.warnings[0].split()[2])
     assert 0.0 < t_skip < 0.3 / g  # before the apex
@@ -293,8 +332,13 @@ def test_crossing_while_rising_is_not_a_touchdown():
 
 def test_swing_speed_is_saturated():
     leg = _leg(w_max=1.5)
-    res = leg.simulate(FlightState.apex(1.1, 3.0, theta=-0.2), {"flight": 10.0}, 1.0,
-                       stop_at="touchdown", dense=True)
+    res = leg.simulate(
+        FlightState.apex(1.1, 3.0, theta=-0.2),
+        {"flight": 10.0},
+        1.0,
+        stop_at="touchdown",
+        dense=True,
+    )
     assert res.status == "ok"
     td, tr = res.touchdowns[0], res.trajectory
     fl = tr["phase"] == "flight"
@@ -332,10 +376,17 @@ def test_an_input_jump_across_the_takeoff_condition_fires_at_the_jump():
     # u1 = -0.2 from then on makes the axial force negative at once.
     leg = _leg(takeoff="axial_force")
     s0 = StanceState(theta=0.45, thetadot=-3.0, l=1.0, ldot=-1.6)
-    zoh = leg.simulate(s0, {"stance": lambda t, s: (-0.2 if s.t_phase > 0.1499 else 0.0, 0.0)},
-                       1.0, mode="zoh", control_period=0.01, stop_at="takeoff")
-    ex = leg.simulate(s0, {"stance": (PPoly([[0.0, -0.2]], [0.0, 0.15, 1.0]), 0.0)}, 1.0,
-                      stop_at="takeoff")
+    zoh = leg.simulate(
+        s0,
+        {"stance": lambda t, s: (-0.2 if s.t_phase > 0.1499 else 0.0, 0.0)},
+        1.0,
+        mode="zoh",
+        control_period=0.01,
+        stop_at="takeoff",
+    )
+    ex = leg.simulate(
+        s0, {"stance": (PPoly([[0.0, -0.2]], [0.0, 0.15, 1.0]), 0.0)}, 1.0, stop_at="takeoff"
+    )
     passive = leg.simulate(s0, None, 1.0, stop_at="takeoff")
     for r in (zoh, ex):
         to = r.takeoffs[0]
@@ -348,11 +399,13 @@ def test_an_input_jump_across_the_takeoff_condition_fires_at_the_jump():
 def test_zoh_holds_inputs_and_matches_piecewise_constant_exact():
     def law(t, s):
         return 0.03 * ca.sin(20.0 * t), 300.0 * t - 20.0 * s.thetadot
+
     leg = _leg(takeoff="planned")
     s0 = StanceState(theta=0.35, thetadot=-3.2, l=0.98, ldot=-1.2)
     T, t_end = 0.01, 0.15
-    zoh = leg.simulate(s0, {"stance": law}, t_end, mode="zoh", control_period=T,
-                       stance_time=1.0, dense=True)
+    zoh = leg.simulate(
+        s0, {"stance": law}, t_end, mode="zoh", control_period=T, stance_time=1.0, dense=True
+    )
     assert zoh.status == "ok" and zoh.stats["control_samples"] == 15
     tr = zoh.trajectory
     k_of = np.floor(tr["t"] / T + 1e-9).astype(int)
@@ -373,6 +426,7 @@ def test_zoh_holds_inputs_and_matches_piecewise_constant_exact():
 def test_exact_mode_rejects_python_branching_but_zoh_accepts_it():
     def branchy(t, s):
         return (0.02 if s.l < 0.95 else 0.0), 0.0
+
     leg = _leg(takeoff="axial_force")
     s0 = StanceState(theta=0.45, thetadot=-3.0, l=1.0, ldot=-1.6)
     with pytest.raises(InvalidParameterError, match="zoh"):
@@ -384,17 +438,24 @@ def test_exact_mode_rejects_python_branching_but_zoh_accepts_it():
 def test_failures_are_statuses():
     leg = _leg()
     fell = leg.simulate(FlightState.apex(1.5, 2.0, theta=-1.2), None, 5.0)
-    assert fell.status == "fell" and fell.final.kind == "fell" and fell.final.y == pytest.approx(
-        0.0, abs=1e-12)
+    assert (
+        fell.status == "fell"
+        and fell.final.kind == "fell"
+        and fell.final.y == pytest.approx(0.0, abs=1e-12)
+    )
     col = leg.simulate(StanceState(0.0, 0.0, 0.5, -3.0), {"stance": (-0.6, 0.0)}, 5.0)
     assert col.status in ("leg_collapsed", "fell")
-    nolift = _leg(takeoff="planned").simulate(StanceState(0.3, -3.0, 1.0, -1.5), None, 5.0,
-                                              stance_time=0.05)
+    nolift = _leg(takeoff="planned").simulate(
+        StanceState(0.3, -3.0, 1.0, -1.5), None, 5.0, stance_time=0.05
+    )
     assert nolift.status == "no_liftoff"
     with pytest.raises(slipoc.SolveError):
         nolift.raise_for_status()
-    short = leg.simulate(StanceState(0.45, -3.0, 1.0, -1.6),
-                         {"stance": (PPoly([[0.01]], [0.0, 0.05], extrapolate=False), 0.0)}, 1.0)
+    short = leg.simulate(
+        StanceState(0.45, -3.0, 1.0, -1.6),
+        {"stance": (PPoly([[0.01]], [0.0, 0.05], extrapolate=False), 0.0)},
+        1.0,
+    )
     assert short.status == "control_failed" and short.final.t == pytest.approx(0.05, abs=1e-15)
     low = leg.simulate(FlightState.apex(0.9, 3.0), None, 1.0)
     assert low.status == "fell" and "below the ground" in low.warnings[0]
@@ -404,9 +465,16 @@ def test_hopping_under_a_feedback_swing_law_conserves_energy():
     class Hop:  # passive stance; the swing leg servoes to a fixed touchdown angle
         def flight(self, t, f):
             return 30.0 * (0.52 - f.theta)
+
     leg = _leg()
-    res = leg.simulate(FlightState.apex(1.02, 4.5, theta=0.52), Hop(), 5.0, stop_at="apex",
-                       stop_count=3, dense=True)
+    res = leg.simulate(
+        FlightState.apex(1.02, 4.5, theta=0.52),
+        Hop(),
+        5.0,
+        stop_at="apex",
+        stop_count=3,
+        dense=True,
+    )
     assert res.status == "ok" and not res.warnings
     assert [e.kind for e in res.events] == ["start"] + ["touchdown", "takeoff", "apex"] * 3
     assert len(res.foot_positions) == 3 and np.all(np.diff(res.foot_positions) > 1.0)
@@ -419,10 +487,18 @@ def test_hopping_under_a_feedback_swing_law_conserves_energy():
     assert d["dy"] == 0.0 and d["eta"] == 0.0 and isinstance(d["E"], float)
 
 
-@pytest.mark.parametrize("kw, name", [
-    (dict(m=-1.0), "m"), (dict(k=0.0), "k"), (dict(l0=math.nan), "l0"), (dict(g=math.inf), "g"),
-    (dict(w_max=0.0), "w_max"), (dict(takeoff="horizontal"), "takeoff"),
-    (dict(collapse_length=2.0), "collapse_length")])
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        (dict(m=-1.0), "m"),
+        (dict(k=0.0), "k"),
+        (dict(l0=math.nan), "l0"),
+        (dict(g=math.inf), "g"),
+        (dict(w_max=0.0), "w_max"),
+        (dict(takeoff="horizontal"), "takeoff"),
+        (dict(collapse_length=2.0), "collapse_length"),
+    ],
+)
 def test_bad_parameters_raise_naming_the_parameter(kw, name):
     args = dict(m=m, k=k, l0=l0)
     args.update({a: kw.pop(a) for a in list(kw) if a in args})
@@ -432,10 +508,16 @@ def test_bad_parameters_raise_naming_the_parameter(kw, name):
     assert isinstance(e.value, ValueError)
 
 
-@pytest.mark.parametrize("kw, name", [
-    (dict(t_final=-1.0), "t_final"), (dict(mode="rk4"), "mode"),
-    (dict(control_period=0.0), "control_period"), (dict(takeoff="planned"), "stance_time"),
-    (dict(stop_at="bottom"), "stop_at")])
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        (dict(t_final=-1.0), "t_final"),
+        (dict(mode="rk4"), "mode"),
+        (dict(control_period=0.0), "control_period"),
+        (dict(takeoff="planned"), "stance_time"),
+        (dict(stop_at="bottom"), "stop_at"),
+    ],
+)
 def test_bad_simulate_arguments(kw, name):
     leg = _leg()
     args = dict(t_final=1.0)

@@ -22,8 +22,19 @@ RUNNING = ROOT / "problems" / "running_simulation.toml"
 WALKING = ROOT / "problems" / "walking_simulation.toml"
 FILES = {"results.json", "events.csv", "trajectory.csv", "trajectory.png"}
 MANIFEST = ".slipoc-manifest.json"  # written last: what belongs to the run
-TOP_KEYS = {"schema", "slipoc_version", "command", "problem_file", "problem", "model", "status",
-            "reason", "units", "inputs", "stats"}
+TOP_KEYS = {
+    "schema",
+    "slipoc_version",
+    "command",
+    "problem_file",
+    "problem",
+    "model",
+    "status",
+    "reason",
+    "units",
+    "inputs",
+    "stats",
+}
 
 
 @pytest.fixture(scope="module")
@@ -69,15 +80,15 @@ def test_apex_sequence_equals_slip_simulate(running_out):
     leg = slipoc.SLIP(m=1.0, k=1000.0, l0=1.0, b=0.2 * math.sqrt(1000.0))
     theta = leg.neutral_angle(1.3, 3.0) - 0.02
     terrain = [0.0, 0.05, 0.1, 0.05, 0.0]
-    run = leg.simulate(5, 1.3, 3.0, {"touchdown_angle": theta, "decompression_stiffness": 1300.0},
-                       terrain=terrain)
+    run = leg.simulate(
+        5, 1.3, 3.0, {"touchdown_angle": theta, "decompression_stiffness": 1300.0}, terrain=terrain
+    )
     assert run.ok
     assert len(run.events) == len(doc["apex"])
-    for ev, a in zip(run.events, doc["apex"]):
+    for ev, a in zip(run.events, doc["apex"], strict=True):
         for key in ("t", "x", "y", "dx", "dy"):
             assert a[key] == pytest.approx(getattr(ev, key), rel=1e-9, abs=1e-12), key
-    assert [u["touchdown_angle"] for u in doc["inputs"]] == pytest.approx([theta] * 5,
-                                                                            abs=1e-12)
+    assert [u["touchdown_angle"] for u in doc["inputs"]] == pytest.approx([theta] * 5, abs=1e-12)
     assert doc["stats"]["neutral_angle"] == pytest.approx(theta + 0.02, abs=1e-12)
 
 
@@ -95,7 +106,7 @@ def test_events_and_trajectory_csv(running_out):
         traj = list(csv.DictReader(fh))
     assert list(traj[0])[:7] == ["stride", "t", "x", "y", "dx", "dy", "phase"]
     t = [float(r["t"]) for r in traj]
-    assert all(b >= a for a, b in zip(t, t[1:]))  # world time runs on across strides
+    assert all(b >= a for a, b in zip(t, t[1:], strict=False))  # world time runs on across strides
     assert t[-1] == pytest.approx(doc["apex"][-1]["t"], abs=1e-9)
     assert {r["phase"] for r in traj} == {"flight", "stance"}
 
@@ -121,8 +132,14 @@ def test_walking_example(tmp_path):
         assert v["y"] == pytest.approx(0.98, abs=1e-8)
         assert v["dx"] == pytest.approx(1.0, abs=1e-8)
     step = doc["steps"][3]
-    assert list(step["events"]) == ["vlo", "touchdown", "virtual_bottom", "midpoint",
-                                    "liftoff", "vlo_next"]
+    assert list(step["events"]) == [
+        "vlo",
+        "touchdown",
+        "virtual_bottom",
+        "midpoint",
+        "liftoff",
+        "vlo_next",
+    ]
     assert step["x_hind"] == pytest.approx(doc["vlo"][3]["x"], abs=1e-12)
     assert step["x_fore"] == pytest.approx(doc["vlo"][4]["x"], abs=1e-9)
     with open(out / "events.csv", newline="") as fh:
@@ -131,8 +148,11 @@ def test_walking_example(tmp_path):
 
 def test_default_output_folder_is_out_slash_stem(tmp_path, monkeypatch):
     problem = tmp_path / "my_case.toml"
-    problem.write_text(RUNNING.read_text().replace("n_strides = 5", "n_strides = 1")
-                       .replace("terrain = [0.0, 0.05, 0.1, 0.05, 0.0]", ""))
+    problem.write_text(
+        RUNNING.read_text()
+        .replace("n_strides = 5", "n_strides = 1")
+        .replace("terrain = [0.0, 0.05, 0.1, 0.05, 0.0]", "")
+    )
     monkeypatch.chdir(tmp_path)
     assert main(["simulate", str(problem), "--no-plot"]) == 0
     assert (tmp_path / "out" / "my_case" / "results.json").is_file()
@@ -140,18 +160,21 @@ def test_default_output_folder_is_out_slash_stem(tmp_path, monkeypatch):
 
 def test_output_table_switches_files_off(tmp_path):
     problem = tmp_path / "quiet.toml"
-    problem.write_text(RUNNING.read_text().replace("figures = true", "figures = false")
-                       .replace("csv = true", "csv = false")
-                       .replace('# dir = "out/running_simulation"',
-                                f'dir = "{(tmp_path / "here").as_posix()}"'))
+    problem.write_text(
+        RUNNING.read_text()
+        .replace("figures = true", "figures = false")
+        .replace("csv = true", "csv = false")
+        .replace('# dir = "out/running_simulation"', f'dir = "{(tmp_path / "here").as_posix()}"')
+    )
     assert main(["simulate", str(problem)]) == 0
     assert {p.name for p in (tmp_path / "here").iterdir()} == {"results.json", MANIFEST}
 
 
 def test_failed_gait_exits_1_and_still_writes(tmp_path):
     problem = tmp_path / "falls.toml"
-    problem.write_text(RUNNING.read_text().replace("neutral_offset = -0.02",
-                                                   "neutral_offset = 0.08"))
+    problem.write_text(
+        RUNNING.read_text().replace("neutral_offset = -0.02", "neutral_offset = 0.08")
+    )
     out = tmp_path / "o"
     assert main(["simulate", str(problem), "--out", str(out), "--no-plot"]) == 1
     doc = json.loads((out / "results.json").read_text())
@@ -168,8 +191,13 @@ def test_version(capsys):
 
 
 def test_python_dash_m(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "slipoc", "--version"], capture_output=True,
-                       text=True, cwd=tmp_path, timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-m", "slipoc", "--version"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=60,
+    )
     assert r.returncode == 0 and slipoc.__version__ in r.stdout
 
 
@@ -177,7 +205,7 @@ def test_no_command_is_a_usage_error(capsys):
     assert main([]) == 2
 
 
-# -- invalid problem files: exit code 2, key path and line on stderr, nothing written ---------------
+# -- invalid problem files: exit code 2, key path and line on stderr, nothing written ----------
 BAD = [
     # (old, new, key path, text on the expected line)
     ("k = 1000.0", "k = -1.0", "model.k", "k = -1.0"),
@@ -185,15 +213,18 @@ BAD = [
     ("apex_speed = 3.0", "apex_speed = nan", "simulation.apex_speed", "apex_speed = nan"),
     ("n_strides = 5", 'n_strides = "five"', "simulation.n_strides", 'n_strides = "five"'),
     ("g = 9.81", "g = 9.81\ngravity = 9.81", "model.gravity", "gravity = 9.81"),
-    ("terrain = [0.0, 0.05, 0.1, 0.05, 0.0]", "terrain = [0.0, 0.05, 0.1]",
-     "simulation.terrain", "terrain = [0.0, 0.05, 0.1]"),
+    (
+        "terrain = [0.0, 0.05, 0.1, 0.05, 0.0]",
+        "terrain = [0.0, 0.05, 0.1]",
+        "simulation.terrain",
+        "terrain = [0.0, 0.05, 0.1]",
+    ),
     ("csv = true", "csv = yes", "", "csv = yes"),  # TOML syntax error
 ]
 
 
 @pytest.mark.parametrize("old,new,key,needle", BAD, ids=[b[1][:20] for b in BAD])
-def test_invalid_problem_file_exits_2_and_writes_nothing(tmp_path, capsys, old, new, key,
-                                                         needle):
+def test_invalid_problem_file_exits_2_and_writes_nothing(tmp_path, capsys, old, new, key, needle):
     text = RUNNING.read_text()
     assert old in text
     text = text.replace(old, new, 1)
@@ -213,8 +244,9 @@ def test_invalid_problem_file_exits_2_and_writes_nothing(tmp_path, capsys, old, 
 
 
 def test_missing_neutral_angle_writes_nothing(tmp_path, capsys):
-    text = RUNNING.read_text().replace("terrain = [0.0, 0.05, 0.1, 0.05, 0.0]",
-                                       "terrain = [2.0, 0.0, 0.0, 0.0, 0.0]")
+    text = RUNNING.read_text().replace(
+        "terrain = [0.0, 0.05, 0.1, 0.05, 0.0]", "terrain = [2.0, 0.0, 0.0, 0.0, 0.0]"
+    )
     problem = tmp_path / "high_ground.toml"
     problem.write_text(text)
     assert main(["simulate", str(problem), "--out", str(tmp_path / "o")]) == 2
@@ -243,10 +275,12 @@ def test_one_front_end_solve_runs_a_simulation_file_and_simulate_is_its_alias(tm
     # A study file through the alias runs the study (one front end).
     deadbeat = ROOT / "problems" / "running_deadbeat.toml"
     out = tmp_path / "d"
-    assert main(["simulate", str(deadbeat), "--small", "--quiet", "--no-plot",
-                 "--out", str(out)]) == 0
+    assert (
+        main(["simulate", str(deadbeat), "--small", "--quiet", "--no-plot", "--out", str(out)]) == 0
+    )
     assert json.loads((out / "results.json").read_text())["command"] == "solve"
     from slipoc.studies.simulation import simulate
+
     with pytest.raises(slipoc.ProblemFileError, match=r"\[simulation\]"):
         simulate(slipoc.problem.load(deadbeat))
 
@@ -272,24 +306,30 @@ def test_ctrl_c_during_simulate_is_one_line_and_exit_130(tmp_path, monkeypatch, 
     assert not out.exists()
 
 
-FIG3_TINY = {"apex_speed": "{ low = 3.0, high = 3.0, n = 1 }",
-             "target_speed": "{ low = 3.5, high = 3.5, n = 1 }",
-             "apex_height": "{ low = 1.6, high = 1.6, n = 1 }",
-             "target_height": "{ low = 1.7, high = 1.7, n = 1 }",
-             "k": "{ low = 1500.0, high = 1500.0, n = 1 }",
-             "zeta0": "{ low = 0.0, high = 0.3, n = 100 }"}
+FIG3_TINY = {
+    "apex_speed": "{ low = 3.0, high = 3.0, n = 1 }",
+    "target_speed": "{ low = 3.5, high = 3.5, n = 1 }",
+    "apex_height": "{ low = 1.6, high = 1.6, n = 1 }",
+    "target_height": "{ low = 1.7, high = 1.7, n = 1 }",
+    "k": "{ low = 1500.0, high = 1500.0, n = 1 }",
+    "zeta0": "{ low = 0.0, high = 0.3, n = 100 }",
+}
 
 
 def test_ctrl_c_during_a_parallel_study_sweep_says_how_to_resume(tmp_path):
     text = (ROOT / "problems" / "seed000_fig3.toml").read_text()
     for axis, new in FIG3_TINY.items():
         start = text.index(f"\n{axis} = {{") + 1
-        text = text[:start] + f"{axis} = {new}" + text[text.index("}", start) + 1:]
+        text = text[:start] + f"{axis} = {new}" + text[text.index("}", start) + 1 :]
     f = tmp_path / "tiny.toml"
     f.write_text(text.replace("[study]", "[study]\nworkers = 2", 1))  # 200 runs, 4 chunks
-    p = subprocess.Popen([sys.executable, "-m", "slipoc", "solve", str(f), "--out", "o",
-                          "--no-plot"], cwd=tmp_path, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "slipoc", "solve", str(f), "--out", "o", "--no-plot"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         seen = []
         while not any("64/200" in line for line in seen):  # a chunk is committed

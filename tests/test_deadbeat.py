@@ -39,8 +39,9 @@ def test_geyer_controller_is_far_worse_under_damping_seed000_fig3():
     # damped-map controller's stays small.
     out = {}
     for method in ("geyer", "damped"):
-        out[method] = DeadbeatController(leg(0.2), method).run(10, 1.6, 3.0, (1.7, 3.5)) \
-            .steady_state_error(4)
+        out[method] = (
+            DeadbeatController(leg(0.2), method).run(10, 1.6, 3.0, (1.7, 3.5)).steady_state_error(4)
+        )
     assert out["geyer"][0] > 10 * out["damped"][0]
     assert out["geyer"][1] > 5 * out["damped"][1]
     lossless = DeadbeatController(leg(0.0), "geyer").run(10, 1.6, 3.0, (1.7, 3.5))
@@ -52,8 +53,13 @@ def test_the_map_prediction_is_the_facades_map():
     s = c.step((1.6, 3.0), (1.7, 3.4))
     assert s.ok and s.residual < 1e-9
     u = s.inputs
-    check = leg(0.1).stride(1.6, 3.0, u["touchdown_angle"], "damped",
-                            decompression_stiffness=u["decompression_stiffness"])
+    check = leg(0.1).stride(
+        1.6,
+        3.0,
+        u["touchdown_angle"],
+        "damped",
+        decompression_stiffness=u["decompression_stiffness"],
+    )
     assert check.apex.y == pytest.approx(1.7, abs=1e-8)
     assert check.apex.dx == pytest.approx(3.4, abs=1e-8)
 
@@ -86,16 +92,25 @@ def test_invalid_settings_raise():
     with pytest.raises(ValueError):
         DeadbeatController(leg(), "spline")
     with pytest.raises(ValueError):
-        DeadbeatController(leg(), options=DeadbeatOptions(bounds=InputBounds(touchdown_angle=(0.5, 0.1))))
+        DeadbeatController(
+            leg(), options=DeadbeatOptions(bounds=InputBounds(touchdown_angle=(0.5, 0.1)))
+        )
     with pytest.raises(ValueError):  # a soft decompression leg would be overdamped
-        DeadbeatController(leg(0.5, 1000.0), options=DeadbeatOptions(bounds=InputBounds(stiffness=(100, 200))))
+        DeadbeatController(
+            leg(0.5, 1000.0), options=DeadbeatOptions(bounds=InputBounds(stiffness=(100, 200)))
+        )
 
 
 def test_overdamped_compression_is_refused_for_the_maps():
     import math
+
     import pytest
+
     import slipoc
     from slipoc.control import DeadbeatController, DeadbeatOptions
+
     leg = slipoc.SLIP(1.0, 1000.0, 1.0, 1.05 * 2 * math.sqrt(1000.0))
     with pytest.raises(slipoc.InvalidParameterError, match="zeta0"):
-        DeadbeatController(leg, "damped", DeadbeatOptions(bounds=InputBounds(stiffness=(2000.0, 5000.0))))
+        DeadbeatController(
+            leg, "damped", DeadbeatOptions(bounds=InputBounds(stiffness=(2000.0, 5000.0)))
+        )

@@ -12,7 +12,7 @@ from slipoc.sim.engine import Stepper
 def _oscillator():
     x = ca.SX.sym("x", 2)
     p = ca.SX.sym("p", 1)  # omega
-    rhs = ca.Function("rhs", [x, p], [ca.vertcat(x[1], -p[0] ** 2 * x[0])])
+    rhs = ca.Function("rhs", [x, p], [ca.vertcat(x[1], -(p[0] ** 2) * x[0])])
     ev = ca.Function("ev", [x, p], [ca.vertcat(x[0], x[1], x[0] - 0.5)])
     return Stepper(rhs, ev, "osc")
 
@@ -21,13 +21,19 @@ def test_event_times_match_the_closed_form():
     st = _oscillator()
     w = 3.0
     # x = cos(w t): x = 0 at pi/(2w) (+ to -), xdot = 0 at pi/w (- to + of xdot? no: + to -)
-    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, -1)], h0=0.01, h_max=0.2, rtol=1e-13, atol=1e-15)
+    out = st.integrate(
+        [1.0, 0.0], [w], 0.0, 10.0, [(0, -1)], h0=0.01, h_max=0.2, rtol=1e-13, atol=1e-15
+    )
     assert out.event == 0 and out.t == pytest.approx(math.pi / (2 * w), abs=1e-12)
     # Direction filter: the first - to + crossing of x is at 3 pi / (2 w).
-    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, +1)], h0=0.01, h_max=0.2, rtol=1e-13, atol=1e-15)
+    out = st.integrate(
+        [1.0, 0.0], [w], 0.0, 10.0, [(0, +1)], h0=0.01, h_max=0.2, rtol=1e-13, atol=1e-15
+    )
     assert out.t == pytest.approx(3 * math.pi / (2 * w), abs=1e-12)
     # Earliest of several: x = 0.5 (+ to -) at acos(0.5)/w comes before x = 0.
-    out = st.integrate([1.0, 0.0], [w], 0.0, 10.0, [(0, -1), (2, -1)], h0=0.01, h_max=0.2, rtol=1e-13, atol=1e-15)
+    out = st.integrate(
+        [1.0, 0.0], [w], 0.0, 10.0, [(0, -1), (2, -1)], h0=0.01, h_max=0.2, rtol=1e-13, atol=1e-15
+    )
     assert out.event == 1 and out.t == pytest.approx(math.acos(0.5) / w, abs=1e-12)
     assert out.x[0] == pytest.approx(0.5, abs=1e-13)
 
@@ -47,8 +53,9 @@ def test_tolerance_controls_the_error():
     st = _oscillator()
     errs = []
     for rtol in (1e-6, 1e-9, 1e-12):
-        out = st.integrate([1.0, 0.0], [5.0], 0.0, 3.0, [], h0=0.01, h_max=1.0, rtol=rtol,
-                           atol=rtol * 1e-2)
+        out = st.integrate(
+            [1.0, 0.0], [5.0], 0.0, 3.0, [], h0=0.01, h_max=1.0, rtol=rtol, atol=rtol * 1e-2
+        )
         errs.append(abs(out.x[0] - math.cos(15.0)))
     assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-10
 
@@ -65,6 +72,7 @@ def _grazing():
 @pytest.mark.parametrize("direction,expected", [(+1, "up"), (-1, "down"), (0, "up")])
 def test_a_crossing_that_comes_back_within_one_step_is_found(direction, expected):
     from slipoc.sim.engine import INNER_POINTS
+
     st = _grazing()
     eps = 1e-3
     width = 2 * math.sqrt(2 * eps)  # time spent above the level
@@ -94,8 +102,7 @@ def test_events_at_the_same_instant_are_reported_as_ties():
     # x - 0.5 and 2 x - 1 cross zero at the same instant: one is the event, one a tie.
     ev = ca.Function("ev", [x, p], [ca.vertcat(x[0] - 0.5, 2 * x[0] - 1.0, x[0] + 0.9)])
     st = Stepper(rhs, ev, "ties")
-    out = st.integrate([0.0, 1.0], [0.0], 0.0, 3.0, [(0, 1), (1, 1), (2, -1)], h0=0.3,
-                       h_max=0.5)
+    out = st.integrate([0.0, 1.0], [0.0], 0.0, 3.0, [(0, 1), (1, 1), (2, -1)], h0=0.3, h_max=0.5)
     assert {out.event, *out.ties} == {0, 1} and len(out.ties) == 1
     assert out.t == pytest.approx(math.asin(0.5), abs=1e-9)  # the solution's own accuracy
     out = st.integrate([0.0, 1.0], [0.0], 0.0, 3.0, [(0, 1), (2, -1)], h0=0.3, h_max=0.5)
@@ -104,6 +111,7 @@ def test_events_at_the_same_instant_are_reported_as_ties():
 
 def test_a_symmetric_walking_step_keeps_its_midpoint_and_virtual_bottom():
     import slipoc
+
     w = slipoc.BSLIP(80.0, 22700.0, 1.0)
     roots = w.neutral_angle(0.992, 0.97, all_roots=True)
     assert len(roots) == 2  # the steeper root was lost when the two marks tied

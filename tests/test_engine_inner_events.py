@@ -14,9 +14,9 @@ import collections
 
 import numpy as np
 import pytest
+from oracles import stance_statuses_batch, walking_statuses_batch
 
 import slipoc
-from oracles import stance_statuses_batch, walking_statuses_batch
 
 pytestmark = pytest.mark.slow
 
@@ -30,8 +30,9 @@ def _random_strides(n, seed):
     va = rng.uniform(1.0, 5.0, n)
     theta = np.empty(n)
     for i in range(n):  # seed000's domain: touchdown angle relative to the neutral angle
-        theta[i] = slipoc.SLIP(m=1.0, k=k[i], l0=1.0).neutral_angle(ya[i], va[i]) \
-            + rng.uniform(-0.15, 0.25)
+        theta[i] = slipoc.SLIP(m=1.0, k=k[i], l0=1.0).neutral_angle(ya[i], va[i]) + rng.uniform(
+            -0.15, 0.25
+        )
     return k, b, ya, va, theta
 
 
@@ -39,11 +40,16 @@ def test_exact_strides_agree_with_a_fine_independent_integration():
     n = 20_000
     k, b, ya, va, theta = _random_strides(n, seed=20261216)
     ref = stance_statuses_batch(1.0, k, b, 9.81, 1.0, ya, va, theta)
-    ours = np.array([slipoc.SLIP(m=1.0, k=k[i], l0=1.0, b=b[i]).stride(
-        ya[i], va[i], theta[i]).status for i in range(n)], dtype=object)
+    ours = np.array(
+        [
+            slipoc.SLIP(m=1.0, k=k[i], l0=1.0, b=b[i]).stride(ya[i], va[i], theta[i]).status
+            for i in range(n)
+        ],
+        dtype=object,
+    )
     decided = ~ref["borderline"]
     assert decided.sum() > 0.99 * n, f"{n - decided.sum()} borderline strides"
-    pairs = collections.Counter(zip(ref["status"][decided], ours[decided]))
+    pairs = collections.Counter(zip(ref["status"][decided], ours[decided], strict=True))
     wrong = {p: c for p, c in pairs.items() if p[0] != p[1]}
     assert not wrong, f"oracle vs slipoc disagreements: {wrong} (all: {dict(pairs)})"
     # The cases that motivated the check are in the sample: backward strides whose
@@ -58,14 +64,19 @@ def test_exact_walking_steps_agree_with_a_fine_independent_integration():
     b = 2 * rng.uniform(0.0, 0.2, n) * np.sqrt(80.0 * k)
     y0, v0 = rng.uniform(0.9, 1.0, n), rng.uniform(0.5, 1.5, n)
     theta = rng.uniform(0.1, 0.5, n)
-    ref = walking_statuses_batch(80.0, k, b, 9.81, 1.0, y0, v0, theta, steps_per_period=2000,
-                                 periods=4.0)
-    ours = np.array([slipoc.BSLIP(m=80.0, k=k[i], l0=1.0, b=b[i]).step(y0[i], v0[i],
-                                                                        theta[i]).status
-                     for i in range(n)], dtype=object)
+    ref = walking_statuses_batch(
+        80.0, k, b, 9.81, 1.0, y0, v0, theta, steps_per_period=2000, periods=4.0
+    )
+    ours = np.array(
+        [
+            slipoc.BSLIP(m=80.0, k=k[i], l0=1.0, b=b[i]).step(y0[i], v0[i], theta[i]).status
+            for i in range(n)
+        ],
+        dtype=object,
+    )
     decided = ~ref["borderline"]
     assert decided.sum() > 0.99 * n, f"{n - decided.sum()} borderline steps"
-    pairs = collections.Counter(zip(ref["status"][decided], ours[decided]))
+    pairs = collections.Counter(zip(ref["status"][decided], ours[decided], strict=True))
     wrong = {p: c for p, c in pairs.items() if p[0] != p[1]}
     assert not wrong, f"oracle vs slipoc disagreements: {wrong} (all: {dict(pairs)})"
     assert {"ok", "backward", "airborne"} <= set(ref["status"][decided])

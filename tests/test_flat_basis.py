@@ -41,8 +41,9 @@ def test_monomials_are_ill_conditioned_legendre_is_not():
     assert np.linalg.cond(MonomialBasis(6).gram(0.25)) > 1e13
     for n in (6, 8, 12):
         assert np.linalg.cond(LegendreBasis(n).gram(0.25)) < 10 * (2 * n + 1)
-        np.testing.assert_allclose(np.diag(LegendreBasis(n).gram(2.0)),
-                                   2.0 / (2 * np.arange(n + 1) + 1), rtol=1e-12)
+        np.testing.assert_allclose(
+            np.diag(LegendreBasis(n).gram(2.0)), 2.0 / (2 * np.arange(n + 1) + 1), rtol=1e-12
+        )
 
 
 @pytest.mark.parametrize("n", [6, 8, 12])

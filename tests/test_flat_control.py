@@ -55,8 +55,11 @@ def test_early_strike_is_rejected_and_matches_the_simulator(ctl):
     g, l0 = LEG.g, LEG.l0
     plan = ctl.planner.plan(xf)
     assert plan.rejected_early_strike > 0
-    th_bad = [th for th, why in zip(plan.grid["theta_f"], plan.grid["why"])
-              if why == "early_strike"][0]
+    th_bad = [
+        th
+        for th, why in zip(plan.grid["theta_f"], plan.grid["why"], strict=True)
+        if why == "early_strike"
+    ][0]
     T = flight_time(xf, th_bad, l0, g)
     w = (th_bad - xf[4]) / T
     assert early_strike(xf, w, T, l0, g)
@@ -135,5 +138,5 @@ def test_flat_tracking_takes_off_at_the_planned_time_despite_noise():
     st = [r for r in run.plans if r["phase"] == "stance"]
     tds, tos = run.result.touchdowns, run.result.takeoffs
     assert len(tos) >= 1
-    for r, td, to in zip(st, tds, tos):
+    for r, td, to in zip(st, tds, tos, strict=True):
         assert to.t - td.t == pytest.approx(r["T"], abs=2e-3)

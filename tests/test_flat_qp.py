@@ -32,8 +32,9 @@ def test_boundary_conditions_and_takeoff():
     assert plan.flat([plan.T], 1)[0, 1] >= qp.o.eps - 1e-9
     a, b = plan.monomial()
     t = np.linspace(0, plan.T, 5)
-    np.testing.assert_allclose(np.polynomial.polynomial.polyval(t, b), plan.flat(t)[:, 1],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        np.polynomial.polynomial.polyval(t, b), plan.flat(t)[:, 1], atol=1e-9
+    )
 
 
 def _oracle_passive(xs):
@@ -41,8 +42,9 @@ def _oracle_passive(xs):
     m, k, l0, g = P
     th, thd, l, ld = xs
     y = np.array([l * math.cos(th), l * math.sin(th)])
-    v = np.array([-math.sin(th) * thd * l + math.cos(th) * ld,
-                  math.cos(th) * thd * l + math.sin(th) * ld])
+    v = np.array(
+        [-math.sin(th) * thd * l + math.cos(th) * ld, math.cos(th) * thd * l + math.sin(th) * ld]
+    )
 
     def f(_, z):
         r = math.hypot(z[0], z[1])
@@ -51,9 +53,18 @@ def _oracle_passive(xs):
 
     def lo(_, z):
         return math.hypot(z[0], z[1]) - l0
+
     lo.terminal, lo.direction = True, 1.0
-    sol = solve_ivp(f, (0, 1.0), np.concatenate([y, v]), events=lo, rtol=1e-12, atol=1e-14,
-                    dense_output=True, method="DOP853")
+    sol = solve_ivp(
+        f,
+        (0, 1.0),
+        np.concatenate([y, v]),
+        events=lo,
+        rtol=1e-12,
+        atol=1e-14,
+        dense_output=True,
+        method="DOP853",
+    )
     return sol.t_events[0][-1], sol.sol, f
 
 
@@ -75,6 +86,7 @@ def test_running_cost_is_integrated_exactly(nq, rel):
         z = sol(t)
         ref = (z[:2], z[2:], f(t, z)[2:])
         return sum(q[i] * np.sum((plan.flat([t], i)[0] - ref[i]) ** 2) for i in range(3))
+
     run = quad(cost, 0, T, epsabs=1e-13, epsrel=1e-11, limit=200)[0]
     z = plan.takeoff()
     term = float(np.sum(np.asarray(Q) * (z - TARGET) ** 2))
@@ -101,13 +113,13 @@ def test_solved_really_meets_the_constraints():
     d, _ = qp.data(XS_HARD, np.zeros(2))
     c = plan.coefs.ravel()
     slack = d["hh"] - d["G"] @ c
-    assert slack.min() > -1e-7          # every inequality holds
-    assert np.sum(slack < 1e-6) >= 2      # and some are active: the case is a real test
+    assert slack.min() > -1e-7  # every inequality holds
+    assert np.sum(slack < 1e-6) >= 2  # and some are active: the case is a real test
     assert plan.violation < 1e-7
     # The linearised inputs at the collocation nodes respect the limits.
     nq, nc = qp.sq.size, qp.sc.size
     A, b = qp._linear_inputs(plan.reference, plan.T)
-    u = A[2 * nq:] @ c + b[2 * nq:]
+    u = A[2 * nq :] @ c + b[2 * nq :]
     assert np.abs(u[:nc]).max() <= qp.o.u1_max + 1e-7
     assert np.abs(u[nc:]).max() <= qp.o.u2_max + 1e-5
     # The plain P form reaches the same optimum only less accurately.
@@ -131,8 +143,8 @@ def test_closed_form_reference_is_close_to_the_integrated_one():
     a = ReferenceBuilder(P, s, "integrate")(XS_TD)
     b = ReferenceBuilder(P, s, "closed_form")(XS_TD)
     assert a.ok and b.ok
-    assert abs(b.T - a.T) < 0.05 * a.T           # Geyer's stance time within 5% here
-    assert np.abs(b.y - a.y).max() < 0.05         # [m]
+    assert abs(b.T - a.T) < 0.05 * a.T  # Geyer's stance time within 5% here
+    assert np.abs(b.y - a.y).max() < 0.05  # [m]
     # Mid-stance, decompressing: the single-segment branch.
     mid = np.array([np.pi / 2 - 0.1, -3.2, 0.93, 0.9])
     a, b = (ReferenceBuilder(P, s, m)(mid) for m in ("integrate", "closed_form"))

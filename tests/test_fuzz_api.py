@@ -88,6 +88,7 @@ def bounded(v, low=-BIG, high=BIG, low_open=False, high_open=False) -> bool:
     """A finite real number in the interval and in the numerical domain [-1e9, 1e9]."""
     return verdict(v, max(low, -BIG), min(high, BIG), low_open, high_open)
 
+
 BAD_METHODS = [
     None,
     "",

@@ -65,8 +65,10 @@ def _key(k: str) -> str:
     characters as \\uXXXX), so a key with dots, quotes or newlines stays one readable key."""
     if re.fullmatch(r"[A-Za-z0-9_-]+", k):
         return k
-    body = "".join("\\" + c if c in '"\\' else f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F
-                   else c for c in k)
+    body = "".join(
+        "\\" + c if c in '"\\' else f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F else c
+        for c in k
+    )
     return f'"{body}"'
 
 

@@ -40,6 +40,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "slipoc.transaction",
             "slipoc._manifest",
             "slipoc._version",
+            "slipoc._deprecation",
         ),
     ),
     ("models", ("slipoc.models",)),

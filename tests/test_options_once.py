@@ -36,9 +36,18 @@ from slipoc.options import MISSING, Count, Scaled, Schema, Table, documented, fi
 
 ROOT = Path(__file__).resolve().parents[1]
 
-RUNTIME = [DeadbeatOptions, InputBounds, RunningOCPOptions, OCPWeights, TrackingWeights,
-           WalkingOCPOptions, TouchdownPolicyOptions, EnergyRegulatorOptions, FlatQPOptions,
-           FlatControlOptions]
+RUNTIME = [
+    DeadbeatOptions,
+    InputBounds,
+    RunningOCPOptions,
+    OCPWeights,
+    TrackingWeights,
+    WalkingOCPOptions,
+    TouchdownPolicyOptions,
+    EnergyRegulatorOptions,
+    FlatQPOptions,
+    FlatControlOptions,
+]
 
 #: Field names that tables use for different things (so equal defaults are no duplicate).
 SAME_NAME_OTHER_MEANING = {
@@ -79,8 +88,9 @@ def tables():
 
 def same_declaration(f, g) -> bool:
     """Whether ``g`` is ``f`` (inherited) or takes it by reference (options.field_of)."""
-    return f is g or (f.metadata["kind"] is g.metadata["kind"]
-                      and f.metadata["doc"] is g.metadata["doc"])
+    return f is g or (
+        f.metadata["kind"] is g.metadata["kind"] and f.metadata["doc"] is g.metadata["doc"]
+    )
 
 
 def written_twice(classes) -> list[str]:
@@ -91,10 +101,15 @@ def written_twice(classes) -> list[str]:
             f = fa.get(g.name)
             if f is None or same_declaration(f, g) or g.name in SAME_NAME_OTHER_MEANING:
                 continue
-            if (f.default is not MISSING and f.default == g.default
-                    and f.metadata["kind"].describe() == g.metadata["kind"].describe()):
-                found.append(f"{a.__name__}.{f.name} and {b.__name__}.{g.name}: the same "
-                             f"option written twice (default {f.default!r})")
+            if (
+                f.default is not MISSING
+                and f.default == g.default
+                and f.metadata["kind"].describe() == g.metadata["kind"].describe()
+            ):
+                found.append(
+                    f"{a.__name__}.{f.name} and {b.__name__}.{g.name}: the same "
+                    f"option written twice (default {f.default!r})"
+                )
     return found
 
 
@@ -123,8 +138,7 @@ def test_the_scan_finds_an_option_written_again():
 
 
 def test_every_model_dependent_default_is_a_rule():
-    rules = [f for cls in RUNTIME for f in dataclasses.fields(cls)
-             if isinstance(f.default, Scaled)]
+    rules = [f for cls in RUNTIME for f in dataclasses.fields(cls) if isinstance(f.default, Scaled)]
     names = {(f.default.of, f.default.factors) for f in rules}
     assert ("k", (0.5, 5.0)) in names and ("k", (0.5, 10.0)) in names
     assert ("k", (0.5, 2.0)) in names
@@ -133,19 +147,32 @@ def test_every_model_dependent_default_is_a_rule():
 #: A non-zero number times the model's stiffness or rest length, closed by "," or ")":
 #: a bound (``0 * k`` is a zero of k's type, no bound).
 MULTIPLE_OF_MODEL = re.compile(
-    r"(?<![\w.])(?!0(?:\.0*)?\s*\*)\d+(?:\.\d+)?\s*\*\s*(?:\w+\.)?(?:k|l0)\b\s*[,)]")
+    r"(?<![\w.])(?!0(?:\.0*)?\s*\*)\d+(?:\.\d+)?\s*\*\s*(?:\w+\.)?(?:k|l0)\b\s*[,)]"
+)
 
 
-@pytest.mark.parametrize("path", sorted(
-    [*(ROOT / "slipoc" / "studies").glob("*.py"), *(ROOT / "slipoc" / "control").glob("*.py"),
-     ROOT / "slipoc" / "ocp" / "walking.py", ROOT / "slipoc" / "ocp" / "multiple_shooting.py",
-     ROOT / "slipoc" / "problem.py"]), ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "path",
+    sorted(
+        [
+            *(ROOT / "slipoc" / "studies").glob("*.py"),
+            *(ROOT / "slipoc" / "control").glob("*.py"),
+            ROOT / "slipoc" / "ocp" / "walking.py",
+            ROOT / "slipoc" / "ocp" / "multiple_shooting.py",
+            ROOT / "slipoc" / "problem.py",
+        ]
+    ),
+    ids=lambda p: p.name,
+)
 def test_no_bound_is_written_as_a_multiple_of_the_model(path):
-    hits = [f"{path.name}:{i}: {line.strip()}"
-            for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
-            if MULTIPLE_OF_MODEL.search(line) and not line.lstrip().startswith("#")]
-    assert not hits, "a model rule written by hand (declare it as a Scaled default):\n" + \
-        "\n".join(hits)
+    hits = [
+        f"{path.name}:{i}: {line.strip()}"
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
+        if MULTIPLE_OF_MODEL.search(line) and not line.lstrip().startswith("#")
+    ]
+    assert not hits, "a model rule written by hand (declare it as a Scaled default):\n" + "\n".join(
+        hits
+    )
 
 
 def test_the_source_scan_can_fail():

@@ -44,8 +44,11 @@ def no_dense(text: str) -> str:
 
 def small_running(tmp_path, name="small.toml") -> Path:
     f = tmp_path / name
-    f.write_text(RUNNING.read_text().replace("n_strides = 5", "n_strides = 1").replace(
-        "terrain = [0.0, 0.05, 0.1, 0.05, 0.0]", ""))
+    f.write_text(
+        RUNNING.read_text()
+        .replace("n_strides = 5", "n_strides = 1")
+        .replace("terrain = [0.0, 0.05, 0.1, 0.05, 0.0]", "")
+    )
     return f
 
 
@@ -55,13 +58,15 @@ def test_the_manifest_lists_every_file_with_size_and_hash(tmp_path):
     assert simulate(f, out) == 0
     m = json.loads((out / MANIFEST).read_text())
     assert m["complete"] is True and m["slipoc_version"] == slipoc.__version__
-    assert m["owner"] == {"command": "simulate", "key": str(f.resolve()),
-                          "sha256": T.sha256_file(f)}
+    assert m["owner"] == {
+        "command": "simulate",
+        "key": str(f.resolve()),
+        "sha256": T.sha256_file(f),
+    }
     files = {p.name for p in out.iterdir()} - {MANIFEST}
     assert set(m["files"]) == files == {"results.json", "events.csv", "trajectory.csv"}
     for name, entry in m["files"].items():
-        assert entry == {"size": (out / name).stat().st_size,
-                         "sha256": T.sha256_file(out / name)}
+        assert entry == {"size": (out / name).stat().st_size, "sha256": T.sha256_file(out / name)}
     assert not (out / T.PARTIAL).exists()
 
 
@@ -89,8 +94,7 @@ def test_force_replaces_another_runs_files_and_removes_its_stale_ones(tmp_path):
     # The first run's trajectory.csv is not beside the walking results as if it were theirs.
     assert not (out / "trajectory.csv").exists()
     assert (out / "notes.txt").read_text() == "mine"
-    assert set(json.loads((out / MANIFEST).read_text())["files"]) == {"results.json",
-                                                                     "events.csv"}
+    assert set(json.loads((out / MANIFEST).read_text())["files"]) == {"results.json", "events.csv"}
 
 
 def test_a_rerun_of_the_same_problem_replaces_its_files_and_drops_stale_ones(tmp_path):
@@ -121,9 +125,11 @@ def test_files_slipoc_did_not_write_are_refused_unless_forced(tmp_path, capsys):
 def test_an_empty_out_is_refused(tmp_path, monkeypatch, capsys, command):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "results.json").write_text("mine")
-    argv = {"simulate": ["simulate", str(small_running(tmp_path))],
-            "solve": ["solve", str(ROOT / "problems" / "running_deadbeat.toml")],
-            "codegen": ["codegen", "slip_stance_rhs"]}[command]
+    argv = {
+        "simulate": ["simulate", str(small_running(tmp_path))],
+        "solve": ["solve", str(ROOT / "problems" / "running_deadbeat.toml")],
+        "codegen": ["codegen", "slip_stance_rhs"],
+    }[command]
     before = snapshot(tmp_path)
     assert main(argv + ["--out", "", "--force"]) == 2
     assert "empty path" in capsys.readouterr().err
@@ -196,8 +202,12 @@ def test_sigkill_while_writing_leaves_the_earlier_run_complete(tmp_path):
     f = small_running(tmp_path)
     assert simulate(f, out) == 0
     before = snapshot(out)
-    r = subprocess.run([sys.executable, "-c", KILLED_WHILE_PLOTTING, str(f), str(out)],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-c", KILLED_WHILE_PLOTTING, str(f), str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == -9
     assert snapshot(out) == before  # no 0-byte trajectory.png beside the old results
     assert simulate(f, out) == 0  # the killed run's staging does not stand in the way
@@ -230,8 +240,11 @@ def test_a_commit_cut_short_can_be_rerun(tmp_path, monkeypatch):
 
 def test_errors_before_the_work_leave_no_folder_behind(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text(RUNNING.read_text().replace("terrain = [0.0, 0.05, 0.1, 0.05, 0.0]",
-                                               "terrain = [2.0, 0.0, 0.0, 0.0, 0.0]"))
+    bad.write_text(
+        RUNNING.read_text().replace(
+            "terrain = [0.0, 0.05, 0.1, 0.05, 0.0]", "terrain = [2.0, 0.0, 0.0, 0.0, 0.0]"
+        )
+    )
     out = tmp_path / "a" / "b"
     assert simulate(bad, out) == 2  # no neutral angle: found after the folder was checked
     assert not (tmp_path / "a").exists()
@@ -297,24 +310,46 @@ def test_codegen_rerun_replaces_its_own_files(tmp_path):
     assert (out / "bslip_rhs.c").exists()
     assert main(["codegen", "slip_stance_rhs", "--out", str(out)]) == 0
     assert not (out / "bslip_rhs.c").exists()  # stale: this run did not write it
-    assert set(json.loads((out / MANIFEST).read_text())["files"]) == \
-        {p.name for p in out.iterdir()} - {MANIFEST}
+    assert set(json.loads((out / MANIFEST).read_text())["files"]) == {
+        p.name for p in out.iterdir()
+    } - {MANIFEST}
 
 
 def test_codegen_calls_zero_is_refused(tmp_path, capsys):
-    assert main(["codegen", "slip_stance_rhs", "--out", str(tmp_path / "g"), "--build",
-                 "--calls", "0"]) == 2
+    assert (
+        main(
+            ["codegen", "slip_stance_rhs", "--out", str(tmp_path / "g"), "--build", "--calls", "0"]
+        )
+        == 2
+    )
     assert "--calls must be at least 1" in capsys.readouterr().err
     assert not (tmp_path / "g").exists()
 
 
-@pytest.mark.skipif(shutil.which("make") is None or compiler() is None,
-                    reason="needs make and a C compiler")
+@pytest.mark.skipif(
+    shutil.which("make") is None or compiler() is None, reason="needs make and a C compiler"
+)
 def test_readme_codegen_example_with_a_relative_out(tmp_path):
     # The README's command, as typed: a relative --out, built and checked.
-    r = subprocess.run([sys.executable, "-m", "slipoc", "codegen", "slip_stance_damped",
-                        "slip_return_map_damped", "--out", "gen", "--build", "--calls", "10"],
-                       cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "slipoc",
+            "codegen",
+            "slip_stance_damped",
+            "slip_return_map_damped",
+            "--out",
+            "gen",
+            "--build",
+            "--calls",
+            "10",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     assert "(ok, tolerance 1e-12)" in r.stdout
     assert (tmp_path / "gen" / "example").exists()
@@ -324,20 +359,19 @@ def test_readme_codegen_example_with_a_relative_out(tmp_path):
 
 def test_docs_describe_output_folders():
     doc = (ROOT / "docs" / "problem-files.md").read_text(encoding="utf-8")
-    section = doc[doc.index("## Output folders"):]
+    section = doc[doc.index("## Output folders") :]
     for needle in (MANIFEST, T.PARTIAL, "--force", "os.replace", "130"):
         assert needle in section, needle
 
 
 def test_the_python_writers_take_a_folder_and_use_the_transaction(tmp_path):
     from slipoc.output import write_simulation_results as write_results
-    from slipoc.studies.simulation import simulate as run_simulation
     from slipoc.problem import load
+    from slipoc.studies.simulation import simulate as run_simulation
 
     sim = run_simulation(load(small_running(tmp_path)))
     out = tmp_path / "py"
-    assert write_results(out, sim, plot=False) == ["results.json", "events.csv",
-                                                   "trajectory.csv"]
+    assert write_results(out, sim, plot=False) == ["results.json", "events.csv", "trajectory.csv"]
     assert write_results(out, sim, plot=False)  # its own folder: a re-run is fine
     assert T.read_manifest(out)["owner"]["command"] == "simulate"
     with pytest.raises(OutputConflictError):

@@ -58,10 +58,17 @@ def _tracked() -> list[str]:
 
 
 def test_the_outside_pointer_rule_finds_pointers():
-    files = {"a.md": b"see ../shared/seeds/README.md\nfine\n", "b.py": b"x = 1  # shared/seeds\n",
-             "c.txt": b"nothing here", "d.png": b"\x89PNG\x00../shared\x00"}
-    assert [(f, n) for f, n, _ in outside_pointers(files)] == [("a.md", 1), ("b.py", 1),
-                                                                ("d.png", 1)]
+    files = {
+        "a.md": b"see ../shared/seeds/README.md\nfine\n",
+        "b.py": b"x = 1  # shared/seeds\n",
+        "c.txt": b"nothing here",
+        "d.png": b"\x89PNG\x00../shared\x00",
+    }
+    assert [(f, n) for f, n, _ in outside_pointers(files)] == [
+        ("a.md", 1),
+        ("b.py", 1),
+        ("d.png", 1),
+    ]
     exempt = {("a.md", "see ../shared/seeds/README.md")}
     assert [f for f, _, _ in outside_pointers(files, exempt)] == ["b.py", "d.png"]
     # An exemption is for its exact line only.
@@ -78,7 +85,8 @@ def test_no_tracked_file_points_outside_the_repository():
         files[name] = path.read_bytes()
     found = outside_pointers(files, KNOWN_OUTSIDE_POINTERS)
     assert not found, "files point outside the repository (cite docs/references.md instead):\n" + (
-        "\n".join(f"{f}:{n}: {line}" for f, n, line in found))
+        "\n".join(f"{f}:{n}: {line}" for f, n, line in found)
+    )
 
 
 # -- (b) author-year citations have their entry ---------------------------------------------------
@@ -90,7 +98,8 @@ LABEL = re.compile(rf"^### ({LETTER}[\w'-]*) ((?:19|20)\d{{2}})\s*$", re.M)
 CITATION = re.compile(
     rf"\b(?P<name>[A-Z]{LETTER}+)"
     rf"(?P<co>(?:\s+et\s+al\.|,?\s+(?:&|and)\s+[A-Z]{LETTER}+|,\s+[A-Z]{LETTER}+)*)"
-    r"\s+\(?(?P<year>(?:19|20)\d{2})\b")
+    r"\s+\(?(?P<year>(?:19|20)\d{2})\b"
+)
 
 
 def reference_labels(text: str) -> set[str]:
@@ -115,28 +124,46 @@ def citations(text: str, surnames: set[str]) -> set[str]:
 def test_the_citation_rule_finds_citations():
     labels = {"Geyer 2005", "Wensing 2013", "Ankarali 2010"}
     surnames = {label.split()[0] for label in labels}
-    text = ("as Geyer et al. 2005 shows; Wensing & Orin (2013); Geyer, Seyfarth &\nBlickhan 2005; "
-            "Ankarali\n2010's map; Geyer 2006 (wrong year); Doe et al. 2019; Roe and Poe 2001; "
-            "December 2016 and Table 2 are no citations")
-    assert citations(text, surnames) == {"Geyer 2005", "Wensing 2013", "Ankarali 2010",
-                                         "Geyer 2006", "Doe 2019", "Roe 2001"}
+    text = (
+        "as Geyer et al. 2005 shows; Wensing & Orin (2013); Geyer, Seyfarth &\nBlickhan 2005; "
+        "Ankarali\n2010's map; Geyer 2006 (wrong year); Doe et al. 2019; Roe and Poe 2001; "
+        "December 2016 and Table 2 are no citations"
+    )
+    assert citations(text, surnames) == {
+        "Geyer 2005",
+        "Wensing 2013",
+        "Ankarali 2010",
+        "Geyer 2006",
+        "Doe 2019",
+        "Roe 2001",
+    }
     assert citations(text, surnames) - labels == {"Geyer 2006", "Doe 2019", "Roe 2001"}
     assert reference_labels("## Papers\n\n### Geyer 2005\n\ntext\n### Wächter 2006\n") == {
-        "Geyer 2005", "Wächter 2006"}
+        "Geyer 2005",
+        "Wächter 2006",
+    }
 
 
 def test_every_author_year_citation_is_in_the_references():
     labels = reference_labels(REFERENCES.read_text(encoding="utf-8"))
     # The papers the docs cite today; the references may list more.
-    assert {"Ankarali 2010", "Shahbazi 2017", "Chen 2020", "Geyer 2005", "Seyfarth 2002",
-            "Wensing 2013", "Arslan 2012"} <= labels
+    assert {
+        "Ankarali 2010",
+        "Shahbazi 2017",
+        "Chen 2020",
+        "Geyer 2005",
+        "Seyfarth 2002",
+        "Wensing 2013",
+        "Arslan 2012",
+    } <= labels
     surnames = {label.split()[0] for label in labels}
     missing = []
     for path in [*sorted(DOCS.glob("*.md")), ROOT / "README.md"]:
         for cite in sorted(citations(path.read_text(encoding="utf-8"), surnames) - labels):
             missing.append(f"{path.relative_to(ROOT)}: {cite}")
     assert not missing, "citations without an entry (### Surname YEAR) in docs/references.md:\n" + (
-        "\n".join(missing))
+        "\n".join(missing)
+    )
 
 
 # -- (c) no internal paper labels in the documents ------------------------------------------------
@@ -148,8 +175,10 @@ NAME_BEFORE = re.compile(r"[\w/.]$")
 NAME_AFTER = re.compile(r"^\w")
 #: Regions (``<!-- BEGIN name ... -->`` to ``<!-- END name``) exempt in one file each: generated
 #: text (tests compare it with what the code generates) and the label table of the references.
-EXEMPT_REGIONS = {"problem-files.md": ("schema_reference()", "study_reference()"),
-                  "references.md": ("internal labels",)}
+EXEMPT_REGIONS = {
+    "problem-files.md": ("schema_reference()", "study_reference()"),
+    "references.md": ("internal labels",),
+}
 
 
 def _blank(text: str, start: int, end: int) -> str:
@@ -160,24 +189,34 @@ def _blank(text: str, start: int, end: int) -> str:
 def _without_exempt_regions(name: str, text: str) -> str:
     for region in EXEMPT_REGIONS.get(name, ()):
         for m in re.finditer(r"^<!-- BEGIN " + re.escape(region) + r".*$", text, re.M):
-            rest = text[m.end():]
+            rest = text[m.end() :]
             # The region ends at its END marker, or (marker lost) at the next level-2 heading.
-            ends = [e.start() for e in (re.search(r"^<!-- END " + re.escape(region), rest, re.M),
-                                        re.search(r"^## ", rest, re.M)) if e]
+            ends = [
+                e.start()
+                for e in (
+                    re.search(r"^<!-- END " + re.escape(region), rest, re.M),
+                    re.search(r"^## ", rest, re.M),
+                )
+                if e
+            ]
             text = _blank(text, m.start(), m.end() + (min(ends) if ends else len(rest)))
     return text
 
 
 def _code_spans(text: str) -> list[tuple[int, int]]:
     """``(start, end)`` of fenced blocks, indented blocks and inline code spans."""
-    spans = [(m.start(), m.end()) for m in re.finditer(r"^[ \t]*```.*?^[ \t]*```[^\n]*$", text,
-                                                         re.M | re.S)]
+    spans = [
+        (m.start(), m.end())
+        for m in re.finditer(r"^[ \t]*```.*?^[ \t]*```[^\n]*$", text, re.M | re.S)
+    ]
     for m in re.finditer(r"(?:^|\n\n)((?:(?: {4}|\t)[^\n]*(?:\n|$))+)", text):
         spans.append((m.start(1), m.end(1)))  # a paragraph whose every line is indented
     masked = text
     for a, b in spans:
         masked = _blank(masked, a, b)
-    for para in re.finditer(r"(?:[^\n]|\n(?![ \t]*\n))+", masked):  # inline spans stay in a paragraph
+    for para in re.finditer(
+        r"(?:[^\n]|\n(?![ \t]*\n))+", masked
+    ):  # inline spans stay in a paragraph
         for m in re.finditer(r"`[^`]*`", para.group(0)):
             spans.append((para.start() + m.start(), para.start() + m.end()))
     return spans
@@ -189,7 +228,7 @@ def internal_labels(name: str, text: str) -> list[tuple[int, str]]:
     code = _code_spans(text)
     bad = []
     for m in LABEL_WORD.finditer(text):
-        glued = bool(NAME_BEFORE.search(text[:m.start()]) or NAME_AFTER.search(text[m.end():]))
+        glued = bool(NAME_BEFORE.search(text[: m.start()]) or NAME_AFTER.search(text[m.end() :]))
         in_code = any(a <= m.start() < b for a, b in code)
         if not (glued and in_code):
             line = text.count("\n", 0, m.start()) + 1
@@ -198,22 +237,35 @@ def internal_labels(name: str, text: str) -> list[tuple[int, str]]:
 
 
 def test_the_internal_label_rule_finds_labels():
-    ok = ("Run `slipoc solve problems/seed000_fig3.toml`, see `slipoc.grids.seed000_grid` and\n"
-          "`theta_to_seed003` or `slipoc.control.flat.SEED003`.\n\n"
-          "```bash\nslipoc solve problems/seed001_fig9.toml\n```\n\n"
-          "Text.\n\n    slipoc solve problems/seed001_fig10.toml\n\nAnkarali 2010 (13).\n")
+    ok = (
+        "Run `slipoc solve problems/seed000_fig3.toml`, see `slipoc.grids.seed000_grid` and\n"
+        "`theta_to_seed003` or `slipoc.control.flat.SEED003`.\n\n"
+        "```bash\nslipoc solve problems/seed001_fig9.toml\n```\n\n"
+        "Text.\n\n    slipoc solve problems/seed001_fig10.toml\n\nAnkarali 2010 (13).\n"
+    )
     assert internal_labels("maps.md", ok) == []
-    for bad in ("As seed000 shows.", "seed001's map", "(seed003 (1))", "the `seed000` map",
-                "see problems/seed000_fig3.toml outside code", "SEED003 is the case",
-                "seed000.", "```\nthe seed001 map\n```"):
+    for bad in (
+        "As seed000 shows.",
+        "seed001's map",
+        "(seed003 (1))",
+        "the `seed000` map",
+        "see problems/seed000_fig3.toml outside code",
+        "SEED003 is the case",
+        "seed000.",
+        "```\nthe seed001 map\n```",
+    ):
         assert internal_labels("maps.md", bad), bad
-    region = ("<!-- BEGIN schema_reference() (generated) -->\n| seed000 (15) |\n"
-              "<!-- END schema_reference() -->\nseed001 after it\n")
+    region = (
+        "<!-- BEGIN schema_reference() (generated) -->\n| seed000 (15) |\n"
+        "<!-- END schema_reference() -->\nseed001 after it\n"
+    )
     assert [n for n, _ in internal_labels("problem-files.md", region)] == [4]
     assert [n for n, _ in internal_labels("maps.md", region)] == [2, 4]  # exempt in one file only
     lost_end = "<!-- BEGIN study_reference() -->\nseed000 (13)\n\n## Next\nseed003\n"
     assert [n for n, _ in internal_labels("problem-files.md", lost_end)] == [5]
-    labels = "<!-- BEGIN internal labels -->\n| seed000 | Ankarali 2010 |\n<!-- END internal labels -->"
+    labels = (
+        "<!-- BEGIN internal labels -->\n| seed000 | Ankarali 2010 |\n<!-- END internal labels -->"
+    )
     assert internal_labels("references.md", labels) == []
     assert internal_labels("control.md", labels)
 
@@ -223,8 +275,10 @@ def test_documents_name_papers_by_author_and_year():
     for path in sorted(DOCS.glob("*.md")):
         for line, text in internal_labels(path.name, path.read_text(encoding="utf-8")):
             bad.append(f"docs/{path.name}:{line}: {text}")
-    assert not bad, ("name papers by first author and year (docs/references.md), not seed000/"
-                     "seed001/seed003:\n" + "\n".join(bad))
+    assert not bad, (
+        "name papers by first author and year (docs/references.md), not seed000/"
+        "seed001/seed003:\n" + "\n".join(bad)
+    )
 
 
 # -- (d) the tests that docs/references.md names exist --------------------------------------------

@@ -17,7 +17,8 @@ def test_a_backward_dip_inside_one_step_is_backward():
     # dx crosses zero at t = 0.381406 s and the leg lifts off at 0.384562 s with dx < 0; the
     # end of that integration step had dx > 0 again (the leg in tension pulls forward).
     s = slipoc.SLIP(m=1, k=713.9709331482912, l0=1).stride(
-        1.293430146635396, 1.4049756054640943, 0.25683024135915256)
+        1.293430146635396, 1.4049756054640943, 0.25683024135915256
+    )
     assert s.status == "backward"
     assert s.failure_state.t == pytest.approx(0.381406, abs=2e-6)
     assert abs(s.failure_state.dx) < 1e-12
@@ -92,17 +93,20 @@ def test_a_constant_control_is_checked_before_the_run(bad):
         slipoc.SLIP(m=1, k=1000, l0=1).simulate(3, 1.3, 3.0, control=bad)
 
 
-@pytest.mark.parametrize("state,feet,match", [
-    ((0.0, 0.9, 1.0, 0.0), (-5.0, 5.0), "hind leg length"),       # a 10 m stance
-    ((0.0, 0.9, 1.0, 0.0), (-0.1, 5.0), "fore leg length"),
-    ((0.0, 0.9, 1.0, 0.0), (0.3, -0.3), r"feet\[1\]"),             # feet in the wrong order
-    (None, (0.0, 0.3), "state"),
-    ((0.0, 0.9, 1.0), (0.0, 0.3), "state"),
-    ((0.0, 0.9, 1.0, 0.0), None, "feet"),
-    ((0.0, 0.9, 1.0, 0.0), (0.1,), "feet"),
-    ((0.0, -0.9, 1.0, 0.0), (-0.3, 0.3), "state.y"),
-    ((0.0, 0.9, math.nan, 0.0), (-0.3, 0.3), "state.dx"),
-])
+@pytest.mark.parametrize(
+    "state,feet,match",
+    [
+        ((0.0, 0.9, 1.0, 0.0), (-5.0, 5.0), "hind leg length"),  # a 10 m stance
+        ((0.0, 0.9, 1.0, 0.0), (-0.1, 5.0), "fore leg length"),
+        ((0.0, 0.9, 1.0, 0.0), (0.3, -0.3), r"feet\[1\]"),  # feet in the wrong order
+        (None, (0.0, 0.3), "state"),
+        ((0.0, 0.9, 1.0), (0.0, 0.3), "state"),
+        ((0.0, 0.9, 1.0, 0.0), None, "feet"),
+        ((0.0, 0.9, 1.0, 0.0), (0.1,), "feet"),
+        ((0.0, -0.9, 1.0, 0.0), (-0.3, 0.3), "state.y"),
+        ((0.0, 0.9, math.nan, 0.0), (-0.3, 0.3), "state.dx"),
+    ],
+)
 def test_double_stance_refuses_invalid_touchdown_states(state, feet, match):
     with pytest.raises(slipoc.InvalidParameterError, match=match):
         slipoc.BSLIP(m=80.0, k=16500.0, l0=1.0).double_stance(state, feet)
@@ -135,8 +139,9 @@ def test_an_ok_result_that_breaks_an_invariant_is_not_reported_ok():
 def test_the_conventions_table_lists_every_status_and_no_other():
     import pathlib
     import re
+
     doc = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "conventions.md").read_text()
-    section = doc[doc.index("## Statuses"):]
-    section = section[:section.index("\n## ", 3)]
+    section = doc[doc.index("## Statuses") :]
+    section = section[: section.index("\n## ", 3)]
     listed = set(re.findall(r"^\| `([a-z_]+)` \|", section, flags=re.M))
     assert listed == set(slipoc.STATUSES)

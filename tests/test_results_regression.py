@@ -70,8 +70,9 @@ import pytest
 
 HERE = pathlib.Path(__file__).resolve().parent
 BASELINE = HERE / "data" / "results_baseline"
-_spec = importlib.util.spec_from_file_location("make_results_baseline",
-                                               HERE / "data" / "make_results_baseline.py")
+_spec = importlib.util.spec_from_file_location(
+    "make_results_baseline", HERE / "data" / "make_results_baseline.py"
+)
 gen = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(gen)
 
@@ -105,8 +106,15 @@ CSV_EXCLUDED = {
     "inputs.csv": {"decision_time_s"},
     "fig9.csv": {"decision_time_median_s", "controlled_wall_s"},
     "roa_grid.csv": {"qp_median_s"},
-    "flat_plans.csv": {"time_total", "time_reference", "time_build", "time_solve",
-                       "time_solver", "iterations", "evaluations"},
+    "flat_plans.csv": {
+        "time_total",
+        "time_reference",
+        "time_build",
+        "time_solve",
+        "time_solver",
+        "iterations",
+        "evaluations",
+    },
 }
 #: Problems run only by ``pytest -m slow``, with the wall time of their run (--small,
 #: 2 shared cores, warm compile cache); the others take 2-10 s each, about 45 s in all.
@@ -122,6 +130,7 @@ STEMS = sorted(MANIFEST["problems"])
 
 # -- the comparison ---------------------------------------------------------------
 
+
 def excluded(path: tuple) -> bool:
     """Whether the value at ``path`` (keys and list indices) is not compared."""
     keys = [k for k in path if isinstance(k, str)]
@@ -129,7 +138,8 @@ def excluded(path: tuple) -> bool:
         return True
     for pattern in EXCLUDED_PATHS:
         if len(pattern) == len(path) and all(
-                p == "*" and isinstance(k, int) or p == k for p, k in zip(pattern, path)):
+            p == "*" and isinstance(k, int) or p == k for p, k in zip(pattern, path, strict=True)
+        ):
             return True
     return False
 
@@ -157,11 +167,10 @@ def numbers_equal(a: float, b: float, tol: float = TOL) -> bool:
 
 def addition_allowed(path: tuple) -> bool:
     """Whether a key new at ``path`` (absent from the baseline) is fine."""
-    return any(path[:len(p)] == p for p in ADDITIONS_ALLOWED)
+    return any(path[: len(p)] == p for p in ADDITIONS_ALLOWED)
 
 
-def compare_json(expected, actual, path: tuple = (), tol: float = TOL,
-                 skip=excluded) -> list[str]:
+def compare_json(expected, actual, path: tuple = (), tol: float = TOL, skip=excluded) -> list[str]:
     """The differences of ``actual`` from ``expected``, one message per JSON path."""
     out: list[str] = []
     where = format_path(path)
@@ -172,19 +181,22 @@ def compare_json(expected, actual, path: tuple = (), tol: float = TOL,
             out.append(f"{format_path(path + (k,))}: missing (baseline {expected[k]!r:.80})")
         for k in sorted(ak - ek, key=str):
             if not addition_allowed(path + (k,)):
-                out.append(f"{format_path(path + (k,))}: not in the baseline "
-                           f"(new {actual[k]!r:.80})")
+                out.append(
+                    f"{format_path(path + (k,))}: not in the baseline (new {actual[k]!r:.80})"
+                )
         for k in sorted(ek & ak, key=str):
             out += compare_json(expected[k], actual[k], path + (k,), tol, skip)
     elif isinstance(expected, list) and isinstance(actual, list):
         if len(expected) != len(actual):
             out.append(f"{where}: length {len(actual)}, baseline {len(expected)}")
-        for i, (e, a) in enumerate(zip(expected, actual)):
+        for i, (e, a) in enumerate(zip(expected, actual, strict=True)):
             out += compare_json(e, a, path + (i,), tol, skip)
     elif _is_number(expected) and _is_number(actual):
         if not numbers_equal(float(expected), float(actual), tol):
-            out.append(f"{where}: baseline {expected!r}, new {actual!r} "
-                       f"(difference {float(actual) - float(expected):.3g})")
+            out.append(
+                f"{where}: baseline {expected!r}, new {actual!r} "
+                f"(difference {float(actual) - float(expected):.3g})"
+            )
     elif type(expected) is not type(actual) or expected != actual:
         out.append(f"{where}: baseline {expected!r:.200}, new {actual!r:.200}")
     return out
@@ -200,6 +212,7 @@ def _cell(s: str):
 def compare_csv(expected: pathlib.Path, actual: pathlib.Path, tol: float = TOL) -> list[str]:
     """The differences of the CSV table ``actual`` from ``expected``, by column name."""
     skip = CSV_EXCLUDED.get(expected.name, set())
+
     def read(path):
         with open(path, newline="") as f:
             reader = csv.DictReader(f)
@@ -213,13 +226,16 @@ def compare_csv(expected: pathlib.Path, actual: pathlib.Path, tol: float = TOL) 
     out += [f"{name}: column {c!r} not in the baseline" for c in acols if c not in ecols]
     if len(erows) != len(arows):
         out.append(f"{name}: {len(arows)} rows, baseline {len(erows)}")
-    for i, (er, ar) in enumerate(zip(erows, arows)):
+    for i, (er, ar) in enumerate(zip(erows, arows, strict=True)):
         for c in ecols:
             if c not in acols:
                 continue
             e, a = _cell(er[c]), _cell(ar[c])
-            same = (numbers_equal(e, a, tol) if isinstance(e, float) and isinstance(a, float)
-                    else e == a)
+            same = (
+                numbers_equal(e, a, tol)
+                if isinstance(e, float) and isinstance(a, float)
+                else e == a
+            )
             if not same:
                 out.append(f"{name} row {i} column {c}: baseline {er[c]!r}, new {ar[c]!r}")
     return out
@@ -232,6 +248,7 @@ def report(problems: list[str], limit: int = 40) -> str:
 
 
 # -- the runs -----------------------------------------------------------------------
+
 
 @pytest.fixture(scope="session")
 def run_problem(tmp_path_factory):
@@ -248,7 +265,8 @@ def run_problem(tmp_path_factory):
         proc, _ = gen.run(problem, out)
         assert proc.returncode == 0, (
             f"{' '.join(gen.command(problem, out))} exited {proc.returncode}:\n"
-            f"{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}")
+            f"{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}"
+        )
         return out
 
     return run
@@ -286,28 +304,37 @@ def test_csv_tables_match_baseline(stem, run_problem):
 
 # -- the comparison itself ----------------------------------------------------------
 
+
 def _doc():
-    return {"status": "ok", "reason": "", "slipoc_version": "0.1.0",
-            "apex": [{"t": 0.0, "y": 1.6, "dx": 3.0}, {"t": 0.71, "y": 1.5999, "dx": 3.1}],
-            "solver": {"cost": 4.5e-05, "iterations": 12, "return_status": "Solve_Succeeded",
-                       "build_s": 0.2},
-            "stats": {"wall_time_s": 1.0, "n_events": 7, "integrator_steps": 65},
-            "strides": [{"stance_time": 0.067, "stats": {"steps": 15, "phases": 3}}],
-            "extra": {"max_replay_deviation": 1.2e-11, "missing": None, "ratio": math.nan}}
+    return {
+        "status": "ok",
+        "reason": "",
+        "slipoc_version": "0.1.0",
+        "apex": [{"t": 0.0, "y": 1.6, "dx": 3.0}, {"t": 0.71, "y": 1.5999, "dx": 3.1}],
+        "solver": {
+            "cost": 4.5e-05,
+            "iterations": 12,
+            "return_status": "Solve_Succeeded",
+            "build_s": 0.2,
+        },
+        "stats": {"wall_time_s": 1.0, "n_events": 7, "integrator_steps": 65},
+        "strides": [{"stance_time": 0.067, "stats": {"steps": 15, "phases": 3}}],
+        "extra": {"max_replay_deviation": 1.2e-11, "missing": None, "ratio": math.nan},
+    }
 
 
 def test_compare_json_accepts_equal_documents_and_tolerance():
     a, b = _doc(), _doc()
     assert compare_json(a, b) == []
-    b["apex"][1]["y"] *= 1 + 5e-10                 # inside 1e-9 relative
-    b["extra"]["max_replay_deviation"] = 1.7e-11   # inside 1e-9 absolute
-    b["solver"]["iterations"] = 40                  # solver statistics
-    b["solver"]["build_s"] = 9.0                    # timings
+    b["apex"][1]["y"] *= 1 + 5e-10  # inside 1e-9 relative
+    b["extra"]["max_replay_deviation"] = 1.7e-11  # inside 1e-9 absolute
+    b["solver"]["iterations"] = 40  # solver statistics
+    b["solver"]["build_s"] = 9.0  # timings
     b["stats"]["wall_time_s"] = 3.0
     b["stats"]["integrator_steps"] = 99
     b["strides"][0]["stats"]["steps"] = 16
-    b["slipoc_version"] = "0.2.0"                   # version
-    del b["solver"]["build_s"]                      # an excluded key may disappear
+    b["slipoc_version"] = "0.2.0"  # version
+    del b["solver"]["build_s"]  # an excluded key may disappear
     assert compare_json(a, b) == []
 
 
@@ -322,22 +349,26 @@ def test_compare_json_reports_a_perturbed_number_with_its_path_and_both_values()
 
 def test_compare_json_reports_a_perturbed_number_of_a_real_baseline():
     a = json.loads((BASELINE / "running_deadbeat" / "results.json").read_text())
-    b = json.loads(json.dumps(a))                  # a scratch copy
+    b = json.loads(json.dumps(a))  # a scratch copy
     assert compare_json(a, b) == []
     b["strides"][2]["events"]["bottom"]["y"] += 1e-6
     b["stats"]["wall_time_s"] += 5.0
     problems = compare_json(a, b)
     y = a["strides"][2]["events"]["bottom"]["y"]
-    assert problems == [(f"strides[2].events.bottom.y: baseline {y!r}, new {y + 1e-6!r} "
-                         f"(difference {(y + 1e-6) - y:.3g})")]
+    assert problems == [
+        (
+            f"strides[2].events.bottom.y: baseline {y!r}, new {y + 1e-6!r} "
+            f"(difference {(y + 1e-6) - y:.3g})"
+        )
+    ]
 
 
 def test_compare_json_reports_physics_strings_and_structure():
     a = _doc()
     b = _doc()
-    b["solver"]["cost"] = 4.6e-05 + 1.0                       # a cost
-    b["strides"][0]["stance_time"] = 0.068                    # simulated time, not a timing
-    b["strides"][0]["stats"]["phases"] = 4                    # a result in a stats table
+    b["solver"]["cost"] = 4.6e-05 + 1.0  # a cost
+    b["strides"][0]["stance_time"] = 0.068  # simulated time, not a timing
+    b["strides"][0]["stats"]["phases"] = 4  # a result in a stats table
     b["stats"]["n_events"] = 6
     b["status"] = "failed"
     b["solver"]["return_status"] = "Maximum_Iterations_Exceeded"
@@ -347,14 +378,22 @@ def test_compare_json_reports_physics_strings_and_structure():
     b["extra"]["new_key"] = 1
     del b["reason"]
     problems = "\n".join(compare_json(a, b))
-    for fragment in ("solver.cost:", "strides[0].stance_time:", "strides[0].stats.phases:",
-                     "stats.n_events:", "status: baseline 'ok', new 'failed'",
-                     "solver.return_status:", "extra.missing: baseline None, new 0.0",
-                     "extra.ratio: baseline nan, new 1.0", "apex: length 3, baseline 2",
-                     "extra.new_key: not in the baseline", "reason: missing"):
+    for fragment in (
+        "solver.cost:",
+        "strides[0].stance_time:",
+        "strides[0].stats.phases:",
+        "stats.n_events:",
+        "status: baseline 'ok', new 'failed'",
+        "solver.return_status:",
+        "extra.missing: baseline None, new 0.0",
+        "extra.ratio: baseline nan, new 1.0",
+        "apex: length 3, baseline 2",
+        "extra.new_key: not in the baseline",
+        "reason: missing",
+    ):
         assert fragment in problems, fragment
-    assert compare_json({"n": 1}, {"n": True}) != []             # a bool is not a number
-    assert compare_json({"n": 2}, {"n": 2.0}) == []               # but int 2 is float 2.0
+    assert compare_json({"n": 1}, {"n": True}) != []  # a bool is not a number
+    assert compare_json({"n": 2}, {"n": 2.0}) == []  # but int 2 is float 2.0
 
 
 def test_compare_json_accepts_a_new_option_in_the_problem_echo_only():
@@ -366,7 +405,8 @@ def test_compare_json_accepts_a_new_option_in_the_problem_echo_only():
     b["extra"]["fd_step"] = 1e-6
     assert compare_json(a, b) == [
         "extra.fd_step: not in the baseline (new 1e-06)",
-        "problem.study.tol: baseline 1e-09, new 1e-08 (difference 9e-09)"]
+        "problem.study.tol: baseline 1e-09, new 1e-08 (difference 9e-09)",
+    ]
 
 
 def test_compare_csv_reports_the_cell(tmp_path):
@@ -378,7 +418,8 @@ def test_compare_csv_reports_the_cell(tmp_path):
     assert compare_csv(tmp_path / "a" / "controller.csv", tmp_path / "b" / "controller.csv") == []
     (tmp_path / "b" / "controller.csv").write_text(rows.replace("0.5,", "0.500001,"))
     assert compare_csv(tmp_path / "a" / "controller.csv", tmp_path / "b" / "controller.csv") == [
-        "controller.csv row 1 column t: baseline '0.5', new '0.500001'"]
+        "controller.csv row 1 column t: baseline '0.5', new '0.500001'"
+    ]
 
 
 def test_every_excluded_key_of_the_baseline_is_a_timing_or_a_statistic():
@@ -399,13 +440,28 @@ def test_every_excluded_key_of_the_baseline_is_a_timing_or_a_statistic():
     for stem in STEMS:
         walk(json.loads((BASELINE / stem / "results.json").read_text()), ())
     assert hidden == {
-        "slipoc_version", "problem_file", "problem.output.dir",
-        "solver.iterations", "solver.iter_count", "solver.stance_iterations_max",
-        "stats.integrator_steps", "strides[*].stats.steps", "steps[*].stats.steps",
-        "stats.wall_time_s", "solver.wall_time_s", "solver.sweep_wall_time_s",
-        "solver.build_s", "solver.solve_s", "solver.total_s", "solver.ipopt_nlp_eval_s",
-        "solver.step_time_median_s", "solver.step_time_max_s",
-        "solver.controller_step_time_median_s", "solver.decision_time_median_s",
-        "inputs[*].decision_time_s", "steps[*].inputs.decision_time_s",
-        "solver.flight_time_median", "solver.stance_replan_time_median",
+        "slipoc_version",
+        "problem_file",
+        "problem.output.dir",
+        "solver.iterations",
+        "solver.iter_count",
+        "solver.stance_iterations_max",
+        "stats.integrator_steps",
+        "strides[*].stats.steps",
+        "steps[*].stats.steps",
+        "stats.wall_time_s",
+        "solver.wall_time_s",
+        "solver.sweep_wall_time_s",
+        "solver.build_s",
+        "solver.solve_s",
+        "solver.total_s",
+        "solver.ipopt_nlp_eval_s",
+        "solver.step_time_median_s",
+        "solver.step_time_max_s",
+        "solver.controller_step_time_median_s",
+        "solver.decision_time_median_s",
+        "inputs[*].decision_time_s",
+        "steps[*].inputs.decision_time_s",
+        "solver.flight_time_median",
+        "solver.stance_replan_time_median",
     }

@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from oracles import cartesian_stride
 from scipy.integrate import simpson
 
 import slipoc
-from oracles import cartesian_stride
 
 EVENTS = ("touchdown", "bottom", "liftoff", "apex")
 
@@ -28,7 +28,11 @@ def test_reference_strides_agree(reference_strides):
             ours, theirs = getattr(s, name), ref[name]
             for a, b_ in (("t", "t"), ("x", "x"), ("y", "y"), ("dx", "xdot")):
                 worst = max(worst, abs(getattr(ours, a) - theirs[b_]))
-                assert getattr(ours, a) == pytest.approx(theirs[b_], abs=1e-8), (case["id"], name, a)
+                assert getattr(ours, a) == pytest.approx(theirs[b_], abs=1e-8), (
+                    case["id"],
+                    name,
+                    a,
+                )
         for name in ("touchdown", "bottom", "liftoff"):
             for a in ("r", "theta", "rdot", "thetadot"):
                 assert getattr(s, name).extra[a] == pytest.approx(ref[name][a], abs=1e-8)
@@ -65,8 +69,9 @@ def test_agrees_with_independent_cartesian_integration(seed):
     k_d = k * rng.uniform(0.9, 1.3) if seed % 2 else None
     r_lo = rng.uniform(0.95, 1.0) if seed % 3 == 0 else None
     ground = rng.uniform(-0.1, 0.1) if seed >= 3 else 0.0
-    s = leg.stride(ya, va, th, decompression_stiffness=k_d, liftoff_length=r_lo,
-                   ground_height=ground)
+    s = leg.stride(
+        ya, va, th, decompression_stiffness=k_d, liftoff_length=r_lo, ground_height=ground
+    )
     ref = cartesian_stride(1.0, k, 1.0, b, 9.81, ya, va, th, k_d=k_d, r_lo=r_lo, ground=ground)
     assert s.ok, s.reason
     for name in EVENTS:
@@ -100,6 +105,7 @@ def test_damping_only_dissipates_and_equals_quadrature():
     # Loss = quadrature of b rdot^2 over the stance, with rdot from the dense output:
     # rdot = (X dx + Y dy) / r with the foot at (foot_x, 0).
     from slipoc.sim.running import Tolerances, stride
+
     d = stride(m, k, 1.0, b, 9.81, 1.3, 2.5, 0.22, dense=True, tolerances=Tolerances(dense_dt=2e-5))
     tr = d.trajectory
     st = tr["phase"] == "stance"
@@ -108,8 +114,7 @@ def test_damping_only_dissipates_and_equals_quadrature():
     # Two stance phases share the bottom sample: integrate each separately.
     t = tr["t"][st]
     split = int(np.argmin(np.abs(t - d.bottom.t))) + 1
-    loss = (simpson(b * rdot[:split] ** 2, x=t[:split])
-            + simpson(b * rdot[split:] ** 2, x=t[split:]))
+    loss = simpson(b * rdot[:split] ** 2, x=t[:split]) + simpson(b * rdot[split:] ** 2, x=t[split:])
     assert s.touchdown.E - s.liftoff.E == pytest.approx(loss, rel=1e-8)
     ref = cartesian_stride(m, k, 1.0, b, 9.81, 1.3, 2.5, 0.22)
     assert s.touchdown.E - s.liftoff.E == pytest.approx(ref["dissipated"], rel=1e-9)
@@ -182,11 +187,16 @@ def test_stance_time_limit_gives_no_liftoff():
     assert s.status == "no_liftoff" and "time limit" in s.reason
 
 
-@pytest.mark.parametrize("kwargs,name", [
-    (dict(m=-1.0, k=1.0, l0=1.0), "m"), (dict(m=1.0, k=0.0, l0=1.0), "k"),
-    (dict(m=1.0, k=1.0, l0=float("nan")), "l0"), (dict(m=1.0, k=1.0, l0=1.0, b=-0.1), "b"),
-    (dict(m=1.0, k=1.0, l0=1.0, g=float("inf")), "g"),
-])
+@pytest.mark.parametrize(
+    "kwargs,name",
+    [
+        (dict(m=-1.0, k=1.0, l0=1.0), "m"),
+        (dict(m=1.0, k=0.0, l0=1.0), "k"),
+        (dict(m=1.0, k=1.0, l0=float("nan")), "l0"),
+        (dict(m=1.0, k=1.0, l0=1.0, b=-0.1), "b"),
+        (dict(m=1.0, k=1.0, l0=1.0, g=float("inf")), "g"),
+    ],
+)
 def test_bad_parameters_raise_named_error(kwargs, name):
     with pytest.raises(slipoc.InvalidParameterError, match=rf"^{name} must be") as e:
         slipoc.SLIP(**kwargs)
@@ -194,14 +204,19 @@ def test_bad_parameters_raise_named_error(kwargs, name):
     assert e.value.name == name
 
 
-@pytest.mark.parametrize("kwargs,name", [
-    (dict(apex_height=-1.0, apex_speed=1.0, touchdown_angle=0.1), "apex_height"),
-    (dict(apex_height=1.2, apex_speed=float("nan"), touchdown_angle=0.1), "apex_speed"),
-    (dict(apex_height=1.2, apex_speed=1.0, touchdown_angle=1.6), "touchdown_angle"),
-    (dict(apex_height=1.2, apex_speed=1.0, touchdown_angle=0.1, liftoff_length=1.2),
-     "liftoff_length"),
-    (dict(apex_height=1.2, apex_speed=1.0, touchdown_angle=0.1, method="magic"), "method"),
-])
+@pytest.mark.parametrize(
+    "kwargs,name",
+    [
+        (dict(apex_height=-1.0, apex_speed=1.0, touchdown_angle=0.1), "apex_height"),
+        (dict(apex_height=1.2, apex_speed=float("nan"), touchdown_angle=0.1), "apex_speed"),
+        (dict(apex_height=1.2, apex_speed=1.0, touchdown_angle=1.6), "touchdown_angle"),
+        (
+            dict(apex_height=1.2, apex_speed=1.0, touchdown_angle=0.1, liftoff_length=1.2),
+            "liftoff_length",
+        ),
+        (dict(apex_height=1.2, apex_speed=1.0, touchdown_angle=0.1, method="magic"), "method"),
+    ],
+)
 def test_bad_stride_inputs_raise_named_error(kwargs, name):
     with pytest.raises(slipoc.InvalidParameterError, match=rf"^{name} must be"):
         slipoc.SLIP(1.0, 1000.0, 1.0).stride(**kwargs)
@@ -217,7 +232,7 @@ def test_simulate_chains_strides_with_a_control_callback():
 
     run = leg.simulate(4, 1.4, 3.0, control)
     assert run.ok and len(run.events) == 5 and [i for i, _ in seen] == [0, 1, 2, 3]
-    for a, b_ in zip(run.events[:-1], run.events[1:]):
+    for a, b_ in zip(run.events[:-1], run.events[1:], strict=True):
         assert b_.t > a.t and b_.x > a.x
         assert b_.y == pytest.approx(1.4, abs=1e-8)
     # Chained positions equal the sum of the per-stride advances.

@@ -35,8 +35,15 @@ def test_radial_solution_integrates_seed000_eq5():
     seg = _Segment(1.0, -2.2, 0.15, m * l0**2 * w, m, k, l0, b, g)
     wn2 = k / m + 3 * w**2
     F = -g + l0 * k / m + 4 * l0 * w**2
-    sol = solve_ivp(lambda t, y: [y[1], F - b / m * y[1] - wn2 * y[0]], (0, 0.1), [1.0, -2.2],
-                    method="DOP853", rtol=1e-12, atol=1e-13, dense_output=True)
+    sol = solve_ivp(
+        lambda t, y: [y[1], F - b / m * y[1] - wn2 * y[0]],
+        (0, 0.1),
+        [1.0, -2.2],
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-13,
+        dense_output=True,
+    )
     for t in (0.01, 0.05, 0.1):
         assert _eval(seg.osc.r(t)) == pytest.approx(sol.sol(t)[0], abs=1e-10)
 
@@ -47,9 +54,15 @@ def _stance_numbers(method, xs, p, kd):
 
 
 @settings(max_examples=80, deadline=None)
-@given(ya=st.floats(1.15, 1.75), va=st.floats(1.0, 5.0), k=st.floats(250.0, 2000.0),
-       trel=st.floats(-0.15, 0.25), zeta=st.floats(0.0, 0.5), kd_ratio=st.floats(0.8, 1.3),
-       method=st.sampled_from(METHODS))
+@given(
+    ya=st.floats(1.15, 1.75),
+    va=st.floats(1.0, 5.0),
+    k=st.floats(250.0, 2000.0),
+    trel=st.floats(-0.15, 0.25),
+    zeta=st.floats(0.0, 0.5),
+    kd_ratio=st.floats(0.8, 1.3),
+    method=st.sampled_from(METHODS),
+)
 def test_branch_logic_over_the_seed000_domain(ya, va, k, trel, zeta, kd_ratio, method):
     """No NaN, no negative time, and the liftoff is the first root after the bottom."""
     leg = slipoc.SLIP(1.0, k, 1.0, 2 * zeta * math.sqrt(k))
@@ -127,8 +140,11 @@ def test_damped_map_energy_correction_matches_its_closed_form_loss():
     leg = slipoc.SLIP(1.0, 1200.0, 1.0, 8.0)
     s = leg.stride(1.3, 2.5, 0.22, method="damped")
     f = stance_function("damped")
-    out = f(np.array([s.touchdown.r, s.touchdown.theta, s.touchdown.rdot, s.touchdown.thetadot]),
-            np.array(leg.params()), 1200.0)
+    out = f(
+        np.array([s.touchdown.r, s.touchdown.theta, s.touchdown.rdot, s.touchdown.thetadot]),
+        np.array(leg.params()),
+        1200.0,
+    )
     loss = float(out[7])
     assert s.energy["E_lo"] == pytest.approx(s.start.E - loss, rel=1e-10)
     ex = leg.stride(1.3, 2.5, 0.22)
@@ -143,23 +159,35 @@ def test_return_map_jacobian_matches_finite_differences():
     for j, h in enumerate((1e-6, 1e-6)):
         e = np.zeros(2)
         e[j] = h
-        fd = (np.array(f(x + e, u, 0.0, leg.params())[0]) -
-              np.array(f(x - e, u, 0.0, leg.params())[0])) / (2 * h)
+        fd = (
+            np.array(f(x + e, u, 0.0, leg.params())[0])
+            - np.array(f(x - e, u, 0.0, leg.params())[0])
+        ) / (2 * h)
         np.testing.assert_allclose(A[:, j], fd.ravel(), rtol=1e-6, atol=1e-8)
     e = np.array([0.0, 1e-3])
-    fd = (np.array(f(x, u + e, 0.0, leg.params())[0]) -
-          np.array(f(x, u - e, 0.0, leg.params())[0])) / 2e-3
+    fd = (
+        np.array(f(x, u + e, 0.0, leg.params())[0]) - np.array(f(x, u - e, 0.0, leg.params())[0])
+    ) / 2e-3
     np.testing.assert_allclose(B[:, 1], fd.ravel(), rtol=1e-5, atol=1e-10)
 
 
 def test_periodic_gait_on_the_maps_and_refined_on_the_exact_model():
     leg = slipoc.SLIP(1.0, 1000.0, 1.0, 3.0)
     g = leg.periodic_gait(1.3, 3.0, "damped").raise_for_status()
-    x = leg.periodic_gait(1.3, 3.0, "exact", touchdown_angle=g.inputs["touchdown_angle"],
-                          decompression_stiffness=g.inputs["decompression_stiffness"])
+    x = leg.periodic_gait(
+        1.3,
+        3.0,
+        "exact",
+        touchdown_angle=g.inputs["touchdown_angle"],
+        decompression_stiffness=g.inputs["decompression_stiffness"],
+    )
     assert x.ok and x.residual < 1e-8
-    s = leg.stride(1.3, 3.0, x.inputs["touchdown_angle"],
-                   decompression_stiffness=x.inputs["decompression_stiffness"])
+    s = leg.stride(
+        1.3,
+        3.0,
+        x.inputs["touchdown_angle"],
+        decompression_stiffness=x.inputs["decompression_stiffness"],
+    )
     assert s.apex.y == pytest.approx(1.3, abs=1e-8) and s.apex.dx == pytest.approx(3.0, abs=1e-8)
     assert x.inputs["touchdown_angle"] == pytest.approx(g.inputs["touchdown_angle"], abs=5e-3)
     # Lossless: energy conservation shows up as an eigenvalue 1.
@@ -169,10 +197,16 @@ def test_periodic_gait_on_the_maps_and_refined_on_the_exact_model():
 
 def test_fixed_point_for_given_inputs():
     from slipoc.periodic import fixed_point
+
     leg = slipoc.SLIP(1.0, 1000.0, 1.0, 3.0)
     g = leg.periodic_gait(1.3, 3.0, "damped")
-    fp = fixed_point(leg, g.inputs["touchdown_angle"], g.inputs["decompression_stiffness"],
-                     (1.32, 2.95), "damped")
+    fp = fixed_point(
+        leg,
+        g.inputs["touchdown_angle"],
+        g.inputs["decompression_stiffness"],
+        (1.32, 2.95),
+        "damped",
+    )
     assert fp.ok
     assert fp.apex[0] == pytest.approx(1.3, abs=1e-7) and fp.apex[1] == pytest.approx(3.0, abs=1e-7)
 
@@ -183,8 +217,9 @@ def test_underdamping_is_enforced_with_a_clear_error():
     with pytest.raises(slipoc.InvalidParameterError, match=r"^zeta0 must be < 1"):
         leg.stride(1.4, 2.0, 0.2, method="damped")
     with pytest.raises(slipoc.InvalidParameterError, match="decompression_stiffness"):
-        slipoc.SLIP(1.0, 1000.0, 1.0, 25.0).stride(1.4, 2.0, 0.2, method="damped",
-                                                   decompression_stiffness=100.0)
+        slipoc.SLIP(1.0, 1000.0, 1.0, 25.0).stride(
+            1.4, 2.0, 0.2, method="damped", decompression_stiffness=100.0
+        )
 
 
 def test_stance_map_function_is_symbolic_and_compiles():

@@ -16,12 +16,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from slipoc import ProblemFileError
+from slipoc import ProblemFileError, studies
 from slipoc import problem as P
-from slipoc import studies
-from slipoc.options import Scaled
-from slipoc.options import (Array, Axis, AxisOf, Count, Number, Range, Schema, Table, Text,
-                            _toml_value, documented, param)
+from slipoc.options import (
+    Array,
+    Axis,
+    AxisOf,
+    Count,
+    Number,
+    Range,
+    Scaled,
+    Schema,
+    Table,
+    Text,
+    _toml_value,
+    documented,
+    param,
+)
 from slipoc.options import OptionError as Bad
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -73,12 +84,12 @@ def test_axis_is_increasing_and_its_values_have_the_declared_kind():
     a = AxisOf(Number(0.0, low_open=True))
     assert list(a.check({"low": 1, "high": 2, "n": 3}).values()) == [1.0, 1.5, 2.0]
     assert list(a.check({"low": 1, "high": 1, "n": 1}).values()) == [1.0]
-    assert bad(a, {"low": 2, "high": 1, "n": 3}).parts == ("high",)   # reversed
-    assert bad(a, {"low": 1, "high": 1, "n": 3}).parts == ("high",)   # repeated values
-    assert bad(a, {"low": 1, "high": 2, "n": 1}).parts == ("high",)   # high would be dropped
+    assert bad(a, {"low": 2, "high": 1, "n": 3}).parts == ("high",)  # reversed
+    assert bad(a, {"low": 1, "high": 1, "n": 3}).parts == ("high",)  # repeated values
+    assert bad(a, {"low": 1, "high": 2, "n": 1}).parts == ("high",)  # high would be dropped
     assert bad(a, {"low": 1, "high": 2, "n": 0}).parts == ("n",)
     assert bad(a, {"low": -1, "high": 2, "n": 3}).parts == ("low",)
-    assert bad(a, Axis(low=0.0, high=2.0, n=3)).parts == ("low",)     # Python objects too
+    assert bad(a, Axis(low=0.0, high=2.0, n=3)).parts == ("low",)  # Python objects too
     assert "(0, inf)" in a.describe()
 
 
@@ -148,15 +159,18 @@ def test_every_count_range_pair_and_grid_uses_its_kind(cls):
             if isinstance(k, Number) and k.integer and f.name not in NOT_COUNTS:
                 assert isinstance(k, Count), f"{cls.__name__}.{f.name}: declare it a Count"
             if isinstance(k, Table):
-                assert k.cls is not Axis or isinstance(k, AxisOf), \
+                assert k.cls is not Axis or isinstance(k, AxisOf), (
                     f"{cls.__name__}.{f.name}: a grid axis is AxisOf(value kind)"
+                )
         if "[lower, upper]" in doc:
-            assert any(isinstance(k, Range) for k in kinds_of(kind)), \
+            assert any(isinstance(k, Range) for k in kinds_of(kind)), (
                 f"{cls.__name__}.{f.name}: a range pair is a Range"
+            )
         if f.name.endswith("_min") and f.name[:-4] + "_max" in names:
             upper = next(g for g in dataclasses.fields(cls) if g.name == f.name[:-4] + "_max")
-            assert ("above", f.name) in upper.metadata["order"], \
+            assert ("above", f.name) in upper.metadata["order"], (
                 f"{cls.__name__}.{upper.name}: declare above={f.name!r}"
+            )
 
 
 # -- mutations of every shipped problem file ------------------------------------------------------
@@ -172,8 +186,11 @@ def write(doc: dict) -> str:
 
 def plain(v):
     if dataclasses.is_dataclass(v):
-        return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)
-                if getattr(v, f.name) is not None}
+        return {
+            f.name: plain(getattr(v, f.name))
+            for f in dataclasses.fields(v)
+            if getattr(v, f.name) is not None
+        }
     return list(v) if isinstance(v, tuple) else v
 
 
@@ -182,8 +199,7 @@ def full_doc(problem, text):
     doc = tomllib.loads(text)
     section = "study" if problem.study is not None else "simulation"
     opts = problem.study.options if problem.study is not None else problem.simulation
-    doc[section] = ({"type": problem.study.type} if problem.study is not None else {}) | \
-        plain(opts)
+    doc[section] = ({"type": problem.study.type} if problem.study is not None else {}) | plain(opts)
     return doc, section, opts
 
 
@@ -212,10 +228,13 @@ def mutations(obj, parts=()):
                     yield here, [v[0], *v], here + (1,), "twice"
             if isinstance(k, AxisOf) and isinstance(v, Axis):
                 if v.n > 1:
-                    yield here, {"low": v.high, "high": v.low, "n": v.n}, here + ("high",), \
-                        "must be >"
-                yield here, {"low": v.low, "high": v.low + 1.0, "n": 1}, here + ("high",), \
-                    "n = 1"
+                    yield (
+                        here,
+                        {"low": v.high, "high": v.low, "n": v.n},
+                        here + ("high",),
+                        "must be >",
+                    )
+                yield here, {"low": v.low, "high": v.low + 1.0, "n": 1}, here + ("high",), "n = 1"
         if isinstance(v, Schema):
             yield from mutations(v, here)
 
@@ -246,8 +265,16 @@ for _path in PROBLEMS:
 
 def test_the_mutations_cover_every_shape():
     words = {c[-1] for c in CASES}
-    assert {"out of range", "lower < upper", "two values", "must not be empty",
-            "strictly increasing", "twice", "must be >", "n = 1"} <= words
+    assert {
+        "out of range",
+        "lower < upper",
+        "two values",
+        "must not be empty",
+        "strictly increasing",
+        "twice",
+        "must be >",
+        "n = 1",
+    } <= words
     assert {"height_min", "speed_min", "noise_min", "n_strides"} <= words  # order relations
     assert len(CASES) > 60
 
@@ -262,11 +289,14 @@ def test_the_full_rewrite_of_each_shipped_file_loads_back_equal(name, tmp_path):
     assert again.study == problem.study and again.simulation == problem.simulation
 
 
-@pytest.mark.parametrize("name,section,parts,value,error_parts,words", CASES,
-                         ids=[f"{c[0][:-5]}:{dotted(c[2])}={_toml_value(c[3])[:24]}"
-                              for c in CASES])
-def test_a_broken_shape_is_refused_with_key_path_and_line(name, section, parts, value,
-                                                          error_parts, words, tmp_path):
+@pytest.mark.parametrize(
+    "name,section,parts,value,error_parts,words",
+    CASES,
+    ids=[f"{c[0][:-5]}:{dotted(c[2])}={_toml_value(c[3])[:24]}" for c in CASES],
+)
+def test_a_broken_shape_is_refused_with_key_path_and_line(
+    name, section, parts, value, error_parts, words, tmp_path
+):
     problem = P.load(ROOT / "problems" / name)
     doc, _, _ = full_doc(problem, (ROOT / "problems" / name).read_text())
     set_in(doc[section], parts, value)
@@ -295,8 +325,12 @@ def line_with(text, needle):
 
 
 def test_fig9_with_an_unreachable_energy_level_is_refused_before_running(tmp_path):
-    f, text = shipped("seed001_fig9.toml", "energies = [806.0, 816.0, 826.0, 836.0, 846.0]",
-                      "energies = [1.0]", tmp_path)
+    f, text = shipped(
+        "seed001_fig9.toml",
+        "energies = [806.0, 816.0, 826.0, 836.0, 846.0]",
+        "energies = [1.0]",
+        tmp_path,
+    )
     with pytest.raises(ProblemFileError) as e:
         P.load(f)
     assert e.value.key_path == "study.energies[0]"
@@ -312,18 +346,36 @@ def test_one_unreachable_level_among_good_ones_is_named(name, tmp_path):
     assert e.value.key_path == "study.energies[0]"
 
 
-@pytest.mark.parametrize("name,old,new,key", [
-    ("seed001_fig9.toml", "example = { energy = 806.0, vlo_height = 0.92 }",
-     "example = { energy = 700.0, vlo_height = 0.92 }", "study.example.energy"),
-    ("seed001_fig10.toml", "example = { energy = 806.0, vlo_height = 0.96 }",
-     "example = { energy = 806.0, vlo_height = 1.5 }", "study.example.vlo_height"),
-    ("seed001_fig9.toml", "vlo_height = { low = 0.90,", "vlo_height = { low = 0.01,",
-     "study.vlo_height.low"),
-    ("seed001_fig10.toml", "vlo_height = { low = 0.90, high = 1.0,",
-     "vlo_height = { low = 0.90, high = 1.1,", "study.vlo_height.high"),
-])
-def test_walking_grid_and_example_are_checked_against_the_model(name, old, new, key,
-                                                                 tmp_path):
+@pytest.mark.parametrize(
+    "name,old,new,key",
+    [
+        (
+            "seed001_fig9.toml",
+            "example = { energy = 806.0, vlo_height = 0.92 }",
+            "example = { energy = 700.0, vlo_height = 0.92 }",
+            "study.example.energy",
+        ),
+        (
+            "seed001_fig10.toml",
+            "example = { energy = 806.0, vlo_height = 0.96 }",
+            "example = { energy = 806.0, vlo_height = 1.5 }",
+            "study.example.vlo_height",
+        ),
+        (
+            "seed001_fig9.toml",
+            "vlo_height = { low = 0.90,",
+            "vlo_height = { low = 0.01,",
+            "study.vlo_height.low",
+        ),
+        (
+            "seed001_fig10.toml",
+            "vlo_height = { low = 0.90, high = 1.0,",
+            "vlo_height = { low = 0.90, high = 1.1,",
+            "study.vlo_height.high",
+        ),
+    ],
+)
+def test_walking_grid_and_example_are_checked_against_the_model(name, old, new, key, tmp_path):
     f, text = shipped(name, old, new, tmp_path)
     with pytest.raises(ProblemFileError) as e:
         P.load(f)
@@ -334,16 +386,17 @@ def test_fig9_built_in_python_refuses_an_empty_grid_before_running():
     from slipoc.bslip import BSLIP
     from slipoc.studies import StudyContext
     from slipoc.studies.walking import TouchdownPolicyStudy, _run_fig9
-    ctx = StudyContext(BSLIP(80.0, 16500.0, 1.0), TouchdownPolicyStudy(energies=[1.0]),
-                       progress=False)
+
+    ctx = StudyContext(
+        BSLIP(80.0, 16500.0, 1.0), TouchdownPolicyStudy(energies=[1.0]), progress=False
+    )
     with pytest.raises(ProblemFileError) as e:
         _run_fig9(ctx)
     assert e.value.key_path == "study.energies[0]"
 
 
 def test_roa_with_a_reversed_height_range_is_refused(tmp_path):
-    f, text = shipped("seed003_fig4_roa.toml", "height_min = 1.01", "height_min = 3.5",
-                      tmp_path)
+    f, text = shipped("seed003_fig4_roa.toml", "height_min = 1.01", "height_min = 3.5", tmp_path)
     with pytest.raises(ProblemFileError) as e:
         P.load(f)
     assert e.value.key_path == "study.height_max"

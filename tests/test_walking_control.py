@@ -14,8 +14,14 @@ import pytest
 
 import slipoc
 from slipoc.cli import main
-from slipoc.control.walking import (THETA_MAX, EnergyRegulator, EnergyRegulatorOptions,
-                                    TouchdownPolicy, TouchdownPolicyOptions, walk)
+from slipoc.control.walking import (
+    THETA_MAX,
+    EnergyRegulator,
+    EnergyRegulatorOptions,
+    TouchdownPolicy,
+    TouchdownPolicyOptions,
+    walk,
+)
 from slipoc.studies.walking import level_speed
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
@@ -50,7 +56,7 @@ def test_level_speed_is_on_the_energy_level():
 
 def test_policy_keeps_a_neutral_gait_walking_where_perturbed_constant_angles_fail(neutral_gait):
     w, y, v, th = neutral_gait
-    run = walk(w, 50, y, v)                       # (61) on the PB map, exact plant
+    run = walk(w, 50, y, v)  # (61) on the PB map, exact plant
     assert run.status == "ok" and run.stable(50)
     assert all(d.status in ("ok", "at_bound") for d in run.decisions)
     # The lossless walker keeps its energy; the controller changes the angle only.
@@ -114,12 +120,12 @@ def test_stiffness_update_restores_the_vlo_energy(xi0, iterations, tol):
     e0 = w.vlo_energy(y, v)
     n = 8
     # The policy's own prediction of the update stays the seed's (one compiled map for both).
-    free = walk(w, n, y, v, policy=TouchdownPolicy(w))          # no energy input
+    free = walk(w, n, y, v, policy=TouchdownPolicy(w))  # no energy input
     reg = EnergyRegulator(w, e0, EnergyRegulatorOptions(iterations=iterations))
     run = walk(w, n, y, v, policy=TouchdownPolicy(w), regulator=reg)
     assert run.status == "ok" and run.n_steps == n
     assert len(run.stiffness) == n and all(d.status == "ok" for d in run.stiffness)
-    assert all(d.stiffness > w.k for d in run.stiffness)       # energy goes in at the bottom
+    assert all(d.stiffness > w.k for d in run.stiffness)  # energy goes in at the bottom
     err = np.abs(np.array(run.energies) - e0) / e0
     assert err.max() < tol
     # Without the update the damper drains the walker (or it falls first).
@@ -135,21 +141,19 @@ def test_stiffness_carry_over_is_an_option():
     reg = EnergyRegulator(w, w.vlo_energy(y, v))
     run = walk(w, 3, y, v, regulator=reg, stiffness_reset=False)
     ks = [u["stiffness"] for u in run.run.inputs]
-    assert ks[0] == w.k and all(b > a for a, b in zip(ks, ks[1:]))  # the ratchet
+    assert ks[0] == w.k and all(b > a for a, b in zip(ks, ks[1:], strict=False))  # the ratchet
 
 
 def _solve(name, tmp_path):
     out = tmp_path / name
-    code = main(["solve", str(PROBLEMS / f"{name}.toml"), "--small", "--out", str(out),
-                 "--quiet"])
+    code = main(["solve", str(PROBLEMS / f"{name}.toml"), "--small", "--out", str(out), "--quiet"])
     return code, out, json.loads((out / "results.json").read_text())
 
 
 def test_fig9_study_through_solve(tmp_path):
     code, out, doc = _solve("seed001_fig9", tmp_path)
     assert code == 0 and doc["status"] == "ok" and doc["study"] == "walking_touchdown_policy"
-    assert len(doc["vlo"]) == 51 and all(set(e) == {"t", "x", "y", "dx", "dy"}
-                                         for e in doc["vlo"])
+    assert len(doc["vlo"]) == 51 and all(set(e) == {"t", "x", "y", "dx", "dy"} for e in doc["vlo"])
     assert len(doc["inputs"]) == 50
     assert all(65 <= math.degrees(u["alpha"]) < 90 for u in doc["inputs"])
     ex = doc["extra"]["example"]

@@ -36,8 +36,9 @@ def test_reference_steps_agree(reference_steps):
             for leg in ("h", "f"):
                 if f"l_{leg}" in theirs and f"l_{leg}" in ours.extra:
                     assert ours.extra[f"l_{leg}"] == pytest.approx(theirs[f"l_{leg}"], abs=1e-8)
-                    assert ours.extra[f"theta_{leg}"] == pytest.approx(theirs[f"theta_{leg}"],
-                                                                       abs=1e-8)
+                    assert ours.extra[f"theta_{leg}"] == pytest.approx(
+                        theirs[f"theta_{leg}"], abs=1e-8
+                    )
         assert s.x_fore == pytest.approx(ref["x_fore"], abs=1e-8)
         for key in ("E_v", "E_td", "E_lo", "E_lo_after", "E_v_next", "E_min"):
             assert s.energy[key] == pytest.approx(ref[key], rel=1e-9), key
@@ -76,6 +77,7 @@ def test_damping_loss_equals_quadrature_over_both_legs():
     w = slipoc.BSLIP(m, k, 1.0, b)
     from slipoc.sim.running import Tolerances
     from slipoc.sim.walking import step
+
     s = step(m, k, 1.0, b, 9.81, 0.97, 1.1, 0.3, dense=True, tolerances=Tolerances(dense_dt=2e-5))
     assert s.ok, s.reason
     tr = s.trajectory
@@ -90,12 +92,13 @@ def test_damping_loss_equals_quadrature_over_both_legs():
         ld = (X * tr["dx"] + tr["y"] * tr["dy"]) / np.hypot(X, tr["y"])
         rate2 += np.where(on, ld**2, 0.0)
     cuts = [0] + [i for i in range(1, len(t)) if t[i] <= t[i - 1]] + [len(t)]
-    for a, c in zip(cuts[:-1], cuts[1:]):
+    for a, c in zip(cuts[:-1], cuts[1:], strict=True):
         loss += simpson(b * rate2[a:c], x=t[a:c])
     assert s.energy["E_v"] - s.energy["E_v_next"] > 0
     # The hind spring's energy at liftoff leaves with the massless leg: not dissipated.
-    assert s.energy["E_v"] - s.energy["E_lo"] + s.energy["E_lo_after"] - s.energy["E_v_next"] \
-        == pytest.approx(loss, rel=1e-7)
+    assert s.energy["E_v"] - s.energy["E_lo"] + s.energy["E_lo_after"] - s.energy[
+        "E_v_next"
+    ] == pytest.approx(loss, rel=1e-7)
     assert w.xi0 == pytest.approx(b / (2 * math.sqrt(m * k)))
 
 
@@ -174,5 +177,5 @@ def test_simulate_chains_steps():
     th = w.neutral_angle(0.98, 1.0)
     run = w.simulate(5, 0.98, 1.0, th)
     assert run.ok and len(run.events) == 6
-    for a, b_ in zip(run.events[:-1], run.events[1:]):
+    for a, b_ in zip(run.events[:-1], run.events[1:], strict=True):
         assert b_.x > a.x and b_.y == pytest.approx(0.98, abs=1e-7)

@@ -10,7 +10,8 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
@@ -35,8 +36,9 @@ def table_a3(r0, P, k_a, b_a, r_rest):
     return wn, b_a / (2 * M * wn), -G + r_rest * k_a / M + 4 * r_rest * w**2
 
 
-def um(r0=0.95, rd0=-0.3, th0=0.12, P=-70.0, k_a=35000.0, b_a=400.0, k_t=900.0, b_t=12.0,
-       r_rest=0.97):
+def um(
+    r0=0.95, rd0=-0.3, th0=0.12, P=-70.0, k_a=35000.0, b_a=400.0, k_t=900.0, b_t=12.0, r_rest=0.97
+):
     return UM.UMPolar(r0, rd0, th0, P, M, G, r_rest, k_a, b_a, k_t, b_t)
 
 
@@ -47,23 +49,31 @@ def integrate_um(sol_args, t_end):
 
     def f(t, y):
         r, rd, thd = y
-        return [rd, F - 2 * xi * wn * rd - wn**2 * r,
-                thd * (-2 * rd / r - b_t / M * (3 * r_rest - 2 * r) / r_rest**3)]
+        return [
+            rd,
+            F - 2 * xi * wn * rd - wn**2 * r,
+            thd * (-2 * rd / r - b_t / M * (3 * r_rest - 2 * r) / r_rest**3),
+        ]
+
     return solve_ivp(f, (0, t_end), [r0, rd0, P / (M * r0**2)], dense_output=True, **TIGHT)
 
 
-CASES_UM = [dict(), dict(b_a=0.0, b_t=0.0, k_t=0.0), dict(rd0=0.2, th0=-0.1, P=-40.0),
-            dict(b_a=1500.0, b_t=60.0, r0=0.9, r_rest=0.95)]
+CASES_UM = [
+    dict(),
+    dict(b_a=0.0, b_t=0.0, k_t=0.0),
+    dict(rd0=0.2, th0=-0.1, P=-40.0),
+    dict(b_a=1500.0, b_t=60.0, r0=0.9, r_rest=0.95),
+]
 
 
 @pytest.mark.parametrize("kw", CASES_UM)
 def test_um_radius_and_rate_match_integration_of_19_and_22(kw):
     sol = um(**kw)
-    d = dict(r0=0.95, rd0=-0.3, th0=0.12, P=-70.0, k_a=35000.0, b_a=400.0, b_t=12.0,
-             r_rest=0.97)
+    d = dict(r0=0.95, rd0=-0.3, th0=0.12, P=-70.0, k_a=35000.0, b_a=400.0, b_t=12.0, r_rest=0.97)
     d.update({k: v for k, v in kw.items() if k in d})
-    ref = integrate_um((d["r0"], d["rd0"], d["th0"], d["P"], d["k_a"], d["b_a"], d["b_t"],
-                        d["r_rest"]), 0.4)
+    ref = integrate_um(
+        (d["r0"], d["rd0"], d["th0"], d["P"], d["k_a"], d["b_a"], d["b_t"], d["r_rest"]), 0.4
+    )
     for t in (0.0, 0.05, 0.13, 0.27, 0.4):
         r, rd, thd = ref.sol(t)
         assert num(sol.r(t)) == pytest.approx(r, abs=1e-10)
@@ -79,8 +89,13 @@ def test_um_theta_28_and_its_integral_are_quadratures_of_27(kw):
     z5 = d["b_t"] * (3 * d["r_rest"] - 2 * d["r0"]) / (M * d["r_rest"] ** 3)
 
     def thd27(t):  # (27) with (24), from its definition
-        return d["P"] / (M * d["r_rest"] ** 3) * math.exp(-z5 * t) * (
-            3 * d["r_rest"] - 2 * num(sol.r(t)))
+        return (
+            d["P"]
+            / (M * d["r_rest"] ** 3)
+            * math.exp(-z5 * t)
+            * (3 * d["r_rest"] - 2 * num(sol.r(t)))
+        )
+
     for t in (0.07, 0.21, 0.35):
         assert num(sol.thetadot_27(t)) == pytest.approx(thd27(t), rel=1e-12)
         ref, _ = quad(thd27, 0, t, epsabs=1e-14, epsrel=1e-13)
@@ -95,8 +110,9 @@ def test_footnote6_small_torsional_damping_is_continuous_with_bt_zero():
         s = um(b_t=bt)
         for t in (0.1, 0.3):
             assert num(s.theta(t)) == pytest.approx(num(base.theta(t)), abs=1e-3 * bt + 1e-12)
-            assert num(s.theta_integral(t)) == pytest.approx(num(base.theta_integral(t)),
-                                                             abs=1e-3 * bt + 1e-12)
+            assert num(s.theta_integral(t)) == pytest.approx(
+                num(base.theta_integral(t)), abs=1e-3 * bt + 1e-12
+            )
 
 
 @pytest.mark.parametrize("kw", CASES_UM[:1] + CASES_UM[2:])
@@ -117,14 +133,17 @@ def test_losses_34_35_match_quadrature(kw):
     for te in (0.05, 0.2, 0.38):
         e_br, e_bt = (num(e) for e in sol.losses(te))
         ref_br, _ = quad(lambda s: ba * num(sol.rdot(s)) ** 2, 0, te, epsabs=1e-12, epsrel=1e-12)
-        ref_bt, _ = quad(lambda s: d["b_t"] * num(sol.thetadot_27(s)) ** 2, 0, te,
-                         epsabs=1e-14, epsrel=1e-12)
+        ref_bt, _ = quad(
+            lambda s: d["b_t"] * num(sol.thetadot_27(s)) ** 2, 0, te, epsabs=1e-14, epsrel=1e-12
+        )
         assert e_br == pytest.approx(ref_br, rel=1e-9)
         assert e_bt == pytest.approx(ref_bt, rel=1e-9)
         # seed001 (34) as printed, with README's fix: the cos^2 term at t_e.
         u = wd * te + phi + phi2
-        p34 = math.exp(-2 * xi * wn * te) * (-z13 - z14 * math.cos(u) ** 2
-                                              + z15 * math.sin(2 * u)) + z16
+        p34 = (
+            math.exp(-2 * xi * wn * te) * (-z13 - z14 * math.cos(u) ** 2 + z15 * math.sin(2 * u))
+            + z16
+        )
         assert p34 == pytest.approx(ref_br, rel=1e-9)
 
 
@@ -137,8 +156,8 @@ def test_at_slip_force_matches_the_bipedal_springs_near_the_symmetric_point():
     r_rest = math.sqrt(l0**2 - c**2 / 4)
     eq = at_slip.functions()["equivalent"](c, [M, k, l0, 0, G])
     assert float(eq[1]) == pytest.approx(r_rest)
-    assert float(eq[2]) == pytest.approx(2 * (r_rest / l0) ** 2 * k)          # (8)
-    assert float(eq[3]) == pytest.approx(c**2 / 2 * (r_rest / l0) ** 2 * k)   # (9)
+    assert float(eq[2]) == pytest.approx(2 * (r_rest / l0) ** 2 * k)  # (8)
+    assert float(eq[3]) == pytest.approx(c**2 / 2 * (r_rest / l0) ** 2 * k)  # (9)
     rel = []
     for d in (1e-2, 1e-3, 1e-4):
         worst = 0.0
@@ -157,6 +176,7 @@ def integrate_50_51(u0, v0, mu, delta, eps, wn, phi, t_end):
     def f(t, y):
         a, ad, b, bd = y
         return [ad, mu * a, bd, mu * b - delta * a * math.cos(wn * t + phi)]
+
     sol = solve_ivp(f, (0, t_end), [u0, v0, 0, 0], dense_output=True, **TIGHT)
     return lambda t: (sol.sol(t)[0] + eps * sol.sol(t)[2], sol.sol(t)[1] + eps * sol.sol(t)[3])
 
@@ -169,14 +189,23 @@ def pb():
 def test_pb_first_order_solution_matches_integration_of_50_51(mu):
     sol = pb()
     wn = num(sol.wn)
-    res = -wn**2 / 4
-    mu = {"paper": num(sol.mu), "res": res, "res+": res * (1 + 3e-6),
-          "res-": res * (1 - 3e-6)}.get(mu, mu)
+    res = -(wn**2) / 4
+    mu = {"paper": num(sol.mu), "res": res, "res+": res * (1 + 3e-6), "res-": res * (1 - 3e-6)}.get(
+        mu, mu
+    )
     sol.mu = ca.SX(mu)  # symbolic constant: the resonant branch divides by zero
     o = sol.osc
     A, B, R = num(o.A), num(o.B), num(sol.R)
-    ref = integrate_50_51(num(sol.u0), num(sol.v0), mu, num(sol.delta), math.hypot(A, B) / R,
-                          wn, math.atan2(-B, A), 0.4)
+    ref = integrate_50_51(
+        num(sol.u0),
+        num(sol.v0),
+        mu,
+        num(sol.delta),
+        math.hypot(A, B) / R,
+        wn,
+        math.atan2(-B, A),
+        0.4,
+    )
     for t in (0.03, 0.17, 0.4):
         u, ud = (num(x) for x in sol._u_robust(ca.SX(t)))
         ur, udr = ref(t)
@@ -191,8 +220,9 @@ def test_pb_is_lossless_only():
     with pytest.raises(slipoc.InvalidParameterError, match="^b must be 0 for method 'pb'"):
         slipoc.BSLIP(M, 20000.0, 1.0, 50.0).step(0.98, 1.0, 0.25, method="pb")
     with pytest.raises(slipoc.InvalidParameterError, match="^b must be 0"):
-        slipoc.BSLIP(M, 20000.0, 1.0, 50.0).double_stance((0.05, 0.97, 1.0, -0.2), (0, 0.25),
-                                                          method="pb")
+        slipoc.BSLIP(M, 20000.0, 1.0, 50.0).double_stance(
+            (0.05, 0.97, 1.0, -0.2), (0, 0.25), method="pb"
+        )
 
 
 def test_underdamping_is_enforced_with_a_clear_error():
@@ -202,7 +232,8 @@ def test_underdamping_is_enforced_with_a_clear_error():
         slipoc.BSLIP(M, k, 1.0, b).step(0.98, 1.0, 0.25, method="um")
     with pytest.raises(slipoc.InvalidParameterError, match=r"sqrt\(2\) \* xi0"):
         slipoc.BSLIP(M, k, 1.0, 0.6 * 2 * math.sqrt(M * k)).step(
-            0.98, 1.0, 0.25, method="um", stiffness_update=0.6 * k)
+            0.98, 1.0, 0.25, method="um", stiffness_update=0.6 * k
+        )
 
 
 # --- maps against the exact double stance ------------------------------------------------
@@ -210,8 +241,13 @@ def test_underdamping_is_enforced_with_a_clear_error():
 def domain_cases():
     """Seed001-domain steps: neutral angles of a few (y_v, v, k), alpha_rel, xi0."""
     out = []
-    for y_v, v, k in ((0.992, 0.97, 22700.0), (0.979, 1.6, 28100.0), (0.948, 1.41, 11000.0),
-                      (0.963, 0.77, 34700.0), (0.98, 1.0, 20000.0)):
+    for y_v, v, k in (
+        (0.992, 0.97, 22700.0),
+        (0.979, 1.6, 28100.0),
+        (0.948, 1.41, 11000.0),
+        (0.963, 0.77, 34700.0),
+        (0.98, 1.0, 20000.0),
+    ):
         th_n = slipoc.BSLIP(M, k, 1.0).neutral_angle(y_v, v)
         for ar in (-0.1, 0.0, 0.1):
             for xi in (0.0, 0.2):
@@ -234,7 +270,7 @@ def test_liftoff_close_to_the_exact_double_stance(domain_cases, method):
     # Bounds from benchmarks/accuracy_walking.py's full run (README of the benchmark JSON):
     # means well below 1 %, single runs of this moderate set below a few %.
     eps, evs = [], []
-    for y_v, v, k, b, th, s in domain_cases:
+    for _y_v, _v, k, b, _th, s in domain_cases:
         if method == "pb" and b > 0:
             continue
         w = slipoc.BSLIP(M, k, 1.0, b)
@@ -270,7 +306,7 @@ def test_step_map_chains_and_is_close_to_exact(domain_cases):
     w = slipoc.BSLIP(M, 20000.0, 1.0)
     run = w.simulate(3, y_v, v, w.neutral_angle(y_v, v), method="um")
     assert run.ok and len(run.events) == 4
-    assert all(b_.x > a_.x for a_, b_ in zip(run.events[:-1], run.events[1:]))
+    assert all(b_.x > a_.x for a_, b_ in zip(run.events[:-1], run.events[1:], strict=True))
     assert all(abs(e.y - y_v) < 0.01 for e in run.events)
 
 
@@ -303,11 +339,13 @@ def test_jacobian_matches_finite_differences():
 
     def f(z):
         return np.array(F(z[:3], z[3], z[4], p)[7]).ravel()[1:]
+
     nxt, jac = (np.array(v) for v in J(x[:3], x[3], x[4], p))
     assert np.allclose(nxt.ravel(), f(x), atol=1e-14)
     h = np.array([1e-6, 1e-6, 1e-6, 1e-7, 1e-2])
-    fd = np.column_stack([(f(x + h[i] * np.eye(5)[i]) - f(x - h[i] * np.eye(5)[i])) / (2 * h[i])
-                          for i in range(5)])
+    fd = np.column_stack(
+        [(f(x + h[i] * np.eye(5)[i]) - f(x - h[i] * np.eye(5)[i])) / (2 * h[i]) for i in range(5)]
+    )
     assert np.allclose(jac, fd, rtol=1e-4, atol=1e-6)
 
 
@@ -328,11 +366,27 @@ def step_internals():
     out = {}
     for method in ("um", "pb"):
         e = WM.step_expressions(method, vlo, th, ku, p)
-        keys = ("t_td", "t_lo", "t_vlo", "x_f", "s_td", "s_lo", "s_vlo", "touchdown_found",
-                "liftoff_found", "vlo_found", "_ss1_args", "_ss1_horizon", "_y_td", "_ss2_args",
-                "_ss2_horizon")
-        out[method] = (ca.Function("f", [vlo, th, ku, p], [e[k] for k in keys], {"cse": True}),
-                       keys)
+        keys = (
+            "t_td",
+            "t_lo",
+            "t_vlo",
+            "x_f",
+            "s_td",
+            "s_lo",
+            "s_vlo",
+            "touchdown_found",
+            "liftoff_found",
+            "vlo_found",
+            "_ss1_args",
+            "_ss1_horizon",
+            "_y_td",
+            "_ss2_args",
+            "_ss2_horizon",
+        )
+        out[method] = (
+            ca.Function("f", [vlo, th, ku, p], [e[k] for k in keys], {"cse": True}),
+            keys,
+        )
     s, f, q, u = ca.SX.sym("s", 4), ca.SX.sym("f", 2), ca.SX.sym("q", 5), ca.SX.sym("u")
     for method in ("um", "pb"):
         e = UM.double_stance_expressions(WM.METHODS[method], s, f, q, u)
@@ -342,17 +396,28 @@ def step_internals():
 
 
 @pytest.mark.slow
-@settings(max_examples=100, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(y_v=st.floats(0.86, 1.0), v=st.floats(0.5, 2.0), k=st.floats(10e3, 40e3),
-       dth=st.floats(0.02, 0.4), xi=st.floats(0.0, 0.4), method=st.sampled_from(["um", "pb"]))
-def test_event_roots_are_first_roots_and_ordered_over_the_domain(step_internals, y_v, v, k, dth,
-                                                                  xi, method):
+@settings(
+    max_examples=100,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(
+    y_v=st.floats(0.86, 1.0),
+    v=st.floats(0.5, 2.0),
+    k=st.floats(10e3, 40e3),
+    dth=st.floats(0.02, 0.4),
+    xi=st.floats(0.0, 0.4),
+    method=st.sampled_from(["um", "pb"]),
+)
+def test_event_roots_are_first_roots_and_ordered_over_the_domain(
+    step_internals, y_v, v, k, dth, xi, method
+):
     th = math.acos(y_v) + dth
     b = 0.0 if method == "pb" else 2 * xi * math.sqrt(M * k)
     p = [M, k, 1.0, b, G]
     F, keys = step_internals[method]
-    o = dict(zip(keys, (np.array(x).ravel() for x in F([y_v, v, 0.0], th, k, p))))
+    o = dict(zip(keys, (np.array(x).ravel() for x in F([y_v, v, 0.0], th, k, p)), strict=True))
     UMP = UM.UMPolar
     if o["touchdown_found"][0]:
         assert np.all(np.isfinite(o["s_td"])) and o["t_td"][0] > 0
@@ -362,12 +427,14 @@ def test_event_roots_are_first_roots_and_ordered_over_the_domain(step_internals,
     if not (o["touchdown_found"][0] and o["liftoff_found"][0]):
         return
     G_, gk = step_internals["ds_" + method]
-    d = dict(zip(gk, (np.array(x).ravel() for x in G_(o["s_td"], [0.0, o["x_f"][0]], p, k))))
+    d = dict(
+        zip(gk, (np.array(x).ravel() for x in G_(o["s_td"], [0.0, o["x_f"][0]], p, k)), strict=True)
+    )
     fun = UM.residual_function(WM.METHODS[method], UM.hind_force, 4)
     ref = _first_root(fun, [d["_x_mid"], d["_lo_args"], d["_lo_par"]], d["_lo_horizon"][0])
     assert ref is not None
-    assert d["t_lo"][0] - d["_lo_t0"][0] == pytest.approx(ref, abs=1e-7)   # the first root
-    assert abs(d["residual"][0]) < 1e-6                      # (57) [N]: Newton converged
+    assert d["t_lo"][0] - d["_lo_t0"][0] == pytest.approx(ref, abs=1e-7)  # the first root
+    assert abs(d["residual"][0]) < 1e-6  # (57) [N]: Newton converged
     assert o["t_lo"][0] == pytest.approx(o["t_td"][0] + d["t_lo"][0], abs=1e-12)
     assert o["t_lo"][0] > o["t_td"][0] and np.all(np.isfinite(o["s_lo"]))
     if o["vlo_found"][0]:
@@ -385,7 +452,7 @@ def test_virtual_bottom_is_the_at_slip_radial_bottom():
         d = w.double_stance(s.touchdown, (0.0, s.x_fore), method=method)
         vb = d.virtual_bottom
         x_mid = 0.5 * s.x_fore
-        assert abs((vb.x - x_mid) * vb.dx + vb.y * vb.dy) < 1e-12   # rdot about the midpoint
+        assert abs((vb.x - x_mid) * vb.dx + vb.y * vb.dy) < 1e-12  # rdot about the midpoint
         assert vb.t == pytest.approx(s.virtual_bottom.t - s.touchdown.t, abs=5e-3)
         assert 0 < vb.t < d.liftoff.t
 
