@@ -24,36 +24,12 @@ from .results import (
     StepResult,
 )
 from .sim import walking as _exact
-from .validation import check_choice, check_real
-
-#: The numerical domain of the spring-leg models (docs/conventions.md): every
-#: dimensional input at most this large in magnitude (SI units), a positive
-#: parameter (a stiffness update) at least MIN_PARAMETER. Past it float64 cannot
-#: hold what a step computes (the energy m v^2 / 2 overflows at v ~ 1e154).
-#: The same bounds as ``slipoc.validation.MAX_MAGNITUDE`` / ``MIN_PARAMETER``
-#: where that module defines them.
-MAX_MAGNITUDE = 1.0e9
-MIN_PARAMETER = 1.0e-9
-
-
-def check_bounded(
-    name: str,
-    value: object,
-    low: float = -MAX_MAGNITUDE,
-    high: float = MAX_MAGNITUDE,
-    *,
-    low_open: bool = False,
-) -> float:
-    """:func:`check_real` on ``[low, high]`` (``low`` open with ``low_open``)
-    intersected with the numerical domain ``[-MAX_MAGNITUDE, MAX_MAGNITUDE]``."""
-    if low < -MAX_MAGNITUDE:
-        low, low_open = -MAX_MAGNITUDE, False
-    return check_real(name, value, low, min(high, MAX_MAGNITUDE), low_open=low_open)
-
-
-def check_parameter(name: str, value: object) -> float:
-    """A positive parameter in ``[MIN_PARAMETER, MAX_MAGNITUDE]`` (SI units)."""
-    return check_real(name, value, MIN_PARAMETER, MAX_MAGNITUDE)
+from .validation import (
+    check_bounded,
+    check_choice,
+    check_parameter,
+    check_real,
+)
 
 
 def is_count(n: object) -> bool:
