@@ -317,3 +317,17 @@ def test_a_map_touchdown_that_is_nan_is_not_airborne(method):
     (the exact model: leg_collapsed). A NaN touchdown is no_touchdown."""
     s = walker(k=1e-9).step(0.97, 1e-9, 0.25, method=method)
     assert s.status == "no_touchdown" and "finite" in s.reason, (s.status, s.reason)
+
+
+def test_a_map_touchdown_is_at_its_defined_height_and_the_fore_leg_not_stretched():
+    """Found by the fuzz suite: the UM map's single-stance root met y = l0 cos(theta)
+    (Shahbazi 2017 (56)) to 6e-9 m only, and the fore leg landed 6.4e-9 longer than l0."""
+    import math
+
+    w = slipoc.BSLIP(m=80, k=23408, l0=1, b=0, g=9.81)
+    th = 0.32421875
+    for method in ("um", "pb"):
+        s = w.step(0.98046875, 0.5, th, method=method)
+        assert s.ok, s.reason
+        assert s.touchdown.y == pytest.approx(math.cos(th), rel=1e-12)
+        assert math.hypot(s.touchdown.x - s.x_fore, s.touchdown.y) <= 1.0 + 1e-12

@@ -189,7 +189,7 @@ def compare_json(expected, actual, path: tuple = (), tol: float = TOL, skip=excl
     elif isinstance(expected, list) and isinstance(actual, list):
         if len(expected) != len(actual):
             out.append(f"{where}: length {len(actual)}, baseline {len(expected)}")
-        for i, (e, a) in enumerate(zip(expected, actual, strict=True)):
+        for i, (e, a) in enumerate(zip(expected, actual, strict=False)):  # lengths reported above
             out += compare_json(e, a, path + (i,), tol, skip)
     elif _is_number(expected) and _is_number(actual):
         if not numbers_equal(float(expected), float(actual), tol):

@@ -121,7 +121,11 @@ def step_expressions(
         _ss_potential(m, k, l0, g, 0),
         w,
     )
+    # The touchdown is *defined* by y = l0 cos(theta) (Shahbazi 2017 (56)); the root of the
+    # single stance meets it to the Newton tolerance only (6e-9 m on a case the fuzz suite
+    # found), which let the fore leg land longer than l0. The state takes the defined height.
     s_td = ss1["s"]
+    s_td = ca.vertcat(s_td[0], y_td, s_td[2], s_td[3])
     x_f = s_td[0] + l0 * ca.sin(theta_td)
     feet = ca.vertcat(0, x_f)
     ds = walking_um.double_stance_expressions(METHODS[method], s_td, feet, p, k_update, restart, w)
