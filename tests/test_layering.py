@@ -54,6 +54,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "slipoc.actuated_slip",
             "slipoc._common",
             "slipoc.periodic",
+            "slipoc.analysis",
         ),
     ),
     ("rows", ("slipoc.rows", "slipoc.grids")),

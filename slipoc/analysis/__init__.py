@@ -1,0 +1,54 @@
+"""Periodic gaits of the running SLIP as families (issue 14).
+
+* :mod:`.returnmap`: the apex return map as a function of a named parameter,
+  with its Jacobians (automatic differentiation on the maps, finite
+  differences of the exact stride until the exact sensitivities exist);
+* :mod:`.floquet`: fixed points and their Floquet multipliers, the lossless
+  leg reduced to its fixed-energy map of apex height;
+* :mod:`.continuation`: pseudo-arclength continuation of a fixed point along
+  one parameter, with folds and stability changes marked (:class:`Branch`);
+* :mod:`.region`: the self-stable region of the lossless SLIP in (angle of
+  attack, stiffness) at a fixed energy (Seyfarth 2002), and its brute-force
+  check on the exact model.
+
+The package drives the facade :class:`slipoc.SLIP` (validated strides), so
+it sits in the facade layer beside :mod:`slipoc.periodic` (README.md,
+"Architecture").
+"""
+
+from __future__ import annotations
+
+from .continuation import END_STATUSES, Branch, continue_branch
+from .floquet import (
+    FixedPoint,
+    fixed_point,
+    fixed_points_at_energy,
+    is_lossless,
+)
+from .region import (
+    SEYFARTH_ENERGY,
+    SEYFARTH_MODEL,
+    StableRegion,
+    brute_force_stable,
+    stable_region,
+)
+from .returnmap import PARAMETERS, MapValue, ReturnMap, return_map_jacobian
+
+__all__ = [
+    "END_STATUSES",
+    "PARAMETERS",
+    "SEYFARTH_ENERGY",
+    "SEYFARTH_MODEL",
+    "Branch",
+    "FixedPoint",
+    "MapValue",
+    "ReturnMap",
+    "StableRegion",
+    "brute_force_stable",
+    "continue_branch",
+    "fixed_point",
+    "fixed_points_at_energy",
+    "is_lossless",
+    "return_map_jacobian",
+    "stable_region",
+]
