@@ -1,0 +1,148 @@
+"""slipoc.analysis: gait families by continuation, and the self-stable region (Seyfarth 2002).
+
+The references are independent of the continuation: fixed points found point-wise by the
+bracketing scan at the branch's parameter values, the scan's emptiness past a fold, the damped
+map's Newton fixed point, and brute-force survival of perturbed apexes on the exact model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+import slipoc
+from slipoc.analysis import (
+    ReturnMap,
+    brute_force_stable,
+    continue_branch,
+    fixed_point,
+    fixed_points_at_energy,
+    stable_region,
+)
+from slipoc.analysis.floquet import periodic_gait
+from slipoc.analysis.region import SEYFARTH_ENERGY
+from slipoc.errors import InvalidParameterError
+
+LOSSLESS = slipoc.SLIP(m=80.0, k=20000.0, l0=1.0)
+DAMPED = slipoc.SLIP(m=80.0, k=20000.0, l0=1.0, b=40.0)
+TH68 = math.radians(90 - 68)
+
+
+@pytest.fixture(scope="module")
+def angle_branch():
+    """The stable exact gait at 68 deg continued towards flatter legs, through its fold."""
+    rm = ReturnMap(LOSSLESS, "exact", touchdown_angle=TH68)
+    low = fixed_points_at_energy(rm, SEYFARTH_ENERGY)[0]
+    return rm, continue_branch(rm, "touchdown_angle", low, direction=1, max_points=25)
+
+
+def test_continuation_reproduces_pointwise_fixed_points(angle_branch):
+    rm, br = angle_branch
+    assert len(br) == 25 and br.status == "max_points"
+    for i in (3, 9, 15, 24):
+        th = br.values[i]
+        points = fixed_points_at_energy(rm, SEYFARTH_ENERGY, {"touchdown_angle": th})
+        assert points, th
+        dist = min(abs(p.apex[0] - br.apex[i, 0]) for p in points)
+        assert dist < 1e-8, (i, dist)
+        match = min(points, key=lambda p: abs(p.apex[0] - br.apex[i, 0]))
+        assert abs(match.multipliers[0] - br.multipliers[i, 0]) < 1e-6
+
+
+def test_the_fold_is_found_where_the_two_gaits_meet(angle_branch):
+    rm, br = angle_branch
+    assert len(br.folds) == 1
+    i = br.folds[0]
+    th_fold = br.values[i - 1 : i + 1].max()  # the turning point lies at the largest angle
+    assert np.all(br.values <= th_fold + 1e-12)
+    # the multiplier passes +1 there (a saddle-node): stable before, unstable after
+    assert br.stable[0] and not br.stable[-1]
+    assert br.multipliers[i - 1, 0] < 1.2 and br.multipliers[i, 0] > 0.8
+    assert i in br.stability_changes or i - 1 in br.stability_changes
+    # past the fold there is no gait at all; just before it there are two
+    past = fixed_points_at_energy(rm, SEYFARTH_ENERGY, {"touchdown_angle": th_fold + 0.01})
+    before = fixed_points_at_energy(rm, SEYFARTH_ENERGY, {"touchdown_angle": th_fold - 0.01})
+    assert past == [] and len(before) == 2
+
+
+def test_a_flip_is_marked_where_the_multiplier_passes_minus_one():
+    rm = ReturnMap(LOSSLESS, "geyer", touchdown_angle=TH68)
+    low = fixed_points_at_energy(rm, SEYFARTH_ENERGY)[0]
+    br = continue_branch(rm, "touchdown_angle", low, direction=-1, max_points=15)
+    (i,) = br.stability_changes[:1]
+    assert br.multipliers[i - 1, 0] > -1 > br.multipliers[i, 0]
+    assert br.folds == []
+
+
+def test_a_branch_that_leaves_the_domain_ends_with_the_strides_reason():
+    """Steeper legs push the stable gait's apex down onto the touchdown height: no touchdown."""
+    rm = ReturnMap(LOSSLESS, "geyer", touchdown_angle=TH68)
+    low = fixed_points_at_energy(rm, SEYFARTH_ENERGY)[0]
+    br = continue_branch(rm, "touchdown_angle", low, direction=-1, max_points=200)
+    assert br.status == "left_domain"
+    assert "no_touchdown" in br.reason
+    gap = br.apex[-1, 0] - LOSSLESS.l0 * np.cos(br.values[-1])
+    assert 0 <= gap < 1e-4
+
+
+def test_damped_family_along_decompression_stiffness_is_made_of_fixed_points():
+    rm, start = periodic_gait(DAMPED, 1.0, 5.0, "damped")
+    br = continue_branch(rm, "decompression_stiffness", start, direction=1, max_points=12)
+    assert br.multipliers.shape == (12, 2) and not br.reduced
+    assert np.all(np.diff(br.values) > 0)
+    for i in (4, 11):
+        p = fixed_point(rm, br.apex[i] + [0.01, -0.01], {"decompression_stiffness": br.values[i]})
+        assert p.ok and np.allclose(p.apex, br.apex[i], atol=1e-7)
+        assert np.allclose(np.sort(np.abs(p.multipliers)), np.sort(np.abs(br.multipliers[i])))
+    assert br.stable[0] and br.stability_changes  # more k_d: the gait loses stability
+
+
+def test_branch_bounds_and_plot():
+    rm = ReturnMap(LOSSLESS, "geyer", touchdown_angle=TH68)
+    low = fixed_points_at_energy(rm, SEYFARTH_ENERGY)[0]
+    br = continue_branch(rm, "k", low, bounds=(15000.0, 25000.0), max_points=200)
+    assert br.status == "reached_bound"
+    assert np.all((br.values >= 15000.0) & (br.values <= 25000.0))
+    fig = br.plot()
+    assert isinstance(fig, Figure) and len(fig.axes) == 2
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"parameter": "stiffness"}, "parameter"),
+        ({"parameter": "b"}, "parameter"),  # a lossless energy map cannot change its damping
+        ({"direction": 0}, "direction"),
+        ({"bounds": (0.5, 0.1)}, "bounds"),
+        ({"bounds": (0.5, 0.9)}, "bounds"),  # the start is outside
+        ({"step": -1.0}, "step"),
+    ],
+)
+def test_continuation_refuses_bad_input_by_name(kwargs, name):
+    rm = ReturnMap(LOSSLESS, "geyer", touchdown_angle=TH68)
+    low = fixed_points_at_energy(rm, SEYFARTH_ENERGY)[0]
+    args = {"parameter": "touchdown_angle", **kwargs}
+    with pytest.raises(InvalidParameterError) as err:
+        continue_branch(rm, args.pop("parameter"), low, **args)
+    assert err.value.name == name
+
+
+def test_the_stable_region_agrees_with_brute_force_on_the_exact_model():
+    """Multipliers on a 5 x 5 grid against perturbed apexes run for 100 exact strides."""
+    angles, ks = [66.0, 67.0, 68.0, 69.0, 72.0], [10000.0, 15000.0, 20000.0, 30000.0, 40000.0]
+    region = stable_region(angles, ks)
+    assert region.multiplier.shape == (5, 5)
+    assert 2 <= region.stable.sum() <= 20  # both kinds of cells are tested
+    for i, k in enumerate(ks):
+        for j, a in enumerate(angles):
+            mu = region.multiplier[i, j]
+            if np.isfinite(mu) and abs(abs(mu) - 1) < 0.05:
+                continue  # too close to the boundary for 100 strides to decide
+            assert brute_force_stable(a, k) == bool(region.stable[i, j]), (a, k, mu)
+    # the 68 deg, 20 kN/m gait at 5 m/s and 1 m is stable; flat legs at 66 deg have no gait
+    assert region.stable[2, 2] and region.n_fixed[2, 0] == 0
+    fig = region.plot()
+    assert isinstance(fig, Figure)
