@@ -7,28 +7,13 @@ map's Newton fixed point, and brute-force survival of perturbed apexes on the ex
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
+from test_analysis import DAMPED, LOSSLESS, SEYFARTH_ENERGY, TH68, InvalidParameterError
 
-import slipoc
-from slipoc.analysis import (
-    ReturnMap,
-    brute_force_stable,
-    continue_branch,
-    fixed_point,
-    fixed_points_at_energy,
-    stable_region,
-)
-from slipoc.analysis.floquet import periodic_gait
-from slipoc.analysis.region import SEYFARTH_ENERGY
-from slipoc.errors import InvalidParameterError
-
-LOSSLESS = slipoc.SLIP(m=80.0, k=20000.0, l0=1.0)
-DAMPED = slipoc.SLIP(m=80.0, k=20000.0, l0=1.0, b=40.0)
-TH68 = math.radians(90 - 68)
+from slipoc import analysis as an
+from slipoc.analysis import ReturnMap, continue_branch, fixed_points_at_energy
 
 
 @pytest.fixture(scope="module")
@@ -89,12 +74,13 @@ def test_a_branch_that_leaves_the_domain_ends_with_the_strides_reason():
 
 
 def test_damped_family_along_decompression_stiffness_is_made_of_fixed_points():
-    rm, start = periodic_gait(DAMPED, 1.0, 5.0, "damped")
+    rm, start = an.floquet.periodic_gait(DAMPED, 1.0, 5.0, "damped")
     br = continue_branch(rm, "decompression_stiffness", start, direction=1, max_points=12)
     assert br.multipliers.shape == (12, 2) and not br.reduced
     assert np.all(np.diff(br.values) > 0)
     for i in (4, 11):
-        p = fixed_point(rm, br.apex[i] + [0.01, -0.01], {"decompression_stiffness": br.values[i]})
+        kd = {"decompression_stiffness": br.values[i]}
+        p = an.fixed_point(rm, br.apex[i] + [0.01, -0.01], kd)
         assert p.ok and np.allclose(p.apex, br.apex[i], atol=1e-7)
         assert np.allclose(np.sort(np.abs(p.multipliers)), np.sort(np.abs(br.multipliers[i])))
     assert br.stable[0] and br.stability_changes  # more k_d: the gait loses stability
@@ -133,7 +119,7 @@ def test_continuation_refuses_bad_input_by_name(kwargs, name):
 def test_the_stable_region_agrees_with_brute_force_on_the_exact_model():
     """Multipliers on a 5 x 5 grid against perturbed apexes run for 100 exact strides."""
     angles, ks = [66.0, 67.0, 68.0, 69.0, 72.0], [10000.0, 15000.0, 20000.0, 30000.0, 40000.0]
-    region = stable_region(angles, ks)
+    region = an.stable_region(angles, ks)
     assert region.multiplier.shape == (5, 5)
     assert 2 <= region.stable.sum() <= 20  # both kinds of cells are tested
     for i, k in enumerate(ks):
@@ -141,7 +127,7 @@ def test_the_stable_region_agrees_with_brute_force_on_the_exact_model():
             mu = region.multiplier[i, j]
             if np.isfinite(mu) and abs(abs(mu) - 1) < 0.05:
                 continue  # too close to the boundary for 100 strides to decide
-            assert brute_force_stable(a, k) == bool(region.stable[i, j]), (a, k, mu)
+            assert an.brute_force_stable(a, k) == bool(region.stable[i, j]), (a, k, mu)
     # the 68 deg, 20 kN/m gait at 5 m/s and 1 m is stable; flat legs at 66 deg have no gait
     assert region.stable[2, 2] and region.n_fixed[2, 0] == 0
     fig = region.plot()
