@@ -47,9 +47,11 @@ def test_the_fold_is_found_where_the_two_gaits_meet(angle_branch):
     assert br.stable[0] and not br.stable[-1]
     assert br.multipliers[i - 1, 0] < 1.2 and br.multipliers[i, 0] > 0.8
     assert i in br.stability_changes or i - 1 in br.stability_changes
-    # past the fold there is no gait at all; just before it there are two
-    past = fixed_points_at_energy(rm, SEYFARTH_ENERGY, {"touchdown_angle": th_fold + 0.01})
-    before = fixed_points_at_energy(rm, SEYFARTH_ENERGY, {"touchdown_angle": th_fold - 0.01})
+    # the interpolated fold: past it there is no gait at all, just before it there are two
+    (fold,) = br.fold_values
+    assert th_fold <= fold < th_fold + 0.01
+    past = fixed_points_at_energy(rm, SEYFARTH_ENERGY, {"touchdown_angle": fold + 0.002})
+    before = fixed_points_at_energy(rm, SEYFARTH_ENERGY, {"touchdown_angle": fold - 0.002})
     assert past == [] and len(before) == 2
 
 

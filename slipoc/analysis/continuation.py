@@ -82,6 +82,21 @@ class Branch:
         return [i for i in range(1, len(s)) if s[i] != s[i - 1] and s[i] != 0]
 
     @property
+    def fold_values(self) -> list[float]:
+        """The parameter at each fold, from a parabola ``q(y)`` through the three nearest points.
+
+        At a fold the parameter is extremal along the branch, so the vertex of
+        ``q`` as a quadratic in the apex height locates it between the points.
+        """
+        out = []
+        for i in self.folds:
+            j = min(max(i - 1, 1), len(self) - 2)
+            y, q = self.apex[j - 1 : j + 2, 0], self.values[j - 1 : j + 2]
+            a, b, _ = np.polyfit(y - y[1], q, 2)
+            out.append(float(np.polyval([a, b, _], -b / (2 * a))) if a != 0 else float(q[1]))
+        return out
+
+    @property
     def stability_changes(self) -> list[int]:
         n_out = np.sum(np.abs(self.multipliers) > 1 + UNIT_MARGIN, axis=1)
         return [i for i in range(1, len(n_out)) if n_out[i] != n_out[i - 1]]
