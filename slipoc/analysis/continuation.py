@@ -105,39 +105,60 @@ class Branch:
         return len(self.values)
 
     def plot(self, *, degrees: bool | None = None):
-        """Apex height and multiplier moduli along the branch (a matplotlib Figure, no pyplot).
+        """Apex height and multiplier moduli along the branch (:func:`plot_branches`)."""
+        title = f"{self.method}: {len(self)} periodic gaits, ended {self.status}"
+        return plot_branches([self], degrees=degrees, title=title)
 
-        Stable points solid, unstable dashed; folds marked with crosses,
-        stability changes with circles. Angles in degrees by default.
-        """
-        from matplotlib.figure import Figure
 
-        deg = self.parameter == "touchdown_angle" if degrees is None else degrees
-        q = np.degrees(self.values) if deg else self.values
-        fig = Figure(figsize=(7, 5.5), layout="constrained")
-        ax_y, ax_m = fig.subplots(2, 1, sharex=True)
-        stable = self.stable
-        for ax, data, label in (
-            (ax_y, self.apex[:, 0], "apex height [m]"),
-            (ax_m, np.abs(self.multipliers).max(axis=1), "max |multiplier|"),
-        ):
-            ax.plot(q, np.where(stable, data, np.nan), "-", color="C0", label="stable")
-            ax.plot(q, np.where(~stable, data, np.nan), "--", color="C3", label="unstable")
-            for i in self.folds:
-                ax.plot(q[i], data[i], "kx", ms=9, label="fold" if i == self.folds[0] else None)
-            for i in self.stability_changes:
-                lab = "stability change" if i == self.stability_changes[0] else None
-                ax.plot(q[i], data[i], "o", mfc="none", mec="k", label=lab)
-            ax.set_ylabel(label)
-        ax_m.axhline(1.0, color="0.5", lw=0.8)
-        unit = " [deg]" if deg else {"k": " [N/m]", "b": " [N s/m]"}.get(self.parameter, " [N/m]")
-        ax_m.set_xlabel(self.parameter + unit)
-        ax_y.legend(loc="best", fontsize=8)
-        ax_y.set_title(
-            f"{self.method}: {len(self)} periodic gaits, ended {self.status}"
-            + (f" (E = {self.energy:.1f} J)" if self.reduced else "")
-        )
-        return fig
+def plot_branches(branches: list[Branch], *, degrees: bool | None = None, title: str = ""):
+    """Branches of one parameter on one matplotlib Figure (no pyplot).
+
+    Apex height (top) and the largest multiplier modulus (bottom): stable
+    points solid, unstable dashed; folds marked with crosses, stability
+    changes with circles. Angles in degrees by default.
+    """
+    from matplotlib.figure import Figure
+
+    parameter = branches[0].parameter
+    deg = parameter == "touchdown_angle" if degrees is None else degrees
+    fig = Figure(figsize=(7, 5.5), layout="constrained")
+    ax_y, ax_m = fig.subplots(2, 1, sharex=True)
+    labels: set[str] = set()
+
+    def once(label):
+        new = label not in labels
+        labels.add(label)
+        return label if new else None
+
+    for br in branches:
+        q = np.degrees(br.values) if deg else br.values
+        stable = br.stable
+        for ax, data in ((ax_y, br.apex[:, 0]), (ax_m, np.abs(br.multipliers).max(axis=1))):
+            ax.plot(q, np.where(stable, data, np.nan), "-", color="C0", label=once(f"{ax}s"))
+            ax.plot(q, np.where(~stable, data, np.nan), "--", color="C3", label=once(f"{ax}u"))
+            for i in br.folds:
+                ax.plot(q[i], data[i], "kx", ms=9, label=once(f"{ax}f"))
+            for i in br.stability_changes:
+                ax.plot(q[i], data[i], "o", mfc="none", mec="k", label=once(f"{ax}c"))
+    names = {"s": "stable", "u": "unstable", "f": "fold", "c": "stability change"}
+    handles, keys = ax_y.get_legend_handles_labels()
+    ax_y.legend(handles, [names[k[-1]] for k in keys], loc="best", fontsize=8)
+    ax_y.set_ylabel("apex height [m]")
+    ax_m.set_ylabel("max |multiplier|")
+    ax_m.axhline(1.0, color="0.5", lw=0.8)
+    top = max(float(np.nanmax(np.abs(b.multipliers))) for b in branches)
+    if top > 3:  # near a grazing touchdown the multiplier diverges: keep |mu| ~ 1 readable
+        ax_m.set_ylim(0, 3)
+        ax_m.set_ylabel("max |multiplier| (clipped at 3)")
+    unit = " [deg]" if deg else {"k": " [N/m]", "b": " [N s/m]"}.get(parameter, " [N/m]")
+    ax_m.set_xlabel(parameter + unit)
+    energy = branches[0].energy
+    ax_y.set_title(
+        (title or f"periodic gaits along {parameter}")
+        + (f" (E = {energy:.1f} J)" if branches[0].reduced else ""),
+        fontsize=9,
+    )
+    return fig
 
 
 class _Problem:
@@ -308,4 +329,4 @@ def _correct(prob: _Problem, z_pred, t, tol, max_iter=8):
     return None
 
 
-__all__ = ["Branch", "continue_branch", "default_scale", "END_STATUSES"]
+__all__ = ["Branch", "continue_branch", "plot_branches", "default_scale", "END_STATUSES"]
