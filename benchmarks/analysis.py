@@ -1,0 +1,170 @@
+"""Cost and agreement of the return-map Jacobians, and the cost of a continuation.
+
+    python benchmarks/analysis.py            # ~30 s on 2 cores
+    python benchmarks/analysis.py --quick    # fewer repetitions, shorter branches
+
+Prints a table and writes benchmarks/results/analysis.json.
+
+* Jacobian (slipoc.analysis.ReturnMap, dF/d apex and dF/d all four parameters,
+  damped leg b = 40 N s/m at apex 1 m, 5 m/s): on ``"exact"`` central finite
+  differences of the exact stride at rtol 1e-13 (the stand-in for the exact
+  sensitivities of the exact-stride driver, issue 14 item 1), against the same
+  differences of strides at the default rtol 1e-10 (the noise the tight
+  tolerance removes) and with a 4x step (truncation); the analytic maps' AD
+  Jacobians, their cost and their distance to the exact one.
+* Continuation (slipoc.analysis.continue_branch): cost per branch point and map
+  evaluations per point, on the lossless fixed-energy family along the
+  touchdown angle (Seyfarth 2002's runner, 68 deg) and the damped 2-D family
+  along the decompression stiffness, on ``"exact"`` and on a map.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+import slipoc
+import slipoc.analysis.returnmap as RM
+from slipoc.analysis import PARAMETERS, ReturnMap, continue_branch, fixed_points_at_energy
+from slipoc.analysis.floquet import periodic_gait
+from slipoc.analysis.region import SEYFARTH_ENERGY
+
+OUT = Path(__file__).resolve().parent / "results"
+DAMPED = slipoc.SLIP(m=80.0, k=20000.0, l0=1.0, b=40.0)
+LOSSLESS = slipoc.SLIP(m=80.0, k=20000.0, l0=1.0)
+X = (1.0, 5.0)
+INPUTS = {"touchdown_angle": 0.38, "decompression_stiffness": 22000.0}
+
+
+def rel(a, b) -> float:
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+def timed(f, n):
+    f()
+    t = time.perf_counter()
+    for _ in range(n):
+        out = f()
+    return (time.perf_counter() - t) / n, out
+
+
+def full(v):
+    return np.hstack([v.A, v.P])
+
+
+def jacobians(n: int) -> dict:
+    exact = ReturnMap(DAMPED, "exact", **INPUTS)
+    t_exact, ref = timed(lambda: exact(X, wrt=PARAMETERS), n)
+    t_stride, _ = timed(lambda: exact.next_apex(X), n)
+    loose = ReturnMap(DAMPED, "exact", **INPUTS)
+    loose.leg = DAMPED  # the default rtol 1e-10, as a user's leg has it
+    t_loose, v_loose = timed(lambda: loose(X, wrt=PARAMETERS), n)
+    step = RM.FD_STEP
+    try:
+        RM.FD_STEP = 4 * step
+        v4 = exact(X, wrt=PARAMETERS)
+    finally:
+        RM.FD_STEP = step
+    out = {
+        "exact_fd_rtol1e-13": {
+            "ms": t_exact * 1e3,
+            "strides": 13,
+            "stride_ms": t_stride * 1e3,
+            "rel_change_with_4x_step": rel(full(v4), full(ref)),
+        },
+        "exact_fd_rtol1e-10": {
+            "ms": t_loose * 1e3,
+            "rel_to_rtol1e-13": rel(full(v_loose), full(ref)),
+        },
+    }
+    for method in ("geyer", "damped", "improved"):
+        leg = LOSSLESS if method == "geyer" else DAMPED
+        rm = ReturnMap(leg, method, **INPUTS)
+        fd = ReturnMap(leg, method, finite_differences=True, **INPUTS)
+        t_ad, v = timed(lambda rm=rm: rm(X, wrt=PARAMETERS), n)
+        t_fd, w = timed(lambda fd=fd: fd(X, wrt=PARAMETERS), n)
+        cols = [0, 1, 2, 3, 5] if method == "geyer" else list(range(6))  # geyer: no b
+        out[method] = {
+            "ad_ms": t_ad * 1e3,
+            "fd_ms": t_fd * 1e3,
+            "ad_vs_fd_rel": rel(full(v)[:, cols], full(w)[:, cols]),
+            "A_rel_to_exact": rel(v.A, ref.A) if method != "geyer" else None,
+        }
+    return out
+
+
+def _branch_cost(rm, parameter, start, points) -> tuple[dict, object]:
+    t = time.perf_counter()
+    br = continue_branch(rm, parameter, start, max_points=points)
+    dt = time.perf_counter() - t
+    cost = {
+        "points": len(br),
+        "ms_per_point": dt / len(br) * 1e3,
+        "evaluations_per_point": br.evaluations / len(br),
+        "end": br.status,
+    }
+    return cost, br
+
+
+def continuations(points: int) -> dict:
+    out = {}
+    for method in ("exact", "geyer"):
+        rm = ReturnMap(LOSSLESS, method, touchdown_angle=math.radians(22))
+        low = fixed_points_at_energy(rm, SEYFARTH_ENERGY)[0]
+        cost, br = _branch_cost(rm, "touchdown_angle", low, points)
+        cost["fold_alpha0_deg"] = [90 - math.degrees(v) for v in br.fold_values]
+        out[f"lossless_touchdown_angle_{method}"] = cost
+    for method in ("exact", "damped"):
+        rm, start = periodic_gait(DAMPED, 1.0, 5.0, method)
+        cost, _ = _branch_cost(rm, "decompression_stiffness", start, points)
+        out[f"damped_decompression_stiffness_{method}"] = cost
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    n, points = (5, 15) if args.quick else (30, 60)
+    res = {
+        "machine": platform.platform(),
+        "python": platform.python_version(),
+        "quick": args.quick,
+        "jacobian": jacobians(n),
+        "continuation": continuations(points),
+    }
+    OUT.mkdir(exist_ok=True)
+    (OUT / "analysis.json").write_text(json.dumps(res, indent=2) + "\n")
+    j = res["jacobian"]
+    print("Jacobian dF/d(apex, touchdown_angle, k, b, k_d) at apex (1 m, 5 m/s), b = 40 N s/m")
+    e = j["exact_fd_rtol1e-13"]
+    print(
+        f"  exact, FD at rtol 1e-13: {e['ms']:.2f} ms ({e['strides']} strides of "
+        f"{e['stride_ms']:.3f} ms); 4x step changes it by {e['rel_change_with_4x_step']:.1e}"
+    )
+    lo = j["exact_fd_rtol1e-10"]
+    print(f"  exact, FD at rtol 1e-10: {lo['ms']:.2f} ms; differs by {lo['rel_to_rtol1e-13']:.1e}")
+    for m in ("geyer", "damped", "improved"):
+        r = j[m]
+        vs = "" if r["A_rel_to_exact"] is None else f", A vs exact {r['A_rel_to_exact']:.1e}"
+        print(
+            f"  {m:9s} AD {r['ad_ms']:.3f} ms, FD {r['fd_ms']:.3f} ms, AD vs FD "
+            f"{r['ad_vs_fd_rel']:.1e}{vs}"
+        )
+    print("Continuation")
+    for name, r in res["continuation"].items():
+        print(
+            f"  {name:40s} {r['points']:3d} points, {r['ms_per_point']:.1f} ms/point, "
+            f"{r['evaluations_per_point']:.1f} evaluations/point"
+        )
+    print(f"wrote {OUT / 'analysis.json'}")
+
+
+if __name__ == "__main__":
+    main()
