@@ -134,3 +134,15 @@ def test_the_stable_region_agrees_with_brute_force_on_the_exact_model():
     assert region.stable[2, 2] and region.n_fixed[2, 0] == 0
     fig = region.plot()
     assert isinstance(fig, Figure)
+
+
+@pytest.mark.slow
+def test_the_region_has_a_minimum_speed_and_widens_with_speed():
+    """Seyfarth 2002's abstract: self-stability needs a minimum speed, and with increasing speed
+    the leg adjustment becomes less critical (more stable cells at 1 m apex height)."""
+    angles, ks = np.arange(56.0, 80.1, 2.0), np.arange(10000.0, 50001.0, 10000.0)
+    counts = {
+        v: int(an.stable_region(angles, ks, energy=80 * 9.81 + 40 * v**2).stable.sum())
+        for v in (3.0, 5.0, 7.0)
+    }
+    assert counts[3.0] == 0 < counts[5.0] < counts[7.0], counts
