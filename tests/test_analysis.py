@@ -135,6 +135,11 @@ def test_a_failing_stride_is_a_named_failure_not_a_value():
     rm = ReturnMap(LOSSLESS, "exact", touchdown_angle=TH68)
     v = rm((0.5, 5.0))  # apex below the touchdown height
     assert not v.ok and "no_touchdown" in v.reason and np.all(np.isnan(v.next))
+    # the stride completes but a finite-difference neighbour lands below the touchdown height
+    y = math.cos(TH68) + 3e-6
+    assert rm.next_apex((y, 5.1)).ok
+    v = rm((y, 5.1))
+    assert not v.ok and "neighbouring stride" in v.reason and "no_touchdown" in v.reason
     v = ReturnMap(DAMPED, "damped", touchdown_angle=0.38)((1.0, 5.0), {"b": 1e5})
     assert not v.ok and "refuses" in v.reason  # overdamped for the map: refused, not a number
 

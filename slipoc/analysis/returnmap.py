@@ -203,12 +203,14 @@ class ReturnMap:
             val.P = np.full((2, len(wrt)), np.nan)
             return val
         v = self.values(changes)
+        failed: list[str] = []
         if self.finite_differences:
-            val.A, val.P = self._fd(x, v, wrt, val)
+            val.A, val.P = self._fd(x, v, wrt, val, failed)
         else:
             val.A, val.P = self._ad(x, v, wrt)
         if not (np.all(np.isfinite(val.A)) and np.all(np.isfinite(val.P))):
-            val.ok, val.reason = False, "a derivative is not finite (a neighbouring stride failed)"
+            why = f" ({failed[0]})" if failed else ""
+            val.ok, val.reason = False, f"a derivative is not finite: a neighbouring stride{why}"
         return val
 
     def _ad(self, x, v, wrt):
@@ -224,14 +226,22 @@ class ReturnMap:
             P[:, 1] += P[:, 3]  # k_d follows k
         return A, P[:, [PARAMETERS.index(n) for n in wrt]]
 
-    def _fd(self, x, v, wrt, centre):
-        """Central differences of the exact stride (one-sided at ``b = 0``)."""
+    def _fd(self, x, v, wrt, centre, failed: list[str]):
+        """Central differences of the strides (one-sided at ``b = 0``); ``failed`` collects
+        the reasons of neighbouring strides that fail."""
+
+        def nxt(xx, vv):
+            val = self.next_apex(xx, vv)
+            if not val.ok:
+                failed.append(val.reason)
+            return val.next
+
         A = np.empty((2, 2))
         for j, s in enumerate((self.leg.l0, math.sqrt(self.leg.g * self.leg.l0))):
             h = FD_STEP * s
             e = np.zeros(2)
             e[j] = h
-            A[:, j] = (self.next_apex(x + e, v).next - self.next_apex(x - e, v).next) / (2 * h)
+            A[:, j] = (nxt(x + e, v) - nxt(x - e, v)) / (2 * h)
         P = np.empty((2, len(wrt)))
         for j, name in enumerate(wrt):
             h = FD_STEP * self._scale(name, v)
@@ -240,7 +250,7 @@ class ReturnMap:
                 base = v["k"]
 
             def at(value, name=name):
-                return self.next_apex(x, {**v, name: value}).next
+                return nxt(x, {**v, name: value})
 
             if name == "b" and base - h < 0:
                 # b >= 0: the second-order one-sided formula
