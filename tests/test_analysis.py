@@ -158,3 +158,11 @@ def test_a_failing_stride_is_a_named_failure_not_a_value():
 def test_bad_input_is_a_named_error(call):
     with pytest.raises(InvalidParameterError):
         call()
+
+
+def test_the_map_derivative_in_b_at_zero_is_the_limit_from_above():
+    """At b = 0 the map's graph takes a lossless branch; dF/db there is the b -> 0+ limit."""
+    kw = {"touchdown_angle": 0.38, "decompression_stiffness": 22000.0}
+    at0 = ReturnMap(LOSSLESS, "damped", **kw)([1.0, 5.0], wrt=("b",))
+    above = ReturnMap(LOSSLESS.replace(b=1e-6), "damped", **kw)([1.0, 5.0], wrt=("b",))
+    assert at0.ok and rel(at0.P, above.P) < 1e-6

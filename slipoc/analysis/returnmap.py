@@ -208,6 +208,11 @@ class ReturnMap:
             val.A, val.P = self._fd(x, v, wrt, val, failed)
         else:
             val.A, val.P = self._ad(x, v, wrt)
+            if v["b"] == 0 and "b" in wrt:
+                # At exactly b = 0 the maps' graphs take a lossless branch whose b-derivative
+                # is not the b -> 0+ limit (0.4% off on "damped"): the one-sided difference is.
+                j = wrt.index("b")
+                val.P[:, j] = self._fd(x, v, ("b",), val, failed)[1][:, 0]
         if not (np.all(np.isfinite(val.A)) and np.all(np.isfinite(val.P))):
             why = f" ({failed[0]})" if failed else ""
             val.ok, val.reason = False, f"a derivative is not finite: a neighbouring stride{why}"
