@@ -146,3 +146,24 @@ def test_the_region_has_a_minimum_speed_and_widens_with_speed():
         for v in (3.0, 5.0, 7.0)
     }
     assert counts[3.0] == 0 < counts[5.0] < counts[7.0], counts
+
+
+@pytest.mark.parametrize("direction", [-1, 1])
+def test_the_energy_family_has_a_minimum_energy_and_matches_pointwise_gaits(direction):
+    """At 68 deg and 20 kN/m the stable gait exists above a fold in the energy (the minimum
+    speed of Seyfarth 2002) and loses stability in a flip at higher energy."""
+    rm = ReturnMap(LOSSLESS, "exact", touchdown_angle=TH68)
+    low = fixed_points_at_energy(rm, SEYFARTH_ENERGY)[0]
+    br = continue_branch(rm, "energy", low, direction=direction, max_points=30)
+    assert br.reduced and br.values[0] == SEYFARTH_ENERGY
+    for i in (len(br) // 2, len(br) - 1):
+        points = fixed_points_at_energy(rm, br.values[i])
+        assert min(abs(p.apex[0] - br.apex[i, 0]) for p in points) < 1e-8
+    (i,) = br.stability_changes[:1]
+    if direction < 0:  # the fold, where the stable and the unstable gait meet
+        (fold,) = br.fold_values
+        assert 1500 < fold < SEYFARTH_ENERGY
+        assert fixed_points_at_energy(rm, fold - 2.0) == []
+        assert len(fixed_points_at_energy(rm, fold + 2.0)) == 2
+    else:  # the flip
+        assert br.folds == [] and br.multipliers[i - 1, 0] > -1 > br.multipliers[i, 0]

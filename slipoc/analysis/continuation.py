@@ -36,9 +36,15 @@ from .returnmap import ReturnMap, check_parameter
 END_STATUSES = ("max_points", "reached_bound", "left_domain", "step_too_small")
 
 
-def default_scale(rm: ReturnMap, parameter: str) -> float:
-    """The size of a unit arclength step in ``parameter`` (0.1 rad, or the leg's own scale)."""
+#: What a lossless leg's fixed-energy family can also be continued along: its energy [J].
+ENERGY = "energy"
+
+
+def default_scale(rm: ReturnMap, parameter: str, energy: float = math.nan) -> float:
+    """The size of a unit arclength step in ``parameter`` (0.1 rad, or 10% of its scale)."""
     v = rm.values()
+    if parameter == ENERGY:
+        return 0.1 * energy
     if parameter == "touchdown_angle":
         return 0.1
     if parameter == "b":
@@ -150,12 +156,13 @@ def plot_branches(branches: list[Branch], *, degrees: bool | None = None, title:
     if top > 3:  # near a grazing touchdown the multiplier diverges: keep |mu| ~ 1 readable
         ax_m.set_ylim(0, 3)
         ax_m.set_ylabel("max |multiplier| (clipped at 3)")
-    unit = " [deg]" if deg else {"k": " [N/m]", "b": " [N s/m]"}.get(parameter, " [N/m]")
+    units = {"k": " [N/m]", "b": " [N s/m]", ENERGY: " [J]"}
+    unit = " [deg]" if deg else units.get(parameter, " [N/m]")
     ax_m.set_xlabel(parameter + unit)
     energy = branches[0].energy
     ax_y.set_title(
         (title or f"periodic gaits along {parameter}")
-        + (f" (E = {energy:.1f} J)" if branches[0].reduced else ""),
+        + (f" (E = {energy:.1f} J)" if branches[0].reduced and parameter != ENERGY else ""),
         fontsize=9,
     )
     return fig
@@ -167,6 +174,7 @@ class _Problem:
     def __init__(self, rm: ReturnMap, parameter: str, start: FixedPoint, scale: float):
         self.rm, self.parameter, self.reduced = rm, parameter, start.reduced
         self.energy = start.energy
+        self.along_energy = parameter == ENERGY  # the fixed-energy map at a varying energy
         self.fixed = {k: v for k, v in start.parameters.items() if k != parameter}
         leg = rm.leg
         state = [leg.l0] if self.reduced else [leg.l0, math.sqrt(leg.g * leg.l0)]
@@ -177,12 +185,14 @@ class _Problem:
 
     def z_of(self, fp: FixedPoint) -> np.ndarray:
         x = [fp.apex[0]] if self.reduced else list(fp.apex)
-        return np.array([*x, fp.parameters[self.parameter]]) / self.S
+        q = fp.energy if self.along_energy else fp.parameters[self.parameter]
+        return np.array([*x, q]) / self.S
 
     def apex(self, z) -> np.ndarray:
         zp = z * self.S
         if self.reduced:
-            return np.array([zp[0], speed_at(self.rm, self.energy, zp[0])])
+            energy = zp[-1] if self.along_energy else self.energy
+            return np.array([zp[0], speed_at(self.rm, energy, zp[0])])
         return zp[: self.n]
 
     def evaluate(self, z):
@@ -194,12 +204,17 @@ class _Problem:
         if not np.all(np.isfinite(x)):
             self.reason = "the apex height exceeds the energy (no forward speed)"
             return None
-        val = self.rm(x, {**self.fixed, self.parameter: q}, (self.parameter,))
+        if self.along_energy:
+            val = self.rm(x, self.fixed)
+        else:
+            val = self.rm(x, {**self.fixed, self.parameter: q}, (self.parameter,))
         if not val.ok:
             self.reason = val.reason
             return None
         if self.reduced:
             d_dy, d_dq = reduced_derivative(self.rm, x, val.A, val.P)
+            # along the energy only the apex speed moves: dv/dE = 1 / (m v)
+            d_dq = val.A[0, 1:2] / (self.rm.leg.m * x[1]) if self.along_energy else d_dq
             G = np.array([val.next[0] - x[0]])
             J = np.array([[d_dy - 1.0, d_dq[0]]])
             mult = np.array([d_dy])
@@ -235,13 +250,16 @@ def continue_branch(
 ) -> Branch:
     """Continue the fixed point ``start`` along ``parameter`` (pseudo-arclength).
 
+    ``parameter`` is one of :data:`~.returnmap.PARAMETERS`, or ``"energy"``
+    [J] for a lossless leg's fixed-energy family (the apex speed follows).
     ``start`` is a converged :class:`~.floquet.FixedPoint` of ``rm`` (reduced
     for a lossless leg: the energy stays fixed along the branch); ``bounds``
     limit the parameter; ``direction`` (+1 or -1) is the parameter's initial
     direction; ``step``, ``min_step``, ``max_step`` are scaled arclengths
     (parameter in units of ``scale``, default :func:`default_scale`).
     """
-    check_parameter(parameter)
+    if parameter != ENERGY or not start.reduced:
+        check_parameter(parameter)
     if not start.ok:
         raise InvalidParameterError("start", start.status, "a converged fixed point ('ok')")
     if start.reduced and parameter in ("b", "decompression_stiffness"):
@@ -262,12 +280,15 @@ def continue_branch(
         raise InvalidParameterError("bounds", bounds, "a pair (low, high) of numbers") from None
     if math.isnan(lo) or math.isnan(hi) or not lo < hi:
         raise InvalidParameterError("bounds", bounds, "a pair (low, high) with low < high")
-    if start.parameters[parameter] is None:
+    q0 = start.energy if parameter == ENERGY else start.parameters[parameter]
+    if q0 is None:
         raise InvalidParameterError(parameter, None, "a value at the start (k_d tied to k)")
-    q0 = float(start.parameters[parameter])
+    q0 = float(q0)
     if not lo <= q0 <= hi:
         raise InvalidParameterError("bounds", bounds, f"an interval containing the start {q0}")
-    prob = _Problem(rm, parameter, start, default_scale(rm, parameter) if scale is None else scale)
+    if scale is None:
+        scale = default_scale(rm, parameter, start.energy)
+    prob = _Problem(rm, parameter, start, scale)
     z = prob.z_of(start)
     first = prob.evaluate(z)
     if first is None:
@@ -329,4 +350,4 @@ def _correct(prob: _Problem, z_pred, t, tol, max_iter=8):
     return None
 
 
-__all__ = ["Branch", "continue_branch", "plot_branches", "default_scale", "END_STATUSES"]
+__all__ = ["ENERGY", "Branch", "continue_branch", "plot_branches", "default_scale", "END_STATUSES"]

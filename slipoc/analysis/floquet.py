@@ -128,7 +128,8 @@ def fixed_points_at_energy(
     """Every fixed point of the lossless fixed-energy height map that a scan brackets.
 
     ``f(y) - y`` is sampled at ``n_scan`` heights of :func:`height_window`
-    (quadratically clustered towards the touchdown height);
+    (quadratically clustered towards the touchdown height, plus geometric
+    offsets from it down to 1e-7 of the window);
     each sign change between completed strides is refined by Brent's method
     and differentiated there. Sorted by height; empty when no gait exists.
     """
@@ -142,7 +143,10 @@ def fixed_points_at_energy(
         return []
     # Clustered at the low end: the stable gaits of Seyfarth 2002 fly little, their
     # apex just above the touchdown height (a uniform scan misses the root there).
-    ys = low + (high - low) * np.linspace(0.0, 1.0, n_scan + 2)[1:-1] ** 2
+    # At high energies the stable gait's apex sits within 1e-3 of the window's width above
+    # the touchdown height: geometric offsets there bracket it too.
+    s = np.concatenate([np.logspace(-7, -3, 9), np.linspace(0.0, 1.0, n_scan + 2)[1:-1] ** 2])
+    ys = low + (high - low) * np.unique(s)
 
     def g(y):
         v = speed_at(rm, energy, y)
