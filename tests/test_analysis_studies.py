@@ -18,6 +18,7 @@ from slipoc.errors import ProblemFileError
 from slipoc.solve import solve
 
 ROOT = Path(__file__).resolve().parents[1]
+GAIT, FAMILY = 'type = "periodic_gait"', 'type = "gait_family"'
 
 
 def test_the_periodic_gait_problem_solves_to_a_periodic_exact_run():
@@ -67,6 +68,8 @@ def test_the_region_problem_agrees_with_brute_force():
             "study.parameter",
         ),
         ("periodic_gait.toml", 'method = "exact"', 'method = "fast"', "study.method"),
+        ("periodic_gait.toml", GAIT, FAMILY + '\nparameter = "energy"', "study.parameter"),
+        ("periodic_gait.toml", GAIT, FAMILY + "\ntouchdown_angle = 0.3", "study.touchdown_angle"),
         (
             "periodic_gait.toml",
             "apex_speed = 5.0",

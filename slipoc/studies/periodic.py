@@ -28,7 +28,7 @@ from . import StudyOutput, StudyType, register
 
 _POS = opt.Number(0.0, low_open=True)
 METHODS = ("exact", "geyer", "damped", "improved")
-_FAMILY_PARAMETERS = ("touchdown_angle", "k", "b", "decompression_stiffness")
+_FAMILY_PARAMETERS = ("touchdown_angle", "k", "b", "decompression_stiffness", "energy")
 
 
 def _float(v) -> float | str:
@@ -136,12 +136,13 @@ class GaitFamilyStudy(PeriodicGaitStudy):
     continued along one parameter in both directions (pseudo-arclength; docs/analysis.md)."""
 
     parameter: str = opt.param(
-        "The parameter continued along (a lossless leg keeps its energy: touchdown_angle or k).",
+        "The parameter continued along: a lossless leg's family keeps its energy along "
+        "touchdown_angle or k, or is continued along the energy itself (J).",
         opt.Text(_FAMILY_PARAMETERS),
         "touchdown_angle",
     )
     bounds: tuple | None = opt.param(
-        "The parameter's range [lower, upper] (rad, N/m or N s/m); the branch stops at it. "
+        "The parameter's range [lower, upper] (rad, N/m, N s/m or J); the branch stops at it. "
         "Default: unbounded (the branch ends where the strides fail).",
         opt.Range(opt.Number()),
         None,
@@ -154,14 +155,17 @@ class GaitFamilyStudy(PeriodicGaitStudy):
     )
 
     def check_model(self, model):
+        yield from super().check_model(model)
         if model.damping == 0 and self.parameter in ("b", "decompression_stiffness"):
             yield (
                 ("parameter",),
                 (
                     f"{self.parameter} cannot vary on a lossless leg's fixed-energy family; "
-                    "give model.b (a damped leg) or use touchdown_angle or k"
+                    "give model.b (a damped leg) or use touchdown_angle, k or energy"
                 ),
             )
+        if model.damping != 0 and self.parameter == "energy":
+            yield ("parameter",), "energy families are those of a lossless leg: drop model.b"
 
 
 def _family(ctx):
