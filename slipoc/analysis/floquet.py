@@ -79,6 +79,13 @@ def _point(status, reason, rm, x, values, reduced, energy, resid=np.inf, A=None,
     )  # fmt: skip
 
 
+def no_gait(rm: ReturnMap, status: str, reason: str, apex, energy: float) -> FixedPoint:
+    """A :class:`FixedPoint` that records why there is none (``status`` is not ``"ok"``)."""
+    if status == "ok":
+        raise InvalidParameterError("status", status, "a failure status, not 'ok'")
+    return _point(status, reason, rm, apex, rm.values(), is_lossless(rm), energy)
+
+
 def is_lossless(rm: ReturnMap, changes: Mapping | None = None) -> bool:
     """No damping and no stiffness switch: the system energy is conserved."""
     v = rm.values(changes)
@@ -219,6 +226,7 @@ def periodic_gait(
 
 __all__ = [
     "FixedPoint",
+    "no_gait",
     "periodic_gait",
     "fixed_point",
     "fixed_points_at_energy",

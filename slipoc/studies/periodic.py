@@ -81,7 +81,7 @@ class PeriodicGaitStudy(opt.Schema):
 
 
 def _start(ctx):
-    from ..analysis.floquet import _point, fixed_points_at_energy, periodic_gait
+    from ..analysis.floquet import fixed_points_at_energy, no_gait, periodic_gait
     from ..analysis.region import most_stable
     from ..analysis.returnmap import ReturnMap
 
@@ -94,7 +94,7 @@ def _start(ctx):
     if best is None:
         reason = f"no periodic gait at touchdown angle {o.touchdown_angle} rad and {energy:.6g} J"
         x = (o.apex_height, o.apex_speed)
-        return rm, _point("no_gait", reason, rm, x, rm.values(), True, energy)
+        return rm, no_gait(rm, "no_gait", reason, x, energy)
     return rm, best
 
 
