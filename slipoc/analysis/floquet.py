@@ -203,7 +203,7 @@ def periodic_gait(
 
     :meth:`slipoc.SLIP.periodic_gait` solves for the touchdown angle (and,
     with damping, the decompression stiffness that restores the lost energy,
-    Ankarali 2010 s.6); ``kwargs`` go to it. Returns the :class:`ReturnMap`
+    Ankarali 2010 s.5.2); ``kwargs`` go to it. Returns the :class:`ReturnMap`
     with those inputs and the fixed point with its multipliers (reduced to the
     fixed-energy map for a lossless leg). A search that fails gives a
     ``"failed"`` fixed point with the search's reason.

@@ -1,7 +1,7 @@
 """The running SLIP's apex return map as a function of a named parameter or input.
 
 The return map ``F(x; q)`` sends an apex ``x = (height [m], speed [m/s])`` to
-the next one (Ankarali 2010 s.3, the Poincare section at the apex); ``q`` holds
+the next one (the apex event of Ankarali 2010 s.2 as the Poincare section); ``q`` holds
 the parameters a gait family is continued along (:data:`PARAMETERS`):
 
 * ``touchdown_angle`` [rad] (from the vertical, docs/conventions.md; Seyfarth
