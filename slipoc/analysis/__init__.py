@@ -18,12 +18,14 @@ it sits in the facade layer beside :mod:`slipoc.periodic` (README.md,
 
 from __future__ import annotations
 
-from .continuation import END_STATUSES, Branch, continue_branch
+from .continuation import END_STATUSES, ENERGY, Branch, continue_branch, plot_branches
 from .floquet import (
     FixedPoint,
     fixed_point,
     fixed_points_at_energy,
     is_lossless,
+    no_gait,
+    periodic_gait,
 )
 from .region import (
     SEYFARTH_ENERGY,
@@ -36,6 +38,7 @@ from .returnmap import PARAMETERS, MapValue, ReturnMap, return_map_jacobian
 
 __all__ = [
     "END_STATUSES",
+    "ENERGY",
     "PARAMETERS",
     "SEYFARTH_ENERGY",
     "SEYFARTH_MODEL",
@@ -49,6 +52,9 @@ __all__ = [
     "fixed_point",
     "fixed_points_at_energy",
     "is_lossless",
+    "no_gait",
+    "periodic_gait",
+    "plot_branches",
     "return_map_jacobian",
     "stable_region",
 ]
