@@ -1,0 +1,43 @@
+"""Closed-loop control of the running SLIP: one controller API, disturbances, one loop.
+
+docs/closed-loop.md describes it. A :class:`Controller` decides the inputs at
+every apex from an :class:`Observation` and the targets ahead
+(:class:`Decision`: inputs, status, info); :func:`run_closed_loop` runs it on
+the exact model under :class:`Disturbance`\\ s (:class:`ApexPush`,
+:class:`ParameterMismatch`, :class:`TerrainPreview`, :class:`MeasurementNoise`).
+The adapters put slipoc's controllers behind it (:class:`Deadbeat`,
+:class:`LinearDeadbeat`), and :class:`RecedingHorizon` re-solves an N-stride
+gait OCP at every apex through its parametric solver, warm-started.
+"""
+
+from .adapters import Deadbeat, LinearDeadbeat
+from .api import DECISION_STATUSES, INPUT_KEYS, Controller, Decision, Observation
+from .disturbances import (
+    ApexPush,
+    Disturbance,
+    MeasurementNoise,
+    ParameterMismatch,
+    TerrainPreview,
+)
+from .loop import ClosedLoopRun, run_closed_loop, summary
+from .receding import RecedingHorizon, RecedingHorizonOptions
+
+__all__ = [
+    "Controller",
+    "Decision",
+    "Observation",
+    "DECISION_STATUSES",
+    "INPUT_KEYS",
+    "Deadbeat",
+    "LinearDeadbeat",
+    "Disturbance",
+    "ApexPush",
+    "ParameterMismatch",
+    "TerrainPreview",
+    "MeasurementNoise",
+    "ClosedLoopRun",
+    "run_closed_loop",
+    "summary",
+    "RecedingHorizon",
+    "RecedingHorizonOptions",
+]

@@ -1,0 +1,229 @@
+"""Disturbances of a closed-loop run: what changes the plant, and what the controller sees.
+
+Four kinds, each a :class:`Disturbance` (a hook with no-op defaults, so a run
+takes any list of them):
+
+:class:`ApexPush`
+    a horizontal velocity change [m/s] at chosen apexes: the plant continues
+    from ``(y, dx + dv)`` and the controller measures the pushed state (an
+    impulse at the apex, as the speed perturbations of Chen 2020 Fig. 4b).
+:class:`ParameterMismatch`
+    the plant is another SLIP than the one the controller plans on (relative
+    factors on m, k, l0, b): plan on one model, run another.
+:class:`TerrainPreview`
+    the ground is a profile h(x) (:mod:`slipoc.ocp.gait.terrain`) that the
+    controller knows only ``preview`` metres ahead of its apex; beyond, it
+    assumes the last height it saw. The plant's foot lands where the leg tip
+    first meets the true profile.
+:class:`MeasurementNoise`
+    the controller measures the apex height and speed with i.i.d. noise
+    (uniform in ``[-a, a]``, as Chen 2020 Fig. 7, or normal with standard
+    deviation ``a``), from a seeded generator: the same seed, the same noise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from ..errors import InvalidParameterError
+from ..ocp.gait.replay import _contact
+from ..ocp.gait.terrain import StrideHeights, Terrain, as_terrain
+from ..results import EventState
+from ..validation import check_choice, check_positive, check_real
+
+
+class Disturbance:
+    """A disturbance of a closed-loop run; every hook defaults to "no change".
+
+    The loop calls, per stride ``i``: :meth:`push` on the true apex (the plant's
+    state changes), then :meth:`measure` on what the controller will see;
+    :meth:`plant` once, on the plant, before the run; :meth:`reset` first (a
+    seeded disturbance restarts its generator, so runs are reproducible).
+    """
+
+    def reset(self) -> None:
+        return None
+
+    def plant(self, plant: Any) -> Any:
+        """The plant the run integrates (default: unchanged)."""
+        return plant
+
+    def push(self, stride: int, state: EventState) -> EventState:
+        """The true apex after the disturbance acts on it (default: unchanged)."""
+        return state
+
+    def measure(self, stride: int, state: EventState) -> EventState:
+        """The apex the controller measures (default: the true one)."""
+        return state
+
+
+def _finite(name: str, v: Any) -> float:
+    return check_real(name, v)
+
+
+class ApexPush(Disturbance):
+    """A horizontal velocity change ``dv`` [m/s] at the apex of chosen strides.
+
+    ``pushes`` maps the stride index (its starting apex, 0 = the initial apex)
+    to ``dv``. The plant continues from the pushed apex and the controller
+    measures it (the push acts before the decision). A push that would make the
+    speed negative ends the run as ``"control_failed"`` (the stride refuses a
+    negative apex speed), with the strides before it kept.
+
+    >>> p = ApexPush({2: 0.3})
+    >>> p.push(2, EventState(0.0, 0.0, 1.6, 3.0, 0.0)).dx
+    3.3
+    """
+
+    def __init__(self, pushes: Mapping[int, float]) -> None:
+        if not isinstance(pushes, Mapping) or not pushes:
+            raise InvalidParameterError("pushes", pushes, "a non-empty {stride: dv} mapping")
+        self.pushes: dict[int, float] = {}
+        for i, dv in pushes.items():
+            if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or i < 0:
+                raise InvalidParameterError("pushes stride", i, "an integer >= 0")
+            self.pushes[int(i)] = _finite(f"pushes[{i}]", dv)
+
+    def push(self, stride: int, state: EventState) -> EventState:
+        dv = self.pushes.get(stride, 0.0)
+        if dv == 0.0:
+            return state
+        return EventState(state.t, state.x, state.y, state.dx + dv, state.dy, dict(state.extra))
+
+
+class ParameterMismatch(Disturbance):
+    """The plant is the controller's SLIP with its parameters scaled.
+
+    Factors (dimensionless, > 0) on mass ``m``, stiffness ``k``, rest length
+    ``l0`` and damping ``b``; the plan uses the nominal leg, the plant the
+    scaled one (gravity and the integrator tolerances are kept).
+
+    >>> import slipoc
+    >>> ParameterMismatch(k=1.1).plant(slipoc.SLIP(1.0, 1000.0, 1.0, 2.0)).k
+    1100.0
+    """
+
+    def __init__(self, *, m: float = 1.0, k: float = 1.0, l0: float = 1.0, b: float = 1.0):
+        self.factors = {
+            "m": check_positive("m factor", m),
+            "k": check_positive("k factor", k),
+            "l0": check_positive("l0 factor", l0),
+            "b": check_real("b factor", b, 0.0),
+        }
+
+    def plant(self, plant: Any) -> Any:
+        f = self.factors
+        return type(plant)(
+            plant.m * f["m"],
+            plant.k * f["k"],
+            plant.l0 * f["l0"],
+            plant.b * f["b"],
+            plant.g,
+            collapse_length=plant.collapse_length * f["l0"],
+            rtol=plant.tolerances.rtol,
+            atol=plant.tolerances.atol,
+        )
+
+
+class TerrainPreview(Disturbance):
+    """Ground that is a profile h(x) [m], known to the controller ``preview`` [m] ahead.
+
+    At the apex at ``x_a`` the controller knows ``h(x)`` for ``x <= x_a +
+    preview`` and assumes ``h(x_a + preview)`` beyond (the furthest height it
+    has seen). Its expected touchdown heights (``Observation.ground_ahead``)
+    are that known profile at the feet it predicts: the first at the foot
+    advance of the last stride (before any stride: the spring-mass neutral
+    point, ``sin(theta) = v pi sqrt(m / k) / (2 l0)``, after the descent), the
+    later ones a stride length apart. The plant's foot lands where the leg
+    tip's ballistic descent first meets the true profile
+    (:func:`slipoc.ocp.gait.replay`'s contact search).
+    """
+
+    def __init__(self, terrain: Any, preview: float) -> None:
+        t = as_terrain(terrain)
+        if isinstance(t, StrideHeights):
+            raise InvalidParameterError("terrain", "StrideHeights", "a height profile over x")
+        self.terrain: Terrain = t
+        self.preview = check_real("preview", preview, 0.0)
+        self._f = t.function()
+        self._args = [t.values[k] for k in t.symbols]
+
+    def height(self, x: float) -> float:
+        """The true ground height [m] at ``x`` [m]."""
+        return float(self._f(x, *self._args))
+
+    def known(self, apex_x: float) -> Callable[[float], float]:
+        """The profile the controller knows at an apex at ``apex_x`` [m]."""
+        edge = apex_x + self.preview
+        h_edge = self.height(edge)
+        return lambda x: self.height(x) if x <= edge else h_edge
+
+    def ground_ahead(self, apex: EventState, k: int, leg: Any, last: Any) -> tuple[float, ...]:
+        """The controller's expected ground under the next ``k`` touchdowns [m]."""
+        known = self.known(apex.x)
+        if last is not None and last.ok and math.isfinite(last.foot_x):
+            foot, length = float(last.foot_x), float(last.apex.x)
+        else:
+            s = min(1.0, apex.dx * math.pi * math.sqrt(leg.m / leg.k) / (2 * leg.l0))
+            th = math.asin(s)
+            drop = max(apex.y - known(apex.x) - leg.l0 * math.cos(th), 0.0)
+            foot = apex.dx * math.sqrt(2 * drop / leg.g) + leg.l0 * math.sin(th)
+            length = 2 * foot
+        return tuple(known(apex.x + foot + j * length) for j in range(k))
+
+    def contact(self, apex: EventState, theta: float, leg: Any) -> tuple[float | None, bool]:
+        """``(ground height [m], face contact)`` where the plant's leg tip meets the ground."""
+        return _contact(self.terrain, self.terrain.values, apex, theta, leg.l0, leg.g)
+
+
+class MeasurementNoise(Disturbance):
+    """I.i.d. noise on the measured apex height [m] and speed [m/s], from a seeded generator.
+
+    ``distribution="uniform"``: in ``[-a, a]`` (Chen 2020 Fig. 7's noise on the
+    speeds); ``"normal"``: standard deviation ``a``. The generator restarts at
+    :meth:`reset` (every run), so one seed gives one noise sequence.
+    """
+
+    DISTRIBUTIONS = ("uniform", "normal")
+
+    def __init__(
+        self,
+        *,
+        height: float = 0.0,
+        speed: float = 0.0,
+        distribution: str = "uniform",
+        seed: int = 0,
+    ) -> None:
+        self.height = check_real("height noise", height, 0.0)
+        self.speed = check_real("speed noise", speed, 0.0)
+        self.distribution = check_choice("distribution", distribution, self.DISTRIBUTIONS)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InvalidParameterError("seed", seed, "an integer >= 0")
+        self.seed = int(seed)
+        self.reset()
+
+    def reset(self) -> None:
+        self.rng = np.random.default_rng(self.seed)
+
+    def measure(self, stride: int, state: EventState) -> EventState:
+        a = np.array([self.height, self.speed])
+        if self.distribution == "uniform":
+            e = self.rng.uniform(-1.0, 1.0, 2) * a
+        else:
+            e = self.rng.normal(0.0, 1.0, 2) * a
+        return EventState(
+            state.t, state.x, state.y + e[0], state.dx + e[1], state.dy, dict(state.extra)
+        )
+
+
+__all__ = [
+    "Disturbance",
+    "ApexPush",
+    "ParameterMismatch",
+    "TerrainPreview",
+    "MeasurementNoise",
+]

@@ -1,0 +1,228 @@
+"""One closed loop for every running controller: :func:`run_closed_loop` on the exact model.
+
+At the apex of stride i the loop (1) lets the disturbances push the true
+apex, (2) gives the controller what it measures (noise included) and the ground
+it knows, with the targets of the next apexes, (3) times its
+:class:`~.api.Decision`, and (4) integrates the stride on the exact model
+(``plant.stride(..., "exact")``, the stride :meth:`slipoc.SLIP.simulate`
+chains) from the *true* apex with the decision's inputs, on the ground where
+the foot lands. A fall, a controller that raises or gives unusable inputs ends
+the run with its status; the strides finished before it, and every decision
+taken, are kept.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._common import ControlFailed, chain
+from ..control.deadbeat import ControlRun
+from ..errors import InvalidParameterError
+from ..results import EventState
+from ..validation import check_real
+from .api import Controller, Decision, Observation, check_inputs
+from .disturbances import Disturbance, TerrainPreview
+
+
+@dataclass
+class ClosedLoopRun(ControlRun):
+    """A closed-loop run: the plant's :class:`~slipoc.Run` and the controller's decisions.
+
+    A :class:`~slipoc.control.ControlRun` (``errors()``, ``steady_state_error()``)
+    whose ``steps`` are the :class:`~.api.Decision`\\ s and ``method`` the
+    controller's name. ``run.events`` are the true apexes the plant reached
+    (world frame, before any push; the start first); ``decisions[i]`` was taken
+    at apex i from ``observations[i]`` (the measured apex, the ground known) for
+    the target ``targets[i]`` (the apex that ends stride i, ``(height [m], speed
+    [m/s])``); ``true_starts[i]`` is the apex the plant started stride i from
+    (after a push).
+    """
+
+    observations: list[Observation] = field(default_factory=list)
+    true_starts: list[EventState] = field(default_factory=list)
+
+    @property
+    def decisions(self) -> list[Decision]:
+        return self.steps  # type: ignore[return-value]
+
+    @property
+    def fell(self) -> bool:
+        """Whether the run ended before its last stride (a gait failure or a failed control)."""
+        return not self.run.ok
+
+    def decision_times(self) -> np.ndarray:
+        """Wall time [s] of each decision (as the loop measured it)."""
+        return np.array([d.time_s for d in self.decisions])
+
+    def statuses(self) -> dict[str, int]:
+        """How many decisions had each status."""
+        out: dict[str, int] = {}
+        for d in self.decisions:
+            out[d.status] = out.get(d.status, 0) + 1
+        return out
+
+
+def _targets(targets: Any, n: int) -> list[tuple[float, float]]:
+    a = np.asarray(targets, dtype=float) if not isinstance(targets, str) else np.array([])
+    if a.ndim == 1 and a.size == 2:
+        a = np.tile(a, (n, 1))
+    if a.ndim != 2 or a.shape[1] != 2 or a.shape[0] < n or not np.all(np.isfinite(a)):
+        raise InvalidParameterError(
+            "targets", targets, f"one (height, speed) pair or at least n = {n} of them, finite"
+        )
+    return [(float(y), float(v)) for y, v in a[:n]]
+
+
+def run_closed_loop(
+    plant: Any,
+    controller: Controller,
+    start: Sequence[float],
+    targets: Any,
+    n: int,
+    *,
+    disturbances: Sequence[Disturbance] = (),
+    lookahead: int = 1,
+    dense: bool = False,
+) -> ClosedLoopRun:
+    """Run ``controller`` on the exact ``plant`` for ``n`` strides from ``start``.
+
+    Parameters
+    ----------
+    plant : slipoc.SLIP
+        The simulated model (integrated exactly); a :class:`ParameterMismatch`
+        replaces it by its scaled copy.
+    controller : Controller
+        Called at every apex (:meth:`Controller.decide`); :meth:`Controller.reset` first.
+    start : (height [m], speed [m/s])
+        The initial apex (t = 0, x = 0).
+    targets : (height, speed) or a sequence of at least ``n`` of them
+        The target of the apex that ends each stride.
+    disturbances : sequence of Disturbance
+        Applied in order (pushes, then measurement); at most one :class:`TerrainPreview`.
+    lookahead : int
+        How many targets (and expected ground heights) ahead the controller is
+        given (a receding horizon asks for its N); past the last, the last repeats.
+    """
+    from ..slip import SLIP
+
+    if not isinstance(plant, SLIP):
+        raise InvalidParameterError("plant", plant, "a slipoc.SLIP (the running model)")
+    if not (callable(getattr(controller, "decide", None)) and hasattr(controller, "reset")):
+        raise InvalidParameterError("controller", controller, "a Controller (decide, reset)")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise InvalidParameterError("n", n, "an integer >= 1")
+    if isinstance(lookahead, bool) or not isinstance(lookahead, (int, np.integer)) or lookahead < 1:
+        raise InvalidParameterError("lookahead", lookahead, "an integer >= 1")
+    if isinstance(start, str) or not hasattr(start, "__len__") or len(start) != 2:
+        raise InvalidParameterError("start", start, "(apex height [m], apex speed [m/s])")
+    y0 = check_real("start height", start[0], 0.0, low_open=True)
+    v0 = check_real("start speed", start[1], 0.0)
+    tg = _targets(targets, n)
+    dist = list(disturbances)
+    bad = [d for d in dist if not isinstance(d, Disturbance)]
+    if bad:
+        raise InvalidParameterError("disturbances", bad[0], "slipoc.closed_loop Disturbances")
+    terrains = [d for d in dist if isinstance(d, TerrainPreview)]
+    if len(terrains) > 1:
+        raise InvalidParameterError("disturbances", terrains, "at most one TerrainPreview")
+    terrain = terrains[0] if terrains else None
+    for d in dist:
+        d.reset()
+        plant = d.plant(plant)
+    controller.reset()
+    decisions: list[Decision] = []
+    observations: list[Observation] = []
+    starts: list[EventState] = []
+    last: list[Any] = []
+
+    def advance(i: int, apex: EventState) -> tuple[Any, dict[str, Any], EventState]:
+        true = apex
+        for d in dist:
+            true = d.push(i, true)
+        seen = true
+        for d in dist:
+            seen = d.measure(i, seen)
+        ahead = np.array([tg[min(j, n - 1)] for j in range(i, i + lookahead)])
+        if terrain is None:
+            obs = Observation(i, seen, (0.0,) * lookahead)
+        else:
+            prev = last[-1] if last else None
+            g = terrain.ground_ahead(seen, lookahead, plant, prev)
+            obs = Observation(i, seen, g, terrain.known(seen.x))
+        t0 = time.perf_counter()
+        try:
+            dec = controller.decide(obs, ahead)
+        except Exception as exc:  # the controller's own failure ends the run, kept as a result
+            raise ControlFailed(f"the controller raised {type(exc).__name__}: {exc}") from exc
+        # A comparison the controller ran only to be measured (a cold solve) is not its cost.
+        dec.time_s = time.perf_counter() - t0 - float(dec.info.get("comparison_s", 0.0))
+        observations.append(obs)
+        decisions.append(dec)
+        starts.append(true)
+        u = check_inputs(dec.inputs, i)
+        face = False
+        if terrain is None:
+            hg = 0.0
+        else:
+            found, face = terrain.contact(true, u["touchdown_angle"], plant)
+            if found is None:
+                raise ControlFailed("the leg tip never reaches the terrain")
+            hg = float(found)
+        s = plant.stride(
+            true.y,
+            true.dx,
+            u["touchdown_angle"],
+            "exact",
+            decompression_stiffness=u["decompression_stiffness"],
+            ground_height=hg,
+            dense=dense,
+        )
+        last.append(s)
+        used = {
+            "touchdown_angle": u["touchdown_angle"],
+            "decompression_stiffness": s.inputs["decompression_stiffness"],
+            "liftoff_length": s.inputs["liftoff_length"],
+            "ground_height": hg,
+        }
+        if terrain is not None:
+            used["face_contact"] = face
+        return s, used, s.apex
+
+    run = chain(n, EventState(0.0, 0.0, y0, v0, 0.0), advance, label="stride", stop_on_failure=True)
+    name = str(getattr(controller, "name", type(controller).__name__))
+    return ClosedLoopRun(run, decisions, tg, name, observations, starts)  # type: ignore[arg-type]
+
+
+def summary(cl: ClosedLoopRun, settle: int = 0) -> dict:
+    """Falls, tracking error and decision times of a run (the comparison's row).
+
+    ``rms_error_y`` [m], ``rms_error_dx`` [m/s] over the completed strides after
+    the first ``settle``; times in seconds (median, p99, max of the decisions).
+    """
+    e = cl.errors()[settle:]
+    t = cl.decision_times()
+    t = t[np.isfinite(t)]
+
+    def q(p: float) -> float:
+        return float(np.percentile(t, p)) if t.size else math.nan
+
+    return {
+        "status": cl.status,
+        "fell": cl.fell,
+        "completed": cl.run.n_completed,
+        "rms_error_y": float(np.sqrt(np.mean(e[:, 0] ** 2))) if len(e) else math.nan,
+        "rms_error_dx": float(np.sqrt(np.mean(e[:, 1] ** 2))) if len(e) else math.nan,
+        "decision_median_s": q(50),
+        "decision_p99_s": q(99),
+        "decision_max_s": float(t.max()) if t.size else math.nan,
+        "statuses": cl.statuses(),
+    }
+
+
+__all__ = ["ClosedLoopRun", "run_closed_loop", "summary"]

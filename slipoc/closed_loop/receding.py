@@ -1,0 +1,269 @@
+"""Receding-horizon control: an N-stride gait OCP re-solved at every apex (MPC on the VLO).
+
+At the apex of stride i, with the measured apex ``X_0 = (y, v)``, the targets
+``X*_1..X*_N`` of the next N apexes and the ground ``h_1..h_N`` it expects, the
+controller solves
+
+    min   sum_j  w_y (y_j + d_y - y*_j)^2 + w_v (v_j + d_v - v*_j)^2 + w_k (k_d,j / k - 1)^2
+    s.t.  X_(j+1) = F(X_j, U_j, h_j)      (an apex return map of Ankarali 2010,
+          U_j in the input box             or slipoc's improved map; docs/gait-ocp.md)
+
+(a :class:`~slipoc.ocp.gait.GaitOCP` of map strides; ``d`` the apex offset
+estimate below, zero by default) through its parametric
+solver Function (``GaitOCP.to_function``: casadi ``sqpmethod`` with ``qrqp``
+and the Gauss-Newton Hessian ``2 J^T J``), built once. Each solve starts from
+the previous primal-dual solution shifted by one stride (the last stride
+repeated), the first from the OCP's forward guess. It applies ``U_1``.
+
+Offset-free tracking (``offset_gain`` g > 0): a plant that is not the plan's
+model (a stiffer leg, more damping) leaves a deadbeat or MPC law on the
+nominal map with a steady apex error. The controller keeps the estimate
+``d <- (1 - g) d + g (X_measured - X_predicted)`` of the apex offset, constant
+over the horizon (an output disturbance model, as in offset-free MPC:
+Pannocchia & Rawlings 2003), and aims the plan at ``X* - d``.
+
+A solve is ``"ok"`` when the returned point is finite and its largest
+constraint violation is below ``feasibility_tol``. Otherwise the decision is
+``"fallback"``: the next input of the last good plan (or, with none, the
+first input of the forward guess), and the next solve warm-starts from that
+plan shifted. With ``compare_cold`` every decision also solves the same
+problem cold (forward guess, zero multipliers) through the same Function and
+records its time and status in ``info``: the warm re-solve's p99 against a cold
+solve on the same run.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..models.inputs import ChosenInputs
+from ..ocp.gait import GaitOCP, StrideHeights, stack
+from ..options import Count, Flag, Number, Text, documented, param
+from .api import Decision, Observation
+
+_NONNEG = Number(0.0)
+_INDEXED = re.compile(r"^(stride|apex)\[(\d+)\](.*)$")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class RecedingHorizonOptions(ChosenInputs):
+    """Settings of :class:`RecedingHorizon` (SI units); the receding-horizon study's keys too."""
+
+    horizon: int = param("Strides N of the OCP solved at every apex.", Count(50), 3)
+    map: str = param(
+        'The apex return map of the OCP\'s strides: "geyer", "damped" (Ankarali 2010) or '
+        '"improved".',
+        Text(("geyer", "damped", "improved")),
+        "damped",
+    )
+    weight_height: float = param("Weight of the apex height error.", _NONNEG, 1.0, unit="1/m^2")
+    weight_speed: float = param("Weight of the apex speed error.", _NONNEG, 1.0, unit="s^2/m^2")
+    weight_stiffness: float = param(
+        "Weight of the relative stiffness input (k_d / k - 1)^2.", _NONNEG, 1e-4
+    )
+    max_iter: int = param("SQP iterations per solve.", Count(1000), 50)
+    tol: float = param("SQP tolerance (primal and dual).", Number(0.0, low_open=True), 1e-8)
+    feasibility_tol: float = param(
+        'Largest constraint violation of a plan called "ok".', Number(0.0, low_open=True), 1e-6
+    )
+    offset_gain: float = param(
+        "Gain of the apex offset estimate (0: off; 1: the last prediction error in full): "
+        "offset-free tracking of a plant that differs from the plan.",
+        Number(0.0, 1.0),
+        0.0,
+    )
+    compare_cold: bool = param(
+        "Also solve every decision cold (forward guess) and record its time.", Flag(), False
+    )
+
+
+def _shift_map(blocks: list[Any]) -> np.ndarray:
+    """Index map of a one-stride shift: entry j takes the value at ``src[j]``.
+
+    Blocks named ``stride[i].*`` / ``apex[i].*`` take the same-named block of
+    i + 1 when it exists (the last stride keeps its own); the rest stay.
+    """
+    by_name = {b.name: b for b in blocks}
+    src = np.arange(sum(b.size for b in blocks))
+    for b in blocks:
+        m = _INDEXED.match(b.name)
+        if not m:
+            continue
+        nxt = by_name.get(f"{m.group(1)}[{int(m.group(2)) + 1}]{m.group(3)}")
+        if nxt is not None and nxt.size == b.size:
+            src[b.start : b.start + b.size] = np.arange(nxt.start, nxt.start + nxt.size)
+    return src
+
+
+class RecedingHorizon:
+    """Receding-horizon control of the running SLIP on an N-stride map OCP.
+
+    Parameters
+    ----------
+    leg : slipoc.SLIP
+        The model it plans on (underdamped: the maps assume it).
+    options : RecedingHorizonOptions, optional; keywords override its fields.
+
+    ``info`` of each decision: ``solve_status``, ``violation``, ``warm``
+    (whether it was warm-started), ``solve_s`` (the Function call),
+    ``plan_apex`` (the N planned apexes), ``cold_s``/``cold_status`` with
+    ``compare_cold``.
+    """
+
+    name = "receding_horizon"
+
+    def __init__(
+        self, leg: Any, options: RecedingHorizonOptions | None = None, **settings: Any
+    ) -> None:
+        import dataclasses
+
+        o = options or RecedingHorizonOptions()
+        o = dataclasses.replace(o, **settings) if settings else o
+        self.options = o = o.resolved(leg)
+        self.leg = leg
+        N = self.N = o.horizon
+        ocp = GaitOCP(
+            leg,
+            [o.map] * N,
+            terrain=StrideHeights(np.zeros(N)),
+            solver="sqp",
+            hessian="gauss-newton",
+            bounds=o.bounds,
+            max_iter=o.max_iter,
+            tol=o.tol,
+            feasibility_tol=o.feasibility_tol,
+        )
+        y_ref = ocp.parameter(N, name="y_ref", value=1.0)
+        v_ref = ocp.parameter(N, name="v_ref", value=1.0)
+        ys, vs = stack(ocp.apex[1:], "y"), stack(ocp.apex[1:], "dx")
+        ocp.add_least_squares(ys - y_ref, name="height", weight=o.weight_height)
+        ocp.add_least_squares(vs - v_ref, name="speed", weight=o.weight_speed)
+        kd = stack(ocp.inputs[:], "decompression_stiffness")
+        ocp.add_least_squares(kd / leg.k - 1.0, name="effort", weight=o.weight_stiffness)
+        self.ocp = ocp
+        self._y_ref, self._v_ref = y_ref, v_ref
+        self._h = ocp.terrain.symbols["h"]
+        th = stack(ocp.inputs[:], "touchdown_angle")
+        self.function = ocp.to_function(
+            "receding_horizon",
+            [ocp.start, y_ref, v_ref, self._h],
+            [ca.vertcat(th, kd), ca.vertcat(ys, vs)],
+            solver="sqp",
+        )
+        nlp = ocp.nlp
+        self._shift_x = _shift_map(nlp.variables)
+        self._shift_g = _shift_map(nlp.constraints)
+        self._nx, self._ng = int(nlp.x.numel()), int(nlp.g.numel())
+        self.reset()
+
+    def reset(self) -> None:
+        self._warm: tuple[np.ndarray, ...] | None = None
+        self._plan: np.ndarray | None = None  # (N, 2) inputs of the last good plan
+        self._age = 0  # strides since the last good plan
+        self._predicted: np.ndarray | None = None  # the last plan's next apex
+        self._offset = np.zeros(2)  # estimated apex offset (measured - predicted)
+
+    def _guess(self, x0: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """The OCP's forward guess from the apex ``x0`` over the ground ``h``."""
+        ocp = self.ocp
+        ocp.set_start(y=float(x0[0]), dx=float(x0[1]))
+        ocp.set_value(self._h, h)
+        return ocp.guess()
+
+    def _solve(
+        self, args: list[Any], x0: np.ndarray, lx: np.ndarray, lg: np.ndarray
+    ) -> tuple[bool, np.ndarray, np.ndarray, tuple[np.ndarray, ...], float, float]:
+        t0 = time.perf_counter()
+        out = self.function(*args, x0, lx, lg)
+        dt = time.perf_counter() - t0
+        u = np.array(out[0]).ravel().reshape(2, self.N).T
+        plan = np.array(out[1]).ravel().reshape(2, self.N).T
+        x, lam_x, lam_g = (np.array(out[k]).ravel() for k in (2, 3, 4))
+        viol = float(out[5])
+        finite = all(np.all(np.isfinite(a)) for a in (u, plan, x, lam_x, lam_g))
+        good = finite and math.isfinite(viol) and viol <= self.options.feasibility_tol
+        return good, u, plan, (x, lam_x, lam_g), viol, dt
+
+    def decide(self, state: Observation, target: np.ndarray) -> Decision:
+        N = self.N
+        tg = np.asarray(target, dtype=float).reshape(-1, 2)
+        tg = np.vstack([tg, np.repeat(tg[-1:], max(0, N - len(tg)), axis=0)])[:N]
+        h = np.asarray(state.ground_ahead, dtype=float)
+        h = np.concatenate([h, np.full(max(0, N - h.size), h[-1])])[:N]
+        x0 = np.array(state.state)
+        gain = self.options.offset_gain
+        if gain > 0 and self._predicted is not None:
+            self._offset = (1 - gain) * self._offset + gain * (x0 - self._predicted)
+        aim = tg - self._offset  # the plan's apexes plus the offset track the targets
+        args = [[float(state.apex.x), x0[0], x0[1]], aim[:, 0], aim[:, 1], h]
+        if self._warm is None:
+            start = (self._guess(x0, h), np.zeros(self._nx), np.zeros(self._ng))
+            warm = False
+        else:
+            x, lx, lg = self._warm
+            start = (x[self._shift_x], lx[self._shift_x], lg[self._shift_g])
+            warm = True
+        good, u, plan, primal_dual, viol, dt = self._solve(args, *start)
+        info: dict = {
+            "solve_status": "ok" if good else "failed",
+            "violation": viol,
+            "warm": warm,
+            "solve_s": dt,
+            "plan_apex": plan.tolist(),
+            "offset": self._offset.tolist(),
+        }
+        if self.options.compare_cold:
+            tc = time.perf_counter()
+            if warm:
+                guess = self._guess(x0, h)
+                t_guess = time.perf_counter() - tc
+                c_good, *_rest, c_dt = self._solve(
+                    args, guess, np.zeros(self._nx), np.zeros(self._ng)
+                )
+                info.update(cold_s=c_dt + t_guess, cold_solve_s=c_dt)
+                info["cold_status"] = "ok" if c_good else "failed"
+            info["comparison_s"] = time.perf_counter() - tc
+        if good:
+            self._warm, self._plan, self._age = primal_dual, u, 0
+            self._predicted = plan[0]
+            ins = u[0]
+            status, reason = "ok", ""
+        else:
+            self._age += 1
+            if self._plan is not None and self._age < N:
+                ins = self._plan[self._age]
+                reason = f"solve failed (violation {viol:.3g}): plan input {self._age} applied"
+            else:
+                ins = self._forward_input(x0, h)
+                reason = f"solve failed (violation {viol:.3g}): forward-guess input applied"
+                self._plan, self._warm = None, None
+            if self._warm is not None:  # shift the kept warm start along with the plan
+                x, lx, lg = self._warm
+                self._warm = (x[self._shift_x], lx[self._shift_x], lg[self._shift_g])
+            status = "fallback"
+            self._predicted = None
+        return Decision(
+            {"touchdown_angle": float(ins[0]), "decompression_stiffness": float(ins[1])},
+            status,
+            info,
+            reason,
+        )
+
+    def _forward_input(self, x0: np.ndarray, h: np.ndarray) -> np.ndarray:
+        x = self._guess(x0, h)
+        nlp = self.ocp.nlp
+        pick = {b.name: b.start for b in nlp.variables}
+        return np.array(
+            [x[pick["stride[0].touchdown_angle"]], x[pick["stride[0].decompression_stiffness"]]]
+        )
+
+
+__all__ = ["RecedingHorizon", "RecedingHorizonOptions"]

@@ -1,0 +1,273 @@
+"""Closed-loop studies for ``slipoc solve``: receding horizon against deadbeat on the exact model.
+
+``[study] type = "receding_horizon"``: :class:`~slipoc.closed_loop.RecedingHorizon`
+(an N-stride map OCP re-solved at every apex, warm-started) and the deadbeat
+controller on the same map (Ankarali 2010 s.5.2), each run by
+:func:`~slipoc.closed_loop.run_closed_loop` on the exact model under the same
+disturbances: a push at an apex, a plan/plant parameter mismatch and seeded
+measurement noise (``runs`` seeds). Reported per controller: falls, RMS
+tracking error, decision times (median, p99) and, for the receding horizon,
+the warm re-solve's p99 against a cold solve of the same problems in the same
+run (docs/closed-loop.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..closed_loop import (
+    ApexPush,
+    ClosedLoopRun,
+    Controller,
+    Deadbeat,
+    Disturbance,
+    MeasurementNoise,
+    ParameterMismatch,
+    RecedingHorizon,
+    RecedingHorizonOptions,
+    run_closed_loop,
+    summary,
+)
+from ..control.deadbeat import DeadbeatOptions
+from ..options import (
+    Count,
+    Flag,
+    Number,
+    Refusals,
+    Schema,
+    Table,
+    Text,
+    documented,
+    field_of,
+    param,
+)
+from . import StudyContext, StudyOutput, StudyType, register
+from .flat import FlatNoiseOptions
+from .running import ApexTarget
+
+_POS = Number(0.0, low_open=True)
+_FACTOR = Number(0.0, low_open=True)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class Disturbances(Schema):
+    """``[study.disturbances]``: what acts on both controllers' runs alike (all off by default)."""
+
+    push_stride: int = param(
+        "The apex where the push acts (1 = the first apex after the start).", Count(10000), 1
+    )
+    push_speed: float = param("Horizontal velocity change of the push.", Number(), 0.0, unit="m/s")
+    noise_height: float = param(
+        "Measurement noise bound on the apex height.", Number(0.0), 0.0, unit="m"
+    )
+    noise_speed: float = param(
+        "Measurement noise bound on the apex speed.", Number(0.0), 0.0, unit="m/s"
+    )
+    noise_distribution: str = param(
+        '"uniform" (in [-a, a], Chen 2020 Fig. 7) or "normal" (standard deviation a).',
+        Text(MeasurementNoise.DISTRIBUTIONS),
+        "uniform",
+    )
+    seed: int = field_of(FlatNoiseOptions, "seed")  # run r uses seed + r
+    plant_m: float = param("Plant mass over the planned one.", _FACTOR, 1.0)
+    plant_k: float = param("Plant stiffness over the planned one.", _FACTOR, 1.0)
+    plant_b: float = param("Plant damping over the planned one.", Number(0.0), 1.0)
+
+    def build(self, seed: int) -> list[Disturbance]:
+        """The disturbances of the run with noise ``seed``."""
+        out: list = []
+        if self.push_speed != 0.0:
+            out.append(ApexPush({self.push_stride: self.push_speed}))
+        if (self.plant_m, self.plant_k, self.plant_b) != (1.0, 1.0, 1.0):
+            out.append(ParameterMismatch(m=self.plant_m, k=self.plant_k, b=self.plant_b))
+        if self.noise_height > 0 or self.noise_speed > 0:
+            out.append(
+                MeasurementNoise(
+                    height=self.noise_height,
+                    speed=self.noise_speed,
+                    distribution=self.noise_distribution,
+                    seed=seed,
+                )
+            )
+        return out
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class RecedingHorizonStudy(RecedingHorizonOptions):
+    """``[study] type = "receding_horizon"``: an N-stride map OCP re-solved at every apex on the
+    exact model, against deadbeat control on the same map and the same disturbed runs. The
+    controller's settings are :class:`~slipoc.closed_loop.RecedingHorizonOptions`' fields."""
+
+    apex_height: float = param("Initial apex height above y = 0.", _POS, unit="m")
+    apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
+    n_strides: int = param("Strides per run.", Count(10000))
+    target: ApexTarget = param("The target apex (constant or one per stride).", Table(ApexTarget))
+    runs: int = param("Runs (noise seeds seed, seed + 1, ...).", Count(1000), 1)
+    settle: int = param(
+        "Strides left out of the tracking error (the transient).", Number(0, 10000, integer=True), 0
+    )
+    deadbeat: bool = param("Run the deadbeat controller on the same runs.", Flag(), True)
+    disturbances: Disturbances = param(
+        "Push, mismatch and noise of every run.", Table(Disturbances), Disturbances()
+    )
+
+    def check_model(self, model: Any) -> Refusals:
+        for parts, message in self.target.check_count(self.n_strides):
+            yield ("target", *parts), message
+        for parts, message in self.bounds.check_model(model):
+            yield ("bounds", *parts), message
+        if self.settle >= self.n_strides:
+            yield ("settle",), f"must be below n_strides = {self.n_strides}"
+
+
+def _stats(values: Any) -> dict[str, float | None]:
+    a = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if not a.size:
+        return {"median_s": None, "p99_s": None, "max_s": None}
+    return {
+        "median_s": float(np.median(a)),
+        "p99_s": float(np.percentile(a, 99)),
+        "max_s": float(a.max()),
+    }
+
+
+def _row(name: str, run: int, cl: ClosedLoopRun, settle: int) -> dict[str, Any]:
+    s = summary(cl, settle)
+    return {
+        "controller": name,
+        "run": run,
+        "status": s["status"],
+        "fell": s["fell"],
+        "completed": s["completed"],
+        "rms_error_y": s["rms_error_y"],
+        "rms_error_dx": s["rms_error_dx"],
+        "decisions_not_ok": sum(v for k, v in s["statuses"].items() if k != "ok"),
+    }
+
+
+def run_receding_horizon(ctx: StudyContext) -> StudyOutput:
+    """Receding horizon and deadbeat on the same disturbed runs of the exact model."""
+    o, leg = ctx.options, ctx.model
+    n = min(o.n_strides, 6) if ctx.small else o.n_strides
+    runs = 1 if ctx.small else o.runs
+    settle = min(o.settle, n - 1)
+    targets = o.target.sequence(n)
+    rh = RecedingHorizon(leg, o)
+    controllers: list[tuple[str, Controller, int]] = [("receding_horizon", rh, o.horizon)]
+    if o.deadbeat:
+        db = Deadbeat(leg, o.map, DeadbeatOptions(bounds=o.bounds))
+        controllers.append(("deadbeat", db, 1))
+    rows: list[dict[str, Any]] = []
+    decisions: list[dict[str, Any]] = []
+    first: dict[str, ClosedLoopRun] = {}
+    times: dict[str, list] = {name: [] for name, _, _ in controllers}
+    warm, cold, cold_start = [], [], []
+    for r in range(runs):
+        dist = o.disturbances.build(o.disturbances.seed + r)
+        for name, ctl, look in controllers:
+            cl = run_closed_loop(
+                leg,
+                ctl,
+                (o.apex_height, o.apex_speed),
+                targets,
+                n,
+                disturbances=dist,
+                lookahead=look,
+                dense=(r == 0 and name == "receding_horizon"),
+            )
+            first.setdefault(name, cl)
+            rows.append(_row(name, r, cl, settle))
+            times[name] += list(cl.decision_times())
+            for i, d in enumerate(cl.decisions):
+                decisions.append(
+                    {
+                        "controller": name,
+                        "run": r,
+                        "stride": i,
+                        "status": d.status,
+                        "reason": d.reason,
+                        "inputs": d.inputs,
+                        "time_s": d.time_s,
+                    }
+                )
+                if name == "receding_horizon":
+                    if d.info.get("warm"):
+                        warm.append(d.info["solve_s"])
+                    if "cold_s" in d.info:
+                        cold.append(d.info["cold_solve_s"])
+                        cold_start.append(d.info["cold_s"])
+    comparison = {}
+    for name, _, _ in controllers:
+        mine = [x for x in rows if x["controller"] == name]
+        comparison[name] = {
+            "falls": sum(x["fell"] for x in mine),
+            "runs": len(mine),
+            "rms_error_y_mean": float(np.nanmean([x["rms_error_y"] for x in mine])),
+            "rms_error_dx_mean": float(np.nanmean([x["rms_error_dx"] for x in mine])),
+            "decision_time_s": _stats(times[name]),
+        }
+    comparison["receding_horizon"]["warm_solve_s"] = _stats(warm)
+    if o.compare_cold:
+        comparison["receding_horizon"]["cold_solve_s"] = _stats(cold)
+        comparison["receding_horizon"]["cold_start_s"] = _stats(cold_start)  # guess + solve
+        p_w, p_c = _stats(warm)["p99_s"], _stats(cold)["p99_s"]
+        comparison["receding_horizon"]["timing_ratio_cold_over_warm_p99"] = (
+            None if not (p_w and p_c) else p_c / p_w
+        )
+    main = first["receding_horizon"]
+    figs = _figure(first, targets)
+    solver = {
+        "controller": "receding_horizon",
+        "horizon": o.horizon,
+        "map": o.map,
+        "solver": "sqpmethod + qrqp, Gauss-Newton Hessian (parametric Function)",
+        "decision_statuses": main.statuses(),
+    }
+    return StudyOutput(
+        main.status,
+        main.run.reason,
+        "apex",
+        main.run.events,
+        main.run.inputs,
+        [{"y": a, "dx": b} for a, b in targets],
+        main.run.results,
+        solver,
+        {"runs": rows},
+        figs,
+        {"comparison": comparison, "decisions": decisions},
+    )
+
+
+def _figure(first: dict[str, ClosedLoopRun], targets: Any) -> dict[str, Any]:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 3.6), constrained_layout=True)
+    axs = fig.subplots(1, 2)
+    t = np.array(targets)
+    for ax, j, label in ((axs[0], 0, "apex height [m]"), (axs[1], 1, "apex speed [m/s]")):
+        ax.step(np.arange(1, len(t) + 1), t[:, j], "k--", where="mid", lw=0.8, label="target")
+        for name, cl in first.items():
+            ev = cl.run.events
+            ax.plot(range(len(ev)), [e.y if j == 0 else e.dx for e in ev], "o-", label=name)
+        ax.set(xlabel="apex", ylabel=label)
+    axs[0].legend(fontsize=7)
+    fig.suptitle("closed loop on the exact model (first run)", fontsize=9)
+    return {"closed_loop": fig}
+
+
+register(
+    StudyType(
+        "receding_horizon",
+        ("slip",),
+        RecedingHorizonStudy,
+        run_receding_horizon,
+        "receding-horizon control (N-stride map OCP at every apex) vs deadbeat on the exact model",
+        resumable=False,
+    )
+)
