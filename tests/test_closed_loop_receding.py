@@ -169,7 +169,7 @@ def test_a_bad_study_table_names_its_key_and_line():
     with pytest.raises(ProblemFileError) as err:
         P.loads(bad, file="rh.toml")
     assert err.value.key_path == "study.horizon" and err.value.line is not None
-    bad = text.replace("push_speed = 0.4", "push_speed = \"fast\"")
+    bad = text.replace("push_speed = 0.4", 'push_speed = "fast"')
     with pytest.raises(ProblemFileError) as err:
         P.loads(bad, file="rh.toml")
     assert err.value.key_path == "study.disturbances.push_speed"
