@@ -111,8 +111,10 @@ class FlatQPOptions(Schema):
     )
     reference: str = param(
         'Passive reference of the stance QP: "closed_form" (the analytic stance map, '
-        'microseconds) or "integrate" (exact, milliseconds); slipoc.ocp.passive_reference.',
-        Text(("closed_form", "integrate")),
+        'microseconds; its stance time up to 7 % long), "fixed_step" (the exact passive stance '
+        "by fixed-step RK4 in the graph, T by Newton from the closed form: microseconds, "
+        '0.01 %) or "integrate" (exact, milliseconds); slipoc.ocp.passive_reference.',
+        Text(("closed_form", "integrate", "fixed_step")),
         "closed_form",
     )
     ground_force: bool = param(

@@ -26,7 +26,18 @@ Two sources:
     reference position, ``k (l0 - r) e_r / m - g``, so the reference is
     dynamically consistent pointwise. One casadi Function evaluation, a few
     microseconds; benchmarks/flat_qp.py measures its accuracy against
-    ``"integrate"``.
+    ``"integrate"``. Its stance time is 0.6-7 % longer than the exact one
+    (median 4 %, Geyer's map) on seed003's touchdown states.
+``"fixed_step"``
+    the exact passive stance of seed003 (1) with u = 0, integrated inside the
+    graph by a fixed number of RK4 steps over ``[0, T]``; the stance time T is
+    found by Newton on ``l(T) = l0`` (``T <- T - (l(T) - l0) / ldot(T)``, a few
+    iterations) started from the closed form's T, and the nodes are the cubic
+    Hermite interpolants of the RK4 grid (their grid interval is fixed by
+    ``s``, so the graph has no branch). One casadi Function evaluation, tens of
+    microseconds; its stance time agrees with ``"integrate"`` to better than
+    0.01 % on seed003's states (tests/test_closed_loop_reference.py) where the
+    closed form is off by up to 7 %.
 """
 
 from __future__ import annotations
@@ -43,7 +54,7 @@ from ..models import actuated as M
 
 __all__ = ["PassiveReference", "ReferenceBuilder", "REFERENCE_METHODS"]
 
-REFERENCE_METHODS = ("closed_form", "integrate")
+REFERENCE_METHODS = ("closed_form", "integrate", "fixed_step")
 
 
 @dataclass
@@ -154,6 +165,94 @@ def closed_form_function(n_nodes: int, method: str = "geyer") -> ca.Function:
     return f
 
 
+_FS_CACHE: dict = {}
+#: RK4 steps over the stance and Newton iterations of the fixed-step reference.
+FIXED_STEPS, NEWTON_ITERATIONS = 16, 3
+
+
+def fixed_step_function(
+    s_nodes, method: str = "geyer", steps: int = FIXED_STEPS, newton: int = NEWTON_ITERATIONS
+) -> ca.Function:
+    """``(xs, p) -> (T, y, ydot, yddot, end, found)``: the passive stance by fixed-step RK4.
+
+    seed003 (1) with u = 0 (:func:`slipoc.models.actuated.stance_drift`) from
+    ``xs = (theta_s, thetadot, l, ldot)``, ``p = (m, k, l0, g)``, over ``steps``
+    RK4 steps of ``T / steps``; T by ``newton`` Newton iterations on
+    ``l(T) = l0`` from the closed form's (``method``) T. ``s_nodes`` (numbers in
+    [0, 1]) are part of the graph: node ``t = T s`` lies in RK4 interval
+    ``floor(s steps)`` whatever T is, and is the cubic Hermite interpolant there
+    (state and drift at both ends). ``found``: the closed form found a liftoff,
+    Newton converged (|l(T) - l0| < 1e-9 l0), T > 0, the leg extends at T and
+    the mass stays above the ground along the grid.
+    """
+    s_nodes = np.asarray(s_nodes, float).ravel()
+    key = (tuple(s_nodes.tolist()), method, steps, newton)
+    if key in _FS_CACHE:
+        return _FS_CACHE[key]
+    n = s_nodes.size
+    cf = closed_form_function(n, method)
+    xs, p = ca.SX.sym("xs", 4), ca.SX.sym("p", 4)
+    l0 = p[2]
+
+    def drift(x):
+        return M.stance_drift(x, p)
+
+    def grid(T):
+        h = T / steps
+        X, F = [xs], [drift(xs)]
+        for _ in range(steps):
+            x = X[-1]
+            k1 = F[-1]
+            k2 = drift(x + h / 2 * k1)
+            k3 = drift(x + h / 2 * k2)
+            k4 = drift(x + h * k3)
+            X.append(x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+            F.append(drift(X[-1]))
+        return X, F, h
+
+    T0, _, _, _, _, cf_found = cf(xs, p, ca.DM(s_nodes))
+    T = T0
+    for _ in range(newton):
+        X, _, _ = grid(T)
+        T = T - (X[-1][2] - l0) / X[-1][3]
+    X, F, h = grid(T)
+    zero = ca.SX.zeros(2)
+    cols: dict[str, list] = {"y": [], "yd": [], "ydd": []}
+    for sk in s_nodes:
+        u = float(sk) * steps
+        j = min(int(math.floor(u)), steps - 1)
+        tau = u - j
+        h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
+        h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
+        x = h00 * X[j] + h10 * h * F[j] + h01 * X[j + 1] + h11 * h * F[j + 1]
+        y, yd, ydd = M.flat_from_state(x, zero, p)
+        cols["y"].append(y)
+        cols["yd"].append(yd)
+        cols["ydd"].append(ydd)
+    ye, yde, _ = M.flat_from_state(X[-1], zero, p)
+    height = ca.mmin(ca.vertcat(*(x[2] * ca.sin(x[0]) for x in X)))
+    found = ca.logic_and(
+        ca.logic_and(cf_found, T > 1e-6),
+        ca.logic_and(ca.logic_and(ca.fabs(X[-1][2] - l0) < 1e-9 * l0, X[-1][3] > 0), height > 0),
+    )
+    f = ca.Function(
+        f"passive_reference_fs_{method}_{n}_{len(_FS_CACHE)}",
+        [xs, p],
+        [
+            T,
+            ca.horzcat(*cols["y"]),
+            ca.horzcat(*cols["yd"]),
+            ca.horzcat(*cols["ydd"]),
+            ca.vertcat(ye, yde),
+            found,
+        ],
+        ["xs", "p"],
+        ["T", "y", "ydot", "yddot", "end", "found"],
+    )
+    _FS_CACHE[key] = f
+    return f
+
+
 class ReferenceBuilder:
     """Passive references at fixed normalised nodes, for one leg.
 
@@ -163,9 +262,10 @@ class ReferenceBuilder:
         ``(m, k, l0, g)``.
     s : array
         Normalised nodes in [0, 1] (the QP's quadrature and collocation nodes).
-    method : {"closed_form", "integrate"}
+    method : {"closed_form", "integrate", "fixed_step"}
     closed_form_method : {"geyer", "improved"}
-        The analytic stance map behind ``"closed_form"``.
+        The analytic stance map behind ``"closed_form"`` (and the first guess of
+        the stance time of ``"fixed_step"``).
 
     Examples
     --------
@@ -189,6 +289,8 @@ class ReferenceBuilder:
         self.method, self.cf_method, self.rtol = method, closed_form_method, rtol
         if method == "closed_form":
             self._fc = FastCall(closed_form_function(self.s.size, closed_form_method))
+        elif method == "fixed_step":
+            self._fs = FastCall(fixed_step_function(self.s, closed_form_method))
         else:
             f = M.functions()
             self._rhs = FastCall(f["stance_rhs"])
@@ -199,14 +301,17 @@ class ReferenceBuilder:
         """The passive reference from seed003 stance state ``xs = (theta_s, thetadot, l, ldot)``."""
         t0 = time.perf_counter()
         xs = np.asarray(xs, float)
-        if self.method == "closed_form":
-            T, y, yd, ydd, end, found = self._fc(xs, self.p, self.s)
+        if self.method in ("closed_form", "fixed_step"):
+            if self.method == "closed_form":
+                T, y, yd, ydd, end, found = self._fc(xs, self.p, self.s)
+            else:
+                T, y, yd, ydd, end, found = self._fs(xs, self.p)
             T = float(T[0])
             ok = bool(found[0]) and T > 1e-6 and math.isfinite(T)
             n = self.s.size
             ref = PassiveReference(
                 "ok" if ok else "no_liftoff",
-                "closed_form",
+                self.method,
                 T,
                 self.s,
                 y.reshape(n, 2).copy(),

@@ -132,7 +132,7 @@ class FlatNoiseOptions(_FlatGrid):
 # -- controllers, cached per process (forked sweep workers inherit them) ------------
 _CACHE: dict = {}
 # The codes of the sweep cases' "ref" and "lim" columns (the tables record them).
-_REF = ("closed_form", "integrate")
+_REF = ("closed_form", "integrate", "fixed_step")  # codes: append only
 _LIM = ("constraints", "penalty", "none")
 
 
