@@ -16,7 +16,8 @@ Controllers, each through slipoc.closed_loop.run_closed_loop on the exact model:
 * ``rh3_offset``: the same with the offset estimate (gain 0.5).
 
 Scenarios (the same disturbance objects for every controller, noise seeded):
-nominal; pushes of +0.5 m/s at apex 5 and -0.5 m/s at apex 10; a plant 5 %
+nominal; pushes of +0.5 m/s at apex 5 and -0.5 m/s at apex 10; a push of -2 m/s at
+apex 5 (the deadbeat inverse saturates); a plant 5 %
 stiffer and 30 % more damped than the plan; uniform noise (+-5 mm, +-0.05 m/s);
 a terrain of 5-8 cm steps known 2 m ahead; everything at once. Reported per
 controller and scenario: falls, RMS apex error after 3 settling strides, the
@@ -68,6 +69,7 @@ def scenarios(seed: int) -> dict:
     return {
         "nominal": [],
         "push": [ApexPush({5: 0.5, 10: -0.5})],
+        "big_push": [ApexPush({5: -2.0})],
         "mismatch": [ParameterMismatch(k=1.05, b=1.3)],
         "noise": [noise],
         "terrain": [TerrainPreview(terrain(), 2.0)],
