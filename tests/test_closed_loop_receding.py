@@ -173,3 +173,12 @@ def test_a_bad_study_table_names_its_key_and_line():
     with pytest.raises(ProblemFileError) as err:
         P.loads(bad, file="rh.toml")
     assert err.value.key_path == "study.disturbances.push_speed"
+
+
+def test_a_study_without_strides_to_measure_is_refused():
+    text = (ROOT / "problems" / "receding_horizon.toml").read_text()
+    bad = text.replace("settle = 3", "settle = 12")
+    assert bad != text
+    with pytest.raises(ProblemFileError) as err:
+        P.loads(bad, file="rh.toml")
+    assert err.value.key_path == "study.settle"

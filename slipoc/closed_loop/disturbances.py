@@ -6,7 +6,7 @@ takes any list of them):
 :class:`ApexPush`
     a horizontal velocity change [m/s] at chosen apexes: the plant continues
     from ``(y, dx + dv)`` and the controller measures the pushed state (an
-    impulse at the apex, as the speed perturbations of Chen 2020 Fig. 4b).
+    impulse at the apex, before the decision).
 :class:`ParameterMismatch`
     the plant is another SLIP than the one the controller plans on (relative
     factors on m, k, l0, b): plan on one model, run another.
