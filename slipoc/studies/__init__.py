@@ -45,6 +45,7 @@ STUDY_MODULES = (
     "slipoc.studies.walking",
     "slipoc.studies.flat",
     "slipoc.studies.periodic",
+    "slipoc.studies.closed_loop",
 )
 
 
