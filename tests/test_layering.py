@@ -59,6 +59,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("rows", ("slipoc.rows", "slipoc.grids")),
     ("ocp", ("slipoc.ocp",)),
     ("control", ("slipoc.control",)),
+    ("viability", ("slipoc.viability",)),
     ("export", ("slipoc.export",)),
     ("studies", ("slipoc.studies", "slipoc.plotting")),
     (

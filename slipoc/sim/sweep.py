@@ -13,6 +13,11 @@ chunks in flight. A chunk file that no longer matches its record (truncated,
 emptied, replaced by another chunk's file) is reported by name
 (:class:`~slipoc.errors.CheckpointWarning`) and recomputed, never returned.
 
+With ``scheduler=`` (a Dask scheduler address or a ``distributed.Client``)
+the chunks run as tasks on a Dask cluster instead, and the driver commits
+their results the same way (:mod:`slipoc.sim.sweep_dask`: lost workers,
+tasks the cluster gives up on, the code check on the workers).
+
 Worker processes ignore Ctrl-C (the parent stops them) and exit on their own
 when the parent process dies. Ready-made row functions for the exact models,
 which go through the facade classes, are a layer above this generic one:
@@ -300,6 +305,7 @@ def sweep(
     progress: bool = True,
     unit: str = "cases",
     force: bool = False,
+    scheduler=None,
 ) -> dict:
     """Evaluate ``row_fn`` on every case; return the rows as columns.
 
@@ -326,6 +332,9 @@ def sweep(
     force : bool
         Use ``out`` even if it holds another sweep or foreign files (another
         sweep's chunks are recomputed and replaced; foreign files stay).
+    scheduler : str or distributed.Client, optional
+        Run the chunks on this Dask cluster (``"tcp://host:8786"``) instead of
+        local processes (``workers`` is then ignored). Needs the ``dask`` extra.
 
     Returns
     -------
@@ -351,7 +360,11 @@ def sweep(
     if out is not None:
         out = check_folder("out", out)
     workers = _check_workers(workers)
-    _check_row_fn(row_fn, workers)
+    if scheduler is not None:
+        from .sweep_dask import check_scheduler
+
+        check_scheduler(scheduler)  # a named error before anything is written
+    _check_row_fn(row_fn, 2 if scheduler is not None else workers)
     cases = {str(k): column(f"cases[{k!r}]", v) for k, v in cases.items()}
     n = n_cases(cases)
     if n == 0:
@@ -386,7 +399,7 @@ def sweep(
             if cols is not None:
                 results[i] = cols
     try:
-        _compute(row_fn, cases, bounds, results, store, workers, progress, unit, n)
+        _compute(row_fn, cases, bounds, results, store, workers, progress, unit, n, scheduler)
     except BaseException:
         if store is not None:
             store.tx.close()  # the committed chunks stay for the resume
@@ -399,7 +412,7 @@ def sweep(
     return cols
 
 
-def _compute(row_fn, cases, bounds, results, store, workers, progress, unit, n) -> None:
+def _compute(row_fn, cases, bounds, results, store, workers, progress, unit, n, scheduler) -> None:
     """Run the chunks not in ``results``, committing each to ``store`` as it finishes."""
     todo = [i for i in range(len(bounds)) if i not in results]
     initial = sum(bounds[i][1] - bounds[i][0] for i in results)
@@ -415,6 +428,14 @@ def _compute(row_fn, cases, bounds, results, store, workers, progress, unit, n) 
             results[i] = cols
             bar.update(bounds[i][1] - bounds[i][0])
 
+        if scheduler is not None and todo:
+            from .sweep_dask import compute_on_dask
+
+            tag = _fingerprint(row_fn, cases, len(bounds))
+            compute_on_dask(
+                scheduler, _run_chunk, row_fn, cases, bounds, todo, done, _Checkpoints.name, tag
+            )
+            return
         if workers <= 1 or len(todo) <= 1:
             for i in todo:
                 done(i, _run_chunk(row_fn, cases, *bounds[i]))

@@ -1,0 +1,39 @@
+"""Viability kernels and regions of attraction of the running SLIP, on a grid, at scale.
+
+:func:`transition_map` and :func:`viability_kernel` (Heim and Sproewitz 2019's
+state-action formulation, as in sheim/vibly), :func:`region_of_attraction` (a
+closed loop from every grid apex), and their figures. Every grid runs through
+:func:`slipoc.sim.sweep.sweep`: all local cores by default, a Dask cluster with
+``scheduler=``, resumable in an ``out`` folder.
+"""
+
+from __future__ import annotations
+
+from .attraction import CRITERIA, RegionOfAttraction, region_of_attraction, roa_row
+from .figures import heat_map, kernel_figure, roa_figure
+from .transition import (
+    Kernel,
+    TransitionMap,
+    apex_speed,
+    nearest_cell,
+    transition_map,
+    transition_row,
+    viability_kernel,
+)
+
+__all__ = [
+    "CRITERIA",
+    "Kernel",
+    "RegionOfAttraction",
+    "TransitionMap",
+    "apex_speed",
+    "heat_map",
+    "kernel_figure",
+    "nearest_cell",
+    "region_of_attraction",
+    "roa_figure",
+    "roa_row",
+    "transition_map",
+    "transition_row",
+    "viability_kernel",
+]

@@ -1,0 +1,316 @@
+"""The state-action transition map of the running SLIP on a grid, and its viability kernel.
+
+Viability in the sense of Heim and Sproewitz 2019 (sheim/vibly): grid the
+apex state space S and the action space A (the touchdown angle), compute the
+transition map ``Q_map : S x A -> S`` once (one stride from every grid state
+with every grid action), and mark the failing pairs ``Q_F`` (any stride status
+but ``"ok"``, slipoc.results.STATUSES). A state-action pair is *viable* if it
+does not fail and lands in a viable state; a state is viable if some action
+makes the pair viable. The *viability kernel* is the largest set of states
+closed under this rule; :func:`viability_kernel` reaches it by iterating from
+"every state with a non-failing action" down to the fixed point (the sequence
+only shrinks, so it ends after at most ``n_states`` sweeps).
+
+The state is the apex ``(height [m], speed [m/s])``, or, for a lossless leg,
+vibly's fixed-energy reduction to the apex height alone: with the total energy
+``E`` fixed, the apex speed is ``sqrt(2 (E / m - g y))`` and energy
+conservation keeps every next apex on the same level set. Every stride runs
+through :func:`slipoc.sim.sweep.sweep` (all cores, or a Dask cluster with
+``scheduler=``; resumable in ``out``), on the exact model or an analytic map.
+
+A next state is assigned to the nearest grid cell on each axis (vibly's
+digitisation); one beyond half a cell outside the grid counts as leaving it,
+which is not viable (the grid is the region the study knows about).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InvalidParameterError
+from ..sim.sweep import column, read_case, sweep
+from ..slip import SLIP
+
+#: Case keys of :func:`transition_row` (the leg's parameters, one apex and one action).
+CASE_KEYS = ("m", "k", "l0", "b", "g", "apex_height", "apex_speed", "touchdown_angle")
+
+
+def transition_row(case: Mapping[str, float], method: str = "exact") -> dict:
+    """One stride of :class:`slipoc.SLIP` from a grid state with a grid action, as a row.
+
+    ``case`` holds :data:`CASE_KEYS` (SI units, the angle in rad from the
+    vertical); ``method`` is ``"exact"`` or an analytic map (``SLIP.stride``).
+    The row: ``status`` and the next apex ``next_height`` [m], ``next_speed``
+    [m/s] (NaN unless the stride is ``"ok"``).
+    """
+    c = read_case(case, CASE_KEYS)
+    leg = _leg(c["m"], c["k"], c["l0"], c["b"], c["g"])
+    s = leg.stride(c["apex_height"], c["apex_speed"], c["touchdown_angle"], method)
+    ok = s.status == "ok" and s.apex is not None
+    return {
+        "status": s.status,
+        "next_height": s.apex.y if ok and s.apex else math.nan,
+        "next_speed": s.apex.dx if ok and s.apex else math.nan,
+    }
+
+
+@functools.lru_cache(maxsize=16)
+def _leg(m: float, k: float, l0: float, b: float, g: float) -> SLIP:
+    # One facade per parameter set and process: a sweep's rows share their leg.
+    return SLIP(m, k, l0, b, g)
+
+
+def leg_case(leg: SLIP) -> dict[str, float]:
+    """The leg's parameters (SI units) as the constant case columns of a sweep row."""
+    p = vars(leg)  # set by SpringLeg.__init__ through setattr, so read them by name
+    return {k: float(p[k]) for k in ("m", "k", "l0", "b", "g")}
+
+
+def nearest_cell(axis: np.ndarray, values: Any) -> np.ndarray:
+    """Index of the nearest point of an increasing ``axis`` per value; -1 outside the grid.
+
+    Outside: NaN, or beyond half the first (last) spacing past the first (last)
+    point. A one-point axis takes only its own value.
+    """
+    v = np.asarray(values, dtype=float)
+    if len(axis) == 1:
+        return np.where(np.isclose(v, axis[0]), 0, -1)
+    mid = 0.5 * (axis[1:] + axis[:-1])
+    idx = np.searchsorted(mid, v)
+    lo = axis[0] - 0.5 * (axis[1] - axis[0])
+    hi = axis[-1] + 0.5 * (axis[-1] - axis[-2])
+    inside = np.isfinite(v) & (v >= lo) & (v <= hi)
+    return np.where(inside, idx, -1)
+
+
+def _axis(name: str, values: Any) -> np.ndarray:
+    a = column(name, values)
+    if len(a) < 1 or not np.all(np.isfinite(a)) or np.any(np.diff(a) <= 0):
+        raise InvalidParameterError(name, values, "a non-empty increasing list of finite numbers")
+    return a
+
+
+@dataclass(frozen=True)
+class TransitionMap:
+    """``Q_map`` and ``Q_F`` on a state-action grid (vibly's names).
+
+    Attributes
+    ----------
+    heights, speeds : ndarray
+        The state axes: apex heights [m] and apex speeds [m/s]. With the
+        fixed-energy reduction ``speeds`` is None and ``energy`` [J] is set.
+    angles : ndarray
+        The action axis: touchdown angles [rad].
+    status : ndarray of str, shape ``state_shape + (n_actions,)``
+        Each stride's status (``"infeasible_state"`` where the energy level
+        holds no apex at that height).
+    next_state : ndarray, shape ``state_shape + (n_actions, 2)``
+        The next apex (height, speed); NaN where the stride failed.
+    next_index : ndarray of int, shape ``state_shape + (n_actions,)``
+        The flat index of the next state's grid cell; -1 where the stride
+        failed or left the grid.
+    method : str
+        ``"exact"`` or the analytic map that computed it.
+    mass_gravity : (float, float)
+        The leg's mass [kg] and gravity [m/s^2] (the reduction's apex speed).
+    """
+
+    heights: np.ndarray
+    speeds: np.ndarray | None
+    angles: np.ndarray
+    energy: float | None
+    status: np.ndarray
+    next_state: np.ndarray
+    next_index: np.ndarray
+    method: str
+    mass_gravity: tuple[float, float]
+
+    @property
+    def state_shape(self) -> tuple[int, ...]:
+        return self.status.shape[:-1]
+
+    @property
+    def failed(self) -> np.ndarray:
+        """``Q_F``: the pairs whose stride did not complete."""
+        return self.status != "ok"
+
+    @property
+    def non_failing(self) -> np.ndarray:
+        """States with at least one action whose stride completes."""
+        return np.any(~self.failed, axis=-1)
+
+    def state(self, flat: int) -> tuple[float, float]:
+        """The apex (height [m], speed [m/s]) of the grid cell with flat index ``flat``."""
+        if self.speeds is None:
+            y = float(self.heights[flat])
+            return y, apex_speed(self.energy or 0.0, y, self.mass_gravity)
+        i, j = np.unravel_index(flat, self.state_shape)
+        return float(self.heights[i]), float(self.speeds[j])
+
+
+def apex_speed(energy: float, height: float, mg: tuple[float, float]) -> float:
+    """The apex speed at ``height`` on the energy level ``energy``: ``sqrt(2 (E/m - g y))``.
+
+    NaN where the level holds no apex at that height (``E <= m g y``).
+    """
+    m, g = mg
+    e = 2.0 * (energy / m - g * height)
+    return math.sqrt(e) if e > 0 else math.nan
+
+
+def transition_map(
+    leg: SLIP,
+    heights: Any,
+    angles: Any,
+    *,
+    speeds: Any = None,
+    energy: float | None = None,
+    method: str = "exact",
+    **sweep_options: Any,
+) -> TransitionMap:
+    """Compute ``Q_map`` and ``Q_F`` on the grid ``states x angles`` (one stride per pair).
+
+    Give either ``speeds`` (the state is the apex height and speed) or
+    ``energy`` [J] (vibly's reduction to the apex height, for a lossless leg
+    only: with damping the energy is not conserved and the reduction would be
+    wrong). The other keywords (``out``, ``workers``, ``scheduler``,
+    ``chunk_size`` (default 500), ``progress`` (default off), ``force``) go to
+    :func:`slipoc.sim.sweep.sweep`.
+    """
+    if not isinstance(leg, SLIP):
+        raise InvalidParameterError("leg", leg, "a slipoc.SLIP")
+    if method not in SLIP.METHODS:  # refused before any stride runs
+        raise InvalidParameterError("method", method, "one of " + ", ".join(SLIP.METHODS))
+    ys = _axis("heights", heights)
+    th = _axis("angles", angles)
+    if (speeds is None) == (energy is None):
+        raise InvalidParameterError(
+            "speeds", speeds, "either speeds (the apex speed axis) or energy, not both or neither"
+        )
+    p = leg_case(leg)
+    mg = (p["m"], p["g"])
+    if energy is not None:
+        if p["b"] != 0:
+            raise InvalidParameterError(
+                "energy", energy, "a lossless leg (b = 0): damping does not conserve energy"
+            )
+        vs = None
+        speed_of_state = np.array([apex_speed(float(energy), y, mg) for y in ys])
+        state_y, state_v = ys, speed_of_state
+    else:
+        vs = _axis("speeds", speeds)
+        if vs[0] < 0:
+            raise InvalidParameterError("speeds", speeds, "apex speeds >= 0")
+        yy, vv = np.meshgrid(ys, vs, indexing="ij")
+        state_y, state_v = yy.ravel(), vv.ravel()
+    n_s, n_a = len(state_y), len(th)
+    feasible = np.isfinite(state_v)
+    if not feasible.any():
+        raise InvalidParameterError("energy", energy, "an energy above m g y at some grid height")
+    # Only the pairs with an apex on the energy level are run.
+    si = np.repeat(np.flatnonzero(feasible), n_a)
+    ai = np.tile(np.arange(n_a), int(feasible.sum()))
+    cases = {
+        **{k: np.full(len(si), v) for k, v in p.items()},
+        "apex_height": state_y[si],
+        "apex_speed": state_v[si],
+        "touchdown_angle": th[ai],
+    }
+    cols = run_grid(functools.partial(transition_row, method=method), cases, 500, sweep_options)
+    status = np.full((n_s, n_a), "infeasible_state", dtype=object)
+    nxt = np.full((n_s, n_a, 2), np.nan)
+    status[si, ai] = cols["status"].astype(object)
+    nxt[si, ai, 0] = cols["next_height"]
+    nxt[si, ai, 1] = cols["next_speed"]
+    index = _next_index(ys, vs, nxt)
+    index[status != "ok"] = -1
+    shape = (len(ys),) if vs is None else (len(ys), len(vs))
+    return TransitionMap(
+        ys,
+        vs,
+        th,
+        None if energy is None else float(energy),
+        status.reshape(*shape, n_a),
+        nxt.reshape(*shape, n_a, 2),
+        index.reshape(*shape, n_a),
+        method,
+        mg,
+    )
+
+
+def run_grid(row: Any, cases: dict, chunk_size: int, options: dict[str, Any]) -> dict:
+    """:func:`slipoc.sim.sweep.sweep` with this package's defaults (quiet, ``chunk_size``)."""
+    options = {"chunk_size": chunk_size, "progress": False, "unit": "strides", **options}
+    return sweep(row, cases, **options)
+
+
+def _next_index(ys: np.ndarray, vs: np.ndarray | None, nxt: np.ndarray) -> np.ndarray:
+    """Flat grid index of each next state (-1 outside the grid or after a failure)."""
+    iy = nearest_cell(ys, nxt[..., 0])
+    if vs is None:
+        return iy
+    iv = nearest_cell(vs, nxt[..., 1])
+    return np.where((iy >= 0) & (iv >= 0), iy * len(vs) + iv, -1)
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """The viability kernel of a :class:`TransitionMap` and its viable state-action set.
+
+    ``states`` (shape ``state_shape``) marks the kernel; ``pairs`` (shape
+    ``state_shape + (n_actions,)``) marks vibly's viable set ``Q_V`` (the pairs
+    that do not fail and land in the kernel); ``iterations`` counts the sweeps
+    until the fixed point.
+    """
+
+    states: np.ndarray
+    pairs: np.ndarray
+    iterations: int
+
+    @property
+    def fraction(self) -> float:
+        """The share of grid states in the kernel."""
+        return float(self.states.mean())
+
+
+def viability_kernel(tm: TransitionMap, max_iter: int | None = None) -> Kernel:
+    """Iterate ``S_V <- {s : exists a, not Q_F(s, a) and Q_map(s, a) in S_V}`` to its fixed point.
+
+    Starts from the states with a non-failing action (Heim 2019's initial
+    guess); each sweep can only remove states, so the loop ends within
+    ``n_states`` sweeps (``max_iter`` caps it lower; then the result is a
+    superset of the kernel and ``iterations == max_iter``).
+    """
+    idx = tm.next_index.reshape(-1, tm.next_index.shape[-1])
+    lands = idx >= 0
+    viable = np.any(lands, axis=1)
+    cap = viable.size if max_iter is None else int(max_iter)
+    it = 0
+    while it < cap:
+        it += 1
+        pairs = lands & viable[np.where(lands, idx, 0)]
+        new = np.any(pairs, axis=1)
+        if np.array_equal(new, viable):
+            break
+        viable = new
+    pairs = lands & viable[np.where(lands, idx, 0)]
+    return Kernel(viable.reshape(tm.state_shape), pairs.reshape(tm.next_index.shape), it)
+
+
+__all__ = [
+    "TransitionMap",
+    "Kernel",
+    "transition_map",
+    "viability_kernel",
+    "transition_row",
+    "nearest_cell",
+    "apex_speed",
+    "leg_case",
+    "CASE_KEYS",
+]
