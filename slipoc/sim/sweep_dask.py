@@ -163,6 +163,7 @@ def compute_on_dask(
                     stacklevel=4,
                 )
                 continue
+            fut.release()  # committed on the driver: the worker need not hold it any more
             if i in kept:  # first writer wins
                 continue
             kept.add(i)
