@@ -1,0 +1,249 @@
+"""Viability kernels and regions of attraction as registered studies on ``[model] type = "slip"``.
+
+* ``viability_kernel``: the state-action transition map of the running SLIP on
+  a grid (apex height, and apex speed or the fixed-energy reduction) x touchdown
+  angle, on the exact model or a map, and its viability kernel (Heim 2019's
+  definition, as in sheim/vibly; :mod:`slipoc.viability`).
+* ``region_of_attraction``: a deadbeat controller on a return map (Ankarali
+  2010 s.5.2) or fixed inputs, run from every apex of a grid for
+  ``n_strides`` strides, with the criterion "on target within tolerance" or
+  "survived".
+
+Both run their grid through :func:`slipoc.sim.sweep.sweep`: all local cores,
+or the Dask cluster at ``scheduler``; resumable in the output folder.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..options import Axis, AxisOf, Count, Number, Text, documented, field_of, param
+from ..results import EventState
+from ..viability import (
+    CRITERIA,
+    kernel_figure,
+    region_of_attraction,
+    roa_figure,
+    transition_map,
+    viability_kernel,
+)
+from . import StudyContext, StudyOutput, StudyType, Sweeping, register
+from .flat import FlatRoAOptions
+
+_POS = Number(0.0, low_open=True)
+_METHODS = ("exact", "geyer", "damped", "improved")
+
+
+def _axis(kind: Any, low: float, high: float, n: int, doc: str, unit: str) -> Any:
+    return param(doc, AxisOf(kind), Axis(low=low, high=high, n=n), unit=unit)
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Distributed(Sweeping):
+    """The sweep settings of a viability study."""
+
+    scheduler: str | None = param(
+        "Dask scheduler address (tcp://host:8786): run the grid's chunks on that cluster "
+        "instead of local processes (needs the dask extra).",
+        Text(),
+        None,
+    )
+    chunk_size: int = param("Runs per chunk (the unit of work and of loss).", Count(100000), 200)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class ViabilityKernelOptions(_Distributed):
+    """``[study] type = "viability_kernel"``: a state-action grid and its viability kernel."""
+
+    method: str = param("The model of a stride: exact or an analytic map.", Text(_METHODS), "exact")
+    heights: Axis = _axis(_POS, 0.3, 2.3, 81, "Apex heights of the state grid.", "m")
+    speeds: Axis | None = param(
+        "Apex speeds of the state grid; absent: the fixed-energy reduction to the apex "
+        "height at the energy of (apex_height, apex_speed) (a lossless leg only).",
+        AxisOf(Number(0.0)),
+        None,
+        unit="m/s",
+    )
+    angles: Axis = _axis(Number(-1.5, 1.5), 0.0, 1.22, 36, "Touchdown angles (actions).", "rad")
+    apex_height: float = param("Apex height that fixes the energy level.", _POS, 1.0, unit="m")
+    apex_speed: float = param("Apex speed that fixes the energy level.", _POS, 5.0, unit="m/s")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class RegionOfAttractionOptions(_Distributed):
+    """``[study] type = "region_of_attraction"``: a closed loop from every grid apex."""
+
+    heights: Axis = _axis(_POS, 0.8, 2.5, 18, "Initial apex heights.", "m")
+    speeds: Axis = _axis(Number(0.0), 0.2, 8.0, 14, "Initial apex speeds.", "m/s")
+    n_strides: int = param("Strides per run.", Count(1000), 8)
+    criterion: str = param(
+        "target: on target within tolerance after n_strides; survive: n_strides completed.",
+        Text(CRITERIA),
+        "target",
+    )
+    controller: str = param(
+        "The return map a deadbeat controller inverts, or none for the fixed touchdown_angle.",
+        Text(("geyer", "damped", "improved", "none")),
+        "damped",
+    )
+    touchdown_angle: float = param(
+        "Fixed touchdown angle (controller = none).", Number(-1.5, 1.5), 0.3, unit="rad"
+    )
+    plant: str = param("The plant with fixed inputs.", Text(_METHODS), "exact")
+    target_height: float = param("Target apex height.", _POS, 1.7, unit="m")
+    target_speed: float = param("Target apex speed.", _POS, 3.5, unit="m/s")
+    # The convergence tolerances of Chen 2020's regions of attraction, declared once there.
+    tol_height: float = field_of(FlatRoAOptions, "tol_height")
+    tol_speed: float = field_of(FlatRoAOptions, "tol_speed")
+
+
+def _sweep_options(ctx: StudyContext, name: str) -> dict[str, Any]:
+    o = ctx.options
+    return {
+        "out": None if ctx.out_dir is None else ctx.out_dir / name,
+        "workers": o.workers,
+        "scheduler": o.scheduler,
+        "chunk_size": o.chunk_size,
+        "progress": ctx.progress,
+    }
+
+
+def _apex(y: float, v: float) -> EventState:
+    return EventState(0.0, 0.0, float(y), float(v), 0.0)
+
+
+def run_kernel(ctx: StudyContext) -> StudyOutput:
+    """The transition map, its kernel, a table per state and per pair, the heat map."""
+    o, leg = ctx.options, ctx.model
+    small = 21 if ctx.small else None
+    ys, th = o.heights.values(small), o.angles.values(12 if ctx.small else None)
+    reduced = o.speeds is None
+    tm = transition_map(
+        leg,
+        ys,
+        th,
+        speeds=None if reduced else o.speeds.values(6 if ctx.small else None),
+        energy=leg.energy(o.apex_height, o.apex_speed) if reduced else None,
+        method=o.method,
+        **_sweep_options(ctx, "sweep_transitions"),
+    )
+    k = viability_kernel(tm)
+    n_states = int(np.prod(tm.state_shape))
+    states = []
+    for s in range(n_states):
+        y, v = tm.state(s)
+        flat = np.unravel_index(s, tm.state_shape)
+        states.append(
+            {
+                "apex_height": y,
+                "apex_speed": v,
+                "non_failing": bool(tm.non_failing[flat]),
+                "viable": bool(k.states[flat]),
+                "viable_actions": int(k.pairs[flat].sum()),
+            }
+        )
+    counts = Counter(str(x) for x in tm.status.ravel())
+    summary = {
+        "states": n_states,
+        "actions": len(th),
+        "non_failing_states": int(tm.non_failing.sum()),
+        "kernel_states": int(k.states.sum()),
+        "kernel_fraction": k.fraction,
+        "iterations": k.iterations,
+        "statuses": dict(sorted(counts.items())),
+    }
+    return StudyOutput(
+        "ok",
+        "",
+        "apex",
+        [_apex(o.apex_height, o.apex_speed)],
+        [],
+        None,
+        [],
+        {  # printed by slipoc solve as the summary line
+            "strides": int(sum(v for s, v in counts.items() if s != "infeasible_state")),
+            "kernel_states": summary["kernel_states"],
+            "non_failing_states": summary["non_failing_states"],
+            "states": n_states,
+            "iterations": k.iterations,
+        },
+        tables={"kernel": states},
+        figures={"kernel": kernel_figure(tm, k)},
+        extra={"summary": summary, "heights": ys.tolist(), "angles": th.tolist()},
+    )
+
+
+def run_roa(ctx: StudyContext) -> StudyOutput:
+    """The region of attraction over the grid, a table per run, the heat map."""
+    o, leg = ctx.options, ctx.model
+    ys = o.heights.values(5 if ctx.small else None)
+    vs = o.speeds.values(5 if ctx.small else None)
+    n = min(o.n_strides, 4) if ctx.small else o.n_strides
+    target = (o.target_height, o.target_speed)
+    fixed = o.controller == "none"
+    roa = region_of_attraction(
+        leg,
+        ys,
+        vs,
+        n_strides=n,
+        criterion=o.criterion,
+        target=target,
+        tolerance=(o.tol_height, o.tol_speed),
+        controller=None if fixed else o.controller,
+        touchdown_angle=o.touchdown_angle if fixed else None,
+        plant=o.plant,
+        **_sweep_options(ctx, "sweep_roa"),
+    )
+    cols = roa.columns
+    keys = ("apex_height", "apex_speed", "status", "strides", "final_height", "final_speed")
+    rows = [
+        {**{k: cols[k][i].item() for k in keys}, "inside": bool(roa.inside.ravel()[i])}
+        for i in range(roa.inside.size)
+    ]
+    summary = {
+        "runs": int(roa.inside.size),
+        "inside": int(roa.inside.sum()),
+        "fraction": roa.fraction,
+        "n_strides": n,
+        "criterion": o.criterion,
+        "statuses": dict(sorted(Counter(str(s) for s in cols["status"]).items())),
+    }
+    return StudyOutput(
+        "ok",
+        "",
+        "apex",
+        [_apex(*target)],
+        [],
+        [{"y": target[0], "dx": target[1]}],
+        [],
+        {"runs": summary["runs"], "inside": summary["inside"], "n_strides": n},
+        tables={"roa": rows},
+        figures={"roa": roa_figure(roa, mark=target)},
+        extra={"summary": summary, "heights": ys.tolist(), "speeds": vs.tolist()},
+    )
+
+
+register(
+    StudyType(
+        "viability_kernel",
+        ("slip",),
+        ViabilityKernelOptions,
+        run_kernel,
+        "the state-action transition map and viability kernel of the running SLIP",
+    )
+)
+register(
+    StudyType(
+        "region_of_attraction",
+        ("slip",),
+        RegionOfAttractionOptions,
+        run_roa,
+        "a deadbeat or fixed-input loop from every grid apex: the region of attraction",
+    )
+)
