@@ -100,16 +100,36 @@ def test_a_periodic_gait_lies_in_the_kernel(exact):
     assert k.states[cell] and k.pairs[cell, action]
 
 
-def test_the_kernel_on_the_improved_map_agrees_with_the_exact_one(exact):
+def test_the_kernel_on_the_improved_map_where_it_is_accurate_agrees_with_the_exact_one():
+    # seed000's stiff leg (k l0 / (m g) = 153), where Ankarali 2010's maps are made for.
+    # Measured on this grid (docs/viability.md): the improved map's next apex height is
+    # within 2.7 mm of the exact one (median 0.9 mm); statuses and viable pairs agree on
+    # 99.8 % of the 861 pairs.
+    leg = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0, b=0.0)
+    e = leg.energy(1.2, 3.0)
+    ys, th = np.linspace(0.8, 1.65, 41), np.radians(np.linspace(0.0, 40.0, 21))
+    tm = transition_map(leg, ys, th, energy=e, workers=1)
+    tm_map = transition_map(leg, ys, th, energy=e, method="improved", workers=1)
+    ok = ~tm.failed & ~tm_map.failed
+    dy = np.abs(tm.next_state[ok][:, 0] - tm_map.next_state[ok][:, 0])
+    assert np.median(dy) < 2e-3 and dy.max() < 5e-3, (np.median(dy), dy.max())
+    assert (tm.status == tm_map.status).mean() >= 0.99
+    k, k_map = viability_kernel(tm), viability_kernel(tm_map)
+    assert (k.pairs == k_map.pairs).mean() >= 0.99
+    np.testing.assert_array_equal(k.states, k_map.states)
+
+
+def test_on_a_soft_leg_the_maps_kernel_still_differs_only_near_its_boundary(exact):
     tm, k = exact
     tm_map = transition_map(LEG, HEIGHTS, ANGLES, energy=ENERGY, method="improved", workers=1)
     k_map = viability_kernel(tm_map)
-    # Measured on this grid (docs/viability.md): the kernels agree on MEASURED of the 81
-    # heights; the viable pairs on MEASURED_PAIRS of the grid's pairs.
-    agree = (k.states == k_map.states).mean()
-    pairs = (k.pairs == k_map.pairs).mean()
-    print(f"states agree {agree:.4f}, pairs agree {pairs:.4f}")
-    assert agree >= 0.9 and pairs >= 0.9, (agree, pairs)
+    # At k l0 / (m g) = 10 the map is far from the exact stride (median next-height error
+    # 0.3 m, measured), yet the kernels agree on 78 of the 81 heights (measured); the
+    # disagreeing heights are next to the kernel's edge.
+    differ = np.flatnonzero(k.states != k_map.states)
+    assert len(differ) <= 6
+    edge = np.flatnonzero(np.diff(k.states.astype(int)) != 0)
+    assert all(np.min(np.abs(edge - d)) <= 3 for d in differ), (differ, edge)
 
 
 def test_the_iteration_needs_as_many_sweeps_as_the_longest_path_to_failure():
