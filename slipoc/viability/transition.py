@@ -286,6 +286,18 @@ def viability_kernel(tm: TransitionMap, max_iter: int | None = None) -> Kernel:
     guess); each sweep can only remove states, so the loop ends within
     ``n_states`` sweeps (``max_iter`` caps it lower; then the result is a
     superset of the kernel and ``iterations == max_iter``).
+
+    Examples
+    --------
+    >>> import numpy as np, slipoc
+    >>> leg = slipoc.SLIP(m=80.0, k=8200.0, l0=1.0)
+    >>> tm = transition_map(leg, np.linspace(0.3, 2.3, 21), np.radians(np.arange(0, 71, 10)),
+    ...                     energy=leg.energy(1.0, 5.0), workers=1)
+    >>> k = viability_kernel(tm)
+    >>> int(tm.non_failing.sum()), int(k.states.sum()), k.iterations  # of 21 heights
+    (16, 14, 2)
+    >>> bool(np.all(k.states <= tm.non_failing))
+    True
     """
     idx = tm.next_index.reshape(-1, tm.next_index.shape[-1])
     lands = idx >= 0
