@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import csv
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import slipoc
 from slipoc.cli import main
@@ -63,13 +63,23 @@ def test_the_roa_study_marks_the_target_inside_and_resumes(tmp_path):
     assert (out / "roa.csv").read_text() == first
 
 
-def test_a_bad_viability_file_is_a_named_error_and_writes_nothing(tmp_path, capsys):
+@pytest.mark.parametrize(
+    ("problem", "old", "new", "key", "says"),
+    [
+        ("viability_roa.toml", 'criterion = "target"', 'criterion = "stable"', "criterion", ""),
+        # A damped leg loses energy: the fixed-energy reduction would be wrong.
+        ("viability_kernel.toml", "zeta0 = 0.0 ", "zeta0 = 0.1 ", "speeds", "damped"),
+    ],
+)
+def test_a_bad_viability_file_is_a_named_error_and_writes_nothing(
+    problem, old, new, key, says, tmp_path, capsys
+):
     bad = tmp_path / "bad.toml"
-    text = (PROBLEMS / "viability_roa.toml").read_text()
-    bad.write_text(text.replace('criterion = "target"', 'criterion = "stable"'))
+    text = (PROBLEMS / problem).read_text()
+    assert old in text
+    bad.write_text(text.replace(old, new))
     out = tmp_path / "out"
     assert main(["solve", str(bad), "--out", str(out), "--small", "--quiet"]) != 0
     err = capsys.readouterr().err
-    assert "study.criterion" in err and "Traceback" not in err
+    assert f"study.{key}" in err and says in err and "Traceback" not in err
     assert not out.exists() or not any(out.iterdir())
-    shutil.rmtree(out, ignore_errors=True)

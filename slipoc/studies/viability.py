@@ -73,6 +73,12 @@ class ViabilityKernelOptions(_Distributed):
     apex_height: float = param("Apex height that fixes the energy level.", _POS, 1.0, unit="m")
     apex_speed: float = param("Apex speed that fixes the energy level.", _POS, 5.0, unit="m/s")
 
+    def check_model(self, model: Any) -> Any:
+        damped = bool(getattr(model, "b", None)) or bool(getattr(model, "zeta0", None))
+        if self.speeds is None and damped:
+            # A damped leg loses energy every stride: one energy level is not invariant.
+            yield ("speeds",), "is needed for a damped leg (the energy reduction is lossless only)"
+
 
 @documented
 @dataclass(frozen=True, kw_only=True)
