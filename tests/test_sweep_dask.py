@@ -94,9 +94,18 @@ def test_a_dask_sweep_equals_a_local_one_row_for_row(client, reference, tmp_path
     assert len(chunk_files(out)) == N // CHUNK
 
 
+def logging_row(case, log: str):
+    """``transition_row``, appending the case it computes to ``log`` (one line per run)."""
+    with open(log, "a") as f:
+        f.write(f"{case['apex_height']!r} {case['touchdown_angle']!r}\n")
+    return transition_row(case)
+
+
 @pytest.mark.slow  # a LocalCluster takes seconds to start
 def test_a_worker_killed_mid_run_costs_only_its_chunks(client, reference, tmp_path):
     out = tmp_path / "sweep"
+    log = tmp_path / "runs.log"
+    row = functools.partial(logging_row, log=str(log))
     before = set(client.run(os.getpid).values())
     killed = []
 
@@ -109,11 +118,18 @@ def test_a_worker_killed_mid_run_costs_only_its_chunks(client, reference, tmp_pa
 
     t = threading.Thread(target=kill_one_worker, daemon=True)
     t.start()
-    cols = sw.sweep(ROW, CASES, scheduler=client, out=out, chunk_size=CHUNK, progress=False)
+    cols = sw.sweep(row, CASES, scheduler=client, out=out, chunk_size=CHUNK, progress=False)
     t.join(5)
     assert killed and killed[0] in before
     same_table(cols, reference)
     assert len(chunk_files(out)) == N // CHUNK
+    # What the kill cost: the cases run twice are those of the few chunks the dead worker
+    # held or had finished but not yet handed over (the driver's own first-case check is
+    # one more run), not the sweep.
+    runs = log.read_text().splitlines()
+    again = len(runs) - 1 - N
+    print(f"cases run again after the kill: {again}")
+    assert len(set(runs)) == N and 0 <= again <= 3 * CHUNK, again
     client.wait_for_workers(1, timeout=60)  # the nanny restarts it
 
 
