@@ -62,8 +62,9 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("ocp", ("slipoc.ocp",)),
     ("control", ("slipoc.control",)),
     ("closed_loop", ("slipoc.closed_loop",)),
+    ("viability", ("slipoc.viability",)),
     ("export", ("slipoc.export",)),
-    ("studies", ("slipoc.studies", "slipoc.plotting")),
+    ("studies", ("slipoc.studies", "slipoc.plotting", "slipoc.animation")),
     (
         "front end",
         (

@@ -442,6 +442,18 @@ def test_every_excluded_key_of_the_baseline_is_a_timing_or_a_statistic():
     assert hidden == {
         "slipoc_version",
         "problem_file",
+        # the receding-horizon, periodic-gait and stable-region studies: measured durations
+        "extra.comparison.deadbeat.decision_time_s",
+        "extra.comparison.receding_horizon.cold_solve_s",
+        "extra.comparison.receding_horizon.cold_start_s",
+        "extra.comparison.receding_horizon.decision_time_s",
+        "extra.comparison.receding_horizon.timing_ratio_cold_over_warm_p99",
+        "extra.comparison.receding_horizon.warm_solve_s",
+        "extra.decisions[*].time_s",
+        "solver.brute_force_time_s",
+        "solver.region_time_s",
+        "solver.time_per_cell_s",
+        "solver.time_per_point_s",
         "problem.output.dir",
         "solver.iterations",
         "solver.iter_count",

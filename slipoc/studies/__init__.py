@@ -46,6 +46,7 @@ STUDY_MODULES = (
     "slipoc.studies.flat",
     "slipoc.studies.periodic",
     "slipoc.studies.closed_loop",
+    "slipoc.studies.viability",
 )
 
 
