@@ -245,7 +245,7 @@ class StableRegionStudy(opt.Schema):
     """``[study] type = "stable_region"``: Seyfarth 2002's self-stable region of the lossless
     leg (model.m, model.l0, model.g used; model.k replaced by the grid), docs/analysis.md."""
 
-    method: str = opt.param("The return map of the multipliers.", opt.Text(METHODS), "exact")
+    method: str = opt.field_of(PeriodicGaitStudy, "method")  # declared once
     energy: float = opt.param("System energy m g y + m v^2 / 2.", _POS, 1784.8, unit="J")
     angle_of_attack: opt.Axis = _axis(
         opt.Number(0.0, 90.0, low_open=True, high_open=True), 60.0, 78.0, 19,

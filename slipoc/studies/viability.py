@@ -33,6 +33,7 @@ from ..viability import (
 )
 from . import StudyContext, StudyOutput, StudyType, Sweeping, register
 from .flat import FlatRoAOptions
+from .periodic import PeriodicGaitStudy
 
 _POS = Number(0.0, low_open=True)
 _METHODS = ("exact", "geyer", "damped", "improved")
@@ -60,7 +61,7 @@ class _Distributed(Sweeping):
 class ViabilityKernelOptions(_Distributed):
     """``[study] type = "viability_kernel"``: a state-action grid and its viability kernel."""
 
-    method: str = param("The model of a stride: exact or an analytic map.", Text(_METHODS), "exact")
+    method: str = field_of(PeriodicGaitStudy, "method")  # declared once
     heights: Axis = _axis(_POS, 0.3, 2.3, 81, "Apex heights of the state grid.", "m")
     speeds: Axis | None = param(
         "Apex speeds of the state grid; absent: the fixed-energy reduction to the apex "
