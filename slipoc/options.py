@@ -624,15 +624,25 @@ def _reference(cls: type[_S], title: str, *, path: str = "", intro: str = "") ->
         for f in fields(table):
             kind = f.metadata["kind"]
             for k in (kind, *getattr(kind, "alternatives", ())):
-                sub = getattr(k, "cls", None)
-                if sub is not None and sub not in seen:
-                    seen.add(sub)
-                    out.append(_reference(sub, f"#### {where}.{f.name} ({sub.__name__})"))
-                    nested(sub, f"{where}.{f.name}")
+                subs = [("", getattr(k, "cls", None))]
+                if isinstance(k, _Tagged):  # each table a `type` selects, under its tag
+                    subs = [(f" {k.key} = {json.dumps(t)}", c) for t, c in k.choices.items()]
+                for tag, sub in subs:
+                    if sub is not None and sub not in seen:
+                        seen.add(sub)
+                        title = f"#### {where}.{f.name}{tag} ({sub.__name__})"
+                        out.append(_reference(sub, title, intro=_summary(sub) if tag else ""))
+                        nested(sub, f"{where}.{f.name}")
 
     if path:
         nested(cls, path)
     return "\n".join(out)
+
+
+def _summary(cls: type) -> str:
+    """The first paragraph of a class docstring, on one line (a Tagged table's meaning)."""
+    text = (cls.__doc__ or "").split("\n\n")[0]
+    return " ".join(text.split())
 
 
 def _default_text(v: object) -> str:

@@ -44,6 +44,7 @@ STUDY_MODULES = (
     "slipoc.studies.running",
     "slipoc.studies.walking",
     "slipoc.studies.flat",
+    "slipoc.studies.gait",
 )
 
 

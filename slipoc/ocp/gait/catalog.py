@@ -18,7 +18,19 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 
 from ...errors import InvalidParameterError
-from ...options import Array, Number, OptionError, Range, Schema, Tagged, Text, documented, param
+from ...options import (
+    Array,
+    Number,
+    OptionError,
+    Range,
+    Schema,
+    Tagged,
+    Text,
+    documented,
+    field_of,
+    param,
+)
+from ..multiple_shooting import OCPWeights
 from .quantities import UnavailableQuantityError, UnknownQuantityError
 
 if TYPE_CHECKING:
@@ -28,6 +40,19 @@ _W = Number(0.0)  # a weight: >= 0
 _INDICES = Array(Number(0, integer=True))
 _STRIDES = param("Stride indices (default: every stride).", _INDICES, None)
 _NODES = param("Apex node indices 1..N (default: every node after the start).", _INDICES, None)
+
+
+class Entry(Schema):
+    """A table of a ``Tagged`` choice: its ``type`` is a declared field (default: its own
+    tag), so its dict, the results.json echo and ``Problem.to_toml`` carry it and read
+    back as the same entry."""
+
+    type: str
+
+
+def tag(name: str) -> Any:
+    """The ``type`` field of the entry selected by ``type = name``."""
+    return param(f'"{name}": selects this table.', Text((name,)), name)
 
 
 def _pick(ocp: GaitOCP, given, default: range, key: str = "strides") -> list[tuple[int, int]]:
@@ -59,8 +84,10 @@ def _bound_each(ocp: GaitOCP, picks, expr, bounds, label: str) -> None:
 # -- costs ------------------------------------------------------------------------------
 @documented
 @dataclass(frozen=True, kw_only=True)
-class ApexTracking(Schema):
+class ApexTracking(Entry):
     """``type = "apex_tracking"``: w_y (y_i - height)^2 + w_v (dx_i - speed)^2 over apex nodes."""
+
+    type: str = tag("apex_tracking")
 
     height: float | None = param("Target apex height (world frame).", Number(), None, unit="m")
     speed: float | None = param("Target apex speed.", Number(0.0), None, unit="m/s")
@@ -81,15 +108,17 @@ class ApexTracking(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class InputEffort(Schema):
+class InputEffort(Entry):
     """``type = "input_effort"``: w_k ((k_d - k)/k)^2 + w_r ((l0 - r_lo)/l0)^2 per stride.
 
     k_d is the stride's stiffness input: the decompression stiffness (running) or the
     stiffness update (walking, Shahbazi 2017 (63)).
     """
 
-    stiffness: float = param("Weight of ((k_d - k)/k)^2.", _W, 1e-4)
-    liftoff_length: float = param("Weight of ((l0 - r_lo)/l0)^2.", _W, 1e-4)
+    type: str = tag("input_effort")
+
+    stiffness: float = field_of(OCPWeights, "stiffness")
+    liftoff_length: float = field_of(OCPWeights, "liftoff_length")
     strides: tuple | None = _STRIDES
 
     def apply(self, ocp: GaitOCP, name: str) -> None:
@@ -104,8 +133,10 @@ class InputEffort(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class InputRate(Schema):
+class InputRate(Entry):
     """``type = "input_rate"``: w_th (theta_i - theta_(i-1))^2 + w_k ((k_d,i - k_d,(i-1))/k)^2."""
+
+    type: str = tag("input_rate")
 
     angle: float = param("Weight of the touchdown-angle change.", _W, 1e-4, unit="1/rad^2")
     stiffness: float = param("Weight of the relative k_d change.", _W, 0.0)
@@ -124,8 +155,10 @@ class InputRate(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class TotalTime(Schema):
+class TotalTime(Entry):
     """``type = "total_time"``: weight * (time of the last apex)."""
+
+    type: str = tag("total_time")
 
     weight: float = param("Weight of the horizon's duration.", _W, 1.0, unit="1/s")
 
@@ -135,11 +168,13 @@ class TotalTime(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class TerminalState(Schema):
+class TerminalState(Entry):
     """``type = "terminal_state"``: w ((y_N - height)^2 + (dx_N - speed)^2) at the last apex."""
 
-    height: float | None = param("Target last apex height.", Number(), None, unit="m")
-    speed: float | None = param("Target last apex speed.", Number(0.0), None, unit="m/s")
+    type: str = tag("terminal_state")
+
+    height: float | None = field_of(ApexTracking, "height")
+    speed: float | None = field_of(ApexTracking, "speed")
     weight: float = param("Weight of the terminal error.", _W, 10.0)
 
     def apply(self, ocp: GaitOCP, name: str) -> None:
@@ -152,7 +187,7 @@ class TerminalState(Schema):
         ).apply(ocp, name)
 
 
-COSTS: dict[str, type[Schema]] = {
+COSTS: dict[str, type[Entry]] = {
     "apex_tracking": ApexTracking,
     "input_effort": InputEffort,
     "input_rate": InputRate,
@@ -164,8 +199,10 @@ COSTS: dict[str, type[Schema]] = {
 # -- constraints ----------------------------------------------------------------------
 @documented
 @dataclass(frozen=True, kw_only=True)
-class Periodic(Schema):
+class Periodic(Entry):
     """``type = "periodic"``: the last apex equals the first (``free_start``: a gait search)."""
+
+    type: str = tag("periodic")
 
     states: tuple = param(
         'Apex fields to close: "y" and/or "dx".',
@@ -180,8 +217,10 @@ class Periodic(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class Foothold(Schema):
+class Foothold(Entry):
     """``type = "foothold"``: stride's foot x in [lower, upper] (a stepping stone, a target)."""
+
+    type: str = tag("foothold")
 
     stride: int = param("The stride whose foot it is.", Number(0, integer=True))
     interval: tuple = param("Allowed foot x [lower, upper].", Range(Number()), unit="m")
@@ -194,13 +233,16 @@ class Foothold(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class ApexClearance(Schema):
-    """``type = "apex_clearance"``: apex i at least ``clearance`` above the ground under foot i."""
+class ApexClearance(Entry):
+    """``type = "apex_clearance"``: apex i at least ``clearance`` above the ground under foot i.
+
+    By default on every stride whose apex is a decision (a given start is not one).
+    """
+
+    type: str = tag("apex_clearance")
 
     clearance: float = param("Least apex height above that ground.", Number(0.0), unit="m")
-    strides: tuple | None = param(
-        "Stride indices (default: every stride whose apex is a decision).", _INDICES, None
-    )
+    strides: tuple | None = _STRIDES  # default: the strides whose apex is a decision
 
     def apply(self, ocp: GaitOCP, name: str) -> None:
         # A given start is no decision: by default the apexes the OCP chooses.
@@ -213,8 +255,10 @@ class ApexClearance(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class Obstacle(Schema):
+class Obstacle(Entry):
     """``type = "obstacle"``: a keep-out box cleared in the flight after stride ``after``."""
+
+    type: str = tag("obstacle")
 
     after: int = param("The stride whose liftoff starts that flight.", Number(0, integer=True))
     x: tuple = param("The box's [x_min, x_max].", Range(Number()), unit="m")
@@ -230,8 +274,10 @@ class Obstacle(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class MaxLegForce(Schema):
+class MaxLegForce(Entry):
     """``type = "max_leg_force"``: axial leg force (Ankarali 2010 (14)) along stance <= force."""
+
+    type: str = tag("max_leg_force")
 
     force: float = param("Largest leg force.", Number(0.0, low_open=True), unit="N")
     strides: tuple | None = _STRIDES
@@ -244,8 +290,10 @@ class MaxLegForce(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class StanceTime(Schema):
+class StanceTime(Entry):
     """``type = "stance_time"``: touchdown-to-liftoff time in [lower, upper]."""
+
+    type: str = tag("stance_time")
 
     bounds: tuple = param("[lower, upper] stance time.", Range(Number(0.0)), unit="s")
     strides: tuple | None = _STRIDES
@@ -257,8 +305,10 @@ class StanceTime(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class SpeedBounds(Schema):
+class SpeedBounds(Entry):
     """``type = "speed"``: apex speed in [lower, upper] at the apex nodes."""
+
+    type: str = tag("speed")
 
     bounds: tuple = param("[lower, upper] apex speed.", Range(Number(0.0)), unit="m/s")
     nodes: tuple | None = _NODES
@@ -270,8 +320,10 @@ class SpeedBounds(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class InputBoundsConstraint(Schema):
+class InputBoundsConstraint(Entry):
     """``type = "input_bounds"``: per-stride input ranges tighter than the OCP's box."""
+
+    type: str = tag("input_bounds")
 
     touchdown_angle: tuple | None = param("[lower, upper].", Range(Number()), None, unit="rad")
     stiffness: tuple | None = param("[lower, upper] of k_d.", Range(Number(0.0)), None, unit="N/m")
@@ -299,7 +351,7 @@ class InputBoundsConstraint(Schema):
                 )
 
 
-CONSTRAINTS: dict[str, type[Schema]] = {
+CONSTRAINTS: dict[str, type[Entry]] = {
     "periodic": Periodic,
     "foothold": Foothold,
     "apex_clearance": ApexClearance,
@@ -331,18 +383,10 @@ def apply_catalog(ocp: GaitOCP, costs: Any = (), constraints: Any = ()) -> None:
     mark = ocp.checkpoint()  # nothing is added unless every entry applies
     for key, j, entry in checked:
         try:
-            entry.apply(ocp, f"{key}[{j}].{_tag(entry)}")
+            entry.apply(ocp, f"{key}[{j}].{entry.type}")
         except OptionError as e:
             ocp.rollback(mark)
             raise e.within(key, j) from None
         except InvalidParameterError as e:  # the builder refused it (a constant constraint)
             ocp.rollback(mark)
             raise OptionError(str(e), (key, j)) from None
-
-
-def _tag(entry: Schema) -> str:
-    for table in (COSTS, CONSTRAINTS):
-        for tag, cls in table.items():
-            if type(entry) is cls:
-                return tag
-    return type(entry).__name__

@@ -11,8 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from ...models.inputs import InputBounds
-from ...options import Count, Flag, Number, Range, Schema, Table, Text, documented, param
+from ...models.inputs import ChosenInputs, InputBounds
+from ...options import Count, Flag, Number, Range, Schema, Text, documented, field_of, param
+from ..multiple_shooting import RunningOCPOptions
 
 SOLVERS = ("ipopt", "sqp")
 HESSIANS = ("exact", "gauss-newton")
@@ -33,11 +34,7 @@ class GaitOCPOptions(Schema):
     integrator: str = param(
         "Fixed step inside the graph for exact phases.", Text(("dop853", "rk4")), "dop853"
     )
-    free_liftoff_length: bool = param(
-        "Make the liftoff length a per-stride decision (liftoff at r = r_lo, force >= 0).",
-        Flag(),
-        False,
-    )
+    free_liftoff_length: bool = field_of(RunningOCPOptions, "free_liftoff_length")
     shared_phases: bool = param(
         "Keep each exact phase as a call of one casadi Function (MX graph) instead of "
         "inlining it (SX graph): the solver is built much faster, each iteration is slower.",
@@ -59,7 +56,7 @@ class GaitOCPOptions(Schema):
     phase_time: tuple = param(
         "Bounds of a free phase duration.", Range(Number(0.0, low_open=True)), (1e-4, 2.0), unit="s"
     )
-    bounds: InputBounds = param("Per-stride input bounds.", Table(InputBounds), InputBounds())
+    bounds: InputBounds = field_of(ChosenInputs, "bounds")
     solver: str = param('"ipopt" or "sqp" (sqpmethod with qrqp).', Text(SOLVERS), "ipopt")
     hessian: str = param(
         'SQP Hessian: "exact" (eigenvalues reflected to be positive definite) or "gauss-newton" '

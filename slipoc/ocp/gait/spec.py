@@ -38,7 +38,7 @@ from ...options import (
     param,
 )
 from .builder import GaitOCP
-from .catalog import CONSTRAINTS, COSTS, apply_catalog
+from .catalog import CONSTRAINTS, COSTS, Entry, apply_catalog, tag
 from .settings import GaitOCPOptions
 from .solution import GaitSolution
 from .terrain import Flat, PiecewiseLinear, Steps
@@ -59,8 +59,10 @@ class Start(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class FlatSpec(Schema):
+class FlatSpec(Entry):
     """``terrain = {type = "flat", height = ...}``."""
+
+    type: str = tag("flat")
 
     height: float = param("Ground height.", Number(), 0.0, unit="m")
 
@@ -70,8 +72,10 @@ class FlatSpec(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class LinearSpec(Schema):
+class LinearSpec(Entry):
     """``terrain = {type = "piecewise_linear", points = [[x, h], ...]}`` (x increasing)."""
+
+    type: str = tag("piecewise_linear")
 
     points: tuple = param("The profile's points [x, h].", Array(Array(Number())), unit="m")
 
@@ -81,8 +85,10 @@ class LinearSpec(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class StepsSpec(Schema):
+class StepsSpec(Entry):
     """``terrain = {type = "steps", segments = [[x_start, x_end, h], ...]}``: stepping stones."""
+
+    type: str = tag("steps")
 
     segments: tuple = param("The stones [x_start, x_end, height].", Array(Array(Number())),
                             unit="m")  # fmt: skip
@@ -93,7 +99,7 @@ class StepsSpec(Schema):
         return Steps(self.segments, self.gap_depth)
 
 
-TERRAINS: dict[str, type[Schema]] = {
+TERRAINS: dict[str, type[Entry]] = {
     "flat": FlatSpec,
     "piecewise_linear": LinearSpec,
     "steps": StepsSpec,
@@ -121,6 +127,13 @@ class GaitStudy(GaitOCPOptions):
     candidates: int = param('Stone assignments tried with stones = "auto".', Count(50), 3)
     cost: tuple = param("Cost terms (the catalog).", Tagged(COSTS, many=True), ())
     constraint: tuple = param("Constraints (the catalog).", Tagged(CONSTRAINTS, many=True), ())
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict; each cost and constraint table with its ``type``."""
+        d = super().to_dict()
+        d.update(cost=[c.to_dict() for c in self.cost],
+                 constraint=[c.to_dict() for c in self.constraint])  # fmt: skip
+        return d
 
 
 #: The study key of what the builder names in its error (``InvalidParameterError.name``).
