@@ -30,6 +30,14 @@ guard constraints::
 The exact OCP is initialised from the solution of the same OCP on the
 ``"damped"`` map (``"geyer"`` for a lossless leg is the same map).
 
+On a map, :class:`RunningOCP` is a preset on the composable builder
+(:class:`slipoc.ocp.gait.GaitOCP`, docs/gait-ocp.md): the same problem stated
+with its handles (:class:`slipoc.ocp.gait.presets.RunningMapPreset`), the targets, weights and
+terrain as its parameters and the input box as its variable bounds, from the
+same cold start (the map's inverse, stride after stride); its solutions are
+today's to 1e-9 (tests/test_results_regression.py). The exact phases keep their
+own NLP here (:meth:`RunningOCP._build`).
+
 Problem data (initial apex, targets, terrain, weights) are NLP parameters and
 input bounds are variable bounds, so re-solving with new data reuses the
 built solver; the last solution is the next initial guess (warm start).
@@ -169,6 +177,8 @@ class OCPSolution:
     stats: dict
     stance: list = field(default_factory=list)
     iterate: dict = field(default_factory=dict)
+    #: The builder's solution behind a map solve (the preset), the next warm start.
+    gait: object = field(default=None, repr=False, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -269,12 +279,13 @@ class RunningOCP:
         self._solver = None
         self._last = None
         self._seed_ocp = None
+        self._gait = None  # the map transcription: a preset on GaitOCP (gait.presets)
         self.build_time = 0.0
 
     # -- the NLP -------------------------------------------------------------------------
     def _build(self):
         t0 = time.perf_counter()
-        leg, N, nu, exact = self.leg, self.N, self.nu, self.dynamics == "exact"
+        leg, N, nu = self.leg, self.N, self.nu  # the exact phases (a map: _map_preset)
         X = ca.SX.sym("X", 2, N + 1)
         U = ca.SX.sym("U", nu, N)
         Tc, Td = ca.SX.sym("Tc", N), ca.SX.sym("Td", N)
@@ -283,38 +294,29 @@ class RunningOCP:
         hg, wts = ca.SX.sym("terrain", N), ca.SX.sym("weights", 5)
         th_prev = ca.SX.sym("theta_prev", 2)  # (angle before stride 0, 1 if given else 0)
         m, k, l0, b, g, rmin = leg.m, leg.k, leg.l0, leg.b, leg.g, leg.collapse_length
-        a2a = None if exact else R.apex_to_apex(self.dynamics)
         g_eq, g_in, dts, dxs = [], [], [], []
         cost = 0
         for i in range(N):
             y, v, th, kd = X[0, i], X[1, i], U[0, i], U[1, i]
             rlo = U[2, i] if self.free_liftoff_length else l0
             p = ca.vertcat(m, k, l0, b, g, rlo, rmin)
-            if exact:
-                gap, t_td, _, _, _, _, foot_x, xs_td = M.touchdown_from_apex(y, v, th, hg[i], p)
-                xb = _phase(xs_td, p, Tc[i], self.steps_per_phase)
-                p_d = ca.vertcat(m, kd, l0, b, g, rlo, rmin)
-                xlo = _phase(XB[:, i], p_d, Td[i], self.steps_per_phase)
-                cl = M.polar_to_cartesian(xlo, foot_x, hg[i])
-                t_up, xa, ya, dxa = M.apex_from_liftoff(cl[0], cl[1], cl[2], cl[3], g)
-                g_eq += [XB[:, i] - xb, XB[2, i]]
-                force = M.leg_force(xlo, p_d)
-                if self.free_liftoff_length:
-                    g_eq.append(xlo[0] - rlo)
-                    g_in.append(force)
-                else:
-                    g_eq.append(force)
-                g_in += [gap - self.clearance, cl[3], -xs_td[2], XB[0, i] - rmin]
-                g_eq.append(X[:, i + 1] - ca.vertcat(ya, dxa))
-                dts.append(t_td + Tc[i] + Td[i] + t_up)
-                dxs.append(xa)
+            gap, t_td, _, _, _, _, foot_x, xs_td = M.touchdown_from_apex(y, v, th, hg[i], p)
+            xb = _phase(xs_td, p, Tc[i], self.steps_per_phase)
+            p_d = ca.vertcat(m, kd, l0, b, g, rlo, rmin)
+            xlo = _phase(XB[:, i], p_d, Td[i], self.steps_per_phase)
+            cl = M.polar_to_cartesian(xlo, foot_x, hg[i])
+            t_up, xa, ya, dxa = M.apex_from_liftoff(cl[0], cl[1], cl[2], cl[3], g)
+            g_eq += [XB[:, i] - xb, XB[2, i]]
+            force = M.leg_force(xlo, p_d)
+            if self.free_liftoff_length:
+                g_eq.append(xlo[0] - rlo)
+                g_in.append(force)
             else:
-                out = a2a(y, v, th, hg[i], p, kd)
-                td, bt, lo, ap, _, gap = out[:6]
-                g_eq.append(X[:, i + 1] - ca.vertcat(ap[2], ap[3]))
-                g_in += [gap - self.clearance, lo[4], bt[2] - hg[i] - rmin]
-                dts.append(ap[0])
-                dxs.append(ap[1])
+                g_eq.append(force)
+            g_in += [gap - self.clearance, cl[3], -xs_td[2], XB[0, i] - rmin]
+            g_eq.append(X[:, i + 1] - ca.vertcat(ya, dxa))
+            dts.append(t_td + Tc[i] + Td[i] + t_up)
+            dxs.append(xa)
             cost += (
                 wts[0] * (X[0, i + 1] - tgt[0, i]) ** 2 + wts[1] * (X[1, i + 1] - tgt[1, i]) ** 2
             )
@@ -324,7 +326,7 @@ class RunningOCP:
                 cost += wts[4] * ((l0 - rlo) / l0) ** 2
         if self.terminal == "hard":
             g_eq.append(X[:, N] - tgt[:, N - 1])
-        parts = [ca.vec(X), ca.vec(U)] + ([Tc, Td, ca.vec(XB)] if exact else [])
+        parts = [ca.vec(X), ca.vec(U), Tc, Td, ca.vec(XB)]
         w = ca.vertcat(*parts)
         P = ca.vertcat(x0, ca.vec(tgt), hg, wts, th_prev)
         ge, gi = ca.vertcat(*g_eq), ca.vertcat(*g_in)
@@ -378,9 +380,7 @@ class RunningOCP:
         o = 2 * (N + 1)
         U = w[o : o + nu * N].reshape(N, nu)
         o += nu * N
-        if self.dynamics == "exact":
-            return X, U, w[o : o + N], w[o + N : o + 2 * N], w[o + 2 * N :].reshape(N, 4)
-        return X, U, None, None, None
+        return X, U, w[o : o + N], w[o + N : o + 2 * N], w[o + 2 * N :].reshape(N, 4)
 
     def _bounds(self, bounds: OCPBounds, apex):
         N = self.N
@@ -389,9 +389,8 @@ class RunningOCP:
         hi_u = [th[1], kb[1]] + ([rb[1]] if self.free_liftoff_length else [])
         lbx = [apex[0], apex[1]] + [1e-6, 0.0] * N + lo_u * N
         ubx = [apex[0], apex[1]] + [np.inf, np.inf] * N + hi_u * N
-        if self.dynamics == "exact":
-            lbx += [1e-4] * (2 * N) + [-np.inf] * (4 * N)
-            ubx += [2.0] * (2 * N) + [np.inf] * (4 * N)
+        lbx += [1e-4] * (2 * N) + [-np.inf] * (4 * N)
+        ubx += [2.0] * (2 * N) + [np.inf] * (4 * N)
         return np.array(lbx), np.array(ubx)
 
     # -- solving ---------------------------------------------------------------------------
@@ -427,9 +426,6 @@ class RunningOCP:
         """
         t0 = time.perf_counter()
         N = self.N
-        if self._solver is None:
-            self._build()
-        build_time = self.build_time if self._last is None else 0.0
         tg = np.asarray(target, dtype=float)
         tg = np.tile(tg, (N, 1)) if tg.ndim == 1 else tg
         if tg.shape != (N, 2):
@@ -440,6 +436,12 @@ class RunningOCP:
         bounds = (bounds or self.options.bounds).resolved(self.leg)
         weights = weights or self.options.weights
         apex = np.asarray(apex, dtype=float)
+        if self.dynamics != "exact":
+            return self._solve_map(apex, tg, hg, bounds, weights, guess, warm_start,
+                                   previous_angle, t0)  # fmt: skip
+        if self._solver is None:
+            self._build()
+        build_time = self.build_time if self._last is None else 0.0
         # vec() of the 2 x N target matrix is column-major: (y*_0, v*_0, y*_1, ...).
         P = np.concatenate(
             [
@@ -495,6 +497,17 @@ class RunningOCP:
         self._last = res
         return res
 
+    def _solve_map(self, apex, tg, hg, bounds, weights, guess, warm_start, prev, t0):
+        """A map solve: the preset on the builder (:mod:`slipoc.ocp.gait.presets`)."""
+        from .gait.presets import RunningMapPreset, solve_running_map
+
+        if self._gait is None:
+            self._gait = RunningMapPreset(self)
+        res = solve_running_map(self, self._gait, apex, tg, hg, bounds, weights, guess,
+                                warm_start, prev, t0)  # fmt: skip
+        self._last = res
+        return res
+
     def _cold_start(self, apex, tg, hg, bounds, weights):
         N, leg = self.N, self.leg
         if self.dynamics == "exact":
@@ -531,7 +544,7 @@ class RunningOCP:
             # near the r_lo = l0 the deadbeat guess was computed with.
             rb = bounds.resolved(leg).liftoff_length
             U.append(u + ([rb[1] - 0.02 * (rb[1] - rb[0])] if self.free_liftoff_length else []))
-        return np.r_[np.ravel(X), np.ravel(U)]
+        return X, U
 
     def initial_from_map(self, seed: OCPSolution, terrain) -> np.ndarray:
         """Exact-phase variables from an analytic-map solution (times and bottom states)."""

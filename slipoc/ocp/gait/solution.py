@@ -131,6 +131,7 @@ def solve_nlp(ocp: GaitOCP, solver: str, warm_start: bool, extra: dict | None) -
     stats = dict(s.stats())
     stats["_plugin"] = solver
     sol = GaitSolution.make(ocp, out, p, stats, warm, lbx, ubx)
+    sol.solver_stats = stats
     sol.timings = {
         "build_s": build if not warm else 0.0,
         "solve_s": t_solve,
@@ -168,6 +169,7 @@ class GaitSolution:
     timings: dict = field(default_factory=dict)
     constraints: dict[str, ConstraintReport] = field(default_factory=dict, repr=False)
     stones: list[int] | None = None  # the stone of each stride's foot (stepping stones)
+    solver_stats: dict = field(default_factory=dict, repr=False)  # the solver's own, all of it
 
     @classmethod
     def make(cls, ocp, out, p, stats, warm, lbx, ubx) -> GaitSolution:

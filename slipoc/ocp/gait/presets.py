@@ -1,0 +1,148 @@
+"""Today's OCPs as presets on the builder: :class:`~slipoc.ocp.RunningOCP` on a map.
+
+:class:`RunningMapPreset` states the problem of :mod:`slipoc.ocp.multiple_shooting`'s
+docstring with :class:`~.builder.GaitOCP`'s handles: one map stride per stride
+(Geyer 2005; Ankarali 2010 (3)-(17); ours), the ground of each stride a
+:class:`~.terrain.StrideHeights` parameter, the targets, weights and the angle
+before stride 0 parameters, and the input box the variables' bounds, so a new
+solve with new data reuses the built solver. :func:`solve_running_map` solves it
+from RunningOCP's own cold start (the map's inverse, stride after stride) or warm
+from the last solution, and returns RunningOCP's :class:`~slipoc.ocp.OCPSolution`.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+
+from ..multiple_shooting import OCPSolution, _status
+from .builder import GaitOCP
+from .terrain import StrideHeights
+
+if TYPE_CHECKING:
+    from ..multiple_shooting import RunningOCP
+
+#: RunningOCP's input names and the bound (InputBounds field) of each.
+_INPUTS = (
+    ("touchdown_angle", "touchdown_angle"),
+    ("decompression_stiffness", "stiffness"),
+    ("liftoff_length", "liftoff_length"),
+)
+
+
+class RunningMapPreset:
+    """RunningOCP's map problem as a :class:`GaitOCP` (parameters: ``target`` (2N),
+    ``weights`` (5: height, speed, stiffness, angle rate, liftoff length) and
+    ``theta_prev`` (the angle before stride 0, and 1 if it is given))."""
+
+    def __init__(self, owner: RunningOCP) -> None:
+        leg, N, free = owner.leg, owner.N, owner.free_liftoff_length
+        self.free = free
+        ocp = GaitOCP(leg, [owner.dynamics] * N, terrain=StrideHeights(np.zeros(N)),
+                      free_liftoff_length=free, max_iter=owner.ipopt["max_iter"])  # fmt: skip
+        self.ocp = ocp
+        self.target = ocp.parameter(2 * N, name="target")
+        self.weights = ocp.parameter(5, name="weights")
+        self.prev = ocp.parameter(2, name="theta_prev")
+        tgt, w, prev = self.target, self.weights, self.prev
+        k, l0 = leg.k, leg.l0
+        for i in range(N):
+            a, u = ocp.apex[i + 1], ocp.inputs[i]
+            th = u.touchdown_angle
+            # the angle rate of stride 0 only if the angle before it is given (prev[1] = 1)
+            before = ocp.inputs[i - 1].touchdown_angle if i else prev[0]
+            rate = prev[1] * (th - before) ** 2 if i == 0 else (th - before) ** 2
+            e = w[0] * (a.y - tgt[2 * i]) ** 2 + w[1] * (a.dx - tgt[2 * i + 1]) ** 2
+            e += w[2] * ((u.decompression_stiffness - k) / k) ** 2 + w[3] * rate
+            if free:
+                e += w[4] * ((l0 - u.liftoff_length) / l0) ** 2
+            ocp.add_objective(e, name=f"stride[{i}]")
+        if owner.terminal == "hard":
+            end = ocp.apex[N]
+            ocp.subject_to(ca.vertcat(end.y, end.dx) == tgt[2 * N - 2 :], name="terminal")
+
+    def set_data(self, apex, target, terrain, bounds, weights, previous_angle) -> None:
+        """The solve's data: parameter values and the input box (no rebuild)."""
+        ocp = self.ocp
+        ocp.set_start(y=float(apex[0]), dx=float(apex[1]))
+        ocp.set_value(ocp.terrain.symbols["h"], terrain)
+        ocp.set_value(self.target, np.ravel(target))
+        ocp.set_value(self.weights, weights.vector())
+        ocp.set_value(self.prev, [0.0, 0.0] if previous_angle is None else [previous_angle, 1.0])
+        names = _INPUTS if self.free else _INPUTS[:2]
+        for u in ocp.inputs:
+            for key, bound in names:
+                _set_bounds(ocp, u[key], getattr(bounds, bound))
+
+    def set_guess(self, X, U) -> None:
+        """Apex nodes ``X[1:]`` and inputs ``U`` as the initial guess (a cold start)."""
+        ocp, keys = self.ocp, [k for k, _ in (_INPUTS if self.free else _INPUTS[:2])]
+        for i, (x, u) in enumerate(zip(X[1:], U, strict=True)):
+            ocp.set_initial(ocp.apex[i + 1].y, x[0])
+            ocp.set_initial(ocp.apex[i + 1].dx, x[1])
+            for key, v in zip(keys, u, strict=True):
+                ocp.set_initial(ocp.inputs[i][key], v)
+
+
+def _set_bounds(ocp: GaitOCP, var, box) -> None:
+    """``box[0] <= var <= box[1]`` for a decision variable of ``ocp`` (its NLP blocks)."""
+    idx = ocp.nlp.indices(var, "bounds")
+    for blk in ocp.nlp.variables:
+        sel = (idx >= blk.start) & (idx < blk.start + blk.size)
+        if np.any(sel):
+            blk.lower, blk.upper = blk.lower.copy(), blk.upper.copy()
+            blk.lower[idx[sel] - blk.start], blk.upper[idx[sel] - blk.start] = box
+
+
+def solve_running_map(owner: RunningOCP, preset: RunningMapPreset, apex, target, terrain,
+                      bounds, weights, guess, warm_start: bool, previous_angle,
+                      t0: float) -> OCPSolution:  # fmt: skip
+    """One :meth:`RunningOCP.solve` on a map: RunningOCP's statuses, timings and iterate.
+
+    The start is warm from ``guess`` (or the last solution) when it comes from this
+    builder's NLP; otherwise cold from RunningOCP's single-shooting guess.
+    """
+    ocp = preset.ocp
+    preset.set_data(apex, target, terrain, bounds, weights, previous_angle)
+    src = guess if guess is not None else (owner._last if warm_start else None)
+    last = getattr(src, "gait", None)
+    if last is not None and last.x.size == ocp.nlp.x.numel():
+        ocp._last = last  # primal-dual when it converged (GaitOCP's warm start)
+    else:
+        preset.set_guess(*owner._cold_start(apex, target, terrain, bounds, weights))
+    sol = ocp.solve(solver="ipopt", warm_start=True, solver_options=owner.ipopt)
+    stats = dict(sol.solver_stats, warm_start=sol.stats["warm_start"])
+    status, reason = _status(stats, sol.x)
+    if status == "ok" and not sol.ok:  # the builder measured a violated constraint
+        status, reason = sol.status, sol.reason
+    keep = ("return_status", "unified_return_status", "success", "iter_count", "warm_start")
+    timings = {
+        "build_s": sol.timings["build_s"],
+        "solve_s": sol.timings["solve_s"],
+        "total_s": time.perf_counter() - t0,
+        "ipopt_nlp_eval_s": sum(v for k, v in stats.items() if k.startswith("t_wall_nlp")),
+    }
+    l0 = owner.leg.l0
+    inputs = [{**u, "liftoff_length": u["liftoff_length"] if preset.free else l0}
+              for u in sol.inputs]  # fmt: skip
+    return OCPSolution(
+        status,
+        reason,
+        owner.dynamics,
+        sol.apex,
+        inputs,
+        [tuple(map(float, r)) for r in target],
+        sol.cost,
+        sol.iterations,
+        timings,
+        {k: stats.get(k) for k in keep},
+        [],
+        {"w": sol.x.tolist(), "lam_g": sol.lam_g.tolist(), "lam_x": sol.lam_x.tolist()},
+        sol,
+    )
+
+
+__all__ = ["RunningMapPreset", "solve_running_map"]
