@@ -30,13 +30,13 @@ guard constraints::
 The exact OCP is initialised from the solution of the same OCP on the
 ``"damped"`` map (``"geyer"`` for a lossless leg is the same map).
 
-On a map, :class:`RunningOCP` is a preset on the composable builder
-(:class:`slipoc.ocp.gait.GaitOCP`, docs/gait-ocp.md): the same problem stated
-with its handles (:class:`slipoc.ocp.gait.presets.RunningMapPreset`), the targets, weights and
-terrain as its parameters and the input box as its variable bounds, from the
-same cold start (the map's inverse, stride after stride); its solutions are
-today's to 1e-9 (tests/test_results_regression.py). The exact phases keep their
-own NLP here (:meth:`RunningOCP._build`).
+:class:`RunningOCP` is a preset on the composable builder
+(:class:`slipoc.ocp.gait.GaitOCP`, docs/gait-ocp.md): this problem stated with
+its handles (:class:`slipoc.ocp.gait.presets.RunningPreset`), the targets,
+weights and terrain as its parameters and the input box as its variable
+bounds, from the same cold starts (on a map the map's inverse, stride after
+stride; on the exact phases the damped map's solution). Its solutions are the
+former implementation's to 1e-9 (tests/test_results_regression.py).
 
 Problem data (initial apex, targets, terrain, weights) are NLP parameters and
 input bounds are variable bounds, so re-solving with new data reuses the
@@ -51,16 +51,11 @@ import dataclasses
 import time
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
 from ..errors import InvalidParameterError, SolveError
-from ..maps import running as R
-from ..models import running as M
 from ..models.inputs import ChosenInputs, InputBounds
 from ..options import Count, Flag, Number, Schema, Table, Text, documented, param
-from ..results import EventState
-from ..sim.engine import fixed_steps
 
 DYNAMICS = ("geyer", "damped", "improved", "exact")
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -207,11 +202,6 @@ def _status(stats: dict, w) -> tuple[str, str]:
     return status, reason
 
 
-def _phase(xs, p, T, n):
-    """``n`` fixed DOP853 steps of the stance dynamics over the duration ``T``."""
-    return fixed_steps(M.stance_rhs, xs, p, T, n)
-
-
 class RunningOCP:
     """N-stride optimal control of the running SLIP by multiple shooting.
 
@@ -276,122 +266,10 @@ class RunningOCP:
         # The fall height before touchdown enters as sqrt(2 gap / g), whose slope is
         # unbounded at gap = 0: keep a small clearance so derivatives stay finite.
         self.clearance = 0.01 * leg.l0
-        self._solver = None
         self._last = None
         self._seed_ocp = None
         self._gait = None  # the map transcription: a preset on GaitOCP (gait.presets)
         self.build_time = 0.0
-
-    # -- the NLP -------------------------------------------------------------------------
-    def _build(self):
-        t0 = time.perf_counter()
-        leg, N, nu = self.leg, self.N, self.nu  # the exact phases (a map: _map_preset)
-        X = ca.SX.sym("X", 2, N + 1)
-        U = ca.SX.sym("U", nu, N)
-        Tc, Td = ca.SX.sym("Tc", N), ca.SX.sym("Td", N)
-        XB = ca.SX.sym("XB", 4, N)
-        x0, tgt = ca.SX.sym("x0", 2), ca.SX.sym("target", 2, N)
-        hg, wts = ca.SX.sym("terrain", N), ca.SX.sym("weights", 5)
-        th_prev = ca.SX.sym("theta_prev", 2)  # (angle before stride 0, 1 if given else 0)
-        m, k, l0, b, g, rmin = leg.m, leg.k, leg.l0, leg.b, leg.g, leg.collapse_length
-        g_eq, g_in, dts, dxs = [], [], [], []
-        cost = 0
-        for i in range(N):
-            y, v, th, kd = X[0, i], X[1, i], U[0, i], U[1, i]
-            rlo = U[2, i] if self.free_liftoff_length else l0
-            p = ca.vertcat(m, k, l0, b, g, rlo, rmin)
-            gap, t_td, _, _, _, _, foot_x, xs_td = M.touchdown_from_apex(y, v, th, hg[i], p)
-            xb = _phase(xs_td, p, Tc[i], self.steps_per_phase)
-            p_d = ca.vertcat(m, kd, l0, b, g, rlo, rmin)
-            xlo = _phase(XB[:, i], p_d, Td[i], self.steps_per_phase)
-            cl = M.polar_to_cartesian(xlo, foot_x, hg[i])
-            t_up, xa, ya, dxa = M.apex_from_liftoff(cl[0], cl[1], cl[2], cl[3], g)
-            g_eq += [XB[:, i] - xb, XB[2, i]]
-            force = M.leg_force(xlo, p_d)
-            if self.free_liftoff_length:
-                g_eq.append(xlo[0] - rlo)
-                g_in.append(force)
-            else:
-                g_eq.append(force)
-            g_in += [gap - self.clearance, cl[3], -xs_td[2], XB[0, i] - rmin]
-            g_eq.append(X[:, i + 1] - ca.vertcat(ya, dxa))
-            dts.append(t_td + Tc[i] + Td[i] + t_up)
-            dxs.append(xa)
-            cost += (
-                wts[0] * (X[0, i + 1] - tgt[0, i]) ** 2 + wts[1] * (X[1, i + 1] - tgt[1, i]) ** 2
-            )
-            rate = th_prev[1] * (th - th_prev[0]) ** 2 if i == 0 else (th - U[0, i - 1]) ** 2
-            cost += wts[2] * ((kd - k) / k) ** 2 + wts[3] * rate
-            if self.free_liftoff_length:
-                cost += wts[4] * ((l0 - rlo) / l0) ** 2
-        if self.terminal == "hard":
-            g_eq.append(X[:, N] - tgt[:, N - 1])
-        parts = [ca.vec(X), ca.vec(U), Tc, Td, ca.vec(XB)]
-        w = ca.vertcat(*parts)
-        P = ca.vertcat(x0, ca.vec(tgt), hg, wts, th_prev)
-        ge, gi = ca.vertcat(*g_eq), ca.vertcat(*g_in)
-        self._n_eq, self._n_in = ge.numel(), gi.numel()
-        self._nlp = {"x": w, "p": P, "f": cost, "g": ca.vertcat(ge, gi)}
-        self._info = ca.Function("info", [w, P], [ca.vertcat(*dts), ca.vertcat(*dxs)])
-        self._nw = w.numel()
-        self._solvers = {}
-        self._solver = self._nlpsol("cold")
-        self.build_time = time.perf_counter() - t0
-
-    def _nlpsol(self, mode):
-        """The IPOPT solver for a cold start, or (``"warm"``) one that trusts the given point.
-
-        A warm solve starts from the last primal-dual solution with a small barrier
-        parameter; IPOPT options are fixed when a solver is built, hence two.
-        """
-        if mode not in self._solvers:
-            opts = {
-                "print_time": False,
-                "ipopt.print_level": 0,
-                "ipopt.sb": "yes",
-                "ipopt.tol": 1e-10,
-                "ipopt.constr_viol_tol": 1e-10,
-                "ipopt.max_iter": 300,
-            }
-            if mode == "warm":
-                opts.update(
-                    {
-                        "ipopt.warm_start_init_point": "yes",
-                        "ipopt.mu_init": 1e-6,
-                        "ipopt.warm_start_bound_push": 1e-9,
-                        "ipopt.warm_start_mult_bound_push": 1e-9,
-                        "ipopt.warm_start_slack_bound_push": 1e-9,
-                    }
-                )
-            opts.update(
-                {
-                    ("ipopt." + key if "." not in key else key): val
-                    for key, val in self.ipopt.items()
-                }
-            )
-            self._solvers[mode] = ca.nlpsol(
-                f"slip_ocp_{self.dynamics}_N{self.N}_{mode}", "ipopt", self._nlp, opts
-            )
-        return self._solvers[mode]
-
-    def _layout(self, w):
-        N, nu = self.N, self.nu
-        X = w[: 2 * (N + 1)].reshape(N + 1, 2)
-        o = 2 * (N + 1)
-        U = w[o : o + nu * N].reshape(N, nu)
-        o += nu * N
-        return X, U, w[o : o + N], w[o + N : o + 2 * N], w[o + 2 * N :].reshape(N, 4)
-
-    def _bounds(self, bounds: OCPBounds, apex):
-        N = self.N
-        th, kb, rb = bounds.touchdown_angle, bounds.stiffness, bounds.liftoff_length
-        lo_u = [th[0], kb[0]] + ([rb[0]] if self.free_liftoff_length else [])
-        hi_u = [th[1], kb[1]] + ([rb[1]] if self.free_liftoff_length else [])
-        lbx = [apex[0], apex[1]] + [1e-6, 0.0] * N + lo_u * N
-        ubx = [apex[0], apex[1]] + [np.inf, np.inf] * N + hi_u * N
-        lbx += [1e-4] * (2 * N) + [-np.inf] * (4 * N)
-        ubx += [2.0] * (2 * N) + [np.inf] * (4 * N)
-        return np.array(lbx), np.array(ubx)
 
     # -- solving ---------------------------------------------------------------------------
     def solve(
@@ -436,75 +314,13 @@ class RunningOCP:
         bounds = (bounds or self.options.bounds).resolved(self.leg)
         weights = weights or self.options.weights
         apex = np.asarray(apex, dtype=float)
-        if self.dynamics != "exact":
-            return self._solve_map(apex, tg, hg, bounds, weights, guess, warm_start,
-                                   previous_angle, t0)  # fmt: skip
-        if self._solver is None:
-            self._build()
-        build_time = self.build_time if self._last is None else 0.0
-        # vec() of the 2 x N target matrix is column-major: (y*_0, v*_0, y*_1, ...).
-        P = np.concatenate(
-            [
-                apex,
-                tg.ravel(),
-                hg,
-                weights.vector(),
-                [0.0, 0.0] if previous_angle is None else [previous_angle, 1.0],
-            ]
-        )
-        lbx, ubx = self._bounds(bounds, apex)
-        args = {
-            "p": P,
-            "lbx": lbx,
-            "ubx": ubx,
-            "lbg": np.r_[np.zeros(self._n_eq), np.zeros(self._n_in)],
-            "ubg": np.r_[np.zeros(self._n_eq), np.full(self._n_in, np.inf)],
-        }
-        src = guess if guess is not None else (self._last if warm_start else None)
-        mode = "cold"
-        if src is not None and len(src.iterate.get("w", ())) == self._nw:
-            args["x0"] = np.array(src.iterate["w"])
-            args["x0"][:2] = apex
-            if src.ok:  # a converged primal-dual point: let IPOPT trust it
-                mode = "warm"
-                args["lam_g0"] = np.array(src.iterate["lam_g"])
-                args["lam_x0"] = np.array(src.iterate["lam_x"])
-        else:
-            args["x0"] = self._cold_start(apex, tg, hg, bounds, weights)
-        args["x0"] = np.clip(args["x0"], lbx, ubx)
-        solver = self._nlpsol(mode)
-        t1 = time.perf_counter()
-        sol = solver(**args)
-        stats = solver.stats()
-        stats["warm_start"] = mode == "warm"
-        t_solve = time.perf_counter() - t1
-        w = np.array(sol["x"]).ravel()
-        res = self._solution(
-            w,
-            P,
-            apex,
-            tg,
-            hg,
-            sol,
-            stats,
-            {
-                "build_s": build_time,
-                "solve_s": t_solve,
-                "total_s": time.perf_counter() - t0,
-                "ipopt_nlp_eval_s": sum(v for k, v in stats.items() if k.startswith("t_wall_nlp")),
-            },
-        )
-        self._last = res
-        return res
-
-    def _solve_map(self, apex, tg, hg, bounds, weights, guess, warm_start, prev, t0):
-        """A map solve: the preset on the builder (:mod:`slipoc.ocp.gait.presets`)."""
-        from .gait.presets import RunningMapPreset, solve_running_map
+        from .gait.presets import RunningPreset, solve_running
 
         if self._gait is None:
-            self._gait = RunningMapPreset(self)
-        res = solve_running_map(self, self._gait, apex, tg, hg, bounds, weights, guess,
-                                warm_start, prev, t0)  # fmt: skip
+            self._gait = RunningPreset(self)
+        res = solve_running(self, self._gait, apex, tg, hg, bounds, weights, guess, warm_start,
+                            previous_angle, t0)  # fmt: skip
+        self.build_time = max(self.build_time, res.timings["build_s"])
         self._last = res
         return res
 
@@ -520,10 +336,9 @@ class RunningOCP:
                     free_liftoff_length=self.free_liftoff_length,
                     terminal=self.terminal,
                 )
-            seed = self._seed_ocp.solve(
+            return self._seed_ocp.solve(
                 apex, tg, terrain=hg, bounds=bounds, weights=weights, warm_start=False
             )
-            return self.initial_from_map(seed, hg)
         # A dynamically consistent guess: the map's inverse (the deadbeat decision) on
         # the same map, stride after stride within the bounds (single shooting).
         from .apex_inverse import ApexInverse, DeadbeatOptions
@@ -547,72 +362,20 @@ class RunningOCP:
         return X, U
 
     def initial_from_map(self, seed: OCPSolution, terrain) -> np.ndarray:
-        """Exact-phase variables from an analytic-map solution (times and bottom states)."""
-        leg, N = self.leg, self.N
-        X = np.array([[a.y, a.dx] for a in seed.apex])
-        U = np.array(
-            [
-                [u["touchdown_angle"], u["decompression_stiffness"]]
-                + ([u["liftoff_length"]] if self.free_liftoff_length else [])
-                for u in seed.inputs
-            ]
-        )
-        f = R.apex_to_apex("damped")
-        tc, td, xb = np.zeros(N), np.zeros(N), np.zeros((N, 4))
-        for i in range(N):
-            rlo = U[i, 2] if self.free_liftoff_length else leg.l0
-            out = f(X[i, 0], X[i, 1], U[i, 0], terrain[i], leg.params(rlo), U[i, 1])
-            t_td, t_b, t_lo = float(out[0][0]), float(out[1][0]), float(out[2][0])
-            tc[i], td[i] = t_b - t_td, t_lo - t_b
-            xb[i] = np.array(out[7]).ravel()
-            xb[i, 2] = 0.0
-        return np.r_[X.ravel(), U.ravel(), tc, td, xb.ravel()]
+        """The exact NLP's variables seeded from a map solution (the map-to-exact
+        continuation, :meth:`slipoc.ocp.gait.GaitOCP.set_initial_from`): the seed's apex
+        nodes and inputs, each stride's durations and bottom state from its own forward
+        pass over the ground heights ``terrain`` [m]."""
+        from .gait.presets import RunningPreset
 
-    def _solution(self, w, P, apex, tg, hg, sol, stats, timings) -> OCPSolution:
-        X, U, Tc, Td, _ = self._layout(w)
-        dts, dxs = (np.array(v).ravel() for v in self._info(w, P))
-        status, reason = _status(stats, w)
-        events, t, x = [], 0.0, 0.0
-        for i in range(self.N + 1):
-            events.append(EventState(t, x, float(X[i, 0]), float(X[i, 1]), 0.0))
-            if i < self.N:
-                t, x = t + float(dts[i]), x + float(dxs[i])
-        inputs = [
-            {
-                "touchdown_angle": float(U[i, 0]),
-                "decompression_stiffness": float(U[i, 1]),
-                "liftoff_length": float(U[i, 2]) if self.free_liftoff_length else self.leg.l0,
-                "ground_height": float(hg[i]),
-            }
-            for i in range(self.N)
-        ]
-        stance = (
-            [
-                {"compression_time": float(a), "decompression_time": float(b)}
-                for a, b in zip(Tc, Td, strict=False)
-            ]
-            if Tc is not None
-            else []
-        )
-        keep = ("return_status", "unified_return_status", "success", "iter_count", "warm_start")
-        return OCPSolution(
-            status,
-            reason,
-            self.dynamics,
-            events,
-            inputs,
-            [tuple(map(float, r)) for r in tg],
-            float(sol["f"]),
-            int(stats.get("iter_count", -1)),
-            timings,
-            {k: stats.get(k) for k in keep},
-            stance,
-            {
-                "w": w.tolist(),
-                "lam_g": np.array(sol["lam_g"]).ravel().tolist(),
-                "lam_x": np.array(sol["lam_x"]).ravel().tolist(),
-            },
-        )
+        if self.dynamics != "exact" or seed.gait is None:
+            raise InvalidParameterError("seed", seed.dynamics, "a map solution for an exact OCP")
+        if self._gait is None:
+            self._gait = RunningPreset(self)
+        ocp = self._gait.ocp
+        ocp.set_value(ocp.terrain.symbols["h"], np.asarray(terrain, dtype=float))
+        ocp.set_initial_from(seed.gait)
+        return ocp.guess()
 
     def replay(self, sol: OCPSolution, *, plant=None, dense: bool = False):
         """The solution's inputs applied to the exact model: a :class:`~slipoc._common.Run`."""

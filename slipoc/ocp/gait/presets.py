@@ -1,13 +1,15 @@
-"""Today's OCPs as presets on the builder: :class:`~slipoc.ocp.RunningOCP` on a map.
+"""Today's OCPs as presets on the builder: RunningOCP and WalkingOCP.
 
-:class:`RunningMapPreset` states the problem of :mod:`slipoc.ocp.multiple_shooting`'s
+:class:`RunningPreset` states the problem of :mod:`slipoc.ocp.multiple_shooting`'s
 docstring with :class:`~.builder.GaitOCP`'s handles: one map stride per stride
-(Geyer 2005; Ankarali 2010 (3)-(17); ours), the ground of each stride a
+(Geyer 2005; Ankarali 2010 (3)-(17); ours) or the exact phases of Ankarali 2010
+(1)-(2) with free durations and guards, the ground of each stride a
 :class:`~.terrain.StrideHeights` parameter, the targets, weights and the angle
 before stride 0 parameters, and the input box the variables' bounds, so a new
-solve with new data reuses the built solver. :func:`solve_running_map` solves it
-from RunningOCP's own cold start (the map's inverse, stride after stride) or warm
-from the last solution, and returns RunningOCP's :class:`~slipoc.ocp.OCPSolution`.
+solve with new data reuses the built solver. :func:`solve_running` solves it from
+RunningOCP's own cold start (on a map the map's inverse, stride after stride; on
+the exact phases the damped map's solution) or warm from the last solution, and
+returns RunningOCP's :class:`~slipoc.ocp.OCPSolution`.
 """
 
 from __future__ import annotations
@@ -33,16 +35,20 @@ _INPUTS = (
 )
 
 
-class RunningMapPreset:
-    """RunningOCP's map problem as a :class:`GaitOCP` (parameters: ``target`` (2N),
-    ``weights`` (5: height, speed, stiffness, angle rate, liftoff length) and
-    ``theta_prev`` (the angle before stride 0, and 1 if it is given))."""
+class RunningPreset:
+    """RunningOCP's problem as a :class:`GaitOCP`, on a map or the exact phases.
+
+    Parameters of the NLP: ``target`` (2N), ``weights`` (5: height, speed, stiffness,
+    angle rate, liftoff length) and ``theta_prev`` (the angle before stride 0, and 1 if
+    it is given).
+    """
 
     def __init__(self, owner: RunningOCP) -> None:
         leg, N, free = owner.leg, owner.N, owner.free_liftoff_length
         self.free = free
         ocp = GaitOCP(leg, [owner.dynamics] * N, terrain=StrideHeights(np.zeros(N)),
-                      free_liftoff_length=free, max_iter=owner.ipopt["max_iter"])  # fmt: skip
+                      free_liftoff_length=free, max_iter=owner.ipopt["max_iter"],
+                      steps_per_phase=owner.steps_per_phase)  # fmt: skip
         self.ocp = ocp
         self.target = ocp.parameter(2 * N, name="target")
         self.weights = ocp.parameter(5, name="weights")
@@ -97,13 +103,14 @@ def _set_bounds(ocp: GaitOCP, var, box) -> None:
             blk.lower[idx[sel] - blk.start], blk.upper[idx[sel] - blk.start] = box
 
 
-def solve_running_map(owner: RunningOCP, preset: RunningMapPreset, apex, target, terrain,
+def solve_running(owner: RunningOCP, preset: RunningPreset, apex, target, terrain,
                       bounds, weights, guess, warm_start: bool, previous_angle,
                       t0: float) -> OCPSolution:  # fmt: skip
-    """One :meth:`RunningOCP.solve` on a map: RunningOCP's statuses, timings and iterate.
+    """One :meth:`RunningOCP.solve`: RunningOCP's statuses, timings and iterate.
 
     The start is warm from ``guess`` (or the last solution) when it comes from this
-    builder's NLP; otherwise cold from RunningOCP's single-shooting guess.
+    builder's NLP; otherwise cold: on a map from RunningOCP's single-shooting guess,
+    on the exact phases from the same OCP's solution on the damped map.
     """
     ocp = preset.ocp
     preset.set_data(apex, target, terrain, bounds, weights, previous_angle)
@@ -111,13 +118,13 @@ def solve_running_map(owner: RunningOCP, preset: RunningMapPreset, apex, target,
     last = getattr(src, "gait", None)
     if last is not None and last.x.size == ocp.nlp.x.numel():
         ocp._last = last  # primal-dual when it converged (GaitOCP's warm start)
+    elif owner.dynamics == "exact":  # the map-to-exact continuation
+        ocp.set_initial_from(owner._cold_start(apex, target, terrain, bounds, weights).gait)
     else:
         preset.set_guess(*owner._cold_start(apex, target, terrain, bounds, weights))
     sol = ocp.solve(solver="ipopt", warm_start=True, solver_options=owner.ipopt)
     stats = dict(sol.solver_stats, warm_start=sol.stats["warm_start"])
-    status, reason = _status(stats, sol.x)
-    if status == "ok" and not sol.ok:  # the builder measured a violated constraint
-        status, reason = sol.status, sol.reason
+    status, reason = _checked(sol)
     keep = ("return_status", "unified_return_status", "success", "iter_count", "warm_start")
     timings = {
         "build_s": sol.timings["build_s"],
@@ -139,10 +146,77 @@ def solve_running_map(owner: RunningOCP, preset: RunningMapPreset, apex, target,
         sol.iterations,
         timings,
         {k: stats.get(k) for k in keep},
-        [],
+        _stance(sol) if owner.dynamics == "exact" else [],
         {"w": sol.x.tolist(), "lam_g": sol.lam_g.tolist(), "lam_x": sol.lam_x.tolist()},
         sol,
     )
 
 
-__all__ = ["RunningMapPreset", "solve_running_map"]
+class WalkingPreset:
+    """:class:`~slipoc.ocp.walking.WalkingOCP`'s problem (its module docstring, Shahbazi
+    2017) as a :class:`GaitOCP` of exact walking steps: parameters ``target`` (2N) and
+    ``weights`` (5: height, speed, stiffness effort, angle rate, VLO vertical speed)."""
+
+    def __init__(self, owner) -> None:
+        w, N = owner.walker, owner.N
+        ocp = GaitOCP(w, N, transcription="exact", steps_per_phase=owner.steps_per_phase,
+                      phase_time=(1e-4, 3.0), max_iter=owner.ipopt["max_iter"])  # fmt: skip
+        self.ocp, self.N = ocp, N
+        self.target = ocp.parameter(2 * N, name="target")
+        self.weights = ocp.parameter(5, name="weights")
+        tgt, wt, k = self.target, self.weights, w.k
+        for i in range(N):
+            a, u = ocp.apex[i + 1], ocp.inputs[i]
+            e = wt[0] * (a.y - tgt[2 * i]) ** 2 + wt[1] * (a.dx - tgt[2 * i + 1]) ** 2
+            e += wt[2] * ((u.stiffness_update - k) / k) ** 2 + wt[4] * a.dy**2
+            if i > 0:
+                e += wt[3] * (u.touchdown_angle - ocp.inputs[i - 1].touchdown_angle) ** 2
+            ocp.add_objective(e, name=f"step[{i}]")
+
+    def solve(self, owner, vlo, target, angle_box, stiffness_box, weights, warm: bool):
+        """One :meth:`WalkingOCP.solve` (its statuses, timings and iterate)."""
+        t0, ocp = time.perf_counter(), self.ocp
+        ocp.set_start(y=float(vlo[0]), dx=float(vlo[1]), dy=float(vlo[2]))
+        ocp.set_value(self.target, np.ravel(target))
+        ocp.set_value(self.weights, weights)
+        for u in ocp.inputs:  # the input box is the variables' bounds: no rebuild
+            _set_bounds(ocp, u.touchdown_angle, angle_box)
+            _set_bounds(ocp, u.stiffness_update, stiffness_box)
+        sol = ocp.solve(solver="ipopt", warm_start=warm, solver_options=owner.ipopt)
+        keep = ("return_status", "unified_return_status", "success", "iter_count")
+        status, reason = _checked(sol)
+        return OCPSolution(
+            status,
+            reason,
+            "exact_bslip",
+            sol.apex,
+            [{k: u[k] for k in ("touchdown_angle", "stiffness_update")} for u in sol.inputs],
+            [tuple(map(float, r)) for r in target],
+            sol.cost,
+            sol.iterations,
+            {k: sol.timings[k] for k in ("build_s", "solve_s")}
+            | {"total_s": time.perf_counter() - t0},
+            {k: sol.solver_stats.get(k) for k in keep},
+            [],
+            {"w": sol.x.tolist(), "lam_g": sol.lam_g.tolist(), "lam_x": sol.lam_x.tolist()},
+            sol,
+        )
+
+
+def _checked(sol) -> tuple[str, str]:
+    """Today's OCPs' ``(status, reason)`` from the solver's statistics, unless the builder
+    measured a violated constraint (then its own)."""
+    status, reason = _status(sol.solver_stats, sol.x)
+    if status == "ok" and not sol.ok:
+        return sol.status, sol.reason
+    return status, reason
+
+
+def _stance(sol) -> list[dict]:
+    """Compression and decompression times [s] per exact stride."""
+    c, d = sol.sample("duration.compression"), sol.sample("duration.decompression")
+    return [{"compression_time": float(a), "decompression_time": float(b)}
+            for a, b in zip(c, d, strict=True)]  # fmt: skip
+
+
+__all__ = ["RunningPreset", "WalkingPreset", "solve_running"]
