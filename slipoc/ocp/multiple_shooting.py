@@ -324,21 +324,27 @@ class RunningOCP:
         self._last = res
         return res
 
-    def _cold_start(self, apex, tg, hg, bounds, weights):
+    def _seed(self, apex, tg, hg, bounds, weights) -> OCPSolution:
+        """The same OCP solved on the damped map: the exact phases' cold start."""
+        if self._seed_ocp is None:
+            self._seed_ocp = RunningOCP(
+                self.leg,
+                self.N,
+                "damped",
+                ipopt=self.ipopt,
+                free_liftoff_length=self.free_liftoff_length,
+                terminal=self.terminal,
+            )
+        return self._seed_ocp.solve(
+            apex, tg, terrain=hg, bounds=bounds, weights=weights, warm_start=False
+        )
+
+    def _cold_start(self, apex, tg, hg, bounds, weights) -> np.ndarray:
+        """The cold start as one vector: on a map the apex nodes X_0..X_N then the inputs,
+        each stride's in turn; on the exact phases every variable of the builder's NLP."""
         N, leg = self.N, self.leg
         if self.dynamics == "exact":
-            if self._seed_ocp is None:
-                self._seed_ocp = RunningOCP(
-                    leg,
-                    N,
-                    "damped",
-                    ipopt=self.ipopt,
-                    free_liftoff_length=self.free_liftoff_length,
-                    terminal=self.terminal,
-                )
-            return self._seed_ocp.solve(
-                apex, tg, terrain=hg, bounds=bounds, weights=weights, warm_start=False
-            )
+            return self.initial_from_map(self._seed(apex, tg, hg, bounds, weights), hg)
         # A dynamically consistent guess: the map's inverse (the deadbeat decision) on
         # the same map, stride after stride within the bounds (single shooting).
         from .apex_inverse import ApexInverse, DeadbeatOptions
@@ -359,7 +365,7 @@ class RunningOCP:
             # near the r_lo = l0 the deadbeat guess was computed with.
             rb = bounds.resolved(leg).liftoff_length
             U.append(u + ([rb[1] - 0.02 * (rb[1] - rb[0])] if self.free_liftoff_length else []))
-        return X, U
+        return np.r_[np.ravel(X), np.ravel(U)]
 
     def initial_from_map(self, seed: OCPSolution, terrain) -> np.ndarray:
         """The exact NLP's variables seeded from a map solution (the map-to-exact

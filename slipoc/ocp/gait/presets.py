@@ -119,9 +119,10 @@ def solve_running(owner: RunningOCP, preset: RunningPreset, apex, target, terrai
     if last is not None and last.x.size == ocp.nlp.x.numel():
         ocp._last = last  # primal-dual when it converged (GaitOCP's warm start)
     elif owner.dynamics == "exact":  # the map-to-exact continuation
-        ocp.set_initial_from(owner._cold_start(apex, target, terrain, bounds, weights).gait)
-    else:
-        preset.set_guess(*owner._cold_start(apex, target, terrain, bounds, weights))
+        ocp.set_initial_from(owner._seed(apex, target, terrain, bounds, weights).gait)
+    else:  # the map's inverse, stride after stride: (X_0..X_N, U_0..U_(N-1))
+        v, n = owner._cold_start(apex, target, terrain, bounds, weights), 2 * (owner.N + 1)
+        preset.set_guess(v[:n].reshape(-1, 2), v[n:].reshape(owner.N, -1))
     sol = ocp.solve(solver="ipopt", warm_start=True, solver_options=owner.ipopt)
     stats = dict(sol.solver_stats, warm_start=sol.stats["warm_start"])
     status, reason = _checked(sol)
