@@ -129,3 +129,56 @@ def test_free_liftoff_length_with_default_bounds_solves():
     sol = RunningOCP(leg, N=3, dynamics="damped", free_liftoff_length=True).solve(
         apex=(1.6, 3.0), target=[(1.7, 3.3), (1.5, 3.5), (1.6, 3.2)])
     assert sol.status == "ok", sol.reason
+
+
+# -- the preset on the builder against the formulation it replaced --------------------------
+def frozen_running_ocp():
+    """The hand-packed RunningOCP of before issue 11 (benchmarks/baselines, a frozen copy)."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "baselines" / \
+        "running_ocp_2026_12.py"
+    spec = importlib.util.spec_from_file_location("frozen_running_ocp", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # its dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod.RunningOCP
+
+
+def assert_same(sol, ref, tol=1e-8):
+    assert sol.status == ref.status == "ok", sol.reason
+    for u, r in zip(sol.inputs, ref.inputs, strict=True):
+        assert set(u) == set(r)
+        for k in r:
+            assert u[k] == pytest.approx(r[k], rel=tol, abs=tol), k
+    for a, b in zip(sol.apex, ref.apex, strict=True):
+        for k in ("t", "x", "y", "dx", "dy"):
+            assert getattr(a, k) == pytest.approx(getattr(b, k), abs=tol), k
+    assert sol.cost == pytest.approx(ref.cost, rel=1e-7, abs=1e-12)
+    assert sol.stats["return_status"] == ref.stats["return_status"]
+
+
+def test_map_preset_reproduces_the_former_formulation_and_rebounds_without_a_rebuild():
+    Frozen = frozen_running_ocp()
+    tg, hg = [(1.7, 3.0), (1.7, 3.1), (1.6, 3.2)], [0.0, 0.1, 0.1]
+    b1 = OCPBounds(liftoff_length=(0.9, 1.0))
+    b2 = OCPBounds(liftoff_length=(0.9, 1.0), stiffness=(1400.0, 2600.0))  # k_d bound active
+    ocp = RunningOCP(LEG, 3, "damped", free_liftoff_length=True)
+    ref = Frozen(LEG, 3, "damped", free_liftoff_length=True)
+    kw = dict(terrain=hg, previous_angle=0.1)
+    assert_same(ocp.solve((1.6, 3.0), tg, bounds=b1, **kw), ref.solve((1.6, 3.0), tg, bounds=b1,
+                                                                        **kw))
+    again = ocp.solve((1.6, 3.0), tg, bounds=b2, **kw)  # the new box: the same built solver
+    assert again.timings["build_s"] == 0.0
+    assert_same(again, Frozen(LEG, 3, "damped", free_liftoff_length=True).solve(
+        (1.6, 3.0), tg, bounds=b2, warm_start=False, **kw))
+    assert max(u["decompression_stiffness"] for u in again.inputs) == pytest.approx(2600.0)
+
+
+def test_hard_terminal_preset_reproduces_the_former_formulation():
+    Frozen = frozen_running_ocp()
+    args = ((1.6, 3.0), RAMP)
+    assert_same(RunningOCP(LEG, 4, "improved", terminal="hard").solve(*args),
+                Frozen(LEG, 4, "improved", terminal="hard").solve(*args))
