@@ -489,7 +489,7 @@ class _Tagged(_Kind):
                 (self.key,),
             )
         tag = v[self.key]
-        if tag not in self.choices:
+        if not isinstance(tag, str) or tag not in self.choices:  # [] or {} is no key either
             raise _Bad(
                 f"unknown {self.key} {json.dumps(tag)}; one of "
                 + ", ".join(json.dumps(c) for c in self.choices),

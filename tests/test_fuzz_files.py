@@ -191,15 +191,23 @@ def test_every_shipped_file_written_back_by_the_test_loads_equal(name, work):
 # -- in-place edits of the shipped text (its comments, headers and layout kept) ----------------
 _ASSIGN = re.compile(r"^(?P<key>[A-Za-z0-9_]+)(?P<eq>\s*=\s*)(?P<value>[^#]*?)(?P<tail>\s*#.*)?$")
 _HEADER = re.compile(r"^\[(?P<table>[A-Za-z0-9_.]+)\]\s*(#.*)?$")
+#: ``[[a.b]]``: the next table of an array of tables (its keys are ``a.b[i].key``).
+_ARRAY_HEADER = re.compile(r"^\[\[(?P<table>[A-Za-z0-9_.]+)\]\]\s*(#.*)?$")
 
 
 def assignments(text: str):
     """(line number, table parts, key, value text) of every one-line ``key = value``."""
-    table, out = (), []
+    table, out, count = (), [], {}
     for i, line in enumerate(text.splitlines(), 1):
         m = _HEADER.match(line)
         if m:
             table = tuple(m.group("table").split("."))
+            continue
+        m = _ARRAY_HEADER.match(line)
+        if m:
+            name = m.group("table")
+            count[name] = count.get(name, -1) + 1
+            table = (*name.split("."), count[name])
             continue
         m = _ASSIGN.match(line)
         if m:
