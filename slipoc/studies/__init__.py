@@ -47,6 +47,7 @@ STUDY_MODULES = (
     "slipoc.studies.periodic",
     "slipoc.studies.closed_loop",
     "slipoc.studies.viability",
+    "slipoc.studies.gait",
 )
 
 
