@@ -480,6 +480,74 @@ def _walking(method, jacobian):
     return build
 
 
+_VLO3 = (("y", "m"), ("dx", "m/s"), ("dy", "m/s"))
+_POLICY_UNITS = {
+    **_WALK_UNITS,
+    "target": Arg("desired next VLO", _VLO3),
+    "weights": Arg(
+        "weights W of (61) on the next-VLO errors",
+        (("w_y", "1/m"), ("w_dx", "s/m"), ("w_dy", "s/m")),
+    ),
+    "bounds": Arg(
+        "touchdown angle interval (lo, hi] from the vertical", (("lo", "rad"), ("hi", "rad"))
+    ),
+    "previous": _scalar("previous angle, applied when every scanned angle fails", "rad"),
+    "xtol": _scalar("xtol angle tolerance of the Brent search", "rad"),
+    "touchdown_angle": _scalar("touchdown_angle from the vertical", "rad"),
+    "status": _DEADBEAT_UNITS["status"],
+    "residual": _scalar("residual |W (predicted - target)|", "-"),
+    "predicted": Arg("the map's next VLO at the angle", _VLO3),
+    "evaluations": _scalar("evaluations map calls", "1"),
+}
+_REGULATOR_UNITS = {
+    **_WALK_UNITS,
+    "s_b": _cart("the virtual bottom, hind foot at x = 0"),
+    "target_energy": _scalar("target_energy E_v0 of (63)", "J"),
+    "bounds": Arg("allowed updated stiffness", (("k_lo", "N/m"), ("k_hi", "N/m"))),
+    "stiffness": _scalar("stiffness k' after the virtual bottom (63)", "N/m"),
+    "status": _DEADBEAT_UNITS["status"],
+    "residual": _scalar("residual |E_v0 - E_v| of the first prediction", "J"),
+    "predicted_energy": _scalar("predicted_energy E_v of H (62)", "J"),
+}
+
+
+def _walking_controller(kind):
+    def build():
+        from ..control import walking_function as WF
+
+        if kind == "policy":
+            return WF.touchdown_policy_function("pb")
+        return WF.energy_regulator_function(1)
+
+    return build
+
+
+def _policy_sample(rng, n):
+    """Decisions of (61) on seed001's lossless domain, Shahbazi 2017's angle interval."""
+    vlo, _, _, p = _walking_sample(rng, n, True)
+    target = np.vstack([rng.uniform(0.95, 0.99, n), rng.uniform(0.8, 1.6, n), np.zeros(n)])
+    one = np.ones(n)
+    return [
+        vlo,
+        target,
+        p,
+        np.vstack([one, one, one]),
+        np.vstack([0 * one, np.radians(25.0) * one]),
+        0.2 * one,
+        1e-6 * one,
+    ]
+
+
+def _regulator_sample(rng, n):
+    """Symmetric-ish double-stance virtual bottoms, both legs compressed to 0.93-0.98 l0."""
+    _, _, _, p = _walking_sample(rng, n, False)
+    x_f = rng.uniform(0.55, 0.7, n)
+    x = x_f * rng.uniform(0.45, 0.55, n)
+    y = np.sqrt(rng.uniform(0.93, 0.98, n) ** 2 - np.maximum(x, x_f - x) ** 2)
+    s_b = np.vstack([x, y, rng.uniform(0.9, 1.3, n), rng.uniform(-0.1, 0.1, n)])
+    return [s_b, x_f, p, rng.uniform(780.0, 860.0, n), np.vstack([0.5 * p[1], 10.0 * p[1]])]
+
+
 def _register_builtin():
     from ..maps.running_stance import METHODS
 
@@ -594,6 +662,30 @@ def _register_builtin():
                 _WALK_UNITS,
             )
         )
+    register(
+        Entry(
+            "bslip_touchdown_policy_pb",
+            "bslip",
+            "walking touchdown-angle policy: scan + bounded Brent on the PB map "
+            "(Shahbazi 2017 (61)), inputs screened, status code",
+            _walking_controller("policy"),
+            _policy_sample,
+            _POLICY_UNITS,
+            decision=True,
+        )
+    )
+    register(
+        Entry(
+            "bslip_energy_regulator_1",
+            "bslip",
+            "walking stiffness update at the virtual bottom (Shahbazi 2017 (63), E_v "
+            "from H (62)), inputs screened, status code",
+            _walking_controller("regulator"),
+            _regulator_sample,
+            _REGULATOR_UNITS,
+            decision=True,
+        )
+    )
     register(
         Entry(
             "actuated_stance_rhs",

@@ -1,0 +1,491 @@
+"""The walking controllers of Shahbazi 2017 as casadi Functions (generated as allocation-free C).
+
+:class:`~slipoc.control.walking.TouchdownPolicy` (Shahbazi 2017 (61)) and
+:class:`~slipoc.control.walking.EnergyRegulator` (Shahbazi 2017 (62)-(63)) run
+Python around compiled maps. Here each decision is one expression graph, so a
+control computer without Python runs it from the generated C, with the status
+codes of :data:`~slipoc.control.deadbeat_function.STATUS_CODES`.
+
+**Touchdown-angle policy (61)**, :func:`touchdown_policy_function`: the Python
+algorithm step for step,
+
+* the scan: the cost ``|W (P(s, theta) - s*)|`` (``FAILED_COST`` where the map
+  predicts a failed step) at ``n_scan`` angles spaced as ``numpy.linspace``
+  spaces them, as *one* ``map``ped call of the map (one copy in the C, a loop);
+* the first smallest scanned cost picks the bracket (the two cells beside it);
+* the refinement: scipy's bounded Brent search (``minimize_scalar(method=
+  "bounded")``: parabolic steps safeguarded by golden-section steps, the same
+  termination test on ``xtol``) transcribed as a ``fold`` of ``max_refine``
+  short-circuit iterations, so once the test holds the remaining ones cost a
+  branch and the angles are those the Python search tries;
+* the scanned best point is kept if the search ends above it, as in Python.
+
+**Stiffness update (63)**, :func:`energy_regulator_function`:
+``k' = k + 2 (E_v0 - E_v) / ((l0 - l_h)^2 + (l0 - l_f)^2)`` with ``E_v`` the
+next-VLO energy that seed001's H (62) (:func:`~slipoc.control.walking_maps.
+vb_to_vlo_function`) predicts from the virtual bottom, ``iterations`` times,
+clipped to the stiffness bounds.
+
+Both screen their inputs first: a NaN, an infinity or a value out of range
+returns ``STATUS_CODES["bad_input"]`` with zero outputs and no map evaluated.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from ..errors import InvalidParameterError
+from ..validation import check_choice
+from .deadbeat_function import STATUS_CODES, _finite
+from .walking import FAILED_COST
+from .walking_maps import vb_to_vlo_function
+
+__all__ = [
+    "POLICY_MEANINGS",
+    "REGULATOR_MEANINGS",
+    "touchdown_policy_function",
+    "energy_regulator_function",
+]
+
+#: What each code means for the touchdown-angle decision (61).
+POLICY_MEANINGS = {
+    "ok": "interior minimiser of (61): the Python policy's status ok",
+    "saturated": "the minimiser is within 2 xtol of an angle bound (Python: at_bound)",
+    "not_converged": "the Brent search used its max_refine steps before its tolerance test "
+    "held; the best angle found is returned",
+    "infeasible": "the map predicts a failed step at every scanned angle (Python: failed): "
+    "the angle is the input previous, predicted and residual are 0",
+    "bad_input": "an input is NaN, infinite or out of range: every output but status is 0",
+}
+
+#: What each code means for the stiffness update (63).
+REGULATOR_MEANINGS = {
+    "ok": "k' from (63), inside the stiffness bounds",
+    "saturated": "k' from (63) clipped to a stiffness bound (Python: clipped)",
+    "infeasible": "H finds no liftoff or no next VLO: k' = k (Python: failed)",
+    "bad_input": "an input is NaN, infinite or out of range (a leg longer than l0, or "
+    "neither compressed: not a double-stance virtual bottom): every output but status is 0",
+}
+
+_GOLDEN = 0.5 * (3.0 - np.sqrt(5.0))  # scipy's golden_mean
+_SQRT_EPS = float(np.sqrt(2.2e-16))  # scipy's sqrt_eps
+#: The scan starts this far above the open lower bound, as TouchdownPolicy does [rad].
+_OPEN = 1e-6
+_FLAGS = ("touchdown_found", "liftoff_found", "vlo_found", "hind_loaded", "fore_loaded")
+
+
+def _all(conds) -> ca.SX:
+    out = conds[0]
+    for c in conds[1:]:
+        out = ca.logic_and(out, c)
+    return out
+
+
+def _cost_function(method: str) -> ca.Function:
+    """``(theta, vlo, target, p, w) -> (cost, predicted)``: one map call and (61)'s cost.
+
+    The cost is FAILED_COST where the Python policy's ``predict`` sees a failed
+    step (a flag unset, y <= 0 or a non-finite state); ``predicted`` is then 0.
+    """
+    from ..maps import walking as MW
+
+    F = MW.return_map_function(method)
+    th, vlo, xt = ca.SX.sym("theta"), ca.SX.sym("vlo", 3), ca.SX.sym("target", 3)
+    p, w = ca.SX.sym("p", 5), ca.SX.sym("w", 3)
+    o = F(vlo=vlo, theta_td=th, k_update=p[1], p=p)
+    s = o["s_vlo"]
+    ok = _all([_finite(s), s[1] > 0] + [o[n] > 0.5 for n in _FLAGS])
+    c = ca.norm_2(w * (s[1:] - xt))
+    ok = ca.logic_and(ok, _finite(c))
+    # Both branches are finite: a NaN map output must not leak through the 0 weight of
+    # the SX if_else, so it is replaced first.
+    safe = ca.if_else(ok, s[1:], ca.DM.zeros(3), True)
+    return ca.Function(
+        f"walking_policy_cost_{method}",
+        [th, vlo, xt, p, w],
+        [ca.if_else(ok, c, FAILED_COST, True), safe],
+        ["theta", "vlo", "target", "p", "w"],
+        ["cost", "predicted"],
+        {"cse": True},
+    )
+
+
+def _brent_propose(xatol: ca.SX, s: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """scipy's next trial point ``x`` with the new ``e``, ``rat`` (state :data:`_BRENT`)."""
+    a, b, xf, fx, nfc, fnfc, fulc, ffulc, e, rat = (s[i] for i in range(10))
+    xm = 0.5 * (a + b)
+    tol1 = _SQRT_EPS * ca.fabs(xf) + xatol / 3.0
+    tol2 = 2.0 * tol1
+    r = (xf - nfc) * (fx - ffulc)
+    q = (xf - fulc) * (fx - fnfc)
+    pp = (xf - fulc) * q - (xf - nfc) * r
+    q = 2.0 * (q - r)
+    pp = ca.if_else(q > 0.0, -pp, pp)
+    q = ca.fabs(q)
+    try_parabola = ca.fabs(e) > tol1
+    accept = _all(
+        [try_parabola, ca.fabs(pp) < ca.fabs(0.5 * q * e), pp > q * (a - xf), pp < q * (b - xf)]
+    )
+    safe_q = ca.if_else(q == 0, 1.0, q)
+    rat_p = pp / safe_q
+    x_p = xf + rat_p
+    si_m = ca.sign(xm - xf) + (xm - xf == 0)
+    rat_p = ca.if_else(ca.logic_or(x_p - a < tol2, b - x_p < tol2), tol1 * si_m, rat_p)
+    e_g = ca.if_else(xf >= xm, a - xf, b - xf)
+    # A tried parabola moves e to the previous rat whether it is accepted or not.
+    e_new = ca.if_else(accept, rat, e_g)
+    rat_new = ca.if_else(accept, rat_p, _GOLDEN * e_g)
+    si = ca.sign(rat_new) + (rat_new == 0)
+    x = xf + si * ca.fmax(ca.fabs(rat_new), tol1)
+    return x, e_new, rat_new
+
+
+def _brent_update(s: ca.SX, x, fu, pu, e_new, rat_new) -> ca.SX:
+    """scipy's bookkeeping after evaluating ``fu`` at ``x`` (``pu``: the prediction there)."""
+    a, b, xf, fx, nfc, fnfc, fulc, ffulc = (s[i] for i in range(8))
+    better = fu <= fx
+    a_b, b_b = ca.if_else(x >= xf, xf, a), ca.if_else(x >= xf, b, xf)
+    a_w, b_w = ca.if_else(x < xf, x, a), ca.if_else(x < xf, b, x)
+    first = ca.logic_or(fu <= fnfc, nfc == xf)
+    second = _all(
+        [ca.logic_not(first), ca.logic_or(ca.logic_or(fu <= ffulc, fulc == xf), fulc == nfc)]
+    )
+    w_fulc = ca.if_else(first, nfc, ca.if_else(second, x, fulc))
+    w_ffulc = ca.if_else(first, fnfc, ca.if_else(second, fu, ffulc))
+    w_nfc, w_fnfc = ca.if_else(first, x, nfc), ca.if_else(first, fu, fnfc)
+    pick = lambda yes, no: ca.if_else(better, yes, no)  # noqa: E731
+    return ca.vertcat(
+        pick(a_b, a_w),
+        pick(b_b, b_w),
+        pick(x, xf),
+        pick(fu, fx),
+        pick(xf, w_nfc),
+        pick(fx, w_fnfc),
+        pick(nfc, w_fulc),
+        pick(fnfc, w_ffulc),
+        e_new,
+        rat_new,
+        s[10] + 1,
+        pick(pu, s[11:14]),
+    )
+
+
+def _brent_running(xatol, s):
+    """scipy's loop test ``|xf - xm| > tol2 - (b - a) / 2``."""
+    a, b, xf = s[0], s[1], s[2]
+    tol2 = 2.0 * (_SQRT_EPS * ca.fabs(xf) + xatol / 3.0)
+    return ca.fabs(xf - 0.5 * (a + b)) > tol2 - 0.5 * (b - a)
+
+
+#: Inputs of the policy decision (name, size).
+_POLICY_INPUTS = (
+    ("vlo", 3),
+    ("target", 3),
+    ("p", 5),
+    ("weights", 3),
+    ("bounds", 2),
+    ("previous", 1),
+    ("xtol", 1),
+)
+
+#: Brent state: a, b, xf, fx, nfc, fnfc, fulc, ffulc, e, rat, evaluations, predicted at xf (3).
+_BRENT = 14
+
+
+def _refinement(cost: ca.Function, max_refine: int) -> ca.Function:
+    """``(state, vlo, target, p, w, xtol) -> state``: ``max_refine`` short-circuit Brent steps."""
+    st, xtol = ca.MX.sym("state", _BRENT), ca.MX.sym("xtol")
+    vlo, xt, p, w = (
+        ca.MX.sym("vlo", 3),
+        ca.MX.sym("target", 3),
+        ca.MX.sym("p", 5),
+        ca.MX.sym("w", 3),
+    )
+    ss, xs = ca.SX.sym("state", _BRENT), ca.SX.sym("xtol")
+    x, e_new, rat_new = _brent_propose(xs, ss)
+    propose = ca.Function("walking_policy_brent_propose", [ss, xs], [x, e_new, rat_new])
+    fu_s, pu_s, x_s, e_s, r_s = (
+        ca.SX.sym(n, k) for n, k in (("fu", 1), ("pu", 3), ("x", 1), ("e", 1), ("rat", 1))
+    )
+    update = ca.Function(
+        "walking_policy_brent_update",
+        [ss, x_s, fu_s, pu_s, e_s, r_s],
+        [_brent_update(ss, x_s, fu_s, pu_s, e_s, r_s)],
+    )
+    running = ca.Function("walking_policy_brent_running", [ss, xs], [_brent_running(xs, ss)])
+    args = [st, vlo, xt, p, w, xtol]
+    xm, em, rm = propose(st, xtol)
+    fu, pu = cost(xm, vlo, xt, p, w)
+    move = ca.Function("walking_policy_brent_move", args, [update(st, xm, fu, pu, em, rm)])
+    keep = ca.Function("walking_policy_brent_keep", args, [st])
+    switch = ca.Function.if_else("walking_policy_brent", move, keep)
+    body = ca.Function("walking_policy_brent_step", args, [switch(running(st, xtol), *args)])
+    return body.fold(max_refine)
+
+
+@cache
+def touchdown_policy_function(
+    method: str = "pb", n_scan: int = 26, max_refine: int = 60
+) -> ca.Function:
+    """The decision (61) ``(vlo, target, p, weights, bounds, previous, xtol)
+    -> (touchdown_angle, status, residual, predicted, evaluations)``.
+
+    :meth:`TouchdownPolicy.decide <slipoc.control.walking.TouchdownPolicy.decide>`
+    (Shahbazi 2017 (61)) on the VLO return map ``method`` (``"pb"``, the seed's,
+    or ``"um"``) as a graph (module docstring). Inputs: ``vlo`` (y [m], dx, dy
+    [m/s]), ``target`` the desired next VLO, ``p`` (m, k, l0, b, g; the PB map
+    is lossless, so b is set to 0 as the Python policy does), ``weights`` W of
+    (61), ``bounds`` (theta_lo, theta_hi] [rad from the vertical], ``previous``
+    the angle applied when every scanned angle fails (the last decision; the
+    middle of the bounds at first) [rad], ``xtol`` the Brent tolerance [rad].
+    Outputs: ``touchdown_angle`` [rad], ``status`` (:data:`POLICY_MEANINGS`),
+    ``residual`` (the weighted error norm at the angle), ``predicted`` (the
+    map's next VLO there), ``evaluations`` (map calls, as the Python count).
+
+    ``n_scan`` is the scan's size (a build-time constant: it fixes the graph);
+    ``max_refine`` bounds the Brent steps (bracket of two scan cells over
+    ``xtol``: about 20 golden-section steps at worst for 26 angles over 25 deg and
+    ``xtol = 1e-6``; Brent's safeguard may double that).
+    """
+    check_choice("method", method, ("pb", "um"))
+    for name, v, lo, hi in (("n_scan", n_scan, 3, 1000), ("max_refine", max_refine, 1, 1000)):
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise InvalidParameterError(name, v, f"an integer in [{lo}, {hi}]")
+    cost = _cost_function(method)
+    ins = [ca.MX.sym(n, k) for n, k in _POLICY_INPUTS]
+    vlo, xt, p_in, w, bounds, prev, xtol = ins
+    p = ca.vertcat(p_in[0:3], 0, p_in[4]) if method == "pb" else p_in
+    lower, upper = bounds[0] + _OPEN, bounds[1]
+
+    # The scan: numpy.linspace's points (start + j * step, the last one exactly upper).
+    j = np.arange(n_scan, dtype=float)
+    step = (upper - lower) / (n_scan - 1)
+    grid = ca.horzcat(lower + ca.DM(j[:-1]).T * step, upper)
+    scan = cost.map("walking_policy_scan", "serial", n_scan, [1, 2, 3, 4], [])
+    costs, preds = scan(grid, vlo, xt, p, w)
+
+    # The first smallest cost (numpy.argmin), its neighbours and prediction.
+    cs, gs, ps = (
+        ca.SX.sym("costs", 1, n_scan),
+        ca.SX.sym("grid", 1, n_scan),
+        ca.SX.sym("pred", 3, n_scan),
+    )
+    best, i_best, th_best, p_best = cs[0], ca.SX(0), gs[0], ps[:, 0]
+    lo_n, hi_n = gs[0], gs[min(1, n_scan - 1)]
+    for k in range(1, n_scan):
+        smaller = cs[k] < best
+        best = ca.if_else(smaller, cs[k], best)
+        i_best = ca.if_else(smaller, k, i_best)
+        th_best = ca.if_else(smaller, gs[k], th_best)
+        p_best = ca.if_else(smaller, ps[:, k], p_best)
+        lo_n = ca.if_else(smaller, gs[k - 1], lo_n)
+        hi_n = ca.if_else(smaller, gs[min(k + 1, n_scan - 1)], hi_n)
+    pick = ca.Function(
+        "walking_policy_argmin", [cs, gs, ps], [ca.vertcat(best, th_best, lo_n, hi_n, p_best)]
+    )
+    sel = pick(costs, grid, preds)
+    c_best, th_b, a0, b0, pred_b = sel[0], sel[1], sel[2], sel[3], sel[4:7]
+
+    # The refinement from scipy's start: the golden point of the bracket.
+    x0 = a0 + _GOLDEN * (b0 - a0)
+    f0, p0 = cost(x0, vlo, xt, p, w)
+    s0 = ca.vertcat(a0, b0, x0, f0, x0, f0, x0, f0, 0, 0, 1, p0)
+    refine = _refinement(cost, max_refine)
+    ref_args = [vlo, xt, p, w, xtol]
+    failed = c_best >= FAILED_COST
+    s_end = refine(s0, *ref_args)
+    xf, fx, nev, pred_f = s_end[2], s_end[3], s_end[10], s_end[11:14]
+    still = ca.fabs(xf - 0.5 * (s_end[0] + s_end[1])) > 2.0 * (
+        _SQRT_EPS * ca.fabs(xf) + xtol / 3.0
+    ) - 0.5 * (s_end[1] - s_end[0])
+    use_search = fx <= c_best
+    th = ca.if_else(use_search, xf, th_b)
+    c = ca.if_else(use_search, fx, c_best)
+    pred = ca.if_else(use_search, pred_f, pred_b)
+    edge = 2.0 * xtol
+    at = ca.logic_or(th <= lower + edge, th >= upper - edge)
+    code = ca.if_else(
+        still,
+        STATUS_CODES["not_converged"],
+        ca.if_else(at, STATUS_CODES["saturated"], STATUS_CODES["ok"]),
+    )
+    good_out = ca.vertcat(th, code, c, pred, n_scan + nev)
+    fail_out = ca.vertcat(prev, STATUS_CODES["infeasible"], 0, 0, 0, 0, n_scan)
+    # Short-circuit: a failed scan skips the search (its maps would be evaluated).
+    refine_fn = ca.Function("walking_policy_refine", ins, [good_out])
+    fail_fn = ca.Function("walking_policy_failed", ins, [fail_out])
+    scan_fn = ca.Function("walking_policy_scan_failed", ins, [failed])
+    after_scan = ca.Function.if_else("walking_policy_after_scan", fail_fn, refine_fn)
+    solve = ca.Function(
+        "walking_policy_solve",
+        ins,
+        [after_scan(scan_fn(*ins), *ins)],
+        [n for n, _ in _POLICY_INPUTS],
+        ["decision"],
+    )
+    bad = ca.Function(
+        "walking_policy_refuse", ins, [ca.vertcat(0, STATUS_CODES["bad_input"], 0, 0, 0, 0, 0)]
+    )
+
+    # The screen: every input finite; a VLO above the ground moving forward; m, k, l0,
+    # g > 0, b >= 0; 0 <= theta_lo < theta_hi < pi/2; weights >= 0; xtol > 0.
+    sx = [ca.SX.sym(n, k) for n, k in _POLICY_INPUTS]
+    v, t, ps_, ws, bs, pv, xs = sx
+    conds = [
+        _finite(ca.vertcat(*sx)),
+        v[0] > 0,
+        v[1] >= 0,
+        ps_[0] > 0,
+        ps_[1] > 0,
+        ps_[2] > 0,
+        ps_[3] >= 0,
+        ps_[4] > 0,
+        bs[0] >= 0,
+        bs[0] + _OPEN < bs[1],
+        bs[1] < ca.pi / 2,
+        ws[0] >= 0,
+        ws[1] >= 0,
+        ws[2] >= 0,
+        xs > 0,
+    ]
+    return _screened(
+        f"bslip_touchdown_policy_{method}",
+        (sx, conds),
+        solve,
+        bad,
+        (
+            ("touchdown_angle", 1),
+            ("status", 1),
+            ("residual", 1),
+            ("predicted", 3),
+            ("evaluations", 1),
+        ),
+    )
+
+
+@cache
+def energy_regulator_function(iterations: int = 1) -> ca.Function:
+    """The stiffness update (63) ``(s_b, x_f, p, target_energy, bounds)
+    -> (stiffness, status, residual, predicted_energy)``.
+
+    :class:`EnergyRegulator.__call__ <slipoc.control.walking.EnergyRegulator>`
+    (Shahbazi 2017 (63), ``E_v`` from H (62)) as a graph: ``iterations`` updates
+    ``k <- k + 2 (E_v0 - E_v(k)) / ((l0 - l_h)^2 + (l0 - l_f)^2)``, H run at the
+    current ``k`` and ``E_v`` measured at the step's ``k``, then clipped to
+    ``bounds``. Inputs: ``s_b`` the virtual bottom (x, y [m], dx, dy [m/s];
+    hind foot at x = 0), ``x_f`` the fore foot [m] (``x + y tan(theta_f)``),
+    ``p`` (m, k, l0, b, g; k is the k of (63), the step's stiffness),
+    ``target_energy`` E_v0 [J], ``bounds`` (k_lo, k_hi) [N/m]. The leg lengths
+    ``l_h, l_f`` are the distances from the feet. Outputs: ``stiffness`` k'
+    [N/m], ``status`` (:data:`REGULATOR_MEANINGS`), ``residual``
+    ``|E_v0 - E_v|`` [J] and ``predicted_energy`` E_v [J] of the first
+    prediction (0 when H fails).
+    """
+    if isinstance(iterations, bool) or not isinstance(iterations, int) or not 1 <= iterations <= 20:
+        raise InvalidParameterError("iterations", iterations, "an integer in [1, 20]")
+    H = vb_to_vlo_function()
+    ins = [
+        ca.MX.sym(n, k)
+        for n, k in (("s_b", 4), ("x_f", 1), ("p", 5), ("target_energy", 1), ("bounds", 2))
+    ]
+    sb, xf, p, e0, bounds = ins
+    base, l0 = p[1], p[2]
+    den = (l0 - ca.norm_2(sb[0:2])) ** 2 + (l0 - ca.norm_2(ca.vertcat(xf - sb[0], sb[1]))) ** 2
+    k, ok, e_first = base, ca.MX(1), ca.MX(0)
+    for it in range(iterations):
+        h = H(s_b=sb, x_f=xf, p=ca.vertcat(p[0], k, p[2], p[3], p[4]), k_e=base)
+        ok_j = _all(
+            [
+                h["liftoff_found"] > 0.5,
+                h["vlo_found"] > 0.5,
+                _finite_mx(h["s_v"]),
+                _finite_mx(h["E_v"]),
+            ]
+        )
+        ok = ca.logic_and(ok, ok_j)
+        # A failed prediction leaves k where it is: no NaN reaches the next iteration.
+        e_v = ca.if_else(ok, h["E_v"], e0, True)
+        if it == 0:
+            e_first = e_v
+        k = k + 2.0 * (e0 - e_v) / den
+    clipped = ca.fmin(ca.fmax(k, bounds[0]), bounds[1])
+    code = ca.if_else(
+        ca.logic_not(ok),
+        STATUS_CODES["infeasible"],
+        ca.if_else(clipped != k, STATUS_CODES["saturated"], STATUS_CODES["ok"]),
+    )
+    good = ca.Function(
+        "walking_regulator_solve",
+        ins,
+        [
+            ca.vertcat(
+                ca.if_else(ok, clipped, base),
+                code,
+                ca.if_else(ok, ca.fabs(e0 - e_first), 0),
+                ca.if_else(ok, e_first, 0),
+            )
+        ],
+        ["s_b", "x_f", "p", "target_energy", "bounds"],
+        ["decision"],
+    )
+    bad = ca.Function(
+        "walking_regulator_refuse", ins, [ca.vertcat(0, STATUS_CODES["bad_input"], 0, 0)]
+    )
+    # The screen: finite inputs; the mass above the ground; m, k, l0, g > 0, b >= 0;
+    # E_v0 > 0; 0 < k_lo <= k_hi; both legs no longer than l0 (double stance) and one
+    # compressed (den > 0, else (63) divides by 0).
+    sx = [ca.SX.sym(a.name(), a.sparsity()) for a in ins]
+    s_, x_, p_, e_, b_ = sx
+    l_h, l_f = ca.norm_2(s_[0:2]), ca.norm_2(ca.vertcat(x_ - s_[0], s_[1]))
+    den_s = (p_[2] - l_h) ** 2 + (p_[2] - l_f) ** 2
+    conds = [
+        _finite(ca.vertcat(*sx)),
+        s_[1] > 0,
+        p_[0] > 0,
+        p_[1] > 0,
+        p_[2] > 0,
+        p_[3] >= 0,
+        p_[4] > 0,
+        e_ > 0,
+        b_[0] > 0,
+        b_[0] <= b_[1],
+        l_h <= p_[2],
+        l_f <= p_[2],
+        den_s > 0,
+    ]
+    return _screened(
+        f"bslip_energy_regulator_{iterations}",
+        (sx, conds),
+        good,
+        bad,
+        (("stiffness", 1), ("status", 1), ("residual", 1), ("predicted_energy", 1)),
+    )
+
+
+def _screened(name: str, screen_spec, solve: ca.Function, bad: ca.Function, outs) -> ca.Function:
+    """The decision ``name``: ``solve`` behind the screen ``(sx inputs, conditions)`` (a
+    short-circuit ``if_else``: a refused input evaluates ``bad``, no map), its stacked
+    output split into the named ``outs`` (name, size)."""
+    sx, conds = screen_spec
+    screen = ca.Function(f"{name}_screen", sx, [_all(conds)])
+    decide = ca.Function.if_else(f"{name}_decide", solve, bad)
+    outer = solve.mx_in()
+    out = decide(screen(*outer), *outer)
+    offsets = np.cumsum([0] + [k for _, k in outs])
+    return ca.Function(
+        name,
+        outer,
+        [out[int(a) : int(b)] for a, b in zip(offsets[:-1], offsets[1:], strict=True)],
+        solve.name_in(),
+        [n for n, _ in outs],
+    )
+
+
+def _finite_mx(v: ca.MX) -> ca.MX:
+    out = ca.MX(1)
+    for i in range(v.numel()):
+        out = ca.logic_and(out, ca.fabs(v[i]) <= 1.0e300)
+    return out

@@ -1,0 +1,216 @@
+"""Controller decisions as casadi Functions (slipoc.control.walking_function), against the
+Python paths they transcribe: TouchdownPolicy.decide (Shahbazi 2017 (61), scan + scipy's
+bounded Brent) and EnergyRegulator (Shahbazi 2017 (63)); interpreted and as compiled C;
+and the input screen that returns the bad-input code instead of NaN.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import slipoc
+from slipoc.codegen import FastCall, compile_function
+from slipoc.control.deadbeat_function import STATUS_CODES
+from slipoc.control.walking import EnergyRegulator, EnergyRegulatorOptions, TouchdownPolicy
+from slipoc.control.walking_function import energy_regulator_function, touchdown_policy_function
+from slipoc.errors import InvalidParameterError
+
+NAMES = {code: name for name, code in STATUS_CODES.items()}
+#: Python status -> code name (TouchdownDecision and StiffnessDecision statuses).
+PY = {"ok": "ok", "at_bound": "saturated", "failed": "infeasible", "clipped": "saturated"}
+WALKER = slipoc.BSLIP(m=80.0, k=16500.0, l0=1.0)
+DAMPED = slipoc.BSLIP(80.0, 16500.0, 1.0, b=2 * 0.1 * (80.0 * 16500.0) ** 0.5)
+
+
+def policy_args(pol, vlo, target, previous=None):
+    prev = 0.5 * (pol.lower + pol.upper) if previous is None else previous
+    return [vlo, target, pol.p, pol.w, pol.options.touchdown_angle_bounds, prev, pol.options.xtol]
+
+
+def outputs(f, args):
+    return [np.asarray(v, dtype=float).ravel().copy() for v in f(*args)]
+
+
+def vlo_draws(n, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        yield (
+            (rng.uniform(0.93, 0.995), rng.uniform(0.6, 1.8), rng.uniform(-0.05, 0.05)),
+            (rng.uniform(0.94, 0.99), rng.uniform(0.8, 1.6), 0.0),
+        )
+
+
+def test_the_policy_graph_decides_as_the_python_policy():
+    """Same status, evaluations and angle on random VLOs: the graph tries the Python
+    search's angles, so the measured agreement is rounding (asserted: 1e-3 xtol)."""
+    pol = TouchdownPolicy(WALKER)
+    f = touchdown_policy_function("pb")
+    seen = set()
+    for vlo, target in vlo_draws(30, seed=5):
+        pol.reset()
+        d = pol.decide(vlo, target)
+        th, code, res, pred, nev = outputs(f, policy_args(pol, vlo, target))
+        status = NAMES[int(code[0])]
+        assert status == PY[d.status], (vlo, target, d)
+        seen.add(status)
+        assert abs(th[0] - d.touchdown_angle) < 1e-3 * pol.options.xtol
+        assert int(nev[0]) == d.evaluations
+        if status != "infeasible":
+            assert abs(res[0] - d.cost) < 1e-9
+            assert np.allclose(pred, d.predicted, atol=1e-9)
+    assert {"ok", "saturated"} <= seen
+
+
+def test_other_scan_sizes_weights_and_bounds_follow_the_python_policy():
+    opts = slipoc.control.walking.TouchdownPolicyOptions(
+        n_scan=11, weights=(1.0, 2.0, 0.5), touchdown_angle_bounds=(0.1, 0.35), xtol=1e-8
+    )
+    pol = TouchdownPolicy(WALKER, opts)
+    f = touchdown_policy_function("pb", n_scan=11)
+    for vlo, target in vlo_draws(8, seed=9):
+        pol.reset()
+        d = pol.decide(vlo, target)
+        th, code, _, _, nev = outputs(f, policy_args(pol, vlo, target))
+        assert NAMES[int(code[0])] == PY[d.status]
+        assert abs(th[0] - d.touchdown_angle) < 1e-3 * opts.xtol and int(nev[0]) == d.evaluations
+
+
+def test_a_vlo_where_every_angle_fails_is_infeasible_and_applies_previous():
+    pol = TouchdownPolicy(WALKER)
+    vlo = (0.5, 1.0, 0.0)  # far below every touchdown height of the interval
+    assert pol.decide(vlo, vlo).status == "failed"
+    th, code, res, pred, nev = outputs(
+        touchdown_policy_function("pb"), policy_args(pol, vlo, vlo, previous=0.21)
+    )
+    assert NAMES[int(code[0])] == "infeasible" and th[0] == 0.21
+    assert res[0] == 0 and np.all(pred == 0) and int(nev[0]) == pol.options.n_scan
+
+
+def test_a_small_refinement_budget_reports_not_converged():
+    pol = TouchdownPolicy(WALKER)
+    vlo, target = (0.96, 1.2, 0.0), (0.965, 1.25, 0.0)
+    d = pol.decide(vlo, target)
+    assert d.status == "ok" and d.evaluations > pol.options.n_scan + 3
+    th, code, _, _, _ = outputs(
+        touchdown_policy_function("pb", max_refine=2), policy_args(pol, vlo, target)
+    )
+    assert NAMES[int(code[0])] == "not_converged"
+    assert pol.lower <= th[0] <= pol.upper
+
+
+def test_compiled_policy_agrees_with_the_graph():
+    pol = TouchdownPolicy(WALKER)
+    f = touchdown_policy_function("pb")
+    g = FastCall(compile_function(f))
+    for vlo, target in vlo_draws(6, seed=2):
+        a = outputs(f, policy_args(pol, vlo, target))
+        b = outputs(g, policy_args(pol, vlo, target))
+        assert a[1][0] == b[1][0] and a[4][0] == b[4][0]
+        assert abs(a[0][0] - b[0][0]) < 1e-12
+
+
+POLICY_BAD = {
+    0: [(math.nan, 1.2, 0.0), (0.0, 1.2, 0.0), (0.96, -1.0, 0.0), (0.96, math.inf, 0.0)],
+    1: [(0.96, math.nan, 0.0)],
+    2: [(80.0, 0.0, 1.0, 0.0, 9.81), (80.0, 16500.0, 1.0, -1.0, 9.81), (math.nan,) * 5],
+    3: [(1.0, -1.0, 1.0)],
+    4: [(-0.1, 0.4), (0.3, 0.2), (0.0, 1.6), (0.0, math.nan)],
+    5: [math.nan],
+    6: [0.0, -1e-6, math.inf],
+}
+
+
+@pytest.mark.parametrize("index,value", [(i, v) for i, vs in POLICY_BAD.items() for v in vs])
+def test_bad_policy_input_gives_the_bad_input_code_and_no_nan(index, value):
+    pol = TouchdownPolicy(WALKER)
+    args = policy_args(pol, (0.96, 1.2, 0.0), (0.96, 1.2, 0.0))
+    args[index] = value
+    out = outputs(touchdown_policy_function("pb"), args)
+    assert NAMES[int(out[1][0])] == "bad_input"
+    assert all(np.all(np.isfinite(v)) for v in out) and out[4][0] == 0
+
+
+def test_policy_build_options_are_checked():
+    with pytest.raises(InvalidParameterError):
+        touchdown_policy_function("pb", n_scan=2)
+    with pytest.raises(InvalidParameterError):
+        touchdown_policy_function("pb", max_refine=0)
+    with pytest.raises(InvalidParameterError):
+        touchdown_policy_function("exact")
+
+
+# -- the stiffness update (63) ------------------------------------------------------------------
+def virtual_bottoms(reg, n, seed):
+    """Exact virtual bottoms of damped steps, with the Python decisions made there."""
+    rng = np.random.default_rng(seed)
+    while len(reg.decisions) < n:
+        DAMPED.step(
+            rng.uniform(0.95, 0.99),
+            rng.uniform(1.0, 1.4),
+            rng.uniform(0.3, 0.42),
+            rng.uniform(0.2, 0.4),
+            stiffness_update=reg,
+        )
+    return reg.decisions[:n]
+
+
+def regulator_args(reg, vb):
+    x_f = vb.x + vb.y * math.tan(vb.extra["theta_f"])
+    w = DAMPED
+    return [
+        [vb.x, vb.y, vb.dx, vb.dy],
+        x_f,
+        [w.m, w.k, w.l0, w.b, w.g],
+        reg.target_energy,
+        (reg.k_lo, reg.k_hi),
+    ]
+
+
+@pytest.mark.parametrize("iterations,bounds", [(1, None), (3, None), (1, (15000.0, 20000.0))])
+def test_the_regulator_graph_updates_as_the_python_regulator(iterations, bounds):
+    """Same status and k' (to 1e-9 relative: the leg lengths are recomputed from the feet)."""
+    extra = {} if bounds is None else {"stiffness_bounds": bounds}
+    opts = EnergyRegulatorOptions(iterations=iterations, **extra)
+    reg = EnergyRegulator(DAMPED, target_energy=826.0, options=opts)
+    f = energy_regulator_function(iterations)
+    seen = set()
+    for d in virtual_bottoms(reg, 5, seed=1):
+        k, code, res, e_v = outputs(f, regulator_args(reg, d.virtual_bottom))
+        status = NAMES[int(code[0])]
+        assert status == PY[d.status], d
+        seen.add(status)
+        assert abs(k[0] - d.stiffness) < 1e-9 * d.stiffness
+        assert abs(e_v[0] - d.predicted_energy) < 1e-9 * d.predicted_energy
+        assert abs(res[0] - abs(d.target_energy - d.predicted_energy)) < 1e-6
+    if bounds is not None:
+        assert "saturated" in seen
+
+
+def test_compiled_regulator_agrees_with_the_graph():
+    reg = EnergyRegulator(DAMPED, target_energy=826.0)
+    f = energy_regulator_function()
+    g = FastCall(compile_function(f))
+    for d in virtual_bottoms(reg, 3, seed=4):
+        a, b = outputs(f, regulator_args(reg, d.virtual_bottom)), outputs(
+            g, regulator_args(reg, d.virtual_bottom)
+        )
+        assert a[1][0] == b[1][0] and abs(a[0][0] - b[0][0]) < 1e-9 * abs(a[0][0])
+
+
+REG_BAD = {
+    0: [(0.1, math.nan, 0.0, 0.0), (0.1, -0.9, 0.0, 0.0), (0.3, 1.0, 0.0, 0.0)],  # legs at l0
+    1: [math.inf],
+    2: [(0.0, 16500.0, 1.0, 0.0, 9.81), (80.0, 16500.0, 1.0, -5.0, 9.81)],
+    3: [0.0, math.nan],
+    4: [(0.0, 1e5), (2e4, 1e4)],
+}
+
+
+@pytest.mark.parametrize("index,value", [(i, v) for i, vs in REG_BAD.items() for v in vs])
+def test_bad_regulator_input_gives_the_bad_input_code_and_no_nan(index, value):
+    args = [(0.3, 0.9, 1.0, -0.1), 0.6, (80.0, 16500.0, 1.0, 57.0, 9.81), 826.0, (8e3, 1e5)]
+    args[index] = value
+    out = outputs(energy_regulator_function(), args)
+    assert NAMES[int(out[1][0])] == "bad_input"
+    assert all(np.all(np.isfinite(v)) for v in out)
