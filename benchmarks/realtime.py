@@ -11,6 +11,12 @@ run; absolute times are context. Rows (more follow as controllers become Functio
   against DeadbeatController.step (Python Newton around the compiled map), both
   warm-started with the previous decision on the same sequence of apexes and
   targets; the decisions are compared too (max input difference).
+* walking touchdown-angle policy on the PB map (Shahbazi 2017 (61)): the graph of
+  slipoc.control.walking_function against TouchdownPolicy.decide (a scan and scipy's
+  bounded Brent around the compiled map) on random VLOs and targets; max angle
+  difference and status agreement.
+* walking stiffness update (Shahbazi 2017 (63)): the graph against EnergyRegulator at
+  exact virtual bottoms of damped steps.
 """
 
 from __future__ import annotations
@@ -28,6 +34,8 @@ import slipoc
 from slipoc.codegen import FastCall, compile_function
 from slipoc.control import DeadbeatController
 from slipoc.control.deadbeat_function import STATUS_CODES, deadbeat_function
+from slipoc.control.walking import EnergyRegulator, TouchdownPolicy
+from slipoc.control.walking_function import energy_regulator_function, touchdown_policy_function
 
 HERE = pathlib.Path(__file__).parent
 
@@ -89,6 +97,87 @@ def deadbeat_row(method: str, n: int) -> dict:
     }
 
 
+_PY = {"ok": 0, "at_bound": 1, "clipped": 1, "failed": 3}
+
+
+def _row(decision, n, t_py, t_c, diff, same, target, extra=None):
+    py, c = _percentiles(t_py), _percentiles(t_c)
+    return {
+        "decision": decision,
+        "n": n,
+        "python": py,
+        "c": c,
+        "ratio_median": py["median_us"] / c["median_us"],
+        "ratio_p99": py["p99_us"] / c["p99_us"],
+        "max_input_difference_scaled": diff,
+        "same_status_fraction": same,
+        "target": target,
+        **(extra or {}),
+    }
+
+
+def policy_row(n: int) -> dict:
+    walker = slipoc.BSLIP(m=80.0, k=16500.0, l0=1.0)
+    python = TouchdownPolicy(walker)
+    c_path = FastCall(compile_function(touchdown_policy_function("pb")))
+    rng = np.random.default_rng(3)
+    vlo = np.column_stack([rng.uniform(0.94, 0.99, n), rng.uniform(0.8, 1.6, n), np.zeros(n)])
+    tgt = np.column_stack([rng.uniform(0.95, 0.985, n), rng.uniform(0.9, 1.5, n), np.zeros(n)])
+    bounds, mid = python.options.touchdown_angle_bounds, 0.5 * (python.lower + python.upper)
+    t_py, t_c, diff, same, evals = [], [], 0.0, 0, []
+    for x, xt in zip(vlo, tgt, strict=True):
+        t0 = time.perf_counter()
+        d = python.decide(x, xt)
+        t_py.append(time.perf_counter() - t0)
+        prev = d.touchdown_angle if d.status != "failed" else mid
+        t0 = time.perf_counter()
+        out = c_path(x, xt, python.p, python.w, bounds, prev, python.options.xtol)
+        t_c.append(time.perf_counter() - t0)
+        diff = max(diff, abs(float(np.array(out[0]).ravel()[0]) - d.touchdown_angle))
+        same += int(np.array(out[1]).ravel()[0]) == _PY[d.status]
+        evals.append(d.evaluations)
+    return _row(
+        "walking policy (61), PB",
+        n,
+        t_py,
+        t_c,
+        diff,
+        same / n,
+        ">= 50x faster than the Python path",
+        {"map_calls_median": float(np.median(evals))},
+    )
+
+
+def regulator_row(n: int) -> dict:
+    walker = slipoc.BSLIP(80.0, 16500.0, 1.0, b=2 * 0.1 * (80.0 * 16500.0) ** 0.5)
+    python = EnergyRegulator(walker, target_energy=826.0)
+    c_path = FastCall(compile_function(energy_regulator_function(1)))
+    rng = np.random.default_rng(4)
+    while len(python.decisions) < 8:  # exact virtual bottoms (each an exact step)
+        walker.step(
+            rng.uniform(0.95, 0.99),
+            rng.uniform(1.0, 1.4),
+            rng.uniform(0.3, 0.42),
+            rng.uniform(0.2, 0.4),
+            stiffness_update=python,
+        )
+    vbs = [d.virtual_bottom for d in python.decisions[:8]]
+    p = [walker.m, walker.k, walker.l0, walker.b, walker.g]
+    t_py, t_c, diff, same = [], [], 0.0, 0
+    for i in range(n):
+        vb = vbs[i % len(vbs)]
+        x_f = vb.x + vb.y * math.tan(vb.extra["theta_f"])
+        t0 = time.perf_counter()
+        k = python(vb)
+        t_py.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        out = c_path([vb.x, vb.y, vb.dx, vb.dy], x_f, p, 826.0, (python.k_lo, python.k_hi))
+        t_c.append(time.perf_counter() - t0)
+        diff = max(diff, abs(float(np.array(out[0]).ravel()[0]) - k) / walker.k)
+        same += int(np.array(out[1]).ravel()[0]) == _PY[python.decisions[-1].status]
+    return _row("walking stiffness update (63)", n, t_py, t_c, diff, same / n, "(no target)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="200 decisions instead of 2000")
@@ -96,6 +185,7 @@ def main() -> None:
     args = ap.parse_args()
     n = 200 if args.quick else 2000
     rows = [deadbeat_row(m, n) for m in ("damped", "geyer")]
+    rows += [policy_row(n // 10), regulator_row(n // 2)]
     print(
         f"{'decision':<26}{'Python median':>15}{'C median':>11}{'ratio':>8}"
         f"{'Python p99':>12}{'C p99':>9}{'ratio':>8}{'max du':>10}"

@@ -287,44 +287,52 @@ def touchdown_policy_function(
         "walking_policy_argmin", [cs, gs, ps], [ca.vertcat(best, th_best, lo_n, hi_n, p_best)]
     )
     sel = pick(costs, grid, preds)
-    c_best, th_b, a0, b0, pred_b = sel[0], sel[1], sel[2], sel[3], sel[4:7]
 
+    # The branches after the scan take its result as an input: built on the scan's
+    # outputs directly, each would evaluate the scan again.
+    br = [
+        ca.MX.sym(n, k)
+        for n, k in (
+            ("scan", 7),
+            ("vlo", 3),
+            ("target", 3),
+            ("p", 5),
+            ("w", 3),
+            ("xtol", 1),
+            ("lower", 1),
+            ("upper", 1),
+            ("previous", 1),
+        )
+    ]
+    sel_b, vlo_b, xt_b, p_b, w_b, xtol_b, lo_b, hi_b, prev_b = br
+    c_best, th_b, a0, b0, pred_b = sel_b[0], sel_b[1], sel_b[2], sel_b[3], sel_b[4:7]
     # The refinement from scipy's start: the golden point of the bracket.
     x0 = a0 + _GOLDEN * (b0 - a0)
-    f0, p0 = cost(x0, vlo, xt, p, w)
+    f0, p0 = cost(x0, vlo_b, xt_b, p_b, w_b)
     s0 = ca.vertcat(a0, b0, x0, f0, x0, f0, x0, f0, 0, 0, 1, p0)
-    refine = _refinement(cost, max_refine)
-    ref_args = [vlo, xt, p, w, xtol]
-    failed = c_best >= FAILED_COST
-    s_end = refine(s0, *ref_args)
+    s_end = _refinement(cost, max_refine)(s0, vlo_b, xt_b, p_b, w_b, xtol_b)
     xf, fx, nev, pred_f = s_end[2], s_end[3], s_end[10], s_end[11:14]
-    still = ca.fabs(xf - 0.5 * (s_end[0] + s_end[1])) > 2.0 * (
-        _SQRT_EPS * ca.fabs(xf) + xtol / 3.0
-    ) - 0.5 * (s_end[1] - s_end[0])
+    still = _brent_running(xtol_b, s_end)  # the budget ran out before scipy's test held
     use_search = fx <= c_best
     th = ca.if_else(use_search, xf, th_b)
     c = ca.if_else(use_search, fx, c_best)
     pred = ca.if_else(use_search, pred_f, pred_b)
-    edge = 2.0 * xtol
-    at = ca.logic_or(th <= lower + edge, th >= upper - edge)
+    edge = 2.0 * xtol_b
+    at = ca.logic_or(th <= lo_b + edge, th >= hi_b - edge)
     code = ca.if_else(
         still,
         STATUS_CODES["not_converged"],
         ca.if_else(at, STATUS_CODES["saturated"], STATUS_CODES["ok"]),
     )
     good_out = ca.vertcat(th, code, c, pred, n_scan + nev)
-    fail_out = ca.vertcat(prev, STATUS_CODES["infeasible"], 0, 0, 0, 0, n_scan)
+    fail_out = ca.vertcat(prev_b, STATUS_CODES["infeasible"], 0, 0, 0, 0, n_scan)
     # Short-circuit: a failed scan skips the search (its maps would be evaluated).
-    refine_fn = ca.Function("walking_policy_refine", ins, [good_out])
-    fail_fn = ca.Function("walking_policy_failed", ins, [fail_out])
-    scan_fn = ca.Function("walking_policy_scan_failed", ins, [failed])
+    refine_fn = ca.Function("walking_policy_refine", br, [good_out])
+    fail_fn = ca.Function("walking_policy_failed", br, [fail_out])
     after_scan = ca.Function.if_else("walking_policy_after_scan", fail_fn, refine_fn)
+    decision = after_scan(sel[0] >= FAILED_COST, sel, vlo, xt, p, w, xtol, lower, upper, prev)
     solve = ca.Function(
-        "walking_policy_solve",
-        ins,
-        [after_scan(scan_fn(*ins), *ins)],
-        [n for n, _ in _POLICY_INPUTS],
-        ["decision"],
+        "walking_policy_solve", ins, [decision], [n for n, _ in _POLICY_INPUTS], ["decision"]
     )
     bad = ca.Function(
         "walking_policy_refuse", ins, [ca.vertcat(0, STATUS_CODES["bad_input"], 0, 0, 0, 0, 0)]
