@@ -214,3 +214,99 @@ def test_bad_regulator_input_gives_the_bad_input_code_and_no_nan(index, value):
     out = outputs(energy_regulator_function(), args)
     assert NAMES[int(out[1][0])] == "bad_input"
     assert all(np.all(np.isfinite(v)) for v in out)
+
+
+# -- the flat stance QP re-plan (Chen 2020 (14)) -------------------------------------------------
+def _flat_case():
+    from slipoc.control.flat import SEED003, desired_takeoff
+
+    c = SEED003
+    p = (c["m"], c["k"], c["l0"], c["g"])
+    return p, desired_takeoff(*p, *c["target_apex"])[0]
+
+
+def flat_draws(n, seed):
+    """seed003's touchdowns (Chen 2020 s.IV: neutral angle +- 0.1 rad), speeds disturbed by
+    20 %, with the inputs a re-plan starts from."""
+    from slipoc.control.flat import seed003_touchdown
+
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        xs = seed003_touchdown(angle_offset=rng.uniform(-0.1, 0.1))
+        xs *= [1.0, rng.uniform(0.8, 1.2), 1.0, rng.uniform(0.8, 1.2)]
+        yield xs, (rng.uniform(-0.03, 0.03), rng.uniform(-100.0, 100.0))
+
+
+@pytest.mark.parametrize("limits", ["constraints", "none"])
+def test_the_stance_qp_graph_plans_as_clarabel(limits):
+    """Same status and coefficients to 1e-6 (measured: 1e-10) as StanceQP.plan (clarabel)."""
+    from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
+    from slipoc.ocp.flat_qp_function import flat_qp_function
+
+    p, target = _flat_case()
+    qp = StanceQP(p, target, FlatQPOptions(limits=limits))
+    f = flat_qp_function(qp, STATUS_CODES)
+    for xs, u0 in flat_draws(10, seed=0 if limits == "none" else 1):
+        plan = qp.plan(xs, u0)
+        coefs, T, code, res, obj = outputs(f, [xs, u0, p, target])
+        assert plan.status == "ok" and NAMES[int(code[0])] == "ok"
+        assert np.max(np.abs(coefs - plan.coefs.ravel())) < 1e-6
+        assert abs(T[0] - plan.T) < 1e-12 and res[0] < 1e-6
+        assert abs(obj[0] - plan.objective) < 1e-6 * max(1.0, plan.objective)
+
+
+def test_an_infeasible_stance_qp_is_reported():
+    """A deep, fast compression: the take-off conditions and the limits cannot all hold."""
+    from slipoc.ocp.flat_qp import StanceQP
+    from slipoc.ocp.flat_qp_function import flat_qp_function
+
+    p, target = _flat_case()
+    qp = StanceQP(p, target)
+    xs = np.array([math.pi / 2 + 0.5, -3.0, 0.3, -10.0])
+    assert qp.plan(xs, (0.0, 0.0)).status == "infeasible"
+    out = outputs(flat_qp_function(qp, STATUS_CODES), [xs, (0.0, 0.0), p, target])
+    assert NAMES[int(out[2][0])] == "infeasible"
+    assert all(np.all(np.isfinite(v)) for v in out)
+
+
+def test_compiled_stance_qp_agrees_with_the_graph():
+    from slipoc.ocp.flat_qp import StanceQP
+    from slipoc.ocp.flat_qp_function import flat_qp_function
+
+    p, target = _flat_case()
+    f = flat_qp_function(StanceQP(p, target), STATUS_CODES)
+    g = FastCall(compile_function(f))
+    for xs, u0 in flat_draws(4, seed=3):
+        a, b = outputs(f, [xs, u0, p, target]), outputs(g, [xs, u0, p, target])
+        assert a[2][0] == b[2][0] and np.max(np.abs(a[0] - b[0])) < 1e-9
+
+
+FLAT_BAD = {
+    0: [(math.nan, -3.0, 1.0, -3.7), (0.0, -3.0, 1.0, -3.7), (2.0, -3.0, 1.2, -3.7)],
+    1: [(math.inf, 0.0)],
+    2: [(0.0, 11000.0, 1.0, 9.81), (80.0, 11000.0, 1.0, -9.81)],
+    3: [(math.nan, 4.5, 0.87, 1.7)],
+}
+
+
+@pytest.mark.parametrize("index,value", [(i, v) for i, vs in FLAT_BAD.items() for v in vs])
+def test_bad_stance_qp_input_gives_the_bad_input_code_and_no_nan(index, value):
+    from slipoc.ocp.flat_qp import StanceQP
+    from slipoc.ocp.flat_qp_function import flat_qp_function
+
+    p, target = _flat_case()
+    args = [np.array([2.09, -3.0, 1.0, -3.7]), (0.0, 0.0), p, target]
+    args[index] = value
+    out = outputs(flat_qp_function(StanceQP(p, target), STATUS_CODES), args)
+    assert NAMES[int(out[2][0])] == "bad_input"
+    assert all(np.all(np.isfinite(v)) for v in out)
+
+
+def test_stance_qp_options_without_a_graph_are_refused():
+    from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
+    from slipoc.ocp.flat_qp_function import flat_qp_function
+
+    p, target = _flat_case()
+    for o in (FlatQPOptions(limits="penalty"), FlatQPOptions(linearization_iterations=2)):
+        with pytest.raises(InvalidParameterError):
+            flat_qp_function(StanceQP(p, target, o), STATUS_CODES)

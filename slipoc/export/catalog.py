@@ -548,6 +548,48 @@ def _regulator_sample(rng, n):
     return [s_b, x_f, p, rng.uniform(780.0, 860.0, n), np.vstack([0.5 * p[1], 10.0 * p[1]])]
 
 
+_QP_UNITS = {
+    "u0": Arg("inputs applied at the planning instant", (("u1", "m"), ("u2", "N*m"))),
+    "target": Arg(
+        "desired take-off flat state",
+        (("y1", "m"), ("y1dot", "m/s"), ("y2", "m"), ("y2dot", "m/s")),
+    ),
+    "coefs": Arg(
+        "flat-output coefficients on [0, T], Legendre basis in t / T (y1's N + 1, then y2's)",
+        tuple((f"{o}_c{i}", "m") for o in ("y1", "y2") for i in range(9)),
+    ),
+    "T": _scalar("T stance horizon (the passive stance time)", "s"),
+    "status": _DEADBEAT_UNITS["status"],
+    "residual": _scalar("residual KKT residual of the reduced QP", "-"),
+    "objective": _scalar("objective |W c - b|^2 of (14)", "-"),
+}
+
+
+def _stance_qp():
+    from ..control.deadbeat_function import STATUS_CODES
+    from ..control.flat import SEED003, desired_takeoff
+    from ..ocp.flat_qp import StanceQP
+    from ..ocp.flat_qp_function import flat_qp_function
+
+    c = SEED003
+    p = (c["m"], c["k"], c["l0"], c["g"])
+    return flat_qp_function(StanceQP(p, desired_takeoff(*p, *c["target_apex"])[0]), STATUS_CODES)
+
+
+def _stance_qp_sample(rng, n):
+    """seed003's touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %) and its target."""
+    from ..control.flat import SEED003, desired_takeoff, seed003_touchdown
+
+    c = SEED003
+    p = np.array([c["m"], c["k"], c["l0"], c["g"]])
+    xs = np.column_stack(
+        [seed003_touchdown(angle_offset=a) for a in rng.uniform(-0.1, 0.1, n)]
+    ) * np.vstack([np.ones(n), rng.uniform(0.8, 1.2, n), np.ones(n), rng.uniform(0.8, 1.2, n)])
+    u0 = np.vstack([rng.uniform(-0.03, 0.03, n), rng.uniform(-100.0, 100.0, n)])
+    target = desired_takeoff(*p, *c["target_apex"])[0]
+    return [xs, u0, np.tile(p[:, None], n), np.tile(target[:, None], n)]
+
+
 def _register_builtin():
     from ..maps.running_stance import METHODS
 
@@ -683,6 +725,18 @@ def _register_builtin():
             _walking_controller("regulator"),
             _regulator_sample,
             _REGULATOR_UNITS,
+            decision=True,
+        )
+    )
+    register(
+        Entry(
+            "actuated_stance_qp_8",
+            "actuated",
+            "flat-output stance QP re-plan, N = 8 (Chen 2020 (14)): passive reference, "
+            "interior-point QP, inputs screened, status code",
+            _stance_qp,
+            _stance_qp_sample,
+            _QP_UNITS,
             decision=True,
         )
     )

@@ -1,0 +1,218 @@
+"""The stance flat-output QP re-plan of Chen 2020 (14) as one casadi Function (C, no Python).
+
+:class:`~slipoc.ocp.flat_qp.StanceQP` assembles seed003's QP in numpy and hands it
+to clarabel. Here the same problem, from the same :class:`StanceQP` (its basis,
+nodes, null space ``Z`` of the seven equalities and weights are the graph's
+constants), is an expression graph from the measured stance state to the plan:
+
+* the passive reference at the quadrature and collocation nodes
+  (:func:`~slipoc.ocp.passive_reference.closed_form_function`, the closed-form
+  stance map) gives the horizon ``T`` and ``y_ref``;
+* the least-squares stack ``|W c - b|^2``, the equalities (eliminated,
+  ``c = c_p + Z xi``) and the inequalities ``G c <= h`` (take-off speed and jerk,
+  ground force, the input limits linearised about the reference, seed003 (8)) as
+  StanceQP.data builds them, with ``T`` symbolic;
+* the reduced QP ``min |W Z xi - b_z|^2 s.t. G Z xi <= g_z`` solved by the
+  interior-point graph of :mod:`slipoc.ocp.qp_ipm` (Mehrotra's predictor-corrector,
+  a fixed budget of short-circuit iterations; casadi's ``qrqp`` solves the same
+  problem to the same answer, but its active-set iterations on the 67 x 67 KKT
+  system cost milliseconds, as much as clarabel's whole plan);
+* the status from the KKT conditions of the reduced QP.
+
+Status codes are the integers of :data:`slipoc.control.deadbeat_function.STATUS_CODES`
+(see :data:`QP_MEANINGS`; the control layer's module is above this one, so the
+codes are passed in by :func:`flat_qp_function`'s caller, the catalog and
+``slipoc.control``).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..errors import InvalidParameterError
+from ..models import actuated as M
+from .flat_qp import StanceQP
+from .passive_reference import closed_form_function
+from .qp_ipm import ipm_qp_function
+
+__all__ = ["QP_MEANINGS", "flat_qp_function"]
+
+#: What each status means for the stance re-plan.
+QP_MEANINGS = {
+    "ok": "the QP's KKT conditions hold to kkt_tol: the plan is the optimum (Python: ok)",
+    "not_converged": "the interior-point budget ran out with a KKT residual above kkt_tol "
+    "(Python: inaccurate)",
+    "infeasible": "no passive reference from this state, or the constraints are violated at "
+    "the solver's answer (Python: no_reference, infeasible)",
+    "bad_input": "an input is NaN, infinite or out of range: every output but status is 0",
+}
+
+
+def _finite(v):
+    out = 1
+    for i in range(v.numel()):
+        out = ca.logic_and(out, ca.fabs(v[i]) <= 1.0e300)
+    return out
+
+
+def _lin_function(n_nodes: int) -> ca.Function:
+    """``(y, a, p) -> (u, J)`` at ``n_nodes`` nodes: seed003 (8) and its Jacobian."""
+    y, a, p = ca.SX.sym("y", 2), ca.SX.sym("a", 2), ca.SX.sym("p", 4)
+    _, u = M.state_from_flat(y, ca.SX(2, 1), a, p)
+    f = ca.Function("flat_qp_lin", [y, a, p], [u, ca.jacobian(u, ca.vertcat(y, a))])
+    return f.map("flat_qp_lin_map", "serial", n_nodes, [2], [])
+
+
+def _data(qp: StanceQP, T, ref_y, ref_yd, ref_ydd, e, target, p):
+    """StanceQP.data's reduced problem ``(WZ, b_z, G Z, g_z, c_p, G, h)``, T symbolic.
+
+    ``ref_*`` are 2 x nodes (quadrature then collocation nodes), ``e`` the
+    equality right-hand side (flat state at 0, then -g).
+    """
+    o, n, nq = qp.o, qp.n, qp.sq.size
+    g = p[3]
+    sw = ca.sqrt(T * ca.DM(qp.wq))
+    W1 = ca.vertcat(*[ca.diag(sw / T**i) @ ca.DM(qp._Wq[i]) for i in range(3)])
+    b1 = [
+        ca.vertcat(*[qp._sq[i] * sw * r[j, :nq].T for i, r in enumerate((ref_y, ref_yd, ref_ydd))])
+        for j in range(2)
+    ]
+    k = W1.shape[0]
+    Wt = ca.diag(1.0 / T ** ca.DM(qp._it.astype(float))) @ ca.DM(qp._Wt)
+    W = ca.vertcat(ca.horzcat(W1, ca.MX(k, n)), ca.horzcat(ca.MX(k, n), W1), Wt)
+    b = ca.vertcat(b1[0], b1[1], ca.DM(qp._sQ) * target)
+    dT = T ** (-ca.DM(qp._ie.astype(float)))
+    c_p = ca.DM(qp._E0pinv) @ (e / dT)
+    zero = ca.MX(1, n)
+    rows, hh = [ca.horzcat(zero, -ca.DM(qp.B1[1]).T / T)], [-o.eps]
+    if o.takeoff_jerk is not None:
+        rows.append(ca.horzcat(zero, ca.DM(qp.B1_3).T / T**3))
+        hh.append(-o.takeoff_jerk)
+    nc = qp.sc.size
+    if o.ground_force:
+        m = nc - 1  # at s = 1 the take-off equality holds it
+        rows.append(ca.horzcat(ca.MX(m, n), -ca.DM(qp.Bc[2][:m]) / (g * T**2)))
+        hh.append(ca.DM.ones(m))
+    if o.limits == "constraints":
+        yc, ac = ref_y[:, nq:], ref_ydd[:, nq:]
+        u, J = _lin_function(nc)(yc, ac, p)  # u 2 x nc, J 2 x 4 nc (node blocks)
+        B0, B2 = ca.DM(qp.Bc[0]), ca.DM(qp.Bc[2]) / T**2
+        lim = [o.u1_max, o.u2_max]
+        A_rows, offs = [], []
+        for mm in range(2):
+            Jm = [J[mm, j::4].T for j in range(4)]  # d u_m / d (y1, y2, a1, a2) per node
+            A_rows.append(
+                ca.horzcat(
+                    ca.diag(Jm[0]) @ B0 + ca.diag(Jm[2]) @ B2,
+                    ca.diag(Jm[1]) @ B0 + ca.diag(Jm[3]) @ B2,
+                )
+                / lim[mm]
+            )
+            Y = [yc[0, :].T, yc[1, :].T, ac[0, :].T, ac[1, :].T]
+            off = u[mm, :].T - sum(Jm[j] * Y[j] for j in range(4))
+            offs.append(off / lim[mm])
+        A, off = ca.vertcat(*A_rows), ca.vertcat(*offs)
+        rows += [A, -A]
+        hh += [1.0 - off, 1.0 + off]
+    G = ca.vertcat(*rows)
+    h = ca.vertcat(*hh)
+    Z = ca.DM(qp._Z)
+    return W @ Z, b - W @ c_p, G @ Z, h - G @ c_p, c_p, G, h, W, b
+
+
+def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.Function:
+    """The re-plan ``(xs, u0, p, target) -> (coefs, T, status, residual, objective)``.
+
+    Chen 2020 (14) as :meth:`StanceQP.plan` poses it (``qp`` fixes the degree,
+    basis, nodes, weights and constraint set; ``reference="closed_form"``,
+    ``limits`` "constraints" or "none", one linearisation), solved by qrqp.
+    Inputs: ``xs`` seed003's stance state (theta_s [rad], thetadot [rad/s],
+    l [m], ldot [m/s]), ``u0`` the inputs applied now (u1 [m], u2 [N m]),
+    ``p`` (m, k, l0, g), ``target`` the take-off flat state (y1, y1dot, y2,
+    y2dot). Outputs: ``coefs`` the 2 (N + 1) coefficients (y1's then y2's, as
+    ``StancePlan.coefs.ravel()``) in ``qp.basis`` on ``[0, T]``, ``T`` [s],
+    ``status`` (``codes``, :data:`QP_MEANINGS`), ``residual`` the KKT residual
+    (max of the scaled stationarity, constraint violation and complementarity),
+    ``objective`` ``|W c - b|^2``. ``codes`` is the status-code table
+    (:data:`slipoc.control.deadbeat_function.STATUS_CODES`).
+    """
+    o = qp.o
+    if o.reference != "closed_form" or o.limits == "penalty" or o.linearization_iterations != 1:
+        raise InvalidParameterError(
+            "qp",
+            qp,
+            'a StanceQP with reference "closed_form", limits "constraints" or "none" and one '
+            "linearisation",
+        )
+    n2, nf = 2 * qp.n, qp.n_free
+    xs, u0, p, target = (
+        ca.MX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4))
+    )
+    s_all = np.concatenate([qp.sq, qp.sc])
+    T, ry, ryd, rydd, _, found = closed_form_function(s_all.size, qp.refb.cf_method)(xs, p, s_all)
+    y0, yd0, ydd0 = M.functions()["flat_from_state"](xs, u0, p)
+    e = ca.vertcat(y0, yd0, ydd0, -p[3])
+    WZ, bz, Gz, gz, c_p, _, _, W, b = _data(qp, T, ry, ryd, rydd, e, target, p)
+    m = Gz.shape[0]
+    H = 2.0 * WZ.T @ WZ
+    gq = -2.0 * WZ.T @ bz
+    xi, lam, _, _ = ipm_qp_function(nf, m)(H, gq, Gz, gz)
+    c = c_p + ca.DM(qp._Z) @ xi
+    slack = Gz @ xi - gz
+    scale_g = ca.fmax(1.0, ca.mmax(ca.fabs(gq)))
+    stat = ca.mmax(ca.fabs(H @ xi + gq + Gz.T @ lam)) / scale_g
+    viol = ca.fmax(0.0, ca.mmax(slack))
+    comp = ca.mmax(ca.fabs(lam * slack)) / scale_g
+    dual = ca.fmax(0.0, -ca.mmin(lam)) / scale_g
+    kkt = ca.fmax(ca.fmax(stat, comp), dual)
+    scale_e = ca.fmax(1.0, ca.mmax(ca.fabs(e)))
+    ref_ok = ca.logic_and(found, ca.logic_and(T > 1e-6, T < 1e5))
+    status = ca.if_else(
+        viol > o.check_tol * scale_e,
+        codes["infeasible"],
+        ca.if_else(kkt > kkt_tol, codes["not_converged"], codes["ok"]),
+    )
+    obj = ca.sumsqr(W @ c - b)
+    core = ca.Function(
+        "flat_qp_solve",
+        [xs, u0, p, target],
+        [ca.vertcat(c, T, status, ca.fmax(kkt, viol), obj)],
+    )
+    xs_, u_, p_, t_ = (ca.MX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4)))
+    no_ref = ca.Function(
+        "flat_qp_no_reference",
+        [xs_, u_, p_, t_],
+        [ca.vertcat(ca.DM.zeros(n2), 0, codes["infeasible"], 0, 0)],
+    )
+    refc = ca.Function("flat_qp_reference_ok", [xs, u0, p, target], [ref_ok])
+    after_ref = ca.Function.if_else("flat_qp_after_reference", core, no_ref)
+    solve = ca.Function(
+        "flat_qp_decision",
+        [xs_, u_, p_, t_],
+        [after_ref(refc(xs_, u_, p_, t_), xs_, u_, p_, t_)],
+    )
+    bad = ca.Function(
+        "flat_qp_refuse",
+        [xs_, u_, p_, t_],
+        [ca.vertcat(ca.DM.zeros(n2 + 1), codes["bad_input"], 0, 0)],
+    )
+    # The screen: finite inputs; m, k, l0, g > 0; a stance state with the leg above the
+    # ground (0 < theta_s < pi) and 0 < l <= l0 (the passive reference needs l <= l0).
+    sx = [ca.SX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4))]
+    conds = [_finite(ca.vertcat(*sx))] + [sx[2][i] > 0 for i in range(4)]
+    conds += [sx[0][0] > 0, sx[0][0] < ca.pi, sx[0][2] > 0, sx[0][2] <= sx[2][2]]
+    ok_in = conds[0]
+    for cnd in conds[1:]:
+        ok_in = ca.logic_and(ok_in, cnd)
+    screen = ca.Function("flat_qp_screen", sx, [ok_in])
+    decide = ca.Function.if_else("flat_qp_decide", solve, bad)
+    outer = [ca.MX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4))]
+    out = decide(screen(*outer), *outer)
+    return ca.Function(
+        f"actuated_stance_qp_{o.degree}",
+        outer,
+        [out[0:n2], out[n2], out[n2 + 1], out[n2 + 2], out[n2 + 3]],
+        ["xs", "u0", "p", "target"],
+        ["coefs", "T", "status", "residual", "objective"],
+    )
