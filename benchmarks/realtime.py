@@ -17,6 +17,10 @@ run; absolute times are context. Rows (more follow as controllers become Functio
   difference and status agreement.
 * walking stiffness update (Shahbazi 2017 (63)): the graph against EnergyRegulator at
   exact virtual bottoms of damped steps.
+* flat stance QP re-plan, N = 8 (Chen 2020 (14)): the graph of slipoc.ocp.flat_qp_function
+  (passive reference + interior-point QP) against StanceQP.plan with clarabel on seed003's
+  touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %, re-plan inputs); max coefficient
+  difference.
 """
 
 from __future__ import annotations
@@ -178,6 +182,42 @@ def regulator_row(n: int) -> dict:
     return _row("walking stiffness update (63)", n, t_py, t_c, diff, same / n, "(no target)")
 
 
+def stance_qp_row(n: int) -> dict:
+    from slipoc.control.flat import SEED003, desired_takeoff, seed003_touchdown
+    from slipoc.ocp.flat_qp import StanceQP
+    from slipoc.ocp.flat_qp_function import flat_qp_function
+
+    c = SEED003
+    p = (c["m"], c["k"], c["l0"], c["g"])
+    target = desired_takeoff(*p, *c["target_apex"])[0]
+    python = StanceQP(p, target)
+    c_path = FastCall(compile_function(flat_qp_function(python, STATUS_CODES)))
+    rng = np.random.default_rng(5)
+    t_py, t_c, diff, same = [], [], 0.0, 0
+    for _ in range(n):
+        xs = seed003_touchdown(angle_offset=rng.uniform(-0.1, 0.1))
+        xs *= [1.0, rng.uniform(0.8, 1.2), 1.0, rng.uniform(0.8, 1.2)]
+        u0 = (rng.uniform(-0.03, 0.03), rng.uniform(-100.0, 100.0))
+        t0 = time.perf_counter()
+        plan = python.plan(xs, u0)
+        t_py.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        out = c_path(xs, u0, p, target)
+        t_c.append(time.perf_counter() - t0)
+        if plan.ok:
+            diff = max(diff, float(np.max(np.abs(np.array(out[0]).ravel() - plan.coefs.ravel()))))
+        same += (int(np.array(out[2]).ravel()[0]) == 0) == plan.ok
+    return _row(
+        "flat stance QP, N = 8",
+        n,
+        t_py,
+        t_c,
+        diff,
+        same / n,
+        "p99 >= 10x faster than clarabel direct; coefficients to 1e-6",
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="200 decisions instead of 2000")
@@ -185,7 +225,7 @@ def main() -> None:
     args = ap.parse_args()
     n = 200 if args.quick else 2000
     rows = [deadbeat_row(m, n) for m in ("damped", "geyer")]
-    rows += [policy_row(n // 10), regulator_row(n // 2)]
+    rows += [policy_row(n // 10), regulator_row(n // 2), stance_qp_row(n // 2)]
     print(
         f"{'decision':<26}{'Python median':>15}{'C median':>11}{'ratio':>8}"
         f"{'Python p99':>12}{'C p99':>9}{'ratio':>8}{'max du':>10}"
