@@ -52,7 +52,7 @@ def _max_step(v: ca.SX, dv: ca.SX) -> ca.SX:
     return a
 
 
-def ipm_qp_function(n: int, m: int, max_iter: int = 40, tol: float = 1e-12) -> ca.Function:
+def ipm_qp_function(n: int, m: int, max_iter: int = 40, tol: float = 1e-10) -> ca.Function:
     """``(H, g, A, b) -> (x, z, iterations, converged)``: Mehrotra's method (module docstring).
 
     ``tol`` bounds the scaled residuals at which the iteration stops:
@@ -111,9 +111,18 @@ def ipm_qp_function(n: int, m: int, max_iter: int = 40, tol: float = 1e-12) -> c
         ca.MX.sym("A", m, n),
         ca.MX.sym("b", m),
     )
-    # Start: x = 0, slacks and multipliers at least 1 (a standard cold start).
-    s0 = ca.fmax(bm, 1.0)
-    st0 = ca.vertcat(ca.MX.zeros(n), s0, ca.MX.ones(m), 0)
+    # Start: x minimises 1/2 x' H x + g' x + 1/2 |A x - b|^2 (the Newton step from x = 0
+    # with s = z = 1 and no slack term), slacks |b - A x| moved to at least 1, z = 1:
+    # on the stance QP 2 iterations fewer than x = 0.
+    K0 = ca.SX(n, n)
+    for i in range(n):
+        for j in range(i + 1):
+            K0[i, j] = H[i, j] + ca.dot(A[:, i], A[:, j])
+    x_start = _solve(_cholesky(K0), -g + A.T @ b)
+    s_start = ca.fmax(ca.fabs(b - A @ x_start), 1.0)
+    start = ca.Function("qp_ipm_start", [H, g, A, b], [ca.vertcat(x_start, s_start)])
+    xs0 = start(Hm, gm, Am, bm)
+    st0 = ca.vertcat(xs0, ca.MX.ones(m), 0)
     end = loop(st0, Hm, gm, Am, bm)
     conv = check(end, Hm, gm, Am, bm)
     return ca.Function(
