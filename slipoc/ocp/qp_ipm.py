@@ -52,7 +52,7 @@ def _max_step(v: ca.SX, dv: ca.SX) -> ca.SX:
     return a
 
 
-def ipm_qp_function(n: int, m: int, max_iter: int = 40, tol: float = 1e-10) -> ca.Function:
+def ipm_qp_function(n: int, m: int, max_iter: int = 40, tol: float = 1e-11) -> ca.Function:
     """``(H, g, A, b) -> (x, z, iterations, converged)``: Mehrotra's method (module docstring).
 
     ``tol`` bounds the scaled residuals at which the iteration stops:
