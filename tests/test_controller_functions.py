@@ -32,11 +32,11 @@ def outputs(f, args):
     return [np.asarray(v, dtype=float).ravel().copy() for v in f(*args)]
 
 
-def vlo_draws(n, seed):
+def vlo_draws(n, seed, speeds=(0.6, 1.8)):
     rng = np.random.default_rng(seed)
     for _ in range(n):
         yield (
-            (rng.uniform(0.93, 0.995), rng.uniform(0.6, 1.8), rng.uniform(-0.05, 0.05)),
+            (rng.uniform(0.93, 0.995), rng.uniform(*speeds), rng.uniform(-0.05, 0.05)),
             (rng.uniform(0.94, 0.99), rng.uniform(0.8, 1.6), 0.0),
         )
 
@@ -47,7 +47,9 @@ def test_the_policy_graph_decides_as_the_python_policy():
     pol = TouchdownPolicy(WALKER)
     f = touchdown_policy_function("pb")
     seen = set()
-    for vlo, target in vlo_draws(30, seed=5):
+    # Slow VLOs too: at steep angles the map predicts a step that walks backwards (dx <= 0 at
+    # the next VLO), a failed step for the policy.
+    for vlo, target in [*vlo_draws(30, seed=5), *vlo_draws(10, seed=6, speeds=(0.02, 0.3))]:
         pol.reset()
         d = pol.decide(vlo, target)
         th, code, res, pred, nev = outputs(f, policy_args(pol, vlo, target))

@@ -88,7 +88,7 @@ def _cost_function(method: str) -> ca.Function:
     """``(theta, vlo, target, p, w) -> (cost, predicted)``: one map call and (61)'s cost.
 
     The cost is FAILED_COST where the Python policy's ``predict`` sees a failed
-    step (a flag unset, y <= 0 or a non-finite state); ``predicted`` is then 0.
+    step (a flag unset, dx <= 0 or a non-finite state); ``predicted`` is then 0.
     """
     from ..maps import walking as MW
 
@@ -97,7 +97,8 @@ def _cost_function(method: str) -> ca.Function:
     p, w = ca.SX.sym("p", 5), ca.SX.sym("w", 3)
     o = F(vlo=vlo, theta_td=th, k_update=p[1], p=p)
     s = o["s_vlo"]
-    ok = _all([_finite(s), s[1] > 0] + [o[n] > 0.5 for n in _FLAGS])
+    # s_vlo is (x, y, dx, dy): the Python policy asks for a forward speed dx > 0.
+    ok = _all([_finite(s), s[2] > 0] + [o[n] > 0.5 for n in _FLAGS])
     c = ca.norm_2(w * (s[1:] - xt))
     ok = ca.logic_and(ok, _finite(c))
     # Both branches are finite: a NaN map output must not leak through the 0 weight of
