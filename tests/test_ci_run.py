@@ -19,8 +19,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README_COMMAND = 'pip install -e ".[test]" && python -m pytest'
-# The package is linted and formatted; tests/ and benchmarks/ join once they are formatted.
-LINT = ("ruff check slipoc", "ruff format --check slipoc", "mypy")
+# The package, its tests and the benchmarks are linted and formatted.
+LINT = (
+    "ruff check slipoc tests benchmarks",
+    "ruff format --check slipoc tests benchmarks",
+    "mypy",
+)
 
 
 def test_default_run_deselects_the_registered_slow_marker():

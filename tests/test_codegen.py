@@ -20,14 +20,22 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from slipoc.codegen import (FastCall, cache_key, compilation_enabled, compile_function,
-                            compiled_map, compiler)
+from slipoc.codegen import (
+    FastCall,
+    cache_key,
+    compilation_enabled,
+    compile_function,
+    compiled_map,
+    compiler,
+)
 from slipoc.codegen import compile as cg_compile
 from slipoc.export import catalog, library
 from slipoc.export.command import add_subparser, run
 
-needs_cc = pytest.mark.skipif(not compilation_enabled(), reason="no C compiler on this machine "
-                              "(set CC), or SLIPOC_NO_COMPILE is set")
+needs_cc = pytest.mark.skipif(
+    not compilation_enabled(),
+    reason="no C compiler on this machine (set CC), or SLIPOC_NO_COMPILE is set",
+)
 TOL = 1e-12
 N_RANDOM = 64
 #: Jacobian libraries above this size take 10-100 s to compile at -O3: checked only with
@@ -54,8 +62,13 @@ def _outputs(f, args):
 
 @pytest.mark.slow
 def test_catalog_has_the_issue_names_and_documents_every_argument():
-    for n in ("slip_stance_damped", "slip_apex_to_apex_damped", "slip_return_map_damped",
-              "slip_stance_rhs", "bslip_rhs"):
+    for n in (
+        "slip_stance_damped",
+        "slip_apex_to_apex_damped",
+        "slip_return_map_damped",
+        "slip_stance_rhs",
+        "bslip_rhs",
+    ):
         assert n in catalog.names()
     rm = catalog.get("slip_return_map_damped")
     assert rm.name_out() == ["apex_next", "A", "B"]
@@ -67,8 +80,9 @@ def test_catalog_has_the_issue_names_and_documents_every_argument():
         assert "undocumented" not in text and "[?" not in text and "?]" not in text, n
         # One element line per value, each with its unit.
         elements = [s for s in doc if s.lstrip().startswith("[")]
-        assert len(elements) == sum(f.nnz_in(i) for i in range(f.n_in())) + \
-            sum(f.nnz_out(i) for i in range(f.n_out())), n
+        assert len(elements) == sum(f.nnz_in(i) for i in range(f.n_in())) + sum(
+            f.nnz_out(i) for i in range(f.n_out())
+        ), n
 
 
 def test_samples_are_inside_seed000_domain_and_finite():
@@ -89,9 +103,11 @@ def test_compiled_matches_interpreted(name):
     f = catalog.get(name)
     full = os.environ.get("SLIPOC_FULL_CODEGEN_TESTS") == "1"
     if f.n_instructions() > HUGE_INSTRUCTIONS and not full:
-        pytest.skip(f"{name}: {f.n_instructions()} instructions take minutes to compile; "
-                    "checked with SLIPOC_FULL_CODEGEN_TESTS=1 (its values are tested "
-                    "interpreted in test_walking_maps.py)")
+        pytest.skip(
+            f"{name}: {f.n_instructions()} instructions take minutes to compile; "
+            "checked with SLIPOC_FULL_CODEGEN_TESTS=1 (its values are tested "
+            "interpreted in test_walking_maps.py)"
+        )
     decision = catalog.entry(name).decision  # a controller: one case per call, no Jacobian
     large = decision or f.n_instructions() > MAP_MAX_INSTRUCTIONS
     with_jac = not decision and (
@@ -107,10 +123,10 @@ def test_compiled_matches_interpreted(name):
     else:
         got = _outputs(compile_function(f.map(N_RANDOM)), args)
     single = _outputs(g, [a[:, 3] for a in args])  # the single-call library, too
-    for i, (r, c) in enumerate(zip(ref, got)):
+    for i, (r, c) in enumerate(zip(ref, got, strict=True)):
         assert _close(c, r) <= TOL, (name, f.name_out(i))
         cols = f.size2_out(i)  # a mapped output stacks the N results side by side
-        assert _close(single[i], r[:, 3 * cols:4 * cols]) <= TOL, (name, f.name_out(i))
+        assert _close(single[i], r[:, 3 * cols : 4 * cols]) <= TOL, (name, f.name_out(i))
     if not with_jac:
         return
     Ji, Jc = f.jacobian(), g.jacobian()
@@ -118,17 +134,29 @@ def test_compiled_matches_interpreted(name):
     for j in range(6):
         x = [a[:, j] for a in args]
         nominal = [np.zeros(f.size_out(i)) for i in range(f.n_out())]
-        for k, (r, c) in enumerate(zip(_outputs(Ji, x + nominal), _outputs(Jc, x + nominal))):
+        for k, (r, c) in enumerate(
+            zip(_outputs(Ji, x + nominal), _outputs(Jc, x + nominal), strict=True)
+        ):
             assert _close(c, r) <= TOL, (name, Ji.name_out(k))
 
 
 @needs_cc
 def test_example_program_matches_python(tmp_path):
-    names = ["slip_stance_damped", "slip_return_map_damped", "slip_apex_to_apex_damped",
-             "bslip_rhs"]
+    names = [
+        "slip_stance_damped",
+        "slip_return_map_damped",
+        "slip_apex_to_apex_damped",
+        "bslip_rhs",
+    ]
     lib = library.write_library(names, tmp_path / "lib")
-    for fname in ("Makefile", "CMakeLists.txt", "example.c", "slip_stance_damped_rt.h",
-                  "slip_stance_damped.h", "slip_stance_damped.c"):
+    for fname in (
+        "Makefile",
+        "CMakeLists.txt",
+        "example.c",
+        "slip_stance_damped_rt.h",
+        "slip_stance_damped.h",
+        "slip_stance_damped.c",
+    ):
         assert (lib.out / fname).exists()
     library.build(lib.out)
     assert (lib.out / "libslipoc_gen.a").exists() and (lib.out / "libslipoc_gen.so").exists()
@@ -155,11 +183,13 @@ def test_cmake_build_of_the_library(tmp_path):
     lib = library.write_library(["slip_stance_rhs"], tmp_path / "lib")
     build = tmp_path / "build"
     env = {**os.environ, "CC": compiler()}
-    subprocess.run(["cmake", "-S", str(lib.out), "-B", str(build)], check=True,
-                   capture_output=True, env=env)
+    subprocess.run(
+        ["cmake", "-S", str(lib.out), "-B", str(build)], check=True, capture_output=True, env=env
+    )
     subprocess.run(["cmake", "--build", str(build)], check=True, capture_output=True)
-    out = subprocess.run([str(build / "example"), "10"], check=True, capture_output=True,
-                         text=True).stdout
+    out = subprocess.run(
+        [str(build / "example"), "10"], check=True, capture_output=True, text=True
+    ).stdout
     got, _ = library.parse_example_output(out)
     ref = library.evaluate("slip_stance_rhs", catalog.nominal("slip_stance_rhs"))
     assert _close(got["slip_stance_rhs"]["xs_dot"], ref["xs_dot"]) <= TOL
@@ -250,19 +280,21 @@ def test_public_api_compiled_maps_and_thread_batches():
     import slipoc
 
     leg = slipoc.SLIP(m=1.0, k=1000.0, l0=1.0, b=2.0)
-    for method_fn, name in ((leg.stance_map, "slip_stance_damped"),
-                            (leg.return_map, "slip_return_map_damped"),
-                            (leg.apex_map, "slip_apex_to_apex_damped")):
+    for method_fn, name in (
+        (leg.stance_map, "slip_stance_damped"),
+        (leg.return_map, "slip_return_map_damped"),
+        (leg.apex_map, "slip_apex_to_apex_damped"),
+    ):
         g = method_fn("damped", compiled=True)
         assert g.is_a("External") and g.name() == name
         x = catalog.nominal(name)
-        for r, c in zip(_outputs(catalog.get(name), x), _outputs(g, x)):
+        for r, c in zip(_outputs(catalog.get(name), x), _outputs(g, x), strict=True):
             assert _close(c, r) <= TOL
     f = catalog.get("slip_return_map_damped")
     args = catalog.sample("slip_return_map_damped", 96, seed=2)
     serial = _outputs(compiled_map(f, 96), args)
     threads = _outputs(compiled_map(f, 96, "thread", 2), args)
-    for s, t in zip(serial, threads):
+    for s, t in zip(serial, threads, strict=True):
         assert _close(t, s) == 0.0
 
 

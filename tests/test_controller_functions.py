@@ -194,8 +194,9 @@ def test_compiled_regulator_agrees_with_the_graph():
     f = energy_regulator_function()
     g = FastCall(compile_function(f))
     for d in virtual_bottoms(reg, 3, seed=4):
-        a, b = outputs(f, regulator_args(reg, d.virtual_bottom)), outputs(
-            g, regulator_args(reg, d.virtual_bottom)
+        a, b = (
+            outputs(f, regulator_args(reg, d.virtual_bottom)),
+            outputs(g, regulator_args(reg, d.virtual_bottom)),
         )
         assert a[1][0] == b[1][0] and abs(a[0][0] - b[0][0]) < 1e-9 * abs(a[0][0])
 

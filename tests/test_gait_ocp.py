@@ -1,4 +1,5 @@
-"""GaitOCP: today's RunningOCP restated with the builder, replay, terrain, stones, obstacles, solvers."""
+"""GaitOCP: today's RunningOCP restated with the builder; replay, terrain, stones, obstacles,
+solvers."""
 
 from __future__ import annotations
 
@@ -28,8 +29,9 @@ W = (1.0, 1.0, 1e-4, 1e-4, 1e-4)  # OCPWeights' defaults: height, speed, k_d, an
 
 def running_ocp_problem(strides, target, heights, *, free=False, **settings) -> GaitOCP:
     """RunningOCP's problem (its module docstring) stated with the builder's handles."""
-    ocp = GaitOCP(LEG, strides, terrain=StrideHeights(heights), free_liftoff_length=free,
-                  **settings)
+    ocp = GaitOCP(
+        LEG, strides, terrain=StrideHeights(heights), free_liftoff_length=free, **settings
+    )
     ocp.set_start(y=1.6, dx=3.0)
     for i, (y_ref, v_ref) in enumerate(target):
         a, u = ocp.apex[i + 1], ocp.inputs[i]
@@ -90,7 +92,8 @@ def test_free_liftoff_length_and_stride_terrain_reproduce_running_ocp():
     tg, hg = [(1.7, 3.0), (1.7, 3.0), (1.6, 3.0)], [0.0, 0.1, 0.1]
     b = OCPBounds(liftoff_length=(0.9, 1.0))
     ref = RunningOCP(LEG, 3, "damped", free_liftoff_length=True).solve(
-        (1.6, 3.0), tg, terrain=hg, bounds=b)
+        (1.6, 3.0), tg, terrain=hg, bounds=b
+    )
     sol = running_ocp_problem(3, tg, hg, free=True, bounds=b).solve()
     assert ref.ok and sol.ok, sol.reason
     assert_same_optimum(sol, ref)
@@ -142,10 +145,12 @@ def test_exact_plan_replays_on_the_exact_model(exact_pair):
     assert foot_positions(run) == pytest.approx(sol.sample("foot.x"), abs=1e-6)
     table = sol.sample(ocp.apex)  # a handle list: one row per apex, its fields as columns
     assert table.shape == (4, 5) and table[:, ocp.apex[0].fields.index("y")] == pytest.approx(
-        sol.sample("apex.y"))
+        sol.sample("apex.y")
+    )
     for i, s in enumerate(run.results):  # the free durations are the exact phase times
         assert s.bottom.t - s.touchdown.t == pytest.approx(
-            float(sol.value(ocp.duration(i, "compression"))), abs=1e-6)
+            float(sol.value(ocp.duration(i, "compression"))), abs=1e-6
+        )
         assert s.liftoff.theta == pytest.approx(float(sol.value(ocp.liftoff[i].theta)), abs=1e-6)
     # every named constraint group is reported with its multiplier
     rep = sol.constraints["stride[1].liftoff_guard"]
@@ -172,12 +177,21 @@ def test_mixed_sequence_exact_then_map():
 def test_stepping_stones_keep_every_replayed_foot_on_its_stone(flat_exact):
     feet = flat_exact.sample("foot.x")
     # Gaps of 0.3 m centred on where the default gait steps (strides 1..3).
-    edges = [(-1.0, feet[1] - 0.15)] + [
-        (feet[j] + 0.15, feet[j + 1] - 0.15) for j in range(1, 3)] + [(feet[3] + 0.15, 30.0)]
+    edges = (
+        [(-1.0, feet[1] - 0.15)]
+        + [(feet[j] + 0.15, feet[j + 1] - 0.15) for j in range(1, 3)]
+        + [(feet[3] + 0.15, 30.0)]
+    )
     terrain = Steps([(a, b, 0.0) for a, b in edges])
     assert all(terrain.numeric(f) < -0.5 for f in feet[1:])  # the default gait steps into them
-    ocp = GaitOCP(LEG, ["exact"] * 4, terrain=terrain, stones=[0, 1, 2, 3],
-                  stone_margin=0.01, steps_per_phase=12)
+    ocp = GaitOCP(
+        LEG,
+        ["exact"] * 4,
+        terrain=terrain,
+        stones=[0, 1, 2, 3],
+        stone_margin=0.01,
+        steps_per_phase=12,
+    )
     ocp.set_start(y=1.6, dx=3.0)
     track(ocp)
     sol = ocp.solve()
@@ -195,8 +209,14 @@ def test_stone_assignment_by_heuristic_is_a_parameter(flat_exact):
 
     feet = flat_exact.sample("foot.x")
     edges = [(-1.0, feet[1] - 0.15), (feet[1] + 0.15, feet[2] - 0.15), (feet[2] + 0.15, 30.0)]
-    ocp = GaitOCP(LEG, ["exact"] * 4, terrain=Steps([(a, b, 0.0) for a, b in edges]),
-                  stones="auto", stone_margin=0.01, steps_per_phase=12)
+    ocp = GaitOCP(
+        LEG,
+        ["exact"] * 4,
+        terrain=Steps([(a, b, 0.0) for a, b in edges]),
+        stones="auto",
+        stone_margin=0.01,
+        steps_per_phase=12,
+    )
     ocp.set_start(y=1.6, dx=3.0)
     track(ocp)
     n_vars = ocp.nlp.x.numel()
@@ -298,16 +318,18 @@ def test_sqp_gauss_newton_warm_resolve_and_parametric_function():
     assert sqp.x == pytest.approx(cold.x, rel=1e-7, abs=1e-7)
     F = ocp.to_function("mpc", [ocp.start, v_ref], [ocp.inputs[0].touchdown_angle], solver="sqp")
     out = F([0.0, 1.6, 3.0], new, first.x, first.lam_x, first.lam_g)
-    assert float(out[0]) == pytest.approx(float(cold.value(ocp.inputs[0].touchdown_angle)),
-                                          abs=1e-7)
+    assert float(out[0]) == pytest.approx(
+        float(cold.value(ocp.inputs[0].touchdown_angle)), abs=1e-7
+    )
     assert float(out[-1]) < 1e-8  # the returned point's violation, for a caller without stats
 
 
 def test_sqp_exact_hessian_and_a_stone_assignment_as_function_input(flat_exact):
     feet = flat_exact.sample("foot.x")
     stones = [(-1.0, feet[1] - 0.15, 0.0), (feet[1] + 0.15, 30.0, 0.0)]
-    ocp = GaitOCP(LEG, ["damped"] * 4, terrain=Steps(stones), stones=[0, 0, 1, 1],
-                  stone_margin=0.01)
+    ocp = GaitOCP(
+        LEG, ["damped"] * 4, terrain=Steps(stones), stones=[0, 0, 1, 1], stone_margin=0.01
+    )
     ocp.set_start(y=1.6, dx=3.0)
     track(ocp)
     ipopt = ocp.solve()
@@ -330,7 +352,7 @@ def test_sqp_exact_hessian_and_a_stone_assignment_as_function_input(flat_exact):
 def test_unknown_and_unavailable_quantities_are_named_errors():
     ocp = GaitOCP(LEG, ["damped", "damped"])
     with pytest.raises(UnknownQuantityError):
-        ocp.apex[1].z
+        _ = ocp.apex[1].z
     with pytest.raises(UnknownQuantityError):
         ocp.apex[3]
     with pytest.raises(UnknownQuantityError):

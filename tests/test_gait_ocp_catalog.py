@@ -26,7 +26,8 @@ def test_periodic_gait_search_finds_the_exact_fixed_point():
     u = sol.inputs[0]
     assert u["touchdown_angle"] == pytest.approx(ref.inputs["touchdown_angle"], abs=1e-8)
     assert u["decompression_stiffness"] == pytest.approx(
-        ref.inputs["decompression_stiffness"], rel=1e-7)
+        ref.inputs["decompression_stiffness"], rel=1e-7
+    )
     run = sol.replay()
     assert run.ok
     assert (run.events[-1].y, run.events[-1].dx) == pytest.approx((1.6, 3.0), abs=1e-8)
@@ -69,11 +70,17 @@ def test_catalog_costs_and_constraints_hold_in_the_solution():
         ([], [{"type": "speed", "bounds": [2.0, 3.0], "limit": 1}], "constraint[0].limit"),
         ([], [{"type": "foothold", "stride": 7, "interval": [0, 1]}], "constraint[0].stride[0]"),
         ([], [{"type": "max_leg_force", "force": -1.0}], "constraint[0].force"),
-        ([], [{"type": "speed", "bounds": [2, 4]}, {"type": "max_leg_force", "force": 99.0}],
-         "constraint[1].strides"),  # stride 0 is a map stride: no leg force there
+        (
+            [],
+            [{"type": "speed", "bounds": [2, 4]}, {"type": "max_leg_force", "force": 99.0}],
+            "constraint[1].strides",
+        ),  # stride 0 is a map stride: no leg force there
         ([{"type": "apex_tracking", "nodes": [0]}], [], "cost[0].nodes[0]"),
-        ([], [{"type": "input_bounds", "liftoff_length": [0.9, 1.0]}],
-         "constraint[0].liftoff_length"),
+        (
+            [],
+            [{"type": "input_bounds", "liftoff_length": [0.9, 1.0]}],
+            "constraint[0].liftoff_length",
+        ),
     ],
 )
 def test_bad_catalog_entries_name_their_key_path_and_add_nothing(costs, constraints, path):
@@ -186,8 +193,14 @@ def test_docs_example_runs_and_does_what_it_says(name):
         assert all(x <= 3.2 - 1e-3 or x >= 3.6 + 1e-3 for x in foot_positions(run))
     elif name == "obstacle":
         lowest = min(
-            float(np.min(r.trajectory["y"][(r.trajectory["x"] + x0 >= 4.5)
-                                          & (r.trajectory["x"] + x0 <= 4.7)], initial=np.inf))
+            float(
+                np.min(
+                    r.trajectory["y"][
+                        (r.trajectory["x"] + x0 >= 4.5) & (r.trajectory["x"] + x0 <= 4.7)
+                    ],
+                    initial=np.inf,
+                )
+            )
             for r, (_, x0) in zip(run.results, run.offsets, strict=True)
         )
         assert 1.7 <= lowest < np.inf
@@ -200,4 +213,5 @@ def test_docs_example_runs_and_does_what_it_says(name):
         assert 0.70 - 1e-8 <= x_f <= 0.75 + 1e-8
         r, (_, x0) = run.results[1], run.offsets[1]
         assert r.touchdown.x + x0 + model.l0 * np.sin(sol.inputs[1]["touchdown_angle"]) == (
-            pytest.approx(x_f, abs=1e-6))
+            pytest.approx(x_f, abs=1e-6)
+        )

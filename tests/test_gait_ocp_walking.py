@@ -18,8 +18,14 @@ W = (1.0, 1.0, 1e-4, 1e-4, 0.01)  # WalkingOCP's default weights
 
 def walking_ocp_problem() -> GaitOCP:
     """WalkingOCP's problem (its module docstring) stated with the builder's handles."""
-    ocp = GaitOCP(WALKER, 2, transcription="exact", steps_per_phase=8, phase_time=(1e-4, 3.0),
-                  bounds=OCPBounds(touchdown_angle=(0.05, 0.7), stiffness=(15000.0, 25000.0)))
+    ocp = GaitOCP(
+        WALKER,
+        2,
+        transcription="exact",
+        steps_per_phase=8,
+        phase_time=(1e-4, 3.0),
+        bounds=OCPBounds(touchdown_angle=(0.05, 0.7), stiffness=(15000.0, 25000.0)),
+    )
     ocp.set_start(y=0.98, dx=1.0)
     k = WALKER.k
     for i, (y_ref, v_ref) in enumerate(TARGET):
@@ -33,7 +39,8 @@ def walking_ocp_problem() -> GaitOCP:
 
 def test_walking_steps_reproduce_walking_ocp_and_replay():
     ref = WalkingOCP(WALKER, 2, steps_per_phase=8).solve(
-        (0.98, 1.0), TARGET, stiffness_bounds=(15000.0, 25000.0))
+        (0.98, 1.0), TARGET, stiffness_bounds=(15000.0, 25000.0)
+    )
     ocp = walking_ocp_problem()
     sol = ocp.solve()
     assert ref.ok and sol.ok, sol.reason
@@ -50,33 +57,49 @@ def test_walking_steps_reproduce_walking_ocp_and_replay():
             assert getattr(e, k) == pytest.approx(getattr(a, k), abs=1e-6), k
     for i, s in enumerate(run.results):  # the free phase durations are the exact ones
         assert s.liftoff.t - s.touchdown.t == pytest.approx(
-            float(sol.value(ocp.duration(i, "double_stance"))), abs=1e-6)
+            float(sol.value(ocp.duration(i, "double_stance"))), abs=1e-6
+        )
         assert s.stiffness_after_bottom == pytest.approx(sol.inputs[i]["stiffness_update"])
     assert sol.sample("foot.x") == pytest.approx(
-        [r.touchdown.x + off[1] + WALKER.l0 * math.sin(u["touchdown_angle"])
-         for r, off, u in zip(run.results, run.offsets, sol.inputs, strict=True)], abs=1e-6)
+        [
+            r.touchdown.x + off[1] + WALKER.l0 * math.sin(u["touchdown_angle"])
+            for r, off, u in zip(run.results, run.offsets, sol.inputs, strict=True)
+        ],
+        abs=1e-6,
+    )
 
 
 def test_um_map_steps_are_the_facades_map_with_the_carried_stiffness():
-    ocp = GaitOCP(WALKER, ["exact", "um", "um"], steps_per_phase=8, phase_time=(1e-4, 3.0),
-                  bounds=OCPBounds(touchdown_angle=(0.05, 0.7), stiffness=(15000.0, 25000.0)))
+    ocp = GaitOCP(
+        WALKER,
+        ["exact", "um", "um"],
+        steps_per_phase=8,
+        phase_time=(1e-4, 3.0),
+        bounds=OCPBounds(touchdown_angle=(0.05, 0.7), stiffness=(15000.0, 25000.0)),
+    )
     assert ocp.kinds == ["exact_walking", "map:um", "map:um"]
     ocp.set_start(y=0.98, dx=1.0)
     for i in range(3):
         a, u = ocp.apex[i + 1], ocp.inputs[i]
-        ocp.add_objective((a.y - 0.98) ** 2 + (a.dx - 1.02) ** 2 + 0.01 * a.dy**2
-                          + 1e-4 * ((u.stiffness_update - WALKER.k) / WALKER.k) ** 2)
+        ocp.add_objective(
+            (a.y - 0.98) ** 2
+            + (a.dx - 1.02) ** 2
+            + 0.01 * a.dy**2
+            + 1e-4 * ((u.stiffness_update - WALKER.k) / WALKER.k) ** 2
+        )
     sol = ocp.solve()
     assert sol.ok, sol.reason
     for i in (1, 2):  # an independent evaluation through BSLIP.step (Shahbazi 2017 (63) carry-over)
         a, u = sol.apex[i], sol.inputs[i]
         before = WALKER.replace(k=sol.inputs[i - 1]["stiffness_update"])
-        s = before.step(a.y, a.dx, u["touchdown_angle"], a.dy, "um",
-                        stiffness_update=u["stiffness_update"])
+        s = before.step(
+            a.y, a.dx, u["touchdown_angle"], a.dy, "um", stiffness_update=u["stiffness_update"]
+        )
         assert s.ok
         nxt = sol.apex[i + 1]
         assert (s.vlo_next.y, s.vlo_next.dx, s.vlo_next.dy) == pytest.approx(
-            (nxt.y, nxt.dx, nxt.dy), abs=1e-9)
+            (nxt.y, nxt.dx, nxt.dy), abs=1e-9
+        )
     run = sol.replay()  # exact first step as planned; the map steps approximately
     assert run.ok and run.events[1].dx == pytest.approx(sol.apex[1].dx, abs=1e-6)
     assert abs(run.events[3].dx - sol.apex[3].dx) < 0.02
@@ -99,8 +122,15 @@ def test_walker_refusals():
 def test_shared_phase_calls_of_the_walker_reach_the_inlined_optimum():
     sols = []
     for shared in (False, True):
-        ocp = GaitOCP(WALKER, 1, transcription="exact", steps_per_phase=4, shared_phases=shared,
-                      phase_time=(1e-4, 3.0), bounds=OCPBounds(touchdown_angle=(0.05, 0.7)))
+        ocp = GaitOCP(
+            WALKER,
+            1,
+            transcription="exact",
+            steps_per_phase=4,
+            shared_phases=shared,
+            phase_time=(1e-4, 3.0),
+            bounds=OCPBounds(touchdown_angle=(0.05, 0.7)),
+        )
         ocp.set_start(y=0.98, dx=1.0)
         ocp.add_objective((ocp.apex[1].dx - 1.02) ** 2 + 0.01 * ocp.apex[1].dy ** 2)
         sols.append(ocp.solve())

@@ -83,24 +83,49 @@ def test_walking_foothold_lands_the_replayed_fore_foot_in_its_interval(tmp_path)
 
 STONES = (PROBLEMS / "gait_stepping_stones.toml").read_text()
 BAD = [
-    ('type = "apex_tracking"', 'type = "apex_trackin"', "study.cost[0].type",
-     'type = "apex_trackin"', "unknown type"),
-    ("force = 300.0", "force = -1.0", "study.constraint[0].force", "force = -1.0",
-     "out of range"),
-    ('type = "input_effort"', 'type = "input_effort"\nstrides = [0, 9]',
-     "study.cost[1].strides[1]", "strides = [0, 9]", "out of range"),
-    ('transcription = "exact"', 'transcription = "damped"', "study.constraint[0].strides",
-     "[[study.constraint]]", "not available"),  # the leg force of a map stride
-    ("force = 300.0", "force = 300.0\nlimit = 2", "study.constraint[0].limit", "limit = 2",
-     "unknown key"),
-    ('\nstones = "auto"', "\nstones = [0, 0, 7, 1]", "study.stones", "stones = [0, 0, 7, 1]",
-     "stone index"),
+    (
+        'type = "apex_tracking"',
+        'type = "apex_trackin"',
+        "study.cost[0].type",
+        'type = "apex_trackin"',
+        "unknown type",
+    ),
+    ("force = 300.0", "force = -1.0", "study.constraint[0].force", "force = -1.0", "out of range"),
+    (
+        'type = "input_effort"',
+        'type = "input_effort"\nstrides = [0, 9]',
+        "study.cost[1].strides[1]",
+        "strides = [0, 9]",
+        "out of range",
+    ),
+    (
+        'transcription = "exact"',
+        'transcription = "damped"',
+        "study.constraint[0].strides",
+        "[[study.constraint]]",
+        "not available",
+    ),  # the leg force of a map stride
+    (
+        "force = 300.0",
+        "force = 300.0\nlimit = 2",
+        "study.constraint[0].limit",
+        "limit = 2",
+        "unknown key",
+    ),
+    (
+        '\nstones = "auto"',
+        "\nstones = [0, 0, 7, 1]",
+        "study.stones",
+        "stones = [0, 0, 7, 1]",
+        "stone index",
+    ),
 ]
 
 
 @pytest.mark.parametrize("old,new,key,needle,words", BAD, ids=[b[2] for b in BAD])
-def test_bad_catalog_tables_name_key_and_line_and_write_nothing(tmp_path, capsys, old, new, key,
-                                                                  needle, words):
+def test_bad_catalog_tables_name_key_and_line_and_write_nothing(
+    tmp_path, capsys, old, new, key, needle, words
+):
     assert old in STONES
     text = STONES.replace(old, new, 1)
     line = next(i for i, s in enumerate(text.splitlines(), 1) if needle in s)
@@ -116,8 +141,11 @@ def test_bad_catalog_tables_name_key_and_line_and_write_nothing(tmp_path, capsys
 
 
 def test_a_terrain_under_the_walker_is_refused_at_load():
-    text = (PROBLEMS / "gait_walking_foothold.toml").read_text().replace(
-        "start = {", 'terrain = { type = "flat", height = 0.1 }\nstart = {', 1)
+    text = (
+        (PROBLEMS / "gait_walking_foothold.toml")
+        .read_text()
+        .replace("start = {", 'terrain = { type = "flat", height = 0.1 }\nstart = {', 1)
+    )
     with pytest.raises(ProblemFileError) as e:
         P.loads(text, file="bad.toml")
     assert e.value.key_path.startswith("study.terrain")

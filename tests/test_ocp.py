@@ -17,8 +17,7 @@ RAMP = [(1.6, 3.0 + 0.25 * i) for i in (1, 2, 3, 4)]
 @pytest.fixture(scope="module")
 def exact_ocp():
     ocp = RunningOCP(LEG, 3, "exact", steps_per_phase=12)
-    sol = ocp.solve((1.6, 3.0), [(1.6, 3.2), (1.65, 3.4), (1.6, 3.5)],
-                    terrain=[0.0, 0.05, 0.0])
+    sol = ocp.solve((1.6, 3.0), [(1.6, 3.2), (1.65, 3.4), (1.6, 3.5)], terrain=[0.0, 0.05, 0.0])
     return ocp, sol
 
 
@@ -28,15 +27,23 @@ def test_map_ocp_nodes_are_chained_strides_of_the_facades_map():
     assert sol.ok, sol.reason
     for i, u in enumerate(sol.inputs):  # an independent evaluation through SLIP.stride
         a = sol.apex[i]
-        s = LEG.stride(a.y, a.dx, u["touchdown_angle"], "damped",
-                       decompression_stiffness=u["decompression_stiffness"])
+        s = LEG.stride(
+            a.y,
+            a.dx,
+            u["touchdown_angle"],
+            "damped",
+            decompression_stiffness=u["decompression_stiffness"],
+        )
         assert s.ok
         nxt = sol.apex[i + 1]
         assert (s.apex.y, s.apex.dx) == pytest.approx((nxt.y, nxt.dx), abs=1e-8)
         assert nxt.t - a.t == pytest.approx(s.apex.t, abs=1e-8)
         assert nxt.x - a.x == pytest.approx(s.apex.x, abs=1e-8)
     # A reachable ramp is tracked (the effort term costs little).
-    assert np.max(np.abs([[a.y - t[0], a.dx - t[1]] for a, t in zip(sol.apex[1:], RAMP)])) < 1e-3
+    assert (
+        np.max(np.abs([[a.y - t[0], a.dx - t[1]] for a, t in zip(sol.apex[1:], RAMP, strict=True)]))
+        < 1e-3
+    )
 
 
 def test_exact_phase_solution_replays_on_the_exact_model(exact_ocp):
@@ -44,10 +51,12 @@ def test_exact_phase_solution_replays_on_the_exact_model(exact_ocp):
     assert sol.ok, sol.reason
     run = ocp.replay(sol)
     assert run.ok
-    for e, a in zip(run.events, sol.apex):
+    for e, a in zip(run.events, sol.apex, strict=True):
         for key in ("y", "dx", "t", "x"):
             assert getattr(e, key) == pytest.approx(getattr(a, key), abs=1e-6), key
-    for s, st in zip(run.results, sol.stance):  # the free phase durations are the exact ones
+    for s, st in zip(
+        run.results, sol.stance, strict=True
+    ):  # the free phase durations are the exact ones
         assert s.bottom.t - s.touchdown.t == pytest.approx(st["compression_time"], abs=1e-6)
         assert s.liftoff.t - s.bottom.t == pytest.approx(st["decompression_time"], abs=1e-6)
 
@@ -86,8 +95,12 @@ def test_warm_start_reuses_the_last_solution():
 
 def test_terrain_and_free_liftoff_length():
     ocp = RunningOCP(LEG, 3, "damped", free_liftoff_length=True)
-    sol = ocp.solve((1.6, 3.0), [(1.7, 3.0), (1.7, 3.0), (1.6, 3.0)], terrain=[0.0, 0.1, 0.1],
-                    bounds=OCPBounds(liftoff_length=(0.9, 1.0)))
+    sol = ocp.solve(
+        (1.6, 3.0),
+        [(1.7, 3.0), (1.7, 3.0), (1.6, 3.0)],
+        terrain=[0.0, 0.1, 0.1],
+        bounds=OCPBounds(liftoff_length=(0.9, 1.0)),
+    )
     assert sol.ok
     assert [u["ground_height"] for u in sol.inputs] == [0.0, 0.1, 0.1]
     assert all(0.9 - 1e-9 <= u["liftoff_length"] <= 1.0 + 1e-9 for u in sol.inputs)
@@ -106,16 +119,19 @@ def test_bad_arguments():
 @pytest.mark.slow
 def test_walking_ocp_on_exact_bslip_phases_replays():
     from slipoc.ocp.walking import WalkingOCP
+
     w = slipoc.BSLIP(m=80.0, k=16500.0, l0=1.0)
     ocp = WalkingOCP(w, 2, steps_per_phase=8)
     sol = ocp.solve((0.98, 1.0), [(0.98, 1.01), (0.98, 1.02)], stiffness_bounds=(15000.0, 25000.0))
     assert sol.ok, sol.reason
     run = ocp.replay(sol)
     assert run.ok
-    for e, a in zip(run.events, sol.apex):
+    for e, a in zip(run.events, sol.apex, strict=True):
         for key in ("y", "dx", "dy", "t", "x"):
             assert getattr(e, key) == pytest.approx(getattr(a, key), abs=1e-6), key
-    for u, s in zip(sol.inputs, run.results):  # the energy input is the stiffness update
+    for u, s in zip(
+        sol.inputs, run.results, strict=True
+    ):  # the energy input is the stiffness update
         assert 15000.0 - 1e-6 <= u["stiffness_update"] <= 25000.0 + 1e-6
         assert s.stiffness_after_bottom == pytest.approx(u["stiffness_update"])
     assert sol.apex[-1].dx > 1.01  # it speeds up (two steps do not reach 1.02 exactly)
@@ -123,11 +139,14 @@ def test_walking_ocp_on_exact_bslip_phases_replays():
 
 def test_free_liftoff_length_with_default_bounds_solves():
     import math
+
     import slipoc
     from slipoc.ocp import RunningOCP
+
     leg = slipoc.SLIP(1.0, 1500.0, 1.0, 0.2 * math.sqrt(1500.0))
     sol = RunningOCP(leg, N=3, dynamics="damped", free_liftoff_length=True).solve(
-        apex=(1.6, 3.0), target=[(1.7, 3.3), (1.5, 3.5), (1.6, 3.2)])
+        apex=(1.6, 3.0), target=[(1.7, 3.3), (1.5, 3.5), (1.6, 3.2)]
+    )
     assert sol.status == "ok", sol.reason
 
 
@@ -138,8 +157,9 @@ def frozen_running_ocp():
     import sys
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "baselines" / \
-        "running_ocp_2026_12.py"
+    path = (
+        Path(__file__).resolve().parents[1] / "benchmarks" / "baselines" / "running_ocp_2026_12.py"
+    )
     spec = importlib.util.spec_from_file_location("frozen_running_ocp", path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod  # its dataclasses look their module up
@@ -168,17 +188,24 @@ def test_map_preset_reproduces_the_former_formulation_and_rebounds_without_a_reb
     ocp = RunningOCP(LEG, 3, "damped", free_liftoff_length=True)
     ref = Frozen(LEG, 3, "damped", free_liftoff_length=True)
     kw = dict(terrain=hg, previous_angle=0.1)
-    assert_same(ocp.solve((1.6, 3.0), tg, bounds=b1, **kw), ref.solve((1.6, 3.0), tg, bounds=b1,
-                                                                        **kw))
+    assert_same(
+        ocp.solve((1.6, 3.0), tg, bounds=b1, **kw), ref.solve((1.6, 3.0), tg, bounds=b1, **kw)
+    )
     again = ocp.solve((1.6, 3.0), tg, bounds=b2, **kw)  # the new box: the same built solver
     assert again.timings["build_s"] == 0.0
-    assert_same(again, Frozen(LEG, 3, "damped", free_liftoff_length=True).solve(
-        (1.6, 3.0), tg, bounds=b2, warm_start=False, **kw))
+    assert_same(
+        again,
+        Frozen(LEG, 3, "damped", free_liftoff_length=True).solve(
+            (1.6, 3.0), tg, bounds=b2, warm_start=False, **kw
+        ),
+    )
     assert max(u["decompression_stiffness"] for u in again.inputs) == pytest.approx(2600.0)
 
 
 def test_hard_terminal_preset_reproduces_the_former_formulation():
     Frozen = frozen_running_ocp()
     args = ((1.6, 3.0), RAMP)
-    assert_same(RunningOCP(LEG, 4, "improved", terminal="hard").solve(*args),
-                Frozen(LEG, 4, "improved", terminal="hard").solve(*args))
+    assert_same(
+        RunningOCP(LEG, 4, "improved", terminal="hard").solve(*args),
+        Frozen(LEG, 4, "improved", terminal="hard").solve(*args),
+    )

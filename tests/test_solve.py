@@ -10,15 +10,30 @@ import pytest
 
 from slipoc import ProblemFileError, studies
 from slipoc import problem as P
-from slipoc.options import Number, Schema, Table, documented, param
 from slipoc.cli import main
+from slipoc.options import Number, Schema, Table, documented, param
 from slipoc.results import EventState
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 DEADBEAT = (PROBLEMS / "running_deadbeat.toml").read_text()
-TOP_KEYS = {"schema", "slipoc_version", "command", "problem_file", "problem", "model", "study",
-            "status", "reason", "units", "inputs", "target", "solver", "stats", "extra"}
+TOP_KEYS = {
+    "schema",
+    "slipoc_version",
+    "command",
+    "problem_file",
+    "problem",
+    "model",
+    "study",
+    "status",
+    "reason",
+    "units",
+    "inputs",
+    "target",
+    "solver",
+    "stats",
+    "extra",
+}
 
 
 def line_of(text, needle):
@@ -41,8 +56,16 @@ def test_deadbeat_problem_writes_results(deadbeat_out):
     code, out = deadbeat_out
     assert code == 0
     names = {p.name for p in out.iterdir()}
-    assert {"results.json", "apex.csv", "inputs.csv", "events.csv", "controller.csv",
-            "trajectory.png", "apex.png", "inputs.png"} <= names
+    assert {
+        "results.json",
+        "apex.csv",
+        "inputs.csv",
+        "events.csv",
+        "controller.csv",
+        "trajectory.png",
+        "apex.png",
+        "inputs.png",
+    } <= names
     doc = json.loads((out / "results.json").read_text())
     assert TOP_KEYS | {"apex", "strides"} == set(doc)
     assert doc["command"] == "solve" and doc["study"] == "deadbeat" and doc["status"] == "ok"
@@ -63,26 +86,46 @@ def test_deadbeat_problem_writes_results(deadbeat_out):
 
 
 STUDY_ERRORS = [
-    ("n_strides = 10", "n_strides = 10\nstiffnes = 3", "study.stiffnes", "stiffnes = 3",
-     "unknown key"),
+    (
+        "n_strides = 10",
+        "n_strides = 10\nstiffnes = 3",
+        "study.stiffnes",
+        "stiffnes = 3",
+        "unknown key",
+    ),
     ("n_strides = 10", "n_strides = 0", "study.n_strides", "n_strides = 0", "out of range"),
     ('map = "damped"', 'map = "spline"', "study.map", 'map = "spline"', '"geyer"'),
     ('type = "deadbeat"', 'type = "deadbeet"', "study.type", "deadbeet", "unknown study type"),
-    ("stiffness = [750.0, 7500.0]", 'stiffness = [750.0, "x"]', "study.bounds.stiffness[1]",
-     'stiffness = [750.0, "x"]', "wrong type"),
-    ("stiffness = [750.0, 7500.0]", "stiffness = [7500.0, 750.0]", "study.bounds.stiffness",
-     "stiffness = [7500.0", "lower < upper"),
-    ("apex_speed = 3.5 }", "apex_speed = [3.5, 3.6] }", "study.target.apex_speed",
-     "apex_speed = [3.5", "one per stride"),
+    (
+        "stiffness = [750.0, 7500.0]",
+        'stiffness = [750.0, "x"]',
+        "study.bounds.stiffness[1]",
+        'stiffness = [750.0, "x"]',
+        "wrong type",
+    ),
+    (
+        "stiffness = [750.0, 7500.0]",
+        "stiffness = [7500.0, 750.0]",
+        "study.bounds.stiffness",
+        "stiffness = [7500.0",
+        "lower < upper",
+    ),
+    (
+        "apex_speed = 3.5 }",
+        "apex_speed = [3.5, 3.6] }",
+        "study.target.apex_speed",
+        "apex_speed = [3.5",
+        "one per stride",
+    ),
     ("[study.bounds]", "[study.bound]", "study.bound", "[study.bound]", "unknown key"),
     ("zeta0 = 0.1", "zeta0 = 0.1\nw_max = 3.0", "model.w_max", "w_max", "actuated"),
 ]
 
 
-@pytest.mark.parametrize("old,new,key,needle,words", STUDY_ERRORS,
-                         ids=[e[2] for e in STUDY_ERRORS])
-def test_study_errors_name_key_path_and_line_and_write_nothing(tmp_path, capsys, old, new, key,
-                                                                 needle, words):
+@pytest.mark.parametrize("old,new,key,needle,words", STUDY_ERRORS, ids=[e[2] for e in STUDY_ERRORS])
+def test_study_errors_name_key_path_and_line_and_write_nothing(
+    tmp_path, capsys, old, new, key, needle, words
+):
     text = edit(old, new)
     with pytest.raises(ProblemFileError) as e:
         P.loads(text, file="bad.toml")
@@ -106,8 +149,10 @@ def test_solve_runs_a_simulation_file(tmp_path):
 
 
 def test_actuated_model_schema():
-    base = ('[model]\ntype = "actuated"\nm = 80.0\nk = 11000.0\nl0 = 1.0\nw_max = 6.0\n'
-            'takeoff = "axial_force"\n')
+    base = (
+        '[model]\ntype = "actuated"\nm = 80.0\nk = 11000.0\nl0 = 1.0\nw_max = 6.0\n'
+        'takeoff = "axial_force"\n'
+    )
     with pytest.raises(ProblemFileError) as e:  # actuated studies live in [study]
         P.loads(base + "[simulation]\napex_height = 1.0\n")
     assert e.value.key_path == "simulation" and "[study]" in str(e.value)
@@ -115,10 +160,9 @@ def test_actuated_model_schema():
         P.loads(base.replace("w_max = 6.0", "b = 1.0"))
     assert e.value.key_path == "model.b"
     with pytest.raises(ProblemFileError) as e:  # a running study refuses the actuated model
-        P.loads(base + DEADBEAT[DEADBEAT.index("[study]"):])
+        P.loads(base + DEADBEAT[DEADBEAT.index("[study]") :])
     assert e.value.key_path == "study.type" and "slip" in str(e.value)
-    spec = P.ModelSpec(type="actuated", m=80.0, k=11000.0, l0=1.0, w_max=6.0,
-                       takeoff="axial_force")
+    spec = P.ModelSpec(type="actuated", m=80.0, k=11000.0, l0=1.0, w_max=6.0, takeoff="axial_force")
     leg = spec.build()
     assert (leg.w_max, leg.takeoff) == (6.0, "axial_force")
     assert spec.describe()["takeoff"] == "axial_force"
@@ -153,9 +197,19 @@ class _EchoOptions(Schema):
 def _echo(ctx):
     g = ctx.options.inner.gain
     ev = [EventState(float(i), g * i, 1.0, 2.0, 0.0) for i in range(ctx.options.n + 1)]
-    return studies.StudyOutput("ok", "", "vlo", ev, [{"u": g * i} for i in range(ctx.options.n)],
-                               None, [], {"iterations": 3}, {"echo": [{"a": 1}]}, {},
-                               {"small": ctx.small})
+    return studies.StudyOutput(
+        "ok",
+        "",
+        "vlo",
+        ev,
+        [{"u": g * i} for i in range(ctx.options.n)],
+        None,
+        [],
+        {"iterations": 3},
+        {"echo": [{"a": 1}]},
+        {},
+        {"small": ctx.small},
+    )
 
 
 @pytest.fixture
@@ -167,8 +221,10 @@ def echo_study():
 
 def test_a_study_registered_elsewhere_runs_through_solve(echo_study, tmp_path, monkeypatch):
     f = tmp_path / "echo.toml"
-    text = ('[model]\ntype = "bslip"\nm = 80.0\nk = 16500.0\nl0 = 1.0\n\n[study]\n'
-            'type = "test_echo"\nn = 3\n\n[study.inner]\ngain = 0.5\n')
+    text = (
+        '[model]\ntype = "bslip"\nm = 80.0\nk = 16500.0\nl0 = 1.0\n\n[study]\n'
+        'type = "test_echo"\nn = 3\n\n[study.inner]\ngain = 0.5\n'
+    )
     f.write_text(text)
     monkeypatch.setenv("SLIPOC_SMALL", "1")
     assert main(["solve", str(f), "--out", str(tmp_path / "o"), "--no-plot"]) == 0
@@ -185,9 +241,12 @@ def test_a_study_registered_elsewhere_runs_through_solve(echo_study, tmp_path, m
 
 def test_failed_study_exits_1_and_still_writes(tmp_path):
     f = tmp_path / "hard.toml"
-    f.write_text((PROBLEMS / "running_ocp_speed_change.toml").read_text()
-                 .replace('terminal = "soft"', 'terminal = "hard"\nmax_iter = 60')
-                 .replace("stiffness = [750.0, 7500.0]", "stiffness = [1400.0, 1600.0]"))
+    f.write_text(
+        (PROBLEMS / "running_ocp_speed_change.toml")
+        .read_text()
+        .replace('terminal = "soft"', 'terminal = "hard"\nmax_iter = 60')
+        .replace("stiffness = [750.0, 7500.0]", "stiffness = [1400.0, 1600.0]")
+    )
     assert main(["solve", str(f), "--out", str(tmp_path / "o"), "--no-plot", "--quiet"]) == 1
     doc = json.loads((tmp_path / "o" / "results.json").read_text())
     assert doc["status"] != "ok" and "IPOPT" in doc["reason"]
@@ -199,15 +258,17 @@ def test_docs_hold_the_generated_references_of_every_study():
     markers and equals the text generated from the classes (every registered study)."""
     doc = (ROOT / "docs" / "problem-files.md").read_text(encoding="utf-8")
     assert P.update_docs(doc) == doc, (
-        "docs/problem-files.md is out of date: run python -c \"import slipoc.problem as p, "
+        'docs/problem-files.md is out of date: run python -c "import slipoc.problem as p, '
         "pathlib; f = pathlib.Path('docs/problem-files.md'); "
-        "f.write_text(p.update_docs(f.read_text()))\"")
+        'f.write_text(p.update_docs(f.read_text()))"'
+    )
     from slipoc import studies
+
     for name, st in studies.load_all().items():
         if st.table == "study":
             assert f'### [study] type = "{name}"' in doc, name
         else:  # the simulation types: their [simulation] table, by model.type
-            assert f"### [simulation] with model.type = \"{st.models[0]}\"" in doc, name
+            assert f'### [simulation] with model.type = "{st.models[0]}"' in doc, name
     for key in ("study", "target", "solver", "extra"):
         assert f"`{key}`" in doc
 
@@ -221,12 +282,14 @@ def test_a_lost_docs_marker_is_an_error():
 
 def _tiny_fig3(tmp_path, zeta_n=2):
     text = (PROBLEMS / "seed000_fig3.toml").read_text()
-    for axis, new in (("apex_speed", "{ low = 3.0, high = 3.0, n = 1 }"),
-                      ("target_speed", "{ low = 3.5, high = 3.5, n = 1 }"),
-                      ("apex_height", "{ low = 1.6, high = 1.6, n = 1 }"),
-                      ("target_height", "{ low = 1.7, high = 1.7, n = 1 }"),
-                      ("k", "{ low = 1500.0, high = 1500.0, n = 1 }"),
-                      ("zeta0", f"{{ low = 0.0, high = 0.3, n = {zeta_n} }}")):
+    for axis, new in (
+        ("apex_speed", "{ low = 3.0, high = 3.0, n = 1 }"),
+        ("target_speed", "{ low = 3.5, high = 3.5, n = 1 }"),
+        ("apex_height", "{ low = 1.6, high = 1.6, n = 1 }"),
+        ("target_height", "{ low = 1.7, high = 1.7, n = 1 }"),
+        ("k", "{ low = 1500.0, high = 1500.0, n = 1 }"),
+        ("zeta0", f"{{ low = 0.0, high = 0.3, n = {zeta_n} }}"),
+    ):
         start = text.index(f"\n{axis} = {{") + 1
         end = text.index("}", start) + 1
         text = text[:start] + f"{axis} = {new}" + text[end:]
@@ -287,17 +350,29 @@ def _replaying(ctx):
     """A study that 'plans' on target and whose exact replay is as the options say."""
     n, mode = ctx.options.n, ctx.options.inner.gain
     ev = [EventState(float(i), float(i), 1.5, 3.0, 0.0) for i in range(n + 1)]
-    replay = [{"t": float(i), "x": float(i), "y": 1.5 - 0.1 * i, "dx": 3.0 + 0.2 * i, "dy": 0.0}
-              for i in range(n + 1)]
+    replay = [
+        {"t": float(i), "x": float(i), "y": 1.5 - 0.1 * i, "dx": 3.0 + 0.2 * i, "dy": 0.0}
+        for i in range(n + 1)
+    ]
     extra = {"replay_status": "ok", "replay_reason": "", "replay_apex": replay}
     if mode == 1.0:  # the replay fell in its last stride
         extra.update(replay_status="fell", replay_reason=f"stride {n - 1}: fell")
         replay.pop()
     elif mode == 2.0:  # the replay "completed" with NaN
         replay[-1]["y"] = float("nan")
-    return studies.StudyOutput("ok", "", "apex", ev, [{"u": 0.1}] * n,
-                               [{"y": 1.5, "dx": 3.0}] * n, [], {"dynamics": "damped"}, {},
-                               {}, extra)
+    return studies.StudyOutput(
+        "ok",
+        "",
+        "apex",
+        ev,
+        [{"u": 0.1}] * n,
+        [{"y": 1.5, "dx": 3.0}] * n,
+        [],
+        {"dynamics": "damped"},
+        {},
+        {},
+        extra,
+    )
 
 
 @pytest.fixture
@@ -307,13 +382,17 @@ def replay_study():
     studies._REGISTRY.pop("test_replay", None)
 
 
-@pytest.mark.parametrize("mode,code,status", [(0.0, 0, "ok"), (1.0, 1, "fell"),
-                                              (2.0, 1, "non_finite")])
+@pytest.mark.parametrize(
+    "mode,code,status", [(0.0, 0, "ok"), (1.0, 1, "fell"), (2.0, 1, "non_finite")]
+)
 def test_the_summary_shows_planned_and_replayed_and_never_a_false_ok(
-        replay_study, tmp_path, capsys, mode, code, status):
+    replay_study, tmp_path, capsys, mode, code, status
+):
     f = tmp_path / "r.toml"
-    f.write_text('[model]\ntype = "slip"\nm = 1.0\nk = 1000.0\nl0 = 1.0\n\n[study]\n'
-                 f'type = "test_replay"\nn = 3\n\n[study.inner]\ngain = {mode}\n')
+    f.write_text(
+        '[model]\ntype = "slip"\nm = 1.0\nk = 1000.0\nl0 = 1.0\n\n[study]\n'
+        f'type = "test_replay"\nn = 3\n\n[study.inner]\ngain = {mode}\n'
+    )
     out = tmp_path / "o"
     assert main(["solve", str(f), "--out", str(out), "--no-plot"]) == code
     text = capsys.readouterr().out
@@ -322,8 +401,9 @@ def test_the_summary_shows_planned_and_replayed_and_never_a_false_ok(
     status_line = next(line for line in text.splitlines() if line.startswith("status: "))
     assert status_line.startswith(f"status: {status}")
     if mode == 0.0:
-        assert "max |replayed - planned|: 0.3 m in height (apex 3), 0.6 m/s in speed (apex 3)" \
-            in text
+        assert (
+            "max |replayed - planned|: 0.3 m in height (apex 3), 0.6 m/s in speed (apex 3)" in text
+        )
     else:
         assert "exact model" in status_line
     doc = json.loads((out / "results.json").read_text())

@@ -12,9 +12,16 @@ from slipoc.sim import sweep as sw
 
 
 def _cases():
-    return sw.grid(m=[1.0], k=[900.0, 1600.0], l0=[1.0], b=[0.0, 6.0], g=[9.81],
-                   apex_height=[1.3, 1.6], apex_speed=[2.0, 4.0],
-                   touchdown_angle=np.linspace(0.05, 0.4, 5))
+    return sw.grid(
+        m=[1.0],
+        k=[900.0, 1600.0],
+        l0=[1.0],
+        b=[0.0, 6.0],
+        g=[9.81],
+        apex_height=[1.3, 1.6],
+        apex_speed=[2.0, 4.0],
+        touchdown_angle=np.linspace(0.05, 0.4, 5),
+    )
 
 
 def test_parallel_equals_serial_and_single_strides():
@@ -25,7 +32,8 @@ def test_parallel_equals_serial_and_single_strides():
     np.testing.assert_array_equal(a["apex_y"], b["apex_y"])
     i = 13
     s = slipoc.SLIP(1.0, cases["k"][i], 1.0, cases["b"][i]).stride(
-        cases["apex_height"][i], cases["apex_speed"][i], cases["touchdown_angle"][i])
+        cases["apex_height"][i], cases["apex_speed"][i], cases["touchdown_angle"][i]
+    )
     assert a["status"][i] == s.status
     assert a["apex_x"][i] == s.apex.x if s.ok else np.isnan(a["apex_x"][i])
 
@@ -90,8 +98,18 @@ def test_seed000_grid_sizes_and_reduced_subset():
 
 
 def test_walking_row():
-    row = step_row({"m": 80.0, "k": 20000.0, "l0": 1.0, "b": 0.0, "g": 9.81,
-                       "vlo_height": 0.98, "vlo_speed": 1.0, "touchdown_angle": 0.3})
+    row = step_row(
+        {
+            "m": 80.0,
+            "k": 20000.0,
+            "l0": 1.0,
+            "b": 0.0,
+            "g": 9.81,
+            "vlo_height": 0.98,
+            "vlo_speed": 1.0,
+            "touchdown_angle": 0.3,
+        }
+    )
     assert row["status"] == "ok" and row["vlo_next_x"] == pytest.approx(row["x_fore"])
 
 

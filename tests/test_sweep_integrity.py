@@ -24,8 +24,13 @@ import numpy as np
 import pytest
 
 import slipoc
-from slipoc.errors import CheckpointWarning, InvalidParameterError, ManifestError, \
-    OutputConflictError, SlipocError
+from slipoc.errors import (
+    CheckpointWarning,
+    InvalidParameterError,
+    ManifestError,
+    OutputConflictError,
+    SlipocError,
+)
 from slipoc.rows import stride_row
 from slipoc.sim import sweep as sw
 
@@ -210,9 +215,11 @@ def _all_error_types():
 
 def _instance(cls):
     sig = inspect.signature(cls.__init__)
-    required = [p for p in list(sig.parameters.values())[1:]
-                if p.default is p.empty and p.kind in (p.POSITIONAL_ONLY,
-                                                       p.POSITIONAL_OR_KEYWORD)]
+    required = [
+        p
+        for p in list(sig.parameters.values())[1:]
+        if p.default is p.empty and p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
+    ]
     return cls(*[f"arg{i}" for i in range(len(required))]) if required else cls("message")
 
 
@@ -222,16 +229,16 @@ def test_every_slipoc_error_survives_a_pickle_round_trip(cls):
     err.extra = lambda: None  # an attribute pickle cannot take travels as its repr
     back = pickle.loads(pickle.dumps(err))
     assert type(back) is cls and str(back) == str(err) and back.args == err.args
-    assert {k: v for k, v in vars(back).items() if k != "extra"} == \
-        {k: v for k, v in vars(err).items() if k != "extra"}
+    assert {k: v for k, v in vars(back).items() if k != "extra"} == {
+        k: v for k, v in vars(err).items() if k != "extra"
+    }
     assert isinstance(back.extra, str)
 
 
 def test_problem_file_error_keeps_its_location_through_pickle():
     e = slipoc.ProblemFileError("out of range", "model.k", 12, "a.toml")
     back = pickle.loads(pickle.dumps(e))
-    assert (back.key_path, back.line, back.file, str(back)) == ("model.k", 12, "a.toml",
-                                                               str(e))
+    assert (back.key_path, back.line, back.file, str(back)) == ("model.k", 12, "a.toml", str(e))
 
 
 # -- worker processes -----------------------------------------------------------------------

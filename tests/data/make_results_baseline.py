@@ -82,57 +82,90 @@ def environment(root: pathlib.Path = ROOT) -> dict[str, str]:
     env.pop("SLIPOC_SMALL", None)  # --small is given explicitly for studies
     if root.resolve() != ROOT:  # an exported commit: its slipoc before the installed one
         env["PYTHONPATH"] = os.pathsep.join(
-            [str(root)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+            [str(root)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+        )
     return env
 
 
-def run(problem: pathlib.Path, out: pathlib.Path, root: pathlib.Path = ROOT
-        ) -> tuple[subprocess.CompletedProcess, float]:
+def run(
+    problem: pathlib.Path, out: pathlib.Path, root: pathlib.Path = ROOT
+) -> tuple[subprocess.CompletedProcess, float]:
     """Run ``problem`` (a file under ``root``) into ``out``; the process and its wall time [s]."""
     t0 = time.perf_counter()
-    proc = subprocess.run(command(problem, out, root), cwd=root, env=environment(root),
-                          capture_output=True, text=True, check=False)
+    proc = subprocess.run(
+        command(problem, out, root),
+        cwd=root,
+        env=environment(root),
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     return proc, time.perf_counter() - t0
 
 
 def _git(*args: str) -> str:
-    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True,
-                          check=True).stdout.strip()
+    return subprocess.run(
+        ["git", *args], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.strip()
 
 
 def export(commit: str, dest: pathlib.Path) -> pathlib.Path:
     """Write ``EXPORTED`` of ``commit`` into ``dest``; check that a run imports it there."""
-    archive = subprocess.run(["git", "archive", "--format=tar", commit, *EXPORTED], cwd=ROOT,
-                             capture_output=True, check=True).stdout
+    archive = subprocess.run(
+        ["git", "archive", "--format=tar", commit, *EXPORTED],
+        cwd=ROOT,
+        capture_output=True,
+        check=True,
+    ).stdout
     dest.mkdir(parents=True, exist_ok=True)
     subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
-    where = subprocess.run([sys.executable, "-c", "import slipoc; print(slipoc.__file__)"],
-                           cwd=dest, env=environment(dest), capture_output=True, text=True,
-                           check=True).stdout.strip()
+    where = subprocess.run(
+        [sys.executable, "-c", "import slipoc; print(slipoc.__file__)"],
+        cwd=dest,
+        env=environment(dest),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
     if not pathlib.Path(where).resolve().is_relative_to(dest.resolve()):
         raise RuntimeError(f"the exported slipoc is not the one imported ({where})")
     return dest
 
 
 def _versions(root: pathlib.Path) -> dict[str, str]:
-    code = ("import json, platform, casadi, numpy, slipoc; print(json.dumps({"
-            "'python': platform.python_version(), 'casadi': casadi.__version__, "
-            "'numpy': numpy.__version__, 'slipoc': getattr(slipoc, '__version__', '?')}))")
-    return json.loads(subprocess.run([sys.executable, "-c", code], cwd=root,
-                                     env=environment(root), capture_output=True, text=True,
-                                     check=True).stdout)
+    code = (
+        "import json, platform, casadi, numpy, slipoc; print(json.dumps({"
+        "'python': platform.python_version(), 'casadi': casadi.__version__, "
+        "'numpy': numpy.__version__, 'slipoc': getattr(slipoc, '__version__', '?')}))"
+    )
+    return json.loads(
+        subprocess.run(
+            [sys.executable, "-c", code],
+            cwd=root,
+            env=environment(root),
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("stems", nargs="*", help="problem stems to regenerate (default: all)")
-    ap.add_argument("--commit", default="HEAD",
-                    help="the commit whose slipoc/ and problems/ are run, exported into a "
-                         "scratch folder so that the working tree plays no part "
-                         "(default: HEAD)")
-    ap.add_argument("--worktree", action="store_true",
-                    help="run the working tree instead (refused if slipoc/ or problems/ "
-                         "have uncommitted changes, unless --allow-dirty)")
+    ap.add_argument(
+        "--commit",
+        default="HEAD",
+        help="the commit whose slipoc/ and problems/ are run, exported into a "
+        "scratch folder so that the working tree plays no part "
+        "(default: HEAD)",
+    )
+    ap.add_argument(
+        "--worktree",
+        action="store_true",
+        help="run the working tree instead (refused if slipoc/ or problems/ "
+        "have uncommitted changes, unless --allow-dirty)",
+    )
     ap.add_argument("--allow-dirty", action="store_true", help="see --worktree")
     a = ap.parse_args(argv)
 
@@ -141,8 +174,12 @@ def main(argv: list[str] | None = None) -> int:
         if a.worktree:
             dirty = _git("status", "--porcelain", "--", *EXPORTED)
             if dirty and not a.allow_dirty:
-                print("uncommitted changes (a baseline records a commit):\n" + dirty
-                      + "\nuse --allow-dirty to run them anyway", file=sys.stderr)
+                print(
+                    "uncommitted changes (a baseline records a commit):\n"
+                    + dirty
+                    + "\nuse --allow-dirty to run them anyway",
+                    file=sys.stderr,
+                )
                 return 2
             commit, root = _git("rev-parse", "HEAD"), ROOT
         else:
@@ -152,8 +189,9 @@ def main(argv: list[str] | None = None) -> int:
         return _generate(a.stems, root, commit, bool(dirty), scratch)
 
 
-def _generate(stems: list[str], root: pathlib.Path, commit: str, dirty: bool,
-              scratch: pathlib.Path) -> int:
+def _generate(
+    stems: list[str], root: pathlib.Path, commit: str, dirty: bool, scratch: pathlib.Path
+) -> int:
     files = {p.stem: p for p in problem_files(root)}
     unknown = [s for s in stems if s not in files]
     if unknown:
@@ -185,20 +223,27 @@ def _generate(stems: list[str], root: pathlib.Path, commit: str, dirty: bool,
                 kept.append(table.name)
             else:
                 skipped.append(table.name)
-        shown = ["slipoc"] + ["<out>" if c == str(out) else c
-                              for c in command(files[stem], out, root)[3:]]
-        problems[stem] = {"kind": kind(files[stem]), "commit": commit,
-                          "uncommitted_changes": dirty, "command": " ".join(shown),
-                          "exit_code": proc.returncode, "wall_s": round(wall, 2),
-                          "csv": kept, "csv_skipped_large": skipped}
+        shown = ["slipoc"] + [
+            "<out>" if c == str(out) else c for c in command(files[stem], out, root)[3:]
+        ]
+        problems[stem] = {
+            "kind": kind(files[stem]),
+            "commit": commit,
+            "uncommitted_changes": dirty,
+            "command": " ".join(shown),
+            "exit_code": proc.returncode,
+            "wall_s": round(wall, 2),
+            "csv": kept,
+            "csv_skipped_large": skipped,
+        }
     commits = {p["commit"] for p in problems.values()}
     manifest = {
         "about": "results.json (and the CSV tables < csv_max_bytes) of every "
-                 "problems/*.toml, written by tests/data/make_results_baseline.py (read its "
-                 "docstring before regenerating) and compared by "
-                 "tests/test_results_regression.py; `commit` is the commit run (each "
-                 "problem records its own), `code_commit` the last commit before it that "
-                 "changed slipoc/, problems/ or pyproject.toml",
+        "problems/*.toml, written by tests/data/make_results_baseline.py (read its "
+        "docstring before regenerating) and compared by "
+        "tests/test_results_regression.py; `commit` is the commit run (each "
+        "problem records its own), `code_commit` the last commit before it that "
+        "changed slipoc/, problems/ or pyproject.toml",
         "commit": commits.pop() if len(commits) == 1 else "mixed: see each problem",
         "uncommitted_changes": any(p["uncommitted_changes"] for p in problems.values()),
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
@@ -208,8 +253,9 @@ def _generate(stems: list[str], root: pathlib.Path, commit: str, dirty: bool,
         "problems": dict(sorted(problems.items())),
     }
     if not manifest["commit"].startswith("mixed"):
-        manifest["code_commit"] = _git("log", "-1", "--format=%H", manifest["commit"], "--",
-                                       *EXPORTED)
+        manifest["code_commit"] = _git(
+            "log", "-1", "--format=%H", manifest["commit"], "--", *EXPORTED
+        )
     MANIFEST.write_text(json.dumps(manifest, indent=2) + "\n")
     if failed:
         print(f"failed: {', '.join(failed)} (their baseline was left as it was)", file=sys.stderr)
