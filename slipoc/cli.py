@@ -26,7 +26,9 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from ._version import __version__
 from .errors import SlipocError
@@ -43,7 +45,7 @@ _FORCE_HELP = (
 )
 
 
-def _out_folder(args, problem: Problem) -> str:
+def _out_folder(args: argparse.Namespace, problem: Problem) -> str:
     """--out, else [output] dir, else out/<FILE stem> (an empty --out is refused later)."""
     if args.out is not None:
         return args.out
@@ -76,7 +78,7 @@ def _interrupted(tx: OutputTransaction | None) -> int:
     return 130
 
 
-def _run(args, work) -> int:
+def _run(args: argparse.Namespace, work: Callable[[Problem, OutputTransaction], Any]) -> int:
     """Load FILE, open its output transaction, run ``work(problem, tx)``, commit.
 
     The output folder is refused or found unwritable before ``work`` starts;
@@ -107,10 +109,10 @@ def _run(args, work) -> int:
     return 0 if ok else 1
 
 
-def _cmd_solve(args) -> int:
+def _cmd_solve(args: argparse.Namespace) -> int:
     """``slipoc solve FILE`` (and its alias ``simulate``): any problem file."""
 
-    def work(problem, tx):
+    def work(problem: Problem, tx: OutputTransaction) -> Any:
         return run_problem(
             problem,
             tx,
@@ -122,7 +124,7 @@ def _cmd_solve(args) -> int:
     return _run(args, work)
 
 
-def _add_run_parser(sub, name: str, help_text: str) -> None:
+def _add_run_parser(sub: Any, name: str, help_text: str) -> None:
     v = sub.add_parser(
         name,
         help=help_text,
@@ -163,7 +165,7 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``slipoc`` command; returns the exit code.
 
     Every :class:`~slipoc.SlipocError` becomes one line on stderr and exit

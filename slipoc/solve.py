@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -38,7 +39,7 @@ def solve(
     out_dir: Path | None = None,
     small: bool | None = None,
     progress: bool = True,
-):
+) -> tuple[Any, float]:
     """Run a validated problem's registered study (``[study]`` or ``[simulation]``).
 
     Returns ``(StudyOutput, wall_time_s)``; a simulation's output is a
@@ -62,21 +63,21 @@ def solve(
     return output, time.perf_counter() - t0
 
 
-def replayed_sequence(output) -> list | None:
+def replayed_sequence(output: Any) -> list | None:
     """The exact-model replay of a study's inputs (``extra["replay_apex"]``), if it has one."""
     extra = output.extra if isinstance(output.extra, dict) else {}
     replay = extra.get("replay_apex")
     return list(replay) if isinstance(replay, (list, tuple)) else None
 
 
-def _nonfinite(values) -> bool:
+def _nonfinite(values: Any) -> bool:
     return any(
         isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not math.isfinite(v)
         for v in values
     )
 
 
-def overall_status(output) -> tuple[str, str]:
+def overall_status(output: Any) -> tuple[str, str]:
     """``(status, reason)`` of a solve: ``"ok"`` only if everything it reports is.
 
     The study's own status if it failed; ``"non_finite"`` if its event sequence
@@ -105,7 +106,7 @@ def overall_status(output) -> tuple[str, str]:
     return output.status, output.reason
 
 
-def replay_deviation(output) -> dict | None:
+def replay_deviation(output: Any) -> dict | None:
     """Largest |replayed - planned| in height and speed, with the event index of each."""
     replay = replayed_sequence(output)
     if not replay:
