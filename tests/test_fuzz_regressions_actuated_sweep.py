@@ -444,3 +444,19 @@ def test_a_deleted_manifest_with_no_chunk_left_is_a_fresh_sweep(tmp_path):
     assert _CALLS["n"] == 4 + 1
     assert rows["apex_height"].tolist() == [1.2, 1.3, 1.4, 1.5]
     assert sorted(os.listdir(out)) == [f"chunk_{i:06d}.npz" for i in range(4)] + ["manifest.json"]
+
+
+def test_an_actuated_run_over_the_dense_sample_budget_keeps_its_events():
+    """A dense_dt that would need more than MAX_DENSE_SAMPLES samples for the run: the status
+    says so (too_many_samples), the events are kept and nothing is allocated for samples."""
+    import dataclasses
+
+    from slipoc.actuated_slip import ActuatedSLIP, FlightState
+
+    leg = ActuatedSLIP(m=80.0, k=11000.0, l0=1.0)
+    leg.tolerances = dataclasses.replace(leg.tolerances, dense_dt=1e-7)
+    res = leg.simulate(
+        FlightState.apex(1.02, 4.5, theta=0.52), None, 2.0, stop_at="apex", stop_count=1, dense=True
+    )
+    assert res.status == "too_many_samples" and res.trajectory is None
+    assert res.events and "MAX_DENSE_SAMPLES" in res.reason

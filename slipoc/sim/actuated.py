@@ -61,7 +61,7 @@ from .actuated_laws import (
     StanceView,
     _Law,
 )
-from .engine import Tolerances
+from .engine import DenseSampler, DenseSamplingError, Tolerances
 
 __all__ = [
     "ActuatedEvent",
@@ -85,6 +85,8 @@ STATUSES = {
     "piecewise polynomial is not defined at the current time",
     "too_many_events": "more events than max_events (a chattering law?)",
     "integration_failed": "the integrator's step size underflowed",
+    "too_many_samples": "the dense trajectory would need more samples than the budget "
+    "(slipoc.sim.engine.MAX_DENSE_SAMPLES); the events are kept, the trajectory is not",
 }
 
 _HOP = 1e-7  # [s] an event just handled is ignored this long, so it cannot re-fire
@@ -285,7 +287,14 @@ class _Run:
             phase += 1
         self.res.stats["wall_time"] = time.perf_counter() - t0
         if self.dense:
-            self.res.trajectory = self._trajectory()
+            try:
+                self.res.trajectory = self._trajectory()
+            except DenseSamplingError as exc:  # one budget per run, as the other simulators
+                self.res.trajectory = None
+                if self.res.status == "ok":
+                    self.res.status, self.res.reason = "too_many_samples", str(exc)
+                else:
+                    self.res.reason = f"{self.res.reason} (no dense samples: {exc})"
         return self.res
 
     def _phase(self, phase, kind, x, t, foot, pending):
@@ -490,6 +499,8 @@ class _Run:
         phases = []
         dt = self.tol.dense_dt
         recs = [r for r in self.records if r[5]]  # zero-length segments have no steps
+        if recs:  # the whole run's samples, counted before any is computed
+            DenseSampler(dt).count(recs[-1][4] - recs[0][2])
         for i, (ph, kind, t0, ta, tb, steps, p) in enumerate(recs):
             last = i + 1 == len(recs) or recs[i + 1][0] != ph
             n0, n1 = math.floor((ta - t0) / dt) + 1, math.ceil((tb - t0) / dt)
