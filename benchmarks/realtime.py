@@ -183,7 +183,7 @@ def regulator_row(n: int) -> dict:
 
 
 def stance_qp_row(n: int) -> dict:
-    from slipoc.control.flat import SEED003, desired_takeoff, seed003_touchdown
+    from slipoc.control.flat import SEED003, chen2020_touchdown, desired_takeoff
     from slipoc.ocp.flat_qp import StanceQP
     from slipoc.ocp.flat_qp_function import flat_qp_function
 
@@ -195,7 +195,7 @@ def stance_qp_row(n: int) -> dict:
     rng = np.random.default_rng(5)
     t_py, t_c, diff, same = [], [], 0.0, 0
     for _ in range(n):
-        xs = seed003_touchdown(angle_offset=rng.uniform(-0.1, 0.1))
+        xs = chen2020_touchdown(angle_offset=rng.uniform(-0.1, 0.1))
         xs *= [1.0, rng.uniform(0.8, 1.2), 1.0, rng.uniform(0.8, 1.2)]
         u0 = (rng.uniform(-0.03, 0.03), rng.uniform(-100.0, 100.0))
         t0 = time.perf_counter()

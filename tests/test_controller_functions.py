@@ -231,11 +231,11 @@ def _flat_case():
 def flat_draws(n, seed):
     """seed003's touchdowns (Chen 2020 s.IV: neutral angle +- 0.1 rad), speeds disturbed by
     20 %, with the inputs a re-plan starts from."""
-    from slipoc.control.flat import seed003_touchdown
+    from slipoc.control.flat import chen2020_touchdown
 
     rng = np.random.default_rng(seed)
     for _ in range(n):
-        xs = seed003_touchdown(angle_offset=rng.uniform(-0.1, 0.1))
+        xs = chen2020_touchdown(angle_offset=rng.uniform(-0.1, 0.1))
         xs *= [1.0, rng.uniform(0.8, 1.2), 1.0, rng.uniform(0.8, 1.2)]
         yield xs, (rng.uniform(-0.03, 0.03), rng.uniform(-100.0, 100.0))
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import slipoc
-from slipoc.grids import SEED000_AXES, seed000_grid, seed000_size
+from slipoc.grids import ANKARALI2010_AXES, ankarali2010_grid, ankarali2010_size
 from slipoc.rows import step_row, stride_row
 from slipoc.sim import sweep as sw
 
@@ -89,10 +89,10 @@ def test_unequal_columns_rejected():
 
 
 def test_seed000_grid_sizes_and_reduced_subset():
-    assert seed000_size() == 94248
-    assert [len(v) for v in SEED000_AXES.values()] == [9, 7, 8, 17, 11]
-    g = seed000_grid(reduced=True, workers=1)
-    assert len(g["k"]) == seed000_size(reduced=True) == 675
+    assert ankarali2010_size() == 94248
+    assert [len(v) for v in ANKARALI2010_AXES.values()] == [9, 7, 8, 17, 11]
+    g = ankarali2010_grid(reduced=True, workers=1)
+    assert len(g["k"]) == ankarali2010_size(reduced=True) == 675
     assert np.allclose(g["touchdown_angle"], g["theta_neutral"] + g["theta_rel"])
     assert np.allclose(g["b"], 2 * g["zeta0"] * np.sqrt(g["k"]))
 

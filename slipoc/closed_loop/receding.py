@@ -45,7 +45,9 @@ import numpy as np
 
 from ..models.inputs import ChosenInputs
 from ..ocp.gait import GaitOCP, StrideHeights, stack
-from ..options import Count, Flag, Number, Text, documented, param
+from ..ocp.gait.catalog import ApexTracking
+from ..ocp.gait.settings import GaitOCPOptions
+from ..options import Count, Flag, Number, Text, documented, field_of, param
 from .api import Decision, Observation
 
 _NONNEG = Number(0.0)
@@ -64,16 +66,15 @@ class RecedingHorizonOptions(ChosenInputs):
         Text(("geyer", "damped", "improved")),
         "damped",
     )
-    weight_height: float = param("Weight of the apex height error.", _NONNEG, 1.0, unit="1/m^2")
-    weight_speed: float = param("Weight of the apex speed error.", _NONNEG, 1.0, unit="s^2/m^2")
+    # declared once: the apex-tracking cost of the gait OCP's catalog
+    weight_height: float = field_of(ApexTracking, "weight_height")
+    weight_speed: float = field_of(ApexTracking, "weight_speed")
     weight_stiffness: float = param(
         "Weight of the relative stiffness input (k_d / k - 1)^2.", _NONNEG, 1e-4
     )
     max_iter: int = param("SQP iterations per solve.", Count(1000), 50)
     tol: float = param("SQP tolerance (primal and dual).", Number(0.0, low_open=True), 1e-8)
-    feasibility_tol: float = param(
-        'Largest constraint violation of a plan called "ok".', Number(0.0, low_open=True), 1e-6
-    )
+    feasibility_tol: float = field_of(GaitOCPOptions, "feasibility_tol")  # the OCP's own
     offset_gain: float = param(
         "Gain of the apex offset estimate (0: off; 1: the last prediction error in full): "
         "offset-free tracking of a plant that differs from the plan.",

@@ -578,12 +578,12 @@ def _stance_qp():
 
 def _stance_qp_sample(rng, n):
     """seed003's touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %) and its target."""
-    from ..control.flat import SEED003, desired_takeoff, seed003_touchdown
+    from ..control.flat import SEED003, chen2020_touchdown, desired_takeoff
 
     c = SEED003
     p = np.array([c["m"], c["k"], c["l0"], c["g"]])
     xs = np.column_stack(
-        [seed003_touchdown(angle_offset=a) for a in rng.uniform(-0.1, 0.1, n)]
+        [chen2020_touchdown(angle_offset=a) for a in rng.uniform(-0.1, 0.1, n)]
     ) * np.vstack([np.ones(n), rng.uniform(0.8, 1.2, n), np.ones(n), rng.uniform(0.8, 1.2, n)])
     u0 = np.vstack([rng.uniform(-0.03, 0.03, n), rng.uniform(-100.0, 100.0, n)])
     target = desired_takeoff(*p, *c["target_apex"])[0]

@@ -200,7 +200,15 @@ def load_all() -> dict[str, StudyType]:
     """
     for name in STUDY_MODULES:
         importlib.import_module(name)
-    return dict(_REGISTRY)
+    # In STUDY_MODULES order, whichever module a caller imported first: the generated docs
+    # and the error messages must not depend on import order.
+    position = {m: i for i, m in enumerate(STUDY_MODULES)}
+    names = list(_REGISTRY)
+    ordered = sorted(
+        names,
+        key=lambda n: (position.get(_REGISTRY[n].run.__module__, len(position)), names.index(n)),
+    )
+    return {n: _REGISTRY[n] for n in ordered}
 
 
 def get(name: str) -> StudyType:
