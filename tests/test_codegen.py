@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import subprocess
 import warnings
@@ -79,7 +80,7 @@ def test_catalog_has_the_issue_names_and_documents_every_argument():
         text = "\n".join(doc)
         assert "undocumented" not in text and "[?" not in text and "?]" not in text, n
         # One element line per value, each with its unit.
-        elements = [s for s in doc if s.lstrip().startswith("[")]
+        elements = [s for s in doc if re.match(r"\s*\[\d+\] ", s)]  # "[3] name  [unit]"
         assert len(elements) == sum(f.nnz_in(i) for i in range(f.n_in())) + sum(
             f.nnz_out(i) for i in range(f.n_out())
         ), n
