@@ -95,9 +95,10 @@ def test_a_dask_sweep_equals_a_local_one_row_for_row(client, reference, tmp_path
 
 
 def logging_row(case, log: str):
-    """``transition_row``, appending the case it computes to ``log`` (one line per run)."""
+    """``transition_row``, appending the case it computes and the process that computes it
+    to ``log`` (one line per run)."""
     with open(log, "a") as f:
-        f.write(f"{case['apex_height']!r} {case['touchdown_angle']!r}\n")
+        f.write(f"{case['apex_height']!r} {case['touchdown_angle']!r} {os.getpid()}\n")
     return transition_row(case)
 
 
@@ -126,10 +127,22 @@ def test_a_worker_killed_mid_run_costs_only_its_chunks(client, reference, tmp_pa
     # What the kill cost: the cases run twice are those of the few chunks the dead worker
     # held or had finished but not yet handed over (the driver's own first-case check is
     # one more run), not the sweep.
-    runs = log.read_text().splitlines()
-    again = len(runs) - 1 - N
-    print(f"cases run again after the kill: {again}")
-    assert len(set(runs)) == N and 0 <= again <= 3 * CHUNK, again
+    # Every case runs at least once, and a case that ran more than once (beyond the driver's
+    # own first-case check) first ran in the killed worker: its chunk's result died with it.
+    # How many chunks that is depends on how many results the dead worker still held (Dask
+    # keeps a finished task's result on its worker until the driver fetches it).
+    runs = [line.rsplit(" ", 1) for line in log.read_text().splitlines()]
+    cases = [c for c, _ in runs]
+    assert len(set(cases)) == N
+    driver = os.getpid()
+    first: dict[str, str] = {}
+    for c, pid in runs:
+        if int(pid) != driver:
+            first.setdefault(c, pid)
+    again = [c for c, pid in runs if int(pid) != driver and first[c] != pid]
+    print(f"cases run again after the kill: {len(again)}")
+    assert all(int(first[c]) == killed[0] for c in again), "a chunk the kill did not cost ran twice"
+    assert len(again) < N // 2  # a kill mid-run costs some chunks, not the sweep
     client.wait_for_workers(1, timeout=60)  # the nanny restarts it
 
 
