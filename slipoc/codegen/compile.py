@@ -103,6 +103,40 @@ def _warn(msg: str):
     warnings.warn(msg, RuntimeWarning, stacklevel=3)
 
 
+def build_library(
+    f: ca.Function,
+    target: pathlib.Path,
+    cc: str,
+    flags=DEFAULT_FLAGS,
+    *,
+    jacobian: bool = False,
+    extra_source: str = "",
+) -> pathlib.Path:
+    """Generate ``f``'s C (plus ``extra_source``, appended to the same file: a hand-written
+    driver over the generated Function) and compile it to the shared library ``target``.
+
+    Built in a scratch folder and moved into place with ``os.replace``: concurrent workers
+    may build the same library, and a reader never loads half a file. Raises
+    ``OSError`` / ``subprocess.CalledProcessError`` when the build fails.
+    """
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="slipoc_cg_") as tmp:
+        src = generate_source(f, tmp, jacobian=jacobian)
+        if extra_source:
+            src.write_text(src.read_text() + extra_source)
+        lib = pathlib.Path(tmp) / f"{f.name()}.so"
+        subprocess.run(
+            [cc, *flags, "-o", str(lib), str(src), "-lm"],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        part = target.with_suffix(f".{os.getpid()}.part")
+        shutil.copyfile(lib, part)
+        os.replace(part, target)
+    return target
+
+
 def compile_function(f: ca.Function, flags=DEFAULT_FLAGS, *, jacobian: bool = False) -> ca.Function:
     """``f`` compiled to C and loaded back (``casadi.external``); ``f`` itself on failure.
 
@@ -147,20 +181,7 @@ def compile_function(f: ca.Function, flags=DEFAULT_FLAGS, *, jacobian: bool = Fa
             )
             return f
         try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(prefix="slipoc_cg_") as tmp:
-                src = generate_source(f, tmp, jacobian=jacobian)
-                lib = pathlib.Path(tmp) / f"{name}.so"
-                subprocess.run(
-                    [cc, *flags, "-o", str(lib), str(src), "-lm"],
-                    check=True,
-                    capture_output=True,
-                    text=True,
-                )
-                # Atomic: concurrent workers may compile the same Function.
-                part = target.with_suffix(f".{os.getpid()}.part")
-                shutil.copyfile(lib, part)
-                os.replace(part, target)
+            build_library(f, target, cc, flags, jacobian=jacobian)
         except (OSError, subprocess.CalledProcessError, RuntimeError) as e:
             detail = getattr(e, "stderr", "") or str(e)
             _warn(

@@ -24,16 +24,13 @@ from __future__ import annotations
 
 import ctypes
 import os
-import pathlib
-import shutil
 import subprocess
-import tempfile
 
 import casadi as ca
 import numpy as np
 
-from ..codegen.compile import DEFAULT_FLAGS, cache_dir, cache_key, compiler, generate_source
-from .engine import _M, PhaseOutcome
+from ..codegen.compile import DEFAULT_FLAGS, build_library, cache_dir, cache_key, compiler
+from .engine import _M, PhaseOutcome, event_spec
 
 #: Failure reasons by status code (the Python loop's wording).
 FAILURES = {
@@ -256,19 +253,14 @@ class CompiledPhase:
         self._int_addr = tuple(ad(self._ints) + k * self._ints.itemsize for k in range(3))
 
     def _spec(self, events):
+        """The engine's event spec (:func:`~slipoc.sim.engine.event_spec`), as C arrays."""
         key = tuple(events)
         spec = self._specs.get(key)
         if spec is None:
-            comps = [(int(c), int(d)) for c, d in events]
-            if len({c for c, _ in comps}) != len(comps):
-                raise ValueError(f"an event component is listed twice: {comps}")
-            rise, fall = np.zeros(self.ng), np.zeros(self.ng)
-            for c, dd in comps:
-                rise[c] = dd >= 0
-                fall[c] = dd <= 0
+            comps, rise, fall = event_spec(events, self.ng)
             arrays = (
                 np.array([c for c, _ in comps], dtype=np.intc),
-                np.array([dd for _, dd in comps], dtype=np.intc),
+                np.array([d for _, d in comps], dtype=np.intc),
                 rise,
                 fall,
             )
@@ -336,29 +328,16 @@ def compiled_phase(step_function: ca.Function, nx: int, ng: int) -> CompiledPhas
         cc = compiler()
         if cc is None:
             return None
+        driver = DRIVER_C % {
+            "M": _M,
+            "N_ARG": max(step_function.sz_arg(), 6),
+            "N_RES": max(step_function.sz_res(), 6),
+            "STEP": name,
+            "NX": nx,
+            "NG": ng,
+        }
         try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(prefix="slipoc_drv_") as tmp:
-                src = generate_source(step_function, tmp)
-                driver = DRIVER_C % {
-                    "M": _M,
-                    "N_ARG": max(step_function.sz_arg(), 6),
-                    "N_RES": max(step_function.sz_res(), 6),
-                    "STEP": name,
-                    "NX": nx,
-                    "NG": ng,
-                }
-                src.write_text(src.read_text() + driver)
-                lib = pathlib.Path(tmp) / f"{name}_driver.so"
-                subprocess.run(
-                    [cc, *flags, "-o", str(lib), str(src), "-lm"],
-                    check=True,
-                    capture_output=True,
-                    text=True,
-                )
-                part = target.with_suffix(f".{os.getpid()}.part")
-                shutil.copyfile(lib, part)
-                os.replace(part, target)  # atomic: concurrent workers may build it too
+            build_library(step_function, target, cc, flags, extra_source=driver)
         except (OSError, subprocess.CalledProcessError):
             return None
     out = CompiledPhase(ctypes.CDLL(str(target)), nx, ng)

@@ -200,6 +200,20 @@ def _crosses(a: float, b: float, direction: int) -> bool:
     return (direction >= 0 and a < 0.0 <= b) or (direction <= 0 and a > 0.0 >= b)
 
 
+def event_spec(events, ng: int) -> tuple[list[tuple[int, int]], np.ndarray, np.ndarray]:
+    """``(components, rise, fall)`` of a phase's ``(component, direction)`` events: the
+    0/1 masks of the fused step's ``rise``/``fall`` inputs (used by the Python loop and the
+    C driver alike). A component listed twice is a ValueError."""
+    comps = [(int(c), int(d)) for c, d in events]
+    if len({c for c, _ in comps}) != len(comps):
+        raise ValueError(f"an event component is listed twice: {comps}")
+    rise, fall = np.zeros(ng), np.zeros(ng)
+    for c, d in comps:
+        rise[c] = d >= 0
+        fall[c] = d <= 0
+    return comps, rise, fall
+
+
 @dataclass
 class PhaseOutcome:
     """Result of integrating one phase until its first event (or ``t_max``).
@@ -357,14 +371,7 @@ class Stepper:
         key = tuple(events)
         spec = self._specs.get(key)
         if spec is None:
-            comps = [(int(c), int(d)) for c, d in events]
-            if len({c for c, _ in comps}) != len(comps):
-                raise ValueError(f"an event component is listed twice: {comps}")
-            rise, fall = np.zeros(self.ng), np.zeros(self.ng)
-            for c, d in comps:
-                rise[c] = d >= 0
-                fall[c] = d <= 0
-            spec = self._specs[key] = (comps, rise, fall)
+            spec = self._specs[key] = event_spec(events, self.ng)
         comps, rin[:], fin[:] = spec
         x = np.array(x0, dtype=float)
         t = float(t0)
