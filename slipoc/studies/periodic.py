@@ -24,10 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import options as opt
+from ..slip import SLIP
 from . import StudyOutput, StudyType, register
 
 _POS = opt.Number(0.0, low_open=True)
-METHODS = ("exact", "geyer", "damped", "improved")
+METHODS = SLIP.METHODS  # the running facade's stride methods
 _FAMILY_PARAMETERS = ("touchdown_angle", "k", "b", "decompression_stiffness", "energy")
 
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..options import Axis, AxisOf, Count, Number, Text, documented, field_of, param
 from ..results import EventState
+from ..slip import SLIP
 from ..viability import (
     CRITERIA,
     kernel_figure,
@@ -36,7 +37,7 @@ from .flat import FlatRoAOptions
 from .periodic import PeriodicGaitStudy
 
 _POS = Number(0.0, low_open=True)
-_METHODS = ("exact", "geyer", "damped", "improved")
+_METHODS = SLIP.METHODS  # the running facade's stride methods
 
 
 def _axis(kind: Any, low: float, high: float, n: int, doc: str, unit: str) -> Any:
