@@ -64,6 +64,7 @@ from .options import (
     reference,
 )
 from .studies.simulation import NeutralOffset, RunningSimulation, WalkingSimulation
+from .validation import MAX_MAGNITUDE, MIN_PARAMETER
 
 __all__ = [
     "Problem",
@@ -86,6 +87,9 @@ __all__ = [
 
 MODEL_TYPES = ("slip", "bslip", "actuated")
 _POSITIVE = Number(0.0, low_open=True)
+#: A model parameter: positive and inside the models' numerical domain (docs/conventions.md),
+#: so the file is refused at its line, not later by the model's constructor.
+_PARAMETER = Number(MIN_PARAMETER, MAX_MAGNITUDE)
 _NONNEGATIVE = Number(0.0)
 
 
@@ -101,9 +105,9 @@ class ModelSpec(Schema):
         "w_max, takeoff).",
         Text(MODEL_TYPES),
     )
-    m: float = param("Body mass.", _POSITIVE, unit="kg")
-    k: float = param("Leg stiffness (of each leg for bslip).", _POSITIVE, unit="N/m")
-    l0: float = param("Leg rest length.", _POSITIVE, unit="m")
+    m: float = param("Body mass.", _PARAMETER, unit="kg")
+    k: float = param("Leg stiffness (of each leg for bslip).", _PARAMETER, unit="N/m")
+    l0: float = param("Leg rest length.", _PARAMETER, unit="m")
     b: float | None = param(
         "Leg damping coefficient. Give b or zeta0, not both; neither means a lossless leg. "
         "The leg must be underdamped: b < 2 sqrt(m k).",
@@ -117,7 +121,7 @@ class ModelSpec(Schema):
         Number(0.0, 1.0, high_open=True),
         None,
     )
-    g: float = param("Gravitational acceleration.", _POSITIVE, 9.81, unit="m/s^2")
+    g: float = param("Gravitational acceleration.", _PARAMETER, 9.81, unit="m/s^2")
     w_max: float | None = param(
         "Actuated model only: bound on the swing-leg angular speed (default 2 pi).",
         _POSITIVE,
