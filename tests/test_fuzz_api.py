@@ -1178,13 +1178,13 @@ def _initial_bad(s, a):
             s = FlightState(**s)
     if isinstance(s, FlightState):
         return not (
-            all(verdict(getattr(s, n)) for n in ("x", "dx", "dy", "theta")) and positive(s.y)
+            all(bounded(getattr(s, n)) for n in ("x", "dx", "dy", "theta")) and positive(s.y)
         )
     if isinstance(s, StanceState):
         return not (
-            all(verdict(getattr(s, n)) for n in ("thetadot", "ldot", "foot_x"))
-            and verdict(s.theta, -PI2, PI2, True, True)
-            and verdict(s.l, a.collapse_length, low_open=True)
+            all(bounded(getattr(s, n)) for n in ("thetadot", "ldot", "foot_x"))
+            and bounded(s.theta, -PI2, PI2, True, True)
+            and bounded(s.l, a.collapse_length, low_open=True)
         )
     return True
 

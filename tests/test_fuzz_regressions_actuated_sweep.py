@@ -109,11 +109,22 @@ def test_actuated_maps_refuse_what_their_docstrings_exclude(leg, method, args):
         lambda a: a.to_flight(StanceState(0.1, 1e200, 1e200, 0.0)),
         lambda a: a.energy(StanceState(0.1, 1e200, 1e200, 0.0)),
         lambda a: a.state_from_flat(FlatOutputs(1e-200, 1e-200, 1e200, 1e200, 0.0, 0.0)),
+        lambda a: a.simulate(FlightState(0.0, 1.0, 2.1e153, 0.0), None, 0.25),
+        lambda a: a.simulate(StanceState(0.1, 0.0, 0.9, 1e10), None, 0.25),
     ],
 )
-def test_a_map_that_overflows_is_refused_not_returned_as_inf(leg, call):
-    with pytest.raises(InvalidParameterError, match="overflows"):
+def test_a_state_outside_the_numerical_domain_is_refused(leg, call):
+    """test_actuated_simulate_raises_only_slipoc_errors: an apex speed of 2.1e153 ran "ok"
+    with an infinite flight energy; every state field is now held to |v| <= 1e9."""
+    with pytest.raises(InvalidParameterError, match=r"1e\+09"):
         call(leg)
+
+
+def test_a_map_that_overflows_inside_the_domain_is_refused_not_returned_as_inf(leg):
+    # The mass 1e-200 m from the foot: r^2 underflows to 0 and the angle rate is 1/0.
+    flat = FlatOutputs(1e-200, 1e-200, 1e9, 1e9, 0.0, 0.0)
+    with pytest.raises(InvalidParameterError, match="overflows"):
+        leg.state_from_flat(flat)
 
 
 def test_the_maps_still_invert_each_other(leg):

@@ -4,7 +4,9 @@
 inputs, re-exported by :mod:`slipoc.actuated_slip` (their public home). Every
 method of :class:`slipoc.ActuatedSLIP` takes its states through the checks
 here (``check_stance``, ``check_flight``, ``check_flat``, ``check_vector``,
-``state_from_dict``), so that a state outside its documented domain is an
+``state_from_dict``), so that a state outside its documented domain (which lies
+inside the numerical domain of docs/conventions.md: every number of magnitude at
+most ``MAX_MAGNITUDE`` = 1e9, SI units) is an
 :class:`~slipoc.errors.InvalidParameterError`, never a TypeError or a NaN, and
 ``check_finite`` refuses a map's result that overflowed.
 """
@@ -19,7 +21,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..models import actuated as M
-from ..validation import check_real
+from ..validation import MAX_MAGNITUDE, check_bounded
 
 __all__ = [
     "StanceState",
@@ -41,8 +43,8 @@ class StanceState:
     """Stance state: leg angle theta [rad] (slipoc convention), its rate [rad/s],
     leg length l [m], its rate ldot [m/s], and the foot position foot_x [m].
 
-    The methods of :class:`slipoc.ActuatedSLIP` take finite real numbers with the mass
-    above the ground, ``theta`` in (-pi/2, pi/2), and ``l > 0`` (``simulate``:
+    The methods of :class:`slipoc.ActuatedSLIP` take finite real numbers of magnitude
+    at most 1e9 (the numerical domain) with the mass above the ground, ``theta`` in (-pi/2, pi/2), and ``l > 0`` (``simulate``:
     longer than the collapse length)."""
 
     theta: float
@@ -66,8 +68,8 @@ class FlightState:
     """Flight state: mass position x, y [m] and velocity dx, dy [m/s] (world frame),
     swing-leg angle theta [rad] (slipoc convention).
 
-    The methods of :class:`slipoc.ActuatedSLIP` take finite real numbers with the mass
-    above the ground (``y > 0``)."""
+    The methods of :class:`slipoc.ActuatedSLIP` take finite real numbers of magnitude
+    at most 1e9 (the numerical domain) with the mass above the ground (``y > 0``)."""
 
     x: float
     y: float
@@ -97,8 +99,8 @@ class FlatOutputs:
     """seed003's flat outputs: the vector from the foot to the mass, y1 forward and
     y2 up [m], and their first [m/s] and second [m/s^2] time derivatives.
 
-    :meth:`slipoc.ActuatedSLIP.state_from_flat` takes finite real numbers with the mass
-    above the foot (``y2 > 0``)."""
+    :meth:`slipoc.ActuatedSLIP.state_from_flat` takes finite real numbers of magnitude
+    at most 1e9 (the numerical domain) with the mass above the foot (``y2 > 0``)."""
 
     y1: float
     y2: float
@@ -117,7 +119,7 @@ class FlatInverse(NamedTuple):
 
 def check_vector(name: str, v, n: int | None) -> np.ndarray:
     """``v`` as a flat float array of ``n`` (None: one or more) finite real numbers."""
-    allowed = f"{n} finite real numbers" if n else "one or more finite real numbers"
+    allowed = (f"{n}" if n else "one or more") + " finite real numbers of magnitude <= 1e9"
     if isinstance(v, (str, bytes)):
         raise InvalidParameterError(name, v, allowed)
     try:
@@ -125,13 +127,18 @@ def check_vector(name: str, v, n: int | None) -> np.ndarray:
         # by its dtype (an object array like a sequence).
         a = np.asarray(v) if isinstance(v, np.ndarray) else np.asarray(v, dtype=object)
         if a.dtype.kind == "O":
-            a = np.array([check_real(name, x) for x in a.ravel()], dtype=float)
+            a = np.array([check_bounded(name, x) for x in a.ravel()], dtype=float)
         elif a.dtype.kind not in "iuf":  # bools, strings, complex numbers
             raise InvalidParameterError(name, v, allowed)
         a = a.astype(float).ravel()
     except (TypeError, ValueError, OverflowError):  # a ragged sequence, an int 10**400
         raise InvalidParameterError(name, v, allowed) from None
-    if a.size == 0 or (n is not None and a.size != n) or not np.isfinite(a).all():
+    if (
+        a.size == 0
+        or (n is not None and a.size != n)
+        or not np.isfinite(a).all()
+        or (np.abs(a) > MAX_MAGNITUDE).any()
+    ):
         raise InvalidParameterError(name, v, allowed)
     return a
 
@@ -146,11 +153,11 @@ def check_stance(name: str, s, l_min: float = 0.0) -> StanceState:
         raise InvalidParameterError(name, s, "a StanceState")
     half = math.pi / 2
     return StanceState(
-        check_real(f"{name}.theta", s.theta, -half, half, low_open=True, high_open=True),
-        check_real(f"{name}.thetadot", s.thetadot),
-        check_real(f"{name}.l", s.l, l_min, low_open=True),
-        check_real(f"{name}.ldot", s.ldot),
-        check_real(f"{name}.foot_x", s.foot_x),
+        check_bounded(f"{name}.theta", s.theta, -half, half, low_open=True, high_open=True),
+        check_bounded(f"{name}.thetadot", s.thetadot),
+        check_bounded(f"{name}.l", s.l, l_min, low_open=True),
+        check_bounded(f"{name}.ldot", s.ldot),
+        check_bounded(f"{name}.foot_x", s.foot_x),
     )
 
 
@@ -159,11 +166,11 @@ def check_flight(name: str, s) -> FlightState:
     if not isinstance(s, FlightState):
         raise InvalidParameterError(name, s, "a FlightState")
     return FlightState(
-        check_real(f"{name}.x", s.x),
-        check_real(f"{name}.y", s.y, 0.0, low_open=True),
-        check_real(f"{name}.dx", s.dx),
-        check_real(f"{name}.dy", s.dy),
-        check_real(f"{name}.theta", s.theta),
+        check_bounded(f"{name}.x", s.x),
+        check_bounded(f"{name}.y", s.y, 0.0, low_open=True),
+        check_bounded(f"{name}.dx", s.dx),
+        check_bounded(f"{name}.dy", s.dy),
+        check_bounded(f"{name}.theta", s.theta),
     )
 
 
@@ -173,9 +180,9 @@ def check_flat(name: str, f) -> np.ndarray:
         raise InvalidParameterError(name, f, "a FlatOutputs")
     return np.array(
         [
-            check_real(f"{name}.{n}", getattr(f, n), 0.0, low_open=True)
+            check_bounded(f"{name}.{n}", getattr(f, n), 0.0, low_open=True)
             if n == "y2"
-            else check_real(f"{name}.{n}", getattr(f, n))
+            else check_bounded(f"{name}.{n}", getattr(f, n))
             for n in ("y1", "y2", "y1dot", "y2dot", "y1ddot", "y2ddot")
         ]
     )
