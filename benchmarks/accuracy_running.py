@@ -1,6 +1,6 @@
-"""Benchmark: seed000 Table 2 and Fig. 2 for the running stance maps, with speed.
+"""Benchmark: Ankarali 2010 Table 2 and Fig. 2 for the running stance maps, with speed.
 
-On seed000's grid (94,248 strides, or ``--reduced`` for CI's 675): the exact
+On Ankarali 2010's grid (94,248 strides, or ``--reduced`` for CI's 675): the exact
 strides (slipoc's simulator on all cores) against the ``"geyer"``,
 ``"damped"`` and ``"improved"`` apex-to-apex maps evaluated in one batch.
 Percentage errors ``PE = 100 |true - approx| / |true|`` (vectors: 2-norms) of
@@ -10,7 +10,7 @@ Percentage errors ``PE = 100 |true - approx| / |true|`` (vectors: 2-norms) of
 * stance time,
 
 with positions measured from the stride's starting apex (x = 0), the frame in
-which seed000's Table 2 is reproduced best (seeds/README.md). Strides are
+which Ankarali 2010's Table 2 is reproduced best (seeds/README.md). Strides are
 counted where the exact stride completes (status "ok") and the map gives a
 finite prediction. Prints the table beside the seed's figures, writes
 ``benchmarks/results/accuracy_running.json`` and ``accuracy_running_fig2.png``.
@@ -59,7 +59,7 @@ QUANTITIES = (
     "liftoff vel.",
     "stance time",
 )
-#: seed000 Table 2: (mean, std, max) in percent.
+#: Ankarali 2010 Table 2: (mean, std, max) in percent.
 SEED = {
     "geyer": [
         (3.25, 3.00, 21.37),
@@ -248,7 +248,7 @@ def figure(cases, ok, errs, path):
         ax.set_ylabel(f"PE of {title} [%]")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
-    fig.suptitle("seed000 Fig. 2: mean prediction error against damping (bars: 1 sd)")
+    fig.suptitle("Ankarali 2010 Fig. 2: mean prediction error against damping (bars: 1 sd)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 

@@ -1,6 +1,6 @@
-"""Benchmark: seed001 Table 2 (UM and PB double-stance maps, UM walking step) and speed.
+"""Benchmark: Shahbazi 2017 Table 2 (UM and PB double-stance maps, UM walking step) and speed.
 
-Sample (seed001 Table 1; m = 80 kg, l_rest = 1 m, g = 9.81, ydot_v = 0):
+Sample (Shahbazi 2017 Table 1; m = 80 kg, l_rest = 1 m, g = 9.81, ydot_v = 0):
 
 * base draws ``(y_v, xdot_v, k0)`` uniform in ``[0.85, 1] x [0.5, 2] x [10, 40] kN/m``
   (seeded); the lower end 0.85 covers ``l_rest sin(alpha)`` for every
@@ -13,7 +13,7 @@ Sample (seed001 Table 1; m = 80 kg, l_rest = 1 m, g = 9.81, ydot_v = 0):
   i.e. ``theta = theta_n - alpha_rel``; runs with ``y_v < l_rest sin(alpha)``
   are outside Table 1's range and dropped.
 
-Validity (seed001 s.5.1): (i) the exact step completes (status ``ok``: no
+Validity (Shahbazi 2017 s.5.1): (i) the exact step completes (status ``ok``: no
 fall, backward motion, flight, or passing the fore foot in double stance);
 (ii) ``E >= E_min`` with ``E_min = m g l sin(alpha) + k l^2 (1 - sin(alpha))^2 / 2``,
 read on the *next* VLO (the condition is about the next touchdown; the
@@ -66,7 +66,7 @@ sys.path.insert(0, str(HERE))
 from confusion import confusion, print_confusion  # noqa: E402
 
 M, L0, G = 80.0, 1.0, 9.81
-SEED_TABLE2 = {  # seed001 Table 2: (mean, sd, max) per column and measure
+SEED_TABLE2 = {  # Shahbazi 2017 Table 2: (mean, sd, max) per column and measure
     "ds_lossless_pb": {"e_p": (0.17, 0.78, 22.36), "e_pdot": (0.61, 1.09, 35.15), "e_E": (0, 0, 0)},
     "ds_lossless_um": {"e_p": (0.27, 0.37, 13.21), "e_pdot": (0.83, 1.39, 31.17), "e_E": (0, 0, 0)},
     "ds_lossy_um": {
@@ -148,7 +148,7 @@ def build_cases(n_draw, alpha_rel, xi0, workers, cache, seed=20240601):
 
 
 def errors(true, approx, speed_range):
-    """seed001 (58)-(60) in percent; ``true``/``approx`` have columns x, y, dx, dy, E."""
+    """Shahbazi 2017 (58)-(60) in percent; ``true``/``approx`` have columns x, y, dx, dy, E."""
     e_p = 100 * np.hypot(true[0] - approx[0], true[1] - approx[1]) / np.hypot(true[0], true[1])
     e_v = 100 * np.hypot(true[2] - approx[2], true[3] - approx[3]) / speed_range
     e_E = 100 * np.abs(true[4] - approx[4]) / true[4]
@@ -240,7 +240,7 @@ def table(rows, cases, out, valid):
         "ds_lossless_um": ("um", "s_lo", "E_lo", lo, lossless),
         "ds_lossy_um": ("um", "s_lo", "E_lo", lo, lossy),
         "step_um": ("step_um", "s_vlo", "E_v_next", vn, valid),
-        # ablations: the paper's single-sweep DS map, seed001 (29)'s literal weight, PB step
+        # ablations: the paper's single-sweep DS map, Shahbazi 2017 (29)'s literal weight, PB step
         "ds_lossless_pb_direct": ("pb_direct", "s_lo", "E_lo", lo, lossless),
         "ds_lossless_um_direct": ("um_direct", "s_lo", "E_lo", lo, lossless),
         "ds_lossy_um_direct": ("um_direct", "s_lo", "E_lo", lo, lossy),
@@ -465,7 +465,7 @@ def speed(rows, cases, valid, n, compiled=False):
 
 # --- figures ---------------------------------------------------------------------------------
 def figures(errs, masks, cases, out, fig_dir):
-    """seed001 Figs. 5-8 from the valid runs each map completes (``masks``)."""
+    """Shahbazi 2017 Figs. 5-8 from the valid runs each map completes (``masks``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -502,7 +502,7 @@ def figures(errs, masks, cases, out, fig_dir):
         "alpha_rel [rad]",
         "mean e_p + e_pdot [%]",
     )
-    ax.set_title("Lossless double stance (cf. seed001 Fig. 5)")
+    ax.set_title("Lossless double stance (cf. Shahbazi 2017 Fig. 5)")
     paths.append(fig_dir / "accuracy_walking_fig5.png")
     fig.tight_layout()
     fig.savefig(paths[-1], dpi=110)
@@ -520,7 +520,7 @@ def figures(errs, masks, cases, out, fig_dir):
         "xi0",
         "mean error [%]",
     )
-    ax.set_title("Lossy double stance, UM (cf. seed001 Fig. 6)")
+    ax.set_title("Lossy double stance, UM (cf. Shahbazi 2017 Fig. 6)")
     paths.append(fig_dir / "accuracy_walking_fig6.png")
     fig.tight_layout()
     fig.savefig(paths[-1], dpi=110)
@@ -532,7 +532,7 @@ def figures(errs, masks, cases, out, fig_dir):
     binned(
         axs[1], cases["xi0"], [e["e_pdot"]], ["e_pdot"], valid, xi_edges, "xi0", "mean e_pdot [%]"
     )
-    fig.suptitle("VLO return map, UM (cf. seed001 Fig. 7)")
+    fig.suptitle("VLO return map, UM (cf. Shahbazi 2017 Fig. 7)")
     paths.append(fig_dir / "accuracy_walking_fig7.png")
     fig.tight_layout()
     fig.savefig(paths[-1], dpi=110)
@@ -551,7 +551,7 @@ def figures(errs, masks, cases, out, fig_dir):
         "max relative compression (r_rest - r_min)/r_rest",
         "mean error [%]",
     )
-    ax.set_title("VLO return map vs compression (cf. seed001 Fig. 8)")
+    ax.set_title("VLO return map vs compression (cf. Shahbazi 2017 Fig. 8)")
     paths.append(fig_dir / "accuracy_walking_fig8.png")
     fig.tight_layout()
     fig.savefig(paths[-1], dpi=110)
@@ -646,7 +646,7 @@ def main(argv=None):
             "valid_i_ii_start_vlo": int(valid_start.sum()),
             "valid_lossless": int((valid & (cases["xi0"] == 0)).sum()),
             "valid_lossy": int((valid & (cases["xi0"] > 0)).sum()),
-            "seed001": SEED_COUNTS,
+            "Shahbazi 2017": SEED_COUNTS,
         },
         "table2": cols,
         "seed001_table2": SEED_TABLE2,
@@ -701,13 +701,14 @@ def report(r):
         f"{r['sample']['outside_table1_range']} grid runs outside Table 1's y_v range dropped)"
     )
     print(
-        f"valid (i) {c['valid_i']} (seed001: 70,117); "
+        f"valid (i) {c['valid_i']} (Shahbazi 2017: 70,117); "
         f"(i)+(ii) next VLO {c['valid_i_ii_next_vlo']}, "
-        f"starting VLO {c['valid_i_ii_start_vlo']} (seed001: 55,593); statuses {c['statuses']}"
+        f"starting VLO {c['valid_i_ii_start_vlo']} (Shahbazi 2017: 55,593); "
+        f"statuses {c['statuses']}"
     )
     print(
         f"\n{'column':<24}{'n':>7}  {'measure':<8}{'ours mean/sd/max':>26}"
-        f"{'seed001 mean/sd/max':>26}  map failed"
+        f"{'Shahbazi 2017 mean/sd/max':>26}  map failed"
     )
     for name, col in r["table2"].items():
         seed = r["seed001_table2"].get(name)

@@ -1,6 +1,6 @@
 """Benchmark: generated C for the running maps, from C and from Python, against integration.
 
-In one run, on random strides over seed000's domain (``catalog.seed000_cases``):
+In one run, on random strides over Ankarali 2010's domain (``catalog.ankarali2010_cases``):
 
 * **C**, per call: the example program of ``slipoc codegen`` (``-O3``), 10^6
   calls per Function in a loop with the preallocated ``*_rt`` wrapper; with
@@ -149,7 +149,7 @@ def batch_throughput(n: int, threads: int) -> dict:
 
 
 def exact_per_stride(n: int) -> dict:
-    c = catalog.seed000_cases(np.random.default_rng(4), n)
+    c = catalog.ankarali2010_cases(np.random.default_rng(4), n)
     legs = [
         (
             c["p"][0, i],

@@ -8,7 +8,7 @@ Prints a table and writes benchmarks/results/controllers.json and controllers.pn
 * Deadbeat step (slipoc.control.DeadbeatController.step): Newton on the return
   map through the fast single-call path (FastCall on the compiled map), per map;
   ``"exact"`` differentiates the integrated stride by central differences.
-  Timed in closed loop on the exact model from seed000 Fig. 3 states, so the
+  Timed in closed loop on the exact model from Ankarali 2010 Fig. 3 states, so the
   warm start is the previous stride's decision, as in use. The competitor in
   the same run: the same Newton with the map called the plain way (numpy
   arguments to the casadi Function), to show what the single-call path buys.

@@ -1,4 +1,4 @@
-"""Benchmark: the exact simulator on seed000's 94,248-stride grid.
+"""Benchmark: the exact simulator on Ankarali 2010's 94,248-stride grid.
 
 Prints a table and writes ``benchmarks/results/exact_grid.json``:
 

@@ -1,4 +1,4 @@
-"""Stance re-plan and flight-optimisation timings of seed003's flat-output QP, one run.
+"""Stance re-plan and flight-optimisation timings of Chen 2020's flat-output QP, one run.
 
 Measures, on the seed's case (m = 80 kg, l0 = 1 m, k = 11 kN/m, target apex
 1.02 m / 4.5 m/s), over a set of touchdown and mid-stance states:
@@ -49,7 +49,7 @@ OUT = Path(__file__).parent / "results" / "flat_qp.json"
 
 
 def states(n: int, seed: int = 1):
-    """Touchdowns from disturbed apexes and a few mid-stance states (seed003 x_s)."""
+    """Touchdowns from disturbed apexes and a few mid-stance states (Chen 2020 x_s)."""
     rng = np.random.default_rng(seed)
     out = []
     while len(out) < n:

@@ -18,7 +18,7 @@ run; absolute times are context. Rows (more follow as controllers become Functio
 * walking stiffness update (Shahbazi 2017 (63)): the graph against EnergyRegulator at
   exact virtual bottoms of damped steps.
 * flat stance QP re-plan, N = 8 (Chen 2020 (14)): the graph of slipoc.ocp.flat_qp_function
-  (passive reference + interior-point QP) against StanceQP.plan with clarabel on seed003's
+  (passive reference + interior-point QP) against StanceQP.plan with clarabel on Chen 2020's
   touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %, re-plan inputs); max coefficient
   difference.
 """

@@ -6,7 +6,7 @@
 Prints a table and writes benchmarks/results/receding_horizon.json and
 receding_horizon.png.
 
-The leg is seed000's normalised damped SLIP (m = 1 kg, k = 1500 N/m, l0 = 1 m,
+The leg is Ankarali 2010's normalised damped SLIP (m = 1 kg, k = 1500 N/m, l0 = 1 m,
 zeta0 = 0.1), from the apex (1.5 m, 2.5 m/s) to the target (1.6 m, 3.0 m/s).
 Controllers, each through slipoc.closed_loop.run_closed_loop on the exact model:
 

@@ -1,4 +1,4 @@
-"""Per-step cost of seed001's walking controllers (61) and (63), against the plant step.
+"""Per-step cost of Shahbazi 2017's walking controllers (61) and (63), against the plant step.
 
     python benchmarks/walking_control.py            # ~20 s
     python benchmarks/walking_control.py --quick
@@ -7,7 +7,7 @@ Prints a table and writes benchmarks/results/walking_control.json.
 
 * (61) decision (slipoc.control.walking.TouchdownPolicy.decide) on the PB map
   (lossless) and on the regulated UM map (xi0 = 0.1), timed in closed loop on
-  the exact model from seed001 Fig. 9 / Fig. 10 initial conditions. The
+  the exact model from Shahbazi 2017 Fig. 9 / Fig. 10 initial conditions. The
   competitor in the same run: the same decision with the map called the plain
   way (numpy arguments to the casadi Function), to show what the FastCall
   single-call path on the compiled map buys.

@@ -1,8 +1,8 @@
 """slipoc: SLIP-family legged-locomotion models on CasADi.
 
-Public objects: :class:`SLIP` (damped monopedal running, seed000),
-:class:`BSLIP` (bipedal walking, seed001), :class:`ActuatedSLIP` (the
-differentially flat extended SLIP, seed003), the result types and the error
+Public objects: :class:`SLIP` (damped monopedal running, Ankarali 2010),
+:class:`BSLIP` (bipedal walking, Shahbazi 2017), :class:`ActuatedSLIP` (the
+differentially flat extended SLIP, Chen 2020), the result types and the error
 tree. Conventions: docs/conventions.md.
 """
 

@@ -74,7 +74,7 @@ class SpringLeg:
 
     @property
     def damping_ratio(self) -> float:
-        """b / (2 sqrt(m k)): seed000's zeta0, seed001's xi0."""
+        """b / (2 sqrt(m k)): Ankarali 2010's zeta0, Shahbazi 2017's xi0."""
         return self.b / (2.0 * math.sqrt(self.m * self.k))
 
     #: The largest damping ratio the exact simulators accept. Past it the radial

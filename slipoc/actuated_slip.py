@@ -1,11 +1,11 @@
-"""``slipoc.ActuatedSLIP``: the actuated, differentially flat SLIP of seed003.
+"""``slipoc.ActuatedSLIP``: the actuated, differentially flat SLIP of Chen 2020.
 
 A point mass on a massless leg with a linear actuator in series with the
 spring (displacement u1 [m]) and a hip torque (u2 [N m]) in stance, and a
 kinematic swing leg (angular speed w [rad/s], ``|w| <= w_max``) in flight.
 The public API uses slipoc's conventions (docs/conventions.md): world frame x
 forward, y up, ground at y = 0; leg angles from the vertical, positive with
-the foot ahead of the hip (``theta = theta_s - pi/2`` with seed003's
+the foot ahead of the hip (``theta = theta_s - pi/2`` with Chen 2020's
 ``theta_s`` from the horizontal, counter-clockwise). ``w`` is the rate of
 either angle: positive swings the foot forward.
 
@@ -27,7 +27,7 @@ a numpy polynomial or ``poly1d``, or a number), for stance a pair of them
 ``(u1, u2)`` or one vector-valued PPoly. ``mode="exact"`` honours the law to
 integration accuracy (callables are traced with casadi symbols, so write them
 with casadi operations); ``mode="zoh"`` samples it every ``control_period``
-(seed003: 1 kHz) and holds it. A planner subclasses
+(Chen 2020: 1 kHz) and holds it. A planner subclasses
 :class:`~slipoc.sim.actuated_laws.ScheduledLaw`: a casadi expression of the
 time, the state view and a parameter block that the simulator asks it to
 re-choose at each phase start and at the times it schedules (honoured exactly
@@ -37,12 +37,12 @@ example). Details: :mod:`slipoc.sim.actuated`.
 Events (each the first crossing in its phase)
 ---------------------------------------------
 * touchdown: the swing foot height ``y - l0 cos(theta)`` crosses zero
-  downward with the mass descending (seed003 S_TD). This can come before the
-  time seed003's Xi assumes (a swinging leg strikes the ground early). A
+  downward with the mass descending (Chen 2020 S_TD). This can come before the
+  time Chen 2020's Xi assumes (a swinging leg strikes the ground early). A
   crossing while the mass rises is not on S_TD: it is recorded in
   ``result.warnings`` and the flight continues. The foot lands where it is,
   ``x + l0 sin(theta)``; stance starts with l = l0 (Gamma_fs, corrected).
-* take-off, with upward vertical velocity in every case (seed003 S_TO):
+* take-off, with upward vertical velocity in every case (Chen 2020 S_TO):
   ``"vertical_force"`` (default), the vertical ground force reaches zero,
   ``(k/m) sin(theta_s)(l0 - l + u1) + cos(theta_s) u2 / (m l) = 0``, the
   seed's formula and its QP's terminal constraint ``yddot_2 = -g`` (the seed's
@@ -61,7 +61,7 @@ Events (each the first crossing in its phase)
   comes with ``dy <= 0`` (``"no_liftoff"``), a law gives a non-finite input,
   or under ``mode="zoh"`` a law or stance-time callable raises or returns no
   usable number (``"control_failed"``, the exception in ``result.error``).
-  Seed003's stance keeps the foot on the ground even when the vertical ground
+  Chen 2020's stance keeps the foot on the ground even when the vertical ground
   force turns negative (it would pull); that is recorded in ``warnings`` too.
 
 Energy: kinetic + gravitational (y from the ground) + in stance the spring
@@ -206,7 +206,7 @@ def _law(kind: str, spec):
 
 
 class ActuatedSLIP:
-    """Actuated SLIP with leg-length actuator, hip torque and swing leg, seed003 (1)-(2).
+    """Actuated SLIP with leg-length actuator, hip torque and swing leg, Chen 2020 (1)-(2).
 
     Parameters
     ----------
@@ -218,7 +218,7 @@ class ActuatedSLIP:
         Bound on the swing-leg angular speed [rad/s]; the simulator saturates w.
     takeoff : {"vertical_force", "axial_force", "planned"}
         Take-off condition (all with upward vertical velocity):
-        seed003's S_TO formula, zero vertical ground force (the condition its
+        Chen 2020's S_TO formula, zero vertical ground force (the condition its
         QP imposes, yddot_2 = -g; the seed's text says "horizontal
         acceleration" but the formula is vertical); zero axial leg force; or
         the end of the planned stance time T_S (``stance_time``).
@@ -227,7 +227,7 @@ class ActuatedSLIP:
         (default 0.05 l0).
     swing_clearance : bool, default True
         The swing foot cannot pass through the ground: touchdown is its first
-        downward crossing with the mass descending. False takes seed003's S_TD
+        downward crossing with the mass descending. False takes Chen 2020's S_TD
         literally (its Xi assumes the first contact at T_F): the foot may pass
         through the ground, and touchdown is any zero of its height, downward
         or upward, with the mass descending.
@@ -294,7 +294,7 @@ class ActuatedSLIP:
     # Every map takes its state through _stance/_flight/_flat (one check of the
     # documented domains) and returns through _finite (no inf or NaN from an overflow).
     def flat_from_state(self, state: StanceState, u=(0.0, 0.0)) -> FlatOutputs:
-        """seed003 (6): flat outputs of a stance state under inputs ``u = (u1, u2)``.
+        """Chen 2020 (6): flat outputs of a stance state under inputs ``u = (u1, u2)``.
 
         Raises :class:`~slipoc.errors.InvalidParameterError` for a state outside
         :class:`StanceState`'s domain, ``u`` not two finite numbers, or a result
@@ -308,7 +308,7 @@ class ActuatedSLIP:
         return FlatOutputs(*(float(v) for v in out))
 
     def state_from_flat(self, flat: FlatOutputs, foot_x: float = 0.0) -> FlatInverse:
-        """seed003 (7)-(8): stance state (foot at ``foot_x`` [m]) and inputs from flat outputs.
+        """Chen 2020 (7)-(8): stance state (foot at ``foot_x`` [m]) and inputs from flat outputs.
 
         ``flat`` must be a :class:`FlatOutputs` of finite numbers with the mass
         above the foot (``y2 > 0``).
@@ -324,7 +324,7 @@ class ActuatedSLIP:
         )
 
     def to_stance(self, state: FlightState, foot_x: float | None = None) -> StanceState:
-        """seed003 Gamma_fs (corrected): the stance state of a flight state.
+        """Chen 2020 Gamma_fs (corrected): the stance state of a flight state.
 
         ``foot_x`` [m] defaults to where the swing foot is (``x + l0 sin(theta)``).
         """
@@ -341,7 +341,7 @@ class ActuatedSLIP:
         )
 
     def to_flight(self, state: StanceState) -> FlightState:
-        """seed003 Gamma_sf: the flight state (swing angle = stance angle) of a stance state."""
+        """Chen 2020 Gamma_sf: the flight state (swing angle = stance angle) of a stance state."""
         s = check_stance("state", state)
         xf = check_finite(
             "to_flight", state, np.asarray(M.functions()["to_flight"](s.seed(), s.foot_x)).ravel()
@@ -371,7 +371,7 @@ class ActuatedSLIP:
         return float(check_finite("energy", state, np.asarray(e).ravel())[0])
 
     def flat_plan(self, y1, y2, t0: float | None = None):
-        """A stance law tracking polynomial flat outputs, seed003 (12) with (7)-(8).
+        """A stance law tracking polynomial flat outputs, Chen 2020 (12) with (7)-(8).
 
         ``y1, y2``: ascending power-series coefficients (at least one finite
         number each) of the foot-to-mass vector [m] in ``tau = t - t0`` [s], or
@@ -431,7 +431,7 @@ class ActuatedSLIP:
             End time [s].
         mode : {"exact", "zoh"}
             Honour the laws to integration accuracy, or sample-and-hold them
-            every ``control_period`` [s] (default 1e-3, seed003's 1 kHz); in
+            every ``control_period`` [s] (default 1e-3, Chen 2020's 1 kHz); in
             ``"zoh"`` at most :data:`slipoc.sim.actuated.MAX_CONTROL_SAMPLES`
             samples: ``t_final / control_period`` may not exceed it.
         stance_time : float or callable, optional

@@ -1,9 +1,9 @@
-"""``slipoc.BSLIP``: the bipedal SLIP for walking, seed001.
+"""``slipoc.BSLIP``: the bipedal SLIP for walking, Shahbazi 2017.
 
 A step goes from a VLO (the mass above the stance foot, t = 0, x = 0, the
 stance foot at x = 0) to the next VLO above the new stance foot. The touchdown
 angle is the slipoc angle theta from the vertical (foot ahead positive);
-seed001's alpha from the horizontal is ``pi/2 - theta``
+Shahbazi 2017's alpha from the horizontal is ``pi/2 - theta``
 (:func:`slipoc.conventions.alpha_from_theta`).
 """
 
@@ -51,16 +51,16 @@ _NEUTRAL_RESIDUAL = 1e-9
 
 
 class BSLIP(SpringLeg):
-    """Bipedal spring-loaded inverted pendulum with leg damping, seed001 (1).
+    """Bipedal spring-loaded inverted pendulum with leg damping, Shahbazi 2017 (1).
 
     Parameters
     ----------
     m : float
         Mass [kg].
     k : float
-        Stiffness of each leg [N/m] (seed001's k0).
+        Stiffness of each leg [N/m] (Shahbazi 2017's k0).
     l0 : float
-        Leg rest length [m] (seed001's l_rest).
+        Leg rest length [m] (Shahbazi 2017's l_rest).
     b : float, default 0
         Leg damping [N s/m] (b0); damping ratio ``xi0 = b / (2 sqrt(m k))``.
     g : float, default 9.81
@@ -88,7 +88,7 @@ class BSLIP(SpringLeg):
 
     @property
     def xi0(self) -> float:
-        """Damping ratio b / (2 sqrt(m k)) (seed001 s.5.1)."""
+        """Damping ratio b / (2 sqrt(m k)) (Shahbazi 2017 s.5.1)."""
         return self.damping_ratio
 
     def check_exact_damping(self, *stiffnesses: float | None) -> None:
@@ -112,7 +112,7 @@ class BSLIP(SpringLeg):
     def vlo_energy(
         self, vlo_height: float, vlo_speed: float, vlo_vertical_speed: float = 0.0
     ) -> float:
-        """E_v = m (dx^2 + dy^2)/2 + k (l0 - y)^2/2 + m g y [J] (seed001 s.6.2).
+        """E_v = m (dx^2 + dy^2)/2 + k (l0 - y)^2/2 + m g y [J] (Shahbazi 2017 s.6.2).
 
         ``vlo_height`` [m], ``vlo_speed`` and ``vlo_vertical_speed`` [m/s]: finite
         real numbers in [-1e9, 1e9] (the numerical domain, docs/conventions.md;
@@ -169,12 +169,12 @@ class BSLIP(SpringLeg):
         touchdown_angle : float
             Swing-leg angle at touchdown [rad] from the vertical, in (0, pi/2);
             the swing leg touches down, fully stretched, when the mass first
-            descends through ``y = l0 cos(theta)`` (seed001 (56)).
+            descends through ``y = l0 cos(theta)`` (Shahbazi 2017 (56)).
         vlo_vertical_speed : float, default 0
             Vertical speed at the VLO [m/s], in [-1e9, 1e9] (steps chain through it).
         stiffness_update : float or callable, optional
             The stiffness of both legs from the virtual bottom on [N/m], in
-            [1e-9, 1e9] (seed001 (63)); a callable receives the virtual-bottom
+            [1e-9, 1e9] (Shahbazi 2017 (63)); a callable receives the virtual-bottom
             state, and an answer that is not a finite stiffness > 0 ends the
             step ``no_liftoff`` (exact method; the maps take numbers only).
         dense : bool
@@ -200,7 +200,7 @@ class BSLIP(SpringLeg):
             if max_phase_time is None
             else check_bounded("max_phase_time", max_phase_time, 0.0, low_open=True)
         )
-        if method != "exact":  # seed001's analytic maps (slipoc.maps.walking)
+        if method != "exact":  # Shahbazi 2017's analytic maps (slipoc.maps.walking)
             return _maps.map_step(self, method, y, v, th, vy, stiffness_update)
         self.check_exact_damping(None if callable(stiffness_update) else stiffness_update)
         return _exact.step(
@@ -228,7 +228,7 @@ class BSLIP(SpringLeg):
         stiffness_update=None,
         dense: bool = False,
     ) -> StepResult:
-        """seed001's touchdown-to-liftoff map.
+        """Shahbazi 2017's touchdown-to-liftoff map.
 
         ``state`` is the mass at touchdown, an :class:`EventState` or
         ``(x, y, dx, dy)`` [m, m/s]; ``feet = (x_hind, x_fore)`` [m] with
@@ -303,11 +303,11 @@ class BSLIP(SpringLeg):
         lossless DS the liftoff then mirrors the touchdown and the next VLO
         repeats the start. (Next VLO height equal to ``vlo_height`` alone has
         non-symmetric roots too, so it is not used.) Several symmetric angles
-        may exist: the steepest (smallest theta, largest seed001 alpha) is
+        may exist: the steepest (smallest theta, largest Shahbazi 2017 alpha) is
         returned, or all of them, in increasing theta, with ``all_roots``;
         ``nan``/``[]`` if none. The scan covers theta in
         ``(acos(vlo_height / l0), theta_max]``, where the swing leg can reach the
-        ground below the VLO height. seed001's relative angle
+        ground below the VLO height. Shahbazi 2017's relative angle
         ``alpha_rel = alpha - alpha_n`` is ``theta_n - theta`` in slipoc's sign.
 
         Parameters
@@ -368,7 +368,7 @@ class BSLIP(SpringLeg):
 
         ``control(i, vlo)`` returns the touchdown angle [rad] or a dict with
         ``touchdown_angle`` and optionally ``stiffness_update`` (a stiffness or
-        a callable of the virtual-bottom state, seed001 (63)). Each step's
+        a callable of the virtual-bottom state, Shahbazi 2017 (63)). Each step's
         final stiffness carries over to the next step's stance leg unless
         the control sets it again.
 

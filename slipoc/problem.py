@@ -100,8 +100,8 @@ class ModelSpec(Schema):
 
     type: str = param(
         'The model: "slip" is the damped monopedal SLIP for running '
-        '(seed000), "bslip" the bipedal SLIP for walking (seed001), "actuated" '
-        "the actuated differentially flat SLIP (seed003; keys m, k, l0, g, "
+        '(Ankarali 2010), "bslip" the bipedal SLIP for walking (Shahbazi 2017), "actuated" '
+        "the actuated differentially flat SLIP (Chen 2020; keys m, k, l0, g, "
         "w_max, takeoff).",
         Text(MODEL_TYPES),
     )
@@ -116,7 +116,7 @@ class ModelSpec(Schema):
         unit="N s/m",
     )
     zeta0: float | None = param(
-        "Leg damping ratio b / (2 sqrt(m k)) (seed000's zeta0, seed001's xi0); the "
+        "Leg damping ratio b / (2 sqrt(m k)) (Ankarali 2010's zeta0, Shahbazi 2017's xi0); the "
         "alternative to b. Below 1 (underdamped), the regime the seeds' maps are derived in.",
         Number(0.0, 1.0, high_open=True),
         None,
@@ -129,7 +129,7 @@ class ModelSpec(Schema):
         unit="rad/s",
     )
     takeoff: str | None = param(
-        'Actuated model only: the take-off condition, "vertical_force" (default, seed003 '
+        'Actuated model only: the take-off condition, "vertical_force" (default, Chen 2020 '
         'S_TO), "axial_force" or "planned".',
         Text(("vertical_force", "axial_force", "planned")),
         None,

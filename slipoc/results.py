@@ -149,7 +149,7 @@ def _time_order_problems(events: Mapping[str, EventState]) -> list[str]:
 
 @dataclass
 class StrideResult:
-    """One running stride, apex to apex (seed000).
+    """One running stride, apex to apex (Ankarali 2010).
 
     Attributes
     ----------
@@ -167,7 +167,7 @@ class StrideResult:
         the leg at a damped or length-commanded liftoff), ``E_spring_lo``,
         ``E_lo_body`` (without it: what the flight keeps), ``E_apex`` [J].
     liftoff_reason : str
-        ``"force_zero"`` (seed000 (14)) or ``"length"`` (commanded, seed000 (15)).
+        ``"force_zero"`` (Ankarali 2010 (14)) or ``"length"`` (commanded, Ankarali 2010 (15)).
     failure_state : EventState or None
         The state at which a failure was detected.
     trajectory : Trajectory or None
@@ -239,7 +239,7 @@ class StrideResult:
 
 @dataclass
 class StepResult:
-    """One walking step, VLO to VLO (seed001 s.4).
+    """One walking step, VLO to VLO (Shahbazi 2017 s.4).
 
     Attributes
     ----------
@@ -247,19 +247,19 @@ class StepResult:
         ``"ok"`` or a failure from :data:`STATUSES`.
     vlo, touchdown, virtual_bottom, midpoint, liftoff, vlo_next : EventState or None
         ``midpoint``: the mass crosses the feet's midpoint; ``virtual_bottom``:
-        closest approach to the midpoint during double stance (seed001 s.6.2).
+        closest approach to the midpoint during double stance (Shahbazi 2017 s.6.2).
         Extras: ``E``, per leg ``l_h, ldot_h, theta_h, F_h`` and ``_f``.
     x_hind, x_fore : float
-        Foot positions [m]; ``q = (x_hind, x_fore, alpha, mode)`` is seed001's
+        Foot positions [m]; ``q = (x_hind, x_fore, alpha, mode)`` is Shahbazi 2017's
         discrete state (``discrete_state``).
     touchdown_angle : float
-        theta [rad] from the vertical; ``alpha = pi/2 - theta`` (seed001).
+        theta [rad] from the vertical; ``alpha = pi/2 - theta`` (Shahbazi 2017).
     stiffness_after_bottom : float
         The stiffness used after the virtual bottom [N/m] (equals ``k`` unless
-        updated, seed001 (63)).
+        updated, Shahbazi 2017 (63)).
     energy : dict
         ``E_v``, ``E_td``, ``E_lo`` (with the hind spring), ``E_spring_hind_lo``,
-        ``E_lo_after``, ``E_v_next`` [J], ``E_min`` (seed001 s.5.1).
+        ``E_lo_after``, ``E_v_next`` [J], ``E_min`` (Shahbazi 2017 s.5.1).
     """
 
     status: str
@@ -318,7 +318,7 @@ class StepResult:
 
     @property
     def discrete_state(self) -> tuple[float, float, float, str]:
-        """seed001's ``q = (x_h, x_f, alpha, mode)`` at the end of the step."""
+        """Shahbazi 2017's ``q = (x_h, x_f, alpha, mode)`` at the end of the step."""
         return (self.x_hind, self.x_fore, math.pi / 2 - self.touchdown_angle, "SS")
 
     @property

@@ -1,4 +1,4 @@
-"""``slipoc.SLIP``: the damped monopedal SLIP (running), seed000.
+"""``slipoc.SLIP``: the damped monopedal SLIP (running), Ankarali 2010.
 
 The user-facing object ties the model, the exact simulator and (with the maps
 issue) the analytic stance maps together. Angles follow docs/conventions.md:
@@ -48,7 +48,7 @@ def _stiffness(value: object) -> float | None:
 
 
 class SLIP(SpringLeg):
-    """Damped spring-loaded inverted pendulum for running, seed000 (1)-(2).
+    """Damped spring-loaded inverted pendulum for running, Ankarali 2010 (1)-(2).
 
     Parameters
     ----------
@@ -82,7 +82,7 @@ class SLIP(SpringLeg):
 
     @property
     def zeta0(self) -> float:
-        """Damping ratio b / (2 sqrt(m k)) (seed000 s.5.1)."""
+        """Damping ratio b / (2 sqrt(m k)) (Ankarali 2010 s.5.1)."""
         return self.damping_ratio
 
     def energy(self, height: float, speed: float, vertical_speed: float = 0.0) -> float:
@@ -137,7 +137,7 @@ class SLIP(SpringLeg):
             legitimate strides.
         method : str
             ``"exact"`` (integration) or an analytic map: ``"geyer"`` (Geyer
-            et al. 2005, damping ignored), ``"damped"`` (seed000), ``"improved"``
+            et al. 2005, damping ignored), ``"damped"`` (Ankarali 2010), ``"improved"``
             (ours; :mod:`slipoc.maps.running_stance`). The maps need an
             underdamped leg (``b < 2 sqrt(m k)`` and the same with k_d).
         decompression_stiffness : float, optional
@@ -145,8 +145,8 @@ class SLIP(SpringLeg):
             energy input of the deadbeat controllers. Switching at bottom adds
             ``(k_d - k) (l0 - r_b)^2 / 2`` to the stored spring energy.
         liftoff_length : float, optional
-            Commanded liftoff length r_lo [m] in (0, l0] (seed000 (15)); liftoff
-            happens at the first of leg force zero (seed000 (14)) and r = r_lo.
+            Commanded liftoff length r_lo [m] in (0, l0] (Ankarali 2010 (15)); liftoff
+            happens at the first of leg force zero (Ankarali 2010 (14)) and r = r_lo.
         ground_height : float, default 0
             Ground height at this stride's touchdown [m] (terrain), in [-1e9, 1e9];
             the foot lands at y = ground_height.

@@ -2,9 +2,9 @@
 
 Two kinds of values:
 
-* **valid** draws from the domains of the seeds (seed000 running: m = 1, l0 = 1,
+* **valid** draws from the domains of the seeds (Ankarali 2010 running: m = 1, l0 = 1,
   k in [250, 2000], damping ratio in [0, 0.5], apex height 1.15-1.75 m, speed
-  1-5 m/s, touchdown angle -0.3..0.8 rad; seed001 walking: m = 80 kg, k in
+  1-5 m/s, touchdown angle -0.3..0.8 rad; Shahbazi 2017 walking: m = 80 kg, k in
   [10000, 30000] N/m, l0 = 1 m, VLO height 0.9-1.0 m, speed 0.5-1.5 m/s,
   angle 0.1-0.5 rad);
 * **hostile** values for one scalar parameter: NaN, infinities, zero, signed
@@ -230,7 +230,7 @@ def floats(lo, hi):
 
 @st.composite
 def running_legs(draw, zeta_max=0.5):
-    """A seed000 leg: m = 1, l0 = 1, k in [250, 2000] N/m, damping ratio in [0, zeta_max]."""
+    """A Ankarali 2010 leg: m = 1, l0 = 1, k in [250, 2000] N/m, damping ratio in [0, zeta_max]."""
     k = draw(floats(250.0, 2000.0))
     zeta = draw(st.one_of(st.just(0.0), floats(0.0, zeta_max)))
     return slipoc.SLIP(m=1.0, k=k, l0=1.0, b=2.0 * zeta * math.sqrt(k))
@@ -238,7 +238,8 @@ def running_legs(draw, zeta_max=0.5):
 
 @st.composite
 def running_strides(draw):
-    """``(leg, apex_height, apex_speed, touchdown_angle, method, options)`` of seed000's domain."""
+    """``(leg, apex_height, apex_speed, touchdown_angle, method, options)`` on Ankarali 2010's
+    domain."""
     leg = draw(running_legs())
     ya = draw(floats(1.15, 1.75))
     va, th = draw(
@@ -264,7 +265,7 @@ def running_strides(draw):
 
 @st.composite
 def walkers(draw, damped=True):
-    """A seed001 walker: m = 80 kg, l0 = 1 m, k in [10000, 30000] N/m, xi0 in [0, 0.2]."""
+    """A Shahbazi 2017 walker: m = 80 kg, l0 = 1 m, k in [10000, 30000] N/m, xi0 in [0, 0.2]."""
     k = draw(floats(10000.0, 30000.0))
     xi = draw(st.one_of(st.just(0.0), st.just(0.0), floats(0.0, 0.2))) if damped else 0.0
     return slipoc.BSLIP(m=80.0, k=k, l0=1.0, b=2.0 * xi * math.sqrt(80.0 * k))

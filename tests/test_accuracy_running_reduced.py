@@ -1,4 +1,4 @@
-"""seed000 Table 2 on the reduced (CI) grid, with bounds the full grid justifies.
+"""Ankarali 2010 Table 2 on the reduced (CI) grid, with bounds the full grid justifies.
 
 Full grid (benchmarks/results/accuracy_running.json, 94,248 strides), mean PE [%]:
 damped 0.39, 0.14, 0.21, 0.57, 1.42, 0.54; improved 0.23, 0.05, 0.22, 0.32, 0.54, 0.27.

@@ -1,4 +1,4 @@
-"""The walking accuracy benchmark (seed001 Table 2) at CI size, in-process.
+"""The walking accuracy benchmark (Shahbazi 2017 Table 2) at CI size, in-process.
 
 Bounds come from the full run (benchmarks/results/accuracy_walking.json) with
 margin for the smaller sample; no timing is asserted (DESIGN.md).

@@ -1,4 +1,4 @@
-"""The actuated, differentially flat SLIP of seed003: maps, dynamics, hybrid simulation.
+"""The actuated, differentially flat SLIP of Chen 2020: maps, dynamics, hybrid simulation.
 
 Oracles here are written independently of slipoc (DESIGN.md): the seed's
 printed formulas typed in numpy, and a Cartesian point-mass integration with
@@ -22,7 +22,7 @@ from slipoc.actuated_slip import ActuatedSLIP, FlatOutputs, FlightState, Polynom
 from slipoc.errors import InvalidParameterError
 from slipoc.models import actuated as M
 
-# seed003 s.IV: 80 kg, l0 = 1 m, 11 kN/m.
+# Chen 2020 s.IV: 80 kg, l0 = 1 m, 11 kN/m.
 m, k, l0, g = 80.0, 11000.0, 1.0, 9.81
 P = np.array([m, k, l0, g])
 TIGHT = dict(method="DOP853", rtol=1e-12, atol=1e-13)
@@ -58,12 +58,12 @@ def test_flat_maps_round_trip_and_match_the_printed_formulas():
     assert np.max(np.abs(xs2 - xs)) < 1e-10
     assert np.max(np.abs(u2[:, 0] - u[:, 0])) < 1e-10
     assert np.max(np.abs(u2[:, 1] - u[:, 1])) < 1e-10 * 400
-    # seed003 (6) as printed (its second derivatives), typed independently.
+    # Chen 2020 (6) as printed (its second derivatives), typed independently.
     th, l, u1, u2_ = xs[:, 0], xs[:, 2], u[:, 0], u[:, 1]
     a1 = k / m * np.cos(th) * (l0 - l + u1) - np.sin(th) / (m * l) * u2_
     a2 = k / m * np.sin(th) * (l0 - l + u1) + np.cos(th) / (m * l) * u2_ - g
     assert np.max(np.abs(ydd - np.vstack([a1, a2]))) < 1e-10
-    # seed003 (8) as printed and (7) with the square root restored.
+    # Chen 2020 (8) as printed and (7) with the square root restored.
     y1, y2, d1, d2 = y[0], y[1], yd[0], yd[1]
     r = np.hypot(y1, y2)
     assert np.allclose(xs[:, 3], (y1 * d1 + y2 * d2) / r, atol=1e-12)
@@ -259,7 +259,7 @@ def test_flat_plan_is_tracked_by_the_exact_model():
         np.max(np.abs(tr["x"][sel] - pv(tau, c1))), np.max(np.abs(tr["y"][sel] - pv(tau, c2)))
     )
     assert err < 1e-7
-    # The applied inputs are seed003 (8) of the plan, typed independently.
+    # The applied inputs are Chen 2020 (8) of the plan, typed independently.
     d = np.polynomial.polynomial.polyder
     y1, y2, a1, a2 = pv(tau, c1), pv(tau, c2), pv(tau, d(c1, 2)), pv(tau, d(c2, 2))
     r = np.hypot(y1, y2)
@@ -283,7 +283,7 @@ def test_flat_plan_is_tracked_by_the_exact_model():
 
 # -- hybrid events ------------------------------------------------------------
 def test_early_swing_strike_is_the_first_crossing():
-    # seed003 (19): constant w reaching theta_f at the T_F of Xi; the leg passes the
+    # Chen 2020 (19): constant w reaching theta_f at the T_F of Xi; the leg passes the
     # vertical on the way, where the foot is lowest, and strikes the ground earlier.
     z0, th0, th_f = 1.02, -0.6, 0.35
     ths0, thsf = th0 + math.pi / 2, th_f + math.pi / 2
@@ -313,7 +313,7 @@ def test_early_swing_strike_is_the_first_crossing():
 
 def test_crossing_while_rising_is_not_a_touchdown():
     # Fast swing (8 rad/s for 0.15 s, then held): the foot dips below the ground
-    # while the mass still rises, which is not on seed003 S_TD; it comes back up,
+    # while the mass still rises, which is not on Chen 2020 S_TD; it comes back up,
     # and the touchdown is the later crossing with the mass descending.
     leg = _leg(w_max=20.0)
     law = PolynomialLaw(PPoly([[8.0, 0.0]], [0.0, 0.15, 10.0]))

@@ -317,7 +317,7 @@ FIG3_TINY = {
 
 
 def test_ctrl_c_during_a_parallel_study_sweep_says_how_to_resume(tmp_path):
-    text = (ROOT / "problems" / "seed000_fig3.toml").read_text()
+    text = (ROOT / "problems" / "ankarali2010_fig3.toml").read_text()
     for axis, new in FIG3_TINY.items():
         start = text.index(f"\n{axis} = {{") + 1
         text = text[:start] + f"{axis} = {new}" + text[text.index("}", start) + 1 :]

@@ -2,8 +2,8 @@
 
 The stance QP of Chen 2020 takes the passive SLIP's stance time from the
 current stance state as its horizon. The exact one is ``"integrate"`` (scipy
-DOP853 at rtol 1e-10 on seed003 (1) with u = 0); ``"fixed_step"`` must be
-within 0.5 % of it on seed003's touchdown states and on re-plan states inside
+DOP853 at rtol 1e-10 on Chen 2020 (1) with u = 0); ``"fixed_step"`` must be
+within 0.5 % of it on Chen 2020's touchdown states and on re-plan states inside
 the stance, where today's closed form (Geyer's map) is off by more.
 """
 
@@ -19,12 +19,12 @@ from slipoc.models import actuated as M
 from slipoc.ocp.flat_qp import FlatQPOptions
 from slipoc.ocp.passive_reference import ReferenceBuilder
 
-P = (80.0, 11000.0, 1.0, 9.81)  # seed003's leg: m [kg], k [N/m], l0 [m], g
+P = (80.0, 11000.0, 1.0, 9.81)  # Chen 2020's leg: m [kg], k [N/m], l0 [m], g
 NODES = np.concatenate([0.5 + 0.5 * np.polynomial.legendre.leggauss(9)[0], np.linspace(0, 1, 7)])
 
 
 def touchdown_states(n=20, seed=0):
-    """Touchdown from apexes around seed003's target (1.02 m, 4.5 m/s), angles 0.25-0.5 rad."""
+    """Touchdown from apexes around Chen 2020's target (1.02 m, 4.5 m/s), angles 0.25-0.5 rad."""
     rng = np.random.default_rng(seed)
     out = []
     while len(out) < n:

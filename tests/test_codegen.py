@@ -87,7 +87,7 @@ def test_catalog_has_the_issue_names_and_documents_every_argument():
 
 
 def test_samples_are_inside_seed000_domain_and_finite():
-    c = catalog.seed000_cases(np.random.default_rng(1), 200)
+    c = catalog.ankarali2010_cases(np.random.default_rng(1), 200)
     assert np.all((c["apex_height"] >= 1.15) & (c["apex_height"] <= 1.75))
     assert np.all((c["apex_speed"] >= 1.0) & (c["apex_speed"] <= 5.0))
     assert np.all((c["p"][1] >= 250) & (c["p"][1] <= 2000))

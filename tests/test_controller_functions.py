@@ -221,15 +221,15 @@ def test_bad_regulator_input_gives_the_bad_input_code_and_no_nan(index, value):
 
 # -- the flat stance QP re-plan (Chen 2020 (14)) -------------------------------------------------
 def _flat_case():
-    from slipoc.control.flat import SEED003, desired_takeoff
+    from slipoc.control.flat import CHEN2020, desired_takeoff
 
-    c = SEED003
+    c = CHEN2020
     p = (c["m"], c["k"], c["l0"], c["g"])
     return p, desired_takeoff(*p, *c["target_apex"])[0]
 
 
 def flat_draws(n, seed):
-    """seed003's touchdowns (Chen 2020 s.IV: neutral angle +- 0.1 rad), speeds disturbed by
+    """Chen 2020's touchdowns (Chen 2020 s.IV: neutral angle +- 0.1 rad), speeds disturbed by
     20 %, with the inputs a re-plan starts from."""
     from slipoc.control.flat import chen2020_touchdown
 

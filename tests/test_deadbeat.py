@@ -1,4 +1,4 @@
-"""Deadbeat apex control (seed000 s.5.2): convergence on the exact model, bounds, statuses."""
+"""Deadbeat apex control (Ankarali 2010 s.5.2): convergence on the exact model, bounds, statuses."""
 
 from __future__ import annotations
 
@@ -34,8 +34,8 @@ def test_damped_map_controller_tracks_on_the_exact_model(method):
     assert ey < 0.01 and ev < 0.02, (ey, ev)
 
 
-def test_geyer_controller_is_far_worse_under_damping_seed000_fig3():
-    # seed000 s.5.2: the Geyer-based controller's error grows with damping, the
+def test_geyer_controller_is_far_worse_under_damping_ankarali2010_fig3():
+    # Ankarali 2010 s.5.2: the Geyer-based controller's error grows with damping, the
     # damped-map controller's stays small.
     out = {}
     for method in ("geyer", "damped"):

@@ -2,7 +2,7 @@
 
 The exact simulators check every monitored event function at interior points of
 each step and at every located event (slipoc.sim.engine). Before that, about 1
-in 4,000 random strides on seed000's domain crossed dx = 0 and back inside one
+in 4,000 random strides on Ankarali 2010's domain crossed dx = 0 and back inside one
 step and was reported "ok". Here 20,000 random strides are classified by slipoc
 and by a fixed-step RK4 of the Cartesian stance about 50x finer
 (tests/oracles.py), and every decision outside the oracle's resolution must agree.
@@ -29,7 +29,7 @@ def _random_strides(n, seed):
     ya = rng.uniform(1.15, 1.75, n)
     va = rng.uniform(1.0, 5.0, n)
     theta = np.empty(n)
-    for i in range(n):  # seed000's domain: touchdown angle relative to the neutral angle
+    for i in range(n):  # Ankarali 2010's domain: touchdown angle relative to the neutral angle
         theta[i] = slipoc.SLIP(m=1.0, k=k[i], l0=1.0).neutral_angle(ya[i], va[i]) + rng.uniform(
             -0.15, 0.25
         )

@@ -89,7 +89,7 @@ def test_controller_settles_from_the_fig6_apex(ctl):
 
 
 def test_deadbeat_fails_from_the_fig6_apex(deadbeat):
-    assert not deadbeat.run((1.8, 4.0), 8).ok  # seed003 Fig. 4/6: outside its RoA
+    assert not deadbeat.run((1.8, 4.0), 8).ok  # Chen 2020 Fig. 4/6: outside its RoA
 
 
 def test_deadbeat_nulls_the_linearised_error(deadbeat):

@@ -1,4 +1,4 @@
-"""The stance QP of seed003 (14): boundary conditions, exact cost, solver paths, constraints."""
+"""The stance QP of Chen 2020 (14): boundary conditions, exact cost, solver paths, constraints."""
 
 import math
 

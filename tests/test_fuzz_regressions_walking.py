@@ -218,7 +218,7 @@ def test_the_walking_neutral_angle_skips_a_jump_of_the_residual():
 
 
 def test_a_root_next_to_failing_steps_is_kept():
-    """seed001 reference case 539: the second root (theta = 0.6116) lies in a scan cell
+    """Shahbazi 2017 reference case 539: the second root (theta = 0.6116) lies in a scan cell
     whose right end is an airborne step; it is a root (ok, |dy| ~ 1e-10)."""
     w = slipoc.BSLIP(80.0, 10666.38353850299, 1.0)
     roots = w.neutral_angle(0.9964093166565908, 0.913624605948957, all_roots=True)

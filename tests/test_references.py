@@ -8,7 +8,7 @@ true:
 (b) every author-year citation in docs/*.md and README.md has its entry in docs/references.md;
 (c) documents name the papers by first author and year, not by the older internal labels
     ``seed000``, ``seed001``, ``seed003``: such a label may only appear as part of a code or file
-    name (``problems/seed000_fig3.toml``, ``slipoc.grids.seed000_grid``) inside code (backticks
+    name (``problems/ankarali2010_fig3.toml``, ``slipoc.grids.seed000_grid``) inside code (backticks
     or a code block), in the generated parts of docs/problem-files.md and in the table of
     docs/references.md that maps the labels to the papers;
 (d) every test that docs/references.md names exists.
@@ -172,8 +172,8 @@ def test_every_author_year_citation_is_in_the_references():
 
 # -- (c) no internal paper labels in the documents ------------------------------------------------
 #: An internal label. Glued to a name character on either side (``seed000_grid``,
-#: ``problems/seed000_fig3.toml``, ``theta_to_seed003``, ``flat.SEED003``) it is part of a code or
-#: file name; on its own (``seed000``, ``seed000's``, ``seed000 (13)``) it names a paper.
+#: ``theta_to_seed003``, ``flat.SEED003``) it is part of a code or file name; on its own
+#: (``seed000``, ``seed000's``, ``seed000 (13)``) it names a paper.
 LABEL_WORD = re.compile(r"seed00[013]", re.I)
 NAME_BEFORE = re.compile(r"[\w/.]$")
 NAME_AFTER = re.compile(r"^\w")
@@ -242,10 +242,10 @@ def internal_labels(name: str, text: str) -> list[tuple[int, str]]:
 
 def test_the_internal_label_rule_finds_labels():
     ok = (
-        "Run `slipoc solve problems/seed000_fig3.toml`, see `slipoc.grids.seed000_grid` and\n"
+        "Run `slipoc solve problems/ankarali2010_fig3.toml`, see `slipoc.grids.seed000_grid` and\n"
         "`theta_to_seed003` or `slipoc.control.flat.SEED003`.\n\n"
-        "```bash\nslipoc solve problems/seed001_fig9.toml\n```\n\n"
-        "Text.\n\n    slipoc solve problems/seed001_fig10.toml\n\nAnkarali 2010 (13).\n"
+        "```bash\nslipoc solve problems/shahbazi2017_fig9.toml\n```\n\n"
+        "Text.\n\n    slipoc solve problems/shahbazi2017_fig10.toml\n\nAnkarali 2010 (13).\n"
     )
     assert internal_labels("maps.md", ok) == []
     for bad in (
@@ -253,7 +253,7 @@ def test_the_internal_label_rule_finds_labels():
         "seed001's map",
         "(seed003 (1))",
         "the `seed000` map",
-        "see problems/seed000_fig3.toml outside code",
+        "see problems/ankarali2010_fig3.toml outside code",
         "SEED003 is the case",
         "seed000.",
         "```\nthe seed001 map\n```",

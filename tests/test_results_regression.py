@@ -121,7 +121,7 @@ CSV_EXCLUDED = {
 SLOW = {
     "running_ocp_exact": "13-22 s: builds the NLP of the exact stance phases",
     "walking_ocp_speed_change": "15-23 s: builds the NLP of the exact walking steps",
-    "seed003_fig4_roa": "6-13 s: the region-of-attraction grid",
+    "chen2020_fig4_roa": "6-13 s: the region-of-attraction grid",
 }
 
 MANIFEST = json.loads((BASELINE / "baseline.json").read_text())

@@ -20,7 +20,7 @@ def _eval(expr):
 
 
 def test_theta_closed_form_equals_quadrature_of_thetadot():
-    # seed000 (12) against the quadrature of (11) along the closed-form r(t).
+    # Ankarali 2010 (12) against the quadrature of (11) along the closed-form r(t).
     seg = _Segment(1.0, -2.5, 0.2, 1.0 * 1.0 * -1.6, 1.0, 900.0, 1.0, 4.0, 9.81)
     for t in (0.02, 0.05, 0.09):
         ref, _ = quad(lambda s: _eval(seg.thetadot(seg.osc.r(s))), 0, t, epsabs=1e-14)

@@ -326,7 +326,7 @@ def line_with(text, needle):
 
 def test_fig9_with_an_unreachable_energy_level_is_refused_before_running(tmp_path):
     f, text = shipped(
-        "seed001_fig9.toml",
+        "shahbazi2017_fig9.toml",
         "energies = [806.0, 816.0, 826.0, 836.0, 846.0]",
         "energies = [1.0]",
         tmp_path,
@@ -338,7 +338,7 @@ def test_fig9_with_an_unreachable_energy_level_is_refused_before_running(tmp_pat
     assert "no initial condition" in str(e.value)
 
 
-@pytest.mark.parametrize("name", ["seed001_fig9.toml", "seed001_fig10.toml"])
+@pytest.mark.parametrize("name", ["shahbazi2017_fig9.toml", "shahbazi2017_fig10.toml"])
 def test_one_unreachable_level_among_good_ones_is_named(name, tmp_path):
     f, _ = shipped(name, "energies = [806.0, 816.0,", "energies = [1.0, 816.0,", tmp_path)
     with pytest.raises(ProblemFileError) as e:
@@ -350,25 +350,25 @@ def test_one_unreachable_level_among_good_ones_is_named(name, tmp_path):
     "name,old,new,key",
     [
         (
-            "seed001_fig9.toml",
+            "shahbazi2017_fig9.toml",
             "example = { energy = 806.0, vlo_height = 0.92 }",
             "example = { energy = 700.0, vlo_height = 0.92 }",
             "study.example.energy",
         ),
         (
-            "seed001_fig10.toml",
+            "shahbazi2017_fig10.toml",
             "example = { energy = 806.0, vlo_height = 0.96 }",
             "example = { energy = 806.0, vlo_height = 1.5 }",
             "study.example.vlo_height",
         ),
         (
-            "seed001_fig9.toml",
+            "shahbazi2017_fig9.toml",
             "vlo_height = { low = 0.90,",
             "vlo_height = { low = 0.01,",
             "study.vlo_height.low",
         ),
         (
-            "seed001_fig10.toml",
+            "shahbazi2017_fig10.toml",
             "vlo_height = { low = 0.90, high = 1.0,",
             "vlo_height = { low = 0.90, high = 1.1,",
             "study.vlo_height.high",
@@ -396,7 +396,7 @@ def test_fig9_built_in_python_refuses_an_empty_grid_before_running():
 
 
 def test_roa_with_a_reversed_height_range_is_refused(tmp_path):
-    f, text = shipped("seed003_fig4_roa.toml", "height_min = 1.01", "height_min = 3.5", tmp_path)
+    f, text = shipped("chen2020_fig4_roa.toml", "height_min = 1.01", "height_min = 3.5", tmp_path)
     with pytest.raises(ProblemFileError) as e:
         P.load(f)
     assert e.value.key_path == "study.height_max"
@@ -406,8 +406,8 @@ def test_roa_with_a_reversed_height_range_is_refused(tmp_path):
 
 def test_valid_grids_keep_their_values():
     """The kinds only refuse: a valid file's grid is the same numbers as before."""
-    p = P.load(ROOT / "problems" / "seed001_fig9.toml")
+    p = P.load(ROOT / "problems" / "shahbazi2017_fig9.toml")
     assert np.array_equal(p.study.options.vlo_height.values(), np.linspace(0.9, 1.0, 21))
     assert np.array_equal(p.study.options.vlo_height.values(3), np.linspace(0.9, 1.0, 3))
-    p3 = P.load(ROOT / "problems" / "seed000_fig3.toml")
+    p3 = P.load(ROOT / "problems" / "ankarali2010_fig3.toml")
     assert np.array_equal(p3.study.options.grid.zeta0.values(), np.linspace(0.0, 0.3, 7))

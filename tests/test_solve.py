@@ -281,7 +281,7 @@ def test_a_lost_docs_marker_is_an_error():
 
 
 def _tiny_fig3(tmp_path, zeta_n=2):
-    text = (PROBLEMS / "seed000_fig3.toml").read_text()
+    text = (PROBLEMS / "ankarali2010_fig3.toml").read_text()
     for axis, new in (
         ("apex_speed", "{ low = 3.0, high = 3.0, n = 1 }"),
         ("target_speed", "{ low = 3.5, high = 3.5, n = 1 }"),
@@ -306,7 +306,7 @@ def test_fig3_study_on_a_tiny_grid(tmp_path):
     rows = {(r["map"], r["zeta0"]): r for r in doc["extra"]["summary"]}
     assert set(rows) == {("geyer", 0.0), ("geyer", 0.3), ("damped", 0.0), ("damped", 0.3)}
     assert all(r["n_ok"] == r["n_runs"] == 1 for r in rows.values())
-    # seed000 Fig. 3: under damping the Geyer-based controller misses by far more.
+    # Ankarali 2010 Fig. 3: under damping the Geyer-based controller misses by far more.
     assert rows["geyer", 0.3]["mean_err_height"] > 20 * rows["damped", 0.3]["mean_err_height"]
     # The checkpoints served their purpose: a completed run leaves only its files.
     assert not (out / ".slipoc-partial").exists()

@@ -101,7 +101,7 @@ def test_a_periodic_gait_lies_in_the_kernel(exact):
 
 
 def test_the_kernel_on_the_improved_map_where_it_is_accurate_agrees_with_the_exact_one():
-    # seed000's stiff leg (k l0 / (m g) = 153), where Ankarali 2010's maps are made for.
+    # Ankarali 2010's stiff leg (k l0 / (m g) = 153), where Ankarali 2010's maps are made for.
     # Measured on this grid (docs/viability.md): the improved map's next apex height is
     # within 2.7 mm of the exact one (median 0.9 mm); statuses and viable pairs agree on
     # 99.8 % of the 861 pairs.

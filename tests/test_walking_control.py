@@ -1,4 +1,4 @@
-"""seed001 s.6 walking controllers: the touchdown-angle policy (61) and the stiffness update (63).
+"""Shahbazi 2017 s.6 walking controllers: touchdown-angle policy (61), stiffness update (63).
 
 Every walk runs on the exact model (BSLIP.step(method="exact")); the maps only predict.
 """
@@ -25,7 +25,7 @@ from slipoc.control.walking import (
 from slipoc.studies.walking import level_speed
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
-M, K, L0 = 80.0, 16500.0, 1.0  # seed001 s.6
+M, K, L0 = 80.0, 16500.0, 1.0  # Shahbazi 2017 s.6
 
 
 def lossless():
@@ -151,7 +151,7 @@ def _solve(name, tmp_path):
 
 
 def test_fig9_study_through_solve(tmp_path):
-    code, out, doc = _solve("seed001_fig9", tmp_path)
+    code, out, doc = _solve("shahbazi2017_fig9", tmp_path)
     assert code == 0 and doc["status"] == "ok" and doc["study"] == "walking_touchdown_policy"
     assert len(doc["vlo"]) == 51 and all(set(e) == {"t", "x", "y", "dx", "dy"} for e in doc["vlo"])
     assert len(doc["inputs"]) == 50
@@ -163,7 +163,7 @@ def test_fig9_study_through_solve(tmp_path):
 
 
 def test_fig10_study_through_solve(tmp_path):
-    code, out, doc = _solve("seed001_fig10", tmp_path)
+    code, out, doc = _solve("shahbazi2017_fig10", tmp_path)
     assert code == 0 and doc["status"] == "ok" and doc["study"] == "walking_energy_regulation"
     assert len(doc["vlo"]) == 51
     err = doc["extra"]["example"]["vlo_energy_error"]

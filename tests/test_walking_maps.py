@@ -1,4 +1,4 @@
-"""seed001's analytic walking maps against numerics of what defines each closed form.
+"""Shahbazi 2017's analytic walking maps against numerics of what defines each closed form.
 
 Oracles here are independent numpy/scipy re-derivations (Table A.3's
 coefficients, ODE integrations, quadratures, dense scans + brentq): DESIGN.md's
@@ -138,7 +138,7 @@ def test_losses_34_35_match_quadrature(kw):
         )
         assert e_br == pytest.approx(ref_br, rel=1e-9)
         assert e_bt == pytest.approx(ref_bt, rel=1e-9)
-        # seed001 (34) as printed, with README's fix: the cos^2 term at t_e.
+        # Shahbazi 2017 (34) as printed, with README's fix: the cos^2 term at t_e.
         u = wd * te + phi + phi2
         p34 = (
             math.exp(-2 * xi * wn * te) * (-z13 - z14 * math.cos(u) ** 2 + z15 * math.sin(2 * u))
@@ -239,7 +239,7 @@ def test_underdamping_is_enforced_with_a_clear_error():
 # --- maps against the exact double stance ------------------------------------------------
 @pytest.fixture(scope="module")
 def domain_cases():
-    """Seed001-domain steps: neutral angles of a few (y_v, v, k), alpha_rel, xi0."""
+    """Shahbazi 2017-domain steps: neutral angles of a few (y_v, v, k), alpha_rel, xi0."""
     out = []
     for y_v, v, k in (
         (0.992, 0.97, 22700.0),

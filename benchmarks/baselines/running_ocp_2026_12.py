@@ -27,14 +27,14 @@ The problem, as :class:`RunningOCP` states it::
 "improved"``; the map's SX graph is inlined, so the NLP is one SX graph with
 exact derivatives) or the exact dynamics written as phases
 (``dynamics = "exact"``): closed-form flight to touchdown, then compression
-(stiffness k) and decompression (k_d) of seed000 (1)-(2) in polar coordinates,
+(stiffness k) and decompression (k_d) of Ankarali 2010 (1)-(2) in polar coordinates,
 each a free duration ``T_c,i``, ``T_d,i`` integrated by ``steps_per_phase``
 fixed DOP853 steps, joined at a shooting node at the bottom ``S_b,i`` with the
 guard constraints::
 
     S_b,i = Phi_k(touchdown state, T_c,i),      rdot(S_b,i) = 0             (bottom)
-    S_lo,i = Phi_kd(S_b,i, T_d,i),              k_d (l0 - r) - b rdot = 0   (liftoff, seed000 (14))
-                        [or r = r_lo,i with the leg force >= 0, seed000 (15)]
+    S_lo,i = Phi_kd(S_b,i, T_d,i),              k_d (l0 - r) - b rdot = 0   (liftoff, Ankarali 2010 (14))
+                        [or r = r_lo,i with the leg force >= 0, Ankarali 2010 (15)]
     X_{i+1} = apex after the closed-form ballistic ascent from S_lo,i.
 
 The exact OCP is initialised from the solution of the same OCP on the

@@ -156,7 +156,7 @@ UNITS: dict[str, dict[str, Arg]] = {
     },
     "actuated": {
         "xs": Arg(
-            "stance state, seed003 coordinates (theta_s from the horizontal, counter-clockwise)",
+            "stance state, Chen 2020 coordinates (theta_s from the horizontal, counter-clockwise)",
             _c("theta_s rad", "thetadot rad/s", "l m", "ldot m/s"),
         ),
         "u": Arg("actuator inputs", _c("u1 m", "u2 N*m")),
@@ -166,7 +166,7 @@ UNITS: dict[str, dict[str, Arg]] = {
             _c("thetadot rad/s", "thetaddot rad/s^2", "ldot m/s", "lddot m/s^2"),
         ),
         "xf": Arg(
-            "flight state, seed003 coordinates (y forward, z up)",
+            "flight state, Chen 2020 coordinates (y forward, z up)",
             _c("y m", "ydot m/s", "z m", "zdot m/s", "theta_s rad"),
         ),
         "w": Arg("swing-leg angular speed", _c("w rad/s")),

@@ -1,7 +1,7 @@
 """Gait controllers built on the return maps (DESIGN.md, ``control/``).
 
 :class:`DeadbeatController` inverts an apex return map at every apex
-(seed000 s.5.2); docs/control.md describes the choices.
+(Ankarali 2010 s.5.2); docs/control.md describes the choices.
 """
 
 from .deadbeat import (

@@ -8,11 +8,11 @@ decompression stiffness [N/m] switched in at maximum compression) so that the
     find u in [u_lo, u_hi]  with  F(x, u, h_g) = x*            (deadbeat)
 
 ``F`` is an apex return map: ``"geyer"`` (Geyer et al. 2005, damping
-ignored), ``"damped"`` (seed000), ``"improved"`` (slipoc's refinement) or
+ignored), ``"damped"`` (Ankarali 2010), ``"improved"`` (slipoc's refinement) or
 ``"exact"`` (the integrated model, for reference). This is the controller of
-seed000 s.5.2 (after Saranli's thesis, seed000 ref. 9).
+Ankarali 2010 s.5.2 (after Saranli's thesis, Ankarali 2010 ref. 9).
 
-Energy input (a choice seed000 leaves open, see docs/control.md): the leg
+Energy input (a choice Ankarali 2010 leaves open, see docs/control.md): the leg
 stiffness switches from ``k`` to ``k_d`` at the bottom, which adds
 ``(k_d - k)(l0 - r_b)^2 / 2`` to the spring energy; a damped leg needs
 ``k_d > k`` to keep its speed. The touchdown angle splits the energy between

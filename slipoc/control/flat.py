@@ -1,24 +1,24 @@
-"""Flat-output QP control of the actuated SLIP (seed003 s.III-C), on the exact model.
+"""Flat-output QP control of the actuated SLIP (Chen 2020 s.III-C), on the exact model.
 
 The controller couples the stance QP (:class:`~slipoc.ocp.flat_qp.StanceQP`,
-seed003 (14)) and the flight optimisation
-(:class:`~slipoc.control.flight.FlightPlanner`, seed003 (18)-(19)) to the
+Chen 2020 (14)) and the flight optimisation
+(:class:`~slipoc.control.flight.FlightPlanner`, Chen 2020 (18)-(19)) to the
 hybrid simulator through :class:`~slipoc.sim.actuated_laws.ScheduledLaw`:
 
 * ``mode="event"``: plan at each phase start, i.e. at touchdown (stance QP)
   and take-off (flight), and at the initial state; the plan runs until the
-  next event (seed003: "solve ... only at each touch down or take
+  next event (Chen 2020: "solve ... only at each touch down or take
   off event"). Default ``sim_mode="exact"``: the plan's inputs
-  ``u = psi(y, yddot_plan(t))`` (seed003 (8), ``tracking``) are honoured to
+  ``u = psi(y, yddot_plan(t))`` (Chen 2020 (8), ``tracking``) are honoured to
   integration accuracy, so the take-off event (zero vertical ground force,
   ``yddot_2 = -g``) fires at the planned T_S.
-* ``mode="receding"``: re-plan every ``1 / rate`` s (seed003: 20 Hz) from
+* ``mode="receding"``: re-plan every ``1 / rate`` s (Chen 2020: 20 Hz) from
   the measured state, inputs applied at ``1 / control_period`` (1 kHz) with
   a zero-order hold (``sim_mode="zoh"``). A stance re-plan starts from the
   inputs applied at that instant, so the inputs stay continuous.
 
 Measurements: ``noise`` adds i.i.d. uniform noise in ``[-noise, noise]``
-[m/s] to both measured speeds at every plan (seed003 s.IV-B), from a seeded
+[m/s] to both measured speeds at every plan (Chen 2020 s.IV-B), from a seeded
 generator (reproducible). Positions are exact.
 
 Choices the seed leaves open (docs/flat-qp.md):
@@ -57,13 +57,16 @@ __all__ = [
     "FlatController",
     "FlatRun",
     "desired_takeoff",
+    "CHEN2020",
     "SEED003",
     "chen2020_touchdown",
     "seed003_touchdown",
 ]
 
-#: seed003 s.IV's case: mass [kg], stiffness [N/m], rest length [m], desired apex (m, m/s).
-SEED003 = {"m": 80.0, "k": 11000.0, "l0": 1.0, "g": 9.81, "target_apex": (1.02, 4.5)}
+#: Chen 2020 s.IV's case: mass [kg], stiffness [N/m], rest length [m], desired apex (m, m/s).
+CHEN2020 = {"m": 80.0, "k": 11000.0, "l0": 1.0, "g": 9.81, "target_apex": (1.02, 4.5)}
+#: Deprecated name of :data:`CHEN2020` (an internal label of Chen 2020; removed next release).
+SEED003 = CHEN2020
 
 
 def chen2020_touchdown(apex_height=1.02, apex_speed=4.5, angle_offset=0.0):
@@ -71,7 +74,7 @@ def chen2020_touchdown(apex_height=1.02, apex_speed=4.5, angle_offset=0.0):
     SLIP from an apex with the neutral angle plus ``angle_offset`` [rad] (tests, benchmarks)."""
     from ..slip import SLIP
 
-    c = SEED003
+    c = CHEN2020
     leg = SLIP(c["m"], c["k"], c["l0"], 0.0, c["g"])
     th = leg.neutral_angle(apex_height, apex_speed) + angle_offset
     td = leg.stride(apex_height, apex_speed, th).touchdown
@@ -295,7 +298,7 @@ class _FlightLaw(ScheduledLaw):
         self.w, self.theta_f = 0.0, math.nan
 
     def expression(self, t, view, c):
-        # seed003 (19): constant w until the leg reaches theta_f, then hold it there (a
+        # Chen 2020 (19): constant w until the leg reaches theta_f, then hold it there (a
         # longer flight than planned, e.g. after an unseen disturbance, must not keep
         # swinging the leg).
         return ca.if_else(c[0] * (c[1] - view.theta_s) > 0, c[0], 0)
@@ -325,7 +328,7 @@ class _FlightLaw(ScheduledLaw):
 
 
 class FlatController:
-    """seed003's flatness-based controller for an :class:`~slipoc.ActuatedSLIP`.
+    """Chen 2020's flatness-based controller for an :class:`~slipoc.ActuatedSLIP`.
 
     Examples
     --------
@@ -408,7 +411,7 @@ class FlatController:
 
         ``planning_state``: a :class:`~slipoc.actuated_slip.FlightState` the
         first flight plan is made from instead of the true initial state
-        (seed003 Fig. 4b, a disturbance just after the apex the plan saw).
+        (Chen 2020 Fig. 4b, a disturbance just after the apex the plan saw).
         """
         from ..actuated_slip import FlightState
 

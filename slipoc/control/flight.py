@@ -1,10 +1,10 @@
-"""Flight-phase control of the actuated SLIP: seed003 (15)-(19).
+"""Flight-phase control of the actuated SLIP: Chen 2020 (15)-(19).
 
 From a flight state ``x_f^0`` the touchdown manifold is one-dimensional,
-parameterised by the touchdown angle ``theta_f`` (seed003 Proposition 1):
+parameterised by the touchdown angle ``theta_f`` (Chen 2020 Proposition 1):
 the flight time solves ``z0 + zdot0 T - g T^2 / 2 = l0 sin(theta_f)`` on the
 descending branch, ``T_F = (zdot0 + sqrt(zdot0^2 - 2 g (l0 sin(theta_f) -
-z0))) / g``, and the touchdown state is seed003's ``Xi(theta_f; x_f^0)``. The
+z0))) / g``, and the touchdown state is Chen 2020's ``Xi(theta_f; x_f^0)``. The
 flight problem (18) becomes a one-dimensional minimisation of
 
     J(theta_f) = w_weight w^2 T_F + V_S(Gamma_fs(Xi(theta_f)))
@@ -12,14 +12,14 @@ flight problem (18) becomes a one-dimensional minimisation of
 with ``V_S`` the optimal value of the stance QP (:class:`~slipoc.ocp.flat_qp.StanceQP`)
 from that touchdown with zero inputs (the actuators are idle in flight), and
 the swing profile (19), a constant ``w = clip((theta_f - theta_0) / T_F)``.
-Admissible angles (all in seed003's ``theta_s`` from the horizontal):
+Admissible angles (all in Chen 2020's ``theta_s`` from the horizontal):
 
 * ``theta_f`` in ``(pi/2, pi)`` (the foot ahead of the mass) and reachable:
   ``|theta_f - theta_0| <= w_max T_F(theta_f)``, so that (19) does not saturate;
 * the mass reaches the height ``l0 sin(theta_f)`` (real ``T_F``);
 * **no early strike**: the swinging foot ``z(t) - l0 sin(theta_0 + w t)``
   must not cross the ground downward with the mass descending before
-  ``T_F`` (seed003's Xi assumes the first contact at T_F; the simulator
+  ``T_F`` (Chen 2020's Xi assumes the first contact at T_F; the simulator
   fires touchdown at the first such crossing), and it must cross downward at
   ``T_F`` (a touchdown on S_TD).
 
@@ -43,7 +43,7 @@ __all__ = ["FlightPlan", "FlightPlanner", "flight_time", "early_strike"]
 
 
 def flight_time(xf, theta_f, l0: float, g: float) -> float:
-    """seed003's T_F to the touchdown height ``l0 sin(theta_f)``; nan if unreachable."""
+    """Chen 2020's T_F to the touchdown height ``l0 sin(theta_f)``; nan if unreachable."""
     z0, zd0 = xf[2], xf[3]
     rad = zd0**2 - 2.0 * g * (l0 * math.sin(theta_f) - z0)
     if rad < 0.0:
@@ -73,12 +73,12 @@ def early_strike(xf, w: float, T_F: float, l0: float, g: float, n: int = 64) -> 
 
 @dataclass
 class FlightPlan:
-    """Result of the flight optimisation (angles are seed003's theta_s [rad]).
+    """Result of the flight optimisation (angles are Chen 2020's theta_s [rad]).
 
     ``status``: ``"ok"`` or ``"infeasible"`` (no admissible angle, or the
     stance QP fails at every one); ``theta_f`` the touchdown angle, ``w`` the
     swing speed [rad/s] of (19), ``T_F`` [s], ``value`` J(theta_f),
-    ``touchdown`` the seed003 flight state at touchdown (Xi), ``evaluations``
+    ``touchdown`` the Chen 2020 flight state at touchdown (Xi), ``evaluations``
     the number of stance QPs solved, ``rejected_early_strike`` how many scanned
     angles were rejected for an early strike, ``wall_time`` [s].
     """
@@ -111,23 +111,23 @@ class FlightPlan:
 
 
 class FlightPlanner:
-    """seed003 (18)-(19) on top of a stance QP.
+    """Chen 2020 (18)-(19) on top of a stance QP.
 
     Parameters
     ----------
     qp : StanceQP
         The stance problem whose optimal value is V_S.
     w_max : float
-        Swing-speed bound ``|w| <= w_max`` [rad/s] (seed003 leaves it open; 2 pi).
+        Swing-speed bound ``|w| <= w_max`` [rad/s] (Chen 2020 leaves it open; 2 pi).
     w_weight : float
-        Running flight cost ``w_weight w^2`` [1/(rad^2 s)] (seed003's c(x_f, w)).
+        Running flight cost ``w_weight w^2`` [1/(rad^2 s)] (Chen 2020's c(x_f, w)).
     n_grid : int
         Angles scanned before the Brent refinement.
     xatol : float
         Brent's tolerance on theta_f [rad].
     strike_check : bool
         Reject angles at which the swinging foot strikes the ground early
-        (False for a model without swing clearance, seed003's Xi).
+        (False for a model without swing clearance, Chen 2020's Xi).
     """
 
     def __init__(
@@ -180,7 +180,7 @@ class FlightPlanner:
         return self.w_weight * w * w * T + plan.objective, w, T, x_td, plan, ""
 
     def plan(self, xf, strike_check: bool | None = None) -> FlightPlan:
-        """Optimal touchdown angle and swing speed from seed003 flight state ``xf``.
+        """Optimal touchdown angle and swing speed from Chen 2020 flight state ``xf``.
 
         ``strike_check=False`` drops the early-strike rejection (the
         controller's last resort when every angle strikes early).

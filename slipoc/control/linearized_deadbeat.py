@@ -1,4 +1,4 @@
-"""The linearised deadbeat baseline of seed003 s.IV-A (its ref. 19, Wensing & Orin 2013).
+"""The linearised deadbeat baseline of Chen 2020 s.IV-A (its ref. 19, Wensing & Orin 2013).
 
 A once-per-stride controller on a variable-stiffness (lossless) SLIP:
 
@@ -10,7 +10,7 @@ A once-per-stride controller on a variable-stiffness (lossless) SLIP:
    ``u = (theta_td, k_d)`` (central finite differences of the exact stride):
    ``x_{i+1} - x* ~ A (x_i - x*) + B (u_i - u*)``;
 3. at each apex the inputs that null the linearised next-apex error,
-   ``u_i = u* - B^{-1} A (x_i - x*)``; no actuation limits (seed003).
+   ``u_i = u* - B^{-1} A (x_i - x*)``; no actuation limits (Chen 2020).
 
 "Variable stiffness": the leg has the nominal stiffness k in compression
 and ``k_d`` from the bottom on (slipoc's ``decompression_stiffness``). A
@@ -98,7 +98,7 @@ class LinearizedDeadbeat:
         """Strides from ``initial_apex = (height, speed)``.
 
         ``planning_apex``: the apex the controller sees at the first stride
-        (seed003 Fig. 4b: the disturbance strikes just after the apex, so the
+        (Chen 2020 Fig. 4b: the disturbance strikes just after the apex, so the
         controller acts on the undisturbed apex while the flight continues
         from the disturbed one). Later strides use the true apexes.
         """

@@ -1,10 +1,10 @@
-"""Walking controllers of the bipedal SLIP on seed001's VLO return maps (seed001 s.6).
+"""Walking controllers of the bipedal SLIP on Shahbazi 2017's VLO return maps (Shahbazi 2017 s.6).
 
 **Touchdown-angle policy (61).** At every VLO ``s = (y, dx, dy)``:
 ``theta* = argmin || W (s* - P(s, theta)) ||`` over ``theta in (theta_lo, theta_hi]``,
 ``P`` a VLO return map (PB by default, as the seed), ``s*`` the desired next
 VLO (the seed: the initial state), ``W`` diagonal weights (1: the seed's plain
-norm). seed001's ``65 deg <= alpha < 90 deg`` is ``0 < theta <= 25 deg`` from
+norm). Shahbazi 2017's ``65 deg <= alpha < 90 deg`` is ``0 < theta <= 25 deg`` from
 the vertical. Method: a scan of ``n_scan`` angles brackets the best cell (the
 cost is multimodal and the map fails at some angles, which then cost
 :data:`FAILED_COST`), a bounded Brent search (``scipy.optimize.minimize_scalar``)
@@ -14,7 +14,7 @@ refines it on the two cells beside the best point; every map call goes through
 **Energy-regulating stiffness update (62)-(63).** At the virtual bottom ``s_b``
 both legs' stiffness becomes ``k' = k + 2 (E_v0 - E_v) / ((l0 - l_bh)^2 +
 (l0 - l_bf)^2)``, ``E_v`` the energy of the next VLO ``H(s_b)`` predicted by
-seed001's UM map H (virtual bottom -> liftoff -> VLO), composed here
+Shahbazi 2017's UM map H (virtual bottom -> liftoff -> VLO), composed here
 (:func:`vb_to_vlo_function`) from :mod:`slipoc.maps.walking_um`'s pieces.
 
 Choices the seed leaves open (docs/walking-control.md): every step starts
@@ -55,7 +55,7 @@ from ..results import EventState, StepResult
 from ..validation import check_real
 from .walking_maps import _fast, regulated_map_function, vb_to_vlo_function  # noqa: F401
 
-#: seed001 (61): alpha in [65, 90) deg from the horizontal, i.e. theta in (0, 25 deg].
+#: Shahbazi 2017 (61): alpha in [65, 90) deg from the horizontal, i.e. theta in (0, 25 deg].
 THETA_MAX = math.radians(25.0)
 #: Cost of a touchdown angle at which the map predicts a failed step [m, m/s as numbers].
 FAILED_COST = 1e3
@@ -150,7 +150,7 @@ class TouchdownDecision:
 
     @property
     def alpha(self) -> float:
-        """seed001's touchdown angle from the horizontal [rad]."""
+        """Shahbazi 2017's touchdown angle from the horizontal [rad]."""
         return math.pi / 2 - self.touchdown_angle
 
     @property
@@ -164,7 +164,7 @@ class TouchdownDecision:
 
 
 class TouchdownPolicy:
-    """seed001 (61): the touchdown angle minimising the predicted next-VLO error.
+    """Shahbazi 2017 (61): the touchdown angle minimising the predicted next-VLO error.
 
     Parameters
     ----------
@@ -318,7 +318,7 @@ class StiffnessDecision:
 
 
 class EnergyRegulator:
-    """seed001 (63) at the exact virtual bottom, with seed001's H predicting ``E_v``.
+    """Shahbazi 2017 (63) at the exact virtual bottom, with Shahbazi 2017's H predicting ``E_v``.
 
     Call it with the virtual-bottom :class:`~slipoc.EventState` (it is the
     ``stiffness_update`` callable of :meth:`slipoc.BSLIP.step`); it returns
@@ -418,7 +418,7 @@ class WalkingControlRun:
         return len(self.run.events) - 1
 
     def stable(self, n_required: int = 50) -> bool:
-        """seed001 footnote 8: at least ``n_required`` steps in a row."""
+        """Shahbazi 2017 footnote 8: at least ``n_required`` steps in a row."""
         return self.n_steps >= n_required
 
     @property

@@ -22,7 +22,7 @@ algorithm step for step,
 
 **Stiffness update (63)**, :func:`energy_regulator_function`:
 ``k' = k + 2 (E_v0 - E_v) / ((l0 - l_h)^2 + (l0 - l_f)^2)`` with ``E_v`` the
-next-VLO energy that seed001's H (62) (:func:`~slipoc.control.walking_maps.
+next-VLO energy that Shahbazi 2017's H (62) (:func:`~slipoc.control.walking_maps.
 vb_to_vlo_function`) predicts from the virtual bottom, ``iterations`` times,
 clipped to the stiffness bounds.
 

@@ -1,6 +1,6 @@
-"""The map Functions behind the walking controllers (seed001 s.6).
+"""The map Functions behind the walking controllers (Shahbazi 2017 s.6).
 
-:func:`vb_to_vlo_function` is seed001's H (62): virtual bottom -> liftoff ->
+:func:`vb_to_vlo_function` is Shahbazi 2017's H (62): virtual bottom -> liftoff ->
 next VLO by the UM map's pieces, with the model's energy; it gives the
 predicted next-VLO energy that the stiffness update (63) needs.
 :func:`regulated_map_function` is the UM VLO return map with the damping and
@@ -38,7 +38,7 @@ def _energy(p, x_f, c_h, c_f, k=None):
 
 @cache
 def vb_to_vlo_function() -> ca.Function:
-    """seed001 (62), ``s_v = H(s_b)``: virtual bottom -> liftoff -> next VLO by the UM map.
+    """Shahbazi 2017 (62), ``s_v = H(s_b)``: virtual bottom -> liftoff -> next VLO by the UM map.
 
     Inputs ``s_b`` (x, y, dx, dy at the virtual bottom, hind foot at x = 0),
     ``x_f`` (fore foot [m]), ``p`` (m, k, l0, b, g; ``k`` the stiffness from
@@ -111,7 +111,7 @@ def vb_to_vlo_function() -> ca.Function:
 
 @cache
 def regulated_map_function(method: str = "um", iterations: int = 1) -> ca.Function:
-    """The VLO return map with seed001 (63) applied at the map's own virtual bottom.
+    """The VLO return map with Shahbazi 2017 (63) applied at the map's own virtual bottom.
 
     ``(vlo, theta_td, E_target, p) -> STEP_OUT + ("k_update",)``. The map,
     evaluated without update, predicts the virtual bottom ``s_vb``; from it

@@ -28,6 +28,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from .._deprecation import deprecated_alias
 from ..codegen.units import UNITS, Arg, table
 
 
@@ -155,7 +156,7 @@ def _neutral_estimate(ya, va, p) -> np.ndarray:
     """Touchdown angle with a vertical leg at the bottom, by the lossless Geyer map.
 
     A vectorised bisection: cheap, and within a few hundredths of a radian of
-    the exact neutral angle on seed000's domain, enough to centre samples
+    the exact neutral angle on Ankarali 2010's domain, enough to centre samples
     ("near neutral") without integrating.
     """
     n = len(ya)
@@ -171,8 +172,8 @@ def _neutral_estimate(ya, va, p) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def seed000_cases(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
-    """Random strides over seed000's domain (m = l0 = 1): apex 1.15-1.75 m, 1-5 m/s,
+def ankarali2010_cases(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
+    """Random strides over Ankarali 2010's domain (m = l0 = 1): apex 1.15-1.75 m, 1-5 m/s,
     k 250-2000 N/m, zeta0 0-0.5, touchdown angle neutral -0.1..+0.15 rad."""
     m, l0, g = 1.0, 1.0, 9.81
     ya, va = rng.uniform(1.15, 1.75, n), rng.uniform(1.0, 5.0, n)
@@ -202,12 +203,12 @@ def _touchdown_states(c) -> np.ndarray:
 
 
 def _slip_stance_sample(rng, n):
-    c = seed000_cases(rng, n)
+    c = ankarali2010_cases(rng, n)
     return [_touchdown_states(c), c["p"], c["k_d"]]
 
 
 def _slip_apex_sample(rng, n):
-    c = seed000_cases(rng, n)
+    c = ankarali2010_cases(rng, n)
     return [
         c["apex_height"],
         c["apex_speed"],
@@ -219,7 +220,7 @@ def _slip_apex_sample(rng, n):
 
 
 def _slip_return_sample(rng, n):
-    c = seed000_cases(rng, n)
+    c = ankarali2010_cases(rng, n)
     return [
         np.vstack([c["apex_height"], c["apex_speed"]]),
         np.vstack([c["touchdown_angle"], c["k_d"]]),
@@ -229,7 +230,7 @@ def _slip_return_sample(rng, n):
 
 
 def _slip_state_sample(rng, n):
-    c = seed000_cases(rng, n)
+    c = ankarali2010_cases(rng, n)
     xs = np.vstack(
         [
             rng.uniform(0.6, 1.0, n),
@@ -242,7 +243,7 @@ def _slip_state_sample(rng, n):
 
 
 def _bslip_sample(rng, n):
-    """seed001-like walking: m = 80 kg, k 15-30 kN/m, contact flags at random."""
+    """Shahbazi 2017-like walking: m = 80 kg, k 15-30 kN/m, contact flags at random."""
     one = np.ones(n)
     k = rng.uniform(15000.0, 30000.0, n)
     b = 2.0 * rng.uniform(0.0, 0.1, n) * np.sqrt(80.0 * k)
@@ -378,8 +379,8 @@ def _deadbeat(method):
 
 
 def _deadbeat_sample(rng, n):
-    """Decisions over seed000's domain: the default input box (0-1.2 rad, 0.5-5 k)."""
-    c = seed000_cases(rng, n)
+    """Decisions over Ankarali 2010's domain: the default input box (0-1.2 rad, 0.5-5 k)."""
+    c = ankarali2010_cases(rng, n)
     k = c["p"][1]
     return [
         np.vstack([c["apex_height"], c["apex_speed"]]),
@@ -409,7 +410,9 @@ _WALK_UNITS = {
         (("y", "m"), ("dx", "m/s"), ("dy", "m/s")),
     ),
     "theta_td": _scalar("theta_td touchdown angle from the vertical", "rad"),
-    "k_update": _scalar("k_update stiffness from the virtual bottom on (seed001 (63))", "N/m"),
+    "k_update": _scalar(
+        "k_update stiffness from the virtual bottom on (Shahbazi 2017 (63))", "N/m"
+    ),
     "p": Arg(
         "walking parameters",
         (("m", "kg"), ("k", "N/m"), ("l0", "m"), ("b", "N*s/m"), ("g", "m/s^2")),
@@ -458,7 +461,7 @@ _WALK_UNITS = {
 
 
 def _walking_sample(rng, n, lossless):
-    """seed001's domain near a symmetric gait: m = 80 kg, l0 = 1 m, k 10-40 kN/m."""
+    """Shahbazi 2017's domain near a symmetric gait: m = 80 kg, l0 = 1 m, k 10-40 kN/m."""
     one = np.ones(n)
     k = rng.uniform(10000.0, 40000.0, n)
     xi = np.zeros(n) if lossless else rng.uniform(0.0, 0.3, n)
@@ -523,7 +526,7 @@ def _walking_controller(kind):
 
 
 def _policy_sample(rng, n):
-    """Decisions of (61) on seed001's lossless domain, Shahbazi 2017's angle interval."""
+    """Decisions of (61) on Shahbazi 2017's lossless domain, Shahbazi 2017's angle interval."""
     vlo, _, _, p = _walking_sample(rng, n, True)
     target = np.vstack([rng.uniform(0.95, 0.99, n), rng.uniform(0.8, 1.6, n), np.zeros(n)])
     one = np.ones(n)
@@ -577,7 +580,7 @@ def _stance_qp():
 
 
 def _stance_qp_sample(rng, n):
-    """seed003's touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %) and its target."""
+    """Chen 2020's touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %) and its target."""
     from ..control.flat import SEED003, chen2020_touchdown, desired_takeoff
 
     c = SEED003
@@ -641,7 +644,7 @@ def _register_builtin():
         Entry(
             "slip_stance_rhs",
             "slip",
-            "exact running stance dynamics (seed000 (1)-(2))",
+            "exact running stance dynamics (Ankarali 2010 (1)-(2))",
             _model("running", "rhs"),
             _slip_state_sample,
         )
@@ -668,7 +671,7 @@ def _register_builtin():
         Entry(
             "bslip_rhs",
             "bslip",
-            "exact bipedal SLIP dynamics (seed001 (1))",
+            "exact bipedal SLIP dynamics (Shahbazi 2017 (1))",
             _model("walking", "rhs"),
             _bslip_sample,
         )
@@ -744,7 +747,7 @@ def _register_builtin():
         Entry(
             "actuated_stance_rhs",
             "actuated",
-            "actuated SLIP stance dynamics (seed003 (1))",
+            "actuated SLIP stance dynamics (Chen 2020 (1))",
             _model("actuated", "stance_rhs"),
             _actuated_stance_sample,
         )
@@ -771,5 +774,10 @@ __all__ = [
     "sample",
     "nominal",
     "dense_named",
+    "ankarali2010_cases",
     "seed000_cases",
 ]
+
+
+#: Deprecated alias (the old name carried an internal label of Ankarali 2010).
+seed000_cases = deprecated_alias(ankarali2010_cases, "seed000_cases")

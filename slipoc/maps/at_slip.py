@@ -1,4 +1,4 @@
-"""The Axial-Torsional SLIP (AT-SLIP) equivalent of the double stance, seed001 s.2.
+"""The Axial-Torsional SLIP (AT-SLIP) equivalent of the double stance, Shahbazi 2017 s.2.
 
 In double stance the bipedal SLIP (feet at ``x_h < x_f``, distance
 ``c = x_f - x_h``) is replaced by one leg from the feet's midpoint
@@ -10,18 +10,18 @@ positive while the mass is behind the midpoint,
 
     x = x_mid - r sin(theta),    y = r cos(theta),
 
-which is the orientation in which seed001 (13) reads
+which is the orientation in which Shahbazi 2017 (13) reads
 ``pdot = -k_t theta - b_t thetadot + m g r sin(theta)`` with ``p = m r^2 thetadot``.
 
 The parameters come from matching the resultant spring force of both legs to
 the AT-SLIP's at the symmetric rest configuration (both legs at rest length,
 the mass above the midpoint). Linearising each leg's force ``k (l0 - l_i) u_i``
 there gives the stiffness matrix ``k sum u_i u_i^T`` with
-``u = (+-c/2, r_rest) / l0``: vertical ``2 k (r_rest / l0)^2`` (seed001 (8))
+``u = (+-c/2, r_rest) / l0``: vertical ``2 k (r_rest / l0)^2`` (Shahbazi 2017 (8))
 and horizontal ``k c^2 / (2 l0^2)``, which the torsional spring provides as
-``k_t / r_rest^2`` (seed001 (9)); dampers likewise ((10), (11)).
+``k_t / r_rest^2`` (Shahbazi 2017 (9)); dampers likewise ((10), (11)).
 
-seed001 prints ``T_AT`` with the torsional column ``(cos theta, sin theta)``;
+Shahbazi 2017 prints ``T_AT`` with the torsional column ``(cos theta, sin theta)``;
 that direction makes the torsional spring push *away* from ``theta_rest``. The
 force field here is the one of (12)-(13), which is restoring (checked against
 the B-SLIP in tests/test_walking_maps.py).
@@ -38,7 +38,7 @@ EQUIVALENT = ("theta_rest", "r_rest", "k_a", "k_t", "b_a", "b_t")
 
 
 def equivalent(c, k, l0, b):
-    """AT-SLIP parameters of a double stance with feet distance ``c``, seed001 (5)-(11).
+    """AT-SLIP parameters of a double stance with feet distance ``c``, Shahbazi 2017 (5)-(11).
 
     Parameters
     ----------
@@ -86,7 +86,7 @@ def to_cartesian(r, theta, rdot, thetadot, x_mid):
 
 
 def force(s, feet, p):
-    """Exact AT-SLIP force on the mass (springs and dampers, no gravity), seed001 (2), (12)-(13).
+    """Exact AT-SLIP force on the mass (springs, dampers, no gravity), Shahbazi 2017 (2), (12)-(13).
 
     ``feet = (x_h, x_f)``, ``p = (m, k, l0, b, g)``. The axial force
     ``k_a (r_rest - r) - b_a rdot`` acts along the leg, the torsional torque

@@ -1,6 +1,6 @@
 """First event roots inside an expression graph: fixed scan + Hermite start + Newton.
 
-The walking maps (seed001) solve every event without a closed form (the
+The walking maps (Shahbazi 2017) solve every event without a closed form (the
 hind-leg liftoff (57), the touchdown (56), the VLO) as the first ``+ to -``
 root after the previous event, with a fixed number of operations so that the
 maps stay casadi expression graphs (code-generatable, differentiable).
@@ -13,7 +13,7 @@ import casadi as ca
 #: Scan points and Newton steps of :func:`first_root`; the first momentum iteration
 #: only feeds the corrections and takes fewer. benchmarks/accuracy_walking.py measures
 #: the final liftoff against the first root of the same residual (dense scan +
-#: brentq) on 300 seed001-domain runs: from the Hermite start 1 step leaves up to
+#: brentq) on 300 Shahbazi 2017-domain runs: from the Hermite start 1 step leaves up to
 #: 2e-7 s, 2 steps 1e-12 s, 3 round-off (2e-15 s). Grazing events (a residual that
 #: barely crosses zero, found by the hypothesis test of tests/test_walking_maps.py)
 #: take bisection steps and need up to 5 for 1e-7 s: hence 5.

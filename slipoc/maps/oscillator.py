@@ -2,13 +2,13 @@
 
 All the seeds' radial approximations reduce to
 
-    rddot + 2 zeta wn rdot + wn^2 r = F            (seed000 (5), seed001 (19))
+    rddot + 2 zeta wn rdot + wn^2 r = F            (Ankarali 2010 (5), Shahbazi 2017 (19))
 
 from an initial state ``(r0, rdot0)`` at ``t = 0``. With ``a = zeta wn``,
 ``wd = wn sqrt(1 - zeta^2)`` and ``r_eq = F / wn^2``:
 
     r(t)    = r_eq + e^{-a t} (A cos(wd t) + B sin(wd t)),
-    A = r0 - r_eq,  B = (rdot0 + a A) / wd                    (seed000 (6))
+    A = r0 - r_eq,  B = (rdot0 + a A) / wd                    (Ankarali 2010 (6))
     rdot(t) = e^{-a t} (C cos(wd t) + D sin(wd t)),
     C = rdot0,      D = -a B - wd A.
 
@@ -79,7 +79,7 @@ class Oscillator:
         return self.A * icc + self.B * iss
 
     def dissipation(self, b, t):
-        """``int_0^t b rdot(s)^2 ds`` in closed form (seed000's loss, seed001 (33)-(34))."""
+        """``int_0^t b rdot(s)^2 ds`` in closed form: the loss of Shahbazi 2017 (33)-(34)."""
         a, w = self.a, self.wd
         C, D = self.C, self.D
         # rdot^2 = e^{-2as} (P + Q cos(2ws) + S sin(2ws))
@@ -101,7 +101,7 @@ class Oscillator:
 
         ``rdot ~ cos(wd t - psi)`` with ``psi = atan2(D, C)``: the zeros are at
         ``wd t = psi - pi/2 + n pi``; the first positive one is the bottom when
-        the oscillator starts compressing. This is seed000 (13) with its phase
+        the oscillator starts compressing. This is Ankarali 2010 (13) with its phase
         quadrant resolved.
         """
         psi = ca.atan2(self.D, self.C)
@@ -110,7 +110,7 @@ class Oscillator:
         return u / self.wd
 
     def phase(self):
-        """``(M, phi)`` with ``r - r_eq = M e^{-a t} cos(wd t + phi)`` (seed000 (8))."""
+        """``(M, phi)`` with ``r - r_eq = M e^{-a t} cos(wd t + phi)`` (Ankarali 2010 (8))."""
         return ca.sqrt(self.A**2 + self.B**2), ca.atan2(-self.B, self.A)
 
 

@@ -1,26 +1,26 @@
-"""Analytic stance maps of the running SLIP: Geyer 2005, seed000's damped map, and ours.
+"""Analytic stance maps of the running SLIP: Geyer 2005, Ankarali 2010's damped map, and ours.
 
 All three share one pipeline, written once as SX expressions:
 
 1. angular momentum held constant (gravity torque neglected) and 1/r^3
    linearised about l0, so that the radial motion is the linear oscillator
-   seed000 (5) (:class:`~slipoc.maps.oscillator.Oscillator`) with
+   Ankarali 2010 (5) (:class:`~slipoc.maps.oscillator.Oscillator`) with
    ``wn^2 = k/m + 3 w^2``, ``F = -g + l0 k/m + 4 l0 w^2``,
    ``zeta = b / (2 m wn)``, ``w = p / (m l0^2)``;
 2. ``thetadot = w (3 - 2 r / l0)`` from 1/r^2 linearised about l0
-   (seed000 (10)-(11)), integrated in closed form (seed000 (12));
-3. bottom at the first ``rdot = 0`` (seed000 (13));
+   (Ankarali 2010 (10)-(11)), integrated in closed form (Ankarali 2010 (12));
+3. bottom at the first ``rdot = 0`` (Ankarali 2010 (13));
 4. decompression as a *second* oscillator from the bottom state with the
    decompression stiffness ``k_d`` (the same oscillator when ``k_d = k``);
-5. liftoff at the first of leg force zero (seed000 (14)) and ``r = r_lo``
-   (seed000 (15)).
+5. liftoff at the first of leg force zero (Ankarali 2010 (14)) and ``r = r_lo``
+   (Ankarali 2010 (15)).
 
 The variants differ only in the options of :func:`stance`:
 
-``"geyer"`` (Geyer, Seyfarth & Blickhan 2005, seed000 ref. 10)
-    damping ignored (the lossless approximation, as seed000 compares it);
+``"geyer"`` (Geyer, Seyfarth & Blickhan 2005, Ankarali 2010 ref. 10)
+    damping ignored (the lossless approximation, as Ankarali 2010 compares it);
     liftoff when ``r`` returns to ``r_lo`` (l0 by default), solved exactly.
-``"damped"`` (seed000 (3)-(17))
+``"damped"`` (Ankarali 2010 (3)-(17))
     liftoff times from (16)-(17): the exponential frozen at
     ``exp(-zeta wn gamma t_b)`` with ``gamma = 1 + (r_lo - r_b)/(l0 - r_b)``;
     then the liftoff energy correction (our reading, see below).
@@ -28,7 +28,7 @@ The variants differ only in the options of :func:`stance`:
     liftoff from (16)-(17) refined by ``newton_steps`` safeguarded Newton
     iterations on the closed-form force and length conditions (no frozen
     exponential); gravity corrections in two passes per oscillator segment
-    (the updated-momentum idea of seed001 (29)-(31)): the torque
+    (the updated-momentum idea of Shahbazi 2017 (29)-(31)): the torque
     ``m g r sin(theta)`` integrated in closed form along the first pass with
     ``sin(theta) ~ theta``, ``r ~ mean r``, and the radial gravity
     ``g cos(theta)`` at the pass's mean angle; the second pass uses the
@@ -38,14 +38,14 @@ The variants differ only in the options of :func:`stance`:
     approximate ``rdot`` measured worse than no correction
     (benchmarks/accuracy_running.py).
 
-Liftoff energy correction (seed000 s.4, "a small correction on the liftoff
+Liftoff energy correction (Ankarali 2010 s.4, "a small correction on the liftoff
 angular velocity to account for the energy difference"): our reading is the
 energy balance of the exact model, ``E_lo = E_td - E_damping + E_switch``,
 with the damping loss ``int b rdot^2`` in closed form along the approximate
 ``rdot(t)`` (both segments) and the stiffness-switch energy
 ``(k_d - k)(l0 - r_b)^2/2``; ``thetadot_lo`` is rescaled (sign kept) so that
 the liftoff state has that energy. Where no real ``thetadot`` exists (the
-radicand is negative: soft legs, large angles, ~1% of seed000's grid) the
+radicand is negative: soft legs, large angles, ~1% of Ankarali 2010's grid) the
 uncorrected ``thetadot`` is kept and the flag ``energy_corrected`` is 0.
 """
 
@@ -75,11 +75,11 @@ class _Segment:
         self.m, self.k, self.b, self.g = m, k, b, g
 
     def theta(self, t):
-        """seed000 (12): theta_0 + X t - (2 w / l0) int (r - r_eq)."""
+        """Ankarali 2010 (12): theta_0 + X t - (2 w / l0) int (r - r_eq)."""
         return self.theta0 + self.X * t - 2 * self.w / self.l0 * self.osc.r_integral(t)
 
     def thetadot(self, r):
-        """seed000 (11): w (3 - 2 r / l0)."""
+        """Ankarali 2010 (11): w (3 - 2 r / l0)."""
         return self.w * (3 - 2 * r / self.l0)
 
     def theta_integral(self, t):
@@ -114,7 +114,7 @@ def _segment(r0, rdot0, theta0, momentum, p, k, b, t_end_fn, gravity):
 
 
 def _liftoff_seed(seg: _Segment, k_d, b, r_lo, l0, gamma_tb):
-    """seed000 (16)-(17) in the decompression segment's time (from bottom).
+    """Ankarali 2010 (16)-(17) in the decompression segment's time (from bottom).
 
     The exponential is frozen at ``exp(-a gamma_tb)``; phases come from the A/B
     form with atan2 and the first root after the bottom is taken. Returns
@@ -137,7 +137,7 @@ def _liftoff_seed(seg: _Segment, k_d, b, r_lo, l0, gamma_tb):
     tau1 = ca.if_else(
         ok1, first_phase_root(-ca.acos(ca.if_else(ok1, c1, 0)) - phi4, phi, osc.wd), _BIG
     )
-    c2 = (r_lo - osc.r_eq) / (Mamp * E)  # seed000 (17) with r_lo (README slip)
+    c2 = (r_lo - osc.r_eq) / (Mamp * E)  # Ankarali 2010 (17) with r_lo (README slip)
     ok2 = ca.fabs(c2) <= 1
     tau2 = ca.if_else(ok2, first_phase_root(-ca.acos(ca.if_else(ok2, c2, 0)), phi, osc.wd), _BIG)
     return tau1, tau2
@@ -217,7 +217,7 @@ def stance(
         r_b, th_b, c1.osc.rdot(t_b), mom_b / (m * r_b**2) if gravity else c1.thetadot(r_b)
     )
 
-    gamma_tb = (r_lo - r_b) / (l0 - r_b) * t_b  # (gamma - 1) t_b, seed000 s.4
+    gamma_tb = (r_lo - r_b) / (l0 - r_b) * t_b  # (gamma - 1) t_b, Ankarali 2010 s.4
 
     def liftoff_time(seg):
         if method == "geyer":

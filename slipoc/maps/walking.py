@@ -1,10 +1,10 @@
-"""VLO-to-VLO walking return map of the bipedal SLIP from analytic phases, seed001 s.4.
+"""VLO-to-VLO walking return map of the bipedal SLIP from analytic phases, Shahbazi 2017 s.4.
 
-One step (seed001 Fig. 3), all in closed form plus fixed Newton iterations:
+One step (Shahbazi 2017 Fig. 3), all in closed form plus fixed Newton iterations:
 
 1. single stance on the hind leg (foot at x = 0) from the VLO until the
    swing leg touches down, ``y = l0 cos(theta_td)`` (56): the damped
-   single-leg stance approximation (seed000's, i.e. the UM solution with
+   single-leg stance approximation (Ankarali 2010's, i.e. the UM solution with
    ``k_t = b_t = 0``, ``k_a = k``, ``r_rest = l0``, with the same gravity
    correction and energy correction (36));
 2. double stance from touchdown to the hind-leg liftoff (57) by the UM or PB
@@ -32,7 +32,7 @@ from .oscillator import first_phase_root
 from .walking_um import hind_force, segment
 
 #: Scan horizons of the single-stance events, in radial periods ``2 pi / w_d``
-#: (the exact phases last up to ~1.8 periods on seed001's domain).
+#: (the exact phases last up to ~1.8 periods on Shahbazi 2017's domain).
 SS_HORIZON = 2.5
 
 METHODS = {"um": walking_um.UMPolar, "pb": walking_pb.PBPolar}
@@ -199,9 +199,9 @@ def return_map_function(method: str = "um", restart: bool = True, momentum="mean
 
     Inputs: ``vlo`` (y, dx, dy at the VLO), ``theta_td`` (touchdown angle from
     the vertical [rad]), ``k_update`` (stiffness after the virtual bottom,
-    seed001 (63); pass ``k`` for none), ``p`` (m, k, l0, b, g). Outputs
+    Shahbazi 2017 (63); pass ``k`` for none), ``p`` (m, k, l0, b, g). Outputs
     :data:`STEP_OUT`: event states (x, y, dx, dy, absolute) and times,
-    energies (``E_v``, ``E_v_next`` as seed001 s.6.2 defines them), the
+    energies (``E_v``, ``E_v_next`` as Shahbazi 2017 s.6.2 defines them), the
     predicted dissipation, validity flags and the largest event residual.
 
     >>> F = return_map_function("um")
@@ -432,7 +432,7 @@ def check_method_parameters(
     PB is lossless only (:func:`slipoc.maps.walking_pb.check_lossless`). Both
     maps assume underdamped oscillators: the single-stance leg has
     ``zeta = xi0 = b / (2 sqrt(m k))`` and the AT-SLIP axial leg
-    ``zeta <= sqrt(2) (r_rest / l0) xi0 <= sqrt(2) xi0`` (seed001 (10), Table
+    ``zeta <= sqrt(2) (r_rest / l0) xi0 <= sqrt(2) xi0`` (Shahbazi 2017 (10), Table
     A.3), so ``sqrt(2) xi0 < 1`` is required, for ``k`` and for the updated
     stiffness. ``stiffness_update`` must be a number (or None) for the maps.
     """

@@ -1,6 +1,6 @@
-"""Perturbation-Based (PB) double-stance map of the lossless bipedal SLIP, seed001 (39)-(55).
+"""Perturbation-Based (PB) double-stance map of the lossless bipedal SLIP, Shahbazi 2017 (39)-(55).
 
-Lossless only: :func:`check_lossless` raises for ``b > 0`` (seed001 s.3.2
+Lossless only: :func:`check_lossless` raises for ``b > 0`` (Shahbazi 2017 s.3.2
 derives no lossy PB solution).
 
 Radial motion (39): the lossless oscillator of the UM method with the
@@ -11,7 +11,7 @@ it is (43). Expanding ``1/r`` and ``1/r^2`` about ``R = F/wn^2`` (44)-(45)
 gives Mathieu's form (46) ``uddot - (mu - eps delta cos(wn t + phi)) u = 0``
 with ``mu`` (47), ``delta`` (48), ``eps = M/R``; first order in ``eps`` (49)-(51).
 
-One closed form covers every ``mu`` (seed001's four cases): with
+One closed form covers every ``mu`` (Shahbazi 2017's four cases): with
 ``ch = cosh(sqrt(mu) t)`` and ``sh = sinh(sqrt(mu) t)/sqrt(mu)`` (entire in ``mu``:
 ``cos``/``sin`` for ``mu < 0``, ``1``/``t`` at ``mu = 0``, series near 0),
 
@@ -123,7 +123,7 @@ class PBPolar:
         return self.osc.rdot(t)
 
     def theta(self, t):
-        """seed001 (55)."""
+        """Shahbazi 2017 (55)."""
         return self._u_robust(t)[0] / self.osc.r(t)
 
     def thetadot(self, t):
@@ -136,12 +136,12 @@ class PBPolar:
 
 
 def check_lossless(b: float) -> None:
-    """The PB map is lossless only (seed001 s.3.2): raise for ``b > 0``."""
+    """The PB map is lossless only (Shahbazi 2017 s.3.2): raise for ``b > 0``."""
     if b != 0.0:
         raise InvalidParameterError(
             "b",
             b,
-            "0 for method 'pb' (seed001's perturbation-based map is lossless only; "
+            "0 for method 'pb' (Shahbazi 2017's perturbation-based map is lossless only; "
             "use method 'um' for a damped walker)",
         )
 

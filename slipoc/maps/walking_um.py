@@ -1,10 +1,10 @@
-"""Updated-Momentum (UM) double-stance map of the lossy bipedal SLIP, seed001 (12)-(38).
+"""Updated-Momentum (UM) double-stance map of the lossy bipedal SLIP, Shahbazi 2017 (12)-(38).
 
 The double stance is solved on the AT-SLIP equivalent (:mod:`slipoc.maps.at_slip`)
 in polar coordinates about the feet's midpoint (slipoc angle: from the
 vertical, positive while the mass is behind the midpoint).
 
-Radial motion, seed001 (17)-(21): with ``p`` conserved and ``1/r^3`` linearised
+Radial motion, Shahbazi 2017 (17)-(21): with ``p`` conserved and ``1/r^3`` linearised
 about ``r_rest`` (18) the radius obeys ``rddot + 2 xi wn rdot + wn^2 r = F``
 (19), ``w = p/(m r_rest^2)``, ``wn^2 = k_a/m + 3 w^2``, ``xi = b_a/(2 m wn)``,
 ``F = -g + r_rest k_a/m + 4 r_rest w^2`` (Table A.3); its solution is
@@ -25,12 +25,12 @@ where ``(1 - e^{-z_5 t})/z_5`` is evaluated by its series (footnote 6's
 to round-off).
 
 Corrections (29)-(38): the momentum is updated once and the solution
-recomputed (the two-iteration form). seed001 (29) uses ``p_hat = p + p_g + p_t``,
+recomputed (the two-iteration form). Shahbazi 2017 (29) uses ``p_hat = p + p_g + p_t``,
 the gravity (30)-(31) and torsional-spring ``p_t = -k_t int_0^{t_e} theta`` (32)
 impulses over the whole interval, i.e. the momentum at its *end*, as the
 constant momentum of the whole motion. The default here is the *mean*
 momentum under the same torque taken linear in time between its end values
-(:meth:`UMPolar.mean_momentum_change`); on seed001's domain it halves the
+(:meth:`UMPolar.mean_momentum_change`); on Shahbazi 2017's domain it halves the
 lossless-UM velocity error (benchmarks/accuracy_walking.py reports both, the
 literal (29) as ``momentum=1``). At the end the angular rate is set from the energy
 balance (36) with the losses ``E_br`` (33)-(34) and ``E_bt`` (35) in closed
@@ -144,7 +144,7 @@ class UMPolar:
         return self.c_th * ca.exp(-self.z5 * t) * (3 * self.r_rest - 2 * self.osc.r(t))
 
     def theta(self, t):
-        """seed001 (28), both branches (``b_t = 0`` is ``z_5 = 0``)."""
+        """Shahbazi 2017 (28), both branches (``b_t = 0`` is ``z_5 = 0``)."""
         o = self.osc
         i0, _, _ = exp_integrals(self.z5, o.wd, t)
         _, ic, is_ = exp_integrals(self.z5 + o.a, o.wd, t)
@@ -158,7 +158,7 @@ class UMPolar:
         return self.theta0 * t + self.c_th * (self.K * j0 - 2 * (o.A * jc + o.B * js))
 
     def momentum_corrections(self, t_e):
-        """``(p_g, p_t)`` of seed001 (30)-(32) over ``[0, t_e]``."""
+        """``(p_g, p_t)`` of Shahbazi 2017 (30)-(32) over ``[0, t_e]``."""
         o = self.osc
         th_e = self.theta(t_e)
         p_g = (
@@ -176,7 +176,7 @@ class UMPolar:
         With the torque ``tau = m g r_bar sin(theta) - k_t theta`` (r_bar of (31))
         going linearly from ``tau_0`` to ``tau_e``, ``p(t) - p_0 = tau_0 t +
         (tau_e - tau_0) t^2 / (2 t_e)``, whose mean is ``t_e (tau_0/3 + tau_e/6)``.
-        This replaces seed001 (29)'s end momentum ``p + p_g + p_t`` (the same
+        This replaces Shahbazi 2017 (29)'s end momentum ``p + p_g + p_t`` (the same
         impulse, all of it applied from the start) by the momentum the motion
         has on average; benchmarks/accuracy_walking.py measures both.
         """
@@ -242,7 +242,7 @@ def polar_state(s, x_c):
 
 
 def energy_corrected_rate(sol_rdot, r_e, thetadot_e, kinetic, m):
-    """seed001 (36): the end rate from ``kinetic = E_0 - V_e - E_b``; returns ``(rate, ok)``.
+    """Shahbazi 2017 (36): the end rate from ``kinetic = E_0 - V_e - E_b``; returns ``(rate, ok)``.
 
     The absolute value of (36) keeps a real number when the predicted kinetic
     energy is below ``m rdot^2 / 2``; ``ok`` (0/1) reports that case.
@@ -274,7 +274,7 @@ def segment(cls, s0, x_c, eq, m, g, end, potential, momentum=MOMENTUM, n_newton=
         The momentum of the UM's second iteration (the two-iteration form;
         ignored by PB): ``"mean"`` (default) ``p + mean(p(t) - p)`` under a
         linearly varying torque (:meth:`UMPolar.mean_momentum_change`); a
-        number ``w`` gives ``p + w (p_g + p_t)`` with seed001's corrections
+        number ``w`` gives ``p + w (p_g + p_t)`` with Shahbazi 2017's corrections
         (30)-(32), ``w = 1`` being (29) as printed; 0 skips the update.
     n_newton : int
         Newton steps of the final root (:data:`N_NEWTON`).
@@ -283,7 +283,7 @@ def segment(cls, s0, x_c, eq, m, g, end, potential, momentum=MOMENTUM, n_newton=
     -------
     dict
         ``t``, ``s`` (corrected end state), ``found``, ``residual``, ``E_loss``,
-        ``energy_ok``, ``r_min`` (smallest radius on the way, seed001 Fig. 8),
+        ``energy_ok``, ``r_min`` (smallest radius on the way, Shahbazi 2017 Fig. 8),
         ``args`` (the final solution's arguments, for :func:`state_function`),
         ``solution`` (that solution object) and ``horizon`` (the scanned time).
     """
@@ -346,14 +346,14 @@ def segment(cls, s0, x_c, eq, m, g, end, potential, momentum=MOMENTUM, n_newton=
 # Event residuals (module level so that their Functions are cached), each
 # crossing + to - at its event.
 def hind_force(s, par):
-    """seed001 (57): hind-leg force ``k (l0 - l_h) - b ldot_h``, ``par = (x_h, k, l0, b)``."""
+    """Shahbazi 2017 (57): hind-leg force ``k (l0 - l_h) - b ldot_h``, ``par = (x_h, k, l0, b)``."""
     X = s[0] - par[0]
     l_h = ca.sqrt(X**2 + s[1] ** 2)
     return par[1] * (par[2] - l_h) - par[3] * (X * s[2] + s[1] * s[3]) / l_h
 
 
 def ds_potential(p, k, feet):
-    """``V(s)`` of the double stance with stiffness ``k``, seed001 (38)."""
+    """``V(s)`` of the double stance with stiffness ``k``, Shahbazi 2017 (38)."""
     m, l0, g = p[0], p[2], p[4]
 
     def V(s):
@@ -365,7 +365,7 @@ def ds_potential(p, k, feet):
 
 
 #: Scan horizon of the liftoff search, in radial periods ``2 pi / w_d`` (the
-#: exact double stance lasts up to ~1.6 of them on seed001's domain).
+#: exact double stance lasts up to ~1.6 of them on Shahbazi 2017's domain).
 DS_HORIZON = 2.0
 
 #: Output names of the double-stance maps, in order.
@@ -393,7 +393,7 @@ def double_stance_expressions(
     """The touchdown-to-liftoff map on solution class ``cls`` as SX, by :data:`DS_OUT`.
 
     With ``restart`` the solution stops at the virtual bottom (the AT-SLIP's
-    radial bottom, seed001 s.6.2), the stiffness becomes ``k_update`` (63) and
+    radial bottom, Shahbazi 2017 s.6.2), the stiffness becomes ``k_update`` (63) and
     a new solution starts from the virtual-bottom state (both momentum and
     energy re-read there); if the liftoff comes first, no update happens (as
     in the exact simulator). Without ``restart`` one solution runs from
@@ -479,11 +479,11 @@ def build_double_stance(cls, name, restart, momentum=MOMENTUM, n_newton=N_NEWTON
 def double_stance_function(
     restart: bool = True, momentum=MOMENTUM, n_newton: int = N_NEWTON
 ) -> ca.Function:
-    """The UM touchdown-to-liftoff map, seed001 (12)-(38), as a casadi Function.
+    """The UM touchdown-to-liftoff map, Shahbazi 2017 (12)-(38), as a casadi Function.
 
     Inputs ``s_td`` (x, y, dx, dy at touchdown, absolute), ``feet`` (x_h, x_f),
     ``p`` (m, k, l0, b, g), ``k_update`` (stiffness after the virtual bottom,
-    seed001 (63); pass ``k`` for none). Outputs :data:`DS_OUT`: liftoff and
+    Shahbazi 2017 (63); pass ``k`` for none). Outputs :data:`DS_OUT`: liftoff and
     virtual-bottom states and times (from touchdown), the B-SLIP energies at
     touchdown and liftoff (hind spring included), the predicted loss, the
     smallest AT-SLIP radius and its rest length, and validity flags.

@@ -1,6 +1,6 @@
-"""Actuated, differentially flat SLIP of seed003 (Chen, Wensing & Zhang), as casadi SX.
+"""Actuated, differentially flat SLIP of Chen 2020 (Chen, Wensing & Zhang), as casadi SX.
 
-Coordinates inside this module are seed003's own (docs/conventions.md): ``y``
+Coordinates inside this module are Chen 2020's own (docs/conventions.md): ``y``
 horizontal (forward), ``z`` vertical (up), ground at ``z = 0``; the leg angle
 ``theta_s`` is measured from the horizontal ``+y`` axis, counter-clockwise, of
 the vector from the foot to the mass, so that the mass sits at
@@ -11,14 +11,14 @@ is ``x = y_seed``, ``y = z_seed``.
 
 States, inputs and parameters (SI units)::
 
-    xs = (theta_s, thetadot, l, ldot)        stance, seed003 x_s  [rad, rad/s, m, m/s]
-    xf = (y, ydot, z, zdot, theta_s)         flight, seed003 x_f  [m, m/s, m, m/s, rad]
+    xs = (theta_s, thetadot, l, ldot)        stance, Chen 2020 x_s  [rad, rad/s, m, m/s]
+    xf = (y, ydot, z, zdot, theta_s)         flight, Chen 2020 x_f  [m, m/s, m, m/s, rad]
     u  = (u1, u2)                            leg-actuator displacement [m], hip torque [N m]
     w                                        swing-leg angular speed [rad/s]
     p  = (m, k, l0, g)                       mass [kg], stiffness [N/m], rest length [m],
                                              gravity [m/s^2]
 
-Stance, seed003 (1). From ``T = m/2 (ldot^2 + l^2 thetadot^2)``,
+Stance, Chen 2020 (1). From ``T = m/2 (ldot^2 + l^2 thetadot^2)``,
 ``V = m g l sin(theta_s) + k/2 (l - l0 - u1)^2`` (the actuator in series with
 the spring shifts its rest length to ``l0 + u1``) and the generalised force
 ``u2`` on ``theta_s``::
@@ -34,11 +34,11 @@ The hip torque acts through the massless leg as a force ``u2 / l`` normal to
 the leg, so the ground reaction on the mass is
 ``F_a e_r + (u2 / l) e_theta`` with the axial force ``F_a = k (l0 - l + u1)``,
 ``e_r = (cos, sin)(theta_s)``, ``e_theta = (-sin, cos)(theta_s)``; the flat
-outputs' second derivatives seed003 (6) are this force over ``m`` minus
+outputs' second derivatives Chen 2020 (6) are this force over ``m`` minus
 gravity, and the code derives (6) from it.
 
 Flight: ballistic mass plus a kinematic swing leg of length l0,
-``theta_s' = w``; the bound ``|w| <= w_max`` (seed003 Remark 1) is applied by
+``theta_s' = w``; the bound ``|w| <= w_max`` (Chen 2020 Remark 1) is applied by
 :func:`swing_rate` (saturation), which the simulator uses.
 """
 
@@ -53,24 +53,24 @@ STANCE_STATE = ("theta_s", "thetadot", "l", "ldot")
 FLIGHT_STATE = ("y", "ydot", "z", "zdot", "theta_s")
 INPUTS = ("u1", "u2")
 
-#: Take-off conditions (seed003 S_TO and its alternatives), see :func:`takeoff_residuals`.
+#: Take-off conditions (Chen 2020 S_TO and its alternatives), see :func:`takeoff_residuals`.
 TAKEOFF_CONDITIONS = ("vertical_force", "axial_force", "planned")
 
 
 # -- angle conventions -------------------------------------------------------
 def theta_to_slipoc(theta_s):
-    """seed003 angle (from +y, CCW, foot to mass) -> slipoc angle (from vertical, foot ahead)."""
+    """Chen 2020 angle (from +y, CCW, foot to mass) -> slipoc angle (from vertical, foot ahead)."""
     return theta_s - ca.pi / 2
 
 
 def theta_from_slipoc(theta):
-    """slipoc angle (from the vertical, foot ahead positive) -> seed003 angle ``theta_s``."""
+    """slipoc angle (from the vertical, foot ahead positive) -> Chen 2020 angle ``theta_s``."""
     return theta + ca.pi / 2
 
 
-# -- stance, seed003 (1) -----------------------------------------------------
+# -- stance, Chen 2020 (1) -----------------------------------------------------
 def stance_drift(xs, p):
-    """``f_s(x_s)`` of seed003 (1), with the corrected Coriolis term ``-2 ldot thetadot / l``."""
+    """``f_s(x_s)`` of Chen 2020 (1), with the corrected Coriolis term ``-2 ldot thetadot / l``."""
     th, thd, l, ld = xs[0], xs[1], xs[2], xs[3]
     m, k, l0, g = p[0], p[1], p[2], p[3]
     return ca.vertcat(
@@ -82,7 +82,7 @@ def stance_drift(xs, p):
 
 
 def stance_input_matrix(xs, p):
-    """``g_s(x_s)`` of seed003 (1): u1 enters the leg equation, u2 the angle equation."""
+    """``g_s(x_s)`` of Chen 2020 (1): u1 enters the leg equation, u2 the angle equation."""
     m, k = p[0], p[1]
     z = ca.SX(1, 1)
     return ca.vertcat(
@@ -94,7 +94,7 @@ def stance_input_matrix(xs, p):
 
 
 def stance_rhs(xs, u, p):
-    """seed003 (1): ``xs_dot = f_s(xs) + g_s(xs) u``."""
+    """Chen 2020 (1): ``xs_dot = f_s(xs) + g_s(xs) u``."""
     return stance_drift(xs, p) + ca.mtimes(stance_input_matrix(xs, p), u)
 
 
@@ -104,7 +104,7 @@ def axial_force(xs, u, p):
 
 
 def ground_reaction(xs, u, p):
-    """Ground reaction force on the mass ``(F_y, F_z)`` [N], seed003 frame.
+    """Ground reaction force on the mass ``(F_y, F_z)`` [N], Chen 2020 frame.
 
     Axial spring force along the leg plus the hip torque's normal force ``u2 / l``.
     """
@@ -116,7 +116,7 @@ def ground_reaction(xs, u, p):
 
 
 def vertical_velocity(xs):
-    """``zdot`` in stance: ``cos(theta_s) thetadot l + sin(theta_s) ldot`` (seed003 S_TO)."""
+    """``zdot`` in stance: ``cos(theta_s) thetadot l + sin(theta_s) ldot`` (Chen 2020 S_TO)."""
     return ca.cos(xs[0]) * xs[1] * xs[2] + ca.sin(xs[0]) * xs[3]
 
 
@@ -125,11 +125,11 @@ def takeoff_residuals(xs, u, p):
 
     * ``axial``: the axial leg force ``k (l0 - l + u1)`` [N] (zero leg force;
       with ``u2 = 0`` the classic SLIP liftoff).
-    * ``vertical``: seed003's S_TO formula
+    * ``vertical``: Chen 2020's S_TO formula
       ``(k/m) sin(theta_s)(l0 - l + u1) + cos(theta_s) u2 / (m l)`` [m/s^2],
       i.e. ``yddot_2 + g``, the vertical ground force over m. The seed's text
       says "horizontal acceleration zero" but the formula (and the QP's
-      terminal constraint seed003 (11)/(14), ``yddot_2 = -g``) is zero
+      terminal constraint Chen 2020 (11)/(14), ``yddot_2 = -g``) is zero
       *vertical* ground force; slipoc follows the formula.
 
     Both conditions also need an upward vertical velocity (:func:`vertical_velocity`).
@@ -153,7 +153,7 @@ def stance_energy(xs, u, p):
 
 # -- flight ------------------------------------------------------------------
 def swing_rate(w, w_max):
-    """The applied swing speed: ``w`` saturated to ``[-w_max, w_max]`` (seed003 Remark 1)."""
+    """The applied swing speed: ``w`` saturated to ``[-w_max, w_max]`` (Chen 2020 Remark 1)."""
     return ca.fmin(ca.fmax(w, -w_max), w_max)
 
 
@@ -168,7 +168,7 @@ def foot_position(xf, p):
 
 
 def foot_height(xf, p):
-    """Height of the swing foot [m]: ``z - l0 sin(theta_s)``; zero on seed003 S_TD."""
+    """Height of the swing foot [m]: ``z - l0 sin(theta_s)``; zero on Chen 2020 S_TD."""
     return xf[2] - p[2] * ca.sin(xf[4])
 
 
@@ -180,7 +180,7 @@ def flight_energy(xf, p):
 
 # -- changes of variables ----------------------------------------------------
 def to_stance(xf, foot_y):
-    """seed003 Gamma_fs (flight -> stance) with the foot at ``(foot_y, 0)``.
+    """Chen 2020 Gamma_fs (flight -> stance) with the foot at ``(foot_y, 0)``.
 
     The corrected form (seeds/README.md): ``y_f`` appears in the first two
     lines and the leg rate's numerator uses ``(y - y_f)``; the angle uses
@@ -196,15 +196,15 @@ def to_stance(xf, foot_y):
 
 
 def to_flight(xs, foot_y):
-    """seed003 Gamma_sf (stance -> flight); the swing angle starts at the stance angle."""
+    """Chen 2020 Gamma_sf (stance -> flight); the swing angle starts at the stance angle."""
     th, thd, l, ld = xs[0], xs[1], xs[2], xs[3]
     c, s = ca.cos(th), ca.sin(th)
     return ca.vertcat(c * l + foot_y, -s * thd * l + c * ld, s * l, c * thd * l + s * ld, th)
 
 
-# -- differential flatness, seed003 (6)-(8) ----------------------------------
+# -- differential flatness, Chen 2020 (6)-(8) ----------------------------------
 def flat_from_state(xs, u, p):
-    """seed003 (6): flat outputs (leg vector, foot to mass) and two derivatives.
+    """Chen 2020 (6): flat outputs (leg vector, foot to mass) and two derivatives.
 
     Returns ``(y, ydot, yddot)``, each ``(horizontal, vertical)`` relative to
     the foot [m, m/s, m/s^2].
@@ -218,7 +218,7 @@ def flat_from_state(xs, u, p):
 
 
 def state_from_flat(y, ydot, yddot, p):
-    """seed003 (7)-(8): stance state and inputs from the flat outputs.
+    """Chen 2020 (7)-(8): stance state and inputs from the flat outputs.
 
     The leg rate is ``(y1 ydot1 + y2 ydot2) / sqrt(y1^2 + y2^2)`` (the printed
     (7) lacks the square root); the angle is ``atan2(y2, y1)``.

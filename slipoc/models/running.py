@@ -1,4 +1,4 @@
-"""Damped monopedal SLIP (running), seed000 (1)-(2), as casadi SX.
+"""Damped monopedal SLIP (running), Ankarali 2010 (1)-(2), as casadi SX.
 
 Stance state (polar, foot at the origin of the leg frame)::
 
@@ -11,10 +11,10 @@ mass (slipoc convention, docs/conventions.md): the mass is at
 Parameter vector ``p = (m, k, l0, b, g, r_lo, r_min)``: mass [kg], the leg
 stiffness of the current sub-phase [N/m] (k in compression, the decompression
 stiffness k_d after bottom), rest length [m], damping [N s/m], gravity [m/s^2],
-the commanded liftoff length [m] (seed000 (15); l0 by default) and the length
+the commanded liftoff length [m] (Ankarali 2010 (15); l0 by default) and the length
 below which the leg counts as collapsed [m].
 
-Equations of motion, seed000 (1)-(2) with the gravity torque's sign corrected
+Equations of motion, Ankarali 2010 (1)-(2) with the gravity torque's sign corrected
 (Ankarali 2010; see docs/references.md, "Corrections"): from the Lagrangian
 ``T = m/2 (rdot^2 + r^2 thetadot^2)``, ``V = m g r cos(theta) + k/2 (l0 - r)^2``
 and the damper force ``-b rdot`` along the leg,
@@ -45,7 +45,7 @@ def unpack_params(p):
 
 
 def stance_rhs(xs, p):
-    """seed000 (1)-(2), corrected gravity torque; returns d/dt xs."""
+    """Ankarali 2010 (1)-(2), corrected gravity torque; returns d/dt xs."""
     r, th, rd, thd = xs[0], xs[1], xs[2], xs[3]
     m, k, l0, b, g = p[0], p[1], p[2], p[3], p[4]
     rdd = r * thd**2 + (k * (l0 - r) - b * rd) / m - g * ca.cos(th)
@@ -54,7 +54,7 @@ def stance_rhs(xs, p):
 
 
 def leg_force(xs, p):
-    """Axial leg force on the mass [N], positive pushing: k (l0 - r) - b rdot (seed000 (14))."""
+    """Axial leg force [N], pushing positive: k (l0 - r) - b rdot, Ankarali 2010 (14)."""
     return p[1] * (p[2] - xs[0]) - p[3] * xs[2]
 
 
@@ -81,8 +81,8 @@ def stance_events(xs, p):
     """Event functions during stance, components named by :data:`EVENTS`.
 
     bottom: rdot (- to + at maximum compression); force_zero: the leg force
-    (+ to - at liftoff, seed000 (14)); length: r - r_lo (- to + at the
-    commanded liftoff length, seed000 (15)); height: height of the mass above
+    (+ to - at liftoff, Ankarali 2010 (14)); length: r - r_lo (- to + at the
+    commanded liftoff length, Ankarali 2010 (15)); height: height of the mass above
     the foot, r cos(theta) (+ to -: the mass hits the ground); collapse:
     r - r_min (+ to -); forward_speed: dx (+ to -: the mass moves backward).
     """

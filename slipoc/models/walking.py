@@ -1,4 +1,4 @@
-"""Bipedal SLIP (walking), seed001 (1), as casadi SX.
+"""Bipedal SLIP (walking), Shahbazi 2017 (1), as casadi SX.
 
 State ``s = (x, y, dx, dy)`` of the mass (Cartesian, y up from the ground).
 Two massless legs, each a linear spring k with a viscous damper b along the
@@ -13,7 +13,7 @@ stance (both set).
 For a leg in contact, with ``X = x - x_i``, ``l = |(X, y)|``,
 ``ldot = (X dx + y dy) / l``, the leg pushes with ``F = k (l0 - l) - b ldot``
 along the leg, so that ``m xddot = sum F X / l`` and
-``m yddot = sum F y / l - m g``: seed001 (1), whose ``phi_i`` is the leg angle
+``m yddot = sum F y / l - m g``: Shahbazi 2017 (1), whose ``phi_i`` is the leg angle
 from the vertical with ``sin(phi_i) = (x_i - x) / l_i`` (foot ahead positive,
 the slipoc convention).
 """
@@ -70,7 +70,7 @@ def leg(s, p, foot_x):
 
 
 def rhs(s, p):
-    """seed001 (1) with contact flags; returns ds/dt."""
+    """Shahbazi 2017 (1) with contact flags; returns ds/dt."""
     m, g = p[0], p[4]
     lh, _, _, fh, Xh = leg(s, p, p[I_XH])
     lf, _, _, ff, Xf = leg(s, p, p[I_XF])
@@ -82,12 +82,12 @@ def rhs(s, p):
 def events(s, p):
     """Event functions, components named by :data:`EVENTS`.
 
-    touchdown: y - y_td (+ to -, seed001 (56): ``l_h cos(phi_h) = y``);
-    force_hind / force_fore: the legs' forces (+ to -: a leg unloads, seed001
+    touchdown: y - y_td (+ to -, Shahbazi 2017 (56): ``l_h cos(phi_h) = y``);
+    force_hind / force_fore: the legs' forces (+ to -: a leg unloads, Shahbazi 2017
     (57) for the hind leg); over_fore: x - x_f (- to +: VLO in single stance on
     the fore leg, a failure in double stance); midpoint: x - (x_h + x_f)/2;
     virtual_bottom: d/dt of half the squared distance to the feet's midpoint,
-    (x - x_mid) dx + y dy (- to +, seed001 s.6.2); height: y; collapse_*:
+    (x - x_mid) dx + y dy (- to +, Shahbazi 2017 s.6.2); height: y; collapse_*:
     leg length minus l_min; forward_speed: dx.
     """
     lh, _, _, fh, _ = leg(s, p, p[I_XH])
@@ -123,7 +123,7 @@ def square(x):
 
 
 def damping_ratio(b: float, m: float, k: float) -> float:
-    """seed001's ``xi0 = b / (2 sqrt(m k))`` without under- or overflow of ``m k``.
+    """Shahbazi 2017's ``xi0 = b / (2 sqrt(m k))`` without under- or overflow of ``m k``.
 
     ``sqrt(m) sqrt(k)`` is never 0 or inf for positive finite floats (``m k`` is,
     for ``m = k = 1e-200``: the plain formula then divides by zero); the
@@ -133,7 +133,7 @@ def damping_ratio(b: float, m: float, k: float) -> float:
 
 
 def vlo_energy(y, dx, dy, m, k, l0, g):
-    """Energy at a VLO: the stance leg vertical with length ``y`` (seed001 s.6.2) [J].
+    """Energy at a VLO: the stance leg vertical with length ``y`` (Shahbazi 2017 s.6.2) [J].
 
     ``E_v = m (dx^2 + dy^2)/2 + k (l0 - y)^2/2 + m g y``. Plain arithmetic, so it
     serves numbers and SX alike (one source); a float result past the float
@@ -143,7 +143,7 @@ def vlo_energy(y, dx, dy, m, k, l0, g):
 
 
 def min_vlo_energy(theta, m, k, l0, g):
-    """seed001 s.5.1's E_min with ``sin(alpha) = cos(theta)``: the VLO energy of the
+    """Shahbazi 2017 s.5.1's E_min with ``sin(alpha) = cos(theta)``: the VLO energy of the
     mass at rest at the touchdown height on a vertical stance leg [J]."""
     c = ca.cos(theta) if isinstance(theta, (ca.SX, ca.MX)) else math.cos(theta)
     return m * g * l0 * c + 0.5 * k * square(l0) * square(1.0 - c)
@@ -152,7 +152,7 @@ def min_vlo_energy(theta, m, k, l0, g):
 def event_record(s, p):
     """Everything an event record needs: energies, both legs, GRF, AT-SLIP polar state.
 
-    The AT-SLIP coordinates (seed001 s.2.2) are relative to the feet's midpoint:
+    The AT-SLIP coordinates (Shahbazi 2017 s.2.2) are relative to the feet's midpoint:
     ``r_mid``, ``rdot_mid`` and ``theta_mid`` (from the vertical, slipoc sign).
     """
     lh, ldh, thh, fh, Xh = leg(s, p, p[I_XH])
@@ -257,7 +257,7 @@ def start_failure(s, p, checks, rates=None) -> tuple[str, str] | None:
     """``(status, reason)`` of the first of ``checks`` that holds at a phase start, else None.
 
     ``checks`` (:data:`SS1_START`, :data:`DS_START`, :data:`SS2_START`) name event
-    functions watched from + to - (a leg force: the leg unloads, seed001 (57);
+    functions watched from + to - (a leg force: the leg unloads, Shahbazi 2017 (57);
     the forward speed: the mass moves backward, docs/conventions.md; with
     ``sign = -1`` from - to +: the mass passing over the fore foot). An event
     search only sees a component that starts above zero and crosses it; one
@@ -265,7 +265,7 @@ def start_failure(s, p, checks, rates=None) -> tuple[str, str] | None:
     ground. So each phase start asks here: the component is below ``-tol``
     (``tol`` the force of a leg longer than ``l0`` by the length slack, where
     allowed, else 0), or at most zero and decreasing (``g <= 0`` and
-    ``dg/dt < 0`` along seed001 (1): a leg at rest length whose mass moves away
+    ``dg/dt < 0`` along Shahbazi 2017 (1): a leg at rest length whose mass moves away
     from its foot unloads at once; ``dx = 0`` with a backward net force).
     ``s = (x, y, dx, dy)``, ``p`` the parameter vector :data:`PARAMS`;
     ``rates`` evaluates ``functions()["event_rates"]`` (a faster wrapper of it),

@@ -1,4 +1,4 @@
-"""Polynomial basis families for the flat outputs of seed003 (12)-(13).
+"""Polynomial basis families for the flat outputs of Chen 2020 (12)-(13).
 
 A basis object in the style of python-control's ``flatsys.BasisFamily``:
 ``basis.eval_deriv(i, j, t)`` is the j-th time derivative of the i-th basis
@@ -148,7 +148,7 @@ class LegendreBasis(BasisFamily):
 
 
 class MonomialBasis(BasisFamily):
-    """The seed's monomials in raw time, ``phi_i(t) = t^i`` (seed003 (12)).
+    """The seed's monomials in raw time, ``phi_i(t) = t^i`` (Chen 2020 (12)).
 
     Examples
     --------

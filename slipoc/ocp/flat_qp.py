@@ -1,19 +1,19 @@
-"""The stance flat-output QP of seed003 (14), built once and re-solved per plan.
+"""The stance flat-output QP of Chen 2020 (14), built once and re-solved per plan.
 
-From a stance state ``x_s^0`` with inputs ``u^0`` (seed003 (10)), the flat
+From a stance state ``x_s^0`` with inputs ``u^0`` (Chen 2020 (10)), the flat
 outputs ``y = (y1, y2)`` (the foot-to-mass vector) are polynomials of degree
 N on the horizon ``[0, T]``, ``T`` the stance time of the passive reference::
 
     min_c  int_0^T sum_i q_i |y^(i)(t) - y_ref^(i)(t)|^2 dt      i = 0, 1, 2
            + sum_j Q_j (z_j(T) - z_j^d)^2          z = (y1, y1dot, y2, y2dot)
     s.t.   y^(i)(0) = y^(i)_0,  i = 0, 1, 2   (u continuous at touchdown)
-           y2dot(T) >= eps,  y2ddot(T) = -g    (seed003 S_TO: zero vertical force)
+           y2dot(T) >= eps,  y2ddot(T) = -g    (Chen 2020 S_TO: zero vertical force)
            d^3 y2/dt^3 (T) <= -takeoff_jerk    (the force crosses zero downward at T)
            [ground]  y2ddot(s_c T) >= -g       (unilateral ground force, linear)
            [limits]  |u1| <= u1_max, |u2| <= u2_max  (linearised, see below)
 
 Basis: :class:`~slipoc.ocp.basis.LegendreBasis` on ``s = t / T`` by default
-(the monomials of seed003 (12) give a Gram matrix with condition ~1e14 at
+(the monomials of Chen 2020 (12) give a Gram matrix with condition ~1e14 at
 N = 6); :meth:`StancePlan.monomial` reports the seed's ``alpha, beta``.
 
 Cost integration: Gauss-Legendre with ``n_quadrature >= N + 1`` nodes
@@ -214,7 +214,7 @@ class StancePlan:
         return self.basis.matrix(t, order, self.T) @ self.coefs.T
 
     def monomial(self) -> tuple[np.ndarray, np.ndarray]:
-        """seed003 (12)'s ``alpha, beta``: ascending coefficients in t [s] of y1, y2."""
+        """Chen 2020 (12)'s ``alpha, beta``: ascending coefficients in t [s] of y1, y2."""
         return (
             self.basis.to_monomial(self.coefs[0], self.T),
             self.basis.to_monomial(self.coefs[1], self.T),
@@ -227,7 +227,7 @@ class StancePlan:
 
 
 def _linearised_inputs():
-    """casadi ``(y, a, p) -> (u, J)`` with J = du/d(y, a), from seed003 (8)."""
+    """casadi ``(y, a, p) -> (u, J)`` with J = du/d(y, a), from Chen 2020 (8)."""
     y, a, p = ca.SX.sym("y", 2), ca.SX.sym("a", 2), ca.SX.sym("p", 4)
     _, u = M.state_from_flat(y, ca.SX(2, 1), a, p)
     return ca.Function(
@@ -240,7 +240,7 @@ def _linearised_inputs():
 
 
 class StanceQP:
-    """seed003 (14) for one leg: structure built once, values updated per :meth:`plan`.
+    """Chen 2020 (14) for one leg: structure built once, values updated per :meth:`plan`.
 
     Parameters
     ----------
@@ -322,7 +322,7 @@ class StanceQP:
 
     # -- the problem data ------------------------------------------------------
     def data(self, xs, u0, ref: PassiveReference | None = None, lin_point=None):
-        """The plan's QP data from ``xs`` (seed003 x_s) and ``u0``, or None without reference.
+        """The plan's QP data from ``xs`` (Chen 2020 x_s) and ``u0``, or None without reference.
 
         Returns ``(d, ref)`` with ``d`` a dict: the full problem ``|W c - b|^2``
         (as ``R, h, const``), ``E c = e``, ``G c <= hh`` (c stacks the
@@ -435,7 +435,7 @@ class StanceQP:
 
     # -- solving -------------------------------------------------------------
     def plan(self, xs, u0=(0.0, 0.0), ref: PassiveReference | None = None) -> StancePlan:
-        """Solve seed003 (14) from stance state ``xs`` (seed003 x_s) with current inputs ``u0``."""
+        """Solve Chen 2020 (14) from stance state ``xs`` (its x_s) with current inputs ``u0``."""
         t0 = time.perf_counter()
         xs, u0 = np.asarray(xs, float), np.asarray(u0, float)
         d, ref = self.data(xs, u0, ref)

@@ -1,6 +1,6 @@
 """The stance flat-output QP re-plan of Chen 2020 (14) as one casadi Function (C, no Python).
 
-:class:`~slipoc.ocp.flat_qp.StanceQP` assembles seed003's QP in numpy and hands it
+:class:`~slipoc.ocp.flat_qp.StanceQP` assembles Chen 2020's QP in numpy and hands it
 to clarabel. Here the same problem, from the same :class:`StanceQP` (its basis,
 nodes, null space ``Z`` of the seven equalities and weights are the graph's
 constants), is an expression graph from the measured stance state to the plan:
@@ -10,7 +10,7 @@ constants), is an expression graph from the measured stance state to the plan:
   stance map) gives the horizon ``T`` and ``y_ref``;
 * the least-squares stack ``|W c - b|^2``, the equalities (eliminated,
   ``c = c_p + Z xi``) and the inequalities ``G c <= h`` (take-off speed and jerk,
-  ground force, the input limits linearised about the reference, seed003 (8)) as
+  ground force, the input limits linearised about the reference, Chen 2020 (8)) as
   StanceQP.data builds them, with ``T`` symbolic;
 * the reduced QP ``min |W Z xi - b_z|^2 s.t. G Z xi <= g_z`` solved by the
   interior-point graph of :mod:`slipoc.ocp.qp_ipm` (Mehrotra's predictor-corrector,
@@ -57,7 +57,7 @@ def _finite(v):
 
 
 def _lin_function(n_nodes: int) -> ca.Function:
-    """``(y, a, p) -> (u, J)`` at ``n_nodes`` nodes: seed003 (8) and its Jacobian."""
+    """``(y, a, p) -> (u, J)`` at ``n_nodes`` nodes: Chen 2020 (8) and its Jacobian."""
     y, a, p = ca.SX.sym("y", 2), ca.SX.sym("a", 2), ca.SX.sym("p", 4)
     _, u = M.state_from_flat(y, ca.SX(2, 1), a, p)
     f = ca.Function("flat_qp_lin", [y, a, p], [u, ca.jacobian(u, ca.vertcat(y, a))])
@@ -127,7 +127,7 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
     Chen 2020 (14) as :meth:`StanceQP.plan` poses it (``qp`` fixes the degree,
     basis, nodes, weights and constraint set; ``reference="closed_form"``,
     ``limits`` "constraints" or "none", one linearisation), solved by qrqp.
-    Inputs: ``xs`` seed003's stance state (theta_s [rad], thetadot [rad/s],
+    Inputs: ``xs`` Chen 2020's stance state (theta_s [rad], thetadot [rad/s],
     l [m], ldot [m/s]), ``u0`` the inputs applied now (u1 [m], u2 [N m]),
     ``p`` (m, k, l0, g), ``target`` the take-off flat state (y1, y1dot, y2,
     y2dot). Outputs: ``coefs`` the 2 (N + 1) coefficients (y1's then y2's, as

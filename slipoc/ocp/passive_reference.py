@@ -1,8 +1,8 @@
-"""The passive-SLIP reference of the stance QP, seed003 (11): integrated or closed form.
+"""The passive-SLIP reference of the stance QP, Chen 2020 (11): integrated or closed form.
 
-seed003 tracks, from the current stance state, the trajectory the *passive*
+Chen 2020 tracks, from the current stance state, the trajectory the *passive*
 SLIP (u = 0) would follow, and takes its stance time T_S as the QP's horizon
-(seed003 s.III-A: "the passive SLIP response ... directly returns an
+(Chen 2020 s.III-A: "the passive SLIP response ... directly returns an
 associated stance time"). The reference is needed only at the quadrature
 nodes ``t_k = T s_k`` of the QP (normalised nodes ``s_k`` in [0, 1]), as
 flat outputs (the foot-to-mass vector) and their first two derivatives.
@@ -27,16 +27,16 @@ Two sources:
     dynamically consistent pointwise. One casadi Function evaluation, a few
     microseconds; benchmarks/flat_qp.py measures its accuracy against
     ``"integrate"``. Its stance time is 0.6-7 % longer than the exact one
-    (median 4 %, Geyer's map) on seed003's touchdown states.
+    (median 4 %, Geyer's map) on Chen 2020's touchdown states.
 ``"fixed_step"``
-    the exact passive stance of seed003 (1) with u = 0, integrated inside the
+    the exact passive stance of Chen 2020 (1) with u = 0, integrated inside the
     graph by a fixed number of RK4 steps over ``[0, T]``; the stance time T is
     found by Newton on ``l(T) = l0`` (``T <- T - (l(T) - l0) / ldot(T)``, a few
     iterations) started from the closed form's T, and the nodes are the cubic
     Hermite interpolants of the RK4 grid (their grid interval is fixed by
     ``s``, so the graph has no branch). One casadi Function evaluation, tens of
     microseconds; its stance time agrees with ``"integrate"`` to better than
-    0.01 % on seed003's states (tests/test_closed_loop_reference.py) where the
+    0.01 % on Chen 2020's states (tests/test_closed_loop_reference.py) where the
     closed form is off by up to 7 %.
 """
 
@@ -65,7 +65,7 @@ class PassiveReference:
     to its rest length, e.g. the mass reaches the ground: the QP has no
     horizon); ``T`` the passive stance time from the given state [s] (the leg
     force's return to zero); ``rising`` whether the mass rises there (if not,
-    the passive leg would not take off on seed003's S_TO, but T is still the
+    the passive leg would not take off on Chen 2020's S_TO, but T is still the
     horizon and the QP imposes the take-off conditions itself); ``y, ydot,
     yddot`` arrays ``(len(s), 2)`` [m, m/s, m/s^2]; ``end`` the flat state
     ``(y1, y2, y1dot, y2dot)`` at T.
@@ -104,7 +104,7 @@ _CF_CACHE: dict = {}
 def closed_form_function(n_nodes: int, method: str = "geyer") -> ca.Function:
     """``(xs, p, s) -> (T, y, ydot, yddot, end, found)`` of the closed-form reference.
 
-    ``xs`` is seed003's stance state ``(theta_s, thetadot, l, ldot)``, ``p =
+    ``xs`` is Chen 2020's stance state ``(theta_s, thetadot, l, ldot)``, ``p =
     (m, k, l0, g)``, ``s`` the ``n_nodes`` normalised nodes; outputs are
     ``2 x n_nodes`` matrices (rows y1, y2).
     """
@@ -175,7 +175,7 @@ def fixed_step_function(
 ) -> ca.Function:
     """``(xs, p) -> (T, y, ydot, yddot, end, found)``: the passive stance by fixed-step RK4.
 
-    seed003 (1) with u = 0 (:func:`slipoc.models.actuated.stance_drift`) from
+    Chen 2020 (1) with u = 0 (:func:`slipoc.models.actuated.stance_drift`) from
     ``xs = (theta_s, thetadot, l, ldot)``, ``p = (m, k, l0, g)``, over ``steps``
     RK4 steps of ``T / steps``; T by ``newton`` Newton iterations on
     ``l(T) = l0`` from the closed form's (``method``) T. ``s_nodes`` (numbers in
@@ -298,7 +298,7 @@ class ReferenceBuilder:
             self._flat = FastCall(f["flat_from_state"])
 
     def __call__(self, xs) -> PassiveReference:
-        """The passive reference from seed003 stance state ``xs = (theta_s, thetadot, l, ldot)``."""
+        """The passive reference from the stance state ``xs = (theta_s, thetadot, l, ldot)``."""
         t0 = time.perf_counter()
         xs = np.asarray(xs, float)
         if self.method in ("closed_form", "fixed_step"):

@@ -6,7 +6,7 @@ The problem, as :class:`WalkingOCP` states it::
                      + w_k ((k'_i - k) / k)^2 + w_th (theta_i - theta_{i-1})^2
     over        VLO nodes V_i = (y_i, xdot_i, ydot_i), i = 0..N, and per step the
                 touchdown angle theta_i and the stiffness k'_i from the virtual bottom on
-                (seed001 (63)); the phase durations T1..T4 and shooting nodes at
+                (Shahbazi 2017 (63)); the phase durations T1..T4 and shooting nodes at
                 touchdown S_td and liftoff S_lo
     subject to  V_0 given, inputs in bounds, and per step (hind foot at x = 0, stiffness
                 k'_{i-1} until the virtual bottom, k'_{-1} = k):
@@ -18,7 +18,7 @@ The problem, as :class:`WalkingOCP` states it::
                 S_v  = Phi_SS,k'(S_lo, T4),        x(S_v) = x_f                     (next VLO)
                 V_{i+1} = (y, xdot, ydot)(S_v)
 
-Each Phi is ``steps_per_phase`` fixed DOP853 steps of seed001 (1)
+Each Phi is ``steps_per_phase`` fixed DOP853 steps of Shahbazi 2017 (1)
 (:func:`slipoc.models.walking.rhs`) over its free duration. The initial guess
 is the exact simulation at the neutral touchdown angle. :class:`WalkingOCP` is
 a preset on the composable builder (:class:`slipoc.ocp.gait.GaitOCP` with its
@@ -89,7 +89,7 @@ _DEFAULT_WEIGHTS = WalkingOCPOptions(N=1).cost_weights()
 
 
 class WalkingOCP:
-    """N-step optimal control of the B-SLIP walker on its exact phases (seed001).
+    """N-step optimal control of the B-SLIP walker on its exact phases (Shahbazi 2017).
 
     Parameters
     ----------
@@ -97,7 +97,7 @@ class WalkingOCP:
     N : int
         Number of steps (VLO nodes 0..N).
     stiffness_update : bool
-        Make the stiffness from each virtual bottom on a decision (seed001 (63));
+        Make the stiffness from each virtual bottom on a decision (Shahbazi 2017 (63));
         otherwise it stays k.
     steps_per_phase : int
         DOP853 steps per phase (four phases per step).

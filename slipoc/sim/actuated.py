@@ -1,7 +1,7 @@
-"""Hybrid simulation of the actuated SLIP, seed003 (2), under a control law.
+"""Hybrid simulation of the actuated SLIP, Chen 2020 (2), under a control law.
 
 Both phases are integrated by :class:`slipoc.sim.engine.Stepper` on the
-seed003 state augmented with time (``tau' = 1``). The parameter vector holds
+Chen 2020 state augmented with time (``tau' = 1``). The parameter vector holds
 the model parameters, the foot position, the phase start and planned take-off
 times, and a *law block*: the inputs held over a control interval (ZOH), or
 the coefficients of the current polynomial piece. ``mode``:
@@ -12,7 +12,7 @@ the coefficients of the current polynomial piece. ``mode``:
   too); a piecewise polynomial (:class:`PolynomialLaw`) puts its current
   piece's coefficients in the law block, and every breakpoint is landed on.
 * ``"zoh"``: any Python law is evaluated at each phase start and then every
-  ``control_period`` on the phase's clock (seed003: 1 kHz) and held; each
+  ``control_period`` on the phase's clock (Chen 2020: 1 kHz) and held; each
   sampling instant is landed on, and an input jump that crosses a take-off
   condition fires it at that instant.
 
@@ -103,7 +103,7 @@ class ActuatedEvent(EventState):
     ``kind``: "start", "touchdown", "takeoff", "apex", or the final "t_final",
     "stop", "fell", ...; ``mode``: the phase after the event ("stance" or
     "flight"; for a final event the phase it ended). ``extra`` holds ``eta``
-    (seed003's mode, 1 stance, 0 flight), ``E`` [J] and the phase quantities:
+    (Chen 2020's mode, 1 stance, 0 flight), ``E`` [J] and the phase quantities:
     stance ``l, ldot, theta, theta_s, thetadot, u1, u2, leg_force, grf_x,
     grf_y, zdot, E_stance, foot_x``; flight ``theta, theta_s, w, w_cmd,
     foot_y, foot_height, E_flight`` (both sets at touchdown and take-off).
@@ -115,7 +115,7 @@ class ActuatedEvent(EventState):
 
 @dataclass
 class ActuatedRunResult:
-    """A run of the actuated SLIP (seed003 (2)) under a control law.
+    """A run of the actuated SLIP (Chen 2020 (2)) under a control law.
 
     Attributes
     ----------
@@ -224,7 +224,7 @@ class _Run:
         watch = [(EV_HEIGHT, -1), (EV_COLLAPSE, -1), (EV_VERTICAL, -1)]
         if takeoff == "axial_force":
             watch.append((EV_AXIAL, -1))
-        # swing_clearance=False: seed003's Xi, the foot may pass through the ground and
+        # swing_clearance=False: Chen 2020's Xi, the foot may pass through the ground and
         # touchdown is any zero of its height with the mass descending.
         self.comps = {
             "stance": watch,
@@ -438,12 +438,12 @@ class _Run:
             if EV_FALL in crossed:
                 self._fail("fell", "the mass reached the ground in flight", kind, t, x, p)
                 return "end"
-            if EV_TD in crossed and zdot < 0.0:  # seed003 S_TD: foot on the ground, moving down
+            if EV_TD in crossed and zdot < 0.0:  # Chen 2020 S_TD: foot on the ground, moving down
                 return "transition"
             if EV_TD in crossed:
                 self._warn(
                     f"t = {t:.9g} s: the swing foot crossed the ground while the mass "
-                    "rose (not on seed003 S_TD); flight continues"
+                    "rose (not on Chen 2020 S_TD); flight continues"
                 )
             if EV_APEX in crossed:
                 self._record("apex", kind, t, x, p)
@@ -553,7 +553,7 @@ def simulate(
 ) -> ActuatedRunResult:
     """Run the hybrid actuated SLIP from ``t = 0`` (inputs already validated).
 
-    ``params = (m, k, l0, g)``; ``initial_state`` is the seed003 vector of
+    ``params = (m, k, l0, g)``; ``initial_state`` is the Chen 2020 vector of
     ``initial_kind`` ("stance": x_s with the foot at ``foot_x``; "flight":
     x_f); the laws are :class:`PiecewisePolynomial` objects or callables
     ``law(t, view)``. See :meth:`slipoc.ActuatedSLIP.simulate`.

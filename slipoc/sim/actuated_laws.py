@@ -73,7 +73,7 @@ StanceView = namedtuple("StanceView", "t_phase theta theta_s thetadot l ldot x y
 StanceView.__doc__ = """What a stance law sees: floats (ZOH) or casadi SX (exact), SI units.
 
 ``theta`` from the vertical, foot ahead positive (slipoc); ``theta_s``
-seed003's (from the horizontal, CCW); ``x, y, dx, dy`` the mass (world
+Chen 2020's (from the horizontal, CCW); ``x, y, dx, dy`` the mass (world
 frame); ``t_phase`` the time since touchdown [s]."""
 FlightView = namedtuple("FlightView", "t_phase x y dx dy theta theta_s foot_height")
 FlightView.__doc__ = "What a flight law sees; ``theta`` is the swing-leg angle (slipoc)."
@@ -162,7 +162,7 @@ class PiecewisePolynomial:
 class ScheduledLaw:
     """A law with a parameter block re-chosen at each phase start and at scheduled times.
 
-    The hook for planners (seed003's event-based and receding-horizon use):
+    The hook for planners (Chen 2020's event-based and receding-horizon use):
     the simulator calls :meth:`update` ``(t, view) -> (c, t_next)`` with the
     numeric view of the state at each phase start and again at ``t_next``
     (absolute time, ``inf`` for none); ``c`` (``n_params`` floats, None or

@@ -1,4 +1,4 @@
-"""The states of the actuated SLIP (seed003) and the one check of their domains.
+"""The states of the actuated SLIP (Chen 2020) and the one check of their domains.
 
 :class:`StanceState`, :class:`FlightState`, :class:`FlatOutputs` and their
 inputs, re-exported by :mod:`slipoc.actuated_slip` (their public home). Every
@@ -44,8 +44,8 @@ class StanceState:
     leg length l [m], its rate ldot [m/s], and the foot position foot_x [m].
 
     The methods of :class:`slipoc.ActuatedSLIP` take finite real numbers of magnitude
-    at most 1e9 (the numerical domain) with the mass above the ground, ``theta`` in (-pi/2, pi/2), and ``l > 0`` (``simulate``:
-    longer than the collapse length)."""
+    at most 1e9 (the numerical domain) with the mass above the ground, ``theta`` in
+    (-pi/2, pi/2), and ``l > 0`` (``simulate``: longer than the collapse length)."""
 
     theta: float
     thetadot: float
@@ -55,11 +55,11 @@ class StanceState:
 
     @property
     def theta_s(self) -> float:
-        """seed003's angle (from the horizontal, counter-clockwise) [rad]."""
+        """Chen 2020's angle (from the horizontal, counter-clockwise) [rad]."""
         return float(M.theta_from_slipoc(self.theta))
 
     def seed(self) -> np.ndarray:
-        """seed003's ``x_s = (theta_s, thetadot, l, ldot)``."""
+        """Chen 2020's ``x_s = (theta_s, thetadot, l, ldot)``."""
         return np.array([self.theta_s, self.thetadot, self.l, self.ldot])
 
 
@@ -83,7 +83,7 @@ class FlightState:
         return cls(x, height, speed, 0.0, theta)
 
     def seed(self) -> np.ndarray:
-        """seed003's ``x_f = (y, ydot, z, zdot, theta_s)``."""
+        """Chen 2020's ``x_f = (y, ydot, z, zdot, theta_s)``."""
         return np.array([self.x, self.dx, self.y, self.dy, float(M.theta_from_slipoc(self.theta))])
 
 
@@ -96,7 +96,7 @@ class StanceInput(NamedTuple):
 
 @dataclass(frozen=True)
 class FlatOutputs:
-    """seed003's flat outputs: the vector from the foot to the mass, y1 forward and
+    """Chen 2020's flat outputs: the vector from the foot to the mass, y1 forward and
     y2 up [m], and their first [m/s] and second [m/s^2] time derivatives.
 
     :meth:`slipoc.ActuatedSLIP.state_from_flat` takes finite real numbers of magnitude
@@ -111,7 +111,7 @@ class FlatOutputs:
 
 
 class FlatInverse(NamedTuple):
-    """The stance state and inputs of a flat-output point, seed003 (7)-(8)."""
+    """The stance state and inputs of a flat-output point, Chen 2020 (7)-(8)."""
 
     state: StanceState
     input: StanceInput

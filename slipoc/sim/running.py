@@ -1,4 +1,4 @@
-"""Exact apex-to-apex stride of the damped SLIP (seed000 (1)-(2)).
+"""Exact apex-to-apex stride of the damped SLIP (Ankarali 2010 (1)-(2)).
 
 Flight is ballistic and evaluated in closed form (touchdown and apex times are
 exact); stance is integrated by :mod:`slipoc.sim.engine` in two phases,

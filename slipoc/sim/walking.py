@@ -1,9 +1,9 @@
-"""Exact VLO-to-VLO walking step of the bipedal SLIP (seed001 s.4, Fig. 3).
+"""Exact VLO-to-VLO walking step of the bipedal SLIP (Shahbazi 2017 s.4, Fig. 3).
 
 VLO -> single stance on the hind leg (SS1) -> touchdown (56) -> double stance
 (DS) -> hind-leg liftoff (57) -> single stance on the fore leg (SS2) -> next
 VLO. Each phase is integrated by :mod:`slipoc.sim.engine` until its first
-event; the midpoint crossing and the virtual bottom (where seed001 (63)
+event; the midpoint crossing and the virtual bottom (where Shahbazi 2017 (63)
 updates the stiffness) are recorded on the way through DS.
 """
 
@@ -160,7 +160,7 @@ def checked_double_stance(result: StepResult, l0: float) -> StepResult:
 def time_scale(m, k, l0, g) -> float | None:
     """The walker's fastest rate omega [1/s] that sets step sizes and time limits.
 
-    ``max(sqrt(2 k / m), sqrt(g / l0))``: the double-stance spring (seed001
+    ``max(sqrt(2 k / m), sqrt(g / l0))``: the double-stance spring (Shahbazi 2017
     (8), both legs) and the pendulum of the stance leg. None when a parameter
     combination puts the derived step sizes (``0.02 / omega``) or phase time
     limit (``20 pi / omega``) outside the float range, e.g. ``k = 5e-324``
@@ -212,7 +212,7 @@ def double_stance(
 
     ``stiffness_update`` is None, a stiffness [N/m], or a callable receiving the
     virtual-bottom :class:`EventState` and returning the stiffness to use from
-    there on (seed001 (63)).
+    there on (Shahbazi 2017 (63)).
     """
     if _lost_at_start(kit, s, p, W.DS_START, "double_stance", res, t):
         return None
@@ -399,7 +399,7 @@ def double_stance_map(
     tolerances=Tolerances(),
     dense=False,
 ) -> StepResult:
-    """seed001's touchdown-to-liftoff map, exact: DS from ``state = (x, y, dx, dy)``.
+    """Shahbazi 2017's touchdown-to-liftoff map, exact: DS from ``state = (x, y, dx, dy)``.
 
     The result has passed :func:`checked_double_stance`.
     """

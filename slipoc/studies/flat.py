@@ -1,4 +1,4 @@
-"""seed003's case studies (s.IV) as registered studies on ``[model] type = "actuated"``.
+"""Chen 2020's case studies (s.IV) as registered studies on ``[model] type = "actuated"``.
 
 * ``flat_roa`` (Figs. 4-5): regions of attraction and the accumulated squared
   apex error over ``n_strides`` periods of the flat-QP controller (event-based)
@@ -311,7 +311,7 @@ def _map(ax, cols, sel, hs, vs, key, target, title, log=False):
 
 
 def fig4(cols, hs, vs, target):
-    """Regions of attraction, disturbance before / after the apex (seed003 Fig. 4)."""
+    """Regions of attraction, disturbance before / after the apex (Chen 2020 Fig. 4)."""
     fig, axs = _fig(1, 2)
     for ax, a, name in zip(axs, (0, 1), ("before", "after"), strict=False):
         for c, color in ((0, "tab:blue"), (1, "tab:green")):
@@ -330,7 +330,7 @@ def fig4(cols, hs, vs, target):
 
 
 def fig5(cols, hs, vs, target):
-    """log10 accumulated squared apex error over the periods (seed003 Fig. 5)."""
+    """log10 accumulated squared apex error over the periods (Chen 2020 Fig. 5)."""
     fig, axs = _fig(1, 3, size=(13, 3.6))
     for ax, (c, a, name) in zip(
         axs,
@@ -346,7 +346,7 @@ def fig5(cols, hs, vs, target):
 
 
 def fig6(traj, flat_apex, db, model, target):
-    """CoM path and forward speed of both controllers (seed003 Fig. 6)."""
+    """CoM path and forward speed of both controllers (Chen 2020 Fig. 6)."""
     fig, axs = _fig(1, 2)
     if traj is not None:
         axs[0].plot(traj["x"], traj["y"], "b-", label="flat QP (CoM)")
@@ -382,7 +382,7 @@ def _finite_mean(a):
 
 
 def fig7(cols, levels, target):
-    """Mean and standard deviation of the apex under noise (seed003 Fig. 7)."""
+    """Mean and standard deviation of the apex under noise (Chen 2020 Fig. 7)."""
     fig, axs = _fig(1, 2)
     for r, name, color in ((0, "TD/TO planning", "tab:orange"), (1, "re-planning", "tab:blue")):
         for ax, key, tv in ((axs[0], "y", target[0]), (axs[1], "v", target[1])):
@@ -403,7 +403,7 @@ def fig7(cols, levels, target):
 
 # -- studies ---------------------------------------------------------------------------
 def run_flat_run(ctx: StudyContext) -> StudyOutput:
-    """seed003 Fig. 6: CoM paths and speeds of both controllers from one apex."""
+    """Chen 2020 Fig. 6: CoM paths and speeds of both controllers from one apex."""
     from ..actuated_slip import FlightState
 
     o, model = ctx.options, ctx.model
@@ -452,7 +452,7 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
 
 
 def run_flat_roa(ctx: StudyContext) -> StudyOutput:
-    """seed003 Figs. 4-5 over a grid of initial apexes."""
+    """Chen 2020 Figs. 4-5 over a grid of initial apexes."""
     from ..sim.sweep import grid
 
     o, model = ctx.options, ctx.model
@@ -504,7 +504,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
 
 
 def run_flat_noise(ctx: StudyContext) -> StudyOutput:
-    """seed003 Fig. 7: apex statistics under measurement noise, TD/TO vs re-planning."""
+    """Chen 2020 Fig. 7: apex statistics under measurement noise, TD/TO vs re-planning."""
     from ..sim.sweep import grid
 
     o, model = ctx.options, ctx.model
@@ -558,19 +558,19 @@ for _name, _opts, _fn, _summary in (
         "flat_run",
         FlatRunOptions,
         run_flat_run,
-        "seed003 Fig. 6: flat-QP control vs linearised deadbeat from one apex",
+        "Chen 2020 Fig. 6: flat-QP control vs linearised deadbeat from one apex",
     ),
     (
         "flat_roa",
         FlatRoAOptions,
         run_flat_roa,
-        "seed003 Figs. 4-5: regions of attraction and accumulated apex error",
+        "Chen 2020 Figs. 4-5: regions of attraction and accumulated apex error",
     ),
     (
         "flat_noise",
         FlatNoiseOptions,
         run_flat_noise,
-        "seed003 Fig. 7: measurement noise, TD/TO planning vs 20 Hz re-planning",
+        "Chen 2020 Fig. 7: measurement noise, TD/TO planning vs 20 Hz re-planning",
     ),
 ):
     register(StudyType(_name, ("actuated",), _opts, _fn, _summary))

@@ -1,10 +1,10 @@
-"""Running studies for ``slipoc solve``: deadbeat control, the N-stride OCP, seed000 Fig. 3.
+"""Running studies for ``slipoc solve``: deadbeat control, the N-stride OCP, Ankarali 2010 Fig. 3.
 
 Three study types (``[study] type = ...``):
 
 ``"deadbeat"``
     :class:`~slipoc.control.DeadbeatController` on a chosen return map, run in
-    closed loop on the exact model (seed000 s.5.2).
+    closed loop on the exact model (Ankarali 2010 s.5.2).
 ``"running_ocp"``
     :class:`~slipoc.ocp.RunningOCP` over N strides, on a map or the exact
     phases; the inputs are replayed on the exact model.
@@ -12,7 +12,7 @@ Three study types (``[study] type = ...``):
     :class:`~slipoc.ocp.walking.WalkingOCP` over N steps of the bipedal SLIP
     on its exact phases (registered here beside the running OCP).
 ``"deadbeat_damping"``
-    seed000 Fig. 3: the mean steady-state apex tracking error of the deadbeat
+    Ankarali 2010 Fig. 3: the mean steady-state apex tracking error of the deadbeat
     controller on each map against the leg's damping ratio, over the seed's
     grid of initial and target apexes and stiffnesses, on the exact model.
     Runs as a resumable parallel sweep (:func:`slipoc.sim.sweep.sweep`) with
@@ -297,7 +297,7 @@ def _run_walking_ocp(ctx) -> StudyOutput:
     return _ocp_output(ctx, sol, ocp.replay(sol, dense=True), ("dy", "t", "x"), {})
 
 
-# -- seed000 Fig. 3 ----------------------------------------------------------------------------
+# -- Ankarali 2010 Fig. 3 ------------------------------------------------------------------------
 def _axis(kind, low, high, n, doc, unit=""):
     return param(doc, AxisOf(kind), Axis(low=low, high=high, n=n), unit=unit)
 
@@ -305,7 +305,7 @@ def _axis(kind, low, high, n, doc, unit=""):
 @documented
 @dataclass(frozen=True, kw_only=True)
 class Fig3Grid(Schema):
-    """``[study.grid]``: seed000 s.5.2's ranges (model.m, model.l0, model.g are used)."""
+    """``[study.grid]``: Ankarali 2010 s.5.2's ranges (model.m, model.l0, model.g are used)."""
 
     apex_speed: Axis = _axis(Number(0.0), 1.0, 4.0, 4, "Initial apex speed xdot_a.", "m/s")
     target_speed: Axis = _axis(_POS, 1.0, 4.0, 4, "Target apex speed xdot_a*.", "m/s")
@@ -324,7 +324,7 @@ class Fig3Grid(Schema):
 @documented
 @dataclass(frozen=True, kw_only=True)
 class DampingStudy(Sweeping):
-    """``[study] type = "deadbeat_damping"``: seed000 Fig. 3 (tracking error against damping)."""
+    """``[study] type = "deadbeat_damping"``: Ankarali 2010 Fig. 3 (tracking error vs damping)."""
 
     maps: tuple = param(
         "The maps compared (each controller runs on the exact model).",
@@ -416,7 +416,7 @@ def summarise_damping(cols, maps) -> list[dict]:
 
 
 def damping_figure(rows, title=""):
-    """seed000 Fig. 3: mean steady-state apex speed and height errors against zeta0."""
+    """Ankarali 2010 Fig. 3: mean steady-state apex speed and height errors against zeta0."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(10, 4), layout="constrained")
@@ -442,7 +442,7 @@ def damping_figure(rows, title=""):
         ax.set_ylabel("mean steady-state " + label)
         ax.grid(alpha=0.3)
         ax.legend()
-    fig.suptitle(title or "deadbeat apex control on the exact damped SLIP (seed000 Fig. 3)")
+    fig.suptitle(title or "deadbeat apex control on the exact damped SLIP (Ankarali 2010 Fig. 3)")
     return fig
 
 
@@ -512,7 +512,7 @@ register(
         ("bslip",),
         WalkingOCPStudy,
         _run_walking_ocp,
-        "N-step walking OCP on the exact B-SLIP phases (seed001 model)",
+        "N-step walking OCP on the exact B-SLIP phases (Shahbazi 2017 model)",
     )
 )
 register(
@@ -521,7 +521,7 @@ register(
         ("slip",),
         DampingStudy,
         _run_damping,
-        "seed000 Fig. 3: steady-state tracking error against damping",
+        "Ankarali 2010 Fig. 3: steady-state tracking error against damping",
     )
 )
 

@@ -1,16 +1,16 @@
-"""seed001 s.6 walking-control studies for ``slipoc solve`` (``[model] type = "bslip"``).
+"""Shahbazi 2017 s.6 walking-control studies for ``slipoc solve`` (``[model] type = "bslip"``).
 
-``"walking_touchdown_policy"`` (seed001 Fig. 9)
+``"walking_touchdown_policy"`` (Shahbazi 2017 Fig. 9)
     On each energy level ``E_v = m dx^2/2 + k (l0 - y)^2/2 + m g y`` the VLO
     states with ``dy = 0`` form a 1-D family in ``y``. For each ``y`` of the
     grid: the uncontrolled walker with every constant angle of the scan
-    (seed001 footnote 8: alpha 65-90 deg by 0.1 deg), its best angle (most
+    (Shahbazi 2017 footnote 8: alpha 65-90 deg by 0.1 deg), its best angle (most
     steps) and whether one is stable (``>= n_steps`` steps in a row), and the
     walker under the touchdown-angle policy (61) on the PB map; both on the
     exact model. Fig. 9a: the domains; Fig. 9b: the example point's VLO
     heights and angles over the steps, controlled against the best constant
     angle.
-``"walking_energy_regulation"`` (seed001 Fig. 10)
+``"walking_energy_regulation"`` (Shahbazi 2017 Fig. 10)
     The same grid for each damping ratio: the walker under (61) and the
     stiffness update (63); Fig. 10 marks, per initial condition, the largest
     damping ratio with a stable walk.
@@ -172,7 +172,7 @@ class TouchdownPolicyStudy(TouchdownPolicyOptions, Sweeping):
             yield (
                 ("type",),
                 (
-                    "needs a lossless model (model.b = 0): seed001 s.6.1 walks "
+                    "needs a lossless model (model.b = 0): Shahbazi 2017 s.6.1 walks "
                     "without damping; walking_energy_regulation adds it"
                 ),
             )
@@ -182,7 +182,7 @@ class TouchdownPolicyStudy(TouchdownPolicyOptions, Sweeping):
 @documented
 @dataclass(frozen=True, kw_only=True)
 class EnergyRegulationStudy(Sweeping):
-    """``[study] type = "walking_energy_regulation"``: seed001 Fig. 10 (damped walker)."""
+    """``[study] type = "walking_energy_regulation"``: Shahbazi 2017 Fig. 10 (damped walker)."""
 
     energies: tuple = _energies(
         "Energy levels E_v0 of the initial VLOs (the regulated "
@@ -384,7 +384,7 @@ def fig9a_figure(rows, energies, n):
         rows,
         list(energies),
         keys,
-        "seed001 Fig. 9a: stable initial conditions (dashed: the energy levels)",
+        "Shahbazi 2017 Fig. 9a: stable initial conditions (dashed: the energy levels)",
     )
 
 
@@ -414,7 +414,7 @@ def fig9b_figure(ctrl, best, best_alpha):
     for a in (a1, a2):
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
-    fig.suptitle("seed001 Fig. 9b: the example point", fontsize=10)
+    fig.suptitle("Shahbazi 2017 Fig. 9b: the example point", fontsize=10)
     return fig
 
 
@@ -618,7 +618,7 @@ def fig10_figure(points, energies, ratios):
         points,
         list(energies),
         keys,
-        "seed001 Fig. 10: energy-regulated walking (63), stable initial conditions",
+        "Shahbazi 2017 Fig. 10: energy-regulated walking (63), stable initial conditions",
     )
 
 
@@ -706,7 +706,7 @@ register(
         ("bslip",),
         TouchdownPolicyStudy,
         _run_fig9,
-        "seed001 Fig. 9: touchdown-angle policy (61) against constant angles",
+        "Shahbazi 2017 Fig. 9: touchdown-angle policy (61) against constant angles",
     )
 )
 register(
@@ -715,7 +715,7 @@ register(
         ("bslip",),
         EnergyRegulationStudy,
         _run_fig10,
-        "seed001 Fig. 10: energy-regulating stiffness update (63)",
+        "Shahbazi 2017 Fig. 10: energy-regulating stiffness update (63)",
     )
 )
 
