@@ -242,10 +242,10 @@ def internal_labels(name: str, text: str) -> list[tuple[int, str]]:
 
 def test_the_internal_label_rule_finds_labels():
     ok = (
-        "Run `slipoc solve problems/ankarali2010_fig3.toml`, see `slipoc.grids.seed000_grid` and\n"
+        "Run `slipoc solve problems/seed000_fig3.toml`, see `slipoc.grids.seed000_grid` and\n"
         "`theta_to_seed003` or `slipoc.control.flat.SEED003`.\n\n"
-        "```bash\nslipoc solve problems/shahbazi2017_fig9.toml\n```\n\n"
-        "Text.\n\n    slipoc solve problems/shahbazi2017_fig10.toml\n\nAnkarali 2010 (13).\n"
+        "```bash\nslipoc solve problems/seed001_fig9.toml\n```\n\n"
+        "Text.\n\n    slipoc solve problems/seed001_fig10.toml\n\nAnkarali 2010 (13).\n"
     )
     assert internal_labels("maps.md", ok) == []
     for bad in (
@@ -253,7 +253,7 @@ def test_the_internal_label_rule_finds_labels():
         "seed001's map",
         "(seed003 (1))",
         "the `seed000` map",
-        "see problems/ankarali2010_fig3.toml outside code",
+        "see problems/seed000_fig3.toml outside code",
         "SEED003 is the case",
         "seed000.",
         "```\nthe seed001 map\n```",
