@@ -1,4 +1,4 @@
-"""Closed-loop control of the running SLIP: one controller API, disturbances, one loop.
+"""Closed-loop control of the running and walking SLIP: one controller API, disturbances, one loop.
 
 docs/closed-loop.md describes it. A :class:`Controller` decides the inputs at
 every apex from an :class:`Observation` and the targets ahead
@@ -6,12 +6,20 @@ every apex from an :class:`Observation` and the targets ahead
 the exact model under :class:`Disturbance`\\ s (:class:`ApexPush`,
 :class:`ParameterMismatch`, :class:`TerrainPreview`, :class:`MeasurementNoise`).
 The adapters put slipoc's controllers behind it (:class:`Deadbeat`,
-:class:`LinearDeadbeat`), and :class:`RecedingHorizon` re-solves an N-stride
+:class:`LinearDeadbeat` for the running SLIP, :class:`WalkingPolicy` for the
+walking SLIP), and :class:`RecedingHorizon` re-solves an N-stride
 gait OCP at every apex through its parametric solver, warm-started.
 """
 
-from .adapters import Deadbeat, LinearDeadbeat
-from .api import DECISION_STATUSES, INPUT_KEYS, Controller, Decision, Observation
+from .adapters import Deadbeat, LinearDeadbeat, WalkingPolicy
+from .api import (
+    DECISION_STATUSES,
+    INPUT_KEYS,
+    WALKING_INPUT_KEYS,
+    Controller,
+    Decision,
+    Observation,
+)
 from .disturbances import (
     ApexPush,
     Disturbance,
@@ -28,8 +36,10 @@ __all__ = [
     "Observation",
     "DECISION_STATUSES",
     "INPUT_KEYS",
+    "WALKING_INPUT_KEYS",
     "Deadbeat",
     "LinearDeadbeat",
+    "WalkingPolicy",
     "Disturbance",
     "ApexPush",
     "ParameterMismatch",

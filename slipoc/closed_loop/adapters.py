@@ -1,11 +1,15 @@
-"""slipoc's running controllers behind the one closed-loop interface (:class:`Controller`).
+"""slipoc's stride controllers behind the one closed-loop interface (:class:`Controller`).
 
 :class:`Deadbeat` wraps :class:`~slipoc.control.DeadbeatController` (the
-one-stride inverse of an apex return map, Ankarali 2010 s.5.2) and
+one-stride inverse of an apex return map, Ankarali 2010 s.5.2),
 :class:`LinearDeadbeat` the linearised deadbeat law of Chen 2020 s.IV-A
 (:class:`~slipoc.control.linearized_deadbeat.LinearizedDeadbeat`, after
-Wensing & Orin 2013). Each returns the controller's inputs unchanged, so a
-closed-loop run without disturbances is the controller's own run.
+Wensing & Orin 2013), and :class:`WalkingPolicy` the walking controllers of
+Shahbazi 2017 s.6 (the touchdown-angle policy (61) at each VLO and, optionally,
+the energy-regulating stiffness update (63) at each virtual bottom). Each
+returns the controller's inputs unchanged, so a closed-loop run without
+disturbances is the controller's own run (tests/test_closed_loop.py,
+tests/test_closed_loop_walking.py).
 """
 
 from __future__ import annotations
@@ -17,7 +21,14 @@ import numpy as np
 
 from ..control.deadbeat import DeadbeatController, DeadbeatOptions
 from ..control.linearized_deadbeat import LinearizedDeadbeat
+from ..control.walking import (
+    EnergyRegulator,
+    EnergyRegulatorOptions,
+    TouchdownPolicy,
+    TouchdownPolicyOptions,
+)
 from ..errors import InvalidParameterError, SolveError
+from ..results import EventState
 from .api import Decision, Observation
 
 
@@ -112,4 +123,97 @@ class LinearDeadbeat:
         )
 
 
-__all__ = ["Deadbeat", "LinearDeadbeat"]
+#: TouchdownDecision status (Shahbazi 2017 (61) minimiser) -> closed-loop Decision status.
+_POLICY_STATUS = {"ok": "ok", "at_bound": "saturated", "failed": "failed"}
+
+
+class WalkingPolicy:
+    """Shahbazi 2017 s.6's walking controllers as a :class:`~.api.Controller` of a BSLIP.
+
+    At each VLO, the touchdown-angle policy (61)
+    (:class:`~slipoc.control.walking.TouchdownPolicy`) picks the angle whose
+    predicted next VLO is nearest the target; with ``target_energy`` [J], the
+    energy-regulating stiffness update (63)
+    (:class:`~slipoc.control.walking.EnergyRegulator`) sets the stiffness after
+    each virtual bottom (:meth:`stiffness_update`, called by the loop inside the
+    step) and the policy predicts with it. Without it the policy predicts with the
+    energy of the first VLO it sees, as :func:`slipoc.control.walking.walk` does.
+
+    ``info``: ``predicted`` (the map's next VLO ``(y, dx, dy)``), ``cost``,
+    ``evaluations`` (map calls), ``solve_time_s``, ``k_update`` (the stiffness the
+    prediction assumed [N/m]). ``stiffness_decisions`` lists the regulator's
+    :class:`~slipoc.control.walking.StiffnessDecision` objects of the run.
+    """
+
+    name = "walking_policy"
+
+    def __init__(
+        self,
+        walker: Any,
+        options: TouchdownPolicyOptions | None = None,
+        *,
+        target_energy: float | None = None,
+        regulator_options: EnergyRegulatorOptions | None = None,
+    ) -> None:
+        from ..bslip import BSLIP
+
+        if not isinstance(walker, BSLIP):
+            raise InvalidParameterError("walker", walker, "a slipoc.BSLIP")
+        self.walker = walker
+        self.policy = TouchdownPolicy(walker, options)
+        self.regulator = (
+            None
+            if target_energy is None
+            else EnergyRegulator(walker, target_energy, regulator_options)
+        )
+        if self.regulator is None and regulator_options is not None:
+            raise InvalidParameterError(
+                "regulator_options", regulator_options, "None unless target_energy is given"
+            )
+        self._energy: float | None = None
+
+    @property
+    def stiffness_decisions(self) -> list[Any]:
+        return [] if self.regulator is None else self.regulator.decisions
+
+    def reset(self) -> None:
+        self.policy.reset()
+        if self.regulator is not None:
+            self.regulator.decisions.clear()
+        self._energy = None
+
+    def decide(self, state: Observation, target: np.ndarray) -> Decision:
+        v = state.apex
+        if self.regulator is not None:
+            energy = self.regulator.target_energy
+        else:
+            if self._energy is None:  # walk()'s E_v0: the energy of the first VLO
+                self._energy = self.walker.vlo_energy(v.y, v.dx, v.dy)
+            energy = self._energy
+        row = np.asarray(target, dtype=float)[0]
+        goal = (float(row[0]), float(row[1]), float(row[2]) if row.size > 2 else 0.0)
+        d = self.policy.decide((v.y, v.dx, v.dy), goal, energy)
+        return Decision(
+            {"touchdown_angle": float(d.touchdown_angle)},
+            _POLICY_STATUS.get(d.status, "failed"),
+            {
+                "predicted": d.predicted,
+                "cost": d.cost,
+                "evaluations": d.evaluations,
+                "solve_time_s": d.solve_time,
+                "k_update": d.k_update,
+            },
+            "" if d.status == "ok" else d.reason,
+        )
+
+    def stiffness_update(self, virtual_bottom: EventState, stiffness: float) -> float:
+        """Shahbazi 2017 (63): ``k'`` [N/m] at the virtual bottom (``stiffness``: the step's k).
+
+        Without ``target_energy`` the stiffness is kept (no update).
+        """
+        if self.regulator is None:
+            return float(stiffness)
+        return self.regulator(virtual_bottom, stiffness)
+
+
+__all__ = ["Deadbeat", "LinearDeadbeat", "WalkingPolicy"]

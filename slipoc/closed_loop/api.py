@@ -39,6 +39,11 @@ DECISION_STATUSES = {
 #: The inputs a running controller chooses at an apex.
 INPUT_KEYS = ("touchdown_angle", "decompression_stiffness")
 
+#: The input a walking controller chooses at a VLO (the touchdown angle [rad] of the
+#: swing leg, Shahbazi 2017 s.6); the stiffness update (63) is decided inside the step,
+#: at the virtual bottom, by the controller's optional ``stiffness_update`` method.
+WALKING_INPUT_KEYS = ("touchdown_angle",)
+
 
 @dataclass(frozen=True)
 class Observation:
@@ -97,11 +102,15 @@ class Decision:
 
 @runtime_checkable
 class Controller(Protocol):
-    """A once-per-stride apex controller of the running SLIP.
+    """A once-per-stride controller: at the apex (running) or the VLO (walking).
 
     ``decide(state, target)``: ``state`` an :class:`Observation`, ``target`` a
     ``(k, 2)`` array of the target apexes ``(height [m], speed [m/s])`` of the
-    next ``k >= 1`` strides (row 0: the apex that ends the coming stride).
+    next ``k >= 1`` strides (row 0: the apex that ends the coming stride); for
+    the walking SLIP the targets are VLOs, ``(k, 3)`` with the vertical speed
+    ``dy`` [m/s] third, and a controller may also define
+    ``stiffness_update(virtual_bottom, stiffness) -> k'`` (Shahbazi 2017 (63)),
+    which the loop calls inside each step.
     ``reset()`` forgets what the controller carried from one decision to the
     next (warm starts, previous plans): :func:`run_closed_loop` calls it first.
     """
@@ -111,16 +120,23 @@ class Controller(Protocol):
     def reset(self) -> None: ...
 
 
-def check_inputs(inputs: Mapping[str, Any], stride: int) -> dict[str, float]:
-    """The decision's inputs as floats; a missing, unknown or non-finite one is refused."""
-    missing = [k for k in INPUT_KEYS if k not in inputs]
-    unknown = sorted(set(inputs) - set(INPUT_KEYS))
+def check_inputs(
+    inputs: Mapping[str, Any], stride: int, keys: tuple[str, ...] = INPUT_KEYS
+) -> dict[str, float]:
+    """The decision's inputs as floats; a missing, unknown or non-finite one is refused.
+
+    ``keys``: :data:`INPUT_KEYS` (running) or :data:`WALKING_INPUT_KEYS` (walking).
+    """
+    if not isinstance(inputs, Mapping):
+        raise InvalidParameterError(f"decision[{stride}].inputs", inputs, f"a mapping of {keys}")
+    missing = [k for k in keys if k not in inputs]
+    unknown = sorted(set(inputs) - set(keys))
     if missing or unknown:
         raise InvalidParameterError(
-            f"decision[{stride}].inputs", dict(inputs), f"exactly the keys {INPUT_KEYS}"
+            f"decision[{stride}].inputs", dict(inputs), f"exactly the keys {keys}"
         )
     out = {}
-    for k in INPUT_KEYS:
+    for k in keys:
         v = inputs[k]
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
             raise InvalidParameterError(f"decision[{stride}].inputs.{k}", v, "a finite number")
@@ -136,5 +152,6 @@ __all__ = [
     "Observation",
     "DECISION_STATUSES",
     "INPUT_KEYS",
+    "WALKING_INPUT_KEYS",
     "check_inputs",
 ]

@@ -1,14 +1,16 @@
-"""One closed loop for every running controller: :func:`run_closed_loop` on the exact model.
+"""One closed loop for every stride controller: :func:`run_closed_loop` on the exact model.
 
-At the apex of stride i the loop (1) lets the disturbances push the true
-apex, (2) gives the controller what it measures (noise included) and the ground
-it knows, with the targets of the next apexes, (3) times its
-:class:`~.api.Decision`, and (4) integrates the stride on the exact model
-(``plant.stride(..., "exact")``, the stride :meth:`slipoc.SLIP.simulate`
-chains) from the *true* apex with the decision's inputs, on the ground where
-the foot lands. A fall, a controller that raises or gives unusable inputs ends
-the run with its status; the strides finished before it, and every decision
-taken, are kept.
+At the apex of stride i (running SLIP; the VLO of step i for the walking
+SLIP) the loop (1) lets the disturbances push the true state, (2) gives the
+controller what it measures (noise included) and the ground it knows, with the
+targets of the next strides, (3) times its :class:`~.api.Decision`, and (4)
+integrates the stride on the exact model (``plant.stride(..., "exact")``, the
+stride :meth:`slipoc.SLIP.simulate` chains; ``plant.step(...)`` of
+:class:`slipoc.BSLIP`, with the controller's stiffness update (Shahbazi 2017
+(63)) at the virtual bottom when it has one) from the *true* state with the
+decision's inputs, on the ground where the foot lands. A fall, a controller
+that raises or gives unusable inputs ends the run with its status; the strides
+finished before it, and every decision taken, are kept.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from ..control.deadbeat import ControlRun
 from ..errors import InvalidParameterError
 from ..results import EventState
 from ..validation import check_real
-from .api import Controller, Decision, Observation, check_inputs
+from .api import WALKING_INPUT_KEYS, Controller, Decision, Observation, check_inputs
 from .disturbances import Disturbance, TerrainPreview
 
 
@@ -68,15 +70,23 @@ class ClosedLoopRun(ControlRun):
         return out
 
 
-def _targets(targets: Any, n: int) -> list[tuple[float, float]]:
-    a = np.asarray(targets, dtype=float) if not isinstance(targets, str) else np.array([])
-    if a.ndim == 1 and a.size == 2:
+def _targets(targets: Any, n: int, walking: bool = False) -> list[tuple[float, ...]]:
+    """``n`` targets: (height, speed) apexes, or (height, speed[, dy]) VLOs (dy 0 if omitted)."""
+    what = "(height, speed[, vertical speed])" if walking else "(height, speed)"
+    try:
+        a = np.asarray(targets, dtype=float) if not isinstance(targets, str) else np.array([])
+    except (TypeError, ValueError):
+        a = np.array([])
+    if a.ndim == 1 and (a.size == 2 or (walking and a.size == 3)):
         a = np.tile(a, (n, 1))
-    if a.ndim != 2 or a.shape[1] != 2 or a.shape[0] < n or not np.all(np.isfinite(a)):
+    widths = (2, 3) if walking else (2,)
+    if a.ndim != 2 or a.shape[1] not in widths or a.shape[0] < n or not np.all(np.isfinite(a)):
         raise InvalidParameterError(
-            "targets", targets, f"one (height, speed) pair or at least n = {n} of them, finite"
+            "targets", targets, f"one {what} target or at least n = {n} of them, finite"
         )
-    return [(float(y), float(v)) for y, v in a[:n]]
+    if walking and a.shape[1] == 2:
+        a = np.hstack([a, np.zeros((a.shape[0], 1))])
+    return [tuple(float(v) for v in row) for row in a[:n]]
 
 
 def run_closed_loop(
@@ -94,36 +104,51 @@ def run_closed_loop(
 
     Parameters
     ----------
-    plant : slipoc.SLIP
+    plant : slipoc.SLIP or slipoc.BSLIP
         The simulated model (integrated exactly); a :class:`ParameterMismatch`
         replaces it by its scaled copy.
     controller : Controller
-        Called at every apex (:meth:`Controller.decide`); :meth:`Controller.reset` first.
-    start : (height [m], speed [m/s])
-        The initial apex (t = 0, x = 0).
-    targets : (height, speed) or a sequence of at least ``n`` of them
-        The target of the apex that ends each stride.
+        Called at every apex or VLO (:meth:`Controller.decide`); :meth:`Controller.reset`
+        first. With a BSLIP plant, its ``stiffness_update(virtual_bottom, k)`` (if it
+        has one) gives the stiffness after the virtual bottom of each step [N/m].
+    start : (height [m], speed [m/s]) or, walking, (height, speed[, vertical speed])
+        The initial apex or VLO (t = 0, x = 0).
+    targets : one target or a sequence of at least ``n`` of them
+        The apex (VLO) that ends each stride (step), in the form of ``start``.
     disturbances : sequence of Disturbance
-        Applied in order (pushes, then measurement); at most one :class:`TerrainPreview`.
+        Applied in order (pushes, then measurement); at most one :class:`TerrainPreview`
+        (running only: the walking SLIP walks on flat ground).
     lookahead : int
         How many targets (and expected ground heights) ahead the controller is
         given (a receding horizon asks for its N); past the last, the last repeats.
     """
+    from ..bslip import BSLIP
     from ..slip import SLIP
 
-    if not isinstance(plant, SLIP):
-        raise InvalidParameterError("plant", plant, "a slipoc.SLIP (the running model)")
+    if not isinstance(plant, (SLIP, BSLIP)):
+        raise InvalidParameterError(
+            "plant", plant, "a slipoc.SLIP (running) or a slipoc.BSLIP (walking)"
+        )
+    walking = isinstance(plant, BSLIP)
     if not (callable(getattr(controller, "decide", None)) and hasattr(controller, "reset")):
         raise InvalidParameterError("controller", controller, "a Controller (decide, reset)")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InvalidParameterError("n", n, "an integer >= 1")
     if isinstance(lookahead, bool) or not isinstance(lookahead, (int, np.integer)) or lookahead < 1:
         raise InvalidParameterError("lookahead", lookahead, "an integer >= 1")
-    if isinstance(start, str) or not hasattr(start, "__len__") or len(start) != 2:
-        raise InvalidParameterError("start", start, "(apex height [m], apex speed [m/s])")
+    sizes = (2, 3) if walking else (2,)
+    if isinstance(start, str) or not hasattr(start, "__len__") or len(start) not in sizes:
+        raise InvalidParameterError(
+            "start",
+            start,
+            "(VLO height [m], speed [m/s][, vertical speed [m/s]])"
+            if walking
+            else "(apex height [m], apex speed [m/s])",
+        )
     y0 = check_real("start height", start[0], 0.0, low_open=True)
     v0 = check_real("start speed", start[1], 0.0)
-    tg = _targets(targets, n)
+    dy0 = check_real("start vertical speed", start[2]) if len(start) == 3 else 0.0
+    tg = _targets(targets, n, walking)
     dist = list(disturbances)
     bad = [d for d in dist if not isinstance(d, Disturbance)]
     if bad:
@@ -132,6 +157,15 @@ def run_closed_loop(
     if len(terrains) > 1:
         raise InvalidParameterError("disturbances", terrains, "at most one TerrainPreview")
     terrain = terrains[0] if terrains else None
+    if walking and terrain is not None:
+        raise InvalidParameterError(
+            "disturbances", terrain, "no TerrainPreview with a BSLIP (it walks on flat ground)"
+        )
+    update = getattr(controller, "stiffness_update", None) if walking else None
+    if update is not None and not callable(update):
+        raise InvalidParameterError(
+            "controller.stiffness_update", update, "a method (virtual bottom, k) -> k'"
+        )
     for d in dist:
         d.reset()
         plant = d.plant(plant)
@@ -141,7 +175,7 @@ def run_closed_loop(
     starts: list[EventState] = []
     last: list[Any] = []
 
-    def advance(i: int, apex: EventState) -> tuple[Any, dict[str, Any], EventState]:
+    def advance(i: int, apex: EventState) -> tuple[Any, dict[str, Any], EventState | None]:
         true = apex
         for d in dist:
             true = d.push(i, true)
@@ -165,6 +199,8 @@ def run_closed_loop(
         observations.append(obs)
         decisions.append(dec)
         starts.append(true)
+        if walking:
+            return _walking_step(plant, true, check_inputs(dec.inputs, i, WALKING_INPUT_KEYS))
         u = check_inputs(dec.inputs, i)
         face = False
         if terrain is None:
@@ -194,7 +230,30 @@ def run_closed_loop(
             used["face_contact"] = face
         return s, used, s.apex
 
-    run = chain(n, EventState(0.0, 0.0, y0, v0, 0.0), advance, label="stride", stop_on_failure=True)
+    def _walking_step(
+        walker: Any, true: EventState, u: dict[str, float]
+    ) -> tuple[Any, dict[str, Any], EventState | None]:
+        from ..results import StepResult
+
+        if true.y > walker.l0:  # as control.walking.walk: no leg reaches the ground from here
+            s = StepResult(status="airborne", reason="the VLO is above the leg length")
+        else:
+            # (63)'s k is the stiffness the step starts with (each step starts at the nominal k).
+            upd = None if update is None else (lambda vb, k=walker.k: update(vb, k))
+            s = walker.step(
+                true.y, true.dx, u["touchdown_angle"], true.dy, stiffness_update=upd, dense=dense
+            )
+        last.append(s)
+        used = {
+            "touchdown_angle": u["touchdown_angle"],
+            "stiffness": walker.k,
+            "stiffness_after_bottom": s.stiffness_after_bottom,
+        }
+        return s, used, s.vlo_next
+
+    first = EventState(0.0, 0.0, y0, v0, dy0)
+    label = "step" if walking else "stride"
+    run = chain(n, first, advance, label=label, stop_on_failure=True)
     name = str(getattr(controller, "name", type(controller).__name__))
     return ClosedLoopRun(run, decisions, tg, name, observations, starts)  # type: ignore[arg-type]
 
