@@ -109,6 +109,18 @@ def _view_exprs(kind, x, p):
     ]
 
 
+def _piece(breaks: np.ndarray, t_local: float) -> int:
+    """The index of the piece that holds ``t_local``: the last break at or before it.
+
+    A time within round-off of a break counts as past it: the simulator asks for
+    the next block at ``t0 + break``, and ``(t0 + break) - t0`` can fall a few ulps
+    short of ``break``. :meth:`PiecewisePolynomial.block` and ``next_break`` use
+    this one rule, so the block they switch to is the piece that starts there
+    (before, the block stayed one piece behind its own next break).
+    """
+    return int(np.searchsorted(breaks, t_local + 1e-13 * max(1.0, abs(t_local)), side="right")) - 1
+
+
 class PiecewisePolynomial:
     """Inputs piecewise polynomial in time: the form the simulator integrates exactly.
 
@@ -133,7 +145,7 @@ class PiecewisePolynomial:
         """Law block ``[t_ref, c_0..c_D]`` per input at local time; None if undefined."""
         out = []
         for x, coefs, extrap in self.outputs:
-            i = int(np.searchsorted(x, t_local, side="right")) - 1
+            i = _piece(x, t_local)
             if not extrap and (i < 0 or i >= len(coefs)):  # outside [x_0, x_n)
                 return None
             i = min(max(i, 0), len(coefs) - 1)
@@ -145,9 +157,7 @@ class PiecewisePolynomial:
 
     def next_break(self, t_local: float) -> float:
         """The first breakpoint after ``t_local`` (local time), or inf."""
-        j = int(
-            np.searchsorted(self.breaks, t_local + 1e-13 * max(1.0, abs(t_local)), side="right")
-        )
+        j = _piece(self.breaks, t_local) + 1
         return float(self.breaks[j]) if j < self.breaks.size else math.inf
 
     def __call__(self, t_local: float) -> np.ndarray:

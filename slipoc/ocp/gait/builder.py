@@ -107,13 +107,15 @@ class GaitOCP:
         o = options or GaitOCPOptions()
         self.options = dataclasses.replace(o, **settings) if settings else o
         o = self.options
+        self.family = family_of(leg)
         if isinstance(strides, (int, np.integer)) and not isinstance(strides, bool):
             if strides < 1:
                 raise InvalidParameterError("strides", strides, "an integer >= 1 or a sequence")
-            strides = [o.transcription] * int(strides)
+            # A family with one transcription (the actuated SLIP) names its own default.
+            default = getattr(self.family, "default_transcription", o.transcription)
+            strides = [default] * int(strides)
         if isinstance(strides, str) or not hasattr(strides, "__len__") or len(strides) == 0:
             raise InvalidParameterError("strides", strides, "an integer >= 1 or a sequence")
-        self.family = family_of(leg)
         self.strides = [self.family.transcription(s, o) for s in strides]
         if hasattr(self.family, "check_strides"):
             self.family.check_strides(leg, o, self.strides)
@@ -251,10 +253,16 @@ class GaitOCP:
         The massless leg transmits only its axial force (Ankarali 2010 (14)), so
         the ground pushes the mass with ``F (-sin(theta), cos(theta))`` (theta
         from the vertical, foot ahead positive) at the :meth:`leg_force`
-        samples; a friction cone is ``|x| <= mu y``. Exact running strides only.
+        samples; a friction cone is ``|x| <= mu y``. Exact running strides only. An
+        actuated stride's leg also carries the hip torque's normal force ``u2 / l``
+        (Chen 2020; :mod:`.actuated`), which its transcription adds.
         """
         F = self.leg_force(i)
-        th = self._nodes[self._stride(i)].extra["leg_angle"]
+        extra = self._nodes[self._stride(i)].extra
+        if "ground_reaction" in extra:
+            fx, fy = extra["ground_reaction"]
+            return Handle(f"ground_reaction[{i}]", {"x": fx, "y": fy})
+        th = extra["leg_angle"]
         return Handle(f"ground_reaction[{i}]", {"x": -F * ca.sin(th), "y": F * ca.cos(th)})
 
     def stance_times(self, i: int) -> ca.SX:

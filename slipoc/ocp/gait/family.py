@@ -122,12 +122,19 @@ class RunningFamily:
 
 
 def family_of(leg) -> Family:
-    """The family of a model object: ``slipoc.SLIP`` (running) or ``slipoc.BSLIP`` (walking)."""
+    """The family of a model object: ``slipoc.SLIP`` (running), ``slipoc.BSLIP`` (walking)
+    or ``slipoc.ActuatedSLIP`` (the actuated hopper of Chen 2020, :mod:`.actuated`)."""
     names = {c.__name__ for c in type(leg).__mro__}
+    if "ActuatedSLIP" in names:
+        from .actuated import ActuatedFamily
+
+        return ActuatedFamily(leg)
     if "BSLIP" in names:
         from .walking import WalkingFamily
 
         return WalkingFamily(leg)
     if "SLIP" in names:
         return RunningFamily(leg)
-    raise InvalidParameterError("leg", leg, "a slipoc.SLIP or a slipoc.BSLIP")
+    raise InvalidParameterError(
+        "leg", leg, "a slipoc.SLIP, a slipoc.BSLIP or a slipoc.ActuatedSLIP"
+    )

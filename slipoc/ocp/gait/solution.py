@@ -300,11 +300,17 @@ class GaitSolution:
         """Per stride its inputs (running: touchdown angle [rad], k_d [N/m], r_lo [m]) and
         the ground height under the foot [m]."""
         keys = self.ocp.inputs[0].fields
-        cols = {k: self.sample(f"inputs.{k}") for k in keys}
         hg = self.sample("ground")
+        N = self.ocp.N
+        cols = {k: self.sample(f"inputs.{k}") for k in keys}
+        # A scalar input gives N values, a trajectory (the actuated stance inputs) N rows.
+        rows = {k: c.reshape(N, -1) for k, c in cols.items()}
         return [
-            {**{k: float(cols[k][i]) for k in keys}, "ground_height": float(hg[i])}
-            for i in range(self.ocp.N)
+            {
+                **{k: float(r[i, 0]) if r.shape[1] == 1 else r[i].copy() for k, r in rows.items()},
+                "ground_height": float(hg[i]),
+            }
+            for i in range(N)
         ]
 
     def replay(self, *, plant=None, dense: bool = False):
