@@ -29,7 +29,7 @@ import numpy as np
 
 import slipoc
 from slipoc.control.walking import EnergyRegulator, TouchdownPolicy, walk
-from slipoc.studies.walking import level_speed
+from slipoc.control.walking_evaluation import level_speed
 
 OUT = Path(__file__).resolve().parent / "results"
 

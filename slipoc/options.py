@@ -569,6 +569,16 @@ def _field_of(cls: type[_Schema], name: str, default: Any = MISSING) -> Any:
     return field(default=default, metadata=f.metadata)
 
 
+def rule_of(cls: type, name: str) -> Scaled:
+    """The model rule that the field ``name`` of ``cls`` declares as its default, for code
+    that builds on the declared rule (``rule_of(InputBounds, "stiffness").factors``)
+    instead of writing its numbers again; a TypeError if the default is not a rule."""
+    rule = {f.name: f.default for f in fields(cls)}[name]
+    if not isinstance(rule, Scaled):
+        raise TypeError(f"{cls.__name__}.{name}: the default is not a model rule")
+    return rule
+
+
 def _field_text(f: Field[Any]) -> str:
     """The "type and range" text of a field: its kind, then its order relations."""
     out = f.metadata["kind"].describe()
@@ -823,6 +833,7 @@ __all__ = [
     "AnyOf",
     "Never",
     "Scaled",
+    "rule_of",
     "OptionError",
     "KeyParts",
     "Refusals",

@@ -64,7 +64,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("closed_loop", ("slipoc.closed_loop",)),
     ("viability", ("slipoc.viability",)),
     ("export", ("slipoc.export",)),
-    ("studies", ("slipoc.studies", "slipoc.plotting", "slipoc.animation")),
+    ("studies", ("slipoc.studies", "slipoc.plotting", "slipoc.animation", "slipoc.figures")),
     (
         "front end",
         (

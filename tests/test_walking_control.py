@@ -22,7 +22,7 @@ from slipoc.control.walking import (
     TouchdownPolicyOptions,
     walk,
 )
-from slipoc.studies.walking import level_speed
+from slipoc.control.walking_evaluation import level_speed
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 M, K, L0 = 80.0, 16500.0, 1.0  # Shahbazi 2017 s.6

@@ -30,13 +30,14 @@ error, not an ``"ok"`` result of NaN rows).
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidParameterError
-from ..options import Count, Schema, param
+from ..options import Axis, AxisOf, Count, Schema, param
 
 #: Modules that define study types (imported by :func:`load_all`).
 STUDY_MODULES = (
@@ -140,6 +141,20 @@ class Sweeping(Schema):
     """What every study that runs its grid through :func:`run_sweep` declares."""
 
     workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
+
+
+def axis(kind: Any, low: float, high: float, n: int, doc: str, unit: str = "") -> Any:
+    """A grid-axis option of a study: values of ``kind``, by default ``n`` from ``low`` to
+    ``high`` (:class:`~slipoc.options.Axis`; the file may give its own values instead)."""
+    return param(doc, AxisOf(kind), Axis(low=low, high=high, n=n), unit=unit)
+
+
+def median(values: Iterable[float]) -> float | None:
+    """The median of the finite values, None if there are none (a JSON-able summary)."""
+    finite = [float(x) for x in values if math.isfinite(x)]
+    import numpy as np
+
+    return float(np.median(finite)) if finite else None
 
 
 def run_sweep(

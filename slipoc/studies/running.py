@@ -21,12 +21,13 @@ Three study types (``[study] type = ...``):
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from ..control.deadbeat import METHODS, DeadbeatOptions
+from ..control.tracking_error import damping_row, summarise_damping
+from ..figures.running import damping_figure
 from ..models.inputs import InputBounds, Terrain
 from ..ocp.multiple_shooting import RunningOCPOptions
 from ..ocp.walking import WalkingOCP, WalkingOCPOptions
@@ -34,12 +35,10 @@ from ..options import (
     AnyOf,
     Array,
     Axis,
-    AxisOf,
     Count,
     Flag,
     Number,
     Refusals,
-    Scaled,
     Schema,
     Table,
     Text,
@@ -47,7 +46,7 @@ from ..options import (
     field_of,
     param,
 )
-from . import StudyOutput, StudyType, Sweeping, register, run_sweep
+from . import StudyOutput, StudyType, Sweeping, axis, register, run_sweep
 
 _POS = Number(0.0, low_open=True)
 _PER_STRIDE = AnyOf(_POS, Array(_POS))
@@ -298,21 +297,17 @@ def _run_walking_ocp(ctx) -> StudyOutput:
 
 
 # -- Ankarali 2010 Fig. 3 ------------------------------------------------------------------------
-def _axis(kind, low, high, n, doc, unit=""):
-    return param(doc, AxisOf(kind), Axis(low=low, high=high, n=n), unit=unit)
-
-
 @documented
 @dataclass(frozen=True, kw_only=True)
 class Fig3Grid(Schema):
     """``[study.grid]``: Ankarali 2010 s.5.2's ranges (model.m, model.l0, model.g are used)."""
 
-    apex_speed: Axis = _axis(Number(0.0), 1.0, 4.0, 4, "Initial apex speed xdot_a.", "m/s")
-    target_speed: Axis = _axis(_POS, 1.0, 4.0, 4, "Target apex speed xdot_a*.", "m/s")
-    apex_height: Axis = _axis(_POS, 1.5, 1.8, 4, "Initial apex height y_a.", "m")
-    target_height: Axis = _axis(_POS, 1.5, 1.8, 4, "Target apex height y_a*.", "m")
-    k: Axis = _axis(_POS, 1000.0, 2000.0, 3, "Leg stiffness (replaces model.k).", "N/m")
-    zeta0: Axis = _axis(
+    apex_speed: Axis = axis(Number(0.0), 1.0, 4.0, 4, "Initial apex speed xdot_a.", "m/s")
+    target_speed: Axis = axis(_POS, 1.0, 4.0, 4, "Target apex speed xdot_a*.", "m/s")
+    apex_height: Axis = axis(_POS, 1.5, 1.8, 4, "Initial apex height y_a.", "m")
+    target_height: Axis = axis(_POS, 1.5, 1.8, 4, "Target apex height y_a*.", "m")
+    k: Axis = axis(_POS, 1000.0, 2000.0, 3, "Leg stiffness (replaces model.k).", "N/m")
+    zeta0: Axis = axis(
         Number(0.0, 1.0, high_open=True),
         0.0,
         0.3,
@@ -343,37 +338,6 @@ class DampingStudy(Sweeping):
     grid: Fig3Grid = param("The grid.", Table(Fig3Grid), Fig3Grid())
 
 
-def damping_row(case) -> dict:
-    """One closed-loop run of the Fig. 3 grid (a :func:`~slipoc.sim.sweep.sweep` row)."""
-    from ..control import DeadbeatController, DeadbeatOptions
-    from ..slip import SLIP
-
-    k = case["k"]
-    leg = SLIP(case["m"], k, case["l0"], 2 * case["zeta0"] * math.sqrt(case["m"] * k), case["g"])
-    low = InputBounds.stiffness.factors[0]  # the declared rule's lower multiple of k
-    c = DeadbeatController(
-        leg,
-        MAPS[int(case["map"])],
-        DeadbeatOptions(bounds=InputBounds(stiffness=Scaled("k", low, case["stiffness_max"]))),
-    )
-    n, last = int(case["n_strides"]), int(case["steady_strides"])
-    cr = c.run(
-        n, case["apex_height"], case["apex_speed"], (case["target_height"], case["target_speed"])
-    )
-    ey, ev = cr.steady_state_error(last)
-    sat = sum(s.status != "ok" for s in cr.steps[-last:])
-    times = [s.solve_time for s in cr.steps]
-    return {
-        "status": cr.status,
-        "err_height": ey,
-        "err_speed": ev,
-        "rel_err_height": 100 * ey / case["target_height"],
-        "rel_err_speed": 100 * ev / case["target_speed"],
-        "saturated_steady": sat,
-        "step_time_median": float(np.median(times)),
-    }
-
-
 def damping_cases(o, small: bool) -> dict:
     from ..sim.sweep import grid
 
@@ -391,61 +355,6 @@ def damping_cases(o, small: bool) -> dict:
     return grid(**axes)
 
 
-def summarise_damping(cols, maps) -> list[dict]:
-    """Mean and standard deviation of the steady-state errors per map and damping ratio."""
-    rows = []
-    for mi in sorted(set(cols["map"].astype(int))):
-        for z in np.unique(cols["zeta0"]):
-            sel = (cols["map"] == mi) & (cols["zeta0"] == z)
-            ok = sel & (cols["status"] == "ok") & np.isfinite(cols["err_speed"])
-            row = {
-                "map": MAPS[mi],
-                "zeta0": float(z),
-                "n_runs": int(sel.sum()),
-                "n_ok": int(ok.sum()),
-            }
-            for key in ("err_speed", "err_height", "rel_err_speed", "rel_err_height"):
-                v = cols[key][ok]
-                row[f"mean_{key}"] = float(np.mean(v)) if v.size else math.nan
-                row[f"std_{key}"] = float(np.std(v)) if v.size else math.nan
-            row["saturated_share"] = (
-                float(np.mean(cols["saturated_steady"][ok] > 0)) if ok.any() else math.nan
-            )
-            rows.append(row)
-    return rows
-
-
-def damping_figure(rows, title=""):
-    """Ankarali 2010 Fig. 3: mean steady-state apex speed and height errors against zeta0."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(10, 4), layout="constrained")
-    axes = fig.subplots(1, 2)
-    colours = {"geyer": "#d62728", "damped": "#1f77b4", "improved": "#2ca02c", "exact": "k"}
-    for ax, key, label in (
-        (axes[0], "err_speed", "apex speed error [m/s]"),
-        (axes[1], "err_height", "apex height error [m]"),
-    ):
-        for m in dict.fromkeys(r["map"] for r in rows):
-            rs = [r for r in rows if r["map"] == m]
-            z = [r["zeta0"] for r in rs]
-            ax.errorbar(
-                z,
-                [r[f"mean_{key}"] for r in rs],
-                yerr=[r[f"std_{key}"] for r in rs],
-                marker="o",
-                capsize=3,
-                color=colours.get(m),
-                label=f"{m} map",
-            )
-        ax.set_xlabel("damping ratio zeta0")
-        ax.set_ylabel("mean steady-state " + label)
-        ax.grid(alpha=0.3)
-        ax.legend()
-    fig.suptitle(title or "deadbeat apex control on the exact damped SLIP (Ankarali 2010 Fig. 3)")
-    return fig
-
-
 def _run_damping(ctx) -> StudyOutput:
     import time
 
@@ -461,7 +370,7 @@ def _run_damping(ctx) -> StudyOutput:
         ctx, damping_row, cases, constants, name="sweep", chunk_size=64, workers=o.workers
     )
     wall = time.perf_counter() - t0
-    rows = summarise_damping(cols, o.maps)
+    rows = summarise_damping(cols)
     for r in case_rows:
         r["map"] = MAPS[int(r["map"])]
     n_ok = int(np.sum(cols["status"] == "ok"))
@@ -535,8 +444,5 @@ __all__ = [
     "InputBounds",
     "Axis",
     "Fig3Grid",
-    "damping_row",
     "damping_cases",
-    "summarise_damping",
-    "damping_figure",
 ]

@@ -1,0 +1,234 @@
+"""The runs behind Chen 2020 Figs. 4-7: the flat-QP controller against the linearised
+deadbeat baseline, one run a row.
+
+:func:`roa_row` runs one controller from one initial apex (Figs. 4-5: does it converge,
+and the accumulated squared apex error); :func:`noise_row` runs the flat controller
+under measurement noise (Fig. 7: the apex statistics). Both are rows of
+:func:`slipoc.sim.sweep.sweep` (a dict of numbers in, a dict out), so the grids run on
+all cores; text settings travel as indices into :data:`REFERENCES` and :data:`LIMITS`.
+Definitions (docs/flat-qp.md): a run *converges* if all strides complete and the last
+apex is within the tolerances of the target; the accumulated error is
+``sum_{i=1..n} (y_i - y*)^2 + (v_i - v*)^2`` over the apexes after the start (inf if the
+run fails first). "After": the disturbance strikes just after an apex, so the first plan
+is made from the undisturbed target apex while the mass flies from the disturbed one.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from ..actuated_slip import ActuatedSLIP, FlightState
+from .flat import FlatController, FlatControlOptions
+from .linearized_deadbeat import LinearizedDeadbeat
+
+__all__ = [
+    "REFERENCES",
+    "LIMITS",
+    "flat_controller",
+    "linearized_deadbeat",
+    "apex_metrics",
+    "qp_fields",
+    "roa_row",
+    "noise_row",
+    "roa_summary",
+    "noise_summary",
+]
+
+Case = Mapping[str, Any]
+#: The codes of a case's ``ref`` and ``lim`` columns (FlatQPOptions' reference and limits;
+#: the sweep tables record them, so append only).
+REFERENCES = ("closed_form", "integrate", "fixed_step")
+LIMITS = ("constraints", "penalty", "none")
+
+# Controllers, cached per process: forked sweep workers inherit them, and a controller's
+# QPs are built once for all the runs that share its leg, target and settings.
+_CACHE: dict[tuple[Any, ...], Any] = {}
+
+
+def flat_controller(
+    params: Sequence[float],
+    target: Sequence[float],
+    clearance: bool,
+    qp: Mapping[str, Any],
+    **control: Any,
+) -> FlatController:
+    """The flat controller of the leg ``params = (m, k, l0, g)`` for the target apex.
+
+    ``qp`` holds the :class:`~slipoc.ocp.flat_qp.FlatQPOptions` fields and ``control``
+    the :class:`~slipoc.control.flat.FlatControlOptions` fields (``w_max`` also the
+    leg's) that differ from the controller's defaults; ``clearance`` is the leg's
+    ``swing_clearance``. Cached per process; the ``noise`` and its ``seed`` change per
+    run without a rebuild.
+    """
+    per_run = {k: control.pop(k) for k in ("noise", "seed") if k in control}
+    key: tuple[Any, ...] = ("flat", tuple(params), tuple(target), bool(clearance))
+    key += (tuple(sorted(qp.items())), tuple(sorted(control.items())))
+    if key not in _CACHE:
+        m, k, l0, g = params
+        w_max = control.get("w_max", FlatControlOptions.w_max)
+        leg = ActuatedSLIP(m, k, l0, g, w_max=w_max, swing_clearance=bool(clearance))
+        base = FlatControlOptions()  # the controller's own QP defaults, with these changes
+        o = replace(base, qp=replace(base.qp, **qp), target_apex=tuple(target), **control)
+        _CACHE[key] = FlatController(leg, o)
+    ctl: FlatController = _CACHE[key]
+    ctl.o = replace(ctl.o, noise=float(per_run.get("noise", 0.0)), seed=int(per_run.get("seed", 0)))
+    return ctl
+
+
+def linearized_deadbeat(params: Sequence[float], target: Sequence[float]) -> LinearizedDeadbeat:
+    """Chen 2020's baseline for the leg ``params = (m, k, l0, g)`` and the target apex
+    (cached per process like :func:`flat_controller`)."""
+    key = ("deadbeat", tuple(params), tuple(target))
+    if key not in _CACHE:
+        m, k, l0, g = params
+        _CACHE[key] = LinearizedDeadbeat(m, k, l0, tuple(target), g)
+    deadbeat: LinearizedDeadbeat = _CACHE[key]
+    return deadbeat
+
+
+def apex_metrics(
+    apex: Sequence[Mapping[str, float]],
+    target: Sequence[float],
+    n: int,
+    tol: Sequence[float],
+) -> tuple[float, bool, int]:
+    """(accumulated squared error, converged, apexes reached) of a run's apexes (the
+    initial one first) against ``target`` over ``n`` strides, within ``tol`` (height,
+    speed) of it at the last apex."""
+    ys = np.array([a["y"] for a in apex[1:]])
+    vs = np.array([a["dx"] for a in apex[1:]])
+    done = len(ys) >= n
+    acc = float(np.sum((ys - target[0]) ** 2 + (vs - target[1]) ** 2)) if done else math.inf
+    conv = bool(done and abs(ys[-1] - target[0]) <= tol[0] and abs(vs[-1] - target[1]) <= tol[1])
+    return acc, conv, len(ys)
+
+
+def qp_fields(case: Case) -> dict[str, Any]:
+    """The :class:`~slipoc.ocp.flat_qp.FlatQPOptions` fields of a case (from its codes)."""
+    return {
+        "degree": int(case["degree"]),
+        "reference": REFERENCES[int(case["ref"])],
+        "limits": LIMITS[int(case["lim"])],
+    }
+
+
+def _leg(case: Case) -> tuple[tuple[float, float, float, float], tuple[float, float]]:
+    return (case["m"], case["k"], case["l0"], case["g"]), (case["th"], case["tv"])
+
+
+def roa_row(case: Case) -> dict[str, Any]:
+    """One run of Chen 2020 Figs. 4-5: case keys ``h, v`` (the initial apex), ``controller``
+    (0 flat, 1 deadbeat), ``after`` (0/1), ``n`` strides, the leg ``m, k, l0, g, w_max``,
+    the target ``th, tv``, the QP's ``degree, ref, lim``, ``clearance`` (0/1) and the
+    tolerances ``tol_h, tol_v``."""
+    params, target = _leg(case)
+    n, after = int(case["n"]), case["after"] > 0.5
+    if case["controller"] < 0.5:
+        ctl = flat_controller(
+            params, target, case["clearance"] > 0.5, qp_fields(case), w_max=case["w_max"]
+        )
+        plan = FlightState.apex(*target) if after else None
+        run = ctl.run(FlightState.apex(case["h"], case["v"]), n, planning_state=plan)
+        status, apex = run.status, run.apex
+        extra = {
+            "qp_median_s": run.solver["stance_replan_time_median"] or math.nan,
+            "stance_failed": run.solver["stance_failed"],
+        }
+    else:
+        db = linearized_deadbeat(params, target).run(
+            (case["h"], case["v"]), n, planning_apex=target if after else None
+        )
+        status, apex = db.status, db.apex
+        extra = {"qp_median_s": math.nan, "stance_failed": 0}
+    acc, conv, k = apex_metrics(apex, target, n, (case["tol_h"], case["tol_v"]))
+    return {
+        "status": status,
+        "acc_error": acc,
+        "converged": float(conv),
+        "n_apex": k,
+        "last_y": apex[-1]["y"],
+        "last_v": apex[-1]["dx"],
+        **extra,
+    }
+
+
+def _stat(a: np.ndarray, fn: Any) -> float:
+    return float(fn(a)) if a.size else math.nan
+
+
+def noise_row(case: Case) -> dict[str, Any]:
+    """One noisy run of Chen 2020 Fig. 7 from the target apex: case keys ``noise, seed,
+    receding`` (0 TD/TO planning, 1 re-planning at ``rate``), ``n`` strides, ``settle``
+    (leading strides left out of the statistics), ``exact_event`` (0/1) plus the leg,
+    target and QP keys of :func:`roa_row`."""
+    params, target = _leg(case)
+    rec = case["receding"] > 0.5
+    ctl = flat_controller(
+        params,
+        target,
+        case["clearance"] > 0.5,
+        qp_fields(case),
+        mode="receding" if rec else "event",
+        rate=case["rate"],
+        noise=case["noise"],
+        seed=int(case["seed"]),
+        sim_mode="zoh" if (rec or case["exact_event"] < 0.5) else "exact",
+        w_max=case["w_max"],
+    )
+    n = int(case["n"])
+    run = ctl.run(FlightState.apex(*target), n)
+    ys = np.array([a["y"] for a in run.apex[1 + int(case["settle"]) :]])
+    vs = np.array([a["dx"] for a in run.apex[1 + int(case["settle"]) :]])
+    return {
+        "status": run.status,
+        "stable": float(run.ok and len(run.apex) > n),
+        "n_apex": len(run.apex) - 1,
+        "y_mean": _stat(ys, np.mean),
+        "y_std": _stat(ys, np.std),
+        "v_mean": _stat(vs, np.mean),
+        "v_std": _stat(vs, np.std),
+    }
+
+
+def roa_summary(cols: Mapping[str, np.ndarray]) -> dict[str, dict[str, Any]]:
+    """Per controller and disturbance side (``flat_before`` ... ``deadbeat_after``) of a
+    sweep of :func:`roa_row`: the runs that converged, of how many, and the median
+    accumulated error of those that did (None if none did)."""
+    summary = {}
+    for c, cn in ((0, "flat"), (1, "deadbeat")):
+        for a, an in ((0, "before"), (1, "after")):
+            sel = (cols["controller"] == c) & (cols["after"] == a)
+            conv = cols["converged"][sel] > 0
+            acc = cols["acc_error"][sel]
+            summary[f"{cn}_{an}"] = {
+                "converged": int(cols["converged"][sel].sum()),
+                "cases": int(sel.sum()),
+                "median_acc_error_converged": float(np.median(acc[conv])) if conv.any() else None,
+            }
+    return summary
+
+
+def noise_summary(cols: Mapping[str, np.ndarray], levels: Sequence[float]) -> dict[str, Any]:
+    """Per scheme (``td_to``, ``receding``) of a sweep of :func:`noise_row` over the noise
+    ``levels``: the share of stable runs at each level, and "stable up to", the largest
+    level up to which every seeded run of every level completed all strides."""
+    summary = {}
+    for r, rn in ((0, "td_to"), (1, "receding")):
+        sel = cols["receding"] == r
+        stable = {float(lv): cols["stable"][sel & np.isclose(cols["noise"], lv)] for lv in levels}
+        ok_levels = []
+        for lv, s in stable.items():
+            if not np.all(s > 0):
+                break
+            ok_levels.append(lv)
+        summary[rn] = {
+            "stable_up_to": max(ok_levels) if ok_levels else 0.0,
+            "stable_levels": ok_levels,
+            "stable_fraction": {f"{lv:g}": float(np.mean(s)) for lv, s in stable.items()},
+        }
+    return summary
