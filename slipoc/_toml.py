@@ -13,16 +13,19 @@ from __future__ import annotations
 import re
 import tomllib
 from bisect import bisect_right
+from collections.abc import Iterable
 from dataclasses import fields
+from typing import Any
 
 from .options import (
+    KeyParts,
     Scaled,
     Table,  # noqa: F401  (tests/fuzz_files_strategies.py imports it here)
     _toml_value,
 )
 
 
-def _write_table(name: str, table, lead: tuple = ()) -> list[str]:
+def _write_table(name: str, table: Any, lead: Iterable[tuple[str, Any]] = ()) -> list[str]:
     """The lines of the TOML table ``[name]``: the ``lead`` (key, value) pairs, then every
     field of the Schema ``table``. None values and model rules are left out (they load
     back as their defaults); a field's unit becomes a trailing comment."""
@@ -36,7 +39,7 @@ def _write_table(name: str, table, lead: tuple = ()) -> list[str]:
 
 
 # -- key lines: the line of each key path of a TOML text, for error messages ---------------
-def _line_for(lines: dict, parts) -> int | None:
+def _line_for(lines: dict[KeyParts, int], parts: Iterable[str | int]) -> int | None:
     """Line of the key at ``parts``, else of its nearest enclosing key or table."""
     parts = tuple(parts)
     while parts:
@@ -60,18 +63,19 @@ class _KeyLines:
     leaves lines out rather than raising, so it can never hide the real error.
     """
 
-    def __init__(self, text: str):
-        self.s, self.i, self.map = text, 0, {}
+    def __init__(self, text: str) -> None:
+        self.s, self.i = text, 0
+        self.map: dict[KeyParts, int] = {}
         self.starts = [0] + [m.end() for m in re.finditer("\n", text)]
         try:
             self._document()
         except (IndexError, ValueError, AttributeError, RecursionError, tomllib.TOMLDecodeError):
             pass
 
-    def _note(self, path, at: int):
+    def _note(self, path: KeyParts, at: int) -> None:
         self.map.setdefault(path, bisect_right(self.starts, at))
 
-    def _ws(self, newlines: bool):
+    def _ws(self, newlines: bool) -> None:
         s = self.s
         while self.i < len(s):
             c = s[self.i]
@@ -83,8 +87,9 @@ class _KeyLines:
             else:
                 return
 
-    def _document(self):
-        table, counts = (), {}
+    def _document(self) -> None:
+        table: KeyParts = ()
+        counts: dict[KeyParts, int] = {}
         while True:
             self._ws(True)
             if self.i >= len(self.s):
@@ -104,7 +109,7 @@ class _KeyLines:
             else:
                 self._pair(table)
 
-    def _pair(self, table):
+    def _pair(self, table: KeyParts) -> None:
         at = self.i
         key = self._key()
         for j in range(1, len(key) + 1):
@@ -116,8 +121,8 @@ class _KeyLines:
         self._ws(False)
         self._value(table + key)
 
-    def _key(self) -> tuple:
-        parts = []
+    def _key(self) -> KeyParts:
+        parts: list[str | int] = []
         while True:
             self._ws(False)
             if self.s[self.i] in "\"'":
@@ -126,6 +131,8 @@ class _KeyLines:
                 parts.append(tomllib.loads("k = " + self.s[j : self.i])["k"])
             else:
                 m = _BARE.match(self.s, self.i)
+                if m is None:
+                    raise ValueError("scanner lost its place")
                 parts.append(m.group())
                 self.i = m.end()
             self._ws(False)
@@ -133,7 +140,7 @@ class _KeyLines:
                 return tuple(parts)
             self.i += 1
 
-    def _string(self):
+    def _string(self) -> None:
         s, i = self.s, self.i
         quote = s[i : i + 3] if s[i : i + 3] in ('"""', "'''") else s[i]
         basic = quote[0] == '"'
@@ -149,7 +156,7 @@ class _KeyLines:
                     i += 1
         self.i = i
 
-    def _value(self, path):
+    def _value(self, path: KeyParts) -> None:
         c = self.s[self.i]
         if c in "\"'":
             self._string()
@@ -181,5 +188,5 @@ class _KeyLines:
                     self.i += 1
                     continue
                 self._pair(path)
-        else:
-            self.i = _SCALAR.match(self.s, self.i).end()
+        else:  # a number, date, boolean: up to the next separator (the pattern matches empty)
+            self.i = _SCALAR.match(self.s, self.i).end()  # type: ignore[union-attr]

@@ -33,8 +33,9 @@ from typing import Any
 from ._version import __version__
 from .errors import SlipocError
 from .export.command import add_subparser as add_codegen
+from .output import problem_owner
 from .problem import Problem, load
-from .solve import problem_owner, run_problem
+from .solve import run_problem
 from .transaction import OutputTransaction
 
 __all__ = ["main"]

@@ -1,12 +1,12 @@
 """Every writer of slipoc's results: results.json, the CSV tables and the terminal summaries.
 
 One schema for every run (docs/problem-files.md): :func:`results_document`
-builds it for a simulation, :func:`solve_document` for a study;
-:func:`write_simulation_results` and :func:`write_solve_results` write a run's
+builds it for a simulation and for a study; :func:`write_results` writes a run's
 files into an :class:`~slipoc.transaction.OutputTransaction` (all-or-nothing,
-the manifest last); :func:`simulation_summary` and :func:`solve_summary` are the
-tables printed on the terminal (a study's planned sequence beside its replay on
-the exact model). Figures come from :mod:`slipoc.plotting`.
+the manifest last); :func:`summary` is the table printed on the terminal
+(:func:`simulation_summary`, or :func:`solve_summary` with a study's planned
+sequence beside its replay on the exact model); :func:`overall_status` is the
+status both report. Figures come from :mod:`slipoc.plotting`.
 """
 
 from __future__ import annotations
@@ -15,17 +15,20 @@ import csv
 import json
 import math
 import textwrap
+from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ._version import __version__
 from .errors import OutputFolderError
 from .problem import Problem
+from .results import STATUSES, EventState, StepResult, StrideResult
 from .results import numeric_input_keys as _numeric_inputs
-from .solve import command_of, overall_status, problem_owner, replay_deviation, replayed_sequence
+from .studies import StudyOutput
 from .studies.simulation import Simulation
-from .transaction import OutputTransaction
+from .transaction import OutputTransaction, Owner
 
 #: The value of ``results.json["schema"]``; bumped on an incompatible change.
 RESULTS_SCHEMA = "slipoc-results/1"
@@ -44,7 +47,93 @@ UNITS = {
 }
 
 
-def _clean(v):
+Row = dict[str, Any]
+#: The statuses a study's run can get beyond its own (slipoc.STATUSES has their texts).
+SOLVE_STATUSES = {k: STATUSES[k] for k in ("non_finite", "replay_incomplete")}
+
+
+# -- the status of a run -----------------------------------------------------------------------
+def replayed_sequence(output: StudyOutput) -> list[Row] | None:
+    """The exact-model replay of a study's inputs (``extra["replay_apex"]``), if it has one."""
+    extra = output.extra if isinstance(output.extra, dict) else {}
+    replay = extra.get("replay_apex")
+    return list(replay) if isinstance(replay, (list, tuple)) else None
+
+
+def _nonfinite(values: Iterable[Any]) -> bool:
+    return any(
+        isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not math.isfinite(v)
+        for v in values
+    )
+
+
+def overall_status(output: StudyOutput) -> tuple[str, str]:
+    """``(status, reason)`` of a solve: ``"ok"`` only if everything it reports is.
+
+    The study's own status if it failed; ``"non_finite"`` if its event sequence
+    holds NaN; for a study that replays its inputs on the exact model (the
+    OCPs), the replay's status if the replay failed, ``"replay_incomplete"`` or
+    ``"non_finite"`` if it stopped early or holds NaN (:data:`SOLVE_STATUSES`).
+    """
+    if not output.ok:
+        return output.status, output.reason
+    if _nonfinite(v for e in output.events for v in (e.y, e.dx)):
+        return "non_finite", "the study's event sequence holds NaN or inf"
+    replay = replayed_sequence(output)
+    if replay is None:
+        return output.status, output.reason
+    extra = output.extra
+    status, reason = extra.get("replay_status", "ok"), extra.get("replay_reason", "")
+    head = "the study succeeded, but its inputs replayed on the exact model"
+    if status != "ok":
+        return status, f"{head} failed: {reason or status}"
+    if _nonfinite(r.get(k) for r in replay for k in ("y", "dx")):
+        return "non_finite", f"{head} give NaN or inf"
+    if len(replay) < len(output.events):
+        return "replay_incomplete", (
+            f"{head} give {len(replay)} events where the study has {len(output.events)}"
+        )
+    return output.status, output.reason
+
+
+def replay_deviation(output: StudyOutput) -> dict[str, tuple[float, int | None]] | None:
+    """Largest |replayed - planned| in height and speed, with the event index of each."""
+    replay = replayed_sequence(output)
+    if not replay:
+        return None
+    dev: dict[str, tuple[float, int | None]] = {}
+    for key in ("y", "dx"):
+        pairs = [
+            (abs(r.get(key, math.nan) - getattr(e, key)), i)
+            for i, (e, r) in enumerate(zip(output.events, replay, strict=False))
+        ]
+        finite = [(d if math.isfinite(d) else math.inf, i) for d, i in pairs]
+        dev[key] = max(finite, default=(math.nan, None))
+    return dev
+
+
+def command_of(problem: Problem) -> str:
+    """The kind of run a problem file is: ``"simulate"`` for a ``[simulation]``, ``"solve"``
+    for a ``[study]`` (whichever command ran it; ``slipoc simulate`` is ``slipoc solve``)."""
+    return "simulate" if problem.simulation is not None else "solve"
+
+
+def problem_owner(problem: Problem, command: str | None = None) -> Owner:
+    """Who a problem's output folder belongs to: the kind of run on its file (or its text).
+
+    The kind is :func:`command_of` the problem unless ``command`` says otherwise.
+    """
+    command = command or command_of(problem)
+    if problem.file:
+        return Owner.of_problem_file(command, problem.file)
+    import hashlib
+
+    digest = hashlib.sha256(problem.to_toml().encode()).hexdigest()
+    return Owner(command, f"problem {digest[:16]}", digest)
+
+
+# -- results.json ------------------------------------------------------------------------------
+def _clean(v: Any) -> Any:
     """JSON-ready: non-finite floats to null, tuples to lists, numpy scalars to Python."""
     if isinstance(v, dict):
         return {str(k): _clean(x) for k, x in v.items()}
@@ -59,14 +148,19 @@ def _clean(v):
     return v
 
 
-def _state(ev) -> dict:
+def _state(ev: EventState) -> dict[str, float]:
     return {"t": ev.t, "x": ev.x, "y": ev.y, "dx": ev.dx, "dy": ev.dy}
 
 
-def _stride_entry(i, res, offset, inputs, running: bool) -> dict:
+def _stride_entry(
+    i: int,
+    res: StrideResult | StepResult,
+    offset: tuple[float, float],
+    inputs: dict[str, Any],
+) -> dict[str, Any]:
     t0, x0 = offset
     events = {name: ev.shifted(t0, x0).as_dict() for name, ev in res.events().items()}
-    entry = {
+    entry: dict[str, Any] = {
         "index": i,
         "status": res.status,
         "reason": res.reason,
@@ -78,7 +172,7 @@ def _stride_entry(i, res, offset, inputs, running: bool) -> dict:
             res.failure_state.shifted(t0, x0).as_dict() if res.failure_state is not None else None
         ),
     }
-    if running:
+    if isinstance(res, StrideResult):
         entry.update(
             foot_x=x0 + res.foot_x,
             foot_y=res.foot_y,
@@ -98,7 +192,7 @@ def _stride_entry(i, res, offset, inputs, running: bool) -> dict:
     return entry
 
 
-def results_document(problem: Problem, output, wall_time: float) -> dict:
+def results_document(problem: Problem, output: StudyOutput, wall_time: float) -> dict[str, Any]:
     """results.json: one schema for every run (docs/problem-files.md, "results.json").
 
     ``apex`` (running) or ``vlo`` (walking) is the event-state sequence in the
@@ -109,7 +203,7 @@ def results_document(problem: Problem, output, wall_time: float) -> dict:
     simulation (:class:`~slipoc.studies.simulation.Simulation`) reports its
     run's counts in ``stats``.
     """
-    running, sim = output.kind != "vlo", isinstance(output, Simulation)
+    running = output.kind != "vlo"
     status, reason = overall_status(output)
     doc = {
         "schema": RESULTS_SCHEMA,
@@ -125,18 +219,18 @@ def results_document(problem: Problem, output, wall_time: float) -> dict:
         "inputs": output.inputs,
         "strides" if running else "steps": _result_entries(output),
     }
-    if sim:
+    if isinstance(output, Simulation):
         run = output.run
         steps = [r.stats.get("steps") for r in run.results]
         doc["stats"] = {
             "wall_time_s": output.wall_time,
-            "n_requested": problem.simulation.count,
+            "n_requested": problem.simulation.count if problem.simulation else None,
             "n_completed": run.n_completed,
             "neutral_angle": output.neutral_angle,
             "integrator_steps": None if None in steps else sum(steps),
         }
     else:
-        doc.update(study=problem.study.type, target=output.target, solver=output.solver)
+        doc.update(study=problem.spec().type, target=output.target, solver=output.solver)
         doc["stats"] = {
             "wall_time_s": wall_time,
             "n_events": len(output.events),
@@ -147,7 +241,7 @@ def results_document(problem: Problem, output, wall_time: float) -> dict:
 
 
 # -- CSV -------------------------------------------------------------------------------------
-def _fmt(v) -> str:
+def _fmt(v: Any) -> str:
     if isinstance(v, str):
         return v
     if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
@@ -156,7 +250,12 @@ def _fmt(v) -> str:
     return repr(v) if math.isfinite(v) else "nan"
 
 
-def write_events_csv(path: Path, results, offsets, running: bool):
+def write_events_csv(
+    path: Path,
+    results: Sequence[StrideResult | StepResult],
+    offsets: Sequence[tuple[float, float]],
+    running: bool,
+) -> None:
     """One row per event of every stride or step (world frame), with the energy E.
 
     ``offsets`` holds the world ``(t, x)`` at which each result starts (its frame's
@@ -178,7 +277,7 @@ def write_events_csv(path: Path, results, offsets, running: bool):
                 )
 
 
-def write_trajectory_csv(path: Path, run, running: bool) -> bool:
+def write_trajectory_csv(path: Path, run: Any, running: bool) -> bool:
     """The dense samples (world frame) of every stride or step; False if there are none."""
     parts = [
         (i, r.trajectory, off)
@@ -202,16 +301,14 @@ def write_trajectory_csv(path: Path, run, running: bool) -> bool:
 
 
 # -- a study's files and summary ----------------------------------------------------------
-def _result_entries(output):
-    from .results import StepResult, StrideResult
-
+def _result_entries(output: StudyOutput) -> list[dict[str, Any]]:
     entries = []
     run = getattr(output, "run", None)  # a simulation's offsets are its run's
     offsets = run.offsets if run is not None else world_offsets(output.results)
     for i, (res, off) in enumerate(zip(output.results, offsets, strict=False)):
         if isinstance(res, (StrideResult, StepResult)):
             u = output.inputs[i] if i < len(output.inputs) else {}
-            entries.append(_stride_entry(i, res, off, u, isinstance(res, StrideResult)))
+            entries.append(_stride_entry(i, res, off, u))
         else:  # a study's own result type: its status and whatever it can say of itself
             e = {
                 "index": i,
@@ -224,11 +321,11 @@ def _result_entries(output):
     return entries
 
 
-def _end_event(res):
+def _end_event(res: Any) -> EventState | None:
     return getattr(res, "apex", None) if hasattr(res, "apex") else getattr(res, "vlo_next", None)
 
 
-def world_offsets(results) -> list[tuple[float, float]]:
+def world_offsets(results: Iterable[Any]) -> list[tuple[float, float]]:
     """World ``(t, x)`` of each stride's or step's start: results are in their own frames,
     each starting where the previous one's end event (apex or VLO) is."""
     t = x = 0.0
@@ -242,7 +339,7 @@ def world_offsets(results) -> list[tuple[float, float]]:
     return out
 
 
-def _write_rows(path: Path, rows) -> None:
+def _write_rows(path: Path, rows: Sequence[Row]) -> None:
     keys = list(dict.fromkeys(k for r in rows for k in r))
     with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
@@ -259,7 +356,13 @@ def _write_rows(path: Path, rows) -> None:
 
 
 def write_results(
-    out, problem: Problem, output, wall_time: float, *, plot: bool, force: bool = False
+    out: OutputTransaction | str | Path,
+    problem: Problem,
+    output: StudyOutput,
+    wall_time: float,
+    *,
+    plot: bool,
+    force: bool = False,
 ) -> list[str]:
     """Write a run's files; returns their names (docs/problem-files.md lists them).
 
@@ -280,9 +383,11 @@ def write_results(
     doc = results_document(problem, output, wall_time)
     tx.write_text("results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
     written = ["results.json"]
-    write = _simulation_files if isinstance(output, Simulation) else _study_files
     try:
-        written += write(tx, problem, output, doc["status"], plot)
+        if isinstance(output, Simulation):
+            written += _simulation_files(tx, problem, output, plot)
+        else:
+            written += _study_files(tx, problem, output, doc["status"], plot)
     except OSError as e:  # a full disk: nothing staged is moved into place
         raise OutputFolderError(
             tx.folder, f"cannot write the results to {tx.folder}: {e.strerror or e}"
@@ -290,13 +395,15 @@ def write_results(
     return written
 
 
-def _study_files(tx: OutputTransaction, problem: Problem, output, status: str, plot: bool):
+def _study_files(
+    tx: OutputTransaction, problem: Problem, output: StudyOutput, status: str, plot: bool
+) -> list[str]:
     key = "apex" if output.kind != "vlo" else "vlo"
     written = _write_tables(tx, output, key) if problem.output.csv else []
     if plot and problem.output.figures:
         figures = dict(output.figures)
         name = Path(problem.file).name if problem.file else "problem"
-        title = f"{name}: {problem.study.type}, status {status}"
+        title = f"{name}: {problem.spec().type}, status {status}"
         if output.events:
             from .plotting import event_figure, inputs_figure  # matplotlib on demand
 
@@ -309,7 +416,7 @@ def _study_files(tx: OutputTransaction, problem: Problem, output, status: str, p
     return written
 
 
-def _write_tables(tx: OutputTransaction, output, key: str) -> list[str]:
+def _write_tables(tx: OutputTransaction, output: StudyOutput, key: str) -> list[str]:
     written = []
     rows = []
     for i, e in enumerate(output.events):
@@ -324,12 +431,10 @@ def _write_tables(tx: OutputTransaction, output, key: str) -> list[str]:
         ],
     }
     tables.update(output.tables)
-    for name, rows in tables.items():
-        if rows:
-            _write_rows(tx.path(f"{name}.csv"), rows)
+    for name, table in tables.items():
+        if table:
+            _write_rows(tx.path(f"{name}.csv"), table)
             written.append(f"{name}.csv")
-    from .results import StepResult, StrideResult
-
     if output.results and all(isinstance(r, (StrideResult, StepResult)) for r in output.results):
         offsets = world_offsets(output.results)
         write_events_csv(tx.path("events.csv"), output.results, offsets, key == "apex")
@@ -337,7 +442,7 @@ def _write_tables(tx: OutputTransaction, output, key: str) -> list[str]:
     return written
 
 
-def _replay_lines(output, kind: str) -> list[str]:
+def _replay_lines(output: StudyOutput, kind: str) -> list[str]:
     """The lines under the table that say what the replay on the exact model did."""
     dev = replay_deviation(output)
     if dev is None:
@@ -357,7 +462,7 @@ def _replay_lines(output, kind: str) -> list[str]:
     return [text]
 
 
-def solve_summary(problem: Problem, output, wall_time: float) -> str:
+def solve_summary(problem: Problem, output: StudyOutput, wall_time: float) -> str:
     """The table ``slipoc solve`` prints: one row per stride or step, then the solver.
 
     For a study that replays its inputs on the exact model (the OCPs), the
@@ -424,7 +529,7 @@ def solve_summary(problem: Problem, output, wall_time: float) -> str:
     status, reason = overall_status(output)
     return "\n".join(
         [
-            f"slipoc {__version__}: solve {problem.file} (study {problem.study.type})",
+            f"slipoc {__version__}: solve {problem.file} (study {problem.spec().type})",
             f"model: {problem.model.build()!r}",
             "",
             *lines,
@@ -435,7 +540,7 @@ def solve_summary(problem: Problem, output, wall_time: float) -> str:
     )
 
 
-def summary(problem: Problem, output, wall_time: float) -> str:
+def summary(problem: Problem, output: StudyOutput, wall_time: float) -> str:
     """The terminal table of a run (:func:`simulation_summary` or :func:`solve_summary`)."""
     if isinstance(output, Simulation):
         return simulation_summary(output)
@@ -443,12 +548,16 @@ def summary(problem: Problem, output, wall_time: float) -> str:
 
 
 # -- a [simulation]'s files and summary ----------------------------------------------------
-def write_simulation_results(out, sim, *, plot: bool, force: bool = False) -> list[str]:
+def write_simulation_results(
+    out: OutputTransaction | str | Path, sim: Simulation, *, plot: bool, force: bool = False
+) -> list[str]:
     """:func:`write_results` of a :class:`~slipoc.studies.simulation.Simulation`."""
     return write_results(out, sim.problem, sim, sim.wall_time, plot=plot, force=force)
 
 
-def _simulation_files(tx: OutputTransaction, problem: Problem, sim, status: str, plot: bool):
+def _simulation_files(
+    tx: OutputTransaction, problem: Problem, sim: Simulation, plot: bool
+) -> list[str]:
     run, written = sim.run, []
     if problem.output.csv:
         write_events_csv(tx.path("events.csv"), run.results, run.offsets, problem.running)
@@ -463,7 +572,7 @@ def _simulation_files(tx: OutputTransaction, problem: Problem, sim, status: str,
     return written
 
 
-def _title(sim) -> str:
+def _title(sim: Simulation) -> str:
     m = sim.problem.model
     name = Path(sim.problem.file).name if sim.problem.file else "problem"
     kind = "SLIP (running)" if m.type == "slip" else "bipedal SLIP (walking)"
@@ -473,7 +582,7 @@ def _title(sim) -> str:
     )
 
 
-def _angle_text(sim, sep: str = " ") -> str:
+def _angle_text(sim: Simulation, sep: str = " ") -> str:
     ta = sim.problem.simulation.touchdown_angle
     if sim.neutral_angle is None:
         unit = "stride" if sim.problem.running else "step"
@@ -488,7 +597,7 @@ def _angle_text(sim, sep: str = " ") -> str:
     return text
 
 
-def _notes(sim) -> str:
+def _notes(sim: Simulation) -> str:
     run = sim.run
     unit = "strides" if sim.problem.running else "steps"
     lines = [
@@ -503,7 +612,7 @@ def _notes(sim) -> str:
     return "\n".join(lines)
 
 
-def simulation_summary(sim) -> str:
+def simulation_summary(sim: Simulation) -> str:
     """The table ``slipoc simulate`` prints: one row per stride or step."""
     running, run = sim.problem.running, sim.run
     unit, ev = ("stride", "apex") if running else ("step", "VLO")

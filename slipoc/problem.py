@@ -42,7 +42,9 @@ import os
 import re
 import stat
 import tomllib
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import Field, dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from . import studies
 from ._toml import _KeyLines, _line_for, _write_table  # tests reach slipoc.problem._KeyLines
@@ -50,9 +52,11 @@ from .errors import ProblemFileError
 from .options import (
     AnyOf,
     Flag,
+    KeyParts,
     Never,
     Number,
     OptionError,
+    Refusals,
     Schema,
     Table,
     Text,
@@ -65,6 +69,11 @@ from .options import (
 )
 from .studies.simulation import NeutralOffset, RunningSimulation, WalkingSimulation
 from .validation import MAX_MAGNITUDE, MIN_PARAMETER
+
+if TYPE_CHECKING:
+    from .actuated_slip import ActuatedSLIP
+    from .bslip import BSLIP
+    from .slip import SLIP
 
 __all__ = [
     "Problem",
@@ -135,7 +144,7 @@ class ModelSpec(Schema):
         None,
     )
 
-    def _cross(self):
+    def _cross(self) -> Refusals:
         for key in ("b", "zeta0") if self.type == "actuated" else ("w_max", "takeoff"):
             if getattr(self, key) is not None:
                 which = (
@@ -180,7 +189,7 @@ class ModelSpec(Schema):
         """The facades' default collapse length 0.05 l0 [m]: the lower bound of lengths."""
         return 0.05 * self.l0
 
-    def build(self):
+    def build(self) -> SLIP | BSLIP | ActuatedSLIP:
         """The :class:`~slipoc.SLIP`, :class:`~slipoc.BSLIP` or :class:`~slipoc.ActuatedSLIP`."""
         if self.type == "actuated":
             from .actuated_slip import ActuatedSLIP
@@ -193,11 +202,14 @@ class ModelSpec(Schema):
         cls = SLIP if self.type == "slip" else BSLIP
         return cls(m=self.m, k=self.k, l0=self.l0, b=self.damping, g=self.g)
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
         """The parameters used, as results.json's ``model`` table."""
-        out = {"type": self.type, "m": self.m, "k": self.k, "l0": self.l0}
+        out: dict[str, Any] = {"type": self.type, "m": self.m, "k": self.k, "l0": self.l0}
         if self.type == "actuated":
+            from .actuated_slip import ActuatedSLIP
+
             leg = self.build()
+            assert isinstance(leg, ActuatedSLIP)  # model.type = "actuated" builds one
             out.update(g=self.g, w_max=leg.w_max, takeoff=leg.takeoff)
         else:
             out.update(b=self.damping, zeta0=self.damping_ratio, g=self.g)
@@ -234,16 +246,16 @@ class StudySpec:
     """
 
     type: str
-    options: object
+    options: Schema
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"type": self.type, **self.options.to_dict()}
 
-    def study_type(self):
+    def study_type(self) -> studies.StudyType:
         return studies.get(self.type)
 
 
-def _stated_in(table: str) -> dict:
+def _stated_in(table: str) -> dict[str, studies.StudyType]:
     """The registered study types stated by the problem-file table ``table``."""
     return {n: st for n, st in studies.load_all().items() if st.table == table}
 
@@ -253,10 +265,10 @@ class _StudyKind(_Kind):
 
     expected = "a table with type = <a registered study> and its options"
 
-    def matches(self, v) -> bool:
+    def matches(self, v: Any) -> bool:
         return isinstance(v, (dict, StudySpec))
 
-    def check(self, v):
+    def check(self, v: Any) -> StudySpec:
         if isinstance(v, StudySpec):
             return v
         if not isinstance(v, dict):
@@ -285,7 +297,7 @@ class Problem(Schema):
     """A whole problem file: ``[model]``, ``[simulation]`` or ``[study]``, and ``[output]``."""
 
     model: ModelSpec = param("The model and its parameters.", Table(ModelSpec))
-    simulation: object = param(
+    simulation: RunningSimulation | WalkingSimulation | None = param(
         "The simulation: the registered simulation type of model.type "
         "(RunningSimulation or WalkingSimulation).",
         # The registry picks one by model.type when a file is checked (_kind); naming the two
@@ -293,7 +305,7 @@ class Problem(Schema):
         AnyOf(Table(RunningSimulation), Table(WalkingSimulation)),
         None,
     )
-    study: object = param(
+    study: StudySpec | None = param(
         "The study (slipoc solve): a controller run, an OCP or a seed "
         "case study; type picks the registered StudyType.",
         _StudyKind(),
@@ -301,13 +313,14 @@ class Problem(Schema):
     )
     output: OutputSpec = param("Output options.", Table(OutputSpec), OutputSpec())
 
-    # Set by loads(), deliberately not annotated: they are not schema fields.
-    file = None
-    _lines = {}
+    # Set by loads(); class variables, so that they are not schema fields.
+    file: ClassVar[str | None] = None
+    _lines: ClassVar[dict[KeyParts, int]] = {}
 
-    def _kind(self, f):
+    def _kind(self, f: Field[Any]) -> _Kind:
         if f.name != "simulation":
-            return f.metadata["kind"]
+            kind: _Kind = f.metadata["kind"]
+            return kind
         t, sims = self.model.type, list(_stated_in("simulation").values())
         mine = [st.options for st in sims if t in st.models]
         if not mine:
@@ -323,11 +336,13 @@ class Problem(Schema):
         (``[study]`` or ``[simulation]``) states it."""
         if self.study is not None:
             return self.study
+        if self.simulation is None:
+            raise self.error(("simulation",), "a [simulation] or a [study] table is required")
         t = self.model.type
         name = next(n for n, st in _stated_in("simulation").items() if t in st.models)
         return StudySpec(name, self.simulation)
 
-    def _cross(self):
+    def _cross(self) -> Refusals:
         if self.simulation is None and self.study is None:
             yield (
                 ("simulation",),
@@ -357,11 +372,11 @@ class Problem(Schema):
     def running(self) -> bool:
         return self.model.type == "slip"
 
-    def error(self, parts, message: str) -> ProblemFileError:
+    def error(self, parts: KeyParts, message: str) -> ProblemFileError:
         """A :class:`ProblemFileError` for the key at ``parts``, with its file line."""
         return ProblemFileError(message, _dotted(parts), _line_for(self._lines, parts), self.file)
 
-    def touchdown_angles(self, model=None) -> tuple[tuple[float, ...], float | None]:
+    def touchdown_angles(self, model: Any = None) -> tuple[tuple[float, ...], float | None]:
         """``simulation.touchdown_angle`` resolved: (one angle per stride, neutral angle).
 
         :func:`slipoc.studies.simulation.touchdown_angles` on ``model`` (default
@@ -369,6 +384,8 @@ class Problem(Schema):
         """
         from .studies.simulation import touchdown_angles
 
+        if self.simulation is None:
+            raise self.error(("simulation",), "this file has no [simulation] table")
         try:
             return touchdown_angles(self.simulation, model or self.model.build())
         except OptionError as e:
@@ -391,7 +408,7 @@ class Problem(Schema):
 MAX_FILE_BYTES = 1 << 20
 
 
-def load(path) -> Problem:
+def load(path: str | os.PathLike[str]) -> Problem:
     """Read and validate a problem file; raises :class:`ProblemFileError`.
 
     The file must be a regular file (not a folder, device or pipe) of at most
@@ -400,7 +417,7 @@ def load(path) -> Problem:
     """
     name = str(path)
 
-    def refuse(message, line=None):
+    def refuse(message: str, line: int | None = None) -> ProblemFileError:
         return ProblemFileError(message, "", line, name)
 
     try:
@@ -430,7 +447,7 @@ def load(path) -> Problem:
     return loads(text, file=name)
 
 
-def _check_file_kind(info, refuse):
+def _check_file_kind(info: os.stat_result, refuse: Callable[[str], ProblemFileError]) -> None:
     if stat.S_ISDIR(info.st_mode):
         raise refuse("is a folder, not a problem file")
     if not stat.S_ISREG(info.st_mode):
@@ -479,9 +496,9 @@ def loads(text: str, file: str | None = None) -> Problem:
 MAX_DEPTH = 32
 
 
-def _too_deep(data) -> tuple | None:
+def _too_deep(data: Any) -> KeyParts | None:
     """The key path of the first value nested deeper than :data:`MAX_DEPTH`, else None."""
-    todo = [((), data)]
+    todo: list[tuple[KeyParts, Any]] = [((), data)]
     while todo:
         parts, v = todo.pop()
         if len(parts) > MAX_DEPTH:
@@ -496,7 +513,7 @@ def _too_deep(data) -> tuple | None:
 # -- the reference text of docs/problem-files.md -------------------------------------------
 def schema_reference() -> str:
     """Markdown tables of every problem-file table (docs/problem-files.md embeds them)."""
-    sections = [("[model]", ModelSpec)]
+    sections: list[tuple[str, type[Schema]]] = [("[model]", ModelSpec)]
     for st in _stated_in("simulation").values():
         models = " or ".join(json.dumps(t) for t in st.models)
         sections.append((f"[simulation] with model.type = {models}", st.options))

@@ -16,7 +16,7 @@ is made from the undisturbed target apex while the mass flies from the disturbed
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -213,7 +213,7 @@ def roa_summary(cols: Mapping[str, np.ndarray]) -> dict[str, dict[str, Any]]:
     return summary
 
 
-def noise_summary(cols: Mapping[str, np.ndarray], levels: Sequence[float]) -> dict[str, Any]:
+def noise_summary(cols: Mapping[str, np.ndarray], levels: Iterable[float]) -> dict[str, Any]:
     """Per scheme (``td_to``, ``receding``) of a sweep of :func:`noise_row` over the noise
     ``levels``: the share of stable runs at each level, and "stable up to", the largest
     level up to which every seeded run of every level completed all strides."""

@@ -129,7 +129,7 @@ class StudyType:
 
     name: str
     models: tuple[str, ...]
-    options: type
+    options: type[Schema]
     run: Callable[[StudyContext], StudyOutput]
     summary: str
     table: str = "study"
@@ -196,6 +196,62 @@ def run_sweep(
         for i in range(n)
     ]
     return cols, rows
+
+
+def trajectory_figure(ctx: StudyContext, run: Any, what: str) -> dict[str, Any]:
+    """``{"trajectory": figure}`` of a run on the exact model with dense samples (its path,
+    forces and event states, :func:`slipoc.plotting.plot_run`); ``{}`` without samples."""
+    if not run.results or run.results[0].trajectory is None:
+        return {}
+    from ..plotting import plot_run
+
+    return {"trajectory": plot_run(run, title=f"{what}: exact model, {ctx.model!r}")}
+
+
+def replayed_output(
+    ctx: StudyContext,
+    sol: Any,
+    replay: Any,
+    also: tuple[str, ...],
+    extra: dict[str, Any],
+    *,
+    dynamics: str,
+    target: list[dict[str, float]] | None,
+    walking: bool = False,
+) -> StudyOutput:
+    """The output of an OCP study: the solution ``sol`` (its status, planned apex or VLO
+    sequence, inputs, cost and solver statistics) and the run ``replay`` of its inputs on
+    the exact model, in ``extra`` as ``replay_*`` with the deviations in y, dx and the
+    keys ``also``; ``dynamics`` names the OCP's model in the solver statistics."""
+    dev = [
+        {k: getattr(e, k) - getattr(a, k) for k in ("y", "dx", *also)}
+        for e, a in zip(replay.events, sol.apex, strict=False)
+    ]
+    solver = {"solver": "ipopt", "dynamics": dynamics, "N": len(sol.inputs), "cost": sol.cost}
+    solver.update(iterations=sol.iterations, **sol.stats, **sol.timings)
+    replayed = [{"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy} for e in replay.events]
+    extra = {
+        "replay_status": replay.status,
+        "replay_reason": replay.reason,
+        "replay_apex": replayed,
+        "replay_deviation": dev,
+        "max_replay_deviation": max((max(abs(d["y"]), abs(d["dx"])) for d in dev), default=None),
+        **extra,
+    }
+    what = "walking OCP" if walking else f"OCP ({dynamics})"
+    return StudyOutput(
+        sol.status,
+        sol.reason,
+        "vlo" if walking else "apex",
+        sol.apex,
+        sol.inputs,
+        target,
+        replay.results,
+        solver,
+        {"replay": replayed},
+        trajectory_figure(ctx, replay, f"{what} inputs replayed"),
+        extra,
+    )
 
 
 _REGISTRY: dict[str, StudyType] = {}

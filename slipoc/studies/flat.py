@@ -162,7 +162,7 @@ def _events(apex: Sequence[Mapping[str, float]]) -> list[EventState]:
     return [EventState(a["t"], a["x"], a["y"], a["dx"], a["dy"]) for a in apex]
 
 
-def _output(apex: Sequence[Mapping[str, float]], target: Sequence[float], **kw: Any):
+def _output(apex: Sequence[Mapping[str, float]], target: Sequence[float], **kw: Any) -> StudyOutput:
     """A flat study's output: the apexes of its example run and the target apex."""
     kw.setdefault("status", "ok")
     target_row = [{"y": target[0], "dx": target[1]}]
@@ -197,7 +197,8 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
         inputs=inputs,
         solver=run.solver,
         tables={"flat_plans": plans, "deadbeat_apex": db.apex, "deadbeat_inputs": db.inputs},
-        figures={"fig6": fig6(run.result.trajectory, run.apex, db, target)},
+        # FlatRun.result is annotated object (slipoc.control.flat): its trajectory by name
+        figures={"fig6": fig6(getattr(run.result, "trajectory", None), run.apex, db, target)},
         extra={
             "deadbeat_status": db.status,
             "deadbeat_reason": db.reason,

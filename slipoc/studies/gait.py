@@ -20,12 +20,14 @@ naming the key path and its line, and nothing is written.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from ..ocp.gait.spec import GaitStudy, build
 from ..options import OptionError, Refusals, documented
-from . import StudyOutput, StudyType, register
+from . import StudyContext, StudyOutput, StudyType, register, replayed_output
 
 #: ``--small`` (CI, notebooks): at most this many integrator steps per exact phase,
 #: and this many stone assignments tried with ``stones = "auto"``.
@@ -40,7 +42,7 @@ class GaitOCPStudy(GaitStudy):
     settings are :class:`~slipoc.ocp.gait.GaitOCPOptions`' fields; the catalog's
     ``[[study.cost]]`` and ``[[study.constraint]]`` tables are listed below."""
 
-    def check_model(self, model) -> Refusals:
+    def check_model(self, model: Any) -> Refusals:
         """Build the OCP on the model: what only the model and the strides can refuse."""
         try:
             build(self, model.build())
@@ -56,9 +58,9 @@ def _small(o: GaitOCPStudy) -> GaitOCPStudy:
     )
 
 
-def _replayed_feet(run, leg, walking: bool) -> list[float]:
+def _replayed_feet(run: Any, leg: Any, walking: bool) -> list[float]:
     """World x [m] of each replayed foot (the fore foot of each walking step)."""
-    out = []
+    out: list[float] = []
     for r, (_, x0) in zip(run.results, run.offsets, strict=False):
         if walking:
             th = run.inputs[len(out)]["touchdown_angle"]
@@ -68,7 +70,7 @@ def _replayed_feet(run, leg, walking: bool) -> list[float]:
     return out
 
 
-def _footholds(sol, run, leg, walking: bool) -> list[dict]:
+def _footholds(sol: Any, run: Any, leg: Any, walking: bool) -> list[dict[str, Any]]:
     planned, ground = sol.sample("foot.x"), sol.sample("ground")
     replayed = _replayed_feet(run, leg, walking)
     rows = []
@@ -82,10 +84,10 @@ def _footholds(sol, run, leg, walking: bool) -> list[dict]:
     return rows
 
 
-def _figure(o: GaitOCPStudy, sol, replayed: list[dict], feet: list[dict]):
+def _figure(
+    o: GaitOCPStudy, sol: Any, replayed: list[dict[str, Any]], feet: list[dict[str, Any]]
+) -> Figure:
     """Planned and replayed apexes over the terrain, the footholds and the obstacles."""
-    from matplotlib.figure import Figure
-
     fig = Figure(figsize=(10, 4), layout="constrained")
     ax = fig.subplots()
     xs = [e.x for e in sol.apex] + [r["x"] for r in replayed] + [f["planned_x"] for f in feet]
@@ -117,26 +119,7 @@ def _figure(o: GaitOCPStudy, sol, replayed: list[dict], feet: list[dict]):
     return fig
 
 
-@dataclass
-class _Planned:
-    """What :func:`~slipoc.studies.running._ocp_output`, the one output of the OCP studies,
-    reads of a solution: the gait solution seen as the running and walking OCPs' own."""
-
-    status: str
-    reason: str
-    dynamics: str  # "exact_bslip" makes the output a VLO sequence (the walking OCP's)
-    apex: list
-    inputs: list
-    target: list
-    cost: float
-    iterations: int
-    stats: dict
-    timings: dict
-
-
-def _run(ctx) -> StudyOutput:
-    from .running import _ocp_output
-
+def _run(ctx: StudyContext) -> StudyOutput:
     o: GaitOCPStudy = _small(ctx.options) if ctx.small else ctx.options
     leg = ctx.model
     walking = type(leg).__name__ == "BSLIP"
@@ -144,17 +127,18 @@ def _run(ctx) -> StudyOutput:
     sol = ocp.solve_footholds(o.candidates) if o.stones == "auto" else ocp.solve()
     run = sol.replay(dense=True)
     strides = list(o.strides) if isinstance(o.strides, tuple) else [o.transcription] * ocp.N
-    view = _Planned(sol.status, sol.reason, "exact_bslip" if walking else "gait_ocp", sol.apex,
-                    sol.inputs, [], sol.cost, sol.iterations, sol.stats, sol.timings)  # fmt: skip
     feet = _footholds(sol, run, leg, walking)
     extra = {
         "footholds": feet,
         "stones": sol.stones,
         "most_violated": [{"constraint": n, "violation": v} for n, v in sol.most_violated(5)],
     }
-    out = _ocp_output(ctx, view, run, ("dy", "t", "x"), extra)
-    out.target = None  # the costs are the catalog's: no one target sequence
-    out.solver.update(solver=o.solver, dynamics="gait_ocp", strides=strides)
+    # target None: the costs are the catalog's, with no one target sequence.
+    also = ("dy", "t", "x")
+    out = replayed_output(
+        ctx, sol, run, also, extra, dynamics="gait_ocp", target=None, walking=walking
+    )
+    out.solver.update(solver=o.solver, strides=strides)
     out.tables["footholds"] = feet
     out.figures["footholds"] = _figure(o, sol, out.extra["replay_apex"], feet)
     return out

@@ -19,25 +19,27 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .. import options as opt
 from ..slip import SLIP
-from . import StudyOutput, StudyType, register
+from . import StudyContext, StudyOutput, StudyType, axis, register
 
 _POS = opt.Number(0.0, low_open=True)
 METHODS = SLIP.METHODS  # the running facade's stride methods
 _FAMILY_PARAMETERS = ("touchdown_angle", "k", "b", "decompression_stiffness", "energy")
 
 
-def _float(v) -> float | str:
+def _float(v: float) -> float | str:
     """A JSON-able number: NaN (no gait in a cell) as the string "nan"."""
     return float(v) if np.isfinite(v) else "nan"
 
 
-def _gait_row(fp) -> dict:
+def _gait_row(fp: Any) -> dict[str, Any]:
     row = {
         "status": fp.status,
         "apex_height": fp.apex[0],
@@ -76,12 +78,12 @@ class PeriodicGaitStudy(opt.Schema):
         unit="rad",
     )
 
-    def check_model(self, model):
+    def check_model(self, model: Any) -> opt.Refusals:
         if self.touchdown_angle is not None and model.damping != 0:
             yield ("touchdown_angle",), "a fixed touchdown angle needs a lossless leg (no model.b)"
 
 
-def _start(ctx):
+def _start(ctx: StudyContext) -> tuple[Any, Any]:
     from ..analysis.floquet import fixed_points_at_energy, no_gait, periodic_gait
     from ..analysis.region import most_stable
     from ..analysis.returnmap import ReturnMap
@@ -99,7 +101,7 @@ def _start(ctx):
     return rm, best
 
 
-def _run_periodic_gait(ctx) -> StudyOutput:
+def _run_periodic_gait(ctx: StudyContext) -> StudyOutput:
     o, leg = ctx.options, ctx.model
     t0 = time.perf_counter()
     rm, fp = _start(ctx)
@@ -155,7 +157,7 @@ class GaitFamilyStudy(PeriodicGaitStudy):
         0.05,
     )
 
-    def check_model(self, model):
+    def check_model(self, model: Any) -> opt.Refusals:
         yield from super().check_model(model)
         if model.damping == 0 and self.parameter in ("b", "decompression_stiffness"):
             yield (
@@ -169,7 +171,7 @@ class GaitFamilyStudy(PeriodicGaitStudy):
             yield ("parameter",), "energy families are those of a lossless leg: drop model.b"
 
 
-def _family(ctx):
+def _family(ctx: StudyContext) -> tuple[Any, list[Any]]:
     from ..analysis.continuation import continue_branch
 
     o = ctx.options
@@ -182,9 +184,9 @@ def _family(ctx):
     return fp, [continue_branch(rm, o.parameter, fp, direction=d, **kw) for d in (-1, 1)]
 
 
-def branch_rows(branches) -> list[dict]:
+def branch_rows(branches: Sequence[Any]) -> list[dict[str, Any]]:
     """One row per branch point: both directions, the start once, in parameter order of travel."""
-    rows = []
+    rows: list[dict[str, Any]] = []
     for d, br in zip((-1, 1), branches, strict=True):
         folds, changes = set(br.folds), set(br.stability_changes)
         order = range(len(br) - 1, -1, -1) if d < 0 else range(1 if rows else 0, len(br))
@@ -206,7 +208,7 @@ def branch_rows(branches) -> list[dict]:
     return rows
 
 
-def _run_family(ctx) -> StudyOutput:
+def _run_family(ctx: StudyContext) -> StudyOutput:
     from ..analysis.continuation import plot_branches
 
     t0 = time.perf_counter()
@@ -236,10 +238,6 @@ def _run_family(ctx) -> StudyOutput:
 
 
 # -- the stable region ------------------------------------------------------------------------
-def _axis(kind, low, high, n, doc, unit=""):
-    return opt.param(doc, opt.AxisOf(kind), opt.Axis(low=low, high=high, n=n), unit=unit)
-
-
 @opt.documented
 @dataclass(frozen=True, kw_only=True)
 class StableRegionStudy(opt.Schema):
@@ -248,11 +246,11 @@ class StableRegionStudy(opt.Schema):
 
     method: str = opt.field_of(PeriodicGaitStudy, "method")  # declared once
     energy: float = opt.param("System energy m g y + m v^2 / 2.", _POS, 1784.8, unit="J")
-    angle_of_attack: opt.Axis = _axis(
+    angle_of_attack: opt.Axis = axis(
         opt.Number(0.0, 90.0, low_open=True, high_open=True), 60.0, 78.0, 19,
         "Angle of attack alpha0, from the horizontal (90 deg - touchdown_angle).", "deg",
     )  # fmt: skip
-    stiffness: opt.Axis = _axis(_POS, 5000.0, 50000.0, 10, "Leg stiffness k.", "N/m")
+    stiffness: opt.Axis = axis(_POS, 5000.0, 50000.0, 10, "Leg stiffness k.", "N/m")
     brute_force: tuple = opt.param(
         "Every n-th cell of [angle, stiffness] checked by perturbed runs on the exact model.",
         opt.Array(opt.Count(1000)),
@@ -261,14 +259,14 @@ class StableRegionStudy(opt.Schema):
     n_strides: int = opt.param("Strides of each brute-force run.", opt.Count(10000, low=2), 100)
     check_brute_force: bool = opt.param("Run the brute-force check.", opt.Flag(), True)
 
-    def check_model(self, model):
+    def check_model(self, model: Any) -> opt.Refusals:
         if model.damping != 0:
             yield ("type",), "the self-stable region is that of a lossless leg: drop model.b"
         if len(self.brute_force) != 2:
             yield ("brute_force",), "must be [every n-th angle, every n-th stiffness]"
 
 
-def region_rows(region, checked: dict) -> list[dict]:
+def region_rows(region: Any, checked: dict[tuple[int, int], bool]) -> list[dict[str, Any]]:
     rows = []
     for i, k in enumerate(region.stiffness):
         for j, a in enumerate(region.angle_of_attack):
@@ -289,7 +287,7 @@ def region_rows(region, checked: dict) -> list[dict]:
     return rows
 
 
-def region_summary(region) -> list[dict]:
+def region_summary(region: Any) -> list[dict[str, Any]]:
     """Per stiffness: the stable angles of attack [deg] and the smallest |multiplier|."""
     out = []
     for i, k in enumerate(region.stiffness):
@@ -307,7 +305,7 @@ def region_summary(region) -> list[dict]:
     return out
 
 
-def _run_region(ctx) -> StudyOutput:
+def _run_region(ctx: StudyContext) -> StudyOutput:
     from ..analysis.region import brute_force_stable, stable_region
 
     o, leg = ctx.options, ctx.model

@@ -22,6 +22,7 @@ Three study types (``[study] type = ...``):
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -45,8 +46,19 @@ from ..options import (
     documented,
     field_of,
     param,
+    rule_of,
 )
-from . import StudyOutput, StudyType, Sweeping, axis, register, run_sweep
+from . import (
+    StudyContext,
+    StudyOutput,
+    StudyType,
+    Sweeping,
+    axis,
+    register,
+    replayed_output,
+    run_sweep,
+    trajectory_figure,
+)
 
 _POS = Number(0.0, low_open=True)
 _PER_STRIDE = AnyOf(_POS, Array(_POS))
@@ -83,7 +95,7 @@ class ApexTarget(_Target):
     )
 
 
-def _common_checks(opts, n, model):
+def _common_checks(opts: DeadbeatStudy | OCPStudy, n: int, model: Any) -> Refusals:
     if opts.terrain is not None and len(opts.terrain) != n:
         yield ("terrain",), f"has {len(opts.terrain)} values; needs one per stride ({n})"
     for parts, message in opts.target.check_count(n):
@@ -115,11 +127,11 @@ class DeadbeatStudy(DeadbeatOptions):
         "Record dense samples of the exact strides (trajectory figure).", Flag(), True
     )
 
-    def check_model(self, model):
+    def check_model(self, model: Any) -> Refusals:
         yield from _common_checks(self, self.n_strides, model)
 
 
-def _run_deadbeat(ctx) -> StudyOutput:
+def _run_deadbeat(ctx: StudyContext) -> StudyOutput:
     from ..control import DeadbeatController
 
     o, leg = ctx.options, ctx.model
@@ -160,7 +172,7 @@ def _run_deadbeat(ctx) -> StudyOutput:
             "dx": None if mean[1] is None else float(mean[1]),
         },
     }
-    figs = _trajectory(ctx, cr.run, f"deadbeat on the {o.map} map")
+    figs = trajectory_figure(ctx, cr.run, f"deadbeat on the {o.map} map")
     return StudyOutput(
         cr.status,
         cr.run.reason,
@@ -176,14 +188,6 @@ def _run_deadbeat(ctx) -> StudyOutput:
     )
 
 
-def _trajectory(ctx, run, what):
-    if not run.results or run.results[0].trajectory is None:
-        return {}
-    from ..plotting import plot_run
-
-    return {"trajectory": plot_run(run, title=f"{what}: exact model, {ctx.model!r}")}
-
-
 # -- the OCP ---------------------------------------------------------------------------------
 @documented
 @dataclass(frozen=True, kw_only=True)
@@ -196,52 +200,20 @@ class OCPStudy(RunningOCPOptions):
     target: ApexTarget = param("Target apex of each stride.", Table(ApexTarget))
     terrain: tuple | None = field_of(Terrain, "terrain")
 
-    def check_model(self, model):
+    def check_model(self, model: Any) -> Refusals:
         yield from _common_checks(self, self.N, model)
 
 
-def _run_ocp(ctx) -> StudyOutput:
+def _run_ocp(ctx: StudyContext) -> StudyOutput:
     from ..ocp import RunningOCP
 
     o, leg = ctx.options, ctx.model
     ocp = RunningOCP(leg, options=o)
     sol = ocp.solve((o.apex_height, o.apex_speed), o.target.sequence(o.N), terrain=o.terrain)
-    extra = {"stance": sol.stance}
-    return _ocp_output(ctx, sol, ocp.replay(sol, dense=True), ("t", "x"), extra)
-
-
-def _ocp_output(ctx, sol, replay, also: tuple, extra: dict) -> StudyOutput:
-    """An OCP's solution and its replay on the exact model (``replay_*`` in ``extra``,
-    deviations in y, dx and the keys ``also``), the one output of both OCP studies."""
-    dev = [
-        {k: getattr(e, k) - getattr(a, k) for k in ("y", "dx", *also)}
-        for e, a in zip(replay.events, sol.apex, strict=False)
-    ]
-    walking = sol.dynamics == "exact_bslip"  # the walking OCP's exact B-SLIP phases
-    solver = {"solver": "ipopt", "dynamics": sol.dynamics, "N": len(sol.inputs), "cost": sol.cost}
-    solver.update(iterations=sol.iterations, **sol.stats, **sol.timings)
-    replayed = [{"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy} for e in replay.events]
-    extra = {
-        "replay_status": replay.status,
-        "replay_reason": replay.reason,
-        "replay_apex": replayed,
-        "replay_deviation": dev,
-        "max_replay_deviation": max((max(abs(d["y"]), abs(d["dx"])) for d in dev), default=None),
-        **extra,
-    }
-    what = "walking OCP" if walking else f"OCP ({sol.dynamics})"
-    return StudyOutput(
-        sol.status,
-        sol.reason,
-        "vlo" if walking else "apex",
-        sol.apex,
-        sol.inputs,
-        [{"y": y, "dx": v} for y, v in sol.target],
-        replay.results,
-        solver,
-        {"replay": replayed},
-        _trajectory(ctx, replay, f"{what} inputs replayed"),
-        extra,
+    target = [{"y": y, "dx": v} for y, v in sol.target]
+    replay = ocp.replay(sol, dense=True)
+    return replayed_output(
+        ctx, sol, replay, ("t", "x"), {"stance": sol.stance}, dynamics=sol.dynamics, target=target
     )
 
 
@@ -270,14 +242,14 @@ class WalkingOCPStudy(WalkingOCPOptions):
     vlo_speed: float = param("Initial VLO speed.", _POS, unit="m/s")
     target: VLOTarget = param("Target VLO of each step.", Table(VLOTarget))
 
-    def check_model(self, model):
+    def check_model(self, model: Any) -> Refusals:
         if self.vlo_height > model.l0:
             yield ("vlo_height",), f"out of range: must be at most model.l0 = {model.l0:g}"
         for parts, message in self.target.check_count(self.N, "step"):
             yield ("target", *parts), message
 
 
-def _run_walking_ocp(ctx) -> StudyOutput:
+def _run_walking_ocp(ctx: StudyContext) -> StudyOutput:
     o = ctx.options.resolved(ctx.model)
     ocp = WalkingOCP(
         ctx.model,
@@ -293,7 +265,11 @@ def _run_walking_ocp(ctx) -> StudyOutput:
         stiffness_bounds=o.stiffness,
         weights=o.cost_weights(),
     )
-    return _ocp_output(ctx, sol, ocp.replay(sol, dense=True), ("dy", "t", "x"), {})
+    target = [{"y": y, "dx": v} for y, v in sol.target]
+    replay = ocp.replay(sol, dense=True)
+    return replayed_output(
+        ctx, sol, replay, ("dy", "t", "x"), {}, dynamics=sol.dynamics, target=target, walking=True
+    )
 
 
 # -- Ankarali 2010 Fig. 3 ------------------------------------------------------------------------
@@ -333,12 +309,12 @@ class DampingStudy(Sweeping):
     stiffness_max: float = param(
         "Upper bound of k_d as a multiple of k (the lower bound is InputBounds' rule).",
         Number(1.0, low_open=True),
-        InputBounds.stiffness.factors[1],
+        rule_of(InputBounds, "stiffness").factors[1],
     )
     grid: Fig3Grid = param("The grid.", Table(Fig3Grid), Fig3Grid())
 
 
-def damping_cases(o, small: bool) -> dict:
+def damping_cases(o: DampingStudy, small: bool) -> dict[str, Any]:
     from ..sim.sweep import grid
 
     g = o.grid
@@ -355,7 +331,7 @@ def damping_cases(o, small: bool) -> dict:
     return grid(**axes)
 
 
-def _run_damping(ctx) -> StudyOutput:
+def _run_damping(ctx: StudyContext) -> StudyOutput:
     import time
 
     o, leg = ctx.options, ctx.model

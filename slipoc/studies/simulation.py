@@ -187,7 +187,9 @@ class WalkingSimulation(_Simulation):
         return self._lengths(model, "vlo_height")
 
 
-def touchdown_angles(sim: _Simulation, model: Any) -> tuple[tuple[float, ...], float | None]:
+def touchdown_angles(
+    sim: RunningSimulation | WalkingSimulation, model: Any
+) -> tuple[tuple[float, ...], float | None]:
     """Resolve ``touchdown_angle``: (one angle per stride or step, the neutral angle).
 
     The neutral angle (None unless asked for) is computed once, on ``model`` (a

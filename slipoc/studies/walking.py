@@ -68,6 +68,7 @@ from ..options import (
     documented,
     field_of,
     param,
+    rule_of,
 )
 from ..sim.sweep import grid
 from . import StudyContext, StudyOutput, StudyType, Sweeping, axis, median, register, run_sweep
@@ -75,7 +76,7 @@ from . import StudyContext, StudyOutput, StudyType, Sweeping, axis, median, regi
 _POS = Number(0.0, low_open=True)
 _RATIO = Number(0.0, 0.7)
 #: The regulator's stiffness box, a rule of the model (EnergyRegulatorOptions').
-_RULE = EnergyRegulatorOptions.stiffness_bounds
+_RULE = rule_of(EnergyRegulatorOptions, "stiffness_bounds")
 _LEVELS = (806.0, 816.0, 826.0, 836.0, 846.0)
 
 
@@ -267,7 +268,11 @@ def _policy(o: TouchdownPolicyStudy | EnergyRegulationStudy) -> TouchdownPolicyO
 def _regulator(o: EnergyRegulationStudy) -> EnergyRegulatorOptions:
     """Fig. 10's stiffness update (63): the rule's lower multiple of k, the study's upper."""
     bounds = Scaled(_RULE.of, _RULE.factors[0], o.stiffness_max)
-    return EnergyRegulatorOptions(stiffness_bounds=bounds, iterations=o.iterations)
+    # stiffness_bounds is annotated as the resolved pair; a model rule is accepted too.
+    return EnergyRegulatorOptions(
+        stiffness_bounds=bounds,  # type: ignore[arg-type]
+        iterations=o.iterations,
+    )
 
 
 def _example(
@@ -283,15 +288,17 @@ def _example(
         raise InvalidParameterError(
             "study.example", o.example.to_dict(), "a VLO height the energy level reaches"
         )
-    regulate = isinstance(o, EnergyRegulationStudy)
-    reg = EnergyRegulator(w, w.vlo_energy(y, v), _regulator(o)) if regulate else None
-    reset = o.stiffness_reset if isinstance(o, EnergyRegulationStudy) else True
+    reg, reset = None, True
+    if isinstance(o, EnergyRegulationStudy):
+        reg, reset = EnergyRegulator(w, w.vlo_energy(y, v), _regulator(o)), o.stiffness_reset
     policy = TouchdownPolicy(w, _policy(o))
     ctrl = walk(w, o.n_steps, y, v, policy=policy, regulator=reg, stiffness_reset=reset)
     return w, y, v, ctrl
 
 
-def _output(ctrl: WalkingControlRun, n_steps: int, inputs: list[dict[str, Any]], **kw: Any):
+def _output(
+    ctrl: WalkingControlRun, n_steps: int, inputs: list[dict[str, Any]], **kw: Any
+) -> StudyOutput:
     """A walking study's output: the example walk (``"ok"`` when it walks ``n_steps``),
     its target VLO at every step, and the study's solver, tables, figures and extra."""
     target = {"y": ctrl.target[0], "dx": ctrl.target[1], "dy": ctrl.target[2]}
