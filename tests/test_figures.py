@@ -79,3 +79,15 @@ def test_flat_figures_one_panel_per_case():
     noise = {"receding": np.array([0, 0, 1, 1]), "noise": np.array([0.1, 0.2, 0.1, 0.2])}
     noise.update({k: np.ones(4) for k in ("y_mean", "y_std", "v_mean", "v_std")})
     assert len(fig7(noise, levels, (1.02, 4.5)).axes) == 2
+
+
+def test_closed_loop_figure_draws_each_controller_against_the_target():
+    from slipoc.figures.closed_loop import closed_loop_figure
+
+    def run(ys):
+        events = [SimpleNamespace(y=y, dx=3.0) for y in ys]
+        return SimpleNamespace(run=SimpleNamespace(events=events))
+
+    fig = closed_loop_figure({"a": run([1.0, 1.1]), "b": run([1.0])}, [(1.2, 3.0)])
+    height = fig.axes[0]
+    assert [list(line.get_ydata()) for line in height.get_lines()[1:]] == [[1.0, 1.1], [1.0]]

@@ -33,6 +33,7 @@ from ..closed_loop import (
     summary,
 )
 from ..control.deadbeat import DeadbeatOptions
+from ..figures.closed_loop import closed_loop_figure
 from ..options import (
     Count,
     Flag,
@@ -221,7 +222,7 @@ def run_receding_horizon(ctx: StudyContext) -> StudyOutput:
             None if not (p_w and p_c) else p_c / p_w
         )
     main = first["receding_horizon"]
-    figs = _figure(first, targets)
+    figs = {"closed_loop": closed_loop_figure(first, targets)}
     solver = {
         "controller": "receding_horizon",
         "horizon": o.horizon,
@@ -242,23 +243,6 @@ def run_receding_horizon(ctx: StudyContext) -> StudyOutput:
         figs,
         {"comparison": comparison, "decisions": decisions},
     )
-
-
-def _figure(first: dict[str, ClosedLoopRun], targets: Any) -> dict[str, Any]:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(9, 3.6), constrained_layout=True)
-    axs = fig.subplots(1, 2)
-    t = np.array(targets)
-    for ax, j, label in ((axs[0], 0, "apex height [m]"), (axs[1], 1, "apex speed [m/s]")):
-        ax.step(np.arange(1, len(t) + 1), t[:, j], "k--", where="mid", lw=0.8, label="target")
-        for name, cl in first.items():
-            ev = cl.run.events
-            ax.plot(range(len(ev)), [e.y if j == 0 else e.dx for e in ev], "o-", label=name)
-        ax.set(xlabel="apex", ylabel=label)
-    axs[0].legend(fontsize=7)
-    fig.suptitle("closed loop on the exact model (first run)", fontsize=9)
-    return {"closed_loop": fig}
 
 
 register(

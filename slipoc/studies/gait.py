@@ -23,8 +23,8 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
+from ..figures.gait import footholds_figure
 from ..ocp.gait.spec import GaitStudy, build
 from ..options import OptionError, Refusals, documented
 from . import StudyContext, StudyOutput, StudyType, register, replayed_output
@@ -84,41 +84,6 @@ def _footholds(sol: Any, run: Any, leg: Any, walking: bool) -> list[dict[str, An
     return rows
 
 
-def _figure(
-    o: GaitOCPStudy, sol: Any, replayed: list[dict[str, Any]], feet: list[dict[str, Any]]
-) -> Figure:
-    """Planned and replayed apexes over the terrain, the footholds and the obstacles."""
-    fig = Figure(figsize=(10, 4), layout="constrained")
-    ax = fig.subplots()
-    xs = [e.x for e in sol.apex] + [r["x"] for r in replayed] + [f["planned_x"] for f in feet]
-    grid = np.linspace(min(xs) - 0.3, max(xs) + 0.3, 800)
-    t = sol.ocp.terrain
-    if not t.by_stride:
-        h = np.array(t.function()(grid.reshape(1, -1), *t.values.values())).ravel()
-        ax.fill_between(grid, h, min(h.min(), 0.0) - 0.2, color="0.85", label="terrain")
-        ax.plot(grid, h, color="0.3", lw=1)
-    ax.plot([e.x for e in sol.apex], [e.y for e in sol.apex], "o-", color="#1f77b4",
-            label="planned apex (OCP)")  # fmt: skip
-    ax.plot([r["x"] for r in replayed], [r["y"] for r in replayed], "x--", color="#d62728",
-            label="replayed apex (exact model)")  # fmt: skip
-    ax.plot([f["planned_x"] for f in feet], [f["planned_ground"] for f in feet], "^",
-            color="#1f77b4", ms=9, label="planned foothold")  # fmt: skip
-    rx = [(f["replayed_x"], f["planned_ground"]) for f in feet if f["replayed_x"] is not None]
-    if rx:
-        ax.plot(*zip(*rx, strict=True), "v", color="#d62728", mfc="none", ms=9,
-                label="replayed foothold")  # fmt: skip
-    for c in o.constraint:
-        if type(c).__name__ == "Obstacle":
-            ax.fill_between(list(c.x), [c.top] * 2, [0.0] * 2, color="#8c564b", alpha=0.5,
-                            label="obstacle")  # fmt: skip
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower left", ncols=3)
-    ax.set_title(f"gait OCP ({sol.status}): planned and replayed on the exact model")
-    return fig
-
-
 def _run(ctx: StudyContext) -> StudyOutput:
     o: GaitOCPStudy = _small(ctx.options) if ctx.small else ctx.options
     leg = ctx.model
@@ -140,7 +105,8 @@ def _run(ctx: StudyContext) -> StudyOutput:
     )
     out.solver.update(solver=o.solver, strides=strides)
     out.tables["footholds"] = feet
-    out.figures["footholds"] = _figure(o, sol, out.extra["replay_apex"], feet)
+    obstacles = [(c.x, c.top) for c in o.constraint if type(c).__name__ == "Obstacle"]
+    out.figures["footholds"] = footholds_figure(sol, out.extra["replay_apex"], feet, obstacles)
     return out
 
 
