@@ -15,7 +15,7 @@ import csv
 import json
 import math
 import textwrap
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -250,6 +250,14 @@ def _fmt(v: Any) -> str:
     return repr(v) if math.isfinite(v) else "nan"
 
 
+def _write_csv(path: Path, header: Sequence[str], rows: Iterable[Iterable[Any]]) -> None:
+    """The one CSV writer: the header, then every cell through :func:`_fmt`."""
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows([_fmt(v) for v in row] for row in rows)
+
+
 def write_events_csv(
     path: Path,
     results: Sequence[StrideResult | StepResult],
@@ -261,20 +269,16 @@ def write_events_csv(
     ``offsets`` holds the world ``(t, x)`` at which each result starts (its frame's
     origin): :attr:`slipoc.results.Run.offsets`, or :func:`world_offsets`.
     """
+    rows = []
+    for i, (res, (t0, x0)) in enumerate(zip(results, offsets, strict=False)):
+        events = dict(res.events())
+        if res.failure_state is not None:
+            events["failure"] = res.failure_state
+        for name, ev in events.items():
+            e = ev.shifted(t0, x0)
+            rows.append([i, name, e.t, e.x, e.y, e.dx, e.dy, e.extra.get("E", math.nan)])
     unit = "stride" if running else "step"
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow([unit, "event", "t", "x", "y", "dx", "dy", "E"])
-        for i, (res, (t0, x0)) in enumerate(zip(results, offsets, strict=False)):
-            events = dict(res.events())
-            if res.failure_state is not None:
-                events["failure"] = res.failure_state
-            for name, ev in events.items():
-                e = ev.shifted(t0, x0)
-                w.writerow(
-                    [i, name]
-                    + [_fmt(v) for v in (e.t, e.x, e.y, e.dx, e.dy, e.extra.get("E", math.nan))]
-                )
+    _write_csv(path, [unit, "event", "t", "x", "y", "dx", "dy", "E"], rows)
 
 
 def write_trajectory_csv(path: Path, run: Any, running: bool) -> bool:
@@ -287,16 +291,16 @@ def write_trajectory_csv(path: Path, run: Any, running: bool) -> bool:
     if not parts:
         return False
     keys = list(parts[0][1].columns)
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["stride" if running else "step"] + keys)
+
+    def rows() -> Iterator[list[Any]]:  # streamed: a long run has millions of samples
         for i, tr, (t0, x0) in parts:
             cols = [
                 tr[k] + (t0 if k == "t" else x0 if k == "x" else 0.0) if k != "phase" else tr[k]
                 for k in keys
             ]
-            for row in zip(*cols, strict=False):
-                w.writerow([i] + [_fmt(v) for v in row])
+            yield from ([i, *row] for row in zip(*cols, strict=False))
+
+    _write_csv(path, ["stride" if running else "step"] + keys, rows())
     return True
 
 
@@ -340,19 +344,14 @@ def world_offsets(results: Iterable[Any]) -> list[tuple[float, float]]:
 
 
 def _write_rows(path: Path, rows: Sequence[Row]) -> None:
+    """A table of dicts: a column per key of any row (NaN where a row lacks it), a nested
+    dict or list as its JSON text."""
     keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(keys)
-        for r in rows:
-            w.writerow(
-                [
-                    _fmt(r.get(k, math.nan))
-                    if not isinstance(r.get(k), (dict, list))
-                    else json.dumps(_clean(r.get(k)))
-                    for k in keys
-                ]
-            )
+    cells = [[r.get(k, math.nan) for k in keys] for r in rows]
+    json_cells = [
+        [json.dumps(_clean(v)) if isinstance(v, (dict, list)) else v for v in c] for c in cells
+    ]
+    _write_csv(path, keys, json_cells)
 
 
 def write_results(

@@ -32,16 +32,12 @@ from ..viability import (
     transition_map,
     viability_kernel,
 )
-from . import StudyContext, StudyOutput, StudyType, Sweeping, register
+from . import StudyContext, StudyOutput, StudyType, Sweeping, axis, register
 from .flat import FlatRoAOptions
 from .periodic import PeriodicGaitStudy
 
 _POS = Number(0.0, low_open=True)
 _METHODS = SLIP.METHODS  # the running facade's stride methods
-
-
-def _axis(kind: Any, low: float, high: float, n: int, doc: str, unit: str) -> Any:
-    return param(doc, AxisOf(kind), Axis(low=low, high=high, n=n), unit=unit)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -63,7 +59,7 @@ class ViabilityKernelOptions(_Distributed):
     """``[study] type = "viability_kernel"``: a state-action grid and its viability kernel."""
 
     method: str = field_of(PeriodicGaitStudy, "method")  # declared once
-    heights: Axis = _axis(_POS, 0.3, 2.3, 81, "Apex heights of the state grid.", "m")
+    heights: Axis = axis(_POS, 0.3, 2.3, 81, "Apex heights of the state grid.", "m")
     speeds: Axis | None = param(
         "Apex speeds of the state grid; absent: the fixed-energy reduction to the apex "
         "height at the energy of (apex_height, apex_speed) (a lossless leg only).",
@@ -71,7 +67,7 @@ class ViabilityKernelOptions(_Distributed):
         None,
         unit="m/s",
     )
-    angles: Axis = _axis(Number(-1.5, 1.5), 0.0, 1.22, 36, "Touchdown angles (actions).", "rad")
+    angles: Axis = axis(Number(-1.5, 1.5), 0.0, 1.22, 36, "Touchdown angles (actions).", "rad")
     apex_height: float = param("Apex height that fixes the energy level.", _POS, 1.0, unit="m")
     apex_speed: float = param("Apex speed that fixes the energy level.", _POS, 5.0, unit="m/s")
 
@@ -87,8 +83,8 @@ class ViabilityKernelOptions(_Distributed):
 class RegionOfAttractionOptions(_Distributed):
     """``[study] type = "region_of_attraction"``: a closed loop from every grid apex."""
 
-    heights: Axis = _axis(_POS, 0.8, 2.5, 18, "Initial apex heights.", "m")
-    speeds: Axis = _axis(Number(0.0), 0.2, 8.0, 14, "Initial apex speeds.", "m/s")
+    heights: Axis = axis(_POS, 0.8, 2.5, 18, "Initial apex heights.", "m")
+    speeds: Axis = axis(Number(0.0), 0.2, 8.0, 14, "Initial apex speeds.", "m/s")
     n_strides: int = param("Strides per run.", Count(1000), 8)
     criterion: str = param(
         "target: on target within tolerance after n_strides; survive: n_strides completed.",
