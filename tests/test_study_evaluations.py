@@ -19,7 +19,12 @@ from slipoc.control.flat_comparison import (
     qp_fields,
     roa_summary,
 )
-from slipoc.control.tracking_error import damping_row, summarise_damping
+from slipoc.control.tracking_error import (
+    damping_row,
+    decision_rows,
+    summarise_damping,
+    tracking_summary,
+)
 from slipoc.control.walking import TouchdownPolicyOptions
 from slipoc.control.walking_evaluation import (
     fig9_row,
@@ -93,6 +98,24 @@ def test_damping_row_shows_fig3_the_geyer_map_misses_under_damping():
     assert geyer["err_height"] > 0.1 and damped["err_height"] < 0.005
     assert damped["rel_err_height"] == pytest.approx(100 * damped["err_height"] / 1.7)
     assert damped["saturated_steady"] == 0
+
+
+def test_tracking_summary_is_each_apex_minus_its_target():
+    from slipoc import SLIP
+    from slipoc.control import DeadbeatController
+
+    leg = SLIP(1.0, 1500.0, 1.0, 2 * 0.1 * math.sqrt(1500.0))
+    targets = [(1.7, 3.0), (1.65, 3.2), (1.6, 3.0), (1.6, 3.0)]
+    cr = DeadbeatController(leg, "damped").run(4, 1.6, 2.0, targets)
+    s = tracking_summary(cr)
+    apexes = cr.run.events[1:]
+    expected = [(e.y - t[0], e.dx - t[1]) for e, t in zip(apexes, targets, strict=True)]
+    assert [(r["y"], r["dx"]) for r in s["tracking_error"]] == pytest.approx(expected)
+    last3 = s["mean_abs_error_last3"]
+    assert last3["y"] == pytest.approx(sum(abs(y) for y, _ in expected[1:]) / 3)
+    rows = decision_rows(cr)
+    assert [r["stride"] for r in rows] == [0, 1, 2, 3]
+    assert all(r["status"] == s.status for r, s in zip(rows, cr.steps, strict=True))
 
 
 def test_summarise_damping_means_over_the_ok_runs():

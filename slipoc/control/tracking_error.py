@@ -6,6 +6,7 @@ apexes, stiffness, damping ratio, the map the controller inverts) and returns it
 steady-state errors; it is a :func:`slipoc.sim.sweep.sweep` row (a dict of numbers in,
 a dict out), so the grid runs on all cores. :func:`summarise_damping` reduces the
 sweep's columns to Fig. 3's points: the mean and spread per map and damping ratio.
+:func:`decision_rows` and :func:`tracking_summary` report one closed-loop run.
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ import numpy as np
 from ..models.inputs import InputBounds
 from ..options import Scaled, rule_of
 from ..slip import SLIP
-from .deadbeat import METHODS, DeadbeatController, DeadbeatOptions
+from .deadbeat import METHODS, ControlRun, DeadbeatController, DeadbeatOptions
 
-__all__ = ["damping_row", "summarise_damping"]
+__all__ = ["damping_row", "summarise_damping", "decision_rows", "tracking_summary"]
 
 
 def damping_row(case: Mapping[str, Any]) -> dict[str, Any]:
@@ -82,3 +83,34 @@ def summarise_damping(cols: Mapping[str, np.ndarray]) -> list[dict[str, Any]]:
             )
             rows.append(row)
     return rows
+
+
+def decision_rows(cr: ControlRun) -> list[dict[str, Any]]:
+    """One row per stride of a deadbeat run: the decision's status, reason and Newton
+    iterations, the apex it predicted on its map, that prediction's error and its time."""
+    return [
+        {
+            "stride": i,
+            "status": s.status,
+            "reason": s.reason,
+            "iterations": s.iterations,
+            "predicted_y": s.predicted[0],
+            "predicted_dx": s.predicted[1],
+            "predicted_error": s.residual,
+            "solve_time_s": s.solve_time,
+        }
+        for i, s in enumerate(cr.steps)
+    ]
+
+
+def tracking_summary(cr: ControlRun, last: int = 3) -> dict[str, Any]:
+    """A deadbeat run's apex tracking error (height, speed) after every completed stride,
+    and its mean magnitude over the ``last`` of them (fewer if fewer completed; None if none
+    did), as ``tracking_error`` and ``mean_abs_error_last<last>``."""
+    err = cr.errors()
+    n = min(last, len(err))
+    mean = [float(m) for m in np.mean(np.abs(err[-n:]), axis=0)] if n else [None, None]
+    return {
+        "tracking_error": [{"y": float(a), "dx": float(b)} for a, b in err],
+        f"mean_abs_error_last{last}": {"y": mean[0], "dx": mean[1]},
+    }

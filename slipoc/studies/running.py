@@ -21,13 +21,19 @@ Three study types (``[study] type = ...``):
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
 from ..control.deadbeat import METHODS, DeadbeatOptions
-from ..control.tracking_error import damping_row, summarise_damping
+from ..control.tracking_error import (
+    damping_row,
+    decision_rows,
+    summarise_damping,
+    tracking_summary,
+)
 from ..figures.running import damping_figure
 from ..models.inputs import InputBounds, Terrain
 from ..ocp.multiple_shooting import RunningOCPOptions
@@ -54,6 +60,7 @@ from . import (
     StudyType,
     Sweeping,
     axis,
+    median,
     register,
     replayed_output,
     run_sweep,
@@ -139,38 +146,14 @@ def _run_deadbeat(ctx: StudyContext) -> StudyOutput:
     c = DeadbeatController(leg, o.map, o)
     targets = o.target.sequence(n)
     cr = c.run(n, o.apex_height, o.apex_speed, targets, terrain=o.terrain, dense=o.dense)
-    times = np.array([s.solve_time for s in cr.steps])
-    counts = {st: sum(s.status == st for s in cr.steps) for st in {s.status for s in cr.steps}}
-    ctl = [
-        {
-            "stride": i,
-            "status": s.status,
-            "reason": s.reason,
-            "iterations": s.iterations,
-            "predicted_y": s.predicted[0],
-            "predicted_dx": s.predicted[1],
-            "predicted_error": s.residual,
-            "solve_time_s": s.solve_time,
-        }
-        for i, s in enumerate(cr.steps)
-    ]
-    err = cr.errors()
-    last = min(3, len(err))
+    times = [s.solve_time for s in cr.steps]
     solver = {
         "controller": "deadbeat",
         "map": o.map,
-        "step_statuses": counts,
+        "step_statuses": dict(Counter(s.status for s in cr.steps)),
         "iterations": [s.iterations for s in cr.steps],
-        "step_time_median_s": float(np.median(times)) if len(times) else None,
-        "step_time_max_s": float(np.max(times)) if len(times) else None,
-    }
-    mean = np.mean(np.abs(err[-last:]), axis=0) if last else (None, None)
-    extra = {
-        "tracking_error": [{"y": float(a), "dx": float(b)} for a, b in err],
-        "mean_abs_error_last3": {
-            "y": None if mean[0] is None else float(mean[0]),
-            "dx": None if mean[1] is None else float(mean[1]),
-        },
+        "step_time_median_s": median(times),
+        "step_time_max_s": max(times, default=None),
     }
     figs = trajectory_figure(ctx, cr.run, f"deadbeat on the {o.map} map")
     return StudyOutput(
@@ -182,9 +165,9 @@ def _run_deadbeat(ctx: StudyContext) -> StudyOutput:
         [{"y": a, "dx": b} for a, b in targets],
         cr.run.results,
         solver,
-        {"controller": ctl},
+        {"controller": decision_rows(cr)},
         figs,
-        extra,
+        tracking_summary(cr),
     )
 
 
