@@ -13,7 +13,12 @@ CSV tables and figures.
 
 Study modules register themselves on import; :func:`load_all` imports the
 known ones, so the registry stays free of import cycles and heavy imports
-until a study is asked for.
+until a study is asked for. A study module holds its options and a short run
+function: the runs of its cases are library functions (``slipoc.control``,
+``slipoc.analysis``, ...), its figures :mod:`slipoc.figures`', and what every
+study does is here: :func:`axis` (a grid-axis option), :func:`run_sweep` (a grid
+on all cores, resumable), :func:`replayed_output` (an OCP and its replay on the
+exact model), :func:`trajectory_figure` and :func:`median`.
 
 What an options dataclass must refuse, before anything runs: every count is a
 ``Count``, every ``[lower, upper]`` pair a ``Range`` (or two keys tied by
