@@ -13,7 +13,12 @@ CSV tables and figures.
 
 Study modules register themselves on import; :func:`load_all` imports the
 known ones, so the registry stays free of import cycles and heavy imports
-until a study is asked for.
+until a study is asked for. A study module holds its options and a short run
+function: the runs of its cases are library functions (``slipoc.control``,
+``slipoc.analysis``, ...), its figures :mod:`slipoc.figures`', and what every
+study does is here: :func:`axis` (a grid-axis option), :func:`run_sweep` (a grid
+on all cores, resumable), :func:`replayed_output` (an OCP and its replay on the
+exact model), :func:`trajectory_figure` and :func:`median`.
 
 What an options dataclass must refuse, before anything runs: every count is a
 ``Count``, every ``[lower, upper]`` pair a ``Range`` (or two keys tied by
@@ -30,13 +35,14 @@ error, not an ``"ok"`` result of NaN rows).
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidParameterError
-from ..options import Count, Schema, param
+from ..options import Axis, AxisOf, Count, Schema, param
 
 #: Modules that define study types (imported by :func:`load_all`).
 STUDY_MODULES = (
@@ -128,7 +134,7 @@ class StudyType:
 
     name: str
     models: tuple[str, ...]
-    options: type
+    options: type[Schema]
     run: Callable[[StudyContext], StudyOutput]
     summary: str
     table: str = "study"
@@ -140,6 +146,20 @@ class Sweeping(Schema):
     """What every study that runs its grid through :func:`run_sweep` declares."""
 
     workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
+
+
+def axis(kind: Any, low: float, high: float, n: int, doc: str, unit: str = "") -> Any:
+    """A grid-axis option of a study: values of ``kind``, by default ``n`` from ``low`` to
+    ``high`` (:class:`~slipoc.options.Axis`; the file may give its own values instead)."""
+    return param(doc, AxisOf(kind), Axis(low=low, high=high, n=n), unit=unit)
+
+
+def median(values: Iterable[float]) -> float | None:
+    """The median of the finite values, None if there are none (a JSON-able summary)."""
+    finite = [float(x) for x in values if math.isfinite(x)]
+    import numpy as np
+
+    return float(np.median(finite)) if finite else None
 
 
 def run_sweep(
@@ -181,6 +201,62 @@ def run_sweep(
         for i in range(n)
     ]
     return cols, rows
+
+
+def trajectory_figure(ctx: StudyContext, run: Any, what: str) -> dict[str, Any]:
+    """``{"trajectory": figure}`` of a run on the exact model with dense samples (its path,
+    forces and event states, :func:`slipoc.plotting.plot_run`); ``{}`` without samples."""
+    if not run.results or run.results[0].trajectory is None:
+        return {}
+    from ..plotting import plot_run
+
+    return {"trajectory": plot_run(run, title=f"{what}: exact model, {ctx.model!r}")}
+
+
+def replayed_output(
+    ctx: StudyContext,
+    sol: Any,
+    replay: Any,
+    also: tuple[str, ...],
+    extra: dict[str, Any],
+    *,
+    dynamics: str,
+    target: list[dict[str, float]] | None,
+    walking: bool = False,
+) -> StudyOutput:
+    """The output of an OCP study: the solution ``sol`` (its status, planned apex or VLO
+    sequence, inputs, cost and solver statistics) and the run ``replay`` of its inputs on
+    the exact model, in ``extra`` as ``replay_*`` with the deviations in y, dx and the
+    keys ``also``; ``dynamics`` names the OCP's model in the solver statistics."""
+    dev = [
+        {k: getattr(e, k) - getattr(a, k) for k in ("y", "dx", *also)}
+        for e, a in zip(replay.events, sol.apex, strict=False)
+    ]
+    solver = {"solver": "ipopt", "dynamics": dynamics, "N": len(sol.inputs), "cost": sol.cost}
+    solver.update(iterations=sol.iterations, **sol.stats, **sol.timings)
+    replayed = [{"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy} for e in replay.events]
+    extra = {
+        "replay_status": replay.status,
+        "replay_reason": replay.reason,
+        "replay_apex": replayed,
+        "replay_deviation": dev,
+        "max_replay_deviation": max((max(abs(d["y"]), abs(d["dx"])) for d in dev), default=None),
+        **extra,
+    }
+    what = "walking OCP" if walking else f"OCP ({dynamics})"
+    return StudyOutput(
+        sol.status,
+        sol.reason,
+        "vlo" if walking else "apex",
+        sol.apex,
+        sol.inputs,
+        target,
+        replay.results,
+        solver,
+        {"replay": replayed},
+        trajectory_figure(ctx, replay, f"{what} inputs replayed"),
+        extra,
+    )
 
 
 _REGISTRY: dict[str, StudyType] = {}

@@ -21,12 +21,20 @@ Three study types (``[study] type = ...``):
 
 from __future__ import annotations
 
-import math
+from collections import Counter
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
 from ..control.deadbeat import METHODS, DeadbeatOptions
+from ..control.tracking_error import (
+    damping_row,
+    decision_rows,
+    summarise_damping,
+    tracking_summary,
+)
+from ..figures.running import damping_figure
 from ..models.inputs import InputBounds, Terrain
 from ..ocp.multiple_shooting import RunningOCPOptions
 from ..ocp.walking import WalkingOCP, WalkingOCPOptions
@@ -34,20 +42,30 @@ from ..options import (
     AnyOf,
     Array,
     Axis,
-    AxisOf,
     Count,
     Flag,
     Number,
     Refusals,
-    Scaled,
     Schema,
     Table,
     Text,
     documented,
     field_of,
     param,
+    rule_of,
 )
-from . import StudyOutput, StudyType, Sweeping, register, run_sweep
+from . import (
+    StudyContext,
+    StudyOutput,
+    StudyType,
+    Sweeping,
+    axis,
+    median,
+    register,
+    replayed_output,
+    run_sweep,
+    trajectory_figure,
+)
 
 _POS = Number(0.0, low_open=True)
 _PER_STRIDE = AnyOf(_POS, Array(_POS))
@@ -84,7 +102,7 @@ class ApexTarget(_Target):
     )
 
 
-def _common_checks(opts, n, model):
+def _common_checks(opts: DeadbeatStudy | OCPStudy, n: int, model: Any) -> Refusals:
     if opts.terrain is not None and len(opts.terrain) != n:
         yield ("terrain",), f"has {len(opts.terrain)} values; needs one per stride ({n})"
     for parts, message in opts.target.check_count(n):
@@ -116,11 +134,11 @@ class DeadbeatStudy(DeadbeatOptions):
         "Record dense samples of the exact strides (trajectory figure).", Flag(), True
     )
 
-    def check_model(self, model):
+    def check_model(self, model: Any) -> Refusals:
         yield from _common_checks(self, self.n_strides, model)
 
 
-def _run_deadbeat(ctx) -> StudyOutput:
+def _run_deadbeat(ctx: StudyContext) -> StudyOutput:
     from ..control import DeadbeatController
 
     o, leg = ctx.options, ctx.model
@@ -128,40 +146,16 @@ def _run_deadbeat(ctx) -> StudyOutput:
     c = DeadbeatController(leg, o.map, o)
     targets = o.target.sequence(n)
     cr = c.run(n, o.apex_height, o.apex_speed, targets, terrain=o.terrain, dense=o.dense)
-    times = np.array([s.solve_time for s in cr.steps])
-    counts = {st: sum(s.status == st for s in cr.steps) for st in {s.status for s in cr.steps}}
-    ctl = [
-        {
-            "stride": i,
-            "status": s.status,
-            "reason": s.reason,
-            "iterations": s.iterations,
-            "predicted_y": s.predicted[0],
-            "predicted_dx": s.predicted[1],
-            "predicted_error": s.residual,
-            "solve_time_s": s.solve_time,
-        }
-        for i, s in enumerate(cr.steps)
-    ]
-    err = cr.errors()
-    last = min(3, len(err))
+    times = [s.solve_time for s in cr.steps]
     solver = {
         "controller": "deadbeat",
         "map": o.map,
-        "step_statuses": counts,
+        "step_statuses": dict(Counter(s.status for s in cr.steps)),
         "iterations": [s.iterations for s in cr.steps],
-        "step_time_median_s": float(np.median(times)) if len(times) else None,
-        "step_time_max_s": float(np.max(times)) if len(times) else None,
+        "step_time_median_s": median(times),
+        "step_time_max_s": max(times, default=None),
     }
-    mean = np.mean(np.abs(err[-last:]), axis=0) if last else (None, None)
-    extra = {
-        "tracking_error": [{"y": float(a), "dx": float(b)} for a, b in err],
-        "mean_abs_error_last3": {
-            "y": None if mean[0] is None else float(mean[0]),
-            "dx": None if mean[1] is None else float(mean[1]),
-        },
-    }
-    figs = _trajectory(ctx, cr.run, f"deadbeat on the {o.map} map")
+    figs = trajectory_figure(ctx, cr.run, f"deadbeat on the {o.map} map")
     return StudyOutput(
         cr.status,
         cr.run.reason,
@@ -171,18 +165,10 @@ def _run_deadbeat(ctx) -> StudyOutput:
         [{"y": a, "dx": b} for a, b in targets],
         cr.run.results,
         solver,
-        {"controller": ctl},
+        {"controller": decision_rows(cr)},
         figs,
-        extra,
+        tracking_summary(cr),
     )
-
-
-def _trajectory(ctx, run, what):
-    if not run.results or run.results[0].trajectory is None:
-        return {}
-    from ..plotting import plot_run
-
-    return {"trajectory": plot_run(run, title=f"{what}: exact model, {ctx.model!r}")}
 
 
 # -- the OCP ---------------------------------------------------------------------------------
@@ -197,52 +183,20 @@ class OCPStudy(RunningOCPOptions):
     target: ApexTarget = param("Target apex of each stride.", Table(ApexTarget))
     terrain: tuple | None = field_of(Terrain, "terrain")
 
-    def check_model(self, model):
+    def check_model(self, model: Any) -> Refusals:
         yield from _common_checks(self, self.N, model)
 
 
-def _run_ocp(ctx) -> StudyOutput:
+def _run_ocp(ctx: StudyContext) -> StudyOutput:
     from ..ocp import RunningOCP
 
     o, leg = ctx.options, ctx.model
     ocp = RunningOCP(leg, options=o)
     sol = ocp.solve((o.apex_height, o.apex_speed), o.target.sequence(o.N), terrain=o.terrain)
-    extra = {"stance": sol.stance}
-    return _ocp_output(ctx, sol, ocp.replay(sol, dense=True), ("t", "x"), extra)
-
-
-def _ocp_output(ctx, sol, replay, also: tuple, extra: dict) -> StudyOutput:
-    """An OCP's solution and its replay on the exact model (``replay_*`` in ``extra``,
-    deviations in y, dx and the keys ``also``), the one output of both OCP studies."""
-    dev = [
-        {k: getattr(e, k) - getattr(a, k) for k in ("y", "dx", *also)}
-        for e, a in zip(replay.events, sol.apex, strict=False)
-    ]
-    walking = sol.dynamics == "exact_bslip"  # the walking OCP's exact B-SLIP phases
-    solver = {"solver": "ipopt", "dynamics": sol.dynamics, "N": len(sol.inputs), "cost": sol.cost}
-    solver.update(iterations=sol.iterations, **sol.stats, **sol.timings)
-    replayed = [{"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": e.dy} for e in replay.events]
-    extra = {
-        "replay_status": replay.status,
-        "replay_reason": replay.reason,
-        "replay_apex": replayed,
-        "replay_deviation": dev,
-        "max_replay_deviation": max((max(abs(d["y"]), abs(d["dx"])) for d in dev), default=None),
-        **extra,
-    }
-    what = "walking OCP" if walking else f"OCP ({sol.dynamics})"
-    return StudyOutput(
-        sol.status,
-        sol.reason,
-        "vlo" if walking else "apex",
-        sol.apex,
-        sol.inputs,
-        [{"y": y, "dx": v} for y, v in sol.target],
-        replay.results,
-        solver,
-        {"replay": replayed},
-        _trajectory(ctx, replay, f"{what} inputs replayed"),
-        extra,
+    target = [{"y": y, "dx": v} for y, v in sol.target]
+    replay = ocp.replay(sol, dense=True)
+    return replayed_output(
+        ctx, sol, replay, ("t", "x"), {"stance": sol.stance}, dynamics=sol.dynamics, target=target
     )
 
 
@@ -271,14 +225,14 @@ class WalkingOCPStudy(WalkingOCPOptions):
     vlo_speed: float = param("Initial VLO speed.", _POS, unit="m/s")
     target: VLOTarget = param("Target VLO of each step.", Table(VLOTarget))
 
-    def check_model(self, model):
+    def check_model(self, model: Any) -> Refusals:
         if self.vlo_height > model.l0:
             yield ("vlo_height",), f"out of range: must be at most model.l0 = {model.l0:g}"
         for parts, message in self.target.check_count(self.N, "step"):
             yield ("target", *parts), message
 
 
-def _run_walking_ocp(ctx) -> StudyOutput:
+def _run_walking_ocp(ctx: StudyContext) -> StudyOutput:
     o = ctx.options.resolved(ctx.model)
     ocp = WalkingOCP(
         ctx.model,
@@ -294,25 +248,25 @@ def _run_walking_ocp(ctx) -> StudyOutput:
         stiffness_bounds=o.stiffness,
         weights=o.cost_weights(),
     )
-    return _ocp_output(ctx, sol, ocp.replay(sol, dense=True), ("dy", "t", "x"), {})
+    target = [{"y": y, "dx": v} for y, v in sol.target]
+    replay = ocp.replay(sol, dense=True)
+    return replayed_output(
+        ctx, sol, replay, ("dy", "t", "x"), {}, dynamics=sol.dynamics, target=target, walking=True
+    )
 
 
 # -- Ankarali 2010 Fig. 3 ------------------------------------------------------------------------
-def _axis(kind, low, high, n, doc, unit=""):
-    return param(doc, AxisOf(kind), Axis(low=low, high=high, n=n), unit=unit)
-
-
 @documented
 @dataclass(frozen=True, kw_only=True)
 class Fig3Grid(Schema):
     """``[study.grid]``: Ankarali 2010 s.5.2's ranges (model.m, model.l0, model.g are used)."""
 
-    apex_speed: Axis = _axis(Number(0.0), 1.0, 4.0, 4, "Initial apex speed xdot_a.", "m/s")
-    target_speed: Axis = _axis(_POS, 1.0, 4.0, 4, "Target apex speed xdot_a*.", "m/s")
-    apex_height: Axis = _axis(_POS, 1.5, 1.8, 4, "Initial apex height y_a.", "m")
-    target_height: Axis = _axis(_POS, 1.5, 1.8, 4, "Target apex height y_a*.", "m")
-    k: Axis = _axis(_POS, 1000.0, 2000.0, 3, "Leg stiffness (replaces model.k).", "N/m")
-    zeta0: Axis = _axis(
+    apex_speed: Axis = axis(Number(0.0), 1.0, 4.0, 4, "Initial apex speed xdot_a.", "m/s")
+    target_speed: Axis = axis(_POS, 1.0, 4.0, 4, "Target apex speed xdot_a*.", "m/s")
+    apex_height: Axis = axis(_POS, 1.5, 1.8, 4, "Initial apex height y_a.", "m")
+    target_height: Axis = axis(_POS, 1.5, 1.8, 4, "Target apex height y_a*.", "m")
+    k: Axis = axis(_POS, 1000.0, 2000.0, 3, "Leg stiffness (replaces model.k).", "N/m")
+    zeta0: Axis = axis(
         Number(0.0, 1.0, high_open=True),
         0.0,
         0.3,
@@ -338,43 +292,12 @@ class DampingStudy(Sweeping):
     stiffness_max: float = param(
         "Upper bound of k_d as a multiple of k (the lower bound is InputBounds' rule).",
         Number(1.0, low_open=True),
-        InputBounds.stiffness.factors[1],
+        rule_of(InputBounds, "stiffness").factors[1],
     )
     grid: Fig3Grid = param("The grid.", Table(Fig3Grid), Fig3Grid())
 
 
-def damping_row(case) -> dict:
-    """One closed-loop run of the Fig. 3 grid (a :func:`~slipoc.sim.sweep.sweep` row)."""
-    from ..control import DeadbeatController, DeadbeatOptions
-    from ..slip import SLIP
-
-    k = case["k"]
-    leg = SLIP(case["m"], k, case["l0"], 2 * case["zeta0"] * math.sqrt(case["m"] * k), case["g"])
-    low = InputBounds.stiffness.factors[0]  # the declared rule's lower multiple of k
-    c = DeadbeatController(
-        leg,
-        MAPS[int(case["map"])],
-        DeadbeatOptions(bounds=InputBounds(stiffness=Scaled("k", low, case["stiffness_max"]))),
-    )
-    n, last = int(case["n_strides"]), int(case["steady_strides"])
-    cr = c.run(
-        n, case["apex_height"], case["apex_speed"], (case["target_height"], case["target_speed"])
-    )
-    ey, ev = cr.steady_state_error(last)
-    sat = sum(s.status != "ok" for s in cr.steps[-last:])
-    times = [s.solve_time for s in cr.steps]
-    return {
-        "status": cr.status,
-        "err_height": ey,
-        "err_speed": ev,
-        "rel_err_height": 100 * ey / case["target_height"],
-        "rel_err_speed": 100 * ev / case["target_speed"],
-        "saturated_steady": sat,
-        "step_time_median": float(np.median(times)),
-    }
-
-
-def damping_cases(o, small: bool) -> dict:
+def damping_cases(o: DampingStudy, small: bool) -> dict[str, Any]:
     from ..sim.sweep import grid
 
     g = o.grid
@@ -391,62 +314,7 @@ def damping_cases(o, small: bool) -> dict:
     return grid(**axes)
 
 
-def summarise_damping(cols, maps) -> list[dict]:
-    """Mean and standard deviation of the steady-state errors per map and damping ratio."""
-    rows = []
-    for mi in sorted(set(cols["map"].astype(int))):
-        for z in np.unique(cols["zeta0"]):
-            sel = (cols["map"] == mi) & (cols["zeta0"] == z)
-            ok = sel & (cols["status"] == "ok") & np.isfinite(cols["err_speed"])
-            row = {
-                "map": MAPS[mi],
-                "zeta0": float(z),
-                "n_runs": int(sel.sum()),
-                "n_ok": int(ok.sum()),
-            }
-            for key in ("err_speed", "err_height", "rel_err_speed", "rel_err_height"):
-                v = cols[key][ok]
-                row[f"mean_{key}"] = float(np.mean(v)) if v.size else math.nan
-                row[f"std_{key}"] = float(np.std(v)) if v.size else math.nan
-            row["saturated_share"] = (
-                float(np.mean(cols["saturated_steady"][ok] > 0)) if ok.any() else math.nan
-            )
-            rows.append(row)
-    return rows
-
-
-def damping_figure(rows, title=""):
-    """Ankarali 2010 Fig. 3: mean steady-state apex speed and height errors against zeta0."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(10, 4), layout="constrained")
-    axes = fig.subplots(1, 2)
-    colours = {"geyer": "#d62728", "damped": "#1f77b4", "improved": "#2ca02c", "exact": "k"}
-    for ax, key, label in (
-        (axes[0], "err_speed", "apex speed error [m/s]"),
-        (axes[1], "err_height", "apex height error [m]"),
-    ):
-        for m in dict.fromkeys(r["map"] for r in rows):
-            rs = [r for r in rows if r["map"] == m]
-            z = [r["zeta0"] for r in rs]
-            ax.errorbar(
-                z,
-                [r[f"mean_{key}"] for r in rs],
-                yerr=[r[f"std_{key}"] for r in rs],
-                marker="o",
-                capsize=3,
-                color=colours.get(m),
-                label=f"{m} map",
-            )
-        ax.set_xlabel("damping ratio zeta0")
-        ax.set_ylabel("mean steady-state " + label)
-        ax.grid(alpha=0.3)
-        ax.legend()
-    fig.suptitle(title or "deadbeat apex control on the exact damped SLIP (Ankarali 2010 Fig. 3)")
-    return fig
-
-
-def _run_damping(ctx) -> StudyOutput:
+def _run_damping(ctx: StudyContext) -> StudyOutput:
     import time
 
     o, leg = ctx.options, ctx.model
@@ -461,7 +329,7 @@ def _run_damping(ctx) -> StudyOutput:
         ctx, damping_row, cases, constants, name="sweep", chunk_size=64, workers=o.workers
     )
     wall = time.perf_counter() - t0
-    rows = summarise_damping(cols, o.maps)
+    rows = summarise_damping(cols)
     for r in case_rows:
         r["map"] = MAPS[int(r["map"])]
     n_ok = int(np.sum(cols["status"] == "ok"))
@@ -535,8 +403,5 @@ __all__ = [
     "InputBounds",
     "Axis",
     "Fig3Grid",
-    "damping_row",
     "damping_cases",
-    "summarise_damping",
-    "damping_figure",
 ]
