@@ -345,4 +345,4 @@ def test_ctrl_c_during_a_parallel_study_sweep_says_how_to_resume(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("slipoc: interrupted;"), err
     assert lines[0].endswith("run the same command again to resume")
     assert not (tmp_path / "o" / "results.json").exists()
-    assert list((tmp_path / "o" / ".slipoc-partial").rglob("chunk_*.npz"))  # one chunk at least
+    assert list((tmp_path / "o" / ".slipoc-partial").rglob("chunk_*.parquet"))  # one chunk at least

@@ -313,13 +313,13 @@ def _cases2():
 
 
 def test_a_manifest_entry_that_is_not_a_table_is_a_manifest_error(tmp_path):
-    """A sweep resumed over {"files": {"chunk_000000.npz": 5}} raised AttributeError."""
+    """A sweep resumed over {"files": {"chunk_000000.parquet": 5}} raised AttributeError."""
     out = tmp_path / "s"
     sw.sweep(stride_row, _cases2(), out=out, workers=1, chunk_size=1, progress=False)
     doc = json.loads((out / "manifest.json").read_text())
-    doc["files"]["chunk_000000.npz"] = 5
+    doc["files"]["chunk_000000.parquet"] = 5
     (out / "manifest.json").write_text(json.dumps(doc))
-    with pytest.raises(ManifestError, match="chunk_000000.npz is not a table"):
+    with pytest.raises(ManifestError, match="chunk_000000.parquet is not a table"):
         read_manifest(out, "manifest.json")
     before = snapshot(out)
     with pytest.raises(ManifestError, match="manifest.json"):
@@ -380,12 +380,12 @@ def test_a_refused_out_leaves_no_new_parent_folder(tmp_path):
 def test_a_resumed_sweep_still_reports_a_damaged_chunk(tmp_path):
     out = tmp_path / "s"
     sw.sweep(stride_row, _cases2(), out=out, workers=1, chunk_size=1, progress=False)
-    (out / "chunk_000001.npz").write_bytes(b"garbage")
+    (out / "chunk_000001.parquet").write_bytes(b"garbage")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         rows = sw.sweep(stride_row, _cases2(), out=out, workers=1, chunk_size=1, progress=False)
     msgs = [str(w.message) for w in caught if issubclass(w.category, CheckpointWarning)]
-    assert len(msgs) == 1 and "chunk_000001.npz" in msgs[0] and "cases 1 to 1" in msgs[0]
+    assert len(msgs) == 1 and "chunk_000001.parquet" in msgs[0] and "cases 1 to 1" in msgs[0]
     assert rows["apex_height"].tolist() == [1.2, 1.3]
 
 
@@ -419,7 +419,10 @@ def test_chunks_beside_a_deleted_manifest_are_refused_then_recomputed(tmp_path):
     out = tmp_path / "s"
     with pytest.raises(_Stop):
         _run(out, stop=4)  # the probe call, chunks 0 and 1, stopped in chunk 2
-    assert sorted(p.name for p in out.glob("chunk_*")) == ["chunk_000000.npz", "chunk_000001.npz"]
+    assert sorted(p.name for p in out.glob("chunk_*")) == [
+        "chunk_000000.parquet",
+        "chunk_000001.parquet",
+    ]
     (out / "manifest.json").unlink()
     before = snapshot(out)
     with pytest.raises(OutputConflictError, match=str(out)):
@@ -430,14 +433,14 @@ def test_chunks_beside_a_deleted_manifest_are_refused_then_recomputed(tmp_path):
     with pytest.raises(_Stop):
         _run(out, stop=3, force=True)
     journal = (out / ".slipoc-partial" / "journal.jsonl").read_text()
-    assert "chunk_000001.npz" not in journal and "chunk_000000.npz" in journal
-    with pytest.raises(OutputConflictError, match="chunk_000001.npz"):
+    assert "chunk_000001.parquet" not in journal and "chunk_000000.parquet" in journal
+    with pytest.raises(OutputConflictError, match="chunk_000001.parquet"):
         _run(out)  # the unrecorded chunk 1 is still a file nothing records
     rows = _run(out, force=True)
     assert _CALLS["n"] == 3 + 1  # chunks 1 to 3 and the probe; chunk 0 is recorded
     assert rows["apex_height"].tolist() == [1.2, 1.3, 1.4, 1.5]
     assert set(json.loads((out / "manifest.json").read_text())["files"]) == {
-        f"chunk_{i:06d}.npz" for i in range(4)
+        f"chunk_{i:06d}.parquet" for i in range(4)
     }
 
 
@@ -454,7 +457,9 @@ def test_a_deleted_manifest_with_no_chunk_left_is_a_fresh_sweep(tmp_path):
         rows = _run(out)
     assert _CALLS["n"] == 4 + 1
     assert rows["apex_height"].tolist() == [1.2, 1.3, 1.4, 1.5]
-    assert sorted(os.listdir(out)) == [f"chunk_{i:06d}.npz" for i in range(4)] + ["manifest.json"]
+    assert sorted(os.listdir(out)) == [f"chunk_{i:06d}.parquet" for i in range(4)] + [
+        "manifest.json"
+    ]
 
 
 def test_an_actuated_run_over_the_dense_sample_budget_keeps_its_events():

@@ -180,12 +180,13 @@ def announced(folder: Path) -> set[str]:
 
 
 def chunk_names(folder: Path) -> list[str]:
-    return sorted(p.name for p in folder.glob("chunk_*.npz"))
+    return sorted(p.name for p in folder.glob("chunk_*.parquet"))
 
 
 def bounds(n: int, chunk: int) -> dict[str, tuple[int, int]]:
     return {
-        f"chunk_{i:06d}.npz": (lo, min(lo + chunk, n)) for i, lo in enumerate(range(0, n, chunk))
+        f"chunk_{i:06d}.parquet": (lo, min(lo + chunk, n))
+        for i, lo in enumerate(range(0, n, chunk))
     }
 
 
@@ -257,7 +258,7 @@ def damage(draw, folder: Path, interrupted: bool):
                 path.write_text(json.dumps(doc))
             elif kind == "manifest_entry_not_table":
                 doc = json.loads(text)
-                doc["files"] = {n: 5 for n in doc["files"]} or {"chunk_000000.npz": 5}
+                doc["files"] = {n: 5 for n in doc["files"]} or {"chunk_000000.parquet": 5}
                 path.write_text(json.dumps(doc))
             else:
                 path.unlink()
@@ -463,7 +464,7 @@ def test_a_sweep_manifest_entry_that_is_not_a_table_is_a_manifest_error(tmp_path
     out = tmp_path / "s"
     run(cases, 1, out)
     doc = json.loads((out / "manifest.json").read_text())
-    doc["files"]["chunk_000000.npz"] = 5
+    doc["files"]["chunk_000000.parquet"] = 5
     (out / "manifest.json").write_text(json.dumps(doc))
     with pytest.raises(ManifestError):
         run(cases, 1, out)

@@ -336,7 +336,7 @@ def test_interrupted_fig3_study_resumes_from_its_checkpoints(tmp_path, monkeypat
     assert "Traceback" not in err
     assert not (out / "results.json").exists()
     sweep_dir = out / ".slipoc-partial" / "checkpoints" / "sweep"
-    assert sorted(p.name for p in sweep_dir.glob("chunk_*.npz")) == ["chunk_000000.npz"]
+    assert sorted(p.name for p in sweep_dir.glob("chunk_*.parquet")) == ["chunk_000000.parquet"]
     calls.update(n=0, limit=10**9)
     assert main(["solve", str(f), "--out", str(out), "--no-plot", "--quiet"]) == 0
     assert calls["n"] == 2 + 1  # only chunk 1 (and the warm-up call) ran again

@@ -51,8 +51,8 @@ def test_interrupted_sweep_resumes_and_loses_nothing(tmp_path):
 
     with pytest.raises(KeyboardInterrupt):
         sw.sweep(flaky, cases, out=tmp_path, workers=1, chunk_size=10, progress=False)
-    written = sorted(p.name for p in tmp_path.glob("chunk_*.npz"))
-    assert written == ["chunk_000000.npz", "chunk_000001.npz", "chunk_000002.npz"]
+    written = sorted(p.name for p in tmp_path.glob("chunk_*.parquet"))
+    assert written == ["chunk_000000.parquet", "chunk_000001.parquet", "chunk_000002.parquet"]
     assert not list(tmp_path.glob(".chunk_*"))  # no half-written chunk left behind
     resumed_calls = {"n": 0}
 

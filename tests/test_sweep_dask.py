@@ -79,7 +79,7 @@ def same_table(a: dict, b: dict) -> None:
 
 
 def chunk_files(folder: pathlib.Path) -> list[pathlib.Path]:
-    return sorted(folder.glob("chunk_*.npz"))
+    return sorted(folder.glob("chunk_*.parquet"))
 
 
 @pytest.mark.slow  # a LocalCluster takes seconds to start
@@ -164,7 +164,7 @@ def test_a_chunk_the_cluster_gives_up_is_named_and_the_sweep_goes_on(client, ref
     flag.write_text(str(os.getpid()))  # the driver's own check of the first case survives
     row = functools.partial(dying_row, flag=str(flag))
     out = tmp_path / "sweep"
-    lost = f"chunk_{45 // CHUNK:06d}.npz"
+    lost = f"chunk_{45 // CHUNK:06d}.parquet"
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         with pytest.raises(SweepIncompleteError) as e:

@@ -74,7 +74,7 @@ def done(tmp_path):
 
 
 def _recomputed(folder, ref, chunk):
-    with pytest.warns(CheckpointWarning, match=f"chunk_{chunk:06d}.npz") as rec:
+    with pytest.warns(CheckpointWarning, match=f"chunk_{chunk:06d}.parquet") as rec:
         got = run(folder)
     assert len(rec) == 1  # reported by name, once
     assert CALLS["n"] == 10 + 1  # that chunk only (+ the warm-up call)
@@ -91,20 +91,20 @@ def test_a_resumed_sweep_runs_nothing_when_all_chunks_match(done):
     np.testing.assert_array_equal(got["y"], ref["y"])
     m = json.loads((folder / "manifest.json").read_text())
     assert m["complete"] is True
-    assert m["files"]["chunk_000002.npz"]["cases"] == [20, 30]
-    assert len(m["files"]["chunk_000002.npz"]["sha256"]) == 64
+    assert m["files"]["chunk_000002.parquet"]["cases"] == [20, 30]
+    assert len(m["files"]["chunk_000002.parquet"]["sha256"]) == 64
 
 
 @pytest.mark.parametrize("damage", ["truncated", "emptied", "replaced", "deleted"])
 def test_a_damaged_chunk_is_reported_and_recomputed(done, damage):
     folder, ref = done
-    chunk = folder / "chunk_000001.npz"
+    chunk = folder / "chunk_000001.parquet"
     if damage == "truncated":
         chunk.write_bytes(chunk.read_bytes()[:-40])
     elif damage == "emptied":
         chunk.write_bytes(b"")
     elif damage == "replaced":  # a valid file, but another chunk's rows
-        shutil.copyfile(folder / "chunk_000002.npz", chunk)
+        shutil.copyfile(folder / "chunk_000002.parquet", chunk)
     else:
         chunk.unlink()
     _recomputed(folder, ref, 1)
@@ -113,7 +113,7 @@ def test_a_damaged_chunk_is_reported_and_recomputed(done, damage):
 def test_a_manifest_entry_for_other_cases_is_not_trusted(done):
     folder, ref = done
     m = json.loads((folder / "manifest.json").read_text())
-    m["files"]["chunk_000003.npz"]["cases"] = [0, 10]
+    m["files"]["chunk_000003.parquet"]["cases"] = [0, 10]
     (folder / "manifest.json").write_text(json.dumps(m))
     _recomputed(folder, ref, 3)
 
@@ -151,6 +151,55 @@ def test_a_folder_with_foreign_files_is_refused(tmp_path):
     with pytest.raises(OutputConflictError, match="thesis.tex"):
         run(tmp_path)
     assert {p.name for p in tmp_path.iterdir()} == {"thesis.tex"}
+
+
+def test_chunks_are_parquet_tables_of_cases_and_rows(done):
+    """Read with pyarrow alone: the folder is the sweep's table, chunk by chunk, in case order."""
+    import pyarrow.parquet as pq
+
+    folder, ref = done
+    files = sorted(folder.glob("chunk_*.parquet"))
+    assert [f.name for f in files] == [f"chunk_{i:06d}.parquet" for i in range(4)]
+    tables = [pq.read_table(f) for f in files]
+    assert all(t.column_names == ["y", "tag", "x"] for t in tables)
+    x = np.concatenate([t.column("x").to_numpy() for t in tables])
+    np.testing.assert_array_equal(x, CASES["x"])
+    np.testing.assert_array_equal(np.concatenate([t.column("y").to_numpy() for t in tables]), x**2)
+    assert sum((t.column("tag").to_pylist() for t in tables), []) == [
+        "even" if int(v) % 2 == 0 else "odd" for v in x
+    ]
+    meta = json.loads(tables[2].schema.metadata[b"slipoc.sweep"])
+    assert meta["cases"] == [20, 30]
+    assert meta["fingerprint"] == json.loads((folder / "manifest.json").read_text())["fingerprint"]
+
+
+def test_a_resumed_sweep_returns_what_a_fresh_one_does(done):
+    folder, ref = done
+    got = run(folder)  # every chunk read back from Parquet
+    assert CALLS["n"] == 0
+    assert list(got) == list(ref) == ["y", "tag", "x"]
+    for k in ref:
+        assert got[k].dtype.kind == ref[k].dtype.kind, k  # strings as str, not object
+        np.testing.assert_array_equal(got[k], ref[k])
+
+
+def test_a_folder_of_npz_chunks_is_refused_by_name_then_recomputed_with_force(done):
+    """A sweep folder of a slipoc before the Parquet format: a named error, nothing touched."""
+    folder, ref = done
+    m = json.loads((folder / "manifest.json").read_text())
+    for name in list(m["files"]):
+        old = name.replace(".parquet", ".npz")
+        (folder / name).rename(folder / old)
+        m["files"][old] = m["files"].pop(name)
+    (folder / "manifest.json").write_text(json.dumps(m))
+    before = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    with pytest.raises(sw.LegacyChunksError, match=r"\.npz.*delete the folder.*force=True"):
+        run(folder)
+    assert {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} == before
+    got = run(folder, force=True)
+    assert CALLS["n"] == 40 + 1
+    np.testing.assert_array_equal(got["y"], ref["y"])
+    assert not list(folder.glob("*.npz"))  # the old chunks were the same owner's: replaced
 
 
 # -- misuse: named errors -------------------------------------------------------------------

@@ -3,14 +3,18 @@
 A sweep applies a *row function* (a module-level function of one case dict
 that returns a flat dict of numbers and strings) to every case. Cases are cut
 into chunks; worker processes evaluate chunks and the parent commits each
-finished chunk to ``out/chunk_NNNNNN.npz`` through a
+finished chunk to ``out/chunk_NNNNNN.parquet`` through a
 :class:`slipoc.transaction.OutputTransaction` (staged, fsynced, moved into
-place, then recorded). ``manifest.json`` fingerprints the cases, the row
-function and slipoc's code, and records each chunk's case range, size and
-sha256, so running the same sweep again with the same ``out`` skips finished
-chunks: an interrupted sweep resumes where it stopped and loses at most the
-chunks in flight. A chunk file that no longer matches its record (truncated,
-emptied, replaced by another chunk's file) is reported by name
+place, then recorded). A chunk is a Parquet table (pyarrow) of its rows: the
+row function's columns, then the case columns it did not return, so the folder
+reads as one table (``pandas.read_parquet(sorted(glob("out/chunk_*.parquet")))``);
+its schema metadata names the sweep's fingerprint and the chunk's case range.
+``manifest.json`` fingerprints the cases, the row function and slipoc's
+code, and records each chunk's case range, size and sha256, so running the
+same sweep again with the same ``out`` skips finished chunks: an interrupted
+sweep resumes where it stopped and loses at most the chunks in flight. A
+chunk file that no longer matches its record (truncated, emptied, replaced by
+another chunk's file) is reported by name
 (:class:`~slipoc.errors.CheckpointWarning`) and recomputed, never returned.
 
 With ``scheduler=`` (a Dask scheduler address or a ``distributed.Client``)
@@ -30,6 +34,7 @@ import concurrent.futures as cf
 import functools
 import hashlib
 import io
+import json
 import math
 import multiprocessing as mp
 import os
@@ -43,6 +48,8 @@ from collections.abc import Callable, Mapping
 from numbers import Real
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 from ..errors import CheckpointWarning, InvalidParameterError, ManifestError, OutputConflictError
 from ..progress import Progress
@@ -227,6 +234,7 @@ class _Checkpoints:
 
     def __init__(self, folder, fp: str, meta: dict, force: bool):
         self.folder = pathlib.Path(folder)
+        self.fp = fp
         try:
             old = read_manifest(self.folder, "manifest.json") if self.folder.is_dir() else None
         except ManifestError as e:
@@ -237,6 +245,18 @@ class _Checkpoints:
                 ) from None
             old = None
         if old is not None and not force:
+            legacy = sorted(n for n in old.get("files", {}) if str(n).endswith(".npz"))
+            if legacy:
+                # Checked before the code: the generic "another version" would not say
+                # what changed. The old chunks cannot be converted into this sweep's:
+                # they come from other code, which the contract never mixes in.
+                raise LegacyChunksError(
+                    self.folder,
+                    f"{self.folder} holds NumPy .npz sweep chunks ({legacy[0]}, ...) "
+                    f"written by a slipoc older than the Parquet chunk format; delete "
+                    f"the folder, or pass force=True (--force), to recompute the sweep",
+                    owner="sweep",
+                )
             if old.get("fingerprint") != fp:
                 raise OutputConflictError(
                     self.folder,
@@ -261,7 +281,7 @@ class _Checkpoints:
 
     @staticmethod
     def name(i: int) -> str:
-        return f"chunk_{i:06d}.npz"
+        return f"chunk_{i:06d}{CHUNK_SUFFIX}"
 
     def load(self, i: int, lo: int, hi: int) -> dict | None:
         """Chunk ``i``'s columns if its file matches its manifest entry, else None."""
@@ -274,11 +294,8 @@ class _Checkpoints:
                 raise ManifestError(
                     self.folder, f"its entry covers cases {entry.get('cases')}, not [{lo}, {hi})"
                 )
-            with np.load(io.BytesIO(self.tx.read(name))) as z:
-                cols = {k: z[k] for k in z.files}
-            if not cols or any(len(v) != hi - lo for v in cols.values()):
-                raise ManifestError(self.folder, f"it does not hold {hi - lo} rows")
-        except (ManifestError, ValueError, OSError) as e:
+            cols = read_chunk(self.tx.read(name), self.fp, lo, hi)
+        except (ManifestError, ValueError, OSError, pa.ArrowException) as e:
             warnings.warn(
                 f"sweep checkpoint {self.folder / name} (cases {lo} to {hi - 1}) is "
                 f"not the chunk its manifest records ({e}); recomputing it",
@@ -290,9 +307,49 @@ class _Checkpoints:
         return cols
 
     def store(self, i: int, lo: int, hi: int, cols: dict) -> None:
-        buf = io.BytesIO()
-        np.savez(buf, **cols)
-        self.tx.commit_file(self.name(i), buf.getvalue(), cases=[lo, hi])
+        self.tx.commit_file(self.name(i), chunk_bytes(cols, self.fp, lo, hi), cases=[lo, hi])
+
+
+#: The chunk files' ending: Parquet tables (issue 15; slipoc before it wrote ``.npz``).
+CHUNK_SUFFIX = ".parquet"
+_META = b"slipoc.sweep"
+
+
+class LegacyChunksError(OutputConflictError):
+    """A sweep folder holds NumPy ``.npz`` chunks of a slipoc older than the Parquet format."""
+
+
+def chunk_bytes(cols: Mapping[str, np.ndarray], fp: str, lo: int, hi: int) -> bytes:
+    """A chunk's columns as a Parquet file; the metadata names the sweep and the case range."""
+    table = pa.table({k: pa.array(np.asarray(v)) for k, v in cols.items()})
+    meta = json.dumps({"fingerprint": fp, "cases": [lo, hi]}).encode()
+    buf = io.BytesIO()
+    pq.write_table(table.replace_schema_metadata({_META: meta}), buf)
+    return buf.getvalue()
+
+
+def read_chunk(data: bytes, fp: str, lo: int, hi: int) -> dict[str, np.ndarray]:
+    """The columns of a chunk file written by :func:`chunk_bytes` for this sweep and range.
+
+    Strings come back as numpy ``str`` arrays (Arrow hands them out as objects),
+    numbers with their dtype, so a resumed sweep returns what a fresh one does.
+    Raises ValueError for a file of another sweep or range or with the wrong
+    number of rows (pyarrow's own errors for a damaged file).
+    """
+    table = pq.read_table(io.BytesIO(data))
+    meta = json.loads((table.schema.metadata or {}).get(_META, b"{}"))
+    if meta.get("fingerprint") != fp or meta.get("cases") != [lo, hi]:
+        raise ValueError(f"it is not this sweep's chunk of cases [{lo}, {hi})")
+    if table.num_columns == 0 or table.num_rows != hi - lo:
+        raise ValueError(f"it does not hold {hi - lo} rows")
+    cols = {}
+    for name in table.column_names:
+        col = table.column(name)
+        if pa.types.is_string(col.type) or pa.types.is_large_string(col.type):
+            cols[name] = np.asarray(col.to_pylist(), dtype=str)
+        else:
+            cols[name] = col.to_numpy()
+    return cols
 
 
 def sweep(
@@ -423,6 +480,10 @@ def _compute(row_fn, cases, bounds, results, store, workers, progress, unit, n, 
     with Progress(n, unit, enabled=progress, initial=initial) as bar:
 
         def done(i, cols):
+            # The case columns the row does not return join the chunk, so that every
+            # chunk file is a self-contained table of inputs and results.
+            lo, hi = bounds[i]
+            cols = {**cols, **{k: v[lo:hi] for k, v in cases.items() if k not in cols}}
             if store is not None:
                 store.store(i, *bounds[i], cols)
             results[i] = cols
@@ -487,4 +548,15 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["column", "grid", "sweep", "n_cases", "product_size", "read_case", "MissingCaseKeyError"]
+__all__ = [
+    "column",
+    "grid",
+    "sweep",
+    "n_cases",
+    "product_size",
+    "read_case",
+    "read_chunk",
+    "MissingCaseKeyError",
+    "LegacyChunksError",
+    "CHUNK_SUFFIX",
+]

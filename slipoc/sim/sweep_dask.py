@@ -41,7 +41,7 @@ class CodeMismatchError(SlipocError):
 class SweepIncompleteError(SlipocError):
     """Chunks the cluster gave up on; every other chunk is committed and a re-run resumes.
 
-    ``chunks`` are the lost chunk files' names (``chunk_NNNNNN.npz``).
+    ``chunks`` are the lost chunk files' names (``chunk_NNNNNN.parquet``).
     """
 
     def __init__(self, chunks: list[str]) -> None:
