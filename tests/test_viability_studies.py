@@ -11,7 +11,7 @@ import pytest
 
 import slipoc
 from slipoc.cli import main
-from slipoc.viability import transition_map, viability_kernel
+from slipoc.viability import transition_map, viability_kernel, walking_transition_map
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
@@ -47,6 +47,34 @@ def test_the_kernel_study_writes_the_kernel_of_its_grid(tmp_path):
     np.testing.assert_array_equal(viable, viability_kernel(tm).states)
 
 
+def test_the_walking_kernel_study_writes_the_kernel_of_its_grid(tmp_path):
+    out = tmp_path / "w"
+    assert solve("viability_walking.toml", out) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "ok" and res["study"] == "walking_viability_kernel"
+    table = rows(out / "kernel.csv")
+    assert len(table) == 6 * 7  # --small: 6 heights x 7 vertical speeds
+    viable = np.array([float(r["viable"]) > 0 for r in table])
+    assert viable.any() and not viable.all()
+    assert (out / "kernel.png").stat().st_size > 0
+    # The same reduced grid (6 x 7 states, 8 angles of the file's axes) through the API.
+    w = slipoc.BSLIP(m=80.0, k=16500.0, l0=1.0)
+    tm = walking_transition_map(
+        w,
+        np.linspace(0.9, 1.0, 6),
+        np.linspace(0.1, 0.45, 8),
+        vertical_speeds=np.linspace(-0.6, 0.6, 7),
+        energy=w.vlo_energy(0.98, 1.0),
+        workers=1,
+    )
+    np.testing.assert_array_equal(viable, viability_kernel(tm).states.ravel())
+    speeds = [float(r["vlo_speed"]) for r in table]
+    np.testing.assert_allclose(speeds, tm.state_speeds.ravel(), rtol=1e-12)
+    first = (out / "kernel.csv").read_text()
+    assert solve("viability_walking.toml", out, "--force") == 0
+    assert (out / "kernel.csv").read_text() == first
+
+
 def test_the_roa_study_marks_the_target_inside_and_resumes(tmp_path):
     out = tmp_path / "r"
     assert solve("viability_roa.toml", out) == 0
@@ -69,6 +97,9 @@ def test_the_roa_study_marks_the_target_inside_and_resumes(tmp_path):
         ("viability_roa.toml", 'criterion = "target"', 'criterion = "stable"', "criterion", ""),
         # A damped leg loses energy: the fixed-energy reduction would be wrong.
         ("viability_kernel.toml", "zeta0 = 0.0 ", "zeta0 = 0.1 ", "speeds", "damped"),
+        ("viability_walking.toml", "b = 0.0 ", "b = 30.0 ", "speeds", "damped walker"),
+        ("viability_walking.toml", 'method = "exact"', 'method = "geyer"', "method", ""),
+        ("viability_walking.toml", "n = 11 }", "n = 0 }", "heights", ""),
     ],
 )
 def test_a_bad_viability_file_is_a_named_error_and_writes_nothing(

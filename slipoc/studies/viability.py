@@ -4,6 +4,10 @@
   a grid (apex height, and apex speed or the fixed-energy reduction) x touchdown
   angle, on the exact model or a map, and its viability kernel (Heim 2019's
   definition, as in sheim/vibly; :mod:`slipoc.viability`).
+* ``walking_viability_kernel``: the same for the walking B-SLIP of Shahbazi
+  2017 on ``[model] type = "bslip"``: the VLO state (height and vertical
+  speed on one energy level, or with the forward speed) x touchdown angle
+  (:func:`slipoc.viability.walking_transition_map`).
 * ``region_of_attraction``: a deadbeat controller on a return map (Ankarali
   2010 s.5.2) or fixed inputs, run from every apex of a grid for
   ``n_strides`` strides, with the criterion "on target within tolerance" or
@@ -21,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..bslip import BSLIP
 from ..options import Axis, AxisOf, Count, Number, Text, documented, field_of, param
 from ..results import EventState
 from ..slip import SLIP
@@ -31,6 +36,7 @@ from ..viability import (
     roa_figure,
     transition_map,
     viability_kernel,
+    walking_transition_map,
 )
 from . import StudyContext, StudyOutput, StudyType, Sweeping, register
 from .flat import FlatRoAOptions
@@ -84,6 +90,46 @@ class ViabilityKernelOptions(_Distributed):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
+class WalkingViabilityKernelOptions(_Distributed):
+    """``[study] type = "walking_viability_kernel"``: the walking B-SLIP's VLO kernel."""
+
+    method: str = param(
+        "The step: exact, or Shahbazi 2017's maps um or pb.", Text(BSLIP.METHODS), "exact"
+    )
+    heights: Axis = _axis(_POS, 0.9, 1.0, 11, "VLO heights of the state grid (<= l0).", "m")
+    vertical_speeds: Axis = _axis(
+        Number(-1e9, 1e9), -0.6, 0.6, 13, "VLO vertical speeds of the state grid.", "m/s"
+    )
+    speeds: Axis | None = param(
+        "VLO forward speeds of the state grid; absent: the fixed-energy reduction to "
+        "(height, vertical speed) at the VLO energy of (vlo_height, vlo_speed, dy = 0) "
+        "(a lossless walker only).",
+        AxisOf(_POS),
+        None,
+        unit="m/s",
+    )
+    angles: Axis = _axis(
+        Number(0.0, 1.5707963267948966, low_open=True, high_open=True),
+        0.1,
+        0.45,
+        15,
+        "Touchdown angles from the vertical (actions).",
+        "rad",
+    )
+    energy_height: float = param("VLO height that fixes the energy level.", _POS, 0.98, unit="m")
+    energy_speed: float = param("VLO speed that fixes the energy level.", _POS, 1.0, unit="m/s")
+
+    def check_model(self, model: Any) -> Any:
+        if self.speeds is None and model.damping != 0:
+            # A damped walker loses energy every step: one energy level is not invariant.
+            yield (
+                ("speeds",),
+                "is needed for a damped walker (the energy reduction is lossless only)",
+            )
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
 class RegionOfAttractionOptions(_Distributed):
     """``[study] type = "region_of_attraction"``: a closed loop from every grid apex."""
 
@@ -126,6 +172,61 @@ def _apex(y: float, v: float) -> EventState:
     return EventState(0.0, 0.0, float(y), float(v), 0.0)
 
 
+def _kernel_output(
+    tm: Any,
+    k: Any,
+    names: tuple[str, ...],
+    kind: str,
+    event: EventState,
+    unit: str,
+    extra: dict[str, Any],
+) -> StudyOutput:
+    """A kernel study's output: a row per grid state (its coordinates under ``names``),
+    the summary in results.json and on the summary line (``unit`` run per pair), the heat map."""
+    n_states = int(np.prod(tm.state_shape))
+    states = []
+    for s in range(n_states):
+        flat = np.unravel_index(s, tm.state_shape)
+        states.append(
+            {
+                **dict(zip(names, tm.state(s), strict=True)),
+                "non_failing": bool(tm.non_failing[flat]),
+                "viable": bool(k.states[flat]),
+                "viable_actions": int(k.pairs[flat].sum()),
+            }
+        )
+    counts = Counter(str(x) for x in tm.status.ravel())
+    summary = {
+        "states": n_states,
+        "actions": len(tm.angles),
+        "non_failing_states": int(tm.non_failing.sum()),
+        "kernel_states": int(k.states.sum()),
+        "kernel_fraction": k.fraction,
+        "iterations": k.iterations,
+        "statuses": dict(sorted(counts.items())),
+        **extra.pop("summary", {}),
+    }
+    return StudyOutput(
+        "ok",
+        "",
+        kind,
+        [event],
+        [],
+        None,
+        [],
+        {  # printed by slipoc solve as the summary line
+            unit: int(sum(v for s, v in counts.items() if s != "infeasible_state")),
+            "kernel_states": summary["kernel_states"],
+            "non_failing_states": summary["non_failing_states"],
+            "states": n_states,
+            "iterations": k.iterations,
+        },
+        tables={"kernel": states},
+        figures={"kernel": kernel_figure(tm, k)},
+        extra={"summary": summary, **extra},
+    )
+
+
 def run_kernel(ctx: StudyContext) -> StudyOutput:
     """The transition map, its kernel, a table per state and per pair, the heat map."""
     o, leg = ctx.options, ctx.model
@@ -141,49 +242,47 @@ def run_kernel(ctx: StudyContext) -> StudyOutput:
         method=o.method,
         **_sweep_options(ctx, "sweep_transitions"),
     )
-    k = viability_kernel(tm)
-    n_states = int(np.prod(tm.state_shape))
-    states = []
-    for s in range(n_states):
-        y, v = tm.state(s)
-        flat = np.unravel_index(s, tm.state_shape)
-        states.append(
-            {
-                "apex_height": y,
-                "apex_speed": v,
-                "non_failing": bool(tm.non_failing[flat]),
-                "viable": bool(k.states[flat]),
-                "viable_actions": int(k.pairs[flat].sum()),
-            }
-        )
-    counts = Counter(str(x) for x in tm.status.ravel())
-    summary = {
-        "states": n_states,
-        "actions": len(th),
-        "non_failing_states": int(tm.non_failing.sum()),
-        "kernel_states": int(k.states.sum()),
-        "kernel_fraction": k.fraction,
-        "iterations": k.iterations,
-        "statuses": dict(sorted(counts.items())),
-    }
-    return StudyOutput(
-        "ok",
-        "",
+    return _kernel_output(
+        tm,
+        viability_kernel(tm),
+        ("apex_height", "apex_speed"),
         "apex",
-        [_apex(o.apex_height, o.apex_speed)],
-        [],
-        None,
-        [],
-        {  # printed by slipoc solve as the summary line
-            "strides": int(sum(v for s, v in counts.items() if s != "infeasible_state")),
-            "kernel_states": summary["kernel_states"],
-            "non_failing_states": summary["non_failing_states"],
-            "states": n_states,
-            "iterations": k.iterations,
+        _apex(o.apex_height, o.apex_speed),
+        "strides",
+        {"heights": ys.tolist(), "angles": th.tolist()},
+    )
+
+
+def run_walking_kernel(ctx: StudyContext) -> StudyOutput:
+    """The walking transition map, its kernel, a table per VLO state, the heat map."""
+    o, w = ctx.options, ctx.model
+    ys = o.heights.values(6 if ctx.small else None)
+    dys = o.vertical_speeds.values(7 if ctx.small else None)
+    th = o.angles.values(8 if ctx.small else None)
+    reduced = o.speeds is None
+    tm = walking_transition_map(
+        w,
+        ys,
+        th,
+        vertical_speeds=dys,
+        speeds=None if reduced else o.speeds.values(4 if ctx.small else None),
+        energy=w.vlo_energy(o.energy_height, o.energy_speed) if reduced else None,
+        method=o.method,
+        **_sweep_options(ctx, "sweep_transitions"),
+    )
+    return _kernel_output(
+        tm,
+        viability_kernel(tm),
+        ("vlo_height", "vlo_speed", "vlo_vertical_speed"),
+        "vlo",
+        EventState(0.0, 0.0, float(o.energy_height), float(o.energy_speed), 0.0),
+        "steps",
+        {
+            "summary": {"energy": tm.energy},
+            "heights": ys.tolist(),
+            "vertical_speeds": dys.tolist(),
+            "angles": th.tolist(),
         },
-        tables={"kernel": states},
-        figures={"kernel": kernel_figure(tm, k)},
-        extra={"summary": summary, "heights": ys.tolist(), "angles": th.tolist()},
     )
 
 
@@ -244,6 +343,15 @@ register(
         ViabilityKernelOptions,
         run_kernel,
         "the state-action transition map and viability kernel of the running SLIP",
+    )
+)
+register(
+    StudyType(
+        "walking_viability_kernel",
+        ("bslip",),
+        WalkingViabilityKernelOptions,
+        run_walking_kernel,
+        "the VLO state-action transition map and viability kernel of the walking B-SLIP",
     )
 )
 register(

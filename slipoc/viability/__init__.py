@@ -1,8 +1,10 @@
-"""Viability kernels and regions of attraction of the running SLIP, on a grid, at scale.
+"""Viability kernels and regions of attraction of the running and walking SLIP, at scale.
 
-:func:`transition_map` and :func:`viability_kernel` (Heim and Sproewitz 2019's
-state-action formulation, as in sheim/vibly), :func:`region_of_attraction` (a
-closed loop from every grid apex), and their figures. Every grid runs through
+:func:`transition_map` (the running SLIP's apex), :func:`walking_transition_map`
+(the walking B-SLIP's VLO, Shahbazi 2017) and :func:`viability_kernel` (Heim
+and Sproewitz 2019's state-action formulation, as in sheim/vibly),
+:func:`region_of_attraction` (a closed loop from every grid apex), and their
+figures. Every grid runs through
 :func:`slipoc.sim.sweep.sweep`: all local cores by default, a Dask cluster with
 ``scheduler=``, resumable in an ``out`` folder.
 """
@@ -10,7 +12,7 @@ closed loop from every grid apex), and their figures. Every grid runs through
 from __future__ import annotations
 
 from .attraction import CRITERIA, RegionOfAttraction, region_of_attraction, roa_row
-from .figures import heat_map, kernel_figure, roa_figure
+from .figures import heat_map, kernel_figure, roa_figure, walking_kernel_figure
 from .transition import (
     Kernel,
     TransitionMap,
@@ -20,6 +22,7 @@ from .transition import (
     transition_row,
     viability_kernel,
 )
+from .walking import WalkingTransitionMap, walking_transition_map, walking_transition_row
 
 __all__ = [
     "CRITERIA",
@@ -36,4 +39,8 @@ __all__ = [
     "transition_map",
     "transition_row",
     "viability_kernel",
+    "WalkingTransitionMap",
+    "walking_kernel_figure",
+    "walking_transition_map",
+    "walking_transition_row",
 ]

@@ -13,6 +13,7 @@ from matplotlib.figure import Figure
 
 from .attraction import RegionOfAttraction
 from .transition import Kernel, TransitionMap
+from .walking import WalkingTransitionMap
 
 
 def heat_map(
@@ -42,12 +43,18 @@ def heat_map(
     return fig
 
 
-def kernel_figure(tm: TransitionMap, kernel: Kernel, title: str = "") -> Figure:
+def kernel_figure(
+    tm: TransitionMap | WalkingTransitionMap, kernel: Kernel, title: str = ""
+) -> Figure:
     """The kernel over the state grid (2-D state) or over height x angle (reduced state).
 
     The colour is the number of viable actions per state (2-D) or the viable
     pairs (reduced); the white line is the kernel's (viable set's) boundary.
+    A walking map is drawn over VLO height x vertical speed
+    (:func:`walking_kernel_figure`).
     """
+    if isinstance(tm, WalkingTransitionMap):
+        return walking_kernel_figure(tm, kernel, title)
     deg = np.degrees(tm.angles)
     if tm.speeds is None:
         viable = kernel.pairs.astype(float) + (~tm.failed).astype(float)
@@ -73,6 +80,31 @@ def kernel_figure(tm: TransitionMap, kernel: Kernel, title: str = "") -> Figure:
     )
 
 
+def walking_kernel_figure(tm: WalkingTransitionMap, kernel: Kernel, title: str = "") -> Figure:
+    """The walking kernel over VLO height x vertical speed, its boundary in white.
+
+    Reduced state (one energy level): the colour is the number of viable
+    touchdown angles per VLO. Full state: the forward-speed axis is summed, so
+    the colour is the number of viable (speed, angle) pairs and the line bounds
+    the VLOs viable at some speed.
+    """
+    pairs = kernel.pairs.sum(axis=-1)
+    states = kernel.states
+    if tm.speeds is not None:  # (y, dx, dy): summed over dx
+        pairs, states = pairs.sum(axis=1), np.asarray(states.any(axis=1))
+    level = "" if tm.energy is None else f", E_v = {tm.energy:.1f} J"
+    return heat_map(
+        tm.heights,
+        tm.vertical_speeds,
+        pairs,
+        states,
+        xlabel="VLO height [m]",
+        ylabel="VLO vertical speed [m/s]",
+        label="viable touchdown angles",
+        title=title or f"walking viability kernel ({tm.method}{level})",
+    )
+
+
 def roa_figure(
     roa: RegionOfAttraction, title: str = "", mark: tuple[float, float] | None = None
 ) -> Figure:
@@ -90,4 +122,4 @@ def roa_figure(
     )
 
 
-__all__ = ["heat_map", "kernel_figure", "roa_figure"]
+__all__ = ["heat_map", "kernel_figure", "roa_figure", "walking_kernel_figure"]

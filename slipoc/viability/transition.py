@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from .._common import SpringLeg
 from ..errors import InvalidParameterError
 from ..sim.sweep import column, read_case, sweep
 from ..slip import SLIP
@@ -66,8 +67,8 @@ def _leg(m: float, k: float, l0: float, b: float, g: float) -> SLIP:
     return SLIP(m, k, l0, b, g)
 
 
-def leg_case(leg: SLIP) -> dict[str, float]:
-    """The leg's parameters (SI units) as the constant case columns of a sweep row."""
+def leg_case(leg: SpringLeg) -> dict[str, float]:
+    """The leg's (or walker's) parameters (SI units) as the constant case columns of a sweep row."""
     p = vars(leg)  # set by SpringLeg.__init__ through setattr, so read them by name
     return {k: float(p[k]) for k in ("m", "k", "l0", "b", "g")}
 
@@ -96,8 +97,34 @@ def _axis(name: str, values: Any) -> np.ndarray:
     return a
 
 
+class PairGrid:
+    """What a viability kernel reads of a transition map: each pair's status and next cell.
+
+    Shared by the running (:class:`TransitionMap`) and walking
+    (:class:`slipoc.viability.walking.WalkingTransitionMap`) maps; ``status`` and
+    ``next_index`` have the shape ``state_shape + (n_actions,)``.
+    """
+
+    status: np.ndarray
+    next_index: np.ndarray
+
+    @property
+    def state_shape(self) -> tuple[int, ...]:
+        return self.status.shape[:-1]
+
+    @property
+    def failed(self) -> np.ndarray:
+        """``Q_F``: the pairs whose stride or step did not complete."""
+        return self.status != "ok"
+
+    @property
+    def non_failing(self) -> np.ndarray:
+        """States with at least one action whose stride or step completes."""
+        return np.any(~self.failed, axis=-1)
+
+
 @dataclass(frozen=True)
-class TransitionMap:
+class TransitionMap(PairGrid):
     """``Q_map`` and ``Q_F`` on a state-action grid (vibly's names).
 
     Attributes
@@ -130,20 +157,6 @@ class TransitionMap:
     next_index: np.ndarray
     method: str
     mass_gravity: tuple[float, float]
-
-    @property
-    def state_shape(self) -> tuple[int, ...]:
-        return self.status.shape[:-1]
-
-    @property
-    def failed(self) -> np.ndarray:
-        """``Q_F``: the pairs whose stride did not complete."""
-        return self.status != "ok"
-
-    @property
-    def non_failing(self) -> np.ndarray:
-        """States with at least one action whose stride completes."""
-        return np.any(~self.failed, axis=-1)
 
     def state(self, flat: int) -> tuple[float, float]:
         """The apex (height [m], speed [m/s]) of the grid cell with flat index ``flat``."""
@@ -185,21 +198,11 @@ def transition_map(
     """
     if not isinstance(leg, SLIP):
         raise InvalidParameterError("leg", leg, "a slipoc.SLIP")
-    if method not in SLIP.METHODS:  # refused before any stride runs
-        raise InvalidParameterError("method", method, "one of " + ", ".join(SLIP.METHODS))
+    p = check_grid(leg, method, SLIP.METHODS, speeds, energy, "apex", "leg")
     ys = _axis("heights", heights)
     th = _axis("angles", angles)
-    if (speeds is None) == (energy is None):
-        raise InvalidParameterError(
-            "speeds", speeds, "either speeds (the apex speed axis) or energy, not both or neither"
-        )
-    p = leg_case(leg)
     mg = (p["m"], p["g"])
     if energy is not None:
-        if p["b"] != 0:
-            raise InvalidParameterError(
-                "energy", energy, "a lossless leg (b = 0): damping does not conserve energy"
-            )
         vs = None
         speed_of_state = np.array([apex_speed(float(energy), y, mg) for y in ys])
         state_y, state_v = ys, speed_of_state
@@ -209,25 +212,17 @@ def transition_map(
             raise InvalidParameterError("speeds", speeds, "apex speeds >= 0")
         yy, vv = np.meshgrid(ys, vs, indexing="ij")
         state_y, state_v = yy.ravel(), vv.ravel()
-    n_s, n_a = len(state_y), len(th)
-    feasible = np.isfinite(state_v)
-    if not feasible.any():
+    n_a = len(th)
+    if not np.isfinite(state_v).any():
         raise InvalidParameterError("energy", energy, "an energy above m g y at some grid height")
-    # Only the pairs with an apex on the energy level are run.
-    si = np.repeat(np.flatnonzero(feasible), n_a)
-    ai = np.tile(np.arange(n_a), int(feasible.sum()))
-    cases = {
-        **{k: np.full(len(si), v) for k, v in p.items()},
-        "apex_height": state_y[si],
-        "apex_speed": state_v[si],
-        "touchdown_angle": th[ai],
-    }
-    cols = run_grid(functools.partial(transition_row, method=method), cases, 500, sweep_options)
-    status = np.full((n_s, n_a), "infeasible_state", dtype=object)
-    nxt = np.full((n_s, n_a, 2), np.nan)
-    status[si, ai] = cols["status"].astype(object)
-    nxt[si, ai, 0] = cols["next_height"]
-    nxt[si, ai, 1] = cols["next_speed"]
+    status, nxt = run_pairs(
+        functools.partial(transition_row, method=method),
+        p,
+        {"apex_height": state_y, "apex_speed": state_v},
+        th,
+        ("next_height", "next_speed"),
+        sweep_options,
+    )
     index = _next_index(ys, vs, nxt)
     index[status != "ok"] = -1
     shape = (len(ys),) if vs is None else (len(ys), len(vs))
@@ -244,6 +239,70 @@ def transition_map(
     )
 
 
+def check_grid(
+    leg: SpringLeg,
+    method: str,
+    methods: tuple[str, ...],
+    speeds: Any,
+    energy: float | None,
+    section: str,
+    who: str,
+) -> dict[str, float]:
+    """The checks a transition map makes before any step runs; the leg's parameters.
+
+    ``method`` one of ``methods``; either ``speeds`` or ``energy``, and ``energy``
+    (the fixed-energy reduction) only for a lossless ``leg`` (``b = 0``).
+    """
+    if method not in methods:
+        raise InvalidParameterError("method", method, "one of " + ", ".join(methods))
+    if (speeds is None) == (energy is None):
+        raise InvalidParameterError(
+            "speeds",
+            speeds,
+            f"either speeds (the {section} speed axis) or energy, not both or neither",
+        )
+    p = leg_case(leg)
+    if energy is not None and p["b"] != 0:
+        raise InvalidParameterError(
+            "energy", energy, f"a lossless {who} (b = 0): damping does not conserve energy"
+        )
+    return p
+
+
+def run_pairs(
+    row: Any,
+    constants: dict[str, float],
+    states: dict[str, np.ndarray],
+    angles: np.ndarray,
+    next_keys: tuple[str, ...],
+    options: dict[str, Any],
+) -> tuple[np.ndarray, np.ndarray]:
+    """One ``row`` per (state, action) pair whose state columns are all finite, in one sweep.
+
+    ``states`` are the flat state columns (NaN marks a state the grid cannot
+    hold, such as a height above the energy level); those pairs get the status
+    ``"infeasible_state"`` and are not run. Returns ``status`` (n_states,
+    n_actions) and the next state (n_states, n_actions, len(next_keys)), NaN
+    where a pair was not run or failed.
+    """
+    n_s, n_a = len(next(iter(states.values()))), len(angles)
+    feasible = np.all([np.isfinite(v) for v in states.values()], axis=0)
+    si = np.repeat(np.flatnonzero(feasible), n_a)
+    ai = np.tile(np.arange(n_a), int(feasible.sum()))
+    cases = {
+        **{k: np.full(len(si), v) for k, v in constants.items()},
+        **{k: v[si] for k, v in states.items()},
+        "touchdown_angle": angles[ai],
+    }
+    cols = run_grid(row, cases, 500, options)
+    status = np.full((n_s, n_a), "infeasible_state", dtype=object)
+    nxt = np.full((n_s, n_a, len(next_keys)), np.nan)
+    status[si, ai] = cols["status"].astype(object)
+    for j, key in enumerate(next_keys):
+        nxt[si, ai, j] = cols[key]
+    return status, nxt
+
+
 def run_grid(row: Any, cases: dict, chunk_size: int, options: dict[str, Any]) -> dict:
     """:func:`slipoc.sim.sweep.sweep` with this package's defaults (quiet, ``chunk_size``)."""
     options = {"chunk_size": chunk_size, "progress": False, "unit": "strides", **options}
@@ -251,12 +310,20 @@ def run_grid(row: Any, cases: dict, chunk_size: int, options: dict[str, Any]) ->
 
 
 def _next_index(ys: np.ndarray, vs: np.ndarray | None, nxt: np.ndarray) -> np.ndarray:
-    """Flat grid index of each next state (-1 outside the grid or after a failure)."""
-    iy = nearest_cell(ys, nxt[..., 0])
-    if vs is None:
-        return iy
-    iv = nearest_cell(vs, nxt[..., 1])
-    return np.where((iy >= 0) & (iv >= 0), iy * len(vs) + iv, -1)
+    """Flat grid index of each next apex (-1 outside the grid or after a failure)."""
+    return cell_index([ys] if vs is None else [ys, vs], nxt)
+
+
+def cell_index(axes: list[np.ndarray], values: np.ndarray) -> np.ndarray:
+    """Flat index (C order over ``axes``) of the nearest grid cell of each point; -1 outside.
+
+    ``values[..., j]`` is the coordinate on ``axes[j]``; a point outside any
+    axis (:func:`nearest_cell`) is outside the grid.
+    """
+    idx = [nearest_cell(a, values[..., j]) for j, a in enumerate(axes)]
+    inside = np.all([i >= 0 for i in idx], axis=0)
+    flat = np.ravel_multi_index([np.where(inside, i, 0) for i in idx], [len(a) for a in axes])
+    return np.where(inside, flat, -1)
 
 
 @dataclass(frozen=True)
@@ -316,12 +383,14 @@ def viability_kernel(tm: TransitionMap, max_iter: int | None = None) -> Kernel:
 
 
 __all__ = [
+    "PairGrid",
     "TransitionMap",
     "Kernel",
     "transition_map",
     "viability_kernel",
     "transition_row",
     "nearest_cell",
+    "cell_index",
     "apex_speed",
     "leg_case",
     "CASE_KEYS",
