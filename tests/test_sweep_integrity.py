@@ -183,6 +183,22 @@ def test_a_resumed_sweep_returns_what_a_fresh_one_does(done):
         np.testing.assert_array_equal(got[k], ref[k])
 
 
+def test_every_column_kind_comes_back_from_a_chunk_as_it_went_in():
+    cols = {
+        "ok": np.array([True, False]),
+        "n": np.array([1, 2]),
+        "y": np.array([np.nan, 1.5]),
+        "why": np.array(["", "airborne"]),
+    }
+    back = sw.read_chunk(sw.chunk_bytes(cols, "fp", 10, 12), "fp", 10, 12)
+    for k, v in cols.items():
+        assert back[k].dtype == v.dtype, k
+        np.testing.assert_array_equal(back[k], v)
+    for fp, lo, hi in (("other", 10, 12), ("fp", 0, 2)):  # another sweep's or range's chunk
+        with pytest.raises(ValueError, match="not this sweep's chunk"):
+            sw.read_chunk(sw.chunk_bytes(cols, "fp", 10, 12), fp, lo, hi)
+
+
 def test_a_folder_of_npz_chunks_is_refused_by_name_then_recomputed_with_force(done):
     """A sweep folder of a slipoc before the Parquet format: a named error, nothing touched."""
     folder, ref = done
