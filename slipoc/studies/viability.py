@@ -92,8 +92,8 @@ class WalkingViabilityKernelOptions(_Distributed):
     method: str = param(
         "The step: exact, or Shahbazi 2017's maps um or pb.", Text(BSLIP.METHODS), "exact"
     )
-    heights: Axis = _axis(_POS, 0.9, 1.0, 11, "VLO heights of the state grid (<= l0).", "m")
-    vertical_speeds: Axis = _axis(
+    heights: Axis = axis(_POS, 0.9, 1.0, 11, "VLO heights of the state grid (<= l0).", "m")
+    vertical_speeds: Axis = axis(
         Number(-1e9, 1e9), -0.6, 0.6, 13, "VLO vertical speeds of the state grid.", "m/s"
     )
     speeds: Axis | None = param(
@@ -104,7 +104,7 @@ class WalkingViabilityKernelOptions(_Distributed):
         None,
         unit="m/s",
     )
-    angles: Axis = _axis(
+    angles: Axis = axis(
         Number(0.0, 1.5707963267948966, low_open=True, high_open=True),
         0.1,
         0.45,

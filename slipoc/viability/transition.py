@@ -346,7 +346,7 @@ class Kernel:
         return float(self.states.mean())
 
 
-def viability_kernel(tm: TransitionMap, max_iter: int | None = None) -> Kernel:
+def viability_kernel(tm: PairGrid, max_iter: int | None = None) -> Kernel:
     """Iterate ``S_V <- {s : exists a, not Q_F(s, a) and Q_map(s, a) in S_V}`` to its fixed point.
 
     Starts from the states with a non-failing action (Heim 2019's initial
