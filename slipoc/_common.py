@@ -5,13 +5,13 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 from scipy.optimize import brentq
 
 from .errors import InvalidParameterError
-from .results import EventState, Run  # Run: also importable from here
+from .results import EventState, Run, StepResult, StrideResult  # Run: also importable from here
 from .sim.engine import Tolerances
 from .validation import (
     as_finite_real,
@@ -45,6 +45,13 @@ class SpringLeg:
     ``atol`` in [1e-16, 1e-2] the exact integrator's tolerances.
     """
 
+    # Set (checked) by __init__'s loop over _PARAMETER_CHECKS.
+    m: float
+    k: float
+    l0: float
+    b: float
+    g: float
+
     def __init__(
         self,
         m: float,
@@ -56,7 +63,7 @@ class SpringLeg:
         collapse_length: float | None = None,
         rtol: float = 1e-10,
         atol: float = 1e-12,
-    ):
+    ) -> None:
         for name, value in (("m", m), ("k", k), ("l0", l0), ("b", b), ("g", g)):
             setattr(self, name, _PARAMETER_CHECKS[name](name, value))
         # The argument as given: replace() rebuilds the default (0.05 l0) for a new l0.
@@ -97,7 +104,7 @@ class SpringLeg:
                     "would make the leg a rigid strut, too stiff to integrate explicitly)",
                 )
 
-    def replace(self, **changes):
+    def replace(self, **changes: float) -> Self:
         """A copy with some of ``m, k, l0, b, g`` changed (tolerances kept).
 
         The copy is what the constructor gives for the same arguments with the
@@ -120,7 +127,7 @@ class SpringLeg:
         new.tolerances = self.tolerances  # also keeps dense_dt
         return new
 
-    def lossless(self):
+    def lossless(self) -> Self:
         """The same model without damping (the one neutral angles are defined on)."""
         return self.replace(b=0.0)
 
@@ -135,7 +142,11 @@ class ControlFailed(Exception):
     """A per-stride control raised or returned an unusable input (ends a run, not raised)."""
 
 
-def chain(n: int, start: EventState, advance, *, label: str, stop_on_failure: bool) -> Run:
+#: One stride or step of a run: ``advance(i, event) -> (result, inputs, end_event)``.
+Advance = Callable[[int, EventState], tuple[StrideResult | StepResult, dict[str, Any], EventState]]
+
+
+def chain(n: int, start: EventState, advance: Advance, *, label: str, stop_on_failure: bool) -> Run:
     """Chain ``n`` strides or steps from ``start``: the loop behind every ``simulate``.
 
     ``advance(i, event)`` runs the i-th stride from ``event`` (world frame) and
@@ -148,8 +159,12 @@ def chain(n: int, start: EventState, advance, *, label: str, stop_on_failure: bo
     exception is in ``run.error``.
     """
     n = check_count(f"n_{label}s", n)
-    event, events, results, inputs, offsets = start, [start], [], [], []
-    status, reason, error = "ok", "", None
+    event, events = start, [start]
+    results: list[StrideResult | StepResult] = []
+    inputs: list[dict[str, Any]] = []
+    offsets: list[tuple[float, float]] = []
+    status, reason = "ok", ""
+    error: Exception | None = None
     for i in range(n):
         try:
             res, used, end = advance(i, event)
@@ -217,7 +232,7 @@ def check_sequence(name: str, values: Any, n: int, label: str) -> list[float]:
     return [check_bounded(f"{name}[{i}]", v) for i, v in enumerate(list(values)[:n])]
 
 
-def check_control(control, n: int, label: str) -> None:
+def check_control(control: Any, n: int, label: str) -> None:
     """Refuse, before a run starts, a control that cannot supply ``n`` inputs."""
     if callable(control) or isinstance(control, dict):
         return
@@ -234,7 +249,9 @@ def check_control(control, n: int, label: str) -> None:
     check_real("control (touchdown angle)", control)
 
 
-def apply_control(control, i: int, state: EventState, default: dict[str, Any]) -> dict:
+def apply_control(
+    control: Any, i: int, state: EventState, default: dict[str, Any]
+) -> dict[str, Any]:
     """Normalise a per-stride control: a callable, a dict, a number or a sequence.
 
     Raises :class:`ControlFailed` when a callable control raises or any control
@@ -276,12 +293,12 @@ def apply_control(control, i: int, state: EventState, default: dict[str, Any]) -
     return merged
 
 
-def _user_code(name: str, f: Callable) -> Callable:
+def _user_code(name: str, f: Callable[..., Any]) -> Callable[..., Any]:
     """``f`` (a callable input a control gave, e.g. a stiffness update) with its
     exceptions turned into :class:`ControlFailed`: in a run they end it as
     ``control_failed``, keeping the strides finished before, like the control's own."""
 
-    def call(*args, **kwargs):
+    def call(*args: Any, **kwargs: Any) -> Any:
         try:
             return f(*args, **kwargs)
         except Exception as exc:  # user code: the run records why it stopped

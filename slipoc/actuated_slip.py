@@ -72,15 +72,19 @@ otherwise.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from numbers import Real
+from typing import Any
 
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
 
 from .errors import InvalidParameterError
 from .models import actuated as M
 from .sim import actuated as _sim
 from .sim.actuated import ActuatedRunResult, PiecewisePolynomial
+from .sim.actuated_laws import StanceView
 from .sim.actuated_states import (
     FlatInverse,
     FlatOutputs,
@@ -107,6 +111,11 @@ __all__ = [
     "ActuatedRunResult",
 ]
 
+#: A float array (the model's parameter vector, a state seed, polynomial coefficients).
+FloatArray = npt.NDArray[np.float64]
+#: A value a law computes: a float, or a casadi symbol when the law is traced.
+LawValue = float | ca.SX
+
 
 class PolynomialLaw(PiecewisePolynomial):
     """A control law piecewise polynomial in time, honoured exactly in ``"exact"`` mode.
@@ -132,7 +141,7 @@ class PolynomialLaw(PiecewisePolynomial):
     ([0.0, 0.1, 1.0], [0.0, 0.0], [0.02, 0.0])
     """
 
-    def __init__(self, parts, time: str = "absolute"):
+    def __init__(self, parts: Any, time: str = "absolute") -> None:
         from scipy.interpolate import BPoly, PPoly
 
         if isinstance(parts, BPoly):
@@ -146,8 +155,11 @@ class PolynomialLaw(PiecewisePolynomial):
         super().__init__([_pieces(q, BPoly, PPoly) for q in parts], time)
 
 
-def _pieces(q, BPoly, PPoly):
-    """``(breaks, ascending coefficients per piece, extrapolate)`` of one input."""
+def _pieces(q: Any, BPoly: Any, PPoly: Any) -> tuple[FloatArray, list[FloatArray], bool]:
+    """``(breaks, ascending coefficients per piece, extrapolate)`` of one input.
+
+    ``BPoly``, ``PPoly``: the scipy classes (imported by the caller, untyped).
+    """
     if isinstance(q, BPoly):
         q = PPoly.from_bernstein_basis(q)
     if isinstance(q, PPoly):
@@ -177,7 +189,7 @@ def _pieces(q, BPoly, PPoly):
     return np.array([-math.inf, math.inf]), [c], True
 
 
-def _poly_like(v) -> bool:
+def _poly_like(v: object) -> bool:
     from scipy.interpolate import BPoly, PPoly
 
     return (
@@ -187,7 +199,7 @@ def _poly_like(v) -> bool:
     )
 
 
-def _law(kind: str, spec):
+def _law(kind: str, spec: Any) -> PiecewisePolynomial | Callable[..., Any]:
     """Normalise one part of the control into a PolynomialLaw or a callable."""
     n = 2 if kind == "stance" else 1
     if spec is None:
@@ -255,7 +267,7 @@ class ActuatedSLIP:
         swing_clearance: bool = True,
         rtol: float = 1e-10,
         atol: float = 1e-12,
-    ):
+    ) -> None:
         self.m = check_positive("m", m)
         self.k = check_positive("k", k)
         self.l0 = check_positive("l0", l0)
@@ -286,14 +298,14 @@ class ActuatedSLIP:
         return np.array([self.m, self.k, self.l0, self.g])
 
     @staticmethod
-    def functions():
+    def functions() -> dict[str, ca.Function]:
         """The model's casadi Functions (:func:`slipoc.models.actuated.functions`)."""
         return M.functions()
 
     # -- maps --------------------------------------------------------------
     # Every map takes its state through _stance/_flight/_flat (one check of the
     # documented domains) and returns through _finite (no inf or NaN from an overflow).
-    def flat_from_state(self, state: StanceState, u=(0.0, 0.0)) -> FlatOutputs:
+    def flat_from_state(self, state: StanceState, u: npt.ArrayLike = (0.0, 0.0)) -> FlatOutputs:
         """Chen 2020 (6): flat outputs of a stance state under inputs ``u = (u1, u2)``.
 
         Raises :class:`~slipoc.errors.InvalidParameterError` for a state outside
@@ -354,7 +366,7 @@ class ActuatedSLIP:
             float(M.theta_to_slipoc(float(xf[4]))),
         )
 
-    def energy(self, state: StanceState | FlightState, u=(0.0, 0.0)) -> float:
+    def energy(self, state: StanceState | FlightState, u: npt.ArrayLike = (0.0, 0.0)) -> float:
         """Mechanical energy [J]; in stance with the spring term ``k/2 (l0 + u1 - l)^2``.
 
         ``u`` (two finite numbers) is read in stance only.
@@ -370,7 +382,9 @@ class ActuatedSLIP:
             raise InvalidParameterError("state", state, "a StanceState or a FlightState")
         return float(check_finite("energy", state, np.asarray(e).ravel())[0])
 
-    def flat_plan(self, y1, y2, t0: float | None = None):
+    def flat_plan(
+        self, y1: npt.ArrayLike, y2: npt.ArrayLike, t0: float | None = None
+    ) -> Callable[[LawValue, StanceView], tuple[LawValue, LawValue]]:
         """A stance law tracking polynomial flat outputs, Chen 2020 (12) with (7)-(8).
 
         ``y1, y2``: ascending power-series coefficients (at least one finite
@@ -387,13 +401,13 @@ class ActuatedSLIP:
         ]
         F, p = M.functions()["state_from_flat"], self.params
 
-        def horner(coef, tau):
-            acc = 0.0
+        def horner(coef: FloatArray, tau: LawValue) -> LawValue:
+            acc: LawValue = 0.0
             for a in coef[::-1]:
                 acc = acc * tau + float(a)
             return acc
 
-        def law(t, s):
+        def law(t: LawValue, s: StanceView) -> tuple[LawValue, LawValue]:
             tau = s.t_phase if t0 is None else t - t0
             y, yd, ydd = ([horner(d[j][i], tau) for j in range(2)] for i in range(3))
             u = F(_cat(y), _cat(yd), _cat(ydd), p)[1]
@@ -404,13 +418,13 @@ class ActuatedSLIP:
     # -- simulation ----------------------------------------------------------
     def simulate(
         self,
-        initial_state,
-        control=None,
+        initial_state: FlightState | StanceState | dict[str, float],
+        control: Any = None,
         t_final: float = 10.0,
         *,
         mode: str = "exact",
         control_period: float = 1e-3,
-        stance_time=None,
+        stance_time: float | Callable[..., float] | None = None,
         takeoff: str | None = None,
         dense: bool = False,
         stop_at: str | None = None,
@@ -521,7 +535,7 @@ class ActuatedSLIP:
             swing_clearance=self.swing_clearance,
         )
 
-    def _initial(self, s):
+    def _initial(self, s: Any) -> tuple[str, FloatArray, float]:
         if isinstance(s, dict):
             s = state_from_dict(s)
         if isinstance(s, StanceState):
@@ -532,7 +546,7 @@ class ActuatedSLIP:
         raise InvalidParameterError("initial_state", s, "a FlightState, a StanceState or a dict")
 
     @staticmethod
-    def _split(control):
+    def _split(control: Any) -> tuple[Any, Any, Any]:
         if control is None:
             return None, None, None
         if isinstance(control, dict):
@@ -555,5 +569,5 @@ class ActuatedSLIP:
         )
 
 
-def _cat(vals):
+def _cat(vals: Sequence[LawValue]) -> ca.SX:
     return ca.vertcat(*vals)

@@ -24,15 +24,17 @@ import shutil
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+from matplotlib.artist import Artist
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .errors import InvalidParameterError, OutputConflictError
 from .plotting import LEG, PATH, dense_world_samples, draw_ground, feet_of, is_walking
-from .results import EventState
+from .results import EventState, Run, StrideResult
 
 __all__ = ["animate", "frame_geometry", "FrameGeometry", "WRITERS"]
 
@@ -56,7 +58,7 @@ def _frames(t: np.ndarray, fps: float, speed: float, max_frames: int) -> np.ndar
     return t[0] + np.arange(max(n, 2)) * (span / max(n - 1, 1))
 
 
-def _planned_xy(planned) -> tuple[np.ndarray, np.ndarray] | None:
+def _planned_xy(planned: Any) -> tuple[np.ndarray, np.ndarray] | None:
     """(x, y) of a plan: a Run (its dense path, else its events) or a sequence of events."""
     if planned is None:
         return None
@@ -73,8 +75,8 @@ def _planned_xy(planned) -> tuple[np.ndarray, np.ndarray] | None:
     return np.array([e.x for e in pts]), np.array([e.y for e in pts])
 
 
-def _check_footholds(footholds) -> list[tuple[float, float]]:
-    out = []
+def _check_footholds(footholds: Any) -> list[tuple[float, float]]:
+    out: list[tuple[float, float]] = []
     for item in footholds or ():
         try:
             lo, hi = (float(v) for v in item)
@@ -104,7 +106,7 @@ class FrameGeometry:
     index: int
 
 
-def frame_geometry(run, dense: dict, t: float) -> FrameGeometry:
+def frame_geometry(run: Run, dense: dict[str, np.ndarray], t: float) -> FrameGeometry:
     """The frame at time ``t`` [s] of ``run`` (``dense``: its world-frame samples).
 
     The sample at or before ``t`` is shown (no interpolation across an event).
@@ -128,7 +130,8 @@ def frame_geometry(run, dense: dict, t: float) -> FrameGeometry:
         contact.append(feet["stance"])
     swing = None
     angle = None if walking else run.inputs[i].get("touchdown_angle")
-    if not contact and angle is not None and math.isfinite(angle):
+    # (angle is None for walking: the swing leg is the running SLIP's, a StrideResult's.)
+    if not contact and angle is not None and math.isfinite(angle) and isinstance(res, StrideResult):
         td = res.touchdown  # the leg's rest length: foot to mass at touchdown
         l0 = math.hypot(td.x - res.foot_x, td.y - res.foot_y) if td is not None else 1.0
         swing = ((x, y), (x + l0 * math.sin(angle), y - l0 * math.cos(angle)))
@@ -138,10 +141,10 @@ def frame_geometry(run, dense: dict, t: float) -> FrameGeometry:
 
 
 def animate(
-    run,
-    path: str | os.PathLike,
+    run: Run,
+    path: str | os.PathLike[str],
     *,
-    planned=None,
+    planned: Any = None,
     footholds: Sequence[tuple[float, float]] | None = None,
     fps: float = 25.0,
     speed: float = 0.5,
@@ -234,7 +237,7 @@ def animate(
     clock = ax.text(0.01, 0.95, "", transform=ax.transAxes, va="top", fontsize=8)
     ax.legend(loc="upper right", fontsize=7, frameon=False)
 
-    def draw(k: int):
+    def draw(k: int) -> list[Artist]:
         g = frame_geometry(run, dense, times[k])
         for line, leg in zip(legs, list(g.legs) + [None] * (2 - len(g.legs)), strict=True):
             line.set_data(
@@ -251,7 +254,13 @@ def animate(
         return [*legs, swing, mass, trail, clock]
 
     anim = FuncAnimation(fig, draw, frames=len(times), blit=False)
-    writer = PillowWriter(fps=fps) if suffix == ".gif" else FFMpegWriter(fps=fps)
+    # matplotlib's stubs say fps: int, but its writers take any positive number (PillowWriter
+    # 1000 / fps ms per frame, ffmpeg -r str(fps); matplotlib itself passes 1000. / interval).
+    writer = (
+        PillowWriter(fps=fps)  # type: ignore[arg-type]
+        if suffix == ".gif"
+        else FFMpegWriter(fps=fps)  # type: ignore[arg-type]
+    )
     fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=suffix, dir=target.parent)
     os.close(fd)
     try:

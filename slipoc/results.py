@@ -10,9 +10,9 @@ a ``status`` from :data:`STATUSES` and a human-readable ``reason``.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -70,7 +70,7 @@ class EventState:
     dy: float
     extra: Mapping[str, float] = field(default_factory=dict)
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> float:
         if name == "extra" or name.startswith("__"):
             raise AttributeError(name)
         try:
@@ -218,7 +218,7 @@ class StrideResult:
         if missing:
             return [f"missing {', '.join(missing)}"]
         bad = _finite_event_problems(ev) + _time_order_problems(ev)
-        td = self.touchdown
+        td = ev["touchdown"]
         hop = td.dx == 0.0 and self.inputs.get("touchdown_angle") == 0.0
         if td.dx < 0.0:
             bad.append(f"dx = {td.dx:.6g} m/s < 0 at touchdown")
@@ -226,8 +226,8 @@ class StrideResult:
             dx = ev[name].dx
             if (abs(dx) > 1e-12) if hop else not dx > 0.0:
                 bad.append(f"dx = {dx:.6g} m/s at {name} ({'a vertical hop' if hop else '<= 0'})")
-        if not self.liftoff.dy > 0.0:
-            bad.append(f"dy = {self.liftoff.dy:.6g} m/s <= 0 at liftoff")
+        if not ev["liftoff"].dy > 0.0:
+            bad.append(f"dy = {ev['liftoff'].dy:.6g} m/s <= 0 at liftoff")
         r_td = td.extra.get("r")
         if r_td is not None and r_td > l0 * (1 + 1e-9):
             bad.append(f"leg length {r_td:.9g} m > l0 = {l0:g} m at touchdown")
@@ -304,7 +304,7 @@ class StepResult:
         bad = _finite_event_problems(ev) + _time_order_problems(main)
         bad += [f"dx = {e.dx:.6g} m/s <= 0 at {n}" for n, e in ev.items() if not e.dx > 0.0]
         for leg in ("l_h", "l_f"):
-            length = self.touchdown.extra.get(leg)
+            length = ev["touchdown"].extra.get(leg)
             if length is not None and length > l0 * (1 + 1e-9):
                 bad.append(f"{leg} = {length:.9g} m > l0 = {l0:g} m at touchdown")
         if not self.x_hind < self.x_fore:
@@ -342,7 +342,7 @@ class Run:
 
     status: str
     reason: str
-    results: list
+    results: list[StrideResult | StepResult]
     events: list[EventState]
     inputs: list[dict[str, float]]
     offsets: list[tuple[float, float]] = field(default_factory=list)  # (t, x) of each start
@@ -365,7 +365,11 @@ class Run:
         return sum(r.ok for r in self.results)
 
 
-def checked(result, l0: float):
+#: A stride or step result (what :func:`checked` takes and gives back).
+_Result = TypeVar("_Result", StrideResult, StepResult)
+
+
+def checked(result: _Result, l0: float) -> _Result:
     """``result`` with an ``ok`` that breaks an invariant turned into ``invalid_result``.
 
     The last step of every public stride and step, so that an ``ok`` never hides
@@ -379,7 +383,7 @@ def checked(result, l0: float):
     return result
 
 
-def numeric_input_keys(inputs) -> list[str]:
+def numeric_input_keys(inputs: Sequence[Mapping[str, Any]]) -> list[str]:
     keys = list(dict.fromkeys(k for u in inputs for k in u))
     return [
         k

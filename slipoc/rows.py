@@ -18,10 +18,11 @@ in :mod:`slipoc.sim.sweep`::
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from .bslip import BSLIP
+from .results import EventState
 from .sim.sweep import read_case
 from .slip import SLIP
 
@@ -30,14 +31,16 @@ _STRIDE_KEYS = ("m", "k", "l0", "b", "apex_height", "apex_speed", "touchdown_ang
 _STRIDE_OPTIONS = ("decompression_stiffness", "liftoff_length", "ground_height")
 
 
-def _flatten_event(prefix: str, ev, row: dict, extras=()) -> None:
+def _flatten_event(
+    prefix: str, ev: EventState | None, row: dict[str, float | str], extras: Sequence[str] = ()
+) -> None:
     for f in _EVENT_FIELDS:
         row[f"{prefix}_{f}"] = math.nan if ev is None else getattr(ev, f)
     for f in extras:
         row[f"{prefix}_{f}"] = math.nan if ev is None else ev.extra.get(f, math.nan)
 
 
-def stride_row(case: Mapping[str, float]) -> dict:
+def stride_row(case: Mapping[str, float]) -> dict[str, float | str]:
     """One exact SLIP stride as a flat row.
 
     Case keys: ``m, k, l0, b, apex_height, apex_speed, touchdown_angle`` and
@@ -53,7 +56,7 @@ def stride_row(case: Mapping[str, float]) -> dict:
         if key in case and not (isinstance(case[key], float) and math.isnan(case[key])):
             opt[key] = case[key]
     s = leg.stride(case["apex_height"], case["apex_speed"], case["touchdown_angle"], **opt)
-    row = {
+    row: dict[str, float | str] = {
         "status": s.status,
         "liftoff_reason": s.liftoff_reason,
         "stance_time": s.stance_time,
@@ -72,7 +75,7 @@ def stride_row(case: Mapping[str, float]) -> dict:
     return row
 
 
-def step_row(case: Mapping[str, float]) -> dict:
+def step_row(case: Mapping[str, float]) -> dict[str, float | str]:
     """One exact B-SLIP walking step as a flat row.
 
     Case keys: ``m, k, l0, b, vlo_height, vlo_speed, touchdown_angle`` and
@@ -91,7 +94,11 @@ def step_row(case: Mapping[str, float]) -> dict:
         case["touchdown_angle"],
         case.get("vlo_vertical_speed", 0.0),
     )
-    row = {"status": s.status, "failure_phase": s.failure_phase or "", "x_fore": s.x_fore}
+    row: dict[str, float | str] = {
+        "status": s.status,
+        "failure_phase": s.failure_phase or "",
+        "x_fore": s.x_fore,
+    }
     legs = ("l_h", "ldot_h", "l_f", "ldot_f", "r_mid", "rdot_mid", "theta_mid", "E")
     for name in ("touchdown", "virtual_bottom", "midpoint", "liftoff", "vlo_next"):
         _flatten_event(name, getattr(s, name), row, legs)

@@ -13,8 +13,15 @@ own ``Data``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
+
+#: A float64 buffer (an input or output of the Function).
+FloatArray = npt.NDArray[np.float64]
 
 
 class FastCall:
@@ -46,7 +53,7 @@ class FastCall:
 
     __slots__ = ("function", "_buf", "_trigger", "inputs", "outputs", "_in_ix", "_out_ix")
 
-    def __init__(self, f: ca.Function, *, compiled: bool = False):
+    def __init__(self, f: ca.Function, *, compiled: bool = False) -> None:
         if compiled:
             from .compile import compile_function
 
@@ -55,36 +62,39 @@ class FastCall:
         self._buf, self._trigger = f.buffer()
         self.inputs = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
         self.outputs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+        # casadi 3.8's stub gives set_arg/set_res a third argument (the size in bytes)
+        # that its wrapper refuses: the documented two-argument call, read untyped.
+        buf: Any = self._buf
         for i, a in enumerate(self.inputs):
-            self._buf.set_arg(i, memoryview(a))
+            buf.set_arg(i, a.data)  # a.data: the memoryview of the array
         for i, a in enumerate(self.outputs):
-            self._buf.set_res(i, memoryview(a))
+            buf.set_res(i, a.data)
         self._in_ix = {n: i for i, n in enumerate(f.name_in())}
         self._out_ix = {n: i for i, n in enumerate(f.name_out())}
 
-    def __call__(self, *args):
+    def __call__(self, *args: npt.ArrayLike) -> list[FloatArray]:
         for dst, src in zip(self.inputs, args, strict=False):
             dst[:] = src
         self._trigger()
         return self.outputs
 
-    def call_inplace(self):
+    def call_inplace(self) -> list[FloatArray]:
         """Evaluate with whatever is in ``self.inputs`` (filled by the caller)."""
         self._trigger()
         return self.outputs
 
-    def _view(self, arrays, i, rows, cols):
+    def _view(self, arrays: Sequence[FloatArray], i: int, rows: int, cols: int) -> FloatArray:
         a = arrays[i]
         # Dense arguments reshape to their matrix as a view (casadi is column-major).
         return a.reshape((rows, cols), order="F") if cols > 1 and a.size == rows * cols else a
 
-    def input(self, name: str) -> np.ndarray:
+    def input(self, name: str) -> FloatArray:
         """The preallocated input array ``name`` (a view: write into it)."""
         i = self._in_ix[name]
         f = self.function
         return self._view(self.inputs, i, f.size1_in(i), f.size2_in(i))
 
-    def output(self, name: str) -> np.ndarray:
+    def output(self, name: str) -> FloatArray:
         """The output array ``name`` of the last call, matrix-shaped when dense (a view)."""
         i = self._out_ix[name]
         f = self.function

@@ -24,9 +24,16 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, TextIO
+
+if TYPE_CHECKING:
+    from .library import Library
 
 
-def add_subparser(subparsers) -> argparse.ArgumentParser:
+def add_subparser(
+    subparsers: argparse._SubParsersAction[argparse.ArgumentParser],
+) -> argparse.ArgumentParser:
     """Add ``codegen`` to ``subparsers`` (an ``add_subparsers()`` result) and return it."""
     p = subparsers.add_parser(
         "codegen",
@@ -65,7 +72,7 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _list(out) -> int:
+def _list(out: TextIO) -> int:
     from . import catalog
 
     width = max(len(n) for n in catalog.names())
@@ -80,7 +87,7 @@ def _list(out) -> int:
     return 0
 
 
-def _check(lib, calls: int, out) -> int:
+def _check(lib: Library, calls: int, out: TextIO) -> int:
     """Build, run and compare with expected.txt; 0 when every value agrees to 1e-12."""
     import numpy as np
 
@@ -108,7 +115,7 @@ def _check(lib, calls: int, out) -> int:
     return 0 if ok else 2
 
 
-def run(args, out=None) -> int:
+def run(args: argparse.Namespace, out: TextIO | None = None) -> int:
     """Run ``slipoc codegen`` with parsed ``args``; returns the exit code.
 
     The files are generated (and with ``--build`` built and checked) in the
@@ -180,7 +187,7 @@ def run(args, out=None) -> int:
     return 0
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Standalone entry point (``python -m slipoc.export.command codegen ...``)."""
     parser = argparse.ArgumentParser(prog="slipoc")
     sub = parser.add_subparsers(dest="command", required=True)

@@ -23,18 +23,28 @@ The C interface is dense and column-major throughout (the catalog densifies).
 
 from __future__ import annotations
 
+import os
 import pathlib
 import re
 import subprocess
 import textwrap
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
 
 from ..codegen.compile import compiler, generate_source
 from ..codegen.units import describe
 from . import catalog
+
+#: Flat float arrays (a Function's inputs or outputs, column-major).
+FloatArray = npt.NDArray[np.float64]
+
+#: The casadi version, named in the generated headers. casadi sets ``__version__`` when
+#: imported; its stubs do not declare it (older casadi has no stubs: then unused).
+_CASADI_VERSION: str = ca.__version__  # type: ignore[attr-defined, unused-ignore]
 
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -112,7 +122,7 @@ def wrapper_header(name: str) -> str:
         [f"  d->arg[{i}] = d->in.{f.name_in(i)};" for i in range(f.n_in())]
         + [f"  d->res[{i}] = d->out.{f.name_out(i)};" for i in range(f.n_out())]
     )
-    return f"""/* {name}_rt.h: allocation-free calls of {name} (slipoc, casadi {ca.__version__}).
+    return f"""/* {name}_rt.h: allocation-free calls of {name} (slipoc, casadi {_CASADI_VERSION}).
  *
  * {e.summary}.
  *
@@ -352,7 +362,7 @@ target_link_libraries({lib}_example PRIVATE {lib})
 """
 
 
-def inputs_text(names: list[str], values: dict[str, list] | None = None) -> str:
+def inputs_text(names: list[str], values: dict[str, Sequence[npt.ArrayLike]] | None = None) -> str:
     """An INPUTS file for ``example``: per Function, every input's values in order."""
     lines = []
     for n in names:
@@ -365,7 +375,7 @@ def inputs_text(names: list[str], values: dict[str, list] | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def evaluate(name: str, inputs) -> dict[str, np.ndarray]:
+def evaluate(name: str, inputs: Sequence[npt.ArrayLike]) -> dict[str, FloatArray]:
     """The interpreted Function's outputs at ``inputs``, flat column-major, by name."""
     f = catalog.get(name)
     out = f.call(
@@ -377,7 +387,9 @@ def evaluate(name: str, inputs) -> dict[str, np.ndarray]:
     return {f.name_out(i): np.array(o).ravel(order="F") for i, o in enumerate(out)}
 
 
-def write_library(names, out, *, lib_name: str = "slipoc_gen") -> Library:
+def write_library(
+    names: Iterable[str], out: str | os.PathLike[str], *, lib_name: str = "slipoc_gen"
+) -> Library:
     """Write the C library of catalog Functions ``names`` into the folder ``out``.
 
     Returns a :class:`Library`; build it with ``make`` (or CMake) in ``out``.
@@ -415,7 +427,9 @@ def write_library(names, out, *, lib_name: str = "slipoc_gen") -> Library:
     return lib
 
 
-def build(out, target: str = "all", *, cc: str | None = None) -> subprocess.CompletedProcess:
+def build(
+    out: str | os.PathLike[str], target: str = "all", *, cc: str | None = None
+) -> subprocess.CompletedProcess[str]:
     """Run ``make target`` in ``out`` with slipoc's compiler (raises on failure)."""
     cc = cc or compiler()
     if cc is None:
@@ -425,9 +439,11 @@ def build(out, target: str = "all", *, cc: str | None = None) -> subprocess.Comp
     )
 
 
-def parse_example_output(text: str):
+def parse_example_output(
+    text: str,
+) -> tuple[dict[str, dict[str, FloatArray]], dict[str, float]]:
     """``({function: {output: values}}, {function: ns_per_call})`` from ``example``'s stdout."""
-    outs: dict[str, dict[str, list]] = {}
+    outs: dict[str, dict[str, list[float]]] = {}
     times: dict[str, float] = {}
     for line in text.splitlines():
         parts = line.split()
@@ -439,7 +455,9 @@ def parse_example_output(text: str):
     return ({f: {k: np.array(v) for k, v in d.items()} for f, d in outs.items()}, times)
 
 
-def run_example(out, n_calls: int = 1, inputs: str | None = None):
+def run_example(
+    out: str | os.PathLike[str], n_calls: int = 1, inputs: str | None = None
+) -> tuple[dict[str, dict[str, FloatArray]], dict[str, float]]:
     """Run the built example (``inputs`` a file name) and parse its output."""
     # Absolute: the program runs with cwd=out, where a relative path would not resolve.
     args = [str((pathlib.Path(out) / "example").resolve()), str(n_calls)] + (
