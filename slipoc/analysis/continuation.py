@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,6 +32,12 @@ from ..errors import InvalidParameterError
 from ..validation import check_positive, check_real
 from .floquet import UNIT_MARGIN, FixedPoint, reduced_derivative, speed_at
 from .returnmap import ReturnMap, check_parameter
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+#: ``(G, J, multipliers)`` of one evaluation, scaled (:meth:`_Problem.evaluate`).
+Linearisation = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 #: How a branch ends: ``reason`` gives the details.
 END_STATUSES = ("max_points", "reached_bound", "left_domain", "step_too_small")
@@ -110,13 +117,15 @@ class Branch:
     def __len__(self) -> int:
         return len(self.values)
 
-    def plot(self, *, degrees: bool | None = None):
+    def plot(self, *, degrees: bool | None = None) -> Figure:
         """Apex height and multiplier moduli along the branch (:func:`plot_branches`)."""
         title = f"{self.method}: {len(self)} periodic gaits, ended {self.status}"
         return plot_branches([self], degrees=degrees, title=title)
 
 
-def plot_branches(branches: list[Branch], *, degrees: bool | None = None, title: str = ""):
+def plot_branches(
+    branches: list[Branch], *, degrees: bool | None = None, title: str = ""
+) -> Figure:
     """Branches of one parameter on one matplotlib Figure (no pyplot).
 
     Apex height (top) and the largest multiplier modulus (bottom): stable
@@ -131,7 +140,7 @@ def plot_branches(branches: list[Branch], *, degrees: bool | None = None, title:
     ax_y, ax_m = fig.subplots(2, 1, sharex=True)
     labels: set[str] = set()
 
-    def once(label):
+    def once(label: str) -> str | None:
         new = label not in labels
         labels.add(label)
         return label if new else None
@@ -171,7 +180,7 @@ def plot_branches(branches: list[Branch], *, degrees: bool | None = None, title:
 class _Problem:
     """``G(z)`` and ``J(z)`` in scaled variables, for the reduced or the 2-D map."""
 
-    def __init__(self, rm: ReturnMap, parameter: str, start: FixedPoint, scale: float):
+    def __init__(self, rm: ReturnMap, parameter: str, start: FixedPoint, scale: float) -> None:
         self.rm, self.parameter, self.reduced = rm, parameter, start.reduced
         self.energy = start.energy
         self.along_energy = parameter == ENERGY  # the fixed-energy map at a varying energy
@@ -188,14 +197,14 @@ class _Problem:
         q = fp.energy if self.along_energy else fp.parameters[self.parameter]
         return np.array([*x, q]) / self.S
 
-    def apex(self, z) -> np.ndarray:
+    def apex(self, z: np.ndarray) -> np.ndarray:
         zp = z * self.S
         if self.reduced:
             energy = zp[-1] if self.along_energy else self.energy
             return np.array([zp[0], speed_at(self.rm, energy, zp[0])])
         return zp[: self.n]
 
-    def evaluate(self, z):
+    def evaluate(self, z: np.ndarray) -> Linearisation | None:
         """``(G, J, multipliers)`` scaled, or None (``self.reason`` says why)."""
         self.evaluations += 1
         zp = z * self.S
@@ -226,7 +235,9 @@ class _Problem:
         return G / Ss, (J * self.S[None, :]) / Ss[:, None], mult
 
 
-def _tangent(J, previous=None, direction=1.0):
+def _tangent(
+    J: np.ndarray, previous: np.ndarray | None = None, direction: float = 1.0
+) -> np.ndarray:
     t = np.linalg.svd(J)[2][-1]
     ref = previous if previous is not None else None
     if ref is not None:
@@ -329,7 +340,9 @@ def continue_branch(
     )  # fmt: skip
 
 
-def _correct(prob: _Problem, z_pred, t, tol, max_iter=8):
+def _correct(
+    prob: _Problem, z_pred: np.ndarray, t: np.ndarray, tol: float, max_iter: int = 8
+) -> tuple[np.ndarray, Linearisation, int] | None:
     """Newton on ``G(z) = 0, t . (z - z_pred) = 0``; None when it fails."""
     z = z_pred.copy()
     for it in range(1, max_iter + 1):

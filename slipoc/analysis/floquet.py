@@ -23,10 +23,12 @@ points are isolated and both eigenvalues of the 2-D map count.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any, overload
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import brentq
 
 from ..errors import InvalidParameterError
@@ -41,6 +43,11 @@ UNIT_MARGIN = 1e-9
 #: Largest |F(x) - x| [m, m/s] a fixed point may have to be reported ``"ok"``.
 FIXED_TOL = 1e-8
 
+#: Parameter changes for one evaluation (:meth:`ReturnMap.values`; None: k_d tied to k).
+Changes = Mapping[str, float | None]
+#: An apex ``(height, speed)``.
+Apex = Sequence[float] | npt.NDArray[np.float64]
+
 
 @dataclass
 class FixedPoint(PeriodicGait):
@@ -54,7 +61,7 @@ class FixedPoint(PeriodicGait):
     holds its single non-trivial multiplier); ``energy`` the system energy [J].
     """
 
-    parameters: dict = field(default_factory=dict)
+    parameters: dict[str, float | None] = field(default_factory=dict)
     reduced: bool = False
     energy: float = math.nan
     multipliers: np.ndarray = field(default_factory=lambda: np.full(1, np.nan))
@@ -65,7 +72,18 @@ class FixedPoint(PeriodicGait):
         return self.ok and bool(np.all(np.abs(self.multipliers) < 1 - UNIT_MARGIN))
 
 
-def _point(status, reason, rm, x, values, reduced, energy, resid=np.inf, A=None, mult=None):
+def _point(
+    status: str,
+    reason: str,
+    rm: ReturnMap,
+    x: Apex,
+    values: dict[str, Any],
+    reduced: bool,
+    energy: float,
+    resid: float = np.inf,
+    A: np.ndarray | None = None,
+    mult: np.ndarray | None = None,
+) -> FixedPoint:
     kd = values["decompression_stiffness"]
     inputs = {
         "touchdown_angle": values["touchdown_angle"],
@@ -79,14 +97,14 @@ def _point(status, reason, rm, x, values, reduced, energy, resid=np.inf, A=None,
     )  # fmt: skip
 
 
-def no_gait(rm: ReturnMap, status: str, reason: str, apex, energy: float) -> FixedPoint:
+def no_gait(rm: ReturnMap, status: str, reason: str, apex: Apex, energy: float) -> FixedPoint:
     """A :class:`FixedPoint` that records why there is none (``status`` is not ``"ok"``)."""
     if status == "ok":
         raise InvalidParameterError("status", status, "a failure status, not 'ok'")
     return _point(status, reason, rm, apex, rm.values(), is_lossless(rm), energy)
 
 
-def is_lossless(rm: ReturnMap, changes: Mapping | None = None) -> bool:
+def is_lossless(rm: ReturnMap, changes: Changes | None = None) -> bool:
     """No damping and no stiffness switch: the system energy is conserved."""
     v = rm.values(changes)
     kd = v["decompression_stiffness"]
@@ -100,14 +118,31 @@ def speed_at(rm: ReturnMap, energy: float, height: float) -> float:
     return math.sqrt(2 * kinetic / leg.m) if kinetic > 0 else math.nan
 
 
-def reduced_derivative(rm: ReturnMap, x, A: np.ndarray, P: np.ndarray | None = None):
+@overload
+def reduced_derivative(
+    rm: ReturnMap, x: Apex, A: np.ndarray, P: np.ndarray
+) -> tuple[float, np.ndarray]: ...
+@overload
+def reduced_derivative(
+    rm: ReturnMap, x: Apex, A: np.ndarray, P: None = None
+) -> tuple[float, None]: ...
+def reduced_derivative(
+    rm: ReturnMap, x: Apex, A: np.ndarray, P: np.ndarray | None = None
+) -> tuple[float, np.ndarray | None]:
     """``(df/dy, df/dq)`` of the fixed-energy height map from the 2-D Jacobians."""
     dv_dy = -rm.leg.g / x[1]
     d_dy = A[0, 0] + A[0, 1] * dv_dy
     return d_dy, (None if P is None else P[0])
 
 
-def _result(rm, val: MapValue, x, changes, reduced, energy) -> FixedPoint:
+def _result(
+    rm: ReturnMap,
+    val: MapValue,
+    x: np.ndarray,
+    changes: Changes | None,
+    reduced: bool,
+    energy: float,
+) -> FixedPoint:
     values = rm.values(changes)
     if not val.ok:
         return _point("failed", val.reason, rm, x, values, reduced, energy)
@@ -121,7 +156,9 @@ def _result(rm, val: MapValue, x, changes, reduced, energy) -> FixedPoint:
     return _point(status, reason, rm, x, values, reduced, energy, resid, val.A, mult)
 
 
-def height_window(rm: ReturnMap, energy: float, changes: Mapping | None = None):
+def height_window(
+    rm: ReturnMap, energy: float, changes: Changes | None = None
+) -> tuple[float, float]:
     """Apex heights [m] that can start a stride at ``energy``: above touchdown, with speed > 0."""
     leg, th = rm.leg, rm.values(changes)["touchdown_angle"]
     low = leg.l0 * math.cos(th)
@@ -130,7 +167,7 @@ def height_window(rm: ReturnMap, energy: float, changes: Mapping | None = None):
 
 
 def fixed_points_at_energy(
-    rm: ReturnMap, energy: float, changes: Mapping | None = None, *, n_scan: int = 40
+    rm: ReturnMap, energy: float, changes: Changes | None = None, *, n_scan: int = 40
 ) -> list[FixedPoint]:
     """Every fixed point of the lossless fixed-energy height map that a scan brackets.
 
@@ -155,7 +192,7 @@ def fixed_points_at_energy(
     s = np.concatenate([np.logspace(-7, -3, 9), np.linspace(0.0, 1.0, n_scan + 2)[1:-1] ** 2])
     ys = low + (high - low) * np.unique(s)
 
-    def g(y):
+    def g(y: float) -> float:
         v = speed_at(rm, energy, y)
         val = rm.next_apex((y, v), changes)
         return val.next[0] - y if val.ok else math.nan
@@ -169,13 +206,15 @@ def fixed_points_at_energy(
     return found
 
 
-def reduced_fixed_point(rm, energy, height, changes=None) -> FixedPoint:
+def reduced_fixed_point(
+    rm: ReturnMap, energy: float, height: float, changes: Changes | None = None
+) -> FixedPoint:
     """The fixed-energy map's fixed point at ``height`` (a root finder's), with its multiplier."""
     x = np.array([height, speed_at(rm, energy, height)])
     return _result(rm, rm(x, changes), x, changes, True, energy)
 
 
-def fixed_point(rm: ReturnMap, guess, changes: Mapping | None = None) -> FixedPoint:
+def fixed_point(rm: ReturnMap, guess: Apex, changes: Changes | None = None) -> FixedPoint:
     """The isolated fixed point of the 2-D map near ``guess`` = (height, speed).
 
     Newton's method of :func:`slipoc.periodic.fixed_point` on the leg with the
@@ -197,7 +236,7 @@ def fixed_point(rm: ReturnMap, guess, changes: Mapping | None = None) -> FixedPo
 
 
 def periodic_gait(
-    leg: SLIP, apex_height: float, apex_speed: float, method: str = "exact", **kwargs
+    leg: SLIP, apex_height: float, apex_speed: float, method: str = "exact", **kwargs: Any
 ) -> tuple[ReturnMap, FixedPoint]:
     """The inputs that make the apex ``(apex_height, apex_speed)`` periodic, as a family's start.
 

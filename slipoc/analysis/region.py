@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,9 @@ from ..slip import SLIP
 from ..validation import check_positive, check_real
 from .floquet import FixedPoint, fixed_points_at_energy, height_window, speed_at
 from .returnmap import ReturnMap
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Mass [kg], rest length [m], gravity [m/s^2] of Seyfarth 2002's runner.
 SEYFARTH_MODEL = {"m": 80.0, "l0": 1.0, "g": 9.81}
@@ -71,7 +75,7 @@ class StableRegion:
         with np.errstate(invalid="ignore"):
             return np.abs(self.multiplier) < 1.0
 
-    def plot(self):
+    def plot(self) -> Figure:
         """Heat map of |multiplier| with the stability boundary |multiplier| = 1 (a Figure)."""
         from matplotlib.figure import Figure
 

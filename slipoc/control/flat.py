@@ -40,17 +40,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import casadi as ca
 import numpy as np
 
 from .._deprecation import deprecated_alias
 from ..codegen import FastCall
+from ..errors import SolveError
 from ..models import actuated as M
-from ..ocp.flat_qp import FlatQPOptions, StanceQP
+from ..ocp.flat_qp import FlatQPOptions, StancePlan, StanceQP
 from ..options import Array, Count, Flag, Number, Refusals, Schema, Table, Text, documented, param
-from ..sim.actuated_laws import ScheduledLaw
-from .flight import FlightPlanner
+from ..sim.actuated import ActuatedRunResult
+from ..sim.actuated_laws import FlightView, ScheduledLaw, StanceView
+from .flight import FlightPlan, FlightPlanner
+
+if TYPE_CHECKING:
+    from ..actuated_slip import ActuatedSLIP, FlightState, StanceState
 
 __all__ = [
     "FlatControlOptions",
@@ -63,13 +69,26 @@ __all__ = [
     "seed003_touchdown",
 ]
 
+
+class Case(TypedDict):
+    """A model and its desired apex: m [kg], k [N/m], l0 [m], g [m/s^2], (height, speed)."""
+
+    m: float
+    k: float
+    l0: float
+    g: float
+    target_apex: tuple[float, float]
+
+
 #: Chen 2020 s.IV's case: mass [kg], stiffness [N/m], rest length [m], desired apex (m, m/s).
-CHEN2020 = {"m": 80.0, "k": 11000.0, "l0": 1.0, "g": 9.81, "target_apex": (1.02, 4.5)}
+CHEN2020: Case = {"m": 80.0, "k": 11000.0, "l0": 1.0, "g": 9.81, "target_apex": (1.02, 4.5)}
 #: Deprecated name of :data:`CHEN2020` (an internal label of Chen 2020; removed next release).
 SEED003 = CHEN2020
 
 
-def chen2020_touchdown(apex_height=1.02, apex_speed=4.5, angle_offset=0.0):
+def chen2020_touchdown(
+    apex_height: float = 1.02, apex_speed: float = 4.5, angle_offset: float = 0.0
+) -> np.ndarray:
     """Chen 2020 stance state ``(theta_s, thetadot, l, ldot)`` at the touchdown of the passive
     SLIP from an apex with the neutral angle plus ``angle_offset`` [rad] (tests, benchmarks)."""
     from ..slip import SLIP
@@ -77,7 +96,10 @@ def chen2020_touchdown(apex_height=1.02, apex_speed=4.5, angle_offset=0.0):
     c = CHEN2020
     leg = SLIP(c["m"], c["k"], c["l0"], 0.0, c["g"])
     th = leg.neutral_angle(apex_height, apex_speed) + angle_offset
-    td = leg.stride(apex_height, apex_speed, th).touchdown
+    s = leg.stride(apex_height, apex_speed, th)
+    td = s.touchdown
+    if td is None:  # the stride failed before touchdown (e.g. an apex below it)
+        raise SolveError(f"the passive stride from this apex has no touchdown: {s.reason}")
     return np.array([float(M.theta_from_slipoc(th)), td.thetadot, td.r, td.rdot])
 
 
@@ -176,7 +198,9 @@ class FlatControlOptions(Schema):
         return self.sim_mode or ("exact" if self.mode == "event" else "zoh")
 
 
-def desired_takeoff(m, k, l0, g, apex_height, apex_speed):
+def desired_takeoff(
+    m: float, k: float, l0: float, g: float, apex_height: float, apex_speed: float
+) -> tuple[np.ndarray, float]:
     """Take-off flat state ``(y1, y1dot, y2, y2dot)`` of the passive periodic gait.
 
     The lossless SLIP's neutral (symmetric) touchdown angle at the apex makes
@@ -188,6 +212,8 @@ def desired_takeoff(m, k, l0, g, apex_height, apex_speed):
     th = leg.neutral_angle(apex_height, apex_speed)
     s = leg.stride(apex_height, apex_speed, th)
     lo = s.liftoff
+    if lo is None:  # the stride failed before liftoff
+        raise SolveError(f"the passive stride from the target apex has no liftoff: {s.reason}")
     return np.array([lo.x - s.foot_x, lo.dx, lo.y, lo.dy]), th
 
 
@@ -202,10 +228,10 @@ class FlatRun:
 
     status: str
     reason: str
-    result: object
-    apex: list
-    plans: list
-    solver: dict = field(default_factory=dict)
+    result: ActuatedRunResult
+    apex: list[dict[str, float]]
+    plans: list[dict[str, Any]]
+    solver: dict[str, Any] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -214,14 +240,15 @@ class FlatRun:
 
 class _StanceLaw(ScheduledLaw):
     kind = "stance"
+    _last: np.ndarray | None  # the current plan's block (set by update, cleared by run)
 
-    def __init__(self, ctl):
+    def __init__(self, ctl: FlatController) -> None:
         self.ctl = ctl
         self.n = ctl.qp.n
         self.n_params = 3 + 2 * self.n  # (active, t_start, T, coefficients of y1, y2)
         self._psi = FastCall(M.functions()["state_from_flat"])
 
-    def expression(self, t, view, c):
+    def expression(self, t: ca.SX, view: StanceView, c: ca.SX) -> tuple[ca.SX, ca.SX]:
         ctl, n = self.ctl, self.n
         tau = t - c[1]
         T = c[2]
@@ -248,7 +275,7 @@ class _StanceLaw(ScheduledLaw):
             u = ca.vertcat(*[ca.fmin(ca.fmax(u[i], -lim[i]), lim[i]) for i in range(2)])
         return u[0], u[1]
 
-    def current_input(self, t, view):
+    def current_input(self, t: float, view: StanceView) -> np.ndarray:
         """The input the current plan applies at t in state ``view`` (after saturation)."""
         c = getattr(self, "_last", None)
         if c is None or c[0] == 0.0:
@@ -265,7 +292,7 @@ class _StanceLaw(ScheduledLaw):
             u = np.clip(u, -lim, lim)
         return u
 
-    def update(self, t, view):
+    def update(self, t: float, view: StanceView) -> tuple[np.ndarray, float]:
         ctl = self.ctl
         start = view.t_phase == 0.0
         u0 = np.zeros(2) if start else self.current_input(t, view)
@@ -281,8 +308,8 @@ class _StanceLaw(ScheduledLaw):
         t_next = math.inf if ctl.o.mode == "event" else t + 1.0 / ctl.o.rate
         if plan.ok:
             c = np.concatenate([[1.0, t, plan.T], plan.coefs.ravel()])
-        elif not start and getattr(self, "_last", None) is not None:
-            c = self._last  # keep the previous plan
+        elif not start and (last := getattr(self, "_last", None)) is not None:
+            c = last  # keep the previous plan
         else:
             c = np.concatenate([[0.0, t, 1.0], np.zeros(2 * self.n)])  # passive
         self._last = c
@@ -293,17 +320,17 @@ class _FlightLaw(ScheduledLaw):
     kind = "flight"
     n_params = 2  # (w, theta_f)
 
-    def __init__(self, ctl):
+    def __init__(self, ctl: FlatController) -> None:
         self.ctl = ctl
         self.w, self.theta_f = 0.0, math.nan
 
-    def expression(self, t, view, c):
+    def expression(self, t: ca.SX, view: FlightView, c: ca.SX) -> ca.SX:
         # Chen 2020 (19): constant w until the leg reaches theta_f, then hold it there (a
         # longer flight than planned, e.g. after an unseen disturbance, must not keep
         # swinging the leg).
         return ca.if_else(c[0] * (c[1] - view.theta_s) > 0, c[0], 0)
 
-    def update(self, t, view):
+    def update(self, t: float, view: FlightView) -> tuple[np.ndarray, float]:
         ctl = self.ctl
         if ctl.planning_state is not None:  # a disturbance the controller did not see
             xf = ctl.planning_state
@@ -340,7 +367,7 @@ class FlatController:
     ('ok', 1.02, 4.5)
     """
 
-    def __init__(self, leg, options: FlatControlOptions | None = None):
+    def __init__(self, leg: ActuatedSLIP, options: FlatControlOptions | None = None) -> None:
         self.leg = leg
         self.o = o = options or FlatControlOptions()
         self.p = leg.params
@@ -363,20 +390,20 @@ class FlatController:
         self.to_stance = FastCall(M.functions()["to_stance"])
         self.stance = _StanceLaw(self)
         self.flight = _FlightLaw(self)
-        self.planning_state = None
-        self.plans: list = []
+        self.planning_state: np.ndarray | None = None
+        self.plans: list[dict[str, Any]] = []
         self.rng = np.random.default_rng(o.seed)
 
-    def measure(self, dx, dy):
+    def measure(self, dx: float, dy: float) -> tuple[float, float]:
         """The measured speeds: true ones plus the seeded uniform noise."""
         if self.o.noise <= 0.0:
             return dx, dy
         n = self.rng.uniform(-self.o.noise, self.o.noise, 2)
         return dx + n[0], dy + n[1]
 
-    def log(self, phase, t, plan, **extra):
-        rec = {"phase": phase, "t": float(t), "status": plan.status}
-        if phase == "stance":
+    def log(self, phase: str, t: float, plan: StancePlan | FlightPlan, **extra: Any) -> None:
+        rec: dict[str, Any] = {"phase": phase, "t": float(t), "status": plan.status}
+        if isinstance(plan, StancePlan):  # phase "stance" (a FlightPlan for "flight")
             rec.update(
                 T=plan.T,
                 iterations=plan.iterations,
@@ -400,11 +427,11 @@ class FlatController:
 
     def run(
         self,
-        initial_state,
+        initial_state: FlightState | StanceState | dict[str, float],
         n_strides: int = 8,
         *,
         t_final: float | None = None,
-        planning_state=None,
+        planning_state: FlightState | np.ndarray | None = None,
         dense: bool = False,
     ) -> FlatRun:
         """Run the controlled model for ``n_strides`` apexes (or until ``t_final``).

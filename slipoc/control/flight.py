@@ -31,7 +31,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -39,10 +41,18 @@ from ..codegen import FastCall
 from ..errors import SolveError
 from ..models import actuated as M
 
+if TYPE_CHECKING:
+    from ..ocp.flat_qp import StancePlan, StanceQP
+
+#: A Chen 2020 flight state ``(x, xdot, z, zdot, theta_s)``.
+FlightVector = Sequence[float] | np.ndarray
+#: :meth:`FlightPlanner.value`: ``(J, w, T_F, touchdown state, stance plan, why)``.
+FlightValue = tuple[float, float, float, np.ndarray | None, "StancePlan | None", str]
+
 __all__ = ["FlightPlan", "FlightPlanner", "flight_time", "early_strike"]
 
 
-def flight_time(xf, theta_f, l0: float, g: float) -> float:
+def flight_time(xf: FlightVector, theta_f: float, l0: float, g: float) -> float:
     """Chen 2020's T_F to the touchdown height ``l0 sin(theta_f)``; nan if unreachable."""
     z0, zd0 = xf[2], xf[3]
     rad = zd0**2 - 2.0 * g * (l0 * math.sin(theta_f) - z0)
@@ -52,7 +62,7 @@ def flight_time(xf, theta_f, l0: float, g: float) -> float:
     return T if T > 0.0 else math.nan
 
 
-def early_strike(xf, w: float, T_F: float, l0: float, g: float, n: int = 64) -> bool:
+def early_strike(xf: FlightVector, w: float, T_F: float, l0: float, g: float, n: int = 64) -> bool:
     """True if the swing foot strikes the ground (on S_TD) before ``T_F``, or not at T_F.
 
     Mirrors the simulator's touchdown event: a downward zero crossing of the
@@ -93,7 +103,7 @@ class FlightPlan:
     evaluations: int = 0
     rejected_early_strike: int = 0
     wall_time: float = 0.0
-    grid: dict = field(default_factory=dict)
+    grid: dict[str, list[float] | list[str]] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -132,14 +142,14 @@ class FlightPlanner:
 
     def __init__(
         self,
-        qp,
+        qp: StanceQP,
         w_max: float = 2 * math.pi,
         w_weight: float = 0.0,
         n_grid: int = 10,
         xatol: float = 2e-4,
         max_refine: int = 10,
         strike_check: bool = True,
-    ):
+    ) -> None:
         self.strike_check = bool(strike_check)
         self.qp, self.w_max, self.w_weight = qp, float(w_max), float(w_weight)
         self.n_grid, self.xatol, self.max_refine = int(n_grid), float(xatol), int(max_refine)
@@ -147,7 +157,7 @@ class FlightPlanner:
         self.l0, self.g = float(l0), float(g)
         self._to_stance = FastCall(M.functions()["to_stance"])
 
-    def admissible_interval(self, xf) -> tuple[float, float]:
+    def admissible_interval(self, xf: FlightVector) -> tuple[float, float]:
         """The angles in (pi/2, pi) at which the mass can touch down (real, positive T_F)."""
         z_top = xf[2] + max(xf[3], 0.0) ** 2 / (2 * self.g)
         lo, hi = math.pi / 2 + 1e-3, math.pi - 1e-3
@@ -159,7 +169,7 @@ class FlightPlanner:
             lo = max(lo, math.pi - math.asin(s_max) + 1e-9)
         return lo, hi
 
-    def value(self, xf, theta_f: float, strike_check: bool = True):
+    def value(self, xf: FlightVector, theta_f: float, strike_check: bool = True) -> FlightValue:
         """``(J, w, T_F, touchdown state, stance plan, why)``; J = inf where inadmissible."""
         T = flight_time(xf, theta_f, self.l0, self.g)
         if not math.isfinite(T):
@@ -179,7 +189,7 @@ class FlightPlanner:
             return math.inf, w, T, x_td, plan, "stance_" + plan.status
         return self.w_weight * w * w * T + plan.objective, w, T, x_td, plan, ""
 
-    def plan(self, xf, strike_check: bool | None = None) -> FlightPlan:
+    def plan(self, xf: FlightVector, strike_check: bool | None = None) -> FlightPlan:
         """Optimal touchdown angle and swing speed from Chen 2020 flight state ``xf``.
 
         ``strike_check=False`` drops the early-strike rejection (the
@@ -198,15 +208,21 @@ class FlightPlanner:
                 wall_time=time.perf_counter() - t0,
             )
         thetas = np.linspace(lo, hi, self.n_grid)
-        vals, why, seen = [], [], {}  # seen: every evaluation, so none is repeated
+        scanned: list[float] = []
+        why: list[str] = []
+        seen: dict[float, FlightValue] = {}  # every evaluation, so none is repeated
         for th in thetas:
             v = seen[float(th)] = self.value(xf, th, strike_check)
-            vals.append(v[0])
+            scanned.append(v[0])
             why.append(v[5])
         evals = len(thetas)
-        vals = np.asarray(vals)
+        vals = np.asarray(scanned)
         n_strike = sum(w == "early_strike" for w in why)
-        grid = {"theta_f": thetas.tolist(), "value": vals.tolist(), "why": why}
+        grid: dict[str, list[float] | list[str]] = {
+            "theta_f": thetas.tolist(),
+            "value": vals.tolist(),
+            "why": why,
+        }
         if not np.any(np.isfinite(vals)):
             return FlightPlan(
                 "infeasible",
@@ -221,7 +237,7 @@ class FlightPlanner:
         best = (vals[i], thetas[i])
         if b > a:
 
-            def J(th):
+            def J(th: float) -> float:
                 th = float(th)
                 if th not in seen:
                     seen[th] = self.value(xf, th, strike_check)

@@ -24,6 +24,7 @@ cannot be run and the run fails (a result, not an exception).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,8 +41,8 @@ class DeadbeatRun:
 
     status: str
     reason: str
-    apex: list
-    inputs: list
+    apex: list[dict[str, float]]
+    inputs: list[dict[str, float]]
 
     @property
     def ok(self) -> bool:
@@ -67,7 +68,14 @@ class LinearizedDeadbeat:
     ('ok', 1.02, 4.5)
     """
 
-    def __init__(self, m: float, k: float, l0: float, target=(1.02, 4.5), g: float = 9.81):
+    def __init__(
+        self,
+        m: float,
+        k: float,
+        l0: float,
+        target: tuple[float, float] = (1.02, 4.5),
+        g: float = 9.81,
+    ) -> None:
         from ..slip import SLIP
 
         self.leg = SLIP(m, k, l0, 0.0, g)
@@ -83,18 +91,26 @@ class LinearizedDeadbeat:
         # u = u* + K (x - x*) with K = -B^{-1} A nulls the linearised next-apex error.
         self.K = -np.linalg.solve(self.B, self.A)
 
-    def inputs(self, apex_height: float, apex_speed: float) -> dict:
+    def inputs(self, apex_height: float, apex_speed: float) -> dict[str, float]:
         """The touchdown angle [rad] and decompression stiffness [N/m] for this apex."""
         u = self.u_star + self.K @ (np.array([apex_height, apex_speed]) - self.x_star)
         return {"touchdown_angle": float(u[0]), "decompression_stiffness": float(u[1])}
 
-    def predicted_error(self, apex, u) -> np.ndarray:
+    def predicted_error(
+        self, apex: Sequence[float] | np.ndarray, u: Mapping[str, float]
+    ) -> np.ndarray:
         """The linearised next-apex error ``A (x - x*) + B (u - u*)`` (zero for :meth:`inputs`)."""
         dx = np.asarray(apex, float) - self.x_star
         du = np.array([u["touchdown_angle"], u["decompression_stiffness"]]) - self.u_star
         return self.A @ dx + self.B @ du
 
-    def run(self, initial_apex, n_strides: int = 8, *, planning_apex=None) -> DeadbeatRun:
+    def run(
+        self,
+        initial_apex: Sequence[float],
+        n_strides: int = 8,
+        *,
+        planning_apex: tuple[float, float] | None = None,
+    ) -> DeadbeatRun:
         """Strides from ``initial_apex = (height, speed)``.
 
         ``planning_apex``: the apex the controller sees at the first stride
@@ -105,7 +121,7 @@ class LinearizedDeadbeat:
         y, v = map(float, initial_apex)
         t = x = 0.0
         apex = [{"t": 0.0, "x": 0.0, "y": y, "dx": v, "dy": 0.0}]
-        inputs = []
+        inputs: list[dict[str, float]] = []
         for i in range(n_strides):
             seen = planning_apex if (i == 0 and planning_apex is not None) else (y, v)
             u = self.inputs(*seen)
@@ -119,7 +135,7 @@ class LinearizedDeadbeat:
                     inputs,
                 )
             s = self.leg.stride(y, v, th, decompression_stiffness=kd)
-            if not s.ok:
+            if not s.ok or s.apex is None:  # an ok stride has its apex (results.checked)
                 return DeadbeatRun(s.status, f"stride {i}: {s.reason}", apex, inputs)
             t, x = t + s.apex.t, x + s.apex.x
             y, v = s.apex.y, s.apex.dx

@@ -25,14 +25,22 @@ monomials in t for reporting.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 from numpy.polynomial import legendre as _leg
 from numpy.polynomial import polynomial as _poly
 
 from ..errors import InvalidParameterError
 
+if TYPE_CHECKING:
+    import casadi as ca
+
 __all__ = ["BasisFamily", "LegendreBasis", "MonomialBasis", "gauss_nodes"]
+
+#: casadi expressions ``[phi, phi', phi'']`` of a basis (:meth:`BasisFamily.symbolic`).
+SymbolicBasis = list[list["ca.SX"]]
 
 
 def gauss_nodes(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +62,7 @@ class BasisFamily:
     #: True if the functions are defined on the normalised time ``s = t / T``.
     normalised_time = True
 
-    def __init__(self, degree: int):
+    def __init__(self, degree: int) -> None:
         if not isinstance(degree, int) or isinstance(degree, bool) or not 2 <= degree <= 30:
             raise InvalidParameterError("degree", degree, "an integer in [2, 30]")
         self.degree = degree
@@ -63,11 +71,11 @@ class BasisFamily:
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.degree})"
 
-    def normalised(self, s, order: int) -> np.ndarray:
+    def normalised(self, s: npt.ArrayLike, order: int) -> np.ndarray:
         """``d^order phi_i / ds^order`` at the points ``s``: shape ``(len(s), N + 1)``."""
         raise NotImplementedError
 
-    def matrix(self, t, order: int, T: float = 1.0) -> np.ndarray:
+    def matrix(self, t: npt.ArrayLike, order: int, T: float = 1.0) -> np.ndarray:
         """``d^order phi_i / dt^order`` at the times ``t`` of a horizon ``T`` [s]."""
         t = np.atleast_1d(np.asarray(t, float))
         if not self.normalised_time:
@@ -78,7 +86,9 @@ class BasisFamily:
         """The j-th time derivative of basis function i at time t (python-control's API)."""
         return float(self.matrix([t], j, T)[0, i])
 
-    def __call__(self, coefs, t, order: int = 0, T: float = 1.0) -> np.ndarray:
+    def __call__(
+        self, coefs: npt.ArrayLike, t: npt.ArrayLike, order: int = 0, T: float = 1.0
+    ) -> np.ndarray:
         """The order-th derivative of ``sum_i coefs[i] phi_i`` at ``t``."""
         return self.matrix(t, order, T) @ np.asarray(coefs, float)
 
@@ -88,11 +98,11 @@ class BasisFamily:
         B = self.matrix(s * T, order, T)
         return T * (B.T * w) @ B
 
-    def to_monomial(self, coefs, T: float) -> np.ndarray:
+    def to_monomial(self, coefs: npt.ArrayLike, T: float) -> np.ndarray:
         """Ascending coefficients in raw time t of ``sum_i coefs[i] phi_i(t)``."""
         raise NotImplementedError
 
-    def symbolic(self, t, T):
+    def symbolic(self, t: ca.SX, T: ca.SX | float) -> SymbolicBasis:
         """casadi expressions ``[phi(t), phi'(t), phi''(t)]`` (lists of N + 1), for laws."""
         raise NotImplementedError
 
@@ -109,27 +119,27 @@ class LegendreBasis(BasisFamily):
     [2.0, 0.666666666667, 0.4, 0.285714285714, 0.222222222222]
     """
 
-    def __init__(self, degree: int):
+    def __init__(self, degree: int) -> None:
         super().__init__(degree)
         eye = np.eye(self.size)
         # Derivative series of each P_i in the variable x = 2 s - 1, per order.
         self._series = {0: eye}
 
-    def _coef(self, order):
+    def _coef(self, order: int) -> np.ndarray:
         if order not in self._series:
             self._series[order] = np.array(
                 [np.pad(_leg.legder(e, order), (0, order)) for e in np.eye(self.size)]
             ).T
         return self._series[order]
 
-    def normalised(self, s, order: int) -> np.ndarray:
+    def normalised(self, s: npt.ArrayLike, order: int) -> np.ndarray:
         x = 2.0 * np.atleast_1d(np.asarray(s, float)) - 1.0
         if order > self.degree:
             return np.zeros((x.size, self.size))
         # legval with a 2-D coefficient array evaluates every column at once.
         return _leg.legval(x, self._coef(order)).T * 2.0**order
 
-    def symbolic(self, t, T):
+    def symbolic(self, t: ca.SX, T: ca.SX | float) -> SymbolicBasis:
         # Three-term recurrences (stable on [-1, 1]): P_{k+1} = ((2k+1) x P_k - k P_{k-1})/(k+1),
         # P'_{k+1} = P'_{k-1} + (2k+1) P_k, P''_{k+1} = P''_{k-1} + (2k+1) P'_k.
         x = 2 * t / T - 1
@@ -141,7 +151,7 @@ class LegendreBasis(BasisFamily):
         n = self.size
         return [P[:n], [d * (2 / T) for d in D1[:n]], [d * (2 / T) ** 2 for d in D2[:n]]]
 
-    def to_monomial(self, coefs, T: float) -> np.ndarray:
+    def to_monomial(self, coefs: npt.ArrayLike, T: float) -> np.ndarray:
         series = _leg.Legendre(np.asarray(coefs, float), domain=[0.0, T])
         c = series.convert(kind=np.polynomial.Polynomial).coef
         return np.pad(c, (0, self.size - c.size))
@@ -158,23 +168,23 @@ class MonomialBasis(BasisFamily):
 
     normalised_time = False
 
-    def normalised(self, t, order: int) -> np.ndarray:
+    def normalised(self, t: npt.ArrayLike, order: int) -> np.ndarray:
         t = np.atleast_1d(np.asarray(t, float))
         out = np.zeros((t.size, self.size))
         for i in range(order, self.size):
             out[:, i] = math.perm(i, order) * t ** (i - order)
         return out
 
-    def symbolic(self, t, T):
+    def symbolic(self, t: ca.SX, T: ca.SX | float) -> SymbolicBasis:
         return [
             [math.perm(i, j) * t ** (i - j) if i >= j else 0 * t for i in range(self.size)]
             for j in range(3)
         ]
 
-    def to_monomial(self, coefs, T: float) -> np.ndarray:
+    def to_monomial(self, coefs: npt.ArrayLike, T: float) -> np.ndarray:
         return np.asarray(coefs, float).copy()
 
 
-def monomial_derivative(coefs, order: int) -> np.ndarray:
+def monomial_derivative(coefs: npt.ArrayLike, order: int) -> np.ndarray:
     """Ascending coefficients of the order-th derivative of a power series."""
     return _poly.polyder(np.asarray(coefs, float), order)

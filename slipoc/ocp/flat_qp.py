@@ -56,18 +56,43 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
 import scipy.sparse as sp
 
 from ..codegen import FastCall
 from ..errors import SolveError
 from ..models import actuated as M
 from ..options import Array, Count, Flag, Number, Refusals, Schema, Text, documented, param
-from .basis import LegendreBasis, MonomialBasis, gauss_nodes
+from .basis import BasisFamily, LegendreBasis, MonomialBasis, gauss_nodes
 from .passive_reference import PassiveReference, ReferenceBuilder
+
+if TYPE_CHECKING:
+    import clarabel
+    import cvxpy as cp
+
+#: One plan's QP data (:meth:`StanceQP.data`): arrays by name and the float ``"const"``.
+QPData = dict[str, Any]
+#: A linearisation point of the inputs: the flat outputs and their accelerations at the nodes.
+LinearisationPoint = tuple[np.ndarray, np.ndarray]
+
+
+class SolverInfo(TypedDict, total=False):
+    """What a solver reports: its status, iterations, own time [s], why it failed."""
+
+    status: str
+    iterations: int
+    solve_time: float
+    reason: str
+
+
+#: A solver's answer: the reduced unknowns (None on failure), the plan status, its report.
+Solved = tuple[np.ndarray | None, str, SolverInfo]
 
 __all__ = ["FlatQPOptions", "StanceQP", "StancePlan"]
 
@@ -192,12 +217,12 @@ class StancePlan:
     reason: str
     T: float
     coefs: np.ndarray
-    basis: object
+    basis: BasisFamily
     objective: float = math.nan
     violation: float = math.nan
     iterations: int = 0
     solver_status: str = ""
-    timings: dict = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
     reference: PassiveReference | None = None
 
     @property
@@ -209,7 +234,7 @@ class StancePlan:
             raise SolveError(f"stance QP {self.status}: {self.reason}")
         return self
 
-    def flat(self, t, order: int = 0) -> np.ndarray:
+    def flat(self, t: npt.ArrayLike, order: int = 0) -> np.ndarray:
         """The order-th derivative of (y1, y2) at times t from the plan start: ``(len(t), 2)``."""
         return self.basis.matrix(t, order, self.T) @ self.coefs.T
 
@@ -226,7 +251,7 @@ class StancePlan:
         return np.array([y[0], yd[0], y[1], yd[1]])
 
 
-def _linearised_inputs():
+def _linearised_inputs() -> ca.Function:
     """casadi ``(y, a, p) -> (u, J)`` with J = du/d(y, a), from Chen 2020 (8)."""
     y, a, p = ca.SX.sym("y", 2), ca.SX.sym("a", 2), ca.SX.sym("p", 4)
     _, u = M.state_from_flat(y, ca.SX(2, 1), a, p)
@@ -260,7 +285,12 @@ class StanceQP:
     ('ok', True)
     """
 
-    def __init__(self, params, target, options: FlatQPOptions | None = None):
+    def __init__(
+        self,
+        params: Sequence[float] | np.ndarray,
+        target: Sequence[float] | np.ndarray,
+        options: FlatQPOptions | None = None,
+    ) -> None:
         self.o = o = options or FlatQPOptions()
         self.p = np.asarray(params, float)
         self.g = float(self.p[3])
@@ -316,12 +346,18 @@ class StanceQP:
         self.B1_3 = self.basis.normalised([1.0], 3)[0]
         self._B0all = np.vstack([self.Bq[0], self.Bc[0]])
         self._B2all = np.vstack([self.Bq[2], self.Bc[2]])
-        self._solver = None
-        self._cvx = None
+        self._solver: clarabel.DefaultSolver | None = None
+        self._cvx: tuple[cp.Problem, cp.Variable, dict[str, cp.Parameter]] | None = None
         self.solves = 0
 
     # -- the problem data ------------------------------------------------------
-    def data(self, xs, u0, ref: PassiveReference | None = None, lin_point=None):
+    def data(
+        self,
+        xs: np.ndarray,
+        u0: np.ndarray,
+        ref: PassiveReference | None = None,
+        lin_point: LinearisationPoint | None = None,
+    ) -> tuple[QPData | None, PassiveReference]:
         """The plan's QP data from ``xs`` (Chen 2020 x_s) and ``u0``, or None without reference.
 
         Returns ``(d, ref)`` with ``d`` a dict: the full problem ``|W c - b|^2``
@@ -347,7 +383,7 @@ class StanceQP:
         W[2 * k :] = self._Wt / self._Tpow_t(T)[:, None]
         b = np.concatenate([b1[:, 0], b1[:, 1], self._sQ * self.target])
         lin = None if o.limits == "none" else self._linear_inputs(ref, T, lin_point)
-        if o.limits == "penalty":
+        if o.limits == "penalty" and lin is not None:  # (lin is None only for "none")
             Aq, bq = lin[0][: 2 * nq], lin[1][: 2 * nq]  # u1 at the nodes, then u2
             w = math.sqrt(o.limit_weight) * np.concatenate([sw / o.u1_max, sw / o.u2_max])
             W = np.vstack([W, Aq * w[:, None]])
@@ -370,7 +406,7 @@ class StanceQP:
             nc = self.sc.size - 1  # at s = 1 the take-off equality holds it
             G[r : r + nc, n:], hh[r : r + nc] = -self.Bc[2][:nc] / (g * T**2), 1.0
             r += nc
-        if o.limits == "constraints":
+        if o.limits == "constraints" and lin is not None:
             Ac, bc = lin[0][2 * nq :], lin[1][2 * nq :]
             lim = self._lim
             G[r : r + len(lim)], hh[r : r + len(lim)] = Ac / lim[:, None], 1.0 - bc / lim
@@ -395,13 +431,15 @@ class StanceQP:
         }
         return d, ref
 
-    def _Tpow_t(self, T):
+    def _Tpow_t(self, T: float) -> np.ndarray:
         return T ** self._it.astype(float)
 
-    def _Tpow_e(self, T):
+    def _Tpow_e(self, T: float) -> np.ndarray:
         return T ** -self._ie.astype(float)
 
-    def _linear_inputs(self, ref, T, lin_point=None):
+    def _linear_inputs(
+        self, ref: PassiveReference, T: float, lin_point: LinearisationPoint | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Rows ``A`` and offsets ``b`` of ``u_lin = A c + b``: u1 at all nodes, then u2.
 
         Node order: quadrature nodes then collocation nodes, each block
@@ -434,7 +472,12 @@ class StanceQP:
         return A, b
 
     # -- solving -------------------------------------------------------------
-    def plan(self, xs, u0=(0.0, 0.0), ref: PassiveReference | None = None) -> StancePlan:
+    def plan(
+        self,
+        xs: npt.ArrayLike,
+        u0: npt.ArrayLike = (0.0, 0.0),
+        ref: PassiveReference | None = None,
+    ) -> StancePlan:
         """Solve Chen 2020 (14) from stance state ``xs`` (its x_s) with current inputs ``u0``."""
         t0 = time.perf_counter()
         xs, u0 = np.asarray(xs, float), np.asarray(u0, float)
@@ -464,6 +507,8 @@ class StanceQP:
                 self.basis.matrix(s_all, 2, ref.T) @ c.T,
             )
             d2, _ = self.data(xs, u0, ref, pt)
+            if d2 is None:  # not reached: data() has a reference (ref is ok)
+                break
             xi2, status2, info2 = solve(d2)
             if xi2 is None:  # keep the previous linearisation's answer
                 break
@@ -522,7 +567,7 @@ class StanceQP:
         """Unknowns left after the 7 equalities: ``2 (N + 1) - 7``."""
         return self._Z.shape[1]
 
-    def _assemble(self, d):
+    def _assemble(self, d: QPData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
         """Clarabel's ``P, q, A, b`` (dense) of the reduced problem in the chosen form."""
         nf, Rz, hz = self.n_free, d["Rz"], d["hz"]
         if self.o.form == "least_squares":
@@ -535,7 +580,7 @@ class StanceQP:
             return P, np.zeros(2 * nf), A, np.concatenate([hz, d["gz"]]), nf
         return 2 * Rz.T @ Rz, -2 * Rz.T @ hz, d["Gz"], d["gz"], 0
 
-    def _solve_clarabel(self, d):
+    def _solve_clarabel(self, d: QPData) -> Solved:
         import clarabel
 
         P, q, A, b, n_zero = self._assemble(d)
@@ -572,7 +617,7 @@ class StanceQP:
             self._solver.update(A=A.T[self._Apat.T], b=b)
         sol = self._solver.solve()
         st = str(sol.status)
-        info = {
+        info: SolverInfo = {
             "status": st,
             "iterations": int(sol.iterations),
             "solve_time": float(sol.solve_time),
@@ -582,7 +627,7 @@ class StanceQP:
             return None, ("infeasible" if "Infeasible" in st else "solver_failed"), info
         return np.asarray(sol.x)[: self.n_free], "ok", info
 
-    def _solve_cvxpy(self, d):
+    def _solve_cvxpy(self, d: QPData) -> Solved:
         import cvxpy as cp
 
         keys = ("Rz", "hz", "Gz", "gz")
@@ -599,7 +644,7 @@ class StanceQP:
         for k in keys:
             par[k].value = d[k]
         name = self.o.cvxpy_solver.upper()
-        kw = {}
+        kw: dict[str, float] = {}
         if name == "CLARABEL":
             kw = dict(tol_gap_abs=self.o.tol, tol_gap_rel=self.o.tol, tol_feas=self.o.tol)
             if self.o.static_regularization is not None:
@@ -614,7 +659,7 @@ class StanceQP:
             return None, "solver_failed", {"status": "error", "reason": f"cvxpy: {exc}"}
         st = str(prob.status)
         stats = prob.solver_stats
-        info = {
+        info: SolverInfo = {
             "status": st,
             "iterations": int(stats.num_iters or 0),
             "solve_time": float(stats.solve_time or math.nan),

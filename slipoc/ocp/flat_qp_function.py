@@ -49,8 +49,8 @@ QP_MEANINGS = {
 }
 
 
-def _finite(v):
-    out = 1
+def _finite(v: ca.SX) -> int | ca.SX:  # 1 for an empty v
+    out: int | ca.SX = 1
     for i in range(v.numel()):
         out = ca.logic_and(out, ca.fabs(v[i]) <= 1.0e300)
     return out
@@ -64,7 +64,16 @@ def _lin_function(n_nodes: int) -> ca.Function:
     return f.map("flat_qp_lin_map", "serial", n_nodes, [2], [])
 
 
-def _data(qp: StanceQP, T, ref_y, ref_yd, ref_ydd, e, target, p):
+def _data(
+    qp: StanceQP,
+    T: ca.MX,
+    ref_y: ca.MX,
+    ref_yd: ca.MX,
+    ref_ydd: ca.MX,
+    e: ca.MX,
+    target: ca.MX,
+    p: ca.MX,
+) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
     """StanceQP.data's reduced problem ``(WZ, b_z, G Z, g_z, c_p, G, h)``, T symbolic.
 
     ``ref_*`` are 2 x nodes (quadrature then collocation nodes), ``e`` the
@@ -85,7 +94,8 @@ def _data(qp: StanceQP, T, ref_y, ref_yd, ref_ydd, e, target, p):
     dT = T ** (-ca.DM(qp._ie.astype(float)))
     c_p = ca.DM(qp._E0pinv) @ (e / dT)
     zero = ca.MX(1, n)
-    rows, hh = [ca.horzcat(zero, -ca.DM(qp.B1[1]).T / T)], [-o.eps]
+    rows = [ca.horzcat(zero, -ca.DM(qp.B1[1]).T / T)]
+    hh: list[float | ca.DM | ca.MX] = [-o.eps]
     if o.takeoff_jerk is not None:
         rows.append(ca.horzcat(zero, ca.DM(qp.B1_3).T / T**3))
         hh.append(-o.takeoff_jerk)

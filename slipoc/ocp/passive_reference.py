@@ -44,10 +44,12 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
 
 from ..codegen import FastCall
 from ..models import actuated as M
@@ -87,7 +89,7 @@ class PassiveReference:
         return self.status == "ok"
 
 
-def _polar_flat(r, th, rd, thd, p):
+def _polar_flat(r: ca.SX, th: ca.SX, rd: ca.SX, thd: ca.SX, p: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
     """Flat outputs of a passive polar state (theta from the vertical, foot ahead +)."""
     m, k, l0, g = p[0], p[1], p[2], p[3]
     s, c = ca.sin(th), ca.cos(th)
@@ -98,7 +100,7 @@ def _polar_flat(r, th, rd, thd, p):
     return y, yd, ydd
 
 
-_CF_CACHE: dict = {}
+_CF_CACHE: dict[tuple[int, str], ca.Function] = {}
 
 
 def closed_form_function(n_nodes: int, method: str = "geyer") -> ca.Function:
@@ -126,9 +128,9 @@ def closed_form_function(n_nodes: int, method: str = "geyer") -> ca.Function:
     T_d = RS._liftoff_seed(seg, k, 0, l0, l0, 0)[1]
     comp = rd < 0
     T = ca.if_else(comp, T_c, T_d)
-    cols = {"y": [], "yd": [], "ydd": []}
+    cols: dict[str, list[ca.SX]] = {"y": [], "yd": [], "ydd": []}
 
-    def state(sg, t):
+    def state(sg: RS._Segment, t: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         rr = sg.osc.r(t)
         return rr, sg.theta(t), sg.osc.rdot(t), sg.thetadot(rr)
 
@@ -139,13 +141,13 @@ def closed_form_function(n_nodes: int, method: str = "geyer") -> ca.Function:
         d = state(seg, t)
         first = t < t_b
         pol = [ca.if_else(comp, ca.if_else(first, a[j], b[j]), d[j]) for j in range(4)]
-        y, yd, ydd = _polar_flat(*pol, p)
+        y, yd, ydd = _polar_flat(pol[0], pol[1], pol[2], pol[3], p)
         cols["y"].append(y)
         cols["yd"].append(yd)
         cols["ydd"].append(ydd)
     e1, e2 = state(c2, T_c - t_b), state(seg, T_d)
     end_pol = [ca.if_else(comp, e1[j], e2[j]) for j in range(4)]
-    ye, yde, _ = _polar_flat(*end_pol, p)
+    ye, yde, _ = _polar_flat(end_pol[0], end_pol[1], end_pol[2], end_pol[3], p)
     found = ca.logic_and(T == T, T < 1e5)
     f = ca.Function(
         f"passive_reference_cf_{method}_{n_nodes}",
@@ -165,13 +167,16 @@ def closed_form_function(n_nodes: int, method: str = "geyer") -> ca.Function:
     return f
 
 
-_FS_CACHE: dict = {}
+_FS_CACHE: dict[tuple[tuple[float, ...], str, int, int], ca.Function] = {}
 #: RK4 steps over the stance and Newton iterations of the fixed-step reference.
 FIXED_STEPS, NEWTON_ITERATIONS = 16, 3
 
 
 def fixed_step_function(
-    s_nodes, method: str = "geyer", steps: int = FIXED_STEPS, newton: int = NEWTON_ITERATIONS
+    s_nodes: npt.ArrayLike,
+    method: str = "geyer",
+    steps: int = FIXED_STEPS,
+    newton: int = NEWTON_ITERATIONS,
 ) -> ca.Function:
     """``(xs, p) -> (T, y, ydot, yddot, end, found)``: the passive stance by fixed-step RK4.
 
@@ -194,10 +199,10 @@ def fixed_step_function(
     xs, p = ca.SX.sym("xs", 4), ca.SX.sym("p", 4)
     l0 = p[2]
 
-    def drift(x):
+    def drift(x: ca.SX) -> ca.SX:
         return M.stance_drift(x, p)
 
-    def grid(T):
+    def grid(T: ca.SX) -> tuple[list[ca.SX], list[ca.SX], ca.SX]:
         h = T / steps
         X, F = [xs], [drift(xs)]
         for _ in range(steps):
@@ -217,7 +222,7 @@ def fixed_step_function(
         T = T - (X[-1][2] - l0) / X[-1][3]
     X, F, h = grid(T)
     zero = ca.SX.zeros(2)
-    cols: dict[str, list] = {"y": [], "yd": [], "ydd": []}
+    cols: dict[str, list[ca.SX]] = {"y": [], "yd": [], "ydd": []}
     for sk in s_nodes:
         u = float(sk) * steps
         j = min(int(math.floor(u)), steps - 1)
@@ -278,12 +283,12 @@ class ReferenceBuilder:
 
     def __init__(
         self,
-        params,
-        s,
+        params: Sequence[float] | np.ndarray,
+        s: npt.ArrayLike,
         method: str = "closed_form",
         closed_form_method: str = "geyer",
         rtol: float = 1e-10,
-    ):
+    ) -> None:
         self.p = np.asarray(params, float)
         self.s = np.asarray(s, float)
         self.method, self.cf_method, self.rtol = method, closed_form_method, rtol
@@ -297,16 +302,16 @@ class ReferenceBuilder:
             self._to = FastCall(f["takeoff"])
             self._flat = FastCall(f["flat_from_state"])
 
-    def __call__(self, xs) -> PassiveReference:
+    def __call__(self, xs: npt.ArrayLike) -> PassiveReference:
         """The passive reference from the stance state ``xs = (theta_s, thetadot, l, ldot)``."""
         t0 = time.perf_counter()
         xs = np.asarray(xs, float)
         if self.method in ("closed_form", "fixed_step"):
             if self.method == "closed_form":
-                T, y, yd, ydd, end, found = self._fc(xs, self.p, self.s)
+                Ts, y, yd, ydd, end, found = self._fc(xs, self.p, self.s)
             else:
-                T, y, yd, ydd, end, found = self._fs(xs, self.p)
-            T = float(T[0])
+                Ts, y, yd, ydd, end, found = self._fs(xs, self.p)
+            T = float(Ts[0])
             ok = bool(found[0]) and T > 1e-6 and math.isfinite(T)
             n = self.s.size
             ref = PassiveReference(
@@ -325,23 +330,26 @@ class ReferenceBuilder:
         ref.wall_time = time.perf_counter() - t0
         return ref
 
-    def _integrate(self, xs) -> PassiveReference:
+    def _integrate(self, xs: np.ndarray) -> PassiveReference:
         from scipy.integrate import solve_ivp
 
         p, zero = self.p, np.zeros(2)
 
-        def rhs(_, x):
+        def rhs(_: float, x: np.ndarray) -> np.ndarray:
             return self._rhs(x, zero, p)[0].copy()
 
-        def liftoff(_, x):  # the leg force returns to zero (u = 0: l = l0), rising or not
+        def liftoff(
+            _: float, x: np.ndarray
+        ) -> float:  # the leg force returns to zero (u = 0: l = l0), rising or not
             return float(self._to(x, zero, p)[0][0])
 
-        liftoff.terminal, liftoff.direction = True, -1.0
+        # solve_ivp's event protocol: attributes on the function (mypy cannot type them).
+        liftoff.terminal, liftoff.direction = True, -1.0  # type: ignore[attr-defined]
 
-        def ground(_, x):
+        def ground(_: float, x: np.ndarray) -> float:
             return x[2] * math.sin(x[0])
 
-        ground.terminal, ground.direction = True, -1.0
+        ground.terminal, ground.direction = True, -1.0  # type: ignore[attr-defined]
 
         n = self.s.size
         nan = np.full((n, 2), np.nan)

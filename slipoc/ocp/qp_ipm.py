@@ -73,7 +73,7 @@ def ipm_qp_function(n: int, m: int, max_iter: int = 40, tol: float = 1e-11) -> c
             K[i, j] = H[i, j] + ca.dot(A[:, i] * D, A[:, j])
     L = _cholesky(K)  # one factorisation for the predictor and the corrector
 
-    def direction(r_c):
+    def direction(r_c: ca.SX) -> ca.SX:
         """The right-hand side of the reduced Newton system for complementarity target r_c."""
         return -r_d - A.T @ (D * r_p - r_c / s)
 

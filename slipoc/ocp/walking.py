@@ -31,13 +31,21 @@ inputs on :meth:`slipoc.BSLIP.simulate`.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from ..errors import InvalidParameterError
 from ..options import Count, Flag, Number, Range, Scaled, Schema, Table, documented, field_of, param
 from .multiple_shooting import OCPSolution, RunningOCPOptions, TrackingWeights
+
+if TYPE_CHECKING:
+    from ..bslip import BSLIP
+    from ..results import Run
+    from .gait.presets import WalkingPreset
 
 
 @documented
@@ -116,13 +124,13 @@ class WalkingOCP:
 
     def __init__(
         self,
-        walker,
+        walker: BSLIP,
         N: int,
         *,
         stiffness_update: bool = _D.stiffness_update,
         steps_per_phase: int = _D.steps_per_phase,
-        ipopt: dict | None = None,
-    ):
+        ipopt: dict[str, Any] | None = None,
+    ) -> None:
         self.options = WalkingOCPOptions(
             N=N, stiffness_update=stiffness_update, steps_per_phase=steps_per_phase
         )
@@ -131,18 +139,19 @@ class WalkingOCP:
         self.steps_per_phase = self.options.steps_per_phase
         self.ipopt = {"max_iter": self.options.max_iter, **dict(ipopt or {})}
         self.descent = 0.01  # [m/s] the least downward speed at touchdown
-        self._preset = None  # the problem on the builder (slipoc.ocp.gait.presets)
-        self._last = None
+        # the problem on the builder (slipoc.ocp.gait.presets)
+        self._preset: WalkingPreset | None = None
+        self._last: OCPSolution | None = None
         self.build_time = 0.0
 
     def solve(
         self,
-        vlo,
-        target,
+        vlo: Sequence[float] | np.ndarray,
+        target: npt.ArrayLike,
         *,
-        touchdown_angle_bounds=_D.touchdown_angle,
-        stiffness_bounds=None,
-        weights=_DEFAULT_WEIGHTS,
+        touchdown_angle_bounds: tuple[float, float] = _D.touchdown_angle,
+        stiffness_bounds: tuple[float, float] | None = None,
+        weights: Sequence[float] = _DEFAULT_WEIGHTS,
         warm_start: bool = True,
     ) -> OCPSolution:
         """Solve from the VLO ``(y, xdot[, ydot])`` for the per-step target ``(y*, xdot*)``.
@@ -154,7 +163,7 @@ class WalkingOCP:
         if len(weights) != len(_DEFAULT_WEIGHTS):
             raise InvalidParameterError("weights", weights, "five numbers")
         *tracking, vertical = weights
-        given = {
+        given: dict[str, Any] = {  # checked by WalkingOCPOptions
             "touchdown_angle": touchdown_angle_bounds,
             "weights": dict(
                 zip(("height", "speed", "stiffness", "angle_rate"), tracking, strict=True)
@@ -185,7 +194,7 @@ class WalkingOCP:
         self._last = res
         return res
 
-    def replay(self, sol: OCPSolution, *, dense: bool = False):
+    def replay(self, sol: OCPSolution, *, dense: bool = False) -> Run:
         """The solution's inputs on :meth:`slipoc.BSLIP.simulate` (exact, event-locating)."""
         v = sol.apex[0]
         ctl = [dict(u) for u in sol.inputs]
