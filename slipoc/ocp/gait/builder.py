@@ -35,7 +35,7 @@ from .phases import StrideNodes
 from .quantities import Handle, Handles, UnavailableQuantityError, UnknownQuantityError
 from .settings import GaitOCPOptions
 from .solution import GaitSolution, solve_nlp
-from .stones import one_hot, solve_footholds, stone_rows
+from .stones import one_hot, solve_footholds, steps_of, stone_rows
 from .terrain import Box, Flat, Steps, StrideHeights, Terrain, arc_height, as_terrain
 
 _HAS_FORCE = "an exact running stride has it"
@@ -160,7 +160,7 @@ class GaitOCP:
         self._start = start
         self._assignment = None
         if self._stones is not None:
-            n = self.terrain.n_stones
+            n = steps_of(self).n_stones
             self._assignment = nlp.parameter(
                 "stones.assignment", self.N * n, one_hot(self._stones, self.N, n)
             )
@@ -169,7 +169,8 @@ class GaitOCP:
             node0 = {f: nlp.variable(f"apex[0].{f}", 1, *fam.node[f]) for f in fields}
         apex = [Handle("apex[0]", {"t": ca.SX(0), "x": start[0], "dy": ca.SX(0), **node0})]
         self._nodes: list[StrideNodes] = []
-        inputs, ground = [], []
+        inputs: list[Handle] = []
+        ground: list[ca.SX] = []
         for i, tr in enumerate(self.strides):
             pre = f"stride[{i}]"
             uh = fam.inputs(nlp, pre, self._leg, inputs[-1] if inputs else None)
@@ -178,7 +179,7 @@ class GaitOCP:
             if needs_tie:  # the ground under the foot is the terrain there (h is a variable)
                 nlp.constraint(f"{pre}.ground", h - self.terrain.height(nodes.foot_x))
             if self._assignment is not None:
-                _, lo, hi = stone_rows(self.terrain, self._assignment, i, self.stone_margin)
+                _, lo, hi = stone_rows(steps_of(self), self._assignment, i, self.stone_margin)
                 nlp.constraint(
                     f"{pre}.foothold", ca.vertcat(nodes.foot_x - lo, hi - nodes.foot_x), 0, np.inf
                 )
@@ -216,7 +217,7 @@ class GaitOCP:
         if isinstance(t, Flat):
             return t.symbols["height"][0], False
         if self._assignment is not None:  # on its stone the ground is the stone's height
-            return stone_rows(t, self._assignment, i, 0.0)[0], False
+            return stone_rows(steps_of(self), self._assignment, i, 0.0)[0], False
         return self.nlp.variable(f"stride[{i}].ground_height", 1, -np.inf, np.inf, 0.0), True
 
     def _stride(self, i) -> int:
@@ -378,7 +379,7 @@ class GaitOCP:
             if not isinstance(constraint, ca.SX):
                 raise InvalidParameterError(label, constraint, "a comparison of SX expressions")
             c = ca.vec(constraint)
-            rows, lo, hi = [], [], []
+            rows, lows, highs = [], [], []
             for j in range(int(c.numel())):
                 el = c[j]
                 op = next((k for k in _CMP if el.is_op(k)), None)
@@ -387,9 +388,10 @@ class GaitOCP:
                         label, str(el), "a comparison (<=, >=, ==) of expressions of this OCP"
                     )
                 rows.append(el.dep(0) - el.dep(1))
-                lo.append(_CMP[op][0])
-                hi.append(_CMP[op][1])
+                lows.append(_CMP[op][0])
+                highs.append(_CMP[op][1])
             expr = ca.vertcat(*rows)
+            lo, hi = np.array(lows), np.array(highs)
         self._check_expression(expr, label, need_variable=True)
         self.nlp.constraint(label, expr, lo, hi)
         self._version += 1
@@ -486,7 +488,7 @@ class GaitOCP:
         if self._assignment is None:
             raise InvalidParameterError("stones", stones, "an OCP built with stones=")
         self._stones = list(stones)
-        self.set_value(self._assignment, one_hot(self._stones, self.N, self.terrain.n_stones))
+        self.set_value(self._assignment, one_hot(self._stones, self.N, steps_of(self).n_stones))
 
     def _assignment_value(self) -> np.ndarray:
         blk = next(b for b in self.nlp.parameters if b.name == "stones.assignment")

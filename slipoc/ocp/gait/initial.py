@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .phases import simulate_stride
+from .stones import steps_of
 from .terrain import Flat, StrideHeights
 
 if TYPE_CHECKING:
@@ -95,7 +96,7 @@ def _ground_guess(ocp: GaitOCP, i, x0, y, v, u, p) -> float:
     if isinstance(t, Flat):
         return float(vals["height"][0])
     if ocp._assignment is not None:
-        n = t.n_stones
+        n = steps_of(ocp).n_stones
         return float(np.dot(p["stones.assignment"][i * n : (i + 1) * n], vals["h"]))
     h, th, l0, g = 0.0, u["touchdown_angle"], ocp._leg.l0, ocp._leg.g
     for _ in range(8):

@@ -8,10 +8,12 @@ multiplier and the builder never packs a vector by hand.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
 
 from ...errors import InvalidParameterError
 
@@ -32,7 +34,7 @@ class Block:
         return int(self.expr.numel())
 
 
-def _broadcast(name: str, v, n: int) -> np.ndarray:
+def _broadcast(name: str, v: npt.ArrayLike, n: int) -> np.ndarray:
     a = np.asarray(v, dtype=float).ravel()
     if a.size == 1:
         a = np.full(n, float(a[0]))
@@ -65,7 +67,14 @@ class NLPParts:
         self._names.add(name)
         return name
 
-    def variable(self, name: str, n: int = 1, lower=-np.inf, upper=np.inf, init=0.0) -> ca.SX:
+    def variable(
+        self,
+        name: str,
+        n: int = 1,
+        lower: npt.ArrayLike = -np.inf,
+        upper: npt.ArrayLike = np.inf,
+        init: npt.ArrayLike = 0.0,
+    ) -> ca.SX:
         """A new decision variable block of ``n`` entries with box bounds and a guess."""
         name = self._unique(name)
         s = ca.SX.sym(name, n)
@@ -75,7 +84,7 @@ class NLPParts:
         self._nx += n
         return s
 
-    def parameter(self, name: str, n: int = 1, value=0.0) -> ca.SX:
+    def parameter(self, name: str, n: int = 1, value: npt.ArrayLike = 0.0) -> ca.SX:
         name = self._unique(name)
         s = ca.SX.sym(name, n)
         v = _broadcast(name, value, n)
@@ -83,7 +92,7 @@ class NLPParts:
         self._np += n
         return s
 
-    def adopt(self, name: str, sym: ca.SX, value) -> ca.SX:
+    def adopt(self, name: str, sym: ca.SX, value: npt.ArrayLike) -> ca.SX:
         """Register an existing symbol (a terrain's points) as a parameter block."""
         n = int(sym.numel())
         v = _broadcast(self._unique(name), value, n)
@@ -91,7 +100,13 @@ class NLPParts:
         self._np += n
         return sym
 
-    def constraint(self, name: str, expr, lower=0.0, upper=0.0) -> Block:
+    def constraint(
+        self,
+        name: str,
+        expr: ca.SX | float,
+        lower: npt.ArrayLike = 0.0,
+        upper: npt.ArrayLike = 0.0,
+    ) -> Block:
         """``lower <= expr <= upper`` elementwise (equal bounds: an equality)."""
         e = ca.vec(ca.SX(expr))
         n = int(e.numel())
@@ -117,7 +132,7 @@ class NLPParts:
         self._np = sum(b.size for b in self.parameters)
         self._ng = sum(b.size for b in self.constraints)
 
-    def call(self, name: str, fn: ca.Function, *args) -> ca.SX:
+    def call(self, name: str, fn: ca.Function, *args: ca.SX) -> ca.SX:
         """``fn(*args)`` (one output): inlined, or with ``shared`` a placeholder for the call."""
         if not self.shared:
             return fn(*args)
@@ -130,7 +145,7 @@ class NLPParts:
         """The placeholders of every kept call, stacked (empty when inlined)."""
         return ca.vertcat(*(ca.vec(y) for _, _, y in self.calls)) if self.calls else ca.SX(0, 1)
 
-    def function(self, name: str, outputs) -> ca.Function:
+    def function(self, name: str, outputs: Sequence[ca.SX]) -> ca.Function:
         """``(x, p) -> outputs``: SX when inlined; with kept calls, an MX Function over them."""
         outs = [ca.SX(o) for o in outputs]
         if not self.calls:
@@ -164,7 +179,7 @@ class NLPParts:
         parts = [getattr(b, attr) for b in blocks]
         return np.concatenate(parts) if parts else np.zeros(0)
 
-    def indices(self, sym, what: str = "set_initial") -> np.ndarray:
+    def indices(self, sym: ca.SX, what: str = "set_initial") -> np.ndarray:
         """Positions in ``x`` of the entries of ``sym``, each a pure decision variable."""
         sym = ca.vec(ca.SX(sym))
         bad = [str(sym[j]) for j in range(int(sym.numel())) if not sym[j].is_symbolic()]
@@ -176,7 +191,7 @@ class NLPParts:
             raise InvalidParameterError(what, str(sym[int(rows[0])]), "a variable of this OCP")
         return np.argmax(np.abs(jac), axis=1)
 
-    def parameter_indices(self, sym, what: str = "set_value") -> np.ndarray:
+    def parameter_indices(self, sym: ca.SX, what: str = "set_value") -> np.ndarray:
         """Positions in ``p`` of the entries of ``sym``, each a parameter of this OCP."""
         sym = ca.vec(ca.SX(sym))
         if not all(sym[j].is_symbolic() for j in range(int(sym.numel()))) or not self._np:

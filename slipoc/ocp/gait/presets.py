@@ -15,7 +15,7 @@ returns RunningOCP's :class:`~slipoc.ocp.OCPSolution`.
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import casadi as ca
 import numpy as np
@@ -26,6 +26,7 @@ from .terrain import StrideHeights
 
 if TYPE_CHECKING:
     from ..multiple_shooting import RunningOCP
+    from .solution import GaitSolution
 
 #: RunningOCP's input names and the bound (InputBounds field) of each.
 _INPUTS = (
@@ -119,7 +120,9 @@ def solve_running(owner: RunningOCP, preset: RunningPreset, apex, target, terrai
     if last is not None and last.x.size == ocp.nlp.x.numel():
         ocp._last = last  # primal-dual when it converged (GaitOCP's warm start)
     elif owner.dynamics == "exact":  # the map-to-exact continuation
-        ocp.set_initial_from(owner._seed(apex, target, terrain, bounds, weights).gait)
+        # OCPSolution.gait is declared object; a RunningOCP's seed holds its GaitSolution.
+        seed = cast("GaitSolution", owner._seed(apex, target, terrain, bounds, weights).gait)
+        ocp.set_initial_from(seed)
     else:  # the map's inverse, stride after stride: (X_0..X_N, U_0..U_(N-1))
         v, n = owner._cold_start(apex, target, terrain, bounds, weights), 2 * (owner.N + 1)
         preset.set_guess(v[:n].reshape(-1, 2), v[n:].reshape(owner.N, -1))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar, overload
 
 import casadi as ca
 
@@ -82,19 +83,35 @@ class Handle:
         return f"<{self.label}: {', '.join(self.values)}>"
 
 
-class Handles(Sequence):
-    """An indexable list of handles whose bad index is an :class:`UnknownQuantityError`."""
+#: What a :class:`Handles` holds: a :class:`Handle` or an SX (the ground heights).
+_Item = TypeVar("_Item")
 
-    def __init__(self, label: str, items: list, missing: dict[int, Exception] | None = None):
+
+class Handles(Sequence[_Item]):
+    """An indexable list of handles whose bad index is an :class:`UnknownQuantityError`.
+
+    An item that is None is unavailable: reading it raises ``missing[i]``.
+    """
+
+    def __init__(
+        self,
+        label: str,
+        items: Sequence[_Item | None],
+        missing: dict[int, Exception] | None = None,
+    ) -> None:
         self.label, self._items, self._missing = label, items, missing or {}
 
     def __len__(self) -> int:
         return len(self._items)
 
-    def __iter__(self) -> Iterator:
+    def __iter__(self) -> Iterator[_Item]:
         return (self[i] for i in range(len(self)))
 
-    def __getitem__(self, i):  # type: ignore[override]
+    @overload
+    def __getitem__(self, i: int) -> _Item: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[_Item]: ...
+    def __getitem__(self, i: int | slice) -> _Item | list[_Item]:
         if isinstance(i, slice):
             return [self[j] for j in range(len(self))[i]]
         if isinstance(i, bool) or not isinstance(i, int) or not -len(self) <= i < len(self):

@@ -11,11 +11,12 @@ then the facade's exact stride (``leg.stride(..., "exact")``) over that ground.
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 from scipy.optimize import brentq
 
-from ...results import EventState, Run
+from ...results import EventState, Run, StrideResult
 from .terrain import Flat, StrideHeights
 
 _DT = 2e-3  # scan step of the contact search [s]
@@ -99,10 +100,11 @@ def replay(sol, *, plant=None, dense: bool = False) -> Run:
 
 def foot_positions(run: Run) -> np.ndarray:
     """World x [m] of each replayed stride's foot."""
+    strides = cast("list[StrideResult]", run.results)  # a replay runs the running SLIP
     return np.array(
         [
             r.foot_x + off[1]
-            for r, off in zip(run.results, run.offsets, strict=True)
+            for r, off in zip(strides, run.offsets, strict=True)
             if r.foot_x is not None
         ]
     )

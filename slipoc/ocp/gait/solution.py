@@ -123,7 +123,7 @@ def solve_nlp(ocp: GaitOCP, solver: str, warm_start: bool, extra: dict | None) -
         x0 = ocp.guess()
     s, build = nlpsol(ocp, solver, warm and solver == "ipopt", extra)
     args = {"x0": np.clip(x0, lbx, ubx), "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
-    if warm:
+    if warm and last is not None:  # (warm implies a last solution)
         args.update(lam_x0=last.lam_x, lam_g0=last.lam_g)
     t1 = time.perf_counter()
     out = s(**args)
@@ -293,7 +293,12 @@ class GaitSolution:
     def apex(self) -> list[EventState]:
         """The planned apex sequence (world frame, the start first)."""
         cols = [self.sample(f"apex.{f}") for f in EVENT_FIELDS]
-        return [EventState(*(float(c[i]) for c in cols)) for i in range(self.ocp.N + 1)]
+
+        def at(i: int) -> EventState:
+            t, x, y, dx, dy = (float(c[i]) for c in cols)  # EVENT_FIELDS
+            return EventState(t, x, y, dx, dy)
+
+        return [at(i) for i in range(self.ocp.N + 1)]
 
     @property
     def inputs(self) -> list[dict[str, float]]:

@@ -18,19 +18,22 @@ few cheapest ones and keeps the best solution.
 from __future__ import annotations
 
 import heapq
+from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
 
 from ...errors import InvalidParameterError
+from .terrain import Steps
 
 if TYPE_CHECKING:
     from .builder import GaitOCP
     from .solution import GaitSolution
 
 
-def one_hot(assignment, n_strides: int, n_stones: int) -> np.ndarray:
+def one_hot(assignment: Iterable[int], n_strides: int, n_stones: int) -> np.ndarray:
     """The assignment matrix, flattened row by row, after checking every index."""
     a = list(assignment)
     if len(a) != n_strides:
@@ -43,14 +46,23 @@ def one_hot(assignment, n_strides: int, n_stones: int) -> np.ndarray:
     return out.ravel()
 
 
-def stone_rows(terrain, A: ca.SX, i: int, margin: float):
+def steps_of(ocp: GaitOCP) -> Steps:
+    """The :class:`~.terrain.Steps` terrain of an OCP with stones (GaitOCP refuses others)."""
+    if not isinstance(ocp.terrain, Steps):
+        raise InvalidParameterError("stones", None, "a Steps terrain with stones= given")
+    return ocp.terrain
+
+
+def stone_rows(terrain: Steps, A: ca.SX, i: int, margin: float) -> tuple[ca.SX, ca.SX, ca.SX]:
     """``(ground height, lower, upper)`` of stride i's foothold under the assignment ``A``."""
     s, n = terrain.symbols, terrain.n_stones
     row = A[i * n : (i + 1) * n]
     return ca.dot(row, s["h"]), ca.dot(row, s["start"]) + margin, ca.dot(row, s["end"]) - margin
 
 
-def best_assignments(feet, intervals, k: int = 3) -> list[tuple[float, list[int]]]:
+def best_assignments(
+    feet: npt.ArrayLike, intervals: Sequence[tuple[float, float]], k: int = 3
+) -> list[tuple[float, list[int]]]:
     """The ``k`` cheapest non-decreasing assignments of feet to stones: ``(cost, stones)``.
 
     ``feet``: nominal foot positions [m]; ``intervals``: each stone's allowed
@@ -114,7 +126,7 @@ def solve_footholds(ocp: GaitOCP, k: int = 3) -> GaitSolution:
 
 def nominal_feet(ocp: GaitOCP) -> np.ndarray:
     """Foot x [m] of the OCP's initial guess with every foot on the first stone's height."""
-    n_st = ocp.terrain.n_stones
+    n_st = steps_of(ocp).n_stones
     saved = ocp._assignment_value()
     ocp.set_value(ocp._assignment, one_hot([0] * ocp.N, ocp.N, n_st))
     x = ocp.guess()

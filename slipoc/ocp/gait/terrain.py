@@ -20,11 +20,12 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
 
 from ...errors import InvalidParameterError
 
 
-def _finite(name: str, v, n: int | None = None) -> np.ndarray:
+def _finite(name: str, v: npt.ArrayLike, n: int | None = None) -> np.ndarray:
     a = np.asarray(v, dtype=float).ravel()
     if not np.all(np.isfinite(a)) or (n is not None and a.size != n) or a.size == 0:
         raise InvalidParameterError(name, v, f"{n or 'one or more'} finite numbers")
@@ -41,7 +42,7 @@ class Terrain:
         self.values = {k: np.asarray(v, dtype=float) for k, v in values.items()}
         self.symbols = {k: ca.SX.sym(f"terrain.{k}", v.size) for k, v in self.values.items()}
 
-    def height(self, x):
+    def height(self, x: ca.SX) -> ca.SX:
         """The height [m] at ``x`` as SX, in terms of :attr:`symbols`."""
         raise NotImplementedError
 
@@ -61,7 +62,7 @@ class Flat(Terrain):
     def __init__(self, height: float = 0.0) -> None:
         super().__init__(height=_finite("height", height, 1))
 
-    def height(self, x):
+    def height(self, x: ca.SX) -> ca.SX:
         return self.symbols["height"][0] + 0 * x
 
 
@@ -72,7 +73,7 @@ class PiecewiseLinear(Terrain):
     ``s_j`` of the segments (0 outside), so it is exact and continuous.
     """
 
-    def __init__(self, points) -> None:
+    def __init__(self, points: npt.ArrayLike) -> None:
         a = np.asarray(points, dtype=float)
         if a.ndim != 2 or a.shape[1] != 2 or a.shape[0] < 2 or not np.all(np.isfinite(a)):
             raise InvalidParameterError("points", points, "two or more finite (x, h) pairs")
@@ -80,7 +81,7 @@ class PiecewiseLinear(Terrain):
             raise InvalidParameterError("points", points, "x strictly increasing")
         super().__init__(x=a[:, 0], h=a[:, 1])
 
-    def height(self, x):
+    def height(self, x: ca.SX) -> ca.SX:
         xs, hs = self.symbols["x"], self.symbols["h"]
         n = xs.numel()
         slopes = [0] + [(hs[j + 1] - hs[j]) / (xs[j + 1] - xs[j]) for j in range(n - 1)] + [0]
@@ -100,7 +101,7 @@ class Steps(Terrain):
     which the ground is the stone's height and the NLP stays smooth.
     """
 
-    def __init__(self, segments, gap_depth: float = 1.0) -> None:
+    def __init__(self, segments: npt.ArrayLike, gap_depth: float = 1.0) -> None:
         a = np.asarray(segments, dtype=float)
         if a.ndim != 2 or a.shape[1] != 3 or a.shape[0] < 1 or not np.all(np.isfinite(a)):
             raise InvalidParameterError(
@@ -130,7 +131,7 @@ class Steps(Terrain):
         s = self.symbols
         return s["start"][int(j)], s["end"][int(j)], s["h"][int(j)]
 
-    def height(self, x):
+    def height(self, x: ca.SX) -> ca.SX:
         s = self.symbols
         low = ca.mmin(s["h"]) - self.gap_depth
         out = low
@@ -151,7 +152,7 @@ class FunctionTerrain(Terrain):
         self.f = f
         super().__init__()
 
-    def height(self, x):
+    def height(self, x: ca.SX) -> ca.SX:
         return self.f(x)
 
 
@@ -160,17 +161,17 @@ class StrideHeights(Terrain):
 
     by_stride = True
 
-    def __init__(self, heights) -> None:
+    def __init__(self, heights: npt.ArrayLike) -> None:
         super().__init__(h=_finite("terrain", heights))
 
-    def at_stride(self, i: int):
+    def at_stride(self, i: int) -> ca.SX:
         return self.symbols["h"][i]
 
-    def height(self, x):  # not a function of x; the replay uses at_stride's values
+    def height(self, x: ca.SX) -> ca.SX:  # not a function of x; the replay uses at_stride's values
         raise InvalidParameterError("terrain", "StrideHeights", "a height profile over x")
 
 
-def as_terrain(spec) -> Terrain:
+def as_terrain(spec: Terrain | ca.Function | float | None) -> Terrain:
     """A terrain from ``None`` (flat at 0), a number (flat), a Terrain or a casadi Function."""
     if spec is None:
         return Flat(0.0)
@@ -211,7 +212,9 @@ class Box:
             raise InvalidParameterError("box", self, "x_min < x_max and margin >= 0")
 
 
-def arc_height(liftoff_x, liftoff_y, dx, dy, g, x):
+def arc_height(
+    liftoff_x: ca.SX, liftoff_y: ca.SX, dx: ca.SX, dy: ca.SX, g: float, x: float
+) -> ca.SX:
     """Height of the ballistic arc from a liftoff state at horizontal position ``x`` [m].
 
     ``y(x) = y_lo + dy tau - g tau^2 / 2`` with ``tau = (x - x_lo) / dx``
