@@ -5,7 +5,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable
-from typing import Any, Self
+from typing import Any, Self, TypeVar
 
 import numpy as np
 from scipy.optimize import brentq
@@ -142,11 +142,18 @@ class ControlFailed(Exception):
     """A per-stride control raised or returned an unusable input (ends a run, not raised)."""
 
 
-#: One stride or step of a run: ``advance(i, event) -> (result, inputs, end_event)``.
-Advance = Callable[[int, EventState], tuple[StrideResult | StepResult, dict[str, Any], EventState]]
+#: A run's result type: every stride a StrideResult, or every step a StepResult.
+_Result = TypeVar("_Result", StrideResult, StepResult)
 
 
-def chain(n: int, start: EventState, advance: Advance, *, label: str, stop_on_failure: bool) -> Run:
+def chain(
+    n: int,
+    start: EventState,
+    advance: Callable[[int, EventState], tuple[_Result, dict[str, Any], EventState]],
+    *,
+    label: str,
+    stop_on_failure: bool,
+) -> Run:
     """Chain ``n`` strides or steps from ``start``: the loop behind every ``simulate``.
 
     ``advance(i, event)`` runs the i-th stride from ``event`` (world frame) and
@@ -160,7 +167,7 @@ def chain(n: int, start: EventState, advance: Advance, *, label: str, stop_on_fa
     """
     n = check_count(f"n_{label}s", n)
     event, events = start, [start]
-    results: list[StrideResult | StepResult] = []
+    results: list[_Result] = []
     inputs: list[dict[str, Any]] = []
     offsets: list[tuple[float, float]] = []
     status, reason = "ok", ""

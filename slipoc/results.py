@@ -342,7 +342,7 @@ class Run:
 
     status: str
     reason: str
-    results: Sequence[StrideResult | StepResult]  # a list
+    results: list[StrideResult] | list[StepResult]
     events: list[EventState]
     inputs: list[dict[str, float]]
     offsets: list[tuple[float, float]] = field(default_factory=list)  # (t, x) of each start

@@ -24,9 +24,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
 
 from ...errors import InvalidParameterError
 from .family import family_of
@@ -38,12 +41,21 @@ from .solution import GaitSolution, solve_nlp
 from .stones import one_hot, solve_footholds, steps_of, stone_rows
 from .terrain import Box, Flat, Steps, StrideHeights, Terrain, arc_height, as_terrain
 
+if TYPE_CHECKING:
+    from ...bslip import BSLIP
+    from ...slip import SLIP
+
+#: A bound of :meth:`GaitOCP.bounded`: a number, a parameter expression or None (none).
+Bound = ca.SX | float | None
+#: A mark of :meth:`GaitOCP.checkpoint`: the NLP's, and the number of cost terms.
+Checkpoint = tuple[tuple[int, int, int, int], int]
+
 _HAS_FORCE = "an exact running stride has it"
 _CMP = {ca.OP_LE: (-np.inf, 0.0), ca.OP_LT: (-np.inf, 0.0), ca.OP_EQ: (0.0, 0.0)}
 
 
 class _Bounded:
-    def __init__(self, lower, expr, upper):
+    def __init__(self, lower: Bound, expr: ca.SX, upper: Bound) -> None:
         self.lower, self.expr, self.upper = lower, expr, upper
 
 
@@ -92,14 +104,14 @@ class GaitOCP:
 
     def __init__(
         self,
-        leg,
-        strides,
+        leg: SLIP | BSLIP,
+        strides: Any,  # an int or a sequence of transcriptions, checked below
         *,
-        terrain=None,
-        stones=None,
+        terrain: Terrain | ca.Function | float | None = None,
+        stones: Sequence[int] | str | None = None,
         stone_margin: float = 0.0,
         options: GaitOCPOptions | None = None,
-        **settings,
+        **settings: Any,
     ) -> None:
         unknown = sorted(set(settings) - set(GaitOCPOptions.__dataclass_fields__))
         if unknown:
@@ -125,14 +137,14 @@ class GaitOCP:
         self.nlp = NLPParts(shared=o.shared_phases)
         self._objective: list[tuple[str, ca.SX, bool]] = []  # (name, expr, least squares)
         self._last: GaitSolution | None = None
-        self._solvers: dict = {}
+        self._solvers: dict[tuple[Any, ...], tuple[ca.Function, float]] = {}
         self._version = 0
         self._user_init: set[str] = set()
         self._stones = self._check_stones(stones, stone_margin)
         self._build()
 
     # -- structure ------------------------------------------------------------------------
-    def _check_stones(self, stones, margin):
+    def _check_stones(self, stones: Sequence[int] | str | None, margin: float) -> list[int] | None:
         self.stone_margin = 0.0
         if stones is None:
             return None
@@ -209,7 +221,7 @@ class GaitOCP:
             ],
         )
 
-    def _ground(self, i: int):
+    def _ground(self, i: int) -> tuple[ca.SX, bool]:
         """The ground height under stride i's foot, and whether it must be tied to h(x)."""
         t = self.terrain
         if isinstance(t, StrideHeights):
@@ -220,7 +232,7 @@ class GaitOCP:
             return stone_rows(steps_of(self), self._assignment, i, 0.0)[0], False
         return self.nlp.variable(f"stride[{i}].ground_height", 1, -np.inf, np.inf, 0.0), True
 
-    def _stride(self, i) -> int:
+    def _stride(self, i: int) -> int:
         if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not -self.N <= i < self.N:
             raise UnknownQuantityError(f"stride {i}", i, f"an index in [0, {self.N - 1}]")
         return int(i) % self.N
@@ -272,14 +284,22 @@ class GaitOCP:
         return [n.kind for n in self._nodes]
 
     # -- stating the problem --------------------------------------------------------------
-    def parameter(self, shape: int = 1, *, name: str | None = None, value=0.0) -> ca.SX:
+    def parameter(
+        self, shape: int = 1, *, name: str | None = None, value: npt.ArrayLike = 0.0
+    ) -> ca.SX:
         """A new parameter (``shape`` entries), set with :meth:`set_value`; a solve input."""
         n = self._size(shape, "shape")
         self._version += 1
         return self.nlp.parameter(name or f"parameter[{len(self.nlp.parameters)}]", n, value)
 
     def variable(
-        self, shape: int = 1, *, name: str | None = None, lower=-np.inf, upper=np.inf, init=0.0
+        self,
+        shape: int = 1,
+        *,
+        name: str | None = None,
+        lower: npt.ArrayLike = -np.inf,
+        upper: npt.ArrayLike = np.inf,
+        init: npt.ArrayLike = 0.0,
     ) -> ca.SX:
         """A new decision variable (a slack, a shared parameter to optimise) with bounds."""
         n = self._size(shape, "shape")
@@ -289,12 +309,12 @@ class GaitOCP:
         )
 
     @staticmethod
-    def _size(shape, what) -> int:
+    def _size(shape: int, what: str) -> int:
         if isinstance(shape, bool) or not isinstance(shape, (int, np.integer)) or shape < 1:
             raise InvalidParameterError(what, shape, "an integer >= 1")
         return int(shape)
 
-    def set_value(self, param, value) -> None:
+    def set_value(self, param: ca.SX, value: npt.ArrayLike) -> None:
         """Set a parameter's value (its entries broadcast from a number)."""
         idx = self.nlp.parameter_indices(param)
         v = np.asarray(value, dtype=float).ravel()
@@ -332,7 +352,7 @@ class GaitOCP:
         """The initial apex parameter ``(x, y, dx)`` (with ``free_start``: x, and the guess)."""
         return self._start
 
-    def set_initial(self, var, value) -> None:
+    def set_initial(self, var: ca.SX, value: npt.ArrayLike) -> None:
         """Initial guess of decision variables (``ocp.inputs[2].touchdown_angle``, ...)."""
         idx = self.nlp.indices(var)
         v = np.asarray(value, dtype=float).ravel()
@@ -354,11 +374,11 @@ class GaitOCP:
 
         initial_from(self, solution)
 
-    def bounded(self, lower, expr, upper) -> _Bounded:
+    def bounded(self, lower: Bound, expr: ca.SX, upper: Bound) -> _Bounded:
         """``lower <= expr <= upper`` for :meth:`subject_to` (numbers, parameters or None)."""
         return _Bounded(lower, expr, upper)
 
-    def subject_to(self, constraint, name: str | None = None) -> None:
+    def subject_to(self, constraint: ca.SX | _Bounded, name: str | None = None) -> None:
         """Add ``a <= b``, ``a >= b``, ``a == b`` (elementwise) or :meth:`bounded` constraints.
 
         ``name`` (default ``constraint[k]``) labels the group in the solution's
@@ -396,7 +416,7 @@ class GaitOCP:
         self.nlp.constraint(label, expr, lo, hi)
         self._version += 1
 
-    def _check_expression(self, expr, label: str, need_variable: bool = False) -> None:
+    def _check_expression(self, expr: ca.SX, label: str, need_variable: bool = False) -> None:
         try:
             ca.Function("check", [self.nlp.x, self.nlp.p, self.nlp.y], [expr])
         except RuntimeError:
@@ -406,7 +426,7 @@ class GaitOCP:
         if need_variable and not ca.depends_on(ca.vec(expr), ca.vertcat(self.nlp.x, self.nlp.y)):
             raise InvalidParameterError(label, str(expr)[:80], "dependent on a decision variable")
 
-    def add_objective(self, expr, name: str | None = None) -> None:
+    def add_objective(self, expr: ca.SX | float, name: str | None = None) -> None:
         """Add a scalar cost term (terms add up, as rockit's ``add_objective``)."""
         e = ca.SX(expr)
         label = name or f"objective[{len(self._objective)}]"
@@ -416,7 +436,9 @@ class GaitOCP:
         self._objective.append((label, e, False))
         self._version += 1
 
-    def add_least_squares(self, residual, name: str | None = None, weight: float = 1.0) -> None:
+    def add_least_squares(
+        self, residual: ca.SX, name: str | None = None, weight: float = 1.0
+    ) -> None:
         """Add ``weight * sum(residual^2)``; Gauss-Newton-able (``hessian="gauss-newton"``)."""
         r = ca.vec(ca.SX(residual))
         label = name or f"objective[{len(self._objective)}]"
@@ -426,17 +448,17 @@ class GaitOCP:
         self._objective.append((label, math.sqrt(weight) * r, True))
         self._version += 1
 
-    def checkpoint(self) -> tuple:
+    def checkpoint(self) -> Checkpoint:
         """A mark of the problem as stated so far (:meth:`rollback` returns to it)."""
         return self.nlp.checkpoint(), len(self._objective)
 
-    def rollback(self, mark: tuple) -> None:
+    def rollback(self, mark: Checkpoint) -> None:
         """Drop every variable, parameter, constraint and cost term added since ``mark``."""
         self.nlp.rollback(mark[0])
         del self._objective[mark[1] :]
         self._version += 1
 
-    def minimize(self, expr) -> None:
+    def minimize(self, expr: ca.SX | float) -> None:
         """Replace every cost term by ``expr`` (as ``casadi.Opti.minimize``)."""
         self._objective = []
         self.add_objective(expr, "objective")
@@ -470,7 +492,7 @@ class GaitOCP:
         *,
         solver: str | None = None,
         warm_start: bool = True,
-        solver_options: dict | None = None,
+        solver_options: dict[str, Any] | None = None,
     ) -> GaitSolution:
         """Solve; a :class:`~.solution.GaitSolution` with the status (never a silent failure).
 
@@ -483,7 +505,7 @@ class GaitOCP:
         """The initial guess of every variable (:func:`.initial.forward_guess`)."""
         return self.family.guess(self)
 
-    def assign_stones(self, stones) -> None:
+    def assign_stones(self, stones: Sequence[int]) -> None:
         """Put stride i's foot on stone ``stones[i]`` (a parameter: no rebuild)."""
         if self._assignment is None:
             raise InvalidParameterError("stones", stones, "an OCP built with stones=")
@@ -498,7 +520,14 @@ class GaitOCP:
         """Choose the stones: the best of the ``k`` cheapest heuristic assignments (.stones)."""
         return solve_footholds(self, k)
 
-    def to_function(self, name: str, inputs, outputs, *, solver: str | None = None):
+    def to_function(
+        self,
+        name: str,
+        inputs: Sequence[ca.SX],
+        outputs: Sequence[ca.SX],
+        *,
+        solver: str | None = None,
+    ) -> ca.Function:
         """A parametric solver Function (see :func:`.solution.parametric_function`)."""
         from .solution import parametric_function
 

@@ -12,7 +12,9 @@ is an :class:`~slipoc.options.OptionError` naming the key path
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
@@ -55,7 +57,9 @@ def tag(name: str) -> Any:
     return param(f'"{name}": selects this table.', Text((name,)), name)
 
 
-def _pick(ocp: GaitOCP, given, default: range, key: str = "strides") -> list[tuple[int, int]]:
+def _pick(
+    ocp: GaitOCP, given: Sequence[int] | None, default: range, key: str = "strides"
+) -> list[tuple[int, int]]:
     """``(position in the array, index)``, each index checked against ``default``."""
     if given is None:
         return [(-1, i) for i in default]
@@ -68,14 +72,20 @@ def _pick(ocp: GaitOCP, given, default: range, key: str = "strides") -> list[tup
     return list(enumerate(given))
 
 
-def _quantity(fn, pos: int, key: str = "strides"):
+def _quantity(fn: Callable[[], ca.SX], pos: int, key: str = "strides") -> ca.SX:
     try:
         return fn()
     except (UnavailableQuantityError, UnknownQuantityError) as e:
         raise OptionError(str(e), (key, pos) if pos >= 0 else (key,)) from None
 
 
-def _bound_each(ocp: GaitOCP, picks, expr, bounds, label: str) -> None:
+def _bound_each(
+    ocp: GaitOCP,
+    picks: list[tuple[int, int]],
+    expr: Callable[[int], ca.SX],
+    bounds: Sequence[float | None],
+    label: str,
+) -> None:
     """``bounds[0] <= expr(i) <= bounds[1]`` for each picked index, named ``label[i]``."""
     for _, i in picks:
         ocp.subject_to(ocp.bounded(bounds[0], expr(i), bounds[1]), name=f"{label}[{i}]")
@@ -284,7 +294,7 @@ class MaxLegForce(Entry):
 
     def apply(self, ocp: GaitOCP, name: str) -> None:
         for pos, i in _pick(ocp, self.strides, range(ocp.N)):
-            F = _quantity(lambda i=i: ocp.leg_force(i), pos)
+            F = _quantity(partial(ocp.leg_force, i), pos)
             ocp.subject_to(F <= self.force, name=f"{name}.stride[{i}]")
 
 

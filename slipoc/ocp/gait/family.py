@@ -9,18 +9,24 @@ so a new model (the actuated SLIP) is a new family with its transcriptions.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Protocol
 
 import casadi as ca
 import numpy as np
 
 from ...errors import InvalidParameterError
-from .phases import ExactStride, Leg, transcription
+from .phases import ExactStride, Leg, Transcription, transcription
 from .quantities import Handle
 
 if TYPE_CHECKING:
+    from ...results import Run
+    from ...slip import SLIP
     from .builder import GaitOCP
+    from .nlp import NLPParts
     from .settings import GaitOCPOptions
+    from .solution import GaitSolution
+    from .terrain import Terrain
 
 
 class Family(Protocol):
@@ -36,13 +42,13 @@ class Family(Protocol):
 
     def transcription(self, spec: Any, options: GaitOCPOptions) -> Any: ...
 
-    def inputs(self, nlp, prefix: str, ctx: Any, previous: Handle | None) -> Handle: ...
+    def inputs(self, nlp: NLPParts, prefix: str, ctx: Any, previous: Handle | None) -> Handle: ...
 
-    def check_terrain(self, terrain) -> None: ...
+    def check_terrain(self, terrain: Terrain) -> None: ...
 
     def guess(self, ocp: GaitOCP) -> np.ndarray: ...
 
-    def replay(self, sol, plant, dense: bool): ...
+    def replay(self, sol: GaitSolution, plant: Any, dense: bool) -> Run: ...
 
 
 class RunningFamily:
@@ -51,10 +57,10 @@ class RunningFamily:
     name = "running"
     stiffness_input = "decompression_stiffness"
 
-    def __init__(self, leg) -> None:
+    def __init__(self, leg: SLIP) -> None:
         self.node = {"y": (1e-6, np.inf, 1.2 * leg.l0), "dx": (0.0, np.inf, 1.0)}
 
-    def context(self, leg, options) -> Leg:
+    def context(self, leg: SLIP, options: GaitOCPOptions) -> Leg:
         self.bounds = options.bounds.resolved(leg)
         return Leg.of(
             leg,
@@ -63,19 +69,21 @@ class RunningFamily:
             phase_time=tuple(options.phase_time),
         )
 
-    def transcription(self, spec, options):
+    def transcription(self, spec: Any, options: GaitOCPOptions) -> Transcription:
         if spec == "exact":
             return ExactStride(options.steps_per_phase, options.integrator)
         return transcription(spec)
 
-    def inputs(self, nlp, prefix, ctx: Leg, previous) -> Handle:
+    def inputs(self, nlp: NLPParts, prefix: str, ctx: Leg, previous: Handle | None) -> Handle:
         """Touchdown angle [rad], decompression stiffness k_d [N/m], liftoff length r_lo [m]."""
         b = self.bounds
+        (r_min, r_max), (k_min, k_max) = b.liftoff_length, b.stiffness  # [lower, upper] pairs
         rlo = (
             nlp.variable(
                 f"{prefix}.liftoff_length",
                 1,
-                *b.liftoff_length,
+                r_min,
+                r_max,
                 # r_lo = l0 sits on the map's branch edge (no root of the length condition
                 # there): start just inside the box, as RunningOCP does.
                 init=b.liftoff_length[1] - 0.02 * np.diff(b.liftoff_length)[0],
@@ -88,16 +96,18 @@ class RunningFamily:
             {
                 "touchdown_angle": nlp.variable(f"{prefix}.touchdown_angle", 1, *b.touchdown_angle),
                 "decompression_stiffness": nlp.variable(
-                    f"{prefix}.decompression_stiffness", 1, *b.stiffness, init=ctx.k
+                    f"{prefix}.decompression_stiffness", 1, k_min, k_max, init=ctx.k
                 ),
                 "liftoff_length": rlo,
             },
         )
 
-    def check_terrain(self, terrain) -> None:
+    def check_terrain(self, terrain: Terrain) -> None:
         return None
 
-    def check_strides(self, leg, options, strides) -> None:
+    def check_strides(
+        self, leg: SLIP, options: GaitOCPOptions, strides: Sequence[Transcription]
+    ) -> None:
         """The analytic maps assume an underdamped leg, with k and with every k_d in bounds."""
         from ...options import OptionError
 
@@ -110,18 +120,18 @@ class RunningFamily:
         for parts, message in options.bounds.check_model(leg):
             raise OptionError(message, ("bounds", *parts))
 
-    def guess(self, ocp):
+    def guess(self, ocp: GaitOCP) -> np.ndarray:
         from .initial import forward_guess
 
         return forward_guess(ocp)
 
-    def replay(self, sol, plant, dense):
+    def replay(self, sol: GaitSolution, plant: SLIP | None, dense: bool) -> Run:
         from .replay import replay
 
         return replay(sol, plant=plant, dense=dense)
 
 
-def family_of(leg) -> Family:
+def family_of(leg: Any) -> Family:
     """The family of a model object: ``slipoc.SLIP`` (running) or ``slipoc.BSLIP`` (walking)."""
     names = {c.__name__ for c in type(leg).__mro__}
     if "BSLIP" in names:

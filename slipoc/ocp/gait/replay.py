@@ -11,18 +11,24 @@ then the facade's exact stride (``leg.stride(..., "exact")``) over that ground.
 from __future__ import annotations
 
 import math
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from scipy.optimize import brentq
 
 from ...results import EventState, Run, StrideResult
-from .terrain import Flat, StrideHeights
+from .terrain import Flat, StrideHeights, Terrain
+
+if TYPE_CHECKING:
+    from ...slip import SLIP
+    from .solution import GaitSolution
 
 _DT = 2e-3  # scan step of the contact search [s]
 
 
-def _contact(terrain, vals, apex: EventState, th: float, l0: float, g: float):
+def _contact(
+    terrain: Terrain, vals: dict[str, np.ndarray], apex: EventState, th: float, l0: float, g: float
+) -> tuple[float | None, bool]:
     """``(ground height, face contact)`` of the first leg-tip contact after ``apex``."""
     f = terrain.function()
     args = [vals[k] for k in terrain.symbols]
@@ -40,7 +46,7 @@ def _contact(terrain, vals, apex: EventState, th: float, l0: float, g: float):
     if j == 0:
         return float(tip_y[0]), False
 
-    def resid(t):
+    def resid(t: float) -> float:
         return (apex.y - 0.5 * g * t**2 - l0 * math.cos(th)) - float(
             f(apex.x + apex.dx * t + l0 * math.sin(th), *args)
         )
@@ -52,7 +58,7 @@ def _contact(terrain, vals, apex: EventState, th: float, l0: float, g: float):
     return y_tip, abs(h_here - y_tip) > 1e-7
 
 
-def replay(sol, *, plant=None, dense: bool = False) -> Run:
+def replay(sol: GaitSolution, *, plant: SLIP | None = None, dense: bool = False) -> Run:
     """The solution's inputs on the exact model (``plant``, default the OCP's leg)."""
     ocp = sol.ocp
     leg = ocp.leg if plant is None else plant
@@ -65,6 +71,7 @@ def replay(sol, *, plant=None, dense: bool = False) -> Run:
     for i, u in enumerate(sol.inputs):
         th = u["touchdown_angle"]
         face = False
+        hg: float | None
         if isinstance(t, StrideHeights):
             hg = float(vals["h"][i])
         elif isinstance(t, Flat):
@@ -90,7 +97,7 @@ def replay(sol, *, plant=None, dense: bool = False) -> Run:
         results.append(s)
         used.append({**u, "ground_height": hg, "face_contact": face})
         offsets.append((event.t, event.x))
-        if not s.ok:
+        if not s.ok or s.apex is None:  # an ok stride has its apex (results.checked)
             status, reason = s.status, f"stride {i}: {s.reason}"
             break
         event = s.apex.shifted(event.t, event.x)

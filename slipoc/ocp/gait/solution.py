@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import casadi as ca
 import numpy as np
@@ -21,7 +21,11 @@ from .quantities import EVENT_FIELDS, UnknownQuantityError
 from .settings import nlpsol_options
 
 if TYPE_CHECKING:
+    from ...bslip import BSLIP
+    from ...results import Run
+    from ...slip import SLIP
     from .builder import GaitOCP
+    from .quantities import Handle
 
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 _INFEASIBLE = (
@@ -78,7 +82,9 @@ def _gauss_newton(ocp: GaitOCP, problem: dict) -> ca.Function:
     )
 
 
-def nlpsol(ocp: GaitOCP, solver: str, warm: bool, extra: dict | None):
+def nlpsol(
+    ocp: GaitOCP, solver: str, warm: bool, extra: dict[str, Any] | None
+) -> tuple[ca.Function, float]:
     key = (solver, warm, ocp._version, ocp.options, repr(sorted((extra or {}).items())))
     if key in ocp._solvers:
         return ocp._solvers[key][0], 0.0
@@ -94,7 +100,7 @@ def nlpsol(ocp: GaitOCP, solver: str, warm: bool, extra: dict | None):
     return ocp._solvers[key]
 
 
-def _status(stats: dict, finite: bool, violation: float, tol: float) -> tuple[str, str]:
+def _status(stats: dict[str, Any], finite: bool, violation: float, tol: float) -> tuple[str, str]:
     rs = str(stats.get("return_status", "unknown"))
     if not finite:
         return "solver_failed", f"non-finite solution ({rs})"
@@ -137,7 +143,7 @@ def solve_nlp(ocp: GaitOCP, solver: str, warm_start: bool, extra: dict | None) -
         "solve_s": t_solve,
         "total_s": time.perf_counter() - t0,
     }
-    if ocp._assignment is not None:
+    if ocp._assignment is not None and ocp._stones is not None:  # (set together)
         sol.stones = list(ocp._stones)
     ocp._last = sol
     return sol
@@ -163,16 +169,27 @@ class GaitSolution:
     p: np.ndarray
     cost: float
     iterations: int
-    stats: dict
+    stats: dict[str, Any]
     ocp: Any = field(repr=False)
     version: int = 0
-    timings: dict = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
     constraints: dict[str, ConstraintReport] = field(default_factory=dict, repr=False)
     stones: list[int] | None = None  # the stone of each stride's foot (stepping stones)
-    solver_stats: dict = field(default_factory=dict, repr=False)  # the solver's own, all of it
+    solver_stats: dict[str, Any] = field(
+        default_factory=dict, repr=False
+    )  # the solver's own, all of it
 
     @classmethod
-    def make(cls, ocp, out, p, stats, warm, lbx, ubx) -> GaitSolution:
+    def make(
+        cls,
+        ocp: GaitOCP,
+        out: dict[str, ca.DM],
+        p: np.ndarray,
+        stats: dict[str, Any],
+        warm: bool,
+        lbx: np.ndarray,
+        ubx: np.ndarray,
+    ) -> GaitSolution:
         x = np.array(out["x"]).ravel()
         lam_g = np.array(out["lam_g"]).ravel()
         gval = np.array(ocp.nlp.function("g", [ocp.nlp.g])(x, p)).ravel()
@@ -233,7 +250,7 @@ class GaitSolution:
         bad = [(r.name, r.violation) for r in self.constraints.values() if r.violation > 0]
         return sorted(bad, key=lambda t: -t[1])[:n]
 
-    def value(self, expr) -> np.ndarray:
+    def value(self, expr: ca.SX | float) -> np.ndarray:
         """The numeric value of an expression of the OCP's handles (a numpy array)."""
         try:
             f = self.ocp.nlp.function("value", [ca.SX(expr)])
@@ -246,7 +263,17 @@ class GaitSolution:
             return v.reshape(())
         return v.ravel() if 1 in v.shape else v
 
-    def sample(self, name, stride: int | None = None):
+    # The two names are strs too: mypy calls that an unsafe overlap, but a call with one of
+    # these literals picks the first signature, any other str the second (what the body does).
+    @overload
+    def sample(  # type: ignore[overload-overlap]
+        self, name: Literal["leg_force", "stance_times"], stride: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray]: ...
+    @overload
+    def sample(self, name: str | Sequence[Handle], stride: int | None = None) -> np.ndarray: ...
+    def sample(
+        self, name: str | Sequence[Handle], stride: int | None = None
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """A named quantity over the strides as numpy arrays.
 
         ``"apex.<f>"`` (N + 1 values), ``"touchdown.<f>"``, ``"bottom.<f>"``,
@@ -312,12 +339,14 @@ class GaitSolution:
             for i in range(self.ocp.N)
         ]
 
-    def replay(self, *, plant=None, dense: bool = False):
+    def replay(self, *, plant: SLIP | BSLIP | None = None, dense: bool = False) -> Run:
         """The planned inputs applied open loop on the exact model: a :class:`~slipoc.Run`."""
         return self.ocp.family.replay(self, plant, dense)
 
 
-def parametric_function(ocp: GaitOCP, name: str, inputs, outputs, solver: str) -> ca.Function:
+def parametric_function(
+    ocp: GaitOCP, name: str, inputs: Sequence[ca.SX], outputs: Sequence[ca.SX], solver: str
+) -> ca.Function:
     """A casadi Function ``(inputs..., x0, lam_x0, lam_g0) -> (outputs..., x, lam_x, lam_g, viol)``.
 
     ``inputs`` are parameters of the OCP (:meth:`GaitOCP.parameter`,

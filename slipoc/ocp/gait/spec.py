@@ -22,7 +22,7 @@ Example (the ``[study]`` table of a problem file, as the loader reads it)::
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ...options import (
     AnyOf,
@@ -42,6 +42,11 @@ from .catalog import CONSTRAINTS, COSTS, Entry, apply_catalog, tag
 from .settings import GaitOCPOptions
 from .solution import GaitSolution
 from .terrain import Flat, PiecewiseLinear, Steps
+
+if TYPE_CHECKING:
+    from ...bslip import BSLIP
+    from ...results import Run
+    from ...slip import SLIP
 
 _NAMES = ("exact", "geyer", "damped", "improved", "um", "pb")
 
@@ -66,7 +71,7 @@ class FlatSpec(Entry):
 
     height: float = param("Ground height.", Number(), 0.0, unit="m")
 
-    def make(self):
+    def make(self) -> Flat:
         return Flat(self.height)
 
 
@@ -79,7 +84,7 @@ class LinearSpec(Entry):
 
     points: tuple = param("The profile's points [x, h].", Array(Array(Number())), unit="m")
 
-    def make(self):
+    def make(self) -> PiecewiseLinear:
         return PiecewiseLinear(self.points)
 
 
@@ -95,7 +100,7 @@ class StepsSpec(Entry):
     gap_depth: float = param("Depth of a gap below the lowest stone.",
                              Number(0.0, low_open=True), 1.0, unit="m")  # fmt: skip
 
-    def make(self):
+    def make(self) -> Steps:
         return Steps(self.segments, self.gap_depth)
 
 
@@ -156,7 +161,7 @@ def _root(name: str) -> str:
     return str(name).split("[")[0].split(".")[0]
 
 
-def build(study: GaitStudy, leg) -> GaitOCP:
+def build(study: GaitStudy, leg: SLIP | BSLIP) -> GaitOCP:
     """The OCP a :class:`GaitStudy` states, for the model ``leg``."""
     names = {f.name for f in fields(GaitOCPOptions)}
     options = GaitOCPOptions(**{n: getattr(study, n) for n in names})
@@ -179,7 +184,9 @@ def build(study: GaitStudy, leg) -> GaitOCP:
     return ocp
 
 
-def solve(study: GaitStudy, leg, *, dense: bool = False):
+def solve(
+    study: GaitStudy, leg: SLIP | BSLIP, *, dense: bool = False
+) -> tuple[GaitOCP, GaitSolution, Run]:
     """``(ocp, solution, replay)``: the study's OCP solved and its plan run on the exact model."""
     ocp = build(study, leg)
     sol: GaitSolution = (

@@ -118,7 +118,7 @@ def solve_footholds(ocp: GaitOCP, k: int = 3) -> GaitSolution:
         if sol.ok and (best is None or sol.cost < best.cost):
             best = sol
     out = best or last
-    assert out is not None
+    assert out is not None and out.stones is not None  # every candidate records its stones
     ocp.assign_stones(out.stones)
     ocp._last = out
     return out
@@ -127,6 +127,8 @@ def solve_footholds(ocp: GaitOCP, k: int = 3) -> GaitSolution:
 def nominal_feet(ocp: GaitOCP) -> np.ndarray:
     """Foot x [m] of the OCP's initial guess with every foot on the first stone's height."""
     n_st = steps_of(ocp).n_stones
+    if ocp._assignment is None:
+        raise InvalidParameterError("stones", None, "a Steps terrain with stones= given")
     saved = ocp._assignment_value()
     ocp.set_value(ocp._assignment, one_hot([0] * ocp.N, ocp.N, n_st))
     x = ocp.guess()
