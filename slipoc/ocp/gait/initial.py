@@ -12,13 +12,15 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
-from .phases import simulate_stride
+from .phases import Leg, simulate_stride
 from .stones import steps_of
 from .terrain import Flat, StrideHeights
 
 if TYPE_CHECKING:
     from .builder import GaitOCP
+    from .solution import GaitSolution
 
 
 def forward_guess(ocp: GaitOCP) -> np.ndarray:
@@ -38,7 +40,7 @@ def forward_guess(ocp: GaitOCP) -> np.ndarray:
         y, v = float(blocks["apex[0].y"].value[0]), float(blocks["apex[0].dx"].value[0])
     skip = {b.name for b in nlp.variables if b.name in ocp._user_init}
 
-    def put(name, val):
+    def put(name: str, val: npt.ArrayLike) -> None:
         blk = blocks[name]
         if name not in skip:
             blk.value = np.clip(np.ravel(val).astype(float), blk.lower, blk.upper)
@@ -76,7 +78,7 @@ def forward_guess(ocp: GaitOCP) -> np.ndarray:
     return nlp.stacked(nlp.variables, "value")
 
 
-def _energy_keeping_kd(leg, y, v, u, hg) -> float:
+def _energy_keeping_kd(leg: Leg, y: float, v: float, u: dict[str, float], hg: float) -> float:
     """``k_d`` whose stiffness-switch energy ``(k_d - k)(l0 - r_b)^2 / 2`` replaces the stride's
     damping loss (Ankarali 2010's energy input), so the guessed gait neither dies nor runs away.
     """
@@ -87,7 +89,15 @@ def _energy_keeping_kd(leg, y, v, u, hg) -> float:
     return leg.k + 2.0 * max(loss, 0.0) / max((leg.l0 - s.bottom.r) ** 2, 1e-9)
 
 
-def _ground_guess(ocp: GaitOCP, i, x0, y, v, u, p) -> float:
+def _ground_guess(
+    ocp: GaitOCP,
+    i: int,
+    x0: float,
+    y: float,
+    v: float,
+    u: dict[str, float],
+    p: dict[str, np.ndarray],
+) -> float:
     """The ground under stride i's foot for the guess (a fixed point of h = terrain(x_foot))."""
     t = ocp.terrain
     vals = {k[len("terrain.") :]: v for k, v in p.items() if k.startswith("terrain.")}
@@ -105,7 +115,7 @@ def _ground_guess(ocp: GaitOCP, i, x0, y, v, u, p) -> float:
     return h
 
 
-def initial_from(ocp: GaitOCP, sol) -> None:
+def initial_from(ocp: GaitOCP, sol: GaitSolution) -> None:
     """Seed ``ocp``'s guess from another OCP's solution with the same stride count.
 
     Variables of the same name (apex nodes, inputs, ground heights) are

@@ -15,17 +15,21 @@ returns RunningOCP's :class:`~slipoc.ocp.OCPSolution`.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, cast
 
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
 
 from ..multiple_shooting import OCPSolution, _status
 from .builder import GaitOCP
 from .terrain import StrideHeights
 
 if TYPE_CHECKING:
-    from ..multiple_shooting import RunningOCP
+    from ...models.inputs import InputBounds
+    from ..multiple_shooting import RunningOCP, TrackingWeights
+    from ..walking import WalkingOCP
     from .solution import GaitSolution
 
 #: RunningOCP's input names and the bound (InputBounds field) of each.
@@ -71,7 +75,15 @@ class RunningPreset:
             end = ocp.apex[N]
             ocp.subject_to(ca.vertcat(end.y, end.dx) == tgt[2 * N - 2 :], name="terminal")
 
-    def set_data(self, apex, target, terrain, bounds, weights, previous_angle) -> None:
+    def set_data(
+        self,
+        apex: Sequence[float] | np.ndarray,
+        target: npt.ArrayLike,
+        terrain: npt.ArrayLike,
+        bounds: InputBounds,
+        weights: TrackingWeights,
+        previous_angle: float | None,
+    ) -> None:
         """The solve's data: parameter values and the input box (no rebuild)."""
         ocp = self.ocp
         ocp.set_start(y=float(apex[0]), dx=float(apex[1]))
@@ -84,7 +96,7 @@ class RunningPreset:
             for key, bound in names:
                 _set_bounds(ocp, u[key], getattr(bounds, bound))
 
-    def set_guess(self, X, U) -> None:
+    def set_guess(self, X: np.ndarray, U: np.ndarray) -> None:
         """Apex nodes ``X[1:]`` and inputs ``U`` as the initial guess (a cold start)."""
         ocp, keys = self.ocp, [k for k, _ in (_INPUTS if self.free else _INPUTS[:2])]
         for i, (x, u) in enumerate(zip(X[1:], U, strict=True)):
@@ -94,7 +106,7 @@ class RunningPreset:
                 ocp.set_initial(ocp.inputs[i][key], v)
 
 
-def _set_bounds(ocp: GaitOCP, var, box) -> None:
+def _set_bounds(ocp: GaitOCP, var: ca.SX, box: Sequence[float]) -> None:
     """``box[0] <= var <= box[1]`` for a decision variable of ``ocp`` (its NLP blocks)."""
     idx = ocp.nlp.indices(var, "bounds")
     for blk in ocp.nlp.variables:
@@ -104,9 +116,10 @@ def _set_bounds(ocp: GaitOCP, var, box) -> None:
             blk.lower[idx[sel] - blk.start], blk.upper[idx[sel] - blk.start] = box
 
 
-def solve_running(owner: RunningOCP, preset: RunningPreset, apex, target, terrain,
-                      bounds, weights, guess, warm_start: bool, previous_angle,
-                      t0: float) -> OCPSolution:  # fmt: skip
+def solve_running(owner: RunningOCP, preset: RunningPreset, apex: np.ndarray,
+                  target: np.ndarray, terrain: np.ndarray, bounds: InputBounds,
+                  weights: TrackingWeights, guess: OCPSolution | None, warm_start: bool,
+                  previous_angle: float | None, t0: float) -> OCPSolution:  # fmt: skip
     """One :meth:`RunningOCP.solve`: RunningOCP's statuses, timings and iterate.
 
     The start is warm from ``guess`` (or the last solution) when it comes from this
@@ -161,7 +174,7 @@ class WalkingPreset:
     2017) as a :class:`GaitOCP` of exact walking steps: parameters ``target`` (2N) and
     ``weights`` (5: height, speed, stiffness effort, angle rate, VLO vertical speed)."""
 
-    def __init__(self, owner) -> None:
+    def __init__(self, owner: WalkingOCP) -> None:
         w, N = owner.walker, owner.N
         ocp = GaitOCP(w, N, transcription="exact", steps_per_phase=owner.steps_per_phase,
                       phase_time=(1e-4, 3.0), max_iter=owner.ipopt["max_iter"])  # fmt: skip
@@ -177,7 +190,16 @@ class WalkingPreset:
                 e += wt[3] * (u.touchdown_angle - ocp.inputs[i - 1].touchdown_angle) ** 2
             ocp.add_objective(e, name=f"step[{i}]")
 
-    def solve(self, owner, vlo, target, angle_box, stiffness_box, weights, warm: bool):
+    def solve(
+        self,
+        owner: WalkingOCP,
+        vlo: np.ndarray,
+        target: np.ndarray,
+        angle_box: Sequence[float],
+        stiffness_box: Sequence[float],
+        weights: Sequence[float],
+        warm: bool,
+    ) -> OCPSolution:
         """One :meth:`WalkingOCP.solve` (its statuses, timings and iterate)."""
         t0, ocp = time.perf_counter(), self.ocp
         ocp.set_start(y=float(vlo[0]), dx=float(vlo[1]), dy=float(vlo[2]))
@@ -207,7 +229,7 @@ class WalkingPreset:
         )
 
 
-def _checked(sol) -> tuple[str, str]:
+def _checked(sol: GaitSolution) -> tuple[str, str]:
     """Today's OCPs' ``(status, reason)`` from the solver's statistics, unless the builder
     measured a violated constraint (then its own)."""
     status, reason = _status(sol.solver_stats, sol.x)
@@ -216,7 +238,7 @@ def _checked(sol) -> tuple[str, str]:
     return status, reason
 
 
-def _stance(sol) -> list[dict]:
+def _stance(sol: GaitSolution) -> list[dict[str, float]]:
     """Compression and decompression times [s] per exact stride."""
     c, d = sol.sample("duration.compression"), sol.sample("duration.decompression")
     return [{"compression_time": float(a), "decompression_time": float(b)}
