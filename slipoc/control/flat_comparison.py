@@ -86,7 +86,7 @@ def linearized_deadbeat(params: Sequence[float], target: Sequence[float]) -> Lin
     key = ("deadbeat", tuple(params), tuple(target))
     if key not in _CACHE:
         m, k, l0, g = params
-        _CACHE[key] = LinearizedDeadbeat(m, k, l0, tuple(target), g)
+        _CACHE[key] = LinearizedDeadbeat(m, k, l0, (float(target[0]), float(target[1])), g)
     deadbeat: LinearizedDeadbeat = _CACHE[key]
     return deadbeat
 
