@@ -7,6 +7,7 @@ one SX graph per method, so the Jacobian (and generated C) come free.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import cache
 
 import casadi as ca
@@ -15,6 +16,7 @@ import numpy as np
 from ..codegen import FastCall
 from ..models import running as M
 from ..results import EventState, StrideResult
+from ..sim.running import settle
 from .running_stance import METHODS, stance
 
 #: Output layout of :func:`apex_to_apex`: event vectors are (t, x, y, dx, dy).
@@ -127,12 +129,11 @@ def stride(
 ) -> StrideResult:
     """A :class:`StrideResult` from an analytic map (inputs validated by the facade).
 
-    Statuses are inferred from the map: ``no_touchdown`` (apex below the
-    touchdown height, or the mass moves away from the foot), ``no_liftoff`` (no
-    liftoff root), ``no_flight`` (dy <= 0 at liftoff), ``backward``
-    (:func:`slipoc.models.running.forward_motion_at_touchdown`, then dx <= 0 at
-    bottom or liftoff), ``leg_collapsed``, ``fell`` (at bottom); a map cannot see
-    failures between its events.
+    Statuses come from the classifier the exact simulator uses
+    (:func:`slipoc.models.running.stride_status`), given what the map sees:
+    its touchdown, and the stance failures :func:`_predicted_failure` reads
+    from its bottom and liftoff states; a map cannot see failures between its
+    events.
     """
     kd = k if decompression_stiffness is None else decompression_stiffness
     r_lo = l0 if liftoff_length is None else liftoff_length
@@ -177,58 +178,32 @@ def stride(
             extra["E"] = float(e)
         return EventState(*(float(v) for v in vec), extra)
 
-    if gap[0] < 0:
-        res.status, res.reason = (
-            "no_touchdown",
-            f"the apex is {-gap[0]:.6g} m below the touchdown height",
-        )
-        res.failure_state = start
-        return res
-    res.foot_x = float(foot_x[0])
-    res.touchdown = ev(td, xs_td, start.E)
-    res.energy["E_td"] = start.E
-    if xs_td[2] >= 0:
-        res.status, res.reason = (
-            "no_touchdown",
-            "the mass moves away from the foot at touchdown (rdot >= 0): the leg cannot load",
-        )
-        res.failure_state = res.touchdown
-        return res
     motion = M.forward_motion_at_touchdown(apex_speed, touchdown_angle)
-    if motion == "backward":
-        res.status, res.reason = (
-            "backward",
-            ("no forward speed at touchdown with the foot ahead: the leg pushes the mass back"),
-        )
-        res.failure_state = res.touchdown
+    if not gap[0] < 0:  # NaN goes on, as the classifier does
+        res.foot_x = float(foot_x[0])
+        res.touchdown = ev(td, xs_td, start.E)
+        res.energy["E_td"] = start.E
+    seen = M.StrideSeen(start, float(gap[0]), res.touchdown, float(xs_td[2]), motion)
+    if settle(res, M.stride_status(seen)):
         return res
     res.bottom = ev(bt, xs_b)
-    if not flags[1] or not np.all(np.isfinite(lo)):
-        res.status, res.reason = "no_liftoff", "the map finds no liftoff root"
-        res.failure_state = res.bottom
-        return res
-    res.liftoff = ev(lo, xs_lo, e_lo[0])
-    res.liftoff_reason = "force_zero" if flags[0] else "length"
-    res.stance_time = float(lo[0] - td[0])
-    res.energy.update(
-        E_lo=float(e_lo[0]), E_spring_lo=float(e_sp[0]), E_lo_body=float(e_lo[0] - e_sp[0])
-    )
-    for name, status, bad in (
-        ("bottom", "leg_collapsed", xs_b[0] <= r_min),
-        ("bottom", "fell", bt[2] <= ground_height),
-        ("bottom", "backward", motion == "monitor" and bt[3] <= 0),
-        ("liftoff", "backward", motion == "monitor" and lo[3] <= 0),
-    ):
-        if bad:
-            res.status, res.reason = status, f"predicted at {name} by the {method} map"
-            res.failure_state = getattr(res, name)
-            return res
-    if lo[4] <= 0:
-        res.status, res.reason = (
-            "no_flight",
-            (f"vertical velocity at liftoff is {lo[4]:.6g} m/s <= 0: no apex follows"),
+    found = flags[1] and np.all(np.isfinite(lo))
+    if found:
+        res.liftoff = ev(lo, xs_lo, e_lo[0])
+        res.liftoff_reason = "force_zero" if flags[0] else "length"
+        res.stance_time = float(lo[0] - td[0])
+        res.energy.update(
+            E_lo=float(e_lo[0]), E_spring_lo=float(e_sp[0]), E_lo_body=float(e_lo[0] - e_sp[0])
         )
-        res.failure_state = res.liftoff
+    verdict = M.stride_status(
+        replace(
+            seen,
+            stance_failure=_predicted_failure(method, res, found, motion, xs_b, bt, lo, r_min),
+            liftoff=res.liftoff,
+            liftoff_dy=float(lo[4]),
+        )
+    )
+    if settle(res, verdict):
         return res
     res.apex = EventState(
         float(ap[0]),
@@ -240,6 +215,28 @@ def stride(
     )
     res.energy["E_apex"] = res.apex.E
     return res
+
+
+def _predicted_failure(method, res, found, motion, xs_b, bt, lo, r_min):
+    """The first stance failure a map sees, ``(status, reason, state)`` or None.
+
+    A map sees only its events, so it checks their states where the exact
+    simulator watches events: no liftoff root first (nothing after the bottom
+    exists then), then at the bottom the collapse (``r <= collapse_length``),
+    the fall (height above the ground ``<= 0``) and ``dx <= 0`` (``backward``,
+    docs/conventions.md), then ``dx <= 0`` at liftoff.
+    """
+    if not found:
+        return "no_liftoff", "the map finds no liftoff root", res.bottom
+    for name, status, bad in (
+        ("bottom", "leg_collapsed", xs_b[0] <= r_min),
+        ("bottom", "fell", bt[2] <= res.foot_y),
+        ("bottom", "backward", motion == "monitor" and bt[3] <= 0),
+        ("liftoff", "backward", motion == "monitor" and lo[3] <= 0),
+    ):
+        if bad:
+            return status, f"predicted at {name} by the {method} map", getattr(res, name)
+    return None
 
 
 __all__ = ["apex_to_apex", "return_map", "stride", "METHODS"]

@@ -28,11 +28,16 @@ exact simulator integrates only the stance phase.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cache
+from typing import Generic, TypeVar
 
 import casadi as ca
 
 PARAMS = ("m", "k", "l0", "b", "g", "r_lo", "r_min")
+#: The state type of :func:`stride_status` (an event record).
+S = TypeVar("S")
+
 STATE = ("r", "theta", "rdot", "thetadot")
 
 #: Event function components of :func:`stance_events`, in order.
@@ -114,6 +119,86 @@ def forward_motion_at_touchdown(dx_touchdown: float, touchdown_angle: float) -> 
     if dx_touchdown == 0.0 and touchdown_angle == 0.0:
         return "hop"
     return "monitor"
+
+
+@dataclass(frozen=True)
+class StrideSeen(Generic[S]):
+    """What a path (the exact simulator, a map) saw of a running stride, stage by stage.
+
+    ``start`` is the apex record; ``gap`` [m] the apex height above the touchdown
+    height (``h_g + l0 cos(theta_td)``); ``touchdown`` the touchdown record (None
+    when not reached) with its leg speed ``touchdown_rdot`` [m/s] and ``motion``,
+    :func:`forward_motion_at_touchdown`'s answer; ``stance_failure`` the first
+    failure in stance as ``(status, reason, state)`` (the exact simulator's events,
+    a map's checks at its bottom and liftoff); ``liftoff`` the liftoff record (None
+    when not reached) with its vertical speed ``liftoff_dy`` [m/s]. A path adds the
+    later stages with :func:`dataclasses.replace` as it reaches them.
+    """
+
+    start: S
+    gap: float
+    touchdown: S | None = None
+    touchdown_rdot: float = -1.0
+    motion: str = "monitor"
+    stance_failure: tuple[str, str, S] | None = None
+    liftoff: S | None = None
+    liftoff_dy: float = 0.0
+
+
+def stride_status(seen: StrideSeen[S]) -> tuple[str, str, S | None] | None:
+    """The status of a running stride, shared by the exact simulator and the maps.
+
+    The one status ladder of docs/conventions.md ("Statuses", precedence), for
+    both paths; each path only says what it saw (:class:`StrideSeen`). Returns
+    ``(status, reason, failure_state)``, checked in this order, the first that
+    holds winning:
+
+    1. ``no_touchdown`` at ``start``: the apex is below the touchdown height
+       (``gap < 0``);
+    2. ``no_touchdown`` at ``touchdown``: the mass moves away from the foot
+       (``touchdown_rdot >= 0``), the leg cannot load;
+    3. ``backward`` at ``touchdown``: ``motion == "backward"``
+       (docs/conventions.md, "Moving backward: one definition");
+    4. ``stance_failure``, as the path reports it;
+    5. ``no_flight`` at ``liftoff``: ``liftoff_dy <= 0``, no apex follows
+       (Ankarali 2010 s.2: flight needs an upward liftoff speed);
+    6. ``("ok", "", None)``.
+
+    A stage not reached yet (``touchdown`` or ``liftoff`` None) makes the verdict
+    None while no earlier check failed, so the exact simulator asks after each
+    stage and integrates on only while the answer is None. A NaN fails no check
+    (the result invariants, :func:`slipoc.results.checked`, report it).
+    """
+    gap = seen.gap
+    touchdown, liftoff, liftoff_dy = seen.touchdown, seen.liftoff, seen.liftoff_dy
+    start = seen.start
+    if gap < 0.0:
+        return "no_touchdown", f"the apex is {-gap:.6g} m below the touchdown height", start
+    if touchdown is None:
+        return None
+    if seen.touchdown_rdot >= 0.0:
+        return (
+            "no_touchdown",
+            "the mass moves away from the foot at touchdown (rdot >= 0): the leg cannot load",
+            touchdown,
+        )
+    if seen.motion == "backward":
+        return (
+            "backward",
+            "no forward speed at touchdown with the foot ahead: the leg pushes the mass back",
+            touchdown,
+        )
+    if seen.stance_failure is not None:
+        return seen.stance_failure
+    if liftoff is None:
+        return None
+    if liftoff_dy <= 0.0:
+        return (
+            "no_flight",
+            f"vertical velocity at liftoff is {liftoff_dy:.6g} m/s <= 0: no apex follows",
+            liftoff,
+        )
+    return "ok", "", None
 
 
 def mechanical_energy(x_cart, p, spring_compression):

@@ -9,6 +9,7 @@ liftoff, stiffness k_d), each ended by its first event.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from functools import cache
 
 import numpy as np
@@ -138,32 +139,17 @@ def stride(
     td, xs_td = kit["touchdown"](apex_height, apex_speed, touchdown_angle, ground_height, p)
     gap, t_td, x_td, y_td, dx_td, dy_td, foot_x = (float(v) for v in td)
     xs_td = xs_td.copy()
-    if gap < 0.0:
-        res.status, res.reason = (
-            "no_touchdown",
-            (f"the apex is {-gap:.6g} m below the touchdown height"),
-        )
-        res.failure_state = start
-        return res
-    res.foot_x = foot_x
-    # The touchdown state is the flight's (closed form: dx is the apex speed exactly),
-    # not its round trip through polar coordinates (dx = -1e-16 from standstill).
-    res.touchdown = _event(kit, t_td, xs_td, p, foot_x, ground_height, (x_td, y_td, dx_td, dy_td))
-    res.energy["E_td"] = res.touchdown.E
-    if xs_td[2] >= 0.0:
-        res.status, res.reason = (
-            "no_touchdown",
-            ("the mass moves away from the foot at touchdown (rdot >= 0): the leg cannot load"),
-        )
-        res.failure_state = res.touchdown
-        return res
     motion = M.forward_motion_at_touchdown(apex_speed, touchdown_angle)
-    if motion == "backward":
-        res.status, res.reason = (
-            "backward",
-            ("no forward speed at touchdown with the foot ahead: the leg pushes the mass back"),
+    if not gap < 0.0:  # NaN goes on, as the classifier does
+        res.foot_x = foot_x
+        # The touchdown state is the flight's (closed form: dx is the apex speed exactly),
+        # not its round trip through polar coordinates (dx = -1e-16 from standstill).
+        res.touchdown = _event(
+            kit, t_td, xs_td, p, foot_x, ground_height, (x_td, y_td, dx_td, dy_td)
         )
-        res.failure_state = res.touchdown
+        res.energy["E_td"] = res.touchdown.E
+    seen = M.StrideSeen(start, gap, res.touchdown, float(xs_td[2]), motion)
+    if settle(res, M.stride_status(seen)):
         return res
     # A vertical hop keeps dx exactly 0: not watched (its round-off is not motion).
     compression = _COMPRESSION if motion == "monitor" else _COMPRESSION[:-1]
@@ -178,9 +164,7 @@ def stride(
     steps = [(comp, p.copy())]
     res.stats["steps"] = comp.n_steps
     if comp.event != 0:
-        return _fail(
-            res, kit, comp, p, foot_x, ground_height, _COMPRESSION_FAIL, dense, steps, tolerances
-        )
+        return _fail(res, seen, kit, comp, p, _COMPRESSION_FAIL, dense, steps, tolerances)
     res.bottom = _event(kit, comp.t, comp.x, p, foot_x, ground_height)
 
     # Decompression with k_d: the stiffness switch at bottom is the energy input.
@@ -200,21 +184,13 @@ def stride(
     steps.append((dec, p.copy()))
     res.stats["steps"] += dec.n_steps
     if dec.event not in (0, 1):
-        return _fail(
-            res, kit, dec, p, foot_x, ground_height, _DECOMPRESSION_FAIL, dense, steps, tolerances
-        )
+        return _fail(res, seen, kit, dec, p, _DECOMPRESSION_FAIL, dense, steps, tolerances)
     res.liftoff_reason = "force_zero" if dec.event == 0 else "length"
     lo = _event(kit, dec.t, dec.x, p, foot_x, ground_height)
     res.liftoff = lo
     res.stance_time = dec.t - t_td
     res.energy.update(E_lo=lo.E, E_spring_lo=lo.E_spring, E_lo_body=lo.E - lo.E_spring)
-    if lo.dy <= 0.0:
-        res.status, res.reason = (
-            "no_flight",
-            (f"vertical velocity at liftoff is {lo.dy:.6g} m/s <= 0: no apex follows"),
-        )
-        res.failure_state = lo
-    else:
+    if not settle(res, M.stride_status(replace(seen, liftoff=lo, liftoff_dy=lo.dy))):
         t_up, xa, ya, dxa = (
             float(v) for v in kit["apex"](np.array([lo.x, lo.y, lo.dx, lo.dy]), p)[0]
         )
@@ -264,15 +240,29 @@ def _add_trajectory(res, kit, steps, foot_x, foot_y, tolerances) -> None:
             res.reason = f"{res.reason} (no dense samples: {exc})"
 
 
-def _fail(res, kit, outcome, p, foot_x, foot_y, table, dense, steps, tolerances):
+def settle(res: StrideResult, verdict: tuple[str, str, EventState | None] | None) -> bool:
+    """Record the shared classifier's verdict (:func:`slipoc.models.running.stride_status`)
+    on ``res``; True when the stride ended in a failure. The exact simulator and the
+    maps (:func:`slipoc.maps.running.stride`) both end a stride through here."""
+    if verdict is None or verdict[0] == "ok":
+        return False
+    res.status, res.reason, res.failure_state = verdict
+    return True
+
+
+def _fail(res, seen, kit, outcome, p, table, dense, steps, tolerances):
+    """End a stance phase stopped by a failure event (``table``), the integrator or its
+    time limit, through the shared classifier."""
     if outcome.event is None:
         if outcome.failed:
-            res.status, res.reason = "integration_failed", outcome.failure
+            status, reason = "integration_failed", outcome.failure
         else:
-            res.status, res.reason = "no_liftoff", "the stance time limit was reached"
+            status, reason = "no_liftoff", "the stance time limit was reached"
     else:
-        res.status, res.reason = table[outcome.event]
-    res.failure_state = _event(kit, outcome.t, outcome.x, p, foot_x, foot_y)
+        status, reason = table[outcome.event]
+    foot_x, foot_y = res.foot_x, res.foot_y
+    state = _event(kit, outcome.t, outcome.x, p, foot_x, foot_y)
+    settle(res, M.stride_status(replace(seen, stance_failure=(status, reason, state))))
     if dense:
         _add_trajectory(res, kit, steps, foot_x, foot_y, tolerances)
     return res
@@ -285,7 +275,7 @@ def _trajectory(res, kit, stance_phases, foot_x, foot_y, tolerances) -> Trajecto
     :class:`DenseSampler`); :class:`DenseSamplingError` past them.
     """
     sampler = DenseSampler(tolerances.dense_dt)
-    cols = {
+    cols: dict[str, list[object]] = {
         k: []
         for k in ("t", "x", "y", "dx", "dy", "phase", "leg_length", "leg_force", "grf_x", "grf_y")
     }
