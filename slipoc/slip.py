@@ -165,6 +165,57 @@ class SLIP(SpringLeg):
         """
         check_choice("method", method, self.METHODS)
         ya, va = self._apex(apex_height, apex_speed)
+        kd = _stiffness(decompression_stiffness)
+        inputs = self.stride_inputs(touchdown_angle, kd, liftoff_length, ground_height)
+        mst = (
+            None
+            if max_stance_time is None
+            else check_bounded("max_stance_time", max_stance_time, 0.0, low_open=True)
+        )
+        if method != "exact":
+            self._check_underdamped(method, kd)
+            return checked(_maps.stride(method, self.parameters, inputs, ya, va), self.l0)
+        self.check_exact_damping(kd)
+        return checked(
+            _exact.stride(
+                self.parameters,
+                inputs,
+                ya,
+                va,
+                max_stance_time=mst,
+                tolerances=self.tolerances,
+                dense=dense,
+            ),
+            self.l0,
+        )
+
+    @property
+    def parameters(self) -> _models.RunningParams:
+        """The model's physical parameters (m, k, l0, b, g, collapse_length) as one object.
+
+        Its ``vector()`` is the ``params`` layout of the model's Functions
+        (:data:`slipoc.models.running.RunningParams.NAMES`, units in ``UNITS``).
+        """
+        return _models.RunningParams(self.m, self.k, self.l0, self.b, self.g, self.collapse_length)
+
+    def stride_inputs(
+        self,
+        touchdown_angle: float,
+        decompression_stiffness: float | None = None,
+        liftoff_length: float | None = None,
+        ground_height: float = 0.0,
+    ) -> _models.StrideInputs:
+        """One stride's inputs, validated for this model, with its defaults filled in.
+
+        ``touchdown_angle`` [rad] in (-pi/2, pi/2); ``decompression_stiffness`` k_d
+        [N/m] in [1e-9, 1e9] (default k); ``liftoff_length`` r_lo [m] in
+        (collapse_length, l0] (default l0, Ankarali 2010 (15)); ``ground_height`` [m]
+        in [-1e9, 1e9]. A bad value raises :class:`~slipoc.InvalidParameterError`
+        naming it (see :meth:`stride`).
+
+        >>> SLIP(1.0, 1000.0, 1.0).stride_inputs(0.2).vector().tolist()
+        [0.2, 1000.0, 1.0, 0.0]
+        """
         th = _touchdown_angle(touchdown_angle)
         kd = _stiffness(decompression_stiffness)
         rlo = (
@@ -175,52 +226,7 @@ class SLIP(SpringLeg):
             )
         )
         hg = check_bounded("ground_height", ground_height)
-        mst = (
-            None
-            if max_stance_time is None
-            else check_bounded("max_stance_time", max_stance_time, 0.0, low_open=True)
-        )
-        if method != "exact":
-            self._check_underdamped(method, kd)
-            return checked(
-                _maps.stride(
-                    method,
-                    self.m,
-                    self.k,
-                    self.l0,
-                    self.b,
-                    self.g,
-                    ya,
-                    va,
-                    th,
-                    decompression_stiffness=kd,
-                    liftoff_length=rlo,
-                    ground_height=hg,
-                    collapse_length=self.collapse_length,
-                ),
-                self.l0,
-            )
-        self.check_exact_damping(kd)
-        return checked(
-            _exact.stride(
-                self.m,
-                self.k,
-                self.l0,
-                self.b,
-                self.g,
-                ya,
-                va,
-                th,
-                decompression_stiffness=kd,
-                liftoff_length=rlo,
-                ground_height=hg,
-                collapse_length=self.collapse_length,
-                max_stance_time=mst,
-                tolerances=self.tolerances,
-                dense=dense,
-            ),
-            self.l0,
-        )
+        return _models.StrideInputs.of(self.parameters, th, kd, rlo, hg)
 
     def _check_underdamped(self, method, k_d=None):
         for name, k in (("zeta0", self.k), ("zeta0 with decompression_stiffness", k_d)):
@@ -232,16 +238,15 @@ class SLIP(SpringLeg):
                 )
 
     def params(self, liftoff_length: float | None = None) -> list[float]:
-        """The parameter vector ``p = (m, k, l0, b, g, r_lo, r_min)`` the Functions take."""
-        return [
-            self.m,
-            self.k,
-            self.l0,
-            self.b,
-            self.g,
-            self.l0 if liftoff_length is None else liftoff_length,
-            self.collapse_length,
-        ]
+        """The stance vector ``p = (m, k, l0, b, g, r_lo, r_min)`` the map Functions take.
+
+        :meth:`stance_map`, :meth:`apex_map` and :meth:`return_map` still take this
+        concatenation of :attr:`parameters` and one per-stride input, the liftoff
+        length r_lo [m] (default l0); :func:`slipoc.models.running.stance_vector`
+        is its one definition. Kept as it is: public callers of those Functions use it.
+        """
+        r_lo = self.l0 if liftoff_length is None else liftoff_length
+        return [float(v) for v in _models.stance_vector(self.parameters.vector(), r_lo)]
 
     # -- the analytic maps as casadi Functions -----------------------------
     def stance_map(self, method: str = "damped", *, compiled: bool = False):
@@ -378,19 +383,8 @@ class SLIP(SpringLeg):
             lo, hi = math.acos(c) + 1e-9, math.pi / 2 - 1e-3
 
         def residual(th):
-            s = _exact.stride(
-                leg.m,
-                leg.k,
-                leg.l0,
-                0.0,
-                leg.g,
-                ya,
-                va,
-                th,
-                ground_height=hg,
-                collapse_length=leg.collapse_length,
-                tolerances=leg.tolerances,
-            )
+            inputs = _models.StrideInputs.of(leg.parameters, th, ground_height=hg)
+            s = _exact.stride(leg.parameters, inputs, ya, va, tolerances=leg.tolerances)
             return s.bottom.theta if s.bottom is not None else math.nan
 
         roots = scan_roots(residual, lo, hi, n_scan)

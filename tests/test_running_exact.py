@@ -106,7 +106,8 @@ def test_damping_only_dissipates_and_equals_quadrature():
     # rdot = (X dx + Y dy) / r with the foot at (foot_x, 0).
     from slipoc.sim.running import Tolerances, stride
 
-    d = stride(m, k, 1.0, b, 9.81, 1.3, 2.5, 0.22, dense=True, tolerances=Tolerances(dense_dt=2e-5))
+    fine = Tolerances(dense_dt=2e-5)
+    d = stride(leg.parameters, leg.stride_inputs(0.22), 1.3, 2.5, dense=True, tolerances=fine)
     tr = d.trajectory
     st = tr["phase"] == "stance"
     X, Y = tr["x"][st] - d.foot_x, tr["y"][st]

@@ -112,20 +112,11 @@ def _fast(method: str) -> FastCall:
 
 
 def stride(
-    method,
-    m,
-    k,
-    l0,
-    b,
-    g,
-    apex_height,
-    apex_speed,
-    touchdown_angle,
-    *,
-    decompression_stiffness=None,
-    liftoff_length=None,
-    ground_height=0.0,
-    collapse_length=None,
+    method: str,
+    params: M.RunningParams,
+    inputs: M.StrideInputs,
+    apex_height: float,
+    apex_speed: float,
 ) -> StrideResult:
     """A :class:`StrideResult` from an analytic map (inputs validated by the facade).
 
@@ -135,22 +126,13 @@ def stride(
     from its bottom and liftoff states; a map cannot see failures between its
     events.
     """
-    kd = k if decompression_stiffness is None else decompression_stiffness
-    r_lo = l0 if liftoff_length is None else liftoff_length
-    r_min = 0.05 * l0 if collapse_length is None else collapse_length
-    p = np.array([m, k, l0, b, g, r_lo, r_min])
+    kd, r_min = inputs.decompression_stiffness, params.r_min
+    touchdown_angle, ground_height = inputs.touchdown_angle, inputs.ground_height
+    p = np.array(M.stance_vector(params.vector(), inputs.liftoff_length))
     out = _fast(method)(apex_height, apex_speed, touchdown_angle, ground_height, p, kd)
     td, bt, lo, ap, foot_x, gap, xs_td, xs_b, xs_lo, flags, e_lo, e_sp, _ = (
         np.array(o) for o in out
     )
-    inputs = {
-        "apex_height": apex_height,
-        "apex_speed": apex_speed,
-        "touchdown_angle": touchdown_angle,
-        "decompression_stiffness": kd,
-        "liftoff_length": r_lo,
-        "ground_height": ground_height,
-    }
     start = EventState(
         0.0,
         0.0,
@@ -159,7 +141,13 @@ def stride(
         0.0,
         {"E": M.mechanical_energy((0.0, apex_height, apex_speed, 0.0), p, 0.0)},
     )
-    res = StrideResult(status="ok", method=method, inputs=inputs, start=start, foot_y=ground_height)
+    res = StrideResult(
+        status="ok",
+        method=method,
+        inputs=inputs.record(apex_height, apex_speed),
+        start=start,
+        foot_y=ground_height,
+    )
     res.energy["E_apex0"] = start.E
     res.stats["energy_corrected"] = bool(flags[2])
 

@@ -8,11 +8,17 @@ with theta from the upward vertical, positive when the foot is ahead of the
 mass (slipoc convention, docs/conventions.md): the mass is at
 ``(x_foot - r sin(theta), y_foot + r cos(theta))``.
 
-Parameter vector ``p = (m, k, l0, b, g, r_lo, r_min)``: mass [kg], the leg
+The model's constants are a :class:`RunningParams` (m, k, l0, b, g,
+collapse_length), the inputs chosen at each apex a :class:`StrideInputs`
+(touchdown angle, decompression stiffness, liftoff length, ground height); each
+has one ``vector()`` in the order of its ``NAMES``. The stance right-hand side and
+events take one concatenated *stance vector* ``p = (m, k, l0, b, g, r_lo, r_min)``
+(:data:`PARAMS`, built only by :func:`stance_vector`): mass [kg], the leg
 stiffness of the current sub-phase [N/m] (k in compression, the decompression
 stiffness k_d after bottom), rest length [m], damping [N s/m], gravity [m/s^2],
 the commanded liftoff length [m] (Ankarali 2010 (15); l0 by default) and the length
-below which the leg counts as collapsed [m].
+below which the leg counts as collapsed [m]. It is the integrator's layout, an
+implementation detail of the exact simulator's fused step.
 
 Equations of motion, Ankarali 2010 (1)-(2) with the gravity torque's sign corrected
 (Ankarali 2010; see docs/references.md, "Corrections"): from the Lagrangian
@@ -28,11 +34,13 @@ exact simulator integrates only the stance phase.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import astuple, dataclass
 from functools import cache
-from typing import Generic, TypeVar
+from typing import Any, ClassVar, Generic, TypeVar
 
 import casadi as ca
+import numpy as np
 
 PARAMS = ("m", "k", "l0", "b", "g", "r_lo", "r_min")
 #: The state type of :func:`stride_status` (an event record).
@@ -43,6 +51,118 @@ STATE = ("r", "theta", "rdot", "thetadot")
 #: Event function components of :func:`stance_events`, in order.
 EVENTS = ("bottom", "force_zero", "length", "height", "collapse", "forward_speed")
 EV_BOTTOM, EV_FORCE, EV_LENGTH, EV_HEIGHT, EV_COLLAPSE, EV_DX = range(len(EVENTS))
+
+
+@dataclass(frozen=True)
+class RunningParams:
+    """The physical parameters of the damped running SLIP, Ankarali 2010 (1)-(2).
+
+    ``m`` mass [kg], ``k`` leg stiffness in compression [N/m], ``l0`` leg rest
+    length [m], ``b`` leg damping [N s/m], ``g`` gravity [m/s^2] and
+    ``collapse_length`` the leg length below which a stride is ``leg_collapsed``
+    [m] (None: 0.05 l0). The values are not checked here: :class:`slipoc.SLIP`
+    validates them (:mod:`slipoc.validation`) and gives its ``parameters``.
+
+    >>> RunningParams(m=1.0, k=1000.0, l0=1.0).vector().tolist()
+    [1.0, 1000.0, 1.0, 0.0, 9.81, 0.05]
+    """
+
+    m: float
+    k: float
+    l0: float
+    b: float = 0.0
+    g: float = 9.81
+    collapse_length: float | None = None
+
+    #: The order of :meth:`vector` and of a Function's ``params`` argument.
+    NAMES: ClassVar[tuple[str, ...]] = ("m", "k", "l0", "b", "g", "collapse_length")
+    UNITS: ClassVar[tuple[str, ...]] = ("kg", "N/m", "m", "N*s/m", "m/s^2", "m")
+
+    @property
+    def r_min(self) -> float:
+        """The collapse length [m], its default (0.05 l0) resolved."""
+        return 0.05 * self.l0 if self.collapse_length is None else self.collapse_length
+
+    def vector(self) -> np.ndarray:
+        """The floats in the order of :data:`NAMES` (the collapse length resolved)."""
+        return np.array([self.m, self.k, self.l0, self.b, self.g, self.r_min], dtype=float)
+
+    @classmethod
+    def symbols(cls, name: str = "params") -> ca.SX:
+        """A symbolic ``params`` argument for the Function builders (layout :data:`NAMES`)."""
+        return ca.SX.sym(name, len(cls.NAMES))
+
+
+@dataclass(frozen=True)
+class StrideInputs:
+    """The inputs of one running stride, chosen at its apex.
+
+    ``touchdown_angle`` the leg angle at touchdown [rad] from the vertical, foot
+    ahead positive (docs/conventions.md); ``decompression_stiffness`` k_d, the
+    leg stiffness from bottom to liftoff [N/m] (Ankarali 2010's energy input);
+    ``liftoff_length`` r_lo, the commanded liftoff length [m] (Ankarali 2010 (15));
+    ``ground_height`` the ground under this stride's touchdown [m]. Resolved
+    values (no defaults left); :meth:`of` fills in the model's defaults and
+    :meth:`slipoc.SLIP.stride_inputs` validates them.
+
+    >>> StrideInputs.of(RunningParams(1.0, 1000.0, 1.0), 0.2).vector().tolist()
+    [0.2, 1000.0, 1.0, 0.0]
+    """
+
+    touchdown_angle: float
+    decompression_stiffness: float
+    liftoff_length: float
+    ground_height: float = 0.0
+
+    #: The order of :meth:`vector` and of a Function's ``inputs`` argument.
+    NAMES: ClassVar[tuple[str, ...]] = (
+        "touchdown_angle",
+        "decompression_stiffness",
+        "liftoff_length",
+        "ground_height",
+    )
+    UNITS: ClassVar[tuple[str, ...]] = ("rad", "N/m", "m", "m")
+
+    @classmethod
+    def of(
+        cls,
+        params: RunningParams,
+        touchdown_angle: float,
+        decompression_stiffness: float | None = None,
+        liftoff_length: float | None = None,
+        ground_height: float = 0.0,
+    ) -> StrideInputs:
+        """The inputs with the model's defaults: k_d = k, r_lo = l0."""
+        return cls(
+            touchdown_angle,
+            params.k if decompression_stiffness is None else decompression_stiffness,
+            params.l0 if liftoff_length is None else liftoff_length,
+            ground_height,
+        )
+
+    def vector(self) -> np.ndarray:
+        """The floats in the order of :data:`NAMES`."""
+        return np.array(astuple(self), dtype=float)
+
+    @classmethod
+    def symbols(cls, name: str = "inputs") -> ca.SX:
+        """A symbolic ``inputs`` argument for the Function builders (layout :data:`NAMES`)."""
+        return ca.SX.sym(name, len(cls.NAMES))
+
+    def record(self, apex_height: float, apex_speed: float) -> dict[str, float]:
+        """``StrideResult.inputs``: the start apex and these inputs, by name (results.json)."""
+        return {"apex_height": apex_height, "apex_speed": apex_speed, **self.__dict__}
+
+
+def stance_vector(params: Sequence[Any] | ca.SX, liftoff_length: Any) -> list[Any]:
+    """The stance vector :data:`PARAMS` from a ``params`` vector and the liftoff length.
+
+    The one place the integrator's layout ``(m, k, l0, b, g, r_lo, r_min)`` is
+    assembled: :class:`RunningParams`' vector (numbers, or its ``symbols()``) with
+    the stride input r_lo [m] (``StrideInputs.liftoff_length``) put in. The
+    compression stiffness k is in it; the decompression phase puts k_d in its place.
+    """
+    return [params[0], params[1], params[2], params[3], params[4], liftoff_length, params[5]]
 
 
 def unpack_params(p):

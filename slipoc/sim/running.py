@@ -82,46 +82,32 @@ def _event(kit, t, xs, p, foot_x, foot_y, cart=None) -> EventState:
 
 
 def stride(
-    m,
-    k,
-    l0,
-    b,
-    g,
-    apex_height,
-    apex_speed,
-    touchdown_angle,
+    params: M.RunningParams,
+    inputs: M.StrideInputs,
+    apex_height: float,
+    apex_speed: float,
     *,
-    decompression_stiffness=None,
-    liftoff_length=None,
-    ground_height=0.0,
-    collapse_length=None,
-    max_stance_time=None,
-    tolerances=Tolerances(),
-    dense=False,
+    max_stance_time: float | None = None,
+    tolerances: Tolerances = Tolerances(),
+    dense: bool = False,
 ) -> StrideResult:
     """One exact stride from an apex at ``t = 0, x = 0`` (inputs already validated).
 
-    See :meth:`slipoc.SLIP.stride` for the meaning of every argument.
+    ``params`` the model, ``inputs`` this stride's inputs, the apex height [m] and
+    speed [m/s]; see :meth:`slipoc.SLIP.stride` for the meaning of every argument.
     """
     kit = _kit()
-    k_d = k if decompression_stiffness is None else decompression_stiffness
-    r_lo = l0 if liftoff_length is None else liftoff_length
-    r_min = 0.05 * l0 if collapse_length is None else collapse_length
+    m, k = params.m, params.k
+    k_d, r_lo = inputs.decompression_stiffness, inputs.liftoff_length
+    touchdown_angle, ground_height = inputs.touchdown_angle, inputs.ground_height
     omega = math.sqrt(max(k, k_d) / m)
     t_stance_max = (
         max_stance_time
         if max_stance_time is not None
         else 20.0 * math.pi / math.sqrt(min(k, k_d) / m) + 10.0
     )
-    p = np.array([m, k, l0, b, g, r_lo, r_min])
-    inputs = {
-        "apex_height": apex_height,
-        "apex_speed": apex_speed,
-        "touchdown_angle": touchdown_angle,
-        "decompression_stiffness": k_d,
-        "liftoff_length": r_lo,
-        "ground_height": ground_height,
-    }
+    p = np.array(M.stance_vector(params.vector(), inputs.liftoff_length))
+    inputs_record = inputs.record(apex_height, apex_speed)
     start = EventState(
         0.0,
         0.0,
@@ -130,7 +116,7 @@ def stride(
         0.0,
         {"E": M.mechanical_energy((0.0, apex_height, apex_speed, 0.0), p, 0.0)},
     )
-    res = StrideResult(status="ok", inputs=inputs, start=start, foot_y=ground_height)
+    res = StrideResult(status="ok", inputs=inputs_record, start=start, foot_y=ground_height)
     res.energy["E_apex0"] = start.E
     stepper: Stepper = kit["stepper"]
     h0, h_max = 0.02 / omega, 0.5 / omega

@@ -25,7 +25,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
-from typing import Protocol
+from typing import Any, Protocol
 
 import casadi as ca
 import numpy as np
@@ -62,11 +62,13 @@ class Leg:
     def of(cls, leg, **settings) -> Leg:
         return cls(leg.m, leg.k, leg.l0, leg.b, leg.g, leg.collapse_length, **settings)
 
-    def p(self, r_lo, k=None) -> ca.SX:
-        """Ankarali 2010's parameter vector ``(m, k, l0, b, g, r_lo, r_min)`` (models/running)."""
-        return ca.vertcat(
-            self.m, self.k if k is None else k, self.l0, self.b, self.g, r_lo, self.r_min
-        )
+    def params(self, k: Any = None) -> list[Any]:
+        """The model's ``params`` vector (``RunningParams.NAMES``), k replaced by ``k``."""
+        return [self.m, self.k if k is None else k, self.l0, self.b, self.g, self.r_min]
+
+    def p(self, r_lo: Any, k: Any = None) -> ca.SX:
+        """The stance vector ``(m, k, l0, b, g, r_lo, r_min)`` (models.running.stance_vector)."""
+        return ca.vertcat(*M.stance_vector(self.params(k), r_lo))
 
 
 @dataclass
@@ -248,12 +250,15 @@ class ExactStride:
 
 def simulate_stride(leg: Leg, y, v, u, hg, *, kd=None):
     """One stride of the exact simulator (sim/running.py) from an apex with the inputs ``u``."""
-    return S.stride(
-        leg.m, leg.k, leg.l0, leg.b, leg.g, y, v, u["touchdown_angle"],
-        decompression_stiffness=u["decompression_stiffness"] if kd is None else kd,
-        liftoff_length=u["liftoff_length"] if leg.free_liftoff_length else None,
-        ground_height=hg, collapse_length=leg.r_min,
-    )  # fmt: skip
+    params = M.RunningParams(leg.m, leg.k, leg.l0, leg.b, leg.g, leg.r_min)
+    inputs = M.StrideInputs.of(
+        params,
+        u["touchdown_angle"],
+        u["decompression_stiffness"] if kd is None else kd,
+        u["liftoff_length"] if leg.free_liftoff_length else None,
+        hg,
+    )
+    return S.stride(params, inputs, y, v)
 
 
 def _exact_guess(leg: Leg, y, v, u, hg):
@@ -297,7 +302,7 @@ class MapStride:
             return _event(label, apex.t + vec[0], ca.vertcat(apex.x + vec[1], vec[2:5]), xs)
 
         def guess(y0, v0, uu, hg):
-            p = [leg.m, leg.k, leg.l0, leg.b, leg.g, uu["liftoff_length"], leg.r_min]
+            p = M.stance_vector(leg.params(), uu["liftoff_length"])
             res = f(y0, v0, uu["touchdown_angle"], hg, p, uu["decompression_stiffness"])
             a = np.array(res[3]).ravel()
             ok = float(res[5]) > 0 and np.all(np.isfinite(a)) and float(res[2][4]) > 0

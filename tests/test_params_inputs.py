@@ -1,0 +1,103 @@
+"""Parameters and per-stride inputs as types (issue 10, item 2).
+
+``RunningParams`` (the model's constants) and ``StrideInputs`` (chosen at each apex)
+each have one ``vector()`` in the order of their ``NAMES``; the model-level Functions
+are evaluated on those vectors here and compared with the facade's stride, so a
+reordered vector or Function argument fails.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import slipoc
+from slipoc.maps.running import apex_to_apex
+from slipoc.models.running import PARAMS, RunningParams, StrideInputs, stance_vector
+
+LEG = slipoc.SLIP(m=1.3, k=1500.0, l0=0.95, b=4.0, g=9.7, collapse_length=0.1)
+
+
+def test_vectors_follow_their_names():
+    p = LEG.parameters
+    assert p.vector().tolist() == [getattr(p, n) for n in RunningParams.NAMES]
+    assert p.vector().tolist() == [1.3, 1500.0, 0.95, 4.0, 9.7, 0.1]
+    u = LEG.stride_inputs(0.21, 1800.0, 0.9, -0.02)
+    assert u.vector().tolist() == [getattr(u, n) for n in StrideInputs.NAMES]
+    assert u.vector().tolist() == [0.21, 1800.0, 0.9, -0.02]
+    assert len(RunningParams.UNITS) == len(RunningParams.NAMES)
+    assert len(StrideInputs.UNITS) == len(StrideInputs.NAMES)
+
+
+def test_defaults_are_the_models():
+    assert RunningParams(1.0, 1000.0, 2.0).r_min == pytest.approx(0.1)
+    u = LEG.stride_inputs(0.2)
+    assert (u.decompression_stiffness, u.liftoff_length, u.ground_height) == (1500.0, 0.95, 0.0)
+
+
+def test_the_stance_vector_puts_the_liftoff_length_in():
+    p = stance_vector(LEG.parameters.vector(), 0.9)
+    assert dict(zip(PARAMS, p, strict=True)) == {
+        "m": 1.3,
+        "k": 1500.0,
+        "l0": 0.95,
+        "b": 4.0,
+        "g": 9.7,
+        "r_lo": 0.9,
+        "r_min": 0.1,
+    }
+    assert LEG.params(0.9) == p
+
+
+@pytest.mark.parametrize("method", ["geyer", "damped", "improved"])
+def test_the_map_function_on_the_vectors_is_the_facades_stride(method):
+    u = LEG.stride_inputs(0.2, 1700.0, 0.93, 0.01)
+    f = apex_to_apex(method)
+    out = f(
+        1.3,
+        3.0,
+        u.touchdown_angle,
+        u.ground_height,
+        stance_vector(LEG.parameters.vector(), u.liftoff_length),
+        u.decompression_stiffness,
+    )
+    apex = np.array(out[f.name_out().index("apex")]).ravel()
+    s = LEG.stride(1.3, 3.0, 0.2, method, decompression_stiffness=1700.0, liftoff_length=0.93,
+                   ground_height=0.01)  # fmt: skip
+    assert s.ok
+    assert apex[:4].tolist() == [s.apex.t, s.apex.x, s.apex.y, s.apex.dx]
+    assert s.inputs == {"apex_height": 1.3, "apex_speed": 3.0, **u.__dict__}
+
+
+def test_the_exact_stride_takes_the_typed_objects():
+    from slipoc.sim.running import stride
+
+    u = LEG.stride_inputs(0.2, 1700.0)
+    s = stride(LEG.parameters, u, 1.3, 3.0, tolerances=LEG.tolerances)
+    t = LEG.stride(1.3, 3.0, 0.2, decompression_stiffness=1700.0)
+    assert s.apex.y == t.apex.y and s.inputs == t.inputs
+
+
+@pytest.mark.parametrize(
+    ("args", "name"),
+    [
+        ((math.pi / 2,), "touchdown_angle"),
+        ((math.nan,), "touchdown_angle"),
+        ((0.2, -1.0), "decompression_stiffness"),
+        ((0.2, None, 1.2), "liftoff_length"),
+        ((0.2, None, 0.05), "liftoff_length"),
+        ((0.2, None, None, math.inf), "ground_height"),
+    ],
+)
+def test_bad_inputs_are_named_errors(args, name):
+    with pytest.raises(slipoc.InvalidParameterError, match=name):
+        LEG.stride_inputs(*args)
+
+
+def test_the_objects_are_frozen():
+    with pytest.raises(AttributeError):
+        LEG.parameters.m = 2.0  # type: ignore[misc]
+    with pytest.raises(AttributeError):
+        LEG.stride_inputs(0.2).touchdown_angle = 0.3  # type: ignore[misc]
