@@ -80,28 +80,21 @@ SEED = {
 }
 
 
+def _vectors(cases):
+    """``params`` and ``inputs`` (slipoc.models.running.RunningParams, StrideInputs) of the
+    cases, one column a case: k_d = k, r_lo = l0, flat ground, collapse at 0.05 l0."""
+    n = len(cases["k"])
+    params = np.vstack(
+        [cases["m"], cases["k"], cases["l0"], cases["b"], cases["g"], 0.05 * cases["l0"]]
+    )
+    return params, np.vstack([cases["touchdown_angle"], cases["k"], cases["l0"], np.zeros(n)])
+
+
 def map_predictions(method, cases):
     n = len(cases["k"])
-    p = np.vstack(
-        [
-            cases["m"],
-            cases["k"],
-            cases["l0"],
-            cases["b"],
-            cases["g"],
-            cases["l0"],
-            0.05 * cases["l0"],
-        ]
-    )
+    params, inputs = _vectors(cases)
     f = compile_function(apex_to_apex(method).map(n, "serial"))
-    out = f(
-        cases["apex_height"],
-        cases["apex_speed"],
-        cases["touchdown_angle"],
-        np.zeros(n),
-        p,
-        cases["k"],
-    )
+    out = f(cases["apex_height"], cases["apex_speed"], params, inputs)
     names = apex_to_apex(method).name_out()
     return {k: np.array(v) for k, v in zip(names, out, strict=True)}
 
@@ -170,24 +163,12 @@ def speed(cases, rows, n_sample=200):
         slipoc.SLIP(*c[:5]).stride(*c[5:])
     out["slipoc exact"] = (time.perf_counter() - t0) / len(legs)
     n = len(cases["k"])
-    p = np.vstack(
-        [
-            cases["m"],
-            cases["k"],
-            cases["l0"],
-            cases["b"],
-            cases["g"],
-            cases["l0"],
-            0.05 * cases["l0"],
-        ]
-    )
+    params, inputs = _vectors(cases)
     args1 = [
         legs[0][5],
         legs[0][6],
-        legs[0][7],
-        0.0,
-        [legs[0][0], legs[0][1], legs[0][2], legs[0][3], legs[0][4], 1.0, 0.05],
-        legs[0][1],
+        [legs[0][0], legs[0][1], legs[0][2], legs[0][3], legs[0][4], 0.05],
+        [legs[0][7], legs[0][1], 1.0, 0.0],
     ]
     for method in METHODS:
         f = apex_to_apex(method)
@@ -207,14 +188,7 @@ def speed(cases, rows, n_sample=200):
             ("interpreted", f.map(n, "serial")),
             ("compiled", compile_function(f.map(n, "serial"))),
         ):
-            a = (
-                cases["apex_height"],
-                cases["apex_speed"],
-                cases["touchdown_angle"],
-                np.zeros(n),
-                p,
-                cases["k"],
-            )
+            a = (cases["apex_height"], cases["apex_speed"], params, inputs)
             g(*a)
             t0 = time.perf_counter()
             g(*a)

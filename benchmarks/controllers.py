@@ -74,17 +74,17 @@ def map_call_cost(n: int = 2000) -> dict:
     from slipoc.codegen import FastCall, compile_function
 
     leg = slipoc.SLIP(1.0, 1500.0, 1.0, 2 * 0.1 * math.sqrt(1500.0))
-    p = np.array(leg.params())
+    p = leg.parameters.vector()
     f = return_map("damped")
     fc = FastCall(compile_function(f))
-    x, u = np.array([1.6, 3.0]), np.array([0.2, 2000.0])
+    x, u = np.array([1.6, 3.0]), np.array([0.2, 2000.0, 1.0, 0.0])  # StrideInputs.NAMES
     t0 = time.perf_counter()
     for _ in range(n):
-        fc(x, u, 0.0, p)
+        fc(x, p, u)
     t_fast = (time.perf_counter() - t0) / n
     t0 = time.perf_counter()
     for _ in range(n // 4):
-        f(x, u, 0.0, p)
+        f(x, p, u)
     t_plain = (time.perf_counter() - t0) / (n // 4)
     return {
         "fastcall_compiled_us": t_fast * 1e6,

@@ -40,6 +40,7 @@ import math
 import pathlib
 import platform
 import time
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -86,7 +87,7 @@ def rockit_solve(guess: np.ndarray):
     opts = RunningOCP(s, N, "damped").options
     bounds, w = opts.bounds.resolved(s), opts.weights
     a2a = R.apex_to_apex("damped")
-    p = ca.DM(s.params())
+    p = ca.DM(s.parameters.vector())
     clearance = 0.01 * s.l0
 
     ocp = rockit.Ocp(T=float(N))
@@ -95,7 +96,7 @@ def rockit_solve(guess: np.ndarray):
     U = ocp.control(2)  # (touchdown angle, decompression stiffness)
     tgt = ocp.parameter(2, grid="control", include_last=True)  # target of node i (0: start)
     rate_on = ocp.parameter(grid="control")  # 0 on stride 0: no angle before it
-    out = a2a(X[0], X[1], U[0], 0.0, p, U[1])
+    out = a2a(X[0], X[1], p, ca.vertcat(U[0], U[1], s.l0, 0.0))
     td, bt, lo, ap, _, gap = out[:6]
     ocp.set_next(X, ca.vertcat(ap[2], ap[3]))
     ocp.set_next(prev, U[0])
@@ -154,7 +155,11 @@ def exact_row() -> dict:
     from slipoc.ocp.gait import GaitOCP
 
     sys.path.insert(0, str(HERE))
+    import baselines.running_ocp_2026_12 as frozen
     from baselines.running_ocp_2026_12 import RunningOCP as FrozenRunningOCP
+
+    # The frozen copy calls the stride map in its layout of the time (before issue 10).
+    frozen.R = SimpleNamespace(apex_to_apex=R.legacy_apex_to_apex)
 
     s = leg()
     out: dict = {"problem": "N = 10 exact phases, speed change 3 -> 4 m/s"}

@@ -62,7 +62,7 @@ def deadbeat_row(method: str, n: int) -> dict:
     python = DeadbeatController(leg, method)
     c_path = FastCall(compile_function(deadbeat_function(method)))
     apex, target = _decisions(n)
-    p = leg.params()
+    params = leg.parameters.vector()
     first = python.step(apex[0], target[0])
     guess0 = [first.inputs["touchdown_angle"], first.inputs["decompression_stiffness"]]
 
@@ -80,7 +80,8 @@ def deadbeat_row(method: str, n: int) -> dict:
     guess = np.array(guess0)
     for x, xt in zip(apex, target, strict=True):
         t0 = time.perf_counter()
-        out = c_path(x, xt, 0.0, p, guess, python.lower, python.upper, 1e-9)
+        inputs = np.array([guess[0], guess[1], leg.l0, 0.0])  # the warm start, l0, flat
+        out = c_path(x, xt, params, inputs, python.lower, python.upper, 1e-9)
         t_c.append(time.perf_counter() - t0)
         guess = np.array(out[0]).ravel().copy()
         u_c.append(guess)

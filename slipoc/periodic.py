@@ -14,7 +14,7 @@ Stability is read from the eigenvalues of ``A = d apex_next / d apex`` at the
 fixed point: inside the unit circle means asymptotically stable. For a
 lossless leg one eigenvalue is 1 (energy is conserved), as it must be.
 
-The searches drive a facade object (:class:`slipoc.SLIP`: its ``params()``,
+The searches drive a facade object (:class:`slipoc.SLIP`: its ``parameters``,
 and its validated ``stride`` for the exact map and the admissibility checks),
 so this module is part of the facade layer, above ``maps/`` (README.md,
 "Architecture"); :meth:`slipoc.SLIP.periodic_gait` is its public entry point.
@@ -81,13 +81,14 @@ class _Evaluator:
 
     def __init__(self, leg, method):
         self.leg, self.method = leg, method
-        self.p = np.array(leg.params())
+        self.params = leg.parameters.vector()
         if method != "exact":
             self.fc = FastCall(R.return_map(method))
 
     def __call__(self, x, u):
         if self.method != "exact":
-            nxt, A, B = self.fc(x, u, 0.0, self.p)
+            # The stride's inputs: the decision u, the default liftoff length l0, flat ground.
+            nxt, A, B = self.fc(x, self.params, np.array([u[0], u[1], self.leg.l0, 0.0]))
             return nxt.copy(), A.reshape(2, 2, order="F").copy(), B.reshape(2, 2, order="F").copy()
         return self._exact(x, u, jac=True)
 

@@ -18,6 +18,7 @@ from ._common import (
     check_sequence,
     scan_roots,
 )
+from ._deprecation import deprecated_alias
 from .errors import InvalidParameterError
 from .maps import running as _maps
 from .models import running as _models
@@ -98,7 +99,7 @@ class SLIP(SpringLeg):
             check_bounded("speed", speed),
             check_bounded("vertical_speed", vertical_speed),
         )
-        return float(_models.mechanical_energy(state, self.params(), 0.0))
+        return float(_models.mechanical_energy(state, self.parameters.vector(), 0.0))
 
     def _apex(self, apex_height: object, apex_speed: object) -> tuple[float, float]:
         """The start apex of every public method, checked: (0, 1e9] m and [0, 1e9] m/s."""
@@ -237,25 +238,35 @@ class SLIP(SpringLeg):
                     f"< 1 for method {method!r} (the analytic maps assume an underdamped leg)",
                 )
 
-    def params(self, liftoff_length: float | None = None) -> list[float]:
-        """The stance vector ``p = (m, k, l0, b, g, r_lo, r_min)`` the map Functions take.
+    def stance_vector(self, liftoff_length: float | None = None) -> list[float]:
+        """The exact stance dynamics' vector ``p = (m, k, l0, b, g, r_lo, r_min)``.
 
-        :meth:`stance_map`, :meth:`apex_map` and :meth:`return_map` still take this
-        concatenation of :attr:`parameters` and one per-stride input, the liftoff
-        length r_lo [m] (default l0); :func:`slipoc.models.running.stance_vector`
-        is its one definition. Kept as it is: public callers of those Functions use it.
+        What ``slipoc.models.running.functions()``'s ``rhs``, ``events`` and
+        ``event_state`` (and the generated ``slip_stance_rhs``, ``slip_stance_events``)
+        take: :attr:`parameters` with the liftoff length r_lo [m] (default l0) put in,
+        by :func:`slipoc.models.running.stance_vector`. The maps take ``params`` and
+        ``inputs`` instead.
         """
         r_lo = self.l0 if liftoff_length is None else liftoff_length
         return [float(v) for v in _models.stance_vector(self.parameters.vector(), r_lo)]
+
+    #: Deprecated: the maps take ``parameters.vector()`` and ``stride_inputs(...).vector()``
+    #: now; :meth:`stance_vector` is what this returned.
+    params = deprecated_alias(stance_vector, "params")
+    params.__doc__ = (
+        "Deprecated alias of :meth:`stance_vector` (the maps now take ``params`` and "
+        "``inputs``: :attr:`parameters` and :meth:`stride_inputs`)."
+    )
 
     # -- the analytic maps as casadi Functions -----------------------------
     def stance_map(self, method: str = "damped", *, compiled: bool = False):
         """The stance map touchdown -> bottom -> liftoff as a ``casadi.Function``.
 
-        Inputs ``xs_td`` = (r, theta, rdot, thetadot) at touchdown, ``p`` (see
-        :meth:`params`), ``k_d``; outputs ``t_b, xs_b, t_lo, xs_lo, by_force,
-        liftoff_found, energy_corrected, E_damping, zeta_c, zeta_d`` (times from
-        touchdown [s]). Symbolic in state and parameters: call ``.jacobian()``
+        Inputs ``xs_td`` = (r, theta, rdot, thetadot) at touchdown, ``params``
+        (:attr:`parameters`' ``vector()``), ``inputs`` (a :meth:`stride_inputs`'
+        ``vector()``; the stance uses its k_d and liftoff length); outputs ``t_b, xs_b,
+        t_lo, xs_lo, by_force, liftoff_found, energy_corrected, E_damping, zeta_c,
+        zeta_d`` (times from touchdown [s]). Symbolic in state and parameters: call ``.jacobian()``
         or generate C. ``compiled=True`` returns it compiled to C (cached).
         """
         from .codegen import compile_function
@@ -268,8 +279,9 @@ class SLIP(SpringLeg):
     def apex_map(self, method: str = "damped", *, compiled: bool = False):
         """The full apex-to-apex stride map as a ``casadi.Function``.
 
-        Inputs ``apex_height, apex_speed, touchdown_angle, ground_height, p,
-        k_d``; outputs the event vectors ``touchdown, bottom, liftoff, apex``
+        Inputs ``apex_height`` [m], ``apex_speed`` [m/s], ``params``
+        (:attr:`parameters`' ``vector()``) and ``inputs`` (a :meth:`stride_inputs`'
+        ``vector()``); outputs the event vectors ``touchdown, bottom, liftoff, apex``
         (each t, x, y, dx, dy), ``foot_x``, ``gap``, the polar states and flags.
         """
         from .codegen import compile_function
@@ -281,9 +293,16 @@ class SLIP(SpringLeg):
     def return_map(self, method: str = "damped", *, compiled: bool = False):
         """The Poincare map ``(y, v) -> (y', v')`` with Jacobians, as a ``casadi.Function``.
 
-        Inputs ``apex`` (height [m], speed [m/s]), ``u`` (touchdown angle [rad],
-        k_d [N/m]), ``ground_height``, ``p``; outputs ``apex_next``, ``A`` (2x2,
-        d next / d apex) and ``B`` (2x2, d next / d u).
+        Inputs ``apex`` (height [m], speed [m/s]), ``params`` (:attr:`parameters`'
+        ``vector()``) and ``inputs`` (a :meth:`stride_inputs`' ``vector()``); outputs
+        ``apex_next``, ``A`` (2x2, d next / d apex) and ``B`` (2x2, d next / d u with
+        ``u`` = (touchdown angle [rad], k_d [N/m]), the first two inputs).
+
+        >>> leg = SLIP(1.0, 1000.0, 1.0, 2.0)
+        >>> f = leg.return_map()
+        >>> nxt = f([1.3, 3.0], leg.parameters.vector(), leg.stride_inputs(0.25).vector())[0]
+        >>> round(float(nxt[0]), 4) == round(leg.stride(1.3, 3.0, 0.25, "damped").apex.y, 4)
+        True
         """
         from .codegen import compile_function
 

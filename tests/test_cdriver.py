@@ -103,7 +103,7 @@ def test_a_failed_phase_reports_the_same_failure():
     stepper = SR._kit()["stepper"]
     driver = compiled_phase(stepper.step_function, stepper.nx, stepper.ng)
     x0 = np.array([0.97, 0.2, -0.8, -2.0])
-    p = np.array(slipoc.SLIP(1.0, 1000.0, 1.0).params())
+    p = np.array(slipoc.SLIP(1.0, 1000.0, 1.0).stance_vector())
     kw = {"h0": 1e-3, "h_max": 1e-2, "rtol": 1e-10, "atol": 1e-12, "max_steps": 3}
     events = [(0, +1)]
     with through_python(stepper):

@@ -303,16 +303,15 @@ def test_public_api_compiled_maps_and_thread_batches():
 def test_fastcall_named_views_and_clone():
     fc = FastCall(catalog.get("slip_return_map_damped"), compiled=True)
     assert fc.function.is_a("External")
-    x, u, hg, p = catalog.nominal("slip_return_map_damped")
+    x, params, inputs = catalog.nominal("slip_return_map_damped")
     fc.input("apex")[:] = x
-    fc.input("u")[:] = u
-    fc.input("ground_height")[:] = hg
-    fc.input("p")[:] = p
+    fc.input("params")[:] = params
+    fc.input("inputs")[:] = inputs
     fc.call_inplace()
     A = fc.output("A")
     assert A.shape == (2, 2)
-    ref = _outputs(catalog.get("slip_return_map_damped"), [x, u, hg, p])
+    ref = _outputs(catalog.get("slip_return_map_damped"), [x, params, inputs])
     assert _close(A, ref[1]) <= TOL
     other = fc.clone()
     assert other.inputs[0] is not fc.inputs[0]
-    assert _close(other(x, u, hg, p)[0], ref[0].ravel()) <= TOL
+    assert _close(other(x, params, inputs)[0], ref[0].ravel()) <= TOL

@@ -23,12 +23,18 @@ from slipoc.errors import InvalidParameterError
 
 LEG = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0, b=0.1 * 2 * math.sqrt(1500.0))
 NAMES = {code: name for name, code in STATUS_CODES.items()}
+PARAMS = LEG.parameters.vector()
+
+
+def inputs(guess, ground_height=0.0):
+    """The Function's ``inputs``: the warm start, the default liftoff length, the ground."""
+    return np.array([*guess, LEG.l0, ground_height])
 
 
 def decide(f, controller, apex, target, guess, tol=1e-9):
     u, code, res, pred, it = (
         np.asarray(v, dtype=float).ravel()
-        for v in f(apex, target, 0.0, LEG.params(), guess, controller.lower, controller.upper, tol)
+        for v in f(apex, target, PARAMS, inputs(guess), controller.lower, controller.upper, tol)
     )
     return u, NAMES[int(code[0])], float(res[0]), pred, int(it[0])
 
@@ -101,8 +107,8 @@ def test_a_stride_that_fails_for_every_input_is_infeasible():
 BAD = {
     "apex": [(math.nan, 3.0), (1.2, math.inf), (0.0, 3.0), (1.2, -1.0)],
     "target": [(math.nan, 3.0), (1.2, -math.inf)],
-    "ground_height": [math.nan],
-    "guess": [(math.nan, 1500.0)],
+    "inputs": [(0.1, 1500.0, 1.0, math.nan), (math.nan, 1500.0, 1.0, 0.0)],
+    "params": [(1.0, 1500.0, 1.0, 7.7, 9.81, math.inf)],
     "lower": [(1.3, 750.0), (-2.0, 750.0), (0.0, 0.0)],  # above upper; beyond -pi/2; k <= 0
     "upper": [(0.2, 7500.0), (2.0, 7500.0)],
     "tol": [0.0, -1.0, math.nan],
@@ -115,9 +121,8 @@ def test_bad_input_gives_the_bad_input_code_and_no_nan(name, value):
     args = {
         "apex": (1.6, 3.0),
         "target": (1.7, 3.5),
-        "ground_height": 0.0,
-        "p": LEG.params(),
-        "guess": (0.1, 1500.0),
+        "params": PARAMS,
+        "inputs": inputs((0.1, 1500.0)),
         "lower": (0.25, 750.0),
         "upper": (1.2, 7500.0),
         "tol": 1e-9,
@@ -133,15 +138,14 @@ def test_bad_input_gives_the_bad_input_code_and_no_nan(name, value):
     "index,value", [(0, 0.0), (1, -1.0), (2, 0.0), (3, -0.5), (4, 0.0), (0, math.nan)]
 )
 def test_bad_model_parameters_give_the_bad_input_code(index, value):
-    p = LEG.params()
+    p = PARAMS.copy()
     p[index] = value
     out = deadbeat_function("damped").call(
         {
             "apex": (1.6, 3.0),
             "target": (1.7, 3.5),
-            "ground_height": 0.0,
-            "p": p,
-            "guess": (0.1, 1500.0),
+            "params": p,
+            "inputs": inputs((0.1, 1500.0)),
             "lower": (0.0, 750.0),
             "upper": (1.2, 7500.0),
             "tol": 1e-9,

@@ -305,10 +305,11 @@ def test_the_casadi_maps_agree_with_stride(case):
         return
     kd = opt.get("decompression_stiffness", leg.k)
     hg = opt.get("ground_height", 0.0)
-    nxt = np.asarray(leg.return_map(method)([ya, va], [th, kd], hg, leg.params())[0]).ravel()
+    p, u = leg.parameters.vector(), leg.stride_inputs(th, kd, None, hg).vector()
+    nxt = np.asarray(leg.return_map(method)([ya, va], p, u)[0]).ravel()
     assert np.allclose(nxt, [s.apex.y, s.apex.dx], rtol=1e-9, atol=1e-12), (nxt, s.apex)
     td, lo = s.touchdown, s.liftoff
-    out = leg.stance_map(method)(ca.DM([td.r, td.theta, td.rdot, td.thetadot]), leg.params(), kd)
+    out = leg.stance_map(method)(ca.DM([td.r, td.theta, td.rdot, td.thetadot]), p, u)
     assert math.isclose(float(out[2]), s.stance_time, rel_tol=1e-9, abs_tol=1e-12)
     assert np.allclose(
         np.asarray(out[3]).ravel(), [lo.r, lo.theta, lo.rdot, lo.thetadot], rtol=1e-9, atol=1e-9

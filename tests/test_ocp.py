@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 import slipoc
+from slipoc.maps.running import legacy_apex_to_apex
 from slipoc.ocp import OCPBounds, RunningOCP
 
 LEG = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0, b=2 * 0.1 * math.sqrt(1500.0))
@@ -164,6 +166,8 @@ def frozen_running_ocp():
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod  # its dataclasses look their module up
     spec.loader.exec_module(mod)
+    # It calls the stride map in its layout of the time (before issue 10's params/inputs).
+    mod.R = SimpleNamespace(apex_to_apex=legacy_apex_to_apex)
     return mod.RunningOCP
 
 

@@ -48,27 +48,46 @@ def test_the_stance_vector_puts_the_liftoff_length_in():
         "r_lo": 0.9,
         "r_min": 0.1,
     }
-    assert LEG.params(0.9) == p
+    assert LEG.stance_vector(0.9) == p
 
 
 @pytest.mark.parametrize("method", ["geyer", "damped", "improved"])
-def test_the_map_function_on_the_vectors_is_the_facades_stride(method):
+def test_the_map_functions_on_the_vectors_are_the_facades_stride(method):
     u = LEG.stride_inputs(0.2, 1700.0, 0.93, 0.01)
-    f = apex_to_apex(method)
-    out = f(
-        1.3,
-        3.0,
-        u.touchdown_angle,
-        u.ground_height,
-        stance_vector(LEG.parameters.vector(), u.liftoff_length),
-        u.decompression_stiffness,
-    )
-    apex = np.array(out[f.name_out().index("apex")]).ravel()
     s = LEG.stride(1.3, 3.0, 0.2, method, decompression_stiffness=1700.0, liftoff_length=0.93,
                    ground_height=0.01)  # fmt: skip
     assert s.ok
+    params, inputs = LEG.parameters.vector(), u.vector()
+    f = apex_to_apex(method)
+    assert f.name_in() == ["apex_height", "apex_speed", "params", "inputs"]
+    apex = np.array(f(1.3, 3.0, params, inputs)[f.name_out().index("apex")]).ravel()
     assert apex[:4].tolist() == [s.apex.t, s.apex.x, s.apex.y, s.apex.dx]
+    nxt = np.array(LEG.return_map(method)([1.3, 3.0], params, inputs)[0]).ravel()
+    assert nxt == pytest.approx([s.apex.y, s.apex.dx], rel=1e-12)
+    td = s.touchdown
+    st = LEG.stance_map(method)([td.r, td.theta, td.rdot, td.thetadot], params, inputs)
+    assert float(st[2]) == pytest.approx(s.stance_time, rel=1e-12)
     assert s.inputs == {"apex_height": 1.3, "apex_speed": 3.0, **u.__dict__}
+
+
+def test_each_input_moves_the_map_as_its_name_says():
+    # A reordered vector would move the wrong quantity: ground up -> touchdown later.
+    f = apex_to_apex("damped")
+    base = LEG.stride_inputs(0.2).vector()
+    td = f.name_out().index("touchdown")
+    t0 = float(f(1.3, 3.0, LEG.parameters.vector(), base)[td][0])
+    raised = base.copy()
+    raised[StrideInputs.NAMES.index("ground_height")] = 0.05
+    assert float(f(1.3, 3.0, LEG.parameters.vector(), raised)[td][0]) < t0
+    heavier = LEG.parameters.vector()
+    heavier[RunningParams.NAMES.index("g")] = 12.0
+    assert float(f(1.3, 3.0, heavier, base)[td][0]) < t0
+
+
+def test_the_old_parameter_vector_warns():
+    with pytest.warns(DeprecationWarning, match="stance_vector"):
+        p = LEG.params(0.9)
+    assert p == LEG.stance_vector(0.9)
 
 
 def test_the_exact_stride_takes_the_typed_objects():

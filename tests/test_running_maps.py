@@ -48,11 +48,6 @@ def test_radial_solution_integrates_seed000_eq5():
         assert _eval(seg.osc.r(t)) == pytest.approx(sol.sol(t)[0], abs=1e-10)
 
 
-def _stance_numbers(method, xs, p, kd):
-    f = stance_function(method)
-    return [np.array(o).ravel() for o in f(xs, p, kd)]
-
-
 @settings(max_examples=80, deadline=None)
 @given(
     ya=st.floats(1.15, 1.75),
@@ -68,11 +63,11 @@ def test_branch_logic_over_the_seed000_domain(ya, va, k, trel, zeta, kd_ratio, m
     leg = slipoc.SLIP(1.0, k, 1.0, 2 * zeta * math.sqrt(k))
     th = 0.2 + trel  # a representative neutral angle; the map must cope anywhere
     f = slipoc.maps.running.apex_to_apex(method)
-    p = np.array(leg.params())
     kd = k * kd_ratio
     if leg.b >= 2 * math.sqrt(kd):
         return
-    out = [np.array(o).ravel() for o in f(ya, va, th, 0.0, p, kd)]
+    inputs = leg.stride_inputs(th, kd).vector()
+    out = [np.array(o).ravel() for o in f(ya, va, leg.parameters.vector(), inputs)]
     td, bt, lo, ap, foot_x, gap, xs_td, xs_b, xs_lo, flags = out[:10]
     if gap[0] < 0 or xs_td[2] >= 0:
         return
@@ -82,7 +77,7 @@ def test_branch_logic_over_the_seed000_domain(ya, va, k, trel, zeta, kd_ratio, m
     assert np.all(np.isfinite(lo)) and lo[0] > bt[0] and np.all(np.isfinite(ap))
     # The radial solution of the decompression segment must not have crossed a
     # liftoff condition earlier: scan the map's own closed-form r(t) densely.
-    st_ = stance(ca.DM(xs_td), ca.DM(p), kd, method)
+    st_ = stance(ca.DM(xs_td), ca.DM(leg.stance_vector()), kd, method)
     t_b, t_lo = float(st_["t_b"]), float(st_["t_lo"])
     assert 0 < t_b < t_lo < 10.0
 
@@ -142,8 +137,8 @@ def test_damped_map_energy_correction_matches_its_closed_form_loss():
     f = stance_function("damped")
     out = f(
         np.array([s.touchdown.r, s.touchdown.theta, s.touchdown.rdot, s.touchdown.thetadot]),
-        np.array(leg.params()),
-        1200.0,
+        leg.parameters.vector(),
+        leg.stride_inputs(0.22, 1200.0).vector(),
     )
     loss = float(out[7])
     assert s.energy["E_lo"] == pytest.approx(s.start.E - loss, rel=1e-10)
@@ -154,20 +149,16 @@ def test_damped_map_energy_correction_matches_its_closed_form_loss():
 def test_return_map_jacobian_matches_finite_differences():
     leg = slipoc.SLIP(1.0, 1500.0, 1.0, 3.0)
     f = leg.return_map("damped")
-    x, u = np.array([1.4, 3.0]), np.array([0.25, 1600.0])
-    nxt, A, B = (np.array(v) for v in f(x, u, 0.0, leg.params()))
+    x, u = np.array([1.4, 3.0]), np.array([0.25, 1600.0, 1.0, 0.0])
+    p = leg.parameters.vector()
+    nxt, A, B = (np.array(v) for v in f(x, p, u))
     for j, h in enumerate((1e-6, 1e-6)):
         e = np.zeros(2)
         e[j] = h
-        fd = (
-            np.array(f(x + e, u, 0.0, leg.params())[0])
-            - np.array(f(x - e, u, 0.0, leg.params())[0])
-        ) / (2 * h)
+        fd = (np.array(f(x + e, p, u)[0]) - np.array(f(x - e, p, u)[0])) / (2 * h)
         np.testing.assert_allclose(A[:, j], fd.ravel(), rtol=1e-6, atol=1e-8)
-    e = np.array([0.0, 1e-3])
-    fd = (
-        np.array(f(x, u + e, 0.0, leg.params())[0]) - np.array(f(x, u - e, 0.0, leg.params())[0])
-    ) / 2e-3
+    e = np.array([0.0, 1e-3, 0.0, 0.0])
+    fd = (np.array(f(x, p, u + e)[0]) - np.array(f(x, p, u - e)[0])) / 2e-3
     np.testing.assert_allclose(B[:, 1], fd.ravel(), rtol=1e-5, atol=1e-10)
 
 
@@ -225,12 +216,13 @@ def test_underdamping_is_enforced_with_a_clear_error():
 def test_stance_map_function_is_symbolic_and_compiles():
     leg = slipoc.SLIP(1.0, 1000.0, 1.0, 2.0)
     f = leg.stance_map("damped")
-    assert f.name_in() == ["xs_td", "p", "k_d"] and "xs_lo" in f.name_out()
+    assert f.name_in() == ["xs_td", "params", "inputs"] and "xs_lo" in f.name_out()
     J = f.factory("J", f.name_in(), ["jac:xs_lo:xs_td"])
-    assert np.all(np.isfinite(np.array(J([1.0, 0.2, -2.0, -2.0], leg.params(), 1000.0)[0])))
+    p, u = leg.parameters.vector(), leg.stride_inputs(0.2).vector()
+    assert np.all(np.isfinite(np.array(J([1.0, 0.2, -2.0, -2.0], p, u)[0])))
     fc = leg.stance_map("damped", compiled=True)
-    a = np.array(f([1.0, 0.2, -2.0, -2.0], leg.params(), 1000.0)[3])
-    b = np.array(fc([1.0, 0.2, -2.0, -2.0], leg.params(), 1000.0)[3])
+    a = np.array(f([1.0, 0.2, -2.0, -2.0], p, u)[3])
+    b = np.array(fc([1.0, 0.2, -2.0, -2.0], p, u)[3])
     np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-14)
 
 
@@ -243,7 +235,8 @@ def test_commanded_liftoff_length_below_the_bottom_lifts_off_at_bottom_in_every_
         s = leg.stride(1.6, 3.0, 0.0708, method, **kw)
         assert s.liftoff_reason == "length" and s.status == exact.status == "no_flight"
         assert s.liftoff.t == pytest.approx(s.bottom.t, abs=1e-12)
-    _, _, B = leg.return_map("damped")([1.6, 3.0], [0.0708, 3181.0], 0.0, leg.params(0.9))
+    u = leg.stride_inputs(0.0708, 3181.0, 0.9).vector()
+    _, _, B = leg.return_map("damped")([1.6, 3.0], leg.parameters.vector(), u)
     assert np.all(np.isfinite(np.array(B)))  # no NaN from the discarded arccos branch
 
 

@@ -69,8 +69,9 @@ def _map_function(method: str) -> ca.Function:
     in ``k`` and ``b`` (parameters there) comes from the same graph.
     """
     x, q, r = ca.SX.sym("apex", 2), ca.SX.sym("q", 4), ca.SX.sym("r", 5)
-    p = ca.vertcat(r[0], q[1], r[1], q[2], r[2], r[3], r[4])
-    nxt = _maps.return_map(method)(x, ca.vertcat(q[0], q[3]), 0.0, p)[0]
+    params = ca.vertcat(r[0], q[1], r[1], q[2], r[2], r[4])  # RunningParams.NAMES
+    inputs = ca.vertcat(q[0], q[3], r[3], 0.0)  # StrideInputs.NAMES, flat ground
+    nxt = _maps.return_map(method)(x, params, inputs)[0]
     return ca.Function(
         f"slip_family_map_{method}",
         [x, q, r],

@@ -44,6 +44,11 @@ def _c(*pairs: str) -> tuple:
 EVENT = _c("t s", "x m", "y m", "dx m/s", "dy m/s")
 POLAR = _c("r m", "theta rad", "rdot m/s", "thetadot rad/s")
 SLIP_P = _c("m kg", "k N/m", "l0 m", "b N*s/m", "g m/s^2", "r_lo m", "r_min m")
+#: slipoc.models.running.RunningParams and StrideInputs, in the order of their NAMES.
+SLIP_PARAMS = _c("m kg", "k N/m", "l0 m", "b N*s/m", "g m/s^2", "collapse_length m")
+SLIP_INPUTS = _c(
+    "touchdown_angle rad", "decompression_stiffness N/m", "liftoff_length m", "ground_height m"
+)
 BSLIP_P = _c(
     "m kg",
     "k N/m",
@@ -64,9 +69,21 @@ _POLAR_NOTE = "theta from the vertical, positive with the foot ahead of the hip"
 #: Per model family: argument name -> meaning. The catalog names the family.
 UNITS: dict[str, dict[str, Arg]] = {
     "slip": {
+        "params": Arg(
+            "SLIP model parameters (mass, stiffness, rest length, damping, gravity, "
+            "collapse length): slipoc.models.running.RunningParams.vector()",
+            SLIP_PARAMS,
+        ),
+        "inputs": Arg(
+            "the stride's inputs (touchdown angle from the vertical, foot ahead positive; "
+            "decompression stiffness, bottom to liftoff; commanded liftoff length; ground "
+            "height at touchdown): slipoc.models.running.StrideInputs.vector()",
+            SLIP_INPUTS,
+        ),
         "p": Arg(
-            "SLIP parameters (mass, stiffness, rest length, damping, gravity, commanded "
-            "liftoff length, collapse length)",
+            "stance vector of the integrator (mass, stiffness of the current sub-phase, rest "
+            "length, damping, gravity, commanded liftoff length, collapse length): "
+            "slipoc.models.running.stance_vector(params, liftoff_length)",
             SLIP_P,
         ),
         "k_d": Arg("decompression stiffness, bottom to liftoff", _c("k_d N/m")),
@@ -117,10 +134,14 @@ UNITS: dict[str, dict[str, Arg]] = {
         "E_lo": Arg("mechanical energy at liftoff, spring included", _c("E_lo J")),
         "E_spring_lo": Arg("spring energy left at liftoff", _c("E_spring_lo J")),
         "zeta": Arg("damping ratios of compression and decompression", _c("zeta_c -", "zeta_d -")),
-        "u": Arg("stride inputs", _c("touchdown_angle rad", "k_d N/m")),
+        "u": Arg("the chosen stride inputs", _c("touchdown_angle rad", "k_d N/m")),
         "apex_next": Arg("next apex", _c("height m", "speed m/s")),
         "A": Arg("Jacobian d apex_next / d apex", jacobian_of=("apex_next", "apex")),
-        "B": Arg("Jacobian d apex_next / d u", jacobian_of=("apex_next", "u")),
+        "B": Arg(
+            "Jacobian d apex_next / d (touchdown_angle, decompression_stiffness), the "
+            "first two inputs",
+            jacobian_of=("apex_next", "inputs"),
+        ),
         "A_x": Arg("Jacobian d xs_dot / d xs", jacobian_of=("xs_dot", "xs")),
         "B_p": Arg("Jacobian d xs_dot / d p", jacobian_of=("xs_dot", "p")),
     },

@@ -22,11 +22,13 @@ Status codes (documented integers; the generated header carries them, see
 active bounds with the rules of :data:`~slipoc.control.deadbeat.STEP_STATUSES`.
 
 The Function's inputs: ``apex`` (y [m], v [m/s]), ``target`` (y*, v*),
-``ground_height`` [m], ``p`` the map's parameter vector (m, k, l0, b, g, r_lo,
-r_min), ``guess`` (touchdown angle [rad], k_d [N/m]; the previous decision is the
-warm start), ``lower``/``upper`` the input box, ``tol`` the tolerance on
-``max |F - x*|``. Outputs: ``u``, ``status``, ``residual``, ``predicted`` (the
-map's next apex at ``u``), ``iterations``.
+``params`` the model (:class:`slipoc.models.running.RunningParams` layout: m, k,
+l0, b, g, collapse_length), ``inputs`` the stride's inputs
+(:class:`~slipoc.models.running.StrideInputs` layout: its touchdown angle [rad] and
+k_d [N/m] are the warm start, the previous decision; its liftoff length and ground
+height [m] are kept), ``lower``/``upper`` the input box of (touchdown angle, k_d),
+``tol`` the tolerance on ``max |F - x*|``. Outputs: ``u``, ``status``,
+``residual``, ``predicted`` (the map's next apex at ``u``), ``iterations``.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from functools import cache
 import casadi as ca
 
 from ..errors import InvalidParameterError
+from ..models import running as M
 from ..validation import check_choice
 
 #: The status code of every generated controller decision (the integers are the ABI).
@@ -149,14 +152,18 @@ def deadbeat_function(method: str = "damped", max_iter: int = 30) -> ca.Function
     if isinstance(max_iter, bool) or not isinstance(max_iter, int) or not 1 <= max_iter <= 1000:
         raise InvalidParameterError("max_iter", max_iter, "an integer in [1, 1000]")
     F = return_map(method)
-    n_p = F.size1_in(3)
+    # Inside, the graph carries the map's stance vector p (models.running.stance_vector:
+    # params with the liftoff length) and the ground height apart, as it always did; the
+    # Function's boundary is (params, inputs).
+    n_p = len(M.PARAMS)
 
     # The map is evaluated through one SX Function that every branch *calls*: the
     # generated C holds one copy of the map (the improved map alone is ~20,000
     # instructions; inlined copies made gcc need 15 GB).
     x, u = ca.SX.sym("apex", 2), ca.SX.sym("u", 2)
     hg, p = ca.SX.sym("ground_height"), ca.SX.sym("p", n_p)
-    nxt_sx, _, B_sx = F(x, u, hg, p)
+    params_sx = ca.vertcat(p[0], p[1], p[2], p[3], p[4], p[6])  # RunningParams.NAMES
+    nxt_sx, _, B_sx = F(x, params_sx, ca.vertcat(u, p[5], hg))
     ev_sx = ca.Function(
         f"deadbeat_map_{method}",
         [u, x, hg, p],
@@ -321,25 +328,26 @@ def deadbeat_function(method: str = "damped", max_iter: int = 30) -> ca.Function
     screen = ca.Function("deadbeat_screen", [xs, xts, hgs, ps, gs, los, his, tols], [ok_in])
     decide = ca.Function.if_else("deadbeat_decide", good, bad)
 
-    ins = [
-        ca.MX.sym(n, s)
-        for n, s in (
-            ("apex", 2),
-            ("target", 2),
-            ("ground_height", 1),
-            ("p", n_p),
-            ("guess", 2),
-            ("lower", 2),
-            ("upper", 2),
-            ("tol", 1),
-        )
+    names = ("apex", "target", "params", "inputs", "lower", "upper", "tol")
+    sizes = (2, 2, len(M.RunningParams.NAMES), len(M.StrideInputs.NAMES), 2, 2, 1)
+    ins = [ca.MX.sym(n, k) for n, k in zip(names, sizes, strict=True)]
+    apex_in, target_in, params_in, inputs_in, lower_in, upper_in, tol_in = ins
+    inner = [
+        apex_in,
+        target_in,
+        inputs_in[M.IN_GROUND_HEIGHT],
+        ca.vertcat(*M.stance_vector(ca.vertsplit(params_in), inputs_in[M.IN_LIFTOFF_LENGTH])),
+        inputs_in[M.IN_TOUCHDOWN_ANGLE : M.IN_DECOMPRESSION_STIFFNESS + 1],  # the warm start
+        lower_in,
+        upper_in,
+        tol_in,
     ]
-    out = decide(screen(*ins), *ins)
+    out = decide(screen(*inner), *inner)
     return ca.Function(
         f"slip_deadbeat_{method}",
         ins,
         [out[0:2], out[2], out[3], out[4:6], out[6]],
-        ["apex", "target", "ground_height", "p", "guess", "lower", "upper", "tol"],
+        list(names),
         ["u", "status", "residual", "predicted", "iterations"],
     )
 

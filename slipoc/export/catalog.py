@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from .._deprecation import deprecated_alias
-from ..codegen.units import UNITS, Arg, table
+from ..codegen.units import SLIP_INPUTS, UNITS, Arg, table
 
 
 @dataclass(frozen=True)
@@ -149,7 +149,9 @@ def _geyer_bottom_angle() -> ca.Function:
     f = apex_to_apex("geyer")
     i = f.name_out().index("xs_b")
     ya, va, th, p = ca.SX.sym("ya"), ca.SX.sym("va"), ca.SX.sym("th"), ca.SX.sym("p", 7)
-    return ca.Function("geyer_theta_b", [ya, va, th, p], [f(ya, va, th, 0, p, p[1])[i][1]])
+    # p is the stance vector (m, k, l0, b, g, r_lo, r_min); k_d = k on flat ground.
+    params, inputs = ca.vertcat(p[0], p[1], p[2], p[3], p[4], p[6]), ca.vertcat(th, p[1], p[5], 0)
+    return ca.Function("geyer_theta_b", [ya, va, th, p], [f(ya, va, params, inputs)[i][1]])
 
 
 def _neutral_estimate(ya, va, p) -> np.ndarray:
@@ -184,13 +186,17 @@ def ankarali2010_cases(rng: np.random.Generator, n: int) -> dict[str, np.ndarray
     p0 = p.copy()
     p0[3] = 0.0
     th = _neutral_estimate(ya, va, p0) + rng.uniform(-0.1, 0.15, n)
+    kd, hg = k * rng.uniform(1.0, 1.3, n), rng.uniform(-0.05, 0.05, n)
     return {
         "apex_height": ya,
         "apex_speed": va,
         "touchdown_angle": th,
-        "p": p,
-        "k_d": k * rng.uniform(1.0, 1.3, n),
-        "ground_height": rng.uniform(-0.05, 0.05, n),
+        "p": p,  # the stance vector (models.running.stance_vector), for the rhs and events
+        "k_d": kd,
+        "ground_height": hg,
+        # RunningParams and StrideInputs, one column a case (the maps' and controllers').
+        "params": np.vstack([p[0], p[1], p[2], p[3], p[4], p[6]]),
+        "inputs": np.vstack([th, kd, p[5], hg]),
     }
 
 
@@ -204,29 +210,17 @@ def _touchdown_states(c) -> np.ndarray:
 
 def _slip_stance_sample(rng, n):
     c = ankarali2010_cases(rng, n)
-    return [_touchdown_states(c), c["p"], c["k_d"]]
+    return [_touchdown_states(c), c["params"], c["inputs"]]
 
 
 def _slip_apex_sample(rng, n):
     c = ankarali2010_cases(rng, n)
-    return [
-        c["apex_height"],
-        c["apex_speed"],
-        c["touchdown_angle"],
-        c["ground_height"],
-        c["p"],
-        c["k_d"],
-    ]
+    return [c["apex_height"], c["apex_speed"], c["params"], c["inputs"]]
 
 
 def _slip_return_sample(rng, n):
     c = ankarali2010_cases(rng, n)
-    return [
-        np.vstack([c["apex_height"], c["apex_speed"]]),
-        np.vstack([c["touchdown_angle"], c["k_d"]]),
-        c["ground_height"],
-        c["p"],
-    ]
+    return [np.vstack([c["apex_height"], c["apex_speed"]]), c["params"], c["inputs"]]
 
 
 def _slip_state_sample(rng, n):
@@ -355,7 +349,12 @@ _U = (("touchdown_angle", "rad"), ("k_d", "N/m"))
 _DEADBEAT_UNITS = {
     **_RETURN_UNITS,
     "target": Arg("target apex", (("height", "m"), ("speed", "m/s"))),
-    "guess": Arg("warm start: the previous decision", _U),
+    "inputs": Arg(
+        "the stride's inputs (slipoc.models.running.StrideInputs.vector()): touchdown angle "
+        "and decompression stiffness are the warm start (the previous decision), liftoff "
+        "length and ground height are kept",
+        SLIP_INPUTS,
+    ),
     "lower": Arg("input box, lower bounds", _U),
     "upper": Arg("input box, upper bounds", _U),
     "tol": Arg("tolerance on max |next apex - target|", (("tol", "m, m/s"),)),
@@ -385,9 +384,8 @@ def _deadbeat_sample(rng, n):
     return [
         np.vstack([c["apex_height"], c["apex_speed"]]),
         np.vstack([rng.uniform(1.15, 1.75, n), rng.uniform(1.0, 5.0, n)]),
-        c["ground_height"],
-        c["p"],
-        np.vstack([c["touchdown_angle"], c["k_d"]]),
+        c["params"],
+        c["inputs"],  # its touchdown angle and k_d: the warm start
         np.vstack([np.zeros(n), 0.5 * k]),
         np.vstack([np.full(n, 1.2), 5.0 * k]),
         np.full(n, 1e-9),

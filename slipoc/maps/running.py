@@ -35,7 +35,7 @@ OUTPUTS = (
     "E_spring_lo",
     "zeta",
 )
-INPUTS = ("apex_height", "apex_speed", "touchdown_angle", "ground_height", "p", "k_d")
+INPUTS = ("apex_height", "apex_speed", "params", "inputs")
 
 
 def _expressions(method, ya, va, th, hg, p, kd, newton_steps=4):
@@ -65,18 +65,36 @@ def _expressions(method, ya, va, th, hg, p, kd, newton_steps=4):
     }
 
 
+def _split(params: ca.SX, inputs: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """``(touchdown_angle, ground_height, p, k_d)`` of a ``params`` and an ``inputs``
+    vector: the stance vector (:func:`slipoc.models.running.stance_vector`) the
+    model's expressions take, and the inputs the flight and the stance use apart."""
+    p = ca.vertcat(*M.stance_vector(params, inputs[M.IN_LIFTOFF_LENGTH]))
+    return (
+        inputs[M.IN_TOUCHDOWN_ANGLE],
+        inputs[M.IN_GROUND_HEIGHT],
+        p,
+        inputs[M.IN_DECOMPRESSION_STIFFNESS],
+    )
+
+
 @cache
 def apex_to_apex(method: str, newton_steps: int = 4) -> ca.Function:
-    """Full stride map: apex -> touchdown, bottom, liftoff, next apex (named outputs)."""
+    """Full stride map: apex -> touchdown, bottom, liftoff, next apex (named outputs).
+
+    Inputs :data:`INPUTS`: the start apex height [m] and speed [m/s], ``params``
+    (:class:`slipoc.models.running.RunningParams` layout) and ``inputs``
+    (:class:`~slipoc.models.running.StrideInputs` layout).
+    """
     if method not in METHODS:
         raise ValueError(method)
-    ya, va, th, hg = (ca.SX.sym(n) for n in INPUTS[:4])
-    p = ca.SX.sym("p", len(M.PARAMS))
-    kd = ca.SX.sym("k_d")
+    ya, va = ca.SX.sym("apex_height"), ca.SX.sym("apex_speed")
+    params, inputs = M.RunningParams.symbols(), M.StrideInputs.symbols()
+    th, hg, p, kd = _split(params, inputs)
     ex = _expressions(method, ya, va, th, hg, p, kd, newton_steps)
     return ca.Function(
         f"slip_apex_to_apex_{method}",
-        [ya, va, th, hg, p, kd],
+        [ya, va, params, inputs],
         [ex[n] for n in OUTPUTS],
         list(INPUTS),
         list(OUTPUTS),
@@ -84,24 +102,51 @@ def apex_to_apex(method: str, newton_steps: int = 4) -> ca.Function:
 
 
 @cache
-def return_map(method: str) -> ca.Function:
-    """The Poincare return map ``(y, v) -> (y', v')`` with inputs and its Jacobians.
+def legacy_apex_to_apex(method: str) -> ca.Function:
+    """:func:`apex_to_apex` in its argument layout before issue 10 (item 2).
 
-    Inputs ``apex`` = (height, speed), ``u`` = (touchdown_angle, k_d),
-    ``ground_height``, ``p``; outputs ``apex_next`` (height, speed), ``A`` =
-    d apex_next / d apex, ``B`` = d apex_next / d u.
+    Inputs ``(apex_height, apex_speed, touchdown_angle, ground_height, p, k_d)``
+    with ``p`` the stance vector ``(m, k, l0, b, g, r_lo, r_min)``
+    (:func:`slipoc.models.running.stance_vector`); the same graph and outputs. For
+    code written against that layout: the frozen OCP formulation in
+    ``benchmarks/baselines`` that ``benchmarks/ocp.py`` and ``tests/test_ocp.py``
+    compare with. New code passes ``params`` and ``inputs``.
+    """
+    f = apex_to_apex(method)
+    ya, va, th, hg, kd = (ca.SX.sym(n) for n in ("ya", "va", "th", "hg", "kd"))
+    p = ca.SX.sym("p", len(M.PARAMS))
+    params = ca.vertcat(p[0], p[1], p[2], p[3], p[4], p[6])  # RunningParams.NAMES
+    inputs = ca.vertcat(th, kd, p[5], hg)  # StrideInputs.NAMES
+    return ca.Function(
+        f"slip_apex_to_apex_{method}_legacy",
+        [ya, va, th, hg, p, kd],
+        f(ya, va, params, inputs),
+        ["apex_height", "apex_speed", "touchdown_angle", "ground_height", "p", "k_d"],
+        list(OUTPUTS),
+    )
+
+
+@cache
+def return_map(method: str) -> ca.Function:
+    """The Poincare return map ``(y, v) -> (y', v')`` with its Jacobians.
+
+    Inputs ``apex`` = (height [m], speed [m/s]), ``params``
+    (:class:`slipoc.models.running.RunningParams` layout) and ``inputs``
+    (:class:`~slipoc.models.running.StrideInputs` layout); outputs ``apex_next``
+    (height, speed), ``A`` = d apex_next / d apex and ``B`` = d apex_next / d u,
+    ``u`` = (touchdown_angle, decompression_stiffness), the first two inputs: the
+    ones a controller chooses (Ankarali 2010 s.5.2).
     """
     x = ca.SX.sym("apex", 2)
-    u = ca.SX.sym("u", 2)
-    hg = ca.SX.sym("ground_height")
-    p = ca.SX.sym("p", len(M.PARAMS))
-    ex = _expressions(method, x[0], x[1], u[0], hg, p, u[1])
+    params, inputs = M.RunningParams.symbols(), M.StrideInputs.symbols()
+    th, hg, p, kd = _split(params, inputs)
+    ex = _expressions(method, x[0], x[1], th, hg, p, kd)
     nxt = ca.vertcat(ex["apex"][2], ex["apex"][3])
     return ca.Function(
         f"slip_return_map_{method}",
-        [x, u, hg, p],
-        [nxt, ca.jacobian(nxt, x), ca.jacobian(nxt, u)],
-        ["apex", "u", "ground_height", "p"],
+        [x, params, inputs],
+        [nxt, ca.jacobian(nxt, x), ca.jacobian(nxt, ca.vertcat(th, kd))],
+        ["apex", "params", "inputs"],
         ["apex_next", "A", "B"],
     )
 
@@ -126,10 +171,10 @@ def stride(
     from its bottom and liftoff states; a map cannot see failures between its
     events.
     """
-    kd, r_min = inputs.decompression_stiffness, params.r_min
+    r_min = params.r_min
     touchdown_angle, ground_height = inputs.touchdown_angle, inputs.ground_height
     p = np.array(M.stance_vector(params.vector(), inputs.liftoff_length))
-    out = _fast(method)(apex_height, apex_speed, touchdown_angle, ground_height, p, kd)
+    out = _fast(method)(apex_height, apex_speed, params.vector(), inputs.vector())
     td, bt, lo, ap, foot_x, gap, xs_td, xs_b, xs_lo, flags, e_lo, e_sp, _ = (
         np.array(o) for o in out
     )

@@ -290,11 +290,17 @@ def stance(
 
 
 def stance_function(method: str, newton_steps: int = 4) -> ca.Function:
-    """The stance map as a casadi Function (touchdown state -> bottom, liftoff)."""
+    """The stance map as a casadi Function (touchdown state -> bottom, liftoff).
+
+    Inputs ``xs_td`` (polar touchdown state), ``params`` (the model,
+    :class:`slipoc.models.running.RunningParams` layout) and ``inputs`` (the
+    stride's, :class:`~slipoc.models.running.StrideInputs` layout; the stance
+    uses its decompression stiffness and liftoff length).
+    """
     xs = ca.SX.sym("xs_td", 4)
-    p = ca.SX.sym("p", len(M.PARAMS))
-    kd = ca.SX.sym("k_d")
-    out = stance(xs, p, kd, method, newton_steps)
+    params, inputs = M.RunningParams.symbols(), M.StrideInputs.symbols()
+    p = ca.vertcat(*M.stance_vector(params, inputs[M.IN_LIFTOFF_LENGTH]))
+    out = stance(xs, p, inputs[M.IN_DECOMPRESSION_STIFFNESS], method, newton_steps)
     names = [
         "t_b",
         "xs_b",
@@ -308,5 +314,9 @@ def stance_function(method: str, newton_steps: int = 4) -> ca.Function:
         "zeta_d",
     ]
     return ca.Function(
-        f"slip_stance_{method}", [xs, p, kd], [out[n] for n in names], ["xs_td", "p", "k_d"], names
+        f"slip_stance_{method}",
+        [xs, params, inputs],
+        [out[n] for n in names],
+        ["xs_td", "params", "inputs"],
+        names,
     )

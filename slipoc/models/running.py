@@ -154,6 +154,10 @@ class StrideInputs:
         return {"apex_height": apex_height, "apex_speed": apex_speed, **self.__dict__}
 
 
+#: Positions in :meth:`StrideInputs.vector` (and a Function's ``inputs``).
+IN_TOUCHDOWN_ANGLE, IN_DECOMPRESSION_STIFFNESS, IN_LIFTOFF_LENGTH, IN_GROUND_HEIGHT = range(4)
+
+
 def stance_vector(params: Sequence[Any] | ca.SX, liftoff_length: Any) -> list[Any]:
     """The stance vector :data:`PARAMS` from a ``params`` vector and the liftoff length.
 

@@ -137,7 +137,7 @@ class ApexInverse:
         self.options = o
         self.lower = np.array([lo, klo])
         self.upper = np.array([hi, khi])
-        self.p = np.array(leg.params())
+        self.params = leg.parameters.vector()
         self._fc = None if method == "exact" else _map_call(method)
         self._last_u: np.ndarray | None = None
 
@@ -147,7 +147,9 @@ class ApexInverse:
         x = np.asarray(apex, dtype=float)
         u = np.asarray(u, dtype=float)
         if self._fc is not None:
-            nxt, _, B = self._fc(x, u, ground_height, self.p)
+            # The stride's inputs: the decision u, the default liftoff length l0, the ground.
+            inputs = np.array([u[0], u[1], self.leg.l0, ground_height])
+            nxt, _, B = self._fc(x, self.params, inputs)
             nxt, B = nxt.copy(), B.reshape(2, 2, order="F").copy()
             if not np.all(np.isfinite(B)):  # a branch edge of the map: no usable slope
                 nxt[:] = np.nan

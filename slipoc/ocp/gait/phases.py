@@ -292,7 +292,7 @@ class MapStride:
     def build(self, nlp, prefix, leg, apex, u, ground):
         kd, rlo = u.decompression_stiffness, u.liftoff_length
         f = R.apex_to_apex(self.method)
-        out = f(apex.y, apex.dx, u.touchdown_angle, ground, leg.p(rlo), kd)
+        out = f(apex.y, apex.dx, leg.params(), ca.vertcat(u.touchdown_angle, kd, rlo, ground))
         td, bt, lo, ap, foot_rel, gap, xs_td, xs_b, xs_lo = out[:9]
         nlp.constraint(f"{prefix}.touchdown_gap", gap - leg.clearance, 0.0, np.inf)
         nlp.constraint(f"{prefix}.liftoff_upward", lo[4], 0.0, np.inf)
@@ -302,8 +302,8 @@ class MapStride:
             return _event(label, apex.t + vec[0], ca.vertcat(apex.x + vec[1], vec[2:5]), xs)
 
         def guess(y0, v0, uu, hg):
-            p = M.stance_vector(leg.params(), uu["liftoff_length"])
-            res = f(y0, v0, uu["touchdown_angle"], hg, p, uu["decompression_stiffness"])
+            inputs = [uu[n] for n in M.StrideInputs.NAMES[:3]] + [hg]
+            res = f(y0, v0, leg.params(), inputs)
             a = np.array(res[3]).ravel()
             ok = float(res[5]) > 0 and np.all(np.isfinite(a)) and float(res[2][4]) > 0
             return [], ((float(a[2]), float(a[3]), float(a[1])) if ok else None)
