@@ -120,3 +120,19 @@ def test_the_objects_are_frozen():
         LEG.parameters.m = 2.0  # type: ignore[misc]
     with pytest.raises(AttributeError):
         LEG.stride_inputs(0.2).touchdown_angle = 0.3  # type: ignore[misc]
+
+
+def test_the_actuated_params_are_the_layout_of_its_functions():
+    from slipoc.models.actuated import ActuatedParams, functions
+    from slipoc.sim.actuated_states import FlightState
+
+    leg = slipoc.ActuatedSLIP(m=80.0, k=20000.0, l0=1.0, g=9.7)
+    params = ActuatedParams(80.0, 20000.0, 1.0, 9.7)
+    assert params.vector().tolist() == leg.params.tolist() == [80.0, 20000.0, 1.0, 9.7]
+    f = functions()["flight_energy"]
+    assert f.name_in() == ["xf", "params"]
+    state = FlightState.apex(1.1, 2.0)
+    e = float(f(state.seed(), params.vector()))
+    # Independent: m v^2 / 2 + m g y.
+    assert e == pytest.approx(80.0 * 2.0**2 / 2 + 80.0 * 9.7 * 1.1, rel=1e-14)
+    assert e == pytest.approx(leg.energy(state), rel=1e-14)

@@ -181,6 +181,9 @@ UNITS: dict[str, dict[str, Arg]] = {
             _c("theta_s rad", "thetadot rad/s", "l m", "ldot m/s"),
         ),
         "u": Arg("actuator inputs", _c("u1 m", "u2 N*m")),
+        "params": Arg(
+            "actuated SLIP parameters: slipoc.models.actuated.ActuatedParams.vector()", ACT_P
+        ),
         "p": Arg("actuated SLIP parameters", ACT_P),
         "xs_dot": Arg(
             "time derivative of the stance state",

@@ -44,11 +44,48 @@ Flight: ballistic mass plus a kinematic swing leg of length l0,
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cache
+from typing import ClassVar
 
 import casadi as ca
+import numpy as np
 
 PARAMS = ("m", "k", "l0", "g")
+
+
+@dataclass(frozen=True)
+class ActuatedParams:
+    """The physical parameters of Chen 2020's actuated SLIP, the ``params`` of its Functions.
+
+    ``m`` mass [kg], ``k`` leg spring stiffness [N/m], ``l0`` leg rest length [m], ``g``
+    gravity [m/s^2] (Chen 2020 (1)). The per-instant inputs are separate arguments
+    (``u = (u1, u2)`` in stance, ``w`` in flight), so this is the whole model. The values
+    are not checked here: :class:`slipoc.ActuatedSLIP` validates them.
+
+    >>> ActuatedParams(80.0, 20000.0, 1.0).vector().tolist()
+    [80.0, 20000.0, 1.0, 9.81]
+    """
+
+    m: float
+    k: float
+    l0: float
+    g: float = 9.81
+
+    #: The order of :meth:`vector` and of a Function's ``params`` argument (:data:`PARAMS`).
+    NAMES: ClassVar[tuple[str, ...]] = PARAMS
+    UNITS: ClassVar[tuple[str, ...]] = ("kg", "N/m", "m", "m/s^2")
+
+    def vector(self) -> np.ndarray:
+        """The floats in the order of :data:`NAMES`."""
+        return np.array([self.m, self.k, self.l0, self.g], dtype=float)
+
+    @classmethod
+    def symbols(cls, name: str = "params") -> ca.SX:
+        """A symbolic ``params`` argument for the Function builders (layout :data:`NAMES`)."""
+        return ca.SX.sym(name, len(cls.NAMES))
+
+
 STANCE_STATE = ("theta_s", "thetadot", "l", "ldot")
 FLIGHT_STATE = ("y", "ydot", "z", "zdot", "theta_s")
 INPUTS = ("u1", "u2")
@@ -241,7 +278,7 @@ def functions() -> dict[str, ca.Function]:
     xf = ca.SX.sym("xf", 5)
     u = ca.SX.sym("u", 2)
     w, w_max = ca.SX.sym("w"), ca.SX.sym("w_max")
-    p = ca.SX.sym("p", len(PARAMS))
+    p = ActuatedParams.symbols()
     yf = ca.SX.sym("foot_y")
     y, yd, ydd = ca.SX.sym("y", 2), ca.SX.sym("ydot", 2), ca.SX.sym("yddot", 2)
     F = ca.Function
@@ -249,17 +286,25 @@ def functions() -> dict[str, ca.Function]:
     xs_flat, u_flat = state_from_flat(y, yd, ydd, p)
     return {
         "stance_rhs": F(
-            "actuated_stance_rhs", [xs, u, p], [stance_rhs(xs, u, p)], ["xs", "u", "p"], ["xs_dot"]
+            "actuated_stance_rhs",
+            [xs, u, p],
+            [stance_rhs(xs, u, p)],
+            ["xs", "u", "params"],
+            ["xs_dot"],
         ),
         "stance_affine": F(
             "actuated_stance_affine",
             [xs, p],
             [stance_drift(xs, p), stance_input_matrix(xs, p)],
-            ["xs", "p"],
+            ["xs", "params"],
             ["f_s", "g_s"],
         ),
         "flight_rhs": F(
-            "actuated_flight_rhs", [xf, w, p], [flight_rhs(xf, w, p)], ["xf", "w", "p"], ["xf_dot"]
+            "actuated_flight_rhs",
+            [xf, w, p],
+            [flight_rhs(xf, w, p)],
+            ["xf", "w", "params"],
+            ["xf_dot"],
         ),
         "swing_rate": F(
             "actuated_swing_rate", [w, w_max], [swing_rate(w, w_max)], ["w", "w_max"], ["w_applied"]
@@ -268,28 +313,32 @@ def functions() -> dict[str, ca.Function]:
             "actuated_foot",
             [xf, p],
             [foot_position(xf, p), foot_height(xf, p)],
-            ["xf", "p"],
+            ["xf", "params"],
             ["foot_y", "foot_height"],
         ),
         "takeoff": F(
             "actuated_takeoff",
             [xs, u, p],
             [takeoff_residuals(xs, u, p), vertical_velocity(xs)],
-            ["xs", "u", "p"],
+            ["xs", "u", "params"],
             ["residuals", "zdot"],
         ),
         "forces": F(
             "actuated_forces",
             [xs, u, p],
             [axial_force(xs, u, p), ground_reaction(xs, u, p)],
-            ["xs", "u", "p"],
+            ["xs", "u", "params"],
             ["leg_force", "grf"],
         ),
         "stance_energy": F(
-            "actuated_stance_energy", [xs, u, p], [stance_energy(xs, u, p)], ["xs", "u", "p"], ["E"]
+            "actuated_stance_energy",
+            [xs, u, p],
+            [stance_energy(xs, u, p)],
+            ["xs", "u", "params"],
+            ["E"],
         ),
         "flight_energy": F(
-            "actuated_flight_energy", [xf, p], [flight_energy(xf, p)], ["xf", "p"], ["E"]
+            "actuated_flight_energy", [xf, p], [flight_energy(xf, p)], ["xf", "params"], ["E"]
         ),
         "to_stance": F(
             "actuated_gamma_fs", [xf, yf], [to_stance(xf, yf)], ["xf", "foot_y"], ["xs"]
@@ -301,14 +350,14 @@ def functions() -> dict[str, ca.Function]:
             "actuated_flat_from_state",
             [xs, u, p],
             [fy, fyd, fydd],
-            ["xs", "u", "p"],
+            ["xs", "u", "params"],
             ["y", "ydot", "yddot"],
         ),
         "state_from_flat": F(
             "actuated_state_from_flat",
             [y, yd, ydd, p],
             [xs_flat, u_flat],
-            ["y", "ydot", "yddot", "p"],
+            ["y", "ydot", "yddot", "params"],
             ["xs", "u"],
         ),
     }
