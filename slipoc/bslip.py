@@ -17,7 +17,7 @@ import numpy as np
 from ._common import SpringLeg, apply_control, chain, check_control, scan_roots
 from .errors import InvalidParameterError
 from .maps import walking as _maps
-from .models.walking import damping_ratio, vlo_energy
+from .models.walking import WalkingParams, damping_ratio, vlo_energy
 from .results import (
     EventState,
     Run,
@@ -90,6 +90,12 @@ class BSLIP(SpringLeg):
     def xi0(self) -> float:
         """Damping ratio b / (2 sqrt(m k)) (Shahbazi 2017 s.5.1)."""
         return self.damping_ratio
+
+    @property
+    def parameters(self) -> WalkingParams:
+        """The model's physical parameters (m, k, l0, b, g, collapse_length) as one object
+        (:class:`slipoc.models.walking.WalkingParams`; ``vector()`` in its ``NAMES`` order)."""
+        return WalkingParams(self.m, self.k, self.l0, self.b, self.g, self.collapse_length)
 
     def check_exact_damping(self, *stiffnesses: float | None) -> None:
         """Refuse a damping ratio the exact simulator cannot integrate (SpringLeg's).

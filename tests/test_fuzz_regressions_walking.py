@@ -89,7 +89,8 @@ def test_a_leg_that_pulls_at_touchdown_fails_at_once(method):
 def test_start_failure_allows_the_round_off_of_a_stretched_leg():
     """A leg up to 1e-9 l0 longer than l0 (round-off of a stretched landing) that is being
     compressed is no failure; one beyond that slack pulls."""
-    p = W.parameters(80.0, 20000.0, 1.0, 0.0, 9.81, feet=(0.0, 0.6), contact=(1.0, 1.0))
+    model = W.WalkingParams(80.0, 20000.0, 1.0, 0.0, 9.81, collapse_length=0.0)
+    p = W.phase_vector(model, W.ContactInputs(0.0, 0.6, 1.0, 1.0))
     y = math.sqrt(1.0 - 0.3**2)
     # The hind leg at rest length (+ round-off) and shortening: the mass moves down.
     s_ok = [0.3, y * (1 + 1e-12), 1.0, -0.5]

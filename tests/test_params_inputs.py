@@ -136,3 +136,38 @@ def test_the_actuated_params_are_the_layout_of_its_functions():
     # Independent: m v^2 / 2 + m g y.
     assert e == pytest.approx(80.0 * 2.0**2 / 2 + 80.0 * 9.7 * 1.1, rel=1e-14)
     assert e == pytest.approx(leg.energy(state), rel=1e-14)
+
+
+def test_the_walking_phase_vector_is_the_model_and_its_contacts():
+    from slipoc.models.walking import PARAMS as WALKING
+    from slipoc.models.walking import ContactInputs, phase_vector
+
+    walker = slipoc.BSLIP(m=80.0, k=20000.0, l0=1.0, b=30.0)
+    assert walker.parameters.vector().tolist() == [80.0, 20000.0, 1.0, 30.0, 9.81, 0.05]
+    contact = ContactInputs(0.1, 0.7, 1.0, 1.0, 0.95)
+    p = dict(zip(WALKING, phase_vector(walker.parameters, contact).tolist(), strict=True))
+    assert p == {
+        "m": 80.0,
+        "k": 20000.0,
+        "l0": 1.0,
+        "b": 30.0,
+        "g": 9.81,
+        "x_h": 0.1,
+        "x_f": 0.7,
+        "c_h": 1.0,
+        "c_f": 1.0,
+        "y_td": 0.95,
+        "l_min": 0.05,
+    }
+
+
+def test_the_walking_phase_vector_drives_the_dynamics_as_named():
+    from slipoc.models.walking import ContactInputs, WalkingParams, functions, phase_vector
+
+    rhs = functions()["rhs"]
+    model = WalkingParams(80.0, 20000.0, 1.0, 0.0, 9.7)
+    # Only the hind leg, vertical over its foot at x = 0.3, compressed by 0.1 m:
+    # m yddot = k 0.1 - m g (Shahbazi 2017 (1)); the fore foot far away is not in contact.
+    p = phase_vector(model, ContactInputs(0.3, 5.0, 1.0, 0.0, 0.95))
+    sdot = np.array(rhs([0.3, 0.9, 0.0, 0.0], p)).ravel()
+    assert sdot == pytest.approx([0.0, 0.0, 0.0, 20000.0 * 0.1 / 80.0 - 9.7], abs=1e-12)

@@ -406,7 +406,10 @@ def double_stance_result(method: str, out: dict, state, feet, p, k_update: float
     res.touchdown = _event(0.0, state, E=o["E_td"])
     res.energy["E_td"] = float(o["E_td"])
     res.stats["residual"] = float(o["residual"])
-    start = MW.start_failure(state, MW.parameters(*p, feet=feet, contact=(1.0, 1.0)), MW.DS_START)
+    both = MW.ContactInputs(feet[0], feet[1], 1.0, 1.0)
+    # The start checks read no collapse length (forces, the fore foot, dx).
+    pv = MW.phase_vector(MW.WalkingParams(*p, collapse_length=0.0), both)
+    start = MW.start_failure(state, pv, MW.DS_START)
     if start:
         res.status, res.reason = start
         res.failure_phase, res.failure_state = "double_stance", res.touchdown

@@ -42,6 +42,8 @@ from typing import Any, ClassVar, Generic, TypeVar
 import casadi as ca
 import numpy as np
 
+from .params import SpringLegParams
+
 PARAMS = ("m", "k", "l0", "b", "g", "r_lo", "r_min")
 #: The state type of :func:`stride_status` (an event record).
 S = TypeVar("S")
@@ -54,43 +56,24 @@ EV_BOTTOM, EV_FORCE, EV_LENGTH, EV_HEIGHT, EV_COLLAPSE, EV_DX = range(len(EVENTS
 
 
 @dataclass(frozen=True)
-class RunningParams:
+class RunningParams(SpringLegParams):
     """The physical parameters of the damped running SLIP, Ankarali 2010 (1)-(2).
 
     ``m`` mass [kg], ``k`` leg stiffness in compression [N/m], ``l0`` leg rest
     length [m], ``b`` leg damping [N s/m], ``g`` gravity [m/s^2] and
     ``collapse_length`` the leg length below which a stride is ``leg_collapsed``
-    [m] (None: 0.05 l0). The values are not checked here: :class:`slipoc.SLIP`
-    validates them (:mod:`slipoc.validation`) and gives its ``parameters``.
+    [m] (None: 0.05 l0), in the order of ``NAMES`` (:class:`SpringLegParams`).
+    The values are not checked here: :class:`slipoc.SLIP` validates them and gives
+    its ``parameters``.
 
     >>> RunningParams(m=1.0, k=1000.0, l0=1.0).vector().tolist()
     [1.0, 1000.0, 1.0, 0.0, 9.81, 0.05]
     """
 
-    m: float
-    k: float
-    l0: float
-    b: float = 0.0
-    g: float = 9.81
-    collapse_length: float | None = None
-
-    #: The order of :meth:`vector` and of a Function's ``params`` argument.
-    NAMES: ClassVar[tuple[str, ...]] = ("m", "k", "l0", "b", "g", "collapse_length")
-    UNITS: ClassVar[tuple[str, ...]] = ("kg", "N/m", "m", "N*s/m", "m/s^2", "m")
-
     @property
     def r_min(self) -> float:
-        """The collapse length [m], its default (0.05 l0) resolved."""
-        return 0.05 * self.l0 if self.collapse_length is None else self.collapse_length
-
-    def vector(self) -> np.ndarray:
-        """The floats in the order of :data:`NAMES` (the collapse length resolved)."""
-        return np.array([self.m, self.k, self.l0, self.b, self.g, self.r_min], dtype=float)
-
-    @classmethod
-    def symbols(cls, name: str = "params") -> ca.SX:
-        """A symbolic ``params`` argument for the Function builders (layout :data:`NAMES`)."""
-        return ca.SX.sym(name, len(cls.NAMES))
+        """The collapse length r_min [m] of the stance vector, its default resolved."""
+        return self.min_length
 
 
 @dataclass(frozen=True)

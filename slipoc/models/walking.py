@@ -3,7 +3,9 @@
 State ``s = (x, y, dx, dy)`` of the mass (Cartesian, y up from the ground).
 Two massless legs, each a linear spring k with a viscous damper b along the
 leg and rest length l0; a leg in contact has its foot fixed at ``(x_i, 0)``.
-Parameter vector ``p = (m, k, l0, b, g, x_h, x_f, c_h, c_f, y_td, l_min)``:
+The model is a :class:`WalkingParams`, a phase's feet, contact flags and touchdown
+height a :class:`ContactInputs`; :func:`phase_vector` joins them into the engine's
+vector ``p = (m, k, l0, b, g, x_h, x_f, c_h, c_f, y_td, l_min)``:
 mass [kg], stiffness [N/m], rest length [m], damping [N s/m], gravity [m/s^2],
 hind and fore foot positions [m], contact flags (1 in contact, 0 not), the
 touchdown height of the swing leg ``l0 cos(theta_td)`` [m] and the collapse
@@ -21,11 +23,14 @@ the slipoc convention).
 from __future__ import annotations
 
 import math
+from dataclasses import astuple, dataclass
 from functools import cache
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import casadi as ca
 import numpy as np
+
+from .params import SpringLegParams
 
 PARAMS = ("m", "k", "l0", "b", "g", "x_h", "x_f", "c_h", "c_f", "y_td", "l_min")
 STATE = ("x", "y", "dx", "dy")
@@ -210,9 +215,67 @@ def functions() -> dict[str, ca.Function]:
     }
 
 
-def parameters(m, k, l0, b, g, feet=(0.0, 0.0), contact=(1.0, 0.0), y_td=0.0, l_min=0.0):
-    """The parameter vector :data:`PARAMS` as a list of floats."""
-    return [m, k, l0, b, g, feet[0], feet[1], contact[0], contact[1], y_td, l_min]
+@dataclass(frozen=True)
+class WalkingParams(SpringLegParams):
+    """The physical parameters of the bipedal SLIP, Shahbazi 2017 (1).
+
+    ``m`` mass [kg], ``k`` leg stiffness [N/m] (a step may update it after the
+    virtual bottom, Shahbazi 2017 (63)), ``l0`` leg rest length [m], ``b`` leg
+    damping [N s/m], ``g`` gravity [m/s^2] and ``collapse_length`` the leg length
+    below which a step is ``leg_collapsed`` [m] (None: 0.05 l0), in the order of
+    ``NAMES`` (:class:`SpringLegParams`). Not checked here: :class:`slipoc.BSLIP`
+    validates the values and gives its ``parameters``.
+
+    >>> WalkingParams(80.0, 20000.0, 1.0).vector().tolist()
+    [80.0, 20000.0, 1.0, 0.0, 9.81, 0.05]
+    """
+
+    @property
+    def l_min(self) -> float:
+        """The collapse length l_min [m] of the engine's vector, its default resolved."""
+        return self.min_length
+
+
+@dataclass(frozen=True)
+class ContactInputs:
+    """What a walking phase is given besides the model: feet, contacts, touchdown height.
+
+    ``hind_foot``, ``fore_foot`` the feet's x [m] (on the ground, y = 0);
+    ``hind_contact``, ``fore_contact`` 1 for a leg in contact, 0 for a swing leg;
+    ``touchdown_height`` the swing leg's touchdown height ``l0 cos(theta_td)`` [m]
+    (Shahbazi 2017 (1), the touchdown event). One right-hand side serves single and
+    double stance through the flags.
+    """
+
+    hind_foot: float = 0.0
+    fore_foot: float = 0.0
+    hind_contact: float = 1.0
+    fore_contact: float = 0.0
+    touchdown_height: float = 0.0
+
+    NAMES: ClassVar[tuple[str, ...]] = (
+        "hind_foot",
+        "fore_foot",
+        "hind_contact",
+        "fore_contact",
+        "touchdown_height",
+    )
+    UNITS: ClassVar[tuple[str, ...]] = ("m", "m", "0/1", "0/1", "m")
+
+    def vector(self) -> np.ndarray:
+        """The floats in the order of :data:`NAMES`."""
+        return np.array(astuple(self), dtype=float)
+
+
+def phase_vector(params: WalkingParams, contact: ContactInputs) -> np.ndarray:
+    """The engine's vector :data:`PARAMS` of a phase: the model and its contact inputs.
+
+    The one place the layout ``(m, k, l0, b, g, x_h, x_f, c_h, c_f, y_td, l_min)``
+    of :func:`rhs` and :func:`events` is assembled; the simulator then changes the
+    stiffness, fore foot and flags in place (indices ``I_*``) as the step goes on.
+    """
+    m, k, l0, b, g, l_min = params.vector()
+    return np.array([m, k, l0, b, g, *contact.vector(), l_min])
 
 
 #: Leg length slack at touchdown, relative to l0 (BSLIP.double_stance accepts

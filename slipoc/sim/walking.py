@@ -288,11 +288,12 @@ def step(
     :func:`slipoc.results.checked`.
     """
     kit = _kit()
-    l_min = 0.05 * l0 if collapse_length is None else collapse_length
+    model = W.WalkingParams(m, k, l0, b, g, collapse_length)
     omega = time_scale(m, k, l0, g)
     t_max = max_phase_time or (20.0 * math.pi / omega + 5.0 if omega else math.inf)
     y_td = l0 * math.cos(touchdown_angle)
-    p = np.array([m, k, l0, b, g, 0.0, 0.0, 1.0, 0.0, y_td, l_min])
+    # Single stance on the hind foot at x = 0, the swing leg to touch down at y_td.
+    p = W.phase_vector(model, W.ContactInputs(touchdown_height=y_td))
     s = np.array([0.0, vlo_height, vlo_speed, vlo_vertical_speed])
     res = StepResult(
         status="ok",
@@ -404,11 +405,11 @@ def double_stance_map(
     The result has passed :func:`checked_double_stance`.
     """
     kit = _kit()
-    l_min = 0.05 * l0 if collapse_length is None else collapse_length
+    model = W.WalkingParams(m, k, l0, b, g, collapse_length)
     omega = time_scale(m, k, l0, g)
     t_max = max_phase_time or (20.0 * math.pi / omega + 5.0 if omega else math.inf)
     x_h, x_f = feet
-    p = np.array([m, k, l0, b, g, x_h, x_f, 1.0, 1.0, 0.0, l_min])
+    p = W.phase_vector(model, W.ContactInputs(x_h, x_f, 1.0, 1.0))
     s = np.asarray(state, dtype=float)
     res = StepResult(
         status="ok",

@@ -1,0 +1,53 @@
+"""The physical parameters of the spring-leg models, as one type (issue 10, item 2).
+
+The running SLIP (Ankarali 2010) and the bipedal SLIP (Shahbazi 2017) have the same
+constants: a point mass on massless damped spring legs. :class:`SpringLegParams` holds
+them with one ``vector()`` in the order of ``NAMES``; each model names it after itself
+(:class:`slipoc.models.running.RunningParams`, :class:`slipoc.models.walking.WalkingParams`)
+next to its equations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SpringLegParams:
+    """Mass, leg and gravity of a spring-leg model.
+
+    ``m`` mass [kg], ``k`` leg stiffness [N/m], ``l0`` leg rest length [m], ``b`` leg
+    damping [N s/m], ``g`` gravity [m/s^2] and ``collapse_length`` the leg length below
+    which the gait fails with ``leg_collapsed`` [m] (None: 0.05 l0). The values are not
+    checked here: the facades (:class:`slipoc.SLIP`, :class:`slipoc.BSLIP`) validate them
+    (:mod:`slipoc.validation`) and give their ``parameters``.
+    """
+
+    m: float
+    k: float
+    l0: float
+    b: float = 0.0
+    g: float = 9.81
+    collapse_length: float | None = None
+
+    #: The order of :meth:`vector` and of a Function's ``params`` argument.
+    NAMES: ClassVar[tuple[str, ...]] = ("m", "k", "l0", "b", "g", "collapse_length")
+    UNITS: ClassVar[tuple[str, ...]] = ("kg", "N/m", "m", "N*s/m", "m/s^2", "m")
+
+    @property
+    def min_length(self) -> float:
+        """The collapse length [m], its default (0.05 l0) resolved."""
+        return 0.05 * self.l0 if self.collapse_length is None else self.collapse_length
+
+    def vector(self) -> np.ndarray:
+        """The floats in the order of :data:`NAMES` (the collapse length resolved)."""
+        return np.array([self.m, self.k, self.l0, self.b, self.g, self.min_length], dtype=float)
+
+    @classmethod
+    def symbols(cls, name: str = "params") -> ca.SX:
+        """A symbolic ``params`` argument for the Function builders (layout :data:`NAMES`)."""
+        return ca.SX.sym(name, len(cls.NAMES))
