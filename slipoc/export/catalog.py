@@ -205,7 +205,9 @@ def _touchdown_states(c) -> np.ndarray:
 
     n = len(c["k_d"])
     td = M.functions()["touchdown"].map(n)
-    return np.array(td(c["apex_height"], c["apex_speed"], c["touchdown_angle"], 0.0, c["p"])[1])
+    flat = c["inputs"].copy()
+    flat[M.IN_GROUND_HEIGHT] = 0.0  # the stance states of touchdowns on flat ground
+    return np.array(td(c["apex_height"], c["apex_speed"], c["params"], flat)[1])
 
 
 def _slip_stance_sample(rng, n):

@@ -362,12 +362,11 @@ def functions() -> dict[str, ca.Function]:
     xs = ca.SX.sym("xs", 4)
     p = ca.SX.sym("p", len(PARAMS))
     fx, fy = ca.SX.sym("foot_x"), ca.SX.sym("foot_y")
-    ya, va, th, hg = (
-        ca.SX.sym("apex_height"),
-        ca.SX.sym("apex_speed"),
-        ca.SX.sym("theta_td"),
-        ca.SX.sym("ground_height"),
-    )
+    ya, va = ca.SX.sym("apex_height"), ca.SX.sym("apex_speed")
+    params, inputs = RunningParams.symbols(), StrideInputs.symbols()
+    # The flight reads l0 and g only: the stance vector of params with the inputs' r_lo.
+    p_td = ca.vertcat(*stance_vector(params, inputs[IN_LIFTOFF_LENGTH]))
+    td = touchdown_from_apex(ya, va, inputs[IN_TOUCHDOWN_ANGLE], inputs[IN_GROUND_HEIGHT], p_td)
     cart = polar_to_cartesian(xs, fx, fy)
     comp = p[2] - xs[0]
     out = {
@@ -393,12 +392,9 @@ def functions() -> dict[str, ca.Function]:
         ),
         "touchdown": ca.Function(
             "slip_touchdown",
-            [ya, va, th, hg, p],
-            [
-                ca.vertcat(*touchdown_from_apex(ya, va, th, hg, p)[:7]),
-                touchdown_from_apex(ya, va, th, hg, p)[7],
-            ],
-            ["apex_height", "apex_speed", "theta_td", "ground_height", "p"],
+            [ya, va, params, inputs],
+            [ca.vertcat(*td[:7]), td[7]],
+            ["apex_height", "apex_speed", "params", "inputs"],
             ["td", "xs_td"],
         ),
     }

@@ -122,7 +122,7 @@ def stride(
     h0, h_max = 0.02 / omega, 0.5 / omega
     tol = dict(rtol=tolerances.rtol, atol=tolerances.atol, record=dense)
 
-    td, xs_td = kit["touchdown"](apex_height, apex_speed, touchdown_angle, ground_height, p)
+    td, xs_td = kit["touchdown"](apex_height, apex_speed, params.vector(), inputs.vector())
     gap, t_td, x_td, y_td, dx_td, dy_td, foot_x = (float(v) for v in td)
     xs_td = xs_td.copy()
     motion = M.forward_motion_at_touchdown(apex_speed, touchdown_angle)
