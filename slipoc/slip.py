@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
+import casadi as ca
+
 from ._common import (
     SpringLeg,
     apply_control,
@@ -229,7 +231,7 @@ class SLIP(SpringLeg):
         hg = check_bounded("ground_height", ground_height)
         return _models.StrideInputs.of(self.parameters, th, kd, rlo, hg)
 
-    def _check_underdamped(self, method, k_d=None):
+    def _check_underdamped(self, method: str, k_d: float | None = None) -> None:
         for name, k in (("zeta0", self.k), ("zeta0 with decompression_stiffness", k_d)):
             if k is not None and self.b >= 2.0 * math.sqrt(self.m * k):
                 raise InvalidParameterError(
@@ -259,7 +261,7 @@ class SLIP(SpringLeg):
     )
 
     # -- the analytic maps as casadi Functions -----------------------------
-    def stance_map(self, method: str = "damped", *, compiled: bool = False):
+    def stance_map(self, method: str = "damped", *, compiled: bool = False) -> ca.Function:
         """The stance map touchdown -> bottom -> liftoff as a ``casadi.Function``.
 
         Inputs ``xs_td`` = (r, theta, rdot, thetadot) at touchdown, ``params``
@@ -276,7 +278,7 @@ class SLIP(SpringLeg):
         f = stance_function(method)
         return compile_function(f) if compiled else f
 
-    def apex_map(self, method: str = "damped", *, compiled: bool = False):
+    def apex_map(self, method: str = "damped", *, compiled: bool = False) -> ca.Function:
         """The full apex-to-apex stride map as a ``casadi.Function``.
 
         Inputs ``apex_height`` [m], ``apex_speed`` [m/s], ``params``
@@ -290,7 +292,7 @@ class SLIP(SpringLeg):
         f = _maps.apex_to_apex(method)
         return compile_function(f) if compiled else f
 
-    def return_map(self, method: str = "damped", *, compiled: bool = False):
+    def return_map(self, method: str = "damped", *, compiled: bool = False) -> ca.Function:
         """The Poincare map ``(y, v) -> (y', v')`` with Jacobians, as a ``casadi.Function``.
 
         Inputs ``apex`` (height [m], speed [m/s]), ``params`` (:attr:`parameters`'
@@ -401,7 +403,7 @@ class SLIP(SpringLeg):
         if c < 1.0:
             lo, hi = math.acos(c) + 1e-9, math.pi / 2 - 1e-3
 
-        def residual(th):
+        def residual(th: float) -> float:
             inputs = _models.StrideInputs.of(leg.parameters, th, ground_height=hg)
             s = _exact.stride(leg.parameters, inputs, ya, va, tolerances=leg.tolerances)
             return s.bottom.theta if s.bottom is not None else math.nan

@@ -120,7 +120,7 @@ def legacy_apex_to_apex(method: str) -> ca.Function:
     return ca.Function(
         f"slip_apex_to_apex_{method}_legacy",
         [ya, va, th, hg, p, kd],
-        f(ya, va, params, inputs),
+        f.call([ya, va, params, inputs]),
         ["apex_height", "apex_speed", "touchdown_angle", "ground_height", "p", "k_d"],
         list(OUTPUTS),
     )

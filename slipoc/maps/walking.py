@@ -408,7 +408,7 @@ def double_stance_result(method: str, out: dict, state, feet, p, k_update: float
     res.stats["residual"] = float(o["residual"])
     both = MW.ContactInputs(feet[0], feet[1], 1.0, 1.0)
     # The start checks read no collapse length (forces, the fore foot, dx).
-    pv = MW.phase_vector(MW.WalkingParams(*p, collapse_length=0.0), both)
+    pv = MW.phase_vector(MW.WalkingParams(p[0], p[1], p[2], p[3], p[4], 0.0), both)
     start = MW.start_failure(state, pv, MW.DS_START)
     if start:
         res.status, res.reason = start

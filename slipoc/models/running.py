@@ -141,7 +141,7 @@ class StrideInputs:
 IN_TOUCHDOWN_ANGLE, IN_DECOMPRESSION_STIFFNESS, IN_LIFTOFF_LENGTH, IN_GROUND_HEIGHT = range(4)
 
 
-def stance_vector(params: Sequence[Any] | ca.SX, liftoff_length: Any) -> list[Any]:
+def stance_vector(params: Sequence[Any] | np.ndarray | ca.SX, liftoff_length: Any) -> list[Any]:
     """The stance vector :data:`PARAMS` from a ``params`` vector and the liftoff length.
 
     The one place the integrator's layout ``(m, k, l0, b, g, r_lo, r_min)`` is

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 from functools import cache
+from typing import Any
 
 import numpy as np
 
@@ -120,7 +121,7 @@ def stride(
     res.energy["E_apex0"] = start.E
     stepper: Stepper = kit["stepper"]
     h0, h_max = 0.02 / omega, 0.5 / omega
-    tol = dict(rtol=tolerances.rtol, atol=tolerances.atol, record=dense)
+    tol: dict[str, Any] = {"rtol": tolerances.rtol, "atol": tolerances.atol, "record": dense}
 
     td, xs_td = kit["touchdown"](apex_height, apex_speed, params.vector(), inputs.vector())
     gap, t_td, x_td, y_td, dx_td, dy_td, foot_x = (float(v) for v in td)
