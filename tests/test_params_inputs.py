@@ -171,3 +171,18 @@ def test_the_walking_phase_vector_drives_the_dynamics_as_named():
     p = phase_vector(model, ContactInputs(0.3, 5.0, 1.0, 0.0, 0.95))
     sdot = np.array(rhs([0.3, 0.9, 0.0, 0.0], p)).ravel()
     assert sdot == pytest.approx([0.0, 0.0, 0.0, 20000.0 * 0.1 / 80.0 - 9.7], abs=1e-12)
+
+
+def test_the_c_headers_document_the_vectors_in_their_order():
+    from slipoc.codegen.units import UNITS
+    from slipoc.models.actuated import ActuatedParams
+
+    for family, cls, arg in (
+        ("slip", RunningParams, "params"),
+        ("slip", StrideInputs, "inputs"),
+        ("actuated", ActuatedParams, "params"),
+    ):
+        doc = UNITS[family][arg].components
+        assert tuple(name for name, _ in doc) == cls.NAMES, (family, arg)
+        assert tuple(unit for _, unit in doc) == cls.UNITS, (family, arg)
+    assert tuple(name for name, _ in UNITS["slip"]["p"].components) == PARAMS
