@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
+import casadi as ca
+
 from ._common import (
     SpringLeg,
     apply_control,
@@ -18,6 +20,7 @@ from ._common import (
     check_sequence,
     scan_roots,
 )
+from ._deprecation import deprecated_alias
 from .errors import InvalidParameterError
 from .maps import running as _maps
 from .models import running as _models
@@ -98,7 +101,7 @@ class SLIP(SpringLeg):
             check_bounded("speed", speed),
             check_bounded("vertical_speed", vertical_speed),
         )
-        return float(_models.mechanical_energy(state, self.params(), 0.0))
+        return float(_models.mechanical_energy(state, self.parameters.vector(), 0.0))
 
     def _apex(self, apex_height: object, apex_speed: object) -> tuple[float, float]:
         """The start apex of every public method, checked: (0, 1e9] m and [0, 1e9] m/s."""
@@ -165,6 +168,57 @@ class SLIP(SpringLeg):
         """
         check_choice("method", method, self.METHODS)
         ya, va = self._apex(apex_height, apex_speed)
+        kd = _stiffness(decompression_stiffness)
+        inputs = self.stride_inputs(touchdown_angle, kd, liftoff_length, ground_height)
+        mst = (
+            None
+            if max_stance_time is None
+            else check_bounded("max_stance_time", max_stance_time, 0.0, low_open=True)
+        )
+        if method != "exact":
+            self._check_underdamped(method, kd)
+            return checked(_maps.stride(method, self.parameters, inputs, ya, va), self.l0)
+        self.check_exact_damping(kd)
+        return checked(
+            _exact.stride(
+                self.parameters,
+                inputs,
+                ya,
+                va,
+                max_stance_time=mst,
+                tolerances=self.tolerances,
+                dense=dense,
+            ),
+            self.l0,
+        )
+
+    @property
+    def parameters(self) -> _models.RunningParams:
+        """The model's physical parameters (m, k, l0, b, g, collapse_length) as one object.
+
+        Its ``vector()`` is the ``params`` layout of the model's Functions
+        (:data:`slipoc.models.running.RunningParams.NAMES`, units in ``UNITS``).
+        """
+        return _models.RunningParams(self.m, self.k, self.l0, self.b, self.g, self.collapse_length)
+
+    def stride_inputs(
+        self,
+        touchdown_angle: float,
+        decompression_stiffness: float | None = None,
+        liftoff_length: float | None = None,
+        ground_height: float = 0.0,
+    ) -> _models.StrideInputs:
+        """One stride's inputs, validated for this model, with its defaults filled in.
+
+        ``touchdown_angle`` [rad] in (-pi/2, pi/2); ``decompression_stiffness`` k_d
+        [N/m] in [1e-9, 1e9] (default k); ``liftoff_length`` r_lo [m] in
+        (collapse_length, l0] (default l0, Ankarali 2010 (15)); ``ground_height`` [m]
+        in [-1e9, 1e9]. A bad value raises :class:`~slipoc.InvalidParameterError`
+        naming it (see :meth:`stride`).
+
+        >>> SLIP(1.0, 1000.0, 1.0).stride_inputs(0.2).vector().tolist()
+        [0.2, 1000.0, 1.0, 0.0]
+        """
         th = _touchdown_angle(touchdown_angle)
         kd = _stiffness(decompression_stiffness)
         rlo = (
@@ -175,54 +229,9 @@ class SLIP(SpringLeg):
             )
         )
         hg = check_bounded("ground_height", ground_height)
-        mst = (
-            None
-            if max_stance_time is None
-            else check_bounded("max_stance_time", max_stance_time, 0.0, low_open=True)
-        )
-        if method != "exact":
-            self._check_underdamped(method, kd)
-            return checked(
-                _maps.stride(
-                    method,
-                    self.m,
-                    self.k,
-                    self.l0,
-                    self.b,
-                    self.g,
-                    ya,
-                    va,
-                    th,
-                    decompression_stiffness=kd,
-                    liftoff_length=rlo,
-                    ground_height=hg,
-                    collapse_length=self.collapse_length,
-                ),
-                self.l0,
-            )
-        self.check_exact_damping(kd)
-        return checked(
-            _exact.stride(
-                self.m,
-                self.k,
-                self.l0,
-                self.b,
-                self.g,
-                ya,
-                va,
-                th,
-                decompression_stiffness=kd,
-                liftoff_length=rlo,
-                ground_height=hg,
-                collapse_length=self.collapse_length,
-                max_stance_time=mst,
-                tolerances=self.tolerances,
-                dense=dense,
-            ),
-            self.l0,
-        )
+        return _models.StrideInputs.of(self.parameters, th, kd, rlo, hg)
 
-    def _check_underdamped(self, method, k_d=None):
+    def _check_underdamped(self, method: str, k_d: float | None = None) -> None:
         for name, k in (("zeta0", self.k), ("zeta0 with decompression_stiffness", k_d)):
             if k is not None and self.b >= 2.0 * math.sqrt(self.m * k):
                 raise InvalidParameterError(
@@ -231,26 +240,35 @@ class SLIP(SpringLeg):
                     f"< 1 for method {method!r} (the analytic maps assume an underdamped leg)",
                 )
 
-    def params(self, liftoff_length: float | None = None) -> list[float]:
-        """The parameter vector ``p = (m, k, l0, b, g, r_lo, r_min)`` the Functions take."""
-        return [
-            self.m,
-            self.k,
-            self.l0,
-            self.b,
-            self.g,
-            self.l0 if liftoff_length is None else liftoff_length,
-            self.collapse_length,
-        ]
+    def stance_vector(self, liftoff_length: float | None = None) -> list[float]:
+        """The exact stance dynamics' vector ``p = (m, k, l0, b, g, r_lo, r_min)``.
+
+        What ``slipoc.models.running.functions()``'s ``rhs``, ``events`` and
+        ``event_state`` (and the generated ``slip_stance_rhs``, ``slip_stance_events``)
+        take: :attr:`parameters` with the liftoff length r_lo [m] (default l0) put in,
+        by :func:`slipoc.models.running.stance_vector`. The maps take ``params`` and
+        ``inputs`` instead.
+        """
+        r_lo = self.l0 if liftoff_length is None else liftoff_length
+        return [float(v) for v in _models.stance_vector(self.parameters.vector(), r_lo)]
+
+    #: Deprecated: the maps take ``parameters.vector()`` and ``stride_inputs(...).vector()``
+    #: now; :meth:`stance_vector` is what this returned.
+    params = deprecated_alias(stance_vector, "params")
+    params.__doc__ = (
+        "Deprecated alias of :meth:`stance_vector` (the maps now take ``params`` and "
+        "``inputs``: :attr:`parameters` and :meth:`stride_inputs`)."
+    )
 
     # -- the analytic maps as casadi Functions -----------------------------
-    def stance_map(self, method: str = "damped", *, compiled: bool = False):
+    def stance_map(self, method: str = "damped", *, compiled: bool = False) -> ca.Function:
         """The stance map touchdown -> bottom -> liftoff as a ``casadi.Function``.
 
-        Inputs ``xs_td`` = (r, theta, rdot, thetadot) at touchdown, ``p`` (see
-        :meth:`params`), ``k_d``; outputs ``t_b, xs_b, t_lo, xs_lo, by_force,
-        liftoff_found, energy_corrected, E_damping, zeta_c, zeta_d`` (times from
-        touchdown [s]). Symbolic in state and parameters: call ``.jacobian()``
+        Inputs ``xs_td`` = (r, theta, rdot, thetadot) at touchdown, ``params``
+        (:attr:`parameters`' ``vector()``), ``inputs`` (a :meth:`stride_inputs`'
+        ``vector()``; the stance uses its k_d and liftoff length); outputs ``t_b, xs_b,
+        t_lo, xs_lo, by_force, liftoff_found, energy_corrected, E_damping, zeta_c,
+        zeta_d`` (times from touchdown [s]). Symbolic in state and parameters: call ``.jacobian()``
         or generate C. ``compiled=True`` returns it compiled to C (cached).
         """
         from .codegen import compile_function
@@ -260,11 +278,12 @@ class SLIP(SpringLeg):
         f = stance_function(method)
         return compile_function(f) if compiled else f
 
-    def apex_map(self, method: str = "damped", *, compiled: bool = False):
+    def apex_map(self, method: str = "damped", *, compiled: bool = False) -> ca.Function:
         """The full apex-to-apex stride map as a ``casadi.Function``.
 
-        Inputs ``apex_height, apex_speed, touchdown_angle, ground_height, p,
-        k_d``; outputs the event vectors ``touchdown, bottom, liftoff, apex``
+        Inputs ``apex_height`` [m], ``apex_speed`` [m/s], ``params``
+        (:attr:`parameters`' ``vector()``) and ``inputs`` (a :meth:`stride_inputs`'
+        ``vector()``); outputs the event vectors ``touchdown, bottom, liftoff, apex``
         (each t, x, y, dx, dy), ``foot_x``, ``gap``, the polar states and flags.
         """
         from .codegen import compile_function
@@ -273,12 +292,19 @@ class SLIP(SpringLeg):
         f = _maps.apex_to_apex(method)
         return compile_function(f) if compiled else f
 
-    def return_map(self, method: str = "damped", *, compiled: bool = False):
+    def return_map(self, method: str = "damped", *, compiled: bool = False) -> ca.Function:
         """The Poincare map ``(y, v) -> (y', v')`` with Jacobians, as a ``casadi.Function``.
 
-        Inputs ``apex`` (height [m], speed [m/s]), ``u`` (touchdown angle [rad],
-        k_d [N/m]), ``ground_height``, ``p``; outputs ``apex_next``, ``A`` (2x2,
-        d next / d apex) and ``B`` (2x2, d next / d u).
+        Inputs ``apex`` (height [m], speed [m/s]), ``params`` (:attr:`parameters`'
+        ``vector()``) and ``inputs`` (a :meth:`stride_inputs`' ``vector()``); outputs
+        ``apex_next``, ``A`` (2x2, d next / d apex) and ``B`` (2x2, d next / d u with
+        ``u`` = (touchdown angle [rad], k_d [N/m]), the first two inputs).
+
+        >>> leg = SLIP(1.0, 1000.0, 1.0, 2.0)
+        >>> f = leg.return_map()
+        >>> nxt = f([1.3, 3.0], leg.parameters.vector(), leg.stride_inputs(0.25).vector())[0]
+        >>> round(float(nxt[0]), 4) == round(leg.stride(1.3, 3.0, 0.25, "damped").apex.y, 4)
+        True
         """
         from .codegen import compile_function
 
@@ -377,20 +403,9 @@ class SLIP(SpringLeg):
         if c < 1.0:
             lo, hi = math.acos(c) + 1e-9, math.pi / 2 - 1e-3
 
-        def residual(th):
-            s = _exact.stride(
-                leg.m,
-                leg.k,
-                leg.l0,
-                0.0,
-                leg.g,
-                ya,
-                va,
-                th,
-                ground_height=hg,
-                collapse_length=leg.collapse_length,
-                tolerances=leg.tolerances,
-            )
+        def residual(th: float) -> float:
+            inputs = _models.StrideInputs.of(leg.parameters, th, ground_height=hg)
+            s = _exact.stride(leg.parameters, inputs, ya, va, tolerances=leg.tolerances)
             return s.bottom.theta if s.bottom is not None else math.nan
 
         roots = scan_roots(residual, lo, hi, n_scan)

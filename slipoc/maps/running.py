@@ -7,6 +7,7 @@ one SX graph per method, so the Jacobian (and generated C) come free.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import cache
 
 import casadi as ca
@@ -15,6 +16,7 @@ import numpy as np
 from ..codegen import FastCall
 from ..models import running as M
 from ..results import EventState, StrideResult
+from ..sim.running import settle
 from .running_stance import METHODS, stance
 
 #: Output layout of :func:`apex_to_apex`: event vectors are (t, x, y, dx, dy).
@@ -33,7 +35,7 @@ OUTPUTS = (
     "E_spring_lo",
     "zeta",
 )
-INPUTS = ("apex_height", "apex_speed", "touchdown_angle", "ground_height", "p", "k_d")
+INPUTS = ("apex_height", "apex_speed", "params", "inputs")
 
 
 def _expressions(method, ya, va, th, hg, p, kd, newton_steps=4):
@@ -63,18 +65,36 @@ def _expressions(method, ya, va, th, hg, p, kd, newton_steps=4):
     }
 
 
+def _split(params: ca.SX, inputs: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """``(touchdown_angle, ground_height, p, k_d)`` of a ``params`` and an ``inputs``
+    vector: the stance vector (:func:`slipoc.models.running.stance_vector`) the
+    model's expressions take, and the inputs the flight and the stance use apart."""
+    p = ca.vertcat(*M.stance_vector(params, inputs[M.IN_LIFTOFF_LENGTH]))
+    return (
+        inputs[M.IN_TOUCHDOWN_ANGLE],
+        inputs[M.IN_GROUND_HEIGHT],
+        p,
+        inputs[M.IN_DECOMPRESSION_STIFFNESS],
+    )
+
+
 @cache
 def apex_to_apex(method: str, newton_steps: int = 4) -> ca.Function:
-    """Full stride map: apex -> touchdown, bottom, liftoff, next apex (named outputs)."""
+    """Full stride map: apex -> touchdown, bottom, liftoff, next apex (named outputs).
+
+    Inputs :data:`INPUTS`: the start apex height [m] and speed [m/s], ``params``
+    (:class:`slipoc.models.running.RunningParams` layout) and ``inputs``
+    (:class:`~slipoc.models.running.StrideInputs` layout).
+    """
     if method not in METHODS:
         raise ValueError(method)
-    ya, va, th, hg = (ca.SX.sym(n) for n in INPUTS[:4])
-    p = ca.SX.sym("p", len(M.PARAMS))
-    kd = ca.SX.sym("k_d")
+    ya, va = ca.SX.sym("apex_height"), ca.SX.sym("apex_speed")
+    params, inputs = M.RunningParams.symbols(), M.StrideInputs.symbols()
+    th, hg, p, kd = _split(params, inputs)
     ex = _expressions(method, ya, va, th, hg, p, kd, newton_steps)
     return ca.Function(
         f"slip_apex_to_apex_{method}",
-        [ya, va, th, hg, p, kd],
+        [ya, va, params, inputs],
         [ex[n] for n in OUTPUTS],
         list(INPUTS),
         list(OUTPUTS),
@@ -82,24 +102,51 @@ def apex_to_apex(method: str, newton_steps: int = 4) -> ca.Function:
 
 
 @cache
-def return_map(method: str) -> ca.Function:
-    """The Poincare return map ``(y, v) -> (y', v')`` with inputs and its Jacobians.
+def legacy_apex_to_apex(method: str) -> ca.Function:
+    """:func:`apex_to_apex` in its argument layout before issue 10 (item 2).
 
-    Inputs ``apex`` = (height, speed), ``u`` = (touchdown_angle, k_d),
-    ``ground_height``, ``p``; outputs ``apex_next`` (height, speed), ``A`` =
-    d apex_next / d apex, ``B`` = d apex_next / d u.
+    Inputs ``(apex_height, apex_speed, touchdown_angle, ground_height, p, k_d)``
+    with ``p`` the stance vector ``(m, k, l0, b, g, r_lo, r_min)``
+    (:func:`slipoc.models.running.stance_vector`); the same graph and outputs. For
+    code written against that layout: the frozen OCP formulation in
+    ``benchmarks/baselines`` that ``benchmarks/ocp.py`` and ``tests/test_ocp.py``
+    compare with. New code passes ``params`` and ``inputs``.
+    """
+    f = apex_to_apex(method)
+    ya, va, th, hg, kd = (ca.SX.sym(n) for n in ("ya", "va", "th", "hg", "kd"))
+    p = ca.SX.sym("p", len(M.PARAMS))
+    params = ca.vertcat(p[0], p[1], p[2], p[3], p[4], p[6])  # RunningParams.NAMES
+    inputs = ca.vertcat(th, kd, p[5], hg)  # StrideInputs.NAMES
+    return ca.Function(
+        f"slip_apex_to_apex_{method}_legacy",
+        [ya, va, th, hg, p, kd],
+        f.call([ya, va, params, inputs]),
+        ["apex_height", "apex_speed", "touchdown_angle", "ground_height", "p", "k_d"],
+        list(OUTPUTS),
+    )
+
+
+@cache
+def return_map(method: str) -> ca.Function:
+    """The Poincare return map ``(y, v) -> (y', v')`` with its Jacobians.
+
+    Inputs ``apex`` = (height [m], speed [m/s]), ``params``
+    (:class:`slipoc.models.running.RunningParams` layout) and ``inputs``
+    (:class:`~slipoc.models.running.StrideInputs` layout); outputs ``apex_next``
+    (height, speed), ``A`` = d apex_next / d apex and ``B`` = d apex_next / d u,
+    ``u`` = (touchdown_angle, decompression_stiffness), the first two inputs: the
+    ones a controller chooses (Ankarali 2010 s.5.2).
     """
     x = ca.SX.sym("apex", 2)
-    u = ca.SX.sym("u", 2)
-    hg = ca.SX.sym("ground_height")
-    p = ca.SX.sym("p", len(M.PARAMS))
-    ex = _expressions(method, x[0], x[1], u[0], hg, p, u[1])
+    params, inputs = M.RunningParams.symbols(), M.StrideInputs.symbols()
+    th, hg, p, kd = _split(params, inputs)
+    ex = _expressions(method, x[0], x[1], th, hg, p, kd)
     nxt = ca.vertcat(ex["apex"][2], ex["apex"][3])
     return ca.Function(
         f"slip_return_map_{method}",
-        [x, u, hg, p],
-        [nxt, ca.jacobian(nxt, x), ca.jacobian(nxt, u)],
-        ["apex", "u", "ground_height", "p"],
+        [x, params, inputs],
+        [nxt, ca.jacobian(nxt, x), ca.jacobian(nxt, ca.vertcat(th, kd))],
+        ["apex", "params", "inputs"],
         ["apex_next", "A", "B"],
     )
 
@@ -110,46 +157,27 @@ def _fast(method: str) -> FastCall:
 
 
 def stride(
-    method,
-    m,
-    k,
-    l0,
-    b,
-    g,
-    apex_height,
-    apex_speed,
-    touchdown_angle,
-    *,
-    decompression_stiffness=None,
-    liftoff_length=None,
-    ground_height=0.0,
-    collapse_length=None,
+    method: str,
+    params: M.RunningParams,
+    inputs: M.StrideInputs,
+    apex_height: float,
+    apex_speed: float,
 ) -> StrideResult:
     """A :class:`StrideResult` from an analytic map (inputs validated by the facade).
 
-    Statuses are inferred from the map: ``no_touchdown`` (apex below the
-    touchdown height, or the mass moves away from the foot), ``no_liftoff`` (no
-    liftoff root), ``no_flight`` (dy <= 0 at liftoff), ``backward``
-    (:func:`slipoc.models.running.forward_motion_at_touchdown`, then dx <= 0 at
-    bottom or liftoff), ``leg_collapsed``, ``fell`` (at bottom); a map cannot see
-    failures between its events.
+    Statuses come from the classifier the exact simulator uses
+    (:func:`slipoc.models.running.stride_status`), given what the map sees:
+    its touchdown, and the stance failures :func:`_predicted_failure` reads
+    from its bottom and liftoff states; a map cannot see failures between its
+    events.
     """
-    kd = k if decompression_stiffness is None else decompression_stiffness
-    r_lo = l0 if liftoff_length is None else liftoff_length
-    r_min = 0.05 * l0 if collapse_length is None else collapse_length
-    p = np.array([m, k, l0, b, g, r_lo, r_min])
-    out = _fast(method)(apex_height, apex_speed, touchdown_angle, ground_height, p, kd)
+    r_min = params.r_min
+    touchdown_angle, ground_height = inputs.touchdown_angle, inputs.ground_height
+    p = np.array(M.stance_vector(params.vector(), inputs.liftoff_length))
+    out = _fast(method)(apex_height, apex_speed, params.vector(), inputs.vector())
     td, bt, lo, ap, foot_x, gap, xs_td, xs_b, xs_lo, flags, e_lo, e_sp, _ = (
         np.array(o) for o in out
     )
-    inputs = {
-        "apex_height": apex_height,
-        "apex_speed": apex_speed,
-        "touchdown_angle": touchdown_angle,
-        "decompression_stiffness": kd,
-        "liftoff_length": r_lo,
-        "ground_height": ground_height,
-    }
     start = EventState(
         0.0,
         0.0,
@@ -158,7 +186,13 @@ def stride(
         0.0,
         {"E": M.mechanical_energy((0.0, apex_height, apex_speed, 0.0), p, 0.0)},
     )
-    res = StrideResult(status="ok", method=method, inputs=inputs, start=start, foot_y=ground_height)
+    res = StrideResult(
+        status="ok",
+        method=method,
+        inputs=inputs.record(apex_height, apex_speed),
+        start=start,
+        foot_y=ground_height,
+    )
     res.energy["E_apex0"] = start.E
     res.stats["energy_corrected"] = bool(flags[2])
 
@@ -177,58 +211,32 @@ def stride(
             extra["E"] = float(e)
         return EventState(*(float(v) for v in vec), extra)
 
-    if gap[0] < 0:
-        res.status, res.reason = (
-            "no_touchdown",
-            f"the apex is {-gap[0]:.6g} m below the touchdown height",
-        )
-        res.failure_state = start
-        return res
-    res.foot_x = float(foot_x[0])
-    res.touchdown = ev(td, xs_td, start.E)
-    res.energy["E_td"] = start.E
-    if xs_td[2] >= 0:
-        res.status, res.reason = (
-            "no_touchdown",
-            "the mass moves away from the foot at touchdown (rdot >= 0): the leg cannot load",
-        )
-        res.failure_state = res.touchdown
-        return res
     motion = M.forward_motion_at_touchdown(apex_speed, touchdown_angle)
-    if motion == "backward":
-        res.status, res.reason = (
-            "backward",
-            ("no forward speed at touchdown with the foot ahead: the leg pushes the mass back"),
-        )
-        res.failure_state = res.touchdown
+    if not gap[0] < 0:  # NaN goes on, as the classifier does
+        res.foot_x = float(foot_x[0])
+        res.touchdown = ev(td, xs_td, start.E)
+        res.energy["E_td"] = start.E
+    seen = M.StrideSeen(start, float(gap[0]), res.touchdown, float(xs_td[2]), motion)
+    if settle(res, M.stride_status(seen)):
         return res
     res.bottom = ev(bt, xs_b)
-    if not flags[1] or not np.all(np.isfinite(lo)):
-        res.status, res.reason = "no_liftoff", "the map finds no liftoff root"
-        res.failure_state = res.bottom
-        return res
-    res.liftoff = ev(lo, xs_lo, e_lo[0])
-    res.liftoff_reason = "force_zero" if flags[0] else "length"
-    res.stance_time = float(lo[0] - td[0])
-    res.energy.update(
-        E_lo=float(e_lo[0]), E_spring_lo=float(e_sp[0]), E_lo_body=float(e_lo[0] - e_sp[0])
-    )
-    for name, status, bad in (
-        ("bottom", "leg_collapsed", xs_b[0] <= r_min),
-        ("bottom", "fell", bt[2] <= ground_height),
-        ("bottom", "backward", motion == "monitor" and bt[3] <= 0),
-        ("liftoff", "backward", motion == "monitor" and lo[3] <= 0),
-    ):
-        if bad:
-            res.status, res.reason = status, f"predicted at {name} by the {method} map"
-            res.failure_state = getattr(res, name)
-            return res
-    if lo[4] <= 0:
-        res.status, res.reason = (
-            "no_flight",
-            (f"vertical velocity at liftoff is {lo[4]:.6g} m/s <= 0: no apex follows"),
+    found = flags[1] and np.all(np.isfinite(lo))
+    if found:
+        res.liftoff = ev(lo, xs_lo, e_lo[0])
+        res.liftoff_reason = "force_zero" if flags[0] else "length"
+        res.stance_time = float(lo[0] - td[0])
+        res.energy.update(
+            E_lo=float(e_lo[0]), E_spring_lo=float(e_sp[0]), E_lo_body=float(e_lo[0] - e_sp[0])
         )
-        res.failure_state = res.liftoff
+    verdict = M.stride_status(
+        replace(
+            seen,
+            stance_failure=_predicted_failure(method, res, found, motion, xs_b, bt, lo, r_min),
+            liftoff=res.liftoff,
+            liftoff_dy=float(lo[4]),
+        )
+    )
+    if settle(res, verdict):
         return res
     res.apex = EventState(
         float(ap[0]),
@@ -240,6 +248,28 @@ def stride(
     )
     res.energy["E_apex"] = res.apex.E
     return res
+
+
+def _predicted_failure(method, res, found, motion, xs_b, bt, lo, r_min):
+    """The first stance failure a map sees, ``(status, reason, state)`` or None.
+
+    A map sees only its events, so it checks their states where the exact
+    simulator watches events: no liftoff root first (nothing after the bottom
+    exists then), then at the bottom the collapse (``r <= collapse_length``),
+    the fall (height above the ground ``<= 0``) and ``dx <= 0`` (``backward``,
+    docs/conventions.md), then ``dx <= 0`` at liftoff.
+    """
+    if not found:
+        return "no_liftoff", "the map finds no liftoff root", res.bottom
+    for name, status, bad in (
+        ("bottom", "leg_collapsed", xs_b[0] <= r_min),
+        ("bottom", "fell", bt[2] <= res.foot_y),
+        ("bottom", "backward", motion == "monitor" and bt[3] <= 0),
+        ("liftoff", "backward", motion == "monitor" and lo[3] <= 0),
+    ):
+        if bad:
+            return status, f"predicted at {name} by the {method} map", getattr(res, name)
+    return None
 
 
 __all__ = ["apex_to_apex", "return_map", "stride", "METHODS"]

@@ -1,0 +1,188 @@
+"""Parameters and per-stride inputs as types (issue 10, item 2).
+
+``RunningParams`` (the model's constants) and ``StrideInputs`` (chosen at each apex)
+each have one ``vector()`` in the order of their ``NAMES``; the model-level Functions
+are evaluated on those vectors here and compared with the facade's stride, so a
+reordered vector or Function argument fails.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import slipoc
+from slipoc.maps.running import apex_to_apex
+from slipoc.models.running import PARAMS, RunningParams, StrideInputs, stance_vector
+
+LEG = slipoc.SLIP(m=1.3, k=1500.0, l0=0.95, b=4.0, g=9.7, collapse_length=0.1)
+
+
+def test_vectors_follow_their_names():
+    p = LEG.parameters
+    assert p.vector().tolist() == [getattr(p, n) for n in RunningParams.NAMES]
+    assert p.vector().tolist() == [1.3, 1500.0, 0.95, 4.0, 9.7, 0.1]
+    u = LEG.stride_inputs(0.21, 1800.0, 0.9, -0.02)
+    assert u.vector().tolist() == [getattr(u, n) for n in StrideInputs.NAMES]
+    assert u.vector().tolist() == [0.21, 1800.0, 0.9, -0.02]
+    assert len(RunningParams.UNITS) == len(RunningParams.NAMES)
+    assert len(StrideInputs.UNITS) == len(StrideInputs.NAMES)
+
+
+def test_defaults_are_the_models():
+    assert RunningParams(1.0, 1000.0, 2.0).r_min == pytest.approx(0.1)
+    u = LEG.stride_inputs(0.2)
+    assert (u.decompression_stiffness, u.liftoff_length, u.ground_height) == (1500.0, 0.95, 0.0)
+
+
+def test_the_stance_vector_puts_the_liftoff_length_in():
+    p = stance_vector(LEG.parameters.vector(), 0.9)
+    assert dict(zip(PARAMS, p, strict=True)) == {
+        "m": 1.3,
+        "k": 1500.0,
+        "l0": 0.95,
+        "b": 4.0,
+        "g": 9.7,
+        "r_lo": 0.9,
+        "r_min": 0.1,
+    }
+    assert LEG.stance_vector(0.9) == p
+
+
+@pytest.mark.parametrize("method", ["geyer", "damped", "improved"])
+def test_the_map_functions_on_the_vectors_are_the_facades_stride(method):
+    u = LEG.stride_inputs(0.2, 1700.0, 0.93, 0.01)
+    s = LEG.stride(1.3, 3.0, 0.2, method, decompression_stiffness=1700.0, liftoff_length=0.93,
+                   ground_height=0.01)  # fmt: skip
+    assert s.ok
+    params, inputs = LEG.parameters.vector(), u.vector()
+    f = apex_to_apex(method)
+    assert f.name_in() == ["apex_height", "apex_speed", "params", "inputs"]
+    apex = np.array(f(1.3, 3.0, params, inputs)[f.name_out().index("apex")]).ravel()
+    assert apex[:4].tolist() == [s.apex.t, s.apex.x, s.apex.y, s.apex.dx]
+    nxt = np.array(LEG.return_map(method)([1.3, 3.0], params, inputs)[0]).ravel()
+    assert nxt == pytest.approx([s.apex.y, s.apex.dx], rel=1e-12)
+    td = s.touchdown
+    st = LEG.stance_map(method)([td.r, td.theta, td.rdot, td.thetadot], params, inputs)
+    assert float(st[2]) == pytest.approx(s.stance_time, rel=1e-12)
+    assert s.inputs == {"apex_height": 1.3, "apex_speed": 3.0, **u.__dict__}
+
+
+def test_each_input_moves_the_map_as_its_name_says():
+    # A reordered vector would move the wrong quantity: ground up -> touchdown later.
+    f = apex_to_apex("damped")
+    base = LEG.stride_inputs(0.2).vector()
+    td = f.name_out().index("touchdown")
+    t0 = float(f(1.3, 3.0, LEG.parameters.vector(), base)[td][0])
+    raised = base.copy()
+    raised[StrideInputs.NAMES.index("ground_height")] = 0.05
+    assert float(f(1.3, 3.0, LEG.parameters.vector(), raised)[td][0]) < t0
+    heavier = LEG.parameters.vector()
+    heavier[RunningParams.NAMES.index("g")] = 12.0
+    assert float(f(1.3, 3.0, heavier, base)[td][0]) < t0
+
+
+def test_the_old_parameter_vector_warns():
+    with pytest.warns(DeprecationWarning, match="stance_vector"):
+        p = LEG.params(0.9)
+    assert p == LEG.stance_vector(0.9)
+
+
+def test_the_exact_stride_takes_the_typed_objects():
+    from slipoc.sim.running import stride
+
+    u = LEG.stride_inputs(0.2, 1700.0)
+    s = stride(LEG.parameters, u, 1.3, 3.0, tolerances=LEG.tolerances)
+    t = LEG.stride(1.3, 3.0, 0.2, decompression_stiffness=1700.0)
+    assert s.apex.y == t.apex.y and s.inputs == t.inputs
+
+
+@pytest.mark.parametrize(
+    ("args", "name"),
+    [
+        ((math.pi / 2,), "touchdown_angle"),
+        ((math.nan,), "touchdown_angle"),
+        ((0.2, -1.0), "decompression_stiffness"),
+        ((0.2, None, 1.2), "liftoff_length"),
+        ((0.2, None, 0.05), "liftoff_length"),
+        ((0.2, None, None, math.inf), "ground_height"),
+    ],
+)
+def test_bad_inputs_are_named_errors(args, name):
+    with pytest.raises(slipoc.InvalidParameterError, match=name):
+        LEG.stride_inputs(*args)
+
+
+def test_the_objects_are_frozen():
+    with pytest.raises(AttributeError):
+        LEG.parameters.m = 2.0  # type: ignore[misc]
+    with pytest.raises(AttributeError):
+        LEG.stride_inputs(0.2).touchdown_angle = 0.3  # type: ignore[misc]
+
+
+def test_the_actuated_params_are_the_layout_of_its_functions():
+    from slipoc.models.actuated import ActuatedParams, functions
+    from slipoc.sim.actuated_states import FlightState
+
+    leg = slipoc.ActuatedSLIP(m=80.0, k=20000.0, l0=1.0, g=9.7)
+    params = ActuatedParams(80.0, 20000.0, 1.0, 9.7)
+    assert params.vector().tolist() == leg.params.tolist() == [80.0, 20000.0, 1.0, 9.7]
+    f = functions()["flight_energy"]
+    assert f.name_in() == ["xf", "params"]
+    state = FlightState.apex(1.1, 2.0)
+    e = float(f(state.seed(), params.vector()))
+    # Independent: m v^2 / 2 + m g y.
+    assert e == pytest.approx(80.0 * 2.0**2 / 2 + 80.0 * 9.7 * 1.1, rel=1e-14)
+    assert e == pytest.approx(leg.energy(state), rel=1e-14)
+
+
+def test_the_walking_phase_vector_is_the_model_and_its_contacts():
+    from slipoc.models.walking import PARAMS as WALKING
+    from slipoc.models.walking import ContactInputs, phase_vector
+
+    walker = slipoc.BSLIP(m=80.0, k=20000.0, l0=1.0, b=30.0)
+    assert walker.parameters.vector().tolist() == [80.0, 20000.0, 1.0, 30.0, 9.81, 0.05]
+    contact = ContactInputs(0.1, 0.7, 1.0, 1.0, 0.95)
+    p = dict(zip(WALKING, phase_vector(walker.parameters, contact).tolist(), strict=True))
+    assert p == {
+        "m": 80.0,
+        "k": 20000.0,
+        "l0": 1.0,
+        "b": 30.0,
+        "g": 9.81,
+        "x_h": 0.1,
+        "x_f": 0.7,
+        "c_h": 1.0,
+        "c_f": 1.0,
+        "y_td": 0.95,
+        "l_min": 0.05,
+    }
+
+
+def test_the_walking_phase_vector_drives_the_dynamics_as_named():
+    from slipoc.models.walking import ContactInputs, WalkingParams, functions, phase_vector
+
+    rhs = functions()["rhs"]
+    model = WalkingParams(80.0, 20000.0, 1.0, 0.0, 9.7)
+    # Only the hind leg, vertical over its foot at x = 0.3, compressed by 0.1 m:
+    # m yddot = k 0.1 - m g (Shahbazi 2017 (1)); the fore foot far away is not in contact.
+    p = phase_vector(model, ContactInputs(0.3, 5.0, 1.0, 0.0, 0.95))
+    sdot = np.array(rhs([0.3, 0.9, 0.0, 0.0], p)).ravel()
+    assert sdot == pytest.approx([0.0, 0.0, 0.0, 20000.0 * 0.1 / 80.0 - 9.7], abs=1e-12)
+
+
+def test_the_c_headers_document_the_vectors_in_their_order():
+    from slipoc.codegen.units import UNITS
+    from slipoc.models.actuated import ActuatedParams
+
+    for family, cls, arg in (
+        ("slip", RunningParams, "params"),
+        ("slip", StrideInputs, "inputs"),
+        ("actuated", ActuatedParams, "params"),
+    ):
+        doc = UNITS[family][arg].components
+        assert tuple(name for name, _ in doc) == cls.NAMES, (family, arg)
+        assert tuple(unit for _, unit in doc) == cls.UNITS, (family, arg)
+    assert tuple(name for name, _ in UNITS["slip"]["p"].components) == PARAMS
