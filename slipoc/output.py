@@ -4,9 +4,8 @@ One schema for every run (docs/problem-files.md): :func:`results_document`
 builds it for a simulation and for a study; :func:`write_results` writes a run's
 files into an :class:`~slipoc.transaction.OutputTransaction` (all-or-nothing,
 the manifest last); :func:`summary` is the table printed on the terminal
-(:func:`simulation_summary`, or :func:`solve_summary` with a study's planned
-sequence beside its replay on the exact model); :func:`overall_status` is the
-status both report. Figures come from :mod:`slipoc.plotting`.
+(with a study's planned sequence beside its replay on the exact model);
+:func:`overall_status` is the status both report. Figures come from :mod:`slipoc.plotting`.
 """
 
 from __future__ import annotations
@@ -14,7 +13,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import textwrap
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -27,7 +25,6 @@ from .problem import Problem
 from .results import STATUSES, EventState, StepResult, StrideResult
 from .results import numeric_input_keys as _numeric_inputs
 from .studies import StudyOutput
-from .studies.simulation import Simulation
 from .transaction import OutputTransaction, Owner
 
 #: The value of ``results.json["schema"]``; bumped on an incompatible change.
@@ -198,10 +195,9 @@ def results_document(problem: Problem, output: StudyOutput, wall_time: float) ->
     ``apex`` (running) or ``vlo`` (walking) is the event-state sequence in the
     world frame, the initial state first; ``inputs`` the inputs applied per
     stride or step; ``strides``/``steps`` every event state of each; ``stats``
-    timings and counters. A study adds ``study`` (its type), ``target``,
-    ``solver`` (statistics and status) and ``extra`` (its own results); a
-    simulation (:class:`~slipoc.studies.simulation.Simulation`) reports its
-    run's counts in ``stats``.
+    timings and counters (with the study's own, ``output.stats``); ``study`` its
+    type, ``target``, ``solver`` (statistics and status) and ``extra`` its own
+    results.
     """
     running = output.kind != "vlo"
     status, reason = overall_status(output)
@@ -219,24 +215,14 @@ def results_document(problem: Problem, output: StudyOutput, wall_time: float) ->
         "inputs": output.inputs,
         "strides" if running else "steps": _result_entries(output),
     }
-    if isinstance(output, Simulation):
-        run = output.run
-        steps = [r.stats.get("steps") for r in run.results]
-        doc["stats"] = {
-            "wall_time_s": output.wall_time,
-            "n_requested": problem.simulation.count if problem.simulation else None,
-            "n_completed": run.n_completed,
-            "neutral_angle": output.neutral_angle,
-            "integrator_steps": None if None in steps else sum(steps),
-        }
-    else:
-        doc.update(study=problem.spec().type, target=output.target, solver=output.solver)
-        doc["stats"] = {
-            "wall_time_s": wall_time,
-            "n_events": len(output.events),
-            "n_inputs": len(output.inputs),
-        }
-        doc["extra"] = output.extra
+    doc.update(study=problem.spec().type, target=output.target, solver=output.solver)
+    doc["stats"] = {
+        "wall_time_s": wall_time,
+        "n_events": len(output.events),
+        "n_inputs": len(output.inputs),
+        **output.stats,
+    }
+    doc["extra"] = output.extra
     return _clean(doc)
 
 
@@ -307,9 +293,7 @@ def write_trajectory_csv(path: Path, run: Any, running: bool) -> bool:
 # -- a study's files and summary ----------------------------------------------------------
 def _result_entries(output: StudyOutput) -> list[dict[str, Any]]:
     entries = []
-    run = getattr(output, "run", None)  # a simulation's offsets are its run's
-    offsets = run.offsets if run is not None else world_offsets(output.results)
-    for i, (res, off) in enumerate(zip(output.results, offsets, strict=False)):
+    for i, (res, off) in enumerate(zip(output.results, _offsets(output), strict=False)):
         if isinstance(res, (StrideResult, StepResult)):
             u = output.inputs[i] if i < len(output.inputs) else {}
             entries.append(_stride_entry(i, res, off, u))
@@ -323,6 +307,11 @@ def _result_entries(output: StudyOutput) -> list[dict[str, Any]]:
                 e["result"] = res.as_dict()
             entries.append(e)
     return entries
+
+
+def _offsets(output: StudyOutput) -> list[tuple[float, float]]:
+    """World ``(t, x)`` of each result's start: its run's offsets if it keeps its run."""
+    return output.run.offsets if output.run is not None else world_offsets(output.results)
 
 
 def _end_event(res: Any) -> EventState | None:
@@ -368,10 +357,10 @@ def write_results(
     ``out`` is an open :class:`~slipoc.transaction.OutputTransaction` (the
     files are staged in it; the caller commits) or a folder, written through
     a transaction of its own and committed: refused if it holds another
-    run's results or files slipoc did not write, unless ``force``. A simulation
-    (:class:`~slipoc.studies.simulation.Simulation`) writes events.csv,
-    trajectory.csv and trajectory.png; a study its event sequence, inputs and
-    own tables as CSV and its figures.
+    run's results or files slipoc did not write, unless ``force``. Every run
+    writes its event sequence, inputs, events and own tables as CSV and its
+    figures; one that keeps its exact run (``output.run``, a simulation) its
+    dense samples (trajectory.csv) and their figure (trajectory.png) too.
     """
     if not isinstance(out, OutputTransaction):
         with OutputTransaction(out, problem_owner(problem), force=force) as tx:
@@ -383,10 +372,7 @@ def write_results(
     tx.write_text("results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
     written = ["results.json"]
     try:
-        if isinstance(output, Simulation):
-            written += _simulation_files(tx, problem, output, plot)
-        else:
-            written += _study_files(tx, problem, output, doc["status"], plot)
+        written += _study_files(tx, problem, output, doc["status"], plot)
     except OSError as e:  # a full disk: nothing staged is moved into place
         raise OutputFolderError(
             tx.folder, f"cannot write the results to {tx.folder}: {e.strerror or e}"
@@ -409,6 +395,10 @@ def _study_files(
             figures.setdefault(key, event_figure(output, title))
         if output.inputs and _numeric_inputs(output.inputs):
             figures.setdefault("inputs", inputs_figure(output, title))
+        if output.run is not None and output.run.results:
+            from .plotting import plot_run
+
+            figures.setdefault("trajectory", plot_run(output.run, title=title))
         for name, fig in figures.items():
             fig.savefig(tx.path(f"{name}.png"), dpi=120)
             written.append(f"{name}.png")
@@ -435,9 +425,12 @@ def _write_tables(tx: OutputTransaction, output: StudyOutput, key: str) -> list[
             _write_rows(tx.path(f"{name}.csv"), table)
             written.append(f"{name}.csv")
     if output.results and all(isinstance(r, (StrideResult, StepResult)) for r in output.results):
-        offsets = world_offsets(output.results)
-        write_events_csv(tx.path("events.csv"), output.results, offsets, key == "apex")
+        write_events_csv(tx.path("events.csv"), output.results, _offsets(output), key == "apex")
         written.append("events.csv")
+    if output.run is not None and write_trajectory_csv(
+        tx.path("trajectory.csv"), output.run, key == "apex"
+    ):
+        written.append("trajectory.csv")
     return written
 
 
@@ -461,7 +454,7 @@ def _replay_lines(output: StudyOutput, kind: str) -> list[str]:
     return [text]
 
 
-def solve_summary(problem: Problem, output: StudyOutput, wall_time: float) -> str:
+def summary(problem: Problem, output: StudyOutput, wall_time: float) -> str:
     """The table ``slipoc solve`` prints: one row per stride or step, then the solver.
 
     For a study that replays its inputs on the exact model (the OCPs), the
@@ -483,7 +476,8 @@ def solve_summary(problem: Problem, output: StudyOutput, wall_time: float) -> st
         if replay is not None
         else [f"{kind} y [m]", f"{kind} dx [m/s]"]
     )
-    heads = ["#"] + [short.get(k, k) for k in keys] + seq + ["target y", "target dx"]
+    targets = ("y", "dx") if output.target else ()
+    heads = ["#"] + [short.get(k, k) for k in keys] + seq + [f"target {c}" for c in targets]
     rows = []
     for i, e in enumerate(output.events):
         u = output.inputs[i - 1] if 0 < i <= len(output.inputs) else {}
@@ -498,7 +492,7 @@ def solve_summary(problem: Problem, output: StudyOutput, wall_time: float) -> st
             [str(i)]
             + [f"{u[k]:.6g}" if k in u else "" for k in keys]
             + cells
-            + [f"{t[c]:.5f}" if c in t else "" for c in ("y", "dx")]
+            + [f"{t[c]:.5f}" if c in t else "" for c in targets]
         )
     for _name, table in output.tables.items():  # studies without an event sequence
         if not rows and table and len(table) <= 60:
@@ -533,110 +527,7 @@ def solve_summary(problem: Problem, output: StudyOutput, wall_time: float) -> st
             "",
             *lines,
             "",
-            f"solver: {solver}",
+            *([f"solver: {solver}"] if solver else []),
             f"status: {status}" + (f" ({reason})" if reason else "") + f"; {wall_time:.3g} s",
-        ]
-    )
-
-
-def summary(problem: Problem, output: StudyOutput, wall_time: float) -> str:
-    """The terminal table of a run (:func:`simulation_summary` or :func:`solve_summary`)."""
-    if isinstance(output, Simulation):
-        return simulation_summary(output)
-    return solve_summary(problem, output, wall_time)
-
-
-# -- a [simulation]'s files and summary ----------------------------------------------------
-def write_simulation_results(
-    out: OutputTransaction | str | Path, sim: Simulation, *, plot: bool, force: bool = False
-) -> list[str]:
-    """:func:`write_results` of a :class:`~slipoc.studies.simulation.Simulation`."""
-    return write_results(out, sim.problem, sim, sim.wall_time, plot=plot, force=force)
-
-
-def _simulation_files(
-    tx: OutputTransaction, problem: Problem, sim: Simulation, plot: bool
-) -> list[str]:
-    run, written = sim.run, []
-    if problem.output.csv:
-        write_events_csv(tx.path("events.csv"), run.results, run.offsets, problem.running)
-        written.append("events.csv")
-        if write_trajectory_csv(tx.path("trajectory.csv"), run, problem.running):
-            written.append("trajectory.csv")
-    if plot and problem.output.figures:
-        from .plotting import plot_run  # matplotlib only when a figure is wanted
-
-        plot_run(run, tx.path("trajectory.png"), title=_title(sim), notes=_notes(sim))
-        written.append("trajectory.png")
-    return written
-
-
-def _title(sim: Simulation) -> str:
-    m = sim.problem.model
-    name = Path(sim.problem.file).name if sim.problem.file else "problem"
-    kind = "SLIP (running)" if m.type == "slip" else "bipedal SLIP (walking)"
-    return (
-        f"{name}: {kind}, m = {m.m:g} kg, k = {m.k:g} N/m, l0 = {m.l0:g} m, "
-        f"zeta0 = {m.damping_ratio:.3g}"
-    )
-
-
-def _angle_text(sim: Simulation, sep: str = " ") -> str:
-    ta = sim.problem.simulation.touchdown_angle
-    if sim.neutral_angle is None:
-        unit = "stride" if sim.problem.running else "step"
-        return f"one per {unit}, as given" if isinstance(ta, tuple) else f"{ta:.6g} rad"
-    off = getattr(ta, "neutral_offset", 0.0)
-    text = f"neutral {sim.neutral_angle:.6g} rad"
-    if off:
-        text += (
-            f"{sep}{'+' if off > 0 else '-'} offset {abs(off):.6g} rad"
-            f"{sep}= {sim.touchdown_angles[0]:.6g} rad"
-        )
-    return text
-
-
-def _notes(sim: Simulation) -> str:
-    run = sim.run
-    unit = "strides" if sim.problem.running else "steps"
-    lines = [
-        f"status: {run.status}",
-        f"{run.n_completed} of {len(run.results)} {unit} done",
-        "",
-        "touchdown angle:",
-        "  " + _angle_text(sim, "\n  "),
-    ]
-    if not run.ok:
-        lines += [""] + textwrap.wrap(run.reason, 26)
-    return "\n".join(lines)
-
-
-def simulation_summary(sim: Simulation) -> str:
-    """The table ``slipoc simulate`` prints: one row per stride or step."""
-    running, run = sim.problem.running, sim.run
-    unit, ev = ("stride", "apex") if running else ("step", "VLO")
-    head = (
-        f"{unit:>6}  {'touchdown angle [rad]':>21}  {'status':<13}"
-        f"{ev + ' height [m]':>17}  {ev + ' speed [m/s]':>17}"
-    )
-    first = run.events[0]
-    rows = [head, f"{'start':>6}  {'':>21}  {'':<13}{first.y:17.4f}  {first.dx:17.4f}"]
-    for i, (res, u) in enumerate(zip(run.results, run.inputs, strict=False)):
-        end = res.apex if running else res.vlo_next
-        tail = f"{end.y:17.4f}  {end.dx:17.4f}" if end is not None else f"{'-':>17}  {'-':>17}"
-        rows.append(f"{i:>6}  {u['touchdown_angle']:21.6f}  {res.status:<13}{tail}")
-    m = sim.problem.model
-    n = len(sim.touchdown_angles)
-    return "\n".join(
-        [
-            f"slipoc {__version__}: simulate {sim.problem.file}",
-            f"model: {sim.model!r}, zeta0 = {m.damping_ratio:.4g}",
-            f"touchdown angle: {_angle_text(sim)}",
-            "",
-            *rows,
-            "",
-            f"status: {run.status}"
-            + (f" ({run.reason})" if run.reason else "")
-            + f"; {run.n_completed} of {n} {unit}s completed in {sim.wall_time:.3g} s",
         ]
     )

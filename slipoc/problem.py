@@ -229,9 +229,9 @@ class OutputSpec(Schema):
         None,
     )
     figures: bool = param(
-        "Write trajectory.png (the command's --no-plot overrides it).", Flag(), True
+        "Write the figures, *.png (the command's --no-plot overrides it).", Flag(), True
     )
-    csv: bool = param("Write events.csv and trajectory.csv.", Flag(), True)
+    csv: bool = param("Write the CSV tables (events.csv, trajectory.csv, ...).", Flag(), True)
 
 
 @dataclass(frozen=True)

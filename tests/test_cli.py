@@ -20,7 +20,9 @@ from slipoc.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 RUNNING = ROOT / "problems" / "running_simulation.toml"
 WALKING = ROOT / "problems" / "walking_simulation.toml"
-FILES = {"results.json", "events.csv", "trajectory.csv", "trajectory.png"}
+#: A simulation's files: the one study writer's tables and figures, with the dense samples.
+FILES = {"results.json", "apex.csv", "inputs.csv", "events.csv", "trajectory.csv"}
+FILES |= {"apex.png", "inputs.png", "trajectory.png"}
 MANIFEST = ".slipoc-manifest.json"  # written last: what belongs to the run
 TOP_KEYS = {
     "schema",
@@ -34,6 +36,10 @@ TOP_KEYS = {
     "units",
     "inputs",
     "stats",
+    "study",
+    "target",
+    "solver",
+    "extra",
 }
 
 
@@ -44,7 +50,7 @@ def running_out(tmp_path_factory):
     return code, out
 
 
-def test_running_example_writes_the_four_files(running_out):
+def test_running_example_writes_its_files(running_out):
     code, out = running_out
     assert code == 0
     assert {p.name for p in out.iterdir()} == FILES | {MANIFEST}
@@ -114,10 +120,11 @@ def test_events_and_trajectory_csv(running_out):
 def test_summary_table_is_printed(tmp_path, capsys):
     assert main(["simulate", str(RUNNING), "--out", str(tmp_path / "o"), "--no-plot"]) == 0
     text = capsys.readouterr().out
-    assert "apex height [m]" in text and "touchdown angle [rad]" in text
+    assert "apex y [m]" in text and "theta_td [rad]" in text and "status: ok" in text
     rows = [line.split() for line in text.splitlines() if line.strip()[:1].isdigit()]
-    assert [r[0] for r in rows] == ["0", "1", "2", "3", "4"]
-    assert all(r[2] == "ok" for r in rows)
+    assert [r[0] for r in rows] == ["0", "1", "2", "3", "4", "5"]  # the initial apex first
+    doc = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert [float(r[-2]) for r in rows] == pytest.approx([a["y"] for a in doc["apex"]], abs=1e-5)
     assert not (tmp_path / "o" / "trajectory.png").exists()  # --no-plot
 
 

@@ -95,14 +95,14 @@ VALID = {
     # the gait fails (exit 1): the results are still written
     "falls": ("simulate", edited(RUNNING, "neutral_offset = -0.02", "neutral_offset = 0.08"), 1),
 }
-_SIM = {"results.json", "events.csv", "trajectory.csv"}
+_SIM = {"results.json", "inputs.csv", "events.csv", "trajectory.csv"}
 _SOLVE = {"results.json", "apex.csv", "inputs.csv", "events.csv"}
 #: The files each problem's run writes without figures, and the figures it adds
 #: (docs/problem-files.md, "Output files" and the studies' table).
 OUTPUTS = {
-    "running": (_SIM, {"trajectory.png"}),
-    "walking": (_SIM, {"trajectory.png"}),
-    "falls": (_SIM, {"trajectory.png"}),
+    "running": (_SIM | {"apex.csv"}, {"trajectory.png", "apex.png", "inputs.png"}),
+    "walking": (_SIM | {"vlo.csv"}, {"trajectory.png", "vlo.png", "inputs.png"}),
+    "falls": (_SIM | {"apex.csv"}, {"trajectory.png", "apex.png", "inputs.png"}),
     "deadbeat": (_SOLVE | {"controller.csv"}, {"trajectory.png", "apex.png", "inputs.png"}),
     "ocp": (_SOLVE | {"replay.csv"}, {"trajectory.png", "apex.png", "inputs.png"}),
 }

@@ -26,6 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 RUNNING = ROOT / "problems" / "running_simulation.toml"
 WALKING = ROOT / "problems" / "walking_simulation.toml"
 MANIFEST = T.MANIFEST
+#: The tables every running simulation writes (the one study writer: events, inputs, apex).
+RUNNING_TABLES = ("apex.csv", "inputs.csv", "events.csv")
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:
@@ -64,7 +66,7 @@ def test_the_manifest_lists_every_file_with_size_and_hash(tmp_path):
         "sha256": T.sha256_file(f),
     }
     files = {p.name for p in out.iterdir()} - {MANIFEST}
-    assert set(m["files"]) == files == {"results.json", "events.csv", "trajectory.csv"}
+    assert set(m["files"]) == files == {"results.json", *RUNNING_TABLES, "trajectory.csv"}
     for name, entry in m["files"].items():
         assert entry == {"size": (out / name).stat().st_size, "sha256": T.sha256_file(out / name)}
     assert not (out / T.PARTIAL).exists()
@@ -94,7 +96,8 @@ def test_force_replaces_another_runs_files_and_removes_its_stale_ones(tmp_path):
     # The first run's trajectory.csv is not beside the walking results as if it were theirs.
     assert not (out / "trajectory.csv").exists()
     assert (out / "notes.txt").read_text() == "mine"
-    assert set(json.loads((out / MANIFEST).read_text())["files"]) == {"results.json", "events.csv"}
+    files = set(json.loads((out / MANIFEST).read_text())["files"])
+    assert files == {"results.json", "vlo.csv", "inputs.csv", "events.csv"}
 
 
 def test_a_rerun_of_the_same_problem_replaces_its_files_and_drops_stale_ones(tmp_path):
@@ -105,7 +108,7 @@ def test_a_rerun_of_the_same_problem_replaces_its_files_and_drops_stale_ones(tmp
     f.write_text(no_dense(f.read_text()))
     assert simulate(f, out) == 0
     assert not (out / "trajectory.csv").exists()
-    assert {p.name for p in out.iterdir()} == {"results.json", "events.csv", MANIFEST}
+    assert {p.name for p in out.iterdir()} == {"results.json", *RUNNING_TABLES, MANIFEST}
 
 
 def test_files_slipoc_did_not_write_are_refused_unless_forced(tmp_path, capsys):
@@ -184,13 +187,13 @@ def test_a_full_disk_leaves_the_earlier_results_as_they_were(tmp_path, monkeypat
 
 KILLED_WHILE_PLOTTING = """
 import os, signal, sys
-import slipoc.plotting as plotting
+import matplotlib.figure
 
-def plot_run(run, path, **kw):
+def savefig(self, path, **kw):
     open(path, "wb").close()  # what a kill in the middle of savefig leaves
     os.kill(os.getpid(), signal.SIGKILL)
 
-plotting.plot_run = plot_run
+matplotlib.figure.Figure.savefig = savefig
 from slipoc.cli import main
 from slipoc.codegen.compile import compiler
 sys.exit(main(["simulate", sys.argv[1], "--out", sys.argv[2]]))
@@ -209,7 +212,7 @@ def test_sigkill_while_writing_leaves_the_earlier_run_complete(tmp_path):
         timeout=120,
     )
     assert r.returncode == -9
-    assert snapshot(out) == before  # no 0-byte trajectory.png beside the old results
+    assert snapshot(out) == before  # no 0-byte figure beside the old results
     assert simulate(f, out) == 0  # the killed run's staging does not stand in the way
     assert not (out / T.PARTIAL).exists()
 
@@ -365,14 +368,16 @@ def test_docs_describe_output_folders():
 
 
 def test_the_python_writers_take_a_folder_and_use_the_transaction(tmp_path):
-    from slipoc.output import write_simulation_results as write_results
+    from slipoc.output import write_results
     from slipoc.problem import load
     from slipoc.studies.simulation import simulate as run_simulation
 
-    sim = run_simulation(load(small_running(tmp_path)))
+    problem = load(small_running(tmp_path))
+    sim = run_simulation(problem)
     out = tmp_path / "py"
-    assert write_results(out, sim, plot=False) == ["results.json", "events.csv", "trajectory.csv"]
-    assert write_results(out, sim, plot=False)  # its own folder: a re-run is fine
+    written = write_results(out, problem, sim, 0.1, plot=False)
+    assert written == ["results.json", *RUNNING_TABLES, "trajectory.csv"]
+    assert write_results(out, problem, sim, 0.1, plot=False)  # its own folder: a re-run is fine
     assert T.read_manifest(out)["owner"]["command"] == "simulate"
     with pytest.raises(OutputConflictError):
-        write_results(tmp_path, sim, plot=False)  # holds small.toml, not slipoc's
+        write_results(tmp_path, problem, sim, 0.1, plot=False)  # holds small.toml, not slipoc's

@@ -104,6 +104,12 @@ class StudyOutput:
         Written as ``<name>.png``.
     extra : dict
         Study-specific JSON-able results (grids, summary statistics).
+    stats : dict
+        Counts of the run, added to results.json's ``stats``.
+    run : Run or None
+        A run on the exact model kept whole (a simulation's): its dense samples are
+        written as trajectory.csv and its figure (:func:`slipoc.plotting.plot_run`) as
+        trajectory.png, its offsets place ``results`` in the world frame.
     """
 
     status: str
@@ -117,6 +123,8 @@ class StudyOutput:
     tables: dict = field(default_factory=dict)
     figures: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
+    stats: dict = field(default_factory=dict)
+    run: Any = None
 
     @property
     def ok(self) -> bool:

@@ -7,16 +7,15 @@ registered study types (``running_simulation``, ``walking_simulation``) whose
 problem-file table is ``[simulation]`` instead of ``[study]``: ``slipoc solve
 FILE`` validates and runs them through the same registry as every study
 (``slipoc simulate`` is the same command). :func:`simulate` returns a
-:class:`Simulation`, a :class:`~slipoc.studies.StudyOutput` that keeps the run;
-its files are written by :func:`slipoc.output.write_simulation_results` and its
-terminal table is :func:`slipoc.output.simulation_summary`.
+:class:`~slipoc.studies.StudyOutput` that keeps the run (``run``), written and
+summarised like every study's (:func:`slipoc.output.write_results`,
+:func:`slipoc.output.summary`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from typing import Any, ClassVar
 
 from ..models.inputs import Terrain
@@ -227,25 +226,12 @@ def touchdown_angles(
     return (theta,) * n, neutral
 
 
-@dataclasses.dataclass(kw_only=True)
-class Simulation(StudyOutput):
-    """What :func:`simulate` did: a :class:`~slipoc.studies.StudyOutput` of the run, plus
-    the problem, the model, the run itself and how the touchdown angles were chosen."""
-
-    problem: Any = None  # slipoc.problem.Problem
-    model: Any = None
-    run: Any = None  # slipoc.results.Run
-    touchdown_angles: tuple = ()
-    neutral_angle: float | None = None
-    wall_time: float = 0.0
-
-
 def _per(value: Any, i: int) -> Any:
     """The i-th stride's value of a per-stride option (a scalar, a tuple or None)."""
     return value[i] if isinstance(value, tuple) else value
 
 
-def simulate(problem: Any) -> Simulation:
+def simulate(problem: Any) -> StudyOutput:
     """Run a validated problem's ``[simulation]`` on the exact model.
 
     Raises :class:`~slipoc.ProblemFileError` if the file has no ``[simulation]``
@@ -263,7 +249,6 @@ def simulate(problem: Any) -> Simulation:
     # The facades take the dense sampling step from their integrator settings.
     model.tolerances = dataclasses.replace(model.tolerances, dense_dt=sim.dense_dt)
     angles, neutral = problem.touchdown_angles(model)
-    t0 = time.perf_counter()
     if isinstance(sim, RunningSimulation):
         controls = [
             {
@@ -294,20 +279,24 @@ def simulate(problem: Any) -> Simulation:
             vlo_vertical_speed=sim.vlo_vertical_speed,
             dense=sim.dense,
         )
-    return Simulation(
+    steps = [r.stats.get("steps") for r in run.results]
+    stats = {
+        "n_requested": sim.count,
+        "n_completed": run.n_completed,
+        "neutral_angle": neutral,
+        "integrator_steps": None if None in steps else sum(steps),
+    }
+    kind = "apex" if isinstance(sim, RunningSimulation) else "vlo"
+    return StudyOutput(
         run.status,
         run.reason,
-        "apex" if isinstance(sim, RunningSimulation) else "vlo",
+        kind,
         run.events,
         run.inputs,
         None,
         run.results,
-        problem=problem,
-        model=model,
+        stats=stats,
         run=run,
-        touchdown_angles=angles,
-        neutral_angle=neutral,
-        wall_time=time.perf_counter() - t0,
     )
 
 
@@ -326,7 +315,6 @@ __all__ = [
     "NeutralOffset",
     "RunningSimulation",
     "WalkingSimulation",
-    "Simulation",
     "simulate",
     "touchdown_angles",
 ]
