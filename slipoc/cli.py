@@ -4,6 +4,7 @@
 
     slipoc --version
     slipoc solve FILE [--out DIR] [--no-plot] [--small] [--quiet] [--force]
+                      [--scheduler ADDRESS]
     slipoc simulate FILE ...        (the same command, kept as an alias)
     slipoc codegen ...              (slipoc.export.command)
 
@@ -55,6 +56,23 @@ def _out_folder(args: argparse.Namespace, problem: Problem) -> str:
     return str(Path("out") / Path(args.file).stem)
 
 
+#: A Dask scheduler address, as slipoc.sim.sweep_dask connects to it: tcp, tls, ws, wss or
+#: ucx with host:port, or an in-process inproc:// address.
+_SCHEDULER = re.compile(
+    r"(?:(?:tcp|tls|wss?|ucx)://(?:\[[0-9a-fA-F:.]+\]|[^\s:/\[\]]+):\d{1,5}|inproc://\S+)"
+)
+
+
+def _scheduler_address(text: str) -> str:
+    """``--scheduler``'s argument, refused as a usage error (exit code 2) if malformed."""
+    if not _SCHEDULER.fullmatch(text):
+        raise argparse.ArgumentTypeError(
+            f"not a Dask scheduler address: {text!r} (expected tcp://host:port, tls://host:port, "
+            "ws://, wss://, ucx://host:port or inproc://...)"
+        )
+    return text
+
+
 def _one_line(err: BaseException) -> str:
     return re.sub(r"\s*\n\s*", " ", str(err)).strip() or type(err).__name__
 
@@ -90,6 +108,8 @@ def _run(args: argparse.Namespace, work: Callable[[Problem, OutputTransaction], 
     tx = None
     try:
         problem = load(args.file)
+        if getattr(args, "scheduler", None) is not None:
+            problem = problem.with_option("scheduler", args.scheduler, "--scheduler")
         tx = OutputTransaction(_out_folder(args, problem), problem_owner(problem), force=args.force)
         tx.open()
         written, text, ok = work(problem, tx)
@@ -143,6 +163,13 @@ def _add_run_parser(sub: Any, name: str, help_text: str) -> None:
     )
     v.add_argument("--quiet", action="store_true", help="no progress bar")
     v.add_argument("--force", action="store_true", help=_FORCE_HELP)
+    v.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        type=_scheduler_address,
+        help="run a sweeping study's grid on the Dask cluster at ADDRESS (tcp://host:8786); "
+        "overrides the file's [study] scheduler",
+    )
     v.set_defaults(func=_cmd_solve)
 
 

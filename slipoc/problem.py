@@ -43,7 +43,7 @@ import re
 import stat
 import tomllib
 from collections.abc import Callable
-from dataclasses import Field, dataclass
+from dataclasses import Field, dataclass, fields, replace
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from . import studies
@@ -390,6 +390,27 @@ class Problem(Schema):
             return touchdown_angles(self.simulation, model or self.model.build())
         except OptionError as e:
             raise self.error(("simulation", *e.parts), e.bare) from None
+
+    def with_option(self, key: str, value: Any, flag: str) -> Problem:
+        """This problem with its study's option ``key`` set to ``value``: a command-line
+        ``flag`` that overrides the file's key (and is echoed in results.json as the key
+        is). A study without the key, or a value it refuses, is a ProblemFileError."""
+        spec = self.spec()
+        table = "study" if self.study is not None else "simulation"
+        if key not in {f.name for f in fields(spec.options)}:
+            raise self.error(
+                (table, "type") if self.study is not None else (table,),
+                f"{flag} sets [study] {key}, which study {json.dumps(spec.type)} does not "
+                f"have (only the studies that run their grid on a Dask cluster do)",
+            )
+        try:
+            options = replace(spec.options, **{key: value})
+        except OptionError as e:
+            raise self.error((table, *e.parts), f"{flag}: {e.bare}") from None
+        problem = replace(self, study=StudySpec(spec.type, options))
+        object.__setattr__(problem, "file", self.file)
+        object.__setattr__(problem, "_lines", self._lines)
+        return problem
 
     def to_toml(self) -> str:
         """The problem as TOML text that :func:`loads` reads back to an equal Problem."""

@@ -1,0 +1,96 @@
+"""``slipoc solve FILE --scheduler ADDRESS`` (issue 15, item 2): a sweeping study's grid on a
+Dask cluster, the flag overriding the file's ``[study] scheduler`` key.
+
+A malformed address and a study without the key are usage errors (exit code 2, one line on
+stderr, nothing written); a good address reaches the sweep, which runs on the cluster and
+gives the local run's results, and results.json echoes it as it echoes the key.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from slipoc.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+#: A region of attraction of 6 apexes: seconds on one worker.
+ROA = (ROOT / "problems" / "viability_roa.toml").read_text(encoding="utf-8")
+ROA = (
+    ROA.replace("n = 18", "n = 3")
+    .replace("n = 14", "n = 2")
+    .replace("n_strides = 8", "n_strides = 3")
+)
+
+
+def _problem(tmp_path: Path, text: str = ROA) -> Path:
+    f = tmp_path / "roa.toml"
+    f.write_text(text, encoding="utf-8")
+    return f
+
+
+@pytest.mark.parametrize(
+    "address",
+    ["localhost:8786", "tcp://localhost", "tcp://host:port", "http://host:8786", "", "tcp:// :1"],
+)
+def test_a_malformed_address_is_a_usage_error_and_writes_nothing(tmp_path, capsys, address):
+    out = tmp_path / "out"
+    code = main(["solve", str(_problem(tmp_path)), "--out", str(out), "--scheduler", address])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "--scheduler" in err and "not a Dask scheduler address" in err
+    assert "Traceback" not in err
+    assert not out.exists()
+
+
+def test_a_study_without_a_sweep_on_a_cluster_refuses_the_flag(tmp_path, capsys):
+    out = tmp_path / "out"
+    deadbeat = ROOT / "problems" / "running_deadbeat.toml"
+    code = main(["solve", str(deadbeat), "--out", str(out), "--scheduler", "tcp://127.0.0.1:8786"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert '--scheduler sets [study] scheduler, which study "deadbeat" does not have' in err
+    assert "running_deadbeat.toml:" in err  # at the line of [study] type
+    assert not out.exists()
+
+
+def test_a_simulation_refuses_the_flag(tmp_path, capsys):
+    out = tmp_path / "out"
+    sim = ROOT / "problems" / "running_simulation.toml"
+    assert main(["solve", str(sim), "--out", str(out), "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert '"running_simulation" does not have' in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_good_address_runs_the_sweep_on_the_cluster(tmp_path, monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    import slipoc.sim.sweep_dask as sd
+
+    local = tmp_path / "local"
+    f = _problem(tmp_path)
+    assert main(["solve", str(f), "--out", str(local), "--small", "--quiet", "--no-plot"]) == 0
+    calls = []
+    real = sd.compute_on_dask
+
+    def spy(scheduler, *args, **kw):
+        calls.append(scheduler)
+        return real(scheduler, *args, **kw)
+
+    monkeypatch.setattr(sd, "compute_on_dask", spy)
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
+        address = cluster.scheduler_address
+        out = tmp_path / "dask"
+        args = ["solve", str(f), "--out", str(out), "--small", "--quiet", "--no-plot"]
+        assert main([*args, "--scheduler", address]) == 0
+    assert calls == [address]  # the flag reached the sweep
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["problem"]["study"]["scheduler"] == address  # echoed as the key is
+    mine = json.loads((local / "results.json").read_text())
+    assert mine["problem"]["study"]["scheduler"] is None
+    assert doc["extra"] == mine["extra"] and doc["status"] == mine["status"] == "ok"
+    assert (out / "roa.csv").read_text() == (local / "roa.csv").read_text()
