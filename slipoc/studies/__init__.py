@@ -18,7 +18,8 @@ function: the runs of its cases are library functions (``slipoc.control``,
 ``slipoc.analysis``, ...), its figures :mod:`slipoc.figures`', and what every
 study does is here: :func:`axis` (a grid-axis option), :func:`run_sweep` (a grid
 on all cores, resumable), :func:`replayed_output` (an OCP and its replay on the
-exact model), :func:`trajectory_figure` and :func:`median`.
+exact model), :func:`trajectory_figure` and :func:`median`. A run function registers
+its study type with the decorator :func:`study`.
 
 What an options dataclass must refuse, before anything runs: every count is a
 ``Count``, every ``[lower, upper]`` pair a ``Range`` (or two keys tied by
@@ -274,6 +275,21 @@ def register(study: StudyType) -> StudyType:
     """Add a study type (called by the study modules at import)."""
     _REGISTRY[study.name] = study
     return study
+
+
+def study(
+    name: str, models: tuple[str, ...], options: type[Schema], *, resumable: bool = True
+) -> Callable[[Callable[[StudyContext], StudyOutput]], Callable[[StudyContext], StudyOutput]]:
+    """Register the decorated run function as the study type ``name`` of ``models`` with
+    the options class ``options``; the first paragraph of its docstring is the summary."""
+
+    def wrap(run: Callable[[StudyContext], StudyOutput]) -> Callable[[StudyContext], StudyOutput]:
+        summary = (run.__doc__ or "").strip().split("\n\n")[0]
+        summary = " ".join(summary.split()).rstrip(".")
+        register(StudyType(name, models, options, run, summary, resumable=resumable))
+        return run
+
+    return wrap
 
 
 def load_all() -> dict[str, StudyType]:

@@ -46,7 +46,7 @@ from ..options import (
     field_of,
     param,
 )
-from . import StudyContext, StudyOutput, StudyType, register
+from . import StudyContext, StudyOutput, study
 from .flat import FlatNoiseOptions
 from .running import ApexTarget
 
@@ -152,8 +152,13 @@ def _row(name: str, run: int, cl: ClosedLoopRun, settle: int) -> dict[str, Any]:
     }
 
 
+@study("receding_horizon", ("slip",), RecedingHorizonStudy, resumable=False)
 def run_receding_horizon(ctx: StudyContext) -> StudyOutput:
-    """Receding horizon and deadbeat on the same disturbed runs of the exact model."""
+    """receding-horizon control (N-stride map OCP at every apex) vs deadbeat on the exact
+    model.
+
+    Both on the same disturbed runs of the exact model.
+    """
     o, leg = ctx.options, ctx.model
     n = min(o.n_strides, 6) if ctx.small else o.n_strides
     runs = 1 if ctx.small else o.runs
@@ -243,15 +248,3 @@ def run_receding_horizon(ctx: StudyContext) -> StudyOutput:
         figs,
         {"comparison": comparison, "decisions": decisions},
     )
-
-
-register(
-    StudyType(
-        "receding_horizon",
-        ("slip",),
-        RecedingHorizonStudy,
-        run_receding_horizon,
-        "receding-horizon control (N-stride map OCP at every apex) vs deadbeat on the exact model",
-        resumable=False,
-    )
-)

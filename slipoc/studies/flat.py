@@ -40,7 +40,7 @@ from ..ocp.flat_qp import FlatQPOptions
 from ..options import Count, Flag, Number, Schema, documented, field_of, param
 from ..results import EventState
 from ..sim.sweep import grid
-from . import StudyContext, StudyOutput, StudyType, register, run_sweep
+from . import StudyContext, StudyOutput, run_sweep, study
 
 _POS = Number(0.0, low_open=True)
 
@@ -169,8 +169,12 @@ def _output(apex: Sequence[Mapping[str, float]], target: Sequence[float], **kw: 
     return StudyOutput(kind="apex", events=_events(apex), target=target_row, **kw)
 
 
+@study("flat_run", ("actuated",), FlatRunOptions)
 def run_flat_run(ctx: StudyContext) -> StudyOutput:
-    """Chen 2020 Fig. 6: CoM paths and speeds of both controllers from one apex."""
+    """Chen 2020 Fig. 6: flat-QP control vs linearised deadbeat from one apex.
+
+    Chen 2020 Fig. 6: CoM paths and speeds of both controllers from one apex.
+    """
     o, model = ctx.options, ctx.model
     n = min(o.n_strides, 4) if ctx.small else o.n_strides
     target = (o.target_height, o.target_speed)
@@ -208,8 +212,12 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
     )
 
 
+@study("flat_roa", ("actuated",), FlatRoAOptions)
 def run_flat_roa(ctx: StudyContext) -> StudyOutput:
-    """Chen 2020 Figs. 4-5 over a grid of initial apexes."""
+    """Chen 2020 Figs. 4-5: regions of attraction and accumulated apex error.
+
+    Chen 2020 Figs. 4-5 over a grid of initial apexes.
+    """
     o, model = ctx.options, ctx.model
     nh, nv, n = (4, 4, min(o.n_strides, 4)) if ctx.small else (o.n_heights, o.n_speeds, o.n_strides)
     hs = np.linspace(o.height_min, o.height_max, nh)
@@ -240,8 +248,12 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     )
 
 
+@study("flat_noise", ("actuated",), FlatNoiseOptions)
 def run_flat_noise(ctx: StudyContext) -> StudyOutput:
-    """Chen 2020 Fig. 7: apex statistics under measurement noise, TD/TO vs re-planning."""
+    """Chen 2020 Fig. 7: measurement noise, TD/TO planning vs 20 Hz re-planning.
+
+    Chen 2020 Fig. 7: apex statistics under measurement noise, TD/TO vs re-planning.
+    """
     o, model = ctx.options, ctx.model
     if ctx.small:
         levels, seeds, n = np.array([o.noise_min, o.noise_max]), 1, min(o.n_strides, 4)
@@ -268,26 +280,3 @@ def run_flat_noise(ctx: StudyContext) -> StudyOutput:
             "seeds": seeds,
         },
     )
-
-
-for _name, _opts, _fn, _summary in (
-    (
-        "flat_run",
-        FlatRunOptions,
-        run_flat_run,
-        "Chen 2020 Fig. 6: flat-QP control vs linearised deadbeat from one apex",
-    ),
-    (
-        "flat_roa",
-        FlatRoAOptions,
-        run_flat_roa,
-        "Chen 2020 Figs. 4-5: regions of attraction and accumulated apex error",
-    ),
-    (
-        "flat_noise",
-        FlatNoiseOptions,
-        run_flat_noise,
-        "Chen 2020 Fig. 7: measurement noise, TD/TO planning vs 20 Hz re-planning",
-    ),
-):
-    register(StudyType(_name, ("actuated",), _opts, _fn, _summary))

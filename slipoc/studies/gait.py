@@ -27,7 +27,7 @@ import numpy as np
 from ..figures.gait import footholds_figure
 from ..ocp.gait.spec import GaitStudy, build
 from ..options import OptionError, Refusals, documented
-from . import StudyContext, StudyOutput, StudyType, register, replayed_output
+from . import StudyContext, StudyOutput, replayed_output, study
 
 #: ``--small`` (CI, notebooks): at most this many integrator steps per exact phase,
 #: and this many stone assignments tried with ``stones = "auto"``.
@@ -84,7 +84,9 @@ def _footholds(sol: Any, run: Any, leg: Any, walking: bool) -> list[dict[str, An
     return rows
 
 
+@study("gait_ocp", ("slip", "bslip"), GaitOCPStudy, resumable=False)
 def _run(ctx: StudyContext) -> StudyOutput:
+    """composable gait OCP: catalog costs and constraints, terrain, stones (slipoc.ocp.gait)."""
     o: GaitOCPStudy = _small(ctx.options) if ctx.small else ctx.options
     leg = ctx.model
     walking = type(leg).__name__ == "BSLIP"
@@ -109,16 +111,5 @@ def _run(ctx: StudyContext) -> StudyOutput:
     out.figures["footholds"] = footholds_figure(sol, out.extra["replay_apex"], feet, obstacles)
     return out
 
-
-register(
-    StudyType(
-        "gait_ocp",
-        ("slip", "bslip"),
-        GaitOCPStudy,
-        _run,
-        "composable gait OCP: catalog costs and constraints, terrain, stones (slipoc.ocp.gait)",
-        resumable=False,
-    )
-)
 
 __all__ = ["GaitOCPStudy"]

@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import options as opt
 from ..slip import SLIP
-from . import StudyContext, StudyOutput, StudyType, axis, register
+from . import StudyContext, StudyOutput, axis, study
 
 _POS = opt.Number(0.0, low_open=True)
 METHODS = SLIP.METHODS  # the running facade's stride methods
@@ -101,7 +101,9 @@ def _start(ctx: StudyContext) -> tuple[Any, Any]:
     return rm, best
 
 
+@study("periodic_gait", ("slip",), PeriodicGaitStudy)
 def _run_periodic_gait(ctx: StudyContext) -> StudyOutput:
+    """the inputs that make an apex periodic, and its Floquet multipliers."""
     o, leg = ctx.options, ctx.model
     t0 = time.perf_counter()
     rm, fp = _start(ctx)
@@ -208,7 +210,9 @@ def branch_rows(branches: Sequence[Any]) -> list[dict[str, Any]]:
     return rows
 
 
+@study("gait_family", ("slip",), GaitFamilyStudy)
 def _run_family(ctx: StudyContext) -> StudyOutput:
+    """a periodic gait continued along a parameter: folds, stability changes."""
     from ..analysis.continuation import plot_branches
 
     t0 = time.perf_counter()
@@ -305,7 +309,9 @@ def region_summary(region: Any) -> list[dict[str, Any]]:
     return out
 
 
+@study("stable_region", ("slip",), StableRegionStudy)
 def _run_region(ctx: StudyContext) -> StudyOutput:
+    """Seyfarth 2002: the self-stable region in (angle of attack, stiffness)."""
     from ..analysis.region import brute_force_stable, stable_region
 
     o, leg = ctx.options, ctx.model
@@ -355,34 +361,6 @@ def _run_region(ctx: StudyContext) -> StudyOutput:
         extra={"summary": summary, "small": ctx.small, "energy": o.energy},
     )
 
-
-register(
-    StudyType(
-        "periodic_gait",
-        ("slip",),
-        PeriodicGaitStudy,
-        _run_periodic_gait,
-        "the inputs that make an apex periodic, and its Floquet multipliers",
-    )
-)
-register(
-    StudyType(
-        "gait_family",
-        ("slip",),
-        GaitFamilyStudy,
-        _run_family,
-        "a periodic gait continued along a parameter: folds, stability changes",
-    )
-)
-register(
-    StudyType(
-        "stable_region",
-        ("slip",),
-        StableRegionStudy,
-        _run_region,
-        "Seyfarth 2002: the self-stable region in (angle of attack, stiffness)",
-    )
-)
 
 __all__ = [
     "PeriodicGaitStudy",

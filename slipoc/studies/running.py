@@ -57,13 +57,12 @@ from ..options import (
 from . import (
     StudyContext,
     StudyOutput,
-    StudyType,
     Sweeping,
     axis,
     median,
-    register,
     replayed_output,
     run_sweep,
+    study,
     trajectory_figure,
 )
 
@@ -138,7 +137,9 @@ class DeadbeatStudy(DeadbeatOptions):
         yield from _common_checks(self, self.n_strides, model)
 
 
+@study("deadbeat", ("slip",), DeadbeatStudy)
 def _run_deadbeat(ctx: StudyContext) -> StudyOutput:
+    """deadbeat apex control on a return map, run on the exact model."""
     from ..control import DeadbeatController
 
     o, leg = ctx.options, ctx.model
@@ -187,7 +188,9 @@ class OCPStudy(RunningOCPOptions):
         yield from _common_checks(self, self.N, model)
 
 
+@study("running_ocp", ("slip",), OCPStudy)
 def _run_ocp(ctx: StudyContext) -> StudyOutput:
+    """N-stride multiple-shooting OCP (analytic map or exact phases)."""
     from ..ocp import RunningOCP
 
     o, leg = ctx.options, ctx.model
@@ -232,7 +235,9 @@ class WalkingOCPStudy(WalkingOCPOptions):
             yield ("target", *parts), message
 
 
+@study("walking_ocp", ("bslip",), WalkingOCPStudy)
 def _run_walking_ocp(ctx: StudyContext) -> StudyOutput:
+    """N-step walking OCP on the exact B-SLIP phases (Shahbazi 2017 model)."""
     o = ctx.options.resolved(ctx.model)
     ocp = WalkingOCP(
         ctx.model,
@@ -314,7 +319,9 @@ def damping_cases(o: DampingStudy, small: bool) -> dict[str, Any]:
     return grid(**axes)
 
 
+@study("deadbeat_damping", ("slip",), DampingStudy)
 def _run_damping(ctx: StudyContext) -> StudyOutput:
+    """Ankarali 2010 Fig. 3: steady-state tracking error against damping."""
     import time
 
     o, leg = ctx.options, ctx.model
@@ -355,43 +362,6 @@ def _run_damping(ctx: StudyContext) -> StudyOutput:
         {"summary": rows, "small": ctx.small},
     )
 
-
-register(
-    StudyType(
-        "deadbeat",
-        ("slip",),
-        DeadbeatStudy,
-        _run_deadbeat,
-        "deadbeat apex control on a return map, run on the exact model",
-    )
-)
-register(
-    StudyType(
-        "running_ocp",
-        ("slip",),
-        OCPStudy,
-        _run_ocp,
-        "N-stride multiple-shooting OCP (analytic map or exact phases)",
-    )
-)
-register(
-    StudyType(
-        "walking_ocp",
-        ("bslip",),
-        WalkingOCPStudy,
-        _run_walking_ocp,
-        "N-step walking OCP on the exact B-SLIP phases (Shahbazi 2017 model)",
-    )
-)
-register(
-    StudyType(
-        "deadbeat_damping",
-        ("slip",),
-        DampingStudy,
-        _run_damping,
-        "Ankarali 2010 Fig. 3: steady-state tracking error against damping",
-    )
-)
 
 __all__ = [
     "DeadbeatStudy",

@@ -71,7 +71,7 @@ from ..options import (
     rule_of,
 )
 from ..sim.sweep import grid
-from . import StudyContext, StudyOutput, StudyType, Sweeping, axis, median, register, run_sweep
+from . import StudyContext, StudyOutput, Sweeping, axis, median, run_sweep, study
 
 _POS = Number(0.0, low_open=True)
 _RATIO = Number(0.0, 0.7)
@@ -314,7 +314,9 @@ def _output(
     )
 
 
+@study("walking_touchdown_policy", ("bslip",), TouchdownPolicyStudy)
 def _run_fig9(ctx: StudyContext) -> StudyOutput:
+    """Shahbazi 2017 Fig. 9: touchdown-angle policy (61) against constant angles."""
     o, model = ctx.options, ctx.model
     cases, constants, levels = _cases(o, model, ctx.small)
     ax = o.constant_angles
@@ -374,7 +376,9 @@ def _run_fig9(ctx: StudyContext) -> StudyOutput:
     )
 
 
+@study("walking_energy_regulation", ("bslip",), EnergyRegulationStudy)
 def _run_fig10(ctx: StudyContext) -> StudyOutput:
+    """Shahbazi 2017 Fig. 10: energy-regulating stiffness update (63)."""
     o, model = ctx.options, ctx.model
     ratios = tuple(o.damping_ratios)[1::2] if ctx.small else tuple(o.damping_ratios)
     cases, constants, levels = _cases(o, model, ctx.small, xi0=ratios)
@@ -431,24 +435,5 @@ def _run_fig10(ctx: StudyContext) -> StudyOutput:
         extra=summary,
     )
 
-
-register(
-    StudyType(
-        "walking_touchdown_policy",
-        ("bslip",),
-        TouchdownPolicyStudy,
-        _run_fig9,
-        "Shahbazi 2017 Fig. 9: touchdown-angle policy (61) against constant angles",
-    )
-)
-register(
-    StudyType(
-        "walking_energy_regulation",
-        ("bslip",),
-        EnergyRegulationStudy,
-        _run_fig10,
-        "Shahbazi 2017 Fig. 10: energy-regulating stiffness update (63)",
-    )
-)
 
 __all__ = ["TouchdownPolicyStudy", "EnergyRegulationStudy", "ExamplePoint"]
