@@ -64,9 +64,12 @@ def _touchdown(low: float) -> AnyOf:
 class _Simulation(Schema):
     """What both simulation tables declare: the dense samples, and one value per stride."""
 
-    #: The count field (``n_strides`` or ``n_steps``) and the per-stride fields.
+    #: The count field (``n_strides`` or ``n_steps``), the per-stride fields, the event
+    #: sequence (``apex`` or ``vlo``) and the lowest touchdown angle (open).
     _count: ClassVar[str] = ""
     _per_stride: ClassVar[tuple[str, ...]] = ()
+    _sequence: ClassVar[str] = "apex"
+    _lowest: ClassVar[float] = -_HALF_PI
 
     dense: bool = param(
         "Record dense samples (trajectory.csv and the force panel of the plot).", Flag(), True
@@ -85,6 +88,22 @@ class _Simulation(Schema):
     def count(self) -> int:
         """The number of strides or steps to simulate."""
         return int(getattr(self, self._count))
+
+    def start(self) -> tuple[float, float, dict[str, Any]]:
+        """The initial height and speed, and the simulator's other keywords."""
+        raise NotImplementedError
+
+    def neutral(self, model: Any) -> tuple[float, str]:
+        """The neutral touchdown angle at the initial state on ``model``, and that state."""
+        raise NotImplementedError
+
+    def controls(self, angles: tuple[float, ...]) -> list[dict[str, Any]]:
+        """The per-stride inputs of the simulator: each angle with the other fields' values."""
+        keys = [k for k in self._per_stride if k not in ("touchdown_angle", "terrain")]
+        return [
+            {"touchdown_angle": a, **{k: _per(getattr(self, k), i) for k in keys}}
+            for i, a in enumerate(angles)
+        ]
 
     def _cross(self) -> Refusals:
         n, unit = self.count, "stride" if self._count == "n_strides" else "step"
@@ -147,6 +166,16 @@ class RunningSimulation(_Simulation):
     def check_model(self, model: Any) -> Refusals:
         return self._lengths(model, "liftoff_length")
 
+    def start(self) -> tuple[float, float, dict[str, Any]]:
+        return self.apex_height, self.apex_speed, {"terrain": self.terrain}
+
+    def neutral(self, model: Any) -> tuple[float, str]:
+        hg = self.terrain[0] if self.terrain else 0.0
+        where = (
+            f"apex height {self.apex_height:g} m (ground {hg:g} m), speed {self.apex_speed:g} m/s"
+        )
+        return model.neutral_angle(self.apex_height, self.apex_speed, hg), where
+
 
 @documented
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -155,6 +184,8 @@ class WalkingSimulation(_Simulation):
 
     _count = "n_steps"
     _per_stride = ("touchdown_angle", "stiffness_update")
+    _sequence = "vlo"
+    _lowest = 0.0
 
     vlo_height: float = param(
         "Height of the mass at the initial VLO (the stance leg vertical), in (0.05 l0, l0].",
@@ -185,6 +216,13 @@ class WalkingSimulation(_Simulation):
     def check_model(self, model: Any) -> Refusals:
         return self._lengths(model, "vlo_height")
 
+    def start(self) -> tuple[float, float, dict[str, Any]]:
+        return self.vlo_height, self.vlo_speed, {"vlo_vertical_speed": self.vlo_vertical_speed}
+
+    def neutral(self, model: Any) -> tuple[float, str]:
+        where = f"VLO height {self.vlo_height:g} m, speed {self.vlo_speed:g} m/s"
+        return model.neutral_angle(self.vlo_height, self.vlo_speed), where
+
 
 def touchdown_angles(
     sim: RunningSimulation | WalkingSimulation, model: Any
@@ -201,22 +239,14 @@ def touchdown_angles(
         return ta, None
     if isinstance(ta, float):
         return (ta,) * n, None
-    running = isinstance(sim, RunningSimulation)
-    if isinstance(sim, RunningSimulation):
-        hg = sim.terrain[0] if sim.terrain else 0.0
-        neutral = model.neutral_angle(sim.apex_height, sim.apex_speed, hg)
-        where = f"apex height {sim.apex_height:g} m (ground {hg:g} m), speed {sim.apex_speed:g} m/s"
-    else:
-        assert isinstance(sim, WalkingSimulation)
-        neutral = model.neutral_angle(sim.vlo_height, sim.vlo_speed)
-        where = f"VLO height {sim.vlo_height:g} m, speed {sim.vlo_speed:g} m/s"
+    neutral, where = sim.neutral(model)
     if not math.isfinite(neutral):
         raise OptionError(
             f"no neutral touchdown angle exists at {where}; give the angle as a number",
             ("touchdown_angle",),
         )
     theta = neutral + (ta.neutral_offset if isinstance(ta, NeutralOffset) else 0.0)
-    low = -_HALF_PI if running else 0.0
+    low = sim._lowest
     if not low < theta < _HALF_PI:
         raise OptionError(
             f"out of range: the neutral angle {neutral:.6g} plus the offset "
@@ -249,36 +279,8 @@ def simulate(problem: Any) -> StudyOutput:
     # The facades take the dense sampling step from their integrator settings.
     model.tolerances = dataclasses.replace(model.tolerances, dense_dt=sim.dense_dt)
     angles, neutral = problem.touchdown_angles(model)
-    if isinstance(sim, RunningSimulation):
-        controls = [
-            {
-                "touchdown_angle": a,
-                "decompression_stiffness": _per(sim.decompression_stiffness, i),
-                "liftoff_length": _per(sim.liftoff_length, i),
-            }
-            for i, a in enumerate(angles)
-        ]
-        run = model.simulate(
-            sim.n_strides,
-            sim.apex_height,
-            sim.apex_speed,
-            controls,
-            terrain=sim.terrain,
-            dense=sim.dense,
-        )
-    else:
-        controls = [
-            {"touchdown_angle": a, "stiffness_update": _per(sim.stiffness_update, i)}
-            for i, a in enumerate(angles)
-        ]
-        run = model.simulate(
-            sim.n_steps,
-            sim.vlo_height,
-            sim.vlo_speed,
-            controls,
-            vlo_vertical_speed=sim.vlo_vertical_speed,
-            dense=sim.dense,
-        )
+    y, v, kw = sim.start()
+    run = model.simulate(sim.count, y, v, sim.controls(angles), dense=sim.dense, **kw)
     steps = [r.stats.get("steps") for r in run.results]
     stats = {
         "n_requested": sim.count,
@@ -286,11 +288,10 @@ def simulate(problem: Any) -> StudyOutput:
         "neutral_angle": neutral,
         "integrator_steps": None if None in steps else sum(steps),
     }
-    kind = "apex" if isinstance(sim, RunningSimulation) else "vlo"
     return StudyOutput(
         run.status,
         run.reason,
-        kind,
+        sim._sequence,
         run.events,
         run.inputs,
         None,
