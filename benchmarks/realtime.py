@@ -21,6 +21,11 @@ run; absolute times are context. Rows (more follow as controllers become Functio
   (passive reference + interior-point QP) against StanceQP.plan with clarabel on Chen 2020's
   touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %, re-plan inputs); max coefficient
   difference.
+* flight touchdown-angle optimisation (Chen 2020 (18)-(19)): the graph of
+  slipoc.control.flight_function (22 stance-QP graphs: a 10-angle scan and 12
+  golden-section steps) against FlightPlanner.plan (the scan and scipy's bounded Brent
+  around clarabel QPs) on apex flight states; max touchdown-angle difference [rad] and
+  status agreement.
 """
 
 from __future__ import annotations
@@ -184,11 +189,11 @@ def regulator_row(n: int) -> dict:
 
 
 def stance_qp_row(n: int) -> dict:
-    from slipoc.control.flat import SEED003, chen2020_touchdown, desired_takeoff
+    from slipoc.control.flat import CHEN2020, chen2020_touchdown, desired_takeoff
     from slipoc.ocp.flat_qp import StanceQP
     from slipoc.ocp.flat_qp_function import flat_qp_function
 
-    c = SEED003
+    c = CHEN2020
     p = (c["m"], c["k"], c["l0"], c["g"])
     target = desired_takeoff(*p, *c["target_apex"])[0]
     python = StanceQP(p, target)
@@ -219,6 +224,47 @@ def stance_qp_row(n: int) -> dict:
     )
 
 
+def flight_row(n: int) -> dict:
+    """Chen 2020 (18)-(19): slipoc.control.flight_function (a scan and golden-section steps,
+    each a stance QP graph) compiled to C, against FlightPlanner.plan (a scan and scipy's
+    bounded Brent, each a clarabel QP), on apex flight states near the 4.5 m/s hop."""
+    from slipoc.control.flat import CHEN2020, desired_takeoff
+    from slipoc.control.flight import FlightPlanner
+    from slipoc.control.flight_function import flight_function
+    from slipoc.ocp.flat_qp import StanceQP
+
+    c = CHEN2020
+    p = (c["m"], c["k"], c["l0"], c["g"])
+    target = desired_takeoff(*p, *c["target_apex"])[0]
+    qp = StanceQP(p, target)
+    python = FlightPlanner(qp)
+    c_path = FastCall(compile_function(flight_function(qp)))
+    rng = np.random.default_rng(11)
+    t_py, t_c, diff, same = [], [], 0.0, 0
+    for _ in range(n):
+        y, v = 1.02 * rng.uniform(0.95, 1.05), 4.5 * rng.uniform(0.9, 1.1)
+        xf = np.array([0.0, v, y, 0.0, math.pi / 2 - 0.5 + rng.uniform(-0.1, 0.1)])
+        t0 = time.perf_counter()
+        plan = python.plan(xf)
+        t_py.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        out = c_path(xf, p, target)
+        t_c.append(time.perf_counter() - t0)
+        ok_c = int(np.array(out[4]).ravel()[0]) == STATUS_CODES["ok"]
+        if plan.ok and ok_c:
+            diff = max(diff, abs(float(np.array(out[0]).ravel()[0]) - plan.theta_f))
+        same += ok_c == plan.ok
+    return _row(
+        "flight touchdown angle",
+        n,
+        t_py,
+        t_c,
+        diff,
+        same / n,
+        "p99 >= 10x faster than the Python path",
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="200 decisions instead of 2000")
@@ -227,6 +273,7 @@ def main() -> None:
     n = 200 if args.quick else 2000
     rows = [deadbeat_row(m, n) for m in ("damped", "geyer")]
     rows += [policy_row(n // 10), regulator_row(n // 2), stance_qp_row(n // 2)]
+    rows += [flight_row(n // 20)]
     print(
         f"{'decision':<26}{'Python median':>15}{'C median':>11}{'ratio':>8}"
         f"{'Python p99':>12}{'C p99':>9}{'ratio':>8}{'max du':>10}"
