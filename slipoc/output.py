@@ -402,6 +402,13 @@ def _study_files(
         for name, fig in figures.items():
             fig.savefig(tx.path(f"{name}.png"), dpi=120)
             written.append(f"{name}.png")
+    anim = problem.output.animation
+    if anim is not None and output.run is not None and output.run.results:
+        from .animation import animate  # matplotlib on demand
+
+        name = f"animation.{anim}"
+        animate(output.run, tx.path(name), title=Path(problem.file).name if problem.file else "")
+        written.append(name)
     return written
 
 

@@ -40,6 +40,7 @@ import json
 import math
 import os
 import re
+import shutil
 import stat
 import tomllib
 from collections.abc import Callable
@@ -232,6 +233,13 @@ class OutputSpec(Schema):
         "Write the figures, *.png (the command's --no-plot overrides it).", Flag(), True
     )
     csv: bool = param("Write the CSV tables (events.csv, trajectory.csv, ...).", Flag(), True)
+    animation: str | None = param(
+        'Also write an animation of the run on the exact model: "gif" (animation.gif, through '
+        'Pillow) or "mp4" (animation.mp4, needs ffmpeg); the [simulation] files only (the '
+        "studies that keep their dense run). Absent: none.",
+        Text(("gif", "mp4")),
+        None,
+    )
 
 
 @dataclass(frozen=True)
@@ -367,6 +375,14 @@ class Problem(Schema):
         check = getattr(spec.options, "check_model", None)
         for parts, message in check(self.model) if check else ():
             yield (table, *parts), message
+        if self.output.animation is not None and table != "simulation":
+            # Refused here, at load: a study that ran for minutes must not fail at its end.
+            yield (
+                ("output", "animation"),
+                "an animation of a [simulation] only (a [study] keeps no dense run to animate)",
+            )
+        if self.output.animation == "mp4" and shutil.which("ffmpeg") is None:
+            yield ("output", "animation"), '"gif": "mp4" needs ffmpeg on the PATH'
 
     @property
     def running(self) -> bool:
