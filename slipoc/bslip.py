@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -34,10 +35,10 @@ from .validation import (
 
 def is_count(n: object) -> bool:
     """An integer >= 1 (a Python or numpy integer, not a bool)."""
-    return not isinstance(n, bool) and isinstance(n, (int, np.integer)) and n >= 1
+    return not isinstance(n, bool) and isinstance(n, (int, np.integer)) and bool(n >= 1)
 
 
-def _sequence(name: str, value, n: int, allowed: str) -> list:
+def _sequence(name: str, value: Any, n: int, allowed: str) -> list[Any]:
     """``value`` as a list of ``n`` entries (a tuple, list or 1-d array), else raise."""
     if isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.ndim == 1):
         if len(value) == n:
@@ -139,10 +140,12 @@ class BSLIP(SpringLeg):
             )
         return e
 
-    def _kw(self):
+    def _kw(self) -> dict[str, Any]:
         return dict(collapse_length=self.collapse_length, tolerances=self.tolerances)
 
-    def _check_vlo(self, vlo_height, vlo_speed, vlo_vertical_speed):
+    def _check_vlo(
+        self, vlo_height: float, vlo_speed: float, vlo_vertical_speed: float
+    ) -> tuple[float, float, float]:
         return (
             check_real("vlo_height", vlo_height, self.collapse_length, self.l0, low_open=True),
             check_bounded("vlo_speed", vlo_speed, 0.0, low_open=True),
@@ -227,11 +230,11 @@ class BSLIP(SpringLeg):
 
     def double_stance(
         self,
-        state,
+        state: EventState | Sequence[float],
         feet: tuple[float, float],
         method: str = "exact",
         *,
-        stiffness_update=None,
+        stiffness_update: float | Callable[[EventState], float] | None = None,
         dense: bool = False,
     ) -> StepResult:
         """Shahbazi 2017's touchdown-to-liftoff map.
@@ -293,6 +296,39 @@ class BSLIP(SpringLeg):
             **self._kw(),
         )
 
+    @overload
+    def neutral_angle(
+        self,
+        vlo_height: float,
+        vlo_speed: float,
+        *,
+        all_roots: Literal[False] = False,
+        n_scan: int = 64,
+        theta_max: float = 1.2,
+    ) -> float: ...
+
+    @overload
+    def neutral_angle(
+        self,
+        vlo_height: float,
+        vlo_speed: float,
+        *,
+        all_roots: Literal[True],
+        n_scan: int = 64,
+        theta_max: float = 1.2,
+    ) -> list[float]: ...
+
+    @overload
+    def neutral_angle(
+        self,
+        vlo_height: float,
+        vlo_speed: float,
+        *,
+        all_roots: bool,
+        n_scan: int = 64,
+        theta_max: float = 1.2,
+    ) -> float | list[float]: ...
+
     def neutral_angle(
         self,
         vlo_height: float,
@@ -301,7 +337,7 @@ class BSLIP(SpringLeg):
         all_roots: bool = False,
         n_scan: int = 64,
         theta_max: float = 1.2,
-    ):
+    ) -> float | list[float]:
         """Touchdown angle [rad] of a symmetric step of the *lossless* walker.
 
         Symmetric: the mass crosses the feet's midpoint with ``dy = 0`` in
@@ -341,11 +377,11 @@ class BSLIP(SpringLeg):
         # The residual's scale: a root is where |midpoint dy| is round-off of it.
         tol = _NEUTRAL_RESIDUAL * (v + math.sqrt(self.g * self.l0))
 
-        def residual(th):
+        def residual(th: float) -> float:
             r = leg.step(y, v, th)
             return r.midpoint.dy if r.midpoint is not None else math.nan
 
-        def symmetric(th):
+        def symmetric(th: float) -> bool:
             r = leg.step(y, v, th)
             return r.ok and r.midpoint is not None and abs(r.midpoint.dy) <= tol
 
@@ -394,7 +430,9 @@ class BSLIP(SpringLeg):
         if is_count(n_steps):
             check_control(control, int(n_steps), "step")
 
-        def advance(i, vlo):
+        def advance(
+            i: int, vlo: EventState
+        ) -> tuple[StepResult, dict[str, float], EventState | None]:
             walker = walkers[-1]
             u = apply_control(control, i, vlo, {"stiffness_update": None})
             if vlo.y > walker.l0:

@@ -263,7 +263,7 @@ def fixed_point(
         status,
         "" if status == "ok" else f"residual {resid:.3g}",
         method,
-        tuple(map(float, x)),
+        (float(x[0]), float(x[1])),  # (y, v)
         dict(zip(_INPUTS, map(float, u), strict=False)),
         resid,
         it,

@@ -16,6 +16,7 @@ import math
 import textwrap
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
@@ -112,7 +113,7 @@ def feet_of(res, x0, walking):
     return {"stance": (x0 + res.foot_x, res.foot_y)}
 
 
-def draw_path(ax, run) -> list:
+def draw_path(ax, run) -> list[Artist]:
     """The path of the mass, the legs at the events, stance shading, ground.
 
     Returns legend handles. ``ax`` gets an equal aspect ratio so the legs are
@@ -120,7 +121,7 @@ def draw_path(ax, run) -> list:
     """
     walking = is_walking(run)
     dense = dense_world_samples(run)
-    handles = []
+    handles: list[Artist] = []
     for a, b in _stance_intervals(run, "x"):
         ax.axvspan(a, b, color=SHADE, alpha=SHADE_ALPHA, lw=0)
     if dense is not None:
@@ -372,7 +373,9 @@ def plot_run(
             fontsize=10,
         )
         handles, _ = ax_f.get_legend_handles_labels()
-        ax_f.get_legend().remove()
+        legend = ax_f.get_legend()
+        if legend is not None:
+            legend.remove()
         _side(fig, gs[1, 1]).legend(
             handles=handles, loc="upper left", fontsize=8, borderaxespad=0.0, frameon=False
         )

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Literal, overload
 
 import casadi as ca
 
@@ -26,6 +27,9 @@ from .maps import running as _maps
 from .models import running as _models
 from .results import EventState, Run, StrideResult, checked
 from .sim import running as _exact
+
+if TYPE_CHECKING:  # (periodic imports the maps: imported where used)
+    from .periodic import PeriodicGait
 from .validation import (
     check_bounded,
     check_choice,
@@ -320,10 +324,10 @@ class SLIP(SpringLeg):
         *,
         touchdown_angle: float | None = None,
         decompression_stiffness: float | None = None,
-        solve_for=None,
+        solve_for: Sequence[str] | None = None,
         tol: float = 1e-10,
         max_iter: int = 50,
-    ):
+    ) -> PeriodicGait:
         """Inputs that make the apex ``(apex_height, apex_speed)`` a fixed point.
 
         ``apex_height`` and ``apex_speed`` as in :meth:`stride`. ``solve_for``
@@ -367,6 +371,39 @@ class SLIP(SpringLeg):
         return periodic_inputs(self, ya, va, method, th0, kd0, tuple(solve_for), tol, max_iter)
 
     # -- the neutral angle ---------------------------------------------------
+    @overload
+    def neutral_angle(
+        self,
+        apex_height: float,
+        apex_speed: float,
+        ground_height: float = 0.0,
+        *,
+        all_roots: Literal[False] = False,
+        n_scan: int = 16,
+    ) -> float: ...
+
+    @overload
+    def neutral_angle(
+        self,
+        apex_height: float,
+        apex_speed: float,
+        ground_height: float = 0.0,
+        *,
+        all_roots: Literal[True],
+        n_scan: int = 16,
+    ) -> list[float]: ...
+
+    @overload
+    def neutral_angle(
+        self,
+        apex_height: float,
+        apex_speed: float,
+        ground_height: float = 0.0,
+        *,
+        all_roots: bool,
+        n_scan: int = 16,
+    ) -> float | list[float]: ...
+
     def neutral_angle(
         self,
         apex_height: float,
@@ -375,7 +412,7 @@ class SLIP(SpringLeg):
         *,
         all_roots: bool = False,
         n_scan: int = 16,
-    ):
+    ) -> float | list[float]:
         """Touchdown angle of a symmetric stance of the *lossless* leg [rad].
 
         Symmetric: the leg is vertical at maximum compression (theta_b = 0), so
@@ -447,7 +484,9 @@ class SLIP(SpringLeg):
         heights = None if terrain is None else check_sequence("terrain", terrain, n, "stride")
         check_control(control, n, "stride")
 
-        def advance(i, apex):
+        def advance(
+            i: int, apex: EventState
+        ) -> tuple[StrideResult, dict[str, float], EventState | None]:
             u = apply_control(
                 control, i, apex, {"decompression_stiffness": None, "liftoff_length": None}
             )

@@ -188,6 +188,7 @@ class ReturnMap:
             return MapValue(False, f"the model refuses the inputs: {err}", np.full(2, np.nan))
         if not s.ok:
             return MapValue(False, f"stride {s.status}: {s.reason}", np.full(2, np.nan))
+        assert s.apex is not None  # (an ok stride has its apex: results.checked)
         return MapValue(True, "", np.array([s.apex.y, s.apex.dx]))
 
     def __call__(

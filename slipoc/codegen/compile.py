@@ -70,7 +70,7 @@ def cache_key(f: ca.Function, flags=DEFAULT_FLAGS, *, jacobian: bool = False) ->
     h = hashlib.sha256()
     h.update(f.serialize().encode())
     h.update(" ".join(flags).encode())
-    h.update(ca.__version__.encode())
+    h.update(ca.CasadiMeta.version().encode())  # = ca.__version__ (not in casadi's stubs)
     if jacobian:  # (keys without it are those of earlier versions: caches stay valid)
         h.update(f"{_LAYOUT} jacobian".encode())
     return h.hexdigest()

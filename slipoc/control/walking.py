@@ -269,7 +269,7 @@ class TouchdownPolicy:
             "at_bound" if at else "ok",
             "minimiser at an angle bound" if at else self.note,
             th,
-            tuple(float(v) for v in nxt),
+            (float(nxt[0]), float(nxt[1]), float(nxt[2])),  # (y, dx, dy)
             c,
             n[0],
             time.perf_counter() - t0,
@@ -468,10 +468,13 @@ def walk(
         policy = TouchdownPolicy(walker)
     if policy is not None:
         policy.reset()
-    tgt = tuple(
+    tgt_list = [
         float(v)
         for v in (target if target is not None else (vlo_height, vlo_speed, vlo_vertical_speed))
-    )
+    ]
+    if len(tgt_list) != 3:
+        raise InvalidParameterError("target", target, "a VLO state (y, dx, dy)")
+    tgt = (tgt_list[0], tgt_list[1], tgt_list[2])
     e0 = (
         walker.vlo_energy(vlo_height, vlo_speed, vlo_vertical_speed)
         if regulator is None
@@ -486,6 +489,7 @@ def walk(
         d = None if policy is None else policy.decide(vlo, tgt, e0)
         decisions.append(d)
         th = touchdown_angle if d is None else d.touchdown_angle
+        assert th is not None  # (no policy only with a constant angle)
         if vlo.y > plant.l0:
             s = StepResult(status="airborne", reason="the VLO is above the leg length")
         else:
@@ -505,6 +509,7 @@ def walk(
         if not s.ok:
             status, reason = s.status, f"step {i}: {s.reason}"
             break
+        assert s.vlo_next is not None  # (an ok step has its next VLO: results.checked)
         vlo = s.vlo_next.shifted(vlo.t, vlo.x)
         events.append(vlo)
         if not stiffness_reset and s.stiffness_after_bottom != plant.k:

@@ -32,6 +32,7 @@ returns ``STATUS_CODES["bad_input"]`` with zero outputs and no map evaluated.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import cache
 
 import casadi as ca
@@ -77,7 +78,14 @@ _OPEN = 1e-6
 _FLAGS = ("touchdown_found", "liftoff_found", "vlo_found", "hind_loaded", "fore_loaded")
 
 
-def _all(conds) -> ca.SX:
+def _all(conds: Sequence[ca.SX]) -> ca.SX:
+    out = conds[0]
+    for c in conds[1:]:
+        out = ca.logic_and(out, c)
+    return out
+
+
+def _all_mx(conds: Sequence[ca.MX]) -> ca.MX:
     out = conds[0]
     for c in conds[1:]:
         out = ca.logic_and(out, c)
@@ -252,9 +260,9 @@ def touchdown_policy_function(
     ``xtol = 1e-6``; Brent's safeguard may double that).
     """
     check_choice("method", method, ("pb", "um"))
-    for name, v, lo, hi in (("n_scan", n_scan, 3, 1000), ("max_refine", max_refine, 1, 1000)):
-        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-            raise InvalidParameterError(name, v, f"an integer in [{lo}, {hi}]")
+    for name, value, lo, hi in (("n_scan", n_scan, 3, 1000), ("max_refine", max_refine, 1, 1000)):
+        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+            raise InvalidParameterError(name, value, f"an integer in [{lo}, {hi}]")
     cost = _cost_function(method)
     ins = [ca.MX.sym(n, k) for n, k in _POLICY_INPUTS]
     vlo, xt, p_in, w, bounds, prev, xtol = ins
@@ -406,7 +414,7 @@ def energy_regulator_function(iterations: int = 1) -> ca.Function:
     k, ok, e_first = base, ca.MX(1), ca.MX(0)
     for it in range(iterations):
         h = H(s_b=sb, x_f=xf, p=ca.vertcat(p[0], k, p[2], p[3], p[4]), k_e=base)
-        ok_j = _all(
+        ok_j = _all_mx(
             [
                 h["liftoff_found"] > 0.5,
                 h["vlo_found"] > 0.5,

@@ -109,10 +109,13 @@ def dense_named(f: ca.Function, name: str) -> ca.Function:
     )
     if dense and f.name() == name:
         return f
-    sym = ca.MX.sym if f.is_a("MXFunction") else ca.SX.sym
-    args = [sym(f.name_in(i), f.size1_in(i), f.size2_in(i)) for i in range(f.n_in())]
-    outs = f.call(args)
-    return ca.Function(name, args, [ca.densify(o) for o in outs], f.name_in(), f.name_out())
+    if f.is_a("MXFunction"):
+        mx = [ca.MX.sym(f.name_in(i), f.size1_in(i), f.size2_in(i)) for i in range(f.n_in())]
+        outs_mx = [ca.densify(o) for o in f.call(mx)]
+        return ca.Function(name, mx, outs_mx, f.name_in(), f.name_out())
+    sx = [ca.SX.sym(f.name_in(i), f.size1_in(i), f.size2_in(i)) for i in range(f.n_in())]
+    outs_sx = [ca.densify(o) for o in f.call(sx)]
+    return ca.Function(name, sx, outs_sx, f.name_in(), f.name_out())
 
 
 @cache

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from functools import cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -265,7 +266,7 @@ def _bad(*xs) -> bool:
     return not all(np.all(np.isfinite(np.asarray(x, dtype=float))) for x in xs)
 
 
-def _ds_status(o, x_f):
+def _ds_status(o: dict[str, Any], x_f: float) -> tuple[str, str] | None:
     """Status and reason of a double stance from the map's flags, else ``None``."""
     s_lo = o["s_lo"]
     if o["vb_in_ds"] and not o["s_vb"][2] > 0:  # the maps see dx only at their events
@@ -311,7 +312,7 @@ def step_result(method: str, out: dict, vlo, theta_td: float, p, k_update: float
     res.energy.update(E_v=float(o["E_v"]), E_min=MW.min_vlo_energy(theta_td, m, k, l0, g))
     res.stats["residual"] = float(o["residual"])
 
-    def fail(status, reason, phase, state):
+    def fail(status: str, reason: str, phase: str, state: EventState | None) -> StepResult:
         res.status, res.reason, res.failure_phase, res.failure_state = (
             status,
             reason,

@@ -152,6 +152,7 @@ def solve_stance_nlp(
         opti.set_initial(U, np.clip(ug, [-o.u1_max, -o.u2_max], [o.u1_max, o.u2_max]).T)
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "tol": 1e-10, **(ipopt or {})})
     t0 = time.perf_counter()
+    sol: ca.OptiSol | ca.OptiAdvanced  # (the failed solve's iterate: opti.debug)
     try:
         sol = opti.solve()
         status = "ok"

@@ -50,12 +50,17 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import InvalidParameterError, SolveError
 from ..models.inputs import ChosenInputs, InputBounds
 from ..options import Count, Flag, Number, Schema, Table, Text, documented, param
+
+if TYPE_CHECKING:  # (imported where used: gait.presets imports this module)
+    from .gait.presets import RunningPreset
+    from .gait.solution import GaitSolution
 
 DYNAMICS = ("geyer", "damped", "improved", "exact")
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -173,7 +178,7 @@ class OCPSolution:
     stance: list = field(default_factory=list)
     iterate: dict = field(default_factory=dict)
     #: The builder's solution behind a map solve (the preset), the next warm start.
-    gait: object = field(default=None, repr=False, compare=False)
+    gait: GaitSolution | None = field(default=None, repr=False, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -243,7 +248,9 @@ class RunningOCP:
         **settings,
     ):
         # One declaration (RunningOCPOptions): the keywords given here override it.
-        given = {k: v for k, v in dict(settings, N=N, dynamics=dynamics).items() if v is not None}
+        given: dict[str, Any] = {  # (user keywords: checked against the fields below)
+            k: v for k, v in dict(settings, N=N, dynamics=dynamics).items() if v is not None
+        }
         unknown = sorted(set(given) - {f for f in RunningOCPOptions.__dataclass_fields__})
         if unknown:
             raise InvalidParameterError(
@@ -266,9 +273,11 @@ class RunningOCP:
         # The fall height before touchdown enters as sqrt(2 gap / g), whose slope is
         # unbounded at gap = 0: keep a small clearance so derivatives stay finite.
         self.clearance = 0.01 * leg.l0
-        self._last = None
-        self._seed_ocp = None
-        self._gait = None  # the map transcription: a preset on GaitOCP (gait.presets)
+        self._last: OCPSolution | None = None
+        self._seed_ocp: RunningOCP | None = None
+        self._gait: RunningPreset | None = (
+            None  # the map transcription: a preset on GaitOCP (gait.presets)
+        )
         self.build_time = 0.0
 
     # -- solving ---------------------------------------------------------------------------

@@ -495,7 +495,7 @@ class _Run:
             "foot_height",
             "E",
         )
-        cols = {n: [] for n in names}
+        cols: dict[str, list[float]] = {n: [] for n in names}
         phases = []
         dt = self.tol.dense_dt
         recs = [r for r in self.records if r[5]]  # zero-length segments have no steps

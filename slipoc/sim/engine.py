@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -157,7 +158,7 @@ def dop853_step(f, x, p, h, *, continuous: bool = False):
     ``theta -> x(t + theta h)`` for ``0 <= theta <= 1`` (7th order, three
     extra stages; Hairer et al., Solving ODEs I, II.6), as a Python callable.
     """
-    ks = []
+    ks: list[Any] = []  # f's values: SX, MX or DM as x is
     for s in range(_N):
         dx = _combine(_A[s, :s], ks[:s])
         ks.append(f(x + h * dx, p) if s else f(x, p))
@@ -377,7 +378,7 @@ class Stepper:
         t = float(t0)
         h = min(float(h0), h_max)
         n_acc = n_rej = 0
-        steps = [] if record else None
+        steps: list[tuple[float, np.ndarray, float]] | None = [] if record else None
         trig = fc.call_inplace
         none = float(_M)
         while True:
@@ -424,7 +425,7 @@ class Stepper:
                 hit = self._first_event(x, p, h, comps, firstout.copy(), g0out.copy(), gout.copy())
                 if hit is not None:
                     k, delta, x_ev, ties = hit
-                    if record:
+                    if steps is not None:  # (record)
                         steps.append((t, x.copy(), delta))
                     return PhaseOutcome(
                         t + delta, x_ev, k, n_acc, n_rej, steps=steps or [], ties=ties
@@ -434,7 +435,7 @@ class Stepper:
                 xin[:] = x
                 hin[0] = h
                 trig()
-            if record:
+            if steps is not None:  # (record)
                 steps.append((t, x.copy(), h))
             x[:] = xout
             t += h

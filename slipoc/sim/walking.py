@@ -144,8 +144,11 @@ def checked_double_stance(result: StepResult, l0: float) -> StepResult:
         for n, e in ev.items()
         if not (e.dx >= 0.0 if n == "touchdown" else e.dx > 0.0)
     ]
+    td = result.touchdown
     for foot, name in ((result.x_hind, "l_h"), (result.x_fore, "l_f")):
-        length = math.hypot(result.touchdown.x - foot, result.touchdown.y)
+        if td is None:  # (reported above: no AttributeError)
+            break
+        length = math.hypot(td.x - foot, td.y)
         if not length <= l0 * (1.0 + LENGTH_SLACK):
             bad.append(f"{name} = {length:.9g} m > l0 = {l0:g} m at touchdown")
     if not result.x_hind < result.x_fore:
@@ -184,10 +187,10 @@ def _no_time_scale(res: StepResult, m, k, l0, g) -> StepResult:
 
 def _liftoff_energies(res: StepResult, p, l0) -> None:
     """``E_lo`` (hind spring included), the hind spring's energy and ``E_lo_after``."""
-    spring_h = 0.5 * p[W.I_K] * W.square(l0 - res.liftoff.l_h)
-    res.energy.update(
-        E_lo=res.liftoff.E, E_spring_hind_lo=spring_h, E_lo_after=res.liftoff.E - spring_h
-    )
+    lo = res.liftoff
+    assert lo is not None  # (the callers pass a result with a liftoff)
+    spring_h = 0.5 * p[W.I_K] * W.square(l0 - lo.l_h)
+    res.energy.update(E_lo=lo.E, E_spring_hind_lo=spring_h, E_lo_after=lo.E - spring_h)
 
 
 def _integrate(kit, s, p, t0, t_max, spec, omega, tol, dense):
@@ -460,7 +463,7 @@ def _add_trajectory(res, kit, phases: _Phases, dt: float) -> None:
 
 def _trajectory(kit, phases: _Phases, dt: float | DenseSampler) -> Trajectory:
     stepper = kit["stepper"]
-    cols = {
+    cols: dict[str, list[float | str]] = {  # (str: the phase labels)
         k: []
         for k in ("t", "x", "y", "dx", "dy", "phase", "l_h", "l_f", "F_h", "F_f", "grf_x", "grf_y")
     }

@@ -325,7 +325,7 @@ def actuator_work(ocp: Any, i: int, *, positive: bool = True, smoothing: float =
     def part(w: ca.SX) -> ca.SX:
         return 0.5 * (ca.sqrt(w**2 + smoothing**2) + w) if positive else w
 
-    def spring(x: ca.SX, u1: ca.SX) -> ca.SX:
+    def spring(x: ca.SX, u1: ca.SX | float) -> ca.SX:
         return 0.5 * hop.k * (hop.l0 + u1 - x[2]) ** 2
 
     work = part(spring(xs[0], u.leg_actuator[0]) - spring(xs[0], 0.0))  # set at touchdown
