@@ -51,9 +51,8 @@ def test_the_lint_tools_are_in_the_test_extra_and_configured():
     tool = project["tool"]
     assert tool["ruff"]["line-length"] == 100
     assert {"E", "F", "W", "I", "B", "UP"} <= set(tool["ruff"]["lint"]["select"])
-    # mypy checks the modules whose annotations are complete, strictly (issue 10 item 5 open).
-    files = tool["mypy"]["files"]
-    assert "slipoc/errors.py" in files and "slipoc/options.py" in files
+    # mypy checks the whole package; the strict overrides list the fully annotated modules.
+    assert tool["mypy"]["files"] == ["slipoc"]
     strict = [o for o in tool["mypy"]["overrides"] if o.get("disallow_untyped_defs")]
     assert strict and "slipoc.errors" in strict[0]["module"]
 
