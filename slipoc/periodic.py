@@ -23,14 +23,22 @@ so this module is part of the facade layer, above ``maps/`` (README.md,
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from .codegen import FastCall
 from .errors import SolveError
 from .maps import running as R
 from .validation import MAX_MAGNITUDE, MIN_PARAMETER
+
+if TYPE_CHECKING:  # (slip imports this module where used)
+    from .slip import SLIP
+
+FloatArray = npt.NDArray[np.float64]
 
 _INPUTS = ("touchdown_angle", "decompression_stiffness")
 
@@ -79,31 +87,33 @@ class PeriodicGait:
 class _Evaluator:
     """``next(apex, u)`` and its Jacobians for one leg and method."""
 
-    def __init__(self, leg, method):
+    def __init__(self, leg: SLIP, method: str) -> None:
         self.leg, self.method = leg, method
         self.params = leg.parameters.vector()
         if method != "exact":
             self.fc = FastCall(R.return_map(method))
 
-    def __call__(self, x, u):
+    def __call__(self, x: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         if self.method != "exact":
             # The stride's inputs: the decision u, the default liftoff length l0, flat ground.
             nxt, A, B = self.fc(x, self.params, np.array([u[0], u[1], self.leg.l0, 0.0]))
             return nxt.copy(), A.reshape(2, 2, order="F").copy(), B.reshape(2, 2, order="F").copy()
         return self._exact(x, u, jac=True)
 
-    def _next_exact(self, x, u):
+    def _next_exact(self, x: FloatArray, u: FloatArray) -> FloatArray:
         # A trial or finite-difference point outside what stride() accepts is no stride.
         if not (_inputs_ok(self.leg, "exact", u) and 0.0 < x[0] <= MAX_MAGNITUDE):
             return np.full(2, np.nan)
         if not 0.0 <= x[1] <= MAX_MAGNITUDE:
             return np.full(2, np.nan)
         s = self.leg.stride(x[0], x[1], u[0], decompression_stiffness=u[1])
-        if not s.ok:
+        if not s.ok or s.apex is None:  # (an ok stride has its apex)
             return np.full(2, np.nan)
         return np.array([s.apex.y, s.apex.dx])
 
-    def _exact(self, x, u, jac):
+    def _exact(
+        self, x: FloatArray, u: FloatArray, jac: bool
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         nxt = self._next_exact(x, u)
         A = np.empty((2, 2))
         B = np.empty((2, 2))
@@ -118,7 +128,7 @@ class _Evaluator:
         return nxt, A, B
 
 
-def _inputs_ok(leg, method, u) -> bool:
+def _inputs_ok(leg: SLIP, method: str, u: FloatArray) -> bool:
     """Inputs ``(touchdown_angle, k_d)`` that :meth:`slipoc.SLIP.stride` accepts."""
     th, kd = float(u[0]), float(u[1])
     if not (abs(th) < math.pi / 2 - 1e-3 and MIN_PARAMETER <= kd <= MAX_MAGNITUDE):
@@ -128,7 +138,9 @@ def _inputs_ok(leg, method, u) -> bool:
     return leg.b < 2 * math.sqrt(leg.m * kd)
 
 
-def _admissible(leg, method, x, u, check_stride: bool = True) -> bool:
+def _admissible(
+    leg: SLIP, method: str, x: FloatArray, u: FloatArray, check_stride: bool = True
+) -> bool:
     """Inputs the facade accepts, and a stride that really completes with them.
 
     The return map is a smooth formula beyond its physical domain (touchdown
@@ -141,7 +153,15 @@ def _admissible(leg, method, x, u, check_stride: bool = True) -> bool:
 
 
 def periodic_inputs(
-    leg, apex_height, apex_speed, method, touchdown_angle, k_d, solve_for, tol=1e-10, max_iter=50
+    leg: SLIP,
+    apex_height: float,
+    apex_speed: float,
+    method: str,
+    touchdown_angle: float,
+    k_d: float,
+    solve_for: Sequence[str],
+    tol: float = 1e-10,
+    max_iter: int = 50,
 ) -> PeriodicGait:
     """Inputs in ``solve_for`` that make ``(apex_height, apex_speed)`` periodic.
 
@@ -219,7 +239,13 @@ def periodic_inputs(
 
 
 def fixed_point(
-    leg, touchdown_angle, k_d, guess, method="damped", tol=1e-10, max_iter=50
+    leg: SLIP,
+    touchdown_angle: float,
+    k_d: float,
+    guess: npt.ArrayLike,
+    method: str = "damped",
+    tol: float = 1e-10,
+    max_iter: int = 50,
 ) -> PeriodicGait:
     """The apex ``(y, v)`` that the map sends to itself for fixed inputs.
 

@@ -28,13 +28,20 @@ bounded input with the smallest residual and says so (``status = "saturated"``).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from .._common import Run
 from ..errors import InvalidParameterError
 from ..ocp.apex_inverse import METHODS, STEP_STATUSES, ApexInverse, DeadbeatOptions, DeadbeatStep
+from ..results import EventState
+
+if TYPE_CHECKING:
+    from ..slip import SLIP
 
 
 @dataclass
@@ -103,10 +110,10 @@ class DeadbeatController(ApexInverse):
         n_strides: int,
         apex_height: float,
         apex_speed: float,
-        target,
+        target: npt.ArrayLike,
         *,
-        terrain=None,
-        plant=None,
+        terrain: Sequence[float] | None = None,
+        plant: SLIP | None = None,
         dense: bool = False,
     ) -> ControlRun:
         """Run the controller in closed loop for ``n_strides`` strides.
@@ -133,7 +140,7 @@ class DeadbeatController(ApexInverse):
         steps: list[DeadbeatStep] = []
         self.reset()
 
-        def control(i, apex):
+        def control(i: int, apex: EventState) -> dict[str, float]:
             hg = 0.0 if terrain is None else float(terrain[i])
             s = self.step(apex, targets[i], hg)
             steps.append(s)

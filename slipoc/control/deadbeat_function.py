@@ -34,12 +34,16 @@ height [m] are kept), ``lower``/``upper`` the input box of (touchdown angle, k_d
 from __future__ import annotations
 
 from functools import cache
+from typing import TypeVar
 
 import casadi as ca
 
 from ..errors import InvalidParameterError
 from ..models import running as M
 from ..validation import check_choice
+
+#: An SX or MX expression (the function is checked for each).
+_Sym = TypeVar("_Sym", ca.SX, ca.MX)
 
 #: The status code of every generated controller decision (the integers are the ABI).
 STATUS_CODES = {
@@ -78,7 +82,7 @@ def _finite(v: ca.SX) -> ca.SX:
     return out
 
 
-def _max_abs(v):
+def _max_abs(v: _Sym) -> _Sym:
     return ca.mmax(ca.fabs(v))
 
 
@@ -111,7 +115,7 @@ def _free_step(B: ca.SX, res: ca.SX, free0: ca.SX, free1: ca.SX) -> ca.SX:
     )
 
 
-def _projected_step(u, B, res, lo, hi):
+def _projected_step(u: ca.SX, B: ca.SX, res: ca.SX, lo: ca.SX, hi: ca.SX) -> ca.SX:
     """The Python controller's ``_projected_step``: three passes that hold blocked inputs."""
     free0, free1 = ca.SX(1), ca.SX(1)
     done = ca.SX(0)

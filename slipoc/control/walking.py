@@ -29,10 +29,12 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import minimize_scalar
 
 from .._common import Run
@@ -54,6 +56,13 @@ from ..options import (
 from ..results import EventState, StepResult
 from ..validation import check_real
 from .walking_maps import _fast, regulated_map_function, vb_to_vlo_function  # noqa: F401
+
+if TYPE_CHECKING:  # (bslip is imported where used: it imports this package)
+    from ..bslip import BSLIP
+
+FloatArray = npt.NDArray[np.float64]
+#: A VLO state ``(y, dx, dy)`` [m, m/s] as numbers.
+VLOVector = Sequence[float] | FloatArray
 
 #: Shahbazi 2017 (61): alpha in [65, 90) deg from the horizontal, i.e. theta in (0, 25 deg].
 THETA_MAX = math.radians(25.0)
@@ -182,7 +191,7 @@ class TouchdownPolicy:
     ('ok', True, True)
     """
 
-    def __init__(self, walker, options: TouchdownPolicyOptions | None = None):
+    def __init__(self, walker: BSLIP, options: TouchdownPolicyOptions | None = None) -> None:
         if options is not None and not isinstance(options, TouchdownPolicyOptions):
             raise InvalidParameterError("options", options, "a TouchdownPolicyOptions")
         o = TouchdownPolicyOptions() if options is None else options
@@ -199,7 +208,9 @@ class TouchdownPolicy:
         self._third = None  # k_update for "pb"/"um", E_target for "um_regulated"
         self._last: float | None = None
 
-    def predict(self, vlo, theta: float, target_energy: float | None = None):
+    def predict(
+        self, vlo: VLOVector, theta: float, target_energy: float | None = None
+    ) -> tuple[FloatArray, float]:
         """The map's next VLO ``(y, dx, dy)`` (NaN on a failed step) and its ``k_update``."""
         fc = self._fc
         third = (
@@ -213,7 +224,9 @@ class TouchdownPolicy:
         k_up = float(fc.output("k_update")[0]) if self.map == "um_regulated" else self.walker.k
         return (s[1:].copy() if ok else np.full(3, np.nan)), k_up
 
-    def predict_step(self, vlo, theta: float, target_energy: float | None = None) -> StepResult:
+    def predict_step(
+        self, vlo: VLOVector, theta: float, target_energy: float | None = None
+    ) -> StepResult:
         """The map's whole predicted step as a :class:`~slipoc.StepResult` (status and events)."""
         from ..maps import walking as MW
 
@@ -221,7 +234,12 @@ class TouchdownPolicy:
         out = {n: self._fc.output(n) for n in MW.STEP_OUT}
         return MW.step_result("um" if self.map != "pb" else "pb", out, vlo, theta, self.p, k_up)
 
-    def decide(self, vlo, target, target_energy: float | None = None) -> TouchdownDecision:
+    def decide(
+        self,
+        vlo: EventState | VLOVector,
+        target: VLOVector,
+        target_energy: float | None = None,
+    ) -> TouchdownDecision:
         """The angle of (61) at the VLO ``vlo`` (``(y, dx, dy)`` or an EventState).
 
         ``target`` is the desired next VLO ``(y*, dx*, dy*)``; ``target_energy``
@@ -234,7 +252,7 @@ class TouchdownPolicy:
         xt = np.asarray(target, dtype=float)
         n = [0]
 
-        def cost(th):
+        def cost(th: float) -> float:
             n[0] += 1
             nxt, _ = self.predict(x, th, target_energy)
             c = float(np.linalg.norm(self.w * (nxt - xt)))
@@ -334,7 +352,12 @@ class EnergyRegulator:
     (True, True)
     """
 
-    def __init__(self, walker, target_energy: float, options: EnergyRegulatorOptions | None = None):
+    def __init__(
+        self,
+        walker: BSLIP,
+        target_energy: float,
+        options: EnergyRegulatorOptions | None = None,
+    ) -> None:
         if options is not None and not isinstance(options, EnergyRegulatorOptions):
             raise InvalidParameterError("options", options, "an EnergyRegulatorOptions")
         o = (EnergyRegulatorOptions() if options is None else options).resolved(walker)
@@ -346,7 +369,7 @@ class EnergyRegulator:
 
     def predict(
         self, vb: EventState, stiffness: float | None = None, energy_stiffness: float | None = None
-    ):
+    ) -> tuple[FloatArray, float]:
         """``(s_v, E_v)`` of H from the virtual bottom ``vb`` (step frame, hind foot at 0).
 
         H runs with ``stiffness`` (default nominal); ``E_v`` is measured with
@@ -427,7 +450,7 @@ class WalkingControlRun:
 
 
 def walk(
-    walker,
+    walker: BSLIP,
     n_steps: int,
     vlo_height: float,
     vlo_speed: float,
@@ -436,7 +459,7 @@ def walk(
     touchdown_angle: float | None = None,
     policy: TouchdownPolicy | None = None,
     regulator: EnergyRegulator | None = None,
-    target=None,
+    target: VLOVector | None = None,
     stiffness_reset: bool = True,
     dense: bool = False,
 ) -> WalkingControlRun:

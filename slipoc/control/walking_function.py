@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from functools import cache
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
@@ -43,6 +44,9 @@ from ..validation import check_choice
 from .deadbeat_function import STATUS_CODES, _finite
 from .walking import FAILED_COST
 from .walking_maps import vb_to_vlo_function
+
+#: An SX or MX expression (the function is checked for each).
+_Sym = TypeVar("_Sym", ca.SX, ca.MX)
 
 __all__ = [
     "POLICY_MEANINGS",
@@ -152,7 +156,7 @@ def _brent_propose(xatol: ca.SX, s: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
     return x, e_new, rat_new
 
 
-def _brent_update(s: ca.SX, x, fu, pu, e_new, rat_new) -> ca.SX:
+def _brent_update(s: ca.SX, x: ca.SX, fu: ca.SX, pu: ca.SX, e_new: ca.SX, rat_new: ca.SX) -> ca.SX:
     """scipy's bookkeeping after evaluating ``fu`` at ``x`` (``pu``: the prediction there)."""
     a, b, xf, fx, nfc, fnfc, fulc, ffulc = (s[i] for i in range(8))
     better = fu <= fx
@@ -182,7 +186,7 @@ def _brent_update(s: ca.SX, x, fu, pu, e_new, rat_new) -> ca.SX:
     )
 
 
-def _brent_running(xatol, s):
+def _brent_running(xatol: _Sym, s: _Sym) -> _Sym:
     """scipy's loop test ``|xf - xm| > tol2 - (b - a) / 2``."""
     a, b, xf = s[0], s[1], s[2]
     tol2 = 2.0 * (_SQRT_EPS * ca.fabs(xf) + xatol / 3.0)
@@ -482,7 +486,13 @@ def energy_regulator_function(iterations: int = 1) -> ca.Function:
     )
 
 
-def _screened(name: str, screen_spec, solve: ca.Function, bad: ca.Function, outs) -> ca.Function:
+def _screened(
+    name: str,
+    screen_spec: tuple[list[ca.SX], list[ca.SX]],
+    solve: ca.Function,
+    bad: ca.Function,
+    outs: Sequence[tuple[str, int]],
+) -> ca.Function:
     """The decision ``name``: ``solve`` behind the screen ``(sx inputs, conditions)`` (a
     short-circuit ``if_else``: a refused input evaluates ``bad``, no map), its stacked
     output split into the named ``outs`` (name, size)."""

@@ -11,8 +11,12 @@ the update (63) it will make (the damped walker's default angle map).
 from __future__ import annotations
 
 from functools import cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
+
+if TYPE_CHECKING:
+    from ..codegen import FastCall
 
 
 def _over_fore_foot(s, par):
@@ -153,7 +157,7 @@ def regulated_map_function(method: str = "um", iterations: int = 1) -> ca.Functi
 
 
 @cache
-def _fast(kind: str, compiled: bool, iterations: int = 1):
+def _fast(kind: str, compiled: bool, iterations: int = 1) -> FastCall:
     """One FastCall per process for each Function (FastCall buffers are per-process)."""
     from ..codegen import FastCall
     from ..maps import walking as MW

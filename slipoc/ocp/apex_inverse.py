@@ -25,14 +25,22 @@ import math
 import time
 from dataclasses import dataclass
 from functools import cache
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from ..errors import InvalidParameterError, SolveError
 from ..models.inputs import ChosenInputs
 from ..options import Count, Number, documented, param
 from ..results import EventState
 from ..validation import check_choice
+
+if TYPE_CHECKING:  # (imported where used: slipoc.slip imports this package's users)
+    from ..codegen import FastCall
+    from ..slip import SLIP
+
+FloatArray = npt.NDArray[np.float64]
 
 METHODS = ("geyer", "damped", "improved", "exact")
 
@@ -97,7 +105,7 @@ class DeadbeatStep:
 
 
 @cache
-def _map_call(method: str):
+def _map_call(method: str) -> FastCall:
     from ..codegen import FastCall, compile_function
     from ..maps.running import return_map
 
@@ -116,7 +124,9 @@ class ApexInverse:
     options : DeadbeatOptions, optional
     """
 
-    def __init__(self, leg, method: str = "damped", options: DeadbeatOptions | None = None):
+    def __init__(
+        self, leg: SLIP, method: str = "damped", options: DeadbeatOptions | None = None
+    ) -> None:
         self.leg = leg
         self.method = check_choice("method", method, METHODS)
         if options is not None and not isinstance(options, DeadbeatOptions):
@@ -142,7 +152,9 @@ class ApexInverse:
         self._last_u: np.ndarray | None = None
 
     # -- the map and its Jacobian -----------------------------------------------------
-    def predict(self, apex, u, ground_height: float = 0.0):
+    def predict(
+        self, apex: npt.ArrayLike, u: npt.ArrayLike, ground_height: float = 0.0
+    ) -> tuple[FloatArray, FloatArray]:
         """``(next apex (y, v), B = d next / d u)``; NaN where the stride fails."""
         x = np.asarray(apex, dtype=float)
         u = np.asarray(u, dtype=float)
@@ -170,11 +182,13 @@ class ApexInverse:
             nxt[:] = np.nan
         return nxt, B
 
-    def _exact_next(self, x, u, hg):
+    def _exact_next(self, x: FloatArray, u: FloatArray, hg: float) -> FloatArray:
         s = self.leg.stride(x[0], x[1], u[0], decompression_stiffness=u[1], ground_height=hg)
-        return np.array([s.apex.y, s.apex.dx]) if s.ok else np.full(2, np.nan)
+        if not s.ok or s.apex is None:  # (an ok stride has its apex)
+            return np.full(2, np.nan)
+        return np.array([s.apex.y, s.apex.dx])
 
-    def _initial_guess(self, x, hg):
+    def _initial_guess(self, x: FloatArray, hg: float) -> FloatArray:
         if self._last_u is not None:
             return self._last_u.copy()
         th = self.leg.neutral_angle(x[0], x[1], hg)
@@ -183,7 +197,13 @@ class ApexInverse:
         return np.clip(np.array([th, self.leg.k]), self.lower, self.upper)
 
     # -- one decision -------------------------------------------------------------------
-    def step(self, apex, target, ground_height: float = 0.0, guess=None) -> DeadbeatStep:
+    def step(
+        self,
+        apex: EventState | npt.ArrayLike,
+        target: npt.ArrayLike,
+        ground_height: float = 0.0,
+        guess: npt.ArrayLike | None = None,
+    ) -> DeadbeatStep:
         """Inputs at the apex ``(y, v)`` (or an :class:`EventState`) for the next apex ``target``.
 
         Newton with the map's Jacobian, projected onto the bounds, with a
@@ -276,7 +296,7 @@ class ApexInverse:
             at,
         )
 
-    def _projected_step(self, u, B, res):
+    def _projected_step(self, u: FloatArray, B: FloatArray, res: FloatArray) -> FloatArray:
         """Newton step on the free inputs; inputs at a bound pushing outwards are held."""
         free = np.ones(2, dtype=bool)
         for _ in range(3):
