@@ -33,6 +33,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -154,7 +155,7 @@ class ReturnMap:
         }
 
     # -- values ----------------------------------------------------------------------
-    def values(self, changes: Mapping[str, float | None] | None = None) -> dict:
+    def values(self, changes: Mapping[str, float | None] | None = None) -> dict[str, Any]:
         """The parameter values with ``changes`` applied (names checked)."""
         v = dict(self.defaults)
         for name, value in (changes or {}).items():
@@ -220,7 +221,9 @@ class ReturnMap:
             val.ok, val.reason = False, f"a derivative is not finite: a neighbouring stride{why}"
         return val
 
-    def _ad(self, x, v, wrt):
+    def _ad(
+        self, x: np.ndarray, v: dict[str, Any], wrt: tuple[str, ...]
+    ) -> tuple[np.ndarray, np.ndarray]:
         kd = v["decompression_stiffness"]
         tied = kd is None
         q = [v["touchdown_angle"], v["k"], v["b"], v["k"] if tied else kd]
@@ -233,11 +236,18 @@ class ReturnMap:
             P[:, 1] += P[:, 3]  # k_d follows k
         return A, P[:, [PARAMETERS.index(n) for n in wrt]]
 
-    def _fd(self, x, v, wrt, centre, failed: list[str]):
+    def _fd(
+        self,
+        x: np.ndarray,
+        v: dict[str, Any],
+        wrt: tuple[str, ...],
+        centre: MapValue,
+        failed: list[str],
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Central differences of the strides (one-sided at ``b = 0``); ``failed`` collects
         the reasons of neighbouring strides that fail."""
 
-        def nxt(xx, vv):
+        def nxt(xx: np.ndarray, vv: Mapping[str, Any]) -> np.ndarray:
             val = self.next_apex(xx, vv)
             if not val.ok:
                 failed.append(val.reason)
@@ -256,7 +266,7 @@ class ReturnMap:
             if name == "decompression_stiffness" and base is None:
                 base = v["k"]
 
-            def at(value, name=name):
+            def at(value: float, name: str = name) -> np.ndarray:
                 return nxt(x, {**v, name: value})
 
             if name == "b" and base - h < 0:

@@ -53,14 +53,19 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from ..errors import InvalidParameterError, SolveError
 from ..models.inputs import ChosenInputs, InputBounds
 from ..options import Count, Flag, Number, Schema, Table, Text, documented, param
 
 if TYPE_CHECKING:  # (imported where used: gait.presets imports this module)
+    from ..results import Run
+    from ..slip import SLIP
     from .gait.presets import RunningPreset
     from .gait.solution import GaitSolution
+
+FloatArray = npt.NDArray[np.float64]
 
 DYNAMICS = ("geyer", "damped", "improved", "exact")
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -191,7 +196,7 @@ class OCPSolution:
         return self
 
 
-def _status(stats: dict, w) -> tuple[str, str]:
+def _status(stats: dict[str, Any], w: npt.ArrayLike) -> tuple[str, str]:
     """``(status, reason)`` from IPOPT's statistics: nlpsol returns normally on failure."""
     rs = stats.get("return_status", "unknown")
     if stats.get("success", False) and rs in _SUCCESS:
@@ -239,14 +244,14 @@ class RunningOCP:
 
     def __init__(
         self,
-        leg,
+        leg: SLIP,
         N: int | None = None,
         dynamics: str | None = None,
         *,
         options: RunningOCPOptions | None = None,
-        ipopt: dict | None = None,
-        **settings,
-    ):
+        ipopt: dict[str, Any] | None = None,
+        **settings: Any,
+    ) -> None:
         # One declaration (RunningOCPOptions): the keywords given here override it.
         given: dict[str, Any] = {  # (user keywords: checked against the fields below)
             k: v for k, v in dict(settings, N=N, dynamics=dynamics).items() if v is not None
@@ -283,13 +288,13 @@ class RunningOCP:
     # -- solving ---------------------------------------------------------------------------
     def solve(
         self,
-        apex,
-        target,
+        apex: npt.ArrayLike,
+        target: npt.ArrayLike,
         *,
-        terrain=None,
+        terrain: npt.ArrayLike | None = None,
         bounds: OCPBounds | None = None,
         weights: OCPWeights | None = None,
-        guess=None,
+        guess: OCPSolution | None = None,
         warm_start: bool = True,
         previous_angle: float | None = None,
     ) -> OCPSolution:
@@ -333,7 +338,14 @@ class RunningOCP:
         self._last = res
         return res
 
-    def _seed(self, apex, tg, hg, bounds, weights) -> OCPSolution:
+    def _seed(
+        self,
+        apex: FloatArray,
+        tg: FloatArray,
+        hg: FloatArray,
+        bounds: InputBounds,
+        weights: OCPWeights,
+    ) -> OCPSolution:
         """The same OCP solved on the damped map: the exact phases' cold start."""
         if self._seed_ocp is None:
             self._seed_ocp = RunningOCP(
@@ -348,7 +360,14 @@ class RunningOCP:
             apex, tg, terrain=hg, bounds=bounds, weights=weights, warm_start=False
         )
 
-    def _cold_start(self, apex, tg, hg, bounds, weights) -> np.ndarray:
+    def _cold_start(
+        self,
+        apex: FloatArray,
+        tg: FloatArray,
+        hg: FloatArray,
+        bounds: InputBounds,
+        weights: OCPWeights,
+    ) -> FloatArray:
         """The cold start as one vector: on a map the apex nodes X_0..X_N then the inputs,
         each stride's in turn; on the exact phases every variable of the builder's NLP."""
         N, leg = self.N, self.leg
@@ -376,7 +395,7 @@ class RunningOCP:
             U.append(u + ([rb[1] - 0.02 * (rb[1] - rb[0])] if self.free_liftoff_length else []))
         return np.r_[np.ravel(X), np.ravel(U)]
 
-    def initial_from_map(self, seed: OCPSolution, terrain) -> np.ndarray:
+    def initial_from_map(self, seed: OCPSolution, terrain: npt.ArrayLike) -> FloatArray:
         """The exact NLP's variables seeded from a map solution (the map-to-exact
         continuation, :meth:`slipoc.ocp.gait.GaitOCP.set_initial_from`): the seed's apex
         nodes and inputs, each stride's durations and bottom state from its own forward
@@ -392,7 +411,7 @@ class RunningOCP:
         ocp.set_initial_from(seed.gait)
         return ocp.guess()
 
-    def replay(self, sol: OCPSolution, *, plant=None, dense: bool = False):
+    def replay(self, sol: OCPSolution, *, plant: SLIP | None = None, dense: bool = False) -> Run:
         """The solution's inputs applied to the exact model: a :class:`~slipoc._common.Run`."""
         plant = self.leg if plant is None else plant
         a = sol.apex[0]

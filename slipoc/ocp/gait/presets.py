@@ -28,7 +28,7 @@ from .terrain import StrideHeights
 
 if TYPE_CHECKING:
     from ...models.inputs import InputBounds
-    from ..multiple_shooting import RunningOCP, TrackingWeights
+    from ..multiple_shooting import OCPWeights, RunningOCP, TrackingWeights
     from ..walking import WalkingOCP
     from .solution import GaitSolution
 
@@ -118,7 +118,7 @@ def _set_bounds(ocp: GaitOCP, var: ca.SX, box: Sequence[float]) -> None:
 
 def solve_running(owner: RunningOCP, preset: RunningPreset, apex: np.ndarray,
                   target: np.ndarray, terrain: np.ndarray, bounds: InputBounds,
-                  weights: TrackingWeights, guess: OCPSolution | None, warm_start: bool,
+                  weights: OCPWeights, guess: OCPSolution | None, warm_start: bool,
                   previous_angle: float | None, t0: float) -> OCPSolution:  # fmt: skip
     """One :meth:`RunningOCP.solve`: RunningOCP's statuses, timings and iterate.
 
