@@ -22,10 +22,10 @@ class with that method; the builder does not change.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cache
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import casadi as ca
 import numpy as np
@@ -38,6 +38,13 @@ from ...sim import running as S
 from ...sim.engine import dop853_step
 from .nlp import NLPParts
 from .quantities import EVENT_FIELDS, POLAR_FIELDS, Handle
+
+if TYPE_CHECKING:  # (the slipoc package imports this one)
+    from ...results import StrideResult
+    from ...slip import SLIP
+
+#: A stride's guess: ``[(symbol, value)]`` and the next apex ``(y, dx, advance)`` or None.
+Guess = tuple[list[tuple[ca.SX, Any]], tuple[float, float, float] | None]
 
 #: Durations every running stride names (``ocp.duration(i, phase)``) [s].
 PHASES = ("descent", "compression", "decompression", "stance", "ascent", "stride")
@@ -59,7 +66,7 @@ class Leg:
     phase_time: tuple[float, float] = (1e-4, 2.0)  # bounds of a free phase duration [s]
 
     @classmethod
-    def of(cls, leg, **settings) -> Leg:
+    def of(cls, leg: SLIP, **settings: Any) -> Leg:
         return cls(leg.m, leg.k, leg.l0, leg.b, leg.g, leg.collapse_length, **settings)
 
     def params(self, k: Any = None) -> list[Any]:
@@ -91,7 +98,7 @@ class StrideNodes:
     end: Handle
     foot_x: ca.SX
     durations: dict[str, ca.SX]
-    guess: Callable[..., tuple[list, tuple[float, float, float] | None]]
+    guess: Callable[..., Guess]
     leg_force: ca.SX | None = None
     stance_times: ca.SX | None = None
     extra: dict = field(default_factory=dict)
@@ -107,21 +114,21 @@ class Transcription(Protocol):
     ) -> StrideNodes: ...
 
 
-def check_steps(n) -> int:
+def check_steps(n: object) -> int:
     """A fixed step count per phase: an integer in [1, 400]."""
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 400:
         raise InvalidParameterError("steps_per_phase", n, "an integer in [1, 400]")
     return n
 
 
-def _event(label: str, t, cart, xs=None) -> Handle:
+def _event(label: str, t: ca.SX, cart: ca.SX, xs: ca.SX | None = None) -> Handle:
     vals = dict(zip(EVENT_FIELDS, [t, cart[0], cart[1], cart[2], cart[3]], strict=True))
     if xs is not None:
         vals.update(zip(POLAR_FIELDS, [xs[0], xs[1], xs[2], xs[3]], strict=True))
     return Handle(label, vals)
 
 
-def _rk4(f, x, p, h):
+def _rk4(f: Callable[[ca.SX, ca.SX], ca.SX], x: ca.SX, p: ca.SX, h: ca.SX) -> ca.SX:
     k1 = f(x, p)
     k2 = f(x + h / 2 * k1, p)
     k3 = f(x + h / 2 * k2, p)
@@ -173,11 +180,13 @@ class ExactStride:
     def __repr__(self) -> str:
         return f"ExactStride(steps_per_phase={self.n}, integrator={self.integrator!r})"
 
-    def _grid(self, nlp, name, x, p, T):
+    def _grid(self, nlp: NLPParts, name: str, x: ca.SX, p: ca.SX, T: ca.SX) -> list[ca.SX]:
         out = nlp.call(name, _phase_grid(self.n, self.integrator), x, p, T)
         return [out[:, j] for j in range(self.n + 1)]
 
-    def build(self, nlp, prefix, leg, apex, u, ground):
+    def build(
+        self, nlp: NLPParts, prefix: str, leg: Leg, apex: Handle, u: Handle, ground: ca.SX
+    ) -> StrideNodes:
         y, v, th = apex.y, apex.dx, u.touchdown_angle
         kd, rlo = u.decompression_stiffness, u.liftoff_length
         p, p_d = leg.p(rlo), leg.p(rlo, kd)
@@ -219,7 +228,7 @@ class ExactStride:
         )
         td_cart = ca.vertcat(apex.x + x_td, y_td, dx_td, dy_td)
 
-        def guess(y0, v0, uu, hg):
+        def guess(y0: float, v0: float, uu: Mapping[str, float], hg: float) -> Guess:
             vals = _exact_guess(leg, y0, v0, uu, hg)
             if vals is None:
                 return [], None
@@ -248,7 +257,15 @@ class ExactStride:
         )
 
 
-def simulate_stride(leg: Leg, y, v, u, hg, *, kd=None):
+def simulate_stride(
+    leg: Leg,
+    y: float,
+    v: float,
+    u: Mapping[str, float],
+    hg: float,
+    *,
+    kd: float | None = None,
+) -> StrideResult:
     """One stride of the exact simulator (sim/running.py) from an apex with the inputs ``u``."""
     params = M.RunningParams(leg.m, leg.k, leg.l0, leg.b, leg.g, leg.r_min)
     inputs = M.StrideInputs.of(
@@ -261,10 +278,12 @@ def simulate_stride(leg: Leg, y, v, u, hg, *, kd=None):
     return S.stride(params, inputs, y, v)
 
 
-def _exact_guess(leg: Leg, y, v, u, hg):
+def _exact_guess(
+    leg: Leg, y: float, v: float, u: Mapping[str, float], hg: float
+) -> tuple[float, float, np.ndarray, tuple[float, float, float] | None] | None:
     """Phase times, bottom state and next apex of the exact simulator (None if it fails)."""
     s = simulate_stride(leg, y, v, u, hg)
-    if s.bottom is None or s.liftoff is None:
+    if s.touchdown is None or s.bottom is None or s.liftoff is None:  # (a bottom has a touchdown)
         return None
     b = s.bottom
     xb = np.array([b.r, b.theta, 0.0, b.thetadot])
@@ -289,7 +308,9 @@ class MapStride:
     def __repr__(self) -> str:
         return f"MapStride({self.method!r})"
 
-    def build(self, nlp, prefix, leg, apex, u, ground):
+    def build(
+        self, nlp: NLPParts, prefix: str, leg: Leg, apex: Handle, u: Handle, ground: ca.SX
+    ) -> StrideNodes:
         kd, rlo = u.decompression_stiffness, u.liftoff_length
         f = R.apex_to_apex(self.method)
         out = f(apex.y, apex.dx, leg.params(), ca.vertcat(u.touchdown_angle, kd, rlo, ground))
@@ -298,10 +319,10 @@ class MapStride:
         nlp.constraint(f"{prefix}.liftoff_upward", lo[4], 0.0, np.inf)
         nlp.constraint(f"{prefix}.bottom_height", bt[2] - ground - leg.r_min, 0.0, np.inf)
 
-        def ev(label, vec, xs):
+        def ev(label: str, vec: ca.SX, xs: ca.SX | None) -> Handle:
             return _event(label, apex.t + vec[0], ca.vertcat(apex.x + vec[1], vec[2:5]), xs)
 
-        def guess(y0, v0, uu, hg):
+        def guess(y0: float, v0: float, uu: Mapping[str, float], hg: float) -> Guess:
             inputs = [uu[n] for n in M.StrideInputs.NAMES[:3]] + [hg]
             res = f(y0, v0, leg.params(), inputs)
             a = np.array(res[3]).ravel()
@@ -327,7 +348,7 @@ class MapStride:
         )
 
 
-def transcription(spec) -> Transcription:
+def transcription(spec: str | Transcription) -> Transcription:
     """A transcription from a name (``"exact"``, ``"geyer"``, ``"damped"``, ``"improved"``)."""
     if isinstance(spec, str):
         if spec == "exact":

@@ -26,15 +26,27 @@ import itertools
 import math
 from dataclasses import dataclass
 from functools import cache
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
 from ...errors import InvalidParameterError
 from ...models import walking as W
+from ...results import StepResult
 from ...sim.engine import fixed_steps
 from .phases import StrideNodes, check_steps
 from .quantities import Handle
+
+if TYPE_CHECKING:
+    from ...bslip import BSLIP
+    from ...results import Run
+    from .builder import GaitOCP
+    from .nlp import NLPParts
+    from .phases import Guess
+    from .settings import GaitOCPOptions
+    from .solution import GaitSolution
+    from .terrain import Terrain
 
 WALK_PHASES = (
     "single_stance_1", "double_stance_1", "double_stance_2", "single_stance_2",
@@ -55,7 +67,9 @@ class Walker:
     phase_time: tuple[float, float]
     descent: float = 0.01  # least downward speed at touchdown [m/s]
 
-    def p(self, k, hind, fore, x_fore, y_td) -> ca.SX:
+    def p(
+        self, k: ca.SX | float, hind: float, fore: float, x_fore: ca.SX | float, y_td: ca.SX
+    ) -> ca.SX:
         """Shahbazi 2017 (1)'s parameters ``(m, k, l0, b, g, x_h, x_f, c_h, c_f, y_td, l_min)``."""
         return ca.vertcat(self.m, k, self.l0, self.b, self.g, 0, x_fore, hind, fore, y_td,
                           self.l_min)  # fmt: skip
@@ -76,11 +90,14 @@ class WalkingStep:
     def __init__(self, steps_per_phase: int = 12) -> None:
         self.n = check_steps(steps_per_phase)
 
-    def build(self, nlp, prefix, w: Walker, vlo: Handle, u: Handle, ground) -> StrideNodes:
+    def build(
+        self, nlp: NLPParts, prefix: str, w: Walker, vlo: Handle, u: Handle, ground: ca.SX
+    ) -> StrideNodes:
         th, kn, k_prev = u.touchdown_angle, u.stiffness_update, u.context["k_before"]
         fn, count = _phase(self.n), itertools.count(1)
 
-        def phase(s, p, T):  # one call of the phase Function, named by its place in the step
+        # One call of the phase Function, named by its place in the step.
+        def phase(s: ca.SX, p: ca.SX, T: ca.SX) -> ca.SX:
             return nlp.call(f"{prefix}.phase{next(count)}", fn, s, p, T)
 
         y_td = w.l0 * ca.cos(th)
@@ -104,14 +121,14 @@ class WalkingStep:
         sv = phase(SLO, w.p(kn, 0, 1, xf, y_td), T[3])
         nlp.constraint(f"{prefix}.vlo_guard", sv[0] - xf)
 
-        def ev(label, t, s):
+        def ev(label: str, t: ca.SX, s: ca.SX) -> Handle:
             return Handle(label, {"t": vlo.t + t, "x": vlo.x + s[0], "y": s[1], "dx": s[2],
                                   "dy": s[3]})  # fmt: skip
 
         t_td, t_vb, t_lo = T[0], T[0] + T[1], T[0] + T[1] + T[2]
         end = ev(f"{prefix}.end", t_lo + T[3], sv)
 
-        def guess(*_):
+        def guess(*_: object) -> Guess:
             return [], None
 
         nodes = StrideNodes(
@@ -143,7 +160,9 @@ class WalkingMapStep:
             raise InvalidParameterError("map", method, '"um" or "pb"')
         self.method, self.kind = method, f"map:{method}"
 
-    def build(self, nlp, prefix, w: Walker, vlo: Handle, u: Handle, ground) -> StrideNodes:
+    def build(
+        self, nlp: NLPParts, prefix: str, w: Walker, vlo: Handle, u: Handle, ground: ca.SX
+    ) -> StrideNodes:
         from ...maps import walking as MW
 
         th, kn, k_prev = u.touchdown_angle, u.stiffness_update, u.context["k_before"]
@@ -155,7 +174,7 @@ class WalkingMapStep:
         nlp.constraint(f"{prefix}.touchdown_height", vlo.y - w.l0 * ca.cos(th) - 1e-3, 0, np.inf)
         nlp.constraint(f"{prefix}.touchdown_descent", -out["s_td"][3] - w.descent, 0.0, np.inf)
 
-        def ev(label, t, s):
+        def ev(label: str, t: ca.SX, s: ca.SX) -> Handle:
             return Handle(label, {"t": vlo.t + t, "x": vlo.x + s[0], "y": s[1], "dx": s[2],
                                   "dy": s[3]})  # fmt: skip
 
@@ -189,17 +208,17 @@ class WalkingFamily:
     name = "walking"
     stiffness_input = "stiffness_update"
 
-    def __init__(self, walker) -> None:
+    def __init__(self, walker: BSLIP) -> None:
         self.walker = walker
         self.node = {"y": (-np.inf, np.inf, walker.l0), "dx": (-np.inf, np.inf, 1.0),
                      "dy": (-np.inf, np.inf, 0.0)}  # fmt: skip
 
-    def context(self, walker, options) -> Walker:
+    def context(self, walker: BSLIP, options: GaitOCPOptions) -> Walker:
         self.bounds = options.bounds.resolved(walker)
         return Walker(walker.m, walker.k, walker.l0, walker.b, walker.g, walker.collapse_length,
                       tuple(options.phase_time))  # fmt: skip
 
-    def transcription(self, spec, options):
+    def transcription(self, spec: Any, options: GaitOCPOptions) -> WalkingStep | WalkingMapStep:
         if spec == "exact":
             return WalkingStep(options.steps_per_phase)
         if spec in ("um", "pb"):
@@ -212,12 +231,13 @@ class WalkingFamily:
             "stride", spec, '"exact", "um", "pb" or a WalkingStep / WalkingMapStep for a walker'
         )
 
-    def inputs(self, nlp, prefix, w: Walker, previous) -> Handle:
+    def inputs(self, nlp: NLPParts, prefix: str, w: Walker, previous: Handle | None) -> Handle:
         b = self.bounds
+        (th_min, th_max), (k_min, k_max) = b.touchdown_angle, b.stiffness  # [lower, upper] pairs
         h = Handle(prefix.replace("stride", "inputs"), {
-            "touchdown_angle": nlp.variable(f"{prefix}.touchdown_angle", 1, *b.touchdown_angle,
+            "touchdown_angle": nlp.variable(f"{prefix}.touchdown_angle", 1, th_min, th_max,
                                             init=0.3),
-            "stiffness_update": nlp.variable(f"{prefix}.stiffness_update", 1, *b.stiffness,
+            "stiffness_update": nlp.variable(f"{prefix}.stiffness_update", 1, k_min, k_max,
                                              init=w.k),
         })  # fmt: skip
         # Shahbazi 2017 (63): the previous step's update stays in the stance leg until this
@@ -225,13 +245,13 @@ class WalkingFamily:
         h.context["k_before"] = previous.stiffness_update if previous is not None else w.k
         return h
 
-    def check_terrain(self, terrain) -> None:
+    def check_terrain(self, terrain: Terrain) -> None:
         from .terrain import Flat
 
         if not isinstance(terrain, Flat) or float(terrain.values["height"][0]) != 0.0:
             raise InvalidParameterError("terrain", terrain, "flat ground at 0 for the walker")
 
-    def guess(self, ocp) -> np.ndarray:
+    def guess(self, ocp: GaitOCP) -> np.ndarray:
         """The exact simulation at the neutral touchdown angle (as ``WalkingOCP``)."""
         nlp, walker = ocp.nlp, self.walker
         blocks = {bl.name: bl for bl in nlp.variables}
@@ -245,17 +265,20 @@ class WalkingFamily:
                 "start", (y, dx, dy), f"a VLO from which the neutral gait walks N steps "
                 f"({run.reason}); or set an initial guess")  # fmt: skip
 
-        def put(name, val):
+        def put(name: str, val: Any) -> None:
             if name not in ocp._user_init:
                 bl = blocks[name]
                 bl.value = np.clip(np.ravel(val).astype(float), bl.lower, bl.upper)
 
         for i, s in enumerate(run.results):
+            assert isinstance(s, StepResult)  # (a walker's run)
             pre, e = f"stride[{i}]", run.events[i + 1]
             td, vb, lo, vn = s.touchdown, s.virtual_bottom, s.liftoff, s.vlo_next
             put(f"{pre}.touchdown_angle", th)
             put(f"{pre}.stiffness_update", walker.k)
             if f"{pre}.phase_times" in blocks:  # an exact step
+                # (the run is ok: each step has these events)
+                assert td is not None and vb is not None and lo is not None and vn is not None
                 put(f"{pre}.phase_times", [td.t, vb.t - td.t, lo.t - vb.t, vn.t - lo.t])
                 put(f"{pre}.touchdown_state", [td.x, td.y, td.dx, td.dy])
                 put(f"{pre}.liftoff_state", [lo.x, lo.y, lo.dx, lo.dy])
@@ -263,7 +286,7 @@ class WalkingFamily:
                 put(f"apex[{i + 1}].{f}", getattr(e, f))
         return nlp.stacked(nlp.variables, "value")
 
-    def replay(self, sol, plant, dense):
+    def replay(self, sol: GaitSolution, plant: BSLIP | None, dense: bool) -> Run:
         walker = self.walker if plant is None else plant
         v = sol.apex[0]
         ctl = [{k: u[k] for k in ("touchdown_angle", "stiffness_update")} for u in sol.inputs]
