@@ -157,7 +157,7 @@ def _geyer_bottom_angle() -> ca.Function:
     return ca.Function("geyer_theta_b", [ya, va, th, p], [f(ya, va, params, inputs)[i][1]])
 
 
-def _neutral_estimate(ya, va, p) -> np.ndarray:
+def _neutral_estimate(ya: np.ndarray, va: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Touchdown angle with a vertical leg at the bottom, by the lossless Geyer map.
 
     A vectorised bisection: cheap, and within a few hundredths of a radian of
@@ -203,7 +203,7 @@ def ankarali2010_cases(rng: np.random.Generator, n: int) -> dict[str, np.ndarray
     }
 
 
-def _touchdown_states(c) -> np.ndarray:
+def _touchdown_states(c: dict[str, np.ndarray]) -> np.ndarray:
     from ..models import running as M
 
     n = len(c["k_d"])
@@ -213,22 +213,22 @@ def _touchdown_states(c) -> np.ndarray:
     return np.array(td(c["apex_height"], c["apex_speed"], c["params"], flat)[1])
 
 
-def _slip_stance_sample(rng, n):
+def _slip_stance_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     c = ankarali2010_cases(rng, n)
     return [_touchdown_states(c), c["params"], c["inputs"]]
 
 
-def _slip_apex_sample(rng, n):
+def _slip_apex_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     c = ankarali2010_cases(rng, n)
     return [c["apex_height"], c["apex_speed"], c["params"], c["inputs"]]
 
 
-def _slip_return_sample(rng, n):
+def _slip_return_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     c = ankarali2010_cases(rng, n)
     return [np.vstack([c["apex_height"], c["apex_speed"]]), c["params"], c["inputs"]]
 
 
-def _slip_state_sample(rng, n):
+def _slip_state_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     c = ankarali2010_cases(rng, n)
     xs = np.vstack(
         [
@@ -241,7 +241,7 @@ def _slip_state_sample(rng, n):
     return [xs, c["p"]]
 
 
-def _bslip_sample(rng, n):
+def _bslip_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     """Shahbazi 2017-like walking: m = 80 kg, k 15-30 kN/m, contact flags at random."""
     one = np.ones(n)
     k = rng.uniform(15000.0, 30000.0, n)
@@ -272,12 +272,12 @@ def _bslip_sample(rng, n):
     return [s, p]
 
 
-def _actuated_p(rng, n):
+def _actuated_p(rng: np.random.Generator, n: int) -> np.ndarray:
     one = np.ones(n)
     return np.vstack([rng.uniform(10.0, 40.0, n), rng.uniform(5000.0, 20000.0, n), one, 9.81 * one])
 
 
-def _actuated_stance_sample(rng, n):
+def _actuated_stance_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     xs = np.vstack(
         [
             rng.uniform(1.2, 1.9, n),
@@ -290,7 +290,7 @@ def _actuated_stance_sample(rng, n):
     return [xs, u, _actuated_p(rng, n)]
 
 
-def _actuated_flight_sample(rng, n):
+def _actuated_flight_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     xf = np.vstack(
         [
             rng.uniform(0.0, 1.0, n),
@@ -306,26 +306,26 @@ def _actuated_flight_sample(rng, n):
 # -- builders -----------------------------------------------------------------
 
 
-def _stance(method):
+def _stance(method: str) -> Callable[[], ca.Function]:
     from ..maps.running_stance import stance_function
 
     return lambda: stance_function(method)
 
 
-def _apex(method):
+def _apex(method: str) -> Callable[[], ca.Function]:
     from ..maps.running import apex_to_apex
 
     return lambda: apex_to_apex(method)
 
 
-def _return(method):
+def _return(method: str) -> Callable[[], ca.Function]:
     from ..maps.running import return_map
 
     return lambda: return_map(method)
 
 
-def _model(module: str, key: str):
-    def build():
+def _model(module: str, key: str) -> Callable[[], ca.Function]:
+    def build() -> ca.Function:
         from .. import models
 
         return getattr(models, module).functions()[key]
@@ -373,8 +373,8 @@ _DEADBEAT_UNITS = {
 }
 
 
-def _deadbeat(method):
-    def build():
+def _deadbeat(method: str) -> Callable[[], ca.Function]:
+    def build() -> ca.Function:
         from ..control.deadbeat_function import deadbeat_function
 
         return deadbeat_function(method)
@@ -382,7 +382,7 @@ def _deadbeat(method):
     return build
 
 
-def _deadbeat_sample(rng, n):
+def _deadbeat_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     """Decisions over Ankarali 2010's domain: the default input box (0-1.2 rad, 0.5-5 k)."""
     c = ankarali2010_cases(rng, n)
     k = c["p"][1]
@@ -397,13 +397,13 @@ def _deadbeat_sample(rng, n):
     ]
 
 
-def _cart(what):
+def _cart(what: str) -> Arg:
     return Arg(
         f"mass at {what} (x, y, dx, dy)", (("x", "m"), ("y", "m"), ("dx", "m/s"), ("dy", "m/s"))
     )
 
 
-def _scalar(what, unit):
+def _scalar(what: str, unit: str) -> Arg:
     return Arg(what, ((what.split()[0], unit),))
 
 
@@ -463,7 +463,7 @@ _WALK_UNITS = {
 }
 
 
-def _walking_sample(rng, n, lossless):
+def _walking_sample(rng: np.random.Generator, n: int, lossless: bool) -> list[np.ndarray]:
     """Shahbazi 2017's domain near a symmetric gait: m = 80 kg, l0 = 1 m, k 10-40 kN/m."""
     one = np.ones(n)
     k = rng.uniform(10000.0, 40000.0, n)
@@ -475,8 +475,15 @@ def _walking_sample(rng, n, lossless):
     return [vlo, theta, k * rng.uniform(0.95, 1.05, n), p]
 
 
-def _walking(method, jacobian):
-    def build():
+def _walking_sampler(lossless: bool) -> Callable[[np.random.Generator, int], list[np.ndarray]]:
+    def sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
+        return _walking_sample(rng, n, lossless)
+
+    return sample
+
+
+def _walking(method: str, jacobian: bool) -> Callable[[], ca.Function]:
+    def build() -> ca.Function:
         from ..maps import walking
 
         return (
@@ -517,8 +524,8 @@ _REGULATOR_UNITS = {
 }
 
 
-def _walking_controller(kind):
-    def build():
+def _walking_controller(kind: str) -> Callable[[], ca.Function]:
+    def build() -> ca.Function:
         from ..control import walking_function as WF
 
         if kind == "policy":
@@ -528,7 +535,7 @@ def _walking_controller(kind):
     return build
 
 
-def _policy_sample(rng, n):
+def _policy_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     """Decisions of (61) on Shahbazi 2017's lossless domain, Shahbazi 2017's angle interval."""
     vlo, _, _, p = _walking_sample(rng, n, True)
     target = np.vstack([rng.uniform(0.95, 0.99, n), rng.uniform(0.8, 1.6, n), np.zeros(n)])
@@ -544,7 +551,7 @@ def _policy_sample(rng, n):
     ]
 
 
-def _regulator_sample(rng, n):
+def _regulator_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     """Symmetric-ish double-stance virtual bottoms, both legs compressed to 0.93-0.98 l0."""
     _, _, _, p = _walking_sample(rng, n, False)
     x_f = rng.uniform(0.55, 0.7, n)
@@ -571,7 +578,7 @@ _QP_UNITS = {
 }
 
 
-def _stance_qp():
+def _stance_qp() -> ca.Function:
     from ..control.deadbeat_function import STATUS_CODES
     from ..control.flat import SEED003, desired_takeoff
     from ..ocp.flat_qp import StanceQP
@@ -582,7 +589,7 @@ def _stance_qp():
     return flat_qp_function(StanceQP(p, desired_takeoff(*p, *c["target_apex"])[0]), STATUS_CODES)
 
 
-def _stance_qp_sample(rng, n):
+def _stance_qp_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     """Chen 2020's touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %) and its target."""
     from ..control.flat import SEED003, chen2020_touchdown, desired_takeoff
 
@@ -592,11 +599,11 @@ def _stance_qp_sample(rng, n):
         [chen2020_touchdown(angle_offset=a) for a in rng.uniform(-0.1, 0.1, n)]
     ) * np.vstack([np.ones(n), rng.uniform(0.8, 1.2, n), np.ones(n), rng.uniform(0.8, 1.2, n)])
     u0 = np.vstack([rng.uniform(-0.03, 0.03, n), rng.uniform(-100.0, 100.0, n)])
-    target = desired_takeoff(*p, *c["target_apex"])[0]
+    target = desired_takeoff(c["m"], c["k"], c["l0"], c["g"], *c["target_apex"])[0]
     return [xs, u0, np.tile(p[:, None], n), np.tile(target[:, None], n)]
 
 
-def _register_builtin():
+def _register_builtin() -> None:
     from ..maps.running_stance import METHODS
 
     for method in METHODS:
@@ -696,7 +703,7 @@ def _register_builtin():
                 "bslip",
                 f"walking VLO -> VLO map with every event ({method})",
                 _walking(method, False),
-                lambda rng, n, ll=lossless: _walking_sample(rng, n, ll),
+                _walking_sampler(lossless),
                 _WALK_UNITS,
             )
         )
@@ -706,7 +713,7 @@ def _register_builtin():
                 "bslip",
                 f"walking VLO return map and its Jacobian ({method})",
                 _walking(method, True),
-                lambda rng, n, ll=lossless: _walking_sample(rng, n, ll),
+                _walking_sampler(lossless),
                 _WALK_UNITS,
             )
         )
