@@ -13,15 +13,19 @@ backend and no global figure list): safe in scripts, servers and tests.
 from __future__ import annotations
 
 import math
+import os
 import textwrap
+from collections.abc import Iterator, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.artist import Artist
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from .results import StepResult
+from .results import Run, StepResult, StrideResult
 from .results import numeric_input_keys as _numeric_inputs
 
 __all__ = [
@@ -54,17 +58,29 @@ GROUND = "#7f7f7f"
 HEIGHT, SPEED = "#1f77b4", "#ff7f0e"
 
 
-def is_walking(run) -> bool:
+if TYPE_CHECKING:
+    from matplotlib.gridspec import SubplotSpec
+
+    from .studies import StudyOutput
+
+#: One stride (running) or step (walking) of a run.
+Result = StrideResult | StepResult
+#: A leg's foot, world frame [m].
+Foot = tuple[float, float]
+
+
+def is_walking(run: Run) -> bool:
     return bool(run.results) and isinstance(run.results[0], StepResult)
 
 
-def _strides(run):
+def _strides(run: Run) -> Iterator[tuple[int, Result, float, float]]:
     """(index, result, t0, x0): each stride or step with its world offset."""
-    for i, (res, (t0, x0)) in enumerate(zip(run.results, run.offsets, strict=False)):
+    results: Sequence[Result] = run.results
+    for i, (res, (t0, x0)) in enumerate(zip(results, run.offsets, strict=False)):
         yield i, res, t0, x0
 
 
-def dense_world_samples(run):
+def dense_world_samples(run: Run) -> dict[str, np.ndarray] | None:
     """The world-frame dense samples of the whole run, or None."""
     parts = []
     for _, res, t0, x0 in _strides(run):
@@ -80,7 +96,7 @@ def dense_world_samples(run):
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
-def _segments(phase):
+def _segments(phase: Sequence[Any]) -> list[tuple[int, int, Any]]:
     """Index ranges [a, b] of constant phase, each overlapping the next by one sample."""
     edges = [0] + [i for i in range(1, len(phase)) if phase[i] != phase[i - 1]] + [len(phase)]
     return [
@@ -88,9 +104,8 @@ def _segments(phase):
     ]
 
 
-def _stance_intervals(run, key: str):
+def _stance_intervals(run: Run, key: str) -> list[tuple[float, float]]:
     """(start, end) of each stance (running) or double stance (walking) in ``key``."""
-    walking = is_walking(run)
     out = []
     for _, res, t0, x0 in _strides(run):
         td = res.touchdown
@@ -98,7 +113,11 @@ def _stance_intervals(run, key: str):
         if (
             td is None
             or end is None
-            or (walking and res.liftoff is None and res.failure_phase != "double_stance")
+            or (
+                isinstance(res, StepResult)  # (walking)
+                and res.liftoff is None
+                and res.failure_phase != "double_stance"
+            )
         ):
             continue
         off = t0 if key == "t" else x0
@@ -106,14 +125,16 @@ def _stance_intervals(run, key: str):
     return out
 
 
-def feet_of(res, x0, walking):
+def feet_of(res: Result, x0: float, walking: bool) -> dict[str, Foot]:
     """(foot x, foot y) per leg of a stride or step, in the world frame."""
     if walking:
+        assert isinstance(res, StepResult)  # (walking: a BSLIP step)
         return {"hind": (x0 + res.x_hind, 0.0), "fore": (x0 + res.x_fore, 0.0)}
+    assert isinstance(res, StrideResult)
     return {"stance": (x0 + res.foot_x, res.foot_y)}
 
 
-def draw_path(ax, run) -> list[Artist]:
+def draw_path(ax: Axes, run: Run) -> list[Artist]:
     """The path of the mass, the legs at the events, stance shading, ground.
 
     Returns legend handles. ``ax`` gets an equal aspect ratio so the legs are
@@ -172,7 +193,7 @@ def draw_path(ax, run) -> list[Artist]:
     return handles
 
 
-def _draw_legs(ax, run, walking) -> list:
+def _draw_legs(ax: Axes, run: Run, walking: bool) -> list[Line2D]:
     events = (
         ("touchdown", "virtual_bottom", "liftoff")
         if walking
@@ -212,7 +233,7 @@ def _draw_legs(ax, run, walking) -> list:
     return out + [Line2D([], [], marker="^", color="#333333", ls="", label="foot")]
 
 
-def draw_ground(ax, run, walking):
+def draw_ground(ax: Axes, run: Run, walking: bool) -> None:
     """The ground: flat for walking; for running, the height under each stride."""
     xs, ys = [], []
     strides = list(_strides(run))
@@ -227,7 +248,7 @@ def draw_ground(ax, run, walking):
                 reach.append(res.failure_state.x + x0)
             reach += [fx for fx, _ in feet_of(res, x0, walking).values() if math.isfinite(fx)]
             x1 = max(reach) + 0.15
-        hg = 0.0 if walking else res.foot_y
+        hg = res.foot_y if isinstance(res, StrideResult) else 0.0  # (walking: flat ground)
         xs += [x0, x1]
         ys += [hg, hg]
     if not xs:
@@ -237,7 +258,7 @@ def draw_ground(ax, run, walking):
     ax.plot(xs, ys, color=GROUND, lw=1.2, zorder=2)
 
 
-def _mark_failure(ax, run, key_x="x", key_y="y"):
+def _mark_failure(ax: Axes, run: Run, key_x: str = "x", key_y: str = "y") -> None:
     if run.ok or not run.results:
         return
     i, res = len(run.results) - 1, run.results[-1]
@@ -258,7 +279,7 @@ def _mark_failure(ax, run, key_x="x", key_y="y"):
     )
 
 
-def draw_forces(ax, run) -> bool:
+def draw_forces(ax: Axes, run: Run) -> bool:
     """Ground reaction force over time (dense samples); False if there are none."""
     dense = dense_world_samples(run)
     if dense is None:
@@ -284,7 +305,7 @@ def draw_forces(ax, run) -> bool:
     return True
 
 
-def draw_event_states(ax_height, ax_speed, run):
+def draw_event_states(ax_height: Axes, ax_speed: Axes, run: Run) -> None:
     """Apex (or VLO) height and forward speed at the start of each stride or step."""
     walking = is_walking(run)
     name = "VLO" if walking else "apex"
@@ -307,7 +328,7 @@ def draw_event_states(ax_height, ax_speed, run):
         ax.set_title(f"{name} {label}", fontsize=10)
 
 
-def _caption(run) -> str:
+def _caption(run: Run) -> str:
     unit = "steps" if is_walking(run) else "strides"
     text = f"status: {run.status}\n{run.n_completed} of {len(run.results)} {unit} completed"
     if not run.ok:
@@ -316,7 +337,12 @@ def _caption(run) -> str:
 
 
 def plot_run(
-    run, path=None, *, title: str | None = None, notes: str | None = None, dpi: int = 150
+    run: Run,
+    path: str | os.PathLike[str] | None = None,
+    *,
+    title: str | None = None,
+    notes: str | None = None,
+    dpi: int = 150,
 ) -> Figure:
     """The trajectory figure of a run; saved as PNG to ``path`` if given.
 
@@ -349,8 +375,8 @@ def plot_run(
     has_dense = dense is not None
     # Size the path row to the path's aspect ratio (the panel has equal axes), so the
     # equal-aspect adjustment does not pad it with empty metres above and below.
-    xs = dense["x"] if has_dense else [e.x for e in run.events]
-    ys = list(dense["y"] if has_dense else [e.y for e in run.events])
+    xs = dense["x"] if dense is not None else [e.x for e in run.events]
+    ys = list(dense["y"] if dense is not None else [e.y for e in run.events])
     ys += [0.0] + [getattr(r, "foot_y", 0.0) for r in run.results]
     span_x = max(float(np.nanmax(xs) - np.nanmin(xs)), 1e-3) * 1.06
     span_y = (float(np.nanmax(ys) - np.nanmin(ys)) + 0.12) * 1.1
@@ -400,13 +426,13 @@ def plot_run(
     return fig
 
 
-def _side(fig, spec):
+def _side(fig: Figure, spec: SubplotSpec) -> Axes:
     ax = fig.add_subplot(spec)
     ax.set_axis_off()
     return ax
 
 
-def event_figure(output, title: str = ""):
+def event_figure(output: StudyOutput, title: str = "") -> Figure:
     """apex.png: the event sequence (height, speed) against the target, per stride."""
     from matplotlib.figure import Figure
 
@@ -445,7 +471,7 @@ def event_figure(output, title: str = ""):
     return fig
 
 
-def inputs_figure(output, title: str = ""):
+def inputs_figure(output: StudyOutput, title: str = "") -> Figure:
     """inputs.png: every numeric input per stride or step."""
     from matplotlib.figure import Figure
 
