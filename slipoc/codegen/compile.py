@@ -23,6 +23,7 @@ import shutil
 import subprocess
 import tempfile
 import warnings
+from collections.abc import Sequence
 
 import casadi as ca
 
@@ -65,7 +66,9 @@ def compilation_enabled() -> bool:
     return not _disabled() and compiler() is not None
 
 
-def cache_key(f: ca.Function, flags=DEFAULT_FLAGS, *, jacobian: bool = False) -> str:
+def cache_key(
+    f: ca.Function, flags: Sequence[str] = DEFAULT_FLAGS, *, jacobian: bool = False
+) -> str:
     """Content key of the library for ``f``: sha256 of its serialization, flags, versions."""
     h = hashlib.sha256()
     h.update(f.serialize().encode())
@@ -77,7 +80,12 @@ def cache_key(f: ca.Function, flags=DEFAULT_FLAGS, *, jacobian: bool = False) ->
 
 
 def generate_source(
-    f: ca.Function, directory, *, jacobian: bool = False, with_header: bool = False, extra=()
+    f: ca.Function,
+    directory: str | os.PathLike[str],
+    *,
+    jacobian: bool = False,
+    with_header: bool = False,
+    extra: Sequence[ca.Function] = (),
 ) -> pathlib.Path:
     """Write ``<f.name()>.c`` (and ``.h`` with ``with_header``) into ``directory``.
 
@@ -98,7 +106,7 @@ def generate_source(
     return directory / f"{name}.c"
 
 
-def _warn(msg: str):
+def _warn(msg: str) -> None:
     # stacklevel 3: the caller of compile_function, where the slow path starts.
     warnings.warn(msg, RuntimeWarning, stacklevel=3)
 
@@ -107,7 +115,7 @@ def build_library(
     f: ca.Function,
     target: pathlib.Path,
     cc: str,
-    flags=DEFAULT_FLAGS,
+    flags: Sequence[str] = DEFAULT_FLAGS,
     *,
     jacobian: bool = False,
     extra_source: str = "",
@@ -137,7 +145,9 @@ def build_library(
     return target
 
 
-def compile_function(f: ca.Function, flags=DEFAULT_FLAGS, *, jacobian: bool = False) -> ca.Function:
+def compile_function(
+    f: ca.Function, flags: Sequence[str] = DEFAULT_FLAGS, *, jacobian: bool = False
+) -> ca.Function:
     """``f`` compiled to C and loaded back (``casadi.external``); ``f`` itself on failure.
 
     Parameters
