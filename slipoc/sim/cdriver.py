@@ -25,12 +25,16 @@ from __future__ import annotations
 import ctypes
 import os
 import subprocess
+from collections.abc import Sequence
 
 import casadi as ca
 import numpy as np
 
 from ..codegen.compile import DEFAULT_FLAGS, build_library, cache_dir, cache_key, compiler
 from .engine import _M, PhaseOutcome, event_spec
+
+#: A phase's event spec as C arrays: the arrays, their addresses, the component count.
+_CSpec = tuple[tuple[np.ndarray, ...], tuple[int, ...], int]
 
 #: Failure reasons by status code (the Python loop's wording).
 FAILURES = {
@@ -242,7 +246,7 @@ class CompiledPhase:
         self._fn.argtypes = [v, v, d, d, v, v, i, v, v, d, d, d, d, i, v, v, v, v, v, v]
         self._fn.restype = i
         self.nx, self.ng = nx, ng
-        self._specs: dict = {}
+        self._specs: dict[tuple[tuple[int, int], ...], _CSpec] = {}
         self._x, self._x_out = np.empty(nx), np.empty(nx)
         self._p: np.ndarray | None = None
         self._t = np.empty(1)
@@ -252,7 +256,7 @@ class CompiledPhase:
         self._addr = (ad(self._x), ad(self._x_out), ad(self._t), ad(self._ties))
         self._int_addr = tuple(ad(self._ints) + k * self._ints.itemsize for k in range(3))
 
-    def _spec(self, events):
+    def _spec(self, events: Sequence[tuple[int, int]]) -> _CSpec:
         """The engine's event spec (:func:`~slipoc.sim.engine.event_spec`), as C arrays."""
         key = tuple(events)
         spec = self._specs.get(key)
@@ -269,11 +273,11 @@ class CompiledPhase:
 
     def integrate(
         self,
-        x0,
-        p,
+        x0: Sequence[float] | np.ndarray,
+        p: Sequence[float] | np.ndarray,
         t0: float,
         t_max: float,
-        events,
+        events: Sequence[tuple[int, int]],
         *,
         h0: float,
         h_max: float,

@@ -27,6 +27,7 @@ from __future__ import annotations
 import functools
 import warnings
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -75,7 +76,7 @@ def run_chunk_checked(run_chunk: Callable, row_fn: Callable, cases: dict, code: 
     return run_chunk(row_fn, cases, 0, n)
 
 
-def check_scheduler(scheduler) -> None:
+def check_scheduler(scheduler: object) -> None:
     """Refuse a ``scheduler`` that is neither a Client nor an address (without connecting)."""
     try:
         from distributed import Client
@@ -93,7 +94,7 @@ def check_scheduler(scheduler) -> None:
         )
 
 
-def client_for(scheduler):
+def client_for(scheduler: object) -> tuple[Any, bool]:  # (a Client: dask is an optional extra)
     """A ``distributed.Client`` for ``scheduler`` (an address or a Client) and whether we own it."""
     from distributed import Client
 
@@ -109,7 +110,7 @@ def client_for(scheduler):
 
 
 def compute_on_dask(
-    scheduler,
+    scheduler: object,
     run_chunk: Callable,
     row_fn: Callable,
     cases: dict[str, np.ndarray],
