@@ -10,6 +10,7 @@ the update (63) it will make (the damped walker's default angle map).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
 from typing import TYPE_CHECKING
 
@@ -19,22 +20,24 @@ if TYPE_CHECKING:
     from ..codegen import FastCall
 
 
-def _over_fore_foot(s, par):
+def _over_fore_foot(s: ca.SX, par: ca.SX) -> ca.SX:
     """Next-VLO residual ``x_f - x`` (+ to - when the mass passes above the fore foot)."""
     return par[0] - s[0]
 
 
-def _energy(p, x_f, c_h, c_f, k=None):
+def _energy(
+    p: ca.SX, x_f: ca.SX, c_h: float, c_f: float, k: ca.SX | None = None
+) -> tuple[Callable[[ca.SX], ca.SX], Callable[[ca.SX], ca.SX]]:
     """The B-SLIP energy ``E(s)`` (legs in contact c_h, c_f; hind foot 0, fore foot x_f;
     springs at ``k``, default ``p[1]``) and its potential ``V(s)``, from the model."""
     from ..models import walking as W
 
     P = ca.vertcat(p[0], p[1] if k is None else k, p[2], p[3], p[4], 0, x_f, c_h, c_f, 0, 0)
 
-    def E(s):
+    def E(s: ca.SX) -> ca.SX:
         return W.energy(s, P)
 
-    def V(s):
+    def V(s: ca.SX) -> ca.SX:
         return W.energy(s, P) - 0.5 * p[0] * (s[2] ** 2 + s[3] ** 2)
 
     return E, V
