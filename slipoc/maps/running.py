@@ -38,7 +38,16 @@ OUTPUTS = (
 INPUTS = ("apex_height", "apex_speed", "params", "inputs")
 
 
-def _expressions(method, ya, va, th, hg, p, kd, newton_steps=4):
+def _expressions(
+    method: str,
+    ya: ca.SX,
+    va: ca.SX,
+    th: ca.SX,
+    hg: ca.SX,
+    p: ca.SX,
+    kd: ca.SX,
+    newton_steps: int = 4,
+) -> dict[str, ca.SX]:
     gap, t_td, x_td, y_td, dx_td, dy_td, foot_x, xs_td = M.touchdown_from_apex(ya, va, th, hg, p)
     st = stance(xs_td, p, kd, method, newton_steps)
     cb = M.polar_to_cartesian(st["xs_b"], foot_x, hg)
@@ -196,7 +205,7 @@ def stride(
     res.energy["E_apex0"] = start.E
     res.stats["energy_corrected"] = bool(flags[2])
 
-    def ev(vec, xs=None, e=None):
+    def ev(vec: np.ndarray, xs: np.ndarray | None = None, e: float | None = None) -> EventState:
         extra = (
             {}
             if xs is None
@@ -209,7 +218,8 @@ def stride(
         )
         if e is not None:
             extra["E"] = float(e)
-        return EventState(*(float(v) for v in vec), extra)
+        t, x, y, dx, dy = (float(v) for v in vec)
+        return EventState(t, x, y, dx, dy, extra)
 
     motion = M.forward_motion_at_touchdown(apex_speed, touchdown_angle)
     if not gap[0] < 0:  # NaN goes on, as the classifier does
@@ -220,7 +230,7 @@ def stride(
     if settle(res, M.stride_status(seen)):
         return res
     res.bottom = ev(bt, xs_b)
-    found = flags[1] and np.all(np.isfinite(lo))
+    found = bool(flags[1] and np.all(np.isfinite(lo)))
     if found:
         res.liftoff = ev(lo, xs_lo, e_lo[0])
         res.liftoff_reason = "force_zero" if flags[0] else "length"
@@ -250,7 +260,16 @@ def stride(
     return res
 
 
-def _predicted_failure(method, res, found, motion, xs_b, bt, lo, r_min):
+def _predicted_failure(
+    method: str,
+    res: StrideResult,
+    found: bool,
+    motion: str,
+    xs_b: np.ndarray,
+    bt: np.ndarray,
+    lo: np.ndarray,
+    r_min: float,
+) -> tuple[str, str, EventState] | None:
     """The first stance failure a map sees, ``(status, reason, state)`` or None.
 
     A map sees only its events, so it checks their states where the exact
@@ -260,6 +279,7 @@ def _predicted_failure(method, res, found, motion, xs_b, bt, lo, r_min):
     docs/conventions.md), then ``dx <= 0`` at liftoff.
     """
     if not found:
+        assert res.bottom is not None  # (the caller sets it first)
         return "no_liftoff", "the map finds no liftoff root", res.bottom
     for name, status, bad in (
         ("bottom", "leg_collapsed", xs_b[0] <= r_min),
