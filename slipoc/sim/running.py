@@ -9,9 +9,10 @@ liftoff, stiffness k_d), each ended by its first event.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from functools import cache
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -21,13 +22,25 @@ from ..results import EventState, StrideResult, Trajectory
 from .engine import (  # Tolerances: also importable from here
     DenseSampler,
     DenseSamplingError,
+    PhaseOutcome,
     Stepper,
     Tolerances,
 )
 
+#: The stance phases integrated: each outcome with its stance vector.
+_Phases = list[tuple[PhaseOutcome, np.ndarray]]
+
+
+class _Kit(TypedDict):
+    stepper: Stepper
+    touchdown: FastCall
+    event_state: FastCall
+    apex: FastCall
+    ballistic: FastCall
+
 
 @cache
-def _kit():
+def _kit() -> _Kit:
     f = M.functions()
     return {
         "stepper": Stepper(f["rhs"], f["events"], "slip"),
@@ -60,7 +73,15 @@ _DECOMPRESSION_FAIL = {
 }
 
 
-def _event(kit, t, xs, p, foot_x, foot_y, cart=None) -> EventState:
+def _event(
+    kit: _Kit,
+    t: float,
+    xs: np.ndarray,
+    p: np.ndarray,
+    foot_x: float,
+    foot_y: float,
+    cart: Sequence[float] | np.ndarray | None = None,
+) -> EventState:
     """The event record of stance state ``xs``; ``cart`` overrides its Cartesian state."""
     cart_xs, energy, spring, force, _ = kit["event_state"](xs, p, foot_x, foot_y)
     cart = cart_xs if cart is None else cart
@@ -190,7 +211,9 @@ def stride(
     return res
 
 
-def _match_forward_speed(stepper: Stepper, xs_td, p, apex_speed: float) -> None:
+def _match_forward_speed(
+    stepper: Stepper, xs_td: np.ndarray, p: np.ndarray, apex_speed: float
+) -> None:
     """Make the stance state's forward speed at touchdown have the flight's sign.
 
     The polar touchdown state carries round-off: from standstill or a tiny apex
@@ -204,7 +227,7 @@ def _match_forward_speed(stepper: Stepper, xs_td, p, apex_speed: float) -> None:
     standstill. ``xs_td`` is changed in place; a state already agreeing is kept.
     """
 
-    def agrees(x):
+    def agrees(x: np.ndarray) -> bool:
         v = stepper.events_at(x, p)[M.EV_DX]
         return v > 0.0 if apex_speed > 0.0 else v >= 0.0
 
@@ -215,7 +238,14 @@ def _match_forward_speed(stepper: Stepper, xs_td, p, apex_speed: float) -> None:
         xs_td[3] = np.nextafter(xs_td[3], -np.inf)
 
 
-def _add_trajectory(res, kit, steps, foot_x, foot_y, tolerances) -> None:
+def _add_trajectory(
+    res: StrideResult,
+    kit: _Kit,
+    steps: _Phases,
+    foot_x: float,
+    foot_y: float,
+    tolerances: Tolerances,
+) -> None:
     """``res.trajectory``, or no trajectory and status ``too_many_samples`` past the cap."""
     try:
         res.trajectory = _trajectory(res, kit, steps, foot_x, foot_y, tolerances)
@@ -237,7 +267,17 @@ def settle(res: StrideResult, verdict: tuple[str, str, EventState | None] | None
     return True
 
 
-def _fail(res, seen, kit, outcome, p, table, dense, steps, tolerances):
+def _fail(
+    res: StrideResult,
+    seen: M.StrideSeen[EventState],
+    kit: _Kit,
+    outcome: PhaseOutcome,
+    p: np.ndarray,
+    table: Mapping[int, tuple[str, str]],
+    dense: bool,
+    steps: _Phases,
+    tolerances: Tolerances,
+) -> StrideResult:
     """End a stance phase stopped by a failure event (``table``), the integrator or its
     time limit, through the shared classifier."""
     if outcome.event is None:
@@ -255,7 +295,14 @@ def _fail(res, seen, kit, outcome, p, table, dense, steps, tolerances):
     return res
 
 
-def _trajectory(res, kit, stance_phases, foot_x, foot_y, tolerances) -> Trajectory:
+def _trajectory(
+    res: StrideResult,
+    kit: _Kit,
+    stance_phases: _Phases,
+    foot_x: float,
+    foot_y: float,
+    tolerances: Tolerances,
+) -> Trajectory:
     """Dense samples: descent, stance phases (engine dense output), ascent.
 
     At most :data:`slipoc.sim.engine.MAX_DENSE_SAMPLES` in all (one
@@ -268,7 +315,7 @@ def _trajectory(res, kit, stance_phases, foot_x, foot_y, tolerances) -> Trajecto
     }
     p0 = stance_phases[0][1]
 
-    def add_flight(t0, cart0, t1):
+    def add_flight(t0: float, cart0: np.ndarray, t1: float) -> None:
         for tau in sampler.times(0.0, t1 - t0):
             c = kit["ballistic"](cart0, p0, tau)[0]
             for key, v in zip(("t", "x", "y", "dx", "dy"), (t0 + tau, *c), strict=False):
@@ -278,7 +325,7 @@ def _trajectory(res, kit, stance_phases, foot_x, foot_y, tolerances) -> Trajecto
                 cols[key].append(math.nan)
 
     s, td = res.start, res.touchdown
-    if td is not None:
+    if s is not None and td is not None:  # (a stride has its start)
         add_flight(0.0, np.array([s.x, s.y, s.dx, s.dy]), td.t)
     stepper = kit["stepper"]
     for outcome, p in stance_phases:
