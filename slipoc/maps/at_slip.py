@@ -37,7 +37,7 @@ import casadi as ca
 EQUIVALENT = ("theta_rest", "r_rest", "k_a", "k_t", "b_a", "b_t")
 
 
-def equivalent(c, k, l0, b):
+def equivalent(c: ca.SX, k: ca.SX, l0: ca.SX, b: ca.SX) -> dict[str, ca.SX]:
     """AT-SLIP parameters of a double stance with feet distance ``c``, Shahbazi 2017 (5)-(11).
 
     Parameters
@@ -65,7 +65,7 @@ def equivalent(c, k, l0, b):
     }
 
 
-def to_polar(s, x_mid):
+def to_polar(s: ca.SX, x_mid: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
     """``(r, theta, rdot, thetadot)`` of ``s = (x, y, dx, dy)`` about ``(x_mid, 0)``."""
     X = s[0] - x_mid
     y = s[1]
@@ -77,7 +77,7 @@ def to_polar(s, x_mid):
     return r, theta, rdot, thetadot
 
 
-def to_cartesian(r, theta, rdot, thetadot, x_mid):
+def to_cartesian(r: ca.SX, theta: ca.SX, rdot: ca.SX, thetadot: ca.SX, x_mid: ca.SX) -> ca.SX:
     """Inverse of :func:`to_polar`: ``(x, y, dx, dy)`` as a column."""
     st, ct = ca.sin(theta), ca.cos(theta)
     return ca.vertcat(
@@ -85,7 +85,7 @@ def to_cartesian(r, theta, rdot, thetadot, x_mid):
     )
 
 
-def force(s, feet, p):
+def force(s: ca.SX, feet: ca.SX, p: ca.SX) -> ca.SX:
     """Exact AT-SLIP force on the mass (springs, dampers, no gravity), Shahbazi 2017 (2), (12)-(13).
 
     ``feet = (x_h, x_f)``, ``p = (m, k, l0, b, g)``. The axial force
