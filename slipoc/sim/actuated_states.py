@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from ..errors import InvalidParameterError
 from ..models import actuated as M
@@ -78,7 +79,7 @@ class FlightState:
     theta: float = 0.0
 
     @classmethod
-    def apex(cls, height: float, speed: float, theta: float = 0.0, x: float = 0.0):
+    def apex(cls, height: float, speed: float, theta: float = 0.0, x: float = 0.0) -> FlightState:
         """An apex (``dy = 0``) at ``height`` [m] with forward ``speed`` [m/s]."""
         return cls(x, height, speed, 0.0, theta)
 
@@ -117,7 +118,7 @@ class FlatInverse(NamedTuple):
     input: StanceInput
 
 
-def check_vector(name: str, v, n: int | None) -> np.ndarray:
+def check_vector(name: str, v: object, n: int | None) -> np.ndarray:
     """``v`` as a flat float array of ``n`` (None: one or more) finite real numbers."""
     allowed = (f"{n}" if n else "one or more") + " finite real numbers of magnitude <= 1e9"
     if isinstance(v, (str, bytes)):
@@ -143,7 +144,7 @@ def check_vector(name: str, v, n: int | None) -> np.ndarray:
     return a
 
 
-def check_stance(name: str, s, l_min: float = 0.0) -> StanceState:
+def check_stance(name: str, s: object, l_min: float = 0.0) -> StanceState:
     """``s`` checked against :class:`StanceState`'s domain, as floats.
 
     The mass above the ground (``theta`` in (-pi/2, pi/2)), a leg longer than
@@ -161,7 +162,7 @@ def check_stance(name: str, s, l_min: float = 0.0) -> StanceState:
     )
 
 
-def check_flight(name: str, s) -> FlightState:
+def check_flight(name: str, s: object) -> FlightState:
     """``s`` checked against :class:`FlightState`'s domain: finite, the mass above the ground."""
     if not isinstance(s, FlightState):
         raise InvalidParameterError(name, s, "a FlightState")
@@ -174,7 +175,7 @@ def check_flight(name: str, s) -> FlightState:
     )
 
 
-def check_flat(name: str, f) -> np.ndarray:
+def check_flat(name: str, f: object) -> np.ndarray:
     """:class:`FlatOutputs` as six floats: finite, the mass above the foot (``y2 > 0``)."""
     if not isinstance(f, FlatOutputs):
         raise InvalidParameterError(name, f, "a FlatOutputs")
@@ -188,7 +189,7 @@ def check_flat(name: str, f) -> np.ndarray:
     )
 
 
-def check_finite(method: str, arg, out, name: str = "state") -> np.ndarray:
+def check_finite(method: str, arg: object, out: npt.ArrayLike, name: str = "state") -> np.ndarray:
     """A map's result, refused if a finite argument overflowed it (never inf or NaN)."""
     out = np.asarray(out, float).ravel()
     if not np.isfinite(out).all():
