@@ -37,7 +37,7 @@ class Oscillator:
     raise a clear error before evaluating (:func:`check_underdamped`).
     """
 
-    def __init__(self, r0, rdot0, wn, zeta, F):
+    def __init__(self, r0: ca.SX, rdot0: ca.SX, wn: ca.SX, zeta: ca.SX, F: ca.SX) -> None:
         self.r0, self.rdot0, self.wn, self.zeta, self.F = r0, rdot0, wn, zeta, F
         self.a = zeta * wn
         self.wd = wn * ca.sqrt(1 - zeta**2)
@@ -47,17 +47,17 @@ class Oscillator:
         self.C = rdot0
         self.D = -self.a * self.B - self.wd * self.A
 
-    def r(self, t):
+    def r(self, t: ca.SX) -> ca.SX:
         """Radial position at ``t``."""
         e = ca.exp(-self.a * t)
         return self.r_eq + e * (self.A * ca.cos(self.wd * t) + self.B * ca.sin(self.wd * t))
 
-    def rdot(self, t):
+    def rdot(self, t: ca.SX) -> ca.SX:
         """Radial velocity at ``t``."""
         e = ca.exp(-self.a * t)
         return e * (self.C * ca.cos(self.wd * t) + self.D * ca.sin(self.wd * t))
 
-    def r_integral(self, t):
+    def r_integral(self, t: ca.SX) -> ca.SX:
         """``int_0^t (r(s) - r_eq) ds`` in closed form."""
         a, w = self.a, self.wd
         e = ca.exp(-a * t)
@@ -67,7 +67,7 @@ class Oscillator:
         is_ = (e * (-a * s - w * c) + w) / wn2  # int e^{-as} sin(ws)
         return self.A * ic + self.B * is_
 
-    def r_double_integral(self, t):
+    def r_double_integral(self, t: ca.SX) -> ca.SX:
         """``int_0^t int_0^s (r(u) - r_eq) du ds`` in closed form."""
         a, w = self.a, self.wd
         wn2 = a**2 + w**2
@@ -78,7 +78,7 @@ class Oscillator:
         iss = (w * t + (2 * a * w * (e * c - 1) + (a**2 - w**2) * e * s) / wn2) / wn2
         return self.A * icc + self.B * iss
 
-    def dissipation(self, b, t):
+    def dissipation(self, b: ca.SX, t: ca.SX) -> ca.SX:
         """``int_0^t b rdot(s)^2 ds`` in closed form: the loss of Shahbazi 2017 (33)-(34)."""
         a, w = self.a, self.wd
         C, D = self.C, self.D
@@ -96,7 +96,7 @@ class Oscillator:
         is_ = (e * (-2 * a * s2 - 2 * w * c2) + 2 * w) / den
         return b * (P * i0 + Q * ic + S * is_)
 
-    def first_rdot_zero(self):
+    def first_rdot_zero(self) -> ca.SX:
         """First ``t > 0`` with ``rdot = 0`` crossing - to + (the bottom), for ``rdot0 < 0``.
 
         ``rdot ~ cos(wd t - psi)`` with ``psi = atan2(D, C)``: the zeros are at
@@ -109,12 +109,12 @@ class Oscillator:
         u = ca.if_else(u <= 0, u + math.pi, u)
         return u / self.wd
 
-    def phase(self):
+    def phase(self) -> tuple[ca.SX, ca.SX]:
         """``(M, phi)`` with ``r - r_eq = M e^{-a t} cos(wd t + phi)`` (Ankarali 2010 (8))."""
         return ca.sqrt(self.A**2 + self.B**2), ca.atan2(-self.B, self.A)
 
 
-def first_phase_root(u_target, u_now, w):
+def first_phase_root(u_target: ca.SX, u_now: ca.SX | float, w: ca.SX) -> ca.SX:
     """Smallest ``dt >= 0`` with ``u_now + w dt = u_target (mod 2 pi)``.
 
     The rule "every event time is the first root after the previous event"
