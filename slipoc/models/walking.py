@@ -23,14 +23,18 @@ the slipoc convention).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import astuple, dataclass
 from functools import cache
-from typing import ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import casadi as ca
 import numpy as np
 
 from .params import SpringLegParams
+
+#: A number or an SX expression: the plain-arithmetic formulas serve both.
+_Num = TypeVar("_Num", float, ca.SX)
 
 PARAMS = ("m", "k", "l0", "b", "g", "x_h", "x_f", "c_h", "c_f", "y_td", "l_min")
 STATE = ("x", "y", "dx", "dy")
@@ -63,7 +67,7 @@ EVENTS = (
 ) = range(len(EVENTS))
 
 
-def leg(s, p, foot_x):
+def leg(s: ca.SX, p: ca.SX, foot_x: ca.SX | float) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
     """Length [m], rate [m/s], angle from the vertical [rad] and force [N] of a leg."""
     X = s[0] - foot_x
     y = s[1]
@@ -74,7 +78,7 @@ def leg(s, p, foot_x):
     return length, rate, angle, force, X
 
 
-def rhs(s, p):
+def rhs(s: ca.SX, p: ca.SX) -> ca.SX:
     """Shahbazi 2017 (1) with contact flags; returns ds/dt."""
     m, g = p[0], p[4]
     lh, _, _, fh, Xh = leg(s, p, p[I_XH])
@@ -84,7 +88,7 @@ def rhs(s, p):
     return ca.vertcat(s[2], s[3], (wh * Xh + wf * Xf) / m, (wh + wf) * s[1] / m - g)
 
 
-def events(s, p):
+def events(s: ca.SX, p: ca.SX) -> ca.SX:
     """Event functions, components named by :data:`EVENTS`.
 
     touchdown: y - y_td (+ to -, Shahbazi 2017 (56): ``l_h cos(phi_h) = y``);
@@ -112,7 +116,7 @@ def events(s, p):
     )
 
 
-def energy(s, p):
+def energy(s: ca.SX, p: ca.SX) -> ca.SX:
     """Kinetic + gravitational (y from the ground) + energy of the springs in contact [J]."""
     m, k, l0, g = p[0], p[1], p[2], p[4]
     lh = leg(s, p, p[I_XH])[0]
@@ -121,7 +125,7 @@ def energy(s, p):
     return 0.5 * m * (s[2] ** 2 + s[3] ** 2) + m * g * s[1] + springs
 
 
-def square(x):
+def square(x: _Num) -> _Num:
     # x * x, not x ** 2: a Python float's power raises OverflowError past 1e154,
     # where the product gives inf (which the callers' finiteness checks then see).
     return x * x
@@ -137,7 +141,7 @@ def damping_ratio(b: float, m: float, k: float) -> float:
     return b / (2.0 * math.sqrt(m) * math.sqrt(k))
 
 
-def vlo_energy(y, dx, dy, m, k, l0, g):
+def vlo_energy(y: _Num, dx: _Num, dy: _Num, m: _Num, k: _Num, l0: _Num, g: _Num) -> _Num:
     """Energy at a VLO: the stance leg vertical with length ``y`` (Shahbazi 2017 s.6.2) [J].
 
     ``E_v = m (dx^2 + dy^2)/2 + k (l0 - y)^2/2 + m g y``. Plain arithmetic, so it
@@ -147,14 +151,14 @@ def vlo_energy(y, dx, dy, m, k, l0, g):
     return 0.5 * m * (square(dx) + square(dy)) + 0.5 * k * square(l0 - y) + m * g * y
 
 
-def min_vlo_energy(theta, m, k, l0, g):
+def min_vlo_energy(theta: _Num, m: _Num, k: _Num, l0: _Num, g: _Num) -> _Num:
     """Shahbazi 2017 s.5.1's E_min with ``sin(alpha) = cos(theta)``: the VLO energy of the
     mass at rest at the touchdown height on a vertical stance leg [J]."""
     c = ca.cos(theta) if isinstance(theta, (ca.SX, ca.MX)) else math.cos(theta)
     return m * g * l0 * c + 0.5 * k * square(l0) * square(1.0 - c)
 
 
-def event_record(s, p):
+def event_record(s: ca.SX, p: ca.SX) -> ca.SX:
     """Everything an event record needs: energies, both legs, GRF, AT-SLIP polar state.
 
     The AT-SLIP coordinates (Shahbazi 2017 s.2.2) are relative to the feet's midpoint:
@@ -316,7 +320,12 @@ SS2_START = (
 )
 
 
-def start_failure(s, p, checks, rates=None) -> tuple[str, str] | None:
+def start_failure(
+    s: Sequence[float] | np.ndarray,
+    p: Sequence[float] | np.ndarray,
+    checks: Sequence[StartCheck],
+    rates: Callable[..., Sequence[Any]] | None = None,
+) -> tuple[str, str] | None:
     """``(status, reason)`` of the first of ``checks`` that holds at a phase start, else None.
 
     ``checks`` (:data:`SS1_START`, :data:`DS_START`, :data:`SS2_START`) name event
