@@ -32,7 +32,9 @@ returns ``STATUS_CODES["bad_input"]`` with zero outputs and no map evaluated.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import cache
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
@@ -42,6 +44,9 @@ from ..validation import check_choice
 from .deadbeat_function import STATUS_CODES, _finite
 from .walking import FAILED_COST
 from .walking_maps import vb_to_vlo_function
+
+#: An SX or MX expression (the function is checked for each).
+_Sym = TypeVar("_Sym", ca.SX, ca.MX)
 
 __all__ = [
     "POLICY_MEANINGS",
@@ -77,7 +82,14 @@ _OPEN = 1e-6
 _FLAGS = ("touchdown_found", "liftoff_found", "vlo_found", "hind_loaded", "fore_loaded")
 
 
-def _all(conds) -> ca.SX:
+def _all(conds: Sequence[ca.SX]) -> ca.SX:
+    out = conds[0]
+    for c in conds[1:]:
+        out = ca.logic_and(out, c)
+    return out
+
+
+def _all_mx(conds: Sequence[ca.MX]) -> ca.MX:
     out = conds[0]
     for c in conds[1:]:
         out = ca.logic_and(out, c)
@@ -144,7 +156,7 @@ def _brent_propose(xatol: ca.SX, s: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
     return x, e_new, rat_new
 
 
-def _brent_update(s: ca.SX, x, fu, pu, e_new, rat_new) -> ca.SX:
+def _brent_update(s: ca.SX, x: ca.SX, fu: ca.SX, pu: ca.SX, e_new: ca.SX, rat_new: ca.SX) -> ca.SX:
     """scipy's bookkeeping after evaluating ``fu`` at ``x`` (``pu``: the prediction there)."""
     a, b, xf, fx, nfc, fnfc, fulc, ffulc = (s[i] for i in range(8))
     better = fu <= fx
@@ -174,7 +186,7 @@ def _brent_update(s: ca.SX, x, fu, pu, e_new, rat_new) -> ca.SX:
     )
 
 
-def _brent_running(xatol, s):
+def _brent_running(xatol: _Sym, s: _Sym) -> _Sym:
     """scipy's loop test ``|xf - xm| > tol2 - (b - a) / 2``."""
     a, b, xf = s[0], s[1], s[2]
     tol2 = 2.0 * (_SQRT_EPS * ca.fabs(xf) + xatol / 3.0)
@@ -252,9 +264,9 @@ def touchdown_policy_function(
     ``xtol = 1e-6``; Brent's safeguard may double that).
     """
     check_choice("method", method, ("pb", "um"))
-    for name, v, lo, hi in (("n_scan", n_scan, 3, 1000), ("max_refine", max_refine, 1, 1000)):
-        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-            raise InvalidParameterError(name, v, f"an integer in [{lo}, {hi}]")
+    for name, value, lo, hi in (("n_scan", n_scan, 3, 1000), ("max_refine", max_refine, 1, 1000)):
+        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+            raise InvalidParameterError(name, value, f"an integer in [{lo}, {hi}]")
     cost = _cost_function(method)
     ins = [ca.MX.sym(n, k) for n, k in _POLICY_INPUTS]
     vlo, xt, p_in, w, bounds, prev, xtol = ins
@@ -406,7 +418,7 @@ def energy_regulator_function(iterations: int = 1) -> ca.Function:
     k, ok, e_first = base, ca.MX(1), ca.MX(0)
     for it in range(iterations):
         h = H(s_b=sb, x_f=xf, p=ca.vertcat(p[0], k, p[2], p[3], p[4]), k_e=base)
-        ok_j = _all(
+        ok_j = _all_mx(
             [
                 h["liftoff_found"] > 0.5,
                 h["vlo_found"] > 0.5,
@@ -474,7 +486,13 @@ def energy_regulator_function(iterations: int = 1) -> ca.Function:
     )
 
 
-def _screened(name: str, screen_spec, solve: ca.Function, bad: ca.Function, outs) -> ca.Function:
+def _screened(
+    name: str,
+    screen_spec: tuple[list[ca.SX], list[ca.SX]],
+    solve: ca.Function,
+    bad: ca.Function,
+    outs: Sequence[tuple[str, int]],
+) -> ca.Function:
     """The decision ``name``: ``solve`` behind the screen ``(sx inputs, conditions)`` (a
     short-circuit ``if_else``: a refused input evaluates ``bad``, no map), its stacked
     output split into the named ``outs`` (name, size)."""
