@@ -192,11 +192,10 @@ def run_maps(rows, cases, valid):
     p0 = p.copy()
     p0[3] = 0.0
     ds_args0 = [s_td, feet, p0, cases["k"][None, :]]
-    step_args = [
+    step_args = [  # (vlo, params, inputs): WalkingParams and StepInputs vectors
         np.vstack([cases["vlo_height"], cases["vlo_speed"], np.zeros(n)]),
-        cases["touchdown_angle"][None, :],
-        cases["k"][None, :],
-        p,
+        np.vstack([p, 0.05 * p[2]]),
+        np.vstack([cases["touchdown_angle"], cases["k"]]),
     ]
     maps = {
         "um": (UM.double_stance_function(), ds_args),
@@ -426,9 +425,8 @@ def speed(rows, cases, valid, n, compiled=False):
             items = [
                 (
                     [it[2], it[3], 0.0],
-                    it[4],
-                    it[0],
-                    [M, it[0], L0, 0.0 if name.endswith("pb") else it[1], G],
+                    [M, it[0], L0, 0.0 if name.endswith("pb") else it[1], G, 0.05 * L0],
+                    [it[4], it[0]],
                 )
                 for it in step_items
             ]

@@ -18,7 +18,7 @@ import numpy as np
 from ._common import SpringLeg, apply_control, chain, check_control, scan_roots
 from .errors import InvalidParameterError
 from .maps import walking as _maps
-from .models.walking import WalkingParams, damping_ratio, vlo_energy
+from .models.walking import StepInputs, WalkingParams, damping_ratio, vlo_energy
 from .results import (
     EventState,
     Run,
@@ -97,6 +97,27 @@ class BSLIP(SpringLeg):
         """The model's physical parameters (m, k, l0, b, g, collapse_length) as one object
         (:class:`slipoc.models.walking.WalkingParams`; ``vector()`` in its ``NAMES`` order)."""
         return WalkingParams(self.m, self.k, self.l0, self.b, self.g, self.collapse_length)
+
+    def step_inputs(
+        self, touchdown_angle: float, stiffness_update: float | None = None
+    ) -> StepInputs:
+        """One step's inputs, validated as :meth:`step` validates them, defaults filled in.
+
+        ``touchdown_angle`` [rad] in (0, pi/2) (Shahbazi 2017 (56)); ``stiffness_update``
+        [N/m] in [1e-9, 1e9] (Shahbazi 2017 (63); default k, no update). A bad value
+        raises :class:`~slipoc.InvalidParameterError` naming it. ``vector()`` is the
+        ``inputs`` argument of the step map Functions (:mod:`slipoc.maps.walking`).
+
+        >>> BSLIP(80.0, 20000.0, 1.0).step_inputs(0.23).vector().tolist()
+        [0.23, 20000.0]
+        """
+        th = _touchdown_angle(touchdown_angle)
+        k_up = (
+            None
+            if stiffness_update is None
+            else check_parameter("stiffness_update", stiffness_update)
+        )
+        return StepInputs.of(self.parameters, th, k_up)
 
     def check_exact_damping(self, *stiffnesses: float | None) -> None:
         """Refuse a damping ratio the exact simulator cannot integrate (SpringLeg's).
@@ -199,9 +220,7 @@ class BSLIP(SpringLeg):
         """
         check_choice("method", method, self.METHODS)
         y, v, vy = self._check_vlo(vlo_height, vlo_speed, vlo_vertical_speed)
-        th = check_real(
-            "touchdown_angle", touchdown_angle, 0.0, math.pi / 2, low_open=True, high_open=True
-        )
+        th = _touchdown_angle(touchdown_angle)
         if stiffness_update is not None and not callable(stiffness_update):
             stiffness_update = check_parameter("stiffness_update", stiffness_update)
         mpt = (
@@ -458,3 +477,8 @@ class BSLIP(SpringLeg):
 
         start = EventState(0.0, 0.0, y, v, vy)
         return chain(n_steps, start, advance, label="step", stop_on_failure=stop_on_failure)
+
+
+def _touchdown_angle(value: float) -> float:
+    """The swing leg's touchdown angle [rad], checked in (0, pi/2) (Shahbazi 2017 (56))."""
+    return check_real("touchdown_angle", value, 0.0, math.pi / 2, low_open=True, high_open=True)

@@ -295,7 +295,9 @@ def test_every_map_step_result_is_checked():
     from slipoc.maps import walking as MW
 
     p = [80.0, 20000.0, 1.0, 0.0, 9.81]
-    out = MW.return_map_function("um")(vlo=[0.98, 1.0, 0.0], theta_td=0.2305, k_update=2e4, p=p)
+    out = MW.return_map_function("um")(
+        vlo=[0.98, 1.0, 0.0], params=[*p, 0.05], inputs=[0.2305, 2e4]
+    )
     out = dict(out)
     assert MW.step_result("um", out, (0.98, 1.0, 0.0), 0.2305, p, 2e4).ok
     out["E_v_next"] = math.nan

@@ -176,13 +176,109 @@ def test_the_walking_phase_vector_drives_the_dynamics_as_named():
 def test_the_c_headers_document_the_vectors_in_their_order():
     from slipoc.codegen.units import UNITS
     from slipoc.models.actuated import ActuatedParams
+    from slipoc.models.walking import StepInputs, WalkingParams
 
     for family, cls, arg in (
         ("slip", RunningParams, "params"),
         ("slip", StrideInputs, "inputs"),
         ("actuated", ActuatedParams, "params"),
+        ("bslip", WalkingParams, "params"),
+        ("bslip", StepInputs, "inputs"),
     ):
         doc = UNITS[family][arg].components
         assert tuple(name for name, _ in doc) == cls.NAMES, (family, arg)
         assert tuple(unit for _, unit in doc) == cls.UNITS, (family, arg)
     assert tuple(name for name, _ in UNITS["slip"]["p"].components) == PARAMS
+
+
+# -- the walking model (Shahbazi 2017) ------------------------------------------------------------
+
+WALKERS = {
+    "um": slipoc.BSLIP(m=80.0, k=18000.0, l0=1.0, b=120.0, g=9.7, collapse_length=0.1),
+    "pb": slipoc.BSLIP(m=80.0, k=18000.0, l0=1.0, b=0.0, g=9.7, collapse_length=0.1),
+}
+
+
+def test_the_step_inputs_follow_their_names():
+    from slipoc.models.walking import StepInputs
+
+    w = WALKERS["um"]
+    u = w.step_inputs(0.27, 19000.0)
+    assert u.vector().tolist() == [getattr(u, n) for n in StepInputs.NAMES] == [0.27, 19000.0]
+    assert len(StepInputs.UNITS) == len(StepInputs.NAMES)
+    assert w.step_inputs(0.27).stiffness_update == 18000.0  # k: no update (63)
+    with pytest.raises(AttributeError):
+        u.touchdown_angle = 0.3  # type: ignore[misc]
+
+
+@pytest.mark.parametrize(
+    ("args", "name"),
+    [
+        ((0.0,), "touchdown_angle"),
+        ((math.pi / 2,), "touchdown_angle"),
+        ((math.nan,), "touchdown_angle"),
+        ((0.27, -1.0), "stiffness_update"),
+        ((0.27, math.inf), "stiffness_update"),
+    ],
+)
+def test_bad_step_inputs_are_named_errors(args, name):
+    with pytest.raises(slipoc.InvalidParameterError, match=name):
+        WALKERS["um"].step_inputs(*args)
+
+
+@pytest.mark.parametrize("method", ["um", "pb"])
+def test_the_walking_map_functions_on_the_vectors_are_the_facades_step(method):
+    from slipoc.maps.walking import return_map_function, return_map_jacobian
+
+    w = WALKERS[method]
+    s = w.step(0.975, 1.1, 0.27, method=method, stiffness_update=19000.0)
+    assert s.ok and s.stiffness_after_bottom == 19000.0
+    params, inputs = w.parameters.vector(), w.step_inputs(0.27, 19000.0).vector()
+    f = return_map_function(method)
+    assert f.name_in() == ["vlo", "params", "inputs"]
+    out = f(vlo=[0.975, 1.1, 0.0], params=params, inputs=inputs)
+    assert np.array(out["s_vlo"]).ravel().tolist() == [s.vlo_next.x, s.vlo_next.y,
+                                                      s.vlo_next.dx, s.vlo_next.dy]  # fmt: skip
+    assert float(out["t_vb"]) == s.virtual_bottom.t
+    assert float(out["E_v_next"]) == s.energy["E_v_next"]
+    nxt, jac = (np.array(v) for v in return_map_jacobian(method)([0.975, 1.1, 0.0], params, inputs))
+    assert nxt.ravel() == pytest.approx([s.vlo_next.y, s.vlo_next.dx, s.vlo_next.dy], rel=1e-12)
+    assert jac.shape == (3, 5)
+
+
+def test_each_walking_input_moves_the_step_as_its_name_says():
+    from slipoc.maps.walking import return_map_function, return_map_jacobian
+    from slipoc.models.walking import StepInputs, WalkingParams
+
+    f = return_map_function("um")
+    w = WALKERS["um"]
+    base, vlo = w.step_inputs(0.27).vector(), [0.975, 1.1, 0.0]
+
+    def run(params, inputs):
+        return f(vlo=vlo, params=params, inputs=inputs)
+
+    o = run(w.parameters.vector(), base)
+    # A wider touchdown angle lands lower, y = l0 cos(theta) (Shahbazi 2017 (56)): later.
+    wider = base.copy()
+    wider[StepInputs.NAMES.index("touchdown_angle")] = 0.3
+    assert float(run(w.parameters.vector(), wider)["t_td"]) > float(o["t_td"])
+    # A stiffer leg after the virtual bottom returns more energy (63); before it, nothing moves.
+    stiffer = base.copy()
+    stiffer[StepInputs.NAMES.index("stiffness_update")] = 19000.0
+    up = run(w.parameters.vector(), stiffer)
+    assert float(up["t_vb"]) == float(o["t_vb"]) and float(up["E_v_next"]) > float(o["E_v_next"])
+    # Stronger gravity pulls the mass down to the touchdown height sooner.
+    heavier = w.parameters.vector()
+    heavier[WalkingParams.NAMES.index("g")] = 12.0
+    assert float(run(heavier, base)["t_td"]) < float(o["t_td"])
+    # The Jacobian's last two columns are d/d inputs in their order: central differences.
+    J = np.array(return_map_jacobian("um")(vlo, w.parameters.vector(), stiffer)[1])
+    for i, h in enumerate((1e-7, 1e-2)):
+        plus, minus = stiffer.copy(), stiffer.copy()
+        plus[i] += h
+        minus[i] -= h
+        hi, lo = (
+            np.array(run(w.parameters.vector(), u)["s_vlo"]).ravel()[1:] for u in (plus, minus)
+        )
+        d = (hi - lo) / (2 * h)
+        assert J[:, 3 + i] == pytest.approx(d, rel=1e-4, abs=1e-6)

@@ -335,12 +335,12 @@ def test_jacobian_matches_finite_differences():
     J = WM.return_map_jacobian("um")
     F = WM.return_map_function("um")
     x = np.array([0.975, 1.1, 0.0, 0.27, 19000.0])
-    p = [M, 18000.0, 1.0, 120.0, G]
+    p = [M, 18000.0, 1.0, 120.0, G, 0.05]
 
     def f(z):
-        return np.array(F(z[:3], z[3], z[4], p)[7]).ravel()[1:]
+        return np.array(F(z[:3], p, z[3:])[7]).ravel()[1:]
 
-    nxt, jac = (np.array(v) for v in J(x[:3], x[3], x[4], p))
+    nxt, jac = (np.array(v) for v in J(x[:3], p, x[3:]))
     assert np.allclose(nxt.ravel(), f(x), atol=1e-14)
     h = np.array([1e-6, 1e-6, 1e-6, 1e-7, 1e-2])
     fd = np.column_stack(
@@ -463,4 +463,4 @@ def test_maps_are_cached_functions_with_named_io():
     assert F.name_in() == ["s_td", "feet", "p", "k_update"]
     assert F.name_out()[:4] == ["s_lo", "t_lo", "s_vb", "t_vb"]
     S = WM.return_map_function("pb")
-    assert S.name_in() == ["vlo", "theta_td", "k_update", "p"] and "s_vlo" in S.name_out()
+    assert S.name_in() == ["vlo", "params", "inputs"] and "s_vlo" in S.name_out()

@@ -62,6 +62,9 @@ BSLIP_P = _c(
     "y_td m",
     "l_min m",
 )
+#: slipoc.models.walking.WalkingParams and StepInputs, in the order of their NAMES.
+BSLIP_PARAMS = SLIP_PARAMS
+BSLIP_INPUTS = _c("touchdown_angle rad", "stiffness_update N/m")
 ACT_P = _c("m kg", "k N/m", "l0 m", "g m/s^2")
 
 _POLAR_NOTE = "theta from the vertical, positive with the foot ahead of the hip"
@@ -146,6 +149,17 @@ UNITS: dict[str, dict[str, Arg]] = {
         "B_p": Arg("Jacobian d xs_dot / d p", jacobian_of=("xs_dot", "p")),
     },
     "bslip": {
+        "params": Arg(
+            "bipedal SLIP model parameters (mass, stiffness, rest length, damping, gravity, "
+            "collapse length): slipoc.models.walking.WalkingParams.vector()",
+            BSLIP_PARAMS,
+        ),
+        "inputs": Arg(
+            "the step's inputs (touchdown angle of the swing leg from the vertical, foot "
+            "ahead positive, Shahbazi 2017 (56); stiffness from the virtual bottom on, (63)): "
+            "slipoc.models.walking.StepInputs.vector()",
+            BSLIP_INPUTS,
+        ),
         "s": Arg(
             "Cartesian state of the mass, y up from the ground",
             _c("x m", "y m", "dx m/s", "dy m/s"),

@@ -218,7 +218,10 @@ class TouchdownPolicy:
             if self.map != "um_regulated"
             else (self.walker.vlo_energy(*vlo) if target_energy is None else target_energy)
         )
-        fc(vlo, theta, third, self.p)
+        if self.map == "um_regulated":
+            fc(vlo, theta, third, self.p)
+        else:  # the step map's (vlo, params, inputs); it does not read the collapse length
+            fc(vlo, np.append(self.p, 0.0), [theta, third])
         s = fc.output("s_vlo")
         ok = np.all(np.isfinite(s)) and s[2] > 0 and all(fc.output(n)[0] > 0.5 for n in _FLAGS)
         k_up = float(fc.output("k_update")[0]) if self.map == "um_regulated" else self.walker.k

@@ -107,7 +107,9 @@ def _cost_function(method: str) -> ca.Function:
     F = MW.return_map_function(method)
     th, vlo, xt = ca.SX.sym("theta"), ca.SX.sym("vlo", 3), ca.SX.sym("target", 3)
     p, w = ca.SX.sym("p", 5), ca.SX.sym("w", 3)
-    o = F(vlo=vlo, theta_td=th, k_update=p[1], p=p)
+    # The map's params (WalkingParams: the collapse length is not read by the map) and
+    # inputs (StepInputs: no stiffness update).
+    o = F(vlo=vlo, params=ca.vertcat(p, 0), inputs=ca.vertcat(th, p[1]))
     s = o["s_vlo"]
     # s_vlo is (x, y, dx, dy): the Python policy asks for a forward speed dx > 0.
     ok = _all([_finite(s), s[2] > 0] + [o[n] > 0.5 for n in _FLAGS])

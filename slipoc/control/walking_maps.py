@@ -135,7 +135,9 @@ def regulated_map_function(method: str = "um", iterations: int = 1) -> ca.Functi
     vlo, th = ca.SX.sym("vlo", 3), ca.SX.sym("theta_td")
     e_t, p = ca.SX.sym("E_target"), ca.SX.sym("p", 5)
     k, l0 = p[1], p[2]
-    o = F(vlo=vlo, theta_td=th, k_update=k, p=p)
+    # The map's params (WalkingParams; it does not read the collapse length) and inputs.
+    params = ca.vertcat(p, 0)
+    o = F(vlo=vlo, params=params, inputs=ca.vertcat(th, k))
     s_vb, x_f = o["s_vb"], o["x_f"]
     den = (l0 - ca.sqrt(s_vb[0] ** 2 + s_vb[1] ** 2)) ** 2 + (
         l0 - ca.sqrt((s_vb[0] - x_f) ** 2 + s_vb[1] ** 2)
@@ -147,7 +149,7 @@ def regulated_map_function(method: str = "um", iterations: int = 1) -> ca.Functi
         k_up = k_up + 2 * (e_t - h["E_v"]) / den
     # if_else evaluates both branches: a NaN k_up must not leak through the 0 weight.
     k_up = ca.if_else(ok, k_up, k, True)
-    out = F(vlo=vlo, theta_td=th, k_update=k_up, p=p)
+    out = F(vlo=vlo, params=params, inputs=ca.vertcat(th, k_up))
     names = list(MW.STEP_OUT)
     return ca.Function(
         f"{method}_regulated_step_{iterations}",

@@ -412,10 +412,7 @@ _WALK_UNITS = {
         "VLO state (height, forward speed, vertical speed)",
         (("y", "m"), ("dx", "m/s"), ("dy", "m/s")),
     ),
-    "theta_td": _scalar("theta_td touchdown angle from the vertical", "rad"),
-    "k_update": _scalar(
-        "k_update stiffness from the virtual bottom on (Shahbazi 2017 (63))", "N/m"
-    ),
+    # The step maps take params and inputs (the bslip family's); the controllers still p.
     "p": Arg(
         "walking parameters",
         (("m", "kg"), ("k", "N/m"), ("l0", "m"), ("b", "N*s/m"), ("g", "m/s^2")),
@@ -447,15 +444,15 @@ _WALK_UNITS = {
     "residual": _scalar("residual of the last event root", "-"),
     "vlo_next": Arg("next VLO state", (("y", "m"), ("dx", "m/s"), ("dy", "m/s"))),
     "J": Arg(
-        "Jacobian d vlo_next / d (y, dx, dy, theta_td, k_update), 3x5",
+        "Jacobian d vlo_next / d (y, dx, dy, touchdown_angle, stiffness_update), 3x5",
         tuple(
             (f"d{o}/d{i}", f"{ou} per {iu}" if ou != iu else "-")
             for i, iu in (
                 ("y", "m"),
                 ("dx", "m/s"),
                 ("dy", "m/s"),
-                ("theta_td", "rad"),
-                ("k_update", "N/m"),
+                ("touchdown_angle", "rad"),
+                ("stiffness_update", "N/m"),
             )  # column-major: inputs outer
             for o, ou in (("y", "m"), ("dx", "m/s"), ("dy", "m/s"))
         ),
@@ -471,8 +468,9 @@ def _walking_sample(rng: np.random.Generator, n: int, lossless: bool) -> list[np
     y = rng.uniform(0.95, 0.995, n)
     vlo = np.vstack([y, rng.uniform(0.6, 1.8, n), np.zeros(n)])
     theta = np.arccos(y) + rng.uniform(0.03, 0.15, n)
-    p = np.vstack([80.0 * one, k, one, 2 * xi * np.sqrt(80.0 * k), 9.81 * one])
-    return [vlo, theta, k * rng.uniform(0.95, 1.05, n), p]
+    params = np.vstack([80.0 * one, k, one, 2 * xi * np.sqrt(80.0 * k), 9.81 * one, 0.05 * one])
+    inputs = np.vstack([theta, k * rng.uniform(0.95, 1.05, n)])  # StepInputs.NAMES
+    return [vlo, params, inputs]
 
 
 def _walking_sampler(lossless: bool) -> Callable[[np.random.Generator, int], list[np.ndarray]]:
@@ -537,7 +535,8 @@ def _walking_controller(kind: str) -> Callable[[], ca.Function]:
 
 def _policy_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     """Decisions of (61) on Shahbazi 2017's lossless domain, Shahbazi 2017's angle interval."""
-    vlo, _, _, p = _walking_sample(rng, n, True)
+    vlo, params, _ = _walking_sample(rng, n, True)
+    p = params[:5]
     target = np.vstack([rng.uniform(0.95, 0.99, n), rng.uniform(0.8, 1.6, n), np.zeros(n)])
     one = np.ones(n)
     return [
@@ -553,7 +552,8 @@ def _policy_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
 
 def _regulator_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     """Symmetric-ish double-stance virtual bottoms, both legs compressed to 0.93-0.98 l0."""
-    _, _, _, p = _walking_sample(rng, n, False)
+    params = _walking_sample(rng, n, False)[1]
+    p = params[:5]
     x_f = rng.uniform(0.55, 0.7, n)
     x = x_f * rng.uniform(0.45, 0.55, n)
     y = np.sqrt(rng.uniform(0.93, 0.98, n) ** 2 - np.maximum(x, x_f - x) ** 2)

@@ -11,8 +11,10 @@ One step (Shahbazi 2017 Fig. 3), all in closed form plus fixed Newton iterations
    map, with the stiffness update ``k_update`` at the virtual bottom (63);
 3. single stance on the fore leg until the next VLO, ``x = x_f``.
 
-``return_map_function(method)`` is the casadi Function; its Jacobian with
-respect to the VLO state and the inputs is ``return_map_jacobian(method)``.
+``return_map_function(method)`` is the casadi Function of ``(vlo, params, inputs)``
+(:class:`~slipoc.models.walking.WalkingParams` and
+:class:`~slipoc.models.walking.StepInputs` vectors); its Jacobian with respect to the
+VLO state and the inputs is ``return_map_jacobian(method)``.
 :func:`step_result` turns one evaluation into a :class:`slipoc.StepResult`.
 """
 
@@ -194,33 +196,47 @@ def step_expressions(
     }
 
 
+def _split(params: ca.SX, inputs: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``(theta_td, k_update, p)`` of a ``params`` (:class:`~slipoc.models.walking.
+    WalkingParams` layout) and an ``inputs`` (:class:`~slipoc.models.walking.StepInputs`
+    layout) vector: ``p = (m, k, l0, b, g)`` is what the closed forms take (the collapse
+    length is checked on the result, :func:`step_result`)."""
+    p = ca.vertcat(*(params[i] for i in range(5)))
+    return inputs[MW.IN_TOUCHDOWN_ANGLE], inputs[MW.IN_STIFFNESS_UPDATE], p
+
+
+#: Argument names of the step Functions, in order.
+STEP_IN = ("vlo", "params", "inputs")
+
+
 @cache
 def return_map_function(method: str = "um", restart: bool = True, momentum="mean") -> ca.Function:
     """The VLO-to-VLO step as a casadi Function.
 
-    Inputs: ``vlo`` (y, dx, dy at the VLO), ``theta_td`` (touchdown angle from
-    the vertical [rad]), ``k_update`` (stiffness after the virtual bottom,
-    Shahbazi 2017 (63); pass ``k`` for none), ``p`` (m, k, l0, b, g). Outputs
+    Inputs :data:`STEP_IN`: ``vlo`` (y [m], dx [m/s], dy [m/s] at the VLO),
+    ``params`` (:class:`slipoc.models.walking.WalkingParams` layout: m, k, l0, b,
+    g, collapse_length) and ``inputs`` (:class:`~slipoc.models.walking.StepInputs`
+    layout: the touchdown angle from the vertical [rad], Shahbazi 2017 (56), and
+    the stiffness after the virtual bottom [N/m], (63); ``k`` for none). Outputs
     :data:`STEP_OUT`: event states (x, y, dx, dy, absolute) and times,
     energies (``E_v``, ``E_v_next`` as Shahbazi 2017 s.6.2 defines them), the
     predicted dissipation, validity flags and the largest event residual.
 
     >>> F = return_map_function("um")
-    >>> out = F(vlo=[0.98, 1.0, 0.0], theta_td=0.2305, k_update=20000.0,
-    ...         p=[80.0, 20000.0, 1.0, 0.0, 9.81])
+    >>> out = F(vlo=[0.98, 1.0, 0.0], params=[80.0, 20000.0, 1.0, 0.0, 9.81, 0.05],
+    ...         inputs=[0.2305, 20000.0])
     >>> round(float(out["s_vlo"][1]), 3), round(float(out["s_vlo"][2]), 3)
     (0.98, 1.0)
     """
     vlo = ca.SX.sym("vlo", 3)
-    th = ca.SX.sym("theta_td")
-    ku = ca.SX.sym("k_update")
-    p = ca.SX.sym("p", 5)
+    params, inputs = MW.WalkingParams.symbols(), MW.StepInputs.symbols()
+    th, ku, p = _split(params, inputs)
     out = step_expressions(method, vlo, th, ku, p, restart, momentum)
     return ca.Function(
         f"{method}_walking_step",
-        [vlo, th, ku, p],
+        [vlo, params, inputs],
         [out[n] for n in STEP_OUT],
-        ["vlo", "theta_td", "k_update", "p"],
+        list(STEP_IN),
         list(STEP_OUT),
         {"cse": True},
     )
@@ -228,24 +244,25 @@ def return_map_function(method: str = "um", restart: bool = True, momentum="mean
 
 @cache
 def return_map_jacobian(method: str = "um") -> ca.Function:
-    """``(vlo, theta_td, k_update, p) -> (vlo_next, J)`` with ``vlo_next = (y, dx, dy)``.
+    """``(vlo, params, inputs) -> (vlo_next, J)`` with ``vlo_next = (y, dx, dy)``.
 
-    ``J`` (3 x 5) is d vlo_next / d (y, dx, dy, theta_td, k_update) by
-    automatic differentiation through the closed forms and the fixed Newton
-    iterations (exact for the map as evaluated, once the iterations converged).
+    The arguments are :func:`return_map_function`'s. ``J`` (3 x 5) is
+    d vlo_next / d (y, dx, dy, touchdown_angle, stiffness_update), the VLO and then
+    the :class:`~slipoc.models.walking.StepInputs` in their order, by automatic
+    differentiation through the closed forms and the fixed Newton iterations (exact
+    for the map as evaluated, once the iterations converged).
     """
     vlo = ca.SX.sym("vlo", 3)
-    th = ca.SX.sym("theta_td")
-    ku = ca.SX.sym("k_update")
-    p = ca.SX.sym("p", 5)
+    params, inputs = MW.WalkingParams.symbols(), MW.StepInputs.symbols()
+    th, ku, p = _split(params, inputs)
     out = step_expressions(method, vlo, th, ku, p)
     nxt = out["s_vlo"][1:]
-    J = ca.jacobian(nxt, ca.vertcat(vlo, th, ku))
+    J = ca.jacobian(nxt, ca.vertcat(vlo, inputs))
     return ca.Function(
         f"{method}_walking_step_jacobian",
-        [vlo, th, ku, p],
+        [vlo, params, inputs],
         [nxt, J],
-        ["vlo", "theta_td", "k_update", "p"],
+        list(STEP_IN),
         ["vlo_next", "J"],
         {"cse": True},
     )
@@ -473,7 +490,10 @@ def map_step(
     k_up = check_method_parameters(method, walker.m, walker.k, walker.b, stiffness_update)
     p = [walker.m, walker.k, walker.l0, walker.b, walker.g]
     vlo = [vlo_height, vlo_speed, vlo_vertical_speed]
-    out = return_map_function(method)(vlo=vlo, theta_td=touchdown_angle, k_update=k_up, p=p)
+    inputs = MW.StepInputs(touchdown_angle, k_up)
+    out = return_map_function(method)(
+        vlo=vlo, params=walker.parameters.vector(), inputs=inputs.vector()
+    )
     return step_result(method, out, vlo, touchdown_angle, p, k_up)
 
 

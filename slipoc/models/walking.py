@@ -271,6 +271,49 @@ class ContactInputs:
         return np.array(astuple(self), dtype=float)
 
 
+@dataclass(frozen=True)
+class StepInputs:
+    """The inputs of one walking step, chosen at its VLO (Shahbazi 2017 s.4-s.5).
+
+    ``touchdown_angle`` theta_td, the swing leg's angle from the vertical at
+    touchdown [rad], foot ahead positive: the touchdown happens at
+    ``y = l0 cos(theta_td)`` (Shahbazi 2017 (56)), the input of the policy (61);
+    ``stiffness_update`` k', the leg stiffness from the virtual bottom on [N/m]
+    (Shahbazi 2017 (63)); ``k`` (:meth:`of`'s default) is no update. Resolved values;
+    :meth:`slipoc.BSLIP.step_inputs` validates them.
+
+    >>> StepInputs.of(WalkingParams(80.0, 20000.0, 1.0), 0.23).vector().tolist()
+    [0.23, 20000.0]
+    """
+
+    touchdown_angle: float
+    stiffness_update: float
+
+    #: The order of :meth:`vector` and of a Function's ``inputs`` argument.
+    NAMES: ClassVar[tuple[str, ...]] = ("touchdown_angle", "stiffness_update")
+    UNITS: ClassVar[tuple[str, ...]] = ("rad", "N/m")
+
+    @classmethod
+    def of(
+        cls, params: WalkingParams, touchdown_angle: float, stiffness_update: float | None = None
+    ) -> StepInputs:
+        """The inputs with the model's default: no stiffness update (k' = k)."""
+        return cls(touchdown_angle, params.k if stiffness_update is None else stiffness_update)
+
+    def vector(self) -> np.ndarray:
+        """The floats in the order of :data:`NAMES`."""
+        return np.array(astuple(self), dtype=float)
+
+    @classmethod
+    def symbols(cls, name: str = "inputs") -> ca.SX:
+        """A symbolic ``inputs`` argument for the Function builders (layout :data:`NAMES`)."""
+        return ca.SX.sym(name, len(cls.NAMES))
+
+
+#: Indices into a :class:`StepInputs` vector.
+IN_TOUCHDOWN_ANGLE, IN_STIFFNESS_UPDATE = range(2)
+
+
 def phase_vector(params: WalkingParams, contact: ContactInputs) -> np.ndarray:
     """The engine's vector :data:`PARAMS` of a phase: the model and its contact inputs.
 

@@ -166,9 +166,10 @@ class WalkingMapStep:
         from ...maps import walking as MW
 
         th, kn, k_prev = u.touchdown_angle, u.stiffness_update, u.context["k_before"]
-        p = ca.vertcat(w.m, k_prev, w.l0, w.b, w.g)
-        out = MW.return_map_function(self.method)(vlo=ca.vertcat(vlo.y, vlo.dx, vlo.dy),
-                                                  theta_td=th, k_update=kn, p=p)  # fmt: skip
+        # WalkingParams and StepInputs vectors; the stiffness is the previous step's.
+        params = ca.vertcat(w.m, k_prev, w.l0, w.b, w.g, w.l_min)
+        step = MW.return_map_function(self.method)
+        out = step(vlo=ca.vertcat(vlo.y, vlo.dx, vlo.dy), params=params, inputs=ca.vertcat(th, kn))
         # The swing leg reaches the ground below the VLO (the map's touchdown root exists);
         # its closed forms extrapolate past a missing root, so that is a constraint here.
         nlp.constraint(f"{prefix}.touchdown_height", vlo.y - w.l0 * ca.cos(th) - 1e-3, 0, np.inf)
