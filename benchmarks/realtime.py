@@ -134,6 +134,7 @@ def policy_row(n: int) -> dict:
     vlo = np.column_stack([rng.uniform(0.94, 0.99, n), rng.uniform(0.8, 1.6, n), np.zeros(n)])
     tgt = np.column_stack([rng.uniform(0.95, 0.985, n), rng.uniform(0.9, 1.5, n), np.zeros(n)])
     bounds, mid = python.options.touchdown_angle_bounds, 0.5 * (python.lower + python.upper)
+    params = walker.parameters.vector()  # the WalkingParams vector of the Function
     t_py, t_c, diff, same, evals = [], [], 0.0, 0, []
     for x, xt in zip(vlo, tgt, strict=True):
         t0 = time.perf_counter()
@@ -141,7 +142,7 @@ def policy_row(n: int) -> dict:
         t_py.append(time.perf_counter() - t0)
         prev = d.touchdown_angle if d.status != "failed" else mid
         t0 = time.perf_counter()
-        out = c_path(x, xt, python.p, python.w, bounds, prev, python.options.xtol)
+        out = c_path(x, xt, params, python.w, bounds, prev, python.options.xtol)
         t_c.append(time.perf_counter() - t0)
         diff = max(diff, abs(float(np.array(out[0]).ravel()[0]) - d.touchdown_angle))
         same += int(np.array(out[1]).ravel()[0]) == _PY[d.status]
@@ -172,7 +173,7 @@ def regulator_row(n: int) -> dict:
             stiffness_update=python,
         )
     vbs = [d.virtual_bottom for d in python.decisions[:8]]
-    p = [walker.m, walker.k, walker.l0, walker.b, walker.g]
+    p = walker.parameters.vector()  # the WalkingParams vector of the Function
     t_py, t_c, diff, same = [], [], 0.0, 0
     for i in range(n):
         vb = vbs[i % len(vbs)]

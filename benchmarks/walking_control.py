@@ -95,13 +95,14 @@ def main(argv=None):
     plain = _PlainCall(pol._fc.function)
     reps = 200 if args.quick else 2000
     vlo, th = np.array([y9, v9, 0.0]), 0.24
+    params, inputs = np.append(pol.p, 0.0), np.array([th, k])  # WalkingParams, StepInputs
     for label, call in (
         ("one PB map evaluation, FastCall", pol._fc),
         ("one PB map evaluation, plain call", plain),
     ):
         t0 = time.perf_counter()
         for _ in range(reps):
-            call(vlo, th, k, pol.p)
+            call(vlo, params, inputs)
         rows[label] = {"median_ms": (time.perf_counter() - t0) / reps * 1e3, "n": reps}
     ts = []
     for _ in range(20 if args.quick else 100):

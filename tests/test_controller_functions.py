@@ -25,7 +25,8 @@ DAMPED = slipoc.BSLIP(80.0, 16500.0, 1.0, b=2 * 0.1 * (80.0 * 16500.0) ** 0.5)
 
 def policy_args(pol, vlo, target, previous=None):
     prev = 0.5 * (pol.lower + pol.upper) if previous is None else previous
-    return [vlo, target, pol.p, pol.w, pol.options.touchdown_angle_bounds, prev, pol.options.xtol]
+    params = pol.walker.parameters.vector()  # WalkingParams.NAMES
+    return [vlo, target, params, pol.w, pol.options.touchdown_angle_bounds, prev, pol.options.xtol]
 
 
 def outputs(f, args):
@@ -115,7 +116,12 @@ def test_compiled_policy_agrees_with_the_graph():
 POLICY_BAD = {
     0: [(math.nan, 1.2, 0.0), (0.0, 1.2, 0.0), (0.96, -1.0, 0.0), (0.96, math.inf, 0.0)],
     1: [(0.96, math.nan, 0.0)],
-    2: [(80.0, 0.0, 1.0, 0.0, 9.81), (80.0, 16500.0, 1.0, -1.0, 9.81), (math.nan,) * 5],
+    2: [
+        (80.0, 0.0, 1.0, 0.0, 9.81, 0.05),
+        (80.0, 16500.0, 1.0, -1.0, 9.81, 0.05),
+        (80.0, 16500.0, 1.0, 0.0, 9.81, math.nan),
+        (math.nan,) * 6,
+    ],
     3: [(1.0, -1.0, 1.0)],
     4: [(-0.1, 0.4), (0.3, 0.2), (0.0, 1.6), (0.0, math.nan)],
     5: [math.nan],
@@ -163,7 +169,7 @@ def regulator_args(reg, vb):
     return [
         [vb.x, vb.y, vb.dx, vb.dy],
         x_f,
-        [w.m, w.k, w.l0, w.b, w.g],
+        w.parameters.vector(),
         reg.target_energy,
         (reg.k_lo, reg.k_hi),
     ]
@@ -204,7 +210,11 @@ def test_compiled_regulator_agrees_with_the_graph():
 REG_BAD = {
     0: [(0.1, math.nan, 0.0, 0.0), (0.1, -0.9, 0.0, 0.0), (0.3, 1.0, 0.0, 0.0)],  # legs at l0
     1: [math.inf],
-    2: [(0.0, 16500.0, 1.0, 0.0, 9.81), (80.0, 16500.0, 1.0, -5.0, 9.81)],
+    2: [
+        (0.0, 16500.0, 1.0, 0.0, 9.81, 0.05),
+        (80.0, 16500.0, 1.0, -5.0, 9.81, 0.05),
+        (80.0, 16500.0, 1.0, 57.0, 9.81, math.inf),
+    ],
     3: [0.0, math.nan],
     4: [(0.0, 1e5), (2e4, 1e4)],
 }
@@ -212,7 +222,7 @@ REG_BAD = {
 
 @pytest.mark.parametrize("index,value", [(i, v) for i, vs in REG_BAD.items() for v in vs])
 def test_bad_regulator_input_gives_the_bad_input_code_and_no_nan(index, value):
-    args = [(0.3, 0.9, 1.0, -0.1), 0.6, (80.0, 16500.0, 1.0, 57.0, 9.81), 826.0, (8e3, 1e5)]
+    args = [(0.3, 0.9, 1.0, -0.1), 0.6, (80.0, 16500.0, 1.0, 57.0, 9.81, 0.05), 826.0, (8e3, 1e5)]
     args[index] = value
     out = outputs(energy_regulator_function(), args)
     assert NAMES[int(out[1][0])] == "bad_input"

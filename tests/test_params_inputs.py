@@ -282,3 +282,31 @@ def test_each_walking_input_moves_the_step_as_its_name_says():
         )
         d = (hi - lo) / (2 * h)
         assert J[:, 3 + i] == pytest.approx(d, rel=1e-4, abs=1e-6)
+
+
+WALKING_ENTRIES = (
+    "um_walking_step",
+    "pb_walking_step",
+    "um_walking_step_jacobian",
+    "pb_walking_step_jacobian",
+    "bslip_touchdown_policy_pb",
+    "bslip_energy_regulator_1",
+)
+
+
+@pytest.mark.parametrize("name", WALKING_ENTRIES)
+def test_the_walking_c_headers_document_params_and_inputs_by_the_types(name):
+    from slipoc.codegen.units import describe
+    from slipoc.export import catalog
+    from slipoc.models.walking import StepInputs, WalkingParams
+
+    f, args = catalog.get(name), catalog.entry(name).args()
+    assert "params" in f.name_in() and "p" not in f.name_in()
+    for arg, cls in (("params", WalkingParams), ("inputs", StepInputs)):
+        if arg not in f.name_in():
+            continue
+        assert f.size1_in(arg) == len(cls.NAMES)
+        lines = describe(args, arg, (f.size1_in(arg), 1))
+        rows = [line.split() for line in lines[1:]]  # "[i] name  [unit]"
+        assert [r[1] for r in rows] == list(cls.NAMES), lines
+        assert [r[2].strip("[]") for r in rows] == list(cls.UNITS), lines

@@ -199,7 +199,7 @@ def _brent_running(xatol: _Sym, s: _Sym) -> _Sym:
 _POLICY_INPUTS = (
     ("vlo", 3),
     ("target", 3),
-    ("p", 5),
+    ("params", 6),  # slipoc.models.walking.WalkingParams.NAMES
     ("weights", 3),
     ("bounds", 2),
     ("previous", 1),
@@ -245,14 +245,16 @@ def _refinement(cost: ca.Function, max_refine: int) -> ca.Function:
 def touchdown_policy_function(
     method: str = "pb", n_scan: int = 26, max_refine: int = 60
 ) -> ca.Function:
-    """The decision (61) ``(vlo, target, p, weights, bounds, previous, xtol)
+    """The decision (61) ``(vlo, target, params, weights, bounds, previous, xtol)
     -> (touchdown_angle, status, residual, predicted, evaluations)``.
 
     :meth:`TouchdownPolicy.decide <slipoc.control.walking.TouchdownPolicy.decide>`
     (Shahbazi 2017 (61)) on the VLO return map ``method`` (``"pb"``, the seed's,
     or ``"um"``) as a graph (module docstring). Inputs: ``vlo`` (y [m], dx, dy
-    [m/s]), ``target`` the desired next VLO, ``p`` (m, k, l0, b, g; the PB map
-    is lossless, so b is set to 0 as the Python policy does), ``weights`` W of
+    [m/s]), ``target`` the desired next VLO, ``params`` the
+    :class:`~slipoc.models.walking.WalkingParams` vector (m, k, l0, b, g,
+    collapse_length; the PB map is lossless, so b is set to 0 as the Python policy
+    does; the map is evaluated with no stiffness update, Shahbazi 2017 (63)), ``weights`` W of
     (61), ``bounds`` (theta_lo, theta_hi] [rad from the vertical], ``previous``
     the angle applied when every scanned angle fails (the last decision; the
     middle of the bounds at first) [rad], ``xtol`` the Brent tolerance [rad].
@@ -271,8 +273,9 @@ def touchdown_policy_function(
             raise InvalidParameterError(name, value, f"an integer in [{lo}, {hi}]")
     cost = _cost_function(method)
     ins = [ca.MX.sym(n, k) for n, k in _POLICY_INPUTS]
-    vlo, xt, p_in, w, bounds, prev, xtol = ins
-    p = ca.vertcat(p_in[0:3], 0, p_in[4]) if method == "pb" else p_in
+    vlo, xt, params, w, bounds, prev, xtol = ins
+    # The map's (m, k, l0, b, g); the collapse length is not read (a failed step's flags).
+    p = ca.vertcat(params[0:3], 0, params[4]) if method == "pb" else params[0:5]
     lower, upper = bounds[0] + _OPEN, bounds[1]
 
     # The scan: numpy.linspace's points (start + j * step, the last one exactly upper).
@@ -391,7 +394,7 @@ def touchdown_policy_function(
 
 @cache
 def energy_regulator_function(iterations: int = 1) -> ca.Function:
-    """The stiffness update (63) ``(s_b, x_f, p, target_energy, bounds)
+    """The stiffness update (63) ``(s_b, x_f, params, target_energy, bounds)
     -> (stiffness, status, residual, predicted_energy)``.
 
     :class:`EnergyRegulator.__call__ <slipoc.control.walking.EnergyRegulator>`
@@ -400,7 +403,9 @@ def energy_regulator_function(iterations: int = 1) -> ca.Function:
     current ``k`` and ``E_v`` measured at the step's ``k``, then clipped to
     ``bounds``. Inputs: ``s_b`` the virtual bottom (x, y [m], dx, dy [m/s];
     hind foot at x = 0), ``x_f`` the fore foot [m] (``x + y tan(theta_f)``),
-    ``p`` (m, k, l0, b, g; k is the k of (63), the step's stiffness),
+    ``params`` the :class:`~slipoc.models.walking.WalkingParams` vector (m, k, l0, b,
+    g, collapse_length; k is the k of (63), the step's stiffness; the collapse length
+    is not read),
     ``target_energy`` E_v0 [J], ``bounds`` (k_lo, k_hi) [N/m]. The leg lengths
     ``l_h, l_f`` are the distances from the feet. Outputs: ``stiffness`` k'
     [N/m], ``status`` (:data:`REGULATOR_MEANINGS`), ``residual``
@@ -412,7 +417,7 @@ def energy_regulator_function(iterations: int = 1) -> ca.Function:
     H = vb_to_vlo_function()
     ins = [
         ca.MX.sym(n, k)
-        for n, k in (("s_b", 4), ("x_f", 1), ("p", 5), ("target_energy", 1), ("bounds", 2))
+        for n, k in (("s_b", 4), ("x_f", 1), ("params", 6), ("target_energy", 1), ("bounds", 2))
     ]
     sb, xf, p, e0, bounds = ins
     base, l0 = p[1], p[2]
@@ -451,7 +456,7 @@ def energy_regulator_function(iterations: int = 1) -> ca.Function:
                 ca.if_else(ok, e_first, 0),
             )
         ],
-        ["s_b", "x_f", "p", "target_energy", "bounds"],
+        ["s_b", "x_f", "params", "target_energy", "bounds"],
         ["decision"],
     )
     bad = ca.Function(

@@ -412,11 +412,7 @@ _WALK_UNITS = {
         "VLO state (height, forward speed, vertical speed)",
         (("y", "m"), ("dx", "m/s"), ("dy", "m/s")),
     ),
-    # The step maps take params and inputs (the bslip family's); the controllers still p.
-    "p": Arg(
-        "walking parameters",
-        (("m", "kg"), ("k", "N/m"), ("l0", "m"), ("b", "N*s/m"), ("g", "m/s^2")),
-    ),
+    # params and inputs: the bslip family's (slipoc.codegen.units).
     "s_td": _cart("touchdown"),
     "s_vb": _cart("the virtual bottom"),
     "s_lo": _cart("liftoff"),
@@ -536,13 +532,12 @@ def _walking_controller(kind: str) -> Callable[[], ca.Function]:
 def _policy_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     """Decisions of (61) on Shahbazi 2017's lossless domain, Shahbazi 2017's angle interval."""
     vlo, params, _ = _walking_sample(rng, n, True)
-    p = params[:5]
     target = np.vstack([rng.uniform(0.95, 0.99, n), rng.uniform(0.8, 1.6, n), np.zeros(n)])
     one = np.ones(n)
     return [
         vlo,
         target,
-        p,
+        params,
         np.vstack([one, one, one]),
         np.vstack([0 * one, np.radians(25.0) * one]),
         0.2 * one,
@@ -553,12 +548,12 @@ def _policy_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
 def _regulator_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     """Symmetric-ish double-stance virtual bottoms, both legs compressed to 0.93-0.98 l0."""
     params = _walking_sample(rng, n, False)[1]
-    p = params[:5]
     x_f = rng.uniform(0.55, 0.7, n)
     x = x_f * rng.uniform(0.45, 0.55, n)
     y = np.sqrt(rng.uniform(0.93, 0.98, n) ** 2 - np.maximum(x, x_f - x) ** 2)
     s_b = np.vstack([x, y, rng.uniform(0.9, 1.3, n), rng.uniform(-0.1, 0.1, n)])
-    return [s_b, x_f, p, rng.uniform(780.0, 860.0, n), np.vstack([0.5 * p[1], 10.0 * p[1]])]
+    k = params[1]
+    return [s_b, x_f, params, rng.uniform(780.0, 860.0, n), np.vstack([0.5 * k, 10.0 * k])]
 
 
 _QP_UNITS = {
