@@ -188,13 +188,14 @@ def run_maps(rows, cases, valid):
     s_td = np.where(np.isfinite(s_td), s_td, 0.0)
     x_f = np.where(np.isfinite(rows["x_fore"]), rows["x_fore"], 1.0)
     feet = np.vstack([np.zeros(n), x_f])
-    ds_args = [s_td, feet, p, cases["k"][None, :]]
-    p0 = p.copy()
+    params = np.vstack([p, 0.05 * p[2]])  # WalkingParams.NAMES
+    ds_args = [s_td, feet, params, cases["k"][None, :]]
+    p0 = params.copy()
     p0[3] = 0.0
     ds_args0 = [s_td, feet, p0, cases["k"][None, :]]
     step_args = [  # (vlo, params, inputs): WalkingParams and StepInputs vectors
         np.vstack([cases["vlo_height"], cases["vlo_speed"], np.zeros(n)]),
-        np.vstack([p, 0.05 * p[2]]),
+        params,
         np.vstack([cases["touchdown_angle"], cases["k"]]),
     ]
     maps = {
@@ -432,7 +433,12 @@ def speed(rows, cases, valid, n, compiled=False):
             ]
         else:
             items = [
-                (it[2], [0.0, it[3]], [M, it[0], L0, 0.0 if name == "pb" else it[1], G], it[0])
+                (
+                    it[2],
+                    [0.0, it[3]],
+                    [M, it[0], L0, 0.0 if name == "pb" else it[1], G, 0.05 * L0],
+                    it[0],
+                )
                 for it in ds_items
             ]
         fc = FastCall(F)

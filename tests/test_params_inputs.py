@@ -310,3 +310,27 @@ def test_the_walking_c_headers_document_params_and_inputs_by_the_types(name):
         rows = [line.split() for line in lines[1:]]  # "[i] name  [unit]"
         assert [r[1] for r in rows] == list(cls.NAMES), lines
         assert [r[2].strip("[]") for r in rows] == list(cls.UNITS), lines
+
+
+@pytest.mark.parametrize("method", ["um", "pb"])
+def test_the_double_stance_function_on_the_params_vector_is_the_facades(method):
+    from slipoc.maps import walking_pb, walking_um
+
+    w = WALKERS[method]
+    s = w.step(0.975, 1.1, 0.27, method=method)
+    td = s.touchdown
+    ds = w.double_stance([td.x, td.y, td.dx, td.dy], (0.0, s.x_fore), method,
+                         stiffness_update=19000.0)  # fmt: skip
+    assert ds.ok
+    f = (walking_um if method == "um" else walking_pb).double_stance_function()
+    assert f.name_in() == ["s_td", "feet", "params", "stiffness_update"]
+    out = f(s_td=[td.x, td.y, td.dx, td.dy], feet=[0.0, s.x_fore],
+            params=w.parameters.vector(), stiffness_update=19000.0)  # fmt: skip
+    assert float(out["t_lo"]) == ds.liftoff.t
+    assert np.array(out["s_lo"]).ravel().tolist() == [ds.liftoff.x, ds.liftoff.y,
+                                                     ds.liftoff.dx, ds.liftoff.dy]  # fmt: skip
+    # The stiffness after the bottom is the argument of that name: a stiffer leg lifts off
+    # sooner (the update acts from the virtual bottom on, Shahbazi 2017 (63)).
+    stiff = f(s_td=[td.x, td.y, td.dx, td.dy], feet=[0.0, s.x_fore],
+              params=w.parameters.vector(), stiffness_update=30000.0)  # fmt: skip
+    assert float(stiff["t_vb"]) == float(out["t_vb"]) and float(stiff["t_lo"]) < float(out["t_lo"])

@@ -154,7 +154,7 @@ def test_at_slip_force_matches_the_bipedal_springs_near_the_symmetric_point():
     rhs = W.functions()["rhs"]
     k, l0, c = 20000.0, 1.0, 0.5
     r_rest = math.sqrt(l0**2 - c**2 / 4)
-    eq = at_slip.functions()["equivalent"](c, [M, k, l0, 0, G])
+    eq = at_slip.functions()["equivalent"](c, [M, k, l0, 0, G, 0.05])
     assert float(eq[1]) == pytest.approx(r_rest)
     assert float(eq[2]) == pytest.approx(2 * (r_rest / l0) ** 2 * k)  # (8)
     assert float(eq[3]) == pytest.approx(c**2 / 2 * (r_rest / l0) ** 2 * k)  # (9)
@@ -165,7 +165,7 @@ def test_at_slip_force_matches_the_bipedal_springs_near_the_symmetric_point():
             s = [c / 2 + d * ux, r_rest + d * uy, 0.0, 0.0]
             fb = np.array(rhs(s, [M, k, l0, 0, G, 0, c, 1, 1, 0, 0.05])).ravel()[2:] * M
             fb[1] += M * G
-            fa = np.array(f_at(s, [0, c], [M, k, l0, 0, G])).ravel()
+            fa = np.array(f_at(s, [0, c], [M, k, l0, 0, G, 0.05])).ravel()
             worst = max(worst, np.linalg.norm(fa - fb) / np.linalg.norm(fb))
         rel.append(worst)
     assert rel[0] < 1e-2 and rel[1] < 1e-3 and rel[2] < 1e-4  # the difference is second order
@@ -460,7 +460,7 @@ def test_virtual_bottom_is_the_at_slip_radial_bottom():
 def test_maps_are_cached_functions_with_named_io():
     F = UM.double_stance_function()
     assert F is UM.double_stance_function()
-    assert F.name_in() == ["s_td", "feet", "p", "k_update"]
+    assert F.name_in() == ["s_td", "feet", "params", "stiffness_update"]
     assert F.name_out()[:4] == ["s_lo", "t_lo", "s_vb", "t_vb"]
     S = WM.return_map_function("pb")
     assert S.name_in() == ["vlo", "params", "inputs"] and "s_vlo" in S.name_out()

@@ -218,10 +218,11 @@ class TouchdownPolicy:
             if self.map != "um_regulated"
             else (self.walker.vlo_energy(*vlo) if target_energy is None else target_energy)
         )
+        params = np.append(self.p, self.walker.parameters.min_length)  # WalkingParams.NAMES
         if self.map == "um_regulated":
-            fc(vlo, theta, third, self.p)
-        else:  # the step map's (vlo, params, inputs); it does not read the collapse length
-            fc(vlo, np.append(self.p, 0.0), [theta, third])
+            fc(vlo, theta, third, params)
+        else:  # the step map's (vlo, params, inputs)
+            fc(vlo, params, [theta, third])
         s = fc.output("s_vlo")
         ok = np.all(np.isfinite(s)) and s[2] > 0 and all(fc.output(n)[0] > 0.5 for n in _FLAGS)
         k_up = float(fc.output("k_update")[0]) if self.map == "um_regulated" else self.walker.k
@@ -383,7 +384,8 @@ class EnergyRegulator:
         k = w.k if stiffness is None else stiffness
         x_f = vb.x + vb.y * math.tan(vb.extra["theta_f"])  # theta_f = atan2(x_f - x, y)
         ke = w.k if energy_stiffness is None else energy_stiffness
-        out = self._fc([vb.x, vb.y, vb.dx, vb.dy], x_f, [w.m, k, w.l0, w.b, w.g], ke)
+        params = [w.m, k, w.l0, w.b, w.g, w.parameters.min_length]  # WalkingParams.NAMES
+        out = self._fc([vb.x, vb.y, vb.dx, vb.dy], x_f, params, ke)
         s_v = out[0].copy()
         ok = out[4][0] > 0.5 and out[5][0] > 0.5 and np.all(np.isfinite(s_v))
         return s_v, (float(out[1][0]) if ok else math.nan)

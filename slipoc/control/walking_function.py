@@ -424,7 +424,7 @@ def energy_regulator_function(iterations: int = 1) -> ca.Function:
     den = (l0 - ca.norm_2(sb[0:2])) ** 2 + (l0 - ca.norm_2(ca.vertcat(xf - sb[0], sb[1]))) ** 2
     k, ok, e_first = base, ca.MX(1), ca.MX(0)
     for it in range(iterations):
-        h = H(s_b=sb, x_f=xf, p=ca.vertcat(p[0], k, p[2], p[3], p[4]), k_e=base)
+        h = H(s_b=sb, x_f=xf, params=ca.vertcat(p[0], k, p[2:6]), k_e=base)
         ok_j = _all_mx(
             [
                 h["liftoff_found"] > 0.5,

@@ -48,8 +48,10 @@ def vb_to_vlo_function() -> ca.Function:
     """Shahbazi 2017 (62), ``s_v = H(s_b)``: virtual bottom -> liftoff -> next VLO by the UM map.
 
     Inputs ``s_b`` (x, y, dx, dy at the virtual bottom, hind foot at x = 0),
-    ``x_f`` (fore foot [m]), ``p`` (m, k, l0, b, g; ``k`` the stiffness from
-    the virtual bottom on), ``k_e`` (the stiffness ``E_v`` is measured with).
+    ``x_f`` (fore foot [m]), ``params`` (the
+    :class:`~slipoc.models.walking.WalkingParams` vector m, k, l0, b, g,
+    collapse_length; ``k`` the stiffness from the virtual bottom on, the collapse
+    length not read), ``k_e`` (the stiffness ``E_v`` is measured with).
     Outputs ``s_v`` (the next VLO, x, y, dx, dy), ``E_v``, ``t`` (from the
     virtual bottom), ``E_loss`` (predicted dissipation), ``liftoff_found``,
     ``vlo_found``.
@@ -63,9 +65,11 @@ def vb_to_vlo_function() -> ca.Function:
     from ..maps import at_slip
     from ..maps import walking as MW
     from ..maps import walking_um as UM
+    from ..models import walking as W
 
-    s_b, x_f, p = ca.SX.sym("s_b", 4), ca.SX.sym("x_f"), ca.SX.sym("p", 5)
+    s_b, x_f, params = ca.SX.sym("s_b", 4), ca.SX.sym("x_f"), W.WalkingParams.symbols()
     k_e = ca.SX.sym("k_e")
+    p = params[0:5]
     m, k, l0, b, g = (p[i] for i in range(5))
     _, V_ds = _energy(p, x_f, 1, 1)
     lo = UM.segment(
@@ -101,7 +105,7 @@ def vb_to_vlo_function() -> ca.Function:
     s_v = ca.if_else(past, lo["s"], ss["s"])
     return ca.Function(
         "um_vb_to_vlo",
-        [s_b, x_f, p, k_e],
+        [s_b, x_f, params, k_e],
         [
             s_v,
             _energy(p, x_f, 0, 1, k_e)[0](s_v),
@@ -110,7 +114,7 @@ def vb_to_vlo_function() -> ca.Function:
             lo["found"],
             ca.logic_or(past, ss["found"]),
         ],
-        ["s_b", "x_f", "p", "k_e"],
+        ["s_b", "x_f", "params", "k_e"],
         ["s_v", "E_v", "t", "E_loss", "liftoff_found", "vlo_found"],
         {"cse": True},
     )
@@ -120,7 +124,8 @@ def vb_to_vlo_function() -> ca.Function:
 def regulated_map_function(method: str = "um", iterations: int = 1) -> ca.Function:
     """The VLO return map with Shahbazi 2017 (63) applied at the map's own virtual bottom.
 
-    ``(vlo, theta_td, E_target, p) -> STEP_OUT + ("k_update",)``. The map,
+    ``(vlo, theta_td, E_target, params) -> STEP_OUT + ("k_update",)`` (``params`` the
+    :class:`~slipoc.models.walking.WalkingParams` vector). The map,
     evaluated without update, predicts the virtual bottom ``s_vb``; from it
     :func:`vb_to_vlo_function` (the H of :class:`EnergyRegulator`, with its
     handling of a liftoff past the fore foot) gives ``E_v`` and (63) gives
@@ -130,13 +135,12 @@ def regulated_map_function(method: str = "um", iterations: int = 1) -> ca.Functi
     bottom is not in double stance or H finds no VLO).
     """
     from ..maps import walking as MW
+    from ..models import walking as W
 
     F, H = MW.return_map_function(method), vb_to_vlo_function()
     vlo, th = ca.SX.sym("vlo", 3), ca.SX.sym("theta_td")
-    e_t, p = ca.SX.sym("E_target"), ca.SX.sym("p", 5)
-    k, l0 = p[1], p[2]
-    # The map's params (WalkingParams; it does not read the collapse length) and inputs.
-    params = ca.vertcat(p, 0)
+    e_t, params = ca.SX.sym("E_target"), W.WalkingParams.symbols()
+    k, l0 = params[1], params[2]
     o = F(vlo=vlo, params=params, inputs=ca.vertcat(th, k))
     s_vb, x_f = o["s_vb"], o["x_f"]
     den = (l0 - ca.sqrt(s_vb[0] ** 2 + s_vb[1] ** 2)) ** 2 + (
@@ -144,7 +148,7 @@ def regulated_map_function(method: str = "um", iterations: int = 1) -> ca.Functi
     ) ** 2
     k_up, ok = k, o["vb_in_ds"]
     for _ in range(iterations):
-        h = H(s_b=s_vb, x_f=x_f, p=ca.vertcat(p[0], k_up, p[2], p[3], p[4]), k_e=k)
+        h = H(s_b=s_vb, x_f=x_f, params=ca.vertcat(params[0], k_up, params[2:6]), k_e=k)
         ok = ca.logic_and(ok, ca.logic_and(h["liftoff_found"], h["vlo_found"]))
         k_up = k_up + 2 * (e_t - h["E_v"]) / den
     # if_else evaluates both branches: a NaN k_up must not leak through the 0 weight.
@@ -153,9 +157,9 @@ def regulated_map_function(method: str = "um", iterations: int = 1) -> ca.Functi
     names = list(MW.STEP_OUT)
     return ca.Function(
         f"{method}_regulated_step_{iterations}",
-        [vlo, th, e_t, p],
+        [vlo, th, e_t, params],
         [out[n] for n in names] + [k_up],
-        ["vlo", "theta_td", "E_target", "p"],
+        ["vlo", "theta_td", "E_target", "params"],
         names + ["k_update"],
         {"cse": True},
     )

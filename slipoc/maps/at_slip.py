@@ -33,6 +33,8 @@ from functools import cache
 
 import casadi as ca
 
+from ..models.walking import WalkingParams
+
 #: Names of :func:`equivalent`'s outputs, in order.
 EQUIVALENT = ("theta_rest", "r_rest", "k_a", "k_t", "b_a", "b_t")
 
@@ -106,17 +108,24 @@ def force(s: ca.SX, feet: ca.SX, p: ca.SX) -> ca.SX:
 
 @cache
 def functions() -> dict[str, ca.Function]:
-    """``equivalent`` (c, p) -> the six AT-SLIP parameters, and ``force`` (s, feet, p) -> F."""
+    """``equivalent`` (c, params) -> the six AT-SLIP parameters, and ``force`` (s, feet,
+    params) -> F; ``params`` the :class:`~slipoc.models.walking.WalkingParams` vector (m, k,
+    l0, b, g, collapse_length; the collapse length is not read)."""
     c = ca.SX.sym("c")
-    p = ca.SX.sym("p", 5)
+    params = WalkingParams.symbols()
     s = ca.SX.sym("s", 4)
     feet = ca.SX.sym("feet", 2)
+    p = params[0:5]
     eq = equivalent(c, p[1], p[2], p[3])
     return {
         "equivalent": ca.Function(
-            "at_slip_equivalent", [c, p], [eq[n] for n in EQUIVALENT], ["c", "p"], list(EQUIVALENT)
+            "at_slip_equivalent",
+            [c, params],
+            [eq[n] for n in EQUIVALENT],
+            ["c", "params"],
+            list(EQUIVALENT),
         ),
         "force": ca.Function(
-            "at_slip_force", [s, feet, p], [force(s, feet, p)], ["s", "feet", "p"], ["F"]
+            "at_slip_force", [s, feet, params], [force(s, feet, p)], ["s", "feet", "params"], ["F"]
         ),
     }

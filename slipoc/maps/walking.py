@@ -502,5 +502,6 @@ def map_double_stance(walker, method: str, state, feet, stiffness_update=None) -
     k_up = check_method_parameters(method, walker.m, walker.k, walker.b, stiffness_update)
     p = [walker.m, walker.k, walker.l0, walker.b, walker.g]
     F = (walking_um if method == "um" else walking_pb).double_stance_function()
-    out = F(s_td=list(state), feet=list(feet), p=p, k_update=k_up)
+    params = walker.parameters.vector()
+    out = F(s_td=list(state), feet=list(feet), params=params, stiffness_update=k_up)
     return double_stance_result(method, out, list(state), feet, p, k_up)

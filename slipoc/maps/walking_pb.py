@@ -151,7 +151,7 @@ def double_stance_function(restart: bool = True, n_newton: int = N_NEWTON) -> ca
     """The PB touchdown-to-liftoff map as a casadi Function.
 
     Same inputs and outputs as :func:`slipoc.maps.walking_um.double_stance_function`
-    (``p[3] = b`` must be 0: the Function does not check it, the facade does).
+    (``params[3] = b`` must be 0: the Function does not check it, the facade does).
     """
     return build_double_stance(
         PBPolar, "pb_double_stance" + ("" if restart else "_direct"), restart, n_newton=n_newton

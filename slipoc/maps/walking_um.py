@@ -53,6 +53,7 @@ from functools import cache
 
 import casadi as ca
 
+from ..models import walking as MW
 from . import at_slip
 from .event_roots import N_NEWTON, N_NEWTON_FIRST, N_SCAN, N_SCAN_FIRST, first_root
 from .oscillator import Oscillator
@@ -368,6 +369,9 @@ def ds_potential(p, k, feet):
 #: exact double stance lasts up to ~1.6 of them on Shahbazi 2017's domain).
 DS_HORIZON = 2.0
 
+#: Argument names of the double-stance maps, in order.
+DS_IN = ("s_td", "feet", "params", "stiffness_update")
+
 #: Output names of the double-stance maps, in order.
 DS_OUT = (
     "s_lo",
@@ -459,17 +463,19 @@ def double_stance_expressions(
 
 
 def build_double_stance(cls, name, restart, momentum=MOMENTUM, n_newton=N_NEWTON):
-    """The map as a named casadi Function ``(s_td, feet, p, k_update) -> DS_OUT``."""
+    """The map as a named casadi Function ``(s_td, feet, params, stiffness_update) -> DS_OUT``
+    (``params`` the :class:`~slipoc.models.walking.WalkingParams` vector)."""
     s_td = ca.SX.sym("s_td", 4)
     feet = ca.SX.sym("feet", 2)
-    p = ca.SX.sym("p", 5)
-    k_update = ca.SX.sym("k_update")
+    params = MW.WalkingParams.symbols()
+    p = params[0:5]  # (m, k, l0, b, g): the collapse length is checked on the result
+    k_update = ca.SX.sym("stiffness_update")
     out = double_stance_expressions(cls, s_td, feet, p, k_update, restart, momentum, n_newton)
     return ca.Function(
         name,
-        [s_td, feet, p, k_update],
+        [s_td, feet, params, k_update],
         [out[n] for n in DS_OUT],
-        ["s_td", "feet", "p", "k_update"],
+        list(DS_IN),
         list(DS_OUT),
         {"cse": True},
     )
@@ -481,9 +487,11 @@ def double_stance_function(
 ) -> ca.Function:
     """The UM touchdown-to-liftoff map, Shahbazi 2017 (12)-(38), as a casadi Function.
 
-    Inputs ``s_td`` (x, y, dx, dy at touchdown, absolute), ``feet`` (x_h, x_f),
-    ``p`` (m, k, l0, b, g), ``k_update`` (stiffness after the virtual bottom,
-    Shahbazi 2017 (63); pass ``k`` for none). Outputs :data:`DS_OUT`: liftoff and
+    Inputs :data:`DS_IN`: ``s_td`` (x, y, dx, dy at touchdown, absolute), ``feet``
+    (x_h, x_f), ``params`` (:class:`slipoc.models.walking.WalkingParams` layout: m, k,
+    l0, b, g, collapse_length), ``stiffness_update`` (stiffness after the virtual
+    bottom [N/m], Shahbazi 2017 (63), as in :class:`~slipoc.models.walking.StepInputs`;
+    pass ``k`` for none). Outputs :data:`DS_OUT`: liftoff and
     virtual-bottom states and times (from touchdown), the B-SLIP energies at
     touchdown and liftoff (hind spring included), the predicted loss, the
     smallest AT-SLIP radius and its rest length, and validity flags.
