@@ -182,3 +182,33 @@ def test_a_study_without_strides_to_measure_is_refused():
     with pytest.raises(ProblemFileError) as err:
         P.loads(bad, file="rh.toml")
     assert err.value.key_path == "study.settle"
+
+
+def test_the_terrain_study_plans_on_the_ground_it_previews(tmp_path):
+    """problems/receding_horizon_terrain.toml: steps known 2 m ahead. Each stride's ground is
+    the true terrain under the foot (a step's height, or on its face between two), and both
+    controllers hold the target apex over the steps without a fall."""
+    out = tmp_path / "rht"
+    problem = ROOT / "problems" / "receding_horizon_terrain.toml"
+    assert main(["solve", str(problem), "--out", str(out), "--no-plot", "--quiet"]) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["status"] == "ok"
+    heights = {0.0, 0.05, 0.1}
+    ground = [u["ground_height"] for u in res["inputs"]]
+    assert {round(h, 9) for h in ground} & {0.05, 0.1}  # the steps were stepped on
+    for u in res["inputs"]:
+        h = u["ground_height"]
+        assert min(abs(h - v) for v in heights) < 1e-9 or u.get("face_contact")
+        assert -1e-9 <= h <= 0.1 + 1e-9
+    for c in res["extra"]["comparison"].values():
+        assert c["falls"] == 0
+        assert c["rms_error_y_mean"] < 0.01 and c["rms_error_dx_mean"] < 0.01  # [m], [m/s]
+
+
+def test_a_negative_preview_names_its_key():
+    text = (ROOT / "problems" / "receding_horizon_terrain.toml").read_text()
+    bad = text.replace("preview = 2.0 ", "preview = -1.0 ")
+    assert bad != text
+    with pytest.raises(ProblemFileError) as err:
+        P.loads(bad, file="rht.toml")
+    assert err.value.key_path == "study.disturbances.preview" and err.value.line is not None

@@ -4,8 +4,9 @@
 (an N-stride map OCP re-solved at every apex, warm-started) and the deadbeat
 controller on the same map (Ankarali 2010 s.5.2), each run by
 :func:`~slipoc.closed_loop.run_closed_loop` on the exact model under the same
-disturbances: a push at an apex, a plan/plant parameter mismatch and seeded
-measurement noise (``runs`` seeds). Reported per controller: falls, RMS
+disturbances: a push at an apex, a plan/plant parameter mismatch, seeded
+measurement noise (``runs`` seeds) and a terrain known only ``preview`` metres
+ahead of each apex. Reported per controller: falls, RMS
 tracking error, decision times (median, p99) and, for the receding horizon,
 the warm re-solve's p99 against a cold solve of the same problems in the same
 run (docs/closed-loop.md).
@@ -29,11 +30,13 @@ from ..closed_loop import (
     ParameterMismatch,
     RecedingHorizon,
     RecedingHorizonOptions,
+    TerrainPreview,
     run_closed_loop,
     summary,
 )
 from ..control.deadbeat import DeadbeatOptions
 from ..figures.closed_loop import closed_loop_figure
+from ..ocp.gait.spec import GaitStudy
 from ..options import (
     Count,
     Flag,
@@ -78,10 +81,19 @@ class Disturbances(Schema):
     plant_m: float = param("Plant mass over the planned one.", _FACTOR, 1.0)
     plant_k: float = param("Plant stiffness over the planned one.", _FACTOR, 1.0)
     plant_b: float = param("Plant damping over the planned one.", Number(0.0), 1.0)
+    terrain: Any = field_of(GaitStudy, "terrain")  # declared once, as the gait OCP's
+    preview: float = param(
+        "How far ahead of its apex a controller knows the terrain (TerrainPreview).",
+        Number(0.0),
+        2.0,
+        unit="m",
+    )
 
     def build(self, seed: int) -> list[Disturbance]:
         """The disturbances of the run with noise ``seed``."""
         out: list = []
+        if self.terrain is not None:
+            out.append(TerrainPreview(self.terrain.make(), self.preview))
         if self.push_speed != 0.0:
             out.append(ApexPush({self.push_stride: self.push_speed}))
         if (self.plant_m, self.plant_k, self.plant_b) != (1.0, 1.0, 1.0):
@@ -115,7 +127,7 @@ class RecedingHorizonStudy(RecedingHorizonOptions):
     )
     deadbeat: bool = param("Run the deadbeat controller on the same runs.", Flag(), True)
     disturbances: Disturbances = param(
-        "Push, mismatch and noise of every run.", Table(Disturbances), Disturbances()
+        "Push, mismatch, noise and terrain of every run.", Table(Disturbances), Disturbances()
     )
 
     def check_model(self, model: Any) -> Refusals:
