@@ -181,11 +181,14 @@ def stance_energy(xs, u, p):
     moves the spring's rest length, so the stored energy depends on u; the
     total is conserved only when u = 0 (the actuators do work otherwise).
     """
-    m, k, l0, g = p[0], p[1], p[2], p[3]
+    m, g = p[0], p[3]
     th, thd, l, ld = xs[0], xs[1], xs[2], xs[3]
-    return (
-        0.5 * m * (ld**2 + (l * thd) ** 2) + m * g * l * ca.sin(th) + 0.5 * k * (l0 + u[0] - l) ** 2
-    )
+    return 0.5 * m * (ld**2 + (l * thd) ** 2) + m * g * l * ca.sin(th) + spring_energy(xs, u, p)
+
+
+def spring_energy(xs, u, p):
+    """The leg spring's stored energy ``k/2 (l0 + u1 - l)^2`` [J] (Chen 2020 (1)'s V)."""
+    return 0.5 * p[1] * (p[2] + u[0] - xs[2]) ** 2
 
 
 # -- flight ------------------------------------------------------------------

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import casadi as ca
@@ -87,6 +88,7 @@ def _rk4(f: Any, x: ca.SX, p: Any, h: Any) -> ca.SX:
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
+@cache  # one Function per integrator and process, shared by every stride and guess
 def _step_function(integrator: str) -> ca.Function:
     """``(xs, u, p, h) -> xs(h)``: one step of Chen 2020 (1) with the inputs held."""
     xs, u, p, h = ca.SX.sym("xs", 4), ca.SX.sym("u", 2), ca.SX.sym("p", 4), ca.SX.sym("h")
@@ -326,7 +328,7 @@ def actuator_work(ocp: Any, i: int, *, positive: bool = True, smoothing: float =
         return 0.5 * (ca.sqrt(w**2 + smoothing**2) + w) if positive else w
 
     def spring(x: ca.SX, u1: ca.SX | float) -> ca.SX:
-        return 0.5 * hop.k * (hop.l0 + u1 - x[2]) ** 2
+        return A.spring_energy(x, ca.vertcat(u1, 0), hop.p)
 
     work = part(spring(xs[0], u.leg_actuator[0]) - spring(xs[0], 0.0))  # set at touchdown
     for j in range(n):
@@ -340,8 +342,7 @@ def takeoff_spring_energy(ocp: Any, i: int) -> ca.SX:
     """The spring energy [J] the massless leg takes away at stride ``i``'s take-off."""
     xs = ocp._nodes[ocp._stride(i)].extra["stance_nodes"]
     u1 = ocp.inputs[i].leg_actuator
-    hop = ocp._leg
-    return 0.5 * hop.k * (hop.l0 + u1[u1.numel() - 1] - xs[-1][2]) ** 2
+    return A.spring_energy(xs[-1], ca.vertcat(u1[u1.numel() - 1], 0), ocp._leg.p)
 
 
 class ActuatedFamily:
