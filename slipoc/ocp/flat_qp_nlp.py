@@ -33,7 +33,7 @@ from ..sim.engine import dop853_step
 from .flat_qp import StancePlan, StanceQP
 from .passive_reference import ReferenceBuilder
 
-__all__ = ["StanceNLPResult", "solve_stance_nlp", "compare_with_qp", "qp_cost", "trapezoid_cost"]
+__all__ = ["StanceNLPResult", "solve_stance_nlp", "compare_with_qp", "trapezoid_cost"]
 
 
 @dataclass
@@ -65,22 +65,6 @@ def _grid(n: int) -> np.ndarray:
 
 def _flat(x: Any, u: Any, p: Any) -> tuple[Any, Any, Any]:
     return M.functions()["flat_from_state"](x, u, p)
-
-
-def qp_cost(qp: StanceQP, T: float, ref: Any, y: list, target: Any) -> Any:
-    """The QP's cost (Chen 2020 (14) as :class:`StanceQP` integrates it) of flat outputs
-    ``y = [y^(0), y^(1), y^(2)]`` at the Gauss nodes ``T s_k`` (each ``(n_q, 2)``) and the
-    take-off flat state ``target`` compares with (``(y1, y1dot, y2, y2dot)`` at T)."""
-    nq = qp.sq.size
-    q, Q = qp.o.weights_running, qp.o.weights_terminal
-    refs = (ref.y[:nq], ref.ydot[:nq], ref.yddot[:nq])
-    run = 0
-    for k in range(nq):
-        for i in range(3):
-            d = y[i][k] - refs[i][k]
-            run += T * qp.wq[k] * q[i] * (d[0] ** 2 + d[1] ** 2)
-    term = sum(Q[r] * (target[r] - qp.target[r]) ** 2 for r in range(4))
-    return run + term
 
 
 def solve_stance_nlp(
@@ -238,8 +222,8 @@ def trapezoid_cost(qp: StanceQP, T: float, ref: Any, y: list, z_T: Any) -> Any:
 def compare_with_qp(qp: StanceQP, xs: Any, u0: Any = (0.0, 0.0), *, n_intervals: int = 80) -> dict:
     """The QP's optimum against the full NLP's from the same state (docs/flat-qp.md).
 
-    ``cost_qp`` is the QP plan's cost by the same formula (its own objective is the
-    same number: ``cost_qp_own``), ``cost_nlp`` the NLP's; ``takeoff_*`` the planned
+    ``cost_qp`` is the QP plan's own objective, ``cost_nlp`` the NLP's (each on its own
+    quadrature); ``cost_*_dense`` both by one dense rule; ``takeoff_*`` the planned
     take-off flat states; ``peak_*`` the largest ``|u1|`` [m] and ``|u2|`` [N m] along
     stance (the QP's inputs from its flat outputs by Chen 2020 (8) on a fine grid, so a
     linearised limit that the true input exceeds shows); ``limits`` the bounds.
@@ -249,8 +233,6 @@ def compare_with_qp(qp: StanceQP, xs: Any, u0: Any = (0.0, 0.0), *, n_intervals:
     plan = qp.plan(xs, u0, ref)
     nlp = solve_stance_nlp(qp, xs, u0, n_intervals=n_intervals, guess=plan)
     T = float(ref.T)
-    yq = [plan.flat(T * qp.sq, i) for i in range(3)]
-    cost_qp = float(qp_cost(qp, T, ref, yq, plan.takeoff()))
     fine = np.linspace(0.0, T, 801)
     _, u_qp = _flat_states(plan, fine, qp.p)
     # Both optima measured alike, on a grid finer than the NLP's: the trapezoid over 400
@@ -264,8 +246,7 @@ def compare_with_qp(qp: StanceQP, xs: Any, u0: Any = (0.0, 0.0), *, n_intervals:
         "T": T,
         "status_qp": plan.status,
         "status_nlp": nlp.status,
-        "cost_qp": cost_qp,
-        "cost_qp_own": float(plan.objective),
+        "cost_qp": float(plan.objective),
         "cost_nlp": nlp.cost,
         "takeoff_qp": plan.takeoff().tolist(),
         "takeoff_nlp": nlp.takeoff.tolist(),
