@@ -93,24 +93,24 @@ def deadbeat_row(method: str, n: int) -> dict:
         codes.append(int(np.array(out[1]).ravel()[0]))
     scale = np.array([1.0, python.upper[1]])
     diff = float(np.max(np.abs(np.array(u_py) - np.array(u_c)) / scale))
-    py, c = _percentiles(t_py), _percentiles(t_c)
-    return {
-        "decision": f"deadbeat, {method} map",
-        "n": n,
-        "python": py,
-        "c": c,
-        "ratio_median": py["median_us"] / c["median_us"],
-        "ratio_p99": py["p99_us"] / c["p99_us"],
-        "max_input_difference_scaled": diff,
-        "ok_fraction_c": codes.count(STATUS_CODES["ok"]) / n,
-        "target": ">= 20x faster than the Python path",
-    }
+    return _row(
+        f"deadbeat, {method} map",
+        n,
+        t_py,
+        t_c,
+        diff,
+        None,
+        ">= 20x faster than the Python path",
+        {"ok_fraction_c": codes.count(STATUS_CODES["ok"]) / n},
+    )
 
 
 _PY = {"ok": 0, "at_bound": 1, "clipped": 1, "failed": 3}
 
 
 def _row(decision, n, t_py, t_c, diff, same, target, extra=None):
+    """One table row: both paths' percentiles, their ratios, the largest scaled input
+    difference, the fraction of equal statuses (None: not compared) and ``extra``."""
     py, c = _percentiles(t_py), _percentiles(t_c)
     return {
         "decision": decision,
