@@ -322,18 +322,28 @@ class GaitOCP:
             raise InvalidParameterError(what, shape, "an integer >= 1")
         return int(shape)
 
-    def set_value(self, param: ca.SX, value: npt.ArrayLike) -> None:
-        """Set a parameter's value (its entries broadcast from a number)."""
-        idx = self.nlp.parameter_indices(param)
+    @staticmethod
+    def _scatter(blocks: Any, idx: npt.NDArray[Any], value: npt.ArrayLike, what: str) -> list[str]:
+        """Write ``value`` (or one number, broadcast) at the flat indices ``idx`` of the
+        blocks (parameters or variables); each touched block gets a fresh value array.
+        Returns the touched blocks' names."""
         v = np.asarray(value, dtype=float).ravel()
         if v.size == 1:
             v = np.full(idx.size, float(v[0]))
         if v.size != idx.size or not np.all(np.isfinite(v)):
-            raise InvalidParameterError("set_value", value, f"{idx.size} finite numbers")
-        for blk in self.nlp.parameters:
+            raise InvalidParameterError(what, value, f"{idx.size} finite numbers")
+        touched: list[str] = []
+        for blk in blocks:
             sel = (idx >= blk.start) & (idx < blk.start + blk.size)
-            blk.value = blk.value.copy()
-            blk.value[idx[sel] - blk.start] = v[sel]
+            if np.any(sel):
+                blk.value = blk.value.copy()
+                blk.value[idx[sel] - blk.start] = v[sel]
+                touched.append(blk.name)
+        return touched
+
+    def set_value(self, param: ca.SX, value: npt.ArrayLike) -> None:
+        """Set a parameter's value (its entries broadcast from a number)."""
+        self._scatter(self.nlp.parameters, self.nlp.parameter_indices(param), value, "set_value")
 
     def set_start(self, *, y: float, dx: float, x: float = 0.0, dy: float = 0.0) -> None:
         """The initial node: height [m] (world frame), speed [m/s] >= 0, position [m].
@@ -362,18 +372,8 @@ class GaitOCP:
 
     def set_initial(self, var: ca.SX, value: npt.ArrayLike) -> None:
         """Initial guess of decision variables (``ocp.inputs[2].touchdown_angle``, ...)."""
-        idx = self.nlp.indices(var)
-        v = np.asarray(value, dtype=float).ravel()
-        if v.size == 1:
-            v = np.full(idx.size, float(v[0]))
-        if v.size != idx.size or not np.all(np.isfinite(v)):
-            raise InvalidParameterError("set_initial", value, f"{idx.size} finite numbers")
-        for blk in self.nlp.variables:
-            sel = (idx >= blk.start) & (idx < blk.start + blk.size)
-            if np.any(sel):
-                blk.value = blk.value.copy()
-                blk.value[idx[sel] - blk.start] = v[sel]
-                self._user_init.add(blk.name)
+        touched = self._scatter(self.nlp.variables, self.nlp.indices(var), value, "set_initial")
+        self._user_init.update(touched)
         self._last = None  # the user's guess wins over the warm start
 
     def set_initial_from(self, solution: GaitSolution) -> None:
