@@ -34,10 +34,6 @@ _FUZZ = os.environ.get("SLIPOC_FUZZ", "")
 SCALE = 20.0 if _FUZZ == "long" else (float(_FUZZ) if _FUZZ.replace(".", "", 1).isdigit() else 1.0)
 
 
-#: SLIPOC_FUZZ_KNOWN=1 also draws the inputs of the known bugs (see KNOWN_BUG_VALUES).
-INCLUDE_KNOWN_BUGS = os.environ.get("SLIPOC_FUZZ_KNOWN", "") == "1"
-
-
 def budget(n: int, **kw) -> settings:
     """``settings`` with ``n`` examples (times :data:`SCALE`), no deadline.
 
@@ -305,28 +301,9 @@ ANY_VALUE = st.recursive(
 )
 
 
-#: Values that slipoc's loader does not yet refuse with a ProblemFileError (see the
-#: xfail tests of tests/test_fuzz_files.py): an integer no float can hold raises
-#: OverflowError, an array nested some hundreds deep RecursionError. They are left
-#: out of the random values until those bugs are fixed, so that the fuzz tests keep
-#: hunting for other bugs; SLIPOC_FUZZ_KNOWN=1 puts them back.
-KNOWN_BUG_VALUES = [10**400, -(10**400), 2**1024]
-
-
-def known_bug_input(doc) -> str:
-    """Why the parsed document ``doc`` would hit a known loader bug ("" if it would not):
-    positive ``model.m`` and ``model.k`` whose product underflows to 0 (ZeroDivisionError in
-    ModelSpec.damping_ratio; tests/test_fuzz_files.py has the xfail reproducer)."""
-    model = doc.get("model") if isinstance(doc, dict) else None
-    if isinstance(model, dict):
-        m, k = model.get("m"), model.get("k")
-        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (m, k)):
-            try:
-                if m > 0 and k > 0 and m * k == 0.0:
-                    return "m k underflows"
-            except OverflowError:  # an integer beyond the float range: another known bug
-                return "huge integer"
-    return ""
+#: Integers no float can hold: the loader must name them "out of range" (once an
+#: OverflowError; tests/test_fuzz_files.py keeps the minimal reproducers).
+HUGE_INTEGERS = [10**400, -(10**400), 2**1024]
 
 
 def nested_array(depth: int, leaf=1.0):
@@ -369,12 +346,7 @@ def related_values(old) -> list:
         ]
     elif isinstance(old, dict):
         out += [list(old.values()), {k: v for k, v in list(old.items())[:-1]}, json.dumps(old)]
-    return [v for v in out if v is not None and (INCLUDE_KNOWN_BUGS or not _is_huge_int(v))]
-
-
-def _is_huge_int(v) -> bool:
-    """An integer beyond the float range (the known OverflowError, KNOWN_BUG_VALUES)."""
-    return isinstance(v, int) and not isinstance(v, bool) and abs(v) > 1.7976931348623157e308
+    return [v for v in out if v is not None]
 
 
 _WORDS = [
@@ -455,10 +427,11 @@ def replacement(draw, old):
         st.sampled_from(NONFINITE),
         st.sampled_from(_SPECIAL),
         ANY_VALUE,
+        # At most 150 deep: this module's TOML writer and comparison recurse (the loader's
+        # own limit is tested at 400 and 2,000 by tests/test_fuzz_files.py).
         st.integers(1, 150).map(nested_array),
+        st.sampled_from(HUGE_INTEGERS),
     ]
-    if INCLUDE_KNOWN_BUGS:
-        other += [st.sampled_from(KNOWN_BUG_VALUES), st.integers(150, 2000).map(nested_array)]
     rel = related_values(old)
     if rel:
         other.append(st.sampled_from(rel))
@@ -470,11 +443,10 @@ def replacement(draw, old):
 # -- document mutations --------------------------------------------------------------------------
 UNKNOWN_KEY = st.from_regex(r"unknown_[a-z0-9_]{0,6}", fullmatch=True)
 #: Keys that must be quoted in TOML (dots, spaces, any character); never a schema key.
-#: Control characters are left out unless SLIPOC_FUZZ_KNOWN=1: the error message shows
-#: the key path raw (a known bug, tests/test_fuzz_files.py).
+#: Control characters included: the error message must name such a key without them.
 QUOTED_KEY = (
     st.text(
-        st.characters(blacklist_categories=("Cs",) if INCLUDE_KNOWN_BUGS else ("Cs", "Cc")),
+        st.characters(blacklist_categories=("Cs",)),
         min_size=1,
         max_size=10,
     )

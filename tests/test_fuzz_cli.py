@@ -36,7 +36,6 @@ import contextlib
 import hashlib
 import io
 import json
-import math
 import os
 import resource
 import shutil
@@ -49,11 +48,9 @@ from pathlib import Path
 
 import pytest
 from fuzz_files_strategies import (
-    INCLUDE_KNOWN_BUGS,
     all_paths,
     budget,
     get_in,
-    known_bug_input,
     same_type,
     set_in,
     write_doc,
@@ -138,12 +135,12 @@ INVALID = {
     ),
 }
 
-if INCLUDE_KNOWN_BUGS:  # known bugs of the loader (tests/test_fuzz_files.py): a traceback
-    INVALID["huge_integer"] = ("simulate", edited(RUNNING, "k = 1000.0", "k = 1" + "0" * 309))
-    INVALID["deep_array"] = (
-        "simulate",
-        edited(RUNNING, "apex_height = 1.3", "apex_height = " + "[" * 500 + "]" * 500),
-    )
+# once a traceback each (tests/test_fuzz_files.py keeps their minimal reproducers)
+INVALID["huge_integer"] = ("simulate", edited(RUNNING, "k = 1000.0", "k = 1" + "0" * 309))
+INVALID["deep_array"] = (
+    "simulate",
+    edited(RUNNING, "apex_height = 1.3", "apex_height = " + "[" * 500 + "]" * 500),
+)
 
 
 def run_cli(argv: list[str]) -> tuple[int, str, str]:
@@ -673,47 +670,13 @@ CHEAP = {
 }
 
 
-def _numbers(v):
-    if isinstance(v, dict):
-        return [x for w in v.values() for x in _numbers(w)]
-    if isinstance(v, list):
-        return [x for w in v for x in _numbers(w)]
-    return [v] if isinstance(v, (int, float)) and not isinstance(v, bool) else []
-
-
-def _items(v):
-    """(key, value) of every key of a document, nested ones included."""
-    if isinstance(v, dict):
-        for k, w in v.items():
-            yield k, w
-            yield from _items(w)
-
-
 def cheap_enough(problem, doc) -> bool:
-    """Runs of at most 12 strides with samples at least 1e-4 s apart (denser sampling is a
-    known bug, see the xfail test below); the deadbeat study runs at most 6 (--small)."""
+    """Runs of at most 12 strides (a dense trajectory is capped by
+    slipoc.sim.engine.MAX_DENSE_SAMPLES, so a tiny dense_dt or a long fall is cheap: it
+    ends as too_many_samples); the deadbeat study runs at most 6 (--small)."""
     sim = problem.simulation
-    if not INCLUDE_KNOWN_BUGS and max(map(abs, _numbers(doc)), default=0) > 1e100:
-        return False  # a known bug: OverflowError (squares of huge speeds; xfail below)
-    if not INCLUDE_KNOWN_BUGS and known_bug_input(doc):
-        return False  # a known bug of the loader and the models (tests/test_fuzz_files.py)
-    heights = [x for k, v in _items(doc) if "height" in k or "terrain" in k for x in _numbers(v)]
-    if not INCLUDE_KNOWN_BUGS and max(map(abs, heights), default=0) > 100.0:
-        return False  # a known bug: a long fall's dense samples fill memory (xfail below)
     if sim is not None:
-        if INCLUDE_KNOWN_BUGS:
-            return sim.count <= 12
-        m = problem.model
-        if m.type == "bslip" and math.sqrt(2 * m.k / m.m) == 0.0:
-            return False  # a known bug: ZeroDivisionError (see the xfail test below)
-        # A long fall (a terrain 1e10 m below) is as many samples as a tiny dense_dt.
-        falls = max((abs(h) for h in getattr(sim, "terrain", None) or ()), default=0.0)
-        return sim.count <= 12 and (
-            not sim.dense
-            or sim.dense_dt >= 1e-4
-            and falls <= 100.0
-            and getattr(sim, "apex_height", 0.0) <= 100.0
-        )
+        return sim.count <= 12
     opts = problem.study.options
     return getattr(opts, "max_iter", 1) <= 60
 

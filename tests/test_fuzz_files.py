@@ -28,7 +28,6 @@ from pathlib import Path
 
 import pytest
 from fuzz_files_strategies import (
-    INCLUDE_KNOWN_BUGS,
     PROBLEM_FILES,
     PROBLEM_NAMES,
     STYLES,
@@ -37,13 +36,12 @@ from fuzz_files_strategies import (
     byte_mutation,
     doc_mutation,
     expected_line,
-    known_bug_input,
     parse_key_path,
     replacement,
     toml_value,
     write_doc,
 )
-from hypothesis import assume, event, given, note
+from hypothesis import event, given, note
 from hypothesis import strategies as st
 from hypothesis.errors import InvalidArgument
 
@@ -146,7 +144,6 @@ def check_message(e: ProblemFileError, path: Path) -> None:
 @given(name=st.sampled_from(PROBLEM_NAMES), style=st.sampled_from(STYLES), data=st.data())
 def test_document_mutations_load_or_name_the_key_and_its_line(name, style, data, work):
     kind, doc, detail = data.draw(doc_mutation(DOCS[name]), label="mutation")
-    assume(INCLUDE_KNOWN_BUGS or not known_bug_input(doc))
     text, lines = write_doc(doc, style)
     note(f"{kind} {detail!r}\n--- {name} mutated ---\n{text}")
     f = work / name
@@ -315,8 +312,8 @@ def test_degenerate_files(data, work):
     check_message(e, f)
 
 
-# -- bugs the fuzzing found (minimal reproducers; the values are left out of the random
-# -- strategies until fixed: fuzz_files_strategies.KNOWN_BUG_VALUES, SLIPOC_FUZZ_KNOWN=1) -------
+# -- bugs the fuzzing found, fixed (minimal reproducers; the random strategies draw the same
+# -- kinds of values: fuzz_files_strategies.HUGE_INTEGERS, control characters in keys) --------
 RUNNING_TEXT = TEXTS["running_simulation.toml"]
 
 
