@@ -395,10 +395,10 @@ def _study_files(
             figures.setdefault(key, event_figure(output, title))
         if output.inputs and _numeric_inputs(output.inputs):
             figures.setdefault("inputs", inputs_figure(output, title))
-        if output.run is not None and output.run.results:
-            from .plotting import plot_run
+        if output.run is not None and output.run.results and "trajectory" not in figures:
+            from .plotting import plot_run  # unless the study drew its run itself
 
-            figures.setdefault("trajectory", plot_run(output.run, title=title))
+            figures["trajectory"] = plot_run(output.run, title=title)
         for name, fig in figures.items():
             fig.savefig(tx.path(f"{name}.png"), dpi=120)
             written.append(f"{name}.png")

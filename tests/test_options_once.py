@@ -62,6 +62,7 @@ SAME_NAME_OTHER_MEANING = {
     "apex_height": "each flat study's initial apex",
     "apex_speed": "each flat study's initial apex",
     "tol": "each solver's own tolerance (the deadbeat Newton's, the QP solver's)",
+    "weight": "each gait-OCP cost term's own weight, in its term's unit (1/s, 1/J)",
 }
 
 

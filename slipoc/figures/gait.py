@@ -51,3 +51,42 @@ def footholds_figure(
     ax.legend(fontsize=8, loc="lower left", ncols=3)
     ax.set_title(f"gait OCP ({sol.status}): planned and replayed on the exact model")
     return fig
+
+
+def actuated_figure(run: Any, mu: float | None = None) -> Figure:
+    """The actuated SLIP's replayed strides (Chen 2020): the mass's path with the legs at
+    touchdown and take-off, the friction the stance needs (``|F_x| / F_y``, with the cone
+    ``mu``) and the held stance inputs u1 [m] and u2 [N m] over time.
+
+    ``run`` is a :class:`~slipoc.results.Run` whose results are
+    :class:`~slipoc.sim.actuated.ActuatedRunResult` with dense samples, each offset in
+    time by ``run.offsets`` (their x is already the world's).
+    """
+    fig = Figure(figsize=(10, 7), layout="constrained")
+    path, ratio, inputs = fig.subplots(3, 1)
+    for k, (r, (t0, _)) in enumerate(zip(run.results, run.offsets, strict=False)):
+        tr = r.trajectory
+        if tr is None:
+            continue
+        t, st = np.asarray(tr["t"]) + t0, np.asarray(tr["phase"]) == "stance"
+        path.plot(tr["x"], tr["y"], color="#1f77b4", lw=1.2)
+        for e in r.events:
+            if e.kind in ("touchdown", "takeoff"):
+                foot = e.extra.get("foot_x", np.nan)
+                path.plot([e.x, foot], [e.y, 0.0], color="0.4", lw=1)
+        fx, fy = np.asarray(tr["grf_x"])[st], np.asarray(tr["grf_y"])[st]
+        pushing = fy > 1e-6 * max(float(np.max(fy, initial=0.0)), 1.0)
+        ratio.plot(t[st][pushing], np.abs(fx[pushing]) / fy[pushing], color="#1f77b4")
+        u1, u2 = np.asarray(tr["u1"])[st] * 1000.0, np.asarray(tr["u2"])[st] / 10.0
+        inputs.plot(t[st], u1, color="#2ca02c", label=None if k else "u1 [mm]")
+        inputs.plot(t[st], u2, color="#d62728", label=None if k else "u2 / 10 [N m]")
+    path.axhline(0.0, color="0.3", lw=1)
+    path.set(xlabel="x [m]", ylabel="y [m]", title="replayed on the exact model")
+    path.set_aspect("equal", adjustable="datalim")
+    if mu is not None:
+        ratio.axhline(mu, color="k", ls="--", lw=1, label=f"friction cone mu = {mu:g}")
+        ratio.legend(loc="upper right")
+    ratio.set(xlabel="t [s]", ylabel="|F_x| / F_y", title="friction the stance needs")
+    inputs.set(xlabel="t [s]", ylabel="input", title="held stance inputs")
+    inputs.legend(loc="lower left")
+    return fig

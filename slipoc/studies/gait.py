@@ -24,9 +24,11 @@ from typing import Any
 
 import numpy as np
 
-from ..figures.gait import footholds_figure
+from ..figures.gait import actuated_figure, footholds_figure
+from ..ocp.gait.actuated import actuator_work, takeoff_spring_energy
 from ..ocp.gait.spec import GaitStudy, build
 from ..options import OptionError, Refusals, documented
+from ..results import EventState, Run
 from . import StudyContext, StudyOutput, replayed_output, study
 
 #: ``--small`` (CI, notebooks): at most this many integrator steps per exact phase,
@@ -84,11 +86,13 @@ def _footholds(sol: Any, run: Any, leg: Any, walking: bool) -> list[dict[str, An
     return rows
 
 
-@study("gait_ocp", ("slip", "bslip"), GaitOCPStudy, resumable=False)
+@study("gait_ocp", ("slip", "bslip", "actuated"), GaitOCPStudy, resumable=False)
 def _run(ctx: StudyContext) -> StudyOutput:
     """composable gait OCP: catalog costs and constraints, terrain, stones (slipoc.ocp.gait)."""
     o: GaitOCPStudy = _small(ctx.options) if ctx.small else ctx.options
     leg = ctx.model
+    if type(leg).__name__ == "ActuatedSLIP":
+        return _actuated(ctx, o, build(o, leg))
     walking = type(leg).__name__ == "BSLIP"
     ocp = build(o, leg)
     sol = ocp.solve_footholds(o.candidates) if o.stones == "auto" else ocp.solve()
@@ -109,6 +113,93 @@ def _run(ctx: StudyContext) -> StudyOutput:
     out.tables["footholds"] = feet
     obstacles = [(c.x, c.top) for c in o.constraint if type(c).__name__ == "Obstacle"]
     out.figures["footholds"] = footholds_figure(sol, out.extra["replay_apex"], feet, obstacles)
+    return out
+
+
+def _actuated_run(sol: Any, runs: list[Any]) -> Run:
+    """The actuated replay (one simulator run per stride from its planned apex, slipoc.ocp.
+    gait.actuated) as a :class:`~slipoc.results.Run` of world-frame apexes."""
+    events, status, reason = [sol.apex[0]], "ok", ""
+    for i, r in enumerate(runs):
+        if not r.ok or not r.apexes:
+            status, reason = r.status if not r.ok else "no_apex", f"stride {i}: {r.reason}"
+            break
+        a, t0 = r.apexes[-1], sol.apex[i].t  # each run starts at t = 0, x = its apex's x
+        events.append(EventState(a.t + t0, a.x, a.y, a.dx, a.dy))
+    return Run(status, reason, [], events, [], [(e.t, 0.0) for e in sol.apex[:-1]])
+
+
+def _stance_rows(sol: Any, runs: list[Any], mu: float | None) -> list[dict[str, Any]]:
+    """Per stride: the planned stance time, input peaks, actuator work [J] (positive, net) and
+    the spring energy the massless leg takes away at take-off [J], and the replayed
+    stance's ground reaction (its least vertical force and largest |F_x| / F_y, the friction
+    the stride needs; with a cone, its least margin mu F_y - |F_x| [N])."""
+    ocp, rows = sol.ocp, []
+    for i, r in enumerate(runs):
+        u = ocp.inputs[i]
+        row = {
+            "stride": i,
+            "stance_time": float(sol.value(ocp.duration(i, "stance"))),
+            "peak_leg_actuator": float(np.max(np.abs(sol.value(u.leg_actuator)))),
+            "peak_hip_torque": float(np.max(np.abs(sol.value(u.hip_torque)))),
+            "positive_work": float(sol.value(actuator_work(ocp, i))),
+            "net_work": float(sol.value(actuator_work(ocp, i, positive=False))),
+            "takeoff_spring_energy": float(sol.value(takeoff_spring_energy(ocp, i))),
+        }
+        tr = r.trajectory
+        if tr is not None:
+            stance = np.asarray(tr["phase"]) == "stance"
+            fx, fy = np.asarray(tr["grf_x"])[stance], np.asarray(tr["grf_y"])[stance]
+            # The take-off sample has F_y = 0 (Chen 2020 S_TO): the ratio is taken before it.
+            inside = fy > 1e-6 * max(float(np.max(fy, initial=0.0)), 1.0)
+            row["least_vertical_force"] = float(np.min(fy, initial=np.inf))
+            row["friction_needed"] = float(np.max(np.abs(fx[inside]) / fy[inside], initial=0.0))
+            if mu is not None:
+                row["cone_margin"] = float(np.min(mu * fy - np.abs(fx), initial=np.inf))
+        rows.append(row)
+    return rows
+
+
+def _actuated(ctx: StudyContext, o: GaitOCPStudy, ocp: Any) -> StudyOutput:
+    """The actuated SLIP's gait OCP (Chen 2020): solved, each stride replayed on
+    ``ActuatedSLIP.simulate`` from its planned apex under the planned held inputs."""
+    sol = ocp.solve()
+    runs = sol.replay(dense=True)
+    run = _actuated_run(sol, runs)
+    cones = [c.coefficient for c in o.constraint if c.type == "friction_cone"]
+    stance = _stance_rows(sol, runs, min(cones) if cones else None)
+    held = []  # the stance inputs, one row per hold interval
+    for i in range(ocp.N):
+        u, T = ocp.inputs[i], stance[i]["stance_time"]
+        u1, u2 = np.atleast_1d(sol.value(u.leg_actuator)), np.atleast_1d(sol.value(u.hip_torque))
+        held += [
+            {"stride": i, "interval": j, "t_start": j * T / u1.size, "leg_actuator": float(a),
+             "hip_torque": float(b)}
+            for j, (a, b) in enumerate(zip(u1, u2, strict=True))
+        ]  # fmt: skip
+    inputs = [
+        {"touchdown_angle": float(sol.value(ocp.inputs[i].touchdown_angle)),
+         "stance_time": stance[i]["stance_time"]}
+        for i in range(ocp.N)
+    ]  # fmt: skip
+    feet = [
+        {"stride": i, "planned_x": float(px), "planned_ground": 0.0}
+        | ({"replayed_x": r.foot_positions[0], "deviation": r.foot_positions[0] - float(px)}
+           if r.foot_positions else {})
+        for i, (px, r) in enumerate(zip(sol.sample("foot.x"), runs, strict=True))
+    ]  # fmt: skip
+    extra = {
+        "footholds": feet,
+        "stance": stance,
+        "most_violated": [{"constraint": n, "violation": v} for n, v in sol.most_violated(5)],
+    }
+    out = replayed_output(ctx, sol, run, ("t", "x"), extra, dynamics="gait_ocp", target=None)
+    # The simulator's runs, dense, as the study's run: trajectory.csv and the animation.
+    run.results, out.inputs, out.results, out.run = runs[: len(run.events) - 1], inputs, runs, run
+    out.figures["trajectory"] = actuated_figure(run, cones[0] if cones else None)
+    out.solver.update(solver=o.solver, strides=["actuated"] * ocp.N)
+    out.tables.update(footholds=feet, stance=stance, stance_inputs=held)
+    out.figures["footholds"] = footholds_figure(sol, out.extra["replay_apex"], feet)
     return out
 
 

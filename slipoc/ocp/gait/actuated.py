@@ -21,7 +21,8 @@ inside :mod:`slipoc.models.actuated`)::
 
 Along stance (at every node): the ground reaction (axial spring force plus the hip
 torque's normal force u2 / l, :func:`slipoc.models.actuated.ground_reaction`) pushes
-(``F_y >= 0``), inside a friction cone ``|F_x| <= mu F_y`` when ``friction`` is given,
+(``F_y >= 0``), inside a friction cone ``|F_x| <= mu F_y`` when ``friction`` is given (on
+both sides of every switch of the held inputs and at points inside each interval),
 and the leg is longer than its collapse length. The handles: ``inputs[i]`` has
 ``touchdown_angle`` [rad], ``leg_actuator`` and ``hip_torque`` (n values each);
 ``ocp.leg_force(i)`` is the axial force [N] at the stance nodes, ``ocp.ground_reaction(i)``
@@ -49,6 +50,9 @@ __all__ = [
     "ActuatedFamily",
     "ActuatedStride",
     "Hopper",
+    "friction_cone",
+    "cone_forces",
+    "stance_cone_forces",
     "actuator_work",
     "takeoff_spring_energy",
 ]
@@ -110,23 +114,35 @@ class ActuatedStride:
         The take-off event (:data:`slipoc.models.actuated.TAKEOFF_CONDITIONS`);
         default the model's (``ActuatedSLIP.takeoff``, Chen 2020: vertical force zero).
     friction : float, optional
-        Friction coefficient mu of the cone ``|F_x| <= mu F_y`` at every stance node.
+        Friction coefficient mu of the cone ``|F_x| <= mu F_y`` along stance
+        (:func:`cone_forces`: both ends of every hold interval and ``cone_samples``
+        points inside each).
+    cone_samples : int
+        Points inside each hold interval where the cone is checked (default 3).
     """
 
     kind = "actuated"
 
-    def __init__(self, takeoff: str | None = None, friction: float | None = None) -> None:
+    def __init__(
+        self, takeoff: str | None = None, friction: float | None = None, cone_samples: int = 3
+    ) -> None:
         if takeoff is not None and takeoff not in A.TAKEOFF_CONDITIONS:
             raise InvalidParameterError("takeoff", takeoff, f"one of {A.TAKEOFF_CONDITIONS}")
         if friction is not None and not (
             isinstance(friction, (int, float)) and math.isfinite(friction) and friction > 0
         ):
             raise InvalidParameterError("friction", friction, "a finite number > 0")
+        if isinstance(cone_samples, bool) or not isinstance(cone_samples, int) or cone_samples < 0:
+            raise InvalidParameterError("cone_samples", cone_samples, "an integer >= 0")
         self.takeoff = takeoff
         self.friction = None if friction is None else float(friction)
+        self.cone_samples = cone_samples
 
     def __repr__(self) -> str:
-        return f"ActuatedStride(takeoff={self.takeoff!r}, friction={self.friction!r})"
+        return (
+            f"ActuatedStride(takeoff={self.takeoff!r}, friction={self.friction!r}, "
+            f"cone_samples={self.cone_samples})"
+        )
 
     def build(
         self, nlp: Any, prefix: str, hop: Hopper, apex: Handle, u: Handle, ground: ca.SX
@@ -167,8 +183,8 @@ class ActuatedStride:
         nlp.constraint(f"{prefix}.stance_contact", f_up[:-1], 0.0, np.inf)
         nlp.constraint(f"{prefix}.stance_collapse", lengths - hop.l_min, 0.0, np.inf)
         if self.friction is not None:
-            mu = self.friction
-            cone = ca.vertcat(mu * f_up - f_fwd, mu * f_up + f_fwd)
+            both = cone_forces(nodes, u1, u2, Ts, hop, self.cone_samples)
+            cone = friction_cone(*both, self.friction)
             nlp.constraint(f"{prefix}.friction_cone", cone, 0.0, np.inf)
         r_axial, r_vertical = (A.takeoff_residuals(xs_lo, u_lo, p)[i] for i in range(2))
         if takeoff == "axial_force":
@@ -293,6 +309,55 @@ def _guess(
         float(xf_lo[0] + xf_lo[1] * t_up),
     )
     return pairs, nxt
+
+
+def friction_cone(f_x: ca.SX, f_y: ca.SX, mu: float) -> ca.SX:
+    """``(mu F_y - F_x, mu F_y + F_x)``, both >= 0 inside the cone ``|F_x| <= mu F_y``."""
+    return ca.vertcat(mu * f_y - f_x, mu * f_y + f_x)
+
+
+def cone_forces(
+    nodes: list, u1: ca.SX, u2: ca.SX, Ts: ca.SX, hop: Hopper, samples: int
+) -> tuple[ca.SX, ca.SX]:
+    """``(F_x, F_y)`` [N] of the ground reaction (Chen 2020; :func:`slipoc.models.actuated.
+    ground_reaction`) where a friction cone is checked along an actuated stance.
+
+    On each hold interval j under its input: at its two ends (so both sides of every
+    switch, where the hip torque's part ``u2 / l`` jumps) and at ``samples`` equally
+    spaced points inside it, each one step of the plan's integrator from node j; and the
+    first-order point ``F - h dF/dt`` just before take-off. The force goes to zero at a
+    vertical-force take-off, along the leg when ``u2 = 0``, so a cone checked at the
+    nodes alone misses a leg inclined past it on the way there.
+    """
+    n, p, step = len(nodes) - 1, hop.p, _step_function(hop.integrator)
+    fx, fy = [], []
+    for j in range(n):
+        uj = ca.vertcat(u1[j], u2[j])
+        inner = [step(nodes[j], uj, p, Ts / n * s / (samples + 1)) for s in range(1, samples + 1)]
+        for x in [nodes[j], *inner, nodes[j + 1]]:
+            r = A.ground_reaction(x, uj, p)
+            fx.append(r[0])
+            fy.append(r[1])
+    # Just before take-off, F(t_lo - h) ~ F(t_lo) - h dF/dt: where the force vanishes at
+    # take-off (Chen 2020 S_TO), its direction on the way there, which no sample reaches.
+    x_lo, u_lo = nodes[n], ca.vertcat(u1[n - 1], u2[n - 1])
+    r_lo = A.ground_reaction(x_lo, u_lo, p)
+    rate = ca.jtimes(r_lo, x_lo, A.stance_rhs(x_lo, u_lo, p))
+    before = r_lo - Ts / n / (samples + 1) * rate
+    return ca.vertcat(*fx, before[0]), ca.vertcat(*fy, before[1])
+
+
+def stance_cone_forces(ocp: Any, i: int, samples: int = 3) -> tuple[ca.SX, ca.SX]:
+    """:func:`cone_forces` of stride ``i`` of a GaitOCP of the actuated SLIP."""
+    nodes = ocp._nodes[ocp._stride(i)]
+    xs = nodes.extra.get("stance_nodes")
+    if xs is None:
+        from .quantities import UnavailableQuantityError
+
+        raise UnavailableQuantityError("stance_cone_forces", i, nodes.kind, "an actuated stride")
+    u = ocp.inputs[i]
+    Ts = ocp.duration(i, "stance")
+    return cone_forces(xs, u.leg_actuator, u.hip_torque, Ts, ocp._leg, samples)
 
 
 def actuator_work(ocp: Any, i: int, *, positive: bool = True, smoothing: float = 1.0) -> ca.SX:

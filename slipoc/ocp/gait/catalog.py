@@ -22,6 +22,7 @@ import casadi as ca
 from ...errors import InvalidParameterError
 from ...options import (
     Array,
+    Flag,
     Number,
     OptionError,
     Range,
@@ -72,11 +73,32 @@ def _pick(
     return list(enumerate(given))
 
 
-def _quantity(fn: Callable[[], ca.SX], pos: int, key: str = "strides") -> ca.SX:
+def _quantity(fn: Callable[[], Any], pos: int, key: str = "strides") -> Any:
     try:
         return fn()
     except (UnavailableQuantityError, UnknownQuantityError) as e:
         raise OptionError(str(e), (key, pos) if pos >= 0 else (key,)) from None
+
+
+def _actuated(ocp: GaitOCP, i: int, pos: int, quantity: str) -> None:
+    """Refuse stride ``i`` unless it is an actuated stride (Chen 2020's leg actuator and hip
+    torque are its inputs): ``quantity`` names what the entry needs. The error names the
+    stride's index in ``strides``, or the entry's ``type`` when it applies to every stride."""
+    kind = ocp.kinds[i]
+    if kind != "actuated":
+        has = 'an actuated stride, model.type = "actuated"'
+        e = UnavailableQuantityError(quantity, i, kind, has)
+        raise OptionError(str(e), ("strides", pos) if pos >= 0 else ("type",))
+
+
+def _no_stiffness_input(ocp: GaitOCP, entry: str) -> None:
+    """The actuated SLIP has no stiffness input (its leg actuator is a length, Chen 2020 (1))."""
+    if ocp.family.name == "actuated":
+        raise OptionError(
+            "an actuated stride has no stiffness input: use "
+            f'"actuator_effort" instead of {entry!r}',
+            ("type",),
+        )
 
 
 def _bound_each(
@@ -132,6 +154,7 @@ class InputEffort(Entry):
     strides: tuple | None = _STRIDES
 
     def apply(self, ocp: GaitOCP, name: str) -> None:
+        _no_stiffness_input(ocp, self.type)
         k, l0 = ocp.leg.k, ocp.leg.l0
         for _, i in _pick(ocp, self.strides, range(ocp.N)):
             u = ocp.inputs[i]
@@ -152,6 +175,7 @@ class InputRate(Entry):
     stiffness: float = param("Weight of the relative k_d change.", _W, 0.0)
 
     def apply(self, ocp: GaitOCP, name: str) -> None:
+        _no_stiffness_input(ocp, self.type)
         for i in range(1, ocp.N):
             u, w = ocp.inputs[i], ocp.inputs[i - 1]
             r = ca.vertcat(
@@ -197,12 +221,78 @@ class TerminalState(Entry):
         ).apply(ocp, name)
 
 
+@documented
+@dataclass(frozen=True, kw_only=True)
+class ActuatorEffort(Entry):
+    """``type = "actuator_effort"``: per actuated stride, the mean over its stance intervals
+    of w_1 (u1_j / u1_max)^2 + w_2 (u2_j / u2_max)^2.
+
+    u1 [m] is the leg actuator in series with the spring and u2 [N m] the hip torque of
+    Chen 2020 (1), each scaled by its limit (0.1 m and 400 N m, the box of Chen 2020's QP),
+    so the weights are dimensionless. Actuated strides only (``model.type = "actuated"``).
+    """
+
+    type: str = tag("actuator_effort")
+
+    leg_actuator: float = param("Weight of the scaled leg-actuator input u1 / u1_max.", _W, 1.0)
+    hip_torque: float = param("Weight of the scaled hip torque u2 / u2_max.", _W, 1.0)
+    strides: tuple | None = _STRIDES
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        hop = ocp._leg  # the actuated family's context: the limits of the inputs
+        for pos, i in _pick(ocp, self.strides, range(ocp.N)):
+            _actuated(ocp, i, pos, "actuator_effort")
+            u = ocp.inputs[i]
+            n = u.leg_actuator.numel()  # a mean, so the cost does not grow with the grid
+            r = ca.vertcat(
+                (self.leg_actuator / n) ** 0.5 * u.leg_actuator / hop.u1_max,
+                (self.hip_torque / n) ** 0.5 * u.hip_torque / hop.u2_max,
+            )
+            ocp.add_least_squares(r, name=f"{name}.stride[{i}]")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class ActuatorWork(Entry):
+    """``type = "actuator_work"``: weight * W_i per actuated stride, W_i [J] the work of both
+    actuators (:func:`slipoc.ocp.gait.actuated.actuator_work`).
+
+    Exact for the held inputs: the hip torque's u2 (theta_end - theta_start) per interval
+    (its power is u2 thetadot, Chen 2020 (1)) and the leg actuator's change of spring energy
+    k/2 ((l0 + u1' - l)^2 - (l0 + u1 - l)^2) at each switch of the hold. With ``positive``
+    only positive work counts, term by term (a motor that cannot recover energy), each as
+    the smooth (sqrt(w^2 + s^2) + w) / 2 with s = ``smoothing``. Actuated strides only.
+    """
+
+    type: str = tag("actuator_work")
+
+    weight: float = param("Weight of the work.", _W, 1.0, unit="1/J")
+    positive: bool = param("Count only positive work (true) or the net work (false).", Flag(), True)
+    smoothing: float = param(
+        "Smoothing s of each positive part (overestimates it by at most s / 2).",
+        Number(0.0, low_open=True),
+        1.0,
+        unit="J",
+    )
+    strides: tuple | None = _STRIDES
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        from .actuated import actuator_work
+
+        for pos, i in _pick(ocp, self.strides, range(ocp.N)):
+            _actuated(ocp, i, pos, "actuator_work")
+            w = actuator_work(ocp, i, positive=self.positive, smoothing=self.smoothing)
+            ocp.add_objective(self.weight * w, name=f"{name}.stride[{i}]")
+
+
 COSTS: dict[str, type[Entry]] = {
     "apex_tracking": ApexTracking,
     "input_effort": InputEffort,
     "input_rate": InputRate,
     "total_time": TotalTime,
     "terminal_state": TerminalState,
+    "actuator_effort": ActuatorEffort,
+    "actuator_work": ActuatorWork,
 }
 
 
@@ -361,6 +451,66 @@ class InputBoundsConstraint(Entry):
                 )
 
 
+@documented
+@dataclass(frozen=True, kw_only=True)
+class FrictionCone(Entry):
+    """``type = "friction_cone"``: |F_x| <= mu F_y for the ground reaction at every stance
+    node (:meth:`~.builder.GaitOCP.ground_reaction`). On an actuated stride at both ends of
+    every hold interval (the hip torque's part jumps at a switch) and at ``samples`` points
+    inside it (:func:`slipoc.ocp.gait.actuated.cone_forces`).
+
+    F [N] is the force of the ground on the foot: the axial leg force (Ankarali 2010 (14)),
+    plus the hip torque's normal force u2 / l on an actuated stride (Chen 2020). mu is
+    dimensionless. Exact and actuated strides (a map stride has no stance trajectory).
+    """
+
+    type: str = tag("friction_cone")
+
+    coefficient: float = param(
+        "Friction coefficient mu (dimensionless).", Number(0.0, low_open=True)
+    )
+    samples: int = param(
+        "Points inside each hold interval of an actuated stance where the cone is checked.",
+        Number(0, 50, integer=True),
+        3,
+    )
+    strides: tuple | None = _STRIDES
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        from .actuated import friction_cone, stance_cone_forces
+
+        for pos, i in _pick(ocp, self.strides, range(ocp.N)):
+            F = _quantity(partial(ocp.ground_reaction, i), pos)
+            actuated = ocp.kinds[i] == "actuated"
+            fx, fy = stance_cone_forces(ocp, i, self.samples) if actuated else (F.x, F.y)
+            ocp.subject_to(friction_cone(fx, fy, self.coefficient) >= 0, name=f"{name}.stride[{i}]")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class ApexTarget(Entry):
+    """``type = "apex_target"``: apex height and/or speed equal to the targets at one apex
+    node (default: the last), a hard goal where ``terminal_state`` is a soft one."""
+
+    type: str = tag("apex_target")
+
+    height: float | None = field_of(ApexTracking, "height")
+    speed: float | None = field_of(ApexTracking, "speed")
+    node: int | None = param("The apex node 1..N (default: the last).", Number(1, integer=True),
+                             None)  # fmt: skip
+
+    def apply(self, ocp: GaitOCP, name: str) -> None:
+        if self.height is None and self.speed is None:
+            raise OptionError("give a target height, speed or both", ("height",))
+        i = ocp.N if self.node is None else self.node
+        if not 1 <= i <= ocp.N:
+            raise OptionError(f"out of range: must be in [1, {ocp.N}]; got {i}", ("node",))
+        a = ocp.apex[i]
+        goal = [(a.y, self.height), (a.dx, self.speed)]
+        gap = ca.vertcat(*(e - v for e, v in goal if v is not None))
+        ocp.subject_to(gap == 0, name=f"{name}.apex[{i}]")
+
+
 CONSTRAINTS: dict[str, type[Entry]] = {
     "periodic": Periodic,
     "foothold": Foothold,
@@ -370,6 +520,8 @@ CONSTRAINTS: dict[str, type[Entry]] = {
     "stance_time": StanceTime,
     "speed": SpeedBounds,
     "input_bounds": InputBoundsConstraint,
+    "friction_cone": FrictionCone,
+    "apex_target": ApexTarget,
 }
 
 
