@@ -3,10 +3,14 @@
 :func:`animate` turns a :class:`~slipoc.results.Run` of ``SLIP.simulate`` or
 ``BSLIP.simulate`` with dense samples (``dense=True``) into a movie: the mass,
 the leg(s) in contact (drawn from the foot to the mass), the swing leg of a
-running SLIP at its next touchdown angle, the ground under each stride, the
-path so far, and optionally a *planned* motion beside the replayed one (an
-OCP's apex or VLO sequence, or another run) and footholds (allowed foot
-intervals, e.g. stepping stones).
+running SLIP at its next touchdown angle, the ground under each stride (or a
+terrain profile), the path so far, and optionally a *planned* motion beside the
+replayed one (an OCP's apex or VLO sequence, or another run), the planned feet
+and footholds (allowed foot intervals, e.g. stepping stones). A Run whose
+results are the actuated SLIP's (``ActuatedSLIP.simulate`` runs with dense
+samples, each offset in time; a gait OCP's replay) is drawn too: its stance leg
+from the foot to the mass, its swing leg at the commanded angle in flight
+(Chen 2020), on flat ground.
 
 Frames are equally spaced in simulated time (``fps`` frames per second of
 the movie, ``speed`` simulated seconds per second of the movie), at most
@@ -33,7 +37,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .errors import InvalidParameterError, OutputConflictError
-from .plotting import LEG, PATH, dense_world_samples, draw_ground, feet_of, is_walking
+from .plotting import GROUND, LEG, PATH, dense_world_samples, draw_ground, feet_of, is_walking
 from .results import EventState, Run, StrideResult
 
 __all__ = ["animate", "frame_geometry", "FrameGeometry", "WRITERS"]
@@ -73,6 +77,50 @@ def _planned_xy(planned: Any) -> tuple[np.ndarray, np.ndarray] | None:
             "planned", planned, "a Run or a non-empty sequence of EventState (apex or VLO)"
         )
     return np.array([e.x for e in pts]), np.array([e.y for e in pts])
+
+
+def _is_actuated(run: Run) -> bool:
+    """Whether the run's results are ActuatedSLIP.simulate runs (Chen 2020)."""
+    return bool(run.results) and hasattr(run.results[0], "foot_positions")
+
+
+def _rest_length(res: Any) -> float:
+    """An actuated run's leg rest length [m]: the leg length at its first touchdown."""
+    for e in getattr(res, "events", ()):
+        if getattr(e, "kind", "") == "touchdown" and "l" in e.extra:
+            return float(e.extra["l"])
+    return 1.0
+
+
+def _points(name: str, value: Any) -> np.ndarray | None:
+    """``value`` as an (n, 2) array of finite (x, y) [m] (None stays None)."""
+    if value is None:
+        return None
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        a = np.empty((0, 0))
+    if a.ndim != 2 or a.shape[1] != 2 or not np.all(np.isfinite(a)):
+        raise InvalidParameterError(name, value, "a sequence of finite (x, y) pairs [m]")
+    return a
+
+
+def _profile(terrain: Any) -> np.ndarray | None:
+    """``terrain = (x, h)`` as an (n, 2) array: n >= 2 finite samples, x increasing."""
+    if terrain is None:
+        return None
+    try:
+        gx, gh = (np.asarray(v, dtype=float).ravel() for v in terrain)
+    except (TypeError, ValueError):
+        gx = gh = np.empty(0)
+    ok = gx.size >= 2 and gx.shape == gh.shape and np.all(np.isfinite(gx) & np.isfinite(gh))
+    if not ok or not np.all(np.diff(gx) > 0):
+        raise InvalidParameterError(
+            "terrain",
+            terrain,
+            "(x, h): two equally long sequences of finite numbers [m], x increasing",
+        )
+    return np.column_stack([gx, gh])
 
 
 def _check_footholds(footholds: Any) -> list[tuple[float, float]]:
@@ -120,6 +168,13 @@ def frame_geometry(run: Run, dense: dict[str, np.ndarray], t: float) -> FrameGeo
     starts = np.array([t0 for t0, _ in run.offsets])
     i = min(max(int(np.searchsorted(starts, times[j], side="right") - 1), 0), len(run.results) - 1)
     res, x0 = run.results[i], run.offsets[i][1]
+    if _is_actuated(run):  # the actuated SLIP: its samples carry the foot and the leg angle
+        if dense["phase"][j] == "stance":
+            foot = ((float(dense["foot_x"][j]), 0.0), (x, y))
+            return FrameGeometry(float(t), (x, y), (foot,), None, i)
+        th, l0 = float(dense["theta"][j]), _rest_length(res)
+        tip = (x + l0 * math.sin(th), y - l0 * math.cos(th))
+        return FrameGeometry(float(t), (x, y), (), ((x, y), tip), i)
     feet = feet_of(res, x0, walking)
     contact = []
     if walking:
@@ -146,6 +201,8 @@ def animate(
     *,
     planned: Any = None,
     footholds: Sequence[tuple[float, float]] | None = None,
+    feet: Sequence[tuple[float, float]] | None = None,
+    terrain: tuple[Sequence[float], Sequence[float]] | None = None,
     fps: float = 25.0,
     speed: float = 0.5,
     max_frames: int = 2000,
@@ -158,7 +215,8 @@ def animate(
     Parameters
     ----------
     run : Run
-        From ``SLIP.simulate`` or ``BSLIP.simulate`` with ``dense=True``.
+        From ``SLIP.simulate`` or ``BSLIP.simulate`` with ``dense=True``, a gait
+        OCP's replay, or a Run of ``ActuatedSLIP.simulate`` runs with dense samples.
     path : path-like
         The movie file; the suffix picks the writer (:data:`WRITERS`).
     planned : Run or sequence of EventState, optional
@@ -166,6 +224,11 @@ def animate(
         another run (its dense path).
     footholds : sequence of (x_lo, x_hi), optional
         Allowed foot intervals [m], drawn on the ground.
+    feet : sequence of (x, y), optional
+        Planned footholds [m] (an OCP's feet on the ground), drawn as triangles.
+    terrain : (x, h), optional
+        The ground profile [m] sampled at increasing x, drawn instead of the ground under
+        each stride (steps, gaps between stones).
     fps : float
         Frames per second of the movie.
     speed : float
@@ -183,7 +246,9 @@ def animate(
         The file written.
     """
     if not (hasattr(run, "results") and hasattr(run, "offsets")):
-        raise InvalidParameterError("run", run, "a Run from SLIP.simulate or BSLIP.simulate")
+        raise InvalidParameterError(
+            "run", run, "a Run from SLIP.simulate, BSLIP.simulate or a gait OCP's replay"
+        )
     dense = dense_world_samples(run)
     if dense is None or len(dense["t"]) < 2:
         raise InvalidParameterError("run", run.status, "a run simulated with dense=True")
@@ -210,16 +275,27 @@ def animate(
         raise InvalidParameterError("path", str(path), "a file in an existing folder")
     plan = _planned_xy(planned)
     holds = _check_footholds(footholds)
+    steps = _points("feet", feet)
+    ground = _profile(terrain)
     times = _frames(np.asarray(dense["t"], dtype=float), fps, speed, max_frames)
 
     fig = Figure(figsize=(8.0, 3.2), dpi=dpi)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     walking = is_walking(run)
-    draw_ground(ax, run, walking)
+    x_all, y_all = np.asarray(dense["x"]), np.asarray(dense["y"])
+    if ground is None and _is_actuated(run):  # the actuated simulator's ground: y = 0
+        ground = np.array([[x_all.min() - 1.0, 0.0], [x_all.max() + 1.0, 0.0]])
+    if ground is not None:
+        lowest = min(float(ground[:, 1].min()), 0.0) - 0.06
+        ax.fill_between(ground[:, 0], ground[:, 1], lowest, color=GROUND, alpha=0.25, lw=0)
+        ax.plot(ground[:, 0], ground[:, 1], color=GROUND, lw=1.2, zorder=2)
+    else:
+        draw_ground(ax, run, walking)
+    if steps is not None and len(steps):
+        ax.plot(*steps.T, "^", color=PLAN, ms=7, mfc="none", label="planned foot", zorder=3)
     for lo, hi in holds:
         ax.plot([lo, hi], [0.0, 0.0], color=FOOTHOLD, lw=5, solid_capstyle="butt", zorder=2)
-    x_all, y_all = np.asarray(dense["x"]), np.asarray(dense["y"])
     if plan is not None:
         ax.plot(*plan, "--", color=PLAN, lw=1.2, marker="o", ms=3, label="planned", zorder=3)
     xs = [x_all.min(), x_all.max()] + ([plan[0].min(), plan[0].max()] if plan else [])

@@ -403,11 +403,12 @@ def _study_files(
             fig.savefig(tx.path(f"{name}.png"), dpi=120)
             written.append(f"{name}.png")
     anim = problem.output.animation
-    if anim is not None and output.run is not None and output.run.results:
+    movie = output.animation or ({"run": output.run} if output.run is not None else {})
+    if anim is not None and movie.get("run") is not None and movie["run"].results:
         from .animation import animate  # matplotlib on demand
 
         name = f"animation.{anim}"
-        animate(output.run, tx.path(name), title=Path(problem.file).name if problem.file else "")
+        animate(path=tx.path(name), title=Path(problem.file).name if problem.file else "", **movie)
         written.append(name)
     return written
 

@@ -235,8 +235,9 @@ class OutputSpec(Schema):
     csv: bool = param("Write the CSV tables (events.csv, trajectory.csv, ...).", Flag(), True)
     animation: str | None = param(
         'Also write an animation of the run on the exact model: "gif" (animation.gif, through '
-        'Pillow) or "mp4" (animation.mp4, needs ffmpeg); the [simulation] files only (the '
-        "studies that keep their dense run). Absent: none.",
+        'Pillow) or "mp4" (animation.mp4, needs ffmpeg); the [simulation] files and the '
+        'studies that keep a run to animate ("gait_ocp": planned and replayed, '
+        '"receding_horizon": the closed-loop run). Absent: none.',
         Text(("gif", "mp4")),
         None,
     )
@@ -375,11 +376,13 @@ class Problem(Schema):
         check = getattr(spec.options, "check_model", None)
         for parts, message in check(self.model) if check else ():
             yield (table, *parts), message
-        if self.output.animation is not None and table != "simulation":
+        if self.output.animation is not None and table != "simulation" and not st.animates:
             # Refused here, at load: a study that ran for minutes must not fail at its end.
+            kept = ", ".join(json.dumps(n) for n, t in studies.load_all().items() if t.animates)
             yield (
                 ("output", "animation"),
-                "an animation of a [simulation] only (a [study] keeps no dense run to animate)",
+                f"an animation of a [simulation] or of a study that keeps a run ({kept}); "
+                f"study {json.dumps(st.name)} keeps none to animate",
             )
         if self.output.animation == "mp4" and shutil.which("ffmpeg") is None:
             yield ("output", "animation"), '"gif": "mp4" needs ffmpeg on the PATH'

@@ -111,6 +111,11 @@ class StudyOutput:
         A run on the exact model kept whole (a simulation's): its dense samples are
         written as trajectory.csv and its figure (:func:`slipoc.plotting.plot_run`) as
         trajectory.png, its offsets place ``results`` in the world frame.
+    animation : dict
+        What ``[output] animation`` animates (a study registered with ``animates``):
+        the keywords of :func:`slipoc.animation.animate`, its ``run`` first (a replay
+        with dense samples), with ``planned``, ``feet``, ``footholds``, ``terrain``.
+        Empty: ``run`` is animated, if it has results.
     """
 
     status: str
@@ -126,6 +131,7 @@ class StudyOutput:
     extra: dict = field(default_factory=dict)
     stats: dict = field(default_factory=dict)
     run: Any = None
+    animation: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -139,6 +145,8 @@ class StudyType:
     ``table`` is the problem-file table that states it: ``"study"``, or
     ``"simulation"`` for the simulation types, which ``[simulation]`` selects by
     ``model.type``. ``resumable`` studies get a checkpoint folder (``out_dir``).
+    ``animates``: the study keeps a run to animate (``StudyOutput.animation``), so
+    ``[output] animation`` is allowed for it.
     """
 
     name: str
@@ -148,6 +156,7 @@ class StudyType:
     summary: str
     table: str = "study"
     resumable: bool = True
+    animates: bool = False
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -278,7 +287,12 @@ def register(study: StudyType) -> StudyType:
 
 
 def study(
-    name: str, models: tuple[str, ...], options: type[Schema], *, resumable: bool = True
+    name: str,
+    models: tuple[str, ...],
+    options: type[Schema],
+    *,
+    resumable: bool = True,
+    animates: bool = False,
 ) -> Callable[[Callable[[StudyContext], StudyOutput]], Callable[[StudyContext], StudyOutput]]:
     """Register the decorated run function as the study type ``name`` of ``models`` with
     the options class ``options``; the first paragraph of its docstring is the summary."""
@@ -286,7 +300,9 @@ def study(
     def wrap(run: Callable[[StudyContext], StudyOutput]) -> Callable[[StudyContext], StudyOutput]:
         summary = (run.__doc__ or "").strip().split("\n\n")[0]
         summary = " ".join(summary.split()).rstrip(".")
-        register(StudyType(name, models, options, run, summary, resumable=resumable))
+        register(
+            StudyType(name, models, options, run, summary, resumable=resumable, animates=animates)
+        )
         return run
 
     return wrap

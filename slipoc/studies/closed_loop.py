@@ -49,6 +49,7 @@ from ..options import (
     field_of,
     param,
 )
+from ..results import EventState
 from . import StudyContext, StudyOutput, study
 from .flat import FlatNoiseOptions
 from .running import ApexTarget
@@ -164,7 +165,30 @@ def _row(name: str, run: int, cl: ClosedLoopRun, settle: int) -> dict[str, Any]:
     }
 
 
-@study("receding_horizon", ("slip",), RecedingHorizonStudy, resumable=False)
+def _movie(o: RecedingHorizonStudy, cl: ClosedLoopRun) -> dict[str, Any]:
+    """What ``[output] animation`` draws: the receding horizon's first run on the exact
+    model (dense), with the apex each decision planned for its stride (its height and
+    speed, drawn at the replayed apex's x) and the true terrain."""
+    from .gait import terrain_profile
+
+    run = cl.run
+    if not run.results:
+        return {}
+    planned = [run.events[0]]
+    for d, e in zip(cl.decisions, run.events[1:], strict=False):
+        if d.ok and d.info.get("plan_apex"):
+            y, dx = d.info["plan_apex"][0]
+            planned.append(EventState(e.t, e.x, float(y), float(dx), 0.0))
+    terrain = o.disturbances.terrain
+    xs = [e.x for e in run.events]
+    return {
+        "run": run,
+        "planned": planned if len(planned) > 1 else None,
+        "terrain": None if terrain is None else terrain_profile(terrain.make(), xs),
+    }
+
+
+@study("receding_horizon", ("slip",), RecedingHorizonStudy, resumable=False, animates=True)
 def run_receding_horizon(ctx: StudyContext) -> StudyOutput:
     """receding-horizon control (N-stride map OCP at every apex) vs deadbeat on the exact
     model.
@@ -247,7 +271,7 @@ def run_receding_horizon(ctx: StudyContext) -> StudyOutput:
         "solver": "sqpmethod + qrqp, Gauss-Newton Hessian (parametric Function)",
         "decision_statuses": main.statuses(),
     }
-    return StudyOutput(
+    out = StudyOutput(
         main.status,
         main.run.reason,
         "apex",
@@ -260,3 +284,5 @@ def run_receding_horizon(ctx: StudyContext) -> StudyOutput:
         figs,
         {"comparison": comparison, "decisions": decisions},
     )
+    out.animation = _movie(o, main)
+    return out

@@ -86,7 +86,7 @@ def _footholds(sol: Any, run: Any, leg: Any, walking: bool) -> list[dict[str, An
     return rows
 
 
-@study("gait_ocp", ("slip", "bslip", "actuated"), GaitOCPStudy, resumable=False)
+@study("gait_ocp", ("slip", "bslip", "actuated"), GaitOCPStudy, resumable=False, animates=True)
 def _run(ctx: StudyContext) -> StudyOutput:
     """composable gait OCP: catalog costs and constraints, terrain, stones (slipoc.ocp.gait)."""
     o: GaitOCPStudy = _small(ctx.options) if ctx.small else ctx.options
@@ -113,7 +113,39 @@ def _run(ctx: StudyContext) -> StudyOutput:
     out.tables["footholds"] = feet
     obstacles = [(c.x, c.top) for c in o.constraint if type(c).__name__ == "Obstacle"]
     out.figures["footholds"] = footholds_figure(sol, out.extra["replay_apex"], feet, obstacles)
+    stones = None
+    if sol.stones is not None:  # the stones' allowed intervals, drawn on the ground
+        m = o.stone_margin
+        stones = [(a + m, b - m) for a, b, _ in o.terrain.segments if b - a > 2 * m]
+    out.animation = _movie(sol, run, feet, stones)
     return out
+
+
+def terrain_profile(terrain: Any, xs: list[float]) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(x, h)`` [m]: ``terrain`` (a slipoc.ocp.gait.terrain profile) sampled every 5 mm
+    over the x range of ``xs`` and 1 m beyond; None for ground given per stride."""
+    if terrain is None or terrain.by_stride:
+        return None
+    grid = np.arange(min(xs) - 1.0, max(xs) + 1.0, 5e-3)
+    h = np.array(terrain.function()(grid.reshape(1, -1), *terrain.values.values())).ravel()
+    return grid, h
+
+
+def _movie(
+    sol: Any, run: Any, feet: list[dict[str, Any]], stones: list | None = None
+) -> dict[str, Any]:
+    """What ``[output] animation`` draws: the replay, the planned apexes and feet, the
+    terrain and the stones (:func:`slipoc.animation.animate`'s keywords)."""
+    if not run.results:
+        return {}
+    xs = [e.x for e in run.events] + [f["planned_x"] for f in feet]
+    return {
+        "run": run,
+        "planned": sol.apex,
+        "feet": [(f["planned_x"], f["planned_ground"]) for f in feet],
+        "footholds": stones,
+        "terrain": terrain_profile(sol.ocp.terrain, xs),
+    }
 
 
 def _actuated_run(sol: Any, runs: list[Any]) -> Run:
@@ -200,7 +232,8 @@ def _actuated(ctx: StudyContext, o: GaitOCPStudy, ocp: Any) -> StudyOutput:
     out.solver.update(solver=o.solver, strides=["actuated"] * ocp.N)
     out.tables.update(footholds=feet, stance=stance, stance_inputs=held)
     out.figures["footholds"] = footholds_figure(sol, out.extra["replay_apex"], feet)
+    out.animation = _movie(sol, run, feet)
     return out
 
 
-__all__ = ["GaitOCPStudy"]
+__all__ = ["GaitOCPStudy", "terrain_profile"]
