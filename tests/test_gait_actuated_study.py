@@ -11,7 +11,6 @@ change of mechanical energy. Bad tables are ProblemFileErrors naming key path an
 from __future__ import annotations
 
 import csv
-import json
 from pathlib import Path
 
 import numpy as np
@@ -26,13 +25,8 @@ STRIDE = (PROBLEMS / "gait_actuated_stride.toml").read_text()
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("actuated") / "out"
-    code = main(["solve", str(PROBLEMS / "gait_actuated_stride.toml"), "--small", "--out",
-                 str(out), "--no-plot", "--quiet"])  # fmt: skip
-    doc = json.loads((out / "results.json").read_text())
-    assert code == 0 and doc["status"] == "ok", doc["reason"]
-    return doc, out
+def run(solved_small):
+    return solved_small("gait_actuated_stride")
 
 
 def test_the_replay_reaches_the_planned_apexes_and_the_target(run):

@@ -22,6 +22,17 @@ nominal map with a steady apex error. The controller keeps the estimate
 over the horizon (an output disturbance model, as in offset-free MPC:
 Pannocchia & Rawlings 2003), and aims the plan at ``X* - d``.
 
+Stepping stones (``footholds``, with a :class:`~slipoc.ocp.gait.terrain.Steps`
+terrain): the OCP also has a foothold interval ``lo_j <= x_foot,j <= hi_j`` per
+stride, parameters of the Function. At each apex at ``x_a`` the controller knows
+the stones that begin within ``preview`` of it (a stone that crosses ``x_a +
+preview`` is taken to go on, as :class:`~slipoc.closed_loop.TerrainPreview`
+assumes the last height it sees). Each coming stride whose predicted foot (the
+last plan's, shifted one stride; before any plan the spring-mass neutral point)
+is within that distance gets the nearest known stone not behind the previous
+stride's, ``stone_margin`` inside its edges, and that stone's height as its
+ground; a stride beyond it is free.
+
 A solve is ``"ok"`` when the returned point is finite and its largest
 constraint violation is below ``feasibility_tol``. Otherwise the decision is
 ``"fallback"``: the next input of the last good plan (or, with none, the
@@ -43,14 +54,19 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..errors import InvalidParameterError
 from ..models.inputs import ChosenInputs
 from ..ocp.gait import GaitOCP, StrideHeights, stack
 from ..ocp.gait.catalog import ApexTracking
 from ..ocp.gait.settings import GaitOCPOptions
+from ..ocp.gait.spec import GaitStudy
+from ..ocp.gait.terrain import Steps
 from ..options import Count, Flag, Number, Text, documented, field_of, param
 from .api import Decision, Observation
 
 _NONNEG = Number(0.0)
+#: The bound of a free foothold [m]: far beyond any stride.
+_FREE = 1e6
 _INDEXED = re.compile(r"^(stride|apex)\[(\d+)\](.*)$")
 
 
@@ -84,6 +100,13 @@ class RecedingHorizonOptions(ChosenInputs):
     compare_cold: bool = param(
         "Also solve every decision cold (forward guess) and record its time.", Flag(), False
     )
+    footholds: bool = param(
+        "Plan each foot onto a stepping stone of the steps terrain, those known within the "
+        "preview (needs a steps terrain).",
+        Flag(),
+        False,
+    )
+    stone_margin: float = field_of(GaitStudy, "stone_margin")  # the gait OCP's own
 
 
 def _shift_map(blocks: list[Any]) -> np.ndarray:
@@ -112,6 +135,11 @@ class RecedingHorizon:
     leg : slipoc.SLIP
         The model it plans on (underdamped: the maps assume it).
     options : RecedingHorizonOptions, optional; keywords override its fields.
+    stones : Steps, optional
+        The stepping stones of the ground (needed by ``footholds``).
+    preview : float
+        How far ahead of its apex [m] the controller knows the stones (as the
+        run's :class:`~slipoc.closed_loop.TerrainPreview`).
 
     ``info`` of each decision: ``solve_status``, ``violation``, ``warm``
     (whether it was warm-started), ``solve_s`` (the Function call),
@@ -122,13 +150,25 @@ class RecedingHorizon:
     name = "receding_horizon"
 
     def __init__(
-        self, leg: Any, options: RecedingHorizonOptions | None = None, **settings: Any
+        self,
+        leg: Any,
+        options: RecedingHorizonOptions | None = None,
+        *,
+        stones: Steps | None = None,
+        preview: float = math.inf,
+        **settings: Any,
     ) -> None:
         import dataclasses
 
         o = options or RecedingHorizonOptions()
         o = dataclasses.replace(o, **settings) if settings else o
         self.options = o = o.resolved(leg)
+        if o.footholds and not isinstance(stones, Steps):
+            raise InvalidParameterError("stones", stones, "a Steps terrain (footholds = true)")
+        if not (isinstance(preview, (int, float)) and preview >= 0 and not math.isnan(preview)):
+            raise InvalidParameterError("preview", preview, "a number >= 0 [m]")
+        self.stones = stones if o.footholds else None
+        self.preview = float(preview)
         self.leg = leg
         N = self.N = o.horizon
         ocp = GaitOCP(
@@ -153,11 +193,16 @@ class RecedingHorizon:
         self._y_ref, self._v_ref = y_ref, v_ref
         self._h = ocp.terrain.symbols["h"]
         th = stack(ocp.inputs[:], "touchdown_angle")
+        inputs = [ocp.start, y_ref, v_ref, self._h]
+        if self.stones is not None:  # free (+-FREE) until a stone is known
+            lo = ocp.parameter(N, name="foot_lo", value=-_FREE)
+            hi = ocp.parameter(N, name="foot_hi", value=_FREE)
+            for j in range(N):
+                ocp.subject_to(ocp.bounded(lo[j], ocp.foot[j].x, hi[j]), name=f"foothold[{j}]")
+            inputs += [lo, hi]
+        feet = ca.vertcat(*(ocp.foot[j].x for j in range(N)))
         self.function = ocp.to_function(
-            "receding_horizon",
-            [ocp.start, y_ref, v_ref, self._h],
-            [ca.vertcat(th, kd), ca.vertcat(ys, vs)],
-            solver="sqp",
+            "receding_horizon", inputs, [ca.vertcat(th, kd), ca.vertcat(ys, vs), feet], solver="sqp"
         )
         nlp = ocp.nlp
         self._shift_x = _shift_map(nlp.variables)
@@ -170,6 +215,7 @@ class RecedingHorizon:
         self._plan: np.ndarray | None = None  # (N, 2) inputs of the last good plan
         self._age = 0  # strides since the last good plan
         self._predicted: np.ndarray | None = None  # the last plan's next apex
+        self._feet: np.ndarray | None = None  # the last good plan's feet (world x) [m]
         self._offset = np.zeros(2)  # estimated apex offset (measured - predicted)
 
     def _guess(self, x0: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -183,15 +229,60 @@ class RecedingHorizon:
         self, args: list[Any], x0: np.ndarray, lx: np.ndarray, lg: np.ndarray
     ) -> tuple[bool, np.ndarray, np.ndarray, tuple[np.ndarray, ...], float, float]:
         t0 = time.perf_counter()
-        out = self.function(*args, x0, lx, lg)
+        try:
+            out = self.function(*args, x0, lx, lg)
+        except RuntimeError:  # a NaN in an iterate (a map outside its domain): a failed solve
+            nan = np.full(self.N, np.nan)
+            self._solved_feet = nan
+            dt = time.perf_counter() - t0
+            empty = (np.full(self._nx, np.nan), np.zeros(self._nx), np.zeros(self._ng))
+            return False, np.c_[nan, nan], np.c_[nan, nan], empty, math.inf, dt
         dt = time.perf_counter() - t0
         u = np.array(out[0]).ravel().reshape(2, self.N).T
         plan = np.array(out[1]).ravel().reshape(2, self.N).T
-        x, lam_x, lam_g = (np.array(out[k]).ravel() for k in (2, 3, 4))
-        viol = float(out[5])
+        self._solved_feet = np.array(out[2]).ravel()
+        x, lam_x, lam_g = (np.array(out[k]).ravel() for k in (3, 4, 5))
+        viol = float(out[6])
         finite = all(np.all(np.isfinite(a)) for a in (u, plan, x, lam_x, lam_g))
         good = finite and math.isfinite(viol) and viol <= self.options.feasibility_tol
         return good, u, plan, (x, lam_x, lam_g), viol, dt
+
+    def _predicted_feet(self, state: Observation) -> np.ndarray:
+        """World x [m] of the coming N feet: the last plan's shifted one stride (its last
+        step repeated), else the spring-mass neutral point and strides twice its advance."""
+        N, a, leg = self.N, state.apex, self.leg
+        if self._feet is not None and self._age == 0 and N > 1:
+            f = self._feet
+            return np.append(f[1:], f[-1] + (f[-1] - f[-2]))
+        s = min(1.0, a.dx * math.pi * math.sqrt(leg.m / leg.k) / (2 * leg.l0))
+        th = math.asin(s)
+        drop = max(a.y - state.ground_height - leg.l0 * math.cos(th), 0.0)
+        advance = a.dx * math.sqrt(2 * drop / leg.g) + leg.l0 * math.sin(th)
+        return a.x + advance * (1.0 + 2.0 * np.arange(N))
+
+    def footholds(
+        self, state: Observation, h: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int | None]]:
+        """``(lo, hi, h, stone)`` per coming stride: its foothold interval [m], the ground
+        under it [m] and the stone index (None: free), from the stones known at ``state``."""
+        assert self.stones is not None
+        v = self.stones.values
+        start, end, height = v["start"], v["end"], v["h"]
+        m, edge = self.options.stone_margin, state.apex.x + self.preview
+        # a stone that crosses the preview's edge is taken to go on (TerrainPreview.known)
+        known = [k for k in range(start.size) if start[k] <= edge and end[k] - start[k] > 2 * m]
+        reach = {k: (start[k] + m, end[k] - m if end[k] <= edge else _FREE) for k in known}
+        lo, hi = np.full(self.N, -_FREE), np.full(self.N, _FREE)
+        h = np.array(h, dtype=float)
+        stone: list[int | None] = [None] * self.N
+        first = 0
+        for j, x in enumerate(self._predicted_feet(state)):
+            options = [k for k in known if k >= first]
+            if x > edge or not options:
+                break  # beyond what it knows: the plan is free there
+            k = min(options, key=lambda k: max(reach[k][0] - x, x - reach[k][1], 0.0))
+            (lo[j], hi[j]), h[j], stone[j], first = reach[k], height[k], k, k
+        return lo, hi, h, stone
 
     def decide(self, state: Observation, target: np.ndarray) -> Decision:
         N = self.N
@@ -204,7 +295,12 @@ class RecedingHorizon:
         if gain > 0 and self._predicted is not None:
             self._offset = (1 - gain) * self._offset + gain * (x0 - self._predicted)
         aim = tg - self._offset  # the plan's apexes plus the offset track the targets
+        stones: list[int | None] = []
+        if self.stones is not None:
+            lo, hi, h, stones = self.footholds(state, h)
         args = [[float(state.apex.x), x0[0], x0[1]], aim[:, 0], aim[:, 1], h]
+        if self.stones is not None:
+            args += [lo, hi]
         if self._warm is None:
             start = (self._guess(x0, h), np.zeros(self._nx), np.zeros(self._ng))
             warm = False
@@ -213,6 +309,7 @@ class RecedingHorizon:
             start = (x[self._shift_x], lx[self._shift_x], lg[self._shift_g])
             warm = True
         good, u, plan, primal_dual, viol, dt = self._solve(args, *start)
+        feet = self._solved_feet
         info: dict = {
             "solve_status": "ok" if good else "failed",
             "violation": viol,
@@ -221,7 +318,9 @@ class RecedingHorizon:
             "plan_apex": plan.tolist(),
             "offset": self._offset.tolist(),
         }
-        if self.options.compare_cold:
+        if self.stones is not None:
+            info.update(plan_feet=self._solved_feet.tolist(), stones=stones)
+        if self.options.compare_cold:  # (its solve leaves _solved_feet: feet is kept above)
             tc = time.perf_counter()
             if warm:
                 guess = self._guess(x0, h)
@@ -234,6 +333,7 @@ class RecedingHorizon:
             info["comparison_s"] = time.perf_counter() - tc
         if good:
             self._warm, self._plan, self._age = primal_dual, u, 0
+            self._feet = feet
             self._predicted = plan[0]
             ins = u[0]
             status, reason = "ok", ""

@@ -138,6 +138,9 @@ class RecedingHorizonStudy(RecedingHorizonOptions):
             yield ("bounds", *parts), message
         if self.settle >= self.n_strides:
             yield ("settle",), f"must be below n_strides = {self.n_strides}"
+        terrain = self.disturbances.terrain
+        if self.footholds and (terrain is None or terrain.type != "steps"):
+            yield ("footholds",), 'needs disturbances.terrain of type "steps" (the stones)'
 
 
 def _stats(values: Any) -> dict[str, float | None]:
@@ -181,10 +184,13 @@ def _movie(o: RecedingHorizonStudy, cl: ClosedLoopRun) -> dict[str, Any]:
             planned.append(EventState(e.t, e.x, float(y), float(dx), 0.0))
     terrain = o.disturbances.terrain
     xs = [e.x for e in run.events]
+    m = o.stone_margin
+    stones = [(a + m, b - m) for a, b, _ in terrain.segments] if o.footholds else None
     return {
         "run": run,
         "planned": planned if len(planned) > 1 else None,
         "terrain": None if terrain is None else terrain_profile(terrain.make(), xs),
+        "footholds": [(a, b) for a, b in stones or () if a < b] or None,
     }
 
 
@@ -200,7 +206,9 @@ def run_receding_horizon(ctx: StudyContext) -> StudyOutput:
     runs = 1 if ctx.small else o.runs
     settle = min(o.settle, n - 1)
     targets = o.target.sequence(n)
-    rh = RecedingHorizon(leg, o)
+    terrain = o.disturbances.terrain
+    stones = terrain.make() if o.footholds else None  # known within the same preview
+    rh = RecedingHorizon(leg, o, stones=stones, preview=o.disturbances.preview)
     controllers: list[tuple[str, Controller, int]] = [("receding_horizon", rh, o.horizon)]
     if o.deadbeat:
         db = Deadbeat(leg, o.map, DeadbeatOptions(bounds=o.bounds))
@@ -284,5 +292,27 @@ def run_receding_horizon(ctx: StudyContext) -> StudyOutput:
         figs,
         {"comparison": comparison, "decisions": decisions},
     )
+    if stones is not None:  # where each replayed foot landed, on which true stone
+        out.extra["footholds"] = {n: _on_stones(cl, stones) for n, cl in first.items()}
+        for name, _, _ in controllers:
+            feet = out.extra["footholds"][name]
+            comparison[name]["feet_off_stones"] = sum(f["stone"] is None for f in feet)
     out.animation = _movie(o, main)
     return out
+
+
+def _on_stones(cl: ClosedLoopRun, stones: Any) -> list[dict[str, Any]]:
+    """Per replayed stride: the foot's world x [m], the ground it met [m] and the stone it
+    is on (None: in a gap, or on a stone's face)."""
+    v = stones.values
+    rows = []
+    results: list[Any] = list(cl.run.results)  # the running SLIP's StrideResults
+    for i, (r, (_, x0)) in enumerate(zip(results, cl.run.offsets, strict=False)):
+        if r.foot_x is None or not math.isfinite(r.foot_x):
+            break
+        x = float(r.foot_x + x0)
+        on = [k for k in range(v["h"].size) if v["start"][k] <= x <= v["end"][k]]
+        hit = on and abs(float(r.foot_y) - float(v["h"][on[0]])) < 1e-9
+        rows.append({"stride": i, "foot_x": x, "ground": float(r.foot_y),
+                     "stone": on[0] if hit else None})  # fmt: skip
+    return rows
