@@ -294,8 +294,9 @@ def animate(
         draw_ground(ax, run, walking)
     if steps is not None and len(steps):
         ax.plot(*steps.T, "^", color=PLAN, ms=7, mfc="none", label="planned foot", zorder=3)
-    for lo, hi in holds:
-        ax.plot([lo, hi], [0.0, 0.0], color=FOOTHOLD, lw=5, solid_capstyle="butt", zorder=2)
+    for lo, hi in holds:  # on the terrain where it is given (a stone's top), else at 0
+        y = 0.0 if ground is None else float(np.interp(0.5 * (lo + hi), *ground.T))
+        ax.plot([lo, hi], [y, y], color=FOOTHOLD, lw=5, solid_capstyle="butt", zorder=2)
     if plan is not None:
         ax.plot(*plan, "--", color=PLAN, lw=1.2, marker="o", ms=3, label="planned", zorder=3)
     xs = [x_all.min(), x_all.max()] + ([plan[0].min(), plan[0].max()] if plan else [])
