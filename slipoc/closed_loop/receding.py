@@ -319,8 +319,8 @@ class RecedingHorizon:
             "offset": self._offset.tolist(),
         }
         if self.stones is not None:
-            info.update(plan_feet=self._solved_feet.tolist(), stones=stones)
-        if self.options.compare_cold:  # (its solve leaves _solved_feet: feet is kept above)
+            info.update(plan_feet=feet.tolist(), stones=stones)
+        if self.options.compare_cold:  # (its solve overwrites _solved_feet: feet keeps ours)
             tc = time.perf_counter()
             if warm:
                 guess = self._guess(x0, h)
