@@ -110,11 +110,11 @@ def test_walker_refusals():
         GaitOCP(WALKER, ["damped"])  # no running map for a walker
     with pytest.raises(slipoc.InvalidParameterError):
         GaitOCP(WALKER.replace(b=50.0), ["pb"])  # the PB map is lossless only
-    with pytest.raises(slipoc.InvalidParameterError):
-        GaitOCP(WALKER, 1, transcription="exact", terrain=0.1)
-    ocp = GaitOCP(WALKER, 1, transcription="exact", steps_per_phase=4)
+    with pytest.raises(slipoc.InvalidParameterError):  # the maps walk on flat ground at 0
+        GaitOCP(WALKER, ["exact", "um"], terrain=0.1)
+    ocp = GaitOCP(WALKER, ["exact", "um"], steps_per_phase=4)
     with pytest.raises(UnavailableQuantityError):
-        ocp.leg_force(0)
+        ocp.leg_force(1)
     with pytest.raises(slipoc.InvalidParameterError):
         GaitOCP(object(), 1)
 

@@ -140,11 +140,12 @@ def test_bad_catalog_tables_name_key_and_line_and_write_nothing(
     assert (e.value.key_path, e.value.line) == (key, line)
 
 
-def test_a_terrain_under_the_walker_is_refused_at_load():
+def test_a_terrain_under_the_walkers_map_steps_is_refused_at_load():
     text = (
         (PROBLEMS / "gait_walking_foothold.toml")
         .read_text()
         .replace("start = {", 'terrain = { type = "flat", height = 0.1 }\nstart = {', 1)
+        .replace("strides = 2", 'strides = ["exact", "um"]')  # a map walks on flat ground at 0
     )
     with pytest.raises(ProblemFileError) as e:
         P.loads(text, file="bad.toml")

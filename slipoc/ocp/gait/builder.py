@@ -50,7 +50,7 @@ Bound = ca.SX | float | None
 #: A mark of :meth:`GaitOCP.checkpoint`: the NLP's, and the number of cost terms.
 Checkpoint = tuple[tuple[int, int, int, int], int]
 
-_HAS_FORCE = "an exact running stride has it"
+_HAS_FORCE = "an exact stride has it"
 _CMP = {ca.OP_LE: (-np.inf, 0.0), ca.OP_LT: (-np.inf, 0.0), ca.OP_EQ: (0.0, 0.0)}
 
 
@@ -189,6 +189,10 @@ class GaitOCP:
             pre = f"stride[{i}]"
             uh = fam.inputs(nlp, pre, self._leg, inputs[-1] if inputs else None)
             h, needs_tie = self._ground(i)
+            # A walker's hind foot stands on the last step's ground (the start's for the first).
+            uh.context["ground_before"] = ground[-1] if ground else self._start_ground()
+            # dh/dx of the ground under a foot at x [-] (0 where the ground is not h(x)).
+            uh.context["ground_slope"] = self._slope if needs_tie else (lambda x: 0.0)
             nodes = tr.build(nlp, pre, self._leg, apex[i], uh, h)
             if needs_tie:  # the ground under the foot is the terrain there (h is a variable)
                 nlp.constraint(f"{pre}.ground", h - self.terrain.height(nodes.foot_x))
@@ -234,6 +238,20 @@ class GaitOCP:
             return stone_rows(steps_of(self), self._assignment, i, 0.0)[0], False
         return self.nlp.variable(f"stride[{i}].ground_height", 1, -np.inf, np.inf, 0.0), True
 
+    def _slope(self, x: ca.SX) -> ca.SX:
+        """The terrain's slope dh/dx [-] at ``x`` (SX)."""
+        X = ca.SX.sym("x")
+        return ca.substitute(ca.jacobian(self.terrain.height(X), X), X, x)
+
+    def _start_ground(self) -> ca.SX:
+        """The ground under the start node (at its x), for a walker's first hind foot."""
+        t = self.terrain
+        if isinstance(t, Flat):
+            return t.symbols["height"][0]
+        if isinstance(t, StrideHeights):  # (not a function of x: a walker refuses it)
+            return t.at_stride(0)
+        return t.height(self._start[0])
+
     def _stride(self, i: int) -> int:
         if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not -self.N <= i < self.N:
             raise UnknownQuantityError(f"stride {i}", i, f"an index in [0, {self.N - 1}]")
@@ -247,44 +265,55 @@ class GaitOCP:
             raise UnknownQuantityError(f"duration {phase!r}", phase, f"one of {list(n.durations)}")
         return n.durations[phase]
 
-    def leg_force(self, i: int) -> ca.SX:
+    def leg_force(self, i: int, leg: str | None = None) -> ca.SX:
         """Axial leg force [N], ``k (l0 - r) - b rdot`` (Ankarali 2010 eq. (14)), along stance.
 
-        At the integration grid of compression then decompression (the liftoff
-        state last), an exact stride only: a map stride has no stance
+        Running: at the integration grid of compression then decompression (the
+        liftoff state last). Walking (Shahbazi 2017 (1)): ``leg="hind"`` from the
+        VLO through SS and DS to its liftoff, ``leg="fore"`` from touchdown
+        through DS and SS to the next VLO, each ``3 n + 1`` phase grid points
+        (the virtual bottom's with the updated stiffness); ``None``: both,
+        hind then fore. An exact stride only: a map stride has no stance
         trajectory (:class:`UnavailableQuantityError`).
         """
+        return self._stance(i, leg, 0, "leg_force")
+
+    def _stance(self, i: int, leg: str | None, part: int, what: str) -> ca.SX:
+        """One of a stride's stance series (0: force, 1: times, 2: leg angle), per leg."""
         j = self._stride(i)
         n = self._nodes[j]
-        if n.leg_force is None:
-            raise UnavailableQuantityError("leg_force", j, n.kind, _HAS_FORCE)
-        return n.leg_force
+        series = (n.leg_force, n.stance_times, n.extra.get("leg_angle"))[part]
+        if series is None:
+            raise UnavailableQuantityError(what, j, n.kind, _HAS_FORCE)
+        legs = n.extra.get("legs", {})
+        if leg is None:
+            return series
+        if leg not in legs:
+            raise UnknownQuantityError(f"{what} leg", leg, f"None or one of {list(legs)}")
+        return legs[leg][part]
 
-    def ground_reaction(self, i: int) -> Handle:
+    def ground_reaction(self, i: int, leg: str | None = None) -> Handle:
         """Ground reaction force on the foot's contact [N] along stance: ``.x``, ``.y``.
 
         The massless leg transmits only its axial force (Ankarali 2010 (14)), so
         the ground pushes the mass with ``F (-sin(theta), cos(theta))`` (theta
         from the vertical, foot ahead positive) at the :meth:`leg_force`
-        samples; a friction cone is ``|x| <= mu y``. Exact running strides only. An
-        actuated stride's leg also carries the hip torque's normal force ``u2 / l``
-        (Chen 2020; :mod:`.actuated`), which its transcription adds.
+        samples (a walker's per ``leg``, as there); a friction cone is
+        ``|x| <= mu y``. Exact strides only. An actuated stride's leg also
+        carries the hip torque's normal force ``u2 / l`` (Chen 2020;
+        :mod:`.actuated`), which its transcription adds.
         """
-        F = self.leg_force(i)
+        F = self.leg_force(i, leg)
         extra = self._nodes[self._stride(i)].extra
         if "ground_reaction" in extra:
             fx, fy = extra["ground_reaction"]
             return Handle(f"ground_reaction[{i}]", {"x": fx, "y": fy})
-        th = extra["leg_angle"]
+        th = self._stance(i, leg, 2, "ground_reaction")
         return Handle(f"ground_reaction[{i}]", {"x": -F * ca.sin(th), "y": F * ca.cos(th)})
 
-    def stance_times(self, i: int) -> ca.SX:
-        """Times [s] of the :meth:`leg_force` samples (exact strides only)."""
-        j = self._stride(i)
-        n = self._nodes[j]
-        if n.stance_times is None:
-            raise UnavailableQuantityError("stance_times", j, n.kind, _HAS_FORCE)
-        return n.stance_times
+    def stance_times(self, i: int, leg: str | None = None) -> ca.SX:
+        """Times [s] of the :meth:`leg_force` samples (exact strides only; ``leg`` as there)."""
+        return self._stance(i, leg, 1, "stance_times")
 
     @property
     def kinds(self) -> list[str]:

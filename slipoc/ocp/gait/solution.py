@@ -267,7 +267,16 @@ class GaitSolution:
     # these literals picks the first signature, any other str the second (what the body does).
     @overload
     def sample(  # type: ignore[overload-overlap]
-        self, name: Literal["leg_force", "stance_times"], stride: int | None = None
+        self,
+        name: Literal[
+            "leg_force",
+            "stance_times",
+            "leg_force.hind",
+            "leg_force.fore",
+            "stance_times.hind",
+            "stance_times.fore",
+        ],  # fmt: skip
+        stride: int | None = None,
     ) -> tuple[np.ndarray, np.ndarray]: ...
     @overload
     def sample(self, name: str | Sequence[Handle], stride: int | None = None) -> np.ndarray: ...
@@ -279,7 +288,9 @@ class GaitSolution:
         ``"apex.<f>"`` (N + 1 values), ``"touchdown.<f>"``, ``"bottom.<f>"``,
         ``"liftoff.<f>"``, ``"foot.x"``, ``"foot.y"``, ``"ground"``,
         ``"inputs.<key>"``, ``"duration.<phase>"`` (N values), and
-        ``"leg_force"``: ``(t, F)`` along every exact stance (or ``stride``'s).
+        ``"leg_force"``: ``(t, F)`` along every exact stance (or ``stride``'s); a
+        walker's ``"leg_force.hind"``, ``"leg_force.fore"`` (one leg's, as
+        :meth:`GaitOCP.leg_force`; ``"leg_force"`` stacks hind then fore).
         A handle list (``ocp.apex``, ``ocp.touchdown``) gives one row per handle
         and one column per field (in ``handle.fields`` order).
         """
@@ -287,12 +298,13 @@ class GaitSolution:
         if isinstance(name, Sequence) and not isinstance(name, str):
             rows = [self.value(h.vector) for h in name]
             return np.array([np.atleast_1d(r) for r in rows])
-        if name in ("leg_force", "stance_times"):
-            idx = range(ocp.N) if stride is None else [ocp._stride(stride)]
-            t = [np.atleast_1d(self.value(ocp.stance_times(i))) for i in idx]
-            F = [np.atleast_1d(self.value(ocp.leg_force(i))) for i in idx]
-            return np.concatenate(t), np.concatenate(F)
         head, _, tail = name.partition(".")
+        if head in ("leg_force", "stance_times"):
+            leg = tail or None  # a walker's "leg_force.hind" / "leg_force.fore"
+            idx = range(ocp.N) if stride is None else [ocp._stride(stride)]
+            t = [np.atleast_1d(self.value(ocp.stance_times(i, leg))) for i in idx]
+            F = [np.atleast_1d(self.value(ocp.leg_force(i, leg))) for i in idx]
+            return np.concatenate(t), np.concatenate(F)
         seqs = {
             "apex": ocp.apex,
             "touchdown": ocp.touchdown,

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 from typing import TYPE_CHECKING, Any
@@ -34,7 +35,7 @@ import numpy as np
 from ...errors import InvalidParameterError
 from ...models import walking as W
 from ...results import StepResult
-from ...sim.engine import fixed_steps
+from ...sim.engine import dop853_step
 from .phases import StrideNodes, check_steps
 from .quantities import Handle
 
@@ -66,6 +67,7 @@ class Walker:
     l_min: float
     phase_time: tuple[float, float]
     descent: float = 0.01  # least downward speed at touchdown [m/s]
+    flat: bool = True  # level ground (Shahbazi 2017 (1) as is); else the feet's own heights
 
     def p(
         self, k: ca.SX | float, hind: float, fore: float, x_fore: ca.SX | float, y_td: ca.SX
@@ -75,15 +77,51 @@ class Walker:
                           self.l_min)  # fmt: skip
 
 
+def rhs_feet(s: ca.SX, q: ca.SX) -> ca.SX:
+    """Shahbazi 2017 (1) with the fore foot ``q[11]`` [m] above the hind foot (uneven ground).
+
+    ``q`` is the model's ``p`` (:data:`slipoc.models.walking.PARAMS`) and that
+    height; ``y`` is measured from the hind foot. Each leg in contact pushes
+    with ``k (l0 - l) - b ldot`` along the leg from its own foot.
+    """
+    p, dh = q[: len(W.PARAMS)], q[len(W.PARAMS)]
+    m, g = p[0], p[4]
+    lh, _, _, fh, Xh = W.leg(s, p, p[W.I_XH])
+    lf, _, _, ff, Xf = W.leg(s - ca.vertcat(0, dh, 0, 0), p, p[W.I_XF])
+    wh, wf = p[W.I_CH] * fh / lh, p[W.I_CF] * ff / lf
+    return ca.vertcat(s[2], s[3], (wh * Xh + wf * Xf) / m, (wh * s[1] + wf * (s[1] - dh)) / m - g)
+
+
 @cache
-def _phase(n: int) -> ca.Function:
-    """``(s, p, T) -> s(T)``: ``n`` fixed DOP853 steps of Shahbazi 2017 (1), built once."""
-    s, p, T = ca.SX.sym("s", 4), ca.SX.sym("p", len(W.PARAMS)), ca.SX.sym("T")
-    return ca.Function(f"bslip_phase_{n}", [s, p, T], [fixed_steps(W.rhs, s, p, T, n)])
+def _phase(n: int, uneven: bool = False) -> ca.Function:
+    """``(s, p, T) -> [s_0 .. s_n]``: ``n`` fixed DOP853 steps of Shahbazi 2017 (1), built once.
+
+    ``uneven``: the fore foot at ``p[11]`` above the hind foot (:func:`rhs_feet`).
+    """
+    f = rhs_feet if uneven else W.rhs
+    s, p, T = ca.SX.sym("s", 4), ca.SX.sym("p", len(W.PARAMS) + uneven), ca.SX.sym("T")
+    h, x, out = T / n, s, [s]
+    for _ in range(n):  # (engine.fixed_steps, keeping every grid point)
+        x = dop853_step(f, x, p, h)[0]
+        out.append(x)
+    tag = "_uneven" if uneven else ""
+    return ca.Function(f"bslip_phase{tag}_{n}", [s, p, T], [ca.horzcat(*out)])
+
+
+def _force(s: ca.SX, p: ca.SX, foot_x: ca.SX | float, foot_y: ca.SX | float = 0.0) -> ca.SX:
+    """A leg's axial force ``k (l0 - l) - b ldot`` [N] from its foot (Shahbazi 2017 (1))."""
+    return W.leg(s - ca.vertcat(0, foot_y, 0, 0), p, foot_x)[3]
 
 
 class WalkingStep:
-    """One walking step on its exact phases (Shahbazi 2017), ``steps_per_phase`` steps each."""
+    """One walking step on its exact phases (Shahbazi 2017), ``steps_per_phase`` steps each.
+
+    On flat ground (a :class:`~.terrain.Flat` terrain) the step is Shahbazi 2017 (1)
+    as the simulator integrates it; on any other terrain the fore foot lands
+    ``dh = h_f - h_h`` above the hind foot (:func:`rhs_feet`), the touchdown
+    guard is ``y = dh + l0 cos(theta)`` and the virtual bottom is taken to the
+    feet's midpoint ``(x_f / 2, dh / 2)`` (heights from the hind foot).
+    """
 
     kind = "exact_walking"
 
@@ -94,39 +132,83 @@ class WalkingStep:
         self, nlp: NLPParts, prefix: str, w: Walker, vlo: Handle, u: Handle, ground: ca.SX
     ) -> StrideNodes:
         th, kn, k_prev = u.touchdown_angle, u.stiffness_update, u.context["k_before"]
-        fn, count = _phase(self.n), itertools.count(1)
+        # The hind foot's ground: the last step's fore foot (the start's ground for the first).
+        hh = u.context.get("ground_before", ground)
+        uneven = not w.flat
+        fn, count, n = _phase(self.n, uneven), itertools.count(1), self.n
+        dh = ground - hh if uneven else 0.0
 
         # One call of the phase Function, named by its place in the step.
-        def phase(s: ca.SX, p: ca.SX, T: ca.SX) -> ca.SX:
-            return nlp.call(f"{prefix}.phase{next(count)}", fn, s, p, T)
+        def phase(s: ca.SX, p: ca.SX, T: ca.SX) -> list[ca.SX]:
+            g = nlp.call(
+                f"{prefix}.phase{next(count)}", fn, s, ca.vertcat(p, dh) if uneven else p, T
+            )
+            return [g[:, j] for j in range(n + 1)]
 
         y_td = w.l0 * ca.cos(th)
         T = nlp.variable(f"{prefix}.phase_times", 4, *w.phase_time, 0.1)
         STD = nlp.variable(f"{prefix}.touchdown_state", 4, -np.inf, np.inf, 0.0)
         SLO = nlp.variable(f"{prefix}.liftoff_state", 4, -np.inf, np.inf, 0.0)
-        s0 = ca.vertcat(0, vlo.y, vlo.dx, vlo.dy)  # the step's frame: hind foot at x = 0
-        std = phase(s0, w.p(k_prev, 1, 0, 0, y_td), T[0])
-        nlp.constraint(f"{prefix}.touchdown_continuity", STD - std)
-        nlp.constraint(f"{prefix}.touchdown_guard", STD[1] - y_td)
-        nlp.constraint(f"{prefix}.touchdown_descent", -STD[3] - w.descent, 0.0, np.inf)
+        # The step's frame: the hind foot at (0, 0), so y is the height above it.
+        s0 = ca.vertcat(0, vlo.y - hh, vlo.dx, vlo.dy)
+        p1 = w.p(k_prev, 1, 0, 0, y_td)
+        g1 = phase(s0, p1, T[0])
+        nlp.constraint(f"{prefix}.touchdown_continuity", STD - g1[-1])
+        nlp.constraint(f"{prefix}.touchdown_guard", STD[1] - y_td - dh)
         xf = STD[0] + w.l0 * ca.sin(th)
-        svb = phase(STD, w.p(k_prev, 1, 1, xf, y_td), T[1])
+        # The swing leg's tip crosses the ground (not grazes it): d/dt (y - h(x_tip)) < 0,
+        # with the ground's slope under the tip where the terrain is not flat.
+        rate = STD[3] - u.context["ground_slope"](vlo.x + xf) * STD[2] if uneven else STD[3]
+        nlp.constraint(f"{prefix}.touchdown_descent", -rate - w.descent, 0.0, np.inf)
+        if uneven:  # the swing leg's tip starts above the ground it lands on (not under a rise)
+            nlp.constraint(f"{prefix}.touchdown_height", s0[1] - dh - y_td - 1e-3, 0.0, np.inf)
+        p2 = w.p(k_prev, 1, 1, xf, y_td)
+        g2 = phase(STD, p2, T[1])
+        svb = g2[-1]
         nlp.constraint(f"{prefix}.virtual_bottom_guard", (svb[0] - 0.5 * xf) * svb[2]
-                       + svb[1] * svb[3])  # fmt: skip
+                       + (svb[1] - 0.5 * dh) * svb[3])  # fmt: skip
         pl = w.p(kn, 1, 1, xf, y_td)
-        slo = phase(svb, pl, T[2])
-        nlp.constraint(f"{prefix}.liftoff_continuity", SLO - slo)
-        nlp.constraint(f"{prefix}.liftoff_guard", W.leg(SLO, pl, 0)[3])
-        nlp.constraint(f"{prefix}.fore_leg_push", W.leg(SLO, pl, xf)[3], 0.0, np.inf)
-        sv = phase(SLO, w.p(kn, 0, 1, xf, y_td), T[3])
+        g3 = phase(svb, pl, T[2])
+        nlp.constraint(f"{prefix}.liftoff_continuity", SLO - g3[-1])
+        nlp.constraint(f"{prefix}.liftoff_guard", _force(SLO, pl, 0))
+        nlp.constraint(f"{prefix}.fore_leg_push", _force(SLO, pl, xf, dh), 0.0, np.inf)
+        p4 = w.p(kn, 0, 1, xf, y_td)
+        g4 = phase(SLO, p4, T[3])
+        sv = g4[-1]
         nlp.constraint(f"{prefix}.vlo_guard", sv[0] - xf)
 
         def ev(label: str, t: ca.SX, s: ca.SX) -> Handle:
-            return Handle(label, {"t": vlo.t + t, "x": vlo.x + s[0], "y": s[1], "dx": s[2],
+            return Handle(label, {"t": vlo.t + t, "x": vlo.x + s[0], "y": s[1] + hh, "dx": s[2],
                                   "dy": s[3]})  # fmt: skip
 
         t_td, t_vb, t_lo = T[0], T[0] + T[1], T[0] + T[1] + T[2]
         end = ev(f"{prefix}.end", t_lo + T[3], sv)
+
+        # Each stance leg's force at the phase grid (the state at the virtual bottom with the
+        # updated stiffness, as the running stride's bottom point has k_d): the hind leg from
+        # the VLO to its liftoff, the fore leg from touchdown to the next VLO.
+        def grid(t0: ca.SX | float, Tj: ca.SX, js: range) -> list[ca.SX]:
+            return [vlo.t + t0 + j * Tj / n for j in js]
+
+        first, rest = range(n), range(1, n + 1)
+        hind = [(s, p1) for s in g1[:-1]] + [(STD, p2)] + [(s, p2) for s in g2[1:-1]]
+        hind += [(s, pl) for s in g3[:-1]] + [(SLO, pl)]
+        fore = [(STD, p2)] + [(s, p2) for s in g2[1:-1]] + [(s, pl) for s in g3[:-1]]
+        fore += [(SLO, pl)] + [(s, p4) for s in g4[1:]]
+        t_hind = grid(0, T[0], first) + grid(t_td, T[1], first) + grid(t_vb, T[2], first)
+        t_fore = grid(t_td, T[1], first) + grid(t_vb, T[2], first) + [vlo.t + t_lo]
+        t_fore += grid(t_lo, T[3], rest)
+        t_hind.append(vlo.t + t_lo)
+
+        def angle(s: ca.SX, foot_x: ca.SX | float, foot_y: ca.SX | float) -> ca.SX:
+            return ca.atan2(foot_x - s[0], s[1] - foot_y)  # from the vertical, foot ahead > 0
+
+        legs = {
+            "hind": (ca.vertcat(*(_force(s, p, 0) for s, p in hind)), ca.vertcat(*t_hind),
+                     ca.vertcat(*(angle(s, 0, 0) for s, _ in hind))),
+            "fore": (ca.vertcat(*(_force(s, p, xf, dh) for s, p in fore)), ca.vertcat(*t_fore),
+                     ca.vertcat(*(angle(s, xf, dh) for s, _ in fore))),
+        }  # fmt: skip
 
         def guess(*_: object) -> Guess:
             return [], None
@@ -142,8 +224,11 @@ class WalkingStep:
                 zip(WALK_PHASES, (T[0], T[1], T[2], T[3], T[1] + T[2], ca.sum1(T)), strict=True)
             ),  # fmt: skip
             guess,
+            ca.vertcat(legs["hind"][0], legs["fore"][0]),
+            ca.vertcat(legs["hind"][1], legs["fore"][1]),
         )
-        nodes.extra.update(phase_times=T, touchdown_state=STD, liftoff_state=SLO)
+        nodes.extra.update(phase_times=T, touchdown_state=STD, liftoff_state=SLO, legs=legs,
+                           leg_angle=ca.vertcat(legs["hind"][2], legs["fore"][2]))  # fmt: skip
         return nodes
 
 
@@ -211,13 +296,15 @@ class WalkingFamily:
 
     def __init__(self, walker: BSLIP) -> None:
         self.walker = walker
+        self.flat = True
+        self._strides: list[Any] = []
         self.node = {"y": (-np.inf, np.inf, walker.l0), "dx": (-np.inf, np.inf, 1.0),
                      "dy": (-np.inf, np.inf, 0.0)}  # fmt: skip
 
     def context(self, walker: BSLIP, options: GaitOCPOptions) -> Walker:
         self.bounds = options.bounds.resolved(walker)
         return Walker(walker.m, walker.k, walker.l0, walker.b, walker.g, walker.collapse_length,
-                      tuple(options.phase_time))  # fmt: skip
+                      tuple(options.phase_time), flat=self.flat)  # fmt: skip
 
     def transcription(self, spec: Any, options: GaitOCPOptions) -> WalkingStep | WalkingMapStep:
         if spec == "exact":
@@ -246,11 +333,22 @@ class WalkingFamily:
         h.context["k_before"] = previous.stiffness_update if previous is not None else w.k
         return h
 
-    def check_terrain(self, terrain: Terrain) -> None:
-        from .terrain import Flat
+    def check_strides(self, walker: BSLIP, options: GaitOCPOptions, strides: Sequence[Any]) -> None:
+        self._strides = list(strides)  # (check_terrain, next, refuses uneven ground under a map)
 
-        if not isinstance(terrain, Flat) or float(terrain.values["height"][0]) != 0.0:
-            raise InvalidParameterError("terrain", terrain, "flat ground at 0 for the walker")
+    def check_terrain(self, terrain: Terrain) -> None:
+        """Any terrain of x under exact steps; the maps (flat ground at 0) take only that."""
+        from .terrain import Flat, StrideHeights
+
+        if isinstance(terrain, StrideHeights):  # the hind foot's ground would be undefined
+            raise InvalidParameterError("terrain", terrain, "a height profile over x for a walker")
+        self.flat = isinstance(terrain, Flat)
+        if any(isinstance(s, WalkingMapStep) for s in self._strides) and not (
+            self.flat and float(terrain.values["height"][0]) == 0.0
+        ):
+            raise InvalidParameterError(
+                "terrain", terrain, "flat ground at 0 under a walker's UM/PB map steps"
+            )
 
     def guess(self, ocp: GaitOCP) -> np.ndarray:
         """The exact simulation at the neutral touchdown angle (as ``WalkingOCP``)."""
@@ -288,6 +386,11 @@ class WalkingFamily:
         return nlp.stacked(nlp.variables, "value")
 
     def replay(self, sol: GaitSolution, plant: BSLIP | None, dense: bool) -> Run:
+        if not self.flat or float(sol.value(sol.ocp.ground[0])) != 0.0:
+            raise InvalidParameterError(
+                "replay", sol.ocp.terrain, "flat ground at 0: the walker's simulator "
+                "(sim/walking.py) has no terrain; check uneven ground with sol.value"
+            )  # fmt: skip
         walker = self.walker if plant is None else plant
         v = sol.apex[0]
         ctl = [{k: u[k] for k in ("touchdown_angle", "stiffness_update")} for u in sol.inputs]
