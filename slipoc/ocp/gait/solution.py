@@ -83,15 +83,31 @@ def _gauss_newton(ocp: GaitOCP, problem: dict) -> ca.Function:
 
 
 def nlpsol(
-    ocp: GaitOCP, solver: str, warm: bool, extra: dict[str, Any] | None
+    ocp: GaitOCP,
+    solver: str,
+    warm: bool,
+    extra: dict[str, Any] | None,
+    sensitivities: bool = False,
 ) -> tuple[ca.Function, float]:
-    key = (solver, warm, ocp._version, ocp.options, repr(sorted((extra or {}).items())))
+    """The casadi solver of the OCP's NLP, built once per problem version and options.
+
+    A solve reads ``x``, ``f``, ``g``, ``lam_x`` and ``lam_g`` only, so an IPOPT
+    solver is built without ``nlp_grad`` (the Lagrangian's gradient in x and p,
+    for ``lam_p``): the same iterates to the bit, about a sixth less build time
+    (benchmarks/ocp.py). ``sensitivities`` (a parametric Function, which may be
+    differentiated) keeps it.
+    """
+    options = repr(sorted((extra or {}).items()))
+    key = (solver, warm, ocp._version, ocp.options, options, sensitivities)
     if key in ocp._solvers:
         return ocp._solvers[key][0], 0.0
     else:
         t0 = time.perf_counter()
         problem = _nlp(ocp)
         opts = nlpsol_options(ocp.options, solver, warm, extra)
+        if solver == "ipopt" and not sensitivities:
+            opts.setdefault("calc_lam_p", False)
+            opts.setdefault("no_nlp_grad", True)
         if solver == "sqp" and ocp.options.hessian == "gauss-newton":
             opts["hess_lag"] = _gauss_newton(ocp, problem)
         plugin = "ipopt" if solver == "ipopt" else "sqpmethod"
@@ -374,7 +390,7 @@ def parametric_function(
     the solve without the solver's statistics. Built once: no rebuild per call.
     """
     nlp = ocp.nlp
-    s, _ = nlpsol(ocp, solver, False, None)
+    s, _ = nlpsol(ocp, solver, False, None, sensitivities=True)
     p_num = nlp.stacked(nlp.parameters, "value")
     ins = list(inputs)
     p_mx = ca.MX(ca.DM(p_num))
