@@ -25,7 +25,8 @@ times in the same run (machines differ 3-5x in absolute speed).
    against ``benchmarks/baselines/running_ocp_2026_12.py``, a frozen copy of the hand-packed
    ``RunningOCP`` it replaces (issue 11 asks for 2x). Both start from the damped map's
    solution; the optimum must agree to 1e-6. ``GaitOCP(shared_phases=True)`` (each phase one
-   called Function instead of inlined SX) is timed too.
+   called Function instead of inlined SX) is timed too. The three are timed in turn, as many
+   repetitions as the rockit row, and the medians of wall and CPU time are reported.
 
 3. **Stepping stones.** 10 exact strides over three 0.3 m gaps centred where the default gait
    would step, stones chosen by the builder's heuristic (``stones="auto"``); the replay on the
@@ -149,7 +150,13 @@ def _track(ocp, s, targets):
             ocp.add_objective(w[3] * (u.touchdown_angle - ocp.inputs[i - 1].touchdown_angle) ** 2)
 
 
-def exact_row() -> dict:
+def exact_row(reps: int = 1) -> dict:
+    """The exact N = 10 row; ``reps`` interleaved repetitions of all three, medians.
+
+    Each repetition times the frozen copy, then GaitOCP, then GaitOCP with shared phases,
+    so load from other processes falls on all of them alike; wall and CPU (this process's
+    time.process_time, less sensitive to that load) are both reported.
+    """
     import sys
 
     from slipoc.ocp.gait import GaitOCP
@@ -162,13 +169,16 @@ def exact_row() -> dict:
     frozen.R = SimpleNamespace(apex_to_apex=R.legacy_apex_to_apex)
 
     s = leg()
-    out: dict = {"problem": "N = 10 exact phases, speed change 3 -> 4 m/s"}
-    t0 = time.perf_counter()
-    ref = FrozenRunningOCP(s, N, "exact").solve(APEX, TARGET, warm_start=False)
-    out["frozen_running_ocp_s"] = time.perf_counter() - t0
-    sols = {}
-    for shared in (False, True):
-        t0 = time.perf_counter()
+    out: dict = {"problem": "N = 10 exact phases, speed change 3 -> 4 m/s", "repetitions": reps}
+    times: dict[str, list[tuple[float, float]]] = {"frozen": [], "gait": [], "shared": []}
+
+    def timed(key: str, fn):
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = fn()
+        times[key].append((time.perf_counter() - t0, time.process_time() - c0))
+        return res
+
+    def gait(shared: bool):
         seed = GaitOCP(s, ["damped"] * N)
         seed.set_start(y=APEX[0], dx=APEX[1])
         _track(seed, s, TARGET)
@@ -176,8 +186,16 @@ def exact_row() -> dict:
         ocp.set_start(y=APEX[0], dx=APEX[1])
         _track(ocp, s, TARGET)
         ocp.set_initial_from(seed.solve())
-        sols[shared] = ocp.solve()
-        out["gait_ocp_shared_s" if shared else "gait_ocp_s"] = time.perf_counter() - t0
+        return ocp.solve()
+
+    sols = {}
+    for _ in range(reps):
+        ref = timed(
+            "frozen",
+            lambda: FrozenRunningOCP(s, N, "exact").solve(APEX, TARGET, warm_start=False),
+        )
+        for shared in (False, True):
+            sols[shared] = timed("shared" if shared else "gait", lambda sh=shared: gait(sh))
     diffs = []
     for sol in sols.values():
         for u, r in zip(sol.inputs, ref.inputs, strict=True):
@@ -185,10 +203,17 @@ def exact_row() -> dict:
             diffs.append(abs(u["decompression_stiffness"] - r["decompression_stiffness"]) / s.k)
         for a, b in zip(sol.apex, ref.apex, strict=True):
             diffs += [abs(a.y - b.y), abs(a.dx - b.dx)]
+    wall = {k: median([w for w, _ in v]) for k, v in times.items()}
+    cpu = {k: median([c for _, c in v]) for k, v in times.items()}
+    out["frozen_running_ocp_s"], out["gait_ocp_s"] = wall["frozen"], wall["gait"]
+    out["gait_ocp_shared_s"] = wall["shared"]
+    out["cpu_s"] = cpu
     out["status"] = [ref.status] + [sol.status for sol in sols.values()]
     out["max_difference"] = float(max(diffs))
     out["ratio"] = out["frozen_running_ocp_s"] / out["gait_ocp_s"]
     out["ratio_shared"] = out["frozen_running_ocp_s"] / out["gait_ocp_shared_s"]
+    out["ratio_cpu"] = cpu["frozen"] / cpu["gait"]
+    out["ratio_shared_cpu"] = cpu["frozen"] / cpu["shared"]
     out["target"] = ">= 2x faster than the frozen RunningOCP"
     return out
 
@@ -275,12 +300,14 @@ def main() -> None:
     print(f"statuses {row['status']}, costs {row['cost'][0]:.10g} / {row['cost'][1]:.10g}")
     rows = [row]
     if not args.map_only:
-        ex = exact_row()
+        ex = exact_row(reps)
         print(
-            f"\n{ex['problem']}: frozen RunningOCP {ex['frozen_running_ocp_s']:.1f} s, "
-            f"GaitOCP {ex['gait_ocp_s']:.1f} s ({ex['ratio']:.2f}x), shared phases "
-            f"{ex['gait_ocp_shared_s']:.1f} s ({ex['ratio_shared']:.2f}x); statuses "
-            f"{ex['status']}, max difference {ex['max_difference']:.1e}"
+            f"\n{ex['problem']} (medians of {reps}): frozen RunningOCP "
+            f"{ex['frozen_running_ocp_s']:.1f} s, GaitOCP {ex['gait_ocp_s']:.1f} s "
+            f"({ex['ratio']:.2f}x; CPU {ex['ratio_cpu']:.2f}x), shared phases "
+            f"{ex['gait_ocp_shared_s']:.1f} s ({ex['ratio_shared']:.2f}x; CPU "
+            f"{ex['ratio_shared_cpu']:.2f}x); statuses {ex['status']}, max difference "
+            f"{ex['max_difference']:.1e}"
         )
         st = stones_row()
         print(
