@@ -205,3 +205,8 @@ def test_walker_terrain_refusals():
     sol = ocp.solve()
     with pytest.raises(slipoc.InvalidParameterError):  # the simulator has no terrain
         sol.replay()
+    running = GaitOCP(slipoc.SLIP(m=1.0, k=1500.0, l0=1.0), ["exact"], steps_per_phase=4)
+    with pytest.raises(slipoc.InvalidParameterError):  # one leg: no hind or fore
+        running.leg_force(0, "hind")
+    with pytest.raises(slipoc.InvalidParameterError):
+        sol.sample("leg_force.middle")
