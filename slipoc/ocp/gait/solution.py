@@ -93,7 +93,7 @@ def nlpsol(
 
     A solve reads ``x``, ``f``, ``g``, ``lam_x`` and ``lam_g`` only, so an IPOPT
     solver is built without ``nlp_grad`` (the Lagrangian's gradient in x and p,
-    for ``lam_p``): the same iterates to the bit, about a sixth less build time
+    for ``lam_p``): the same iterates to the bit, about a fifth less build time
     (benchmarks/ocp.py). ``sensitivities`` (a parametric Function, which may be
     differentiated) keeps it.
     """
