@@ -83,15 +83,31 @@ def _gauss_newton(ocp: GaitOCP, problem: dict) -> ca.Function:
 
 
 def nlpsol(
-    ocp: GaitOCP, solver: str, warm: bool, extra: dict[str, Any] | None
+    ocp: GaitOCP,
+    solver: str,
+    warm: bool,
+    extra: dict[str, Any] | None,
+    sensitivities: bool = False,
 ) -> tuple[ca.Function, float]:
-    key = (solver, warm, ocp._version, ocp.options, repr(sorted((extra or {}).items())))
+    """The casadi solver of the OCP's NLP, built once per problem version and options.
+
+    A solve reads ``x``, ``f``, ``g``, ``lam_x`` and ``lam_g`` only, so an IPOPT
+    solver is built without ``nlp_grad`` (the Lagrangian's gradient in x and p,
+    for ``lam_p``): the same iterates to the bit, about a fifth less build time
+    (benchmarks/ocp.py). ``sensitivities`` (a parametric Function, which may be
+    differentiated) keeps it.
+    """
+    options = repr(sorted((extra or {}).items()))
+    key = (solver, warm, ocp._version, ocp.options, options, sensitivities)
     if key in ocp._solvers:
         return ocp._solvers[key][0], 0.0
     else:
         t0 = time.perf_counter()
         problem = _nlp(ocp)
         opts = nlpsol_options(ocp.options, solver, warm, extra)
+        if solver == "ipopt" and not sensitivities:
+            opts.setdefault("calc_lam_p", False)
+            opts.setdefault("no_nlp_grad", True)
         if solver == "sqp" and ocp.options.hessian == "gauss-newton":
             opts["hess_lag"] = _gauss_newton(ocp, problem)
         plugin = "ipopt" if solver == "ipopt" else "sqpmethod"
@@ -267,7 +283,16 @@ class GaitSolution:
     # these literals picks the first signature, any other str the second (what the body does).
     @overload
     def sample(  # type: ignore[overload-overlap]
-        self, name: Literal["leg_force", "stance_times"], stride: int | None = None
+        self,
+        name: Literal[
+            "leg_force",
+            "stance_times",
+            "leg_force.hind",
+            "leg_force.fore",
+            "stance_times.hind",
+            "stance_times.fore",
+        ],  # fmt: skip
+        stride: int | None = None,
     ) -> tuple[np.ndarray, np.ndarray]: ...
     @overload
     def sample(self, name: str | Sequence[Handle], stride: int | None = None) -> np.ndarray: ...
@@ -279,7 +304,9 @@ class GaitSolution:
         ``"apex.<f>"`` (N + 1 values), ``"touchdown.<f>"``, ``"bottom.<f>"``,
         ``"liftoff.<f>"``, ``"foot.x"``, ``"foot.y"``, ``"ground"``,
         ``"inputs.<key>"``, ``"duration.<phase>"`` (N values), and
-        ``"leg_force"``: ``(t, F)`` along every exact stance (or ``stride``'s).
+        ``"leg_force"``: ``(t, F)`` along every exact stance (or ``stride``'s); a
+        walker's ``"leg_force.hind"``, ``"leg_force.fore"`` (one leg's, as
+        :meth:`GaitOCP.leg_force`; ``"leg_force"`` stacks hind then fore).
         A handle list (``ocp.apex``, ``ocp.touchdown``) gives one row per handle
         and one column per field (in ``handle.fields`` order).
         """
@@ -287,12 +314,13 @@ class GaitSolution:
         if isinstance(name, Sequence) and not isinstance(name, str):
             rows = [self.value(h.vector) for h in name]
             return np.array([np.atleast_1d(r) for r in rows])
-        if name in ("leg_force", "stance_times"):
-            idx = range(ocp.N) if stride is None else [ocp._stride(stride)]
-            t = [np.atleast_1d(self.value(ocp.stance_times(i))) for i in idx]
-            F = [np.atleast_1d(self.value(ocp.leg_force(i))) for i in idx]
-            return np.concatenate(t), np.concatenate(F)
         head, _, tail = name.partition(".")
+        if head in ("leg_force", "stance_times"):
+            leg = tail or None  # a walker's "leg_force.hind" / "leg_force.fore"
+            idx = range(ocp.N) if stride is None else [ocp._stride(stride)]
+            t = [np.atleast_1d(self.value(ocp.stance_times(i, leg))) for i in idx]
+            F = [np.atleast_1d(self.value(ocp.leg_force(i, leg))) for i in idx]
+            return np.concatenate(t), np.concatenate(F)
         seqs = {
             "apex": ocp.apex,
             "touchdown": ocp.touchdown,
@@ -362,7 +390,7 @@ def parametric_function(
     the solve without the solver's statistics. Built once: no rebuild per call.
     """
     nlp = ocp.nlp
-    s, _ = nlpsol(ocp, solver, False, None)
+    s, _ = nlpsol(ocp, solver, False, None, sensitivities=True)
     p_num = nlp.stacked(nlp.parameters, "value")
     ins = list(inputs)
     p_mx = ca.MX(ca.DM(p_num))
