@@ -8,8 +8,10 @@ Two questions are asked of it:
 * given inputs, which apex is periodic (:func:`fixed_point`).
 
 Both are solved by Newton's method with the return map's Jacobian (automatic
-differentiation of the analytic maps; central finite differences of the exact
-stride, where the exact model is asked for), with a backtracking line search.
+differentiation of the analytic maps; on the exact model its exact sensitivities
+through the events, :func:`slipoc.analysis.returnmap.exact_jacobian`, or central
+finite differences of the exact stride with ``finite_differences``), with a
+backtracking line search.
 Stability is read from the eigenvalues of ``A = d apex_next / d apex`` at the
 fixed point: inside the unit circle means asymptotically stable. For a
 lossless leg one eigenvalue is 1 (energy is conserved), as it must be.
@@ -85,10 +87,12 @@ class PeriodicGait:
 
 
 class _Evaluator:
-    """``next(apex, u)`` and its Jacobians for one leg and method."""
+    """``next(apex, u)`` and its Jacobians for one leg and method; on ``"exact"`` the
+    exact sensitivities, or central differences with ``finite_differences``."""
 
-    def __init__(self, leg: SLIP, method: str) -> None:
+    def __init__(self, leg: SLIP, method: str, finite_differences: bool = False) -> None:
         self.leg, self.method = leg, method
+        self.finite_differences = finite_differences
         self.params = leg.parameters.vector()
         if method != "exact":
             self.fc = FastCall(R.return_map(method))
@@ -98,13 +102,40 @@ class _Evaluator:
             # The stride's inputs: the decision u, the default liftoff length l0, flat ground.
             nxt, A, B = self.fc(x, self.params, np.array([u[0], u[1], self.leg.l0, 0.0]))
             return nxt.copy(), A.reshape(2, 2, order="F").copy(), B.reshape(2, 2, order="F").copy()
-        return self._exact(x, u, jac=True)
+        if self.finite_differences:
+            return self._exact(x, u, jac=True)
+        return self._sensitivities(x, u)
+
+    def _in_domain(self, x: FloatArray, u: FloatArray) -> bool:
+        # A trial or finite-difference point outside what stride() accepts is no stride.
+        return (
+            _inputs_ok(self.leg, "exact", u)
+            and 0.0 < x[0] <= MAX_MAGNITUDE
+            and 0.0 <= x[1] <= MAX_MAGNITUDE
+        )
+
+    def _sensitivities(
+        self, x: FloatArray, u: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The exact stride with its exact ``A`` and ``B`` (one recorded stride)."""
+        from .analysis.returnmap import exact_jacobian
+
+        nan = np.full((2, 2), np.nan)
+        if not self._in_domain(x, u):
+            return np.full(2, np.nan), nan, nan.copy()
+        sj = exact_jacobian(self.leg, x[0], x[1], u[0], decompression_stiffness=u[1])
+        s = sj.result
+        if not s.ok or s.apex is None:  # (an ok stride has its apex)
+            return np.full(2, np.nan), nan, nan.copy()
+        rows = ("apex_height", "apex_speed")
+        return (
+            np.array([s.apex.y, s.apex.dx]),
+            sj.block(rows, rows),
+            sj.block(rows, _INPUTS),
+        )
 
     def _next_exact(self, x: FloatArray, u: FloatArray) -> FloatArray:
-        # A trial or finite-difference point outside what stride() accepts is no stride.
-        if not (_inputs_ok(self.leg, "exact", u) and 0.0 < x[0] <= MAX_MAGNITUDE):
-            return np.full(2, np.nan)
-        if not 0.0 <= x[1] <= MAX_MAGNITUDE:
+        if not self._in_domain(x, u):
             return np.full(2, np.nan)
         s = self.leg.stride(x[0], x[1], u[0], decompression_stiffness=u[1])
         if not s.ok or s.apex is None:  # (an ok stride has its apex)

@@ -59,22 +59,26 @@ def test_tied_decompression_stiffness_adds_its_derivative_to_k():
     assert np.allclose(tied.P[:, 0], free.P.sum(axis=1), rtol=1e-12)
 
 
-def test_exact_jacobian_is_converged_in_its_step():
-    """The exact FD Jacobian at rtol 1e-13 does not move when the step is 4x larger."""
+def test_exact_jacobian_is_converged_in_its_step_and_matches_the_sensitivities():
+    """The exact FD Jacobian at rtol 1e-13 does not move when the step is 4x larger, and it
+    is the exact sensitivities' (return_map_jacobian's default)."""
     import slipoc.analysis.returnmap as RM
 
     inputs = {"touchdown_angle": 0.38, "decompression_stiffness": 22000.0}
-    a = return_map_jacobian(DAMPED, (1.0, 5.0), inputs, "exact", wrt=PARAMETERS)
+    fd = ReturnMap(DAMPED, "exact", touchdown_angle=0.38, finite_differences=True)
+    a = fd((1.0, 5.0), inputs, wrt=PARAMETERS)
     step = RM.FD_STEP
     try:
         RM.FD_STEP = 4 * step
-        b = return_map_jacobian(DAMPED, (1.0, 5.0), inputs, "exact", wrt=PARAMETERS)
+        b = fd((1.0, 5.0), inputs, wrt=PARAMETERS)
     finally:
         RM.FD_STEP = step
-    assert a.ok and b.ok
-    assert rel(a.A, b.A) < 1e-6
+    exact = return_map_jacobian(DAMPED, (1.0, 5.0), inputs, "exact", wrt=PARAMETERS)
+    assert a.ok and b.ok and exact.ok
+    assert rel(a.A, b.A) < 1e-6 and rel(exact.A, a.A) < 1e-6
     for j in range(len(PARAMETERS)):
         assert rel(a.P[:, j], b.P[:, j]) < 1e-6, PARAMETERS[j]
+        assert rel(exact.P[:, j], a.P[:, j]) < 1e-6, PARAMETERS[j]
     # and it is the exact model, not a map: the damped map differs by percent
     m = return_map_jacobian(DAMPED, (1.0, 5.0), inputs, "damped")
     assert 1e-3 < rel(m.A, a.A) < 0.2
@@ -132,14 +136,19 @@ def test_damped_fixed_point_is_isolated_and_both_multipliers_count(method):
 
 
 def test_a_failing_stride_is_a_named_failure_not_a_value():
-    rm = ReturnMap(LOSSLESS, "exact", touchdown_angle=TH68)
+    rm = ReturnMap(LOSSLESS, "exact", touchdown_angle=TH68, finite_differences=False)
     v = rm((0.5, 5.0))  # apex below the touchdown height
     assert not v.ok and "no_touchdown" in v.reason and np.all(np.isnan(v.next))
     # the stride completes but a finite-difference neighbour lands below the touchdown height
     y = math.cos(TH68) + 3e-6
     assert rm.next_apex((y, 5.1)).ok
-    v = rm((y, 5.1))
+    fd = ReturnMap(LOSSLESS, "exact", touchdown_angle=TH68, finite_differences=True)
+    v = fd((y, 5.1))
     assert not v.ok and "neighbouring stride" in v.reason and "no_touchdown" in v.reason
+    # the exact sensitivities need no neighbour: the steep slope of a touchdown 3 um below
+    # the apex (d y_next / d y ~ -1 / sqrt(gap)) is a value
+    v = rm((y, 5.1))
+    assert v.ok and v.A[0, 0] < -10
     v = ReturnMap(DAMPED, "damped", touchdown_angle=0.38)((1.0, 5.0), {"b": 1e5})
     assert not v.ok and "refuses" in v.reason  # overdamped for the map: refused, not a number
 

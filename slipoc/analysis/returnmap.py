@@ -15,11 +15,16 @@ Jacobians ``A = dF/dx`` and ``P = dF/dq``:
 
 * on an analytic map (``"geyer"``, ``"damped"``, ``"improved"``) by automatic
   differentiation of :func:`slipoc.maps.running.return_map`'s graph;
-* on ``"exact"`` by central finite differences of the exact stride, run at a
-  tight tolerance (rtol 1e-13: at the default 1e-10 the differences carry
-  ~1e-6 noise). This is the one place the exact sensitivities of the
-  exact-stride driver (forward sensitivities plus the event-time saltation
-  terms, issue 14 item 1) will replace.
+* on ``"exact"`` by the exact sensitivities of the stride
+  (``finite_differences=False``; :func:`exact_jacobian`: forward sensitivities of
+  the integrated stance phases plus the implicit-function derivatives of the
+  touchdown, bottom, liftoff and apex times, :mod:`slipoc.sim.running_jacobian`;
+  docs/analysis.md), or by central differences of the exact stride (for now the
+  default of :class:`ReturnMap`, see its ``finite_differences``), run at a tight
+  tolerance (rtol 1e-13: at the default 1e-10 the differences carry ~1e-6 noise).
+  The two agree to ~1e-8 relative away from the domain's edges
+  (tests/test_exact_jacobian.py); the sensitivities cost about one stride, the
+  differences ``1 + 2 (2 + len(wrt))``.
 
 Every value comes from the validated facade (:meth:`slipoc.SLIP.stride`): a
 stride that fails (no touchdown, no flight, ...) or inputs the model refuses
@@ -41,8 +46,10 @@ import numpy as np
 from ..codegen import FastCall
 from ..errors import InvalidParameterError
 from ..maps import running as _maps
+from ..results import checked
+from ..sim.running_jacobian import StrideJacobian, stride_jacobian
 from ..slip import SLIP
-from ..validation import check_choice
+from ..validation import check_bounded, check_choice
 
 #: The parameters a return map is differentiated and continued along, in the order of ``q``.
 PARAMETERS = ("touchdown_angle", "k", "b", "decompression_stiffness")
@@ -116,8 +123,14 @@ class ReturnMap:
     decompression_stiffness : float, optional
         Default ``k_d`` [N/m]; ``None`` ties it to ``k``.
     finite_differences : bool, optional
-        Differentiate by central differences of the strides (default: only on
-        ``"exact"``; on a map it checks the automatic derivatives).
+        Differentiate by central differences of the strides. False: the exact
+        sensitivities on ``"exact"``, automatic differentiation on a map. The
+        default (None) is False on a map and, for now, True on ``"exact"``: the
+        recorded results of the family and region studies
+        (tests/data/results_baseline) hold multipliers from the differences, which
+        are off by up to 2% where the apex nears the touchdown height (the
+        differences' step meets the ``sqrt`` of the falling time); see
+        docs/analysis.md, "Exact return-map Jacobians".
     """
 
     def __init__(
@@ -201,6 +214,8 @@ class ReturnMap:
         """Next apex with ``A = dF/dx`` and ``P = dF/d(wrt)``."""
         wrt = tuple(check_parameter(n) for n in wrt)
         x = np.asarray(apex, dtype=float)
+        if self.method == "exact" and not self.finite_differences:
+            return self._sensitivities(x, self.values(changes), wrt)
         val = self.next_apex(x, changes)
         if not val.ok:
             val.P = np.full((2, len(wrt)), np.nan)
@@ -219,6 +234,40 @@ class ReturnMap:
         if not (np.all(np.isfinite(val.A)) and np.all(np.isfinite(val.P))):
             why = f" ({failed[0]})" if failed else ""
             val.ok, val.reason = False, f"a derivative is not finite: a neighbouring stride{why}"
+        return val
+
+    def _sensitivities(self, x: np.ndarray, v: dict[str, Any], wrt: tuple[str, ...]) -> MapValue:
+        """The exact stride and its exact Jacobians (:func:`exact_jacobian`), in one pass."""
+        kd = v["decompression_stiffness"]
+        try:
+            leg = self.leg.replace(k=v["k"], b=v["b"])
+            sj = exact_jacobian(
+                leg, float(x[0]), float(x[1]), v["touchdown_angle"], decompression_stiffness=kd
+            )
+        except InvalidParameterError as err:
+            return MapValue(
+                False,
+                f"the model refuses the inputs: {err}",
+                np.full(2, np.nan),
+                P=np.full((2, len(wrt)), np.nan),
+            )
+        s = sj.result
+        if not s.ok:
+            return MapValue(
+                False,
+                f"stride {s.status}: {s.reason}",
+                np.full(2, np.nan),
+                P=np.full((2, len(wrt)), np.nan),
+            )
+        assert s.apex is not None  # (an ok stride has its apex: results.checked)
+        rows = ("apex_height", "apex_speed")
+        A = sj.block(rows, rows)
+        P = sj.block(rows, wrt)
+        if kd is None and "k" in wrt:  # k_d follows k
+            P[:, wrt.index("k")] += sj.block(rows, ("decompression_stiffness",))[:, 0]
+        val = MapValue(True, "", np.array([s.apex.y, s.apex.dx]), A, P)
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(P))):
+            val.ok, val.reason = False, "a derivative is not finite"
         return val
 
     def _ad(
@@ -277,6 +326,38 @@ class ReturnMap:
         return A, P
 
 
+def exact_jacobian(
+    leg: SLIP,
+    apex_height: float,
+    apex_speed: float,
+    touchdown_angle: float,
+    *,
+    decompression_stiffness: float | None = None,
+    liftoff_length: float | None = None,
+    ground_height: float = 0.0,
+) -> StrideJacobian:
+    """The exact stride of ``leg`` and its Jacobian through the events, validated.
+
+    The arguments and their checks are :meth:`slipoc.SLIP.stride`'s (method
+    ``"exact"``, the leg's tolerances; a bad value raises
+    :class:`~slipoc.InvalidParameterError`). Returns a
+    :class:`~slipoc.sim.running_jacobian.StrideJacobian`: the stride (``result``)
+    and ``J``, the derivatives of the next apex's height [m], speed [m/s], position
+    [m] and time [s] (:data:`~slipoc.sim.running_jacobian.OUTPUTS`) with respect to
+    the start apex, every stride input and every model parameter
+    (:data:`~slipoc.sim.running_jacobian.WRT`), NaN when the stride fails.
+    """
+    ya = check_bounded("apex_height", apex_height, 0.0, low_open=True)
+    va = check_bounded("apex_speed", apex_speed, 0.0)
+    inputs = leg.stride_inputs(
+        touchdown_angle, decompression_stiffness, liftoff_length, ground_height
+    )
+    leg.check_exact_damping(inputs.decompression_stiffness)
+    out = stride_jacobian(leg.parameters, inputs, ya, va, tolerances=leg.tolerances)
+    out.result = checked(out.result, leg.l0)
+    return out
+
+
 def return_map_jacobian(
     leg: SLIP,
     state: Sequence[float] | np.ndarray,
@@ -289,9 +370,8 @@ def return_map_jacobian(
 
     ``inputs`` gives ``touchdown_angle`` [rad] and optionally ``k``, ``b``,
     ``decompression_stiffness``; ``wrt`` names the parameters of ``P``. On
-    ``"exact"`` the derivatives are central finite differences of the exact
-    stride at rtol 1e-13 (to be replaced by the exact sensitivities, issue 14
-    item 1); on a map, automatic differentiation.
+    ``"exact"`` the derivatives are the exact sensitivities of the stride at rtol
+    1e-13 (:func:`exact_jacobian`); on a map, automatic differentiation.
     """
     if "touchdown_angle" not in inputs:
         raise InvalidParameterError("inputs", dict(inputs), "a mapping with touchdown_angle")
@@ -300,8 +380,16 @@ def return_map_jacobian(
         method,
         touchdown_angle=float(inputs["touchdown_angle"]),  # type: ignore[arg-type]
         decompression_stiffness=inputs.get("decompression_stiffness"),
+        finite_differences=False,
     )
     return rm(state, dict(inputs), wrt)
 
 
-__all__ = ["PARAMETERS", "MapValue", "ReturnMap", "return_map_jacobian", "check_parameter"]
+__all__ = [
+    "PARAMETERS",
+    "MapValue",
+    "ReturnMap",
+    "exact_jacobian",
+    "return_map_jacobian",
+    "check_parameter",
+]

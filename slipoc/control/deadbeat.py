@@ -21,6 +21,10 @@ height and speed.
 The decision at each apex is :class:`~slipoc.ocp.apex_inverse.ApexInverse`
 (projected Newton on the map with its Jacobian; the running OCP's cold start
 uses the same inversion); this module runs it in closed loop on the exact model.
+On ``"exact"`` the controller's Jacobian ``B = d next / d u`` is the exact one
+through the events (:func:`slipoc.analysis.returnmap.exact_jacobian`, one
+recorded stride per evaluation) instead of the inversion's central differences
+(``fd_step``, which stay :class:`ApexInverse`'s).
 When the target cannot be reached within the bounds the controller applies the
 bounded input with the smallest residual and says so (``status = "saturated"``).
 """
@@ -36,9 +40,12 @@ import numpy as np
 import numpy.typing as npt
 
 from .._common import Run
+from ..analysis.returnmap import exact_jacobian
 from ..errors import InvalidParameterError
 from ..ocp.apex_inverse import METHODS, STEP_STATUSES, ApexInverse, DeadbeatOptions, DeadbeatStep
 from ..results import EventState
+
+FloatArray = npt.NDArray[np.float64]
 
 if TYPE_CHECKING:
     from ..slip import SLIP
@@ -103,6 +110,30 @@ class DeadbeatController(ApexInverse):
     >>> r.ok, [e < 0.01 for e in r.steady_state_error(3)]   # the map's error remains
     (True, [True, True])
     """
+
+    def predict(
+        self, apex: npt.ArrayLike, u: npt.ArrayLike, ground_height: float = 0.0
+    ) -> tuple[FloatArray, FloatArray]:
+        """``(next apex (y, v), B = d next / d u)``; NaN where the stride fails. On
+        ``"exact"`` ``B`` is the exact Jacobian through the events (one stride)."""
+        if self.method != "exact":
+            return super().predict(apex, u, ground_height)
+        x = np.asarray(apex, dtype=float)
+        u = np.asarray(u, dtype=float)
+        sj = exact_jacobian(
+            self.leg,
+            x[0],
+            x[1],
+            u[0],
+            decompression_stiffness=u[1],
+            ground_height=ground_height,
+        )
+        s = sj.result
+        if not s.ok or s.apex is None:  # (an ok stride has its apex)
+            return np.full(2, np.nan), np.full((2, 2), np.nan)
+        rows = ("apex_height", "apex_speed")
+        B = sj.block(rows, ("touchdown_angle", "decompression_stiffness"))
+        return np.array([s.apex.y, s.apex.dx]), B
 
     # -- closed loop ----------------------------------------------------------------------
     def run(

@@ -112,11 +112,16 @@ def stride(
     max_stance_time: float | None = None,
     tolerances: Tolerances = Tolerances(),
     dense: bool = False,
+    phases: list[tuple[PhaseOutcome, np.ndarray]] | None = None,
 ) -> StrideResult:
     """One exact stride from an apex at ``t = 0, x = 0`` (inputs already validated).
 
     ``params`` the model, ``inputs`` this stride's inputs, the apex height [m] and
     speed [m/s]; see :meth:`slipoc.SLIP.stride` for the meaning of every argument.
+    ``phases``, when given, receives the stance phases as ``(outcome, stance
+    vector)``, recorded step by step (the Python loop) for their sensitivities
+    (:mod:`slipoc.sim.running_jacobian`); None (the default) leaves the plain stride's
+    path (and cost) as it is.
     """
     kit = _kit()
     m, k = params.m, params.k
@@ -142,7 +147,8 @@ def stride(
     res.energy["E_apex0"] = start.E
     stepper: Stepper = kit["stepper"]
     h0, h_max = 0.02 / omega, 0.5 / omega
-    tol: dict[str, Any] = {"rtol": tolerances.rtol, "atol": tolerances.atol, "record": dense}
+    record = dense or phases is not None
+    tol: dict[str, Any] = {"rtol": tolerances.rtol, "atol": tolerances.atol, "record": record}
 
     td, xs_td = kit["touchdown"](apex_height, apex_speed, params.vector(), inputs.vector())
     gap, t_td, x_td, y_td, dx_td, dy_td, foot_x = (float(v) for v in td)
@@ -169,7 +175,8 @@ def stride(
     comp = stepper.integrate(
         xs_td, p, t_td, t_td + t_stance_max, compression, h0=h0, h_max=h_max, **tol
     )
-    steps = [(comp, p.copy())]
+    steps: _Phases = [] if phases is None else phases
+    steps.append((comp, p.copy()))
     res.stats["steps"] = comp.n_steps
     if comp.event != 0:
         return _fail(res, seen, kit, comp, p, _COMPRESSION_FAIL, dense, steps, tolerances)
@@ -183,7 +190,7 @@ def stride(
         # speed is -r thetadot sin(theta): zero for a vertical hop, as in the maps.
         x_b = comp.x.copy()
         x_b[2] = 0.0
-        res.bottom = _event(kit, comp.t, x_b, steps[0][1], foot_x, ground_height)
+        res.bottom = _event(kit, comp.t, x_b, steps[-1][1], foot_x, ground_height)
         dec = type(comp)(comp.t, x_b, 1)
     else:
         dec = stepper.integrate(

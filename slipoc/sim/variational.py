@@ -1,0 +1,107 @@
+"""Forward sensitivities of an integrated phase, through its ending event.
+
+The exact simulators integrate each phase with :class:`~slipoc.sim.engine.Stepper`:
+accepted DOP853 steps ``x_{i+1} = Phi(x_i, p, h_i)`` and a last *partial* step of
+located length ``delta`` to the event state. This module differentiates that
+computed solution, not the ODE: with the step lengths ``h_i`` held at the values
+the error control chose (the step size is controlled on the state only), the
+tangent ``S = dx/dz`` of a state with respect to any vector ``z`` (initial state,
+inputs, parameters) obeys the variational step
+
+    S_{i+1} = Phi_x(x_i, p, h_i) S_i + Phi_p(x_i, p, h_i) P,        P = dp/dz,
+
+which is the same DOP853 tableau applied to the variational equations
+``Sdot = f_x S + f_p P`` (differentiation and Runge-Kutta discretisation commute),
+so ``S`` is the exact derivative of the computed state. At the event ``g_c(x, p) = 0``
+that ends the phase, the partial step's length moves with ``z`` (implicit function
+theorem on ``g_c(Phi(x_n, p, delta), p) = 0``):
+
+    d delta / dz = -(g_x S^- + g_p P) / (g_x Phi_h),     S^+ = S^- + Phi_h d delta/dz,
+
+with ``S^-`` the tangent through the partial step at fixed ``delta`` and
+``Phi_h = d Phi / d delta`` (the slope of the discrete solution; it equals ``f`` to the
+method's order). This is the saltation term of the event time (Aizerman &
+Gantmacher's; see docs/analysis.md, "Exact return-map Jacobians"); a reset map at
+the event (a parameter switch, a change of coordinates) is the caller's chain rule.
+
+The neglected dependence of the chosen ``h_i`` on ``z`` changes the state by the
+order of the local error only, so finite differences of the stride agree with these
+derivatives to ~tolerance / difference step (tests/test_exact_jacobian.py).
+
+The Jacobians of the step and of the events are one casadi Function per stepper
+(:func:`step_jacobian`), compiled to C when a compiler is present. The phase's steps
+come from the recording Python loop (``record=True``); the C driver
+(:mod:`slipoc.sim.cdriver`) does not record, so a derivative stride runs the Python
+loop. The path to C is the same loop with this propagation after each accepted step
+(a call of the compiled Jacobian Function and a small matrix product), docs/analysis.md.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from ..codegen import FastCall, compile_function
+from .engine import PhaseOutcome, Stepper, dop853_step
+
+
+@cache
+def _jacobians(stepper: Stepper) -> FastCall:
+    """``(x, p, h) -> (Phi_x, Phi_p, Phi_h, g_x, g_p)`` of ``stepper``'s DOP853 step, its
+    events at the step's end state (dense, column-major as casadi returns them)."""
+    nx, npar = stepper.nx, stepper.rhs_function.size1_in(1)
+    x, p, h = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("h")
+    x_new = dop853_step(stepper.rhs_function, x, p, h)[0]
+    xe = ca.SX.sym("xe", nx)
+    g = stepper.event_function(xe, p)
+    gx = ca.substitute(ca.jacobian(g, xe), xe, x_new)
+    gp = ca.substitute(ca.jacobian(g, p), xe, x_new)
+    fn = ca.Function(
+        f"{stepper.step_function.name()}_jacobian",
+        [x, p, h],
+        [ca.densify(ca.jacobian(x_new, v)) for v in (x, p, h)] + [ca.densify(gx), ca.densify(gp)],
+        ["x", "p", "h"],
+        ["phi_x", "phi_p", "phi_h", "g_x", "g_p"],
+    )
+    return FastCall(compile_function(fn))
+
+
+def phase_tangent(
+    stepper: Stepper,
+    outcome: PhaseOutcome,
+    p: np.ndarray,
+    S: np.ndarray,
+    P: np.ndarray,
+    dt: np.ndarray,
+    component: int | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Tangents at the end of a recorded phase: ``(dx_end/dz, dt_end/dz)``.
+
+    ``outcome`` was integrated with ``record=True`` from a state with tangent ``S``
+    (nx x nz) and start time with gradient ``dt`` (nz), under parameters ``p`` with
+    ``P = dp/dz`` (np x nz); ``component`` is the event function's component that
+    ended it (its time moves with ``z``), or None when the phase ends at a fixed time.
+    """
+    fc = _jacobians(stepper)
+    nx, npar = stepper.nx, len(p)
+    S = np.array(S, dtype=float)
+    dt = np.array(dt, dtype=float)
+    jh = np.zeros(nx)
+    for _, x_i, h_i in outcome.steps:
+        jx, jp, jh, *_ = fc(x_i, p, h_i)
+        S = jx.reshape(nx, nx, order="F") @ S + jp.reshape(nx, npar, order="F") @ P
+    if component is None or not outcome.steps:
+        return S, dt
+    # The events' Jacobians at the end of the last (partial) step, i.e. at the event.
+    _, _, _, gx, gp = fc(outcome.steps[-1][1], p, outcome.steps[-1][2])
+    ng = stepper.ng
+    gx_c = gx.reshape(ng, nx, order="F")[component]
+    gp_c = gp.reshape(ng, npar, order="F")[component]
+    slope = float(gx_c @ jh)
+    d_delta = -(gx_c @ S + gp_c @ P) / slope
+    return S + np.outer(jh, d_delta), dt + d_delta
+
+
+__all__ = ["phase_tangent"]

@@ -1,0 +1,190 @@
+"""Exact Jacobians of the running stride through its events (slipoc.sim.running_jacobian).
+
+References, none of them the code under test: central finite differences of the exact
+stride at rtol 1e-13 (issue 14: at 1e-10 the differences carry ~1e-6 noise) on random
+strides of Ankarali 2010's domain, damped and undamped; energy conservation of the
+lossless leg (an identity the Jacobian must satisfy to round-off); the analytic maps'
+Jacobians to their approximation error; and the finite-difference paths of the periodic
+search and the deadbeat controller.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import slipoc
+from slipoc.analysis.returnmap import ReturnMap, exact_jacobian, return_map_jacobian
+from slipoc.errors import InvalidParameterError
+from slipoc.export.catalog import ankarali2010_cases
+from slipoc.models import running as M
+from slipoc.sim.engine import Tolerances
+from slipoc.sim.running import stride
+from slipoc.sim.running_jacobian import OUTPUTS, WRT, stride_jacobian
+
+TIGHT = Tolerances(rtol=1e-13, atol=1e-15)
+#: Relative central-difference step: the differences' truncation (h^2) and noise
+#: (1e-13 / h) are both ~1e-9 of the scale.
+STEP = 1e-5
+
+
+def _outputs(z: np.ndarray) -> np.ndarray:
+    s = stride(M.RunningParams(*z[6:]), M.StrideInputs(*z[2:6]), z[0], z[1], tolerances=TIGHT)
+    assert s.ok, (s.status, s.reason)
+    return np.array([s.apex.y, s.apex.dx, s.apex.x, s.apex.t])
+
+
+def _central(z: np.ndarray, cols) -> np.ndarray:
+    """Central differences of the exact stride in the columns ``cols`` of WRT."""
+    out = np.zeros((len(OUTPUTS), len(WRT)))
+    for j in cols:
+        h = STEP * max(1.0, abs(z[j]))
+        e = np.zeros_like(z)
+        e[j] = h
+        out[:, j] = (_outputs(z + e) - _outputs(z - e)) / (2 * h)
+    return out
+
+
+def _cases(n: int, seed: int, damped: bool):
+    c = ankarali2010_cases(np.random.default_rng(seed), n)
+    rng = np.random.default_rng(seed + 1)
+    for i in range(n):
+        k = c["params"][1, i]
+        b = 2 * rng.uniform(0.05, 0.5) * math.sqrt(k) if damped else 0.0
+        params = M.RunningParams(1.0, k, 1.0, b)
+        # every other damped stride lifts off at a commanded length (Ankarali 2010 (15))
+        r_lo = rng.uniform(0.9, 0.97) if damped and i % 2 else 1.0
+        inputs = M.StrideInputs(c["touchdown_angle"][i], c["k_d"][i], r_lo, c["ground_height"][i])
+        yield params, inputs, c["apex_height"][i], c["apex_speed"][i]
+
+
+def _columns(damped: bool):
+    """The columns the stride is differentiable in. Undamped with r_lo = l0 the force
+    zero (r = l0) and the commanded length coincide at liftoff: l0 and r_lo are kinks
+    there (the liftoff is the first of the two), and b = 0 is the domain's edge."""
+    skip = () if damped else ("l0", "liftoff_length", "b")
+    return [j for j, name in enumerate(WRT) if name not in skip]
+
+
+@pytest.mark.parametrize("damped", [True, False])
+def test_jacobian_matches_central_differences_on_random_strides(damped):
+    checked = liftoffs = 0
+    for params, inputs, ya, va in _cases(10, seed=1411 if damped else 1412, damped=damped):
+        sj = stride_jacobian(params, inputs, ya, va, tolerances=TIGHT)
+        if not sj.result.ok:
+            continue  # the domain has failing strides: no map to differentiate
+        z = np.concatenate([[ya, va], inputs.vector(), params.vector()])
+        cols = _columns(damped)
+        fd = _central(z, cols)
+        # Compared as dimensionless sensitivities (per relative change of z_j): each
+        # column to 1e-6 of itself, a column that (nearly) vanishes (k_d when the leg
+        # lifts off at the bottom) to 1e-6 of 1e-4 of the largest.
+        zs = np.maximum(1.0, np.abs(z))
+        top = np.max(np.abs(fd * zs))
+        for j in cols:
+            scale = max(np.max(np.abs(fd[:, j])) * zs[j], 1e-4 * top)
+            err = np.max(np.abs(sj.J[:, j] - fd[:, j])) * zs[j] / scale
+            assert err < 1e-6, (WRT[j], sj.J[:, j], fd[:, j])
+        checked += 1
+        liftoffs += sj.result.liftoff_reason == "length"
+    assert checked >= 7
+    if damped:
+        assert liftoffs >= 1  # the (15) event's saltation term was exercised
+
+
+def test_lossless_jacobian_conserves_energy_to_round_off():
+    """m g y + m v^2 / 2 is conserved by a lossless stride (k_d = k): its gradient is."""
+    for params, inputs, ya, va in _cases(6, seed=7, damped=False):
+        inputs = M.StrideInputs(inputs.touchdown_angle, params.k, 1.0, 0.0)
+        sj = stride_jacobian(params, inputs, ya, va, tolerances=TIGHT)
+        if not sj.result.ok:
+            continue
+        y1, v1 = sj.result.apex.y, sj.result.apex.dx
+        g = params.g
+        dE1 = g * sj.J[0] + v1 * sj.J[1]  # per unit mass
+        assert abs(dE1[WRT.index("apex_height")] - g) < 1e-9 * g
+        assert abs(dE1[WRT.index("apex_speed")] - va) < 1e-9 * max(1.0, va)
+        assert abs(dE1[WRT.index("touchdown_angle")]) < 1e-9 * g
+        # k and k_d move together for a lossless leg: the sum conserves energy too
+        both = dE1[WRT.index("k")] + dE1[WRT.index("decompression_stiffness")]
+        assert abs(both) < 1e-12 * g
+        del y1
+
+
+def test_lossless_fixed_point_has_the_unit_multiplier_to_round_off():
+    """At a lossless periodic gait (Seyfarth 2002's runner) energy conservation makes 1 a
+    multiplier of the exact map; the sensitivities have it to round-off (the differences
+    of tests/test_analysis.py only to 1e-6)."""
+    from slipoc.analysis import fixed_points_at_energy
+    from slipoc.analysis.region import SEYFARTH_ENERGY
+
+    leg = slipoc.SLIP(m=80.0, k=20000.0, l0=1.0)
+    rm = ReturnMap(leg, "exact", touchdown_angle=math.radians(22), finite_differences=False)
+    for p in fixed_points_at_energy(rm, SEYFARTH_ENERGY):
+        A = rm(p.apex).A
+        assert np.min(np.abs(np.linalg.eigvals(A) - 1.0)) < 1e-9
+
+
+def test_stiff_lossless_leg_agrees_with_the_improved_maps_jacobian_to_its_error():
+    """Where an analytic map is accurate its Jacobian is the exact one's to the map's
+    error: the improved map on a stiff lossless leg (values 1e-4 apart, Jacobians
+    measured 0.15%). Geyer 2005's map is not asserted: its values are within 1.4% there
+    but its Jacobians 24-92% off (its small-sweep approximation), so it cannot hold."""
+    leg = slipoc.SLIP(m=80.0, k=40000.0, l0=1.0)
+    args = ((1.0, 4.0), {"touchdown_angle": 0.2})
+    exact = return_map_jacobian(leg, *args, "exact", wrt=("touchdown_angle", "k"))
+    improved = return_map_jacobian(leg, *args, "improved", wrt=("touchdown_angle", "k"))
+    assert np.max(np.abs(improved.next - exact.next)) < 1e-3
+    assert np.max(np.abs(improved.A - exact.A)) < 1e-2 * np.max(np.abs(exact.A))
+    for j in range(2):
+        assert np.max(np.abs(improved.P[:, j] - exact.P[:, j])) < 1e-2 * np.max(
+            np.abs(exact.P[:, j])
+        )
+
+
+def test_return_map_uses_the_sensitivities_and_agrees_with_its_differences():
+    leg = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0, b=0.1 * 2 * math.sqrt(1500.0))
+    kw = {"touchdown_angle": 0.3, "decompression_stiffness": 1800.0}
+    names = ("touchdown_angle", "k", "b", "decompression_stiffness")
+    sens = ReturnMap(leg, "exact", finite_differences=False, **kw)((1.5, 3.0), wrt=names)
+    fd = ReturnMap(leg, "exact", finite_differences=True, **kw)((1.5, 3.0), wrt=names)
+    assert sens.ok and fd.ok
+    assert np.max(np.abs(sens.A - fd.A)) < 1e-6 * np.max(np.abs(fd.A))
+    for j in range(len(names)):
+        assert np.max(np.abs(sens.P[:, j] - fd.P[:, j])) < 1e-6 * np.max(np.abs(fd.P[:, j]))
+    # tied k_d: dF/dk includes dF/dk_d
+    tied = ReturnMap(leg, "exact", touchdown_angle=0.3, finite_differences=False)(
+        (1.5, 3.0), wrt=("k",)
+    )
+    tied_fd = ReturnMap(leg, "exact", touchdown_angle=0.3, finite_differences=True)(
+        (1.5, 3.0), wrt=("k",)
+    )
+    assert np.max(np.abs(tied.P - tied_fd.P)) < 1e-6 * np.max(np.abs(tied_fd.P))
+
+
+def test_periodic_gait_on_exact_uses_the_sensitivities():
+    """SLIP.periodic_gait(..., "exact"): the inputs of the finite-difference search, and
+    its Jacobian B is the exact one (the differences at the leg's rtol 1e-10 to ~1e-4)."""
+    from slipoc.periodic import _Evaluator
+
+    leg = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0, b=0.1 * 2 * math.sqrt(1500.0))
+    g = leg.periodic_gait(1.5, 3.0, "exact").raise_for_status()
+    ev = _Evaluator(leg, "exact", finite_differences=True)
+    u = np.array([g.inputs["touchdown_angle"], g.inputs["decompression_stiffness"]])
+    _, A_fd, B_fd = ev(np.array(g.apex), u)
+    assert np.max(np.abs(g.B - B_fd)) < 1e-4 * np.max(np.abs(B_fd))
+    assert np.max(np.abs(g.A - A_fd)) < 1e-4 * np.max(np.abs(A_fd))
+    s = leg.stride(*g.apex, u[0], decompression_stiffness=u[1])
+    assert abs(s.apex.y - 1.5) < 1e-9 and abs(s.apex.dx - 3.0) < 1e-9
+
+
+def test_bad_input_is_a_named_error_and_a_failed_stride_has_no_jacobian():
+    leg = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0)
+    with pytest.raises(InvalidParameterError):
+        exact_jacobian(leg, -1.0, 3.0, 0.3)
+    with pytest.raises(InvalidParameterError):
+        exact_jacobian(leg, 1.5, 3.0, 2.0)  # beyond pi/2
+    sj = exact_jacobian(leg, 0.5, 3.0, 0.3)  # below the touchdown height
+    assert sj.result.status == "no_touchdown" and np.all(np.isnan(sj.J))
