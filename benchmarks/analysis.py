@@ -6,16 +6,18 @@
 Prints a table and writes benchmarks/results/analysis.json.
 
 * Jacobian (slipoc.analysis.ReturnMap, dF/d apex and dF/d all four parameters,
-  damped leg b = 40 N s/m at apex 1 m, 5 m/s): on ``"exact"`` central finite
-  differences of the exact stride at rtol 1e-13 (the stand-in for the exact
-  sensitivities of the exact-stride driver, issue 14 item 1), against the same
-  differences of strides at the default rtol 1e-10 (the noise the tight
-  tolerance removes) and with a 4x step (truncation); the analytic maps' AD
-  Jacobians, their cost and their distance to the exact one.
+  damped leg b = 40 N s/m at apex 1 m, 5 m/s): on ``"exact"`` the exact
+  sensitivities through the events (``finite_differences=False``,
+  slipoc.sim.running_jacobian) at rtol 1e-13 and at the default 1e-10, against
+  central finite differences of the exact stride at rtol 1e-13 in the same run
+  (cost ratio and agreement), the same differences at rtol 1e-10 (the noise the
+  tight tolerance removes) and with a 4x step (truncation); the analytic maps'
+  AD Jacobians, their cost and their distance to the exact one.
 * Continuation (slipoc.analysis.continue_branch): cost per branch point and map
   evaluations per point, on the lossless fixed-energy family along the
   touchdown angle (Seyfarth 2002's runner, 68 deg) and the damped 2-D family
-  along the decompression stiffness, on ``"exact"`` and on a map.
+  along the decompression stiffness, on ``"exact"`` (differences and
+  sensitivities) and on a map.
 """
 
 from __future__ import annotations
@@ -71,7 +73,22 @@ def jacobians(n: int) -> dict:
         v4 = exact(X, wrt=PARAMETERS)
     finally:
         RM.FD_STEP = step
+    sens = ReturnMap(DAMPED, "exact", finite_differences=False, **INPUTS)
+    t_sens, v_sens = timed(lambda: sens(X, wrt=PARAMETERS), n)
+    sens_loose = ReturnMap(DAMPED, "exact", finite_differences=False, **INPUTS)
+    sens_loose.leg = DAMPED
+    t_sens_loose, v_sens_loose = timed(lambda: sens_loose(X, wrt=PARAMETERS), n)
     out = {
+        "exact_sensitivities_rtol1e-13": {
+            "ms": t_sens * 1e3,
+            "fd_over_sensitivities": t_exact / t_sens,
+            "over_one_stride": t_sens / t_stride,
+            "rel_to_fd_rtol1e-13": rel(full(v_sens), full(ref)),
+        },
+        "exact_sensitivities_rtol1e-10": {
+            "ms": t_sens_loose * 1e3,
+            "rel_to_fd_rtol1e-13": rel(full(v_sens_loose), full(ref)),
+        },
         "exact_fd_rtol1e-13": {
             "ms": t_exact * 1e3,
             "strides": 13,
@@ -114,12 +131,13 @@ def _branch_cost(rm, parameter, start, points) -> tuple[dict, object]:
 
 def continuations(points: int) -> dict:
     out = {}
-    for method in ("exact", "geyer"):
-        rm = ReturnMap(LOSSLESS, method, touchdown_angle=math.radians(22))
+    for method, fd in (("exact", None), ("exact", False), ("geyer", None)):
+        rm = ReturnMap(LOSSLESS, method, touchdown_angle=math.radians(22), finite_differences=fd)
         low = fixed_points_at_energy(rm, SEYFARTH_ENERGY)[0]
         cost, br = _branch_cost(rm, "touchdown_angle", low, points)
         cost["fold_alpha0_deg"] = [90 - math.degrees(v) for v in br.fold_values]
-        out[f"lossless_touchdown_angle_{method}"] = cost
+        tag = "_sensitivities" if fd is False else ""
+        out[f"lossless_touchdown_angle_{method}{tag}"] = cost
     for method in ("exact", "damped"):
         rm, start = periodic_gait(DAMPED, 1.0, 5.0, method)
         cost, _ = _branch_cost(rm, "decompression_stiffness", start, points)
@@ -143,6 +161,16 @@ def main() -> None:
     (OUT / "analysis.json").write_text(json.dumps(res, indent=2) + "\n")
     j = res["jacobian"]
     print("Jacobian dF/d(apex, touchdown_angle, k, b, k_d) at apex (1 m, 5 m/s), b = 40 N s/m")
+    sv, sl = j["exact_sensitivities_rtol1e-13"], j["exact_sensitivities_rtol1e-10"]
+    print(
+        f"  exact, sensitivities at rtol 1e-13: {sv['ms']:.2f} ms "
+        f"({sv['over_one_stride']:.1f} strides' time; FD / sensitivities = "
+        f"{sv['fd_over_sensitivities']:.1f}x); differs from FD by {sv['rel_to_fd_rtol1e-13']:.1e}"
+    )
+    print(
+        f"  exact, sensitivities at rtol 1e-10: {sl['ms']:.2f} ms; differs from FD at 1e-13 "
+        f"by {sl['rel_to_fd_rtol1e-13']:.1e}"
+    )
     e = j["exact_fd_rtol1e-13"]
     print(
         f"  exact, FD at rtol 1e-13: {e['ms']:.2f} ms ({e['strides']} strides of "

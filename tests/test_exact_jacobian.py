@@ -188,3 +188,33 @@ def test_bad_input_is_a_named_error_and_a_failed_stride_has_no_jacobian():
         exact_jacobian(leg, 1.5, 3.0, 2.0)  # beyond pi/2
     sj = exact_jacobian(leg, 0.5, 3.0, 0.3)  # below the touchdown height
     assert sj.result.status == "no_touchdown" and np.all(np.isnan(sj.J))
+
+
+def test_c_driver_records_the_python_loops_steps_and_gives_the_same_jacobian():
+    """The sensitivities' steps from the C driver (slipoc.sim.cdriver) are the Python
+    loop's to round-off, and so is the Jacobian built on them."""
+    from slipoc.codegen.compile import compilation_enabled
+    from slipoc.sim import running as SR
+
+    if not compilation_enabled():
+        pytest.skip("needs a C compiler")
+    stepper = SR._kit()["stepper"]
+    before = stepper.backend
+    out = {}
+    try:
+        for backend in ("python", "c"):
+            stepper.backend = backend
+            phases: list = []
+            params, inputs, ya, va = next(_cases(1, seed=3, damped=True))
+            stride(params, inputs, ya, va, tolerances=TIGHT, phases=phases)
+            sj = stride_jacobian(params, inputs, ya, va, tolerances=TIGHT)
+            out[backend] = ([o.steps for o, _ in phases], sj.J)
+    finally:
+        stepper.backend = before
+    (steps_py, J_py), (steps_c, J_c) = out["python"], out["c"]
+    assert [len(s) for s in steps_py] == [len(s) for s in steps_c] and len(steps_c[0]) > 3
+    for a, b in zip(steps_py, steps_c, strict=True):
+        for (ta, xa, ha), (tb, xb, hb) in zip(a, b, strict=True):
+            assert abs(ta - tb) < 1e-14 and abs(ha - hb) < 1e-14
+            assert np.max(np.abs(xa - xb)) < 1e-12
+    assert np.max(np.abs(J_py - J_c)) < 1e-10 * np.max(np.abs(J_py))

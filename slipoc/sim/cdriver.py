@@ -23,6 +23,7 @@ Status codes of ``slipoc_integrate`` (C): 0 the phase ended (event or
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import os
 import subprocess
 from collections.abc import Sequence
@@ -44,7 +45,10 @@ FAILURES = {
     "integrator",
 }
 
-_LAYOUT = "slipoc-cdriver/1"  # bump when DRIVER_C changes: it is part of the cache key
+_LAYOUT = "slipoc-cdriver/2"
+#: The most accepted steps of one phase the driver records (for the sensitivities,
+#: :mod:`slipoc.sim.variational`); a longer phase is recorded by the Python loop.
+REC_STEPS = 4096  # bump when DRIVER_C changes: it is part of the cache key
 
 DRIVER_C = r"""
 /* ---- slipoc phase driver (hand-written; see slipoc/sim/cdriver.py) ---- */
@@ -158,11 +162,23 @@ static int slipoc_first_event(slipoc_ctx *c, const double *x, double h, const in
 }
 
 /* Stepper.integrate without recording. Returns 0 (ended), 1, 2 or 3 (failures). */
+/* Records accepted step i as rec[i (nx + 2) + (0, 1, 2..)] = (t_i, h_i, x_i) while i < rec_cap
+   (rec may be NULL: nothing is recorded); *rec_n counts every accepted step. */
+static void slipoc_record(double *rec, int rec_cap, int *rec_n, int nx, double t, double h,
+                          const double *x) {
+  if (rec && *rec_n < rec_cap) {
+    double *r = rec + (size_t)(*rec_n) * (nx + 2);
+    r[0] = t; r[1] = h; memcpy(r + 2, x, nx * sizeof(double));
+  }
+  *rec_n += 1;
+}
+
 int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
                      const int *comps, const int *dirs, int n_comp, const double *rise,
                      const double *fall, double h0, double h_max, double rtol, double atol,
                      int max_steps, double *t_out, double *x_out, int *event_out,
-                     int *n_acc_out, int *n_rej_out, int *ties) {
+                     int *n_acc_out, int *n_rej_out, int *ties, double *rec, int rec_cap,
+                     int *rec_n) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   %(STEP)s_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
   slipoc_ctx c;
@@ -177,6 +193,7 @@ int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
   c.g_start = g_start;
   memcpy(x, x0, nx * sizeof(double));
   *event_out = -1;
+  *rec_n = 0;
   for (k = 0; k < n_comp; ++k) ties[k] = 0;
   for (;;) {
     last = 0;
@@ -207,6 +224,7 @@ int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
       k = slipoc_first_event(&c, x, h, comps, dirs, n_comp, fcopy, g0c, gec, &delta, x_ev,
                              ties);
       if (k >= 0) {
+        slipoc_record(rec, rec_cap, rec_n, nx, t, delta, x);
         *t_out = t + delta; memcpy(x_out, x_ev, nx * sizeof(double));
         *event_out = k; *n_acc_out = n_acc; *n_rej_out = n_rej;
         return 0;
@@ -214,6 +232,7 @@ int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
       for (k = 0; k < n_comp; ++k) ties[k] = 0;
       slipoc_step(&c, x, h);  /* restore the accepted step's outputs */
     }
+    slipoc_record(rec, rec_cap, rec_n, nx, t, h, x);
     memcpy(x, x_new, nx * sizeof(double));
     t += h;
     if (last || n_acc >= max_steps) {
@@ -243,18 +262,19 @@ class CompiledPhase:
         d, i, v = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
         # Arrays go as raw addresses of buffers allocated once: ctypes' pointer casts cost
         # more than the C call itself.
-        self._fn.argtypes = [v, v, d, d, v, v, i, v, v, d, d, d, d, i, v, v, v, v, v, v]
+        self._fn.argtypes = [v, v, d, d, v, v, i, v, v, d, d, d, d, i, v, v, v, v, v, v, v, i, v]
         self._fn.restype = i
         self.nx, self.ng = nx, ng
         self._specs: dict[tuple[tuple[int, int], ...], _CSpec] = {}
         self._x, self._x_out = np.empty(nx), np.empty(nx)
         self._p: np.ndarray | None = None
         self._t = np.empty(1)
-        self._ints = np.zeros(3, dtype=np.intc)  # event, accepted, rejected
+        self._ints = np.zeros(4, dtype=np.intc)  # event, accepted, rejected, recorded
+        self._rec = np.empty((REC_STEPS, nx + 2))  # (t_i, h_i, x_i) of the accepted steps
         self._ties = np.zeros(max(ng, 1), dtype=np.intc)
         ad = lambda a: a.ctypes.data  # noqa: E731
         self._addr = (ad(self._x), ad(self._x_out), ad(self._t), ad(self._ties))
-        self._int_addr = tuple(ad(self._ints) + k * self._ints.itemsize for k in range(3))
+        self._int_addr = tuple(ad(self._ints) + k * self._ints.itemsize for k in range(4))
 
     def _spec(self, events: Sequence[tuple[int, int]]) -> _CSpec:
         """The engine's event spec (:func:`~slipoc.sim.engine.event_spec`), as C arrays."""
@@ -284,20 +304,28 @@ class CompiledPhase:
         rtol: float = 1e-10,
         atol: float = 1e-12,
         max_steps: int = 100_000,
-    ) -> PhaseOutcome:
+        keep_steps: bool = False,
+    ) -> PhaseOutcome | None:
+        """The phase; with ``keep_steps`` also its accepted steps ``(t_i, x_i, h_i)`` in
+        ``outcome.steps`` (the Python loop's record), or None when they exceed
+        :data:`REC_STEPS` (the caller then records in Python)."""
         _, (a_comps, a_dirs, a_rise, a_fall), n_comp = self._spec(events)
         self._x[:] = x0
         if self._p is None or self._p.size != len(p):
             self._p = np.empty(len(p))
         self._p[:] = p
         ax, ax_out, at, aties = self._addr
-        aev, aacc, arej = self._int_addr
+        aev, aacc, arej, arec = self._int_addr
         code = self._fn(
             ax, self._p.ctypes.data, float(t0), float(t_max), a_comps, a_dirs, n_comp,
             a_rise, a_fall, float(h0), float(h_max), float(rtol), float(atol), int(max_steps),
-            at, ax_out, aev, aacc, arej, aties,
+            at, ax_out, aev, aacc, arej, aties, self._rec.ctypes.data if keep_steps else None,
+            REC_STEPS, arec,
         )  # fmt: skip
-        ev, acc, rej = (int(v) for v in self._ints)
+        ev, acc, rej, n_rec = (int(v) for v in self._ints)
+        if keep_steps and n_rec > REC_STEPS:
+            return None
+        record = [(r[0], r[2:].copy(), r[1]) for r in self._rec[:n_rec]] if keep_steps else []
         event = ev if code == 0 and ev >= 0 else None
         ties = (
             tuple(int(k) for k in np.nonzero(self._ties[:n_comp])[0]) if event is not None else ()
@@ -311,6 +339,7 @@ class CompiledPhase:
             failed=code != 0,
             failure=FAILURES[code].format(max_steps=max_steps) if code else "",
             ties=ties,
+            steps=record,
         )
 
 
@@ -323,7 +352,8 @@ def compiled_phase(step_function: ca.Function, nx: int, ng: int) -> CompiledPhas
     if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
         return None
     flags = (*DEFAULT_FLAGS, "-std=c99")
-    key = cache_key(step_function, flags) + _LAYOUT
+    # The driver's layout goes into the hashed key (the file name holds its first 24 digits).
+    key = hashlib.sha256((cache_key(step_function, flags) + _LAYOUT).encode()).hexdigest()
     if key in _loaded:
         return _loaded[key]
     name = step_function.name()

@@ -346,12 +346,15 @@ class Stepper:
         atol: float = 1e-12,
         record: bool = False,
         max_steps: int = 100_000,
+        keep_steps: bool = False,
     ) -> PhaseOutcome:
         """Integrate from ``(t0, x0)`` until the first of ``events`` or ``t_max``.
 
         ``events`` is a sequence of ``(component, direction)`` pairs; a
         component may appear once. See the module docstring for what is
-        guaranteed to be found.
+        guaranteed to be found. ``record`` keeps the accepted steps for dense
+        output (this loop); ``keep_steps`` keeps them for the sensitivities
+        (:mod:`slipoc.sim.variational`), through the C driver when it is available.
         """
         if not record and self.backend == "c":
             if self._driver is None:
@@ -359,10 +362,13 @@ class Stepper:
 
                 self._driver = compiled_phase(self.step_function, self.nx, self.ng) or False
             if self._driver:
-                return self._driver.integrate(  # type: ignore[attr-defined]
+                out = self._driver.integrate(  # type: ignore[attr-defined]
                     x0, p, t0, t_max, events, h0=h0, h_max=h_max, rtol=rtol, atol=atol,
-                    max_steps=max_steps,
+                    max_steps=max_steps, keep_steps=keep_steps,
                 )  # fmt: skip
+                if out is not None:  # (None: more steps than the driver records)
+                    return out
+        record = record or keep_steps
         fc = self._step
         xin, pin, hin, tin, rin, fin = fc.inputs
         xout, errout, gout, _, firstout, g0out = fc.outputs

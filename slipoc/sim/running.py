@@ -119,7 +119,8 @@ def stride(
     ``params`` the model, ``inputs`` this stride's inputs, the apex height [m] and
     speed [m/s]; see :meth:`slipoc.SLIP.stride` for the meaning of every argument.
     ``phases``, when given, receives the stance phases as ``(outcome, stance
-    vector)``, recorded step by step (the Python loop) for their sensitivities
+    vector)`` with their accepted steps recorded (by the C driver when available)
+    for their sensitivities
     (:mod:`slipoc.sim.running_jacobian`); None (the default) leaves the plain stride's
     path (and cost) as it is.
     """
@@ -147,8 +148,8 @@ def stride(
     res.energy["E_apex0"] = start.E
     stepper: Stepper = kit["stepper"]
     h0, h_max = 0.02 / omega, 0.5 / omega
-    record = dense or phases is not None
-    tol: dict[str, Any] = {"rtol": tolerances.rtol, "atol": tolerances.atol, "record": record}
+    tol: dict[str, Any] = {"rtol": tolerances.rtol, "atol": tolerances.atol, "record": dense}
+    tol["keep_steps"] = phases is not None
 
     td, xs_td = kit["touchdown"](apex_height, apex_speed, params.vector(), inputs.vector())
     gap, t_td, x_td, y_td, dx_td, dy_td, foot_x = (float(v) for v in td)

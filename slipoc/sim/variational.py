@@ -48,24 +48,41 @@ from .engine import PhaseOutcome, Stepper, dop853_step
 
 
 @cache
-def _jacobians(stepper: Stepper) -> FastCall:
-    """``(x, p, h) -> (Phi_x, Phi_p, Phi_h, g_x, g_p)`` of ``stepper``'s DOP853 step, its
-    events at the step's end state (dense, column-major as casadi returns them)."""
+def tangent_step(stepper: Stepper, nz: int) -> FastCall:
+    """The variational DOP853 step of ``stepper`` for ``nz`` tangents, compiled.
+
+    ``(x, p, h, S, P) -> (S_next, phi_h)``: ``S_next = Phi_x S + Phi_p P`` (nx x nz) and
+    ``phi_h = dPhi/dh`` (nx), the step ``Phi`` being the fused step's own (the same
+    tableau, :func:`~slipoc.sim.engine.dop853_step`), its Jacobians by forward
+    automatic differentiation of the step's graph.
+    """
     nx, npar = stepper.nx, stepper.rhs_function.size1_in(1)
     x, p, h = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("h")
+    S, P = ca.SX.sym("S", nx, nz), ca.SX.sym("P", npar, nz)
     x_new = dop853_step(stepper.rhs_function, x, p, h)[0]
-    xe = ca.SX.sym("xe", nx)
-    g = stepper.event_function(xe, p)
-    gx = ca.substitute(ca.jacobian(g, xe), xe, x_new)
-    gp = ca.substitute(ca.jacobian(g, p), xe, x_new)
+    s_next = ca.jtimes(x_new, ca.vertcat(x, p), ca.vertcat(S, P))
     fn = ca.Function(
-        f"{stepper.step_function.name()}_jacobian",
-        [x, p, h],
-        [ca.densify(ca.jacobian(x_new, v)) for v in (x, p, h)] + [ca.densify(gx), ca.densify(gp)],
-        ["x", "p", "h"],
-        ["phi_x", "phi_p", "phi_h", "g_x", "g_p"],
+        f"{stepper.step_function.name()}_tangent{nz}",
+        [x, p, h, S, P],
+        [ca.densify(s_next), ca.densify(ca.jacobian(x_new, h))],
+        ["x", "p", "h", "S", "P"],
+        ["S_next", "phi_h"],
     )
     return FastCall(compile_function(fn))
+
+
+@cache
+def _event_jacobians(stepper: Stepper) -> FastCall:
+    """``(x, p) -> (g_x, g_p)``: the Jacobians of ``stepper``'s event functions."""
+    nx, npar = stepper.nx, stepper.rhs_function.size1_in(1)
+    x, p = ca.SX.sym("x", nx), ca.SX.sym("p", npar)
+    g = stepper.event_function(x, p)
+    fn = ca.Function(
+        f"{stepper.step_function.name()}_event_jacobians",
+        [x, p],
+        [ca.densify(ca.jacobian(g, x)), ca.densify(ca.jacobian(g, p))],
+    )
+    return FastCall(fn)
 
 
 def phase_tangent(
@@ -79,29 +96,34 @@ def phase_tangent(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Tangents at the end of a recorded phase: ``(dx_end/dz, dt_end/dz)``.
 
-    ``outcome`` was integrated with ``record=True`` from a state with tangent ``S``
+    ``outcome`` was integrated with its steps recorded from a state with tangent ``S``
     (nx x nz) and start time with gradient ``dt`` (nz), under parameters ``p`` with
     ``P = dp/dz`` (np x nz); ``component`` is the event function's component that
     ended it (its time moves with ``z``), or None when the phase ends at a fixed time.
     """
-    fc = _jacobians(stepper)
-    nx, npar = stepper.nx, len(p)
-    S = np.array(S, dtype=float)
-    dt = np.array(dt, dtype=float)
-    jh = np.zeros(nx)
+    nx, nz = stepper.nx, S.shape[1]
+    fc = tangent_step(stepper, nz)
+    x_in, p_in, h_in, s_in, pp_in = fc.inputs
+    s_out, jh = fc.outputs
+    p_in[:] = p
+    pp_in[:] = P.ravel(order="F")
+    s_in[:] = S.ravel(order="F")
     for _, x_i, h_i in outcome.steps:
-        jx, jp, jh, *_ = fc(x_i, p, h_i)
-        S = jx.reshape(nx, nx, order="F") @ S + jp.reshape(nx, npar, order="F") @ P
+        x_in[:] = x_i
+        h_in[0] = h_i
+        fc.call_inplace()
+        s_in[:] = s_out
+    S = s_out.reshape(nx, nz, order="F").copy()
+    dt = np.array(dt, dtype=float)
     if component is None or not outcome.steps:
         return S, dt
-    # The events' Jacobians at the end of the last (partial) step, i.e. at the event.
-    _, _, _, gx, gp = fc(outcome.steps[-1][1], p, outcome.steps[-1][2])
+    gx, gp = _event_jacobians(stepper)(outcome.x, p)
     ng = stepper.ng
     gx_c = gx.reshape(ng, nx, order="F")[component]
-    gp_c = gp.reshape(ng, npar, order="F")[component]
+    gp_c = gp.reshape(ng, len(p), order="F")[component]
     slope = float(gx_c @ jh)
     d_delta = -(gx_c @ S + gp_c @ P) / slope
     return S + np.outer(jh, d_delta), dt + d_delta
 
 
-__all__ = ["phase_tangent"]
+__all__ = ["phase_tangent", "tangent_step"]
