@@ -218,3 +218,76 @@ def test_c_driver_records_the_python_loops_steps_and_gives_the_same_jacobian():
             assert abs(ta - tb) < 1e-14 and abs(ha - hb) < 1e-14
             assert np.max(np.abs(xa - xb)) < 1e-12
     assert np.max(np.abs(J_py - J_c)) < 1e-10 * np.max(np.abs(J_py))
+
+
+# -- walking: VLO to VLO ------------------------------------------------------------------
+
+#: The walker's central-difference step: its maps are steeper than the runner's (d/d
+#: vlo_height ~ 20), so 1e-5 leaves ~5e-7 of truncation; 2e-6 leaves ~3e-8 with noise
+#: ~1e-13 / 2e-6 = 5e-8.
+WALK_STEP = 2e-6
+
+
+def _vlo(z, update):
+    from slipoc.sim.walking import step
+
+    y, v, vy, th, k_up, m, k, l0, b, g, l_min = z
+    s = step(
+        m, k, l0, b, g, y, v, th, vlo_vertical_speed=vy,
+        stiffness_update=k_up if update else None, collapse_length=l_min, tolerances=TIGHT,
+    )  # fmt: skip
+    assert s.ok, (s.status, s.reason)
+    e = s.vlo_next
+    return np.array([e.y, e.dx, e.dy, e.x, e.t])
+
+
+def test_walking_vlo_jacobian_matches_central_differences():
+    """Shahbazi 2017's walker (80 kg, 14-20 kN/m), damped or not, with and without the
+    stiffness update (63) at the virtual bottom: every column to 1e-6."""
+    from slipoc.sim.walking_jacobian import WRT as WWRT
+    from slipoc.sim.walking_jacobian import step_jacobian as walk_jacobian
+
+    rng = np.random.default_rng(3)
+    checked = 0
+    for i in range(10):
+        k, b = rng.uniform(14000, 20000), rng.choice([0.0, rng.uniform(0, 300)])
+        y, v, th = rng.uniform(0.93, 0.99), rng.uniform(0.8, 1.6), rng.uniform(0.15, 0.4)
+        update, k_up = i % 2 == 1, k * rng.uniform(0.95, 1.1)
+        params = slipoc.BSLIP(m=80.0, k=k, l0=1.0, b=b).parameters
+        sj = walk_jacobian(
+            params, y, v, th, stiffness_update=k_up if update else None, tolerances=TIGHT
+        )
+        if not sj.result.ok:
+            continue  # the domain has failing steps (the stance leg unloads)
+        z = np.array([y, v, 0.0, th, k_up, *params.vector()])
+        for j, name in enumerate(WWRT):
+            if name == "b" and b == 0.0:
+                continue  # the domain's edge
+            h = WALK_STEP * max(1.0, abs(z[j]))
+            e = np.zeros_like(z)
+            e[j] = h
+            fd = (_vlo(z + e, update) - _vlo(z - e, update)) / (2 * h)
+            scale = max(np.max(np.abs(fd)), 1e-6 / max(1.0, abs(z[j])))
+            assert np.max(np.abs(sj.J[:, j] - fd)) < 1e-6 * scale, (name, sj.J[:, j], fd)
+        checked += 1
+    assert checked >= 4
+
+
+def test_walking_vlo_jacobian_is_validated():
+    from slipoc.analysis import exact_vlo_jacobian
+
+    walker = slipoc.BSLIP(m=80.0, k=16000.0, l0=1.0)
+    with pytest.raises(InvalidParameterError):
+        exact_vlo_jacobian(walker, 1.5, 1.0, 0.3)  # above l0
+    with pytest.raises(InvalidParameterError):
+        exact_vlo_jacobian(walker, 0.97, 1.0, 0.3, stiffness_update=-1.0)
+    with pytest.raises(InvalidParameterError):
+        exact_vlo_jacobian(slipoc.SLIP(80.0, 16000.0, 1.0), 0.97, 1.0, 0.3)
+    sj = exact_vlo_jacobian(walker, 0.97, 1.1, 0.25)
+    assert sj.result.ok and np.all(np.isfinite(sj.J))
+    # A lossless walker conserves g y + (dx^2 + dy^2) / 2 + (k / m) (l0 - y)^2 / 2 per unit
+    # mass from VLO to VLO (the stance leg is vertical and compressed to y at a VLO).
+    e, w = sj.result.vlo_next, 16000.0 / 80.0
+    dE = (9.81 - w * (1.0 - e.y)) * sj.J[0] + e.dx * sj.J[1] + e.dy * sj.J[2]
+    assert abs(dE[0] - (9.81 - w * (1.0 - 0.97))) < 1e-8
+    assert abs(dE[1] - 1.1) < 1e-8 and abs(dE[3]) < 1e-8

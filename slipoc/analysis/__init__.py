@@ -1,8 +1,10 @@
 """Periodic gaits of the running SLIP as families (issue 14).
 
 * :mod:`.returnmap`: the apex return map as a function of a named parameter,
-  with its Jacobians (automatic differentiation on the maps, finite
-  differences of the exact stride until the exact sensitivities exist);
+  with its Jacobians (automatic differentiation on the maps; on the exact
+  stride its exact sensitivities through the events, :func:`exact_jacobian`,
+  or finite differences);
+* :mod:`.vlo`: the walking SLIP's exact VLO-to-VLO Jacobian (:func:`exact_vlo_jacobian`);
 * :mod:`.floquet`: fixed points and their Floquet multipliers, the lossless
   leg reduced to its fixed-energy map of apex height;
 * :mod:`.continuation`: pseudo-arclength continuation of a fixed point along
@@ -34,7 +36,8 @@ from .region import (
     brute_force_stable,
     stable_region,
 )
-from .returnmap import PARAMETERS, MapValue, ReturnMap, return_map_jacobian
+from .returnmap import PARAMETERS, MapValue, ReturnMap, exact_jacobian, return_map_jacobian
+from .vlo import exact_vlo_jacobian
 
 __all__ = [
     "END_STATUSES",
@@ -49,6 +52,8 @@ __all__ = [
     "StableRegion",
     "brute_force_stable",
     "continue_branch",
+    "exact_jacobian",
+    "exact_vlo_jacobian",
     "fixed_point",
     "fixed_points_at_energy",
     "is_lossless",

@@ -92,9 +92,11 @@ def _event(kit, t, s, p) -> EventState:
 
 @dataclass
 class _Phases:
-    """Integrated phases (outcome, parameter vector, label) for dense output."""
+    """Integrated phases (outcome, parameter vector, label) for dense output, or with
+    ``keep_steps`` for the sensitivities (:mod:`slipoc.sim.walking_jacobian`)."""
 
     items: list
+    keep_steps: bool = False
 
     def add(self, outcome, p, label):
         self.items.append((outcome, p.copy(), label))
@@ -193,7 +195,7 @@ def _liftoff_energies(res: StepResult, p, l0) -> None:
     res.energy.update(E_lo=lo.E, E_spring_hind_lo=spring_h, E_lo_after=lo.E - spring_h)
 
 
-def _integrate(kit, s, p, t0, t_max, spec, omega, tol, dense):
+def _integrate(kit, s, p, t0, t_max, spec, omega, tol, dense, keep_steps=False):
     return kit["stepper"].integrate(
         s,
         p,
@@ -205,6 +207,7 @@ def _integrate(kit, s, p, t0, t_max, spec, omega, tol, dense):
         rtol=tol.rtol,
         atol=tol.atol,
         record=dense,
+        keep_steps=keep_steps,
     )
 
 
@@ -223,7 +226,7 @@ def double_stance(
     t_end = t + t_max
     while True:
         spec = _DS + marks
-        out = _integrate(kit, s, p, t, t_end, spec, omega, tol, dense)
+        out = _integrate(kit, s, p, t, t_end, spec, omega, tol, dense, phases.keep_steps)
         phases.add(out, p, "double_stance")
         if out.event is None:
             res.status, res.reason = (
@@ -284,11 +287,14 @@ def step(
     max_phase_time=None,
     tolerances=Tolerances(),
     dense=False,
+    phases=None,
 ) -> StepResult:
     """One exact walking step from a VLO at ``t = 0, x = 0`` (inputs validated).
 
     See :meth:`slipoc.BSLIP.step` for the arguments. The result has passed
-    :func:`slipoc.results.checked`.
+    :func:`slipoc.results.checked`. ``phases``, when given (a list), receives the
+    integrated phases ``(outcome, phase vector, label)`` with their accepted steps
+    recorded, for the sensitivities (:mod:`slipoc.sim.walking_jacobian`).
     """
     kit = _kit()
     model = W.WalkingParams(m, k, l0, b, g, collapse_length)
@@ -309,7 +315,8 @@ def step(
         },
         stiffness_after_bottom=k,
     )
-    phases = _Phases([])
+    keep = phases is not None
+    phases = _Phases([] if phases is None else phases, keep_steps=keep)
     res.vlo = _event(kit, 0.0, s, p)
     res.energy["E_v"] = res.vlo.E
     res.energy["E_min"] = W.min_vlo_energy(touchdown_angle, m, k, l0, g)
@@ -330,7 +337,7 @@ def step(
     if abs(vlo_height - y_td) <= 1e-12 and vlo_vertical_speed <= 0.0:
         t_td, s_td = 0.0, s.copy()
     else:
-        out = _integrate(kit, s, p, 0.0, t_max, _SS1, omega, tolerances, dense)
+        out = _integrate(kit, s, p, 0.0, t_max, _SS1, omega, tolerances, dense, keep)
         phases.add(out, p, "single_stance")
         if out.event != 0:
             if out.event is None:
@@ -370,7 +377,7 @@ def step(
     p[W.I_CH] = 0.0
     if _lost_at_start(kit, lo.x, p, W.SS2_START, "single_stance_2", res, lo.t):
         return finish()
-    out = _integrate(kit, lo.x, p, lo.t, lo.t + t_max, _SS2, omega, tolerances, dense)
+    out = _integrate(kit, lo.x, p, lo.t, lo.t + t_max, _SS2, omega, tolerances, dense, keep)
     phases.add(out, p, "single_stance")
     if out.event != 0:
         if out.event is None:
