@@ -13,6 +13,10 @@ Prints a table and writes benchmarks/results/analysis.json.
   (cost ratio and agreement), the same differences at rtol 1e-10 (the noise the
   tight tolerance removes) and with a 4x step (truncation); the analytic maps'
   AD Jacobians, their cost and their distance to the exact one.
+* Walking VLO-to-VLO Jacobian (slipoc.analysis.exact_vlo_jacobian, Shahbazi 2017's
+  walker, 80 kg, 16 kN/m, VLO 0.97 m at 1.1 m/s, 0.25 rad, stiffness update 17 kN/m):
+  the sensitivities through the events against central differences of the exact
+  step in the VLO state and the two inputs (2 x 5 steps), both at rtol 1e-13.
 * Continuation (slipoc.analysis.continue_branch): cost per branch point and map
   evaluations per point, on the lossless fixed-energy family along the
   touchdown angle (Seyfarth 2002's runner, 68 deg) and the damped 2-D family
@@ -116,6 +120,43 @@ def jacobians(n: int) -> dict:
     return out
 
 
+def walking(n: int) -> dict:
+    from slipoc.analysis import exact_vlo_jacobian
+
+    walker = slipoc.BSLIP(m=80.0, k=16000.0, l0=1.0, rtol=1e-13, atol=1e-15)
+    x = (0.97, 1.1, 0.25)
+    kup = 17000.0
+    t_sens, sj = timed(lambda: exact_vlo_jacobian(walker, *x, stiffness_update=kup), n)
+    t_step, _ = timed(lambda: walker.step(*x, stiffness_update=kup), n)
+    # central differences in (vlo_height, vlo_speed, vlo_vertical_speed, theta, k')
+    z0 = np.array([*x[:2], 0.0, x[2], kup])
+
+    def vlo(z):
+        e = walker.step(z[0], z[1], z[3], vlo_vertical_speed=z[2], stiffness_update=z[4])
+        v = e.vlo_next
+        return np.array([v.y, v.dx, v.dy])
+
+    def fd():
+        cols = []
+        for j in range(5):
+            h = 2e-6 * max(1.0, abs(z0[j]))
+            e = np.zeros(5)
+            e[j] = h
+            cols.append((vlo(z0 + e) - vlo(z0 - e)) / (2 * h))
+        return np.column_stack(cols)
+
+    t_fd, J_fd = timed(fd, n)
+    names = ("vlo_height", "vlo_speed", "vlo_vertical_speed", "touchdown_angle", "stiffness_update")
+    J = sj.block(("vlo_height", "vlo_speed", "vlo_vertical_speed"), names)
+    return {
+        "sensitivities_ms": t_sens * 1e3,
+        "fd_ms": t_fd * 1e3,
+        "step_ms": t_step * 1e3,
+        "fd_over_sensitivities": t_fd / t_sens,
+        "rel_to_fd": rel(J, J_fd),
+    }
+
+
 def _branch_cost(rm, parameter, start, points) -> tuple[dict, object]:
     t = time.perf_counter()
     br = continue_branch(rm, parameter, start, max_points=points)
@@ -155,6 +196,7 @@ def main() -> None:
         "python": platform.python_version(),
         "quick": args.quick,
         "jacobian": jacobians(n),
+        "walking_jacobian": walking(n),
         "continuation": continuations(points),
     }
     OUT.mkdir(exist_ok=True)
@@ -185,6 +227,12 @@ def main() -> None:
             f"  {m:9s} AD {r['ad_ms']:.3f} ms, FD {r['fd_ms']:.3f} ms, AD vs FD "
             f"{r['ad_vs_fd_rel']:.1e}{vs}"
         )
+    w = res["walking_jacobian"]
+    print(
+        f"Walking VLO Jacobian at rtol 1e-13: sensitivities {w['sensitivities_ms']:.2f} ms, "
+        f"FD (10 steps of {w['step_ms']:.2f} ms) {w['fd_ms']:.2f} ms "
+        f"({w['fd_over_sensitivities']:.1f}x); differ by {w['rel_to_fd']:.1e}"
+    )
     print("Continuation")
     for name, r in res["continuation"].items():
         print(

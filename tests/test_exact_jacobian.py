@@ -178,6 +178,9 @@ def test_periodic_gait_on_exact_uses_the_sensitivities():
     assert np.max(np.abs(g.A - A_fd)) < 1e-4 * np.max(np.abs(A_fd))
     s = leg.stride(*g.apex, u[0], decompression_stiffness=u[1])
     assert abs(s.apex.y - 1.5) < 1e-9 and abs(s.apex.dx - 3.0) < 1e-9
+    sj = exact_jacobian(leg, *g.apex, u[0], decompression_stiffness=u[1])
+    rows = ("apex_height", "apex_speed")
+    assert np.array_equal(g.B, sj.block(rows, ("touchdown_angle", "decompression_stiffness")))
 
 
 def test_bad_input_is_a_named_error_and_a_failed_stride_has_no_jacobian():
@@ -291,3 +294,32 @@ def test_walking_vlo_jacobian_is_validated():
     dE = (9.81 - w * (1.0 - e.y)) * sj.J[0] + e.dx * sj.J[1] + e.dy * sj.J[2]
     assert abs(dE[0] - (9.81 - w * (1.0 - 0.97))) < 1e-8
     assert abs(dE[1] - 1.1) < 1e-8 and abs(dE[3]) < 1e-8
+
+
+def test_deadbeat_on_exact_predicts_with_the_exact_jacobian():
+    """DeadbeatController(leg, "exact").predict: B from the sensitivities, the inversion's
+    central differences (ApexInverse.predict, fd_step 1e-6 at the leg's rtol 1e-10) to
+    their noise; and a decision that lands on the target (tests/test_deadbeat.py)."""
+    from slipoc.control import DeadbeatController
+    from slipoc.ocp.apex_inverse import ApexInverse
+
+    leg = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0, b=0.2 * math.sqrt(1500.0))
+    c = DeadbeatController(leg, "exact")
+    u = np.array([0.35, 1700.0])
+    nxt, B = c.predict((1.6, 3.0), u, 0.02)
+    nxt_fd, B_fd = ApexInverse.predict(c, (1.6, 3.0), u, 0.02)
+    assert np.max(np.abs(nxt - nxt_fd)) < 1e-12
+    # column by column (the angle's and k_d's scales differ by 1e4)
+    assert np.all(np.max(np.abs(B - B_fd), axis=0) < 1e-4 * np.max(np.abs(B_fd), axis=0))
+    sj = exact_jacobian(leg, 1.6, 3.0, 0.35, decompression_stiffness=1700.0, ground_height=0.02)
+    rows = ("apex_height", "apex_speed")
+    assert np.array_equal(B, sj.block(rows, ("touchdown_angle", "decompression_stiffness")))
+    s = c.step((1.6, 3.0), (1.65, 3.3))
+    assert s.status == "ok"
+    got = leg.stride(
+        1.6,
+        3.0,
+        s.inputs["touchdown_angle"],
+        decompression_stiffness=s.inputs["decompression_stiffness"],
+    )
+    assert abs(got.apex.y - 1.65) < 1e-8 and abs(got.apex.dx - 3.3) < 1e-8
