@@ -193,15 +193,19 @@ def periodic_inputs(
     solve_for: Sequence[str],
     tol: float = 1e-10,
     max_iter: int = 50,
+    finite_differences: bool = False,
 ) -> PeriodicGait:
     """Inputs in ``solve_for`` that make ``(apex_height, apex_speed)`` periodic.
+
+    On ``"exact"`` the Jacobians are the exact sensitivities, or with
+    ``finite_differences`` central differences of the strides at the leg's tolerance.
 
     Every Newton trial must be admissible (:func:`_admissible`); the line
     search shortens steps that leave the physical domain.
     """
     idx = [_INPUTS.index(n) for n in solve_for]
     rows = [0] if len(idx) == 1 else [0, 1]  # one input: match the height (energy fixes v)
-    ev = _Evaluator(leg, method)
+    ev = _Evaluator(leg, method, finite_differences)
     x = np.array([apex_height, apex_speed])
     u = np.array([touchdown_angle, k_d], dtype=float)
     nxt, A, B = ev(x, u)

@@ -7,7 +7,8 @@ A once-per-stride controller on a variable-stiffness (lossless) SLIP:
    (:meth:`slipoc.SLIP.periodic_gait`, ``method="exact"``), which solves for
    the touchdown angle ``theta*`` (the stiffness is the nominal k);
 2. the exact apex return map linearised there in the state and the inputs
-   ``u = (theta_td, k_d)`` (central finite differences of the exact stride):
+   ``u = (theta_td, k_d)`` (central finite differences of the exact stride, kept
+   for the recorded results; the exact Jacobian is :func:`slipoc.analysis.exact_jacobian`):
    ``x_{i+1} - x* ~ A (x_i - x*) + B (u_i - u*)``;
 3. at each apex the inputs that null the linearised next-apex error,
    ``u_i = u* - B^{-1} A (x_i - x*)``; no actuation limits (Chen 2020).
@@ -30,6 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SolveError
+from ..periodic import periodic_inputs
+from ..validation import check_bounded
 
 __all__ = ["LinearizedDeadbeat", "DeadbeatRun"]
 
@@ -80,7 +83,23 @@ class LinearizedDeadbeat:
 
         self.leg = SLIP(m, k, l0, 0.0, g)
         self.x_star = np.asarray(target, float)
-        gait = self.leg.periodic_gait(*target, method="exact")
+        # The gait and its Jacobians as SLIP.periodic_gait(*target, "exact") finds them (its
+        # defaults: the neutral angle, k_d = k, the angle solved for), but with the central
+        # differences of the exact stride: the recorded results (chen2020_fig6_run) hold these
+        # gains. The exact Jacobian (periodic_gait's default) moves them by ~1e-7 relative;
+        # docs/analysis.md, "Switching the studies to the sensitivities".
+        ya = check_bounded("apex_height", target[0], 0.0, low_open=True)
+        va = check_bounded("apex_speed", target[1], 0.0)
+        gait = periodic_inputs(
+            self.leg,
+            ya,
+            va,
+            "exact",
+            self.leg.neutral_angle(ya, va),
+            k,
+            ("touchdown_angle",),
+            finite_differences=True,
+        )
         if not gait.ok:
             raise SolveError(f"no periodic gait through the target apex: {gait.reason}")
         self.gait = gait

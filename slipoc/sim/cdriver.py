@@ -16,6 +16,11 @@ and walking strides, Python against C). The Python loop stays the reference and
 the fallback: :func:`compiled_phase` returns None without a compiler, and
 recording dense output (``record=True``) stays in Python.
 
+On request (``keep_steps``) the driver also records every accepted step ``(t_i, h_i,
+x_i)``, the located partial step last, into a buffer of :data:`REC_STEPS` steps: the
+input of the forward sensitivities (:mod:`slipoc.sim.variational`), so a stride with
+derivatives integrates in C as a plain one does; the plain call passes no buffer.
+
 Status codes of ``slipoc_integrate`` (C): 0 the phase ended (event or
 ``t_max``), 1 step size underflow, 2 too many rejected steps, 3 step limit.
 """

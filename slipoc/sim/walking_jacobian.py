@@ -22,6 +22,7 @@ None (no update) or a number.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,12 +47,13 @@ _I = {name: i for i, name in enumerate(WRT)}
 _NZ = len(WRT)
 
 
+@dataclass
 class StepJacobian:
     """One exact walking step (``result``) and ``J`` (len(OUTPUTS) x len(WRT)); NaN
     when the step is not ``ok``."""
 
-    def __init__(self, result: StepResult, J: np.ndarray) -> None:
-        self.result, self.J = result, J
+    result: StepResult
+    J: np.ndarray
 
     def block(self, rows: tuple[str, ...], cols: tuple[str, ...]) -> np.ndarray:
         """The sub-matrix of ``J`` of the named rows and columns."""
