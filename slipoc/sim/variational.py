@@ -122,6 +122,8 @@ def phase_tangent(
     gx_c = gx.reshape(ng, nx, order="F")[component]
     gp_c = gp.reshape(ng, len(p), order="F")[component]
     slope = float(gx_c @ jh)
+    if slope == 0.0 or not np.isfinite(slope):  # a grazing event: no derivative
+        return np.full_like(S, np.nan), np.full_like(dt, np.nan)
     d_delta = -(gx_c @ S + gp_c @ P) / slope
     return S + np.outer(jh, d_delta), dt + d_delta
 
