@@ -323,3 +323,31 @@ def test_deadbeat_on_exact_predicts_with_the_exact_jacobian():
         decompression_stiffness=s.inputs["decompression_stiffness"],
     )
     assert abs(got.apex.y - 1.65) < 1e-8 and abs(got.apex.dx - 3.3) < 1e-8
+
+
+def test_near_the_touchdown_height_the_sensitivities_are_right_and_the_differences_not():
+    """The first point of problems/periodic_family.toml's branch: the apex 2.4e-5 m above
+    the touchdown height, where the fall time's sqrt meets the differences' step (1e-5
+    m). The reduced multiplier (d y_next / d y at fixed energy) from the sensitivities is
+    the limit of differences with shrinking steps; ReturnMap's differences are 2% off
+    (the value the recorded baseline holds; docs/analysis.md)."""
+    from slipoc.analysis.floquet import speed_at
+
+    leg = slipoc.SLIP(m=80.0, k=20000.0, l0=1.0)
+    th, y = 0.3377332733450348, 0.9435324278907543
+    energy = leg.energy(1.0, 5.0)
+    sens = ReturnMap(leg, "exact", touchdown_angle=th, finite_differences=False)
+    fd = ReturnMap(leg, "exact", touchdown_angle=th, finite_differences=True)
+    v = speed_at(sens, energy, y)
+    dv_dy = -leg.g / v  # along the energy level
+
+    def reduced(A):
+        return A[0, 0] + A[0, 1] * dv_dy
+
+    def height(yy):
+        return sens.next_apex((yy, speed_at(sens, energy, yy))).next[0]
+
+    exact = reduced(sens((y, v)).A)
+    small = (height(y + 1e-8) - height(y - 1e-8)) / 2e-8
+    assert abs(exact - small) < 1e-5 * abs(exact)
+    assert abs(reduced(fd((y, v)).A) - exact) > 0.01 * abs(exact)
