@@ -31,7 +31,8 @@ import ctypes
 import hashlib
 import os
 import subprocess
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
@@ -39,6 +40,7 @@ import numpy as np
 from ..codegen.compile import DEFAULT_FLAGS, build_library, cache_dir, cache_key, compiler
 from .engine import _M, PhaseOutcome, event_spec
 
+_T = TypeVar("_T")
 #: A phase's event spec as C arrays: the arrays, their addresses, the component count.
 _CSpec = tuple[tuple[np.ndarray, ...], tuple[int, ...], int]
 
@@ -255,6 +257,64 @@ int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
 """
 
 
+TANGENT_C = r"""
+/* ---- slipoc tangent pass (hand-written; see slipoc/sim/cdriver.py) ---- */
+#include <string.h>
+
+/* The variational step over n recorded steps rec[i (nx + 2) + (0, 1, 2..)] = (t_i, h_i,
+   x_i): S <- Phi_x S + Phi_p P in place; phi_h gets the last step's dPhi/dh. */
+int slipoc_tangent_pass(const double *rec, int n, const double *p, const double *P,
+                        double *S, double *phi_h) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  %(FN)s_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  casadi_int iw[sz_iw > 0 ? sz_iw : 1];
+  casadi_real w[sz_w > 0 ? sz_w : 1];
+  const casadi_real *arg[%(N_ARG)d];
+  casadi_real *res[%(N_RES)d];
+  double s_next[%(NS)d];
+  int i, code;
+  for (i = 0; i < n; ++i) {
+    const double *r = rec + (size_t)i * (%(NX)d + 2);
+    arg[0] = r + 2; arg[1] = p; arg[2] = r + 1; arg[3] = S; arg[4] = P;
+    res[0] = s_next; res[1] = phi_h;
+    code = %(FN)s(arg, res, iw, w, 0);
+    if (code) return code;
+    memcpy(S, s_next, sizeof(s_next));
+  }
+  return 0;
+}
+"""
+
+
+class CompiledTangent:
+    """The tangent pass of :func:`slipoc.sim.variational.phase_tangent` in C: the
+    variational step Function over a phase's recorded steps (``PhaseOutcome.record``),
+    one call a phase. Built by :func:`compiled_tangent`."""
+
+    def __init__(self, lib: ctypes.CDLL, nx: int, nz: int):
+        self._fn = lib.slipoc_tangent_pass
+        v = ctypes.c_void_p
+        self._fn.argtypes = [v, ctypes.c_int, v, v, v, v]
+        self._fn.restype = ctypes.c_int
+        self.nx, self.nz = nx, nz
+        self._jh = np.empty(nx)
+
+    def propagate(
+        self, rec: np.ndarray, p: np.ndarray, S: np.ndarray, P: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(S after the steps, dPhi/dh of the last step)`` from ``S`` (nx x nz) under
+        ``P = dp/dz``; None when the generated Function reports an error."""
+        rec = np.ascontiguousarray(rec, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        Pf = np.asfortranarray(P, dtype=float)
+        Sf = np.array(S, dtype=float, order="F")
+        code = self._fn(
+            rec.ctypes.data, len(rec), p.ctypes.data, Pf.ctypes.data, Sf.ctypes.data,
+            self._jh.ctypes.data,
+        )  # fmt: skip
+        return None if code else (Sf, self._jh.copy())
+
+
 class CompiledPhase:
     """``Stepper.integrate`` (without recording) through the compiled C driver.
 
@@ -330,7 +390,8 @@ class CompiledPhase:
         ev, acc, rej, n_rec = (int(v) for v in self._ints)
         if keep_steps and n_rec > REC_STEPS:
             return None
-        record = [(r[0], r[2:].copy(), r[1]) for r in self._rec[:n_rec]] if keep_steps else []
+        rows = self._rec[:n_rec].copy() if keep_steps else None
+        record = [(r[0], r[2:], r[1]) for r in rows] if rows is not None else []
         event = ev if code == 0 and ev >= 0 else None
         ties = (
             tuple(int(k) for k in np.nonzero(self._ties[:n_comp])[0]) if event is not None else ()
@@ -345,43 +406,94 @@ class CompiledPhase:
             failure=FAILURES[code].format(max_steps=max_steps) if code else "",
             ties=ties,
             steps=record,
+            record=rows,
         )
 
 
 _loaded: dict[str, CompiledPhase] = {}
+_loaded_tangents: dict[str, CompiledTangent] = {}
+
+
+_FLAGS = (*DEFAULT_FLAGS, "-std=c99")
+
+
+def _key(fn: ca.Function) -> str:
+    """The content key of ``fn``'s library with a hand-written part: the layout is hashed
+    in (the file name holds the first 24 digits)."""
+    return hashlib.sha256((cache_key(fn, _FLAGS) + _LAYOUT).encode()).hexdigest()
+
+
+def _library(fn: ca.Function, kind: str, source: str, key: str) -> ctypes.CDLL | None:
+    """``fn``'s generated C with the hand-written ``source`` as one cached library; None
+    without a compiler or when compiling fails."""
+    flags = _FLAGS
+    target = cache_dir() / f"{fn.name()}_{kind}_{key[:24]}.so"
+    if not target.exists():
+        cc = compiler()
+        if cc is None:
+            return None
+        try:
+            build_library(fn, target, cc, flags, extra_source=source)
+        except (OSError, subprocess.CalledProcessError):
+            return None
+    return ctypes.CDLL(str(target))
+
+
+def _compiled(
+    fn: ca.Function,
+    kind: str,
+    source: str,
+    make: Callable[[ctypes.CDLL], _T],
+    loaded: dict[str, _T],
+) -> _T | None:
+    """``make(library)`` of ``fn`` with ``source``, cached in ``loaded`` by content key;
+    None when compiling is disabled or fails."""
+    if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
+        return None
+    key = _key(fn)
+    if key not in loaded:
+        lib = _library(fn, kind, source, key)
+        if lib is None:
+            return None
+        loaded[key] = make(lib)
+    return loaded[key]
+
+
+def compiled_tangent(fn: ca.Function, nx: int, nz: int) -> CompiledTangent | None:
+    """The tangent pass compiled with the variational step ``fn``
+    (:func:`slipoc.sim.variational.tangent_function`), cached; None without a compiler."""
+    source = TANGENT_C % {
+        "FN": fn.name(),
+        "N_ARG": max(fn.sz_arg(), 5),
+        "N_RES": max(fn.sz_res(), 2),
+        "NS": nx * nz,
+        "NX": nx,
+    }
+    make = lambda lib: CompiledTangent(lib, nx, nz)  # noqa: E731
+    return _compiled(fn, "tangent", source, make, _loaded_tangents)
 
 
 def compiled_phase(step_function: ca.Function, nx: int, ng: int) -> CompiledPhase | None:
     """The C driver compiled with ``step_function`` (a Stepper's), cached; None without a
     compiler or when compiling fails (the Python loop is then used)."""
-    if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
-        return None
-    flags = (*DEFAULT_FLAGS, "-std=c99")
-    # The driver's layout goes into the hashed key (the file name holds its first 24 digits).
-    key = hashlib.sha256((cache_key(step_function, flags) + _LAYOUT).encode()).hexdigest()
-    if key in _loaded:
-        return _loaded[key]
-    name = step_function.name()
-    target = cache_dir() / f"{name}_driver_{key[:24]}.so"
-    if not target.exists():
-        cc = compiler()
-        if cc is None:
-            return None
-        driver = DRIVER_C % {
-            "M": _M,
-            "N_ARG": max(step_function.sz_arg(), 6),
-            "N_RES": max(step_function.sz_res(), 6),
-            "STEP": name,
-            "NX": nx,
-            "NG": ng,
-        }
-        try:
-            build_library(step_function, target, cc, flags, extra_source=driver)
-        except (OSError, subprocess.CalledProcessError):
-            return None
-    out = CompiledPhase(ctypes.CDLL(str(target)), nx, ng)
-    _loaded[key] = out
-    return out
+    source = DRIVER_C % {
+        "M": _M,
+        "N_ARG": max(step_function.sz_arg(), 6),
+        "N_RES": max(step_function.sz_res(), 6),
+        "STEP": step_function.name(),
+        "NX": nx,
+        "NG": ng,
+    }
+    make = lambda lib: CompiledPhase(lib, nx, ng)  # noqa: E731
+    return _compiled(step_function, "driver", source, make, _loaded)
 
 
-__all__ = ["CompiledPhase", "compiled_phase", "DRIVER_C", "FAILURES"]
+__all__ = [
+    "CompiledPhase",
+    "CompiledTangent",
+    "compiled_phase",
+    "compiled_tangent",
+    "DRIVER_C",
+    "TANGENT_C",
+    "FAILURES",
+]

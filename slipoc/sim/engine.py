@@ -237,6 +237,9 @@ class PhaseOutcome:
     #: virtual bottom: the state is past their zeros too, so a caller that must see
     #: each of them handles them here.
     ties: tuple = ()
+    #: The accepted steps as the C driver recorded them, one row ``(t_i, h_i, x_i)`` a
+    #: step (``keep_steps``; None from the Python loop): the tangent pass's input.
+    record: np.ndarray | None = None
 
 
 class Stepper:

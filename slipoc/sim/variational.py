@@ -28,17 +28,20 @@ The neglected dependence of the chosen ``h_i`` on ``z`` changes the state by the
 order of the local error only, so finite differences of the stride agree with these
 derivatives to ~tolerance / difference step (tests/test_exact_jacobian.py).
 
-The Jacobians of the step and of the events are one casadi Function per stepper
-(:func:`step_jacobian`), compiled to C when a compiler is present. The phase's steps
-come from the recording Python loop (``record=True``); the C driver
-(:mod:`slipoc.sim.cdriver`) does not record, so a derivative stride runs the Python
-loop. The path to C is the same loop with this propagation after each accepted step
-(a call of the compiled Jacobian Function and a small matrix product), docs/analysis.md.
+The variational step is one casadi Function per stepper and tangent count
+(:func:`tangent_function`). A phase integrated by the C driver
+(:mod:`slipoc.sim.cdriver`) comes with its accepted steps recorded in C
+(``PhaseOutcome.record``) and its tangents are propagated by the C tangent pass
+(:func:`slipoc.sim.cdriver.compiled_tangent`: the generated variational step in a
+hand-written loop, one call a phase); a phase of the Python loop (``record=True``, no
+compiler, or ``backend="python"``) by the same Function compiled and called once a step.
+The event term and the resets are small matrix products here.
 """
 
 from __future__ import annotations
 
 from functools import cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -46,10 +49,13 @@ import numpy as np
 from ..codegen import FastCall, compile_function
 from .engine import PhaseOutcome, Stepper, dop853_step
 
+if TYPE_CHECKING:  # (cdriver is imported where used: it builds libraries)
+    from .cdriver import CompiledTangent
+
 
 @cache
-def tangent_step(stepper: Stepper, nz: int) -> FastCall:
-    """The variational DOP853 step of ``stepper`` for ``nz`` tangents, compiled.
+def tangent_function(stepper: Stepper, nz: int) -> ca.Function:
+    """The variational DOP853 step of ``stepper`` for ``nz`` tangents.
 
     ``(x, p, h, S, P) -> (S_next, phi_h)``: ``S_next = Phi_x S + Phi_p P`` (nx x nz) and
     ``phi_h = dPhi/dh`` (nx), the step ``Phi`` being the fused step's own (the same
@@ -61,14 +67,32 @@ def tangent_step(stepper: Stepper, nz: int) -> FastCall:
     S, P = ca.SX.sym("S", nx, nz), ca.SX.sym("P", npar, nz)
     x_new = dop853_step(stepper.rhs_function, x, p, h)[0]
     s_next = ca.jtimes(x_new, ca.vertcat(x, p), ca.vertcat(S, P))
-    fn = ca.Function(
+    return ca.Function(
         f"{stepper.step_function.name()}_tangent{nz}",
         [x, p, h, S, P],
         [ca.densify(s_next), ca.densify(ca.jacobian(x_new, h))],
         ["x", "p", "h", "S", "P"],
         ["S_next", "phi_h"],
     )
-    return FastCall(compile_function(fn))
+
+
+@cache
+def tangent_step(stepper: Stepper, nz: int) -> FastCall:
+    """:func:`tangent_function` compiled, for one step at a time (the Python pass)."""
+    return FastCall(compile_function(tangent_function(stepper, nz)))
+
+
+def _c_pass(stepper: Stepper, nz: int) -> CompiledTangent | None:
+    """The tangent pass in C (:func:`slipoc.sim.cdriver.compiled_tangent`), or None."""
+    return _compiled_pass(stepper, nz) if stepper.backend == "c" else None
+
+
+@cache
+def _compiled_pass(stepper: Stepper, nz: int) -> CompiledTangent | None:
+    # Cached here: the library's content key serializes the Function (milliseconds).
+    from .cdriver import compiled_tangent
+
+    return compiled_tangent(tangent_function(stepper, nz), stepper.nx, nz)
 
 
 @cache
@@ -102,18 +126,23 @@ def phase_tangent(
     ended it (its time moves with ``z``), or None when the phase ends at a fixed time.
     """
     nx, nz = stepper.nx, S.shape[1]
-    fc = tangent_step(stepper, nz)
-    x_in, p_in, h_in, s_in, pp_in = fc.inputs
-    s_out, jh = fc.outputs
-    p_in[:] = p
-    pp_in[:] = P.ravel(order="F")
-    s_in[:] = S.ravel(order="F")
-    for _, x_i, h_i in outcome.steps:
-        x_in[:] = x_i
-        h_in[0] = h_i
-        fc.call_inplace()
-        s_in[:] = s_out
-    S = s_out.reshape(nx, nz, order="F").copy()
+    c_pass = _c_pass(stepper, nz) if outcome.record is not None and outcome.steps else None
+    done = c_pass.propagate(outcome.record, p, S, P) if c_pass is not None else None
+    if done is not None:  # the C driver's record through the C pass: one call
+        S, jh = done
+    else:  # one compiled variational step a recorded step
+        fc = tangent_step(stepper, nz)
+        x_in, p_in, h_in, s_in, pp_in = fc.inputs
+        s_out, jh = fc.outputs
+        p_in[:] = p
+        pp_in[:] = P.ravel(order="F")
+        s_in[:] = S.ravel(order="F")
+        for _, x_i, h_i in outcome.steps:
+            x_in[:] = x_i
+            h_in[0] = h_i
+            fc.call_inplace()
+            s_in[:] = s_out
+        S = s_out.reshape(nx, nz, order="F").copy()
     dt = np.array(dt, dtype=float)
     if component is None or not outcome.steps:
         return S, dt
@@ -128,4 +157,4 @@ def phase_tangent(
     return S + np.outer(jh, d_delta), dt + d_delta
 
 
-__all__ = ["phase_tangent", "tangent_step"]
+__all__ = ["phase_tangent", "tangent_function", "tangent_step"]
