@@ -126,8 +126,9 @@ def phase_tangent(
     ended it (its time moves with ``z``), or None when the phase ends at a fixed time.
     """
     nx, nz = stepper.nx, S.shape[1]
-    c_pass = _c_pass(stepper, nz) if outcome.record is not None and outcome.steps else None
-    done = c_pass.propagate(outcome.record, p, S, P) if c_pass is not None else None
+    rec = outcome.record
+    c_pass = _c_pass(stepper, nz) if rec is not None and outcome.steps else None
+    done = c_pass.propagate(rec, p, S, P) if c_pass is not None and rec is not None else None
     if done is not None:  # the C driver's record through the C pass: one call
         S, jh = done
     else:  # one compiled variational step a recorded step
