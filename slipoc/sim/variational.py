@@ -20,9 +20,9 @@ theorem on ``g_c(Phi(x_n, p, delta), p) = 0``):
 
 with ``S^-`` the tangent through the partial step at fixed ``delta`` and
 ``Phi_h = d Phi / d delta`` (the slope of the discrete solution; it equals ``f`` to the
-method's order). This is the saltation term of the event time (Aizerman &
-Gantmacher's; see docs/analysis.md, "Exact return-map Jacobians"); a reset map at
-the event (a parameter switch, a change of coordinates) is the caller's chain rule.
+method's order). This is the saltation term of the event time (docs/analysis.md,
+"Exact return-map Jacobians"); a reset map at the event (a parameter switch, a change
+of coordinates) is the caller's chain rule.
 
 The neglected dependence of the chosen ``h_i`` on ``z`` changes the state by the
 order of the local error only, so finite differences of the stride agree with these
