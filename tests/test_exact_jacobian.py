@@ -351,3 +351,18 @@ def test_near_the_touchdown_height_the_sensitivities_are_right_and_the_differenc
     small = (height(y + 1e-8) - height(y - 1e-8)) / 2e-8
     assert abs(exact - small) < 1e-5 * abs(exact)
     assert abs(reduced(fd((y, v)).A) - exact) > 0.01 * abs(exact)
+
+
+def test_a_phase_longer_than_the_drivers_record_is_recorded_by_the_python_loop(monkeypatch):
+    """More accepted steps than cdriver.REC_STEPS: the phase is integrated again by the
+    Python loop, which records them all; the Jacobian is the same."""
+    import slipoc.sim.cdriver as CD
+
+    params, inputs, ya, va = next(_cases(1, seed=3, damped=True))
+    full = stride_jacobian(params, inputs, ya, va, tolerances=TIGHT)
+    monkeypatch.setattr(CD, "REC_STEPS", 3)
+    phases: list = []
+    stride(params, inputs, ya, va, tolerances=TIGHT, phases=phases)
+    assert all(o.record is None and len(o.steps) > 3 for o, _ in phases)  # the Python loop's
+    short = stride_jacobian(params, inputs, ya, va, tolerances=TIGHT)
+    assert np.max(np.abs(short.J - full.J)) < 1e-10 * np.max(np.abs(full.J))
