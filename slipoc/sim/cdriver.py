@@ -16,6 +16,11 @@ and walking strides, Python against C). The Python loop stays the reference and
 the fallback: :func:`compiled_phase` returns None without a compiler, and
 recording dense output (``record=True``) stays in Python.
 
+On request (``keep_steps``) the driver also records every accepted step ``(t_i, h_i,
+x_i)``, the located partial step last, into a buffer of :data:`REC_STEPS` steps: the
+input of the forward sensitivities (:mod:`slipoc.sim.variational`), so a stride with
+derivatives integrates in C as a plain one does; the plain call passes no buffer.
+
 Status codes of ``slipoc_integrate`` (C): 0 the phase ended (event or
 ``t_max``), 1 step size underflow, 2 too many rejected steps, 3 step limit.
 """
@@ -23,9 +28,11 @@ Status codes of ``slipoc_integrate`` (C): 0 the phase ended (event or
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import os
 import subprocess
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
@@ -33,6 +40,7 @@ import numpy as np
 from ..codegen.compile import DEFAULT_FLAGS, build_library, cache_dir, cache_key, compiler
 from .engine import _M, PhaseOutcome, event_spec
 
+_T = TypeVar("_T")
 #: A phase's event spec as C arrays: the arrays, their addresses, the component count.
 _CSpec = tuple[tuple[np.ndarray, ...], tuple[int, ...], int]
 
@@ -44,7 +52,10 @@ FAILURES = {
     "integrator",
 }
 
-_LAYOUT = "slipoc-cdriver/1"  # bump when DRIVER_C changes: it is part of the cache key
+_LAYOUT = "slipoc-cdriver/2"
+#: The most accepted steps of one phase the driver records (for the sensitivities,
+#: :mod:`slipoc.sim.variational`); a longer phase is recorded by the Python loop.
+REC_STEPS = 4096  # bump when DRIVER_C changes: it is part of the cache key
 
 DRIVER_C = r"""
 /* ---- slipoc phase driver (hand-written; see slipoc/sim/cdriver.py) ---- */
@@ -158,11 +169,23 @@ static int slipoc_first_event(slipoc_ctx *c, const double *x, double h, const in
 }
 
 /* Stepper.integrate without recording. Returns 0 (ended), 1, 2 or 3 (failures). */
+/* Records accepted step i as rec[i (nx + 2) + (0, 1, 2..)] = (t_i, h_i, x_i) while i < rec_cap
+   (rec may be NULL: nothing is recorded); *rec_n counts every accepted step. */
+static void slipoc_record(double *rec, int rec_cap, int *rec_n, int nx, double t, double h,
+                          const double *x) {
+  if (rec && *rec_n < rec_cap) {
+    double *r = rec + (size_t)(*rec_n) * (nx + 2);
+    r[0] = t; r[1] = h; memcpy(r + 2, x, nx * sizeof(double));
+  }
+  *rec_n += 1;
+}
+
 int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
                      const int *comps, const int *dirs, int n_comp, const double *rise,
                      const double *fall, double h0, double h_max, double rtol, double atol,
                      int max_steps, double *t_out, double *x_out, int *event_out,
-                     int *n_acc_out, int *n_rej_out, int *ties) {
+                     int *n_acc_out, int *n_rej_out, int *ties, double *rec, int rec_cap,
+                     int *rec_n) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   %(STEP)s_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
   slipoc_ctx c;
@@ -177,6 +200,7 @@ int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
   c.g_start = g_start;
   memcpy(x, x0, nx * sizeof(double));
   *event_out = -1;
+  *rec_n = 0;
   for (k = 0; k < n_comp; ++k) ties[k] = 0;
   for (;;) {
     last = 0;
@@ -207,6 +231,7 @@ int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
       k = slipoc_first_event(&c, x, h, comps, dirs, n_comp, fcopy, g0c, gec, &delta, x_ev,
                              ties);
       if (k >= 0) {
+        slipoc_record(rec, rec_cap, rec_n, nx, t, delta, x);
         *t_out = t + delta; memcpy(x_out, x_ev, nx * sizeof(double));
         *event_out = k; *n_acc_out = n_acc; *n_rej_out = n_rej;
         return 0;
@@ -214,6 +239,7 @@ int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
       for (k = 0; k < n_comp; ++k) ties[k] = 0;
       slipoc_step(&c, x, h);  /* restore the accepted step's outputs */
     }
+    slipoc_record(rec, rec_cap, rec_n, nx, t, h, x);
     memcpy(x, x_new, nx * sizeof(double));
     t += h;
     if (last || n_acc >= max_steps) {
@@ -231,6 +257,64 @@ int slipoc_integrate(const double *x0, const double *p, double t0, double t_max,
 """
 
 
+TANGENT_C = r"""
+/* ---- slipoc tangent pass (hand-written; see slipoc/sim/cdriver.py) ---- */
+#include <string.h>
+
+/* The variational step over n recorded steps rec[i (nx + 2) + (0, 1, 2..)] = (t_i, h_i,
+   x_i): S <- Phi_x S + Phi_p P in place; phi_h gets the last step's dPhi/dh. */
+int slipoc_tangent_pass(const double *rec, int n, const double *p, const double *P,
+                        double *S, double *phi_h) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  %(FN)s_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  casadi_int iw[sz_iw > 0 ? sz_iw : 1];
+  casadi_real w[sz_w > 0 ? sz_w : 1];
+  const casadi_real *arg[%(N_ARG)d];
+  casadi_real *res[%(N_RES)d];
+  double s_next[%(NS)d];
+  int i, code;
+  for (i = 0; i < n; ++i) {
+    const double *r = rec + (size_t)i * (%(NX)d + 2);
+    arg[0] = r + 2; arg[1] = p; arg[2] = r + 1; arg[3] = S; arg[4] = P;
+    res[0] = s_next; res[1] = phi_h;
+    code = %(FN)s(arg, res, iw, w, 0);
+    if (code) return code;
+    memcpy(S, s_next, sizeof(s_next));
+  }
+  return 0;
+}
+"""
+
+
+class CompiledTangent:
+    """The tangent pass of :func:`slipoc.sim.variational.phase_tangent` in C: the
+    variational step Function over a phase's recorded steps (``PhaseOutcome.record``),
+    one call a phase. Built by :func:`compiled_tangent`."""
+
+    def __init__(self, lib: ctypes.CDLL, nx: int, nz: int):
+        self._fn = lib.slipoc_tangent_pass
+        v = ctypes.c_void_p
+        self._fn.argtypes = [v, ctypes.c_int, v, v, v, v]
+        self._fn.restype = ctypes.c_int
+        self.nx, self.nz = nx, nz
+        self._jh = np.empty(nx)
+
+    def propagate(
+        self, rec: np.ndarray, p: np.ndarray, S: np.ndarray, P: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(S after the steps, dPhi/dh of the last step)`` from ``S`` (nx x nz) under
+        ``P = dp/dz``; None when the generated Function reports an error."""
+        rec = np.ascontiguousarray(rec, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        Pf = np.asfortranarray(P, dtype=float)
+        Sf = np.array(S, dtype=float, order="F")
+        code = self._fn(
+            rec.ctypes.data, len(rec), p.ctypes.data, Pf.ctypes.data, Sf.ctypes.data,
+            self._jh.ctypes.data,
+        )  # fmt: skip
+        return None if code else (Sf, self._jh.copy())
+
+
 class CompiledPhase:
     """``Stepper.integrate`` (without recording) through the compiled C driver.
 
@@ -243,18 +327,19 @@ class CompiledPhase:
         d, i, v = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
         # Arrays go as raw addresses of buffers allocated once: ctypes' pointer casts cost
         # more than the C call itself.
-        self._fn.argtypes = [v, v, d, d, v, v, i, v, v, d, d, d, d, i, v, v, v, v, v, v]
+        self._fn.argtypes = [v, v, d, d, v, v, i, v, v, d, d, d, d, i, v, v, v, v, v, v, v, i, v]
         self._fn.restype = i
         self.nx, self.ng = nx, ng
         self._specs: dict[tuple[tuple[int, int], ...], _CSpec] = {}
         self._x, self._x_out = np.empty(nx), np.empty(nx)
         self._p: np.ndarray | None = None
         self._t = np.empty(1)
-        self._ints = np.zeros(3, dtype=np.intc)  # event, accepted, rejected
+        self._ints = np.zeros(4, dtype=np.intc)  # event, accepted, rejected, recorded
+        self._rec = np.empty((REC_STEPS, nx + 2))  # (t_i, h_i, x_i) of the accepted steps
         self._ties = np.zeros(max(ng, 1), dtype=np.intc)
         ad = lambda a: a.ctypes.data  # noqa: E731
         self._addr = (ad(self._x), ad(self._x_out), ad(self._t), ad(self._ties))
-        self._int_addr = tuple(ad(self._ints) + k * self._ints.itemsize for k in range(3))
+        self._int_addr = tuple(ad(self._ints) + k * self._ints.itemsize for k in range(4))
 
     def _spec(self, events: Sequence[tuple[int, int]]) -> _CSpec:
         """The engine's event spec (:func:`~slipoc.sim.engine.event_spec`), as C arrays."""
@@ -284,20 +369,29 @@ class CompiledPhase:
         rtol: float = 1e-10,
         atol: float = 1e-12,
         max_steps: int = 100_000,
-    ) -> PhaseOutcome:
+        keep_steps: bool = False,
+    ) -> PhaseOutcome | None:
+        """The phase; with ``keep_steps`` also its accepted steps ``(t_i, x_i, h_i)`` in
+        ``outcome.steps`` (the Python loop's record), or None when they exceed
+        :data:`REC_STEPS` (the caller then records in Python)."""
         _, (a_comps, a_dirs, a_rise, a_fall), n_comp = self._spec(events)
         self._x[:] = x0
         if self._p is None or self._p.size != len(p):
             self._p = np.empty(len(p))
         self._p[:] = p
         ax, ax_out, at, aties = self._addr
-        aev, aacc, arej = self._int_addr
+        aev, aacc, arej, arec = self._int_addr
         code = self._fn(
             ax, self._p.ctypes.data, float(t0), float(t_max), a_comps, a_dirs, n_comp,
             a_rise, a_fall, float(h0), float(h_max), float(rtol), float(atol), int(max_steps),
-            at, ax_out, aev, aacc, arej, aties,
+            at, ax_out, aev, aacc, arej, aties, self._rec.ctypes.data if keep_steps else None,
+            REC_STEPS, arec,
         )  # fmt: skip
-        ev, acc, rej = (int(v) for v in self._ints)
+        ev, acc, rej, n_rec = (int(v) for v in self._ints)
+        if keep_steps and n_rec > REC_STEPS:
+            return None
+        rows = self._rec[:n_rec].copy() if keep_steps else None
+        record = [(r[0], r[2:], r[1]) for r in rows] if rows is not None else []
         event = ev if code == 0 and ev >= 0 else None
         ties = (
             tuple(int(k) for k in np.nonzero(self._ties[:n_comp])[0]) if event is not None else ()
@@ -311,42 +405,95 @@ class CompiledPhase:
             failed=code != 0,
             failure=FAILURES[code].format(max_steps=max_steps) if code else "",
             ties=ties,
+            steps=record,
+            record=rows,
         )
 
 
 _loaded: dict[str, CompiledPhase] = {}
+_loaded_tangents: dict[str, CompiledTangent] = {}
+
+
+_FLAGS = (*DEFAULT_FLAGS, "-std=c99")
+
+
+def _key(fn: ca.Function) -> str:
+    """The content key of ``fn``'s library with a hand-written part: the layout is hashed
+    in (the file name holds the first 24 digits)."""
+    return hashlib.sha256((cache_key(fn, _FLAGS) + _LAYOUT).encode()).hexdigest()
+
+
+def _library(fn: ca.Function, kind: str, source: str, key: str) -> ctypes.CDLL | None:
+    """``fn``'s generated C with the hand-written ``source`` as one cached library; None
+    without a compiler or when compiling fails."""
+    flags = _FLAGS
+    target = cache_dir() / f"{fn.name()}_{kind}_{key[:24]}.so"
+    if not target.exists():
+        cc = compiler()
+        if cc is None:
+            return None
+        try:
+            build_library(fn, target, cc, flags, extra_source=source)
+        except (OSError, subprocess.CalledProcessError):
+            return None
+    return ctypes.CDLL(str(target))
+
+
+def _compiled(
+    fn: ca.Function,
+    kind: str,
+    source: str,
+    make: Callable[[ctypes.CDLL], _T],
+    loaded: dict[str, _T],
+) -> _T | None:
+    """``make(library)`` of ``fn`` with ``source``, cached in ``loaded`` by content key;
+    None when compiling is disabled or fails."""
+    if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
+        return None
+    key = _key(fn)
+    if key not in loaded:
+        lib = _library(fn, kind, source, key)
+        if lib is None:
+            return None
+        loaded[key] = make(lib)
+    return loaded[key]
+
+
+def compiled_tangent(fn: ca.Function, nx: int, nz: int) -> CompiledTangent | None:
+    """The tangent pass compiled with the variational step ``fn``
+    (:func:`slipoc.sim.variational.tangent_function`), cached; None without a compiler."""
+    source = TANGENT_C % {
+        "FN": fn.name(),
+        "N_ARG": max(fn.sz_arg(), 5),
+        "N_RES": max(fn.sz_res(), 2),
+        "NS": nx * nz,
+        "NX": nx,
+    }
+    make = lambda lib: CompiledTangent(lib, nx, nz)  # noqa: E731
+    return _compiled(fn, "tangent", source, make, _loaded_tangents)
 
 
 def compiled_phase(step_function: ca.Function, nx: int, ng: int) -> CompiledPhase | None:
     """The C driver compiled with ``step_function`` (a Stepper's), cached; None without a
     compiler or when compiling fails (the Python loop is then used)."""
-    if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
-        return None
-    flags = (*DEFAULT_FLAGS, "-std=c99")
-    key = cache_key(step_function, flags) + _LAYOUT
-    if key in _loaded:
-        return _loaded[key]
-    name = step_function.name()
-    target = cache_dir() / f"{name}_driver_{key[:24]}.so"
-    if not target.exists():
-        cc = compiler()
-        if cc is None:
-            return None
-        driver = DRIVER_C % {
-            "M": _M,
-            "N_ARG": max(step_function.sz_arg(), 6),
-            "N_RES": max(step_function.sz_res(), 6),
-            "STEP": name,
-            "NX": nx,
-            "NG": ng,
-        }
-        try:
-            build_library(step_function, target, cc, flags, extra_source=driver)
-        except (OSError, subprocess.CalledProcessError):
-            return None
-    out = CompiledPhase(ctypes.CDLL(str(target)), nx, ng)
-    _loaded[key] = out
-    return out
+    source = DRIVER_C % {
+        "M": _M,
+        "N_ARG": max(step_function.sz_arg(), 6),
+        "N_RES": max(step_function.sz_res(), 6),
+        "STEP": step_function.name(),
+        "NX": nx,
+        "NG": ng,
+    }
+    make = lambda lib: CompiledPhase(lib, nx, ng)  # noqa: E731
+    return _compiled(step_function, "driver", source, make, _loaded)
 
 
-__all__ = ["CompiledPhase", "compiled_phase", "DRIVER_C", "FAILURES"]
+__all__ = [
+    "CompiledPhase",
+    "CompiledTangent",
+    "compiled_phase",
+    "compiled_tangent",
+    "DRIVER_C",
+    "TANGENT_C",
+    "FAILURES",
+]
