@@ -19,8 +19,8 @@ Jacobians ``A = dF/dx`` and ``P = dF/dq``:
   (``finite_differences=False``; :func:`exact_jacobian`: forward sensitivities of
   the integrated stance phases plus the implicit-function derivatives of the
   touchdown, bottom, liftoff and apex times, :mod:`slipoc.sim.running_jacobian`;
-  docs/analysis.md), or by central differences of the exact stride (for now the
-  default of :class:`ReturnMap`, see its ``finite_differences``), run at a tight
+  docs/analysis.md), or by central differences of the exact stride
+  (``finite_differences=True``), run at a tight
   tolerance (rtol 1e-13: at the default 1e-10 the differences carry ~1e-6 noise).
   The two agree to ~1e-8 relative away from the domain's edges
   (tests/test_exact_jacobian.py); the sensitivities cost about one stride, the
@@ -123,14 +123,12 @@ class ReturnMap:
     decompression_stiffness : float, optional
         Default ``k_d`` [N/m]; ``None`` ties it to ``k``.
     finite_differences : bool, optional
-        Differentiate by central differences of the strides. False: the exact
-        sensitivities on ``"exact"``, automatic differentiation on a map. The
-        default (None) is False on a map and, for now, True on ``"exact"``: the
-        recorded results of the family and region studies
-        (tests/data/results_baseline) hold multipliers from the differences, which
-        are off by up to 2% where the apex nears the touchdown height (the
-        differences' step meets the ``sqrt`` of the falling time); see
-        docs/analysis.md, "Exact return-map Jacobians".
+        Differentiate by central differences of the strides (on ``"exact"``, at
+        rtol 1e-13). The default, False, takes the exact sensitivities on
+        ``"exact"`` and automatic differentiation on a map. The differences are
+        off by up to 2% where the apex nears the touchdown height (their step meets
+        the ``sqrt`` of the falling time); see docs/analysis.md, "Exact return-map
+        Jacobians".
     """
 
     def __init__(
@@ -140,15 +138,13 @@ class ReturnMap:
         *,
         touchdown_angle: float,
         decompression_stiffness: float | None = None,
-        finite_differences: bool | None = None,
+        finite_differences: bool = False,
     ) -> None:
         if not isinstance(leg, SLIP):
             raise InvalidParameterError("leg", leg, "a slipoc.SLIP")
         self.method = check_choice("method", method, SLIP.METHODS)
         self.leg = leg
-        self.finite_differences = (
-            method == "exact" if finite_differences is None else bool(finite_differences)
-        )
+        self.finite_differences = bool(finite_differences)
         if method == "exact" and leg.tolerances.rtol > FD_RTOL:
             self.leg = SLIP(
                 leg.m,

@@ -84,10 +84,8 @@ class LinearizedDeadbeat:
         self.leg = SLIP(m, k, l0, 0.0, g)
         self.x_star = np.asarray(target, float)
         # The gait and its Jacobians as SLIP.periodic_gait(*target, "exact") finds them (its
-        # defaults: the neutral angle, k_d = k, the angle solved for), but with the central
-        # differences of the exact stride: the recorded results (chen2020_fig6_run) hold these
-        # gains. The exact Jacobian (periodic_gait's default) moves them by ~1e-7 relative;
-        # docs/analysis.md, "Switching the studies to the sensitivities".
+        # defaults: the neutral angle, k_d = k, the angle solved for, the exact sensitivities
+        # of the stride: docs/analysis.md, "Exact return-map Jacobians").
         ya = check_bounded("apex_height", target[0], 0.0, low_open=True)
         va = check_bounded("apex_speed", target[1], 0.0)
         gait = periodic_inputs(
@@ -98,7 +96,6 @@ class LinearizedDeadbeat:
             self.leg.neutral_angle(ya, va),
             k,
             ("touchdown_angle",),
-            finite_differences=True,
         )
         if not gait.ok:
             raise SolveError(f"no periodic gait through the target apex: {gait.reason}")
