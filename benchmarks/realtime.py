@@ -2,6 +2,7 @@
 
     python benchmarks/realtime.py            # table on stdout, JSON in benchmarks/results/
     python benchmarks/realtime.py --quick    # fewer decisions
+    python benchmarks/realtime.py --quick --only ocp    # one row (or several)
 
 Machines differ 3-5x in absolute speed, so what counts is the ratio measured in one
 run; absolute times are context. Rows (more follow as controllers become Functions):
@@ -26,6 +27,11 @@ run; absolute times are context. Rows (more follow as controllers become Functio
   golden-section steps) against FlightPlanner.plan (the scan and scipy's bounded Brent
   around clarabel QPs) on apex flight states; max touchdown-angle difference [rad] and
   status agreement.
+* the N = 10 stride running OCP on the damped map (problems/running_ocp_speed_change.toml):
+  the SQP + qrqp graph of slipoc.ocp.ocp_function compiled to C, warm from its last
+  solution shifted by one stride, against RunningOCP.solve (IPOPT through Python, warm from
+  its last solution) on the same receding sequence of measured apexes and targets; both the
+  whole RunningOCP.solve and its IPOPT call alone are timed; max scaled input difference.
 """
 
 from __future__ import annotations
@@ -266,15 +272,91 @@ def flight_row(n: int) -> dict:
     )
 
 
+def ocp_row(n: int) -> dict:
+    """The N = 10 stride OCP on the damped map (problems/running_ocp_speed_change.toml's
+    problem): slipoc.ocp.ocp_function's SQP + qrqp graph compiled to C, warm from its
+    last solution shifted by one stride, against RunningOCP.solve (IPOPT through Python,
+    warm from its last solution), on the same receding sequence of apexes and targets."""
+    from slipoc.closed_loop.receding import _shift_map
+    from slipoc.export.decisions import speed_change_ocp
+
+    R = speed_change_ocp()
+    N = R.N
+    c_path = FastCall(compile_function(R.function))
+    sx, sg = _shift_map(R.variables), _shift_map(R.constraints)
+    rng = np.random.default_rng(13)
+
+    def targets(k: int) -> np.ndarray:  # a slowly varying target, shifted one stride per decision
+        i = np.arange(k + 1, k + N + 1)
+        return np.column_stack(
+            [1.6 + 0.03 * np.sin(2 * np.pi * i / 25), 3.5 + 0.5 * np.sin(2 * np.pi * i / 40)]
+        )
+
+    apex, warm = np.array([1.6, 3.0]), R.warm_start()
+    t_c, u_c, codes, apexes = [], [], [], []
+    for k in range(n):
+        tg = targets(k)
+        apexes.append(apex.copy())
+        t0 = time.perf_counter()
+        out = c_path(apex, tg.ravel(), np.zeros(N), *warm)
+        t_c.append(time.perf_counter() - t0)
+        codes.append(int(out[2].ravel()[0]))
+        u_c.append(out[0].ravel().copy())
+        x, lx, lg = (out[j].ravel().copy() for j in (5, 6, 7))
+        warm = (x[sx], lx[sx], lg[sg])
+        apex = out[1].ravel()[:2] + rng.uniform(-1, 1, 2) * [0.005, 0.02]  # measured next apex
+    ocp = R.ocp
+    ocp.solve(apexes[0], targets(0))  # the warm path's first solution (not timed)
+    t_py, t_ipopt, same, diff = [], [], 0, 0.0
+    scale = np.tile([1.0, R.ubx[1]], N)
+    for k, a in enumerate(apexes):
+        t0 = time.perf_counter()
+        sol = ocp.solve(a, targets(k))
+        t_py.append(time.perf_counter() - t0)
+        t_ipopt.append(sol.timings["solve_s"])
+        u = np.array([[v["touchdown_angle"], v["decompression_stiffness"]] for v in sol.inputs])
+        c_ok = codes[k] in (STATUS_CODES["ok"], STATUS_CODES["saturated"])
+        same += c_ok == (sol.status == "ok")
+        if c_ok and sol.status == "ok":
+            diff = max(diff, float(np.max(np.abs(u.ravel() - u_c[k]) / scale)))
+    return _row(
+        "OCP, N = 10, damped map, warm",
+        n,
+        t_py,
+        t_c,
+        diff,
+        same / n,
+        ">= 4x faster than IPOPT through Python",
+        {
+            "ipopt_call": _percentiles(t_ipopt),
+            "ratio_median_ipopt_call": float(np.median(t_ipopt) / np.median(t_c)),
+            "ratio_p99_ipopt_call": float(np.percentile(t_ipopt, 99) / np.percentile(t_c, 99)),
+            "ok_fraction_c": codes.count(STATUS_CODES["ok"]) / n,
+        },
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="200 decisions instead of 2000")
     ap.add_argument("--out", default=str(HERE / "results" / "realtime.json"))
+    ap.add_argument(
+        "--only",
+        nargs="+",
+        choices=("deadbeat", "policy", "regulator", "stance_qp", "flight", "ocp"),
+        help="run only these rows",
+    )
     args = ap.parse_args()
     n = 200 if args.quick else 2000
-    rows = [deadbeat_row(m, n) for m in ("damped", "geyer")]
-    rows += [policy_row(n // 10), regulator_row(n // 2), stance_qp_row(n // 2)]
-    rows += [flight_row(n // 20)]
+    makers = {
+        "deadbeat": lambda: [deadbeat_row(m, n) for m in ("damped", "geyer")],
+        "policy": lambda: [policy_row(n // 10)],
+        "regulator": lambda: [regulator_row(n // 2)],
+        "stance_qp": lambda: [stance_qp_row(n // 2)],
+        "flight": lambda: [flight_row(n // 20)],
+        "ocp": lambda: [ocp_row(n // 4)],
+    }
+    rows = [r for key in (args.only or list(makers)) for r in makers[key]()]
     print(
         f"{'decision':<26}{'Python median':>15}{'C median':>11}{'ratio':>8}"
         f"{'Python p99':>12}{'C p99':>9}{'ratio':>8}{'max du':>10}"
@@ -291,6 +373,14 @@ def main() -> None:
     tmp = out.with_suffix(".json.partial")
     tmp.write_text(json.dumps(doc, indent=2))
     tmp.replace(out)  # atomic: a reader never sees half a file
+    for r in rows:
+        if "ipopt_call" in r:
+            ic = r["ipopt_call"]
+            print(
+                f"  {r['decision']}: the IPOPT call alone {ic['median_us']:.0f} us median, "
+                f"{ic['p99_us']:.0f} us p99: C {r['ratio_median_ipopt_call']:.1f}x "
+                f"({r['ratio_p99_ipopt_call']:.1f}x p99) faster"
+            )
     print(f"\nwrote {out}")
 
 

@@ -20,7 +20,8 @@ angle costs :data:`INADMISSIBLE` and skips its QP (a short-circuit ``if_else``).
 Chen 2020's flight state ``(y, ydot, z, zdot, theta_s)`` [m, m/s, m, m/s, rad],
 ``params`` ``(m, k, l0, g)``, ``target`` the take-off flat state of the stance QP;
 ``status`` a code of :data:`slipoc.control.deadbeat_function.STATUS_CODES`: ``ok``,
-``infeasible`` (no admissible angle, or the QP fails at every one) or ``bad_input``
+``infeasible`` (no admissible angle, or the QP fails at every one; then ``w``, ``T_F``
+and ``value`` are 0 and ``theta_f`` the scan's last best angle) or ``bad_input``
 (a non-finite input, a non-positive parameter: screened before anything runs, every
 other output 0).
 """
@@ -146,6 +147,8 @@ def flight_function(
     J, w, T = value(xf, best_t, p, tg)
     found = ca.logic_and(reach, best_v < INADMISSIBLE)
     status = ca.if_else(found, STATUS_CODES["ok"], STATUS_CODES["infeasible"])
+    # no admissible angle: w, T_F and the value are 0, not the inadmissible cost or NaN
+    w, T, best_v = (ca.if_else(found, v, 0.0) for v in (w, T, best_v))
     solve = ca.Function(
         "flight_search",
         [xf, p, tg],

@@ -770,6 +770,12 @@ def _register_builtin() -> None:
 
 _register_builtin()
 
+# The decisions that solve an optimisation (flight search, running OCP): their own module,
+# which needs register() above (so it is imported here, at the end).
+from . import decisions as _decisions  # noqa: E402
+
+_decisions.register_builtin()
+
 __all__ = [
     "Entry",
     "register",

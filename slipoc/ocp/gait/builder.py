@@ -535,8 +535,11 @@ class GaitOCP:
         outputs: Sequence[ca.SX],
         *,
         solver: str | None = None,
+        solver_options: dict[str, Any] | None = None,
     ) -> ca.Function:
-        """A parametric solver Function (see :func:`.solution.parametric_function`)."""
+        """A parametric solver Function (see :func:`.solution.parametric_function`);
+        ``solver_options`` as :meth:`solve`'s."""
         from .solution import parametric_function
 
-        return parametric_function(self, name, inputs, outputs, solver or self.options.solver)
+        solver = solver or self.options.solver
+        return parametric_function(self, name, inputs, outputs, solver, solver_options)

@@ -116,4 +116,6 @@ def nlpsol_options(
     if o.hessian == "exact":  # qrqp needs a convex QP; reflecting negative eigenvalues
         opts["convexify_strategy"] = "eigen-reflect"  # converged where "regularize" stalled
     opts.update(extra or {})
+    if opts.get("convexify_strategy") == "none":  # an exact Hessian qrqp takes as it is
+        del opts["convexify_strategy"]
     return opts

@@ -351,7 +351,12 @@ class GaitSolution:
 
 
 def parametric_function(
-    ocp: GaitOCP, name: str, inputs: Sequence[ca.SX], outputs: Sequence[ca.SX], solver: str
+    ocp: GaitOCP,
+    name: str,
+    inputs: Sequence[ca.SX],
+    outputs: Sequence[ca.SX],
+    solver: str,
+    extra: dict[str, Any] | None = None,
 ) -> ca.Function:
     """A casadi Function ``(inputs..., x0, lam_x0, lam_g0) -> (outputs..., x, lam_x, lam_g, viol)``.
 
@@ -362,7 +367,7 @@ def parametric_function(
     the solve without the solver's statistics. Built once: no rebuild per call.
     """
     nlp = ocp.nlp
-    s, _ = nlpsol(ocp, solver, False, None)
+    s, _ = nlpsol(ocp, solver, False, extra)
     p_num = nlp.stacked(nlp.parameters, "value")
     ins = list(inputs)
     p_mx = ca.MX(ca.DM(p_num))
