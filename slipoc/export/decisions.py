@@ -1,10 +1,11 @@
 """Catalog entries of the decisions that solve an optimisation: the flight touchdown-angle
 search (Chen 2020 (18)-(19)) and the N-stride running OCP on the damped apex map.
 
-Kept apart from :mod:`slipoc.export.catalog` (which imports this module once its
-:func:`~slipoc.export.catalog.register` exists) so the catalog module stays a
-reasonable size; the entries are registered in the same catalog, with the same
-status codes (:data:`slipoc.control.deadbeat_function.STATUS_CODES`).
+Kept apart from :mod:`slipoc.export.catalog` (which calls :func:`register_builtin`
+at its end; this module imports the catalog only inside functions, so either may be
+imported first) so the catalog module stays a reasonable size; the entries are
+registered in the same catalog, with the same status codes
+(:data:`slipoc.control.deadbeat_function.STATUS_CODES`).
 
 The OCP entry is the problem of ``problems/running_ocp_speed_change.toml``:
 Ankarali 2010's model with m = 1 kg, k = 1500 N/m, l0 = 1 m, zeta0 = 0.1, N = 10
@@ -24,7 +25,6 @@ import casadi as ca
 import numpy as np
 
 from ..codegen.units import Arg
-from .catalog import _DEADBEAT_UNITS, _QP_UNITS, Entry, _scalar, register
 
 if TYPE_CHECKING:
     from ..ocp.ocp_function import RunningOCPFunction
@@ -95,20 +95,26 @@ def _flight_sample(rng: np.random.Generator, n: int) -> list[np.ndarray]:
     return [xf, np.tile(p[:, None], n), np.tile(target[:, None], n)]
 
 
-_FLIGHT_UNITS = {
-    "target": _QP_UNITS["target"],
-    "theta_f": _scalar("theta_f touchdown angle from the horizontal (Chen 2020's theta_s)", "rad"),
-    "T_F": _scalar("T_F flight time to touchdown", "s"),
-    "value": _scalar("value J(theta_f) of (18): swing effort plus the stance QP's cost", "-"),
-    "status": _status_arg(
-        {
-            "ok": "an admissible angle with a solved stance QP was found",
-            "infeasible": "no admissible angle, or the stance QP fails at every one",
-            "bad_input": "a non-finite input or a non-positive parameter: every other output 0",
-        }
-    ),
-    "evaluations": _scalar("evaluations stance-QP graphs in the search (fixed)", "1"),
-}
+def _flight_units() -> dict[str, Arg]:
+    from .catalog import _QP_UNITS, _scalar
+
+    return {
+        "target": _QP_UNITS["target"],
+        "theta_f": _scalar(
+            "theta_f touchdown angle from the horizontal (Chen 2020's theta_s)", "rad"
+        ),
+        "T_F": _scalar("T_F flight time to touchdown", "s"),
+        "value": _scalar("value J(theta_f) of (18): swing effort plus the stance QP's cost", "-"),
+        "status": _status_arg(
+            {
+                "ok": "an admissible angle with a solved stance QP was found",
+                "infeasible": "no admissible angle, or the stance QP fails at every one (w, "
+                "T_F and value are 0)",
+                "bad_input": "a non-finite input or a non-positive parameter: every other output 0",
+            }
+        ),
+        "evaluations": _scalar("evaluations stance-QP graphs in the search (fixed)", "1"),
+    }
 
 
 # -- the running OCP ---------------------------------------------------------------------
@@ -171,6 +177,7 @@ def ocp_layout(N: int) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
 
 def _ocp_units(N: int) -> dict[str, Arg]:
     from ..ocp.ocp_function import MULTIPLIER_TOL, OCP_MEANINGS
+    from .catalog import _DEADBEAT_UNITS, _scalar
 
     xs, gs = ocp_layout(N)
 
@@ -210,6 +217,8 @@ def _ocp_units(N: int) -> dict[str, Arg]:
 
 def register_builtin() -> None:
     """Register the two entries (called once by :mod:`slipoc.export.catalog`)."""
+    from .catalog import Entry, register
+
     register(
         Entry(
             "actuated_flight_plan",
@@ -218,7 +227,7 @@ def register_builtin() -> None:
             "12 golden-section steps, each a stance-QP graph; inputs screened, status code",
             _flight,
             _flight_sample,
-            _FLIGHT_UNITS,
+            _flight_units(),
             decision=True,
         )
     )
