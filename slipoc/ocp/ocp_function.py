@@ -89,14 +89,16 @@ class RunningOCPFunction:
     codes : dict of str to int
         The status codes (:data:`slipoc.control.deadbeat_function.STATUS_CODES`).
     max_iter : int
-        SQP iterations per solve (the bound of the generated loop).
+        SQP iterations per solve (the bound of the generated loop); also the iteration
+        limit of :attr:`ocp`'s IPOPT solves.
     kkt_tol : float
         Largest KKT residual of an ``ok`` solve.
     apex, target : nominal initial apex (y [m], v [m/s]) and N targets (y*, v*)
         The data of the nominal IPOPT solve that sets the parameters' values and gives
         :attr:`nominal`, the default warm start.
 
-    The Function (:attr:`function`), dense and column-major:
+    The cost has no angle-rate term on stride 0 (RunningOCP without ``previous_angle``),
+    the weights and bounds are ``options``'. The Function (:attr:`function`), dense:
 
     * inputs ``apex`` (y [m], v [m/s]), ``target`` (2N: entries 2i, 2i + 1 the target
       apex of stride i, y* [m], v* [m/s]), ``terrain`` (N ground heights under the
@@ -143,7 +145,7 @@ class RunningOCPFunction:
         self.nx, self.ng = int(nlp.x.numel()), int(nlp.g.numel())
         self.variables, self.constraints = nlp.variables, nlp.constraints
         self.feasibility_tol = gait.options.feasibility_tol
-        # (2, N) column-major: stride i's (theta_i, k_d,i) and its apex (y, v) side by side
+        # 2N vectors: stride i's (theta_i, k_d,i) and the apex after it (y, v) at 2i, 2i + 1
         u = ca.vertcat(
             *(ca.vertcat(s.touchdown_angle, s.decompression_stiffness) for s in gait.inputs)
         )
