@@ -187,3 +187,40 @@ def test_the_generated_c_is_the_function_and_screens_bad_inputs():
             assert np.max(np.abs(g - r) / np.maximum(1.0, np.abs(r))) <= 1e-8
     for bad in _bad_cases():
         _assert_refused(c(*bad))
+
+
+def test_the_status_codes_follow_the_kkt_conditions():
+    """Three strides (a small OCP of its own): an out-of-reach target saturates the box, a
+    budget that ends away from the KKT point is not_converged, an unreachable hard terminal
+    (or a step budget too short to restore the dynamics) is infeasible."""
+    from slipoc.ocp import RunningOCPOptions
+    from slipoc.ocp.ocp_function import RunningOCPFunction
+
+    R = speed_change_ocp()
+    n = 3
+    ramp = np.array([[1.6, 3.1]] * n)
+    soft = RunningOCPFunction(R.leg, RunningOCPOptions(N=n), STATUS_CODES, target=ramp)
+    x0, lx, lg = soft.warm_start()
+    out = _flat(soft.function([1.6, 3.0], np.ravel([[1.6, 6.0]] * n), np.zeros(n), x0, lx, lg))
+    assert out[2] == STATUS_CODES["saturated"]  # 6 m/s in 3 strides: an input at its bound
+    u = out[0].reshape(n, 2)
+    assert np.any(
+        np.isclose(u, [soft.lbx[0], soft.lbx[1]], atol=1e-9)
+        | np.isclose(u, [soft.ubx[0], soft.ubx[1]], atol=1e-9)
+    )
+    short = RunningOCPFunction(R.leg, RunningOCPOptions(N=n), STATUS_CODES, max_iter=1, target=ramp)
+    x0, lx, lg = short.warm_start()
+    out = _flat(short.function([1.6, 3.0], ramp.ravel(), np.zeros(n), x0, lx, 1.01 * lg))
+    assert out[2] == STATUS_CODES["not_converged"] and out[3] > short.kkt_tol and out[4] < 1e-9
+    out = _flat(short.function([1.6, 3.0], np.ravel([[1.7, 3.6]] * n), np.zeros(n), x0, lx, lg))
+    assert out[2] == STATUS_CODES["infeasible"] and out[4] > short.feasibility_tol
+    hard = RunningOCPFunction(
+        R.leg, RunningOCPOptions(N=n, terminal="hard"), STATUS_CODES, target=ramp
+    )
+    x0, lx, lg = hard.warm_start()
+    out = _flat(hard.function([1.6, 3.0], np.ravel([[1.6, 10.0]] * n), np.zeros(n), x0, lx, lg))
+    assert out[2] == STATUS_CODES["infeasible"] and out[4] > 1.0  # 10 m/s is out of reach
+
+
+def _flat(out):
+    return [np.array(o).ravel() if o.numel() > 1 else float(o) for o in out]

@@ -29,7 +29,6 @@ above this one), their meanings here are :data:`OCP_MEANINGS`.
 
 from __future__ import annotations
 
-import dataclasses
 from typing import TYPE_CHECKING
 
 import casadi as ca
@@ -50,17 +49,19 @@ OCP_MEANINGS = {
     "saturated": "as ok, with an input of the plan at a bound of its box",
     "not_converged": "the SQP iteration budget ran out: the point is feasible but its KKT "
     "residual is above kkt_tol",
-    "infeasible": "a constraint is violated by more than feasibility_tol, or the solver "
-    "returned a non-finite point (then the outputs are 0 and x, lam_x, lam_g the warm start)",
+    "infeasible": "a constraint is violated by more than feasibility_tol at the returned "
+    "point (the constraints cannot be met, or the budget ran out before they were), or the "
+    "solver returned a non-finite point (then the outputs are 0 and x, lam_x, lam_g the warm "
+    "start)",
     "bad_input": "an input is NaN, infinite or out of range: every output but status is 0 "
     "and the solver does not run",
 }
 
-#: Options of the generated solver over GaitOCP's SQP defaults (settings.nlpsol_options):
-#: no convexification. qrqp takes the exact Hessian as it is (positive semidefinite on
-#: the analytic maps' OCPs near their optima); casadi 3.8's eigen-reflect returns no
-#: status on this problem, and "regularize" shifts the Hessian so far that 30
-#: iterations do not converge.
+#: Options of the generated solver over GaitOCP's SQP defaults (settings.nlpsol_options),
+#: with the iteration budget added by :class:`RunningOCPFunction`: no convexification.
+#: qrqp takes the exact Hessian as it is (positive semidefinite on the analytic maps'
+#: OCPs near their optima); casadi 3.8's eigen-reflect returns no status on this
+#: problem, and "regularize" shifts the Hessian so far that 30 iterations do not converge.
 SQP_OPTIONS = {"convexify_strategy": "none"}
 
 #: Warm-start multipliers of inequalities and bounds below this magnitude are set to 0
@@ -89,8 +90,8 @@ class RunningOCPFunction:
     codes : dict of str to int
         The status codes (:data:`slipoc.control.deadbeat_function.STATUS_CODES`).
     max_iter : int
-        SQP iterations per solve (the bound of the generated loop); also the iteration
-        limit of :attr:`ocp`'s IPOPT solves.
+        SQP iterations per solve (the bound of the generated loop; ``options.max_iter``
+        is the IPOPT limit of :attr:`ocp`'s solves).
     kkt_tol : float
         Largest KKT residual of an ``ok`` solve.
     apex, target : nominal initial apex (y [m], v [m/s]) and N targets (y*, v*)
@@ -135,7 +136,7 @@ class RunningOCPFunction:
         self.kkt_tol = kkt_tol
         # One preset for both paths: the IPOPT solves of self.ocp and the generated SQP
         # solve the same NLP (same variables, constraints, parameter values and bounds).
-        self.ocp = RunningOCP(leg, options=dataclasses.replace(options, max_iter=max_iter))
+        self.ocp = RunningOCP(leg, options=options)
         tg = np.array([apex] * N, dtype=float) if target is None else np.asarray(target, float)
         self.nominal: OCPSolution = self.ocp.solve(apex, tg)
         preset = self.ocp._gait  # (set by the solve: the GaitOCP this owner solves)
@@ -151,16 +152,17 @@ class RunningOCPFunction:
         )
         plan = ca.vertcat(*(ca.vertcat(a.y, a.dx) for a in gait.apex[1:]))
         h = gait.terrain.symbols["h"]
+        sqp = {**SQP_OPTIONS, "max_iter": max_iter}
         solver = gait.to_function(
             "running_ocp_sqp",
             [gait.start, preset.target, h],
             [u, plan, nlp.p],
             solver="sqp",
-            solver_options=SQP_OPTIONS,
+            solver_options=sqp,
         )
         from .gait.solution import nlpsol  # the same (cached) solver: its nlp_grad
 
-        grad = nlpsol(gait, "sqp", False, SQP_OPTIONS)[0].get_function("nlp_grad")
+        grad = nlpsol(gait, "sqp", False, sqp)[0].get_function("nlp_grad")
         lbx, ubx = nlp.stacked(nlp.variables, "lower"), nlp.stacked(nlp.variables, "upper")
         lbg, ubg = nlp.stacked(nlp.constraints, "lower"), nlp.stacked(nlp.constraints, "upper")
         self.lbx, self.ubx = lbx, ubx
