@@ -94,3 +94,47 @@ def test_the_c_loop_built_with_cmake_is_the_python_loop(tmp_path, python_rows):
         [str(build / "deadbeat_loop"), "200"], capture_output=True, text=True, check=True
     )
     _check(p.stdout, python_rows[:200])
+
+
+# -- the receding-horizon loop: the damped map under the generated OCP -------------------
+
+
+def test_the_ocp_loops_shift_is_the_receding_horizons():
+    from slipoc.closed_loop.receding import _shift_map
+    from slipoc.export import ocp_loop_example as O
+    from slipoc.export.decisions import speed_change_ocp
+
+    R = speed_change_ocp()
+    for blocks, per in ((R.variables, O.X_PER_STRIDE), (R.constraints, O.G_PER_STRIDE)):
+        v = np.arange(sum(b.size for b in blocks), dtype=float)
+        assert np.array_equal(O.shift(v, per), v[_shift_map(blocks)])
+
+
+def test_each_ocp_loop_decision_is_ipopts_plan():
+    """The loop on the interpreted Functions: every solve ok, and its applied input is the
+    first input of IPOPT's plan (RunningOCP.solve, cold) for the same apex and targets."""
+    from slipoc.export import ocp_loop_example as O
+    from slipoc.export.decisions import speed_change_ocp
+
+    rows = O.python_ocp_loop(30, compiled=False)
+    assert np.all(rows[:, 5] == STATUS_CODES["ok"])
+    ocp = speed_change_ocp().ocp
+    for k in (0, 7, 19, 29):  # 19, 29: the horizon spans a target change
+        sol = ocp.solve(rows[k, 1:3], O.targets(k).reshape(-1, 2), warm_start=False)
+        assert sol.status == "ok"
+        assert rows[k, 3] == pytest.approx(sol.inputs[0]["touchdown_angle"], abs=1e-7)
+        assert rows[k, 4] == pytest.approx(sol.inputs[0]["decompression_stiffness"], rel=1e-8)
+
+
+@pytest.mark.slow
+@needs_cc
+def test_the_c_ocp_loop_built_with_make_is_the_python_loop(tmp_path):
+    """100 receding solves in C (the OCP's C takes 1-3 min to compile) against Python
+    running the same generated Functions."""
+    from slipoc.export import ocp_loop_example as O
+
+    out = tmp_path / "gen"
+    O.write_ocp_loop_example(out)
+    library.build(out, "ocp_loop")
+    p = subprocess.run([str(out / "ocp_loop"), "100"], capture_output=True, text=True, check=True)
+    _check(p.stdout, O.python_ocp_loop(100))
