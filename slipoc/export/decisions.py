@@ -176,7 +176,8 @@ def ocp_layout(N: int) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
 
 
 def _ocp_units(N: int) -> dict[str, Arg]:
-    from ..ocp.ocp_function import MULTIPLIER_TOL, OCP_MEANINGS
+    from ..ocp.gait import GaitOCPOptions
+    from ..ocp.ocp_function import KKT_TOL, MULTIPLIER_TOL, OCP_MEANINGS
     from .catalog import _DEADBEAT_UNITS, _scalar
 
     xs, gs = ocp_layout(N)
@@ -206,7 +207,14 @@ def _ocp_units(N: int) -> dict[str, Arg]:
             per("u", (("touchdown_angle", "rad"), ("decompression_stiffness", "N/m"))),
         ),
         "plan": Arg("planned apex after each stride", per("plan", apex_fields)),
-        "status": _status_arg(OCP_MEANINGS),
+        "status": _status_arg(
+            {  # the catalog Function's tolerances
+                k: v.replace("kkt_tol", f"{KKT_TOL:g}").replace(
+                    "feasibility_tol", f"{GaitOCPOptions().feasibility_tol:g}"
+                )
+                for k, v in OCP_MEANINGS.items()
+            }
+        ),
         "residual": _scalar("residual KKT residual (stationarity, complementarity)", "-"),
         "violation": _scalar("violation largest bound or constraint violation", "m, m/s"),
         "x": Arg("solution: the NLP's variables (the next warm start)", tuple(xs)),

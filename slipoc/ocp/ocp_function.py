@@ -53,8 +53,9 @@ OCP_MEANINGS = {
     "point (the constraints cannot be met, or the budget ran out before they were), or the "
     "solver returned a non-finite point (then the outputs are 0 and x, lam_x, lam_g the warm "
     "start)",
-    "bad_input": "an input is NaN, infinite or out of range: every output but status is 0 "
-    "and the solver does not run",
+    "bad_input": "an input is NaN or infinite, or out of range (an apex or target height "
+    "outside (h[0], 100 l0], a speed outside [0, 100] m/s, a ground height beyond 10 l0): "
+    "every output but status is 0 and the solver does not run",
 }
 
 #: Options of the generated solver over GaitOCP's SQP defaults (settings.nlpsol_options),
@@ -69,6 +70,9 @@ SQP_OPTIONS = {"convexify_strategy": "none"}
 #: point solution (IPOPT's) has tiny nonzero multipliers on every inactive constraint,
 #: so qrqp would start with all of them active and drop them one per iteration.
 MULTIPLIER_TOL = 1e-8
+
+#: Default largest KKT residual of an ``ok`` solve.
+KKT_TOL = 1e-6
 
 _BIG = 1.0e300  # "finite" means |value| <= _BIG: NaN fails every comparison
 
@@ -120,7 +124,7 @@ class RunningOCPFunction:
         codes: dict[str, int],
         *,
         max_iter: int = 30,
-        kkt_tol: float = 1e-6,
+        kkt_tol: float = KKT_TOL,
         apex: tuple[float, float] = (1.6, 3.0),
         target: np.ndarray | None = None,
         name: str | None = None,
