@@ -98,8 +98,19 @@ def test_samples_are_inside_seed000_domain_and_finite():
     assert np.mean(np.isfinite(nxt)) > 0.9  # near-neutral angles: most strides complete
 
 
+#: Entries whose C takes minutes to compile on a fresh cache (the generated N = 10 OCP: an
+#: SQP with its QP solver, 1.5-2.5 min): checked in the slow pass that .ci/run also runs.
+SLOW_TO_COMPILE = {"slip_ocp_damped_10"}
+
+
 @needs_cc
-@pytest.mark.parametrize("name", catalog.names())
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(n, marks=pytest.mark.slow) if n in SLOW_TO_COMPILE else n
+        for n in catalog.names()
+    ],
+)
 def test_compiled_matches_interpreted(name):
     f = catalog.get(name)
     full = os.environ.get("SLIPOC_FULL_CODEGEN_TESTS") == "1"
