@@ -462,15 +462,29 @@ class _Tagged(_Kind):
     ``choices`` maps each ``type`` value to a :class:`Schema` class. In a problem
     file, ``many`` is an array of tables (``[[study.constraint]]``); each element's
     errors name its index (``study.constraint[2].lower``), and the loader adds its
-    line. A table may also be given as an instance of one of the classes.
+    line. A table may also be given as an instance of one of the classes. ``choices``
+    may be a function that returns the mapping, asked when a value is checked (a registry
+    filled on import, such as the study types); ``what`` names the tag in messages.
     """
 
     def __init__(
-        self, choices: Mapping[str, type[_Schema]], *, many: bool = False, key: str = "type"
+        self,
+        choices: Mapping[str, type[_Schema]] | Callable[[], Mapping[str, type[_Schema]]],
+        *,
+        many: bool = False,
+        key: str = "type",
+        what: str = "",
     ) -> None:
-        self.choices, self.many, self.key = dict(choices), many, key
-        one = "a table with " + key + " = " + " or ".join(json.dumps(c) for c in choices)
-        self.expected = f"an array of tables, each {one[2:]}" if many else one
+        self._choices, self.many, self.key, self.what = choices, many, key, what or key
+
+    @property
+    def choices(self) -> dict[str, type[_Schema]]:
+        return dict(self._choices() if callable(self._choices) else self._choices)
+
+    @property
+    def expected(self) -> str:  # type: ignore[override]  # a class attribute of _Kind
+        one = "a table with " + self.key + " = " + " or ".join(map(json.dumps, self.choices))
+        return f"an array of tables, each {one[2:]}" if self.many else one
 
     def matches(self, v: Any) -> bool:
         if self.many:
@@ -488,15 +502,15 @@ class _Tagged(_Kind):
                 + " or ".join(json.dumps(c) for c in self.choices),
                 (self.key,),
             )
-        tag = v[self.key]
-        if not isinstance(tag, str) or tag not in self.choices:  # [] or {} is no key either
+        tag, choices = v[self.key], self.choices
+        if not isinstance(tag, str) or tag not in choices:  # [] or {} is no key either
             raise _Bad(
-                f"unknown {self.key} {json.dumps(tag)}; one of "
-                + ", ".join(json.dumps(c) for c in self.choices),
+                f"unknown {self.what} {json.dumps(tag)}; one of "
+                + ", ".join(json.dumps(c) for c in choices),
                 (self.key,),
             )
         rest = {k: x for k, x in v.items() if k != self.key}
-        return _Table(self.choices[tag]).check(rest)
+        return _Table(choices[tag]).check(rest)
 
     def check(self, v: Any) -> Any:
         if not self.matches(v):

@@ -60,9 +60,9 @@ from .options import (
     Refusals,
     Schema,
     Table,
+    Tagged,
     Text,
     _dotted,
-    _got,
     _Kind,
     documented,
     param,
@@ -268,35 +268,24 @@ def _stated_in(table: str) -> dict[str, studies.StudyType]:
     return {n: st for n, st in studies.load_all().items() if st.table == table}
 
 
-class _StudyKind(_Kind):
-    """The ``[study]`` table: ``type`` picks the options dataclass for the other keys."""
+class _StudyKind(Tagged):
+    """The ``[study]`` table: its ``type`` picks a registered study type, whose options class
+    checks the other keys; the value is a :class:`StudySpec` (the type and the options)."""
 
-    expected = "a table with type = <a registered study> and its options"
+    def __init__(self) -> None:
+        super().__init__(
+            lambda: {n: st.options for n, st in _stated_in("study").items()}, what="study type"
+        )
 
     def matches(self, v: Any) -> bool:
         return isinstance(v, (dict, StudySpec))
 
     def check(self, v: Any) -> StudySpec:
+        # A StudySpec is already checked; a dict (what matches leaves) names its type.
         if isinstance(v, StudySpec):
             return v
-        if not isinstance(v, dict):
-            raise OptionError(f"wrong type: expected {self.expected}, {_got(v)}")
-        known = _stated_in("study")
-        names = ", ".join(json.dumps(n) for n in sorted(known))
-        if "type" not in v:
-            raise OptionError(
-                f"required key is missing (the study type, one of {names})", ("type",)
-            )
-        name = v["type"]
-        if not isinstance(name, str):
-            raise OptionError(f"wrong type: expected a string, {_got(name)}", ("type",))
-        if name not in known:
-            raise OptionError(f"unknown study type {json.dumps(name)}; known: {names}", ("type",))
-        rest = {key: x for key, x in v.items() if key != "type"}
-        return StudySpec(name, Table(known[name].options).check(rest))
-
-    def describe(self) -> str:
-        return "table (type = a registered study, then its options)"
+        options = super().check(v)  # first: it names a missing or unknown type
+        return StudySpec(v["type"], options)
 
 
 @documented

@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidParameterError
-from ..options import Axis, AxisOf, Count, Schema, param
+from ..options import Axis, AxisOf, Number, Schema, param
 
 #: Modules that define study types (imported by :func:`load_all`).
 STUDY_MODULES = (
@@ -154,7 +154,10 @@ class StudyType:
 class Sweeping(Schema):
     """What every study that runs its grid through :func:`run_sweep` declares."""
 
-    workers: int | None = param("Worker processes (default: all cores).", Count(1024), None)
+    # Not a Count: 0 is a setting (all cores, as none is), the flat studies' default.
+    workers: int | None = param(
+        "Worker processes (0 or none: all cores).", Number(0, 1024, integer=True), None
+    )
 
 
 def axis(kind: Any, low: float, high: float, n: int, doc: str, unit: str = "") -> Any:
@@ -185,7 +188,7 @@ def run_sweep(
     """Run a study's grid: every case through ``row`` (:func:`slipoc.sim.sweep.sweep`).
 
     ``constants`` are broadcast over the ``cases`` as columns of their own (so the table
-    records each run's settings); all cores unless ``workers``; checkpoints in
+    records each run's settings); all cores unless ``workers`` (0 or None: all); checkpoints in
     ``ctx.out_dir / name``, so that an interrupted study resumes. Returns the columns
     and the rows as plain Python dicts (one per case, in case order).
     """
@@ -200,7 +203,7 @@ def run_sweep(
         row,
         cases,
         out=out,
-        workers=workers,
+        workers=workers or None,
         chunk_size=chunk_size,
         progress=ctx.progress,
         unit=unit,

@@ -40,7 +40,7 @@ from ..ocp.flat_qp import FlatQPOptions
 from ..options import Count, Flag, Number, Schema, documented, field_of, param
 from ..results import EventState
 from ..sim.sweep import grid
-from . import StudyContext, StudyOutput, run_sweep, study
+from . import StudyContext, StudyOutput, Sweeping, run_sweep, study
 
 _POS = Number(0.0, low_open=True)
 
@@ -61,13 +61,6 @@ class _FlatStudy(Schema):
     )
 
 
-@dataclass(frozen=True, kw_only=True)
-class _FlatGrid(_FlatStudy):
-    """A flat study that sweeps a grid of runs."""
-
-    workers: int = param("Worker processes (0: all cores).", Number(0, 256, integer=True), 0)
-
-
 @documented
 @dataclass(frozen=True, kw_only=True)
 class FlatRunOptions(_FlatStudy):
@@ -84,8 +77,10 @@ class FlatRunOptions(_FlatStudy):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class FlatRoAOptions(_FlatGrid):
+class FlatRoAOptions(_FlatStudy, Sweeping):
     """``[study] type = "flat_roa"``: regions of attraction and transients (Figs. 4-5)."""
+
+    workers: int | None = field_of(Sweeping, "workers", 0)
 
     height_min: float = param("Lowest initial apex height.", _POS, 1.01, unit="m")
     height_max: float = param(
@@ -110,8 +105,10 @@ class FlatRoAOptions(_FlatGrid):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class FlatNoiseOptions(_FlatGrid):
+class FlatNoiseOptions(_FlatStudy, Sweeping):
     """``[study] type = "flat_noise"``: measurement noise, TD/TO vs re-planning (Fig. 7)."""
+
+    workers: int | None = field_of(Sweeping, "workers", 0)
 
     noise_min: float = param("Smallest noise bound on both speeds.", _POS, 0.1, unit="m/s")
     noise_max: float = param("Largest noise bound.", _POS, 0.8, unit="m/s", above="noise_min")
@@ -227,7 +224,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     base = _base_case(model, o, target)
     base.update(n=n, tol_h=o.tol_height, tol_v=o.tol_speed)
     cols, rows = run_sweep(
-        ctx, roa_row, cases, base, name="sweep_roa", chunk_size=16, workers=o.workers or None
+        ctx, roa_row, cases, base, name="sweep_roa", chunk_size=16, workers=o.workers
     )
     qp = o.shared(FlatQPOptions)
     demo_ctl = flat_controller(model.params, target, o.swing_clearance, qp, w_max=model.w_max)
@@ -264,7 +261,7 @@ def run_flat_noise(ctx: StudyContext) -> StudyOutput:
     base = _base_case(model, o, target)
     base.update(n=n, settle=min(o.settle, n - 1), rate=o.rate, exact_event=float(o.exact_event))
     cols, rows = run_sweep(
-        ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2, workers=o.workers or None
+        ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2, workers=o.workers
     )
     start = {"t": 0.0, "x": 0.0, "y": target[0], "dx": target[1], "dy": 0.0}
     return _output(

@@ -157,7 +157,7 @@ def _sweep_options(ctx: StudyContext, name: str) -> dict[str, Any]:
     o = ctx.options
     return {
         "out": None if ctx.out_dir is None else ctx.out_dir / name,
-        "workers": o.workers,
+        "workers": o.workers or None,  # 0: all cores (Sweeping)
         "scheduler": o.scheduler,
         "chunk_size": o.chunk_size,
         "progress": ctx.progress,
