@@ -91,12 +91,7 @@ class ExamplePoint(Schema):
     )
 
 
-def _energies(doc: str) -> Any:
-    # Strictly increasing: a level given twice would run twice and be drawn twice.
-    return param(doc, Array(_POS, increasing=True), _LEVELS, unit="J")
-
-
-def _vlo_reach(opts: TouchdownPolicyStudy | EnergyRegulationStudy, model: Any) -> Refusals:
+def _vlo_reach(opts: _WalkingGrid, model: Any) -> Refusals:
     """The checks that need the model: the VLO heights lie in (0.05 l0, l0], every energy
     level reaches at least one of them, and the example point lies on its level.
 
@@ -143,27 +138,47 @@ def _vlo_reach(opts: TouchdownPolicyStudy | EnergyRegulationStudy, model: Any) -
         )
 
 
-@documented
 @dataclass(frozen=True, kw_only=True)
-class TouchdownPolicyStudy(TouchdownPolicyOptions, Sweeping):
-    """``[study] type = "walking_touchdown_policy"``: Shahbazi 2017 Fig. 9 (lossless
-    walker). The policy's own settings (``touchdown_angle_bounds``, ``map``, ``weights``,
-    ...) are :class:`~slipoc.control.walking.TouchdownPolicyOptions`' fields."""
+class _WalkingGrid(Sweeping):
+    """What both walking studies scan: initial VLOs on energy levels, and an example run."""
 
-    energies: tuple = _energies(
-        "Energy levels E_v of the initial VLOs, increasing; each "
-        "must reach at least one VLO height of the grid."
+    energies: tuple = param(
+        # Strictly increasing: a level given twice would run twice and be drawn twice.
+        "Energy levels E_v of the initial VLOs (E_v0, the regulated energy, for Fig. 10), "
+        "increasing; each must reach at least one VLO height of the grid.",
+        Array(_POS, increasing=True),
+        _LEVELS,
+        unit="J",
     )
     vlo_height: Axis = axis(
         _POS,
         0.90,
         1.0,
         21,
-        "Initial VLO heights scanned on every "
-        "level, in (0.05 l0, l0] (points below the level's reach are "
-        "skipped).",
+        "Initial VLO heights scanned on every level, in (0.05 l0, l0] (points below the "
+        "level's reach are skipped).",
         "m",
     )
+    n_steps: int = param(
+        "Steps in a row that count as stable (Shahbazi 2017: 50).", Count(10000), 50
+    )
+    example: ExamplePoint = param(
+        "The example run (Fig. 9b or 10, results.json vlo).",
+        Table(ExamplePoint),
+        ExamplePoint(energy=806.0, vlo_height=0.92),
+    )
+
+    def check_model(self, model: Any) -> Refusals:
+        yield from _vlo_reach(self, model)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class TouchdownPolicyStudy(TouchdownPolicyOptions, _WalkingGrid):
+    """``[study] type = "walking_touchdown_policy"``: Shahbazi 2017 Fig. 9 (lossless
+    walker). The policy's own settings (``touchdown_angle_bounds``, ``map``, ``weights``,
+    ...) are :class:`~slipoc.control.walking.TouchdownPolicyOptions`' fields."""
+
     constant_angles: Axis = axis(
         ANGLE,
         math.radians(0.1),
@@ -173,14 +188,6 @@ class TouchdownPolicyStudy(TouchdownPolicyOptions, Sweeping):
         "the vertical (default: alpha = 89.9 ... 65.0 deg by 0.1 deg, "
         "Shahbazi 2017 footnote 8).",
         "rad",
-    )
-    n_steps: int = param(
-        "Steps in a row that count as stable (Shahbazi 2017: 50).", Count(10000), 50
-    )
-    example: ExamplePoint = param(
-        "The example run (Fig. 9b, results.json vlo).",
-        Table(ExamplePoint),
-        ExamplePoint(energy=806.0, vlo_height=0.92),
     )
 
     def check_model(self, model: Any) -> Refusals:
@@ -192,28 +199,19 @@ class TouchdownPolicyStudy(TouchdownPolicyOptions, Sweeping):
                     "without damping; walking_energy_regulation adds it"
                 ),
             )
-        yield from _vlo_reach(self, model)
+        yield from super().check_model(model)
 
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class EnergyRegulationStudy(Sweeping):
+class EnergyRegulationStudy(_WalkingGrid):
     """``[study] type = "walking_energy_regulation"``: Shahbazi 2017 Fig. 10 (damped walker)."""
 
-    energies: tuple = _energies(
-        "Energy levels E_v0 of the initial VLOs (the regulated "
-        "energy), increasing; each must reach at least one VLO "
-        "height of the grid."
-    )
-    vlo_height: Axis = axis(
-        _POS, 0.90, 1.0, 21, "Initial VLO heights scanned on every level, in (0.05 l0, l0].", "m"
-    )
     damping_ratios: tuple = param(
         "Damping ratios xi0 = b / (2 sqrt(m k)) (replace model.b), increasing.",
         Array(_RATIO, increasing=True),
         (0.05, 0.1, 0.2, 0.4),
     )
-    n_steps: int = param("Steps in a row that count as stable.", Count(10000), 50)
     map: str = field_of(TouchdownPolicyOptions, "map", "um_regulated")
     iterations: int = field_of(EnergyRegulatorOptions, "iterations")
     stiffness_max: float = param(
@@ -225,20 +223,15 @@ class EnergyRegulationStudy(Sweeping):
     stiffness_reset: bool = param(
         "Start every step at the nominal k (else the updated stiffness carries over).", Flag(), True
     )
-    example: ExamplePoint = param(
-        "The example run (results.json vlo).",
-        Table(ExamplePoint),
-        ExamplePoint(energy=806.0, vlo_height=0.96),
+    example: ExamplePoint = field_of(
+        _WalkingGrid, "example", ExamplePoint(energy=806.0, vlo_height=0.96)
     )
     example_damping: float = param("Damping ratio of the example run.", _RATIO, 0.1)
-
-    def check_model(self, model: Any) -> Refusals:
-        yield from _vlo_reach(self, model)
 
 
 # -- the runs --------------------------------------------------------------------------------------
 def _cases(
-    o: TouchdownPolicyStudy | EnergyRegulationStudy, model: Any, small: bool, **extra: Any
+    o: _WalkingGrid, model: Any, small: bool, **extra: Any
 ) -> tuple[dict[str, Any], dict[str, Any], tuple[float, ...]]:
     """The grid of initial conditions (and the ``extra`` axes), its constants (the model),
     and the energy levels it holds (``small``: two of them, on three heights)."""
