@@ -11,28 +11,22 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .errors import InvalidParameterError
+from .models.params import SpringLegSpec
 from .results import EventState, Run, StepResult, StrideResult  # Run: also importable from here
 from .sim.engine import Tolerances
 from .validation import (
     as_finite_real,
     check_bounded,
     check_count,
-    check_nonnegative,
-    check_parameter,
+    check_declared,
     check_real,
 )
 
-#: The checks of the parameters of :class:`SpringLeg`: m, k, l0 and g in the numerical
-#: domain [1e-9, 1e9] (docs/conventions.md); b only non-negative, since the damping
-#: ratio it gives is what the simulators bound (``MAX_EXACT_DAMPING_RATIO``, the maps'
-#: underdamped leg), with messages that say so.
-_PARAMETER_CHECKS = {
-    "m": check_parameter,
-    "k": check_parameter,
-    "l0": check_parameter,
-    "b": check_nonnegative,
-    "g": check_parameter,
-}
+#: The parameters of :class:`SpringLeg`, checked against their declaration
+#: (:class:`~slipoc.models.params.SpringLegSpec`: m, k, l0 and g in the numerical domain
+#: [1e-9, 1e9], docs/conventions.md; b only non-negative, since the damping ratio it gives is
+#: what the simulators bound, ``MAX_EXACT_DAMPING_RATIO`` and the maps' underdamped leg).
+_PARAMETERS = ("m", "k", "l0", "b", "g")
 
 
 class SpringLeg:
@@ -45,7 +39,7 @@ class SpringLeg:
     ``atol`` in [1e-16, 1e-2] the exact integrator's tolerances.
     """
 
-    # Set (checked) by __init__'s loop over _PARAMETER_CHECKS.
+    # Set (checked) by __init__'s loop over _PARAMETERS.
     m: float
     k: float
     l0: float
@@ -64,8 +58,8 @@ class SpringLeg:
         rtol: float = 1e-10,
         atol: float = 1e-12,
     ) -> None:
-        for name, value in (("m", m), ("k", k), ("l0", l0), ("b", b), ("g", g)):
-            setattr(self, name, _PARAMETER_CHECKS[name](name, value))
+        for name, value in zip(_PARAMETERS, (m, k, l0, b, g), strict=True):
+            setattr(self, name, check_declared(SpringLegSpec, name, value))
         # The argument as given: replace() rebuilds the default (0.05 l0) for a new l0.
         self._collapse_length_arg = collapse_length
         self.collapse_length = (
@@ -112,9 +106,9 @@ class SpringLeg:
         an explicit one is checked against it.
         """
         for name, value in changes.items():
-            if name not in _PARAMETER_CHECKS:
+            if name not in _PARAMETERS:
                 raise InvalidParameterError(name, value, "one of m, k, l0, b, g")
-        args = {name: getattr(self, name) for name in _PARAMETER_CHECKS}
+        args = {name: getattr(self, name) for name in _PARAMETERS}
         args.update(changes)
         new = copy.copy(self)
         SpringLeg.__init__(

@@ -50,6 +50,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 from . import studies
 from ._toml import _KeyLines, _line_for, _write_table  # tests reach slipoc.problem._KeyLines
 from .errors import ProblemFileError
+from .models.params import SpringLegSpec
 from .options import (
     AnyOf,
     Flag,
@@ -65,11 +66,11 @@ from .options import (
     _dotted,
     _Kind,
     documented,
+    field_of,
     param,
     reference,
 )
 from .studies.simulation import NeutralOffset, RunningSimulation, WalkingSimulation
-from .validation import MAX_MAGNITUDE, MIN_PARAMETER
 
 if TYPE_CHECKING:
     from .actuated_slip import ActuatedSLIP
@@ -97,16 +98,13 @@ __all__ = [
 
 MODEL_TYPES = ("slip", "bslip", "actuated")
 _POSITIVE = Number(0.0, low_open=True)
-#: A model parameter: positive and inside the models' numerical domain (docs/conventions.md),
-#: so the file is refused at its line, not later by the model's constructor.
-_PARAMETER = Number(MIN_PARAMETER, MAX_MAGNITUDE)
-_NONNEGATIVE = Number(0.0)
 
 
 @documented
 @dataclass(frozen=True, kw_only=True)
 class ModelSpec(Schema):
-    """``[model]``: which model and its parameters (checked before anything runs)."""
+    """``[model]``: which model and its parameters (checked before anything runs); the
+    spring-leg parameters are :class:`~slipoc.models.params.SpringLegSpec`'s fields."""
 
     type: str = param(
         'The model: "slip" is the damped monopedal SLIP for running '
@@ -115,23 +113,12 @@ class ModelSpec(Schema):
         "w_max, takeoff).",
         Text(MODEL_TYPES),
     )
-    m: float = param("Body mass.", _PARAMETER, unit="kg")
-    k: float = param("Leg stiffness (of each leg for bslip).", _PARAMETER, unit="N/m")
-    l0: float = param("Leg rest length.", _PARAMETER, unit="m")
-    b: float | None = param(
-        "Leg damping coefficient. Give b or zeta0, not both; neither means a lossless leg. "
-        "The leg must be underdamped: b < 2 sqrt(m k).",
-        _NONNEGATIVE,
-        None,
-        unit="N s/m",
-    )
-    zeta0: float | None = param(
-        "Leg damping ratio b / (2 sqrt(m k)) (Ankarali 2010's zeta0, Shahbazi 2017's xi0); the "
-        "alternative to b. Below 1 (underdamped), the regime the seeds' maps are derived in.",
-        Number(0.0, 1.0, high_open=True),
-        None,
-    )
-    g: float = param("Gravitational acceleration.", _PARAMETER, 9.81, unit="m/s^2")
+    m: float = field_of(SpringLegSpec, "m")
+    k: float = field_of(SpringLegSpec, "k")
+    l0: float = field_of(SpringLegSpec, "l0")
+    b: float | None = field_of(SpringLegSpec, "b")
+    zeta0: float | None = field_of(SpringLegSpec, "zeta0")
+    g: float = field_of(SpringLegSpec, "g")
     w_max: float | None = param(
         "Actuated model only: bound on the swing-leg angular speed (default 2 pi).",
         _POSITIVE,

@@ -121,6 +121,17 @@ def check_bounded(
     return check_real(name, value, low, high, low_open=low_open, high_open=high_open)
 
 
+def check_declared(schema: Any, name: str, value: object) -> float:
+    """:func:`check_real` on the range that the field ``name`` of the options class
+    ``schema`` declares (its :class:`~slipoc.options.Number` kind): a Python argument checked
+    against the one declaration a problem file is checked against, with this module's
+    messages (and its numpy scalars)."""
+    kind = schema.__dataclass_fields__[name].metadata["kind"]
+    return check_real(
+        name, value, kind.low, kind.high, low_open=kind.low_open, high_open=kind.high_open
+    )
+
+
 def check_parameter(name: str, value: object) -> float:
     """A positive model parameter in ``[MIN_PARAMETER, MAX_MAGNITUDE]`` (SI units)."""
     return check_real(name, value, MIN_PARAMETER, MAX_MAGNITUDE)

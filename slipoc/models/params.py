@@ -4,7 +4,9 @@ The running SLIP (Ankarali 2010) and the bipedal SLIP (Shahbazi 2017) have the s
 constants: a point mass on massless damped spring legs. :class:`SpringLegParams` holds
 them with one ``vector()`` in the order of ``NAMES``; each model names it after itself
 (:class:`slipoc.models.running.RunningParams`, :class:`slipoc.models.walking.WalkingParams`)
-next to its equations.
+next to its equations. :class:`SpringLegSpec` declares them once (documentation, unit,
+range, default): the facades check their arguments against its ranges and a problem
+file's ``[model]`` table (:class:`slipoc.problem.ModelSpec`) composes its fields.
 """
 
 from __future__ import annotations
@@ -14,6 +16,40 @@ from typing import ClassVar
 
 import casadi as ca
 import numpy as np
+
+from ..options import Number, Schema, documented, field_of, param
+from ..validation import MAX_MAGNITUDE, MIN_PARAMETER
+
+#: A model parameter: positive and inside the models' numerical domain (docs/conventions.md).
+PARAMETER = Number(MIN_PARAMETER, MAX_MAGNITUDE)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class SpringLegSpec(Schema):
+    """The parameters of a spring-leg model as declared options (one declaration each).
+
+    ``b`` and ``zeta0`` default to None (a lossless leg); :class:`slipoc.SLIP` and
+    :class:`slipoc.BSLIP` take ``b`` only, with 0 for none.
+    """
+
+    m: float = param("Body mass.", PARAMETER, unit="kg")
+    k: float = param("Leg stiffness (of each leg for bslip).", PARAMETER, unit="N/m")
+    l0: float = param("Leg rest length.", PARAMETER, unit="m")
+    b: float | None = param(
+        "Leg damping coefficient. Give b or zeta0, not both; neither means a lossless leg. "
+        "The leg must be underdamped: b < 2 sqrt(m k).",
+        Number(0.0),
+        None,
+        unit="N s/m",
+    )
+    zeta0: float | None = param(
+        "Leg damping ratio b / (2 sqrt(m k)) (Ankarali 2010's zeta0, Shahbazi 2017's xi0); the "
+        "alternative to b. Below 1 (underdamped), the regime the seeds' maps are derived in.",
+        Number(0.0, 1.0, high_open=True),
+        None,
+    )
+    g: float = param("Gravitational acceleration.", PARAMETER, 9.81, unit="m/s^2")
 
 
 @dataclass(frozen=True)
@@ -31,7 +67,7 @@ class SpringLegParams:
     k: float
     l0: float
     b: float = 0.0
-    g: float = 9.81
+    g: float = field_of(SpringLegSpec, "g")
     collapse_length: float | None = None
 
     #: The order of :meth:`vector` and of a Function's ``params`` argument.
