@@ -37,7 +37,6 @@ True
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import shutil
@@ -50,6 +49,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 from . import studies
 from ._toml import _KeyLines, _line_for, _write_table  # tests reach slipoc.problem._KeyLines
 from .errors import ProblemFileError
+from .models.actuated import TAKEOFF_CONDITIONS
 from .models.params import SpringLegSpec
 from .options import (
     AnyOf,
@@ -66,7 +66,6 @@ from .options import (
     _dotted,
     _Kind,
     documented,
-    field_of,
     param,
     reference,
 )
@@ -97,15 +96,10 @@ __all__ = [
 
 
 MODEL_TYPES = ("slip", "bslip", "actuated")
-_POSITIVE = Number(0.0, low_open=True)
 
 
-@documented
 @dataclass(frozen=True, kw_only=True)
-class ModelSpec(Schema):
-    """``[model]``: which model and its parameters (checked before anything runs); the
-    spring-leg parameters are :class:`~slipoc.models.params.SpringLegSpec`'s fields."""
-
+class _ModelType(Schema):
     type: str = param(
         'The model: "slip" is the damped monopedal SLIP for running '
         '(Ankarali 2010), "bslip" the bipedal SLIP for walking (Shahbazi 2017), "actuated" '
@@ -113,22 +107,24 @@ class ModelSpec(Schema):
         "w_max, takeoff).",
         Text(MODEL_TYPES),
     )
-    m: float = field_of(SpringLegSpec, "m")
-    k: float = field_of(SpringLegSpec, "k")
-    l0: float = field_of(SpringLegSpec, "l0")
-    b: float | None = field_of(SpringLegSpec, "b")
-    zeta0: float | None = field_of(SpringLegSpec, "zeta0")
-    g: float = field_of(SpringLegSpec, "g")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class ModelSpec(SpringLegSpec, _ModelType):
+    """``[model]``: which model and its parameters (checked before anything runs); the
+    spring-leg parameters are :class:`~slipoc.models.params.SpringLegSpec`'s fields."""
+
     w_max: float | None = param(
         "Actuated model only: bound on the swing-leg angular speed (default 2 pi).",
-        _POSITIVE,
+        Number(0.0, low_open=True),
         None,
         unit="rad/s",
     )
     takeoff: str | None = param(
         'Actuated model only: the take-off condition, "vertical_force" (default, Chen 2020 '
         'S_TO), "axial_force" or "planned".',
-        Text(("vertical_force", "axial_force", "planned")),
+        Text(TAKEOFF_CONDITIONS),
         None,
     )
 
@@ -141,36 +137,8 @@ class ModelSpec(Schema):
                     else 'only model.type = "actuated" has it'
                 )
                 yield (key,), f"not a key of model.type = {json.dumps(self.type)}: {which}"
-        if self.b is not None and self.zeta0 is not None:
-            yield ("zeta0",), "give model.b or model.zeta0, not both"
-        if self.type != "actuated" and not 0.0 < self.m * self.k < math.inf:
-            # The damping ratio b / (2 sqrt(m k)) and the leg's natural frequency need it.
-            yield (
-                ("k",),
-                f"out of range: the product m k = {self.m * self.k!r} must be a positive "
-                "finite number (m and k this small or large leave the damping ratio "
-                "b / (2 sqrt(m k)) undefined)",
-            )
-            return
-        if self.b is not None and self.damping_ratio >= 1.0:
-            yield (
-                ("b",),
-                (
-                    f"out of range: the leg must be underdamped, b < 2 sqrt(m k) = "
-                    f"{2 * math.sqrt(self.m * self.k):.6g}; got {self.b!r}"
-                ),
-            )
-
-    @property
-    def damping(self) -> float:
-        """The damping coefficient b [N s/m] (from b, zeta0 or 0)."""
-        if self.b is not None:
-            return self.b
-        return 2.0 * math.sqrt(self.m * self.k) * (self.zeta0 or 0.0)
-
-    @property
-    def damping_ratio(self) -> float:
-        return self.damping / (2.0 * math.sqrt(self.m * self.k))
+        if self.type != "actuated":
+            yield from super()._cross()
 
     @property
     def collapse_length(self) -> float:

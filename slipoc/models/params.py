@@ -11,13 +11,14 @@ file's ``[model]`` table (:class:`slipoc.problem.ModelSpec`) composes its fields
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 
-from ..options import Number, Schema, documented, field_of, param
+from ..options import Number, Refusals, Schema, documented, field_of, param
 from ..validation import MAX_MAGNITUDE, MIN_PARAMETER
 
 #: A model parameter: positive and inside the models' numerical domain (docs/conventions.md).
@@ -50,6 +51,28 @@ class SpringLegSpec(Schema):
         None,
     )
     g: float = param("Gravitational acceleration.", PARAMETER, 9.81, unit="m/s^2")
+
+    def _cross(self) -> Refusals:
+        if self.b is not None and self.zeta0 is not None:
+            yield ("zeta0",), "give b or zeta0, not both"
+        elif self.b is not None and self.damping_ratio >= 1.0:
+            yield (
+                ("b",),
+                f"out of range: the leg must be underdamped, b < 2 sqrt(m k) = "
+                f"{2 * math.sqrt(self.m * self.k):.6g}; got {self.b!r}",
+            )
+
+    @property
+    def damping(self) -> float:
+        """The damping coefficient b [N s/m] (from b, zeta0 or 0)."""
+        if self.b is not None:
+            return self.b
+        return 2.0 * math.sqrt(self.m * self.k) * (self.zeta0 or 0.0)
+
+    @property
+    def damping_ratio(self) -> float:
+        """b / (2 sqrt(m k)): Ankarali 2010's zeta0, Shahbazi 2017's xi0."""
+        return self.damping / (2.0 * math.sqrt(self.m * self.k))
 
 
 @dataclass(frozen=True)
