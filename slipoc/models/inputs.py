@@ -1,4 +1,5 @@
-"""The per-stride inputs of the running SLIP and the box they are chosen in.
+"""The per-stride inputs of the running SLIP and the box they are chosen in; the initial
+event states (apex, VLO) that simulations, controllers and OCPs start from.
 
 Declared once (:mod:`slipoc.options`) and shared by everything that chooses
 inputs at an apex: the deadbeat controller (:mod:`slipoc.control.deadbeat`), the
@@ -15,7 +16,18 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from ..options import Array, KeyParts, Number, Range, Scaled, Schema, Table, documented, param
+from ..options import (
+    Array,
+    KeyParts,
+    Number,
+    Range,
+    Refusals,
+    Scaled,
+    Schema,
+    Table,
+    documented,
+    param,
+)
 
 _HALF_PI = math.pi / 2
 POSITIVE = Number(0.0, low_open=True)
@@ -86,3 +98,38 @@ class Terrain(Schema):
         None,
         unit="m",
     )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ApexStart(Schema):
+    """The initial apex of a running simulation, controller run or OCP (world frame)."""
+
+    apex_height: float = param("Initial apex height above the ground y = 0.", POSITIVE, unit="m")
+    apex_speed: float = param("Forward speed at the initial apex.", Number(0.0), unit="m/s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class VLOStart(Schema):
+    """The initial VLO (vertical leg orientation) of a walking simulation or OCP."""
+
+    vlo_height: float = param(
+        "Height of the mass at the initial VLO (the stance leg vertical), in (0.05 l0, l0].",
+        POSITIVE,
+        unit="m",
+    )
+    vlo_speed: float = param("Forward speed at the initial VLO.", POSITIVE, unit="m/s")
+
+    def check_model(self, model: Any) -> Refusals:
+        return leg_lengths(model, "vlo_height", self.vlo_height)
+
+
+def leg_lengths(model: Any, name: str, value: Any) -> Refusals:
+    """``(key parts, message)`` of each value of the length option ``name`` (a number, an
+    array or None) outside (collapse length, l0] of ``model`` (0.05 l0 by default)."""
+    lo, l0 = model.collapse_length, model.l0
+    for i, x in enumerate(value if isinstance(value, tuple) else (value,)):
+        if x is not None and not lo < x <= l0:
+            yield (
+                (name,) + ((i,) if isinstance(value, tuple) else ()),
+                f"out of range: must be in ({lo:g}, {l0:g}] (0.05 model.l0, model.l0]; got {x!r}",
+            )

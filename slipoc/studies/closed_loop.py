@@ -36,6 +36,7 @@ from ..closed_loop import (
 )
 from ..control.deadbeat import DeadbeatOptions
 from ..figures.closed_loop import closed_loop_figure
+from ..models.inputs import ApexStart
 from ..ocp.gait.spec import GaitStudy
 from ..options import (
     Count,
@@ -112,13 +113,11 @@ class Disturbances(Schema):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class RecedingHorizonStudy(RecedingHorizonOptions):
+class RecedingHorizonStudy(RecedingHorizonOptions, ApexStart):
     """``[study] type = "receding_horizon"``: an N-stride map OCP re-solved at every apex on the
     exact model, against deadbeat control on the same map and the same disturbed runs. The
     controller's settings are :class:`~slipoc.closed_loop.RecedingHorizonOptions`' fields."""
 
-    apex_height: float = param("Initial apex height above y = 0.", _POS, unit="m")
-    apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
     n_strides: int = param("Strides per run.", Count(10000))
     target: ApexTarget = param("The target apex (constant or one per stride).", Table(ApexTarget))
     runs: int = param("Runs (noise seeds seed, seed + 1, ...).", Count(1000), 1)

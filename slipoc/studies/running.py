@@ -35,7 +35,7 @@ from ..control.tracking_error import (
     tracking_summary,
 )
 from ..figures.running import damping_figure
-from ..models.inputs import InputBounds, Terrain
+from ..models.inputs import ApexStart, InputBounds, Terrain, VLOStart
 from ..ocp.multiple_shooting import RunningOCPOptions
 from ..ocp.walking import WalkingOCP, WalkingOCPOptions
 from ..options import (
@@ -113,7 +113,7 @@ def _common_checks(opts: DeadbeatStudy | OCPStudy, n: int, model: Any) -> Refusa
 # -- deadbeat --------------------------------------------------------------------------------
 @documented
 @dataclass(frozen=True, kw_only=True)
-class DeadbeatStudy(DeadbeatOptions):
+class DeadbeatStudy(DeadbeatOptions, ApexStart):
     """``[study] type = "deadbeat"``: deadbeat apex control on the exact model (Ankarali 2010
     s.5.2). The controller's own settings (``bounds``, ``tol``, ``max_iter``, ``fd_step``)
     are :class:`~slipoc.control.DeadbeatOptions`'s fields."""
@@ -124,8 +124,6 @@ class DeadbeatStudy(DeadbeatOptions):
         Text(MAPS),
         "damped",
     )
-    apex_height: float = param("Initial apex height above y = 0.", _POS, unit="m")
-    apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
     n_strides: int = param("Strides to run.", Count(10000))
     target: ApexTarget = param("The target apex (constant or one per stride).", Table(ApexTarget))
     terrain: tuple | None = field_of(Terrain, "terrain")
@@ -175,12 +173,10 @@ def _run_deadbeat(ctx: StudyContext) -> StudyOutput:
 # -- the OCP ---------------------------------------------------------------------------------
 @documented
 @dataclass(frozen=True, kw_only=True)
-class OCPStudy(RunningOCPOptions):
+class OCPStudy(RunningOCPOptions, ApexStart):
     """``[study] type = "running_ocp"``: N-stride multiple-shooting OCP (slipoc.ocp.RunningOCP).
     The OCP's own settings are :class:`~slipoc.ocp.RunningOCPOptions`'s fields."""
 
-    apex_height: float = param("Initial apex height above y = 0.", _POS, unit="m")
-    apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
     target: ApexTarget = param("Target apex of each stride.", Table(ApexTarget))
     terrain: tuple | None = field_of(Terrain, "terrain")
 
@@ -219,18 +215,15 @@ class VLOTarget(_Target):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class WalkingOCPStudy(WalkingOCPOptions):
+class WalkingOCPStudy(WalkingOCPOptions, VLOStart):
     """``[study] type = "walking_ocp"``: N-step OCP on the exact B-SLIP phases
     (slipoc.ocp.walking). The OCP's own settings are
     :class:`~slipoc.ocp.walking.WalkingOCPOptions`' fields."""
 
-    vlo_height: float = param("Initial VLO height, at most l0.", _POS, unit="m")
-    vlo_speed: float = param("Initial VLO speed.", _POS, unit="m/s")
     target: VLOTarget = param("Target VLO of each step.", Table(VLOTarget))
 
     def check_model(self, model: Any) -> Refusals:
-        if self.vlo_height > model.l0:
-            yield ("vlo_height",), f"out of range: must be at most model.l0 = {model.l0:g}"
+        yield from super().check_model(model)
         for parts, message in self.target.check_count(self.N, "step"):
             yield ("target", *parts), message
 

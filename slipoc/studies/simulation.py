@@ -18,7 +18,7 @@ import dataclasses
 import math
 from typing import Any, ClassVar
 
-from ..models.inputs import Terrain
+from ..models.inputs import ApexStart, Terrain, VLOStart, leg_lengths
 from ..options import (
     AnyOf,
     Array,
@@ -115,30 +115,15 @@ class _Simulation(Schema):
                     f"has {len(v)} values; {self._count} = {n} needs exactly one per {unit}",
                 )
 
-    def _lengths(self, model: Any, name: str) -> Refusals:
-        """Each value of the length field ``name`` lies in (collapse length, l0]."""
-        lo, l0, v = model.collapse_length, model.l0, getattr(self, name)
-        for i, x in enumerate(v if isinstance(v, tuple) else (v,)):
-            if x is not None and not lo < x <= l0:
-                yield (
-                    (name,) + ((i,) if isinstance(v, tuple) else ()),
-                    f"out of range: must be in ({lo:g}, {l0:g}] (0.05 model.l0, "
-                    f"model.l0]; got {x!r}",
-                )
-
 
 @documented
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class RunningSimulation(_Simulation):
+class RunningSimulation(_Simulation, ApexStart):
     """``[simulation]`` for ``model.type = "slip"``: strides from an apex (Ankarali 2010)."""
 
     _count = "n_strides"
     _per_stride = ("touchdown_angle", "decompression_stiffness", "liftoff_length", "terrain")
 
-    apex_height: float = param(
-        "Height of the initial apex above the ground y = 0.", _POSITIVE, unit="m"
-    )
-    apex_speed: float = param("Forward speed at the initial apex.", Number(0.0), unit="m/s")
     n_strides: int = param("Number of strides (apex to apex) to simulate.", Count(10000))
     touchdown_angle: object = param(
         "Leg angle at touchdown, from the vertical, positive with the foot ahead: a number, "
@@ -164,7 +149,7 @@ class RunningSimulation(_Simulation):
     terrain: tuple | None = field_of(Terrain, "terrain")
 
     def check_model(self, model: Any) -> Refusals:
-        return self._lengths(model, "liftoff_length")
+        return leg_lengths(model, "liftoff_length", self.liftoff_length)
 
     def start(self) -> tuple[float, float, dict[str, Any]]:
         return self.apex_height, self.apex_speed, {"terrain": self.terrain}
@@ -179,7 +164,7 @@ class RunningSimulation(_Simulation):
 
 @documented
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class WalkingSimulation(_Simulation):
+class WalkingSimulation(_Simulation, VLOStart):
     """``[simulation]`` for ``model.type = "bslip"``: steps from a VLO (Shahbazi 2017 s.4)."""
 
     _count = "n_steps"
@@ -187,12 +172,6 @@ class WalkingSimulation(_Simulation):
     _sequence = "vlo"
     _lowest = 0.0
 
-    vlo_height: float = param(
-        "Height of the mass at the initial VLO (the stance leg vertical), in (0.05 l0, l0].",
-        _POSITIVE,
-        unit="m",
-    )
-    vlo_speed: float = param("Forward speed at the initial VLO.", _POSITIVE, unit="m/s")
     vlo_vertical_speed: float = param(
         "Vertical speed at the initial VLO.", Number(), 0.0, unit="m/s"
     )
@@ -212,9 +191,6 @@ class WalkingSimulation(_Simulation):
         None,
         unit="N/m",
     )
-
-    def check_model(self, model: Any) -> Refusals:
-        return self._lengths(model, "vlo_height")
 
     def start(self) -> tuple[float, float, dict[str, Any]]:
         return self.vlo_height, self.vlo_speed, {"vlo_vertical_speed": self.vlo_vertical_speed}
