@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import re
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -97,13 +96,13 @@ def _interrupted(tx: OutputTransaction | None) -> int:
     return 130
 
 
-def _run(args: argparse.Namespace, work: Callable[[Problem, OutputTransaction], Any]) -> int:
-    """Load FILE, open its output transaction, run ``work(problem, tx)``, commit.
+def _cmd_solve(args: argparse.Namespace) -> int:
+    """``slipoc solve FILE`` (and its alias ``simulate``): load FILE, open its output
+    transaction, run it (:func:`slipoc.solve.run_problem`), commit.
 
-    The output folder is refused or found unwritable before ``work`` starts;
-    any slipoc error (exit code 2) or Ctrl-C (130) aborts the transaction, so
-    the folder is left as it was (checkpoints of an interrupted study stay for
-    the resume).
+    The output folder is refused or found unwritable before the run starts; any slipoc
+    error (exit code 2) or Ctrl-C (130) aborts the transaction, so the folder is left as
+    it was (checkpoints of an interrupted study stay for the resume).
     """
     tx = None
     try:
@@ -112,7 +111,13 @@ def _run(args: argparse.Namespace, work: Callable[[Problem, OutputTransaction], 
             problem = problem.with_option("scheduler", args.scheduler, "--scheduler")
         tx = OutputTransaction(_out_folder(args, problem), problem_owner(problem), force=args.force)
         tx.open()
-        written, text, ok = work(problem, tx)
+        written, text, ok = run_problem(
+            problem,
+            tx,
+            small=getattr(args, "small", False),
+            progress=not getattr(args, "quiet", False),
+            plot=not args.no_plot,
+        )
         tx.commit()
     except KeyboardInterrupt:
         if tx is not None:
@@ -128,21 +133,6 @@ def _run(args: argparse.Namespace, work: Callable[[Problem, OutputTransaction], 
     print(text)
     print(f"wrote {', '.join(written)} to {tx.folder}")
     return 0 if ok else 1
-
-
-def _cmd_solve(args: argparse.Namespace) -> int:
-    """``slipoc solve FILE`` (and its alias ``simulate``): any problem file."""
-
-    def work(problem: Problem, tx: OutputTransaction) -> Any:
-        return run_problem(
-            problem,
-            tx,
-            small=getattr(args, "small", False),
-            progress=not getattr(args, "quiet", False),
-            plot=not args.no_plot,
-        )
-
-    return _run(args, work)
 
 
 def _add_run_parser(sub: Any, name: str, help_text: str) -> None:

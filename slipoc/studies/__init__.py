@@ -184,17 +184,22 @@ def run_sweep(
     chunk_size: int,
     workers: int | None = None,
     unit: str = "runs",
-) -> tuple[dict, list[dict]]:
+) -> tuple[dict, list[dict], float]:
     """Run a study's grid: every case through ``row`` (:func:`slipoc.sim.sweep.sweep`).
 
     ``constants`` are broadcast over the ``cases`` as columns of their own (so the table
     records each run's settings); all cores unless ``workers`` (0 or None: all); checkpoints in
     ``ctx.out_dir / name``, so that an interrupted study resumes. Returns the columns
-    and the rows as plain Python dicts (one per case, in case order).
+    and the rows as plain Python dicts (one per case, in case order), and the
+    sweep's wall-clock time [s].
     """
+    import time
+
     import numpy as np
 
     from ..sim.sweep import sweep
+
+    t0 = time.perf_counter()
 
     n = len(next(iter(cases.values())))
     cases = {**cases, **{k: np.full(n, float(v)) for k, v in constants.items()}}
@@ -212,7 +217,7 @@ def run_sweep(
         {k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in cols.items()}
         for i in range(n)
     ]
-    return cols, rows
+    return cols, rows, time.perf_counter() - t0
 
 
 def trajectory_figure(ctx: StudyContext, run: Any, what: str) -> dict[str, Any]:

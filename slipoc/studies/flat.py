@@ -168,10 +168,7 @@ def _output(apex: Sequence[Mapping[str, float]], target: Sequence[float], **kw: 
 
 @study("flat_run", ("actuated",), FlatRunOptions)
 def run_flat_run(ctx: StudyContext) -> StudyOutput:
-    """Chen 2020 Fig. 6: flat-QP control vs linearised deadbeat from one apex.
-
-    Chen 2020 Fig. 6: CoM paths and speeds of both controllers from one apex.
-    """
+    """Chen 2020 Fig. 6: flat-QP control vs linearised deadbeat from one apex."""
     o, model = ctx.options, ctx.model
     n = min(o.n_strides, 4) if ctx.small else o.n_strides
     target = (o.target_height, o.target_speed)
@@ -211,10 +208,7 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
 
 @study("flat_roa", ("actuated",), FlatRoAOptions)
 def run_flat_roa(ctx: StudyContext) -> StudyOutput:
-    """Chen 2020 Figs. 4-5: regions of attraction and accumulated apex error.
-
-    Chen 2020 Figs. 4-5 over a grid of initial apexes.
-    """
+    """Chen 2020 Figs. 4-5: regions of attraction and accumulated apex error."""
     o, model = ctx.options, ctx.model
     nh, nv, n = (4, 4, min(o.n_strides, 4)) if ctx.small else (o.n_heights, o.n_speeds, o.n_strides)
     hs = np.linspace(o.height_min, o.height_max, nh)
@@ -223,7 +217,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     target = (o.target_height, o.target_speed)
     base = _base_case(model, o, target)
     base.update(n=n, tol_h=o.tol_height, tol_v=o.tol_speed)
-    cols, rows = run_sweep(
+    cols, rows, _ = run_sweep(
         ctx, roa_row, cases, base, name="sweep_roa", chunk_size=16, workers=o.workers
     )
     qp = o.shared(FlatQPOptions)
@@ -247,10 +241,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
 
 @study("flat_noise", ("actuated",), FlatNoiseOptions)
 def run_flat_noise(ctx: StudyContext) -> StudyOutput:
-    """Chen 2020 Fig. 7: measurement noise, TD/TO planning vs 20 Hz re-planning.
-
-    Chen 2020 Fig. 7: apex statistics under measurement noise, TD/TO vs re-planning.
-    """
+    """Chen 2020 Fig. 7: measurement noise, TD/TO planning vs 20 Hz re-planning."""
     o, model = ctx.options, ctx.model
     if ctx.small:
         levels, seeds, n = np.array([o.noise_min, o.noise_max]), 1, min(o.n_strides, 4)
@@ -260,7 +251,7 @@ def run_flat_noise(ctx: StudyContext) -> StudyOutput:
     target = (o.apex_height, o.apex_speed)
     base = _base_case(model, o, target)
     base.update(n=n, settle=min(o.settle, n - 1), rate=o.rate, exact_event=float(o.exact_event))
-    cols, rows = run_sweep(
+    cols, rows, _ = run_sweep(
         ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2, workers=o.workers
     )
     start = {"t": 0.0, "x": 0.0, "y": target[0], "dx": target[1], "dy": 0.0}

@@ -1,22 +1,12 @@
-"""Running studies for ``slipoc solve``: deadbeat control, the N-stride OCP, Ankarali 2010 Fig. 3.
+"""Running studies for ``slipoc solve``: deadbeat control, the N-stride OCPs, Ankarali 2010 Fig. 3.
 
-Three study types (``[study] type = ...``):
-
-``"deadbeat"``
-    :class:`~slipoc.control.DeadbeatController` on a chosen return map, run in
-    closed loop on the exact model (Ankarali 2010 s.5.2).
-``"running_ocp"``
-    :class:`~slipoc.ocp.RunningOCP` over N strides, on a map or the exact
-    phases; the inputs are replayed on the exact model.
-``"walking_ocp"``
-    :class:`~slipoc.ocp.walking.WalkingOCP` over N steps of the bipedal SLIP
-    on its exact phases (registered here beside the running OCP).
-``"deadbeat_damping"``
-    Ankarali 2010 Fig. 3: the mean steady-state apex tracking error of the deadbeat
-    controller on each map against the leg's damping ratio, over the seed's
-    grid of initial and target apexes and stiffnesses, on the exact model.
-    Runs as a resumable parallel sweep (:func:`slipoc.sim.sweep.sweep`) with
-    checkpoints in the output folder.
+``"deadbeat"`` runs :class:`~slipoc.control.DeadbeatController` on a return map in closed
+loop on the exact model (Ankarali 2010 s.5.2); ``"running_ocp"`` solves
+:class:`~slipoc.ocp.RunningOCP` and ``"walking_ocp"`` :class:`~slipoc.ocp.walking.WalkingOCP`
+(registered here beside it) and replays the inputs on the exact model;
+``"deadbeat_damping"`` is Ankarali 2010 Fig. 3 as a resumable parallel sweep
+(:func:`~slipoc.studies.run_sweep`). Each type's options are its class below (and
+docs/problem-files.md, generated from them).
 """
 
 from __future__ import annotations
@@ -315,8 +305,6 @@ def damping_cases(o: DampingStudy, small: bool) -> dict[str, Any]:
 @study("deadbeat_damping", ("slip",), DampingStudy)
 def _run_damping(ctx: StudyContext) -> StudyOutput:
     """Ankarali 2010 Fig. 3: steady-state tracking error against damping."""
-    import time
-
     o, leg = ctx.options, ctx.model
     cases = damping_cases(o, ctx.small)
     n = len(cases["k"])
@@ -324,11 +312,9 @@ def _run_damping(ctx: StudyContext) -> StudyOutput:
     steady = min(o.steady_strides, n_str)
     constants = {"m": leg.m, "l0": leg.l0, "g": leg.g, "n_strides": n_str}
     constants.update(steady_strides=steady, stiffness_max=o.stiffness_max)
-    t0 = time.perf_counter()
-    cols, case_rows = run_sweep(
+    cols, case_rows, wall = run_sweep(
         ctx, damping_row, cases, constants, name="sweep", chunk_size=64, workers=o.workers
     )
-    wall = time.perf_counter() - t0
     rows = summarise_damping(cols)
     for r in case_rows:
         r["map"] = MAPS[int(r["map"])]

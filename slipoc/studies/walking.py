@@ -23,7 +23,6 @@ resumable from ``<out>/sweep_*``). ``small`` keeps a handful of points. The rows
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -318,10 +317,10 @@ def _run_fig9(ctx: StudyContext) -> StudyOutput:
     lo, hi = policy.touchdown_angle_bounds
     constants.update(n_steps=o.n_steps, map=POLICY_MAPS.index(policy.map_for(model)))
     constants.update(theta_lo=lo, theta_hi=hi, scan_lo=ax.low, scan_hi=ax.high, scan_n=scan_n)
-    t0 = time.perf_counter()
     row = partial(fig9_row, policy)
-    _, rows = run_sweep(ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig9")
-    wall = time.perf_counter() - t0
+    _, rows, wall = run_sweep(
+        ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig9"
+    )
     w, y, v, ctrl = _example(ctx, o, 0.0)
     thetas = np.linspace(ax.low, ax.high, scan_n)
     steps = constant_angle_steps(w, y, v, thetas, o.n_steps)
@@ -380,10 +379,10 @@ def _run_fig10(ctx: StudyContext) -> StudyOutput:
     constants.update(n_steps=o.n_steps, theta_lo=lo, theta_hi=hi, map=POLICY_MAPS.index(o.map))
     constants.update(iterations=o.iterations, stiffness_max=o.stiffness_max)
     constants.update(stiffness_reset=float(o.stiffness_reset))
-    t0 = time.perf_counter()
     row = partial(fig10_row, policy, regulator)
-    _, rows = run_sweep(ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig10")
-    wall = time.perf_counter() - t0
+    _, rows, wall = run_sweep(
+        ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig10"
+    )
     points = largest_stable_damping(rows)
     w, y, v, ctrl = _example(ctx, o, o.example_damping)
     per_xi = [
