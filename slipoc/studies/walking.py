@@ -52,6 +52,7 @@ from ..control.walking_evaluation import (
 )
 from ..errors import InvalidParameterError, ProblemFileError
 from ..figures.walking import fig9a_figure, fig9b_figure, fig10_figure
+from ..models.inputs import leg_lengths
 from ..models.walking import vlo_energy
 from ..options import (
     Array,
@@ -99,12 +100,10 @@ def _vlo_reach(opts: _WalkingGrid, model: Any) -> Refusals:
     condition on it (and with none at all if no level reaches), so it is refused here,
     before anything runs, at the key that is wrong.
     """
-    lo = model.collapse_length  # a VLO leg must be longer
-    ax = opts.vlo_height
-    if ax.low <= lo:
-        yield ("vlo_height", "low"), f"out of range: must be above 0.05 model.l0 = {lo:g}"
-    if ax.high > model.l0:
-        yield ("vlo_height", "high"), f"must be at most model.l0 = {model.l0:g}"
+    ax, ex = opts.vlo_height, opts.example
+    for end in ("low", "high"):
+        for _, message in leg_lengths(model, end, getattr(ax, end)):
+            yield ("vlo_height", end), message
     heights = ax.values()
 
     def potential(y: float) -> float:
@@ -121,13 +120,9 @@ def _vlo_reach(opts: _WalkingGrid, model: Any) -> Refusals:
                     f"{lowest:.6g} J): the level would have no initial condition"
                 ),
             )
-    ex = opts.example
-    if not lo < ex.vlo_height <= model.l0:
-        yield (
-            ("example", "vlo_height"),
-            (f"out of range: must be in ({lo:g}, {model.l0:g}] (0.05 model.l0, model.l0]"),
-        )
-    elif not ex.energy > potential(ex.vlo_height):
+    bad = [(("example", *parts), m) for parts, m in leg_lengths(model, "vlo_height", ex.vlo_height)]
+    yield from bad
+    if not bad and not ex.energy > potential(ex.vlo_height):
         yield (
             ("example", "energy"),
             (
