@@ -37,7 +37,6 @@ True
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import shutil
@@ -50,6 +49,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 from . import studies
 from ._toml import _KeyLines, _line_for, _write_table  # tests reach slipoc.problem._KeyLines
 from .errors import ProblemFileError
+from .models.actuated import TAKEOFF_CONDITIONS
+from .models.params import SpringLegSpec
 from .options import (
     AnyOf,
     Flag,
@@ -60,16 +61,15 @@ from .options import (
     Refusals,
     Schema,
     Table,
+    Tagged,
     Text,
     _dotted,
-    _got,
     _Kind,
     documented,
     param,
     reference,
 )
 from .studies.simulation import NeutralOffset, RunningSimulation, WalkingSimulation
-from .validation import MAX_MAGNITUDE, MIN_PARAMETER
 
 if TYPE_CHECKING:
     from .actuated_slip import ActuatedSLIP
@@ -96,18 +96,10 @@ __all__ = [
 
 
 MODEL_TYPES = ("slip", "bslip", "actuated")
-_POSITIVE = Number(0.0, low_open=True)
-#: A model parameter: positive and inside the models' numerical domain (docs/conventions.md),
-#: so the file is refused at its line, not later by the model's constructor.
-_PARAMETER = Number(MIN_PARAMETER, MAX_MAGNITUDE)
-_NONNEGATIVE = Number(0.0)
 
 
-@documented
 @dataclass(frozen=True, kw_only=True)
-class ModelSpec(Schema):
-    """``[model]``: which model and its parameters (checked before anything runs)."""
-
+class _ModelType(Schema):
     type: str = param(
         'The model: "slip" is the damped monopedal SLIP for running '
         '(Ankarali 2010), "bslip" the bipedal SLIP for walking (Shahbazi 2017), "actuated" '
@@ -115,33 +107,24 @@ class ModelSpec(Schema):
         "w_max, takeoff).",
         Text(MODEL_TYPES),
     )
-    m: float = param("Body mass.", _PARAMETER, unit="kg")
-    k: float = param("Leg stiffness (of each leg for bslip).", _PARAMETER, unit="N/m")
-    l0: float = param("Leg rest length.", _PARAMETER, unit="m")
-    b: float | None = param(
-        "Leg damping coefficient. Give b or zeta0, not both; neither means a lossless leg. "
-        "The leg must be underdamped: b < 2 sqrt(m k).",
-        _NONNEGATIVE,
-        None,
-        unit="N s/m",
-    )
-    zeta0: float | None = param(
-        "Leg damping ratio b / (2 sqrt(m k)) (Ankarali 2010's zeta0, Shahbazi 2017's xi0); the "
-        "alternative to b. Below 1 (underdamped), the regime the seeds' maps are derived in.",
-        Number(0.0, 1.0, high_open=True),
-        None,
-    )
-    g: float = param("Gravitational acceleration.", _PARAMETER, 9.81, unit="m/s^2")
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class ModelSpec(SpringLegSpec, _ModelType):
+    """``[model]``: which model and its parameters (checked before anything runs); the
+    spring-leg parameters are :class:`~slipoc.models.params.SpringLegSpec`'s fields."""
+
     w_max: float | None = param(
         "Actuated model only: bound on the swing-leg angular speed (default 2 pi).",
-        _POSITIVE,
+        Number(0.0, low_open=True),
         None,
         unit="rad/s",
     )
     takeoff: str | None = param(
         'Actuated model only: the take-off condition, "vertical_force" (default, Chen 2020 '
         'S_TO), "axial_force" or "planned".',
-        Text(("vertical_force", "axial_force", "planned")),
+        Text(TAKEOFF_CONDITIONS),
         None,
     )
 
@@ -154,36 +137,8 @@ class ModelSpec(Schema):
                     else 'only model.type = "actuated" has it'
                 )
                 yield (key,), f"not a key of model.type = {json.dumps(self.type)}: {which}"
-        if self.b is not None and self.zeta0 is not None:
-            yield ("zeta0",), "give model.b or model.zeta0, not both"
-        if self.type != "actuated" and not 0.0 < self.m * self.k < math.inf:
-            # The damping ratio b / (2 sqrt(m k)) and the leg's natural frequency need it.
-            yield (
-                ("k",),
-                f"out of range: the product m k = {self.m * self.k!r} must be a positive "
-                "finite number (m and k this small or large leave the damping ratio "
-                "b / (2 sqrt(m k)) undefined)",
-            )
-            return
-        if self.b is not None and self.damping_ratio >= 1.0:
-            yield (
-                ("b",),
-                (
-                    f"out of range: the leg must be underdamped, b < 2 sqrt(m k) = "
-                    f"{2 * math.sqrt(self.m * self.k):.6g}; got {self.b!r}"
-                ),
-            )
-
-    @property
-    def damping(self) -> float:
-        """The damping coefficient b [N s/m] (from b, zeta0 or 0)."""
-        if self.b is not None:
-            return self.b
-        return 2.0 * math.sqrt(self.m * self.k) * (self.zeta0 or 0.0)
-
-    @property
-    def damping_ratio(self) -> float:
-        return self.damping / (2.0 * math.sqrt(self.m * self.k))
+        if self.type != "actuated":
+            yield from super()._cross()
 
     @property
     def collapse_length(self) -> float:
@@ -269,35 +224,24 @@ def _stated_in(table: str) -> dict[str, studies.StudyType]:
     return {n: st for n, st in studies.load_all().items() if st.table == table}
 
 
-class _StudyKind(_Kind):
-    """The ``[study]`` table: ``type`` picks the options dataclass for the other keys."""
+class _StudyKind(Tagged):
+    """The ``[study]`` table: its ``type`` picks a registered study type, whose options class
+    checks the other keys; the value is a :class:`StudySpec` (the type and the options)."""
 
-    expected = "a table with type = <a registered study> and its options"
+    def __init__(self) -> None:
+        super().__init__(
+            lambda: {n: st.options for n, st in _stated_in("study").items()}, what="study type"
+        )
 
     def matches(self, v: Any) -> bool:
         return isinstance(v, (dict, StudySpec))
 
     def check(self, v: Any) -> StudySpec:
+        # A StudySpec is already checked; a dict (what matches leaves) names its type.
         if isinstance(v, StudySpec):
             return v
-        if not isinstance(v, dict):
-            raise OptionError(f"wrong type: expected {self.expected}, {_got(v)}")
-        known = _stated_in("study")
-        names = ", ".join(json.dumps(n) for n in sorted(known))
-        if "type" not in v:
-            raise OptionError(
-                f"required key is missing (the study type, one of {names})", ("type",)
-            )
-        name = v["type"]
-        if not isinstance(name, str):
-            raise OptionError(f"wrong type: expected a string, {_got(name)}", ("type",))
-        if name not in known:
-            raise OptionError(f"unknown study type {json.dumps(name)}; known: {names}", ("type",))
-        rest = {key: x for key, x in v.items() if key != "type"}
-        return StudySpec(name, Table(known[name].options).check(rest))
-
-    def describe(self) -> str:
-        return "table (type = a registered study, then its options)"
+        options = super().check(v)  # first: it names a missing or unknown type
+        return StudySpec(v["type"], options)
 
 
 @documented

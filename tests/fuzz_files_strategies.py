@@ -316,7 +316,11 @@ def nested_array(depth: int, leaf=1.0):
 def related_values(old) -> list:
     """Hostile values made from the value they replace (its sign, scale, type)."""
     out = []
-    if isinstance(old, (int, float)) and not isinstance(old, bool):
+    if isinstance(old, int) and not isinstance(old, bool) and abs(old) > 1.7976931348623157e308:
+        # an integer no float holds (HUGE_INTEGERS, put there by an earlier mutation):
+        # only the values integer arithmetic can make
+        out += [-old, old + 1, old * 10, str(old), [old]]
+    elif isinstance(old, (int, float)) and not isinstance(old, bool):
         out += [
             -old,
             old * 1e300,

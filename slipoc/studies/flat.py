@@ -40,7 +40,7 @@ from ..ocp.flat_qp import FlatQPOptions
 from ..options import Count, Flag, Number, Schema, documented, field_of, param
 from ..results import EventState
 from ..sim.sweep import grid
-from . import StudyContext, StudyOutput, run_sweep, study
+from . import StudyContext, StudyOutput, Sweeping, run_sweep, study
 
 _POS = Number(0.0, low_open=True)
 
@@ -61,13 +61,6 @@ class _FlatStudy(Schema):
     )
 
 
-@dataclass(frozen=True, kw_only=True)
-class _FlatGrid(_FlatStudy):
-    """A flat study that sweeps a grid of runs."""
-
-    workers: int = param("Worker processes (0: all cores).", Number(0, 256, integer=True), 0)
-
-
 @documented
 @dataclass(frozen=True, kw_only=True)
 class FlatRunOptions(_FlatStudy):
@@ -84,8 +77,10 @@ class FlatRunOptions(_FlatStudy):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class FlatRoAOptions(_FlatGrid):
+class FlatRoAOptions(_FlatStudy, Sweeping):
     """``[study] type = "flat_roa"``: regions of attraction and transients (Figs. 4-5)."""
+
+    workers: int | None = field_of(Sweeping, "workers", 0)
 
     height_min: float = param("Lowest initial apex height.", _POS, 1.01, unit="m")
     height_max: float = param(
@@ -110,8 +105,10 @@ class FlatRoAOptions(_FlatGrid):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class FlatNoiseOptions(_FlatGrid):
+class FlatNoiseOptions(_FlatStudy, Sweeping):
     """``[study] type = "flat_noise"``: measurement noise, TD/TO vs re-planning (Fig. 7)."""
+
+    workers: int | None = field_of(Sweeping, "workers", 0)
 
     noise_min: float = param("Smallest noise bound on both speeds.", _POS, 0.1, unit="m/s")
     noise_max: float = param("Largest noise bound.", _POS, 0.8, unit="m/s", above="noise_min")
@@ -171,10 +168,7 @@ def _output(apex: Sequence[Mapping[str, float]], target: Sequence[float], **kw: 
 
 @study("flat_run", ("actuated",), FlatRunOptions)
 def run_flat_run(ctx: StudyContext) -> StudyOutput:
-    """Chen 2020 Fig. 6: flat-QP control vs linearised deadbeat from one apex.
-
-    Chen 2020 Fig. 6: CoM paths and speeds of both controllers from one apex.
-    """
+    """Chen 2020 Fig. 6: flat-QP control vs linearised deadbeat from one apex."""
     o, model = ctx.options, ctx.model
     n = min(o.n_strides, 4) if ctx.small else o.n_strides
     target = (o.target_height, o.target_speed)
@@ -214,10 +208,7 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
 
 @study("flat_roa", ("actuated",), FlatRoAOptions)
 def run_flat_roa(ctx: StudyContext) -> StudyOutput:
-    """Chen 2020 Figs. 4-5: regions of attraction and accumulated apex error.
-
-    Chen 2020 Figs. 4-5 over a grid of initial apexes.
-    """
+    """Chen 2020 Figs. 4-5: regions of attraction and accumulated apex error."""
     o, model = ctx.options, ctx.model
     nh, nv, n = (4, 4, min(o.n_strides, 4)) if ctx.small else (o.n_heights, o.n_speeds, o.n_strides)
     hs = np.linspace(o.height_min, o.height_max, nh)
@@ -226,8 +217,8 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     target = (o.target_height, o.target_speed)
     base = _base_case(model, o, target)
     base.update(n=n, tol_h=o.tol_height, tol_v=o.tol_speed)
-    cols, rows = run_sweep(
-        ctx, roa_row, cases, base, name="sweep_roa", chunk_size=16, workers=o.workers or None
+    cols, rows, _ = run_sweep(
+        ctx, roa_row, cases, base, name="sweep_roa", chunk_size=16, workers=o.workers
     )
     qp = o.shared(FlatQPOptions)
     demo_ctl = flat_controller(model.params, target, o.swing_clearance, qp, w_max=model.w_max)
@@ -250,10 +241,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
 
 @study("flat_noise", ("actuated",), FlatNoiseOptions)
 def run_flat_noise(ctx: StudyContext) -> StudyOutput:
-    """Chen 2020 Fig. 7: measurement noise, TD/TO planning vs 20 Hz re-planning.
-
-    Chen 2020 Fig. 7: apex statistics under measurement noise, TD/TO vs re-planning.
-    """
+    """Chen 2020 Fig. 7: measurement noise, TD/TO planning vs 20 Hz re-planning."""
     o, model = ctx.options, ctx.model
     if ctx.small:
         levels, seeds, n = np.array([o.noise_min, o.noise_max]), 1, min(o.n_strides, 4)
@@ -263,8 +251,8 @@ def run_flat_noise(ctx: StudyContext) -> StudyOutput:
     target = (o.apex_height, o.apex_speed)
     base = _base_case(model, o, target)
     base.update(n=n, settle=min(o.settle, n - 1), rate=o.rate, exact_event=float(o.exact_event))
-    cols, rows = run_sweep(
-        ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2, workers=o.workers or None
+    cols, rows, _ = run_sweep(
+        ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2, workers=o.workers
     )
     start = {"t": 0.0, "x": 0.0, "y": target[0], "dx": target[1], "dy": 0.0}
     return _output(

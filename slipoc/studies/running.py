@@ -1,22 +1,12 @@
-"""Running studies for ``slipoc solve``: deadbeat control, the N-stride OCP, Ankarali 2010 Fig. 3.
+"""Running studies for ``slipoc solve``: deadbeat control, the N-stride OCPs, Ankarali 2010 Fig. 3.
 
-Three study types (``[study] type = ...``):
-
-``"deadbeat"``
-    :class:`~slipoc.control.DeadbeatController` on a chosen return map, run in
-    closed loop on the exact model (Ankarali 2010 s.5.2).
-``"running_ocp"``
-    :class:`~slipoc.ocp.RunningOCP` over N strides, on a map or the exact
-    phases; the inputs are replayed on the exact model.
-``"walking_ocp"``
-    :class:`~slipoc.ocp.walking.WalkingOCP` over N steps of the bipedal SLIP
-    on its exact phases (registered here beside the running OCP).
-``"deadbeat_damping"``
-    Ankarali 2010 Fig. 3: the mean steady-state apex tracking error of the deadbeat
-    controller on each map against the leg's damping ratio, over the seed's
-    grid of initial and target apexes and stiffnesses, on the exact model.
-    Runs as a resumable parallel sweep (:func:`slipoc.sim.sweep.sweep`) with
-    checkpoints in the output folder.
+``"deadbeat"`` runs :class:`~slipoc.control.DeadbeatController` on a return map in closed
+loop on the exact model (Ankarali 2010 s.5.2); ``"running_ocp"`` solves
+:class:`~slipoc.ocp.RunningOCP` and ``"walking_ocp"`` :class:`~slipoc.ocp.walking.WalkingOCP`
+(registered here beside it) and replays the inputs on the exact model;
+``"deadbeat_damping"`` is Ankarali 2010 Fig. 3 as a resumable parallel sweep
+(:func:`~slipoc.studies.run_sweep`). Each type's options are its class below (and
+docs/problem-files.md, generated from them).
 """
 
 from __future__ import annotations
@@ -35,7 +25,7 @@ from ..control.tracking_error import (
     tracking_summary,
 )
 from ..figures.running import damping_figure
-from ..models.inputs import InputBounds, Terrain
+from ..models.inputs import ApexStart, InputBounds, Terrain, VLOStart
 from ..ocp.multiple_shooting import RunningOCPOptions
 from ..ocp.walking import WalkingOCP, WalkingOCPOptions
 from ..options import (
@@ -113,7 +103,7 @@ def _common_checks(opts: DeadbeatStudy | OCPStudy, n: int, model: Any) -> Refusa
 # -- deadbeat --------------------------------------------------------------------------------
 @documented
 @dataclass(frozen=True, kw_only=True)
-class DeadbeatStudy(DeadbeatOptions):
+class DeadbeatStudy(DeadbeatOptions, ApexStart):
     """``[study] type = "deadbeat"``: deadbeat apex control on the exact model (Ankarali 2010
     s.5.2). The controller's own settings (``bounds``, ``tol``, ``max_iter``, ``fd_step``)
     are :class:`~slipoc.control.DeadbeatOptions`'s fields."""
@@ -124,8 +114,6 @@ class DeadbeatStudy(DeadbeatOptions):
         Text(MAPS),
         "damped",
     )
-    apex_height: float = param("Initial apex height above y = 0.", _POS, unit="m")
-    apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
     n_strides: int = param("Strides to run.", Count(10000))
     target: ApexTarget = param("The target apex (constant or one per stride).", Table(ApexTarget))
     terrain: tuple | None = field_of(Terrain, "terrain")
@@ -175,12 +163,10 @@ def _run_deadbeat(ctx: StudyContext) -> StudyOutput:
 # -- the OCP ---------------------------------------------------------------------------------
 @documented
 @dataclass(frozen=True, kw_only=True)
-class OCPStudy(RunningOCPOptions):
+class OCPStudy(RunningOCPOptions, ApexStart):
     """``[study] type = "running_ocp"``: N-stride multiple-shooting OCP (slipoc.ocp.RunningOCP).
     The OCP's own settings are :class:`~slipoc.ocp.RunningOCPOptions`'s fields."""
 
-    apex_height: float = param("Initial apex height above y = 0.", _POS, unit="m")
-    apex_speed: float = param("Initial apex speed.", Number(0.0), unit="m/s")
     target: ApexTarget = param("Target apex of each stride.", Table(ApexTarget))
     terrain: tuple | None = field_of(Terrain, "terrain")
 
@@ -219,18 +205,15 @@ class VLOTarget(_Target):
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class WalkingOCPStudy(WalkingOCPOptions):
+class WalkingOCPStudy(WalkingOCPOptions, VLOStart):
     """``[study] type = "walking_ocp"``: N-step OCP on the exact B-SLIP phases
     (slipoc.ocp.walking). The OCP's own settings are
     :class:`~slipoc.ocp.walking.WalkingOCPOptions`' fields."""
 
-    vlo_height: float = param("Initial VLO height, at most l0.", _POS, unit="m")
-    vlo_speed: float = param("Initial VLO speed.", _POS, unit="m/s")
     target: VLOTarget = param("Target VLO of each step.", Table(VLOTarget))
 
     def check_model(self, model: Any) -> Refusals:
-        if self.vlo_height > model.l0:
-            yield ("vlo_height",), f"out of range: must be at most model.l0 = {model.l0:g}"
+        yield from super().check_model(model)
         for parts, message in self.target.check_count(self.N, "step"):
             yield ("target", *parts), message
 
@@ -322,8 +305,6 @@ def damping_cases(o: DampingStudy, small: bool) -> dict[str, Any]:
 @study("deadbeat_damping", ("slip",), DampingStudy)
 def _run_damping(ctx: StudyContext) -> StudyOutput:
     """Ankarali 2010 Fig. 3: steady-state tracking error against damping."""
-    import time
-
     o, leg = ctx.options, ctx.model
     cases = damping_cases(o, ctx.small)
     n = len(cases["k"])
@@ -331,11 +312,9 @@ def _run_damping(ctx: StudyContext) -> StudyOutput:
     steady = min(o.steady_strides, n_str)
     constants = {"m": leg.m, "l0": leg.l0, "g": leg.g, "n_strides": n_str}
     constants.update(steady_strides=steady, stiffness_max=o.stiffness_max)
-    t0 = time.perf_counter()
-    cols, case_rows = run_sweep(
+    cols, case_rows, wall = run_sweep(
         ctx, damping_row, cases, constants, name="sweep", chunk_size=64, workers=o.workers
     )
-    wall = time.perf_counter() - t0
     rows = summarise_damping(cols)
     for r in case_rows:
         r["map"] = MAPS[int(r["map"])]

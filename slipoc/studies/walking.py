@@ -23,7 +23,6 @@ resumable from ``<out>/sweep_*``). ``small`` keeps a handful of points. The rows
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -53,6 +52,7 @@ from ..control.walking_evaluation import (
 )
 from ..errors import InvalidParameterError, ProblemFileError
 from ..figures.walking import fig9a_figure, fig9b_figure, fig10_figure
+from ..models.inputs import leg_lengths
 from ..models.walking import vlo_energy
 from ..options import (
     Array,
@@ -91,12 +91,7 @@ class ExamplePoint(Schema):
     )
 
 
-def _energies(doc: str) -> Any:
-    # Strictly increasing: a level given twice would run twice and be drawn twice.
-    return param(doc, Array(_POS, increasing=True), _LEVELS, unit="J")
-
-
-def _vlo_reach(opts: TouchdownPolicyStudy | EnergyRegulationStudy, model: Any) -> Refusals:
+def _vlo_reach(opts: _WalkingGrid, model: Any) -> Refusals:
     """The checks that need the model: the VLO heights lie in (0.05 l0, l0], every energy
     level reaches at least one of them, and the example point lies on its level.
 
@@ -105,12 +100,10 @@ def _vlo_reach(opts: TouchdownPolicyStudy | EnergyRegulationStudy, model: Any) -
     condition on it (and with none at all if no level reaches), so it is refused here,
     before anything runs, at the key that is wrong.
     """
-    lo = model.collapse_length  # a VLO leg must be longer
-    ax = opts.vlo_height
-    if ax.low <= lo:
-        yield ("vlo_height", "low"), f"out of range: must be above 0.05 model.l0 = {lo:g}"
-    if ax.high > model.l0:
-        yield ("vlo_height", "high"), f"must be at most model.l0 = {model.l0:g}"
+    ax, ex = opts.vlo_height, opts.example
+    for end in ("low", "high"):
+        for _, message in leg_lengths(model, end, getattr(ax, end)):
+            yield ("vlo_height", end), message
     heights = ax.values()
 
     def potential(y: float) -> float:
@@ -127,13 +120,9 @@ def _vlo_reach(opts: TouchdownPolicyStudy | EnergyRegulationStudy, model: Any) -
                     f"{lowest:.6g} J): the level would have no initial condition"
                 ),
             )
-    ex = opts.example
-    if not lo < ex.vlo_height <= model.l0:
-        yield (
-            ("example", "vlo_height"),
-            (f"out of range: must be in ({lo:g}, {model.l0:g}] (0.05 model.l0, model.l0]"),
-        )
-    elif not ex.energy > potential(ex.vlo_height):
+    bad = [(("example", *parts), m) for parts, m in leg_lengths(model, "vlo_height", ex.vlo_height)]
+    yield from bad
+    if not bad and not ex.energy > potential(ex.vlo_height):
         yield (
             ("example", "energy"),
             (
@@ -143,27 +132,47 @@ def _vlo_reach(opts: TouchdownPolicyStudy | EnergyRegulationStudy, model: Any) -
         )
 
 
-@documented
 @dataclass(frozen=True, kw_only=True)
-class TouchdownPolicyStudy(TouchdownPolicyOptions, Sweeping):
-    """``[study] type = "walking_touchdown_policy"``: Shahbazi 2017 Fig. 9 (lossless
-    walker). The policy's own settings (``touchdown_angle_bounds``, ``map``, ``weights``,
-    ...) are :class:`~slipoc.control.walking.TouchdownPolicyOptions`' fields."""
+class _WalkingGrid(Sweeping):
+    """What both walking studies scan: initial VLOs on energy levels, and an example run."""
 
-    energies: tuple = _energies(
-        "Energy levels E_v of the initial VLOs, increasing; each "
-        "must reach at least one VLO height of the grid."
+    energies: tuple = param(
+        # Strictly increasing: a level given twice would run twice and be drawn twice.
+        "Energy levels E_v of the initial VLOs (E_v0, the regulated energy, for Fig. 10), "
+        "increasing; each must reach at least one VLO height of the grid.",
+        Array(_POS, increasing=True),
+        _LEVELS,
+        unit="J",
     )
     vlo_height: Axis = axis(
         _POS,
         0.90,
         1.0,
         21,
-        "Initial VLO heights scanned on every "
-        "level, in (0.05 l0, l0] (points below the level's reach are "
-        "skipped).",
+        "Initial VLO heights scanned on every level, in (0.05 l0, l0] (points below the "
+        "level's reach are skipped).",
         "m",
     )
+    n_steps: int = param(
+        "Steps in a row that count as stable (Shahbazi 2017: 50).", Count(10000), 50
+    )
+    example: ExamplePoint = param(
+        "The example run (Fig. 9b or 10, results.json vlo).",
+        Table(ExamplePoint),
+        ExamplePoint(energy=806.0, vlo_height=0.92),
+    )
+
+    def check_model(self, model: Any) -> Refusals:
+        yield from _vlo_reach(self, model)
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class TouchdownPolicyStudy(TouchdownPolicyOptions, _WalkingGrid):
+    """``[study] type = "walking_touchdown_policy"``: Shahbazi 2017 Fig. 9 (lossless
+    walker). The policy's own settings (``touchdown_angle_bounds``, ``map``, ``weights``,
+    ...) are :class:`~slipoc.control.walking.TouchdownPolicyOptions`' fields."""
+
     constant_angles: Axis = axis(
         ANGLE,
         math.radians(0.1),
@@ -173,14 +182,6 @@ class TouchdownPolicyStudy(TouchdownPolicyOptions, Sweeping):
         "the vertical (default: alpha = 89.9 ... 65.0 deg by 0.1 deg, "
         "Shahbazi 2017 footnote 8).",
         "rad",
-    )
-    n_steps: int = param(
-        "Steps in a row that count as stable (Shahbazi 2017: 50).", Count(10000), 50
-    )
-    example: ExamplePoint = param(
-        "The example run (Fig. 9b, results.json vlo).",
-        Table(ExamplePoint),
-        ExamplePoint(energy=806.0, vlo_height=0.92),
     )
 
     def check_model(self, model: Any) -> Refusals:
@@ -192,28 +193,19 @@ class TouchdownPolicyStudy(TouchdownPolicyOptions, Sweeping):
                     "without damping; walking_energy_regulation adds it"
                 ),
             )
-        yield from _vlo_reach(self, model)
+        yield from super().check_model(model)
 
 
 @documented
 @dataclass(frozen=True, kw_only=True)
-class EnergyRegulationStudy(Sweeping):
+class EnergyRegulationStudy(_WalkingGrid):
     """``[study] type = "walking_energy_regulation"``: Shahbazi 2017 Fig. 10 (damped walker)."""
 
-    energies: tuple = _energies(
-        "Energy levels E_v0 of the initial VLOs (the regulated "
-        "energy), increasing; each must reach at least one VLO "
-        "height of the grid."
-    )
-    vlo_height: Axis = axis(
-        _POS, 0.90, 1.0, 21, "Initial VLO heights scanned on every level, in (0.05 l0, l0].", "m"
-    )
     damping_ratios: tuple = param(
         "Damping ratios xi0 = b / (2 sqrt(m k)) (replace model.b), increasing.",
         Array(_RATIO, increasing=True),
         (0.05, 0.1, 0.2, 0.4),
     )
-    n_steps: int = param("Steps in a row that count as stable.", Count(10000), 50)
     map: str = field_of(TouchdownPolicyOptions, "map", "um_regulated")
     iterations: int = field_of(EnergyRegulatorOptions, "iterations")
     stiffness_max: float = param(
@@ -225,20 +217,15 @@ class EnergyRegulationStudy(Sweeping):
     stiffness_reset: bool = param(
         "Start every step at the nominal k (else the updated stiffness carries over).", Flag(), True
     )
-    example: ExamplePoint = param(
-        "The example run (results.json vlo).",
-        Table(ExamplePoint),
-        ExamplePoint(energy=806.0, vlo_height=0.96),
+    example: ExamplePoint = field_of(
+        _WalkingGrid, "example", ExamplePoint(energy=806.0, vlo_height=0.96)
     )
     example_damping: float = param("Damping ratio of the example run.", _RATIO, 0.1)
-
-    def check_model(self, model: Any) -> Refusals:
-        yield from _vlo_reach(self, model)
 
 
 # -- the runs --------------------------------------------------------------------------------------
 def _cases(
-    o: TouchdownPolicyStudy | EnergyRegulationStudy, model: Any, small: bool, **extra: Any
+    o: _WalkingGrid, model: Any, small: bool, **extra: Any
 ) -> tuple[dict[str, Any], dict[str, Any], tuple[float, ...]]:
     """The grid of initial conditions (and the ``extra`` axes), its constants (the model),
     and the energy levels it holds (``small``: two of them, on three heights)."""
@@ -325,10 +312,10 @@ def _run_fig9(ctx: StudyContext) -> StudyOutput:
     lo, hi = policy.touchdown_angle_bounds
     constants.update(n_steps=o.n_steps, map=POLICY_MAPS.index(policy.map_for(model)))
     constants.update(theta_lo=lo, theta_hi=hi, scan_lo=ax.low, scan_hi=ax.high, scan_n=scan_n)
-    t0 = time.perf_counter()
     row = partial(fig9_row, policy)
-    _, rows = run_sweep(ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig9")
-    wall = time.perf_counter() - t0
+    _, rows, wall = run_sweep(
+        ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig9"
+    )
     w, y, v, ctrl = _example(ctx, o, 0.0)
     thetas = np.linspace(ax.low, ax.high, scan_n)
     steps = constant_angle_steps(w, y, v, thetas, o.n_steps)
@@ -387,10 +374,10 @@ def _run_fig10(ctx: StudyContext) -> StudyOutput:
     constants.update(n_steps=o.n_steps, theta_lo=lo, theta_hi=hi, map=POLICY_MAPS.index(o.map))
     constants.update(iterations=o.iterations, stiffness_max=o.stiffness_max)
     constants.update(stiffness_reset=float(o.stiffness_reset))
-    t0 = time.perf_counter()
     row = partial(fig10_row, policy, regulator)
-    _, rows = run_sweep(ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig10")
-    wall = time.perf_counter() - t0
+    _, rows, wall = run_sweep(
+        ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig10"
+    )
     points = largest_stable_damping(rows)
     w, y, v, ctrl = _example(ctx, o, o.example_damping)
     per_xi = [
