@@ -147,7 +147,7 @@ def _add_run_parser(sub: Any, name: str, help_text: str) -> None:
     v.add_argument(
         "--out", metavar="DIR", help="output folder (default: [output] dir, else out/<FILE stem>/)"
     )
-    v.add_argument("--no-plot", action="store_true", help="write no figures")
+    v.add_argument("--no-plot", action="store_true", help="write no figures and no animation")
     v.add_argument(
         "--small", action="store_true", help="a study's reduced settings (also SLIPOC_SMALL=1)"
     )

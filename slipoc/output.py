@@ -404,7 +404,8 @@ def _study_files(
             written.append(f"{name}.png")
     anim = problem.output.animation
     movie = output.animation or ({"run": output.run} if output.run is not None else {})
-    if anim is not None and movie.get("run") is not None and movie["run"].results:
+    # --no-plot (plot False) writes no figures, and a movie is one
+    if plot and anim is not None and movie.get("run") is not None and movie["run"].results:
         from .animation import animate  # matplotlib on demand
 
         name = f"animation.{anim}"

@@ -51,3 +51,12 @@ def test_a_simulation_writes_its_animation(tmp_path):
         assert im.n_frames > 50  # ten steps at half speed, 25 frames per second
     manifest = (out / ".slipoc-manifest.json").read_text()
     assert "animation.gif" in manifest  # written through the output transaction
+
+
+def test_no_plot_writes_no_animation(tmp_path):
+    # --no-plot writes no figures, and a movie is one (the baselines are recorded with it)
+    f = with_animation(ROOT / "problems" / "walking_simulation.toml", tmp_path, "gif")
+    out = tmp_path / "out"
+    assert main(["solve", str(f), "--out", str(out), "--quiet", "--no-plot"]) == 0
+    assert (out / "results.json").exists()
+    assert not list(out.glob("animation.*")) and not list(out.glob("*.png"))

@@ -10,6 +10,7 @@ simulator put it.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def with_animation(stem: str, tmp_path: Path, value: str = "gif") -> Path:
     text = (ROOT / "problems" / f"{stem}.toml").read_text()
-    if "\n[output]\n" in text:
+    if re.search(r"^animation = ", text, re.M):  # a shipped example that animates already
+        text = re.sub(r'^animation = "\w+"', f'animation = "{value}"', text, count=1, flags=re.M)
+    elif "\n[output]\n" in text:
         text = text.replace("\n[output]\n", f'\n[output]\nanimation = "{value}"\n', 1)
     else:
         text += f'\n[output]\nanimation = "{value}"\n'
@@ -123,3 +126,10 @@ def test_a_study_without_a_run_to_animate_is_refused_at_load(stem, tmp_path):
 def test_a_gait_ocp_and_a_receding_horizon_accept_the_key(tmp_path):
     for stem in ("gait_stepping_stones", "receding_horizon_terrain", "gait_actuated_stride"):
         assert loads(with_animation(stem, tmp_path).read_text()).output.animation == "gif"
+
+
+def test_the_issue_examples_ship_with_their_animation():
+    # issue 12 item 7: the actuated stride OCP and the receding horizon over stepping stones
+    for stem in ("gait_actuated_stride", "receding_horizon_stones"):
+        text = (ROOT / "problems" / f"{stem}.toml").read_text()
+        assert loads(text).output.animation == "gif", stem
