@@ -158,7 +158,7 @@ def _add_run_parser(sub: Any, name: str, help_text: str) -> None:
         metavar="ADDRESS",
         type=_scheduler_address,
         help="run a sweeping study's grid on the Dask cluster at ADDRESS (tcp://host:8786); "
-        "overrides the file's [study] scheduler",
+        "overrides the file's [sweep] or [study] scheduler",
     )
     v.set_defaults(func=_cmd_solve)
 

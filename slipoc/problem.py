@@ -69,6 +69,7 @@ from .options import (
     param,
     reference,
 )
+from .studies import SweepSpec
 from .studies.simulation import NeutralOffset, RunningSimulation, WalkingSimulation
 
 if TYPE_CHECKING:
@@ -264,6 +265,9 @@ class Problem(Schema):
         _StudyKind(),
         None,
     )
+    sweep: SweepSpec | None = param(
+        "Where the study's grid runs ([sweep] scheduler).", Table(SweepSpec), None
+    )
     output: OutputSpec = param("Output options.", Table(OutputSpec), OutputSpec())
 
     # Set by loads(); class variables, so that they are not schema fields.
@@ -288,7 +292,11 @@ class Problem(Schema):
         """The registered study type this file runs and its options, whichever table
         (``[study]`` or ``[simulation]``) states it."""
         if self.study is not None:
-            return self.study
+            sweep = self.sweep.scheduler if self.sweep is not None else None
+            # (a study without the key refuses [sweep] in _cross)
+            if sweep is None or getattr(self.study.options, "scheduler", sweep) == sweep:
+                return self.study
+            return StudySpec(self.study.type, replace(self.study.options, scheduler=sweep))
         if self.simulation is None:
             raise self.error(("simulation",), "a [simulation] or a [study] table is required")
         t = self.model.type
@@ -320,6 +328,18 @@ class Problem(Schema):
         check = getattr(spec.options, "check_model", None)
         for parts, message in check(self.model) if check else ():
             yield (table, *parts), message
+        if self.sweep is not None and self.sweep.scheduler is not None:
+            if self.study is None or not hasattr(self.study.options, "scheduler"):
+                yield (
+                    ("sweep", "scheduler"),
+                    f"study {json.dumps(st.name)} does not run its grid on a Dask cluster "
+                    "(only the viability studies do)",
+                )
+            elif self.study.options.scheduler is not None:
+                yield (
+                    ("sweep", "scheduler"),
+                    "give [sweep] scheduler or [study] scheduler, not both",
+                )
         if self.output.animation is not None and table != "simulation" and not st.animates:
             # Refused here, at load: a study that ran for minutes must not fail at its end.
             kept = ", ".join(json.dumps(n) for n, t in studies.load_all().items() if t.animates)
@@ -370,7 +390,9 @@ class Problem(Schema):
             options = replace(spec.options, **{key: value})
         except OptionError as e:
             raise self.error((table, *e.parts), f"{flag}: {e.bare}") from None
-        problem = replace(self, study=StudySpec(spec.type, options))
+        # the flag overrides [sweep] as it does the [study] key: the one value left is its
+        sweep = None if key in {f.name for f in fields(SweepSpec)} else self.sweep
+        problem = replace(self, study=StudySpec(spec.type, options), sweep=sweep)
         object.__setattr__(problem, "file", self.file)
         object.__setattr__(problem, "_lines", self._lines)
         return problem
@@ -382,6 +404,8 @@ class Problem(Schema):
             out += _write_table("simulation", self.simulation)
         else:
             out += _write_table("study", self.study.options, (("type", self.study.type),))
+        if self.sweep is not None:
+            out += _write_table("sweep", self.sweep)
         return "\n".join(out + _write_table("output", self.output)) + "\n"
 
 
@@ -503,6 +527,7 @@ def schema_reference() -> str:
         sections.append((f"[simulation] with model.type = {models}", st.options))
     sections += [
         ("touchdown_angle = {neutral_offset = ...}", NeutralOffset),
+        ("[sweep]", SweepSpec),
         ("[output]", OutputSpec),
     ]
     return "\n".join(reference(cls, f"### {title}") for title, cls in sections)

@@ -1,5 +1,6 @@
-"""``slipoc solve FILE --scheduler ADDRESS`` (issue 15, item 2): a sweeping study's grid on a
-Dask cluster, the flag overriding the file's ``[study] scheduler`` key.
+"""``slipoc solve FILE --scheduler ADDRESS`` and the ``[sweep] scheduler`` key (issue 15,
+item 2): a sweeping study's grid on a Dask cluster, the flag overriding the file's
+``[sweep] scheduler`` or ``[study] scheduler`` key.
 
 A malformed address and a study without the key are usage errors (exit code 2, one line on
 stderr, nothing written); a good address reaches the sweep, which runs on the cluster and
@@ -14,6 +15,8 @@ from pathlib import Path
 import pytest
 
 from slipoc.cli import main
+from slipoc.errors import ProblemFileError
+from slipoc.problem import loads
 
 ROOT = Path(__file__).resolve().parents[1]
 #: A region of attraction of 6 apexes: seconds on one worker.
@@ -94,3 +97,34 @@ def test_a_good_address_runs_the_sweep_on_the_cluster(tmp_path, monkeypatch):
     assert mine["problem"]["study"]["scheduler"] is None
     assert doc["extra"] == mine["extra"] and doc["status"] == mine["status"] == "ok"
     assert (out / "roa.csv").read_text() == (local / "roa.csv").read_text()
+
+
+SWEEP = '\n[sweep]\nscheduler = "tcp://127.0.0.1:1"\n'
+
+
+def test_the_sweep_table_sets_the_studys_scheduler_and_round_trips():
+    p = loads(ROA + SWEEP)
+    assert p.sweep is not None and p.sweep.scheduler == "tcp://127.0.0.1:1"
+    assert p.spec().options.scheduler == "tcp://127.0.0.1:1"  # what the study runs with
+    assert loads(p.to_toml()) == p
+    assert loads(ROA).spec().options.scheduler is None
+
+
+def test_the_sweep_table_is_refused_where_it_cannot_apply():
+    deadbeat = (ROOT / "problems" / "running_deadbeat.toml").read_text()
+    with pytest.raises(ProblemFileError, match="does not run its grid on a Dask") as e:
+        loads(deadbeat + SWEEP, "deadbeat.toml")
+    assert e.value.key_path == "sweep.scheduler"
+    assert (
+        e.value.line == (deadbeat + SWEEP).splitlines().index('scheduler = "tcp://127.0.0.1:1"') + 1
+    )
+    both = ROA.replace("[study]\n", '[study]\nscheduler = "tcp://127.0.0.1:2"\n', 1) + SWEEP
+    with pytest.raises(ProblemFileError, match="not both"):
+        loads(both)
+    with pytest.raises(ProblemFileError, match="unknown key"):
+        loads(ROA + "\n[sweep]\nworkers = 2\n")
+
+
+def test_the_flag_overrides_the_sweep_table(tmp_path):
+    p = loads(ROA + SWEEP).with_option("scheduler", "tcp://127.0.0.1:3", "--scheduler")
+    assert p.spec().options.scheduler == "tcp://127.0.0.1:3" and p.sweep is None

@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidParameterError
-from ..options import Axis, AxisOf, Number, Schema, param
+from ..options import Axis, AxisOf, Number, Schema, Text, documented, param
 
 #: Modules that define study types (imported by :func:`load_all`).
 STUDY_MODULES = (
@@ -166,6 +166,21 @@ class Sweeping(Schema):
     # Not a Count: 0 is a setting (all cores, as none is), the flat studies' default.
     workers: int | None = param(
         "Worker processes (0 or none: all cores).", Number(0, 1024, integer=True), None
+    )
+
+
+@documented
+@dataclass(frozen=True, kw_only=True)
+class SweepSpec(Schema):
+    """``[sweep]``: where a study's grid runs. ``scheduler`` is declared here once; the
+    studies that run their grid on a Dask cluster (the viability studies) also take it as a
+    ``[study]`` key, and ``slipoc solve --scheduler`` overrides both."""
+
+    scheduler: str | None = param(
+        "Dask scheduler address (tcp://host:8786): run the grid's chunks on that cluster "
+        "instead of local processes (needs the dask extra).",
+        Text(),
+        None,
     )
 
 

@@ -38,7 +38,7 @@ from ..viability import (
     viability_kernel,
     walking_transition_map,
 )
-from . import StudyContext, StudyOutput, StudyType, Sweeping, axis, register
+from . import StudyContext, StudyOutput, StudyType, Sweeping, SweepSpec, axis, register
 from .flat import FlatRoAOptions
 from .periodic import PeriodicGaitStudy
 
@@ -50,12 +50,7 @@ _METHODS = SLIP.METHODS  # the running facade's stride methods
 class _Distributed(Sweeping):
     """The sweep settings of a viability study."""
 
-    scheduler: str | None = param(
-        "Dask scheduler address (tcp://host:8786): run the grid's chunks on that cluster "
-        "instead of local processes (needs the dask extra).",
-        Text(),
-        None,
-    )
+    scheduler: str | None = field_of(SweepSpec, "scheduler")  # or in [sweep]
     chunk_size: int = param("Runs per chunk (the unit of work and of loss).", Count(100000), 200)
 
 
