@@ -5,6 +5,9 @@
   stride its exact sensitivities through the events, :func:`exact_jacobian`,
   or finite differences);
 * :mod:`.vlo`: the walking SLIP's exact VLO-to-VLO Jacobian (:func:`exact_vlo_jacobian`);
+* :mod:`.actuated`: the actuated SLIP's (Chen 2020) exact apex-to-apex Jacobian in the
+  apex, the inputs and the stance and flight laws' coefficients
+  (:func:`exact_actuated_jacobian`);
 * :mod:`.floquet`: fixed points and their Floquet multipliers, the lossless
   leg reduced to its fixed-energy map of apex height;
 * :mod:`.continuation`: pseudo-arclength continuation of a fixed point along
@@ -20,6 +23,7 @@ it sits in the facade layer beside :mod:`slipoc.periodic` (README.md,
 
 from __future__ import annotations
 
+from .actuated import exact_actuated_jacobian
 from .continuation import END_STATUSES, ENERGY, Branch, continue_branch, plot_branches
 from .floquet import (
     FixedPoint,
@@ -52,6 +56,7 @@ __all__ = [
     "StableRegion",
     "brute_force_stable",
     "continue_branch",
+    "exact_actuated_jacobian",
     "exact_jacobian",
     "exact_vlo_jacobian",
     "fixed_point",

@@ -194,7 +194,13 @@ class _Run:
         stop_count,
         max_events,
         swing_clearance=True,
+        segments=None,
     ):
+        #: The exact Jacobian's record (slipoc.sim.actuated_jacobian), None by default:
+        #: per integrated segment ``(phase, kind, t_start, outcome, p, active, ends)`` with
+        #: the accepted steps kept and ``ends`` the fixed end times it was given
+        #: ``(t_final, t_plan, t_next, hop_end)``. Off, a run keeps no steps (its cost).
+        self.segments = segments
         self.laws = {
             "stance": _Law("stance", stance, mode, control_period),
             "flight": _Law("flight", flight, mode, control_period),
@@ -338,7 +344,12 @@ class _Run:
                 rtol=self.tol.rtol,
                 atol=self.tol.atol,
                 record=self.dense,
+                keep_steps=self.segments is not None,
             )
+            if self.segments is not None:
+                hop = hop_end if excluded else math.inf
+                ends = (self.t_final, p[I_TPLAN], t_next, hop)
+                self.segments.append((phase, kind, t, out, p.copy(), tuple(active), ends))
             s = self.res.stats
             s["steps"] += out.n_steps
             s["rejected"] += out.n_rejected
@@ -550,13 +561,16 @@ def simulate(
     stop_count=1,
     max_events=10_000,
     swing_clearance=True,
+    segments=None,
 ) -> ActuatedRunResult:
     """Run the hybrid actuated SLIP from ``t = 0`` (inputs already validated).
 
     ``params = (m, k, l0, g)``; ``initial_state`` is the Chen 2020 vector of
     ``initial_kind`` ("stance": x_s with the foot at ``foot_x``; "flight":
     x_f); the laws are :class:`PiecewisePolynomial` objects or callables
-    ``law(t, view)``. See :meth:`slipoc.ActuatedSLIP.simulate`.
+    ``law(t, view)``. See :meth:`slipoc.ActuatedSLIP.simulate`. ``segments``, a list,
+    receives every integrated segment with its steps (for
+    :mod:`slipoc.sim.actuated_jacobian`; see ``_Run.segments``).
     """
     run = _Run(
         np.asarray(params, float),
@@ -575,6 +589,7 @@ def simulate(
         stop_count=stop_count,
         max_events=max_events,
         swing_clearance=swing_clearance,
+        segments=segments,
     )
     if initial_kind == "stance":
         run.res.foot_positions.append(float(foot_x))
