@@ -17,7 +17,7 @@ import pytest
 from scipy.interpolate import PPoly
 
 import slipoc
-from slipoc.actuated_slip import FlightState, PolynomialLaw
+from slipoc.actuated_slip import FlightState, PolynomialLaw, _law
 from slipoc.analysis import exact_actuated_jacobian
 from slipoc.errors import InvalidParameterError
 from slipoc.sim.actuated_jacobian import BASE, OUTPUTS
@@ -64,8 +64,8 @@ def _step(name: str, value: float) -> float:
     return (1e-2 if inp == "u2" else 1e-5) / 0.1**power
 
 
-def _central(leg, args: dict, r) -> np.ndarray:
-    """Central differences of the exact stride in every column of ``r.wrt``."""
+def _central(leg, args: dict, r) -> tuple[np.ndarray, np.ndarray]:
+    """Central differences of the exact stride in every column of ``r.wrt``, and their steps."""
     base = {
         "apex_height": args["apex_height"],
         "apex_speed": args["apex_speed"],
@@ -75,9 +75,9 @@ def _central(leg, args: dict, r) -> np.ndarray:
         "g": leg.g,
         "w_max": leg.w_max,
     }
-    fd = np.zeros_like(r.J)
+    fd, steps = np.zeros_like(r.J), np.zeros(len(r.wrt))
     for j, name in enumerate(r.wrt):
-        h = _step(name, base.get(name, 0.0))
+        h = steps[j] = _step(name, base.get(name, 0.0))
         outs = []
         for s in (1.0, -1.0):
             a, lg = dict(args), leg
@@ -95,11 +95,12 @@ def _central(leg, args: dict, r) -> np.ndarray:
             else:
                 kind = "flight" if name.startswith(("w[", "flight_")) else "stance"
                 c = dict(a["control"])
-                c[kind] = _perturbed(c[kind], kind, name, s * h)
+                law = _law(kind, c.get(kind))  # (a number or a PPoly: as the model reads it)
+                c[kind] = _perturbed(law, kind, name, s * h)
                 a["control"] = c
             outs.append(_outputs(exact_actuated_jacobian(lg, **a)))
         fd[:, j] = (outs[0] - outs[1]) / (2 * h)
-    return fd
+    return fd, steps
 
 
 def _random_stride(rng, takeoff: str) -> dict:
@@ -123,11 +124,14 @@ def _random_stride(rng, takeoff: str) -> dict:
     return args
 
 
-def _agreement(J: np.ndarray, fd: np.ndarray) -> np.ndarray:
-    """Per column, the largest difference relative to the column's largest entry (absolute
-    for a zero column: a break beyond the stance, w_max unsaturated, ...)."""
-    scale = np.max(np.abs(fd), axis=0)
-    return np.max(np.abs(J - fd), axis=0) / np.where(scale > 1e-9, scale, 1.0)
+def _agreement(J: np.ndarray, fd_steps: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Per column, the largest difference relative to the column's largest entry, or to
+    1e-7 / h where that is larger: the differences' noise (~1e-13 / h, the outputs being of
+    order 1) on a column that is zero (a break before the stride's first switch, w_max
+    unsaturated) would otherwise count as a relative error of 1."""
+    fd, steps = fd_steps
+    scale = np.maximum(np.max(np.abs(fd), axis=0), 1e-7 / steps)
+    return np.max(np.abs(J - fd), axis=0) / scale
 
 
 @pytest.mark.parametrize("takeoff", TAKEOFFS)
@@ -166,6 +170,35 @@ def test_a_hop_past_a_crossing_and_a_switch_at_the_take_off_are_differentiated()
     r = exact_actuated_jacobian(leg, **args)
     assert any("vertical ground force became negative" in w for w in r.result.warnings)
     assert r.segments >= 8  # 2 flights, stance split at 4 switches and the crossing
+    err = _agreement(r.J, _central(leg, args, r))
+    assert err.max() < 1e-6, (r.wrt[int(np.argmax(err))], err.max())
+
+
+def _special(case: str) -> tuple[slipoc.ActuatedSLIP, dict]:
+    if case == "take-off at a jump":  # u1 drops at 0.2 s of stance: the force jumps below 0
+        u1 = PPoly(np.array([[0.0, -0.15]]), np.array([0.0, 0.2, 1.0]))
+        return _leg(), {"stance": PolynomialLaw([u1, 0.0], time="phase")}
+    if case == "absolute time":  # the laws' switches fixed in time, one flight law for both
+        u1 = PPoly(np.array([[0.01, -0.01, 0.02]]), np.array([0.0, 0.25, 0.33, 2.0]))
+        u2 = PPoly(np.array([[3.0, -5.0]]), np.array([0.0, 0.3, 2.0]))
+        w = PPoly(np.array([[0.1, -0.2, 0.3]]), np.array([0.0, 0.1, 0.45, 2.0]))
+        return _leg("axial_force"), {"stance": PolynomialLaw([u1, u2]), "flight": PolynomialLaw(w)}
+    leg = slipoc.ActuatedSLIP(**HOPPER, w_max=0.3, rtol=1e-13, atol=1e-15)
+    return leg, {"flight": 0.5}  # the swing rate saturates at w_max
+
+
+@pytest.mark.parametrize("case", ["take-off at a jump", "absolute time", "saturated swing"])
+def test_switch_times_fixed_in_time_and_a_saturated_swing_are_differentiated(case):
+    leg, control = _special(case)
+    args = {"apex_height": 1.05, "apex_speed": 4.3, "touchdown_angle": 0.44, "control": control}
+    r = exact_actuated_jacobian(leg, **args)
+    td, to = r.result.touchdowns[0].t, r.result.takeoffs[0].t
+    col = r.J[:, r.wrt.index("stance_break[1]" if case != "saturated swing" else "w_max")]
+    if case == "take-off at a jump":
+        assert to == pytest.approx(td + 0.2, abs=1e-12)  # the jump fired S_TO
+    if case == "saturated swing":
+        assert np.all(r.J[:, r.wrt.index("w[0][0]")] == 0.0)  # only w_max moves the leg
+    assert np.max(np.abs(col)) > 1e-3  # the column the case is about is not trivially zero
     err = _agreement(r.J, _central(leg, args, r))
     assert err.max() < 1e-6, (r.wrt[int(np.argmax(err))], err.max())
 
