@@ -17,6 +17,12 @@ Prints a table and writes benchmarks/results/analysis.json.
   walker, 80 kg, 16 kN/m, VLO 0.97 m at 1.1 m/s, 0.25 rad, stiffness update 17 kN/m):
   the sensitivities through the events against central differences of the exact
   step in the VLO state and the two inputs (2 x 5 steps), both at rtol 1e-13.
+* Actuated apex-to-apex Jacobian (slipoc.analysis.exact_actuated_jacobian, Chen 2020's
+  hopper of problems/chen2020_fig6_run.toml, apex 1.02 m at 4.5 m/s, 0.45 rad; u1 and
+  u2 held on three 0.07 s pieces of stance, a held swing rate), for each take-off
+  condition: the sensitivities against central differences of the plain exact stride
+  (``ActuatedSLIP.simulate`` to the next apex) in the apex, the touchdown angle, the six
+  held inputs, the swing rate (and T_S when planned), both at rtol 1e-13.
 * Continuation (slipoc.analysis.continue_branch): cost per branch point and map
   evaluations per point, on the lossless fixed-energy family along the
   touchdown angle (Seyfarth 2002's runner, 68 deg) and the damped 2-D family
@@ -42,6 +48,7 @@ from slipoc.analysis.floquet import periodic_gait
 from slipoc.analysis.region import SEYFARTH_ENERGY
 
 OUT = Path(__file__).resolve().parent / "results"
+OUT_ROWS = ("apex_height", "apex_speed", "apex_x", "apex_t", "apex_theta")
 DAMPED = slipoc.SLIP(m=80.0, k=20000.0, l0=1.0, b=40.0)
 LOSSLESS = slipoc.SLIP(m=80.0, k=20000.0, l0=1.0)
 X = (1.0, 5.0)
@@ -157,6 +164,66 @@ def walking(n: int) -> dict:
     }
 
 
+def actuated(n: int) -> dict:
+    from scipy.interpolate import PPoly
+
+    from slipoc.actuated_slip import FlightState, PolynomialLaw
+    from slipoc.analysis import exact_actuated_jacobian
+
+    breaks = np.array([0.0, 0.07, 0.14, 1.0])
+    # (apex_height, apex_speed, touchdown_angle, u1 x 3 [m], u2 x 3 [N m], w [rad/s], T_S [s])
+    z0 = np.array([1.02, 4.5, 0.45, 0.01, -0.01, 0.015, 20.0, -10.0, 5.0, 0.2, 0.21])
+    steps = np.array([1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-2, 1e-2, 1e-2, 1e-5, 1e-6])
+
+    def control(z):
+        u1, u2 = (PPoly(z[i : i + 3].reshape(1, 3), breaks) for i in (3, 6))
+        return {"stance": PolynomialLaw([u1, u2], time="phase"), "flight": z[9]}
+
+    names = ("apex_height", "apex_speed", "touchdown_angle")
+    names += tuple(f"{u}[{i}][0]" for u in ("u1", "u2") for i in range(3)) + ("w[0][0]",)
+    out = {}
+    for takeoff in ("vertical_force", "axial_force", "planned"):
+        leg = slipoc.ActuatedSLIP(80.0, 11000.0, 1.0, takeoff=takeoff, rtol=1e-13, atol=1e-15)
+        planned = takeoff == "planned"
+        cols = list(range(10)) + ([10] if planned else [])
+        ts = z0[10] if planned else None
+
+        def apex(z, ts=ts, leg=leg, planned=planned):
+            r = leg.simulate(
+                FlightState.apex(z[0], z[1], z[2]), control(z), 10.0, stop_at="apex",
+                stance_time=z[10] if planned else ts,
+            )  # fmt: skip
+            e = r.final
+            return np.array([e.y, e.dx, e.x, e.t, e.extra["theta"]])
+
+        def fd(apex=apex, cols=cols):
+            J = []
+            for j in cols:
+                e = np.zeros_like(z0)
+                e[j] = steps[j]
+                J.append((apex(z0 + e) - apex(z0 - e)) / (2 * steps[j]))
+            return np.column_stack(J)
+
+        def sens(leg=leg, ts=ts):
+            return exact_actuated_jacobian(leg, *z0[:3], control(z0), stance_time=ts)
+
+        t_sens, sj = timed(sens, n)
+        t_fd, J_fd = timed(fd, n)
+        t_run, _ = timed(lambda apex=apex: apex(z0), n)
+        J = sj.block(OUT_ROWS, names + (("stance_time",) if planned else ()))
+        out[takeoff] = {
+            "sensitivities_ms": t_sens * 1e3,
+            "fd_ms": t_fd * 1e3,
+            "stride_ms": t_run * 1e3,
+            "strides": 2 * len(cols),
+            "tangents": len(sj.wrt),
+            "segments": sj.segments,
+            "fd_over_sensitivities": t_fd / t_sens,
+            "rel_to_fd": rel(J, J_fd),
+        }
+    return out
+
+
 def _branch_cost(rm, parameter, start, points) -> tuple[dict, object]:
     t = time.perf_counter()
     br = continue_branch(rm, parameter, start, max_points=points)
@@ -197,6 +264,7 @@ def main() -> None:
         "quick": args.quick,
         "jacobian": jacobians(n),
         "walking_jacobian": walking(n),
+        "actuated_jacobian": actuated(n),
         "continuation": continuations(points),
     }
     OUT.mkdir(exist_ok=True)
@@ -233,6 +301,14 @@ def main() -> None:
         f"FD (10 steps of {w['step_ms']:.2f} ms) {w['fd_ms']:.2f} ms "
         f"({w['fd_over_sensitivities']:.1f}x); differ by {w['rel_to_fd']:.1e}"
     )
+    for takeoff, a in res["actuated_jacobian"].items():
+        print(
+            f"Actuated stride Jacobian ({takeoff}) at rtol 1e-13: sensitivities "
+            f"{a['sensitivities_ms']:.2f} ms ({a['tangents']} tangents, {a['segments']} "
+            f"segments), FD ({a['strides']} strides of {a['stride_ms']:.2f} ms) "
+            f"{a['fd_ms']:.2f} ms ({a['fd_over_sensitivities']:.1f}x); "
+            f"differ by {a['rel_to_fd']:.1e}"
+        )
     print("Continuation")
     for name, r in res["continuation"].items():
         print(
