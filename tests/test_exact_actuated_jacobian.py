@@ -5,7 +5,8 @@ stride (slipoc.ActuatedSLIP.simulate, stopped at the next apex) at rtol 1e-13, e
 column, on random strides of Chen 2020's hopper (problems/chen2020_fig6_run.toml: 80 kg,
 11 kN/m, 1 m) under random held and linear stance and flight laws, for each take-off
 condition; the conserved energy of the unactuated stance (an identity the Jacobian must
-satisfy to round-off); the plain run (the recorded one takes the same steps).
+satisfy to round-off); the running SLIP's exact Jacobian, which the unactuated stride must
+reproduce; the plain run (the recorded one takes the same steps).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from scipy.interpolate import PPoly
 
 import slipoc
 from slipoc.actuated_slip import FlightState, PolynomialLaw, _law
-from slipoc.analysis import exact_actuated_jacobian
+from slipoc.analysis import exact_actuated_jacobian, exact_jacobian
 from slipoc.errors import InvalidParameterError
 from slipoc.sim.actuated_jacobian import BASE, OUTPUTS
 from slipoc.sim.actuated_laws import PiecewisePolynomial
@@ -226,6 +227,26 @@ def test_the_unactuated_stance_conserves_the_energy_gradient(takeoff):
         stance = [j for j, n in enumerate(r.wrt) if n.startswith(("u1", "u2"))]
         keep = np.setdiff1d(np.arange(len(r.wrt)), stance)  # the actuators do work
         np.testing.assert_allclose(grad[keep], expected[keep], rtol=0, atol=1e-9 * leg.g)
+
+
+@pytest.mark.parametrize("takeoff", ["vertical_force", "axial_force"])
+def test_the_unactuated_stride_has_the_running_slips_jacobian(takeoff):
+    """With u = 0 and a fixed swing leg the actuated SLIP is the lossless running SLIP
+    (Ankarali 2010 with b = 0, liftoff at l = l0): its Jacobian must equal
+    slipoc.analysis.exact_jacobian's, a separate construction (closed-form flights, the
+    stance in polar coordinates; its k and k_d columns summed)."""
+    run = slipoc.SLIP(**HOPPER, rtol=1e-13, atol=1e-15)
+    rows, cols = ("apex_height", "apex_speed", "apex_x", "apex_t"), (
+        "apex_height", "apex_speed", "touchdown_angle", "m", "k", "l0", "g",
+    )  # fmt: skip
+    rng = np.random.default_rng(1820)
+    for _ in range(3):
+        ya, va, th = rng.uniform(1.0, 1.2), rng.uniform(3.5, 4.8), rng.uniform(0.38, 0.5)
+        a = exact_actuated_jacobian(_leg(takeoff), ya, va, th).block(rows, cols)
+        r = exact_jacobian(run, ya, va, th)
+        ref = r.block(rows, cols)
+        ref[:, cols.index("k")] += r.block(rows, ("decompression_stiffness",))[:, 0]
+        np.testing.assert_allclose(a, ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
 
 
 def test_the_recorded_stride_is_the_plain_run():
