@@ -37,7 +37,7 @@ planned stance time, the model's parameters, then each law's coefficients and br
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cache
 
 import casadi as ca
@@ -106,7 +106,7 @@ class ActuatedStrideJacobian:
     J: np.ndarray
     wrt: tuple[str, ...]
     reason: str = ""
-    segments: int = field(default=0)
+    segments: int = 0  # how many integrated segments the stride had
 
     @property
     def ok(self) -> bool:
