@@ -229,6 +229,32 @@ def test_the_unactuated_stance_conserves_the_energy_gradient(takeoff):
         np.testing.assert_allclose(grad[keep], expected[keep], rtol=0, atol=1e-9 * leg.g)
 
 
+def test_the_gait_ocps_held_inputs_over_a_planned_stance_chain_to_its_stance_time():
+    """The gait OCP's replay (slipoc.ocp.gait.actuated): u1, u2 held on n intervals of
+    T_S / n in stance time and take-off planned at T_S. Its stance time moves the planned
+    take-off and every break ``j T_S / n``: the chain rule over the columns must match the
+    differences in T_S."""
+    n, ts = 3, 0.21
+    u1, u2 = np.array([0.01, -0.005, 0.012]), np.array([15.0, -10.0, 5.0])
+
+    def args(t_s: float) -> dict:
+        b = np.linspace(0.0, t_s, n + 1)
+        law = PolynomialLaw([PPoly(u1[None], b), PPoly(u2[None], b)], time="phase")
+        return {"control": {"stance": law, "flight": 0.0}, "stance_time": t_s}
+
+    leg = _leg("planned")
+    r = exact_actuated_jacobian(leg, 1.02, 4.5, 0.45, **args(ts))
+    chain = r.J[:, r.wrt.index("stance_time")].copy()
+    for j in range(n + 1):
+        chain += j / n * r.J[:, r.wrt.index(f"stance_break[{j}]")]
+    h = 1e-6
+    plus, minus = (
+        _outputs(exact_actuated_jacobian(leg, 1.02, 4.5, 0.45, **args(ts + s))) for s in (h, -h)
+    )
+    fd = (plus - minus) / (2 * h)
+    np.testing.assert_allclose(chain, fd, rtol=0, atol=1e-6 * np.max(np.abs(fd)))
+
+
 @pytest.mark.parametrize("takeoff", ["vertical_force", "axial_force"])
 def test_the_unactuated_stride_has_the_running_slips_jacobian(takeoff):
     """With u = 0 and a fixed swing leg the actuated SLIP is the lossless running SLIP
