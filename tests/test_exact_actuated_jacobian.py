@@ -151,7 +151,7 @@ def test_every_column_matches_central_differences_on_random_strides(takeoff):
     assert checked == 3
 
 
-def test_a_hop_past_a_crossing_and_a_switch_at_the_take_off_are_differentiated():
+def test_a_hop_past_a_crossing_that_is_not_s_to_is_differentiated():
     """Axial-force take-off under a hip torque that makes the vertical ground force cross
     zero first (a crossing that is not S_TO: a segment ends at it and its component is
     ignored for 1e-7 s), with the stance law's pieces switching in stance."""
