@@ -15,7 +15,7 @@ from typing import Any, Literal, overload
 
 import numpy as np
 
-from ._common import SpringLeg, apply_control, chain, check_control, scan_roots
+from ._common import SpringLeg, apply_control, chain, check_control, check_sequence, scan_roots
 from .errors import InvalidParameterError
 from .maps import walking as _maps
 from .models.walking import StepInputs, WalkingParams, damping_ratio, vlo_energy
@@ -184,14 +184,17 @@ class BSLIP(SpringLeg):
         stiffness_update: float | Callable[[EventState], float] | None = None,
         dense: bool = False,
         max_phase_time: float | None = None,
+        ground_height: float = 0.0,
+        stance_ground_height: float = 0.0,
     ) -> StepResult:
         """One step from a VLO (t = 0, x = 0, stance foot at 0) to the next VLO.
 
         Parameters
         ----------
         vlo_height : float
-            Height of the mass at the VLO [m], in (collapse_length, l0] (the
-            stance leg is vertical with length ``vlo_height``).
+            Height of the mass at the VLO [m] above the world ground y = 0, with
+            ``vlo_height - stance_ground_height`` in (collapse_length, l0] (the
+            stance leg is vertical with that length).
         vlo_speed : float
             Forward speed at the VLO [m/s], in (0, 1e9] (every dimensional input
             is in the numerical domain of docs/conventions.md: magnitude at most
@@ -212,6 +215,18 @@ class BSLIP(SpringLeg):
         max_phase_time : float, optional
             Time limit of each phase [s], in (0, 1e9] (default ``20 pi / omega + 5``
             with ``omega = max(sqrt(2 k / m), sqrt(g / l0))``).
+        ground_height : float, default 0
+            Ground height [m] under the landing fore foot, in [-1e9, 1e9]: the
+            swing leg touches down when its tip reaches it,
+            ``y = ground_height + l0 cos(theta)`` (Shahbazi 2017 (56) on that ground).
+        stance_ground_height : float, default 0
+            Ground height [m] under the stance (hind) foot, in [-1e9, 1e9]. Each leg's
+            length is measured from its own foot point (Shahbazi 2017 (1) with the
+            feet at ``(0, stance_ground_height)`` and ``(x_fore, ground_height)``);
+            the virtual bottom is the closest approach to the feet's midpoint
+            (docs/simulation.md). Different heights need ``method="exact"``; a fore
+            foot's ground above the swing leg's tip at the VLO ends the step
+            ``"no_touchdown"``. Every event's ``y`` is in the world frame.
 
         Returns
         -------
@@ -219,10 +234,22 @@ class BSLIP(SpringLeg):
             Never raises for a gait failure: see ``result.status``.
         """
         check_choice("method", method, self.METHODS)
-        y, v, vy = self._check_vlo(vlo_height, vlo_speed, vlo_vertical_speed)
+        hf = check_bounded("ground_height", ground_height)
+        hh = check_bounded("stance_ground_height", stance_ground_height)
+        if hh:  # the stance leg's length is the height above its own foot
+            yw = check_bounded("vlo_height", vlo_height)
+            y, v, vy = self._check_vlo(yw - hh, vlo_speed, vlo_vertical_speed)
+            y = yw
+        else:
+            y, v, vy = self._check_vlo(vlo_height, vlo_speed, vlo_vertical_speed)
         th = _touchdown_angle(touchdown_angle)
         if stiffness_update is not None and not callable(stiffness_update):
             stiffness_update = check_parameter("stiffness_update", stiffness_update)
+        if (hf or hh) and method != "exact":
+            raise InvalidParameterError(
+                "ground_height, stance_ground_height", (hf, hh),
+                f"0 for method {method!r} (Shahbazi 2017's maps walk on level ground at 0)",
+            )  # fmt: skip
         mpt = (
             None
             if max_phase_time is None
@@ -244,6 +271,7 @@ class BSLIP(SpringLeg):
             stiffness_update=stiffness_update,
             max_phase_time=mpt,
             dense=dense,
+            ground_heights=(hh, hf),
             **self._kw(),
         )
 
@@ -421,6 +449,7 @@ class BSLIP(SpringLeg):
         control: Callable[[int, EventState], object] | float | Sequence,
         *,
         vlo_vertical_speed: float = 0.0,
+        terrain: Sequence[float] | Callable[[float], float] | None = None,
         method: str = "exact",
         stop_on_failure: bool = True,
         dense: bool = False,
@@ -438,12 +467,34 @@ class BSLIP(SpringLeg):
         constant or sequence ``control`` are checked before the first step:
         :class:`InvalidParameterError`, not a ``"control_failed"`` run. What a
         callable control returns is checked per step (``"control_failed"``).
+
+        ``terrain`` [m] (default level ground at 0), as :meth:`SLIP.simulate` takes it:
+        ``terrain[i]`` is the ground height under the i-th step's landing fore foot (a
+        1-D sequence of at least ``n_steps`` heights in [-1e9, 1e9]; the first stance
+        foot stands at 0), or a callable ``h(x)`` of the world ``x`` [m] (the start
+        VLO at ``x = 0``, its stance foot on ``h(0)``), where the swing leg's tip first
+        reaches the terrain (:func:`slipoc.sim.walking.terrain_contact`). Each step's
+        hind foot stands on the ground its fore foot landed on in the step before;
+        ``vlo_height`` and every event's ``y`` are world heights. A callable that
+        raises or returns a non-finite height at the start is an
+        :class:`InvalidParameterError`, later it ends the run ``"no_touchdown"``
+        naming it. Uneven ground needs ``method="exact"``.
         """
         walkers = [self]  # the walker of the next step: its stiffness carries over
         # Every argument is checked before the first step: a bad start is the
         # caller's error, not a "control_failed" run.
         check_choice("method", method, self.METHODS)
-        y, v, vy = self._check_vlo(vlo_height, vlo_speed, vlo_vertical_speed)
+        heights, ground = _terrain(terrain, n_steps)
+        if ground[0] != 0.0:  # the first stance leg's length is the height above h(0)
+            yw = check_bounded("vlo_height", vlo_height)
+            _, v, vy = self._check_vlo(yw - ground[0], vlo_speed, vlo_vertical_speed)
+            y = yw
+        else:
+            y, v, vy = self._check_vlo(vlo_height, vlo_speed, vlo_vertical_speed)
+        if method != "exact" and (callable(terrain) or any(h != 0.0 for h in heights or [])):
+            raise InvalidParameterError(
+                "terrain", terrain, f"None or zeros for method {method!r} (level ground at 0)"
+            )
         if isinstance(control, np.ndarray) and control.ndim == 0:
             control = control.item()  # a number, as check_real reads a 0-d array
         if is_count(n_steps):
@@ -454,18 +505,33 @@ class BSLIP(SpringLeg):
         ) -> tuple[StepResult, dict[str, float], EventState | None]:
             walker = walkers[-1]
             u = apply_control(control, i, vlo, {"stiffness_update": None})
-            if vlo.y > walker.l0:
+            hh, reason = ground[-1], ""
+            hf: float | None = 0.0 if heights is None else heights[i]
+            if vlo.y - hh > walker.l0:
                 s = StepResult(status="airborne", reason="the VLO is above the leg length")
             else:
-                s = walker.step(
-                    vlo.y,
-                    vlo.dx,
-                    u["touchdown_angle"],
-                    vlo.dy,
-                    method,
-                    stiffness_update=u.get("stiffness_update"),
-                    dense=dense,
-                )
+                th = _touchdown_angle(u["touchdown_angle"])
+                if callable(terrain):
+                    hf, reason = _exact.terrain_contact(
+                        walker.m, walker.k, walker.l0, walker.b, walker.g, vlo.y, vlo.dx, th,
+                        terrain, stance_ground=hh, vlo_vertical_speed=vlo.dy, x0=vlo.x,
+                        **walker._kw(),
+                    )  # fmt: skip
+                if hf is None:
+                    s = StepResult(status="no_touchdown", reason=reason, touchdown_angle=th)
+                else:
+                    s = walker.step(
+                        vlo.y,
+                        vlo.dx,
+                        th,
+                        vlo.dy,
+                        method,
+                        stiffness_update=u.get("stiffness_update"),
+                        dense=dense,
+                        **_grounds(hh, hf),
+                    )
+            if s.ok:
+                ground.append(s.y_fore)
             if s.ok and s.stiffness_after_bottom != walker.k:
                 walkers.append(walker.replace(k=s.stiffness_after_bottom))
             used = {
@@ -473,10 +539,33 @@ class BSLIP(SpringLeg):
                 "stiffness": walker.k,
                 "stiffness_after_bottom": s.stiffness_after_bottom,
             }
+            if terrain is not None:
+                used.update(stance_ground_height=hh, ground_height=math.nan if hf is None else hf)
             return s, used, s.vlo_next
 
         start = EventState(0.0, 0.0, y, v, vy)
         return chain(n_steps, start, advance, label="step", stop_on_failure=stop_on_failure)
+
+
+def _grounds(hind: float, fore: float) -> dict[str, float]:
+    """:meth:`BSLIP.step`'s ground arguments, none on level ground at 0 (the default)."""
+    return {} if hind == fore == 0.0 else {"ground_height": fore, "stance_ground_height": hind}
+
+
+def _terrain(terrain: object, n_steps: int) -> tuple[list[float] | None, list[float]]:
+    """:meth:`BSLIP.simulate`'s terrain checked: (per-step heights or None, [start ground])."""
+    if terrain is None:
+        return None, [0.0]
+    if callable(terrain):
+        try:
+            h0 = float(terrain(0.0))
+        except Exception as exc:  # a user callable: its failure is named, not a traceback
+            raise InvalidParameterError(
+                "terrain", terrain, f"a callable h(x) [m] (terrain(0) raised {exc!r})"
+            ) from exc
+        return None, [check_bounded("terrain(0)", h0)]
+    n = int(n_steps) if is_count(n_steps) else 1
+    return check_sequence("terrain", terrain, n, "step"), [0.0]
 
 
 def _touchdown_angle(value: float) -> float:

@@ -252,6 +252,9 @@ class StepResult:
     x_hind, x_fore : float
         Foot positions [m]; ``q = (x_hind, x_fore, alpha, mode)`` is Shahbazi 2017's
         discrete state (``discrete_state``).
+    y_hind, y_fore : float
+        The feet's ground heights [m] (world frame, as every event's ``y``): the
+        hind (stance) foot's ground and the ground the fore foot lands on.
     touchdown_angle : float
         theta [rad] from the vertical; ``alpha = pi/2 - theta`` (Shahbazi 2017).
     stiffness_after_bottom : float
@@ -274,6 +277,8 @@ class StepResult:
     vlo_next: EventState | None = None
     x_hind: float = 0.0
     x_fore: float = math.nan
+    y_hind: float = 0.0
+    y_fore: float = 0.0
     touchdown_angle: float = math.nan
     stiffness_after_bottom: float = math.nan
     energy: dict[str, float] = field(default_factory=dict)

@@ -203,8 +203,10 @@ def test_walker_terrain_refusals():
     ocp.set_start(y=0.98, dx=1.0)
     track(ocp)
     sol = ocp.solve()
-    with pytest.raises(slipoc.InvalidParameterError):  # the simulator has no terrain
-        sol.replay()
+    run = sol.replay()  # (no refusal: the simulator puts each foot on its own ground)
+    assert run.ok, run.reason
+    s = run.results[0]
+    assert s.y_fore == pytest.approx(0.1 * s.x_fore, abs=1e-12) and s.y_fore > 0.0
     running = GaitOCP(slipoc.SLIP(m=1.0, k=1500.0, l0=1.0), ["exact"], steps_per_phase=4)
     with pytest.raises(slipoc.InvalidParameterError):  # one leg: no hind or fore
         running.leg_force(0, "hind")

@@ -102,16 +102,30 @@ def events(s: ca.SX, p: ca.SX) -> ca.SX:
     lh, _, _, fh, _ = leg(s, p, p[I_XH])
     lf, _, _, ff, _ = leg(s, p, p[I_XF])
     x_mid = 0.5 * (p[I_XH] + p[I_XF])
+    return _event_vector(s, p, (lh, fh), (lf, ff), x_mid, (s[0] - x_mid) * s[2] + s[1] * s[3], s[1])
+
+
+def _event_vector(
+    s: ca.SX,
+    p: ca.SX,
+    hind: tuple[ca.SX, ca.SX],
+    fore: tuple[ca.SX, ca.SX],
+    x_mid: ca.SX,
+    approach: ca.SX,
+    height: ca.SX,
+) -> ca.SX:
+    """The :data:`EVENTS` components from each leg's ``(length, force)``, the feet's
+    midpoint x, the approach rate to it (virtual bottom) and the mass's height."""
     return ca.vertcat(
         s[1] - p[I_YTD],
-        fh,
-        ff,
+        hind[1],
+        fore[1],
         s[0] - p[I_XF],
         s[0] - x_mid,
-        (s[0] - x_mid) * s[2] + s[1] * s[3],
-        s[1],
-        lh - p[10],
-        lf - p[10],
+        approach,
+        height,
+        hind[0] - p[10],
+        fore[0] - p[10],
         s[2],
     )
 
@@ -216,6 +230,98 @@ def functions() -> dict[str, ca.Function]:
             ["s", "p"],
             ["g", "g_dot"],
         ),
+    }
+
+
+#: The uneven-ground vector: :data:`PARAMS` and ``dh``, the fore foot's ground above the
+#: hind foot's [m] (heights in the hind foot's frame: the hind foot at ``(x_h, 0)``).
+PARAMS_FEET = (*PARAMS, "dh")
+I_DH = len(PARAMS)
+
+
+def _from_fore(s: ca.SX, dh: ca.SX) -> ca.SX:
+    """The state seen from a foot ``dh`` above the hind foot's ground."""
+    return s - ca.vertcat(0, dh, 0, 0)
+
+
+def rhs_feet(s: ca.SX, q: ca.SX) -> ca.SX:
+    """Shahbazi 2017 (1) with the fore foot ``q[11]`` [m] above the hind foot (uneven ground).
+
+    ``q`` is the model's ``p`` (:data:`PARAMS`) and that height (:data:`PARAMS_FEET`);
+    ``y`` is measured from the hind foot. Each leg in contact pushes with
+    ``k (l0 - l) - b ldot`` along the leg from its own foot.
+    """
+    p, dh = q[: len(PARAMS)], q[I_DH]
+    m, g = p[0], p[4]
+    lh, _, _, fh, Xh = leg(s, p, p[I_XH])
+    lf, _, _, ff, Xf = leg(_from_fore(s, dh), p, p[I_XF])
+    wh, wf = p[I_CH] * fh / lh, p[I_CF] * ff / lf
+    return ca.vertcat(s[2], s[3], (wh * Xh + wf * Xf) / m, (wh * s[1] + wf * (s[1] - dh)) / m - g)
+
+
+def events_feet(s: ca.SX, q: ca.SX) -> ca.SX:
+    """:func:`events` with the fore foot at ``(x_f, dh)`` (:data:`PARAMS_FEET`).
+
+    The same components; the fore leg's force and length are from its own foot,
+    the virtual bottom is the closest approach to the feet's midpoint
+    ``((x_h + x_f)/2, dh/2)`` (the flat definition of Shahbazi 2017 s.6.2 with the
+    midpoint on the segment between the feet), and ``height`` is the mass's height
+    above the lower ground among the legs in contact (the hind foot's in single
+    stance on it, ``min(0, dh)`` in double stance, ``dh`` on the fore leg alone).
+    The touchdown component is ``y - y_td``: the caller puts ``y_td = dh + l0 cos(theta)``.
+    """
+    p, dh = q[: len(PARAMS)], q[I_DH]
+    lh, _, _, fh, _ = leg(s, p, p[I_XH])
+    lf, _, _, ff, _ = leg(_from_fore(s, dh), p, p[I_XF])
+    x_mid = 0.5 * (p[I_XH] + p[I_XF])
+    floor = ca.if_else(p[I_CH] > 0, ca.fmin(0, p[I_CF] * dh), dh)
+    approach = (s[0] - x_mid) * s[2] + (s[1] - 0.5 * dh) * s[3]
+    return _event_vector(s, p, (lh, fh), (lf, ff), x_mid, approach, s[1] - floor)
+
+
+def record_feet(s: ca.SX, q: ca.SX) -> ca.SX:
+    """:func:`event_record` with the fore foot at ``(x_f, dh)``: the same :data:`RECORD`.
+
+    The energy's potential is from the hind foot's ground; the AT-SLIP coordinates
+    are relative to the feet's midpoint ``((x_h + x_f)/2, dh/2)``.
+    """
+    p, dh = q[: len(PARAMS)], q[I_DH]
+    lh, ldh, thh, fh, Xh = leg(s, p, p[I_XH])
+    lf, ldf, thf, ff, Xf = leg(_from_fore(s, dh), p, p[I_XF])
+    Fh, Ff = p[I_CH] * fh, p[I_CF] * ff
+    grf_x = Fh * Xh / lh + Ff * Xf / lf
+    grf_y = Fh * s[1] / lh + Ff * (s[1] - dh) / lf
+    Xm, Ym = s[0] - 0.5 * (p[I_XH] + p[I_XF]), s[1] - 0.5 * dh
+    rm = ca.sqrt(Xm**2 + Ym**2)
+    rdm = (Xm * s[2] + Ym * s[3]) / rm
+    thm = ca.atan2(-Xm, Ym)
+    m, k, l0, g = p[0], p[1], p[2], p[4]
+    springs = 0.5 * k * (p[I_CH] * (l0 - lh) ** 2 + p[I_CF] * (l0 - lf) ** 2)
+    energy_ = 0.5 * m * (s[2] ** 2 + s[3] ** 2) + m * g * s[1] + springs
+    spring_h = 0.5 * k * (l0 - lh) ** 2
+    return ca.vertcat(energy_, lh, ldh, thh, fh, lf, ldf, thf, ff, grf_x, grf_y, rm, rdm, thm,
+                      spring_h)  # fmt: skip
+
+
+@cache
+def functions_feet() -> dict[str, ca.Function]:
+    """:func:`functions` on uneven ground: parameters :data:`PARAMS_FEET`, built once."""
+    s = ca.SX.sym("s", 4)
+    q = ca.SX.sym("q", len(PARAMS_FEET))
+    ev, f = events_feet(s, q), rhs_feet(s, q)
+    return {
+        "rhs": ca.Function("bslip_feet_rhs", [s, q], [f], ["s", "p"], ["s_dot"]),
+        "events": ca.Function("bslip_feet_events", [s, q], [ev], ["s", "p"], ["g"]),
+        "record": ca.Function(
+            "bslip_feet_record", [s, q], [record_feet(s, q)], ["s", "p"], ["record"]
+        ),  # fmt: skip
+        "event_rates": ca.Function(
+            "bslip_feet_event_rates",
+            [s, q],
+            [ev, ca.jacobian(ev, s) @ f],
+            ["s", "p"],
+            ["g", "g_dot"],
+        ),  # fmt: skip
     }
 
 

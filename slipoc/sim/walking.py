@@ -24,13 +24,23 @@ from .engine import DenseSampler, DenseSamplingError, Stepper, Tolerances
 
 
 @cache
-def _kit():
-    f = W.functions()
+def _kit(uneven: bool = False):
+    """The stepper and wrappers of Shahbazi 2017 (1): level ground, or (``uneven``) the
+    fore foot on its own ground (:func:`slipoc.models.walking.functions_feet`)."""
+    f = W.functions_feet() if uneven else W.functions()
     return {
-        "stepper": Stepper(f["rhs"], f["events"], "bslip"),
+        "stepper": Stepper(f["rhs"], f["events"], "bslip_feet" if uneven else "bslip"),
         "record": FastCall(f["record"]),
         "rates": FastCall(f["event_rates"]),
+        "hh": 0.0,  # the hind foot's ground [m]: the step's frame is the hind foot's
     }
+
+
+def _grounded(hind: float, fore: float) -> dict:
+    """The kit of a step whose hind foot stands at ``hind`` and fore foot lands at ``fore``
+    [m] (world heights): level ground (``hind == fore``) keeps Shahbazi 2017 (1) as is."""
+    kit = _kit(fore != hind)
+    return kit if hind == 0.0 else {**kit, "hh": hind}
 
 
 _SS1 = [(W.EV_TD, -1), (W.EV_FH, -1), (W.EV_HEIGHT, -1), (W.EV_COLLAPSE_H, -1), (W.EV_DX, -1)]
@@ -74,8 +84,11 @@ _SS2_FAIL = {
 
 
 def _event(kit, t, s, p) -> EventState:
+    """The event record at ``s`` (the hind foot's frame), in the world frame: ``y`` and
+    the potential energy from the world's ``y = 0``, the hind foot at ``kit["hh"]``."""
     rec = kit["record"](s, p)[0]
-    extra = {"E": float(rec[0])}
+    hh = kit["hh"]
+    extra = {"E": float(rec[0] + p[0] * p[4] * hh) if hh else float(rec[0])}
     names = W.RECORD
     if p[W.I_CH]:
         for n in ("l_h", "ldot_h", "theta_h", "F_h"):
@@ -87,7 +100,8 @@ def _event(kit, t, s, p) -> EventState:
         for n in ("r_mid", "rdot_mid", "theta_mid"):
             extra[n] = float(rec[names.index(n)])
     extra["grf_x"], extra["grf_y"] = float(rec[9]), float(rec[10])
-    return EventState(float(t), float(s[0]), float(s[1]), float(s[2]), float(s[3]), extra)
+    y = float(s[1]) + hh if hh else float(s[1])
+    return EventState(float(t), float(s[0]), y, float(s[2]), float(s[3]), extra)
 
 
 @dataclass
@@ -288,22 +302,35 @@ def step(
     tolerances=Tolerances(),
     dense=False,
     phases=None,
+    ground_heights=(0.0, 0.0),
 ) -> StepResult:
     """One exact walking step from a VLO at ``t = 0, x = 0`` (inputs validated).
 
-    See :meth:`slipoc.BSLIP.step` for the arguments. The result has passed
-    :func:`slipoc.results.checked`. ``phases``, when given (a list), receives the
-    integrated phases ``(outcome, phase vector, label)`` with their accepted steps
-    recorded, for the sensitivities (:mod:`slipoc.sim.walking_jacobian`).
+    See :meth:`slipoc.BSLIP.step` for the arguments; ``ground_heights = (hind, fore)``
+    [m] are the world heights of the hind (stance) foot's ground and of the ground the
+    fore foot lands on, ``vlo_height`` the world height of the mass. The step is
+    integrated in the hind foot's frame (the hind foot at ``(0, 0)``), on
+    :func:`slipoc.models.walking.rhs_feet` when the two differ; the events are
+    reported in the world frame. The result has passed :func:`slipoc.results.checked`.
+    ``phases``, when given (a list), receives the integrated phases ``(outcome, phase
+    vector, label)`` with their accepted steps recorded, for the sensitivities
+    (:mod:`slipoc.sim.walking_jacobian`).
     """
-    kit = _kit()
+    hh, hf = ground_heights
+    kit = _grounded(hh, hf)
+    uneven = hf != hh
     model = W.WalkingParams(m, k, l0, b, g, collapse_length)
     omega = time_scale(m, k, l0, g)
     t_max = max_phase_time or (20.0 * math.pi / omega + 5.0 if omega else math.inf)
     y_td = l0 * math.cos(touchdown_angle)
+    y0 = vlo_height - hh if hh else vlo_height  # above the hind foot
+    if uneven:  # the swing leg's tip reaches the fore foot's ground dh above the hind foot's
+        y_td += hf - hh
     # Single stance on the hind foot at x = 0, the swing leg to touch down at y_td.
     p = W.phase_vector(model, W.ContactInputs(touchdown_height=y_td))
-    s = np.array([0.0, vlo_height, vlo_speed, vlo_vertical_speed])
+    if uneven:
+        p = np.append(p, hf - hh)
+    s = np.array([0.0, y0, vlo_speed, vlo_vertical_speed])
     res = StepResult(
         status="ok",
         touchdown_angle=touchdown_angle,
@@ -312,14 +339,21 @@ def step(
             "vlo_speed": vlo_speed,
             "vlo_vertical_speed": vlo_vertical_speed,
             "touchdown_angle": touchdown_angle,
+            **({"ground_height": hf, "stance_ground_height": hh} if hf or hh else {}),
         },
         stiffness_after_bottom=k,
+        y_hind=hh,
+        y_fore=hf,
     )
     keep = phases is not None
     phases = _Phases([] if phases is None else phases, keep_steps=keep)
     res.vlo = _event(kit, 0.0, s, p)
     res.energy["E_v"] = res.vlo.E
-    res.energy["E_min"] = W.min_vlo_energy(touchdown_angle, m, k, l0, g)
+    res.energy["E_min"] = (
+        W.vlo_energy(y_td, 0.0, 0.0, m, k, l0, g) + m * g * hh  # at rest at touchdown height
+        if uneven
+        else W.min_vlo_energy(touchdown_angle, m, k, l0, g) + m * g * hh
+    )
 
     def finish():
         if dense:
@@ -333,8 +367,17 @@ def step(
         return finish()
     if _lost_at_start(kit, s, p, W.SS1_START, "vlo", res, 0.0):
         return finish()
+    if uneven and y0 < y_td - 1e-12:  # (level ground: the stance leg's own failure decides)
+        res.status = "no_touchdown"
+        res.reason = (
+            f"the swing leg's tip starts {y_td - y0:.6g} m below the fore foot's ground "
+            f"(ground_height = {hf:g} m > vlo_height - l0 cos(theta) = "
+            f"{vlo_height - l0 * math.cos(touchdown_angle):g} m)"
+        )
+        res.failure_phase, res.failure_state = "vlo", res.vlo
+        return finish()
     # SS1 on the hind leg until the swing leg's tip reaches the ground (56).
-    if abs(vlo_height - y_td) <= 1e-12 and vlo_vertical_speed <= 0.0:
+    if abs(y0 - y_td) <= 1e-12 and vlo_vertical_speed <= 0.0:
         t_td, s_td = 0.0, s.copy()
     else:
         out = _integrate(kit, s, p, 0.0, t_max, _SS1, omega, tolerances, dense, keep)
@@ -474,11 +517,12 @@ def _trajectory(kit, phases: _Phases, dt: float | DenseSampler) -> Trajectory:
         k: []
         for k in ("t", "x", "y", "dx", "dy", "phase", "l_h", "l_f", "F_h", "F_f", "grf_x", "grf_y")
     }
+    hh = kit["hh"]  # the world height of the hind foot's frame
     for out, p, label in phases.items:
         for tau, s in zip(*stepper.dense(out, p, dt), strict=False):
             rec = kit["record"](s, p)[0]
             for key, v in zip(("t", "x", "y", "dx", "dy"), (tau, *s), strict=False):
-                cols[key].append(float(v))
+                cols[key].append(float(v) + hh if hh and key == "y" else float(v))
             cols["phase"].append(label)
             cols["l_h"].append(float(rec[1]) if p[W.I_CH] else math.nan)
             cols["F_h"].append(float(rec[4]) if p[W.I_CH] else math.nan)
@@ -489,3 +533,76 @@ def _trajectory(kit, phases: _Phases, dt: float | DenseSampler) -> Trajectory:
     return Trajectory(
         {k: np.asarray(v, dtype=object if k == "phase" else float) for k, v in cols.items()}
     )
+
+
+#: Scan step of the terrain contact search [s] (as the gait OCP's running replay).
+CONTACT_DT = 2e-3
+
+
+def terrain_contact(
+    m, k, l0, b, g, vlo_height, vlo_speed, touchdown_angle, height, *, stance_ground,
+    vlo_vertical_speed=0.0, x0=0.0, collapse_length=None, tolerances=Tolerances(),
+) -> tuple[float | None, str]:  # fmt: skip
+    """``(ground, "")``: the height [m] of the terrain where the swing leg's tip first
+    reaches it in single stance on the hind foot; ``(None, reason)`` if it never does.
+
+    ``height(x)`` is the terrain [m] at world ``x`` [m] (the VLO at ``x0``), a user
+    callable; the hind foot stands at ``(x0, stance_ground)``. The stance phase
+    (Shahbazi 2017 (1) on the hind leg; the swing leg does not act on it) is
+    integrated to its own end (the leg unloads, collapses, the mass falls or stops)
+    with every step recorded, the tip-to-terrain gap ``y - l0 cos(theta) -
+    h(x + l0 sin(theta))`` is scanned at :data:`CONTACT_DT` and its first sign change
+    refined by Brent's method on the exact partial steps. A foot meeting a riser's
+    face lands on the face (the ground is the tip's height there). A callable that
+    raises or returns a non-finite height gives ``None`` and a reason naming it.
+    """
+    from scipy.optimize import brentq
+
+    kit = _kit()
+    stepper = kit["stepper"]
+    model = W.WalkingParams(m, k, l0, b, g, collapse_length)
+    omega = time_scale(m, k, l0, g)
+    if omega is None:
+        return None, "no finite time scale of the walker"
+    c, s_ = l0 * math.cos(touchdown_angle), l0 * math.sin(touchdown_angle)
+    # (No touchdown event: the phase runs to its own end, the contact is found on it.)
+    p = W.phase_vector(model, W.ContactInputs())
+    s0 = np.array([0.0, vlo_height - stance_ground, vlo_speed, vlo_vertical_speed])
+    out = _integrate(kit, s0, p, 0.0, 20.0 * math.pi / omega + 5.0, _SS1[1:], omega,
+                     tolerances, True)  # fmt: skip
+    if not out.steps:
+        return None, "the stance phase did not start"
+
+    def gap(t: float, x: np.ndarray) -> float:
+        xt = x0 + float(x[0]) + s_
+        try:
+            h = float(height(xt))
+        except Exception as exc:  # a user callable: any failure is a named one
+            raise _TerrainError(f"terrain({xt:g}) raised {type(exc).__name__}: {exc}") from exc
+        if not math.isfinite(h):
+            raise _TerrainError(f"terrain({xt:g}) = {h!r}, not a finite height")
+        return float(x[1]) + stance_ground - c - h
+
+    t_end = out.t
+    ts = np.append(np.arange(0.0, t_end, CONTACT_DT), t_end)
+    xs = stepper.sample(out.steps, p, ts)
+    xs[-1] = out.x
+    try:
+        gaps = [gap(t, x) for t, x in zip(ts, xs, strict=True)]
+        if gaps[0] < 0.0:
+            return None, "the swing leg's tip starts below the terrain at the VLO"
+        j = next((i for i, v in enumerate(gaps) if v <= 0.0), None)
+        if j is None:
+            return None, "the swing leg's tip never reaches the terrain in single stance"
+        if j == 0:
+            return float(s0[1]) + stance_ground - c, ""
+        t = brentq(lambda t: gap(t, stepper.sample(out.steps, p, [t])[0]), ts[j - 1], ts[j],
+                   xtol=1e-14)  # fmt: skip
+    except _TerrainError as exc:
+        return None, str(exc)
+    y = float(stepper.sample(out.steps, p, [t])[0][1])
+    return y + stance_ground - c, ""
+
+
+class _TerrainError(Exception):
+    """A terrain callable raised or gave a non-finite height (reported as a reason)."""

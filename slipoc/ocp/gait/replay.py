@@ -6,6 +6,10 @@ of the ballistic descent, ``(x + v t + l0 sin(theta), y - g t^2/2 - l0 cos(theta
 reaches the terrain, found by a scan of ``tip_y - h(tip_x)`` and bisection, so
 a foot that misses its stone falls into the gap in the replay. The stride is
 then the facade's exact stride (``leg.stride(..., "exact")``) over that ground.
+
+A walker's plan (:func:`replay_walking`) replays on ``BSLIP.simulate`` with the
+terrain as a callable ``h(x)``: each step's fore foot lands where the swing leg's tip
+first reaches the terrain, the hind foot stays on the ground of the step before.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from ...results import EventState, Run, StrideResult
 from .terrain import Flat, StrideHeights, Terrain
 
 if TYPE_CHECKING:
+    from ...bslip import BSLIP
     from ...slip import SLIP
     from .solution import GaitSolution
 
@@ -58,13 +63,45 @@ def _contact(
     return y_tip, abs(h_here - y_tip) > 1e-7
 
 
+def _terrain_values(sol: GaitSolution) -> dict[str, np.ndarray]:
+    """The terrain's parameter values the solution was solved with."""
+    pv = {b.name: sol.p[b.start : b.start + b.size] for b in sol.ocp.nlp.parameters}
+    return {k[len("terrain.") :]: v for k, v in pv.items() if k.startswith("terrain.")}
+
+
+def replay_walking(sol: GaitSolution, walker: BSLIP, dense: bool = False) -> Run:
+    """A walker's planned inputs, open loop, on the exact simulator (``BSLIP.simulate``).
+
+    Level ground at 0 runs the simulator as is; any other terrain is passed as
+    ``h(x)`` (the terrain's Function at the solved parameters), and the run's
+    events are shifted to the plan's world x (the start's x).
+    """
+    ocp, v = sol.ocp, sol.apex[0]
+    ctl = [{k: u[k] for k in ("touchdown_angle", "stiffness_update")} for u in sol.inputs]
+    t, vals = ocp.terrain, _terrain_values(sol)
+    if isinstance(t, Flat) and float(vals["height"][0]) == 0.0:
+        run = walker.simulate(ocp.N, v.y, v.dx, ctl, vlo_vertical_speed=v.dy, dense=dense)
+    else:
+        f, args = t.function(), [vals[k] for k in t.symbols]
+
+        def height(x: float) -> float:  # the simulator's x is from the start VLO
+            return float(f(x + v.x, *args))
+
+        run = walker.simulate(
+            ocp.N, v.y, v.dx, ctl, vlo_vertical_speed=v.dy, terrain=height, dense=dense
+        )
+    if v.x != 0.0:
+        run.events = [e.shifted(0.0, v.x) for e in run.events]
+        run.offsets = [(ot, ox + v.x) for ot, ox in run.offsets]
+    return run
+
+
 def replay(sol: GaitSolution, *, plant: SLIP | None = None, dense: bool = False) -> Run:
     """The solution's inputs on the exact model (``plant``, default the OCP's leg)."""
     ocp = sol.ocp
     leg = ocp.leg if plant is None else plant
     t = ocp.terrain
-    pv = {b.name: sol.p[b.start : b.start + b.size] for b in ocp.nlp.parameters}
-    vals = {k[len("terrain.") :]: v for k, v in pv.items() if k.startswith("terrain.")}
+    vals = _terrain_values(sol)
     event = sol.apex[0]  # the start as solved (a decision with free_start)
     events, results, used, offsets = [event], [], [], []
     status, reason = "ok", ""
@@ -117,4 +154,4 @@ def foot_positions(run: Run) -> np.ndarray:
     )
 
 
-__all__ = ["replay", "foot_positions"]
+__all__ = ["replay", "replay_walking", "foot_positions"]

@@ -34,10 +34,12 @@ import numpy as np
 
 from ...errors import InvalidParameterError
 from ...models import walking as W
+from ...models.walking import rhs_feet
 from ...results import StepResult
 from ...sim.engine import dop853_step
 from .phases import StrideNodes, check_steps
 from .quantities import Handle
+from .replay import replay_walking
 
 if TYPE_CHECKING:
     from ...bslip import BSLIP
@@ -75,21 +77,6 @@ class Walker:
         """Shahbazi 2017 (1)'s parameters ``(m, k, l0, b, g, x_h, x_f, c_h, c_f, y_td, l_min)``."""
         return ca.vertcat(self.m, k, self.l0, self.b, self.g, 0, x_fore, hind, fore, y_td,
                           self.l_min)  # fmt: skip
-
-
-def rhs_feet(s: ca.SX, q: ca.SX) -> ca.SX:
-    """Shahbazi 2017 (1) with the fore foot ``q[11]`` [m] above the hind foot (uneven ground).
-
-    ``q`` is the model's ``p`` (:data:`slipoc.models.walking.PARAMS`) and that
-    height; ``y`` is measured from the hind foot. Each leg in contact pushes
-    with ``k (l0 - l) - b ldot`` along the leg from its own foot.
-    """
-    p, dh = q[: len(W.PARAMS)], q[len(W.PARAMS)]
-    m, g = p[0], p[4]
-    lh, _, _, fh, Xh = W.leg(s, p, p[W.I_XH])
-    lf, _, _, ff, Xf = W.leg(s - ca.vertcat(0, dh, 0, 0), p, p[W.I_XF])
-    wh, wf = p[W.I_CH] * fh / lh, p[W.I_CF] * ff / lf
-    return ca.vertcat(s[2], s[3], (wh * Xh + wf * Xf) / m, (wh * s[1] + wf * (s[1] - dh)) / m - g)
 
 
 @cache
@@ -386,12 +373,5 @@ class WalkingFamily:
         return nlp.stacked(nlp.variables, "value")
 
     def replay(self, sol: GaitSolution, plant: BSLIP | None, dense: bool) -> Run:
-        if not self.flat or float(sol.value(sol.ocp.ground[0])) != 0.0:
-            raise InvalidParameterError(
-                "replay", sol.ocp.terrain, "flat ground at 0: the walker's simulator "
-                "(sim/walking.py) has no terrain; check uneven ground with sol.value"
-            )  # fmt: skip
-        walker = self.walker if plant is None else plant
-        v = sol.apex[0]
-        ctl = [{k: u[k] for k in ("touchdown_angle", "stiffness_update")} for u in sol.inputs]
-        return walker.simulate(sol.ocp.N, v.y, v.dx, ctl, vlo_vertical_speed=v.dy, dense=dense)
+        """The plan's inputs on the exact simulator, over the OCP's terrain."""
+        return replay_walking(sol, self.walker if plant is None else plant, dense)
