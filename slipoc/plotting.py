@@ -129,7 +129,7 @@ def feet_of(res: Result, x0: float, walking: bool) -> dict[str, Foot]:
     """(foot x, foot y) per leg of a stride or step, in the world frame."""
     if walking:
         assert isinstance(res, StepResult)  # (walking: a BSLIP step)
-        return {"hind": (x0 + res.x_hind, 0.0), "fore": (x0 + res.x_fore, 0.0)}
+        return {"hind": (x0 + res.x_hind, res.y_hind), "fore": (x0 + res.x_fore, res.y_fore)}
     assert isinstance(res, StrideResult)
     return {"stance": (x0 + res.foot_x, res.foot_y)}
 
@@ -234,7 +234,7 @@ def _draw_legs(ax: Axes, run: Run, walking: bool) -> list[Line2D]:
 
 
 def draw_ground(ax: Axes, run: Run, walking: bool) -> None:
-    """The ground: flat for walking; for running, the height under each stride."""
+    """The ground: for running the height under each stride, for walking under each foot."""
     xs, ys = [], []
     strides = list(_strides(run))
     for j, (i, res, _t0, x0) in enumerate(strides):
@@ -248,7 +248,13 @@ def draw_ground(ax: Axes, run: Run, walking: bool) -> None:
                 reach.append(res.failure_state.x + x0)
             reach += [fx for fx, _ in feet_of(res, x0, walking).values() if math.isfinite(fx)]
             x1 = max(reach) + 0.15
-        hg = res.foot_y if isinstance(res, StrideResult) else 0.0  # (walking: flat ground)
+        if isinstance(res, StepResult) and res.y_fore != res.y_hind and math.isfinite(res.x_fore):
+            # Each walking foot on its own ground: the hind foot's, then the fore foot's.
+            mid = x0 + 0.5 * (res.x_hind + res.x_fore)
+            xs += [x0, mid, mid, x1]
+            ys += [res.y_hind, res.y_hind, res.y_fore, res.y_fore]
+            continue
+        hg = res.foot_y if isinstance(res, StrideResult) else res.y_hind
         xs += [x0, x1]
         ys += [hg, hg]
     if not xs:

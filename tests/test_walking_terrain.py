@@ -206,3 +206,34 @@ def test_bad_ground_is_a_named_error_or_a_failed_status():
                            (lambda x: -5.0 if x > 0.1 else 0.0, "never reaches")):  # fmt: skip
         run = w.simulate(2, 0.98, 1.0, 0.25, terrain=terrain)
         assert run.status == "no_touchdown" and words in run.reason, run.reason
+
+
+def test_exact_vlo_jacobian_on_two_ground_heights_matches_central_differences():
+    from slipoc.sim.walking import step
+    from slipoc.sim.walking_jacobian import WRT, step_jacobian
+
+    w, grounds = WALKER, (0.05, 0.08)
+    z0 = {"vlo_height": 1.03, "vlo_speed": 1.05, "vlo_vertical_speed": 0.0,
+          "touchdown_angle": 0.33, "stiffness_update": 18000.0, "m": w.m, "k": w.k,
+          "l0": w.l0, "b": w.b, "g": w.g, "collapse_length": w.collapse_length}  # fmt: skip
+
+    def vlo(z):
+        r = step(z["m"], z["k"], z["l0"], z["b"], z["g"], z["vlo_height"], z["vlo_speed"],
+                 z["touchdown_angle"], vlo_vertical_speed=z["vlo_vertical_speed"],
+                 stiffness_update=z["stiffness_update"], collapse_length=z["collapse_length"],
+                 ground_heights=grounds)  # fmt: skip
+        e = r.vlo_next
+        return np.array([e.y, e.dx, e.dy, e.x, e.t])
+
+    params = slipoc.models.walking.WalkingParams(w.m, w.k, w.l0, w.b, w.g, w.collapse_length)
+    sj = step_jacobian(params, 1.03, 1.05, 0.33, stiffness_update=18000.0, ground_heights=grounds)
+    assert sj.result.ok and sj.result.y_fore == 0.08
+    for j, name in enumerate(WRT):
+        h = 1e-6 * max(1.0, abs(z0[name]))
+        up, dn = dict(z0), dict(z0)
+        up[name] += h
+        dn[name] -= h
+        fd = (vlo(up) - vlo(dn)) / (2 * h)
+        assert sj.J[:, j] == pytest.approx(fd, rel=1e-5, abs=1e-6 * max(1.0, np.abs(fd).max())), (
+            name
+        )

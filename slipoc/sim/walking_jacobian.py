@@ -60,15 +60,16 @@ class StepJacobian:
         return self.J[np.ix_([OUTPUTS.index(r) for r in rows], [_I[c] for c in cols])]
 
 
-def _phase_parameters(theta: float, l0: float) -> np.ndarray:
+def _phase_parameters(theta: float, l0: float, uneven: bool = False) -> np.ndarray:
     """``dp/dz`` of single stance on the hind leg (:func:`W.phase_vector`): the model's
-    parameters, the touchdown height ``l0 cos(theta)``; feet and flags fixed."""
-    P = np.zeros((len(W.PARAMS), _NZ))
+    parameters, the touchdown height ``dh + l0 cos(theta)``; feet, flags and the fore
+    foot's ground ``dh`` (the last entry on uneven ground, :data:`W.PARAMS_FEET`) fixed."""
+    P = np.zeros((len(W.PARAMS_FEET if uneven else W.PARAMS), _NZ))
     for row, name in enumerate(("m", "k", "l0", "b", "g")):
         P[row, _I[name]] = 1.0
     P[W.I_YTD, _I["l0"]] = math.cos(theta)
     P[W.I_YTD, _I["touchdown_angle"]] = -l0 * math.sin(theta)
-    P[len(W.PARAMS) - 1, _I["collapse_length"]] = 1.0
+    P[len(W.PARAMS) - 1, _I["collapse_length"]] = 1.0  # (l_min: before dh)
     return P
 
 
@@ -94,25 +95,32 @@ def step_jacobian(
     vlo_vertical_speed: float = 0.0,
     stiffness_update: float | None = None,
     tolerances: Tolerances = Tolerances(),
+    ground_heights: tuple[float, float] = (0.0, 0.0),
 ) -> StepJacobian:
     """The exact step (inputs already validated, as :func:`slipoc.sim.walking.step`) and
-    its Jacobian through touchdown, the double-stance marks, liftoff and the next VLO."""
+    its Jacobian through touchdown, the double-stance marks, liftoff and the next VLO.
+
+    ``ground_heights = (hind, fore)`` [m]: the feet's grounds, as the step takes them
+    (held fixed: not among :data:`WRT`); the heights are world heights, so the rows
+    and the VLO columns are those of level ground."""
     m, k, l0, b, g, l_min = params.vector()
     phases: list = []
     res = step(
         m, k, l0, b, g, vlo_height, vlo_speed, touchdown_angle,
         vlo_vertical_speed=vlo_vertical_speed, stiffness_update=stiffness_update,
         collapse_length=l_min, tolerances=tolerances, phases=phases,
+        ground_heights=ground_heights,
     )  # fmt: skip
     J = np.full((len(OUTPUTS), _NZ), np.nan)
     labels = [label for _, _, label in phases]
     if not res.ok or len(phases) < 3 or labels[0] != "single_stance":
         return StepJacobian(res, J)  # (a VLO at the touchdown height skips SS1: not covered)
-    stepper = _kit()["stepper"]
+    uneven = ground_heights[0] != ground_heights[1]
+    stepper = _kit(uneven)["stepper"]
     S = np.zeros((4, _NZ))
     S[1, _I["vlo_height"]] = S[2, _I["vlo_speed"]] = S[3, _I["vlo_vertical_speed"]] = 1.0
     dt = np.zeros(_NZ)
-    P = _phase_parameters(touchdown_angle, l0)
+    P = _phase_parameters(touchdown_angle, l0, uneven)
     ss1, p1, _ = phases[0]
     S, dt = phase_tangent(stepper, ss1, p1, S, P, dt, W.EV_TD)
     # Touchdown reset: the fore foot lands l0 sin(theta) ahead of the mass.
