@@ -25,6 +25,7 @@ from .results import (
     StepResult,
 )
 from .sim import walking as _exact
+from .sim.walking_terrain import terrain_contact
 from .validation import (
     check_bounded,
     check_choice,
@@ -473,7 +474,7 @@ class BSLIP(SpringLeg):
         1-D sequence of at least ``n_steps`` heights in [-1e9, 1e9]; the first stance
         foot stands at 0), or a callable ``h(x)`` of the world ``x`` [m] (the start
         VLO at ``x = 0``, its stance foot on ``h(0)``), where the swing leg's tip first
-        reaches the terrain (:func:`slipoc.sim.walking.terrain_contact`). Each step's
+        reaches the terrain (:func:`slipoc.sim.walking_terrain.terrain_contact`). Each step's
         hind foot stands on the ground its fore foot landed on in the step before;
         ``vlo_height`` and every event's ``y`` are world heights. A callable that
         raises or returns a non-finite height at the start is an
@@ -512,7 +513,7 @@ class BSLIP(SpringLeg):
             else:
                 th = _touchdown_angle(u["touchdown_angle"])
                 if callable(terrain):
-                    hf, reason = _exact.terrain_contact(
+                    hf, reason = terrain_contact(
                         walker.m, walker.k, walker.l0, walker.b, walker.g, vlo.y, vlo.dx, th,
                         terrain, stance_ground=hh, vlo_vertical_speed=vlo.dy, x0=vlo.x,
                         **walker._kw(),
