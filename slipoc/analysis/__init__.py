@@ -12,6 +12,9 @@
   leg reduced to its fixed-energy map of apex height;
 * :mod:`.continuation`: pseudo-arclength continuation of a fixed point along
   one parameter, with folds and stability changes marked (:class:`Branch`);
+* :mod:`.walking`: periodic walking gaits of the bipedal SLIP (fixed points of the
+  VLO-to-VLO step) and their Floquet multipliers, the lossless walker reduced to its
+  fixed-energy map (:func:`walking_fixed_point`, :func:`walking_periodic_gait`);
 * :mod:`.region`: the self-stable region of the lossless SLIP in (angle of
   attack, stiffness) at a fixed energy (Seyfarth 2002), and its brute-force
   check on the exact model.
@@ -42,6 +45,7 @@ from .region import (
 )
 from .returnmap import PARAMETERS, MapValue, ReturnMap, exact_jacobian, return_map_jacobian
 from .vlo import exact_vlo_jacobian
+from .walking import WalkingGait, walking_fixed_point, walking_periodic_gait
 
 __all__ = [
     "END_STATUSES",
@@ -54,6 +58,7 @@ __all__ = [
     "MapValue",
     "ReturnMap",
     "StableRegion",
+    "WalkingGait",
     "brute_force_stable",
     "continue_branch",
     "exact_actuated_jacobian",
@@ -67,4 +72,6 @@ __all__ = [
     "plot_branches",
     "return_map_jacobian",
     "stable_region",
+    "walking_fixed_point",
+    "walking_periodic_gait",
 ]
