@@ -201,11 +201,14 @@ def _gait(
 def _newton(
     residual_jac, z0: np.ndarray, tol: float, max_iter: int
 ) -> tuple[np.ndarray | None, int, str]:
-    """Newton with step halving on a failed step: ``(z, iterations, reason)``."""
+    """Newton with step halving on a failed step: ``(z, iterations, reason)``.
+
+    ``residual_jac(z)`` is ``(G, dG/dz)`` or the reason (a str) why ``z`` has no step.
+    """
     z = np.array(z0, dtype=float)
     ev = residual_jac(z)
-    if ev is None:
-        return None, 0, "the start does not complete a step"
+    if isinstance(ev, str):
+        return None, 0, f"the start does not complete a step ({ev})"
     for it in range(1, max_iter + 1):
         G, J = ev
         try:
@@ -215,11 +218,11 @@ def _newton(
         lam = 1.0
         while True:
             ev_new = residual_jac(z + lam * dz)
-            if ev_new is not None or lam < 1e-3:
+            if not isinstance(ev_new, str) or lam < 1e-3:
                 break
             lam *= 0.5
-        if ev_new is None:
-            return None, it, "every Newton step leaves the walking domain"
+        if isinstance(ev_new, str):
+            return None, it, f"every Newton step leaves the walking domain ({ev_new})"
         z, ev = z + lam * dz, ev_new
         if np.max(np.abs(lam * dz)) < tol and np.max(np.abs(ev[0])) < 1e2 * tol:
             return z, it, ""
@@ -284,10 +287,10 @@ def walking_fixed_point(
         def rj(z: np.ndarray):
             x = x_of(z)
             if not np.all(np.isfinite(x)):
-                return None
+                return f"no forward speed at E_v = {E:g} J"
             val = vlo_map(walker, x, theta, stiffness_update, method)
             if not val.ok:
-                return None
+                return val.reason
             return val.next[[0, 2]] - z, reduced_jacobian(walker, x, val.A) - np.eye(2)
 
         z, it, why = _newton(rj, np.array([y0, vy0]), tol, max_iter)
@@ -297,7 +300,7 @@ def walking_fixed_point(
 
         def rj(z: np.ndarray):
             val = vlo_map(walker, z, theta, stiffness_update, method)
-            return None if not val.ok else (val.next - z, val.A - np.eye(3))
+            return val.reason if not val.ok else (val.next - z, val.A - np.eye(3))
 
         x, it, why = _newton(rj, np.array([y0, v0, vy0]), tol, max_iter)
     if x is None:
@@ -352,10 +355,10 @@ def walking_periodic_gait(
     def rj(z: np.ndarray):
         th, vy = float(z[0]), float(z[1])
         if not 0 < th < math.pi / 2:
-            return None
+            return f"touchdown angle {th:g} rad outside (0, pi/2)"
         val = vlo_map(walker, (y, v, vy), th, None, method)
         if not val.ok:
-            return None
+            return val.reason
         G = val.next[[0, 2]] - np.array([y, vy])
         J = np.column_stack([val.B[[0, 2], 0], val.A[[0, 2], 2] - np.array([0.0, 1.0])])
         return G, J
