@@ -18,7 +18,12 @@ import numpy as np
 import pytest
 
 import slipoc
-from slipoc.analysis import WalkingGait, walking_fixed_point, walking_periodic_gait
+from slipoc.analysis import (
+    WalkingGait,
+    walking_branch,
+    walking_fixed_point,
+    walking_periodic_gait,
+)
 from slipoc.analysis.walking import speed_at, vlo_map
 
 STABLE = (0.99, 1.2)
@@ -199,3 +204,45 @@ def test_bad_input_is_a_named_error(walker):
 def test_the_exact_map_value_refuses_a_vlo_above_l0_as_a_failure(walker):
     val = vlo_map(walker, (1.01, 1.0, 0.0), 0.3)
     assert not val.ok and "vlo_height" in val.reason and np.all(np.isnan(val.A))
+
+
+@pytest.fixture(scope="module")
+def branch(walker, gaits):
+    return walking_branch(walker, gaits[STABLE], max_points=40)
+
+
+def test_branch_along_the_touchdown_angle(walker, gaits, branch):
+    """From the stable gait towards flatter touchdowns the complex pair leaves
+    the unit circle near theta = 0.41 rad; the family ends where the VLO reaches l0."""
+    assert branch.parameter == "touchdown_angle" and branch.reduced
+    assert len(branch) > 8 and branch.values[-1] > branch.values[0]
+    assert branch.status == "left_domain" and "vlo_height" in branch.reason
+    for i in (1, 4, 8):  # (the last points touch l0: a perturbed guess may not step)
+        x, theta = branch.apex[i], branch.values[i]
+        assert walker.vlo_energy(*x) == pytest.approx(gaits[STABLE].energy, rel=1e-12)
+        assert np.max(np.abs(_next(walker, x, theta) - x)) < 1e-9
+        # an independent Newton at that angle finds the same gait and multipliers
+        fp = walking_fixed_point(walker, theta, x + [-1e-5, 0, 1e-5], energy=branch.energy)
+        assert fp.ok, fp.reason
+        np.testing.assert_allclose(fp.vlo, x, atol=1e-9)
+        np.testing.assert_allclose(
+            _sorted(fp.multipliers), _sorted(branch.multipliers[i]), rtol=1e-6
+        )
+    (change,) = branch.stability_changes
+    assert branch.stable[change - 1] and not branch.stable[change]
+    assert 0.39 < branch.values[change] < 0.43
+    mod = np.abs(branch.multipliers[change - 1 : change + 1, 0])
+    assert mod[0] < 1 < mod[1]
+
+
+def test_branch_bad_input(walker, gaits):
+    Err = slipoc.InvalidParameterError
+    failed = walking_fixed_point(walker, 0.05, (0.99, 1.2, 0.0))
+    with pytest.raises(Err, match="start"):
+        walking_branch(walker, failed)
+    with pytest.raises(Err, match="direction"):
+        walking_branch(walker, gaits[STABLE], direction=0)
+    with pytest.raises(Err, match="bounds"):
+        walking_branch(walker, gaits[STABLE], bounds=(0.5, 0.6))
+    with pytest.raises(Err, match="walker"):
+        walking_branch(slipoc.SLIP(80.0, 20000.0, 1.0), gaits[STABLE])

@@ -14,7 +14,8 @@
   one parameter, with folds and stability changes marked (:class:`Branch`);
 * :mod:`.walking`: periodic walking gaits of the bipedal SLIP (fixed points of the
   VLO-to-VLO step) and their Floquet multipliers, the lossless walker reduced to its
-  fixed-energy map (:func:`walking_fixed_point`, :func:`walking_periodic_gait`);
+  fixed-energy map (:func:`walking_fixed_point`, :func:`walking_periodic_gait`), and
+  their family along the touchdown angle (:func:`walking_branch`);
 * :mod:`.region`: the self-stable region of the lossless SLIP in (angle of
   attack, stiffness) at a fixed energy (Seyfarth 2002), and its brute-force
   check on the exact model.
@@ -45,7 +46,7 @@ from .region import (
 )
 from .returnmap import PARAMETERS, MapValue, ReturnMap, exact_jacobian, return_map_jacobian
 from .vlo import exact_vlo_jacobian
-from .walking import WalkingGait, walking_fixed_point, walking_periodic_gait
+from .walking import WalkingGait, walking_branch, walking_fixed_point, walking_periodic_gait
 
 __all__ = [
     "END_STATUSES",
@@ -72,6 +73,7 @@ __all__ = [
     "plot_branches",
     "return_map_jacobian",
     "stable_region",
+    "walking_branch",
     "walking_fixed_point",
     "walking_periodic_gait",
 ]

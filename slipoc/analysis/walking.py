@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -39,6 +40,7 @@ from ..errors import InvalidParameterError
 from ..maps import walking as _maps
 from ..models.walking import StepInputs
 from ..validation import check_bounded, check_choice, check_real
+from .continuation import Branch, _correct, _tangent
 from .floquet import FIXED_TOL, UNIT_MARGIN
 from .vlo import exact_vlo_jacobian
 
@@ -374,6 +376,121 @@ def walking_periodic_gait(
     return gait
 
 
+class _WalkingProblem:
+    """``(G, J, multipliers)`` of the branch ``G(x, theta) = F(x; theta) - x`` in scaled
+    variables (:func:`slipoc.analysis.continuation`'s corrector reads ``evaluate`` and
+    ``reason``): heights by ``l0``, speeds by ``sqrt(g l0)``, the angle by 0.1 rad."""
+
+    def __init__(self, walker: BSLIP, start: WalkingGait) -> None:
+        self.walker, self.start, self.reduced = walker, start, start.reduced
+        u = math.sqrt(walker.g * walker.l0)
+        self.S = np.array([walker.l0, u, 0.1] if self.reduced else [walker.l0, u, u, 0.1])
+        self.n = len(self.S) - 1
+        self.rows = [0, 2] if self.reduced else [0, 1, 2]
+        self.evaluations = 0
+        self.reason = ""
+
+    def vlo(self, z: np.ndarray) -> np.ndarray:
+        zp = z * self.S
+        if self.reduced:
+            return np.array([zp[0], speed_at(self.walker, self.start.energy, *zp[:2]), zp[1]])
+        return zp[:3]
+
+    def evaluate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        self.evaluations += 1
+        x, theta = self.vlo(z), float(z[-1] * self.S[-1])
+        if not np.all(np.isfinite(x)):
+            self.reason = f"no forward speed at E_v = {self.start.energy:g} J"
+            return None
+        if not 0 < theta < math.pi / 2:
+            self.reason = f"touchdown angle {theta:g} rad outside (0, pi/2)"
+            return None
+        val = vlo_map(self.walker, x, theta, self.start.inputs["stiffness_update"],
+                      self.start.method)  # fmt: skip
+        if not val.ok:
+            self.reason = val.reason
+            return None
+        D = reduced_jacobian(self.walker, x, val.A) if self.reduced else val.A
+        G = val.next[self.rows] - x[self.rows]
+        J = np.hstack([D - np.eye(self.n), val.B[self.rows, :1]])
+        Ss = self.S[: self.n]
+        return G / Ss, J * self.S[None, :] / Ss[:, None], np.linalg.eigvals(D)
+
+
+def walking_branch(
+    walker: BSLIP,
+    start: WalkingGait,
+    *,
+    bounds: tuple[float, float] = (0.0, math.pi / 2),
+    direction: int = 1,
+    step: float = 0.05,
+    min_step: float = 1e-4,
+    max_step: float = 0.3,
+    max_points: int = 60,
+    tol: float = 1e-10,
+) -> Branch:
+    """The family of periodic walks through ``start`` along the touchdown angle [rad].
+
+    Pseudo-arclength continuation (Keller's predictor-corrector, the corrector of
+    :func:`slipoc.analysis.continue_branch`) of ``G(x, theta) = F(x; theta) - x = 0``:
+    for a lossless walker ``x = (y, dy)`` on the fixed-energy map at ``start.energy``,
+    else the VLO ``(y, dx, dy)`` with the stiffness update held. ``step``,
+    ``min_step``, ``max_step`` are scaled arclengths (0.1 rad of angle, ``l0`` of
+    height, ``sqrt(g l0)`` of speed); ``direction`` +1 or -1 the angle's initial
+    direction. Returns a :class:`~slipoc.analysis.Branch` with ``parameter``
+    ``"touchdown_angle"``, ``apex`` the VLOs (y, dx, dy), ``multipliers`` the
+    non-trivial ones, ``stable``, ``folds`` and ``stability_changes``.
+    """
+    walker = check_walker(walker)
+    if not isinstance(start, WalkingGait) or not start.ok:
+        raise InvalidParameterError("start", getattr(start, "status", start),
+                                    "a converged WalkingGait ('ok')")  # fmt: skip
+    if direction not in (1, -1) or isinstance(direction, bool):
+        raise InvalidParameterError("direction", direction, "1 or -1")
+    step = check_real("step", step, 0.0, low_open=True)
+    min_step = check_real("min_step", min_step, 0.0, step, low_open=True)
+    max_step = check_real("max_step", max_step, step)
+    lo, hi = (check_real("bounds", b, 0.0, math.pi / 2) for b in bounds)
+    theta0 = float(start.inputs["touchdown_angle"] or math.nan)
+    if not lo <= theta0 <= hi:
+        raise InvalidParameterError("bounds", bounds, f"an interval containing {theta0}")
+    prob = _WalkingProblem(walker, start)
+    x0 = np.array(start.vlo)
+    z = np.array([*(x0[prob.rows]), theta0]) / prob.S
+    first = prob.evaluate(z)
+    if first is None:
+        raise InvalidParameterError("start", start.vlo, f"a completed step ({prob.reason})")
+    t = _tangent(first[1], direction=direction)
+    zs, ts, ms, iters = [z], [t[-1]], [first[2]], [0]
+    status, reason, ds = "max_points", f"{max_points} points", step
+    while len(zs) < max_points:
+        # (_correct reads only evaluate() and reason: the walking problem serves as well)
+        done = _correct(cast(Any, prob), z + ds * t, t, tol)
+        if done is None:
+            ds *= 0.5
+            if ds < min_step:
+                status = "left_domain" if prob.reason else "step_too_small"
+                reason = prob.reason or "the corrector does not converge"
+                break
+            continue
+        z_new, (_, J, mult), n_it = done
+        theta = z_new[-1] * prob.S[-1]
+        if not lo <= theta <= hi:
+            status, reason = "reached_bound", f"touchdown_angle = {theta:.6g} is outside {bounds}"
+            break
+        prob.reason = ""
+        t, z = _tangent(J, previous=t), z_new
+        zs.append(z)
+        ts.append(t[-1])
+        ms.append(mult)
+        iters.append(n_it)
+        ds = min(max_step, ds * 1.5) if n_it <= 3 else ds
+    vlos = np.array([prob.vlo(zz) for zz in zs])
+    thetas = np.array([zz[-1] * prob.S[-1] for zz in zs])
+    return Branch("touchdown_angle", start.method, start.reduced, start.energy, thetas, vlos,
+                  np.array(ms), np.array(ts), status, reason, iters, prob.evaluations)  # fmt: skip
+
+
 __all__ = [
     "VLOValue",
     "WalkingGait",
@@ -382,6 +499,7 @@ __all__ = [
     "reduced_jacobian",
     "speed_at",
     "vlo_map",
+    "walking_branch",
     "walking_fixed_point",
     "walking_periodic_gait",
 ]
