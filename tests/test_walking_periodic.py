@@ -135,6 +135,19 @@ def test_fixed_point_at_a_touchdown_angle_from_a_perturbed_guess(walker, gaits):
     np.testing.assert_allclose(_sorted(fp.multipliers), _sorted(gait.multipliers), rtol=1e-8)
 
 
+def test_periodic_gait_from_a_given_touchdown_angle(walker, gaits):
+    """Started 0.01 rad off the neutral angle, Newton on (theta, dy) finds the same gait."""
+    gait = gaits[STABLE]
+    again = walking_periodic_gait(
+        walker, *STABLE, touchdown_angle=gait.inputs["touchdown_angle"] + 0.01
+    )
+    assert again.ok and again.iterations > 1, again.reason
+    assert again.inputs["touchdown_angle"] == pytest.approx(
+        gait.inputs["touchdown_angle"], abs=1e-10
+    )
+    assert abs(again.vlo[2]) < 1e-9
+
+
 def test_damped_walker_with_a_stiffness_update_has_isolated_gaits(walker, gaits):
     """Damping (zeta 0.005) and Shahbazi 2017 (63)'s update k' = 17 kN/m restore the
     energy: a 3-D fixed point with three multipliers, checked by central differences."""

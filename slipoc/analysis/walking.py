@@ -336,6 +336,11 @@ def walking_periodic_gait(
     symmetric and land on a small ``dy``). A walker with damping raises
     :class:`~slipoc.InvalidParameterError` (use :func:`walking_fixed_point` with a
     stiffness update); no gait is a ``"failed"`` result with its reason.
+
+    >>> import slipoc
+    >>> g = walking_periodic_gait(slipoc.BSLIP(80.0, 16500.0, 1.0), 0.99, 1.2)
+    >>> round(g.inputs["touchdown_angle"], 4), g.stable, round(float(abs(g.multipliers[0])), 3)
+    (0.3706, True, 0.883)
     """
     walker = check_walker(walker)
     method = _check_method(walker, method)
