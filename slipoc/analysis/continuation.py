@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -245,6 +245,66 @@ def _tangent(
     return t if t[-1] * direction >= 0 else -t
 
 
+class _Corrected(Protocol):
+    """What :func:`march` needs of a continuation problem: its scales ``S`` (the last
+    entry the parameter's), ``evaluate(z)`` (residual, Jacobian, multipliers; None for a
+    failed stride or step) and the ``reason`` of the last failure."""
+
+    S: np.ndarray
+    reason: str
+
+    def evaluate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None: ...
+
+
+def march(
+    prob: _Corrected,
+    z: np.ndarray,
+    J: np.ndarray,
+    mult: np.ndarray,
+    bounds: tuple[float, float],  # as the caller gave them: the reason names them
+    parameter: str,
+    direction: int,
+    step: float,
+    min_step: float,
+    max_step: float,
+    max_points: int,
+    tol: float,
+) -> tuple[list[np.ndarray], list[float], list[np.ndarray], list[int], str, str]:
+    """Pseudo-arclength steps from the converged scaled point ``z`` (Jacobian ``J``,
+    multipliers ``mult``): predictor along the tangent, :func:`_correct`, the step halved on
+    a failed corrector and grown after an easy one; stops at ``max_points``, a parameter
+    outside ``bounds``, or a step below ``min_step``. Returns the points, the tangents'
+    parameter components, the multipliers, the corrector iterations, status and reason.
+    The running (:func:`continue_branch`) and walking (:func:`~.walking.walking_branch`)
+    families both march here."""
+    lo, hi = (float(b) for b in bounds)
+    t = _tangent(J, direction=direction)
+    zs, ts, ms, iters = [z], [float(t[-1])], [mult], [0]
+    status, reason, ds = "max_points", f"{max_points} points", step
+    while len(zs) < max_points:
+        done = _correct(prob, z + ds * t, t, tol)
+        if done is None:
+            ds *= 0.5
+            if ds < min_step:
+                status = "left_domain" if prob.reason else "step_too_small"
+                reason = prob.reason or "the corrector does not converge"
+                break
+            continue
+        z_new, (_, J, mult), n_it = done
+        q = z_new[-1] * prob.S[-1]
+        if not lo <= q <= hi:
+            status, reason = "reached_bound", f"{parameter} = {q:.6g} is outside {bounds}"
+            break
+        prob.reason = ""
+        t, z = _tangent(J, previous=t), z_new
+        zs.append(z)
+        ts.append(float(t[-1]))
+        ms.append(mult)
+        iters.append(n_it)
+        ds = min(max_step, ds * 1.5) if n_it <= 3 else ds * (0.7 if n_it >= 6 else 1.0)
+    return zs, ts, ms, iters, status, reason
+
+
 def continue_branch(
     rm: ReturnMap,
     parameter: str,
@@ -305,33 +365,9 @@ def continue_branch(
     if first is None:
         raise InvalidParameterError("start", start.apex, f"a completed stride ({prob.reason})")
     G, J, mult = first
-    t = _tangent(J, direction=direction)
-    zs, ts, ms, iters = [z], [t[-1]], [mult], [0]
-    status, reason, ds = "max_points", f"{max_points} points", step
-    while len(zs) < max_points:
-        z_pred = z + ds * t
-        done = _correct(prob, z_pred, t, tol)
-        if done is None:
-            ds *= 0.5
-            if ds < min_step:
-                status, reason = "left_domain", prob.reason or "the corrector does not converge"
-                if not prob.reason:
-                    status = "step_too_small"
-                break
-            continue
-        z_new, (G, J, mult), n_it = done
-        q = z_new[-1] * prob.S[-1]
-        if not lo <= q <= hi:
-            status, reason = "reached_bound", f"{parameter} = {q:.6g} is outside {bounds}"
-            break
-        prob.reason = ""
-        t = _tangent(J, previous=t)
-        z = z_new
-        zs.append(z)
-        ts.append(t[-1])
-        ms.append(mult)
-        iters.append(n_it)
-        ds = min(max_step, ds * 1.5) if n_it <= 3 else ds * (0.7 if n_it >= 6 else 1.0)
+    zs, ts, ms, iters, status, reason = march(
+        prob, z, J, mult, bounds, parameter, direction, step, min_step, max_step, max_points, tol
+    )
     Z = np.array(zs) * prob.S
     apex = np.array([prob.apex(zz) for zz in zs])
     return Branch(
@@ -341,7 +377,7 @@ def continue_branch(
 
 
 def _correct(
-    prob: _Problem, z_pred: np.ndarray, t: np.ndarray, tol: float, max_iter: int = 8
+    prob: _Corrected, z_pred: np.ndarray, t: np.ndarray, tol: float, max_iter: int = 8
 ) -> tuple[np.ndarray, Linearisation, int] | None:
     """Newton on ``G(z) = 0, t . (z - z_pred) = 0``; None when it fails."""
     z = z_pred.copy()

@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -40,7 +39,7 @@ from ..errors import InvalidParameterError
 from ..maps import walking as _maps
 from ..models.walking import StepInputs
 from ..validation import check_bounded, check_choice, check_real
-from .continuation import Branch, _correct, _tangent
+from .continuation import Branch, march
 from .floquet import FIXED_TOL, UNIT_MARGIN
 from .vlo import exact_vlo_jacobian
 
@@ -465,31 +464,10 @@ def walking_branch(
     first = prob.evaluate(z)
     if first is None:
         raise InvalidParameterError("start", start.vlo, f"a completed step ({prob.reason})")
-    t = _tangent(first[1], direction=direction)
-    zs, ts, ms, iters = [z], [t[-1]], [first[2]], [0]
-    status, reason, ds = "max_points", f"{max_points} points", step
-    while len(zs) < max_points:
-        # (_correct reads only evaluate() and reason: the walking problem serves as well)
-        done = _correct(cast(Any, prob), z + ds * t, t, tol)
-        if done is None:
-            ds *= 0.5
-            if ds < min_step:
-                status = "left_domain" if prob.reason else "step_too_small"
-                reason = prob.reason or "the corrector does not converge"
-                break
-            continue
-        z_new, (_, J, mult), n_it = done
-        theta = z_new[-1] * prob.S[-1]
-        if not lo <= theta <= hi:
-            status, reason = "reached_bound", f"touchdown_angle = {theta:.6g} is outside {bounds}"
-            break
-        prob.reason = ""
-        t, z = _tangent(J, previous=t), z_new
-        zs.append(z)
-        ts.append(t[-1])
-        ms.append(mult)
-        iters.append(n_it)
-        ds = min(max_step, ds * 1.5) if n_it <= 3 else ds
+    zs, ts, ms, iters, status, reason = march(
+        prob, z, first[1], first[2], bounds, "touchdown_angle", direction, step, min_step,
+        max_step, max_points, tol,
+    )  # fmt: skip
     vlos = np.array([prob.vlo(zz) for zz in zs])
     thetas = np.array([zz[-1] * prob.S[-1] for zz in zs])
     return Branch("touchdown_angle", start.method, start.reduced, start.energy, thetas, vlos,

@@ -52,6 +52,25 @@ START = (1.6, 3.0)
 GUESS = (0.1, 1500.0)
 
 
+#: The end of each stride of both C loops (this one and ocp_loop_example's): print the
+#: decision, run the plant's stride (slip_return_map_damped), stop on a fall.
+PLANT_STRIDE_C = r"""    printf("STRIDE %ld %.17g %.17g %.17g %.17g %d\n",
+           k, apex[0], apex[1], u[0], u[1], status);
+    plant.in.apex[0] = apex[0]; plant.in.apex[1] = apex[1];
+    plant.in.inputs[0] = u[0]; plant.in.inputs[1] = u[1];
+    plant.in.inputs[2] = PLANT[2]; plant.in.inputs[3] = 0.0;
+    if (slip_return_map_damped_rt_eval(&plant) != 0) {
+      fprintf(stderr, "eval failed\n");
+      return 1;
+    }
+    if (!isfinite(plant.out.apex_next[0]) || !isfinite(plant.out.apex_next[1])) {
+      printf("FALL %ld\n", k);
+      break;
+    }
+    apex[0] = plant.out.apex_next[0]; apex[1] = plant.out.apex_next[1];
+"""
+
+
 def _c_array(name: str, values: tuple[float, ...]) -> str:
     return f"static const double {name}[{len(values)}] = {{{', '.join(repr(v) for v in values)}}};"
 
@@ -105,20 +124,7 @@ int main(int argc, char** argv) {{
     if (slip_deadbeat_damped_rt_eval(&ctl) != 0) {{ fprintf(stderr, "eval failed\\n"); return 1; }}
     status = (int)ctl.out.status[0];
     if (status <= 2) {{ u[0] = ctl.out.u[0]; u[1] = ctl.out.u[1]; }}  /* else keep u */
-    printf("STRIDE %ld %.17g %.17g %.17g %.17g %d\\n", k, apex[0], apex[1], u[0], u[1], status);
-    plant.in.apex[0] = apex[0]; plant.in.apex[1] = apex[1];
-    plant.in.inputs[0] = u[0]; plant.in.inputs[1] = u[1];
-    plant.in.inputs[2] = PLANT[2]; plant.in.inputs[3] = 0.0;
-    if (slip_return_map_damped_rt_eval(&plant) != 0) {{
-      fprintf(stderr, "eval failed\\n");
-      return 1;
-    }}
-    if (!isfinite(plant.out.apex_next[0]) || !isfinite(plant.out.apex_next[1])) {{
-      printf("FALL %ld\\n", k);
-      break;
-    }}
-    apex[0] = plant.out.apex_next[0]; apex[1] = plant.out.apex_next[1];
-  }}
+{PLANT_STRIDE_C}  }}
   slip_deadbeat_damped_rt_free(&ctl);
   slip_return_map_damped_rt_free(&plant);
   return 0;

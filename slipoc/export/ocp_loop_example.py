@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from .decisions import SPEED_CHANGE, speed_change_ocp
 from .library import Library, write_library
-from .loop_example import PLANT, TARGETS
+from .loop_example import PLANT, PLANT_STRIDE_C, TARGETS
 
 NAME = f"slip_ocp_damped_{SPEED_CHANGE.N}"
 NAMES = (NAME, "slip_return_map_damped")
@@ -110,20 +110,7 @@ int main(int argc, char** argv) {{
       shift(ocp.out.lam_x, ocp.in.lam_x0, {X_PER_STRIDE}, N_STRIDES);
       shift(ocp.out.lam_g, ocp.in.lam_g0, {G_PER_STRIDE}, N_STRIDES);
     }}
-    printf("STRIDE %ld %.17g %.17g %.17g %.17g %d\\n", k, apex[0], apex[1], u[0], u[1], status);
-    plant.in.apex[0] = apex[0]; plant.in.apex[1] = apex[1];
-    plant.in.inputs[0] = u[0]; plant.in.inputs[1] = u[1];
-    plant.in.inputs[2] = PLANT[2]; plant.in.inputs[3] = 0.0;
-    if (slip_return_map_damped_rt_eval(&plant) != 0) {{
-      fprintf(stderr, "eval failed\\n");
-      return 1;
-    }}
-    if (!isfinite(plant.out.apex_next[0]) || !isfinite(plant.out.apex_next[1])) {{
-      printf("FALL %ld\\n", k);
-      break;
-    }}
-    apex[0] = plant.out.apex_next[0]; apex[1] = plant.out.apex_next[1];
-  }}
+{PLANT_STRIDE_C}  }}
   {NAME}_rt_free(&ocp);
   slip_return_map_damped_rt_free(&plant);
   return 0;
