@@ -310,6 +310,10 @@ class _Text(_Kind):
         return self.expected if self.choices else "string"
 
 
+#: The word an array's description pluralises ("number", not "numbers" again).
+_NUMBER = re.compile(r"\bnumber\b")
+
+
 class _Array(_Kind):
     """A non-empty array whose items all have the kind ``item``.
 
@@ -353,7 +357,9 @@ class _Array(_Kind):
 
     def describe(self) -> str:
         return (
-            f"array of {self.item.describe().replace('number', 'numbers', 1)}" + self._constraints()
+            "array of "
+            + _NUMBER.sub("numbers", self.item.describe(), count=1)
+            + self._constraints()
         )
 
 

@@ -411,3 +411,10 @@ def test_valid_grids_keep_their_values():
     assert np.array_equal(p.study.options.vlo_height.values(3), np.linspace(0.9, 1.0, 3))
     p3 = P.load(ROOT / "problems" / "ankarali2010_fig3.toml")
     assert np.array_equal(p3.study.options.grid.zeta0.values(), np.linspace(0.0, 0.3, 7))
+
+
+def test_nested_arrays_are_described_in_plain_english():
+    from slipoc.options import Array, Number
+
+    assert Array(Number()).describe().startswith("array of numbers")
+    assert Array(Array(Number())).describe().startswith("array of array of numbers ")
