@@ -18,11 +18,15 @@ in :mod:`slipoc.sim.sweep`::
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from .bslip import BSLIP
 from .results import EventState
+from .sim import cstride
 from .sim.sweep import read_case
 from .slip import SLIP
 
@@ -75,6 +79,66 @@ def stride_row(case: Mapping[str, float]) -> dict[str, float | str]:
     return row
 
 
+def stride_columns(cases: Mapping[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+    """:func:`stride_row` for a whole chunk of cases at once, through the compiled stride
+    (:mod:`slipoc.sim.cstride`): the same columns, identical values
+    (tests/test_cstride.py). None when there is no compiled stride (no compiler,
+    ``SLIPOC_SIM_BACKEND=python``) or a required key is missing: the sweep then calls
+    :func:`stride_row` per case. A case outside the domain goes through
+    :func:`stride_row` too, which raises its named error.
+    """
+    lib = cstride.compiled_stride()
+    if lib is None or os.environ.get("SLIPOC_SIM_BACKEND") == "python":
+        return None
+    if any(k not in cases for k in _STRIDE_KEYS):
+        return None
+    col = {k: np.asarray(v, dtype=float) for k, v in cases.items()}
+    n = len(col["m"])
+
+    def option(key: str, default: np.ndarray) -> np.ndarray:
+        v = col.get(key)
+        return default if v is None else np.where(np.isnan(v), default, v)
+
+    k, l0 = col["k"], col["l0"]
+    g = col["g"] if "g" in col else np.full(n, 9.81)
+    c = np.column_stack([
+        col["apex_height"], col["apex_speed"], col["m"], k, l0, col["b"], g, 0.05 * l0,
+        col["touchdown_angle"], option("decompression_stiffness", k),
+        option("liftoff_length", l0), option("ground_height", np.zeros(n)),
+    ])  # fmt: skip
+    res = lib.run(c)
+    ev = res.events
+    td, bo, lo, ap = (ev[:, j] for j in range(4))
+    out: dict[str, Any] = {
+        "status": res.status_names().astype(object),
+        "liftoff_reason": np.asarray(["force_zero", "length", ""], dtype=object)[res.liftoff_by],
+        "stance_time": res.stance_time,
+        "foot_x": res.foot_x,
+        "steps": res.steps.astype(np.int64),
+    }
+    fields = list(_EVENT_FIELDS)
+    extras = ["r", "theta", "rdot", "thetadot", "E"]
+    for name, rec in (("touchdown", td), ("bottom", bo), ("liftoff", lo), ("apex", ap)):
+        for f in fields + ([] if name == "apex" else extras):
+            out[f"{name}_{f}"] = np.ascontiguousarray(rec[:, cstride.VALUES.index(f)])
+    e, es = cstride.VALUES.index("E"), cstride.VALUES.index("E_spring")
+    out.update(
+        E_apex0=res.E_apex0, E_td=td[:, e], E_lo=lo[:, e], E_lo_body=lo[:, e] - lo[:, es],
+        E_spring_lo=lo[:, es], E_apex=ap[:, e],
+    )  # fmt: skip
+    for i in np.flatnonzero(res.status == cstride.BAD_INPUT):  # raises, or a row
+        row = stride_row({key: float(v[i]) for key, v in col.items()})
+        for key, value in row.items():
+            out[key][i] = value
+    for key in ("status", "liftoff_reason"):
+        out[key] = np.asarray(out[key].tolist(), dtype=str)
+    return out
+
+
+#: The chunk form :func:`slipoc.sim.sweep.sweep` uses (``backend="c"``).
+stride_row.columns = stride_columns  # type: ignore[attr-defined]
+
+
 def step_row(case: Mapping[str, float]) -> dict[str, float | str]:
     """One exact B-SLIP walking step as a flat row.
 
@@ -107,4 +171,4 @@ def step_row(case: Mapping[str, float]) -> dict[str, float | str]:
     return row
 
 
-__all__ = ["stride_row", "step_row"]
+__all__ = ["stride_row", "stride_columns", "step_row"]

@@ -119,9 +119,11 @@ def build_library(
     *,
     jacobian: bool = False,
     extra_source: str = "",
+    extra: Sequence[ca.Function] = (),
 ) -> pathlib.Path:
     """Generate ``f``'s C (plus ``extra_source``, appended to the same file: a hand-written
-    driver over the generated Function) and compile it to the shared library ``target``.
+    driver over the generated Function; ``extra``, further Functions generated into the
+    same file) and compile it to the shared library ``target``.
 
     Built in a scratch folder and moved into place with ``os.replace``: concurrent workers
     may build the same library, and a reader never loads half a file. Raises
@@ -129,7 +131,7 @@ def build_library(
     """
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="slipoc_cg_") as tmp:
-        src = generate_source(f, tmp, jacobian=jacobian)
+        src = generate_source(f, tmp, jacobian=jacobian, extra=extra)
         if extra_source:
             src.write_text(src.read_text() + extra_source)
         lib = pathlib.Path(tmp) / f"{f.name()}.so"

@@ -144,7 +144,16 @@ def _case(cases: Mapping[str, np.ndarray], i: int) -> _Case:
     return _Case({k: float(v[i]) for k, v in cases.items()})
 
 
-def _run_chunk(row_fn: Callable, cases: dict[str, np.ndarray], lo: int, hi: int) -> dict:
+def _run_chunk(
+    row_fn: Callable, cases: dict[str, np.ndarray], lo: int, hi: int, backend: str = "c"
+) -> dict:
+    # A row function with a chunk form (``row_fn.columns``, e.g. slipoc.rows.stride_row:
+    # the compiled stride) computes the chunk in one call; None from it means "per case".
+    columns = getattr(row_fn, "columns", None)
+    if backend == "c" and columns is not None:
+        out = columns({k: v[lo:hi] for k, v in cases.items()})
+        if out is not None:
+            return out
     rows = [row_fn(_case(cases, i)) for i in range(lo, hi)]
     keys = list(rows[0])
     out = {}
@@ -363,6 +372,7 @@ def sweep(
     unit: str = "cases",
     force: bool = False,
     scheduler=None,
+    backend: str = "c",
 ) -> dict:
     """Evaluate ``row_fn`` on every case; return the rows as columns.
 
@@ -392,6 +402,11 @@ def sweep(
     scheduler : str or distributed.Client, optional
         Run the chunks on this Dask cluster (``"tcp://host:8786"``) instead of
         local processes (``workers`` is then ignored). Needs the ``dask`` extra.
+    backend : {"c", "python"}
+        ``"c"`` (default): a row function with a chunk form (``row_fn.columns``, as
+        :func:`slipoc.rows.stride_row` has: the compiled stride,
+        :mod:`slipoc.sim.cstride`) computes each chunk in one call when a compiler is
+        present; ``"python"``: ``row_fn`` per case. Same results either way.
 
     Returns
     -------
@@ -422,6 +437,8 @@ def sweep(
 
         check_scheduler(scheduler)  # a named error before anything is written
     _check_row_fn(row_fn, 2 if scheduler is not None else workers)
+    if backend not in ("c", "python"):
+        raise InvalidParameterError("backend", backend, "'c' or 'python'")
     cases = {str(k): column(f"cases[{k!r}]", v) for k, v in cases.items()}
     n = n_cases(cases)
     if n == 0:
@@ -456,7 +473,9 @@ def sweep(
             if cols is not None:
                 results[i] = cols
     try:
-        _compute(row_fn, cases, bounds, results, store, workers, progress, unit, n, scheduler)
+        _compute(
+            row_fn, cases, bounds, results, store, workers, progress, unit, n, scheduler, backend
+        )
     except BaseException:
         if store is not None:
             store.tx.close()  # the committed chunks stay for the resume
@@ -469,7 +488,9 @@ def sweep(
     return cols
 
 
-def _compute(row_fn, cases, bounds, results, store, workers, progress, unit, n, scheduler) -> None:
+def _compute(
+    row_fn, cases, bounds, results, store, workers, progress, unit, n, scheduler, backend="c"
+) -> None:
     """Run the chunks not in ``results``, committing each to ``store`` as it finishes."""
     todo = [i for i in range(len(bounds)) if i not in results]
     initial = sum(bounds[i][1] - bounds[i][0] for i in results)
@@ -499,13 +520,16 @@ def _compute(row_fn, cases, bounds, results, store, workers, progress, unit, n, 
             return
         if workers <= 1 or len(todo) <= 1:
             for i in todo:
-                done(i, _run_chunk(row_fn, cases, *bounds[i]))
+                done(i, _run_chunk(row_fn, cases, bounds[i][0], bounds[i][1], backend))
             return
         ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
         with cf.ProcessPoolExecutor(
             max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
         ) as pool:
-            futures = {pool.submit(_run_chunk, row_fn, cases, *bounds[i]): i for i in todo}
+            futures = {
+                pool.submit(_run_chunk, row_fn, cases, bounds[i][0], bounds[i][1], backend): i
+                for i in todo
+            }
             try:
                 for fut in cf.as_completed(futures):
                     done(futures[fut], fut.result())

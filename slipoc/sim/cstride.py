@@ -1,0 +1,377 @@
+"""The whole running-SLIP stride in C, for batches of cases (Ankarali 2010 (1)-(2)).
+
+:func:`slipoc.sim.running.stride` chains the closed-form descent, the compression and
+decompression phases (the C phase driver, :mod:`slipoc.sim.cdriver`), the closed-form
+ascent and the status ladder (:func:`slipoc.models.running.stride_status`) in Python:
+a few tens of microseconds of Python per stride around a few of C. Here that chain is
+written once in C (:data:`slipoc.sim.cstride_c.STRIDE_C`, hand-written) and compiled
+into one library with the generated step, touchdown, event-state, events and apex
+Functions and the phase driver, so a whole batch of strides is one call:
+:func:`stride_batch`, arrays of cases in, arrays of results out (a
+:class:`StrideBatch`), no per-case objects.
+
+The C follows the Python statement by statement (same Functions, comparisons and
+floating-point operation order), so the results agree to round-off
+(tests/test_cstride.py). ``backend="python"`` runs :func:`slipoc.sim.running.stride`
+per case and fills the same arrays: the reference, and the path without a compiler.
+
+Cases are rows of :data:`CASE_COLUMNS` (the apex, :class:`~slipoc.models.running.
+RunningParams`' vector, :class:`~slipoc.models.running.StrideInputs`' vector).
+Status codes (``StrideBatch.status``) index :data:`STATUS_CODES`; reason codes index
+:data:`REASONS`. Code :data:`BAD_INPUT` is a case outside the domain of
+:meth:`slipoc.SLIP.stride` (a NaN, a bound broken): the C screens every case before it
+integrates; :func:`stride_batch` raises :class:`~slipoc.errors.InvalidParameterError`
+for it instead.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import math
+import os
+import subprocess
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from ..codegen.compile import DEFAULT_FLAGS, build_library, cache_dir, cache_key, compiler
+from ..errors import InvalidParameterError
+from ..models import running as M
+from ..results import EventState, StrideResult
+from .cdriver import _M, DRIVER_C, FAILURES
+from .cstride_c import STRIDE_C
+from .engine import Tolerances, event_spec
+
+#: The columns of a case, in the order of a row of :func:`stride_batch`'s ``cases``.
+CASE_COLUMNS = ("apex_height", "apex_speed", *M.RunningParams.NAMES, *M.StrideInputs.NAMES)
+#: Status names by code (the statuses of :data:`slipoc.results.STATUSES` a stride reaches).
+STATUS_CODES = (
+    "ok",
+    "no_touchdown",
+    "backward",
+    "fell",
+    "leg_collapsed",
+    "no_liftoff",
+    "no_flight",
+    "integration_failed",
+    "invalid_result",
+    "bad_input",
+)
+BAD_INPUT = STATUS_CODES.index("bad_input")
+#: Reasons by code (the Python stride's wording; ``{}`` takes the number it names).
+REASONS = (
+    "",
+    "the apex is {gap} m below the touchdown height",
+    "the mass moves away from the foot at touchdown (rdot >= 0): the leg cannot load",
+    "no forward speed at touchdown with the foot ahead: the leg pushes the mass back",
+    "the mass reached the ground during compression",
+    "the leg collapsed during compression",
+    "the mass moved backward during compression",
+    "the leg recompressed before lifting off",
+    "the mass reached the ground during decompression",
+    "the leg collapsed during decompression",
+    "the mass moved backward during decompression",
+    "the stance time limit was reached",
+    FAILURES[1],
+    FAILURES[2],
+    FAILURES[3],
+    "vertical velocity at liftoff is {dy} m/s <= 0: no apex follows",
+    "the result broke an invariant (StrideResult.violations)",
+    "a case outside the domain of SLIP.stride",
+)
+#: The event records of :attr:`StrideBatch.events`, and their values.
+RECORDS = ("touchdown", "bottom", "liftoff", "apex", "failure_state")
+VALUES = ("t", "x", "y", "dx", "dy", "r", "theta", "rdot", "thetadot", "E", "E_spring", "leg_force")
+_LAYOUT = "slipoc-cstride/1"
+_FLAGS = (*DEFAULT_FLAGS, "-std=c99")
+_MAX_STEPS = 100_000  # the phase step limit of the Python stride (Stepper.integrate's)
+_WORK = (64, 4096)  # the fixed iw / w arrays of STRIDE_C: checked against every Function
+
+
+@dataclass
+class StrideBatch:
+    """The results of ``n`` strides as arrays (NaN where a stride did not get).
+
+    ``status``, ``reason`` (codes: :data:`STATUS_CODES`, :data:`REASONS`),
+    ``liftoff_by`` (0 force zero, 1 commanded length, -1 no liftoff), ``steps``
+    (accepted integrator steps), ``stance_time`` [s], ``foot_x`` [m], ``E_apex0`` [J]
+    (the start apex's energy), ``gap`` [m] (apex above the touchdown height), and
+    ``events`` of shape ``(n, 5, 12)``: the records :data:`RECORDS` of the values
+    :data:`VALUES` (SI units; the apex has t, x, y, dx, dy and E).
+    """
+
+    status: np.ndarray
+    reason: np.ndarray
+    liftoff_by: np.ndarray
+    steps: np.ndarray
+    stance_time: np.ndarray
+    foot_x: np.ndarray
+    E_apex0: np.ndarray
+    gap: np.ndarray
+    events: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int) -> StrideBatch:
+        i = lambda: np.zeros(n, dtype=np.intc)  # noqa: E731
+        f = lambda: np.full(n, math.nan)  # noqa: E731
+        return cls(i(), i(), i() - 1, i(), f(), f(), f(), f(), np.full((n, 5, 12), math.nan))
+
+    def status_names(self) -> np.ndarray:
+        """The statuses as strings."""
+        return np.asarray(STATUS_CODES)[self.status]
+
+    def record(self, name: str) -> np.ndarray:
+        """The ``(n, 12)`` values of one record of :data:`RECORDS`."""
+        return self.events[:, RECORDS.index(name)]
+
+    def reason_text(self, i: int) -> str:
+        """Case ``i``'s reason in words (the Python stride's, numbers formatted alike)."""
+        lo_dy = self.events[i, 2, 4]
+        return REASONS[self.reason[i]].format(
+            gap=f"{-self.gap[i]:.6g}", dy=f"{lo_dy:.6g}", max_steps=_MAX_STEPS
+        )
+
+
+def _c_list(values) -> str:
+    return ", ".join(repr(float(v)) if isinstance(v, float) else str(int(v)) for v in values)
+
+
+def _phase_fields(prefix: str, events: list[tuple[int, int]]) -> dict[str, str]:
+    """The C arrays of one phase's event spec (:func:`~slipoc.sim.engine.event_spec`),
+    with and without the forward-speed event (a vertical hop does not watch it)."""
+    ng = len(M.EVENTS)
+    comps, rise, fall = event_spec(events, ng)
+    _, _, fall_hop = event_spec(events[:-1], ng)
+    return {
+        f"{prefix}_C": _c_list(c for c, _ in comps),
+        f"{prefix}_D": _c_list(d for _, d in comps),
+        f"{prefix}_RISE": _c_list(map(float, rise)),
+        f"{prefix}_FALL": _c_list(map(float, fall)),
+        f"{prefix}_FALL_HOP": _c_list(map(float, fall_hop)),
+    }
+
+
+def _functions() -> tuple[ca.Function, list[ca.Function]]:
+    """The step Function (the library's main one) and the others it calls."""
+    from . import running as R
+
+    f = M.functions()
+    step = R._kit()["stepper"].step_function
+    return step, [f["touchdown"], f["event_state"], f["events"], f["apex"]]
+
+
+def source(step: ca.Function, others: list[ca.Function]) -> str:
+    """The hand-written C (phase driver and stride) for these generated Functions."""
+    from . import running as R
+
+    driver = DRIVER_C % {
+        "M": _M,
+        "N_ARG": max(step.sz_arg(), 6),
+        "N_RES": max(step.sz_res(), 6),
+        "STEP": step.name(),
+        "NX": step.size1_in(0),
+        "NG": step.size1_out(2),
+    }
+    iw, w = _WORK
+    checks = " ".join(
+        f"{g.name()}_work(&a, &r, &iw, &w); if (a > 4 || r > 5 || iw > {iw} || w > {w}) return 0;"
+        for g in others
+    )
+    codes = {f"S_{s.upper()}": i for i, s in enumerate(STATUS_CODES)}
+    stride = STRIDE_C % {
+        "IW": iw,
+        "W": w,
+        "PI": repr(math.pi),
+        "HALF_PI": repr(math.pi / 2),
+        "MAX_ZETA": repr(1.0e4),
+        "EV_DX": M.EV_DX,
+        "TOUCHDOWN": others[0].name(),
+        "EVENT_STATE": others[1].name(),
+        "EVENTS": others[2].name(),
+        "APEX": others[3].name(),
+        "WORK_CHECKS": checks,
+        **_phase_fields("COMP", R._COMPRESSION),
+        **_phase_fields("DEC", R._DECOMPRESSION),
+        **codes,
+    }
+    return driver + stride
+
+
+class CompiledStride:
+    """``slipoc_stride_batch`` of the compiled library (built by :func:`compiled_stride`)."""
+
+    def __init__(self, lib: ctypes.CDLL):
+        self._fn = lib.slipoc_stride_batch
+        d, i, v = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
+        self._fn.argtypes = [i, v, d, d, d, i, v, v, v]
+        self._fn.restype = i
+
+    def run(
+        self,
+        cases: np.ndarray,
+        *,
+        max_stance_time: float | None = None,
+        tolerances: Tolerances = Tolerances(),
+        max_steps: int = _MAX_STEPS,
+    ) -> StrideBatch:
+        """The strides of ``cases`` (``(n, 12)``, :data:`CASE_COLUMNS`), unchecked: a case
+        outside the domain gets status :data:`BAD_INPUT`."""
+        c = np.ascontiguousarray(cases, dtype=float)
+        n = len(c)
+        ints = np.empty((n, 4), dtype=np.intc)
+        scal = np.empty((n, 4))
+        ev = np.empty((n, 5, 12))
+        code = self._fn(
+            n, c.ctypes.data, math.nan if max_stance_time is None else float(max_stance_time),
+            tolerances.rtol, tolerances.atol, max_steps, ints.ctypes.data, scal.ctypes.data,
+            ev.ctypes.data,
+        )  # fmt: skip
+        if code:
+            raise RuntimeError("slipoc_stride_batch: a generated Function outgrew its work arrays")
+        i, s = ints.T.copy(), scal.T.copy()
+        return StrideBatch(i[0], i[1], i[2], i[3], s[0], s[1], s[2], s[3], ev)
+
+
+@cache
+def compiled_stride() -> CompiledStride | None:
+    """The stride library, built once per machine (cache of :mod:`slipoc.codegen`); None
+    without a compiler, with ``SLIPOC_NO_COMPILE=1`` or when the build fails."""
+    if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
+        return None
+    step, others = _functions()
+    src = source(step, others)
+    h = hashlib.sha256(cache_key(step, _FLAGS).encode())
+    for g in others:
+        h.update(g.serialize().encode())
+    h.update((src + _LAYOUT).encode())
+    target = cache_dir() / f"slip_stride_{h.hexdigest()[:24]}.so"
+    if not target.exists():
+        cc = compiler()
+        if cc is None:
+            return None
+        try:
+            build_library(step, target, cc, _FLAGS, extra_source=src, extra=others)
+        except (OSError, subprocess.CalledProcessError):
+            return None
+    return CompiledStride(ctypes.CDLL(str(target)))
+
+
+def check_cases(cases: np.ndarray) -> None:
+    """Raise :class:`~slipoc.errors.InvalidParameterError` naming the first column and
+    case outside the domain of :meth:`slipoc.SLIP.stride` (what the C calls bad input)."""
+    c = np.asarray(cases, dtype=float)
+    if c.ndim != 2 or c.shape[1] != len(CASE_COLUMNS):
+        raise InvalidParameterError("cases", c.shape, f"an (n, {len(CASE_COLUMNS)}) array")
+    col = {n: c[:, j] for j, n in enumerate(CASE_COLUMNS)}
+    lim = 1e9
+    rmin, l0 = col["collapse_length"], col["l0"]
+    ok = {
+        "apex_height": (col["apex_height"] > 0) & (col["apex_height"] <= lim),
+        "apex_speed": (col["apex_speed"] >= 0) & (col["apex_speed"] <= lim),
+        "b": (col["b"] >= 0) & np.isfinite(col["b"]),
+        "collapse_length": (rmin > 0) & (rmin < l0),
+        "touchdown_angle": np.abs(col["touchdown_angle"]) < math.pi / 2,
+        "liftoff_length": (col["liftoff_length"] > rmin) & (col["liftoff_length"] <= l0),
+        "ground_height": np.abs(col["ground_height"]) <= lim,
+    }
+    for name in ("m", "k", "l0", "g", "decompression_stiffness"):
+        ok[name] = (col[name] >= 1e-9) & (col[name] <= lim)
+    with np.errstate(all="ignore"):
+        for kk in ("k", "decompression_stiffness"):
+            zeta = col["b"] / (2.0 * np.sqrt(col["m"] * col[kk]))
+            ok.setdefault("damping ratio", np.ones(len(c), bool))
+            ok["damping ratio"] &= ~(zeta > 1.0e4)
+    for name in (*CASE_COLUMNS, "damping ratio"):
+        bad: np.ndarray = np.flatnonzero(~ok[name]) if name in ok else np.zeros(0, int)
+        if len(bad):
+            i = int(bad[0])
+            value = col[name][i] if name in col else col["b"][i]
+            raise InvalidParameterError(
+                f"cases[{i}].{name}", value, "inside the domain of SLIP.stride (its docstring)"
+            )
+
+
+def _reason_code(s: StrideResult) -> int:
+    """The code of :data:`REASONS` of the Python stride's reason."""
+    if s.status == "invalid_result":
+        return REASONS.index("the result broke an invariant (StrideResult.violations)")
+    for code, text in enumerate(REASONS):
+        if "{gap}" in text or "{dy}" in text:
+            if s.reason.startswith(text.split("{")[0]):
+                return code
+        elif s.reason == text.format(max_steps=_MAX_STEPS):
+            return code
+    return 0
+
+
+def _fill(out: StrideBatch, i: int, s: StrideResult) -> None:
+    """Row ``i`` of ``out`` from the Python stride's result."""
+    out.status[i] = STATUS_CODES.index(s.status)
+    out.reason[i] = _reason_code(s)
+    out.liftoff_by[i] = {"force_zero": 0, "length": 1}.get(s.liftoff_reason, -1)
+    out.steps[i] = s.stats.get("steps", 0)
+    out.stance_time[i], out.foot_x[i] = s.stance_time, s.foot_x
+    out.E_apex0[i] = s.energy.get("E_apex0", math.nan)
+    for j, name in enumerate(RECORDS):
+        ev: EventState | None = getattr(s, name)
+        if ev is not None:
+            vals = {"t": ev.t, "x": ev.x, "y": ev.y, "dx": ev.dx, "dy": ev.dy, **ev.extra}
+            out.events[i, j] = [vals.get(v, math.nan) for v in VALUES]
+
+
+def stride_batch(
+    cases: np.ndarray,
+    *,
+    max_stance_time: float | None = None,
+    tolerances: Tolerances = Tolerances(),
+    backend: str = "c",
+) -> StrideBatch:
+    """Exact strides of a batch of cases: ``cases`` ``(n, 12)`` in the order of
+    :data:`CASE_COLUMNS` (apex height [m], apex speed [m/s], m [kg], k [N/m], l0 [m],
+    b [N s/m], g [m/s^2], collapse length [m], touchdown angle [rad], decompression
+    stiffness [N/m], liftoff length [m], ground height [m]; no defaults left).
+
+    ``backend="c"`` runs them in the compiled stride (one call), falling back to
+    ``"python"`` (:func:`slipoc.sim.running.stride` per case) without a compiler.
+    A case outside the domain of :meth:`slipoc.SLIP.stride` raises
+    :class:`~slipoc.errors.InvalidParameterError` naming it.
+    """
+    if backend not in ("c", "python"):
+        raise InvalidParameterError("backend", backend, "'c' or 'python'")
+    c = np.ascontiguousarray(cases, dtype=float)
+    check_cases(c)
+    lib = compiled_stride() if backend == "c" else None
+    if lib is not None:
+        return lib.run(c, max_stance_time=max_stance_time, tolerances=tolerances)
+    from . import running as R
+
+    out = StrideBatch.empty(len(c))
+    for i, row in enumerate(c):
+        params = M.RunningParams(*row[2:8])
+        s = R.stride(params, M.StrideInputs(*row[8:]), row[0], row[1],
+                     max_stance_time=max_stance_time, tolerances=tolerances)  # fmt: skip
+        from ..results import checked
+
+        s = checked(s, params.l0)
+        _fill(out, i, s)
+        out.gap[i] = row[0] - (row[11] + row[4] * math.cos(row[8]))
+    return out
+
+
+__all__ = [
+    "BAD_INPUT",
+    "CASE_COLUMNS",
+    "REASONS",
+    "RECORDS",
+    "STATUS_CODES",
+    "VALUES",
+    "CompiledStride",
+    "StrideBatch",
+    "check_cases",
+    "compiled_stride",
+    "source",
+    "stride_batch",
+]
