@@ -423,9 +423,11 @@ def _key(fn: ca.Function) -> str:
     return hashlib.sha256((cache_key(fn, _FLAGS) + _LAYOUT).encode()).hexdigest()
 
 
-def _library(fn: ca.Function, kind: str, source: str, key: str) -> ctypes.CDLL | None:
-    """``fn``'s generated C with the hand-written ``source`` as one cached library; None
-    without a compiler or when compiling fails."""
+def _library(
+    fn: ca.Function, kind: str, source: str, key: str, extra: Sequence[ca.Function] = ()
+) -> ctypes.CDLL | None:
+    """``fn``'s generated C (and ``extra``'s) with the hand-written ``source`` as one cached
+    library; None without a compiler or when compiling fails."""
     flags = _FLAGS
     target = cache_dir() / f"{fn.name()}_{kind}_{key[:24]}.so"
     if not target.exists():
@@ -433,7 +435,7 @@ def _library(fn: ca.Function, kind: str, source: str, key: str) -> ctypes.CDLL |
         if cc is None:
             return None
         try:
-            build_library(fn, target, cc, flags, extra_source=source)
+            build_library(fn, target, cc, flags, extra_source=source, extra=extra)
         except (OSError, subprocess.CalledProcessError):
             return None
     return ctypes.CDLL(str(target))

@@ -30,18 +30,17 @@ import ctypes
 import hashlib
 import math
 import os
-import subprocess
 from dataclasses import dataclass
 from functools import cache
 
 import casadi as ca
 import numpy as np
 
-from ..codegen.compile import DEFAULT_FLAGS, build_library, cache_dir, cache_key, compiler
+from ..codegen.compile import cache_key
 from ..errors import InvalidParameterError
 from ..models import running as M
 from ..results import EventState, StrideResult
-from .cdriver import _M, DRIVER_C, FAILURES
+from .cdriver import _FLAGS, _M, DRIVER_C, FAILURES, _library
 from .cstride_c import STRIDE_C
 from .engine import Tolerances, event_spec
 
@@ -86,7 +85,6 @@ REASONS = (
 RECORDS = ("touchdown", "bottom", "liftoff", "apex", "failure_state")
 VALUES = ("t", "x", "y", "dx", "dy", "r", "theta", "rdot", "thetadot", "E", "E_spring", "leg_force")
 _LAYOUT = "slipoc-cstride/1"
-_FLAGS = (*DEFAULT_FLAGS, "-std=c99")
 _MAX_STEPS = 100_000  # the phase step limit of the Python stride (Stepper.integrate's)
 _WORK = (64, 4096)  # the fixed iw / w arrays of STRIDE_C: checked against every Function
 
@@ -247,16 +245,8 @@ def compiled_stride() -> CompiledStride | None:
     for g in others:
         h.update(g.serialize().encode())
     h.update((src + _LAYOUT).encode())
-    target = cache_dir() / f"slip_stride_{h.hexdigest()[:24]}.so"
-    if not target.exists():
-        cc = compiler()
-        if cc is None:
-            return None
-        try:
-            build_library(step, target, cc, _FLAGS, extra_source=src, extra=others)
-        except (OSError, subprocess.CalledProcessError):
-            return None
-    return CompiledStride(ctypes.CDLL(str(target)))
+    lib = _library(step, "stride", src, h.hexdigest(), others)
+    return None if lib is None else CompiledStride(lib)
 
 
 def check_cases(cases: np.ndarray) -> None:
