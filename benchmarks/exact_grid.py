@@ -3,12 +3,18 @@
 Prints a table and writes ``benchmarks/results/exact_grid.json``:
 
 * counts by status over the full grid, and its wall time on all cores
-  (target <= 30 s on the 2-core reference machine);
+  (target <= 30 s on the 2-core reference machine), through the batch C stride
+  (``sweep(..., backend="c")``, :mod:`slipoc.sim.cstride`) and, in the same run,
+  through today's per-case Python stride (``backend="python"``): ratio and whether
+  the status counts and every row are identical;
 * on a sample of the grid, in the same run: scipy ``solve_ivp`` (DOP853 with
   events, rtol = 1e-10, atol = 1e-12, stance in Cartesian coordinates, flight
   in closed form like ours) against slipoc at its default setting (rtol =
   1e-10, atol = 1e-12): per-stride time (one process each) and agreement with
-  the shared reference strides and with a tight solve_ivp (rtol = 1e-13).
+  the shared reference strides and with a tight solve_ivp (rtol = 1e-13); the
+  batch C stride (one call for the whole sample) against the per-case Python stride
+  and against solve_ivp at equal accuracy (its rtol tightened until its error
+  against the tight solve_ivp is at most slipoc's).
 
 Usage: ``python benchmarks/exact_grid.py [--reduced] [--sample N] [--workers W]``
 """
@@ -33,6 +39,7 @@ from oracles import cartesian_stride  # noqa: E402
 import slipoc  # noqa: E402
 from slipoc.grids import ankarali2010_grid  # noqa: E402
 from slipoc.rows import stride_row  # noqa: E402
+from slipoc.sim.cstride import stride_batch  # noqa: E402
 from slipoc.sim.sweep import sweep  # noqa: E402
 
 APEX = ("t", "x", "y", "dx")
@@ -61,6 +68,15 @@ def main(argv=None):
     t_grid = time.perf_counter() - t0
     n = len(rows["status"])
     counts = collections.Counter(str(s) for s in rows["status"])
+    t0 = time.perf_counter()
+    rows_py = sweep(
+        stride_row, cases, workers=args.workers, chunk_size=1000, unit="strides", backend="python"
+    )
+    t_grid_py = time.perf_counter() - t0
+    counts_py = collections.Counter(str(s) for s in rows_py["status"])
+    rows_identical = all(
+        np.array_equal(rows[k], rows_py[k], equal_nan=rows[k].dtype.kind == "f") for k in rows
+    )
 
     # Sample: the same strides through both integrators, one process each.
     rng = np.random.default_rng(12345)
@@ -100,10 +116,33 @@ def main(argv=None):
     t_scipy = (time.perf_counter() - t0) / len(legs)
     tight = [cartesian_stride(*c, rtol=1e-13, atol=1e-15) for c in legs]
     err_ours = max(_err(o, r["apex"], r["liftoff"]) for o, r in zip(ours, tight, strict=True))
-    err_scipy = max(
-        max(abs(t["apex"][a] - r["apex"][a]) for a in APEX)
-        for t, r in zip(theirs, tight, strict=True)
+
+    def apex_err(strides):
+        return max(
+            max(abs(t["apex"][a] - r["apex"][a]) for a in APEX)
+            for t, r in zip(strides, tight, strict=True)
+        )
+
+    err_scipy = apex_err(theirs)
+    # The batch C stride on the same sample, one call (the library is already loaded).
+    batch = np.array(
+        [[c[5], c[6], *c[:5], 0.05 * c[2], c[7], c[1], c[2], 0.0] for c in legs], dtype=float
     )
+    t0 = time.perf_counter()
+    out = stride_batch(batch)
+    t_batch = (time.perf_counter() - t0) / len(legs)
+    apex_c = out.record("apex")
+    batch_same = bool(np.all(out.status == 0)) and all(
+        apex_c[j, 3] == o.apex.dx and apex_c[j, 2] == o.apex.y for j, o in enumerate(ours)
+    )
+    # solve_ivp at equal accuracy: the first rtol whose apex error is at most slipoc's.
+    for rtol_eq in (1e-10, 3e-11, 1e-11, 3e-12, 1e-12, 3e-13):
+        t0 = time.perf_counter()
+        eq = [cartesian_stride(*c, rtol=rtol_eq, atol=rtol_eq * 1e-2) for c in legs]
+        t_scipy_eq = (time.perf_counter() - t0) / len(legs)
+        err_eq = apex_err(eq)
+        if err_eq <= err_ours:
+            break
 
     ref = json.loads((HERE.parent / "tests" / "data" / "strides.json").read_text())["cases"]
     ref_err_ours = ref_err_scipy = 0.0
@@ -144,6 +183,10 @@ def main(argv=None):
             "workers": args.workers or __import__("os").cpu_count(),
             "counts": dict(counts),
             "mean_steps": float(np.mean(rows["steps"])),
+            "python_stride_wall_time_s": t_grid_py,
+            "c_batch_speedup": t_grid_py / t_grid,
+            "counts_identical": counts == counts_py,
+            "rows_identical": rows_identical,
         },
         "sample": {
             "n": len(legs),
@@ -158,6 +201,13 @@ def main(argv=None):
             "max_error_vs_tight_solve_ivp": err_scipy,
             "max_error_vs_reference_slipoc": ref_err_ours,
             "max_error_vs_reference_solve_ivp": ref_err_scipy,
+            "c_batch_ms_per_stride": 1e3 * t_batch,
+            "c_batch_identical": batch_same,
+            "c_batch_speedup_vs_python_stride": t_ours / t_batch,
+            "solve_ivp_equal_accuracy_rtol": rtol_eq,
+            "solve_ivp_equal_accuracy_ms_per_stride": 1e3 * t_scipy_eq,
+            "solve_ivp_equal_accuracy_max_error": err_eq,
+            "c_batch_ratio_vs_solve_ivp_equal_accuracy": t_scipy_eq / t_batch,
         },
         "machine": {
             "python": platform.python_version(),
@@ -168,6 +218,11 @@ def main(argv=None):
     print(
         f"\nseed000 grid: {n} strides in {t_grid:.1f} s ({n / t_grid:,.0f} strides/s, "
         f"neutral angles {t_neutral:.1f} s)"
+    )
+    print(
+        f"  per-case Python stride (backend='python'): {t_grid_py:.1f} s; batch C "
+        f"{t_grid_py / t_grid:.1f}x faster; counts identical: {counts == counts_py}, rows "
+        f"identical: {rows_identical}"
     )
     print(f"{'status':<16}{'count':>8}")
     for k, v in sorted(counts.items(), key=lambda kv: -kv[1]):
@@ -186,6 +241,12 @@ def main(argv=None):
     print(
         f"slipoc with the phase loop in Python: {1e3 * t_python_loop:.3f} ms/stride; the C "
         f"driver ({backend}) is {t_python_loop / t_ours:.2f}x faster, identical results: {same}"
+    )
+    print(
+        f"batch C stride (one call): {1e3 * t_batch:.4f} ms/stride, "
+        f"{t_ours / t_batch:.1f}x the per-case stride, identical: {batch_same}; solve_ivp at "
+        f"equal accuracy (rtol {rtol_eq:g}, err {err_eq:.2e} <= {err_ours:.2e}): "
+        f"{1e3 * t_scipy_eq:.3f} ms/stride, ratio {t_scipy_eq / t_batch:.0f}x"
     )
     pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     pathlib.Path(args.out).write_text(json.dumps(result, indent=1))

@@ -211,3 +211,14 @@ def test_sweep_backend_is_checked():
         sweep(stride_row, sweep_cases(2, 1), workers=1, progress=False, backend="fortran")
     with pytest.raises(InvalidParameterError, match="backend"):
         C.stride_batch(random_cases(2, 1), backend="fortran")
+
+
+def test_flight_energies_round_as_python_floats_do():
+    # A seed000 stride whose apex energy is 1 ulp off when dx ** 2 is computed as dx * dx:
+    # Python's float ** 2 is libm's pow, and the C must call it too.
+    case = [1.25, 2.0, 1.0, 500.0, 1.0, 4.47213595499958, 9.81, 0.05, 0.1193669424410275]
+    s = slipoc.SLIP(*case[2:7]).stride(1.25, 2.0, case[8])
+    out = C.stride_batch(np.array([[*case, 500.0, 1.0, 0.0]]))
+    assert out.status_names()[0] == s.status == "ok"
+    assert out.record("apex")[0, C.VALUES.index("E")] == s.energy["E_apex"]
+    assert out.E_apex0[0] == s.energy["E_apex0"]

@@ -341,7 +341,8 @@ def stride_batch(
     out = StrideBatch.empty(len(c))
     for i, row in enumerate(c):
         params = M.RunningParams(*row[2:8])
-        s = R.stride(params, M.StrideInputs(*row[8:]), row[0], row[1],
+        # Python floats, as SLIP.stride passes them (float ** 2 is not numpy's square).
+        s = R.stride(params, M.StrideInputs(*row[8:]), float(row[0]), float(row[1]),
                      max_stance_time=max_stance_time, tolerances=tolerances)  # fmt: skip
         from ..results import checked
 

@@ -38,9 +38,16 @@ static void slipoc_event(double t, const double *xs, const double *p, double fx,
   out[9] = en; out[10] = sp; out[11] = fo;
 }
 
-/* models.running.mechanical_energy of a flight state (x, y, dx, 0), same operation order. */
+/* Python's float ** 2 is libm's pow(x, 2.0), which is not always x * x (1 ulp apart on 31 of
+   seed000's strides); the compiler would turn a direct pow(x, 2.0) into x * x, so the call
+   goes through a pointer it cannot see through. */
+static double (*volatile slipoc_pow)(double, double) = pow;
+
+/* models.running.mechanical_energy of a flight state (x, y, dx, 0), same operations (Python
+   floats: ** is pow). */
 static double slipoc_flight_energy(const double *p, double y, double dx) {
-  return 0.5 * p[0] * (dx * dx + 0.0 * 0.0) + p[0] * p[4] * y + 0.5 * p[1] * (0.0 * 0.0);
+  return 0.5 * p[0] * (slipoc_pow(dx, 2.0) + slipoc_pow(0.0, 2.0)) + p[0] * p[4] * y +
+         0.5 * p[1] * slipoc_pow(0.0, 2.0);
 }
 
 static int slipoc_in(double v, double lo, double hi) { return v >= lo && v <= hi; }
@@ -127,7 +134,7 @@ static void slipoc_stride(const double *c, double mst, double rtol, double atol,
   p[0] = params[0]; p[1] = params[1]; p[2] = params[2]; p[3] = params[3]; p[4] = params[4];
   p[5] = r_lo; p[6] = params[5];
   start[0] = 0.0; start[1] = 0.0; start[2] = ya; start[3] = va; start[4] = 0.0;
-  start[5] = 0.5 * m * (va * va + 0.0 * 0.0) + m * p[4] * ya + 0.5 * k * (0.0 * 0.0);
+  start[5] = slipoc_flight_energy(p, ya, va);
   scal[2] = start[5];
   h0 = 0.02 / omega; h_max = 0.5 / omega;
   arg[0] = &ya; arg[1] = &va; arg[2] = params; arg[3] = inputs;

@@ -526,9 +526,18 @@ def _compute(
         with cf.ProcessPoolExecutor(
             max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
         ) as pool:
+            # Each task gets only its chunk's cases: pickling every column for every chunk
+            # cost more than the compiled stride computing the chunk.
             futures = {
-                pool.submit(_run_chunk, row_fn, cases, bounds[i][0], bounds[i][1], backend): i
-                for i in todo
+                pool.submit(
+                    _run_chunk,
+                    row_fn,
+                    {k: v[lo:hi] for k, v in cases.items()},
+                    0,
+                    hi - lo,
+                    backend,
+                ): i
+                for i, (lo, hi) in ((i, bounds[i]) for i in todo)
             }
             try:
                 for fut in cf.as_completed(futures):
