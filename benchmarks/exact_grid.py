@@ -14,7 +14,8 @@ Prints a table and writes ``benchmarks/results/exact_grid.json``:
   the shared reference strides and with a tight solve_ivp (rtol = 1e-13); the
   batch C stride (one call for the whole sample) against the per-case Python stride
   and against solve_ivp at equal accuracy (its rtol tightened until its error
-  against the tight solve_ivp is at most slipoc's).
+  against the tight solve_ivp is at most slipoc's). Sample times are the best of 3
+  runs each (the machine is shared).
 
 Usage: ``python benchmarks/exact_grid.py [--reduced] [--sample N] [--workers W]``
 """
@@ -50,6 +51,17 @@ def _err(ours, ref_apex, ref_lo):
     return max(
         e, max(abs(getattr(ours.liftoff, a) - ref_lo[a]) for a in ("t", "x", "y", "dx", "dy"))
     )
+
+
+def timed(fn, n, repeat=3):
+    """``(result, seconds per stride)``: the best of ``repeat`` runs of ``fn()`` over ``n``
+    strides (the machine is shared: the best run is the one least disturbed)."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return out, best / n
 
 
 def main(argv=None):
@@ -95,25 +107,24 @@ def main(argv=None):
         )
         for i in pick
     ]
-    t0 = time.perf_counter()
-    ours = [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs]
-    t_ours = (time.perf_counter() - t0) / len(legs)
+    n_legs = len(legs)
+    ours, t_ours = timed(lambda: [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs], n_legs)
     # The same strides with the phase loop in Python instead of the C driver (same run).
     from slipoc.sim import running as sim_running
 
     stepper = sim_running._kit()["stepper"]
     backend, stepper.backend = stepper.backend, "python"
-    t0 = time.perf_counter()
-    in_python = [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs]
-    t_python_loop = (time.perf_counter() - t0) / len(legs)
+    in_python, t_python_loop = timed(
+        lambda: [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs], n_legs
+    )
     stepper.backend = backend
     same = all(
         a.status == b.status and a.apex.dx == b.apex.dx
         for a, b in zip(ours, in_python, strict=True)
     )
-    t0 = time.perf_counter()
-    theirs = [cartesian_stride(*c, rtol=1e-10, atol=1e-12) for c in legs]
-    t_scipy = (time.perf_counter() - t0) / len(legs)
+    theirs, t_scipy = timed(
+        lambda: [cartesian_stride(*c, rtol=1e-10, atol=1e-12) for c in legs], n_legs
+    )
     tight = [cartesian_stride(*c, rtol=1e-13, atol=1e-15) for c in legs]
     err_ours = max(_err(o, r["apex"], r["liftoff"]) for o, r in zip(ours, tight, strict=True))
 
@@ -128,18 +139,16 @@ def main(argv=None):
     batch = np.array(
         [[c[5], c[6], *c[:5], 0.05 * c[2], c[7], c[1], c[2], 0.0] for c in legs], dtype=float
     )
-    t0 = time.perf_counter()
-    out = stride_batch(batch)
-    t_batch = (time.perf_counter() - t0) / len(legs)
+    out, t_batch = timed(lambda: stride_batch(batch), n_legs)
     apex_c = out.record("apex")
     batch_same = bool(np.all(out.status == 0)) and all(
         apex_c[j, 3] == o.apex.dx and apex_c[j, 2] == o.apex.y for j, o in enumerate(ours)
     )
     # solve_ivp at equal accuracy: the first rtol whose apex error is at most slipoc's.
     for rtol_eq in (1e-10, 3e-11, 1e-11, 3e-12, 1e-12, 3e-13):
-        t0 = time.perf_counter()
-        eq = [cartesian_stride(*c, rtol=rtol_eq, atol=rtol_eq * 1e-2) for c in legs]
-        t_scipy_eq = (time.perf_counter() - t0) / len(legs)
+        eq, t_scipy_eq = timed(
+            lambda r=rtol_eq: [cartesian_stride(*c, rtol=r, atol=r * 1e-2) for c in legs], n_legs
+        )
         err_eq = apex_err(eq)
         if err_eq <= err_ours:
             break

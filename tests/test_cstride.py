@@ -183,6 +183,8 @@ def test_sweep_rows_through_c_equal_the_per_case_rows():
     c = sweep(stride_row, cols, workers=1, progress=False, chunk_size=400)
     py = sweep(stride_row, cols, workers=1, progress=False, backend="python")
     assert_rows_equal(c, py)
+    # Worker processes get their chunk's cases only: the same rows in the same order.
+    assert_rows_equal(sweep(stride_row, cols, workers=2, progress=False, chunk_size=300), c)
 
 
 def test_seed000_reduced_grid_rows_and_counts_are_identical():
