@@ -5,7 +5,8 @@ Prints a table and writes ``benchmarks/results/exact_grid.json``:
 * counts by status over the full grid, and its wall time on all cores
   (target <= 30 s on the 2-core reference machine), through the batch C stride
   (``sweep(..., backend="c")``, :mod:`slipoc.sim.cstride`) and, in the same run,
-  through today's per-case Python stride (``backend="python"``): ratio and whether
+  through today's per-case stride (``backend="python"``, the stride chained in Python
+  over the C phase driver, ``running.STRIDE_BACKEND = "python"``): ratio and whether
   the status counts and every row are identical;
 * on a sample of the grid, in the same run: scipy ``solve_ivp`` (DOP853 with
   events, rtol = 1e-10, atol = 1e-12, stance in Cartesian coordinates, flight
@@ -40,6 +41,7 @@ from oracles import cartesian_stride  # noqa: E402
 import slipoc  # noqa: E402
 from slipoc.grids import ankarali2010_grid  # noqa: E402
 from slipoc.rows import stride_row  # noqa: E402
+from slipoc.sim import running as sim_running  # noqa: E402
 from slipoc.sim.cstride import stride_batch  # noqa: E402
 from slipoc.sim.sweep import sweep  # noqa: E402
 
@@ -80,11 +82,15 @@ def main(argv=None):
     t_grid = time.perf_counter() - t0
     n = len(rows["status"])
     counts = collections.Counter(str(s) for s in rows["status"])
+    # Today's Python loop: stride_row per case, its stride chained in Python over the C
+    # phase driver (the forked workers inherit the switch).
+    sim_running.STRIDE_BACKEND = "python"
     t0 = time.perf_counter()
     rows_py = sweep(
         stride_row, cases, workers=args.workers, chunk_size=1000, unit="strides", backend="python"
     )
     t_grid_py = time.perf_counter() - t0
+    sim_running.STRIDE_BACKEND = "c"
     counts_py = collections.Counter(str(s) for s in rows_py["status"])
     rows_identical = all(
         np.array_equal(rows[k], rows_py[k], equal_nan=rows[k].dtype.kind == "f") for k in rows
@@ -108,19 +114,24 @@ def main(argv=None):
         for i in pick
     ]
     n_legs = len(legs)
-    ours, t_ours = timed(lambda: [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs], n_legs)
-    # The same strides with the phase loop in Python instead of the C driver (same run).
-    from slipoc.sim import running as sim_running
 
+    def per_case():
+        return [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs]
+
+    # SLIP.stride per case: the whole stride in C (slipoc.sim.cstride), one call a stride.
+    ours, t_ours = timed(per_case, n_legs)
+    # The same strides chained in Python over the C phase driver (the previous default),
+    # and with the phase loop in Python too (same run).
+    sim_running.STRIDE_BACKEND = "python"
+    chained, t_chain = timed(per_case, n_legs)
     stepper = sim_running._kit()["stepper"]
     backend, stepper.backend = stepper.backend, "python"
-    in_python, t_python_loop = timed(
-        lambda: [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs], n_legs
-    )
+    in_python, t_python_loop = timed(per_case, n_legs)
     stepper.backend = backend
+    sim_running.STRIDE_BACKEND = "c"
     same = all(
-        a.status == b.status and a.apex.dx == b.apex.dx
-        for a, b in zip(ours, in_python, strict=True)
+        a.status == b.status == c.status and a.apex.dx == b.apex.dx == c.apex.dx
+        for a, b, c in zip(ours, in_python, chained, strict=True)
     )
     theirs, t_scipy = timed(
         lambda: [cartesian_stride(*c, rtol=1e-10, atol=1e-12) for c in legs], n_legs
@@ -201,9 +212,11 @@ def main(argv=None):
             "n": len(legs),
             "slipoc_ms_per_stride": 1e3 * t_ours,
             "slipoc_backend": backend,
+            "slipoc_python_chain_c_driver_ms_per_stride": 1e3 * t_chain,
             "slipoc_python_loop_ms_per_stride": 1e3 * t_python_loop,
-            "c_driver_speedup": t_python_loop / t_ours,
-            "c_driver_identical_to_python_loop": same,
+            "c_stride_speedup_vs_python_chain": t_chain / t_ours,
+            "c_stride_speedup_vs_python_loop": t_python_loop / t_ours,
+            "c_identical_to_python": same,
             "solve_ivp_ms_per_stride": 1e3 * t_scipy,
             "ratio": t_scipy / t_ours,
             "max_error_vs_tight_slipoc": err_ours,
@@ -212,7 +225,8 @@ def main(argv=None):
             "max_error_vs_reference_solve_ivp": ref_err_scipy,
             "c_batch_ms_per_stride": 1e3 * t_batch,
             "c_batch_identical": batch_same,
-            "c_batch_speedup_vs_python_stride": t_ours / t_batch,
+            "c_batch_speedup_vs_per_case_c_stride": t_ours / t_batch,
+            "c_batch_speedup_vs_python_chain": t_chain / t_batch,
             "solve_ivp_equal_accuracy_rtol": rtol_eq,
             "solve_ivp_equal_accuracy_ms_per_stride": 1e3 * t_scipy_eq,
             "solve_ivp_equal_accuracy_max_error": err_eq,
@@ -248,12 +262,15 @@ def main(argv=None):
     )
     print(f"ratio solve_ivp / slipoc: {t_scipy / t_ours:.1f}x")
     print(
-        f"slipoc with the phase loop in Python: {1e3 * t_python_loop:.3f} ms/stride; the C "
-        f"driver ({backend}) is {t_python_loop / t_ours:.2f}x faster, identical results: {same}"
+        f"SLIP.stride per case, whole stride in C: {1e3 * t_ours:.3f} ms/stride; chained in "
+        f"Python over the C phase driver {1e3 * t_chain:.3f} ms ({t_chain / t_ours:.1f}x), "
+        f"all in Python {1e3 * t_python_loop:.3f} ms ({t_python_loop / t_ours:.1f}x); "
+        f"identical results: {same}"
     )
     print(
         f"batch C stride (one call): {1e3 * t_batch:.4f} ms/stride, "
-        f"{t_ours / t_batch:.1f}x the per-case stride, identical: {batch_same}; solve_ivp at "
+        f"{t_chain / t_batch:.1f}x the Python chain, {t_ours / t_batch:.1f}x SLIP.stride per "
+        f"case, identical: {batch_same}; solve_ivp at "
         f"equal accuracy (rtol {rtol_eq:g}, err {err_eq:.2e} <= {err_ours:.2e}): "
         f"{1e3 * t_scipy_eq:.3f} ms/stride, ratio {t_scipy_eq / t_batch:.0f}x"
     )

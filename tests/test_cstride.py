@@ -178,7 +178,16 @@ def assert_rows_equal(a, b):
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
 
 
-def test_sweep_rows_through_c_equal_the_per_case_rows():
+@pytest.fixture
+def python_stride(monkeypatch):
+    """SLIP.stride through the Python chain (over the C phase driver), as before the C
+    stride: the reference of the per-case rows."""
+    from slipoc.sim import running as R
+
+    monkeypatch.setattr(R, "STRIDE_BACKEND", "python")
+
+
+def test_sweep_rows_through_c_equal_the_per_case_rows(python_stride):
     cols = sweep_cases(1500, 11)
     c = sweep(stride_row, cols, workers=1, progress=False, chunk_size=400)
     py = sweep(stride_row, cols, workers=1, progress=False, backend="python")
@@ -187,7 +196,7 @@ def test_sweep_rows_through_c_equal_the_per_case_rows():
     assert_rows_equal(sweep(stride_row, cols, workers=2, progress=False, chunk_size=300), c)
 
 
-def test_seed000_reduced_grid_rows_and_counts_are_identical():
+def test_seed000_reduced_grid_rows_and_counts_are_identical(python_stride):
     cases = ankarali2010_grid(reduced=True, workers=1)
     c = sweep(stride_row, cases, workers=1, progress=False)
     py = sweep(stride_row, cases, workers=1, progress=False, backend="python")
@@ -198,7 +207,7 @@ def test_seed000_reduced_grid_rows_and_counts_are_identical():
     )
 
 
-def test_a_bad_case_in_a_sweep_raises_the_named_error_of_the_per_case_row():
+def test_a_bad_case_in_a_sweep_raises_the_named_error_of_the_per_case_row(python_stride):
     cols = sweep_cases(20, 3)
     cols["apex_height"][5] = -1.0
     with pytest.raises(InvalidParameterError, match="apex_height") as c:
@@ -224,3 +233,27 @@ def test_flight_energies_round_as_python_floats_do():
     assert out.status_names()[0] == s.status == "ok"
     assert out.record("apex")[0, C.VALUES.index("E")] == s.energy["E_apex"]
     assert out.E_apex0[0] == s.energy["E_apex0"]
+
+
+def test_a_single_stride_through_c_is_the_python_stride_field_by_field():
+    from dataclasses import asdict
+
+    from slipoc.models import running as M
+    from slipoc.sim import running as R
+
+    cases = np.vstack([random_cases(300, 5), [c for _, _, c in STATUS_CASES]])
+    for row in cases:
+        params, inputs = M.RunningParams(*row[2:8]), M.StrideInputs(*row[8:])
+        ya, va = float(row[0]), float(row[1])
+        c = C.stride_result(params, inputs, ya, va)
+        py = R.python_stride(params, inputs, ya, va)
+        assert same_value(asdict(c), asdict(py)), (asdict(c), asdict(py))
+
+
+def same_value(a, b):
+    """Equal values, dict by dict (in the same key order), NaN equal to NaN."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and list(a) == list(b) and all(same_value(a[k], b[k]) for k in a)
+    if isinstance(a, (float, np.floating)) and isinstance(b, (float, np.floating)):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    return type(a) is type(b) and a == b

@@ -12,8 +12,10 @@ Functions and the phase driver, so a whole batch of strides is one call:
 
 The C follows the Python statement by statement (same Functions, comparisons and
 floating-point operation order), so the results agree to round-off
-(tests/test_cstride.py). ``backend="python"`` runs :func:`slipoc.sim.running.stride`
-per case and fills the same arrays: the reference, and the path without a compiler.
+(tests/test_cstride.py). ``backend="python"`` runs
+:func:`slipoc.sim.running.python_stride` per case and fills the same arrays: the
+reference, and the path without a compiler. :func:`stride_result` is one stride as the
+:class:`~slipoc.results.StrideResult` of :func:`slipoc.sim.running.stride`, which uses it.
 
 Cases are rows of :data:`CASE_COLUMNS` (the apex, :class:`~slipoc.models.running.
 RunningParams`' vector, :class:`~slipoc.models.running.StrideInputs`' vector).
@@ -325,7 +327,7 @@ def stride_batch(
     stiffness [N/m], liftoff length [m], ground height [m]; no defaults left).
 
     ``backend="c"`` runs them in the compiled stride (one call), falling back to
-    ``"python"`` (:func:`slipoc.sim.running.stride` per case) without a compiler.
+    ``"python"`` (:func:`slipoc.sim.running.python_stride` per case) without a compiler.
     A case outside the domain of :meth:`slipoc.SLIP.stride` raises
     :class:`~slipoc.errors.InvalidParameterError` naming it.
     """
@@ -342,7 +344,7 @@ def stride_batch(
     for i, row in enumerate(c):
         params = M.RunningParams(*row[2:8])
         # Python floats, as SLIP.stride passes them (float ** 2 is not numpy's square).
-        s = R.stride(params, M.StrideInputs(*row[8:]), float(row[0]), float(row[1]),
+        s = R.python_stride(params, M.StrideInputs(*row[8:]), float(row[0]), float(row[1]),
                      max_stance_time=max_stance_time, tolerances=tolerances)  # fmt: skip
         from ..results import checked
 
@@ -350,6 +352,74 @@ def stride_batch(
         _fill(out, i, s)
         out.gap[i] = row[0] - (row[11] + row[4] * math.cos(row[8]))
     return out
+
+
+_EXTRA = ("r", "theta", "rdot", "thetadot", "E", "E_spring", "leg_force")
+
+
+def _state(rec: np.ndarray) -> EventState:
+    """A stance event record as :func:`slipoc.sim.running._event` builds it."""
+    v = rec.tolist()
+    return EventState(v[0], v[1], v[2], v[3], v[4], dict(zip(_EXTRA, v[5:], strict=True)))
+
+
+def stride_result(
+    params: M.RunningParams,
+    inputs: M.StrideInputs,
+    apex_height: float,
+    apex_speed: float,
+    *,
+    max_stance_time: float | None = None,
+    tolerances: Tolerances = Tolerances(),
+) -> StrideResult | None:
+    """:func:`slipoc.sim.running.stride` (without dense output or sensitivities) through the
+    compiled stride: the same :class:`~slipoc.results.StrideResult`, field by field
+    (tests/test_cstride.py). None without a compiler or for a case the C screens out (the
+    caller then runs the Python stride). An invariant the C finds broken is left to
+    :func:`slipoc.results.checked`, as the Python stride leaves it."""
+    lib = compiled_stride()
+    if lib is None:
+        return None
+    case = np.array([[apex_height, apex_speed, *params.vector(), *inputs.vector()]])
+    out = lib.run(case, max_stance_time=max_stance_time, tolerances=tolerances)
+    status = STATUS_CODES[out.status[0]]
+    if status == "bad_input":
+        return None
+    e0 = out.E_apex0[0]  # (np.float64, as mechanical_energy gives it in the Python stride)
+    start = EventState(0.0, 0.0, apex_height, apex_speed, 0.0, {"E": e0})
+    res = StrideResult(
+        status="ok" if status == "invalid_result" else status,
+        reason="" if status in ("ok", "invalid_result") else out.reason_text(0),
+        inputs=inputs.record(apex_height, apex_speed),
+        start=start,
+        foot_y=inputs.ground_height,
+    )
+    res.energy["E_apex0"] = e0
+    ev = out.events[0]
+    if not out.gap[0] < 0.0:
+        res.foot_x = float(out.foot_x[0])
+        res.touchdown = _state(ev[0])
+        res.energy["E_td"] = res.touchdown.E
+    if not np.isnan(ev[1, 0]):
+        res.bottom = _state(ev[1])
+    if out.reason[0] >= 4 or status in ("ok", "invalid_result"):  # compression ran
+        res.stats["steps"] = int(out.steps[0])
+    if out.liftoff_by[0] >= 0:
+        lo = res.liftoff = _state(ev[2])
+        res.liftoff_reason = ("force_zero", "length")[out.liftoff_by[0]]
+        res.stance_time = float(out.stance_time[0])
+        res.energy.update(E_lo=lo.E, E_spring_lo=lo.E_spring, E_lo_body=lo.E - lo.E_spring)
+    if not np.isnan(ev[3, 0]):
+        a = ev[3].tolist()
+        res.apex = EventState(a[0], a[1], a[2], a[3], a[4], {"E": ev[3, 9]})
+        res.energy["E_apex"] = ev[3, 9]
+    if res.status != "ok":
+        reason = out.reason[0]
+        res.failure_state = (
+            start if reason == 1 else res.touchdown if reason in (2, 3) else
+            res.liftoff if reason == 15 else _state(ev[4])
+        )  # fmt: skip
+    return res
 
 
 __all__ = [
@@ -365,4 +435,5 @@ __all__ = [
     "compiled_stride",
     "source",
     "stride_batch",
+    "stride_result",
 ]

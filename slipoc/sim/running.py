@@ -27,6 +27,12 @@ from .engine import (  # Tolerances: also importable from here
     Tolerances,
 )
 
+#: ``"c"``: :func:`stride` without dense output or sensitivities runs whole in the compiled
+#: C stride (:mod:`slipoc.sim.cstride`, identical results) while the stepper's backend is
+#: ``"c"``; ``"python"``: the chain below over the stepper's phases (the C phase driver or
+#: the Python loop), e.g. to measure one against the other.
+STRIDE_BACKEND = "c"
+
 #: The stance phases integrated: each outcome with its stance vector.
 _Phases = list[tuple[PhaseOutcome, np.ndarray]]
 
@@ -120,10 +126,40 @@ def stride(
     speed [m/s]; see :meth:`slipoc.SLIP.stride` for the meaning of every argument.
     ``phases``, when given, receives the stance phases as ``(outcome, stance
     vector)`` with their accepted steps recorded (by the C driver when available)
-    for their sensitivities
-    (:mod:`slipoc.sim.running_jacobian`); None (the default) leaves the plain stride's
-    path (and cost) as it is.
+    for their sensitivities (:mod:`slipoc.sim.running_jacobian`). Without ``dense``
+    and ``phases`` the stride runs whole in the compiled C stride
+    (:mod:`slipoc.sim.cstride`, the same result field by field) while
+    :data:`STRIDE_BACKEND` and the stepper's backend are ``"c"`` and a compiler is
+    present; otherwise :func:`python_stride`.
     """
+    if not dense and phases is None and STRIDE_BACKEND == "c" and _kit()["stepper"].backend == "c":
+        from .cstride import stride_result
+
+        done = stride_result(
+            params, inputs, apex_height, apex_speed, max_stance_time=max_stance_time,
+            tolerances=tolerances,
+        )  # fmt: skip
+        if done is not None:
+            return done
+    return python_stride(
+        params, inputs, apex_height, apex_speed, max_stance_time=max_stance_time,
+        tolerances=tolerances, dense=dense, phases=phases,
+    )  # fmt: skip
+
+
+def python_stride(
+    params: M.RunningParams,
+    inputs: M.StrideInputs,
+    apex_height: float,
+    apex_speed: float,
+    *,
+    max_stance_time: float | None = None,
+    tolerances: Tolerances = Tolerances(),
+    dense: bool = False,
+    phases: list[tuple[PhaseOutcome, np.ndarray]] | None = None,
+) -> StrideResult:
+    """:func:`stride` as a Python chain of the closed-form flights and the stepper's
+    stance phases (the reference of the C stride; dense output and sensitivities)."""
     kit = _kit()
     m, k = params.m, params.k
     k_d, r_lo = inputs.decompression_stiffness, inputs.liftoff_length
