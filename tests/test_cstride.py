@@ -245,8 +245,8 @@ def test_a_single_stride_through_c_is_the_python_stride_field_by_field():
     for row in cases:
         params, inputs = M.RunningParams(*row[2:8]), M.StrideInputs(*row[8:])
         ya, va = float(row[0]), float(row[1])
-        c = C.stride_result(params, inputs, ya, va)
-        py = R.python_stride(params, inputs, ya, va)
+        c = C.stride_result(params, inputs, (ya, va))
+        py = R.stride(params, inputs, ya, va, backend="python")
         assert same_value(asdict(c), asdict(py)), (asdict(c), asdict(py))
 
 

@@ -13,7 +13,7 @@ Functions and the phase driver, so a whole batch of strides is one call:
 The C follows the Python statement by statement (same Functions, comparisons and
 floating-point operation order), so the results agree to round-off
 (tests/test_cstride.py). ``backend="python"`` runs
-:func:`slipoc.sim.running.python_stride` per case and fills the same arrays: the
+:func:`slipoc.sim.running.stride` (``backend="python"``) per case and fills the same arrays: the
 reference, and the path without a compiler. :func:`stride_result` is one stride as the
 :class:`~slipoc.results.StrideResult` of :func:`slipoc.sim.running.stride`, which uses it.
 
@@ -327,7 +327,8 @@ def stride_batch(
     stiffness [N/m], liftoff length [m], ground height [m]; no defaults left).
 
     ``backend="c"`` runs them in the compiled stride (one call), falling back to
-    ``"python"`` (:func:`slipoc.sim.running.python_stride` per case) without a compiler.
+    ``"python"`` (:func:`slipoc.sim.running.stride` with ``backend="python"``, per case)
+    without a compiler.
     A case outside the domain of :meth:`slipoc.SLIP.stride` raises
     :class:`~slipoc.errors.InvalidParameterError` naming it.
     """
@@ -344,8 +345,9 @@ def stride_batch(
     for i, row in enumerate(c):
         params = M.RunningParams(*row[2:8])
         # Python floats, as SLIP.stride passes them (float ** 2 is not numpy's square).
-        s = R.python_stride(params, M.StrideInputs(*row[8:]), float(row[0]), float(row[1]),
-                     max_stance_time=max_stance_time, tolerances=tolerances)  # fmt: skip
+        s = R.stride(params, M.StrideInputs(*row[8:]), float(row[0]), float(row[1]),
+                     max_stance_time=max_stance_time, tolerances=tolerances,
+                     backend="python")  # fmt: skip
         from ..results import checked
 
         s = checked(s, params.l0)
@@ -366,8 +368,7 @@ def _state(rec: np.ndarray) -> EventState:
 def stride_result(
     params: M.RunningParams,
     inputs: M.StrideInputs,
-    apex_height: float,
-    apex_speed: float,
+    apex: tuple[float, float],
     *,
     max_stance_time: float | None = None,
     tolerances: Tolerances = Tolerances(),
@@ -380,6 +381,7 @@ def stride_result(
     lib = compiled_stride()
     if lib is None:
         return None
+    apex_height, apex_speed = apex
     case = np.array([[apex_height, apex_speed, *params.vector(), *inputs.vector()]])
     out = lib.run(case, max_stance_time=max_stance_time, tolerances=tolerances)
     status = STATUS_CODES[out.status[0]]

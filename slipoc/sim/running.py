@@ -119,6 +119,7 @@ def stride(
     tolerances: Tolerances = Tolerances(),
     dense: bool = False,
     phases: list[tuple[PhaseOutcome, np.ndarray]] | None = None,
+    backend: str | None = None,
 ) -> StrideResult:
     """One exact stride from an apex at ``t = 0, x = 0`` (inputs already validated).
 
@@ -128,38 +129,21 @@ def stride(
     vector)`` with their accepted steps recorded (by the C driver when available)
     for their sensitivities (:mod:`slipoc.sim.running_jacobian`). Without ``dense``
     and ``phases`` the stride runs whole in the compiled C stride
-    (:mod:`slipoc.sim.cstride`, the same result field by field) while
-    :data:`STRIDE_BACKEND` and the stepper's backend are ``"c"`` and a compiler is
-    present; otherwise :func:`python_stride`.
+    (:mod:`slipoc.sim.cstride`, the same result field by field) when ``backend`` is
+    ``"c"`` (None: :data:`STRIDE_BACKEND`), the stepper's backend is ``"c"`` too and a
+    compiler is present; otherwise (``backend="python"``: always) this module's
+    chain of the closed-form flights and the stepper's stance phases, the reference.
     """
-    if not dense and phases is None and STRIDE_BACKEND == "c" and _kit()["stepper"].backend == "c":
+    use_c = (backend or STRIDE_BACKEND) == "c" and _kit()["stepper"].backend == "c"
+    if use_c and not dense and phases is None:
         from .cstride import stride_result
 
         done = stride_result(
-            params, inputs, apex_height, apex_speed, max_stance_time=max_stance_time,
+            params, inputs, (apex_height, apex_speed), max_stance_time=max_stance_time,
             tolerances=tolerances,
         )  # fmt: skip
         if done is not None:
             return done
-    return python_stride(
-        params, inputs, apex_height, apex_speed, max_stance_time=max_stance_time,
-        tolerances=tolerances, dense=dense, phases=phases,
-    )  # fmt: skip
-
-
-def python_stride(
-    params: M.RunningParams,
-    inputs: M.StrideInputs,
-    apex_height: float,
-    apex_speed: float,
-    *,
-    max_stance_time: float | None = None,
-    tolerances: Tolerances = Tolerances(),
-    dense: bool = False,
-    phases: list[tuple[PhaseOutcome, np.ndarray]] | None = None,
-) -> StrideResult:
-    """:func:`stride` as a Python chain of the closed-form flights and the stepper's
-    stance phases (the reference of the C stride; dense output and sensitivities)."""
     kit = _kit()
     m, k = params.m, params.k
     k_d, r_lo = inputs.decompression_stiffness, inputs.liftoff_length
