@@ -257,3 +257,15 @@ def same_value(a, b):
     if isinstance(a, (float, np.floating)) and isinstance(b, (float, np.floating)):
         return a == b or (math.isnan(a) and math.isnan(b))
     return type(a) is type(b) and a == b
+
+
+def test_batches_in_threads_at_once_give_the_same_results():
+    # ctypes releases the GIL: the C keeps no static state, so concurrent calls agree.
+    from concurrent.futures import ThreadPoolExecutor
+
+    cases = random_cases(400, 9)
+    ref = C.stride_batch(cases)
+    with ThreadPoolExecutor(4) as pool:
+        outs = list(pool.map(lambda _: C.stride_batch(cases), range(8)))
+    for out in outs:
+        assert_same(out, ref)

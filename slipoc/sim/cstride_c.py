@@ -19,20 +19,21 @@ STRIDE_C = r"""
 
 typedef int (*slipoc_fn)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
 
-/* One generated Function on fixed work arrays (its work sizes are checked at entry). */
-static casadi_int slipoc_iw[%(IW)d];
-static casadi_real slipoc_w[%(W)d];
-static void slipoc_call(slipoc_fn f, const double **arg, double **res) {
-  f(arg, res, slipoc_iw, slipoc_w, 0);
+/* Work arrays of the generated Functions, on the caller's stack (no static state: the
+   entry point may run in several threads at once; sizes checked at entry). */
+typedef struct { casadi_int iw[%(IW)d]; casadi_real w[%(W)d]; } slipoc_work;
+
+static void slipoc_call(slipoc_work *wk, slipoc_fn f, const double **arg, double **res) {
+  f(arg, res, wk->iw, wk->w, 0);
 }
 
 /* running._event: the record of stance state xs (cart overrides its Cartesian state). */
-static void slipoc_event(double t, const double *xs, const double *p, double fx, double fy,
-                         const double *cart, double *out) {
+static void slipoc_event(slipoc_work *wk, double t, const double *xs, const double *p,
+                         double fx, double fy, const double *cart, double *out) {
   double c4[4], en, sp, fo, grf[2];
   const double *arg[4] = {xs, p, &fx, &fy};
   double *res[5] = {c4, &en, &sp, &fo, grf};
-  slipoc_call(%(EVENT_STATE)s, arg, res);
+  slipoc_call(wk, %(EVENT_STATE)s, arg, res);
   if (cart) memcpy(c4, cart, sizeof c4);
   out[0] = t; memcpy(out + 1, c4, sizeof c4); memcpy(out + 5, xs, 4 * sizeof(double));
   out[9] = en; out[10] = sp; out[11] = fo;
@@ -114,8 +115,8 @@ static int slipoc_violates(const double *ev, const double *start, double st, dou
 /* One stride (running.stride, then results.checked); see slipoc/sim/cstride.py for the
    codes. ints = (status, reason, liftoff_by, steps); scal = (stance_time, foot_x,
    E_apex0, gap); ev = NEV records of NV values (NaN: not reached). */
-static void slipoc_stride(const double *c, double mst, double rtol, double atol,
-                          int max_steps, int *ints, double *scal, double *ev) {
+static void slipoc_stride(slipoc_work *wk, const double *c, double mst, double rtol,
+                          double atol, int max_steps, int *ints, double *scal, double *ev) {
   double ya = c[0], va = c[1], theta = c[8], kd = c[9], r_lo = c[10], hg = c[11];
   const double *params = c + 2, *inputs = c + 8;
   double m = params[0], k = params[1], p[7], pc[7], td[7], xs_td[4], x_m[4], gv[6];
@@ -139,7 +140,7 @@ static void slipoc_stride(const double *c, double mst, double rtol, double atol,
   h0 = 0.02 / omega; h_max = 0.5 / omega;
   arg[0] = &ya; arg[1] = &va; arg[2] = params; arg[3] = inputs;
   res[0] = td; res[1] = xs_td;
-  slipoc_call(%(TOUCHDOWN)s, arg, res);
+  slipoc_call(wk, %(TOUCHDOWN)s, arg, res);
   gap = td[0]; t_td = td[1]; foot_x = td[6];
   scal[3] = gap;
   /* models.running.forward_motion_at_touchdown: 0 monitor, 1 backward, 2 hop */
@@ -152,7 +153,7 @@ static void slipoc_stride(const double *c, double mst, double rtol, double atol,
   }
   scal[1] = foot_x;
   cart[0] = td[2]; cart[1] = td[3]; cart[2] = td[4]; cart[3] = td[5];
-  slipoc_event(t_td, xs_td, p, foot_x, hg, cart, rec_td);
+  slipoc_event(wk, t_td, xs_td, p, foot_x, hg, cart, rec_td);
   if (xs_td[2] >= 0.0) { status = %(S_NO_TOUCHDOWN)d; reason = 2; }
   else if (motion == 1) { status = %(S_BACKWARD)d; reason = 3; }
   if (status >= 0) {
@@ -163,7 +164,7 @@ static void slipoc_stride(const double *c, double mst, double rtol, double atol,
   if (motion == 0) { /* running._match_forward_speed */
     arg[0] = x_m; arg[1] = p; res[0] = gv;
     for (it = 0; it < 256; ++it) {
-      slipoc_call(%(EVENTS)s, arg, res);
+      slipoc_call(wk, %(EVENTS)s, arg, res);
       if (va > 0.0 ? gv[%(EV_DX)d] > 0.0 : gv[%(EV_DX)d] >= 0.0) break;
       x_m[3] = nextafter(x_m[3], -INFINITY);
     }
@@ -179,15 +180,15 @@ static void slipoc_stride(const double *c, double mst, double rtol, double atol,
     else if (event < 0) { status = %(S_NO_LIFTOFF)d; reason = 11; }
     else { status = comp_fail[event][0]; reason = comp_fail[event][1]; }
     ints[0] = status; ints[1] = reason;
-    slipoc_event(t_c, x_c, p, foot_x, hg, NULL, rec_f);
+    slipoc_event(wk, t_c, x_c, p, foot_x, hg, NULL, rec_f);
     return;
   }
-  slipoc_event(t_c, x_c, p, foot_x, hg, NULL, rec_b);
+  slipoc_event(wk, t_c, x_c, p, foot_x, hg, NULL, rec_b);
   memcpy(pc, p, sizeof pc);
   p[1] = kd;
   if (x_c[0] >= r_lo) { /* liftoff at the bottom: rdot = 0 by definition */
     x_c[2] = 0.0;
-    slipoc_event(t_c, x_c, pc, foot_x, hg, NULL, rec_b);
+    slipoc_event(wk, t_c, x_c, pc, foot_x, hg, NULL, rec_b);
     t_d = t_c; memcpy(x_d, x_c, sizeof x_d); event = 1; n_acc = 0;
   } else {
     code = slipoc_integrate(x_c, p, t_c, t_c + t_max, dec_c, dec_d, motion == 0 ? 6 : 5,
@@ -202,11 +203,11 @@ static void slipoc_stride(const double *c, double mst, double rtol, double atol,
     else if (event < 0) { status = %(S_NO_LIFTOFF)d; reason = 11; }
     else { status = dec_fail[event][0]; reason = dec_fail[event][1]; }
     ints[0] = status; ints[1] = reason;
-    slipoc_event(t_d, x_d, p, foot_x, hg, NULL, rec_f);
+    slipoc_event(wk, t_d, x_d, p, foot_x, hg, NULL, rec_f);
     return;
   }
   ints[2] = event;
-  slipoc_event(t_d, x_d, p, foot_x, hg, NULL, rec_lo);
+  slipoc_event(wk, t_d, x_d, p, foot_x, hg, NULL, rec_lo);
   scal[0] = t_d - t_td;
   if (rec_lo[4] <= 0.0) {
     ints[0] = %(S_NO_FLIGHT)d; ints[1] = 15; memcpy(rec_f, rec_lo, NV * sizeof(double));
@@ -214,7 +215,7 @@ static void slipoc_stride(const double *c, double mst, double rtol, double atol,
   }
   lo_c[0] = rec_lo[1]; lo_c[1] = rec_lo[2]; lo_c[2] = rec_lo[3]; lo_c[3] = rec_lo[4];
   arg[0] = lo_c; arg[1] = p; res[0] = ap;
-  slipoc_call(%(APEX)s, arg, res);
+  slipoc_call(wk, %(APEX)s, arg, res);
   rec_ap[0] = rec_lo[0] + ap[0]; rec_ap[1] = ap[1]; rec_ap[2] = ap[2]; rec_ap[3] = ap[3];
   rec_ap[4] = 0.0; rec_ap[9] = slipoc_flight_energy(p, ap[2], ap[3]);
   if (slipoc_violates(ev, start, scal[0], start[5], theta, params[2])) {
@@ -234,9 +235,10 @@ static int slipoc_fits(void) {
 int slipoc_stride_batch(int n, const double *cases, double max_stance_time, double rtol,
                         double atol, int max_steps, int *ints, double *scal, double *ev) {
   int i;
+  slipoc_work wk;
   if (!slipoc_fits()) return -1;
   for (i = 0; i < n; ++i)
-    slipoc_stride(cases + (size_t)i * NC, max_stance_time, rtol, atol, max_steps,
+    slipoc_stride(&wk, cases + (size_t)i * NC, max_stance_time, rtol, atol, max_steps,
                   ints + (size_t)i * 4, scal + (size_t)i * 4, ev + (size_t)i * NEV * NV);
   return 0;
 }
