@@ -160,7 +160,50 @@ def _functions() -> tuple[ca.Function, list[ca.Function]]:
 
     f = M.functions()
     step = R._kit()["stepper"].step_function
-    return step, [f["touchdown"], f["event_state"], f["events"], f["apex"]]
+    return step, [f["touchdown"], f["event_state"], f["events"], f["apex"], _light(step)]
+
+
+def _light(step: ca.Function) -> ca.Function:
+    """The step's ``x_next, g_next, g_dot_next`` alone, from ``x, p, h``: what the event
+    location's partial steps read. The same operations as in the step (its graph
+    replayed), about 28 % of its instructions: the error estimate, the interior events
+    and the crossing flags are left out. Identical results (tests/test_cstride.py)."""
+    sx = step.sx_in()
+    out = step.call(sx)
+    return ca.Function(f"{step.name()}_light", sx[:3], [out[0], out[2], out[3]])
+
+
+#: The partial steps of the event location (in ``slipoc_locate`` and the bracketing of
+#: ``slipoc_first_event``) through the light step: the calls of DRIVER_C they replace.
+_LIGHT_CALLS = (
+    ("    slipoc_step(c, x, delta);\n  } else {", "    slipoc_light(c, x, delta);\n  } else {"),
+    ("      slipoc_step(c, x, delta);", "      slipoc_light(c, x, delta);"),
+    ("else { slipoc_step(c, x, lo_t);", "else { slipoc_light(c, x, lo_t);"),
+    ("else { slipoc_step(c, x, hi_t);", "else { slipoc_light(c, x, hi_t);"),
+)
+_LIGHT_C = """
+/* The light step (cstride._light) on the step's work arrays (its sizes are checked). */
+static int slipoc_light(slipoc_ctx *c, const double *x, double h) {
+  const casadi_real *arg[3];
+  casadi_real *res[3];
+  c->h = h;
+  arg[0] = x; arg[1] = c->p; arg[2] = &c->h;
+  res[0] = c->x_new; res[1] = c->g_new; res[2] = c->g_dot;
+  return %s(arg, res, c->iw, c->w, 0);
+}
+
+static int slipoc_crosses("""
+
+
+def _with_light_steps(driver: str, light: str) -> str:
+    """DRIVER_C with the location's partial steps through the light step; the driver as it
+    is (the same results, slower) if its text has changed so that a call is not found."""
+    marker = "\nstatic int slipoc_crosses("
+    if marker not in driver or any(driver.count(a) != 1 for a, _ in _LIGHT_CALLS):
+        return driver
+    for a, b in _LIGHT_CALLS:
+        driver = driver.replace(a, b)
+    return driver.replace(marker, "\n" + _LIGHT_C % light)
 
 
 def source(step: ca.Function, others: list[ca.Function]) -> str:
@@ -175,10 +218,16 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
         "NX": step.size1_in(0),
         "NG": step.size1_out(2),
     }
+    driver = _with_light_steps(driver, others[4].name())
     iw, w = _WORK
     checks = " ".join(
         f"{g.name()}_work(&a, &r, &iw, &w); if (a > 4 || r > 5 || iw > {iw} || w > {w}) return 0;"
         for g in others
+    )
+    # The light step runs on the step's work arrays (slipoc_integrate's).
+    checks += (
+        f" {step.name()}_work(&a, &r, &iw, &w); {{ casadi_int iw2 = iw, w2 = w; "
+        f"{others[4].name()}_work(&a, &r, &iw, &w); if (iw > iw2 || w > w2) return 0; }}"
     )
     codes = {f"S_{s.upper()}": i for i, s in enumerate(STATUS_CODES)}
     stride = STRIDE_C % {
