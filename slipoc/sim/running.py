@@ -27,6 +27,12 @@ from .engine import (  # Tolerances: also importable from here
     Tolerances,
 )
 
+#: ``"c"``: :func:`stride` without dense output or sensitivities runs whole in the compiled
+#: C stride (:mod:`slipoc.sim.cstride`, identical results) while the stepper's backend is
+#: ``"c"``; ``"python"``: the chain below over the stepper's phases (the C phase driver or
+#: the Python loop), e.g. to measure one against the other.
+STRIDE_BACKEND = "c"
+
 #: The stance phases integrated: each outcome with its stance vector.
 _Phases = list[tuple[PhaseOutcome, np.ndarray]]
 
@@ -113,6 +119,7 @@ def stride(
     tolerances: Tolerances = Tolerances(),
     dense: bool = False,
     phases: list[tuple[PhaseOutcome, np.ndarray]] | None = None,
+    backend: str | None = None,
 ) -> StrideResult:
     """One exact stride from an apex at ``t = 0, x = 0`` (inputs already validated).
 
@@ -120,10 +127,23 @@ def stride(
     speed [m/s]; see :meth:`slipoc.SLIP.stride` for the meaning of every argument.
     ``phases``, when given, receives the stance phases as ``(outcome, stance
     vector)`` with their accepted steps recorded (by the C driver when available)
-    for their sensitivities
-    (:mod:`slipoc.sim.running_jacobian`); None (the default) leaves the plain stride's
-    path (and cost) as it is.
+    for their sensitivities (:mod:`slipoc.sim.running_jacobian`). Without ``dense``
+    and ``phases`` the stride runs whole in the compiled C stride
+    (:mod:`slipoc.sim.cstride`, the same result field by field) when ``backend`` is
+    ``"c"`` (None: :data:`STRIDE_BACKEND`), the stepper's backend is ``"c"`` too and a
+    compiler is present; otherwise (``backend="python"``: always) this module's
+    chain of the closed-form flights and the stepper's stance phases, the reference.
     """
+    use_c = (backend or STRIDE_BACKEND) == "c" and _kit()["stepper"].backend == "c"
+    if use_c and not dense and phases is None:
+        from .cstride import stride_result
+
+        done = stride_result(
+            params, inputs, (apex_height, apex_speed), max_stance_time=max_stance_time,
+            tolerances=tolerances,
+        )  # fmt: skip
+        if done is not None:
+            return done
     kit = _kit()
     m, k = params.m, params.k
     k_d, r_lo = inputs.decompression_stiffness, inputs.liftoff_length
