@@ -138,18 +138,23 @@ def write_loop_example(out: str | os.PathLike[str], *, lib_name: str = "slipoc_l
     lib = write_library(NAMES, out, lib_name=lib_name)
     out = pathlib.Path(out)
     (out / "deadbeat_loop.c").write_text(loop_source())
+    add_program(out, "deadbeat_loop", lib_name)
+    lib.files.append("deadbeat_loop.c")
+    return lib
+
+
+def add_program(out: pathlib.Path, name: str, lib_name: str) -> None:
+    """Targets for the program ``name.c`` linked to the library, appended to the library's
+    Makefile and CMakeLists.txt in ``out`` (both loop examples use it)."""
     with open(out / "Makefile", "a") as fh:
         fh.write(
-            f"\ndeadbeat_loop: deadbeat_loop.o lib{lib_name}.a\n"
-            f"\t$(CC) $(CFLAGS) -o $@ deadbeat_loop.o lib{lib_name}.a $(LDLIBS)\n"
+            f"\n{name}: {name}.o lib{lib_name}.a\n"
+            f"\t$(CC) $(CFLAGS) -o $@ {name}.o lib{lib_name}.a $(LDLIBS)\n"
         )
     with open(out / "CMakeLists.txt", "a") as fh:
         fh.write(
-            "add_executable(deadbeat_loop deadbeat_loop.c)\n"
-            f"target_link_libraries(deadbeat_loop PRIVATE {lib_name})\n"
+            f"add_executable({name} {name}.c)\ntarget_link_libraries({name} PRIVATE {lib_name})\n"
         )
-    lib.files.append("deadbeat_loop.c")
-    return lib
 
 
 def parse_loop_output(text: str) -> npt.NDArray[np.float64]:

@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from .decisions import SPEED_CHANGE, speed_change_ocp
 from .library import Library, write_library
-from .loop_example import PLANT, PLANT_STRIDE_C, TARGETS
+from .loop_example import PLANT, PLANT_STRIDE_C, TARGETS, add_program
 
 NAME = f"slip_ocp_damped_{SPEED_CHANGE.N}"
 NAMES = (NAME, "slip_return_map_damped")
@@ -138,16 +138,7 @@ def write_ocp_loop_example(
     )
     (out / "ocp_loop_warm.h").write_text(warm)
     (out / "ocp_loop.c").write_text(ocp_loop_source())
-    with open(out / "Makefile", "a") as fh:
-        fh.write(
-            f"\nocp_loop: ocp_loop.o lib{lib_name}.a\n"
-            f"\t$(CC) $(CFLAGS) -o $@ ocp_loop.o lib{lib_name}.a $(LDLIBS)\n"
-        )
-    with open(out / "CMakeLists.txt", "a") as fh:
-        fh.write(
-            "add_executable(ocp_loop ocp_loop.c)\n"
-            f"target_link_libraries(ocp_loop PRIVATE {lib_name})\n"
-        )
+    add_program(out, "ocp_loop", lib_name)
     lib.files += ["ocp_loop.c", "ocp_loop_warm.h"]
     return lib
 
