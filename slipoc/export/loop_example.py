@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import os
 import pathlib
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -75,9 +76,50 @@ def _c_array(name: str, values: tuple[float, ...]) -> str:
     return f"static const double {name}[{len(values)}] = {{{', '.join(repr(v) for v in values)}}};"
 
 
+def constants_c() -> str:
+    """The C tables both deadbeat loops read: model, plant, input box and targets."""
+    table = ", ".join(f"{{{y!r}, {v!r}}}" for y, v in TARGETS)
+    return f"""{_c_array("MODEL", MODEL)}
+{_c_array("PLANT", PLANT)}
+{_c_array("LOWER", LOWER)}
+{_c_array("UPPER", UPPER)}
+static const double TARGETS[{len(TARGETS)}][2] = {{{table}}};"""
+
+
+def control_c() -> tuple[str, str]:
+    """The controller's part of both deadbeat loops' ``main``: its setup (model, box,
+    tolerance), and the opening of the stride loop up to the decision ``u`` (warm from the
+    previous one; kept when the status is worse than saturated)."""
+    setup = f"""  memcpy(ctl.in.params, MODEL, sizeof MODEL);
+  memcpy(ctl.in.lower, LOWER, sizeof LOWER);
+  memcpy(ctl.in.upper, UPPER, sizeof UPPER);
+  ctl.in.tol[0] = {TOL!r};
+"""
+    decide = f"""  for (k = 0; k < n; ++k) {{
+    const double* target = TARGETS[(k / {HOLD}) % {len(TARGETS)}];
+    for (i = 0; i < 2; ++i) {{ ctl.in.apex[i] = apex[i]; ctl.in.target[i] = target[i]; }}
+    /* StrideInputs: the warm start (previous decision), liftoff length l0, flat ground */
+    ctl.in.inputs[0] = u[0]; ctl.in.inputs[1] = u[1];
+    ctl.in.inputs[2] = MODEL[2]; ctl.in.inputs[3] = 0.0;
+    if (slip_deadbeat_damped_rt_eval(&ctl) != 0) {{ fprintf(stderr, "eval failed\\n"); return 1; }}
+    status = (int)ctl.out.status[0];
+    if (status <= 2) {{ u[0] = ctl.out.u[0]; u[1] = ctl.out.u[1]; }}  /* else keep u */
+"""
+    return setup, decide
+
+
+#: The declarations of both deadbeat loops' ``main`` (the controller's struct first).
+MAIN_DECLS_C = f"""  /* static: no heap, nothing allocated per stride */
+  static slip_deadbeat_damped_rt ctl;
+  long n = argc > 1 ? atol(argv[1]) : 1000L, k;
+  double apex[2] = {{{START[0]!r}, {START[1]!r}}}, u[2] = {{{GUESS[0]!r}, {GUESS[1]!r}}};
+  int i, status;
+"""
+
+
 def loop_source() -> str:
     """Text of ``deadbeat_loop.c``."""
-    table = ", ".join(f"{{{y!r}, {v!r}}}" for y, v in TARGETS)
+    setup, decide = control_c()
     return f"""/* deadbeat_loop.c: the damped apex map under the deadbeat controller, no Python.
  *
  *   ./deadbeat_loop [N]      N strides (default 1000)
@@ -94,37 +136,16 @@ def loop_source() -> str:
 #include "slip_deadbeat_damped_rt.h"
 #include "slip_return_map_damped_rt.h"
 
-{_c_array("MODEL", MODEL)}
-{_c_array("PLANT", PLANT)}
-{_c_array("LOWER", LOWER)}
-{_c_array("UPPER", UPPER)}
-static const double TARGETS[{len(TARGETS)}][2] = {{{table}}};
+{constants_c()}
 
 int main(int argc, char** argv) {{
-  static slip_deadbeat_damped_rt ctl;  /* static: no heap, nothing allocated per stride */
-  static slip_return_map_damped_rt plant;
-  long n = argc > 1 ? atol(argv[1]) : 1000L, k;
-  double apex[2] = {{{START[0]!r}, {START[1]!r}}}, u[2] = {{{GUESS[0]!r}, {GUESS[1]!r}}};
-  int i, status;
+{MAIN_DECLS_C}  static slip_return_map_damped_rt plant;
   if (slip_deadbeat_damped_rt_init(&ctl) != 0 || slip_return_map_damped_rt_init(&plant) != 0) {{
     fprintf(stderr, "init failed\\n");
     return 1;
   }}
-  memcpy(ctl.in.params, MODEL, sizeof MODEL);
-  memcpy(ctl.in.lower, LOWER, sizeof LOWER);
-  memcpy(ctl.in.upper, UPPER, sizeof UPPER);
-  ctl.in.tol[0] = {TOL!r};
-  memcpy(plant.in.params, PLANT, sizeof PLANT);
-  for (k = 0; k < n; ++k) {{
-    const double* target = TARGETS[(k / {HOLD}) % {len(TARGETS)}];
-    for (i = 0; i < 2; ++i) {{ ctl.in.apex[i] = apex[i]; ctl.in.target[i] = target[i]; }}
-    /* StrideInputs: the warm start (previous decision), liftoff length l0, flat ground */
-    ctl.in.inputs[0] = u[0]; ctl.in.inputs[1] = u[1];
-    ctl.in.inputs[2] = MODEL[2]; ctl.in.inputs[3] = 0.0;
-    if (slip_deadbeat_damped_rt_eval(&ctl) != 0) {{ fprintf(stderr, "eval failed\\n"); return 1; }}
-    status = (int)ctl.out.status[0];
-    if (status <= 2) {{ u[0] = ctl.out.u[0]; u[1] = ctl.out.u[1]; }}  /* else keep u */
-{PLANT_STRIDE_C}  }}
+{setup}  memcpy(plant.in.params, PLANT, sizeof PLANT);
+{decide}{PLANT_STRIDE_C}  }}
   slip_deadbeat_damped_rt_free(&ctl);
   slip_return_map_damped_rt_free(&plant);
   return 0;
@@ -143,17 +164,20 @@ def write_loop_example(out: str | os.PathLike[str], *, lib_name: str = "slipoc_l
     return lib
 
 
-def add_program(out: pathlib.Path, name: str, lib_name: str) -> None:
-    """Targets for the program ``name.c`` linked to the library, appended to the library's
-    Makefile and CMakeLists.txt in ``out`` (both loop examples use it)."""
+def add_program(out: pathlib.Path, name: str, lib_name: str, sources: tuple[str, ...] = ()) -> None:
+    """Targets for the program ``name.c`` (with the further C files ``sources``) linked to
+    the library, appended to the library's Makefile and CMakeLists.txt in ``out`` (the
+    loop examples use it)."""
+    objs = " ".join([f"{name}.o", *(f[:-2] + ".o" for f in sources)])
     with open(out / "Makefile", "a") as fh:
         fh.write(
-            f"\n{name}: {name}.o lib{lib_name}.a\n"
-            f"\t$(CC) $(CFLAGS) -o $@ {name}.o lib{lib_name}.a $(LDLIBS)\n"
+            f"\n{name}: {objs} lib{lib_name}.a\n"
+            f"\t$(CC) $(CFLAGS) -o $@ {objs} lib{lib_name}.a $(LDLIBS)\n"
         )
+    srcs = " ".join([f"{name}.c", *sources])
     with open(out / "CMakeLists.txt", "a") as fh:
         fh.write(
-            f"add_executable({name} {name}.c)\ntarget_link_libraries({name} PRIVATE {lib_name})\n"
+            f"add_executable({name} {srcs})\ntarget_link_libraries({name} PRIVATE {lib_name})\n"
         )
 
 
@@ -173,8 +197,26 @@ def python_loop(n: int, *, compiled: bool = True) -> npt.NDArray[np.float64]:
     from ..codegen import FastCall, compile_function
     from . import catalog
 
-    fs = [catalog.get(name) for name in NAMES]
-    ctl, plant = (FastCall(compile_function(f) if compiled else f) for f in fs)
+    f = catalog.get(NAMES[1])
+    plant = FastCall(compile_function(f) if compiled else f)
+    return run_loop(n, lambda apex, u: plant(apex, PLANT, [u[0], u[1], PLANT[2], 0.0])[0].ravel(),
+                    compiled=compiled)  # fmt: skip
+
+
+def run_loop(
+    n: int,
+    plant: Callable[[npt.NDArray[np.float64], npt.NDArray[np.float64]], npt.NDArray[np.float64]],
+    *,
+    compiled: bool = True,
+) -> npt.NDArray[np.float64]:
+    """``n`` strides of the deadbeat controller (``slip_deadbeat_damped``, compiled or
+    interpreted) on ``plant(apex, u) -> next apex`` (NaN: a fall, which ends the loop),
+    as the C loops run them: the rows of :func:`parse_loop_output`."""
+    from ..codegen import FastCall, compile_function
+    from . import catalog
+
+    f = catalog.get(NAMES[0])
+    ctl = FastCall(compile_function(f) if compiled else f)
     apex, u = np.array(START), np.array(GUESS)
     rows = []
     for k in range(n):
@@ -185,7 +227,7 @@ def python_loop(n: int, *, compiled: bool = True) -> npt.NDArray[np.float64]:
         if status <= 2:
             u = out[0].ravel().copy()
         rows.append([k, apex[0], apex[1], u[0], u[1], status])
-        nxt = plant(apex, PLANT, [u[0], u[1], PLANT[2], 0.0])[0].ravel()
+        nxt = plant(apex, u)
         if not np.all(np.isfinite(nxt)):
             break
         apex = nxt.copy()

@@ -249,6 +249,18 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
     return driver + stride
 
 
+def write_source(directory: str | os.PathLike[str]) -> str:
+    """Write the stride library's C, as :func:`compiled_stride` compiles it (the generated
+    Functions, then :func:`source`), into ``directory`` as one file for a build without
+    Python (its entry point: ``slipoc_stride_batch``); returns the file's name."""
+    from ..codegen.compile import generate_source
+
+    step, others = _functions()
+    path = generate_source(step, directory, extra=others)
+    path.write_text(path.read_text() + source(step, others))
+    return path.name
+
+
 class CompiledStride:
     """``slipoc_stride_batch`` of the compiled library (built by :func:`compiled_stride`)."""
 
@@ -487,4 +499,5 @@ __all__ = [
     "source",
     "stride_batch",
     "stride_result",
+    "write_source",
 ]
