@@ -102,9 +102,12 @@ def test_bad_animation_keywords_are_named_errors(actuated, tmp_path):
 def test_the_output_key_writes_the_studys_animation(stem, tmp_path):
     from PIL import Image
 
+    # figures = false, not --no-plot: the flag also turns the movie off, the key does not
     f = with_animation(stem, tmp_path)
+    f.write_text(f.read_text().replace("figures = true", "figures = false", 1))
     out = tmp_path / "out"
-    assert main(["solve", str(f), "--small", "--out", str(out), "--quiet", "--no-plot"]) == 0
+    assert main(["solve", str(f), "--small", "--out", str(out), "--quiet"]) == 0
+    assert not list(out.glob("*.png"))
     with Image.open(out / "animation.gif") as im:
         assert im.n_frames > 100  # six (four) strides of about 0.55 s at half speed, 25 fps
     assert "animation.gif" in (out / ".slipoc-manifest.json").read_text()
