@@ -162,6 +162,18 @@ class BSLIP(SpringLeg):
             )
         return e
 
+    def level_speed(
+        self, energy: float, vlo_height: float, vlo_vertical_speed: float = 0.0
+    ) -> float:
+        """The forward VLO speed [m/s] at ``(vlo_height [m], vlo_vertical_speed [m/s])`` on
+        the level ``E_v = energy`` [J]: the inverse of :meth:`vlo_energy` in ``dx >= 0``
+        (Shahbazi 2017 s.6.2). NaN where the level holds no forward VLO there (no kinetic
+        energy left for ``dx > 0``)."""
+        e = check_real("energy", energy)
+        rest = self.vlo_energy(vlo_height, 0.0, vlo_vertical_speed)
+        sq = 2.0 * (e - rest) / self.m
+        return math.sqrt(sq) if sq > 0 else math.nan
+
     def _kw(self) -> dict[str, Any]:
         return dict(collapse_length=self.collapse_length, tolerances=self.tolerances)
 

@@ -22,7 +22,6 @@ from slipoc.control.walking import (
     TouchdownPolicyOptions,
     walk,
 )
-from slipoc.control.walking_evaluation import level_speed
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 M, K, L0 = 80.0, 16500.0, 1.0  # Shahbazi 2017 s.6
@@ -41,7 +40,7 @@ def neutral_gait():
     """A symmetric lossless step on the 806 J level (y = 0.98 m)."""
     w = lossless()
     y = 0.98
-    v = level_speed(w, 806.0, y)
+    v = w.level_speed(806.0, y)
     th = w.neutral_angle(y, v)
     assert math.isfinite(th)
     return w, y, v, th
@@ -49,9 +48,9 @@ def neutral_gait():
 
 def test_level_speed_is_on_the_energy_level():
     w = lossless()
-    v = level_speed(w, 826.0, 0.97)
+    v = w.level_speed(826.0, 0.97)
     assert w.vlo_energy(0.97, v) == pytest.approx(826.0, abs=1e-9)
-    assert math.isnan(level_speed(w, 700.0, 0.97))  # below the potential energy there
+    assert math.isnan(w.level_speed(700.0, 0.97))  # below the potential energy there
 
 
 def test_policy_keeps_a_neutral_gait_walking_where_perturbed_constant_angles_fail(neutral_gait):
@@ -116,7 +115,7 @@ def test_stiffness_update_restores_the_vlo_energy(xi0, iterations, tol):
     iterated to consistency it holds it within 0.2 % at xi0 = 0.05 (docs/walking-control.md)."""
     w = damped(xi0)
     y = 0.96
-    v = level_speed(w, 806.0, y)
+    v = w.level_speed(806.0, y)
     e0 = w.vlo_energy(y, v)
     n = 8
     # The policy's own prediction of the update stays the seed's (one compiled map for both).
@@ -137,7 +136,7 @@ def test_stiffness_update_restores_the_vlo_energy(xi0, iterations, tol):
 def test_stiffness_carry_over_is_an_option():
     w = damped(0.05)
     y = 0.96
-    v = level_speed(w, 806.0, y)
+    v = w.level_speed(806.0, y)
     reg = EnergyRegulator(w, w.vlo_energy(y, v))
     run = walk(w, 3, y, v, regulator=reg, stiffness_reset=False)
     ks = [u["stiffness"] for u in run.run.inputs]

@@ -24,7 +24,7 @@ from slipoc.analysis import (
     walking_fixed_point,
     walking_periodic_gait,
 )
-from slipoc.analysis.walking import speed_at, vlo_map
+from slipoc.analysis.walking import vlo_map
 
 STABLE = (0.99, 1.2)
 UNSTABLE = (0.98, 1.0)
@@ -56,7 +56,7 @@ def _reduced_fd(walker: slipoc.BSLIP, gait: WalkingGait, method: str, h: float) 
         for s in (1, -1):
             z = z0.copy()
             z[j] += s * h
-            x = (z[0], speed_at(walker, E, z[0], z[1]), z[1])
+            x = (z[0], walker.level_speed(E, z[0], z[1]), z[1])
             cols.append(_next(walker, x, theta, method)[[0, 2]])
         D[:, j] = (cols[0] - cols[1]) / (2 * h)
     return D
@@ -109,7 +109,7 @@ def _distances(walker: slipoc.BSLIP, gait: WalkingGait, n: int, dy: float) -> np
     """Max-norm distance of each VLO from the gait's, starting ``dy`` below it at E_v."""
     y0 = gait.vlo[0] - dy
     run = walker.simulate(
-        n, y0, speed_at(walker, gait.energy, y0, 0.0), gait.inputs["touchdown_angle"]
+        n, y0, walker.level_speed(gait.energy, y0, 0.0), gait.inputs["touchdown_angle"]
     )
     assert run.ok, run.reason
     x = np.array([(r.vlo_next.y, r.vlo_next.dx, r.vlo_next.dy) for r in run.results])

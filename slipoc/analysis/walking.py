@@ -115,14 +115,6 @@ def is_lossless(walker: BSLIP, stiffness_update: float | None = None) -> bool:
     return walker.b == 0 and (stiffness_update is None or stiffness_update == walker.k)
 
 
-def speed_at(walker: BSLIP, energy: float, height: float, vertical_speed: float) -> float:
-    """Forward VLO speed [m/s] at ``energy`` [J] (E_v, Shahbazi 2017 s.6.2); NaN if none."""
-    m = walker.m
-    kinetic = energy - 0.5 * walker.k * (walker.l0 - height) ** 2 - m * walker.g * height
-    sq = 2 * kinetic / m - vertical_speed**2
-    return math.sqrt(sq) if sq > 0 else math.nan
-
-
 def reduced_jacobian(walker: BSLIP, vlo: VLO, A: np.ndarray) -> np.ndarray:
     """``Df`` (2 x 2) of the fixed-energy map ``(y, dy) -> (y', dy')`` from ``A`` (3 x 3)."""
     y, v, vy = (float(c) for c in vlo)
@@ -283,7 +275,7 @@ def walking_fixed_point(
         E = check_real("energy", E, 0.0, low_open=True)
 
         def x_of(z: np.ndarray) -> np.ndarray:
-            return np.array([z[0], speed_at(walker, E, z[0], z[1]), z[1]])
+            return np.array([z[0], walker.level_speed(E, z[0], z[1]), z[1]])
 
         def rj(z: np.ndarray):
             x = x_of(z)
@@ -397,7 +389,7 @@ class _WalkingProblem:
     def vlo(self, z: np.ndarray) -> np.ndarray:
         zp = z * self.S
         if self.reduced:
-            return np.array([zp[0], speed_at(self.walker, self.start.energy, *zp[:2]), zp[1]])
+            return np.array([zp[0], self.walker.level_speed(self.start.energy, *zp[:2]), zp[1]])
         return zp[:3]
 
     def evaluate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -480,7 +472,6 @@ __all__ = [
     "check_walker",
     "is_lossless",
     "reduced_jacobian",
-    "speed_at",
     "vlo_map",
     "walking_branch",
     "walking_fixed_point",

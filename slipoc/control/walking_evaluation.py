@@ -34,7 +34,6 @@ from .walking import (
 )
 
 __all__ = [
-    "level_speed",
     "walker_of",
     "constant_angle_steps",
     "fig9_row",
@@ -45,13 +44,6 @@ __all__ = [
 ]
 
 Case = Mapping[str, Any]
-
-
-def level_speed(walker: Any, energy: float, y: float) -> float:
-    """Forward VLO speed [m/s] with ``dy = 0`` at height ``y`` on the level ``energy`` [J]
-    (Shahbazi 2017 s.6); NaN where the level is below the potential energy there."""
-    pot = walker.vlo_energy(y, 0.0)
-    return math.sqrt(2.0 * (energy - pot) / walker.m) if energy > pot else math.nan
 
 
 def walker_of(case: Case, xi: float = 0.0) -> BSLIP:
@@ -74,7 +66,7 @@ def constant_angle_steps(
 def _start(case: Case, xi: float = 0.0) -> tuple[BSLIP, float, int, float]:
     """A case's walker, initial VLO height, stable step count and speed on its level."""
     w = walker_of(case, xi)
-    return w, case["y"], int(case["n_steps"]), level_speed(w, case["energy"], case["y"])
+    return w, case["y"], int(case["n_steps"]), w.level_speed(case["energy"], case["y"])
 
 
 def fig9_row(policy: TouchdownPolicyOptions, case: Case) -> dict[str, Any]:

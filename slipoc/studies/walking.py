@@ -46,7 +46,6 @@ from ..control.walking_evaluation import (
     fig9_row,
     fig10_row,
     largest_stable_damping,
-    level_speed,
     stable_per_level,
     walker_of,
 )
@@ -270,7 +269,7 @@ def _example(
     model = ctx.model
     w = walker_of({"m": model.m, "k": model.k, "l0": model.l0, "g": model.g}, xi)
     y = o.example.vlo_height
-    v = level_speed(w, o.example.energy, y)
+    v = w.level_speed(o.example.energy, y)
     if not math.isfinite(v):
         raise InvalidParameterError(
             "study.example", o.example.to_dict(), "a VLO height the energy level reaches"

@@ -31,7 +31,7 @@ import numpy as np
 from ..bslip import BSLIP
 from ..errors import InvalidParameterError
 from ..sim.sweep import read_case
-from .transition import PairGrid, _axis, cell_index, check_grid, leg_case, run_pairs
+from .transition import PairGrid, _axis, cell_index, check_grid, run_pairs
 
 #: Case keys of :func:`walking_transition_row` (the walker, one VLO and one action).
 CASE_KEYS = (
@@ -74,18 +74,6 @@ def walking_transition_row(case: Mapping[str, float], method: str = "exact") -> 
         "next_speed": v.dx if v is not None else math.nan,
         "next_vertical_speed": v.dy if v is not None else math.nan,
     }
-
-
-def vlo_speed(walker: BSLIP, energy: float, height: float, vertical_speed: float) -> float:
-    """The forward VLO speed at ``(height, vertical_speed)`` on the level ``E_v = energy`` [m/s].
-
-    NaN where the level holds no forward-walking VLO there (no kinetic energy
-    left for ``dx > 0``).
-    """
-    p = leg_case(walker)
-    rest = walker.vlo_energy(height, 0.0, vertical_speed)
-    e = 2.0 * (energy - rest) / p["m"]
-    return math.sqrt(e) if e > 0 else math.nan
 
 
 @dataclass(frozen=True)
@@ -180,7 +168,7 @@ def walking_transition_map(
     if energy is not None:
         vs = None
         yy, dd = np.meshgrid(ys, dys, indexing="ij")
-        xx = np.vectorize(lambda y, dy: vlo_speed(walker, float(energy), y, dy))(yy, dd)
+        xx = np.vectorize(lambda y, dy: walker.level_speed(float(energy), y, dy))(yy, dd)
         axes = [ys, dys]
     else:
         vs = _axis("speeds", speeds)
@@ -222,7 +210,6 @@ def walking_transition_map(
 __all__ = [
     "CASE_KEYS",
     "WalkingTransitionMap",
-    "vlo_speed",
     "walking_transition_map",
     "walking_transition_row",
 ]
