@@ -32,6 +32,7 @@ import numpy.typing as npt
 from scipy.optimize import brentq
 
 from ..errors import InvalidParameterError
+from ..models.running import level_speed
 from ..periodic import PeriodicGait
 from ..periodic import fixed_point as _newton_fixed_point
 from ..slip import SLIP
@@ -113,9 +114,7 @@ def is_lossless(rm: ReturnMap, changes: Changes | None = None) -> bool:
 
 def speed_at(rm: ReturnMap, energy: float, height: float) -> float:
     """Apex speed [m/s] of an apex at ``height`` [m] with system energy ``energy`` [J]."""
-    leg = rm.leg
-    kinetic = energy - leg.m * leg.g * height
-    return math.sqrt(2 * kinetic / leg.m) if kinetic > 0 else math.nan
+    return level_speed(energy, height, rm.leg.m, rm.leg.g)
 
 
 @overload

@@ -34,6 +34,7 @@ exact simulator integrates only the stance phase.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import astuple, dataclass
 from functools import cache
@@ -320,6 +321,14 @@ def mechanical_energy(x_cart, p, spring_compression):
         + m * g * x_cart[1]
         + 0.5 * k * spring_compression**2
     )
+
+
+def level_speed(energy: float, height: float, m: float, g: float) -> float:
+    """The apex speed [m/s] at ``height`` [m] on the energy level ``energy`` [J]: the
+    inverse of :func:`mechanical_energy` at an apex, ``sqrt(2 (E/m - g y))``; NaN where the
+    level holds no apex at that height (``E <= m g y``)."""
+    e = 2.0 * (energy / m - g * height)
+    return math.sqrt(e) if e > 0 else math.nan
 
 
 def touchdown_from_apex(apex_height, apex_speed, theta_td, ground_height, p):

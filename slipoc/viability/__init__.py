@@ -16,7 +16,6 @@ from .figures import heat_map, kernel_figure, roa_figure, walking_kernel_figure
 from .transition import (
     Kernel,
     TransitionMap,
-    apex_speed,
     nearest_cell,
     transition_map,
     transition_row,
@@ -29,7 +28,6 @@ __all__ = [
     "Kernel",
     "RegionOfAttraction",
     "TransitionMap",
-    "apex_speed",
     "heat_map",
     "kernel_figure",
     "nearest_cell",

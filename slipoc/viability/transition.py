@@ -35,6 +35,7 @@ import numpy as np
 
 from .._common import SpringLeg
 from ..errors import InvalidParameterError
+from ..models.running import level_speed
 from ..sim.sweep import column, read_case, sweep
 from ..slip import SLIP
 
@@ -162,19 +163,9 @@ class TransitionMap(PairGrid):
         """The apex (height [m], speed [m/s]) of the grid cell with flat index ``flat``."""
         if self.speeds is None:
             y = float(self.heights[flat])
-            return y, apex_speed(self.energy or 0.0, y, self.mass_gravity)
+            return y, level_speed(self.energy or 0.0, y, *self.mass_gravity)
         i, j = np.unravel_index(flat, self.state_shape)
         return float(self.heights[i]), float(self.speeds[j])
-
-
-def apex_speed(energy: float, height: float, mg: tuple[float, float]) -> float:
-    """The apex speed at ``height`` on the energy level ``energy``: ``sqrt(2 (E/m - g y))``.
-
-    NaN where the level holds no apex at that height (``E <= m g y``).
-    """
-    m, g = mg
-    e = 2.0 * (energy / m - g * height)
-    return math.sqrt(e) if e > 0 else math.nan
 
 
 def transition_map(
@@ -204,7 +195,7 @@ def transition_map(
     mg = (p["m"], p["g"])
     if energy is not None:
         vs = None
-        speed_of_state = np.array([apex_speed(float(energy), y, mg) for y in ys])
+        speed_of_state = np.array([level_speed(float(energy), y, *mg) for y in ys])
         state_y, state_v = ys, speed_of_state
     else:
         vs = _axis("speeds", speeds)
@@ -391,7 +382,6 @@ __all__ = [
     "transition_row",
     "nearest_cell",
     "cell_index",
-    "apex_speed",
     "leg_case",
     "CASE_KEYS",
 ]
