@@ -37,7 +37,7 @@ import numpy.typing as npt
 from ..bslip import BSLIP
 from ..errors import InvalidParameterError
 from ..maps import walking as _maps
-from ..models.walking import StepInputs
+from ..models.walking import StepInputs, vlo_energy
 from ..validation import check_bounded, check_choice, check_real
 from .continuation import Branch, march
 from .floquet import FIXED_TOL, UNIT_MARGIN
@@ -118,7 +118,7 @@ def is_lossless(walker: BSLIP, stiffness_update: float | None = None) -> bool:
 def speed_at(walker: BSLIP, energy: float, height: float, vertical_speed: float) -> float:
     """Forward VLO speed [m/s] at ``energy`` [J] (E_v, Shahbazi 2017 s.6.2); NaN if none."""
     m = walker.m
-    kinetic = energy - 0.5 * walker.k * (walker.l0 - height) ** 2 - m * walker.g * height
+    kinetic = energy - vlo_energy(height, 0.0, 0.0, m, walker.k, walker.l0, walker.g)
     sq = 2 * kinetic / m - vertical_speed**2
     return math.sqrt(sq) if sq > 0 else math.nan
 
