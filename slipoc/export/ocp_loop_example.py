@@ -22,7 +22,7 @@ import pathlib
 import numpy as np
 import numpy.typing as npt
 
-from .decisions import SPEED_CHANGE, speed_change_ocp
+from .decisions import SPEED_CHANGE, ocp_layout, speed_change_ocp
 from .library import Library, write_library
 from .loop_example import PLANT, PLANT_STRIDE_C, TARGETS, add_program
 
@@ -30,8 +30,9 @@ NAME = f"slip_ocp_damped_{SPEED_CHANGE.N}"
 NAMES = (NAME, "slip_return_map_damped")
 #: Strides each target of :data:`~slipoc.export.loop_example.TARGETS` is held.
 HOLD = 20
-#: Variables and constraints per stride of the OCP on a map (its NLP layout).
-X_PER_STRIDE, G_PER_STRIDE = 4, 5
+#: Variables and constraints per stride of the OCP on a map (its NLP layout,
+#: :func:`~slipoc.export.decisions.ocp_layout`).
+X_PER_STRIDE, G_PER_STRIDE = (len(v) for v in ocp_layout(1))
 
 
 def targets(k: int) -> npt.NDArray[np.float64]:
