@@ -76,14 +76,19 @@ def _c_array(name: str, values: tuple[float, ...]) -> str:
     return f"static const double {name}[{len(values)}] = {{{', '.join(repr(v) for v in values)}}};"
 
 
+def targets_c() -> str:
+    """The C table :data:`TARGETS` (every loop example steps through it)."""
+    table = ", ".join(f"{{{y!r}, {v!r}}}" for y, v in TARGETS)
+    return f"static const double TARGETS[{len(TARGETS)}][2] = {{{table}}};"
+
+
 def constants_c() -> str:
     """The C tables both deadbeat loops read: model, plant, input box and targets."""
-    table = ", ".join(f"{{{y!r}, {v!r}}}" for y, v in TARGETS)
     return f"""{_c_array("MODEL", MODEL)}
 {_c_array("PLANT", PLANT)}
 {_c_array("LOWER", LOWER)}
 {_c_array("UPPER", UPPER)}
-static const double TARGETS[{len(TARGETS)}][2] = {{{table}}};"""
+{targets_c()}"""
 
 
 def control_c() -> tuple[str, str]:

@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from .decisions import SPEED_CHANGE, ocp_layout, speed_change_ocp
 from .library import Library, write_library
-from .loop_example import PLANT, PLANT_STRIDE_C, TARGETS, add_program
+from .loop_example import PLANT, PLANT_STRIDE_C, TARGETS, add_program, targets_c
 
 NAME = f"slip_ocp_damped_{SPEED_CHANGE.N}"
 NAMES = (NAME, "slip_return_map_damped")
@@ -54,7 +54,6 @@ def _array(name: str, values: npt.ArrayLike) -> str:
 def ocp_loop_source() -> str:
     """Text of ``ocp_loop.c``."""
     N = SPEED_CHANGE.N
-    table = ", ".join(f"{{{y!r}, {v!r}}}" for y, v in TARGETS)
     y0, v0 = SPEED_CHANGE.apex
     return f"""/* ocp_loop.c: the damped apex map under the generated N = {N} OCP, no Python.
  *
@@ -74,7 +73,7 @@ def ocp_loop_source() -> str:
 
 #define N_STRIDES {N}
 {_array("PLANT", PLANT)}
-static const double TARGETS[{len(TARGETS)}][2] = {{{table}}};
+{targets_c()}
 
 static void shift(const casadi_real* from, casadi_real* to, int per, int n) {{
   memcpy(to, from + per, sizeof(casadi_real) * per * (n - 1));
