@@ -72,10 +72,10 @@ def full(v):
 
 
 def jacobians(n: int) -> dict:
-    exact = ReturnMap(DAMPED, "exact", **INPUTS)
+    exact = ReturnMap(DAMPED, "exact", finite_differences=True, **INPUTS)
     t_exact, ref = timed(lambda: exact(X, wrt=PARAMETERS), n)
     t_stride, _ = timed(lambda: exact.next_apex(X), n)
-    loose = ReturnMap(DAMPED, "exact", **INPUTS)
+    loose = ReturnMap(DAMPED, "exact", finite_differences=True, **INPUTS)
     loose.leg = DAMPED  # the default rtol 1e-10, as a user's leg has it
     t_loose, v_loose = timed(lambda: loose(X, wrt=PARAMETERS), n)
     step = RM.FD_STEP
