@@ -239,12 +239,12 @@ def _branch_cost(rm, parameter, start, points) -> tuple[dict, object]:
 
 def continuations(points: int) -> dict:
     out = {}
-    for method, fd in (("exact", None), ("exact", False), ("geyer", None)):
+    for method, fd, tag in (("exact", True, ""), ("exact", False, "_sensitivities"),
+                            ("geyer", False, "")):  # fmt: skip
         rm = ReturnMap(LOSSLESS, method, touchdown_angle=math.radians(22), finite_differences=fd)
         low = fixed_points_at_energy(rm, SEYFARTH_ENERGY)[0]
         cost, br = _branch_cost(rm, "touchdown_angle", low, points)
         cost["fold_alpha0_deg"] = [90 - math.degrees(v) for v in br.fold_values]
-        tag = "_sensitivities" if fd is False else ""
         out[f"lossless_touchdown_angle_{method}{tag}"] = cost
     for method in ("exact", "damped"):
         rm, start = periodic_gait(DAMPED, 1.0, 5.0, method)
