@@ -400,20 +400,21 @@ def stride_batch(
     lib = compiled_stride() if backend == "c" else None
     if lib is not None:
         return lib.run(c, max_stance_time=max_stance_time, tolerances=tolerances)
+    from ..results import checked
     from . import running as R
 
+    touchdown = R._kit()["touchdown"]
     out = StrideBatch.empty(len(c))
     for i, row in enumerate(c):
-        params = M.RunningParams(*row[2:8])
+        params, inputs = M.RunningParams(*row[2:8]), M.StrideInputs(*row[8:])
         # Python floats, as SLIP.stride passes them (float ** 2 is not numpy's square).
-        s = R.stride(params, M.StrideInputs(*row[8:]), float(row[0]), float(row[1]),
+        s = R.stride(params, inputs, float(row[0]), float(row[1]),
                      max_stance_time=max_stance_time, tolerances=tolerances,
                      backend="python")  # fmt: skip
-        from ..results import checked
-
         s = checked(s, params.l0)
         _fill(out, i, s)
-        out.gap[i] = row[0] - (row[11] + row[4] * math.cos(row[8]))
+        # The gap of the descent's own Function (models.running.touchdown_from_apex).
+        out.gap[i] = touchdown(row[0], row[1], row[2:8], row[8:])[0][0]
     return out
 
 
