@@ -38,6 +38,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from .._common import SpringLeg
 from ..codegen.compile import cache_key
 from ..errors import InvalidParameterError
 from ..models import running as M
@@ -235,7 +236,7 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
         "W": w,
         "PI": repr(math.pi),
         "HALF_PI": repr(math.pi / 2),
-        "MAX_ZETA": repr(1.0e4),
+        "MAX_ZETA": repr(SpringLeg.MAX_EXACT_DAMPING_RATIO),
         "EV_DX": M.EV_DX,
         "TOUCHDOWN": others[0].name(),
         "EVENT_STATE": others[1].name(),
@@ -332,11 +333,11 @@ def check_cases(cases: np.ndarray) -> None:
     }
     for name in ("m", "k", "l0", "g", "decompression_stiffness"):
         ok[name] = (col[name] >= 1e-9) & (col[name] <= lim)
+    ok["damping ratio"] = np.ones(len(c), bool)
     with np.errstate(all="ignore"):
         for kk in ("k", "decompression_stiffness"):
             zeta = col["b"] / (2.0 * np.sqrt(col["m"] * col[kk]))
-            ok.setdefault("damping ratio", np.ones(len(c), bool))
-            ok["damping ratio"] &= ~(zeta > 1.0e4)
+            ok["damping ratio"] &= ~(zeta > SpringLeg.MAX_EXACT_DAMPING_RATIO)
     for name in (*CASE_COLUMNS, "damping ratio"):
         bad: np.ndarray = np.flatnonzero(~ok[name]) if name in ok else np.zeros(0, int)
         if len(bad):
