@@ -57,7 +57,7 @@ from .actuated_laws import (
     _piece,
     _poly_kit,
 )
-from .engine import Stepper, Tolerances, dop853_step
+from .engine import Tolerances
 from .variational import phase_tangent
 
 #: Rows of :attr:`ActuatedStrideJacobian.J`: the next apex's height [m], speed [m/s],
@@ -139,17 +139,6 @@ def _resets() -> tuple[FastCall, FastCall]:
         "actuated_takeoff_reset", [xs5, f], [xo, ca.densify(jac(xo, xs5)), ca.densify(jac(xo, f))]
     )
     return FastCall(td), FastCall(to)
-
-
-@cache
-def _slope(stepper: Stepper) -> FastCall:
-    """``(x, p, h) -> dPhi/dh``: the slope of the discrete solution at a step's end."""
-    x = ca.SX.sym("x", stepper.nx)
-    p = ca.SX.sym("p", stepper.rhs_function.size1_in(1))
-    h = ca.SX.sym("h")
-    xn = dop853_step(stepper.rhs_function, x, p, h)[0]
-    name = f"{stepper.step_function.name()}_slope"
-    return FastCall(ca.Function(name, [x, p, h], [ca.densify(ca.jacobian(xn, h))]))
 
 
 class _LawTangent:
@@ -274,8 +263,8 @@ def stride_jacobian(
         P[NP:] = lt.block(t_start - shift, d_shift)
         stepper = _poly_kit(kind, len(_INPUTS[kind]), lt.law.degree)["stepper"]
         comp = active[out.event][0] if out.event is not None else None
-        S, _ = phase_tangent(stepper, out, p, S, P, S[-1], comp)
-        if comp is None and out.steps:  # a fixed end time T(z): the event t - T = 0
+        dT = None
+        if comp is None:  # a fixed end time T(z): the event t - T = 0
             which = int(np.argmin(ends))  # (t_final, t_plan, t_next, hop_end)
             if which == 0:
                 dT = np.zeros(nz)
@@ -285,9 +274,7 @@ def stride_jacobian(
                 dT = lt.next_break(t_start - shift, d_shift)
             else:
                 dT = d_hop
-            _, x_n, h_n = out.steps[-1]
-            jh = _slope(stepper)(x_n, p, h_n)[0]
-            S = S + np.outer(jh, dT - S[-1])
+        S, _ = phase_tangent(stepper, out, p, S, P, S[-1], comp, end_time=dT)
         end_x, end_p = out.x, p
     last = segments[-1]
     if last[1] != "flight" or last[3].event is None or last[5][last[3].event][0] != EV_APEX:

@@ -117,6 +117,8 @@ def phase_tangent(
     P: np.ndarray,
     dt: np.ndarray,
     component: int | None,
+    *,
+    end_time: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Tangents at the end of a recorded phase: ``(dx_end/dz, dt_end/dz)``.
 
@@ -124,6 +126,9 @@ def phase_tangent(
     (nx x nz) and start time with gradient ``dt`` (nz), under parameters ``p`` with
     ``P = dp/dz`` (np x nz); ``component`` is the event function's component that
     ended it (its time moves with ``z``), or None when the phase ends at a fixed time.
+    ``end_time`` (with ``component`` None), ``dT/dz`` of that fixed end time ``T(z)``
+    on a time-augmented state (its last component is ``t``): the event ``t - T = 0``,
+    ``S^+ = S^- + Phi_h (dT/dz - S^-_t)`` (``dt`` is returned as given).
     """
     nx, nz = stepper.nx, S.shape[1]
     rec = outcome.record
@@ -146,6 +151,8 @@ def phase_tangent(
         S = s_out.reshape(nx, nz, order="F").copy()
     dt = np.array(dt, dtype=float)
     if component is None or not outcome.steps:
+        if end_time is not None and outcome.steps:
+            S = S + np.outer(jh, end_time - S[-1])
         return S, dt
     gx, gp = _event_jacobians(stepper)(outcome.x, p)
     ng = stepper.ng
