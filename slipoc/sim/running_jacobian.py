@@ -94,16 +94,18 @@ def _flight_functions() -> tuple[FastCall, FastCall]:
     return FastCall(descent), FastCall(ascent)
 
 
-def _parameter_tangent(decompression: bool) -> np.ndarray:
-    """``dp/dz`` of a stance phase's stance vector (:func:`M.stance_vector`): k in
-    compression, k_d after the bottom (the reset of the stiffness switch)."""
-    P = np.zeros((len(M.PARAMS), _NZ))
-    for row, name in enumerate(("m", "k", "l0", "b", "g", "liftoff_length", "collapse_length")):
-        P[row, _I[name]] = 1.0
-    if decompression:
-        P[1, :] = 0.0
-        P[1, _I["decompression_stiffness"]] = 1.0
-    return P
+@cache
+def _parameter_tangents() -> tuple[np.ndarray, np.ndarray]:
+    """``dp/dz`` of the stance vectors (:func:`M.stance_vector`, constant 0/1 matrices):
+    k in compression, k_d after the bottom (the reset of the stiffness switch, index 1
+    as :func:`slipoc.sim.running.stride` puts it)."""
+    z = ca.SX.sym("z", _NZ)
+    inputs = z[2:6]
+    p = ca.vertcat(*M.stance_vector(z[6:], inputs[M.IN_LIFTOFF_LENGTH]))
+    p_d = ca.vertcat(p[0], inputs[M.IN_DECOMPRESSION_STIFFNESS], p[2:])
+    P_c, P_d = (np.array(ca.evalf(ca.jacobian(q, z))) for q in (p, p_d))
+    P_c.flags.writeable = P_d.flags.writeable = False  # (shared by every stride)
+    return P_c, P_d
 
 
 def _phase(outcome: PhaseOutcome, p: np.ndarray, S: np.ndarray, dt: np.ndarray, comp: int, P):
@@ -138,18 +140,19 @@ def stride_jacobian(
     dt, dfoot_x = dscal[0].copy(), dscal[1].copy()
     (comp, p_c), (dec, p_d) = phases
     # Compression ends at the bottom: rdot = 0 (+1 crossing).
-    S, dt = _phase(comp, p_c, S, dt, M.EV_BOTTOM, _parameter_tangent(False))
+    P_c, P_d = _parameter_tangents()
+    S, dt = _phase(comp, p_c, S, dt, M.EV_BOTTOM, P_c)
     if not dec.steps:  # liftoff at the bottom: its rdot is set to 0 (running.stride)
         S[2] = 0.0
     else:
         assert dec.event is not None  # (an ok stride lifted off)
         ev = _DECOMPRESSION[dec.event][0]  # the leg force (14) or the length (15)
-        S, dt = _phase(dec, p_d, S, dt, ev, _parameter_tangent(True))
+        S, dt = _phase(dec, p_d, S, dt, ev, P_d)
     out, d_xs, d_p, d_foot = ascent(dec.x, p_d, [res.foot_x, res.foot_y])
     d_foot = d_foot.reshape(4, 2, order="F")
     J[:] = (
         d_xs.reshape(4, 4, order="F") @ S
-        + d_p.reshape(4, len(M.PARAMS), order="F") @ _parameter_tangent(True)
+        + d_p.reshape(4, len(M.PARAMS), order="F") @ P_d
         + np.outer(d_foot[:, 0], dfoot_x)
     )
     J[:, _I["ground_height"]] += d_foot[:, 1]
