@@ -38,6 +38,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from .._common import SpringLeg
 from ..codegen.compile import cache_key
 from ..errors import InvalidParameterError
 from ..models import running as M
@@ -235,7 +236,7 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
         "W": w,
         "PI": repr(math.pi),
         "HALF_PI": repr(math.pi / 2),
-        "MAX_ZETA": repr(1.0e4),
+        "MAX_ZETA": repr(SpringLeg.MAX_EXACT_DAMPING_RATIO),
         "EV_DX": M.EV_DX,
         "TOUCHDOWN": others[0].name(),
         "EVENT_STATE": others[1].name(),
@@ -332,11 +333,11 @@ def check_cases(cases: np.ndarray) -> None:
     }
     for name in ("m", "k", "l0", "g", "decompression_stiffness"):
         ok[name] = (col[name] >= 1e-9) & (col[name] <= lim)
+    ok["damping ratio"] = np.ones(len(c), bool)
     with np.errstate(all="ignore"):
         for kk in ("k", "decompression_stiffness"):
             zeta = col["b"] / (2.0 * np.sqrt(col["m"] * col[kk]))
-            ok.setdefault("damping ratio", np.ones(len(c), bool))
-            ok["damping ratio"] &= ~(zeta > 1.0e4)
+            ok["damping ratio"] &= ~(zeta > SpringLeg.MAX_EXACT_DAMPING_RATIO)
     for name in (*CASE_COLUMNS, "damping ratio"):
         bad: np.ndarray = np.flatnonzero(~ok[name]) if name in ok else np.zeros(0, int)
         if len(bad):
@@ -400,20 +401,21 @@ def stride_batch(
     lib = compiled_stride() if backend == "c" else None
     if lib is not None:
         return lib.run(c, max_stance_time=max_stance_time, tolerances=tolerances)
+    from ..results import checked
     from . import running as R
 
+    touchdown = R._kit()["touchdown"]
     out = StrideBatch.empty(len(c))
     for i, row in enumerate(c):
-        params = M.RunningParams(*row[2:8])
+        params, inputs = M.RunningParams(*row[2:8]), M.StrideInputs(*row[8:])
         # Python floats, as SLIP.stride passes them (float ** 2 is not numpy's square).
-        s = R.stride(params, M.StrideInputs(*row[8:]), float(row[0]), float(row[1]),
+        s = R.stride(params, inputs, float(row[0]), float(row[1]),
                      max_stance_time=max_stance_time, tolerances=tolerances,
                      backend="python")  # fmt: skip
-        from ..results import checked
-
         s = checked(s, params.l0)
         _fill(out, i, s)
-        out.gap[i] = row[0] - (row[11] + row[4] * math.cos(row[8]))
+        # The gap of the descent's own Function (models.running.touchdown_from_apex).
+        out.gap[i] = touchdown(row[0], row[1], row[2:8], row[8:])[0][0]
     return out
 
 
