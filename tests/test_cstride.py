@@ -269,3 +269,12 @@ def test_batches_in_threads_at_once_give_the_same_results():
         outs = list(pool.map(lambda _: C.stride_batch(cases), range(8)))
     for out in outs:
         assert_same(out, ref)
+
+
+def test_the_light_location_step_replaces_every_partial_step_call():
+    from slipoc.sim import cdriver
+
+    src = C._with_light_steps(cdriver.DRIVER_C, "light_fn")
+    assert src.count("slipoc_light(c, x,") == len(C._LIGHT_CALLS)
+    with pytest.raises(RuntimeError, match="DRIVER_C changed"):
+        C._with_light_steps(cdriver.DRIVER_C.replace("slipoc_step(c, x, lo_t)", ""), "f")

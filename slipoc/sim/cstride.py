@@ -197,11 +197,15 @@ static int slipoc_crosses("""
 
 
 def _with_light_steps(driver: str, light: str) -> str:
-    """DRIVER_C with the location's partial steps through the light step; the driver as it
-    is (the same results, slower) if its text has changed so that a call is not found."""
+    """DRIVER_C with the location's partial steps through the light step.
+
+    A RuntimeError (at the first build, so every test of the C stride fails) if
+    DRIVER_C's text has changed so that one of the calls is not found once: a silent
+    fallback to the full step would keep the results and lose a third of the speed."""
     marker = "\nstatic int slipoc_crosses("
-    if marker not in driver or any(driver.count(a) != 1 for a, _ in _LIGHT_CALLS):
-        return driver
+    missing = [a for a, _ in _LIGHT_CALLS if driver.count(a) != 1]
+    if marker not in driver or missing:  # a slipoc bug, not a user error
+        raise RuntimeError(f"DRIVER_C changed: update cstride._LIGHT_CALLS ({missing})")
     for a, b in _LIGHT_CALLS:
         driver = driver.replace(a, b)
     return driver.replace(marker, "\n" + _LIGHT_C % light)
