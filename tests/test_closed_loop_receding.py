@@ -162,26 +162,26 @@ def test_the_study_runs_from_the_command_line(tmp_path):
     assert len([d for d in decisions if d["controller"] == "receding_horizon"]) == n
 
 
-def test_a_bad_study_table_names_its_key_and_line():
-    text = (ROOT / "problems" / "receding_horizon.toml").read_text()
-    bad = text.replace("horizon = 3 ", "horizon = 0 ")
+def _refusal(stem: str, old: str, new: str) -> ProblemFileError:
+    """The error that loading problems/<stem>.toml with ``old`` replaced by ``new`` raises."""
+    text = (ROOT / "problems" / f"{stem}.toml").read_text()
+    bad = text.replace(old, new)
     assert bad != text
     with pytest.raises(ProblemFileError) as err:
-        P.loads(bad, file="rh.toml")
-    assert err.value.key_path == "study.horizon" and err.value.line is not None
-    bad = text.replace("push_speed = 0.4", 'push_speed = "fast"')
-    with pytest.raises(ProblemFileError) as err:
-        P.loads(bad, file="rh.toml")
-    assert err.value.key_path == "study.disturbances.push_speed"
+        P.loads(bad, file=f"{stem}.toml")
+    return err.value
+
+
+def test_a_bad_study_table_names_its_key_and_line():
+    err = _refusal("receding_horizon", "horizon = 3 ", "horizon = 0 ")
+    assert err.key_path == "study.horizon" and err.line is not None
+    err = _refusal("receding_horizon", "push_speed = 0.4", 'push_speed = "fast"')
+    assert err.key_path == "study.disturbances.push_speed"
 
 
 def test_a_study_without_strides_to_measure_is_refused():
-    text = (ROOT / "problems" / "receding_horizon.toml").read_text()
-    bad = text.replace("settle = 3", "settle = 12")
-    assert bad != text
-    with pytest.raises(ProblemFileError) as err:
-        P.loads(bad, file="rh.toml")
-    assert err.value.key_path == "study.settle"
+    err = _refusal("receding_horizon", "settle = 3", "settle = 12")
+    assert err.key_path == "study.settle"
 
 
 def test_the_terrain_study_plans_on_the_ground_it_previews(tmp_path):
@@ -206,9 +206,5 @@ def test_the_terrain_study_plans_on_the_ground_it_previews(tmp_path):
 
 
 def test_a_negative_preview_names_its_key():
-    text = (ROOT / "problems" / "receding_horizon_terrain.toml").read_text()
-    bad = text.replace("preview = 2.0 ", "preview = -1.0 ")
-    assert bad != text
-    with pytest.raises(ProblemFileError) as err:
-        P.loads(bad, file="rht.toml")
-    assert err.value.key_path == "study.disturbances.preview" and err.value.line is not None
+    err = _refusal("receding_horizon_terrain", "preview = 2.0 ", "preview = -1.0 ")
+    assert err.key_path == "study.disturbances.preview" and err.line is not None
