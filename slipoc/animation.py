@@ -37,7 +37,15 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .errors import InvalidParameterError, OutputConflictError
-from .plotting import GROUND, LEG, PATH, dense_world_samples, draw_ground, feet_of, is_walking
+from .plotting import (
+    LEG,
+    PATH,
+    dense_world_samples,
+    draw_ground,
+    draw_profile,
+    feet_of,
+    is_walking,
+)
 from .results import EventState, Run, StrideResult
 
 __all__ = ["animate", "frame_geometry", "FrameGeometry", "WRITERS"]
@@ -287,9 +295,7 @@ def animate(
     if ground is None and _is_actuated(run):  # the actuated simulator's ground: y = 0
         ground = np.array([[x_all.min() - 1.0, 0.0], [x_all.max() + 1.0, 0.0]])
     if ground is not None:
-        lowest = min(float(ground[:, 1].min()), 0.0) - 0.06
-        ax.fill_between(ground[:, 0], ground[:, 1], lowest, color=GROUND, alpha=0.25, lw=0)
-        ax.plot(ground[:, 0], ground[:, 1], color=GROUND, lw=1.2, zorder=2)
+        draw_profile(ax, ground[:, 0], ground[:, 1])
     else:
         draw_ground(ax, run, walking)
     if steps is not None and len(steps):

@@ -257,8 +257,14 @@ def draw_ground(ax: Axes, run: Run, walking: bool) -> None:
         hg = res.foot_y if isinstance(res, StrideResult) else res.y_hind
         xs += [x0, x1]
         ys += [hg, hg]
-    if not xs:
-        return
+    if xs:
+        draw_profile(ax, xs, ys)
+
+
+def draw_profile(
+    ax: Axes, xs: Sequence[float] | np.ndarray, ys: Sequence[float] | np.ndarray
+) -> None:
+    """A ground profile, heights ``ys`` [m] at ``xs``: its line, shaded to below y = 0."""
     lo = min(min(ys), 0.0) - 0.06
     ax.fill_between(xs, ys, lo, color=GROUND, alpha=0.25, lw=0, zorder=1)
     ax.plot(xs, ys, color=GROUND, lw=1.2, zorder=2)
