@@ -36,6 +36,15 @@ from ..results import EventState
 from ..validation import check_choice, check_positive, check_real
 
 
+def neutral_foot_ahead(apex: EventState, ground_height: float, leg: Any) -> float:
+    """How far ahead of ``apex`` [m] the spring-mass neutral point puts the foot on ground at
+    ``ground_height`` [m]: the leg at its linear-spring neutral angle after the fall to it."""
+    s = min(1.0, apex.dx * math.pi * math.sqrt(leg.m / leg.k) / (2 * leg.l0))
+    th = math.asin(s)
+    drop = max(apex.y - ground_height - leg.l0 * math.cos(th), 0.0)
+    return apex.dx * math.sqrt(2 * drop / leg.g) + leg.l0 * math.sin(th)
+
+
 class Disturbance:
     """A disturbance of a closed-loop run; every hook defaults to "no change".
 
@@ -168,10 +177,7 @@ class TerrainPreview(Disturbance):
         if last is not None and last.ok and math.isfinite(last.foot_x):
             foot, length = float(last.foot_x), float(last.apex.x)
         else:
-            s = min(1.0, apex.dx * math.pi * math.sqrt(leg.m / leg.k) / (2 * leg.l0))
-            th = math.asin(s)
-            drop = max(apex.y - known(apex.x) - leg.l0 * math.cos(th), 0.0)
-            foot = apex.dx * math.sqrt(2 * drop / leg.g) + leg.l0 * math.sin(th)
+            foot = neutral_foot_ahead(apex, known(apex.x), leg)
             length = 2 * foot
         return tuple(known(apex.x + foot + j * length) for j in range(k))
 

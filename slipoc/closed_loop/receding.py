@@ -63,6 +63,7 @@ from ..ocp.gait.spec import GaitStudy
 from ..ocp.gait.terrain import Steps
 from ..options import Count, Flag, Number, Text, documented, field_of, param
 from .api import Decision, Observation
+from .disturbances import neutral_foot_ahead
 
 _NONNEG = Number(0.0)
 #: The bound of a free foothold [m]: far beyond any stride.
@@ -250,14 +251,11 @@ class RecedingHorizon:
     def _predicted_feet(self, state: Observation) -> np.ndarray:
         """World x [m] of the coming N feet: the last plan's shifted one stride (its last
         step repeated), else the spring-mass neutral point and strides twice its advance."""
-        N, a, leg = self.N, state.apex, self.leg
+        N, a = self.N, state.apex
         if self._feet is not None and self._age == 0 and N > 1:
             f = self._feet
             return np.append(f[1:], f[-1] + (f[-1] - f[-2]))
-        s = min(1.0, a.dx * math.pi * math.sqrt(leg.m / leg.k) / (2 * leg.l0))
-        th = math.asin(s)
-        drop = max(a.y - state.ground_height - leg.l0 * math.cos(th), 0.0)
-        advance = a.dx * math.sqrt(2 * drop / leg.g) + leg.l0 * math.sin(th)
+        advance = neutral_foot_ahead(a, state.ground_height, self.leg)
         return a.x + advance * (1.0 + 2.0 * np.arange(N))
 
     def footholds(
