@@ -171,7 +171,7 @@ def _movie(o: RecedingHorizonStudy, cl: ClosedLoopRun) -> dict[str, Any]:
     """What ``[output] animation`` draws: the receding horizon's first run on the exact
     model (dense), with the apex each decision planned for its stride (its height and
     speed, drawn at the replayed apex's x) and the true terrain."""
-    from .gait import terrain_profile
+    from .gait import stone_intervals, terrain_profile
 
     run = cl.run
     if not run.results:
@@ -183,13 +183,12 @@ def _movie(o: RecedingHorizonStudy, cl: ClosedLoopRun) -> dict[str, Any]:
             planned.append(EventState(e.t, e.x, float(y), float(dx), 0.0))
     terrain = o.disturbances.terrain
     xs = [e.x for e in run.events]
-    m = o.stone_margin
-    stones = [(a + m, b - m) for a, b, _ in terrain.segments] if o.footholds else None
+    stones = stone_intervals(terrain.segments, o.stone_margin) if o.footholds else None
     return {
         "run": run,
         "planned": planned if len(planned) > 1 else None,
         "terrain": None if terrain is None else terrain_profile(terrain.make(), xs),
-        "footholds": [(a, b) for a, b in stones or () if a < b] or None,
+        "footholds": stones or None,
     }
 
 

@@ -113,12 +113,15 @@ def _run(ctx: StudyContext) -> StudyOutput:
     out.tables["footholds"] = feet
     obstacles = [(c.x, c.top) for c in o.constraint if type(c).__name__ == "Obstacle"]
     out.figures["footholds"] = footholds_figure(sol, out.extra["replay_apex"], feet, obstacles)
-    stones = None
-    if sol.stones is not None:  # the stones' allowed intervals, drawn on the ground
-        m = o.stone_margin
-        stones = [(a + m, b - m) for a, b, _ in o.terrain.segments if b - a > 2 * m]
+    stones = stone_intervals(o.terrain.segments, o.stone_margin) if sol.stones is not None else None
     out.animation = _movie(sol, run, feet, stones)
     return out
+
+
+def stone_intervals(segments: Any, margin: float) -> list[tuple[float, float]]:
+    """The allowed foot interval [m] on each stone ``(start, end, height)`` of ``segments``:
+    ``margin`` inside its edges, for the stones wider than twice the margin."""
+    return [(a + margin, b - margin) for a, b, _ in segments if b - a > 2 * margin]
 
 
 def terrain_profile(terrain: Any, xs: list[float]) -> tuple[np.ndarray, np.ndarray] | None:
@@ -236,4 +239,4 @@ def _actuated(ctx: StudyContext, o: GaitOCPStudy, ocp: Any) -> StudyOutput:
     return out
 
 
-__all__ = ["GaitOCPStudy", "terrain_profile"]
+__all__ = ["GaitOCPStudy", "stone_intervals", "terrain_profile"]
