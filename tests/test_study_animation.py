@@ -1,4 +1,5 @@
-"""Animations of studies: a solved gait OCP (planned and replayed) and a receding-horizon run.
+"""Animations: a simulation's exact run, a solved gait OCP (planned and replayed), a
+receding-horizon run.
 
 ``[output] animation`` is allowed for the study types that keep a run to animate
 (``gait_ocp``, ``receding_horizon``) and refused at load for the others. The frames
@@ -136,3 +137,41 @@ def test_the_issue_examples_ship_with_their_animation():
     for stem in ("gait_actuated_stride", "receding_horizon_stones"):
         text = (ROOT / "problems" / f"{stem}.toml").read_text()
         assert loads(text).output.animation == "gif", stem
+
+
+def test_a_study_refuses_the_key_at_load_with_its_line(tmp_path):
+    f = with_animation("periodic_gait", tmp_path, "gif")
+    with pytest.raises(ProblemFileError, match="animation") as e:
+        load(f)
+    assert e.value.line == f.read_text().splitlines().index('animation = "gif"') + 1
+    assert main(["solve", str(f), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    assert not (tmp_path / "out").exists()  # refused before anything is written
+
+
+def test_an_unknown_format_is_refused(tmp_path):
+    f = with_animation("running_simulation", tmp_path, "avi")
+    with pytest.raises(ProblemFileError, match="gif"):
+        load(f)
+
+
+@pytest.mark.slow
+def test_a_simulation_writes_its_animation(tmp_path):
+    from PIL import Image
+
+    f = with_animation("walking_simulation", tmp_path, "gif")
+    out = tmp_path / "out"
+    assert main(["solve", str(f), "--out", str(out), "--quiet"]) == 0
+    gif = out / "animation.gif"
+    with Image.open(gif) as im:
+        assert im.n_frames > 50  # ten steps at half speed, 25 frames per second
+    manifest = (out / ".slipoc-manifest.json").read_text()
+    assert "animation.gif" in manifest  # written through the output transaction
+
+
+def test_no_plot_writes_no_animation(tmp_path):
+    # --no-plot writes no figures, and a movie is one (the baselines are recorded with it)
+    f = with_animation("walking_simulation", tmp_path, "gif")
+    out = tmp_path / "out"
+    assert main(["solve", str(f), "--out", str(out), "--quiet", "--no-plot"]) == 0
+    assert (out / "results.json").exists()
+    assert not list(out.glob("animation.*")) and not list(out.glob("*.png"))
