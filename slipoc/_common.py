@@ -11,7 +11,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .errors import InvalidParameterError
-from .models.params import SpringLegSpec
+from .models.params import MAX_EXACT_DAMPING_RATIO, SpringLegSpec
 from .results import EventState, Run, StepResult, StrideResult  # Run: also importable from here
 from .sim.engine import Tolerances
 from .validation import (
@@ -78,11 +78,8 @@ class SpringLeg:
         """b / (2 sqrt(m k)): Ankarali 2010's zeta0, Shahbazi 2017's xi0."""
         return self.b / (2.0 * math.sqrt(self.m * self.k))
 
-    #: The largest damping ratio the exact simulators accept. Past it the radial
-    #: time constant m / b is below 1/(2 pi 10^4) of the stance time: the damper
-    #: makes the leg a rigid strut and the explicit integrator, whose steps must
-    #: stay below ~m / b, would need ~10^5 steps per stance.
-    MAX_EXACT_DAMPING_RATIO = 1.0e4
+    #: The largest damping ratio the exact simulators accept (models.params).
+    MAX_EXACT_DAMPING_RATIO = MAX_EXACT_DAMPING_RATIO
 
     def check_exact_damping(self, *stiffnesses: float | None) -> None:
         """Refuse a damping ratio the exact simulator cannot integrate (see above)."""

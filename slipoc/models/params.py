@@ -24,6 +24,12 @@ from ..validation import MAX_MAGNITUDE, MIN_PARAMETER
 #: A model parameter: positive and inside the models' numerical domain (docs/conventions.md).
 PARAMETER = Number(MIN_PARAMETER, MAX_MAGNITUDE)
 
+#: The largest damping ratio the exact simulators accept. Past it the radial time constant
+#: m / b is below 1/(2 pi 10^4) of the stance time: the damper makes the leg a rigid strut
+#: and the explicit integrator, whose steps must stay below ~m / b, would need ~10^5 steps
+#: per stance. (SpringLeg.MAX_EXACT_DAMPING_RATIO and the C stride's screen read it.)
+MAX_EXACT_DAMPING_RATIO = 1.0e4
+
 
 @documented
 @dataclass(frozen=True, kw_only=True)

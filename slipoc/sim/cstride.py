@@ -38,10 +38,10 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from .._common import SpringLeg
 from ..codegen.compile import cache_key
 from ..errors import InvalidParameterError
 from ..models import running as M
+from ..models.params import MAX_EXACT_DAMPING_RATIO
 from ..results import EventState, StrideResult
 from .cdriver import _FLAGS, _M, DRIVER_C, FAILURES, _library
 from .cstride_c import STRIDE_C
@@ -240,7 +240,7 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
         "W": w,
         "PI": repr(math.pi),
         "HALF_PI": repr(math.pi / 2),
-        "MAX_ZETA": repr(SpringLeg.MAX_EXACT_DAMPING_RATIO),
+        "MAX_ZETA": repr(MAX_EXACT_DAMPING_RATIO),
         "EV_DX": M.EV_DX,
         "TOUCHDOWN": others[0].name(),
         "EVENT_STATE": others[1].name(),
@@ -341,7 +341,7 @@ def check_cases(cases: np.ndarray) -> None:
     with np.errstate(all="ignore"):
         for kk in ("k", "decompression_stiffness"):
             zeta = col["b"] / (2.0 * np.sqrt(col["m"] * col[kk]))
-            ok["damping ratio"] &= ~(zeta > SpringLeg.MAX_EXACT_DAMPING_RATIO)
+            ok["damping ratio"] &= ~(zeta > MAX_EXACT_DAMPING_RATIO)
     for name in (*CASE_COLUMNS, "damping ratio"):
         bad: np.ndarray = np.flatnonzero(~ok[name]) if name in ok else np.zeros(0, int)
         if len(bad):
