@@ -55,20 +55,12 @@ def _out_folder(args: argparse.Namespace, problem: Problem) -> str:
     return str(Path("out") / Path(args.file).stem)
 
 
-#: A Dask scheduler address, as slipoc.sim.sweep_dask connects to it: tcp, tls, ws, wss or
-#: ucx with host:port, or an in-process inproc:// address.
-_SCHEDULER = re.compile(
-    r"(?:(?:tcp|tls|wss?|ucx)://(?:\[[0-9a-fA-F:.]+\]|[^\s:/\[\]]+):\d{1,5}|inproc://\S+)"
-)
-
-
 def _scheduler_address(text: str) -> str:
     """``--scheduler``'s argument, refused as a usage error (exit code 2) if malformed."""
-    if not _SCHEDULER.fullmatch(text):
-        raise argparse.ArgumentTypeError(
-            f"not a Dask scheduler address: {text!r} (expected tcp://host:port, tls://host:port, "
-            "ws://, wss://, ucx://host:port or inproc://...)"
-        )
+    from .sim.sweep_dask import SCHEDULER_ADDRESS, SCHEDULER_FORM
+
+    if not SCHEDULER_ADDRESS.fullmatch(text):
+        raise argparse.ArgumentTypeError(f"not {SCHEDULER_FORM}: {text!r}")
     return text
 
 

@@ -294,8 +294,17 @@ class _Flag(_Kind):
 
 
 class _Text(_Kind):
-    def __init__(self, choices: Collection[str] | None = None) -> None:
-        self.choices = choices
+    """A string: one of ``choices``, or one that ``pattern`` matches whole (``what`` names
+    the form in the message and the docs), or any."""
+
+    def __init__(
+        self,
+        choices: Collection[str] | None = None,
+        *,
+        pattern: re.Pattern[str] | None = None,
+        what: str = "",
+    ) -> None:
+        self.choices, self.pattern, self.what = choices, pattern, what
         self.expected = " or ".join(json.dumps(c) for c in choices) if choices else "a string"
 
     def matches(self, v: Any) -> bool:
@@ -304,10 +313,16 @@ class _Text(_Kind):
     def _value(self, v: Any) -> Any:
         if self.choices and v not in self.choices:
             raise _Bad(f"must be {self.expected}; got {json.dumps(v)}")
+        if self.pattern is not None and not self.pattern.fullmatch(v):
+            raise _Bad(
+                f"must be {self.what or 'a string of the documented form'}; got {json.dumps(v)}"
+            )
         return v
 
     def describe(self) -> str:
-        return self.expected if self.choices else "string"
+        if self.choices:
+            return self.expected
+        return f"string: {self.what}" if self.what else "string"
 
 
 #: The word an array's description pluralises ("number", not "numbers" again).

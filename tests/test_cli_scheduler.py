@@ -128,3 +128,15 @@ def test_the_sweep_table_is_refused_where_it_cannot_apply():
 def test_the_flag_overrides_the_sweep_table(tmp_path):
     p = loads(ROA + SWEEP).with_option("scheduler", "tcp://127.0.0.1:3", "--scheduler")
     assert p.spec().options.scheduler == "tcp://127.0.0.1:3" and p.sweep is None
+
+
+def test_a_malformed_address_in_the_file_is_refused_at_load():
+    for table in ("[sweep]\n", ""):  # the [sweep] table, or the viability study's own key
+        text = (
+            ROA + f'\n{table}scheduler = "localhost:8786"\n'
+            if table
+            else ROA.replace("[study]\n", '[study]\nscheduler = "localhost:8786"\n', 1)
+        )
+        with pytest.raises(ProblemFileError, match="Dask scheduler address") as e:
+            loads(text, "roa.toml")
+        assert e.value.key_path.endswith("scheduler") and e.value.line is not None

@@ -25,6 +25,7 @@ sweep (:class:`CodeMismatchError`).
 from __future__ import annotations
 
 import functools
+import re
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -62,6 +63,18 @@ class ChunkLostWarning(UserWarning):
 def _worker_code() -> str:
     # Once per worker process: the code a process runs does not change under it.
     return code_fingerprint()
+
+
+#: A Dask scheduler address, as :func:`compute_on_dask` connects to it: tcp, tls, ws, wss or
+#: ucx with host:port, or an in-process inproc:// address (the [sweep] scheduler key and
+#: ``slipoc solve --scheduler`` both check it).
+SCHEDULER_ADDRESS = re.compile(
+    r"(?:(?:tcp|tls|wss?|ucx)://(?:\[[0-9a-fA-F:.]+\]|[^\s:/\[\]]+):\d{1,5}|inproc://\S+)"
+)
+#: How the address is described in messages and docs.
+SCHEDULER_FORM = (
+    "a Dask scheduler address (tcp://host:port, tls://, ws://, wss://, ucx:// or inproc://)"
+)
 
 
 def run_chunk_checked(run_chunk: Callable, row_fn: Callable, cases: dict, code: str) -> dict:

@@ -44,6 +44,7 @@ from typing import Any
 
 from ..errors import InvalidParameterError
 from ..options import Axis, AxisOf, Number, Schema, Text, documented, param
+from ..sim.sweep_dask import SCHEDULER_ADDRESS, SCHEDULER_FORM
 
 #: Modules that define study types (imported by :func:`load_all`).
 STUDY_MODULES = (
@@ -179,7 +180,7 @@ class SweepSpec(Schema):
     scheduler: str | None = param(
         "Dask scheduler address (tcp://host:8786): run the grid's chunks on that cluster "
         "instead of local processes (needs the dask extra).",
-        Text(),
+        Text(pattern=SCHEDULER_ADDRESS, what=SCHEDULER_FORM),
         None,
     )
 
