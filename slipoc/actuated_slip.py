@@ -430,6 +430,7 @@ class ActuatedSLIP:
         stop_at: str | None = None,
         stop_count: int = 1,
         max_events: int = 10_000,
+        on_apex: Callable[[Any], float] | None = None,
     ) -> ActuatedRunResult:
         """Simulate the hybrid model from ``t = 0`` under ``control``.
 
@@ -461,6 +462,14 @@ class ActuatedSLIP:
             (an integer >= 1).
         max_events : int
             Guard against chattering laws (status ``"too_many_events"``), >= 1.
+        on_apex : callable, optional
+            ``on_apex(event) -> dv``, called at every apex the run continues from
+            (not the one ``stop_at`` ends on) with its
+            :class:`~slipoc.sim.actuated.ActuatedEvent`: the horizontal speed
+            changes by ``dv`` [m/s] there and the run continues in the same
+            integration (the closed loop of :mod:`slipoc.closed_loop` decides
+            here); raising :class:`~slipoc.sim.actuated.ApexStop` ends the run
+            with ``"control_failed"``.
 
         Returns
         -------
@@ -533,6 +542,7 @@ class ActuatedSLIP:
             stop_count=stop_count,
             max_events=max_events,
             swing_clearance=self.swing_clearance,
+            on_apex=on_apex,
         )
 
     def _initial(self, s: Any) -> tuple[str, FloatArray, float]:

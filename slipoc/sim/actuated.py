@@ -72,6 +72,7 @@ __all__ = [
     "Tolerances",
     "MAX_CONTROL_SAMPLES",
     "STATUSES",
+    "ApexStop",
     "simulate",
 ]
 
@@ -94,6 +95,10 @@ _HOP = 1e-7  # [s] an event just handled is ignored this long, so it cannot re-f
 #: At most this many ZOH control samples per run (``t_final / control_period``): each
 #: sample is an integration segment (about 40 us), so the bound is about a minute of work.
 MAX_CONTROL_SAMPLES = 1_000_000
+
+
+class ApexStop(Exception):
+    """Raised by an ``on_apex`` hook to end the run there with ``"control_failed"``."""
 
 
 @dataclass(frozen=True)
@@ -195,7 +200,13 @@ class _Run:
         max_events,
         swing_clearance=True,
         segments=None,
+        on_apex=None,
     ):
+        #: ``on_apex(event) -> dv``, called at every apex the run continues from (a closed
+        #: loop decides there, slipoc.closed_loop): the mass's horizontal speed changes by
+        #: ``dv`` [m/s] (a push) and the run goes on in the same integration, so its
+        #: schedules (ZOH samples, re-plans) are those of an uninterrupted run.
+        self.on_apex = on_apex
         #: The exact Jacobian's record (slipoc.sim.actuated_jacobian), None by default:
         #: per integrated segment ``(phase, kind, t_start, outcome, p, active, ends)`` with
         #: the accepted steps kept and ``ends`` the fixed end times it was given
@@ -458,6 +469,13 @@ class _Run:
                 )
             if EV_APEX in crossed:
                 self._record("apex", kind, t, x, p)
+                if self.on_apex is not None and not self.end:
+                    try:
+                        x[1] += float(self.on_apex(self.res.events[-1]))  # x_f[1]: ydot
+                    except ApexStop as exc:
+                        self.res.error = exc
+                        self._fail("control_failed", str(exc), kind, t, x, p)
+                        return "end"
             return tuple(crossed)
         for c, status, why in (
             (EV_HEIGHT, "fell", "the mass reached the ground in stance"),
@@ -562,6 +580,7 @@ def simulate(
     max_events=10_000,
     swing_clearance=True,
     segments=None,
+    on_apex=None,
 ) -> ActuatedRunResult:
     """Run the hybrid actuated SLIP from ``t = 0`` (inputs already validated).
 
@@ -570,7 +589,8 @@ def simulate(
     x_f); the laws are :class:`PiecewisePolynomial` objects or callables
     ``law(t, view)``. See :meth:`slipoc.ActuatedSLIP.simulate`. ``segments``, a list,
     receives every integrated segment with its steps (for
-    :mod:`slipoc.sim.actuated_jacobian`; see ``_Run.segments``).
+    :mod:`slipoc.sim.actuated_jacobian`; see ``_Run.segments``). ``on_apex``: see
+    ``_Run.on_apex`` (an :class:`ApexStop` it raises ends the run, ``"control_failed"``).
     """
     run = _Run(
         np.asarray(params, float),
@@ -590,6 +610,7 @@ def simulate(
         max_events=max_events,
         swing_clearance=swing_clearance,
         segments=segments,
+        on_apex=on_apex,
     )
     if initial_kind == "stance":
         run.res.foot_positions.append(float(foot_x))
