@@ -3,7 +3,7 @@
 run_closed_loop(BSLIP, WalkingPolicy(...)) must walk exactly as the controllers'
 own loop (slipoc.control.walking.walk, checked against the paper's figures in
 tests/test_walking_control.py), and the disturbances must act on a walker as
-they do on a runner.
+they do on a runner; on a terrain it must walk as BSLIP.simulate(terrain=h).
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from slipoc.closed_loop import (
 )
 from slipoc.control.walking import EnergyRegulator, TouchdownPolicy, walk
 from slipoc.errors import InvalidParameterError
+from slipoc.ocp.gait.terrain import Steps
 
 M, K, L0 = 80.0, 16500.0, 1.0  # Shahbazi 2017 s.6
 
@@ -148,6 +149,48 @@ def test_a_constant_angle_controller_equals_bslip_simulate():
     np.testing.assert_array_equal(vlo_array(cl.run.events), vlo_array(own.run.events))
 
 
+def test_the_walker_on_a_terrain_walks_as_bslip_simulate_with_it():
+    # A 2 cm step down at x = 1.3 m, between the fifth VLO (x ~ 1.13 m) and its fore foot.
+    w = damped(0.0)
+    y = 0.98
+    v = speed_on_level(w, 806.0, y)
+    th = w.neutral_angle(y, v)
+    steps = Steps([(-1.0, 1.3, 0.0), (1.3, 60.0, -0.02)])
+    tp = TerrainPreview(steps, 0.5)
+    cl = run_closed_loop(w, _Fixed({"touchdown_angle": th}), (y, v), (y, v), 6, disturbances=[tp])
+    own = w.simulate(6, y, v, th, terrain=tp.height)
+    assert cl.status == own.status == "ok"
+    np.testing.assert_array_equal(vlo_array(cl.run.events), vlo_array(own.events))
+    for mine, theirs in zip(cl.run.inputs, own.inputs, strict=True):
+        assert mine["ground_height"] == theirs["ground_height"]
+        assert mine["stance_ground_height"] == theirs["stance_ground_height"]
+    # the fifth step lands on the lower ground, and the sixth stands on it
+    lands = [u["ground_height"] for u in cl.run.inputs]
+    assert lands[4] == pytest.approx(-0.02, abs=1e-12) and max(map(abs, lands[:4])) < 1e-12
+    assert cl.run.inputs[5]["stance_ground_height"] == pytest.approx(-0.02, abs=1e-12)
+    # the step lies within the preview of the fifth VLO only (0.5 m ahead: x <= 1.63 m)
+    seen = [o.ground_height for o in cl.observations]
+    assert seen[:4] == [0.0] * 4 and seen[4] == pytest.approx(-0.02)
+    assert cl.observations[4].terrain(2.0) == pytest.approx(-0.02)
+    blind = run_closed_loop(
+        w, _Fixed({"touchdown_angle": th}), (y, v), (y, v), 6,
+        disturbances=[TerrainPreview(steps, 0.0)],
+    )  # fmt: skip
+    assert [o.ground_height for o in blind.observations][4] == 0.0
+    np.testing.assert_array_equal(vlo_array(blind.run.events), vlo_array(own.events))
+
+
+def test_a_walker_that_never_meets_the_terrain_ends_no_touchdown():
+    w = damped(0.0)
+    y = 0.98
+    v = speed_on_level(w, 806.0, y)
+    pit = TerrainPreview(Steps([(-1.0, 0.1, 0.0), (0.1, 60.0, -5.0)]), 1.0)
+    cl = run_closed_loop(w, _Fixed({"touchdown_angle": 0.3}), (y, v), (y, v), 3, disturbances=[pit])
+    own = w.simulate(3, y, v, 0.3, terrain=pit.height)
+    assert cl.status == own.status == "no_touchdown"
+    assert cl.run.reason == own.reason
+
+
 def test_walking_inputs_and_arguments_are_checked():
     w = damped(0.05)
     y, v = 0.96, 1.2
@@ -155,15 +198,6 @@ def test_walking_inputs_and_arguments_are_checked():
         w, _Fixed({"touchdown_angle": 0.3, "decompression_stiffness": 1e4}), (y, v), (y, v), 2
     )
     assert bad.status == "control_failed" and "touchdown_angle" in bad.run.reason
-    with pytest.raises(InvalidParameterError, match="TerrainPreview"):
-        run_closed_loop(
-            w,
-            WalkingPolicy(w),
-            (y, v),
-            (y, v),
-            2,
-            disturbances=[TerrainPreview(0.0, 1.0)],
-        )
     with pytest.raises(InvalidParameterError, match="targets"):
         run_closed_loop(w, WalkingPolicy(w), (y, v), [(y, v, 0.0, 1.0)], 2)
     with pytest.raises(InvalidParameterError, match="start"):

@@ -1,6 +1,6 @@
 """The per-case computations behind the papers' figures, called from Python without a
 problem file: slipoc.control.walking_evaluation (Shahbazi 2017 Figs. 9-10),
-slipoc.control.tracking_error (Ankarali 2010 Fig. 3), slipoc.control.flat_comparison
+slipoc.control.tracking_error (Ankarali 2010 Fig. 3), slipoc.closed_loop.flat_comparison
 (Chen 2020 Figs. 4-7). The reductions are checked on hand-made columns with the answers
 worked out here; the rows on runs whose outcome the paper or a closed form gives."""
 
@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from slipoc.control.flat_comparison import (
+from slipoc.closed_loop.flat_comparison import (
     LIMITS,
     REFERENCES,
     apex_metrics,

@@ -39,6 +39,11 @@ DECISION_STATUSES = {
 #: The inputs a running controller chooses at an apex.
 INPUT_KEYS = ("touchdown_angle", "decompression_stiffness")
 
+#: The inputs of an actuated-SLIP decision at an apex (Chen 2020 (19)): the leg angle
+#: [rad] the swing leg moves to and holds for the touchdown, and its swing speed w [rad/s];
+#: the stance inputs are the law the decision hands the plant (:class:`ActuatedDecision`).
+ACTUATED_INPUT_KEYS = ("touchdown_angle", "swing_speed")
+
 #: The input a walking controller chooses at a VLO (the touchdown angle [rad] of the
 #: swing leg, Shahbazi 2017 s.6); the stiffness update (63) is decided inside the step,
 #: at the virtual bottom, by the controller's optional ``stiffness_update`` method.
@@ -55,12 +60,22 @@ class Observation:
     the touchdown of the j-th stride from now (``j = 0``: the coming one), from
     the terrain it knows (:class:`~slipoc.closed_loop.TerrainPreview`; zeros on
     flat ground). ``terrain`` is that known profile ``h(x)`` [m] itself, or None.
+    ``sensor`` (actuated plant only) is how the controller reads the speeds
+    ``(dx, dy) -> (dx, dy)`` [m/s] whenever it plans, at this apex and inside
+    the stride (Chen 2020 s.IV-B: the noise is on the speeds at every plan;
+    :class:`~slipoc.closed_loop.MeasurementNoise` acts there, so ``apex`` holds
+    the true speeds); None reads them exactly.
     """
 
     stride: int
     apex: EventState
     ground_ahead: tuple[float, ...] = (0.0,)
     terrain: Callable[[float], float] | None = None
+    sensor: Callable[[float, float], tuple[float, float]] | None = None
+
+    def speeds(self, dx: float, dy: float) -> tuple[float, float]:
+        """The speeds [m/s] as the controller measures them (through ``sensor``)."""
+        return (dx, dy) if self.sensor is None else self.sensor(dx, dy)
 
     @property
     def state(self) -> tuple[float, float]:
@@ -98,6 +113,44 @@ class Decision:
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+
+@runtime_checkable
+class StrideLaw(Protocol):
+    """What runs an :class:`~slipoc.ActuatedSLIP` plant between decisions.
+
+    ``simulate(plant, initial_state, n_strides, dense=, on_apex=)`` runs the plant
+    under the law's stance and flight parts (scheduled laws,
+    :class:`~slipoc.sim.actuated_laws.ScheduledLaw`, that re-plan inside the stride:
+    the stance QP at touchdown and, receding, at its rate; the flight at take-off)
+    until the ``n_strides``-th apex, calling ``on_apex`` at the apexes in between
+    (:meth:`slipoc.ActuatedSLIP.simulate`);
+    :meth:`slipoc.control.flat.FlatController.simulate` is one.
+    """
+
+    def simulate(
+        self,
+        plant: Any,
+        initial_state: Any,
+        n_strides: int,
+        *,
+        dense: bool = False,
+        on_apex: Callable[[Any], float] | None = None,
+    ) -> Any: ...
+
+
+@dataclass
+class ActuatedDecision(Decision):
+    """A decision for an :class:`~slipoc.ActuatedSLIP`: the swing inputs and the law.
+
+    ``inputs``: :data:`ACTUATED_INPUT_KEYS`. ``law`` (a :class:`StrideLaw`) is what the
+    plant executes until the next apex: the swing to ``touchdown_angle`` at
+    ``swing_speed``, then the stance plan with its re-planning (its plans are logged
+    by the controller, not returned per apex). One run keeps one law: the plant is
+    integrated without a restart at the apexes, so a law's schedules run on.
+    """
+
+    law: Any = None
 
 
 @runtime_checkable
@@ -149,9 +202,12 @@ def check_inputs(
 __all__ = [
     "Controller",
     "Decision",
+    "ActuatedDecision",
+    "StrideLaw",
     "Observation",
     "DECISION_STATUSES",
     "INPUT_KEYS",
+    "ACTUATED_INPUT_KEYS",
     "WALKING_INPUT_KEYS",
     "check_inputs",
 ]

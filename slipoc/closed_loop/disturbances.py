@@ -19,6 +19,11 @@ takes any list of them):
     the controller measures the apex height and speed with i.i.d. noise
     (uniform in ``[-a, a]``, as Chen 2020 Fig. 7, or normal with standard
     deviation ``a``), from a seeded generator: the same seed, the same noise.
+    With an :class:`~slipoc.ActuatedSLIP` the noise is on both speeds at every
+    plan of the controller (:meth:`MeasurementNoise.speeds`), as Chen 2020 s.IV-B.
+:class:`PushAfterDecision`
+    the first decision is taken on the undisturbed apex, the plant flies from the
+    disturbed one (Chen 2020 Fig. 4b).
 """
 
 from __future__ import annotations
@@ -126,6 +131,25 @@ class ParameterMismatch(Disturbance):
 
     def plant(self, plant: Any) -> Any:
         f = self.factors
+        from ..actuated_slip import ActuatedSLIP
+
+        if isinstance(plant, ActuatedSLIP):
+            if f["b"] != 1.0:
+                raise InvalidParameterError(
+                    "b factor", f["b"], "1 with an ActuatedSLIP (its leg has no damping)"
+                )
+            return ActuatedSLIP(
+                plant.m * f["m"],
+                plant.k * f["k"],
+                plant.l0 * f["l0"],
+                plant.g,
+                plant.w_max,
+                plant.takeoff,
+                collapse_length=plant.collapse_length * f["l0"],
+                swing_clearance=plant.swing_clearance,
+                rtol=plant.tolerances.rtol,
+                atol=plant.tolerances.atol,
+            )
         return type(plant)(
             plant.m * f["m"],
             plant.k * f["k"],
@@ -149,7 +173,9 @@ class TerrainPreview(Disturbance):
     point, ``sin(theta) = v pi sqrt(m / k) / (2 l0)``, after the descent), the
     later ones a stride length apart. The plant's foot lands where the leg
     tip's ballistic descent first meets the true profile
-    (:func:`slipoc.ocp.gait.replay`'s contact search).
+    (:func:`slipoc.ocp.gait.replay`'s contact search); a walker's swing tip where it
+    first meets it in single stance (:func:`slipoc.sim.walking_terrain.terrain_contact`,
+    as :meth:`slipoc.BSLIP.simulate` with ``terrain=h``).
     """
 
     def __init__(self, terrain: Any, preview: float) -> None:
@@ -174,8 +200,11 @@ class TerrainPreview(Disturbance):
     def ground_ahead(self, apex: EventState, k: int, leg: Any, last: Any) -> tuple[float, ...]:
         """The controller's expected ground under the next ``k`` touchdowns [m]."""
         known = self.known(apex.x)
-        if last is not None and last.ok and math.isfinite(last.foot_x):
-            foot, length = float(last.foot_x), float(last.apex.x)
+        # The last stride's foot advance and length (a walking step: its fore foot, VLO).
+        foot_x = getattr(last, "foot_x", getattr(last, "x_fore", math.nan))
+        end = getattr(last, "apex", getattr(last, "vlo_next", None))
+        if last is not None and last.ok and math.isfinite(foot_x) and end is not None:
+            foot, length = float(foot_x), float(end.x)
         else:
             foot = neutral_foot_ahead(apex, known(apex.x), leg)
             length = 2 * foot
@@ -215,6 +244,22 @@ class MeasurementNoise(Disturbance):
     def reset(self) -> None:
         self.rng = np.random.default_rng(self.seed)
 
+    def speeds(self, dx: float, dy: float) -> tuple[float, float]:
+        """Both speeds [m/s] as measured at one plan of an actuated-SLIP controller.
+
+        Chen 2020 s.IV-B: noise of bound ``speed`` on the horizontal and the
+        vertical speed at every plan (the apex and each re-plan inside the stride;
+        the same draws as :class:`~slipoc.control.flat.FlatController`'s own
+        ``noise``); ``height`` must be 0 there (positions are measured exactly).
+        """
+        if self.speed <= 0.0:
+            return dx, dy
+        if self.distribution == "uniform":
+            e = self.rng.uniform(-self.speed, self.speed, 2)
+        else:
+            e = self.rng.normal(0.0, self.speed, 2)
+        return dx + e[0], dy + e[1]
+
     def measure(self, stride: int, state: EventState) -> EventState:
         a = np.array([self.height, self.speed])
         if self.distribution == "uniform":
@@ -226,8 +271,35 @@ class MeasurementNoise(Disturbance):
         )
 
 
+class PushAfterDecision(Disturbance):
+    """A push just after the first apex, after the controller decided (Chen 2020 Fig. 4b).
+
+    The controller measures the undisturbed apex ``seen = (height [m], speed [m/s])``
+    at stride 0 while the plant flies from the run's start (the disturbed apex);
+    later strides are measured as they are.
+
+    >>> PushAfterDecision((1.02, 4.5)).measure(0, EventState(0.0, 0.0, 1.6, 3.0, 0.0)).dx
+    4.5
+    """
+
+    def __init__(self, seen: Any) -> None:
+        if isinstance(seen, str) or not hasattr(seen, "__len__") or len(seen) != 2:
+            raise InvalidParameterError("seen", seen, "(apex height [m], apex speed [m/s])")
+        self.seen = (
+            check_real("seen height", seen[0], 0.0, low_open=True),
+            check_real("seen speed", seen[1], 0.0),
+        )
+
+    def measure(self, stride: int, state: EventState) -> EventState:
+        if stride != 0:
+            return state
+        y, v = self.seen
+        return EventState(state.t, state.x, y, v, 0.0, dict(state.extra))
+
+
 __all__ = [
     "Disturbance",
+    "PushAfterDecision",
     "ApexPush",
     "ParameterMismatch",
     "TerrainPreview",

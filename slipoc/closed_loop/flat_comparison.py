@@ -1,5 +1,14 @@
 """The runs behind Chen 2020 Figs. 4-7: the flat-QP controller against the linearised
-deadbeat baseline, one run a row.
+deadbeat baseline, one closed-loop run a row.
+
+Every run is one :func:`~slipoc.closed_loop.run_closed_loop` call: the flat controller
+(:class:`~slipoc.closed_loop.FlatQP`) on its :class:`~slipoc.ActuatedSLIP`, the baseline
+(:class:`~slipoc.closed_loop.LinearDeadbeat`) on the lossless SLIP it is linearised
+about; the disturbance after the apex is a :class:`~slipoc.closed_loop.PushAfterDecision`,
+Fig. 7's noise a :class:`~slipoc.closed_loop.MeasurementNoise` (on both speeds at every
+plan). :func:`flat_closed_loop` and :func:`deadbeat_closed_loop` give the runs in the
+form of :meth:`FlatController.run` and :meth:`LinearizedDeadbeat.run`, which they repeat
+exactly (tests/test_closed_loop_actuated.py).
 
 :func:`roa_row` runs one controller from one initial apex (Figs. 4-5: does it converge,
 and the accumulated squared apex error); :func:`noise_row` runs the flat controller
@@ -22,15 +31,22 @@ from typing import Any
 
 import numpy as np
 
-from ..actuated_slip import ActuatedSLIP, FlightState
-from .flat import FlatController, FlatControlOptions
-from .linearized_deadbeat import LinearizedDeadbeat
+from ..actuated_slip import ActuatedSLIP
+from ..control.flat import FlatController, FlatControlOptions, FlatRun
+from ..control.linearized_deadbeat import DeadbeatRun, LinearizedDeadbeat
+from ..errors import SolveError
+from .actuated import FlatQP
+from .adapters import LinearDeadbeat
+from .disturbances import Disturbance, MeasurementNoise, PushAfterDecision
+from .loop import run_closed_loop
 
 __all__ = [
     "REFERENCES",
     "LIMITS",
     "flat_controller",
     "linearized_deadbeat",
+    "flat_closed_loop",
+    "deadbeat_closed_loop",
     "apex_metrics",
     "qp_fields",
     "roa_row",
@@ -91,6 +107,69 @@ def linearized_deadbeat(params: Sequence[float], target: Sequence[float]) -> Lin
     return deadbeat
 
 
+def flat_closed_loop(
+    ctl: FlatController,
+    start: Sequence[float],
+    n: int,
+    *,
+    seen: Sequence[float] | None = None,
+    noise: float = 0.0,
+    seed: int = 0,
+    dense: bool = False,
+) -> FlatRun:
+    """``n`` strides of the flat controller ``ctl`` on its leg from the apex ``start =
+    (height [m], speed [m/s])`` through the closed loop, as a :class:`FlatRun`.
+
+    ``seen``: the apex the first decision is taken on (a push just after it, Chen 2020
+    Fig. 4b); ``noise`` [m/s]: the uniform bound on both measured speeds at every plan,
+    from ``seed`` (Fig. 7).
+    """
+    dist: list[Disturbance] = []
+    if seen is not None:
+        dist.append(PushAfterDecision(seen))
+    if noise > 0.0:
+        dist.append(MeasurementNoise(speed=noise, seed=seed))
+    ctl.o = replace(ctl.o, noise=0.0)
+    adapter = FlatQP(ctl)
+    target = tuple(ctl.o.target_apex)
+    cl = run_closed_loop(ctl.leg, adapter, tuple(start), target, n, disturbances=dist, dense=dense)
+    if cl.plant_result is None:  # the first decision failed: no simulation ran
+        raise SolveError(f"the flat controller's first decision failed: {cl.run.reason}")
+    return adapter.flat_run(cl.plant_result)
+
+
+def deadbeat_closed_loop(
+    params: Sequence[float],
+    target: Sequence[float],
+    start: Sequence[float],
+    n: int,
+    *,
+    seen: Sequence[float] | None = None,
+) -> DeadbeatRun:
+    """``n`` strides of Chen 2020's linearised deadbeat baseline (leg ``params = (m, k,
+    l0, g)``, about the gait through ``target``) on the lossless SLIP through the closed
+    loop, as a :class:`DeadbeatRun` (``seen`` as in :func:`flat_closed_loop`).
+
+    A decision whose inputs leave the law's domain ends the run with
+    ``"input_out_of_range"`` (the stride refuses them), as in
+    :meth:`LinearizedDeadbeat.run`.
+    """
+    law = linearized_deadbeat(params, target)
+    m, k, l0, g = params
+    adapter = LinearDeadbeat(m, k, l0, g)
+    adapter._laws[(float(target[0]), float(target[1]))] = law  # the per-process cached law
+    dist = [PushAfterDecision(seen)] if seen is not None else []
+    cl = run_closed_loop(law.leg, adapter, tuple(start), tuple(target), n, disturbances=dist)
+    apex = [{"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": 0.0} for e in cl.run.events]
+    inputs = [dict(d.inputs) for d in cl.decisions]
+    status, reason = cl.status, cl.run.reason
+    last = cl.decisions[-1] if cl.decisions else None
+    if status == "control_failed" and last is not None and last.status == "failed":
+        status = "input_out_of_range"
+        reason = f"stride {len(cl.decisions) - 1}: {last.reason}"
+    return DeadbeatRun(status, reason, apex, inputs)
+
+
 def apex_metrics(
     apex: Sequence[Mapping[str, float]],
     target: Sequence[float],
@@ -128,21 +207,19 @@ def roa_row(case: Case) -> dict[str, Any]:
     tolerances ``tol_h, tol_v``."""
     params, target = _leg(case)
     n, after = int(case["n"]), case["after"] > 0.5
+    seen = target if after else None
     if case["controller"] < 0.5:
         ctl = flat_controller(
             params, target, case["clearance"] > 0.5, qp_fields(case), w_max=case["w_max"]
         )
-        plan = FlightState.apex(*target) if after else None
-        run = ctl.run(FlightState.apex(case["h"], case["v"]), n, planning_state=plan)
+        run = flat_closed_loop(ctl, (case["h"], case["v"]), n, seen=seen)
         status, apex = run.status, run.apex
         extra = {
             "qp_median_s": run.solver["stance_replan_time_median"] or math.nan,
             "stance_failed": run.solver["stance_failed"],
         }
     else:
-        db = linearized_deadbeat(params, target).run(
-            (case["h"], case["v"]), n, planning_apex=target if after else None
-        )
+        db = deadbeat_closed_loop(params, target, (case["h"], case["v"]), n, seen=seen)
         status, apex = db.status, db.apex
         extra = {"qp_median_s": math.nan, "stance_failed": 0}
     acc, conv, k = apex_metrics(apex, target, n, (case["tol_h"], case["tol_v"]))
@@ -175,13 +252,11 @@ def noise_row(case: Case) -> dict[str, Any]:
         qp_fields(case),
         mode="receding" if rec else "event",
         rate=case["rate"],
-        noise=case["noise"],
-        seed=int(case["seed"]),
         sim_mode="zoh" if (rec or case["exact_event"] < 0.5) else "exact",
         w_max=case["w_max"],
     )
     n = int(case["n"])
-    run = ctl.run(FlightState.apex(*target), n)
+    run = flat_closed_loop(ctl, target, n, noise=float(case["noise"]), seed=int(case["seed"]))
     ys = np.array([a["y"] for a in run.apex[1 + int(case["settle"]) :]])
     vs = np.array([a["dx"] for a in run.apex[1 + int(case["settle"]) :]])
     return {

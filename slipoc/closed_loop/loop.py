@@ -48,6 +48,9 @@ class ClosedLoopRun(ControlRun):
 
     observations: list[Observation] = field(default_factory=list)
     true_starts: list[EventState] = field(default_factory=list)
+    #: The plant's own result where it is one simulation (the actuated SLIP: its
+    #: :class:`~slipoc.sim.actuated.ActuatedRunResult`, events and trajectory), else None.
+    plant_result: Any = None
 
     @property
     def decisions(self) -> list[Decision]:
@@ -104,50 +107,65 @@ def run_closed_loop(
 
     Parameters
     ----------
-    plant : slipoc.SLIP or slipoc.BSLIP
+    plant : slipoc.SLIP, slipoc.BSLIP or slipoc.ActuatedSLIP
         The simulated model (integrated exactly); a :class:`ParameterMismatch`
-        replaces it by its scaled copy.
+        replaces it by its scaled copy. An ActuatedSLIP is integrated once over the
+        whole run, the loop deciding at each apex through its apex hook
+        (:func:`slipoc.closed_loop.actuated.run_actuated`); its decisions are
+        :class:`~.api.ActuatedDecision` objects.
     controller : Controller
         Called at every apex or VLO (:meth:`Controller.decide`); :meth:`Controller.reset`
         first. With a BSLIP plant, its ``stiffness_update(virtual_bottom, k)`` (if it
         has one) gives the stiffness after the virtual bottom of each step [N/m].
-    start : (height [m], speed [m/s]) or, walking, (height, speed[, vertical speed])
-        The initial apex or VLO (t = 0, x = 0).
+    start : (height [m], speed [m/s]); walking (height, speed[, vertical speed]);
+        actuated (height, speed[, leg angle [rad], default 0])
+        The initial apex or VLO (t = 0, x = 0; world heights).
     targets : one target or a sequence of at least ``n`` of them
         The apex (VLO) that ends each stride (step), in the form of ``start``.
     disturbances : sequence of Disturbance
         Applied in order (pushes, then measurement); at most one :class:`TerrainPreview`
-        (running only: the walking SLIP walks on flat ground).
+        (a SLIP lands where its leg tip meets the profile; a BSLIP's swing tip meets it
+        as in :meth:`slipoc.BSLIP.simulate` with ``terrain=h``, each stance foot on the
+        ground its fore foot landed on; an ActuatedSLIP refuses it: it runs on flat
+        ground). With an ActuatedSLIP, a :class:`MeasurementNoise` acts on both speeds
+        at every plan of the controller (``Observation.sensor``, Chen 2020 s.IV-B).
     lookahead : int
         How many targets (and expected ground heights) ahead the controller is
         given (a receding horizon asks for its N); past the last, the last repeats.
     """
+    from ..actuated_slip import ActuatedSLIP
     from ..bslip import BSLIP
     from ..slip import SLIP
 
-    if not isinstance(plant, (SLIP, BSLIP)):
+    if not isinstance(plant, (SLIP, BSLIP, ActuatedSLIP)):
         raise InvalidParameterError(
-            "plant", plant, "a slipoc.SLIP (running) or a slipoc.BSLIP (walking)"
+            "plant",
+            plant,
+            "a slipoc.SLIP (running), a slipoc.BSLIP (walking) or a slipoc.ActuatedSLIP",
         )
     walking = isinstance(plant, BSLIP)
+    actuated = isinstance(plant, ActuatedSLIP)
     if not (callable(getattr(controller, "decide", None)) and hasattr(controller, "reset")):
         raise InvalidParameterError("controller", controller, "a Controller (decide, reset)")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InvalidParameterError("n", n, "an integer >= 1")
     if isinstance(lookahead, bool) or not isinstance(lookahead, (int, np.integer)) or lookahead < 1:
         raise InvalidParameterError("lookahead", lookahead, "an integer >= 1")
-    sizes = (2, 3) if walking else (2,)
+    sizes = (2, 3) if walking or actuated else (2,)
     if isinstance(start, str) or not hasattr(start, "__len__") or len(start) not in sizes:
         raise InvalidParameterError(
             "start",
             start,
             "(VLO height [m], speed [m/s][, vertical speed [m/s]])"
             if walking
+            else "(apex height [m], apex speed [m/s][, leg angle [rad]])"
+            if actuated
             else "(apex height [m], apex speed [m/s])",
         )
     y0 = check_real("start height", start[0], 0.0, low_open=True)
     v0 = check_real("start speed", start[1], 0.0)
-    dy0 = check_real("start vertical speed", start[2]) if len(start) == 3 else 0.0
+    third = "start leg angle" if actuated else "start vertical speed"
+    dy0 = check_real(third, start[2]) if len(start) == 3 else 0.0
     tg = _targets(targets, n, walking)
     dist = list(disturbances)
     bad = [d for d in dist if not isinstance(d, Disturbance)]
@@ -157,10 +175,9 @@ def run_closed_loop(
     if len(terrains) > 1:
         raise InvalidParameterError("disturbances", terrains, "at most one TerrainPreview")
     terrain = terrains[0] if terrains else None
-    if walking and terrain is not None:
-        raise InvalidParameterError(
-            "disturbances", terrain, "no TerrainPreview with a BSLIP (it walks on flat ground)"
-        )
+    # The walker's stance foot stands on the ground its fore foot landed on the step
+    # before (BSLIP.simulate's terrain); the first on the terrain at the start, x = 0.
+    grounds = [0.0 if terrain is None else terrain.height(0.0)]
     update = getattr(controller, "stiffness_update", None) if walking else None
     if update is not None and not callable(update):
         raise InvalidParameterError(
@@ -170,6 +187,14 @@ def run_closed_loop(
         d.reset()
         plant = d.plant(plant)
     controller.reset()
+    name = str(getattr(controller, "name", type(controller).__name__))
+    if actuated:
+        from .actuated import run_actuated
+
+        a_run, a_dec, a_obs, a_starts, res = run_actuated(
+            plant, controller, (y0, v0, dy0), tg, n, dist, lookahead, dense
+        )
+        return ClosedLoopRun(a_run, a_dec, tg, name, a_obs, a_starts, res)  # type: ignore[arg-type]
     decisions: list[Decision] = []
     observations: list[Observation] = []
     starts: list[EventState] = []
@@ -234,27 +259,44 @@ def run_closed_loop(
         walker: Any, true: EventState, u: dict[str, float]
     ) -> tuple[Any, dict[str, Any], EventState | None]:
         from ..results import StepResult
+        from ..sim.walking_terrain import terrain_contact
 
-        if true.y > walker.l0:  # as control.walking.walk: no leg reaches the ground from here
+        th = u["touchdown_angle"]
+        hh, hf, why = grounds[-1], 0.0, ""
+        if true.y - hh > walker.l0:  # as control.walking.walk: no leg reaches the ground
             s = StepResult(status="airborne", reason="the VLO is above the leg length")
         else:
+            if terrain is not None:  # where the swing tip first meets the true terrain
+                found, why = terrain_contact(
+                    walker.m, walker.k, walker.l0, walker.b, walker.g, true.y, true.dx, th,
+                    terrain.height, stance_ground=hh, vlo_vertical_speed=true.dy, x0=true.x,
+                    collapse_length=walker.collapse_length, tolerances=walker.tolerances,
+                )  # fmt: skip
+                hf = math.nan if found is None else float(found)
             # (63)'s k is the stiffness the step starts with (each step starts at the nominal k).
             upd = None if update is None else (lambda vb, k=walker.k: update(vb, k))
-            s = walker.step(
-                true.y, true.dx, u["touchdown_angle"], true.dy, stiffness_update=upd, dense=dense
-            )
+            if math.isnan(hf):
+                s = StepResult(status="no_touchdown", reason=why, touchdown_angle=th)
+            else:
+                s = walker.step(
+                    true.y, true.dx, th, true.dy, stiffness_update=upd, dense=dense,
+                    ground_height=hf, stance_ground_height=hh,
+                )  # fmt: skip
+        if s.ok:
+            grounds.append(s.y_fore)
         last.append(s)
         used = {
-            "touchdown_angle": u["touchdown_angle"],
+            "touchdown_angle": th,
             "stiffness": walker.k,
             "stiffness_after_bottom": s.stiffness_after_bottom,
         }
+        if terrain is not None:
+            used.update(stance_ground_height=hh, ground_height=hf)
         return s, used, s.vlo_next
 
     first = EventState(0.0, 0.0, y0, v0, dy0)
     label = "step" if walking else "stride"
     run = chain(n, first, advance, label=label, stop_on_failure=True)
-    name = str(getattr(controller, "name", type(controller).__name__))
     return ClosedLoopRun(run, decisions, tg, name, observations, starts)  # type: ignore[arg-type]
 
 

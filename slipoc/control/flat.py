@@ -39,6 +39,7 @@ Choices the seed leaves open (docs/flat-qp.md):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, TypedDict
 
@@ -323,6 +324,7 @@ class _FlightLaw(ScheduledLaw):
     def __init__(self, ctl: FlatController) -> None:
         self.ctl = ctl
         self.w, self.theta_f = 0.0, math.nan
+        self.decided = False  # the next phase-start update keeps (w, theta_f)
 
     def expression(self, t: ca.SX, view: FlightView, c: ca.SX) -> ca.SX:
         # Chen 2020 (19): constant w until the leg reaches theta_f, then hold it there (a
@@ -332,12 +334,24 @@ class _FlightLaw(ScheduledLaw):
 
     def update(self, t: float, view: FlightView) -> tuple[np.ndarray, float]:
         ctl = self.ctl
+        t_next = math.inf if ctl.o.mode == "event" else t + 1.0 / ctl.o.rate
+        if self.decided:  # planned at the apex by the closed loop (slipoc.closed_loop.FlatQP)
+            self.decided = False
+            return np.array([self.w, self.theta_f]), t_next
         if ctl.planning_state is not None:  # a disturbance the controller did not see
             xf = ctl.planning_state
             ctl.planning_state = None
         else:
             dx, dy = ctl.measure(view.dx, view.dy)
             xf = np.array([view.x, dx, view.y, dy, view.theta_s])
+        self.plan(t, xf, view.theta_s)
+        return np.array([self.w, self.theta_f]), t_next
+
+    def plan(self, t: float, xf: np.ndarray, theta_s: float) -> FlightPlan:
+        """Chen 2020 (18)-(19) from the measured flight state ``xf`` at ``t`` [s]: sets the
+        swing speed ``w`` and the target angle ``theta_f`` (kept, or the leg held at
+        ``theta_s``, if the optimisation fails)."""
+        ctl = self.ctl
         plan = ctl.planner.plan(xf)
         used = "planner"
         if not plan.ok and plan.rejected_early_strike:
@@ -349,9 +363,8 @@ class _FlightLaw(ScheduledLaw):
         if plan.ok:
             self.w, self.theta_f = plan.w, plan.theta_f
         elif not math.isfinite(self.theta_f):
-            self.theta_f = view.theta_s
-        t_next = math.inf if ctl.o.mode == "event" else t + 1.0 / ctl.o.rate
-        return np.array([self.w, self.theta_f]), t_next
+            self.theta_f = theta_s
+        return plan
 
 
 class FlatController:
@@ -393,9 +406,14 @@ class FlatController:
         self.planning_state: np.ndarray | None = None
         self.plans: list[dict[str, Any]] = []
         self.rng = np.random.default_rng(o.seed)
+        #: How the speeds are measured at each plan, if not by ``noise``: a closed loop's
+        #: sensor (its MeasurementNoise, slipoc.closed_loop), ``(dx, dy) -> (dx, dy)``.
+        self.sensor: Callable[[float, float], tuple[float, float]] | None = None
 
     def measure(self, dx: float, dy: float) -> tuple[float, float]:
-        """The measured speeds: true ones plus the seeded uniform noise."""
+        """The measured speeds: true ones plus the seeded uniform noise (or the sensor's)."""
+        if self.sensor is not None:
+            return self.sensor(dx, dy)
         if self.o.noise <= 0.0:
             return dx, dy
         n = self.rng.uniform(-self.o.noise, self.o.noise, 2)
@@ -442,15 +460,38 @@ class FlatController:
         """
         from ..actuated_slip import FlightState
 
+        self.reset()
+        self.planning_state = (
+            planning_state.seed() if isinstance(planning_state, FlightState) else planning_state
+        )
+        res = self.simulate(self.leg, initial_state, n_strides, t_final=t_final, dense=dense)
+        return self.summarise(res)
+
+    def reset(self) -> None:
+        """Forget the run so far: plans, the noise generator, the current stance and flight
+        plans, the sensor."""
         self.plans = []
         self.rng = np.random.default_rng(self.o.seed)
         self.stance._last = None
         self.flight.w, self.flight.theta_f = 0.0, math.nan
-        self.planning_state = (
-            planning_state.seed() if isinstance(planning_state, FlightState) else planning_state
-        )
+        self.flight.decided = False
+        self.planning_state = None
+        self.sensor = None
+
+    def simulate(
+        self,
+        plant: ActuatedSLIP,
+        initial_state: FlightState | StanceState | dict[str, float],
+        n_strides: int,
+        *,
+        t_final: float | None = None,
+        dense: bool = False,
+        on_apex: Callable[[Any], float] | None = None,
+    ) -> ActuatedRunResult:
+        """``plant`` (this controller's leg, or another: a mismatch) run under this
+        controller's laws for ``n_strides`` apexes (or until ``t_final`` [s])."""
         tf = t_final if t_final is not None else 2.0 * n_strides + 2.0
-        res = self.leg.simulate(
+        return plant.simulate(
             initial_state,
             self,
             tf,
@@ -461,7 +502,11 @@ class FlatController:
             stop_at=None if t_final is not None else "apex",
             stop_count=n_strides,
             max_events=50 * n_strides + 50,
+            on_apex=on_apex,
         )
+
+    def summarise(self, res: ActuatedRunResult) -> FlatRun:
+        """The :class:`FlatRun` of a simulation under this controller (its plans so far)."""
         status, reason = res.status, res.reason
         back = [e for e in res.apexes if e.dx <= 0.0]
         if status == "ok" and back:

@@ -1,8 +1,8 @@
 """Chen 2020 Figs. 4-7: the flat-QP controller against the linearised deadbeat baseline.
 
 The columns are those of :func:`slipoc.sim.sweep.sweep` over
-:func:`slipoc.control.flat_comparison.roa_row` (Figs. 4-5) and
-:func:`slipoc.control.flat_comparison.noise_row` (Fig. 7), on a grid of initial apex
+:func:`slipoc.closed_loop.flat_comparison.roa_row` (Figs. 4-5) and
+:func:`slipoc.closed_loop.flat_comparison.noise_row` (Fig. 7), on a grid of initial apex
 heights ``hs`` and speeds ``vs`` (heights the slow axis).
 """
 

@@ -11,7 +11,8 @@
 Grids run through :func:`slipoc.sim.sweep.sweep` (all cores, progress,
 resumable in the output folder). The runs and their definitions (convergence within
 ``tol_height`` and ``tol_speed``, the accumulated error, disturbances before and after
-the apex) are :mod:`slipoc.control.flat_comparison`'s; the figures
+the apex) are :mod:`slipoc.closed_loop.flat_comparison`'s, each run one closed loop
+(:func:`slipoc.closed_loop.run_closed_loop`); the figures
 :mod:`slipoc.figures.flat`'s.
 """
 
@@ -23,18 +24,18 @@ from typing import Any
 
 import numpy as np
 
-from ..actuated_slip import FlightState
-from ..control.flat import FlatControlOptions
-from ..control.flat_comparison import (
+from ..closed_loop.flat_comparison import (
     LIMITS,
     REFERENCES,
+    deadbeat_closed_loop,
+    flat_closed_loop,
     flat_controller,
-    linearized_deadbeat,
     noise_row,
     noise_summary,
     roa_row,
     roa_summary,
 )
+from ..control.flat import FlatControlOptions
 from ..figures.flat import EXAMPLE_APEX, fig4, fig5, fig6, fig7
 from ..ocp.flat_qp import FlatQPOptions
 from ..options import Count, Flag, Number, Schema, documented, field_of, param
@@ -176,8 +177,9 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
     ctl = flat_controller(
         model.params, target, o.swing_clearance, qp, mode=o.mode, rate=o.rate, w_max=model.w_max
     )
-    run = ctl.run(FlightState.apex(o.apex_height, o.apex_speed), n, dense=True)
-    db = linearized_deadbeat(model.params, target).run((o.apex_height, o.apex_speed), n)
+    start = (o.apex_height, o.apex_speed)
+    run = flat_closed_loop(ctl, start, n, dense=True)
+    db = deadbeat_closed_loop(model.params, target, start, n)
     plans = list(run.plans)
     inputs = [
         {"touchdown_angle": r["touchdown_angle"], "swing_speed": r["w"], "flight_time": r["T_F"]}
@@ -222,7 +224,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     )
     qp = o.shared(FlatQPOptions)
     demo_ctl = flat_controller(model.params, target, o.swing_clearance, qp, w_max=model.w_max)
-    demo = demo_ctl.run(FlightState.apex(*EXAMPLE_APEX), n)
+    demo = flat_closed_loop(demo_ctl, EXAMPLE_APEX, n)
     return _output(
         demo.apex,
         target,
