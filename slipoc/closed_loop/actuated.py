@@ -86,7 +86,8 @@ class FlatQP:
 
     def flat_run(self, result: ActuatedRunResult) -> FlatRun:
         """The :class:`~slipoc.control.flat.FlatRun` (apexes, plan log, solver summary) of
-        a closed-loop run's plant result (``ClosedLoopRun.plant_result``)."""
+        the last closed-loop run of this adapter, from its plant result
+        (``ClosedLoopRun.plant_result``)."""
         return self.controller.summarise(result)
 
     def decide(self, state: Observation, target: np.ndarray) -> ActuatedDecision:

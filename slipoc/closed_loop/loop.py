@@ -177,7 +177,7 @@ def run_closed_loop(
     terrain = terrains[0] if terrains else None
     # The walker's stance foot stands on the ground its fore foot landed on the step
     # before (BSLIP.simulate's terrain); the first on the terrain at the start, x = 0.
-    grounds = [0.0 if terrain is None else terrain.height(0.0)]
+    grounds = [terrain.height(0.0) if walking and terrain is not None else 0.0]
     update = getattr(controller, "stiffness_update", None) if walking else None
     if update is not None and not callable(update):
         raise InvalidParameterError(
