@@ -199,3 +199,36 @@ def test_a_target_change_mid_run_stops_at_that_apex_with_the_strides_before_kept
     assert cl.status == "control_failed" and cl.run.reason.startswith("stride 2")
     assert cl.run.n_completed == 2 and len(cl.run.events) == 3
     assert math.isfinite(cl.run.events[-1].y)
+
+
+def test_the_apex_hook_pushes_the_flight_it_continues():
+    # A rising flight with the leg swinging at a constant rate: after the push at its apex
+    # the flight is ballistic, so the touchdown's x is the apex's plus (dx + dv) times the
+    # time since the apex.
+    dv, seen = 0.25, []
+
+    def hook(event):
+        seen.append(event)
+        return dv
+
+    res = LEG.simulate(
+        FlightState(0.0, 1.0, 4.0, 1.0, -0.3), {"flight": 1.5}, 3.0, stop_at="touchdown",
+        on_apex=hook,
+    )  # fmt: skip
+    assert res.ok and len(seen) == 1 and seen[0].kind == "apex"
+    td = [e for e in res.events if e.kind == "touchdown"][0]
+    apex = res.apexes[0]
+    assert td.dx == pytest.approx(apex.dx + dv, abs=1e-12)
+    assert td.x == pytest.approx(apex.x + (apex.dx + dv) * (td.t - apex.t), abs=1e-9)
+    # an ApexStop from the hook ends the run there, as a failed control
+    from slipoc.sim.actuated import ApexStop
+
+    def stop(event):
+        raise ApexStop("enough")
+
+    res = LEG.simulate(
+        FlightState(0.0, 1.0, 4.0, 1.0, -0.3), {"flight": 1.5}, 3.0, stop_at="touchdown",
+        on_apex=stop,
+    )  # fmt: skip
+    assert res.status == "control_failed" and res.reason == "enough"
+    assert isinstance(res.error, ApexStop) and res.events[-1].kind == "control_failed"
