@@ -282,7 +282,7 @@ def run_closed_loop(
                     true.y, true.dx, th, true.dy, stiffness_update=upd, dense=dense,
                     ground_height=hf, stance_ground_height=hh,
                 )  # fmt: skip
-        if s.ok:
+        if s.ok and terrain is not None:
             grounds.append(s.y_fore)
         last.append(s)
         used = {
