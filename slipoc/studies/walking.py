@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ..bslip import BSLIP
 from ..control.walking import (
     ANGLE,
     POLICY_MAPS,
@@ -37,13 +38,10 @@ from ..control.walking import (
     EnergyRegulatorOptions,
     TouchdownPolicy,
     TouchdownPolicyOptions,
-    WalkingControlRun,
     walk,
 )
 from ..control.walking_evaluation import (
-    constant_angle_steps,
     decision_inputs,
-    fig9_row,
     fig10_row,
     largest_stable_damping,
     stable_per_level,
@@ -70,6 +68,7 @@ from ..options import (
     rule_of,
 )
 from ..sim.sweep import grid
+from ..viability.walking_roa import example_inputs, example_walk, fig9, fig10, vlo_energies
 from . import StudyContext, StudyOutput, Sweeping, axis, median, run_sweep, study
 
 _POS = Number(0.0, low_open=True)
@@ -223,23 +222,29 @@ class EnergyRegulationStudy(_WalkingGrid):
 
 
 # -- the runs --------------------------------------------------------------------------------------
-def _cases(
-    o: _WalkingGrid, model: Any, small: bool, **extra: Any
-) -> tuple[dict[str, Any], dict[str, Any], tuple[float, ...]]:
-    """The grid of initial conditions (and the ``extra`` axes), its constants (the model),
-    and the energy levels it holds (``small``: two of them, on three heights)."""
+def _grid(o: _WalkingGrid, model: Any, small: bool) -> tuple[BSLIP, tuple[float, ...], Any]:
+    """The lossless walker of the model, the energy levels and the VLO heights of the grid
+    (``small``: two levels, three heights)."""
     # Loading a file already ran these checks (check_model); options built in Python
     # reach here unchecked, and must not run a grid without initial conditions either.
     for parts, message in _vlo_reach(o, model):
         raise ProblemFileError(message, _dotted(("study",) + tuple(parts)))
     levels = tuple(o.energies[::2][:2] if small else o.energies)
-    heights = o.vlo_height.values(3 if small else None)
-    cases = grid(energy=levels, y=heights, **extra)
-    return cases, {"m": model.m, "k": model.k, "l0": model.l0, "g": model.g}, levels
+    case = {"m": model.m, "k": model.k, "l0": model.l0, "g": model.g}
+    return walker_of(case), levels, o.vlo_height.values(3 if small else None)
 
 
-#: How the walking grids run: one initial condition per chunk (a walk takes seconds).
-_GRID: dict[str, Any] = {"chunk_size": 1, "unit": "initial conditions"}
+def _table(rows: list[dict[str, Any]], model: Any, **constants: float) -> list[dict[str, Any]]:
+    """A grid's table: its rows with the model and the study's settings beside them."""
+    fixed = {"m": model.m, "k": model.k, "l0": model.l0, "g": model.g, **constants}
+    return [{**r, **{k: float(v) for k, v in fixed.items()}} for r in rows]
+
+
+def _sweep(ctx: StudyContext, name: str) -> dict[str, Any]:
+    """How the walking grids run: all cores (or the study's workers), checkpoints in
+    ``<out>/<name>``, one initial condition per chunk (a walk takes seconds)."""
+    out = None if ctx.out_dir is None else ctx.out_dir / name
+    return {"out": out, "workers": ctx.options.workers or None, "progress": ctx.progress}
 
 
 def _policy(o: TouchdownPolicyStudy | EnergyRegulationStudy) -> TouchdownPolicyOptions:
@@ -261,41 +266,60 @@ def _regulator(o: EnergyRegulationStudy) -> EnergyRegulatorOptions:
     )
 
 
+@dataclass(frozen=True)
+class _Walk:
+    """The example walk: the plant's run, the target VLO, its inputs with the policy's
+    decisions, its VLO energies [J], the updated stiffnesses [N/m], the regulated E_v0 [J]."""
+
+    run: Any
+    target: tuple[float, ...]
+    inputs: list[dict[str, Any]]
+    energies: list[float]
+    stiffness: list[float]
+    target_energy: float = math.nan
+
+
 def _example(
     ctx: StudyContext, o: TouchdownPolicyStudy | EnergyRegulationStudy, xi: float
-) -> tuple[Any, float, float, WalkingControlRun]:
-    """The example run from ``o.example`` under the policy (and, when the walker is damped,
-    the stiffness update): the walker, the initial VLO height and speed, the walk."""
-    model = ctx.model
-    w = walker_of({"m": model.m, "k": model.k, "l0": model.l0, "g": model.g}, xi)
+) -> tuple[BSLIP, float, float, _Walk]:
+    """The example walk from ``o.example`` under the policy (and, damped, the stiffness
+    update (63)): the walker, the initial VLO height and speed, the walk."""
+    m = ctx.model
+    w = walker_of({"m": m.m, "k": m.k, "l0": m.l0, "g": m.g}, xi)
     y = o.example.vlo_height
     v = w.level_speed(o.example.energy, y)
     if not math.isfinite(v):
         raise InvalidParameterError(
             "study.example", o.example.to_dict(), "a VLO height the energy level reaches"
         )
-    reg, reset = None, True
-    if isinstance(o, EnergyRegulationStudy):
-        reg, reset = EnergyRegulator(w, w.vlo_energy(y, v), _regulator(o)), o.stiffness_reset
-    policy = TouchdownPolicy(w, _policy(o))
-    ctrl = walk(w, o.n_steps, y, v, policy=policy, regulator=reg, stiffness_reset=reset)
-    return w, y, v, ctrl
+    reg = _regulator(o) if isinstance(o, EnergyRegulationStudy) else None
+    if isinstance(o, EnergyRegulationStudy) and not o.stiffness_reset:
+        # Carried over, the stiffness changes the plant: control.walking.walk runs it.
+        r = walk(
+            w, o.n_steps, y, v, policy=TouchdownPolicy(w, _policy(o)),
+            regulator=EnergyRegulator(w, w.vlo_energy(y, v), reg), stiffness_reset=False,
+        )  # fmt: skip
+        ks = [d.stiffness for d in r.stiffness]
+        return w, y, v, _Walk(r.run, r.target, decision_inputs(r), r.energies, ks, r.target_energy)
+    cl, c = example_walk(w, y, v, o.n_steps, _policy(o), reg)
+    e0 = math.nan if reg is None else c.inner.regulator.target_energy
+    ks = [d.stiffness for d in c.stiffness_decisions]
+    walked = _Walk(cl.run, cl.targets[0], example_inputs(cl), vlo_energies(w, cl), ks, e0)
+    return w, y, v, walked
 
 
-def _output(
-    ctrl: WalkingControlRun, n_steps: int, inputs: list[dict[str, Any]], **kw: Any
-) -> StudyOutput:
+def _output(ex: _Walk, n_steps: int, **kw: Any) -> StudyOutput:
     """A walking study's output: the example walk (``"ok"`` when it walks ``n_steps``),
     its target VLO at every step, and the study's solver, tables, figures and extra."""
-    target = {"y": ctrl.target[0], "dx": ctrl.target[1], "dy": ctrl.target[2]}
+    y, dx, dy = ex.target
     return StudyOutput(
-        "ok" if ctrl.stable(n_steps) else ctrl.status,
-        ctrl.run.reason,
+        "ok" if ex.run.n_completed >= n_steps else ex.run.status,
+        ex.run.reason,
         "vlo",
-        ctrl.run.events,
-        inputs,
-        [target] * len(ctrl.run.inputs),
-        ctrl.run.results,
+        ex.run.events,
+        ex.inputs,
+        [{"y": y, "dx": dx, "dy": dy}] * len(ex.run.inputs),
+        ex.run.results,
         **kw,
     )
 
@@ -304,22 +328,24 @@ def _output(
 def _run_fig9(ctx: StudyContext) -> StudyOutput:
     """Shahbazi 2017 Fig. 9: touchdown-angle policy (61) against constant angles."""
     o, model = ctx.options, ctx.model
-    cases, constants, levels = _cases(o, model, ctx.small)
+    w0, levels, heights = _grid(o, model, ctx.small)
     ax = o.constant_angles
     scan_n = min(ax.n, 26) if ctx.small else ax.n
-    policy = _policy(o)
-    lo, hi = policy.touchdown_angle_bounds
-    constants.update(n_steps=o.n_steps, map=POLICY_MAPS.index(policy.map_for(model)))
-    constants.update(theta_lo=lo, theta_hi=hi, scan_lo=ax.low, scan_hi=ax.high, scan_n=scan_n)
-    row = partial(fig9_row, policy)
-    _, rows, wall = run_sweep(
-        ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig9"
-    )
-    w, y, v, ctrl = _example(ctx, o, 0.0)
     thetas = np.linspace(ax.low, ax.high, scan_n)
-    steps = constant_angle_steps(w, y, v, thetas, o.n_steps)
+    policy = _policy(o)
+    res = fig9(
+        w0, levels, heights, thetas, n_steps=o.n_steps, policy=policy, **_sweep(ctx, "sweep_fig9")
+    )
+    lo, hi = policy.touchdown_angle_bounds
+    rows = _table(
+        res.rows, model, n_steps=o.n_steps, map=POLICY_MAPS.index(policy.map_for(model)),
+        theta_lo=lo, theta_hi=hi, scan_lo=ax.low, scan_hi=ax.high, scan_n=scan_n,
+    )  # fmt: skip
+    w, y, v, ex = _example(ctx, o, 0.0)
+    scanned = [example_walk(w, y, v, o.n_steps, touchdown_angle=t)[0] for t in thetas]
+    steps = np.array([r.run.n_completed for r in scanned], dtype=int)
     j = int(np.argmax(steps))
-    best = walk(w, o.n_steps, y, v, touchdown_angle=float(thetas[j]))
+    best = example_walk(w, y, v, o.n_steps, touchdown_angle=float(thetas[j]))[0]
     best_alpha = 90.0 - math.degrees(thetas[j])
     reachable = [r for r in rows if math.isfinite(r["dx"])]
     summary = {
@@ -332,8 +358,8 @@ def _run_fig9(ctx: StudyContext) -> StudyOutput:
             "energy": o.example.energy,
             "vlo_height": y,
             "vlo_speed": v,
-            "controlled_steps": ctrl.n_steps,
-            "controlled_status": ctrl.status,
+            "controlled_steps": ex.run.n_completed,
+            "controlled_status": ex.run.status,
             "best_constant_alpha_deg": best_alpha,
             "best_constant_steps": int(steps[j]),
         },
@@ -344,11 +370,10 @@ def _run_fig9(ctx: StudyContext) -> StudyOutput:
         for t, s in zip(thetas, steps, strict=True)
     ]
     return _output(
-        ctrl,
+        ex,
         o.n_steps,
-        decision_inputs(ctrl),
         solver={
-            "sweep_wall_time_s": wall,
+            "sweep_wall_time_s": res.wall_s,
             "constant_angles": scan_n,
             "map": o.map,
             "decision_time_median_s": median(r["decision_time_median_s"] for r in reachable),
@@ -356,10 +381,28 @@ def _run_fig9(ctx: StudyContext) -> StudyOutput:
         tables={"fig9": rows, "example_constant_scan": scan},
         figures={
             "fig9a": fig9a_figure(rows, levels, o.n_steps),
-            "fig9b": fig9b_figure(ctrl, best, best_alpha),
+            "fig9b": fig9b_figure(ex, best, best_alpha),
         },
         extra=summary,
     )
+
+
+def _carried_over(ctx: StudyContext, levels: tuple[float, ...], heights: Any, ratios: Any) -> Any:
+    """Fig. 10's grid with the updated stiffness carried over to the next step
+    (``stiffness_reset = false``): the closed loop starts every step at the nominal k, so
+    these walks run :func:`slipoc.control.walking.walk` (:func:`fig10_row`)."""
+    o, model = ctx.options, ctx.model
+    policy = _policy(o)
+    lo, hi = policy.touchdown_angle_bounds
+    constants = {"m": model.m, "k": model.k, "l0": model.l0, "g": model.g, "n_steps": o.n_steps}
+    constants.update(theta_lo=lo, theta_hi=hi, map=POLICY_MAPS.index(o.map))
+    constants.update(iterations=o.iterations, stiffness_max=o.stiffness_max, stiffness_reset=0.0)
+    cases = grid(energy=levels, y=heights, xi0=ratios)
+    row = partial(fig10_row, policy, _regulator(o))
+    _, rows, wall = run_sweep(
+        ctx, row, cases, constants, chunk_size=1, workers=o.workers, name="sweep_fig10"
+    )
+    return rows, wall
 
 
 @study("walking_energy_regulation", ("bslip",), EnergyRegulationStudy)
@@ -367,18 +410,24 @@ def _run_fig10(ctx: StudyContext) -> StudyOutput:
     """Shahbazi 2017 Fig. 10: energy-regulating stiffness update (63)."""
     o, model = ctx.options, ctx.model
     ratios = tuple(o.damping_ratios)[1::2] if ctx.small else tuple(o.damping_ratios)
-    cases, constants, levels = _cases(o, model, ctx.small, xi0=ratios)
-    policy, regulator = _policy(o), _regulator(o)
-    lo, hi = policy.touchdown_angle_bounds
-    constants.update(n_steps=o.n_steps, theta_lo=lo, theta_hi=hi, map=POLICY_MAPS.index(o.map))
-    constants.update(iterations=o.iterations, stiffness_max=o.stiffness_max)
-    constants.update(stiffness_reset=float(o.stiffness_reset))
-    row = partial(fig10_row, policy, regulator)
-    _, rows, wall = run_sweep(
-        ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig10"
-    )
+    w0, levels, heights = _grid(o, model, ctx.small)
+    if o.stiffness_reset:
+        policy, reg = _policy(o), _regulator(o)
+        res = fig10(
+            w0, levels, heights, ratios, n_steps=o.n_steps, policy=policy, regulator=reg,
+            **_sweep(ctx, "sweep_fig10"),
+        )  # fmt: skip
+        lo, hi = policy.touchdown_angle_bounds
+        rows = _table(
+            res.rows, model, n_steps=o.n_steps, theta_lo=lo, theta_hi=hi,
+            map=POLICY_MAPS.index(o.map), iterations=o.iterations,
+            stiffness_max=o.stiffness_max, stiffness_reset=1.0,
+        )  # fmt: skip
+        wall = res.wall_s
+    else:
+        rows, wall = _carried_over(ctx, levels, heights, ratios)
     points = largest_stable_damping(rows)
-    w, y, v, ctrl = _example(ctx, o, o.example_damping)
+    w, y, v, ex = _example(ctx, o, o.example_damping)
     per_xi = [
         {
             "xi0": xi,
@@ -387,7 +436,7 @@ def _run_fig10(ctx: StudyContext) -> StudyOutput:
         }
         for xi in ratios
     ]
-    ex_e = [e - ctrl.target_energy for e in ctrl.energies]
+    ex_e = [e - ex.target_energy for e in ex.energies]
     summary = {
         "initial_conditions": sum(math.isfinite(p["dx"]) for p in points),
         "stable_per_damping_ratio": per_xi,
@@ -396,20 +445,18 @@ def _run_fig10(ctx: StudyContext) -> StudyOutput:
             "vlo_height": y,
             "vlo_speed": v,
             "xi0": o.example_damping,
-            "steps": ctrl.n_steps,
-            "status": ctrl.status,
+            "steps": ex.run.n_completed,
+            "status": ex.run.status,
             "vlo_energy_error": ex_e,
-            "stiffness": [d.stiffness for d in ctrl.stiffness],
+            "stiffness": ex.stiffness,
         },
         "small": ctx.small,
     }
-    inputs = decision_inputs(ctrl)
-    for u, e in zip(inputs, ex_e[1:] + [math.nan], strict=False):
+    for u, e in zip(ex.inputs, ex_e[1:] + [math.nan], strict=False):
         u["vlo_energy_error_after"] = e
     return _output(
-        ctrl,
+        ex,
         o.n_steps,
-        inputs,
         solver={
             "sweep_wall_time_s": wall,
             "map": o.map,

@@ -3,15 +3,25 @@
 :func:`transition_map` (the running SLIP's apex), :func:`walking_transition_map`
 (the walking B-SLIP's VLO, Shahbazi 2017) and :func:`viability_kernel` (Heim
 and Sproewitz 2019's state-action formulation, as in sheim/vibly),
-:func:`region_of_attraction` (a closed loop from every grid apex), and their
-figures. Every grid runs through
+:func:`region_of_attraction` (the engine: a closed loop of
+:func:`slipoc.closed_loop.run_closed_loop`, with a controller factory of
+:mod:`.controllers` or fixed inputs and disturbances, from every point of a grid
+of initial states and plant parameters), and their figures. Every grid runs through
 :func:`slipoc.sim.sweep.sweep`: all local cores by default, a Dask cluster with
 ``scheduler=``, resumable in an ``out`` folder.
 """
 
 from __future__ import annotations
 
-from .attraction import CRITERIA, RegionOfAttraction, region_of_attraction, roa_row
+from .attraction import (
+    CRITERIA,
+    INPUT_AXES,
+    PLANT_AXES,
+    RegionOfAttraction,
+    region_of_attraction,
+    roa_row,
+)
+from .controllers import DeadbeatFactory, FixedInputs, WalkingPolicyFactory
 from .figures import heat_map, kernel_figure, roa_figure, walking_kernel_figure
 from .transition import (
     Kernel,
@@ -25,6 +35,11 @@ from .walking import WalkingTransitionMap, walking_transition_map, walking_trans
 
 __all__ = [
     "CRITERIA",
+    "DeadbeatFactory",
+    "FixedInputs",
+    "INPUT_AXES",
+    "PLANT_AXES",
+    "WalkingPolicyFactory",
     "Kernel",
     "RegionOfAttraction",
     "TransitionMap",

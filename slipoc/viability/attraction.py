@@ -1,100 +1,177 @@
-"""Regions of attraction: a closed loop run from every point of a grid of apex states.
+"""Regions of attraction: a closed loop run from every point of a grid of initial states.
 
-The loop is the running SLIP with either a deadbeat controller on an apex
-return map (:class:`slipoc.control.DeadbeatController`, Ankarali 2010 s.5.2;
-the plant is always the exact model) or fixed inputs (one touchdown angle and
-decompression stiffness every stride, on the exact model or a map). From each
-grid apex it runs ``n_strides`` strides and applies a criterion:
+The engine behind every "which states does the gait survive" map of the seeds
+(Shahbazi 2017 Figs. 9-10, Chen 2020 Figs. 4-5). A grid point is a start (the
+running SLIP's apex ``(apex_height, apex_speed)``; the walking B-SLIP's VLO
+``(vlo_height, vlo_speed or vlo_energy, vlo_vertical_speed)``), optionally a
+plant parameter (``m, k, l0, b, g`` or ``damping_ratio``) and a fixed input
+(``touchdown_angle``, ``decompression_stiffness``). From each, the closed loop
+(the plant, a controller built by a picklable factory ``(plant) -> Controller``
+(:mod:`slipoc.viability.controllers`), the disturbances) runs ``n_strides``
+strides through :func:`slipoc.closed_loop.run_closed_loop` on the exact model,
+and a criterion decides:
 
 ``"target"``
-    every stride completes and the last apex is within ``tolerance`` of the
-    target, ``|y - y*| <= tol_y`` and ``|v - v*| <= tol_v``;
+    every stride completes and the last apex (VLO) is within ``tolerance`` of the
+    target, ``|y - y*| <= tol_y`` and ``|v - v*| <= tol_v`` (and ``|dy - dy*| <=
+    tol_dy`` with a third tolerance, walking);
 ``"survive"``
-    every stride completes (the gait does not fail for ``n_strides`` strides).
+    every stride completes (Shahbazi 2017 footnote 8: ``n`` steps in a row).
 
 The grid runs through :func:`slipoc.sim.sweep.sweep` (local cores or a Dask
-cluster, resumable), one case per grid apex.
+cluster, resumable), one case per grid point. Fixed inputs on a return *map*
+(``plant="improved"``...) run the map's strides (:meth:`slipoc.SLIP.simulate`),
+since the closed loop integrates the exact model only.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass
+import time
+import types
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ..control import DeadbeatController
+from ..bslip import BSLIP
+from ..closed_loop import run_closed_loop
 from ..errors import InvalidParameterError
 from ..sim.sweep import grid, read_case
-from ..slip import SLIP
-from .transition import _axis, _leg, leg_case, run_grid
+from .controllers import DeadbeatFactory, FixedInputs
+from .transition import _axis, run_grid
 
 CRITERIA = ("target", "survive")
-_KEYS = ("m", "k", "l0", "b", "g", "apex_height", "apex_speed")
+#: The plant parameters a grid axis may vary (``damping_ratio``: b = 2 xi sqrt(m k)).
+PLANT_AXES = ("m", "k", "l0", "b", "g", "damping_ratio")
+#: The fixed inputs a grid axis may vary.
+INPUT_AXES = ("touchdown_angle", "decompression_stiffness")
+
+Measure = Callable[[Any, Any], Mapping[str, Any]]
 
 
-@functools.lru_cache(maxsize=8)
-def _controller(
-    m: float, k: float, l0: float, b: float, g: float, method: str
-) -> DeadbeatController:
-    # One controller per process and parameter set: building it compiles its map.
-    return DeadbeatController(_leg(m, k, l0, b, g), method)
+def _stable_repr(v: Any) -> str:
+    if isinstance(v, (tuple, list)):
+        return "(" + ", ".join(_stable_repr(x) for x in v) + ")"
+    if isinstance(v, functools.partial):
+        return f"partial({_stable_repr(v.func)}, {_stable_repr(v.args)}, {sorted(v.keywords)})"
+    if isinstance(v, (types.FunctionType, types.BuiltinFunctionType, type)):
+        return f"{v.__module__}.{v.__qualname__}"
+    if dataclasses.is_dataclass(v) or not hasattr(v, "__dict__"):
+        return repr(v)
+    state = ", ".join(f"{k}={_stable_repr(x)}" for k, x in sorted(vars(v).items()))
+    return f"{type(v).__module__}.{type(v).__qualname__}({state})"
+
+
+@dataclass(frozen=True)
+class Stable:
+    """A row argument whose repr is the same in every process: the sweep's fingerprint reads
+    the row's arguments by repr, and an address in it (a function's, an object's) would
+    make a resumed sweep take its own chunks for another sweep's."""
+
+    value: Any
+
+    def __repr__(self) -> str:
+        return _stable_repr(self.value)
+
+
+def _plant_of(plant: Any, case: Mapping[str, Any]) -> Any:
+    """The grid point's plant: ``plant`` with the case's parameter axes applied."""
+    changes = {k: float(case[k]) for k in PLANT_AXES[:-1] if k in case}
+    if "damping_ratio" in case:  # Shahbazi 2017's xi0 = b / (2 sqrt(m k))
+        m, k = changes.get("m", plant.m), changes.get("k", plant.k)
+        changes["b"] = 2.0 * float(case["damping_ratio"]) * math.sqrt(m * k)
+    return plant.replace(**changes) if changes else plant
+
+
+def _start(plant: Any, case: Mapping[str, Any]) -> tuple[float, ...]:
+    """The grid point's start: an apex ``(y, v)``, or a VLO ``(y, v, dy)`` (NaN v: the energy
+    level does not reach the height)."""
+    if not isinstance(plant, BSLIP):
+        c = read_case(case, ("apex_height", "apex_speed"))
+        return (float(c["apex_height"]), float(c["apex_speed"]))
+    y, dy = float(case["vlo_height"]), float(case.get("vlo_vertical_speed", 0.0))
+    if "vlo_energy" in case:
+        return (y, plant.level_speed(float(case["vlo_energy"]), y, dy), dy)
+    return (y, float(case["vlo_speed"]), dy)
+
+
+_NAMES = ("height", "speed", "vertical_speed")
 
 
 def roa_row(
     case: Mapping[str, float],
     *,
+    plant: Stable,
+    controller: Stable,
     n_strides: int,
-    controller: str = "",
-    plant: str = "exact",
-    touchdown_angle: float = math.nan,
-    decompression_stiffness: float = math.nan,
-    target: tuple[float, float] = (math.nan, math.nan),
-) -> dict:
-    """``n_strides`` strides of the closed loop from one grid apex, as a row.
+    target: tuple[float, ...] | str | None = None,
+    disturbances: Stable | None = None,
+    measure: Stable | None = None,
+    method: str = "exact",
+) -> dict[str, Any]:
+    """``n_strides`` strides of the closed loop from one grid point, as a sweep row.
 
-    ``controller`` names the return map a deadbeat controller inverts
-    (``"damped"``...) or is empty for fixed inputs (``touchdown_angle`` [rad],
-    ``decompression_stiffness`` [N/m], NaN for k) on ``plant``. The row:
-    ``status`` (the first failure's, or ``"ok"``), ``strides`` completed, the
-    last apex ``final_height`` [m], ``final_speed`` [m/s], and ``error_height``,
-    ``error_speed`` from ``target`` (NaN without one).
+    ``plant`` the base plant (parameter axes of ``case`` applied), ``controller`` its
+    factory, ``target`` a state, ``"start"`` (the grid point's own start, Shahbazi 2017's
+    ``s*``) or None; ``measure(run, controller)`` adds columns (``(None, None)`` for a
+    start the energy level does not reach). The row: ``status`` (the first failure's,
+    ``"ok"``, or ``"unreachable"``), ``strides`` completed, the last apex (VLO)
+    ``final_height`` [m], ``final_speed`` [m/s] (``final_vertical_speed``), the errors
+    from the target (``error_*``, NaN without one), ``wall_s`` the run's time [s].
     """
-    c = read_case(case, _KEYS)
-    p = (c["m"], c["k"], c["l0"], c["b"], c["g"])
-    if controller:
-        run = (
-            _controller(*p, controller)
-            .run(n_strides, c["apex_height"], c["apex_speed"], target)
-            .run
-        )
-    else:
-        kd = None if math.isnan(decompression_stiffness) else decompression_stiffness
-        u = {"touchdown_angle": touchdown_angle, "decompression_stiffness": kd}
-        run = _leg(*p).simulate(
-            n_strides, c["apex_height"], c["apex_speed"], lambda i, apex: u, method=plant
-        )
+    p = _plant_of(plant.value, case)
+    start = _start(p, case)
+    tg: tuple[float, ...] | None = (
+        start if target == "start" else None if target is None else tuple(map(float, target))
+    )
+    dims = len(start)
+    row: dict[str, Any] = {"status": "unreachable", "strides": 0}
+    row.update({f"final_{n}": math.nan for n in _NAMES[:dims]})
+    row.update({f"error_{n}": math.nan for n in _NAMES[:dims]})
+    row["wall_s"] = math.nan
+    extra = measure.value if measure is not None else None
+    if not math.isfinite(start[1]):
+        row.update(extra(None, None) if extra else {})
+        return row
+    inputs = {k: float(case[k]) for k in INPUT_AXES if k in case}
+    factory = controller.value
+    if inputs:
+        factory = FixedInputs(**{**vars(factory), **inputs})
+    t0 = time.perf_counter()
+    ctrl = None
+    if method == "exact":
+        ctrl = factory(p)
+        dist = () if disturbances is None else disturbances.value
+        goal = start if tg is None else tg
+        cl = run_closed_loop(p, ctrl, start, goal, n_strides, disturbances=dist)
+        run = cl.run
+    else:  # a map plant with fixed inputs: the map's strides (the loop is exact only)
+        u = factory(p).inputs
+        kw = {"vlo_vertical_speed": start[2]} if dims == 3 else {}
+        run = p.simulate(n_strides, start[0], start[1], lambda i, apex: u, method=method, **kw)
+        cl = run
     last = run.events[-1]
-    return {
-        "status": run.status,
-        "strides": run.n_completed,
-        "final_height": last.y,
-        "final_speed": last.dx,
-        "error_height": last.y - target[0],
-        "error_speed": last.dx - target[1],
-    }
+    state = (last.y, last.dx, last.dy)[:dims]
+    row.update(status=run.status, strides=run.n_completed, wall_s=time.perf_counter() - t0)
+    row.update({f"final_{n}": float(v) for n, v in zip(_NAMES, state, strict=False)})
+    if tg is not None:
+        row.update({f"error_{n}": s - t for n, s, t in zip(_NAMES, state, tg, strict=False)})
+    row.update(extra(cl, ctrl) if extra else {})
+    return row
 
 
 @dataclass(frozen=True)
 class RegionOfAttraction:
     """The grid, each run's outcome and the criterion's verdict.
 
-    ``inside`` (shape ``(n_heights, n_speeds)``) marks the grid apexes that meet
-    the criterion; ``columns`` holds the sweep's rows (``roa_row``) in grid
-    order (heights slowest).
+    ``inside`` (shape: the axes' lengths, in the order of ``axes``) marks the grid
+    points that meet the criterion; ``columns`` holds the sweep's rows
+    (:func:`roa_row`) and the grid's columns in grid order (the first axis slowest).
+    ``heights`` and ``speeds`` are the start axes (``speeds`` empty on energy levels).
     """
 
     heights: np.ndarray
@@ -103,74 +180,183 @@ class RegionOfAttraction:
     columns: dict
     criterion: str
     n_strides: int
+    axes: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def fraction(self) -> float:
-        """The share of grid apexes inside the region."""
+        """The share of grid points inside the region."""
         return float(self.inside.mean())
+
+    def grid_of(self, name: str) -> np.ndarray:
+        """The column ``name`` (a row key or an axis) shaped as the grid."""
+        return np.asarray(self.columns[name]).reshape(self.inside.shape)
+
+
+def _controller_of(
+    controller: Any, touchdown_angle: Any, decompression_stiffness: Any
+) -> tuple[Any, dict[str, np.ndarray]]:
+    """The factory, and the fixed inputs given as axes (arrays), checked."""
+    fixed = touchdown_angle is not None
+    if (controller is None) == (not fixed):
+        raise InvalidParameterError(
+            "controller", controller, "either a controller or a fixed touchdown_angle, not both"
+        )
+    if not fixed:
+        if isinstance(controller, str):  # the shorthand: deadbeat control on this map
+            return DeadbeatFactory(controller), {}
+        if not callable(controller):
+            raise InvalidParameterError(
+                "controller", controller, "a map name or a picklable factory (plant) -> Controller"
+            )
+        return controller, {}
+    axes: dict[str, np.ndarray] = {}
+    scalars: dict[str, float | None] = {}
+    for name, v in (
+        ("touchdown_angle", touchdown_angle),
+        ("decompression_stiffness", decompression_stiffness),
+    ):
+        if v is not None and np.ndim(v) > 0:
+            axes[name] = _axis(name, v)
+        else:
+            scalars[name] = None if v is None else float(v)
+    th = scalars.get("touchdown_angle", math.nan)
+    return FixedInputs(math.nan if th is None else th, scalars.get("decompression_stiffness")), axes
 
 
 def region_of_attraction(
-    leg: SLIP,
+    model: Any,
     heights: Any,
-    speeds: Any,
+    speeds: Any = None,
     *,
     n_strides: int,
     criterion: str = "target",
-    target: tuple[float, float] | None = None,
-    tolerance: tuple[float, float] = (0.01, 0.01),
-    controller: str | None = None,
-    touchdown_angle: float | None = None,
-    decompression_stiffness: float | None = None,
+    target: tuple[float, ...] | str | None = None,
+    tolerance: tuple[float, ...] = (0.01, 0.01),
+    controller: Any = None,
+    touchdown_angle: Any = None,
+    decompression_stiffness: Any = None,
+    energies: Any = None,
+    vertical_speeds: Any = None,
+    parameters: Mapping[str, Any] | None = None,
+    disturbances: Sequence[Any] = (),
+    measure: Measure | None = None,
     plant: str = "exact",
     **sweep_options: Any,
 ) -> RegionOfAttraction:
-    """Run the closed loop from every apex of ``heights x speeds`` and apply the criterion.
+    """Run the closed loop from every point of the grid and apply the criterion.
 
-    Give ``controller`` (a map name: deadbeat control to ``target``) or
-    ``touchdown_angle`` (fixed inputs on ``plant``). ``tolerance`` is
-    ``(height [m], speed [m/s])``. The other keywords (``out``,
-    ``workers``, ``scheduler``, ``chunk_size`` (default 50), ``progress``)
-    go to :func:`slipoc.sim.sweep.sweep`.
+    Parameters
+    ----------
+    model : slipoc.SLIP or slipoc.BSLIP (any plant run_closed_loop accepts)
+        The plant, integrated exactly; the grid's parameter axes replace its values.
+    heights, speeds : increasing arrays
+        Initial apex (VLO) heights [m] and speeds [m/s]; a walker's speeds may be
+        replaced by ``energies`` [J] (the VLO energy levels, Shahbazi 2017 s.6: the
+        speed follows from the level; a height the level does not reach is
+        ``"unreachable"``) and given ``vertical_speeds`` [m/s] (default 0).
+    controller : str or callable
+        A picklable factory ``(plant) -> Controller`` (:mod:`.controllers`), or a map
+        name, the shorthand of ``DeadbeatFactory(map)`` (Ankarali 2010 s.5.2).
+    touchdown_angle, decompression_stiffness : float or increasing array
+        Fixed inputs instead of a controller ([rad], [N/m], None: k); an array is a
+        grid axis (Shahbazi 2017 footnote 8's constant-angle scan).
+    target : state, "start" or None
+        What the controller tracks and ``"target"`` measures; ``"start"``: each grid
+        point's own start (Shahbazi 2017's choice).
+    tolerance : (height [m], speed [m/s][, vertical speed [m/s]])
+    parameters : mapping of plant parameter to increasing array
+        Plant axes (:data:`PLANT_AXES`, e.g. ``{"damping_ratio": [0.05, 0.1]}``).
+    disturbances : sequence of slipoc.closed_loop.Disturbance
+        Applied in every run (:func:`~slipoc.closed_loop.run_closed_loop`).
+    measure : callable, optional
+        ``(ClosedLoopRun, controller) -> dict`` of extra columns (module level, picklable).
+    plant : str
+        The stride method of fixed inputs: ``"exact"`` (the closed loop) or a map.
+
+    The other keywords (``out``, ``workers``, ``scheduler``, ``chunk_size`` (default
+    50), ``progress``) go to :func:`slipoc.sim.sweep.sweep`. The grid's order:
+    energies, heights, speeds, vertical speeds, the parameter axes, the input axes.
     """
-    if not isinstance(leg, SLIP):
-        raise InvalidParameterError("leg", leg, "a slipoc.SLIP")
+    walking = isinstance(model, BSLIP)
+    if isinstance(model, str) or not callable(getattr(model, "replace", None)):
+        raise InvalidParameterError("model", model, "a slipoc.SLIP or a slipoc.BSLIP")
     if isinstance(n_strides, bool) or not isinstance(n_strides, int) or n_strides < 1:
         raise InvalidParameterError("n_strides", n_strides, "an integer >= 1")
     if criterion not in CRITERIA:
         raise InvalidParameterError("criterion", criterion, "one of " + ", ".join(CRITERIA))
-    if (controller is None) == (touchdown_angle is None):
-        raise InvalidParameterError(
-            "controller", controller, "either a controller or a fixed touchdown_angle, not both"
-        )
+    factory, input_axes = _controller_of(controller, touchdown_angle, decompression_stiffness)
     if criterion == "target" and target is None:
-        raise InvalidParameterError("target", target, "a target apex (y*, v*) for 'target'")
+        raise InvalidParameterError("target", target, "a target state for 'target'")
     if controller is not None and target is None:
-        raise InvalidParameterError("target", target, "a target apex for the controller")
-    tg = (math.nan, math.nan) if target is None else (float(target[0]), float(target[1]))
-    tol = (float(tolerance[0]), float(tolerance[1]))
-    if not all(t > 0 for t in tol):
-        raise InvalidParameterError("tolerance", tolerance, "two positive numbers")
-    ys, vs = _axis("heights", heights), _axis("speeds", speeds)
+        raise InvalidParameterError("target", target, "a target state for the controller")
+    dims = 3 if walking else 2
+    if target is not None and target != "start":
+        if isinstance(target, str) or len(target) not in range(2, dims + 1):
+            raise InvalidParameterError("target", target, f"'start' or {dims} numbers at most")
+        target = tuple(float(t) for t in target)
+        if not all(math.isfinite(t) for t in target):
+            raise InvalidParameterError("target", target, "finite numbers")
+    tol = tuple(float(t) for t in tolerance)
+    if len(tol) not in range(2, dims + 1) or not all(t > 0 for t in tol):
+        raise InvalidParameterError("tolerance", tolerance, f"2 to {dims} positive numbers")
+    if plant != "exact" and controller is not None:
+        raise InvalidParameterError("plant", plant, "'exact' with a controller (the closed loop)")
+    if plant != "exact" and plant not in getattr(model, "METHODS", ()):
+        raise InvalidParameterError("plant", plant, f"one of {getattr(model, 'METHODS', ())}")
+    if plant != "exact" and disturbances:
+        raise InvalidParameterError("disturbances", disturbances, "none on a map plant")
+    starts = _start_axes(walking, heights, speeds, energies, vertical_speeds)
+    params = {k: _axis(f"parameters.{k}", v) for k, v in (parameters or {}).items()}
+    bad = sorted(set(params) - set(PLANT_AXES))
+    if bad:
+        raise InvalidParameterError("parameters", bad, "plant parameters of " + str(PLANT_AXES))
+    axes = {**starts, **params, **input_axes}
     row = functools.partial(
         roa_row,
+        plant=Stable(model),
+        controller=Stable(factory),
         n_strides=n_strides,
-        controller=controller or "",
-        plant=plant,
-        touchdown_angle=math.nan if touchdown_angle is None else float(touchdown_angle),
-        decompression_stiffness=math.nan
-        if decompression_stiffness is None
-        else float(decompression_stiffness),
-        target=tg,
+        target=target,
+        disturbances=Stable(tuple(disturbances)) if disturbances else None,
+        measure=None if measure is None else Stable(measure),
+        method=plant,
     )
-    cases = grid(apex_height=ys, apex_speed=vs)
-    n = len(cases["apex_height"])
-    cases.update({k: np.full(n, v) for k, v in leg_case(leg).items()})
-    cols = run_grid(row, cases, 50, {"unit": "runs", **sweep_options})
+    cols = run_grid(row, grid(**axes), 50, {"unit": "runs", **sweep_options})
     ok = (cols["status"] == "ok") & (cols["strides"] == n_strides)
     if criterion == "target":
-        ok &= (np.abs(cols["error_height"]) <= tol[0]) & (np.abs(cols["error_speed"]) <= tol[1])
-    return RegionOfAttraction(ys, vs, ok.reshape(len(ys), len(vs)), cols, criterion, n_strides)
+        for name, t in zip(_NAMES, tol, strict=False):
+            ok &= np.abs(cols[f"error_{name}"]) <= t
+    shape = tuple(len(a) for a in axes.values())
+    h = axes["vlo_height" if walking else "apex_height"]
+    v = axes.get("vlo_speed" if walking else "apex_speed", np.array([]))
+    return RegionOfAttraction(h, v, ok.reshape(shape), cols, criterion, n_strides, axes)
 
 
-__all__ = ["RegionOfAttraction", "region_of_attraction", "roa_row", "CRITERIA"]
+def _start_axes(
+    walking: bool, heights: Any, speeds: Any, energies: Any, vertical_speeds: Any
+) -> dict[str, np.ndarray]:
+    """The start axes in grid order, checked (the running SLIP: heights x speeds)."""
+    pre = "vlo" if walking else "apex"
+    if not walking and (energies is not None or vertical_speeds is not None):
+        what = "energies" if energies is not None else "vertical_speeds"
+        raise InvalidParameterError(what, energies, "None for a running plant (apex starts)")
+    if (speeds is None) == (energies is None):
+        raise InvalidParameterError("speeds", speeds, "either speeds or (walking) energies")
+    axes = {} if energies is None else {"vlo_energy": _axis("energies", energies)}
+    axes[f"{pre}_height"] = _axis("heights", heights)
+    if speeds is not None:
+        axes[f"{pre}_speed"] = _axis("speeds", speeds)
+    if vertical_speeds is not None:
+        axes["vlo_vertical_speed"] = _axis("vertical_speeds", vertical_speeds)
+    return axes
+
+
+__all__ = [
+    "CRITERIA",
+    "INPUT_AXES",
+    "PLANT_AXES",
+    "RegionOfAttraction",
+    "Stable",
+    "region_of_attraction",
+    "roa_row",
+]
