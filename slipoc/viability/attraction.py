@@ -60,6 +60,9 @@ def _stable_repr(v: Any) -> str:
         return f"partial({_stable_repr(v.func)}, {_stable_repr(v.args)}, {sorted(v.keywords)})"
     if isinstance(v, (types.FunctionType, types.BuiltinFunctionType, type)):
         return f"{v.__module__}.{v.__qualname__}"
+    if not hasattr(v, "__dict__") and " at 0x" in repr(v):
+        # (a random generator: a disturbance restarts it from its seed, which is kept)
+        return f"{type(v).__module__}.{type(v).__qualname__}"
     if dataclasses.is_dataclass(v) or not hasattr(v, "__dict__"):
         return repr(v)
     state = ", ".join(f"{k}={_stable_repr(x)}" for k, x in sorted(vars(v).items()))
