@@ -273,3 +273,19 @@ def test_the_regulated_walk_regulates_its_first_vlo_energy():
     r = walk(w, 4, y, v, policy=TouchdownPolicy(w, c.policy), regulator=reg)
     assert [d.stiffness for d in ctrl.stiffness_decisions] == [d.stiffness for d in r.stiffness]
     assert cl.run.events[-1].dx == r.run.events[-1].dx
+
+
+def test_fig10_with_the_stiffness_carried_over_runs_control_walk():
+    # The closed loop starts every step at k; carried over, the plant changes (walk()).
+    policy, reg = TouchdownPolicyOptions(map="um_regulated"), EnergyRegulatorOptions()
+    kw = dict(n_steps=3, policy=policy, regulator=reg, workers=1, progress=False)
+    kw.update(example_point=(806.0, 0.96, 0.05))
+    carried = fig10(WALKER, [806.0], [0.96], [0.05], stiffness_reset=False, **kw)
+    reset = fig10(WALKER, [806.0], [0.96], [0.05], **kw)
+    assert carried.region is None and reset.region is not None
+    old = fig10_row(policy, reg, {**_case(806.0, 0.96, 3), "xi0": 0.05, "stiffness_reset": 0.0})
+    assert all(carried.rows[0][k] == v for k, v in old.items())
+    ks = [u["stiffness"] for u in carried.example.run.inputs]
+    assert ks[0] == WALKER.k and all(b > a for a, b in zip(ks, ks[1:], strict=False))  # ratchet
+    assert all(u["stiffness"] == WALKER.k for u in reset.example.run.inputs)
+    assert carried.summary()["example"]["xi0"] == 0.05

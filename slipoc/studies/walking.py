@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import partial
 from typing import Any
 
 import numpy as np
@@ -34,23 +33,13 @@ from ..control.walking import (
     ANGLE,
     POLICY_MAPS,
     THETA_MAX,
-    EnergyRegulator,
     EnergyRegulatorOptions,
-    TouchdownPolicy,
     TouchdownPolicyOptions,
-    walk,
 )
-from ..control.walking_evaluation import (
-    decision_inputs,
-    fig10_row,
-    largest_stable_damping,
-    stable_per_level,
-    walker_of,
-)
-from ..errors import InvalidParameterError, ProblemFileError
+from ..control.walking_evaluation import walker_of
+from ..errors import ProblemFileError
 from ..figures.walking import fig9a_figure, fig9b_figure, fig10_figure
 from ..models.inputs import leg_lengths
-from ..models.walking import vlo_energy
 from ..options import (
     Array,
     Axis,
@@ -67,9 +56,8 @@ from ..options import (
     param,
     rule_of,
 )
-from ..sim.sweep import grid
-from ..viability.walking_roa import example_inputs, example_walk, fig9, fig10, vlo_energies
-from . import StudyContext, StudyOutput, Sweeping, axis, median, run_sweep, study
+from ..viability.walking_roa import ExampleWalk, fig9, fig10, unreached_levels, unreached_point
+from . import StudyContext, StudyOutput, Sweeping, axis, median, study
 
 _POS = Number(0.0, low_open=True)
 _RATIO = Number(0.0, 0.7)
@@ -102,32 +90,13 @@ def _vlo_reach(opts: _WalkingGrid, model: Any) -> Refusals:
     for end in ("low", "high"):
         for _, message in leg_lengths(model, end, getattr(ax, end)):
             yield ("vlo_height", end), message
-    heights = ax.values()
-
-    def potential(y: float) -> float:
-        return vlo_energy(float(y), 0.0, 0.0, model.m, model.k, model.l0, model.g)
-
-    lowest = min(potential(y) for y in heights)
-    for i, e in enumerate(opts.energies):
-        if not any(e > potential(y) for y in heights):
-            yield (
-                ("energies", i),
-                (
-                    f"the energy level {e:g} J reaches none of the {len(heights)} VLO heights "
-                    f"of vlo_height (it must exceed the potential energy there, at least "
-                    f"{lowest:.6g} J): the level would have no initial condition"
-                ),
-            )
+    for i, message in unreached_levels(model, opts.energies, ax.values()):
+        yield ("energies", i), message
     bad = [(("example", *parts), m) for parts, m in leg_lengths(model, "vlo_height", ex.vlo_height)]
     yield from bad
-    if not bad and not ex.energy > potential(ex.vlo_height):
-        yield (
-            ("example", "energy"),
-            (
-                f"the level {ex.energy:g} J does not reach the VLO height {ex.vlo_height:g} m "
-                f"(it needs more than {potential(ex.vlo_height):.6g} J)"
-            ),
-        )
+    off = None if bad else unreached_point(model, ex.energy, ex.vlo_height)
+    if off:
+        yield ("example", "energy"), off
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -266,58 +235,17 @@ def _regulator(o: EnergyRegulationStudy) -> EnergyRegulatorOptions:
     )
 
 
-@dataclass(frozen=True)
-class _Walk:
-    """The example walk: the plant's run, the target VLO, its inputs with the policy's
-    decisions, its VLO energies [J], the updated stiffnesses [N/m], the regulated E_v0 [J]."""
-
-    run: Any
-    target: tuple[float, ...]
-    inputs: list[dict[str, Any]]
-    energies: list[float]
-    stiffness: list[float]
-    target_energy: float = math.nan
-
-
-def _example(
-    ctx: StudyContext, o: TouchdownPolicyStudy | EnergyRegulationStudy, xi: float
-) -> tuple[BSLIP, float, float, _Walk]:
-    """The example walk from ``o.example`` under the policy (and, damped, the stiffness
-    update (63)): the walker, the initial VLO height and speed, the walk."""
-    m = ctx.model
-    w = walker_of({"m": m.m, "k": m.k, "l0": m.l0, "g": m.g}, xi)
-    y = o.example.vlo_height
-    v = w.level_speed(o.example.energy, y)
-    if not math.isfinite(v):
-        raise InvalidParameterError(
-            "study.example", o.example.to_dict(), "a VLO height the energy level reaches"
-        )
-    reg = _regulator(o) if isinstance(o, EnergyRegulationStudy) else None
-    if isinstance(o, EnergyRegulationStudy) and not o.stiffness_reset:
-        # Carried over, the stiffness changes the plant: control.walking.walk runs it.
-        r = walk(
-            w, o.n_steps, y, v, policy=TouchdownPolicy(w, _policy(o)),
-            regulator=EnergyRegulator(w, w.vlo_energy(y, v), reg), stiffness_reset=False,
-        )  # fmt: skip
-        ks = [d.stiffness for d in r.stiffness]
-        return w, y, v, _Walk(r.run, r.target, decision_inputs(r), r.energies, ks, r.target_energy)
-    cl, c = example_walk(w, y, v, o.n_steps, _policy(o), reg)
-    e0 = math.nan if reg is None else c.inner.regulator.target_energy
-    ks = [d.stiffness for d in c.stiffness_decisions]
-    walked = _Walk(cl.run, cl.targets[0], example_inputs(cl), vlo_energies(w, cl), ks, e0)
-    return w, y, v, walked
-
-
-def _output(ex: _Walk, n_steps: int, **kw: Any) -> StudyOutput:
+def _output(ex: ExampleWalk | None, n_steps: int, **kw: Any) -> StudyOutput:
     """A walking study's output: the example walk (``"ok"`` when it walks ``n_steps``),
     its target VLO at every step, and the study's solver, tables, figures and extra."""
+    assert ex is not None  # (the studies always ask for their example point)
     y, dx, dy = ex.target
     return StudyOutput(
         "ok" if ex.run.n_completed >= n_steps else ex.run.status,
         ex.run.reason,
         "vlo",
         ex.run.events,
-        ex.inputs,
+        kw.pop("inputs", ex.inputs),
         [{"y": y, "dx": dx, "dy": dy}] * len(ex.run.inputs),
         ex.run.results,
         **kw,
@@ -334,75 +262,31 @@ def _run_fig9(ctx: StudyContext) -> StudyOutput:
     thetas = np.linspace(ax.low, ax.high, scan_n)
     policy = _policy(o)
     res = fig9(
-        w0, levels, heights, thetas, n_steps=o.n_steps, policy=policy, **_sweep(ctx, "sweep_fig9")
-    )
+        w0, levels, heights, thetas, n_steps=o.n_steps, policy=policy,
+        example_point=(o.example.energy, o.example.vlo_height), **_sweep(ctx, "sweep_fig9"),
+    )  # fmt: skip
+    assert res.scan is not None  # (asked for with the example point)
     lo, hi = policy.touchdown_angle_bounds
     rows = _table(
         res.rows, model, n_steps=o.n_steps, map=POLICY_MAPS.index(policy.map_for(model)),
         theta_lo=lo, theta_hi=hi, scan_lo=ax.low, scan_hi=ax.high, scan_n=scan_n,
     )  # fmt: skip
-    w, y, v, ex = _example(ctx, o, 0.0)
-    scanned = [example_walk(w, y, v, o.n_steps, touchdown_angle=t)[0] for t in thetas]
-    steps = np.array([r.run.n_completed for r in scanned], dtype=int)
-    j = int(np.argmax(steps))
-    best = example_walk(w, y, v, o.n_steps, touchdown_angle=float(thetas[j]))[0]
-    best_alpha = 90.0 - math.degrees(thetas[j])
-    reachable = [r for r in rows if math.isfinite(r["dx"])]
-    summary = {
-        "initial_conditions": len(reachable),
-        "uncontrolled_stable": sum(r["uncontrolled_stable"] for r in reachable),
-        "controlled_stable": sum(r["controlled_stable"] for r in reachable),
-        "both_stable": sum(r["uncontrolled_stable"] and r["controlled_stable"] for r in reachable),
-        "per_level": stable_per_level(reachable, ("uncontrolled_stable", "controlled_stable")),
-        "example": {
-            "energy": o.example.energy,
-            "vlo_height": y,
-            "vlo_speed": v,
-            "controlled_steps": ex.run.n_completed,
-            "controlled_status": ex.run.status,
-            "best_constant_alpha_deg": best_alpha,
-            "best_constant_steps": int(steps[j]),
-        },
-        "small": ctx.small,
-    }
-    scan = [
-        {"theta": float(t), "alpha_deg": 90 - math.degrees(t), "steps": int(s)}
-        for t, s in zip(thetas, steps, strict=True)
-    ]
     return _output(
-        ex,
+        res.example,
         o.n_steps,
         solver={
             "sweep_wall_time_s": res.wall_s,
             "constant_angles": scan_n,
             "map": o.map,
-            "decision_time_median_s": median(r["decision_time_median_s"] for r in reachable),
+            "decision_time_median_s": median(r["decision_time_median_s"] for r in res.reachable),
         },
-        tables={"fig9": rows, "example_constant_scan": scan},
+        tables={"fig9": rows, "example_constant_scan": res.scan.rows()},
         figures={
             "fig9a": fig9a_figure(rows, levels, o.n_steps),
-            "fig9b": fig9b_figure(ex, best, best_alpha),
+            "fig9b": fig9b_figure(res.example, res.scan.best, res.scan.best_alpha_deg),
         },
-        extra=summary,
+        extra={**res.summary(), "small": ctx.small},
     )
-
-
-def _carried_over(ctx: StudyContext, levels: tuple[float, ...], heights: Any, ratios: Any) -> Any:
-    """Fig. 10's grid with the updated stiffness carried over to the next step
-    (``stiffness_reset = false``): the closed loop starts every step at the nominal k, so
-    these walks run :func:`slipoc.control.walking.walk` (:func:`fig10_row`)."""
-    o, model = ctx.options, ctx.model
-    policy = _policy(o)
-    lo, hi = policy.touchdown_angle_bounds
-    constants = {"m": model.m, "k": model.k, "l0": model.l0, "g": model.g, "n_steps": o.n_steps}
-    constants.update(theta_lo=lo, theta_hi=hi, map=POLICY_MAPS.index(o.map))
-    constants.update(iterations=o.iterations, stiffness_max=o.stiffness_max, stiffness_reset=0.0)
-    cases = grid(energy=levels, y=heights, xi0=ratios)
-    row = partial(fig10_row, policy, _regulator(o))
-    _, rows, wall = run_sweep(
-        ctx, row, cases, constants, chunk_size=1, workers=o.workers, name="sweep_fig10"
-    )
-    return rows, wall
 
 
 @study("walking_energy_regulation", ("bslip",), EnergyRegulationStudy)
@@ -411,61 +295,32 @@ def _run_fig10(ctx: StudyContext) -> StudyOutput:
     o, model = ctx.options, ctx.model
     ratios = tuple(o.damping_ratios)[1::2] if ctx.small else tuple(o.damping_ratios)
     w0, levels, heights = _grid(o, model, ctx.small)
-    if o.stiffness_reset:
-        policy, reg = _policy(o), _regulator(o)
-        res = fig10(
-            w0, levels, heights, ratios, n_steps=o.n_steps, policy=policy, regulator=reg,
-            **_sweep(ctx, "sweep_fig10"),
-        )  # fmt: skip
-        lo, hi = policy.touchdown_angle_bounds
-        rows = _table(
-            res.rows, model, n_steps=o.n_steps, theta_lo=lo, theta_hi=hi,
-            map=POLICY_MAPS.index(o.map), iterations=o.iterations,
-            stiffness_max=o.stiffness_max, stiffness_reset=1.0,
-        )  # fmt: skip
-        wall = res.wall_s
-    else:
-        rows, wall = _carried_over(ctx, levels, heights, ratios)
-    points = largest_stable_damping(rows)
-    w, y, v, ex = _example(ctx, o, o.example_damping)
-    per_xi = [
-        {
-            "xi0": xi,
-            "stable": sum(int(r["stable"]) for r in rows if r["xi0"] == xi),
-            "runs": sum(math.isfinite(r["dx"]) for r in rows if r["xi0"] == xi),
-        }
-        for xi in ratios
-    ]
-    ex_e = [e - ex.target_energy for e in ex.energies]
-    summary = {
-        "initial_conditions": sum(math.isfinite(p["dx"]) for p in points),
-        "stable_per_damping_ratio": per_xi,
-        "example": {
-            "energy": o.example.energy,
-            "vlo_height": y,
-            "vlo_speed": v,
-            "xi0": o.example_damping,
-            "steps": ex.run.n_completed,
-            "status": ex.run.status,
-            "vlo_energy_error": ex_e,
-            "stiffness": ex.stiffness,
-        },
-        "small": ctx.small,
-    }
-    for u, e in zip(ex.inputs, ex_e[1:] + [math.nan], strict=False):
-        u["vlo_energy_error_after"] = e
+    policy = _policy(o)
+    res = fig10(
+        w0, levels, heights, ratios, n_steps=o.n_steps, policy=policy, regulator=_regulator(o),
+        stiffness_reset=o.stiffness_reset, **_sweep(ctx, "sweep_fig10"),
+        example_point=(o.example.energy, o.example.vlo_height, o.example_damping),
+    )  # fmt: skip
+    lo, hi = policy.touchdown_angle_bounds
+    rows = _table(
+        res.rows, model, n_steps=o.n_steps, theta_lo=lo, theta_hi=hi,
+        map=POLICY_MAPS.index(o.map), iterations=o.iterations, stiffness_max=o.stiffness_max,
+        stiffness_reset=float(o.stiffness_reset),
+    )  # fmt: skip
+    points = res.points()
     return _output(
-        ex,
+        res.example,
         o.n_steps,
+        inputs=res.example_inputs(),
         solver={
-            "sweep_wall_time_s": wall,
+            "sweep_wall_time_s": res.wall_s,
             "map": o.map,
             "iterations": o.iterations,
             "stiffness_reset": o.stiffness_reset,
         },
         tables={"fig10": points, "runs": rows},
         figures={"fig10": fig10_figure(points, levels, ratios)},
-        extra=summary,
+        extra={**res.summary(), "small": ctx.small},
     )
 
 

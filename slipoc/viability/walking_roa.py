@@ -19,18 +19,35 @@ grids run on all cores or a Dask cluster and resume (:func:`slipoc.sim.sweep.swe
 
 from __future__ import annotations
 
+import functools
 import math
 import pathlib
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._common import Run
 from ..bslip import BSLIP
 from ..closed_loop import ClosedLoopRun, run_closed_loop
-from ..control.walking import EnergyRegulatorOptions, TouchdownPolicyOptions
+from ..control.walking import (
+    EnergyRegulator,
+    EnergyRegulatorOptions,
+    TouchdownPolicy,
+    TouchdownPolicyOptions,
+    walk,
+)
+from ..control.walking_evaluation import (
+    decision_inputs,
+    fig10_row,
+    largest_stable_damping,
+    stable_per_level,
+)
+from ..errors import InvalidParameterError
+from ..models.walking import vlo_energy
+from ..sim.sweep import grid, sweep
 from .attraction import RegionOfAttraction, region_of_attraction
 from .controllers import FixedInputs, WalkingPolicyFactory
 
@@ -80,6 +97,35 @@ class Fig9:
     controlled: RegionOfAttraction
     constant: RegionOfAttraction
     wall_s: float
+    example: ExampleWalk | None = None
+    scan: ConstantScan | None = None
+
+    @property
+    def reachable(self) -> list[dict[str, Any]]:
+        """The rows whose level reaches their height (the initial conditions)."""
+        return [r for r in self.rows if math.isfinite(r["dx"])]
+
+    def summary(self) -> dict[str, Any]:
+        """Fig. 9a's counts: initial conditions, stable walks uncontrolled (some constant
+        angle), controlled (61), both, and the same per energy level."""
+        rs = self.reachable
+        out: dict[str, Any] = {
+            "initial_conditions": len(rs),
+            "uncontrolled_stable": sum(r["uncontrolled_stable"] for r in rs),
+            "controlled_stable": sum(r["controlled_stable"] for r in rs),
+            "both_stable": sum(r["uncontrolled_stable"] and r["controlled_stable"] for r in rs),
+            "per_level": stable_per_level(rs, ("uncontrolled_stable", "controlled_stable")),
+        }
+        ex, scan = self.example, self.scan
+        if ex is not None and scan is not None:
+            out["example"] = {
+                **ex.start,
+                "controlled_steps": ex.run.n_completed,
+                "controlled_status": ex.run.status,
+                "best_constant_alpha_deg": scan.best_alpha_deg,
+                "best_constant_steps": int(scan.steps[scan.best_index]),
+            }
+        return out
 
 
 def fig9(
@@ -90,14 +136,16 @@ def fig9(
     *,
     n_steps: int,
     policy: TouchdownPolicyOptions,
+    example_point: tuple[float, float] | None = None,
     out: Any = None,
     **sweep_options: Any,
 ) -> Fig9:
     """Shahbazi 2017 Fig. 9: every initial VLO ``(energy [J], y [m])`` walked ``n_steps``
     under the policy (61) and with each constant angle of ``thetas`` [rad] (exact model).
 
-    ``out``: the resumable sweeps go to ``out/policy`` and ``out/constant``; the other
-    keywords to :func:`region_of_attraction`.
+    ``example_point`` ``(energy [J], y [m])``: Fig. 9b's walk under (61) from it, and
+    its constant-angle scan (:func:`constant_scan`). ``out``: the resumable sweeps go to
+    ``out/policy`` and ``out/constant``; the other keywords to :func:`region_of_attraction`.
     """
     t0 = time.perf_counter()
     common = dict(energies=energies, n_strides=n_steps, criterion="survive", **sweep_options)
@@ -151,7 +199,12 @@ def fig9(
             n_stable_angles=int(np.sum(s >= n_steps)),
             uncontrolled_stable=int(s[j] >= n_steps),
         )
-    return Fig9(rows, ctl, const, time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    if example_point is None:
+        return Fig9(rows, ctl, const, wall)
+    ex = example(walker, *example_point, n_steps, policy)
+    y, v = ex.start["vlo_height"], ex.start["vlo_speed"]
+    return Fig9(rows, ctl, const, wall, ex, constant_scan(walker, y, v, th, n_steps))
 
 
 @dataclass(frozen=True)
@@ -161,8 +214,52 @@ class Fig10:
     and :func:`fig10_measure`'s columns; ``region`` the engine's region."""
 
     rows: list[dict[str, Any]]
-    region: RegionOfAttraction
+    region: RegionOfAttraction | None
     wall_s: float
+    example: ExampleWalk | None = None
+
+    def points(self) -> list[dict[str, Any]]:
+        """Fig. 10's points: per initial VLO, the largest damping ratio with a stable walk."""
+        return largest_stable_damping(self.rows)
+
+    def per_damping_ratio(self) -> list[dict[str, Any]]:
+        """Per damping ratio: the stable walks and the walks (reachable initial VLOs)."""
+        return [
+            {
+                "xi0": xi,
+                "stable": sum(int(r["stable"]) for r in self.rows if r["xi0"] == xi),
+                "runs": sum(math.isfinite(r["dx"]) for r in self.rows if r["xi0"] == xi),
+            }
+            for xi in sorted({r["xi0"] for r in self.rows})
+        ]
+
+    def summary(self) -> dict[str, Any]:
+        """Fig. 10's counts: the initial VLOs, the stable walks per damping ratio, and the
+        example walk (its steps, status, VLO energy errors [J] and updated stiffnesses)."""
+        out: dict[str, Any] = {
+            "initial_conditions": sum(math.isfinite(p["dx"]) for p in self.points()),
+            "stable_per_damping_ratio": self.per_damping_ratio(),
+        }
+        ex = self.example
+        if ex is not None:
+            out["example"] = {
+                **ex.start,
+                "steps": ex.run.n_completed,
+                "status": ex.run.status,
+                "vlo_energy_error": ex.energy_errors(),
+                "stiffness": ex.stiffness,
+            }
+        return out
+
+    def example_inputs(self) -> list[dict[str, Any]]:
+        """The example walk's inputs, each with the VLO energy error [J] after its step."""
+        if self.example is None:
+            return []
+        errors = self.example.energy_errors()[1:] + [math.nan]
+        return [
+            {**u, "vlo_energy_error_after": e}
+            for u, e in zip(self.example.inputs, errors, strict=False)
+        ]
 
 
 def fig10(
@@ -174,13 +271,40 @@ def fig10(
     n_steps: int,
     policy: TouchdownPolicyOptions,
     regulator: EnergyRegulatorOptions,
+    stiffness_reset: bool = True,
+    example_point: tuple[float, float, float] | None = None,
     out: Any = None,
     **sweep_options: Any,
 ) -> Fig10:
     """Shahbazi 2017 Fig. 10: every initial VLO walked ``n_steps`` by the walker with each
     damping ratio xi0 = b / (2 sqrt(m k)) under (61) and the stiffness update (63)
-    regulating the initial VLO energy; every step starts at the nominal k."""
+    regulating the initial VLO energy; every step starts at the nominal k.
+
+    ``stiffness_reset=False`` carries the updated stiffness over to the next step, which
+    changes the plant: the closed loop starts every step at k, so these walks run
+    :func:`slipoc.control.walking.walk` (rows of
+    :func:`slipoc.control.walking_evaluation.fig10_row`), without ``region``.
+    ``example_point`` ``(energy [J], y [m], xi0)``: Fig. 10's example walk from it.
+    """
     t0 = time.perf_counter()
+    ex = None
+    if example_point is not None:
+        e, y, xi = example_point
+        damped = walker.replace(b=2.0 * xi * math.sqrt(walker.m * walker.k))
+        reg = regulator
+        ex = example(damped, e, y, n_steps, policy, reg, stiffness_reset=stiffness_reset)
+        ex.start["xi0"] = xi
+    if not stiffness_reset:
+        cases = grid(energy=energies, y=heights, xi0=damping_ratios)
+        w = walker
+        fixed = {"m": w.m, "k": w.k, "l0": w.l0, "g": w.g, "n_steps": n_steps}
+        n = len(cases["y"])
+        cases.update({k: np.full(n, float(v)) for k, v in {**fixed, "stiffness_reset": 0}.items()})
+        row = functools.partial(fig10_row, policy, regulator)
+        opts = {"chunk_size": 1, "unit": "runs", "out": out, **sweep_options}
+        cols = sweep(row, cases, **opts)
+        rows = [{k: cols[k][i].item() for k in cols} for i in range(n)]
+        return Fig10(rows, None, time.perf_counter() - t0, ex)
     roa = region_of_attraction(
         walker,
         heights,
@@ -211,7 +335,40 @@ def fig10(
                 **{k: c[k][i].item() for k in fig10_measure(None, None)},
             }
         )
-    return Fig10(rows, roa, time.perf_counter() - t0)
+    return Fig10(rows, roa, time.perf_counter() - t0, ex)
+
+
+def _potential(model: Any, y: float) -> float:
+    """The VLO energy [J] at height ``y`` [m] at rest, m g y + k (l0 - y)^2 / 2."""
+    return vlo_energy(float(y), 0.0, 0.0, model.m, model.k, model.l0, model.g)
+
+
+def unreached_levels(model: Any, energies: Any, heights: Any) -> list[tuple[int, str]]:
+    """The energy levels [J] that reach none of the VLO ``heights`` [m] (a level must
+    exceed the potential energy at a height to hold a forward VLO there, Shahbazi 2017
+    s.6), by index with the reason: on such a level a grid has no initial condition."""
+    hs = list(heights)
+    lowest = min(_potential(model, y) for y in hs)
+    return [
+        (
+            i,
+            f"the energy level {e:g} J reaches none of the {len(hs)} VLO heights "
+            f"of vlo_height (it must exceed the potential energy there, at least "
+            f"{lowest:.6g} J): the level would have no initial condition",
+        )
+        for i, e in enumerate(energies)
+        if not any(e > _potential(model, y) for y in hs)
+    ]
+
+
+def unreached_point(model: Any, energy: float, y: float) -> str | None:
+    """Why the level ``energy`` [J] holds no forward VLO at ``y`` [m], or None if it does."""
+    if energy > _potential(model, y):
+        return None
+    return (
+        f"the level {energy:g} J does not reach the VLO height {y:g} m "
+        f"(it needs more than {_potential(model, y):.6g} J)"
+    )
 
 
 def example_walk(
@@ -235,6 +392,98 @@ def example_walk(
     ctrl = factory(walker)
     start = (float(y), float(v), 0.0)
     return run_closed_loop(walker, ctrl, start, start, n_steps), ctrl
+
+
+@dataclass(frozen=True)
+class ExampleWalk:
+    """A study's example walk: the plant's ``run``, the ``target`` VLO ``(y, dx, dy)``, the
+    ``inputs`` of each step with the policy's decision beside them (the angle ``alpha``
+    from the horizontal [rad], ``decision_status``, ``predicted_cost``,
+    ``decision_time_s``), the VLO ``energies`` [J] (at the stiffness each step starts
+    with), the updated ``stiffness`` [N/m] of each update (63), its ``target_energy`` [J]."""
+
+    run: Run
+    target: tuple[float, ...]
+    inputs: list[dict[str, Any]]
+    energies: list[float]
+    stiffness: list[float]
+    target_energy: float = math.nan
+    start: dict[str, float] = field(default_factory=dict)
+
+    def energy_errors(self) -> list[float]:
+        """Each VLO's energy error [J] from the regulated ``E_v0`` (Shahbazi 2017 Fig. 10)."""
+        return [e - self.target_energy for e in self.energies]
+
+
+def example(
+    walker: BSLIP,
+    energy: float,
+    y: float,
+    n_steps: int,
+    policy: TouchdownPolicyOptions,
+    regulator: EnergyRegulatorOptions | None = None,
+    *,
+    stiffness_reset: bool = True,
+) -> ExampleWalk:
+    """The example walk of Figs. 9b and 10 from the VLO at height ``y`` [m] (dy = 0) on the
+    level ``energy`` [J] under (61) (and (63) with ``regulator``): :func:`example_walk`;
+    with the stiffness carried over (``stiffness_reset=False``),
+    :func:`slipoc.control.walking.walk`. ``start`` records the VLO."""
+    v = walker.level_speed(energy, y)
+    if not math.isfinite(v):
+        raise InvalidParameterError(
+            "example", {"energy": energy, "vlo_height": y}, "a VLO height the energy level reaches"
+        )
+    start = {"energy": energy, "vlo_height": y, "vlo_speed": v}
+    if regulator is not None and not stiffness_reset:
+        # Carried over, the stiffness changes the plant, which the closed loop keeps.
+        e0 = walker.vlo_energy(y, v)
+        r = walk(
+            walker, n_steps, y, v, policy=TouchdownPolicy(walker, policy),
+            regulator=EnergyRegulator(walker, e0, regulator), stiffness_reset=False,
+        )  # fmt: skip
+        ks = [d.stiffness for d in r.stiffness]
+        return ExampleWalk(r.run, r.target, decision_inputs(r), r.energies, ks, e0, start)
+    cl, c = example_walk(walker, y, v, n_steps, policy, regulator)
+    e0 = math.nan if regulator is None else c.inner.regulator.target_energy
+    ks = [d.stiffness for d in c.stiffness_decisions]
+    energies = vlo_energies(walker, cl)
+    return ExampleWalk(cl.run, cl.targets[0], example_inputs(cl), energies, ks, e0, start)
+
+
+@dataclass(frozen=True)
+class ConstantScan:
+    """The uncontrolled walker from one VLO with each constant angle ``thetas`` [rad]:
+    ``steps`` walked with each, and the walk ``best`` at the first angle with the most."""
+
+    thetas: np.ndarray
+    steps: np.ndarray
+    best: ClosedLoopRun
+
+    @property
+    def best_index(self) -> int:
+        return int(np.argmax(self.steps))
+
+    @property
+    def best_alpha_deg(self) -> float:
+        """The best angle from the horizontal [deg] (Shahbazi 2017's alpha)."""
+        return 90.0 - math.degrees(self.thetas[self.best_index])
+
+    def rows(self) -> list[dict[str, Any]]:
+        """A row per angle: ``theta`` [rad], ``alpha_deg``, ``steps``."""
+        return [
+            {"theta": float(t), "alpha_deg": 90 - math.degrees(t), "steps": int(s)}
+            for t, s in zip(self.thetas, self.steps, strict=True)
+        ]
+
+
+def constant_scan(walker: BSLIP, y: float, v: float, thetas: Any, n_steps: int) -> ConstantScan:
+    """Shahbazi 2017 footnote 8 from one VLO ``(y [m], v [m/s], 0)``: ``n_steps`` with each
+    constant angle of ``thetas`` [rad], as the engine walks them (:func:`example_walk`)."""
+    th = np.asarray(thetas, dtype=float)
+    runs = [example_walk(walker, y, v, n_steps, touchdown_angle=float(t))[0] for t in th]
+    steps = np.array([r.run.n_completed for r in runs], dtype=int)
+    return ConstantScan(th, steps, runs[int(np.argmax(steps))])
 
 
 def example_inputs(cl: ClosedLoopRun) -> list[dict[str, Any]]:
@@ -265,7 +514,13 @@ __all__ = [
     "fig9",
     "fig10",
     "fig9_measure",
+    "unreached_levels",
+    "unreached_point",
     "fig10_measure",
+    "ConstantScan",
+    "ExampleWalk",
+    "constant_scan",
+    "example",
     "example_walk",
     "example_inputs",
     "vlo_energies",
