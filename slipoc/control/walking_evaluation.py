@@ -7,7 +7,11 @@ with every constant touchdown angle of a scan (the uncontrolled walker, Shahbazi
 footnote 8) and under the touchdown-angle policy (61); :func:`fig10_row` walks it damped,
 under (61) and the energy-regulating stiffness update (63). Both are rows of
 :func:`slipoc.sim.sweep.sweep` (a dict of numbers in, a dict out), so the grids run on all
-cores; the options are bound with :func:`functools.partial`:
+cores; the options are bound with :func:`functools.partial`. They walk with
+:func:`slipoc.control.walking.walk`; the studies run the same walks through the closed loop
+on the region-of-attraction engine (:mod:`slipoc.viability.walking_roa`, whose results equal
+these rows: tests/test_viability_engine.py), and keep :func:`fig10_row` for a stiffness
+carried over from step to step, which the closed loop does not model:
 
 >>> from functools import partial
 >>> from slipoc.control.walking import TouchdownPolicyOptions

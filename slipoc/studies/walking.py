@@ -15,9 +15,12 @@
     stiffness update (63); Fig. 10 marks, per initial condition, the largest
     damping ratio with a stable walk.
 
-Grids run through :func:`slipoc.sim.sweep.sweep` (all cores, a progress bar,
-resumable from ``<out>/sweep_*``). ``small`` keeps a handful of points. The rows are
-:mod:`slipoc.control.walking_evaluation`'s and the figures :mod:`slipoc.figures.walking`'s.
+Both run on the region-of-attraction engine: :func:`slipoc.viability.walking_roa.fig9` and
+:func:`~slipoc.viability.walking_roa.fig10` walk every grid point through
+:func:`slipoc.closed_loop.run_closed_loop` and :func:`slipoc.sim.sweep.sweep` (all cores, a
+progress bar, resumable from ``<out>/sweep_*``). ``small`` keeps a handful of points. The
+reductions are :mod:`slipoc.control.walking_evaluation`'s and the figures
+:mod:`slipoc.figures.walking`'s; this module holds the options and turns them into those calls.
 """
 
 from __future__ import annotations
