@@ -205,6 +205,7 @@ def test_the_row_arguments_are_the_same_in_every_process():
         {"parameters": {"zeta": [0.1]}},
         {"parameters": {"damping_ratio": []}},
         {"plant": "improved"},  # a map plant takes fixed inputs only
+        {"decompression_stiffness": 2000.0},  # an input beside a controller
         {"plant": "nonsense", "controller": None, "touchdown_angle": 0.3},
     ],
 )
@@ -217,12 +218,20 @@ def test_bad_engine_calls_are_named_errors_and_write_nothing(tmp_path, kwargs):
     assert not (tmp_path / "s").exists()
 
 
-def test_a_walker_takes_energies_or_speeds_not_both():
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"speeds": [1.0], "energies": [826.0]},  # one or the other
+        {"speeds": None},
+        {"energies": [826.0], "decompression_stiffness": 2000.0},  # the walker's input: its angle
+        {"energies": [826.0], "tolerance": (0.01, 0.01, 0.01, 0.01)},
+    ],
+)
+def test_bad_walking_engine_calls_are_named_errors(kwargs):
+    call = dict(n_strides=2, touchdown_angle=0.3, criterion="survive", workers=1, speeds=None)
+    call.update(kwargs)
     with pytest.raises(InvalidParameterError):
-        region_of_attraction(
-            WALKER, [1.0], [1.0], energies=[826.0], n_strides=2, touchdown_angle=0.3,
-            criterion="survive", workers=1,
-        )  # fmt: skip
+        region_of_attraction(WALKER, [1.0], **call)
 
 
 # -- Shahbazi 2017 Figs. 9-10 on the engine, against the rows of control.walking_evaluation --

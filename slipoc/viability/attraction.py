@@ -205,6 +205,10 @@ def _controller_of(
             "controller", controller, "either a controller or a fixed touchdown_angle, not both"
         )
     if not fixed:
+        if decompression_stiffness is not None:
+            raise InvalidParameterError(
+                "decompression_stiffness", decompression_stiffness, "None with a controller"
+            )
         if isinstance(controller, str):  # the shorthand: deadbeat control on this map
             return DeadbeatFactory(controller), {}
         if not callable(controller):
@@ -272,7 +276,9 @@ def region_of_attraction(
     disturbances : sequence of slipoc.closed_loop.Disturbance
         Applied in every run (:func:`~slipoc.closed_loop.run_closed_loop`).
     measure : callable, optional
-        ``(ClosedLoopRun, controller) -> dict`` of extra columns (module level, picklable).
+        ``(ClosedLoopRun, controller) -> dict`` of extra columns (module level, picklable;
+        the same keys for every row, also when called with ``(None, None)`` for an
+        unreachable start; on a map plant ``(Run, None)``).
     plant : str
         The stride method of fixed inputs: ``"exact"`` (the closed loop) or a map.
 
@@ -287,6 +293,10 @@ def region_of_attraction(
         raise InvalidParameterError("n_strides", n_strides, "an integer >= 1")
     if criterion not in CRITERIA:
         raise InvalidParameterError("criterion", criterion, "one of " + ", ".join(CRITERIA))
+    if walking and decompression_stiffness is not None:  # a walker's only input is its angle
+        raise InvalidParameterError(
+            "decompression_stiffness", decompression_stiffness, "None for a walking plant"
+        )
     factory, input_axes = _controller_of(controller, touchdown_angle, decompression_stiffness)
     if criterion == "target" and target is None:
         raise InvalidParameterError("target", target, "a target state for 'target'")
