@@ -10,8 +10,9 @@
   (:func:`slipoc.viability.walking_transition_map`).
 * ``region_of_attraction``: a deadbeat controller on a return map (Ankarali
   2010 s.5.2) or fixed inputs, run from every apex of a grid for
-  ``n_strides`` strides, with the criterion "on target within tolerance" or
-  "survived".
+  ``n_strides`` strides through :func:`slipoc.closed_loop.run_closed_loop`
+  (:func:`slipoc.viability.region_of_attraction`, the engine), with the
+  criterion "on target within tolerance" or "survived".
 
 Both run their grid through :func:`slipoc.sim.sweep.sweep`: all local cores,
 or the Dask cluster at ``scheduler``; resumable in the output folder.
