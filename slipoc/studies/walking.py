@@ -59,7 +59,8 @@ from ..options import (
     param,
     rule_of,
 )
-from ..viability.walking_roa import ExampleWalk, fig9, fig10, unreached_levels, unreached_point
+from ..viability.walking_example import ExampleWalk, unreached_levels, unreached_point
+from ..viability.walking_roa import fig9, fig10
 from . import StudyContext, StudyOutput, Sweeping, axis, median, study
 
 _POS = Number(0.0, low_open=True)
@@ -232,10 +233,7 @@ def _regulator(o: EnergyRegulationStudy) -> EnergyRegulatorOptions:
     """Fig. 10's stiffness update (63): the rule's lower multiple of k, the study's upper."""
     bounds = Scaled(_RULE.of, _RULE.factors[0], o.stiffness_max)
     # stiffness_bounds is annotated as the resolved pair; a model rule is accepted too.
-    return EnergyRegulatorOptions(
-        stiffness_bounds=bounds,  # type: ignore[arg-type]
-        iterations=o.iterations,
-    )
+    return EnergyRegulatorOptions(stiffness_bounds=bounds, iterations=o.iterations)  # type: ignore[arg-type]
 
 
 def _output(ex: ExampleWalk | None, n_steps: int, **kw: Any) -> StudyOutput:
