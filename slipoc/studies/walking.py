@@ -15,44 +15,34 @@
     stiffness update (63); Fig. 10 marks, per initial condition, the largest
     damping ratio with a stable walk.
 
-Grids run through :func:`slipoc.sim.sweep.sweep` (all cores, a progress bar,
-resumable from ``<out>/sweep_*``). ``small`` keeps a handful of points. The rows are
-:mod:`slipoc.control.walking_evaluation`'s and the figures :mod:`slipoc.figures.walking`'s.
+Both run on the region-of-attraction engine: :func:`slipoc.viability.walking_roa.fig9` and
+:func:`~slipoc.viability.walking_roa.fig10` walk every grid point through
+:func:`slipoc.closed_loop.run_closed_loop` and :func:`slipoc.sim.sweep.sweep` (all cores, a
+progress bar, resumable from ``<out>/sweep_*``). ``small`` keeps a handful of points. The
+reductions are :mod:`slipoc.control.walking_evaluation`'s and the figures
+:mod:`slipoc.figures.walking`'s; this module holds the options and turns them into those calls.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import partial
 from typing import Any
 
 import numpy as np
 
+from ..bslip import BSLIP
 from ..control.walking import (
     ANGLE,
     POLICY_MAPS,
     THETA_MAX,
-    EnergyRegulator,
     EnergyRegulatorOptions,
-    TouchdownPolicy,
     TouchdownPolicyOptions,
-    WalkingControlRun,
-    walk,
 )
-from ..control.walking_evaluation import (
-    constant_angle_steps,
-    decision_inputs,
-    fig9_row,
-    fig10_row,
-    largest_stable_damping,
-    stable_per_level,
-    walker_of,
-)
-from ..errors import InvalidParameterError, ProblemFileError
+from ..control.walking_evaluation import walker_of
+from ..errors import ProblemFileError
 from ..figures.walking import fig9a_figure, fig9b_figure, fig10_figure
 from ..models.inputs import leg_lengths
-from ..models.walking import vlo_energy
 from ..options import (
     Array,
     Axis,
@@ -69,8 +59,9 @@ from ..options import (
     param,
     rule_of,
 )
-from ..sim.sweep import grid
-from . import StudyContext, StudyOutput, Sweeping, axis, median, run_sweep, study
+from ..viability.walking_example import ExampleWalk, unreached_levels, unreached_point
+from ..viability.walking_roa import fig9, fig10
+from . import StudyContext, StudyOutput, Sweeping, axis, median, study
 
 _POS = Number(0.0, low_open=True)
 _RATIO = Number(0.0, 0.7)
@@ -103,32 +94,13 @@ def _vlo_reach(opts: _WalkingGrid, model: Any) -> Refusals:
     for end in ("low", "high"):
         for _, message in leg_lengths(model, end, getattr(ax, end)):
             yield ("vlo_height", end), message
-    heights = ax.values()
-
-    def potential(y: float) -> float:
-        return vlo_energy(float(y), 0.0, 0.0, model.m, model.k, model.l0, model.g)
-
-    lowest = min(potential(y) for y in heights)
-    for i, e in enumerate(opts.energies):
-        if not any(e > potential(y) for y in heights):
-            yield (
-                ("energies", i),
-                (
-                    f"the energy level {e:g} J reaches none of the {len(heights)} VLO heights "
-                    f"of vlo_height (it must exceed the potential energy there, at least "
-                    f"{lowest:.6g} J): the level would have no initial condition"
-                ),
-            )
+    for i, message in unreached_levels(model, opts.energies, ax.values()):
+        yield ("energies", i), message
     bad = [(("example", *parts), m) for parts, m in leg_lengths(model, "vlo_height", ex.vlo_height)]
     yield from bad
-    if not bad and not ex.energy > potential(ex.vlo_height):
-        yield (
-            ("example", "energy"),
-            (
-                f"the level {ex.energy:g} J does not reach the VLO height {ex.vlo_height:g} m "
-                f"(it needs more than {potential(ex.vlo_height):.6g} J)"
-            ),
-        )
+    off = None if bad else unreached_point(model, ex.energy, ex.vlo_height)
+    if off:
+        yield ("example", "energy"), off
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -223,23 +195,29 @@ class EnergyRegulationStudy(_WalkingGrid):
 
 
 # -- the runs --------------------------------------------------------------------------------------
-def _cases(
-    o: _WalkingGrid, model: Any, small: bool, **extra: Any
-) -> tuple[dict[str, Any], dict[str, Any], tuple[float, ...]]:
-    """The grid of initial conditions (and the ``extra`` axes), its constants (the model),
-    and the energy levels it holds (``small``: two of them, on three heights)."""
+def _grid(o: _WalkingGrid, model: Any, small: bool) -> tuple[BSLIP, tuple[float, ...], Any]:
+    """The lossless walker of the model, the energy levels and the VLO heights of the grid
+    (``small``: two levels, three heights)."""
     # Loading a file already ran these checks (check_model); options built in Python
     # reach here unchecked, and must not run a grid without initial conditions either.
     for parts, message in _vlo_reach(o, model):
         raise ProblemFileError(message, _dotted(("study",) + tuple(parts)))
     levels = tuple(o.energies[::2][:2] if small else o.energies)
-    heights = o.vlo_height.values(3 if small else None)
-    cases = grid(energy=levels, y=heights, **extra)
-    return cases, {"m": model.m, "k": model.k, "l0": model.l0, "g": model.g}, levels
+    case = {"m": model.m, "k": model.k, "l0": model.l0, "g": model.g}
+    return walker_of(case), levels, o.vlo_height.values(3 if small else None)
 
 
-#: How the walking grids run: one initial condition per chunk (a walk takes seconds).
-_GRID: dict[str, Any] = {"chunk_size": 1, "unit": "initial conditions"}
+def _table(rows: list[dict[str, Any]], model: Any, **constants: float) -> list[dict[str, Any]]:
+    """A grid's table: its rows with the model and the study's settings beside them."""
+    fixed = {"m": model.m, "k": model.k, "l0": model.l0, "g": model.g, **constants}
+    return [{**r, **{k: float(v) for k, v in fixed.items()}} for r in rows]
+
+
+def _sweep(ctx: StudyContext, name: str) -> dict[str, Any]:
+    """How the walking grids run: all cores (or the study's workers), checkpoints in
+    ``<out>/<name>``, one initial condition per chunk (a walk takes seconds)."""
+    out = None if ctx.out_dir is None else ctx.out_dir / name
+    return {"out": out, "workers": ctx.options.workers or None, "progress": ctx.progress}
 
 
 def _policy(o: TouchdownPolicyStudy | EnergyRegulationStudy) -> TouchdownPolicyOptions:
@@ -255,47 +233,22 @@ def _regulator(o: EnergyRegulationStudy) -> EnergyRegulatorOptions:
     """Fig. 10's stiffness update (63): the rule's lower multiple of k, the study's upper."""
     bounds = Scaled(_RULE.of, _RULE.factors[0], o.stiffness_max)
     # stiffness_bounds is annotated as the resolved pair; a model rule is accepted too.
-    return EnergyRegulatorOptions(
-        stiffness_bounds=bounds,  # type: ignore[arg-type]
-        iterations=o.iterations,
-    )
+    return EnergyRegulatorOptions(stiffness_bounds=bounds, iterations=o.iterations)  # type: ignore[arg-type]
 
 
-def _example(
-    ctx: StudyContext, o: TouchdownPolicyStudy | EnergyRegulationStudy, xi: float
-) -> tuple[Any, float, float, WalkingControlRun]:
-    """The example run from ``o.example`` under the policy (and, when the walker is damped,
-    the stiffness update): the walker, the initial VLO height and speed, the walk."""
-    model = ctx.model
-    w = walker_of({"m": model.m, "k": model.k, "l0": model.l0, "g": model.g}, xi)
-    y = o.example.vlo_height
-    v = w.level_speed(o.example.energy, y)
-    if not math.isfinite(v):
-        raise InvalidParameterError(
-            "study.example", o.example.to_dict(), "a VLO height the energy level reaches"
-        )
-    reg, reset = None, True
-    if isinstance(o, EnergyRegulationStudy):
-        reg, reset = EnergyRegulator(w, w.vlo_energy(y, v), _regulator(o)), o.stiffness_reset
-    policy = TouchdownPolicy(w, _policy(o))
-    ctrl = walk(w, o.n_steps, y, v, policy=policy, regulator=reg, stiffness_reset=reset)
-    return w, y, v, ctrl
-
-
-def _output(
-    ctrl: WalkingControlRun, n_steps: int, inputs: list[dict[str, Any]], **kw: Any
-) -> StudyOutput:
+def _output(ex: ExampleWalk | None, n_steps: int, **kw: Any) -> StudyOutput:
     """A walking study's output: the example walk (``"ok"`` when it walks ``n_steps``),
     its target VLO at every step, and the study's solver, tables, figures and extra."""
-    target = {"y": ctrl.target[0], "dx": ctrl.target[1], "dy": ctrl.target[2]}
+    assert ex is not None  # (the studies always ask for their example point)
+    y, dx, dy = ex.target
     return StudyOutput(
-        "ok" if ctrl.stable(n_steps) else ctrl.status,
-        ctrl.run.reason,
+        "ok" if ex.run.n_completed >= n_steps else ex.run.status,
+        ex.run.reason,
         "vlo",
-        ctrl.run.events,
-        inputs,
-        [target] * len(ctrl.run.inputs),
-        ctrl.run.results,
+        ex.run.events,
+        kw.pop("inputs", ex.inputs),
+        [{"y": y, "dx": dx, "dy": dy}] * len(ex.run.inputs),
+        ex.run.results,
         **kw,
     )
 
@@ -304,61 +257,36 @@ def _output(
 def _run_fig9(ctx: StudyContext) -> StudyOutput:
     """Shahbazi 2017 Fig. 9: touchdown-angle policy (61) against constant angles."""
     o, model = ctx.options, ctx.model
-    cases, constants, levels = _cases(o, model, ctx.small)
+    w0, levels, heights = _grid(o, model, ctx.small)
     ax = o.constant_angles
     scan_n = min(ax.n, 26) if ctx.small else ax.n
-    policy = _policy(o)
-    lo, hi = policy.touchdown_angle_bounds
-    constants.update(n_steps=o.n_steps, map=POLICY_MAPS.index(policy.map_for(model)))
-    constants.update(theta_lo=lo, theta_hi=hi, scan_lo=ax.low, scan_hi=ax.high, scan_n=scan_n)
-    row = partial(fig9_row, policy)
-    _, rows, wall = run_sweep(
-        ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig9"
-    )
-    w, y, v, ctrl = _example(ctx, o, 0.0)
     thetas = np.linspace(ax.low, ax.high, scan_n)
-    steps = constant_angle_steps(w, y, v, thetas, o.n_steps)
-    j = int(np.argmax(steps))
-    best = walk(w, o.n_steps, y, v, touchdown_angle=float(thetas[j]))
-    best_alpha = 90.0 - math.degrees(thetas[j])
-    reachable = [r for r in rows if math.isfinite(r["dx"])]
-    summary = {
-        "initial_conditions": len(reachable),
-        "uncontrolled_stable": sum(r["uncontrolled_stable"] for r in reachable),
-        "controlled_stable": sum(r["controlled_stable"] for r in reachable),
-        "both_stable": sum(r["uncontrolled_stable"] and r["controlled_stable"] for r in reachable),
-        "per_level": stable_per_level(reachable, ("uncontrolled_stable", "controlled_stable")),
-        "example": {
-            "energy": o.example.energy,
-            "vlo_height": y,
-            "vlo_speed": v,
-            "controlled_steps": ctrl.n_steps,
-            "controlled_status": ctrl.status,
-            "best_constant_alpha_deg": best_alpha,
-            "best_constant_steps": int(steps[j]),
-        },
-        "small": ctx.small,
-    }
-    scan = [
-        {"theta": float(t), "alpha_deg": 90 - math.degrees(t), "steps": int(s)}
-        for t, s in zip(thetas, steps, strict=True)
-    ]
+    policy = _policy(o)
+    res = fig9(
+        w0, levels, heights, thetas, n_steps=o.n_steps, policy=policy,
+        example_point=(o.example.energy, o.example.vlo_height), **_sweep(ctx, "sweep_fig9"),
+    )  # fmt: skip
+    assert res.scan is not None  # (asked for with the example point)
+    lo, hi = policy.touchdown_angle_bounds
+    rows = _table(
+        res.rows, model, n_steps=o.n_steps, map=POLICY_MAPS.index(policy.map_for(model)),
+        theta_lo=lo, theta_hi=hi, scan_lo=ax.low, scan_hi=ax.high, scan_n=scan_n,
+    )  # fmt: skip
     return _output(
-        ctrl,
+        res.example,
         o.n_steps,
-        decision_inputs(ctrl),
         solver={
-            "sweep_wall_time_s": wall,
+            "sweep_wall_time_s": res.wall_s,
             "constant_angles": scan_n,
             "map": o.map,
-            "decision_time_median_s": median(r["decision_time_median_s"] for r in reachable),
+            "decision_time_median_s": median(r["decision_time_median_s"] for r in res.reachable),
         },
-        tables={"fig9": rows, "example_constant_scan": scan},
+        tables={"fig9": rows, "example_constant_scan": res.scan.rows()},
         figures={
             "fig9a": fig9a_figure(rows, levels, o.n_steps),
-            "fig9b": fig9b_figure(ctrl, best, best_alpha),
+            "fig9b": fig9b_figure(res.example, res.scan.best, res.scan.best_alpha_deg),
         },
-        extra=summary,
+        extra={**res.summary(), "small": ctx.small},
     )
 
 
@@ -367,58 +295,33 @@ def _run_fig10(ctx: StudyContext) -> StudyOutput:
     """Shahbazi 2017 Fig. 10: energy-regulating stiffness update (63)."""
     o, model = ctx.options, ctx.model
     ratios = tuple(o.damping_ratios)[1::2] if ctx.small else tuple(o.damping_ratios)
-    cases, constants, levels = _cases(o, model, ctx.small, xi0=ratios)
-    policy, regulator = _policy(o), _regulator(o)
+    w0, levels, heights = _grid(o, model, ctx.small)
+    policy = _policy(o)
+    res = fig10(
+        w0, levels, heights, ratios, n_steps=o.n_steps, policy=policy, regulator=_regulator(o),
+        stiffness_reset=o.stiffness_reset, **_sweep(ctx, "sweep_fig10"),
+        example_point=(o.example.energy, o.example.vlo_height, o.example_damping),
+    )  # fmt: skip
     lo, hi = policy.touchdown_angle_bounds
-    constants.update(n_steps=o.n_steps, theta_lo=lo, theta_hi=hi, map=POLICY_MAPS.index(o.map))
-    constants.update(iterations=o.iterations, stiffness_max=o.stiffness_max)
-    constants.update(stiffness_reset=float(o.stiffness_reset))
-    row = partial(fig10_row, policy, regulator)
-    _, rows, wall = run_sweep(
-        ctx, row, cases, constants, **_GRID, workers=o.workers, name="sweep_fig10"
-    )
-    points = largest_stable_damping(rows)
-    w, y, v, ctrl = _example(ctx, o, o.example_damping)
-    per_xi = [
-        {
-            "xi0": xi,
-            "stable": sum(int(r["stable"]) for r in rows if r["xi0"] == xi),
-            "runs": sum(math.isfinite(r["dx"]) for r in rows if r["xi0"] == xi),
-        }
-        for xi in ratios
-    ]
-    ex_e = [e - ctrl.target_energy for e in ctrl.energies]
-    summary = {
-        "initial_conditions": sum(math.isfinite(p["dx"]) for p in points),
-        "stable_per_damping_ratio": per_xi,
-        "example": {
-            "energy": o.example.energy,
-            "vlo_height": y,
-            "vlo_speed": v,
-            "xi0": o.example_damping,
-            "steps": ctrl.n_steps,
-            "status": ctrl.status,
-            "vlo_energy_error": ex_e,
-            "stiffness": [d.stiffness for d in ctrl.stiffness],
-        },
-        "small": ctx.small,
-    }
-    inputs = decision_inputs(ctrl)
-    for u, e in zip(inputs, ex_e[1:] + [math.nan], strict=False):
-        u["vlo_energy_error_after"] = e
+    rows = _table(
+        res.rows, model, n_steps=o.n_steps, theta_lo=lo, theta_hi=hi,
+        map=POLICY_MAPS.index(o.map), iterations=o.iterations, stiffness_max=o.stiffness_max,
+        stiffness_reset=float(o.stiffness_reset),
+    )  # fmt: skip
+    points = res.points()
     return _output(
-        ctrl,
+        res.example,
         o.n_steps,
-        inputs,
+        inputs=res.example_inputs(),
         solver={
-            "sweep_wall_time_s": wall,
+            "sweep_wall_time_s": res.wall_s,
             "map": o.map,
             "iterations": o.iterations,
             "stiffness_reset": o.stiffness_reset,
         },
         tables={"fig10": points, "runs": rows},
         figures={"fig10": fig10_figure(points, levels, ratios)},
-        extra=summary,
+        extra={**res.summary(), "small": ctx.small},
     )
 
 
