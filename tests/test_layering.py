@@ -61,7 +61,8 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("rows", ("slipoc.rows", "slipoc.grids")),
     ("ocp", ("slipoc.ocp",)),
     ("control", ("slipoc.control",)),
-    ("closed_loop", ("slipoc.closed_loop",)),
+    # control/tracking_error.py is the deprecated alias of closed_loop.tracking_error.
+    ("closed_loop", ("slipoc.closed_loop", "slipoc.control.tracking_error")),
     ("viability", ("slipoc.viability",)),
     ("export", ("slipoc.export",)),
     ("studies", ("slipoc.studies", "slipoc.plotting", "slipoc.animation", "slipoc.figures")),

@@ -1,6 +1,6 @@
 """The per-case computations behind the papers' figures, called from Python without a
 problem file: slipoc.control.walking_evaluation (Shahbazi 2017 Figs. 9-10),
-slipoc.control.tracking_error (Ankarali 2010 Fig. 3), slipoc.closed_loop.flat_comparison
+slipoc.closed_loop.tracking_error (Ankarali 2010 Fig. 3), slipoc.closed_loop.flat_comparison
 (Chen 2020 Figs. 4-7). The reductions are checked on hand-made columns with the answers
 worked out here; the rows on runs whose outcome the paper or a closed form gives."""
 
@@ -19,7 +19,7 @@ from slipoc.closed_loop.flat_comparison import (
     qp_fields,
     roa_summary,
 )
-from slipoc.control.tracking_error import (
+from slipoc.closed_loop.tracking_error import (
     damping_row,
     decision_rows,
     summarise_damping,

@@ -4,7 +4,8 @@ docs/closed-loop.md describes it. A :class:`Controller` decides the inputs at
 every apex from an :class:`Observation` and the targets ahead
 (:class:`Decision`: inputs, status, info); :func:`run_closed_loop` runs it on
 the exact model under :class:`Disturbance`\\ s (:class:`ApexPush`,
-:class:`ParameterMismatch`, :class:`TerrainPreview`, :class:`MeasurementNoise`).
+:class:`ParameterMismatch`, :class:`TerrainPreview`, :class:`GroundHeights`,
+:class:`MeasurementNoise`).
 The adapters put slipoc's controllers behind it (:class:`Deadbeat`,
 :class:`LinearDeadbeat` for the running SLIP, :class:`WalkingPolicy` for the
 walking SLIP, :class:`FlatQP` for the actuated SLIP of Chen 2020), and
@@ -28,6 +29,7 @@ from .api import (
 from .disturbances import (
     ApexPush,
     Disturbance,
+    GroundHeights,
     MeasurementNoise,
     ParameterMismatch,
     PushAfterDecision,
@@ -55,6 +57,7 @@ __all__ = [
     "PushAfterDecision",
     "ParameterMismatch",
     "TerrainPreview",
+    "GroundHeights",
     "MeasurementNoise",
     "ClosedLoopRun",
     "run_closed_loop",

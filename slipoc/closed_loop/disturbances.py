@@ -1,6 +1,6 @@
 """Disturbances of a closed-loop run: what changes the plant, and what the controller sees.
 
-Four kinds, each a :class:`Disturbance` (a hook with no-op defaults, so a run
+The kinds, each a :class:`Disturbance` (a hook with no-op defaults, so a run
 takes any list of them):
 
 :class:`ApexPush`
@@ -15,6 +15,10 @@ takes any list of them):
     controller knows only ``preview`` metres ahead of its apex; beyond, it
     assumes the last height it saw. The plant's foot lands where the leg tip
     first meets the true profile.
+:class:`GroundHeights`
+    the ground height under each touchdown, one per stride, known to the
+    controller in advance (the ``terrain`` of :meth:`slipoc.SLIP.simulate` and
+    of the deadbeat study; Ankarali 2010 s.5.2's controller knows the ground).
 :class:`MeasurementNoise`
     the controller measures the apex height and speed with i.i.d. noise
     (uniform in ``[-a, a]``, as Chen 2020 Fig. 7, or normal with standard
@@ -34,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from .._common import check_sequence
 from ..errors import InvalidParameterError
 from ..ocp.gait.replay import _contact
 from ..ocp.gait.terrain import StrideHeights, Terrain, as_terrain
@@ -215,6 +220,39 @@ class TerrainPreview(Disturbance):
         return _contact(self.terrain, self.terrain.values, apex, theta, leg.l0, leg.g)
 
 
+class GroundHeights(Disturbance):
+    """The ground height [m] under each touchdown, one per stride, known in advance.
+
+    Stride ``i``'s foot lands on ground at ``heights[i]`` and the controller knows the
+    heights ahead (``Observation.ground_ahead[j] = heights[i + j]``, the last repeating
+    past the end), as :meth:`slipoc.SLIP.simulate` with ``terrain=heights`` and
+    :meth:`slipoc.control.DeadbeatController.run` with ``terrain=``. Running SLIP only;
+    a run of ``n`` strides needs at least ``n`` heights. For ground that is a profile
+    over x, known only a preview ahead, use :class:`TerrainPreview`.
+
+    >>> GroundHeights([0.0, 0.05, 0.1]).ahead(1, 3)
+    (0.05, 0.1, 0.1)
+    """
+
+    def __init__(self, heights: Any) -> None:
+        if isinstance(heights, (list, tuple)) or (
+            isinstance(heights, np.ndarray) and heights.ndim == 1
+        ):
+            n = max(len(heights), 1)  # an empty sequence is refused below, by name
+        else:
+            n = 1
+        self.heights: list[float] = check_sequence("heights", heights, n, "stride")
+
+    def at(self, stride: int) -> float:
+        """The ground height [m] under stride ``stride``'s touchdown."""
+        return self.heights[stride]
+
+    def ahead(self, stride: int, k: int) -> tuple[float, ...]:
+        """The heights [m] under the next ``k`` touchdowns from stride ``stride``."""
+        last = len(self.heights) - 1
+        return tuple(self.heights[min(j, last)] for j in range(stride, stride + k))
+
+
 class MeasurementNoise(Disturbance):
     """I.i.d. noise on the measured apex height [m] and speed [m/s], from a seeded generator.
 
@@ -303,5 +341,6 @@ __all__ = [
     "ApexPush",
     "ParameterMismatch",
     "TerrainPreview",
+    "GroundHeights",
     "MeasurementNoise",
 ]

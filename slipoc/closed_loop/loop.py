@@ -29,7 +29,7 @@ from ..errors import InvalidParameterError
 from ..results import EventState
 from ..validation import check_real
 from .api import WALKING_INPUT_KEYS, Controller, Decision, Observation, check_inputs
-from .disturbances import Disturbance, TerrainPreview
+from .disturbances import Disturbance, GroundHeights, TerrainPreview
 
 
 @dataclass
@@ -127,8 +127,10 @@ def run_closed_loop(
         (a SLIP lands where its leg tip meets the profile; a BSLIP's swing tip meets it
         as in :meth:`slipoc.BSLIP.simulate` with ``terrain=h``, each stance foot on the
         ground its fore foot landed on; an ActuatedSLIP refuses it: it runs on flat
-        ground). With an ActuatedSLIP, a :class:`MeasurementNoise` acts on both speeds
-        at every plan of the controller (``Observation.sensor``, Chen 2020 s.IV-B).
+        ground), or instead one :class:`GroundHeights` (a SLIP only: the ground under
+        each touchdown, known in advance, as :meth:`slipoc.SLIP.simulate`'s
+        ``terrain``). With an ActuatedSLIP, a :class:`MeasurementNoise` acts on both
+        speeds at every plan of the controller (``Observation.sensor``, Chen 2020 s.IV-B).
     lookahead : int
         How many targets (and expected ground heights) ahead the controller is
         given (a receding horizon asks for its N); past the last, the last repeats.
@@ -171,10 +173,21 @@ def run_closed_loop(
     bad = [d for d in dist if not isinstance(d, Disturbance)]
     if bad:
         raise InvalidParameterError("disturbances", bad[0], "slipoc.closed_loop Disturbances")
-    terrains = [d for d in dist if isinstance(d, TerrainPreview)]
+    terrains = [d for d in dist if isinstance(d, (TerrainPreview, GroundHeights))]
     if len(terrains) > 1:
-        raise InvalidParameterError("disturbances", terrains, "at most one TerrainPreview")
-    terrain = terrains[0] if terrains else None
+        raise InvalidParameterError(
+            "disturbances", terrains, "at most one ground (TerrainPreview or GroundHeights)"
+        )
+    terrain = terrains[0] if terrains and isinstance(terrains[0], TerrainPreview) else None
+    heights = terrains[0] if terrains and isinstance(terrains[0], GroundHeights) else None
+    if heights is not None and (walking or actuated):
+        raise InvalidParameterError(
+            "disturbances", heights, "GroundHeights with a slipoc.SLIP plant only"
+        )
+    if heights is not None and len(heights.heights) < n:
+        raise InvalidParameterError(
+            "GroundHeights", f"<{len(heights.heights)} heights>", f"at least n = {n} heights"
+        )
     # The walker's stance foot stands on the ground its fore foot landed on the step
     # before (BSLIP.simulate's terrain); the first on the terrain at the start, x = 0.
     grounds = [terrain.height(0.0) if walking and terrain is not None else 0.0]
@@ -208,7 +221,9 @@ def run_closed_loop(
         for d in dist:
             seen = d.measure(i, seen)
         ahead = np.array([tg[min(j, n - 1)] for j in range(i, i + lookahead)])
-        if terrain is None:
+        if heights is not None:
+            obs = Observation(i, seen, heights.ahead(i, lookahead))
+        elif terrain is None:
             obs = Observation(i, seen, (0.0,) * lookahead)
         else:
             prev = last[-1] if last else None
@@ -229,7 +244,7 @@ def run_closed_loop(
         u = check_inputs(dec.inputs, i)
         face = False
         if terrain is None:
-            hg = 0.0
+            hg = 0.0 if heights is None else heights.at(i)
         else:
             found, face = terrain.contact(true, u["touchdown_angle"], plant)
             if found is None:
