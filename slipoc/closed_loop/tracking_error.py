@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from statistics import median
 from typing import Any
 
 import numpy as np
@@ -173,17 +172,18 @@ def decision_rows(cr: ControlRun) -> list[dict[str, Any]]:
 
 def decision_statistics(cr: ControlRun) -> dict[str, Any]:
     """A deadbeat run's decisions in numbers: how many had each status
-    (``step_statuses``), the Newton ``iterations`` of each, and the median and largest
-    decision time [s] (the controller's own; ``step_time_max_s`` None without a decision)."""
+    (``step_statuses``), the Newton ``iterations`` of each, and the median (of the finite
+    ones) and largest decision time [s] (the controller's own; None without any)."""
     steps = _steps(cr)
     statuses: dict[str, int] = {}
     for s in steps:
         statuses[s["status"]] = statuses.get(s["status"], 0) + 1
     times = [s["solve_time"] for s in steps]
+    finite = [t for t in times if math.isfinite(t)]
     return {
         "step_statuses": statuses,
         "iterations": [s["iterations"] for s in steps],
-        "step_time_median_s": median(times),
+        "step_time_median_s": float(np.median(finite)) if finite else None,
         "step_time_max_s": max(times, default=None),
     }
 
