@@ -140,3 +140,19 @@ def test_a_decision_of_the_run_is_a_closed_loop_decision():
     cl = run_deadbeat(LEG, "damped", None, START, (1.7, 3.5), 2)
     assert all(isinstance(d, Decision) for d in cl.decisions)
     assert all(d.time_s >= d.info["solve_time_s"] > 0 for d in cl.decisions)
+
+
+def test_the_adapter_wraps_a_built_controller_and_keeps_its_settings():
+    opts = DeadbeatOptions(bounds=InputBounds(stiffness=(900.0, 2000.0)))
+    built = DeadbeatController(LEG, "geyer", opts)
+    db = slipoc.closed_loop.Deadbeat(built)
+    assert db.controller is built and (db.method, db.leg) == ("geyer", LEG)
+    own = DeadbeatController(LEG, "geyer", opts).run(4, *START, TARGETS)
+    for _ in range(2):  # the loop resets the wrapped controller's warm start every run
+        cl = run_closed_loop(LEG, db, START, TARGETS, 4)
+        assert np.array_equal(_events(cl.run), _events(own.run))
+    assert slipoc.closed_loop.Deadbeat(built, "geyer").controller is built
+    with pytest.raises(InvalidParameterError, match="method"):
+        slipoc.closed_loop.Deadbeat(built, "damped")
+    with pytest.raises(InvalidParameterError, match="options"):
+        slipoc.closed_loop.Deadbeat(built, options=opts)

@@ -37,10 +37,12 @@ class Deadbeat:
 
     Parameters
     ----------
-    leg : slipoc.SLIP
-        The model the controller plans on.
-    method : {"geyer", "damped", "improved", "exact"}
-        The apex return map it inverts.
+    leg : slipoc.SLIP or DeadbeatController
+        The model the controller plans on, or a built controller to wrap as it is
+        (building one compiles its map: a sweep keeps one per process and runs each
+        case through it; ``method`` and ``options`` are then its own).
+    method : {"geyer", "damped", "improved", "exact"}, optional
+        The apex return map it inverts (default ``"damped"``).
     options : DeadbeatOptions, optional
         Bounds and Newton settings (:class:`~slipoc.control.DeadbeatOptions`).
 
@@ -51,11 +53,24 @@ class Deadbeat:
     name = "deadbeat"
 
     def __init__(
-        self, leg: Any, method: str = "damped", options: DeadbeatOptions | None = None
+        self, leg: Any, method: str | None = None, options: DeadbeatOptions | None = None
     ) -> None:
-        self.controller = DeadbeatController(leg, method, options)
-        self.leg = leg
-        self.method = method
+        if isinstance(leg, DeadbeatController):
+            if options is not None:
+                raise InvalidParameterError(
+                    "options", options, "None with a DeadbeatController (it has its own)"
+                )
+            if method not in (None, leg.method):
+                raise InvalidParameterError(
+                    "method", method, f"the DeadbeatController's own ({leg.method!r})"
+                )
+            self.controller = leg
+        else:
+            self.controller = DeadbeatController(
+                leg, "damped" if method is None else method, options
+            )
+        self.leg = self.controller.leg
+        self.method = self.controller.method
 
     def reset(self) -> None:
         self.controller.reset()
