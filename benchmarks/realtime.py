@@ -8,7 +8,8 @@ Machines differ 3-5x in absolute speed, so what counts is the ratio measured in 
 run; absolute times are context. Rows (more follow as controllers become Functions):
 
 * deadbeat on the damped / Geyer map (Ankarali 2010 s.5.2): the graph of
-  slipoc.control.deadbeat_function compiled to C and called through FastCall,
+  slipoc.control.deadbeat_function compiled to C and called through FastCall's input
+  buffers (the model, box and tolerance written once, as a control loop would),
   against DeadbeatController.step (Python Newton around the compiled map), both
   warm-started with the previous decision on the same sequence of apexes and
   targets; the decisions are compared too (max input difference).
@@ -87,16 +88,24 @@ def deadbeat_row(method: str, n: int) -> dict:
         guess = [s.inputs["touchdown_angle"], s.inputs["decompression_stiffness"]]
         u_py.append(guess)
 
+    # The C path as a control loop calls it: the model, box and tolerance written once into
+    # the Function's input buffers; per decision the apex, the target and the warm start
+    # (the previous decision, copied from the output buffer) and one call.
+    for name, value in (("params", params), ("lower", python.lower), ("upper", python.upper)):
+        c_path.input(name)[:] = value
+    c_path.input("tol")[:] = 1e-9
+    apex_in, target_in, inputs_in = (c_path.input(k) for k in ("apex", "target", "inputs"))
+    inputs_in[:] = [guess0[0], guess0[1], leg.l0, 0.0]  # the warm start, l0, flat ground
     t_c, u_c, codes = [], [], []
-    guess = np.array(guess0)
     for x, xt in zip(apex, target, strict=True):
         t0 = time.perf_counter()
-        inputs = np.array([guess[0], guess[1], leg.l0, 0.0])  # the warm start, l0, flat
-        out = c_path(x, xt, params, inputs, python.lower, python.upper, 1e-9)
+        apex_in[:] = x
+        target_in[:] = xt
+        out = c_path.call_inplace()
+        inputs_in[:2] = out[0]
         t_c.append(time.perf_counter() - t0)
-        guess = np.array(out[0]).ravel().copy()
-        u_c.append(guess)
-        codes.append(int(np.array(out[1]).ravel()[0]))
+        u_c.append(out[0].copy())
+        codes.append(int(out[1][0]))
     scale = np.array([1.0, python.upper[1]])
     diff = float(np.max(np.abs(np.array(u_py) - np.array(u_c)) / scale))
     return _row(

@@ -6,13 +6,14 @@ iteration (Ankarali 2010 s.5.2: find ``u`` in the input box with
 the compiled map. Here the same algorithm is written as an expression graph, so a
 control computer without Python can run it from the generated C:
 
-* a fixed number ``max_iter`` of Newton iterations (a ``fold``); each iteration is
-  a short-circuit ``if_else``, so once the iterate has converged the remaining ones
-  cost a branch, not a map evaluation;
+* a fixed number ``max_iter`` of Newton iterations; each iteration is a short-circuit
+  ``if_else``, and they are grouped in blocks of six behind one more check, so once the
+  iterate has converged the rest cost a branch per block, not a map evaluation;
 * inside each iteration, the projected Newton step of the Python controller (inputs
-  at a bound that the step pushes outwards are held, three passes) and its
-  backtracking line search: up to 20 halvings of the step, from 1 down to 2^-19
-  (the Python loop stops below 1e-6), as a second short-circuit ``fold``;
+  at a bound that the step pushes outwards are held, three passes), then its
+  backtracking line search: the full step is tried first (one map evaluation, usually
+  accepted); only a rejected one runs the 19 further halvings, 1/2 down to 2^-19 (the
+  Python loop stops below 1e-6), as a second short-circuit loop;
 * a guess whose stride fails retreats halfway to the middle of the box;
 * before any of it, the inputs are screened: a NaN, an infinity or a value out of
   range returns :data:`STATUS_CODES` ``["bad_input"]`` at once, never NaN.
@@ -80,6 +81,50 @@ def _finite(v: ca.SX) -> ca.SX:
     for i in range(v.numel()):
         out = ca.logic_and(out, ca.fabs(v[i]) <= _BIG)
     return out
+
+
+#: The context vector's fixed part: apex 2, target 2, ground height, lower 2, upper 2, tol.
+_N_CTX_FIXED = 10
+
+
+def _split_ctx(c: _Sym) -> tuple[_Sym, _Sym, _Sym, _Sym, _Sym, _Sym, _Sym]:
+    """``(apex, target, ground_height, lower, upper, tol, p)`` of a context vector."""
+    return c[0:2], c[2:4], c[4], c[5:7], c[7:9], c[9], c[_N_CTX_FIXED:]
+
+
+def _bounded_loop(name: str, step: ca.Function, done: ca.Function, n: int) -> ca.Function:
+    """``(state, ctx) -> state``: ``step`` applied up to ``n`` times, stopping once ``done``.
+
+    Each application is a short-circuit ``if_else`` on ``done(state, ctx)``, and the
+    applications are grouped in blocks of ``_BLOCK`` behind one more such check, so once
+    the loop has finished the rest costs a branch per block, not per iteration. (A
+    ``fold`` copies its repeated arguments into every iteration: in the deadbeat decision
+    that bookkeeping cost more than the map evaluations.)
+    """
+    s = ca.MX.sym("state", step.size1_in(0))
+    c = ca.MX.sym("ctx", step.size1_in(1))
+    keep = ca.Function(f"{name}_keep", [s, c], [s])
+    one = ca.Function.if_else(f"{name}_switch", keep, step)
+    once = ca.Function(f"{name}_once", [s, c], [one(done(s, c), s, c)])
+    out = s
+    left = n
+    while left > 0:
+        k = min(_BLOCK, left)
+        inner = s
+        for _ in range(k):
+            inner = once(inner, c)
+        block = ca.Function(f"{name}_block{k}", [s, c], [inner])
+        if left == n and k == n:
+            out = block(out, c)  # a single block: its first check is the loop's
+        else:
+            skip = ca.Function.if_else(f"{name}_block{k}_switch", keep, block)
+            out = skip(done(out, c), out, c)
+        left -= k
+    return ca.Function(name, [s, c], [out])
+
+
+#: Iterations per block of :func:`_bounded_loop` (most deadbeat decisions take 3-6).
+_BLOCK = 6
 
 
 def _max_abs(v: _Sym) -> _Sym:
@@ -163,105 +208,109 @@ def deadbeat_function(method: str = "damped", max_iter: int = 30) -> ca.Function
 
     # The map is evaluated through one SX Function that every branch *calls*: the
     # generated C holds one copy of the map (the improved map alone is ~20,000
-    # instructions; inlined copies made gcc need 15 GB).
-    x, u = ca.SX.sym("apex", 2), ca.SX.sym("u", 2)
-    hg, p = ca.SX.sym("ground_height"), ca.SX.sym("p", n_p)
+    # instructions; inlined copies made gcc need 15 GB). Every piece reads the decision's
+    # constants from one context vector, so a call copies one argument, not nine.
+    ctx = ca.SX.sym("ctx", _N_CTX_FIXED + n_p)
+    x, xt, hg, lo, hi, tol, p = _split_ctx(ctx)
+    u = ca.SX.sym("u", 2)
     params_sx = ca.vertcat(p[0], p[1], p[2], p[3], p[4], p[6])  # RunningParams.NAMES
     nxt_sx, _, B_sx = F(x, params_sx, ca.vertcat(u, p[5], hg))
-    ev_sx = ca.Function(
+    ev = ca.Function(
         f"deadbeat_map_{method}",
-        [u, x, hg, p],
+        [u, ctx],
         [nxt_sx, B_sx, ca.logic_and(_finite(nxt_sx), _finite(ca.vec(B_sx)))],
     )
+    ctx_mx = ca.MX.sym("ctx", ctx.numel())
+    lom, him = _split_ctx(ctx_mx)[3:5]
+    xtm = _split_ctx(ctx_mx)[1]
 
-    # -- the line search: state (u 2, accepted, step, nxt 2, B 4) ------------------------------
-    # The accepted trial's map values are carried out, so no map is evaluated twice.
-    ls_args = [
-        ca.MX.sym(n, k)
-        for n, k in (
-            ("ls", 10),
-            ("u", 2),
-            ("du", 2),
-            ("norm0", 1),
-            ("apex", 2),
-            ("target", 2),
-            ("ground_height", 1),
-            ("p", n_p),
-            ("lower", 2),
-            ("upper", 2),
-        )
-    ]
-    ls_state, u_ls, du_ls, norm0, x_ls, xt_ls, hg_ls, p_ls, lo_ls, hi_ls = ls_args
-    trial = ca.fmin(ca.fmax(u_ls + ls_state[3] * du_ls, lo_ls), hi_ls)
-    n2, B2, ok2 = ev_sx(trial, x_ls, hg_ls, p_ls)
-    accept = ca.logic_and(ok2, ca.norm_2(n2 - xt_ls) < norm0)
-    tried = ca.vertcat(
-        ca.if_else(accept, trial, u_ls),
-        accept,
-        ls_state[3] * 0.5,
-        ca.if_else(accept, ca.vertcat(n2, ca.vec(B2)), ls_state[4:10]),
+    # -- the backtracking after a rejected full step: state (u 2, accepted, step, nxt 2,
+    # B 4, du 2, norm0); the accepted trial's map values are carried out, so no map is
+    # evaluated twice. Rarely run: the full Newton step is usually accepted.
+    ls = ca.MX.sym("ls", 13)
+    trial = ca.fmin(ca.fmax(ls[0:2] + ls[3] * ls[10:12], lom), him)
+    n2, B2, ok2 = ev(trial, ctx_mx)
+    accept = ca.logic_and(ok2, ca.norm_2(n2 - xtm) < ls[12])
+    ls_try = ca.Function(
+        "deadbeat_line_search_try",
+        [ls, ctx_mx],
+        [
+            ca.vertcat(
+                ca.if_else(accept, trial, ls[0:2]),
+                accept,
+                ls[3] * 0.5,
+                ca.if_else(accept, ca.vertcat(n2, ca.vec(B2)), ls[4:10]),
+                ls[10:13],
+            )
+        ],
     )
-    ls_try = ca.Function("deadbeat_line_search_try", ls_args, [tried])
-    ls_skip = ca.Function("deadbeat_line_search_skip", ls_args, [ls_state])
-    ls_switch = ca.Function.if_else("deadbeat_line_search", ls_skip, ls_try)
-    # fold needs (state, args...) -> state with the first input accumulated.
-    ls_mx = ls_try.mx_in()
-    ls_body = ca.Function(
-        "deadbeat_line_search_step",
-        ls_mx,
-        [ls_switch(ls_mx[0][2], *ls_mx)],
-    )
-    line_search = ls_body.fold(LINE_SEARCH_STEPS)
+    ls_sx = ca.SX.sym("ls", 13)
+    ls_done = ca.Function("deadbeat_line_search_done", [ls_sx, ctx], [ls_sx[2]])
+    backtrack = _bounded_loop("deadbeat_line_search", ls_try, ls_done, LINE_SEARCH_STEPS - 1)
 
     # -- one Newton iteration: state (u 2, nxt 2, B 4, ok, done, it, stalled) ----------------
+    st_sx = ca.SX.sym("state", 12)
+    u_s, nxt_s, B_s, ok_s = st_sx[0:2], st_sx[2:4], ca.reshape(st_sx[4:8], 2, 2), st_sx[8]
+    res_s = nxt_s - xt
+    du_s = _projected_step(u_s, B_s, res_s, lo, hi)
+    # the projected step, the residual norm it must beat and the full step's trial point
+    prep = ca.Function(
+        "deadbeat_newton_prepare",
+        [st_sx, ctx],
+        [ca.vertcat(du_s, ca.norm_2(res_s), ca.fmin(ca.fmax(u_s + du_s, lo), hi))],
+    )
     st = ca.MX.sym("state", 12)
-    xm, xtm = ca.MX.sym("apex", 2), ca.MX.sym("target", 2)
-    hgm, pm = ca.MX.sym("ground_height"), ca.MX.sym("p", n_p)
-    lom, him, tolm = ca.MX.sym("lower", 2), ca.MX.sym("upper", 2), ca.MX.sym("tol")
-    um, nxtm, Bm = st[0:2], st[2:4], ca.reshape(st[4:8], 2, 2)
-    okm, itm = st[8], st[10]
-    res = nxtm - xtm
+    um, okm, itm = st[0:2], st[8], st[10]
+    pr = prep(st, ctx_mx)
+    norm0, trial1 = pr[2], pr[3:5]
+    n1, B1, ok1 = ev(trial1, ctx_mx)
+    accept1 = ca.logic_and(ok1, ca.norm_2(n1 - xtm) < norm0)
+    # The two outcomes as Functions of the values already computed (an expression
+    # if_else would re-evaluate the trial's map inside its branch).
+    tr, nb = ca.MX.sym("trial", 5), ca.MX.sym("map", 6)
+    taken = ca.Function(
+        "deadbeat_step_taken",
+        [st, tr, nb, ctx_mx],
+        [ca.vertcat(tr[3:5], nb, st[8], 0, st[10] + 1, 0)],
+    )
+    # rejected: the halvings 1/2, ..., 2^-19; no descent at all stops Newton (done, stalled)
+    ls_out = backtrack(ca.vertcat(st[0:2], 0, 0.5, st[2:8], tr[0:3]), ctx_mx)
+    stalled = ca.logic_not(ls_out[2])
+    backtracked = ca.Function(
+        "deadbeat_step_backtracked",
+        [st, tr, nb, ctx_mx],
+        [ca.vertcat(ls_out[0:2], ls_out[4:10], st[8], stalled, st[10] + 1, stalled)],
+    )
+    outcome = ca.Function.if_else("deadbeat_step_outcome", taken, backtracked)
+    newton = ca.Function(
+        "deadbeat_newton",
+        [st, ctx_mx],
+        [outcome(accept1, st, pr, ca.vertcat(n1, ca.vec(B1)), ctx_mx)],
+    )
 
     # A guess whose stride fails: retreat halfway to the middle of the box.
-    mid = 0.5 * (lom + him)
-    u_retreat = 0.5 * (um + mid)
-    n_r, B_r, ok_r = ev_sx(u_retreat, xm, hgm, pm)
-    retreat_state = ca.vertcat(u_retreat, n_r, ca.vec(B_r), ok_r, 0, itm + 1, 0)
-
-    Bs, rs = ca.SX.sym("B", 2, 2), ca.SX.sym("res", 2)
-    lo, hi = ca.SX.sym("lower", 2), ca.SX.sym("upper", 2)
-    step_sx = ca.Function(
-        "deadbeat_projected_step", [u, Bs, rs, lo, hi], [_projected_step(u, Bs, rs, lo, hi)]
+    u_retreat = 0.5 * (um + 0.5 * (lom + him))
+    n_r, B_r, ok_r = ev(u_retreat, ctx_mx)
+    retreat = ca.Function(
+        "deadbeat_retreat",
+        [st, ctx_mx],
+        [ca.vertcat(u_retreat, n_r, ca.vec(B_r), ok_r, 0, itm + 1, 0)],
     )
-    du_m = step_sx(um, Bm, res, lom, him)
-    ls0 = ca.vertcat(um, 0, 1.0, nxtm, ca.vec(Bm))
-    ls_out = line_search(ls0, um, du_m, ca.norm_2(res), xm, xtm, hgm, pm, lom, him)
-    accepted = ls_out[2]
-    stalled = ca.logic_not(accepted)  # no descent: stop (done), flagged as stalled
-    newton_state = ca.vertcat(ls_out[0:2], ls_out[4:10], okm, stalled, itm + 1, stalled)
-    iter_args = [st, xm, xtm, hgm, pm, lom, him, tolm]
-    moving = ca.Function(
-        "deadbeat_iteration_move",
-        iter_args,
-        [ca.if_else(okm, newton_state, retreat_state, True)],
-    )
-    converged = ca.logic_and(okm, _max_abs(res) < tolm)
-    keep = ca.Function("deadbeat_iteration_keep", iter_args, [st])
-    check = ca.Function("deadbeat_iteration_check", iter_args, [ca.logic_or(st[9], converged)])
-    switch = ca.Function.if_else("deadbeat_iteration", keep, moving)
-    it_mx = keep.mx_in()
-    body = ca.Function(
-        "deadbeat_newton_step",
-        it_mx,
-        [switch(check(*it_mx), *it_mx)],
-    )
-    newton = body.fold(max_iter)
+    move = ca.Function.if_else("deadbeat_move", newton, retreat)
+    move_step = ca.Function("deadbeat_iteration_move", [st, ctx_mx], [move(okm, st, ctx_mx)])
+    converged = ca.logic_and(ok_s, _max_abs(res_s) < tol)
+    done = ca.Function("deadbeat_done", [st_sx, ctx], [ca.logic_or(st_sx[9], converged)])
+    newton_loop = _bounded_loop("deadbeat_newton_loop", move_step, done, max_iter)
 
     # -- the decision, behind the input screen -------------------------------------------------
-    g0 = ca.MX.sym("guess", 2)
+    xm, hgm, pm, tolm = (
+        ca.MX.sym(n, k) for n, k in (("apex", 2), ("h", 1), ("p", n_p), ("tol", 1))
+    )
+    xtm, lom, him, g0 = (ca.MX.sym(n, 2) for n in ("target", "lower", "upper", "guess"))
+    cm = ca.vertcat(xm, xtm, hgm, lom, him, tolm, pm)
     u0 = ca.fmin(ca.fmax(g0, lom), him)
-    n0, B0, ok0 = ev_sx(u0, xm, hgm, pm)
-    s_end = newton(ca.vertcat(u0, n0, ca.vec(B0), ok0, 0, 0, 0), xm, xtm, hgm, pm, lom, him, tolm)
+    n0, B0, ok0 = ev(u0, cm)
+    s_end = newton_loop(ca.vertcat(u0, n0, ca.vec(B0), ok0, 0, 0, 0), cm)
     uf, nf, okf, itf = s_end[0:2], s_end[2:4], s_end[8], s_end[10]
     resid = _max_abs(nf - xtm)
     tiny = 1e-12
