@@ -7,8 +7,9 @@ the compiled map. Here the same algorithm is written as an expression graph, so 
 control computer without Python can run it from the generated C:
 
 * a fixed number ``max_iter`` of Newton iterations; each iteration is a short-circuit
-  ``if_else``, and they are grouped in blocks of six behind one more check, so once the
-  iterate has converged the rest cost a branch per block, not a map evaluation;
+  ``if_else``, and they are grouped in blocks of six behind one more check
+  (:func:`slipoc.ocp.qp_ipm.bounded_loop`), so once the iterate has converged the rest
+  cost a branch per block, not a map evaluation;
 * inside each iteration, the projected Newton step of the Python controller (inputs
   at a bound that the step pushes outwards are held, three passes), then its
   backtracking line search: the full step is tried first (one map evaluation, usually
@@ -41,6 +42,7 @@ import casadi as ca
 
 from ..errors import InvalidParameterError
 from ..models import running as M
+from ..ocp.qp_ipm import bounded_loop
 from ..validation import check_choice
 
 #: An SX or MX expression (the function is checked for each).
@@ -90,41 +92,6 @@ _N_CTX_FIXED = 10
 def _split_ctx(c: _Sym) -> tuple[_Sym, _Sym, _Sym, _Sym, _Sym, _Sym, _Sym]:
     """``(apex, target, ground_height, lower, upper, tol, p)`` of a context vector."""
     return c[0:2], c[2:4], c[4], c[5:7], c[7:9], c[9], c[_N_CTX_FIXED:]
-
-
-def _bounded_loop(name: str, step: ca.Function, done: ca.Function, n: int) -> ca.Function:
-    """``(state, ctx) -> state``: ``step`` applied up to ``n`` times, stopping once ``done``.
-
-    Each application is a short-circuit ``if_else`` on ``done(state, ctx)``, and the
-    applications are grouped in blocks of ``_BLOCK`` behind one more such check, so once
-    the loop has finished the rest costs a branch per block, not per iteration. (A
-    ``fold`` copies its repeated arguments into every iteration: in the deadbeat decision
-    that bookkeeping cost more than the map evaluations.)
-    """
-    s = ca.MX.sym("state", step.size1_in(0))
-    c = ca.MX.sym("ctx", step.size1_in(1))
-    keep = ca.Function(f"{name}_keep", [s, c], [s])
-    one = ca.Function.if_else(f"{name}_switch", keep, step)
-    once = ca.Function(f"{name}_once", [s, c], [one(done(s, c), s, c)])
-    out = s
-    left = n
-    while left > 0:
-        k = min(_BLOCK, left)
-        inner = s
-        for _ in range(k):
-            inner = once(inner, c)
-        block = ca.Function(f"{name}_block{k}", [s, c], [inner])
-        if left == n and k == n:
-            out = block(out, c)  # a single block: its first check is the loop's
-        else:
-            skip = ca.Function.if_else(f"{name}_block{k}_switch", keep, block)
-            out = skip(done(out, c), out, c)
-        left -= k
-    return ca.Function(name, [s, c], [out])
-
-
-#: Iterations per block of :func:`_bounded_loop` (most deadbeat decisions take 3-6).
-_BLOCK = 6
 
 
 def _max_abs(v: _Sym) -> _Sym:
@@ -246,7 +213,7 @@ def deadbeat_function(method: str = "damped", max_iter: int = 30) -> ca.Function
     )
     ls_sx = ca.SX.sym("ls", 13)
     ls_done = ca.Function("deadbeat_line_search_done", [ls_sx, ctx], [ls_sx[2]])
-    backtrack = _bounded_loop("deadbeat_line_search", ls_try, ls_done, LINE_SEARCH_STEPS - 1)
+    backtrack = bounded_loop("deadbeat_line_search", ls_try, ls_done, LINE_SEARCH_STEPS - 1)
 
     # -- one Newton iteration: state (u 2, nxt 2, B 4, ok, done, it, stalled) ----------------
     st_sx = ca.SX.sym("state", 12)
@@ -300,7 +267,7 @@ def deadbeat_function(method: str = "damped", max_iter: int = 30) -> ca.Function
     move_step = ca.Function("deadbeat_iteration_move", [st, ctx_mx], [move(okm, st, ctx_mx)])
     converged = ca.logic_and(ok_s, _max_abs(res_s) < tol)
     done = ca.Function("deadbeat_done", [st_sx, ctx], [ca.logic_or(st_sx[9], converged)])
-    newton_loop = _bounded_loop("deadbeat_newton_loop", move_step, done, max_iter)
+    newton_loop = bounded_loop("deadbeat_newton_loop", move_step, done, max_iter)
 
     # -- the decision, behind the input screen -------------------------------------------------
     xm, hgm, pm, tolm = (

@@ -64,71 +64,135 @@ def _lin_function(n_nodes: int) -> ca.Function:
     return f.map("flat_qp_lin_map", "serial", n_nodes, [2], [])
 
 
-def _data(
-    qp: StanceQP,
-    T: ca.MX,
-    ref_y: ca.MX,
-    ref_yd: ca.MX,
-    ref_ydd: ca.MX,
-    e: ca.MX,
-    target: ca.MX,
-    p: ca.MX,
-) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
-    """StanceQP.data's reduced problem ``(WZ, b_z, G Z, g_z, c_p, G, h)``, T symbolic.
+def _powers(T: ca.SX, exponents: np.ndarray) -> ca.SX:
+    """``T ** exponents`` elementwise, each distinct power formed once."""
+    cache = {float(a): T ** float(a) for a in np.unique(exponents)}
+    return ca.vertcat(*[cache[float(a)] for a in exponents])
 
-    ``ref_*`` are 2 x nodes (quadrature then collocation nodes), ``e`` the
-    equality right-hand side (flat state at 0, then -g).
+
+def _data_function(qp: StanceQP) -> ca.Function:
+    """StanceQP.data's reduced problem as one SX Function, T symbolic:
+    ``(T, ref_y, ref_yd, ref_ydd, e, target, p) -> (H, g_q, G Z, g_z, c_p)`` with
+    ``H = 2 (W Z)' W Z``, ``g_q = -2 (W Z)' (b - W c_p)`` the QP in the null-space
+    coordinates ``xi`` (``c = c_p + Z xi``) and ``G Z xi <= g_z`` its inequalities.
+
+    ``ref_*`` are 2 x nodes (quadrature then collocation nodes), ``e`` the equality
+    right-hand side (flat state at 0, then -g). Every row of StanceQP's ``W`` and ``G``
+    is a constant row times a power of T (and, for the input limits, the reference's
+    linearisation at a node, Chen 2020 (8)): ``W = diag(T^a) W_c``. So
+    ``H = sum_e T^(2e) H_e`` over the few distinct exponents, and every product with
+    ``Z`` is a constant matrix formed here once (a generic product with T inside cost
+    the generated C more than the interior-point iterations).
     """
-    o, n, nq = qp.o, qp.n, qp.sq.size
+    o, n, nq, nc = qp.o, qp.n, qp.sq.size, qp.sc.size
+    Z = np.asarray(qp._Z, float)
+    Z1, Z2 = Z[:n], Z[n:]
+    T = ca.SX.sym("T")
+    ry, ryd, rydd = (ca.SX.sym(k, 2, nq + nc) for k in ("y", "yd", "ydd"))
+    e, target, p = ca.SX.sym("e", 7), ca.SX.sym("target", 4), ca.SX.sym("p", 4)
     g = p[3]
-    sw = ca.sqrt(T * ca.DM(qp.wq))
-    W1 = ca.vertcat(*[ca.diag(sw / T**i) @ ca.DM(qp._Wq[i]) for i in range(3)])
-    b1 = [
-        ca.vertcat(*[qp._sq[i] * sw * r[j, :nq].T for i, r in enumerate((ref_y, ref_yd, ref_ydd))])
+    # W = diag(T^a) W_c: the running rows of block i scale as sqrt(T wq) / T^i, the
+    # terminal rows as T^-it (StanceQP.data).
+    sqw = np.sqrt(np.asarray(qp.wq, float))
+    W1 = np.vstack([sqw[:, None] * qp._Wq[i] for i in range(3)])
+    a1 = np.concatenate([np.full(nq, 0.5 - i) for i in range(3)])
+    k = W1.shape[0]
+    Wc = np.zeros((2 * k + 4, 2 * n))
+    Wc[:k, :n], Wc[k : 2 * k, n:] = W1, W1
+    Wc[2 * k :] = qp._Wt
+    a = np.concatenate([a1, a1, -qp._it.astype(float)])
+    WcZ = Wc @ Z
+    # b: the running rows scale as sqrt(T wq), the terminal ones are the target's.
+    beta = [
+        ca.vertcat(*[qp._sq[i] * sqw * r[j, :nq].T for i, r in enumerate((ry, ryd, rydd))])
         for j in range(2)
     ]
-    k = W1.shape[0]
-    Wt = ca.diag(1.0 / T ** ca.DM(qp._it.astype(float))) @ ca.DM(qp._Wt)
-    W = ca.vertcat(ca.horzcat(W1, ca.MX(k, n)), ca.horzcat(ca.MX(k, n), W1), Wt)
-    b = ca.vertcat(b1[0], b1[1], ca.DM(qp._sQ) * target)
-    dT = T ** (-ca.DM(qp._ie.astype(float)))
-    c_p = ca.DM(qp._E0pinv) @ (e / dT)
-    zero = ca.MX(1, n)
-    rows = [ca.horzcat(zero, -ca.DM(qp.B1[1]).T / T)]
-    hh: list[float | ca.DM | ca.MX] = [-o.eps]
+    b = ca.vertcat(ca.sqrt(T) * beta[0], ca.sqrt(T) * beta[1], ca.DM(qp._sQ) * target)
+    sc = _powers(T, a)
+    c_p = ca.DM(qp._E0pinv) @ (e * _powers(T, qp._ie.astype(float)))
+    H = ca.SX(WcZ.shape[1], WcZ.shape[1])
+    for ex in np.unique(a):
+        rows = a == ex
+        H += T ** (2.0 * float(ex)) * ca.DM(2.0 * WcZ[rows].T @ WcZ[rows])
+    bz = b - sc * (ca.DM(Wc) @ c_p)
+    gq = -2.0 * (ca.DM(WcZ.T) @ (sc * bz))
+    # G c <= h, row groups as StanceQP.data builds them; G Z from constant products.
+    cp1, cp2 = c_p[:n], c_p[n:]
+    GZ: list[ca.SX] = [-ca.DM(qp.B1[1] @ Z2).T / T]
+    Gc: list[ca.SX] = [-ca.dot(ca.DM(qp.B1[1]), cp2) / T]
+    hh: list[ca.SX | ca.DM] = [ca.DM(-o.eps)]
     if o.takeoff_jerk is not None:
-        rows.append(ca.horzcat(zero, ca.DM(qp.B1_3).T / T**3))
-        hh.append(-o.takeoff_jerk)
-    nc = qp.sc.size
+        GZ.append(ca.DM(qp.B1_3 @ Z2).T / T**3)
+        Gc.append(ca.dot(ca.DM(qp.B1_3), cp2) / T**3)
+        hh.append(ca.DM(-o.takeoff_jerk))
     if o.ground_force:
         m = nc - 1  # at s = 1 the take-off equality holds it
-        rows.append(ca.horzcat(ca.MX(m, n), -ca.DM(qp.Bc[2][:m]) / (g * T**2)))
+        Bg = -np.asarray(qp.Bc[2][:m], float)
+        GZ.append(ca.DM(Bg @ Z2) / (g * T**2))
+        Gc.append(ca.DM(Bg) @ cp2 / (g * T**2))
         hh.append(ca.DM.ones(m))
     if o.limits == "constraints":
-        yc, ac = ref_y[:, nq:], ref_ydd[:, nq:]
+        yc, ac = ry[:, nq:], rydd[:, nq:]
         u, J = _lin_function(nc)(yc, ac, p)  # u 2 x nc, J 2 x 4 nc (node blocks)
-        B0, B2 = ca.DM(qp.Bc[0]), ca.DM(qp.Bc[2]) / T**2
+        B0, B2 = np.asarray(qp.Bc[0], float), np.asarray(qp.Bc[2], float)
         lim = [o.u1_max, o.u2_max]
-        A_rows, offs = [], []
+        AZ, Ac, offs = [], [], []
         for mm in range(2):
             Jm = [J[mm, j::4].T for j in range(4)]  # d u_m / d (y1, y2, a1, a2) per node
-            A_rows.append(
-                ca.horzcat(
-                    ca.diag(Jm[0]) @ B0 + ca.diag(Jm[2]) @ B2,
-                    ca.diag(Jm[1]) @ B0 + ca.diag(Jm[3]) @ B2,
+            j2, j3 = Jm[2] / T**2, Jm[3] / T**2
+            AZ.append(
+                (
+                    ca.diag(Jm[0]) @ ca.DM(B0 @ Z1)
+                    + ca.diag(j2) @ ca.DM(B2 @ Z1)
+                    + ca.diag(Jm[1]) @ ca.DM(B0 @ Z2)
+                    + ca.diag(j3) @ ca.DM(B2 @ Z2)
+                )
+                / lim[mm]
+            )
+            Ac.append(
+                (
+                    Jm[0] * (ca.DM(B0) @ cp1)
+                    + j2 * (ca.DM(B2) @ cp1)
+                    + Jm[1] * (ca.DM(B0) @ cp2)
+                    + j3 * (ca.DM(B2) @ cp2)
                 )
                 / lim[mm]
             )
             Y = [yc[0, :].T, yc[1, :].T, ac[0, :].T, ac[1, :].T]
-            off = u[mm, :].T - sum(Jm[j] * Y[j] for j in range(4))
+            off = u[mm, :].T - sum((Jm[j] * Y[j] for j in range(4)), ca.SX.zeros(nc))
             offs.append(off / lim[mm])
-        A, off = ca.vertcat(*A_rows), ca.vertcat(*offs)
-        rows += [A, -A]
-        hh += [1.0 - off, 1.0 + off]
-    G = ca.vertcat(*rows)
-    h = ca.vertcat(*hh)
-    Z = ca.DM(qp._Z)
-    return W @ Z, b - W @ c_p, G @ Z, h - G @ c_p, c_p, G, h, W, b
+        Az, A_cp, off_all = ca.vertcat(*AZ), ca.vertcat(*Ac), ca.vertcat(*offs)
+        GZ += [Az, -Az]
+        Gc += [A_cp, -A_cp]
+        hh += [1.0 - off_all, 1.0 + off_all]
+    Gz = ca.vertcat(*GZ)
+    gz = ca.vertcat(*hh) - ca.vertcat(*Gc)
+    return ca.Function(
+        "flat_qp_data",
+        [T, ry, ryd, rydd, e, target, p],
+        [H, gq, Gz, gz, c_p],
+        {"cse": True},
+    )
+
+
+def _objective_function(qp: StanceQP) -> ca.Function:
+    """``(c, T, ref_y, ref_yd, ref_ydd, target) -> |W c - b|^2`` (StanceQP.data's W, b)."""
+    n, nq, nc = qp.n, qp.sq.size, qp.sc.size
+    c, T = ca.SX.sym("c", 2 * n), ca.SX.sym("T")
+    ry, ryd, rydd = (ca.SX.sym(k, 2, nq + nc) for k in ("y", "yd", "ydd"))
+    target = ca.SX.sym("target", 4)
+    sqw = np.sqrt(np.asarray(qp.wq, float))
+    W1 = np.vstack([sqw[:, None] * qp._Wq[i] for i in range(3)])
+    a1 = np.concatenate([np.full(nq, 0.5 - i) for i in range(3)])
+    refs = (ry, ryd, rydd)
+    res = []
+    for j in range(2):
+        beta = ca.vertcat(*[qp._sq[i] * sqw * r[j, :nq].T for i, r in enumerate(refs)])
+        res.append(_powers(T, a1) * (ca.DM(W1) @ c[j * n : (j + 1) * n]) - ca.sqrt(T) * beta)
+    res.append(_powers(T, -qp._it.astype(float)) * (ca.DM(qp._Wt) @ c) - ca.DM(qp._sQ) * target)
+    return ca.Function(
+        "flat_qp_objective", [c, T, ry, ryd, rydd, target], [ca.sumsqr(ca.vertcat(*res))]
+    )
 
 
 def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.Function:
@@ -163,11 +227,11 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
     T, ry, ryd, rydd, _, found = closed_form_function(s_all.size, qp.refb.cf_method)(xs, p, s_all)
     y0, yd0, ydd0 = M.functions()["flat_from_state"](xs, u0, p)
     e = ca.vertcat(y0, yd0, ydd0, -p[3])
-    WZ, bz, Gz, gz, c_p, _, _, W, b = _data(qp, T, ry, ryd, rydd, e, target, p)
+    H, gq, Gz, gz, c_p = _data_function(qp)(T, ry, ryd, rydd, e, target, p)
     m = Gz.shape[0]
-    H = 2.0 * WZ.T @ WZ
-    gq = -2.0 * WZ.T @ bz
-    xi, lam, _, _ = ipm_qp_function(nf, m)(H, gq, Gz, gz)
+    # the input limits are two-sided: their rows come as [A; -A] (_data_function)
+    mirrored = 2 * qp.sc.size if o.limits == "constraints" else 0
+    xi, lam, _, _ = ipm_qp_function(nf, m, mirrored=mirrored)(H, gq, Gz, gz)
     c = c_p + ca.DM(qp._Z) @ xi
     slack = Gz @ xi - gz
     scale_g = ca.fmax(1.0, ca.mmax(ca.fabs(gq)))
@@ -183,7 +247,7 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
         codes["infeasible"],
         ca.if_else(kkt > kkt_tol, codes["not_converged"], codes["ok"]),
     )
-    obj = ca.sumsqr(W @ c - b)
+    obj = _objective_function(qp)(c, T, ry, ryd, rydd, target)
     core = ca.Function(
         "flat_qp_solve",
         [xs, u0, p, target],
