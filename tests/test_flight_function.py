@@ -43,17 +43,18 @@ def test_the_graph_finds_the_python_planners_touchdown(paths):
         th, w, T, value, status, n_eval = (float(v) for v in F(xf, P, TARGET))
         assert status == (STATUS_CODES["ok"] if py.ok else STATUS_CODES["infeasible"])
         if not py.ok:
+            assert n_eval == py.evaluations == 10  # the scan only
             continue
         n_ok += 1
-        # Golden-section steps instead of Brent: the same minimum to the search's tolerance,
-        # never a worse one by more than that.
-        assert value <= py.value * (1 + 1e-3) + 1e-9
-        assert th == pytest.approx(py.theta_f, abs=5e-3) or value < py.value
+        # The same bounded Brent search as scipy's on the same bracket: the same points
+        # evaluated, so the same angle to the QP solvers' agreement and as many QPs.
+        assert th == pytest.approx(py.theta_f, abs=1e-7)
+        assert value == pytest.approx(py.value, rel=1e-6)
+        assert n_eval == py.evaluations
         assert T == pytest.approx((xf[3] + math.sqrt(xf[3] ** 2 - 2 * P[3] * (
             P[2] * math.sin(th) - xf[2]))) / P[3], rel=1e-12)  # fmt: skip
         assert w == pytest.approx((th - xf[4]) / T, rel=1e-12)
         assert abs(w) <= 2 * math.pi * (1 + 1e-12)
-        assert n_eval == 22
     assert n_ok >= 4  # the sample has feasible and infeasible states
 
 

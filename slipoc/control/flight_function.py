@@ -12,9 +12,10 @@ interval and scan, every evaluation of ``V_S`` the stance re-plan graph of
 :func:`slipoc.ocp.flat_qp_function.flat_qp_function` (its ``objective`` output), the
 same admissibility tests (a real ``T_F``, the swing bound ``|w| <= w_max``, no early
 strike of the swinging foot on 64 interior points, a downward crossing at ``T_F``),
-and, instead of Brent, ``n_refine`` golden-section steps on the bracket (a fixed
-count, so the graph has no loop; each keeps the best point seen). An inadmissible
-angle costs :data:`INADMISSIBLE` and skips its QP (a short-circuit ``if_else``).
+and the same bounded Brent search on the best scanned angle's bracket (scipy's
+algorithm transcribed, at most ``max_refine`` evaluations, stopping at ``xatol``: a
+converged search evaluates no further QP). An inadmissible angle costs
+:data:`INADMISSIBLE` and skips its QP (a short-circuit ``if_else``).
 
 ``(xf, params, target) -> (theta_f, w, T_F, value, status, evaluations)``: ``xf``
 Chen 2020's flight state ``(y, ydot, z, zdot, theta_s)`` [m, m/s, m, m/s, rad],
@@ -29,6 +30,7 @@ other output 0).
 from __future__ import annotations
 
 import math
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
@@ -36,13 +38,14 @@ import numpy as np
 from ..models import actuated as M
 from ..ocp.flat_qp import StanceQP
 from ..ocp.flat_qp_function import flat_qp_function
+from ..ocp.qp_ipm import bounded_loop
 from .deadbeat_function import STATUS_CODES
 
 __all__ = ["INADMISSIBLE", "flight_function"]
 
 #: The cost of an inadmissible angle inside the graph (the Python path's inf).
 INADMISSIBLE = 1.0e30
-_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+_Sym = TypeVar("_Sym", ca.SX, ca.MX)
 
 
 def _value_function(
@@ -93,19 +96,111 @@ def _value_function(
     return ca.Function("flight_value", [xf, th, p, tg], [J, w, ca.if_else(real, T, np.nan)])
 
 
+def _flight_time(xf: _Sym, th: _Sym, p: _Sym) -> tuple[_Sym, _Sym, _Sym]:
+    """``(T_F, w, real)``: the flight time to touchdown at ``th`` and the swing speed
+    (the closed forms of :func:`_value_function`, without its QP)."""
+    l0, g = p[2], p[3]
+    z0, zd0, th0 = xf[2], xf[3], xf[4]
+    rad = zd0**2 - 2.0 * g * (l0 * ca.sin(th) - z0)
+    T = (zd0 + ca.sqrt(ca.fmax(rad, 0.0))) / g
+    real = ca.logic_and(rad >= 0.0, T > 0.0)
+    return T, (th - th0) / ca.if_else(real, T, 1.0), real
+
+
+def _brent_function(value: ca.Function, xatol: float, max_refine: int) -> ca.Function:
+    """scipy's bounded Brent search (``minimize_scalar(method="bounded")``, the Python
+    planner's refinement) transcribed: ``(bracket, ctx) -> state`` with ``ctx`` =
+    ``(xf, params, target)``; the state is ``(a, b, x, f_x, w, f_w, v, f_v, e, rat, num,
+    done)``, ``x`` the best point. Its first point ``a + 0.382 (b - a)``, the parabolic
+    steps with their acceptability tests, the golden-section fallback, the update of
+    the bracket and the stopping test ``|x - m| <= 2 tol1 - (b - a) / 2`` (``tol1 =
+    sqrt(eps) |x| + xatol / 3``) are scipy's; each step is one stance QP, run in a
+    :func:`~slipoc.ocp.qp_ipm.bounded_loop` so that a converged search evaluates no more."""
+    golden = 0.5 * (3.0 - math.sqrt(5.0))
+    sqrt_eps = math.sqrt(2.2e-16)
+    ctx = ca.MX.sym("ctx", 13)
+    xf, p, tg = ctx[0:5], ctx[5:9], ctx[9:13]
+
+    def tolerances(x: ca.MX) -> tuple[ca.MX, ca.MX]:
+        tol1 = sqrt_eps * ca.fabs(x) + xatol / 3.0
+        return tol1, 2.0 * tol1
+
+    def stop(a: ca.MX, b: ca.MX, x: ca.MX, num: ca.MX | int) -> ca.MX:
+        _, tol2 = tolerances(x)
+        return ca.logic_or(ca.fabs(x - 0.5 * (a + b)) <= tol2 - 0.5 * (b - a), num >= max_refine)
+
+    st = ca.MX.sym("state", 12)
+    a, b, x, fx, w, fw, v, fv, e, rat, num = (st[i] for i in range(11))
+    xm = 0.5 * (a + b)
+    tol1, tol2 = tolerances(x)
+    # the parabola through (x, w, v)
+    r = (x - w) * (fx - fv)
+    q = (x - v) * (fx - fw)
+    pp = (x - v) * q - (x - w) * r
+    q = 2.0 * (q - r)
+    pp = ca.if_else(q > 0.0, -pp, pp)
+    q = ca.fabs(q)
+    try_parabola = ca.fabs(e) > tol1
+    acceptable = ca.logic_and(
+        ca.logic_and(ca.fabs(pp) < ca.fabs(0.5 * q * e), pp > q * (a - x)), pp < q * (b - x)
+    )
+    parabolic = ca.logic_and(try_parabola, acceptable)
+    rat_p = pp / ca.if_else(q == 0.0, 1.0, q)  # (q = 0 fails the test above)
+    u_p = x + rat_p
+    near_end = ca.logic_or(u_p - a < tol2, b - u_p < tol2)
+    si_m = ca.sign(xm - x) + (xm - x == 0)
+    rat_p = ca.if_else(near_end, tol1 * si_m, rat_p)
+    e_g = ca.if_else(x >= xm, a - x, b - x)
+    e_new = ca.if_else(try_parabola, ca.if_else(parabolic, rat, e_g), e_g)
+    rat_new = ca.if_else(parabolic, rat_p, golden * e_g)
+    si = ca.sign(rat_new) + (rat_new == 0)
+    u = x + si * ca.fmax(ca.fabs(rat_new), tol1)
+    fu = value(xf, u, p, tg)[0]
+    better = fu <= fx
+    a1 = ca.if_else(better, ca.if_else(u >= x, x, a), ca.if_else(u < x, u, a))
+    b1 = ca.if_else(better, ca.if_else(u >= x, b, x), ca.if_else(u < x, b, u))
+    second = ca.logic_or(fu <= fw, w == x)
+    third = ca.logic_or(ca.logic_or(fu <= fv, v == x), v == w)
+    x1, fx1 = ca.if_else(better, u, x), ca.if_else(better, fu, fx)
+    w1 = ca.if_else(better, x, ca.if_else(second, u, w))
+    fw1 = ca.if_else(better, fx, ca.if_else(second, fu, fw))
+    v1 = ca.if_else(better, w, ca.if_else(second, w, ca.if_else(third, u, v)))
+    fv1 = ca.if_else(better, fw, ca.if_else(second, fw, ca.if_else(third, fu, fv)))
+    step = ca.Function(
+        "flight_brent_step",
+        [st, ctx],
+        [
+            ca.vertcat(
+                a1, b1, x1, fx1, w1, fw1, v1, fv1, e_new, rat_new, num + 1,
+                stop(a1, b1, x1, num + 1),
+            )
+        ],
+    )  # fmt: skip
+    done = ca.Function("flight_brent_done", [st, ctx], [st[11]])
+    loop = bounded_loop("flight_brent", step, done, max_refine - 1)  # the first is above
+    bracket = ca.MX.sym("bracket", 2)
+    a0, b0 = bracket[0], bracket[1]
+    x0 = a0 + golden * (b0 - a0)
+    f0 = value(xf, x0, p, tg)[0]
+    init = ca.vertcat(a0, b0, x0, f0, x0, f0, x0, f0, 0.0, 0.0, 1, stop(a0, b0, x0, 1))
+    return ca.Function("flight_brent_search", [bracket, ctx], [loop(init, ctx)])
+
+
 def flight_function(
     qp: StanceQP,
     *,
     w_max: float = 2 * math.pi,
     w_weight: float = 0.0,
     n_grid: int = 10,
-    n_refine: int = 12,
+    xatol: float = 2e-4,
+    max_refine: int = 10,
     strike_check: bool = True,
     n_strike: int = 64,
 ) -> ca.Function:
     """Chen 2020 (18)-(19) as a Function (module docstring); the arguments as
-    :class:`~slipoc.control.flight.FlightPlanner`'s, with ``n_refine`` golden-section
-    steps [each one stance QP] in place of its bounded Brent search."""
+    :class:`~slipoc.control.flight.FlightPlanner`'s, whose bounded Brent search [each
+    evaluation one stance QP, at most ``max_refine``, to ``xatol`` rad] the graph
+    transcribes."""
     value = _value_function(qp, w_max, w_weight, strike_check, n_strike)
     xf, p, tg = ca.MX.sym("xf", 5), ca.MX.sym("params", 4), ca.MX.sym("target", 4)
     l0, g = p[2], p[3]
@@ -116,35 +211,26 @@ def flight_function(
     reach = ca.logic_and(s_max > 0.0, lo < hi)
     thetas = [lo + (hi - lo) * j / (n_grid - 1) for j in range(n_grid)]
     vals = [value(xf, th, p, tg)[0] for th in thetas]
-    best_v, best_t, i_best = vals[0], thetas[0], ca.MX(0)
+    best_v, best_t = vals[0], thetas[0]
     for j in range(1, n_grid):
-        better = vals[j] < best_v
+        better = vals[j] < best_v  # the first of equal values, as numpy's argmin
         best_v = ca.if_else(better, vals[j], best_v)
         best_t = ca.if_else(better, thetas[j], best_t)
-        i_best = ca.if_else(better, j, i_best)
     step = (hi - lo) / (n_grid - 1)
+    # the bracket of the best scanned angle (its neighbours), as the Python planner's
     a = ca.fmax(lo, best_t - step)
     b = ca.fmin(hi, best_t + step)
-    c, d = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
-    fc, fd = value(xf, c, p, tg)[0], value(xf, d, p, tg)[0]
-    for _ in range(n_refine - 2):
-        for th_k, f_k in ((c, fc), (d, fd)):
-            better = f_k < best_v
-            best_v = ca.if_else(better, f_k, best_v)
-            best_t = ca.if_else(better, th_k, best_t)
-        left = fc <= fd  # the minimum is in [a, d]
-        a, b = ca.if_else(left, a, c), ca.if_else(left, d, b)
-        c_new = ca.if_else(left, b - _GOLDEN * (b - a), d)
-        d_new = ca.if_else(left, c, a + _GOLDEN * (b - a))
-        probe = ca.if_else(left, c_new, d_new)  # the one new point of this step
-        f_new = value(xf, probe, p, tg)[0]
-        fc, fd = ca.if_else(left, f_new, fd), ca.if_else(left, fc, f_new)
-        c, d = c_new, d_new
-    for th_k, f_k in ((c, fc), (d, fd)):
-        better = f_k < best_v
-        best_v = ca.if_else(better, f_k, best_v)
-        best_t = ca.if_else(better, th_k, best_t)
-    J, w, T = value(xf, best_t, p, tg)
+    # No admissible scanned angle: no search (the Python planner returns at once).
+    search = _brent_function(value, xatol, max_refine)
+    br, cx = ca.MX.sym("bracket", 2), ca.MX.sym("ctx", 13)
+    none = ca.Function("flight_no_search", [br, cx], [ca.DM([0, 0, 0, INADMISSIBLE] + [0] * 8)])
+    guarded = ca.Function.if_else("flight_search_guarded", search, none)
+    brent = guarded(best_v < INADMISSIBLE, ca.vertcat(a, b), ca.vertcat(xf, p, tg))
+    x_b, f_b, n_b = brent[2], brent[3], brent[10]
+    improved = ca.logic_and(f_b < INADMISSIBLE, f_b < best_v)
+    best_t = ca.if_else(improved, x_b, best_t)
+    best_v = ca.if_else(improved, f_b, best_v)
+    T, w, _ = _flight_time(xf, best_t, p)
     found = ca.logic_and(reach, best_v < INADMISSIBLE)
     status = ca.if_else(found, STATUS_CODES["ok"], STATUS_CODES["infeasible"])
     # no admissible angle: w, T_F and the value are 0, not the inadmissible cost or NaN
@@ -152,7 +238,7 @@ def flight_function(
     solve = ca.Function(
         "flight_search",
         [xf, p, tg],
-        [ca.vertcat(best_t, w, T, best_v, status, n_grid + n_refine)],
+        [ca.vertcat(best_t, w, T, best_v, status, n_grid + n_b)],
     )
     xs_, ps_, ts_ = (ca.MX.sym(n, k) for n, k in (("xf", 5), ("p", 4), ("t", 4)))
     bad = ca.Function(
