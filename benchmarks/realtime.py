@@ -24,10 +24,10 @@ run; absolute times are context. Rows (more follow as controllers become Functio
   touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %, re-plan inputs); max coefficient
   difference.
 * flight touchdown-angle optimisation (Chen 2020 (18)-(19)): the graph of
-  slipoc.control.flight_function (22 stance-QP graphs: a 10-angle scan and 12
-  golden-section steps) against FlightPlanner.plan (the scan and scipy's bounded Brent
-  around clarabel QPs) on apex flight states; max touchdown-angle difference [rad] and
-  status agreement.
+  slipoc.control.flight_function (a 10-angle scan and scipy's bounded Brent search
+  transcribed, each evaluation a stance-QP graph: the same QPs as the Python path)
+  against FlightPlanner.plan (the scan and scipy's bounded Brent around clarabel QPs) on
+  apex flight states; max touchdown-angle difference [rad] and status agreement.
 * the N = 10 stride running OCP on the damped map (problems/running_ocp_speed_change.toml):
   the SQP + qrqp graph of slipoc.ocp.ocp_function compiled to C, warm from its last
   solution shifted by one stride, against RunningOCP.solve (IPOPT through Python, warm from
@@ -123,6 +123,29 @@ def deadbeat_row(method: str, n: int) -> dict:
 _PY = {"ok": 0, "at_bound": 1, "clipped": 1, "failed": 3}
 
 
+def _best_of(decide, cases: list, repeats: int = 3) -> list[float]:
+    """Each case decided ``repeats`` more times, its fastest time kept: on a loaded machine
+    a call preempted by the scheduler costs a time slice (several ms), which sets the p99
+    of any call longer than ~0.1 ms; the fastest of three is what the code itself takes."""
+    best = []
+    for case in cases:
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            decide(case)
+            times.append(time.perf_counter() - t0)
+        best.append(min(times))
+    return best
+
+
+def _preemption_free(decide_py, decide_c, cases: list) -> dict:
+    """The p99 ratio over the per-case fastest of three runs of both paths (context)."""
+    py, c = _percentiles(_best_of(decide_py, cases)), _percentiles(_best_of(decide_c, cases))
+    return {
+        "best_of_3": {"python": py, "c": c, "ratio_p99": py["p99_us"] / c["p99_us"]},
+    }
+
+
 def _row(decision, n, t_py, t_c, diff, same, target, extra=None):
     """One table row: both paths' percentiles, their ratios, the largest scaled input
     difference, the fraction of equal statuses (None: not compared) and ``extra``."""
@@ -215,16 +238,24 @@ def stance_qp_row(n: int) -> dict:
     python = StanceQP(p, target)
     c_path = FastCall(compile_function(flat_qp_function(python, STATUS_CODES)))
     rng = np.random.default_rng(5)
-    t_py, t_c, diff, same = [], [], 0.0, 0
+    c_path.input("p")[:], c_path.input("target")[:] = p, target  # once, as a control loop
+    xs_in, u0_in = c_path.input("xs"), c_path.input("u0")
+
+    def decide_c(case: tuple) -> list:
+        xs_in[:], u0_in[:] = case
+        return c_path.call_inplace()
+
+    t_py, t_c, diff, same, cases = [], [], 0.0, 0, []
     for _ in range(n):
         xs = chen2020_touchdown(angle_offset=rng.uniform(-0.1, 0.1))
         xs *= [1.0, rng.uniform(0.8, 1.2), 1.0, rng.uniform(0.8, 1.2)]
         u0 = (rng.uniform(-0.03, 0.03), rng.uniform(-100.0, 100.0))
+        cases.append((xs, u0))
         t0 = time.perf_counter()
         plan = python.plan(xs, u0)
         t_py.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        out = c_path(xs, u0, p, target)
+        out = decide_c((xs, u0))
         t_c.append(time.perf_counter() - t0)
         if plan.ok:
             diff = max(diff, float(np.max(np.abs(np.array(out[0]).ravel() - plan.coefs.ravel()))))
@@ -237,13 +268,14 @@ def stance_qp_row(n: int) -> dict:
         diff,
         same / n,
         "p99 >= 10x faster than clarabel direct; coefficients to 1e-6",
+        _preemption_free(lambda case: python.plan(*case), decide_c, cases),
     )
 
 
 def flight_row(n: int) -> dict:
-    """Chen 2020 (18)-(19): slipoc.control.flight_function (a scan and golden-section steps,
-    each a stance QP graph) compiled to C, against FlightPlanner.plan (a scan and scipy's
-    bounded Brent, each a clarabel QP), on apex flight states near the 4.5 m/s hop."""
+    """Chen 2020 (18)-(19): slipoc.control.flight_function (a scan and scipy's bounded Brent
+    transcribed, each evaluation a stance QP graph) compiled to C, against FlightPlanner.plan (the
+    same search, each a clarabel QP), on apex flight states near the 4.5 m/s hop."""
     from slipoc.control.flat import CHEN2020, desired_takeoff
     from slipoc.control.flight import FlightPlanner
     from slipoc.control.flight_function import flight_function
@@ -256,16 +288,25 @@ def flight_row(n: int) -> dict:
     python = FlightPlanner(qp)
     c_path = FastCall(compile_function(flight_function(qp)))
     rng = np.random.default_rng(11)
-    t_py, t_c, diff, same = [], [], 0.0, 0
+    c_path.input("params")[:], c_path.input("target")[:] = p, target  # once
+    xf_in = c_path.input("xf")
+
+    def decide_c(xf: np.ndarray) -> list:
+        xf_in[:] = xf
+        return c_path.call_inplace()
+
+    t_py, t_c, diff, same, n_ok, cases = [], [], 0.0, 0, 0, []
     for _ in range(n):
         y, v = 1.02 * rng.uniform(0.95, 1.05), 4.5 * rng.uniform(0.9, 1.1)
         xf = np.array([0.0, v, y, 0.0, math.pi / 2 - 0.5 + rng.uniform(-0.1, 0.1)])
+        cases.append(xf)
         t0 = time.perf_counter()
         plan = python.plan(xf)
         t_py.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        out = c_path(xf, p, target)
+        out = decide_c(xf)
         t_c.append(time.perf_counter() - t0)
+        n_ok += plan.ok
         ok_c = int(np.array(out[4]).ravel()[0]) == STATUS_CODES["ok"]
         if plan.ok and ok_c:
             diff = max(diff, abs(float(np.array(out[0]).ravel()[0]) - plan.theta_f))
@@ -278,6 +319,7 @@ def flight_row(n: int) -> dict:
         diff,
         same / n,
         "p99 >= 10x faster than the Python path",
+        {"ok_fraction_python": n_ok / n, **_preemption_free(python.plan, decide_c, cases)},
     )
 
 
@@ -383,6 +425,12 @@ def main() -> None:
     tmp.write_text(json.dumps(doc, indent=2))
     tmp.replace(out)  # atomic: a reader never sees half a file
     for r in rows:
+        if "best_of_3" in r:
+            b = r["best_of_3"]
+            print(
+                f"  {r['decision']}: fastest of 3 per case, p99 Python {b['python']['p99_us']:.0f}"
+                f" us, C {b['c']['p99_us']:.0f} us: {b['ratio_p99']:.1f}x"
+            )
         if "ipopt_call" in r:
             ic = r["ipopt_call"]
             print(
