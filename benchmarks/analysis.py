@@ -1,9 +1,21 @@
-"""Cost and agreement of the return-map Jacobians, and the cost of a continuation.
+"""Cost and agreement of the return-map Jacobians, the cost of a continuation, and the
+throughput of a region-of-attraction sweep.
 
-    python benchmarks/analysis.py            # ~30 s on 2 cores
-    python benchmarks/analysis.py --quick    # fewer repetitions, shorter branches
+    python benchmarks/analysis.py                 # all: ~30 s + the sweep (~4 min on 2 cores)
+    python benchmarks/analysis.py --quick         # fewer repetitions, shorter branches, 20 x 20
+    python benchmarks/analysis.py --only roa      # only the region-of-attraction sweep
+    python benchmarks/analysis.py --only jacobians
 
-Prints a table and writes benchmarks/results/analysis.json.
+Prints tables and writes benchmarks/results/analysis.json (Jacobians, continuation) and
+benchmarks/results/viability.json (the sweep; not with ``--quick``).
+
+* Region of attraction (``--only roa``; benchmarks/viability.py does the measuring, so
+  that it can run itself again in a child process with the Python loop selected): the
+  strides per second per core of a 100 x 100 grid, 8 strides each, for the exact model
+  through the C phase driver and through the Python loop and for the improved map, on one
+  and two local processes and on a two-worker Dask LocalCluster, with the scaling
+  efficiency ``rate(2) / (2 rate(1))`` (the runs of a row: ``--repeat``, the fastest
+  counts).
 
 * Jacobian (slipoc.analysis.ReturnMap, dF/d apex and dF/d all four parameters,
   damped leg b = 40 N s/m at apex 1 m, 5 m/s): on ``"exact"`` the exact
@@ -253,15 +265,43 @@ def continuations(points: int) -> dict:
     return out
 
 
+def region_of_attraction_sweep(quick: bool, repeat: int) -> None:
+    """The region-of-attraction throughput (benchmarks/viability.py's measurement)."""
+    import tempfile
+
+    import viability  # benchmarks/viability.py, beside this script
+
+    if not quick:
+        viability.main(["--repeat", str(repeat)])
+        return
+    # A smoke run must not replace the recorded 100 x 100 table.
+    with tempfile.TemporaryDirectory() as tmp:
+        viability.main(["--reduced", "--out", str(Path(tmp) / "viability.json")])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument(
+        "--only", choices=("jacobians", "roa"), help="one part: Jacobians and continuation, or roa"
+    )
+    ap.add_argument(
+        "--repeat", type=int, default=2, help="runs per row of the sweep; the fastest counts"
+    )
     args = ap.parse_args()
-    n, points = (5, 15) if args.quick else (30, 60)
+    if args.only != "roa":
+        jacobians_and_continuation(args.quick)
+    if args.only != "jacobians":
+        region_of_attraction_sweep(args.quick, args.repeat)
+
+
+def jacobians_and_continuation(quick: bool) -> None:
+    """The Jacobian and continuation tables, and benchmarks/results/analysis.json."""
+    n, points = (5, 15) if quick else (30, 60)
     res = {
         "machine": platform.platform(),
         "python": platform.python_version(),
-        "quick": args.quick,
+        "quick": quick,
         "jacobian": jacobians(n),
         "walking_jacobian": walking(n),
         "actuated_jacobian": actuated(n),
