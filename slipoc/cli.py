@@ -28,11 +28,11 @@ import argparse
 import re
 import sys
 from pathlib import Path
-from typing import Any
 
 from ._version import __version__
 from .errors import SlipocError
 from .export.command import add_subparser as add_codegen
+from .export.command import run as codegen
 from .output import problem_owner
 from .problem import Problem, load
 from .solve import run_problem
@@ -99,17 +99,12 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     tx = None
     try:
         problem = load(args.file)
-        if getattr(args, "scheduler", None) is not None:
+        if args.scheduler is not None:
             problem = problem.with_option("scheduler", args.scheduler, "--scheduler")
         tx = OutputTransaction(_out_folder(args, problem), problem_owner(problem), force=args.force)
         tx.open()
-        written, text, ok = run_problem(
-            problem,
-            tx,
-            small=getattr(args, "small", False),
-            progress=not getattr(args, "quiet", False),
-            plot=not args.no_plot,
-        )
+        run = {"small": args.small, "progress": not args.quiet, "plot": not args.no_plot}
+        written, text, ok = run_problem(problem, tx, **run)
         tx.commit()
     except KeyboardInterrupt:
         if tx is not None:
@@ -127,10 +122,21 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
-def _add_run_parser(sub: Any, name: str, help_text: str) -> None:
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="slipoc",
+        description="SLIP-family models: run problem files, generate C.",
+        epilog="Exit codes: 0 completed, 1 the gait failed or the study's status is not ok "
+        "(results written), 2 invalid input or an output folder refused or not "
+        "writable (nothing written), 130 interrupted (Ctrl-C).",
+    )
+    p.add_argument("--version", action="version", version=f"slipoc {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
     v = sub.add_parser(
-        name,
-        help=help_text,
+        "solve",
+        aliases=["simulate"],  # the older name of the same command, kept for existing scripts
+        help="run a TOML problem file: a [simulation] or a [study] (controller, OCP, seed "
+        "case study); simulate is the same command",
         description="Validate a problem file (a [simulation] or a [study]), "
         "run it and write results.json, CSV tables and figures "
         "(see docs/problem-files.md).",
@@ -153,25 +159,7 @@ def _add_run_parser(sub: Any, name: str, help_text: str) -> None:
         "overrides the file's [sweep] or [study] scheduler",
     )
     v.set_defaults(func=_cmd_solve)
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="slipoc",
-        description="SLIP-family models: run problem files, generate C.",
-        epilog="Exit codes: 0 completed, 1 the gait failed or the study's status is not ok "
-        "(results written), 2 invalid input or an output folder refused or not "
-        "writable (nothing written), 130 interrupted (Ctrl-C).",
-    )
-    p.add_argument("--version", action="version", version=f"slipoc {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    _add_run_parser(
-        sub,
-        "solve",
-        "run a TOML problem file: a [simulation] or a [study] (controller, OCP, seed case study)",
-    )
-    _add_run_parser(sub, "simulate", "the same as solve (kept for existing scripts)")
-    add_codegen(sub)
+    add_codegen(sub).set_defaults(func=codegen)
     return p
 
 
@@ -187,10 +175,6 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as e:  # --version, --help and usage errors: still return a code
         return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
-    if not hasattr(args, "func"):  # a subcommand registered without set_defaults(func=...)
-        from .export.command import run
-
-        args.func = run
     try:
         return args.func(args)
     except SlipocError as e:  # a user error that a command did not report itself

@@ -486,6 +486,9 @@ class _Tagged(_Kind):
     line. A table may also be given as an instance of one of the classes. ``choices``
     may be a function that returns the mapping, asked when a value is checked (a registry
     filled on import, such as the study types); ``what`` names the tag in messages.
+    ``into``, if given, is a class built as ``into(tag, table)`` from each checked table,
+    for a value that must keep its tag (the ``[study]`` table's :class:`slipoc.problem.StudySpec`);
+    an instance of it is taken as already checked.
     """
 
     def __init__(
@@ -495,8 +498,10 @@ class _Tagged(_Kind):
         many: bool = False,
         key: str = "type",
         what: str = "",
+        into: type | None = None,
     ) -> None:
         self._choices, self.many, self.key, self.what = choices, many, key, what or key
+        self.into = into
 
     @property
     def choices(self) -> dict[str, type[_Schema]]:
@@ -507,13 +512,17 @@ class _Tagged(_Kind):
         one = "a table with " + self.key + " = " + " or ".join(map(json.dumps, self.choices))
         return f"an array of tables, each {one[2:]}" if self.many else one
 
+    def _done(self) -> tuple[type, ...]:
+        """The types of an already checked table: ``into``, else the choices' classes."""
+        return (self.into,) if self.into is not None else tuple(self.choices.values())
+
     def matches(self, v: Any) -> bool:
         if self.many:
             return isinstance(v, (list, tuple))
-        return isinstance(v, dict) or isinstance(v, tuple(self.choices.values()))
+        return isinstance(v, (dict, *self._done()))
 
     def _one(self, v: Any) -> Any:
-        if isinstance(v, tuple(self.choices.values())):
+        if isinstance(v, self._done()):
             return v
         if not isinstance(v, dict):
             raise _Bad(f"wrong type: expected {self.expected}, {_got(v)}")
@@ -530,8 +539,8 @@ class _Tagged(_Kind):
                 + ", ".join(json.dumps(c) for c in choices),
                 (self.key,),
             )
-        rest = {k: x for k, x in v.items() if k != self.key}
-        return _Table(choices[tag]).check(rest)
+        rest = _Table(choices[tag]).check({k: x for k, x in v.items() if k != self.key})
+        return rest if self.into is None else self.into(tag, rest)
 
     def check(self, v: Any) -> Any:
         if not self.matches(v):

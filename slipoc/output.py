@@ -45,6 +45,8 @@ UNITS = {
 
 
 Row = dict[str, Any]
+#: Each event sequence's unit: its CSV column, results.json's key of the entries.
+_UNIT = {"apex": ("stride", "strides"), "vlo": ("step", "steps")}
 #: The statuses a study's run can get beyond its own (slipoc.STATUSES has their texts).
 SOLVE_STATUSES = {k: STATUSES[k] for k in ("non_finite", "replay_incomplete")}
 
@@ -149,6 +151,22 @@ def _state(ev: EventState) -> dict[str, float]:
     return {"t": ev.t, "x": ev.x, "y": ev.y, "dx": ev.dx, "dy": ev.dy}
 
 
+#: The keys a stride's or step's entry in results.json adds to the common ones, in order.
+_ENTRY_KEYS = {
+    StrideResult: ("foot_x", "foot_y", "stance_time", "liftoff_reason"),
+    StepResult: (
+        "failure_phase",
+        "x_hind",
+        "x_fore",
+        "step_length",
+        "touchdown_angle",
+        "stiffness_after_bottom",
+    ),
+}
+#: The positions among them: in the result's own frame, shifted by its start's x0.
+_SHIFTED = {"foot_x", "x_hind", "x_fore"}
+
+
 def _stride_entry(
     i: int,
     res: StrideResult | StepResult,
@@ -156,7 +174,7 @@ def _stride_entry(
     inputs: dict[str, Any],
 ) -> dict[str, Any]:
     t0, x0 = offset
-    events = {name: ev.shifted(t0, x0).as_dict() for name, ev in res.events().items()}
+    failure = res.failure_state
     entry: dict[str, Any] = {
         "index": i,
         "status": res.status,
@@ -164,27 +182,11 @@ def _stride_entry(
         "inputs": inputs,
         "t0": t0,
         "x0": x0,
-        "events": events,
-        "failure_state": (
-            res.failure_state.shifted(t0, x0).as_dict() if res.failure_state is not None else None
-        ),
+        "events": {name: ev.shifted(t0, x0).as_dict() for name, ev in res.events().items()},
+        "failure_state": failure.shifted(t0, x0).as_dict() if failure is not None else None,
     }
-    if isinstance(res, StrideResult):
-        entry.update(
-            foot_x=x0 + res.foot_x,
-            foot_y=res.foot_y,
-            stance_time=res.stance_time,
-            liftoff_reason=res.liftoff_reason,
-        )
-    else:
-        entry.update(
-            failure_phase=res.failure_phase,
-            x_hind=x0 + res.x_hind,
-            x_fore=x0 + res.x_fore,
-            step_length=res.step_length,
-            touchdown_angle=res.touchdown_angle,
-            stiffness_after_bottom=res.stiffness_after_bottom,
-        )
+    for key in _ENTRY_KEYS[type(res)]:
+        entry[key] = x0 + getattr(res, key) if key in _SHIFTED else getattr(res, key)
     entry.update(energy=dict(res.energy), stats=dict(res.stats))
     return entry
 
@@ -199,7 +201,6 @@ def results_document(problem: Problem, output: StudyOutput, wall_time: float) ->
     type, ``target``, ``solver`` (statistics and status) and ``extra`` its own
     results.
     """
-    running = output.kind != "vlo"
     status, reason = overall_status(output)
     doc = {
         "schema": RESULTS_SCHEMA,
@@ -211,9 +212,9 @@ def results_document(problem: Problem, output: StudyOutput, wall_time: float) ->
         "status": status,
         "reason": reason,
         "units": UNITS,
-        "apex" if running else "vlo": [_state(e) for e in output.events],
+        output.kind: [_state(e) for e in output.events],
         "inputs": output.inputs,
-        "strides" if running else "steps": _result_entries(output),
+        _UNIT[output.kind][1]: _result_entries(output),
     }
     doc.update(study=problem.spec().type, target=output.target, solver=output.solver)
     doc["stats"] = {
@@ -383,7 +384,7 @@ def write_results(
 def _study_files(
     tx: OutputTransaction, problem: Problem, output: StudyOutput, status: str, plot: bool
 ) -> list[str]:
-    key = "apex" if output.kind != "vlo" else "vlo"
+    key = output.kind
     written = _write_tables(tx, output, key) if problem.output.csv else []
     if plot and problem.output.figures:
         figures = dict(output.figures)
@@ -424,9 +425,7 @@ def _write_tables(tx: OutputTransaction, output: StudyOutput, key: str) -> list[
         rows.append(r)
     tables = {
         key: rows,
-        "inputs": [
-            {"stride" if key == "apex" else "step": i, **u} for i, u in enumerate(output.inputs)
-        ],
+        "inputs": [{_UNIT[key][0]: i, **u} for i, u in enumerate(output.inputs)],
     }
     tables.update(output.tables)
     for name, table in tables.items():

@@ -225,26 +225,6 @@ def _stated_in(table: str) -> dict[str, studies.StudyType]:
     return {n: st for n, st in studies.load_all().items() if st.table == table}
 
 
-class _StudyKind(Tagged):
-    """The ``[study]`` table: its ``type`` picks a registered study type, whose options class
-    checks the other keys; the value is a :class:`StudySpec` (the type and the options)."""
-
-    def __init__(self) -> None:
-        super().__init__(
-            lambda: {n: st.options for n, st in _stated_in("study").items()}, what="study type"
-        )
-
-    def matches(self, v: Any) -> bool:
-        return isinstance(v, (dict, StudySpec))
-
-    def check(self, v: Any) -> StudySpec:
-        # A StudySpec is already checked; a dict (what matches leaves) names its type.
-        if isinstance(v, StudySpec):
-            return v
-        options = super().check(v)  # first: it names a missing or unknown type
-        return StudySpec(v["type"], options)
-
-
 @documented
 @dataclass(frozen=True, kw_only=True)
 class Problem(Schema):
@@ -262,7 +242,11 @@ class Problem(Schema):
     study: StudySpec | None = param(
         "The study (slipoc solve): a controller run, an OCP or a seed "
         "case study; type picks the registered StudyType.",
-        _StudyKind(),
+        Tagged(
+            lambda: {n: st.options for n, st in _stated_in("study").items()},
+            what="study type",
+            into=StudySpec,
+        ),
         None,
     )
     sweep: SweepSpec | None = param(

@@ -138,6 +138,17 @@ class StudyOutput:
     def ok(self) -> bool:
         return self.status == "ok"
 
+    @classmethod
+    def of_run(
+        cls, run: Any, /, status: str | None = None, kind: str = "apex", **fields: Any
+    ) -> StudyOutput:
+        """The output of a study whose result is ``run`` on the exact model (a
+        :class:`~slipoc.results.Run`, a controller's closed loop or a simulation): its
+        status (unless ``status``, e.g. a controller's own), reason, events, inputs and
+        results; ``fields`` are the others (``target``, ``solver``, ``run`` to keep it...)."""
+        status = run.status if status is None else status
+        return cls(status, run.reason, kind, run.events, run.inputs, results=run.results, **fields)
+
 
 @dataclass(frozen=True)
 class StudyType:

@@ -144,19 +144,14 @@ def _run_deadbeat(ctx: StudyContext) -> StudyOutput:
         "step_time_median_s": median(times),
         "step_time_max_s": max(times, default=None),
     }
-    figs = trajectory_figure(ctx, cr.run, f"deadbeat on the {o.map} map")
-    return StudyOutput(
+    return StudyOutput.of_run(
+        cr.run,
         cr.status,
-        cr.run.reason,
-        "apex",
-        cr.run.events,
-        cr.run.inputs,
-        [{"y": a, "dx": b} for a, b in targets],
-        cr.run.results,
-        solver,
-        {"controller": decision_rows(cr)},
-        figs,
-        tracking_summary(cr),
+        target=[{"y": a, "dx": b} for a, b in targets],
+        solver=solver,
+        tables={"controller": decision_rows(cr)},
+        figures=trajectory_figure(ctx, cr.run, f"deadbeat on the {o.map} map"),
+        extra=tracking_summary(cr),
     )
 
 
@@ -327,19 +322,9 @@ def _run_damping(ctx: StudyContext) -> StudyOutput:
         "steady_strides": steady,
         "controller_step_time_median_s": float(np.median(cols["step_time_median"])),
     }
-    return StudyOutput(
-        "ok",
-        "",
-        "apex",
-        [],
-        [],
-        None,
-        [],
-        solver,
-        {"fig3": rows, "cases": case_rows},
-        {"fig3": damping_figure(rows)},
-        {"summary": rows, "small": ctx.small},
-    )
+    tables = {"fig3": rows, "cases": case_rows}
+    figures, extra = {"fig3": damping_figure(rows)}, {"summary": rows, "small": ctx.small}
+    return StudyOutput("ok", solver=solver, tables=tables, figures=figures, extra=extra)
 
 
 __all__ = [

@@ -264,17 +264,7 @@ def simulate(problem: Any) -> StudyOutput:
         "neutral_angle": neutral,
         "integrator_steps": None if None in steps else sum(steps),
     }
-    return StudyOutput(
-        run.status,
-        run.reason,
-        sim._sequence,
-        run.events,
-        run.inputs,
-        None,
-        run.results,
-        stats=stats,
-        run=run,
-    )
+    return StudyOutput.of_run(run, kind=sim._sequence, stats=stats, run=run)
 
 
 def _run(ctx: StudyContext) -> StudyOutput:
