@@ -51,6 +51,15 @@ def _line_for(lines: dict[KeyParts, int], parts: Iterable[str | int]) -> int | N
 
 _BARE = re.compile(r"[A-Za-z0-9_-]+")
 _SCALAR = re.compile(r"[^,\]}\r\n#]*")
+#: A TOML string of any of the four kinds (a multi-line one may end with one or two quotes
+#: of content just before its closing delimiter), and a key part: bare or quoted.
+_STRING = re.compile(
+    r'"""(?:\\.|[^\\])*?"""(?:"{0,2})|\'\'\'.*?\'\'\'(?:\'{0,2})|"(?:\\.|[^"\\])*"|\'[^\']*\'',
+    re.S,
+)
+_KEY_PART = re.compile(r'[A-Za-z0-9_-]+|"(?:\\.|[^"\\])*"|\'[^\']*\'')
+#: Blank space and comments, on one line or (True) across lines.
+_SPACE = {False: re.compile(r"(?:[ \t]|#[^\n]*)*"), True: re.compile(r"(?:[ \t\r\n]|#[^\n]*)*")}
 
 
 class _KeyLines:
@@ -76,16 +85,15 @@ class _KeyLines:
         self.map.setdefault(path, bisect_right(self.starts, at))
 
     def _ws(self, newlines: bool) -> None:
-        s = self.s
-        while self.i < len(s):
-            c = s[self.i]
-            if c in " \t" or (newlines and c in "\r\n"):
-                self.i += 1
-            elif c == "#":
-                j = s.find("\n", self.i)
-                self.i = len(s) if j < 0 else j
-            else:
-                return
+        self.i = _SPACE[newlines].match(self.s, self.i).end()  # type: ignore[union-attr]
+
+    def _match(self, pattern: re.Pattern[str]) -> str:
+        """The text ``pattern`` matches here, stepped over (ValueError if it does not)."""
+        m = pattern.match(self.s, self.i)
+        if m is None:
+            raise ValueError("scanner lost its place")
+        self.i = m.end()
+        return m.group()
 
     def _document(self) -> None:
         table: KeyParts = ()
@@ -98,7 +106,6 @@ class _KeyLines:
             if self.s[self.i] == "[":
                 self.i += 2 if aot else 1
                 key = self._key()
-                self._ws(False)
                 self.i += 2 if aot else 1
                 self._note(key, at)
                 if aot:  # [[x]]: the n-th element of the array of tables x
@@ -114,7 +121,6 @@ class _KeyLines:
         key = self._key()
         for j in range(1, len(key) + 1):
             self._note(table + key[:j], at)
-        self._ws(False)
         if self.s[self.i] != "=":
             raise ValueError("scanner lost its place")
         self.i += 1
@@ -122,44 +128,21 @@ class _KeyLines:
         self._value(table + key)
 
     def _key(self) -> KeyParts:
+        """A dotted key and the blank space after it."""
         parts: list[str | int] = []
         while True:
             self._ws(False)
-            if self.s[self.i] in "\"'":
-                j = self.i
-                self._string()
-                parts.append(tomllib.loads("k = " + self.s[j : self.i])["k"])
-            else:
-                m = _BARE.match(self.s, self.i)
-                if m is None:
-                    raise ValueError("scanner lost its place")
-                parts.append(m.group())
-                self.i = m.end()
+            part = self._match(_KEY_PART)
+            parts.append(part if _BARE.fullmatch(part) else tomllib.loads("k = " + part)["k"])
             self._ws(False)
             if self.s[self.i] != ".":
                 return tuple(parts)
             self.i += 1
 
-    def _string(self) -> None:
-        s, i = self.s, self.i
-        quote = s[i : i + 3] if s[i : i + 3] in ('"""', "'''") else s[i]
-        basic = quote[0] == '"'
-        i += len(quote)
-        while not s.startswith(quote, i):
-            i += 2 if basic and s[i] == "\\" else 1
-            if i > len(s):
-                raise ValueError("unterminated string")
-        i += len(quote)
-        if len(quote) == 3:  # a multi-line string may end with one or two quotes of content
-            for _ in range(2):
-                if i < len(s) and s[i] == quote[0]:
-                    i += 1
-        self.i = i
-
     def _value(self, path: KeyParts) -> None:
         c = self.s[self.i]
         if c in "\"'":
-            self._string()
+            self._match(_STRING)
         elif c == "[":
             self.i += 1
             n = 0
@@ -189,4 +172,4 @@ class _KeyLines:
                     continue
                 self._pair(path)
         else:  # a number, date, boolean: up to the next separator (the pattern matches empty)
-            self.i = _SCALAR.match(self.s, self.i).end()  # type: ignore[union-attr]
+            self._match(_SCALAR)
