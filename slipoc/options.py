@@ -623,6 +623,22 @@ def rule_of(cls: type, name: str) -> Scaled:
     return rule
 
 
+def per_stride(value: Any, n: int) -> list[Any]:
+    """The ``n`` values of an option given as one value (or None) for every stride or step,
+    or as an array of one value per stride (a tuple once validated)."""
+    return list(value) if isinstance(value, tuple) else [value] * n
+
+
+def count_mismatches(table: _Schema, names: Iterable[str], n: int, needs: str) -> Refusals:
+    """``(key parts, message)`` of each field of ``table`` named in ``names`` that is given
+    as an array whose length is not the ``n`` strides or steps it is for; ``needs`` ends
+    the message (``"needs one per stride (3)"``)."""
+    for name in names:
+        v = getattr(table, name)
+        if isinstance(v, tuple) and len(v) != n:
+            yield (name,), f"has {len(v)} values; {needs}"
+
+
 def _field_text(f: Field[Any]) -> str:
     """The "type and range" text of a field: its kind, then its order relations."""
     out = f.metadata["kind"].describe()
@@ -878,6 +894,8 @@ __all__ = [
     "Never",
     "Scaled",
     "rule_of",
+    "per_stride",
+    "count_mismatches",
     "OptionError",
     "KeyParts",
     "Refusals",

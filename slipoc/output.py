@@ -54,8 +54,7 @@ SOLVE_STATUSES = {k: STATUSES[k] for k in ("non_finite", "replay_incomplete")}
 # -- the status of a run -----------------------------------------------------------------------
 def replayed_sequence(output: StudyOutput) -> list[Row] | None:
     """The exact-model replay of a study's inputs (``extra["replay_apex"]``), if it has one."""
-    extra = output.extra if isinstance(output.extra, dict) else {}
-    replay = extra.get("replay_apex")
+    replay = output.extra.get("replay_apex")
     return list(replay) if isinstance(replay, (list, tuple)) else None
 
 
@@ -315,10 +314,6 @@ def _offsets(output: StudyOutput) -> list[tuple[float, float]]:
     return output.run.offsets if output.run is not None else world_offsets(output.results)
 
 
-def _end_event(res: Any) -> EventState | None:
-    return getattr(res, "apex", None) if hasattr(res, "apex") else getattr(res, "vlo_next", None)
-
-
 def world_offsets(results: Iterable[Any]) -> list[tuple[float, float]]:
     """World ``(t, x)`` of each stride's or step's start: results are in their own frames,
     each starting where the previous one's end event (apex or VLO) is."""
@@ -326,7 +321,7 @@ def world_offsets(results: Iterable[Any]) -> list[tuple[float, float]]:
     out = []
     for r in results:
         out.append((t, x))
-        end = _end_event(r)
+        end: EventState | None = getattr(r, "apex" if hasattr(r, "apex") else "vlo_next", None)
         if end is None:
             break
         t, x = t + end.t, x + end.x

@@ -44,10 +44,12 @@ import stat
 import tomllib
 from collections.abc import Callable
 from dataclasses import Field, dataclass, fields, replace
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 from . import studies
 from ._toml import _KeyLines, _line_for, _write_table  # tests reach slipoc.problem._KeyLines
+from .actuated_slip import ActuatedSLIP
+from .bslip import BSLIP
 from .errors import ProblemFileError
 from .models.actuated import TAKEOFF_CONDITIONS
 from .models.params import SpringLegSpec
@@ -69,13 +71,14 @@ from .options import (
     param,
     reference,
 )
+from .slip import SLIP
 from .studies import SweepSpec
-from .studies.simulation import NeutralOffset, RunningSimulation, WalkingSimulation
-
-if TYPE_CHECKING:
-    from .actuated_slip import ActuatedSLIP
-    from .bslip import BSLIP
-    from .slip import SLIP
+from .studies.simulation import (
+    NeutralOffset,
+    RunningSimulation,
+    WalkingSimulation,
+    touchdown_angles,
+)
 
 __all__ = [
     "Problem",
@@ -141,21 +144,11 @@ class ModelSpec(SpringLegSpec, _ModelType):
         if self.type != "actuated":
             yield from super()._cross()
 
-    @property
-    def collapse_length(self) -> float:
-        """The facades' default collapse length 0.05 l0 [m]: the lower bound of lengths."""
-        return 0.05 * self.l0
-
     def build(self) -> SLIP | BSLIP | ActuatedSLIP:
         """The :class:`~slipoc.SLIP`, :class:`~slipoc.BSLIP` or :class:`~slipoc.ActuatedSLIP`."""
         if self.type == "actuated":
-            from .actuated_slip import ActuatedSLIP
-
             kw = {k: getattr(self, k) for k in ("w_max", "takeoff") if getattr(self, k) is not None}
             return ActuatedSLIP(m=self.m, k=self.k, l0=self.l0, g=self.g, **kw)
-        from .bslip import BSLIP
-        from .slip import SLIP
-
         cls = SLIP if self.type == "slip" else BSLIP
         return cls(m=self.m, k=self.k, l0=self.l0, b=self.damping, g=self.g)
 
@@ -163,8 +156,6 @@ class ModelSpec(SpringLegSpec, _ModelType):
         """The parameters used, as results.json's ``model`` table."""
         out: dict[str, Any] = {"type": self.type, "m": self.m, "k": self.k, "l0": self.l0}
         if self.type == "actuated":
-            from .actuated_slip import ActuatedSLIP
-
             leg = self.build()
             assert isinstance(leg, ActuatedSLIP)  # model.type = "actuated" builds one
             out.update(g=self.g, w_max=leg.w_max, takeoff=leg.takeoff)
@@ -281,8 +272,7 @@ class Problem(Schema):
             if sweep is None or getattr(self.study.options, "scheduler", sweep) == sweep:
                 return self.study
             return StudySpec(self.study.type, replace(self.study.options, scheduler=sweep))
-        if self.simulation is None:
-            raise self.error(("simulation",), "a [simulation] or a [study] table is required")
+        assert self.simulation is not None  # _cross refuses a file with neither table
         t = self.model.type
         name = next(n for n, st in _stated_in("simulation").items() if t in st.models)
         return StudySpec(name, self.simulation)
@@ -349,8 +339,6 @@ class Problem(Schema):
         :func:`slipoc.studies.simulation.touchdown_angles` on ``model`` (default
         ``self.model.build()``); its refusals become ProblemFileErrors with the line.
         """
-        from .studies.simulation import touchdown_angles
-
         if self.simulation is None:
             raise self.error(("simulation",), "this file has no [simulation] table")
         try:

@@ -69,6 +69,11 @@ class SpringLegSpec(Schema):
             )
 
     @property
+    def collapse_length(self) -> float:
+        """The facades' default collapse length 0.05 l0 [m]: the lower bound of lengths."""
+        return 0.05 * self.l0
+
+    @property
     def damping(self) -> float:
         """The damping coefficient b [N s/m] (from b, zeta0 or 0)."""
         if self.b is not None:

@@ -353,13 +353,10 @@ def load_all() -> dict[str, StudyType]:
         importlib.import_module(name)
     # In STUDY_MODULES order, whichever module a caller imported first: the generated docs
     # and the error messages must not depend on import order.
-    position = {m: i for i, m in enumerate(STUDY_MODULES)}
-    names = list(_REGISTRY)
-    ordered = sorted(
-        names,
-        key=lambda n: (position.get(_REGISTRY[n].run.__module__, len(position)), names.index(n)),
-    )
-    return {n: _REGISTRY[n] for n in ordered}
+    # (sorted is stable: in one module, and after them the others', in registration order)
+    rank = {m: i for i, m in enumerate(STUDY_MODULES)}
+    ordered = sorted(_REGISTRY.values(), key=lambda st: rank.get(st.run.__module__, len(rank)))
+    return {st.name: st for st in ordered}
 
 
 def get(name: str) -> StudyType:

@@ -39,9 +39,11 @@ from ..options import (
     Schema,
     Table,
     Text,
+    count_mismatches,
     documented,
     field_of,
     param,
+    per_stride,
     rule_of,
 )
 from . import (
@@ -67,15 +69,15 @@ class _Target(Schema):
 
     def sequence(self, n: int) -> list[tuple[float, ...]]:
         """The ``n`` targets, one tuple of the fields' values per stride or step."""
-        values = [getattr(self, f.name) for f in fields(self)]
-        return [tuple(v[i] if isinstance(v, tuple) else v for v in values) for i in range(n)]
+        return list(
+            zip(*(per_stride(getattr(self, f.name), n) for f in fields(self)), strict=False)
+        )
 
     def check_count(self, n: int, unit: str = "stride") -> Refusals:
         """``(key, message)`` of a field whose list does not hold one value per stride."""
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, tuple) and len(v) != n:
-                yield (f.name,), f"has {len(v)} values; needs one per {unit} ({n})"
+        return count_mismatches(
+            self, [f.name for f in fields(self)], n, f"needs one per {unit} ({n})"
+        )
 
 
 @documented
@@ -92,8 +94,7 @@ class ApexTarget(_Target):
 
 
 def _common_checks(opts: DeadbeatStudy | OCPStudy, n: int, model: Any) -> Refusals:
-    if opts.terrain is not None and len(opts.terrain) != n:
-        yield ("terrain",), f"has {len(opts.terrain)} values; needs one per stride ({n})"
+    yield from count_mismatches(opts, ("terrain",), n, f"needs one per stride ({n})")
     for parts, message in opts.target.check_count(n):
         yield ("target", *parts), message
     for parts, message in opts.bounds.check_model(model):

@@ -30,9 +30,11 @@ from ..options import (
     Schema,
     Table,
     Text,
+    count_mismatches,
     documented,
     field_of,
     param,
+    per_stride,
 )
 from . import StudyContext, StudyOutput, StudyType, register
 
@@ -89,31 +91,21 @@ class _Simulation(Schema):
         """The number of strides or steps to simulate."""
         return int(getattr(self, self._count))
 
-    def start(self) -> tuple[float, float, dict[str, Any]]:
-        """The initial height and speed, and the simulator's other keywords."""
-        raise NotImplementedError
-
-    def neutral(self, model: Any) -> tuple[float, str]:
-        """The neutral touchdown angle at the initial state on ``model``, and that state."""
-        raise NotImplementedError
+    # Each table also has start() (the initial height, speed and the simulator's other
+    # keywords) and neutral(model) (the neutral touchdown angle there, and where that is).
 
     def controls(self, angles: tuple[float, ...]) -> list[dict[str, Any]]:
         """The per-stride inputs of the simulator: each angle with the other fields' values."""
         keys = [k for k in self._per_stride if k not in ("touchdown_angle", "terrain")]
+        values = {k: per_stride(getattr(self, k), len(angles)) for k in keys}
         return [
-            {"touchdown_angle": a, **{k: _per(getattr(self, k), i) for k in keys}}
-            for i, a in enumerate(angles)
+            {"touchdown_angle": a, **{k: values[k][i] for k in keys}} for i, a in enumerate(angles)
         ]
 
     def _cross(self) -> Refusals:
-        n, unit = self.count, "stride" if self._count == "n_strides" else "step"
-        for name in self._per_stride:
-            v = getattr(self, name)
-            if isinstance(v, tuple) and len(v) != n:
-                yield (
-                    (name,),
-                    f"has {len(v)} values; {self._count} = {n} needs exactly one per {unit}",
-                )
+        unit = "stride" if self._count == "n_strides" else "step"
+        needs = f"{self._count} = {self.count} needs exactly one per {unit}"
+        return count_mismatches(self, self._per_stride, self.count, needs)
 
 
 @documented
@@ -230,11 +222,6 @@ def touchdown_angles(
             ("touchdown_angle", "neutral_offset"),
         )
     return (theta,) * n, neutral
-
-
-def _per(value: Any, i: int) -> Any:
-    """The i-th stride's value of a per-stride option (a scalar, a tuple or None)."""
-    return value[i] if isinstance(value, tuple) else value
 
 
 def simulate(problem: Any) -> StudyOutput:
