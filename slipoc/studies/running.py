@@ -282,20 +282,14 @@ class DampingStudy(Sweeping):
 
 
 def damping_cases(o: DampingStudy, small: bool) -> dict[str, Any]:
+    """The Fig. 3 grid of ``o`` (``small``: 2 values per axis, 3 damping ratios), in the
+    axes' order, with the maps as their indices in :data:`MAPS`."""
     from ..sim.sweep import grid
 
-    g = o.grid
-    sn = 2 if small else None
-    axes = {
-        "k": g.k.values(sn),
-        "zeta0": g.zeta0.values(3 if small else None),
-        "apex_height": g.apex_height.values(sn),
-        "apex_speed": g.apex_speed.values(sn),
-        "target_height": g.target_height.values(sn),
-        "target_speed": g.target_speed.values(sn),
-        "map": [MAPS.index(m) for m in o.maps],
-    }
-    return grid(**axes)
+    names = ("k", "zeta0", "apex_height", "apex_speed", "target_height", "target_speed")
+    sizes = {"zeta0": 3} if small else {}
+    axes = {a: getattr(o.grid, a).values(sizes.get(a, 2) if small else None) for a in names}
+    return grid(**axes, map=[MAPS.index(m) for m in o.maps])
 
 
 @study("deadbeat_damping", ("slip",), DampingStudy)
@@ -303,9 +297,8 @@ def _run_damping(ctx: StudyContext) -> StudyOutput:
     """Ankarali 2010 Fig. 3: steady-state tracking error against damping."""
     o, leg = ctx.options, ctx.model
     cases = damping_cases(o, ctx.small)
-    n = len(cases["k"])
-    n_str = o.n_strides  # strides are cheap; small shrinks the grid only
-    steady = min(o.steady_strides, n_str)
+    # strides are cheap: small shrinks the grid only (steady_strides <= n_strides is declared)
+    n_str, steady = o.n_strides, o.steady_strides
     constants = {"m": leg.m, "l0": leg.l0, "g": leg.g, "n_strides": n_str}
     constants.update(steady_strides=steady, stiffness_max=o.stiffness_max)
     cols, case_rows, wall = run_sweep(
@@ -314,10 +307,9 @@ def _run_damping(ctx: StudyContext) -> StudyOutput:
     rows = summarise_damping(cols)
     for r in case_rows:
         r["map"] = MAPS[int(r["map"])]
-    n_ok = int(np.sum(cols["status"] == "ok"))
     solver = {
-        "runs": n,
-        "runs_ok": n_ok,
+        "runs": len(cases["k"]),
+        "runs_ok": int(np.sum(cols["status"] == "ok")),
         "wall_time_s": wall,
         "n_strides": n_str,
         "steady_strides": steady,
