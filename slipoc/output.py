@@ -457,6 +457,15 @@ def _replay_lines(output: StudyOutput, kind: str) -> list[str]:
     return [text]
 
 
+#: The summary's headings of the running SLIP's inputs.
+_SHORT = {
+    "touchdown_angle": "theta_td [rad]",
+    "decompression_stiffness": "k_d [N/m]",
+    "liftoff_length": "r_lo [m]",
+    "ground_height": "ground [m]",
+}
+
+
 def summary(problem: Problem, output: StudyOutput, wall_time: float) -> str:
     """The table ``slipoc solve`` prints: one row per stride or step, then the solver.
 
@@ -467,36 +476,24 @@ def summary(problem: Problem, output: StudyOutput, wall_time: float) -> str:
     """
     kind = "apex" if output.kind != "vlo" else "VLO"
     keys = _numeric_inputs(output.inputs)
-    short = {
-        "touchdown_angle": "theta_td [rad]",
-        "decompression_stiffness": "k_d [N/m]",
-        "liftoff_length": "r_lo [m]",
-        "ground_height": "ground [m]",
-    }
     replay = replayed_sequence(output)
-    seq = (
-        ["planned y [m]", "planned dx [m/s]", "replayed y [m]", "replayed dx [m/s]"]
-        if replay is not None
-        else [f"{kind} y [m]", f"{kind} dx [m/s]"]
-    )
     targets = ("y", "dx") if output.target else ()
-    heads = ["#"] + [short.get(k, k) for k in keys] + seq + [f"target {c}" for c in targets]
+    heads = ["#", *(_SHORT.get(k, k) for k in keys)]
+    for seq in ("planned", "replayed") if replay is not None else (kind,):
+        heads += [f"{seq} y [m]", f"{seq} dx [m/s]"]
+    heads += [f"target {c}" for c in targets]
     rows = []
     for i, e in enumerate(output.events):
         u = output.inputs[i - 1] if 0 < i <= len(output.inputs) else {}
         t = output.target[i - 1] if output.target and 0 < i <= len(output.target) else {}
-        cells = [f"{e.y:.5f}", f"{e.dx:.5f}"]
+        cells = [str(i), *(f"{u[k]:.6g}" if k in u else "" for k in keys)]
+        cells += [f"{e.y:.5f}", f"{e.dx:.5f}"]
         if replay is not None:
             r = replay[i] if i < len(replay) else {}
             cells += [
                 f"{r[c]:.5f}" if isinstance(r.get(c), (int, float)) else "-" for c in ("y", "dx")
             ]
-        rows.append(
-            [str(i)]
-            + [f"{u[k]:.6g}" if k in u else "" for k in keys]
-            + cells
-            + [f"{t[c]:.5f}" if c in t else "" for c in targets]
-        )
+        rows.append(cells + [f"{t[c]:.5f}" if c in t else "" for c in targets])
     for _name, table in output.tables.items():  # studies without an event sequence
         if not rows and table and len(table) <= 60:
             heads = list(table[0])

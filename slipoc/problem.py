@@ -279,13 +279,8 @@ class Problem(Schema):
 
     def _cross(self) -> Refusals:
         if self.simulation is None and self.study is None:
-            yield (
-                ("simulation",),
-                (
-                    "a [simulation] table (slipoc simulate) or a [study] "
-                    "table (slipoc solve) is required"
-                ),
-            )
+            need = "a [simulation] table (slipoc simulate) or a [study] table (slipoc solve)"
+            yield ("simulation",), f"{need} is required"
             return
         if self.simulation is not None and self.study is not None:
             yield ("study",), "give a [simulation] or a [study] table, not both"
@@ -350,18 +345,17 @@ class Problem(Schema):
         """This problem with its study's option ``key`` set to ``value``: a command-line
         ``flag`` that overrides the file's key (and is echoed in results.json as the key
         is). A study without the key, or a value it refuses, is a ProblemFileError."""
-        spec = self.spec()
-        table = "study" if self.study is not None else "simulation"
+        spec, where = self.spec(), ("study", "type") if self.study else ("simulation",)
         if key not in {f.name for f in fields(spec.options)}:
             raise self.error(
-                (table, "type") if self.study is not None else (table,),
+                where,
                 f"{flag} sets [study] {key}, which study {json.dumps(spec.type)} does not "
                 f"have (only the studies that run their grid on a Dask cluster do)",
             )
         try:
             options = replace(spec.options, **{key: value})
         except OptionError as e:
-            raise self.error((table, *e.parts), f"{flag}: {e.bare}") from None
+            raise self.error((where[0], *e.parts), f"{flag}: {e.bare}") from None
         # the flag overrides [sweep] as it does the [study] key: the one value left is its
         sweep = None if key in {f.name for f in fields(SweepSpec)} else self.sweep
         problem = replace(self, study=StudySpec(spec.type, options), sweep=sweep)

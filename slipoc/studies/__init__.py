@@ -37,10 +37,13 @@ from __future__ import annotations
 
 import importlib
 import math
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..errors import InvalidParameterError
 from ..options import Axis, AxisOf, Number, Schema, Text, documented, param
@@ -205,8 +208,6 @@ def axis(kind: Any, low: float, high: float, n: int, doc: str, unit: str = "") -
 def median(values: Iterable[float]) -> float | None:
     """The median of the finite values, None if there are none (a JSON-able summary)."""
     finite = [float(x) for x in values if math.isfinite(x)]
-    import numpy as np
-
     return float(np.median(finite)) if finite else None
 
 
@@ -229,14 +230,9 @@ def run_sweep(
     and the rows as plain Python dicts (one per case, in case order), and the
     sweep's wall-clock time [s].
     """
-    import time
-
-    import numpy as np
-
-    from ..sim.sweep import sweep
+    from ..sim.sweep import sweep  # pyarrow on demand
 
     t0 = time.perf_counter()
-
     n = len(next(iter(cases.values())))
     cases = {**cases, **{k: np.full(n, float(v)) for k, v in constants.items()}}
     out = None if ctx.out_dir is None else ctx.out_dir / name
