@@ -19,6 +19,7 @@ import pytest
 from slipoc import ProblemFileError, studies
 from slipoc import problem as P
 from slipoc.options import (
+    AnyOf,
     Array,
     Axis,
     AxisOf,
@@ -28,10 +29,13 @@ from slipoc.options import (
     Scaled,
     Schema,
     Table,
+    Tagged,
     Text,
     _toml_value,
+    count_mismatches,
     documented,
     param,
+    per_stride,
 )
 from slipoc.options import OptionError as Bad
 
@@ -117,6 +121,52 @@ def test_field_order_relations_name_the_declaring_key():
         _Ordered(n=3, k=4)
     assert e.value.parts == ("k",) and "<= n = 3" in e.value.bare
     assert "hi : number in (-inf, inf), > lo" in _Ordered.__doc__
+
+
+@documented
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _PerStride(Schema):
+    n: int = param("Strides.", Count(100), 3)
+    u: object = param("One value or one per stride.", AnyOf(Number(), Array(Number())), 1.0)
+    v: object = param("One value or one per stride.", AnyOf(Number(), Array(Number())), None)
+
+
+def test_a_tagged_table_can_keep_its_tag_in_a_value_of_its_own():
+    @dataclasses.dataclass(frozen=True)
+    class Tag:  # what the [study] table is built into: its type and its options
+        type: str
+        options: Schema
+
+    kind = Tagged({"a": _Ordered, "b": _PerStride}, what="kind of thing", into=Tag)
+    v = kind.check({"type": "b", "n": 2})
+    assert v == Tag("b", _PerStride(n=2)) and kind.check(v) is v  # built once, then kept
+    e = bad(kind, {"type": "c"})
+    assert e.parts == ("type",) and 'unknown kind of thing "c"; one of "a", "b"' in e.bare
+    e = bad(kind, {"type": "a", "lo": 2.0, "hi": 1.0})
+    assert e.parts == ("hi",)  # the chosen table's own errors, at its keys
+    assert kind.matches({}) and not kind.matches(_Ordered())  # a bare table has no tag
+
+
+def test_per_stride_values_expand_and_their_count_is_checked():
+    assert per_stride(0.5, 3) == [0.5, 0.5, 0.5] and per_stride(None, 2) == [None, None]
+    table = _PerStride(n=2, u=[1.0, 2.0])  # an array is validated into a tuple
+    assert per_stride(table.u, 2) == [1.0, 2.0]
+    assert list(count_mismatches(table, ("u", "v"), 2, "needs two")) == []
+    assert list(count_mismatches(table, ("u", "v"), 3, "needs three")) == [
+        (("u",), "has 2 values; needs three")
+    ]
+
+
+def test_a_study_output_of_a_run_takes_the_runs_sequence_and_its_own_status():
+    from slipoc import SLIP
+
+    run = SLIP(m=1.0, k=1000.0, l0=1.0).simulate(2, 1.2, 3.0, {"touchdown_angle": 0.3})
+    out = studies.StudyOutput.of_run(run, solver={"n": 2}, run=run)
+    assert (out.status, out.reason, out.kind) == (run.status, run.reason, "apex")
+    assert out.events is run.events and out.inputs is run.inputs
+    assert out.results is run.results and out.run is run and out.solver == {"n": 2}
+    mine = studies.StudyOutput.of_run(run, "unstable", kind="vlo")
+    assert (mine.status, mine.kind, mine.run) == ("unstable", "vlo", None)
 
 
 # -- the lint: every options class uses the kinds ----------------------------------------------
