@@ -64,12 +64,10 @@ def _scheduler_address(text: str) -> str:
     return text
 
 
-def _one_line(err: BaseException) -> str:
-    return re.sub(r"\s*\n\s*", " ", str(err)).strip() or type(err).__name__
-
-
 def _error(err: BaseException) -> int:
-    print(f"slipoc: error: {_one_line(err)}", file=sys.stderr)
+    """The error as one line on stderr; the exit code 2."""
+    text = re.sub(r"\s*\n\s*", " ", str(err)).strip() or type(err).__name__
+    print(f"slipoc: error: {text}", file=sys.stderr)
     return 2
 
 
@@ -107,16 +105,14 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         written, text, ok = run_problem(problem, tx, **run)
         tx.commit()
     except KeyboardInterrupt:
-        if tx is not None:
-            tx.abort()
         return _interrupted(tx)
     except (SlipocError, ValueError) as e:  # ValueError: an input a model or study rejected
-        if tx is not None:
-            tx.abort()
         return _error(e)
     finally:
+        # Ctrl-C, an error or an unexpected one: the folder is left as it was (after the
+        # commit, a no-op)
         if tx is not None:
-            tx.abort()  # an unexpected error: still leave the folder as it was
+            tx.abort()
     print(text)
     print(f"wrote {', '.join(written)} to {tx.folder}")
     return 0 if ok else 1
