@@ -45,6 +45,8 @@ UNITS = {
 
 
 Row = dict[str, Any]
+#: Each event sequence's unit: its CSV column, results.json's key of the entries.
+_UNIT = {"apex": ("stride", "strides"), "vlo": ("step", "steps")}
 #: The statuses a study's run can get beyond its own (slipoc.STATUSES has their texts).
 SOLVE_STATUSES = {k: STATUSES[k] for k in ("non_finite", "replay_incomplete")}
 
@@ -52,8 +54,7 @@ SOLVE_STATUSES = {k: STATUSES[k] for k in ("non_finite", "replay_incomplete")}
 # -- the status of a run -----------------------------------------------------------------------
 def replayed_sequence(output: StudyOutput) -> list[Row] | None:
     """The exact-model replay of a study's inputs (``extra["replay_apex"]``), if it has one."""
-    extra = output.extra if isinstance(output.extra, dict) else {}
-    replay = extra.get("replay_apex")
+    replay = output.extra.get("replay_apex")
     return list(replay) if isinstance(replay, (list, tuple)) else None
 
 
@@ -149,6 +150,22 @@ def _state(ev: EventState) -> dict[str, float]:
     return {"t": ev.t, "x": ev.x, "y": ev.y, "dx": ev.dx, "dy": ev.dy}
 
 
+#: The keys a stride's or step's entry in results.json adds to the common ones, in order.
+_ENTRY_KEYS = {
+    StrideResult: ("foot_x", "foot_y", "stance_time", "liftoff_reason"),
+    StepResult: (
+        "failure_phase",
+        "x_hind",
+        "x_fore",
+        "step_length",
+        "touchdown_angle",
+        "stiffness_after_bottom",
+    ),
+}
+#: The positions among them: in the result's own frame, shifted by its start's x0.
+_SHIFTED = {"foot_x", "x_hind", "x_fore"}
+
+
 def _stride_entry(
     i: int,
     res: StrideResult | StepResult,
@@ -156,7 +173,7 @@ def _stride_entry(
     inputs: dict[str, Any],
 ) -> dict[str, Any]:
     t0, x0 = offset
-    events = {name: ev.shifted(t0, x0).as_dict() for name, ev in res.events().items()}
+    failure = res.failure_state
     entry: dict[str, Any] = {
         "index": i,
         "status": res.status,
@@ -164,27 +181,11 @@ def _stride_entry(
         "inputs": inputs,
         "t0": t0,
         "x0": x0,
-        "events": events,
-        "failure_state": (
-            res.failure_state.shifted(t0, x0).as_dict() if res.failure_state is not None else None
-        ),
+        "events": {name: ev.shifted(t0, x0).as_dict() for name, ev in res.events().items()},
+        "failure_state": failure.shifted(t0, x0).as_dict() if failure is not None else None,
     }
-    if isinstance(res, StrideResult):
-        entry.update(
-            foot_x=x0 + res.foot_x,
-            foot_y=res.foot_y,
-            stance_time=res.stance_time,
-            liftoff_reason=res.liftoff_reason,
-        )
-    else:
-        entry.update(
-            failure_phase=res.failure_phase,
-            x_hind=x0 + res.x_hind,
-            x_fore=x0 + res.x_fore,
-            step_length=res.step_length,
-            touchdown_angle=res.touchdown_angle,
-            stiffness_after_bottom=res.stiffness_after_bottom,
-        )
+    for key in _ENTRY_KEYS[type(res)]:
+        entry[key] = x0 + getattr(res, key) if key in _SHIFTED else getattr(res, key)
     entry.update(energy=dict(res.energy), stats=dict(res.stats))
     return entry
 
@@ -199,7 +200,6 @@ def results_document(problem: Problem, output: StudyOutput, wall_time: float) ->
     type, ``target``, ``solver`` (statistics and status) and ``extra`` its own
     results.
     """
-    running = output.kind != "vlo"
     status, reason = overall_status(output)
     doc = {
         "schema": RESULTS_SCHEMA,
@@ -211,9 +211,9 @@ def results_document(problem: Problem, output: StudyOutput, wall_time: float) ->
         "status": status,
         "reason": reason,
         "units": UNITS,
-        "apex" if running else "vlo": [_state(e) for e in output.events],
+        output.kind: [_state(e) for e in output.events],
         "inputs": output.inputs,
-        "strides" if running else "steps": _result_entries(output),
+        _UNIT[output.kind][1]: _result_entries(output),
     }
     doc.update(study=problem.spec().type, target=output.target, solver=output.solver)
     doc["stats"] = {
@@ -314,10 +314,6 @@ def _offsets(output: StudyOutput) -> list[tuple[float, float]]:
     return output.run.offsets if output.run is not None else world_offsets(output.results)
 
 
-def _end_event(res: Any) -> EventState | None:
-    return getattr(res, "apex", None) if hasattr(res, "apex") else getattr(res, "vlo_next", None)
-
-
 def world_offsets(results: Iterable[Any]) -> list[tuple[float, float]]:
     """World ``(t, x)`` of each stride's or step's start: results are in their own frames,
     each starting where the previous one's end event (apex or VLO) is."""
@@ -325,7 +321,7 @@ def world_offsets(results: Iterable[Any]) -> list[tuple[float, float]]:
     out = []
     for r in results:
         out.append((t, x))
-        end = _end_event(r)
+        end: EventState | None = getattr(r, "apex" if hasattr(r, "apex") else "vlo_next", None)
         if end is None:
             break
         t, x = t + end.t, x + end.x
@@ -383,7 +379,7 @@ def write_results(
 def _study_files(
     tx: OutputTransaction, problem: Problem, output: StudyOutput, status: str, plot: bool
 ) -> list[str]:
-    key = "apex" if output.kind != "vlo" else "vlo"
+    key = output.kind
     written = _write_tables(tx, output, key) if problem.output.csv else []
     if plot and problem.output.figures:
         figures = dict(output.figures)
@@ -424,9 +420,7 @@ def _write_tables(tx: OutputTransaction, output: StudyOutput, key: str) -> list[
         rows.append(r)
     tables = {
         key: rows,
-        "inputs": [
-            {"stride" if key == "apex" else "step": i, **u} for i, u in enumerate(output.inputs)
-        ],
+        "inputs": [{_UNIT[key][0]: i, **u} for i, u in enumerate(output.inputs)],
     }
     tables.update(output.tables)
     for name, table in tables.items():
@@ -463,6 +457,15 @@ def _replay_lines(output: StudyOutput, kind: str) -> list[str]:
     return [text]
 
 
+#: The summary's headings of the running SLIP's inputs.
+_SHORT = {
+    "touchdown_angle": "theta_td [rad]",
+    "decompression_stiffness": "k_d [N/m]",
+    "liftoff_length": "r_lo [m]",
+    "ground_height": "ground [m]",
+}
+
+
 def summary(problem: Problem, output: StudyOutput, wall_time: float) -> str:
     """The table ``slipoc solve`` prints: one row per stride or step, then the solver.
 
@@ -473,36 +476,24 @@ def summary(problem: Problem, output: StudyOutput, wall_time: float) -> str:
     """
     kind = "apex" if output.kind != "vlo" else "VLO"
     keys = _numeric_inputs(output.inputs)
-    short = {
-        "touchdown_angle": "theta_td [rad]",
-        "decompression_stiffness": "k_d [N/m]",
-        "liftoff_length": "r_lo [m]",
-        "ground_height": "ground [m]",
-    }
     replay = replayed_sequence(output)
-    seq = (
-        ["planned y [m]", "planned dx [m/s]", "replayed y [m]", "replayed dx [m/s]"]
-        if replay is not None
-        else [f"{kind} y [m]", f"{kind} dx [m/s]"]
-    )
     targets = ("y", "dx") if output.target else ()
-    heads = ["#"] + [short.get(k, k) for k in keys] + seq + [f"target {c}" for c in targets]
+    heads = ["#", *(_SHORT.get(k, k) for k in keys)]
+    for seq in ("planned", "replayed") if replay is not None else (kind,):
+        heads += [f"{seq} y [m]", f"{seq} dx [m/s]"]
+    heads += [f"target {c}" for c in targets]
     rows = []
     for i, e in enumerate(output.events):
         u = output.inputs[i - 1] if 0 < i <= len(output.inputs) else {}
         t = output.target[i - 1] if output.target and 0 < i <= len(output.target) else {}
-        cells = [f"{e.y:.5f}", f"{e.dx:.5f}"]
+        cells = [str(i), *(f"{u[k]:.6g}" if k in u else "" for k in keys)]
+        cells += [f"{e.y:.5f}", f"{e.dx:.5f}"]
         if replay is not None:
             r = replay[i] if i < len(replay) else {}
             cells += [
                 f"{r[c]:.5f}" if isinstance(r.get(c), (int, float)) else "-" for c in ("y", "dx")
             ]
-        rows.append(
-            [str(i)]
-            + [f"{u[k]:.6g}" if k in u else "" for k in keys]
-            + cells
-            + [f"{t[c]:.5f}" if c in t else "" for c in targets]
-        )
+        rows.append(cells + [f"{t[c]:.5f}" if c in t else "" for c in targets])
     for _name, table in output.tables.items():  # studies without an event sequence
         if not rows and table and len(table) <= 60:
             heads = list(table[0])

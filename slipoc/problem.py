@@ -44,10 +44,12 @@ import stat
 import tomllib
 from collections.abc import Callable
 from dataclasses import Field, dataclass, fields, replace
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 from . import studies
 from ._toml import _KeyLines, _line_for, _write_table  # tests reach slipoc.problem._KeyLines
+from .actuated_slip import ActuatedSLIP
+from .bslip import BSLIP
 from .errors import ProblemFileError
 from .models.actuated import TAKEOFF_CONDITIONS
 from .models.params import SpringLegSpec
@@ -69,13 +71,14 @@ from .options import (
     param,
     reference,
 )
+from .slip import SLIP
 from .studies import SweepSpec
-from .studies.simulation import NeutralOffset, RunningSimulation, WalkingSimulation
-
-if TYPE_CHECKING:
-    from .actuated_slip import ActuatedSLIP
-    from .bslip import BSLIP
-    from .slip import SLIP
+from .studies.simulation import (
+    NeutralOffset,
+    RunningSimulation,
+    WalkingSimulation,
+    touchdown_angles,
+)
 
 __all__ = [
     "Problem",
@@ -141,21 +144,11 @@ class ModelSpec(SpringLegSpec, _ModelType):
         if self.type != "actuated":
             yield from super()._cross()
 
-    @property
-    def collapse_length(self) -> float:
-        """The facades' default collapse length 0.05 l0 [m]: the lower bound of lengths."""
-        return 0.05 * self.l0
-
     def build(self) -> SLIP | BSLIP | ActuatedSLIP:
         """The :class:`~slipoc.SLIP`, :class:`~slipoc.BSLIP` or :class:`~slipoc.ActuatedSLIP`."""
         if self.type == "actuated":
-            from .actuated_slip import ActuatedSLIP
-
             kw = {k: getattr(self, k) for k in ("w_max", "takeoff") if getattr(self, k) is not None}
             return ActuatedSLIP(m=self.m, k=self.k, l0=self.l0, g=self.g, **kw)
-        from .bslip import BSLIP
-        from .slip import SLIP
-
         cls = SLIP if self.type == "slip" else BSLIP
         return cls(m=self.m, k=self.k, l0=self.l0, b=self.damping, g=self.g)
 
@@ -163,8 +156,6 @@ class ModelSpec(SpringLegSpec, _ModelType):
         """The parameters used, as results.json's ``model`` table."""
         out: dict[str, Any] = {"type": self.type, "m": self.m, "k": self.k, "l0": self.l0}
         if self.type == "actuated":
-            from .actuated_slip import ActuatedSLIP
-
             leg = self.build()
             assert isinstance(leg, ActuatedSLIP)  # model.type = "actuated" builds one
             out.update(g=self.g, w_max=leg.w_max, takeoff=leg.takeoff)
@@ -225,26 +216,6 @@ def _stated_in(table: str) -> dict[str, studies.StudyType]:
     return {n: st for n, st in studies.load_all().items() if st.table == table}
 
 
-class _StudyKind(Tagged):
-    """The ``[study]`` table: its ``type`` picks a registered study type, whose options class
-    checks the other keys; the value is a :class:`StudySpec` (the type and the options)."""
-
-    def __init__(self) -> None:
-        super().__init__(
-            lambda: {n: st.options for n, st in _stated_in("study").items()}, what="study type"
-        )
-
-    def matches(self, v: Any) -> bool:
-        return isinstance(v, (dict, StudySpec))
-
-    def check(self, v: Any) -> StudySpec:
-        # A StudySpec is already checked; a dict (what matches leaves) names its type.
-        if isinstance(v, StudySpec):
-            return v
-        options = super().check(v)  # first: it names a missing or unknown type
-        return StudySpec(v["type"], options)
-
-
 @documented
 @dataclass(frozen=True, kw_only=True)
 class Problem(Schema):
@@ -262,7 +233,11 @@ class Problem(Schema):
     study: StudySpec | None = param(
         "The study (slipoc solve): a controller run, an OCP or a seed "
         "case study; type picks the registered StudyType.",
-        _StudyKind(),
+        Tagged(
+            lambda: {n: st.options for n, st in _stated_in("study").items()},
+            what="study type",
+            into=StudySpec,
+        ),
         None,
     )
     sweep: SweepSpec | None = param(
@@ -297,21 +272,15 @@ class Problem(Schema):
             if sweep is None or getattr(self.study.options, "scheduler", sweep) == sweep:
                 return self.study
             return StudySpec(self.study.type, replace(self.study.options, scheduler=sweep))
-        if self.simulation is None:
-            raise self.error(("simulation",), "a [simulation] or a [study] table is required")
+        assert self.simulation is not None  # _cross refuses a file with neither table
         t = self.model.type
         name = next(n for n, st in _stated_in("simulation").items() if t in st.models)
         return StudySpec(name, self.simulation)
 
     def _cross(self) -> Refusals:
         if self.simulation is None and self.study is None:
-            yield (
-                ("simulation",),
-                (
-                    "a [simulation] table (slipoc simulate) or a [study] "
-                    "table (slipoc solve) is required"
-                ),
-            )
+            need = "a [simulation] table (slipoc simulate) or a [study] table (slipoc solve)"
+            yield ("simulation",), f"{need} is required"
             return
         if self.simulation is not None and self.study is not None:
             yield ("study",), "give a [simulation] or a [study] table, not both"
@@ -365,8 +334,6 @@ class Problem(Schema):
         :func:`slipoc.studies.simulation.touchdown_angles` on ``model`` (default
         ``self.model.build()``); its refusals become ProblemFileErrors with the line.
         """
-        from .studies.simulation import touchdown_angles
-
         if self.simulation is None:
             raise self.error(("simulation",), "this file has no [simulation] table")
         try:
@@ -378,18 +345,17 @@ class Problem(Schema):
         """This problem with its study's option ``key`` set to ``value``: a command-line
         ``flag`` that overrides the file's key (and is echoed in results.json as the key
         is). A study without the key, or a value it refuses, is a ProblemFileError."""
-        spec = self.spec()
-        table = "study" if self.study is not None else "simulation"
+        spec, where = self.spec(), ("study", "type") if self.study else ("simulation",)
         if key not in {f.name for f in fields(spec.options)}:
             raise self.error(
-                (table, "type") if self.study is not None else (table,),
+                where,
                 f"{flag} sets [study] {key}, which study {json.dumps(spec.type)} does not "
                 f"have (only the studies that run their grid on a Dask cluster do)",
             )
         try:
             options = replace(spec.options, **{key: value})
         except OptionError as e:
-            raise self.error((table, *e.parts), f"{flag}: {e.bare}") from None
+            raise self.error((where[0], *e.parts), f"{flag}: {e.bare}") from None
         # the flag overrides [sweep] as it does the [study] key: the one value left is its
         sweep = None if key in {f.name for f in fields(SweepSpec)} else self.sweep
         problem = replace(self, study=StudySpec(spec.type, options), sweep=sweep)

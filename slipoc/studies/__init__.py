@@ -37,10 +37,13 @@ from __future__ import annotations
 
 import importlib
 import math
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..errors import InvalidParameterError
 from ..options import Axis, AxisOf, Number, Schema, Text, documented, param
@@ -138,6 +141,17 @@ class StudyOutput:
     def ok(self) -> bool:
         return self.status == "ok"
 
+    @classmethod
+    def of_run(
+        cls, run: Any, /, status: str | None = None, kind: str = "apex", **fields: Any
+    ) -> StudyOutput:
+        """The output of a study whose result is ``run`` on the exact model (a
+        :class:`~slipoc.results.Run`, a controller's closed loop or a simulation): its
+        status (unless ``status``, e.g. a controller's own), reason, events, inputs and
+        results; ``fields`` are the others (``target``, ``solver``, ``run`` to keep it...)."""
+        status = run.status if status is None else status
+        return cls(status, run.reason, kind, run.events, run.inputs, results=run.results, **fields)
+
 
 @dataclass(frozen=True)
 class StudyType:
@@ -194,8 +208,6 @@ def axis(kind: Any, low: float, high: float, n: int, doc: str, unit: str = "") -
 def median(values: Iterable[float]) -> float | None:
     """The median of the finite values, None if there are none (a JSON-able summary)."""
     finite = [float(x) for x in values if math.isfinite(x)]
-    import numpy as np
-
     return float(np.median(finite)) if finite else None
 
 
@@ -218,14 +230,9 @@ def run_sweep(
     and the rows as plain Python dicts (one per case, in case order), and the
     sweep's wall-clock time [s].
     """
-    import time
-
-    import numpy as np
-
-    from ..sim.sweep import sweep
+    from ..sim.sweep import sweep  # pyarrow on demand
 
     t0 = time.perf_counter()
-
     n = len(next(iter(cases.values())))
     cases = {**cases, **{k: np.full(n, float(v)) for k, v in constants.items()}}
     out = None if ctx.out_dir is None else ctx.out_dir / name
@@ -342,13 +349,10 @@ def load_all() -> dict[str, StudyType]:
         importlib.import_module(name)
     # In STUDY_MODULES order, whichever module a caller imported first: the generated docs
     # and the error messages must not depend on import order.
-    position = {m: i for i, m in enumerate(STUDY_MODULES)}
-    names = list(_REGISTRY)
-    ordered = sorted(
-        names,
-        key=lambda n: (position.get(_REGISTRY[n].run.__module__, len(position)), names.index(n)),
-    )
-    return {n: _REGISTRY[n] for n in ordered}
+    # (sorted is stable: in one module, and after them the others', in registration order)
+    rank = {m: i for i, m in enumerate(STUDY_MODULES)}
+    ordered = sorted(_REGISTRY.values(), key=lambda st: rank.get(st.run.__module__, len(rank)))
+    return {st.name: st for st in ordered}
 
 
 def get(name: str) -> StudyType:

@@ -39,9 +39,11 @@ from ..options import (
     Schema,
     Table,
     Text,
+    count_mismatches,
     documented,
     field_of,
     param,
+    per_stride,
     rule_of,
 )
 from . import (
@@ -67,15 +69,15 @@ class _Target(Schema):
 
     def sequence(self, n: int) -> list[tuple[float, ...]]:
         """The ``n`` targets, one tuple of the fields' values per stride or step."""
-        values = [getattr(self, f.name) for f in fields(self)]
-        return [tuple(v[i] if isinstance(v, tuple) else v for v in values) for i in range(n)]
+        return list(
+            zip(*(per_stride(getattr(self, f.name), n) for f in fields(self)), strict=False)
+        )
 
     def check_count(self, n: int, unit: str = "stride") -> Refusals:
         """``(key, message)`` of a field whose list does not hold one value per stride."""
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, tuple) and len(v) != n:
-                yield (f.name,), f"has {len(v)} values; needs one per {unit} ({n})"
+        return count_mismatches(
+            self, [f.name for f in fields(self)], n, f"needs one per {unit} ({n})"
+        )
 
 
 @documented
@@ -92,8 +94,7 @@ class ApexTarget(_Target):
 
 
 def _common_checks(opts: DeadbeatStudy | OCPStudy, n: int, model: Any) -> Refusals:
-    if opts.terrain is not None and len(opts.terrain) != n:
-        yield ("terrain",), f"has {len(opts.terrain)} values; needs one per stride ({n})"
+    yield from count_mismatches(opts, ("terrain",), n, f"needs one per stride ({n})")
     for parts, message in opts.target.check_count(n):
         yield ("target", *parts), message
     for parts, message in opts.bounds.check_model(model):
@@ -144,19 +145,14 @@ def _run_deadbeat(ctx: StudyContext) -> StudyOutput:
         "step_time_median_s": median(times),
         "step_time_max_s": max(times, default=None),
     }
-    figs = trajectory_figure(ctx, cr.run, f"deadbeat on the {o.map} map")
-    return StudyOutput(
+    return StudyOutput.of_run(
+        cr.run,
         cr.status,
-        cr.run.reason,
-        "apex",
-        cr.run.events,
-        cr.run.inputs,
-        [{"y": a, "dx": b} for a, b in targets],
-        cr.run.results,
-        solver,
-        {"controller": decision_rows(cr)},
-        figs,
-        tracking_summary(cr),
+        target=[{"y": a, "dx": b} for a, b in targets],
+        solver=solver,
+        tables={"controller": decision_rows(cr)},
+        figures=trajectory_figure(ctx, cr.run, f"deadbeat on the {o.map} map"),
+        extra=tracking_summary(cr),
     )
 
 
@@ -286,20 +282,14 @@ class DampingStudy(Sweeping):
 
 
 def damping_cases(o: DampingStudy, small: bool) -> dict[str, Any]:
+    """The Fig. 3 grid of ``o`` (``small``: 2 values per axis, 3 damping ratios), in the
+    axes' order, with the maps as their indices in :data:`MAPS`."""
     from ..sim.sweep import grid
 
-    g = o.grid
-    sn = 2 if small else None
-    axes = {
-        "k": g.k.values(sn),
-        "zeta0": g.zeta0.values(3 if small else None),
-        "apex_height": g.apex_height.values(sn),
-        "apex_speed": g.apex_speed.values(sn),
-        "target_height": g.target_height.values(sn),
-        "target_speed": g.target_speed.values(sn),
-        "map": [MAPS.index(m) for m in o.maps],
-    }
-    return grid(**axes)
+    names = ("k", "zeta0", "apex_height", "apex_speed", "target_height", "target_speed")
+    sizes = {"zeta0": 3} if small else {}
+    axes = {a: getattr(o.grid, a).values(sizes.get(a, 2) if small else None) for a in names}
+    return grid(**axes, map=[MAPS.index(m) for m in o.maps])
 
 
 @study("deadbeat_damping", ("slip",), DampingStudy)
@@ -307,9 +297,8 @@ def _run_damping(ctx: StudyContext) -> StudyOutput:
     """Ankarali 2010 Fig. 3: steady-state tracking error against damping."""
     o, leg = ctx.options, ctx.model
     cases = damping_cases(o, ctx.small)
-    n = len(cases["k"])
-    n_str = o.n_strides  # strides are cheap; small shrinks the grid only
-    steady = min(o.steady_strides, n_str)
+    # strides are cheap: small shrinks the grid only (steady_strides <= n_strides is declared)
+    n_str, steady = o.n_strides, o.steady_strides
     constants = {"m": leg.m, "l0": leg.l0, "g": leg.g, "n_strides": n_str}
     constants.update(steady_strides=steady, stiffness_max=o.stiffness_max)
     cols, case_rows, wall = run_sweep(
@@ -318,28 +307,17 @@ def _run_damping(ctx: StudyContext) -> StudyOutput:
     rows = summarise_damping(cols)
     for r in case_rows:
         r["map"] = MAPS[int(r["map"])]
-    n_ok = int(np.sum(cols["status"] == "ok"))
     solver = {
-        "runs": n,
-        "runs_ok": n_ok,
+        "runs": len(cases["k"]),
+        "runs_ok": int(np.sum(cols["status"] == "ok")),
         "wall_time_s": wall,
         "n_strides": n_str,
         "steady_strides": steady,
         "controller_step_time_median_s": float(np.median(cols["step_time_median"])),
     }
-    return StudyOutput(
-        "ok",
-        "",
-        "apex",
-        [],
-        [],
-        None,
-        [],
-        solver,
-        {"fig3": rows, "cases": case_rows},
-        {"fig3": damping_figure(rows)},
-        {"summary": rows, "small": ctx.small},
-    )
+    tables = {"fig3": rows, "cases": case_rows}
+    figures, extra = {"fig3": damping_figure(rows)}, {"summary": rows, "small": ctx.small}
+    return StudyOutput("ok", solver=solver, tables=tables, figures=figures, extra=extra)
 
 
 __all__ = [
