@@ -1,7 +1,8 @@
 """Running studies for ``slipoc solve``: deadbeat control, the N-stride OCPs, Ankarali 2010 Fig. 3.
 
 ``"deadbeat"`` runs :class:`~slipoc.control.DeadbeatController` on a return map in closed
-loop on the exact model (Ankarali 2010 s.5.2); ``"running_ocp"`` solves
+loop on the exact model (Ankarali 2010 s.5.2, through
+:func:`slipoc.closed_loop.run_closed_loop`); ``"running_ocp"`` solves
 :class:`~slipoc.ocp.RunningOCP` and ``"walking_ocp"`` :class:`~slipoc.ocp.walking.WalkingOCP`
 (registered here beside it) and replays the inputs on the exact model;
 ``"deadbeat_damping"`` is Ankarali 2010 Fig. 3 as a resumable parallel sweep
@@ -11,19 +12,20 @@ docs/problem-files.md, generated from them).
 
 from __future__ import annotations
 
-from collections import Counter
 from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
-from ..control.deadbeat import METHODS, DeadbeatOptions
-from ..control.tracking_error import (
+from ..closed_loop.tracking_error import (
     damping_row,
     decision_rows,
+    decision_statistics,
+    run_deadbeat,
     summarise_damping,
     tracking_summary,
 )
+from ..control.deadbeat import METHODS, DeadbeatOptions
 from ..figures.running import damping_figure
 from ..models.inputs import ApexStart, InputBounds, Terrain, VLOStart
 from ..ocp.multiple_shooting import RunningOCPOptions
@@ -51,7 +53,6 @@ from . import (
     StudyOutput,
     Sweeping,
     axis,
-    median,
     replayed_output,
     run_sweep,
     study,
@@ -129,22 +130,12 @@ class DeadbeatStudy(DeadbeatOptions, ApexStart):
 @study("deadbeat", ("slip",), DeadbeatStudy)
 def _run_deadbeat(ctx: StudyContext) -> StudyOutput:
     """deadbeat apex control on a return map, run on the exact model."""
-    from ..control import DeadbeatController
-
     o, leg = ctx.options, ctx.model
     n = min(o.n_strides, 6) if ctx.small else o.n_strides
-    c = DeadbeatController(leg, o.map, o)
     targets = o.target.sequence(n)
-    cr = c.run(n, o.apex_height, o.apex_speed, targets, terrain=o.terrain, dense=o.dense)
-    times = [s.solve_time for s in cr.steps]
-    solver = {
-        "controller": "deadbeat",
-        "map": o.map,
-        "step_statuses": dict(Counter(s.status for s in cr.steps)),
-        "iterations": [s.iterations for s in cr.steps],
-        "step_time_median_s": median(times),
-        "step_time_max_s": max(times, default=None),
-    }
+    start = (o.apex_height, o.apex_speed)
+    cr = run_deadbeat(leg, o.map, o, start, targets, n, terrain=o.terrain, dense=o.dense)
+    solver = {"controller": "deadbeat", "map": o.map, **decision_statistics(cr)}
     return StudyOutput.of_run(
         cr.run,
         cr.status,
