@@ -65,6 +65,33 @@ def test_the_closed_loop_walks_as_the_controllers_own_loop(regulated):
         assert all(u["stiffness_after_bottom"] == k for u, k in zip(cl.run.inputs, ks, strict=True))
 
 
+def test_a_carried_over_stiffness_walks_as_the_controllers_own_loop():
+    """stiffness_reset=False: each step starts at the stiffness (63) set in the step before,
+    as walk(stiffness_reset=False) and BSLIP.simulate do (Shahbazi 2017 Fig. 10's option)."""
+    w = damped(0.1)
+    y = 0.96
+    v = speed_on_level(w, 806.0, y)
+    e0 = w.vlo_energy(y, v)
+    n = 6
+    own = walk(
+        w, n, y, v, policy=TouchdownPolicy(w), regulator=EnergyRegulator(w, e0),
+        stiffness_reset=False,
+    )  # fmt: skip
+    ctl = WalkingPolicy(w, target_energy=e0)
+    cl = run_closed_loop(w, ctl, (y, v), (y, v, 0.0), n, stiffness_reset=False)
+    assert cl.status == own.status
+    np.testing.assert_allclose(vlo_array(cl.run.events), vlo_array(own.run.events), rtol=0, atol=0)
+    started = [u["stiffness"] for u in cl.run.inputs]
+    assert started == [u["stiffness"] for u in own.run.inputs]
+    # The stiffness really is carried: every step after the first starts where the one
+    # before it ended, and that is not the nominal k (else this test would not test it).
+    after = [u["stiffness_after_bottom"] for u in cl.run.inputs]
+    assert started[1:] == after[:-1] and started[0] == w.k and any(k != w.k for k in started)
+    reset = run_closed_loop(w, WalkingPolicy(w, target_energy=e0), (y, v), (y, v, 0.0), n)
+    assert [u["stiffness"] for u in reset.run.inputs] == [w.k] * len(reset.run.inputs)
+    assert not np.array_equal(vlo_array(reset.run.events), vlo_array(cl.run.events))
+
+
 def test_the_regulated_walker_holds_its_energy_and_the_free_one_loses_it():
     """(63) puts back what the damper takes (Shahbazi 2017 Fig. 10): VLO energies within 2.5 %."""
     w = damped(0.1)
@@ -204,6 +231,12 @@ def test_walking_inputs_and_arguments_are_checked():
         run_closed_loop(w, WalkingPolicy(w), (y, v, 0.0, 1.0), (y, v), 2)
     with pytest.raises(InvalidParameterError, match="BSLIP"):
         WalkingPolicy(slipoc.SLIP(1.0, 1000.0, 1.0))
+    with pytest.raises(InvalidParameterError, match="stiffness_reset"):
+        run_closed_loop(w, WalkingPolicy(w), (y, v), (y, v), 2, stiffness_reset="no")
+    runner = slipoc.SLIP(80.0, 20000.0, 1.0)
+    with pytest.raises(InvalidParameterError, match="stiffness_reset"):
+        run_closed_loop(runner, _Fixed({"touchdown_angle": 0.3}), (1.0, 3.0), (1.0, 3.0), 2,
+                        stiffness_reset=False)  # fmt: skip
     with pytest.raises(InvalidParameterError, match="regulator_options"):
         from slipoc.control.walking import EnergyRegulatorOptions
 

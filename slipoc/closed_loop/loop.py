@@ -102,6 +102,7 @@ def run_closed_loop(
     disturbances: Sequence[Disturbance] = (),
     lookahead: int = 1,
     dense: bool = False,
+    stiffness_reset: bool = True,
 ) -> ClosedLoopRun:
     """Run ``controller`` on the exact ``plant`` for ``n`` strides from ``start``.
 
@@ -134,6 +135,11 @@ def run_closed_loop(
     lookahead : int
         How many targets (and expected ground heights) ahead the controller is
         given (a receding horizon asks for its N); past the last, the last repeats.
+    stiffness_reset : bool
+        A BSLIP plant only: each step starts at the nominal stiffness (default); False
+        carries the stiffness after a step's virtual bottom (Shahbazi 2017 (63)) over to
+        the steps after it, both legs, as :meth:`slipoc.BSLIP.simulate` and
+        :func:`slipoc.control.walking.walk` with ``stiffness_reset=False`` do.
     """
     from ..actuated_slip import ActuatedSLIP
     from ..bslip import BSLIP
@@ -153,6 +159,12 @@ def run_closed_loop(
         raise InvalidParameterError("n", n, "an integer >= 1")
     if isinstance(lookahead, bool) or not isinstance(lookahead, (int, np.integer)) or lookahead < 1:
         raise InvalidParameterError("lookahead", lookahead, "an integer >= 1")
+    if not isinstance(stiffness_reset, bool):
+        raise InvalidParameterError("stiffness_reset", stiffness_reset, "True or False")
+    if not stiffness_reset and not walking:
+        raise InvalidParameterError(
+            "stiffness_reset", stiffness_reset, "True unless the plant is a slipoc.BSLIP"
+        )
     sizes = (2, 3) if walking or actuated else (2,)
     if isinstance(start, str) or not hasattr(start, "__len__") or len(start) not in sizes:
         raise InvalidParameterError(
@@ -212,6 +224,7 @@ def run_closed_loop(
     observations: list[Observation] = []
     starts: list[EventState] = []
     last: list[Any] = []
+    walker_now = [plant]  # the walker of the next step (its k carried over, stiffness_reset)
 
     def advance(i: int, apex: EventState) -> tuple[Any, dict[str, Any], EventState | None]:
         true = apex
@@ -240,7 +253,8 @@ def run_closed_loop(
         decisions.append(dec)
         starts.append(true)
         if walking:
-            return _walking_step(plant, true, check_inputs(dec.inputs, i, WALKING_INPUT_KEYS))
+            u_w = check_inputs(dec.inputs, i, WALKING_INPUT_KEYS)
+            return _walking_step(walker_now[0], true, u_w)
         u = check_inputs(dec.inputs, i)
         face = False
         if terrain is None:
@@ -299,6 +313,8 @@ def run_closed_loop(
                 )  # fmt: skip
         if s.ok and terrain is not None:
             grounds.append(s.y_fore)
+        if s.ok and not stiffness_reset and s.stiffness_after_bottom != walker.k:
+            walker_now[0] = walker.replace(k=s.stiffness_after_bottom)
         last.append(s)
         used = {
             "touchdown_angle": th,
