@@ -285,6 +285,33 @@ class ActuatedSLIP:
         self.tolerances = _sim.Tolerances(
             rtol=check_real("rtol", rtol, 1e-14, 1e-2), atol=check_real("atol", atol, 1e-16, 1e-2)
         )
+        # The argument as given: replace() rebuilds the default (0.05 l0) for a new l0.
+        self._collapse_length_arg = collapse_length
+
+    def replace(self, **changes: float) -> ActuatedSLIP:
+        """A copy with some of ``m`` [kg], ``k`` [N/m], ``l0`` [m], ``g`` [m/s^2] changed
+        (``w_max``, the take-off condition, the swing clearance and the tolerances kept; the
+        default collapse length follows a new ``l0``, an explicit one is checked against it).
+
+        >>> ActuatedSLIP(80.0, 11000.0, 1.0).replace(k=12000.0)
+        ActuatedSLIP(m=80, k=12000, l0=1, g=9.81, w_max=6.28319, takeoff='vertical_force')
+        """
+        args = {"m": self.m, "k": self.k, "l0": self.l0, "g": self.g}
+        for name, value in changes.items():
+            if name not in args:  # (no b: the actuated leg has no damper, Chen 2020 (1))
+                raise InvalidParameterError(name, value, "one of m, k, l0, g")
+        args.update(changes)
+        new = ActuatedSLIP(
+            **args,
+            w_max=self.w_max,
+            takeoff=self.takeoff,
+            collapse_length=self._collapse_length_arg,
+            swing_clearance=self.swing_clearance,
+            rtol=self.tolerances.rtol,
+            atol=self.tolerances.atol,
+        )
+        new.tolerances = self.tolerances  # also keeps dense_dt
+        return new
 
     def __repr__(self) -> str:
         return (

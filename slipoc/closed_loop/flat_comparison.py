@@ -10,16 +10,18 @@ plan). :func:`flat_closed_loop` and :func:`deadbeat_closed_loop` give the runs i
 form of :meth:`FlatController.run` and :meth:`LinearizedDeadbeat.run`, which they repeat
 exactly (tests/test_closed_loop_actuated.py).
 
-:func:`roa_row` runs one controller from one initial apex (Figs. 4-5: does it converge,
-and the accumulated squared apex error); :func:`noise_row` runs the flat controller
-under measurement noise (Fig. 7: the apex statistics). Both are rows of
-:func:`slipoc.sim.sweep.sweep` (a dict of numbers in, a dict out), so the grids run on
-all cores; text settings travel as indices into :data:`REFERENCES` and :data:`LIMITS`.
+Figs. 4-5's grid runs on the region-of-attraction engine
+(:func:`slipoc.viability.flat_roa.figs45`: one run of either controller from each initial
+apex, the convergence and the accumulated squared apex error); :func:`noise_row` runs the
+flat controller under measurement noise (Fig. 7: the apex statistics), a row of
+:func:`slipoc.sim.sweep.sweep` (a dict of numbers in, a dict out), so the grid runs on all
+cores; text settings travel as indices into :data:`REFERENCES` and :data:`LIMITS`.
 Definitions (docs/flat-qp.md): a run *converges* if all strides complete and the last
 apex is within the tolerances of the target; the accumulated error is
 ``sum_{i=1..n} (y_i - y*)^2 + (v_i - v*)^2`` over the apexes after the start (inf if the
-run fails first). "After": the disturbance strikes just after an apex, so the first plan
-is made from the undisturbed target apex while the mass flies from the disturbed one.
+run fails first, :func:`accumulated_error`). "After": the disturbance strikes just after
+an apex, so the first plan is made from the undisturbed target apex while the mass flies
+from the disturbed one.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from ..errors import SolveError
 from .actuated import FlatQP
 from .adapters import LinearDeadbeat
 from .disturbances import Disturbance, MeasurementNoise, PushAfterDecision
-from .loop import run_closed_loop
+from .loop import ClosedLoopRun, run_closed_loop
 
 __all__ = [
     "REFERENCES",
@@ -49,7 +51,8 @@ __all__ = [
     "deadbeat_closed_loop",
     "apex_metrics",
     "qp_fields",
-    "roa_row",
+    "deadbeat_status",
+    "accumulated_error",
     "noise_row",
     "roa_summary",
     "noise_summary",
@@ -162,12 +165,19 @@ def deadbeat_closed_loop(
     cl = run_closed_loop(law.leg, adapter, tuple(start), tuple(target), n, disturbances=dist)
     apex = [{"t": e.t, "x": e.x, "y": e.y, "dx": e.dx, "dy": 0.0} for e in cl.run.events]
     inputs = [dict(d.inputs) for d in cl.decisions]
+    return DeadbeatRun(*deadbeat_status(cl), apex, inputs)
+
+
+def deadbeat_status(cl: ClosedLoopRun) -> tuple[str, str]:
+    """``(status, reason)`` of a closed-loop run of the linearised deadbeat law as
+    :meth:`LinearizedDeadbeat.run` gives them: a decision outside the law's domain
+    (``k_d <= 0`` or ``|theta| >= pi/2``, refused by the stride) is ``"input_out_of_range"``."""
     status, reason = cl.status, cl.run.reason
     last = cl.decisions[-1] if cl.decisions else None
     if status == "control_failed" and last is not None and last.status == "failed":
         status = "input_out_of_range"
         reason = f"stride {len(cl.decisions) - 1}: {last.reason}"
-    return DeadbeatRun(status, reason, apex, inputs)
+    return status, reason
 
 
 def apex_metrics(
@@ -181,10 +191,21 @@ def apex_metrics(
     speed) of it at the last apex."""
     ys = np.array([a["y"] for a in apex[1:]])
     vs = np.array([a["dx"] for a in apex[1:]])
+    acc = accumulated_error(ys, vs, target, n)
     done = len(ys) >= n
-    acc = float(np.sum((ys - target[0]) ** 2 + (vs - target[1]) ** 2)) if done else math.inf
     conv = bool(done and abs(ys[-1] - target[0]) <= tol[0] and abs(vs[-1] - target[1]) <= tol[1])
     return acc, conv, len(ys)
+
+
+def accumulated_error(
+    heights: np.ndarray, speeds: np.ndarray, target: Sequence[float], n: int
+) -> float:
+    """Chen 2020 Fig. 5's accumulated squared apex error ``sum_{i=1..n} (y_i - y*)^2 +
+    (v_i - v*)^2`` [m^2 + (m/s)^2] of the apex heights [m] and speeds [m/s] after the start;
+    inf if fewer than ``n`` apexes were reached (the run failed first)."""
+    if len(heights) < n:
+        return math.inf
+    return float(np.sum((heights - target[0]) ** 2 + (speeds - target[1]) ** 2))
 
 
 def qp_fields(case: Case) -> dict[str, Any]:
@@ -200,40 +221,6 @@ def _leg(case: Case) -> tuple[tuple[float, float, float, float], tuple[float, fl
     return (case["m"], case["k"], case["l0"], case["g"]), (case["th"], case["tv"])
 
 
-def roa_row(case: Case) -> dict[str, Any]:
-    """One run of Chen 2020 Figs. 4-5: case keys ``h, v`` (the initial apex), ``controller``
-    (0 flat, 1 deadbeat), ``after`` (0/1), ``n`` strides, the leg ``m, k, l0, g, w_max``,
-    the target ``th, tv``, the QP's ``degree, ref, lim``, ``clearance`` (0/1) and the
-    tolerances ``tol_h, tol_v``."""
-    params, target = _leg(case)
-    n, after = int(case["n"]), case["after"] > 0.5
-    seen = target if after else None
-    if case["controller"] < 0.5:
-        ctl = flat_controller(
-            params, target, case["clearance"] > 0.5, qp_fields(case), w_max=case["w_max"]
-        )
-        run = flat_closed_loop(ctl, (case["h"], case["v"]), n, seen=seen)
-        status, apex = run.status, run.apex
-        extra = {
-            "qp_median_s": run.solver["stance_replan_time_median"] or math.nan,
-            "stance_failed": run.solver["stance_failed"],
-        }
-    else:
-        db = deadbeat_closed_loop(params, target, (case["h"], case["v"]), n, seen=seen)
-        status, apex = db.status, db.apex
-        extra = {"qp_median_s": math.nan, "stance_failed": 0}
-    acc, conv, k = apex_metrics(apex, target, n, (case["tol_h"], case["tol_v"]))
-    return {
-        "status": status,
-        "acc_error": acc,
-        "converged": float(conv),
-        "n_apex": k,
-        "last_y": apex[-1]["y"],
-        "last_v": apex[-1]["dx"],
-        **extra,
-    }
-
-
 def _stat(a: np.ndarray, fn: Any) -> float:
     return float(fn(a)) if a.size else math.nan
 
@@ -242,7 +229,8 @@ def noise_row(case: Case) -> dict[str, Any]:
     """One noisy run of Chen 2020 Fig. 7 from the target apex: case keys ``noise, seed,
     receding`` (0 TD/TO planning, 1 re-planning at ``rate``), ``n`` strides, ``settle``
     (leading strides left out of the statistics), ``exact_event`` (0/1) plus the leg,
-    target and QP keys of :func:`roa_row`."""
+    target and QP keys of the study's cases: ``m, k, l0, g, w_max``, ``th, tv``,
+    ``degree, ref, lim`` and ``clearance`` (0/1)."""
     params, target = _leg(case)
     rec = case["receding"] > 0.5
     ctl = flat_controller(
@@ -272,7 +260,8 @@ def noise_row(case: Case) -> dict[str, Any]:
 
 def roa_summary(cols: Mapping[str, np.ndarray]) -> dict[str, dict[str, Any]]:
     """Per controller and disturbance side (``flat_before`` ... ``deadbeat_after``) of a
-    sweep of :func:`roa_row`: the runs that converged, of how many, and the median
+    grid of Figs. 4-5 (columns ``controller`` 0 flat / 1 deadbeat, ``after`` 0/1,
+    ``converged``, ``acc_error``): the runs that converged, of how many, and the median
     accumulated error of those that did (None if none did)."""
     summary = {}
     for c, cn in ((0, "flat"), (1, "deadbeat")):

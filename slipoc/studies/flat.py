@@ -19,11 +19,12 @@ the apex) are :mod:`slipoc.closed_loop.flat_comparison`'s, each run one closed l
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from ..actuated_slip import ActuatedSLIP
 from ..closed_loop.flat_comparison import (
     LIMITS,
     REFERENCES,
@@ -32,8 +33,6 @@ from ..closed_loop.flat_comparison import (
     flat_controller,
     noise_row,
     noise_summary,
-    roa_row,
-    roa_summary,
 )
 from ..control.flat import FlatControlOptions
 from ..figures.flat import EXAMPLE_APEX, fig4, fig5, fig6, fig7
@@ -41,6 +40,7 @@ from ..ocp.flat_qp import FlatQPOptions
 from ..options import Count, Flag, Number, Schema, documented, field_of, param
 from ..results import EventState
 from ..sim.sweep import grid
+from ..viability.flat_roa import figs45
 from . import StudyContext, StudyOutput, Sweeping, run_sweep, study
 
 _POS = Number(0.0, low_open=True)
@@ -210,29 +210,33 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
 
 @study("flat_roa", ("actuated",), FlatRoAOptions)
 def run_flat_roa(ctx: StudyContext) -> StudyOutput:
-    """Chen 2020 Figs. 4-5: regions of attraction and accumulated apex error."""
+    """Chen 2020 Figs. 4-5 on the region-of-attraction engine (:func:`figs45`)."""
     o, model = ctx.options, ctx.model
     nh, nv, n = (4, 4, min(o.n_strides, 4)) if ctx.small else (o.n_heights, o.n_speeds, o.n_strides)
     hs = np.linspace(o.height_min, o.height_max, nh)
     vs = np.linspace(o.speed_min, o.speed_max, nv)
-    cases = grid(controller=[0, 1], after=[0, 1], h=hs, v=vs)
     target = (o.target_height, o.target_speed)
-    base = _base_case(model, o, target)
-    base.update(n=n, tol_h=o.tol_height, tol_v=o.tol_speed)
-    cols, rows, _ = run_sweep(
-        ctx, roa_row, cases, base, name="sweep_roa", chunk_size=16, workers=o.workers
-    )
-    qp = o.shared(FlatQPOptions)
-    demo_ctl = flat_controller(model.params, target, o.swing_clearance, qp, w_max=model.w_max)
-    demo = flat_closed_loop(demo_ctl, EXAMPLE_APEX, n)
+    base = FlatControlOptions()  # the controller's own QP defaults, with the study's changes
+    res = figs45(
+        ActuatedSLIP(model.m, model.k, model.l0, model.g, model.w_max,
+                     swing_clearance=o.swing_clearance),
+        hs, vs, target=target, n_strides=n, tolerance=(o.tol_height, o.tol_speed),
+        options=replace(base, qp=replace(base.qp, **o.shared(FlatQPOptions))),
+        demo_start=EXAMPLE_APEX, out=None if ctx.out_dir is None else ctx.out_dir / "sweep_roa",
+        workers=o.workers or None, progress=ctx.progress,
+    )  # fmt: skip
+    assert res.demo is not None  # (asked for with the demo start)
+    settings = {**_base_case(model, o, target), "n": n, "tol_h": o.tol_height, "tol_v": o.tol_speed}
+    rows = [{**r, **{k: float(v) for k, v in settings.items()}} for r in res.rows]
+    cols = res.columns()
     return _output(
-        demo.apex,
+        res.demo.apex,
         target,
-        solver={**demo.solver, "grid_runs": len(rows)},
+        solver={**res.demo.solver, "grid_runs": len(rows)},
         tables={"roa_grid": rows},
         figures={"fig4": fig4(cols, hs, vs, target), "fig5": fig5(cols, hs, vs, target)},
         extra={
-            "summary": roa_summary(cols),
+            "summary": res.summary(),
             "heights": hs.tolist(),
             "speeds": vs.tolist(),
             "n_strides": n,

@@ -2,10 +2,12 @@
 
 The engine behind every "which states does the gait survive" map of the seeds
 (Shahbazi 2017 Figs. 9-10, Chen 2020 Figs. 4-5). A grid point is a start (the
-running SLIP's apex ``(apex_height, apex_speed)``; the walking B-SLIP's VLO
-``(vlo_height, vlo_speed or vlo_energy, vlo_vertical_speed)``), optionally a
-plant parameter (``m, k, l0, b, g`` or ``damping_ratio``) and a fixed input
-(``touchdown_angle``, ``decompression_stiffness``). From each, the closed loop
+running SLIP's and the actuated SLIP's apex ``(apex_height, apex_speed)``; the
+walking B-SLIP's VLO ``(vlo_height, vlo_speed or vlo_energy, vlo_vertical_speed)``),
+optionally a plant parameter (``m, k, l0, b, g`` or ``damping_ratio``; the actuated
+SLIP's ``m, k, l0, g``) and a fixed input (``touchdown_angle``,
+``decompression_stiffness``; not on the actuated SLIP, which runs its controller's
+law). From each, the closed loop
 (the plant, a controller built by a picklable factory ``(plant) -> Controller``
 (:mod:`slipoc.viability.controllers`), the disturbances) runs ``n_strides``
 strides through :func:`slipoc.closed_loop.run_closed_loop` on the exact model,
@@ -37,8 +39,9 @@ from typing import Any
 
 import numpy as np
 
+from ..actuated_slip import ActuatedSLIP
 from ..bslip import BSLIP
-from ..closed_loop import run_closed_loop
+from ..closed_loop import MeasurementNoise, TerrainPreview, run_closed_loop
 from ..errors import InvalidParameterError
 from ..sim.sweep import grid, read_case
 from .controllers import DeadbeatFactory, FixedInputs
@@ -126,7 +129,12 @@ def roa_row(
     ``final_height`` [m], ``final_speed`` [m/s] (``final_vertical_speed``), the errors
     from the target (``error_*``, NaN without one), ``wall_s`` the run's time [s].
     """
-    p = _plant_of(plant.value, case)
+    v = int(case["variant"]) if "variant" in case else None
+
+    def pick(x: Any) -> Any:  # the value of this case's variant (a tuple of them)
+        return x if v is None else x[v]
+
+    p = _plant_of(pick(plant.value), case)
     start = _start(p, case)
     tg: tuple[float, ...] | None = (
         start if target == "start" else None if target is None else tuple(map(float, target))
@@ -141,14 +149,14 @@ def roa_row(
         row.update(extra(None, None) if extra else {})
         return row
     inputs = {k: float(case[k]) for k in INPUT_AXES if k in case}
-    factory = controller.value
+    factory = pick(controller.value)
     if inputs:
         factory = FixedInputs(**{**vars(factory), **inputs})
     t0 = time.perf_counter()
     ctrl = None
     if method == "exact":
         ctrl = factory(p)
-        dist = () if disturbances is None else disturbances.value
+        dist = () if disturbances is None else pick(disturbances.value)
         goal = start if tg is None else tg
         cl = run_closed_loop(p, ctrl, start, goal, n_strides, disturbances=dist)
         run = cl.run
@@ -248,14 +256,17 @@ def region_of_attraction(
     disturbances: Sequence[Any] = (),
     measure: Measure | None = None,
     plant: str = "exact",
+    variants: Sequence[Variant] = (),
     **sweep_options: Any,
 ) -> RegionOfAttraction:
     """Run the closed loop from every point of the grid and apply the criterion.
 
     Parameters
     ----------
-    model : slipoc.SLIP or slipoc.BSLIP (any plant run_closed_loop accepts)
-        The plant, integrated exactly; the grid's parameter axes replace its values.
+    model : slipoc.SLIP, slipoc.BSLIP or slipoc.ActuatedSLIP
+        The plant, integrated exactly; the grid's parameter axes replace its values. An
+        ActuatedSLIP starts at the apex with its leg vertical and takes a controller
+        factory (:class:`~.controllers.FlatQPFactory`).
     heights, speeds : increasing arrays
         Initial apex (VLO) heights [m] and speeds [m/s]; a walker's speeds may be
         replaced by ``energies`` [J] (the VLO energy levels, Shahbazi 2017 s.6: the
@@ -281,26 +292,42 @@ def region_of_attraction(
         unreachable start; on a map plant ``(Run, None)``).
     plant : str
         The stride method of fixed inputs: ``"exact"`` (the closed loop) or a map.
+    variants : sequence of Variant
+        Closed loops compared on the same grid in one sweep (Chen 2020 Figs. 4-5: two
+        controllers, two disturbances): each replaces the call's model, controller or
+        disturbances; the grid gains a ``variant`` axis (the index, slowest).
 
     The other keywords (``out``, ``workers``, ``scheduler``, ``chunk_size`` (default
     50), ``progress``) go to :func:`slipoc.sim.sweep.sweep`. The grid's order:
-    energies, heights, speeds, vertical speeds, the parameter axes, the input axes.
+    variants, energies, heights, speeds, vertical speeds, the parameter axes, the input
+    axes.
     """
-    walking = isinstance(model, BSLIP)
-    if isinstance(model, str) or not callable(getattr(model, "replace", None)):
-        raise InvalidParameterError("model", model, "a slipoc.SLIP or a slipoc.BSLIP")
     if isinstance(n_strides, bool) or not isinstance(n_strides, int) or n_strides < 1:
         raise InvalidParameterError("n_strides", n_strides, "an integer >= 1")
     if criterion not in CRITERIA:
         raise InvalidParameterError("criterion", criterion, "one of " + ", ".join(CRITERIA))
-    if walking and decompression_stiffness is not None:  # a walker's only input is its angle
-        raise InvalidParameterError(
-            "decompression_stiffness", decompression_stiffness, "None for a walking plant"
+    specs = list(variants) or [Variant()]
+    if not all(isinstance(v, Variant) for v in specs):
+        raise InvalidParameterError("variants", variants, "slipoc.viability.Variant objects")
+    loops = [
+        _loop(
+            model if v.model is None else v.model,
+            controller if v.controller is None else v.controller,
+            touchdown_angle,
+            decompression_stiffness,
+            parameters,
+            tuple(disturbances if v.disturbances is None else v.disturbances),
+            plant,
         )
-    factory, input_axes = _controller_of(controller, touchdown_angle, decompression_stiffness)
+        for v in specs
+    ]
+    walking = isinstance(loops[0][0], BSLIP)
+    if any(isinstance(lp[0], BSLIP) != walking for lp in loops):
+        raise InvalidParameterError("variants", variants, "plants of one kind (apex or VLO starts)")
+    input_axes = loops[0][3]
     if criterion == "target" and target is None:
         raise InvalidParameterError("target", target, "a target state for 'target'")
-    if controller is not None and target is None:
+    if target is None and any(not isinstance(lp[1], FixedInputs) for lp in loops):
         raise InvalidParameterError("target", target, "a target state for the controller")
     dims = 3 if walking else 2
     if target is not None and target != "start":
@@ -312,25 +339,25 @@ def region_of_attraction(
     tol = tuple(float(t) for t in tolerance)
     if len(tol) not in range(2, dims + 1) or not all(t > 0 for t in tol):
         raise InvalidParameterError("tolerance", tolerance, f"2 to {dims} positive numbers")
-    if plant != "exact" and controller is not None:
-        raise InvalidParameterError("plant", plant, "'exact' with a controller (the closed loop)")
-    if plant != "exact" and plant not in getattr(model, "METHODS", ()):
-        raise InvalidParameterError("plant", plant, f"one of {getattr(model, 'METHODS', ())}")
-    if plant != "exact" and disturbances:
-        raise InvalidParameterError("disturbances", disturbances, "none on a map plant")
     starts = _start_axes(walking, heights, speeds, energies, vertical_speeds)
     params = {k: _axis(f"parameters.{k}", v) for k, v in (parameters or {}).items()}
     bad = sorted(set(params) - set(PLANT_AXES))
     if bad:
         raise InvalidParameterError("parameters", bad, "plant parameters of " + str(PLANT_AXES))
+    if variants:  # the slowest axis: each variant's grid is one block of the sweep
+        starts = {"variant": np.arange(len(loops), dtype=float), **starts}
+        picks: tuple[Any, ...] = tuple(zip(*(lp[:3] for lp in loops), strict=True))
+        model_s, factory, dist_s = picks
+    else:
+        model_s, factory, dist_s = loops[0][:3]
     axes = {**starts, **params, **input_axes}
     row = functools.partial(
         roa_row,
-        plant=Stable(model),
+        plant=Stable(model_s),
         controller=Stable(factory),
         n_strides=n_strides,
         target=target,
-        disturbances=Stable(tuple(disturbances)) if disturbances else None,
+        disturbances=Stable(dist_s) if variants or dist_s else None,
         measure=None if measure is None else Stable(measure),
         method=plant,
     )
@@ -345,6 +372,91 @@ def region_of_attraction(
     return RegionOfAttraction(h, v, ok.reshape(shape), cols, criterion, n_strides, axes)
 
 
+@dataclass(frozen=True)
+class Variant:
+    """One closed loop of several compared on the same grid (:func:`region_of_attraction`'s
+    ``variants``): its ``model``, ``controller`` (factory) and ``disturbances``; None takes
+    the call's own."""
+
+    model: Any = None
+    controller: Any = None
+    disturbances: Sequence[Any] | None = None
+
+
+def _loop(
+    model: Any,
+    controller: Any,
+    touchdown_angle: Any,
+    decompression_stiffness: Any,
+    parameters: Mapping[str, Any] | None,
+    disturbances: tuple[Any, ...],
+    plant: str,
+) -> tuple[Any, Any, tuple[Any, ...], dict[str, np.ndarray]]:
+    """One closed loop checked: ``(model, factory, disturbances, fixed-input axes)``."""
+    if isinstance(model, str) or not callable(getattr(model, "replace", None)):
+        raise InvalidParameterError(
+            "model", model, "a slipoc.SLIP, a slipoc.BSLIP or a slipoc.ActuatedSLIP"
+        )
+    if isinstance(model, ActuatedSLIP):
+        _check_actuated(controller, touchdown_angle, decompression_stiffness, parameters)
+        _check_actuated_disturbances(disturbances)
+    for d in disturbances:  # a disturbance that refuses the plant does so before the sweep
+        d.plant(model)
+    if isinstance(model, BSLIP) and decompression_stiffness is not None:
+        raise InvalidParameterError(  # a walker's only input is its angle
+            "decompression_stiffness", decompression_stiffness, "None for a walking plant"
+        )
+    factory, input_axes = _controller_of(controller, touchdown_angle, decompression_stiffness)
+    if plant != "exact" and controller is not None:
+        raise InvalidParameterError("plant", plant, "'exact' with a controller (the closed loop)")
+    if plant != "exact" and plant not in getattr(model, "METHODS", ()):
+        raise InvalidParameterError("plant", plant, f"one of {getattr(model, 'METHODS', ())}")
+    if plant != "exact" and disturbances:
+        raise InvalidParameterError("disturbances", disturbances, "none on a map plant")
+    return model, factory, disturbances, input_axes
+
+
+def _check_actuated(
+    controller: Any,
+    touchdown_angle: Any,
+    decompression_stiffness: Any,
+    parameters: Mapping[str, Any] | None,
+) -> None:
+    """An ActuatedSLIP runs the law its controller decides (Chen 2020 s.III: the swing and the
+    stance QP), so it takes a controller factory and no fixed inputs; its leg has no damper."""
+    for name, v in (
+        ("touchdown_angle", touchdown_angle),
+        ("decompression_stiffness", decompression_stiffness),
+    ):
+        if v is not None:
+            raise InvalidParameterError(
+                name, v, "None with an ActuatedSLIP (its controller's law drives it)"
+            )
+    if controller is None or isinstance(controller, str):
+        raise InvalidParameterError(
+            "controller", controller, "a factory of an ActuatedSLIP controller (FlatQPFactory)"
+        )
+    bad = sorted(set(parameters or {}) & {"b", "damping_ratio"})
+    if bad:
+        raise InvalidParameterError(
+            "parameters", bad, "m, k, l0 or g with an ActuatedSLIP (its leg has no damper)"
+        )
+
+
+def _check_actuated_disturbances(disturbances: Sequence[Any]) -> None:
+    """What :func:`slipoc.closed_loop.run_closed_loop` refuses with an ActuatedSLIP (flat
+    ground; Chen 2020 s.IV-B's noise is on the speeds), refused before the sweep starts."""
+    for d in disturbances:
+        if isinstance(d, TerrainPreview):
+            raise InvalidParameterError(
+                "disturbances", "TerrainPreview", "none with an ActuatedSLIP (flat ground)"
+            )
+        if isinstance(d, MeasurementNoise) and d.height != 0.0:
+            raise InvalidParameterError(
+                "MeasurementNoise.height", d.height, "0 with an ActuatedSLIP (speeds only)"
+            )
+
+
 def _start_axes(
     walking: bool, heights: Any, speeds: Any, energies: Any, vertical_speeds: Any
 ) -> dict[str, np.ndarray]:
@@ -352,7 +464,9 @@ def _start_axes(
     pre = "vlo" if walking else "apex"
     if not walking and (energies is not None or vertical_speeds is not None):
         what = "energies" if energies is not None else "vertical_speeds"
-        raise InvalidParameterError(what, energies, "None for a running plant (apex starts)")
+        raise InvalidParameterError(
+            what, energies, "None for a running or actuated plant (apex starts)"
+        )
     if (speeds is None) == (energies is None):
         raise InvalidParameterError("speeds", speeds, "either speeds or (walking) energies")
     axes = {} if energies is None else {"vlo_energy": _axis("energies", energies)}
@@ -370,6 +484,7 @@ __all__ = [
     "PLANT_AXES",
     "RegionOfAttraction",
     "Stable",
+    "Variant",
     "region_of_attraction",
     "roa_row",
 ]

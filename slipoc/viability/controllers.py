@@ -18,6 +18,12 @@ accepts). Any such callable works (a module-level function, a
     Shahbazi 2017 s.6's touchdown-angle policy (61), and with ``regulator`` the
     stiffness update (63) regulating the energy of the first VLO of the run
     (Shahbazi 2017 s.6.2: ``E_v0`` is the initial VLO's energy).
+:class:`FlatQPFactory`
+    Chen 2020 s.III-C's flat-QP controller (:class:`slipoc.closed_loop.FlatQP`) of
+    an :class:`slipoc.ActuatedSLIP` plant, its QPs built once per process and plant.
+:class:`LinearDeadbeatFactory`
+    Chen 2020 s.IV-A's baseline, the linearised deadbeat law
+    (:class:`slipoc.closed_loop.LinearDeadbeat`), on the lossless SLIP plant.
 """
 
 from __future__ import annotations
@@ -27,9 +33,11 @@ from typing import Any
 
 import numpy as np
 
-from ..closed_loop import Deadbeat, Decision, Observation, WalkingPolicy
+from ..closed_loop import Deadbeat, Decision, FlatQP, LinearDeadbeat, Observation, WalkingPolicy
 from ..control.deadbeat import DeadbeatOptions
+from ..control.flat import FlatController, FlatControlOptions
 from ..control.walking import EnergyRegulatorOptions, TouchdownPolicyOptions
+from ..errors import InvalidParameterError
 from ..results import EventState
 
 
@@ -77,8 +85,18 @@ def _plant_key(plant: Any) -> tuple[Any, ...]:
     return (type(plant), *sorted((k, repr(v)) for k, v in vars(plant).items()))
 
 
-#: One controller per process, map and plant: building one compiles its map.
-_DEADBEAT: dict[tuple[Any, ...], Deadbeat] = {}
+#: One controller per process, factory and plant: building one compiles its map (builds
+#: its QPs, its periodic gait).
+_CACHE: dict[tuple[Any, ...], Any] = {}
+
+
+def _cached(key: tuple[Any, ...], build: Any) -> Any:
+    """The controller of ``key`` built by ``build()`` once per process."""
+    if key not in _CACHE:
+        if len(_CACHE) >= 16:  # a sweep over a plant axis: keep the cache bounded
+            _CACHE.clear()
+        _CACHE[key] = build()
+    return _CACHE[key]
 
 
 @dataclass(frozen=True)
@@ -90,12 +108,8 @@ class DeadbeatFactory:
     options: DeadbeatOptions | None = None
 
     def __call__(self, plant: Any) -> Any:
-        key = (self.method, self.options, _plant_key(plant))
-        if key not in _DEADBEAT:
-            if len(_DEADBEAT) >= 16:  # a sweep over a plant axis: keep the cache bounded
-                _DEADBEAT.clear()
-            _DEADBEAT[key] = Deadbeat(plant, self.method, self.options)
-        return _DEADBEAT[key]
+        key = ("deadbeat", self.method, self.options, _plant_key(plant))
+        return _cached(key, lambda: Deadbeat(plant, self.method, self.options))
 
 
 class _StartEnergyPolicy:
@@ -151,4 +165,53 @@ class WalkingPolicyFactory:
         return _StartEnergyPolicy(plant, self.policy, self.regulator)
 
 
-__all__ = ["FixedInputs", "DeadbeatFactory", "WalkingPolicyFactory"]
+def _plant_of_type(plant: Any, kind: type, what: str) -> None:
+    if not isinstance(plant, kind):
+        raise InvalidParameterError("plant", plant, what)
+
+
+@dataclass(frozen=True)
+class FlatQPFactory:
+    """Factory of Chen 2020 s.III-C's flat-QP controller (:class:`slipoc.closed_loop.FlatQP`)
+    of an :class:`slipoc.ActuatedSLIP` plant, planning on that plant with ``options``.
+
+    ``options.target_apex`` ``(height [m], speed [m/s])`` is the apex it steers to (the
+    run's target must be it); ``options.noise`` must be 0 (noise is the loop's
+    :class:`~slipoc.closed_loop.MeasurementNoise`). The :class:`FlatController` (its
+    stance QP (14) and flight optimisation) is built once per process and plant; each
+    call returns a fresh adapter on it (the loop resets it every run).
+    """
+
+    options: FlatControlOptions = field(default_factory=FlatControlOptions)
+
+    def __call__(self, plant: Any) -> FlatQP:
+        from ..actuated_slip import ActuatedSLIP
+
+        _plant_of_type(plant, ActuatedSLIP, "a slipoc.ActuatedSLIP (Chen 2020's actuated leg)")
+        key = ("flat_qp", self.options, _plant_key(plant))
+        return FlatQP(_cached(key, lambda: FlatController(plant, self.options)))
+
+
+@dataclass(frozen=True)
+class LinearDeadbeatFactory:
+    """Factory of Chen 2020 s.IV-A's baseline, the linearised deadbeat law
+    (:class:`slipoc.closed_loop.LinearDeadbeat`, after Wensing & Orin 2013), of a
+    :class:`slipoc.SLIP` plant: linearised about the periodic gait through each target of
+    the lossless leg ``(m, k, l0, g)`` of the plant (its damping is a model error), each
+    target's gait and linearisation built once per process and plant."""
+
+    def __call__(self, plant: Any) -> LinearDeadbeat:
+        from ..slip import SLIP
+
+        _plant_of_type(plant, SLIP, "a slipoc.SLIP (the law is linearised about its gait)")
+        key = ("linear_deadbeat", _plant_key(plant))
+        return _cached(key, lambda: LinearDeadbeat(plant.m, plant.k, plant.l0, plant.g))
+
+
+__all__ = [
+    "FixedInputs",
+    "DeadbeatFactory",
+    "WalkingPolicyFactory",
+    "FlatQPFactory",
+    "LinearDeadbeatFactory",
+]
