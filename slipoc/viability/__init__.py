@@ -6,7 +6,9 @@ and Sproewitz 2019's state-action formulation, as in sheim/vibly),
 :func:`region_of_attraction` (the engine: a closed loop of
 :func:`slipoc.closed_loop.run_closed_loop`, with a controller factory of
 :mod:`.controllers` or fixed inputs and disturbances, from every point of a grid
-of initial states and plant parameters), and their figures. Every grid runs through
+of initial states and plant parameters; ``variants=`` compares closed loops on one grid;
+:mod:`.walking_roa` and :mod:`.flat_roa` run Shahbazi 2017 Figs. 9-10 and Chen 2020
+Figs. 4-5 on it), and their figures. Every grid runs through
 :func:`slipoc.sim.sweep.sweep`: all local cores by default, a Dask cluster with
 ``scheduler=``, resumable in an ``out`` folder.
 """
@@ -18,10 +20,17 @@ from .attraction import (
     INPUT_AXES,
     PLANT_AXES,
     RegionOfAttraction,
+    Variant,
     region_of_attraction,
     roa_row,
 )
-from .controllers import DeadbeatFactory, FixedInputs, WalkingPolicyFactory
+from .controllers import (
+    DeadbeatFactory,
+    FixedInputs,
+    FlatQPFactory,
+    LinearDeadbeatFactory,
+    WalkingPolicyFactory,
+)
 from .figures import heat_map, kernel_figure, roa_figure, walking_kernel_figure
 from .transition import (
     Kernel,
@@ -37,6 +46,9 @@ __all__ = [
     "CRITERIA",
     "DeadbeatFactory",
     "FixedInputs",
+    "FlatQPFactory",
+    "LinearDeadbeatFactory",
+    "Variant",
     "INPUT_AXES",
     "PLANT_AXES",
     "WalkingPolicyFactory",
