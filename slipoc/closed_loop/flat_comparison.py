@@ -46,6 +46,8 @@ __all__ = [
     "REFERENCES",
     "LIMITS",
     "flat_controller",
+    "flat_options",
+    "case_constants",
     "linearized_deadbeat",
     "flat_closed_loop",
     "deadbeat_closed_loop",
@@ -91,12 +93,41 @@ def flat_controller(
         m, k, l0, g = params
         w_max = control.get("w_max", FlatControlOptions.w_max)
         leg = ActuatedSLIP(m, k, l0, g, w_max=w_max, swing_clearance=bool(clearance))
-        base = FlatControlOptions()  # the controller's own QP defaults, with these changes
-        o = replace(base, qp=replace(base.qp, **qp), target_apex=tuple(target), **control)
+        o = replace(flat_options(qp, **control), target_apex=tuple(target))
         _CACHE[key] = FlatController(leg, o)
     ctl: FlatController = _CACHE[key]
     ctl.o = replace(ctl.o, noise=float(per_run.get("noise", 0.0)), seed=int(per_run.get("seed", 0)))
     return ctl
+
+
+def flat_options(qp: Mapping[str, Any], **control: Any) -> FlatControlOptions:
+    """The flat controller's options: its own defaults with the
+    :class:`~slipoc.ocp.flat_qp.FlatQPOptions` fields ``qp`` and the
+    :class:`~slipoc.control.flat.FlatControlOptions` fields ``control`` changed."""
+    base = FlatControlOptions()
+    return replace(base, qp=replace(base.qp, **qp), **control)
+
+
+def case_constants(
+    leg: Any, target: Sequence[float], qp: Mapping[str, Any], clearance: bool
+) -> dict[str, float]:
+    """The constants of a study's cases (the keys :func:`noise_row` reads and the Figs. 4-5
+    table records): the leg ``m, k, l0, g, w_max``, the target apex ``th, tv`` [m, m/s],
+    the QP's ``degree, ref, lim`` (codes of :data:`REFERENCES`, :data:`LIMITS`) and
+    ``clearance`` (0/1)."""
+    return {
+        "m": float(leg.m),
+        "k": float(leg.k),
+        "l0": float(leg.l0),
+        "g": float(leg.g),
+        "th": float(target[0]),
+        "tv": float(target[1]),
+        "degree": float(qp["degree"]),
+        "ref": float(REFERENCES.index(qp["reference"])),
+        "lim": float(LIMITS.index(qp["limits"])),
+        "clearance": float(clearance),
+        "w_max": float(leg.w_max),
+    }
 
 
 def linearized_deadbeat(params: Sequence[float], target: Sequence[float]) -> LinearizedDeadbeat:

@@ -9,28 +9,28 @@
   TD/TO planning against receding-horizon re-planning.
 
 Grids run through :func:`slipoc.sim.sweep.sweep` (all cores, progress,
-resumable in the output folder). The runs and their definitions (convergence within
-``tol_height`` and ``tol_speed``, the accumulated error, disturbances before and after
-the apex) are :mod:`slipoc.closed_loop.flat_comparison`'s, each run one closed loop
-(:func:`slipoc.closed_loop.run_closed_loop`); the figures
-:mod:`slipoc.figures.flat`'s.
+resumable in the output folder); Figs. 4-5's on the region-of-attraction engine
+(:func:`slipoc.viability.flat_roa.figs45`: convergence within ``tol_height`` and
+``tol_speed``, the accumulated error, disturbances before and after the apex). The runs
+are :mod:`slipoc.closed_loop.flat_comparison`'s, each one closed loop
+(:func:`slipoc.closed_loop.run_closed_loop`); the figures :mod:`slipoc.figures.flat`'s.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..actuated_slip import ActuatedSLIP
 from ..closed_loop.flat_comparison import (
-    LIMITS,
-    REFERENCES,
+    case_constants,
     deadbeat_closed_loop,
     flat_closed_loop,
     flat_controller,
+    flat_options,
     noise_row,
     noise_summary,
 )
@@ -137,34 +137,11 @@ class FlatNoiseOptions(_FlatStudy, Sweeping):
     )
 
 
-def _base_case(
-    model: Any, o: FlatRoAOptions | FlatNoiseOptions, target: Sequence[float]
-) -> dict[str, Any]:
-    """The constants of a grid's cases: the leg, the target apex and the QP's codes."""
-    return {
-        "m": model.m,
-        "k": model.k,
-        "l0": model.l0,
-        "g": model.g,
-        "th": target[0],
-        "tv": target[1],
-        "degree": o.degree,
-        "ref": REFERENCES.index(o.reference),
-        "lim": LIMITS.index(o.limits),
-        "clearance": float(o.swing_clearance),
-        "w_max": model.w_max,
-    }
-
-
-def _events(apex: Sequence[Mapping[str, float]]) -> list[EventState]:
-    return [EventState(a["t"], a["x"], a["y"], a["dx"], a["dy"]) for a in apex]
-
-
 def _output(apex: Sequence[Mapping[str, float]], target: Sequence[float], **kw: Any) -> StudyOutput:
     """A flat study's output: the apexes of its example run and the target apex."""
     kw.setdefault("status", "ok")
-    target_row = [{"y": target[0], "dx": target[1]}]
-    return StudyOutput(kind="apex", events=_events(apex), target=target_row, **kw)
+    events = [EventState(a["t"], a["x"], a["y"], a["dx"], a["dy"]) for a in apex]
+    return StudyOutput(kind="apex", events=events, target=[{"y": target[0], "dx": target[1]}], **kw)
 
 
 @study("flat_run", ("actuated",), FlatRunOptions)
@@ -190,22 +167,13 @@ def run_flat_run(ctx: StudyContext) -> StudyOutput:
     for i, r in enumerate(st[: len(inputs)]):
         inputs[i]["stance_time"] = r["T"]
     return _output(
-        run.apex,
-        target,
-        status=run.status,
-        reason=run.reason,
-        inputs=inputs,
-        solver=run.solver,
+        run.apex, target, status=run.status, reason=run.reason, inputs=inputs, solver=run.solver,
         tables={"flat_plans": plans, "deadbeat_apex": db.apex, "deadbeat_inputs": db.inputs},
         # FlatRun.result is annotated object (slipoc.control.flat): its trajectory by name
         figures={"fig6": fig6(getattr(run.result, "trajectory", None), run.apex, db, target)},
-        extra={
-            "deadbeat_status": db.status,
-            "deadbeat_reason": db.reason,
-            "flat_apex": run.apex,
-            "deadbeat_apex": db.apex,
-        },
-    )
+        extra={"deadbeat_status": db.status, "deadbeat_reason": db.reason,
+               "flat_apex": run.apex, "deadbeat_apex": db.apex},
+    )  # fmt: skip
 
 
 @study("flat_roa", ("actuated",), FlatRoAOptions)
@@ -213,36 +181,27 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     """Chen 2020 Figs. 4-5 on the region-of-attraction engine (:func:`figs45`)."""
     o, model = ctx.options, ctx.model
     nh, nv, n = (4, 4, min(o.n_strides, 4)) if ctx.small else (o.n_heights, o.n_speeds, o.n_strides)
-    hs = np.linspace(o.height_min, o.height_max, nh)
-    vs = np.linspace(o.speed_min, o.speed_max, nv)
-    target = (o.target_height, o.target_speed)
-    base = FlatControlOptions()  # the controller's own QP defaults, with the study's changes
-    res = figs45(
-        ActuatedSLIP(model.m, model.k, model.l0, model.g, model.w_max,
-                     swing_clearance=o.swing_clearance),
-        hs, vs, target=target, n_strides=n, tolerance=(o.tol_height, o.tol_speed),
-        options=replace(base, qp=replace(base.qp, **o.shared(FlatQPOptions))),
-        demo_start=EXAMPLE_APEX, out=None if ctx.out_dir is None else ctx.out_dir / "sweep_roa",
-        workers=o.workers or None, progress=ctx.progress,
-    )  # fmt: skip
-    assert res.demo is not None  # (asked for with the demo start)
-    settings = {**_base_case(model, o, target), "n": n, "tol_h": o.tol_height, "tol_v": o.tol_speed}
-    rows = [{**r, **{k: float(v) for k, v in settings.items()}} for r in res.rows]
-    cols = res.columns()
-    return _output(
-        res.demo.apex,
-        target,
-        solver={**res.demo.solver, "grid_runs": len(rows)},
-        tables={"roa_grid": rows},
-        figures={"fig4": fig4(cols, hs, vs, target), "fig5": fig5(cols, hs, vs, target)},
-        extra={
-            "summary": res.summary(),
-            "heights": hs.tolist(),
-            "speeds": vs.tolist(),
-            "n_strides": n,
-            "demo_initial_apex": list(EXAMPLE_APEX),
-        },
+    hs, vs = np.linspace(o.height_min, o.height_max, nh), np.linspace(o.speed_min, o.speed_max, nv)
+    target, qp = (o.target_height, o.target_speed), o.shared(FlatQPOptions)
+    leg = ActuatedSLIP(
+        model.m, model.k, model.l0, model.g, model.w_max, swing_clearance=o.swing_clearance
     )
+    res = figs45(
+        leg, hs, vs, target=target, n_strides=n, tolerance=(o.tol_height, o.tol_speed),
+        options=flat_options(qp), demo_start=EXAMPLE_APEX, workers=o.workers or None,
+        out=None if ctx.out_dir is None else ctx.out_dir / "sweep_roa", progress=ctx.progress,
+    )  # fmt: skip
+    const = case_constants(model, target, qp, o.swing_clearance)
+    const.update(n=n, tol_h=o.tol_height, tol_v=o.tol_speed)
+    cols, demo = res.columns(), res.demo
+    assert demo is not None  # (asked for with the demo start)
+    return _output(
+        demo.apex, target, solver={**demo.solver, "grid_runs": len(res.rows)},
+        tables={"roa_grid": [{**r, **const} for r in res.rows]},
+        figures={"fig4": fig4(cols, hs, vs, target), "fig5": fig5(cols, hs, vs, target)},
+        extra={"summary": res.summary(), "heights": hs.tolist(), "speeds": vs.tolist(),
+               "n_strides": n, "demo_initial_apex": list(EXAMPLE_APEX)},
+    )  # fmt: skip
 
 
 @study("flat_noise", ("actuated",), FlatNoiseOptions)
@@ -255,22 +214,15 @@ def run_flat_noise(ctx: StudyContext) -> StudyOutput:
         levels, seeds, n = np.linspace(o.noise_min, o.noise_max, o.n_levels), o.n_seeds, o.n_strides
     cases = grid(receding=[0, 1], noise=levels, seed=o.seed + np.arange(seeds))
     target = (o.apex_height, o.apex_speed)
-    base = _base_case(model, o, target)
+    base = case_constants(model, target, o.shared(FlatQPOptions), o.swing_clearance)
     base.update(n=n, settle=min(o.settle, n - 1), rate=o.rate, exact_event=float(o.exact_event))
     cols, rows, _ = run_sweep(
         ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2, workers=o.workers
     )
     start = {"t": 0.0, "x": 0.0, "y": target[0], "dx": target[1], "dy": 0.0}
     return _output(
-        [start],
-        target,
-        solver={"runs": len(rows)},
-        tables={"noise_runs": rows},
+        [start], target, solver={"runs": len(rows)}, tables={"noise_runs": rows},
         figures={"fig7": fig7(cols, levels, target)},
-        extra={
-            "summary": noise_summary(cols, levels),
-            "levels": levels.tolist(),
-            "n_strides": n,
-            "seeds": seeds,
-        },
-    )
+        extra={"summary": noise_summary(cols, levels), "levels": levels.tolist(),
+               "n_strides": n, "seeds": seeds},
+    )  # fmt: skip
