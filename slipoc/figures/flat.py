@@ -1,7 +1,7 @@
 """Chen 2020 Figs. 4-7: the flat-QP controller against the linearised deadbeat baseline.
 
-The columns are those of :func:`slipoc.sim.sweep.sweep` over
-:func:`slipoc.closed_loop.flat_comparison.roa_row` (Figs. 4-5) and
+The columns are those of :meth:`slipoc.viability.flat_roa.Figs45.columns` (Figs. 4-5) and
+of :func:`slipoc.sim.sweep.sweep` over
 :func:`slipoc.closed_loop.flat_comparison.noise_row` (Fig. 7), on a grid of initial apex
 heights ``hs`` and speeds ``vs`` (heights the slow axis).
 """
