@@ -167,14 +167,15 @@ def test_figs45_refuses_a_leg_that_is_not_actuated():
         figs45(SLIP, [1.5], [4.0], target=TARGET, n_strides=2)
 
 
-def test_variants_share_one_grid_and_each_runs_its_own_loop():
+def test_variants_share_one_grid_and_each_runs_its_own_loop(tmp_path):
     hs, vs = [1.2, 1.6], [4.0, 5.0]
     lossless = slipoc.SLIP(80.0, 11000.0, 1.0, 0.0)
     variants = [Variant(), Variant(disturbances=[ApexPush({1: 0.3})])]
-    roa = region_of_attraction(
-        lossless, hs, vs, n_strides=3, controller=LinearDeadbeatFactory(), target=TARGET,
-        tolerance=TOL, variants=variants, workers=1,
-    )  # fmt: skip
+    kw = dict(n_strides=3, controller=LinearDeadbeatFactory(), target=TARGET, tolerance=TOL)
+    kw.update(variants=variants, workers=1, out=tmp_path / "s", chunk_size=3)
+    roa = region_of_attraction(lossless, hs, vs, **kw)
+    again = region_of_attraction(lossless, hs, vs, **kw)  # resumed: every chunk read back
+    assert np.array_equal(again.columns["wall_s"], roa.columns["wall_s"])
     assert roa.inside.shape == (2, 2, 2) and list(roa.axes)[0] == "variant"
     speeds = roa.grid_of("final_speed")
     for v, dist in enumerate(([], [ApexPush({1: 0.3})])):

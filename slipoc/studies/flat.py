@@ -192,7 +192,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
         out=None if ctx.out_dir is None else ctx.out_dir / "sweep_roa", progress=ctx.progress,
     )  # fmt: skip
     const = case_constants(model, target, qp, o.swing_clearance)
-    const.update(n=n, tol_h=o.tol_height, tol_v=o.tol_speed)
+    const.update(n=float(n), tol_h=o.tol_height, tol_v=o.tol_speed)
     cols, demo = res.columns(), res.demo
     assert demo is not None  # (asked for with the demo start)
     return _output(
