@@ -52,7 +52,6 @@ def close(a: float, b: float) -> bool:
     return (math.isinf(a) and a == b) or abs(a - b) <= 1e-6 * max(1.0, abs(a), abs(b))
 
 
-@pytest.mark.slow
 def test_each_row_is_the_direct_run_of_its_controller_before_and_after_the_apex():
     hs, vs = [1.3, 2.2], [3.0, 6.5]
     res = figs45(LEG, hs, vs, target=TARGET, n_strides=3, tolerance=TOL, workers=1)
