@@ -284,14 +284,33 @@ def test_the_regulated_walk_regulates_its_first_vlo_energy():
     assert cl.run.events[-1].dx == r.run.events[-1].dx
 
 
-def test_fig10_with_the_stiffness_carried_over_runs_control_walk():
-    # The closed loop starts every step at k; carried over, the plant changes (walk()).
+def test_a_carried_stiffness_grid_equals_control_walk_row_for_row():
+    """stiffness_reset=False on a grid of levels, heights and damping ratios: every row
+    equals fig10_row's (control.walking.walk with the stiffness carried over)."""
+    policy, reg = TouchdownPolicyOptions(map="um_regulated"), EnergyRegulatorOptions()
+    kw = dict(n_steps=6, policy=policy, regulator=reg, workers=1, progress=False)
+    carried = fig10(WALKER, [806.0, 826.0], [0.94, 0.97], [0.05, 0.2], stiffness_reset=False, **kw)
+    assert len(carried.rows) == 8
+    for row in carried.rows:
+        case = {**_case(row["energy"], row["y"], 6), "xi0": row["xi0"], "stiffness_reset": 0.0}
+        old = fig10_row(policy, reg, case)
+        assert all(row[k] == v for k, v in old.items() if k != "energy_error_last"), row
+        # The last energy is taken at the carried stiffness, as walk() does.
+        assert row["energy_error_last"] == old["energy_error_last"] or (
+            math.isnan(row["energy_error_last"]) and math.isnan(old["energy_error_last"])
+        )
+    assert {r["status"] for r in carried.rows} >= {"ok"}
+
+
+def test_fig10_with_the_stiffness_carried_over_equals_control_walk():
+    # Carried over, each step starts at the stiffness the one before set: the engine runs
+    # run_closed_loop(stiffness_reset=False), which must equal the rows walk() gives.
     policy, reg = TouchdownPolicyOptions(map="um_regulated"), EnergyRegulatorOptions()
     kw = dict(n_steps=3, policy=policy, regulator=reg, workers=1, progress=False)
     kw.update(example_point=(806.0, 0.96, 0.05))
     carried = fig10(WALKER, [806.0], [0.96], [0.05], stiffness_reset=False, **kw)
     reset = fig10(WALKER, [806.0], [0.96], [0.05], **kw)
-    assert carried.region is None and reset.region is not None
+    assert carried.region is not None and reset.region is not None
     old = fig10_row(policy, reg, {**_case(806.0, 0.96, 3), "xi0": 0.05, "stiffness_reset": 0.0})
     assert all(carried.rows[0][k] == v for k, v in old.items())
     ks = [u["stiffness"] for u in carried.example.run.inputs]

@@ -118,6 +118,7 @@ def roa_row(
     disturbances: Stable | None = None,
     measure: Stable | None = None,
     method: str = "exact",
+    stiffness_reset: bool = True,
 ) -> dict[str, Any]:
     """``n_strides`` strides of the closed loop from one grid point, as a sweep row.
 
@@ -128,6 +129,8 @@ def roa_row(
     ``"ok"``, or ``"unreachable"``), ``strides`` completed, the last apex (VLO)
     ``final_height`` [m], ``final_speed`` [m/s] (``final_vertical_speed``), the errors
     from the target (``error_*``, NaN without one), ``wall_s`` the run's time [s].
+    ``stiffness_reset=False``: a walker carries its updated stiffness over to the next
+    step (:func:`~slipoc.closed_loop.run_closed_loop`'s).
     """
     v = int(case["variant"]) if "variant" in case else None
 
@@ -158,7 +161,8 @@ def roa_row(
         ctrl = factory(p)
         dist = () if disturbances is None else pick(disturbances.value)
         goal = start if tg is None else tg
-        cl = run_closed_loop(p, ctrl, start, goal, n_strides, disturbances=dist)
+        carry: dict[str, Any] = {} if stiffness_reset else {"stiffness_reset": False}
+        cl = run_closed_loop(p, ctrl, start, goal, n_strides, disturbances=dist, **carry)
         run = cl.run
     else:  # a map plant with fixed inputs: the map's strides (the loop is exact only)
         u = factory(p).inputs
@@ -257,6 +261,7 @@ def region_of_attraction(
     measure: Measure | None = None,
     plant: str = "exact",
     variants: Sequence[Variant] = (),
+    stiffness_reset: bool = True,
     **sweep_options: Any,
 ) -> RegionOfAttraction:
     """Run the closed loop from every point of the grid and apply the criterion.
@@ -296,6 +301,10 @@ def region_of_attraction(
         Closed loops compared on the same grid in one sweep (Chen 2020 Figs. 4-5: two
         controllers, two disturbances): each replaces the call's model, controller or
         disturbances; the grid gains a ``variant`` axis (the index, slowest).
+    stiffness_reset : bool
+        A walker only: False carries the stiffness set by the update (63) at a step's
+        virtual bottom over to the following steps (Shahbazi 2017 Fig. 10's option;
+        :func:`~slipoc.closed_loop.run_closed_loop`).
 
     The other keywords (``out``, ``workers``, ``scheduler``, ``chunk_size`` (default
     50), ``progress``) go to :func:`slipoc.sim.sweep.sweep`. The grid's order:
@@ -325,6 +334,13 @@ def region_of_attraction(
     if any(isinstance(lp[0], BSLIP) != walking for lp in loops):
         raise InvalidParameterError("variants", variants, "plants of one kind (apex or VLO starts)")
     input_axes = loops[0][3]
+    if not isinstance(stiffness_reset, bool) or (not stiffness_reset and not walking):
+        raise InvalidParameterError(
+            "stiffness_reset", stiffness_reset, "True, or False with a slipoc.BSLIP"
+        )
+    # Only a carried stiffness is passed on: the default keeps the row (and so the
+    # fingerprint of existing checkpoints) as it was.
+    carry: dict[str, Any] = {} if stiffness_reset else {"stiffness_reset": False}
     if criterion == "target" and target is None:
         raise InvalidParameterError("target", target, "a target state for 'target'")
     if target is None and any(not isinstance(lp[1], FixedInputs) for lp in loops):
@@ -360,6 +376,7 @@ def region_of_attraction(
         disturbances=Stable(dist_s) if variants or dist_s else None,
         measure=None if measure is None else Stable(measure),
         method=plant,
+        **carry,
     )
     cols = run_grid(row, grid(**axes), 50, {"unit": "runs", **sweep_options})
     ok = (cols["status"] == "ok") & (cols["strides"] == n_strides)

@@ -20,13 +20,9 @@ from .._common import Run
 from ..bslip import BSLIP
 from ..closed_loop import ClosedLoopRun, run_closed_loop
 from ..control.walking import (
-    EnergyRegulator,
     EnergyRegulatorOptions,
-    TouchdownPolicy,
     TouchdownPolicyOptions,
-    walk,
 )
-from ..control.walking_evaluation import decision_inputs
 from ..errors import InvalidParameterError
 from ..models.walking import vlo_energy
 from .controllers import FixedInputs, WalkingPolicyFactory
@@ -77,10 +73,12 @@ def example_walk(
     regulator: EnergyRegulatorOptions | None = None,
     *,
     touchdown_angle: float | None = None,
+    stiffness_reset: bool = True,
 ) -> tuple[ClosedLoopRun, Any]:
     """One walk of ``n_steps`` from the VLO ``(y [m], v [m/s], 0)`` towards it, as the
-    engine runs it: under (61) (and (63) with ``regulator``), or with a constant
-    ``touchdown_angle`` [rad]. Returns the run and its controller."""
+    engine runs it: under (61) (and (63) with ``regulator``; ``stiffness_reset=False``
+    carries its stiffness over), or with a constant ``touchdown_angle`` [rad]. Returns
+    the run and its controller."""
     factory: Any = (
         FixedInputs(touchdown_angle)
         if touchdown_angle is not None
@@ -88,7 +86,8 @@ def example_walk(
     )
     ctrl = factory(walker)
     start = (float(y), float(v), 0.0)
-    return run_closed_loop(walker, ctrl, start, start, n_steps), ctrl
+    run = run_closed_loop(walker, ctrl, start, start, n_steps, stiffness_reset=stiffness_reset)
+    return run, ctrl
 
 
 @dataclass(frozen=True)
@@ -123,28 +122,18 @@ def example(
     stiffness_reset: bool = True,
 ) -> ExampleWalk:
     """The example walk of Figs. 9b and 10 from the VLO at height ``y`` [m] (dy = 0) on the
-    level ``energy`` [J] under (61) (and (63) with ``regulator``): :func:`example_walk`;
-    with the stiffness carried over (``stiffness_reset=False``),
-    :func:`slipoc.control.walking.walk`. ``start`` records the VLO."""
+    level ``energy`` [J] under (61) (and (63) with ``regulator``, its stiffness carried
+    over with ``stiffness_reset=False``): :func:`example_walk`. ``start`` records the VLO."""
     v = walker.level_speed(energy, y)
     if not math.isfinite(v):
         raise InvalidParameterError(
             "example", {"energy": energy, "vlo_height": y}, "a VLO height the energy level reaches"
         )
     start = {"energy": energy, "vlo_height": y, "vlo_speed": v}
-    if regulator is not None and not stiffness_reset:
-        # Carried over, the stiffness changes the plant, which the closed loop keeps.
-        e0 = walker.vlo_energy(y, v)
-        r = walk(
-            walker, n_steps, y, v, policy=TouchdownPolicy(walker, policy),
-            regulator=EnergyRegulator(walker, e0, regulator), stiffness_reset=False,
-        )  # fmt: skip
-        ks = [d.stiffness for d in r.stiffness]
-        return ExampleWalk(r.run, r.target, decision_inputs(r), r.energies, ks, e0, start)
-    cl, c = example_walk(walker, y, v, n_steps, policy, regulator)
+    cl, c = example_walk(walker, y, v, n_steps, policy, regulator, stiffness_reset=stiffness_reset)
     e0 = math.nan if regulator is None else c.inner.regulator.target_energy
     ks = [d.stiffness for d in c.stiffness_decisions]
-    energies = vlo_energies(walker, cl)
+    energies = vlo_energies(walker, cl, carried=not stiffness_reset)
     return ExampleWalk(cl.run, cl.targets[0], example_inputs(cl), energies, ks, e0, start)
 
 
@@ -200,9 +189,16 @@ def example_inputs(cl: ClosedLoopRun) -> list[dict[str, Any]]:
     return out
 
 
-def vlo_energies(walker: BSLIP, cl: ClosedLoopRun) -> list[float]:
-    """The VLO energies [J] of a walk at the nominal stiffness (every step starts at it)."""
-    return [walker.vlo_energy(e.y, e.dx, e.dy) for e in cl.run.events]
+def vlo_energies(walker: BSLIP, cl: ClosedLoopRun, carried: bool = False) -> list[float]:
+    """The VLO energies [J] of a walk at the stiffness the step from each VLO starts with:
+    the nominal one (every step starts at it), or, ``carried`` (``stiffness_reset=False``),
+    the one the step before set (as :func:`slipoc.control.walking.walk` takes them)."""
+    if not carried:
+        return [walker.vlo_energy(e.y, e.dx, e.dy) for e in cl.run.events]
+    ks = [walker.k] + [u["stiffness_after_bottom"] for u in cl.run.inputs]
+    # ks has one more entry than the VLOs reached when the last step failed.
+    pairs = zip(cl.run.events, ks, strict=False)
+    return [walker.replace(k=k).vlo_energy(e.y, e.dx, e.dy) for e, k in pairs]
 
 
 __all__ = [

@@ -20,7 +20,6 @@ that an energy level reaches the grid's heights.
 
 from __future__ import annotations
 
-import functools
 import math
 import pathlib
 import time
@@ -37,11 +36,9 @@ from ..control.walking import (
     TouchdownPolicyOptions,
 )
 from ..control.walking_evaluation import (
-    fig10_row,
     largest_stable_damping,
     stable_per_level,
 )
-from ..sim.sweep import grid, sweep
 from .attraction import RegionOfAttraction, region_of_attraction
 from .controllers import WalkingPolicyFactory
 from .walking_example import (
@@ -77,6 +74,22 @@ def fig10_measure(cl: ClosedLoopRun | None, controller: Any) -> dict[str, float 
         "stiffness_mean": float(np.mean([d.stiffness for d in ks])) if ks else math.nan,
         "stiffness_clipped": sum(d.status == "clipped" for d in ks),
     }
+
+
+def fig10_measure_carried(cl: ClosedLoopRun | None, controller: Any) -> dict[str, float | int]:
+    """:func:`fig10_measure` of a walk whose updated stiffness carries over
+    (``stiffness_reset=False``): the last VLO's energy at the stiffness the next step
+    starts with (that of the last completed step's update, as
+    :func:`slipoc.control.walking.walk` takes it)."""
+    out = fig10_measure(cl, controller)
+    if cl is None or len(cl.run.events) < 2:
+        return out
+    last = cl.run.events[-1]
+    k = cl.run.inputs[len(cl.run.events) - 2]["stiffness_after_bottom"]
+    e0 = controller.inner.regulator.target_energy
+    carried = controller.walker.replace(k=k)  # walk()'s plant after the last update
+    out["energy_error_last"] = carried.vlo_energy(last.y, last.dx, last.dy) - e0
+    return out
 
 
 def _out(out: Any, name: str) -> pathlib.Path | None:
@@ -282,10 +295,9 @@ def fig10(
     damping ratio xi0 = b / (2 sqrt(m k)) under (61) and the stiffness update (63)
     regulating the initial VLO energy; every step starts at the nominal k.
 
-    ``stiffness_reset=False`` carries the updated stiffness over to the next step, which
-    changes the plant: the closed loop starts every step at k, so these walks run
-    :func:`slipoc.control.walking.walk` (rows of
-    :func:`slipoc.control.walking_evaluation.fig10_row`), without ``region``.
+    ``stiffness_reset=False`` carries the updated stiffness over to the next step (the
+    closed loop's ``stiffness_reset``), and the last VLO's energy is then taken at the
+    stiffness the next step would start with.
     ``example_point`` ``(energy [J], y [m], xi0)``: Fig. 10's example walk from it.
     """
     t0 = time.perf_counter()
@@ -296,17 +308,6 @@ def fig10(
         reg = regulator
         ex = example(damped, e, y, n_steps, policy, reg, stiffness_reset=stiffness_reset)
         ex.start["xi0"] = xi
-    if not stiffness_reset:
-        cases = grid(energy=energies, y=heights, xi0=damping_ratios)
-        w = walker
-        fixed = {"m": w.m, "k": w.k, "l0": w.l0, "g": w.g, "n_steps": n_steps}
-        n = len(cases["y"])
-        cases.update({k: np.full(n, float(v)) for k, v in {**fixed, "stiffness_reset": 0}.items()})
-        row = functools.partial(fig10_row, policy, regulator)
-        opts = {"chunk_size": 1, "unit": "runs", "out": out, **sweep_options}
-        cols = sweep(row, cases, **opts)
-        rows = [{k: cols[k][i].item() for k in cols} for i in range(n)]
-        return Fig10(rows, None, time.perf_counter() - t0, ex)
     roa = region_of_attraction(
         walker,
         heights,
@@ -316,9 +317,10 @@ def fig10(
         target="start",
         n_strides=n_steps,
         criterion="survive",
-        measure=fig10_measure,
+        measure=fig10_measure if stiffness_reset else fig10_measure_carried,
         out=out,
         chunk_size=1,
+        stiffness_reset=stiffness_reset,
         **sweep_options,
     )
     c = roa.columns
