@@ -26,13 +26,15 @@ import numpy as np
 
 from .bslip import BSLIP
 from .results import EventState
-from .sim import cstride
+from .sim import cstride, cstride_walking
 from .sim.sweep import read_case
 from .slip import SLIP
 
 _EVENT_FIELDS = ("t", "x", "y", "dx", "dy")
 _STRIDE_KEYS = ("m", "k", "l0", "b", "apex_height", "apex_speed", "touchdown_angle")
 _STRIDE_OPTIONS = ("decompression_stiffness", "liftoff_length", "ground_height")
+_STEP_KEYS = ("m", "k", "l0", "b", "vlo_height", "vlo_speed", "touchdown_angle")
+_STEP_LEGS = ("l_h", "ldot_h", "l_f", "ldot_f", "r_mid", "rdot_mid", "theta_mid", "E")
 
 
 def _flatten_event(
@@ -146,11 +148,7 @@ def step_row(case: Mapping[str, float]) -> dict[str, float | str]:
     optionally ``g`` (default 9.81) and ``vlo_vertical_speed`` (default 0);
     checked as in :func:`stride_row`.
     """
-    case = read_case(
-        case,
-        ("m", "k", "l0", "b", "vlo_height", "vlo_speed", "touchdown_angle"),
-        ("g", "vlo_vertical_speed"),
-    )
+    case = read_case(case, _STEP_KEYS, ("g", "vlo_vertical_speed"))
     w = BSLIP(case["m"], case["k"], case["l0"], case["b"], case.get("g", 9.81))
     s = w.step(
         case["vlo_height"],
@@ -163,12 +161,61 @@ def step_row(case: Mapping[str, float]) -> dict[str, float | str]:
         "failure_phase": s.failure_phase or "",
         "x_fore": s.x_fore,
     }
-    legs = ("l_h", "ldot_h", "l_f", "ldot_f", "r_mid", "rdot_mid", "theta_mid", "E")
     for name in ("touchdown", "virtual_bottom", "midpoint", "liftoff", "vlo_next"):
-        _flatten_event(name, getattr(s, name), row, legs)
+        _flatten_event(name, getattr(s, name), row, _STEP_LEGS)
     for key in ("E_v", "E_td", "E_lo", "E_lo_after", "E_v_next", "E_min"):
         row[key] = s.energy.get(key, math.nan)
     return row
 
 
-__all__ = ["stride_row", "stride_columns", "step_row"]
+def step_columns(cases: Mapping[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+    """:func:`step_row` for a whole chunk of cases at once, through the compiled walking
+    step (:mod:`slipoc.sim.cstride_walking`): the same columns, identical values
+    (tests/test_cstride_walking.py). None when there is no compiled step (no compiler,
+    ``SLIPOC_SIM_BACKEND=python``) or a required key is missing: the sweep then calls
+    :func:`step_row` per case. A case outside the domain goes through :func:`step_row`
+    too, which raises its named error.
+    """
+    lib = cstride_walking.compiled_step()
+    if lib is None or os.environ.get("SLIPOC_SIM_BACKEND") == "python":
+        return None
+    if any(k not in cases for k in _STEP_KEYS):
+        return None
+    col = {k: np.asarray(v, dtype=float) for k, v in cases.items()}
+    n = len(col["m"])
+    g = col["g"] if "g" in col else np.full(n, 9.81)
+    vy = col["vlo_vertical_speed"] if "vlo_vertical_speed" in col else np.zeros(n)
+    c = np.column_stack([
+        col["vlo_height"], col["vlo_speed"], vy, col["m"], col["k"], col["l0"], col["b"], g,
+        0.05 * col["l0"], col["touchdown_angle"], np.full(n, math.nan),
+    ])  # fmt: skip
+    res = lib.run(c)
+    phases = np.asarray(["", *cstride_walking.PHASES], dtype=object)
+    out: dict[str, Any] = {
+        "status": res.status_names().astype(object),
+        "failure_phase": phases[res.failure_phase + 1],
+        "x_fore": np.ascontiguousarray(res.scalars[:, 0]),
+    }
+    for name in ("touchdown", "virtual_bottom", "midpoint", "liftoff", "vlo_next"):
+        for f in (*_EVENT_FIELDS, *_STEP_LEGS):
+            out[f"{name}_{f}"] = np.ascontiguousarray(res.value(name, f))
+    sc = cstride_walking.SCALARS
+    out.update(
+        E_v=res.value("vlo", "E"), E_td=out["touchdown_E"].copy(), E_lo=out["liftoff_E"].copy(),
+        E_lo_after=res.scalars[:, sc.index("E_lo_after")], E_v_next=out["vlo_next_E"].copy(),
+        E_min=res.scalars[:, sc.index("E_min")],
+    )  # fmt: skip
+    for i in np.flatnonzero(res.status == cstride_walking.BAD_INPUT):  # raises, or a row
+        row = step_row({key: float(v[i]) for key, v in col.items()})
+        for key, value in row.items():
+            out[key][i] = value
+    for key in ("status", "failure_phase"):
+        out[key] = np.asarray(out[key].tolist(), dtype=str)
+    return out
+
+
+#: The chunk form :func:`slipoc.sim.sweep.sweep` uses (``backend="c"``).
+step_row.columns = step_columns  # type: ignore[attr-defined]
+
+
+__all__ = ["stride_row", "stride_columns", "step_row", "step_columns"]

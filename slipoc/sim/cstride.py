@@ -211,6 +211,21 @@ def _with_light_steps(driver: str, light: str) -> str:
     return driver.replace(marker, "\n" + _LIGHT_C % light)
 
 
+def work_checks(step: ca.Function, called: list[ca.Function], light: ca.Function) -> str:
+    """The C of ``slipoc_fits`` (:data:`~slipoc.sim.cstride_c.WORK_C`): every Function the
+    stride calls fits the fixed work arrays :data:`_WORK` (at most 4 arguments, 5 results),
+    and the light step fits the step's own (slipoc_integrate's, which it runs on)."""
+    iw, w = _WORK
+    checks = " ".join(
+        f"{g.name()}_work(&a, &r, &iw, &w); if (a > 4 || r > 5 || iw > {iw} || w > {w}) return 0;"
+        for g in [*called, light]
+    )
+    return checks + (
+        f" {step.name()}_work(&a, &r, &iw, &w); {{ casadi_int iw2 = iw, w2 = w; "
+        f"{light.name()}_work(&a, &r, &iw, &w); if (iw > iw2 || w > w2) return 0; }}"
+    )
+
+
 def source(step: ca.Function, others: list[ca.Function]) -> str:
     """The hand-written C (phase driver and stride) for these generated Functions."""
     from . import running as R
@@ -225,15 +240,7 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
     }
     driver = _with_light_steps(driver, others[4].name())
     iw, w = _WORK
-    checks = " ".join(
-        f"{g.name()}_work(&a, &r, &iw, &w); if (a > 4 || r > 5 || iw > {iw} || w > {w}) return 0;"
-        for g in others
-    )
-    # The light step runs on the step's work arrays (slipoc_integrate's).
-    checks += (
-        f" {step.name()}_work(&a, &r, &iw, &w); {{ casadi_int iw2 = iw, w2 = w; "
-        f"{others[4].name()}_work(&a, &r, &iw, &w); if (iw > iw2 || w > w2) return 0; }}"
-    )
+    checks = work_checks(step, others[:4], others[4])
     codes = {f"S_{s.upper()}": i for i, s in enumerate(STATUS_CODES)}
     stride = STRIDE_C % {
         "IW": iw,

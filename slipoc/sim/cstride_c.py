@@ -8,14 +8,12 @@ into the same library. ``%(NAME)s`` fields are filled by :mod:`slipoc.sim.cstrid
 
 from __future__ import annotations
 
-STRIDE_C = r"""
-/* ---- slipoc running stride (hand-written; see slipoc/sim/cstride.py) ---- */
+#: What the running and the walking stride share: the generated Functions' work arrays
+#: (``%(IW)d``, ``%(W)d``, checked by ``%(WORK_CHECKS)s``), one call through them, an
+#: interval test.
+WORK_C = r"""
 #include <math.h>
 #include <string.h>
-
-#define NV 12   /* event record: t x y dx dy r theta rdot thetadot E E_spring leg_force */
-#define NEV 5   /* records: touchdown bottom liftoff apex failure_state */
-#define NC 12   /* case: apex_height apex_speed params(6) inputs(4) */
 
 typedef int (*slipoc_fn)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
 
@@ -26,6 +24,24 @@ typedef struct { casadi_int iw[%(IW)d]; casadi_real w[%(W)d]; } slipoc_work;
 static void slipoc_call(slipoc_work *wk, slipoc_fn f, const double **arg, double **res) {
   f(arg, res, wk->iw, wk->w, 0);
 }
+
+static int slipoc_in(double v, double lo, double hi) { return v >= lo && v <= hi; }
+
+/* Work sizes of every generated Function used, checked against the fixed arrays. */
+static int slipoc_fits(void) {
+  casadi_int a, r, iw, w;
+  %(WORK_CHECKS)s
+  return 1;
+}
+"""
+
+STRIDE_C = (
+    WORK_C
+    + r"""
+/* ---- slipoc running stride (hand-written; see slipoc/sim/cstride.py) ---- */
+#define NV 12   /* event record: t x y dx dy r theta rdot thetadot E E_spring leg_force */
+#define NEV 5   /* records: touchdown bottom liftoff apex failure_state */
+#define NC 12   /* case: apex_height apex_speed params(6) inputs(4) */
 
 /* running._event: the record of stance state xs (cart overrides its Cartesian state). */
 static void slipoc_event(slipoc_work *wk, double t, const double *xs, const double *p,
@@ -50,8 +66,6 @@ static double slipoc_flight_energy(const double *p, double y, double dx) {
   return 0.5 * p[0] * (slipoc_pow(dx, 2.0) + slipoc_pow(0.0, 2.0)) + p[0] * p[4] * y +
          0.5 * p[1] * slipoc_pow(0.0, 2.0);
 }
-
-static int slipoc_in(double v, double lo, double hi) { return v >= lo && v <= hi; }
 
 /* The domain of SLIP(...).stride (slipoc.slip): 0 inside, else the first bad column + 1. */
 static int slipoc_screen(const double *c) {
@@ -223,13 +237,6 @@ static void slipoc_stride(slipoc_work *wk, const double *c, double mst, double r
   }
 }
 
-/* Work sizes of every generated Function used, checked against the fixed arrays. */
-static int slipoc_fits(void) {
-  casadi_int a, r, iw, w;
-  %(WORK_CHECKS)s
-  return 1;
-}
-
 /* The batch entry point: n cases of NC values each (see slipoc/sim/cstride.py). Returns
    0, or -1 when a generated Function needs more work memory than this file reserves. */
 int slipoc_stride_batch(int n, const double *cases, double max_stance_time, double rtol,
@@ -243,3 +250,4 @@ int slipoc_stride_batch(int n, const double *cases, double max_stance_time, doub
   return 0;
 }
 """
+)

@@ -22,6 +22,13 @@ from ..results import EventState, StepResult, Trajectory, _finite_event_problems
 from ..validation import check_positive
 from .engine import DenseSampler, DenseSamplingError, Stepper, Tolerances
 
+#: ``"c"``: :func:`step` on level ground at 0 with a numeric or no stiffness update,
+#: without dense output or recorded phases, runs whole in the compiled C step
+#: (:mod:`slipoc.sim.cstride_walking`, identical results) while the stepper's backend is
+#: ``"c"``; ``"python"``: the chain below over the stepper's phases (the C phase driver
+#: or the Python loop), e.g. to measure one against the other.
+STEP_BACKEND = "c"
+
 
 @cache
 def _kit(uneven: bool = False):
@@ -68,6 +75,13 @@ _DS_FAIL = {
     6: ("backward", "the mass moved backward in double stance"),
 }
 _DS_MARKS = [(W.EV_MID, +1), (W.EV_VBOTTOM, +1)]
+#: The reasons of a phase that reached its time limit (status no_touchdown, no_liftoff,
+#: no_vlo): SS1, DS, SS2.
+_TIMEOUTS = (
+    ("no_touchdown", "the swing leg did not reach the ground in time"),
+    ("no_liftoff", "double stance did not end within the phase time limit"),
+    ("no_vlo", "the next VLO was not reached in time"),
+)
 _SS2 = [
     (W.EV_OVER_FORE, +1),
     (W.EV_FF, -1),
@@ -191,13 +205,18 @@ def time_scale(m, k, l0, g) -> float | None:
     return omega if ok and math.isfinite(20.0 * math.pi / omega) and 0.02 / omega > 0.0 else None
 
 
-def _no_time_scale(res: StepResult, m, k, l0, g) -> StepResult:
-    res.status = "integration_failed"
-    res.reason = (
+def no_time_scale_reason(m: float, k: float, l0: float, g: float) -> str:
+    """The reason of a step whose :func:`time_scale` is None (status integration_failed)."""
+    return (
         "step size out of the float range: the walker's rates sqrt(2 k / m) = "
         f"{math.sqrt(2.0 * k / m):g} 1/s and sqrt(g / l0) = {math.sqrt(g / l0):g} 1/s "
         "give no finite positive step size and time limit"
     )
+
+
+def _no_time_scale(res: StepResult, m, k, l0, g) -> StepResult:
+    res.status = "integration_failed"
+    res.reason = no_time_scale_reason(m, k, l0, g)
     return res
 
 
@@ -244,9 +263,7 @@ def double_stance(
         phases.add(out, p, "double_stance")
         if out.event is None:
             res.status, res.reason = (
-                ("integration_failed", out.failure)
-                if out.failed
-                else ("no_liftoff", "double stance did not end within the phase time limit")
+                ("integration_failed", out.failure) if out.failed else _TIMEOUTS[1]
             )
             res.failure_phase, res.failure_state = "double_stance", _event(kit, out.t, out.x, p)
             return None
@@ -303,6 +320,7 @@ def step(
     dense=False,
     phases=None,
     ground_heights=(0.0, 0.0),
+    backend: str | None = None,
 ) -> StepResult:
     """One exact walking step from a VLO at ``t = 0, x = 0`` (inputs validated).
 
@@ -314,10 +332,30 @@ def step(
     reported in the world frame. The result has passed :func:`slipoc.results.checked`.
     ``phases``, when given (a list), receives the integrated phases ``(outcome, phase
     vector, label)`` with their accepted steps recorded, for the sensitivities
-    (:mod:`slipoc.sim.walking_jacobian`).
+    (:mod:`slipoc.sim.walking_jacobian`). ``backend``: see :data:`STEP_BACKEND` (None:
+    that default); ``"python"`` always runs the chain below.
     """
     hh, hf = ground_heights
     kit = _grounded(hh, hf)
+    use_c = (backend or STEP_BACKEND) == "c" and kit["stepper"].backend == "c"
+    if (
+        use_c
+        and not dense
+        and phases is None
+        and hh == hf == 0.0
+        and not callable(stiffness_update)
+    ):
+        from .cstride_walking import step_result
+
+        done = step_result(
+            W.WalkingParams(m, k, l0, b, g, collapse_length),
+            (touchdown_angle, stiffness_update),
+            (vlo_height, vlo_speed, vlo_vertical_speed),
+            max_phase_time=max_phase_time,
+            tolerances=tolerances,
+        )
+        if done is not None:
+            return done
     uneven = hf != hh
     model = W.WalkingParams(m, k, l0, b, g, collapse_length)
     omega = time_scale(m, k, l0, g)
@@ -385,9 +423,7 @@ def step(
         if out.event != 0:
             if out.event is None:
                 res.status, res.reason = (
-                    ("integration_failed", out.failure)
-                    if out.failed
-                    else ("no_touchdown", "the swing leg did not reach the ground in time")
+                    ("integration_failed", out.failure) if out.failed else _TIMEOUTS[0]
                 )
             else:
                 res.status, res.reason = _SS1_FAIL[out.event]
@@ -425,9 +461,7 @@ def step(
     if out.event != 0:
         if out.event is None:
             res.status, res.reason = (
-                ("integration_failed", out.failure)
-                if out.failed
-                else ("no_vlo", "the next VLO was not reached in time")
+                ("integration_failed", out.failure) if out.failed else _TIMEOUTS[2]
             )
         else:
             res.status, res.reason = _SS2_FAIL[out.event]

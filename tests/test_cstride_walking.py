@@ -1,0 +1,284 @@
+"""The whole walking step in C (slipoc.sim.cstride_walking) against the Python step.
+
+The C chains the same generated Functions as slipoc.sim.walking.step, statement by
+statement, so every status, reason, failure phase, phase and step count and every event
+value must agree: the test allows 4 ulps per value (in practice they are bitwise equal),
+on thousands of random steps over Shahbazi 2017's domain (undamped and damped legs, the
+stiffness update (63) at the virtual bottom, VLOs with a vertical speed) and on one case
+of every status and reason the random domain reaches. BSLIP.step and BSLIP.simulate
+through C must give the Python step's StepResult field by field, and the sweep rows
+(step_row's chunk form) the per-case rows.
+"""
+
+import math
+from dataclasses import asdict
+
+import numpy as np
+import pytest
+
+import slipoc
+from slipoc.codegen.compile import compilation_enabled
+from slipoc.errors import InvalidParameterError
+from slipoc.rows import step_columns, step_row
+from slipoc.sim import cstride_walking as C
+from slipoc.sim import walking as S
+from slipoc.sim.sweep import sweep
+
+pytestmark = pytest.mark.skipif(not compilation_enabled(), reason="needs a C compiler")
+MAXULP = 4
+
+
+def random_cases(n, seed):
+    """Shahbazi 2017's walking domain (m = 80 kg, l0 = 1 m, k 12-30 kN/m), damped (xi0
+    up to 0.3) and undamped, with and without a stiffness update, VLOs rising or
+    falling: most steps complete, the rest fail in each phase."""
+    rng = np.random.default_rng(seed)
+    m, l0 = np.full(n, 80.0), np.ones(n)
+    k = rng.uniform(12000, 30000, n)
+    b = rng.uniform(0, 0.3, n) * (rng.random(n) < 0.6) * 2 * np.sqrt(m * k)
+    y = rng.uniform(0.92, 0.995, n)
+    v = rng.uniform(0.5, 1.8, n)
+    vy = np.where(rng.random(n) < 0.7, 0.0, rng.uniform(-0.5, 0.5, n))
+    th = rng.uniform(0.1, 0.45, n)
+    ku = np.where(rng.random(n) < 0.5, np.nan, k * rng.uniform(0.7, 1.4, n))
+    return np.column_stack([y, v, vy, m, k, l0, b, np.full(n, 9.81), 0.05 * l0, th, ku])
+
+
+_NAN = math.nan
+#: One case of each status and reason the Python step reaches on a wide random domain
+#: (m = 80 kg, l0 = 1 m): (status, reason code, case in CASE_COLUMNS order).
+STATUS_CASES = [
+    ("ok", 0, [0.8709, 2.576, 0.0, 80, 2619.0, 1, 0.0, 9.81, 0.05, 0.5655, 400.0]),
+    ("ok", 0, [0.8654, 1.870, 0.9028, 80, 3056.0, 1, 4.588, 9.81, 0.05, 0.475, _NAN]),
+    ("airborne", 1, [0.8167, 0.2126, 1.677, 80, 22477.0, 1, 2689.0, 9.81, 0.7989, 0.1413, _NAN]),
+    ("airborne", 8, [0.4871, 7.898, 0.0, 80, 37580.0, 1, 1898.0, 9.81, 0.05, 1.356, _NAN]),
+    ("airborne", 18, [0.8945, 1.923, -2.166, 80, 6022.0, 1, 0.0, 9.81, 0.5497, 0.5714, 10926.0]),
+    ("backward", 17, [0.6052, 0.02112, 0.0, 80, 7952.0, 1, 1136.0, 9.81, 0.05, 0.7132, 582.5]),
+    ("backward", 21, [0.8962, 0.2379, -2.113, 80, 24208.0, 1, 3902.0, 9.81, 0.4946, 0.5794, 3865]),
+    ("fell", 9, [0.6459, 0.02955, -1.292, 80, 2415.0, 1, 0.0, 9.81, 0.05, 0.4281, _NAN]),
+    ("fell", 14, [0.3005, 0.4161, 1.288, 80, 2996.0, 1, 1585.0, 9.81, 0.05, 1.069, 25596.0]),
+    ("fell", 19, [0.5035, 0.2036, 0.0, 80, 2094.0, 1, 0.0, 9.81, 0.05, 1.461, 5166.0]),
+    ("fore_liftoff", 12, [0.6903, 0.2122, -2.986, 80, 2711.0, 1, 0.0, 9.81, 0.05, 1.018, _NAN]),
+    ("leg_collapsed", 10, [0.9582, 0.06535, 0.0, 80, 2335.0, 1, 1318.0, 9.81, 0.7925, 1.257, _NAN]),
+    ("leg_collapsed", 15, [0.9906, 0.2756, 0.0, 80, 2790.0, 1, 0.0, 9.81, 0.6034, 0.6207, 226.3]),
+    ("leg_collapsed", 16, [0.989, 3.54, -2.584, 80, 6928.0, 1, 0.0, 9.81, 0.788, 0.8418, _NAN]),
+    ("leg_collapsed", 20, [0.8918, 8.436, -1.353, 80, 2795.0, 1, 0.0, 9.81, 0.8224, 0.6678, 44213]),
+    ("no_liftoff", 23, [0.9314, 0.01447, 0.0, 80, 2158.0, 1, 1439.0, 9.81, 0.3734, 0.8487, _NAN]),
+    ("no_vlo", 13, [0.6529, 0.5094, 0.4172, 80, 3833.0, 1, 0.0, 9.81, 0.05, 0.566, 962.7]),
+]
+
+
+def assert_same(a, b):
+    """Every code equal; every value within MAXULP ulps, NaN where the other has NaN."""
+    for f in ("status", "reason", "failure_phase", "phases", "steps"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    for f in ("scalars", "events"):
+        x, y = getattr(a, f), getattr(b, f)
+        np.testing.assert_array_equal(np.isnan(x), np.isnan(y), err_msg=f)
+        ok = ~np.isnan(x)
+        np.testing.assert_array_max_ulp(x[ok], y[ok], maxulp=MAXULP)
+
+
+def test_random_steps_agree_with_the_python_step():
+    cases = random_cases(2000, 7)
+    c, py = C.step_batch(cases), C.step_batch(cases, backend="python")
+    assert_same(c, py)
+    # The sample is not trivial: many steps complete, with and without an update.
+    assert {"ok", "airborne", "backward", "no_vlo"} <= set(c.status_names())
+    done = c.status == 0
+    assert done.sum() > 500
+    bottom = done & ~np.isnan(c.value("virtual_bottom", "t"))
+    updated = bottom & ~np.isnan(cases[:, 10])
+    assert updated.sum() > 200
+    # The update (63) applies from the virtual bottom on (a step that lifts off before
+    # it keeps k): the stiffness after it.
+    k_after = c.scalars[:, C.SCALARS.index("stiffness_after_bottom")]
+    np.testing.assert_array_equal(k_after[updated], cases[updated, 10])
+    np.testing.assert_array_equal(k_after[done & ~updated], cases[done & ~updated, 4])
+
+
+def test_every_status_agrees():
+    cases = np.array([c for _, _, c in STATUS_CASES], dtype=float)
+    c, py = C.step_batch(cases), C.step_batch(cases, backend="python")
+    assert_same(c, py)
+    assert [(s, r) for s, r, _ in STATUS_CASES] == list(
+        zip(c.status_names().tolist(), c.reason.tolist(), strict=True)
+    )
+    for i, row in enumerate(cases.tolist()):  # the reasons read as the public step's
+        walker = slipoc.BSLIP(*row[3:8], collapse_length=row[8])
+        ku = None if math.isnan(row[10]) else row[10]
+        s = walker.step(row[0], row[1], row[9], row[2], stiffness_update=ku)
+        assert (c.status_names()[i], c.reason_text(i)) == (s.status, s.reason)
+        phase = c.failure_phase[i]
+        assert s.failure_phase == (None if phase < 0 else C.PHASES[phase])
+
+
+def test_the_phase_time_limits_agree():
+    # Each phase's own time limit: SS1 (no_touchdown), DS from a VLO at the touchdown
+    # height (no_liftoff), SS2 (no_vlo), at a limit between the phases' durations.
+    cases = random_cases(300, 3)
+    ref = C.step_batch(cases)
+    t_td, t_lo, t_end = (ref.value(n, "t") for n in ("touchdown", "liftoff", "vlo_next"))
+    first = np.maximum(t_td, t_lo - t_td)
+    i = np.flatnonzero((ref.status == 0) & (t_end - t_lo > 1.2 * first))[0]  # SS2 longest
+    ok = cases[i]
+    at_td = ok.copy()
+    at_td[0], at_td[2] = ok[5] * math.cos(ok[9]), 0.0
+    for case, limit, reason in (
+        (ok, 1e-3, S._TIMEOUTS[0]),
+        (at_td, 1e-3, S._TIMEOUTS[1]),
+        (ok, 0.5 * (first[i] + t_end[i] - t_lo[i]), S._TIMEOUTS[2]),
+    ):
+        c = C.step_batch(case[None], max_phase_time=limit)
+        py = C.step_batch(case[None], max_phase_time=limit, backend="python")
+        assert_same(c, py)
+        assert (c.status_names()[0], c.reason_text(0)) == reason
+
+
+COLUMN_BAD = {
+    "vlo_height": [0.05, 1.0 + 1e-12, _NAN, math.inf],
+    "vlo_speed": [0.0, -1.0, 2e9, _NAN],
+    "vlo_vertical_speed": [2e9, _NAN],
+    "m": [0.0, _NAN],
+    "k": [1e-10, math.inf],
+    "l0": [2e9],
+    "b": [-1.0, _NAN, 1e10],  # 1e10: damping ratio > 1e4
+    "g": [0.0],
+    "collapse_length": [0.0, 1.0],
+    "touchdown_angle": [0.0, math.pi / 2, _NAN],
+    "stiffness_update": [0.0, 2e9, math.inf, 1e-8],  # 1e-8: damping ratio > 1e4 after it
+}
+
+
+@pytest.mark.parametrize("column", sorted(COLUMN_BAD))
+def test_bad_input_is_a_code_in_c_and_a_named_error_in_python(column):
+    j = C.CASE_COLUMNS.index(column)
+    for value in COLUMN_BAD[column]:
+        case = np.array([STATUS_CASES[0][2]], dtype=float)
+        case[0, 6] = 100.0  # a damped leg (the damping-ratio checks)
+        case[0, j] = value
+        out = C.compiled_step().run(case)
+        assert out.status_names()[0] == "bad_input", (column, value)
+        assert np.isnan(out.events).all()
+        with pytest.raises(InvalidParameterError, match=r"cases\[0\]"):
+            C.step_batch(case)
+        # The public step refuses it too (the C screens the domain of BSLIP.step).
+        row = case[0].tolist()
+        ku = None if math.isnan(row[10]) else row[10]
+        with pytest.raises(InvalidParameterError):
+            slipoc.BSLIP(*row[3:8], collapse_length=row[8]).step(
+                row[0], row[1], row[9], row[2], stiffness_update=ku
+            )
+
+
+def same_value(a, b):
+    """Equal values, dict by dict (in the same key order), NaN equal to NaN."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and list(a) == list(b) and all(same_value(a[k], b[k]) for k in a)
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(map(same_value, a, b))
+    if isinstance(a, (float, np.floating)) and isinstance(b, (float, np.floating)):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    return type(a) is type(b) and a == b
+
+
+def test_a_single_step_through_c_is_the_python_step_field_by_field():
+    cases = np.vstack([random_cases(300, 5), [c for _, _, c in STATUS_CASES]])
+    for row in cases.tolist():
+        ku = None if math.isnan(row[10]) else row[10]
+        kw = dict(vlo_vertical_speed=row[2], stiffness_update=ku, collapse_length=row[8])
+        c = S.step(*row[3:8], row[0], row[1], row[9], **kw)
+        py = S.step(*row[3:8], row[0], row[1], row[9], backend="python", **kw)
+        assert same_value(asdict(c), asdict(py)), (asdict(c), asdict(py))
+
+
+def test_what_the_c_step_does_not_do_goes_through_the_python_step():
+    # A callable stiffness update runs the Python chain: the one that returns the number
+    # gives the C step's result with that number (field by field).
+    walker = slipoc.BSLIP(80.0, 20000.0, 1.0, b=50.0)
+    th = walker.neutral_angle(0.97, 1.2)
+    c = walker.step(0.97, 1.2, th, stiffness_update=21000.0)
+    py = walker.step(0.97, 1.2, th, stiffness_update=lambda ev: 21000.0)
+    assert c.ok and c.stiffness_after_bottom == 21000.0
+    assert same_value(asdict(c), asdict(py))
+    # Dense output and uneven ground keep their Python path (events unchanged by dense).
+    d = walker.step(0.97, 1.2, th, stiffness_update=21000.0, dense=True)
+    assert d.trajectory is not None and d.vlo_next is not None and c.vlo_next is not None
+    for f in ("t", "x", "y", "dx", "dy"):  # the recorded Python loop: round-off apart
+        assert getattr(d.vlo_next, f) == pytest.approx(getattr(c.vlo_next, f), abs=1e-12)
+    assert walker.step(0.97, 1.2, th, ground_height=-0.01).status == "ok"
+
+
+def test_simulate_through_c_is_the_python_chain(monkeypatch):
+    walker = slipoc.BSLIP(80.0, 20000.0, 1.0, b=30.0)
+    th = walker.neutral_angle(0.97, 1.2)
+
+    def control(i, vlo):
+        return {"touchdown_angle": th + 0.01 * math.sin(i), "stiffness_update": 20000.0 + 50 * i}
+
+    c = walker.simulate(8, 0.97, 1.2, control)
+    monkeypatch.setattr(S, "STEP_BACKEND", "python")
+    py = walker.simulate(8, 0.97, 1.2, control)
+    assert c.status == py.status and len(c.results) == len(py.results) >= 3
+    for a, b in zip(c.results, py.results, strict=True):
+        assert same_value(asdict(a), asdict(b))
+    assert same_value([asdict(e) for e in c.events], [asdict(e) for e in py.events])
+
+
+def sweep_cases(n, seed):
+    cases = random_cases(n, seed)
+    names = ("vlo_height", "vlo_speed", "vlo_vertical_speed", "m", "k", "l0", "b", "g")
+    cols = {name: cases[:, C.CASE_COLUMNS.index(name)] for name in names}
+    cols["touchdown_angle"] = cases[:, C.CASE_COLUMNS.index("touchdown_angle")]
+    return cols
+
+
+def assert_rows_equal(a, b):
+    assert list(a) == list(b)
+    for key in a:
+        assert a[key].dtype == b[key].dtype, key
+        if a[key].dtype.kind == "f":
+            np.testing.assert_array_max_ulp(
+                np.nan_to_num(a[key]), np.nan_to_num(b[key]), maxulp=MAXULP
+            )
+            np.testing.assert_array_equal(np.isnan(a[key]), np.isnan(b[key]), err_msg=key)
+        else:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+def test_sweep_rows_through_c_equal_the_per_case_rows(monkeypatch):
+    cols = sweep_cases(800, 11)
+    c = sweep(step_row, cols, workers=1, progress=False, chunk_size=300)
+    monkeypatch.setattr(S, "STEP_BACKEND", "python")  # the per-case rows: the Python chain
+    py = sweep(step_row, cols, workers=1, progress=False, backend="python")
+    assert_rows_equal(c, py)
+    assert (c["status"] == "ok").sum() > 200
+
+
+def test_a_bad_case_in_a_sweep_raises_the_named_error_of_the_per_case_row():
+    cols = sweep_cases(20, 3)
+    cols["vlo_speed"][5] = -1.0
+    with pytest.raises(InvalidParameterError, match="vlo_speed") as c:
+        step_columns(cols)
+    with pytest.raises(InvalidParameterError, match="vlo_speed") as py:
+        sweep(step_row, cols, workers=1, progress=False, backend="python")
+    assert str(c.value) == str(py.value)
+
+
+def test_batches_in_threads_at_once_give_the_same_results():
+    # ctypes releases the GIL: the C keeps no static state, so concurrent calls agree.
+    from concurrent.futures import ThreadPoolExecutor
+
+    cases = random_cases(300, 9)
+    ref = C.step_batch(cases)
+    with ThreadPoolExecutor(4) as pool:
+        outs = list(pool.map(lambda _: C.step_batch(cases), range(6)))
+    for out in outs:
+        assert_same(out, ref)
+
+
+def test_backend_is_checked():
+    with pytest.raises(InvalidParameterError, match="backend"):
+        C.step_batch(random_cases(2, 1), backend="fortran")
+    with pytest.raises(InvalidParameterError, match="cases"):
+        C.step_batch(np.zeros((2, 3)))
