@@ -16,9 +16,18 @@ Prints a table and writes ``benchmarks/results/exact_grid.json``:
   batch C stride (one call for the whole sample) against the per-case Python stride
   and against solve_ivp at equal accuracy (its rtol tightened until its error
   against the tight solve_ivp is at most slipoc's). Sample times are the best of 3
-  runs each (the machine is shared).
+  runs each (the machine is shared);
+* the walking step (Shahbazi 2017, VLO to VLO, :mod:`slipoc.sim.cstride_walking`) on a
+  sample of completed steps of seed001's domain (VLO height 0.85-1 m, speed 0.5-2 m/s,
+  k 10-40 kN/m, xi0 0-0.4, half with a stiffness update (63)), in the same run: the batch
+  C step (one call), ``BSLIP.step`` per case (the whole step in C), the step chained in
+  Python over the C phase driver and all in Python, and ``solve_ivp`` (DOP853, events,
+  :func:`oracles.cartesian_step`) at rtol 1e-10 and at equal accuracy (next-VLO error
+  against a tight solve_ivp); and ``step_row`` over all the drawn cases (one process),
+  batch C against per case in Python, rows identical.
 
-Usage: ``python benchmarks/exact_grid.py [--reduced] [--sample N] [--workers W]``
+Usage: ``python benchmarks/exact_grid.py [--reduced] [--sample N] [--walk-sample N]
+[--workers W]``
 """
 
 from __future__ import annotations
@@ -36,13 +45,15 @@ import numpy as np
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))  # the independent Cartesian integration
 
-from oracles import cartesian_stride  # noqa: E402
+from oracles import cartesian_step, cartesian_stride  # noqa: E402
 
 import slipoc  # noqa: E402
 from slipoc.grids import ankarali2010_grid  # noqa: E402
-from slipoc.rows import stride_row  # noqa: E402
+from slipoc.rows import step_row, stride_row  # noqa: E402
 from slipoc.sim import running as sim_running  # noqa: E402
+from slipoc.sim import walking as sim_walking  # noqa: E402
 from slipoc.sim.cstride import stride_batch  # noqa: E402
+from slipoc.sim.cstride_walking import step_batch  # noqa: E402
 from slipoc.sim.sweep import sweep  # noqa: E402
 
 APEX = ("t", "x", "y", "dx")
@@ -70,6 +81,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reduced", action="store_true", help="the CI grid (~0.7%%)")
     ap.add_argument("--sample", type=int, default=300, help="strides timed against solve_ivp")
+    ap.add_argument("--walk-sample", type=int, default=300, help="walking steps timed")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", default=str(HERE / "results" / "exact_grid.json"))
     args = ap.parse_args(argv)
@@ -232,6 +244,7 @@ def main(argv=None):
             "solve_ivp_equal_accuracy_max_error": err_eq,
             "c_batch_ratio_vs_solve_ivp_equal_accuracy": t_scipy_eq / t_batch,
         },
+        "walking": walking_sample(args.walk_sample),
         "machine": {
             "python": platform.python_version(),
             "cpu_count": __import__("os").cpu_count(),
@@ -274,9 +287,142 @@ def main(argv=None):
         f"equal accuracy (rtol {rtol_eq:g}, err {err_eq:.2e} <= {err_ours:.2e}): "
         f"{1e3 * t_scipy_eq:.3f} ms/stride, ratio {t_scipy_eq / t_batch:.0f}x"
     )
+    wk = result["walking"]
+    print(f"\nwalking steps (seed001's domain), sample of {wk['n']} completed steps:")
+    print(f"{'path':<44}{'ms/step':>10}{'ratio':>9}")
+    for label, key in (
+        ("batch C step (one call)", "c_batch_ms_per_step"),
+        ("BSLIP.step per case (step in C)", "c_step_ms_per_step"),
+        ("Python chain over the C phase driver", "python_chain_ms_per_step"),
+        ("all in Python", "python_loop_ms_per_step"),
+        ("solve_ivp DOP853 (rtol 1e-10)", "solve_ivp_ms_per_step"),
+        (f"solve_ivp at equal accuracy (rtol {wk['solve_ivp_equal_accuracy_rtol']:g})",
+         "solve_ivp_equal_accuracy_ms_per_step"),
+    ):  # fmt: skip
+        print(f"{label:<44}{wk[key]:>10.4f}{wk[key] / wk['c_batch_ms_per_step']:>8.1f}x")
+    print(
+        f"next-VLO error vs tight solve_ivp: slipoc {wk['max_error_vs_tight_slipoc']:.2e}, "
+        f"solve_ivp at equal accuracy {wk['solve_ivp_equal_accuracy_max_error']:.2e}; "
+        f"identical results (batch, per case, Python chain, all Python): {wk['c_identical']}"
+    )
+    print(
+        f"step_row over {wk['sweep_cases']} drawn cases, one process: batch C "
+        f"{wk['sweep_c_s']:.2f} s, per case in Python {wk['sweep_python_s']:.2f} s "
+        f"({wk['sweep_speedup']:.1f}x), rows identical: {wk['sweep_rows_identical']}"
+    )
     pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     pathlib.Path(args.out).write_text(json.dumps(result, indent=1))
     return result
+
+
+VLO = ("t", "x", "y", "dx")
+
+
+def walking_cases(n, seed=20240601):
+    """``n`` walking cases of seed001's domain (benchmarks/accuracy_walking.py's draws, with
+    touchdown angles drawn around the lossless neutral range instead of solved for),
+    in :data:`slipoc.sim.cstride_walking.CASE_COLUMNS` order."""
+    rng = np.random.default_rng(seed)
+    m, l0 = np.full(n, 80.0), np.ones(n)
+    k = rng.uniform(10e3, 40e3, n)
+    b = 2 * rng.uniform(0.0, 0.4, n) * np.sqrt(m * k)
+    ku = np.where(rng.random(n) < 0.5, np.nan, k * rng.uniform(0.9, 1.1, n))
+    y, v, th = rng.uniform(0.85, 1.0, n), rng.uniform(0.5, 2.0, n), rng.uniform(0.1, 0.5, n)
+    return np.column_stack([y, v, np.zeros(n), m, k, l0, b, np.full(n, 9.81), 0.05 * l0, th, ku])
+
+
+def walking_sample(n_sample):
+    """The walking step's row of the table (see the module docstring)."""
+    cases = walking_cases(max(10 * n_sample, 1000))
+    cols = ("vlo_height", "vlo_speed", "vlo_vertical_speed", "m", "k", "l0", "b", "g")
+    sweep_cases = {c: cases[:, j] for j, c in enumerate(cols)}
+    sweep_cases["touchdown_angle"] = cases[:, 9]
+    t0 = time.perf_counter()
+    rows = sweep(step_row, sweep_cases, workers=1, progress=False, chunk_size=len(cases))
+    t_sweep_c = time.perf_counter() - t0
+    sim_walking.STEP_BACKEND = "python"
+    t0 = time.perf_counter()
+    rows_py = sweep(step_row, sweep_cases, workers=1, progress=False, backend="python")
+    t_sweep_py = time.perf_counter() - t0
+    sim_walking.STEP_BACKEND = "c"
+    rows_same = all(
+        np.array_equal(rows[k], rows_py[k], equal_nan=rows[k].dtype.kind == "f") for k in rows
+    )
+    # The sample: completed steps whose virtual bottom comes before the liftoff (the
+    # oracle's phase order).
+    out = step_batch(cases)
+    vb, lo = out.value("virtual_bottom", "t"), out.value("liftoff", "t")
+    ok = np.flatnonzero((out.status == 0) & (vb < lo))
+    pick = cases[np.random.default_rng(1).choice(ok, min(n_sample, ok.size), replace=False)]
+    n = len(pick)
+    legs = [(r[3:8], r[0], r[1], r[9], None if np.isnan(r[10]) else r[10]) for r in pick.tolist()]
+
+    def per_case():
+        return [slipoc.BSLIP(*p).step(y, v, th, stiffness_update=ku) for p, y, v, th, ku in legs]
+
+    batch, t_batch = timed(lambda: step_batch(pick), n)
+    ours, t_step = timed(per_case, n)
+    sim_walking.STEP_BACKEND = "python"
+    chained, t_chain = timed(per_case, n)
+    stepper = sim_walking._kit()["stepper"]
+    backend, stepper.backend = stepper.backend, "python"
+    in_python, t_loop = timed(per_case, n)
+    stepper.backend = backend
+    sim_walking.STEP_BACKEND = "c"
+    nx = batch.record("vlo_next")
+    same = all(
+        a.vlo_next.dx == b.vlo_next.dx == c.vlo_next.dx == nx[j, 3]
+        and a.vlo_next.t == b.vlo_next.t == nx[j, 0]
+        for j, (a, b, c) in enumerate(zip(ours, chained, in_python, strict=True))
+    )
+
+    def oracle(rtol, atol):
+        return [cartesian_step(*p, y, v, th, k_after=ku, rtol=rtol, atol=atol)
+                for p, y, v, th, ku in legs]  # fmt: skip
+
+    tight = oracle(1e-13, 1e-15)
+
+    def vlo_err(steps):
+        return max(
+            max(abs(s["vlo_next"][a] - r["vlo_next"][a]) for a in VLO)
+            for s, r in zip(steps, tight, strict=True)
+        )
+
+    err_ours = max(
+        max(abs(getattr(s.vlo_next, a) - r["vlo_next"][a]) for a in VLO)
+        for s, r in zip(ours, tight, strict=True)
+    )
+    theirs, t_scipy = timed(lambda: oracle(1e-10, 1e-12), n)
+    for rtol_eq in (1e-10, 3e-11, 1e-11, 3e-12, 1e-12, 3e-13):
+        eq, t_scipy_eq = timed(lambda r=rtol_eq: oracle(r, r * 1e-2), n)
+        err_eq = vlo_err(eq)
+        if err_eq <= err_ours:
+            break
+    return {
+        "n": n,
+        "updated": sum(ku is not None for *_, ku in legs),
+        "c_batch_ms_per_step": 1e3 * t_batch,
+        "c_step_ms_per_step": 1e3 * t_step,
+        "python_chain_ms_per_step": 1e3 * t_chain,
+        "python_loop_ms_per_step": 1e3 * t_loop,
+        "c_identical": same,
+        "c_batch_speedup_vs_python_chain": t_chain / t_batch,
+        "c_batch_speedup_vs_python_loop": t_loop / t_batch,
+        "c_step_speedup_vs_python_chain": t_chain / t_step,
+        "solve_ivp_ms_per_step": 1e3 * t_scipy,
+        "max_error_vs_tight_slipoc": err_ours,
+        "max_error_vs_tight_solve_ivp": vlo_err(theirs),
+        "solve_ivp_equal_accuracy_rtol": rtol_eq,
+        "solve_ivp_equal_accuracy_ms_per_step": 1e3 * t_scipy_eq,
+        "solve_ivp_equal_accuracy_max_error": err_eq,
+        "c_batch_ratio_vs_solve_ivp_equal_accuracy": t_scipy_eq / t_batch,
+        "sweep_cases": len(cases),
+        "sweep_c_s": t_sweep_c,
+        "sweep_python_s": t_sweep_py,
+        "sweep_speedup": t_sweep_py / t_sweep_c,
+        "sweep_rows_identical": rows_same,
+        "sweep_counts": dict(collections.Counter(str(s) for s in rows["status"])),
+    }
 
 
 if __name__ == "__main__":

@@ -87,6 +87,61 @@ def cartesian_stride(
     }
 
 
+def cartesian_step(m, k, l0, b, g, y_v, v, theta, *, k_after=None, rtol=1e-12, atol=1e-13):
+    """VLO -> VLO of the bipedal SLIP (Shahbazi 2017 (1)) on level ground, Cartesian.
+
+    Single stance on the hind foot at x = 0 until ``y`` falls through ``l0 cos(theta)``
+    (56), double stance with stiffness k until the virtual bottom (the closest approach
+    to the feet's midpoint, s.6.2) and ``k_after`` from there (63) until the hind leg's
+    force falls through zero (57), single stance on the fore foot until ``x`` passes it.
+    Each leg in contact pushes with ``k (l0 - l) - b ldot`` along itself. Returns the
+    event states (t, x, y, dx, dy) of touchdown, virtual bottom, liftoff and the next
+    VLO. Assumes the step succeeds with the virtual bottom before the liftoff (a test
+    oracle, not a simulator).
+    """
+    opts = dict(method="DOP853", rtol=rtol, atol=atol)
+    k_after = k if k_after is None else k_after
+
+    def force(s, foot, kk):
+        X = s[0] - foot
+        ln = math.hypot(X, s[1])
+        return kk * (l0 - ln) - b * (X * s[2] + s[1] * s[3]) / ln, X / ln, s[1] / ln
+
+    def field(feet, kk):
+        def f(t, s):
+            ax, ay = 0.0, -g
+            for foot in feet:
+                F, cx, cy = force(s, foot, kk)
+                ax, ay = ax + F * cx / m, ay + F * cy / m
+            return [s[2], s[3], ax, ay]
+
+        return f
+
+    def run(f, s, t, ev, direction):
+        ev.terminal, ev.direction = True, direction
+        r = solve_ivp(f, (t, t + 5.0), s, events=ev, **opts)
+        return r.t_events[0][0], r.y_events[0][0]
+
+    def state(t, s):
+        return {"t": t, "x": s[0], "y": s[1], "dx": s[2], "dy": s[3]}
+
+    y_td = l0 * math.cos(theta)
+    t1, s1 = run(field([0.0], k), [0.0, y_v, v, 0.0], 0.0, lambda _t, s: s[1] - y_td, -1)
+    x_f = s1[0] + l0 * math.sin(theta)
+    x_mid = 0.5 * x_f
+    t2, s2 = run(field([0.0, x_f], k), s1, t1, lambda _t, s: (s[0] - x_mid) * s[2] + s[1] * s[3], 1)
+    hind = lambda _t, s: force(s, 0.0, k_after)[0]  # noqa: E731
+    t3, s3 = run(field([0.0, x_f], k_after), s2, t2, hind, -1)
+    t4, s4 = run(field([x_f], k_after), s3, t3, lambda _t, s: s[0] - x_f, 1)
+    return {
+        "touchdown": state(t1, s1),
+        "virtual_bottom": state(t2, s2),
+        "liftoff": state(t3, s3),
+        "vlo_next": state(t4, s4),
+        "x_fore": x_f,
+    }
+
+
 def stance_statuses_batch(
     m, k, b, g, l0, ya, va, theta, *, r_min_frac=0.05, steps_per_period=4000, periods=2.0
 ):

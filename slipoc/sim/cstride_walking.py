@@ -422,20 +422,28 @@ def step_batch(
     return out
 
 
-def _event(rec: np.ndarray) -> EventState:
-    """A record as :func:`slipoc.sim.walking._event` builds it (the same extras in the same
-    order: E, the legs in contact, the AT-SLIP state in double stance, the GRF)."""
-    v = rec.tolist()
-    x = dict(zip(W.RECORD, v[7:], strict=True))
+def _extras(hind: bool, fore: bool) -> tuple[tuple[str, int], ...]:
+    """The extras :func:`slipoc.sim.walking._event` keeps under these contacts, in its
+    order (E, the legs in contact, the AT-SLIP state in double stance, the GRF), with
+    their positions in a record of :data:`VALUES`."""
     names = ["E"]
-    if v[5]:
+    if hind:
         names += ["l_h", "ldot_h", "theta_h", "F_h"]
-    if v[6]:
+    if fore:
         names += ["l_f", "ldot_f", "theta_f", "F_f"]
-    if v[5] and v[6]:
+    if hind and fore:
         names += ["r_mid", "rdot_mid", "theta_mid"]
-    names += ["grf_x", "grf_y"]
-    return EventState(v[0], v[1], v[2], v[3], v[4], {n: x[n] for n in names})
+    return tuple((n, VALUES.index(n)) for n in [*names, "grf_x", "grf_y"])
+
+
+_EXTRAS = {(h, f): _extras(h, f) for h in (False, True) for f in (False, True)}
+
+
+def _event(v: list[float]) -> EventState:
+    """A record (a list of :data:`VALUES`) as :func:`slipoc.sim.walking._event` builds it."""
+    return EventState(
+        v[0], v[1], v[2], v[3], v[4], {n: v[j] for n, j in _EXTRAS[bool(v[5]), bool(v[6])]}
+    )
 
 
 def step_result(
@@ -474,8 +482,8 @@ def step_result(
         y_hind=0.0,
         y_fore=0.0,
     )
-    ev = out.events[0]
-    have = [not math.isnan(ev[j, 0]) for j in range(len(RECORDS))]
+    ev = out.events[0].tolist()
+    have = [not math.isnan(r[0]) for r in ev]
     res.vlo = _event(ev[0])
     res.energy["E_v"] = res.vlo.E
     res.energy["E_min"] = sc[2]
