@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import collections
 import json
+import os
 import pathlib
 import platform
 import sys
@@ -82,9 +83,22 @@ def main(argv=None):
     ap.add_argument("--reduced", action="store_true", help="the CI grid (~0.7%%)")
     ap.add_argument("--sample", type=int, default=300, help="strides timed against solve_ivp")
     ap.add_argument("--walk-sample", type=int, default=300, help="walking steps timed")
+    ap.add_argument(
+        "--walking-only",
+        action="store_true",
+        help="run the walking row only, into the existing JSON (the running rows kept)",
+    )
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", default=str(HERE / "results" / "exact_grid.json"))
     args = ap.parse_args(argv)
+    if args.walking_only:
+        out = pathlib.Path(args.out)
+        result = json.loads(out.read_text()) if out.exists() else {}
+        result["walking"] = walking_sample(args.walk_sample)
+        print_walking(result["walking"])
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(result, indent=1))
+        return result
 
     t0 = time.perf_counter()
     cases = ankarali2010_grid(reduced=args.reduced, workers=args.workers)
@@ -287,7 +301,14 @@ def main(argv=None):
         f"equal accuracy (rtol {rtol_eq:g}, err {err_eq:.2e} <= {err_ours:.2e}): "
         f"{1e3 * t_scipy_eq:.3f} ms/stride, ratio {t_scipy_eq / t_batch:.0f}x"
     )
-    wk = result["walking"]
+    print_walking(result["walking"])
+    pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    pathlib.Path(args.out).write_text(json.dumps(result, indent=1))
+    return result
+
+
+def print_walking(wk):
+    """The walking row's table."""
     print(f"\nwalking steps (seed001's domain), sample of {wk['n']} completed steps:")
     print(f"{'path':<44}{'ms/step':>10}{'ratio':>9}")
     for label, key in (
@@ -308,11 +329,9 @@ def main(argv=None):
     print(
         f"step_row over {wk['sweep_cases']} drawn cases, one process: batch C "
         f"{wk['sweep_c_s']:.2f} s, per case in Python {wk['sweep_python_s']:.2f} s "
-        f"({wk['sweep_speedup']:.1f}x), rows identical: {wk['sweep_rows_identical']}"
+        f"({wk['sweep_speedup']:.1f}x), rows identical: {wk['sweep_rows_identical']}; "
+        f"load average {wk['load_average']:.1f}"
     )
-    pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    pathlib.Path(args.out).write_text(json.dumps(result, indent=1))
-    return result
 
 
 VLO = ("t", "x", "y", "dx")
@@ -399,6 +418,7 @@ def walking_sample(n_sample):
         if err_eq <= err_ours:
             break
     return {
+        "load_average": os.getloadavg()[0],
         "n": n,
         "updated": sum(ku is not None for *_, ku in legs),
         "c_batch_ms_per_step": 1e3 * t_batch,

@@ -282,3 +282,47 @@ def test_backend_is_checked():
         C.step_batch(random_cases(2, 1), backend="fortran")
     with pytest.raises(InvalidParameterError, match="cases"):
         C.step_batch(np.zeros((2, 3)))
+
+
+MAIN_C = r"""
+#include <stdio.h>
+int slipoc_step_batch(int, const double *, double, double, double, int, int *, double *,
+                      double *);
+static const double cases[][11] = {%s};
+int main(void) {
+  int n = sizeof cases / sizeof cases[0], ints[64 * 5], i, j;
+  static double scal[64 * 5], ev[64 * 7 * 22];
+  if (slipoc_step_batch(n, &cases[0][0], 0.0, 1e-10, 1e-12, 100000, ints, scal, ev)) return 1;
+  for (i = 0; i < n; ++i) {
+    printf("%%d %%d", ints[5 * i], ints[5 * i + 4]);
+    for (j = 0; j < 22; ++j) printf(" %%.17g", ev[(i * 7 + 5) * 22 + j]);
+    printf("\n");
+  }
+  return 0;
+}
+"""
+
+
+def test_the_written_source_builds_and_runs_without_python(tmp_path):
+    # write_source's one file and a C main, built with the compiler alone: the next VLOs
+    # of a few steps (with and without the update, one failing) as step_batch's, bit for bit.
+    import subprocess
+
+    from slipoc.codegen.compile import compiler
+
+    cases = np.vstack([random_cases(6, 13), [STATUS_CASES[0][2], STATUS_CASES[9][2]]])
+    rows = ", ".join("{" + ", ".join(repr(float(v)) for v in r) + "}" for r in cases)
+    name = C.write_source(tmp_path)
+    (tmp_path / "main.c").write_text(MAIN_C % rows.replace("nan", "NAN"))
+    exe = tmp_path / "walk"
+    subprocess.run(
+        [compiler(), "-O2", "-std=c99", "-include", "math.h", name, "main.c", "-o", str(exe),
+         "-lm"], cwd=tmp_path, check=True, capture_output=True,
+    )  # fmt: skip
+    lines = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    ref = C.step_batch(cases)
+    got = np.array([[float(x) for x in line.split()] for line in lines.splitlines()])
+    np.testing.assert_array_equal(got[:, 0], ref.status)
+    np.testing.assert_array_equal(got[:, 1], ref.steps)
+    np.testing.assert_array_equal(got[:, 2:], ref.record("vlo_next"))
+    assert (ref.status == 0).sum() >= 3 and (ref.status != 0).any()
