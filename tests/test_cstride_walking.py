@@ -192,16 +192,48 @@ def test_a_single_step_through_c_is_the_python_step_field_by_field():
         assert same_value(asdict(c), asdict(py)), (asdict(c), asdict(py))
 
 
+def test_a_callable_stiffness_update_is_called_back_from_c():
+    # The callable gets the virtual-bottom state the Python step gives it, once, and its
+    # answer is used from there on: the number through C, Shahbazi 2017's energy
+    # regulator (63) and a bad answer all give the Python chain's result field by field.
+    from slipoc.control.walking import EnergyRegulator
+
+    walker = slipoc.BSLIP(80.0, 16500.0, 1.0, b=2 * 0.1 * (80.0 * 16500.0) ** 0.5)
+    kw = dict(collapse_length=walker.collapse_length)
+    args = (walker.m, walker.k, walker.l0, walker.b, walker.g, 0.97, 1.197, 0.38)
+    number = S.step(*args, stiffness_update=17000.0, **kw)
+    seen = []
+    c = S.step(*args, stiffness_update=lambda vb: seen.append(vb) or 17000.0, **kw)
+    assert c.ok and c.stiffness_after_bottom == 17000.0 and seen == [c.virtual_bottom]
+    assert seen[0] is c.virtual_bottom  # (the object the Python step stores too)
+    assert same_value(asdict(c), asdict(number))
+    regs = [EnergyRegulator(walker, target_energy=826.0) for _ in range(2)]
+    c = S.step(*args, stiffness_update=regs[0], **kw)
+    py = S.step(*args, stiffness_update=regs[1], backend="python", **kw)
+    assert c.ok and c.stiffness_after_bottom > walker.k  # energy is added
+    assert same_value(asdict(c), asdict(py))
+    assert [asdict(d) | {"solve_time": 0} for d in regs[0].decisions] == [
+        asdict(d) | {"solve_time": 0} for d in regs[1].decisions
+    ]
+    for bad in (-1.0, math.nan, "stiff", None):
+        c = S.step(*args, stiffness_update=lambda vb, v=bad: v, **kw)
+        py = S.step(*args, stiffness_update=lambda vb, v=bad: v, backend="python", **kw)
+        assert c.status == "no_liftoff" and c.reason.startswith("stiffness update returned")
+        assert same_value(asdict(c), asdict(py))
+
+    def broken(vb):
+        raise ZeroDivisionError("a controller bug")
+
+    for backend in ("c", "python"):  # the callable's exception reaches the caller
+        with pytest.raises(ZeroDivisionError, match="a controller bug"):
+            S.step(*args, stiffness_update=broken, backend=backend, **kw)
+
+
 def test_what_the_c_step_does_not_do_goes_through_the_python_step():
-    # A callable stiffness update runs the Python chain: the one that returns the number
-    # gives the C step's result with that number (field by field).
+    # Dense output and uneven ground keep their Python path (dense: events round-off apart).
     walker = slipoc.BSLIP(80.0, 20000.0, 1.0, b=50.0)
     th = walker.neutral_angle(0.97, 1.2)
     c = walker.step(0.97, 1.2, th, stiffness_update=21000.0)
-    py = walker.step(0.97, 1.2, th, stiffness_update=lambda ev: 21000.0)
-    assert c.ok and c.stiffness_after_bottom == 21000.0
-    assert same_value(asdict(c), asdict(py))
-    # Dense output and uneven ground keep their Python path (events unchanged by dense).
     d = walker.step(0.97, 1.2, th, stiffness_update=21000.0, dense=True)
     assert d.trajectory is not None and d.vlo_next is not None and c.vlo_next is not None
     for f in ("t", "x", "y", "dx", "dy"):  # the recorded Python loop: round-off apart
@@ -286,13 +318,15 @@ def test_backend_is_checked():
 
 MAIN_C = r"""
 #include <stdio.h>
-int slipoc_step_batch(int, const double *, double, double, double, int, int *, double *,
-                      double *);
+#include <stddef.h>
+int slipoc_step_batch(int, const double *, double, double, double, int,
+                      double (*)(const double *), int *, double *, double *);
 static const double cases[][11] = {%s};
 int main(void) {
   int n = sizeof cases / sizeof cases[0], ints[64 * 5], i, j;
   static double scal[64 * 5], ev[64 * 7 * 22];
-  if (slipoc_step_batch(n, &cases[0][0], 0.0, 1e-10, 1e-12, 100000, ints, scal, ev)) return 1;
+  if (slipoc_step_batch(n, &cases[0][0], 0.0, 1e-10, 1e-12, 100000, NULL, ints, scal, ev))
+    return 1;
   for (i = 0; i < n; ++i) {
     printf("%%d %%d", ints[5 * i], ints[5 * i + 4]);
     for (j = 0; j < 22; ++j) printf(" %%.17g", ev[(i * 7 + 5) * 22 + j]);

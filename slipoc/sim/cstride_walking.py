@@ -15,9 +15,10 @@ out, no per-case objects), and :func:`step_result` is one step as the
 
 The C follows the Python statement by statement (same Functions, comparisons, tables and
 floating-point operation order), so the results agree bit for bit
-(tests/test_cstride_walking.py). What the C does not do goes through the Python step:
-uneven ground, a callable stiffness update, dense output and the sensitivities'
-recorded phases.
+(tests/test_cstride_walking.py). A callable stiffness update (Shahbazi 2017's energy
+regulator, :class:`slipoc.control.walking.EnergyRegulator`) is called back from the C
+at the virtual bottom. What the C does not do goes through the Python step: uneven
+ground, dense output and the sensitivities' recorded phases.
 
 Cases are rows of :data:`CASE_COLUMNS` (the VLO, :class:`~slipoc.models.walking.
 WalkingParams`' vector, :class:`~slipoc.models.walking.StepInputs`' vector, with
@@ -33,8 +34,10 @@ import ctypes
 import hashlib
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -44,11 +47,15 @@ from ..errors import InvalidParameterError
 from ..models import walking as W
 from ..models.params import MAX_EXACT_DAMPING_RATIO
 from ..results import EventState, StepResult, checked
+from ..validation import check_positive
 from . import walking as S
 from .cdriver import _FLAGS, _M, DRIVER_C, FAILURES, _library
 from .cstride import _WORK, _c_list, _light, _with_light_steps, work_checks
 from .cstride_walking_c import STEP_C
 from .engine import Tolerances, event_spec
+
+if TYPE_CHECKING:
+    from _ctypes import CFuncPtr
 
 #: The columns of a case, in the order of a row of :func:`step_batch`'s ``cases``.
 CASE_COLUMNS = (
@@ -78,6 +85,16 @@ BAD_INPUT = STATUS_CODES.index("bad_input")
 PHASES = ("vlo", "single_stance_1", "double_stance", "single_stance_2")
 _INVARIANT = "the result broke an invariant (StepResult.violations)"
 _NO_TIME_SCALE = "step size out of the float range (walking.no_time_scale_reason)"
+
+
+class _Placeholder:
+    """Stands for a callable's answer in the reason's template (``{update}``)."""
+
+    def __repr__(self) -> str:
+        return "{update}"
+
+
+_BAD_UPDATE = S.bad_update_reason(_Placeholder())
 #: Reasons by code: the Python step's wording, from its own tables (FAILURES' take
 #: ``{max_steps}``).
 REASONS = tuple(
@@ -88,6 +105,7 @@ REASONS = tuple(
             *(r for tab in (S._SS1_FAIL, S._DS_FAIL, S._SS2_FAIL) for _, r in tab.values()),
             *(r for _, r in S._TIMEOUTS),
             *FAILURES.values(),
+            _BAD_UPDATE,
             _NO_TIME_SCALE,
             _INVARIANT,
             "a case outside the domain of BSLIP.step",
@@ -143,9 +161,10 @@ class StepBatch:
         """One value of :data:`VALUES` of one record, for every case."""
         return self.events[:, RECORDS.index(record), VALUES.index(name)]
 
-    def reason_text(self, i: int) -> str:
-        """Case ``i``'s reason in words (the Python step's)."""
-        return REASONS[self.reason[i]].format(max_steps=_MAX_STEPS)
+    def reason_text(self, i: int, update: object = "<no stiffness>") -> str:
+        """Case ``i``'s reason in words (the Python step's; ``update``: what a callable
+        stiffness update returned, for its reason)."""
+        return REASONS[self.reason[i]].format(max_steps=_MAX_STEPS, update=repr(update))
 
 
 def _spec(name: str, events: list[tuple[int, int]]) -> str:
@@ -240,6 +259,7 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
         "EV_VBOTTOM": W.EV_VBOTTOM,
         "R_FAIL": REASONS.index(FAILURES[1]),
         "R_NO_TIME_SCALE": REASONS.index(_NO_TIME_SCALE),
+        "R_BAD_UPDATE": REASONS.index(_BAD_UPDATE),
         "R_INVARIANT": REASONS.index(_INVARIANT),
         "R_BAD_INPUT": len(REASONS) - 1,
         "N_SS1_START": len(W.SS1_START),
@@ -268,7 +288,7 @@ class CompiledStep:
     def __init__(self, lib: ctypes.CDLL):
         self._fn = lib.slipoc_step_batch
         d, i, v = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
-        self._fn.argtypes = [i, v, d, d, d, i, v, v, v]
+        self._fn.argtypes = [i, v, d, d, d, i, v, v, v, v]
         self._fn.restype = i
 
     def run(
@@ -278,9 +298,11 @@ class CompiledStep:
         max_phase_time: float | None = None,
         tolerances: Tolerances = Tolerances(),
         max_steps: int = _MAX_STEPS,
+        update: CFuncPtr | None = None,
     ) -> StepBatch:
         """The steps of ``cases`` (``(n, 11)``, :data:`CASE_COLUMNS`), unchecked: a case
-        outside the domain gets status :data:`BAD_INPUT`."""
+        outside the domain gets status :data:`BAD_INPUT`. ``update`` (a ctypes callback of
+        :data:`_UPDATE_FN`) replaces the ``stiffness_update`` column."""
         c = np.ascontiguousarray(cases, dtype=float)
         n = len(c)
         ints = np.empty((n, 5), dtype=np.intc)
@@ -288,8 +310,9 @@ class CompiledStep:
         ev = np.empty((n, len(RECORDS), _NW))
         code = self._fn(
             n, c.ctypes.data, math.nan if max_phase_time is None else float(max_phase_time),
-            tolerances.rtol, tolerances.atol, max_steps, ints.ctypes.data, scal.ctypes.data,
-            ev.ctypes.data,
+            tolerances.rtol, tolerances.atol, max_steps,
+            None if update is None else ctypes.cast(update, ctypes.c_void_p), ints.ctypes.data,
+            scal.ctypes.data, ev.ctypes.data,
         )  # fmt: skip
         if code:
             raise RuntimeError("slipoc_step_batch: a generated Function outgrew its work arrays")
@@ -446,9 +469,39 @@ def _event(v: list[float]) -> EventState:
     )
 
 
+#: The C type of a stiffness update: ``double (*)(const double *record)``.
+_UPDATE_FN = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.POINTER(ctypes.c_double))
+
+
+class _Update:
+    """A callable stiffness update (63) as the C step calls it: the virtual-bottom record
+    becomes the :class:`~slipoc.results.EventState` the Python step passes, and the
+    answer is checked as the Python step checks it (NaN to the C for one that is no
+    stiffness, kept for the reason; an exception is kept and raised after the call)."""
+
+    def __init__(self, fn: Callable[[EventState], object]) -> None:
+        self.fn = fn
+        self.vb: EventState | None = None
+        self.answer: object = None
+        self.error: BaseException | None = None
+        self.c = _UPDATE_FN(self)
+
+    def __call__(self, rec: Any) -> float:
+        try:
+            self.vb = vb = _event([rec[i] for i in range(_NW)])
+            self.answer = k = self.fn(vb)
+            try:
+                return check_positive("stiffness update", k)
+            except InvalidParameterError:
+                return math.nan
+        except BaseException as exc:  # (a ctypes callback cannot raise: kept, raised after)
+            self.error = exc
+            return math.nan
+
+
 def step_result(
     params: W.WalkingParams,
-    inputs: W.StepInputs | tuple[float, float | None],
+    inputs: W.StepInputs | tuple[float, float | Callable[[EventState], object] | None],
     vlo: tuple[float, float, float],
     *,
     max_phase_time: float | None = None,
@@ -457,9 +510,11 @@ def step_result(
     """:func:`slipoc.sim.walking.step` on level ground (without dense output or recorded
     phases) through the compiled step: the same :class:`~slipoc.results.StepResult`,
     field by field (tests/test_cstride_walking.py). ``inputs`` is the touchdown angle
-    [rad] and the stiffness update [N/m] (None: none); ``vlo`` the VLO height [m], speed
-    and vertical speed [m/s]. None without a compiler or for a case the C screens out
-    (the caller then runs the Python step)."""
+    [rad] and the stiffness update [N/m] (None: none; a callable of the virtual-bottom
+    state, as :meth:`slipoc.BSLIP.step` takes it, is called back from the C at the
+    virtual bottom); ``vlo`` the VLO height [m], speed and vertical speed [m/s]. None
+    without a compiler or for a case the C screens out (the caller then runs the Python
+    step); an exception of the callable is raised, as from the Python step."""
     lib = compiled_step()
     if lib is None:
         return None
@@ -467,15 +522,24 @@ def step_result(
         inputs, W.StepInputs
     ) else inputs  # fmt: skip
     y, v, vy = vlo
-    case = np.array([[y, v, vy, *params.vector(), th, math.nan if ku is None else ku]])
-    out = lib.run(case, max_phase_time=max_phase_time, tolerances=tolerances)
+    update = _Update(ku) if callable(ku) else None
+    k_col = math.nan if ku is None or update is not None else ku
+    case = np.array([[y, v, vy, *params.vector(), th, k_col]])
+    out = lib.run(
+        case,
+        max_phase_time=max_phase_time,
+        tolerances=tolerances,
+        update=None if update is None else update.c,
+    )
+    if update is not None and update.error is not None:
+        raise update.error  # as the Python step lets the callable's exception through
     status, reason = STATUS_CODES[out.status[0]], REASONS[out.reason[0]]
     if status == "bad_input" or reason == _NO_TIME_SCALE:
         return None
     sc = out.scalars[0].tolist()
     res = StepResult(
         status="ok" if status == "invalid_result" else status,
-        reason="" if status == "invalid_result" else out.reason_text(0),
+        reason="" if status == "invalid_result" else out.reason_text(0, update and update.answer),
         touchdown_angle=th,
         inputs={"vlo_height": y, "vlo_speed": v, "vlo_vertical_speed": vy, "touchdown_angle": th},
         stiffness_after_bottom=sc[1],
@@ -491,9 +555,10 @@ def step_result(
         res.x_fore = sc[0]
         res.touchdown = _event(ev[1])
         res.energy["E_td"] = res.touchdown.E
+    vb = None if update is None else update.vb  # the state the callable was given
     for j, name in ((2, "virtual_bottom"), (3, "midpoint")):
         if have[j]:
-            setattr(res, name, _event(ev[j]))
+            setattr(res, name, vb if vb is not None and ev[j] == ev[2] else _event(ev[j]))
     if have[4]:
         res.liftoff = _event(ev[4])
         res.energy.update(E_lo=res.liftoff.E, E_spring_hind_lo=sc[3], E_lo_after=sc[4])
@@ -502,7 +567,7 @@ def step_result(
         res.energy["E_v_next"] = res.vlo_next.E
     if out.failure_phase[0] >= 0:
         res.failure_phase = PHASES[out.failure_phase[0]]
-        res.failure_state = _event(ev[6])
+        res.failure_state = vb if vb is not None and ev[6] == ev[2] else _event(ev[6])
     res.stats["phases"] = int(out.phases[0])
     res.stats["steps"] = int(out.steps[0])
     return checked(res, params.l0)

@@ -27,6 +27,9 @@ STEP_C = (
 typedef struct { const int *c, *d; const double *rise, *fall; int n; } slipoc_spec;
 /* A start check (models.walking.StartCheck): component, sign, slack, status, reason. */
 typedef int slipoc_check[5];
+/* A stiffness update (63) from the virtual-bottom record (NW values): k' [N/m], or NaN
+   for an answer that is no stiffness (the step then ends no_liftoff). */
+typedef double (*slipoc_update_fn)(const double *record);
 
 %(TABLES)s
 
@@ -140,15 +143,16 @@ static int slipoc_wscreen(const double *c) {
   return 0;
 }
 
-/* One step (walking.step on level ground with a numeric or no stiffness update, then
-   results.checked); see slipoc/sim/cstride_walking.py for the codes. ints = (status,
+/* One step (walking.step on level ground, the stiffness update from the column or the
+   callback, then results.checked); see slipoc/sim/cstride_walking.py for the codes. ints = (status,
    reason, failure_phase, phases, steps); scal = (x_fore, stiffness_after_bottom, E_min,
    E_spring_hind_lo, E_lo_after); ev = NEW records of NW values (NaN: not reached). */
 static void slipoc_wstep(slipoc_work *wk, const double *c, double mpt, double rtol,
-                         double atol, int max_steps, int *ints, double *scal, double *ev) {
+                         double atol, int max_steps, slipoc_update_fn update, int *ints,
+                         double *scal, double *ev) {
   double y0 = c[0], m = c[3], k = c[4], l0 = c[5], g = c[7], th = c[9], ku = c[10];
   double p[%(NP)d], s[4], s_td[4], x[4], x_lo[4], rec[NW], omega, om, o2, t_max, y_td, cth;
-  double t_td, t, t1, t_lo = 0.0, t_end;
+  double t_td, t, t1, t_lo = 0.0, t_end, k_new;
   double *r_vlo = ev, *r_td = ev + NW, *r_vb = ev + 2 * NW, *r_mid = ev + 3 * NW;
   double *r_lo = ev + 4 * NW, *r_nx = ev + 5 * NW, *r_f = ev + 6 * NW;
   int ties[%(NG)d], e, i, marks = 3, comp, hit_mid, hit_vb, lifted = 0, valid;
@@ -216,8 +220,14 @@ static void slipoc_wstep(slipoc_work *wk, const double *c, double mpt, double rt
         if (hit_mid) { marks &= ~1; memcpy(r_mid, rec, sizeof rec); }
         if (hit_vb) {
           marks &= ~2; memcpy(r_vb, rec, sizeof rec);
-          if (!isnan(ku)) {  /* Shahbazi 2017 (63) */
-            p[1] = ku; o2 = sqrt(ku / p[0]);
+          k_new = update ? update(rec) : ku;
+          if (update && isnan(k_new)) {
+            status = %(S_NO_LIFTOFF)d; reason = %(R_BAD_UPDATE)d;
+            phase = 2; memcpy(r_f, rec, sizeof rec);
+            break;
+          }
+          if (!isnan(k_new)) {  /* Shahbazi 2017 (63) */
+            p[1] = k_new; o2 = sqrt(k_new / p[0]);
             if (o2 > om) om = o2;
           }
         }
@@ -261,15 +271,17 @@ done:
   ints[3] = r.phases; ints[4] = r.steps;
 }
 
-/* The batch entry point: n cases of NCW values each (see slipoc/sim/cstride_walking.py).
+/* The batch entry point: n cases of NCW values each (see slipoc/sim/cstride_walking.py);
+   update (may be NULL: the cases' stiffness_update column) gives every case's update.
    Returns 0, or -1 when a generated Function needs more work memory than reserved. */
 int slipoc_step_batch(int n, const double *cases, double max_phase_time, double rtol,
-                      double atol, int max_steps, int *ints, double *scal, double *ev) {
+                      double atol, int max_steps, slipoc_update_fn update, int *ints,
+                      double *scal, double *ev) {
   int i;
   slipoc_work wk;
   if (!slipoc_fits()) return -1;
   for (i = 0; i < n; ++i)
-    slipoc_wstep(&wk, cases + (size_t)i * NCW, max_phase_time, rtol, atol, max_steps,
+    slipoc_wstep(&wk, cases + (size_t)i * NCW, max_phase_time, rtol, atol, max_steps, update,
                  ints + (size_t)i * 5, scal + (size_t)i * 5, ev + (size_t)i * NEW * NW);
   return 0;
 }

@@ -22,8 +22,8 @@ from ..results import EventState, StepResult, Trajectory, _finite_event_problems
 from ..validation import check_positive
 from .engine import DenseSampler, DenseSamplingError, Stepper, Tolerances
 
-#: ``"c"``: :func:`step` on level ground at 0 with a numeric or no stiffness update,
-#: without dense output or recorded phases, runs whole in the compiled C step
+#: ``"c"``: :func:`step` on level ground at 0 (any stiffness update: a callable is called
+#: back from the C), without dense output or recorded phases, runs whole in the C step
 #: (:mod:`slipoc.sim.cstride_walking`, identical results) while the stepper's backend is
 #: ``"c"``; ``"python"``: the chain below over the stepper's phases (the C phase driver
 #: or the Python loop), e.g. to measure one against the other.
@@ -214,6 +214,11 @@ def no_time_scale_reason(m: float, k: float, l0: float, g: float) -> str:
     )
 
 
+def bad_update_reason(value: object) -> str:
+    """The reason of a step whose stiffness update (a callable's answer) is no stiffness."""
+    return f"stiffness update returned {value!r} (a finite stiffness > 0 N/m)"
+
+
 def _no_time_scale(res: StepResult, m, k, l0, g) -> StepResult:
     res.status = "integration_failed"
     res.reason = no_time_scale_reason(m, k, l0, g)
@@ -284,9 +289,7 @@ def double_stance(
                         k_new = check_positive("stiffness update", k_new)
                     except InvalidParameterError:
                         res.status = "no_liftoff"
-                        res.reason = (
-                            f"stiffness update returned {k_new!r} (a finite stiffness > 0 N/m)"
-                        )
+                        res.reason = bad_update_reason(k_new)
                         res.failure_phase, res.failure_state = "double_stance", ev
                         return None
                     p[W.I_K] = k_new
@@ -338,13 +341,7 @@ def step(
     hh, hf = ground_heights
     kit = _grounded(hh, hf)
     use_c = (backend or STEP_BACKEND) == "c" and kit["stepper"].backend == "c"
-    if (
-        use_c
-        and not dense
-        and phases is None
-        and hh == hf == 0.0
-        and not callable(stiffness_update)
-    ):
+    if use_c and not dense and phases is None and hh == hf == 0.0:
         from .cstride_walking import step_result
 
         done = step_result(
