@@ -187,7 +187,7 @@ def step_columns(cases: Mapping[str, np.ndarray]) -> dict[str, np.ndarray] | Non
     vy = col["vlo_vertical_speed"] if "vlo_vertical_speed" in col else np.zeros(n)
     c = np.column_stack([
         col["vlo_height"], col["vlo_speed"], vy, col["m"], col["k"], col["l0"], col["b"], g,
-        0.05 * col["l0"], col["touchdown_angle"], np.full(n, math.nan),
+        0.05 * col["l0"], col["touchdown_angle"], np.full(n, math.nan), np.zeros(n), np.zeros(n),
     ])  # fmt: skip
     res = lib.run(c)
     phases = np.asarray(["", *cstride_walking.PHASES], dtype=object)

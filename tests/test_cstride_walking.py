@@ -41,12 +41,33 @@ def random_cases(n, seed):
     vy = np.where(rng.random(n) < 0.7, 0.0, rng.uniform(-0.5, 0.5, n))
     th = rng.uniform(0.1, 0.45, n)
     ku = np.where(rng.random(n) < 0.5, np.nan, k * rng.uniform(0.7, 1.4, n))
-    return np.column_stack([y, v, vy, m, k, l0, b, np.full(n, 9.81), 0.05 * l0, th, ku])
+    flat = np.zeros(n)
+    return np.column_stack([y, v, vy, m, k, l0, b, np.full(n, 9.81), 0.05 * l0, th, ku, flat, flat])
+
+
+def uneven_cases(n, seed):
+    """:func:`random_cases` on grounds: the stance foot up to 0.3 m up or down (the VLO
+    height above it as before), the fore foot landing up to 5 cm above or below it,
+    some on one level ground off zero."""
+    cases = random_cases(n, seed)
+    rng = np.random.default_rng(seed + 1)
+    hh = rng.uniform(-0.3, 0.3, n)
+    hf = np.where(rng.random(n) < 0.2, hh, hh + rng.uniform(-0.05, 0.05, n))
+    cases[:, 0] += hh
+    cases[:, 11], cases[:, 12] = hh, hf
+    return cases
 
 
 _NAN = math.nan
+
+
 #: One case of each status and reason the Python step reaches on a wide random domain
 #: (m = 80 kg, l0 = 1 m): (status, reason code, case in CASE_COLUMNS order).
+def on_level(case):
+    """A case of :data:`STATUS_CASES` with its grounds (level at 0)."""
+    return [*case, 0.0, 0.0]
+
+
 STATUS_CASES = [
     ("ok", 0, [0.8709, 2.576, 0.0, 80, 2619.0, 1, 0.0, 9.81, 0.05, 0.5655, 400.0]),
     ("ok", 0, [0.8654, 1.870, 0.9028, 80, 3056.0, 1, 4.588, 9.81, 0.05, 0.475, _NAN]),
@@ -97,8 +118,29 @@ def test_random_steps_agree_with_the_python_step():
     np.testing.assert_array_equal(k_after[done & ~updated], cases[done & ~updated, 4])
 
 
+def test_steps_on_grounds_agree_with_the_python_step():
+    # The stance foot on its own ground and the fore foot landing on another
+    # (models.walking.rhs_feet, the feet's library) or on the same one off zero.
+    cases = uneven_cases(1500, 21)
+    c, py = C.step_batch(cases), C.step_batch(cases, backend="python")
+    assert_same(c, py)
+    assert (c.status == 0).sum() > 300
+    level = cases[:, 11] == cases[:, 12]
+    assert (c.status[level] == 0).any() and (c.status[~level] == 0).any()
+    # The events are in the world frame: the next VLO above the fore foot's ground.
+    ok = c.status == 0
+    assert np.all(c.value("vlo_next", "y")[ok] > cases[ok, 12])
+    # A swing tip that starts below the fore foot's ground: its reason, numbers and all.
+    high = np.array([STATUS_CASES[0][2] + [0.0, 0.2]])
+    out = C.step_batch(high)
+    s = slipoc.BSLIP(*high[0, 3:8]).step(*high[0, [0, 1, 9, 2]], stiffness_update=400.0,
+                                         ground_height=0.2)  # fmt: skip
+    assert out.status_names()[0] == s.status == "no_touchdown"
+    assert out.reason_text(0, case=high[0]) == s.reason
+
+
 def test_every_status_agrees():
-    cases = np.array([c for _, _, c in STATUS_CASES], dtype=float)
+    cases = np.array([on_level(c) for _, _, c in STATUS_CASES], dtype=float)
     c, py = C.step_batch(cases), C.step_batch(cases, backend="python")
     assert_same(c, py)
     assert [(s, r) for s, r, _ in STATUS_CASES] == list(
@@ -147,6 +189,8 @@ COLUMN_BAD = {
     "collapse_length": [0.0, 1.0],
     "touchdown_angle": [0.0, math.pi / 2, _NAN],
     "stiffness_update": [0.0, 2e9, math.inf, 1e-8],  # 1e-8: damping ratio > 1e4 after it
+    "stance_ground_height": [2e9, _NAN, 0.9],  # 0.9: the VLO below the stance foot's ground
+    "ground_height": [-2e9, _NAN],
 }
 
 
@@ -154,7 +198,7 @@ COLUMN_BAD = {
 def test_bad_input_is_a_code_in_c_and_a_named_error_in_python(column):
     j = C.CASE_COLUMNS.index(column)
     for value in COLUMN_BAD[column]:
-        case = np.array([STATUS_CASES[0][2]], dtype=float)
+        case = np.array([on_level(STATUS_CASES[0][2])], dtype=float)
         case[0, 6] = 100.0  # a damped leg (the damping-ratio checks)
         case[0, j] = value
         out = C.compiled_step().run(case)
@@ -167,8 +211,9 @@ def test_bad_input_is_a_code_in_c_and_a_named_error_in_python(column):
         ku = None if math.isnan(row[10]) else row[10]
         with pytest.raises(InvalidParameterError):
             slipoc.BSLIP(*row[3:8], collapse_length=row[8]).step(
-                row[0], row[1], row[9], row[2], stiffness_update=ku
-            )
+                row[0], row[1], row[9], row[2], stiffness_update=ku,
+                stance_ground_height=row[11], ground_height=row[12],
+            )  # fmt: skip
 
 
 def same_value(a, b):
@@ -183,10 +228,12 @@ def same_value(a, b):
 
 
 def test_a_single_step_through_c_is_the_python_step_field_by_field():
-    cases = np.vstack([random_cases(300, 5), [c for _, _, c in STATUS_CASES]])
+    cases = np.vstack([random_cases(200, 5), uneven_cases(200, 6),
+                       [on_level(c) for _, _, c in STATUS_CASES]])  # fmt: skip
     for row in cases.tolist():
         ku = None if math.isnan(row[10]) else row[10]
-        kw = dict(vlo_vertical_speed=row[2], stiffness_update=ku, collapse_length=row[8])
+        kw = dict(vlo_vertical_speed=row[2], stiffness_update=ku, collapse_length=row[8],
+                  ground_heights=(row[11], row[12]))  # fmt: skip
         c = S.step(*row[3:8], row[0], row[1], row[9], **kw)
         py = S.step(*row[3:8], row[0], row[1], row[9], backend="python", **kw)
         assert same_value(asdict(c), asdict(py)), (asdict(c), asdict(py))
@@ -230,7 +277,7 @@ def test_a_callable_stiffness_update_is_called_back_from_c():
 
 
 def test_what_the_c_step_does_not_do_goes_through_the_python_step():
-    # Dense output and uneven ground keep their Python path (dense: events round-off apart).
+    # Dense output keeps its Python path (its recorded loop: events round-off apart).
     walker = slipoc.BSLIP(80.0, 20000.0, 1.0, b=50.0)
     th = walker.neutral_angle(0.97, 1.2)
     c = walker.step(0.97, 1.2, th, stiffness_update=21000.0)
@@ -238,7 +285,6 @@ def test_what_the_c_step_does_not_do_goes_through_the_python_step():
     assert d.trajectory is not None and d.vlo_next is not None and c.vlo_next is not None
     for f in ("t", "x", "y", "dx", "dy"):  # the recorded Python loop: round-off apart
         assert getattr(d.vlo_next, f) == pytest.approx(getattr(c.vlo_next, f), abs=1e-12)
-    assert walker.step(0.97, 1.2, th, ground_height=-0.01).status == "ok"
 
 
 def test_simulate_through_c_is_the_python_chain(monkeypatch):
@@ -321,7 +367,7 @@ MAIN_C = r"""
 #include <stddef.h>
 int slipoc_step_batch(int, const double *, double, double, double, int,
                       double (*)(const double *), int *, double *, double *);
-static const double cases[][11] = {%s};
+static const double cases[][13] = {%s};
 int main(void) {
   int n = sizeof cases / sizeof cases[0], ints[64 * 5], i, j;
   static double scal[64 * 5], ev[64 * 7 * 22];
@@ -344,7 +390,7 @@ def test_the_written_source_builds_and_runs_without_python(tmp_path):
 
     from slipoc.codegen.compile import compiler
 
-    cases = np.vstack([random_cases(6, 13), [STATUS_CASES[0][2], STATUS_CASES[9][2]]])
+    cases = np.vstack([random_cases(6, 13), [on_level(STATUS_CASES[i][2]) for i in (0, 9)]])
     rows = ", ".join("{" + ", ".join(repr(float(v)) for v in r) + "}" for r in cases)
     name = C.write_source(tmp_path)
     (tmp_path / "main.c").write_text(MAIN_C % rows.replace("nan", "NAN"))

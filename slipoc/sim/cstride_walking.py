@@ -64,6 +64,8 @@ CASE_COLUMNS = (
     "vlo_vertical_speed",
     *W.WalkingParams.NAMES,
     *W.StepInputs.NAMES,
+    "stance_ground_height",
+    "ground_height",
 )
 #: Status names by code (the statuses of :data:`slipoc.results.STATUSES` a step reaches).
 STATUS_CODES = (
@@ -95,6 +97,7 @@ class _Placeholder:
 
 
 _BAD_UPDATE = S.bad_update_reason(_Placeholder())
+_BELOW_GROUND = "the swing leg's tip starts below the fore foot's ground (its numbers: step_result)"
 #: Reasons by code: the Python step's wording, from its own tables (FAILURES' take
 #: ``{max_steps}``).
 REASONS = tuple(
@@ -106,6 +109,7 @@ REASONS = tuple(
             *(r for _, r in S._TIMEOUTS),
             *FAILURES.values(),
             _BAD_UPDATE,
+            _BELOW_GROUND,
             _NO_TIME_SCALE,
             _INVARIANT,
             "a case outside the domain of BSLIP.step",
@@ -161,10 +165,19 @@ class StepBatch:
         """One value of :data:`VALUES` of one record, for every case."""
         return self.events[:, RECORDS.index(record), VALUES.index(name)]
 
-    def reason_text(self, i: int, update: object = "<no stiffness>") -> str:
+    def reason_text(
+        self, i: int, update: object = "<no stiffness>", case: np.ndarray | None = None
+    ) -> str:
         """Case ``i``'s reason in words (the Python step's; ``update``: what a callable
-        stiffness update returned, for its reason)."""
-        return REASONS[self.reason[i]].format(max_steps=_MAX_STEPS, update=repr(update))
+        stiffness update returned, ``case`` the case's row, for the reasons with numbers)."""
+        text = REASONS[self.reason[i]]
+        if text == _BELOW_GROUND and case is not None:
+            names = ("vlo_height", "touchdown_angle", "l0", "stance_ground_height", "ground_height")
+            y, th, l0, hh, hf = (float(case[CASE_COLUMNS.index(n)]) for n in names)
+            y_td = l0 * math.cos(th)
+            y_td += hf - hh
+            return S.below_ground_reason(y_td, y - hh if hh else y, hf, y, l0, th)
+        return text.format(max_steps=_MAX_STEPS, update=repr(update))
 
 
 def _spec(name: str, events: list[tuple[int, int]]) -> str:
@@ -217,10 +230,11 @@ def _tables() -> str:
     return text + f"static const int timeouts[3][2] = {{{rows}}};\n"
 
 
-def _functions() -> tuple[ca.Function, list[ca.Function]]:
-    """The step Function (the library's main one) and the others it calls."""
-    step = S._kit()["stepper"].step_function
-    f = W.functions()
+def _functions(feet: bool = False) -> tuple[ca.Function, list[ca.Function]]:
+    """The step Function (the library's main one) and the others it calls: level ground,
+    or (``feet``) the fore foot on its own ground (:func:`slipoc.models.walking.rhs_feet`)."""
+    step = S._kit(feet)["stepper"].step_function
+    f = W.functions_feet() if feet else W.functions()
     return step, [f["record"], f["event_rates"], _light(step)]
 
 
@@ -245,7 +259,7 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
         "RECORD": others[0].name(),
         "RATES": others[1].name(),
         "NG": len(W.EVENTS),
-        "NP": len(W.PARAMS),
+        "NP": step.size1_in(1),
         "LENGTH_SLACK": repr(W.LENGTH_SLACK),
         "PI": repr(math.pi),
         "HALF_PI": repr(math.pi / 2),
@@ -260,6 +274,8 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
         "R_FAIL": REASONS.index(FAILURES[1]),
         "R_NO_TIME_SCALE": REASONS.index(_NO_TIME_SCALE),
         "R_BAD_UPDATE": REASONS.index(_BAD_UPDATE),
+        "R_BELOW_GROUND": REASONS.index(_BELOW_GROUND),
+        "FEET": int(step.size1_in(1) == len(W.PARAMS_FEET)),
         "R_INVARIANT": REASONS.index(_INVARIANT),
         "R_BAD_INPUT": len(REASONS) - 1,
         "N_SS1_START": len(W.SS1_START),
@@ -270,26 +286,35 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
     return driver + text
 
 
-def write_source(directory: str | os.PathLike[str]) -> str:
-    """Write the step library's C, as :func:`compiled_step` compiles it, into
+def write_source(directory: str | os.PathLike[str], feet: bool = False) -> str:
+    """Write the step library's C (level ground; ``feet``: the library of the cases whose
+    feet stand on different grounds), as :func:`compiled_step` compiles it, into
     ``directory`` as one file for a build without Python (its entry point:
     ``slipoc_step_batch``); returns the file's name."""
     from ..codegen.compile import generate_source
 
-    step, others = _functions()
+    step, others = _functions(feet)
     path = generate_source(step, directory, extra=others)
     path.write_text(path.read_text() + source(step, others))
     return path.name
 
 
-class CompiledStep:
-    """``slipoc_step_batch`` of the compiled library (built by :func:`compiled_step`)."""
+def _entry(lib: ctypes.CDLL) -> ctypes._NamedFuncPointer:
+    fn = lib.slipoc_step_batch
+    d, i, v = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
+    fn.argtypes = [i, v, d, d, d, i, v, v, v, v]
+    fn.restype = i
+    return fn
 
-    def __init__(self, lib: ctypes.CDLL):
-        self._fn = lib.slipoc_step_batch
-        d, i, v = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
-        self._fn.argtypes = [i, v, d, d, d, i, v, v, v, v]
-        self._fn.restype = i
+
+class CompiledStep:
+    """``slipoc_step_batch`` of the compiled libraries (built by :func:`compiled_step`):
+    the level-ground one, and the one of the feet on different grounds (built when a
+    case needs it)."""
+
+    def __init__(self, fn: ctypes._NamedFuncPointer):
+        self._fn = fn
+        self._feet: ctypes._NamedFuncPointer | None = None
 
     def run(
         self,
@@ -300,15 +325,46 @@ class CompiledStep:
         max_steps: int = _MAX_STEPS,
         update: CFuncPtr | None = None,
     ) -> StepBatch:
-        """The steps of ``cases`` (``(n, 11)``, :data:`CASE_COLUMNS`), unchecked: a case
+        """The steps of ``cases`` (``(n, 13)``, :data:`CASE_COLUMNS`), unchecked: a case
         outside the domain gets status :data:`BAD_INPUT`. ``update`` (a ctypes callback of
         :data:`_UPDATE_FN`) replaces the ``stiffness_update`` column."""
         c = np.ascontiguousarray(cases, dtype=float)
+        uneven = c[:, -2] != c[:, -1]
+        if uneven.any():  # those cases through the feet's library, the others as they are
+            feet = self._feet or _build(True)
+            if feet is None:
+                raise RuntimeError("slipoc_step_batch: the feet's library did not build")
+            self._feet = feet
+            parts = [(~uneven, self._fn), (uneven, feet)]
+            out = StepBatch.empty(len(c))
+            for mask, fn in parts:
+                if mask.any():
+                    sub = self._call(fn, c[mask], max_phase_time=max_phase_time,
+                                     tolerances=tolerances, max_steps=max_steps,
+                                     update=update)  # fmt: skip
+                    for name in ("status", "reason", "failure_phase", "phases", "steps",
+                                 "scalars", "events"):  # fmt: skip
+                        getattr(out, name)[mask] = getattr(sub, name)
+            return out
+        return self._call(self._fn, c, max_phase_time=max_phase_time, tolerances=tolerances,
+                          max_steps=max_steps, update=update)  # fmt: skip
+
+    @staticmethod
+    def _call(
+        fn: ctypes._NamedFuncPointer,
+        c: np.ndarray,
+        *,
+        max_phase_time: float | None,
+        tolerances: Tolerances,
+        max_steps: int,
+        update: CFuncPtr | None,
+    ) -> StepBatch:
+        c = np.ascontiguousarray(c)
         n = len(c)
         ints = np.empty((n, 5), dtype=np.intc)
         scal = np.empty((n, len(SCALARS)))
         ev = np.empty((n, len(RECORDS), _NW))
-        code = self._fn(
+        code = fn(
             n, c.ctypes.data, math.nan if max_phase_time is None else float(max_phase_time),
             tolerances.rtol, tolerances.atol, max_steps,
             None if update is None else ctypes.cast(update, ctypes.c_void_p), ints.ctypes.data,
@@ -321,19 +377,27 @@ class CompiledStep:
 
 
 @cache
-def compiled_step() -> CompiledStep | None:
-    """The step library, built once per machine (cache of :mod:`slipoc.codegen`); None
-    without a compiler, with ``SLIPOC_NO_COMPILE=1`` or when the build fails."""
-    if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
-        return None
-    step, others = _functions()
+def _build(feet: bool) -> ctypes._NamedFuncPointer | None:
+    """One step library's entry point, built once per machine (cache of
+    :mod:`slipoc.codegen`); None when the build fails."""
+    step, others = _functions(feet)
     src = source(step, others)
     h = hashlib.sha256(cache_key(step, _FLAGS).encode())
     for g in others:
         h.update(g.serialize().encode())
     h.update((src + _LAYOUT).encode())
     lib = _library(step, "walkstep", src, h.hexdigest(), others)
-    return None if lib is None else CompiledStep(lib)
+    return None if lib is None else _entry(lib)
+
+
+@cache
+def compiled_step() -> CompiledStep | None:
+    """The step libraries (the feet's built at its first case); None without a compiler,
+    with ``SLIPOC_NO_COMPILE=1`` or when the build fails."""
+    if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
+        return None
+    fn = _build(False)
+    return None if fn is None else CompiledStep(fn)
 
 
 def check_cases(cases: np.ndarray) -> None:
@@ -345,8 +409,11 @@ def check_cases(cases: np.ndarray) -> None:
     col = {n: c[:, j] for j, n in enumerate(CASE_COLUMNS)}
     lim, lmin, l0, ku = 1e9, col["collapse_length"], col["l0"], col["stiffness_update"]
     inside = lambda v, lo, hi: (v >= lo) & (v <= hi)  # noqa: E731
+    above = col["vlo_height"] - col["stance_ground_height"]  # the stance leg's length
     ok = {
-        "vlo_height": (col["vlo_height"] > lmin) & (col["vlo_height"] <= l0),
+        "stance_ground_height": inside(col["stance_ground_height"], -lim, lim),
+        "ground_height": inside(col["ground_height"], -lim, lim),
+        "vlo_height": inside(col["vlo_height"], -lim, lim) & (above > lmin) & (above <= l0),
         "vlo_speed": (col["vlo_speed"] > 0) & (col["vlo_speed"] <= lim),
         "vlo_vertical_speed": inside(col["vlo_vertical_speed"], -lim, lim),
         "b": (col["b"] >= 0) & np.isfinite(col["b"]),
@@ -364,7 +431,8 @@ def check_cases(cases: np.ndarray) -> None:
         ok["damping ratio"] &= np.isnan(ku) | (
             col["b"] / (2.0 * root_m * np.sqrt(ku)) <= MAX_EXACT_DAMPING_RATIO
         )
-    for name in ("m", "k", "l0", "b", "g", "collapse_length", *CASE_COLUMNS, "damping ratio"):
+    first = ("m", "k", "l0", "b", "g", "collapse_length", "stance_ground_height", "ground_height")
+    for name in (*first, *CASE_COLUMNS, "damping ratio"):
         bad: np.ndarray = np.flatnonzero(~ok[name]) if name in ok else np.zeros(0, int)
         if len(bad):
             i = int(bad[0])
@@ -383,6 +451,10 @@ def _reason_code(s: StepResult) -> int:
             return REASONS.index(FAILURES[code])
     if s.reason.startswith("step size out of the float range"):
         return REASONS.index(_NO_TIME_SCALE)
+    if s.reason.startswith("the swing leg's tip starts"):
+        return REASONS.index(_BELOW_GROUND)
+    if s.reason.startswith("stiffness update returned"):
+        return REASONS.index(_BAD_UPDATE)
     return REASONS.index(s.reason)
 
 
@@ -417,10 +489,12 @@ def step_batch(
     tolerances: Tolerances = Tolerances(),
     backend: str = "c",
 ) -> StepBatch:
-    """Exact walking steps of a batch of cases on level ground: ``cases`` ``(n, 11)`` in
+    """Exact walking steps of a batch of cases: ``cases`` ``(n, 13)`` in
     the order of :data:`CASE_COLUMNS` (VLO height [m], VLO speed [m/s], VLO vertical
     speed [m/s], m [kg], k [N/m], l0 [m], b [N s/m], g [m/s^2], collapse length [m],
-    touchdown angle [rad], stiffness update [N/m] or NaN for none; no defaults left).
+    touchdown angle [rad], stiffness update [N/m] or NaN for none, the world heights of
+    the stance foot's ground and of the ground the fore foot lands on [m]; no defaults
+    left).
 
     ``backend="c"`` runs them in the compiled step (one call), falling back to
     ``"python"`` (:func:`slipoc.sim.walking.step` through the Python chain, per case)
@@ -440,7 +514,8 @@ def step_batch(
         m, k, l0, b, g = row[3:8]
         s = S.step(m, k, l0, b, g, row[0], row[1], row[9], vlo_vertical_speed=row[2],
                    stiffness_update=ku, collapse_length=row[8], max_phase_time=max_phase_time,
-                   tolerances=tolerances, backend="python")  # fmt: skip
+                   tolerances=tolerances, ground_heights=(row[11], row[12]),
+                   backend="python")  # fmt: skip
         _fill(out, i, s)
     return out
 
@@ -506,9 +581,11 @@ def step_result(
     *,
     max_phase_time: float | None = None,
     tolerances: Tolerances = Tolerances(),
+    ground_heights: tuple[float, float] = (0.0, 0.0),
 ) -> StepResult | None:
-    """:func:`slipoc.sim.walking.step` on level ground (without dense output or recorded
-    phases) through the compiled step: the same :class:`~slipoc.results.StepResult`,
+    """:func:`slipoc.sim.walking.step` (without dense output or recorded phases; the
+    grounds ``ground_heights`` = (hind, fore) [m] as it takes them) through the compiled
+    step: the same :class:`~slipoc.results.StepResult`,
     field by field (tests/test_cstride_walking.py). ``inputs`` is the touchdown angle
     [rad] and the stiffness update [N/m] (None: none; a callable of the virtual-bottom
     state, as :meth:`slipoc.BSLIP.step` takes it, is called back from the C at the
@@ -524,7 +601,8 @@ def step_result(
     y, v, vy = vlo
     update = _Update(ku) if callable(ku) else None
     k_col = math.nan if ku is None or update is not None else ku
-    case = np.array([[y, v, vy, *params.vector(), th, k_col]])
+    hh, hf = ground_heights
+    case = np.array([[y, v, vy, *params.vector(), th, k_col, hh, hf]])
     out = lib.run(
         case,
         max_phase_time=max_phase_time,
@@ -539,12 +617,20 @@ def step_result(
     sc = out.scalars[0].tolist()
     res = StepResult(
         status="ok" if status == "invalid_result" else status,
-        reason="" if status == "invalid_result" else out.reason_text(0, update and update.answer),
+        reason=""
+        if status == "invalid_result"
+        else out.reason_text(0, update and update.answer, case[0]),
         touchdown_angle=th,
-        inputs={"vlo_height": y, "vlo_speed": v, "vlo_vertical_speed": vy, "touchdown_angle": th},
+        inputs={
+            "vlo_height": y,
+            "vlo_speed": v,
+            "vlo_vertical_speed": vy,
+            "touchdown_angle": th,
+            **({"ground_height": hf, "stance_ground_height": hh} if hf or hh else {}),
+        },
         stiffness_after_bottom=sc[1],
-        y_hind=0.0,
-        y_fore=0.0,
+        y_hind=hh,
+        y_fore=hf,
     )
     ev = out.events[0].tolist()
     have = [not math.isnan(r[0]) for r in ev]

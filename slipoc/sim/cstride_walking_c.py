@@ -20,7 +20,8 @@ STEP_C = (
 /* ---- slipoc walking step (hand-written; see slipoc/sim/cstride_walking.py) ---- */
 #define NW 22   /* event record: t x y dx dy c_h c_f, then models.walking.RECORD (15) */
 #define NEW 7   /* records: vlo touchdown virtual_bottom midpoint liftoff vlo_next failure */
-#define NCW 11  /* case: vlo_height vlo_speed vlo_vertical_speed params(6) inputs(2) */
+#define NCW 13  /* case: vlo_height vlo_speed vlo_vertical_speed params(6) inputs(2) grounds(2) */
+#define FEET %(FEET)d  /* 1: the fore foot on its own ground (models.walking.rhs_feet) */
 #define RE 7    /* the record's E; l_h at RE + 1, l_f at RE + 5 */
 
 /* A phase's events (engine.event_spec): components, directions, rise/fall masks. */
@@ -33,14 +34,16 @@ typedef double (*slipoc_update_fn)(const double *record);
 
 %(TABLES)s
 
-/* walking._event on level ground: the record of state s at t under phase vector p. */
-static void slipoc_wevent(slipoc_work *wk, double t, const double *s, const double *p,
-                          double *out) {
+/* walking._event: the record of state s (the hind foot's frame, its ground at hh) at t
+   under phase vector p, in the world frame. */
+static void slipoc_wevent(slipoc_work *wk, double hh, double t, const double *s,
+                          const double *p, double *out) {
   const double *arg[2] = {s, p};
   double *res[1] = {out + RE};
   int i;
   slipoc_call(wk, %(RECORD)s, arg, res);
   out[0] = t; memcpy(out + 1, s, 4 * sizeof(double));
+  if (hh != 0.0) { out[2] = s[1] + hh; out[RE] = out[RE] + p[0] * p[4] * hh; }
   out[5] = p[%(I_CH)d]; out[6] = p[%(I_CF)d];
   /* the values _event leaves out: a swing leg's, the AT-SLIP state in single stance */
   for (i = 1; i < 5; ++i) if (out[5] == 0.0) out[RE + i] = NAN;
@@ -132,7 +135,9 @@ static int slipoc_wscreen(const double *c) {
   if (!(b >= 0.0 && isfinite(b))) return 7;
   if (!slipoc_in(g, P, B)) return 8;
   if (!(lmin > 0.0 && lmin < l0)) return 9;
-  if (!(c[0] > lmin && c[0] <= l0)) return 1;
+  if (!slipoc_in(c[11], -B, B)) return 12;
+  if (!slipoc_in(c[12], -B, B)) return 13;
+  if (!slipoc_in(c[0], -B, B) || !(c[0] - c[11] > lmin && c[0] - c[11] <= l0)) return 1;
   if (!(c[1] > 0.0 && c[1] <= B)) return 2;
   if (!slipoc_in(c[2], -B, B)) return 3;
   if (!(c[9] > 0.0 && c[9] < HALF_PI)) return 10;
@@ -150,7 +155,8 @@ static int slipoc_wscreen(const double *c) {
 static void slipoc_wstep(slipoc_work *wk, const double *c, double mpt, double rtol,
                          double atol, int max_steps, slipoc_update_fn update, int *ints,
                          double *scal, double *ev) {
-  double y0 = c[0], m = c[3], k = c[4], l0 = c[5], g = c[7], th = c[9], ku = c[10];
+  double m = c[3], k = c[4], l0 = c[5], g = c[7], th = c[9], ku = c[10], hh = c[11];
+  double hf = c[12], y0 = hh != 0.0 ? c[0] - hh : c[0];
   double p[%(NP)d], s[4], s_td[4], x[4], x_lo[4], rec[NW], omega, om, o2, t_max, y_td, cth;
   double t_td, t, t1, t_lo = 0.0, t_end, k_new;
   double *r_vlo = ev, *r_td = ev + NW, *r_vb = ev + 2 * NW, *r_mid = ev + 3 * NW;
@@ -171,34 +177,45 @@ static void slipoc_wstep(slipoc_work *wk, const double *c, double mpt, double rt
           0.02 / omega > 0.0;
   t_max = mpt > 0.0 ? mpt : valid ? 20.0 * %(PI)s / omega + 5.0 : INFINITY;
   y_td = l0 * cos(th);
+  if (FEET) y_td += hf - hh;  /* the swing tip reaches the fore foot's ground */
   p[0] = m; p[1] = k; p[2] = l0; p[3] = c[6]; p[4] = g; p[%(I_XH)d] = 0.0;
   p[%(I_XF)d] = 0.0; p[%(I_CH)d] = 1.0; p[%(I_CF)d] = 0.0; p[%(I_YTD)d] = y_td; p[10] = c[8];
+  if (FEET) p[%(NP)d - 1] = hf - hh;
   s[0] = 0.0; s[1] = y0; s[2] = c[1]; s[3] = c[2];
-  slipoc_wevent(wk, 0.0, s, p, r_vlo);
-  cth = cos(th);  /* models.walking.min_vlo_energy, + m g hh with hh = 0 */
-  scal[2] = m * g * l0 * cth + 0.5 * k * (l0 * l0) * ((1.0 - cth) * (1.0 - cth)) + m * g * 0.0;
+  slipoc_wevent(wk, hh, 0.0, s, p, r_vlo);
+  cth = cos(th);
+  if (FEET)  /* models.walking.vlo_energy at rest at the touchdown height, + m g hh */
+    scal[2] = 0.5 * m * (0.0 * 0.0 + 0.0 * 0.0) + 0.5 * k * ((l0 - y_td) * (l0 - y_td)) +
+              m * g * y_td + m * g * hh;
+  else  /* models.walking.min_vlo_energy, + m g hh */
+    scal[2] = m * g * l0 * cth + 0.5 * k * (l0 * l0) * ((1.0 - cth) * (1.0 - cth)) + m * g * hh;
   if (!valid) { status = %(S_INTEGRATION_FAILED)d; reason = %(R_NO_TIME_SCALE)d; goto done; }
   if (slipoc_lost(wk, s, p, ss1_start, %(N_SS1_START)d, &status, &reason)) {
     phase = 0; memcpy(r_f, r_vlo, NW * sizeof(double));
     goto done;
   }
   /* SS1 on the hind leg until the swing leg's tip reaches the ground (56). */
+  if (FEET && y0 < y_td - 1e-12) {  /* the swing tip starts below the fore foot's ground */
+    status = %(S_NO_TOUCHDOWN)d; reason = %(R_BELOW_GROUND)d;
+    phase = 0; memcpy(r_f, r_vlo, NW * sizeof(double));
+    goto done;
+  }
   if (fabs(y0 - y_td) <= 1e-12 && c[2] <= 0.0) { t_td = 0.0; memcpy(s_td, s, sizeof s); }
   else {
     e = slipoc_wphase(&r, s, p, 0.0, t_max, &ss1, omega, &t1, x, ties);
     if (e != 0) {
       slipoc_failed(e, timeouts[0], ss1_fail, &status, &reason);
-      phase = 1; slipoc_wevent(wk, t1, x, p, r_f);
+      phase = 1; slipoc_wevent(wk, hh, t1, x, p, r_f);
       goto done;
     }
     t_td = t1; memcpy(s_td, x, sizeof s_td);
   }
   p[%(I_XF)d] = s_td[0] + l0 * sin(th); p[%(I_CF)d] = 1.0;
   scal[0] = p[%(I_XF)d];
-  slipoc_wevent(wk, t_td, s_td, p, r_td);
+  slipoc_wevent(wk, hh, t_td, s_td, p, r_td);
   /* walking.double_stance */
   if (slipoc_lost(wk, s_td, p, ds_start, %(N_DS_START)d, &status, &reason)) {
-    phase = 2; slipoc_wevent(wk, t_td, s_td, p, r_f);
+    phase = 2; slipoc_wevent(wk, hh, t_td, s_td, p, r_f);
   } else {
     memcpy(s, s_td, sizeof s); t = t_td; t_end = t + t_max; om = omega;
     for (;;) {
@@ -206,7 +223,7 @@ static void slipoc_wstep(slipoc_work *wk, const double *c, double mpt, double rt
       e = slipoc_wphase(&r, s, p, t, t_end, sp, om, &t1, x, ties);
       if (e < 0) {
         slipoc_failed(e, timeouts[1], ds_fail, &status, &reason);
-        phase = 2; slipoc_wevent(wk, t1, x, p, r_f);
+        phase = 2; slipoc_wevent(wk, hh, t1, x, p, r_f);
         break;
       }
       comp = sp->c[e];
@@ -216,7 +233,7 @@ static void slipoc_wstep(slipoc_work *wk, const double *c, double mpt, double rt
         if (ties[i] && sp->c[i] == %(EV_VBOTTOM)d) hit_vb = 1;
       }
       if (hit_mid || hit_vb) {
-        slipoc_wevent(wk, t1, x, p, rec);
+        slipoc_wevent(wk, hh, t1, x, p, rec);
         if (hit_mid) { marks &= ~1; memcpy(r_mid, rec, sizeof rec); }
         if (hit_vb) {
           marks &= ~2; memcpy(r_vb, rec, sizeof rec);
@@ -237,10 +254,10 @@ static void slipoc_wstep(slipoc_work *wk, const double *c, double mpt, double rt
         continue;
       }
       if (e == 0) {
-        slipoc_wevent(wk, t1, x, p, r_lo); lifted = 1; t_lo = t1; memcpy(x_lo, x, sizeof x);
+        slipoc_wevent(wk, hh, t1, x, p, r_lo); lifted = 1; t_lo = t1; memcpy(x_lo, x, sizeof x);
       } else {
         status = ds_fail[e][0]; reason = ds_fail[e][1];
-        phase = 2; slipoc_wevent(wk, t1, x, p, r_f);
+        phase = 2; slipoc_wevent(wk, hh, t1, x, p, r_f);
       }
       break;
     }
@@ -253,16 +270,16 @@ static void slipoc_wstep(slipoc_work *wk, const double *c, double mpt, double rt
   /* SS2 on the fore leg until the mass is above it (the next VLO). */
   p[%(I_CH)d] = 0.0;
   if (slipoc_lost(wk, x_lo, p, ss2_start, %(N_SS2_START)d, &status, &reason)) {
-    phase = 3; slipoc_wevent(wk, t_lo, x_lo, p, r_f);
+    phase = 3; slipoc_wevent(wk, hh, t_lo, x_lo, p, r_f);
     goto done;
   }
   e = slipoc_wphase(&r, x_lo, p, t_lo, t_lo + t_max, &ss2, omega, &t1, x, ties);
   if (e != 0) {
     slipoc_failed(e, timeouts[2], ss2_fail, &status, &reason);
-    phase = 3; slipoc_wevent(wk, t1, x, p, r_f);
+    phase = 3; slipoc_wevent(wk, hh, t1, x, p, r_f);
     goto done;
   }
-  slipoc_wevent(wk, t1, x, p, r_nx);
+  slipoc_wevent(wk, hh, t1, x, p, r_nx);
 done:
   if (status >= 0) { ints[0] = status; ints[1] = reason; ints[2] = phase; }
   else if (slipoc_wviolates(ev, scal, l0)) {

@@ -22,8 +22,8 @@ from ..results import EventState, StepResult, Trajectory, _finite_event_problems
 from ..validation import check_positive
 from .engine import DenseSampler, DenseSamplingError, Stepper, Tolerances
 
-#: ``"c"``: :func:`step` on level ground at 0 (any stiffness update: a callable is called
-#: back from the C), without dense output or recorded phases, runs whole in the C step
+#: ``"c"``: :func:`step` (any stiffness update: a callable is called back from the C; any
+#: grounds), without dense output or recorded phases, runs whole in the C step
 #: (:mod:`slipoc.sim.cstride_walking`, identical results) while the stepper's backend is
 #: ``"c"``; ``"python"``: the chain below over the stepper's phases (the C phase driver
 #: or the Python loop), e.g. to measure one against the other.
@@ -214,6 +214,18 @@ def no_time_scale_reason(m: float, k: float, l0: float, g: float) -> str:
     )
 
 
+def below_ground_reason(
+    y_td: float, y0: float, hf: float, vlo_height: float, l0: float, touchdown_angle: float
+) -> str:
+    """The reason of a step whose swing tip starts below the fore foot's ground: ``y_td``
+    the touchdown height and ``y0`` the VLO height above the hind foot [m]."""
+    return (
+        f"the swing leg's tip starts {y_td - y0:.6g} m below the fore foot's ground "
+        f"(ground_height = {hf:g} m > vlo_height - l0 cos(theta) = "
+        f"{vlo_height - l0 * math.cos(touchdown_angle):g} m)"
+    )
+
+
 def bad_update_reason(value: object) -> str:
     """The reason of a step whose stiffness update (a callable's answer) is no stiffness."""
     return f"stiffness update returned {value!r} (a finite stiffness > 0 N/m)"
@@ -341,7 +353,7 @@ def step(
     hh, hf = ground_heights
     kit = _grounded(hh, hf)
     use_c = (backend or STEP_BACKEND) == "c" and kit["stepper"].backend == "c"
-    if use_c and not dense and phases is None and hh == hf == 0.0:
+    if use_c and not dense and phases is None:
         from .cstride_walking import step_result
 
         done = step_result(
@@ -350,6 +362,7 @@ def step(
             (vlo_height, vlo_speed, vlo_vertical_speed),
             max_phase_time=max_phase_time,
             tolerances=tolerances,
+            ground_heights=(hh, hf),
         )
         if done is not None:
             return done
@@ -404,11 +417,7 @@ def step(
         return finish()
     if uneven and y0 < y_td - 1e-12:  # (level ground: the stance leg's own failure decides)
         res.status = "no_touchdown"
-        res.reason = (
-            f"the swing leg's tip starts {y_td - y0:.6g} m below the fore foot's ground "
-            f"(ground_height = {hf:g} m > vlo_height - l0 cos(theta) = "
-            f"{vlo_height - l0 * math.cos(touchdown_angle):g} m)"
-        )
+        res.reason = below_ground_reason(y_td, y0, hf, vlo_height, l0, touchdown_angle)
         res.failure_phase, res.failure_state = "vlo", res.vlo
         return finish()
     # SS1 on the hind leg until the swing leg's tip reaches the ground (56).
