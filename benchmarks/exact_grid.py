@@ -347,7 +347,10 @@ def walking_cases(n, seed=20240601):
     b = 2 * rng.uniform(0.0, 0.4, n) * np.sqrt(m * k)
     ku = np.where(rng.random(n) < 0.5, np.nan, k * rng.uniform(0.9, 1.1, n))
     y, v, th = rng.uniform(0.85, 1.0, n), rng.uniform(0.5, 2.0, n), rng.uniform(0.1, 0.5, n)
-    return np.column_stack([y, v, np.zeros(n), m, k, l0, b, np.full(n, 9.81), 0.05 * l0, th, ku])
+    flat = np.zeros(n)  # level ground at 0
+    return np.column_stack(
+        [y, v, np.zeros(n), m, k, l0, b, np.full(n, 9.81), 0.05 * l0, th, ku, flat, flat]
+    )
 
 
 def walking_sample(n_sample):
