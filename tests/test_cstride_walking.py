@@ -268,6 +268,17 @@ def test_a_callable_stiffness_update_is_called_back_from_c():
         assert c.status == "no_liftoff" and c.reason.startswith("stiffness update returned")
         assert same_value(asdict(c), asdict(py))
 
+    # A callable that runs an exact step itself (the C is re-entrant: no static state).
+    def nested(vb):
+        inner.append(S.step(*args, **kw).vlo_next)
+        return 17000.0
+
+    inner: list = []
+    c = S.step(*args, stiffness_update=nested, **kw)
+    py = S.step(*args, stiffness_update=nested, backend="python", **kw)
+    assert same_value(asdict(c), asdict(py))
+    assert inner[0] == inner[1] == S.step(*args, **kw).vlo_next
+
     def broken(vb):
         raise ZeroDivisionError("a controller bug")
 

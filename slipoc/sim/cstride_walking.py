@@ -593,7 +593,8 @@ def step_result(
     without a compiler or for a case the C screens out (the caller then runs the Python
     step); an exception of the callable is raised, as from the Python step."""
     lib = compiled_step()
-    if lib is None:
+    hh, hf = ground_heights
+    if lib is None or (hh != hf and _build(True) is None):  # (no feet's library: Python)
         return None
     th, ku = (inputs.touchdown_angle, inputs.stiffness_update) if isinstance(
         inputs, W.StepInputs
@@ -601,7 +602,6 @@ def step_result(
     y, v, vy = vlo
     update = _Update(ku) if callable(ku) else None
     k_col = math.nan if ku is None or update is not None else ku
-    hh, hf = ground_heights
     case = np.array([[y, v, vy, *params.vector(), th, k_col, hh, hf]])
     out = lib.run(
         case,
