@@ -10,8 +10,9 @@ written once in C (:data:`slipoc.sim.cstride_walking_c.STEP_C`, hand-written) an
 compiled into one library with the generated step, record and event-rate Functions and
 the phase driver, as :mod:`slipoc.sim.cstride` does for the running stride: a batch of
 steps is one call, :func:`step_batch` (arrays of cases in, a :class:`StepBatch` of arrays
-out, no per-case objects), and :func:`step_result` is one step as the
-:class:`~slipoc.results.StepResult` of :func:`slipoc.sim.walking.step`, which uses it.
+out, no per-case objects), and :func:`slipoc.sim.cstride_walking_result.step_result` is
+one step as the :class:`~slipoc.results.StepResult` of :func:`slipoc.sim.walking.step`,
+which uses it.
 
 The C follows the Python statement by statement (same Functions, comparisons, tables and
 floating-point operation order), so the results agree bit for bit
@@ -34,10 +35,9 @@ import ctypes
 import hashlib
 import math
 import os
-from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -46,13 +46,12 @@ from ..codegen.compile import cache_key
 from ..errors import InvalidParameterError
 from ..models import walking as W
 from ..models.params import MAX_EXACT_DAMPING_RATIO
-from ..results import EventState, StepResult, checked
-from ..validation import check_positive
+from ..results import EventState, StepResult
 from . import walking as S
 from .cdriver import _FLAGS, _M, DRIVER_C, FAILURES, _library
-from .cstride import _WORK, _c_list, _light, _with_light_steps, work_checks
-from .cstride_walking_c import STEP_C
-from .engine import Tolerances, event_spec
+from .cstride import _WORK, _light, _with_light_steps, work_checks
+from .cstride_walking_c import STEP_C, tables
+from .engine import Tolerances
 
 if TYPE_CHECKING:
     from _ctypes import CFuncPtr
@@ -180,56 +179,6 @@ class StepBatch:
         return text.format(max_steps=_MAX_STEPS, update=repr(update))
 
 
-def _spec(name: str, events: list[tuple[int, int]]) -> str:
-    comps, rise, fall = event_spec(events, len(W.EVENTS))
-    return (
-        f"static const int {name}_c[] = {{{_c_list(c for c, _ in comps)}}}, "
-        f"{name}_d[] = {{{_c_list(d for _, d in comps)}}};\n"
-        f"static const double {name}_rise[] = {{{_c_list(map(float, rise))}}}, "
-        f"{name}_fall[] = {{{_c_list(map(float, fall))}}};\n"
-    )
-
-
-def _struct(name: str, n: int) -> str:
-    return f"{{{name}_c, {name}_d, {name}_rise, {name}_fall, {n}}}"
-
-
-def _tables() -> str:
-    """The C tables of :data:`~slipoc.sim.cstride_walking_c.STEP_C` from
-    :mod:`slipoc.sim.walking`'s: the phases' event specs (double stance with each subset
-    of its marks, by bit: 1 the midpoint, 2 the virtual bottom), the start checks, the
-    failures by event position and the time limits' statuses."""
-    mid, vb = S._DS_MARKS
-    ds = {0: S._DS, 1: S._DS + [mid], 2: S._DS + [vb], 3: S._DS + [mid, vb]}
-    text = _spec("ss1", S._SS1) + _spec("ss2", S._SS2)
-    text += "".join(_spec(f"ds{b}", spec) for b, spec in ds.items())
-    text += f"static const slipoc_spec ss1 = {_struct('ss1', len(S._SS1))};\n"
-    text += f"static const slipoc_spec ss2 = {_struct('ss2', len(S._SS2))};\n"
-    structs = ", ".join(_struct(f"ds{b}", len(spec)) for b, spec in ds.items())
-    text += f"static const slipoc_spec ds_specs[4] = {{{structs}}};\n"
-    for name, checks in (("ss1", W.SS1_START), ("ds", W.DS_START), ("ss2", W.SS2_START)):
-        rows = ", ".join(
-            f"{{{W.EVENTS.index(c.event)}, {c.sign}, {int(c.slack)}, "
-            f"{STATUS_CODES.index(c.status)}, {REASONS.index(c.reason)}}}"
-            for c in checks
-        )
-        text += f"static const slipoc_check {name}_start[] = {{{rows}}};\n"
-    for name, fails, n in (
-        ("ss1", S._SS1_FAIL, len(S._SS1)),
-        ("ds", S._DS_FAIL, len(S._DS)),
-        ("ss2", S._SS2_FAIL, len(S._SS2)),
-    ):
-        rows = ", ".join(
-            "{-1, -1}"
-            if k not in fails
-            else f"{{{STATUS_CODES.index(fails[k][0])}, {REASONS.index(fails[k][1])}}}"
-            for k in range(n)
-        )
-        text += f"static const int {name}_fail[][2] = {{{rows}}};\n"
-    rows = ", ".join(f"{{{STATUS_CODES.index(s)}, {REASONS.index(r)}}}" for s, r in S._TIMEOUTS)
-    return text + f"static const int timeouts[3][2] = {{{rows}}};\n"
-
-
 def _functions(feet: bool = False) -> tuple[ca.Function, list[ca.Function]]:
     """The step Function (the library's main one) and the others it calls: level ground,
     or (``feet``) the fore foot on its own ground (:func:`slipoc.models.walking.rhs_feet`)."""
@@ -255,7 +204,7 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
         "IW": iw,
         "W": w,
         "WORK_CHECKS": work_checks(step, others[:2], others[2]),
-        "TABLES": _tables(),
+        "TABLES": tables(STATUS_CODES, REASONS),
         "RECORD": others[0].name(),
         "RATES": others[1].name(),
         "NG": len(W.EVENTS),
@@ -326,8 +275,8 @@ class CompiledStep:
         update: CFuncPtr | None = None,
     ) -> StepBatch:
         """The steps of ``cases`` (``(n, 13)``, :data:`CASE_COLUMNS`), unchecked: a case
-        outside the domain gets status :data:`BAD_INPUT`. ``update`` (a ctypes callback of
-        :data:`_UPDATE_FN`) replaces the ``stiffness_update`` column."""
+        outside the domain gets status :data:`BAD_INPUT`. ``update`` (a ctypes callback,
+        ``double (*)(const double *record)``) replaces the ``stiffness_update`` column."""
         c = np.ascontiguousarray(cases, dtype=float)
         uneven = c[:, -2] != c[:, -1]
         if uneven.any():  # those cases through the feet's library, the others as they are
@@ -520,145 +469,6 @@ def step_batch(
     return out
 
 
-def _extras(hind: bool, fore: bool) -> tuple[tuple[str, int], ...]:
-    """The extras :func:`slipoc.sim.walking._event` keeps under these contacts, in its
-    order (E, the legs in contact, the AT-SLIP state in double stance, the GRF), with
-    their positions in a record of :data:`VALUES`."""
-    names = ["E"]
-    if hind:
-        names += ["l_h", "ldot_h", "theta_h", "F_h"]
-    if fore:
-        names += ["l_f", "ldot_f", "theta_f", "F_f"]
-    if hind and fore:
-        names += ["r_mid", "rdot_mid", "theta_mid"]
-    return tuple((n, VALUES.index(n)) for n in [*names, "grf_x", "grf_y"])
-
-
-_EXTRAS = {(h, f): _extras(h, f) for h in (False, True) for f in (False, True)}
-
-
-def _event(v: list[float]) -> EventState:
-    """A record (a list of :data:`VALUES`) as :func:`slipoc.sim.walking._event` builds it."""
-    return EventState(
-        v[0], v[1], v[2], v[3], v[4], {n: v[j] for n, j in _EXTRAS[bool(v[5]), bool(v[6])]}
-    )
-
-
-#: The C type of a stiffness update: ``double (*)(const double *record)``.
-_UPDATE_FN = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.POINTER(ctypes.c_double))
-
-
-class _Update:
-    """A callable stiffness update (63) as the C step calls it: the virtual-bottom record
-    becomes the :class:`~slipoc.results.EventState` the Python step passes, and the
-    answer is checked as the Python step checks it (NaN to the C for one that is no
-    stiffness, kept for the reason; an exception is kept and raised after the call)."""
-
-    def __init__(self, fn: Callable[[EventState], object]) -> None:
-        self.fn = fn
-        self.vb: EventState | None = None
-        self.answer: object = None
-        self.error: BaseException | None = None
-        self.c = _UPDATE_FN(self)
-
-    def __call__(self, rec: Any) -> float:
-        try:
-            self.vb = vb = _event([rec[i] for i in range(_NW)])
-            self.answer = k = self.fn(vb)
-            try:
-                return check_positive("stiffness update", k)
-            except InvalidParameterError:
-                return math.nan
-        except BaseException as exc:  # (a ctypes callback cannot raise: kept, raised after)
-            self.error = exc
-            return math.nan
-
-
-def step_result(
-    params: W.WalkingParams,
-    inputs: W.StepInputs | tuple[float, float | Callable[[EventState], object] | None],
-    vlo: tuple[float, float, float],
-    *,
-    max_phase_time: float | None = None,
-    tolerances: Tolerances = Tolerances(),
-    ground_heights: tuple[float, float] = (0.0, 0.0),
-) -> StepResult | None:
-    """:func:`slipoc.sim.walking.step` (without dense output or recorded phases; the
-    grounds ``ground_heights`` = (hind, fore) [m] as it takes them) through the compiled
-    step: the same :class:`~slipoc.results.StepResult`,
-    field by field (tests/test_cstride_walking.py). ``inputs`` is the touchdown angle
-    [rad] and the stiffness update [N/m] (None: none; a callable of the virtual-bottom
-    state, as :meth:`slipoc.BSLIP.step` takes it, is called back from the C at the
-    virtual bottom); ``vlo`` the VLO height [m], speed and vertical speed [m/s]. None
-    without a compiler or for a case the C screens out (the caller then runs the Python
-    step); an exception of the callable is raised, as from the Python step."""
-    lib = compiled_step()
-    hh, hf = ground_heights
-    if lib is None or (hh != hf and _build(True) is None):  # (no feet's library: Python)
-        return None
-    th, ku = (inputs.touchdown_angle, inputs.stiffness_update) if isinstance(
-        inputs, W.StepInputs
-    ) else inputs  # fmt: skip
-    y, v, vy = vlo
-    update = _Update(ku) if callable(ku) else None
-    k_col = math.nan if ku is None or update is not None else ku
-    case = np.array([[y, v, vy, *params.vector(), th, k_col, hh, hf]])
-    out = lib.run(
-        case,
-        max_phase_time=max_phase_time,
-        tolerances=tolerances,
-        update=None if update is None else update.c,
-    )
-    if update is not None and update.error is not None:
-        raise update.error  # as the Python step lets the callable's exception through
-    status, reason = STATUS_CODES[out.status[0]], REASONS[out.reason[0]]
-    if status == "bad_input" or reason == _NO_TIME_SCALE:
-        return None
-    sc = out.scalars[0].tolist()
-    res = StepResult(
-        status="ok" if status == "invalid_result" else status,
-        reason=""
-        if status == "invalid_result"
-        else out.reason_text(0, update and update.answer, case[0]),
-        touchdown_angle=th,
-        inputs={
-            "vlo_height": y,
-            "vlo_speed": v,
-            "vlo_vertical_speed": vy,
-            "touchdown_angle": th,
-            **({"ground_height": hf, "stance_ground_height": hh} if hf or hh else {}),
-        },
-        stiffness_after_bottom=sc[1],
-        y_hind=hh,
-        y_fore=hf,
-    )
-    ev = out.events[0].tolist()
-    have = [not math.isnan(r[0]) for r in ev]
-    res.vlo = _event(ev[0])
-    res.energy["E_v"] = res.vlo.E
-    res.energy["E_min"] = sc[2]
-    if have[1]:
-        res.x_fore = sc[0]
-        res.touchdown = _event(ev[1])
-        res.energy["E_td"] = res.touchdown.E
-    vb = None if update is None else update.vb  # the state the callable was given
-    for j, name in ((2, "virtual_bottom"), (3, "midpoint")):
-        if have[j]:
-            setattr(res, name, vb if vb is not None and ev[j] == ev[2] else _event(ev[j]))
-    if have[4]:
-        res.liftoff = _event(ev[4])
-        res.energy.update(E_lo=res.liftoff.E, E_spring_hind_lo=sc[3], E_lo_after=sc[4])
-    if have[5]:
-        res.vlo_next = _event(ev[5])
-        res.energy["E_v_next"] = res.vlo_next.E
-    if out.failure_phase[0] >= 0:
-        res.failure_phase = PHASES[out.failure_phase[0]]
-        res.failure_state = vb if vb is not None and ev[6] == ev[2] else _event(ev[6])
-    res.stats["phases"] = int(out.phases[0])
-    res.stats["steps"] = int(out.steps[0])
-    return checked(res, params.l0)
-
-
 __all__ = [
     "BAD_INPUT",
     "CASE_COLUMNS",
@@ -674,6 +484,5 @@ __all__ = [
     "compiled_step",
     "source",
     "step_batch",
-    "step_result",
     "write_source",
 ]

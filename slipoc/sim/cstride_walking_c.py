@@ -1,4 +1,5 @@
-"""The C text of :mod:`slipoc.sim.cstride_walking`: the whole walking step, hand-written.
+"""The C text of :mod:`slipoc.sim.cstride_walking`: the whole walking step, hand-written,
+and its tables (:func:`tables`) from :mod:`slipoc.sim.walking`'s own.
 
 Kept apart from the Python that loads it, as :mod:`slipoc.sim.cstride_c` is for the
 running stride; the C follows :func:`slipoc.sim.walking.step` statement by statement
@@ -12,7 +13,13 @@ phase driver :data:`slipoc.sim.cdriver.DRIVER_C` compiled into the same library.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
+from ..models import walking as W
+from . import walking as S
+from .cstride import _c_list
 from .cstride_c import WORK_C
+from .engine import event_spec
 
 STEP_C = (
     WORK_C
@@ -304,3 +311,54 @@ int slipoc_step_batch(int n, const double *cases, double max_phase_time, double 
 }
 """
 )
+
+
+def _spec(name: str, events: list[tuple[int, int]]) -> str:
+    comps, rise, fall = event_spec(events, len(W.EVENTS))
+    return (
+        f"static const int {name}_c[] = {{{_c_list(c for c, _ in comps)}}}, "
+        f"{name}_d[] = {{{_c_list(d for _, d in comps)}}};\n"
+        f"static const double {name}_rise[] = {{{_c_list(map(float, rise))}}}, "
+        f"{name}_fall[] = {{{_c_list(map(float, fall))}}};\n"
+    )
+
+
+def _struct(name: str, n: int) -> str:
+    return f"{{{name}_c, {name}_d, {name}_rise, {name}_fall, {n}}}"
+
+
+def tables(status_codes: Sequence[str], reasons: Sequence[str]) -> str:
+    """The C tables of :data:`~slipoc.sim.cstride_walking_c.STEP_C` from
+    :mod:`slipoc.sim.walking`'s: the phases' event specs (double stance with each subset
+    of its marks, by bit: 1 the midpoint, 2 the virtual bottom), the start checks, the
+    failures by event position and the time limits' statuses, in the codes of
+    ``status_codes`` and ``reasons`` (:mod:`slipoc.sim.cstride_walking`'s)."""
+    mid, vb = S._DS_MARKS
+    ds = {0: S._DS, 1: S._DS + [mid], 2: S._DS + [vb], 3: S._DS + [mid, vb]}
+    text = _spec("ss1", S._SS1) + _spec("ss2", S._SS2)
+    text += "".join(_spec(f"ds{b}", spec) for b, spec in ds.items())
+    text += f"static const slipoc_spec ss1 = {_struct('ss1', len(S._SS1))};\n"
+    text += f"static const slipoc_spec ss2 = {_struct('ss2', len(S._SS2))};\n"
+    structs = ", ".join(_struct(f"ds{b}", len(spec)) for b, spec in ds.items())
+    text += f"static const slipoc_spec ds_specs[4] = {{{structs}}};\n"
+    for name, checks in (("ss1", W.SS1_START), ("ds", W.DS_START), ("ss2", W.SS2_START)):
+        rows = ", ".join(
+            f"{{{W.EVENTS.index(c.event)}, {c.sign}, {int(c.slack)}, "
+            f"{status_codes.index(c.status)}, {reasons.index(c.reason)}}}"
+            for c in checks
+        )
+        text += f"static const slipoc_check {name}_start[] = {{{rows}}};\n"
+    for name, fails, n in (
+        ("ss1", S._SS1_FAIL, len(S._SS1)),
+        ("ds", S._DS_FAIL, len(S._DS)),
+        ("ss2", S._SS2_FAIL, len(S._SS2)),
+    ):
+        rows = ", ".join(
+            "{-1, -1}"
+            if k not in fails
+            else f"{{{status_codes.index(fails[k][0])}, {reasons.index(fails[k][1])}}}"
+            for k in range(n)
+        )
+        text += f"static const int {name}_fail[][2] = {{{rows}}};\n"
+    rows = ", ".join(f"{{{status_codes.index(s)}, {reasons.index(r)}}}" for s, r in S._TIMEOUTS)
+    return text + f"static const int timeouts[3][2] = {{{rows}}};\n"

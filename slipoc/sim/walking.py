@@ -354,7 +354,7 @@ def step(
     kit = _grounded(hh, hf)
     use_c = (backend or STEP_BACKEND) == "c" and kit["stepper"].backend == "c"
     if use_c and not dense and phases is None:
-        from .cstride_walking import step_result
+        from .cstride_walking_result import step_result
 
         done = step_result(
             W.WalkingParams(m, k, l0, b, g, collapse_length),
