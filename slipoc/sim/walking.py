@@ -22,6 +22,13 @@ from ..results import EventState, StepResult, Trajectory, _finite_event_problems
 from ..validation import check_positive
 from .engine import DenseSampler, DenseSamplingError, Stepper, Tolerances
 
+#: ``"c"``: :func:`step` (any stiffness update: a callable is called back from the C; any
+#: grounds), without dense output or recorded phases, runs whole in the C step
+#: (:mod:`slipoc.sim.cstride_walking`, identical results) while the stepper's backend is
+#: ``"c"``; ``"python"``: the chain below over the stepper's phases (the C phase driver
+#: or the Python loop), e.g. to measure one against the other.
+STEP_BACKEND = "c"
+
 
 @cache
 def _kit(uneven: bool = False):
@@ -68,6 +75,13 @@ _DS_FAIL = {
     6: ("backward", "the mass moved backward in double stance"),
 }
 _DS_MARKS = [(W.EV_MID, +1), (W.EV_VBOTTOM, +1)]
+#: The reasons of a phase that reached its time limit (status no_touchdown, no_liftoff,
+#: no_vlo): SS1, DS, SS2.
+_TIMEOUTS = (
+    ("no_touchdown", "the swing leg did not reach the ground in time"),
+    ("no_liftoff", "double stance did not end within the phase time limit"),
+    ("no_vlo", "the next VLO was not reached in time"),
+)
 _SS2 = [
     (W.EV_OVER_FORE, +1),
     (W.EV_FF, -1),
@@ -191,13 +205,35 @@ def time_scale(m, k, l0, g) -> float | None:
     return omega if ok and math.isfinite(20.0 * math.pi / omega) and 0.02 / omega > 0.0 else None
 
 
-def _no_time_scale(res: StepResult, m, k, l0, g) -> StepResult:
-    res.status = "integration_failed"
-    res.reason = (
+def no_time_scale_reason(m: float, k: float, l0: float, g: float) -> str:
+    """The reason of a step whose :func:`time_scale` is None (status integration_failed)."""
+    return (
         "step size out of the float range: the walker's rates sqrt(2 k / m) = "
         f"{math.sqrt(2.0 * k / m):g} 1/s and sqrt(g / l0) = {math.sqrt(g / l0):g} 1/s "
         "give no finite positive step size and time limit"
     )
+
+
+def below_ground_reason(
+    y_td: float, y0: float, hf: float, vlo_height: float, l0: float, touchdown_angle: float
+) -> str:
+    """The reason of a step whose swing tip starts below the fore foot's ground: ``y_td``
+    the touchdown height and ``y0`` the VLO height above the hind foot [m]."""
+    return (
+        f"the swing leg's tip starts {y_td - y0:.6g} m below the fore foot's ground "
+        f"(ground_height = {hf:g} m > vlo_height - l0 cos(theta) = "
+        f"{vlo_height - l0 * math.cos(touchdown_angle):g} m)"
+    )
+
+
+def bad_update_reason(value: object) -> str:
+    """The reason of a step whose stiffness update (a callable's answer) is no stiffness."""
+    return f"stiffness update returned {value!r} (a finite stiffness > 0 N/m)"
+
+
+def _no_time_scale(res: StepResult, m, k, l0, g) -> StepResult:
+    res.status = "integration_failed"
+    res.reason = no_time_scale_reason(m, k, l0, g)
     return res
 
 
@@ -244,9 +280,7 @@ def double_stance(
         phases.add(out, p, "double_stance")
         if out.event is None:
             res.status, res.reason = (
-                ("integration_failed", out.failure)
-                if out.failed
-                else ("no_liftoff", "double stance did not end within the phase time limit")
+                ("integration_failed", out.failure) if out.failed else _TIMEOUTS[1]
             )
             res.failure_phase, res.failure_state = "double_stance", _event(kit, out.t, out.x, p)
             return None
@@ -267,9 +301,7 @@ def double_stance(
                         k_new = check_positive("stiffness update", k_new)
                     except InvalidParameterError:
                         res.status = "no_liftoff"
-                        res.reason = (
-                            f"stiffness update returned {k_new!r} (a finite stiffness > 0 N/m)"
-                        )
+                        res.reason = bad_update_reason(k_new)
                         res.failure_phase, res.failure_state = "double_stance", ev
                         return None
                     p[W.I_K] = k_new
@@ -303,6 +335,7 @@ def step(
     dense=False,
     phases=None,
     ground_heights=(0.0, 0.0),
+    backend: str | None = None,
 ) -> StepResult:
     """One exact walking step from a VLO at ``t = 0, x = 0`` (inputs validated).
 
@@ -314,10 +347,25 @@ def step(
     reported in the world frame. The result has passed :func:`slipoc.results.checked`.
     ``phases``, when given (a list), receives the integrated phases ``(outcome, phase
     vector, label)`` with their accepted steps recorded, for the sensitivities
-    (:mod:`slipoc.sim.walking_jacobian`).
+    (:mod:`slipoc.sim.walking_jacobian`). ``backend``: see :data:`STEP_BACKEND` (None:
+    that default); ``"python"`` always runs the chain below.
     """
     hh, hf = ground_heights
     kit = _grounded(hh, hf)
+    use_c = (backend or STEP_BACKEND) == "c" and kit["stepper"].backend == "c"
+    if use_c and not dense and phases is None:
+        from .cstride_walking_result import step_result
+
+        done = step_result(
+            W.WalkingParams(m, k, l0, b, g, collapse_length),
+            (touchdown_angle, stiffness_update),
+            (vlo_height, vlo_speed, vlo_vertical_speed),
+            max_phase_time=max_phase_time,
+            tolerances=tolerances,
+            ground_heights=(hh, hf),
+        )
+        if done is not None:
+            return done
     uneven = hf != hh
     model = W.WalkingParams(m, k, l0, b, g, collapse_length)
     omega = time_scale(m, k, l0, g)
@@ -369,11 +417,7 @@ def step(
         return finish()
     if uneven and y0 < y_td - 1e-12:  # (level ground: the stance leg's own failure decides)
         res.status = "no_touchdown"
-        res.reason = (
-            f"the swing leg's tip starts {y_td - y0:.6g} m below the fore foot's ground "
-            f"(ground_height = {hf:g} m > vlo_height - l0 cos(theta) = "
-            f"{vlo_height - l0 * math.cos(touchdown_angle):g} m)"
-        )
+        res.reason = below_ground_reason(y_td, y0, hf, vlo_height, l0, touchdown_angle)
         res.failure_phase, res.failure_state = "vlo", res.vlo
         return finish()
     # SS1 on the hind leg until the swing leg's tip reaches the ground (56).
@@ -385,9 +429,7 @@ def step(
         if out.event != 0:
             if out.event is None:
                 res.status, res.reason = (
-                    ("integration_failed", out.failure)
-                    if out.failed
-                    else ("no_touchdown", "the swing leg did not reach the ground in time")
+                    ("integration_failed", out.failure) if out.failed else _TIMEOUTS[0]
                 )
             else:
                 res.status, res.reason = _SS1_FAIL[out.event]
@@ -425,9 +467,7 @@ def step(
     if out.event != 0:
         if out.event is None:
             res.status, res.reason = (
-                ("integration_failed", out.failure)
-                if out.failed
-                else ("no_vlo", "the next VLO was not reached in time")
+                ("integration_failed", out.failure) if out.failed else _TIMEOUTS[2]
             )
         else:
             res.status, res.reason = _SS2_FAIL[out.event]
