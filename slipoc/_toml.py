@@ -40,8 +40,14 @@ def _write_table(name: str, table: Any, lead: Iterable[tuple[str, Any]] = ()) ->
 
 # -- key lines: the line of each key path of a TOML text, for error messages ---------------
 def _line_for(lines: dict[KeyParts, int], parts: Iterable[str | int]) -> int | None:
-    """Line of the key at ``parts``, else of its nearest enclosing key or table."""
+    """Line of the key at ``parts``, else of the first key or table inside it (a key that
+    appears only in a dotted header such as ``[a.b]``), else of its nearest enclosing key
+    or table."""
     parts = tuple(parts)
+    if parts and parts not in lines:
+        inside = [line for key, line in lines.items() if key[: len(parts)] == parts]
+        if inside:
+            return min(inside)
     while parts:
         if parts in lines:
             return lines[parts]

@@ -184,6 +184,9 @@ ERRORS = [
     ("csv = true", "csv = 1", "output.csv", "csv = 1", "boolean"),
     ("[output]", "[outputs]", "outputs", "[outputs]", "unknown key"),
     ("[output]", "[model.extra]\nx = 1\n[output]", "model.extra", "[model.extra]", "unknown key"),
+    # An unknown table that appears only in a dotted header (found by the file fuzzer): the
+    # error has the header's line, not none.
+    ("[output]", "[outputs.more]\nx = 1\n[output]", "outputs", "[outputs.more]", "unknown key"),
 ]
 
 
