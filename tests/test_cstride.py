@@ -9,19 +9,18 @@ reaches. The sweep rows (stride_row's chunk form) must equal the per-case rows.
 
 import math
 
+import cbatch_checks as K
 import numpy as np
 import pytest
 
 import slipoc
-from slipoc.codegen.compile import compilation_enabled
 from slipoc.errors import InvalidParameterError
 from slipoc.grids import ankarali2010_grid
 from slipoc.rows import stride_columns, stride_row
 from slipoc.sim import cstride as C
 from slipoc.sim.sweep import sweep
 
-pytestmark = pytest.mark.skipif(not compilation_enabled(), reason="needs a C compiler")
-MAXULP = 4
+pytestmark = K.NEEDS_COMPILER
 
 
 def random_cases(n, seed):
@@ -84,13 +83,8 @@ STATUS_CASES = [
 
 def assert_same(a, b):
     """Every code equal; every value within MAXULP ulps, NaN where the other has NaN."""
-    for f in ("status", "reason", "liftoff_by", "steps"):
-        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
-    for f in ("stance_time", "foot_x", "E_apex0", "events"):
-        x, y = getattr(a, f), getattr(b, f)
-        np.testing.assert_array_equal(np.isnan(x), np.isnan(y), err_msg=f)
-        ok = ~np.isnan(x)
-        np.testing.assert_array_max_ulp(x[ok], y[ok], maxulp=MAXULP)
+    codes = ("status", "reason", "liftoff_by", "steps")
+    K.assert_same(a, b, codes, ("stance_time", "foot_x", "E_apex0", "events"))
 
 
 def test_random_strides_agree_with_the_python_stride():
@@ -147,11 +141,7 @@ def test_bad_input_is_a_code_in_c_and_a_named_error_in_python(column):
     for value in COLUMN_BAD[column]:
         case = np.array([STATUS_CASES[0][2]])
         case[0, j] = value
-        out = C.compiled_stride().run(case)
-        assert out.status_names()[0] == "bad_input", (column, value)
-        assert np.isnan(out.events).all()
-        with pytest.raises(InvalidParameterError, match=r"cases\[0\]"):
-            C.stride_batch(case)
+        K.assert_bad_input(C.compiled_stride(), C.stride_batch, case, column, value)
         with pytest.raises(InvalidParameterError):
             C.stride_batch(case, backend="python")
 
@@ -163,19 +153,6 @@ def sweep_cases(n, seed):
     # NaN: the option absent (k_d = k, r_lo = l0)
     cols["liftoff_length"] = np.where(cols["liftoff_length"] == 1.0, np.nan, cols["liftoff_length"])
     return cols
-
-
-def assert_rows_equal(a, b):
-    assert list(a) == list(b)
-    for key in a:
-        assert a[key].dtype == b[key].dtype, key
-        if a[key].dtype.kind == "f":
-            np.testing.assert_array_max_ulp(
-                np.nan_to_num(a[key]), np.nan_to_num(b[key]), maxulp=MAXULP
-            )
-            np.testing.assert_array_equal(np.isnan(a[key]), np.isnan(b[key]), err_msg=key)
-        else:
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
 
 
 @pytest.fixture
@@ -191,16 +168,16 @@ def test_sweep_rows_through_c_equal_the_per_case_rows(python_stride):
     cols = sweep_cases(1500, 11)
     c = sweep(stride_row, cols, workers=1, progress=False, chunk_size=400)
     py = sweep(stride_row, cols, workers=1, progress=False, backend="python")
-    assert_rows_equal(c, py)
+    K.assert_rows_equal(c, py)
     # Worker processes get their chunk's cases only: the same rows in the same order.
-    assert_rows_equal(sweep(stride_row, cols, workers=2, progress=False, chunk_size=300), c)
+    K.assert_rows_equal(sweep(stride_row, cols, workers=2, progress=False, chunk_size=300), c)
 
 
 def test_seed000_reduced_grid_rows_and_counts_are_identical(python_stride):
     cases = ankarali2010_grid(reduced=True, workers=1)
     c = sweep(stride_row, cases, workers=1, progress=False)
     py = sweep(stride_row, cases, workers=1, progress=False, backend="python")
-    assert_rows_equal(c, py)
+    K.assert_rows_equal(c, py)
     names, counts = np.unique(c["status"], return_counts=True)
     assert dict(zip(names, counts, strict=True)) == dict(
         zip(*np.unique(py["status"], return_counts=True), strict=True)
@@ -210,11 +187,7 @@ def test_seed000_reduced_grid_rows_and_counts_are_identical(python_stride):
 def test_a_bad_case_in_a_sweep_raises_the_named_error_of_the_per_case_row(python_stride):
     cols = sweep_cases(20, 3)
     cols["apex_height"][5] = -1.0
-    with pytest.raises(InvalidParameterError, match="apex_height") as c:
-        stride_columns(cols)
-    with pytest.raises(InvalidParameterError, match="apex_height") as py:
-        sweep(stride_row, cols, workers=1, progress=False, backend="python")
-    assert str(c.value) == str(py.value)
+    K.assert_sweep_error_is_the_rows(stride_columns, stride_row, cols, "apex_height")
 
 
 def test_sweep_backend_is_checked():
@@ -247,28 +220,11 @@ def test_a_single_stride_through_c_is_the_python_stride_field_by_field():
         ya, va = float(row[0]), float(row[1])
         c = C.stride_result(params, inputs, (ya, va))
         py = R.stride(params, inputs, ya, va, backend="python")
-        assert same_value(asdict(c), asdict(py)), (asdict(c), asdict(py))
-
-
-def same_value(a, b):
-    """Equal values, dict by dict (in the same key order), NaN equal to NaN."""
-    if isinstance(a, dict):
-        return isinstance(b, dict) and list(a) == list(b) and all(same_value(a[k], b[k]) for k in a)
-    if isinstance(a, (float, np.floating)) and isinstance(b, (float, np.floating)):
-        return a == b or (math.isnan(a) and math.isnan(b))
-    return type(a) is type(b) and a == b
+        assert K.same_value(asdict(c), asdict(py)), (asdict(c), asdict(py))
 
 
 def test_batches_in_threads_at_once_give_the_same_results():
-    # ctypes releases the GIL: the C keeps no static state, so concurrent calls agree.
-    from concurrent.futures import ThreadPoolExecutor
-
-    cases = random_cases(400, 9)
-    ref = C.stride_batch(cases)
-    with ThreadPoolExecutor(4) as pool:
-        outs = list(pool.map(lambda _: C.stride_batch(cases), range(8)))
-    for out in outs:
-        assert_same(out, ref)
+    K.assert_threads_agree(C.stride_batch, random_cases(400, 9), 8, assert_same)
 
 
 def test_the_light_location_step_replaces_every_partial_step_call():

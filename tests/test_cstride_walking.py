@@ -13,19 +13,18 @@ through C must give the Python step's StepResult field by field, and the sweep r
 import math
 from dataclasses import asdict
 
+import cbatch_checks as K
 import numpy as np
 import pytest
 
 import slipoc
-from slipoc.codegen.compile import compilation_enabled
 from slipoc.errors import InvalidParameterError
 from slipoc.rows import step_columns, step_row
 from slipoc.sim import cstride_walking as C
 from slipoc.sim import walking as S
 from slipoc.sim.sweep import sweep
 
-pytestmark = pytest.mark.skipif(not compilation_enabled(), reason="needs a C compiler")
-MAXULP = 4
+pytestmark = K.NEEDS_COMPILER
 
 
 def random_cases(n, seed):
@@ -91,13 +90,8 @@ STATUS_CASES = [
 
 def assert_same(a, b):
     """Every code equal; every value within MAXULP ulps, NaN where the other has NaN."""
-    for f in ("status", "reason", "failure_phase", "phases", "steps"):
-        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
-    for f in ("scalars", "events"):
-        x, y = getattr(a, f), getattr(b, f)
-        np.testing.assert_array_equal(np.isnan(x), np.isnan(y), err_msg=f)
-        ok = ~np.isnan(x)
-        np.testing.assert_array_max_ulp(x[ok], y[ok], maxulp=MAXULP)
+    codes = ("status", "reason", "failure_phase", "phases", "steps")
+    K.assert_same(a, b, codes, ("scalars", "events"))
 
 
 def test_random_steps_agree_with_the_python_step():
@@ -201,11 +195,7 @@ def test_bad_input_is_a_code_in_c_and_a_named_error_in_python(column):
         case = np.array([on_level(STATUS_CASES[0][2])], dtype=float)
         case[0, 6] = 100.0  # a damped leg (the damping-ratio checks)
         case[0, j] = value
-        out = C.compiled_step().run(case)
-        assert out.status_names()[0] == "bad_input", (column, value)
-        assert np.isnan(out.events).all()
-        with pytest.raises(InvalidParameterError, match=r"cases\[0\]"):
-            C.step_batch(case)
+        K.assert_bad_input(C.compiled_step(), C.step_batch, case, column, value)
         # The public step refuses it too (the C screens the domain of BSLIP.step).
         row = case[0].tolist()
         ku = None if math.isnan(row[10]) else row[10]
@@ -214,17 +204,6 @@ def test_bad_input_is_a_code_in_c_and_a_named_error_in_python(column):
                 row[0], row[1], row[9], row[2], stiffness_update=ku,
                 stance_ground_height=row[11], ground_height=row[12],
             )  # fmt: skip
-
-
-def same_value(a, b):
-    """Equal values, dict by dict (in the same key order), NaN equal to NaN."""
-    if isinstance(a, dict):
-        return isinstance(b, dict) and list(a) == list(b) and all(same_value(a[k], b[k]) for k in a)
-    if isinstance(a, list):
-        return isinstance(b, list) and len(a) == len(b) and all(map(same_value, a, b))
-    if isinstance(a, (float, np.floating)) and isinstance(b, (float, np.floating)):
-        return a == b or (math.isnan(a) and math.isnan(b))
-    return type(a) is type(b) and a == b
 
 
 def test_a_single_step_through_c_is_the_python_step_field_by_field():
@@ -236,7 +215,7 @@ def test_a_single_step_through_c_is_the_python_step_field_by_field():
                   ground_heights=(row[11], row[12]))  # fmt: skip
         c = S.step(*row[3:8], row[0], row[1], row[9], **kw)
         py = S.step(*row[3:8], row[0], row[1], row[9], backend="python", **kw)
-        assert same_value(asdict(c), asdict(py)), (asdict(c), asdict(py))
+        assert K.same_value(asdict(c), asdict(py)), (asdict(c), asdict(py))
 
 
 def test_a_callable_stiffness_update_is_called_back_from_c():
@@ -253,12 +232,12 @@ def test_a_callable_stiffness_update_is_called_back_from_c():
     c = S.step(*args, stiffness_update=lambda vb: seen.append(vb) or 17000.0, **kw)
     assert c.ok and c.stiffness_after_bottom == 17000.0 and seen == [c.virtual_bottom]
     assert seen[0] is c.virtual_bottom  # (the object the Python step stores too)
-    assert same_value(asdict(c), asdict(number))
+    assert K.same_value(asdict(c), asdict(number))
     regs = [EnergyRegulator(walker, target_energy=826.0) for _ in range(2)]
     c = S.step(*args, stiffness_update=regs[0], **kw)
     py = S.step(*args, stiffness_update=regs[1], backend="python", **kw)
     assert c.ok and c.stiffness_after_bottom > walker.k  # energy is added
-    assert same_value(asdict(c), asdict(py))
+    assert K.same_value(asdict(c), asdict(py))
     assert [asdict(d) | {"solve_time": 0} for d in regs[0].decisions] == [
         asdict(d) | {"solve_time": 0} for d in regs[1].decisions
     ]
@@ -266,7 +245,7 @@ def test_a_callable_stiffness_update_is_called_back_from_c():
         c = S.step(*args, stiffness_update=lambda vb, v=bad: v, **kw)
         py = S.step(*args, stiffness_update=lambda vb, v=bad: v, backend="python", **kw)
         assert c.status == "no_liftoff" and c.reason.startswith("stiffness update returned")
-        assert same_value(asdict(c), asdict(py))
+        assert K.same_value(asdict(c), asdict(py))
 
     # A callable that runs an exact step itself (the C is re-entrant: no static state).
     def nested(vb):
@@ -276,7 +255,7 @@ def test_a_callable_stiffness_update_is_called_back_from_c():
     inner: list = []
     c = S.step(*args, stiffness_update=nested, **kw)
     py = S.step(*args, stiffness_update=nested, backend="python", **kw)
-    assert same_value(asdict(c), asdict(py))
+    assert K.same_value(asdict(c), asdict(py))
     assert inner[0] == inner[1] == S.step(*args, **kw).vlo_next
 
     def broken(vb):
@@ -310,8 +289,8 @@ def test_simulate_through_c_is_the_python_chain(monkeypatch):
     py = walker.simulate(8, 0.97, 1.2, control)
     assert c.status == py.status and len(c.results) == len(py.results) >= 3
     for a, b in zip(c.results, py.results, strict=True):
-        assert same_value(asdict(a), asdict(b))
-    assert same_value([asdict(e) for e in c.events], [asdict(e) for e in py.events])
+        assert K.same_value(asdict(a), asdict(b))
+    assert K.same_value([asdict(e) for e in c.events], [asdict(e) for e in py.events])
 
 
 def sweep_cases(n, seed):
@@ -322,48 +301,23 @@ def sweep_cases(n, seed):
     return cols
 
 
-def assert_rows_equal(a, b):
-    assert list(a) == list(b)
-    for key in a:
-        assert a[key].dtype == b[key].dtype, key
-        if a[key].dtype.kind == "f":
-            np.testing.assert_array_max_ulp(
-                np.nan_to_num(a[key]), np.nan_to_num(b[key]), maxulp=MAXULP
-            )
-            np.testing.assert_array_equal(np.isnan(a[key]), np.isnan(b[key]), err_msg=key)
-        else:
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
-
-
 def test_sweep_rows_through_c_equal_the_per_case_rows(monkeypatch):
     cols = sweep_cases(800, 11)
     c = sweep(step_row, cols, workers=1, progress=False, chunk_size=300)
     monkeypatch.setattr(S, "STEP_BACKEND", "python")  # the per-case rows: the Python chain
     py = sweep(step_row, cols, workers=1, progress=False, backend="python")
-    assert_rows_equal(c, py)
+    K.assert_rows_equal(c, py)
     assert (c["status"] == "ok").sum() > 200
 
 
 def test_a_bad_case_in_a_sweep_raises_the_named_error_of_the_per_case_row():
     cols = sweep_cases(20, 3)
     cols["vlo_speed"][5] = -1.0
-    with pytest.raises(InvalidParameterError, match="vlo_speed") as c:
-        step_columns(cols)
-    with pytest.raises(InvalidParameterError, match="vlo_speed") as py:
-        sweep(step_row, cols, workers=1, progress=False, backend="python")
-    assert str(c.value) == str(py.value)
+    K.assert_sweep_error_is_the_rows(step_columns, step_row, cols, "vlo_speed")
 
 
 def test_batches_in_threads_at_once_give_the_same_results():
-    # ctypes releases the GIL: the C keeps no static state, so concurrent calls agree.
-    from concurrent.futures import ThreadPoolExecutor
-
-    cases = random_cases(300, 9)
-    ref = C.step_batch(cases)
-    with ThreadPoolExecutor(4) as pool:
-        outs = list(pool.map(lambda _: C.step_batch(cases), range(6)))
-    for out in outs:
-        assert_same(out, ref)
+    K.assert_threads_agree(C.step_batch, random_cases(300, 9), 6, assert_same)
 
 
 def test_backend_is_checked():

@@ -29,21 +29,23 @@ for it instead.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import math
 import os
 from dataclasses import dataclass
 from functools import cache
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 
-from ..codegen.compile import cache_key
-from ..errors import InvalidParameterError
 from ..models import running as M
 from ..models.params import MAX_EXACT_DAMPING_RATIO
 from ..results import EventState, StrideResult
-from .cdriver import _FLAGS, _M, DRIVER_C, FAILURES, _library
+from . import cbatch as B
+from .cbatch import _LIGHT_CALLS as _LIGHT_CALLS  # (tests/test_cstride.py reads them here)
+from .cbatch import _c_list, _light
+from .cbatch import _with_light_steps as _with_light_steps
+from .cdriver import FAILURES
 from .cstride_c import STRIDE_C
 from .engine import Tolerances, event_spec
 
@@ -87,13 +89,14 @@ REASONS = (
 #: The event records of :attr:`StrideBatch.events`, and their values.
 RECORDS = ("touchdown", "bottom", "liftoff", "apex", "failure_state")
 VALUES = ("t", "x", "y", "dx", "dy", "r", "theta", "rdot", "thetadot", "E", "E_spring", "leg_force")
-_LAYOUT = "slipoc-cstride/1"
-_MAX_STEPS = 100_000  # the phase step limit of the Python stride (Stepper.integrate's)
-_WORK = (64, 4096)  # the fixed iw / w arrays of STRIDE_C: checked against every Function
+_LAYOUT = "slipoc-cstride/2"  # /2: the batch entry point from cbatch.entry_source
+_MAX_STEPS = B.MAX_STEPS
+#: The reasons with numbers in them, by their start (what _reason_code matches).
+_PREFIXES = {r: r.split("{")[0] for r in REASONS if "{gap}" in r or "{dy}" in r}
 
 
 @dataclass
-class StrideBatch:
+class StrideBatch(B.Batch):
     """The results of ``n`` strides as arrays (NaN where a stride did not get).
 
     ``status``, ``reason`` (codes: :data:`STATUS_CODES`, :data:`REASONS`),
@@ -113,20 +116,10 @@ class StrideBatch:
     E_apex0: np.ndarray
     gap: np.ndarray
     events: np.ndarray
-
-    @classmethod
-    def empty(cls, n: int) -> StrideBatch:
-        i = lambda: np.zeros(n, dtype=np.intc)  # noqa: E731
-        f = lambda: np.full(n, math.nan)  # noqa: E731
-        return cls(i(), i(), i() - 1, i(), f(), f(), f(), f(), np.full((n, 5, 12), math.nan))
-
-    def status_names(self) -> np.ndarray:
-        """The statuses as strings."""
-        return np.asarray(STATUS_CODES)[self.status]
-
-    def record(self, name: str) -> np.ndarray:
-        """The ``(n, 12)`` values of one record of :data:`RECORDS`."""
-        return self.events[:, RECORDS.index(name)]
+    STATUS_CODES: ClassVar = STATUS_CODES
+    RECORDS: ClassVar = RECORDS
+    INTS: ClassVar = {"status": 0, "reason": 0, "liftoff_by": -1, "steps": 0}
+    SHAPES: ClassVar = {"events": (len(RECORDS), len(VALUES))}
 
     def reason_text(self, i: int) -> str:
         """Case ``i``'s reason in words (the Python stride's, numbers formatted alike)."""
@@ -134,10 +127,6 @@ class StrideBatch:
         return REASONS[self.reason[i]].format(
             gap=f"{-self.gap[i]:.6g}", dy=f"{lo_dy:.6g}", max_steps=_MAX_STEPS
         )
-
-
-def _c_list(values) -> str:
-    return ", ".join(repr(float(v)) if isinstance(v, float) else str(int(v)) for v in values)
 
 
 def _phase_fields(prefix: str, events: list[tuple[int, int]]) -> dict[str, str]:
@@ -164,123 +153,39 @@ def _functions() -> tuple[ca.Function, list[ca.Function]]:
     return step, [f["touchdown"], f["event_state"], f["events"], f["apex"], _light(step)]
 
 
-def _light(step: ca.Function) -> ca.Function:
-    """The step's ``x_next, g_next, g_dot_next`` alone, from ``x, p, h``: what the event
-    location's partial steps read. The same operations as in the step (its graph
-    replayed), about 28 % of its instructions: the error estimate, the interior events
-    and the crossing flags are left out. Identical results (tests/test_cstride.py)."""
-    sx = step.sx_in()
-    out = step.call(sx)
-    return ca.Function(f"{step.name()}_light", sx[:3], [out[0], out[2], out[3]])
-
-
-#: The partial steps of the event location (in ``slipoc_locate`` and the bracketing of
-#: ``slipoc_first_event``) through the light step: the calls of DRIVER_C they replace.
-_LIGHT_CALLS = (
-    ("    slipoc_step(c, x, delta);\n  } else {", "    slipoc_light(c, x, delta);\n  } else {"),
-    ("      slipoc_step(c, x, delta);", "      slipoc_light(c, x, delta);"),
-    ("else { slipoc_step(c, x, lo_t);", "else { slipoc_light(c, x, lo_t);"),
-    ("else { slipoc_step(c, x, hi_t);", "else { slipoc_light(c, x, hi_t);"),
-)
-_LIGHT_C = """
-/* The light step (cstride._light) on the step's work arrays (its sizes are checked). */
-static int slipoc_light(slipoc_ctx *c, const double *x, double h) {
-  const casadi_real *arg[3];
-  casadi_real *res[3];
-  c->h = h;
-  arg[0] = x; arg[1] = c->p; arg[2] = &c->h;
-  res[0] = c->x_new; res[1] = c->g_new; res[2] = c->g_dot;
-  return %s(arg, res, c->iw, c->w, 0);
-}
-
-static int slipoc_crosses("""
-
-
-def _with_light_steps(driver: str, light: str) -> str:
-    """DRIVER_C with the location's partial steps through the light step.
-
-    A RuntimeError (at the first build, so every test of the C stride fails) if
-    DRIVER_C's text has changed so that one of the calls is not found once: a silent
-    fallback to the full step would keep the results and lose a third of the speed."""
-    marker = "\nstatic int slipoc_crosses("
-    missing = [a for a, _ in _LIGHT_CALLS if driver.count(a) != 1]
-    if marker not in driver or missing:  # a slipoc bug, not a user error
-        raise RuntimeError(f"DRIVER_C changed: update cstride._LIGHT_CALLS ({missing})")
-    for a, b in _LIGHT_CALLS:
-        driver = driver.replace(a, b)
-    return driver.replace(marker, "\n" + _LIGHT_C % light)
-
-
-def work_checks(step: ca.Function, called: list[ca.Function], light: ca.Function) -> str:
-    """The C of ``slipoc_fits`` (:data:`~slipoc.sim.cstride_c.WORK_C`): every Function the
-    stride calls fits the fixed work arrays :data:`_WORK` (at most 4 arguments, 5 results),
-    and the light step fits the step's own (slipoc_integrate's, which it runs on)."""
-    iw, w = _WORK
-    checks = " ".join(
-        f"{g.name()}_work(&a, &r, &iw, &w); if (a > 4 || r > 5 || iw > {iw} || w > {w}) return 0;"
-        for g in [*called, light]
-    )
-    return checks + (
-        f" {step.name()}_work(&a, &r, &iw, &w); {{ casadi_int iw2 = iw, w2 = w; "
-        f"{light.name()}_work(&a, &r, &iw, &w); if (iw > iw2 || w > w2) return 0; }}"
-    )
-
-
 def source(step: ca.Function, others: list[ca.Function]) -> str:
-    """The hand-written C (phase driver and stride) for these generated Functions."""
+    """The hand-written C (phase driver, stride and its batch entry point) for these
+    generated Functions."""
     from . import running as R
 
-    driver = DRIVER_C % {
-        "M": _M,
-        "N_ARG": max(step.sz_arg(), 6),
-        "N_RES": max(step.sz_res(), 6),
-        "STEP": step.name(),
-        "NX": step.size1_in(0),
-        "NG": step.size1_out(2),
-    }
-    driver = _with_light_steps(driver, others[4].name())
-    iw, w = _WORK
-    checks = work_checks(step, others[:4], others[4])
-    codes = {f"S_{s.upper()}": i for i, s in enumerate(STATUS_CODES)}
     stride = STRIDE_C % {
-        "IW": iw,
-        "W": w,
-        "PI": repr(math.pi),
-        "HALF_PI": repr(math.pi / 2),
-        "MAX_ZETA": repr(MAX_EXACT_DAMPING_RATIO),
+        **B.common_fields(step, others[:4], others[4], STATUS_CODES),
         "EV_DX": M.EV_DX,
         "TOUCHDOWN": others[0].name(),
         "EVENT_STATE": others[1].name(),
         "EVENTS": others[2].name(),
         "APEX": others[3].name(),
-        "WORK_CHECKS": checks,
         **_phase_fields("COMP", R._COMPRESSION),
         **_phase_fields("DEC", R._DECOMPRESSION),
-        **codes,
     }
-    return driver + stride
+    entry = B.entry_source(
+        "stride", "stride", "cstride", ("NC", 4, 4, "NEV * NV"), "max_stance_time"
+    )
+    return B.driver_source(step, others[4]) + stride + entry
 
 
 def write_source(directory: str | os.PathLike[str]) -> str:
     """Write the stride library's C, as :func:`compiled_stride` compiles it (the generated
     Functions, then :func:`source`), into ``directory`` as one file for a build without
     Python (its entry point: ``slipoc_stride_batch``); returns the file's name."""
-    from ..codegen.compile import generate_source
-
-    step, others = _functions()
-    path = generate_source(step, directory, extra=others)
-    path.write_text(path.read_text() + source(step, others))
-    return path.name
+    return B.write_source(directory, _functions(), source)
 
 
 class CompiledStride:
     """``slipoc_stride_batch`` of the compiled library (built by :func:`compiled_stride`)."""
 
     def __init__(self, lib: ctypes.CDLL):
-        self._fn = lib.slipoc_stride_batch
-        d, i, v = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
-        self._fn.argtypes = [i, v, d, d, d, i, v, v, v]
-        self._fn.restype = i
+        self._fn = B.bind(lib, "slipoc_stride_batch", 3)
 
     def run(
         self,
@@ -292,19 +197,9 @@ class CompiledStride:
     ) -> StrideBatch:
         """The strides of ``cases`` (``(n, 12)``, :data:`CASE_COLUMNS`), unchecked: a case
         outside the domain gets status :data:`BAD_INPUT`."""
-        c = np.ascontiguousarray(cases, dtype=float)
-        n = len(c)
-        ints = np.empty((n, 4), dtype=np.intc)
-        scal = np.empty((n, 4))
-        ev = np.empty((n, 5, 12))
-        code = self._fn(
-            n, c.ctypes.data, math.nan if max_stance_time is None else float(max_stance_time),
-            tolerances.rtol, tolerances.atol, max_steps, ints.ctypes.data, scal.ctypes.data,
-            ev.ctypes.data,
-        )  # fmt: skip
-        if code:
-            raise RuntimeError("slipoc_stride_batch: a generated Function outgrew its work arrays")
-        i, s = ints.T.copy(), scal.T.copy()
+        shapes = (4, 4, (len(RECORDS), len(VALUES)))
+        i, s, ev = B.call(self._fn, cases, shapes, max_stance_time, tolerances, max_steps)
+        s = s.T.copy()
         return StrideBatch(i[0], i[1], i[2], i[3], s[0], s[1], s[2], s[3], ev)
 
 
@@ -312,25 +207,14 @@ class CompiledStride:
 def compiled_stride() -> CompiledStride | None:
     """The stride library, built once per machine (cache of :mod:`slipoc.codegen`); None
     without a compiler, with ``SLIPOC_NO_COMPILE=1`` or when the build fails."""
-    if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
-        return None
-    step, others = _functions()
-    src = source(step, others)
-    h = hashlib.sha256(cache_key(step, _FLAGS).encode())
-    for g in others:
-        h.update(g.serialize().encode())
-    h.update((src + _LAYOUT).encode())
-    lib = _library(step, "stride", src, h.hexdigest(), others)
+    lib = B.build(_functions, source, "stride", _LAYOUT)
     return None if lib is None else CompiledStride(lib)
 
 
 def check_cases(cases: np.ndarray) -> None:
     """Raise :class:`~slipoc.errors.InvalidParameterError` naming the first column and
     case outside the domain of :meth:`slipoc.SLIP.stride` (what the C calls bad input)."""
-    c = np.asarray(cases, dtype=float)
-    if c.ndim != 2 or c.shape[1] != len(CASE_COLUMNS):
-        raise InvalidParameterError("cases", c.shape, f"an (n, {len(CASE_COLUMNS)}) array")
-    col = {n: c[:, j] for j, n in enumerate(CASE_COLUMNS)}
+    col = B.columns(cases, CASE_COLUMNS)
     lim = 1e9
     rmin, l0 = col["collapse_length"], col["l0"]
     ok = {
@@ -344,32 +228,24 @@ def check_cases(cases: np.ndarray) -> None:
     }
     for name in ("m", "k", "l0", "g", "decompression_stiffness"):
         ok[name] = (col[name] >= 1e-9) & (col[name] <= lim)
-    ok["damping ratio"] = np.ones(len(c), bool)
+    ok["damping ratio"] = np.ones(len(rmin), bool)
     with np.errstate(all="ignore"):
         for kk in ("k", "decompression_stiffness"):
             zeta = col["b"] / (2.0 * np.sqrt(col["m"] * col[kk]))
             ok["damping ratio"] &= ~(zeta > MAX_EXACT_DAMPING_RATIO)
-    for name in (*CASE_COLUMNS, "damping ratio"):
-        bad: np.ndarray = np.flatnonzero(~ok[name]) if name in ok else np.zeros(0, int)
-        if len(bad):
-            i = int(bad[0])
-            value = col[name][i] if name in col else col["b"][i]
-            raise InvalidParameterError(
-                f"cases[{i}].{name}", value, "inside the domain of SLIP.stride (its docstring)"
-            )
+    B.check_columns(col, ok, (*CASE_COLUMNS, "damping ratio"), "SLIP.stride")
 
 
 def _reason_code(s: StrideResult) -> int:
     """The code of :data:`REASONS` of the Python stride's reason."""
-    if s.status == "invalid_result":
-        return REASONS.index("the result broke an invariant (StrideResult.violations)")
-    for code, text in enumerate(REASONS):
-        if "{gap}" in text or "{dy}" in text:
-            if s.reason.startswith(text.split("{")[0]):
-                return code
-        elif s.reason == text.format(max_steps=_MAX_STEPS):
-            return code
-    return 0
+    invariant = "the result broke an invariant (StrideResult.violations)"
+    return B.reason_code(REASONS, s.status, s.reason, invariant, _PREFIXES)
+
+
+def _values(ev: EventState) -> list[float]:
+    """An event state as a record of :data:`VALUES` (NaN for a value it has not)."""
+    vals = {"t": ev.t, "x": ev.x, "y": ev.y, "dx": ev.dx, "dy": ev.dy, **ev.extra}
+    return [vals.get(v, math.nan) for v in VALUES]
 
 
 def _fill(out: StrideBatch, i: int, s: StrideResult) -> None:
@@ -380,11 +256,29 @@ def _fill(out: StrideBatch, i: int, s: StrideResult) -> None:
     out.steps[i] = s.stats.get("steps", 0)
     out.stance_time[i], out.foot_x[i] = s.stance_time, s.foot_x
     out.E_apex0[i] = s.energy.get("E_apex0", math.nan)
-    for j, name in enumerate(RECORDS):
-        ev: EventState | None = getattr(s, name)
-        if ev is not None:
-            vals = {"t": ev.t, "x": ev.x, "y": ev.y, "dx": ev.dx, "dy": ev.dy, **ev.extra}
-            out.events[i, j] = [vals.get(v, math.nan) for v in VALUES]
+    B.fill_records(out, i, s, _values)
+
+
+def _python_batch(
+    c: np.ndarray, max_stance_time: float | None, tolerances: Tolerances
+) -> StrideBatch:
+    """The strides of checked cases through :func:`slipoc.sim.running.stride` (Python)."""
+    from ..results import checked
+    from . import running as R
+
+    touchdown = R._kit()["touchdown"]
+    out = StrideBatch.empty(len(c))
+    for i, row in enumerate(c):
+        params, inputs = M.RunningParams(*row[2:8]), M.StrideInputs(*row[8:])
+        # Python floats, as SLIP.stride passes them (float ** 2 is not numpy's square).
+        s = R.stride(params, inputs, float(row[0]), float(row[1]),
+                     max_stance_time=max_stance_time, tolerances=tolerances,
+                     backend="python")  # fmt: skip
+        s = checked(s, params.l0)
+        _fill(out, i, s)
+        # The gap of the descent's own Function (models.running.touchdown_from_apex).
+        out.gap[i] = touchdown(row[0], row[1], row[2:8], row[8:])[0][0]
+    return out
 
 
 def stride_batch(
@@ -405,29 +299,11 @@ def stride_batch(
     A case outside the domain of :meth:`slipoc.SLIP.stride` raises
     :class:`~slipoc.errors.InvalidParameterError` naming it.
     """
-    if backend not in ("c", "python"):
-        raise InvalidParameterError("backend", backend, "'c' or 'python'")
-    c = np.ascontiguousarray(cases, dtype=float)
-    check_cases(c)
-    lib = compiled_stride() if backend == "c" else None
-    if lib is not None:
-        return lib.run(c, max_stance_time=max_stance_time, tolerances=tolerances)
-    from ..results import checked
-    from . import running as R
-
-    touchdown = R._kit()["touchdown"]
-    out = StrideBatch.empty(len(c))
-    for i, row in enumerate(c):
-        params, inputs = M.RunningParams(*row[2:8]), M.StrideInputs(*row[8:])
-        # Python floats, as SLIP.stride passes them (float ** 2 is not numpy's square).
-        s = R.stride(params, inputs, float(row[0]), float(row[1]),
-                     max_stance_time=max_stance_time, tolerances=tolerances,
-                     backend="python")  # fmt: skip
-        s = checked(s, params.l0)
-        _fill(out, i, s)
-        # The gap of the descent's own Function (models.running.touchdown_from_apex).
-        out.gap[i] = touchdown(row[0], row[1], row[2:8], row[8:])[0][0]
-    return out
+    return B.run(
+        cases, backend, check_cases, compiled_stride,
+        lambda lib, c: lib.run(c, max_stance_time=max_stance_time, tolerances=tolerances),
+        lambda c: _python_batch(c, max_stance_time, tolerances),
+    )  # fmt: skip
 
 
 _EXTRA = ("r", "theta", "rdot", "thetadot", "E", "E_spring", "leg_force")

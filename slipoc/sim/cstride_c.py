@@ -237,17 +237,23 @@ static void slipoc_stride(slipoc_work *wk, const double *c, double mst, double r
   }
 }
 
-/* The batch entry point: n cases of NC values each (see slipoc/sim/cstride.py). Returns
-   0, or -1 when a generated Function needs more work memory than this file reserves. */
-int slipoc_stride_batch(int n, const double *cases, double max_stance_time, double rtol,
-                        double atol, int max_steps, int *ints, double *scal, double *ev) {
+"""
+)
+
+#: The batch entry point of a chain (filled by :func:`slipoc.sim.cbatch.entry_source`): every
+#: case through the chain's one-case function, each on its rows of the arrays.
+ENTRY_C = r"""
+/* The batch entry point: n cases of %(NCASE)s values each (see slipoc/sim/%(MODULE)s.py).
+   Returns 0, or -1 when a generated Function needs more work memory than reserved. */
+int slipoc_%(NAME)s_batch(int n, const double *cases, double %(LIMIT)s, double rtol,
+    double atol, int max_steps%(EXTRA_PARAM)s, int *ints, double *scal, double *ev) {
   int i;
   slipoc_work wk;
   if (!slipoc_fits()) return -1;
   for (i = 0; i < n; ++i)
-    slipoc_stride(&wk, cases + (size_t)i * NC, max_stance_time, rtol, atol, max_steps,
-                  ints + (size_t)i * 4, scal + (size_t)i * 4, ev + (size_t)i * NEV * NV);
+    slipoc_%(ONE)s(&wk, cases + (size_t)i * %(NCASE)s, %(LIMIT)s, rtol, atol,
+        max_steps%(EXTRA_ARG)s, ints + (size_t)i * %(NINTS)d, scal + (size_t)i * %(NSCAL)d,
+        ev + (size_t)i * %(NEV)s);
   return 0;
 }
 """
-)

@@ -32,24 +32,23 @@ the domain of :meth:`slipoc.BSLIP.step`: the C screens every case before it inte
 from __future__ import annotations
 
 import ctypes
-import hashlib
+import dataclasses
 import math
 import os
 from dataclasses import dataclass
 from functools import cache
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import casadi as ca
 import numpy as np
 
-from ..codegen.compile import cache_key
-from ..errors import InvalidParameterError
 from ..models import walking as W
 from ..models.params import MAX_EXACT_DAMPING_RATIO
 from ..results import EventState, StepResult
+from . import cbatch as B
 from . import walking as S
-from .cdriver import _FLAGS, _M, DRIVER_C, FAILURES, _library
-from .cstride import _WORK, _light, _with_light_steps, work_checks
+from .cbatch import _light
+from .cdriver import FAILURES
 from .cstride_walking_c import STEP_C, tables
 from .engine import Tolerances
 
@@ -121,13 +120,19 @@ REASONS = tuple(
 RECORDS = ("vlo", "touchdown", "virtual_bottom", "midpoint", "liftoff", "vlo_next", "failure_state")
 VALUES = ("t", "x", "y", "dx", "dy", "c_h", "c_f", *W.RECORD)
 SCALARS = ("x_fore", "stiffness_after_bottom", "E_min", "E_spring_hind_lo", "E_lo_after")
-_LAYOUT = "slipoc-cstride-walking/1"
-_MAX_STEPS = 100_000  # the phase step limit of the Python step (Stepper.integrate's)
+_LAYOUT = "slipoc-cstride-walking/2"  # /2: the batch entry point from cbatch.entry_source
+_MAX_STEPS = B.MAX_STEPS
 _NW = len(VALUES)
+#: The reasons with numbers in them, by their start (what _reason_code matches).
+_PREFIXES = {
+    _NO_TIME_SCALE: "step size out of the float range",
+    _BELOW_GROUND: "the swing leg's tip starts",
+    _BAD_UPDATE: "stiffness update returned",
+}
 
 
 @dataclass
-class StepBatch:
+class StepBatch(B.Batch):
     """The results of ``n`` steps as arrays (NaN where a step did not get).
 
     ``status``, ``reason``, ``failure_phase`` (codes: :data:`STATUS_CODES`,
@@ -145,20 +150,10 @@ class StepBatch:
     steps: np.ndarray
     scalars: np.ndarray
     events: np.ndarray
-
-    @classmethod
-    def empty(cls, n: int) -> StepBatch:
-        i = lambda: np.zeros(n, dtype=np.intc)  # noqa: E731
-        ev = np.full((n, len(RECORDS), _NW), math.nan)
-        return cls(i(), i(), i() - 1, i(), i(), np.full((n, len(SCALARS)), math.nan), ev)
-
-    def status_names(self) -> np.ndarray:
-        """The statuses as strings."""
-        return np.asarray(STATUS_CODES)[self.status]
-
-    def record(self, name: str) -> np.ndarray:
-        """The ``(n, 22)`` values of one record of :data:`RECORDS`."""
-        return self.events[:, RECORDS.index(name)]
+    STATUS_CODES: ClassVar = STATUS_CODES
+    RECORDS: ClassVar = RECORDS
+    INTS: ClassVar = {"status": 0, "reason": 0, "failure_phase": -1, "phases": 0, "steps": 0}
+    SHAPES: ClassVar = {"scalars": (len(SCALARS),), "events": (len(RECORDS), _NW)}
 
     def value(self, record: str, name: str) -> np.ndarray:
         """One value of :data:`VALUES` of one record, for every case."""
@@ -188,31 +183,16 @@ def _functions(feet: bool = False) -> tuple[ca.Function, list[ca.Function]]:
 
 
 def source(step: ca.Function, others: list[ca.Function]) -> str:
-    """The hand-written C (phase driver and step) for these generated Functions."""
-    driver = DRIVER_C % {
-        "M": _M,
-        "N_ARG": max(step.sz_arg(), 6),
-        "N_RES": max(step.sz_res(), 6),
-        "STEP": step.name(),
-        "NX": step.size1_in(0),
-        "NG": step.size1_out(2),
-    }
-    driver = _with_light_steps(driver, others[2].name())
-    iw, w = _WORK
-    codes = {f"S_{s.upper()}": i for i, s in enumerate(STATUS_CODES)}
+    """The hand-written C (phase driver, step and its batch entry point: a NULL
+    ``update`` leaves every case its ``stiffness_update`` column) for these Functions."""
     text = STEP_C % {
-        "IW": iw,
-        "W": w,
-        "WORK_CHECKS": work_checks(step, others[:2], others[2]),
+        **B.common_fields(step, others[:2], others[2], STATUS_CODES),
         "TABLES": tables(STATUS_CODES, REASONS),
         "RECORD": others[0].name(),
         "RATES": others[1].name(),
         "NG": len(W.EVENTS),
         "NP": step.size1_in(1),
         "LENGTH_SLACK": repr(W.LENGTH_SLACK),
-        "PI": repr(math.pi),
-        "HALF_PI": repr(math.pi / 2),
-        "MAX_ZETA": repr(MAX_EXACT_DAMPING_RATIO),
         "I_XH": W.I_XH,
         "I_XF": W.I_XF,
         "I_CH": W.I_CH,
@@ -230,9 +210,10 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
         "N_SS1_START": len(W.SS1_START),
         "N_DS_START": len(W.DS_START),
         "N_SS2_START": len(W.SS2_START),
-        **codes,
     }
-    return driver + text
+    entry = B.entry_source("step", "wstep", "cstride_walking", ("NCW", 5, 5, "NEW * NW"),
+                           "max_phase_time", "slipoc_update_fn update")  # fmt: skip
+    return B.driver_source(step, others[2]) + text + entry
 
 
 def write_source(directory: str | os.PathLike[str], feet: bool = False) -> str:
@@ -240,20 +221,7 @@ def write_source(directory: str | os.PathLike[str], feet: bool = False) -> str:
     feet stand on different grounds), as :func:`compiled_step` compiles it, into
     ``directory`` as one file for a build without Python (its entry point:
     ``slipoc_step_batch``); returns the file's name."""
-    from ..codegen.compile import generate_source
-
-    step, others = _functions(feet)
-    path = generate_source(step, directory, extra=others)
-    path.write_text(path.read_text() + source(step, others))
-    return path.name
-
-
-def _entry(lib: ctypes.CDLL) -> ctypes._NamedFuncPointer:
-    fn = lib.slipoc_step_batch
-    d, i, v = ctypes.c_double, ctypes.c_int, ctypes.c_void_p
-    fn.argtypes = [i, v, d, d, d, i, v, v, v, v]
-    fn.restype = i
-    return fn
+    return B.write_source(directory, _functions(feet), source)
 
 
 class CompiledStep:
@@ -261,9 +229,9 @@ class CompiledStep:
     the level-ground one, and the one of the feet on different grounds (built when a
     case needs it)."""
 
-    def __init__(self, fn: ctypes._NamedFuncPointer):
+    def __init__(self, fn: Any):
         self._fn = fn
-        self._feet: ctypes._NamedFuncPointer | None = None
+        self._feet: Any = None
 
     def run(
         self,
@@ -291,16 +259,15 @@ class CompiledStep:
                     sub = self._call(fn, c[mask], max_phase_time=max_phase_time,
                                      tolerances=tolerances, max_steps=max_steps,
                                      update=update)  # fmt: skip
-                    for name in ("status", "reason", "failure_phase", "phases", "steps",
-                                 "scalars", "events"):  # fmt: skip
-                        getattr(out, name)[mask] = getattr(sub, name)
+                    for f in dataclasses.fields(out):
+                        getattr(out, f.name)[mask] = getattr(sub, f.name)
             return out
         return self._call(self._fn, c, max_phase_time=max_phase_time, tolerances=tolerances,
                           max_steps=max_steps, update=update)  # fmt: skip
 
     @staticmethod
     def _call(
-        fn: ctypes._NamedFuncPointer,
+        fn: Any,
         c: np.ndarray,
         *,
         max_phase_time: float | None,
@@ -308,43 +275,24 @@ class CompiledStep:
         max_steps: int,
         update: CFuncPtr | None,
     ) -> StepBatch:
-        c = np.ascontiguousarray(c)
-        n = len(c)
-        ints = np.empty((n, 5), dtype=np.intc)
-        scal = np.empty((n, len(SCALARS)))
-        ev = np.empty((n, len(RECORDS), _NW))
-        code = fn(
-            n, c.ctypes.data, math.nan if max_phase_time is None else float(max_phase_time),
-            tolerances.rtol, tolerances.atol, max_steps,
-            None if update is None else ctypes.cast(update, ctypes.c_void_p), ints.ctypes.data,
-            scal.ctypes.data, ev.ctypes.data,
-        )  # fmt: skip
-        if code:
-            raise RuntimeError("slipoc_step_batch: a generated Function outgrew its work arrays")
-        i = ints.T.copy()
+        shapes = (5, len(SCALARS), (len(RECORDS), _NW))
+        fn_update = None if update is None else ctypes.cast(update, ctypes.c_void_p)
+        i, scal, ev = B.call(fn, c, shapes, max_phase_time, tolerances, max_steps, fn_update)
         return StepBatch(i[0], i[1], i[2], i[3], i[4], scal, ev)
 
 
 @cache
-def _build(feet: bool) -> ctypes._NamedFuncPointer | None:
+def _build(feet: bool) -> Any:
     """One step library's entry point, built once per machine (cache of
-    :mod:`slipoc.codegen`); None when the build fails."""
-    step, others = _functions(feet)
-    src = source(step, others)
-    h = hashlib.sha256(cache_key(step, _FLAGS).encode())
-    for g in others:
-        h.update(g.serialize().encode())
-    h.update((src + _LAYOUT).encode())
-    lib = _library(step, "walkstep", src, h.hexdigest(), others)
-    return None if lib is None else _entry(lib)
+    :mod:`slipoc.codegen`); None when compiling is off or the build fails."""
+    lib = B.build(lambda: _functions(feet), source, "walkstep", _LAYOUT)
+    return None if lib is None else B.bind(lib, "slipoc_step_batch", 4)
 
 
 @cache
 def compiled_step() -> CompiledStep | None:
     """The step libraries (the feet's built at its first case); None without a compiler,
     with ``SLIPOC_NO_COMPILE=1`` or when the build fails."""
-    if os.environ.get("SLIPOC_NO_COMPILE", "") in ("1", "true", "yes"):
-        return None
     fn = _build(False)
     return None if fn is None else CompiledStep(fn)
 
@@ -352,10 +300,7 @@ def compiled_step() -> CompiledStep | None:
 def check_cases(cases: np.ndarray) -> None:
     """Raise :class:`~slipoc.errors.InvalidParameterError` naming the first column and
     case outside the domain of :meth:`slipoc.BSLIP.step` (what the C calls bad input)."""
-    c = np.asarray(cases, dtype=float)
-    if c.ndim != 2 or c.shape[1] != len(CASE_COLUMNS):
-        raise InvalidParameterError("cases", c.shape, f"an (n, {len(CASE_COLUMNS)}) array")
-    col = {n: c[:, j] for j, n in enumerate(CASE_COLUMNS)}
+    col = B.columns(cases, CASE_COLUMNS)
     lim, lmin, l0, ku = 1e9, col["collapse_length"], col["l0"], col["stiffness_update"]
     inside = lambda v, lo, hi: (v >= lo) & (v <= hi)  # noqa: E731
     above = col["vlo_height"] - col["stance_ground_height"]  # the stance leg's length
@@ -381,30 +326,12 @@ def check_cases(cases: np.ndarray) -> None:
             col["b"] / (2.0 * root_m * np.sqrt(ku)) <= MAX_EXACT_DAMPING_RATIO
         )
     first = ("m", "k", "l0", "b", "g", "collapse_length", "stance_ground_height", "ground_height")
-    for name in (*first, *CASE_COLUMNS, "damping ratio"):
-        bad: np.ndarray = np.flatnonzero(~ok[name]) if name in ok else np.zeros(0, int)
-        if len(bad):
-            i = int(bad[0])
-            value = col[name][i] if name in col else col["b"][i]
-            raise InvalidParameterError(
-                f"cases[{i}].{name}", value, "inside the domain of BSLIP.step (its docstring)"
-            )
+    B.check_columns(col, ok, (*first, *CASE_COLUMNS, "damping ratio"), "BSLIP.step")
 
 
 def _reason_code(s: StepResult) -> int:
     """The code of :data:`REASONS` of the Python step's reason."""
-    if s.status == "invalid_result":
-        return REASONS.index(_INVARIANT)
-    for code, text in FAILURES.items():
-        if s.reason == text.format(max_steps=_MAX_STEPS):
-            return REASONS.index(FAILURES[code])
-    if s.reason.startswith("step size out of the float range"):
-        return REASONS.index(_NO_TIME_SCALE)
-    if s.reason.startswith("the swing leg's tip starts"):
-        return REASONS.index(_BELOW_GROUND)
-    if s.reason.startswith("stiffness update returned"):
-        return REASONS.index(_BAD_UPDATE)
-    return REASONS.index(s.reason)
+    return B.reason_code(REASONS, s.status, s.reason, _INVARIANT, _PREFIXES)
 
 
 def _values(ev: EventState) -> list[float]:
@@ -425,10 +352,7 @@ def _fill(out: StepBatch, i: int, s: StepResult) -> None:
         s.stiffness_after_bottom,
         *(s.energy.get(k, math.nan) for k in SCALARS[2:]),
     ]
-    for j, name in enumerate(RECORDS):
-        ev: EventState | None = getattr(s, name)
-        if ev is not None:
-            out.events[i, j] = _values(ev)
+    B.fill_records(out, i, s, _values)
 
 
 def step_batch(
@@ -450,13 +374,15 @@ def step_batch(
     without a compiler. A case outside the domain of :meth:`slipoc.BSLIP.step` raises
     :class:`~slipoc.errors.InvalidParameterError` naming it.
     """
-    if backend not in ("c", "python"):
-        raise InvalidParameterError("backend", backend, "'c' or 'python'")
-    c = np.ascontiguousarray(cases, dtype=float)
-    check_cases(c)
-    lib = compiled_step() if backend == "c" else None
-    if lib is not None:
-        return lib.run(c, max_phase_time=max_phase_time, tolerances=tolerances)
+    return B.run(
+        cases, backend, check_cases, compiled_step,
+        lambda lib, c: lib.run(c, max_phase_time=max_phase_time, tolerances=tolerances),
+        lambda c: _python_batch(c, max_phase_time, tolerances),
+    )  # fmt: skip
+
+
+def _python_batch(c: np.ndarray, max_phase_time: float | None, tolerances: Tolerances) -> StepBatch:
+    """The steps of checked cases through :func:`slipoc.sim.walking.step` (Python)."""
     out = StepBatch.empty(len(c))
     for i, row in enumerate(c.tolist()):
         ku = None if math.isnan(row[10]) else row[10]

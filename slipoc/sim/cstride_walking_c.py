@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 from ..models import walking as W
 from . import walking as S
-from .cstride import _c_list
+from .cbatch import _c_list
 from .cstride_c import WORK_C
 from .engine import event_spec
 
@@ -295,20 +295,6 @@ done:
   ints[3] = r.phases; ints[4] = r.steps;
 }
 
-/* The batch entry point: n cases of NCW values each (see slipoc/sim/cstride_walking.py);
-   update (may be NULL: the cases' stiffness_update column) gives every case's update.
-   Returns 0, or -1 when a generated Function needs more work memory than reserved. */
-int slipoc_step_batch(int n, const double *cases, double max_phase_time, double rtol,
-                      double atol, int max_steps, slipoc_update_fn update, int *ints,
-                      double *scal, double *ev) {
-  int i;
-  slipoc_work wk;
-  if (!slipoc_fits()) return -1;
-  for (i = 0; i < n; ++i)
-    slipoc_wstep(&wk, cases + (size_t)i * NCW, max_phase_time, rtol, atol, max_steps, update,
-                 ints + (size_t)i * 5, scal + (size_t)i * 5, ev + (size_t)i * NEW * NW);
-  return 0;
-}
 """
 )
 
