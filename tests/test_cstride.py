@@ -234,3 +234,11 @@ def test_the_light_location_step_replaces_every_partial_step_call():
     assert src.count("slipoc_light(c, x,") == len(C._LIGHT_CALLS)
     with pytest.raises(RuntimeError, match="DRIVER_C changed"):
         C._with_light_steps(cdriver.DRIVER_C.replace("slipoc_step(c, x, lo_t)", ""), "f")
+
+
+def test_a_python_reason_without_a_code_is_an_error_not_a_lost_reason():
+    from slipoc.sim import cbatch
+
+    assert cbatch.reason_code(C.REASONS, "ok", "", "x", {}) == 0
+    with pytest.raises(ValueError, match="no code for the reason"):
+        cbatch.reason_code(C.REASONS, "no_liftoff", "a reason no table holds", "x", {})

@@ -310,7 +310,8 @@ def reason_code(
 ) -> int:
     """The code of ``reasons`` of a Python result's ``reason``: ``invariant``'s for an
     invalid result, a reason with numbers in it by its start (``prefixes``: reason ->
-    start), the others as they read with the step limit :data:`MAX_STEPS` (0: none)."""
+    start), the others as they read with the step limit :data:`MAX_STEPS` (0: none). A
+    reason the table does not hold is an error, never a result whose reason is lost."""
     if status == "invalid_result":
         return reasons.index(invariant)
     for code, text in enumerate(reasons):
@@ -321,7 +322,9 @@ def reason_code(
             else reason == text.format(max_steps=MAX_STEPS)
         ):
             return code
-    return 0
+    # The C reports every failure by its code, so a Python reason without one would be a
+    # batch whose reasons differ by backend.
+    raise ValueError(f"no code for the reason {reason!r} (status {status!r})")
 
 
 def run(
