@@ -239,6 +239,6 @@ def test_the_light_location_step_replaces_every_partial_step_call():
 def test_a_python_reason_without_a_code_is_an_error_not_a_lost_reason():
     from slipoc.sim import cbatch
 
-    assert cbatch.reason_code(C.REASONS, "ok", "", "x", {}) == 0
+    assert cbatch.reason_code(C.REASONS, "ok", "", "x", C._PREFIXES) == 0
     with pytest.raises(ValueError, match="no code for the reason"):
-        cbatch.reason_code(C.REASONS, "no_liftoff", "a reason no table holds", "x", {})
+        cbatch.reason_code(C.REASONS, "no_liftoff", "a reason no table holds", "x", C._PREFIXES)
