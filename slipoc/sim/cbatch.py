@@ -30,7 +30,7 @@ import numpy as np
 from ..codegen.compile import cache_key
 from ..errors import InvalidParameterError
 from ..models.params import MAX_EXACT_DAMPING_RATIO
-from .cdriver import _FLAGS, _M, DRIVER_C, _library
+from .cdriver import _FLAGS, _library, driver_c
 from .cstride_c import ENTRY_C
 from .engine import Tolerances
 
@@ -110,14 +110,7 @@ def work_checks(step: ca.Function, called: list[ca.Function], light: ca.Function
 
 def driver_source(step: ca.Function, light: ca.Function) -> str:
     """The phase driver's C for ``step``, its event location through ``light``."""
-    driver = DRIVER_C % {
-        "M": _M,
-        "N_ARG": max(step.sz_arg(), 6),
-        "N_RES": max(step.sz_res(), 6),
-        "STEP": step.name(),
-        "NX": step.size1_in(0),
-        "NG": step.size1_out(2),
-    }
+    driver = driver_c(step, step.size1_in(0), step.size1_out(2))
     return _with_light_steps(driver, light.name())
 
 

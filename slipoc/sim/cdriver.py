@@ -475,10 +475,10 @@ def compiled_tangent(fn: ca.Function, nx: int, nz: int) -> CompiledTangent | Non
     return _compiled(fn, "tangent", source, make, _loaded_tangents)
 
 
-def compiled_phase(step_function: ca.Function, nx: int, ng: int) -> CompiledPhase | None:
-    """The C driver compiled with ``step_function`` (a Stepper's), cached; None without a
-    compiler or when compiling fails (the Python loop is then used)."""
-    source = DRIVER_C % {
+def driver_c(step_function: ca.Function, nx: int, ng: int) -> str:
+    """:data:`DRIVER_C` for ``step_function`` (a Stepper's) with ``nx`` states and ``ng``
+    event functions: the phase driver's C, as every library that runs phases holds it."""
+    return DRIVER_C % {
         "M": _M,
         "N_ARG": max(step_function.sz_arg(), 6),
         "N_RES": max(step_function.sz_res(), 6),
@@ -486,6 +486,12 @@ def compiled_phase(step_function: ca.Function, nx: int, ng: int) -> CompiledPhas
         "NX": nx,
         "NG": ng,
     }
+
+
+def compiled_phase(step_function: ca.Function, nx: int, ng: int) -> CompiledPhase | None:
+    """The C driver compiled with ``step_function`` (a Stepper's), cached; None without a
+    compiler or when compiling fails (the Python loop is then used)."""
+    source = driver_c(step_function, nx, ng)
     make = lambda lib: CompiledPhase(lib, nx, ng)  # noqa: E731
     return _compiled(step_function, "driver", source, make, _loaded)
 
