@@ -78,6 +78,21 @@ def timed(fn, n, repeat=3):
     return out, best / n
 
 
+def three_backends(module, flag, per_case, n):
+    """``per_case()`` timed (:func:`timed`) three ways in one run: the whole stride or step in
+    C (the default), chained in Python over the C phase driver (``module.<flag> =
+    "python"``), and with the phase loop in Python too. Returns the three results and times."""
+    ours, t_ours = timed(per_case, n)
+    setattr(module, flag, "python")
+    chained, t_chain = timed(per_case, n)
+    stepper = module._kit()["stepper"]
+    backend, stepper.backend = stepper.backend, "python"
+    in_python, t_python = timed(per_case, n)
+    stepper.backend = backend
+    setattr(module, flag, "c")
+    return (ours, chained, in_python), (t_ours, t_chain, t_python)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reduced", action="store_true", help="the CI grid (~0.7%%)")
@@ -144,17 +159,12 @@ def main(argv=None):
     def per_case():
         return [slipoc.SLIP(*c[:5]).stride(*c[5:]) for c in legs]
 
-    # SLIP.stride per case: the whole stride in C (slipoc.sim.cstride), one call a stride.
-    ours, t_ours = timed(per_case, n_legs)
-    # The same strides chained in Python over the C phase driver (the previous default),
+    # SLIP.stride per case: the whole stride in C (slipoc.sim.cstride), one call a stride;
+    # the same strides chained in Python over the C phase driver (the previous default),
     # and with the phase loop in Python too (same run).
-    sim_running.STRIDE_BACKEND = "python"
-    chained, t_chain = timed(per_case, n_legs)
-    stepper = sim_running._kit()["stepper"]
-    backend, stepper.backend = stepper.backend, "python"
-    in_python, t_python_loop = timed(per_case, n_legs)
-    stepper.backend = backend
-    sim_running.STRIDE_BACKEND = "c"
+    backend = sim_running._kit()["stepper"].backend  # the phase loop's default, recorded
+    runs, times = three_backends(sim_running, "STRIDE_BACKEND", per_case, n_legs)
+    (ours, chained, in_python), (t_ours, t_chain, t_python_loop) = runs, times
     same = all(
         a.status == b.status == c.status and a.apex.dx == b.apex.dx == c.apex.dx
         for a, b, c in zip(ours, in_python, chained, strict=True)
@@ -383,14 +393,8 @@ def walking_sample(n_sample):
         return [slipoc.BSLIP(*p).step(y, v, th, stiffness_update=ku) for p, y, v, th, ku in legs]
 
     batch, t_batch = timed(lambda: step_batch(pick), n)
-    ours, t_step = timed(per_case, n)
-    sim_walking.STEP_BACKEND = "python"
-    chained, t_chain = timed(per_case, n)
-    stepper = sim_walking._kit()["stepper"]
-    backend, stepper.backend = stepper.backend, "python"
-    in_python, t_loop = timed(per_case, n)
-    stepper.backend = backend
-    sim_walking.STEP_BACKEND = "c"
+    runs, times = three_backends(sim_walking, "STEP_BACKEND", per_case, n)
+    (ours, chained, in_python), (t_step, t_chain, t_loop) = runs, times
     nx = batch.record("vlo_next")
     same = all(
         a.vlo_next.dx == b.vlo_next.dx == c.vlo_next.dx == nx[j, 3]
