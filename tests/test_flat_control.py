@@ -140,3 +140,23 @@ def test_flat_tracking_takes_off_at_the_planned_time_despite_noise():
     assert len(tos) >= 1
     for r, td, to in zip(st, tds, tos, strict=True):
         assert to.t - td.t == pytest.approx(r["T"], abs=2e-3)
+
+
+def test_a_run_does_not_depend_on_the_runs_before_it_in_the_process():
+    """Clarabel keeps the scaling of the first QP it set up; without a reset at the start of
+    a run, the same run gave apexes 5e-9 apart after other runs (a sweep worker, a cached
+    controller): the regions and tables of a sweep then depended on its chunk layout."""
+    from slipoc.closed_loop.flat_comparison import flat_closed_loop, flat_controller
+
+    params, target = (80.0, 11000.0, 1.0, 9.81), (1.02, 4.5)
+
+    def apexes(start):
+        run = flat_closed_loop(flat_controller(params, target, True, {}), start, 4)
+        return np.array([[a["y"], a["dx"]] for a in run.apex])
+
+    first = apexes((1.8, 4.0))
+    for other in ((1.3, 3.0), (1.6, 2.5)):
+        apexes(other)
+    again = apexes((1.8, 4.0))
+    assert first.shape == again.shape == (5, 2)
+    np.testing.assert_array_equal(again, first)

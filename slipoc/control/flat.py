@@ -469,7 +469,11 @@ class FlatController:
 
     def reset(self) -> None:
         """Forget the run so far: plans, the noise generator, the current stance and flight
-        plans, the sensor."""
+        plans, the sensor, and the QP solvers' state (:meth:`StanceQP.reset`: a run's plans
+        do not depend on the runs before it)."""
+        for qp in (self.qp, self.qp_soft, self.qp_value):
+            if qp is not None:
+                qp.reset()
         self.plans = []
         self.rng = np.random.default_rng(self.o.seed)
         self.stance._last = None

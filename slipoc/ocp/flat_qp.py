@@ -472,6 +472,17 @@ class StanceQP:
         return A, b
 
     # -- solving -------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the solver's state: the next plan sets Clarabel up afresh.
+
+        Clarabel scales the problem (equilibration) when it is set up and keeps that scaling
+        through :meth:`clarabel.DefaultSolver.update`, so a plan's last digits (about 1e-9
+        relative) would depend on which plan came first. A run that resets first gives the
+        same plans whatever ran before it in the process (a sweep's worker, a cached
+        controller).
+        """
+        self._solver = None
+
     def plan(
         self,
         xs: npt.ArrayLike,
