@@ -39,6 +39,7 @@ from ..models import actuated as M
 from ..ocp.flat_qp import StanceQP
 from ..ocp.flat_qp_function import flat_qp_function
 from ..ocp.qp_ipm import bounded_loop
+from .brent_graph import CORE, GOLDEN, brent_converged, brent_initial, brent_step
 from .deadbeat_function import STATUS_CODES
 
 __all__ = ["INADMISSIBLE", "flight_function"]
@@ -109,80 +110,30 @@ def _flight_time(xf: _Sym, th: _Sym, p: _Sym) -> tuple[_Sym, _Sym, _Sym]:
 
 def _brent_function(value: ca.Function, xatol: float, max_refine: int) -> ca.Function:
     """scipy's bounded Brent search (``minimize_scalar(method="bounded")``, the Python
-    planner's refinement) transcribed: ``(bracket, ctx) -> state`` with ``ctx`` =
-    ``(xf, params, target)``; the state is ``(a, b, x, f_x, w, f_w, v, f_v, e, rat, num,
-    done)``, ``x`` the best point. Its first point ``a + 0.382 (b - a)``, the parabolic
-    steps with their acceptability tests, the golden-section fallback, the update of
-    the bracket and the stopping test ``|x - m| <= 2 tol1 - (b - a) / 2`` (``tol1 =
-    sqrt(eps) |x| + xatol / 3``) are scipy's; each step is one stance QP, run in a
-    :func:`~slipoc.ocp.qp_ipm.bounded_loop` so that a converged search evaluates no more."""
-    golden = 0.5 * (3.0 - math.sqrt(5.0))
-    sqrt_eps = math.sqrt(2.2e-16)
-    ctx = ca.MX.sym("ctx", 13)
-    xf, p, tg = ctx[0:5], ctx[5:9], ctx[9:13]
+    planner's refinement; :mod:`slipoc.control.brent_graph`): ``(bracket, ctx) -> state``
+    with ``ctx`` = ``(xf, params, target)``; the state is the search's
+    :data:`~slipoc.control.brent_graph.CORE` entries, ``x`` the best point, then ``done``
+    (scipy's stopping test, or ``max_refine`` evaluations). Each step is one stance QP,
+    run in a :func:`~slipoc.ocp.qp_ipm.bounded_loop` so that a converged search
+    evaluates no more."""
 
-    def tolerances(x: ca.MX) -> tuple[ca.MX, ca.MX]:
-        tol1 = sqrt_eps * ca.fabs(x) + xatol / 3.0
-        return tol1, 2.0 * tol1
+    def evaluate(u: ca.MX, c: ca.MX) -> tuple[ca.MX, None]:
+        return value(c[0:5], u, c[5:9], c[9:13])[0], None
 
-    def stop(a: ca.MX, b: ca.MX, x: ca.MX, num: ca.MX | int) -> ca.MX:
-        _, tol2 = tolerances(x)
-        return ca.logic_or(ca.fabs(x - 0.5 * (a + b)) <= tol2 - 0.5 * (b - a), num >= max_refine)
+    def with_done(core: ca.MX) -> ca.MX:
+        return ca.vertcat(
+            core, ca.logic_or(brent_converged(xatol, core), core[CORE - 1] >= max_refine)
+        )
 
-    st = ca.MX.sym("state", 12)
-    a, b, x, fx, w, fw, v, fv, e, rat, num = (st[i] for i in range(11))
-    xm = 0.5 * (a + b)
-    tol1, tol2 = tolerances(x)
-    # the parabola through (x, w, v)
-    r = (x - w) * (fx - fv)
-    q = (x - v) * (fx - fw)
-    pp = (x - v) * q - (x - w) * r
-    q = 2.0 * (q - r)
-    pp = ca.if_else(q > 0.0, -pp, pp)
-    q = ca.fabs(q)
-    try_parabola = ca.fabs(e) > tol1
-    acceptable = ca.logic_and(
-        ca.logic_and(ca.fabs(pp) < ca.fabs(0.5 * q * e), pp > q * (a - x)), pp < q * (b - x)
-    )
-    parabolic = ca.logic_and(try_parabola, acceptable)
-    rat_p = pp / ca.if_else(q == 0.0, 1.0, q)  # (q = 0 fails the test above)
-    u_p = x + rat_p
-    near_end = ca.logic_or(u_p - a < tol2, b - u_p < tol2)
-    si_m = ca.sign(xm - x) + (xm - x == 0)
-    rat_p = ca.if_else(near_end, tol1 * si_m, rat_p)
-    e_g = ca.if_else(x >= xm, a - x, b - x)
-    e_new = ca.if_else(try_parabola, ca.if_else(parabolic, rat, e_g), e_g)
-    rat_new = ca.if_else(parabolic, rat_p, golden * e_g)
-    si = ca.sign(rat_new) + (rat_new == 0)
-    u = x + si * ca.fmax(ca.fabs(rat_new), tol1)
-    fu = value(xf, u, p, tg)[0]
-    better = fu <= fx
-    a1 = ca.if_else(better, ca.if_else(u >= x, x, a), ca.if_else(u < x, u, a))
-    b1 = ca.if_else(better, ca.if_else(u >= x, b, x), ca.if_else(u < x, b, u))
-    second = ca.logic_or(fu <= fw, w == x)
-    third = ca.logic_or(ca.logic_or(fu <= fv, v == x), v == w)
-    x1, fx1 = ca.if_else(better, u, x), ca.if_else(better, fu, fx)
-    w1 = ca.if_else(better, x, ca.if_else(second, u, w))
-    fw1 = ca.if_else(better, fx, ca.if_else(second, fu, fw))
-    v1 = ca.if_else(better, w, ca.if_else(second, w, ca.if_else(third, u, v)))
-    fv1 = ca.if_else(better, fw, ca.if_else(second, fw, ca.if_else(third, fu, fv)))
-    step = ca.Function(
-        "flight_brent_step",
-        [st, ctx],
-        [
-            ca.vertcat(
-                a1, b1, x1, fx1, w1, fw1, v1, fv1, e_new, rat_new, num + 1,
-                stop(a1, b1, x1, num + 1),
-            )
-        ],
-    )  # fmt: skip
-    done = ca.Function("flight_brent_done", [st, ctx], [st[11]])
-    loop = bounded_loop("flight_brent", step, done, max_refine - 1)  # the first is above
+    move = brent_step("flight_brent", evaluate, 13, xatol)
+    st, ctx = ca.MX.sym("state", CORE + 1), ca.MX.sym("ctx", 13)
+    step = ca.Function("flight_brent_step", [st, ctx], [with_done(move(st[0:CORE], ctx))])
+    done = ca.Function("flight_brent_done", [st, ctx], [st[CORE]])
+    loop = bounded_loop("flight_brent", step, done, max_refine - 1)  # the first is below
     bracket = ca.MX.sym("bracket", 2)
     a0, b0 = bracket[0], bracket[1]
-    x0 = a0 + golden * (b0 - a0)
-    f0 = value(xf, x0, p, tg)[0]
-    init = ca.vertcat(a0, b0, x0, f0, x0, f0, x0, f0, 0.0, 0.0, 1, stop(a0, b0, x0, 1))
+    x0 = a0 + GOLDEN * (b0 - a0)
+    init = with_done(brent_initial(a0, b0, x0, evaluate(x0, ctx)[0]))
     return ca.Function("flight_brent_search", [bracket, ctx], [loop(init, ctx)])
 
 

@@ -15,7 +15,8 @@ algorithm step for step,
 * the first smallest scanned cost picks the bracket (the two cells beside it);
 * the refinement: scipy's bounded Brent search (``minimize_scalar(method=
   "bounded")``: parabolic steps safeguarded by golden-section steps, the same
-  termination test on ``xtol``) transcribed as a ``fold`` of ``max_refine``
+  termination test on ``xtol``; the transcription of
+  :mod:`slipoc.control.brent_graph`) as a ``fold`` of ``max_refine``
   short-circuit iterations, so once the test holds the remaining ones cost a
   branch and the angles are those the Python search tries;
 * the scanned best point is kept if the search ends above it, as in Python.
@@ -34,19 +35,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from functools import cache
-from typing import TypeVar
 
 import casadi as ca
 import numpy as np
 
 from ..errors import InvalidParameterError
 from ..validation import check_choice
+from .brent_graph import CORE, GOLDEN, brent_initial, brent_running, brent_step
 from .deadbeat_function import STATUS_CODES, _finite
 from .walking import FAILED_COST
 from .walking_maps import vb_to_vlo_function
-
-#: An SX or MX expression (the function is checked for each).
-_Sym = TypeVar("_Sym", ca.SX, ca.MX)
 
 __all__ = [
     "POLICY_MEANINGS",
@@ -75,8 +73,6 @@ REGULATOR_MEANINGS = {
     "neither compressed: not a double-stance virtual bottom): every output but status is 0",
 }
 
-_GOLDEN = 0.5 * (3.0 - np.sqrt(5.0))  # scipy's golden_mean
-_SQRT_EPS = float(np.sqrt(2.2e-16))  # scipy's sqrt_eps
 #: The scan starts this far above the open lower bound, as TouchdownPolicy does [rad].
 _OPEN = 1e-6
 _FLAGS = ("touchdown_found", "liftoff_found", "vlo_found", "hind_loaded", "fore_loaded")
@@ -128,73 +124,6 @@ def _cost_function(method: str) -> ca.Function:
     )
 
 
-def _brent_propose(xatol: ca.SX, s: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """scipy's next trial point ``x`` with the new ``e``, ``rat`` (state :data:`_BRENT`)."""
-    a, b, xf, fx, nfc, fnfc, fulc, ffulc, e, rat = (s[i] for i in range(10))
-    xm = 0.5 * (a + b)
-    tol1 = _SQRT_EPS * ca.fabs(xf) + xatol / 3.0
-    tol2 = 2.0 * tol1
-    r = (xf - nfc) * (fx - ffulc)
-    q = (xf - fulc) * (fx - fnfc)
-    pp = (xf - fulc) * q - (xf - nfc) * r
-    q = 2.0 * (q - r)
-    pp = ca.if_else(q > 0.0, -pp, pp)
-    q = ca.fabs(q)
-    try_parabola = ca.fabs(e) > tol1
-    accept = _all(
-        [try_parabola, ca.fabs(pp) < ca.fabs(0.5 * q * e), pp > q * (a - xf), pp < q * (b - xf)]
-    )
-    safe_q = ca.if_else(q == 0, 1.0, q)
-    rat_p = pp / safe_q
-    x_p = xf + rat_p
-    si_m = ca.sign(xm - xf) + (xm - xf == 0)
-    rat_p = ca.if_else(ca.logic_or(x_p - a < tol2, b - x_p < tol2), tol1 * si_m, rat_p)
-    e_g = ca.if_else(xf >= xm, a - xf, b - xf)
-    # A tried parabola moves e to the previous rat whether it is accepted or not.
-    e_new = ca.if_else(accept, rat, e_g)
-    rat_new = ca.if_else(accept, rat_p, _GOLDEN * e_g)
-    si = ca.sign(rat_new) + (rat_new == 0)
-    x = xf + si * ca.fmax(ca.fabs(rat_new), tol1)
-    return x, e_new, rat_new
-
-
-def _brent_update(s: ca.SX, x: ca.SX, fu: ca.SX, pu: ca.SX, e_new: ca.SX, rat_new: ca.SX) -> ca.SX:
-    """scipy's bookkeeping after evaluating ``fu`` at ``x`` (``pu``: the prediction there)."""
-    a, b, xf, fx, nfc, fnfc, fulc, ffulc = (s[i] for i in range(8))
-    better = fu <= fx
-    a_b, b_b = ca.if_else(x >= xf, xf, a), ca.if_else(x >= xf, b, xf)
-    a_w, b_w = ca.if_else(x < xf, x, a), ca.if_else(x < xf, b, x)
-    first = ca.logic_or(fu <= fnfc, nfc == xf)
-    second = _all(
-        [ca.logic_not(first), ca.logic_or(ca.logic_or(fu <= ffulc, fulc == xf), fulc == nfc)]
-    )
-    w_fulc = ca.if_else(first, nfc, ca.if_else(second, x, fulc))
-    w_ffulc = ca.if_else(first, fnfc, ca.if_else(second, fu, ffulc))
-    w_nfc, w_fnfc = ca.if_else(first, x, nfc), ca.if_else(first, fu, fnfc)
-    pick = lambda yes, no: ca.if_else(better, yes, no)  # noqa: E731
-    return ca.vertcat(
-        pick(a_b, a_w),
-        pick(b_b, b_w),
-        pick(x, xf),
-        pick(fu, fx),
-        pick(xf, w_nfc),
-        pick(fx, w_fnfc),
-        pick(nfc, w_fulc),
-        pick(fnfc, w_ffulc),
-        e_new,
-        rat_new,
-        s[10] + 1,
-        pick(pu, s[11:14]),
-    )
-
-
-def _brent_running(xatol: _Sym, s: _Sym) -> _Sym:
-    """scipy's loop test ``|xf - xm| > tol2 - (b - a) / 2``."""
-    a, b, xf = s[0], s[1], s[2]
-    tol2 = 2.0 * (_SQRT_EPS * ca.fabs(xf) + xatol / 3.0)
-    return ca.fabs(xf - 0.5 * (a + b)) > tol2 - 0.5 * (b - a)
-
-
 #: Inputs of the policy decision (name, size).
 _POLICY_INPUTS = (
     ("vlo", 3),
@@ -206,38 +135,28 @@ _POLICY_INPUTS = (
     ("xtol", 1),
 )
 
-#: Brent state: a, b, xf, fx, nfc, fnfc, fulc, ffulc, e, rat, evaluations, predicted at xf (3).
-_BRENT = 14
+#: The refinement's constants: vlo, target, the map's p, weights, xtol.
+_CTX = 3 + 3 + 5 + 3 + 1
 
 
 def _refinement(cost: ca.Function, max_refine: int) -> ca.Function:
-    """``(state, vlo, target, p, w, xtol) -> state``: ``max_refine`` short-circuit Brent steps."""
-    st, xtol = ca.MX.sym("state", _BRENT), ca.MX.sym("xtol")
-    vlo, xt, p, w = (
-        ca.MX.sym("vlo", 3),
-        ca.MX.sym("target", 3),
-        ca.MX.sym("p", 5),
-        ca.MX.sym("w", 3),
-    )
-    ss, xs = ca.SX.sym("state", _BRENT), ca.SX.sym("xtol")
-    x, e_new, rat_new = _brent_propose(xs, ss)
-    propose = ca.Function("walking_policy_brent_propose", [ss, xs], [x, e_new, rat_new])
-    fu_s, pu_s, x_s, e_s, r_s = (
-        ca.SX.sym(n, k) for n, k in (("fu", 1), ("pu", 3), ("x", 1), ("e", 1), ("rat", 1))
-    )
-    update = ca.Function(
-        "walking_policy_brent_update",
-        [ss, x_s, fu_s, pu_s, e_s, r_s],
-        [_brent_update(ss, x_s, fu_s, pu_s, e_s, r_s)],
-    )
-    running = ca.Function("walking_policy_brent_running", [ss, xs], [_brent_running(xs, ss)])
-    args = [st, vlo, xt, p, w, xtol]
-    xm, em, rm = propose(st, xtol)
-    fu, pu = cost(xm, vlo, xt, p, w)
-    move = ca.Function("walking_policy_brent_move", args, [update(st, xm, fu, pu, em, rm)])
-    keep = ca.Function("walking_policy_brent_keep", args, [st])
+    """``(state, ctx) -> state``: ``max_refine`` short-circuit Brent steps (the state
+    :data:`~slipoc.control.brent_graph.CORE` long, then the prediction at the best angle;
+    ``ctx`` :data:`_CTX` long)."""
+
+    def evaluate(u: ca.MX, c: ca.MX) -> tuple[ca.MX, ca.MX]:
+        fu, pu = cost(u, c[0:3], c[3:6], c[6:11], c[11:14])
+        return fu, pu
+
+    move = brent_step("walking_policy_brent", evaluate, _CTX, lambda c: c[14], n_payload=3)
+    st, ctx = ca.MX.sym("state", CORE + 3), ca.MX.sym("ctx", _CTX)
+    ss, xs = ca.SX.sym("state", CORE + 3), ca.SX.sym("xtol")
+    running = ca.Function("walking_policy_brent_running", [ss, xs], [brent_running(xs, ss)])
+    keep = ca.Function("walking_policy_brent_keep", [st, ctx], [st])
     switch = ca.Function.if_else("walking_policy_brent", move, keep)
-    body = ca.Function("walking_policy_brent_step", args, [switch(running(st, xtol), *args)])
+    body = ca.Function(
+        "walking_policy_brent_step", [st, ctx], [switch(running(st, ctx[14]), st, ctx)]
+    )
     return body.fold(max_refine)
 
 
@@ -325,12 +244,13 @@ def touchdown_policy_function(
     sel_b, vlo_b, xt_b, p_b, w_b, xtol_b, lo_b, hi_b, prev_b = br
     c_best, th_b, a0, b0, pred_b = sel_b[0], sel_b[1], sel_b[2], sel_b[3], sel_b[4:7]
     # The refinement from scipy's start: the golden point of the bracket.
-    x0 = a0 + _GOLDEN * (b0 - a0)
+    x0 = a0 + GOLDEN * (b0 - a0)
     f0, p0 = cost(x0, vlo_b, xt_b, p_b, w_b)
-    s0 = ca.vertcat(a0, b0, x0, f0, x0, f0, x0, f0, 0, 0, 1, p0)
-    s_end = _refinement(cost, max_refine)(s0, vlo_b, xt_b, p_b, w_b, xtol_b)
-    xf, fx, nev, pred_f = s_end[2], s_end[3], s_end[10], s_end[11:14]
-    still = _brent_running(xtol_b, s_end)  # the budget ran out before scipy's test held
+    s0 = ca.vertcat(brent_initial(a0, b0, x0, f0), p0)
+    ctx = ca.vertcat(vlo_b, xt_b, p_b, w_b, xtol_b)
+    s_end = _refinement(cost, max_refine)(s0, ctx)
+    xf, fx, nev, pred_f = s_end[2], s_end[3], s_end[10], s_end[CORE : CORE + 3]
+    still = brent_running(xtol_b, s_end)  # the budget ran out before scipy's test held
     use_search = fx <= c_best
     th = ca.if_else(use_search, xf, th_b)
     c = ca.if_else(use_search, fx, c_best)
