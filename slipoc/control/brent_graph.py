@@ -137,7 +137,7 @@ def brent_step(
     xatol: Callable[[ca.MX], ca.MX] | float,
     n_payload: int = 0,
 ) -> ca.Function:
-    """``(state, ctx) -> state``: one step of scipy's bounded Brent search.
+    """``(state, ctx) -> state``, named ``{name}_move``: one step of scipy's bounded Brent search.
 
     ``evaluate(u, ctx) -> (f(u), payload at u)`` is the objective (``payload`` ``None``
     when ``n_payload`` is 0); ``ctx`` the ``n_ctx`` constants of the search; ``xatol``
@@ -160,4 +160,4 @@ def brent_step(
     if n_payload:
         assert pu is not None, "a payload needs evaluate's second output"
         new = ca.vertcat(new, ca.if_else(better, pu, st[CORE:]))
-    return ca.Function(f"{name}_step", [st, ctx], [new])
+    return ca.Function(f"{name}_move", [st, ctx], [new])
