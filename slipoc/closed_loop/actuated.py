@@ -17,7 +17,6 @@ that run exactly (tests/test_closed_loop_actuated.py).
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -33,6 +32,7 @@ from ..results import EventState, Run
 from ..sim.actuated import ActuatedRunResult, ApexStop
 from .api import ACTUATED_INPUT_KEYS, ActuatedDecision, Controller, Observation, check_inputs
 from .disturbances import Disturbance, MeasurementNoise, TerrainPreview
+from .loop import observe, timed_decision
 
 __all__ = ["FlatQP", "ActuatedStride", "run_actuated"]
 
@@ -202,20 +202,19 @@ def run_actuated(
 
     def decide(apex: EventState) -> EventState:
         i = len(decisions)
-        true = apex
-        for d in dist:
-            true = d.push(i, true)
-        seen = true
-        for d in others:
-            seen = d.measure(i, seen)
-        ahead = np.array([targets[min(j, n - 1)] for j in range(i, i + lookahead)])
-        obs = Observation(i, seen, (0.0,) * lookahead, None, sensor if noises else None)
-        t0 = time.perf_counter()
-        try:
-            dec = controller.decide(obs, ahead)
-        except Exception as exc:  # the controller's own failure ends the run, kept as a result
-            raise ControlFailed(f"the controller raised {type(exc).__name__}: {exc}") from exc
-        dec.time_s = time.perf_counter() - t0
+        # MeasurementNoise acts on the speeds at every plan (the sensor), not on the apex.
+        true, obs, ahead = observe(
+            i,
+            apex,
+            dist,
+            others,
+            targets,
+            n,
+            lookahead,
+            lambda seen: Observation(i, seen, (0.0,) * lookahead, None, sensor if noises else None),
+        )
+        dec, elapsed = timed_decision(controller, obs, ahead)
+        dec.time_s = elapsed
         observations.append(obs)
         decisions.append(dec)
         starts.append(true)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -90,6 +90,46 @@ def _targets(targets: Any, n: int, walking: bool = False) -> list[tuple[float, .
     if walking and a.shape[1] == 2:
         a = np.hstack([a, np.zeros((a.shape[0], 1))])
     return [tuple(float(v) for v in row) for row in a[:n]]
+
+
+def observe(
+    i: int,
+    apex: EventState,
+    pushes: Sequence[Disturbance],
+    sensors: Sequence[Disturbance],
+    targets: Sequence[tuple[float, ...]],
+    n: int,
+    lookahead: int,
+    observation: Callable[[EventState], Observation],
+) -> tuple[EventState, Observation, np.ndarray]:
+    """Stride ``i``'s disturbed apex: ``(true, observation, ahead)``.
+
+    ``true`` is ``apex`` after every push of ``pushes`` (the state the plant starts the
+    stride from), the controller sees ``observation(seen)``, ``seen`` the true apex
+    through every measurement of ``sensors``, and ``ahead`` are the targets of strides
+    ``i .. i + lookahead - 1`` (past the last of the ``n`` strides, its target repeated).
+    """
+    true = apex
+    for d in pushes:
+        true = d.push(i, true)
+    seen = true
+    for d in sensors:
+        seen = d.measure(i, seen)
+    ahead = np.array([targets[min(j, n - 1)] for j in range(i, i + lookahead)])
+    return true, observation(seen), ahead
+
+
+def timed_decision(
+    controller: Controller, obs: Observation, ahead: np.ndarray
+) -> tuple[Any, float]:
+    """``controller.decide(obs, ahead)`` and its wall time [s]; a controller that raises
+    ends the run (:class:`~slipoc._common.ControlFailed`, kept as a result)."""
+    t0 = time.perf_counter()
+    try:
+        dec = controller.decide(obs, ahead)
+    except Exception as exc:  # the controller's own failure ends the run, kept as a result
+        raise ControlFailed(f"the controller raised {type(exc).__name__}: {exc}") from exc
+    return dec, time.perf_counter() - t0
 
 
 def run_closed_loop(
@@ -227,28 +267,19 @@ def run_closed_loop(
     walker_now = [plant]  # the walker of the next step (its k carried over, stiffness_reset)
 
     def advance(i: int, apex: EventState) -> tuple[Any, dict[str, Any], EventState | None]:
-        true = apex
-        for d in dist:
-            true = d.push(i, true)
-        seen = true
-        for d in dist:
-            seen = d.measure(i, seen)
-        ahead = np.array([tg[min(j, n - 1)] for j in range(i, i + lookahead)])
-        if heights is not None:
-            obs = Observation(i, seen, heights.ahead(i, lookahead))
-        elif terrain is None:
-            obs = Observation(i, seen, (0.0,) * lookahead)
-        else:
+        def observation(seen: EventState) -> Observation:
+            if heights is not None:
+                return Observation(i, seen, heights.ahead(i, lookahead))
+            if terrain is None:
+                return Observation(i, seen, (0.0,) * lookahead)
             prev = last[-1] if last else None
             g = terrain.ground_ahead(seen, lookahead, plant, prev)
-            obs = Observation(i, seen, g, terrain.known(seen.x))
-        t0 = time.perf_counter()
-        try:
-            dec = controller.decide(obs, ahead)
-        except Exception as exc:  # the controller's own failure ends the run, kept as a result
-            raise ControlFailed(f"the controller raised {type(exc).__name__}: {exc}") from exc
+            return Observation(i, seen, g, terrain.known(seen.x))
+
+        true, obs, ahead = observe(i, apex, dist, dist, tg, n, lookahead, observation)
+        dec, elapsed = timed_decision(controller, obs, ahead)
         # A comparison the controller ran only to be measured (a cold solve) is not its cost.
-        dec.time_s = time.perf_counter() - t0 - float(dec.info.get("comparison_s", 0.0))
+        dec.time_s = elapsed - float(dec.info.get("comparison_s", 0.0))
         observations.append(obs)
         decisions.append(dec)
         starts.append(true)
