@@ -232,3 +232,9 @@ def test_the_apex_hook_pushes_the_flight_it_continues():
     )  # fmt: skip
     assert res.status == "control_failed" and res.reason == "enough"
     assert isinstance(res.error, ApexStop) and res.events[-1].kind == "control_failed"
+    # a NaN speed change is refused the same way, never integrated
+    res = LEG.simulate(
+        FlightState(0.0, 1.0, 4.0, 1.0, -0.3), {"flight": 1.5}, 3.0, stop_at="touchdown",
+        on_apex=lambda event: math.nan,
+    )  # fmt: skip
+    assert res.status == "control_failed" and "speed change of nan" in res.reason

@@ -471,7 +471,10 @@ class _Run:
                 self._record("apex", kind, t, x, p)
                 if self.on_apex is not None and not self.end:
                     try:
-                        x[1] += float(self.on_apex(self.res.events[-1]))  # x_f[1]: ydot
+                        dv = float(self.on_apex(self.res.events[-1]))
+                        if not math.isfinite(dv):  # a NaN push must not become the state
+                            raise ApexStop(f"the apex hook gave a speed change of {dv}")
+                        x[1] += dv  # x_f[1]: ydot
                     except ApexStop as exc:
                         self.res.error = exc
                         self._fail("control_failed", str(exc), kind, t, x, p)
