@@ -184,3 +184,23 @@ def test_variants_share_one_grid_and_each_runs_its_own_loop(tmp_path):
                 cl = run_closed_loop(lossless, ctrl, (y, s), TARGET, 3, disturbances=dist)
                 assert speeds[v, i, j] == cl.run.events[-1].dx
     assert not np.array_equal(speeds[0], speeds[1])
+
+
+@pytest.mark.parametrize("study", ["flat_run", "flat_roa", "flat_noise"])
+def test_a_flat_study_refuses_a_takeoff_its_controller_does_not_plan(study):
+    """The flat studies build their leg with Chen 2020's vertical-force take-off (the QP's
+    terminal condition); another model.takeoff would be ignored, so the file is refused at
+    study.type with its line, and the default and the explicit default load."""
+    from slipoc import problem as P
+    from slipoc.errors import ProblemFileError
+
+    def text(takeoff):
+        line = "" if takeoff is None else f'takeoff = "{takeoff}"\n'
+        model = f'[model]\ntype = "actuated"\nm = 80.0\nk = 11000.0\nl0 = 1.0\n{line}'
+        return model + f'[study]\ntype = "{study}"\n'
+
+    for ok in (None, "vertical_force"):
+        assert P.loads(text(ok)).study.type == study
+    with pytest.raises(ProblemFileError, match="axial_force") as e:
+        P.loads(text("axial_force"), file="bad.toml")
+    assert e.value.key_path == "study.type" and e.value.line == 8

@@ -37,7 +37,7 @@ from ..closed_loop.flat_comparison import (
 from ..control.flat import FlatControlOptions
 from ..figures.flat import EXAMPLE_APEX, fig4, fig5, fig6, fig7
 from ..ocp.flat_qp import FlatQPOptions
-from ..options import Count, Flag, Number, Schema, documented, field_of, param
+from ..options import Count, Flag, Number, Refusals, Schema, documented, field_of, param
 from ..results import EventState
 from ..sim.sweep import grid
 from ..viability.flat_roa import figs45
@@ -60,6 +60,21 @@ class _FlatStudy(Schema):
         Flag(),
         True,
     )
+
+    def check_model(self, model: Any) -> Refusals:
+        # The controller plans Chen 2020's vertical-force take-off (S_TO, the QP's terminal
+        # condition) and the studies build their leg with it: another model.takeoff would
+        # be ignored without a word.
+        takeoff = getattr(model, "takeoff", None)
+        if takeoff not in (None, "vertical_force"):
+            yield (
+                ("type",),
+                (
+                    "runs Chen 2020's flat-QP controller, which plans the vertical-force "
+                    f'take-off (S_TO): model.takeoff = "{takeoff}" would not be used; leave '
+                    'it out or set "vertical_force"'
+                ),
+            )
 
 
 @documented
