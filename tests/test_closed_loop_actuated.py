@@ -238,3 +238,41 @@ def test_the_apex_hook_pushes_the_flight_it_continues():
         on_apex=lambda event: math.nan,
     )  # fmt: skip
     assert res.status == "control_failed" and "speed change of nan" in res.reason
+
+
+@pytest.mark.parametrize("stride", [0, 1])
+def test_a_push_below_zero_speed_ends_the_actuated_run_as_control_failed(stride):
+    # ApexPush's contract, as on the SLIP: the strides before the push are kept, the run
+    # does not integrate a backward apex.
+    cl = run_closed_loop(
+        LEG, FlatQP(LEG), (1.02, 4.5), (1.02, 4.5), 3, disturbances=[ApexPush({stride: -9.0})]
+    )
+    assert cl.status == "control_failed" and "below 0" in cl.run.reason
+    assert len(cl.run.events) == stride + 1
+    assert all(e.dx > 0 for e in cl.run.events)
+
+
+def test_the_flat_controller_refuses_a_leg_it_would_run_differently():
+    # It plans and runs the vertical-force take-off, and bounds its swing by options.w_max:
+    # a leg with another take-off or swing bound would be run as if it had the defaults.
+    other = ActuatedSLIP(CHEN2020["m"], CHEN2020["k"], CHEN2020["l0"], takeoff="axial_force")
+    with pytest.raises(InvalidParameterError, match="leg.takeoff"):
+        FlatController(other)
+    slow = ActuatedSLIP(CHEN2020["m"], CHEN2020["k"], CHEN2020["l0"], w_max=1.0)
+    with pytest.raises(InvalidParameterError, match="leg.w_max"):
+        FlatController(slow)
+    assert FlatController(slow, FlatControlOptions(w_max=1.0)).o.w_max == 1.0
+    with pytest.raises(InvalidParameterError, match="plant.takeoff"):
+        FlatController(LEG).simulate(other, FlightState.apex(1.02, 4.5), 1)
+
+
+def test_a_reset_stance_qp_forgets_both_solvers():
+    # The cvxpy path warm-starts from its last solution: a reset must drop it as it drops
+    # Clarabel's scaling, so that a run's plans are its own on either solver.
+    ctl = FlatController(
+        LEG, FlatControlOptions(qp=replace(FlatControlOptions().qp, solver="cvxpy"))
+    )
+    ctl.run(FlightState.apex(1.3, 4.0), 1)
+    assert ctl.qp._cvx is not None
+    ctl.reset()
+    assert ctl.qp._cvx is None and ctl.qp._solver is None

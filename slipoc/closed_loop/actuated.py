@@ -213,6 +213,8 @@ def run_actuated(
             lookahead,
             lambda seen: Observation(i, seen, (0.0,) * lookahead, None, sensor if noises else None),
         )
+        if not true.dx >= 0.0:  # as the SLIP's stride refuses it (ApexPush's contract)
+            raise ControlFailed(f"a push leaves the apex speed at {true.dx:g} m/s (below 0)")
         dec, elapsed = timed_decision(controller, obs, ahead)
         dec.time_s = elapsed
         observations.append(obs)

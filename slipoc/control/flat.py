@@ -48,7 +48,7 @@ import numpy as np
 
 from .._deprecation import deprecated_alias
 from ..codegen import FastCall
-from ..errors import SolveError
+from ..errors import InvalidParameterError, SolveError
 from ..models import actuated as M
 from ..ocp.flat_qp import FlatQPOptions, StancePlan, StanceQP
 from ..options import Array, Count, Flag, Number, Refusals, Schema, Table, Text, documented, param
@@ -367,6 +367,26 @@ class _FlightLaw(ScheduledLaw):
         return plan
 
 
+def _check_leg(leg: Any, o: FlatControlOptions, name: str = "leg") -> None:
+    """Refuse a leg the controller would silently run differently from what it says: it
+    plans Chen 2020's vertical-force take-off (S_TO, the stance QP's terminal condition) and
+    runs its plant with it, and it plans the swing with ``o.w_max``."""
+    if getattr(leg, "takeoff", "vertical_force") != "vertical_force":
+        raise InvalidParameterError(
+            f"{name}.takeoff",
+            leg.takeoff,
+            '"vertical_force": the flat-QP controller plans and runs Chen 2020\'s '
+            "vertical-force take-off (S_TO)",
+        )
+    if getattr(leg, "w_max", o.w_max) != o.w_max:
+        raise InvalidParameterError(
+            f"{name}.w_max",
+            leg.w_max,
+            f"the options' w_max = {o.w_max:g} rad/s the flight plan is bounded by (set "
+            "FlatControlOptions(w_max=leg.w_max))",
+        )
+
+
 class FlatController:
     """Chen 2020's flatness-based controller for an :class:`~slipoc.ActuatedSLIP`.
 
@@ -383,6 +403,7 @@ class FlatController:
     def __init__(self, leg: ActuatedSLIP, options: FlatControlOptions | None = None) -> None:
         self.leg = leg
         self.o = o = options or FlatControlOptions()
+        _check_leg(leg, o)
         self.p = leg.params
         m, k, l0, g = self.p
         self.target, self.neutral_angle = desired_takeoff(m, k, l0, g, *o.target_apex)
@@ -495,6 +516,8 @@ class FlatController:
         """``plant`` (this controller's leg, or another: a mismatch) run under this
         controller's laws for ``n_strides`` apexes (or until ``t_final`` [s])."""
         tf = t_final if t_final is not None else 2.0 * n_strides + 2.0
+        if plant is not self.leg:
+            _check_leg(plant, self.o, "plant")
         return plant.simulate(
             initial_state,
             self,

@@ -473,15 +473,16 @@ class StanceQP:
 
     # -- solving -------------------------------------------------------------
     def reset(self) -> None:
-        """Forget the solver's state: the next plan sets Clarabel up afresh.
+        """Forget the solver's state: the next plan sets its solver up afresh.
 
         Clarabel scales the problem (equilibration) when it is set up and keeps that scaling
-        through :meth:`clarabel.DefaultSolver.update`, so a plan's last digits (about 1e-9
-        relative) would depend on which plan came first. A run that resets first gives the
-        same plans whatever ran before it in the process (a sweep's worker, a cached
-        controller).
+        through :meth:`clarabel.DefaultSolver.update`, and cvxpy's solvers warm-start from
+        the last solution, so a plan's last digits (1e-9 to 1e-7 relative) would depend on
+        which plans came before. A run that resets first gives the same plans whatever ran
+        before it in the process (a sweep's worker, a cached controller).
         """
         self._solver = None
+        self._cvx = None
 
     def plan(
         self,
