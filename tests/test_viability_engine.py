@@ -9,8 +9,10 @@ rows of :mod:`slipoc.control.walking_evaluation` for Shahbazi 2017 Figs. 9-10).
 
 from __future__ import annotations
 
+import functools
 import math
 import pickle
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -25,14 +27,16 @@ from slipoc.control.walking import (
     walk,
 )
 from slipoc.control.walking_evaluation import fig9_row, fig10_row
-from slipoc.errors import CheckpointWarning, InvalidParameterError
+from slipoc.errors import CheckpointWarning, InvalidParameterError, OutputConflictError
+from slipoc.ocp.gait.terrain import PiecewiseLinear
+from slipoc.sim.sweep import _fingerprint, grid
 from slipoc.viability import (
     DeadbeatFactory,
     FixedInputs,
     WalkingPolicyFactory,
     region_of_attraction,
 )
-from slipoc.viability.attraction import Stable
+from slipoc.viability.attraction import Stable, roa_row
 from slipoc.viability.walking_roa import fig9, fig10
 
 DAMPED = slipoc.SLIP(m=1.0, k=1500.0, l0=1.0, b=0.1 * 2 * math.sqrt(1500.0))
@@ -188,6 +192,112 @@ def test_the_row_arguments_are_the_same_in_every_process():
     assert repr(Stable(DAMPED)) != repr(Stable(DAMPED.replace(b=DAMPED.b * (1 + 1e-12))))
 
 
+def _make(plant, angle):  # a module-level factory, bound by functools.partial
+    return FixedInputs(angle)(plant)
+
+
+def _outer(angle):  # a closure: its name does not say which angle it holds
+    def inner(plant):
+        return FixedInputs(angle)(plant)
+
+    return inner
+
+
+class _Slotted:  # an instance without a __dict__: its settings are its slots
+    __slots__ = ("angle",)
+
+    def __init__(self, angle):
+        self.angle = angle
+
+    def __call__(self, plant):
+        return FixedInputs(self.angle)(plant)
+
+
+def _terrain(bump):
+    xs = np.linspace(0.0, 100.0, 1200)
+    hs = np.zeros(1200)
+    hs[700] = bump  # repr elides an array of over 1000 numbers, this one among them
+    return PiecewiseLinear(np.column_stack([xs, hs]))
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda x: functools.partial(_make, angle=x),
+        _Slotted,
+        _terrain,
+        lambda x: np.where(np.arange(1200) == 700, x, 0.0),
+    ],
+    ids=["partial", "slots", "terrain", "array"],
+)
+def test_settings_that_differ_anywhere_have_different_fingerprints(make):
+    # The reviewer's collisions: each pair had one fingerprint, so a resumed sweep (out=)
+    # returned the other setting's rows.
+    a, b = make(0.3), make(0.35)
+    assert repr(Stable(a)) != repr(Stable(b))
+    assert repr(Stable(make(0.3))) == repr(Stable(a))  # and the same for the same setting
+    cases = grid(apex_height=[1.0], apex_speed=[4.0])
+    rows = [functools.partial(roa_row, controller=Stable(x)) for x in (a, b)]
+    fps = [_fingerprint(r, cases, 50) for r in rows]
+    assert fps[0] != fps[1]
+
+
+def test_an_array_is_described_by_its_dtype_too():
+    assert repr(Stable(np.zeros(3))) != repr(Stable(np.zeros(3, dtype=np.float32)))
+
+
+@pytest.mark.parametrize("factory", [_outer(0.3), lambda plant: FixedInputs(0.3)(plant)])
+def test_a_closure_or_lambda_is_refused_before_anything_is_written(tmp_path, factory):
+    with pytest.raises(InvalidParameterError, match="module-level class or function"):
+        region_of_attraction(
+            LOSSLESS, [1.0], [4.5], n_strides=2, criterion="survive", target=(1.0, 4.5),
+            controller=factory, workers=1, progress=False, out=tmp_path / "s",
+        )  # fmt: skip
+    assert not (tmp_path / "s").exists()
+
+
+def test_a_resume_with_another_setting_refuses_the_folder_instead_of_reusing_it(tmp_path):
+    kw = dict(n_strides=2, criterion="survive", target=(1.0, 4.5), workers=1, progress=False)
+    ys, vs = [1.0, 1.1], [4.0, 4.5]
+    runs = {
+        a: region_of_attraction(
+            LOSSLESS, ys, vs, controller=functools.partial(_make, angle=a), **kw
+        ).columns["final_speed"]
+        for a in (0.50, 0.55)
+    }
+    assert not np.allclose(runs[0.50], runs[0.55], equal_nan=True)  # the settings matter
+    region_of_attraction(
+        LOSSLESS, ys, vs, controller=functools.partial(_make, angle=0.50), out=tmp_path, **kw
+    )
+    with pytest.raises(OutputConflictError, match="different sweep"):
+        region_of_attraction(
+            LOSSLESS, ys, vs, controller=functools.partial(_make, angle=0.55), out=tmp_path, **kw
+        )
+
+
+def test_each_thread_gets_its_own_cached_controller():
+    # A controller is mutable (reset and decided on by one run at a time), and a Dask worker
+    # runs rows in several threads: one shared controller gave "Already borrowed" verdicts.
+    f = DeadbeatFactory("damped")
+    here = f(DAMPED)
+    assert f(DAMPED) is here  # built once per thread
+    with ThreadPoolExecutor(1) as ex:
+        there = ex.submit(f, DAMPED).result()
+        assert ex.submit(f, DAMPED).result() is there
+    assert there is not here
+
+
+def test_an_array_target_and_a_numpy_count_are_accepted():
+    kw = dict(controller="damped", tolerance=(0.01, 0.01), workers=1, progress=False)
+    ref = region_of_attraction(DAMPED, [1.5], [3.0], n_strides=2, target=TARGET, **kw)
+    alt = region_of_attraction(
+        DAMPED, [1.5], [3.0], n_strides=np.int64(2), target=np.array(TARGET), **kw
+    )
+    assert alt.n_strides == 2 and type(alt.n_strides) is int
+    for k in ("status", "strides", "final_height", "final_speed", "error_height"):
+        assert np.array_equal(ref.columns[k], alt.columns[k]), k
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [
@@ -200,6 +310,11 @@ def test_the_row_arguments_are_the_same_in_every_process():
         {"target": (1.7,)},
         {"target": (1.7, math.nan)},
         {"tolerance": (0.01, -0.1)},
+        {"tolerance": 0.01},  # a scalar: one number per target component
+        {"tolerance": ("a", 0.1)},
+        {"target": np.array([[1.7, 3.5]])},
+        {"target": ("a", 3.5)},
+        {"n_strides": 2.0},
         {"heights": [1.5, 1.0]},
         {"energies": [806.0]},  # a running plant starts at an apex, not on a VLO level
         {"parameters": {"zeta": [0.1]}},
@@ -225,6 +340,8 @@ def test_bad_engine_calls_are_named_errors_and_write_nothing(tmp_path, kwargs):
         {"speeds": None},
         {"energies": [826.0], "decompression_stiffness": 2000.0},  # the walker's input: its angle
         {"energies": [826.0], "tolerance": (0.01, 0.01, 0.01, 0.01)},
+        # 3 tolerances on a 2-number target: the third compares with NaN, every point outside
+        {"energies": [826.0], "target": (1.0, 1.2), "tolerance": (0.01, 0.01, 0.01)},
     ],
 )
 def test_bad_walking_engine_calls_are_named_errors(kwargs):

@@ -145,6 +145,9 @@ FLAT = FlatQPFactory(OPTIONS)
         {"disturbances": [loop.ParameterMismatch(b=2.0)]},
         {"variants": [Variant(), Variant(model=slipoc.BSLIP(80.0, 16500.0, 1.0))]},
         {"variants": [object()]},
+        # the flat controller steers to its options' target_apex whatever the loop's is
+        {"target": (1.0, 4.0)},
+        {"target": "start"},
         {
             "variants": [Variant(model=SLIP, controller=LinearDeadbeatFactory()), Variant()],
             "disturbances": [ApexPush({0: 0.1})],
@@ -159,6 +162,15 @@ def test_bad_actuated_engine_calls_are_named_errors_and_write_nothing(tmp_path, 
     with pytest.raises(InvalidParameterError):
         region_of_attraction(**call)
     assert not (tmp_path / "s").exists()
+
+
+def test_a_target_other_than_the_flat_controllers_is_refused_by_name():
+    # (it made every row control_failed with 0 strides)
+    with pytest.raises(InvalidParameterError, match="target_apex"):
+        region_of_attraction(
+            LEG, [1.3], [4.0], n_strides=2, controller=FLAT, target=(1.0, 4.0), workers=1,
+            progress=False,
+        )  # fmt: skip
 
 
 def test_figs45_refuses_a_leg_that_is_not_actuated():

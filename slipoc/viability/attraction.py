@@ -28,9 +28,10 @@ since the closed loop integrates the exact model only.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
+import hashlib
 import math
+import numbers
 import time
 import types
 from collections.abc import Callable, Mapping, Sequence
@@ -44,7 +45,7 @@ from ..bslip import BSLIP
 from ..closed_loop import MeasurementNoise, TerrainPreview, run_closed_loop
 from ..errors import InvalidParameterError
 from ..sim.sweep import grid, read_case
-from .controllers import DeadbeatFactory, FixedInputs
+from .controllers import DeadbeatFactory, FixedInputs, FlatQPFactory
 from .transition import _axis, run_grid
 
 CRITERIA = ("target", "survive")
@@ -56,20 +57,69 @@ INPUT_AXES = ("touchdown_angle", "decompression_stiffness")
 Measure = Callable[[Any, Any], Mapping[str, Any]]
 
 
+_DESCRIBABLE = "a module-level class or function, or a functools.partial of one"
+
+
 def _stable_repr(v: Any) -> str:
-    if isinstance(v, (tuple, list)):
-        return "(" + ", ".join(_stable_repr(x) for x in v) + ")"
-    if isinstance(v, functools.partial):
-        return f"partial({_stable_repr(v.func)}, {_stable_repr(v.args)}, {sorted(v.keywords)})"
-    if isinstance(v, (types.FunctionType, types.BuiltinFunctionType, type)):
-        return f"{v.__module__}.{v.__qualname__}"
-    if not hasattr(v, "__dict__") and " at 0x" in repr(v):
-        # (a random generator: a disturbance restarts it from its seed, which is kept)
-        return f"{type(v).__module__}.{type(v).__qualname__}"
-    if dataclasses.is_dataclass(v) or not hasattr(v, "__dict__"):
+    """A complete description of ``v`` that is the same in every process: two settings that
+    differ anywhere differ here (the sweep resumes from chunks of the same description, so
+    a part left out would let one setting's rows stand for another's)."""
+    if v is None or isinstance(v, (bool, int, float, complex, str, bytes, np.generic)):
         return repr(v)
-    state = ", ".join(f"{k}={_stable_repr(x)}" for k, x in sorted(vars(v).items()))
-    return f"{type(v).__module__}.{type(v).__qualname__}({state})"
+    if isinstance(v, (tuple, list)):
+        return f"{type(v).__name__}(" + ", ".join(_stable_repr(x) for x in v) + ")"
+    if isinstance(v, (set, frozenset)):
+        return "set(" + ", ".join(sorted(_stable_repr(x) for x in v)) + ")"
+    if isinstance(v, Mapping):
+        items = sorted((_stable_repr(k), _stable_repr(x)) for k, x in v.items())
+        return "{" + ", ".join(f"{k}: {x}" for k, x in items) + "}"
+    if isinstance(v, np.ndarray):  # repr elides arrays of over 1000 elements with "..."
+        a = np.ascontiguousarray(v)
+        digest = hashlib.sha256(a.tobytes()).hexdigest()
+        return f"ndarray({a.dtype.str}, {a.shape}, sha256={digest})"
+    if isinstance(v, functools.partial):
+        kw = ", ".join(f"{k}={_stable_repr(x)}" for k, x in sorted(v.keywords.items()))
+        return f"partial({_stable_repr(v.func)}, {_stable_repr(v.args)}, {{{kw}}})"
+    if isinstance(v, (np.random.Generator, np.random.BitGenerator)):
+        # (a disturbance restarts its generator from its seed, which is described)
+        return f"{type(v).__module__}.{type(v).__qualname__}"
+    if isinstance(v, (types.FunctionType, types.BuiltinFunctionType, types.MethodType, type)):
+        name = f"{getattr(v, '__module__', '?')}.{v.__qualname__}"
+        if isinstance(v, types.MethodType):  # a bound method: its instance is part of it
+            return f"method({name}, {_stable_repr(v.__self__)})"
+        if "<lambda>" in v.__qualname__ or "<locals>" in v.__qualname__:
+            # its name does not say what it computes (a closure's cells, a lambda's body)
+            raise InvalidParameterError(
+                "controller", name, f"{_DESCRIBABLE} (the sweep's fingerprint names it)"
+            )
+        return name
+    if type(v).__module__.split(".")[0] == "casadi":  # (its fields are a SWIG pointer)
+        return f"casadi.{type(v).__name__}({v})"  # an expression's text, a Function's signature
+    state = _fields_of(v)
+    if state is None:
+        text = repr(v)
+        if " at 0x" in text:  # an address: neither stable nor a description of the value
+            raise InvalidParameterError(
+                "controller", text, f"{_DESCRIBABLE} (the sweep's fingerprint names it)"
+            )
+        return text
+    body = ", ".join(f"{k}={_stable_repr(x)}" for k, x in state)
+    return f"{type(v).__module__}.{type(v).__qualname__}({body})"
+
+
+def _fields_of(v: Any) -> list[tuple[str, Any]] | None:
+    """An instance's field values (its ``__dict__`` and ``__slots__``), None without any."""
+    found: dict[str, Any] = dict(vars(v)) if hasattr(v, "__dict__") else {}
+    slots: list[str] = []
+    for c in type(v).__mro__:
+        own = getattr(c, "__slots__", ())
+        slots += [own] if isinstance(own, str) else list(own)
+    for s in slots:
+        if s not in ("__dict__", "__weakref__") and hasattr(v, s):
+            found[s] = getattr(v, s)
+    if not found and not hasattr(v, "__dict__") and not slots:
+        return None
+    return sorted(found.items())
 
 
 @dataclass(frozen=True)
@@ -79,6 +129,9 @@ class Stable:
     make a resumed sweep take its own chunks for another sweep's."""
 
     value: Any
+
+    def __post_init__(self) -> None:
+        _stable_repr(self.value)  # what cannot be described is refused before the sweep
 
     def __repr__(self) -> str:
         return _stable_repr(self.value)
@@ -311,8 +364,10 @@ def region_of_attraction(
     variants, energies, heights, speeds, vertical speeds, the parameter axes, the input
     axes.
     """
-    if isinstance(n_strides, bool) or not isinstance(n_strides, int) or n_strides < 1:
+    # (an np.integer too, as run_closed_loop takes: a count read from an array)
+    if isinstance(n_strides, bool) or not isinstance(n_strides, numbers.Integral) or n_strides < 1:
         raise InvalidParameterError("n_strides", n_strides, "an integer >= 1")
+    n_strides = int(n_strides)
     if criterion not in CRITERIA:
         raise InvalidParameterError("criterion", criterion, "one of " + ", ".join(CRITERIA))
     specs = list(variants) or [Variant()]
@@ -346,15 +401,31 @@ def region_of_attraction(
     if target is None and any(not isinstance(lp[1], FixedInputs) for lp in loops):
         raise InvalidParameterError("target", target, "a target state for the controller")
     dims = 3 if walking else 2
-    if target is not None and target != "start":
-        if isinstance(target, str) or len(target) not in range(2, dims + 1):
+    # (``target != "start"`` first would compare an array elementwise)
+    if target is not None and not (isinstance(target, str) and target == "start"):
+        if isinstance(target, str) or np.ndim(target) != 1 or len(target) not in range(2, dims + 1):
             raise InvalidParameterError("target", target, f"'start' or {dims} numbers at most")
-        target = tuple(float(t) for t in target)
+        try:
+            target = tuple(float(t) for t in target)
+        except (TypeError, ValueError):
+            raise InvalidParameterError("target", target, "finite numbers") from None
         if not all(math.isfinite(t) for t in target):
             raise InvalidParameterError("target", target, "finite numbers")
-    tol = tuple(float(t) for t in tolerance)
+    try:
+        tol = tuple(float(t) for t in tolerance)
+    except (TypeError, ValueError):  # a scalar, or not numbers
+        raise InvalidParameterError(
+            "tolerance", tolerance, f"2 to {dims} positive numbers"
+        ) from None
     if len(tol) not in range(2, dims + 1) or not all(t > 0 for t in tol):
         raise InvalidParameterError("tolerance", tolerance, f"2 to {dims} positive numbers")
+    if isinstance(target, tuple) and len(tol) > len(target):
+        # a tolerance on a component the target leaves free compares with NaN: all outside
+        raise InvalidParameterError(
+            "tolerance", tolerance, f"at most as many numbers as the target ({len(target)})"
+        )
+    for lp in loops:
+        _check_flat_target(lp[1], target)
     starts = _start_axes(walking, heights, speeds, energies, vertical_speeds)
     params = {k: _axis(f"parameters.{k}", v) for k, v in (parameters or {}).items()}
     bad = sorted(set(params) - set(PLANT_AXES))
@@ -457,6 +528,21 @@ def _check_actuated(
     if bad:
         raise InvalidParameterError(
             "parameters", bad, "m, k, l0 or g with an ActuatedSLIP (its leg has no damper)"
+        )
+
+
+def _check_flat_target(factory: Any, target: Any) -> None:
+    """The flat-QP controller steers to its options' ``target_apex`` whatever the loop's target
+    is (Chen 2020 s.III-C), so another target would mark every run ``control_failed``."""
+    if not isinstance(factory, FlatQPFactory):
+        return
+    aim = tuple(float(t) for t in factory.options.target_apex)
+    # (the loop's own check, closed_loop.actuated, at 1e-12)
+    if not isinstance(target, tuple) or not np.allclose(target, aim, rtol=0.0, atol=1e-12):
+        raise InvalidParameterError(
+            "target",
+            target,
+            f"{aim}: a FlatQPFactory's target is its options' target_apex",
         )
 
 

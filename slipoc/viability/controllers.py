@@ -28,6 +28,7 @@ accepts). Any such callable works (a module-level function, a
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -85,18 +86,26 @@ def _plant_key(plant: Any) -> tuple[Any, ...]:
     return (type(plant), *sorted((k, repr(v)) for k, v in vars(plant).items()))
 
 
-#: One controller per process, factory and plant: building one compiles its map (builds
-#: its QPs, its periodic gait).
+#: One controller per thread, factory and plant: building one compiles its map (builds
+#: its QPs, its periodic gait). Per thread because a controller is mutable (reset and
+#: decided on by one run at a time) and a Dask worker runs rows in several threads.
 _CACHE: dict[tuple[Any, ...], Any] = {}
+_LOCK = threading.Lock()
 
 
 def _cached(key: tuple[Any, ...], build: Any) -> Any:
-    """The controller of ``key`` built by ``build()`` once per process."""
-    if key not in _CACHE:
-        if len(_CACHE) >= 16:  # a sweep over a plant axis: keep the cache bounded
+    """The controller of ``key`` built by ``build()`` once per thread of the process."""
+    key = (threading.get_ident(), *key)
+    with _LOCK:
+        hit = _CACHE.get(key)
+    if hit is not None:
+        return hit
+    made = build()  # (outside the lock: another thread's build need not wait for this one)
+    with _LOCK:
+        if len(_CACHE) >= 16:  # a sweep over a plant axis, many threads: keep it bounded
             _CACHE.clear()
-        _CACHE[key] = build()
-    return _CACHE[key]
+        _CACHE[key] = made
+    return made
 
 
 @dataclass(frozen=True)
