@@ -238,3 +238,26 @@ def test_a_bad_scheduler_is_a_named_error_and_nothing_is_written(scheduler, tmp_
     with pytest.raises(InvalidParameterError, match="scheduler"):
         sw.sweep(ROW, CASES, scheduler=scheduler, out=out, chunk_size=CHUNK, progress=False)
     assert not out.exists()
+
+
+@pytest.mark.slow  # a LocalCluster takes seconds to start
+def test_a_worker_with_two_threads_gives_the_local_rows():
+    """The compiled simulators and the controller caches keep per-process state: a worker
+    process with two threads runs its chunks one at a time, so its table is the local one."""
+    cluster = distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None
+    )
+    import slipoc
+    from slipoc.viability import region_of_attraction
+
+    leg = slipoc.SLIP(80.0, 8200.0, 1.0, 0.0)
+    kw = dict(controller="improved", target=(1.0, 4.5), n_strides=4, chunk_size=2)
+    grid = (np.linspace(0.95, 1.1, 4), np.linspace(4.0, 4.9, 4))
+    local = region_of_attraction(leg, *grid, workers=1, progress=False, **kw).columns
+    try:
+        with distributed.Client(cluster) as c:
+            there = region_of_attraction(leg, *grid, scheduler=c, progress=False, **kw).columns
+    finally:
+        cluster.close()
+    same_table({k: v for k, v in there.items() if k != "wall_s"},
+               {k: v for k, v in local.items() if k != "wall_s"})  # fmt: skip

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import re
+import threading
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -77,8 +78,16 @@ SCHEDULER_FORM = (
 )
 
 
+#: One chunk at a time in a worker process. The compiled simulators reuse per-process work
+#: buffers and the controller caches hand out per-process objects, so two threads of one
+#: worker computing rows at once give wrong rows (different apexes, false failures) without
+#: an error; parallelism comes from worker processes (``dask worker --nthreads 1``).
+_ONE_CHUNK_AT_A_TIME = threading.Lock()
+
+
 def run_chunk_checked(run_chunk: Callable, row_fn: Callable, cases: dict, code: str) -> dict:
-    """A chunk on a worker, after checking that the worker runs the driver's code."""
+    """A chunk on a worker, after checking that the worker runs the driver's code; the
+    chunks of one worker process run one after the other (:data:`_ONE_CHUNK_AT_A_TIME`)."""
     mine = _worker_code()
     if mine != code:
         raise CodeMismatchError(
@@ -86,7 +95,8 @@ def run_chunk_checked(run_chunk: Callable, row_fn: Callable, cases: dict, code: 
             f"install the same version of slipoc on the cluster"
         )
     n = len(next(iter(cases.values())))
-    return run_chunk(row_fn, cases, 0, n)
+    with _ONE_CHUNK_AT_A_TIME:
+        return run_chunk(row_fn, cases, 0, n)
 
 
 def check_scheduler(scheduler: object) -> None:
