@@ -213,7 +213,10 @@ def run_actuated(
             lookahead,
             lambda seen: Observation(i, seen, (0.0,) * lookahead, None, sensor if noises else None),
         )
-        if not true.dx >= 0.0:  # as the SLIP's stride refuses it (ApexPush's contract)
+        # ApexPush's contract, as the SLIP's stride refuses it: a push that leaves the speed
+        # below 0 ends the run. An apex the plant itself reached backwards is not a push:
+        # the controller decides on it as before (and its stance fails).
+        if true.dx != apex.dx and not true.dx >= 0.0:
             raise ControlFailed(f"a push leaves the apex speed at {true.dx:g} m/s (below 0)")
         dec, elapsed = timed_decision(controller, obs, ahead)
         dec.time_s = elapsed
