@@ -56,11 +56,8 @@ def _value_function(
     xf, th, p, tg = ca.MX.sym("xf", 5), ca.MX.sym("theta_f"), ca.MX.sym("p", 4), ca.MX.sym("t", 4)
     l0, g = p[2], p[3]
     z0, zd0, th0 = xf[2], xf[3], xf[4]
-    rad = zd0**2 - 2.0 * g * (l0 * ca.sin(th) - z0)
-    T = (zd0 + ca.sqrt(ca.fmax(rad, 0.0))) / g
-    real = ca.logic_and(rad >= 0.0, T > 0.0)
+    T, w, real = _flight_time(xf, th, p)
     Ts = ca.if_else(real, T, 1.0)  # a harmless horizon where the angle is unreachable
-    w = (th - th0) / Ts
     ok = ca.logic_and(real, ca.fabs(w) <= w_max * (1 + 1e-12))
     if strike_check:
         # The swing foot's height on interior points, as control.flight.early_strike.
@@ -98,8 +95,9 @@ def _value_function(
 
 
 def _flight_time(xf: _Sym, th: _Sym, p: _Sym) -> tuple[_Sym, _Sym, _Sym]:
-    """``(T_F, w, real)``: the flight time to touchdown at ``th`` and the swing speed
-    (the closed forms of :func:`_value_function`, without its QP)."""
+    """``(T_F, w, real)``: the flight time to touchdown at ``th`` and the swing speed (the
+    ballistic closed form of Chen 2020 (18), one source for :func:`_value_function` and the
+    search's result; ``w`` uses a unit horizon where the angle is unreachable)."""
     l0, g = p[2], p[3]
     z0, zd0, th0 = xf[2], xf[3], xf[4]
     rad = zd0**2 - 2.0 * g * (l0 * ca.sin(th) - z0)

@@ -214,8 +214,9 @@ def roa_row(
         ctrl = factory(p)
         dist = () if disturbances is None else pick(disturbances.value)
         goal = start if tg is None else tg
-        carry: dict[str, Any] = {} if stiffness_reset else {"stiffness_reset": False}
-        cl = run_closed_loop(p, ctrl, start, goal, n_strides, disturbances=dist, **carry)
+        cl = run_closed_loop(
+            p, ctrl, start, goal, n_strides, disturbances=dist, stiffness_reset=stiffness_reset
+        )
         run = cl.run
     else:  # a map plant with fixed inputs: the map's strides (the loop is exact only)
         u = factory(p).inputs
