@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import signal
 import subprocess
 import sys
@@ -319,7 +320,7 @@ FIG3_TINY = {
     "apex_height": "{ low = 1.6, high = 1.6, n = 1 }",
     "target_height": "{ low = 1.7, high = 1.7, n = 1 }",
     "k": "{ low = 1500.0, high = 1500.0, n = 1 }",
-    "zeta0": "{ low = 0.0, high = 0.3, n = 100 }",
+    "zeta0": "{ low = 0.0, high = 0.3, n = 1000 }",
 }
 
 
@@ -329,7 +330,7 @@ def test_ctrl_c_during_a_parallel_study_sweep_says_how_to_resume(tmp_path):
         start = text.index(f"\n{axis} = {{") + 1
         text = text[:start] + f"{axis} = {new}" + text[text.index("}", start) + 1 :]
     f = tmp_path / "tiny.toml"
-    f.write_text(text.replace("[study]", "[study]\nworkers = 2", 1))  # 200 runs, 4 chunks
+    f.write_text(text.replace("[study]", "[study]\nworkers = 2", 1))  # 2,000 runs, 32 chunks
     p = subprocess.Popen(
         [sys.executable, "-m", "slipoc", "solve", str(f), "--out", "o", "--no-plot"],
         cwd=tmp_path,
@@ -339,7 +340,9 @@ def test_ctrl_c_during_a_parallel_study_sweep_says_how_to_resume(tmp_path):
     )
     try:
         seen = []
-        while not any("64/200" in line for line in seen):  # a chunk is committed
+        # A chunk is committed; the sweep has 30 more to go, so it cannot finish before the
+        # signal arrives even when this reader lags far behind (a loaded machine).
+        while not re.search(r" [1-9][0-9]*/2000 runs", seen[-1] if seen else ""):
             seen.append(p.stderr.readline())
             assert seen[-1], "".join(seen)
         p.send_signal(signal.SIGINT)
