@@ -17,12 +17,7 @@ from collections.abc import Iterable
 from dataclasses import fields
 from typing import Any
 
-from .options import (
-    KeyParts,
-    Scaled,
-    Table,  # noqa: F401  (tests/fuzz_files_strategies.py imports it here)
-    _toml_value,
-)
+from .options import KeyParts, Scaled, _toml_value
 
 
 def _write_table(name: str, table: Any, lead: Iterable[tuple[str, Any]] = ()) -> list[str]:

@@ -8,18 +8,11 @@
     slipoc simulate FILE ...        (the same command, kept as an alias)
     slipoc codegen ...              (slipoc.export.command)
 
-``solve`` runs any problem file, a ``[simulation]`` or a ``[study]``
-(:func:`slipoc.solve.run_problem`): it validates the file and the output folder
-(:mod:`slipoc.transaction`: a folder holding another run's results or files
-slipoc did not write is refused unless ``--force``; an unwritable one is an
-error) before anything runs, prints a summary table and writes the run's files
-all-or-nothing, with a manifest written last (docs/problem-files.md).
-
-Exit codes: 0 the run completed; 1 the gait failed or the study's status is not
-``"ok"`` (the results are still written); 2 a slipoc error (invalid problem file
-or command line, an output folder refused or not writable): one line on stderr,
-the folder left as it was; 130 interrupted by Ctrl-C (one line; a study's
-checkpoints are kept, so the same command resumes).
+``solve`` runs any problem file through :func:`slipoc.solve.run_problem` into one output
+transaction (:mod:`slipoc.transaction`), as :func:`_cmd_solve` says. Exit codes (the
+parser's epilog, docs/problem-files.md): 0 completed; 1 the gait failed or the study's
+status is not ``"ok"`` (results written); 2 a slipoc error, one line on stderr and the
+folder left as it was; 130 Ctrl-C (a study's checkpoints are kept for the resume).
 """
 
 from __future__ import annotations
@@ -39,11 +32,6 @@ from .solve import run_problem
 from .transaction import OutputTransaction
 
 __all__ = ["main"]
-
-_FORCE_HELP = (
-    "write into the output folder even if it holds another run's results or files "
-    "slipoc did not write"
-)
 
 
 def _out_folder(args: argparse.Namespace, problem: Problem) -> str:
@@ -146,7 +134,12 @@ def _parser() -> argparse.ArgumentParser:
         "--small", action="store_true", help="a study's reduced settings (also SLIPOC_SMALL=1)"
     )
     v.add_argument("--quiet", action="store_true", help="no progress bar")
-    v.add_argument("--force", action="store_true", help=_FORCE_HELP)
+    v.add_argument(
+        "--force",
+        action="store_true",
+        help="write into the output folder even if it holds another run's results or files "
+        "slipoc did not write",
+    )
     v.add_argument(
         "--scheduler",
         metavar="ADDRESS",

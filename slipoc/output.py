@@ -116,12 +116,10 @@ def command_of(problem: Problem) -> str:
     return "simulate" if problem.simulation is not None else "solve"
 
 
-def problem_owner(problem: Problem, command: str | None = None) -> Owner:
-    """Who a problem's output folder belongs to: the kind of run on its file (or its text).
-
-    The kind is :func:`command_of` the problem unless ``command`` says otherwise.
-    """
-    command = command or command_of(problem)
+def problem_owner(problem: Problem) -> Owner:
+    """Who a problem's output folder belongs to: the kind of run (:func:`command_of`) on
+    its file (or its text)."""
+    command = command_of(problem)
     if problem.file:
         return Owner.of_problem_file(command, problem.file)
     import hashlib

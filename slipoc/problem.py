@@ -1,20 +1,13 @@
 """Problem files: the TOML schema as documented dataclasses, loading and validation.
 
-A problem file has the tables ``[model]`` (:class:`ModelSpec`), either
-``[simulation]`` (``slipoc simulate``: :class:`RunningSimulation` for
-``model.type = "slip"``, :class:`WalkingSimulation` for ``"bslip"``) or
-``[study]`` (``slipoc solve``: :class:`StudySpec`, whose ``type`` picks a
-registered :class:`slipoc.studies.StudyType` and whose other keys that type's
-options dataclass validates), and ``[output]`` (:class:`OutputSpec`);
-docs/problem-files.md is the reference. Each field
-carries its documentation, unit and allowed values in its metadata, and that
-metadata is the validation: :func:`load` and the dataclass constructors share
-one code path, so a file and Python code are checked alike.
-
-Every error is a :class:`~slipoc.errors.ProblemFileError` naming the dotted key
-path (``model.k``, ``simulation.terrain[2]``) and, from a file, its line. A
-problem file is a regular UTF-8 text file of at most :data:`MAX_FILE_BYTES`
-(1 MiB); :func:`load` refuses anything else before reading it.
+A problem file is ``[model]`` (:class:`ModelSpec`), a ``[simulation]`` or a ``[study]``
+(a registered :class:`slipoc.studies.StudyType` and its options class, :class:`StudySpec`),
+and ``[output]`` (:class:`OutputSpec`); docs/problem-files.md, generated from the classes,
+is the reference. :func:`load` and the classes' constructors validate through the same
+declarations (:mod:`slipoc.options`), so a file and Python code are checked alike; every
+error is a :class:`~slipoc.errors.ProblemFileError` with the dotted key path (``model.k``,
+``simulation.terrain[2]``) and, from a file, its line. :func:`load` refuses anything but a
+regular UTF-8 text file of at most :data:`MAX_FILE_BYTES` (1 MiB) before reading it.
 
 >>> p = loads('''
 ... [model]

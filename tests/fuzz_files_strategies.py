@@ -465,7 +465,7 @@ def all_field_names() -> list[str]:
 
     from slipoc import problem as P
     from slipoc import studies
-    from slipoc._toml import Table
+    from slipoc.options import Table
 
     seen, names = set(), set()
 

@@ -1,36 +1,15 @@
 """Studies that ``slipoc solve FILE`` runs: the registry and its contract.
 
-A *study* is a controller run, an optimal-control problem or a seed case
-study (a grid of runs and a figure). Each study type registers a
-:class:`StudyType`: its name (the problem file's ``[study] type``), the model
-types it accepts, a documented options dataclass (the ``[study]`` table,
-validated like every problem-file table) and a ``run`` function. The
-front end (problem.py, cli.py) validates the file, builds the model, calls
-``run`` and writes the :class:`StudyOutput` in the one results.json schema
-(docs/problem-files.md): the event-state sequence (``apex`` or ``vlo``), the
-inputs applied, the target, solver statistics and status, plus the study's
-CSV tables and figures.
-
-Study modules register themselves on import; :func:`load_all` imports the
-known ones, so the registry stays free of import cycles and heavy imports
-until a study is asked for. A study module holds its options and a short run
-function: the runs of its cases are library functions (``slipoc.control``,
-``slipoc.analysis``, ...), its figures :mod:`slipoc.figures`', and what every
-study does is here: :func:`axis` (a grid-axis option), :func:`run_sweep` (a grid
-on all cores, resumable), :func:`replayed_output` (an OCP and its replay on the
-exact model), :func:`trajectory_figure` and :func:`median`. A run function registers
-its study type with the decorator :func:`study`.
-
-What an options dataclass must refuse, before anything runs: every count is a
-``Count``, every ``[lower, upper]`` pair a ``Range`` (or two keys tied by
-``param(..., above=...)``), every list a non-empty ``Array`` (``increasing`` for
-a grid's levels, ``distinct`` for a list of choices) and every grid axis an
-``AxisOf(value kind)`` (slipoc.options; tests/test_schema_kinds.py checks each
-options class for them). A check that needs the model goes in the optional
-``check_model(model_spec)``, which yields ``(key parts, message)`` pairs that
-the loader turns into ProblemFileErrors with the key path and line; it refuses
-options that would give the study no case to run (an empty study is an
-error, not an ``"ok"`` result of NaN rows).
+A *study* is a controller run, an optimal-control problem or a paper's case study (a grid
+of runs and a figure), registered as a :class:`StudyType` with the decorator :func:`study`.
+The front end (problem.py, solve.py) validates the file, builds the model, calls the study's
+``run`` with a :class:`StudyContext` and writes the :class:`StudyOutput` it returns in the
+one results.json schema (docs/problem-files.md). Study modules register themselves on import;
+:func:`load_all` imports them, so the registry stays free of import cycles and heavy imports
+until a study is asked for. What every study does is here: :func:`axis` (a grid-axis
+option), :func:`run_sweep` (a grid on all cores, resumable), :func:`replayed_output` (an OCP
+and its replay on the exact model), :func:`trajectory_figure` and :func:`median`.
+CONTRIBUTING.md ("How to add a study") gives what an options class must declare and refuse.
 """
 
 from __future__ import annotations
@@ -81,6 +60,15 @@ class StudyContext:
     progress: bool = True
     small: bool = False
     problem: Any = None
+
+    def sweep_keywords(self, name: str) -> dict[str, Any]:
+        """How the study's grid runs, as keywords of :func:`slipoc.sim.sweep.sweep` (and of
+        the engines built on it): checkpoints in ``out_dir / name`` (none without
+        ``out_dir``), the options' ``workers`` (:class:`Sweeping`: 0 or None is all cores)
+        and the progress bar."""
+        out = None if self.out_dir is None else self.out_dir / name
+        workers = getattr(self.options, "workers", None) or None
+        return {"out": out, "workers": workers, "progress": self.progress}
 
 
 @dataclass
@@ -219,15 +207,14 @@ def run_sweep(
     *,
     name: str,
     chunk_size: int,
-    workers: int | None = None,
     unit: str = "runs",
 ) -> tuple[dict, list[dict], float]:
     """Run a study's grid: every case through ``row`` (:func:`slipoc.sim.sweep.sweep`).
 
     ``constants`` are broadcast over the ``cases`` as columns of their own (so the table
-    records each run's settings); all cores unless ``workers`` (0 or None: all); checkpoints in
-    ``ctx.out_dir / name``, so that an interrupted study resumes. Returns the columns
-    and the rows as plain Python dicts (one per case, in case order), and the
+    records each run's settings); the grid runs as :meth:`StudyContext.sweep_keywords`
+    says, checkpointed under ``name``, so that an interrupted study resumes. Returns the
+    columns and the rows as plain Python dicts (one per case, in case order), and the
     sweep's wall-clock time [s].
     """
     from ..sim.sweep import sweep  # pyarrow on demand
@@ -235,16 +222,7 @@ def run_sweep(
     t0 = time.perf_counter()
     n = len(next(iter(cases.values())))
     cases = {**cases, **{k: np.full(n, float(v)) for k, v in constants.items()}}
-    out = None if ctx.out_dir is None else ctx.out_dir / name
-    cols = sweep(
-        row,
-        cases,
-        out=out,
-        workers=workers or None,
-        chunk_size=chunk_size,
-        progress=ctx.progress,
-        unit=unit,
-    )
+    cols = sweep(row, cases, chunk_size=chunk_size, unit=unit, **ctx.sweep_keywords(name))
     rows = [
         {k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in cols.items()}
         for i in range(n)

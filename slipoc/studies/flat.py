@@ -1,19 +1,11 @@
 """Chen 2020's case studies (s.IV) as registered studies on ``[model] type = "actuated"``.
 
-* ``flat_roa`` (Figs. 4-5): regions of attraction and the accumulated squared
-  apex error over ``n_strides`` periods of the flat-QP controller (event-based)
-  and the linearised deadbeat baseline, over an apex grid, for disturbances
-  before and after the apex.
-* ``flat_run`` (Fig. 6): both controllers from one initial apex (1.8 m, 4 m/s).
-* ``flat_noise`` (Fig. 7): uniform measurement noise on both speeds,
-  TD/TO planning against receding-horizon re-planning.
-
-Grids run through :func:`slipoc.sim.sweep.sweep` (all cores, progress,
-resumable in the output folder); Figs. 4-5's on the region-of-attraction engine
-(:func:`slipoc.viability.flat_roa.figs45`: convergence within ``tol_height`` and
-``tol_speed``, the accumulated error, disturbances before and after the apex). The runs
-are :mod:`slipoc.closed_loop.flat_comparison`'s, each one closed loop
-(:func:`slipoc.closed_loop.run_closed_loop`); the figures :mod:`slipoc.figures.flat`'s.
+``flat_roa`` (Figs. 4-5: regions of attraction and accumulated apex error of the flat-QP
+controller and the linearised deadbeat baseline, on the region-of-attraction engine,
+:func:`slipoc.viability.flat_roa.figs45`), ``flat_run`` (Fig. 6: both from one apex) and
+``flat_noise`` (Fig. 7: measurement noise, TD/TO planning against re-planning). The runs are
+:mod:`slipoc.closed_loop.flat_comparison`'s (docs/closed-loop.md), the figures
+:mod:`slipoc.figures.flat`'s.
 """
 
 from __future__ import annotations
@@ -203,8 +195,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     )
     res = figs45(
         leg, hs, vs, target=target, n_strides=n, tolerance=(o.tol_height, o.tol_speed),
-        options=flat_options(qp), demo_start=EXAMPLE_APEX, workers=o.workers or None,
-        out=None if ctx.out_dir is None else ctx.out_dir / "sweep_roa", progress=ctx.progress,
+        options=flat_options(qp), demo_start=EXAMPLE_APEX, **ctx.sweep_keywords("sweep_roa"),
     )  # fmt: skip
     const = case_constants(model, target, qp, o.swing_clearance)
     const.update(n=float(n), tol_h=o.tol_height, tol_v=o.tol_speed)
@@ -231,9 +222,7 @@ def run_flat_noise(ctx: StudyContext) -> StudyOutput:
     target = (o.apex_height, o.apex_speed)
     base = case_constants(model, target, o.shared(FlatQPOptions), o.swing_clearance)
     base.update(n=n, settle=min(o.settle, n - 1), rate=o.rate, exact_event=float(o.exact_event))
-    cols, rows, _ = run_sweep(
-        ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2, workers=o.workers
-    )
+    cols, rows, _ = run_sweep(ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2)
     start = {"t": 0.0, "x": 0.0, "y": target[0], "dx": target[1], "dy": 0.0}
     return _output(
         [start], target, solver={"runs": len(rows)}, tables={"noise_runs": rows},

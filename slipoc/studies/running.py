@@ -293,7 +293,7 @@ def _run_damping(ctx: StudyContext) -> StudyOutput:
     constants = {"m": leg.m, "l0": leg.l0, "g": leg.g, "n_strides": n_str}
     constants.update(steady_strides=steady, stiffness_max=o.stiffness_max)
     cols, case_rows, wall = run_sweep(
-        ctx, damping_row, cases, constants, name="sweep", chunk_size=64, workers=o.workers
+        ctx, damping_row, cases, constants, name="sweep", chunk_size=64
     )
     rows = summarise_damping(cols)
     for r in case_rows:

@@ -1,26 +1,12 @@
 """Shahbazi 2017 s.6 walking-control studies for ``slipoc solve`` (``[model] type = "bslip"``).
 
-``"walking_touchdown_policy"`` (Shahbazi 2017 Fig. 9)
-    On each energy level ``E_v = m dx^2/2 + k (l0 - y)^2/2 + m g y`` the VLO
-    states with ``dy = 0`` form a 1-D family in ``y``. For each ``y`` of the
-    grid: the uncontrolled walker with every constant angle of the scan
-    (Shahbazi 2017 footnote 8: alpha 65-90 deg by 0.1 deg), its best angle (most
-    steps) and whether one is stable (``>= n_steps`` steps in a row), and the
-    walker under the touchdown-angle policy (61) on the PB map; both on the
-    exact model. Fig. 9a: the domains; Fig. 9b: the example point's VLO
-    heights and angles over the steps, controlled against the best constant
-    angle.
-``"walking_energy_regulation"`` (Shahbazi 2017 Fig. 10)
-    The same grid for each damping ratio: the walker under (61) and the
-    stiffness update (63); Fig. 10 marks, per initial condition, the largest
-    damping ratio with a stable walk.
-
-Both run on the region-of-attraction engine: :func:`slipoc.viability.walking_roa.fig9` and
-:func:`~slipoc.viability.walking_roa.fig10` walk every grid point through
-:func:`slipoc.closed_loop.run_closed_loop` and :func:`slipoc.sim.sweep.sweep` (all cores, a
-progress bar, resumable from ``<out>/sweep_*``). ``small`` keeps a handful of points. The
-reductions are :mod:`slipoc.control.walking_evaluation`'s and the figures
-:mod:`slipoc.figures.walking`'s; this module holds the options and turns them into those calls.
+``"walking_touchdown_policy"`` is Fig. 9 (the lossless walker under the touchdown-angle
+policy (61) against every constant angle of a scan, over VLOs on energy levels) and
+``"walking_energy_regulation"`` Fig. 10 (the damped walker under (61) and the stiffness
+update (63), per damping ratio). Both run on the region-of-attraction engine
+(:func:`slipoc.viability.walking_roa.fig9`, :func:`~slipoc.viability.walking_roa.fig10`;
+docs/walking-control.md "Studies and their options", docs/viability.md); this module holds
+the options and turns them into those calls.
 """
 
 from __future__ import annotations
@@ -213,13 +199,6 @@ def _table(rows: list[dict[str, Any]], model: Any, **constants: float) -> list[d
     return [{**r, **{k: float(v) for k, v in fixed.items()}} for r in rows]
 
 
-def _sweep(ctx: StudyContext, name: str) -> dict[str, Any]:
-    """How the walking grids run: all cores (or the study's workers), checkpoints in
-    ``<out>/<name>``, one initial condition per chunk (a walk takes seconds)."""
-    out = None if ctx.out_dir is None else ctx.out_dir / name
-    return {"out": out, "workers": ctx.options.workers or None, "progress": ctx.progress}
-
-
 def _policy(o: TouchdownPolicyStudy | EnergyRegulationStudy) -> TouchdownPolicyOptions:
     """The touchdown-angle policy (61) of a walking study: Fig. 9's own settings; for
     Fig. 10 the policy's defaults (Shahbazi 2017's angle interval) with the study's map
@@ -264,7 +243,7 @@ def _run_fig9(ctx: StudyContext) -> StudyOutput:
     policy = _policy(o)
     res = fig9(
         w0, levels, heights, thetas, n_steps=o.n_steps, policy=policy,
-        example_point=(o.example.energy, o.example.vlo_height), **_sweep(ctx, "sweep_fig9"),
+        example_point=(o.example.energy, o.example.vlo_height), **ctx.sweep_keywords("sweep_fig9"),
     )  # fmt: skip
     assert res.scan is not None  # (asked for with the example point)
     lo, hi = policy.touchdown_angle_bounds
@@ -299,7 +278,7 @@ def _run_fig10(ctx: StudyContext) -> StudyOutput:
     policy = _policy(o)
     res = fig10(
         w0, levels, heights, ratios, n_steps=o.n_steps, policy=policy, regulator=_regulator(o),
-        stiffness_reset=o.stiffness_reset, **_sweep(ctx, "sweep_fig10"),
+        stiffness_reset=o.stiffness_reset, **ctx.sweep_keywords("sweep_fig10"),
         example_point=(o.example.energy, o.example.vlo_height, o.example_damping),
     )  # fmt: skip
     lo, hi = policy.touchdown_angle_bounds
