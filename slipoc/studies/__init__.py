@@ -247,14 +247,17 @@ def replayed_output(
     also: tuple[str, ...],
     extra: dict[str, Any],
     *,
-    dynamics: str,
-    target: list[dict[str, float]] | None,
+    dynamics: str | None = None,
+    target: list[tuple[float, float]] | None,
     walking: bool = False,
 ) -> StudyOutput:
     """The output of an OCP study: the solution ``sol`` (its status, planned apex or VLO
     sequence, inputs, cost and solver statistics) and the run ``replay`` of its inputs on
     the exact model, in ``extra`` as ``replay_*`` with the deviations in y, dx and the
-    keys ``also``; ``dynamics`` names the OCP's model in the solver statistics."""
+    keys ``also``. ``dynamics`` names the OCP's model in the solver statistics (default
+    ``sol.dynamics``); ``target`` holds each stride's or step's target (height [m], speed
+    [m/s]), if any."""
+    dynamics = sol.dynamics if dynamics is None else dynamics
     dev = [
         {k: getattr(e, k) - getattr(a, k) for k in ("y", "dx", *also)}
         for e, a in zip(replay.events, sol.apex, strict=False)
@@ -277,7 +280,7 @@ def replayed_output(
         "vlo" if walking else "apex",
         sol.apex,
         sol.inputs,
-        target,
+        None if target is None else [{"y": y, "dx": v} for y, v in target],
         replay.results,
         solver,
         {"replay": replayed},

@@ -28,14 +28,13 @@ from ..closed_loop.flat_comparison import (
 )
 from ..control.flat import FlatControlOptions
 from ..figures.flat import EXAMPLE_APEX, fig4, fig5, fig6, fig7
+from ..models.inputs import POSITIVE
 from ..ocp.flat_qp import FlatQPOptions
 from ..options import Count, Flag, Number, Refusals, Schema, documented, field_of, param
 from ..results import EventState
 from ..sim.sweep import grid
 from ..viability.flat_roa import figs45
 from . import StudyContext, StudyOutput, Sweeping, run_sweep, study
-
-_POS = Number(0.0, low_open=True)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,10 +73,10 @@ class _FlatStudy(Schema):
 class FlatRunOptions(_FlatStudy):
     """``[study] type = "flat_run"``: both controllers from one apex (Chen 2020 Fig. 6)."""
 
-    apex_height: float = param("Initial apex height.", _POS, 1.8, unit="m")
-    apex_speed: float = param("Initial apex speed.", _POS, 4.0, unit="m/s")
-    target_height: float = param("Desired apex height.", _POS, 1.02, unit="m")
-    target_speed: float = param("Desired apex speed.", _POS, 4.5, unit="m/s")
+    apex_height: float = param("Initial apex height.", POSITIVE, 1.8, unit="m")
+    apex_speed: float = param("Initial apex speed.", POSITIVE, 4.0, unit="m/s")
+    target_height: float = param("Desired apex height.", POSITIVE, 1.02, unit="m")
+    target_speed: float = param("Desired apex speed.", POSITIVE, 4.5, unit="m/s")
     n_strides: int = param("Strides (apex to apex).", Count(1000), 8)
     mode: str = field_of(FlatControlOptions, "mode")
     rate: float = field_of(FlatControlOptions, "rate")
@@ -90,24 +89,24 @@ class FlatRoAOptions(_FlatStudy, Sweeping):
 
     workers: int | None = field_of(Sweeping, "workers", 0)
 
-    height_min: float = param("Lowest initial apex height.", _POS, 1.01, unit="m")
+    height_min: float = param("Lowest initial apex height.", POSITIVE, 1.01, unit="m")
     height_max: float = param(
-        "Highest initial apex height.", _POS, 3.0, unit="m", above="height_min"
+        "Highest initial apex height.", POSITIVE, 3.0, unit="m", above="height_min"
     )
     n_heights: int = param("Grid points in height, both ends included.", Count(1000, low=2), 21)
-    speed_min: float = param("Lowest initial apex speed.", _POS, 1.8, unit="m/s")
+    speed_min: float = param("Lowest initial apex speed.", POSITIVE, 1.8, unit="m/s")
     speed_max: float = param(
-        "Highest initial apex speed.", _POS, 7.3, unit="m/s", above="speed_min"
+        "Highest initial apex speed.", POSITIVE, 7.3, unit="m/s", above="speed_min"
     )
     n_speeds: int = param("Grid points in speed, both ends included.", Count(1000, low=2), 23)
-    target_height: float = param("Desired apex height.", _POS, 1.02, unit="m")
-    target_speed: float = param("Desired apex speed.", _POS, 4.5, unit="m/s")
+    target_height: float = param("Desired apex height.", POSITIVE, 1.02, unit="m")
+    target_speed: float = param("Desired apex speed.", POSITIVE, 4.5, unit="m/s")
     n_strides: int = param("Strides per run (the accumulated error's periods).", Count(100), 8)
     tol_height: float = param(
-        "Convergence tolerance on the last apex height.", _POS, 0.01, unit="m"
+        "Convergence tolerance on the last apex height.", POSITIVE, 0.01, unit="m"
     )
     tol_speed: float = param(
-        "Convergence tolerance on the last apex speed.", _POS, 0.05, unit="m/s"
+        "Convergence tolerance on the last apex speed.", POSITIVE, 0.05, unit="m/s"
     )
 
 
@@ -118,8 +117,8 @@ class FlatNoiseOptions(_FlatStudy, Sweeping):
 
     workers: int | None = field_of(Sweeping, "workers", 0)
 
-    noise_min: float = param("Smallest noise bound on both speeds.", _POS, 0.1, unit="m/s")
-    noise_max: float = param("Largest noise bound.", _POS, 0.8, unit="m/s", above="noise_min")
+    noise_min: float = param("Smallest noise bound on both speeds.", POSITIVE, 0.1, unit="m/s")
+    noise_max: float = param("Largest noise bound.", POSITIVE, 0.8, unit="m/s", above="noise_min")
     n_levels: int = param(
         "Noise levels from noise_min to noise_max, both included.", Count(100, low=2), 8
     )
@@ -134,8 +133,8 @@ class FlatNoiseOptions(_FlatStudy, Sweeping):
         below="n_strides",
     )
     rate: float = field_of(FlatControlOptions, "rate")
-    apex_height: float = param("Initial (and desired) apex height.", _POS, 1.02, unit="m")
-    apex_speed: float = param("Initial (and desired) apex speed.", _POS, 4.5, unit="m/s")
+    apex_height: float = param("Initial (and desired) apex height.", POSITIVE, 1.02, unit="m")
+    apex_speed: float = param("Initial (and desired) apex speed.", POSITIVE, 4.5, unit="m/s")
     exact_event: bool = param(
         "Run the TD/TO scheme on the exact inputs (true) or with the "
         "same 1 kHz ZOH as the receding scheme (false).",

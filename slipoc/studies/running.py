@@ -27,7 +27,7 @@ from ..closed_loop.tracking_error import (
 )
 from ..control.deadbeat import METHODS, DeadbeatOptions
 from ..figures.running import damping_figure
-from ..models.inputs import ApexStart, InputBounds, Terrain, VLOStart
+from ..models.inputs import POSITIVE, ApexStart, InputBounds, Terrain, VLOStart
 from ..ocp.multiple_shooting import RunningOCPOptions
 from ..ocp.walking import WalkingOCP, WalkingOCPOptions
 from ..options import (
@@ -59,8 +59,7 @@ from . import (
     trajectory_figure,
 )
 
-_POS = Number(0.0, low_open=True)
-_PER_STRIDE = AnyOf(_POS, Array(_POS))
+_PER_STRIDE = AnyOf(POSITIVE, Array(POSITIVE))
 MAPS = METHODS  # the return maps a deadbeat controller inverts
 
 
@@ -169,11 +168,9 @@ def _run_ocp(ctx: StudyContext) -> StudyOutput:
     o, leg = ctx.options, ctx.model
     ocp = RunningOCP(leg, options=o)
     sol = ocp.solve((o.apex_height, o.apex_speed), o.target.sequence(o.N), terrain=o.terrain)
-    target = [{"y": y, "dx": v} for y, v in sol.target]
     replay = ocp.replay(sol, dense=True)
-    return replayed_output(
-        ctx, sol, replay, ("t", "x"), {"stance": sol.stance}, dynamics=sol.dynamics, target=target
-    )
+    extra = {"stance": sol.stance}
+    return replayed_output(ctx, sol, replay, ("t", "x"), extra, target=sol.target)
 
 
 # -- the walking OCP (exact B-SLIP phases; the OCP front end lives here) -------------------------
@@ -223,11 +220,8 @@ def _run_walking_ocp(ctx: StudyContext) -> StudyOutput:
         stiffness_bounds=o.stiffness,
         weights=o.cost_weights(),
     )
-    target = [{"y": y, "dx": v} for y, v in sol.target]
     replay = ocp.replay(sol, dense=True)
-    return replayed_output(
-        ctx, sol, replay, ("dy", "t", "x"), {}, dynamics=sol.dynamics, target=target, walking=True
-    )
+    return replayed_output(ctx, sol, replay, ("dy", "t", "x"), {}, target=sol.target, walking=True)
 
 
 # -- Ankarali 2010 Fig. 3 ------------------------------------------------------------------------
@@ -237,10 +231,10 @@ class Fig3Grid(Schema):
     """``[study.grid]``: Ankarali 2010 s.5.2's ranges (model.m, model.l0, model.g are used)."""
 
     apex_speed: Axis = axis(Number(0.0), 1.0, 4.0, 4, "Initial apex speed xdot_a.", "m/s")
-    target_speed: Axis = axis(_POS, 1.0, 4.0, 4, "Target apex speed xdot_a*.", "m/s")
-    apex_height: Axis = axis(_POS, 1.5, 1.8, 4, "Initial apex height y_a.", "m")
-    target_height: Axis = axis(_POS, 1.5, 1.8, 4, "Target apex height y_a*.", "m")
-    k: Axis = axis(_POS, 1000.0, 2000.0, 3, "Leg stiffness (replaces model.k).", "N/m")
+    target_speed: Axis = axis(POSITIVE, 1.0, 4.0, 4, "Target apex speed xdot_a*.", "m/s")
+    apex_height: Axis = axis(POSITIVE, 1.5, 1.8, 4, "Initial apex height y_a.", "m")
+    target_height: Axis = axis(POSITIVE, 1.5, 1.8, 4, "Target apex height y_a*.", "m")
+    k: Axis = axis(POSITIVE, 1000.0, 2000.0, 3, "Leg stiffness (replaces model.k).", "N/m")
     zeta0: Axis = axis(
         Number(0.0, 1.0, high_open=True),
         0.0,

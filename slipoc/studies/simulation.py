@@ -18,7 +18,7 @@ import dataclasses
 import math
 from typing import Any, ClassVar
 
-from ..models.inputs import ApexStart, Terrain, VLOStart, leg_lengths
+from ..models.inputs import ANGLE, POSITIVE, ApexStart, Terrain, VLOStart, leg_lengths
 from ..options import (
     AnyOf,
     Array,
@@ -39,8 +39,7 @@ from ..options import (
 from . import StudyContext, StudyOutput, StudyType, register
 
 _HALF_PI = math.pi / 2
-_POSITIVE = Number(0.0, low_open=True)
-_PER_STRIDE_POSITIVE = AnyOf(_POSITIVE, Array(_POSITIVE))
+_PER_STRIDE_POSITIVE = AnyOf(POSITIVE, Array(POSITIVE))
 
 
 @documented
@@ -52,7 +51,7 @@ class NeutralOffset(Schema):
         "Touchdown angle minus the neutral angle at the initial state (theta_td = theta_n + "
         "neutral_offset, Ankarali 2010's relative angle theta_td_rel). Positive puts the "
         "foot further ahead, which brakes; Shahbazi 2017's alpha_rel is -neutral_offset.",
-        Number(-_HALF_PI, _HALF_PI, low_open=True, high_open=True),
+        ANGLE,
         unit="rad",
     )
 

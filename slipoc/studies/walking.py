@@ -28,7 +28,7 @@ from ..control.walking import (
 from ..control.walking_evaluation import walker_of
 from ..errors import ProblemFileError
 from ..figures.walking import fig9a_figure, fig9b_figure, fig10_figure
-from ..models.inputs import leg_lengths
+from ..models.inputs import POSITIVE, leg_lengths
 from ..options import (
     Array,
     Axis,
@@ -49,7 +49,6 @@ from ..viability.walking_example import ExampleWalk, unreached_levels, unreached
 from ..viability.walking_roa import fig9, fig10
 from . import StudyContext, StudyOutput, Sweeping, axis, median, study
 
-_POS = Number(0.0, low_open=True)
 _RATIO = Number(0.0, 0.7)
 #: The regulator's stiffness box, a rule of the model (EnergyRegulatorOptions').
 _RULE = rule_of(EnergyRegulatorOptions, "stiffness_bounds")
@@ -61,9 +60,9 @@ _LEVELS = (806.0, 816.0, 826.0, 836.0, 846.0)
 class ExamplePoint(Schema):
     """``example = {energy = ..., vlo_height = ...}``: the Fig. 9b / results.json run."""
 
-    energy: float = param("Energy level E_v of the initial VLO.", _POS, unit="J")
+    energy: float = param("Energy level E_v of the initial VLO.", POSITIVE, unit="J")
     vlo_height: float = param(
-        "Initial VLO height (dy = 0; the speed follows from E_v).", _POS, unit="m"
+        "Initial VLO height (dy = 0; the speed follows from E_v).", POSITIVE, unit="m"
     )
 
 
@@ -97,12 +96,12 @@ class _WalkingGrid(Sweeping):
         # Strictly increasing: a level given twice would run twice and be drawn twice.
         "Energy levels E_v of the initial VLOs (E_v0, the regulated energy, for Fig. 10), "
         "increasing; each must reach at least one VLO height of the grid.",
-        Array(_POS, increasing=True),
+        Array(POSITIVE, increasing=True),
         _LEVELS,
         unit="J",
     )
     vlo_height: Axis = axis(
-        _POS,
+        POSITIVE,
         0.90,
         1.0,
         21,
