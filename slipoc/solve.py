@@ -34,10 +34,9 @@ def solve(
 ) -> tuple[StudyOutput, float]:
     """Run a validated problem's registered study (``[study]`` or ``[simulation]``).
 
-    Returns ``(StudyOutput, wall_time_s)``; a simulation's output is a
-    :class:`~slipoc.studies.simulation.Simulation`. ``small`` (default: the
-    environment variable ``SLIPOC_SMALL=1``) asks the study for its reduced
-    settings; ``out_dir`` is where long studies keep their checkpoints.
+    Returns ``(StudyOutput, wall_time_s)``. ``small`` (default: the environment variable
+    ``SLIPOC_SMALL=1``) asks the study for its reduced settings; ``out_dir`` is where long
+    studies keep their checkpoints.
     """
     spec = problem.spec()
     ctx = StudyContext(

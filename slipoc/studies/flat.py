@@ -60,11 +60,9 @@ class _FlatStudy(Schema):
         if takeoff not in (None, "vertical_force"):
             yield (
                 ("type",),
-                (
-                    "runs Chen 2020's flat-QP controller, which plans the vertical-force "
-                    f'take-off (S_TO): model.takeoff = "{takeoff}" would not be used; leave '
-                    'it out or set "vertical_force"'
-                ),
+                "runs Chen 2020's flat-QP controller, which plans the vertical-force "
+                f'take-off (S_TO): model.takeoff = "{takeoff}" would not be used; leave '
+                'it out or set "vertical_force"',
             )
 
 

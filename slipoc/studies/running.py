@@ -312,8 +312,6 @@ __all__ = [
     "VLOTarget",
     "DampingStudy",
     "ApexTarget",
-    "InputBounds",
-    "Axis",
     "Fig3Grid",
     "damping_cases",
 ]

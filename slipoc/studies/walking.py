@@ -144,10 +144,8 @@ class TouchdownPolicyStudy(TouchdownPolicyOptions, _WalkingGrid):
         if model.damping != 0:
             yield (
                 ("type",),
-                (
-                    "needs a lossless model (model.b = 0): Shahbazi 2017 s.6.1 walks "
-                    "without damping; walking_energy_regulation adds it"
-                ),
+                "needs a lossless model (model.b = 0): Shahbazi 2017 s.6.1 walks "
+                "without damping; walking_energy_regulation adds it",
             )
         yield from super().check_model(model)
 
