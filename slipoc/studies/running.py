@@ -1,13 +1,10 @@
 """Running studies for ``slipoc solve``: deadbeat control, the N-stride OCPs, Ankarali 2010 Fig. 3.
 
-``"deadbeat"`` runs :class:`~slipoc.control.DeadbeatController` on a return map in closed
-loop on the exact model (Ankarali 2010 s.5.2, through
-:func:`slipoc.closed_loop.run_closed_loop`); ``"running_ocp"`` solves
-:class:`~slipoc.ocp.RunningOCP` and ``"walking_ocp"`` :class:`~slipoc.ocp.walking.WalkingOCP`
-(registered here beside it) and replays the inputs on the exact model;
-``"deadbeat_damping"`` is Ankarali 2010 Fig. 3 as a resumable parallel sweep
-(:func:`~slipoc.studies.run_sweep`). Each type's options are its class below (and
-docs/problem-files.md, generated from them).
+``"deadbeat"`` (Ankarali 2010 s.5.2, :func:`slipoc.closed_loop.tracking_error.run_deadbeat`),
+``"running_ocp"`` (:class:`~slipoc.ocp.RunningOCP`), ``"walking_ocp"``
+(:class:`~slipoc.ocp.walking.WalkingOCP`, registered here beside it) and
+``"deadbeat_damping"`` (Ankarali 2010 Fig. 3, a resumable sweep); docs/problem-files.md,
+generated from the options classes below, describes each.
 """
 
 from __future__ import annotations

@@ -1,15 +1,10 @@
 """The ``[simulation]`` of a problem file: plain exact runs, registered as studies.
 
-A simulation file runs the exact model for ``n_strides`` (running,
-:class:`RunningSimulation`) or ``n_steps`` (walking, :class:`WalkingSimulation`)
-with the inputs it lists, or the neutral touchdown angle plus an offset. Both are
-registered study types (``running_simulation``, ``walking_simulation``) whose
-problem-file table is ``[simulation]`` instead of ``[study]``: ``slipoc solve
-FILE`` validates and runs them through the same registry as every study
-(``slipoc simulate`` is the same command). :func:`simulate` returns a
-:class:`~slipoc.studies.StudyOutput` that keeps the run (``run``), written and
-summarised like every study's (:func:`slipoc.output.write_results`,
-:func:`slipoc.output.summary`).
+``running_simulation`` (:class:`RunningSimulation`, ``n_strides`` from an apex) and
+``walking_simulation`` (:class:`WalkingSimulation`, ``n_steps`` from a VLO) are study types
+whose table is ``[simulation]``, selected by ``model.type`` (docs/problem-files.md).
+:func:`simulate` returns a :class:`~slipoc.studies.StudyOutput` that keeps the run, written
+and summarised like every study's (:mod:`slipoc.output`).
 """
 
 from __future__ import annotations
