@@ -1,19 +1,11 @@
 """Chen 2020's case studies (s.IV) as registered studies on ``[model] type = "actuated"``.
 
-* ``flat_roa`` (Figs. 4-5): regions of attraction and the accumulated squared
-  apex error over ``n_strides`` periods of the flat-QP controller (event-based)
-  and the linearised deadbeat baseline, over an apex grid, for disturbances
-  before and after the apex.
-* ``flat_run`` (Fig. 6): both controllers from one initial apex (1.8 m, 4 m/s).
-* ``flat_noise`` (Fig. 7): uniform measurement noise on both speeds,
-  TD/TO planning against receding-horizon re-planning.
-
-Grids run through :func:`slipoc.sim.sweep.sweep` (all cores, progress,
-resumable in the output folder); Figs. 4-5's on the region-of-attraction engine
-(:func:`slipoc.viability.flat_roa.figs45`: convergence within ``tol_height`` and
-``tol_speed``, the accumulated error, disturbances before and after the apex). The runs
-are :mod:`slipoc.closed_loop.flat_comparison`'s, each one closed loop
-(:func:`slipoc.closed_loop.run_closed_loop`); the figures :mod:`slipoc.figures.flat`'s.
+``flat_roa`` (Figs. 4-5: regions of attraction and accumulated apex error of the flat-QP
+controller and the linearised deadbeat baseline, on the region-of-attraction engine,
+:func:`slipoc.viability.flat_roa.figs45`), ``flat_run`` (Fig. 6: both from one apex) and
+``flat_noise`` (Fig. 7: measurement noise, TD/TO planning against re-planning). The runs are
+:mod:`slipoc.closed_loop.flat_comparison`'s (docs/closed-loop.md), the figures
+:mod:`slipoc.figures.flat`'s.
 """
 
 from __future__ import annotations
@@ -36,14 +28,13 @@ from ..closed_loop.flat_comparison import (
 )
 from ..control.flat import FlatControlOptions
 from ..figures.flat import EXAMPLE_APEX, fig4, fig5, fig6, fig7
+from ..models.inputs import POSITIVE
 from ..ocp.flat_qp import FlatQPOptions
 from ..options import Count, Flag, Number, Refusals, Schema, documented, field_of, param
 from ..results import EventState
 from ..sim.sweep import grid
 from ..viability.flat_roa import figs45
 from . import StudyContext, StudyOutput, Sweeping, run_sweep, study
-
-_POS = Number(0.0, low_open=True)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -69,11 +60,9 @@ class _FlatStudy(Schema):
         if takeoff not in (None, "vertical_force"):
             yield (
                 ("type",),
-                (
-                    "runs Chen 2020's flat-QP controller, which plans the vertical-force "
-                    f'take-off (S_TO): model.takeoff = "{takeoff}" would not be used; leave '
-                    'it out or set "vertical_force"'
-                ),
+                "runs Chen 2020's flat-QP controller, which plans the vertical-force "
+                f'take-off (S_TO): model.takeoff = "{takeoff}" would not be used; leave '
+                'it out or set "vertical_force"',
             )
 
 
@@ -82,10 +71,10 @@ class _FlatStudy(Schema):
 class FlatRunOptions(_FlatStudy):
     """``[study] type = "flat_run"``: both controllers from one apex (Chen 2020 Fig. 6)."""
 
-    apex_height: float = param("Initial apex height.", _POS, 1.8, unit="m")
-    apex_speed: float = param("Initial apex speed.", _POS, 4.0, unit="m/s")
-    target_height: float = param("Desired apex height.", _POS, 1.02, unit="m")
-    target_speed: float = param("Desired apex speed.", _POS, 4.5, unit="m/s")
+    apex_height: float = param("Initial apex height.", POSITIVE, 1.8, unit="m")
+    apex_speed: float = param("Initial apex speed.", POSITIVE, 4.0, unit="m/s")
+    target_height: float = param("Desired apex height.", POSITIVE, 1.02, unit="m")
+    target_speed: float = param("Desired apex speed.", POSITIVE, 4.5, unit="m/s")
     n_strides: int = param("Strides (apex to apex).", Count(1000), 8)
     mode: str = field_of(FlatControlOptions, "mode")
     rate: float = field_of(FlatControlOptions, "rate")
@@ -98,24 +87,24 @@ class FlatRoAOptions(_FlatStudy, Sweeping):
 
     workers: int | None = field_of(Sweeping, "workers", 0)
 
-    height_min: float = param("Lowest initial apex height.", _POS, 1.01, unit="m")
+    height_min: float = param("Lowest initial apex height.", POSITIVE, 1.01, unit="m")
     height_max: float = param(
-        "Highest initial apex height.", _POS, 3.0, unit="m", above="height_min"
+        "Highest initial apex height.", POSITIVE, 3.0, unit="m", above="height_min"
     )
     n_heights: int = param("Grid points in height, both ends included.", Count(1000, low=2), 21)
-    speed_min: float = param("Lowest initial apex speed.", _POS, 1.8, unit="m/s")
+    speed_min: float = param("Lowest initial apex speed.", POSITIVE, 1.8, unit="m/s")
     speed_max: float = param(
-        "Highest initial apex speed.", _POS, 7.3, unit="m/s", above="speed_min"
+        "Highest initial apex speed.", POSITIVE, 7.3, unit="m/s", above="speed_min"
     )
     n_speeds: int = param("Grid points in speed, both ends included.", Count(1000, low=2), 23)
-    target_height: float = param("Desired apex height.", _POS, 1.02, unit="m")
-    target_speed: float = param("Desired apex speed.", _POS, 4.5, unit="m/s")
+    target_height: float = param("Desired apex height.", POSITIVE, 1.02, unit="m")
+    target_speed: float = param("Desired apex speed.", POSITIVE, 4.5, unit="m/s")
     n_strides: int = param("Strides per run (the accumulated error's periods).", Count(100), 8)
     tol_height: float = param(
-        "Convergence tolerance on the last apex height.", _POS, 0.01, unit="m"
+        "Convergence tolerance on the last apex height.", POSITIVE, 0.01, unit="m"
     )
     tol_speed: float = param(
-        "Convergence tolerance on the last apex speed.", _POS, 0.05, unit="m/s"
+        "Convergence tolerance on the last apex speed.", POSITIVE, 0.05, unit="m/s"
     )
 
 
@@ -126,8 +115,8 @@ class FlatNoiseOptions(_FlatStudy, Sweeping):
 
     workers: int | None = field_of(Sweeping, "workers", 0)
 
-    noise_min: float = param("Smallest noise bound on both speeds.", _POS, 0.1, unit="m/s")
-    noise_max: float = param("Largest noise bound.", _POS, 0.8, unit="m/s", above="noise_min")
+    noise_min: float = param("Smallest noise bound on both speeds.", POSITIVE, 0.1, unit="m/s")
+    noise_max: float = param("Largest noise bound.", POSITIVE, 0.8, unit="m/s", above="noise_min")
     n_levels: int = param(
         "Noise levels from noise_min to noise_max, both included.", Count(100, low=2), 8
     )
@@ -142,8 +131,8 @@ class FlatNoiseOptions(_FlatStudy, Sweeping):
         below="n_strides",
     )
     rate: float = field_of(FlatControlOptions, "rate")
-    apex_height: float = param("Initial (and desired) apex height.", _POS, 1.02, unit="m")
-    apex_speed: float = param("Initial (and desired) apex speed.", _POS, 4.5, unit="m/s")
+    apex_height: float = param("Initial (and desired) apex height.", POSITIVE, 1.02, unit="m")
+    apex_speed: float = param("Initial (and desired) apex speed.", POSITIVE, 4.5, unit="m/s")
     exact_event: bool = param(
         "Run the TD/TO scheme on the exact inputs (true) or with the "
         "same 1 kHz ZOH as the receding scheme (false).",
@@ -203,8 +192,7 @@ def run_flat_roa(ctx: StudyContext) -> StudyOutput:
     )
     res = figs45(
         leg, hs, vs, target=target, n_strides=n, tolerance=(o.tol_height, o.tol_speed),
-        options=flat_options(qp), demo_start=EXAMPLE_APEX, workers=o.workers or None,
-        out=None if ctx.out_dir is None else ctx.out_dir / "sweep_roa", progress=ctx.progress,
+        options=flat_options(qp), demo_start=EXAMPLE_APEX, **ctx.sweep_keywords("sweep_roa"),
     )  # fmt: skip
     const = case_constants(model, target, qp, o.swing_clearance)
     const.update(n=float(n), tol_h=o.tol_height, tol_v=o.tol_speed)
@@ -231,9 +219,7 @@ def run_flat_noise(ctx: StudyContext) -> StudyOutput:
     target = (o.apex_height, o.apex_speed)
     base = case_constants(model, target, o.shared(FlatQPOptions), o.swing_clearance)
     base.update(n=n, settle=min(o.settle, n - 1), rate=o.rate, exact_event=float(o.exact_event))
-    cols, rows, _ = run_sweep(
-        ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2, workers=o.workers
-    )
+    cols, rows, _ = run_sweep(ctx, noise_row, cases, base, name="sweep_noise", chunk_size=2)
     start = {"t": 0.0, "x": 0.0, "y": target[0], "dx": target[1], "dy": 0.0}
     return _output(
         [start], target, solver={"runs": len(rows)}, tables={"noise_runs": rows},

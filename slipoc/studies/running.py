@@ -1,13 +1,10 @@
 """Running studies for ``slipoc solve``: deadbeat control, the N-stride OCPs, Ankarali 2010 Fig. 3.
 
-``"deadbeat"`` runs :class:`~slipoc.control.DeadbeatController` on a return map in closed
-loop on the exact model (Ankarali 2010 s.5.2, through
-:func:`slipoc.closed_loop.run_closed_loop`); ``"running_ocp"`` solves
-:class:`~slipoc.ocp.RunningOCP` and ``"walking_ocp"`` :class:`~slipoc.ocp.walking.WalkingOCP`
-(registered here beside it) and replays the inputs on the exact model;
-``"deadbeat_damping"`` is Ankarali 2010 Fig. 3 as a resumable parallel sweep
-(:func:`~slipoc.studies.run_sweep`). Each type's options are its class below (and
-docs/problem-files.md, generated from them).
+``"deadbeat"`` (Ankarali 2010 s.5.2, :func:`slipoc.closed_loop.tracking_error.run_deadbeat`),
+``"running_ocp"`` (:class:`~slipoc.ocp.RunningOCP`), ``"walking_ocp"``
+(:class:`~slipoc.ocp.walking.WalkingOCP`, registered here beside it) and
+``"deadbeat_damping"`` (Ankarali 2010 Fig. 3, a resumable sweep); docs/problem-files.md,
+generated from the options classes below, describes each.
 """
 
 from __future__ import annotations
@@ -27,7 +24,7 @@ from ..closed_loop.tracking_error import (
 )
 from ..control.deadbeat import METHODS, DeadbeatOptions
 from ..figures.running import damping_figure
-from ..models.inputs import ApexStart, InputBounds, Terrain, VLOStart
+from ..models.inputs import POSITIVE, ApexStart, InputBounds, Terrain, VLOStart
 from ..ocp.multiple_shooting import RunningOCPOptions
 from ..ocp.walking import WalkingOCP, WalkingOCPOptions
 from ..options import (
@@ -59,8 +56,7 @@ from . import (
     trajectory_figure,
 )
 
-_POS = Number(0.0, low_open=True)
-_PER_STRIDE = AnyOf(_POS, Array(_POS))
+_PER_STRIDE = AnyOf(POSITIVE, Array(POSITIVE))
 MAPS = METHODS  # the return maps a deadbeat controller inverts
 
 
@@ -169,11 +165,9 @@ def _run_ocp(ctx: StudyContext) -> StudyOutput:
     o, leg = ctx.options, ctx.model
     ocp = RunningOCP(leg, options=o)
     sol = ocp.solve((o.apex_height, o.apex_speed), o.target.sequence(o.N), terrain=o.terrain)
-    target = [{"y": y, "dx": v} for y, v in sol.target]
     replay = ocp.replay(sol, dense=True)
-    return replayed_output(
-        ctx, sol, replay, ("t", "x"), {"stance": sol.stance}, dynamics=sol.dynamics, target=target
-    )
+    extra = {"stance": sol.stance}
+    return replayed_output(ctx, sol, replay, ("t", "x"), extra, target=sol.target)
 
 
 # -- the walking OCP (exact B-SLIP phases; the OCP front end lives here) -------------------------
@@ -223,11 +217,8 @@ def _run_walking_ocp(ctx: StudyContext) -> StudyOutput:
         stiffness_bounds=o.stiffness,
         weights=o.cost_weights(),
     )
-    target = [{"y": y, "dx": v} for y, v in sol.target]
     replay = ocp.replay(sol, dense=True)
-    return replayed_output(
-        ctx, sol, replay, ("dy", "t", "x"), {}, dynamics=sol.dynamics, target=target, walking=True
-    )
+    return replayed_output(ctx, sol, replay, ("dy", "t", "x"), {}, target=sol.target, walking=True)
 
 
 # -- Ankarali 2010 Fig. 3 ------------------------------------------------------------------------
@@ -237,10 +228,10 @@ class Fig3Grid(Schema):
     """``[study.grid]``: Ankarali 2010 s.5.2's ranges (model.m, model.l0, model.g are used)."""
 
     apex_speed: Axis = axis(Number(0.0), 1.0, 4.0, 4, "Initial apex speed xdot_a.", "m/s")
-    target_speed: Axis = axis(_POS, 1.0, 4.0, 4, "Target apex speed xdot_a*.", "m/s")
-    apex_height: Axis = axis(_POS, 1.5, 1.8, 4, "Initial apex height y_a.", "m")
-    target_height: Axis = axis(_POS, 1.5, 1.8, 4, "Target apex height y_a*.", "m")
-    k: Axis = axis(_POS, 1000.0, 2000.0, 3, "Leg stiffness (replaces model.k).", "N/m")
+    target_speed: Axis = axis(POSITIVE, 1.0, 4.0, 4, "Target apex speed xdot_a*.", "m/s")
+    apex_height: Axis = axis(POSITIVE, 1.5, 1.8, 4, "Initial apex height y_a.", "m")
+    target_height: Axis = axis(POSITIVE, 1.5, 1.8, 4, "Target apex height y_a*.", "m")
+    k: Axis = axis(POSITIVE, 1000.0, 2000.0, 3, "Leg stiffness (replaces model.k).", "N/m")
     zeta0: Axis = axis(
         Number(0.0, 1.0, high_open=True),
         0.0,
@@ -293,7 +284,7 @@ def _run_damping(ctx: StudyContext) -> StudyOutput:
     constants = {"m": leg.m, "l0": leg.l0, "g": leg.g, "n_strides": n_str}
     constants.update(steady_strides=steady, stiffness_max=o.stiffness_max)
     cols, case_rows, wall = run_sweep(
-        ctx, damping_row, cases, constants, name="sweep", chunk_size=64, workers=o.workers
+        ctx, damping_row, cases, constants, name="sweep", chunk_size=64
     )
     rows = summarise_damping(cols)
     for r in case_rows:
@@ -318,8 +309,6 @@ __all__ = [
     "VLOTarget",
     "DampingStudy",
     "ApexTarget",
-    "InputBounds",
-    "Axis",
     "Fig3Grid",
     "damping_cases",
 ]

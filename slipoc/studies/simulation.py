@@ -1,15 +1,10 @@
 """The ``[simulation]`` of a problem file: plain exact runs, registered as studies.
 
-A simulation file runs the exact model for ``n_strides`` (running,
-:class:`RunningSimulation`) or ``n_steps`` (walking, :class:`WalkingSimulation`)
-with the inputs it lists, or the neutral touchdown angle plus an offset. Both are
-registered study types (``running_simulation``, ``walking_simulation``) whose
-problem-file table is ``[simulation]`` instead of ``[study]``: ``slipoc solve
-FILE`` validates and runs them through the same registry as every study
-(``slipoc simulate`` is the same command). :func:`simulate` returns a
-:class:`~slipoc.studies.StudyOutput` that keeps the run (``run``), written and
-summarised like every study's (:func:`slipoc.output.write_results`,
-:func:`slipoc.output.summary`).
+``running_simulation`` (:class:`RunningSimulation`, ``n_strides`` from an apex) and
+``walking_simulation`` (:class:`WalkingSimulation`, ``n_steps`` from a VLO) are study types
+whose table is ``[simulation]``, selected by ``model.type`` (docs/problem-files.md).
+:func:`simulate` returns a :class:`~slipoc.studies.StudyOutput` that keeps the run, written
+and summarised like every study's (:mod:`slipoc.output`).
 """
 
 from __future__ import annotations
@@ -18,7 +13,7 @@ import dataclasses
 import math
 from typing import Any, ClassVar
 
-from ..models.inputs import ApexStart, Terrain, VLOStart, leg_lengths
+from ..models.inputs import ANGLE, POSITIVE, ApexStart, Terrain, VLOStart, leg_lengths
 from ..options import (
     AnyOf,
     Array,
@@ -39,8 +34,7 @@ from ..options import (
 from . import StudyContext, StudyOutput, StudyType, register
 
 _HALF_PI = math.pi / 2
-_POSITIVE = Number(0.0, low_open=True)
-_PER_STRIDE_POSITIVE = AnyOf(_POSITIVE, Array(_POSITIVE))
+_PER_STRIDE_POSITIVE = AnyOf(POSITIVE, Array(POSITIVE))
 
 
 @documented
@@ -52,7 +46,7 @@ class NeutralOffset(Schema):
         "Touchdown angle minus the neutral angle at the initial state (theta_td = theta_n + "
         "neutral_offset, Ankarali 2010's relative angle theta_td_rel). Positive puts the "
         "foot further ahead, which brakes; Shahbazi 2017's alpha_rel is -neutral_offset.",
-        Number(-_HALF_PI, _HALF_PI, low_open=True, high_open=True),
+        ANGLE,
         unit="rad",
     )
 
