@@ -150,14 +150,9 @@ class RegionOfAttractionOptions(_Distributed):
 
 
 def _sweep_options(ctx: StudyContext, name: str) -> dict[str, Any]:
+    # The context's sweep keywords plus the engine's scheduler and chunk size.
     o = ctx.options
-    return {
-        "out": None if ctx.out_dir is None else ctx.out_dir / name,
-        "workers": o.workers or None,  # 0: all cores (Sweeping)
-        "scheduler": o.scheduler,
-        "chunk_size": o.chunk_size,
-        "progress": ctx.progress,
-    }
+    return {**ctx.sweep_keywords(name), "scheduler": o.scheduler, "chunk_size": o.chunk_size}
 
 
 def _apex(y: float, v: float) -> EventState:
