@@ -30,6 +30,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import re
 import subprocess
 from collections.abc import Callable, Sequence
 from typing import TypeVar
@@ -475,10 +476,17 @@ def compiled_tangent(fn: ca.Function, nx: int, nz: int) -> CompiledTangent | Non
     return _compiled(fn, "tangent", source, make, _loaded_tangents)
 
 
-def driver_c(step_function: ca.Function, nx: int, ng: int) -> str:
+#: The driver's own C names: a library with two phase models (the actuated SLIP's stance
+#: and flight, slipoc.sim.cstride_actuated) holds one driver per model, these names suffixed.
+_DRIVER_NAMES = re.compile(r"\bslipoc_(ctx|step|crosses|locate|first_event|record|integrate)\b")
+
+
+def driver_c(step_function: ca.Function, nx: int, ng: int, suffix: str = "") -> str:
     """:data:`DRIVER_C` for ``step_function`` (a Stepper's) with ``nx`` states and ``ng``
-    event functions: the phase driver's C, as every library that runs phases holds it."""
-    return DRIVER_C % {
+    event functions: the phase driver's C, as every library that runs phases holds it.
+    With ``suffix`` its names end in ``_<suffix>`` (``slipoc_integrate_<suffix>``), so that
+    drivers over different steps can share one library; without, the text is unchanged."""
+    text = DRIVER_C % {
         "M": _M,
         "N_ARG": max(step_function.sz_arg(), 6),
         "N_RES": max(step_function.sz_res(), 6),
@@ -486,6 +494,7 @@ def driver_c(step_function: ca.Function, nx: int, ng: int) -> str:
         "NX": nx,
         "NG": ng,
     }
+    return _DRIVER_NAMES.sub(rf"slipoc_\1_{suffix}", text) if suffix else text
 
 
 def compiled_phase(step_function: ca.Function, nx: int, ng: int) -> CompiledPhase | None:
