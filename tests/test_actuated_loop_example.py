@@ -85,3 +85,19 @@ def test_the_c_loop_built_is_the_python_loop(tool, tmp_path, c_run):
     got, stats = E.parse_output(p.stdout)
     assert _close(got, c_run[0], 1e-8)
     assert stats == c_run[1].stats
+
+
+def test_slipoc_codegen_writes_the_loop_examples(tmp_path, capsys):
+    """``slipoc codegen --loop PROGRAM`` writes the program, its run's C and the library it
+    links (the writer's files); NAMEs with --loop are refused (exit 2)."""
+    from slipoc.export import command
+
+    out = tmp_path / "gen"
+    assert command.main(["codegen", "--loop", "actuated_flat_loop", "--out", str(out)]) == 0
+    assert (out / "actuated_flat_loop.c").read_text() == E.loop_source()
+    for f in ("slipoc_actuated.h", "actuated_stance_poly0_dop853_step.c", "Makefile"):
+        assert (out / f).is_file()
+    assert "actuated_flat_loop:" in (out / "Makefile").read_text()
+    assert "make actuated_flat_loop" in capsys.readouterr().out
+    bad = ["codegen", "--loop", "deadbeat_loop", "actuated_flight_rhs", "--out", str(out)]
+    assert command.main(bad) == 2

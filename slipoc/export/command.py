@@ -4,17 +4,23 @@
 
     slipoc codegen --list
     slipoc codegen NAME... --out DIR [--lib-name LIB] [--build] [--calls N] [--force]
+    slipoc codegen --loop PROGRAM --out DIR [--lib-name LIB] [--build] [--force]
 
 Writes the sources, the documented ``<name>_rt.h`` wrappers, ``example.c``, a
 Makefile and a CMakeLists.txt into DIR (:mod:`slipoc.export.library`).
 ``--build`` also runs ``make`` and the example once, and checks its output
-against the interpreted Functions (``expected.txt``) to 1e-12. Everything is
+against the interpreted Functions (``expected.txt``) to 1e-12. ``--loop`` writes one
+of the closed-loop example programs (:data:`LOOPS`: a controller and its plant in C,
+no Python) with the library it links, instead of named Functions; with ``--build``
+the program is built and run once (its default strides), and must exit 0 without a
+``FALL`` line. Everything is
 written through one :class:`slipoc.transaction.OutputTransaction`: generated
 and built in DIR's staging folder, moved into place only when all of it
 succeeded, with a manifest; a DIR holding files slipoc did not write (your own
 Makefile) is refused unless ``--force``.
 
-Exit codes: 0 done; 2 invalid input (unknown name, no name, ``--calls`` < 1,
+Exit codes: 0 done; 2 invalid input (unknown name, no name, names with ``--loop``,
+``--calls`` < 1,
 an output folder refused or not writable) or the build or check failed
 (nothing written); 130 interrupted.
 """
@@ -22,6 +28,7 @@ an output folder refused or not writable) or the build or check failed
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -29,6 +36,31 @@ from typing import TYPE_CHECKING, TextIO
 
 if TYPE_CHECKING:
     from .library import Library
+
+#: The closed-loop examples ``--loop`` writes: program -> (module of slipoc.export, its
+#: writer, what it runs).
+LOOPS = {
+    "deadbeat_loop": (
+        "loop_example",
+        "write_loop_example",
+        "the damped apex map under the generated deadbeat controller, 1,000 strides",
+    ),
+    "ocp_loop": (
+        "ocp_loop_example",
+        "write_ocp_loop_example",
+        "the damped apex map under the generated N = 10 OCP, receding",
+    ),
+    "exact_deadbeat_loop": (
+        "exact_loop_example",
+        "write_exact_loop_example",
+        "the exact running stride in C under the generated deadbeat controller, 1,000 strides",
+    ),
+    "actuated_flat_loop": (
+        "actuated_loop_example",
+        "write_actuated_loop_example",
+        "Chen 2020's actuated SLIP (ZOH run in C) under the flat-QP controller, 20 strides",
+    ),
+}
 
 
 def add_subparser(
@@ -55,6 +87,13 @@ def add_subparser(
         "files slipoc did not write or another run's results",
     )
     p.add_argument("--list", action="store_true", help="list the exportable Functions")
+    p.add_argument(
+        "--loop",
+        choices=sorted(LOOPS),
+        metavar="PROGRAM",
+        help="write a closed-loop example program instead of named Functions: "
+        + "; ".join(f"{k} ({v[2]})" for k, v in LOOPS.items()),
+    )
     p.add_argument("--lib-name", default="slipoc_gen", help="library name (default slipoc_gen)")
     p.add_argument(
         "--build",
@@ -129,7 +168,11 @@ def run(args: argparse.Namespace, out: TextIO | None = None) -> int:
 
     if args.list:
         return _list(out)
-    if not args.names:
+    loop = getattr(args, "loop", None)
+    if loop is not None and args.names:
+        print("slipoc codegen: give NAMEs or --loop, not both", file=sys.stderr)
+        return 2
+    if loop is None and not args.names:
         print("slipoc codegen: give at least one NAME (see --list)", file=sys.stderr)
         return 2
     unknown = [n for n in args.names if n not in catalog.names()]
@@ -160,11 +203,18 @@ def run(args: argparse.Namespace, out: TextIO | None = None) -> int:
         tx.open()
         # Generated and built in the staging folder (an absolute path, so the example
         # runs whatever the working directory and however --out was spelled).
-        lib = library.write_library(args.names, tx.staging, lib_name=args.lib_name)
-        if args.build:
-            code = _check(lib, args.calls, out)
-            if code:
-                return code
+        if loop is not None:
+            lib = _write_loop(loop, tx.staging, args.lib_name)
+            if args.build:
+                code = _run_loop(lib, loop, out)
+                if code:
+                    return code
+        else:
+            lib = library.write_library(args.names, tx.staging, lib_name=args.lib_name)
+            if args.build:
+                code = _check(lib, args.calls, out)
+                if code:
+                    return code
         files = tx.commit()
     except KeyboardInterrupt:
         print(f"slipoc codegen: interrupted; nothing was written to {args.out}", file=sys.stderr)
@@ -183,7 +233,35 @@ def run(args: argparse.Namespace, out: TextIO | None = None) -> int:
         if tx is not None:
             tx.abort()  # no-op after the commit
     print(f"wrote {len(files)} files to {args.out}: {', '.join(files)}", file=out)
-    print(f"build: cd {args.out} && make && ./example 1000000 inputs.txt", file=out)
+    if loop is not None:
+        print(f"build: cd {args.out} && make {loop} && ./{loop}", file=out)
+    else:
+        print(f"build: cd {args.out} && make && ./example 1000000 inputs.txt", file=out)
+    return 0
+
+
+def _write_loop(name: str, folder: os.PathLike[str], lib_name: str) -> Library:
+    """The closed-loop example ``name`` (:data:`LOOPS`) with its library, in ``folder``."""
+    import importlib
+
+    module, writer, _ = LOOPS[name]
+    write = getattr(importlib.import_module(f"{__package__}.{module}"), writer)
+    lib: Library = write(folder, lib_name=lib_name)
+    return lib
+
+
+def _run_loop(lib: Library, name: str, out: TextIO) -> int:
+    """Build the program ``name`` with make and run it once: 0 when it exits 0 and no
+    stride fails (no ``FALL`` line), else 2."""
+    from . import library
+
+    library.build(lib.out, name)
+    p = subprocess.run([str(lib.out / name)], capture_output=True, text=True, check=True)
+    lines = p.stdout.splitlines()
+    if any(line.startswith("FALL") for line in lines):
+        print(f"slipoc codegen: {name} reported a failed stride", file=sys.stderr)
+        return 2
+    print(f"{name}: {len(lines)} lines, last: {lines[-1] if lines else ''}", file=out)
     return 0
 
 
