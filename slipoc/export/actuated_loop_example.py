@@ -1,36 +1,36 @@
 """A closed loop without Python on the actuated hopper: Chen 2020's flat-QP controller on the
 actuated SLIP (Chen 2020 (2)), in C for 20 strides.
 
-:func:`write_actuated_loop_example` writes the C library of the generated flight decision
-(``actuated_flight_plan``: the touchdown-angle optimisation of Chen 2020 (18)-(19)), the
-actuated run's C (:func:`slipoc.sim.cstride_actuated.write_source`: the two phases' DOP853
-steps and events, their phase drivers, the ZOH run, and the stance laws of
-:func:`flat_laws` generated into it) and the program ``actuated_flat_loop.c``. Each stride:
+:func:`write_actuated_loop_example` writes the actuated run's C
+(:func:`slipoc.sim.cstride_actuated.write_source`: the two phases' DOP853 steps and events,
+their phase drivers, the ZOH run, and the controller's laws of :func:`flat_laws` generated
+into it), its header ``slipoc_actuated.h``, the program ``actuated_flat_loop.c`` and the
+library it links (the model's right-hand sides :data:`RHS`, with the make and CMake files).
+Each stride is one call of ``slipoc_actuated_next_apex``:
 
-* at the apex, the flight decision from the measured flight state: the swing speed ``w``
-  and the touchdown angle ``theta_f`` (kept, as :class:`~slipoc.control.flat.FlatController`
-  keeps them, when the status is not ok);
 * flight under the swing law of Chen 2020 (19) (speed ``w`` until the leg reaches
-  ``theta_f``, then held), sampled at 1 kHz and held; touchdown where the swinging foot
-  meets the ground with the mass descending;
+  ``theta_f``, then held); ``(w, theta_f)`` from the touchdown-angle optimisation
+  (18)-(19) at take-off (at the start: the start apex) and every 50 ms, kept, as
+  :class:`~slipoc.control.flat.FlatController` keeps them, when the status is not ok;
+  touchdown where the swinging foot meets the ground with the mass descending;
 * stance: the stance QP (14) (``flat_qp_function``, one linearisation of the input limits)
-  re-planned at touchdown and every 50 ms (20 Hz) from the measured state, the previous plan
-  kept unless the status is 0; the inputs ``u = psi(y_measured, yddot_plan)`` (Chen 2020 (6),
-  tracking "flat"), saturated, sampled at 1 kHz and held; take-off at zero vertical ground
-  force with the mass rising (S_TO); the next apex.
+  at touchdown and every 50 ms (20 Hz) from the measured state, the previous plan kept
+  unless the status is 0; the inputs ``u = psi(y_measured, yddot_plan)`` (Chen 2020 (6),
+  tracking "flat"), saturated; take-off at zero vertical ground force with the mass rising
+  (S_TO); the next apex;
+* every input sampled at 1 kHz and held.
 
-The stance and flight laws are those of :class:`~slipoc.control.flat.FlatController` (its
-``_StanceLaw`` and ``_FlightLaw`` expressions, traced into Functions), so the loop is the
-controller's receding mode (:func:`controller` gives the matching configuration) except
-that the flight is planned once, at the apex, where the controller plans at take-off and
-re-plans at 20 Hz in flight. Built with ``make actuated_flat_loop`` or CMake; prints::
+The laws are :class:`~slipoc.control.flat.FlatController`'s (its ``_StanceLaw`` and
+``_FlightLaw`` expressions traced into Functions, updated as ``ScheduledLaw`` schedules
+them), so the loop is the controller's receding mode in the configuration of
+:func:`controller`. Built with ``make actuated_flat_loop`` or CMake; prints::
 
-    PLAN k w theta_f status                       (%.17g; the decision at apex k)
-    APEX k t x y dx dy theta_s t_touchdown t_takeoff
+    APEX k t x y dx dy theta_s t_touchdown t_takeoff w theta_f     (%.17g)
+    STATS steps rejected stance_plans failed flight_plans failed samples events
 
 and ``FALL k code`` (a :data:`slipoc.sim.cstride_actuated.STATUS_CODES` code) when the run
 fails. :func:`python_loop` runs the same loop in Python on the same generated Functions
-(compiled): the Python simulator sampling them, the decision in its apex hook.
+(compiled): the Python simulator sampling them.
 """
 
 from __future__ import annotations
