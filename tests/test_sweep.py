@@ -1,6 +1,9 @@
 """Sweeps: parallel equals serial, streaming to disk, resume, progress."""
 
+import concurrent.futures as cf
 import json
+import multiprocessing as mp
+import time
 
 import numpy as np
 import pytest
@@ -67,6 +70,29 @@ def test_interrupted_sweep_resumes_and_loses_nothing(tmp_path):
     assert resumed_calls["n"] == n - 30 + 1  # only the missing chunks (+1 warm-up)
     np.testing.assert_array_equal(out["apex_y"], full["apex_y"])
     assert json.loads((tmp_path / "manifest.json").read_text())["n_cases"] == n
+
+
+def _sleep(seconds: float) -> float:
+    time.sleep(seconds)
+    return seconds
+
+
+def test_stopping_the_workers_ends_the_chunks_in_flight():
+    # What Ctrl-C of a parallel sweep does: the workers' chunks in flight are lost anyway,
+    # so their processes are ended at once instead of waited for (before, shutdown forgot
+    # the processes first and the interrupt waited for every chunk in flight).
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    with cf.ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
+        futures = [pool.submit(_sleep, 120.0) for _ in range(4)]
+        procs = []
+        while len(procs) < 2:  # both workers started (and each took a task)
+            procs = list((pool._processes or {}).values())
+            time.sleep(0.05)
+        sw._stop_workers(pool)
+        for proc in procs:
+            proc.join(timeout=30)
+            assert not proc.is_alive()
+    assert all(f.done() for f in futures)
 
 
 def test_a_different_sweep_in_the_same_folder_is_refused(tmp_path):

@@ -223,9 +223,12 @@ def _worker_init(parent: int) -> None:
 
 
 def _stop_workers(pool) -> None:
+    # The chunks in flight are lost anyway: do not wait for them to finish. The processes
+    # are taken before shutdown, which forgets them (pool._processes = None): terminating
+    # after it stopped none, and Ctrl-C waited for every chunk in flight.
+    procs = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
-    # The chunks in flight are lost anyway: do not wait for them to finish.
-    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+    for proc in procs:
         try:
             proc.terminate()
         except Exception:  # noqa: BLE001 - already gone
