@@ -250,14 +250,16 @@ def flat_draws(n, seed):
         yield xs, (rng.uniform(-0.03, 0.03), rng.uniform(-100.0, 100.0))
 
 
+@pytest.mark.parametrize("method", ["active_set", "interior_point"])
 @pytest.mark.parametrize("limits", ["constraints", "none"])
-def test_the_stance_qp_graph_plans_as_clarabel(limits):
-    """Same status and coefficients to 1e-6 (measured: 1e-10) as StanceQP.plan (clarabel)."""
+def test_the_stance_qp_graph_plans_as_clarabel(limits, method):
+    """Same status and coefficients to 1e-6 (measured: 1e-10) as StanceQP.plan (clarabel),
+    with either QP method in the graph (FlatQPOptions.codegen_qp)."""
     from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
     from slipoc.ocp.flat_qp_function import flat_qp_function
 
     p, target = _flat_case()
-    qp = StanceQP(p, target, FlatQPOptions(limits=limits))
+    qp = StanceQP(p, target, FlatQPOptions(limits=limits, codegen_qp=method))
     f = flat_qp_function(qp, STATUS_CODES)
     for xs, u0 in flat_draws(10, seed=0 if limits == "none" else 1):
         plan = qp.plan(xs, u0)
@@ -270,16 +272,18 @@ def test_the_stance_qp_graph_plans_as_clarabel(limits):
 
 def test_an_infeasible_stance_qp_is_reported():
     """A deep, fast compression: the take-off conditions and the limits cannot all hold."""
-    from slipoc.ocp.flat_qp import StanceQP
+    from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
     from slipoc.ocp.flat_qp_function import flat_qp_function
 
     p, target = _flat_case()
     qp = StanceQP(p, target)
     xs = np.array([math.pi / 2 + 0.5, -3.0, 0.3, -10.0])
     assert qp.plan(xs, (0.0, 0.0)).status == "infeasible"
-    out = outputs(flat_qp_function(qp, STATUS_CODES), [xs, (0.0, 0.0), p, target])
-    assert NAMES[int(out[2][0])] == "infeasible"
-    assert all(np.all(np.isfinite(v)) for v in out)
+    for method in ("active_set", "interior_point"):
+        qp_m = StanceQP(p, target, FlatQPOptions(codegen_qp=method))
+        out = outputs(flat_qp_function(qp_m, STATUS_CODES), [xs, (0.0, 0.0), p, target])
+        assert NAMES[int(out[2][0])] == "infeasible"
+        assert all(np.all(np.isfinite(v)) for v in out)
 
 
 def test_compiled_stance_qp_agrees_with_the_graph():

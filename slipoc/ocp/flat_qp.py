@@ -155,6 +155,14 @@ class FlatQPOptions(Schema):
     u2_max: float = param("Hip torque limit.", _POS, 400.0, unit="N m")
     limit_weight: float = param("Weight of the soft limit penalty.", _NONNEG, 1.0, unit="1/s")
     solver: str = param("QP solver.", Text(("clarabel", "cvxpy")), "clarabel")
+    codegen_qp: str = param(
+        "QP method inside the generated-C stance QP (slipoc.ocp.flat_qp_function; the Python "
+        'plan uses solver): "active_set" (Goldfarb-Idnani dual method, slipoc.ocp.qp_active: '
+        'a few cheap iterations, as few constraints are active) or "interior_point" '
+        "(Mehrotra's method, slipoc.ocp.qp_ipm: about 12 full Newton steps).",
+        Text(("active_set", "interior_point")),
+        "active_set",
+    )
     cvxpy_solver: str = param(
         'cvxpy\'s solver name ("CLARABEL", "OSQP", "SCS") when solver = "cvxpy".',
         Text(),

@@ -34,6 +34,7 @@ from ..errors import InvalidParameterError
 from ..models import actuated as M
 from .flat_qp import StanceQP
 from .passive_reference import closed_form_function
+from .qp_active import active_set_qp_function
 from .qp_ipm import ipm_qp_function
 
 __all__ = ["QP_MEANINGS", "flat_qp_function"]
@@ -195,6 +196,42 @@ def _objective_function(qp: StanceQP) -> ca.Function:
     )
 
 
+def _check_function(qp: StanceQP, nf: int, m: int, codes: dict, kkt_tol: float) -> ca.Function:
+    """``(xi, lam, H, g_q, G Z, g_z, c_p, e) -> (c, status, residual)``: the coefficients
+    ``c = c_p + Z xi`` and the status from the reduced QP's KKT conditions at the solver's
+    answer (max of the scaled stationarity, complementarity and dual infeasibility against
+    ``kkt_tol``; a constraint violation above ``check_tol`` is infeasible), as one SX
+    Function (scalar code, no matrix loops)."""
+    xi, lam = ca.SX.sym("xi", nf), ca.SX.sym("lam", m)
+    H, gq, Gz, gz = (
+        ca.SX.sym("H", nf, nf),
+        ca.SX.sym("gq", nf),
+        ca.SX.sym("Gz", m, nf),
+        ca.SX.sym("gz", m),
+    )
+    c_p, e = ca.SX.sym("c_p", 2 * qp.n), ca.SX.sym("e", 7)
+    c = c_p + ca.DM(qp._Z) @ xi
+    slack = Gz @ xi - gz
+    scale_g = ca.fmax(1.0, ca.mmax(ca.fabs(gq)))
+    stat = ca.mmax(ca.fabs(H @ xi + gq + Gz.T @ lam)) / scale_g
+    viol = ca.fmax(0.0, ca.mmax(slack))
+    comp = ca.mmax(ca.fabs(lam * slack)) / scale_g
+    dual = ca.fmax(0.0, -ca.mmin(lam)) / scale_g
+    kkt = ca.fmax(ca.fmax(stat, comp), dual)
+    scale_e = ca.fmax(1.0, ca.mmax(ca.fabs(e)))
+    status = ca.if_else(
+        viol > qp.o.check_tol * scale_e,
+        codes["infeasible"],
+        ca.if_else(kkt > kkt_tol, codes["not_converged"], codes["ok"]),
+    )
+    return ca.Function(
+        "flat_qp_check",
+        [xi, lam, H, gq, Gz, gz, c_p, e],
+        [c, status, ca.fmax(kkt, viol)],
+        {"cse": True},
+    )
+
+
 def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.Function:
     """The re-plan ``(xs, u0, p, target) -> (coefs, T, status, residual, objective)``.
 
@@ -224,47 +261,48 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
         ca.MX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4))
     )
     s_all = np.concatenate([qp.sq, qp.sc])
-    T, ry, ryd, rydd, _, found = closed_form_function(s_all.size, qp.refb.cf_method)(xs, p, s_all)
+    n_ref = s_all.size
+    # The passive reference once: the branch on its success passes it to the solve.
+    T, ry, ryd, rydd, _, found = closed_form_function(n_ref, qp.refb.cf_method)(xs, p, s_all)
+    ref_ok = ca.logic_and(found, ca.logic_and(T > 1e-6, T < 1e5))
+    reference = ca.Function(
+        "flat_qp_reference",
+        [xs, p],
+        [ref_ok, ca.vertcat(T, ca.vec(ry), ca.vec(ryd), ca.vec(rydd))],
+    )
+    ref = ca.MX.sym("reference", 1 + 6 * n_ref)
+    T = ref[0]
+    ry, ryd, rydd = (
+        ca.reshape(ref[1 + 2 * n_ref * i : 1 + 2 * n_ref * (i + 1)], 2, n_ref) for i in range(3)
+    )
     y0, yd0, ydd0 = M.functions()["flat_from_state"](xs, u0, p)
     e = ca.vertcat(y0, yd0, ydd0, -p[3])
     H, gq, Gz, gz, c_p = _data_function(qp)(T, ry, ryd, rydd, e, target, p)
     m = Gz.shape[0]
     # the input limits are two-sided: their rows come as [A; -A] (_data_function)
     mirrored = 2 * qp.sc.size if o.limits == "constraints" else 0
-    xi, lam, _, _ = ipm_qp_function(nf, m, mirrored=mirrored)(H, gq, Gz, gz)
-    c = c_p + ca.DM(qp._Z) @ xi
-    slack = Gz @ xi - gz
-    scale_g = ca.fmax(1.0, ca.mmax(ca.fabs(gq)))
-    stat = ca.mmax(ca.fabs(H @ xi + gq + Gz.T @ lam)) / scale_g
-    viol = ca.fmax(0.0, ca.mmax(slack))
-    comp = ca.mmax(ca.fabs(lam * slack)) / scale_g
-    dual = ca.fmax(0.0, -ca.mmin(lam)) / scale_g
-    kkt = ca.fmax(ca.fmax(stat, comp), dual)
-    scale_e = ca.fmax(1.0, ca.mmax(ca.fabs(e)))
-    ref_ok = ca.logic_and(found, ca.logic_and(T > 1e-6, T < 1e5))
-    status = ca.if_else(
-        viol > o.check_tol * scale_e,
-        codes["infeasible"],
-        ca.if_else(kkt > kkt_tol, codes["not_converged"], codes["ok"]),
-    )
+    solver = active_set_qp_function if o.codegen_qp == "active_set" else ipm_qp_function
+    xi, lam, _, _ = solver(nf, m, mirrored=mirrored)(H, gq, Gz, gz)
+    c, status, residual = _check_function(qp, nf, m, codes, kkt_tol)(xi, lam, H, gq, Gz, gz, c_p, e)
     obj = _objective_function(qp)(c, T, ry, ryd, rydd, target)
     core = ca.Function(
         "flat_qp_solve",
-        [xs, u0, p, target],
-        [ca.vertcat(c, T, status, ca.fmax(kkt, viol), obj)],
+        [xs, u0, p, target, ref],
+        [ca.vertcat(c, T, status, residual, obj)],
     )
     xs_, u_, p_, t_ = (ca.MX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4)))
+    ref_ = ca.MX.sym("reference", 1 + 6 * n_ref)
     no_ref = ca.Function(
         "flat_qp_no_reference",
-        [xs_, u_, p_, t_],
+        [xs_, u_, p_, t_, ref_],
         [ca.vertcat(ca.DM.zeros(n2), 0, codes["infeasible"], 0, 0)],
     )
-    refc = ca.Function("flat_qp_reference_ok", [xs, u0, p, target], [ref_ok])
     after_ref = ca.Function.if_else("flat_qp_after_reference", core, no_ref)
+    ok_ref, ref_v = reference(xs_, p_)
     solve = ca.Function(
         "flat_qp_decision",
         [xs_, u_, p_, t_],
-        [after_ref(refc(xs_, u_, p_, t_), xs_, u_, p_, t_)],
+        [after_ref(ok_ref, xs_, u_, p_, t_, ref_v)],
     )
     bad = ca.Function(
         "flat_qp_refuse",

@@ -16,11 +16,13 @@ the graph is a few thousand instructions per iteration and allocation-free.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import casadi as ca
 
 from ..errors import InvalidParameterError
 
-__all__ = ["bounded_loop", "ipm_qp_function"]
+__all__ = ["bounded_loop", "cholesky_lower", "ipm_qp_function", "mirrored_products"]
 
 #: Iterations per block of :func:`bounded_loop`.
 LOOP_BLOCK = 6
@@ -59,7 +61,27 @@ def bounded_loop(name: str, step: ca.Function, done: ca.Function, n: int) -> ca.
     return ca.Function(name, [s, c], [out])
 
 
-def _cholesky(M: ca.SX) -> list:
+def mirrored_products(
+    Au: ca.SX, k: int
+) -> tuple[Callable[[ca.SX], ca.SX], Callable[[ca.SX], ca.SX]]:
+    """``(v -> A v, y -> A' y)`` for ``A = [Au; -Au[-k:]]`` (a two-sided bound
+    ``l <= a' x <= u`` as the rows ``a' x <= u`` and ``-a' x <= -l``): every product runs
+    over the distinct rows ``Au`` only."""
+    mu = Au.shape[0]
+
+    def A_x(v: ca.SX) -> ca.SX:
+        w = Au @ v
+        return ca.vertcat(w, -w[mu - k : mu]) if k else w
+
+    def A_t(y: ca.SX) -> ca.SX:
+        if not k:
+            return Au.T @ y
+        return Au.T @ ca.vertcat(y[: mu - k], y[mu - k : mu] - y[mu:])
+
+    return A_x, A_t
+
+
+def cholesky_lower(M: ca.SX) -> list:
     """The lower factor ``L`` (rows of SX scalars) of ``M = L L'``, unrolled; only the lower
     triangle of ``M`` is read."""
     n = M.shape[0]
@@ -116,18 +138,7 @@ def ipm_qp_function(
         raise InvalidParameterError("mirrored", k, f"an integer in [0, {m // 2}]")
     mu_rows = m - k
     Au = A[:mu_rows, :]
-
-    def A_x(v: ca.SX) -> ca.SX:
-        """``A v``."""
-        w = Au @ v
-        return ca.vertcat(w, -w[mu_rows - k : mu_rows]) if k else w
-
-    def A_t(y: ca.SX) -> ca.SX:
-        """``A' y``."""
-        if not k:
-            return Au.T @ y
-        folded = ca.vertcat(y[: mu_rows - k], y[mu_rows - k : mu_rows] - y[mu_rows:])
-        return Au.T @ folded
+    A_x, A_t = mirrored_products(Au, k)
 
     def fold_weights(d: ca.SX) -> ca.SX:
         """Row weights ``d`` (m) on the distinct rows: ``A' diag(d) A = Au' diag(.) Au``."""
@@ -170,7 +181,7 @@ def ipm_qp_function(
     for i in range(n):
         for j in range(i + 1):
             K[i, j] = H[i, j] + ca.dot(Au[:, i] * Dw, Au[:, j])
-    L = _cholesky(K)  # one factorisation for the predictor and the corrector
+    L = cholesky_lower(K)  # one factorisation for the predictor and the corrector
 
     def direction(r_c: ca.SX) -> ca.SX:
         """The right-hand side of the reduced Newton system for complementarity target r_c."""
@@ -220,7 +231,7 @@ def ipm_qp_function(
     for i in range(n):
         for j in range(i + 1):
             K0[i, j] = H[i, j] + ca.dot(Au[:, i] * W0, Au[:, j])
-    x_start = _solve(_cholesky(K0), -g + A_t(b))
+    x_start = _solve(cholesky_lower(K0), -g + A_t(b))
     s_start = ca.fmax(ca.fabs(b - A_x(x_start)), 1.0)
     z_start = ca.SX.ones(m)
     r_d0, r_p0, merit0 = residuals(x_start, s_start, z_start)
