@@ -81,6 +81,7 @@ def active_set_qp_function(
         [H, g, A],
         [
             ca.vertcat(ca.vec(Ah), 1.0 / ca.sqrt(ca.sum2(Ah * Ah))),
+            ca.vec(ca.vertcat(Ah, -Ah[mu - k :, :]).T),  # all m rows, row-major (lookups)
             y0,
             ca.vertcat(*[L[i][j] for i in range(n) for j in range(i + 1)]),
         ],
@@ -89,31 +90,34 @@ def active_set_qp_function(
 
     # -- one iteration ---------------------------------------------------------------
     # state: y, Q (n x n, column-major), R (n x n), u (slot multipliers), idx (slot
-    # constraint indices, -1 unused), q (active count), mask (m: active), p (constraint
+    # constraint indices, -1 unused), q (active count), p (constraint
     # being added, -1 none), u_p (its multiplier so far), iterations, done, failed.
+    # R is stored packed (its upper triangle by columns). No mask of the active set: an
+    # active constraint holds with equality to rounding, far below the violation threshold.
     o_y, o_Q, o_R = 0, n, n + n * n
-    o_u = o_R + n * n
+    o_u = o_R + n * (n + 1) // 2
     o_idx = o_u + n
     o_q = o_idx + n
-    o_mask = o_q + 1
-    o_p = o_mask + m
+    o_p = o_q + 1
     n_st = o_p + 5
     st = ca.SX.sym("state", n_st)
-    ctx = ca.SX.sym("ctx", mu * n + mu + m)
+    ctx = ca.SX.sym("ctx", mu * n + mu + 2 * m + m * n)
     Ahs = ca.reshape(ctx[: mu * n], mu, n)
     inv_norm = ctx[mu * n : mu * n + mu]
     inv_norm = ca.vertcat(inv_norm, inv_norm[mu - k :]) if k else inv_norm
-    bs = ctx[mu * n + mu :]
+    bs = ctx[mu * n + mu : mu * n + mu + m]
+    thr = ctx[mu * n + mu + m : mu * n + mu + 2 * m]  # violated: a_i' y - b_i > tol (1 + |b_i|)
     y = st[o_y:o_Q]
     Q = [[st[o_Q + c * n + r] for c in range(n)] for r in range(n)]  # Q[row][col]
-    R = [[st[o_R + c * n + r] for c in range(n)] for r in range(n)]
+    R = [
+        [st[o_R + c * (c + 1) // 2 + r] if r <= c else ca.SX(0) for c in range(n)] for r in range(n)
+    ]
     u = [st[o_u + j] for j in range(n)]
     idx = [st[o_idx + j] for j in range(n)]
     q = st[o_q]
-    mask = st[o_mask : o_mask + m]
     p_in, up, it = st[o_p], st[o_p + 1], st[o_p + 2]
 
-    rows_times, row_of = mirrored_products(Ahs, k)  # A_hat v; A_hat' sel (sel one-hot)
+    rows_times = mirrored_products(Ahs, k)[0]  # A_hat v
 
     # The common part: the constraint to add (the most violated inactive one where none is
     # pending), the primal direction z in the null space of the active normals, the
@@ -121,7 +125,7 @@ def active_set_qp_function(
     # Violated: a_i' y - b_i > tol (1 + |b_i|); of those the farthest (the violation over
     # |a_i| in the y metric: fewer constraints added and dropped than the largest violation).
     viol = rows_times(y) - bs
-    violated = ca.logic_and(viol > tol * (1 + ca.fabs(bs)), mask < 0.5)
+    violated = viol > thr
     dist = viol * inv_norm
     best, best_i = ca.SX(0), ca.SX(-1)
     for i in range(m):
@@ -129,12 +133,13 @@ def active_set_qp_function(
         best = ca.if_else(worse, dist[i], best)
         best_i = ca.if_else(worse, i, best_i)
     fresh = p_in < 0
-    p = ca.if_else(fresh, best_i, p_in)
-    up = ca.if_else(fresh, 0.0, up)
+    chosen = ca.vertcat(ca.if_else(fresh, best_i, p_in), ca.if_else(fresh, 0.0, up))
+    choose = ca.Function("qp_as_choose", [st, ctx], [chosen], {"cse": True})
+    # The chosen row a_p and b_p are looked up by index (MX get_nz: two loads, not a one-hot
+    # product over all rows), then the direction and the step.
+    p, up, b_p, n_p = ca.SX.sym("p"), ca.SX.sym("u_p"), ca.SX.sym("b_p"), ca.SX.sym("a_p", n)
     finished = p < 0  # nothing violated: the optimum
-    sel = ca.vertcat(*[p == i for i in range(m)])
-    n_p = row_of(sel)
-    v_p = ca.dot(sel, viol)  # a_p' y - b_p > 0
+    v_p = ca.dot(n_p, y) - b_p  # a_p' y - b_p > 0
     d = [sum((Q[r][c] * n_p[r] for r in range(n)), ca.SX(0)) for c in range(n)]  # Q' n_p
     act = [q > j for j in range(n)]  # 1 for slot / column j in the active block
     d_free = [(1 - act[c]) * d[c] for c in range(n)]
@@ -164,7 +169,7 @@ def active_set_qp_function(
     branch = ca.if_else(ca.logic_or(finished, failed), 0, ca.if_else(full, 1, 2))
     mid = ca.vertcat(*y1, *u1, up + t, p, kk, *d, branch, failed)
     n_mid = mid.numel()
-    common = ca.Function("qp_as_common", [st, ctx], [mid], {"cse": True})
+    common = ca.Function("qp_as_direction", [st, p, up, n_p, b_p], [mid], {"cse": True})
 
     ms = ca.SX.sym("mid", n_mid)
     y_new, u1 = ms[:n], [ms[n + j] for j in range(n)]
@@ -182,12 +187,12 @@ def active_set_qp_function(
         un: list,
         idn: list,
         qn: ca.SX,
-        maskn: ca.SX,
         pn: float | ca.SX,
         upn: float | ca.SX,
     ) -> ca.SX:
         """The next state from the branch's factors, slots and pending constraint."""
-        return ca.vertcat(y_new, *flat(Qn), *flat(Rn), *un, *idn, qn, maskn, pn, upn, it + 1, 0, 0)
+        packed = [Rn[r][c] for c in range(n) for r in range(c + 1)]
+        return ca.vertcat(y_new, *flat(Qn), *packed, *un, *idn, qn, pn, upn, it + 1, 0, 0)
 
     # Add p (full step): rotate d[q:] onto d[q] (columns q.. of Q), R's column q = d[:q+1].
     Qa = [row[:] for row in Q]
@@ -203,10 +208,7 @@ def active_set_qp_function(
     Ra = [[R[r][c] + at_q[c] * (r <= q) * da[r] for c in range(n)] for r in range(n)]
     ua = [u1[j] + at_q[j] * (up1 - u1[j]) for j in range(n)]
     ia = [idx[j] + at_q[j] * (p - idx[j]) for j in range(n)]
-    mask_a = ca.vertcat(*[ca.logic_or(mask[i], p == i) for i in range(m)])
-    add = ca.Function(
-        "qp_as_add", [st, ms], [state(Qa, Ra, ua, ia, q + 1, mask_a, -1, 0)], {"cse": True}
-    )
+    add = ca.Function("qp_as_add", [st, ms], [state(Qa, Ra, ua, ia, q + 1, -1, 0)], {"cse": True})
 
     # Drop slot kk (partial step): shift the slots and R's columns after it left, then
     # rotate rows (and Q's columns) j, j + 1 to clear the subdiagonal it leaves (the
@@ -228,20 +230,20 @@ def active_set_qp_function(
             qa, qb = Qd[r][j], Qd[r][j + 1]
             Qd[r][j], Qd[r][j + 1] = c * qa + s * qb, -s * qa + c * qb
     ud = [ca.if_else(after[j], u1[j + 1] if j < last else 0.0, u1[j]) for j in range(n)]
-    gone = ca.SX(-1)
-    for j in range(n):
-        gone = ca.if_else(kk == j, idx[j], gone)
     idd = [ca.if_else(after[j], idx[j + 1] if j < last else -1.0, idx[j]) for j in range(n)]
-    mask_d = ca.vertcat(*[ca.logic_and(mask[i], gone != i) for i in range(m)])
     drop = ca.Function(
-        "qp_as_drop", [st, ms], [state(Qd, Rd, ud, idd, q - 1, mask_d, p, up1)], {"cse": True}
+        "qp_as_drop", [st, ms], [state(Qd, Rd, ud, idd, q - 1, p, up1)], {"cse": True}
     )
     still = ca.Function(
         "qp_as_still", [st, ms], [ca.vertcat(st[: o_p + 3], 1, failed)]
     )  # nothing moves once stopped
     switch = ca.Function.conditional("qp_as_branch", [still, add], drop)
-    sm, cm = ca.MX.sym("state", n_st), ca.MX.sym("ctx", mu * n + mu + m)
-    mm = common(sm, cm)
+    sm, cm = ca.MX.sym("state", n_st), ca.MX.sym("ctx", mu * n + mu + 2 * m + m * n)
+    pick_p = choose(sm, cm)
+    row = ca.fmax(pick_p[0], 0)  # p = -1 (none violated): any row, unused
+    off_b, off_rows = mu * n + mu, mu * n + mu + 2 * m
+    a_p = cm.get_nz(False, off_rows + row * n + ca.DM(list(range(n))))
+    mm = common(sm, pick_p[0], pick_p[1], a_p, cm.get_nz(False, off_b + row))
     step = ca.Function("qp_as_step", [sm, cm], [switch(mm[n_mid - 2], sm, mm)])
     done = ca.Function("qp_as_done", [st, ctx], [st[n_st - 2]])
     # Two tiers: the first FIRST_TIER iterations (most solves need fewer than 10, the
@@ -262,22 +264,21 @@ def active_set_qp_function(
         ca.MX.sym("A", m, n),
         ca.MX.sym("b", m),
     )
-    ah, y_start, l_low = setup(Hm, gm, Am)
+    ah, rows, y_start, l_low = setup(Hm, gm, Am)
     eye = ca.DM.eye(n)
     start = ca.vertcat(
         y_start,
         ca.vec(eye),
-        ca.DM.zeros(n * n + n),
+        ca.DM.zeros(n * (n + 1) // 2 + n),
         -ca.DM.ones(n),
         0,
-        ca.DM.zeros(m),
         -1,
         0,
         0,
         0,
         0,
     )
-    end = loop(start, ca.vertcat(ah, bm))
+    end = loop(start, ca.vertcat(ah, bm, tol * (1 + ca.fabs(bm)), rows))
     # x = L^-T y and the multipliers on the m constraints, from the slots.
     ys, ls = ca.SX.sym("y", n), ca.SX.sym("L", n * (n + 1) // 2)
     Lf: list = [[ca.SX(0)] * n for _ in range(n)]
