@@ -20,9 +20,10 @@ run; absolute times are context. Rows (more follow as controllers become Functio
 * walking stiffness update (Shahbazi 2017 (63)): the graph against EnergyRegulator at
   exact virtual bottoms of damped steps.
 * flat stance QP re-plan, N = 8 (Chen 2020 (14)): the graph of slipoc.ocp.flat_qp_function
-  (passive reference + interior-point QP) against StanceQP.plan with clarabel on Chen 2020's
-  touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %, re-plan inputs); max coefficient
-  difference.
+  (passive reference + the dual active-set QP of slipoc.ocp.qp_active) against StanceQP.plan
+  with clarabel on Chen 2020's touchdowns (neutral angle +- 0.1 rad, speeds +- 20 %, re-plan
+  inputs); max coefficient difference; the same graph with the interior-point QP
+  (codegen_qp = "interior_point") timed in the same loop as context.
 * flight touchdown-angle optimisation (Chen 2020 (18)-(19)): the graph of
   slipoc.control.flight_function (a 10-angle scan and scipy's bounded Brent search
   transcribed, each evaluation a stance-QP graph: the same QPs as the Python path)
@@ -229,7 +230,7 @@ def regulator_row(n: int) -> dict:
 
 def stance_qp_row(n: int) -> dict:
     from slipoc.control.flat import CHEN2020, chen2020_touchdown, desired_takeoff
-    from slipoc.ocp.flat_qp import StanceQP
+    from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
     from slipoc.ocp.flat_qp_function import flat_qp_function
 
     c = CHEN2020
@@ -237,15 +238,25 @@ def stance_qp_row(n: int) -> dict:
     target = desired_takeoff(*p, *c["target_apex"])[0]
     python = StanceQP(p, target)
     c_path = FastCall(compile_function(flat_qp_function(python, STATUS_CODES)))
+    # the interior-point QP in the same graph (FlatQPOptions.codegen_qp), context
+    ipm = StanceQP(p, target, FlatQPOptions(codegen_qp="interior_point"))
+    c_ipm = FastCall(compile_function(flat_qp_function(ipm, STATUS_CODES)))
     rng = np.random.default_rng(5)
-    c_path.input("p")[:], c_path.input("target")[:] = p, target  # once, as a control loop
-    xs_in, u0_in = c_path.input("xs"), c_path.input("u0")
+    for fc in (c_path, c_ipm):
+        fc.input("p")[:], fc.input("target")[:] = p, target  # once, as a control loop
 
-    def decide_c(case: tuple) -> list:
-        xs_in[:], u0_in[:] = case
-        return c_path.call_inplace()
+    def caller(fc: FastCall):
+        xs_in, u0_in = fc.input("xs"), fc.input("u0")
 
-    t_py, t_c, diff, same, cases = [], [], 0.0, 0, []
+        def decide(case: tuple) -> list:
+            xs_in[:], u0_in[:] = case
+            return fc.call_inplace()
+
+        return decide
+
+    decide_c, decide_ipm = caller(c_path), caller(c_ipm)
+
+    t_py, t_c, t_ipm, diff, same, cases = [], [], [], 0.0, 0, []
     for _ in range(n):
         xs = chen2020_touchdown(angle_offset=rng.uniform(-0.1, 0.1))
         xs *= [1.0, rng.uniform(0.8, 1.2), 1.0, rng.uniform(0.8, 1.2)]
@@ -257,6 +268,9 @@ def stance_qp_row(n: int) -> dict:
         t0 = time.perf_counter()
         out = decide_c((xs, u0))
         t_c.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        decide_ipm((xs, u0))
+        t_ipm.append(time.perf_counter() - t0)
         if plan.ok:
             diff = max(diff, float(np.max(np.abs(np.array(out[0]).ravel() - plan.coefs.ravel()))))
         same += (int(np.array(out[2]).ravel()[0]) == 0) == plan.ok
@@ -268,7 +282,11 @@ def stance_qp_row(n: int) -> dict:
         diff,
         same / n,
         "p99 >= 10x faster than clarabel direct; coefficients to 1e-6",
-        _preemption_free(lambda case: python.plan(*case), decide_c, cases),
+        {
+            **_preemption_free(lambda case: python.plan(*case), decide_c, cases),
+            "c_interior_point": _percentiles(t_ipm),
+            "ratio_p99_interior_point": float(np.percentile(t_py, 99) / np.percentile(t_ipm, 99)),
+        },
     )
 
 
@@ -430,6 +448,12 @@ def main() -> None:
             print(
                 f"  {r['decision']}: fastest of 3 per case, p99 Python {b['python']['p99_us']:.0f}"
                 f" us, C {b['c']['p99_us']:.0f} us: {b['ratio_p99']:.1f}x"
+            )
+        if "c_interior_point" in r:
+            ci = r["c_interior_point"]
+            print(
+                f"  {r['decision']}: with the interior-point QP {ci['median_us']:.1f} us median,"
+                f" {ci['p99_us']:.1f} us p99 ({r['ratio_p99_interior_point']:.1f}x p99)"
             )
         if "ipopt_call" in r:
             ic = r["ipopt_call"]

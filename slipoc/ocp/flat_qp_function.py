@@ -12,12 +12,17 @@ constants), is an expression graph from the measured stance state to the plan:
   ``c = c_p + Z xi``) and the inequalities ``G c <= h`` (take-off speed and jerk,
   ground force, the input limits linearised about the reference, Chen 2020 (8)) as
   StanceQP.data builds them, with ``T`` symbolic;
-* the reduced QP ``min |W Z xi - b_z|^2 s.t. G Z xi <= g_z`` solved by the
-  interior-point graph of :mod:`slipoc.ocp.qp_ipm` (Mehrotra's predictor-corrector,
-  a fixed budget of short-circuit iterations; casadi's ``qrqp`` solves the same
-  problem to the same answer, but its active-set iterations on the 67 x 67 KKT
-  system cost milliseconds, as much as clarabel's whole plan);
-* the status from the KKT conditions of the reduced QP.
+* the reduced QP ``min |W Z xi - b_z|^2 s.t. G Z xi <= g_z`` solved in the graph,
+  a fixed budget of short-circuit iterations: by default (``FlatQPOptions.codegen_qp
+  = "active_set"``) Goldfarb and Idnani's dual active-set method of
+  :mod:`slipoc.ocp.qp_active` (it starts from the unconstrained optimum and adds the
+  few constraints active at Chen 2020's plans one at a time: about 5 iterations of a
+  few thousand instructions), or (``"interior_point"``) Mehrotra's predictor-corrector
+  of :mod:`slipoc.ocp.qp_ipm` (about 12 iterations, each a factorisation of the whole
+  reduced Newton system: 3x the instructions per re-plan). casadi's ``qrqp`` solves the
+  same problem to the same answer, but its active-set iterations on the 67 x 67 KKT
+  system cost milliseconds, as much as clarabel's whole plan;
+* the status from the KKT conditions of the reduced QP, whichever method solved it.
 
 Status codes are the integers of :data:`slipoc.control.deadbeat_function.STATUS_CODES`
 (see :data:`QP_MEANINGS`; the control layer's module is above this one, so the
@@ -42,7 +47,7 @@ __all__ = ["QP_MEANINGS", "flat_qp_function"]
 #: What each status means for the stance re-plan.
 QP_MEANINGS = {
     "ok": "the QP's KKT conditions hold to kkt_tol: the plan is the optimum (Python: ok)",
-    "not_converged": "the interior-point budget ran out with a KKT residual above kkt_tol "
+    "not_converged": "the QP iteration budget ran out with a KKT residual above kkt_tol "
     "(Python: inaccurate)",
     "infeasible": "no passive reference from this state, or the constraints are violated at "
     "the solver's answer (Python: no_reference, infeasible)",
@@ -237,7 +242,8 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
 
     Chen 2020 (14) as :meth:`StanceQP.plan` poses it (``qp`` fixes the degree,
     basis, nodes, weights and constraint set; ``reference="closed_form"``,
-    ``limits`` "constraints" or "none", one linearisation), solved by qrqp.
+    ``limits`` "constraints" or "none", one linearisation), solved by the QP method
+    ``qp.o.codegen_qp`` names (module docstring).
     Inputs: ``xs`` Chen 2020's stance state (theta_s [rad], thetadot [rad/s],
     l [m], ldot [m/s]), ``u0`` the inputs applied now (u1 [m], u2 [N m]),
     ``p`` (m, k, l0, g), ``target`` the take-off flat state (y1, y1dot, y2,

@@ -2,26 +2,30 @@
 
 ``min 1/2 x' H x + g' x  s.t.  A x <= b`` (``H`` positive definite) by Goldfarb and
 Idnani's dual method (Goldfarb and Idnani 1983, "A numerically stable dual method for
-solving strictly convex quadratic programs"). With ``H = L L'`` and ``y = L' x`` the
-problem is the projection of ``-L^-1 g`` onto ``{y : A L^-T y <= b}``; the method starts
-from that unconstrained minimiser and adds one violated constraint at a time (the most
-violated), stepping along the primal direction in the null space of the active normals
-and moving the active multipliers so that they stay >= 0; a multiplier that reaches 0
-drops its constraint first (a partial step), and the same constraint is tried again.
-Every iterate is dual feasible; the first primal feasible one is the optimum. The active
-normals ``N = Q [R; 0]`` are kept as an orthogonal ``Q`` and an upper triangular ``R``,
-updated by Givens rotations when a constraint is added or dropped (no refactorisation).
+solving strictly convex quadratic programs", Math. Programming 27). With ``H = L L'`` and
+``y = L' x`` the problem is the projection of ``-L^-1 g`` onto ``{y : A L^-T y <= b}``;
+the method starts from that unconstrained minimiser and adds one violated constraint at a
+time (the farthest in the y metric: violation over the row's norm), stepping along the
+primal direction in the null space of the active normals and moving the active
+multipliers so that they stay >= 0; a multiplier that reaches 0 drops its constraint
+first (a partial step), and the same constraint is tried again. Every iterate is dual
+feasible; the first primal feasible one is the optimum. The active normals
+``N = Q [R; 0]`` are kept as an orthogonal ``Q`` and an upper triangular ``R``, updated
+by Givens rotations when a constraint is added or dropped (no refactorisation).
 
 In a fixed-structure graph the active set is a fixed set of ``n`` slots (at most ``n``
 constraints can be active with independent normals): slot ``j < q`` holds the ``j``-th
-active constraint's index and multiplier, and ``R``'s ``j``-th column; the rotations
-run over every position and are the identity outside the active block. One iteration
-adds or drops one constraint, at a few thousand operations; each runs in the
-:func:`~slipoc.ocp.qp_ipm.bounded_loop` of the interior-point solver, so after the
-optimum the rest of the budget costs a branch per block. On the flat stance QP (Chen 2020
-(14): 11 unknowns, 56 inequalities) a handful of constraints are active at the optimum,
-so a solve is a handful of iterations instead of the interior-point method's ~12 of the
-full reduced Newton system.
+active constraint's index and multiplier, and ``R``'s ``j``-th column; the rotations run
+over every position and are the identity outside the active block. One iteration adds or
+drops one constraint: the choice of the constraint, its row looked up by index (casadi's
+``get_nz``: two loads in C), the directions and the step in one SX Function, then the add
+or the drop in a short-circuit branch (only the one taken runs). The iterations run in
+:func:`~slipoc.ocp.qp_ipm.bounded_loop`, so after the optimum the rest of the budget costs
+a branch per block. On the flat stance QP (Chen 2020 (14): 11 unknowns, 56 inequalities)
+a handful of constraints are active at the optimum: 5.4 iterations on average over the
+realtime benchmark's re-plans (17 at the p99; the hardest flight QPs, all 11 active,
+take 41), against the interior-point method's ~12 factorisations of the whole reduced
+Newton system.
 """
 
 from __future__ import annotations
@@ -57,7 +61,8 @@ def active_set_qp_function(
     at the returned point, 0 when the budget ran out or the constraints proved
     inconsistent (no step can reduce the violation: the problem is infeasible). ``H``
     must be positive definite (the flat stance QP's is: its least-squares stack has full
-    column rank).
+    column rank). ``iterations`` counts the adds and drops plus the final check that found
+    no violated constraint.
     """
     k = mirrored
     if not 0 <= 2 * k <= m:
