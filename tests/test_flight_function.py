@@ -11,7 +11,7 @@ from slipoc.control.deadbeat_function import STATUS_CODES
 from slipoc.control.flat import CHEN2020, desired_takeoff
 from slipoc.control.flight import FlightPlanner
 from slipoc.control.flight_function import flight_function
-from slipoc.ocp.flat_qp import StanceQP
+from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
 
 P = (CHEN2020["m"], CHEN2020["k"], CHEN2020["l0"], CHEN2020["g"])
 TARGET = desired_takeoff(*P, *CHEN2020["target_apex"])[0]
@@ -56,6 +56,20 @@ def test_the_graph_finds_the_python_planners_touchdown(paths):
         assert w == pytest.approx((th - xf[4]) / T, rel=1e-12)
         assert abs(w) <= 2 * math.pi * (1 + 1e-12)
     assert n_ok >= 4  # the sample has feasible and infeasible states
+
+
+def test_the_interior_point_qp_finds_the_python_planners_touchdown_too():
+    """FlatQPOptions.codegen_qp = "interior_point" (the stance QPs by Mehrotra's method in the
+    graph): the same status, evaluation count and angle as the Python planner (clarabel)."""
+    qp = StanceQP(P, TARGET, FlatQPOptions(codegen_qp="interior_point"))
+    planner, F = FlightPlanner(qp), flight_function(qp)
+    for xf in flight_states(12, 3)[:4]:
+        py = planner.plan(xf)
+        th, _, _, _, status, n_eval = (float(v) for v in F(xf, P, TARGET))
+        assert status == (STATUS_CODES["ok"] if py.ok else STATUS_CODES["infeasible"])
+        assert n_eval == py.evaluations
+        if py.ok:
+            assert th == pytest.approx(py.theta_f, abs=1e-7)
 
 
 @pytest.mark.parametrize(

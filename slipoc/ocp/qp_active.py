@@ -124,11 +124,11 @@ def active_set_qp_function(
 
     rows_times = mirrored_products(Ahs, k)[0]  # A_hat v
 
-    # The common part: the constraint to add (the most violated inactive one where none is
-    # pending), the primal direction z in the null space of the active normals, the
-    # multipliers' direction r, the step (full: p becomes active; partial: slot kk drops).
-    # Violated: a_i' y - b_i > tol (1 + |b_i|); of those the farthest (the violation over
-    # |a_i| in the y metric: fewer constraints added and dropped than the largest violation).
+    # The common part: the constraint to add (where none is pending: of the violated ones,
+    # a_i' y - b_i > tol (1 + |b_i|), the farthest, the violation over |a_i| in the y metric:
+    # fewer constraints added and dropped than the largest violation), the primal direction
+    # z in the null space of the active normals, the multipliers' direction r, the step
+    # (full: p becomes active; partial: slot kk drops).
     viol = rows_times(y) - bs
     violated = viol > thr
     dist = viol * inv_norm
