@@ -70,16 +70,30 @@ def test_graph_qp_solves_as_clarabel_and_meets_kkt(method):
 
 def test_active_set_drops_constraints_on_the_way():
     """The dual method's partial steps: on some cases it takes more iterations than there are
-    active constraints at the optimum plus the final check, i.e. a constraint was added and
-    dropped again, and still ends at clarabel's optimum."""
+    active constraints at the optimum, i.e. a constraint was added and dropped again, and
+    still ends at clarabel's optimum."""
     f = active_set_qp_function(N, M, mirrored=K)
     dropped = 0
     for H, g, A, b in _problems(60, seed=2):
         _, x_ref, _ = _clarabel(H, g, A, b)
         x, z, iters, conv = _call(f, H, g, A, b)
         assert conv[0] == 1 and np.max(np.abs(x - x_ref)) < 1e-6 * max(1.0, np.abs(x_ref).max())
-        dropped += iters[0] > np.sum(z > 0) + 1
+        dropped += iters[0] > np.sum(z > 0)  # an add per active constraint, the rest drops
     assert dropped > 0
+
+
+def test_active_set_out_of_budget_is_not_converged():
+    """Where the budget runs out before the optimum the flag is 0 and the count is the budget
+    (the stance QP then reports not_converged, not infeasible)."""
+    f = active_set_qp_function(N, M, max_iter=2, mirrored=K)
+    cut = 0
+    for H, g, A, b in _problems(30, seed=6):
+        _, x_ref, z_ref = _clarabel(H, g, A, b)
+        x, _, iters, conv = _call(f, H, g, A, b)
+        if np.sum(z_ref > 1e-8) > 2:  # at least 3 adds needed
+            assert conv[0] == 0 and iters[0] == 2 and np.max(A @ x - b) > 1e-8
+            cut += 1
+    assert cut > 0
 
 
 @pytest.mark.parametrize("method", sorted(SOLVERS))

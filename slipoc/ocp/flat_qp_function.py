@@ -39,7 +39,7 @@ from ..errors import InvalidParameterError
 from ..models import actuated as M
 from .flat_qp import StanceQP
 from .passive_reference import closed_form_function
-from .qp_active import active_set_qp_function
+from .qp_active import ACTIVE_SET_BUDGET, active_set_qp_function
 from .qp_ipm import ipm_qp_function
 
 __all__ = ["QP_MEANINGS", "flat_qp_function"]
@@ -47,8 +47,8 @@ __all__ = ["QP_MEANINGS", "flat_qp_function"]
 #: What each status means for the stance re-plan.
 QP_MEANINGS = {
     "ok": "the QP's KKT conditions hold to kkt_tol: the plan is the optimum (Python: ok)",
-    "not_converged": "the QP iteration budget ran out with a KKT residual above kkt_tol "
-    "(Python: inaccurate)",
+    "not_converged": "the QP iteration budget ran out with a KKT residual above kkt_tol, or "
+    "(active set) before the constraints held (Python: inaccurate)",
     "infeasible": "no passive reference from this state, or the constraints are violated at "
     "the solver's answer (Python: no_reference, infeasible)",
     "bad_input": "an input is NaN, infinite or out of range: every output but status is 0",
@@ -202,10 +202,11 @@ def _objective_function(qp: StanceQP) -> ca.Function:
 
 
 def _check_function(qp: StanceQP, nf: int, m: int, codes: dict, kkt_tol: float) -> ca.Function:
-    """``(xi, lam, H, g_q, G Z, g_z, c_p, e) -> (c, status, residual)``: the coefficients
-    ``c = c_p + Z xi`` and the status from the reduced QP's KKT conditions at the solver's
-    answer (max of the scaled stationarity, complementarity and dual infeasibility against
-    ``kkt_tol``; a constraint violation above ``check_tol`` is infeasible), as one SX
+    """``(xi, lam, H, g_q, G Z, g_z, c_p, e, cut) -> (c, status, residual)``: the
+    coefficients ``c = c_p + Z xi`` and the status from the reduced QP's KKT conditions at
+    the solver's answer (max of the scaled stationarity, complementarity and dual
+    infeasibility against ``kkt_tol``; a constraint violation above ``check_tol`` is
+    infeasible, or not converged where ``cut``: the solver's budget ran out), as one SX
     Function (scalar code, no matrix loops)."""
     xi, lam = ca.SX.sym("xi", nf), ca.SX.sym("lam", m)
     H, gq, Gz, gz = (
@@ -214,7 +215,7 @@ def _check_function(qp: StanceQP, nf: int, m: int, codes: dict, kkt_tol: float) 
         ca.SX.sym("Gz", m, nf),
         ca.SX.sym("gz", m),
     )
-    c_p, e = ca.SX.sym("c_p", 2 * qp.n), ca.SX.sym("e", 7)
+    c_p, e, cut = ca.SX.sym("c_p", 2 * qp.n), ca.SX.sym("e", 7), ca.SX.sym("cut")
     c = c_p + ca.DM(qp._Z) @ xi
     slack = Gz @ xi - gz
     scale_g = ca.fmax(1.0, ca.mmax(ca.fabs(gq)))
@@ -226,12 +227,12 @@ def _check_function(qp: StanceQP, nf: int, m: int, codes: dict, kkt_tol: float) 
     scale_e = ca.fmax(1.0, ca.mmax(ca.fabs(e)))
     status = ca.if_else(
         viol > qp.o.check_tol * scale_e,
-        codes["infeasible"],
+        ca.if_else(cut, codes["not_converged"], codes["infeasible"]),
         ca.if_else(kkt > kkt_tol, codes["not_converged"], codes["ok"]),
     )
     return ca.Function(
         "flat_qp_check",
-        [xi, lam, H, gq, Gz, gz, c_p, e],
+        [xi, lam, H, gq, Gz, gz, c_p, e, cut],
         [c, status, ca.fmax(kkt, viol)],
         {"cse": True},
     )
@@ -288,8 +289,14 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
     # the input limits are two-sided: their rows come as [A; -A] (_data_function)
     mirrored = 2 * qp.sc.size if o.limits == "constraints" else 0
     solver = active_set_qp_function if o.codegen_qp == "active_set" else ipm_qp_function
-    xi, lam, _, _ = solver(nf, m, mirrored=mirrored)(H, gq, Gz, gz)
-    c, status, residual = _check_function(qp, nf, m, codes, kkt_tol)(xi, lam, H, gq, Gz, gz, c_p, e)
+    qp_solve = solver(nf, m, mirrored=mirrored)
+    xi, lam, iters, conv = qp_solve(H, gq, Gz, gz)
+    # The active set's iterates are primal infeasible until the optimum: one that ran out of
+    # budget is not converged, not infeasible (the interior point's last iterate is near
+    # feasible, and its budget overrun is told by the KKT residual).
+    cut = 0 if solver is ipm_qp_function else ca.logic_and(conv == 0, iters >= ACTIVE_SET_BUDGET)
+    check = _check_function(qp, nf, m, codes, kkt_tol)
+    c, status, residual = check(xi, lam, H, gq, Gz, gz, c_p, e, cut)
     obj = _objective_function(qp)(c, T, ry, ryd, rydd, target)
     core = ca.Function(
         "flat_qp_solve",

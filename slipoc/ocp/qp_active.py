@@ -35,7 +35,10 @@ import casadi as ca
 from ..errors import InvalidParameterError
 from .qp_ipm import bounded_loop, cholesky_lower, mirrored_products
 
-__all__ = ["active_set_qp_function"]
+__all__ = ["ACTIVE_SET_BUDGET", "active_set_qp_function"]
+
+#: The default iteration budget (the hardest flight QPs of Chen 2020 take 41).
+ACTIVE_SET_BUDGET = 80
 
 #: Iterations of the first tier of the loop (the rest run only where these did not finish).
 FIRST_TIER = 18
@@ -50,7 +53,12 @@ def _rotation(a: ca.SX, b: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
 
 
 def active_set_qp_function(
-    n: int, m: int, max_iter: int = 80, tol: float = 1e-10, *, mirrored: int = 0
+    n: int,
+    m: int,
+    max_iter: int = ACTIVE_SET_BUDGET,
+    tol: float = 1e-10,
+    *,
+    mirrored: int = 0,
 ) -> ca.Function:
     """``(H, g, A, b) -> (x, z, iterations, converged)``: Goldfarb-Idnani (module docstring).
 
@@ -61,8 +69,8 @@ def active_set_qp_function(
     at the returned point, 0 when the budget ran out or the constraints proved
     inconsistent (no step can reduce the violation: the problem is infeasible). ``H``
     must be positive definite (the flat stance QP's is: its least-squares stack has full
-    column rank). ``iterations`` counts the adds and drops plus the final check that found
-    no violated constraint.
+    column rank). ``iterations`` counts the adds and drops (``max_iter`` where the budget
+    ran out).
     """
     k = mirrored
     if not 0 <= 2 * k <= m:
