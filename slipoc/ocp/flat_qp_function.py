@@ -12,12 +12,17 @@ constants), is an expression graph from the measured stance state to the plan:
   ``c = c_p + Z xi``) and the inequalities ``G c <= h`` (take-off speed and jerk,
   ground force, the input limits linearised about the reference, Chen 2020 (8)) as
   StanceQP.data builds them, with ``T`` symbolic;
-* the reduced QP ``min |W Z xi - b_z|^2 s.t. G Z xi <= g_z`` solved by the
-  interior-point graph of :mod:`slipoc.ocp.qp_ipm` (Mehrotra's predictor-corrector,
-  a fixed budget of short-circuit iterations; casadi's ``qrqp`` solves the same
-  problem to the same answer, but its active-set iterations on the 67 x 67 KKT
-  system cost milliseconds, as much as clarabel's whole plan);
-* the status from the KKT conditions of the reduced QP.
+* the reduced QP ``min |W Z xi - b_z|^2 s.t. G Z xi <= g_z`` solved in the graph,
+  a fixed budget of short-circuit iterations: by default (``FlatQPOptions.codegen_qp
+  = "active_set"``) Goldfarb and Idnani's dual active-set method of
+  :mod:`slipoc.ocp.qp_active` (it starts from the unconstrained optimum and adds the
+  few constraints active at Chen 2020's plans one at a time: about 5 iterations of a
+  few thousand instructions), or (``"interior_point"``) Mehrotra's predictor-corrector
+  of :mod:`slipoc.ocp.qp_ipm` (about 12 iterations, each a factorisation of the whole
+  reduced Newton system: 3x the instructions per re-plan). casadi's ``qrqp`` solves the
+  same problem to the same answer, but its active-set iterations on the 67 x 67 KKT
+  system cost milliseconds, as much as clarabel's whole plan;
+* the status from the KKT conditions of the reduced QP, whichever method solved it.
 
 Status codes are the integers of :data:`slipoc.control.deadbeat_function.STATUS_CODES`
 (see :data:`QP_MEANINGS`; the control layer's module is above this one, so the
@@ -34,6 +39,7 @@ from ..errors import InvalidParameterError
 from ..models import actuated as M
 from .flat_qp import StanceQP
 from .passive_reference import closed_form_function
+from .qp_active import ACTIVE_SET_BUDGET, active_set_qp_function
 from .qp_ipm import ipm_qp_function
 
 __all__ = ["QP_MEANINGS", "flat_qp_function"]
@@ -41,8 +47,8 @@ __all__ = ["QP_MEANINGS", "flat_qp_function"]
 #: What each status means for the stance re-plan.
 QP_MEANINGS = {
     "ok": "the QP's KKT conditions hold to kkt_tol: the plan is the optimum (Python: ok)",
-    "not_converged": "the interior-point budget ran out with a KKT residual above kkt_tol "
-    "(Python: inaccurate)",
+    "not_converged": "the QP iteration budget ran out with a KKT residual above kkt_tol, or "
+    "(active set) before the constraints held (Python: inaccurate)",
     "infeasible": "no passive reference from this state, or the constraints are violated at "
     "the solver's answer (Python: no_reference, infeasible)",
     "bad_input": "an input is NaN, infinite or out of range: every output but status is 0",
@@ -195,12 +201,50 @@ def _objective_function(qp: StanceQP) -> ca.Function:
     )
 
 
+def _check_function(qp: StanceQP, nf: int, m: int, codes: dict, kkt_tol: float) -> ca.Function:
+    """``(xi, lam, H, g_q, G Z, g_z, c_p, e, cut) -> (c, status, residual)``: the
+    coefficients ``c = c_p + Z xi`` and the status from the reduced QP's KKT conditions at
+    the solver's answer (max of the scaled stationarity, complementarity and dual
+    infeasibility against ``kkt_tol``; a constraint violation above ``check_tol`` is
+    infeasible, or not converged where ``cut``: the solver's budget ran out), as one SX
+    Function (scalar code, no matrix loops)."""
+    xi, lam = ca.SX.sym("xi", nf), ca.SX.sym("lam", m)
+    H, gq, Gz, gz = (
+        ca.SX.sym("H", nf, nf),
+        ca.SX.sym("gq", nf),
+        ca.SX.sym("Gz", m, nf),
+        ca.SX.sym("gz", m),
+    )
+    c_p, e, cut = ca.SX.sym("c_p", 2 * qp.n), ca.SX.sym("e", 7), ca.SX.sym("cut")
+    c = c_p + ca.DM(qp._Z) @ xi
+    slack = Gz @ xi - gz
+    scale_g = ca.fmax(1.0, ca.mmax(ca.fabs(gq)))
+    stat = ca.mmax(ca.fabs(H @ xi + gq + Gz.T @ lam)) / scale_g
+    viol = ca.fmax(0.0, ca.mmax(slack))
+    comp = ca.mmax(ca.fabs(lam * slack)) / scale_g
+    dual = ca.fmax(0.0, -ca.mmin(lam)) / scale_g
+    kkt = ca.fmax(ca.fmax(stat, comp), dual)
+    scale_e = ca.fmax(1.0, ca.mmax(ca.fabs(e)))
+    status = ca.if_else(
+        viol > qp.o.check_tol * scale_e,
+        ca.if_else(cut, codes["not_converged"], codes["infeasible"]),
+        ca.if_else(kkt > kkt_tol, codes["not_converged"], codes["ok"]),
+    )
+    return ca.Function(
+        "flat_qp_check",
+        [xi, lam, H, gq, Gz, gz, c_p, e, cut],
+        [c, status, ca.fmax(kkt, viol)],
+        {"cse": True},
+    )
+
+
 def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.Function:
     """The re-plan ``(xs, u0, p, target) -> (coefs, T, status, residual, objective)``.
 
     Chen 2020 (14) as :meth:`StanceQP.plan` poses it (``qp`` fixes the degree,
     basis, nodes, weights and constraint set; ``reference="closed_form"``,
-    ``limits`` "constraints" or "none", one linearisation), solved by qrqp.
+    ``limits`` "constraints" or "none", one linearisation), solved by the QP method
+    ``qp.o.codegen_qp`` names (module docstring).
     Inputs: ``xs`` Chen 2020's stance state (theta_s [rad], thetadot [rad/s],
     l [m], ldot [m/s]), ``u0`` the inputs applied now (u1 [m], u2 [N m]),
     ``p`` (m, k, l0, g), ``target`` the take-off flat state (y1, y1dot, y2,
@@ -224,47 +268,54 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
         ca.MX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4))
     )
     s_all = np.concatenate([qp.sq, qp.sc])
-    T, ry, ryd, rydd, _, found = closed_form_function(s_all.size, qp.refb.cf_method)(xs, p, s_all)
+    n_ref = s_all.size
+    # The passive reference once: the branch on its success passes it to the solve.
+    T, ry, ryd, rydd, _, found = closed_form_function(n_ref, qp.refb.cf_method)(xs, p, s_all)
+    ref_ok = ca.logic_and(found, ca.logic_and(T > 1e-6, T < 1e5))
+    reference = ca.Function(
+        "flat_qp_reference",
+        [xs, p],
+        [ref_ok, ca.vertcat(T, ca.vec(ry), ca.vec(ryd), ca.vec(rydd))],
+    )
+    ref = ca.MX.sym("reference", 1 + 6 * n_ref)
+    T = ref[0]
+    ry, ryd, rydd = (
+        ca.reshape(ref[1 + 2 * n_ref * i : 1 + 2 * n_ref * (i + 1)], 2, n_ref) for i in range(3)
+    )
     y0, yd0, ydd0 = M.functions()["flat_from_state"](xs, u0, p)
     e = ca.vertcat(y0, yd0, ydd0, -p[3])
     H, gq, Gz, gz, c_p = _data_function(qp)(T, ry, ryd, rydd, e, target, p)
     m = Gz.shape[0]
     # the input limits are two-sided: their rows come as [A; -A] (_data_function)
     mirrored = 2 * qp.sc.size if o.limits == "constraints" else 0
-    xi, lam, _, _ = ipm_qp_function(nf, m, mirrored=mirrored)(H, gq, Gz, gz)
-    c = c_p + ca.DM(qp._Z) @ xi
-    slack = Gz @ xi - gz
-    scale_g = ca.fmax(1.0, ca.mmax(ca.fabs(gq)))
-    stat = ca.mmax(ca.fabs(H @ xi + gq + Gz.T @ lam)) / scale_g
-    viol = ca.fmax(0.0, ca.mmax(slack))
-    comp = ca.mmax(ca.fabs(lam * slack)) / scale_g
-    dual = ca.fmax(0.0, -ca.mmin(lam)) / scale_g
-    kkt = ca.fmax(ca.fmax(stat, comp), dual)
-    scale_e = ca.fmax(1.0, ca.mmax(ca.fabs(e)))
-    ref_ok = ca.logic_and(found, ca.logic_and(T > 1e-6, T < 1e5))
-    status = ca.if_else(
-        viol > o.check_tol * scale_e,
-        codes["infeasible"],
-        ca.if_else(kkt > kkt_tol, codes["not_converged"], codes["ok"]),
-    )
+    solver = active_set_qp_function if o.codegen_qp == "active_set" else ipm_qp_function
+    qp_solve = solver(nf, m, mirrored=mirrored)
+    xi, lam, iters, conv = qp_solve(H, gq, Gz, gz)
+    # The active set's iterates are primal infeasible until the optimum: one that ran out of
+    # budget is not converged, not infeasible (the interior point's last iterate is near
+    # feasible, and its budget overrun is told by the KKT residual).
+    cut = 0 if solver is ipm_qp_function else ca.logic_and(conv == 0, iters >= ACTIVE_SET_BUDGET)
+    check = _check_function(qp, nf, m, codes, kkt_tol)
+    c, status, residual = check(xi, lam, H, gq, Gz, gz, c_p, e, cut)
     obj = _objective_function(qp)(c, T, ry, ryd, rydd, target)
     core = ca.Function(
         "flat_qp_solve",
-        [xs, u0, p, target],
-        [ca.vertcat(c, T, status, ca.fmax(kkt, viol), obj)],
+        [xs, u0, p, target, ref],
+        [ca.vertcat(c, T, status, residual, obj)],
     )
     xs_, u_, p_, t_ = (ca.MX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4)))
+    ref_ = ca.MX.sym("reference", 1 + 6 * n_ref)
     no_ref = ca.Function(
         "flat_qp_no_reference",
-        [xs_, u_, p_, t_],
+        [xs_, u_, p_, t_, ref_],
         [ca.vertcat(ca.DM.zeros(n2), 0, codes["infeasible"], 0, 0)],
     )
-    refc = ca.Function("flat_qp_reference_ok", [xs, u0, p, target], [ref_ok])
     after_ref = ca.Function.if_else("flat_qp_after_reference", core, no_ref)
+    ok_ref, ref_v = reference(xs_, p_)
     solve = ca.Function(
         "flat_qp_decision",
         [xs_, u_, p_, t_],
-        [after_ref(refc(xs_, u_, p_, t_), xs_, u_, p_, t_)],
+        [after_ref(ok_ref, xs_, u_, p_, t_, ref_v)],
     )
     bad = ca.Function(
         "flat_qp_refuse",
