@@ -45,22 +45,24 @@ def test_the_compiled_loop_is_the_python_simulators_on_the_same_functions(c_run)
 
 
 @needs_cc
-def test_the_loop_is_the_flat_controller_while_their_flight_plans_agree(c_run):
+def test_the_loop_is_the_flat_controller_within_the_qp_tolerance(c_run):
     """FlatController in the matching configuration (controller(): receding at 20 Hz, ZOH at
     1 kHz, one linearisation, no penalty fallback, the same target and start), clarabel for
-    every QP: the first four apexes agree within the QP tolerance (measured 5e-9). From the
-    fifth on the generated flight optimisation picks other touchdown angles than the
-    Python planner at some re-plans (docs/codegen.md), so the runs part."""
+    every QP: all twenty apexes agree within the QP tolerance. (Before the stance QP's screen
+    let l exceed l0 by round-off, the generated flight optimisation scored touchdown states
+    with l = l0 + 1 ulp inadmissible and the runs parted from the fifth apex.)"""
     rows, run = c_run
     assert run.status == "ok" and len(rows) == N
     ctl = E.controller()
     ref = ctl.run(E.start_state(ctl), n_strides=N)
     assert ref.status == "ok"
     a = np.array([[e["t"], e["x"], e["y"], e["dx"]] for e in ref.apex[1:]])
-    # within the QP's tolerance (kkt_tol 1e-6; measured 4.5e-9 with today's QP step)
-    assert np.max(np.abs(rows[:4, 1:5] - a[:4])) <= 1e-6
+    assert a.shape == rows[:, 1:5].shape
+    # within the QP's tolerance (kkt_tol 1e-6), relative to the position's scale
+    assert _close(rows[:, 1:5], a, 1e-6)
     # both steer towards the passive gait through Chen 2020's target apex (1.02 m, 4.5 m/s)
-    assert np.all(np.abs(rows[:4, 3] - 1.02) < 0.01) and np.all(np.abs(rows[:4, 4] - 4.5) < 0.02)
+    assert np.all(np.abs(rows[:, 3] - 1.02) < 0.01) and np.all(np.abs(rows[:, 4] - 4.5) < 0.02)
+    assert run.stats["flight_plans"] == sum(r["phase"] == "flight" for r in ref.plans)
 
 
 @needs_cc

@@ -128,9 +128,6 @@ def flat_laws(ctl: FlatController) -> CA.ZOHLaws:
     u0 = ca.if_else(start > 0.5, ca.DM.zeros(2), law(t_in, vm, cm))
     xf = ca.vertcat(vm[6], vm[8], vm[7], vm[9], vm[2])  # (y, ydot, z, zdot, theta_s)
     xs = M.functions()["to_stance"](xf, vm[10])
-    # At touchdown the leg is l0 long up to round-off: the QP's screen refuses l > l0 (its
-    # passive reference needs l <= l0), so a leg an ulp longer is taken as l0.
-    xs = ca.vertcat(xs[0], xs[1], ca.fmin(xs[2], p[2]), xs[3])
     coefs, T, status = qp(xs, u0, p, target)[:3]
     planned = ca.vertcat(1.0, tm, T, coefs)
     kept = ca.if_else(start > 0.5, ca.vertcat(0.0, tm, 1.0, ca.DM.zeros(n - 3)), cm)

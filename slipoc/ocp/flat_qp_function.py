@@ -54,6 +54,10 @@ QP_MEANINGS = {
     "bad_input": "an input is NaN, infinite or out of range: every output but status is 0",
 }
 
+#: Relative round-off [-] by which the stance QP Function's input screen lets the leg length
+#: exceed l0 (a touchdown state computed from a flight state: l = l0 up to an ulp or two).
+L0_ROUND_OFF = 1e-12
+
 
 def _finite(v: ca.SX) -> int | ca.SX:  # 1 for an empty v
     out: int | ca.SX = 1
@@ -323,10 +327,18 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
         [ca.vertcat(ca.DM.zeros(n2 + 1), codes["bad_input"], 0, 0)],
     )
     # The screen: finite inputs; m, k, l0, g > 0; a stance state with the leg above the
-    # ground (0 < theta_s < pi) and 0 < l <= l0 (the passive reference needs l <= l0).
+    # ground (0 < theta_s < pi) and 0 < l <= l0 (the passive reference needs l <= l0) up to
+    # round-off: a touchdown state converted from flight has l = l0 to the last bit or two,
+    # which StanceQP.plan solves; refusing it made the flight optimisation score such
+    # angles inadmissible where the Python planner does not.
     sx = [ca.SX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4))]
     conds = [_finite(ca.vertcat(*sx))] + [sx[2][i] > 0 for i in range(4)]
-    conds += [sx[0][0] > 0, sx[0][0] < ca.pi, sx[0][2] > 0, sx[0][2] <= sx[2][2]]
+    conds += [
+        sx[0][0] > 0,
+        sx[0][0] < ca.pi,
+        sx[0][2] > 0,
+        sx[0][2] <= sx[2][2] * (1 + L0_ROUND_OFF),
+    ]
     ok_in = conds[0]
     for cnd in conds[1:]:
         ok_in = ca.logic_and(ok_in, cnd)
