@@ -319,6 +319,26 @@ def test_bad_stance_qp_input_gives_the_bad_input_code_and_no_nan(index, value):
     assert all(np.all(np.isfinite(v)) for v in out)
 
 
+def test_a_touchdown_leg_longer_than_l0_by_round_off_is_planned_as_clarabel_plans_it():
+    """A touchdown state computed from flight has l = l0 up to an ulp: the screen lets it
+    through (relative L0_ROUND_OFF) and the plan is StanceQP.plan's; a leg really longer than
+    l0 (1e-9 relative) is still bad input."""
+    from slipoc.ocp.flat_qp import StanceQP
+    from slipoc.ocp.flat_qp_function import L0_ROUND_OFF, flat_qp_function
+
+    p, target = _flat_case()
+    qp = StanceQP(p, target)
+    f = flat_qp_function(qp, STATUS_CODES)
+    xs = np.array([2.09, -3.0, np.nextafter(p[2], 2.0) * (1 + 2 * np.finfo(float).eps), -3.7])
+    assert xs[2] > p[2] and xs[2] <= p[2] * (1 + L0_ROUND_OFF)
+    plan = qp.plan(xs, (0.0, 0.0))
+    coefs, _, code = outputs(f, [xs, (0.0, 0.0), p, target])[:3]
+    assert plan.status == "ok" and NAMES[int(code[0])] == "ok"
+    assert np.max(np.abs(coefs - plan.coefs.ravel())) < 1e-6
+    xs[2] = p[2] * (1 + 1e-9)
+    assert NAMES[int(outputs(f, [xs, (0.0, 0.0), p, target])[2][0])] == "bad_input"
+
+
 def test_stance_qp_options_without_a_graph_are_refused():
     from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
     from slipoc.ocp.flat_qp_function import flat_qp_function
