@@ -17,6 +17,11 @@ run; absolute times are context. Rows (more follow as controllers become Functio
   slipoc.control.walking_function against TouchdownPolicy.decide (a scan and scipy's
   bounded Brent around the compiled map) on random VLOs and targets; max angle
   difference and status agreement.
+* the same policy with search="local" (slipoc.control.walking_local: a secant on the
+  cost's slope from the previous decision, the scan where it fails) in C, against the
+  Python scan path, on the VLOs of controlled walks (20 steps from perturbed starts): the
+  C path warm-starts from its own previous decision as a control loop would; max angle
+  difference to the scan, fallback fraction, map calls.
 * walking stiffness update (Shahbazi 2017 (63)): the graph against EnergyRegulator at
   exact virtual bottoms of damped steps.
 * flat stance QP re-plan, N = 8 (Chen 2020 (14)): the graph of slipoc.ocp.flat_qp_function
@@ -194,6 +199,93 @@ def policy_row(n: int) -> dict:
         same / n,
         ">= 50x faster than the Python path",
         {"map_calls_median": float(np.median(evals))},
+    )
+
+
+def _walk_vlos(walker, n: int) -> list[tuple[np.ndarray, tuple]]:
+    """(VLO, target) of controlled walks (the scan policy on the exact plant) from perturbed
+    starts towards Shahbazi 2017's gaits, 20 steps each: the states a control loop sees."""
+    from slipoc.control.walking import walk
+
+    rng = np.random.default_rng(4)
+    cases: list[tuple[np.ndarray, tuple]] = []
+    while len(cases) < n:
+        tgt = (float(rng.uniform(0.955, 0.97)), float(rng.uniform(1.0, 1.35)), 0.0)
+        y0, dx0 = tgt[0] + rng.uniform(-0.01, 0.01), tgt[1] * rng.uniform(0.85, 1.15)
+        run = walk(walker, 20, y0, dx0, target=tgt)
+        cases += [(np.array([e.y, e.dx, e.dy]), tgt) for e in run.run.events[:-1]]
+    return cases[:n]
+
+
+def policy_local_row(n: int) -> dict:
+    """The local search (TouchdownPolicyOptions(search="local")) in C, warm from its own
+    previous decision, against the Python scan path on the VLOs of controlled walks."""
+    from slipoc.control.walking import TouchdownPolicyOptions
+
+    walker = slipoc.BSLIP(m=80.0, k=16500.0, l0=1.0)
+    scan = TouchdownPolicy(walker)
+    local_py = TouchdownPolicy(walker, TouchdownPolicyOptions(search="local"))
+    c_path = FastCall(compile_function(touchdown_policy_function("pb", search="local")))
+    cases = _walk_vlos(walker, n)
+    bounds, xtol = scan.options.touchdown_angle_bounds, scan.options.xtol
+    for name, value in (("params", walker.parameters.vector()), ("weights", scan.w)):
+        c_path.input(name)[:] = value
+    c_path.input("bounds")[:] = bounds
+    c_path.input("xtol")[:] = xtol
+    vlo_in, tgt_in, prev_in = (c_path.input(k) for k in ("vlo", "target", "previous"))
+    prev_in[:] = -1.0  # outside the bounds: no previous decision, the scan decides first
+    t_py, t_c, t_lp, diff, diff_fast, same, evals, fallback, d_py = (
+        [],
+        [],
+        [],
+        0.0,
+        0.0,
+        0,
+        [],
+        0,
+        0.0,
+    )
+    for x, xt in cases:
+        t0 = time.perf_counter()
+        d = scan.decide(x, xt)
+        t_py.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        e = local_py.decide(x, xt)
+        t_lp.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        vlo_in[:] = x
+        tgt_in[:] = xt
+        out = c_path.call_inplace()
+        if out[1][0] < 3:  # ok or saturated: the next decision's warm start
+            prev_in[:] = out[0]
+        t_c.append(time.perf_counter() - t0)
+        th, nev = float(out[0][0]), int(out[4][0])
+        diff = max(diff, abs(th - d.touchdown_angle))
+        d_py = max(d_py, abs(th - e.touchdown_angle))
+        same += int(out[1][0]) == _PY[d.status]
+        evals.append(nev)
+        if nev > local_py.options.local_steps + 1:
+            fallback += 1
+        else:
+            diff_fast = max(diff_fast, abs(th - d.touchdown_angle))
+    return _row(
+        "walking policy (61), PB, local search",
+        n,
+        t_py,
+        t_c,
+        diff,
+        same / n,
+        ">= 50x faster than the Python path",
+        {
+            "competitor": "TouchdownPolicy.decide, the scan (default)",
+            "map_calls_median": float(np.median(evals)),
+            "map_calls_mean": float(np.mean(evals)),
+            "scan_fraction": fallback / n,  # the cold first decisions and the fallbacks
+            "max_angle_difference_fast_path_rad": diff_fast,
+            "max_angle_difference_python_local_rad": d_py,
+            "python_local": _percentiles(t_lp),
+            "xtol": xtol,
+        },
     )
 
 
@@ -401,7 +493,7 @@ def main() -> None:
     n = 200 if args.quick else 2000
     makers = {
         "deadbeat": lambda: [deadbeat_row(m, n) for m in ("damped", "geyer")],
-        "policy": lambda: [policy_row(n // 10)],
+        "policy": lambda: [policy_row(n // 10), policy_local_row(n // 10)],
         "regulator": lambda: [regulator_row(n // 2)],
         "stance_qp": lambda: [stance_qp_row(n // 2)],
         "flight": lambda: [flight_row(n // 20)],

@@ -31,6 +31,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -56,6 +57,9 @@ from ..options import (
 from ..results import EventState, StepResult
 from ..validation import check_real
 from .walking_maps import _fast, regulated_map_function, vb_to_vlo_function  # noqa: F401
+
+if TYPE_CHECKING:
+    from ..codegen import FastCall
 
 if TYPE_CHECKING:  # (bslip is imported where used: it imports this package)
     from ..bslip import BSLIP
@@ -122,6 +126,19 @@ class TouchdownPolicyOptions(Schema):
         1e-6,
         unit="rad",
     )
+    search: str = param(
+        'How (61) is minimised: "scan" (the scan and the bounded Brent search above) or '
+        '"local" (a safeguarded secant on the slope from the previous decision, '
+        "slipoc.control.walking_local, a few map evaluations; the scan where it fails; "
+        'maps "pb" and "um" only).',
+        Text(("scan", "local")),
+        "scan",
+    )
+    local_steps: int = param(
+        'Steps of the "local" search after its start before it gives up for the scan.',
+        Count(100, low=1),
+        8,
+    )
     regulation_iterations: int = param(
         'Repetitions of (63) inside the "um_regulated" prediction (1: the seed\'s formula).',
         Count(20),
@@ -138,6 +155,8 @@ class TouchdownPolicyOptions(Schema):
     def _cross(self) -> Refusals:
         if len(self.weights) != 3:
             yield ("weights",), f"must be three numbers (y, dx, dy); got {len(self.weights)}"
+        if self.search == "local" and self.map == "um_regulated":
+            yield ("search",), 'the "local" search needs the map "pb" or "um"'
 
 
 @dataclass
@@ -204,9 +223,17 @@ class TouchdownPolicy:
         b = 0.0 if kind == "pb" else walker.b
         self.p = np.array([walker.m, walker.k, walker.l0, b, walker.g])
         self.w = np.asarray(o.weights, dtype=float)
+        if o.search == "local" and kind == "um_regulated":
+            raise InvalidParameterError(
+                "options.search",
+                o.search,
+                'the "scan" search on a damped walker (map "um_regulated")',
+            )
         self._fc = _fast(kind, o.compiled, o.regulation_iterations)
+        self._res = _residual(kind, o.compiled) if o.search == "local" else None
         self._third = None  # k_update for "pb"/"um", E_target for "um_regulated"
         self._last: float | None = None
+        self._local_evaluations = 0
 
     def predict(
         self, vlo: VLOVector, theta: float, target_energy: float | None = None
@@ -262,6 +289,15 @@ class TouchdownPolicy:
             c = float(np.linalg.norm(self.w * (nxt - xt)))
             return c if math.isfinite(c) else FAILED_COST
 
+        # The local search from the previous decision, the scan where it fails; the first
+        # decision is the scan's (from the interval's middle the search can stop at a local
+        # minimiser the scan ranks below its best: benchmarks/realtime.py's walks).
+        if self._res is not None and self._last is not None:
+            local = self._local(x, xt)
+            if local is not None:
+                local.solve_time = time.perf_counter() - t0
+                return local
+            n[0] = self._local_evaluations
         grid = np.linspace(self.lower, self.upper, self.options.n_scan)
         costs = np.array([cost(t) for t in grid])
         i = int(np.argmin(costs))
@@ -284,6 +320,13 @@ class TouchdownPolicy:
         )
         th, c = (float(r.x), float(r.fun)) if r.fun <= costs[i] else (float(grid[i]), costs[i])
         nxt, k_up = self.predict(x, th, target_energy)
+        return self._settled(th, nxt, c, n[0], time.perf_counter() - t0, k_up)
+
+    def _settled(
+        self, th: float, nxt: FloatArray, c: float, n: int, dt: float, k_up: float
+    ) -> TouchdownDecision:
+        """The decision at the minimiser ``th`` (ok, or at_bound within 2 xtol of a bound),
+        remembered as the previous angle."""
         edge = self.options.xtol * 2
         at = th <= self.lower + edge or th >= self.upper - edge
         self._last = th
@@ -293,14 +336,43 @@ class TouchdownPolicy:
             th,
             (float(nxt[0]), float(nxt[1]), float(nxt[2])),  # (y, dx, dy)
             c,
-            n[0],
-            time.perf_counter() - t0,
+            n,
+            dt,
             k_up,
         )
+
+    def _local(self, x: FloatArray, xt: FloatArray) -> TouchdownDecision | None:
+        """The decision of the local search (:mod:`slipoc.control.walking_local`) from the
+        previous angle; None where it fails."""
+        from . import walking_local as WL
+
+        fc = self._res
+        assert fc is not None
+
+        def evaluate(th: float) -> tuple[float, float, float, float, FloatArray]:
+            ok, c, g, hg, pred = fc(th, x, xt, self.p, self.w)
+            return float(ok[0]), float(c[0]), float(g[0]), float(hg[0]), pred
+
+        assert self._last is not None
+        o = self.options
+        st = WL.search(evaluate, self._last, self.lower, self.upper, o.xtol, o.local_steps)
+        self._local_evaluations = int(st[14])
+        if st[15] != WL.CONVERGED:
+            return None
+        return self._settled(float(st[0]), st[4:7], float(st[1]), int(st[14]), 0.0, self.walker.k)
 
     def reset(self) -> None:
         """Forget the previous angle (the fallback of a failed decision)."""
         self._last = None
+
+
+@cache
+def _residual(kind: str, compiled: bool) -> FastCall:
+    """The local search's map with its slope, one FastCall per process."""
+    from ..codegen import FastCall
+    from . import walking_local as WL
+
+    return FastCall(WL.residual_function(kind), compiled=compiled)
 
 
 # -- the energy-regulating stiffness update (63) ---------------------------------------------------

@@ -41,9 +41,11 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..validation import check_choice
+from . import walking_local as WL
 from .brent_graph import CORE, GOLDEN, brent_initial, brent_running, brent_step
 from .deadbeat_function import STATUS_CODES, _finite
-from .walking import FAILED_COST
+from .walking import FAILED_COST, TouchdownPolicyOptions
+from .walking_local import _FLAGS, _all
 from .walking_maps import vb_to_vlo_function
 
 __all__ = [
@@ -75,14 +77,6 @@ REGULATOR_MEANINGS = {
 
 #: The scan starts this far above the open lower bound, as TouchdownPolicy does [rad].
 _OPEN = 1e-6
-_FLAGS = ("touchdown_found", "liftoff_found", "vlo_found", "hind_loaded", "fore_loaded")
-
-
-def _all(conds: Sequence[ca.SX]) -> ca.SX:
-    out = conds[0]
-    for c in conds[1:]:
-        out = ca.logic_and(out, c)
-    return out
 
 
 def _all_mx(conds: Sequence[ca.MX]) -> ca.MX:
@@ -162,7 +156,11 @@ def _refinement(cost: ca.Function, max_refine: int) -> ca.Function:
 
 @cache
 def touchdown_policy_function(
-    method: str = "pb", n_scan: int = 26, max_refine: int = 60
+    method: str = "pb",
+    n_scan: int = 26,
+    max_refine: int = 60,
+    search: str = "scan",
+    local_steps: int = 8,
 ) -> ca.Function:
     """The decision (61) ``(vlo, target, params, weights, bounds, previous, xtol)
     -> (touchdown_angle, status, residual, predicted, evaluations)``.
@@ -185,11 +183,22 @@ def touchdown_policy_function(
     ``max_refine`` bounds the Brent steps (bracket of two scan cells over
     ``xtol``: about 20 golden-section steps at worst for 26 angles over 25 deg and
     ``xtol = 1e-6``; Brent's safeguard may double that).
+
+    ``search="local"`` (:class:`~slipoc.control.walking.TouchdownPolicyOptions`'
+    ``search``) first runs :mod:`slipoc.control.walking_local`'s secant search from
+    ``previous`` (at most ``local_steps + 1`` evaluations of the map with its slope); only
+    when it fails (a failed step predicted, a bound reached, no convergence) does the
+    graph run the scan above, behind a short-circuit ``if_else``. ``evaluations`` counts
+    both. ``previous`` outside ``bounds`` (e.g. -1) says there is no previous decision
+    (the first call): the scan decides, and the middle of the bounds is applied if
+    every angle fails.
     """
     check_choice("method", method, ("pb", "um"))
     for name, value, lo, hi in (("n_scan", n_scan, 3, 1000), ("max_refine", max_refine, 1, 1000)):
         if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
             raise InvalidParameterError(name, value, f"an integer in [{lo}, {hi}]")
+    # The two search settings are TouchdownPolicyOptions' (declared once there).
+    TouchdownPolicyOptions(search=search, local_steps=local_steps)
     cost = _cost_function(method)
     ins = [ca.MX.sym(n, k) for n, k in _POLICY_INPUTS]
     vlo, xt, params, w, bounds, prev, xtol = ins
@@ -272,6 +281,23 @@ def touchdown_policy_function(
     solve = ca.Function(
         "walking_policy_solve", ins, [decision], [n for n, _ in _POLICY_INPUTS], ["decision"]
     )
+    if search == "local":
+        # A previous angle outside the bounds is no previous decision (the first call): the
+        # scan decides from no warm start, and applies the middle if every angle fails, as
+        # TouchdownPolicy does before its first decision.
+        warm = ca.logic_and(prev >= bounds[0], prev <= bounds[1])
+        cold = [*ins[:5], 0.5 * (lower + upper), xtol]
+        scan_only = ca.Function("walking_policy_cold", ins, [solve(*cold)])
+        first = _local_first(method, solve, ins, p, lower, upper, local_steps)
+        pick = ca.Function.if_else("walking_policy_warm_or_cold", first, scan_only)
+        solve = ca.Function(
+            "walking_policy_solve_local",
+            ins,
+            [pick(warm, *ins)],
+            [n for n, _ in _POLICY_INPUTS],
+            ["decision"],
+        )
+        method = f"{method}_local"
     bad = ca.Function(
         "walking_policy_refuse", ins, [ca.vertcat(0, STATUS_CODES["bad_input"], 0, 0, 0, 0, 0)]
     )
@@ -309,6 +335,57 @@ def touchdown_policy_function(
             ("predicted", 3),
             ("evaluations", 1),
         ),
+    )
+
+
+def _local_first(
+    method: str,
+    scan: ca.Function,
+    ins: list[ca.MX],
+    p: ca.MX,
+    lower: ca.MX,
+    upper: ca.MX,
+    steps: int,
+) -> ca.Function:
+    """The decision ``ins -> decision``: the local search of
+    :mod:`~slipoc.control.walking_local`, and ``scan`` only where it fails."""
+    vlo, xt, _, w, _, prev, xtol = ins
+    res = WL.residual_function(method)
+    start, plan, update = WL.start_function(), WL.plan_function(), WL.update_function()
+    n_ctx = 3 + 3 + 5 + 3 + 3  # vlo, target, p, w, lower, upper, xtol
+
+    def move(state: ca.MX, c: ca.MX) -> ca.MX:
+        ok, cost, g, hg, pred = res(state[16], c[0:3], c[3:6], c[6:11], c[11:14])
+        return plan(update(state, ok, cost, g, hg, pred), c[14], c[15], c[16])
+
+    st, ctx = ca.MX.sym("state", WL.STATE), ca.MX.sym("ctx", n_ctx)
+    step = ca.Function("walking_policy_local_move", [st, ctx], [move(st, ctx)])
+    keep = ca.Function("walking_policy_local_keep", [st, ctx], [st])
+    switch = ca.Function.if_else("walking_policy_local", step, keep)
+    body = ca.Function(
+        "walking_policy_local_step", [st, ctx], [switch(st[15] == WL.RUNNING, st, ctx)]
+    )
+    c = ca.vertcat(vlo, xt, p, w, lower, upper, xtol)
+    # The start is always evaluated; then at most ``steps`` more, each a short circuit.
+    end = body.fold(steps)(move(start(prev, lower, upper), c), c)
+    found = ca.Function("walking_policy_local_search", ins, [end])(*ins)
+
+    sx = ca.MX.sym("state", WL.STATE)
+    th, edge = sx[0], 2.0 * xtol
+    at = ca.logic_or(th <= lower + edge, th >= upper - edge)
+    code = ca.if_else(at, STATUS_CODES["saturated"], STATUS_CODES["ok"])
+    fast = ca.Function(
+        "walking_policy_local_done", [*ins, sx], [ca.vertcat(th, code, sx[1], sx[4:7], sx[14])]
+    )
+    more = ca.vertcat(ca.DM.zeros(6), sx[14])  # the search's evaluations before the scan's
+    slow = ca.Function("walking_policy_local_fallback", [*ins, sx], [scan(*ins) + more])
+    pick = ca.Function.if_else("walking_policy_local_or_scan", fast, slow)
+    return ca.Function(
+        "walking_policy_local_first",
+        ins,
+        [pick(found[15] == WL.CONVERGED, *ins, found)],
+        [n for n, _ in _POLICY_INPUTS],
+        ["decision"],
     )
 
 
