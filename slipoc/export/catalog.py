@@ -518,12 +518,25 @@ _REGULATOR_UNITS = {
 }
 
 
+#: The local search's ``previous`` is its warm start too (walking_function docstring).
+_POLICY_LOCAL_UNITS = {
+    **_POLICY_UNITS,
+    "previous": _scalar(
+        "previous decision: the warm start of the search (outside the bounds: none, the "
+        "scan decides), applied when every scanned angle fails",
+        "rad",
+    ),
+}
+
+
 def _walking_controller(kind: str) -> Callable[[], ca.Function]:
     def build() -> ca.Function:
         from ..control import walking_function as WF
 
         if kind == "policy":
             return WF.touchdown_policy_function("pb")
+        if kind == "policy_local":
+            return WF.touchdown_policy_function("pb", search="local")
         return WF.energy_regulator_function(1)
 
     return build
@@ -721,6 +734,19 @@ def _register_builtin() -> None:
             _walking_controller("policy"),
             _policy_sample,
             _POLICY_UNITS,
+            decision=True,
+        )
+    )
+    register(
+        Entry(
+            "bslip_touchdown_policy_pb_local",
+            "bslip",
+            "walking touchdown-angle policy, local search: a safeguarded secant on the PB "
+            "map's slope from the previous decision, scan + bounded Brent where it fails "
+            "(Shahbazi 2017 (61)), inputs screened, status code",
+            _walking_controller("policy_local"),
+            _policy_sample,
+            _POLICY_LOCAL_UNITS,
             decision=True,
         )
     )
