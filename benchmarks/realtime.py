@@ -234,17 +234,13 @@ def policy_local_row(n: int) -> dict:
     c_path.input("xtol")[:] = xtol
     vlo_in, tgt_in, prev_in = (c_path.input(k) for k in ("vlo", "target", "previous"))
     prev_in[:] = -1.0  # outside the bounds: no previous decision, the scan decides first
-    t_py, t_c, t_lp, diff, diff_fast, same, evals, fallback, d_py = (
-        [],
-        [],
-        [],
-        0.0,
-        0.0,
-        0,
-        [],
-        0,
-        0.0,
-    )
+    t_py: list[float] = []  # the Python scan path (the competitor)
+    t_c: list[float] = []  # the local search in C
+    t_lp: list[float] = []  # the local search in Python (context)
+    t_fast: list[float] = []  # the C decisions the search made alone
+    evals: list[int] = []
+    diff = diff_fast = d_py = 0.0
+    same = fallback = 0
     for x, xt in cases:
         t0 = time.perf_counter()
         d = scan.decide(x, xt)
@@ -268,6 +264,7 @@ def policy_local_row(n: int) -> dict:
             fallback += 1
         else:
             diff_fast = max(diff_fast, abs(th - d.touchdown_angle))
+            t_fast.append(t_c[-1])
     return _row(
         "walking policy (61), PB, local search",
         n,
@@ -284,6 +281,8 @@ def policy_local_row(n: int) -> dict:
             "max_angle_difference_fast_path_rad": diff_fast,
             "max_angle_difference_python_local_rad": d_py,
             "python_local": _percentiles(t_lp),
+            "c_search_alone": _percentiles(t_fast),
+            "ratio_median_search_alone": float(np.median(t_py) / np.median(t_fast)),
             "xtol": xtol,
         },
     )
