@@ -171,3 +171,24 @@ def test_bad_input_to_the_local_graph_gives_the_bad_input_code(index, value):
     ]
     assert NAMES[int(out[1][0])] == "bad_input"
     assert all(np.all(np.isfinite(v)) for v in out) and out[4][0] == 0
+
+
+def test_the_um_map_local_search_graph_follows_its_python_path(walked):
+    """The UM map (Shahbazi 2017 (12)-(38)) with other weights and bounds: graph and Python
+    path agree (interpreted map: no compilation), and the decision is the UM scan's."""
+    opts = dict(
+        map="um", weights=(1.0, 2.0, 0.5), touchdown_angle_bounds=(0.1, 0.4), compiled=False
+    )
+    pol = TouchdownPolicy(WALKER, TouchdownPolicyOptions(search="local", **opts))
+    scan = TouchdownPolicy(WALKER, TouchdownPolicyOptions(**opts))
+    f = touchdown_policy_function("um", search="local")
+    alone = 0
+    for vlo, target in walked[0][:4]:
+        prev = pol._last if pol._last is not None else -1.0
+        e, d = pol.decide(vlo, target), scan.decide(vlo, target)
+        th, code, _, _, nev = graph_decide(f, pol, vlo, target, prev)
+        assert NAMES[int(code[0])] == PY[e.status] and int(nev[0]) == e.evaluations
+        assert abs(th[0] - e.touchdown_angle) < 1e-9
+        assert e.status == d.status and abs(e.touchdown_angle - d.touchdown_angle) <= 1e-6
+        alone += e.evaluations <= pol.options.local_steps + 1
+    assert alone >= 2
