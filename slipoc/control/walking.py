@@ -129,8 +129,9 @@ class TouchdownPolicyOptions(Schema):
     search: str = param(
         'How (61) is minimised: "scan" (the scan and the bounded Brent search above) or '
         '"local" (a safeguarded secant on the slope from the previous decision, '
-        "slipoc.control.walking_local, a few map evaluations; the scan where it fails; "
-        'maps "pb" and "um" only).',
+        "slipoc.control.walking_local, a few map evaluations; the scan where it fails or "
+        'for the first decision; maps "pb" and "um" only). For a control loop: '
+        "from an unrelated previous state it can stop at a worse local minimiser.",
         Text(("scan", "local")),
         "scan",
     )

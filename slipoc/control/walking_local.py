@@ -30,7 +30,9 @@ its slope ``g = 2 r.J``:
 
 A failed search is followed by the scan (the caller's fallback), so no decision is
 worse than the scan's except where the search converges to a local minimiser other
-than the scan's best (docs/codegen.md counts these on Shahbazi 2017's domain).
+than the scan's best: none on the VLOs of controlled walks, 5 % of random unrelated
+VLOs each warm from the last (docs/codegen.md "The local search"), so it is for a
+control loop, whose consecutive states are close.
 
 The rule is one SX Function (:func:`plan_function`, :func:`update_function`) that the
 Python path (:meth:`TouchdownPolicy.decide <slipoc.control.walking.TouchdownPolicy.decide>`)
