@@ -22,6 +22,7 @@ from slipoc.errors import InvalidParameterError
 from slipoc.rows import step_columns, step_row
 from slipoc.sim import cstride_walking as C
 from slipoc.sim import walking as S
+from slipoc.sim.engine import _M, event_spec
 from slipoc.sim.sweep import sweep
 
 pytestmark = K.NEEDS_COMPILER
@@ -318,6 +319,48 @@ def test_a_bad_case_in_a_sweep_raises_the_named_error_of_the_per_case_row():
 
 def test_batches_in_threads_at_once_give_the_same_results():
     K.assert_threads_agree(C.step_batch, random_cases(300, 9), 6, assert_same)
+
+
+def phase_inputs(rng, contacts, feet):
+    """A random start of a step of the phase with these contact flags: the state (the
+    hind foot at 0), the phase vector as the chain sets it, a step length, tolerances."""
+    ch, cf = contacts
+    k, b = rng.uniform(10e3, 40e3), rng.uniform(0.0, 2000.0)
+    x = rng.uniform(-0.05, 0.4) if cf == 0.0 else rng.uniform(0.0, 0.5)
+    y = rng.uniform(0.85, 1.0)
+    # The touchdown, the fore foot, the feet's midpoint near: crossings inside the step.
+    x_f = 0.0 if cf == 0.0 else x + rng.uniform(-0.01, 0.05) if ch == 0.0 else 2 * x + 0.05
+    y_td = y - rng.uniform(-0.002, 0.02)
+    p = [80.0, k, 1.0, b, 9.81, 0.0, x_f, ch, cf, y_td, 0.05] + ([rng.uniform(-0.05, 0.05)] * feet)
+    s = [x, y, rng.uniform(0.3, 2.0), rng.uniform(-0.6, 0.6)]
+    return s, p, rng.uniform(1e-4, 0.05), [1e-10, 1e-12]
+
+
+@pytest.mark.parametrize("feet", [False, True])
+def test_each_phase_step_is_the_full_step_where_the_driver_reads_it(feet):
+    # The C step runs each phase on its own step (C.phase_step: the full step's graph
+    # with the phase's flags and watched events, Shahbazi 2017 (1)); the driver reads
+    # x_next, err_ratio, first's minimum and the watched components of the events, so
+    # those must be the full step's to the last bit, crossings inside the step included.
+    full = S._kit(feet)["stepper"].step_function
+    rng = np.random.default_rng(11)
+    for name, always, marks, contacts in C._PHASES:
+        own = C.phase_step(full, name, always, marks, contacts)
+        assert own.n_instructions() < 0.9 * full.n_instructions()
+        watched = sorted({c for c, _ in always + marks})
+        crossings = 0
+        for _ in range(150):
+            s, p, h, tol = phase_inputs(rng, contacts, feet)
+            seen = [mk for mk in marks if rng.random() < 0.5]  # the marks still watched
+            _, rise, fall = event_spec(always + seen, full.size1_out(2))
+            a = [np.asarray(v).ravel() for v in full(s, p, h, tol, rise, fall)]
+            b = [np.asarray(v).ravel() for v in own(s, p, h, tol, rise, fall)]
+            assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1], equal_nan=True)
+            for out in (2, 3, 5):  # g_next, g_dot_next, g_start
+                assert np.array_equal(a[out][watched], b[out][watched], equal_nan=True)
+            assert np.array_equal(a[4][watched + [-1]], b[4][watched + [-1]])
+            crossings += a[4][-1] < _M
+        assert crossings > 15, name  # (the flags were tested, not only "no crossing")
 
 
 def test_backend_is_checked():

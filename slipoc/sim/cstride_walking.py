@@ -8,11 +8,13 @@ on the fore leg until the next VLO, the start checks of every phase
 (:func:`slipoc.results.checked`) in Python over the C phase driver. Here that chain is
 written once in C (:data:`slipoc.sim.cstride_walking_c.STEP_C`, hand-written) and
 compiled into one library with the generated step, record and event-rate Functions and
-the phase driver, as :mod:`slipoc.sim.cstride` does for the running stride: a batch of
-steps is one call, :func:`step_batch` (arrays of cases in, a :class:`StepBatch` of arrays
-out, no per-case objects), and :func:`slipoc.sim.cstride_walking_result.step_result` is
-one step as the :class:`~slipoc.results.StepResult` of :func:`slipoc.sim.walking.step`,
-which uses it.
+the phase driver (each phase on its own step, :func:`phase_step`: the full step cut to
+the phase's legs and watched events, the same to the last bit wherever the driver reads
+it, with about 30 % fewer instructions), as :mod:`slipoc.sim.cstride` does for the
+running stride: a batch of steps is one call, :func:`step_batch` (arrays of cases in, a
+:class:`StepBatch` of arrays out, no per-case objects), and
+:func:`slipoc.sim.cstride_walking_result.step_result` is one step as the
+:class:`~slipoc.results.StepResult` of :func:`slipoc.sim.walking.step`, which uses it.
 
 The C follows the Python statement by statement (same Functions, comparisons, tables and
 floating-point operation order), so the results agree bit for bit
@@ -49,8 +51,8 @@ from . import cbatch as B
 from . import walking as S
 from .cbatch import _light
 from .cdriver import FAILURES
-from .cstride_walking_c import STEP_C, tables
-from .engine import Tolerances
+from .cstride_walking_c import STEP_C, dispatch, tables
+from .engine import _M, Tolerances
 
 if TYPE_CHECKING:
     from _ctypes import CFuncPtr
@@ -120,7 +122,7 @@ REASONS = tuple(
 RECORDS = ("vlo", "touchdown", "virtual_bottom", "midpoint", "liftoff", "vlo_next", "failure_state")
 VALUES = ("t", "x", "y", "dx", "dy", "c_h", "c_f", *W.RECORD)
 SCALARS = ("x_fore", "stiffness_after_bottom", "E_min", "E_spring_hind_lo", "E_lo_after")
-_LAYOUT = "slipoc-cstride-walking/2"  # /2: the batch entry point from cbatch.entry_source
+_LAYOUT = "slipoc-cstride-walking/3"  # /2: cbatch.entry_source; /3: a step per phase
 _MAX_STEPS = B.MAX_STEPS
 _NW = len(VALUES)
 #: The reasons with numbers in them, by their start (what _reason_code matches).
@@ -174,19 +176,84 @@ class StepBatch(B.Batch):
         return text.format(max_steps=_MAX_STEPS, update=repr(update))
 
 
+#: The phases of the C step (Shahbazi 2017 s.4): name, the events always watched, the
+#: marks watched until they are seen (their masks stay inputs), the contact flags
+#: ``(c_h, c_f)`` that also choose the phase's step in C (``slipoc_wphase_of``).
+_PHASES: tuple[
+    tuple[str, list[tuple[int, int]], list[tuple[int, int]], tuple[float, float]], ...
+] = (
+    ("ss1", S._SS1, [], (1.0, 0.0)),
+    ("ds", S._DS, S._DS_MARKS, (1.0, 1.0)),
+    ("ss2", S._SS2, [], (0.0, 1.0)),
+)
+
+
+def phase_step(
+    step: ca.Function,
+    name: str,
+    always: list[tuple[int, int]],
+    marks: list[tuple[int, int]],
+    contacts: tuple[float, float],
+) -> ca.Function:
+    """The fused step ``step`` (:class:`~slipoc.sim.engine.Stepper`'s, same inputs and
+    outputs) of one phase: its graph replayed with the phase's contact flags, the hind
+    foot at 0 and the masks of ``always`` (``(component, direction)``) as constants, the
+    components the phase does not watch left out (0 in ``g_next``, ``g_dot_next`` and
+    ``g_start``, no crossing in ``first``), then casadi's common-subexpression
+    elimination (the legs at the step's ends are shared by the right-hand side
+    Shahbazi 2017 (1) and the events).
+
+    Every operation left is the full step's on the same operands, so every output the
+    phase driver reads is the full step's, bit for bit (tests/test_cstride_walking.py):
+    a flag of 1 or 0 only drops ``1 *`` and the swing leg's ``0 *`` terms, and the
+    driver reads the watched components alone. About 30 % fewer operations: the swing
+    leg in single stance, and 5 (single stance) or 9 (double stance) of the 10 events at
+    the step's nine points."""
+    x, p, h, tol, rise, fall = step.sx_in()
+    q, r, f = ca.SX(p), ca.SX(rise), ca.SX(fall)
+    q[W.I_XH] = 0.0  # the step's frame is the hind foot's
+    q[W.I_CH], q[W.I_CF] = contacts
+    watched = {c for c, _ in (*always, *marks)}
+    ng = len(W.EVENTS)
+    for c in range(ng):  # a mask of a component always watched, or never, is a constant
+        if c not in watched:
+            r[c] = f[c] = 0.0
+    for c, d in always:
+        r[c], f[c] = float(d >= 0), float(d <= 0)
+    x_new, err, g, g_dot, first, g0 = step.call([x, q, h, tol, r, f])
+
+    def watched_only(v: ca.SX, other: float) -> ca.SX:
+        return ca.vertcat(*(v[c] if c in watched else ca.SX(other) for c in range(ng)))
+
+    outs = [
+        x_new,
+        err,
+        watched_only(g, 0.0),
+        watched_only(g_dot, 0.0),
+        ca.vertcat(watched_only(first, float(_M)), first[ng]),
+        watched_only(g0, 0.0),
+    ]
+    return ca.Function(name, step.sx_in(), ca.cse(outs), step.name_in(), step.name_out())
+
+
 def _functions(feet: bool = False) -> tuple[ca.Function, list[ca.Function]]:
-    """The step Function (the library's main one) and the others it calls: level ground,
-    or (``feet``) the fore foot on its own ground (:func:`slipoc.models.walking.rhs_feet`)."""
-    step = S._kit(feet)["stepper"].step_function
+    """The library's Functions: the first phase's step (the library's main one), then the
+    record and event rates of level ground, or (``feet``) of the fore foot on its own
+    ground (:func:`slipoc.models.walking.rhs_feet`), the other phases' steps and the
+    three light steps (:func:`phase_step`, :func:`slipoc.sim.cbatch._light`)."""
+    full = S._kit(feet)["stepper"].step_function
     f = W.functions_feet() if feet else W.functions()
-    return step, [f["record"], f["event_rates"], _light(step)]
+    steps = [phase_step(full, f"{full.name()}_{n}", a, mk, c) for n, a, mk, c in _PHASES]
+    return steps[0], [f["record"], f["event_rates"], *steps[1:], *map(_light, steps)]
 
 
 def source(step: ca.Function, others: list[ca.Function]) -> str:
-    """The hand-written C (phase driver, step and its batch entry point: a NULL
-    ``update`` leaves every case its ``stiffness_update`` column) for these Functions."""
+    """The hand-written C (the phases' dispatcher, the phase driver, the step and its
+    batch entry point: a NULL ``update`` leaves every case its ``stiffness_update``
+    column) for these Functions (:func:`_functions`)."""
+    text_dispatch, one, light = dispatch(step, others)
     text = STEP_C % {
-        **B.common_fields(step, others[:2], others[2], STATUS_CODES),
+        **B.common_fields(one, others[:2], light, STATUS_CODES),
         "TABLES": tables(STATUS_CODES, REASONS),
         "RECORD": others[0].name(),
         "RATES": others[1].name(),
@@ -213,7 +280,8 @@ def source(step: ca.Function, others: list[ca.Function]) -> str:
     }
     entry = B.entry_source("step", "wstep", "cstride_walking", ("NCW", 5, 5, "NEW * NW"),
                            "max_phase_time", "slipoc_update_fn update")  # fmt: skip
-    return B.driver_source(step, others[2]) + text + entry
+    driver = B.driver_source(one, light)
+    return text_dispatch + driver + text + entry
 
 
 def write_source(directory: str | os.PathLike[str], feet: bool = False) -> str:
@@ -408,6 +476,7 @@ __all__ = [
     "StepBatch",
     "check_cases",
     "compiled_step",
+    "phase_step",
     "source",
     "step_batch",
     "write_source",

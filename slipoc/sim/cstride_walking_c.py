@@ -8,12 +8,15 @@ hind-leg liftoff (57), the stiffness update (63) at the virtual bottom) and call
 phase driver :data:`slipoc.sim.cdriver.DRIVER_C` compiled into the same library.
 ``%(NAME)s`` fields are filled by :mod:`slipoc.sim.cstride_walking`, the tables
 (``%(TABLES)s``: event specs, start checks, failures by event) from
-:mod:`slipoc.sim.walking`'s own.
+:mod:`slipoc.sim.walking`'s own. :data:`DISPATCH_C` puts the phases' own steps
+(:func:`slipoc.sim.cstride_walking.phase_step`) behind the one step name the driver calls.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+
+import casadi as ca
 
 from ..models import walking as W
 from . import walking as S
@@ -297,6 +300,68 @@ done:
 
 """
 )
+
+
+def _named(name: str, like: ca.Function) -> ca.Function:
+    """``like`` under another name: what the driver's C templates read of a step (its
+    name and sizes), for the hand-written dispatcher of :data:`DISPATCH_C` that stands
+    for the phases' steps (never generated itself)."""
+    sx = like.sx_in()
+    return ca.Function(name, sx, like.call(sx), like.name_in(), like.name_out())
+
+
+#: The step and light step the phase driver calls: the phase's own
+#: (:func:`phase_step`), chosen by the contact flags of ``p`` (``arg[1]``), which the
+#: chain sets for each phase; a work query answers the largest of the three.
+DISPATCH_C = r"""
+/* ---- the phases' steps behind one name (hand-written; slipoc/sim/cstride_walking.py) ---- */
+static int slipoc_wphase_of(const casadi_real *p) {
+  return p[%(I_CH)d] == 0.0 ? 2 : p[%(I_CF)d] == 0.0 ? 0 : 1;
+}
+%(ONE)s
+"""
+_ONE_C = r"""
+int %(NAME)s(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w,
+             int mem) {
+  switch (slipoc_wphase_of(arg[1])) {
+    case 0: return %(F0)s(arg, res, iw, w, mem);
+    case 1: return %(F1)s(arg, res, iw, w, mem);
+    default: return %(F2)s(arg, res, iw, w, mem);
+  }
+}
+
+int %(NAME)s_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw,
+                  casadi_int *sz_w) {
+  casadi_int s[3][4], *out[4];
+  int i, j;
+  out[0] = sz_arg; out[1] = sz_res; out[2] = sz_iw; out[3] = sz_w;
+  %(F0)s_work(&s[0][0], &s[0][1], &s[0][2], &s[0][3]);
+  %(F1)s_work(&s[1][0], &s[1][1], &s[1][2], &s[1][3]);
+  %(F2)s_work(&s[2][0], &s[2][1], &s[2][2], &s[2][3]);
+  for (j = 0; j < 4; ++j)
+    for (*out[j] = s[0][j], i = 1; i < 3; ++i) if (s[i][j] > *out[j]) *out[j] = s[i][j];
+  return 0;
+}
+"""
+
+
+def dispatch(step: ca.Function, others: list[ca.Function]) -> tuple[str, ca.Function, ca.Function]:
+    """The dispatcher's C (:data:`DISPATCH_C`) of the phases' steps and light steps of
+    :func:`slipoc.sim.cstride_walking._functions` (``step``, ``others``), and the two
+    Functions whose names and sizes the driver's templates take (the step, the light)."""
+    steps, lights = [step, *others[2:4]], others[4:7]
+    base = step.name().rsplit("_", 1)[0]
+    one = _named(f"{base}_phase", steps[1])
+    light = _named(f"{base}_phase_light", lights[1])
+    for fn in (*steps, *lights):  # the driver's argument arrays hold every phase's
+        if fn.sz_arg() > 6 or fn.sz_res() > 6:  # a slipoc bug, not a user error
+            raise RuntimeError(f"{fn.name()}: more than 6 arguments or results")
+    text = "".join(
+        _ONE_C % {"NAME": named.name(), **{f"F{i}": g.name() for i, g in enumerate(group)}}
+        for named, group in ((one, steps), (light, lights))
+    )
+    c = DISPATCH_C % {"I_CH": W.I_CH, "I_CF": W.I_CF, "ONE": text}
+    return c, one, light
 
 
 def _spec(name: str, events: list[tuple[int, int]]) -> str:
