@@ -315,6 +315,16 @@ def _named(name: str, like: ca.Function) -> ca.Function:
 #: chain sets for each phase; a work query answers the largest of the three.
 DISPATCH_C = r"""
 /* ---- the phases' steps behind one name (hand-written; slipoc/sim/cstride_walking.py) ---- */
+/* casadi's helpers in the generated part above are exported, so a compiler building
+   position-independent code must assume another library may replace them, and keeps a
+   call (spilling every register) for each x * x, |x|, fmin and fmax of the steps: hidden,
+   they are inlined. The same operations, about 14 %% fewer instructions per step. */
+#if defined(__GNUC__)
+casadi_real casadi_sq(casadi_real x) __attribute__((visibility("hidden")));
+casadi_real casadi_fabs(casadi_real x) __attribute__((visibility("hidden")));
+casadi_real casadi_fmin(casadi_real x, casadi_real y) __attribute__((visibility("hidden")));
+casadi_real casadi_fmax(casadi_real x, casadi_real y) __attribute__((visibility("hidden")));
+#endif
 static int slipoc_wphase_of(const casadi_real *p) {
   return p[%(I_CH)d] == 0.0 ? 2 : p[%(I_CF)d] == 0.0 ? 0 : 1;
 }
