@@ -517,14 +517,16 @@ def main() -> None:
         "ocp": lambda: [ocp_row(n // 4)],
     }
     rows = [r for key in (args.only or list(makers)) for r in makers[key]()]
+    w = max(26, *(len(r["decision"]) + 1 for r in rows))  # the longest name sets the column
     print(
-        f"{'decision':<26}{'Python median':>15}{'C median':>11}{'ratio':>8}"
+        f"{'decision':<{w}}{'Python median':>15}{'C median':>11}{'ratio':>8}"
         f"{'Python p99':>12}{'C p99':>9}{'ratio':>8}{'max du':>10}"
     )
     for r in rows:
         print(
-            f"{r['decision']:<26}{r['python']['median_us']:>12.1f} us{r['c']['median_us']:>8.2f} us"
-            f"{r['ratio_median']:>7.1f}x{r['python']['p99_us']:>9.1f} us{r['c']['p99_us']:>6.1f} us"
+            f"{r['decision']:<{w}}{r['python']['median_us']:>12.1f} us"
+            f"{r['c']['median_us']:>8.2f} us"
+            f"{r['ratio_median']:>7.1f}x{r['python']['p99_us']:>9.1f} us{r['c']['p99_us']:>7.1f} us"
             f"{r['ratio_p99']:>7.1f}x{r['max_input_difference_scaled']:>10.1e}"
         )
     out = pathlib.Path(args.out)
