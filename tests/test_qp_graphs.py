@@ -117,3 +117,15 @@ def test_active_set_without_mirrored_rows_and_its_argument_check():
         assert conv[0] == 1 and np.max(np.abs(x - x_ref)) < 1e-6 * max(1.0, np.abs(x_ref).max())
     with pytest.raises(InvalidParameterError):
         active_set_qp_function(N, M, mirrored=M)
+
+
+@pytest.mark.parametrize("method", sorted(SOLVERS))
+@pytest.mark.parametrize("where", ["H", "g", "A", "b"])
+def test_graph_qp_with_a_nan_in_its_data_is_not_converged(method, where):
+    """A NaN fails every comparison: a NaN row or bound was never "violated" and a NaN H or
+    g stopped the active set at once, both flagged converged (with x infinite for H, g)."""
+    f = SOLVERS[method](N, M, mirrored=K)
+    data = dict(zip("HgAb", map(np.array, next(_problems(1, seed=1))), strict=True))
+    data[where].flat[0] = np.nan
+    _, _, _, conv = _call(f, data["H"], data["g"], data["A"], data["b"])
+    assert conv[0] == 0

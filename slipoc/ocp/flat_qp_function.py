@@ -40,7 +40,7 @@ from ..models import actuated as M
 from .flat_qp import StanceQP
 from .passive_reference import closed_form_function
 from .qp_active import ACTIVE_SET_BUDGET, active_set_qp_function
-from .qp_ipm import ipm_qp_function
+from .qp_ipm import all_finite, ipm_qp_function
 
 __all__ = ["QP_MEANINGS", "flat_qp_function"]
 
@@ -57,13 +57,6 @@ QP_MEANINGS = {
 #: Relative round-off [-] by which the stance QP Function's input screen lets the leg length
 #: exceed l0 (a touchdown state computed from a flight state: l = l0 up to an ulp or two).
 L0_ROUND_OFF = 1e-12
-
-
-def _finite(v: ca.SX) -> int | ca.SX:  # 1 for an empty v
-    out: int | ca.SX = 1
-    for i in range(v.numel()):
-        out = ca.logic_and(out, ca.fabs(v[i]) <= 1.0e300)
-    return out
 
 
 def _lin_function(n_nodes: int) -> ca.Function:
@@ -332,7 +325,7 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
     # which StanceQP.plan solves; refusing it made the flight optimisation score such
     # angles inadmissible where the Python planner does not.
     sx = [ca.SX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4))]
-    conds = [_finite(ca.vertcat(*sx))] + [sx[2][i] > 0 for i in range(4)]
+    conds = [all_finite(ca.vertcat(*sx))] + [sx[2][i] > 0 for i in range(4)]
     conds += [
         sx[0][0] > 0,
         sx[0][0] < ca.pi,

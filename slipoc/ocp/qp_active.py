@@ -33,7 +33,7 @@ from __future__ import annotations
 import casadi as ca
 
 from ..errors import InvalidParameterError
-from .qp_ipm import bounded_loop, cholesky_lower, mirrored_products
+from .qp_ipm import all_finite, bounded_loop, cholesky_lower, mirrored_products
 
 __all__ = ["ACTIVE_SET_BUDGET", "active_set_qp_function"]
 
@@ -317,7 +317,19 @@ def active_set_qp_function(
         "qp_as_answer", [ys, ls, us, ids, qs], [ca.vertcat(*xs), zs], {"cse": True}
     )
     x_out, z_out = answer(end[o_y:o_Q], l_low, end[o_u:o_idx], end[o_idx:o_q], end[o_q])
-    converged = ca.logic_and(end[n_st - 2], ca.logic_not(end[n_st - 1]))
+    # NaN data compare false: a NaN row or bound is never "violated", a NaN H or g ends at
+    # once. So converged also needs x and A x - b finite (the distinct rows; the mirrored
+    # rows' bounds too), one product at the end.
+    xa, Aa, ba = ca.SX.sym("x", n), ca.SX.sym("A", m, n), ca.SX.sym("b", m)
+    finite = ca.Function(
+        "qp_as_finite",
+        [xa, Aa, ba],
+        [all_finite(ca.vertcat(xa, Aa[:mu, :] @ xa - ba[:mu], ba[mu:]))],
+        {"cse": True},
+    )
+    converged = ca.logic_and(
+        ca.logic_and(end[n_st - 2], ca.logic_not(end[n_st - 1])), finite(x_out, Am, bm)
+    )
     return ca.Function(
         f"qp_as_{n}_{m}",
         [Hm, gm, Am, bm],

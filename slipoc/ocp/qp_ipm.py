@@ -22,7 +22,7 @@ import casadi as ca
 
 from ..errors import InvalidParameterError
 
-__all__ = ["bounded_loop", "cholesky_lower", "ipm_qp_function", "mirrored_products"]
+__all__ = ["all_finite", "bounded_loop", "cholesky_lower", "ipm_qp_function", "mirrored_products"]
 
 #: Iterations per block of :func:`bounded_loop`.
 LOOP_BLOCK = 6
@@ -59,6 +59,15 @@ def bounded_loop(name: str, step: ca.Function, done: ca.Function, n: int) -> ca.
             out = skip(done(out, c), out, c)
         left -= k
     return ca.Function(name, [s, c], [out])
+
+
+def all_finite(v: ca.SX) -> int | ca.SX:
+    """1 where every entry of ``v`` is finite (NaN and +-inf fail ``|v| <= 1e300``); 1 for
+    an empty ``v``."""
+    out: int | ca.SX = 1
+    for i in range(v.numel()):
+        out = ca.logic_and(out, ca.fabs(v[i]) <= 1.0e300)
+    return out
 
 
 def mirrored_products(
