@@ -319,6 +319,25 @@ def test_bad_stance_qp_input_gives_the_bad_input_code_and_no_nan(index, value):
     assert all(np.all(np.isfinite(v)) for v in out)
 
 
+@pytest.mark.parametrize("method", ["active_set", "interior_point"])
+@pytest.mark.parametrize(
+    "index,value", [(0, (2.09, -3.0, 1.0, -1e155)), (2, (80.0, 11000.0, 1.0, 1e300))]
+)
+def test_finite_stance_qp_input_whose_plan_overflows_is_bad_input(method, index, value):
+    """The screen passes these finite inputs but the plan overflows (StanceQP.plan:
+    solver_failed); NaN failed the KKT status's comparisons, which read ok with NaN outputs."""
+    from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
+    from slipoc.ocp.flat_qp_function import flat_qp_function
+
+    p, target = _flat_case()
+    args = [np.array([2.09, -3.0, 1.0, -3.7]), (0.0, 0.0), p, target]
+    args[index] = value
+    qp = StanceQP(p, target, FlatQPOptions(codegen_qp=method))
+    out = outputs(flat_qp_function(qp, STATUS_CODES), args)
+    assert NAMES[int(out[2][0])] == "bad_input"
+    assert all(np.all(v == 0) for i, v in enumerate(out) if i != 2)
+
+
 def test_a_touchdown_leg_longer_than_l0_by_round_off_is_planned_as_clarabel_plans_it():
     """A touchdown state computed from flight has l = l0 up to an ulp: the screen lets it
     through (relative L0_ROUND_OFF) and the plan is StanceQP.plan's; a leg really longer than

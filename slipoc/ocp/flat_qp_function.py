@@ -51,7 +51,8 @@ QP_MEANINGS = {
     "(active set) before the constraints held (Python: inaccurate)",
     "infeasible": "no passive reference from this state, or the constraints are violated at "
     "the solver's answer (Python: no_reference, infeasible)",
-    "bad_input": "an input is NaN, infinite or out of range: every output but status is 0",
+    "bad_input": "an input is NaN, infinite or out of range (also: so large that the plan "
+    "overflows, Python: solver_failed): every output but status is 0",
 }
 
 #: Relative round-off [-] by which the stance QP Function's input screen lets the leg length
@@ -339,6 +340,13 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
     decide = ca.Function.if_else("flat_qp_decide", solve, bad)
     outer = [ca.MX.sym(n, k) for n, k in (("xs", 4), ("u0", 2), ("p", 4), ("target", 4))]
     out = decide(screen(*outer), *outer)
+    # Finite inputs can still overflow the plan (ldot = 1e155 m/s, g = 1e300 m/s^2): NaN
+    # fails every comparison of the KKT status, which read "ok" with NaN coefficients. A
+    # plan that is not finite is refused as out-of-range input (StanceQP.plan: solver_failed).
+    v = ca.SX.sym("out", n2 + 4)
+    refused = ca.vertcat(ca.DM.zeros(n2 + 1), codes["bad_input"], 0, 0)
+    guard = ca.Function("flat_qp_finite", [v], [ca.if_else(all_finite(v), v, refused)])
+    out = guard(out)
     return ca.Function(
         f"actuated_stance_qp_{o.degree}",
         outer,
