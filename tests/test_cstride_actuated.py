@@ -4,6 +4,7 @@ passive running SLIP's exact stride (an independent simulator) when the inputs a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -98,6 +99,10 @@ def test_a_leg_held_flat_falls_in_both():
 def test_bad_settings_and_states_are_named_errors():
     with pytest.raises(InvalidParameterError, match="settings.collapse_length"):
         CA.run(LAWS, CA.RunSettings(P, 2 * math.pi, 2.0), X0, 1)
+    for limit in ("max_steps", "max_events"):  # C holds them in an int
+        for v in (10**10, 2.5):
+            with pytest.raises(InvalidParameterError, match=f"settings.{limit}"):
+                CA.run(LAWS, dataclasses.replace(_settings(1), **{limit: v}), X0, 1)
     with pytest.raises(InvalidParameterError, match="xf0"):
         CA.run(LAWS, _settings(1), [0.0, 4.5, math.nan, 0.0, 1.0], 1)
     with pytest.raises(InvalidParameterError, match="n_strides"):
@@ -123,6 +128,10 @@ def test_the_c_screen_returns_the_bad_input_code():
     bad[1] = math.nan
     code = CA.STATUS_CODES.index("bad_input")
     assert lib.begin(r, cfg.ctypes.data, bad.ctypes.data, 0.0) == code
+    for i, v in ((11, 1e10), (12, 1e10), (12, 2.5), (11, 0.5)):  # (int) of 1e10: undefined
+        c = cfg.copy()
+        c[i] = v
+        assert lib.begin(r, c.ctypes.data, X0.ctypes.data, 0.0) == code
     cfg[0] = -1.0
     assert lib.begin(r, cfg.ctypes.data, X0.ctypes.data, 0.0) == code
     out = np.empty(len(CA.APEX_VALUES) + 2)

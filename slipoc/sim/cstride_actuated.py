@@ -99,6 +99,8 @@ _COMPS = {
     "flight": ((AL.EV_TD, -1), (AL.EV_APEX, -1), (AL.EV_FALL, -1)),
 }
 _LAYOUT = "slipoc-cstride-actuated/1"
+#: The largest step and event limit (``slipoc_actuated_begin`` holds them in a C int).
+_INT_MAX = 2**31 - 1
 #: The event components the C names (slipoc.sim.actuated_laws' constants).
 _EVENTS = ("EV_FALL", "EV_TD", "EV_APEX", "EV_ZDOT", "EV_HEIGHT", "EV_COLLAPSE", "EV_VERTICAL")
 
@@ -361,6 +363,8 @@ def _check(settings: RunSettings, xf0: npt.NDArray[np.float64], n: int, laws: ZO
     for i, (name, v) in enumerate(zip(names, cfg, strict=True)):
         if not (v > 0.0 and (i == 7 or math.isfinite(v))):
             raise InvalidParameterError(f"settings.{name}", v, "a positive finite number")
+        if i >= 11 and not (v <= _INT_MAX and v == math.floor(v)):  # C's int limits
+            raise InvalidParameterError(f"settings.{name}", v, f"an integer in [1, {_INT_MAX}]")
     if not settings.collapse_length < settings.params[2]:
         raise InvalidParameterError(
             "settings.collapse_length", settings.collapse_length, "below l0"

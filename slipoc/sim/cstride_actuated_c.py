@@ -57,6 +57,7 @@ size_t slipoc_actuated_size(void);
 
 RUN_C = r"""
 /* ---- slipoc actuated ZOH run (hand-written; see slipoc/sim/cstride_actuated.py) ---- */
+#include <limits.h>
 #include <math.h>
 #include <string.h>
 
@@ -303,6 +304,9 @@ int slipoc_actuated_begin(slipoc_actuated *r, const double *cfg, const double *x
   r->status = %(S_BAD_INPUT)d;
   /* positive settings, finite but for the re-plan period (inf: at the touchdown only) */
   for (i = 0; i < SLIPOC_ACT_NCFG; ++i) ok = ok && cfg[i] > 0.0 && (i == 7 || isfinite(cfg[i]));
+  /* the step and event limits: whole numbers an int holds (a cast of 1e10 is undefined) */
+  for (i = 11; i < 13; ++i)
+    ok = ok && cfg[i] >= 1.0 && cfg[i] <= INT_MAX && cfg[i] == floor(cfg[i]);
   for (i = 0; i < 5; ++i) ok = ok && isfinite(xf0[i]);
   ok = ok && isfinite(foot_x) && cfg[5] < cfg[2] && xf0[2] > 0.0;
   if (!ok) return %(S_BAD_INPUT)d;
