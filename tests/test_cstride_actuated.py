@@ -96,6 +96,19 @@ def test_a_leg_held_flat_falls_in_both():
     assert runs[0].stats == runs[1].stats
 
 
+@needs_cc
+def test_a_plan_turning_nan_fails_the_control_in_both_with_the_same_counters():
+    """The flight plan NaN after 0.5 s: control_failed at that sample, counted as a sample
+    in both (the C counted only the samples whose law gave inputs)."""
+    t, v, c, s = ca.SX.sym("t"), ca.SX.sym("v", 8), ca.SX.sym("c", 2), ca.SX.sym("s")
+    plan = ca.if_else(t > 0.5, ca.DM([math.nan, math.nan]), ca.DM([3.0, TH_TD]))
+    upd = ca.Function("test_act_flight_update_nan", [t, v, c, s], [plan, 0])
+    laws = dataclasses.replace(LAWS, flight_update=upd)
+    c_run, py = (CA.run(laws, _settings(3), X0, 3, backend=b) for b in ("c", "python"))
+    assert c_run.status == py.status == "control_failed"
+    assert c_run.stats == py.stats
+
+
 def test_bad_settings_and_states_are_named_errors():
     with pytest.raises(InvalidParameterError, match="settings.collapse_length"):
         CA.run(LAWS, CA.RunSettings(P, 2 * math.pi, 2.0), X0, 1)

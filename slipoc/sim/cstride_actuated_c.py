@@ -124,6 +124,7 @@ static int act_sample(act_work *wk, slipoc_actuated *r, double t) {
   double view[16], u[2], cnew[%(NC_MAX)d], st, start, tt = t, kk, *c = k ? r->cf : r->cs;
   const double *a[4];
   double *o[2];
+  r->samples += 1.0;  /* counted before the law may fail (_Run: control_samples) */
   a[0] = r->x; a[1] = r->p; o[0] = view;
   act_call(wk, act_view[k], a, 2, o, 1);
   if (view[0] == 0.0 || t >= r->t_upd[k] - 1e-12) {
@@ -142,7 +143,6 @@ static int act_sample(act_work *wk, slipoc_actuated *r, double t) {
   for (i = 0; i < act_nu[k]; ++i) { r->p[ACT_NP + 2 * i] = 0.0; r->p[ACT_NP + 2 * i + 1] = u[i]; }
   kk = nearbyint((t - r->t0) / r->period);  /* Python's round: half to even */
   r->t_next = r->t0 + (kk + 1.0) * r->period;
-  r->samples += 1.0;
   return 0;
 }
 
