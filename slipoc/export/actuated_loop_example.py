@@ -183,11 +183,6 @@ def setup(n: int = N_STRIDES) -> Setup:
     return Setup(ctl, _laws[0], settings, np.asarray(start_state(ctl).seed(), dtype=float))
 
 
-def _c_array(name: str, values: npt.ArrayLike) -> str:
-    vals = ", ".join(repr(float(v)) for v in np.ravel(values))
-    return f"static const double {name}[{np.size(values)}] = {{{vals}}};"
-
-
 def loop_source(n: int = N_STRIDES) -> str:
     """Text of ``actuated_flat_loop.c``."""
     s = setup(n)
@@ -208,8 +203,8 @@ def loop_source(n: int = N_STRIDES) -> str:
 
 /* the run's settings (m k l0 g w_max collapse_length period replan t_final rtol atol
    max_steps max_events) and its start (Chen 2020's y ydot z zdot theta_s, at an apex) */
-{_c_array("CFG", s.settings.vector(s.laws))}
-{_c_array("XF0", s.xf0)}
+{L._c_array("CFG", s.settings.vector(s.laws))}
+{L._c_array("XF0", s.xf0)}
 
 int main(int argc, char** argv) {{
   static slipoc_actuated run;  /* static: no heap, nothing allocated per stride */

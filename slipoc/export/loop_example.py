@@ -72,8 +72,10 @@ PLANT_STRIDE_C = r"""    printf("STRIDE %ld %.17g %.17g %.17g %.17g %d\n",
 """
 
 
-def _c_array(name: str, values: tuple[float, ...]) -> str:
-    return f"static const double {name}[{len(values)}] = {{{', '.join(repr(v) for v in values)}}};"
+def _c_array(name: str, values: npt.ArrayLike) -> str:
+    """A C array of the doubles ``values`` (flattened), each to the last bit."""
+    vals = ", ".join(repr(float(v)) for v in np.ravel(values))
+    return f"static const double {name}[{np.size(values)}] = {{{vals}}};"
 
 
 def targets_c() -> str:
