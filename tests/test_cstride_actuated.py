@@ -118,6 +118,9 @@ def test_bad_settings_and_states_are_named_errors():
                 CA.run(LAWS, dataclasses.replace(_settings(1), **{limit: v}), X0, 1)
     with pytest.raises(InvalidParameterError, match="xf0"):
         CA.run(LAWS, _settings(1), [0.0, 4.5, math.nan, 0.0, 1.0], 1)
+    for backend in ("c", "python"):  # the C screen refuses it; Python ignored it
+        with pytest.raises(InvalidParameterError, match="foot_x"):
+            CA.run(LAWS, _settings(1), X0, 1, foot_x=math.nan, backend=backend)
     with pytest.raises(InvalidParameterError, match="n_strides"):
         CA.run(LAWS, _settings(1), X0, 0)
     with pytest.raises(InvalidParameterError, match="backend"):

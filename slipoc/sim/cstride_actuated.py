@@ -355,7 +355,9 @@ def compiled(laws: ZOHLaws) -> _CompiledRun | None:
     return hit[1]
 
 
-def _check(settings: RunSettings, xf0: npt.NDArray[np.float64], n: int, laws: ZOHLaws) -> None:
+def _check(
+    settings: RunSettings, xf0: npt.NDArray[np.float64], n: int, laws: ZOHLaws, foot_x: float
+) -> None:
     """The named error of what ``slipoc_actuated_begin`` calls bad input."""
     cfg = settings.vector(laws)
     names = ("m", "k", "l0", "g", "w_max", "collapse_length", "control_period",
@@ -373,6 +375,8 @@ def _check(settings: RunSettings, xf0: npt.NDArray[np.float64], n: int, laws: ZO
         raise InvalidParameterError(
             "xf0", xf0, "Chen 2020's flight state (y, ydot, z, zdot, theta_s), finite, z > 0"
         )
+    if not math.isfinite(foot_x):  # (the C refuses it; the Python run ignored it from flight)
+        raise InvalidParameterError("foot_x", foot_x, "a finite position [m]")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InvalidParameterError("n_strides", n, "an integer >= 1")
 
@@ -395,7 +399,7 @@ def run(
     if backend not in ("c", "python"):
         raise InvalidParameterError("backend", backend, "'c' or 'python'")
     x0 = np.asarray(xf0, dtype=float).ravel()
-    _check(settings, x0, n_strides, laws)
+    _check(settings, x0, n_strides, laws, foot_x)
     lib = compiled(laws) if backend == "c" else None
     job = _Job(laws, settings, x0, n_strides, foot_x)
     return _python_run(job) if lib is None else _c_run(lib, job)
