@@ -109,6 +109,18 @@ def test_a_plan_turning_nan_fails_the_control_in_both_with_the_same_counters():
     assert c_run.stats == py.stats
 
 
+@needs_cc
+@pytest.mark.parametrize("max_events", [3, 4])
+def test_the_event_limit_ends_both_runs_at_the_same_row(max_events):
+    """The fourth event is the first apex: over a limit of 3 it ends the run there, and the
+    Python run gave a row for it (with no plan row) that the C does not."""
+    settings = dataclasses.replace(_settings(2), max_events=max_events)
+    c_run, py = (CA.run(LAWS, settings, X0, 2, backend=b) for b in ("c", "python"))
+    assert c_run.status == py.status == "too_many_events"
+    assert c_run.apex.shape == py.apex.shape and len(py.apex) == len(py.plans)
+    assert c_run.stats == py.stats
+
+
 def test_bad_settings_and_states_are_named_errors():
     with pytest.raises(InvalidParameterError, match="settings.collapse_length"):
         CA.run(LAWS, CA.RunSettings(P, 2 * math.pi, 2.0), X0, 1)

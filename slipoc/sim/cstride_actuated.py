@@ -500,6 +500,8 @@ def _python_run(job: _Job) -> ApexRun:
             t_to = e.t
         elif e.kind == "apex":
             rows.append([e.t, e.x, e.y, e.dx, e.dy, e.extra["theta_s"], t_td, t_to])
+    if res.status == "too_many_events" and res.events[-1].kind == "apex":
+        rows.pop()  # the apex that overran the limit ends the run: the C gives no row for it
     if len(rows) == n + 1:  # (the last apex ends the run: no hook there)
         plans.append(flight.c.copy())
     status = res.status
