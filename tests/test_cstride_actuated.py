@@ -4,6 +4,7 @@ passive running SLIP's exact stride (an independent simulator) when the inputs a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -95,11 +96,43 @@ def test_a_leg_held_flat_falls_in_both():
     assert runs[0].stats == runs[1].stats
 
 
+@needs_cc
+def test_a_plan_turning_nan_fails_the_control_in_both_with_the_same_counters():
+    """The flight plan NaN after 0.5 s: control_failed at that sample, counted as a sample
+    in both (the C counted only the samples whose law gave inputs)."""
+    t, v, c, s = ca.SX.sym("t"), ca.SX.sym("v", 8), ca.SX.sym("c", 2), ca.SX.sym("s")
+    plan = ca.if_else(t > 0.5, ca.DM([math.nan, math.nan]), ca.DM([3.0, TH_TD]))
+    upd = ca.Function("test_act_flight_update_nan", [t, v, c, s], [plan, 0])
+    laws = dataclasses.replace(LAWS, flight_update=upd)
+    c_run, py = (CA.run(laws, _settings(3), X0, 3, backend=b) for b in ("c", "python"))
+    assert c_run.status == py.status == "control_failed"
+    assert c_run.stats == py.stats
+
+
+@needs_cc
+@pytest.mark.parametrize("max_events", [3, 4])
+def test_the_event_limit_ends_both_runs_at_the_same_row(max_events):
+    """The fourth event is the first apex: over a limit of 3 it ends the run there, and the
+    Python run gave a row for it (with no plan row) that the C does not."""
+    settings = dataclasses.replace(_settings(2), max_events=max_events)
+    c_run, py = (CA.run(LAWS, settings, X0, 2, backend=b) for b in ("c", "python"))
+    assert c_run.status == py.status == "too_many_events"
+    assert c_run.apex.shape == py.apex.shape and len(py.apex) == len(py.plans)
+    assert c_run.stats == py.stats
+
+
 def test_bad_settings_and_states_are_named_errors():
     with pytest.raises(InvalidParameterError, match="settings.collapse_length"):
         CA.run(LAWS, CA.RunSettings(P, 2 * math.pi, 2.0), X0, 1)
+    for limit in ("max_steps", "max_events"):  # C holds them in an int
+        for v in (10**10, 2.5):
+            with pytest.raises(InvalidParameterError, match=f"settings.{limit}"):
+                CA.run(LAWS, dataclasses.replace(_settings(1), **{limit: v}), X0, 1)
     with pytest.raises(InvalidParameterError, match="xf0"):
         CA.run(LAWS, _settings(1), [0.0, 4.5, math.nan, 0.0, 1.0], 1)
+    for backend in ("c", "python"):  # the C screen refuses it; Python ignored it
+        with pytest.raises(InvalidParameterError, match="foot_x"):
+            CA.run(LAWS, _settings(1), X0, 1, foot_x=math.nan, backend=backend)
     with pytest.raises(InvalidParameterError, match="n_strides"):
         CA.run(LAWS, _settings(1), X0, 0)
     with pytest.raises(InvalidParameterError, match="backend"):
@@ -123,6 +156,10 @@ def test_the_c_screen_returns_the_bad_input_code():
     bad[1] = math.nan
     code = CA.STATUS_CODES.index("bad_input")
     assert lib.begin(r, cfg.ctypes.data, bad.ctypes.data, 0.0) == code
+    for i, v in ((11, 1e10), (12, 1e10), (12, 2.5), (11, 0.5)):  # (int) of 1e10: undefined
+        c = cfg.copy()
+        c[i] = v
+        assert lib.begin(r, c.ctypes.data, X0.ctypes.data, 0.0) == code
     cfg[0] = -1.0
     assert lib.begin(r, cfg.ctypes.data, X0.ctypes.data, 0.0) == code
     out = np.empty(len(CA.APEX_VALUES) + 2)

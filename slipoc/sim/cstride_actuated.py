@@ -99,6 +99,8 @@ _COMPS = {
     "flight": ((AL.EV_TD, -1), (AL.EV_APEX, -1), (AL.EV_FALL, -1)),
 }
 _LAYOUT = "slipoc-cstride-actuated/1"
+#: The largest step and event limit (``slipoc_actuated_begin`` holds them in a C int).
+_INT_MAX = 2**31 - 1
 #: The event components the C names (slipoc.sim.actuated_laws' constants).
 _EVENTS = ("EV_FALL", "EV_TD", "EV_APEX", "EV_ZDOT", "EV_HEIGHT", "EV_COLLAPSE", "EV_VERTICAL")
 
@@ -353,7 +355,9 @@ def compiled(laws: ZOHLaws) -> _CompiledRun | None:
     return hit[1]
 
 
-def _check(settings: RunSettings, xf0: npt.NDArray[np.float64], n: int, laws: ZOHLaws) -> None:
+def _check(
+    settings: RunSettings, xf0: npt.NDArray[np.float64], n: int, laws: ZOHLaws, foot_x: float
+) -> None:
     """The named error of what ``slipoc_actuated_begin`` calls bad input."""
     cfg = settings.vector(laws)
     names = ("m", "k", "l0", "g", "w_max", "collapse_length", "control_period",
@@ -361,6 +365,8 @@ def _check(settings: RunSettings, xf0: npt.NDArray[np.float64], n: int, laws: ZO
     for i, (name, v) in enumerate(zip(names, cfg, strict=True)):
         if not (v > 0.0 and (i == 7 or math.isfinite(v))):
             raise InvalidParameterError(f"settings.{name}", v, "a positive finite number")
+        if i >= 11 and not (v <= _INT_MAX and v == math.floor(v)):  # C's int limits
+            raise InvalidParameterError(f"settings.{name}", v, f"an integer in [1, {_INT_MAX}]")
     if not settings.collapse_length < settings.params[2]:
         raise InvalidParameterError(
             "settings.collapse_length", settings.collapse_length, "below l0"
@@ -369,6 +375,8 @@ def _check(settings: RunSettings, xf0: npt.NDArray[np.float64], n: int, laws: ZO
         raise InvalidParameterError(
             "xf0", xf0, "Chen 2020's flight state (y, ydot, z, zdot, theta_s), finite, z > 0"
         )
+    if not math.isfinite(foot_x):  # (the C refuses it; the Python run ignored it from flight)
+        raise InvalidParameterError("foot_x", foot_x, "a finite position [m]")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InvalidParameterError("n_strides", n, "an integer >= 1")
 
@@ -391,7 +399,7 @@ def run(
     if backend not in ("c", "python"):
         raise InvalidParameterError("backend", backend, "'c' or 'python'")
     x0 = np.asarray(xf0, dtype=float).ravel()
-    _check(settings, x0, n_strides, laws)
+    _check(settings, x0, n_strides, laws, foot_x)
     lib = compiled(laws) if backend == "c" else None
     job = _Job(laws, settings, x0, n_strides, foot_x)
     return _python_run(job) if lib is None else _c_run(lib, job)
@@ -492,6 +500,8 @@ def _python_run(job: _Job) -> ApexRun:
             t_to = e.t
         elif e.kind == "apex":
             rows.append([e.t, e.x, e.y, e.dx, e.dy, e.extra["theta_s"], t_td, t_to])
+    if res.status == "too_many_events" and res.events[-1].kind == "apex":
+        rows.pop()  # the apex that overran the limit ends the run: the C gives no row for it
     if len(rows) == n + 1:  # (the last apex ends the run: no hook there)
         plans.append(flight.c.copy())
     status = res.status

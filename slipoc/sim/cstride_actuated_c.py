@@ -57,6 +57,7 @@ size_t slipoc_actuated_size(void);
 
 RUN_C = r"""
 /* ---- slipoc actuated ZOH run (hand-written; see slipoc/sim/cstride_actuated.py) ---- */
+#include <limits.h>
 #include <math.h>
 #include <string.h>
 
@@ -123,6 +124,7 @@ static int act_sample(act_work *wk, slipoc_actuated *r, double t) {
   double view[16], u[2], cnew[%(NC_MAX)d], st, start, tt = t, kk, *c = k ? r->cf : r->cs;
   const double *a[4];
   double *o[2];
+  r->samples += 1.0;  /* counted before the law may fail (_Run: control_samples) */
   a[0] = r->x; a[1] = r->p; o[0] = view;
   act_call(wk, act_view[k], a, 2, o, 1);
   if (view[0] == 0.0 || t >= r->t_upd[k] - 1e-12) {
@@ -141,7 +143,6 @@ static int act_sample(act_work *wk, slipoc_actuated *r, double t) {
   for (i = 0; i < act_nu[k]; ++i) { r->p[ACT_NP + 2 * i] = 0.0; r->p[ACT_NP + 2 * i + 1] = u[i]; }
   kk = nearbyint((t - r->t0) / r->period);  /* Python's round: half to even */
   r->t_next = r->t0 + (kk + 1.0) * r->period;
-  r->samples += 1.0;
   return 0;
 }
 
@@ -303,6 +304,9 @@ int slipoc_actuated_begin(slipoc_actuated *r, const double *cfg, const double *x
   r->status = %(S_BAD_INPUT)d;
   /* positive settings, finite but for the re-plan period (inf: at the touchdown only) */
   for (i = 0; i < SLIPOC_ACT_NCFG; ++i) ok = ok && cfg[i] > 0.0 && (i == 7 || isfinite(cfg[i]));
+  /* the step and event limits: whole numbers an int holds (a cast of 1e10 is undefined) */
+  for (i = 11; i < 13; ++i)
+    ok = ok && cfg[i] >= 1.0 && cfg[i] <= INT_MAX && cfg[i] == floor(cfg[i]);
   for (i = 0; i < 5; ++i) ok = ok && isfinite(xf0[i]);
   ok = ok && isfinite(foot_x) && cfg[5] < cfg[2] && xf0[2] > 0.0;
   if (!ok) return %(S_BAD_INPUT)d;
