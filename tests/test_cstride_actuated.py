@@ -133,6 +133,8 @@ def test_bad_settings_and_states_are_named_errors():
     for backend in ("c", "python"):  # the C screen refuses it; Python ignored it
         with pytest.raises(InvalidParameterError, match="foot_x"):
             CA.run(LAWS, _settings(1), X0, 1, foot_x=math.nan, backend=backend)
+    with pytest.raises(InvalidParameterError, match="settings.max_steps"):  # fixed in Python
+        CA.run(LAWS, dataclasses.replace(_settings(1), max_steps=500), X0, 1, backend="python")
     with pytest.raises(InvalidParameterError, match="n_strides"):
         CA.run(LAWS, _settings(1), X0, 0)
     with pytest.raises(InvalidParameterError, match="backend"):

@@ -401,6 +401,13 @@ def run(
     x0 = np.asarray(xf0, dtype=float).ravel()
     _check(settings, x0, n_strides, laws, foot_x)
     lib = compiled(laws) if backend == "c" else None
+    if lib is None and settings.max_steps != B.MAX_STEPS:
+        # The Python simulator's phase step limit is fixed: a run must not silently ignore it.
+        raise InvalidParameterError(
+            "settings.max_steps",
+            settings.max_steps,
+            f"{B.MAX_STEPS} on the Python backend (its phase step limit; only C takes another)",
+        )
     job = _Job(laws, settings, x0, n_strides, foot_x)
     return _python_run(job) if lib is None else _c_run(lib, job)
 
