@@ -273,6 +273,16 @@ def _source(laws: ZOHLaws, step: ca.Function, others: list[ca.Function]) -> str:
     law_s, upd_s, law_f, upd_f = others[8:]
     c0 = laws.initial()
     called = [step, *others]
+    # RUN_C's fixed local arrays (view[16], aux[16], the events' g[8] and first[9]) must hold
+    # what these Functions return: a model with more would overflow them silently.
+    sizes = {
+        "view": (max(view_st.nnz_out(0), view_fl.nnz_out(0)), 16),
+        "aux": (aux_fl.nnz_out(0), 16),
+        "events": (max(ev_st.size1_out(0), ev_fl.size1_out(0)), 8),
+    }
+    for what, (n, room) in sizes.items():
+        if n > room:
+            raise ValueError(f"the actuated run's C holds {room} {what} values, not {n}")
     comps = {k: ([c for c, _ in v], [d for _, d in v]) for k, v in _COMPS.items()}
     run_c = RUN_C % {
         "NP": NP,
