@@ -120,6 +120,23 @@ def test_a_failed_start_falls_back_to_the_scan():
     assert abs(th[0] - d.touchdown_angle) < 1e-9
 
 
+def test_a_minimiser_above_an_earlier_iterate_is_left_to_the_scan():
+    """Warm from 0.4142 rad the search starts in the basin of the scan's minimiser (0.4149,
+    cost 0.462) but steps over it and converges at another local minimiser (0.4165, cost
+    0.469) above the cost it started at: no decision of the search, the scan's (graph
+    too)."""
+    vlo, target, previous = (0.9767, 0.7889, 0.0265), (0.9477, 1.3236, 0.0), 0.4142
+    d = TouchdownPolicy(WALKER).decide(vlo, target)
+    pol = TouchdownPolicy(WALKER, LOCAL)
+    pol._last = previous
+    e = pol.decide(vlo, target)
+    assert e.evaluations > LOCAL.local_steps + 1  # the search gave up
+    assert e.touchdown_angle == d.touchdown_angle and e.cost == d.cost
+    f = touchdown_policy_function("pb", search="local")
+    th, code, _, _, nev = graph_decide(f, pol, vlo, target, previous)
+    assert abs(th[0] - d.touchdown_angle) < 1e-9 and int(nev[0]) == e.evaluations
+
+
 def test_a_bound_minimiser_is_left_to_the_scan():
     """A decision at a bound (the scan's at_bound) is the scan's, also in the local search."""
     scan = TouchdownPolicy(WALKER)

@@ -19,7 +19,10 @@ its slope ``g = 2 r.J``:
   slopes' signs have found (bisection when it leaves it) and inside the bounds;
 * converged: the secant step ``|g / h_sec|`` is below ``xtol / 4`` with a positive
   secant curvature (a minimiser, not a maximum: the last two slopes increase), the
-  last evaluated angle returned with its exact prediction;
+  last evaluated angle returned with its exact prediction; a minimiser whose cost is
+  above an angle the search evaluated before (by more than :data:`_CLIMB` relative) is
+  a failure instead: the search climbed out of a lower basin, whose minimum the scan
+  finds;
 * failed: a map evaluation predicts a failed step (the scan's minimiser is often at the
   edge of the angles that fail, where the cost jumps to FAILED_COST: no slope vanishes
   there, and bisecting towards the edge would cost as much as the scan), a bound with
@@ -67,8 +70,12 @@ TRUST = 0.05
 #: The stop test's fraction of xtol: the returned angle is within ~xtol/4 of the
 #: minimiser, so it equals the scan's (itself within ~xtol) to the scan's tolerance.
 _TOL_FRACTION = 0.25
-#: The state: th, c, g, hg, pred (3), th_p, g_p, has_p, a, ea, b, eb, n, flag, th_new.
-STATE = 17
+#: A converged cost above the lowest cost evaluated before it by more than this
+#: (relative, plus as much absolute) is no decision: rounding, not a climb, below it.
+_CLIMB = 1e-12
+#: The state: th, c, g, hg, pred (3), th_p, g_p, has_p, a, ea, b, eb, n, flag, th_new,
+#: best (the lowest cost of the evaluations before the last; +inf before the second).
+STATE = 18
 #: Flags of the state's entry 15.
 RUNNING, CONVERGED, FAILED = 0, 1, 2
 _FLAGS = ("touchdown_found", "liftoff_found", "vlo_found", "hind_loaded", "fore_loaded")
@@ -127,7 +134,10 @@ def update_function() -> ca.Function:
     ok, c, g, hg = (ca.SX.sym(n) for n in ("ok", "cost", "slope", "gauss_newton"))
     pred = ca.SX.sym("predicted", 3)
     flag = ca.if_else(ok > 0.5, s[15], FAILED)
-    new = ca.vertcat(s[16], c, g, hg, pred, s[0], s[2], s[14] > 0, s[10:14], s[14] + 1, flag, s[16])
+    best = ca.if_else(s[14] > 0, ca.fmin(s[17], s[1]), s[17])  # the evaluations before
+    new = ca.vertcat(
+        s[16], c, g, hg, pred, s[0], s[2], s[14] > 0, s[10:14], s[14] + 1, flag, s[16], best
+    )
     return ca.Function(
         "walking_policy_local_update",
         [s, ok, c, g, hg, pred],
@@ -144,7 +154,7 @@ def start_function() -> ca.Function:
     prev, lo, hi = ca.SX.sym("previous"), ca.SX.sym("lower"), ca.SX.sym("upper")
     z = ca.SX.zeros(1)
     th0 = ca.fmin(ca.fmax(prev, lo), hi)
-    state = ca.vertcat(z, z, z, z, ca.SX.zeros(3), z, z, z, lo, z, hi, z, z, RUNNING, th0)
+    state = ca.vertcat(z, z, z, z, ca.SX.zeros(3), z, z, z, lo, z, hi, z, z, RUNNING, th0, ca.inf)
     return ca.Function(
         "walking_policy_local_start",
         [prev, lo, hi],
@@ -185,9 +195,12 @@ def plan_function() -> ca.Function:
     # A bound minimiser is left to the scan: over 25 deg the cost has local minima at the
     # bounds that a warm start from far away stops at (the scan's best is often inside).
     bound = ca.logic_or(at_lower, at_upper)
-    verdict = ca.if_else(interior, CONVERGED, ca.if_else(bound, FAILED, RUNNING))
+    # A minimiser above an earlier iterate's cost is another basin's: the scan decides.
+    climbed = s[1] > s[17] + _CLIMB * (1 + s[17])
+    found = ca.if_else(climbed, FAILED, CONVERGED)
+    verdict = ca.if_else(interior, found, ca.if_else(bound, FAILED, RUNNING))
     flag = ca.if_else(s[15] == RUNNING, verdict, s[15])
-    out = ca.vertcat(s[0:10], a, ea, b, eb, s[14], flag, new)
+    out = ca.vertcat(s[0:10], a, ea, b, eb, s[14], flag, new, s[17])
     return ca.Function(
         "walking_policy_local_plan",
         [s, lower, upper, xtol],
