@@ -44,8 +44,8 @@ from ..validation import check_choice
 from . import walking_local as WL
 from .brent_graph import CORE, GOLDEN, brent_initial, brent_running, brent_step
 from .deadbeat_function import STATUS_CODES, _finite
-from .walking import FAILED_COST, TouchdownPolicyOptions
-from .walking_local import _FLAGS, _all
+from .walking import _FLAGS, FAILED_COST, TouchdownPolicyOptions
+from .walking_local import _all
 from .walking_maps import vb_to_vlo_function
 
 __all__ = [

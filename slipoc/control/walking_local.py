@@ -53,6 +53,9 @@ import casadi as ca
 import numpy as np
 import numpy.typing as npt
 
+from .deadbeat_function import _finite
+from .walking import _FLAGS  # what the scan policy's predict calls a step (one definition)
+
 FloatArray = npt.NDArray[np.float64]
 
 __all__ = [
@@ -78,7 +81,6 @@ _CLIMB = 1e-12
 STATE = 18
 #: Flags of the state's entry 15.
 RUNNING, CONVERGED, FAILED = 0, 1, 2
-_FLAGS = ("touchdown_found", "liftoff_found", "vlo_found", "hind_loaded", "fore_loaded")
 
 
 def _all(conds: Sequence[ca.SX]) -> ca.SX:
@@ -111,8 +113,7 @@ def residual_function(method: str = "pb") -> ca.Function:
     r = w * (s[1:] - xt)
     J = ca.jacobian(r, th)
     vals = ca.vertcat(ca.norm_2(r), 2.0 * ca.dot(r, J), 2.0 * ca.dot(J, J), s[1:])
-    finite = [ca.fabs(vals[i]) <= 1.0e300 for i in range(vals.numel())]
-    ok = _all(finite + [s[2] > 0] + [o[n] > 0.5 for n in _FLAGS])
+    ok = _all([_finite(vals), s[2] > 0] + [o[n] > 0.5 for n in _FLAGS])
     # A NaN must not leak through the 0 weight of an SX if_else: replaced first.
     safe = ca.if_else(ok, vals, ca.DM.zeros(vals.numel()), True)
     return ca.Function(
