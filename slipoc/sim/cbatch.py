@@ -40,6 +40,7 @@ MAX_STEPS = 100_000
 _WORK = (64, 4096)
 _B = TypeVar("_B", bound="Batch")
 _L = TypeVar("_L")
+_R = TypeVar("_R")  # (run's result: a Batch, or the actuated run's arrays)
 
 
 def _c_list(values: Iterable[Any]) -> str:
@@ -227,28 +228,34 @@ def call(
     return ints.T.copy(), scal, ev
 
 
-def columns(cases: np.ndarray, names: Sequence[str]) -> dict[str, np.ndarray]:
+def columns(cases: np.ndarray, names: Sequence[str], arg: str = "cases") -> dict[str, np.ndarray]:
     """The columns of an ``(n, len(names))`` case array by name (an
-    :class:`~slipoc.errors.InvalidParameterError` for another shape)."""
+    :class:`~slipoc.errors.InvalidParameterError` naming the argument ``arg`` for another
+    shape)."""
     c = np.asarray(cases, dtype=float)
     if c.ndim != 2 or c.shape[1] != len(names):
-        raise InvalidParameterError("cases", c.shape, f"an (n, {len(names)}) array")
+        raise InvalidParameterError(arg, c.shape, f"an (n, {len(names)}) array")
     return {n: c[:, j] for j, n in enumerate(names)}
 
 
 def check_columns(
-    col: Mapping[str, np.ndarray], ok: Mapping[str, np.ndarray], order: Iterable[str], call: str
+    col: Mapping[str, np.ndarray],
+    ok: Mapping[str, np.ndarray],
+    order: Iterable[str],
+    call: str,
+    arg: str = "cases",
 ) -> None:
     """Raise :class:`~slipoc.errors.InvalidParameterError` naming the first column of
-    ``order`` (then case) where ``ok`` is false: outside the domain of ``call``. A check
-    that is not a column (the damping ratio) names the damping ``b``'s value."""
+    ``order`` (then case, as ``<arg>[i].<column>``) where ``ok`` is false: outside the
+    domain of ``call``. A check that is not a column (the damping ratio) names the damping
+    ``b``'s value."""
     for name in order:
         bad: np.ndarray = np.flatnonzero(~ok[name]) if name in ok else np.zeros(0, int)
         if len(bad):
             i = int(bad[0])
             value = col[name][i] if name in col else col["b"][i]
             raise InvalidParameterError(
-                f"cases[{i}].{name}", value, f"inside the domain of {call} (its docstring)"
+                f"{arg}[{i}].{name}", value, f"inside the domain of {call} (its docstring)"
             )
 
 
@@ -325,9 +332,9 @@ def run(
     backend: str,
     check: Callable[[np.ndarray], None],
     compiled: Callable[[], _L | None],
-    in_c: Callable[[_L, np.ndarray], _B],
-    in_python: Callable[[np.ndarray], _B],
-) -> _B:
+    in_c: Callable[[_L, np.ndarray], _R],
+    in_python: Callable[[np.ndarray], _R],
+) -> _R:
     """A batch through the ``backend``: ``"c"`` (``in_c`` on the ``compiled()`` library,
     ``in_python`` without one) or ``"python"``; the cases are checked first."""
     if backend not in ("c", "python"):

@@ -349,6 +349,13 @@ class _CompiledRun:
         self.stats = lib.slipoc_actuated_stats
         self.stats.argtypes = [v, v]
         self.stats.restype = None
+        # (n, cfg, starts, foot_x, n_strides, work, status, n_apex, apex, stats)
+        self.batch = lib.slipoc_actuated_batch
+        self.batch.argtypes = [ctypes.c_int, v, v, v, ctypes.c_int, v, v, v, v, v]
+        self.batch.restype = ctypes.c_int
+        work = lib.slipoc_actuated_work_size
+        work.restype = ctypes.c_size_t
+        self.work_size = int(work())
 
 
 _built: dict[int, tuple[ZOHLaws, _CompiledRun | None]] = {}
@@ -369,6 +376,18 @@ def _check(
     settings: RunSettings, xf0: npt.NDArray[np.float64], n: int, laws: ZOHLaws, foot_x: float
 ) -> None:
     """The named error of what ``slipoc_actuated_begin`` calls bad input."""
+    check_settings(settings, n, laws)
+    if xf0.shape != (5,) or not np.all(np.isfinite(xf0)) or not xf0[2] > 0.0:
+        raise InvalidParameterError(
+            "xf0", xf0, "Chen 2020's flight state (y, ydot, z, zdot, theta_s), finite, z > 0"
+        )
+    if not math.isfinite(foot_x):  # (the C refuses it; the Python run ignored it from flight)
+        raise InvalidParameterError("foot_x", foot_x, "a finite position [m]")
+
+
+def check_settings(settings: RunSettings, n: int, laws: ZOHLaws) -> None:
+    """The named error of a setting (or stride count ``n``) ``slipoc_actuated_begin``
+    calls bad input, whatever the start."""
     cfg = settings.vector(laws)
     names = ("m", "k", "l0", "g", "w_max", "collapse_length", "control_period",
              "replan_period", "t_final", "rtol", "atol", "max_steps", "max_events")  # fmt: skip
@@ -381,12 +400,6 @@ def _check(
         raise InvalidParameterError(
             "settings.collapse_length", settings.collapse_length, "below l0"
         )
-    if xf0.shape != (5,) or not np.all(np.isfinite(xf0)) or not xf0[2] > 0.0:
-        raise InvalidParameterError(
-            "xf0", xf0, "Chen 2020's flight state (y, ydot, z, zdot, theta_s), finite, z > 0"
-        )
-    if not math.isfinite(foot_x):  # (the C refuses it; the Python run ignored it from flight)
-        raise InvalidParameterError("foot_x", foot_x, "a finite position [m]")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InvalidParameterError("n_strides", n, "an integer >= 1")
 
@@ -411,15 +424,21 @@ def run(
     x0 = np.asarray(xf0, dtype=float).ravel()
     _check(settings, x0, n_strides, laws, foot_x)
     lib = compiled(laws) if backend == "c" else None
-    if lib is None and settings.max_steps != B.MAX_STEPS:
+    if lib is None:
+        check_python(settings)
+    job = _Job(laws, settings, x0, n_strides, foot_x)
+    return _python_run(job) if lib is None else _c_run(lib, job)
+
+
+def check_python(settings: RunSettings) -> None:
+    """The named error of a setting the Python backend cannot honour."""
+    if settings.max_steps != B.MAX_STEPS:
         # The Python simulator's phase step limit is fixed: a run must not silently ignore it.
         raise InvalidParameterError(
             "settings.max_steps",
             settings.max_steps,
             f"{B.MAX_STEPS} on the Python backend (its phase step limit; only C takes another)",
         )
-    job = _Job(laws, settings, x0, n_strides, foot_x)
-    return _python_run(job) if lib is None else _c_run(lib, job)
 
 
 class _Job(NamedTuple):

@@ -52,6 +52,18 @@ int slipoc_actuated_next_apex(slipoc_actuated *r, double *out);
    not 0, flight plans, flight plans whose status was not 0, ZOH samples, events. */
 void slipoc_actuated_stats(const slipoc_actuated *r, double *out);
 size_t slipoc_actuated_size(void);
+
+/* A batch: n runs of n_strides strides under cfg, from starts (n x 5, as xf0) with the
+   stance feet so far at foot_x (n values; NULL: 0), each run begun afresh (its plans the
+   initial ones). Per case: status (0: all n_strides apexes, else the final status or
+   SLIPOC_ACT_BAD_INPUT), n_apex (apexes reached), apex (n_strides rows of next_apex's out,
+   8 + SLIPOC_ACT_NFC values; NaN past the last reached) and stats (8 counters).
+   work: slipoc_actuated_work_size() bytes for the laws' work arrays, aligned for a double
+   (NULL: on the stack, as next_apex). Returns 0, or -1 for n < 0 or n_strides < 1. */
+int slipoc_actuated_batch(int n, const double *cfg, const double *starts, const double *foot_x,
+                          int n_strides, void *work, int *status, int *n_apex, double *apex,
+                          double *stats);
+size_t slipoc_actuated_work_size(void);
 #endif
 """
 
@@ -323,18 +335,18 @@ int slipoc_actuated_begin(slipoc_actuated *r, const double *cfg, const double *x
   return 0;
 }
 
-int slipoc_actuated_next_apex(slipoc_actuated *r, double *out) {
-  act_work wk;
+/* slipoc_actuated_next_apex on the work arrays wk. */
+static int act_next_apex(act_work *wk, slipoc_actuated *r, double *out) {
   int v;
   double x0[6];
   if (r->status >= 0) return r->status;
   if (!r->started) {
     r->started = 1;
     memcpy(x0, r->x, sizeof x0);
-    if (act_phase_start(&wk, r, 1, x0, 0.0, r->foot)) return r->status;
+    if (act_phase_start(wk, r, 1, x0, 0.0, r->foot)) return r->status;
   }
   for (;;) {
-    v = act_segment(&wk, r);
+    v = act_segment(wk, r);
     if (v == V_END) return r->status;
     if (v == V_APEX) {
       out[0] = r->t; out[1] = r->x[0]; out[2] = r->x[2]; out[3] = r->x[1];
@@ -342,12 +354,45 @@ int slipoc_actuated_next_apex(slipoc_actuated *r, double *out) {
       memcpy(out + 8, r->cf, sizeof r->cf);
       return 0;
     }
-    if (v == V_TRANSITION && act_transition(&wk, r)) return r->status;
+    if (v == V_TRANSITION && act_transition(wk, r)) return r->status;
   }
 }
+
+int slipoc_actuated_next_apex(slipoc_actuated *r, double *out) {
+  act_work wk;  /* the laws' work arrays (about 116 KB for the flat laws) */
+  return act_next_apex(&wk, r, out);
+}
+
+size_t slipoc_actuated_work_size(void) { return sizeof(act_work); }
 
 void slipoc_actuated_stats(const slipoc_actuated *r, double *out) {
   out[0] = r->steps; out[1] = r->rejected; out[2] = r->plans[0]; out[3] = r->plans_failed[0];
   out[4] = r->plans[1]; out[5] = r->plans_failed[1]; out[6] = r->samples; out[7] = r->n_events;
+}
+
+int slipoc_actuated_batch(int n, const double *cfg, const double *starts, const double *foot_x,
+                          int n_strides, void *work, int *status, int *n_apex, double *apex,
+                          double *stats) {
+  slipoc_actuated r;  /* begun afresh for each case: no case depends on the ones before */
+  const int nv = 8 + SLIPOC_ACT_NFC;
+  int i, k, code;
+  size_t j;
+  double *rows;
+  if (n < 0 || n_strides < 1) return -1;
+  for (i = 0; i < n; ++i) {
+    rows = apex + (size_t)i * n_strides * nv;
+    for (j = 0; j < (size_t)n_strides * nv; ++j) rows[j] = NAN;
+    n_apex[i] = 0;
+    code = slipoc_actuated_begin(&r, cfg, starts + (size_t)i * 5, foot_x ? foot_x[i] : 0.0);
+    /* next_apex writes its row only at an apex (returning 0) */
+    for (k = 0; code == 0 && k < n_strides; ++k) {
+      code = work ? act_next_apex((act_work *)work, &r, rows + (size_t)k * nv)
+                  : slipoc_actuated_next_apex(&r, rows + (size_t)k * nv);
+      if (code == 0) n_apex[i] = k + 1;
+    }
+    status[i] = code;
+    slipoc_actuated_stats(&r, stats + (size_t)i * 8);
+  }
+  return 0;
 }
 """
