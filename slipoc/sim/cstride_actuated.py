@@ -23,7 +23,8 @@ The flat-QP controller's laws (Chen 2020 (14), (18)-(19)) are built in the expor
 
 :func:`run` runs ``n`` strides, apex to apex, through ``backend="c"`` (the library) or
 ``"python"`` (:func:`slipoc.sim.actuated.simulate` sampling the same Functions, compiled):
-the same apexes (tests/test_cstride_actuated.py).
+the same apexes (tests/test_cstride_actuated.py); :mod:`slipoc.sim.cstride_actuated_batch`
+runs many starts in one call (``slipoc_actuated_batch``).
 :func:`write_source` writes the library's C and its header ``slipoc_actuated.h`` for a
 build without Python.
 """
