@@ -286,6 +286,33 @@ def test_an_infeasible_stance_qp_is_reported():
         assert all(np.all(np.isfinite(v)) for v in out)
 
 
+# Re-plans 7-9 ms before take-off of Chen 2020's hopper from 5 m/s starts
+# (benchmarks/actuated_loop.py --batch), where the dual active set declared the QP infeasible
+# and clarabel and the interior point solve it.
+LATE_REPLANS = [
+    ((1.04595286, -3.0125747, 0.99748319, 3.75167355), (7.49924065e-02, -3.88495369e02)),
+    ((1.04640134, -3.01689595, 0.99719234, 3.75762402), (4.97299603e-02, -3.92527751e02)),
+    ((1.04524967, -3.02157641, 0.99474553, 3.75989855), (4.70806890e-02, -3.91101146e02)),
+]
+
+
+def test_where_the_active_set_fails_the_interior_point_plans():
+    """The default active-set graph hands a re-plan it does not solve to the interior point
+    (a short-circuit branch): the late re-plans get the interior point's plan, status ok."""
+    from slipoc.ocp.flat_qp import FlatQPOptions, StanceQP
+    from slipoc.ocp.flat_qp_function import flat_qp_function
+
+    p, target = _flat_case()
+    f = flat_qp_function(StanceQP(p, target), STATUS_CODES)
+    g = flat_qp_function(
+        StanceQP(p, target, FlatQPOptions(codegen_qp="interior_point")), STATUS_CODES
+    )
+    for xs, u0 in LATE_REPLANS:
+        a, b = outputs(f, [xs, u0, p, target]), outputs(g, [xs, u0, p, target])
+        assert NAMES[int(a[2][0])] == NAMES[int(b[2][0])] == "ok"
+        assert np.array_equal(a[0], b[0]) and a[3][0] < 1e-6
+
+
 def test_compiled_stance_qp_agrees_with_the_graph():
     from slipoc.ocp.flat_qp import StanceQP
     from slipoc.ocp.flat_qp_function import flat_qp_function

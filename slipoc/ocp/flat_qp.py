@@ -158,7 +158,8 @@ class FlatQPOptions(Schema):
     codegen_qp: str = param(
         "QP method inside the generated-C stance QP (slipoc.ocp.flat_qp_function; the Python "
         'plan uses solver): "active_set" (Goldfarb-Idnani dual method, slipoc.ocp.qp_active: '
-        'a few cheap iterations, as few constraints are active) or "interior_point" '
+        "a few cheap iterations, as few constraints are active; where it does not reach ok, "
+        'the interior point in a short-circuit branch) or "interior_point" '
         "(Mehrotra's method, slipoc.ocp.qp_ipm: about 12 full Newton steps).",
         Text(("active_set", "interior_point")),
         "active_set",

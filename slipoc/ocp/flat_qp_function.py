@@ -17,7 +17,9 @@ constants), is an expression graph from the measured stance state to the plan:
   = "active_set"``) Goldfarb and Idnani's dual active-set method of
   :mod:`slipoc.ocp.qp_active` (it starts from the unconstrained optimum and adds the
   few constraints active at Chen 2020's plans one at a time: about 5 iterations of a
-  few thousand instructions), or (``"interior_point"``) Mehrotra's predictor-corrector
+  few thousand instructions; a re-plan it does not solve to "ok", such as the
+  ill-conditioned ones just before take-off, goes to the interior point in a
+  short-circuit branch), or (``"interior_point"``) Mehrotra's predictor-corrector
   of :mod:`slipoc.ocp.qp_ipm` (about 12 iterations, each a factorisation of the whole
   reduced Newton system: 3x the instructions per re-plan). casadi's ``qrqp`` solves the
   same problem to the same answer, but its active-set iterations on the 67 x 67 KKT
@@ -31,6 +33,8 @@ codes are passed in by :func:`flat_qp_function`'s caller, the catalog and
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -286,15 +290,37 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
     m = Gz.shape[0]
     # the input limits are two-sided: their rows come as [A; -A] (_data_function)
     mirrored = 2 * qp.sc.size if o.limits == "constraints" else 0
-    solver = active_set_qp_function if o.codegen_qp == "active_set" else ipm_qp_function
-    qp_solve = solver(nf, m, mirrored=mirrored)
-    xi, lam, iters, conv = qp_solve(H, gq, Gz, gz)
-    # The active set's iterates are primal infeasible until the optimum: one that ran out of
-    # budget is not converged, not infeasible (the interior point's last iterate is near
-    # feasible, and its budget overrun is told by the KKT residual).
-    cut = 0 if solver is ipm_qp_function else ca.logic_and(conv == 0, iters >= ACTIVE_SET_BUDGET)
     check = _check_function(qp, nf, m, codes, kkt_tol)
-    c, status, residual = check(xi, lam, H, gq, Gz, gz, c_p, e, cut)
+    data = [ca.MX.sym(n, *a.shape) for n, a in (("H", H), ("gq", gq), ("Gz", Gz), ("gz", gz))]
+    data += [ca.MX.sym("c_p", c_p.shape[0]), ca.MX.sym("e", e.shape[0])]
+
+    def solved(solver: Any, name: str) -> ca.Function:
+        # (H, g_q, G Z, g_z, c_p, e) -> [c; status; residual] with this QP method
+        xi, lam, iters, conv = solver(nf, m, mirrored=mirrored)(*data[:4])
+        # The active set's iterates are primal infeasible until the optimum: one that ran
+        # out of budget is not converged, not infeasible (the interior point's last iterate
+        # is near feasible, and its budget overrun is told by the KKT residual).
+        cut = (
+            0 if solver is ipm_qp_function else ca.logic_and(conv == 0, iters >= ACTIVE_SET_BUDGET)
+        )
+        c, st, res = check(xi, lam, *data[:4], *data[4:], cut)
+        return ca.Function(name, data, [ca.vertcat(c, st, res)])
+
+    interior = method = solved(ipm_qp_function, "flat_qp_interior_point")
+    if o.codegen_qp == "active_set":
+        # The active set where it reaches "ok" (nearly always), else the interior point in
+        # a short-circuit branch: on the ill-conditioned re-plans just before take-off
+        # (T of a few ms) the dual method can declare a feasible QP infeasible, where the
+        # interior point and clarabel solve it (Chen 2020's hopper from 5 m/s starts).
+        first_sym = ca.MX.sym("first", n2 + 2)
+        keep = ca.Function("flat_qp_keep", [first_sym, *data], [first_sym])
+        retry = ca.Function("flat_qp_retry", [first_sym, *data], [interior(*data)])
+        branch = ca.Function.if_else("flat_qp_fallback", keep, retry)
+        first = solved(active_set_qp_function, "flat_qp_active_set")(*data)
+        out = branch(first[n2] == codes["ok"], first, *data)
+        method = ca.Function("flat_qp_active_then_interior", data, [out])
+    sol = method(H, gq, Gz, gz, c_p, e)
+    c, status, residual = sol[:n2], sol[n2], sol[n2 + 1]
     obj = _objective_function(qp)(c, T, ry, ryd, rydd, target)
     core = ca.Function(
         "flat_qp_solve",
