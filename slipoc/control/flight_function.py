@@ -72,7 +72,9 @@ def _value_function(
         struck = ca.mmax(ca.fmax(down, late)) > 0.5
         dh = (zd0 - g * Ts) - l0 * ca.cos(th0 + w * Ts) * w
         ok = ca.logic_and(ok, ca.logic_and(ca.logic_not(struck), dh < 0.0))
-    stance = flat_qp_function(qp, STATUS_CODES)
+    # No interior-point retry: most scanned touchdowns' QPs are infeasible (their cost is
+    # INADMISSIBLE), and the retry would solve each of them twice.
+    stance = flat_qp_function(qp, STATUS_CODES, fallback=False)
     xs_, p_, tg_ = ca.MX.sym("xs", 4), ca.MX.sym("p", 4), ca.MX.sym("t", 4)
     qp_out = stance(xs_, ca.DM.zeros(2), p_, tg_)
     qp_value = ca.Function(

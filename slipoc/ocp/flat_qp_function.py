@@ -240,7 +240,9 @@ def _check_function(qp: StanceQP, nf: int, m: int, codes: dict, kkt_tol: float) 
     )
 
 
-def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.Function:
+def flat_qp_function(
+    qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6, fallback: bool = True
+) -> ca.Function:
     """The re-plan ``(xs, u0, p, target) -> (coefs, T, status, residual, objective)``.
 
     Chen 2020 (14) as :meth:`StanceQP.plan` poses it (``qp`` fixes the degree,
@@ -255,7 +257,10 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
     ``status`` (``codes``, :data:`QP_MEANINGS`), ``residual`` the KKT residual
     (max of the scaled stationarity, constraint violation and complementarity),
     ``objective`` ``|W c - b|^2``. ``codes`` is the status-code table
-    (:data:`slipoc.control.deadbeat_function.STATUS_CODES`).
+    (:data:`slipoc.control.deadbeat_function.STATUS_CODES`). ``fallback``: with the
+    active set, hand a re-plan it does not bring to ``ok`` to the interior point (a
+    control decision wants that; a search that scores many candidate touchdowns, most of
+    them infeasible, does not: it would solve each infeasible one twice).
     """
     o = qp.o
     if o.reference != "closed_form" or o.limits == "penalty" or o.linearization_iterations != 1:
@@ -307,7 +312,9 @@ def flat_qp_function(qp: StanceQP, codes: dict, *, kkt_tol: float = 1e-6) -> ca.
         return ca.Function(name, data, [ca.vertcat(c, st, res)])
 
     interior = method = solved(ipm_qp_function, "flat_qp_interior_point")
-    if o.codegen_qp == "active_set":
+    if o.codegen_qp == "active_set" and not fallback:
+        method = solved(active_set_qp_function, "flat_qp_active_set")
+    elif o.codegen_qp == "active_set":
         # The active set where it reaches "ok" (nearly always), else the interior point in
         # a short-circuit branch: on the ill-conditioned re-plans just before take-off
         # (T of a few ms) the dual method can declare a feasible QP infeasible, where the
