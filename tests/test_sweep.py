@@ -3,6 +3,8 @@
 import concurrent.futures as cf
 import json
 import multiprocessing as mp
+import os
+import signal
 import time
 
 import numpy as np
@@ -82,7 +84,17 @@ def test_stopping_the_workers_ends_the_chunks_in_flight():
     # so their processes are ended at once instead of waited for (before, shutdown forgot
     # the processes first and the interrupt waited for every chunk in flight).
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-    with cf.ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
+    # A worker inheriting a handler that ignores SIGTERM (say an application's) still ends.
+    old = signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    try:
+        _stop_two_sleeping_workers(ctx)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _stop_two_sleeping_workers(ctx) -> None:
+    init = {"initializer": sw._worker_init, "initargs": (os.getpid(),)}
+    with cf.ProcessPoolExecutor(max_workers=2, mp_context=ctx, **init) as pool:
         futures = [pool.submit(_sleep, 120.0) for _ in range(4)]
         procs = []
         while len(procs) < 2:  # both workers started (and each took a task)

@@ -210,8 +210,13 @@ def _check_workers(workers) -> int:
 
 
 def _worker_init(parent: int) -> None:
-    """Worker start-up: leave Ctrl-C to the parent, and exit when the parent is gone."""
+    """Worker start-up: leave Ctrl-C to the parent, end on the parent's terminate, and exit
+    when the parent is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A forked worker inherits the parent's SIGTERM handler and mask (an application's, a
+    # library's): the parent's terminate must end it whatever those are.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
 
     def watch():
         while True:
@@ -233,6 +238,11 @@ def _stop_workers(pool) -> None:
             proc.terminate()
         except Exception:  # noqa: BLE001 - already gone
             pass
+    deadline = time.monotonic() + 2.0
+    for proc in procs:  # one that outlives its terminate (a handler, a mask) is killed
+        proc.join(max(0.0, deadline - time.monotonic()))
+        if proc.is_alive():
+            proc.kill()
 
 
 class _Checkpoints:
