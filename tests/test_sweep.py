@@ -101,9 +101,12 @@ def _stop_two_sleeping_workers(ctx) -> None:
             procs = list((pool._processes or {}).values())
             time.sleep(0.05)
         sw._stop_workers(pool)
-        for proc in procs:
-            proc.join(timeout=30)
-            assert not proc.is_alive()
+        # exitcode, not is_alive(): the executor's own thread may reap a worker first, and a
+        # join racing it returns early (multiprocessing reports such a process as alive).
+        deadline = time.monotonic() + 30.0
+        while any(proc.exitcode is None for proc in procs) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert all(proc.exitcode is not None for proc in procs)
     assert all(f.done() for f in futures)
 
 

@@ -240,9 +240,12 @@ def _stop_workers(pool) -> None:
             pass
     deadline = time.monotonic() + 2.0
     for proc in procs:  # one that outlives its terminate (a handler, a mask) is killed
-        proc.join(max(0.0, deadline - time.monotonic()))
-        if proc.is_alive():
-            proc.kill()
+        try:
+            proc.join(max(0.0, deadline - time.monotonic()))
+            if proc.exitcode is None:
+                proc.kill()
+        except Exception:  # noqa: BLE001 - reaped by the executor's thread meanwhile
+            pass
 
 
 class _Checkpoints:
