@@ -65,19 +65,23 @@ __all__ = [
     "write_source",
 ]
 
-#: The run's status by code (``slipoc_actuated_next_apex``'s return value; "ok": at an
-#: apex, or all strides run): the statuses of :data:`slipoc.sim.actuated.STATUSES` a ZOH run
-#: with the vertical-force take-off reaches, "t_final" for its "ok" at ``t_final``.
-STATUS_CODES = (
-    "ok",
-    "fell",
-    "leg_collapsed",
-    "control_failed",
-    "too_many_events",
-    "integration_failed",
-    "t_final",
-    "bad_input",
-)
+#: The run's statuses in code order (``slipoc_actuated_next_apex``'s return value is the
+#: index; "ok": at an apex, or all strides run), each with its meaning: the statuses of
+#: :data:`slipoc.sim.actuated.STATUSES` a ZOH run with the vertical-force take-off reaches,
+#: "t_final" for its "ok" at ``t_final`` and "bad_input" for ``slipoc_actuated_begin``'s screen.
+STATUS_MEANINGS = {
+    "ok": "",
+    "fell": "the mass or the swing foot reached the ground",
+    "leg_collapsed": "the leg reached its collapse length",
+    "control_failed": "a law gave a non-finite input or plan",
+    "too_many_events": "the run reached settings.max_events",
+    "integration_failed": "the integrator failed (settings.max_steps steps in a phase, or a "
+    "step too small)",
+    "t_final": "settings.t_final was reached before n_strides apexes",
+    "bad_input": "a start, foot position or setting outside slipoc_actuated_begin's domain",
+}
+#: The status names by code.
+STATUS_CODES = tuple(STATUS_MEANINGS)
 #: An apex row (:attr:`ApexRun.apex`): its time [s], the mass (world frame: x, y [m], dx, dy
 #: [m/s]), the swing leg's theta_s [rad] (Chen 2020's, from the horizontal), and the
 #: stride's touchdown and take-off times [s] (NaN for the start).

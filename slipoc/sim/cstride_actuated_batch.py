@@ -36,17 +36,9 @@ __all__ = ["REASONS", "START_COLUMNS", "ActuatedBatch", "run_batch"]
 #: z [m] (height), zdot [m/s] (0 at an apex), theta_s [rad] (the swing leg, from the
 #: horizontal).
 START_COLUMNS = ("y", "ydot", "z", "zdot", "theta_s")
-#: The reason of each status of :data:`~slipoc.sim.cstride_actuated.STATUS_CODES`, in words.
-REASONS = (
-    "",
-    "the mass or the swing foot reached the ground",
-    "the leg reached its collapse length",
-    "a law gave a non-finite input or plan",
-    "the run reached settings.max_events",
-    "the integrator failed (settings.max_steps steps in a phase, or a step too small)",
-    "settings.t_final was reached before n_strides apexes",
-    "a start, foot position or setting outside slipoc_actuated_begin's domain",
-)
+#: The reason of each status code, in words (:data:`~slipoc.sim.cstride_actuated.
+#: STATUS_MEANINGS`, declared once beside the codes).
+REASONS = tuple(CA.STATUS_MEANINGS.values())
 
 
 @dataclass
